@@ -1,0 +1,3 @@
+from brushgraph.cli import main
+
+raise SystemExit(main())
