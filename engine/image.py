@@ -1,0 +1,116 @@
+"""Reading images into the engine's working form: RGB uint8 at a bounded working size.
+
+Accepts PNG, JPEG, TIFF and WebP (whatever Pillow decodes), grayscale, palette, RGBA (composited
+on white) and 16-bit. A file that is corrupt, truncated or not an image raises
+:class:`~engine.errors.InputError` naming it. A pixel-count limit guards against decompression
+bombs before any pixel is decoded.
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from pathlib import Path
+
+import cv2
+import numpy as np
+from PIL import Image
+
+from engine.errors import InputError
+
+DEFAULT_MAX_SIDE = 1024
+# 100 megapixels: larger than any camera image a user would vectorize, far below what would
+# exhaust memory when decoded (RGBA 16-bit at this size is 800 MB).
+DEFAULT_MAX_PIXELS = 100_000_000
+ACCEPTED_FORMATS = ("PNG", "JPEG", "TIFF", "WEBP", "MPO")
+
+
+def load_image(
+    path: str | Path, max_side: int | None = DEFAULT_MAX_SIDE, max_pixels: int = DEFAULT_MAX_PIXELS
+) -> np.ndarray:
+    """Read an image file and return it at working size.
+
+    Returns an array of shape (H, W, 3), dtype uint8, RGB, whose longest side is at most
+    ``max_side`` (no resizing when ``max_side`` is None or the image is already smaller).
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not an image") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    return load_image_bytes(data, max_side=max_side, max_pixels=max_pixels, name=str(path))
+
+
+def load_image_bytes(
+    data: bytes,
+    max_side: int | None = DEFAULT_MAX_SIDE,
+    max_pixels: int = DEFAULT_MAX_PIXELS,
+    name: str = "image",
+) -> np.ndarray:
+    """Decode image bytes; see :func:`load_image`. ``name`` is used in error messages."""
+    if max_side is not None and max_side < 16:
+        raise InputError(f"max_side must be at least 16 pixels, got {max_side}")
+    if not data:
+        raise InputError(f"{name}: empty file, not an image")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            im = Image.open(io.BytesIO(data))
+            fmt = im.format
+            w, h = im.size
+            if w * h > max_pixels:
+                raise InputError(
+                    f"{name}: {w}x{h} is {w * h:,} pixels, above the limit of {max_pixels:,}"
+                )
+            if fmt not in ACCEPTED_FORMATS:
+                raise InputError(f"{name}: format {fmt} is not supported (PNG, JPEG, TIFF, WebP)")
+            im.load()
+    except InputError:
+        raise
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise InputError(f"{name}: pixel count above the decompression-bomb limit") from None
+    except Exception as exc:  # Pillow raises many types for damaged files
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"{name}: not a readable image ({reason})") from None
+    rgb = _to_rgb_uint8(im)
+    if min(rgb.shape[:2]) < 2:
+        raise InputError(f"{name}: {w}x{h} is too small to vectorize")
+    return resize_to_max_side(rgb, max_side)
+
+
+def _to_rgb_uint8(im: Image.Image) -> np.ndarray:
+    """Convert any Pillow mode to RGB uint8, compositing alpha on white."""
+    mode = im.mode
+    if mode in ("I;16", "I;16B", "I;16L", "I"):
+        arr = np.asarray(im, dtype=np.float64)
+        top = 65535.0 if arr.max() > 255 else 255.0
+        g = np.clip(arr / top * 255.0 + 0.5, 0, 255).astype(np.uint8)
+        return np.repeat(g[:, :, None], 3, axis=2)
+    if mode == "F":
+        arr = np.asarray(im, dtype=np.float64)
+        lo, hi = float(arr.min()), float(arr.max())
+        g = ((arr - lo) / (hi - lo or 1.0) * 255.0 + 0.5).astype(np.uint8)
+        return np.repeat(g[:, :, None], 3, axis=2)
+    if mode in ("RGBA", "LA", "PA") or (mode == "P" and "transparency" in im.info):
+        rgba = np.asarray(im.convert("RGBA"), dtype=np.float32)
+        alpha = rgba[:, :, 3:4] / 255.0
+        rgb = rgba[:, :, :3] * alpha + 255.0 * (1.0 - alpha)
+        return np.clip(rgb + 0.5, 0, 255).astype(np.uint8)
+    if mode in ("RGB;16", "RGB;16B") or (mode == "RGB" and np.asarray(im).dtype != np.uint8):
+        arr = np.asarray(im, dtype=np.float64)
+        return np.clip(arr / 257.0 + 0.5, 0, 255).astype(np.uint8)
+    return np.ascontiguousarray(np.asarray(im.convert("RGB"), dtype=np.uint8))
+
+
+def resize_to_max_side(rgb: np.ndarray, max_side: int | None) -> np.ndarray:
+    """Downscale (area interpolation) so the longest side is at most ``max_side``."""
+    h, w = rgb.shape[:2]
+    if max_side is None or max(h, w) <= max_side:
+        return np.ascontiguousarray(rgb)
+    scale = max_side / max(h, w)
+    size = (max(2, round(w * scale)), max(2, round(h * scale)))
+    return cv2.resize(rgb, size, interpolation=cv2.INTER_AREA)
