@@ -1,0 +1,3 @@
+from events.migrations import main
+
+raise SystemExit(main())

@@ -1,0 +1,852 @@
+"""The event store: documents, content-addressed images, the event log and snapshots.
+
+SQLAlchemy 2 models (the schema of record, kept equal to ``events/migrations`` by a test) and a
+:class:`Store` whose writes are SQLAlchemy Core statements (the ORM's unit of work costs several
+times the fsync we pay per durable append). The same code runs on SQLite and PostgreSQL; the only
+dialect-specific part is :func:`make_engine`'s SQLite set-up.
+
+Guarantees of :meth:`Store.append`:
+
+- atomic: a batch is stored whole or not at all;
+- ordered: seqs are assigned here, ``(doc_id, seq)`` is unique and gapless from 1;
+- optimistic: with ``expected_seq`` the batch is stored only if the document's head is exactly that
+  (else :class:`SeqConflict` carrying the head), by a compare-and-set on ``documents.head_seq``;
+- idempotent: an ``event_id`` already stored with the same type, version and payload returns the
+  stored event; with anything else it is an :class:`EventIdConflict`;
+- validated: every event passes :mod:`events.schema` before anything is written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import json
+import secrets
+import uuid
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any, Literal
+
+from sqlalchemy import (
+    CheckConstraint,
+    Engine,
+    ForeignKey,
+    ForeignKeyConstraint,
+    Integer,
+    LargeBinary,
+    MetaData,
+    String,
+    Text,
+    create_engine,
+    event,
+    exc,
+    func,
+    insert,
+    select,
+    update,
+)
+from sqlalchemy.engine import Connection, make_url
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+
+from engine.errors import BrushgraphError
+from events.schema import (
+    CURRENT_VERSION,
+    EventValidationError,
+    ValidEvent,
+    canonical_json,
+    validate_event,
+    validate_payload,
+)
+
+# Constraint names fixed so migrations can refer to them on every dialect.
+NAMING = {
+    "ix": "ix_%(column_0_label)s",
+    "uq": "uq_%(table_name)s_%(column_0_name)s",
+    "ck": "ck_%(table_name)s_%(constraint_name)s",
+    "fk": "fk_%(table_name)s_%(column_0_name)s_%(referred_table_name)s",
+    "pk": "pk_%(table_name)s",
+}
+
+
+class Model(DeclarativeBase):
+    metadata = MetaData(naming_convention=NAMING)
+
+
+class ImageRow(Model):
+    """An uploaded image, stored once per content (sha256 of the bytes)."""
+
+    __tablename__ = "images"
+    sha256: Mapped[str] = mapped_column(String(64), primary_key=True)
+    media_type: Mapped[str] = mapped_column(String(100))
+    size: Mapped[int] = mapped_column(Integer)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    created_at: Mapped[str] = mapped_column(String(32))
+
+
+class DocumentRow(Model):
+    """A document: its image, prepare params, head seq (the optimistic-concurrency token)."""
+
+    __tablename__ = "documents"
+    doc_id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    title: Mapped[str] = mapped_column(Text)
+    image_sha256: Mapped[str] = mapped_column(ForeignKey("images.sha256"))
+    params: Mapped[str] = mapped_column(Text)
+    head_seq: Mapped[int] = mapped_column(Integer)
+    edit_token_hash: Mapped[str] = mapped_column(String(64))
+    view_token_hash: Mapped[str] = mapped_column(String(64))
+    created_at: Mapped[str] = mapped_column(String(32))
+    __table_args__ = (CheckConstraint("head_seq >= 0", name="head_seq_nonneg"),)
+
+
+class EventRow(Model):
+    """One event. ``created_at`` is informational only; ``apply`` never reads it."""
+
+    __tablename__ = "events"
+    doc_id: Mapped[str] = mapped_column(ForeignKey("documents.doc_id"), primary_key=True)
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True)
+    event_id: Mapped[str] = mapped_column(String(36), unique=True)
+    type: Mapped[str] = mapped_column(String(64))
+    schema_version: Mapped[int] = mapped_column(Integer)
+    payload: Mapped[str] = mapped_column(Text)
+    author: Mapped[str] = mapped_column(String(200))
+    created_at: Mapped[str] = mapped_column(String(32))
+    state_hash: Mapped[str] = mapped_column(String(128))
+    __table_args__ = (CheckConstraint("seq >= 1", name="seq_positive"),)
+
+
+class SnapshotRow(Model):
+    """The State after event ``seq``, serialized by the engine (``format`` names the encoder)."""
+
+    __tablename__ = "snapshots"
+    doc_id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True)
+    format: Mapped[str] = mapped_column(String(64))
+    state_hash: Mapped[str] = mapped_column(String(128))
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    created_at: Mapped[str] = mapped_column(String(32))
+    __table_args__ = (
+        ForeignKeyConstraint(
+            ["doc_id", "seq"],
+            ["events.doc_id", "events.seq"],
+            name="fk_snapshots_event",
+        ),
+    )
+
+
+images = ImageRow.__table__
+documents = DocumentRow.__table__
+events = EventRow.__table__
+snapshots = SnapshotRow.__table__
+
+
+# --- errors ------------------------------------------------------------------------------------
+
+
+class StoreError(BrushgraphError):
+    """Base of the store's errors."""
+
+
+class DocumentNotFound(StoreError, KeyError):
+    def __init__(self, doc_id: str):
+        self.doc_id = doc_id
+        super().__init__(f"no document {doc_id!r}")
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return self.args[0]
+
+
+class SeqConflict(StoreError):
+    """``expected_seq`` was not the document's head: someone else appended first."""
+
+    def __init__(self, doc_id: str, expected: int, head: int):
+        self.doc_id, self.expected, self.head = doc_id, expected, head
+        super().__init__(f"document {doc_id}: expected head seq {expected}, it is {head}")
+
+
+class EventIdConflict(StoreError):
+    """An ``event_id`` already stored with a different document, type or payload."""
+
+    def __init__(self, event_id: str, reason: str):
+        self.event_id = event_id
+        super().__init__(f"event_id {event_id} is already stored with {reason}")
+
+
+class SnapshotMismatch(StoreError):
+    """A snapshot whose hash disagrees with the event log: refused, the log is the truth."""
+
+
+# --- values returned -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class StoredEvent:
+    doc_id: str
+    seq: int
+    event_id: str
+    type: str
+    schema_version: int
+    payload: dict[str, Any]
+    author: str
+    created_at: str
+    state_hash: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "doc_id": self.doc_id,
+            "seq": self.seq,
+            "event_id": self.event_id,
+            "type": self.type,
+            "schema_version": self.schema_version,
+            "payload": self.payload,
+            "author": self.author,
+            "created_at": self.created_at,
+            "state_hash": self.state_hash,
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class Document:
+    doc_id: str
+    title: str
+    image_sha256: str
+    params: dict[str, Any]
+    head_seq: int
+    created_at: str
+
+
+@dataclass(frozen=True, slots=True)
+class CreatedDocument:
+    """What :meth:`Store.create_document` returns. The tokens are shown once: only hashes stay."""
+
+    document: Document
+    edit_token: str
+    view_token: str
+    event: StoredEvent
+
+
+@dataclass(frozen=True, slots=True)
+class Snapshot:
+    doc_id: str
+    seq: int
+    format: str
+    state_hash: str
+    data: bytes
+
+
+Access = Literal["edit", "view"]
+
+
+# --- engine set-up (the one dialect switch) -------------------------------------------------------
+
+
+def make_engine(
+    url: str,
+    *,
+    sqlite_synchronous: str = "FULL",
+    busy_timeout_ms: int = 30_000,
+    echo: bool = False,
+) -> Engine:
+    """An Engine for ``url`` (``sqlite:///path`` or ``postgresql+psycopg://…``).
+
+    On SQLite every connection gets WAL, ``synchronous`` (FULL by default: an acknowledged append
+    survives power loss), foreign keys and a busy timeout, and the pysqlite driver's own
+    transaction handling is switched off so that SQLAlchemy's ``begin`` emits ``BEGIN IMMEDIATE``
+    for writers (a deferred BEGIN that reads then writes fails at once with "database is locked"
+    under contention, whatever the timeout) and a plain ``BEGIN`` for readers.
+    """
+    sa_url = make_url(url)
+    if sa_url.get_backend_name() != "sqlite":
+        return create_engine(sa_url, echo=echo, pool_pre_ping=True)
+    sync = sqlite_synchronous.upper()
+    if sync not in {"OFF", "NORMAL", "FULL", "EXTRA"}:
+        raise StoreError(f"sqlite synchronous must be OFF, NORMAL, FULL or EXTRA, not {sync!r}")
+    if sa_url.database and sa_url.database != ":memory:":
+        Path(sa_url.database).parent.mkdir(parents=True, exist_ok=True)
+    engine = create_engine(sa_url, echo=echo, connect_args={"timeout": busy_timeout_ms / 1000})
+
+    @event.listens_for(engine, "connect")
+    def _on_connect(dbapi_connection, _record):
+        dbapi_connection.isolation_level = None  # we emit BEGIN ourselves (see below)
+        cursor = dbapi_connection.cursor()
+        cursor.execute("PRAGMA journal_mode=WAL")
+        cursor.execute(f"PRAGMA synchronous={sync}")
+        cursor.execute("PRAGMA foreign_keys=ON")
+        cursor.execute(f"PRAGMA busy_timeout={int(busy_timeout_ms)}")
+        cursor.close()
+
+    @event.listens_for(engine, "begin")
+    def _on_begin(conn):
+        write = conn.get_execution_options().get("brushgraph_write", False)
+        conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+
+    return engine
+
+
+def _now() -> str:
+    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
+def _token_hash(token: str) -> str:
+    # Tokens are 256-bit random strings, so a plain sha256 is enough (no password stretching).
+    return hashlib.sha256(token.encode("utf-8")).hexdigest()
+
+
+def _stored(row) -> StoredEvent:
+    return StoredEvent(
+        doc_id=row.doc_id,
+        seq=row.seq,
+        event_id=row.event_id,
+        type=row.type,
+        schema_version=row.schema_version,
+        payload=json.loads(row.payload),
+        author=row.author,
+        created_at=row.created_at,
+        state_hash=row.state_hash,
+    )
+
+
+def _document(row) -> Document:
+    return Document(
+        doc_id=row.doc_id,
+        title=row.title,
+        image_sha256=row.image_sha256,
+        params=json.loads(row.params),
+        head_seq=row.head_seq,
+        created_at=row.created_at,
+    )
+
+
+_DOC_COLUMNS = (
+    documents.c.doc_id,
+    documents.c.title,
+    documents.c.image_sha256,
+    documents.c.params,
+    documents.c.head_seq,
+    documents.c.created_at,
+)
+
+
+class Store:
+    """The event store on one database URL. Thread-safe (a connection per operation).
+
+    ``migrate=True`` (default) brings the schema to the newest migration on open.
+    """
+
+    def __init__(
+        self,
+        url: str,
+        *,
+        sqlite_synchronous: str = "FULL",
+        busy_timeout_ms: int = 30_000,
+        migrate: bool = True,
+        echo: bool = False,
+    ):
+        self.url = url
+        self.engine = make_engine(
+            url, sqlite_synchronous=sqlite_synchronous, busy_timeout_ms=busy_timeout_ms, echo=echo
+        )
+        if migrate:
+            from events.migrations import upgrade  # noqa: PLC0415 (alembic is slow to import)
+
+            upgrade(self.engine)
+
+    def close(self) -> None:
+        self.engine.dispose()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    # -- transactions
+
+    @contextmanager
+    def _write(self) -> Iterator[Connection]:
+        with self.engine.connect() as conn:
+            conn.execution_options(brushgraph_write=True)
+            with conn.begin():
+                yield conn
+
+    @contextmanager
+    def _read(self) -> Iterator[Connection]:
+        with self.engine.connect() as conn, conn.begin():
+            yield conn
+
+    def _retrying(self, fn, attempts: int = 5):
+        # On PostgreSQL two transactions may race to insert the same event_id or seq; the unique
+        # constraint stops the loser, and re-running it sees the winner's rows. (On SQLite the
+        # IMMEDIATE lock serializes writers, so this never loops there.)
+        for attempt in range(attempts):
+            try:
+                with self._write() as conn:
+                    return fn(conn)
+            except exc.IntegrityError:
+                if attempt == attempts - 1:
+                    raise
+
+    # -- images
+
+    def put_image(self, data: bytes, media_type: str = "application/octet-stream") -> str:
+        """Store ``data`` once; returns its sha256 (hex)."""
+        sha = hashlib.sha256(data).hexdigest()
+
+        def tx(conn: Connection) -> str:
+            self._put_image(conn, sha, data, media_type)
+            return sha
+
+        return self._retrying(tx)
+
+    def _put_image(self, conn: Connection, sha: str, data: bytes, media_type: str) -> None:
+        found = conn.execute(select(images.c.sha256).where(images.c.sha256 == sha)).first()
+        if found is None:
+            conn.execute(
+                insert(images).values(
+                    sha256=sha, media_type=media_type, size=len(data), data=data, created_at=_now()
+                )
+            )
+
+    def get_image(self, sha256: str) -> tuple[bytes, str]:
+        """The image bytes and media type; :class:`StoreError` if absent."""
+        with self._read() as conn:
+            row = conn.execute(
+                select(images.c.data, images.c.media_type).where(images.c.sha256 == sha256)
+            ).first()
+        if row is None:
+            raise StoreError(f"no image {sha256}")
+        return bytes(row.data), row.media_type
+
+    # -- documents
+
+    def create_document(
+        self,
+        *,
+        image: bytes,
+        params: Mapping[str, Any],
+        title: str = "",
+        state_hash: str,
+        media_type: str = "application/octet-stream",
+        author: str = "",
+        event_id: str | None = None,
+        doc_id: str | None = None,
+    ) -> CreatedDocument:
+        """Store the image, the document and its ``document.created`` event (seq 1) in one
+        transaction. ``state_hash`` is the hash of the initial State (the caller computed it from
+        the prepared Base). Returns the document and its two tokens, which are stored hashed only.
+        """
+        sha = hashlib.sha256(image).hexdigest()
+        doc_id = str(uuid.UUID(doc_id)) if doc_id else str(uuid.uuid4())
+        payload = validate_payload(
+            "document.created", {"image_sha256": sha, "params": dict(params), "title": title}
+        )
+        created = validate_event(
+            {"type": "document.created", "payload": payload, "author": author},
+            default_event_id=event_id
+            or str(uuid.uuid5(uuid.NAMESPACE_URL, f"brushgraph:{doc_id}")),
+        )
+        edit_token, view_token = secrets.token_urlsafe(32), secrets.token_urlsafe(32)
+        now = _now()
+
+        def tx(conn: Connection) -> StoredEvent:
+            self._put_image(conn, sha, image, media_type)
+            conn.execute(
+                insert(documents).values(
+                    doc_id=doc_id,
+                    title=payload["title"],
+                    image_sha256=sha,
+                    params=canonical_json(payload["params"]),
+                    head_seq=0,
+                    edit_token_hash=_token_hash(edit_token),
+                    view_token_hash=_token_hash(view_token),
+                    created_at=now,
+                )
+            )
+            return self._append_tx(conn, doc_id, [created], 0, [state_hash], now)[0]
+
+        stored = self._retrying(tx)
+        document = Document(doc_id, payload["title"], sha, payload["params"], 1, now)
+        return CreatedDocument(document, edit_token, view_token, stored)
+
+    def get_document(self, doc_id: str) -> Document:
+        with self._read() as conn:
+            row = conn.execute(select(*_DOC_COLUMNS).where(documents.c.doc_id == doc_id)).first()
+        if row is None:
+            raise DocumentNotFound(doc_id)
+        return _document(row)
+
+    def list_documents(self) -> list[Document]:
+        """All documents, oldest first."""
+        with self._read() as conn:
+            rows = conn.execute(
+                select(*_DOC_COLUMNS).order_by(documents.c.created_at, documents.c.doc_id)
+            ).all()
+        return [_document(r) for r in rows]
+
+    def head(self, doc_id: str) -> int:
+        """The seq of the document's last event."""
+        with self._read() as conn:
+            head = conn.execute(
+                select(documents.c.head_seq).where(documents.c.doc_id == doc_id)
+            ).scalar()
+        if head is None:
+            raise DocumentNotFound(doc_id)
+        return head
+
+    def check_token(self, doc_id: str, token: str) -> Access | None:
+        """``"edit"``, ``"view"`` or ``None`` (unknown token or document); constant-time compare."""
+        with self._read() as conn:
+            row = conn.execute(
+                select(documents.c.edit_token_hash, documents.c.view_token_hash).where(
+                    documents.c.doc_id == doc_id
+                )
+            ).first()
+        if row is None or not isinstance(token, str):
+            return None
+        digest = _token_hash(token)
+        if hmac.compare_digest(digest, row.edit_token_hash):
+            return "edit"
+        if hmac.compare_digest(digest, row.view_token_hash):
+            return "view"
+        return None
+
+    def reset_tokens(self, doc_id: str) -> tuple[str, str]:
+        """New edit and view tokens (the old ones stop working); for imports and lost tokens."""
+        edit_token, view_token = secrets.token_urlsafe(32), secrets.token_urlsafe(32)
+        with self._write() as conn:
+            res = conn.execute(
+                update(documents)
+                .where(documents.c.doc_id == doc_id)
+                .values(
+                    edit_token_hash=_token_hash(edit_token), view_token_hash=_token_hash(view_token)
+                )
+            )
+            if res.rowcount == 0:
+                raise DocumentNotFound(doc_id)
+        return edit_token, view_token
+
+    # -- events
+
+    def append(
+        self,
+        doc_id: str,
+        events_: Sequence[ValidEvent | Mapping[str, Any]],
+        expected_seq: int | None,
+        *,
+        state_hashes: Sequence[str],
+    ) -> list[StoredEvent]:
+        """Append a batch atomically; returns the stored events in the order given.
+
+        ``events_`` are :class:`ValidEvent` (trusted) or envelope dicts (validated here).
+        ``state_hashes[i]`` is the State hash after event i. ``expected_seq``: the head the caller
+        built on (``None``: append at whatever the head is). Events already stored (same id and
+        content) come back as stored and are not appended again; if every event is such a
+        duplicate, ``expected_seq`` is not checked, so a retry after a lost reply succeeds.
+        """
+        valid = [e if isinstance(e, ValidEvent) else validate_event(e) for e in events_]
+        if len(state_hashes) != len(valid):
+            raise StoreError(f"{len(valid)} events but {len(state_hashes)} state hashes")
+        for i, v in enumerate(valid):
+            if v.type == "document.created":
+                raise EventValidationError(
+                    v.type, f"events[{i}].type", "document.created is written by create_document"
+                )
+            if not isinstance(state_hashes[i], str) or not state_hashes[i]:
+                raise StoreError(f"events[{i}]: state_hash must be a non-empty string")
+        if len({v.event_id for v in valid}) != len(valid):
+            raise EventValidationError(None, "event_id", "the same event_id twice in one batch")
+        if not valid:
+            return []
+        now = _now()
+        return self._retrying(
+            lambda conn: self._append_tx(conn, doc_id, valid, expected_seq, state_hashes, now)
+        )
+
+    def _append_tx(
+        self,
+        conn: Connection,
+        doc_id: str,
+        valid: Sequence[ValidEvent],
+        expected_seq: int | None,
+        state_hashes: Sequence[str],
+        now: str,
+    ) -> list[StoredEvent]:
+        ids = [v.event_id for v in valid]
+        existing = {
+            r.event_id: r for r in conn.execute(select(events).where(events.c.event_id.in_(ids)))
+        }
+        fresh = []
+        for v, h in zip(valid, state_hashes, strict=True):
+            row = existing.get(v.event_id)
+            if row is None:
+                fresh.append((v, h))
+            elif row.doc_id != doc_id:
+                raise EventIdConflict(v.event_id, f"another document ({row.doc_id})")
+            elif (row.type, row.schema_version, row.payload) != (
+                v.type,
+                v.schema_version,
+                v.payload_json,
+            ):
+                raise EventIdConflict(v.event_id, f"a different {row.type} payload (seq {row.seq})")
+        n = len(fresh)
+        if n:
+            cond = documents.c.doc_id == doc_id
+            if expected_seq is not None:
+                cond = cond & (documents.c.head_seq == expected_seq)
+            bumped = conn.execute(
+                update(documents).where(cond).values(head_seq=documents.c.head_seq + n)
+            ).rowcount
+            if bumped == 0 or expected_seq is None:
+                head = conn.execute(
+                    select(documents.c.head_seq).where(documents.c.doc_id == doc_id)
+                ).scalar()
+                if head is None:
+                    raise DocumentNotFound(doc_id)
+                if bumped == 0:
+                    raise SeqConflict(doc_id, expected_seq, head)
+                first = head - n + 1
+            else:
+                first = expected_seq + 1
+            rows = [
+                {
+                    "doc_id": doc_id,
+                    "seq": first + i,
+                    "event_id": v.event_id,
+                    "type": v.type,
+                    "schema_version": v.schema_version,
+                    "payload": v.payload_json,
+                    "author": v.author,
+                    "created_at": now,
+                    "state_hash": h,
+                }
+                for i, (v, h) in enumerate(fresh)
+            ]
+            conn.execute(insert(events), rows)
+            for row in rows:
+                existing[row["event_id"]] = _Row(row)
+        return [_stored(existing[i]) for i in ids]
+
+    def read(
+        self,
+        doc_id: str,
+        after_seq: int = 0,
+        *,
+        to_seq: int | None = None,
+        limit: int | None = None,
+    ) -> list[StoredEvent]:
+        """Events with ``after_seq < seq <= to_seq``, in seq order (at most ``limit``)."""
+        query = select(events).where(events.c.doc_id == doc_id, events.c.seq > after_seq)
+        if to_seq is not None:
+            query = query.where(events.c.seq <= to_seq)
+        query = query.order_by(events.c.seq)
+        if limit is not None:
+            query = query.limit(limit)
+        with self._read() as conn:
+            rows = conn.execute(query).all()
+            if (
+                not rows
+                and conn.execute(
+                    select(documents.c.doc_id).where(documents.c.doc_id == doc_id)
+                ).first()
+                is None
+            ):
+                raise DocumentNotFound(doc_id)
+        return [_stored(r) for r in rows]
+
+    def get_event(self, event_id: str) -> StoredEvent | None:
+        """The stored event with this id, if any (for a hub to spot a retried intent)."""
+        with self._read() as conn:
+            row = conn.execute(select(events).where(events.c.event_id == event_id)).first()
+        return None if row is None else _stored(row)
+
+    # -- snapshots
+
+    def put_snapshot(self, doc_id: str, seq: int, fmt: str, state_hash: str, data: bytes) -> bool:
+        """Store the State after ``seq``; refused (:class:`SnapshotMismatch`) unless
+        ``state_hash`` equals the event's stored hash. Returns False if it was already there."""
+
+        def tx(conn: Connection) -> bool:
+            stored = conn.execute(
+                select(events.c.state_hash).where(events.c.doc_id == doc_id, events.c.seq == seq)
+            ).scalar()
+            if stored is None:
+                raise StoreError(f"document {doc_id} has no event {seq} to snapshot")
+            if stored != state_hash:
+                raise SnapshotMismatch(
+                    f"snapshot of {doc_id}@{seq} hashes to {state_hash}, the log says {stored}"
+                )
+            there = conn.execute(
+                select(snapshots.c.seq).where(snapshots.c.doc_id == doc_id, snapshots.c.seq == seq)
+            ).first()
+            if there is not None:
+                return False
+            conn.execute(
+                insert(snapshots).values(
+                    doc_id=doc_id,
+                    seq=seq,
+                    format=fmt,
+                    state_hash=state_hash,
+                    data=data,
+                    created_at=_now(),
+                )
+            )
+            return True
+
+        return self._retrying(tx)
+
+    def nearest_snapshot(self, doc_id: str, seq: int, fmt: str) -> Snapshot | None:
+        """The latest snapshot of format ``fmt`` at or before ``seq``."""
+        query = (
+            select(snapshots)
+            .where(snapshots.c.doc_id == doc_id, snapshots.c.seq <= seq, snapshots.c.format == fmt)
+            .order_by(snapshots.c.seq.desc())
+            .limit(1)
+        )
+        with self._read() as conn:
+            row = conn.execute(query).first()
+        if row is None:
+            return None
+        return Snapshot(row.doc_id, row.seq, row.format, row.state_hash, bytes(row.data))
+
+    def snapshot_seqs(self, doc_id: str) -> list[int]:
+        with self._read() as conn:
+            return list(
+                conn.execute(
+                    select(snapshots.c.seq)
+                    .where(snapshots.c.doc_id == doc_id)
+                    .order_by(snapshots.c.seq)
+                ).scalars()
+            )
+
+    def delete_snapshots(self, doc_id: str) -> int:
+        """Drop a document's snapshots (they are a cache; the log is the truth)."""
+        with self._write() as conn:
+            return conn.execute(snapshots.delete().where(snapshots.c.doc_id == doc_id)).rowcount
+
+    # -- export / import (the log as one portable bundle)
+
+    def export_document(self, doc_id: str) -> dict[str, Any]:
+        """The document, its image and its whole log as plain data (no tokens, no snapshots)."""
+        with self._read() as conn:
+            doc = conn.execute(select(*_DOC_COLUMNS).where(documents.c.doc_id == doc_id)).first()
+            if doc is None:
+                raise DocumentNotFound(doc_id)
+            img = conn.execute(select(images).where(images.c.sha256 == doc.image_sha256)).one()
+            rows = conn.execute(
+                select(events).where(events.c.doc_id == doc_id).order_by(events.c.seq)
+            ).all()
+        return {
+            "document": {
+                "doc_id": doc.doc_id,
+                "title": doc.title,
+                "image_sha256": doc.image_sha256,
+                "params": json.loads(doc.params),
+                "created_at": doc.created_at,
+            },
+            "image": {"media_type": img.media_type, "data": bytes(img.data)},
+            "events": [_stored(r).to_dict() for r in rows],
+        }
+
+    def import_document(self, bundle: Mapping[str, Any]) -> CreatedDocument:
+        """Insert an exported document as it was (same doc id, seqs, event ids, hashes, times),
+        validating every event; the caller verifies the hashes by replay before calling this.
+        Fresh tokens are issued. Nothing is stored if anything is wrong."""
+        doc = bundle["document"]
+        data = bundle["image"]["data"]
+        sha = hashlib.sha256(data).hexdigest()
+        if sha != doc["image_sha256"]:
+            raise StoreError(f"image bytes hash to {sha}, the document says {doc['image_sha256']}")
+        evs = bundle["events"]
+        rows = []
+        for i, ev in enumerate(evs, start=1):
+            if ev.get("seq") != i:
+                raise StoreError(f"event {i}: seq {ev.get('seq')!r}, expected {i} (gapless from 1)")
+            v = validate_event(
+                {k: ev[k] for k in ("type", "payload", "event_id", "schema_version", "author")}
+            )
+            if (i == 1) != (v.type == "document.created"):
+                raise StoreError(f"event {i}: document.created must be exactly the first event")
+            rows.append(
+                {
+                    "doc_id": doc["doc_id"],
+                    "seq": i,
+                    "event_id": v.event_id,
+                    "type": v.type,
+                    "schema_version": v.schema_version,
+                    "payload": v.payload_json,
+                    "author": v.author,
+                    "created_at": str(ev["created_at"]),
+                    "state_hash": str(ev["state_hash"]),
+                }
+            )
+        if not rows:
+            raise StoreError("the bundle has no events")
+        edit_token, view_token = secrets.token_urlsafe(32), secrets.token_urlsafe(32)
+        with self._write() as conn:
+            if conn.execute(
+                select(documents.c.doc_id).where(documents.c.doc_id == doc["doc_id"])
+            ).first():
+                raise StoreError(f"document {doc['doc_id']} already exists in this database")
+            taken = conn.execute(
+                select(events.c.event_id).where(
+                    events.c.event_id.in_([r["event_id"] for r in rows])
+                )
+            ).first()
+            if taken:
+                raise StoreError(f"event_id {taken.event_id} already exists in this database")
+            self._put_image(conn, sha, data, bundle["image"]["media_type"])
+            conn.execute(
+                insert(documents).values(
+                    doc_id=doc["doc_id"],
+                    title=doc["title"],
+                    image_sha256=sha,
+                    params=canonical_json(doc["params"]),
+                    head_seq=len(rows),
+                    edit_token_hash=_token_hash(edit_token),
+                    view_token_hash=_token_hash(view_token),
+                    created_at=doc["created_at"],
+                )
+            )
+            conn.execute(insert(events), rows)
+        document = self.get_document(doc["doc_id"])
+        return CreatedDocument(document, edit_token, view_token, _stored(_Row(rows[0])))
+
+    # -- statistics
+
+    def event_count(self, doc_id: str | None = None) -> int:
+        query = select(func.count()).select_from(events)
+        if doc_id is not None:
+            query = query.where(events.c.doc_id == doc_id)
+        with self._read() as conn:
+            return conn.execute(query).scalar_one()
+
+
+class _Row:
+    """A dict seen through attributes, so freshly inserted rows read like fetched ones."""
+
+    __slots__ = ("_d",)
+
+    def __init__(self, d: dict):
+        self._d = d
+
+    def __getattr__(self, name: str):
+        return self._d[name]
+
+
+__all__ = [
+    "CURRENT_VERSION",
+    "Access",
+    "CreatedDocument",
+    "Document",
+    "DocumentNotFound",
+    "EventIdConflict",
+    "SeqConflict",
+    "Snapshot",
+    "SnapshotMismatch",
+    "Store",
+    "StoreError",
+    "StoredEvent",
+    "make_engine",
+]
