@@ -20,7 +20,7 @@ import argparse
 import json
 import sys
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -200,10 +200,12 @@ class ValidEvent:
     event_id: str
     schema_version: int
     author: str = ""
+    #: ``canonical_json(payload)``: the exact text stored (computed once, compared on retries).
+    payload_json: str = field(default="", repr=False, compare=False)
 
-    @property
-    def payload_json(self) -> str:
-        return canonical_json(self.payload)
+    def __post_init__(self) -> None:
+        if not self.payload_json:
+            object.__setattr__(self, "payload_json", canonical_json(self.payload))
 
 
 def canonical_json(obj: Any) -> str:

@@ -22,6 +22,7 @@ import hashlib
 import hmac
 import json
 import secrets
+import threading
 import uuid
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -40,6 +41,7 @@ from sqlalchemy import (
     MetaData,
     String,
     Text,
+    bindparam,
     create_engine,
     event,
     exc,
@@ -280,13 +282,14 @@ def make_engine(
     @event.listens_for(engine, "begin")
     def _on_begin(conn):
         write = conn.get_execution_options().get("brushgraph_write", False)
-        conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+        # Straight to the driver: the BEGIN is part of every durable append's cost.
+        conn.connection.dbapi_connection.execute("BEGIN IMMEDIATE" if write else "BEGIN")
 
     return engine
 
 
 def _now() -> str:
-    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    return datetime.now(UTC).isoformat(timespec="microseconds").replace("+00:00", "Z")
 
 
 def _token_hash(token: str) -> str:
@@ -306,6 +309,39 @@ def _stored(row) -> StoredEvent:
         created_at=row.created_at,
         state_hash=row.state_hash,
     )
+
+
+def _stored_new(row: dict, payload: dict) -> StoredEvent:
+    return StoredEvent(
+        doc_id=row["doc_id"],
+        seq=row["seq"],
+        event_id=row["event_id"],
+        type=row["type"],
+        schema_version=row["schema_version"],
+        payload=payload,
+        author=row["author"],
+        created_at=row["created_at"],
+        state_hash=row["state_hash"],
+    )
+
+
+def _event_rows(
+    doc_id: str, first: int, valid: Sequence[ValidEvent], hashes: Sequence[str], now: str
+) -> list[dict]:
+    return [
+        {
+            "doc_id": doc_id,
+            "seq": first + i,
+            "event_id": v.event_id,
+            "type": v.type,
+            "schema_version": v.schema_version,
+            "payload": v.payload_json,
+            "author": v.author,
+            "created_at": now,
+            "state_hash": h,
+        }
+        for i, (v, h) in enumerate(zip(valid, hashes, strict=True))
+    ]
 
 
 def _document(row) -> Document:
@@ -329,6 +365,52 @@ _DOC_COLUMNS = (
 )
 
 
+# Write-path statements built once (building a statement costs more than running it here).
+_SELECT_BY_IDS = select(events).where(events.c.event_id.in_(bindparam("ids", expanding=True)))
+_SELECT_HEAD = select(documents.c.head_seq).where(documents.c.doc_id == bindparam("d"))
+_BUMP_HEAD = (
+    update(documents)
+    .where(documents.c.doc_id == bindparam("d"))
+    .values(head_seq=documents.c.head_seq + bindparam("n"))
+)
+_BUMP_HEAD_CAS = (
+    update(documents)
+    .where(documents.c.doc_id == bindparam("d"), documents.c.head_seq == bindparam("expected"))
+    .values(head_seq=documents.c.head_seq + bindparam("n"))
+)
+_INSERT_EVENT = insert(events)
+_EVENT_COLUMNS = [c.name for c in events.columns]
+
+
+class _DriverStatement:
+    """A Core statement compiled once for an engine's dialect, run on a driver cursor."""
+
+    def __init__(self, engine: Engine, stmt, column_keys: list[str] | None = None):
+        compiled = stmt.compile(dialect=engine.dialect, column_keys=column_keys)
+        self.sql = str(compiled)
+        self.order = list(compiled.positiontup) if compiled.positional else None
+
+    def args(self, values: Mapping[str, Any]):
+        return values if self.order is None else tuple(values[k] for k in self.order)
+
+    def run(self, cursor, values: Mapping[str, Any]) -> None:
+        cursor.execute(self.sql, self.args(values))
+
+    def run_many(self, cursor, rows: Sequence[Mapping[str, Any]]) -> None:
+        if len(rows) == 1:
+            cursor.execute(self.sql, self.args(rows[0]))
+        else:
+            cursor.executemany(self.sql, [self.args(r) for r in rows])
+
+
+class _FastStatements:
+    def __init__(self, engine: Engine):
+        self.cas = _DriverStatement(engine, _BUMP_HEAD_CAS)
+        self.bump = _DriverStatement(engine, _BUMP_HEAD)
+        self.head = _DriverStatement(engine, _SELECT_HEAD)
+        self.insert = _DriverStatement(engine, _INSERT_EVENT, _EVENT_COLUMNS)
+
+
 class Store:
     """The event store on one database URL. Thread-safe (a connection per operation).
 
@@ -348,12 +430,20 @@ class Store:
         self.engine = make_engine(
             url, sqlite_synchronous=sqlite_synchronous, busy_timeout_ms=busy_timeout_ms, echo=echo
         )
+        self._fast = _FastStatements(self.engine)
+        self._driver_integrity_error = self.engine.dialect.loaded_dbapi.IntegrityError
+        self._write_lock = threading.Lock()
+        self._writer: Connection | None = None
         if migrate:
             from events.migrations import upgrade  # noqa: PLC0415 (alembic is slow to import)
 
             upgrade(self.engine)
 
     def close(self) -> None:
+        with self._write_lock:
+            if self._writer is not None:
+                self._writer.close()
+                self._writer = None
         self.engine.dispose()
 
     def __enter__(self) -> Store:
@@ -366,10 +456,21 @@ class Store:
 
     @contextmanager
     def _write(self) -> Iterator[Connection]:
-        with self.engine.connect() as conn:
-            conn.execution_options(brushgraph_write=True)
-            with conn.begin():
-                yield conn
+        # One long-lived writer connection per Store, used under a lock: writers in one process
+        # queue here instead of on the database lock, and a durable append skips the pool
+        # checkout (a third of its cost on SQLite). Readers use the pool.
+        with self._write_lock:
+            conn = self._writer
+            if conn is None or conn.closed or conn.invalidated:
+                conn = self._writer = self.engine.connect()
+                conn.execution_options(brushgraph_write=True)
+            try:
+                with conn.begin():
+                    yield conn
+            except exc.DBAPIError as err:
+                if err.connection_invalidated:
+                    self._writer = None
+                raise
 
     @contextmanager
     def _read(self) -> Iterator[Connection]:
@@ -464,7 +565,7 @@ class Store:
                     created_at=now,
                 )
             )
-            return self._append_tx(conn, doc_id, [created], 0, [state_hash], now)[0]
+            return self._append_careful(conn, doc_id, [created], 0, [state_hash], now)[0]
 
         stored = self._retrying(tx)
         document = Document(doc_id, payload["title"], sha, payload["params"], 1, now)
@@ -560,11 +661,71 @@ class Store:
         if not valid:
             return []
         now = _now()
+        stored = self._append_fast(doc_id, valid, expected_seq, state_hashes, now)
+        if stored is not None:
+            return stored
         return self._retrying(
-            lambda conn: self._append_tx(conn, doc_id, valid, expected_seq, state_hashes, now)
+            lambda conn: self._append_careful(conn, doc_id, valid, expected_seq, state_hashes, now)
         )
 
-    def _append_tx(
+    def _append_fast(
+        self,
+        doc_id: str,
+        valid: Sequence[ValidEvent],
+        expected_seq: int | None,
+        state_hashes: Sequence[str],
+        now: str,
+    ) -> list[StoredEvent] | None:
+        """Two statements: bump the head (compare-and-set when ``expected_seq`` is given), insert.
+        ``None`` when the CAS missed or an event_id is already stored (the transaction is rolled
+        back): then the careful path tells a retried duplicate from a conflict, or a missing
+        document. The statements are Core, compiled once for the dialect, and run on the driver's
+        cursor inside SQLAlchemy's transaction: per statement that saves most of what SQLAlchemy's
+        execution layer costs, which here is more than the fsync of a durable commit."""
+        n = len(valid)
+        fast = self._fast
+        try:
+            with self._write() as conn:
+                cursor = conn.connection.cursor()
+                if expected_seq is not None:
+                    fast.cas.run(cursor, {"d": doc_id, "n": n, "expected": expected_seq})
+                    if cursor.rowcount != 1:
+                        raise _CasMissed
+                    first = expected_seq + 1
+                else:
+                    fast.bump.run(cursor, {"d": doc_id, "n": n})
+                    if cursor.rowcount != 1:
+                        raise _CasMissed
+                    fast.head.run(cursor, {"d": doc_id})
+                    first = cursor.fetchone()[0] - n + 1
+                rows = _event_rows(doc_id, first, valid, state_hashes, now)
+                fast.insert.run_many(cursor, rows)
+                cursor.close()
+        except _CasMissed:
+            return None
+        except self._driver_integrity_error:
+            return None
+        return [_stored_new(r, v.payload) for r, v in zip(rows, valid, strict=True)]
+
+    def _bump_head(
+        self, conn: Connection, doc_id: str, n: int, expected_seq: int | None
+    ) -> int | None:
+        """Advance the head by ``n``; the seq of the first new event, or None if the CAS missed.
+        Raises DocumentNotFound."""
+        if expected_seq is not None:
+            bumped = conn.execute(
+                _BUMP_HEAD_CAS, {"d": doc_id, "n": n, "expected": expected_seq}
+            ).rowcount
+            if bumped:
+                return expected_seq + 1
+            if conn.execute(_SELECT_HEAD, {"d": doc_id}).scalar() is None:
+                raise DocumentNotFound(doc_id)
+            return None
+        if conn.execute(_BUMP_HEAD, {"d": doc_id, "n": n}).rowcount == 0:
+            raise DocumentNotFound(doc_id)
+        return conn.execute(_SELECT_HEAD, {"d": doc_id}).scalar() - n + 1
+
+    def _append_careful(
         self,
         conn: Connection,
         doc_id: str,
@@ -574,14 +735,13 @@ class Store:
         now: str,
     ) -> list[StoredEvent]:
         ids = [v.event_id for v in valid]
-        existing = {
-            r.event_id: r for r in conn.execute(select(events).where(events.c.event_id.in_(ids)))
-        }
-        fresh = []
+        existing = {r.event_id: r for r in conn.execute(_SELECT_BY_IDS, {"ids": ids})}
+        fresh, hashes = [], []
         for v, h in zip(valid, state_hashes, strict=True):
             row = existing.get(v.event_id)
             if row is None:
-                fresh.append((v, h))
+                fresh.append(v)
+                hashes.append(h)
             elif row.doc_id != doc_id:
                 raise EventIdConflict(v.event_id, f"another document ({row.doc_id})")
             elif (row.type, row.schema_version, row.payload) != (
@@ -590,40 +750,13 @@ class Store:
                 v.payload_json,
             ):
                 raise EventIdConflict(v.event_id, f"a different {row.type} payload (seq {row.seq})")
-        n = len(fresh)
-        if n:
-            cond = documents.c.doc_id == doc_id
-            if expected_seq is not None:
-                cond = cond & (documents.c.head_seq == expected_seq)
-            bumped = conn.execute(
-                update(documents).where(cond).values(head_seq=documents.c.head_seq + n)
-            ).rowcount
-            if bumped == 0 or expected_seq is None:
-                head = conn.execute(
-                    select(documents.c.head_seq).where(documents.c.doc_id == doc_id)
-                ).scalar()
-                if head is None:
-                    raise DocumentNotFound(doc_id)
-                if bumped == 0:
-                    raise SeqConflict(doc_id, expected_seq, head)
-                first = head - n + 1
-            else:
-                first = expected_seq + 1
-            rows = [
-                {
-                    "doc_id": doc_id,
-                    "seq": first + i,
-                    "event_id": v.event_id,
-                    "type": v.type,
-                    "schema_version": v.schema_version,
-                    "payload": v.payload_json,
-                    "author": v.author,
-                    "created_at": now,
-                    "state_hash": h,
-                }
-                for i, (v, h) in enumerate(fresh)
-            ]
-            conn.execute(insert(events), rows)
+        if fresh:
+            first = self._bump_head(conn, doc_id, len(fresh), expected_seq)
+            if first is None:
+                head = conn.execute(_SELECT_HEAD, {"d": doc_id}).scalar()
+                raise SeqConflict(doc_id, expected_seq, head)
+            rows = _event_rows(doc_id, first, fresh, hashes, now)
+            conn.execute(_INSERT_EVENT, rows)
             for row in rows:
                 existing[row["event_id"]] = _Row(row)
         return [_stored(existing[i]) for i in ids]
@@ -821,6 +954,10 @@ class Store:
             query = query.where(events.c.doc_id == doc_id)
         with self._read() as conn:
             return conn.execute(query).scalar_one()
+
+
+class _CasMissed(Exception):
+    """Internal: the head moved; roll back the fast path."""
 
 
 class _Row:
