@@ -18,8 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+
+from engine.chains import order_chains
 
 OUTSIDE = -1  # region id of everything beyond the image frame
 
@@ -109,25 +109,6 @@ def _cracks(labels: np.ndarray):
     return start, end, np.minimum(normal, other), np.maximum(normal, other)
 
 
-def _rank_lists(succ: np.ndarray):
-    """List ranking by pointer jumping over ``succ`` (-1 ends a list, lists are acyclic).
-
-    Returns, per element, the id of its list's last element and its distance to it.
-    """
-    n = succ.shape[0]
-    nxt = succ.copy()
-    tail = np.where(succ < 0, np.arange(n), succ)
-    dist = (succ >= 0).astype(np.int64)
-    active = np.flatnonzero(nxt >= 0)
-    while active.size:
-        step = nxt[active]
-        dist[active] += dist[step]
-        tail[active] = tail[step]
-        nxt[active] = nxt[step]
-        active = active[nxt[active] >= 0]
-    return tail, dist
-
-
 def trace_contours(
     labels: np.ndarray,
     pair_a: np.ndarray,
@@ -150,28 +131,8 @@ def trace_contours(
     crack_from = np.full(junction.shape[0], -1, dtype=np.int64)
     crack_from[start] = np.arange(n)  # unique where it matters: at degree-2 corners
     succ = np.where(junction[end], -1, crack_from[end])
-    # Closed loops have no junction: cut each one before its lowest crack.
-    linked = np.flatnonzero(succ >= 0)
-    links = coo_matrix(
-        (np.ones(linked.shape[0], np.int8), (linked, succ[linked])), shape=(n, n)
-    ).tocsr()
-    _, chain = connected_components(links, directed=False)
-    touches_junction = junction[start] | junction[end]
-    open_chain = np.zeros(chain.max() + 1 if n else 0, dtype=bool)
-    open_chain[chain[touches_junction]] = True
-    loop_cracks = np.flatnonzero(~open_chain[chain])
-    if loop_cracks.size:
-        lowest = np.full(open_chain.shape[0], n, dtype=np.int64)
-        np.minimum.at(lowest, chain[loop_cracks], loop_cracks)
-        cut_at = lowest[lowest < n]
-        pred = np.full(n, -1, dtype=np.int64)
-        pred[succ[linked]] = linked
-        succ[pred[cut_at]] = -1
-    tail, dist = _rank_lists(succ)
-    seq = np.lexsort((-dist, tail))
-    seq_tail = tail[seq]
-    is_start = np.r_[True, seq_tail[1:] != seq_tail[:-1]]
-    is_last = np.r_[seq_tail[1:] != seq_tail[:-1], True]
+    seq, is_start, _ = order_chains(succ)
+    is_last = np.r_[is_start[1:], True]
     n_chains = int(is_start.sum())
 
     chain_index = np.cumsum(is_start) - 1

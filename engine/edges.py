@@ -84,7 +84,9 @@ def local_gradient(image: np.ndarray) -> np.ndarray:
     return np.clip(mag / (np.percentile(mag, 99.5) + 1e-6), 0.0, 1.0)
 
 
-def reweight_local_gradient(strength: np.ndarray, image: np.ndarray, mix: float = 0.5) -> np.ndarray:
+def reweight_local_gradient(
+    strength: np.ndarray, image: np.ndarray, mix: float = 0.5
+) -> np.ndarray:
     """The seed's re-weighting of a coarse edge map by the 3×3 local gradient.
 
     Small structures are where large-support detectors are weak and noisy; multiplying by a

@@ -1,0 +1,451 @@
+"""A document's Base (everything derived from the image) and State (everything events change).
+
+``prepare`` builds the immutable Base; ``apply_event`` is the pure fold step
+(Base, State, event) → (State, diff, report); ``state_hash`` fingerprints a State's content.
+Same Base + same events ⇒ the same State and hash on any machine: nothing here reads a clock,
+draws unseeded random numbers, or iterates an unordered container into the output.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from engine import edges as edge_maps
+from engine.contour_graph import ContourGraph, trace_contours
+from engine.errors import InputError
+from engine.hierarchy import Hierarchy, build_hierarchy
+from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
+from engine.regions import Faces, faces, leaf_colour_sums, region_colours, region_label_image
+from engine.svg import to_svg
+
+ENGINE_VERSION = "1"
+
+
+@dataclass(frozen=True)
+class PrepareParams:
+    """Everything besides the image that determines a Base."""
+
+    max_side: int = DEFAULT_MAX_SIDE
+    edges: str = "builtin"  # builtin | se
+    se_model: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.max_side, int) or not 16 <= self.max_side <= 8192:
+            raise InputError(f"max_side must be an integer in 16..8192, got {self.max_side!r}")
+        if self.edges not in ("builtin", "se"):
+            raise InputError(f"edges must be 'builtin' or 'se', got {self.edges!r}")
+        if self.edges == "se" and not self.se_model:
+            raise InputError("edges 'se' needs se_model, the path of a Structured Edges model")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> PrepareParams:
+        d = dict(d or {})
+        unknown = sorted(set(d) - {"max_side", "edges", "se_model"})
+        if unknown:
+            raise InputError(f"unknown prepare parameter {unknown[0]!r}")
+        return cls(**d)
+
+    def canonical(self) -> bytes:
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":")).encode()
+
+
+@dataclass(frozen=True, eq=False)
+class Base:
+    """Derived from the image alone; immutable; identified by ``base_id``.
+
+    image (H, W, 3) uint8; strength (H, W) float32 edge map; hierarchy (leaf labels and
+    boundary strengths); graph, the full contour graph; leaf_sum (L, 3) / leaf_count (L,).
+    """
+
+    base_id: str
+    params: PrepareParams
+    image: np.ndarray
+    strength: np.ndarray
+    hierarchy: Hierarchy
+    graph: ContourGraph
+    leaf_sum: np.ndarray
+    leaf_count: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.graph.shape
+
+    @property
+    def n_leaves(self) -> int:
+        return self.hierarchy.n_leaves
+
+
+def image_id(image: np.ndarray, params: PrepareParams) -> str:
+    """sha256 of the engine version, the parameters and the working image's pixels."""
+    h = hashlib.sha256()
+    h.update(f"brushgraph-base/{ENGINE_VERSION}/".encode())
+    h.update(params.canonical())
+    h.update(np.asarray(image.shape, dtype="<i8").tobytes())
+    h.update(np.ascontiguousarray(image, dtype=np.uint8).tobytes())
+    return h.hexdigest()
+
+
+def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=None) -> Base:
+    """Build the Base of a working-size image (H, W, 3) uint8.
+
+    ``progress(stage: str)`` is called before each stage (edges, hierarchy, graph, colours).
+    """
+    params = params or PrepareParams()
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise InputError(f"prepare needs an (H, W, 3) uint8 image, got {image.shape} {image.dtype}")
+    step = progress or (lambda stage: None)
+    step("edges")
+    strength = edge_maps.edge_strength(image, params.edges, params.se_model)
+    step("hierarchy")
+    hier = build_hierarchy(strength)
+    step("graph")
+    graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
+    step("colours")
+    leaf_sum, leaf_count = leaf_colour_sums(image, hier.labels, hier.n_leaves)
+    return Base(
+        base_id=image_id(image, params),
+        params=params,
+        image=image,
+        strength=strength,
+        hierarchy=hier,
+        graph=graph,
+        leaf_sum=leaf_sum,
+        leaf_count=leaf_count,
+    )
+
+
+def prepare_bytes(data: bytes, params: PrepareParams | None = None, progress=None) -> Base:
+    """Decode image bytes at the parameters' working size, then :func:`prepare`."""
+    params = params or PrepareParams()
+    return prepare(load_image_bytes(data, max_side=params.max_side), params, progress)
+
+
+_CACHE: dict[str, Base] = {}
+
+
+def prepare_cached(
+    data: bytes, params: PrepareParams | None = None, cache_dir: str | Path | None = None
+) -> Base:
+    """:func:`prepare_bytes`, memoised in this process and (optionally) on disk.
+
+    The disk cache holds only what is costly to compute (edge map, leaf labels, boundary
+    strengths); the graph is re-traced from them, which is fast and keeps the file small.
+    """
+    params = params or PrepareParams()
+    key = hashlib.sha256(
+        f"{ENGINE_VERSION}/".encode() + params.canonical() + b"/" + hashlib.sha256(data).digest()
+    ).hexdigest()
+    if key in _CACHE:
+        return _CACHE[key]
+    path = Path(cache_dir) / f"base-{key}.npz" if cache_dir else None
+    base = None
+    if path is not None and path.is_file():
+        try:
+            base = _load_base(path, data, params)
+        except (OSError, ValueError, KeyError):
+            base = None  # a damaged cache entry is rebuilt, never trusted
+    if base is None:
+        base = prepare_bytes(data, params)
+        if path is not None:
+            _save_base(path, base)
+    _CACHE[key] = base
+    return base
+
+
+def _save_base(path: Path, base: Base) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    h = base.hierarchy
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(
+        tmp,
+        strength=base.strength,
+        labels=h.labels,
+        pair_a=h.pair_a,
+        pair_b=h.pair_b,
+        pair_strength=h.pair_strength,
+        parents=h.parents,
+        altitudes=h.altitudes,
+        base_id=np.frombuffer(base.base_id.encode(), dtype=np.uint8),
+    )
+    tmp.replace(path)
+
+
+def _load_base(path: Path, data: bytes, params: PrepareParams) -> Base:
+    image = load_image_bytes(data, max_side=params.max_side)
+    with np.load(path) as z:
+        labels = z["labels"]
+        hier = Hierarchy(
+            labels=labels,
+            n_leaves=int(labels.max()) + 1,
+            pair_a=z["pair_a"],
+            pair_b=z["pair_b"],
+            pair_strength=z["pair_strength"],
+            parents=z["parents"],
+            altitudes=z["altitudes"],
+        )
+        strength = z["strength"]
+        stored_id = bytes(z["base_id"]).decode()
+    if stored_id != image_id(image, params) or labels.shape != image.shape[:2]:
+        raise ValueError("stale cache entry")
+    graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
+    leaf_sum, leaf_count = leaf_colour_sums(image, hier.labels, hier.n_leaves)
+    return Base(stored_id, params, image, strength, hier, graph, leaf_sum, leaf_count)
+
+
+# --------------------------------------------------------------------------- State
+
+DEFAULT_LAMBDA = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class Content:
+    """What a State shows; what ``state_hash`` covers.
+
+    lam: the global threshold λ in [0, 1]. forced: (E,) int8 per-edge marks (0 follow λ,
+    1 forced visible, -1 forced hidden) — the seed's local thresholds, which a later λ
+    change does not overwrite. geometry: edge id → (n, 2) float64 smoothed polyline (area
+    coordinates, the edge's direction, same end points). paint: the paint settings payload
+    (None until configured) and the enhancements applied, in order.
+    """
+
+    lam: float
+    forced: np.ndarray
+    geometry: dict[int, np.ndarray] = field(default_factory=dict)
+    paint: dict | None = None
+    enhancements: tuple = ()
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """Content plus its undo and redo stacks (each entry is a Content to go back to)."""
+
+    base_id: str
+    content: Content
+    undo_stack: tuple = ()
+    redo_stack: tuple = ()
+    seq: int = 0
+
+
+def initial_state(base: Base, lam: float = DEFAULT_LAMBDA) -> State:
+    forced = np.zeros(base.graph.n_edges, dtype=np.int8)
+    return State(base_id=base.base_id, content=Content(lam=float(lam), forced=forced))
+
+
+def content_faces(base: Base, content: Content) -> Faces:
+    return faces(base.graph, base.n_leaves, content.forced, content.lam)
+
+
+def state_faces(base: Base, state: State) -> Faces:
+    return content_faces(base, state.content)
+
+
+def _hash_content(base_id: str, c: Content) -> str:
+    h = hashlib.sha256()
+    h.update(b"brushgraph-state/1/")
+    h.update(base_id.encode())
+    h.update(np.float64(c.lam).tobytes())
+    h.update(np.ascontiguousarray(c.forced, dtype=np.int8).tobytes())
+    for k in sorted(c.geometry):
+        h.update(np.int64(k).tobytes())
+        h.update(np.ascontiguousarray(c.geometry[k], dtype="<f8").tobytes())
+    h.update(json.dumps(c.paint, sort_keys=True, separators=(",", ":")).encode())
+    h.update(json.dumps(list(c.enhancements), sort_keys=True, separators=(",", ":")).encode())
+    return h.hexdigest()
+
+
+def state_hash(state: State) -> str:
+    """sha256 hex of the State's content (not its undo history), stable across machines."""
+    return _hash_content(state.base_id, state.content)
+
+
+def region_labels(base: Base, state: State) -> np.ndarray:
+    """(H, W) int32 region id of every pixel at this State."""
+    return region_label_image(base.hierarchy.labels, state_faces(base, state))
+
+
+def render_svg(base: Base, state: State, outline: bool = False, tolerance: float = 0.75) -> str:
+    """The State's drawing as an SVG document."""
+    f = state_faces(base, state)
+    colours = region_colours(base.leaf_sum, base.leaf_count, f)
+    return to_svg(base.graph, f, colours, state.content.geometry, outline, tolerance)
+
+
+# --------------------------------------------------------------------------- events
+
+STATE_EVENT_TYPES = frozenset(
+    {
+        "threshold.set",
+        "split.stroke",
+        "merge.stroke",
+        "smooth.stroke",
+        "freehand.stroke",
+        "undo",
+        "redo",
+        "paint.configured",
+        "paint.enhanced",
+    }
+)
+# Handlers for brush events: type -> fn(base, content, payload, event_id) -> (Content, report).
+BRUSHES: dict[str, Any] = {}
+
+
+def _lam(payload: dict) -> float:
+    lam = payload.get("lambda")
+    if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not 0.0 <= lam <= 1.0:
+        raise InputError(f"threshold.set: 'lambda' must be a number in [0, 1], got {lam!r}")
+    return float(lam)
+
+
+def diff_contents(base: Base, old: Content, new: Content) -> dict:
+    """What changed between two contents, for clients: edges, regions, λ, geometry."""
+    fo, fn = content_faces(base, old), content_faces(base, new)
+    changed_vis = np.flatnonzero(fo.visible != fn.visible)
+    geom_changed = sorted(
+        k
+        for k in set(old.geometry) | set(new.geometry)
+        if (k in old.geometry) != (k in new.geometry)
+        or not np.array_equal(old.geometry[k], new.geometry[k])
+    )
+    return {
+        "lambda": new.lam,
+        "shown": np.flatnonzero(fn.visible & ~fo.visible).tolist(),
+        "hidden": np.flatnonzero(fo.visible & ~fn.visible).tolist(),
+        "edges_changed": int(changed_vis.shape[0]),
+        "geometry": geom_changed,
+        "regions_before": fo.n_regions,
+        "regions_after": fn.n_regions,
+        "paint_changed": old.paint != new.paint or old.enhancements != new.enhancements,
+    }
+
+
+def apply_event(
+    base: Base, state: State, event_type: str, payload: dict, event_id: str = ""
+) -> tuple[State, dict, dict]:
+    """Apply one event; returns the new State, its diff and a report for clients.
+
+    Raises :class:`InputError` for an event the engine cannot apply (unknown type, bad
+    value); the State is then unchanged (it is immutable).
+    """
+    if state.base_id != base.base_id:
+        raise InputError("state belongs to another image")
+    old = state.content
+    report: dict[str, Any] = {"type": event_type}
+    if event_type == "undo":
+        if not state.undo_stack:
+            report.update(action="undo", applied=False, reason="nothing to undo")
+            return replace(state, seq=state.seq + 1), diff_contents(base, old, old), report
+        prev = state.undo_stack[-1]
+        new_state = replace(
+            state,
+            content=prev,
+            undo_stack=state.undo_stack[:-1],
+            redo_stack=state.redo_stack + (old,),
+            seq=state.seq + 1,
+        )
+        report.update(action="undo", applied=True)
+        return new_state, diff_contents(base, old, prev), report
+    if event_type == "redo":
+        if not state.redo_stack:
+            report.update(action="redo", applied=False, reason="nothing to redo")
+            return replace(state, seq=state.seq + 1), diff_contents(base, old, old), report
+        nxt = state.redo_stack[-1]
+        new_state = replace(
+            state,
+            content=nxt,
+            undo_stack=state.undo_stack + (old,),
+            redo_stack=state.redo_stack[:-1],
+            seq=state.seq + 1,
+        )
+        report.update(action="redo", applied=True)
+        return new_state, diff_contents(base, old, nxt), report
+
+    if event_type == "threshold.set":
+        new = replace(old, lam=_lam(payload))
+        report.update(action="threshold", applied=new.lam != old.lam)
+    elif event_type in BRUSHES:
+        new, brush_report = BRUSHES[event_type](base, old, payload, event_id)
+        report.update(brush_report)
+    elif event_type in STATE_EVENT_TYPES:
+        raise InputError(f"{event_type}: this engine build cannot apply it yet")
+    else:
+        raise InputError(f"unknown event type {event_type!r}")
+    diff = diff_contents(base, old, new)
+    if new is old:
+        return replace(state, seq=state.seq + 1), diff, report
+    new_state = replace(
+        state,
+        content=new,
+        undo_stack=state.undo_stack + (old,),
+        redo_stack=(),
+        seq=state.seq + 1,
+    )
+    return new_state, diff, report
+
+
+# --------------------------------------------------------------------------- snapshots
+
+
+def _content_arrays(prefix: str, c: Content, arrays: dict, meta: list) -> None:
+    arrays[f"{prefix}forced"] = c.forced
+    keys = sorted(c.geometry)
+    for k in keys:
+        arrays[f"{prefix}g{k}"] = c.geometry[k]
+    meta.append({"lam": c.lam, "geometry": keys, "paint": c.paint, "enh": list(c.enhancements)})
+
+
+def state_to_bytes(state: State) -> bytes:
+    """Serialise a State (content and undo/redo stacks) for snapshots."""
+    arrays: dict[str, np.ndarray] = {}
+    meta: list[dict] = []
+    contents = [state.content, *state.undo_stack, *state.redo_stack]
+    for i, c in enumerate(contents):
+        _content_arrays(f"c{i}_", c, arrays, meta)
+    header = {
+        "base_id": state.base_id,
+        "seq": state.seq,
+        "undo": len(state.undo_stack),
+        "redo": len(state.redo_stack),
+        "contents": meta,
+    }
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
+
+
+def state_from_bytes(base: Base, data: bytes) -> State:
+    """Inverse of :func:`state_to_bytes`; raises InputError for a snapshot of another image."""
+    with np.load(io.BytesIO(data)) as z:
+        header = json.loads(bytes(z["header"]).decode())
+        contents = []
+        for i, m in enumerate(header["contents"]):
+            geometry = {int(k): z[f"c{i}_g{k}"] for k in m["geometry"]}
+            contents.append(
+                Content(
+                    lam=float(m["lam"]),
+                    forced=z[f"c{i}_forced"],
+                    geometry=geometry,
+                    paint=m["paint"],
+                    enhancements=tuple(m["enh"]),
+                )
+            )
+    if header["base_id"] != base.base_id:
+        raise InputError("snapshot belongs to another image")
+    n_undo, n_redo = header["undo"], header["redo"]
+    return State(
+        base_id=header["base_id"],
+        content=contents[0],
+        undo_stack=tuple(contents[1 : 1 + n_undo]),
+        redo_stack=tuple(contents[1 + n_undo : 1 + n_undo + n_redo]),
+        seq=header["seq"],
+    )
