@@ -261,7 +261,7 @@ def _check_with_engine(event_type: str, payload: dict) -> None:
     """Deeper checks owned by the engine (its config objects), used once the engine has them."""
     try:
         if event_type == "paint.configured":
-            from engine.painting import PaintConfig  # noqa: PLC0415 (optional until it lands)
+            from engine.painting.config import PaintConfig  # noqa: PLC0415 (engine, lazily)
 
             check, field = PaintConfig.from_payload, "payload.config"
             arg = payload["config"]

@@ -1,0 +1,357 @@
+"""Replay: the document's State as a fold of its log, snapshots, the audit check, live documents.
+
+``fold`` applies stored events to a State through the engine and, by default, checks after every
+event that the State hashes to the ``state_hash`` stored with it: a mismatch raises
+:class:`HashMismatch` (the audit guarantee: the drawing is provably what its log says). Snapshots
+are written every ``snapshot_every`` events (seq multiples), so :func:`replay` to any seq starts
+from the nearest snapshot at or before it. :class:`LiveDocument` is what a server keeps per open
+document: validate → apply → append (optimistic on its head) → snapshot.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import uuid
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from engine.document import (
+    ENGINE_VERSION,
+    STATE_EVENT_TYPES,
+    Base,
+    PrepareParams,
+    State,
+    apply_event,
+    initial_state,
+    prepare_cached,
+    state_from_bytes,
+    state_hash,
+    state_to_bytes,
+)
+from engine.errors import BrushgraphError, InputError
+from events.schema import ValidEvent, upcast, validate_event
+from events.store import CreatedDocument, Document, SeqConflict, Store, StoredEvent
+
+#: Default snapshot interval (events). Replay to a seq applies at most this many - 1 events.
+SNAPSHOT_EVERY = 100
+#: Snapshots are engine-encoded; one written by another engine version is ignored, not trusted.
+SNAPSHOT_FORMAT = f"engine-state/{ENGINE_VERSION}"
+
+
+class ReplayError(BrushgraphError):
+    """The log cannot be replayed (an event the engine rejects, a seq out of range)."""
+
+
+class HashMismatch(ReplayError):
+    """Replaying the log does not reproduce a stored state hash: the audit check failed."""
+
+    def __init__(self, doc_id: str, seq: int, stored: str, computed: str, what: str = "event"):
+        self.doc_id, self.seq, self.stored, self.computed = doc_id, seq, stored, computed
+        super().__init__(
+            f"HASH MISMATCH in document {doc_id} at {what} seq {seq}: stored {stored}, "
+            f"replay computed {computed}"
+        )
+
+
+class EventRejected(InputError):
+    """The engine refused an event of a batch (``index``); nothing of the batch was stored."""
+
+    def __init__(self, index: int, event_type: str, reason: str):
+        self.index = index
+        super().__init__(f"events[{index}] ({event_type}): {reason}")
+
+
+def load_base(store: Store, doc: Document, cache_dir: str | Path | None = None) -> Base:
+    """The document's Base (prepared from its stored image; cached in memory and on disk)."""
+    data, _ = store.get_image(doc.image_sha256)
+    return prepare_cached(data, PrepareParams.from_dict(doc.params), cache_dir)
+
+
+def step(
+    base: Base, state: State, event_type: str, payload: Mapping[str, Any], event_id: str
+) -> tuple[State, dict | None, dict]:
+    """One fold step. Events outside ``STATE_EVENT_TYPES`` (document.created, plot.*) leave the
+    State as it is and never reach the engine."""
+    if event_type not in STATE_EVENT_TYPES:
+        return state, None, {"type": event_type, "applied": False, "reason": "not a state event"}
+    return apply_event(base, state, event_type, dict(payload), event_id)
+
+
+def fold(
+    base: Base,
+    events: Iterable[StoredEvent],
+    state: State | None = None,
+    *,
+    check: bool = True,
+) -> State:
+    """Apply stored ``events`` (in seq order) to ``state`` (``None``: before seq 1).
+
+    With ``check`` every resulting hash is compared with the stored one (:class:`HashMismatch`).
+    """
+    for ev in events:
+        if ev.type == "document.created":
+            state = initial_state(base)
+        elif state is None:
+            raise ReplayError(f"document {ev.doc_id}: seq {ev.seq} comes before document.created")
+        else:
+            payload = upcast(ev.type, ev.schema_version, ev.payload)
+            try:
+                state, _, _ = step(base, state, ev.type, payload, ev.event_id)
+            except InputError as err:
+                raise ReplayError(
+                    f"document {ev.doc_id}: the engine rejects stored event seq {ev.seq} "
+                    f"({ev.type}): {err}"
+                ) from err
+        if check:
+            computed = state_hash(state)
+            if computed != ev.state_hash:
+                raise HashMismatch(ev.doc_id, ev.seq, ev.state_hash, computed)
+    return state
+
+
+@dataclass(frozen=True)
+class Replayed:
+    """A replay's result: the State after ``seq`` and where the replay started from."""
+
+    document: Document
+    base: Base
+    state: State
+    seq: int
+    state_hash: str
+    snapshot_seq: int | None
+    events_applied: int
+
+
+def replay(
+    store: Store,
+    doc_id: str,
+    to_seq: int | None = None,
+    *,
+    base: Base | None = None,
+    cache_dir: str | Path | None = None,
+    use_snapshots: bool = True,
+    check: bool = True,
+) -> Replayed:
+    """The document's State after ``to_seq`` (default: its head), from the nearest snapshot.
+
+    A snapshot is itself checked (its decoded State must hash to the log's hash at its seq)."""
+    doc = store.get_document(doc_id)
+    target = doc.head_seq if to_seq is None else to_seq
+    if not 1 <= target <= doc.head_seq:
+        raise ReplayError(f"document {doc_id} has seqs 1..{doc.head_seq}, not {target}")
+    base = base if base is not None else load_base(store, doc, cache_dir)
+    state, start, snap_seq = None, 0, None
+    if use_snapshots:
+        snap = store.nearest_snapshot(doc_id, target, SNAPSHOT_FORMAT)
+        if snap is not None:
+            state = state_from_bytes(base, snap.data)
+            if check and state_hash(state) != snap.state_hash:
+                raise HashMismatch(doc_id, snap.seq, snap.state_hash, state_hash(state), "snapshot")
+            start = snap_seq = snap.seq
+    events = store.read(doc_id, start, to_seq=target)
+    state = fold(base, events, state, check=check)
+    return Replayed(doc, base, state, target, state_hash(state), snap_seq, len(events))
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    doc_id: str
+    events: int
+    snapshots: int
+    head_seq: int
+    head_hash: str
+
+
+def verify(
+    store: Store, doc_id: str, *, base: Base | None = None, cache_dir: str | Path | None = None
+) -> VerifyReport:
+    """Replay the whole log from seq 1 (no snapshots), checking every stored hash, then check
+    every snapshot against the log. Raises :class:`HashMismatch` at the first disagreement."""
+    doc = store.get_document(doc_id)
+    base = base if base is not None else load_base(store, doc, cache_dir)
+    snap_seqs = set(store.snapshot_seqs(doc_id))
+    state, checked = None, 0
+    for ev in store.read(doc_id):
+        state = fold(base, [ev], state)
+        if ev.seq in snap_seqs:
+            snap = store.nearest_snapshot(doc_id, ev.seq, SNAPSHOT_FORMAT)
+            if snap is not None and snap.seq == ev.seq:
+                decoded = state_hash(state_from_bytes(base, snap.data))
+                if decoded != ev.state_hash:
+                    raise HashMismatch(doc_id, ev.seq, ev.state_hash, decoded, "snapshot")
+                checked += 1
+    return VerifyReport(doc_id, doc.head_seq, checked, doc.head_seq, state_hash(state))
+
+
+def write_snapshots(
+    store: Store,
+    doc_id: str,
+    every: int = SNAPSHOT_EVERY,
+    *,
+    base: Base | None = None,
+    cache_dir: str | Path | None = None,
+) -> int:
+    """Replay the log (checking hashes) and store any missing snapshot at multiples of ``every``
+    (after an import, or after changing the interval). Returns how many were written."""
+    doc = store.get_document(doc_id)
+    base = base if base is not None else load_base(store, doc, cache_dir)
+    have = set(store.snapshot_seqs(doc_id))
+    state, written = None, 0
+    for ev in store.read(doc_id):
+        state = fold(base, [ev], state)
+        if ev.seq % every == 0 and ev.seq not in have:
+            written += store.put_snapshot(
+                doc_id, ev.seq, SNAPSHOT_FORMAT, ev.state_hash, state_to_bytes(state)
+            )
+    return written
+
+
+def derived_event_id(*parts: str) -> str:
+    """A deterministic event id from ``parts`` (for tools that submit events without one)."""
+    digest = hashlib.sha256("\x1f".join(parts).encode("utf-8")).digest()
+    return str(uuid.UUID(bytes=digest[:16], version=5))
+
+
+@dataclass(frozen=True)
+class Applied:
+    """One submitted event after it was stored: ``duplicate`` when it had been stored before
+    (a retry), in which case ``diff`` and ``report`` are None."""
+
+    event: StoredEvent
+    diff: dict | None
+    report: dict | None
+    duplicate: bool = False
+
+
+class LiveDocument:
+    """An open document: its Base, its State at ``head``, and submit (validate → apply → append).
+
+    One per document per process. Writers in other processes are fine: a conflict makes the
+    document catch up from the store (checking hashes) and, unless the caller pinned
+    ``expected_seq``, apply the batch again on the new head.
+    """
+
+    def __init__(
+        self,
+        store: Store,
+        doc_id: str,
+        *,
+        cache_dir: str | Path | None = None,
+        snapshot_every: int = SNAPSHOT_EVERY,
+        base: Base | None = None,
+    ):
+        self.store = store
+        self.snapshot_every = snapshot_every
+        self.cache_dir = cache_dir
+        r = replay(store, doc_id, base=base, cache_dir=cache_dir)
+        self.document, self.base, self.state, self.head = r.document, r.base, r.state, r.seq
+        self.doc_id = doc_id
+
+    @classmethod
+    def create(
+        cls,
+        store: Store,
+        image: bytes,
+        *,
+        params: Mapping[str, Any] | None = None,
+        title: str = "",
+        author: str = "",
+        media_type: str = "application/octet-stream",
+        cache_dir: str | Path | None = None,
+        snapshot_every: int = SNAPSHOT_EVERY,
+    ) -> tuple[LiveDocument, CreatedDocument]:
+        """Prepare the image (raises InputError for a bad one, before storing anything), store
+        the document and return it open, with the tokens."""
+        prep = PrepareParams.from_dict(dict(params or {}))
+        base = prepare_cached(image, prep, cache_dir)
+        created = store.create_document(
+            image=image,
+            params=prep.to_dict(),
+            title=title,
+            state_hash=state_hash(initial_state(base)),
+            media_type=media_type,
+            author=author,
+        )
+        live = cls(
+            store,
+            created.document.doc_id,
+            cache_dir=cache_dir,
+            snapshot_every=snapshot_every,
+            base=base,
+        )
+        return live, created
+
+    def catch_up(self) -> list[StoredEvent]:
+        """Fold in what other writers appended since ``head``; returns those events."""
+        new = self.store.read(self.doc_id, self.head)
+        if new:
+            self.state = fold(self.base, new, self.state)
+            self.head = new[-1].seq
+        return new
+
+    def submit(
+        self,
+        events: Sequence[ValidEvent | Mapping[str, Any]],
+        expected_seq: int | None = None,
+        *,
+        attempts: int = 5,
+    ) -> list[Applied]:
+        """Validate, apply and append a batch atomically; snapshot where due.
+
+        ``expected_seq``: the head the client built on; if given and stale, :class:`SeqConflict`
+        (after catching up). Raises EventValidationError / :class:`EventRejected` with nothing
+        stored.
+        """
+        valid = [e if isinstance(e, ValidEvent) else validate_event(e) for e in events]
+        for attempt in range(attempts):
+            if expected_seq is not None and expected_seq != self.head:
+                self.catch_up()
+            base_head = self.head
+            states, diffs, reports = [], [], []
+            state = self.state
+            for i, v in enumerate(valid):
+                try:
+                    state, diff, report = step(self.base, state, v.type, v.payload, v.event_id)
+                except InputError as err:
+                    raise EventRejected(i, v.type, str(err)) from err
+                states.append(state)
+                diffs.append(diff)
+                reports.append(report)
+            try:
+                stored = self.store.append(
+                    self.doc_id,
+                    valid,
+                    base_head if expected_seq is None else expected_seq,
+                    state_hashes=[state_hash(s) for s in states],
+                )
+            except SeqConflict:
+                self.catch_up()
+                if expected_seq is not None or attempt == attempts - 1:
+                    raise
+                continue
+            return self._settle(stored, base_head, states, diffs, reports)
+        raise AssertionError("unreachable")
+
+    def _settle(self, stored, base_head, states, diffs, reports) -> list[Applied]:
+        expected = list(range(base_head + 1, base_head + 1 + len(stored)))
+        if [e.seq for e in stored] == expected:
+            self.state, self.head = states[-1], stored[-1].seq
+            self._snapshot(stored, states)
+            return [Applied(e, d, r) for e, d, r in zip(stored, diffs, reports, strict=True)]
+        # Some were retries of stored events: our computed States assumed otherwise, so take the
+        # truth from the store.
+        self.catch_up()
+        return [Applied(e, None, None, duplicate=e.seq <= base_head) for e in stored]
+
+    def _snapshot(self, stored: Sequence[StoredEvent], states: Sequence[State]) -> None:
+        for ev, st in zip(stored, states, strict=True):
+            if self.snapshot_every and ev.seq % self.snapshot_every == 0:
+                self.store.put_snapshot(
+                    self.doc_id, ev.seq, SNAPSHOT_FORMAT, ev.state_hash, state_to_bytes(st)
+                )
+
+    def state_at(self, seq: int) -> Replayed:
+        """Time travel: the State after ``seq``, from the nearest snapshot (hashes checked)."""
+        return replay(self.store, self.doc_id, seq, base=self.base)
