@@ -1,0 +1,87 @@
+"""Migrations: a database made with the first schema upgrades with its data intact, and the
+models are exactly what the migrations build."""
+
+import sqlite3
+
+from alembic.autogenerate import compare_metadata
+from alembic.migration import MigrationContext
+from alembic.script import ScriptDirectory
+
+from events import migrations
+from events.store import Model, Store, make_engine
+
+
+def test_head_constant_is_the_newest_revision():
+    script = ScriptDirectory.from_config(migrations._config())
+    assert script.get_heads() == [migrations.HEAD]
+    revs = [r.revision for r in script.walk_revisions()]
+    assert revs[-1] == "0001" and len(revs) == len(set(revs))
+
+
+def test_models_match_the_migrated_schema(tmp_path):
+    engine = make_engine(f"sqlite:///{tmp_path / 'm.db'}")
+    migrations.upgrade(engine)
+    with engine.connect() as conn:
+        diff = compare_metadata(MigrationContext.configure(conn), Model.metadata)
+    assert diff == []
+    engine.dispose()
+
+
+def test_upgrade_from_the_first_schema_keeps_the_data(tmp_path):
+    path = tmp_path / "old.db"
+    engine = make_engine(f"sqlite:///{path}")
+    migrations.upgrade(engine, "0001")
+    assert migrations.current_revision(engine) == "0001"
+    engine.dispose()
+    # Write a document the way a schema-1 build did, with plain SQL.
+    raw = sqlite3.connect(path)
+    assert "snapshots" not in {r[0] for r in raw.execute("SELECT name FROM sqlite_master")}
+    raw.execute(
+        "INSERT INTO images VALUES ('%s', 'image/png', 3, x'010203', '2026-01-01T00:00:00Z')"
+        % ("ab" * 32)
+    )
+    raw.execute(
+        "INSERT INTO documents VALUES ('6d3f1c3e-0000-4000-8000-000000000001', 'old', ?, "
+        "'{}', 3, ?, ?, '2026-01-01T00:00:00Z')",
+        ("ab" * 32, "e" * 64, "v" * 64),
+    )
+    rows = [
+        (
+            1,
+            "00000000-0000-4000-8000-000000000001",
+            "document.created",
+            '{"image_sha256":"%s","params":{},"title":"old"}' % ("ab" * 32),
+        ),
+        (2, "00000000-0000-4000-8000-000000000002", "threshold.set", '{"lambda":0.5}'),
+        (3, "00000000-0000-4000-8000-000000000003", "undo", "{}"),
+    ]
+    for seq, eid, typ, payload in rows:
+        raw.execute(
+            "INSERT INTO events VALUES ('6d3f1c3e-0000-4000-8000-000000000001', ?, ?, ?, 1, ?, "
+            "'old-author', '2026-01-01T00:00:00Z', ?)",
+            (seq, eid, typ, payload, f"hash{seq}"),
+        )
+    raw.commit()
+    raw.close()
+
+    store = Store(f"sqlite:///{path}")  # opening upgrades to head
+    assert migrations.current_revision(store.engine) == migrations.HEAD
+    doc_id = "6d3f1c3e-0000-4000-8000-000000000001"
+    events = store.read(doc_id)
+    assert [(e.seq, e.event_id, e.type) for e in events] == [(s, i, t) for s, i, t, _ in rows]
+    assert events[1].payload == {"lambda": 0.5} and events[2].author == "old-author"
+    assert store.get_document(doc_id).title == "old"
+    # The upgraded database works: appends continue gapless, and the new table is usable.
+    new = store.append(
+        doc_id,
+        [{"type": "redo", "payload": {}, "event_id": "00000000-0000-4000-8000-000000000004"}],
+        3,
+        state_hashes=["hash4"],
+    )
+    assert new[0].seq == 4
+    assert store.put_snapshot(doc_id, 4, "fmt", "hash4", b"snapshot bytes")
+    assert store.nearest_snapshot(doc_id, 4, "fmt").data == b"snapshot bytes"
+    with store.engine.connect() as conn:
+        assert conn.exec_driver_sql("PRAGMA integrity_check").scalar() == "ok"
+        assert conn.exec_driver_sql("PRAGMA foreign_key_check").all() == []
+    store.close()
