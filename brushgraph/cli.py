@@ -43,8 +43,9 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     try:
         return int(args.func(args) or 0)
-    except UserError as exc:
-        print(f"brushgraph: error: {exc}", file=sys.stderr)
+    except BrushgraphError as exc:
+        # A progress line may be open on stderr; end it before the message.
+        print(f"\nbrushgraph: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("brushgraph: interrupted", file=sys.stderr)

@@ -23,7 +23,7 @@ from engine.errors import InputError
 from engine.hierarchy import Hierarchy, build_hierarchy
 from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
 from engine.regions import Faces, faces, leaf_colour_sums, region_colours, region_label_image
-from engine.svg import to_svg
+from engine.svg import DEFAULT_TOLERANCE, to_svg
 
 ENGINE_VERSION = "1"
 
@@ -273,7 +273,9 @@ def region_labels(base: Base, state: State) -> np.ndarray:
     return region_label_image(base.hierarchy.labels, state_faces(base, state))
 
 
-def render_svg(base: Base, state: State, outline: bool = False, tolerance: float = 0.75) -> str:
+def render_svg(
+    base: Base, state: State, outline: bool = False, tolerance: float = DEFAULT_TOLERANCE
+) -> str:
     """The State's drawing as an SVG document."""
     f = state_faces(base, state)
     colours = region_colours(base.leaf_sum, base.leaf_count, f)

@@ -73,6 +73,8 @@ def load_image_bytes(
         raise
     except (Image.DecompressionBombError, Image.DecompressionBombWarning):
         raise InputError(f"{name}: pixel count above the decompression-bomb limit") from None
+    except Image.UnidentifiedImageError:
+        raise InputError(f"{name}: not an image file (unrecognised format)") from None
     except Exception as exc:  # Pillow raises many types for damaged files
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"{name}: not a readable image ({reason})") from None

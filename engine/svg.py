@@ -18,7 +18,7 @@ from engine.chains import order_chains
 from engine.contour_graph import OUTSIDE, ContourGraph
 from engine.regions import Faces
 
-DEFAULT_TOLERANCE = 0.75  # px: how far a fitted curve may stray from the pixel boundary
+DEFAULT_TOLERANCE = 0.5  # px: how far a fitted curve may stray from the crack midpoints
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,9 @@ def visible_chains(
         closed[c] = is_closed
         if not is_closed:
             nodes[c] = start[local[0]], end[local[-1]]
-        poly = _crack_midpoints(corners, is_closed)
+        # The frame keeps its pixel corners: it is straight, and the image's corner pixels
+        # would be cut off by midpoints.
+        poly = _turns(corners) if regions[c, 0] < 0 else _crack_midpoints(corners, is_closed)
         pts_list.append(poly)
         lengths.append(poly.shape[0])
     pts = np.concatenate(pts_list) if pts_list else np.zeros((0, 2))
@@ -116,6 +118,15 @@ def _crack_midpoints(corners: np.ndarray, closed: bool) -> np.ndarray:
     if closed:
         return np.concatenate([mids, mids[:1]])
     return np.concatenate([corners[:1], mids, corners[-1:]])
+
+
+def _turns(corners: np.ndarray) -> np.ndarray:
+    """The corners of a polyline where its direction changes (and its two ends)."""
+    if corners.shape[0] <= 2:
+        return corners
+    d = np.diff(corners, axis=0)
+    turn = np.any(d[1:] != d[:-1], axis=1)
+    return np.concatenate([corners[:1], corners[1:-1][turn], corners[-1:]])
 
 
 def _fmt(v: float) -> str:
@@ -198,6 +209,7 @@ def to_svg(
     h, w = graph.shape
     chains = visible_chains(graph, f, geometry)
     fit = fit_polylines(chains.pts, chains.offsets, chains.closed, tolerance)
+    fit = _frame_as_lines(fit, chains)
     head = (
         f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{w}" height="{h}" '
         f'viewBox="0 0 {w} {h}">\n'
@@ -223,6 +235,30 @@ def to_svg(
                 f'<path d="{"".join(parts)}" fill="#{r:02x}{g:02x}{b:02x}" fill-rule="evenodd"/>\n'
             )
     return head + "".join(body) + "</svg>\n"
+
+
+def _frame_as_lines(fit: Fit, chains: VisibleChains) -> Fit:
+    """Replace the fitted segments of frame chains by straight lines between their turns."""
+    frame = chains.regions[:, 0] < 0
+    if not frame.any():
+        return fit
+    ctrl_parts, line_parts, counts = [], [], []
+    for c in range(len(chains.edges)):
+        if frame[c]:
+            p = chains.pts[chains.offsets[c] : chains.offsets[c + 1]]
+            a, b = p[:-1], p[1:]
+            ctrl_parts.append(np.stack([a, a, b, b], axis=1))
+            line_parts.append(np.ones(a.shape[0], bool))
+        else:
+            lo, hi = fit.seg_offsets[c], fit.seg_offsets[c + 1]
+            ctrl_parts.append(fit.ctrl[lo:hi])
+            line_parts.append(fit.is_line[lo:hi])
+        counts.append(ctrl_parts[-1].shape[0])
+    return Fit(
+        seg_offsets=np.r_[0, np.cumsum(counts)].astype(np.int64),
+        ctrl=np.concatenate(ctrl_parts),
+        is_line=np.concatenate(line_parts),
+    )
 
 
 def _chain_segments(fit: Fit, c: int) -> tuple[np.ndarray, np.ndarray]:

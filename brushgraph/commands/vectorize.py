@@ -1,0 +1,158 @@
+"""``brushgraph vectorize`` and ``brushgraph inspect``: image → contour graph → SVG."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from brushgraph.cli import UserError
+from engine.document import (
+    DEFAULT_LAMBDA,
+    PrepareParams,
+    apply_event,
+    initial_state,
+    prepare,
+    render_svg,
+    state_faces,
+)
+from engine.image import DEFAULT_MAX_SIDE, load_image
+
+
+class Stages:
+    """Prints each stage and how long it took, on stderr."""
+
+    def __init__(self, quiet: bool = False) -> None:
+        self.quiet = quiet
+        self.timings: dict[str, float] = {}
+        self._stage: str | None = None
+        self._t = 0.0
+
+    def __call__(self, stage: str) -> None:
+        self.done()
+        self._stage, self._t = stage, time.perf_counter()
+        if not self.quiet:
+            print(f"  {stage} …", end="", file=sys.stderr, flush=True)
+
+    def done(self) -> None:
+        if self._stage is None:
+            return
+        dt = time.perf_counter() - self._t
+        self.timings[self._stage] = dt
+        if not self.quiet:
+            print(f" {dt * 1000:.0f} ms", file=sys.stderr, flush=True)
+        self._stage = None
+
+
+def _add_input_args(p) -> None:
+    p.add_argument("image", help="input image (PNG, JPEG, TIFF, WebP)")
+    p.add_argument(
+        "--max-side",
+        type=int,
+        default=DEFAULT_MAX_SIDE,
+        metavar="N",
+        help=f"working size: longest side in pixels (default {DEFAULT_MAX_SIDE})",
+    )
+    p.add_argument(
+        "--edges",
+        choices=("builtin", "se"),
+        default="builtin",
+        help="edge detector: built-in (default) or Structured Edges (needs --se-model)",
+    )
+    p.add_argument("--se-model", metavar="PATH", help="Structured Edges model file (model.yml.gz)")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("vectorize", help="turn an image into an SVG of closed regions")
+    _add_input_args(p)
+    p.add_argument("-o", "--output", required=True, metavar="OUT.svg", help="SVG file to write")
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=DEFAULT_LAMBDA,
+        metavar="λ",
+        help="global edge threshold in [0, 1]; higher gives fewer regions "
+        f"(default {DEFAULT_LAMBDA})",
+    )
+    p.add_argument("--outline", action="store_true", help="write outlines only, no fills")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=run_vectorize)
+
+    q = sub.add_parser("inspect", help="stage timings and hierarchy statistics of an image")
+    _add_input_args(q)
+    q.add_argument("--ucm", metavar="OUT.png", help="write the ultrametric contour map (16-bit)")
+    q.add_argument("--edges-map", metavar="OUT.png", help="write the raw edge map (16-bit)")
+    q.set_defaults(func=run_inspect)
+
+
+def _params(args) -> PrepareParams:
+    if args.edges == "se" and not args.se_model:
+        raise UserError("--edges se needs --se-model PATH (a Structured Edges model.yml.gz)")
+    if not 16 <= args.max_side <= 8192:
+        raise UserError(f"--max-side must be in 16..8192, got {args.max_side}")
+    return PrepareParams(max_side=args.max_side, edges=args.edges, se_model=args.se_model)
+
+
+def _prepare(args, stages: Stages):
+    params = _params(args)
+    stages("read")
+    image = load_image(args.image, max_side=params.max_side)
+    base = prepare(image, params, progress=stages)
+    stages.done()
+    return base
+
+
+def run_vectorize(args) -> int:
+    if not 0.0 <= args.threshold <= 1.0:
+        raise UserError(f"--threshold must be in [0, 1], got {args.threshold}")
+    out = Path(args.output)
+    if not out.parent.exists():
+        raise UserError(f"{out.parent}: output directory does not exist")
+    stages = Stages(args.quiet)
+    base = _prepare(args, stages)
+    state, _, _ = apply_event(
+        base, initial_state(base), "threshold.set", {"lambda": args.threshold}
+    )
+    stages("svg")
+    svg = render_svg(base, state, outline=args.outline)
+    out.write_text(svg)
+    stages.done()
+    f = state_faces(base, state)
+    h, w = base.shape
+    print(
+        f"{out}: {w}x{h}, {f.n_regions} regions, {int(f.visible.sum())} edges, λ={args.threshold}"
+    )
+    return 0
+
+
+def run_inspect(args) -> int:
+    from PIL import Image
+
+    from engine.edges import thin
+    from engine.ucm import to_uint16, ucm_image
+
+    stages = Stages(False)
+    base = _prepare(args, stages)
+    h, w = base.shape
+    g = base.graph
+    print(f"image: {args.image} at {w}x{h}")
+    print("stages: " + ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in stages.timings.items()))
+    print(f"leaf regions: {base.n_leaves}")
+    print(
+        f"contour graph: {g.n_nodes} junctions, {g.n_edges} edges ({int(g.is_frame.sum())} frame)"
+    )
+    state = initial_state(base)
+    print("regions by threshold:")
+    for lam in (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0):
+        st, _, _ = apply_event(base, state, "threshold.set", {"lambda": lam})
+        f = state_faces(base, st)
+        print(f"  λ={lam:<5} {f.n_regions:>7} regions {int(f.visible.sum()):>7} visible edges")
+    if args.ucm:
+        Image.fromarray(to_uint16(ucm_image(base.hierarchy))).save(args.ucm)
+        print(f"ultrametric contour map: {args.ucm}")
+    if args.edges_map:
+        Image.fromarray(to_uint16(np.asarray(thin(base.strength)))).save(args.edges_map)
+        print(f"edge map: {args.edges_map}")
+    return 0

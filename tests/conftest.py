@@ -1,0 +1,39 @@
+"""Shared fixtures: small real images (skimage.data) and synthetic images with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import skimage.data
+
+from engine.image import resize_to_max_side
+
+
+def small(name: str, max_side: int = 192) -> np.ndarray:
+    """An ``skimage.data`` image as (H, W, 3) uint8 RGB at a small working size."""
+    img = getattr(skimage.data, name)()
+    if img.ndim == 2:
+        img = np.repeat(img[:, :, None], 3, axis=2)
+    return resize_to_max_side(np.ascontiguousarray(img[:, :, :3]), max_side)
+
+
+@pytest.fixture(scope="session")
+def shapes_image():
+    """A 160×200 grey background with a disc and three squares of different contrasts.
+
+    Returns the RGB image and the true label image (0 background, 1 disc, 2..4 squares).
+    """
+    h, w = 160, 200
+    truth = np.zeros((h, w), dtype=np.int32)
+    yy, xx = np.mgrid[0:h, 0:w]
+    truth[(yy - 55.5) ** 2 + (xx - 60.5) ** 2 <= 32.0**2] = 1
+    truth[20:60, 120:170] = 2
+    truth[100:140, 110:150] = 3
+    truth[105:135, 20:60] = 4
+    grey = np.array([128, 30, 220, 170, 90], dtype=np.uint8)
+    colour = np.stack([grey, grey, grey], axis=1)
+    colour[1] = (200, 60, 60)
+    img = colour[truth]
+    rng = np.random.default_rng(7)
+    noisy = np.clip(img.astype(np.int16) + rng.normal(0, 3, img.shape).round(), 0, 255)
+    return noisy.astype(np.uint8), truth

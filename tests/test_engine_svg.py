@@ -1,0 +1,87 @@
+"""SVG export: parses, shares curves between neighbours, and renders back the label image."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+import svgelements as se
+
+from bench.svg_raster import psnr, rasterize
+from engine.bezier import fit_polylines
+from engine.document import apply_event, initial_state, prepare, render_svg, state_faces
+from engine.regions import region_colours, region_label_image
+from tests.conftest import small
+
+
+def _state(base, lam):
+    st_, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": lam})
+    return st_
+
+
+@pytest.mark.parametrize("name,lam", [("coffee", 0.1), ("astronaut", 0.2)])
+def test_svg_renders_back_the_mean_colour_labels(name, lam):
+    base = prepare(small(name, 200))
+    st_ = _state(base, lam)
+    svg = render_svg(base, st_)
+    doc = se.SVG.parse(io.StringIO(svg))
+    paths = [e for e in doc.elements() if isinstance(e, se.Path)]
+    f = state_faces(base, st_)
+    assert len(paths) == f.n_regions
+    h, w = base.shape
+    colours = region_colours(base.leaf_sum, base.leaf_count, f)
+    expected = colours[region_label_image(base.hierarchy.labels, f)]
+    got = rasterize(svg, w, h)
+    assert not (got == 255).all(axis=2).all()
+    assert psnr(got, expected) >= 30.0
+
+
+def test_outline_svg_has_one_path_per_inner_chain():
+    base = prepare(small("camera", 160))
+    svg = render_svg(base, _state(base, 0.3), outline=True)
+    doc = se.SVG.parse(io.StringIO(svg))
+    paths = [e for e in doc.elements() if isinstance(e, se.Path)]
+    assert paths and all(p.fill is None or p.fill.value is None for p in paths)
+
+
+def test_neighbours_share_identical_curves(shapes_image):
+    image, _ = shapes_image
+    base = prepare(image)
+    svg = render_svg(base, _state(base, 0.25))
+    doc = se.SVG.parse(io.StringIO(svg))
+    segs = {}
+    for i, p in enumerate(e for e in doc.elements() if isinstance(e, se.Path)):
+        for s in p.segments():
+            if isinstance(s, se.CubicBezier):
+                key = tuple(np.round([s.start.x, s.start.y, s.end.x, s.end.y], 2))
+                rev = tuple(np.round([s.end.x, s.end.y, s.start.x, s.start.y], 2))
+                segs.setdefault(min(key, rev), set()).add(i)
+    # Curves between two regions (not on the frame) appear in both regions' paths.
+    shared = [v for v in segs.values() if len(v) == 2]
+    assert len(shared) >= 0.8 * len([v for v in segs.values()])
+
+
+def test_bezier_fit_stays_within_tolerance():
+    t = np.linspace(0, 2 * np.pi, 400)
+    pts = np.c_[100 + 60 * np.cos(t) + 3 * np.cos(7 * t), 80 + 40 * np.sin(t)]
+    pts[-1] = pts[0]
+    line = np.c_[np.linspace(0, 50, 60), np.linspace(0, 10, 60)]
+    allp = np.concatenate([pts, line])
+    fit = fit_polylines(allp, np.array([0, 400, 460]), np.array([True, False]), tolerance=0.5)
+    for c, (lo, hi) in enumerate([(0, 400), (400, 460)]):
+        ctrl = fit.ctrl[fit.seg_offsets[c] : fit.seg_offsets[c + 1]]
+        u = np.linspace(0, 1, 2000)[:, None]
+        curve = np.concatenate(
+            [
+                (1 - u) ** 3 * q[0]
+                + 3 * u * (1 - u) ** 2 * q[1]
+                + 3 * u**2 * (1 - u) * q[2]
+                + u**3 * q[3]
+                for q in ctrl
+            ]
+        )
+        d = np.sqrt(((allp[lo:hi, None, :] - curve[None, :, :]) ** 2).sum(-1)).min(1)
+        assert d.max() <= 0.5 + 1e-6
+        assert (ctrl[1:, 0] == ctrl[:-1, 3]).all()  # consecutive segments join
+    assert fit.seg_offsets[2] - fit.seg_offsets[1] == 1  # a straight run is one segment
