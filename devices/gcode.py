@@ -1,0 +1,198 @@
+"""G-code for GRBL from a plan.
+
+Pen by Z (``G0 Z<up>`` / ``G1 Z<down> F<z feed>``; stock GRBL keeps planning through Z moves)
+or by servo (``M3 S<value>`` then ``G4 P<dwell>``; GRBL flushes its planner on every spindle
+change, so each lift stops the machine). A brush paints with ``G1 X Y Z`` moves whose Z is the
+depth for the brush width. Words are packed without spaces and feeds are written only when they
+change, since every byte counts against the 127 usable bytes of GRBL's receive buffer.
+
+Every draw step ends with a dwell after its pen-up (``G4P0``, or the servo's own dwell): GRBL
+acknowledges a dwell only after the planner has drained, so that ``ok`` proves the stroke was
+drawn, which is what resuming after a disconnect needs.
+
+Besides the text, the program keeps, for every plan step, the range of its lines (so a resumed
+job restarts at a step boundary) and a list of :class:`Move` records the estimator reads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from devices.plan import Plan
+from devices.profiles import Profile
+
+
+@dataclass(frozen=True)
+class Move:
+    """What one line makes the machine do. ``kind``: "rapid", "feed", "dwell" (``seconds``),
+    "sync" (planner flush, e.g. M3) or "none"; ``target`` (x, y, z) mm; ``feed`` mm/min."""
+
+    line: int
+    kind: str
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    feed: float = 0.0
+    seconds: float = 0.0
+
+
+@dataclass
+class Program:
+    lines: list[str]
+    moves: list[Move]
+    step_lines: list[tuple[int, int]]  # per plan step: first and last line index (inclusive)
+    header_lines: int
+    modal: list[str] = field(default_factory=list)  # lines restoring modal state on resume
+
+
+def fmt(v: float) -> str:
+    """A coordinate with at most three decimals and no trailing zeros (``12.5``, ``-0.2``)."""
+    s = f"{v:.3f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s
+
+
+class _Emitter:
+    def __init__(self, profile: Profile):
+        self.p = profile
+        self.lines: list[str] = []
+        self.moves: list[Move] = []
+        self.x = self.y = 0.0
+        self.z = profile.z_up
+        self.feed = None
+
+    def emit(self, text: str, kind: str = "none", target=None, feed=0.0, seconds=0.0):
+        n = len(self.lines)
+        self.lines.append(text)
+        if target is not None:
+            self.x, self.y, self.z = target
+        self.moves.append(Move(n, kind, (self.x, self.y, self.z), feed, seconds))
+
+    def feed_word(self, f: float) -> str:
+        if self.feed == f:
+            return ""
+        self.feed = f
+        return f"F{fmt(f)}"
+
+    def rapid(self, x=None, y=None, z=None):
+        tx = self.x if x is None else x
+        ty = self.y if y is None else y
+        tz = self.z if z is None else z
+        words = "G0"
+        if x is not None:
+            words += f"X{fmt(x)}"
+        if y is not None:
+            words += f"Y{fmt(y)}"
+        if z is not None:
+            words += f"Z{fmt(z)}"
+        self.emit(words, "rapid", (tx, ty, tz), self.p.feed_travel)
+
+    def linear(self, x, y, z, feed):
+        words = "G1"
+        if x is not None and fmt(x) != fmt(self.x):
+            words += f"X{fmt(x)}"
+        if y is not None and fmt(y) != fmt(self.y):
+            words += f"Y{fmt(y)}"
+        if z is not None and fmt(z) != fmt(self.z):
+            words += f"Z{fmt(z)}"
+        if words == "G1":
+            return  # a zero-length move: GRBL would ignore it; keep the stream short
+        tx = self.x if x is None else x
+        ty = self.y if y is None else y
+        tz = self.z if z is None else z
+        self.emit(words + self.feed_word(feed), "feed", (tx, ty, tz), feed)
+
+    def pen_up(self):
+        p = self.p
+        if p.lift == "servo":
+            self.emit(f"M3S{p.servo_up}", "sync")
+            if p.dwell > 0:
+                self.emit(f"G4P{fmt(p.dwell)}", "dwell", seconds=p.dwell)
+        elif self.z != p.z_up:
+            self.rapid(z=p.z_up)
+
+    def pen_down(self, z=None):
+        p = self.p
+        if p.lift == "servo":
+            self.emit(f"M3S{p.servo_down}", "sync")
+            if p.dwell > 0:
+                self.emit(f"G4P{fmt(p.dwell)}", "dwell", seconds=p.dwell)
+        else:
+            self.linear(None, None, p.z_down if z is None else z, p.feed_z)
+
+
+def modal_lines(profile: Profile) -> list[str]:
+    """Lines that put GRBL in our modal state: mm, absolute, units per minute, plane XY."""
+    return ["G21G90G94G17"]
+
+
+def to_gcode(plan: Plan) -> Program:
+    """Emit the plan as GRBL G-code. See the module docstring for the dialect."""
+    p = plan.profile
+    em = _Emitter(p)
+    if p.homing:
+        em.emit("$H", "sync", (0.0, 0.0, p.z_up))
+    for line in modal_lines(p):
+        em.emit(line)
+    # Pen up first, whatever state the machine woke in.
+    if p.lift == "servo":
+        em.pen_up()
+    else:
+        em.rapid(z=p.z_up)
+    header = len(em.lines)
+    step_lines: list[tuple[int, int]] = []
+    for step in plan.steps:
+        first = len(em.lines)
+        if step.kind == "draw":
+            path = plan.paths[step.index]
+            x0, y0 = path.xy[0]
+            em.rapid(x0, y0)
+            if path.z is None:
+                em.pen_down()
+                for x, y in path.xy[1:]:
+                    em.linear(x, y, None, p.feed_draw)
+                if len(path.xy) == 1:
+                    em.emit(f"G4P{fmt(0.1)}", "dwell", seconds=0.1)  # a dot
+            else:
+                em.pen_down(float(path.z[0]))
+                for (x, y), z in zip(path.xy[1:], path.z[1:], strict=True):
+                    em.linear(x, y, float(z), p.feed_draw)
+            em.pen_up()
+            if p.lift != "servo":
+                # GRBL answers a dwell only once the planner has drained, so this ``ok`` says
+                # the stroke is finished, not just received: resume relies on it. (A servo's
+                # pen-up already ends in a dwell.)
+                em.emit("G4P0", "dwell", seconds=0.0)
+        else:
+            if step.kind == "reload":
+                w = p.wells[step.index]
+                wx, wy, wz = w.x, w.y, p.dip_z
+            else:
+                wx, wy, wz = p.rinse
+            em.rapid(wx, wy)
+            em.linear(None, None, wz, p.feed_z)
+            em.emit("G4P0.3", "dwell", seconds=0.3)  # let the brush take up paint
+            em.rapid(z=p.z_up)
+        step_lines.append((first, len(em.lines) - 1))
+    em.pen_up()
+    em.rapid(0.0, 0.0)
+    return Program(em.lines, em.moves, step_lines, header, modal_lines(p))
+
+
+def resume_program(plan: Plan, program: Program, step: int) -> list[str]:
+    """The lines to send to resume at plan step ``step`` on a freshly reset board: home (where
+    the profile homes), restore modal state, lift the pen, then every line from that step on.
+    The step's first line is its pen-up travel, so the tool goes there with the pen up."""
+    p = plan.profile
+    lines = ["$H"] if p.homing else []
+    lines += list(program.modal)
+    lines.append(f"M3S{p.servo_up}" if p.lift == "servo" else f"G0Z{fmt(p.z_up)}")
+    # The first feed move after a restart must name its feed again: GRBL forgot it on reset.
+    first = program.step_lines[step][0]
+    out = []
+    fed = False
+    for k in range(first, len(program.lines)):
+        line = program.lines[k]
+        if not fed and line.startswith("G1"):
+            if "F" not in line:
+                line = line + f"F{fmt(program.moves[k].feed)}"
+            fed = True
+        out.append(line)
+    return lines + out

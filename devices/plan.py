@@ -1,0 +1,207 @@
+"""A plot plan: the stroke list turned into ordered machine paths, with paint reloads.
+
+``build_plan(strokes, profile)`` places the strokes on the canvas (mm), simplifies them within the
+profile's tolerance while keeping segments above its minimum length (GRBL parses about 400 lines
+per second and its 15-block planner starves on tiny segments), groups them (brushes: by layer, then
+by the paint well of their colour; pens: by layer), orders each group to minimise pen-up travel,
+optionally joins touching ends, inserts paint reloads after a set painted length, and checks that
+everything stays on the bed — all before any port is opened.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from devices.geometry import (
+    check_on_bed,
+    enforce_min_segment,
+    fit_placement,
+    simplify_indices,
+)
+from devices.ordering import DEFAULT_EVALUATIONS, order_paths
+from devices.profiles import Profile
+from devices.strokes import StrokeList
+
+
+@dataclass(frozen=True)
+class PlanPath:
+    """One drawn path. ``xy``: (N, 2) float64 mm; ``z``: (N,) float64 mm (brush depth) or None
+    (pen: the profile's pen-down); ``strokes``: indices of the source strokes it draws."""
+
+    xy: np.ndarray
+    z: np.ndarray | None
+    color: tuple[int, int, int]
+    well: int  # index into profile.wells, -1 for pens
+    strokes: tuple[int, ...]
+
+    @property
+    def length(self) -> float:
+        return float(np.hypot(*np.diff(self.xy, axis=0).T).sum()) if len(self.xy) > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of the plan: draw ``paths[index]``, dip into ``wells[index]`` or rinse."""
+
+    kind: str  # "draw" | "reload" | "rinse"
+    index: int
+
+
+@dataclass
+class Plan:
+    profile: Profile
+    paths: list[PlanPath]
+    steps: list[Step]
+    placement: object
+    stats: dict = field(default_factory=dict)
+
+    def draw_steps(self) -> list[int]:
+        """Indices into ``steps`` of the draw steps, in order."""
+        return [i for i, s in enumerate(self.steps) if s.kind == "draw"]
+
+
+def nearest_well(color, profile: Profile) -> int:
+    """Index of the profile's well whose paint colour is closest (RGB distance)."""
+    wells = np.array([w.color for w in profile.wells], float)
+    return int(np.argmin(((wells - np.asarray(color, float)) ** 2).sum(axis=1)))
+
+
+def _prepare_path(points_mm, z, profile: Profile):
+    cols = points_mm if z is None else np.column_stack([points_mm, z])
+    keep = simplify_indices(cols, profile.tolerance)
+    cols = cols[keep]
+    keep2 = enforce_min_segment(cols, profile.min_segment)
+    cols = cols[keep2]
+    xy = cols[:, :2].copy()
+    return xy, (None if z is None else cols[:, 2].copy())
+
+
+def build_plan(
+    strokes: StrokeList,
+    profile: Profile,
+    scale: float | None = None,
+    offset: tuple[float, float] | None = None,
+    max_evaluations: int = DEFAULT_EVALUATIONS,
+    time_budget: float | None = None,
+) -> Plan:
+    """Turn a stroke list into a checked, ordered plan for ``profile``.
+
+    ``scale`` (mm/px) and ``offset`` (mm) place the drawing explicitly instead of fitting it to
+    the canvas; a placement that leaves the bed raises :class:`~devices.geometry.OffBedError`.
+    """
+    placement = fit_placement(strokes.width, strokes.height, profile, scale, offset)
+    brush = profile.kind == "brush"
+    raw: list[PlanPath] = []
+    for i, s in enumerate(strokes.strokes):
+        xy = placement.apply(s.points)
+        check_on_bed(xy, profile, f"stroke {i}")
+        z = profile.depth_for_width(s.widths * placement.scale) if brush else None
+        xy, z = _prepare_path(xy, z, profile)
+        well = nearest_well(s.color, profile) if brush else -1
+        raw.append(PlanPath(xy, z, s.color, well, (i,)))
+    for w in profile.wells:
+        check_on_bed(np.array([[w.x, w.y]]), profile, "a paint well")
+    if profile.rinse is not None:
+        check_on_bed(np.array([profile.rinse[:2]]), profile, "the rinse well")
+
+    # Groups keep the painter's layer order; brushes then go colour by colour.
+    keys = sorted({(strokes.strokes[p.strokes[0]].layer, p.well) for p in raw})
+    group_of = {k: g for g, k in enumerate(keys)}
+    groups: list[list[int]] = [[] for _ in keys]
+    for idx, p in enumerate(raw):
+        groups[group_of[(strokes.strokes[p.strokes[0]].layer, p.well)]].append(idx)
+
+    paths: list[PlanPath] = []
+    steps: list[Step] = []
+    pos = np.zeros(2)
+    travel = 0.0
+    evaluations = 0
+    current_well = None
+    painted_since_dip = 0.0
+    for key, members in zip(keys, groups, strict=True):
+        well = key[1]
+        if brush and well != current_well:
+            if current_well is not None and profile.rinse is not None:
+                steps.append(Step("rinse", 0))
+                travel += float(np.hypot(*(np.asarray(profile.rinse[:2]) - pos)))
+                pos = np.asarray(profile.rinse[:2], float)
+            w = profile.wells[well]
+            steps.append(Step("reload", well))
+            travel += float(np.hypot(*(np.array([w.x, w.y]) - pos)))
+            pos = np.array([w.x, w.y])
+            current_well = well
+            painted_since_dip = 0.0
+        starts = np.array([raw[m].xy[0] for m in members])
+        ends = np.array([raw[m].xy[-1] for m in members])
+        o = order_paths(
+            starts,
+            ends,
+            reversible=profile.reversible,
+            origin=pos,
+            max_evaluations=max_evaluations,
+            time_budget=time_budget,
+        )
+        evaluations += o.evaluations
+        ordered = []
+        for k, rev in zip(o.order.tolist(), o.reverse.tolist(), strict=True):
+            p = raw[members[k]]
+            if rev:
+                p = PlanPath(
+                    p.xy[::-1].copy(),
+                    None if p.z is None else p.z[::-1].copy(),
+                    p.color,
+                    p.well,
+                    p.strokes,
+                )
+            ordered.append(p)
+        if profile.join_distance > 0 and not brush:
+            ordered = _join(ordered, profile.join_distance)
+        for p in ordered:
+            if (
+                brush
+                and profile.reload_length > 0
+                and painted_since_dip > 0
+                and (painted_since_dip + p.length > profile.reload_length)
+            ):
+                w = profile.wells[p.well]
+                steps.append(Step("reload", p.well))
+                travel += float(np.hypot(*(np.array([w.x, w.y]) - pos)))
+                pos = np.array([w.x, w.y])
+                painted_since_dip = 0.0
+            travel += float(np.hypot(*(p.xy[0] - pos)))
+            steps.append(Step("draw", len(paths)))
+            paths.append(p)
+            painted_since_dip += p.length
+            pos = p.xy[-1]
+
+    plan = Plan(profile, paths, steps, placement)
+    plan.stats = {
+        "strokes": len(strokes.strokes),
+        "paths": len(paths),
+        "segments": int(sum(max(len(p.xy) - 1, 0) for p in paths)),
+        "drawn_mm": float(sum(p.length for p in paths)),
+        "travel_mm": travel,
+        "reloads": sum(1 for s in steps if s.kind == "reload"),
+        "evaluations": evaluations,
+    }
+    return plan
+
+
+def _join(paths: list[PlanPath], distance: float) -> list[PlanPath]:
+    """Join consecutive pen paths whose exit and next entry are within ``distance`` mm."""
+    out = [paths[0]] if paths else []
+    for p in paths[1:]:
+        last = out[-1]
+        if float(np.hypot(*(p.xy[0] - last.xy[-1]))) <= distance:
+            out[-1] = PlanPath(
+                np.vstack([last.xy, p.xy[1:] if len(p.xy) > 1 else p.xy[:0]]),
+                None,
+                last.color,
+                last.well,
+                last.strokes + p.strokes,
+            )
+        else:
+            out.append(p)
+    return out

@@ -1,0 +1,296 @@
+"""Machine profiles: TOML files describing a plotter (bed, canvas, tool, feeds, wells).
+
+Profiles ship in ``devices/profiles/*.toml``; a user may also pass a path to their own file.
+Every field is checked on load, and a bad one raises :class:`ProfileError` naming the file and
+the field (``pen-z.toml: [feeds] draw must be a positive number, got -3``).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from engine.errors import InputError
+
+PROFILE_DIR = Path(__file__).parent / "profiles"
+DIALECTS = ("grbl",)
+TRANSPORTS = ("serial",)
+
+
+class ProfileError(InputError):
+    """A machine profile that is missing, unreadable or has a bad field."""
+
+
+@dataclass(frozen=True)
+class Well:
+    """A paint well: the brush dips at (x, y) in machine mm for paint of ``color``."""
+
+    color: tuple[int, int, int]
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One machine. Lengths in mm, feeds in mm/min, accelerations in mm/s², times in s."""
+
+    name: str
+    description: str
+    dialect: str
+    transport: str
+    baud: int
+    bed_width: float
+    bed_height: float
+    canvas: tuple[float, float, float, float]  # x, y, width, height on the bed
+    margin: float
+    orientation: str
+    kind: str  # "pen" | "brush"
+    lift: str  # "z" | "servo"
+    z_up: float
+    z_down: float
+    servo_up: int
+    servo_down: int
+    dwell: float
+    reversible: bool
+    width_mm: tuple[float, ...]
+    depth_z: tuple[float, ...]
+    feed_draw: float
+    feed_travel: float
+    feed_z: float
+    acceleration: float
+    z_acceleration: float
+    junction_deviation: float
+    max_lines_per_second: float
+    homing: bool
+    tolerance: float
+    min_segment: float
+    join_distance: float
+    reload_length: float
+    dip_z: float
+    rinse: tuple[float, float, float] | None
+    wells: tuple[Well, ...] = field(default_factory=tuple)
+    source: str = ""
+
+    def depth_for_width(self, width_mm):
+        """Z depth (mm) for a brush width (mm, scalar or array): linear in the profile's table."""
+        import numpy as np
+
+        return np.interp(width_mm, self.width_mm, self.depth_z)
+
+    def summary(self) -> str:
+        """One line for ``brushgraph profiles``."""
+        tool = f"{self.kind}/{self.lift}"
+        wells = f", {len(self.wells)} wells" if self.wells else ""
+        return (
+            f"{self.name:<10} {tool:<10} bed {self.bed_width:g}x{self.bed_height:g} mm, "
+            f"draw {self.feed_draw:g} mm/min{wells} — {self.description}"
+        )
+
+
+class _Reader:
+    """Typed access to a TOML table that names the file and table in every error."""
+
+    def __init__(self, data: dict, where: str, table: str = ""):
+        self.data = data
+        self.where = where
+        self.table = table
+
+    def _name(self, key: str) -> str:
+        return f"{self.where}: [{self.table}] {key}" if self.table else f"{self.where}: {key}"
+
+    def sub(self, key: str, required: bool = True) -> _Reader | None:
+        value = self.data.get(key)
+        if value is None:
+            if required:
+                raise ProfileError(f"{self.where}: missing table [{key}]")
+            return None
+        if not isinstance(value, dict):
+            raise ProfileError(f"{self.where}: {key} must be a table")
+        return _Reader(value, self.where, key)
+
+    def get(self, key: str, kind, default=..., choices=None, positive=False, minimum=None):
+        if key not in self.data:
+            if default is ...:
+                raise ProfileError(f"{self._name(key)} is missing")
+            return default
+        value = self.data[key]
+        if kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ProfileError(f"{self._name(key)} must be a number, got {value!r}")
+            value = float(value)
+        elif kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ProfileError(f"{self._name(key)} must be an integer, got {value!r}")
+        elif not isinstance(value, kind):
+            raise ProfileError(f"{self._name(key)} must be a {kind.__name__}, got {value!r}")
+        if choices is not None and value not in choices:
+            raise ProfileError(
+                f"{self._name(key)} must be one of {', '.join(choices)}, got {value!r}"
+            )
+        if positive and not value > 0:
+            raise ProfileError(f"{self._name(key)} must be a positive number, got {value!r}")
+        if minimum is not None and value < minimum:
+            raise ProfileError(f"{self._name(key)} must be at least {minimum}, got {value!r}")
+        return value
+
+    def numbers(self, key: str) -> tuple[float, ...]:
+        value = self.data.get(key)
+        if not isinstance(value, list) or not value:
+            raise ProfileError(f"{self._name(key)} must be a non-empty list of numbers")
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ProfileError(f"{self._name(key)} must hold numbers only, got {v!r}")
+        return tuple(float(v) for v in value)
+
+
+def parse_profile(data: dict, where: str = "<profile>") -> Profile:
+    """Validate a profile's TOML tables and build a :class:`Profile`."""
+    top = _Reader(data, where)
+    bed = top.sub("bed")
+    canvas = top.sub("canvas")
+    tool = top.sub("tool")
+    feeds = top.sub("feeds")
+    machine = top.sub("machine")
+    plan = top.sub("plan")
+
+    bed_w = bed.get("width", float, positive=True)
+    bed_h = bed.get("height", float, positive=True)
+    cx = canvas.get("x", float, 0.0, minimum=0.0)
+    cy = canvas.get("y", float, 0.0, minimum=0.0)
+    cw = canvas.get("width", float, bed_w - cx, positive=True)
+    ch = canvas.get("height", float, bed_h - cy, positive=True)
+    if cx + cw > bed_w + 1e-9 or cy + ch > bed_h + 1e-9:
+        raise ProfileError(
+            f"{where}: [canvas] {cw:g}x{ch:g} mm at ({cx:g}, {cy:g}) does not fit the "
+            f"{bed_w:g}x{bed_h:g} mm bed"
+        )
+    margin = canvas.get("margin", float, 0.0, minimum=0.0)
+    if 2 * margin >= min(cw, ch):
+        raise ProfileError(f"{where}: [canvas] margin {margin:g} mm leaves no room to draw")
+
+    kind = tool.get("kind", str, choices=("pen", "brush"))
+    lift = tool.get("lift", str, choices=("z", "servo"))
+    if kind == "brush" and lift != "z":
+        raise ProfileError(f'{where}: [tool] a brush needs lift = "z" (its width is a Z depth)')
+    z_up = tool.get("z_up", float, 5.0)
+    z_down = tool.get("z_down", float, 0.0)
+    if lift == "z" and kind == "pen" and not z_up > z_down:
+        raise ProfileError(f"{where}: [tool] z_up ({z_up:g}) must be above z_down ({z_down:g})")
+    servo_up = tool.get("servo_up", int, 0, minimum=0) if lift == "servo" else 0
+    servo_down = tool.get("servo_down", int, 0, minimum=0) if lift == "servo" else 0
+    if lift == "servo":
+        tool.get("servo_up", int)  # required for servos
+        tool.get("servo_down", int)
+        if servo_up == servo_down:
+            raise ProfileError(f"{where}: [tool] servo_up and servo_down must differ")
+    dwell = tool.get("dwell", float, 0.0, minimum=0.0)
+    reversible = tool.get("reversible", bool, kind == "pen")
+    if kind == "brush":
+        if reversible:
+            raise ProfileError(
+                f"{where}: [tool] a brush is not reversible (strokes keep their start)"
+            )
+        width_mm = tool.numbers("width_mm")
+        depth_z = tool.numbers("depth_z")
+        if len(width_mm) != len(depth_z):
+            raise ProfileError(f"{where}: [tool] width_mm and depth_z must have the same length")
+        if any(b <= a for a, b in zip(width_mm, width_mm[1:], strict=False)):
+            raise ProfileError(f"{where}: [tool] width_mm must be strictly increasing")
+        if max(depth_z) >= z_up:
+            raise ProfileError(f"{where}: [tool] every depth_z must be below z_up ({z_up:g})")
+    else:
+        width_mm, depth_z = (1.0,), (z_down,)
+
+    feed_draw = feeds.get("draw", float, positive=True)
+    feed_travel = feeds.get("travel", float, positive=True)
+    feed_z = feeds.get("z", float, positive=True)
+
+    wells = []
+    for i, w in enumerate(data.get("wells", []) or []):
+        r = _Reader(w, where, f"wells #{i + 1}") if isinstance(w, dict) else None
+        if r is None:
+            raise ProfileError(f"{where}: wells #{i + 1} must be a table")
+        color = r.numbers("color")
+        if len(color) != 3 or any(not 0 <= c <= 255 for c in color):
+            raise ProfileError(f"{where}: [wells #{i + 1}] color must be three integers 0-255")
+        x, y = r.get("x", float), r.get("y", float)
+        if not (0 <= x <= bed_w and 0 <= y <= bed_h):
+            raise ProfileError(f"{where}: [wells #{i + 1}] ({x:g}, {y:g}) is off the bed")
+        wells.append(Well(tuple(int(c) for c in color), x, y))
+    if kind == "brush" and not wells:
+        raise ProfileError(f"{where}: a brush profile needs at least one [[wells]] entry")
+
+    rinse = None
+    if kind == "brush" and "rinse" in plan.data:
+        rr = plan.sub("rinse")
+        rinse = (rr.get("x", float), rr.get("y", float), rr.get("z", float))
+
+    return Profile(
+        name=top.get("name", str),
+        description=top.get("description", str, ""),
+        dialect=top.get("dialect", str, "grbl", choices=DIALECTS),
+        transport=top.get("transport", str, "serial", choices=TRANSPORTS),
+        baud=top.get("baud", int, 115200, positive=True),
+        bed_width=bed_w,
+        bed_height=bed_h,
+        canvas=(cx, cy, cw, ch),
+        margin=margin,
+        orientation=canvas.get(
+            "orientation", str, "auto", choices=("auto", "landscape", "portrait")
+        ),
+        kind=kind,
+        lift=lift,
+        z_up=z_up,
+        z_down=z_down,
+        servo_up=servo_up,
+        servo_down=servo_down,
+        dwell=dwell,
+        reversible=reversible,
+        width_mm=width_mm,
+        depth_z=depth_z,
+        feed_draw=feed_draw,
+        feed_travel=feed_travel,
+        feed_z=feed_z,
+        acceleration=machine.get("acceleration", float, positive=True),
+        z_acceleration=machine.get("z_acceleration", float, positive=True),
+        junction_deviation=machine.get("junction_deviation", float, 0.01, positive=True),
+        max_lines_per_second=machine.get("max_lines_per_second", float, 400.0, positive=True),
+        homing=machine.get("homing", bool, False),
+        tolerance=plan.get("tolerance", float, 0.05, minimum=0.0),
+        min_segment=plan.get("min_segment", float, 0.2, minimum=0.0),
+        join_distance=plan.get("join_distance", float, 0.0, minimum=0.0),
+        reload_length=plan.get("reload_length", float, 0.0, minimum=0.0),
+        dip_z=plan.get("dip_z", float, -5.0),
+        rinse=rinse,
+        wells=tuple(wells),
+        source=where,
+    )
+
+
+def profile_names() -> list[str]:
+    """Names of the profiles shipped with brushgraph, sorted."""
+    return sorted(p.stem for p in PROFILE_DIR.glob("*.toml"))
+
+
+def load_profile(name_or_path: str | Path) -> Profile:
+    """Load a shipped profile by name (``pen-z``) or any profile file by path."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml":
+        path = PROFILE_DIR / f"{name_or_path}.toml"
+        if not path.exists():
+            raise ProfileError(
+                f"unknown profile {name_or_path!r}; known: {', '.join(profile_names())}"
+            )
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ProfileError(f"profile file {path} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ProfileError(f"{path.name}: not valid TOML: {exc}") from None
+    return parse_profile(data, path.name)
+
+
+def all_profiles() -> list[Profile]:
+    """Every shipped profile, by name."""
+    return [load_profile(n) for n in profile_names()]

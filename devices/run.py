@@ -1,0 +1,216 @@
+"""Driving one plot over a GRBL link, without I/O: which lines to stream, what is finished,
+pause / resume / abort, and how the plot ends.
+
+:class:`PlotRun` wraps a :class:`~devices.grbl_protocol.GrblProtocol`. It feeds the protocol
+one plan step at a time, so a pause can stop at a step boundary, where the pen is up; it marks a
+step finished when the step's last line is acknowledged, and every draw step ends with a dwell
+that GRBL acknowledges only after its planner drained, so "acknowledged" means "drawn". On an
+``error:N`` or ``ALARM:N`` it stops streaming, holds and resets the board, lifts the pen and
+ends with the firmware's message. A streamer (serial, or a simulated link) calls
+:meth:`receive_data` and :meth:`data_to_send` with the current time and reads
+:meth:`events` for progress.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from devices.gcode import Program, fmt, resume_program
+from devices.grbl_protocol import Ack, Alarm, Error, GrblProtocol, Reset, Status
+from devices.plan import Plan
+
+
+@dataclass(frozen=True)
+class Progress:
+    step: int  # the last plan step known finished
+    steps: int
+    lines_acked: int
+    lines: int
+
+
+@dataclass(frozen=True)
+class Finished:
+    status: str  # "finished" | "aborted" | "error" | "alarm"
+    reason: str
+    last_finished_step: int
+
+
+class PlotRun:
+    """One plot (or the resumed rest of one) over one connection. See the module docstring."""
+
+    def __init__(
+        self,
+        plan: Plan,
+        program: Program,
+        start_step: int = 0,
+        mode: str = "count",
+    ):
+        self.plan = plan
+        self.program = program
+        self.protocol = GrblProtocol(mode=mode)
+        self.start_step = start_step
+        p = plan.profile
+        self._pen_up = f"M3S{p.servo_up}" if p.lift == "servo" else f"G0Z{fmt(p.z_up)}"
+        # Lines to stream, each tagged with the plan step it ends (or -1).
+        if start_step == 0:
+            lines = program.lines
+            ends = {last: k for k, (_, last) in enumerate(program.step_lines)}
+            tagged = [(line, ends.get(i, -1)) for i, line in enumerate(lines)]
+        else:
+            lines = resume_program(plan, program, start_step)
+            offset = program.step_lines[start_step][0] - (
+                len(lines) - (len(program.lines) - program.step_lines[start_step][0])
+            )
+            ends = {
+                last - offset: k
+                for k, (_, last) in enumerate(program.step_lines)
+                if k >= start_step
+            }
+            tagged = [(line, ends.get(i, -1)) for i, line in enumerate(lines)]
+        self._lines = tagged
+        self._next = 0  # next index into _lines to hand to the protocol
+        self._step_of_id: dict[int, int] = {}
+        self.last_finished_step = start_step - 1
+        self.acked = 0
+        self.paused = False
+        self.pause_requested = False
+        self.result: Finished | None = None
+        self._stopping: tuple[str, str] | None = None  # (status, reason) while winding down
+        self._stop_phase = ""
+        self._events: list = []
+        self._unlock_sent = False
+        self._lift_sent = False
+        self.started = False
+        self.log: list = []  # every protocol event, for tests and debugging
+
+    # ---- control ------------------------------------------------------------------------
+
+    def pause(self) -> None:
+        """Stop after the current step: the machine halts with the pen up."""
+        self.pause_requested = True
+
+    def resume(self) -> None:
+        self.pause_requested = False
+        self.paused = False
+
+    def abort(self, reason: str = "aborted by the user") -> None:
+        """Stop now: feed hold, soft reset when the hold is complete, lift the pen."""
+        if self.result is None and self._stopping is None:
+            self._begin_stop("aborted", reason)
+
+    @property
+    def done(self) -> bool:
+        return self.result is not None
+
+    # ---- I/O hooks ----------------------------------------------------------------------
+
+    def receive_data(self, data: bytes, now: float) -> None:
+        self.protocol.receive_data(data)
+        for ev in self.protocol.events_received():
+            self.log.append(ev)
+            self._on_event(ev, now)
+
+    def data_to_send(self, now: float) -> bytes:
+        if self.result is None:
+            self._feed()
+            if self.protocol.ready:
+                self.protocol.query_status(now)
+        return self.protocol.data_to_send()
+
+    def events(self) -> list:
+        ev, self._events = self._events, []
+        return ev
+
+    def connection_lost(self, reason: str = "link lost") -> None:
+        self.protocol.connection_lost()
+        if self.result is None:
+            self._finish("disconnected", reason)
+
+    # ---- internals ----------------------------------------------------------------------
+
+    def _feed(self) -> None:
+        if self._stopping is not None or not self.protocol.ready:
+            return
+        if self.protocol.alarm and not self._unlock_sent:
+            # A board that came up in alarm (reset while moving): unlock it. Our own resume
+            # preamble re-homes where the profile homes.
+            self.protocol.send_line("$X")
+            self._unlock_sent = True
+        if self.pause_requested and self.protocol.in_flight == 0 and self.protocol.pending == 0:
+            self.paused = True
+        # Keep only a few lines queued past what GRBL's buffer holds, so a pause takes effect
+        # at the next step boundary.
+        while self._next < len(self._lines) and self.protocol.pending < 8:
+            if self.pause_requested and self._at_step_boundary():
+                break
+            line, step = self._lines[self._next]
+            i = self.protocol.send_line(line)
+            self._step_of_id[i] = step
+            self._next += 1
+        self.started = True
+
+    def _at_step_boundary(self) -> bool:
+        return self._next == 0 or self._lines[self._next - 1][1] >= 0
+
+    def _on_event(self, ev, now: float) -> None:
+        if isinstance(ev, Ack):
+            self.acked += 1
+            step = self._step_of_id.pop(ev.id, -1)
+            if step >= 0 and self._stopping is None:
+                self.last_finished_step = step
+                self._events.append(
+                    Progress(step, len(self.plan.steps), self.acked, len(self._lines))
+                )
+            if self._stopping is not None and self._stop_phase == "lifting":
+                if self.protocol.in_flight == 0 and self.protocol.pending == 0:
+                    self._finish(*self._stopping)
+            elif (
+                self._next >= len(self._lines)
+                and self.protocol.in_flight == 0
+                and (self.protocol.pending == 0 and self._stopping is None and self.result is None)
+            ):
+                self._finish("finished", "all steps drawn")
+        elif isinstance(ev, Error):
+            if self._stopping is None:
+                self._begin_stop("error", str(ev))
+            elif self._stop_phase == "lifting":
+                self._finish(*self._stopping)
+        elif isinstance(ev, Alarm):
+            if self._stopping is None:
+                self._begin_stop("alarm", str(ev))
+                self._stop_phase = "reset"  # GRBL needs a reset after an alarm
+                self.protocol.drop_pending()
+                self.protocol.soft_reset()
+        elif isinstance(ev, Status):
+            if self._stopping is not None and self._stop_phase == "hold":
+                if ev.state == "Hold" and ev.substate == 0 or ev.state in ("Idle", "Alarm"):
+                    self._stop_phase = "reset"
+                    self.protocol.soft_reset()
+        elif isinstance(ev, Reset):
+            if self._stopping is not None and self._stop_phase == "reset":
+                self._stop_phase = "lifting"
+                self._step_of_id.clear()
+                self.protocol.drop_pending()
+            elif self.started and self._stopping is None and self.acked > 0:
+                # the board reset under us: everything in flight is gone
+                self._begin_stop("alarm", f"board reset unexpectedly ({ev.banner})")
+                self._stop_phase = "lifting"
+                self.protocol.drop_pending()
+        if self._stopping is not None and self._stop_phase == "lifting" and self.protocol.ready:
+            if not self._lift_sent:
+                self._lift_sent = True
+                # $X is harmless when not locked, and needed after an alarm.
+                self.protocol.send_line("$X")
+                for line in self.program.modal:
+                    self.protocol.send_line(line)
+                self.protocol.send_line(self._pen_up)
+
+    def _begin_stop(self, status: str, reason: str) -> None:
+        self._stopping = (status, reason)
+        self._stop_phase = "hold"
+        self.protocol.drop_pending()
+        self.protocol.feed_hold()
+
+    def _finish(self, status: str, reason: str) -> None:
+        self.result = Finished(status, reason, self.last_finished_step)
+        self._events.append(self.result)

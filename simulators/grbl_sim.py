@@ -1,0 +1,838 @@
+"""A GRBL-1.1-like plotter in simulated time, without I/O.
+
+The core of the simulator: bytes arrive with :meth:`GrblSim.receive` at a simulated time, the
+machine runs with :meth:`GrblSim.advance`, and its replies come out of :meth:`GrblSim.take_output`
+as ``(time, bytes)`` pairs. A pseudo-terminal (``simulators.pty``) or a simulated link wraps it.
+It shares nothing with ``devices``: it knows GRBL's wire protocol and G-code, not our planner.
+
+What it models, as the real board does:
+
+* a 128-byte serial receive ring (127 usable); bytes arriving when it is full are dropped, which
+  corrupts the line they belonged to (the host must count characters);
+* real-time bytes picked out of the stream on arrival: ``?`` status, ``!`` feed hold,
+  ``~`` cycle start, 0x18 soft reset;
+* a line parser taking ``line_time`` seconds per line, answering ``ok`` once the line is
+  planned (so ``ok`` waits while the 15-block planner is full), ``error:N`` for bad lines and
+  ``error:9`` while locked by an alarm; ``G4`` answers only after the planner drained and the
+  dwell passed, ``M3``/``M5`` wait for the planner to drain;
+* motion: G0 at the axes' maximum rates, G1 at the feed, both capped per axis, junction speeds
+  by GRBL's junction-deviation rule, each block planned when it starts (backwards from a stop at
+  the end of what the planner holds) and run with a trapezoidal speed profile;
+* faults: link drop after line N (the board halts, as on a power or USB reset), error on line N,
+  alarm on line N (a hard limit: halt, ``ALARM:1``, wait for a reset, then locked until ``$X``);
+* the tool's path, recorded segment by segment with whether the tool touched the paper.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+RX_RING = 128  # bytes; one slot stays empty, so 127 usable
+PLANNER_BLOCKS = 15
+BANNER = b"\r\nGrbl 1.1h ['$' for help]\r\n"
+LINE_MAX = 80
+
+DEFAULT_SETTINGS = {
+    0: 10.0,
+    1: 25.0,
+    2: 0.0,
+    3: 0.0,
+    4: 0.0,
+    5: 0.0,
+    6: 0.0,
+    10: 1.0,
+    11: 0.010,
+    12: 0.002,
+    13: 0.0,
+    20: 0.0,
+    21: 0.0,
+    22: 0.0,
+    23: 0.0,
+    24: 25.0,
+    25: 500.0,
+    26: 250.0,
+    27: 1.0,
+    30: 1000.0,
+    31: 0.0,
+    32: 0.0,
+    100: 80.0,
+    101: 80.0,
+    102: 400.0,
+    110: 6000.0,
+    111: 6000.0,
+    112: 1500.0,
+    120: 500.0,
+    121: 500.0,
+    122: 200.0,
+    130: 300.0,
+    131: 200.0,
+    132: 50.0,
+}
+
+
+@dataclass
+class Faults:
+    """Injected failures. Line numbers count complete lines received since power-up, from 1."""
+
+    drop_after_line: int | None = None
+    error_on_line: int | None = None
+    error_code: int = 20
+    alarm_on_line: int | None = None
+    alarm_code: int = 1
+
+
+@dataclass
+class Contact:
+    """When the tool touches the paper: Z at or below ``paper_z`` (pens on Z, brushes), or the
+    spindle on with S equal to ``servo_down`` (servo pens), if given."""
+
+    paper_z: float = 0.0
+    servo_down: int | None = None
+
+
+@dataclass
+class Segment:
+    """A straight piece of tool motion. ``touch``: the tool was on the paper throughout."""
+
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    t0: float
+    t1: float
+    touch: bool
+    line: int
+
+
+@dataclass
+class _Block:
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    length: float
+    unit: tuple[float, float, float]
+    v_nom: float
+    accel: float
+    entry_max_sqr: float
+    line: int
+    spindle_s: int | None
+    # filled when it starts
+    v_entry: float = 0.0
+    v_exit: float = 0.0
+    t_start: float = 0.0
+    t_end: float = 0.0
+    t_acc: float = 0.0
+    t_cruise: float = 0.0
+    v_peak: float = 0.0
+
+
+@dataclass
+class _Modal:
+    motion: int = 0  # 0 or 1
+    absolute: bool = True
+    inches: bool = False
+    feed: float | None = None
+    spindle_on: bool = False
+    spindle_s: int = 0
+
+
+_WORD_RE = re.compile(r"([A-Z])([-+]?(?:\d+\.?\d*|\.\d+))")
+
+
+class GrblSim:
+    """See the module docstring. Times are seconds of simulated time."""
+
+    def __init__(
+        self,
+        settings: dict | None = None,
+        faults: Faults | None = None,
+        contact: Contact | None = None,
+        line_time: float = 0.0025,
+        homing: bool | None = None,
+        eeprom_time: float = 0.02,
+    ):
+        self.settings = dict(DEFAULT_SETTINGS)
+        if settings:
+            self.settings.update({int(k): float(v) for k, v in settings.items()})
+        if homing is not None:
+            self.settings[22] = 1.0 if homing else 0.0
+        self.faults = faults or Faults()
+        self.contact = contact or Contact()
+        self.line_time = line_time
+        self.eeprom_time = eeprom_time
+        self.now = 0.0
+        self.pos = [0.0, 0.0, 0.0]
+        self.segments: list[Segment] = []
+        self.lines_received = 0
+        self.dropped_bytes = 0
+        self.overflows = 0
+        self.errors: list[tuple[int, int]] = []  # (line number, code)
+        self.alarms: list[int] = []
+        self.link_down = False
+        self.max_rx_used = 0
+        self.max_planner_used = 0
+        self.starved_time = 0.0
+        self._out: list[tuple[float, bytes]] = []
+        self._line_no = 0
+        self._boot(power_up=True)
+
+    # ---- power, reset -----------------------------------------------------------------
+
+    def _boot(self, power_up: bool = False, alarm: bool = False) -> None:
+        self.rx = bytearray()
+        self.planner: list[_Block] = []
+        self.running: _Block | None = None
+        self.modal = _Modal()
+        self.v_now = 0.0
+        self.hold = False
+        self.hold_done = False
+        self.hold_until = 0.0
+        self.parse_line: bytes | None = None
+        self.parse_done_at = 0.0
+        self.wait: str | None = None  # "planner" | "drain" | "dwell"
+        self.wait_until = 0.0
+        self.pending_reply: bytes | None = None
+        self.pending_action = None
+        self.locked_for_reset = False
+        self.eeprom_busy_until = -1.0
+        locked = alarm or (power_up and self.settings[22] >= 1) or getattr(self, "alarm", False)
+        self.alarm = locked
+        self.state = "Alarm" if locked else "Idle"
+        self._emit(BANNER)
+        if locked:
+            self._emit(b"[MSG:'$H'|'$X' to unlock]\r\n")
+
+    def _emit(self, data: bytes) -> None:
+        if not self.link_down:
+            self._out.append((self.now, data))
+
+    def reset(self) -> None:
+        """Soft reset (0x18). Stopping a moving machine costs its position certainty: alarm 3."""
+        moving = self.running is not None and not (self.hold and self.hold_done)
+        self._halt()
+        if self.locked_for_reset:
+            self.locked_for_reset = False
+            self._boot(alarm=True)
+            return
+        if moving:
+            self.alarms.append(3)
+            self._emit(b"ALARM:3\r\n")
+        self._boot(alarm=moving)
+
+    def reconnect(self, reset: bool = True) -> None:
+        """The host opened the port again (after a drop); with ``reset`` the board reboots."""
+        self.link_down = False
+        if reset:
+            self._boot(alarm=self.alarm)
+
+    # ---- input ------------------------------------------------------------------------
+
+    def receive(self, data: bytes, t: float) -> None:
+        """Bytes arrive from the host at time ``t`` (≥ the last ``advance``)."""
+        self.advance(t)
+        if self.link_down:
+            return
+        for b in data:
+            if b == 0x3F:  # ?
+                self._emit(self._status().encode() + b"\r\n")
+            elif b == 0x21:  # !
+                self._feed_hold()
+            elif b == 0x7E:  # ~
+                self._cycle_start()
+            elif b == 0x18:
+                self.reset()
+            elif self.now < self.eeprom_busy_until:
+                self.dropped_bytes += 1  # interrupts off while EEPROM is written
+            elif len(self.rx) >= RX_RING - 1:
+                self.dropped_bytes += 1
+                self.overflows += 1
+            else:
+                self.rx.append(b)
+                self.max_rx_used = max(self.max_rx_used, len(self.rx))
+                if b == 0x0A:
+                    self.lines_received += 1
+                    if (
+                        self.faults.drop_after_line is not None
+                        and self.lines_received == self.faults.drop_after_line
+                    ):
+                        self.drop_link()
+                        return
+        self._step_parser()
+
+    def drop_link(self) -> None:
+        """The link is gone and the board halts where it is (power or USB reset)."""
+        moving = self.running is not None
+        self._halt()
+        self.link_down = True
+        self.alarm = self.alarm or moving
+        self.rx.clear()
+
+    def take_output(self) -> list[tuple[float, bytes]]:
+        out, self._out = self._out, []
+        return out
+
+    # ---- time -------------------------------------------------------------------------
+
+    def next_event(self) -> float | None:
+        """The next simulated time at which something happens by itself, or None."""
+        times = []
+        if self.running is not None:
+            times.append(self.running.t_end)
+        if self.hold and not self.hold_done:
+            times.append(self.hold_until)
+        if self.parse_line is not None and self.wait is None:
+            times.append(self.parse_done_at)
+        if self.wait == "dwell":
+            times.append(self.wait_until)
+        if self.eeprom_busy_until > self.now:
+            times.append(self.eeprom_busy_until)
+        return min(times) if times else None
+
+    def advance(self, t: float) -> None:
+        """Run the machine until time ``t``."""
+        while True:
+            nxt = self.next_event()
+            if nxt is None or nxt > t + 1e-12:
+                break
+            self.now = max(self.now, nxt)
+            self._tick()
+        if t > self.now:
+            if self.running is None and self.planner == [] and self.state == "Idle":
+                pass
+            self.now = t
+
+    def _tick(self) -> None:
+        if self.hold and not self.hold_done and self.now >= self.hold_until - 1e-12:
+            self.hold_done = True
+        if self.running is not None and self.now >= self.running.t_end - 1e-12:
+            self._finish_block()
+        if self.wait == "dwell" and self.now >= self.wait_until - 1e-12:
+            self.wait = None
+            self._reply(b"ok\r\n")
+        self._step_parser()
+        self._start_motion()
+
+    # ---- parser -----------------------------------------------------------------------
+
+    def _step_parser(self) -> None:
+        """Move the parser on as far as it can at the current time."""
+        for _ in range(64):
+            if self.link_down or self.locked_for_reset:
+                return
+            if self.wait == "planner":
+                if len(self.planner) + (self.running is not None) < PLANNER_BLOCKS:
+                    self.wait = None
+                    self.pending_action()
+                    self._reply(b"ok\r\n")
+                    self._start_motion()
+                else:
+                    return
+            elif self.wait == "drain":
+                if self.running is None and not self.planner:
+                    self.wait = None
+                    self.pending_action()
+                else:
+                    return
+            elif self.wait == "dwell":
+                return
+            if self.parse_line is not None:
+                if self.now + 1e-12 < self.parse_done_at:
+                    return
+                line, self.parse_line = self.parse_line, None
+                self._execute(line)
+                continue
+            k = self.rx.find(b"\n")
+            if k < 0:
+                return
+            raw = bytes(self.rx[: k + 1])
+            del self.rx[: k + 1]
+            self.parse_line = raw
+            self.parse_done_at = self.now + self.line_time
+            self._line_no = self.lines_received - self.rx.count(b"\n")
+
+    def _reply(self, data: bytes) -> None:
+        self._emit(data)
+
+    def _error(self, code: int) -> None:
+        self.errors.append((self._line_no, code))
+        self._reply(f"error:{code}\r\n".encode())
+
+    def _execute(self, raw: bytes) -> None:
+        line_no = self._line_no
+        text = raw.decode("ascii", "replace").strip().upper()
+        if len(text) > LINE_MAX:
+            self._error(11)
+            return
+        text = re.sub(r"\([^)]*\)", "", text).split(";")[0].replace(" ", "")
+        if not text:
+            self._reply(b"ok\r\n")
+            return
+        if self.faults.alarm_on_line is not None and line_no == self.faults.alarm_on_line:
+            self._hard_alarm(self.faults.alarm_code)
+            return
+        if self.faults.error_on_line is not None and line_no == self.faults.error_on_line:
+            self._error(self.faults.error_code)
+            return
+        if text.startswith("$"):
+            self._system(text)
+            return
+        if self.alarm:
+            self._error(9)
+            return
+        self._gcode(text)
+
+    def _system(self, text: str) -> None:
+        if text == "$X":
+            if self.alarm:
+                self.alarm = False
+                self.state = "Idle"
+                self._reply(b"[MSG:Caution: Unlocked]\r\n")
+            self._reply(b"ok\r\n")
+        elif text == "$H":
+            if self.settings[22] < 1:
+                self._error(5)
+                return
+
+            def home():
+                self.state = "Home"
+                self.pos = [0.0, 0.0, 0.0]
+                self.alarm = False
+                self.state = "Idle"
+                self._reply(b"ok\r\n")
+
+            self.wait = "drain"
+            self.pending_action = home
+        elif text == "$$":
+            for k in sorted(self.settings):
+                v = self.settings[k]
+                s = f"{int(v)}" if float(v).is_integer() and k not in (11, 12) else f"{v:.3f}"
+                self._reply(f"${k}={s}\r\n".encode())
+            self._reply(b"ok\r\n")
+        elif text == "$G":
+            m = self.modal
+            self._reply(
+                f"[GC:G{m.motion} G54 G17 {'G20' if m.inches else 'G21'} "
+                f"{'G90' if m.absolute else 'G91'} G94 M{3 if m.spindle_on else 5} M9 T0 "
+                f"F{m.feed or 0:g} S{m.spindle_s}]\r\n".encode()
+            )
+            self._reply(b"ok\r\n")
+        elif text == "$I":
+            self._reply(b"[VER:1.1h.sim:]\r\n[OPT:V,15,128]\r\nok\r\n")
+        elif re.fullmatch(r"\$\d+=[-+]?\d*\.?\d+", text):
+            if self.running is not None or self.planner:
+                self._error(8)
+                return
+            k, v = text[1:].split("=")
+            if int(k) not in self.settings:
+                self._error(3)
+                return
+            self.settings[int(k)] = float(v)
+            self.eeprom_busy_until = self.now + self.eeprom_time
+            self._reply(b"ok\r\n")
+        else:
+            self._error(3)
+
+    def _gcode(self, text: str) -> None:
+        pos = 0
+        words: dict[str, float] = {}
+        gs: list[float] = []
+        ms: list[float] = []
+        for m in _WORD_RE.finditer(text):
+            if m.start() != pos:
+                self._error(1 if not text[pos].isalpha() else 2)
+                return
+            pos = m.end()
+            letter, value = m.group(1), float(m.group(2))
+            if letter == "G":
+                gs.append(value)
+            elif letter == "M":
+                ms.append(value)
+            elif letter == "N":
+                continue
+            else:
+                if letter in words:
+                    self._error(25)
+                    return
+                words[letter] = value
+        if pos != len(text):
+            self._error(2 if text[pos].isalpha() else 1)
+            return
+        modal = self.modal
+        motion = None
+        dwell = None
+        for g in gs:
+            if g in (0, 1):
+                if motion is not None:
+                    self._error(21)
+                    return
+                motion = int(g)
+            elif g == 4:
+                dwell = True
+            elif g == 90:
+                modal.absolute = True
+            elif g == 91:
+                modal.absolute = False
+            elif g == 21:
+                modal.inches = False
+            elif g == 20:
+                modal.inches = True
+            elif g in (17, 94, 54):
+                pass
+            else:
+                self._error(20)
+                return
+        for k in words:
+            if k not in "XYZFPS":
+                self._error(20)
+                return
+        if "F" in words:
+            if words["F"] <= 0:
+                self._error(4)
+                return
+            modal.feed = words["F"] * (25.4 if modal.inches else 1.0)
+        spindle = None
+        for mm in ms:
+            if mm in (3, 4):
+                spindle = True
+            elif mm == 5:
+                spindle = False
+            elif mm in (2, 30, 0, 1, 9, 8, 7):
+                pass
+            else:
+                self._error(20)
+                return
+        if "S" in words and spindle is None:
+            modal.spindle_s = int(words["S"])
+            self._reply(b"ok\r\n")
+            return
+        if dwell:
+            if "P" not in words:
+                self._error(28)
+                return
+            if words["P"] < 0:
+                self._error(4)
+                return
+            seconds = words["P"]
+
+            def do_dwell():
+                self.wait = "dwell"
+                self.wait_until = self.now + seconds
+                self.state = "Idle"
+
+            self.wait = "drain"
+            self.pending_action = do_dwell
+            return
+        if spindle is not None:
+            s_new = int(words.get("S", modal.spindle_s))
+
+            def do_spindle():
+                modal.spindle_on = spindle
+                modal.spindle_s = s_new
+                self._reply(b"ok\r\n")
+
+            # GRBL synchronises the planner on every spindle change
+            self.wait = "drain"
+            self.pending_action = do_spindle
+            return
+        axes = [k for k in "XYZ" if k in words]
+        if motion is not None:
+            modal.motion = motion
+        if not axes:
+            if motion is not None:
+                self._error(26)
+                return
+            self._reply(b"ok\r\n")
+            return
+        if modal.motion == 1 and modal.feed is None:
+            self._error(22)
+            return
+        scale = 25.4 if modal.inches else 1.0
+        base = self._planned_end()
+        target = list(base)
+        for i, k in enumerate("XYZ"):
+            if k in words:
+                v = words[k] * scale
+                target[i] = v if modal.absolute else base[i] + v
+        if self.settings[20] >= 1:
+            limits = (self.settings[130], self.settings[131], self.settings[132])
+            if any(not 0 - 1e-9 <= target[i] <= limits[i] + 1e-9 for i in range(2)):
+                self._hard_alarm(2)
+                return
+        block = self._make_block(base, tuple(target), modal.motion, self._line_no)
+        if block is None:
+            self._reply(b"ok\r\n")  # zero-length: GRBL drops it
+            return
+
+        def plan():
+            self.planner.append(block)
+            self.max_planner_used = max(
+                self.max_planner_used, len(self.planner) + (self.running is not None)
+            )
+
+        if len(self.planner) + (self.running is not None) >= PLANNER_BLOCKS:
+            self.wait = "planner"
+            self.pending_action = plan
+            return
+        plan()
+        self._reply(b"ok\r\n")
+        self._start_motion()
+
+    # ---- planner and motion -----------------------------------------------------------
+
+    def _planned_end(self) -> tuple[float, float, float]:
+        if self.planner:
+            return self.planner[-1].end
+        if self.running is not None:
+            return self.running.end
+        return tuple(self.pos)
+
+    def _make_block(self, start, end, motion, line):
+        d = [end[i] - start[i] for i in range(3)]
+        L = math.sqrt(sum(x * x for x in d))
+        if L < 1e-9:
+            return None
+        u = tuple(x / L for x in d)
+        rates = [self.settings[110 + i] / 60.0 for i in range(3)]
+        accs = [self.settings[120 + i] for i in range(3)]
+        cap_v = min(rates[i] / abs(u[i]) for i in range(3) if abs(u[i]) > 1e-12)
+        cap_a = min(accs[i] / abs(u[i]) for i in range(3) if abs(u[i]) > 1e-12)
+        v_nom = cap_v if motion == 0 else min(self.modal.feed / 60.0, cap_v)
+        prev = self.planner[-1] if self.planner else self.running
+        if prev is None:
+            entry_max = 0.0
+        else:
+            cos_t = -sum(prev.unit[i] * u[i] for i in range(3))
+            vmax2 = min(prev.v_nom, v_nom) ** 2
+            if cos_t > 0.999999:
+                entry_max = 0.0
+            elif cos_t < -0.999999:
+                entry_max = vmax2
+            else:
+                ju = [u[i] - prev.unit[i] for i in range(3)]
+                n = math.sqrt(sum(x * x for x in ju))
+                ju = [x / n for x in ju]
+                a_j = min(accs[i] / abs(ju[i]) for i in range(3) if abs(ju[i]) > 1e-12)
+                sin_half = math.sqrt(0.5 * (1.0 - cos_t))
+                entry_max = min(vmax2, a_j * self.settings[11] * sin_half / (1.0 - sin_half))
+        spindle = self.modal.spindle_s if self.modal.spindle_on else None
+        return _Block(start, end, L, u, v_nom, cap_a, entry_max, line, spindle)
+
+    def _start_motion(self) -> None:
+        if self.running is not None or not self.planner or self.hold or self.alarm:
+            return
+        blk = self.planner.pop(0)
+        # Plan backwards from a stop at the end of what the planner holds now.
+        nxt = 0.0
+        for b in reversed(self.planner):
+            nxt = min(b.entry_max_sqr, nxt + 2 * b.accel * b.length)
+        exit_sqr = min(nxt, self.v_now**2 + 2 * blk.accel * blk.length) if self.planner else 0.0
+        v_e = self.v_now
+        v_x = math.sqrt(max(exit_sqr, 0.0))
+        # the exit must be reachable from the entry within the block
+        v_x = min(v_x, math.sqrt(v_e**2 + 2 * blk.accel * blk.length))
+        a, L, vn = blk.accel, blk.length, blk.v_nom
+        # entry may exceed what a stop allows only by planning error; clamp
+        v_e = min(v_e, math.sqrt(v_x**2 + 2 * a * L))
+        d_acc = max(vn * vn - v_e * v_e, 0) / (2 * a)
+        d_dec = max(vn * vn - v_x * v_x, 0) / (2 * a)
+        if d_acc + d_dec <= L:
+            vp = vn
+            t_acc = (vn - v_e) / a
+            t_cruise = (L - d_acc - d_dec) / vn
+            t_dec = (vn - v_x) / a
+        else:
+            vp = math.sqrt(max((2 * a * L + v_e * v_e + v_x * v_x) / 2, 0))
+            t_acc = (vp - v_e) / a
+            t_cruise = 0.0
+            t_dec = (vp - v_x) / a
+        blk.v_entry, blk.v_exit, blk.v_peak = v_e, v_x, vp
+        blk.t_start = self.now
+        blk.t_acc, blk.t_cruise = t_acc, t_cruise
+        blk.t_end = self.now + t_acc + t_cruise + t_dec
+        self.running = blk
+        self.state = "Run"
+
+    def _dist_at(self, blk: _Block, t: float) -> tuple[float, float]:
+        """Distance along the block and speed at time t."""
+        tau = min(max(t - blk.t_start, 0.0), blk.t_end - blk.t_start)
+        a = blk.accel
+        if tau <= blk.t_acc:
+            return blk.v_entry * tau + 0.5 * a * tau * tau, blk.v_entry + a * tau
+        s_acc = blk.v_entry * blk.t_acc + 0.5 * a * blk.t_acc**2
+        tau2 = tau - blk.t_acc
+        if tau2 <= blk.t_cruise:
+            return s_acc + blk.v_peak * tau2, blk.v_peak
+        s_cr = s_acc + blk.v_peak * blk.t_cruise
+        tau3 = tau2 - blk.t_cruise
+        return min(s_cr + blk.v_peak * tau3 - 0.5 * a * tau3 * tau3, blk.length), max(
+            blk.v_peak - a * tau3, 0.0
+        )
+
+    def _point(self, blk: _Block, s: float) -> tuple[float, float, float]:
+        return tuple(blk.start[i] + blk.unit[i] * s for i in range(3))
+
+    def _touch(self, z: float, spindle_s: int | None) -> bool:
+        c = self.contact
+        if c.servo_down is not None:
+            return spindle_s is not None and spindle_s == c.servo_down
+        return z <= c.paper_z + 1e-6
+
+    def _record(self, a, b, t0, t1, line, spindle_s):
+        ta, tb = self._touch(a[2], spindle_s), self._touch(b[2], spindle_s)
+        if ta == tb or self.contact.servo_down is not None:
+            self.segments.append(Segment(a, b, t0, t1, ta, line))
+            return
+        # crossing the paper height: split where it crosses
+        f = (self.contact.paper_z - a[2]) / (b[2] - a[2])
+        m = tuple(a[i] + f * (b[i] - a[i]) for i in range(3))
+        tm = t0 + f * (t1 - t0)
+        self.segments.append(Segment(a, m, t0, tm, ta, line))
+        self.segments.append(Segment(m, b, tm, t1, tb, line))
+
+    def _finish_block(self) -> None:
+        blk = self.running
+        self._record(blk.start, blk.end, blk.t_start, blk.t_end, blk.line, blk.spindle_s)
+        self.pos = list(blk.end)
+        self.v_now = blk.v_exit
+        self.running = None
+        if not self.planner:
+            self.v_now = 0.0
+            if not self.hold:
+                self.state = "Idle"
+        self._start_motion()
+        if self.running is None and not self.planner and not self.hold:
+            self.state = "Idle" if not self.alarm else "Alarm"
+
+    def _halt(self) -> None:
+        """Stop dead where the tool is now (reset, alarm, power loss)."""
+        blk = self.running
+        if blk is not None:
+            s, _ = self._dist_at(blk, self.now)
+            p = self._point(blk, s)
+            self._record(blk.start, p, blk.t_start, self.now, blk.line, blk.spindle_s)
+            self.pos = list(p)
+        self.running = None
+        self.planner = []
+        self.v_now = 0.0
+        self.parse_line = None
+        self.wait = None
+
+    def _feed_hold(self) -> None:
+        if self.hold or self.state not in ("Run", "Idle"):
+            return
+        self.hold = True
+        blk = self.running
+        if blk is None:
+            self.hold_done = True
+            self.state = "Hold"
+            return
+        s, v = self._dist_at(blk, self.now)
+        a = blk.accel
+        remaining = blk.length - s
+        d = v * v / (2 * a)
+        if d <= remaining:
+            t_stop = v / a
+            s_stop = s + d
+        else:  # stop at the block's end at the latest (a hard brake)
+            t_stop = 2 * remaining / max(v, 1e-9)
+            s_stop = blk.length
+        p_now = self._point(blk, s)
+        p_stop = self._point(blk, s_stop)
+        self._record(blk.start, p_now, blk.t_start, self.now, blk.line, blk.spindle_s)
+        self._record(p_now, p_stop, self.now, self.now + t_stop, blk.line, blk.spindle_s)
+        rest = blk.length - s_stop
+        self.running = None
+        self.pos = list(p_stop)
+        self.v_now = 0.0
+        if rest > 1e-9:
+            blk2 = _Block(
+                p_stop, blk.end, rest, blk.unit, blk.v_nom, blk.accel, 0.0, blk.line, blk.spindle_s
+            )
+            self.planner.insert(0, blk2)
+        if self.planner:
+            self.planner[0].entry_max_sqr = 0.0
+        self.hold_done = False
+        self.hold_until = self.now + t_stop
+        self.state = "Hold"
+        # the tool is still moving until hold_until; model it as a block that cannot be
+        # interrupted again
+        self._hold_pos = p_stop
+
+    def _cycle_start(self) -> None:
+        if not self.hold:
+            return
+        if not self.hold_done:
+            return  # GRBL ignores ~ until the hold is complete
+        self.hold = False
+        self.hold_done = False
+        self.state = "Idle"
+        self._start_motion()
+
+    def _hard_alarm(self, code: int) -> None:
+        # a limit alarm is a critical event: halt, and nothing more until a reset
+        self._halt()
+        self.alarm = True
+        self.state = "Alarm"
+        self.alarms.append(code)
+        self._emit(f"ALARM:{code}\r\n".encode())
+        self.locked_for_reset = True
+        self.rx.clear()
+        self._emit(b"[MSG:Reset to continue]\r\n")
+
+    # ---- status -----------------------------------------------------------------------
+
+    def position(self, t: float | None = None) -> tuple[float, float, float]:
+        t = self.now if t is None else t
+        blk = self.running
+        if blk is None:
+            return tuple(self.pos)
+        s, _ = self._dist_at(blk, t)
+        return self._point(blk, s)
+
+    def _status(self) -> str:
+        x, y, z = self.position()
+        state = self.state
+        if self.hold:
+            state = "Hold:0" if self.hold_done or self.now >= self.hold_until else "Hold:1"
+        elif self.alarm:
+            state = "Alarm"
+        elif self.running is not None:
+            state = "Run"
+        elif self.wait == "dwell":
+            state = "Idle"
+        free = PLANNER_BLOCKS - len(self.planner) - (self.running is not None)
+        feed = 0.0 if self.running is None else self.running.v_nom * 60
+        s = self.modal.spindle_s if self.modal.spindle_on else 0
+        return (
+            f"<{state}|MPos:{x:.3f},{y:.3f},{z:.3f}|Bf:{free},{RX_RING - 1 - len(self.rx)}"
+            f"|FS:{feed:.0f},{s}>"
+        )
+
+    # ---- results ----------------------------------------------------------------------
+
+    def drawn_segments(self) -> list[Segment]:
+        """Segments drawn on the paper with XY motion."""
+        return [
+            s
+            for s in self.segments
+            if s.touch and math.hypot(s.end[0] - s.start[0], s.end[1] - s.start[1]) > 1e-9
+        ]
+
+    @property
+    def idle(self) -> bool:
+        return (
+            self.running is None
+            and not self.planner
+            and self.parse_line is None
+            and self.wait is None
+            and b"\n" not in self.rx
+        )
+
+
+@dataclass
+class SimConfig:
+    """How to build a simulator for a machine: settings ($ numbers), tool contact, homing."""
+
+    settings: dict = field(default_factory=dict)
+    contact: Contact = field(default_factory=Contact)
+    homing: bool = False
+    line_time: float = 0.0025
