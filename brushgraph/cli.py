@@ -16,6 +16,8 @@ from engine.errors import BrushgraphError
 # Command modules, in the order ``brushgraph --help`` lists them.
 COMMAND_MODULES = [
     "vectorize",
+    "store",
+    "plot",
 ]
 
 

@@ -113,6 +113,8 @@ def stream(
     t0 = time.monotonic()
     run.protocol.soft_reset()  # a fresh banner, whatever state the board was in
     result: Finished | None = None
+    last_bar = -1e9
+    pending_bar: Progress | None = None
 
     def log_progress(p: Progress):
         nonlocal last_logged, last_log_time
@@ -149,8 +151,9 @@ def stream(
                 if on_event is not None:
                     on_event(ev)
                 if isinstance(ev, Progress):
-                    pending_progress = ev
-                    if show_progress:
+                    pending_progress = pending_bar = ev
+                    if show_progress and time.monotonic() - last_bar >= 0.1:
+                        last_bar = time.monotonic()
                         print(progress_bar(ev), end="", file=sys.stderr, flush=True)
                 elif isinstance(ev, Finished):
                     result = ev
@@ -165,6 +168,8 @@ def stream(
         except (serial.SerialException, OSError):
             pass
     if show_progress:
+        if pending_bar is not None:
+            print(progress_bar(pending_bar), end="", file=sys.stderr)
         print(file=sys.stderr)
     if log is not None:
         status = {"finished": "finished", "aborted": "aborted", "disconnected": "aborted"}.get(

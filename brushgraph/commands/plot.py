@@ -1,0 +1,259 @@
+"""``brushgraph plot``, ``brushgraph profiles`` and ``brushgraph simulate``.
+
+This module composes ``devices`` (plan, G-code, streaming, jobs) and ``simulators`` (the GRBL
+plotter on a pty); the two packages never import each other, only this CLI layer knows both.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from brushgraph.cli import UserError
+from devices.adapter import adapter_for
+from devices.jobs import FileJobLog, JobLog, StoreJobLog
+from devices.plan import build_plan
+from devices.profiles import Profile, all_profiles, load_profile
+from devices.run import Finished
+from devices.streamer import Controls
+from devices.strokes import load_strokes
+from engine.errors import BrushgraphError
+from simulators.grbl_sim import Contact, Faults, GrblSim
+
+
+def simulator_for(
+    profile: Profile, faults: Faults | None = None, line_time: float = 0.0025
+) -> GrblSim:
+    """A simulated GRBL board set up like the machine of ``profile`` ($ settings, paper, homing)."""
+    settings = {
+        11: profile.junction_deviation,
+        110: profile.feed_travel,
+        111: profile.feed_travel,
+        112: profile.feed_z,
+        120: profile.acceleration,
+        121: profile.acceleration,
+        122: profile.z_acceleration,
+        130: profile.bed_width,
+        131: profile.bed_height,
+    }
+    if profile.lift == "servo":
+        contact = Contact(servo_down=profile.servo_down)
+    elif profile.kind == "brush":
+        contact = Contact(paper_z=0.0)
+    else:
+        contact = Contact(paper_z=profile.z_down)
+    return GrblSim(
+        settings=settings,
+        faults=faults,
+        contact=contact,
+        line_time=line_time,
+        homing=profile.homing,
+    )
+
+
+def _profile(name: str) -> Profile:
+    try:
+        return load_profile(name)
+    except BrushgraphError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _job_log(args, output_hint: Path) -> JobLog:
+    if args.store:
+        if not args.doc:
+            raise UserError("--store needs --doc DOC_ID (the document whose log holds the job)")
+        from events.store import Store  # noqa: PLC0415 (only when asked for)
+
+        return StoreJobLog(Store(args.store), args.doc)
+    path = Path(args.job_log) if args.job_log else output_hint.with_suffix(".jobs.jsonl")
+    return FileJobLog(path)
+
+
+def _offset(text: str | None):
+    if text is None:
+        return None
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise UserError(f"--offset must be X,Y in mm, got {text!r}") from None
+    return (x, y)
+
+
+def cmd_plot(args) -> int:
+    profile = _profile(args.profile)
+    src = Path(args.input)
+    if src.suffix.lower() != ".json":
+        raise UserError(
+            f"{args.input}: give a stroke list (.json); plotting a document id directly needs "
+            "the painting view of documents"
+        )
+    try:
+        strokes = load_strokes(src)
+        plan = build_plan(
+            strokes,
+            profile,
+            scale=args.scale,
+            offset=_offset(args.offset),
+            time_budget=args.time_budget,
+        )
+    except BrushgraphError as exc:
+        raise UserError(str(exc)) from None
+    adapter = adapter_for(profile)
+    program = adapter.emit(plan)
+    est = adapter.estimate(program)
+    st = plan.stats
+    summary = (
+        f"{st['strokes']} strokes -> {st['paths']} paths, {st['segments']} segments, "
+        f"{len(program.lines)} lines; drawn {st['drawn_mm'] / 1000:.2f} m, pen-up "
+        f"{st['travel_mm'] / 1000:.2f} m, {st['reloads']} reloads; estimated "
+        f"{est / 60:.1f} min on {profile.name}"
+    )
+    if args.output:
+        Path(args.output).write_text("\n".join(program.lines) + "\n", encoding="ascii")
+    if args.dry_run or not args.port:
+        print(summary)
+        if not args.dry_run and not args.port:
+            print("(no --port given: nothing sent)", file=sys.stderr)
+        return 0
+    print(summary, file=sys.stderr)
+    log = _job_log(args, Path(args.output) if args.output else src)
+    start_step = 0
+    if args.resume:
+        last_lines = [last for _, last in program.step_lines]
+        try:
+            start_step = log.resume_point(args.resume, last_lines)
+        except BrushgraphError as exc:
+            raise UserError(str(exc)) from None
+        if start_step >= len(plan.steps):
+            print(f"job {args.resume} already finished every step")
+            return 0
+        print(f"resuming {args.resume} at step {start_step + 1}/{len(plan.steps)}", file=sys.stderr)
+    controls = Controls()
+    _install_signals(controls)
+    try:
+        result, job_id = adapter.plot(
+            plan,
+            program,
+            args.port,
+            start_step=start_step,
+            log=log,
+            controls=controls,
+            mode=args.mode,
+            show_progress=True,
+        )
+    except BrushgraphError as exc:
+        raise UserError(str(exc)) from None
+    return _report(result, job_id)
+
+
+def _report(result: Finished, job_id: str) -> int:
+    if result.status == "finished":
+        print(f"job {job_id}: finished")
+        return 0
+    print(f"job {job_id}: {result.status}: {result.reason}", file=sys.stderr)
+    print(
+        f"resume with --resume {job_id} (from step {result.last_finished_step + 2})",
+        file=sys.stderr,
+    )
+    return 1
+
+
+def _install_signals(controls: Controls) -> None:
+    """Ctrl-C aborts (pen up); SIGUSR1 pauses at the next pen-up, SIGUSR2 resumes."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    signal.signal(signal.SIGINT, lambda *_: controls.abort("interrupted (Ctrl-C)"))
+    signal.signal(signal.SIGUSR1, lambda *_: controls.pause())
+    signal.signal(signal.SIGUSR2, lambda *_: controls.resume())
+
+
+def cmd_profiles(args) -> int:
+    for p in all_profiles():
+        print(p.summary())
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from simulators.pty import PtyPlotter  # noqa: PLC0415
+    from simulators.render import render_path  # noqa: PLC0415
+
+    profile = _profile(args.profile)
+    faults = Faults(
+        drop_after_line=args.drop_after, error_on_line=args.error_on, alarm_on_line=args.alarm_on
+    )
+    sim = simulator_for(profile, faults)
+    plotter = PtyPlotter(
+        sim, baud=args.baud, latency=args.latency, speed=args.speed, link_path=args.link
+    )
+    path = plotter.start()
+    print(path, flush=True)
+    print(f"simulating {profile.name} ({args.speed:g}x time); Ctrl-C to stop", file=sys.stderr)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        while not stop.wait(0.2):
+            pass
+    finally:
+        plotter.stop()
+    with plotter.lock:
+        segs = list(sim.segments)
+    drawn = sum(1 for s in segs if s.touch)
+    print(
+        f"recorded {len(segs)} segments ({drawn} on the paper), {sim.now:.1f} s simulated, "
+        f"{sim.dropped_bytes} bytes dropped",
+        file=sys.stderr,
+    )
+    if args.png:
+        render_path(segs, (profile.bed_width, profile.bed_height), args.png, contact=sim.contact)
+        print(f"wrote {args.png}", file=sys.stderr)
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "plot",
+        help="plot a stroke list on a GRBL pen or brush plotter",
+        description="Plan, check and stream a stroke list to a plotter.",
+    )
+    p.add_argument("input", help="stroke list JSON (brushgraph-strokes)")
+    p.add_argument("--profile", required=True, help="machine profile name or .toml path")
+    p.add_argument("--port", help="serial port: /dev/ttyUSB0, socket://host:port, a pty")
+    p.add_argument("--dry-run", action="store_true", help="print the plan; send nothing")
+    p.add_argument("-o", "--output", help="write the G-code here")
+    p.add_argument(
+        "--mode",
+        choices=("count", "send-response"),
+        default="count",
+        help="streaming: character counting (default) or send-response",
+    )
+    p.add_argument("--scale", type=float, help="mm per pixel instead of fitting the canvas")
+    p.add_argument("--offset", help="X,Y mm of the drawing's lower-left corner (with --scale)")
+    p.add_argument(
+        "--time-budget",
+        type=float,
+        default=None,
+        help="cap ordering at this many seconds (makes the plan machine-dependent)",
+    )
+    p.add_argument("--resume", metavar="JOB_ID", help="continue a stopped job from its log")
+    p.add_argument("--job-log", help="JSON-lines job log (default: next to the output)")
+    p.add_argument("--store", help="event store URL (sqlite:///...) to log the job in")
+    p.add_argument("--doc", help="document id whose log holds the job (with --store)")
+    p.set_defaults(func=cmd_plot)
+
+    q = subparsers.add_parser("profiles", help="list the machine profiles")
+    q.set_defaults(func=cmd_profiles)
+
+    s = subparsers.add_parser("simulate", help="a simulated GRBL plotter on a pseudo-terminal")
+    s.add_argument("--profile", required=True, help="machine profile to simulate")
+    s.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
+    s.add_argument("--latency", type=float, default=0.016, help="link latency, s")
+    s.add_argument("--baud", type=int, default=115200)
+    s.add_argument("--link", help="keep a symlink to the pty here (survives link drops)")
+    s.add_argument("--png", help="render the recorded tool path to this PNG on exit")
+    s.add_argument("--drop-after", type=int, help="fault: drop the link after line N")
+    s.add_argument("--error-on", type=int, help="fault: answer error:20 to line N")
+    s.add_argument("--alarm-on", type=int, help="fault: hard-limit alarm on line N")
+    s.set_defaults(func=cmd_simulate)
