@@ -32,7 +32,14 @@ from engine.document import (
 )
 from engine.errors import BrushgraphError, InputError
 from events.schema import ValidEvent, upcast, validate_event
-from events.store import CreatedDocument, Document, SeqConflict, Store, StoredEvent
+from events.store import (
+    CreatedDocument,
+    Document,
+    SeqConflict,
+    Store,
+    StoredEvent,
+    bundle_from_bytes,
+)
 
 #: Default snapshot interval (events). Replay to a seq applies at most this many - 1 events.
 SNAPSHOT_EVERY = 100
@@ -206,6 +213,32 @@ def write_snapshots(
                 doc_id, ev.seq, SNAPSHOT_FORMAT, ev.state_hash, state_to_bytes(state)
             )
     return written
+
+
+def import_bundle(
+    store: Store,
+    data: bytes,
+    *,
+    cache_dir: str | Path | None = None,
+    snapshot_every: int = SNAPSHOT_EVERY,
+) -> CreatedDocument:
+    """Import an exported file (:func:`events.store.bundle_to_bytes`): the log is replayed first
+    and must reproduce every stored hash (else :class:`HashMismatch`, nothing stored); then it
+    is stored as it was, with fresh tokens, and snapshotted."""
+    bundle = bundle_from_bytes(data)
+    doc = bundle["document"]
+    base = prepare_cached(
+        bundle["image"]["data"], PrepareParams.from_dict(doc["params"]), cache_dir
+    )
+    try:
+        evs = [StoredEvent(**{**e, "doc_id": doc["doc_id"]}) for e in bundle["events"]]
+    except TypeError as err:
+        raise ReplayError(f"malformed event in the file: {err}") from None
+    fold(base, evs)
+    created = store.import_document(bundle)
+    if snapshot_every:
+        write_snapshots(store, doc["doc_id"], snapshot_every, base=base)
+    return created
 
 
 def derived_event_id(*parts: str) -> str:
