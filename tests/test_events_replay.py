@@ -1,0 +1,239 @@
+"""Replay through the real engine: a replayed session equals the live State with and without
+snapshots, to any seq; a tampered log, hash or snapshot fails loudly; live documents catch up."""
+
+import io
+import sqlite3
+import tempfile
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from PIL import Image
+
+from engine.document import BRUSHES, _hash_content, state_hash
+from events.replay import (
+    HashMismatch,
+    LiveDocument,
+    ReplayError,
+    replay,
+    verify,
+    write_snapshots,
+)
+from events.store import SeqConflict, Store
+
+H, W = 40, 56
+
+
+def _image_bytes() -> bytes:
+    """A small image with known structure: three flat rectangles and a disc, light noise."""
+    rng = np.random.default_rng(7)
+    img = np.full((H, W, 3), 200, np.uint8)
+    img[4:20, 4:26] = (180, 40, 40)
+    img[22:36, 8:30] = (40, 160, 60)
+    yy, xx = np.mgrid[0:H, 0:W]
+    img[(yy - 20) ** 2 + (xx - 42) ** 2 < 90] = (30, 30, 170)
+    img = np.clip(img.astype(int) + rng.integers(-6, 7, img.shape), 0, 255).astype(np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, "PNG")
+    return buf.getvalue()
+
+
+IMAGE = _image_bytes()
+
+
+def eid(*parts) -> str:
+    return str(uuid.uuid5(uuid.NAMESPACE_OID, "/".join(map(str, parts))))
+
+
+def stack_hashes(state):
+    return (
+        [_hash_content(state.base_id, c) for c in state.undo_stack],
+        [_hash_content(state.base_id, c) for c in state.redo_stack],
+        state.seq,
+    )
+
+
+@pytest.fixture
+def store(tmp_path):
+    s = Store(f"sqlite:///{tmp_path / 'r.db'}")
+    yield s
+    s.close()
+
+
+def lam_event(i, lam):
+    return {"type": "threshold.set", "payload": {"lambda": lam}, "event_id": eid("lam", i)}
+
+
+# --- the property: replay == live -----------------------------------------------------------
+
+point = st.tuples(st.floats(0, W - 1), st.floats(0, H - 1)).map(list)
+stroke_types = sorted(t for t in BRUSHES if t.endswith(".stroke"))
+
+
+def _stroke(event_type):
+    fields = {"points": st.lists(point, min_size=1, max_size=8), "radius": st.floats(1.5, 8)}
+    if event_type == "freehand.stroke":
+        fields["mode"] = st.sampled_from(["snap", "manual"])
+    return st.fixed_dictionaries(fields).map(lambda p: (event_type, p))
+
+
+session_event = st.one_of(
+    st.floats(0, 1).map(lambda lam: ("threshold.set", {"lambda": lam})),
+    st.just(("undo", {})),
+    st.just(("redo", {})),
+    st.integers(0, 50).map(lambda n: ("plot.progress", {"job_id": "j", "line": n, "stroke": 0})),
+    *[_stroke(t) for t in stroke_types],
+)
+
+
+@settings(
+    max_examples=12,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(
+    session=st.lists(session_event, min_size=1, max_size=30),
+    batch_sizes=st.lists(st.integers(1, 4), min_size=1, max_size=30),
+    every=st.integers(2, 7),
+    data=st.data(),
+)
+def test_replay_equals_live_with_and_without_snapshots(session, batch_sizes, every, data):
+    with tempfile.TemporaryDirectory() as tmp:
+        store = Store(f"sqlite:///{Path(tmp) / 'p.db'}")
+        live, created = LiveDocument.create(store, IMAGE, snapshot_every=every)
+        doc_id = created.document.doc_id
+        hashes = {1: created.event.state_hash}
+        events = [
+            {"type": t, "payload": p, "event_id": eid("prop", i)}
+            for i, (t, p) in enumerate(session)
+        ]
+        i = k = 0
+        while i < len(events):
+            n = batch_sizes[k % len(batch_sizes)]
+            applied = live.submit(events[i : i + n])
+            assert not any(a.duplicate for a in applied)
+            hashes.update({a.event.seq: a.event.state_hash for a in applied})
+            assert applied[-1].event.state_hash == state_hash(live.state)
+            i, k = i + n, k + 1
+        head = live.head
+        assert head == len(events) + 1 and sorted(hashes) == list(range(1, head + 1))
+        assert store.snapshot_seqs(doc_id) == list(range(every, head + 1, every))
+
+        fresh = replay(store, doc_id, use_snapshots=False)
+        snapped = replay(store, doc_id)
+        for r in (fresh, snapped):
+            assert r.state_hash == state_hash(live.state) == hashes[head]
+            assert stack_hashes(r.state) == stack_hashes(live.state)
+        assert fresh.snapshot_seq is None and fresh.events_applied == head
+        if head >= every:
+            assert snapped.snapshot_seq == head // every * every
+            assert snapped.events_applied == head - snapped.snapshot_seq
+
+        # Time travel to any seq: from the nearest snapshot, equal to the scratch replay.
+        t = data.draw(st.integers(1, head), label="to_seq")
+        a, b = replay(store, doc_id, t), replay(store, doc_id, t, use_snapshots=False)
+        assert a.state_hash == b.state_hash == hashes[t]
+        assert stack_hashes(a.state) == stack_hashes(b.state)
+        assert a.snapshot_seq == (t // every * every or None)
+        assert a.events_applied == t - (a.snapshot_seq or 0) < every
+        assert verify(store, doc_id).snapshots == len(store.snapshot_seqs(doc_id))
+        store.close()
+
+
+# --- the audit check ------------------------------------------------------------------------
+
+
+def _session(store, n=12, every=5):
+    live, created = LiveDocument.create(store, IMAGE, snapshot_every=every)
+    for i in range(n):
+        live.submit([lam_event(i, round(0.05 + 0.07 * i, 2))])
+        if i % 4 == 3:
+            live.submit([{"type": "undo", "payload": {}, "event_id": eid("undo", i)}])
+    return live
+
+
+def _sql(store, sql, *args):
+    raw = sqlite3.connect(store.engine.url.database)
+    raw.execute(sql, args)
+    raw.commit()
+    raw.close()
+
+
+def test_tampered_hash_is_a_loud_error(store):
+    live = _session(store)
+    doc = live.doc_id
+    assert verify(store, doc).events == live.head
+    _sql(store, "UPDATE events SET state_hash = ? WHERE doc_id = ? AND seq = 7", "0" * 64, doc)
+    with pytest.raises(HashMismatch) as err:
+        verify(store, doc)
+    assert err.value.seq == 7 and err.value.stored == "0" * 64
+    assert "HASH MISMATCH" in str(err.value) and doc in str(err.value)
+    with pytest.raises(HashMismatch):
+        replay(store, doc, 9, use_snapshots=False)
+    # Replaying to before the damage still works.
+    assert replay(store, doc, 6).seq == 6
+
+
+def test_tampered_payload_is_caught_at_its_seq(store):
+    live = _session(store)
+    doc = live.doc_id
+    _sql(
+        store, "UPDATE events SET payload = ? WHERE doc_id = ? AND seq = 4", '{"lambda":0.99}', doc
+    )
+    with pytest.raises(HashMismatch) as err:
+        verify(store, doc)
+    assert err.value.seq == 4
+
+
+def test_tampered_snapshot_is_refused(store):
+    live = _session(store, n=12, every=5)
+    doc = live.doc_id
+    assert store.snapshot_seqs(doc) == [5, 10, 15]
+    # Put the State of seq 5 where the snapshot of seq 10 belongs.
+    _sql(
+        store,
+        "UPDATE snapshots SET data = (SELECT data FROM snapshots WHERE doc_id = ?1 AND seq = 5) "
+        "WHERE doc_id = ?1 AND seq = 10",
+        doc,
+    )
+    with pytest.raises(HashMismatch) as err:
+        replay(store, doc, 12)
+    assert err.value.seq == 10 and "snapshot" in str(err.value)
+    with pytest.raises(HashMismatch):
+        verify(store, doc)
+    # The log itself is fine: without snapshots the replay succeeds, and rebuilt snapshots work.
+    assert replay(store, doc, 12, use_snapshots=False).seq == 12
+    store.delete_snapshots(doc)
+    assert write_snapshots(store, doc, 5) == 3
+    assert replay(store, doc, 12).snapshot_seq == 10
+
+
+def test_replay_range_is_checked(store):
+    live = _session(store, n=2)
+    with pytest.raises(ReplayError):
+        replay(store, live.doc_id, live.head + 1)
+    with pytest.raises(ReplayError):
+        replay(store, live.doc_id, 0)
+
+
+# --- live documents ---------------------------------------------------------------------------
+
+
+def test_two_live_documents_catch_up_on_conflict(store):
+    a, created = LiveDocument.create(store, IMAGE, snapshot_every=4)
+    b = LiveDocument(store, created.document.doc_id, snapshot_every=4)
+    a.submit([lam_event(1, 0.3)])
+    # b is stale: without a pinned expected_seq it catches up and appends on the new head.
+    out = b.submit([lam_event(2, 0.6)])
+    assert out[0].event.seq == 3 and b.head == 3
+    # With a pinned, stale expected_seq the client is told (after catching up).
+    with pytest.raises(SeqConflict):
+        a.submit([lam_event(3, 0.7)], expected_seq=2)
+    assert a.head == 3 and state_hash(a.state) == state_hash(b.state)
+    # A retried event comes back as a duplicate and changes nothing.
+    again = a.submit([lam_event(2, 0.6)])
+    assert again[0].duplicate and again[0].event.seq == 3 and a.head == 3
+    assert state_hash(a.state) == replay(store, a.doc_id).state_hash
