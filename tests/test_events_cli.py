@@ -1,0 +1,173 @@
+"""The event-log CLI end to end on a real database: new, apply (stopping at a bad line), docs,
+history, replay to SVG, verify (and its failure), export and import reproducing the hashes."""
+
+import io
+import json
+import sqlite3
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from brushgraph.cli import main
+
+
+def _image_bytes() -> bytes:
+    """48×64: two flat rectangles on a light ground (fast to prepare)."""
+    img = np.full((48, 64, 3), 210, np.uint8)
+    img[6:26, 6:30] = (170, 50, 40)
+    img[20:42, 34:58] = (40, 60, 170)
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, "PNG")
+    return buf.getvalue()
+
+
+IMAGE = _image_bytes()
+
+
+@pytest.fixture
+def env(tmp_path, monkeypatch):
+    monkeypatch.setenv("BRUSHGRAPH_DB", f"sqlite:///{tmp_path / 'cli.db'}")
+    monkeypatch.setenv("BRUSHGRAPH_CACHE", str(tmp_path / "cache"))
+    (tmp_path / "in.png").write_bytes(IMAGE)
+    return tmp_path
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def new_doc(capsys, env, title="walk"):
+    code, out, _ = run(capsys, "new", env / "in.png", "--title", title)
+    assert code == 0
+    return json.loads(out)
+
+
+def write_jsonl(path, lines):
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def test_new_apply_history_replay_verify(capsys, env):
+    doc = new_doc(capsys, env)
+    assert set(doc) >= {"doc_id", "edit_token", "view_token", "state_hash"}
+    d = doc["doc_id"]
+    write_jsonl(
+        env / "ev.jsonl",
+        [
+            '{"type": "threshold.set", "payload": {"lambda": 0.4}}',
+            '{"type": "plot.started", "payload": {"job_id": "j1", "profile": "a4"}}',
+            "",
+            '{"type": "undo", "payload": {}, "author": "bob"}',
+            '{"type": "threshold.set", "payload": {"lambda": "high"}}',
+            '{"type": "redo", "payload": {}}',
+        ],
+    )
+    code, _, err = run(capsys, "apply", d, env / "ev.jsonl", "--author", "ann")
+    assert code == 2
+    assert "line 5" in err and "payload.lambda" in err and "3 new events" in err
+    code, out, _ = run(capsys, "history", d)
+    lines = out.splitlines()
+    assert [ln.split()[0] for ln in lines] == ["1", "2", "3", "4"]
+    assert "ann" in lines[1] and "threshold.set" in lines[1] and "0.4" in lines[1]
+    assert "bob" in lines[3] and "undo" in lines[3]
+
+    # Fix the line and apply the same file again: the first lines are not stored twice.
+    text = (env / "ev.jsonl").read_text().replace('"high"', "0.9")
+    (env / "ev.jsonl").write_text(text)
+    code, out, _ = run(capsys, "apply", d, env / "ev.jsonl", "--author", "ann")
+    assert code == 0
+    summary = json.loads(out)
+    assert (summary["stored"], summary["duplicates"], summary["head_seq"]) == (2, 3, 6)
+
+    code, out, _ = run(capsys, "history", d, "--json", "--after", "4")
+    stored = [json.loads(x) for x in out.splitlines()]
+    assert [e["seq"] for e in stored] == [5, 6] and stored[0]["payload"] == {"lambda": 0.9}
+    assert stored[-1]["state_hash"] == summary["state_hash"]
+
+    code, out, _ = run(capsys, "replay", d, "--to", 2, "-o", env / "at2.svg")
+    assert code == 0 and json.loads(out)["seq"] == 2
+    root = ET.parse(env / "at2.svg").getroot()
+    assert root.tag.endswith("svg")
+    assert (
+        json.loads(out)["state_hash"]
+        == json.loads(run(capsys, "history", d, "--json", "--after", 1, "--limit", 1)[1])[
+            "state_hash"
+        ]
+    )
+
+    code, out, _ = run(capsys, "docs")
+    assert d in out and "walk" in out
+    code, out, _ = run(capsys, "verify", d)
+    assert code == 0 and out.startswith(f"ok {d}: 6 events")
+
+    raw = sqlite3.connect(env / "cli.db")
+    raw.execute("UPDATE events SET payload = '{\"lambda\":0.5}' WHERE seq = 2")
+    raw.commit()
+    raw.close()
+    code, _, err = run(capsys, "verify", d)
+    assert code == 1 and "HASH MISMATCH" in err and "seq 2" in err
+
+
+def test_export_import_reproduces_the_hashes(capsys, env, monkeypatch):
+    d = new_doc(capsys, env)["doc_id"]
+    write_jsonl(
+        env / "ev.jsonl",
+        [json.dumps({"type": "threshold.set", "payload": {"lambda": i / 20}}) for i in range(12)],
+    )
+    assert run(capsys, "apply", d, env / "ev.jsonl")[0] == 0
+    _, before, _ = run(capsys, "history", d, "--json")
+    assert run(capsys, "export", d, "-o", env / "doc.zip")[0] == 0
+    # The same document exports to the same bytes.
+    assert run(capsys, "export", d, "-o", env / "again.zip")[0] == 0
+    assert (env / "doc.zip").read_bytes() == (env / "again.zip").read_bytes()
+    code, _, err = run(capsys, "import", env / "doc.zip")
+    assert code == 2 and "already exists" in err
+
+    monkeypatch.setenv("BRUSHGRAPH_DB", f"sqlite:///{env / 'other.db'}")
+    code, out, _ = run(capsys, "import", env / "doc.zip")
+    assert code == 0
+    imported = json.loads(out)
+    assert imported["doc_id"] == d and imported["head_seq"] == 13
+    _, after, _ = run(capsys, "history", d, "--json")
+    assert after == before
+    code, out, _ = run(capsys, "verify")
+    assert code == 0 and "13 events" in out
+
+
+def test_import_refuses_a_doctored_file(capsys, env, monkeypatch):
+    import zipfile
+
+    d = new_doc(capsys, env)["doc_id"]
+    write_jsonl(env / "ev.jsonl", ['{"type": "threshold.set", "payload": {"lambda": 0.3}}'])
+    run(capsys, "apply", d, env / "ev.jsonl")
+    run(capsys, "export", d, "-o", env / "doc.zip")
+    src = zipfile.ZipFile(env / "doc.zip")
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as z:
+        for name in src.namelist():
+            data = src.read(name)
+            if name == "events.jsonl":
+                data = data.replace(b'"lambda":0.3', b'"lambda":0.8')
+            z.writestr(name, data)
+    (env / "bad.zip").write_bytes(out.getvalue())
+    monkeypatch.setenv("BRUSHGRAPH_DB", f"sqlite:///{env / 'other.db'}")
+    code, _, err = run(capsys, "import", env / "bad.zip")
+    assert code == 2 and "HASH MISMATCH" in err and "seq 2" in err
+    code, out, _ = run(capsys, "docs", "--json")
+    assert out == ""  # nothing was stored
+    (env / "junk.zip").write_bytes(b"not a zip")
+    code, _, err = run(capsys, "import", env / "junk.zip")
+    assert code == 2 and "not a readable" in err
+
+
+def test_user_errors_are_one_line(capsys, env):
+    code, _, err = run(capsys, "history", "no-such-doc")
+    assert code == 2 and "no document" in err and len(err.strip().splitlines()) == 1
+    (env / "bad.png").write_bytes(b"not an image")
+    code, _, err = run(capsys, "new", env / "bad.png")
+    assert code == 2 and err.strip().splitlines()[-1].startswith("brushgraph: error:")
+    code, out, _ = run(capsys, "docs", "--json")
+    assert out == ""
