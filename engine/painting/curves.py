@@ -1,0 +1,65 @@
+"""Stroke centre lines and widths from grouped tokens (thesis 7.1).
+
+Moment strokes: token centroids are the control polygon of a clamped cubic B-spline, token
+widths the coefficients of a scalar B-spline on the same knots; the polygon is extended at both
+ends so the stroke reaches the segment's ends. Cone strokes use the ridge points directly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def bspline_stroke(
+    control: np.ndarray, widths: np.ndarray, step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sample a uniform cubic B-spline with control polygon ``control`` (m, 2) and a scalar
+    B-spline of ``widths`` (m,) on the same parameter, about every ``step`` px.
+
+    The end control points are tripled, which clamps the curve: it starts exactly at the first
+    control point and ends at the last, and is tangent to the polygon there. Returns points
+    (n, 2) and widths (n,).
+    """
+    m = len(control)
+    if m == 1:
+        return control.copy(), widths.copy()
+    q = np.concatenate([control[:1], control[:1], control, control[-1:], control[-1:]])
+    qw = np.concatenate([widths[:1], widths[:1], widths, widths[-1:], widths[-1:]])
+    segments = m + 1
+    poly_len = float(np.hypot(*np.diff(control, axis=0).T).sum())
+    n = max(2, int(np.ceil(poly_len / step)) + 1)
+    u = np.linspace(0.0, segments, n)
+    seg = np.minimum(u.astype(np.int64), segments - 1)
+    t = u - seg
+    t2, t3 = t * t, t * t * t
+    basis = np.stack([(1 - t) ** 3, 3 * t3 - 6 * t2 + 4, -3 * t3 + 3 * t2 + 3 * t + 1, t3], 1) / 6.0
+    idx = seg[:, None] + np.arange(4)
+    pts = np.einsum("nk,nkd->nd", basis, q[idx])
+    wid = np.einsum("nk,nk->n", basis, qw[idx])
+    return pts, np.maximum(wid, 0.0)
+
+
+def extend_ends(control: np.ndarray, widths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Add a control point before the first and after the last (thesis 7.1: "an offset ... the
+    same as between the first and second points"). The offset keeps that direction but is half
+    the end width long: a ridge ends about half a width from the segment's end, so this is the
+    length that reaches it without overshooting."""
+    if len(control) < 2:
+        return control, widths
+    d0 = control[0] - control[1]
+    d1 = control[-1] - control[-2]
+    n0, n1 = np.hypot(*d0), np.hypot(*d1)
+    head = control[0] + (d0 / n0 * widths[0] / 2 if n0 > 0 else 0)
+    tail = control[-1] + (d1 / n1 * widths[-1] / 2 if n1 > 0 else 0)
+    return (
+        np.vstack([head, control, tail]),
+        np.concatenate([[widths[0]], widths, [widths[-1]]]),
+    )
+
+
+def widest_first(points: np.ndarray, widths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reverse a stroke whose last third is wider than its first (thesis 7.5: start wide)."""
+    q = max(1, len(widths) // 3)
+    if widths[-q:].mean() > widths[:q].mean():
+        return points[::-1].copy(), widths[::-1].copy()
+    return points, widths

@@ -1,0 +1,310 @@
+"""Grouping tokens into strokes (thesis 6.2-6.4).
+
+A stroke is an ordered list of (token index, reversed) pairs. ``group_moments`` is the
+Prim-like merge of token moments with the 45 degree test, then orphan attachment;
+``group_cones`` merges chains whose end cones (7 px) reach each other. Tokens of different
+segments are only joined when cross-region merging is on and their colours are close (6.4).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from engine.painting.config import PaintConfig
+from engine.painting.tokens import Tokens
+
+Stroke = list[tuple[int, bool]]
+
+
+class _Chains:
+    """Strokes under construction: ordered token lists with O(1) end lookup."""
+
+    def __init__(self, n: int, members: np.ndarray):
+        self.of = {int(t): int(t) for t in members}
+        self.items: dict[int, list[int]] = {int(t): [int(t)] for t in members}
+        self.rev: dict[int, bool] = {int(t): False for t in members}
+
+    def end_of(self, t: int) -> str | None:
+        """'head', 'tail', 'both' (single token) or None when t is inside its stroke."""
+        s = self.items[self.of[t]]
+        if len(s) == 1:
+            return "both"
+        return "head" if s[0] == t else "tail" if s[-1] == t else None
+
+    def neighbour(self, t: int) -> int | None:
+        """The token next to end token t inside its stroke."""
+        s = self.items[self.of[t]]
+        if len(s) == 1:
+            return None
+        return s[1] if s[0] == t else s[-2]
+
+    def join(self, a: int, b: int) -> None:
+        """Join the stroke ending at a to the stroke starting at b (flipping either as needed)."""
+        sa, sb = self.of[a], self.of[b]
+        la, lb = self.items.pop(sa), self.items.pop(sb)
+        if la[-1] != a:
+            la.reverse()
+            for t in la:
+                self.rev[t] = not self.rev[t]
+        if lb[0] != b:
+            lb.reverse()
+            for t in lb:
+                self.rev[t] = not self.rev[t]
+        merged = la + lb
+        self.items[sa] = merged
+        for t in lb:
+            self.of[t] = sa
+
+    def strokes(self) -> list[Stroke]:
+        out = [[(t, self.rev[t]) for t in items] for items in self.items.values()]
+        out.sort(key=lambda s: s[0][0])
+        return out
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.hypot(v[..., 0], v[..., 1])
+    return v / np.where(n > 0, n, 1)[..., None]
+
+
+def _compatible(tok: Tokens, i: np.ndarray, j: np.ndarray, cfg: PaintConfig) -> np.ndarray:
+    same = tok.segment[i] == tok.segment[j]
+    if not cfg.cross_region:
+        return same
+    close = np.abs(tok.color[i] - tok.color[j]).mean(1) <= cfg.cross_region_color
+    return same | close
+
+
+def _outward(tok: Tokens, ch: _Chains, t: int, toward: np.ndarray) -> np.ndarray:
+    """Direction in which stroke end token t continues: away from its stroke neighbour, or
+    along its own major axis (signed to face ``toward``) when it is alone."""
+    nb = ch.neighbour(t)
+    if nb is not None:
+        return _unit(tok.pos[t] - tok.pos[nb])
+    a = tok.axis[t]
+    return a if np.dot(a, toward - tok.pos[t]) >= 0 else -a
+
+
+def group_moments(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
+    """Prim-like merge of tokens by weighted moments, then orphan attachment (thesis 6.2).
+
+    Edges join tokens whose centroids are within a distance tolerance (half their lengths plus
+    ``merge_gap`` plus a quarter of their widths); cost = normalised distance + orientation
+    difference + colour difference. In rising cost order a merge succeeds when both tokens end
+    their strokes, the stroke directions at both ends point at the other token within
+    ``merge_angle`` and make an angle under ``merge_angle`` with each other.
+    """
+    regular = np.flatnonzero(~tok.orphan)
+    ch = _Chains(len(tok), np.arange(len(tok)))
+    cos_merge = np.cos(np.radians(cfg.merge_angle))
+    if len(regular) > 1:
+        i, j, d = _pairs(
+            tok.pos[regular], tok.length[regular] + cfg.merge_gap + 0.5 * tok.width[regular]
+        )
+        i, j = regular[i], regular[j]
+        tol = 0.5 * (tok.length[i] + tok.length[j]) + cfg.merge_gap
+        tol += 0.25 * (tok.width[i] + tok.width[j])
+        ok = (d <= tol) & (d > 0.25) & _compatible(tok, i, j, cfg)
+        i, j, d, tol = i[ok], j[ok], d[ok], tol[ok]
+        dtheta = np.arccos(np.clip(np.abs(np.einsum("ij,ij->i", tok.axis[i], tok.axis[j])), 0, 1))
+        dcol = np.abs(tok.color[i] - tok.color[j]).mean(1) / 255.0
+        cost = d / tol + dtheta / (np.pi / 2) + 4 * dcol
+        for k in np.lexsort((j, i, cost)):
+            a, b = int(i[k]), int(j[k])
+            if ch.of[a] == ch.of[b] or ch.end_of(a) is None or ch.end_of(b) is None:
+                continue
+            pa, pb = tok.pos[a], tok.pos[b]
+            va, vb = _outward(tok, ch, a, pb), _outward(tok, ch, b, pa)
+            u = _unit(pb - pa)
+            if np.dot(va, u) < cos_merge or np.dot(vb, -u) < cos_merge:
+                continue
+            if np.dot(va, -vb) < cos_merge:
+                continue
+            ch.join(a, b)
+    _attach_orphans(tok, ch, cfg)
+    _absorb_orphans(tok, ch)
+    return ch.strokes()
+
+
+def _absorb_orphans(tok: Tokens, ch: _Chains) -> None:
+    """Drop orphans still alone whose point lies inside the body of a token of another stroke of
+    the same segment: a dab there would repaint paint already laid (an economy the thesis's
+    residual orphans lack; only redundant dabs go, nothing uncovered)."""
+    lone = [items[0] for items in ch.items.values() if len(items) == 1 and tok.orphan[items[0]]]
+    body = np.flatnonzero(~tok.orphan)
+    if not lone or len(body) == 0:
+        return
+    lone_arr = np.array(lone)
+    tree = cKDTree(tok.pos[body])
+    dist, k = tree.query(tok.pos[lone_arr], k=min(4, len(body)))
+    dist, k = dist.reshape(len(lone_arr), -1), k.reshape(len(lone_arr), -1)
+    near = body[k]
+    inside = (dist <= 0.5 * tok.width[near]) & (tok.segment[near] == tok.segment[lone_arr][:, None])
+    for o in lone_arr[inside.any(1)]:
+        ch.items.pop(ch.of[int(o)])
+
+
+def _pairs(pos: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All index pairs i < j with |pos_i - pos_j| <= max(reach_i, reach_j), and distances."""
+    if len(pos) < 2:
+        e = np.zeros(0, np.int64)
+        return e, e, np.zeros(0)
+    tree = cKDTree(pos)
+    hits = tree.query_ball_point(pos, reach, return_sorted=True)
+    counts = np.array([len(h) for h in hits])
+    i = np.repeat(np.arange(len(pos)), counts)
+    j = np.concatenate(hits).astype(np.int64) if counts.sum() else np.zeros(0, np.int64)
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    keep = lo != hi
+    key = np.unique(lo[keep] * len(pos) + hi[keep])
+    i, j = key // len(pos), key % len(pos)
+    return i, j, np.hypot(*(pos[i] - pos[j]).T)
+
+
+def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
+    """Attach orphans lying in the 45 degree cone at a stroke end, out to twice the hypotenuse of
+    the end token's semi-axes (thesis 6.2). Repeated while attachments happen, so an attached
+    orphan can take the next one; each pass gives an end at most one orphan, cheapest first."""
+    orphans = np.flatnonzero(tok.orphan)
+    if len(orphans) == 0 or len(orphans) == len(tok):
+        return
+    cos_cone = np.cos(np.radians(cfg.merge_angle / 2))
+    tree = cKDTree(tok.pos[orphans])
+    free = np.zeros(len(tok), bool)
+    free[orphans] = True
+    for _ in range(16):
+        end_tok, end_dir = [], []
+        for items in ch.items.values():
+            if len(items) == 1:
+                e = items[0]
+                if not tok.orphan[e]:
+                    end_tok += [e, e]
+                    end_dir += [tok.axis[e], -tok.axis[e]]
+                continue
+            for e, nb in ((items[0], items[1]), (items[-1], items[-2])):
+                end_tok.append(e)
+                end_dir.append(tok.pos[e] - tok.pos[nb])
+        if not end_tok:
+            return
+        e_arr = np.array(end_tok)
+        v = _unit(np.array(end_dir, np.float64))
+        size = np.where(tok.orphan[e_arr], tok.width[e_arr], tok.length[e_arr])
+        reach = 2 * np.hypot(size / 2, tok.width[e_arr] / 2)
+        hits = tree.query_ball_point(tok.pos[e_arr], reach)
+        counts = np.array([len(h) for h in hits])
+        if counts.sum() == 0:
+            return
+        k_end = np.repeat(np.arange(len(e_arr)), counts)
+        o = orphans[np.concatenate(hits).astype(np.int64)]
+        e = e_arr[k_end]
+        dv = tok.pos[o] - tok.pos[e]
+        dist = np.hypot(dv[:, 0], dv[:, 1])
+        cos = np.einsum("ij,ij->i", v[k_end], dv) / np.where(dist > 0, dist, 1)
+        ok = free[o] & (dist > 0.25) & (cos >= cos_cone) & _compatible(tok, e, o, cfg)
+        if not ok.any():
+            return
+        k_end, o, e, dist = k_end[ok], o[ok], e[ok], dist[ok]
+        dcol = np.abs(tok.color[o] - tok.color[e]).mean(1) / 255.0
+        cost = dist / reach[k_end] + 4 * dcol
+        used: set[int] = set()
+        attached = False
+        for c in np.lexsort((o, k_end, cost)):
+            oc, ec, kc = int(o[c]), int(e[c]), int(k_end[c])
+            if not free[oc] or ec in used or ch.end_of(ec) is None:
+                continue
+            items = ch.items[ch.of[ec]]
+            front = len(items) > 1 and items[0] == ec
+            if len(items) == 1:  # one token: the cone's side says which end it extends
+                front = np.dot(v[kc], tok.axis[ec]) < 0
+            ch.items.pop(ch.of[oc])
+            ch.of[oc] = ch.of[ec]
+            if front:
+                items.insert(0, oc)
+            else:
+                items.append(oc)
+            free[oc] = False
+            used.add(ec)
+            attached = True
+        if not attached:
+            return
+
+
+def group_cones(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
+    """Merge chain tokens whose end cones reach each other (thesis 6.3).
+
+    A cone opens at each end of a chain along its outward direction, ``cone_angle`` degrees to
+    either side, out to ``cone_length`` px. Two ends join when each lies in the other's cone;
+    candidate joins are taken nearest first. Orphans inside a free end's cone are attached.
+    """
+    n = len(tok)
+    ch = _Chains(n, np.arange(n))
+    regular = np.flatnonzero(~tok.orphan)
+    cos_c = np.cos(np.radians(cfg.cone_angle))
+    # End points: 2k = start of token k, 2k + 1 = end of token k.
+    ep = np.empty((2 * n, 2))
+    ep[0::2], ep[1::2] = tok.start, tok.end
+    ed = np.empty((2 * n, 2))
+    ed[0::2], ed[1::2] = tok.start_dir, tok.end_dir
+    ends = np.concatenate([2 * regular, 2 * regular + 1])
+    ends.sort()
+    free_end = {int(e): True for e in ends}
+    if len(ends) > 1:
+        i, j, d = _pairs(ep[ends], np.full(len(ends), cfg.cone_length))
+        i, j = ends[i], ends[j]
+        ok = (i // 2 != j // 2) & (d > 0) & _compatible(tok, i // 2, j // 2, cfg)
+        i, j, d = i[ok], j[ok], d[ok]
+        u = _unit(ep[j] - ep[i])
+        ok = (np.einsum("ij,ij->i", ed[i], u) >= cos_c) & (
+            np.einsum("ij,ij->i", ed[j], -u) >= cos_c
+        )
+        i, j, d = i[ok], j[ok], d[ok]
+        for k in np.lexsort((j, i, d)):
+            a, b = int(i[k]), int(j[k])
+            ta, tb = a // 2, b // 2
+            if not (free_end[a] and free_end[b]) or ch.of[ta] == ch.of[tb]:
+                continue
+            # A lone chain is oriented by the end that joins: that end must meet the other.
+            if len(ch.items[ch.of[ta]]) == 1:
+                ch.rev[ta] = a % 2 == 0
+            if len(ch.items[ch.of[tb]]) == 1:
+                ch.rev[tb] = b % 2 == 1
+            ch.join(ta, tb)
+            free_end[a] = free_end[b] = False
+    orphans = np.flatnonzero(tok.orphan)
+    if len(orphans) and len(regular):
+        tree = cKDTree(tok.pos[orphans])
+        cands = []
+        for e in ends:
+            if not free_end[int(e)]:
+                continue
+            for k in tree.query_ball_point(ep[e], cfg.cone_length):
+                o = int(orphans[k])
+                if not _compatible(tok, np.array([e // 2]), np.array([o]), cfg)[0]:
+                    continue
+                dv = tok.pos[o] - ep[e]
+                dist = float(np.hypot(*dv))
+                if dist > 0 and np.dot(ed[e], dv) / dist >= cos_c:
+                    cands.append((dist, int(e), o))
+        cands.sort()
+        taken: set[int] = set()
+        for _d, e, o in cands:
+            if o in taken or not free_end[e]:
+                continue
+            t = e // 2
+            items = ch.items[ch.of[t]]
+            # The token's start end (even e) is the stroke's front unless the token is flipped.
+            at_start = items[0] == t and ((e % 2 == 0) != ch.rev[t])
+            ch.items.pop(ch.of[o])
+            ch.of[o] = ch.of[t]
+            if at_start:
+                items.insert(0, o)
+            else:
+                items.append(o)
+            taken.add(o)
+            free_end[e] = False
+    return ch.strokes()
+
+
+def group_none(tok: Tokens) -> list[Stroke]:
+    """Every token its own stroke (the ungrouped case of the thesis's Figure 6.2)."""
+    return [[(t, False)] for t in range(len(tok))]

@@ -1,0 +1,306 @@
+"""The painting pipeline: image -> segments -> ridge sets -> tokens -> strokes (thesis ch. 3).
+
+``paint`` and ``enhance`` are pure and deterministic: the same inputs give the same StrokeList.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage as ndi
+
+from engine.errors import InputError
+from engine.painting import curves, grouping, segmentation, thinning, tokens
+from engine.painting.config import PaintConfig
+from engine.painting.strokes import Stroke, StrokeList
+
+Progress = Callable[[float, str], None]
+_PAD = 3  # room for expand/shrink twice and a background ring for the distance transform
+
+
+def _check_image(image: np.ndarray) -> np.ndarray:
+    if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
+        shape = getattr(image, "shape", None)
+        raise InputError(f"image must be an (H, W, 3) array, got shape {shape}")
+    if image.dtype != np.uint8:
+        raise InputError(f"image must be uint8, got {image.dtype}")
+    if min(image.shape[:2]) < 2:
+        raise InputError(f"image must be at least 2x2 px, got {image.shape[1]}x{image.shape[0]}")
+    return image
+
+
+def _pack(sizes: np.ndarray, width: int) -> tuple[np.ndarray, int]:
+    """Shelf-pack rectangles (n, 2) of (height, width) into rows of at most ``width`` px; returns
+    top-left corners (n, 2) and the total height. Tallest first, so shelves waste little."""
+    order = np.lexsort((np.arange(len(sizes)), -sizes[:, 0]))
+    corners = np.zeros((len(sizes), 2), np.int64)
+    x = y = shelf = 0
+    for k in order:
+        hh, ww = sizes[k]
+        if x + ww > width and x > 0:
+            y, x, shelf = y + shelf, 0, 0
+        corners[k] = (y, x)
+        x += ww
+        shelf = max(shelf, hh)
+    return corners, y + shelf
+
+
+def segment_axes(labels: np.ndarray, progress: Progress | None = None) -> Axes:
+    """Smooth every segment and extract its thinned ridge set as point chains (thesis 4-5).
+
+    Every segment is cut out with a margin of empty pixels and the cut-outs are packed side by
+    side into one canvas, so hole filling, expand/shrink, the distance transform, the ridge test
+    and thinning each run once over all segments (they only look a few pixels around a pixel,
+    and the hole filling is told each pixel's own box).
+
+    labels: (H, W) int segment ids, 0 = not painted. Returns the points of every chain, chains
+    ordered by segment.
+    """
+    h, w = labels.shape
+    ids = np.unique(labels)
+    ids = ids[ids > 0]
+    if len(ids) == 0:
+        e = np.zeros(0, np.int64)
+        return Axes(np.zeros((0, 2)), np.zeros(0), e, e)
+    dense = np.zeros(int(ids.max()) + 1, np.int64)
+    dense[ids] = np.arange(1, len(ids) + 1)
+    packed_labels = dense[np.where(labels > 0, labels, 0)]
+    boxes = ndi.find_objects(packed_labels)
+    src = np.array([(b[0].start, b[0].stop, b[1].start, b[1].stop) for b in boxes], np.int64)
+    sizes = np.stack([src[:, 1] - src[:, 0], src[:, 3] - src[:, 2]], 1) + 2 * _PAD
+    width = int(max(sizes[:, 1].max(), 2 * w))
+    corners, height = _pack(sizes, width)
+    canvas = np.zeros((height, width), bool)
+    owner = np.zeros((height, width), np.int32)
+    for k in range(len(ids)):
+        y, x = corners[k]
+        r0, r1, c0, c1 = src[k]
+        hh, ww = sizes[k]
+        canvas[y + _PAD : y + hh - _PAD, x + _PAD : x + ww - _PAD] = (
+            packed_labels[r0:r1, c0:c1] == k + 1
+        )
+        owner[y : y + hh, x : x + ww] = k
+    dest = np.concatenate([corners, corners + sizes], 1)[:, [0, 2, 1, 3]]  # row0 row1 col0 col1
+    if progress:
+        progress(0.15, f"smoothing {len(ids)} segments")
+    mask = segmentation.expand_shrink(segmentation.fill_holes(canvas, owner, dest), 2)
+    dist = thinning.distance_transform(mask)
+    if progress:
+        progress(0.3, "thinning ridge sets")
+    axis, _ = thinning.thin(thinning.ridge_set(dist))
+    if progress:
+        progress(0.45, "tracing ridge points")
+    pts, chain = tokens.trace_chains(axis)
+    rows, cols = pts[:, 0], pts[:, 1]
+    k = owner[rows, cols].astype(np.int64)
+    width_px = np.maximum(2 * dist[rows, cols] - 1, 1.0).astype(np.float64)
+    xy = np.stack(
+        [
+            cols - corners[k, 1] + src[k, 2] - _PAD + 0.5,
+            rows - corners[k, 0] + src[k, 0] - _PAD + 0.5,
+        ],
+        1,
+    ).astype(np.float64)
+    # Smoothing may push an axis point just past the image edge: keep it on the canvas.
+    xy[:, 0] = np.clip(xy[:, 0], 0.5, w - 0.5)
+    xy[:, 1] = np.clip(xy[:, 1], 0.5, h - 0.5)
+    # Renumber chains by segment (stable: chains keep their raster order inside a segment).
+    n_chain = int(chain.max()) + 1 if len(chain) else 0
+    chain_seg = np.zeros(n_chain, np.int64)
+    chain_seg[chain] = k
+    new_id = np.empty(n_chain, np.int64)
+    new_id[np.lexsort((np.arange(n_chain), chain_seg))] = np.arange(n_chain)
+    chain = new_id[chain]
+    order = np.lexsort((np.arange(len(chain)), chain))
+    seg_of_chain = np.empty(n_chain, np.int64)
+    seg_of_chain[new_id] = ids[chain_seg]
+    return Axes(xy[order], width_px[order], chain[order], seg_of_chain)
+
+
+@dataclass
+class Axes:
+    """Thinned ridge points of all segments: xy (N, 2) float pixel-centre (x, y), widths (N,)
+    full width px, chain (N,) ascending chain ids, chain_segment (C,) segment id per chain."""
+
+    xy: np.ndarray
+    widths: np.ndarray
+    chain: np.ndarray
+    chain_segment: np.ndarray
+
+
+def _pieces(chain: np.ndarray, n: int) -> np.ndarray:
+    """Cut chains into near-equal pieces of at most n points (a token per piece: a long curved
+    chain would otherwise collapse to one centroid). chain: (N,) ascending ids; returns (N,)
+    ascending piece ids."""
+    if len(chain) == 0:
+        return chain.copy()
+    counts = np.bincount(chain)
+    offs = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    rank = np.arange(len(chain)) - offs[chain]
+    k = np.maximum(1, -(-counts // n))
+    local = rank * k[chain] // counts[chain]
+    base = np.concatenate([[0], np.cumsum(k)[:-1]])
+    return base[chain] + local
+
+
+def strokes_from_labels(
+    image: np.ndarray,
+    labels: np.ndarray,
+    config: PaintConfig,
+    layer: int = 0,
+    progress: Progress | None = None,
+) -> list[Stroke]:
+    """Paint the segments of a label image (ids > 0); strokes in painting order."""
+    ax = segment_axes(labels, progress)
+    if config.grouping == "cones":
+        piece = ax.chain
+    else:
+        piece = _pieces(ax.chain, config.token_points)
+    n_piece = int(piece.max()) + 1 if len(piece) else 0
+    seg = np.zeros(n_piece, np.int64)
+    seg[piece] = ax.chain_segment[ax.chain]
+    if progress:
+        progress(0.6, f"grouping {n_piece} tokens")
+    tok = tokens.make_tokens(ax.xy, ax.widths, piece, seg, image)
+    if config.grouping == "moments":
+        groups = grouping.group_moments(tok, config)
+    elif config.grouping == "cones":
+        groups = grouping.group_cones(tok, config)
+    else:
+        groups = grouping.group_none(tok)
+    if progress:
+        progress(0.9, f"building {len(groups)} strokes")
+    made = [_build(tok, g, config, layer) for g in groups]
+    # Painting order: broad strokes first, details over them (block in, then refine); ties
+    # broken by segment and position so the order is total and deterministic.
+    made.sort(key=lambda s: (-round(float(s.widths.max()), 1), s.segment, *s.points[0].tolist()))
+    return made
+
+
+def _build(tok: tokens.Tokens, group: grouping.Stroke, cfg: PaintConfig, layer: int) -> Stroke:
+    ids = [t for t, _ in group]
+    wts = tok.weight[ids]
+    color = (tok.color[ids] * wts[:, None]).sum(0) / wts.sum()
+    if cfg.grouping == "cones" or (cfg.grouping == "none" and not tok.orphan[ids[0]]):
+        pts = np.concatenate([tok.points[t][::-1] if r else tok.points[t] for t, r in group])
+        wid = np.concatenate(
+            [tok.point_widths[t][::-1] if r else tok.point_widths[t] for t, r in group]
+        )
+        if len(pts) == 1:
+            pts, wid = _dab(pts[0], wid[0])
+    elif len(ids) == 1 and tok.orphan[ids[0]]:
+        pts, wid = _dab(tok.pos[ids[0]], tok.width[ids[0]])
+    else:
+        if len(ids) == 1:
+            t = ids[0]
+            half = tok.axis[t] * tok.length[t] / 2
+            control = np.stack([tok.pos[t] - half, tok.pos[t], tok.pos[t] + half])
+            cw = np.full(3, tok.width[t])
+        else:
+            control, cw = tok.pos[ids], tok.width[ids]
+        control, cw = curves.extend_ends(control, cw)
+        pts, wid = curves.bspline_stroke(control, cw, cfg.sample_step)
+    pts, wid = curves.widest_first(pts, wid * cfg.width_scale)
+    return Stroke.make(pts, wid, color, layer, int(tok.segment[ids[0]]))
+
+
+def _dab(center: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """A single short stroke as long as it is wide, for an orphan point."""
+    half = np.array([width / 2, 0.0])
+    return np.stack([center - half, center + half]), np.full(2, width)
+
+
+def _background(image: np.ndarray, config: PaintConfig) -> tuple[int, int, int]:
+    if config.ground is not None:
+        return config.ground
+    mean = image.reshape(-1, 3).mean(0)
+    return (int(round(mean[0])), int(round(mean[1])), int(round(mean[2])))
+
+
+def paint(
+    image: np.ndarray,
+    config: PaintConfig,
+    region_labels: np.ndarray | None = None,
+    *,
+    progress: Progress | None = None,
+) -> StrokeList:
+    """Paint an image: (H, W, 3) uint8 -> StrokeList (thesis chapters 3-6).
+
+    With ``config.source == "luminance"`` the segments are the thesis's grey-level flood fill;
+    with ``"regions"`` they are ``region_labels`` ((H, W) int, every distinct value a segment,
+    e.g. the regions of the current contour graph). The ground colour is ``config.ground`` or the
+    image's mean colour. ``progress(fraction, message)`` is called now and then.
+    """
+    image = _check_image(image)
+    h, w = image.shape[:2]
+    if config.source == "regions":
+        if region_labels is None:
+            raise InputError("source 'regions' needs region labels (the contour graph's regions)")
+        labels, values = _check_labels(region_labels, (h, w))
+    else:
+        if progress:
+            progress(0.0, f"segmenting at {config.levels} levels")
+        labels = segmentation.segment_luminance(
+            image, config.levels, config.min_intensity, config.min_region
+        )
+    made = strokes_from_labels(image, labels, config, 0, progress)
+    if config.source == "regions":  # report the caller's own region ids
+        made = [
+            Stroke.make(s.points, s.widths, s.color, s.layer, int(values[s.segment - 1]))
+            for s in made
+        ]
+    if progress:
+        progress(1.0, f"{len(made)} strokes")
+    return StrokeList(w, h, _background(image, config), tuple(made))
+
+
+def _check_labels(
+    region_labels: np.ndarray, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    lab = np.asarray(region_labels)
+    if lab.shape != shape:
+        raise InputError(f"region labels must have shape {shape}, got {lab.shape}")
+    if not np.issubdtype(lab.dtype, np.integer):
+        raise InputError(f"region labels must be integers, got {lab.dtype}")
+    # Renumber 1..K by value so any integer labelling (including 0 and negatives) works.
+    # The sorted distinct values map back to the caller's ids.
+    values, inverse = np.unique(lab, return_inverse=True)
+    return inverse.reshape(shape).astype(np.int32) + 1, values
+
+
+def enhance(
+    image: np.ndarray,
+    strokes: StrokeList,
+    mask: np.ndarray,
+    levels: int,
+    config: PaintConfig,
+) -> StrokeList:
+    """User-directed enhancement (thesis 7.5): re-segment the masked area with ``levels`` grey
+    levels and paint it over the existing strokes, on the next layer.
+
+    mask: (H, W) bool. Returns a new StrokeList: the old strokes, then the new ones. New
+    segment ids follow the largest id already used, so ids stay unique.
+    """
+    image = _check_image(image)
+    h, w = image.shape[:2]
+    mask = np.asarray(mask)
+    if mask.shape != (h, w):
+        raise InputError(f"enhancement mask must have shape {(h, w)}, got {mask.shape}")
+    if strokes.width != w or strokes.height != h:
+        raise InputError(
+            f"strokes are for a {strokes.width}x{strokes.height} canvas, image is {w}x{h}"
+        )
+    cfg = config.replace(levels=levels)
+    mask = mask.astype(bool)
+    if not mask.any():
+        return strokes
+    labels = segmentation.segment_luminance(
+        image, cfg.levels, cfg.min_intensity, cfg.min_region, mask=mask
+    )
+    layer = max((s.layer for s in strokes), default=-1) + 1
+    offset = max((s.segment for s in strokes), default=0)
+    labels = np.where(labels > 0, labels + offset, 0).astype(np.int32)
+    made = strokes_from_labels(image, labels, cfg, layer)
+    return StrokeList(w, h, strokes.background, strokes.strokes + tuple(made))

@@ -1,0 +1,160 @@
+"""Segments to paint (thesis chapter 4): luminance thresholds, flood fill, hole filling, smoothing.
+
+All functions take and return numpy arrays; masks are (H, W) bool, label images (H, W) int32
+with 0 meaning "no segment".
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy import ndimage as ndi
+
+# Rec. 709 weights on linear light: the thesis segments on luminance and its levels are
+# perceptually spaced (geometric) in intensity, so intensity must be linear.
+_LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+def luminance(image: np.ndarray) -> np.ndarray:
+    """Linear relative luminance in [0, 1], (H, W) float64, of an sRGB (H, W, 3) uint8 image."""
+    c = image.astype(np.float64) / 255.0
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return lin @ _LUMA
+
+
+def thresholds(levels: int, min_intensity: float) -> np.ndarray:
+    """The thesis's grey levels: I_j = I_0 r^j with r = (1 / I_0)^(1/n) (eq. of section 4.2).
+
+    Returns the ``levels - 1`` inner thresholds I_1 .. I_{n-1} in descending order; the bands
+    are (I_{n-1}, 1], ..., (I_1, I_2] and [0, I_1]. Consecutive thresholds have a constant
+    ratio, which is what makes the levels roughly perceptually uniform.
+    """
+    r = (1.0 / min_intensity) ** (1.0 / levels)
+    j = np.arange(levels - 1, 0, -1)
+    return min_intensity * r**j
+
+
+def segment_luminance(
+    image: np.ndarray,
+    levels: int,
+    min_intensity: float = 0.01,
+    min_region: int = 25,
+    mask: np.ndarray | None = None,
+) -> np.ndarray:
+    """Segment by flood fill from the brightest pixels (thesis 4.2).
+
+    The thesis pops the brightest unsegmented pixel, lowers the grey-level pointer to its band and
+    flood-fills the 8-connected unsegmented pixels brighter than that level; regions under
+    ``min_region`` px are recycled (left unsegmented so a later, darker region can take them).
+    Done level by level this is: at each threshold, the connected components of unsegmented
+    pixels above it that contain a pixel of the current band become regions. Pixels still
+    unsegmented at the end (pockets smaller than ``min_region``) join the nearest region.
+
+    image: (H, W, 3) uint8. mask: optional (H, W) bool, only these pixels are segmented.
+    Returns (H, W) int32 labels 1..K in order of creation (brightest first), 0 outside ``mask``.
+    """
+    y = luminance(image)
+    allowed = np.ones(y.shape, bool) if mask is None else mask.astype(bool)
+    labels = np.zeros(y.shape, np.int32)
+    unassigned = allowed.copy()
+    upper = np.inf
+    next_id = 1
+    for t in [*thresholds(levels, min_intensity), -np.inf]:
+        band = unassigned & (y > t) & (y <= upper)
+        upper = t
+        if not band.any():
+            continue
+        cand = (unassigned & (y > t)).astype(np.uint8)
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(cand, connectivity=8)
+        has_band = np.bincount(lab[band], minlength=n) > 0
+        keep = has_band & (stats[:, cv2.CC_STAT_AREA] >= min_region)
+        keep[0] = False
+        ids = np.zeros(n, np.int32)
+        ids[keep] = np.arange(next_id, next_id + int(keep.sum()), dtype=np.int32)
+        next_id += int(keep.sum())
+        new = ids[lab]
+        labels = np.where(new > 0, new, labels)
+        unassigned &= new == 0
+    if unassigned.any():
+        if next_id == 1:  # nothing reached min_region: the whole area is one segment
+            labels[unassigned] = 1
+        else:
+            _, (ii, jj) = ndi.distance_transform_edt(labels == 0, return_indices=True)
+            labels[unassigned] = labels[ii[unassigned], jj[unassigned]]
+    return labels
+
+
+def fill_holes(
+    mask: np.ndarray, owner: np.ndarray | None = None, boxes: np.ndarray | None = None
+) -> np.ndarray:
+    """The thesis's hole filling (4.1) on a (H, W) bool mask; returns a new mask.
+
+    1. A false pixel with more than five true 8-neighbours becomes true.
+    2. A false pixel with true pixels somewhere above, below, left and right of it becomes true
+       when every pixel of its vertical false run has true pixels to its left and right, and
+       every pixel of its horizontal false run has true pixels above and below.
+
+    owner: optional (H, W) int index into boxes (K, 4) of (row0, row1, col0, col1), the box each
+    pixel belongs to, for masks of many segments packed side by side in one array: "somewhere
+    above" then means inside the pixel's own box, so segments never fill each other's holes.
+    """
+    m = mask.astype(bool)
+    k = np.ones((3, 3), np.float32)
+    k[1, 1] = 0
+    count = cv2.filter2D(m.astype(np.uint8), cv2.CV_16S, k, borderType=cv2.BORDER_CONSTANT)
+    m = m | (count > 5)
+    h, w = m.shape
+    rows = np.arange(h, dtype=np.int32)[:, None]
+    cols = np.arange(w, dtype=np.int32)[None, :]
+    big = np.int32(max(h, w) + 1)
+    # Index of the nearest true pixel in each direction (or -1 / big when there is none).
+    left = np.maximum.accumulate(np.where(m, cols, -1), axis=1)
+    right = np.minimum.accumulate(np.where(m, cols, big)[:, ::-1], axis=1)[:, ::-1]
+    up = np.maximum.accumulate(np.where(m, rows, -1), axis=0)
+    down = np.minimum.accumulate(np.where(m, rows, big)[::-1], axis=0)[::-1]
+    if owner is None or boxes is None:
+        r0, r1, c0, c1 = 0, h, 0, w
+    else:
+        bx = boxes.astype(np.int32)
+        r0, r1, c0, c1 = (bx[:, i][owner] for i in range(4))
+    free = ~m
+    h_ok = free & (left >= c0) & (right < c1)  # enclosed horizontally
+    v_ok = free & (up >= r0) & (down < r1)  # enclosed vertically
+    both = h_ok & v_ok
+    if not both.any():
+        return m
+    all_h_in_vrun = _runs_all(free, h_ok, axis=0)
+    all_v_in_hrun = _runs_all(free, v_ok, axis=1)
+    return m | (both & all_h_in_vrun & all_v_in_hrun)
+
+
+def _runs_all(free: np.ndarray, cond: np.ndarray, axis: int) -> np.ndarray:
+    """For each pixel of ``free``, whether ``cond`` holds on its whole run of free pixels along
+    ``axis`` (runs are maximal stretches of ``free`` in one column (axis 0) or row (axis 1))."""
+    f = np.ascontiguousarray(free.T if axis == 0 else free)
+    c = np.ascontiguousarray(cond.T if axis == 0 else cond)
+    flat_f = f.ravel()
+    starts = flat_f.copy()
+    starts[1:] &= ~flat_f[:-1]
+    starts[:: f.shape[1]] = flat_f[:: f.shape[1]]  # a run never continues onto the next line
+    run = np.cumsum(starts)
+    sel = run[flat_f]
+    bad = np.bincount(sel, weights=~c.ravel()[flat_f], minlength=int(run[-1]) + 1)
+    ok = np.zeros(flat_f.shape, bool)
+    ok[flat_f] = bad[sel] == 0
+    ok = ok.reshape(f.shape)
+    return ok.T if axis == 0 else ok
+
+
+_K3 = np.ones((3, 3), np.uint8)
+
+
+def expand_shrink(mask: np.ndarray, times: int = 2) -> np.ndarray:
+    """Expand (false -> true if any 8-neighbour is true) then shrink (true -> false if any
+    8-neighbour is false), ``times`` times (the thesis found two good, 4.3). Outside the array
+    counts as false, so leave a border of ``times`` px around the mask."""
+    u8 = mask.astype(np.uint8)
+    for _ in range(times):
+        u8 = cv2.dilate(u8, _K3, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        u8 = cv2.erode(u8, _K3, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return u8.astype(bool)

@@ -1,0 +1,227 @@
+"""Tokens (thesis 6.1-6.2): ridge points classified by their 16-neighbourhood, ordered into
+chains, and summarised by width-weighted moments.
+
+The thesis classifies each ridge point by the ridge points in its 16-neighbourhood (the outer
+ring of the 5x5 window around it): none = orphan, one = seed, two = line, three = branch, and
+grows tokens from seeds through line points, ending them at branch points. Here that walk is
+done for all points at once on a sparse graph (scipy.sparse.csgraph), which gives the same
+chains without a Python loop per point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+ORPHAN, SEED, LINE, BRANCH = 0, 1, 2, 3
+# The 16-neighbourhood: the outer ring of the 5x5 window (thesis 6.1, "two pixel rings out").
+_RING16 = np.zeros((5, 5), np.float32)
+_RING16[[0, -1], :] = 1
+_RING16[:, [0, -1]] = 1
+_WINDOW = [(dy, dx) for dy in range(-2, 3) for dx in range(-2, 3) if (dy, dx) > (0, 0)]
+
+
+def classify(ridge: np.ndarray) -> np.ndarray:
+    """Thesis 6.1 classes of ridge points by how many ridge points their 16-neighbourhood holds:
+    0 orphan, 1 seed, 2 line, 3 or more branch. (H, W) bool -> (H, W) uint8 (0 off the set)."""
+    n = cv2.filter2D(ridge.astype(np.uint8), cv2.CV_16S, _RING16, borderType=cv2.BORDER_CONSTANT)
+    return (np.minimum(n, BRANCH) * ridge).astype(np.uint8)
+
+
+def trace_chains(ridge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Order the points of a thinned ridge set (H, W) bool into chains (tokens before cutting).
+
+    Points within each other's 5x5 window are linked (this bridges the one-pixel gaps the
+    strict ridge test leaves, which is why the thesis looks two rings out); branch points are
+    only linked to touching branch points, so they split the set into chains, and each cluster of
+    them becomes a short chain of its own (thesis: a branch point ends a token). A chain starts at
+    its end with the fewest links (a seed) and is ordered by distance along the chain from there
+    (Dijkstra); a closed loop is ordered by angle around its centre. Isolated points are chains of
+    one point (orphans). Returns points (N, 2) int (row, col) in chain order and chain (N,) int
+    ids, ascending, chains numbered by their first point in raster order.
+    """
+    pts = np.argwhere(ridge)
+    n = len(pts)
+    if n == 0:
+        return np.zeros((0, 2), np.int64), np.zeros(0, np.int64)
+    h, w = ridge.shape
+    index = np.full((h + 4, w + 4), -1, np.int64)
+    index[pts[:, 0] + 2, pts[:, 1] + 2] = np.arange(n)
+    branch = classify(ridge)[pts[:, 0], pts[:, 1]] >= BRANCH
+    src, dst, wt = [], [], []
+    for dy, dx in _WINDOW:
+        j = index[pts[:, 0] + 2 + dy, pts[:, 1] + 2 + dx]
+        ok = j >= 0
+        i = np.flatnonzero(ok)
+        j = j[ok]
+        near = max(abs(dy), abs(dx)) == 1
+        keep = branch[i] == branch[j]
+        keep &= ~branch[i] | near  # branch clusters: touching points only
+        src.append(i[keep])
+        dst.append(j[keep])
+        wt.append(np.full(int(keep.sum()), np.hypot(dy, dx)))
+    i, j, d = np.concatenate(src), np.concatenate(dst), np.concatenate(wt)
+    graph = sp.coo_matrix((np.r_[d, d], (np.r_[i, j], np.r_[j, i])), shape=(n, n)).tocsr()
+    ncomp, comp = csgraph.connected_components(graph, directed=False)
+    degree = np.diff(graph.indptr)
+    # Start of each chain: fewest links, then lowest index (raster order).
+    order = np.lexsort((np.arange(n), degree, comp))
+    first = np.ones(n, bool)
+    first[1:] = comp[order][1:] != comp[order][:-1]
+    starts = order[first]
+    dist = csgraph.dijkstra(graph, directed=False, indices=starts, min_only=True)
+    # Closed loops (no point with fewer links than a line interior) go by angle instead.
+    min_deg = np.full(ncomp, np.iinfo(np.int64).max)
+    np.minimum.at(min_deg, comp, degree)
+    size = np.bincount(comp, minlength=ncomp)
+    loop = (min_deg >= 4) & ~np.bincount(comp, weights=branch, minlength=ncomp).astype(bool)
+    loop &= size >= 8
+    key = dist.copy()
+    if loop.any():
+        cy = np.bincount(comp, pts[:, 0], ncomp) / size
+        cx = np.bincount(comp, pts[:, 1], ncomp) / size
+        ang = np.arctan2(pts[:, 0] - cy[comp], pts[:, 1] - cx[comp])
+        in_loop = loop[comp]
+        key[in_loop] = ang[in_loop]
+    order = np.lexsort((np.arange(n), key, comp))
+    # Number chains by their first point in raster order (deterministic, independent of csgraph).
+    head = np.ones(n, bool)
+    head[1:] = comp[order][1:] != comp[order][:-1]
+    rank = np.empty(ncomp, np.int64)
+    heads = order[head]
+    rank[comp[heads]] = np.argsort(np.argsort(heads, kind="stable"), kind="stable")
+    chain = rank[comp[order]]
+    final = np.lexsort((np.arange(n), chain))
+    return pts[order][final], chain[final]
+
+
+def split_chains(points: np.ndarray, chain: np.ndarray) -> list[np.ndarray]:
+    """The flat ``trace_chains`` result as a list of (n, 2) arrays, one per chain."""
+    return np.split(points, np.flatnonzero(np.diff(chain)) + 1)
+
+
+@dataclass
+class Tokens:
+    """Token properties as parallel arrays over T tokens (coordinates x right, y down, px).
+
+    pos (T, 2) width-weighted centroid; axis (T, 2) unit major axis, oriented from the token's
+    first point to its last; length, width (T,) from the second moments; color (T, 3) float;
+    weight (T,) sum of point widths; segment (T,) int; orphan (T,) bool (single-point token);
+    start, end (T, 2) first and last points, start_dir, end_dir (T, 2) outward unit directions at
+    them; points: per-token (n, 2) point arrays and point_widths (n,) full widths.
+    """
+
+    pos: np.ndarray
+    axis: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+    color: np.ndarray
+    weight: np.ndarray
+    segment: np.ndarray
+    orphan: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    start_dir: np.ndarray
+    end_dir: np.ndarray
+    points: list[np.ndarray]
+    point_widths: list[np.ndarray]
+
+    def __len__(self) -> int:
+        return len(self.pos)
+
+
+def box_colors(image: np.ndarray, xy: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Mean colour of the image in a square box around each point (thesis 6.2).
+
+    The box is the square inscribed in the point's disc (half side radius / sqrt 2), so it stays
+    inside the segment. xy (n, 2) pixel-centre coords, radius (n,) px; returns (n, 3) float64.
+    """
+    h, w = image.shape[:2]
+    sat = np.zeros((h + 1, w + 1, 3), np.float64)
+    sat[1:, 1:] = image.astype(np.float64).cumsum(0).cumsum(1)
+    col = np.floor(xy[:, 0]).astype(np.int64)
+    row = np.floor(xy[:, 1]).astype(np.int64)
+    half = np.floor(radius / np.sqrt(2.0)).astype(np.int64)
+    r0, r1 = np.clip(row - half, 0, h - 1), np.clip(row + half, 0, h - 1) + 1
+    c0, c1 = np.clip(col - half, 0, w - 1), np.clip(col + half, 0, w - 1) + 1
+    total = sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0]
+    area = ((r1 - r0) * (c1 - c0))[:, None]
+    return total / area
+
+
+def make_tokens(
+    xy: np.ndarray,
+    widths: np.ndarray,
+    piece: np.ndarray,
+    segments: np.ndarray,
+    image: np.ndarray,
+) -> Tokens:
+    """Summarise pieces of chains by width-weighted moments.
+
+    xy: (N, 2) float (x, y) points, ordered along their pieces; widths: (N,) full widths;
+    piece: (N,) ascending token ids 0..T-1; segments: (T,) segment ids. Each point stands for a
+    disc of its width, so the token's second moments include the disc's own spread (radius^2 / 4
+    per axis): the minor axis of a straight token is then its width (thesis: "the minor axis ...
+    used for the width"), the major axis its length.
+    """
+    t = len(segments)
+    if t == 0:
+        z2, z1 = np.zeros((0, 2)), np.zeros(0)
+        return Tokens(z2, z2, z1, z1, np.zeros((0, 3)), z1, np.zeros(0, np.int64),
+                      np.zeros(0, bool), z2, z2, z2, z2, [], [])  # fmt: skip
+    ids = piece
+    counts = np.bincount(ids, minlength=t)
+    xy = xy.astype(np.float64)
+    wd = widths.astype(np.float64)
+    wt = np.maximum(wd, 1e-6)
+    sw = np.bincount(ids, wt, t)
+    cx = np.bincount(ids, wt * xy[:, 0], t) / sw
+    cy = np.bincount(ids, wt * xy[:, 1], t) / sw
+    dx, dy = xy[:, 0] - cx[ids], xy[:, 1] - cy[ids]
+    sxx = np.bincount(ids, wt * dx * dx, t) / sw
+    syy = np.bincount(ids, wt * dy * dy, t) / sw
+    sxy = np.bincount(ids, wt * dx * dy, t) / sw
+    disc = np.bincount(ids, wt * (wd / 2) ** 2 / 4, t) / sw
+    half_tr, diff = (sxx + syy) / 2, np.hypot((sxx - syy) / 2, sxy)
+    lam_max, lam_min = half_tr + diff, np.maximum(half_tr - diff, 0)
+    theta = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+    axis = np.stack([np.cos(theta), np.sin(theta)], 1)
+    offs = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    first, last = xy[offs], xy[offs + counts - 1]
+    flip = np.einsum("ij,ij->i", axis, last - first) < 0
+    axis[flip] *= -1
+    length = np.sqrt(12 * lam_max)
+    width = 4 * np.sqrt(lam_min + disc)
+    colors = box_colors(image, xy, wd / 2)
+    color = np.stack([np.bincount(ids, wt * colors[:, c], t) for c in range(3)], 1) / sw[:, None]
+    # Outward directions at both ends, looking up to 3 points in (a one-pixel step alone has only
+    # 8 directions; the thesis uses the first two points).
+    k = np.minimum(3, counts - 1)
+    start_dir = _unit(xy[offs] - xy[offs + k])
+    end_dir = _unit(xy[offs + counts - 1] - xy[offs + counts - 1 - k])
+    cuts = offs[1:]
+    return Tokens(
+        pos=np.stack([cx, cy], 1),
+        axis=axis,
+        length=length,
+        width=width,
+        color=color,
+        weight=sw,
+        segment=np.asarray(segments, np.int64),
+        orphan=counts == 1,
+        start=first,
+        end=last,
+        start_dir=start_dir,
+        end_dir=end_dir,
+        points=np.split(xy, cuts),
+        point_widths=np.split(wd, cuts),
+    )
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.hypot(v[:, 0], v[:, 1])
+    return v / np.where(n > 0, n, 1)[:, None]
