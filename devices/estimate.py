@@ -6,7 +6,8 @@ an acceleration (the profile's, capped per axis along the move), and a maximum e
 GRBL's junction-deviation rule. Entry speeds are planned backwards and forwards over the whole
 program, with two limits that the real machine adds: a look-ahead of 15 blocks (a block may exit
 no faster than the tool could still stop within the 14 blocks after it), and a line rate (a block
-takes at least the time GRBL needs to parse a line and the link needs to carry it). Each block
+takes at least the time GRBL needs to parse a line, the link needs to carry it, and character
+counting needs to get its ``ok`` back through the link's latency). Each block
 then runs a trapezoidal (or triangular) speed profile. Spindle commands (servo ``M3``) and homing
 flush the planner, so the tool stops there; dwells add their time.
 """
@@ -21,6 +22,8 @@ from devices.gcode import Program
 from devices.profiles import Profile
 
 PLANNER_BLOCKS = 15
+RX_USABLE = 127
+USB_FRAME = 0.001  # s, host-to-board delay of a USB full-speed frame
 
 
 def _axis_limits(profile: Profile):
@@ -29,18 +32,33 @@ def _axis_limits(profile: Profile):
     return rate, acc
 
 
-def estimate_seconds(program: Program, profile: Profile, baud: int | None = None) -> float:
-    """Estimated run time (s) of ``program`` on the machine of ``profile``."""
+def estimate_seconds(
+    program: Program, profile: Profile, baud: int | None = None, latency: float | None = None
+) -> float:
+    """Estimated run time (s) of ``program`` on the machine of ``profile``.
+
+    ``baud`` and ``latency`` (board-to-host, s) default to the profile's link.
+    """
     rate_max, acc_max = _axis_limits(profile)
     baud = baud or profile.baud
-    line_floor = [
-        max(1.0 / profile.max_lines_per_second, (len(line) + 1) * 10.0 / baud)
-        for line in program.lines
-    ]
+    latency = profile.latency if latency is None else latency
+    parse = 1.0 / profile.max_lines_per_second
+
+    def floor(line: str) -> float:
+        n = len(line) + 1
+        wire = n * 10.0 / baud
+        # Character counting keeps at most 127 bytes unacknowledged, and an ok comes back a
+        # round trip after its line went out: that caps the line rate on a slow link.
+        # (On average half a line of the window stays unused: a line waits until it fits.)
+        rtt = wire + USB_FRAME + parse + 4 * 10.0 / baud + latency
+        return max(parse, wire, n * rtt / (RX_USABLE - n / 2))
+
+    line_floor = [floor(line) for line in program.lines]
     # Build blocks; a "sync" or "dwell" ends a run of blocks with a full stop.
-    total = 0.0
+    # Connecting: a soft reset, the banner, then a status reply before the first line.
+    total = 2 * (latency + USB_FRAME)
     run: list[tuple[float, float, float, np.ndarray, float]] = []  # L, v_nom, a, unit, floor
-    pos = np.array([0.0, 0.0, profile.z_up])
+    pos = np.zeros(3)  # where GRBL believes it is at power-up
 
     def flush():
         nonlocal total

@@ -173,6 +173,7 @@ def to_gcode(plan: Plan) -> Program:
         step_lines.append((first, len(em.lines) - 1))
     em.pen_up()
     em.rapid(0.0, 0.0)
+    em.emit("G4P0", "dwell", seconds=0.0)  # its ok means the machine is back and idle
     return Program(em.lines, em.moves, step_lines, header, modal_lines(p))
 
 

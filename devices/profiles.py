@@ -40,6 +40,7 @@ class Profile:
     dialect: str
     transport: str
     baud: int
+    latency: float  # s, board-to-host delay of the link (USB-serial latency timer)
     bed_width: float
     bed_height: float
     canvas: tuple[float, float, float, float]  # x, y, width, height on the bed
@@ -232,6 +233,7 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
         dialect=top.get("dialect", str, "grbl", choices=DIALECTS),
         transport=top.get("transport", str, "serial", choices=TRANSPORTS),
         baud=top.get("baud", int, 115200, positive=True),
+        latency=top.get("latency", float, 0.016, minimum=0.0),
         bed_width=bed_w,
         bed_height=bed_h,
         canvas=(cx, cy, cw, ch),

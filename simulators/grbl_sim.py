@@ -567,6 +567,7 @@ class GrblSim:
             self.max_planner_used = max(
                 self.max_planner_used, len(self.planner) + (self.running is not None)
             )
+            self._replan_running()
 
         if len(self.planner) + (self.running is not None) >= PLANNER_BLOCKS:
             self.wait = "planner"
@@ -621,10 +622,7 @@ class GrblSim:
             return
         blk = self.planner.pop(0)
         # Plan backwards from a stop at the end of what the planner holds now.
-        nxt = 0.0
-        for b in reversed(self.planner):
-            nxt = min(b.entry_max_sqr, nxt + 2 * b.accel * b.length)
-        exit_sqr = min(nxt, self.v_now**2 + 2 * blk.accel * blk.length) if self.planner else 0.0
+        exit_sqr = self._exit_sqr_for(blk, self.v_now, blk.length)
         v_e = self.v_now
         v_x = math.sqrt(max(exit_sqr, 0.0))
         # the exit must be reachable from the entry within the block
@@ -650,6 +648,46 @@ class GrblSim:
         blk.t_end = self.now + t_acc + t_cruise + t_dec
         self.running = blk
         self.state = "Run"
+
+    def _exit_sqr_for(self, blk: _Block, v_entry: float, length: float) -> float:
+        """Exit speed² of a block entered at ``v_entry``, from what the planner holds now."""
+        if not self.planner:
+            return 0.0
+        nxt = 0.0
+        for b in reversed(self.planner):
+            nxt = min(b.entry_max_sqr, nxt + 2 * b.accel * b.length)
+        return min(nxt, v_entry**2 + 2 * blk.accel * length)
+
+    def _replan_running(self) -> None:
+        """A block arrived: raise the running block's exit speed if the planner now allows it
+        (GRBL updates the executing block's profile the same way)."""
+        blk = self.running
+        if blk is None or self.hold:
+            return
+        s, v = self._dist_at(blk, self.now)
+        rest = blk.length - s
+        if rest < 1e-6:
+            return
+        if self._exit_sqr_for(blk, v, rest) <= blk.v_exit**2 + 1e-9:
+            return
+        p = self._point(blk, s)
+        self._record(blk.start, p, blk.t_start, self.now, blk.line, blk.spindle_s)
+        self.pos = list(p)
+        blk2 = _Block(
+            p,
+            blk.end,
+            rest,
+            blk.unit,
+            blk.v_nom,
+            blk.accel,
+            blk.entry_max_sqr,
+            blk.line,
+            blk.spindle_s,
+        )
+        self.running = None
+        self.v_now = v
+        self.planner.insert(0, blk2)
+        self._start_motion()
 
     def _dist_at(self, blk: _Block, t: float) -> tuple[float, float]:
         """Distance along the block and speed at time t."""

@@ -3,8 +3,9 @@
 :class:`PtyPlotter` runs a :class:`~simulators.grbl_sim.GrblSim` in a thread behind a pty, so any
 serial program (pyserial, a G-code sender, ``screen``) can open :attr:`PtyPlotter.device_path`
 and talk to it. The link is modelled in both directions: bytes are serialised at the baud rate
-(10 bits a byte) and delivered after a fixed latency (USB-serial adapters batch bytes; 16 ms is
-typical). Simulated time runs ``speed`` times faster than the wall clock (1.0 = real time).
+(10 bits a byte) and delivered after a fixed latency: ``latency`` from board to host (a USB-serial
+adapter holds received bytes up to its latency timer, 16 ms by default on FTDI chips) and
+``latency_out`` from host to board (one USB frame, 1 ms). Simulated time runs ``speed`` times faster than the wall clock (1.0 = real time).
 
 A link drop (``Faults.drop_after_line``) closes the pty: the host sees an I/O error. A new pty
 is opened at once; with ``link_path`` set, the symlink there follows it, so the host reconnects
@@ -30,6 +31,7 @@ class PtyPlotter:
         sim: GrblSim,
         baud: int = 115200,
         latency: float = 0.016,
+        latency_out: float = 0.001,
         speed: float = 1.0,
         link_path: str | os.PathLike | None = None,
         reset_on_reconnect: bool = True,
@@ -37,6 +39,7 @@ class PtyPlotter:
         self.sim = sim
         self.baud = baud
         self.latency = latency
+        self.latency_out = latency_out
         self.speed = speed
         self.link_path = Path(link_path) if link_path else None
         self.reset_on_reconnect = reset_on_reconnect
@@ -162,7 +165,7 @@ class PtyPlotter:
                     with self.lock:
                         start = max(self._tx_free, t)
                         self._tx_free = start + len(data) * byte_time
-                        self._to_board.append((self._tx_free + self.latency, data))
+                        self._to_board.append((self._tx_free + self.latency_out, data))
 
     def _drop(self) -> None:
         """The simulated board lost its link: close this pty, open the next one."""
