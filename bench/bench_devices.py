@@ -28,7 +28,6 @@ from devices.profiles import load_profile
 from devices.run import PlotRun
 from simulators.grbl_sim import Contact, GrblSim
 
-
 # ---- co-simulation in simulated time --------------------------------------------------------
 
 

@@ -5,7 +5,8 @@ serial program (pyserial, a G-code sender, ``screen``) can open :attr:`PtyPlotte
 and talk to it. The link is modelled in both directions: bytes are serialised at the baud rate
 (10 bits a byte) and delivered after a fixed latency: ``latency`` from board to host (a USB-serial
 adapter holds received bytes up to its latency timer, 16 ms by default on FTDI chips) and
-``latency_out`` from host to board (one USB frame, 1 ms). Simulated time runs ``speed`` times faster than the wall clock (1.0 = real time).
+``latency_out`` from host to board (one USB frame, 1 ms). Simulated time runs ``speed`` times
+faster than the wall clock (1.0 = real time).
 
 A link drop (``Faults.drop_after_line``) closes the pty: the host sees an I/O error. A new pty
 is opened at once; with ``link_path`` set, the symlink there follows it, so the host reconnects
