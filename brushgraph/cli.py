@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "vectorize",
     "store",
     "plot",
+    "serve",
 ]
 
 

@@ -1,0 +1,110 @@
+"""``brushgraph serve``: the live hub, the browser client and the HTTP API on one port.
+``brushgraph run-default``: the same on SQLite at a default path (what ``make run`` starts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import os
+import re
+import signal
+import sys
+
+from brushgraph.cli import UserError
+
+DEFAULT_DB = "sqlite:///var/brushgraph.db"
+DEFAULT_CACHE = "var/cache"
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "serve",
+        help="run the collaborative hub and the browser client",
+        description="Serve the websocket hub, the browser client and the HTTP API on one port.",
+    )
+    _options(p)
+    p.set_defaults(func=run_serve)
+    d = subparsers.add_parser(
+        "run-default",
+        help="serve on SQLite at ./var/brushgraph.db and print the URL to open",
+        description="Start `serve` with the default database and print the URL to open.",
+    )
+    _options(d)
+    d.set_defaults(func=run_serve, announce=True)
+
+
+def _options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--db",
+        default=os.environ.get("BRUSHGRAPH_DB", DEFAULT_DB),
+        help=f"database URL (default $BRUSHGRAPH_DB or {DEFAULT_DB})",
+    )
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0 picks a free one)")
+    p.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="ORIGIN",
+        help="also accept browsers from this Origin (repeatable; localhost is always accepted)",
+    )
+    p.add_argument("--cache-dir", default=DEFAULT_CACHE, help="where prepared images are cached")
+    p.add_argument(
+        "--sqlite-synchronous",
+        default="FULL",
+        choices=["OFF", "NORMAL", "FULL", "EXTRA"],
+        help="SQLite durability (default FULL: an acknowledged edit survives power loss)",
+    )
+    p.add_argument("--max-side", type=int, default=512, help="default working size of uploads")
+    p.add_argument("-v", "--verbose", action="store_true", help="log connections")
+
+
+def run_serve(args) -> int:
+    from events.hub_server import LOCAL_ORIGINS, HubServer  # noqa: PLC0415 (slow imports)
+    from events.store import Store, StoreError  # noqa: PLC0415
+
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(asctime)s %(name)s %(message)s",
+    )
+    for o in args.allow_origin:
+        if not re.match(r"^https?://[^/\s]+$", o):
+            raise UserError(f"--allow-origin {o!r}: expected scheme://host[:port]")
+    try:
+        store = Store(args.db, sqlite_synchronous=args.sqlite_synchronous)
+    except StoreError as exc:
+        raise UserError(f"--db {args.db}: {exc}") from exc
+    hub = HubServer(
+        store,
+        origins=(*LOCAL_ORIGINS, *args.allow_origin),
+        cache_dir=args.cache_dir,
+        default_max_side=args.max_side,
+    )
+
+    async def main() -> None:
+        try:
+            await hub.start(args.host, args.port)
+        except OSError as exc:
+            raise UserError(f"cannot listen on {args.host}:{args.port}: {exc.strerror}") from exc
+        host = f"[{args.host}]" if ":" in args.host else args.host
+        url = f"http://{host}:{hub.port}/"
+        if getattr(args, "announce", False):
+            print(f"brushgraph is running: open {url}", flush=True)
+            print(f"  database {args.db}; stop with Ctrl+C", flush=True)
+        else:
+            print(url, flush=True)
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        await stop.wait()
+        await hub.close()
+
+    try:
+        asyncio.run(main())
+    finally:
+        store.close()
+    print("brushgraph: stopped", file=sys.stderr)
+    return 0

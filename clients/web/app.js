@@ -1,0 +1,587 @@
+// brushgraph's browser client: wires the page to the hub. Plain ES modules, no build step.
+// Protocol: docs/protocol.md. Event payloads are checked against the server's exported schema.
+
+import { Channel } from "./connection.js";
+import { BaseGeometry, Mirror } from "./model.js";
+import { EventSchema } from "./schema.js";
+import { View } from "./view.js";
+
+const $ = (id) => document.getElementById(id);
+
+// The brushes as the seed's users asked them to be named.
+const BRUSHES = {
+  "split.stroke": { name: "Add edges", colour: "#2e9d44", keys: ["a", "s"] },
+  "merge.stroke": { name: "Remove edges", colour: "#d0342c", keys: ["r", "m"] },
+  "smooth.stroke": { name: "Smooth", colour: "#2f6fd6", keys: ["o"] },
+};
+const NOTHING_HINT = {
+  "split.stroke": "no hidden edge under the stroke stood out; hold Shift to draw a freehand edge",
+  "merge.stroke": "no visible edge under the stroke could be removed",
+  "smooth.stroke": "no visible edge under the stroke matched it; draw along an edge",
+  "threshold.set": "λ was already at that value",
+  undo: "nothing to undo",
+  redo: "nothing to redo",
+};
+
+const app = {
+  schema: null,
+  channel: null,
+  view: null,
+  base: null,
+  live: null, // Mirror of the live State
+  shown: null, // what is drawn: the live Mirror or a historical one
+  mode: "live",
+  historySeq: null,
+  docId: null,
+  token: null,
+  tokens: {},
+  access: null,
+  me: null,
+  peers: new Map(),
+  brush: "split.stroke",
+  radius: 6,
+  pending: new Map(), // event_id -> type, for feedback on our own edits
+  strays: [],
+  strayIndex: -1,
+  lastReport: null,
+  lastError: null,
+  feedback: [],
+};
+window.brushgraph = app; // for the browser tests and for curious users
+
+function expose() {
+  const b = document.body.dataset;
+  b.ready = app.live ? "1" : "0";
+  b.mode = app.mode;
+  b.seq = app.live ? String(app.live.seq) : "0";
+  b.shownSeq = app.shown ? String(app.shown.seq) : "0";
+  b.visible = app.shown ? String(app.shown.nVisible) : "0";
+  b.lambda = app.shown ? String(app.shown.lambda) : "";
+  b.hash = app.live ? app.live.stateHash : "";
+  b.peers = String(app.peers.size);
+}
+
+function toast(text, kind = "info") {
+  const el = document.createElement("div");
+  el.className = `toast ${kind}`;
+  el.textContent = text;
+  $("toasts").appendChild(el);
+  app.feedback.push({ text, kind });
+  setTimeout(() => el.remove(), kind === "info" ? 3500 : 6000);
+}
+
+// -- start: a share link, or the create form ------------------------------------------------
+
+function readHash() {
+  const h = new URLSearchParams(location.hash.slice(1));
+  return { doc: h.get("doc"), token: h.get("token"), name: h.get("name") };
+}
+
+function saveTokens(docId, tokens) {
+  const key = `bg:${docId}`;
+  const old = JSON.parse(sessionStorage.getItem(key) || "{}");
+  sessionStorage.setItem(key, JSON.stringify({ ...old, ...tokens }));
+}
+
+async function main() {
+  app.schema = await EventSchema.load();
+  const { doc, token, name } = readHash();
+  if (name) localStorage.setItem("bg:name", name);
+  if (doc && token) {
+    saveTokens(doc, { token });
+    history.replaceState(null, "", `#doc=${doc}`); // the token leaves the address bar
+  }
+  const stored = doc ? JSON.parse(sessionStorage.getItem(`bg:${doc}`) || "{}") : {};
+  if (doc && stored.token) return openDocument(doc, stored);
+  $("create-form").addEventListener("submit", createDocument);
+}
+
+async function createDocument(e) {
+  e.preventDefault();
+  const file = $("upload").files[0];
+  if (!file) return;
+  $("create").disabled = true;
+  $("start-error").textContent = "Preparing the contour graph…";
+  const q = new URLSearchParams({ title: $("new-title").value || file.name, max_side: $("max-side").value });
+  try {
+    const r = await fetch(`/api/documents?${q}`, {
+      method: "POST",
+      body: file,
+      headers: { "Content-Type": file.type || "application/octet-stream" },
+    });
+    const d = await r.json();
+    if (!r.ok) throw new Error(d.message || d.error);
+    const tokens = { token: d.edit_token, edit: d.edit_token, view: d.view_token };
+    saveTokens(d.doc_id, tokens);
+    history.replaceState(null, "", `#doc=${d.doc_id}`);
+    openDocument(d.doc_id, tokens);
+  } catch (err) {
+    $("start-error").textContent = `Could not create the document: ${err.message}`;
+    $("create").disabled = false;
+  }
+}
+
+function openDocument(docId, tokens) {
+  app.docId = docId;
+  app.token = tokens.token;
+  app.tokens = tokens;
+  $("start").hidden = true;
+  $("editor").hidden = false;
+  $("timeline-bar").hidden = false;
+  app.view = new View($("view"), $("minimap"));
+  wireUi();
+  const name = localStorage.getItem("bg:name") || `guest-${Math.random().toString(36).slice(2, 6)}`;
+  app.channel = new Channel({
+    docId,
+    token: app.token,
+    name,
+    onMessage,
+    onStatus: (s) => {
+      $("status").textContent = s;
+      document.body.dataset.status = s;
+    },
+  });
+  app.channel.open();
+}
+
+// -- messages from the hub ----------------------------------------------------------------------
+
+function onMessage(msg) {
+  switch (msg.type) {
+    case "welcome":
+      return onWelcome(msg);
+    case "event":
+      return onEvent(msg);
+    case "resync":
+      app.live = new Mirror(app.base, msg.state);
+      app.channel.lastSeq = app.live.seq;
+      toast("Caught up with the document (resynced)", "warn");
+      return refresh();
+    case "history_state":
+      if (app.mode === "history" && msg.seq === app.historySeq) {
+        app.shown = new Mirror(app.base, msg.state);
+        const ev = msg.event;
+        $("timeline-out").textContent = `seq ${msg.seq}/${msg.head}: ${ev.type} by ${ev.author || "?"}`;
+        draw();
+      }
+      return;
+    case "presence":
+      return onPresence(msg);
+    case "regions":
+      return onRegions(msg);
+    case "error":
+      return onError(msg);
+    default:
+      return;
+  }
+}
+
+function onWelcome(msg) {
+  app.access = msg.access;
+  app.me = msg.you;
+  $("title").textContent = msg.title || "";
+  $("access").textContent = msg.access === "view" ? "view only" : "";
+  document.body.dataset.access = msg.access;
+  if (msg.base) {
+    app.base = new BaseGeometry(msg.base);
+    app.channel.baseId = app.base.baseId;
+    app.view.setBase(app.base);
+    loadImage();
+  }
+  if (msg.state) app.live = new Mirror(app.base, msg.state);
+  app.channel.lastSeq = app.live.seq;
+  app.peers = new Map(msg.peers.filter((p) => p.peer !== msg.you.peer).map((p) => [p.peer, p]));
+  for (const el of document.querySelectorAll("#tools button.brush, #undo, #redo, #lambda")) {
+    el.disabled = msg.access !== "edit";
+  }
+  const r = app.schema.field("split.stroke", "radius");
+  $("radius").min = String(Math.max(1, r.minimum));
+  $("radius").max = String(Math.min(64, r.maximum));
+  selectBrush(app.brush);
+  renderPeers();
+  refresh();
+}
+
+async function loadImage() {
+  const r = await fetch(`/api/documents/${app.docId}/image`, {
+    headers: { Authorization: `Bearer ${app.token}` },
+  });
+  if (!r.ok) return toast("Could not load the image", "error");
+  app.view.image = await createImageBitmap(await r.blob());
+  app.view.dirty = true;
+}
+
+function onEvent(msg) {
+  const ev = msg.event;
+  if (msg.duplicate) return; // a retried intent that had been stored already
+  if (ev.seq <= app.live.seq) return;
+  if (!app.live.apply(msg)) {
+    // A gap: reconnect with the last seq we have; the hub sends what we missed.
+    app.channel.ws.close();
+    return;
+  }
+  app.channel.lastSeq = app.live.seq;
+  const d = msg.diff;
+  if (d && app.mode === "live") {
+    app.view.flash(d.shown, "#2e9d44", app.live.geometry);
+    app.view.flash(d.hidden, "#d0342c", app.live.geometry, true);
+    const reshaped = Object.keys(d.geometry).map(Number);
+    app.view.flash(reshaped, "#2f6fd6", app.live.geometry);
+  }
+  if (app.pending.has(ev.event_id)) {
+    app.pending.delete(ev.event_id);
+    app.view.trail = null;
+    app.lastReport = { event: ev, diff: d, report: msg.report };
+    describe(ev.type, d, msg.report);
+  }
+  refresh();
+}
+
+function describe(type, d, report) {
+  const name = (BRUSHES[type] && BRUSHES[type].name) || type;
+  const parts = [];
+  if (d.shown.length) parts.push(`${d.shown.length} edge${d.shown.length > 1 ? "s" : ""} added`);
+  if (d.hidden.length) parts.push(`${d.hidden.length} edge${d.hidden.length > 1 ? "s" : ""} removed`);
+  const g = Object.keys(d.geometry).length;
+  if (g) parts.push(`${g} edge${g > 1 ? "s" : ""} reshaped`);
+  if (d.regions_before !== d.regions_after) parts.push(`regions ${d.regions_before} → ${d.regions_after}`);
+  if (parts.length) return toast(`${name}: ${parts.join(", ")}`);
+  const why = (report && report.reason) || NOTHING_HINT[type] || "";
+  toast(`${name} changed nothing${why ? `: ${why}` : ""}`, "warn");
+}
+
+function onError(msg) {
+  app.lastError = msg;
+  if (msg.event_id && app.pending.has(msg.event_id)) {
+    const type = app.pending.get(msg.event_id);
+    app.pending.delete(msg.event_id);
+    app.view.trail = null;
+    app.view.dirty = true;
+    const name = (BRUSHES[type] && BRUSHES[type].name) || type;
+    return toast(`${name} was not applied (${msg.code}): ${msg.message}`, "error");
+  }
+  toast(`${msg.code}: ${msg.message}`, "error");
+}
+
+function onPresence(msg) {
+  if (app.me && msg.peer === app.me.peer) return;
+  if (msg.state === "left") {
+    app.peers.delete(msg.peer);
+    app.view.cursors.delete(msg.peer);
+  } else {
+    app.peers.set(msg.peer, msg);
+    if (msg.cursor) {
+      app.view.cursors.set(msg.peer, { x: msg.cursor[0], y: msg.cursor[1], name: msg.name, colour: msg.colour });
+    } else {
+      app.view.cursors.delete(msg.peer);
+    }
+  }
+  app.view.dirty = true;
+  renderPeers();
+  expose();
+}
+
+function renderPeers() {
+  const el = $("peers");
+  el.replaceChildren();
+  for (const p of app.peers.values()) {
+    const s = document.createElement("span");
+    s.className = "peer";
+    s.style.background = p.colour;
+    s.textContent = p.name + (p.access === "view" ? " (viewing)" : "");
+    el.appendChild(s);
+  }
+}
+
+function onRegions(msg) {
+  app.strays = msg.regions;
+  app.strayIndex = -1;
+  app.view.minimapBoxes = msg.regions.map((r) => r.bbox);
+  app.view.dirty = true;
+  const tiny = msg.regions.filter((r) => r.tiny).length;
+  const iso = msg.regions.filter((r) => r.isolated).length;
+  $("strays-out").textContent = msg.regions.length
+    ? `${msg.regions.length} found (${tiny} tiny, ${iso} isolated)`
+    : "none found";
+  $("next-stray").disabled = msg.regions.length === 0;
+  if (msg.regions.length) nextStray();
+}
+
+function nextStray() {
+  if (!app.strays.length) return;
+  app.strayIndex = (app.strayIndex + 1) % app.strays.length;
+  const r = app.strays[app.strayIndex];
+  app.view.showBox(r.bbox);
+  app.view.highlight(r.bbox);
+  $("strays-out").textContent = `${app.strayIndex + 1}/${app.strays.length}: ${r.area} px${r.isolated ? ", isolated" : ""}`;
+}
+
+// -- drawing and state ------------------------------------------------------------------------
+
+function refresh() {
+  const tl = $("timeline");
+  tl.max = String(app.live.seq);
+  if (app.mode === "live") {
+    app.shown = app.live;
+    tl.value = String(app.live.seq);
+    $("timeline-out").textContent = `seq ${app.live.seq} (live)`;
+    $("lambda").value = String(app.live.lambda);
+    $("lambda-out").textContent = app.live.lambda.toFixed(3);
+  }
+  $("undo").disabled = app.access !== "edit" || app.live.undo === 0;
+  $("redo").disabled = app.access !== "edit" || app.live.redo === 0;
+  draw();
+}
+
+function draw() {
+  app.view.setVisible(app.shown, app.shown.visible);
+  expose();
+}
+
+function sendEvent(type, payload) {
+  if (app.access !== "edit") return toast("This link is view-only", "warn");
+  if (app.mode !== "live") return toast("Go back to live to edit", "warn");
+  let env;
+  try {
+    env = app.schema.envelope(type, payload);
+  } catch (err) {
+    return toast(err.message, "error");
+  }
+  app.pending.set(env.event_id, type);
+  app.channel.send({ type: "intent", event: env });
+  return env.event_id;
+}
+
+function goLive() {
+  app.mode = "live";
+  app.historySeq = null;
+  $("live").disabled = true;
+  $("banner").hidden = true;
+  refresh();
+}
+
+let historyTimer = null;
+function scrubTo(seq) {
+  if (seq >= app.live.seq) return goLive();
+  app.mode = "history";
+  app.historySeq = seq;
+  $("live").disabled = false;
+  $("banner").hidden = false;
+  $("banner").textContent = `Viewing the drawing at seq ${seq} — edits are off`;
+  $("timeline-out").textContent = `seq ${seq}…`;
+  expose();
+  clearTimeout(historyTimer);
+  historyTimer = setTimeout(() => app.channel.send({ type: "history", seq, ref: `h${seq}` }), 60);
+}
+
+// -- input ------------------------------------------------------------------------------------
+
+function selectBrush(type) {
+  app.brush = type;
+  for (const b of document.querySelectorAll("button.brush")) {
+    b.setAttribute("aria-pressed", String(b.dataset.brush === type));
+  }
+  document.body.dataset.brush = type;
+}
+
+function setRadius(r) {
+  const el = $("radius");
+  app.radius = Math.min(Number(el.max), Math.max(Number(el.min), r));
+  el.value = String(app.radius);
+  $("radius-out").textContent = String(app.radius);
+  if (app.view.pointer) app.view.pointer.radius = app.radius;
+  app.view.dirty = true;
+}
+
+function decimate(points, max) {
+  if (points.length <= max) return points;
+  const out = [];
+  for (let i = 0; i < max; i++) out.push(points[Math.round((i * (points.length - 1)) / (max - 1))]);
+  return out;
+}
+
+function wireUi() {
+  const canvas = $("view");
+  const view = app.view;
+  let drag = null; // {kind: "pan"|"stroke", ...}
+  let spaceDown = false;
+  let lastCursor = 0;
+
+  canvas.addEventListener("contextmenu", (e) => e.preventDefault());
+  canvas.addEventListener("pointerdown", (e) => {
+    canvas.setPointerCapture(e.pointerId);
+    if (e.button === 1 || e.button === 2 || spaceDown) {
+      drag = { kind: "pan", x: e.clientX, y: e.clientY };
+      return;
+    }
+    if (e.button !== 0 || !app.base) return;
+    if (app.access !== "edit") return toast("This link is view-only", "warn");
+    if (app.mode !== "live") return toast("Go back to live to edit", "warn");
+    const [x, y] = view.toImage(e.clientX, e.clientY);
+    drag = { kind: "stroke", shift: e.shiftKey, points: [[x, y]] };
+    view.trail = { points: drag.points, radius: app.radius, colour: BRUSHES[app.brush].colour };
+    view.dirty = true;
+  });
+  canvas.addEventListener("pointermove", (e) => {
+    if (!app.base) return;
+    const [x, y] = view.toImage(e.clientX, e.clientY);
+    view.pointer = { x, y, radius: app.radius };
+    view.dirty = true;
+    const now = performance.now();
+    if (now - lastCursor > 50 && app.channel) {
+      lastCursor = now;
+      app.channel.send({ type: "cursor", x: Math.round(x * 10) / 10, y: Math.round(y * 10) / 10 });
+    }
+    if (!drag) return;
+    if (drag.kind === "pan") {
+      view.panBy(e.clientX - drag.x, e.clientY - drag.y);
+      drag.x = e.clientX;
+      drag.y = e.clientY;
+    } else {
+      const last = drag.points[drag.points.length - 1];
+      if (Math.hypot(x - last[0], y - last[1]) >= 0.75) drag.points.push([x, y]);
+      drag.shift = drag.shift || e.shiftKey;
+    }
+  });
+  const finish = () => {
+    if (!drag) return;
+    const d = drag;
+    drag = null;
+    if (d.kind !== "stroke") return;
+    const type = app.brush;
+    const max = app.schema.maxPoints(type);
+    const points = decimate(d.points, max).map(([x, y]) => [
+      Math.round(Math.min(app.base.width, Math.max(0, x)) * 100) / 100,
+      Math.round(Math.min(app.base.height, Math.max(0, y)) * 100) / 100,
+    ]);
+    const payload = { points, radius: app.radius };
+    if (type === "split.stroke") payload.shift = d.shift;
+    if (!sendEvent(type, payload)) view.trail = null;
+  };
+  canvas.addEventListener("pointerup", finish);
+  canvas.addEventListener("pointercancel", finish);
+  canvas.addEventListener("pointerleave", () => {
+    view.pointer = null;
+    view.dirty = true;
+    if (app.channel) app.channel.send({ type: "cursor", x: null, y: null });
+  });
+  canvas.addEventListener(
+    "wheel",
+    (e) => {
+      e.preventDefault();
+      view.zoomAt(e.clientX, e.clientY, Math.exp(-e.deltaY * 0.0015));
+    },
+    { passive: false },
+  );
+
+  window.addEventListener("keydown", (e) => {
+    if (e.target instanceof HTMLInputElement && e.target.type === "text") return;
+    const k = e.key.toLowerCase();
+    if (k === " ") {
+      spaceDown = true;
+      e.preventDefault();
+      return;
+    }
+    if ((e.ctrlKey || e.metaKey) && k === "z") {
+      e.preventDefault();
+      return sendEvent(e.shiftKey ? "redo" : "undo", {});
+    }
+    if ((e.ctrlKey || e.metaKey) && k === "y") {
+      e.preventDefault();
+      return sendEvent("redo", {});
+    }
+    if (e.ctrlKey || e.metaKey || e.altKey) return;
+    for (const [type, b] of Object.entries(BRUSHES)) if (b.keys.includes(k)) return selectBrush(type);
+    if (k === "[") return setRadius(app.radius - (app.radius > 8 ? 2 : 0.5));
+    if (k === "]") return setRadius(app.radius + (app.radius >= 8 ? 2 : 0.5));
+    if (k === "f" || k === "0") return view.fit();
+    if (k === "+" || k === "=") return view.zoomAt(innerWidth / 2, innerHeight / 2, 1.25);
+    if (k === "-") return view.zoomAt(innerWidth / 2, innerHeight / 2, 0.8);
+    if (k === "n") return nextStray();
+  });
+  window.addEventListener("keyup", (e) => {
+    if (e.key === " ") spaceDown = false;
+  });
+
+  for (const b of document.querySelectorAll("button.brush")) {
+    b.addEventListener("click", () => selectBrush(b.dataset.brush));
+  }
+  $("radius").addEventListener("input", (e) => setRadius(Number(e.target.value)));
+  $("undo").addEventListener("click", () => sendEvent("undo", {}));
+  $("redo").addEventListener("click", () => sendEvent("redo", {}));
+
+  $("lambda").addEventListener("input", (e) => {
+    if (app.mode !== "live" || !app.live) return;
+    const lam = Number(e.target.value);
+    $("lambda-out").textContent = `${lam.toFixed(3)} (preview)`;
+    view.setVisible(app.live, app.live.previewVisible(lam));
+  });
+  $("lambda").addEventListener("change", (e) => {
+    if (app.mode !== "live") return;
+    sendEvent("threshold.set", { lambda: Number(e.target.value) });
+  });
+  $("opacity").addEventListener("input", (e) => {
+    view.opacity = Number(e.target.value);
+    view.dirty = true;
+  });
+
+  $("timeline").addEventListener("input", (e) => scrubTo(Number(e.target.value)));
+  $("live").addEventListener("click", goLive);
+
+  $("find-strays").addEventListener("click", () => app.channel.send({ type: "regions", ref: "strays" }));
+  $("next-stray").addEventListener("click", nextStray);
+  const minimapJump = (e) => {
+    if (!app.base) return;
+    const [x, y] = view.minimapToImage(e);
+    view.centreOn(x, y);
+  };
+  $("minimap").addEventListener("pointerdown", (e) => {
+    minimapJump(e);
+    $("minimap").setPointerCapture(e.pointerId);
+  });
+  $("minimap").addEventListener("pointermove", (e) => {
+    if (e.buttons) minimapJump(e);
+  });
+
+  for (const b of document.querySelectorAll("button.export")) {
+    b.addEventListener("click", () => exportFile(b.dataset.what));
+  }
+  const share = (token, label) => {
+    if (!token) return toast(`No ${label} token is known in this browser`, "warn");
+    const link = `${location.origin}/#doc=${app.docId}&token=${encodeURIComponent(token)}`;
+    $("share-out").value = link;
+    if (navigator.clipboard) navigator.clipboard.writeText(link).catch(() => {});
+    toast(`${label} link ready (the token rides after #, never sent to the server in a URL)`);
+  };
+  $("share-edit").addEventListener("click", () => share(app.tokens.edit, "Edit"));
+  $("share-view").addEventListener("click", () => share(app.tokens.view || app.token, "View"));
+}
+
+async function exportFile(what) {
+  const q = app.mode === "history" ? `?seq=${app.historySeq}` : "";
+  const r = await fetch(`/api/documents/${app.docId}/${what}${q}`, {
+    headers: { Authorization: `Bearer ${app.token}` },
+  });
+  if (!r.ok) {
+    let message = `HTTP ${r.status}`;
+    try {
+      message = (await r.json()).message;
+    } catch {}
+    return toast(`Export ${what} failed: ${message}`, "error");
+  }
+  const cd = r.headers.get("Content-Disposition") || "";
+  const m = cd.match(/filename="([^"]+)"/);
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(await r.blob());
+  a.download = m ? m[1] : `brushgraph.${what}`;
+  document.body.appendChild(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+  toast(`Exported ${a.download}`);
+}
+
+main().catch((err) => {
+  $("start-error").textContent = `Startup failed: ${err.message}`;
+  console.error(err);
+});

@@ -1,0 +1,106 @@
+// The client's mirror of a document: the Base's edge geometry (sent once per base id) and the
+// State after some seq, updated from the hub's diffs. Formats: docs/protocol.md.
+
+function b64bytes(s) {
+  const bin = atob(s);
+  const out = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
+  return out;
+}
+
+// Edge geometry of a Base. Points are pixel corners in area coordinates (0..W, 0..H);
+// edge k is points[offsets[k] .. offsets[k+1]) as (x, y) pairs.
+export class BaseGeometry {
+  constructor(msg) {
+    this.baseId = msg.base_id;
+    this.width = msg.width;
+    this.height = msg.height;
+    this.nEdges = msg.n_edges;
+    this.points = new Uint16Array(b64bytes(msg.points).buffer);
+    this.offsets = new Int32Array(b64bytes(msg.offsets).buffer);
+    this.strength = new Float32Array(b64bytes(msg.strength).buffer);
+  }
+}
+
+// The State after `seq`: lambda, visible (Uint8Array 0/1 per edge), forced marks, geometry.
+export class Mirror {
+  constructor(base, s) {
+    this.base = base;
+    this.seq = s.seq;
+    this.stateHash = s.state_hash;
+    this.lambda = s.lambda;
+    this.regions = s.regions;
+    this.undo = s.undo;
+    this.redo = s.redo;
+    const bits = b64bytes(s.visible);
+    this.visible = new Uint8Array(base.nEdges);
+    for (let k = 0; k < base.nEdges; k++) this.visible[k] = (bits[k >> 3] >> (k & 7)) & 1;
+    this.forced = new Int8Array(base.nEdges);
+    for (const [k, m] of s.forced) this.forced[k] = m;
+    this.geometry = new Map(Object.entries(s.geometry).map(([k, v]) => [Number(k), v]));
+  }
+
+  get nVisible() {
+    let n = 0;
+    for (let k = 0; k < this.visible.length; k++) n += this.visible[k];
+    return n;
+  }
+
+  // Fold one `event` broadcast in. Returns false (and changes nothing) if it is not seq + 1.
+  apply(msg) {
+    const ev = msg.event;
+    if (ev.seq !== this.seq + 1) return false;
+    const d = msg.diff;
+    if (d) {
+      this.lambda = d.lambda;
+      for (const k of d.shown) this.visible[k] = 1;
+      for (const k of d.hidden) this.visible[k] = 0;
+      for (const [k, m] of d.forced) this.forced[k] = m;
+      for (const [k, g] of Object.entries(d.geometry)) {
+        if (g === null) this.geometry.delete(Number(k));
+        else this.geometry.set(Number(k), g);
+      }
+      this.regions = d.regions_after;
+      this.undo = d.undo;
+      this.redo = d.redo;
+    }
+    this.stateHash = ev.state_hash;
+    this.seq = ev.seq;
+    return true;
+  }
+
+  // A local preview of a threshold (no orphan cleanup: the hub's answer replaces it).
+  previewVisible(lambda) {
+    const v = new Uint8Array(this.base.nEdges);
+    const s = this.base.strength;
+    for (let k = 0; k < v.length; k++) {
+      const f = this.forced[k];
+      v[k] = f === 1 || (f === 0 && s[k] > lambda) ? 1 : 0;
+    }
+    return v;
+  }
+}
+
+// A Path2D of the edges whose flag is set, in image pixel units.
+export function edgesPath(base, flags, geometry, only = null) {
+  const path = new Path2D();
+  const { points, offsets } = base;
+  const add = (k) => {
+    const g = geometry && geometry.get(k);
+    if (g) {
+      path.moveTo(g[0], g[1]);
+      for (let i = 2; i < g.length; i += 2) path.lineTo(g[i], g[i + 1]);
+      return;
+    }
+    const a = offsets[k];
+    const b = offsets[k + 1];
+    path.moveTo(points[2 * a], points[2 * a + 1]);
+    for (let i = a + 1; i < b; i++) path.lineTo(points[2 * i], points[2 * i + 1]);
+  };
+  if (only) {
+    for (const k of only) add(k);
+  } else {
+    for (let k = 0; k < base.nEdges; k++) if (flags[k]) add(k);
+  }
+  return path;
+}

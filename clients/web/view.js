@@ -1,0 +1,232 @@
+// Drawing: the faded image under the visible edges, crisp at any zoom (lines are a constant
+// width in screen pixels), pan and zoom, brush trails, flashes of what an edit changed, other
+// people's cursors, and a minimap of the whole drawing with the viewport on it.
+
+import { edgesPath } from "./model.js";
+
+export class View {
+  constructor(canvas, minimap) {
+    this.canvas = canvas;
+    this.ctx = canvas.getContext("2d");
+    this.minimap = minimap;
+    this.mctx = minimap.getContext("2d");
+    this.base = null;
+    this.image = null;
+    this.opacity = 0.35;
+    this.zoom = 1;
+    this.panX = 0;
+    this.panY = 0;
+    this.path = null; // Path2D of the visible edges
+    this.flashes = []; // {path, colour, until, dash}
+    this.boxes = []; // {bbox, colour, until} highlighted regions
+    this.trail = null; // {points, radius, colour}
+    this.cursors = new Map(); // peer -> {x, y, name, colour}
+    this.pointer = null; // {x, y, radius} the own brush outline
+    this.dirty = true;
+    new ResizeObserver(() => this.resize()).observe(canvas.parentElement);
+    const loop = () => {
+      if (this.dirty || this.flashes.length || this.boxes.length) this.draw();
+      requestAnimationFrame(loop);
+    };
+    requestAnimationFrame(loop);
+  }
+
+  resize() {
+    const dpr = window.devicePixelRatio || 1;
+    const r = this.canvas.parentElement.getBoundingClientRect();
+    this.canvas.width = Math.max(1, Math.round(r.width * dpr));
+    this.canvas.height = Math.max(1, Math.round(r.height * dpr));
+    this.canvas.style.width = `${r.width}px`;
+    this.canvas.style.height = `${r.height}px`;
+    this.dirty = true;
+  }
+
+  setBase(base) {
+    this.base = base;
+    this.fit();
+  }
+
+  setVisible(mirrorLike, visible) {
+    this.path = edgesPath(this.base, visible, mirrorLike.geometry);
+    this.dirty = true;
+  }
+
+  flash(edges, colour, geometry, dash = false) {
+    if (!edges.length) return;
+    const path = edgesPath(this.base, null, geometry, edges);
+    this.flashes.push({ path, colour, dash, until: performance.now() + 1600 });
+    this.dirty = true;
+  }
+
+  highlight(bbox, colour = "#ff3b30") {
+    this.boxes.push({ bbox, colour, until: performance.now() + 2500 });
+    this.dirty = true;
+  }
+
+  // -- coordinates
+
+  toImage(clientX, clientY) {
+    const r = this.canvas.getBoundingClientRect();
+    return [(clientX - r.left - this.panX) / this.zoom, (clientY - r.top - this.panY) / this.zoom];
+  }
+
+  fit() {
+    if (!this.base) return;
+    const r = this.canvas.getBoundingClientRect();
+    const z = Math.min(r.width / this.base.width, r.height / this.base.height) * 0.95;
+    this.zoom = z > 0 ? z : 1;
+    this.panX = (r.width - this.base.width * this.zoom) / 2;
+    this.panY = (r.height - this.base.height * this.zoom) / 2;
+    this.dirty = true;
+  }
+
+  zoomAt(clientX, clientY, factor) {
+    const r = this.canvas.getBoundingClientRect();
+    const sx = clientX - r.left;
+    const sy = clientY - r.top;
+    const z = Math.min(64, Math.max(0.05, this.zoom * factor));
+    this.panX = sx - ((sx - this.panX) * z) / this.zoom;
+    this.panY = sy - ((sy - this.panY) * z) / this.zoom;
+    this.zoom = z;
+    this.dirty = true;
+  }
+
+  panBy(dx, dy) {
+    this.panX += dx;
+    this.panY += dy;
+    this.dirty = true;
+  }
+
+  // Centre the view on an image-space box and zoom so that it fills about a third of it.
+  showBox([x0, y0, x1, y1]) {
+    const r = this.canvas.getBoundingClientRect();
+    const w = Math.max(8, x1 - x0);
+    const h = Math.max(8, y1 - y0);
+    this.zoom = Math.min(64, Math.min(r.width / w, r.height / h) / 3);
+    this.panX = r.width / 2 - ((x0 + x1) / 2) * this.zoom;
+    this.panY = r.height / 2 - ((y0 + y1) / 2) * this.zoom;
+    this.dirty = true;
+  }
+
+  centreOn(x, y) {
+    const r = this.canvas.getBoundingClientRect();
+    this.panX = r.width / 2 - x * this.zoom;
+    this.panY = r.height / 2 - y * this.zoom;
+    this.dirty = true;
+  }
+
+  // -- drawing
+
+  draw() {
+    this.dirty = false;
+    const { ctx, canvas } = this;
+    const dpr = window.devicePixelRatio || 1;
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.fillStyle = "#f4f4f2";
+    ctx.fillRect(0, 0, canvas.width, canvas.height);
+    if (!this.base) return;
+    const z = this.zoom * dpr;
+    ctx.setTransform(z, 0, 0, z, this.panX * dpr, this.panY * dpr);
+    ctx.fillStyle = "#ffffff";
+    ctx.fillRect(0, 0, this.base.width, this.base.height);
+    if (this.image && this.opacity > 0) {
+      ctx.globalAlpha = this.opacity;
+      ctx.imageSmoothingEnabled = this.zoom < 2;
+      ctx.drawImage(this.image, 0, 0, this.base.width, this.base.height);
+      ctx.globalAlpha = 1;
+    }
+    const px = 1 / this.zoom; // one CSS pixel in image units
+    ctx.lineJoin = "round";
+    ctx.lineCap = "round";
+    if (this.path) {
+      ctx.strokeStyle = "#1b1f3b";
+      ctx.lineWidth = 1.3 * px;
+      ctx.stroke(this.path);
+    }
+    const now = performance.now();
+    this.flashes = this.flashes.filter((f) => f.until > now);
+    for (const f of this.flashes) {
+      ctx.globalAlpha = Math.min(1, (f.until - now) / 600);
+      ctx.strokeStyle = f.colour;
+      ctx.lineWidth = 3 * px;
+      ctx.setLineDash(f.dash ? [4 * px, 3 * px] : []);
+      ctx.stroke(f.path);
+    }
+    ctx.setLineDash([]);
+    ctx.globalAlpha = 1;
+    this.boxes = this.boxes.filter((b) => b.until > now);
+    for (const b of this.boxes) {
+      const [x0, y0, x1, y1] = b.bbox;
+      ctx.strokeStyle = b.colour;
+      ctx.lineWidth = 2 * px;
+      ctx.strokeRect(x0 - 3 * px, y0 - 3 * px, x1 - x0 + 6 * px, y1 - y0 + 6 * px);
+    }
+    if (this.trail && this.trail.points.length) {
+      ctx.strokeStyle = this.trail.colour;
+      ctx.globalAlpha = 0.35;
+      ctx.lineWidth = this.trail.radius * 2;
+      ctx.beginPath();
+      const p = this.trail.points;
+      ctx.moveTo(p[0][0], p[0][1]);
+      for (const q of p) ctx.lineTo(q[0], q[1]);
+      if (p.length === 1) ctx.lineTo(p[0][0] + 0.01, p[0][1]);
+      ctx.stroke();
+      ctx.globalAlpha = 1;
+    }
+    if (this.pointer) {
+      ctx.strokeStyle = "#555";
+      ctx.lineWidth = px;
+      ctx.beginPath();
+      ctx.arc(this.pointer.x, this.pointer.y, this.pointer.radius, 0, 2 * Math.PI);
+      ctx.stroke();
+    }
+    ctx.font = `${12 * px}px sans-serif`;
+    for (const c of this.cursors.values()) {
+      ctx.fillStyle = c.colour;
+      ctx.beginPath();
+      ctx.arc(c.x, c.y, 4 * px, 0, 2 * Math.PI);
+      ctx.fill();
+      ctx.fillText(c.name, c.x + 6 * px, c.y - 6 * px);
+    }
+    this.drawMinimap();
+  }
+
+  drawMinimap() {
+    const m = this.minimap;
+    const c = this.mctx;
+    const s = Math.min(m.width / this.base.width, m.height / this.base.height);
+    c.setTransform(1, 0, 0, 1, 0, 0);
+    c.fillStyle = "#e8e8e4";
+    c.fillRect(0, 0, m.width, m.height);
+    c.setTransform(s, 0, 0, s, 0, 0);
+    c.fillStyle = "#fff";
+    c.fillRect(0, 0, this.base.width, this.base.height);
+    if (this.image) {
+      c.globalAlpha = 0.5;
+      c.drawImage(this.image, 0, 0, this.base.width, this.base.height);
+      c.globalAlpha = 1;
+    }
+    if (this.path) {
+      c.strokeStyle = "#1b1f3b";
+      c.lineWidth = 1 / s;
+      c.stroke(this.path);
+    }
+    for (const b of this.minimapBoxes || []) {
+      c.strokeStyle = "#ff3b30";
+      c.lineWidth = 2 / s;
+      const [x0, y0, x1, y1] = b;
+      c.strokeRect(x0 - 2 / s, y0 - 2 / s, x1 - x0 + 4 / s, y1 - y0 + 4 / s);
+    }
+    const r = this.canvas.getBoundingClientRect();
+    c.strokeStyle = "#0a84ff";
+    c.lineWidth = 2 / s;
+    c.strokeRect(-this.panX / this.zoom, -this.panY / this.zoom, r.width / this.zoom, r.height / this.zoom);
+  }
+
+  minimapToImage(e) {
+    const r = this.minimap.getBoundingClientRect();
+    const s = Math.min(this.minimap.width / this.base.width, this.minimap.height / this.base.height);
+    const scale = this.minimap.width / r.width;
+    return [((e.clientX - r.left) * scale) / s, ((e.clientY - r.top) * scale) / s];
+  }
+}

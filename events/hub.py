@@ -1,0 +1,453 @@
+"""The live hub's protocol core, with no I/O: messages in, effects and replies out.
+
+Like ``websockets``' own ``Protocol``, this module never touches a socket, a clock or the store.
+:func:`handle` takes one raw message from a client and that client's :class:`Session` (the
+connection's state machine) and returns ``(effects, replies)``:
+
+- ``replies`` are messages for this client only (errors, pong), ready to serialize;
+- ``effects`` are what the I/O layer (``events.hub_server``) must do: check a token and join
+  (:class:`Join`), validate-append-apply-broadcast an event (:class:`Submit`), relay a cursor
+  (:class:`Presence`), replay to a seq (:class:`History`), summarize regions (:class:`Regions`).
+
+Everything that decides *what* is said is here too, as pure functions over engine values: the
+compact snapshot of a Base (:func:`encode_base`, sent once per base id) and of a State
+(:func:`encode_state`), the diff broadcast with every event (:func:`encode_diff`), and the
+region summary behind "jump to tiny or isolated regions" (:func:`region_summary`).
+
+The wire format is written down in ``docs/protocol.md``; ``PROTOCOL_VERSION`` is its version.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from engine.contour_graph import OUTSIDE
+from engine.document import Base, State, region_labels, state_faces, state_hash
+from events.schema import MAX_AUTHOR, EventValidationError, ValidEvent, validate_event
+
+PROTOCOL_VERSION = 1
+
+#: Every error code a client can receive, with what it means (docs/protocol.md lists these).
+ERROR_CODES: dict[str, str] = {
+    "bad_json": "the message is not valid UTF-8 JSON text",
+    "bad_message": "the message is JSON but not a known message, or a field is wrong",
+    "too_large": "the message is larger than the server's max_message_bytes",
+    "rate_limited": "too many messages; wait retry_after seconds",
+    "not_joined": "send hello (with a token) before anything else",
+    "already_joined": "hello was already accepted on this connection",
+    "unauthorized": "no valid token for this document (the connection is then closed)",
+    "not_found": "no such document (the connection is then closed)",
+    "forbidden": "this connection has view-only access and cannot edit",
+    "invalid_event": "the event does not match the schema; field names the culprit",
+    "rejected": "the engine cannot apply this event (nothing was stored)",
+    "stale": "expected_seq is not the document's head; head gives the current one",
+    "event_id_conflict": "this event_id is already stored with another payload",
+    "bad_seq": "a history seq outside 1..head",
+    "internal": "the server failed; nothing was stored for this message",
+}
+
+CLIENT_MESSAGE_TYPES = ("hello", "intent", "cursor", "history", "regions", "ping")
+
+_COLOUR = re.compile(r"^#[0-9a-fA-F]{6}$")
+_PALETTE = ("#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6", "#9a6324")
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-connection limits (the server enforces them; the numbers are in docs/protocol.md).
+
+    max_message_bytes: larger messages get ``too_large`` (the connection stays open);
+    hard_max_bytes: the websocket frame limit above which the library itself closes (1009);
+    rate / burst: token bucket, messages per second and bucket size;
+    send_queue_messages / send_queue_bytes: a client's outgoing queue (plus its socket's
+    write buffer) beyond which it is marked lagging, its queue dropped and a ``resync`` sent
+    once it drains; stall_timeout: seconds a lagging client may stay stalled before it is
+    dropped; replay_buffer: broadcast messages kept per document for reconnects.
+    """
+
+    max_message_bytes: int = 256 * 1024
+    hard_max_bytes: int = 4 * 1024 * 1024
+    rate: float = 40.0
+    burst: float = 80.0
+    send_queue_messages: int = 1024
+    send_queue_bytes: int = 4 * 1024 * 1024
+    stall_timeout: float = 10.0
+    replay_buffer: int = 2048
+
+
+@dataclass
+class Session:
+    """One connection's protocol state. Only :func:`handle` and :meth:`join` change it."""
+
+    doc_id: str
+    peer: str
+    limits: Limits = field(default_factory=Limits)
+    joined: bool = False
+    access: str | None = None  # "edit" | "view" once joined
+    name: str = ""
+    colour: str = "#888888"
+    tokens: float = -1.0  # rate-limit bucket; -1 means "full" before the first message
+    refilled_at: float = 0.0
+
+    def join(self, access: str, name: str, colour: str) -> None:
+        """The I/O layer accepted the token: the session may now edit (or only watch)."""
+        self.joined, self.access, self.name, self.colour = True, access, name, colour
+
+
+# --- effects -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Join:
+    """Check ``token`` for the session's document; on success send a welcome and subscribe."""
+
+    token: str
+    name: str
+    colour: str
+    last_seq: int | None
+    have_base: str | None
+
+
+@dataclass(frozen=True)
+class Submit:
+    """Append ``event`` (validated) at ``expected_seq`` (None: at the head), apply, broadcast."""
+
+    event: ValidEvent
+    expected_seq: int | None
+    ref: Any = None
+
+
+@dataclass(frozen=True)
+class Presence:
+    """Relay this peer's cursor (image pixel coordinates, or None when it left the canvas)."""
+
+    cursor: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
+class History:
+    """Reply with the State after ``seq`` (time travel; nothing changes)."""
+
+    seq: int
+    ref: Any = None
+
+
+@dataclass(frozen=True)
+class Regions:
+    """Reply with the smallest and the isolated regions of the current State."""
+
+    ref: Any = None
+
+
+Effect = Join | Submit | Presence | History | Regions
+
+
+# --- messages ------------------------------------------------------------------------------------
+
+
+def error(code: str, message: str, *, ref: Any = None, **extra: Any) -> dict:
+    """An ``error`` reply; ``code`` is one of :data:`ERROR_CODES`."""
+    assert code in ERROR_CODES, code
+    msg = {"type": "error", "code": code, "message": message}
+    if ref is not None:
+        msg["ref"] = ref
+    msg.update({k: v for k, v in extra.items() if v is not None})
+    return msg
+
+
+def dumps(msg: Mapping[str, Any]) -> str:
+    """Messages are compact JSON text (no NaN: the schema forbids it anyway)."""
+    return json.dumps(msg, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+
+
+def _refill(session: Session, now: float) -> bool:
+    lim = session.limits
+    if session.tokens < 0:
+        session.tokens, session.refilled_at = lim.burst, now
+    elapsed = max(0.0, now - session.refilled_at)
+    session.tokens = min(lim.burst, session.tokens + elapsed * lim.rate)
+    session.refilled_at = now
+    if session.tokens < 1.0:
+        return False
+    session.tokens -= 1.0
+    return True
+
+
+def _ref(msg: dict) -> tuple[Any, dict | None]:
+    ref = msg.get("ref")
+    if ref is None:
+        return None, None
+    if isinstance(ref, bool) or not isinstance(ref, (str, int)) or len(str(ref)) > 64:
+        return None, error(
+            "bad_message", "ref must be a string or integer (≤ 64 chars)", field="ref"
+        )
+    return ref, None
+
+
+def _opt_int(msg: dict, key: str, lo: int) -> tuple[int | None, str | None]:
+    v = msg.get(key)
+    if v is None:
+        return None, None
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+        return None, f"{key} must be an integer ≥ {lo}"
+    return v, None
+
+
+def handle(
+    message: str | bytes, session: Session, *, now: float = 0.0
+) -> tuple[list[Effect], list[dict]]:
+    """Process one client message. ``now`` (seconds, any monotonic origin) feeds the rate limit.
+
+    Never raises for anything a client can send: every problem is an ``error`` reply.
+    """
+    size = len(message.encode("utf-8")) if isinstance(message, str) else len(message)
+    if size > session.limits.max_message_bytes:
+        return [], [
+            error(
+                "too_large",
+                f"message of {size} bytes; the limit is {session.limits.max_message_bytes}",
+                limit=session.limits.max_message_bytes,
+            )
+        ]
+    if not _refill(session, now):
+        wait = (1.0 - session.tokens) / session.limits.rate
+        return [], [error("rate_limited", "too many messages", retry_after=round(wait, 3))]
+    if isinstance(message, (bytes, bytearray, memoryview)):
+        return [], [error("bad_json", "binary frames are not accepted; send JSON text")]
+    try:
+        msg = json.loads(message)
+    except (ValueError, RecursionError) as exc:
+        return [], [error("bad_json", f"not JSON: {str(exc)[:120]}")]
+    if not isinstance(msg, dict):
+        return [], [error("bad_message", "a message must be a JSON object", field="type")]
+    ref, bad = _ref(msg)
+    if bad:
+        return [], [bad]
+    kind = msg.get("type")
+    if kind not in CLIENT_MESSAGE_TYPES:
+        return [], [
+            error(
+                "bad_message",
+                f"unknown message type {kind!r} (known: {', '.join(CLIENT_MESSAGE_TYPES)})",
+                field="type",
+                ref=ref,
+            )
+        ]
+    if kind == "ping":
+        return [], [{"type": "pong", "ref": ref} if ref is not None else {"type": "pong"}]
+    if kind == "hello":
+        return _hello(msg, session, ref)
+    if not session.joined:
+        return [], [error("not_joined", f"{kind} before hello", ref=ref)]
+    if kind == "intent":
+        return _intent(msg, session, ref)
+    if kind == "cursor":
+        return _cursor(msg, ref)
+    if kind == "history":
+        seq, err = _opt_int(msg, "seq", 1)
+        if err or seq is None:
+            return [], [error("bad_message", err or "seq is required", field="seq", ref=ref)]
+        return [History(seq, ref)], []
+    return [Regions(ref)], []  # "regions"
+
+
+def _hello(msg: dict, session: Session, ref: Any) -> tuple[list[Effect], list[dict]]:
+    if session.joined:
+        return [], [error("already_joined", "this connection already joined", ref=ref)]
+    token = msg.get("token")
+    if not isinstance(token, str) or not 0 < len(token) <= 200:
+        return [], [error("unauthorized", "hello needs a token (string)", field="token", ref=ref)]
+    name = msg.get("name", "")
+    if not isinstance(name, str) or len(name) > min(40, MAX_AUTHOR):
+        return [], [error("bad_message", "name must be a string of ≤ 40 chars", field="name")]
+    colour = msg.get("colour")
+    if colour is None:
+        colour = _PALETTE[sum(session.peer.encode()) % len(_PALETTE)]
+    elif not isinstance(colour, str) or not _COLOUR.match(colour):
+        return [], [error("bad_message", "colour must be #rrggbb", field="colour", ref=ref)]
+    last_seq, err = _opt_int(msg, "last_seq", 0)
+    if err:
+        return [], [error("bad_message", err, field="last_seq", ref=ref)]
+    have_base = msg.get("have_base")
+    if have_base is not None and (not isinstance(have_base, str) or len(have_base) > 128):
+        return [], [error("bad_message", "have_base must be a base id", field="have_base")]
+    return [Join(token, name.strip() or session.peer, colour, last_seq, have_base)], []
+
+
+def _intent(msg: dict, session: Session, ref: Any) -> tuple[list[Effect], list[dict]]:
+    ev = msg.get("event")
+    # Errors name the event id (when there is one) so the author can match them to the intent.
+    eid = ev.get("event_id") if isinstance(ev, dict) else None
+    eid = eid if isinstance(eid, str) and len(eid) <= 64 else None
+    if session.access != "edit":
+        return [], [
+            error("forbidden", "view-only access: edits are refused", ref=ref, event_id=eid)
+        ]
+    expected, err = _opt_int(msg, "expected_seq", 1)
+    if err:
+        return [], [error("bad_message", err, field="expected_seq", ref=ref, event_id=eid)]
+    if not isinstance(ev, dict):
+        return [], [error("bad_message", "intent needs an event object", field="event", ref=ref)]
+    # The author is who joined, not what the message claims.
+    envelope = {k: v for k, v in ev.items() if k != "author"}
+    envelope["author"] = session.name
+    try:
+        valid = validate_event(envelope)
+    except EventValidationError as exc:
+        return [], [
+            error(
+                "invalid_event",
+                str(exc),
+                field=exc.field,
+                ref=ref,
+                event_id=eid,
+            )
+        ]
+    if valid.type == "document.created":
+        return [], [
+            error(
+                "invalid_event",
+                "document.created is made by the server",
+                field="type",
+                ref=ref,
+                event_id=eid,
+            )
+        ]
+    return [Submit(valid, expected, ref)], []
+
+
+def _cursor(msg: dict, ref: Any) -> tuple[list[Effect], list[dict]]:
+    x, y = msg.get("x"), msg.get("y")
+    if x is None and y is None:
+        return [Presence(None)], []
+    ok = all(
+        not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) for v in (x, y)
+    )
+    if not ok or abs(x) > 1e6 or abs(y) > 1e6:
+        return [], [error("bad_message", "cursor needs finite numbers x and y", field="x", ref=ref)]
+    return [Presence((float(x), float(y)))], []
+
+
+# --- snapshots, diffs, summaries (pure functions of engine values) -----------------------------
+
+
+def _b64(a: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+
+
+def encode_base(base: Base) -> dict:
+    """The Base's edge geometry, compact, for clients to cache by ``base_id``.
+
+    ``points`` are little-endian uint16 pairs (x, y) of pixel corners in area coordinates
+    (0..W, 0..H); edge k is ``points[offsets[k]:offsets[k+1]]``. ``offsets`` little-endian
+    int32 (E+1); ``strength`` little-endian float32 (E) (+inf on the image frame), so a client
+    can preview a threshold locally.
+    """
+    g = base.graph
+    h, w = g.shape
+    return {
+        "base_id": base.base_id,
+        "width": int(w),
+        "height": int(h),
+        "n_edges": g.n_edges,
+        "points": _b64(g.points.astype("<u2")),
+        "offsets": _b64(g.offsets.astype("<i4")),
+        "strength": _b64(g.edge_strength.astype("<f4")),
+    }
+
+
+def _geometry_json(poly: np.ndarray) -> list[float]:
+    return [round(float(v), 3) for v in np.asarray(poly, dtype=np.float64).reshape(-1)]
+
+
+def encode_state(base: Base, state: State, seq: int) -> dict:
+    """A State after ``seq``: λ, visibility (bit-packed, little bit order, E bits), the forced
+    marks that are not 0 as ``[edge, mark]``, the geometry overrides as flat ``[x0, y0, ...]``.
+    """
+    f = state_faces(base, state)
+    c = state.content
+    forced = np.flatnonzero(c.forced)
+    return {
+        "seq": seq,
+        "state_hash": state_hash(state),
+        "lambda": c.lam,
+        "visible": _b64(np.packbits(f.visible, bitorder="little")),
+        "n_visible": int(f.visible.sum()),
+        "forced": [[int(k), int(c.forced[k])] for k in forced],
+        "geometry": {str(k): _geometry_json(c.geometry[k]) for k in sorted(c.geometry)},
+        "regions": f.n_regions,
+        "undo": len(state.undo_stack),
+        "redo": len(state.redo_stack),
+    }
+
+
+def encode_diff(base: Base, old: State, new: State, diff: dict | None) -> dict:
+    """The broadcast diff: the engine's diff plus the changed forced marks and the new geometry
+    of changed edges (``null`` where an override was removed)."""
+    out = dict(diff or {})
+    oc, nc = old.content, new.content
+    changed = np.flatnonzero(oc.forced != nc.forced)
+    out["forced"] = [[int(k), int(nc.forced[k])] for k in changed]
+    geom = {}
+    for k in out.get("geometry", []):
+        geom[str(k)] = _geometry_json(nc.geometry[k]) if k in nc.geometry else None
+    out["geometry"] = geom
+    out["state_hash"] = state_hash(new)
+    out["undo"], out["redo"] = len(new.undo_stack), len(new.redo_stack)
+    return out
+
+
+def event_message(stored: Mapping[str, Any], diff: dict | None, report: dict | None) -> dict:
+    """The ``event`` broadcast: the stored event (as the store returned it), diff and report."""
+    return {"type": "event", "event": dict(stored), "diff": diff, "report": report}
+
+
+def region_summary(base: Base, state: State, *, limit: int = 50) -> list[dict]:
+    """Regions a user may have left by mistake, smallest first (at most ``limit``).
+
+    ``tiny``: area below 0.2 % of the image (at least 16 px). ``isolated``: the region touches
+    exactly one other region and not the frame (an island: often a stray closed outline).
+    Each entry: region id, area (px), bbox [x0, y0, x1, y1] in pixels, tiny, isolated.
+    """
+    labels = region_labels(base, state)
+    f = state_faces(base, state)
+    n = f.n_regions
+    area = np.bincount(labels.reshape(-1), minlength=n)
+    g = base.graph
+    vis = np.flatnonzero(f.visible)
+    a = g.edge_regions[vis, 0]
+    b = g.edge_regions[vis, 1]
+    ra = np.where(a == OUTSIDE, -1, f.leaf_region[np.maximum(a, 0)])
+    rb = f.leaf_region[b]
+    pairs = np.unique(np.stack([np.minimum(ra, rb), np.maximum(ra, rb)], axis=1), axis=0)
+    touches_frame = np.zeros(n, dtype=bool)
+    touches_frame[pairs[pairs[:, 0] < 0, 1]] = True
+    inner = pairs[pairs[:, 0] >= 0]
+    degree = np.bincount(inner.reshape(-1), minlength=n)
+    isolated = (degree == 1) & ~touches_frame
+    tiny = area < max(16, int(0.002 * labels.size))
+    pick = np.flatnonzero(tiny | isolated)
+    pick = pick[np.lexsort((pick, area[pick]))][:limit]
+    boxes = ndimage.find_objects(labels + 1, max_label=n)
+    out = []
+    for r in pick:
+        sl = boxes[r]
+        out.append(
+            {
+                "region": int(r),
+                "area": int(area[r]),
+                "bbox": [int(sl[1].start), int(sl[0].start), int(sl[1].stop), int(sl[0].stop)],
+                "tiny": bool(tiny[r]),
+                "isolated": bool(isolated[r]),
+            }
+        )
+    return out

@@ -1,0 +1,56 @@
+"""The hub's painting downloads: a document State as a stroke list (JSON) and as G-code.
+
+The hub composes the engine's painting pipeline with the devices' planner only here, and
+imports both lazily, so the hub starts without them. The paint settings are the State's
+(``paint.configured``), defaults otherwise; with ``source = "regions"`` the segments are the
+current contour graph's regions.
+"""
+
+from __future__ import annotations
+
+import json
+
+from engine.document import Base, State, region_labels
+from engine.errors import BrushgraphError, InputError
+
+DEFAULT_PROFILE = "pen-servo"
+
+
+class Unavailable(BrushgraphError):
+    """A download the installed engine or devices cannot produce (answered as HTTP 501)."""
+
+
+def stroke_list(base: Base, state: State):
+    """The State's painting: an ``engine.painting`` StrokeList."""
+    try:
+        from engine.painting.config import PaintConfig  # noqa: PLC0415
+        from engine.painting.pipeline import paint  # noqa: PLC0415
+    except ImportError as exc:
+        raise Unavailable(f"the painting engine is not installed: {exc}") from None
+    config = PaintConfig.from_payload(state.content.paint or {})
+    labels = region_labels(base, state) if config.source == "regions" else None
+    return paint(base.image, config, labels)
+
+
+def strokes_json(base: Base, state: State) -> bytes:
+    """The stroke list in the ``brushgraph-strokes`` JSON format."""
+    return json.dumps(stroke_list(base, state).to_json(), separators=(",", ":")).encode()
+
+
+def gcode(base: Base, state: State, profile: str | None = None) -> str:
+    """G-code for plotting the State's painting on ``profile`` (a profile name or path)."""
+    try:
+        from devices.adapter import adapter_for  # noqa: PLC0415
+        from devices.plan import build_plan  # noqa: PLC0415
+        from devices.profiles import load_profile, profile_names  # noqa: PLC0415
+        from devices.strokes import parse_strokes  # noqa: PLC0415
+    except ImportError as exc:
+        raise Unavailable(f"the devices package is not installed: {exc}") from None
+    name = profile or DEFAULT_PROFILE
+    if name not in profile_names():  # names only: a path would read the server's files
+        raise InputError(f"unknown profile {name!r} (known: {', '.join(profile_names())})")
+    prof = load_profile(name)
+    strokes = parse_strokes(stroke_list(base, state).to_json())
+    plan = build_plan(strokes, prof)
+    program = adapter_for(prof).emit(plan)
+    return "\n".join(program.lines) + "\n"

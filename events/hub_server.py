@@ -1,0 +1,740 @@
+"""The live hub's I/O layer: one asyncio process, one port, websockets for everything.
+
+- ``/ws/<doc_id>``: the websocket channel of a document; every message goes through
+  :func:`events.hub.handle` and the effects it returns are carried out here (the store, the
+  engine through :class:`events.replay.LiveDocument`, broadcasting).
+- everything else is plain HTTP answered from websockets' ``process_request``: the browser
+  client's static files (``clients/web``) and the exported event schema, ``POST /api/documents``
+  (the image as the body) to create a document, and the downloads (SVG, stroke JSON, G-code).
+
+websockets' HTTP parser refuses request bodies (a handshake has none), so :class:`_Connection`
+swaps in a request parser that also reads a bounded ``Content-Length`` body; the rest of the
+library is used as it is.
+
+Back-pressure: ``broadcast`` never awaits a client. Each client has a bounded queue drained by
+its own writer task; when the queue plus the socket's transport write buffer passes the limit
+(websockets' keepalive does not notice a reader that stopped, and ``broadcast()`` has no
+back-pressure), the client is marked lagging, its queue dropped, and once its buffer drains it
+gets a ``resync`` snapshot; a client stalled longer than ``stall_timeout`` is disconnected.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import http
+import itertools
+import json
+import logging
+import mimetypes
+import re
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+from urllib.parse import parse_qs
+
+from websockets.asyncio.server import Server, ServerConnection, serve
+from websockets.datastructures import Headers
+from websockets.exceptions import ConnectionClosed, InvalidMessage
+from websockets.http11 import Request, Response, parse_headers, parse_line
+from websockets.protocol import Protocol
+
+from engine.document import State, render_svg
+from engine.errors import BrushgraphError, InputError
+from events import hub
+from events.replay import EventRejected, LiveDocument, ReplayError
+from events.schema import SCHEMA_JSON_PATH, EventValidationError
+from events.store import DocumentNotFound, EventIdConflict, SeqConflict, Store, StoreError
+
+log = logging.getLogger("brushgraph.hub")
+
+WEB_DIR = Path(__file__).resolve().parent.parent / "clients" / "web"
+#: Browsers on this machine, any port: the default Origin allow-list (no Origin: non-browser).
+LOCAL_ORIGINS: tuple = (re.compile(r"^https?://(localhost|127\.0\.0\.1|\[::1\])(:\d+)?$"), None)
+MAX_UPLOAD_BYTES = 40 * 1024 * 1024
+_DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
+_WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
+
+
+# --- HTTP with a body (websockets' parser refuses one) ------------------------------------------
+
+
+def _parse_request_with_body(protocol: Protocol, max_body: int):
+    """Replacement for ServerProtocol.parse: the request line, headers, then a bounded body
+    (kept as ``request.body``), then websockets' own frame parser."""
+    reader = protocol.reader
+    try:
+        line = yield from parse_line(reader.read_line)
+        method, path, version = line.split(b" ", 2)
+        if version not in (b"HTTP/1.1", b"HTTP/1.0"):
+            raise ValueError(f"unsupported protocol {version!r}")
+        headers = yield from parse_headers(reader.read_line)
+        if "Transfer-Encoding" in headers:
+            raise ValueError("transfer codings are not supported; send Content-Length")
+        lengths = set(headers.get_all("Content-Length"))
+        if len(lengths) > 1:
+            raise ValueError("conflicting Content-Length headers")
+        n = int(lengths.pop()) if lengths else 0
+        if n < 0:
+            raise ValueError("negative Content-Length")
+        too_big = n > max_body
+        body = b"" if too_big or n == 0 else bytes((yield from reader.read_exact(n)))
+    except Exception as exc:  # noqa: BLE001 (mirrors websockets: any parse failure ends here)
+        protocol.handshake_exc = InvalidMessage("did not receive a valid HTTP request")
+        protocol.handshake_exc.__cause__ = exc
+        protocol.send_eof()
+        protocol.parser = protocol.discard()
+        next(protocol.parser)
+        yield
+        return
+    request = Request(path.decode("ascii"), headers, method.decode("ascii"), version.decode())
+    request.body = body  # type: ignore[attr-defined]
+    request.body_too_large = too_big  # type: ignore[attr-defined]
+    protocol.events.append(request)
+    yield from Protocol.parse(protocol)
+
+
+class _Connection(ServerConnection):
+    max_body = MAX_UPLOAD_BYTES
+
+    def __init__(self, protocol, *args, **kwargs):
+        # No data has reached the protocol yet, so restarting its parser is safe.
+        protocol.parser = _parse_request_with_body(protocol, self.max_body)
+        next(protocol.parser)
+        super().__init__(protocol, *args, **kwargs)
+
+
+def _response(status: int, body: bytes | str, content_type: str, **headers: str) -> Response:
+    data = body.encode("utf-8") if isinstance(body, str) else body
+    h = Headers()
+    h["Content-Type"] = content_type
+    h["Content-Length"] = str(len(data))
+    h["Connection"] = "close"
+    h["X-Content-Type-Options"] = "nosniff"
+    for k, v in headers.items():
+        h[k.replace("_", "-")] = v
+    return Response(status, http.HTTPStatus(status).phrase, h, data)
+
+
+def _json_response(status: int, obj: Any, **headers: str) -> Response:
+    return _response(status, json.dumps(obj), "application/json", **headers)
+
+
+def _http_error(status: int, code: str, message: str) -> Response:
+    return _json_response(status, {"error": code, "message": message})
+
+
+# --- per-connection and per-document state ----------------------------------------------------
+
+
+class _Client:
+    """A joined or joining websocket: its session, bounded send queue and writer task."""
+
+    def __init__(self, ws: ServerConnection, session: hub.Session, server: HubServer):
+        self.ws, self.session, self.server = ws, session, server
+        self.queue: deque[str] = deque()
+        self.queued_bytes = 0
+        self.wake = asyncio.Event()
+        self.drained = asyncio.Event()
+        self.drained.set()
+        self.lagging = False
+        self.lag_since = 0.0
+        self.resyncs = 0
+        self.channel: _Channel | None = None
+        self.cursor: tuple[float, float] | None = None
+
+    def write_buffer(self) -> int:
+        t = self.ws.transport
+        return t.get_write_buffer_size() if t is not None and not t.is_closing() else 0
+
+    def enqueue(self, text: str, *, droppable: bool = False) -> None:
+        """Queue ``text`` without ever waiting. Over the limit: drop it (``droppable``, e.g. a
+        cursor) or mark the client lagging (it will get a resync instead of what it missed)."""
+        if self.lagging:
+            return
+        lim = self.session.limits
+        over = (
+            len(self.queue) >= lim.send_queue_messages
+            or self.queued_bytes + self.write_buffer() + len(text) > lim.send_queue_bytes
+        )
+        # A lone message always goes (a big welcome must not count as lagging).
+        if over and (self.queue or self.write_buffer() > 0):
+            if droppable:
+                return
+            self.lagging, self.lag_since = True, time.monotonic()
+            self.queue.clear()
+            self.queued_bytes = 0
+            self.wake.set()
+            log.info("client %s lagging: queue dropped, resync pending", self.session.peer)
+            return
+        self.queue.append(text)
+        self.queued_bytes += len(text)
+        self.drained.clear()
+        self.wake.set()
+
+    async def writer(self) -> None:
+        try:
+            while True:
+                await self.wake.wait()
+                self.wake.clear()
+                while self.queue:
+                    text = self.queue.popleft()
+                    self.queued_bytes -= len(text)
+                    await self.ws.send(text)
+                if self.lagging:
+                    await self._resync()
+                if not self.queue:
+                    self.drained.set()
+        except ConnectionClosed:
+            pass
+        finally:
+            self.drained.set()
+
+    async def _resync(self) -> None:
+        low = self.session.limits.send_queue_bytes // 4
+        while self.write_buffer() > low:
+            await asyncio.sleep(0.02)
+        ch = self.channel
+        if ch is None:
+            self.lagging = False
+            return
+        # Taken and un-flagged in one step of the loop: every later broadcast has a later seq.
+        text = hub.dumps({"type": "resync", "state": ch.state_dict()})
+        self.lagging = False
+        self.resyncs += 1
+        await self.ws.send(text)
+
+
+class _Channel:
+    """An open document: the LiveDocument, its subscribers, and what was last published."""
+
+    def __init__(self, live: LiveDocument, limits: hub.Limits):
+        self.live = live
+        self.base = live.base
+        self.doc_id = live.doc_id
+        self.lock = asyncio.Lock()
+        self.clients: dict[str, _Client] = {}
+        # The published State (what subscribers have been told), updated only in the loop.
+        self.seq: int = live.head
+        self.state: State = live.state
+        self.buffer: deque[tuple[int, str]] = deque(maxlen=limits.replay_buffer)
+        self._base_text: str | None = None
+        self._state_cache: tuple[int, dict] | None = None
+
+    @property
+    def base_text(self) -> str:
+        if self._base_text is None:
+            self._base_text = hub.dumps(hub.encode_base(self.base))
+        return self._base_text
+
+    def state_dict(self) -> dict:
+        if self._state_cache is None or self._state_cache[0] != self.seq:
+            self._state_cache = (self.seq, hub.encode_state(self.base, self.state, self.seq))
+        return self._state_cache[1]
+
+    def missed_since(self, last_seq: int) -> list[str] | None:
+        """The broadcasts after ``last_seq``, or None when the buffer no longer has them all."""
+        if last_seq > self.seq:
+            return None
+        if last_seq == self.seq:
+            return []
+        if not self.buffer or self.buffer[0][0] > last_seq + 1:
+            return None
+        return [text for seq, text in self.buffer if seq > last_seq]
+
+    def publish(self, seq: int, state: State, text: str) -> None:
+        self.seq, self.state = seq, state
+        self.buffer.append((seq, text))
+        for c in list(self.clients.values()):
+            c.enqueue(text)
+
+    def others(self, peer: str):
+        return [c for p, c in self.clients.items() if p != peer]
+
+    def peers(self) -> list[dict]:
+        return [_peer(c) for c in self.clients.values()]
+
+
+def _peer(c: _Client) -> dict:
+    s = c.session
+    return {
+        "peer": s.peer,
+        "name": s.name,
+        "colour": s.colour,
+        "access": s.access,
+        "cursor": list(c.cursor) if c.cursor else None,
+    }
+
+
+# --- the server ----------------------------------------------------------------------------------
+
+
+class HubServer:
+    """The hub on one Store. ``await start(host, port)``, then ``await close()``.
+
+    ``origins``: allowed ``Origin`` values (strings, compiled regexes, ``None`` for clients that
+    send none); default: any port on localhost.
+    """
+
+    def __init__(
+        self,
+        store: Store,
+        *,
+        static_dir: str | Path = WEB_DIR,
+        origins: tuple | list | None = None,
+        limits: hub.Limits | None = None,
+        cache_dir: str | Path | None = None,
+        snapshot_every: int = 100,
+        default_max_side: int = 512,
+        max_upload_bytes: int = MAX_UPLOAD_BYTES,
+    ):
+        self.store = store
+        self.static_dir = Path(static_dir).resolve()
+        self.origins = tuple(origins) if origins is not None else LOCAL_ORIGINS
+        self.limits = limits or hub.Limits()
+        self.cache_dir = cache_dir
+        self.snapshot_every = snapshot_every
+        self.default_max_side = default_max_side
+        self.max_upload_bytes = max_upload_bytes
+        self.channels: dict[str, _Channel] = {}
+        self._opening: dict[str, asyncio.Task] = {}
+        self._peer_ids = itertools.count(1)
+        self.server: Server | None = None
+        self._watchdog: asyncio.Task | None = None
+
+    # -- lifecycle
+
+    async def start(self, host: str = "127.0.0.1", port: int = 8765) -> HubServer:
+        conn_cls = type("_Conn", (_Connection,), {"max_body": self.max_upload_bytes})
+        self.server = await serve(
+            self._handler,
+            host,
+            port,
+            process_request=self._process_request,
+            origins=list(self.origins),
+            max_size=self.limits.hard_max_bytes,
+            open_timeout=120,
+            create_connection=conn_cls,
+            server_header="brushgraph",
+        )
+        self._watchdog = asyncio.create_task(self._watch())
+        return self
+
+    @property
+    def port(self) -> int:
+        assert self.server is not None
+        return self.server.sockets[0].getsockname()[1]
+
+    async def close(self) -> None:
+        if self._watchdog:
+            self._watchdog.cancel()
+        if self.server is not None:
+            self.server.close()
+            await self.server.wait_closed()
+
+    async def serve_forever(self) -> None:
+        assert self.server is not None
+        await self.server.serve_forever()
+
+    async def _watch(self) -> None:
+        """Drop clients stalled longer than stall_timeout (their writer is stuck in a send)."""
+        while True:
+            await asyncio.sleep(0.25)
+            now = time.monotonic()
+            for ch in list(self.channels.values()):
+                for c in list(ch.clients.values()):
+                    if c.lagging and now - c.lag_since > c.session.limits.stall_timeout:
+                        log.info("dropping stalled client %s", c.session.peer)
+                        ch.clients.pop(c.session.peer, None)
+                        if c.ws.transport is not None:
+                            c.ws.transport.abort()
+
+    async def _open_channel(self, doc_id: str) -> _Channel:
+        ch = self.channels.get(doc_id)
+        if ch is not None:
+            return ch
+        task = self._opening.get(doc_id)
+        if task is None:
+            task = asyncio.create_task(
+                asyncio.to_thread(
+                    LiveDocument,
+                    self.store,
+                    doc_id,
+                    cache_dir=self.cache_dir,
+                    snapshot_every=self.snapshot_every,
+                )
+            )
+            self._opening[doc_id] = task
+        try:
+            live = await task
+        finally:
+            self._opening.pop(doc_id, None)
+        ch = self.channels.get(doc_id)
+        if ch is None:
+            ch = self.channels[doc_id] = _Channel(live, self.limits)
+        return ch
+
+    # -- websocket
+
+    async def _handler(self, ws: ServerConnection) -> None:
+        m = _WS_PATH.match(ws.request.path)
+        doc_id = m.group(1)  # process_request refused any other path
+        session = hub.Session(doc_id, f"p{next(self._peer_ids)}", self.limits)
+        client = _Client(ws, session, self)
+        writer = asyncio.create_task(client.writer())
+        loop = asyncio.get_running_loop()
+        try:
+            async for message in ws:
+                effects, replies = hub.handle(message, session, now=loop.time())
+                for reply in replies:
+                    client.enqueue(hub.dumps(reply))
+                for effect in effects:
+                    if not await self._run(client, effect):
+                        return
+        except ConnectionClosed:
+            pass
+        finally:
+            ch = client.channel
+            if ch is not None and ch.clients.pop(session.peer, None) is not None:
+                left = hub.dumps({"type": "presence", "state": "left", "peer": session.peer})
+                for other in ch.clients.values():
+                    other.enqueue(left, droppable=True)
+            writer.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await writer
+
+    async def _refuse(self, client: _Client, code: str, message: str, close_code: int) -> bool:
+        client.enqueue(hub.dumps(hub.error(code, message)))
+        with contextlib.suppress(asyncio.TimeoutError):
+            await asyncio.wait_for(client.drained.wait(), 5)
+        await client.ws.close(close_code, code)
+        return False
+
+    async def _run(self, client: _Client, effect: hub.Effect) -> bool:
+        """Carry out one effect; False ends the connection."""
+        try:
+            if isinstance(effect, hub.Join):
+                return await self._join(client, effect)
+            if isinstance(effect, hub.Submit):
+                await self._submit(client, effect)
+            elif isinstance(effect, hub.Presence):
+                self._presence(client, effect)
+            elif isinstance(effect, hub.History):
+                await self._history(client, effect)
+            elif isinstance(effect, hub.Regions):
+                await self._regions(client, effect)
+        except ConnectionClosed:
+            raise
+        except Exception as exc:  # never drop a connection for a server-side failure
+            log.exception("effect %s failed", type(effect).__name__)
+            ref = getattr(effect, "ref", None)
+            client.enqueue(hub.dumps(hub.error("internal", f"server error: {exc}", ref=ref)))
+        return True
+
+    async def _join(self, client: _Client, j: hub.Join) -> bool:
+        s = client.session
+        access = await asyncio.to_thread(self.store.check_token, s.doc_id, j.token)
+        if access is None:
+            return await self._refuse(
+                client, "unauthorized", "no valid token for this document", 4401
+            )
+        try:
+            ch = await self._open_channel(s.doc_id)
+        except DocumentNotFound:
+            return await self._refuse(client, "not_found", f"no document {s.doc_id}", 4404)
+        s.join(access, j.name, j.colour)
+        # From here to the subscription there is no await: nothing can be published in between.
+        missed = ch.missed_since(j.last_seq) if j.last_seq is not None else None
+        welcome: dict[str, Any] = {
+            "type": "welcome",
+            "protocol": hub.PROTOCOL_VERSION,
+            "doc_id": s.doc_id,
+            "title": ch.live.document.title,
+            "access": access,
+            "you": {"peer": s.peer, "name": s.name, "colour": s.colour},
+            "peers": ch.peers(),
+            "seq": ch.seq,
+            "base_id": ch.base.base_id,
+            "resumed": missed is not None,
+            "limits": {
+                "max_message_bytes": s.limits.max_message_bytes,
+                "rate": s.limits.rate,
+                "burst": s.limits.burst,
+            },
+        }
+        if missed is None:
+            welcome["state"] = ch.state_dict()
+        text = hub.dumps(welcome)
+        if j.have_base != ch.base.base_id:
+            text = text[:-1] + ',"base":' + ch.base_text + "}"
+        client.enqueue(text)
+        for m in missed or ():
+            client.enqueue(m)
+        client.channel = ch
+        joined = hub.dumps({"type": "presence", "state": "joined", **_peer(client)})
+        for other in ch.others(s.peer):
+            other.enqueue(joined, droppable=True)
+        ch.clients[s.peer] = client
+        return True
+
+    async def _submit(self, client: _Client, sub: hub.Submit) -> None:
+        ch = client.channel
+        assert ch is not None
+        ref = sub.ref
+        async with ch.lock:
+            try:
+                result = await asyncio.to_thread(self._submit_sync, ch, sub)
+            except SeqConflict as exc:
+                err = hub.error("stale", str(exc), ref=ref, head=exc.head)
+            except EventValidationError as exc:
+                err = hub.error("invalid_event", str(exc), ref=ref, field=exc.field)
+            except EventRejected as exc:
+                err = hub.error("rejected", str(exc.__cause__ or exc), ref=ref)
+            except EventIdConflict as exc:
+                err = hub.error("event_id_conflict", str(exc), ref=ref)
+            except (StoreError, ReplayError) as exc:
+                err = hub.error("internal", str(exc), ref=ref)
+            except InputError as exc:
+                err = hub.error("rejected", str(exc), ref=ref)
+            else:
+                err = None
+            if err is not None:
+                err["event_id"] = sub.event.event_id
+                client.enqueue(hub.dumps(err))
+                if ch.live.head != ch.seq:  # another process appended: tell everyone
+                    self._resync_all(ch)
+                return
+            seq, state, text, duplicate = result
+            if duplicate:
+                client.enqueue(text)
+                return
+            if seq != ch.seq + 1:  # events from another writer were folded in first
+                ch.seq, ch.state = seq - 1, state
+                self._resync_all(ch)
+            ch.publish(seq, state, text)
+
+    def _submit_sync(self, ch: _Channel, sub: hub.Submit) -> tuple[int, State, str, bool]:
+        """In a worker thread (the document lock held): apply and append, build the broadcast."""
+        live = ch.live
+        old = live.state
+        t0 = time.perf_counter()
+        applied = live.submit([sub.event], sub.expected_seq)[0]
+        server_ms = (time.perf_counter() - t0) * 1000
+        if applied.duplicate:
+            msg = hub.event_message(applied.event.to_dict(), None, None)
+            msg["duplicate"] = True
+            if sub.ref is not None:
+                msg["ref"] = sub.ref
+            return applied.event.seq, live.state, hub.dumps(msg), True
+        new = live.state
+        diff = hub.encode_diff(ch.base, old, new, applied.diff)
+        msg = hub.event_message(applied.event.to_dict(), diff, applied.report)
+        msg["timing"] = {"server_ms": round(server_ms, 3)}
+        return applied.event.seq, new, hub.dumps(msg), False
+
+    def _resync_all(self, ch: _Channel) -> None:
+        ch.seq, ch.state = ch.live.head, ch.live.state
+        ch.buffer.clear()
+        text = hub.dumps({"type": "resync", "state": ch.state_dict()})
+        for c in ch.clients.values():
+            c.enqueue(text)
+
+    def _presence(self, client: _Client, p: hub.Presence) -> None:
+        client.cursor = p.cursor
+        ch = client.channel
+        text = hub.dumps({"type": "presence", "state": "cursor", **_peer(client)})
+        for other in ch.others(client.session.peer):
+            other.enqueue(text, droppable=True)
+
+    async def _history(self, client: _Client, h: hub.History) -> None:
+        ch = client.channel
+        head = ch.seq
+        if h.seq > head:
+            client.enqueue(
+                hub.dumps(hub.error("bad_seq", f"seq must be in 1..{head}", ref=h.ref, head=head))
+            )
+            return
+
+        def work() -> str:
+            r = ch.live.state_at(h.seq)
+            ev = self.store.read(ch.doc_id, h.seq - 1, to_seq=h.seq)[0]
+            msg = {
+                "type": "history_state",
+                "seq": h.seq,
+                "head": head,
+                "state": hub.encode_state(ch.base, r.state, h.seq),
+                "event": ev.to_dict(),
+            }
+            if h.ref is not None:
+                msg["ref"] = h.ref
+            return hub.dumps(msg)
+
+        client.enqueue(await asyncio.to_thread(work))
+
+    async def _regions(self, client: _Client, r: hub.Regions) -> None:
+        ch = client.channel
+        seq, state = ch.seq, ch.state
+        regions = await asyncio.to_thread(hub.region_summary, ch.base, state)
+        msg = {"type": "regions", "seq": seq, "regions": regions}
+        if r.ref is not None:
+            msg["ref"] = r.ref
+        client.enqueue(hub.dumps(msg))
+
+    # -- HTTP
+
+    def _origin_ok(self, request: Request) -> bool:
+        origin = request.headers.get("Origin")
+        for allowed in self.origins:
+            if allowed is None and origin is None:
+                return True
+            if isinstance(allowed, str) and origin == allowed:
+                return True
+            if isinstance(allowed, re.Pattern) and origin is not None and allowed.match(origin):
+                return True
+        return False
+
+    async def _process_request(self, connection: ServerConnection, request: Request):
+        path, _, query = request.path.partition("?")
+        try:
+            if path.startswith("/ws/"):
+                if not _WS_PATH.match(path):
+                    return _http_error(404, "not_found", "websocket path is /ws/<doc_id>")
+                return None  # the handshake (websockets checks Origin and Upgrade)
+            if getattr(request, "body_too_large", False):
+                return _http_error(
+                    413, "too_large", f"uploads are limited to {self.max_upload_bytes} bytes"
+                )
+            if request.method == "POST" and path == "/api/documents":
+                return await self._create(request, parse_qs(query))
+            if request.method != "GET":
+                return _http_error(405, "method_not_allowed", f"{request.method} {path}")
+            m = _DOC_PATH.match(path)
+            if m:
+                return await self._document_get(
+                    request, m.group(1), m.group(2) or "", parse_qs(query)
+                )
+            return self._static(path)
+        except BrushgraphError as exc:
+            return _http_error(400, "bad_request", str(exc))
+
+    def _static(self, path: str) -> Response:
+        if path == "/schema.json":
+            return _response(200, SCHEMA_JSON_PATH.read_bytes(), "application/schema+json")
+        rel = "index.html" if path in ("/", "") else path.lstrip("/")
+        target = (self.static_dir / rel).resolve()
+        if self.static_dir not in target.parents or not target.is_file():
+            return _http_error(404, "not_found", f"no file {path}")
+        ctype = {".js": "text/javascript", ".css": "text/css", ".html": "text/html"}.get(
+            target.suffix, mimetypes.guess_type(target.name)[0] or "application/octet-stream"
+        )
+        if ctype.startswith("text/"):
+            ctype += "; charset=utf-8"
+        return _response(200, target.read_bytes(), ctype, Cache_Control="no-cache")
+
+    async def _create(self, request: Request, query: dict) -> Response:
+        if request.headers.get("Origin") is not None and not self._origin_ok(request):
+            return _http_error(403, "forbidden", "Origin not allowed")
+        body: bytes = getattr(request, "body", b"")
+        if not body:
+            return _http_error(400, "bad_request", "POST the image bytes as the request body")
+        title = query.get("title", [""])[0][:500]
+        try:
+            max_side = int(query.get("max_side", [str(self.default_max_side)])[0])
+        except ValueError:
+            return _http_error(400, "bad_request", "max_side must be an integer")
+        media = request.headers.get("Content-Type", "application/octet-stream")[:100]
+
+        def work():
+            return LiveDocument.create(
+                self.store,
+                body,
+                params={"max_side": max_side},
+                title=title,
+                media_type=media,
+                cache_dir=self.cache_dir,
+                snapshot_every=self.snapshot_every,
+            )
+
+        live, created = await asyncio.to_thread(work)
+        if live.doc_id not in self.channels:
+            self.channels[live.doc_id] = _Channel(live, self.limits)
+        doc = created.document
+        h, w = live.base.shape
+        return _json_response(
+            201,
+            {
+                "doc_id": doc.doc_id,
+                "title": doc.title,
+                "edit_token": created.edit_token,
+                "view_token": created.view_token,
+                "seq": doc.head_seq,
+                "base_id": live.base.base_id,
+                "width": w,
+                "height": h,
+                "ws": f"/ws/{doc.doc_id}",
+            },
+        )
+
+    async def _document_get(self, request: Request, doc_id: str, what: str, query: dict):
+        auth = request.headers.get("Authorization", "")
+        token = auth[7:] if auth.startswith("Bearer ") else ""
+        access = await asyncio.to_thread(self.store.check_token, doc_id, token) if token else None
+        if access is None:
+            return _http_error(401, "unauthorized", "send Authorization: Bearer <token>")
+        ch = await self._open_channel(doc_id)
+        seq_arg = query.get("seq", [None])[0]
+        state, seq = ch.state, ch.seq
+        if seq_arg is not None:
+            try:
+                seq = int(seq_arg)
+            except ValueError:
+                return _http_error(400, "bad_request", "seq must be an integer")
+            if not 1 <= seq <= ch.seq:
+                return _http_error(400, "bad_seq", f"seq must be in 1..{ch.seq}")
+            state = (await asyncio.to_thread(ch.live.state_at, seq)).state
+        stem = f"brushgraph-{doc_id[:8]}-{seq}"
+        if what == "":
+            h, w = ch.base.shape
+            meta = {"doc_id": doc_id, "title": ch.live.document.title, "seq": ch.seq}
+            meta.update(access=access, base_id=ch.base.base_id, width=w, height=h)
+            return _json_response(200, meta)
+        if what == "/image":
+            data, media = await asyncio.to_thread(
+                self.store.get_image, ch.live.document.image_sha256
+            )
+            return _response(200, data, media, Cache_Control="private, max-age=31536000, immutable")
+        if what == "/svg":
+            svg = await asyncio.to_thread(render_svg, ch.base, state)
+            return _response(
+                200, svg, "image/svg+xml", Content_Disposition=f'attachment; filename="{stem}.svg"'
+            )
+        if what in ("/strokes.json", "/gcode"):
+            return await self._painting(ch, state, what, stem, query)
+        return _http_error(404, "not_found", f"no resource {what}")
+
+    async def _painting(self, ch: _Channel, state: State, what: str, stem: str, query: dict):
+        from events import hub_exports as exports  # noqa: PLC0415 (painting and devices are heavy to import)
+
+        profile = query.get("profile", [None])[0]
+        try:
+            if what == "/strokes.json":
+                data = await asyncio.to_thread(exports.strokes_json, ch.base, state)
+                return _response(
+                    200,
+                    data,
+                    "application/json",
+                    Content_Disposition=f'attachment; filename="{stem}-strokes.json"',
+                )
+            data = await asyncio.to_thread(exports.gcode, ch.base, state, profile)
+            return _response(
+                200,
+                data,
+                "text/plain; charset=utf-8",
+                Content_Disposition=f'attachment; filename="{stem}.gcode"',
+            )
+        except exports.Unavailable as exc:
+            return _http_error(501, "unavailable", str(exc))
+
+
+__all__ = ["LOCAL_ORIGINS", "WEB_DIR", "HubServer"]
