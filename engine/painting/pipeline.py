@@ -198,9 +198,11 @@ def _build(tok: tokens.Tokens, group: grouping.Stroke, cfg: PaintConfig, layer: 
             half = tok.axis[t] * tok.length[t] / 2
             control = np.stack([tok.pos[t] - half, tok.pos[t], tok.pos[t] + half])
             cw = np.full(3, tok.width[t])
+            reach = (0.0, 0.0)
         else:
             control, cw = tok.pos[ids], tok.width[ids]
-        control, cw = curves.extend_ends(control, cw)
+            reach = (tok.length[ids[0]] / 2, tok.length[ids[-1]] / 2)
+        control, cw = curves.extend_ends(control, cw, *reach)
         pts, wid = curves.bspline_stroke(control, cw, cfg.sample_step)
     pts, wid = curves.widest_first(pts, wid * cfg.width_scale)
     return Stroke.make(pts, wid, color, layer, int(tok.segment[ids[0]]))

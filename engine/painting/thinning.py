@@ -84,50 +84,65 @@ def neighbourhood_codes(mask: np.ndarray) -> np.ndarray:
 def thin(mask: np.ndarray) -> tuple[np.ndarray, int]:
     """Parallel thinning to one-pixel-wide axes with at most 3 neighbours per point.
 
-    Rosenfeld's parallel scheme removes all removable pixels of one kind at once; here the kinds
-    are the four 2x2 sub-lattices (i mod 2, j mod 2). Two pixels of one sub-lattice are never
-    neighbours, so removing them together is the same as removing them one by one, and each
-    removal keeps the neighbours connected: the number of 8-connected components never changes.
+    Rosenfeld's parallel scheme: in turn for north, south, east and west border points (the
+    neighbour on that side is background), remove at once every point that is 8-simple (thesis
+    5.3: its neighbours stay 8-connected without it) and not an end. Each direction's pass is
+    split over the four 2x2 sub-lattices (i mod 2, j mod 2): two points of one sub-lattice are
+    never neighbours, so removing them together is the same as removing them one by one, and
+    each removal keeps its neighbours connected, so the number of 8-connected components never
+    changes. Repeated until nothing changes.
 
     A four-way crossing (an X) cannot be drawn with at most 3 neighbours per point without
     moving arms, so where a point keeps 4 or more neighbours the arm pixel with the fewest
     neighbours of its own is cut off (that arm becomes its own axis, one pixel away) and thinning
     resumes. Returns (thinned (H, W) bool, number of such cuts).
     """
-    m = mask.astype(bool).copy()
+    h, w = mask.shape
+    m = np.pad(mask.astype(bool), 1)
     cuts = 0
     while True:
         changed = True
         while changed:
             changed = False
-            for a, b in ((0, 0), (0, 1), (1, 0), (1, 1)):
-                sub = m[a::2, b::2]
-                drop = sub & REMOVABLE[neighbourhood_codes(m)[a::2, b::2]]
-                if drop.any():
-                    sub &= ~drop  # a view: removes from m
-                    changed = True
-        deg = DEGREE[neighbourhood_codes(m)] * m
-        crowded = np.argwhere(deg >= 4)
+            for side in ((-1, 0), (1, 0), (0, 1), (0, -1)):
+                pts = np.argwhere(m)
+                # Border points as the pass starts (parallel: one layer per side per sweep).
+                pts = pts[~m[pts[:, 0] + side[0], pts[:, 1] + side[1]]]
+                for a, b in ((0, 0), (0, 1), (1, 0), (1, 1)):
+                    sel = pts[(pts[:, 0] % 2 == a) & (pts[:, 1] % 2 == b)]
+                    if len(sel) == 0:
+                        continue
+                    y, x = sel[:, 0], sel[:, 1]
+                    drop = REMOVABLE[_codes(m, y, x)]
+                    if drop.any():
+                        m[y[drop], x[drop]] = False
+                        changed = True
+        pts = np.argwhere(m)
+        deg = DEGREE[_codes(m, pts[:, 0], pts[:, 1])]
+        crowded = pts[deg >= 4]
         if len(crowded) == 0:
-            return m, cuts
+            return m[1:-1, 1:-1].copy(), cuts
         for y, x in crowded:  # rare: a handful per image, in raster order
-            if DEGREE[_code_at(m, y, x)] < 4 or not m[y, x]:
+            if not m[y, x] or DEGREE[_code_at(m, y, x)] < 4:
                 continue
             best = None
             for dy, dx in _RING:
-                yy, xx = y + dy, x + dx
-                if 0 <= yy < m.shape[0] and 0 <= xx < m.shape[1] and m[yy, xx]:
-                    d = int(DEGREE[_code_at(m, yy, xx)])
+                if m[y + dy, x + dx]:
+                    d = int(DEGREE[_code_at(m, y + dy, x + dx)])
                     if best is None or d < best[0]:
-                        best = (d, yy, xx)
+                        best = (d, y + dy, x + dx)
             m[best[1], best[2]] = False
             cuts += 1
 
 
-def _code_at(m: np.ndarray, y: int, x: int) -> int:
-    code = 0
+def _codes(m: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Neighbourhood codes of the points (y, x) of a padded mask (no point on the pad)."""
+    code = np.zeros(len(y), np.uint8)
     for bit, (dy, dx) in enumerate(_RING):
-        yy, xx = y + dy, x + dx
-        if 0 <= yy < m.shape[0] and 0 <= xx < m.shape[1] and m[yy, xx]:
-            code |= 1 << bit
+        code |= m[y + dy, x + dx].astype(np.uint8) << bit
     return code
+
+
+def _code_at(m: np.ndarray, y: int, x: int) -> int:
+    """Neighbourhood code of one point of a padded mask."""
+    return int(_codes(m, np.array([y]), np.array([x]))[0])
