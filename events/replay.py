@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import uuid
+from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -120,7 +121,8 @@ def fold(
 
 @dataclass(frozen=True)
 class Replayed:
-    """A replay's result: the State after ``seq`` and where the replay started from."""
+    """A replay's result: the State after ``seq``; ``snapshot_seq`` is the seq of the snapshot
+    (or cached State) it started from, None for a replay from seq 1."""
 
     document: Document
     base: Base
@@ -129,6 +131,35 @@ class Replayed:
     state_hash: str
     snapshot_seq: int | None
     events_applied: int
+
+
+class StateCache:
+    """Recently used States by (doc_id, seq), in memory. States are immutable and share their
+    unchanged parts, so holding a few dozen is cheap; a replay starts from the nearest cached
+    State when it is closer than the nearest stored snapshot (scrubbing a timeline back and forth
+    then decodes no snapshot at all)."""
+
+    def __init__(self, max_entries: int = 64):
+        self.max_entries = max_entries
+        self._states: OrderedDict[tuple[str, int], State] = OrderedDict()
+
+    def put(self, doc_id: str, seq: int, state: State) -> None:
+        self._states[(doc_id, seq)] = state
+        self._states.move_to_end((doc_id, seq))
+        while len(self._states) > self.max_entries:
+            self._states.popitem(last=False)
+
+    def nearest(self, doc_id: str, seq: int) -> tuple[int, State] | None:
+        """The cached State with the largest seq ≤ ``seq``."""
+        best = max((s for d, s in self._states if d == doc_id and s <= seq), default=None)
+        if best is None:
+            return None
+        self._states.move_to_end((doc_id, best))
+        return best, self._states[(doc_id, best)]
+
+    def drop(self, doc_id: str) -> None:
+        for key in [k for k in self._states if k[0] == doc_id]:
+            del self._states[key]
 
 
 def replay(
@@ -140,8 +171,10 @@ def replay(
     cache_dir: str | Path | None = None,
     use_snapshots: bool = True,
     check: bool = True,
+    cache: StateCache | None = None,
 ) -> Replayed:
-    """The document's State after ``to_seq`` (default: its head), from the nearest snapshot.
+    """The document's State after ``to_seq`` (default: its head), from the nearest snapshot (or
+    the nearest State in ``cache``, which is filled with the result).
 
     A snapshot is itself checked (its decoded State must hash to the log's hash at its seq)."""
     doc = store.get_document(doc_id)
@@ -151,14 +184,22 @@ def replay(
     base = base if base is not None else load_base(store, doc, cache_dir)
     state, start, snap_seq = None, 0, None
     if use_snapshots:
-        snap = store.nearest_snapshot(doc_id, target, SNAPSHOT_FORMAT)
+        hit = cache.nearest(doc_id, target) if cache is not None else None
+        if hit is not None:
+            start, state = hit
+        snap = store.nearest_snapshot(doc_id, target, SNAPSHOT_FORMAT, after_seq=start)
         if snap is not None:
             state = state_from_bytes(base, snap.data)
             if check and state_hash(state) != snap.state_hash:
                 raise HashMismatch(doc_id, snap.seq, snap.state_hash, state_hash(state), "snapshot")
-            start = snap_seq = snap.seq
+            start = snap.seq
+            if cache is not None:
+                cache.put(doc_id, start, state)
+        snap_seq = start or None
     events = store.read(doc_id, start, to_seq=target)
     state = fold(base, events, state, check=check)
+    if cache is not None:
+        cache.put(doc_id, target, state)
     return Replayed(doc, base, state, target, state_hash(state), snap_seq, len(events))
 
 
@@ -278,7 +319,8 @@ class LiveDocument:
         self.store = store
         self.snapshot_every = snapshot_every
         self.cache_dir = cache_dir
-        r = replay(store, doc_id, base=base, cache_dir=cache_dir)
+        self.cache = StateCache()
+        r = replay(store, doc_id, base=base, cache_dir=cache_dir, cache=self.cache)
         self.document, self.base, self.state, self.head = r.document, r.base, r.state, r.seq
         self.doc_id = doc_id
 
@@ -384,7 +426,9 @@ class LiveDocument:
                 self.store.put_snapshot(
                     self.doc_id, ev.seq, SNAPSHOT_FORMAT, ev.state_hash, state_to_bytes(st)
                 )
+                self.cache.put(self.doc_id, ev.seq, st)
 
     def state_at(self, seq: int) -> Replayed:
-        """Time travel: the State after ``seq``, from the nearest snapshot (hashes checked)."""
-        return replay(self.store, self.doc_id, seq, base=self.base)
+        """Time travel: the State after ``seq``, from the nearest snapshot or recently used
+        State (hashes checked)."""
+        return replay(self.store, self.doc_id, seq, base=self.base, cache=self.cache)

@@ -831,11 +831,19 @@ class Store:
 
         return self._retrying(tx)
 
-    def nearest_snapshot(self, doc_id: str, seq: int, fmt: str) -> Snapshot | None:
-        """The latest snapshot of format ``fmt`` at or before ``seq``."""
+    def nearest_snapshot(
+        self, doc_id: str, seq: int, fmt: str, *, after_seq: int = 0
+    ) -> Snapshot | None:
+        """The latest snapshot of format ``fmt`` at or before ``seq`` (and after ``after_seq``:
+        a caller holding the State at some seq only wants a snapshot closer than that)."""
         query = (
             select(snapshots)
-            .where(snapshots.c.doc_id == doc_id, snapshots.c.seq <= seq, snapshots.c.format == fmt)
+            .where(
+                snapshots.c.doc_id == doc_id,
+                snapshots.c.seq <= seq,
+                snapshots.c.seq > after_seq,
+                snapshots.c.format == fmt,
+            )
             .order_by(snapshots.c.seq.desc())
             .limit(1)
         )

@@ -237,3 +237,15 @@ def test_two_live_documents_catch_up_on_conflict(store):
     again = a.submit([lam_event(2, 0.6)])
     assert again[0].duplicate and again[0].event.seq == 3 and a.head == 3
     assert state_hash(a.state) == replay(store, a.doc_id).state_hash
+
+
+def test_time_travel_reuses_recent_states(store):
+    live = _session(store, n=12, every=5)  # 16 events, snapshots at 5, 10, 15
+    a = live.state_at(12)
+    assert a.snapshot_seq == 10 and a.events_applied == 2  # from the snapshot, once
+    b = live.state_at(14)
+    assert b.snapshot_seq == 12 and b.events_applied == 2  # from the State just replayed
+    c = live.state_at(7)
+    assert c.snapshot_seq == 5  # the snapshot at 5 was cached when it was written
+    for r in (a, b, c):
+        assert r.state_hash == replay(store, live.doc_id, r.seq, use_snapshots=False).state_hash
