@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from engine import edges as edge_maps
+from engine.brushes import HANDLERS as BRUSH_HANDLERS
+from engine.brushes.topology import topology_from_recipe
 from engine.contour_graph import ContourGraph, trace_contours
 from engine.errors import InputError
 from engine.hierarchy import Hierarchy, build_hierarchy
@@ -223,6 +225,9 @@ class Content:
     geometry: dict[int, np.ndarray] = field(default_factory=dict)
     paint: dict | None = None
     enhancements: tuple = ()
+    # Freehand insertions (engine.brushes.topology.Topology): the map's own leaf labels and
+    # graph, whose first E edge ids are the Base's; None while the map is the Base's.
+    topology: Any = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -241,8 +246,16 @@ def initial_state(base: Base, lam: float = DEFAULT_LAMBDA) -> State:
     return State(base_id=base.base_id, content=Content(lam=float(lam), forced=forced))
 
 
+def content_graph(base: Base, content: Content) -> ContourGraph:
+    """The contour graph a Content shows (the Base's until a Freehand insertion)."""
+    return base.graph if content.topology is None else content.topology.graph
+
+
 def content_faces(base: Base, content: Content) -> Faces:
-    return faces(base.graph, base.n_leaves, content.forced, content.lam)
+    t = content.topology
+    if t is None:
+        return faces(base.graph, base.n_leaves, content.forced, content.lam)
+    return faces(t.graph, t.n_leaves, content.forced, content.lam)
 
 
 def state_faces(base: Base, state: State) -> Faces:
@@ -260,6 +273,8 @@ def _hash_content(base_id: str, c: Content) -> str:
         h.update(np.ascontiguousarray(c.geometry[k], dtype="<f8").tobytes())
     h.update(json.dumps(c.paint, sort_keys=True, separators=(",", ":")).encode())
     h.update(json.dumps(list(c.enhancements), sort_keys=True, separators=(",", ":")).encode())
+    if c.topology is not None:
+        h.update(b"topology/" + c.topology.digest.encode())
     return h.hexdigest()
 
 
@@ -270,7 +285,9 @@ def state_hash(state: State) -> str:
 
 def region_labels(base: Base, state: State) -> np.ndarray:
     """(H, W) int32 region id of every pixel at this State."""
-    return region_label_image(base.hierarchy.labels, state_faces(base, state))
+    t = state.content.topology
+    labels = base.hierarchy.labels if t is None else t.labels
+    return region_label_image(labels, state_faces(base, state))
 
 
 def render_svg(
@@ -278,8 +295,12 @@ def render_svg(
 ) -> str:
     """The State's drawing as an SVG document."""
     f = state_faces(base, state)
-    colours = region_colours(base.leaf_sum, base.leaf_count, f)
-    return to_svg(base.graph, f, colours, state.content.geometry, outline, tolerance)
+    t = state.content.topology
+    if t is None:
+        colours = region_colours(base.leaf_sum, base.leaf_count, f)
+        return to_svg(base.graph, f, colours, state.content.geometry, outline, tolerance)
+    colours = region_colours(t.leaf_sum, t.leaf_count, f)
+    return to_svg(t.graph, f, colours, state.content.geometry, outline, tolerance)
 
 
 # --------------------------------------------------------------------------- events
@@ -298,7 +319,7 @@ STATE_EVENT_TYPES = frozenset(
     }
 )
 # Handlers for brush events: type -> fn(base, content, payload, event_id) -> (Content, report).
-BRUSHES: dict[str, Any] = {}
+BRUSHES: dict[str, Any] = dict(BRUSH_HANDLERS)
 
 
 def _lam(payload: dict) -> float:
@@ -311,7 +332,12 @@ def _lam(payload: dict) -> float:
 def diff_contents(base: Base, old: Content, new: Content) -> dict:
     """What changed between two contents, for clients: edges, regions, λ, geometry."""
     fo, fn = content_faces(base, old), content_faces(base, new)
-    changed_vis = np.flatnonzero(fo.visible != fn.visible)
+    # Freehand appends edge ids: compare visibility over the longer id range
+    n = max(fo.visible.shape[0], fn.visible.shape[0])
+    vo, vn = np.zeros(n, bool), np.zeros(n, bool)
+    vo[: fo.visible.shape[0]] = fo.visible
+    vn[: fn.visible.shape[0]] = fn.visible
+    changed_vis = np.flatnonzero(vo != vn)
     geom_changed = sorted(
         k
         for k in set(old.geometry) | set(new.geometry)
@@ -320,8 +346,10 @@ def diff_contents(base: Base, old: Content, new: Content) -> dict:
     )
     return {
         "lambda": new.lam,
-        "shown": np.flatnonzero(fn.visible & ~fo.visible).tolist(),
-        "hidden": np.flatnonzero(fo.visible & ~fn.visible).tolist(),
+        "shown": np.flatnonzero(vn & ~vo).tolist(),
+        "hidden": np.flatnonzero(vo & ~vn).tolist(),
+        "n_edges": int(fn.visible.shape[0]),
+        "topology_changed": old.topology is not new.topology,
         "edges_changed": int(changed_vis.shape[0]),
         "geometry": geom_changed,
         "regions_before": fo.n_regions,
@@ -402,7 +430,18 @@ def _content_arrays(prefix: str, c: Content, arrays: dict, meta: list) -> None:
     keys = sorted(c.geometry)
     for k in keys:
         arrays[f"{prefix}g{k}"] = c.geometry[k]
-    meta.append({"lam": c.lam, "geometry": keys, "paint": c.paint, "enh": list(c.enhancements)})
+    recipe = c.topology.recipe if c.topology is not None else ()
+    for j, path in enumerate(recipe):
+        arrays[f"{prefix}t{j}"] = path
+    meta.append(
+        {
+            "lam": c.lam,
+            "geometry": keys,
+            "paint": c.paint,
+            "enh": list(c.enhancements),
+            "topology": len(recipe),
+        }
+    )
 
 
 def state_to_bytes(state: State) -> bytes:
@@ -432,17 +471,22 @@ def state_from_bytes(base: Base, data: bytes) -> State:
         contents = []
         for i, m in enumerate(header["contents"]):
             geometry = {int(k): z[f"c{i}_g{k}"] for k in m["geometry"]}
-            contents.append(
-                Content(
-                    lam=float(m["lam"]),
-                    forced=z[f"c{i}_forced"],
-                    geometry=geometry,
-                    paint=m["paint"],
-                    enhancements=tuple(m["enh"]),
-                )
-            )
+            recipe = tuple(z[f"c{i}_t{j}"] for j in range(m.get("topology", 0)))
+            contents.append((m, z[f"c{i}_forced"], geometry, recipe))
     if header["base_id"] != base.base_id:
         raise InputError("snapshot belongs to another image")
+    # Freehand maps are rebuilt from their recipes (deterministic, memoised per prefix)
+    contents = [
+        Content(
+            lam=float(m["lam"]),
+            forced=forced,
+            geometry=geometry,
+            paint=m["paint"],
+            enhancements=tuple(m["enh"]),
+            topology=topology_from_recipe(base, recipe),
+        )
+        for m, forced, geometry, recipe in contents
+    ]
     n_undo, n_redo = header["undo"], header["redo"]
     return State(
         base_id=header["base_id"],

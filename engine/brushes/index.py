@@ -1,0 +1,126 @@
+"""Spatial indexes of a contour graph on the crack grid, built once and cached.
+
+Every crack (unit segment between two pixel corners) belongs to at most one edge, so two
+rasters answer "which edge runs here" in O(1): ``hc[y, x]`` for the horizontal crack from
+corner (x, y) to (x + 1, y) and ``vc[y, x]`` for the vertical crack from (x, y) to (x, y + 1).
+``node_at[y, x]`` is the junction at corner (x, y). Retired edges (replaced by a Freehand
+insertion) are absent. Indexes are cached per (base_id, topology digest) in a small module
+dictionary, never rebuilt per brush call.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.contour_graph import ContourGraph
+
+
+@dataclass(frozen=True, eq=False)
+class CrackIndex:
+    """Edge-id rasters of the crack grid of an (H, W) image.
+
+    Attributes
+    ----------
+    hc : (H + 1, W) int32 edge of each horizontal crack, -1 where none.
+    vc : (H, W + 1) int32 edge of each vertical crack, -1 where none.
+    node_at : (H + 1, W + 1) int32 node id at each corner, -1 where none.
+    """
+
+    hc: np.ndarray
+    vc: np.ndarray
+    node_at: np.ndarray
+
+
+def edge_cracks(points: np.ndarray, offsets: np.ndarray):
+    """The cracks of every edge of a polyline set on the corner grid.
+
+    Returns ``edge`` (C,) int64 (the polyline each crack belongs to), ``x, y`` (C,) int64 the
+    crack's lower-left... more exactly its minimal corner, and ``vertical`` (C,) bool.
+    """
+    p = points.astype(np.int64)
+    n_edges = offsets.shape[0] - 1
+    if p.shape[0] < 2:
+        z = np.zeros(0, np.int64)
+        return z, z, z, np.zeros(0, bool)
+    per_point = np.repeat(np.arange(n_edges, dtype=np.int64), np.diff(offsets))
+    valid = np.ones(p.shape[0] - 1, dtype=bool)
+    valid[offsets[1:-1] - 1] = False  # the step from one edge's last point to the next's first
+    a, b = p[:-1][valid], p[1:][valid]
+    edge = per_point[:-1][valid]
+    vertical = a[:, 0] == b[:, 0]
+    x = np.minimum(a[:, 0], b[:, 0])
+    y = np.minimum(a[:, 1], b[:, 1])
+    return edge, x, y, vertical
+
+
+def crack_ids(x: np.ndarray, y: np.ndarray, vertical: np.ndarray, width: int) -> np.ndarray:
+    """Canonical int64 id of each crack given by its minimal corner and direction."""
+    return (y.astype(np.int64) * (width + 1) + x) * 2 + vertical
+
+
+def build_index(graph: ContourGraph, live: np.ndarray | None = None) -> CrackIndex:
+    """Index every edge of ``graph`` (only those with ``live`` True when given)."""
+    h, w = graph.shape
+    hc = np.full((h + 1, w), -1, dtype=np.int32)
+    vc = np.full((h, w + 1), -1, dtype=np.int32)
+    edge, x, y, vertical = edge_cracks(graph.points, graph.offsets)
+    if live is not None:
+        keep = live[edge]
+        edge, x, y, vertical = edge[keep], x[keep], y[keep], vertical[keep]
+    hc[y[~vertical], x[~vertical]] = edge[~vertical]
+    vc[y[vertical], x[vertical]] = edge[vertical]
+    node_at = np.full((h + 1, w + 1), -1, dtype=np.int32)
+    node_at[graph.node_xy[:, 1], graph.node_xy[:, 0]] = np.arange(graph.n_nodes, dtype=np.int32)
+    return CrackIndex(hc=hc, vc=vc, node_at=node_at)
+
+
+_INDEXES: OrderedDict[tuple[str, str], CrackIndex] = OrderedDict()
+_MAX_INDEXES = 8
+
+
+def cached_index(key: tuple[str, str], make) -> CrackIndex:
+    """The index under ``key`` (base_id, topology digest), built by ``make()`` on a miss."""
+    idx = _INDEXES.get(key)
+    if idx is None:
+        idx = make()
+        _INDEXES[key] = idx
+        while len(_INDEXES) > _MAX_INDEXES:
+            _INDEXES.popitem(last=False)
+    else:
+        _INDEXES.move_to_end(key)
+    return idx
+
+
+def put_index(key: tuple[str, str], idx: CrackIndex) -> None:
+    _INDEXES[key] = idx
+    _INDEXES.move_to_end(key)
+    while len(_INDEXES) > _MAX_INDEXES:
+        _INDEXES.popitem(last=False)
+
+
+def edges_in_window(
+    idx: CrackIndex, dist: np.ndarray, x0: int, y0: int, limit: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Edges with a crack whose nearer corner lies within ``limit`` in a distance window.
+
+    ``dist`` (h, w) float32 gives a distance at corners (x0 .. x0 + w - 1, y0 .. y0 + h - 1).
+    Returns the sorted unique edge ids and, per id, the smallest corner distance.
+    """
+    hh, ww = dist.shape
+    hc = idx.hc[y0 : y0 + hh, x0 : x0 + ww - 1]
+    vc = idx.vc[y0 : y0 + hh - 1, x0 : x0 + ww]
+    dh = np.minimum(dist[:, :-1], dist[:, 1:])
+    dv = np.minimum(dist[:-1, :], dist[1:, :])
+    mh = (hc >= 0) & (dh <= limit)
+    mv = (vc >= 0) & (dv <= limit)
+    ids = np.concatenate([hc[mh], vc[mv]])
+    dd = np.concatenate([dh[mh], dv[mv]])
+    if ids.shape[0] == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.float32)
+    order = np.lexsort((dd, ids))
+    ids, dd = ids[order], dd[order]
+    first = np.r_[True, ids[1:] != ids[:-1]]
+    return ids[first].astype(np.int64), dd[first]

@@ -1,0 +1,77 @@
+"""Shortest paths over a subset of contour-graph edges (scipy.sparse.csgraph.dijkstra).
+
+Nodes are junctions; closed loops and edges from a node to itself are never on a path.
+Between two nodes joined by several edges, only the cheapest one is kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+
+@dataclass(frozen=True, eq=False)
+class EdgeGraph:
+    """A compact undirected graph over some edges.
+
+    nodes : (n,) global node ids of the compact vertices, sorted.
+    csr : (n, n) sparse matrix of the kept weights.
+    pair_edge : dict (u, v) compact with u < v → the cheapest edge id joining them.
+    """
+
+    nodes: np.ndarray
+    csr: object
+    pair_edge: dict
+
+    def compact(self, global_nodes: np.ndarray) -> np.ndarray:
+        """Compact ids of global node ids (-1 where absent)."""
+        pos = np.searchsorted(self.nodes, global_nodes)
+        pos = np.minimum(pos, max(self.nodes.shape[0] - 1, 0))
+        ok = (self.nodes.shape[0] > 0) & (self.nodes[pos] == global_nodes)
+        return np.where(ok, pos, -1)
+
+
+def edge_graph(edge_nodes: np.ndarray, edges: np.ndarray, weights: np.ndarray) -> EdgeGraph:
+    """Graph of ``edges`` (k,) with ``weights`` (k,) ≥ 0 and their (E, 2) end nodes."""
+    en = edge_nodes[edges]
+    ok = (en[:, 0] >= 0) & (en[:, 0] != en[:, 1]) & np.isfinite(weights)
+    edges, en, wts = edges[ok], en[ok], weights[ok]
+    nodes = np.unique(en)
+    u = np.searchsorted(nodes, np.minimum(en[:, 0], en[:, 1]))
+    v = np.searchsorted(nodes, np.maximum(en[:, 0], en[:, 1]))
+    order = np.lexsort((edges, wts, v, u))  # cheapest first, ties by edge id
+    u, v, wts, edges = u[order], v[order], wts[order], edges[order]
+    first = np.r_[True, (u[1:] != u[:-1]) | (v[1:] != v[:-1])] if u.shape[0] else np.zeros(0, bool)
+    u, v, wts, edges = u[first], v[first], wts[first], edges[first]
+    n = nodes.shape[0]
+    # dijkstra treats an explicit 0 as "no edge": keep weights strictly positive
+    w_pos = np.maximum(wts, 1e-9)
+    csr = coo_matrix((w_pos, (u, v)), shape=(n, n)).tocsr()
+    pair_edge = {(int(a), int(b)): int(e) for a, b, e in zip(u, v, edges, strict=True)}
+    return EdgeGraph(nodes=nodes, csr=csr, pair_edge=pair_edge)
+
+
+def shortest_from(g: EdgeGraph, sources: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (s, n) and predecessors (s, n) from compact ``sources``."""
+    if g.nodes.shape[0] == 0 or sources.shape[0] == 0:
+        return np.zeros((0, g.nodes.shape[0])), np.zeros((0, g.nodes.shape[0]), np.int32)
+    return dijkstra(g.csr, directed=False, indices=sources, return_predecessors=True)
+
+
+def walk(g: EdgeGraph, pred_row: np.ndarray, src: int, dst: int) -> list[tuple[int, int, int]]:
+    """The path src → dst as (edge id, from global node, to global node), in order."""
+    seq = [dst]
+    while seq[-1] != src:
+        p = int(pred_row[seq[-1]])
+        if p < 0:
+            return []
+        seq.append(p)
+    seq.reverse()
+    out = []
+    for a, b in zip(seq[:-1], seq[1:], strict=True):
+        e = g.pair_edge[(min(a, b), max(a, b))]
+        out.append((e, int(g.nodes[a]), int(g.nodes[b])))
+    return out

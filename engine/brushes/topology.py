@@ -1,0 +1,533 @@
+"""The planar map after Freehand insertions: leaf labels, contour graph and their recipe.
+
+A Freehand stroke becomes a 4-connected path on the pixel-corner grid. Inserting it splits
+every leaf region it crosses: the leaf's pixels are relabelled by connected components with
+adjacency across the path's cracks cut (the first component in raster order keeps the old id,
+the others get new ids appended). The contour graph is then re-traced only in the window of
+the crossed leaves (:func:`engine.contour_graph.trace_contours` on a crop, exact because every
+corner of a crossed pixel has its four pixels inside the crop). Edge ids stay stable:
+
+- an edge whose crack set is unchanged keeps its id (its sides may be renamed);
+- an edge that no longer exists is *retired*: regions (-1, -1), strength 0, never visible,
+  absent from the spatial index, its old points kept;
+- every new edge is appended, in trace order.
+
+A :class:`Topology` is a pure function of the Base and its *recipe* (the inserted paths in
+order), so a State stores the recipe and its digest; any machine rebuilds the same arrays.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from engine.brushes.index import (
+    CrackIndex,
+    build_index,
+    cached_index,
+    crack_ids,
+    edge_cracks,
+    put_index,
+)
+from engine.contour_graph import OUTSIDE, ContourGraph, trace_contours
+
+_EMPTY_I32 = np.zeros(0, dtype=np.int32)
+
+
+@dataclass(frozen=True, eq=False)
+class Topology:
+    """Leaf labels and contour graph after the Freehand paths of ``recipe``.
+
+    Attributes
+    ----------
+    recipe : tuple of (n, 2) int32 corner paths, in insertion order.
+    digest : sha256 hex chained over the recipe.
+    labels : (H, W) int32 leaf region of every pixel, 0 .. n_leaves-1.
+    n_leaves : number of leaf regions.
+    graph : contour graph with stable edge ids (retired edges included).
+    retired : (E,) bool, edges that no longer exist.
+    leaf_sum, leaf_count : (L, 3) and (L,) float64 colour sums and pixel counts per leaf.
+    leaf_bbox : (L, 4) int32 [y0, y1, x0, x1) pixel bounding box of every leaf.
+    """
+
+    recipe: tuple
+    digest: str
+    labels: np.ndarray
+    n_leaves: int
+    graph: ContourGraph
+    retired: np.ndarray
+    leaf_sum: np.ndarray
+    leaf_count: np.ndarray
+    leaf_bbox: np.ndarray
+
+
+@dataclass(frozen=True)
+class Insertion:
+    """What one insertion changed: ids on the new edges and their ancestry.
+
+    on_path : edge ids lying wholly on the inserted path (to force visible).
+    retired : edge ids retired by this insertion.
+    appended : first new edge id (new edges are ``appended .. n_edges - 1``).
+    parent : (n_new,) int64 old edge a new edge was cut from, -1 for edges of new cracks.
+    flipped : ids kept whose stored direction was reversed.
+    restarted : ids kept whose points now start elsewhere (a loop opened at a new junction).
+    new_strength_from_map : ids whose strength was taken from the edge map.
+    """
+
+    on_path: np.ndarray
+    retired: np.ndarray
+    appended: int
+    parent: np.ndarray
+    flipped: np.ndarray
+    restarted: np.ndarray
+
+
+def chain_digest(previous: str, path: np.ndarray) -> str:
+    h = hashlib.sha256(b"brushgraph-topology/1/")
+    h.update(previous.encode())
+    h.update(np.ascontiguousarray(path, dtype="<i4").tobytes())
+    return h.hexdigest()
+
+
+# ----------------------------------------------------------------------------- base topology
+
+_BASE_TOPOLOGY: OrderedDict[str, Topology] = OrderedDict()
+
+
+def base_topology(base) -> Topology:
+    """The Base's own map as a Topology with an empty recipe (cached per base_id)."""
+    t = _BASE_TOPOLOGY.get(base.base_id)
+    if t is not None:
+        return t
+    labels = base.hierarchy.labels
+    n = base.n_leaves
+    objs = ndimage.find_objects(labels + 1, max_label=n)
+    bbox = np.zeros((n, 4), dtype=np.int32)
+    for i, s in enumerate(objs):
+        if s is not None:
+            bbox[i] = s[0].start, s[0].stop, s[1].start, s[1].stop
+    t = Topology(
+        recipe=(),
+        digest="",
+        labels=labels,
+        n_leaves=n,
+        graph=base.graph,
+        retired=np.zeros(base.graph.n_edges, dtype=bool),
+        leaf_sum=base.leaf_sum,
+        leaf_count=base.leaf_count,
+        leaf_bbox=bbox,
+    )
+    _BASE_TOPOLOGY[base.base_id] = t
+    while len(_BASE_TOPOLOGY) > 4:
+        _BASE_TOPOLOGY.popitem(last=False)
+    return t
+
+
+def topology_of(base, content) -> Topology:
+    """The map a Content shows: its own Topology, or the Base's."""
+    topo = getattr(content, "topology", None)
+    return topo if topo is not None else base_topology(base)
+
+
+def index_of(base, topo: Topology) -> CrackIndex:
+    """The crack index of ``topo`` (cached; rebuilt from the graph after eviction)."""
+    return cached_index((base.base_id, topo.digest), lambda: build_index(topo.graph, ~topo.retired))
+
+
+_REBUILT: OrderedDict[tuple[str, str], Topology] = OrderedDict()
+
+
+def topology_from_recipe(base, recipe: tuple) -> Topology | None:
+    """Rebuild the Topology of a recipe (each prefix memoised), None for an empty recipe."""
+    if not recipe:
+        return None
+    topo = base_topology(base)
+    for path in recipe:
+        digest = chain_digest(topo.digest, path)
+        hit = _REBUILT.get((base.base_id, digest))
+        if hit is None:
+            hit, _ = insert_path(base, topo, np.asarray(path, dtype=np.int32), base.strength)
+            _REBUILT[(base.base_id, digest)] = hit
+            while len(_REBUILT) > 16:
+                _REBUILT.popitem(last=False)
+        topo = hit
+    return topo
+
+
+# ----------------------------------------------------------------------------- insertion
+
+
+def path_cracks(path: np.ndarray, shape: tuple[int, int]):
+    """The cracks of a 4-connected corner path: (x, y, vertical) of each, minimal corner."""
+    a, b = path[:-1].astype(np.int64), path[1:].astype(np.int64)
+    step = np.abs(b - a).sum(axis=1)
+    if np.any(step != 1):
+        raise ValueError("a Freehand path must be 4-connected on the corner grid")
+    vertical = a[:, 0] == b[:, 0]
+    return np.minimum(a[:, 0], b[:, 0]), np.minimum(a[:, 1], b[:, 1]), vertical
+
+
+def _mix(ids: np.ndarray) -> np.ndarray:
+    """splitmix64 of int64 ids: a fixed, well-spread hash for order-free set keys."""
+    z = ids.astype(np.uint64) + np.uint64(0x9E3779B97F4A7C15)
+    with np.errstate(over="ignore"):
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def crack_set_keys(points: np.ndarray, offsets: np.ndarray, width: int):
+    """Per polyline: (hash of its crack set, crack count); the hash ignores direction/start."""
+    edge, x, y, vertical = edge_cracks(points, offsets)
+    n = offsets.shape[0] - 1
+    h = np.zeros(n, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        np.add.at(h, edge, _mix(crack_ids(x, y, vertical, width)))
+    return h, np.diff(offsets) - 1
+
+
+def _crack_pixels(x, y, vertical, shape):
+    """The two pixels (row, col) on either side of each crack (may fall outside the image)."""
+    # horizontal crack (x, y)-(x+1, y): pixels (y-1, x) above and (y, x) below
+    # vertical crack (x, y)-(x, y+1): pixels (y, x-1) left and (y, x) right
+    r1 = np.where(vertical, y, y - 1)
+    c1 = np.where(vertical, x - 1, x)
+    return r1, c1, y, x
+
+
+def insert_path(
+    base, topo: Topology, path: np.ndarray, edge_map: np.ndarray
+) -> tuple[Topology, Insertion]:
+    """Insert a corner path (n, 2) int32 into ``topo``; see the module docstring.
+
+    ``edge_map`` (H, W) float32 gives the strength of edges made of new cracks (the mean of
+    the two pixels on either side of each crack). Raises ValueError for a path that is not
+    4-connected or leaves the image.
+    """
+    g = topo.graph
+    h, w = g.shape
+    path = np.asarray(path, dtype=np.int32)
+    if path.ndim != 2 or path.shape[0] < 2 or path.shape[1] != 2:
+        raise ValueError("a Freehand path needs at least two corners")
+    if path[:, 0].min() < 0 or path[:, 1].min() < 0 or path[:, 0].max() > w or path[:, 1].max() > h:
+        raise ValueError("a Freehand path must stay inside the image")
+    old_idx = index_of(base, topo)
+    px, py, pv = path_cracks(path, (h, w))
+    r1, c1, r2, c2 = _crack_pixels(px, py, pv, (h, w))
+    inside = (r1 >= 0) & (c1 >= 0) & (r2 < h) & (c2 < w)
+    labels = topo.labels
+    la = np.full(px.shape[0], -1, np.int64)
+    lb = np.full(px.shape[0], -2, np.int64)
+    la[inside] = labels[r1[inside], c1[inside]]
+    lb[inside] = labels[r2[inside], c2[inside]]
+    interior = inside & (la == lb)
+    crossed = np.unique(la[interior])
+
+    new_labels = labels
+    n_leaves = topo.n_leaves
+    leaf_sum, leaf_count, leaf_bbox = topo.leaf_sum, topo.leaf_count, topo.leaf_bbox
+    window = None
+    touched = _EMPTY_I32
+    if crossed.shape[0]:
+        bb = leaf_bbox[crossed]
+        y0 = max(int(bb[:, 0].min()) - 1, 0)
+        y1 = min(int(bb[:, 1].max()) + 1, h)
+        x0 = max(int(bb[:, 2].min()) - 1, 0)
+        x1 = min(int(bb[:, 3].max()) + 1, w)
+        window = (y0, y1, x0, x1)
+        crop = labels[y0:y1, x0:x1]
+        member = np.isin(crop, crossed)
+        hh, ww = crop.shape
+        grid = np.zeros((2 * hh - 1, 2 * ww - 1), dtype=bool)
+        grid[::2, ::2] = member
+        # links between horizontally / vertically adjacent pixels of the same crossed leaf
+        grid[::2, 1::2] = member[:, :-1] & (crop[:, :-1] == crop[:, 1:])
+        grid[1::2, ::2] = member[:-1, :] & (crop[:-1, :] == crop[1:, :])
+        cut = interior  # path cracks between two pixels of one leaf cut that link
+        # vertical crack (x, y)-(x, y+1) separates pixels (y, x-1) | (y, x): link cell
+        # (2(y-y0), 2(x-1-x0)+1); horizontal crack (y-1, x) | (y, x): (2(y-1-y0)+1, 2(x-x0))
+        cv = cut & pv
+        grid[2 * (py[cv] - y0), 2 * (px[cv] - 1 - x0) + 1] = False
+        chz = cut & ~pv
+        grid[2 * (py[chz] - 1 - y0) + 1, 2 * (px[chz] - x0)] = False
+        comp, _ = ndimage.label(grid)
+        comp = comp[::2, ::2]
+        # per crossed leaf: first component (raster order) keeps the id, others are new leaves
+        cpix = comp[member]
+        lpix = crop[member]
+        pairs = np.unique(np.stack([lpix, cpix], axis=1), axis=0)  # sorted by leaf, component
+        first_of_leaf = np.r_[True, pairs[1:, 0] != pairs[:-1, 0]]
+        extra = pairs[~first_of_leaf]
+        if extra.shape[0]:
+            extra = extra[np.argsort(extra[:, 1], kind="stable")]
+            relabel = np.zeros(int(comp.max()) + 1, dtype=np.int64) - 1
+            new_ids = n_leaves + np.arange(extra.shape[0])
+            relabel[extra[:, 1]] = new_ids
+            new_crop = crop.copy()
+            moved = member & (relabel[comp] >= 0)
+            new_crop[moved] = relabel[comp[moved]]
+            new_labels = labels.copy()
+            new_labels[y0:y1, x0:x1] = new_crop
+            n_new = extra.shape[0]
+            n_leaves = n_leaves + n_new
+            touched = np.concatenate([crossed, new_ids])
+            leaf_sum, leaf_count, leaf_bbox = _leaf_stats(
+                base.image, new_crop, (y0, x0), touched, leaf_sum, leaf_count, leaf_bbox, n_new
+            )
+
+    # --- local re-trace of the crossed leaves' boundaries
+    e_old = g.n_edges
+    live = ~topo.retired
+    affected_leaves = touched
+    if affected_leaves.shape[0] == 0:
+        # nothing was split: the path runs along existing boundaries (or dangles in a leaf)
+        on_path = _edges_wholly_on(old_idx, px, py, pv, g, live)
+        ins = Insertion(
+            on_path=on_path,
+            retired=np.zeros(0, np.int64),
+            appended=e_old,
+            parent=np.zeros(0, np.int64),
+            flipped=np.zeros(0, np.int64),
+            restarted=np.zeros(0, np.int64),
+        )
+        return topo, ins
+
+    y0, y1, x0, x1 = window
+    local = trace_contours(
+        new_labels[y0:y1, x0:x1], _EMPTY_I32, _EMPTY_I32, np.zeros(0, np.float32)
+    )
+    lreg = local.edge_regions
+    keep = np.isin(lreg, affected_leaves).any(axis=1)
+    # local frame edges are real only on the image border; those with a crossed side are
+    lk = np.flatnonzero(keep)
+    lpts_list = [local.points[local.offsets[k] : local.offsets[k + 1]] for k in lk.tolist()]
+    lengths = np.array([p.shape[0] for p in lpts_list], dtype=np.int64)
+    loffsets = np.r_[0, np.cumsum(lengths)].astype(np.int64)
+    lpoints = (np.concatenate(lpts_list) + np.array([x0, y0], np.int32)).astype(np.int32)
+    lregions = lreg[lk]
+    # region ids of the crop trace are real leaf ids except OUTSIDE from the crop padding;
+    # a kept edge touching OUTSIDE lies on the image border (crossed pixels are inside)
+    lnodes_local = local.edge_nodes[lk]
+
+    old_aff = np.flatnonzero(live & np.isin(g.edge_regions, crossed).any(axis=1))
+    opts_list = [g.points[g.offsets[k] : g.offsets[k + 1]] for k in old_aff.tolist()]
+    olen = np.array([p.shape[0] for p in opts_list], dtype=np.int64)
+    ooffsets = np.r_[0, np.cumsum(olen)].astype(np.int64)
+    opoints = np.concatenate(opts_list) if opts_list else np.zeros((0, 2), np.int32)
+    okey, ocount = crack_set_keys(opoints, ooffsets, w)
+    lkey, lcount = crack_set_keys(lpoints, loffsets, w)
+    old_lookup = {(int(k), int(c)): i for i, (k, c) in enumerate(zip(okey, ocount, strict=True))}
+    match = np.array(
+        [old_lookup.get((int(k), int(c)), -1) for k, c in zip(lkey, lcount, strict=True)],
+        dtype=np.int64,
+    )
+    matched_old = np.zeros(old_aff.shape[0], dtype=bool)
+    matched_old[match[match >= 0]] = True
+    retired_ids = old_aff[~matched_old]
+
+    # ancestry of new edges: the old edge owning their first crack, if any
+    ledge, lx, ly, lv = edge_cracks(lpoints, loffsets)
+    first_crack = np.r_[0, np.cumsum(lengths - 1)[:-1]]
+    fx, fy, fv = lx[first_crack], ly[first_crack], lv[first_crack]
+    owner = np.where(
+        fv, old_idx.vc[np.minimum(fy, h - 1), fx], old_idx.hc[fy, np.minimum(fx, w - 1)]
+    )
+
+    new_local = np.flatnonzero(match < 0)
+    n_app = new_local.shape[0]
+    edge_id = np.empty(lk.shape[0], dtype=np.int64)
+    edge_id[match >= 0] = old_aff[match[match >= 0]]
+    edge_id[new_local] = e_old + np.arange(n_app)
+
+    # nodes: local junction corners mapped onto global node ids, new ones appended
+    node_xy = g.node_xy
+    lnode_corner = local.node_xy + np.array([x0, y0], np.int32)
+    used_nodes = np.unique(lnodes_local[lnodes_local >= 0])
+    gnode = np.full(local.n_nodes, -1, dtype=np.int64)
+    if used_nodes.shape[0]:
+        cxy = lnode_corner[used_nodes]
+        existing = old_idx.node_at[cxy[:, 1], cxy[:, 0]].astype(np.int64)
+        fresh = existing < 0
+        existing[fresh] = g.n_nodes + np.arange(int(fresh.sum()))
+        gnode[used_nodes] = existing
+        node_xy = np.concatenate([node_xy, cxy[fresh]]).astype(np.int32)
+    lnodes = np.where(lnodes_local >= 0, gnode[np.maximum(lnodes_local, 0)], -1)
+
+    # assemble the new graph: old arrays, kept edges rewritten, retired blanked, new appended
+    regions = np.concatenate([g.edge_regions, np.zeros((n_app, 2), np.int32)])
+    nodes = np.concatenate([g.edge_nodes, np.zeros((n_app, 2), np.int32)])
+    strength = np.concatenate([g.edge_strength, np.zeros(n_app, np.float32)])
+    regions[retired_ids] = OUTSIDE
+    nodes[retired_ids] = -1
+    strength[retired_ids] = 0.0
+    regions[edge_id] = lregions
+    nodes[edge_id] = lnodes
+    parent = owner[new_local].astype(np.int64)
+    parent = np.where(parent >= 0, parent, -1)
+    strength_new = np.empty(n_app, np.float32)
+    inherit = parent >= 0
+    strength_new[inherit] = g.edge_strength[parent[inherit]]
+    if (~inherit).any():
+        strength_new[~inherit] = _map_strength(
+            edge_map, [lpts_list[i] + np.array([x0, y0]) for i in new_local[~inherit].tolist()]
+        )
+    strength[e_old:] = strength_new
+
+    # points: kept edges whose traced points differ are rewritten; new edges appended
+    flipped, restarted, rewrite = [], [], {}
+    for j in np.flatnonzero(match >= 0).tolist():
+        k = int(edge_id[j])
+        new_p = lpoints[loffsets[j] : loffsets[j + 1]]
+        old_p = g.points[g.offsets[k] : g.offsets[k + 1]]
+        if np.array_equal(new_p, old_p):
+            continue
+        rewrite[k] = new_p
+        if np.array_equal(new_p, old_p[::-1]):
+            flipped.append(k)
+        else:
+            restarted.append(k)
+    counts = np.diff(g.offsets).astype(np.int64)
+    pieces = [g.points]
+    if rewrite:
+        # rewritten edges move to the end of the point buffer (offsets stay increasing per id
+        # only if we rebuild them; rebuild the buffer in id order)
+        pieces = []
+        for k in range(e_old):
+            p = rewrite.get(k)
+            pieces.append(p if p is not None else g.points[g.offsets[k] : g.offsets[k + 1]])
+        counts = np.array([p.shape[0] for p in pieces], dtype=np.int64)
+    new_pts = [lpoints[loffsets[j] : loffsets[j + 1]] for j in new_local.tolist()]
+    all_counts = np.concatenate([counts, np.array([p.shape[0] for p in new_pts], np.int64)])
+    points = np.concatenate(pieces + new_pts).astype(np.int32)
+    offsets = np.r_[0, np.cumsum(all_counts)].astype(np.int64)
+    graph = ContourGraph(
+        shape=(h, w),
+        node_xy=node_xy,
+        edge_regions=regions.astype(np.int32),
+        edge_nodes=nodes.astype(np.int32),
+        edge_strength=strength.astype(np.float32),
+        offsets=offsets,
+        points=points,
+    )
+    retired = np.concatenate([topo.retired, np.zeros(n_app, bool)])
+    retired[retired_ids] = True
+
+    digest = chain_digest(topo.digest, path)
+    new_topo = Topology(
+        recipe=topo.recipe + (path.copy(),),
+        digest=digest,
+        labels=new_labels,
+        n_leaves=n_leaves,
+        graph=graph,
+        retired=retired,
+        leaf_sum=leaf_sum,
+        leaf_count=leaf_count,
+        leaf_bbox=leaf_bbox,
+    )
+    new_idx = _patch_index(old_idx, graph, retired_ids, edge_id, node_xy, g.n_nodes)
+    put_index((base.base_id, digest), new_idx)
+    on_path = _edges_wholly_on(new_idx, px, py, pv, graph, ~retired)
+    return new_topo, Insertion(
+        on_path=on_path,
+        retired=retired_ids.astype(np.int64),
+        appended=e_old,
+        parent=parent,
+        flipped=np.array(flipped, np.int64),
+        restarted=np.array(restarted, np.int64),
+    )
+
+
+def _leaf_stats(image, new_crop, origin, touched, leaf_sum, leaf_count, leaf_bbox, n_new):
+    """Colour sums, counts and boxes of the leaves a split touched, recomputed in the crop."""
+    y0, x0 = origin
+    hh, ww = new_crop.shape
+    sub = image[y0 : y0 + hh, x0 : x0 + ww]
+    touched_sorted = np.sort(touched)
+    sel = np.isin(new_crop, touched_sorted)
+    pos = np.searchsorted(touched_sorted, new_crop[sel])
+    n_t = touched_sorted.shape[0]
+    cnt = np.bincount(pos, minlength=n_t).astype(np.float64)
+    sums = np.stack(
+        [
+            np.bincount(pos, weights=sub[:, :, c][sel].astype(np.float64), minlength=n_t)
+            for c in range(3)
+        ],
+        axis=1,
+    )
+    leaf_sum = np.concatenate([leaf_sum, np.zeros((n_new, 3))])
+    leaf_count = np.concatenate([leaf_count, np.zeros(n_new)])
+    leaf_bbox = np.concatenate([leaf_bbox, np.zeros((n_new, 4), np.int32)])
+    leaf_sum[touched_sorted] = sums
+    leaf_count[touched_sorted] = cnt
+    rr, cc = np.nonzero(sel)
+    for i, leaf in enumerate(touched_sorted.tolist()):
+        m = pos == i
+        leaf_bbox[leaf] = (
+            y0 + rr[m].min(),
+            y0 + rr[m].max() + 1,
+            x0 + cc[m].min(),
+            x0 + cc[m].max() + 1,
+        )
+    return leaf_sum, leaf_count, leaf_bbox
+
+
+def _map_strength(edge_map: np.ndarray, polylines: list) -> np.ndarray:
+    """Mean edge-map value of the two pixels beside each crack, per polyline."""
+    h, w = edge_map.shape
+    out = np.empty(len(polylines), np.float32)
+    for i, p in enumerate(polylines):
+        x, y, v = path_cracks(np.asarray(p), (h, w))
+        r1, c1, r2, c2 = _crack_pixels(x, y, v, (h, w))
+        vals = []
+        for r, c in ((r1, c1), (r2, c2)):
+            ok = (r >= 0) & (c >= 0) & (r < h) & (c < w)
+            vals.append(edge_map[r[ok], c[ok]])
+        allv = np.concatenate(vals)
+        out[i] = max(float(allv.mean()) if allv.size else 0.0, 1e-6)
+    return out
+
+
+def _patch_index(old: CrackIndex, graph, retired_ids, changed_ids, node_xy, n_old_nodes):
+    hc, vc, node_at = old.hc.copy(), old.vc.copy(), old.node_at.copy()
+    # clear the cracks the retired edges held, then write the live edges of the window
+    for k in retired_ids.tolist():
+        _write(hc, vc, graph.points[graph.offsets[k] : graph.offsets[k + 1]], -1, only_if=k)
+    for k in np.unique(changed_ids).tolist():
+        _write(hc, vc, graph.points[graph.offsets[k] : graph.offsets[k + 1]], k)
+    if node_xy.shape[0] > n_old_nodes:
+        nx = node_xy[n_old_nodes:]
+        node_at[nx[:, 1], nx[:, 0]] = np.arange(n_old_nodes, node_xy.shape[0], dtype=np.int32)
+    return CrackIndex(hc=hc, vc=vc, node_at=node_at)
+
+
+def _write(hc, vc, pts, value, only_if=None):
+    p = pts.astype(np.int64)
+    a, b = p[:-1], p[1:]
+    vert = a[:, 0] == b[:, 0]
+    x = np.minimum(a[:, 0], b[:, 0])
+    y = np.minimum(a[:, 1], b[:, 1])
+    if only_if is None:
+        hc[y[~vert], x[~vert]] = value
+        vc[y[vert], x[vert]] = value
+    else:
+        mh = hc[y[~vert], x[~vert]] == only_if
+        hc[y[~vert][mh], x[~vert][mh]] = value
+        mv = vc[y[vert], x[vert]] == only_if
+        vc[y[vert][mv], x[vert][mv]] = value
+
+
+def _edges_wholly_on(idx: CrackIndex, px, py, pv, graph, live) -> np.ndarray:
+    """Live edges every crack of which lies on the path."""
+    h, w = graph.shape
+    ids = np.where(pv, idx.vc[np.minimum(py, h - 1), px], idx.hc[py, np.minimum(px, w - 1)])
+    ids = ids[ids >= 0]
+    if ids.shape[0] == 0:
+        return np.zeros(0, np.int64)
+    uniq, cnt = np.unique(ids, return_counts=True)
+    length = np.diff(graph.offsets)[uniq] - 1
+    full = uniq[(cnt >= length) & live[uniq]]
+    return full.astype(np.int64)
