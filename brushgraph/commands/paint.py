@@ -1,0 +1,148 @@
+"""``brushgraph paint``: image -> economical brush strokes (JSON), a rendered PNG, SVG, time-lapse."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from PIL import Image
+
+from brushgraph.cli import UserError
+from engine.errors import BrushgraphError
+from engine.image import DEFAULT_MAX_SIDE, load_image
+from engine.painting import (
+    PaintConfig,
+    make_underpainting,
+    paint,
+    render,
+    render_svg,
+    save_timelapse,
+)
+from engine.painting.config import GROUPINGS, SOURCES, UNDERPAINTINGS
+
+
+def register(sub) -> None:
+    p = sub.add_parser("paint", help="paint an image with few brush strokes (the stroke list)")
+    p.add_argument("image", help="input image (PNG, JPEG, TIFF, WebP)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.png", help="rendered painting")
+    p.add_argument("--strokes", metavar="OUT.json", help="stroke list (docs/strokes.md)")
+    p.add_argument("--svg", metavar="OUT.svg", help="SVG of the stroke outlines")
+    p.add_argument("--timelapse", metavar="OUT.gif", help="stroke-order time-lapse (.gif/.webp)")
+    p.add_argument("--config", metavar="FILE.json", help="paint settings as a JSON object")
+    p.add_argument("--levels", type=int, metavar="N", help="grey levels (default 48)")
+    p.add_argument("--grouping", choices=GROUPINGS, help="token grouping (default moments)")
+    p.add_argument("--source", choices=SOURCES, help="segments: luminance (default) or regions")
+    p.add_argument("--underpainting", choices=UNDERPAINTINGS, help="canvas (default blur)")
+    p.add_argument("--seed", type=int, metavar="N", help="seed of the brush effects")
+    p.add_argument(
+        "--max-side",
+        type=int,
+        default=DEFAULT_MAX_SIDE,
+        metavar="N",
+        help=f"working size: longest side in pixels (default {DEFAULT_MAX_SIDE})",
+    )
+    p.add_argument(
+        "--threshold",
+        type=float,
+        metavar="λ",
+        help="with --source regions: the contour graph's global threshold in [0, 1]",
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=run_paint)
+
+
+def _config(args) -> PaintConfig:
+    payload: dict = {}
+    if args.config:
+        try:
+            payload = json.loads(Path(args.config).read_text())
+        except FileNotFoundError:
+            raise UserError(f"{args.config}: no such file") from None
+        except (OSError, ValueError) as exc:
+            raise UserError(f"{args.config}: not a JSON paint config ({exc})") from None
+        if not isinstance(payload, dict):
+            raise UserError(f"{args.config}: must hold a JSON object of paint settings")
+    for key in ("levels", "grouping", "source", "underpainting", "seed"):
+        value = getattr(args, key)
+        if value is not None:
+            payload[key] = value
+    return PaintConfig.from_payload(payload)
+
+
+def _check_output(path: str | None, suffixes: tuple[str, ...], what: str) -> None:
+    if path is None:
+        return
+    p = Path(path)
+    if not p.parent.exists():
+        raise UserError(f"{p.parent}: output directory does not exist")
+    if p.suffix.lower() not in suffixes:
+        raise UserError(f"{p}: {what} file must end in {' or '.join(suffixes)}")
+
+
+def run_paint(args) -> int:
+    try:
+        return _run(args)
+    except UserError:
+        raise
+    except BrushgraphError as exc:  # engine errors are the user's to fix: one line, exit 2
+        raise UserError(str(exc)) from None
+
+
+def _run(args) -> int:
+    cfg = _config(args)
+    _check_output(args.output, (".png",), "painting")
+    _check_output(args.strokes, (".json",), "stroke list")
+    _check_output(args.svg, (".svg",), "SVG")
+    _check_output(args.timelapse, (".gif", ".webp"), "time-lapse")
+    if not 16 <= args.max_side <= 8192:
+        raise UserError(f"--max-side must be in 16..8192, got {args.max_side}")
+    t0 = time.perf_counter()
+
+    def say(message: str) -> None:
+        if not args.quiet:
+            print(f"  [{time.perf_counter() - t0:6.2f} s] {message}", file=sys.stderr, flush=True)
+
+    say(f"reading {args.image}")
+    image = load_image(args.image, max_side=args.max_side)
+    labels = None
+    if cfg.source == "regions":
+        labels = _contour_regions(image, args, say)
+    elif args.threshold is not None:
+        raise UserError("--threshold only applies with --source regions")
+    strokes = paint(image, cfg, labels, progress=lambda f, m: say(f"{100 * f:3.0f}% {m}"))
+    say("rendering")
+    under = make_underpainting(image, strokes, cfg)
+    Image.fromarray(render(strokes, cfg, underpainting=under)).save(args.output)
+    if args.strokes:
+        Path(args.strokes).write_text(json.dumps(strokes.to_json(), separators=(",", ":")))
+    if args.svg:
+        Path(args.svg).write_text(render_svg(strokes, cfg))
+    if args.timelapse:
+        say("time-lapse")
+        save_timelapse(args.timelapse, strokes, cfg, under)
+    say("done")
+    h, w = image.shape[:2]
+    print(f"{args.output}: {w}x{h}, {len(strokes)} strokes, {cfg.levels} levels, {cfg.grouping}")
+    return 0
+
+
+def _contour_regions(image, args, say):
+    """Region labels of the contour graph at the given threshold (the vectorization's regions)."""
+    from engine.document import (
+        DEFAULT_LAMBDA,
+        PrepareParams,
+        apply_event,
+        initial_state,
+        prepare,
+        region_labels,
+    )
+
+    lam = DEFAULT_LAMBDA if args.threshold is None else args.threshold
+    if not 0.0 <= lam <= 1.0:
+        raise UserError(f"--threshold must be in [0, 1], got {lam}")
+    say("contour graph (edges, hierarchy)")
+    base = prepare(image, PrepareParams(max_side=args.max_side), progress=lambda s: say(s))
+    state, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": lam})
+    return region_labels(base, state)
