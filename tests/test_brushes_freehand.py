@@ -1,0 +1,142 @@
+"""Freehand: a stroke across a flat region splits it in two along the stroke; the planar map
+stays consistent with its leaf labels; snapshots and undo restore exact hashes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from engine.brushes.strokes import resample
+from engine.brushes.topology import crack_set_keys
+from engine.contour_graph import OUTSIDE, trace_contours
+from engine.document import (
+    apply_event,
+    initial_state,
+    prepare,
+    region_labels,
+    render_svg,
+    state_faces,
+    state_from_bytes,
+    state_hash,
+    state_to_bytes,
+)
+
+LAM = 0.3  # the shapes image's background is one region from here up
+STROKE = [[100.3, 0.0], [101.0, 80.0], [100.0, 160.0]]
+
+
+@pytest.fixture(scope="module")
+def shapes_base(shapes_image):
+    img, truth = shapes_image
+    return prepare(img), truth
+
+
+def assert_map_consistent(content) -> None:
+    """The live edges of a Freehand map are exactly the boundaries of its leaf labels."""
+    t = content.topology
+    if t is None:
+        return
+    g = t.graph
+    h, w = g.shape
+    fresh = trace_contours(t.labels, np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0))
+    live = np.flatnonzero(~t.retired)
+    k_live, n_live = crack_set_keys(g.points, g.offsets, w)
+    k_new, n_new = crack_set_keys(fresh.points, fresh.offsets, w)
+    ours = {(int(k_live[i]), int(n_live[i]), *map(int, g.edge_regions[i])) for i in live}
+    truth = {
+        (int(k), int(n), *map(int, r))
+        for k, n, r in zip(k_new, n_new, fresh.edge_regions, strict=True)
+    }
+    assert ours == truth
+    assert (g.edge_regions[t.retired] == OUTSIDE).all()
+    assert np.array_equal(np.bincount(t.labels.ravel(), minlength=t.n_leaves), t.leaf_count)
+
+
+def _stroke_distance(points: np.ndarray) -> np.ndarray:
+    d, _ = cKDTree(resample(np.array(STROKE), 0.25)).query(points)
+    return d
+
+
+@pytest.mark.parametrize("mode, radius", [("manual", 5.0), ("snap", 1.0)])
+def test_freehand_splits_a_flat_region_in_two_along_the_stroke(shapes_base, mode, radius):
+    base, truth = shapes_base
+    st0 = initial_state(base, LAM)
+    lab0 = region_labels(base, st0)
+    assert np.unique(lab0[truth == 0]).size == 1
+    payload = {"points": STROKE, "radius": radius, "mode": mode}
+    st1, diff, rep = apply_event(base, st0, "freehand.stroke", payload)
+    assert rep["applied"], rep
+    assert rep["regions_after"] == rep["regions_before"] + 1
+    lab = region_labels(base, st1)
+    bg = np.unique(lab[truth == 0])
+    assert bg.size == 2
+    left, right = lab[80, 90], lab[80, 110]
+    assert left != right and {left, right} == set(bg.tolist())
+    # every visible edge between the two halves lies within 2 px of the stroke
+    f = state_faces(base, st1)
+    g = st1.content.topology.graph
+    reg = np.where(g.edge_regions == OUTSIDE, -1, f.leaf_region[np.maximum(g.edge_regions, 0)])
+    between = np.flatnonzero(f.visible & (np.sort(reg, axis=1) == np.sort([left, right])).all(1))
+    assert between.size
+    pts = np.concatenate([g.edge_points(k) for k in between])
+    assert _stroke_distance(pts).max() <= 2.0
+    assert pts[:, 1].min() == 0 and pts[:, 1].max() == 160  # frame to frame
+    assert diff["regions_after"] == diff["regions_before"] + 1 and diff["topology_changed"]
+    assert_map_consistent(st1.content)
+    # undo restores the exact prior hash; redo the exact later one
+    st2, _, _ = apply_event(base, st1, "undo", {})
+    assert state_hash(st2) == state_hash(st0)
+    st3, _, _ = apply_event(base, st2, "redo", {})
+    assert state_hash(st3) == state_hash(st1)
+    # a snapshot rebuilds the same map from its recipe
+    back = state_from_bytes(base, state_to_bytes(st3))
+    assert state_hash(back) == state_hash(st3)
+    assert np.array_equal(back.content.topology.labels, st1.content.topology.labels)
+    assert "<path" in render_svg(base, st1)
+
+
+def test_freehand_then_brushes_keep_the_map_consistent(shapes_base):
+    base, truth = shapes_base
+    st = initial_state(base, LAM)
+    st, _, rep = apply_event(
+        base, st, "freehand.stroke", {"points": STROKE, "radius": 4, "mode": "manual"}
+    )
+    assert rep["applied"]
+    # a second stroke crossing the first one: both halves are cut again
+    across = [[0.0, 80.3], [60.0, 81.0], [199.0, 80.6]]
+    st, _, rep = apply_event(
+        base, st, "freehand.stroke", {"points": across, "radius": 4, "mode": "manual"}
+    )
+    assert rep["applied"], rep
+    assert_map_consistent(st.content)
+    before = state_faces(base, st).n_regions
+    st, _, rep = apply_event(
+        base, st, "merge.stroke", {"points": [[95, 80], [106, 80]], "radius": 3}
+    )
+    assert state_faces(base, st).n_regions < before
+    st, _, _ = apply_event(base, st, "threshold.set", {"lambda": 0.6})
+    assert_map_consistent(st.content)
+
+
+def test_freehand_refuses_with_a_reason(shapes_base):
+    base, _ = shapes_base
+    st0 = initial_state(base, LAM)
+    far = {"points": [[100, 70], [101, 90]], "radius": 3, "mode": "manual"}
+    st1, _, rep = apply_event(base, st0, "freehand.stroke", far)
+    assert not rep["applied"] and "farther than its brush radius" in rep["reason"]
+    assert state_hash(st1) == state_hash(st0)
+    along = {"points": [[20, 0], [60, 0]], "radius": 3, "mode": "manual"}
+    _, _, rep = apply_event(base, st0, "freehand.stroke", along)
+    assert not rep["applied"] and "already visible" in rep["reason"]
+
+
+def test_shift_turns_a_split_into_freehand(shapes_base):
+    base, _ = shapes_base
+    st0 = initial_state(base, LAM)
+    st1, _, rep = apply_event(
+        base, st0, "split.stroke", {"points": STROKE, "radius": 1.0, "shift": True}
+    )
+    assert rep["behaviour"] == "freehand" and rep["applied"]
+    assert rep["because"] == "shift held"
+    assert state_faces(base, st1).n_regions == state_faces(base, st0).n_regions + 1
