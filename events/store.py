@@ -18,6 +18,7 @@ Guarantees of :meth:`Store.append`:
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import hmac
 import io
@@ -687,8 +688,7 @@ class Store:
         n = len(valid)
         fast = self._fast
         try:
-            with self._write() as conn:
-                cursor = conn.connection.cursor()
+            with self._write() as conn, contextlib.closing(conn.connection.cursor()) as cursor:
                 if expected_seq is not None:
                     fast.cas.run(cursor, {"d": doc_id, "n": n, "expected": expected_seq})
                     if cursor.rowcount != 1:
@@ -702,7 +702,6 @@ class Store:
                     first = cursor.fetchone()[0] - n + 1
                 rows = _event_rows(doc_id, first, valid, state_hashes, now)
                 fast.insert.run_many(cursor, rows)
-                cursor.close()
         except _CasMissed:
             return None
         except self._driver_integrity_error:

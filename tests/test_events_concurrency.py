@@ -1,11 +1,35 @@
 """Two processes appending to one document with optimistic concurrency (expected_seq) lose
-nothing and duplicate nothing, including when they retry events they already stored."""
+nothing and duplicate nothing, including when they retry events they already stored. Runs on
+PostgreSQL too when ``BRUSHGRAPH_TEST_POSTGRES`` names a server (see test_events_store.py)."""
 
 import json
 import os
 import uuid
 
+import pytest
+from sqlalchemy import create_engine, text
+from sqlalchemy.engine import make_url
+
 from events.store import SeqConflict, Store
+
+BACKENDS = ["sqlite"] + (["postgresql"] if os.environ.get("BRUSHGRAPH_TEST_POSTGRES") else [])
+
+
+@pytest.fixture(params=BACKENDS)
+def url(request, tmp_path):
+    if request.param == "sqlite":
+        yield f"sqlite:///{tmp_path / 'conc.db'}"
+        return
+    server = make_url(os.environ["BRUSHGRAPH_TEST_POSTGRES"])
+    db = f"bgtest_{uuid.uuid4().hex[:12]}"
+    admin = create_engine(server, isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text(f"CREATE DATABASE {db}"))
+    yield server.set(database=db).render_as_string(hide_password=False)
+    with admin.connect() as conn:
+        conn.execute(text(f"DROP DATABASE IF EXISTS {db} WITH (FORCE)"))
+    admin.dispose()
+
 
 PER_WRITER = 150
 
@@ -43,8 +67,7 @@ def _writer(url: str, doc_id: str, writer: int, out_fd: int, go_fd: int) -> None
     os.write(out_fd, json.dumps({"conflicts": conflicts, "retries": retries}).encode())
 
 
-def test_two_processes_lose_nothing_and_duplicate_nothing(tmp_path):
-    url = f"sqlite:///{tmp_path / 'conc.db'}"
+def test_two_processes_lose_nothing_and_duplicate_nothing(url):
     store = Store(url)
     doc_id = store.create_document(image=b"img", params={}, state_hash="h").document.doc_id
     store.close()

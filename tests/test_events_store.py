@@ -1,10 +1,16 @@
 """The event store on a real SQLite file: appends, idempotency, optimistic concurrency, tokens,
-snapshots, export/import. (No engine needed: state hashes here are opaque strings.)"""
+snapshots, export/import. (No engine needed: state hashes here are opaque strings.)
 
+With ``BRUSHGRAPH_TEST_POSTGRES=postgresql+psycopg://user@host/db`` (a server the tests may
+create databases on) every backend-neutral test runs on PostgreSQL as well."""
+
+import os
 import sqlite3
 import uuid
 
 import pytest
+from sqlalchemy import create_engine, text
+from sqlalchemy.engine import make_url
 
 from events.schema import EventValidationError
 from events.store import (
@@ -34,8 +40,44 @@ def stroke(i):
     }
 
 
+BACKENDS = ["sqlite"] + (["postgresql"] if os.environ.get("BRUSHGRAPH_TEST_POSTGRES") else [])
+
+
+@pytest.fixture(params=BACKENDS)
+def new_url(request, tmp_path):
+    """A factory of URLs of fresh, empty databases on the backend under test."""
+    made = []
+
+    def make(name: str = "events") -> str:
+        if request.param == "sqlite":
+            return f"sqlite:///{tmp_path / (name + '.db')}"
+        server = make_url(os.environ["BRUSHGRAPH_TEST_POSTGRES"])
+        db = f"bgtest_{uuid.uuid4().hex[:12]}"
+        admin = create_engine(server, isolation_level="AUTOCOMMIT")
+        with admin.connect() as conn:
+            conn.execute(text(f"CREATE DATABASE {db}"))
+        admin.dispose()
+        made.append(db)
+        return server.set(database=db).render_as_string(hide_password=False)
+
+    yield make
+    if made:
+        admin = create_engine(os.environ["BRUSHGRAPH_TEST_POSTGRES"], isolation_level="AUTOCOMMIT")
+        with admin.connect() as conn:
+            for db in made:
+                conn.execute(text(f"DROP DATABASE IF EXISTS {db} WITH (FORCE)"))
+        admin.dispose()
+
+
 @pytest.fixture
-def store(tmp_path):
+def store(new_url):
+    s = Store(new_url())
+    yield s
+    s.close()
+
+
+@pytest.fixture
+def sqlite_store(tmp_path):
     s = Store(f"sqlite:///{tmp_path / 'events.db'}")
     yield s
     s.close()
@@ -64,7 +106,9 @@ def test_create_document_writes_seq_1_and_the_image(store, doc):
         assert conn.exec_driver_sql("SELECT count(*) FROM images").scalar() == 1
 
 
-def test_tokens_grant_edit_or_view_and_are_stored_hashed(store, doc, tmp_path):
+def test_tokens_grant_edit_or_view_and_are_stored_hashed(sqlite_store, tmp_path):
+    store = sqlite_store
+    doc = store.create_document(image=IMAGE, params={"max_side": 64}, state_hash="h1")
     d = doc.document.doc_id
     assert store.check_token(d, doc.edit_token) == "edit"
     assert store.check_token(d, doc.view_token) == "view"
@@ -172,7 +216,9 @@ def test_unknown_document(store):
     assert store.event_count() == 0
 
 
-def test_sqlite_connections_are_durable_wal_with_foreign_keys(store, doc, tmp_path):
+def test_sqlite_connections_are_durable_wal_with_foreign_keys(sqlite_store, tmp_path):
+    store = sqlite_store
+    store.create_document(image=IMAGE, params={"max_side": 64}, state_hash="h1")
     with store.engine.connect() as conn:
         assert conn.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
         assert conn.exec_driver_sql("PRAGMA synchronous").scalar() == 2  # FULL
@@ -210,20 +256,20 @@ def test_snapshots_must_agree_with_the_log(store, doc):
     assert store.delete_snapshots(d) == 2 and store.snapshot_seqs(d) == []
 
 
-def test_export_and_import_reproduce_the_log(store, doc, tmp_path):
+def test_export_and_import_reproduce_the_log(store, doc, new_url):
     d = doc.document.doc_id
     store.append(d, [stroke(i) for i in range(3)], 1, state_hashes=["a", "b", "c"])
     bundle = store.export_document(d)
     with pytest.raises(StoreError):
         store.import_document(bundle)  # the same document is already here
-    other = Store(f"sqlite:///{tmp_path / 'other.db'}")
+    other = Store(new_url("other"))
     imported = other.import_document(bundle)
     assert imported.document == store.get_document(d)
     assert other.read(d) == store.read(d)
     assert other.check_token(d, imported.edit_token) == "edit"
     assert other.check_token(d, doc.edit_token) is None  # tokens are not exported
     tampered = dict(bundle, image={"media_type": "x", "data": b"other bytes"})
-    third = Store(f"sqlite:///{tmp_path / 'third.db'}")
+    third = Store(new_url("third"))
     with pytest.raises(StoreError):
         third.import_document(tampered)
     gap = dict(bundle, events=[bundle["events"][0], bundle["events"][2]])
