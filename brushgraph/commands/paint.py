@@ -1,4 +1,4 @@
-"""``brushgraph paint``: image -> economical brush strokes (JSON), a rendered PNG, SVG, time-lapse."""
+"""``brushgraph paint``: image -> brush strokes (JSON), a rendered PNG, an SVG, a time-lapse."""
 
 from __future__ import annotations
 

@@ -38,37 +38,128 @@ def outline(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centre samples, unit normals and half widths of a Filbert stroke.
 
-    The stroke is resampled about every px along its length; over the first half width the half
-    width grows along a quarter circle (round tip), over the last ``taper_off`` x end width it
-    falls along a parabola to zero. Returns centre (n, 2), normal (n, 2), half (n,).
+    Over the first half width the half width grows along a quarter circle (a round tip); over
+    the last ``taper_off`` x end width it falls along a parabola to zero (thesis 3, 7.1). The
+    tips are sampled densely (their curve), the body about every 2 px (the stroke's own points
+    are B-spline samples 2 px apart). Returns centre (n, 2), normal (n, 2), half (n,).
     """
     seg = np.hypot(*np.diff(points, axis=0).T)
     s_in = np.concatenate([[0.0], np.cumsum(seg)])
     total = float(s_in[-1])
     if total <= 1e-6:  # a point: draw a disc of its width
-        ang = np.linspace(0, np.pi, 17)
+        ang = np.linspace(0, np.pi, 13)
         r = max(float(widths.max()) / 2, 0.5)
-        c = points[0]
-        centre = c + np.stack([-np.cos(ang) * r, np.zeros_like(ang)], 1)
-        half = np.sin(ang) * r
+        centre = points[0] + np.stack([-np.cos(ang) * r, np.zeros_like(ang)], 1)
         normal = np.tile([0.0, 1.0], (len(ang), 1))
-        return centre, normal, half
-    step = float(np.clip(widths.min() / 6, 0.3, 1.0))
-    n = max(3, int(np.ceil(total / step)) + 1)
-    s = np.linspace(0, total, n)
-    centre = np.stack([np.interp(s, s_in, points[:, 0]), np.interp(s, s_in, points[:, 1])], 1)
-    half = np.interp(s, s_in, widths) / 2
-    on, off = max(half[0], 1e-3), max(taper_off * widths[-1], 1e-3)
+        return centre, normal, np.sin(ang) * r
+    on, off = max(float(widths[0]) / 2, 1e-3), max(taper_off * float(widths[-1]), 1e-3)
     if on + off > total:
         on, off = on * total / (on + off), off * total / (on + off)
+    k = 7 if widths.max() >= 4 else 4
+    t = np.linspace(0, 1, k)
+    body = max(2, int(np.ceil((total - on - off) / 2.0)) + 1)
+    s = np.concatenate(
+        [on * (1 - np.cos(t * np.pi / 2)), np.linspace(on, total - off, body)[1:-1],
+         total - off * (1 - t) ** 2]
+    )  # fmt: skip
+    centre = np.stack([np.interp(s, s_in, points[:, 0]), np.interp(s, s_in, points[:, 1])], 1)
+    half = np.interp(s, s_in, widths) / 2
     f_on = np.sqrt(np.clip(1 - (1 - np.minimum(s / on, 1)) ** 2, 0, 1))
     f_off = np.sqrt(np.clip((total - s) / off, 0, 1))
     half = half * np.minimum(f_on, f_off)
-    tangent = np.gradient(centre, axis=0)
+    # Normals from the centre line itself (not the samples: two tip samples may coincide).
+    tan_in = np.gradient(points, axis=0) if len(points) > 1 else np.array([[1.0, 0.0]])
+    tangent = np.stack([np.interp(s, s_in, tan_in[:, 0]), np.interp(s, s_in, tan_in[:, 1])], 1)
     norm = np.hypot(tangent[:, 0], tangent[:, 1])
     tangent /= np.where(norm > 0, norm, 1)[:, None]
     normal = np.stack([-tangent[:, 1], tangent[:, 0]], 1)
     return centre, normal, half
+
+
+def outlines(
+    strokes: list[Stroke] | tuple[Stroke, ...], scale: float, taper_off: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`outline` for many strokes at once (flat arrays, no Python loop per stroke).
+
+    Returns centre (M, 2), normal (M, 2), half (M,) and offsets (S + 1,) such that stroke i's
+    samples are ``offsets[i]:offsets[i + 1]``.
+    """
+    n_pts = np.array([len(s.points) for s in strokes], np.int64)
+    if len(strokes) == 0:
+        z = np.zeros((0, 2))
+        return z, z, np.zeros(0), np.zeros(1, np.int64)
+    pts = np.concatenate([s.points for s in strokes]) * scale
+    wid = np.concatenate([s.widths for s in strokes]) * scale
+    sid = np.repeat(np.arange(len(strokes)), n_pts)
+    start = np.concatenate([[0], np.cumsum(n_pts)[:-1]])
+    step = np.zeros(len(pts))
+    step[1:] = np.hypot(*np.diff(pts, axis=0).T)
+    step[start] = 0.0
+    cum = np.cumsum(step)
+    s_in = cum - cum[start][sid]
+    total = s_in[start + n_pts - 1]
+    w0, w1 = wid[start], wid[start + n_pts - 1]
+    on = np.maximum(w0 / 2, 1e-3)
+    off = np.maximum(taper_off * w1, 1e-3)
+    over = (on + off) > total
+    shrink = np.where(over, total / np.maximum(on + off, 1e-9), 1.0)
+    on, off = on * shrink, off * shrink
+    wmax = np.maximum.reduceat(wid, start)
+    k = np.where(wmax >= 4, 7, 4)
+    body = np.maximum(2, np.ceil((total - on - off) / 2.0).astype(np.int64) + 1) - 2
+    count = 2 * k + body
+    dots = total <= 1e-6  # points: a disc
+    count[dots] = 13
+    offsets = np.concatenate([[0], np.cumsum(count)])
+    m = int(offsets[-1])
+    q = np.repeat(np.arange(len(strokes)), count)
+    j = np.arange(m) - offsets[q]
+    kq, bq = k[q], body[q]
+    t_on = j / np.maximum(kq - 1, 1)
+    t_off = (j - kq - bq) / np.maximum(kq - 1, 1)
+    t_body = (j - kq + 1) / (bq + 1)
+    s = np.where(
+        j < kq,
+        on[q] * (1 - np.cos(t_on * np.pi / 2)),
+        np.where(
+            j < kq + bq,
+            on[q] + t_body * (total[q] - on[q] - off[q]),
+            total[q] - off[q] * (1 - t_off) ** 2,
+        ),
+    )
+    # Interpolate along each stroke's own polyline: search in (stroke, arc length) order.
+    big = float(total.max()) + 1.0
+    key_in = sid * big + s_in
+    idx = np.searchsorted(key_in, q * big + s, side="right") - 1
+    lo = start[q]
+    hi = start[q] + np.maximum(n_pts[q] - 2, 0)
+    idx = np.clip(idx, lo, hi)
+    nxt = np.minimum(idx + 1, start[q] + n_pts[q] - 1)
+    seg = s_in[nxt] - s_in[idx]
+    f = np.clip((s - s_in[idx]) / np.where(seg > 0, seg, 1), 0, 1)
+    centre = pts[idx] + (pts[nxt] - pts[idx]) * f[:, None]
+    half = (wid[idx] + (wid[nxt] - wid[idx]) * f) / 2
+    f_on = np.sqrt(np.clip(1 - (1 - np.minimum(s / on[q], 1)) ** 2, 0, 1))
+    f_off = np.sqrt(np.clip((total[q] - s) / off[q], 0, 1))
+    half = half * np.minimum(f_on, f_off)
+    # Tangents: central differences of the centre line inside each stroke.
+    prev = np.arange(len(pts)) - 1
+    prev[start] = start
+    after = np.arange(len(pts)) + 1
+    after[start + n_pts - 1] = start + n_pts - 1
+    tan_in = pts[after] - pts[prev]
+    tangent = tan_in[idx] + (tan_in[nxt] - tan_in[idx]) * f[:, None]
+    norm = np.hypot(tangent[:, 0], tangent[:, 1])
+    tangent = tangent / np.where(norm > 0, norm, 1)[:, None]
+    normal = np.stack([-tangent[:, 1], tangent[:, 0]], 1)
+    if dots.any():  # discs for zero-length strokes
+        sel = dots[q]
+        ang = np.pi * (j[sel] / 12.0)
+        r = np.maximum(wmax[q[sel]] / 2, 0.5)
+        centre[sel] = pts[start[q[sel]]] + np.stack([-np.cos(ang) * r, np.zeros_like(r)], 1)
+        normal[sel] = (0.0, 1.0)
+        half[sel] = np.sin(ang) * r
+    return centre, normal, half, offsets
 
 
 def _band(centre, normal, half, lo: float, hi: float, upto: int | None = None) -> skia.Path:
@@ -77,37 +168,54 @@ def _band(centre, normal, half, lo: float, hi: float, upto: int | None = None) -
     a = c + nrm * (h * hi)[:, None]
     b = (c + nrm * (h * lo)[:, None])[::-1]
     path = skia.Path()
-    path.addPoly([skia.Point(float(x), float(y)) for x, y in np.vstack([a, b])], True)
+    path.addPoly([skia.Point(x, y) for x, y in np.vstack([a, b]).tolist()], True)
     return path
 
 
-def _rgba(color: np.ndarray, alpha: float) -> skia.Color4f:
-    c = np.clip(color, 0, 255) / 255.0
+def _rgba(color, alpha: float) -> skia.Color4f:
+    c = np.clip(np.asarray(color, np.float64), 0, 255) / 255.0
     return skia.Color4f(float(c[0]), float(c[1]), float(c[2]), float(alpha))
 
 
-def _draw(canvas: skia.Canvas, stroke: Stroke, index: int, config: PaintConfig, scale: float):
-    rng = np.random.default_rng([config.seed, index])
-    jitter = rng.uniform(-1, 1, 3) * config.color_jitter * 255
-    color = np.asarray(stroke.color, np.float64) + jitter
-    centre, normal, half = outline(stroke.points * scale, stroke.widths * scale, config.taper_off)
-    paint = skia.Paint(AntiAlias=True, Color=_rgba(color, config.alpha))
-    dry = config.dry_brush > 0 and rng.random() < config.dry_brush
-    if dry:  # three bristle bands, each halting at a random point past the middle
-        for lo, hi in ((-1.0, -1 / 3), (-1 / 3, 1 / 3), (1 / 3, 1.0)):
-            stop = max(3, int(len(centre) * rng.uniform(0.55, 1.0)))
-            canvas.drawPath(_band(centre, normal, half, lo, hi, stop), paint)
-    else:
-        canvas.drawPath(_band(centre, normal, half, -1.0, 1.0), paint)
-    if config.ridge > 0 and half.max() >= 2:
-        dark = color * (1 - config.ridge)
-        light = color + config.ridge * (255 - color)
-        a = config.alpha * 0.6
-        canvas.drawPath(
-            _band(centre, normal, half, 0.55, 0.8), skia.Paint(AntiAlias=True, Color=_rgba(dark, a))
-        )
-        light_paint = skia.Paint(AntiAlias=True, Color=_rgba(light, a))
-        canvas.drawPath(_band(centre, normal, half, -0.45, -0.2), light_paint)
+def _effects(n: int, config: PaintConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-stroke random draws, prefix-stable (stroke i gets the same draws whatever the number
+    of strokes, so a time-lapse frame and an enhancement keep earlier strokes' looks)."""
+    jitter = np.random.default_rng([config.seed, 0]).uniform(-1, 1, (n, 3))
+    dry = np.random.default_rng([config.seed, 1]).random(n) < config.dry_brush
+    stops = np.random.default_rng([config.seed, 2]).uniform(0.55, 1.0, (n, 3))
+    return jitter * config.color_jitter * 255, dry, stops
+
+
+_BRISTLES = ((-1.0, -1 / 3), (-1 / 3, 1 / 3), (1 / 3, 1.0))
+
+
+def _draw_all(canvas, strokes, config: PaintConfig, scale: float, on_stroke=None) -> None:
+    centre, normal, half, offsets = outlines(strokes, scale, config.taper_off)
+    jitter, dry, stops = _effects(len(strokes), config)
+    colors = np.array([s.color for s in strokes], np.float64).reshape(-1, 3) + jitter
+    left = centre + normal * half[:, None]
+    right = centre - normal * half[:, None]
+    for i in range(len(strokes)):
+        a, b = offsets[i], offsets[i + 1]
+        paint = skia.Paint(AntiAlias=True, Color=_rgba(colors[i], config.alpha))
+        c, nrm, h = centre[a:b], normal[a:b], half[a:b]
+        if dry[i]:  # three bristle bands, each halting at a random point past the middle
+            for (lo, hi), stop in zip(_BRISTLES, stops[i], strict=True):
+                canvas.drawPath(_band(c, nrm, h, lo, hi, max(3, int((b - a) * stop))), paint)
+        else:
+            ring = np.vstack([left[a:b], right[a:b][::-1]]).tolist()
+            path = skia.Path()
+            path.addPoly([skia.Point(x, y) for x, y in ring], True)
+            canvas.drawPath(path, paint)
+        if config.ridge > 0 and h.max() >= 3:  # bands on thin strokes would not show
+            dark = colors[i] * (1 - config.ridge)
+            light = colors[i] + config.ridge * (255 - colors[i])
+            alpha = config.alpha * 0.6
+            for lo, hi, tone in ((0.55, 0.8, dark), (-0.45, -0.2, light)):
+                band_paint = skia.Paint(AntiAlias=True, Color=_rgba(tone, alpha))
+                canvas.drawPath(_band(c, nrm, h, lo, hi), band_paint)
+        if on_stroke is not None:
+            on_stroke(i)
 
 
 def render(
@@ -147,14 +255,14 @@ def render(
     n = len(strokes.strokes)
     marks = set(np.linspace(0, n, frames + 1).round().astype(int)[1:].tolist()) if frames else set()
     shots: list[np.ndarray] = []
-    with surface as canvas:
-        if frames and 0 in marks:
+
+    def snapshot(i: int) -> None:
+        if i + 1 in marks:
+            surface.flushAndSubmit()
             shots.append(rgba[..., :3].copy())
-        for i, stroke in enumerate(strokes.strokes):
-            _draw(canvas, stroke, i, config, scale)
-            if frames and i + 1 in marks:
-                surface.flushAndSubmit()
-                shots.append(rgba[..., :3].copy())
+
+    with surface as canvas:
+        _draw_all(canvas, strokes.strokes, config, scale, snapshot if frames else None)
     if frames:
         while len(shots) < frames:  # fewer strokes than frames: hold the last picture
             shots.append(rgba[..., :3].copy())
@@ -172,11 +280,12 @@ def render_svg(strokes: StrokeList, config: PaintConfig) -> str:
         f'<rect width="{w}" height="{h}" fill="rgb({bg[0]},{bg[1]},{bg[2]})"/>',
         f'<g fill-opacity="{config.alpha:.3f}">',
     ]
-    for s in strokes.strokes:
-        centre, normal, half = outline(s.points, s.widths, config.taper_off)
-        a = centre + normal * half[:, None]
-        b = (centre - normal * half[:, None])[::-1]
-        pts = np.vstack([a, b])
+    centre, normal, half, offsets = outlines(strokes.strokes, 1.0, config.taper_off)
+    left = centre + normal * half[:, None]
+    right = centre - normal * half[:, None]
+    for i, s in enumerate(strokes.strokes):
+        lo, hi = offsets[i], offsets[i + 1]
+        pts = np.vstack([left[lo:hi], right[lo:hi][::-1]])
         d = "M" + " L".join(f"{x:.2f} {y:.2f}" for x, y in pts) + " Z"
         r, g, bl = s.color
         out.append(f'<path fill="rgb({r},{g},{bl})" d="{d}"/>')
