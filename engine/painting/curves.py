@@ -66,3 +66,58 @@ def widest_first(points: np.ndarray, widths: np.ndarray) -> tuple[np.ndarray, np
     if widths[-q:].mean() > widths[:q].mean():
         return points[::-1].copy(), widths[::-1].copy()
     return points, widths
+
+
+def ragged(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For ragged groups of the given sizes: offsets (S+1,), group id (N,), index in group (N,)."""
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    gid = np.repeat(np.arange(len(counts)), counts)
+    return offsets, gid, np.arange(int(offsets[-1])) - offsets[gid]
+
+
+def bspline_strokes(
+    control: np.ndarray, widths: np.ndarray, counts: np.ndarray, step: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`bspline_stroke` for many control polygons at once.
+
+    control (M, 2), widths (M,): the polygons one after another, ``counts`` (S,) >= 2 points
+    each. Returns points (N, 2), widths (N,) and offsets (S + 1,).
+    """
+    c_off, cid, cj = ragged(counts)
+    # Tripled end points: each polygon padded with two copies of its first and last point.
+    qn = counts + 4
+    q_off, qid, qj = ragged(qn)
+    src = c_off[qid] + np.clip(qj - 2, 0, counts[qid] - 1)
+    q, qw = control[src], widths[src]
+    seg_len = np.zeros(len(control))
+    seg_len[1:] = np.hypot(*np.diff(control, axis=0).T)
+    seg_len[c_off[:-1]] = 0.0
+    poly_len = np.bincount(cid, seg_len, len(counts))
+    n = np.maximum(2, np.ceil(poly_len / step).astype(np.int64) + 1)
+    s_off, sid, sj = ragged(n)
+    segments = counts + 1
+    u = sj * segments[sid] / (n[sid] - 1)
+    seg = np.minimum(u.astype(np.int64), segments[sid] - 1)
+    t = u - seg
+    t2, t3 = t * t, t * t * t
+    basis = np.stack([(1 - t) ** 3, 3 * t3 - 6 * t2 + 4, -3 * t3 + 3 * t2 + 3 * t + 1, t3], 1)
+    basis /= 6.0
+    idx = (q_off[sid] + seg)[:, None] + np.arange(4)
+    pts = np.einsum("nk,nkd->nd", basis, q[idx])
+    wid = np.maximum(np.einsum("nk,nk->n", basis, qw[idx]), 0.0)
+    return pts, wid, s_off
+
+
+def widest_first_all(
+    points: np.ndarray, widths: np.ndarray, offsets: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`widest_first` for ragged strokes (points (N, 2), widths (N,), offsets (S + 1,))."""
+    counts = np.diff(offsets)
+    _, sid, j = ragged(counts)
+    q = np.maximum(1, counts // 3)
+    cum = np.concatenate([[0.0], np.cumsum(widths)])
+    head = (cum[offsets[:-1] + q] - cum[offsets[:-1]]) / q
+    tail = (cum[offsets[1:]] - cum[offsets[1:] - q]) / q
+    flip = tail > head
+    src = np.where(flip[sid], offsets[sid] + counts[sid] - 1 - j, offsets[sid] + j)
+    return points[src], widths[src]

@@ -58,6 +58,13 @@ class Stroke:
         rgb = tuple(int(np.clip(round(float(c)), 0, 255)) for c in color)
         return cls(p, w, rgb, int(layer), int(segment))
 
+    @classmethod
+    def trusted(cls, points: np.ndarray, widths: np.ndarray, color, layer: int, segment: int):
+        """Build from arrays already rounded to the stored precision (the pipeline's fast path)."""
+        points.flags.writeable = False
+        widths.flags.writeable = False
+        return cls(points, widths, color, layer, segment)
+
     def to_json(self) -> dict[str, Any]:
         return {
             "points": self.points.tolist(),
