@@ -29,6 +29,13 @@ class Progress:
 
 
 @dataclass(frozen=True)
+class Paused:
+    """The machine stopped at a step boundary with the pen up, as asked."""
+
+    last_finished_step: int
+
+
+@dataclass(frozen=True)
 class Finished:
     status: str  # "finished" | "aborted" | "error" | "alarm"
     reason: str
@@ -136,8 +143,14 @@ class PlotRun:
             # preamble re-homes where the profile homes.
             self.protocol.send_line("$X")
             self._unlock_sent = True
-        if self.pause_requested and self.protocol.in_flight == 0 and self.protocol.pending == 0:
+        if (
+            self.pause_requested
+            and not self.paused
+            and self.protocol.in_flight == 0
+            and self.protocol.pending == 0
+        ):
             self.paused = True
+            self._events.append(Paused(self.last_finished_step))
         # Keep only a few lines queued past what GRBL's buffer holds, so a pause takes effect
         # at the next step boundary.
         while self._next < len(self._lines) and self.protocol.pending < 8:

@@ -50,6 +50,7 @@ class PtyPlotter:
         self._master = self._slave = -1
         self.slave_name = ""
         self.drops = 0
+        self.bytes_from_host = 0
         self._await_reconnect = False
 
     # ---- life cycle -------------------------------------------------------------------
@@ -163,6 +164,7 @@ class PtyPlotter:
                     data = b""
                 if data:
                     t = self.sim_time()
+                    self.bytes_from_host += len(data)
                     with self.lock:
                         start = max(self._tx_free, t)
                         self._tx_free = start + len(data) * byte_time

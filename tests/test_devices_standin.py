@@ -79,17 +79,14 @@ def painted_strokes(name: str = "chelsea", scale: float = 0.15) -> StrokeList:
     return parse_strokes(paint(_image(name, scale), PaintConfig()).to_json())
 
 
-def _seg_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(P,) distance from each point to the nearest of the segments a[i]→b[i] (2-D)."""
-    ab = b - a
-    L2 = np.maximum((ab**2).sum(axis=1), 1e-18)
-    best = np.full(len(points), np.inf)
-    for k in range(0, len(points), 2048):
-        p = points[k : k + 2048, None, :]
-        t = np.clip(((p - a) * ab).sum(axis=2) / L2, 0, 1)
-        d = np.linalg.norm(p - (a + t[..., None] * ab), axis=2)
-        best[k : k + 2048] = d.min(axis=1)
-    return best
+def _near(points: np.ndarray, a: np.ndarray, b: np.ndarray, step: float = 0.02) -> np.ndarray:
+    """(P,) distance from each point to the segments a[i]→b[i], within ``step / 2`` above the
+    true distance (the segments are sampled every ``step`` mm into a k-d tree)."""
+    from scipy.spatial import cKDTree
+
+    if not len(points):
+        return np.zeros(0)
+    return cKDTree(_samples(a, b, step)).query(points)[0]
 
 
 def planned_segments(plan: Plan):
@@ -111,13 +108,15 @@ def drawn_segments(sim: GrblSim):
     return a, b
 
 
-def _samples(a, b, step=0.5):
-    pts = []
-    for p, q in zip(a, b, strict=True):
-        n = max(2, int(np.ceil(np.linalg.norm(q - p) / step)) + 1)
-        t = np.linspace(0, 1, n)[:, None]
-        pts.append(p + t * (q - p))
-    return np.vstack(pts) if pts else np.zeros((0, 2))
+def _samples(a: np.ndarray, b: np.ndarray, step: float = 0.5) -> np.ndarray:
+    """Points every ``step`` (or closer) along each segment a[i]→b[i], both ends included."""
+    if not len(a):
+        return np.zeros((0, 2))
+    n = np.maximum(np.ceil(np.linalg.norm(b - a, axis=1) / step).astype(int), 1) + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    first = np.repeat(np.cumsum(n) - n, n)
+    t = ((np.arange(n.sum()) - first) / np.repeat(n - 1, n))[:, None]
+    return a[seg] + t * (b[seg] - a[seg])
 
 
 def compare_drawing(plan: Plan, sim: GrblSim, tol: float = 0.1) -> dict:
@@ -126,24 +125,41 @@ def compare_drawing(plan: Plan, sim: GrblSim, tol: float = 0.1) -> dict:
     Returns ``stray``: the largest distance (mm) of a drawn point from the planned segments;
     ``missing``: the largest distance of a planned point from the drawn segments; ``ratios``:
     drawn length / planned length per planned path (a path drawn twice is near 2, or between 1
-    and 2 when its first pass was cut short).
+    and 2 when its first pass was cut short; for a dot, the number of times it was dabbed);
+    ``runs``: pen-down runs per planned path.
     """
     pa, pb, owner, _ = planned_segments(plan)
     da, db = drawn_segments(sim)
     drawn_pts = _samples(da, db)
     planned_pts = _samples(pa, pb)
-    stray = float(_seg_distances(drawn_pts, pa, pb).max()) if len(drawn_pts) else 0.0
-    missing = float(_seg_distances(planned_pts, da, db).max()) if len(da) else np.inf
-    # drawn length per planned path: each drawn segment belongs to the path nearest its middle
-    mid = (da + db) / 2
-    nearest = np.empty(len(mid), int)
-    for k in range(len(mid)):
-        ab = pb - pa
-        t = np.clip(((mid[k] - pa) * ab).sum(1) / np.maximum((ab**2).sum(1), 1e-18), 0, 1)
-        nearest[k] = owner[np.argmin(np.linalg.norm(mid[k] - (pa + t[:, None] * ab), axis=1))]
-    drawn_len = np.bincount(nearest, np.linalg.norm(db - da, axis=1), minlength=len(plan.paths))
-    planned_len = np.array([max(p.length, 1e-9) for p in plan.paths])
-    return {"stray": stray, "missing": missing, "ratios": drawn_len / planned_len}
+    stray = float(_near(drawn_pts, pa, pb).max()) if len(drawn_pts) else 0.0
+    missing = float(_near(planned_pts, da, db).max()) if len(da) else np.inf
+    # Drawn length per planned path. Each pen-down run of the recording (touching segments
+    # between two lifts) draws one path, and starts where that path starts.
+    runs, cur = [], []
+    for seg in sim.segments:
+        if seg.touch:
+            cur.append(seg)
+        elif cur:
+            runs.append(cur)
+            cur = []
+    if cur:
+        runs.append(cur)
+    starts = np.array([p.xy[0] for p in plan.paths])
+    drawn_len = np.zeros(len(plan.paths))
+    drawn_runs = np.zeros(len(plan.paths), int)
+    for run in runs:
+        first = np.array(run[0].start[:2])
+        k = int(np.argmin(np.linalg.norm(starts - first, axis=1)))
+        drawn_runs[k] += 1
+        drawn_len[k] += sum(
+            float(np.hypot(sg.end[0] - sg.start[0], sg.end[1] - sg.start[1])) for sg in run
+        )
+    planned_len = np.array([p.length for p in plan.paths])
+    ratios = np.where(
+        planned_len > 0, drawn_len / np.maximum(planned_len, 1e-12), drawn_runs.astype(float)
+    )
+    return {"stray": stray, "missing": missing, "ratios": ratios, "runs": drawn_runs}
 
 
 # ---- tests of the stand-in ----------------------------------------------------------------
@@ -162,3 +178,31 @@ def test_painted_strokes_parse():
     sl = painted_strokes("chelsea")
     assert len(sl.strokes) > 50
     assert all(0 <= c <= 255 for s in sl.strokes for c in s.color)
+
+
+def test_compare_drawing_sees_strays_gaps_and_repeats():
+    from bench.bench_devices import cosimulate
+    from brushgraph.commands.plot import simulator_for
+    from devices.gcode import to_gcode
+    from devices.plan import build_plan
+    from devices.profiles import load_profile
+    from devices.run import PlotRun
+    from simulators.grbl_sim import Segment
+
+    prof = load_profile("pen-z")
+    plan = build_plan(painted_strokes("chelsea"), prof)
+    sim = simulator_for(prof)
+    cosimulate(PlotRun(plan, to_gcode(plan)), sim)
+    good = compare_drawing(plan, sim)
+    assert good["stray"] <= 0.1 and good["missing"] <= 0.1 and np.allclose(good["ratios"], 1)
+    # drop the first drawn XY segment: something planned is now missing
+    k = next(i for i, s in enumerate(sim.segments) if s.touch and s.start[:2] != s.end[:2])
+    seg = sim.segments.pop(k)
+    assert compare_drawing(plan, sim)["missing"] > 0.1
+    sim.segments.insert(k, seg)
+    # draw a stray line and repeat a stroke
+    sim.segments.append(Segment((1.0, 1.0, 0.0), (5.0, 1.0, 0.0), 0, 0, True, 0))
+    run = [s for s in sim.segments if s.line in (seg.line - 1, seg.line, seg.line + 1)]
+    sim.segments += run
+    bad = compare_drawing(plan, sim)
+    assert bad["stray"] > 0.1 and (bad["ratios"] > 1.5).any()

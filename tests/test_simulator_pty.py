@@ -1,0 +1,184 @@
+"""Whole plots over a real pseudo-terminal: the streamer (pyserial) against the simulated board.
+
+The simulator runs 100x faster than the wall clock; the host side runs for real.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+from test_devices_standin import compare_drawing, painted_strokes
+
+from brushgraph.commands.plot import simulator_for
+from devices.gcode import to_gcode
+from devices.jobs import FileJobLog, StoreJobLog
+from devices.plan import build_plan
+from devices.profiles import load_profile
+from devices.run import Paused, Progress
+from devices.streamer import Controls, stream
+from devices.strokes import strokes_to_json
+from simulators.grbl_sim import Faults
+from simulators.pty import PtyPlotter
+
+SPEED = 100.0
+
+
+@pytest.fixture(scope="module")
+def pen_plan():
+    prof = load_profile("pen-z")
+    plan = build_plan(painted_strokes("chelsea"), prof)
+    return plan, to_gcode(plan)
+
+
+def store_log(tmp_path):
+    from events.store import Store
+
+    store = Store(f"sqlite:///{tmp_path / 'events.db'}")
+    created = store.create_document(image=b"not really an image", params={}, state_hash="s0")
+    return StoreJobLog(store, created.document.doc_id)
+
+
+def test_full_plot_of_a_painting_matches_the_plan(pen_plan, tmp_path):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile)
+    log = store_log(tmp_path)
+    with PtyPlotter(sim, speed=SPEED) as pty:
+        result, job = stream(plan, prog, pty.device_path, log=log, progress_interval=0.05)
+    assert result.status == "finished", result
+    assert sim.errors == [] and sim.alarms == [] and sim.dropped_bytes == 0
+    assert sim.max_rx_used <= 127
+    cmp = compare_drawing(plan, sim)
+    assert cmp["stray"] <= 0.1  # every drawn segment lies on a planned one
+    assert cmp["missing"] <= 0.1  # nothing planned is left undrawn
+    assert np.allclose(cmp["ratios"], 1.0, atol=0.01)  # each path drawn exactly once
+    assert sim.pos[2] == plan.profile.z_up  # and the pen ends up
+    types = [e["type"] for e in log.job(job)]
+    assert types[0] == "plot.started" and types[-1] == "plot.finished"
+    assert "plot.progress" in types
+    assert log.job(job)[-1]["payload"]["status"] == "finished"
+    # the last progress names the last step's last line
+    last = [e for e in log.job(job) if e["type"] == "plot.progress"][-1]["payload"]
+    assert last["line"] == prog.step_lines[-1][1]
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_disconnect_at_a_random_line_resumes_to_a_complete_drawing(pen_plan, tmp_path, seed):
+    plan, prog = pen_plan
+    rng = np.random.default_rng(seed)
+    drop = int(rng.integers(prog.header_lines + 20, len(prog.lines) - 20))
+    sim = simulator_for(plan.profile, Faults(drop_after_line=drop + 3))  # +3: reset, banner...
+    log = FileJobLog(tmp_path / "jobs.jsonl")
+    with PtyPlotter(sim, speed=SPEED, link_path=tmp_path / "grbl") as pty:
+        first, job = stream(plan, prog, pty.device_path, log=log)
+        assert first.status == "disconnected", first
+        assert pty.drops == 1
+        start = log.resume_point(job, [last for _, last in prog.step_lines])
+        assert 0 < start < len(plan.steps)
+        second, job2 = stream(plan, prog, pty.device_path, log=log, start_step=start)
+    assert second.status == "finished", second
+    assert sim.errors == [] and sim.dropped_bytes == 0
+    cmp = compare_drawing(plan, sim)
+    assert cmp["stray"] <= 0.1 and cmp["missing"] <= 0.1
+    ratios = cmp["ratios"]
+    assert (ratios >= 0.99).all()  # complete
+    assert (ratios > 1.01).sum() <= 1  # at most the interrupted stroke drawn twice
+    stopped = log.job(job)[-1]["payload"]
+    assert stopped["status"] == "aborted" and stopped["reason"].startswith("disconnected")
+    assert log.job(job2)[0]["payload"]["resume_from_line"] == prog.step_lines[start][0]
+
+
+@pytest.mark.parametrize(
+    "faults, status, message",
+    [
+        (
+            Faults(error_on_line=60),
+            "error",
+            "error:20 Unsupported or invalid g-code command found in block.",
+        ),
+        (Faults(alarm_on_line=60), "alarm", "ALARM:1 Hard limit triggered."),
+    ],
+)
+def test_error_and_alarm_stop_the_job_with_the_firmware_message(
+    pen_plan, tmp_path, faults, status, message
+):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile, faults)
+    log = store_log(tmp_path)
+    with PtyPlotter(sim, speed=SPEED) as pty:
+        result, job = stream(plan, prog, pty.device_path, log=log)
+    assert result.status == status and result.reason.startswith(message)
+    finished = log.job(job)[-1]
+    assert finished["type"] == "plot.finished"
+    assert finished["payload"]["status"] == "error"
+    assert finished["payload"]["reason"].startswith(message)
+    assert sim.pos[2] == plan.profile.z_up  # the pen was lifted after the stop
+    assert not sim.alarm  # and the board unlocked
+
+
+def test_a_path_off_the_bed_is_refused_before_the_port_is_opened(tmp_path):
+    import json
+
+    f = tmp_path / "strokes.json"
+    f.write_text(json.dumps(strokes_to_json(painted_strokes("chelsea"))))
+    sim = simulator_for(load_profile("pen-z"))
+    with PtyPlotter(sim, speed=SPEED) as pty:
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "brushgraph",
+                "plot",
+                str(f),
+                "--profile",
+                "pen-z",
+                "--scale",
+                "10",
+                "--port",
+                pty.device_path,
+                "--job-log",
+                str(tmp_path / "j.jsonl"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert proc.returncode == 2
+        assert "leaves the bed of profile 'pen-z'" in proc.stderr
+        assert "nothing was sent" in proc.stderr
+        assert pty.bytes_from_host == 0 and sim.lines_received == 0
+    assert not (tmp_path / "j.jsonl").exists()
+
+
+def test_pause_lifts_the_pen_before_stopping(pen_plan):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile)
+    controls = Controls()
+    seen: list = []
+    paused = threading.Event()
+    resumed_at = {}
+
+    def on_event(ev):
+        seen.append(ev)
+        if isinstance(ev, Progress) and ev.step == 10 and not paused.is_set():
+            controls.pause()
+        if isinstance(ev, Paused):
+            with pty.lock:
+                resumed_at["z"] = sim.position()[2]
+                resumed_at["idle"] = sim.idle
+                resumed_at["last"] = sim.segments[-1]
+            paused.set()
+            controls.resume()
+
+    with PtyPlotter(sim, speed=SPEED) as pty:
+        result, _ = stream(plan, prog, pty.device_path, controls=controls, on_event=on_event)
+    assert paused.is_set() and result.status == "finished"
+    assert resumed_at["idle"] and resumed_at["z"] == plan.profile.z_up
+    last = resumed_at["last"]
+    assert not last.touch and last.end[2] == plan.profile.z_up  # it stopped right after a lift
+    assert any(isinstance(e, Paused) and e.last_finished_step >= 10 for e in seen)
+    cmp = compare_drawing(plan, sim)
+    assert cmp["missing"] <= 0.1 and cmp["stray"] <= 0.1
