@@ -19,12 +19,13 @@ import numpy as np
 
 from engine import edges as edge_maps
 from engine.brushes import HANDLERS as BRUSH_HANDLERS
+from engine.brushes.context import content_faces as brush_faces
 from engine.brushes.topology import topology_from_recipe
 from engine.contour_graph import ContourGraph, trace_contours
 from engine.errors import InputError
 from engine.hierarchy import Hierarchy, build_hierarchy
 from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
-from engine.regions import Faces, faces, leaf_colour_sums, region_colours, region_label_image
+from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
 
 ENGINE_VERSION = "1"
@@ -252,10 +253,8 @@ def content_graph(base: Base, content: Content) -> ContourGraph:
 
 
 def content_faces(base: Base, content: Content) -> Faces:
-    t = content.topology
-    if t is None:
-        return faces(base.graph, base.n_leaves, content.forced, content.lam)
-    return faces(t.graph, t.n_leaves, content.forced, content.lam)
+    """The regions of a Content (memoised per Content object by the brushes package)."""
+    return brush_faces(base, content)
 
 
 def state_faces(base: Base, state: State) -> Faces:

@@ -19,6 +19,7 @@ from engine.document import (
     state_hash,
     state_to_bytes,
 )
+from engine.regions import faces
 from tests.conftest import small
 from tests.test_brushes_freehand import assert_map_consistent
 
@@ -62,6 +63,12 @@ def _check_closed(base, state) -> None:
     t = state.content.topology
     g = base.graph if t is None else t.graph
     labels = base.hierarchy.labels if t is None else t.labels
+    # the brushes update regions locally; the result must equal a full recomputation
+    n_leaves = base.n_leaves if t is None else t.n_leaves
+    full = faces(g, n_leaves, state.content.forced, state.content.lam)
+    assert full.n_regions == f.n_regions
+    assert np.array_equal(full.leaf_region, f.leaf_region)
+    assert np.array_equal(full.visible, f.visible)
     vis = np.flatnonzero(f.visible)
     r = g.edge_regions[vis]
     ra = np.where(r[:, 0] == OUTSIDE, -1, f.leaf_region[np.maximum(r[:, 0], 0)])

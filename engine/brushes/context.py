@@ -9,14 +9,17 @@ a Split candidate that would only dangle keeps its previous mark.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from engine.brushes.index import CrackIndex
 from engine.brushes.topology import Topology, index_of, topology_of
-from engine.contour_graph import ContourGraph
-from engine.regions import FORCED_HIDDEN, Faces, faces
+from engine.contour_graph import OUTSIDE, ContourGraph
+from engine.regions import FORCED_HIDDEN, Faces, faces, raw_visibility
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,10 +36,78 @@ class Context:
     editable: np.ndarray
 
 
+_FACES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def content_faces(base, content) -> Faces:
+    """The faces of a Content, computed once per Content object (Contents are immutable)."""
+    f = _FACES.get(content)
+    if f is None:
+        topo = topology_of(base, content)
+        f = faces(topo.graph, topo.n_leaves, content.forced, content.lam)
+        _FACES[content] = f
+    return f
+
+
+def update_faces(
+    old: Faces,
+    graph: ContourGraph,
+    n_leaves: int,
+    forced: np.ndarray,
+    lam: float,
+    touched_leaves: np.ndarray,
+) -> Faces:
+    """:func:`engine.regions.faces` after a local change, recomputing only the regions hit.
+
+    ``old`` are the faces before the change; every edge whose visibility mark, existence or
+    sides changed must have its (old) sides among ``touched_leaves``, and leaves numbered from
+    ``old.leaf_region.shape[0]`` on are new (cut from touched leaves). The result is identical
+    to ``faces(graph, n_leaves, forced, lam)``: regions are numbered by their lowest leaf, as
+    scipy's connected components numbers them.
+    """
+    n_old_leaves = old.leaf_region.shape[0]
+    raw = raw_visibility(graph.edge_strength, forced, lam)
+    a = graph.edge_regions[:, 0]
+    b = graph.edge_regions[:, 1]
+    hit_regions = np.zeros(old.n_regions, dtype=bool)
+    t = touched_leaves[(touched_leaves >= 0) & (touched_leaves < n_old_leaves)]
+    hit_regions[old.leaf_region[t]] = True
+    in_scope = np.ones(n_leaves, dtype=bool)
+    in_scope[:n_old_leaves] = hit_regions[old.leaf_region]
+    scope = np.flatnonzero(in_scope)
+    compact = np.full(n_leaves, -1, dtype=np.int64)
+    compact[scope] = np.arange(scope.shape[0])
+    inner = a != OUTSIDE
+    join = np.flatnonzero(~raw & inner & in_scope[np.maximum(a, 0)] & in_scope[b])
+    m = coo_matrix(
+        (np.ones(join.shape[0], np.int8), (compact[a[join]], compact[b[join]])),
+        shape=(scope.shape[0], scope.shape[0]),
+    )
+    n_comp, comp = connected_components(m, directed=False)
+    label = np.empty(n_leaves, dtype=np.int64)
+    label[:n_old_leaves] = old.leaf_region
+    label[scope] = old.n_regions + comp
+    n_labels = old.n_regions + int(n_comp)
+    lowest = np.full(n_labels, n_leaves, dtype=np.int64)
+    np.minimum.at(lowest, label, np.arange(n_leaves))
+    present = np.flatnonzero(lowest < n_leaves)
+    rank = np.full(n_labels, -1, dtype=np.int64)
+    rank[present[np.argsort(lowest[present], kind="stable")]] = np.arange(present.shape[0])
+    leaf_region = rank[label].astype(np.int32)
+    region_a = np.where(inner, leaf_region[np.maximum(a, 0)], -1)
+    visible = raw & (region_a != leaf_region[b])
+    return Faces(visible=visible, leaf_region=leaf_region, n_regions=int(present.shape[0]))
+
+
+def remember_faces(content, f: Faces) -> None:
+    """Record the faces a brush already computed for the Content it returns."""
+    _FACES[content] = f
+
+
 def context(base, content) -> Context:
     topo = topology_of(base, content)
     g = topo.graph
-    f = faces(g, topo.n_leaves, content.forced, content.lam)
+    f = content_faces(base, content)
     editable = ~g.is_frame & ~topo.retired
     return Context(topo=topo, graph=g, index=index_of(base, topo), faces=f, editable=editable)
 
@@ -49,7 +120,9 @@ def commit_marks(ctx: Context, content, edges: np.ndarray, mark: int):
     """
     forced = content.forced.copy()
     forced[edges] = mark
-    f_new = faces(ctx.graph, ctx.topo.n_leaves, forced, content.lam)
+    g = ctx.graph
+    touched = g.edge_regions[edges].reshape(-1)
+    f_new = update_faces(ctx.faces, g, ctx.topo.n_leaves, forced, content.lam, touched)
     raw = (forced == 1) | ((forced == 0) & (ctx.graph.edge_strength > content.lam))
     orphan = raw & ~f_new.visible & ctx.editable
     dangling = np.zeros_like(orphan)
@@ -64,5 +137,8 @@ def commit_marks(ctx: Context, content, edges: np.ndarray, mark: int):
     changed = np.flatnonzero(forced != content.forced)
     if changed.shape[0] == 0:
         return content, changed, ctx.faces
-    f_final = faces(ctx.graph, ctx.topo.n_leaves, forced, content.lam)
-    return replace(content, forced=forced), changed, f_final
+    # the cleanup only re-marks orphans, whose sides are already one region: faces unchanged
+    f_final = f_new
+    new = replace(content, forced=forced)
+    _FACES[new] = f_final
+    return new, changed, f_final

@@ -18,10 +18,10 @@ from dataclasses import replace
 import cv2
 import numpy as np
 
-from engine.brushes.context import Context, context
+from engine.brushes.context import Context, context, remember_faces, update_faces
 from engine.brushes.strokes import Stroke, parse_stroke, resample
 from engine.brushes.topology import insert_path
-from engine.regions import FORCED_HIDDEN, FORCED_VISIBLE, faces
+from engine.regions import FORCED_HIDDEN, FORCED_VISIBLE
 
 
 def _visible_corners(ctx: Context, at: np.ndarray, radius: float):
@@ -211,7 +211,17 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
         forced[ids[inherit]] = content.forced[ins.parent[inherit]]
     forced[ins.retired] = FORCED_HIDDEN
     forced[ins.on_path] = FORCED_VISIBLE
-    f_new = faces(topo.graph, topo.n_leaves, forced, content.lam)
+    old_g = ctx.graph
+    on_old = ins.on_path[ins.on_path < old_g.n_edges]
+    touched = np.concatenate(
+        [
+            ins.crossed,
+            old_g.edge_regions[ins.retired].reshape(-1),
+            old_g.edge_regions[on_old].reshape(-1),
+            topo.graph.edge_regions[ins.on_path].reshape(-1),
+        ]
+    )
+    f_new = update_faces(ctx.faces, topo.graph, topo.n_leaves, forced, content.lam, touched)
     if f_new.n_regions <= ctx.faces.n_regions:
         return content, _refuse(
             "the stroke does not cut a region in two: run it across a region from one visible "
@@ -230,6 +240,7 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
         geometry=geometry,
         topology=topo if topo.recipe else None,
     )
+    remember_faces(new, f_new)
     changed = np.flatnonzero(forced[: content.forced.shape[0]] != content.forced)
     report = {
         "action": "freehand",

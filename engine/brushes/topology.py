@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
@@ -75,7 +75,7 @@ class Insertion:
     parent : (n_new,) int64 old edge a new edge was cut from, -1 for edges of new cracks.
     flipped : ids kept whose stored direction was reversed.
     restarted : ids kept whose points now start elsewhere (a loop opened at a new junction).
-    new_strength_from_map : ids whose strength was taken from the edge map.
+    crossed : leaves the path cut (old ids).
     """
 
     on_path: np.ndarray
@@ -84,6 +84,7 @@ class Insertion:
     parent: np.ndarray
     flipped: np.ndarray
     restarted: np.ndarray
+    crossed: np.ndarray = field(default_factory=lambda: _EMPTY_I32)
 
 
 def chain_digest(previous: str, path: np.ndarray) -> str:
@@ -390,26 +391,27 @@ def insert_path(
             flipped.append(k)
         else:
             restarted.append(k)
-    counts = np.diff(g.offsets).astype(np.int64)
-    pieces = [g.points]
+    # a kept edge has the same cracks, hence the same number of points: rewrite in place
+    points = g.points
     if rewrite:
-        # rewritten edges move to the end of the point buffer (offsets stay increasing per id
-        # only if we rebuild them; rebuild the buffer in id order)
-        pieces = []
-        for k in range(e_old):
-            p = rewrite.get(k)
-            pieces.append(p if p is not None else g.points[g.offsets[k] : g.offsets[k + 1]])
-        counts = np.array([p.shape[0] for p in pieces], dtype=np.int64)
+        points = g.points.copy()
+        ks = np.fromiter(rewrite, dtype=np.int64, count=len(rewrite))
+        starts = g.offsets[ks]
+        idx = np.concatenate(
+            [np.arange(a0, a0 + rewrite[k].shape[0]) for a0, k in zip(starts, ks, strict=True)]
+        )
+        points[idx] = np.concatenate([rewrite[k] for k in ks.tolist()])
     new_pts = [lpoints[loffsets[j] : loffsets[j + 1]] for j in new_local.tolist()]
-    all_counts = np.concatenate([counts, np.array([p.shape[0] for p in new_pts], np.int64)])
-    points = np.concatenate(pieces + new_pts).astype(np.int32)
-    offsets = np.r_[0, np.cumsum(all_counts)].astype(np.int64)
+    new_counts = np.array([p.shape[0] for p in new_pts], np.int64)
+    if new_pts:
+        points = np.concatenate([points] + new_pts).astype(np.int32, copy=False)
+    offsets = np.r_[g.offsets, g.offsets[-1] + np.cumsum(new_counts)].astype(np.int64)
     graph = ContourGraph(
         shape=(h, w),
         node_xy=node_xy,
-        edge_regions=regions.astype(np.int32),
-        edge_nodes=nodes.astype(np.int32),
-        edge_strength=strength.astype(np.float32),
+        edge_regions=regions.astype(np.int32, copy=False),
+        edge_nodes=nodes.astype(np.int32, copy=False),
+        edge_strength=strength.astype(np.float32, copy=False),
         offsets=offsets,
         points=points,
     )
@@ -438,6 +440,7 @@ def insert_path(
         parent=parent,
         flipped=np.array(flipped, np.int64),
         restarted=np.array(restarted, np.int64),
+        crossed=crossed.astype(np.int64),
     )
 
 
@@ -476,48 +479,45 @@ def _leaf_stats(image, new_crop, origin, touched, leaf_sum, leaf_count, leaf_bbo
 
 
 def _map_strength(edge_map: np.ndarray, polylines: list) -> np.ndarray:
-    """Mean edge-map value of the two pixels beside each crack, per polyline."""
+    """Mean edge-map value of the pixels beside each crack, per polyline (≥ 1e-6)."""
     h, w = edge_map.shape
-    out = np.empty(len(polylines), np.float32)
-    for i, p in enumerate(polylines):
-        x, y, v = path_cracks(np.asarray(p), (h, w))
-        r1, c1, r2, c2 = _crack_pixels(x, y, v, (h, w))
-        vals = []
-        for r, c in ((r1, c1), (r2, c2)):
-            ok = (r >= 0) & (c >= 0) & (r < h) & (c < w)
-            vals.append(edge_map[r[ok], c[ok]])
-        allv = np.concatenate(vals)
-        out[i] = max(float(allv.mean()) if allv.size else 0.0, 1e-6)
-    return out
+    counts = np.array([p.shape[0] for p in polylines], np.int64)
+    edge, x, y, v = edge_cracks(np.concatenate(polylines), np.r_[0, np.cumsum(counts)])
+    r1, c1, r2, c2 = _crack_pixels(x, y, v, (h, w))
+    total = np.zeros(len(polylines))
+    n = np.zeros(len(polylines))
+    for r, c in ((r1, c1), (r2, c2)):
+        ok = (r >= 0) & (c >= 0) & (r < h) & (c < w)
+        total += np.bincount(edge[ok], weights=edge_map[r[ok], c[ok]], minlength=len(polylines))
+        n += np.bincount(edge[ok], minlength=len(polylines))
+    return np.maximum(total / np.maximum(n, 1), 1e-6).astype(np.float32)
 
 
 def _patch_index(old: CrackIndex, graph, retired_ids, changed_ids, node_xy, n_old_nodes):
+    """The index of the new graph from the old one: retired cracks cleared, window rewritten."""
     hc, vc, node_at = old.hc.copy(), old.vc.copy(), old.node_at.copy()
-    # clear the cracks the retired edges held, then write the live edges of the window
-    for k in retired_ids.tolist():
-        _write(hc, vc, graph.points[graph.offsets[k] : graph.offsets[k + 1]], -1, only_if=k)
-    for k in np.unique(changed_ids).tolist():
-        _write(hc, vc, graph.points[graph.offsets[k] : graph.offsets[k + 1]], k)
+    for ids, clear in ((retired_ids, True), (np.unique(changed_ids), False)):
+        if ids.shape[0] == 0:
+            continue
+        starts, ends = graph.offsets[ids], graph.offsets[ids + 1]
+        lengths = ends - starts
+        idx = np.repeat(starts - np.r_[0, np.cumsum(lengths)[:-1]], lengths) + np.arange(
+            lengths.sum()
+        )
+        sub_off = np.r_[0, np.cumsum(lengths)]
+        edge, x, y, vertical = edge_cracks(graph.points[idx], sub_off)
+        value = np.full(edge.shape[0], -1, np.int32) if clear else ids[edge].astype(np.int32)
+        if clear:  # only where the retired edge still holds the crack
+            h_ok = ~vertical & (hc[y, np.minimum(x, hc.shape[1] - 1)] == ids[edge])
+            v_ok = vertical & (vc[np.minimum(y, vc.shape[0] - 1), x] == ids[edge])
+        else:
+            h_ok, v_ok = ~vertical, vertical
+        hc[y[h_ok], x[h_ok]] = value[h_ok]
+        vc[y[v_ok], x[v_ok]] = value[v_ok]
     if node_xy.shape[0] > n_old_nodes:
         nx = node_xy[n_old_nodes:]
         node_at[nx[:, 1], nx[:, 0]] = np.arange(n_old_nodes, node_xy.shape[0], dtype=np.int32)
     return CrackIndex(hc=hc, vc=vc, node_at=node_at)
-
-
-def _write(hc, vc, pts, value, only_if=None):
-    p = pts.astype(np.int64)
-    a, b = p[:-1], p[1:]
-    vert = a[:, 0] == b[:, 0]
-    x = np.minimum(a[:, 0], b[:, 0])
-    y = np.minimum(a[:, 1], b[:, 1])
-    if only_if is None:
-        hc[y[~vert], x[~vert]] = value
-        vc[y[vert], x[vert]] = value
-    else:
-        mh = hc[y[~vert], x[~vert]] == only_if
-        hc[y[~vert][mh], x[~vert][mh]] = value
-        mv = vc[y[vert], x[vert]] == only_if
-        vc[y[vert][mv], x[vert][mv]] = value
 
 
 def _edges_wholly_on(idx: CrackIndex, px, py, pv, graph, live) -> np.ndarray:

@@ -1,0 +1,167 @@
+"""Brush latency on skimage.data.coffee upscaled to 1024 px (longest side), after prepare.
+
+For each of split, merge and freehand, a sequence of deterministic strokes (drawn along,
+across or between edges of the map) is applied one after another, as in a live session; we
+time the brush itself (the handler) and the whole ``apply_event`` (handler + the document's
+diff). Smooth is timed per added stroke point (the online match plus eqs. 5-7 and the B-spline
+of the current path, i.e. one preview update). Targets: p50 ≤ 30 ms and p95 ≤ 60 ms per action,
+≤ 10 ms per smooth point.
+
+    .venv/bin/python -m bench.bench_brushes [--n 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import cv2
+import numpy as np
+import skimage.data
+
+from engine.brushes.smooth import SmoothSession
+from engine.document import (
+    BRUSHES,
+    PrepareParams,
+    apply_event,
+    initial_state,
+    prepare,
+    state_faces,
+)
+
+
+def coffee_1024() -> np.ndarray:
+    img = skimage.data.coffee()
+    h, w = img.shape[:2]
+    s = 1024 / max(h, w)
+    return cv2.resize(img, (round(w * s), round(h * s)), interpolation=cv2.INTER_CUBIC)
+
+
+def _long_edges(g, mask, min_len):
+    ids = np.flatnonzero(mask & ~g.is_frame & (np.diff(g.offsets) >= min_len))
+    return ids
+
+
+def split_strokes(base, state, rng, n):
+    g = base.graph
+    f = state_faces(base, state)
+    ids = _long_edges(g, ~f.visible, 25)
+    out = []
+    for i in range(n):
+        k = int(rng.choice(ids))
+        p = g.edge_points(k).astype(float)
+        if i % 3 == 2:  # a broad Paint gesture around the edge
+            c = p[len(p) // 2]
+            pts = c + rng.normal(0, 12, (8, 2))
+            out.append({"points": pts.tolist(), "radius": float(rng.choice([15, 25]))})
+        else:  # a Cut gesture along it
+            pts = p[::5] + rng.normal(0, 1.0, p[::5].shape)
+            out.append({"points": pts.tolist(), "radius": float(rng.choice([3, 6]))})
+    return out
+
+
+def merge_strokes(base, state, rng, n):
+    g = base.graph
+    f = state_faces(base, state)
+    ids = _long_edges(g, f.visible, 15)
+    out = []
+    for _ in range(n):
+        k = int(rng.choice(ids))
+        p = g.edge_points(k).astype(float)
+        m = len(p) // 2
+        t = p[min(m + 2, len(p) - 1)] - p[max(m - 2, 0)]
+        nrm = np.array([-t[1], t[0]]) / max(np.hypot(*t), 1e-9)
+        r = float(rng.choice([4, 8, 12]))
+        pts = [p[m] - nrm * (r + 6), p[m] + nrm * (r + 6)]
+        out.append({"points": [list(q) for q in pts], "radius": r})
+    return out
+
+
+def freehand_strokes(base, state, rng, n):
+    g = base.graph
+    f = state_faces(base, state)
+    ids = _long_edges(g, f.visible, 15)
+    h, w = base.shape
+    out = []
+    for i in range(n):
+        k = int(rng.choice(ids))
+        p = g.edge_points(k).astype(float)
+        a = p[len(p) // 2]
+        ang = rng.uniform(0, 2 * np.pi)
+        length = rng.uniform(40, 150)
+        b = np.clip(a + length * np.array([np.cos(ang), np.sin(ang)]), 0, [w, h])
+        mid = 0.5 * (a + b) + rng.normal(0, 4, 2)
+        mode = "snap" if i % 2 == 0 else "manual"
+        out.append({"points": [list(a), list(mid), list(b)], "radius": 10.0, "mode": mode})
+    return out
+
+
+def run(base, kind, payloads):
+    state = initial_state(base)
+    handler_ms, total_ms, applied = [], [], 0
+    for payload in payloads:
+        t0 = time.perf_counter()
+        BRUSHES[kind](base, state.content, payload, "")
+        t1 = time.perf_counter()
+        state2, _, rep = apply_event(base, state, kind, payload)
+        t2 = time.perf_counter()
+        handler_ms.append((t1 - t0) * 1e3)
+        total_ms.append((t2 - t1) * 1e3)
+        applied += bool(rep.get("applied"))
+        state = state2
+    return np.array(handler_ms), np.array(total_ms), applied
+
+
+def smooth_points(base, rng, n):
+    g = base.graph
+    state = initial_state(base)
+    f = state_faces(base, state)
+    ids = _long_edges(g, f.visible, 40)
+    per_point, matched = [], 0
+    for _ in range(n):
+        k = int(rng.choice(ids))
+        p = g.edge_points(k).astype(float)
+        pts = p[::3] + rng.normal(0, 1.0, p[::3].shape)
+        s = SmoothSession(base, state.content, 6.0)
+        for q in pts:
+            t0 = time.perf_counter()
+            s.add(q)
+            s.geometry()
+            per_point.append((time.perf_counter() - t0) * 1e3)
+        matched += bool(s.matched_edges())
+    return np.array(per_point), matched
+
+
+def _fmt(a):
+    return f"p50 {np.percentile(a, 50):6.1f} ms  p95 {np.percentile(a, 95):6.1f} ms"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=60, help="strokes per brush")
+    args = ap.parse_args(argv)
+    img = coffee_1024()
+    t0 = time.perf_counter()
+    base = prepare(img, PrepareParams(max_side=1024))
+    t_prep = time.perf_counter() - t0
+    g = base.graph
+    print(f"coffee {img.shape[1]}x{img.shape[0]}: prepare {t_prep:.1f} s, {base.n_leaves} leaves, ")
+    print(f"  {g.n_edges} edges, {g.points.shape[0]} points; λ = {initial_state(base).content.lam}")
+    rng = np.random.default_rng(20260101)
+    state = initial_state(base)
+    # warm the per-Base caches (crack index, base topology) once, as a live document would
+    BRUSHES["merge.stroke"](base, state.content, {"points": [[5, 5]], "radius": 2}, "")
+    for kind, make in (
+        ("split.stroke", split_strokes),
+        ("merge.stroke", merge_strokes),
+        ("freehand.stroke", freehand_strokes),
+    ):
+        payloads = make(base, state, rng, args.n)
+        hand, total, applied = run(base, kind, payloads)
+        print(f"{kind:16s} handler {_fmt(hand)} | apply_event {_fmt(total)} | applied {applied}/{len(payloads)}")
+    pp, matched = smooth_points(base, rng, max(args.n // 3, 5))
+    print(f"{'smooth / point':16s} handler {_fmt(pp)} | {len(pp)} points, {matched} strokes matched")
+
+
+if __name__ == "__main__":
+    main()
