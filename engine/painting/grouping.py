@@ -8,6 +8,8 @@ segments are only joined when cross-region merging is on and their colours are c
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -85,6 +87,17 @@ def _outward(tok: Tokens, ch: _Chains, t: int, toward: np.ndarray) -> np.ndarray
     return a if np.dot(a, toward - tok.pos[t]) >= 0 else -a
 
 
+def _outward_fast(pos, axis, ch: _Chains, t: int, tx: float, ty: float) -> tuple[float, float]:
+    """:func:`_outward` on plain lists: (tx, ty) is the unit direction toward the other token."""
+    nb = ch.neighbour(t)
+    if nb is not None:
+        dx, dy = pos[t][0] - pos[nb][0], pos[t][1] - pos[nb][1]
+        n = math.hypot(dx, dy) or 1.0
+        return dx / n, dy / n
+    ax, ay = axis[t]
+    return (ax, ay) if ax * tx + ay * ty >= 0 else (-ax, -ay)
+
+
 def group_moments(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
     """Prim-like merge of tokens by weighted moments, then orphan attachment (thesis 6.2).
 
@@ -109,16 +122,29 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
         dtheta = np.arccos(np.clip(np.abs(np.einsum("ij,ij->i", tok.axis[i], tok.axis[j])), 0, 1))
         dcol = np.abs(tok.color[i] - tok.color[j]).mean(1) / 255.0
         cost = d / tol + dtheta / (np.pi / 2) + 4 * dcol
-        for k in np.lexsort((j, i, cost)):
-            a, b = int(i[k]), int(j[k])
+        # Pairs whose own axes already fail the 45 degree test are never tried (most pairs; the
+        # test below uses the stroke's direction once a token is inside a stroke).
+        u = (tok.pos[j] - tok.pos[i]) / d[:, None]
+        ai, aj = tok.axis[i], tok.axis[j]
+        fits = np.abs(np.einsum("ij,ij->i", ai, u)) >= cos_merge
+        fits &= np.abs(np.einsum("ij,ij->i", aj, u)) >= cos_merge
+        fits &= np.cos(dtheta) >= cos_merge
+        order = np.lexsort((j, i, cost))
+        order = order[fits[order]]
+        pos = tok.pos.tolist()
+        axis = tok.axis.tolist()
+        for a, b in zip(i[order].tolist(), j[order].tolist(), strict=True):
             if ch.of[a] == ch.of[b] or ch.end_of(a) is None or ch.end_of(b) is None:
                 continue
-            pa, pb = tok.pos[a], tok.pos[b]
-            va, vb = _outward(tok, ch, a, pb), _outward(tok, ch, b, pa)
-            u = _unit(pb - pa)
-            if np.dot(va, u) < cos_merge or np.dot(vb, -u) < cos_merge:
+            (xa, ya), (xb, yb) = pos[a], pos[b]
+            dx, dy = xb - xa, yb - ya
+            n = math.hypot(dx, dy)
+            ux, uy = dx / n, dy / n
+            vax, vay = _outward_fast(pos, axis, ch, a, ux, uy)
+            vbx, vby = _outward_fast(pos, axis, ch, b, -ux, -uy)
+            if vax * ux + vay * uy < cos_merge or -(vbx * ux + vby * uy) < cos_merge:
                 continue
-            if np.dot(va, -vb) < cos_merge:
+            if -(vax * vbx + vay * vby) < cos_merge:
                 continue
             ch.join(a, b)
     _attach_orphans(tok, ch, cfg)
@@ -165,8 +191,9 @@ def _pairs(pos: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
 
 def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
     """Attach orphans lying in the 45 degree cone at a stroke end, out to twice the hypotenuse of
-    the end token's semi-axes (thesis 6.2). Repeated while attachments happen, so an attached
-    orphan can take the next one; each pass gives an end at most one orphan, cheapest first."""
+    the end token's semi-axes (thesis 6.2). Repeated while attachments happen: an attached
+    orphan becomes the stroke's end, facing on from the old end with the old end's reach; each
+    pass gives an end at most one orphan, cheapest first."""
     orphans = np.flatnonzero(tok.orphan)
     if len(orphans) == 0 or len(orphans) == len(tok):
         return
@@ -174,24 +201,23 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
     tree = cKDTree(tok.pos[orphans])
     free = np.zeros(len(tok), bool)
     free[orphans] = True
+    end_tok, end_dir = [], []
+    for items in ch.items.values():
+        if len(items) == 1:
+            e = items[0]
+            if not tok.orphan[e]:
+                end_tok += [e, e]
+                end_dir += [tok.axis[e], -tok.axis[e]]
+            continue
+        for e, nb in ((items[0], items[1]), (items[-1], items[-2])):
+            end_tok.append(e)
+            end_dir.append(tok.pos[e] - tok.pos[nb])
+    if not end_tok:
+        return
+    e_arr = np.array(end_tok)
+    v = _unit(np.array(end_dir, np.float64))
+    reach = 2 * np.hypot(tok.length[e_arr] / 2, tok.width[e_arr] / 2)
     for _ in range(16):
-        end_tok, end_dir = [], []
-        for items in ch.items.values():
-            if len(items) == 1:
-                e = items[0]
-                if not tok.orphan[e]:
-                    end_tok += [e, e]
-                    end_dir += [tok.axis[e], -tok.axis[e]]
-                continue
-            for e, nb in ((items[0], items[1]), (items[-1], items[-2])):
-                end_tok.append(e)
-                end_dir.append(tok.pos[e] - tok.pos[nb])
-        if not end_tok:
-            return
-        e_arr = np.array(end_tok)
-        v = _unit(np.array(end_dir, np.float64))
-        size = np.where(tok.orphan[e_arr], tok.width[e_arr], tok.length[e_arr])
-        reach = 2 * np.hypot(size / 2, tok.width[e_arr] / 2)
         hits = tree.query_ball_point(tok.pos[e_arr], reach)
         counts = np.array([len(h) for h in hits])
         if counts.sum() == 0:
@@ -209,15 +235,16 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
         dcol = np.abs(tok.color[o] - tok.color[e]).mean(1) / 255.0
         cost = dist / reach[k_end] + 4 * dcol
         used: set[int] = set()
-        attached = False
+        new_e, new_v, new_r = [], [], []
         for c in np.lexsort((o, k_end, cost)):
             oc, ec, kc = int(o[c]), int(e[c]), int(k_end[c])
-            if not free[oc] or ec in used or ch.end_of(ec) is None:
+            if not free[oc] or kc in used or ch.end_of(ec) is None:
                 continue
             items = ch.items[ch.of[ec]]
-            front = len(items) > 1 and items[0] == ec
             if len(items) == 1:  # one token: the cone's side says which end it extends
-                front = np.dot(v[kc], tok.axis[ec]) < 0
+                front = bool(np.dot(v[kc], tok.axis[ec]) < 0)
+            else:
+                front = items[0] == ec
             ch.items.pop(ch.of[oc])
             ch.of[oc] = ch.of[ec]
             if front:
@@ -225,10 +252,15 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
             else:
                 items.append(oc)
             free[oc] = False
-            used.add(ec)
-            attached = True
-        if not attached:
+            used.add(kc)
+            new_e.append(oc)
+            new_v.append(tok.pos[oc] - tok.pos[ec])
+            new_r.append(reach[kc])
+        if not new_e:
             return
+        e_arr = np.array(new_e)
+        v = _unit(np.array(new_v, np.float64))
+        reach = np.array(new_r)
 
 
 def group_cones(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
