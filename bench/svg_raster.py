@@ -1,71 +1,33 @@
-"""Rasterise an SVG of filled paths (ours or another tracer's) to an RGB array, for checks.
+"""Rasterise an SVG (ours or another tracer's) to an RGB array, for checks and benchmarks.
 
-Independent of the writer in ``engine.svg``: paths are parsed by svgelements (transforms
-applied), curves flattened, and each path filled by pixel-centre sampling under the even-odd rule,
-without anti-aliasing, in document order on a white canvas.
+Independent of the writer in ``engine.svg``: resvg renders it on a white canvas. With
+``crisp=True`` (the default) anti-aliasing is off, so each pixel takes the colour of the
+region covering its centre, which is what a label image holds.
 """
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
-import svgelements as se
-from skimage.draw import polygon2mask
+import resvg_py
+from PIL import Image
 
 
-def _subpaths(path: se.Path, step: float = 0.5) -> list[np.ndarray]:
-    polys: list[np.ndarray] = []
-    current: list[tuple[float, float]] = []
-    for seg in path.segments():
-        if isinstance(seg, se.Move):
-            if len(current) >= 3:
-                polys.append(np.asarray(current))
-            current = [(seg.end.x, seg.end.y)]
-        elif isinstance(seg, se.Close):
-            if len(current) >= 3:
-                polys.append(np.asarray(current))
-            current = []
-        elif isinstance(seg, se.Line):
-            current.append((seg.end.x, seg.end.y))
-        else:
-            n = max(2, int(seg.length(error=1e-2) / step) + 1)
-            pts = seg.npoint(np.linspace(0, 1, n)[1:])
-            current.extend(map(tuple, pts))
-    if len(current) >= 3:
-        polys.append(np.asarray(current))
-    return polys
-
-
-def _toggle(mask: np.ndarray, poly: np.ndarray) -> None:
-    """Flip ``mask`` at pixels whose centre lies inside ``poly`` (x, y area coordinates)."""
-    x0 = max(int(np.floor(poly[:, 0].min())), 0)
-    x1 = min(int(np.ceil(poly[:, 0].max())), mask.shape[1])
-    y0 = max(int(np.floor(poly[:, 1].min())), 0)
-    y1 = min(int(np.ceil(poly[:, 1].max())), mask.shape[0])
-    if x1 <= x0 or y1 <= y0:
-        return
-    local = poly - (x0, y0) - 0.5  # pixel centres at integers
-    inside = polygon2mask((y1 - y0, x1 - x0), local[:, ::-1])
-    mask[y0:y1, x0:x1] ^= inside
-
-
-def rasterize(svg_text: str, width: int, height: int) -> np.ndarray:
-    """Render filled paths of ``svg_text`` into (height, width, 3) uint8 RGB."""
-    import io
-
-    doc = se.SVG.parse(io.StringIO(svg_text), reify=True, width=width, height=height)
-    canvas = np.full((height, width, 3), 255, dtype=np.uint8)
-    for element in doc.elements():
-        if not isinstance(element, se.Path) or element.fill is None or element.fill.value is None:
-            continue
-        polys = _subpaths(element)
-        if not polys:
-            continue
-        colour = element.fill
-        mask = np.zeros((height, width), dtype=bool)
-        for poly in polys:  # even-odd: toggle coverage polygon by polygon
-            _toggle(mask, poly)
-        canvas[mask] = (colour.red, colour.green, colour.blue)
-    return canvas
+def rasterize(svg_text: str, width: int, height: int, crisp: bool = True) -> np.ndarray:
+    """Render ``svg_text`` into (height, width, 3) uint8 RGB on white."""
+    png = resvg_py.svg_to_bytes(
+        svg_string=svg_text,
+        width=width,
+        height=height,
+        background="#ffffff",
+        skip_system_fonts=True,
+        shape_rendering="crisp_edges" if crisp else "geometric_precision",
+    )
+    rgba = np.asarray(Image.open(io.BytesIO(bytes(png))).convert("RGB"))
+    if rgba.shape[:2] != (height, width):
+        raise ValueError(f"rendered {rgba.shape[1]}x{rgba.shape[0]}, expected {width}x{height}")
+    return rgba
 
 
 def psnr(a: np.ndarray, b: np.ndarray) -> float:
