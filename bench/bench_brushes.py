@@ -98,7 +98,7 @@ def freehand_strokes(base, state, rng, n):
 
 def run(base, kind, payloads):
     state = initial_state(base)
-    handler_ms, total_ms, applied = [], [], 0
+    handler_ms, total_ms, applied = [], [], []
     for payload in payloads:
         t0 = time.perf_counter()
         BRUSHES[kind](base, state.content, payload, "")
@@ -107,9 +107,9 @@ def run(base, kind, payloads):
         t2 = time.perf_counter()
         handler_ms.append((t1 - t0) * 1e3)
         total_ms.append((t2 - t1) * 1e3)
-        applied += bool(rep.get("applied"))
+        applied.append(bool(rep.get("applied")))
         state = state2
-    return np.array(handler_ms), np.array(total_ms), applied
+    return np.array(handler_ms), np.array(total_ms), np.array(applied)
 
 
 def smooth_points(base, rng, n):
@@ -157,10 +157,11 @@ def main(argv=None) -> None:
         ("freehand.stroke", freehand_strokes),
     ):
         payloads = make(base, state, rng, args.n)
-        hand, total, applied = run(base, kind, payloads)
-        print(f"{kind:16s} handler {_fmt(hand)} | apply_event {_fmt(total)} | applied {applied}/{len(payloads)}")
+        hand, total, ok = run(base, kind, payloads)
+        print(f"{kind:16s} handler {_fmt(hand)} | apply_event {_fmt(total)}")
+        print(f"{'':16s} applied only {_fmt(hand[ok])} | {int(ok.sum())}/{len(payloads)} applied")
     pp, matched = smooth_points(base, rng, max(args.n // 3, 5))
-    print(f"{'smooth / point':16s} handler {_fmt(pp)} | {len(pp)} points, {matched} strokes matched")
+    print(f"{'smooth / point':16s} handler {_fmt(pp)} | {len(pp)} points, {matched} matched")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from engine.brushes.strokes import resample
@@ -51,6 +52,9 @@ def assert_map_consistent(content) -> None:
     assert ours == truth
     assert (g.edge_regions[t.retired] == OUTSIDE).all()
     assert np.array_equal(np.bincount(t.labels.ravel(), minlength=t.n_leaves), t.leaf_count)
+    boxes = ndimage.find_objects(t.labels + 1, max_label=t.n_leaves)
+    want = np.array([[b[0].start, b[0].stop, b[1].start, b[1].stop] for b in boxes])
+    assert np.array_equal(t.leaf_bbox, want)
 
 
 def _stroke_distance(points: np.ndarray) -> np.ndarray:

@@ -88,11 +88,9 @@ def update_faces(
     label[:n_old_leaves] = old.leaf_region
     label[scope] = old.n_regions + comp
     n_labels = old.n_regions + int(n_comp)
-    lowest = np.full(n_labels, n_leaves, dtype=np.int64)
-    np.minimum.at(lowest, label, np.arange(n_leaves))
-    present = np.flatnonzero(lowest < n_leaves)
+    present, lowest = np.unique(label, return_index=True)  # lowest leaf of every region
     rank = np.full(n_labels, -1, dtype=np.int64)
-    rank[present[np.argsort(lowest[present], kind="stable")]] = np.arange(present.shape[0])
+    rank[present[np.argsort(lowest, kind="stable")]] = np.arange(present.shape[0])
     leaf_region = rank[label].astype(np.int32)
     region_a = np.where(inner, leaf_region[np.maximum(a, 0)], -1)
     visible = raw & (region_a != leaf_region[b])

@@ -184,6 +184,12 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
             "visible edge; end it on the outline of the region to split",
             why,
         )
+    if np.array_equal(a, b):
+        return content, _refuse(
+            "the stroke starts and ends at the same point of the outline; draw it across the "
+            "region to split",
+            why,
+        )
     inner = stroke.points[1:-1]
     if mode == "manual":
         poly = np.concatenate([a[None].astype(float), inner, b[None].astype(float)])

@@ -467,14 +467,17 @@ def _leaf_stats(image, new_crop, origin, touched, leaf_sum, leaf_count, leaf_bbo
     leaf_sum[touched_sorted] = sums
     leaf_count[touched_sorted] = cnt
     rr, cc = np.nonzero(sel)
-    for i, leaf in enumerate(touched_sorted.tolist()):
-        m = pos == i
-        leaf_bbox[leaf] = (
-            y0 + rr[m].min(),
-            y0 + rr[m].max() + 1,
-            x0 + cc[m].min(),
-            x0 + cc[m].max() + 1,
-        )
+    box = np.empty((n_t, 4), np.int64)
+    for col, vals, fn in (
+        (0, rr, np.minimum),
+        (1, rr, np.maximum),
+        (2, cc, np.minimum),
+        (3, cc, np.maximum),
+    ):
+        init = np.iinfo(np.int64).max if fn is np.minimum else -1
+        box[:, col] = init
+        fn.at(box[:, col], pos, vals)
+    leaf_bbox[touched_sorted] = box + np.array([y0, y0 + 1, x0, x0 + 1])
     return leaf_sum, leaf_count, leaf_bbox
 
 
