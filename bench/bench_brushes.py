@@ -98,18 +98,19 @@ def freehand_strokes(base, state, rng, n):
 
 def run(base, kind, payloads):
     state = initial_state(base)
-    handler_ms, total_ms, applied = [], [], []
+    handler_ms, cpu_ms, total_ms, applied = [], [], [], []
     for payload in payloads:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         BRUSHES[kind](base, state.content, payload, "")
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         state2, _, rep = apply_event(base, state, kind, payload)
         t2 = time.perf_counter()
         handler_ms.append((t1 - t0) * 1e3)
+        cpu_ms.append((c1 - c0) * 1e3)
         total_ms.append((t2 - t1) * 1e3)
         applied.append(bool(rep.get("applied")))
         state = state2
-    return np.array(handler_ms), np.array(total_ms), np.array(applied)
+    return np.array(handler_ms), np.array(cpu_ms), np.array(total_ms), np.array(applied)
 
 
 def smooth_points(base, rng, n):
@@ -117,19 +118,20 @@ def smooth_points(base, rng, n):
     state = initial_state(base)
     f = state_faces(base, state)
     ids = _long_edges(g, f.visible, 40)
-    per_point, matched = [], 0
+    per_point, cpu, matched = [], [], 0
     for _ in range(n):
         k = int(rng.choice(ids))
         p = g.edge_points(k).astype(float)
         pts = p[::3] + rng.normal(0, 1.0, p[::3].shape)
         s = SmoothSession(base, state.content, 6.0)
         for q in pts:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             s.add(q)
             s.geometry()
             per_point.append((time.perf_counter() - t0) * 1e3)
+            cpu.append((time.process_time() - c0) * 1e3)
         matched += bool(s.matched_edges())
-    return np.array(per_point), matched
+    return np.array(per_point), np.array(cpu), matched
 
 
 def _fmt(a):
@@ -145,8 +147,11 @@ def main(argv=None) -> None:
     base = prepare(img, PrepareParams(max_side=1024))
     t_prep = time.perf_counter() - t0
     g = base.graph
-    print(f"coffee {img.shape[1]}x{img.shape[0]}: prepare {t_prep:.1f} s, {base.n_leaves} leaves, ")
-    print(f"  {g.n_edges} edges, {g.points.shape[0]} points; λ = {initial_state(base).content.lam}")
+    print(
+        f"coffee {img.shape[1]}x{img.shape[0]}: prepare {t_prep:.1f} s, {base.n_leaves} leaves, "
+        f"{g.n_edges} edges, {g.points.shape[0]} points; λ = {initial_state(base).content.lam}"
+    )
+    print("wall = brush handler wall clock; cpu = its process CPU time (robust to a loaded host)")
     rng = np.random.default_rng(20260101)
     state = initial_state(base)
     # warm the per-Base caches (crack index, base topology) once, as a live document would
@@ -157,11 +162,17 @@ def main(argv=None) -> None:
         ("freehand.stroke", freehand_strokes),
     ):
         payloads = make(base, state, rng, args.n)
-        hand, total, ok = run(base, kind, payloads)
-        print(f"{kind:16s} handler {_fmt(hand)} | apply_event {_fmt(total)}")
-        print(f"{'':16s} applied only {_fmt(hand[ok])} | {int(ok.sum())}/{len(payloads)} applied")
-    pp, matched = smooth_points(base, rng, max(args.n // 3, 5))
-    print(f"{'smooth / point':16s} handler {_fmt(pp)} | {len(pp)} points, {matched} matched")
+        hand, cpu, total, ok = run(base, kind, payloads)
+        print(f"{kind:16s} wall {_fmt(hand)} | cpu {_fmt(cpu)} | apply_event {_fmt(total)}")
+        print(
+            f"{'  applied only':16s} wall {_fmt(hand[ok])} | cpu {_fmt(cpu[ok])} "
+            f"| {ok.sum()}/{ok.size}"
+        )
+    pp, pc, matched = smooth_points(base, rng, max(args.n // 3, 5))
+    print(
+        f"{'smooth / point':16s} wall {_fmt(pp)} | cpu {_fmt(pc)} "
+        f"| {len(pp)} points, {matched} strokes matched"
+    )
 
 
 if __name__ == "__main__":
