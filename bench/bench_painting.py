@@ -1,0 +1,242 @@
+"""Painting benchmark: time, stroke count, PSNR and SSIM against a curved-stroke baseline.
+
+    .venv/bin/python -m bench.bench_painting [--quick] [--sheet docs/painting_contact_sheet.png]
+
+Our painter (engine.painting, moment grouping) runs on chelsea, coffee and astronaut at
+longest side 512 and 1024 with 12, 48 and 150 grey levels. The baseline, written here for the
+benchmark only, is a compact painter in the manner of Hertzmann (1998), "Painterly rendering
+with curved brush strokes of multiple sizes": coarse-to-fine layers of brush radius R on a
+grid of spacing R, a stroke started where the layer's reference (the source blurred by 0.5 R)
+differs most from the canvas, grown along the normal of the image gradient in steps of R for at
+most 16 steps while it improves the canvas, strokes shuffled within a layer. It runs at several
+brush sets so its stroke counts span ours.
+
+PSNR rewards blur, so paintings are compared at matched stroke counts, and both are rendered
+the same way for the metrics: opaque strokes, no texture effects, on the image's mean colour.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import skimage.data
+from PIL import Image, ImageDraw
+from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+
+from engine.painting import PaintConfig, Stroke, StrokeList, make_underpainting, paint, render
+
+IMAGES = ("chelsea", "coffee", "astronaut")
+LEVELS = (12, 48, 150)
+SIDES = (512, 1024)
+CLEAN = PaintConfig(alpha=1.0, color_jitter=0.0, ridge=0.0, dry_brush=0.0, taper_off=0.5)
+# Baseline brush sets (radii in px at longest side 512; scaled with the image).
+BRUSH_SETS = ((16, 8, 4), (16, 8, 4, 2), (8, 4, 2), (8, 4, 2, 1), (32, 16, 8), (12, 6, 3))
+
+
+def load(name: str, side: int) -> np.ndarray:
+    img = getattr(skimage.data, name)()
+    s = side / max(img.shape[:2])
+    return cv2.resize(
+        img, None, fx=s, fy=s, interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_CUBIC
+    )
+
+
+def metrics(out: np.ndarray, img: np.ndarray) -> tuple[float, float]:
+    psnr = peak_signal_noise_ratio(img, out, data_range=255)
+    ssim = structural_similarity(img, out, channel_axis=2, data_range=255)
+    return float(psnr), float(ssim)
+
+
+def ground(img: np.ndarray) -> tuple[int, int, int]:
+    m = img.reshape(-1, 3).mean(0).round().astype(int)
+    return (int(m[0]), int(m[1]), int(m[2]))
+
+
+def hertzmann(img: np.ndarray, radii: tuple[int, ...], threshold: float = 25.0, seed: int = 0):
+    """The baseline painter; returns (StrokeList, rendered canvas)."""
+    h, w = img.shape[:2]
+    rng = np.random.default_rng(seed)
+    bg = ground(img)
+    canvas = np.empty_like(img)
+    canvas[:] = bg
+    src = img.astype(np.float64)
+    strokes: list[Stroke] = []
+    for radius in radii:
+        ref = cv2.GaussianBlur(src, (0, 0), max(0.5 * radius, 0.5))
+        lum = ref @ np.array([0.299, 0.587, 0.114])
+        gx = cv2.Sobel(lum, cv2.CV_64F, 1, 0, ksize=3)
+        gy = cv2.Sobel(lum, cv2.CV_64F, 0, 1, ksize=3)
+        diff = np.linalg.norm(canvas.astype(np.float64) - ref, axis=2)
+        layer: list[Stroke] = []
+        grid = max(1, radius)
+        for y0 in range(0, h, grid):
+            for x0 in range(0, w, grid):
+                cell = diff[y0 : y0 + grid, x0 : x0 + grid]
+                if cell.mean() <= threshold:
+                    continue
+                k = int(np.argmax(cell))
+                y, x = y0 + k // cell.shape[1], x0 + k % cell.shape[1]
+                layer.append(_spline_stroke(x, y, radius, ref, canvas, gx, gy))
+        order = rng.permutation(len(layer))
+        layer = [layer[i] for i in order]
+        strokes += layer
+        canvas = render(StrokeList(w, h, bg, tuple(layer)), CLEAN, underpainting=canvas)
+    return StrokeList(w, h, bg, tuple(strokes)), canvas
+
+
+def _spline_stroke(x, y, radius, ref, canvas, gx, gy, min_len=4, max_len=16) -> Stroke:
+    h, w = ref.shape[:2]
+    color = ref[y, x]
+    pts = [(x + 0.5, y + 0.5)]
+    last = (0.0, 0.0)
+    fx, fy = float(x), float(y)
+    for i in range(1, max_len):
+        ix, iy = int(fx), int(fy)
+        if i > min_len and (
+            np.linalg.norm(ref[iy, ix] - canvas[iy, ix]) < np.linalg.norm(ref[iy, ix] - color)
+        ):
+            break
+        dx, dy = -gy[iy, ix], gx[iy, ix]
+        n = np.hypot(dx, dy)
+        if n * radius < 1e-3:
+            break
+        dx, dy = dx / n, dy / n
+        if last[0] * dx + last[1] * dy < 0:
+            dx, dy = -dx, -dy
+        fx, fy = fx + radius * dx, fy + radius * dy
+        if not (0 <= fx < w and 0 <= fy < h):
+            break
+        last = (dx, dy)
+        pts.append((fx + 0.5, fy + 0.5))
+    p = np.array(pts)
+    if len(p) == 1:
+        p = np.array([pts[0], (pts[0][0] + 0.01, pts[0][1])])
+    return Stroke.make(p, np.full(len(p), 2.0 * radius), color)
+
+
+def run_ours(img: np.ndarray, levels: int):
+    cfg = PaintConfig(levels=levels)
+    t0 = time.perf_counter()
+    sl = paint(img, cfg)
+    t1 = time.perf_counter()
+    styled = render(sl, cfg, underpainting=make_underpainting(img, sl, cfg))
+    t2 = time.perf_counter()
+    clean = render(sl, CLEAN, underpainting=ground(img))
+    return sl, t1 - t0, t2 - t1, clean, styled
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="512 only, chelsea only")
+    ap.add_argument("--sheet", default="docs/painting_contact_sheet.png", help="contact sheet")
+    args = ap.parse_args(argv)
+    images = IMAGES[:1] if args.quick else IMAGES
+    sides = SIDES[:1] if args.quick else SIDES
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at start")
+    print(f"python {sys.version.split()[0]}; render metrics: opaque clean strokes on mean colour\n")
+    rows, base_rows, tiles = [], [], {}
+    for name in images:
+        for side in sides:
+            img = load(name, side)
+            for levels in LEVELS:
+                sl, t_paint, t_render, clean, styled = run_ours(img, levels)
+                psnr, ssim = metrics(clean, img)
+                rows.append((name, side, levels, len(sl), t_paint, t_render, psnr, ssim))
+                print(
+                    f"ours      {name:9s} {side:4d} levels {levels:3d}: {len(sl):6d} strokes "
+                    f"paint {t_paint:5.2f} s render {t_render:5.2f} s  "
+                    f"PSNR {psnr:5.2f} SSIM {ssim:.3f}", flush=True,
+                )  # fmt: skip
+                if side == 512 and name in ("chelsea", "coffee"):
+                    tiles[(name, f"ours {levels} lv, {len(sl)} strokes")] = styled
+            for radii in BRUSH_SETS:
+                scaled = tuple(max(1, round(r * side / 512)) for r in radii)
+                t0 = time.perf_counter()
+                sl, canvas = hertzmann(img, scaled)
+                dt = time.perf_counter() - t0
+                psnr, ssim = metrics(canvas, img)
+                base_rows.append((name, side, scaled, len(sl), dt, psnr, ssim))
+                print(
+                    f"baseline  {name:9s} {side:4d} R={scaled}: {len(sl):6d} strokes "
+                    f"{dt:5.2f} s  PSNR {psnr:5.2f} SSIM {ssim:.3f}", flush=True,
+                )  # fmt: skip
+                if side == 512 and name in ("chelsea", "coffee"):
+                    tiles[(name, f"baseline R={scaled}, {len(sl)} strokes", len(sl))] = canvas
+    print("\n## matched stroke counts (baseline run with the nearest count)\n")
+    print("| image | side | levels | ours strokes | ours PSNR | ours SSIM | baseline R | "
+          "baseline strokes | baseline PSNR | baseline SSIM |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, side, levels, n, _tp, _tr, psnr, ssim in rows:
+        cands = [b for b in base_rows if b[0] == name and b[1] == side]
+        b = min(cands, key=lambda b: abs(np.log(b[3] / n)))
+        print(f"| {name} | {side} | {levels} | {n} | {psnr:.2f} | {ssim:.3f} | {b[2]} | {b[3]} | "
+              f"{b[5]:.2f} | {b[6]:.3f} |")  # fmt: skip
+    print("\n## baseline's best PSNR vs ours with at most a quarter of its strokes\n")
+    print("| image | side | baseline best PSNR (strokes) | ours best PSNR with <= 1/4 strokes |")
+    print("|---|---|---|---|")
+    for name in images:
+        for side in sides:
+            cands = [b for b in base_rows if b[0] == name and b[1] == side]
+            best = max(cands, key=lambda b: b[5])
+            mine = [r for r in rows if r[0] == name and r[1] == side and r[3] <= best[3] / 4]
+            ours = max(mine, key=lambda r: r[6]) if mine else None
+            o = f"{ours[6]:.2f} ({ours[3]} strokes, {ours[2]} lv)" if ours else "none that few"
+            print(f"| {name} | {side} | {best[5]:.2f} ({best[3]}) | {o} |")
+    print("\n## time per painting at 1024 (target <= 3 s)\n")
+    for name, side, levels, _n, tp, tr, _p, _s in rows:
+        if side == 1024:
+            print(f"{name} {levels} levels: paint {tp:.2f} s + render {tr:.2f} s = {tp + tr:.2f} s")
+    if tiles and args.sheet:
+        _contact_sheet(tiles, rows, Path(args.sheet))
+    print(f"\nload average at end {os.getloadavg()[0]:.1f}")
+    return 0
+
+
+def _contact_sheet(tiles: dict, rows, path: Path, tile: int = 256) -> None:
+    """Per image: the source, ours at 12/48/150 levels, the baseline nearest to our 48 levels."""
+    sheet_rows = []
+    for name in ("chelsea", "coffee"):
+        src = load(name, 512)
+        ours = [(k[1], v) for k, v in tiles.items() if k[0] == name and k[1].startswith("ours")]
+        n48 = next((r[3] for r in rows if r[0] == name and r[1] == 512 and r[2] == 48), None)
+        if n48 is None:
+            continue
+        base = [(k, v) for k, v in tiles.items() if k[0] == name and k[1].startswith("base")]
+        if not ours or not base:
+            continue
+        bk, bv = min(base, key=lambda kv: abs(np.log(kv[0][2] / n48)))
+        cells = [("source", src), *ours, (bk[1], bv)]
+        row = []
+        for label, im in cells:
+            s = tile / max(im.shape[:2])
+            small = Image.fromarray(cv2.resize(im, None, fx=s, fy=s, interpolation=cv2.INTER_AREA))
+            canvas = Image.new("RGB", (tile, small.height + 16), "white")
+            canvas.paste(small, (0, 16))
+            ImageDraw.Draw(canvas).text((2, 2), label, fill="black")
+            row.append(canvas)
+        sheet_rows.append(row)
+    if not sheet_rows:
+        return
+    width = max(sum(c.width for c in r) for r in sheet_rows)
+    height = sum(max(c.height for c in r) for r in sheet_rows)
+    sheet = Image.new("RGB", (width, height), "white")
+    y = 0
+    for r in sheet_rows:
+        x = 0
+        for c in r:
+            sheet.paste(c, (x, y))
+            x += c.width
+        y += max(c.height for c in r)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sheet.save(path, optimize=True)
+    print(f"\ncontact sheet: {path} ({path.stat().st_size // 1024} KB)")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
