@@ -87,6 +87,11 @@ def test_freehand_splits_a_flat_region_in_two_along_the_stroke(shapes_base, mode
     assert _stroke_distance(pts).max() <= 2.0
     assert pts[:, 1].min() == 0 and pts[:, 1].max() == 160  # frame to frame
     assert diff["regions_after"] == diff["regions_before"] + 1 and diff["topology_changed"]
+    added = rep["edges_added"]
+    assert added and added[0] == base.graph.n_edges
+    assert np.array_equal(
+        np.reshape(rep["edges_added_points"][str(added[-1])], (-1, 2)), g.edge_points(added[-1])
+    )
     assert_map_consistent(st1.content)
     # undo restores the exact prior hash; redo the exact later one
     st2, _, _ = apply_event(base, st1, "undo", {})

@@ -256,6 +256,11 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
         "path": path.tolist(),
         "edges_changed": sorted(set(changed.tolist()) | set(range(content.forced.shape[0], n_new))),
         "edges_added": list(range(content.forced.shape[0], n_new)),
+        # clients cached the Base's geometry; these are the edges they have not seen
+        "edges_added_points": {
+            str(k): topo.graph.edge_points(k).reshape(-1).tolist()
+            for k in range(content.forced.shape[0], n_new)
+        },
         "edges_retired": ins.retired.tolist(),
         "regions_before": ctx.faces.n_regions,
         "regions_after": f_new.n_regions,
