@@ -71,7 +71,9 @@ class Limits:
     send_queue_messages / send_queue_bytes: a client's outgoing queue (plus its socket's
     write buffer) beyond which it is marked lagging, its queue dropped and a ``resync`` sent
     once it drains; stall_timeout: seconds a lagging client may stay stalled before it is
-    dropped; replay_buffer: broadcast messages kept per document for reconnects.
+    dropped; replay_buffer: broadcast messages kept per document for reconnects;
+    socket_send_buffer: SO_SNDBUF per connection (None: the kernel's autotuning), which bounds
+    what a stalled reader can pin in kernel memory and makes lag show up sooner.
     """
 
     max_message_bytes: int = 256 * 1024
@@ -82,6 +84,7 @@ class Limits:
     send_queue_bytes: int = 4 * 1024 * 1024
     stall_timeout: float = 10.0
     replay_buffer: int = 2048
+    socket_send_buffer: int | None = None
 
 
 @dataclass
@@ -207,9 +210,15 @@ def handle(
 ) -> tuple[list[Effect], list[dict]]:
     """Process one client message. ``now`` (seconds, any monotonic origin) feeds the rate limit.
 
-    Never raises for anything a client can send: every problem is an ``error`` reply.
+    Never raises for anything a client can send: every problem is an ``error`` reply. Every
+    message costs a rate-limit token, oversized and malformed ones included.
     """
-    size = len(message.encode("utf-8")) if isinstance(message, str) else len(message)
+    if not _refill(session, now):
+        wait = (1.0 - session.tokens) / session.limits.rate
+        return [], [error("rate_limited", "too many messages", retry_after=round(wait, 3))]
+    size = (
+        len(message.encode("utf-8", "surrogatepass")) if isinstance(message, str) else len(message)
+    )
     if size > session.limits.max_message_bytes:
         return [], [
             error(
@@ -218,9 +227,6 @@ def handle(
                 limit=session.limits.max_message_bytes,
             )
         ]
-    if not _refill(session, now):
-        wait = (1.0 - session.tokens) / session.limits.rate
-        return [], [error("rate_limited", "too many messages", retry_after=round(wait, 3))]
     if isinstance(message, (bytes, bytearray, memoryview)):
         return [], [error("bad_json", "binary frames are not accepted; send JSON text")]
     try:

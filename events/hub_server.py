@@ -28,6 +28,7 @@ import json
 import logging
 import mimetypes
 import re
+import socket
 import time
 from collections import deque
 from pathlib import Path
@@ -381,6 +382,9 @@ class HubServer:
         m = _WS_PATH.match(ws.request.path)
         doc_id = m.group(1)  # process_request refused any other path
         session = hub.Session(doc_id, f"p{next(self._peer_ids)}", self.limits)
+        sock = ws.transport.get_extra_info("socket") if ws.transport else None
+        if self.limits.socket_send_buffer and sock is not None:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.limits.socket_send_buffer)
         client = _Client(ws, session, self)
         writer = asyncio.create_task(client.writer())
         loop = asyncio.get_running_loop()

@@ -251,6 +251,13 @@ class HubClient:
         finally:
             self._waiters.remove((pred, fut))
 
+    async def until(self, cond, timeout: float = 30.0) -> None:
+        """Return once ``cond()`` holds (checked now and after every message this client takes
+        in, once its mirror is updated)."""
+        if cond():
+            return
+        await self.wait_for(lambda _m: cond(), timeout)
+
     async def send(self, msg: dict | str) -> None:
         await self.ws.send(msg if isinstance(msg, str) else json.dumps(msg))
 
