@@ -149,3 +149,30 @@ def test_shift_turns_a_split_into_freehand(shapes_base):
     assert rep["behaviour"] == "freehand" and rep["applied"]
     assert rep["because"] == "shift held"
     assert state_faces(base, st1).n_regions == state_faces(base, st0).n_regions + 1
+
+
+def test_snap_follows_an_image_edge_the_map_does_not_have():
+    from engine.brushes.synthetic import base_from_labels
+
+    labels = np.zeros((96, 96), np.int32)
+    labels[:, 64:] = 1  # the leaves know only the strong boundary at x = 64
+    grey = np.full((96, 96), 100, np.uint8)
+    grey[:, 40:64] = 130  # a faint image edge at x = 40 that no leaf boundary follows
+    grey[:, 64:] = 220
+    rng = np.random.default_rng(0)
+    noise = rng.normal(0, 2, (96, 96, 3)).round()
+    img = np.clip(np.repeat(grey[:, :, None], 3, 2) + noise, 0, 255).astype(np.uint8)
+    base = base_from_labels(img, labels, {(0, 1): 0.8})
+    st0 = initial_state(base)
+    stroke = {"points": [[44, 0], [45, 48], [44, 96]], "radius": 8, "mode": "snap"}
+    st1, _, rep = apply_event(base, st0, "freehand.stroke", stroke)
+    assert rep["applied"]
+    p = np.array(rep["path"])
+    middle = p[(p[:, 1] > 10) & (p[:, 1] < 86)]
+    assert np.abs(middle[:, 0] - 40).max() <= 1  # on the image edge, not 4 px off on the stroke
+    manual = dict(stroke, mode="manual")
+    _, _, rep_m = apply_event(base, st0, "freehand.stroke", manual)
+    pm = np.array(rep_m["path"])
+    assert np.abs(pm[(pm[:, 1] > 10) & (pm[:, 1] < 86), 0] - 44.5).max() <= 1
+    lab = region_labels(base, st1)
+    assert lab[48, 30] != lab[48, 50] and lab[48, 50] != lab[48, 80]
