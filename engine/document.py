@@ -328,6 +328,10 @@ def _lam(payload: dict) -> float:
     return float(lam)
 
 
+def _topology_digest(c: Content) -> str:
+    return "" if c.topology is None else c.topology.digest
+
+
 def diff_contents(base: Base, old: Content, new: Content) -> dict:
     """What changed between two contents, for clients: edges, regions, λ, geometry."""
     fo, fn = content_faces(base, old), content_faces(base, new)
@@ -348,7 +352,7 @@ def diff_contents(base: Base, old: Content, new: Content) -> dict:
         "shown": np.flatnonzero(vn & ~vo).tolist(),
         "hidden": np.flatnonzero(vo & ~vn).tolist(),
         "n_edges": int(fn.visible.shape[0]),
-        "topology_changed": old.topology is not new.topology,
+        "topology_changed": _topology_digest(old) != _topology_digest(new),
         "edges_changed": int(changed_vis.shape[0]),
         "geometry": geom_changed,
         "regions_before": fo.n_regions,
