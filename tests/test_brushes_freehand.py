@@ -176,3 +176,29 @@ def test_snap_follows_an_image_edge_the_map_does_not_have():
     assert np.abs(pm[(pm[:, 1] > 10) & (pm[:, 1] < 86), 0] - 44.5).max() <= 1
     lab = region_labels(base, st1)
     assert lab[48, 30] != lab[48, 50] and lab[48, 50] != lab[48, 80]
+
+
+def test_svg_after_freehand_renders_back_the_new_regions():
+    from bench.svg_raster import psnr, rasterize
+    from engine.regions import region_colours
+    from tests.conftest import small
+
+    base = prepare(small("coffee", 200))
+    st = initial_state(base, 0.1)
+    h, w = base.shape
+    rng = np.random.default_rng(5)
+    applied = 0
+    for i in range(8):
+        a, b = rng.uniform([0, 0], [w, h]), rng.uniform([0, 0], [w, h])
+        payload = {
+            "points": [a.tolist(), ((a + b) / 2).tolist(), b.tolist()],
+            "radius": 15,
+            "mode": ["snap", "manual"][i % 2],
+        }
+        st, _, rep = apply_event(base, st, "freehand.stroke", payload)
+        applied += rep["applied"]
+    assert applied >= 4
+    t = st.content.topology
+    f = state_faces(base, st)
+    expected = region_colours(t.leaf_sum, t.leaf_count, f)[region_labels(base, st)]
+    assert psnr(rasterize(render_svg(base, st), w, h), expected) >= 30.0
