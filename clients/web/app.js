@@ -48,6 +48,11 @@ const app = {
   feedback: [],
 };
 window.brushgraph = app; // for the browser tests and for curious users
+// Image pixel (x, y) to page coordinates (to drive the brushes from tests or scripts).
+app.toScreen = (x, y) => {
+  const r = app.view.canvas.getBoundingClientRect();
+  return [r.left + app.view.panX + x * app.view.zoom, r.top + app.view.panY + y * app.view.zoom];
+};
 
 function expose() {
   const b = document.body.dataset;
@@ -160,6 +165,8 @@ function onMessage(msg) {
     case "history_state":
       if (app.mode === "history" && msg.seq === app.historySeq) {
         app.shown = new Mirror(app.base, msg.state);
+        $("lambda").value = String(app.shown.lambda);
+        $("lambda-out").textContent = `${app.shown.lambda.toFixed(3)} (seq ${msg.seq})`;
         const ev = msg.event;
         $("timeline-out").textContent = `seq ${msg.seq}/${msg.head}: ${ev.type} by ${ev.author || "?"}`;
         draw();
@@ -191,9 +198,7 @@ function onWelcome(msg) {
   if (msg.state) app.live = new Mirror(app.base, msg.state);
   app.channel.lastSeq = app.live.seq;
   app.peers = new Map(msg.peers.filter((p) => p.peer !== msg.you.peer).map((p) => [p.peer, p]));
-  for (const el of document.querySelectorAll("#tools button.brush, #undo, #redo, #lambda")) {
-    el.disabled = msg.access !== "edit";
-  }
+  setEditable();
   const r = app.schema.field("split.stroke", "radius");
   $("radius").min = String(Math.max(1, r.minimum));
   $("radius").max = String(Math.min(64, r.maximum));
@@ -237,8 +242,10 @@ function onEvent(msg) {
   refresh();
 }
 
+const EVENT_NAMES = { "threshold.set": "Detail (λ)", undo: "Undo", redo: "Redo" };
+
 function describe(type, d, report) {
-  const name = (BRUSHES[type] && BRUSHES[type].name) || type;
+  const name = (BRUSHES[type] && BRUSHES[type].name) || EVENT_NAMES[type] || type;
   const parts = [];
   if (d.shown.length) parts.push(`${d.shown.length} edge${d.shown.length > 1 ? "s" : ""} added`);
   if (d.hidden.length) parts.push(`${d.hidden.length} edge${d.hidden.length > 1 ? "s" : ""} removed`);
@@ -328,8 +335,9 @@ function refresh() {
     $("lambda").value = String(app.live.lambda);
     $("lambda-out").textContent = app.live.lambda.toFixed(3);
   }
-  $("undo").disabled = app.access !== "edit" || app.live.undo === 0;
-  $("redo").disabled = app.access !== "edit" || app.live.redo === 0;
+  const editing = app.access === "edit" && app.mode === "live";
+  $("undo").disabled = !editing || app.live.undo === 0;
+  $("redo").disabled = !editing || app.live.redo === 0;
   draw();
 }
 
@@ -352,11 +360,17 @@ function sendEvent(type, payload) {
   return env.event_id;
 }
 
+function setEditable() {
+  const on = app.access === "edit" && app.mode === "live";
+  for (const el of document.querySelectorAll("#tools button.brush, #lambda")) el.disabled = !on;
+}
+
 function goLive() {
   app.mode = "live";
   app.historySeq = null;
   $("live").disabled = true;
   $("banner").hidden = true;
+  setEditable();
   refresh();
 }
 
@@ -369,6 +383,7 @@ function scrubTo(seq) {
   $("banner").hidden = false;
   $("banner").textContent = `Viewing the drawing at seq ${seq} — edits are off`;
   $("timeline-out").textContent = `seq ${seq}…`;
+  setEditable();
   expose();
   clearTimeout(historyTimer);
   historyTimer = setTimeout(() => app.channel.send({ type: "history", seq, ref: `h${seq}` }), 60);

@@ -220,7 +220,12 @@ export class View {
     const r = this.canvas.getBoundingClientRect();
     c.strokeStyle = "#0a84ff";
     c.lineWidth = 2 / s;
-    c.strokeRect(-this.panX / this.zoom, -this.panY / this.zoom, r.width / this.zoom, r.height / this.zoom);
+    // The part of the image in view (clamped to the image, so it stays on the minimap).
+    const x0 = Math.max(0, -this.panX / this.zoom);
+    const y0 = Math.max(0, -this.panY / this.zoom);
+    const x1 = Math.min(this.base.width, (r.width - this.panX) / this.zoom);
+    const y1 = Math.min(this.base.height, (r.height - this.panY) / this.zoom);
+    if (x1 > x0 && y1 > y0) c.strokeRect(x0, y0, x1 - x0, y1 - y0);
   }
 
   minimapToImage(e) {

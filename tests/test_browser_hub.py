@@ -1,0 +1,218 @@
+"""The browser client in Debian's Chromium (headless, driven by Playwright) against the real hub
+on 127.0.0.1. Screenshots go to tests/artifacts/."""
+
+from __future__ import annotations
+
+import io
+import json
+import urllib.request
+from pathlib import Path
+
+import pytest
+import svgelements
+from hub_support import ACROSS_TOP, SQUARE_LOOP, ServerThread, shapes_png
+from playwright.sync_api import Page, sync_playwright
+
+from events.replay import replay
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
+TIMEOUT = 20_000
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with ServerThread(tmp_path_factory.mktemp("browser") / "hub.db") as s:
+        yield s
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def image_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("img") / "shapes.png"
+    path.write_bytes(shapes_png())
+    return path
+
+
+def shot(page: Page, name: str) -> None:
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / f"browser-{name}.png"))
+
+
+def body(page: Page, key: str) -> str:
+    return page.evaluate(f"document.body.dataset.{key}")
+
+
+def wait_seq(page: Page, seq: int) -> None:
+    page.wait_for_function(f"Number(document.body.dataset.seq) >= {seq}", timeout=TIMEOUT)
+
+
+def set_range(page: Page, selector: str, value: float) -> None:
+    """Move a slider as a user does: input events while dragging, change on release."""
+    page.eval_on_selector(
+        selector,
+        """(el, v) => { el.value = String(v);
+            el.dispatchEvent(new Event('input', {bubbles: true}));
+            el.dispatchEvent(new Event('change', {bubbles: true})); }""",
+        value,
+    )
+
+
+def brush(page: Page, points: list[list[float]], key: str) -> None:
+    """Select a brush by its shortcut and drag it through image-pixel ``points``."""
+    page.keyboard.press(key)
+    screen = [page.evaluate("([x, y]) => window.brushgraph.toScreen(x, y)", p) for p in points]
+    page.mouse.move(*screen[0])
+    page.mouse.down()
+    for (x0, y0), (x1, y1) in zip(screen, screen[1:], strict=False):
+        for t in (0.25, 0.5, 0.75, 1.0):
+            page.mouse.move(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t)
+    page.mouse.up()
+
+
+def open_page(browser, url: str) -> tuple[Page, list[str]]:
+    ctx = browser.new_context(viewport={"width": 1280, "height": 820}, accept_downloads=True)
+    page = ctx.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(url)
+    return page, errors
+
+
+def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
+    page, errors = open_page(browser, server.url + "/")
+    page.set_input_files("#upload", str(image_file))
+    page.fill("#new-title", "shapes")
+    page.select_option("#max-side", "256")
+    page.click("#create")
+    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    assert "token" not in page.url  # the token never sits in the address bar
+    doc_id = page.url.split("#doc=")[1]
+    shot(page, "1-created")
+
+    # λ: the preview and then the hub's answer change the edges drawn.
+    v0 = int(body(page, "visible"))
+    set_range(page, "#lambda", 0.6)
+    wait_seq(page, 2)
+    page.wait_for_function("document.body.dataset.lambda === '0.6'", timeout=TIMEOUT)
+    v1 = int(body(page, "visible"))
+    assert v1 < v0
+    shot(page, "2-lambda")
+
+    # Add edges (Split) around the square hidden at λ 0.99, then Remove edges (Merge).
+    set_range(page, "#lambda", 0.99)
+    wait_seq(page, 3)
+    brush(page, SQUARE_LOOP, "a")
+    wait_seq(page, 4)
+    rep = page.evaluate("window.brushgraph.lastReport")
+    assert rep["event"]["type"] == "split.stroke"
+    assert rep["diff"]["regions_after"] > rep["diff"]["regions_before"]
+    assert rep["diff"]["shown"]
+    page.wait_for_selector(".toast:has-text('Add edges:')", timeout=TIMEOUT)
+    shot(page, "3-split")
+    brush(page, ACROSS_TOP, "r")
+    wait_seq(page, 5)
+    rep = page.evaluate("window.brushgraph.lastReport")
+    assert rep["event"]["type"] == "merge.stroke" and rep["diff"]["hidden"]
+    page.wait_for_selector(".toast:has-text('Remove edges:')", timeout=TIMEOUT)
+    shot(page, "4-merge")
+
+    # A second person opens the edit share link in another browser context.
+    tokens = json.loads(page.evaluate(f"sessionStorage.getItem('bg:{doc_id}')"))
+    page2, errors2 = open_page(
+        browser, f"{server.url}/#doc={doc_id}&token={tokens['edit']}&name=bob"
+    )
+    page2.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    assert body(page2, "seq") == "5" and body(page2, "hash") == body(page, "hash")
+    page.wait_for_function("document.body.dataset.peers === '1'", timeout=TIMEOUT)
+    pos = page2.evaluate("window.brushgraph.toScreen(100, 80)")
+    page2.mouse.move(*pos)  # a cursor the first person sees
+    page.wait_for_function(
+        "[...window.brushgraph.view.cursors.values()].some(c => c.name === 'bob')",
+        timeout=TIMEOUT,
+    )
+    set_range(page2, "#lambda", 0.3)
+    wait_seq(page, 6)  # bob's edit arrives live
+    page.wait_for_function("document.body.dataset.lambda === '0.3'", timeout=TIMEOUT)
+    assert body(page, "hash") == body(page2, "hash")
+    shot(page, "5-second-person")
+    shot(page2, "5-second-person-bob")
+
+    # Scrub the timeline back to seq 2 (λ 0.6, before the brushes) and back to live.
+    set_range(page, "#timeline", 2)
+    page.wait_for_function(
+        "document.body.dataset.mode === 'history' && document.body.dataset.shownSeq === '2'",
+        timeout=TIMEOUT,
+    )
+    assert body(page, "lambda") == "0.6" and int(body(page, "visible")) == v1
+    shot(page, "6-history")
+    page.click("#live")
+    page.wait_for_function(
+        "document.body.dataset.mode === 'live' && document.body.dataset.shownSeq === '6'",
+        timeout=TIMEOUT,
+    )
+
+    # Undo and redo from the keyboard undo bob's λ change and bring it back.
+    page.keyboard.press("Control+z")
+    wait_seq(page, 7)
+    page.wait_for_function("document.body.dataset.lambda === '0.99'", timeout=TIMEOUT)
+    page.keyboard.press("Control+Shift+z")
+    wait_seq(page, 8)
+    page.wait_for_function("document.body.dataset.lambda === '0.3'", timeout=TIMEOUT)
+
+    # Stray regions: found, and the view jumps to the first.
+    page.click("#find-strays")
+    page.wait_for_function("window.brushgraph.strayIndex === 0", timeout=TIMEOUT)
+
+    # Export the SVG; it parses and has filled paths.
+    with page.expect_download(timeout=TIMEOUT) as dl:
+        page.click("button.export[data-what='svg']")
+    target = ARTIFACTS / "browser-export.svg"
+    dl.value.save_as(str(target))
+    svg = svgelements.SVG.parse(io.BytesIO(target.read_bytes()))
+    assert sum(isinstance(e, svgelements.Path) for e in svg.elements()) >= 2
+
+    # What the browsers show is what the log replays to.
+    assert body(page, "hash") == replay(server.store, doc_id).state_hash
+    assert errors == [] and errors2 == []
+    page2.context.close()
+    page.context.close()
+
+
+def test_view_only_link_watches_but_cannot_edit(server, browser):
+    # Playwright's sync API owns this thread's event loop: create the document with urllib.
+    req = urllib.request.Request(
+        f"{server.url}/api/documents?max_side=200", data=shapes_png(), method="POST"
+    )
+    with urllib.request.urlopen(req, timeout=60) as r:
+        doc = json.loads(r.read())
+    page, errors = open_page(
+        browser, f"{server.url}/#doc={doc['doc_id']}&token={doc['view_token']}"
+    )
+    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    assert body(page, "access") == "view"
+    assert page.is_disabled("#lambda") and page.is_disabled(
+        "button.brush[data-brush='split.stroke']"
+    )
+    brush(page, SQUARE_LOOP, "a")
+    page.wait_for_selector(".toast:has-text('view-only')", timeout=TIMEOUT)
+    assert server.store.event_count(doc["doc_id"]) == 1
+    assert errors == []
+    page.context.close()
