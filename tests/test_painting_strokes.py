@@ -25,7 +25,9 @@ def bar_image(width: int, top: int = 18) -> np.ndarray:
 @pytest.mark.parametrize("width", [5, 9, 13])
 def test_bar_becomes_one_stroke_along_its_axis_with_its_width(grouping, width):
     img = bar_image(width)
-    strokes = paint(img, PaintConfig(levels=12, grouping=grouping))
+    # width_scale 1: the stroke list's widths are then the medial widths themselves (the
+    # default paints 1.5 times wider to overlap neighbours).
+    strokes = paint(img, PaintConfig(levels=12, grouping=grouping, width_scale=1.0))
     labels = segment_luminance(img, 12)
     bar_id = labels[18 + width // 2, 60]
     bar = [s for s in strokes if s.segment == bar_id]
@@ -37,6 +39,9 @@ def test_bar_becomes_one_stroke_along_its_axis_with_its_width(grouping, width):
     # Along the bar: from near one end to near the other (12..108).
     assert s.points[:, 0].min() <= 12 + width and s.points[:, 0].max() >= 108 - width
     assert s.color == (220, 180, 120)
+    wide = paint(img, PaintConfig(levels=12, grouping=grouping))
+    (w15,) = [s for s in wide if s.segment == bar_id]
+    assert np.allclose(w15.widths, 1.5 * s.widths, atol=0.002)
 
 
 def noisy_band(seed: int) -> tuple[np.ndarray, np.ndarray]:

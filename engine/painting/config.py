@@ -43,9 +43,11 @@ class PaintConfig:
     cross_region: bool = False
     cross_region_color: float = 24.0
     sample_step: float = 2.0
-    # Rendering.
+    # Rendering. The brush is wider than the medial axis's inscribed disc by ``width_scale``:
+    # the strict ridge set misses corners and the Filbert tips taper, and painters overlap
+    # strokes (1.5 measured +2 dB PSNR over 1.0 on chelsea at 48 levels, same strokes).
     alpha: float = 0.85
-    width_scale: float = 1.0
+    width_scale: float = 1.5
     taper_off: float = 1.0
     color_jitter: float = 0.03
     ridge: float = 0.12
