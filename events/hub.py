@@ -31,7 +31,15 @@ import numpy as np
 from scipy import ndimage
 
 from engine.contour_graph import OUTSIDE
-from engine.document import Base, State, region_labels, state_faces, state_hash
+from engine.document import (
+    Base,
+    Content,
+    State,
+    content_graph,
+    region_labels,
+    state_faces,
+    state_hash,
+)
 from events.schema import MAX_AUTHOR, EventValidationError, ValidEvent, validate_event
 
 PROTOCOL_VERSION = 1
@@ -371,19 +379,41 @@ def encode_base(base: Base) -> dict:
     }
 
 
+def encode_added(base: Base, content: Content) -> dict | None:
+    """The edges a Freehand insertion appended (ids ``first`` .. ``first + n - 1``), in the
+    same encoding as :func:`encode_base` with ``offsets`` relative to the first added edge;
+    None while the map is the Base's. Retired edges need nothing: they are never visible."""
+    g = content_graph(base, content)
+    first = base.graph.n_edges
+    if g.n_edges == first:
+        return None
+    offs = g.offsets[first:]
+    return {
+        "first": first,
+        "n": g.n_edges - first,
+        "points": _b64(g.points[offs[0] : offs[-1]].astype("<u2")),
+        "offsets": _b64((offs - offs[0]).astype("<i4")),
+        "strength": _b64(g.edge_strength[first:].astype("<f4")),
+    }
+
+
 def _geometry_json(poly: np.ndarray) -> list[float]:
     return [round(float(v), 3) for v in np.asarray(poly, dtype=np.float64).reshape(-1)]
 
 
 def encode_state(base: Base, state: State, seq: int) -> dict:
-    """A State after ``seq``: λ, visibility (bit-packed, little bit order, E bits), the forced
-    marks that are not 0 as ``[edge, mark]``, the geometry overrides as flat ``[x0, y0, ...]``.
+    """A State after ``seq``: λ, visibility (bit-packed, little bit order, one bit per edge of
+    the State's map: ``n_edges`` ≥ the Base's after Freehand insertions, whose appended edges
+    are in ``added``), the forced marks that are not 0 as ``[edge, mark]``, the geometry
+    overrides as flat ``[x0, y0, ...]``.
     """
     f = state_faces(base, state)
     c = state.content
     forced = np.flatnonzero(c.forced)
     return {
         "seq": seq,
+        "n_edges": int(f.visible.shape[0]),
+        "added": encode_added(base, c),
         "state_hash": state_hash(state),
         "lambda": c.lam,
         "visible": _b64(np.packbits(f.visible, bitorder="little")),
@@ -401,12 +431,18 @@ def encode_diff(base: Base, old: State, new: State, diff: dict | None) -> dict:
     of changed edges (``null`` where an override was removed)."""
     out = dict(diff or {})
     oc, nc = old.content, new.content
-    changed = np.flatnonzero(oc.forced != nc.forced)
-    out["forced"] = [[int(k), int(nc.forced[k])] for k in changed]
+    n = max(oc.forced.shape[0], nc.forced.shape[0])
+    fo, fn = np.zeros(n, np.int8), np.zeros(n, np.int8)
+    fo[: oc.forced.shape[0]], fn[: nc.forced.shape[0]] = oc.forced, nc.forced
+    changed = np.flatnonzero(fo != fn)
+    out["forced"] = [[int(k), int(fn[k])] for k in changed]
     geom = {}
     for k in out.get("geometry", []):
         geom[str(k)] = _geometry_json(nc.geometry[k]) if k in nc.geometry else None
     out["geometry"] = geom
+    out["n_edges"] = int(state_faces(base, new).visible.shape[0])
+    if out.get("topology_changed"):
+        out["added"] = encode_added(base, nc)
     out["state_hash"] = state_hash(new)
     out["undo"], out["redo"] = len(new.undo_stack), len(new.redo_stack)
     return out
@@ -428,7 +464,7 @@ def region_summary(base: Base, state: State, *, limit: int = 50) -> list[dict]:
     f = state_faces(base, state)
     n = f.n_regions
     area = np.bincount(labels.reshape(-1), minlength=n)
-    g = base.graph
+    g = content_graph(base, state.content)
     vis = np.flatnonzero(f.visible)
     a = g.edge_regions[vis, 0]
     b = g.edge_regions[vis, 1]

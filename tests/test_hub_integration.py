@@ -368,3 +368,35 @@ def test_http_create_download_and_refusals(server):
             assert json.loads(await ws.recv())["type"] == "pong"
 
     run(go())
+
+
+def test_freehand_edges_reach_every_mirror_and_undo_takes_them_back(server):
+    async def go():
+        doc = await new_doc(server)
+        a = await HubClient.connect(server.url, doc["doc_id"], doc["edit_token"])
+        b = await HubClient.connect(server.url, doc["doc_id"], doc["view_token"])
+        n0 = a.base.n_edges
+        # A manual line from frame to frame through the background between the shapes.
+        line = [[100.0, 1.0], [100.0, 80.0], [100.0, 159.0]]
+        m = await a.submit("freehand.stroke", {"points": line, "radius": 3.0, "mode": "manual"})
+        d = m["diff"]
+        assert d["topology_changed"] and d["n_edges"] > n0 and d["added"]["first"] == n0
+        await b.until(lambda: b.seq == m["event"]["seq"])
+        r = replayed(server, doc["doc_id"])
+        vis = state_faces(r.base, r.state).visible
+        for c in (a, b):
+            assert c.state.visible.shape == vis.shape and np.array_equal(c.state.visible, vis)
+            assert c.state.added["n"] == d["n_edges"] - n0
+        # A client joining now gets the added edges in its snapshot.
+        c = await HubClient.connect(server.url, doc["doc_id"], doc["view_token"])
+        assert np.array_equal(c.state.visible, vis) and c.state.added == a.state.added
+        u = await a.submit("undo", {})
+        assert u["diff"]["n_edges"] == n0 and u["diff"]["added"] is None
+        await b.until(lambda: b.seq == u["event"]["seq"])
+        r = replayed(server, doc["doc_id"])
+        assert b.state.state_hash == r.state_hash
+        assert np.array_equal(b.state.visible, state_faces(r.base, r.state).visible)
+        for x in (a, b, c):
+            await x.close()
+
+    run(go())

@@ -78,11 +78,14 @@ class MirrorState:
     forced: dict[int, int] = field(default_factory=dict)
     geometry: dict[int, list[float]] = field(default_factory=dict)
     regions: int = 0
+    #: Edges appended by Freehand insertions (``encode_added`` form), None while there are none.
+    added: dict | None = None
 
     @classmethod
     def decode(cls, d: dict, n_edges: int) -> MirrorState:
+        n = d.get("n_edges", n_edges)
         bits = np.frombuffer(base64.b64decode(d["visible"]), dtype=np.uint8)
-        visible = np.unpackbits(bits, bitorder="little")[:n_edges].astype(bool)
+        visible = np.unpackbits(bits, bitorder="little")[:n].astype(bool)
         return cls(
             seq=d["seq"],
             state_hash=d["state_hash"],
@@ -91,7 +94,15 @@ class MirrorState:
             forced={int(k): int(m) for k, m in d["forced"]},
             geometry={int(k): v for k, v in d["geometry"].items()},
             regions=d.get("regions", 0),
+            added=d.get("added"),
         )
+
+    def _resize(self, n: int) -> None:
+        if n > self.visible.shape[0]:
+            self.visible = np.concatenate([self.visible, np.zeros(n - self.visible.shape[0], bool)])
+        elif n < self.visible.shape[0]:
+            self.visible = self.visible[:n].copy()
+            self.forced = {k: m for k, m in self.forced.items() if k < n}
 
     def apply(self, msg: dict) -> None:
         """Fold one ``event`` broadcast in; raises if it is not the next seq."""
@@ -101,6 +112,10 @@ class MirrorState:
         diff = msg.get("diff")
         if diff:
             self.lam = diff.get("lambda", self.lam)
+            n = diff.get("n_edges", self.visible.shape[0])
+            self._resize(max(n, self.visible.shape[0]))  # edges an undo removes are "hidden"
+            if "added" in diff:
+                self.added = diff["added"]
             self.visible[np.asarray(diff.get("shown", []), dtype=np.int64)] = True
             self.visible[np.asarray(diff.get("hidden", []), dtype=np.int64)] = False
             for k, m in diff.get("forced", []):
@@ -114,6 +129,7 @@ class MirrorState:
                 else:
                     self.geometry[int(k)] = g
             self.regions = diff.get("regions_after", self.regions)
+            self._resize(n)
         self.state_hash = msg["event"]["state_hash"]
         self.seq = seq
 

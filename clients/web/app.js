@@ -228,10 +228,10 @@ function onEvent(msg) {
   app.channel.lastSeq = app.live.seq;
   const d = msg.diff;
   if (d && app.mode === "live") {
-    app.view.flash(d.shown, "#2e9d44", app.live.geometry);
-    app.view.flash(d.hidden, "#d0342c", app.live.geometry, true);
+    app.view.flash(d.shown, "#2e9d44", app.live);
+    app.view.flash(d.hidden, "#d0342c", app.live, true);
     const reshaped = Object.keys(d.geometry).map(Number);
-    app.view.flash(reshaped, "#2f6fd6", app.live.geometry);
+    app.view.flash(reshaped, "#2f6fd6", app.live);
   }
   if (app.pending.has(ev.event_id)) {
     app.pending.delete(ev.event_id);

@@ -32,12 +32,29 @@ export class Mirror {
     this.regions = s.regions;
     this.undo = s.undo;
     this.redo = s.redo;
+    const n = s.n_edges ?? base.nEdges;
     const bits = b64bytes(s.visible);
-    this.visible = new Uint8Array(base.nEdges);
-    for (let k = 0; k < base.nEdges; k++) this.visible[k] = (bits[k >> 3] >> (k & 7)) & 1;
-    this.forced = new Int8Array(base.nEdges);
+    this.visible = new Uint8Array(n);
+    for (let k = 0; k < n; k++) this.visible[k] = (bits[k >> 3] >> (k & 7)) & 1;
+    this.forced = new Int8Array(n);
     for (const [k, m] of s.forced) this.forced[k] = m;
     this.geometry = new Map(Object.entries(s.geometry).map(([k, v]) => [Number(k), v]));
+    this.added = decodeAdded(s.added);
+  }
+
+  get nEdges() {
+    return this.visible.length;
+  }
+
+  // Freehand insertions change how many edges the map has (undo can shrink it again).
+  resize(n) {
+    if (n === this.visible.length) return;
+    const v = new Uint8Array(n);
+    const f = new Int8Array(n);
+    v.set(this.visible.subarray(0, Math.min(n, this.visible.length)));
+    f.set(this.forced.subarray(0, Math.min(n, this.forced.length)));
+    this.visible = v;
+    this.forced = f;
   }
 
   get nVisible() {
@@ -53,6 +70,8 @@ export class Mirror {
     const d = msg.diff;
     if (d) {
       this.lambda = d.lambda;
+      if (d.n_edges !== undefined) this.resize(d.n_edges);
+      if ("added" in d) this.added = decodeAdded(d.added);
       for (const k of d.shown) this.visible[k] = 1;
       for (const k of d.hidden) this.visible[k] = 0;
       for (const [k, m] of d.forced) this.forced[k] = m;
@@ -71,20 +90,36 @@ export class Mirror {
 
   // A local preview of a threshold (no orphan cleanup: the hub's answer replaces it).
   previewVisible(lambda) {
-    const v = new Uint8Array(this.base.nEdges);
+    const v = new Uint8Array(this.nEdges);
     const s = this.base.strength;
+    const a = this.added;
     for (let k = 0; k < v.length; k++) {
       const f = this.forced[k];
-      v[k] = f === 1 || (f === 0 && s[k] > lambda) ? 1 : 0;
+      const st = k < s.length ? s[k] : a ? a.strength[k - a.first] : 0;
+      v[k] = f === 1 || (f === 0 && st > lambda) ? 1 : 0;
     }
     return v;
   }
 }
 
-// A Path2D of the edges whose flag is set, in image pixel units.
-export function edgesPath(base, flags, geometry, only = null) {
+// Edges appended by Freehand insertions: ids first .. first + n - 1, offsets relative.
+function decodeAdded(a) {
+  if (!a) return null;
+  return {
+    first: a.first,
+    n: a.n,
+    points: new Uint16Array(b64bytes(a.points).buffer),
+    offsets: new Int32Array(b64bytes(a.offsets).buffer),
+    strength: new Float32Array(b64bytes(a.strength).buffer),
+  };
+}
+
+// A Path2D of the edges whose flag is set (or of the ids in `only`), in image pixel units;
+// `mirror` gives the geometry overrides and the edges Freehand added.
+export function edgesPath(base, flags, mirror, only = null) {
   const path = new Path2D();
-  const { points, offsets } = base;
+  const geometry = mirror && mirror.geometry;
+  const added = mirror && mirror.added;
   const add = (k) => {
     const g = geometry && geometry.get(k);
     if (g) {
@@ -92,15 +127,24 @@ export function edgesPath(base, flags, geometry, only = null) {
       for (let i = 2; i < g.length; i += 2) path.lineTo(g[i], g[i + 1]);
       return;
     }
-    const a = offsets[k];
-    const b = offsets[k + 1];
+    let points = base.points;
+    let offsets = base.offsets;
+    let j = k;
+    if (k >= base.nEdges) {
+      if (!added || k - added.first >= added.n) return;
+      points = added.points;
+      offsets = added.offsets;
+      j = k - added.first;
+    }
+    const a = offsets[j];
+    const b = offsets[j + 1];
     path.moveTo(points[2 * a], points[2 * a + 1]);
     for (let i = a + 1; i < b; i++) path.lineTo(points[2 * i], points[2 * i + 1]);
   };
   if (only) {
     for (const k of only) add(k);
   } else {
-    for (let k = 0; k < base.nEdges; k++) if (flags[k]) add(k);
+    for (let k = 0; k < flags.length; k++) if (flags[k]) add(k);
   }
   return path;
 }

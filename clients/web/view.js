@@ -46,14 +46,14 @@ export class View {
     this.fit();
   }
 
-  setVisible(mirrorLike, visible) {
-    this.path = edgesPath(this.base, visible, mirrorLike.geometry);
+  setVisible(mirror, visible) {
+    this.path = edgesPath(this.base, visible, mirror);
     this.dirty = true;
   }
 
-  flash(edges, colour, geometry, dash = false) {
+  flash(edges, colour, mirror, dash = false) {
     if (!edges.length) return;
-    const path = edgesPath(this.base, null, geometry, edges);
+    const path = edgesPath(this.base, null, mirror, edges);
     this.flashes.push({ path, colour, dash, until: performance.now() + 1600 });
     this.dirty = true;
   }

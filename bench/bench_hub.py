@@ -1,0 +1,327 @@
+"""Load benchmark of the live hub: 50 clients on one document, 20 strokes/s in total.
+
+    .venv/bin/python -m bench.bench_hub [--clients 50] [--rate 20] [--seconds 60]
+
+Runs, on this machine, each server in its own process and all clients in this one:
+
+1. the hub (``brushgraph serve`` on a fresh SQLite file, synchronous=FULL): every client sends
+   its share of brush strokes (Split / Merge / Smooth, random short paths from a fixed seed);
+   for every stroke and every client the latency from the author's send to that client's
+   receipt of the broadcast. "Excluding the brush's own compute" subtracts the time the
+   engine takes to apply that same event, measured afterwards by folding the stored log in
+   this process (``apply_event`` timed per event).
+2. the floor: a bare ``websockets`` server that broadcasts (``websockets.broadcast``) a message
+   of the same size as the hub's broadcast of the same stroke to the same clients.
+3. a λ change's round trip from one client (threshold.set sent → its broadcast received), with
+   all clients connected and no other load.
+
+"Nothing lost": every client received every stroke's event exactly once, in seq order, and the
+store holds exactly the strokes sent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import io
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+
+FLOOR_OVERHEAD = len(json.dumps({"id": str(uuid.uuid4()), "pad": ""}))
+
+
+def pct(values, q) -> float:
+    return float(np.percentile(np.asarray(values), q)) if len(values) else float("nan")
+
+
+# --- servers ---------------------------------------------------------------------------------
+
+
+async def floor_server() -> None:
+    from websockets.asyncio.server import broadcast, serve  # noqa: PLC0415
+
+    clients = set()
+
+    async def handler(ws):
+        clients.add(ws)
+        try:
+            async for raw in ws:
+                m = json.loads(raw)
+                out = json.dumps({"id": m["id"], "pad": "x" * max(0, m["size"] - FLOOR_OVERHEAD)})
+                broadcast(clients, out)
+        finally:
+            clients.discard(ws)
+
+    async with serve(handler, "127.0.0.1", 0, max_size=None) as server:
+        print(server.sockets[0].getsockname()[1], flush=True)
+        await asyncio.Future()
+
+
+def start(cmd: list[str], env=None) -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env)
+    line = proc.stdout.readline().strip()
+    if not line:
+        raise SystemExit(f"server did not start: {cmd}")
+    return proc, line
+
+
+# --- workload ------------------------------------------------------------------------------------
+
+
+def strokes(n: int, width: int, height: int, seed: int = 5) -> list[tuple[str, dict]]:
+    rng = np.random.default_rng(seed)
+    kinds = ["split.stroke", "merge.stroke", "smooth.stroke"]
+    out = []
+    for _ in range(n):
+        kind = kinds[int(rng.integers(0, 3))]
+        p = rng.uniform([8, 8], [width - 8, height - 8])
+        pts = [p.copy()]
+        for _ in range(int(rng.integers(4, 16))):
+            p = np.clip(p + rng.normal(0, 3, 2), 1, [width - 1, height - 1])
+            pts.append(p.copy())
+        payload = {
+            "points": [[round(float(x), 2), round(float(y), 2)] for x, y in pts],
+            "radius": float(rng.uniform(3, 8)),
+        }
+        out.append((kind, payload))
+    return out
+
+
+class Receiver:
+    """One client's socket: records when each message id arrives (and the order of seqs)."""
+
+    def __init__(self, ws, hub: bool):
+        self.ws = ws
+        self.hub = hub
+        self.arrivals: dict[str, list[float]] = {}
+        self.seqs: list[int] = []
+        self.sizes: dict[str, int] = {}
+        self.task = asyncio.create_task(self.run())
+
+    async def run(self):
+        try:
+            async for raw in self.ws:
+                t = time.perf_counter()
+                m = json.loads(raw)
+                if self.hub:
+                    if m.get("type") != "event":
+                        continue
+                    key = m["event"]["event_id"]
+                    self.seqs.append(m["event"]["seq"])
+                    self.sizes[key] = len(raw)
+                else:
+                    key = m["id"]
+                self.arrivals.setdefault(key, []).append(t)
+        except Exception:  # noqa: BLE001 (a closed socket ends the run)
+            pass
+
+
+async def run_load(
+    urls: list[str], hello, make_msg, n_strokes: int, rate: float, hub: bool
+) -> tuple[dict, list[Receiver]]:
+    from websockets.asyncio.client import connect  # noqa: PLC0415
+
+    wss = []
+    for u in urls:
+        ws = await connect(u, max_size=None, open_timeout=60)
+        if hello is not None:
+            await ws.send(json.dumps(hello))
+            json.loads(await ws.recv())  # welcome
+        wss.append(ws)
+    receivers = [Receiver(ws, hub) for ws in wss]
+    await asyncio.sleep(0.5)
+    sent: dict[str, float] = {}
+    t0 = time.perf_counter() + 0.2
+    for i in range(n_strokes):
+        delay = t0 + i / rate - time.perf_counter()
+        if delay > 0:
+            await asyncio.sleep(delay)
+        key, text = make_msg(i)
+        sent[key] = time.perf_counter()
+        await wss[i % len(wss)].send(text)
+    deadline = time.perf_counter() + 30
+    while time.perf_counter() < deadline:
+        if all(len(r.arrivals) >= n_strokes for r in receivers):
+            break
+        await asyncio.sleep(0.05)
+    await asyncio.sleep(0.3)
+    for ws in wss:
+        await ws.close()
+    return sent, receivers
+
+
+def latencies(sent: dict, receivers: list[Receiver], subtract: dict | None = None):
+    out, lost, dup = [], 0, 0
+    for r in receivers:
+        for key, t_send in sent.items():
+            got = r.arrivals.get(key, [])
+            if not got:
+                lost += 1
+                continue
+            dup += len(got) - 1
+            out.append((got[0] - t_send) * 1000 - (subtract or {}).get(key, 0.0))
+    return out, lost, dup
+
+
+# --- main ----------------------------------------------------------------------------------------
+
+
+def brush_compute_ms(db_url: str, doc_id: str) -> dict[str, float]:
+    """Time the engine applying each stored event, in log order, on the document's Base."""
+    from engine.document import apply_event, initial_state  # noqa: PLC0415
+    from events.replay import load_base  # noqa: PLC0415
+    from events.store import Store  # noqa: PLC0415
+
+    store = Store(db_url)
+    try:
+        doc = store.get_document(doc_id)
+        base = load_base(store, doc)
+        state = initial_state(base)
+        out = {}
+        for ev in store.read(doc_id, 1):
+            t = time.perf_counter()
+            state, _, _ = apply_event(base, state, ev.type, ev.payload, ev.event_id)
+            out[ev.event_id] = (time.perf_counter() - t) * 1000
+        return out
+    finally:
+        store.close()
+
+
+async def main_async(args) -> int:
+    from PIL import Image  # noqa: PLC0415
+    from skimage import data  # noqa: PLC0415
+
+    from clients.python.client import create_document  # noqa: PLC0415
+
+    n_strokes = int(args.rate * args.seconds)
+    tmp = Path(tempfile.mkdtemp(prefix="bench_hub_"))
+    db_url = f"sqlite:///{tmp / 'hub.db'}"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    hub_proc, url = start(
+        [sys.executable, "-m", "brushgraph", "serve", "--db", db_url, "--port", "0",
+         "--cache-dir", str(tmp / "cache")],
+        env,
+    )  # fmt: skip
+    url = url.rstrip("/")
+    try:
+        buf = io.BytesIO()
+        Image.fromarray(data.astronaut()).save(buf, "PNG")
+        doc = await create_document(url, buf.getvalue(), title="bench", max_side=args.side)
+        work = strokes(n_strokes, doc["width"], doc["height"])
+        ids = [str(uuid.uuid4()) for _ in work]
+        ws_url = url.replace("http://", "ws://") + f"/ws/{doc['doc_id']}"
+
+        def hub_msg(i):
+            kind, payload = work[i]
+            ev = {"type": kind, "payload": payload, "event_id": ids[i]}
+            return ids[i], json.dumps({"type": "intent", "event": ev})
+
+        hello = {"type": "hello", "token": doc["edit_token"], "name": "bench"}
+        print(
+            f"hub: {args.clients} clients, {n_strokes} strokes at {args.rate}/s on a "
+            f"{doc['width']}x{doc['height']} document…",
+            file=sys.stderr,
+        )
+        sent, recv = await run_load(
+            [ws_url] * args.clients, hello, hub_msg, n_strokes, args.rate, hub=True
+        )
+        compute = brush_compute_ms(db_url, doc["doc_id"])
+        raw, lost, dup = latencies(sent, recv)
+        excl, _, _ = latencies(sent, recv, compute)
+        in_order = all(r.seqs == sorted(r.seqs) and len(set(r.seqs)) == len(r.seqs) for r in recv)
+        from events.store import Store  # noqa: PLC0415
+
+        st = Store(db_url)
+        stored = st.event_count(doc["doc_id"]) - 1
+        st.close()
+        sizes = [recv[0].sizes.get(k, 0) for k in ids]
+
+        # λ round trip from one client (everyone still connected).
+        from clients.python.client import HubClient  # noqa: PLC0415
+
+        clients = [
+            await HubClient.connect(url, doc["doc_id"], doc["view_token"])
+            for _ in range(args.clients - 1)
+        ]
+        me = await HubClient.connect(url, doc["doc_id"], doc["edit_token"])
+        rts = []
+        for i in range(args.lambda_trips):
+            t = time.perf_counter()
+            await me.submit("threshold.set", {"lambda": 0.08 + 0.3 * (i % 2)})
+            rts.append((time.perf_counter() - t) * 1000)
+        lam_edges = me.events[-1]["diff"]["edges_changed"]
+        for c in [*clients, me]:
+            await c.close()
+    finally:
+        hub_proc.terminate()
+        hub_proc.wait(10)
+
+    floor_proc, port = start([sys.executable, "-m", "bench.bench_hub", "--floor-server"], env)
+    try:
+        fl_ids = [str(uuid.uuid4()) for _ in work]
+
+        def floor_msg(i):
+            return fl_ids[i], json.dumps({"id": fl_ids[i], "size": sizes[i]})
+
+        print("floor: bare websockets broadcast of the same sizes…", file=sys.stderr)
+        f_sent, f_recv = await run_load(
+            [f"ws://127.0.0.1:{port}"] * args.clients, None, floor_msg, n_strokes, args.rate, False
+        )
+        floor, f_lost, _ = latencies(f_sent, f_recv)
+    finally:
+        floor_proc.terminate()
+        floor_proc.wait(10)
+
+    p99_floor = pct(floor, 99)
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
+    print(
+        f"workload: {args.clients} clients, {n_strokes} strokes ({args.rate}/s for "
+        f"{args.seconds} s), broadcast size p50 {pct(sizes, 50):.0f} B, max {max(sizes)} B"
+    )
+    print(f"{'':34} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}")
+    for name, v in [
+        ("hub edit→broadcast (all)", raw),
+        ("hub, excluding brush compute", excl),
+        ("floor: bare websockets broadcast", floor),
+        ("brush compute (engine apply)", list(compute.values())),
+    ]:
+        print(f"{name:34} {pct(v, 50):8.2f} {pct(v, 99):8.2f} {max(v):8.2f}")
+    print(f"p99 excluding compute / floor p99: {pct(excl, 99) / p99_floor:.2f}× (target ≤ 3×)")
+    print(
+        f"lost: hub {lost}, floor {f_lost}; duplicates {dup}; every client in seq order: "
+        f"{in_order}; stored {stored} of {n_strokes} sent"
+    )
+    print(
+        f"λ round trip ({args.lambda_trips}×, {lam_edges} edges changed, {args.clients} "
+        f"clients): p50 {pct(rts, 50):.2f} ms, p99 {pct(rts, 99):.2f} ms (target ≤ 30 ms)"
+    )
+    return 0 if lost == 0 and dup == 0 and in_order and stored == n_strokes else 1
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m bench.bench_hub", description=__doc__.split("\n")[0]
+    )
+    p.add_argument("--clients", type=int, default=50)
+    p.add_argument("--rate", type=float, default=20.0, help="strokes per second in total")
+    p.add_argument("--seconds", type=float, default=60.0)
+    p.add_argument("--side", type=int, default=512, help="working size of the document")
+    p.add_argument("--lambda-trips", type=int, default=50)
+    p.add_argument("--floor-server", action="store_true", help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.floor_server:
+        asyncio.run(floor_server())
+        return 0
+    return asyncio.run(main_async(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
