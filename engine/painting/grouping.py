@@ -178,15 +178,17 @@ def _pairs(pos: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
         e = np.zeros(0, np.int64)
         return e, e, np.zeros(0)
     tree = cKDTree(pos)
-    hits = tree.query_ball_point(pos, reach, return_sorted=True)
+    hits = tree.query_ball_point(pos, reach)
     counts = np.array([len(h) for h in hits])
     i = np.repeat(np.arange(len(pos)), counts)
     j = np.concatenate(hits).astype(np.int64) if counts.sum() else np.zeros(0, np.int64)
+    d = np.hypot(*(pos[i] - pos[j]).T)
+    # Each pair once: from the lower index, or from the higher when the lower's reach misses it.
+    keep = (i < j) | ((i > j) & (d > reach[j]))
+    i, j, d = i[keep], j[keep], d[keep]
     lo, hi = np.minimum(i, j), np.maximum(i, j)
-    keep = lo != hi
-    key = np.unique(lo[keep] * len(pos) + hi[keep])
-    i, j = key // len(pos), key % len(pos)
-    return i, j, np.hypot(*(pos[i] - pos[j]).T)
+    order = np.lexsort((hi, lo))
+    return lo[order], hi[order], d[order]
 
 
 def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
@@ -234,6 +236,12 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
         k_end, o, e, dist = k_end[ok], o[ok], e[ok], dist[ok]
         dcol = np.abs(tok.color[o] - tok.color[e]).mean(1) / 255.0
         cost = dist / reach[k_end] + 4 * dcol
+        # Each end takes at most one orphan per pass: its three cheapest are enough to try.
+        by_end = np.lexsort((o, cost, k_end))
+        first = np.r_[0, np.flatnonzero(np.diff(k_end[by_end])) + 1]
+        rank = np.arange(len(by_end)) - np.repeat(first, np.diff(np.r_[first, len(by_end)]))
+        top = by_end[rank < 3]
+        k_end, o, e, cost = k_end[top], o[top], e[top], cost[top]
         used: set[int] = set()
         new_e, new_v, new_r = [], [], []
         for c in np.lexsort((o, k_end, cost)):
