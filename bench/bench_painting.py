@@ -121,14 +121,16 @@ def _spline_stroke(x, y, radius, ref, canvas, gx, gy, min_len=4, max_len=16) -> 
 
 
 def run_ours(img: np.ndarray, levels: int):
+    """Paint and render; times are (wall, CPU) seconds: on a shared, loaded machine the CPU
+    time of this single-threaded work is what an idle machine's wall time would be."""
     cfg = PaintConfig(levels=levels)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sl = paint(img, cfg)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     styled = render(sl, cfg, underpainting=make_underpainting(img, sl, cfg))
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     clean = render(sl, CLEAN, underpainting=ground(img))
-    return sl, t1 - t0, t2 - t1, clean, styled
+    return sl, (t1 - t0, c1 - c0), (t2 - t1, c2 - c1), clean, styled
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,7 +152,8 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append((name, side, levels, len(sl), t_paint, t_render, psnr, ssim))
                 print(
                     f"ours      {name:9s} {side:4d} levels {levels:3d}: {len(sl):6d} strokes "
-                    f"paint {t_paint:5.2f} s render {t_render:5.2f} s  "
+                    f"paint {t_paint[0]:5.2f} s (cpu {t_paint[1]:5.2f}) render "
+                    f"{t_render[0]:5.2f} s (cpu {t_render[1]:5.2f})  "
                     f"PSNR {psnr:5.2f} SSIM {ssim:.3f}", flush=True,
                 )  # fmt: skip
                 if side == 512 and name in ("chelsea", "coffee"):
@@ -189,9 +192,12 @@ def main(argv: list[str] | None = None) -> int:
             o = f"{ours[6]:.2f} ({ours[3]} strokes, {ours[2]} lv)" if ours else "none that few"
             print(f"| {name} | {side} | {best[5]:.2f} ({best[3]}) | {o} |")
     print("\n## time per painting at 1024 (target <= 3 s)\n")
-    for name, side, levels, _n, tp, tr, _p, _s in rows:
+    print("| image | levels | strokes | paint wall (cpu) s | render wall (cpu) s | total cpu s |")
+    print("|---|---|---|---|---|---|")
+    for name, side, levels, n, tp, tr, _p, _s in rows:
         if side == 1024:
-            print(f"{name} {levels} levels: paint {tp:.2f} s + render {tr:.2f} s = {tp + tr:.2f} s")
+            print(f"| {name} | {levels} | {n} | {tp[0]:.2f} ({tp[1]:.2f}) | {tr[0]:.2f} "
+                  f"({tr[1]:.2f}) | {tp[1] + tr[1]:.2f} |")  # fmt: skip
     if tiles and args.sheet:
         _contact_sheet(tiles, rows, Path(args.sheet))
     print(f"\nload average at end {os.getloadavg()[0]:.1f}")
