@@ -38,7 +38,7 @@ def edge_cracks(points: np.ndarray, offsets: np.ndarray):
     """The cracks of every edge of a polyline set on the corner grid.
 
     Returns ``edge`` (C,) int64 (the polyline each crack belongs to), ``x, y`` (C,) int64 the
-    crack's lower-left... more exactly its minimal corner, and ``vertical`` (C,) bool.
+    crack's minimal corner (smallest x and y of its two ends), and ``vertical`` (C,) bool.
     """
     p = points.astype(np.int64)
     n_edges = offsets.shape[0] - 1

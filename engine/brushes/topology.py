@@ -302,16 +302,16 @@ def insert_path(
         new_labels[y0:y1, x0:x1], _EMPTY_I32, _EMPTY_I32, np.zeros(0, np.float32)
     )
     lreg = local.edge_regions
+    # keep the edges with a side in a crossed or new leaf: exact, since every corner of those
+    # pixels has its four pixels inside the window; a kept edge touching OUTSIDE lies on the
+    # image border (crossed pixels are at least one pixel inside any other window side)
     keep = np.isin(lreg, affected_leaves).any(axis=1)
-    # local frame edges are real only on the image border; those with a crossed side are
     lk = np.flatnonzero(keep)
     lpts_list = [local.points[local.offsets[k] : local.offsets[k + 1]] for k in lk.tolist()]
     lengths = np.array([p.shape[0] for p in lpts_list], dtype=np.int64)
     loffsets = np.r_[0, np.cumsum(lengths)].astype(np.int64)
     lpoints = (np.concatenate(lpts_list) + np.array([x0, y0], np.int32)).astype(np.int32)
     lregions = lreg[lk]
-    # region ids of the crop trace are real leaf ids except OUTSIDE from the crop padding;
-    # a kept edge touching OUTSIDE lies on the image border (crossed pixels are inside)
     lnodes_local = local.edge_nodes[lk]
 
     old_aff = np.flatnonzero(live & np.isin(g.edge_regions, crossed).any(axis=1))
