@@ -43,19 +43,26 @@ def _long_edges(g, mask, min_len):
 
 
 def split_strokes(base, state, rng, n):
+    """A third each: Cut along a hidden edge between two visible junctions, Cut-like along
+    any hidden edge, a broad Paint gesture."""
     g = base.graph
     f = state_faces(base, state)
     ids = _long_edges(g, ~f.visible, 25)
+    on_vis = np.zeros(g.n_nodes, dtype=bool)
+    vn = g.edge_nodes[f.visible].reshape(-1)
+    on_vis[vn[vn >= 0]] = True
+    en = np.maximum(g.edge_nodes, 0)
+    bridge = _long_edges(g, ~f.visible & (g.edge_nodes[:, 0] >= 0) & on_vis[en].all(axis=1), 12)
     out = []
     for i in range(n):
-        k = int(rng.choice(ids))
+        k = int(rng.choice(bridge if i % 3 == 0 else ids))
         p = g.edge_points(k).astype(float)
         if i % 3 == 2:  # a broad Paint gesture around the edge
             c = p[len(p) // 2]
             pts = c + rng.normal(0, 12, (8, 2))
             out.append({"points": pts.tolist(), "radius": float(rng.choice([15, 25]))})
-        else:  # a Cut gesture along it
-            pts = p[::5] + rng.normal(0, 1.0, p[::5].shape)
+        else:  # a Cut gesture along it, from end to end
+            pts = np.r_[p[:1], p[::4] + rng.normal(0, 1.0, p[::4].shape), p[-1:]]
             out.append({"points": pts.tolist(), "radius": float(rng.choice([3, 6]))})
     return out
 
@@ -99,6 +106,7 @@ def freehand_strokes(base, state, rng, n):
 def run(base, kind, payloads):
     state = initial_state(base)
     handler_ms, cpu_ms, total_ms, applied = [], [], [], []
+    behaviours: dict[str, int] = {}
     for payload in payloads:
         t0, c0 = time.perf_counter(), time.process_time()
         BRUSHES[kind](base, state.content, payload, "")
@@ -109,8 +117,16 @@ def run(base, kind, payloads):
         cpu_ms.append((c1 - c0) * 1e3)
         total_ms.append((t2 - t1) * 1e3)
         applied.append(bool(rep.get("applied")))
+        b = f"{rep.get('behaviour')}{'' if rep.get('applied') else ' (refused)'}"
+        behaviours[b] = behaviours.get(b, 0) + 1
         state = state2
-    return np.array(handler_ms), np.array(cpu_ms), np.array(total_ms), np.array(applied)
+    return (
+        np.array(handler_ms),
+        np.array(cpu_ms),
+        np.array(total_ms),
+        np.array(applied),
+        behaviours,
+    )
 
 
 def smooth_points(base, rng, n):
@@ -162,12 +178,13 @@ def main(argv=None) -> None:
         ("freehand.stroke", freehand_strokes),
     ):
         payloads = make(base, state, rng, args.n)
-        hand, cpu, total, ok = run(base, kind, payloads)
+        hand, cpu, total, ok, behaviours = run(base, kind, payloads)
         print(f"{kind:16s} wall {_fmt(hand)} | cpu {_fmt(cpu)} | apply_event {_fmt(total)}")
         print(
             f"{'  applied only':16s} wall {_fmt(hand[ok])} | cpu {_fmt(cpu[ok])} "
             f"| {ok.sum()}/{ok.size}"
         )
+        print(f"{'':16s} behaviours: {dict(sorted(behaviours.items()))}")
     pp, pc, matched = smooth_points(base, rng, max(args.n // 3, 5))
     print(
         f"{'smooth / point':16s} wall {_fmt(pp)} | cpu {_fmt(pc)} "

@@ -260,7 +260,9 @@ def insert_path(
         # per crossed leaf: first component (raster order) keeps the id, others are new leaves
         cpix = comp[member]
         lpix = crop[member]
-        pairs = np.unique(np.stack([lpix, cpix], axis=1), axis=0)  # sorted by leaf, component
+        n_comp = np.int64(comp.max()) + 1
+        key = np.unique(lpix.astype(np.int64) * n_comp + cpix)  # sorted by leaf, component
+        pairs = np.stack([key // n_comp, key % n_comp], axis=1)
         first_of_leaf = np.r_[True, pairs[1:, 0] != pairs[:-1, 0]]
         extra = pairs[~first_of_leaf]
         if extra.shape[0]:
@@ -314,7 +316,11 @@ def insert_path(
     lregions = lreg[lk]
     lnodes_local = local.edge_nodes[lk]
 
-    old_aff = np.flatnonzero(live & np.isin(g.edge_regions, crossed).any(axis=1))
+    is_crossed = np.zeros(topo.n_leaves + 1, dtype=bool)  # last slot: OUTSIDE (-1)
+    is_crossed[crossed] = True
+    old_aff = np.flatnonzero(
+        live & (is_crossed[g.edge_regions[:, 0]] | is_crossed[g.edge_regions[:, 1]])
+    )
     opts_list = [g.points[g.offsets[k] : g.offsets[k + 1]] for k in old_aff.tolist()]
     olen = np.array([p.shape[0] for p in opts_list], dtype=np.int64)
     ooffsets = np.r_[0, np.cumsum(olen)].astype(np.int64)
@@ -392,19 +398,16 @@ def insert_path(
         else:
             restarted.append(k)
     # a kept edge has the same cracks, hence the same number of points: rewrite in place
-    points = g.points
+    new_pts = [lpoints[loffsets[j] : loffsets[j + 1]] for j in new_local.tolist()]
+    new_counts = np.array([p.shape[0] for p in new_pts], np.int64)
+    points = np.concatenate([g.points] + new_pts) if new_pts else g.points.copy()
     if rewrite:
-        points = g.points.copy()
         ks = np.fromiter(rewrite, dtype=np.int64, count=len(rewrite))
         starts = g.offsets[ks]
         idx = np.concatenate(
             [np.arange(a0, a0 + rewrite[k].shape[0]) for a0, k in zip(starts, ks, strict=True)]
         )
         points[idx] = np.concatenate([rewrite[k] for k in ks.tolist()])
-    new_pts = [lpoints[loffsets[j] : loffsets[j + 1]] for j in new_local.tolist()]
-    new_counts = np.array([p.shape[0] for p in new_pts], np.int64)
-    if new_pts:
-        points = np.concatenate([points] + new_pts).astype(np.int32, copy=False)
     offsets = np.r_[g.offsets, g.offsets[-1] + np.cumsum(new_counts)].astype(np.int64)
     graph = ContourGraph(
         shape=(h, w),
