@@ -231,3 +231,23 @@ def test_paint_random_images_gives_valid_strokes(seed, grouping, levels):
     sl = paint(img, PaintConfig(levels=levels, grouping=grouping))
     assert len(sl) >= 1
     assert StrokeList.from_json(json.loads(json.dumps(sl.to_json()))) == sl
+
+
+@pytest.mark.parametrize("grouping", ["moments", "cones"])
+def test_cross_region_merging_joins_a_bar_split_in_two_of_one_colour(grouping):
+    img = np.full((40, 140, 3), 30, np.uint8)
+    img[15:24, 10:130] = (200, 150, 100)
+    labels = np.zeros((40, 140), np.int32)
+    labels[15:24, 10:70] = 1
+    labels[15:24, 70:130] = 2
+
+    def bar_strokes(image, cross):
+        cfg = PaintConfig(source="regions", grouping=grouping, cross_region=cross)
+        return [s for s in paint(image, cfg, region_labels=labels) if s.segment in (1, 2)]
+
+    assert len(bar_strokes(img, False)) == 2
+    (joined,) = bar_strokes(img, True)
+    assert joined.points[:, 0].min() < 20 and joined.points[:, 0].max() > 120
+    two_colours = img.copy()
+    two_colours[15:24, 70:130] = (40, 90, 220)  # far apart in colour: stays two strokes
+    assert len(bar_strokes(two_colours, True)) == 2

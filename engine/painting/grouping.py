@@ -112,11 +112,16 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
     cos_merge = np.cos(np.radians(cfg.merge_angle))
     if len(regular) > 1:
         i, j, d = _pairs(
-            tok.pos[regular], tok.length[regular] + cfg.merge_gap + 0.5 * tok.width[regular]
+            tok.pos[regular],
+            tok.length[regular]
+            + cfg.merge_gap
+            + (1.0 if cfg.cross_region else 0.5) * tok.width[regular],
         )
         i, j = regular[i], regular[j]
         tol = 0.5 * (tok.length[i] + tok.length[j]) + cfg.merge_gap
         tol += 0.25 * (tok.width[i] + tok.width[j])
+        # Across a segment boundary each ridge stops half a width short of it (thesis 6.4).
+        tol += np.where(tok.segment[i] != tok.segment[j], 0.5 * (tok.width[i] + tok.width[j]), 0)
         ok = (d <= tol) & (d > 0.25) & _compatible(tok, i, j, cfg)
         i, j, d, tol = i[ok], j[ok], d[ok], tol[ok]
         dtheta = np.arccos(np.clip(np.abs(np.einsum("ij,ij->i", tok.axis[i], tok.axis[j])), 0, 1))
@@ -291,9 +296,18 @@ def group_cones(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
     ends.sort()
     free_end = {int(e): True for e in ends}
     if len(ends) > 1:
-        i, j, d = _pairs(ep[ends], np.full(len(ends), cfg.cone_length))
+        # Width at each end: across a segment boundary the cones reach past the half widths by
+        # which both ridges stop short of it (thesis 6.4).
+        ew = np.empty(2 * n)
+        ew[0::2] = [w[0] for w in tok.point_widths]
+        ew[1::2] = [w[-1] for w in tok.point_widths]
+        extra = ew[ends] if cfg.cross_region else np.zeros(len(ends))
+        i, j, d = _pairs(ep[ends], cfg.cone_length + extra)
         i, j = ends[i], ends[j]
-        ok = (i // 2 != j // 2) & (d > 0) & _compatible(tok, i // 2, j // 2, cfg)
+        reach = cfg.cone_length + np.where(
+            tok.segment[i // 2] != tok.segment[j // 2], 0.5 * (ew[i] + ew[j]), 0
+        )
+        ok = (i // 2 != j // 2) & (d > 0) & (d <= reach) & _compatible(tok, i // 2, j // 2, cfg)
         i, j, d = i[ok], j[ok], d[ok]
         u = _unit(ep[j] - ep[i])
         ok = (np.einsum("ij,ij->i", ed[i], u) >= cos_c) & (
