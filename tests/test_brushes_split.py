@@ -173,3 +173,18 @@ def test_merge_with_only_the_frame_under_the_brush_says_why(faint_map):
 def test_bad_payloads_name_the_field(faint_map, payload, field):
     with pytest.raises(InputError, match=field.replace("[", r"\[").replace("]", r"\]")):
         apply_event(faint_map, initial_state(faint_map), "split.stroke", payload)
+
+
+@pytest.mark.parametrize(
+    "etype, payload, field",
+    [
+        ("freehand.stroke", {"points": [[1, 2], [5, 6]], "radius": 3, "mode": "lasso"}, "mode"),
+        ("freehand.stroke", {"points": [[1, 2], [5, 6]], "radius": 3}, "mode"),
+        ("smooth.stroke", {"points": [[1, 2]] * 5000, "radius": 3}, "points"),
+        ("merge.stroke", {"points": [[1, 2]], "radius": True}, "radius"),
+    ],
+)
+def test_bad_payloads_of_every_brush_name_the_field(faint_map, etype, payload, field):
+    st0 = initial_state(faint_map)
+    with pytest.raises(InputError, match=f"{etype}: '{field}'"):
+        apply_event(faint_map, st0, etype, payload)
