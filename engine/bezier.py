@@ -122,13 +122,18 @@ def _fit_spans(p: _Polylines, s: np.ndarray, e: np.ndarray, tolerance: float):
 
 
 def fit_polylines(
-    pts: np.ndarray, offsets: np.ndarray, closed: np.ndarray, tolerance: float = 0.75
+    pts: np.ndarray,
+    offsets: np.ndarray,
+    closed: np.ndarray,
+    tolerance: float = 0.75,
+    straight: np.ndarray | None = None,
 ) -> Fit:
     """Fit cubic Béziers to the polylines ``pts[offsets[c]:offsets[c+1]]``.
 
     ``pts`` is (P, 2) float64; a closed polyline repeats its first point last (``closed[c]``).
     Every point lies within ``tolerance`` (units of ``pts``) of its segment at its
     chord-length parameter, so the curve never strays further from the data than that.
+    Polylines flagged in ``straight`` (C,) bool are kept as they are: one line per step.
     """
     pts = np.asarray(pts, dtype=np.float64)
     offsets = np.asarray(offsets, dtype=np.int64)
@@ -136,11 +141,15 @@ def fit_polylines(
     n_chains = offsets.shape[0] - 1
     poly = _Polylines(pts, offsets, closed)
     lengths = np.diff(offsets)
+    straight = np.zeros(n_chains, bool) if straight is None else np.asarray(straight, bool)
     first, last = offsets[:-1], offsets[1:] - 1
-    split_loop = closed & (lengths >= 4)
+    split_loop = closed & (lengths >= 4) & ~straight
     mid = first + lengths // 2
-    s = np.concatenate([first[~split_loop], first[split_loop], mid[split_loop]])
-    e = np.concatenate([last[~split_loop], mid[split_loop], last[split_loop]])
+    fit = ~split_loop & ~straight
+    step_start = np.flatnonzero(straight[poly.chain_of_point])
+    step_start = step_start[~np.isin(step_start, last)]
+    s = np.concatenate([first[fit], first[split_loop], mid[split_loop], step_start])
+    e = np.concatenate([last[fit], mid[split_loop], last[split_loop], step_start + 1])
     keep = e > s
     s, e = s[keep], e[keep]
 

@@ -4,7 +4,7 @@ Visible edges meeting at a junction whose other edges are hidden are joined into
 first, so curves are not cut where nothing meets. Every chain is fitted with cubic Béziers
 once; a region's path walks its chains (reversed where the region lies on the other side),
 so neighbouring fills share exactly the same curve: no gaps, no overlaps. Holes are separate
-subpaths under the even-odd rule.
+subpaths under the even-odd rule. Everything up to the final string joins is vectorised.
 """
 
 from __future__ import annotations
@@ -19,6 +19,9 @@ from engine.contour_graph import OUTSIDE, ContourGraph
 from engine.regions import Faces
 
 DEFAULT_TOLERANCE = 0.5  # px: how far a fitted curve may stray from the crack midpoints
+# Path coordinates are integers in 1/100 px, scaled back by the viewBox (as potrace writes
+# integers under a transform): exact to 0.01 px, shorter, and much faster to format.
+UNITS_PER_PX = 100
 
 
 @dataclass(frozen=True)
@@ -27,20 +30,38 @@ class VisibleChains:
 
     Attributes
     ----------
-    edges : list of (k,) int arrays of edge ids per chain, in order.
-    flipped : list of (k,) bool arrays: edge traversed against its stored direction.
+    edge_seq : (V,) int64 visible edge ids, chain after chain, each chain in order.
+    edge_flipped : (V,) bool, edge walked against its stored direction.
+    edge_offsets : (C + 1,) int64 into ``edge_seq``.
     regions : (C, 2) int32 (normal-side region, other region); normal < other, -1 outside.
     nodes : (C, 2) int32 first and last node, -1 for closed chains.
-    pts, offsets, closed : fit input polylines (P, 2) float64, (C + 1,), (C,).
+    closed : (C,) bool.
+    pts, offsets : the fitting polylines, (P, 2) float64 and (C + 1,) int64.
     """
 
-    edges: list
-    flipped: list
+    edge_seq: np.ndarray
+    edge_flipped: np.ndarray
+    edge_offsets: np.ndarray
     regions: np.ndarray
     nodes: np.ndarray
+    closed: np.ndarray
     pts: np.ndarray
     offsets: np.ndarray
-    closed: np.ndarray
+
+    @property
+    def n_chains(self) -> int:
+        return int(self.regions.shape[0])
+
+    @property
+    def is_frame(self) -> np.ndarray:
+        return self.regions[:, 0] < 0
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Concatenated ``arange(counts[i])`` and the owner ``i`` of every element."""
+    owner = np.repeat(np.arange(counts.shape[0]), counts)
+    first = np.r_[0, np.cumsum(counts)[:-1]]
+    return np.arange(owner.shape[0]) - first[owner], owner
 
 
 def visible_chains(
@@ -62,139 +83,166 @@ def visible_chains(
     n0, n1 = graph.edge_nodes[vis, 0], graph.edge_nodes[vis, 1]
     start = np.where(flip, n1, n0)
     end = np.where(flip, n0, n1)
-    n_vis = vis.shape[0]
+    n_nodes = max(graph.n_nodes, 1)
     has_nodes = start >= 0
-    degree = np.bincount(
-        np.concatenate([start[has_nodes], end[has_nodes]]), minlength=max(graph.n_nodes, 1)
-    )
-    starting_here = np.full(max(graph.n_nodes, 1), -1, dtype=np.int64)
+    degree = np.bincount(np.concatenate([start[has_nodes], end[has_nodes]]), minlength=n_nodes)
+    starting_here = np.full(n_nodes, -1, dtype=np.int64)
     starting_here[start[has_nodes]] = np.flatnonzero(has_nodes)
-    succ = np.full(n_vis, -1, dtype=np.int64)
+    succ = np.full(vis.shape[0], -1, dtype=np.int64)
     joinable = has_nodes & (degree[np.maximum(end, 0)] == 2)
     succ[joinable] = starting_here[end[joinable]]
     seq, is_start, is_cycle = order_chains(succ)
-    bounds = np.r_[np.flatnonzero(is_start), n_vis]
+    chain_of = np.cumsum(is_start) - 1
+    n_chains = int(is_start.sum())
+    edge_offsets = np.r_[np.flatnonzero(is_start), seq.shape[0]].astype(np.int64)
+    first_local = seq[is_start]
+    last_local = seq[np.r_[is_start[1:], True]]
+    regions = np.stack([lo[first_local], hi[first_local]], axis=1).astype(np.int32)
+    closed = is_cycle | (start[first_local] < 0)
+    nodes = np.where(
+        closed[:, None], -1, np.stack([start[first_local], end[last_local]], axis=1)
+    ).astype(np.int32)
 
-    edges, flipped, pts_list, lengths = [], [], [], []
-    regions = np.zeros((bounds.shape[0] - 1, 2), dtype=np.int32)
-    nodes = np.full((bounds.shape[0] - 1, 2), -1, dtype=np.int32)
-    closed = np.zeros(bounds.shape[0] - 1, dtype=bool)
-    for c in range(bounds.shape[0] - 1):
-        local = seq[bounds[c] : bounds[c + 1]]
-        ids = vis[local]
-        fl = flip[local]
-        edges.append(ids)
-        flipped.append(fl)
-        regions[c] = lo[local[0]], hi[local[0]]
-        corner_parts = []
-        for i, (k, rev) in enumerate(zip(ids.tolist(), fl.tolist(), strict=True)):
-            g = geometry.get(k)
-            p = graph.points[graph.offsets[k] : graph.offsets[k + 1]] if g is None else g
-            if rev:
-                p = p[::-1]
-            corner_parts.append(p if i == 0 else p[1:])
-        corners = np.concatenate(corner_parts).astype(np.float64)
-        is_closed = bool(is_cycle[c]) or start[local[0]] < 0
-        closed[c] = is_closed
-        if not is_closed:
-            nodes[c] = start[local[0]], end[local[-1]]
-        # The frame keeps its pixel corners: it is straight, and the image's corner pixels
-        # would be cut off by midpoints.
-        poly = _turns(corners) if regions[c, 0] < 0 else _crack_midpoints(corners, is_closed)
-        pts_list.append(poly)
-        lengths.append(poly.shape[0])
-    pts = np.concatenate(pts_list) if pts_list else np.zeros((0, 2))
-    offsets = np.r_[0, np.cumsum(lengths)].astype(np.int64)
-    return VisibleChains(edges, flipped, regions, nodes, pts, offsets, closed)
+    # Source points: the graph's corners, with smoothed overrides appended.
+    src = graph.points.astype(np.float64)
+    off = graph.offsets[:-1].copy()
+    length = np.diff(graph.offsets)
+    if geometry:
+        extra, at = [], src.shape[0]
+        for k in sorted(geometry):
+            g = np.asarray(geometry[k], dtype=np.float64)
+            off[k], length[k] = at, g.shape[0]
+            extra.append(g)
+            at += g.shape[0]
+        src = np.concatenate([src, *extra])
+
+    # Corner sequence of every chain: its edges in order, shared end points once.
+    e = vis[seq]
+    rev = flip[seq]
+    drop = (~is_start).astype(np.int64)
+    counts = length[e] - drop
+    j, owner = _ranges(np.zeros_like(counts), counts)
+    j = j + drop[owner]
+    le = length[e][owner]
+    corners = src[off[e][owner] + np.where(rev[owner], le - 1 - j, j)]
+    corner_chain = chain_of[owner]
+    chain_counts = np.bincount(corner_chain, minlength=n_chains)
+    k, _ = _ranges(np.zeros(n_chains, np.int64), chain_counts)
+
+    # Fitting polylines. Inner chains: crack midpoints (ends kept exact where chains meet);
+    # the frame: its turning corners only, since it is straight and the image's corner
+    # pixels would be cut off by midpoints.
+    frame = regions[:, 0] < 0
+    n_c = chain_counts[corner_chain]
+    same_next = np.r_[corner_chain[1:] == corner_chain[:-1], False]
+    mids = 0.5 * (corners[:-1] + corners[1:])
+    mid_idx = np.flatnonzero(same_next[:-1] & ~frame[corner_chain[:-1]])
+    c_frame = frame[corner_chain]
+    c_closed = closed[corner_chain]
+    keep_corner = ~c_frame & ~c_closed & ((k == 0) | (k == n_c - 1))
+    d_prev = np.r_[np.zeros((1, 2)), corners[1:] - corners[:-1]]
+    d_next = np.r_[corners[1:] - corners[:-1], np.zeros((1, 2))]
+    turns = np.any(d_prev != d_next, axis=1)
+    keep_corner |= c_frame & ((k == 0) | (k == n_c - 1) | turns)
+    corner_idx = np.flatnonzero(keep_corner)
+    # Closed inner chains repeat their first midpoint at the end.
+    first_mid = mid_idx[np.r_[True, corner_chain[mid_idx[1:]] != corner_chain[mid_idx[:-1]]]]
+    repeat_idx = first_mid[closed[corner_chain[first_mid]]]
+    pts = np.concatenate([corners[corner_idx], mids[mid_idx], mids[repeat_idx]])
+    p_chain = np.concatenate(
+        [corner_chain[corner_idx], corner_chain[mid_idx], corner_chain[repeat_idx]]
+    )
+    p_pos = np.concatenate([2 * k[corner_idx], 2 * k[mid_idx] + 1, 2 * n_c[repeat_idx] + 2])
+    order = np.lexsort((p_pos, p_chain))
+    pts = pts[order]
+    offsets = np.r_[0, np.cumsum(np.bincount(p_chain, minlength=n_chains))].astype(np.int64)
+    return VisibleChains(
+        edge_seq=e,
+        edge_flipped=rev,
+        edge_offsets=edge_offsets,
+        regions=regions,
+        nodes=nodes,
+        closed=closed,
+        pts=pts,
+        offsets=offsets,
+    )
 
 
-def _crack_midpoints(corners: np.ndarray, closed: bool) -> np.ndarray:
-    """Replace a pixel-corner staircase by the midpoints of its cracks.
+def _numbers(values: np.ndarray) -> list[str]:
+    """Coordinates (px) as integer strings in 1 / UNITS_PER_PX px."""
+    return list(map(str, np.rint(values * UNITS_PER_PX).astype(np.int64).tolist()))
 
-    An open chain keeps its two end corners exactly (they are junctions other chains share);
-    a closed one repeats its first midpoint last.
+
+def chain_strings(fit: Fit) -> tuple[list[str], list[str], list[str], list[str]]:
+    """Per chain: start point and segments walked forwards, and the same walked backwards."""
+    n = fit.ctrl.shape[0]
+    num = _numbers(fit.ctrl.reshape(-1))
+    x = [num[i * 8 : i * 8 + 8] for i in range(n)]
+    line = fit.is_line.tolist()
+    fwd_seg = [
+        f"L{q[6]} {q[7]}" if ln else f"C{q[2]} {q[3]} {q[4]} {q[5]} {q[6]} {q[7]}"
+        for q, ln in zip(x, line, strict=True)
+    ]
+    rev_seg = [
+        f"L{q[0]} {q[1]}" if ln else f"C{q[4]} {q[5]} {q[2]} {q[3]} {q[0]} {q[1]}"
+        for q, ln in zip(x, line, strict=True)
+    ]
+    offs = fit.seg_offsets.tolist()
+    fwd, rev, fwd_start, rev_start = [], [], [], []
+    for c in range(len(offs) - 1):
+        lo, hi = offs[c], offs[c + 1]
+        fwd.append("".join(fwd_seg[lo:hi]))
+        rev.append("".join(reversed(rev_seg[lo:hi])))
+        fwd_start.append(f"M{x[lo][0]} {x[lo][1]}" if hi > lo else "")
+        rev_start.append(f"M{x[hi - 1][6]} {x[hi - 1][7]}" if hi > lo else "")
+    return fwd, rev, fwd_start, rev_start
+
+
+def region_cycles(chains: VisibleChains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every region's boundary as closed trails of half-chains.
+
+    A half-chain is a chain walked with one of its regions on the normal side: forwards for
+    the lower region, backwards for the higher. Around any node a region has as many
+    half-chains arriving as leaving, so pairing the k-th arrival with the k-th departure at
+    each (region, node) makes the successor relation a permutation, whose cycles are closed
+    trails: the subpaths of the region's even-odd path.
+
+    Returns ``half_chain`` (H,) chain ids and ``half_rev`` (H,) bool in trail order,
+    ``trail_start`` (H,) bool marking each trail's first half-chain, and the region of each
+    half-chain is ``half_region`` as third element.
     """
-    mids = 0.5 * (corners[1:] + corners[:-1])
-    if closed:
-        return np.concatenate([mids, mids[:1]])
-    return np.concatenate([corners[:1], mids, corners[-1:]])
-
-
-def _turns(corners: np.ndarray) -> np.ndarray:
-    """The corners of a polyline where its direction changes (and its two ends)."""
-    if corners.shape[0] <= 2:
-        return corners
-    d = np.diff(corners, axis=0)
-    turn = np.any(d[1:] != d[:-1], axis=1)
-    return np.concatenate([corners[:1], corners[1:-1][turn], corners[-1:]])
-
-
-def _fmt(v: float) -> str:
-    s = f"{v:.2f}".rstrip("0").rstrip(".")
-    return "0" if s in ("-0", "") else s
-
-
-def _segments_d(ctrl: np.ndarray, is_line: np.ndarray, reverse: bool, move: bool) -> list[str]:
-    """Path commands for a chain's segments, optionally walked backwards."""
-    if reverse:
-        ctrl = ctrl[::-1, ::-1]
-        is_line = is_line[::-1]
-    out = []
-    if move:
-        out.append(f"M{_fmt(ctrl[0, 0, 0])} {_fmt(ctrl[0, 0, 1])}")
-    for seg, line in zip(ctrl, is_line, strict=True):
-        if line:
-            out.append(f"L{_fmt(seg[3, 0])} {_fmt(seg[3, 1])}")
-        else:
-            out.append(
-                f"C{_fmt(seg[1, 0])} {_fmt(seg[1, 1])} {_fmt(seg[2, 0])} {_fmt(seg[2, 1])} "
-                f"{_fmt(seg[3, 0])} {_fmt(seg[3, 1])}"
-            )
-    return out
-
-
-def region_cycles(chains: VisibleChains, n_regions: int) -> list[list[list[tuple[int, bool]]]]:
-    """For each region, its boundary as closed trails of (chain, reversed) pairs.
-
-    Walking every chain with its region on the normal side turns each region's boundary into
-    a balanced directed graph, so a greedy walk from any chain only gets stuck back where it
-    started: each walk is one closed trail (a subpath under the even-odd rule).
-    """
-    per_region: list[list[tuple[int, bool]]] = [[] for _ in range(n_regions)]
-    for c, (lo, hi) in enumerate(chains.regions.tolist()):
-        if lo >= 0:
-            per_region[lo].append((c, False))
-        per_region[hi].append((c, True))
-    nodes = chains.nodes.tolist()
-    closed = chains.closed.tolist()
-    result = []
-    for items in per_region:
-        trails = [[item] for item in items if closed[item[0]]]
-        walks = [item for item in items if not closed[item[0]]]
-        out_of: dict[int, list[tuple[int, bool]]] = {}
-        for c, rev in walks:
-            out_of.setdefault(nodes[c][1] if rev else nodes[c][0], []).append((c, rev))
-        used: set[tuple[int, bool]] = set()
-        for item in walks:
-            if item in used:
-                continue
-            trail = []
-            c, rev = item
-            here = nodes[c][1] if rev else nodes[c][0]
-            while True:
-                bucket = out_of.get(here)
-                while bucket and bucket[0] in used:
-                    bucket.pop(0)
-                if not bucket:
-                    break
-                nxt = item if item in bucket and not trail else bucket[0]
-                bucket.remove(nxt)
-                used.add(nxt)
-                trail.append(nxt)
-                here = nodes[nxt[0]][0] if nxt[1] else nodes[nxt[0]][1]
-            trails.append(trail)
-        result.append(trails)
-    return result
+    c = np.arange(chains.n_chains)
+    inner = chains.regions[:, 0] >= 0
+    half_chain = np.concatenate([c[inner], c])
+    half_rev = np.r_[np.zeros(int(inner.sum()), bool), np.ones(c.shape[0], bool)]
+    half_region = np.concatenate([chains.regions[inner, 0], chains.regions[:, 1]]).astype(np.int64)
+    n0, n1 = chains.nodes[half_chain, 0], chains.nodes[half_chain, 1]
+    leave = np.where(half_rev, n1, n0).astype(np.int64)
+    arrive = np.where(half_rev, n0, n1).astype(np.int64)
+    n_h = half_chain.shape[0]
+    span = int(max(chains.nodes.max(initial=0), 0)) + 2
+    closed = chains.closed[half_chain]
+    # A closed chain is a trail by itself: give it a private node.
+    private = span + np.arange(n_h)
+    leave = np.where(closed, private, leave)
+    arrive = np.where(closed, private, arrive)
+    width = span + n_h
+    out_key = half_region * width + leave
+    in_key = half_region * width + arrive
+    out_order = np.argsort(out_key, kind="stable")
+    in_order = np.argsort(in_key, kind="stable")
+    if not np.array_equal(out_key[out_order], in_key[in_order]):
+        raise ValueError("svg: a region boundary is not closed")
+    succ = np.empty(n_h, dtype=np.int64)
+    succ[in_order] = out_order
+    seq, trail_start, _ = order_chains(succ)
+    # Trails of one region together, regions in id order, trails in order of first element.
+    trail_id = np.cumsum(trail_start) - 1
+    region_of_trail = half_region[seq[trail_start]]
+    order = np.lexsort((np.arange(seq.shape[0]), region_of_trail[trail_id]))
+    seq = seq[order]
+    trail_start = trail_start[order]
+    return half_chain[seq], half_rev[seq], trail_start, half_region[seq]
 
 
 def to_svg(
@@ -208,59 +256,35 @@ def to_svg(
     """The SVG document of the map: filled regions (mean colours) or outlines only."""
     h, w = graph.shape
     chains = visible_chains(graph, f, geometry)
-    fit = fit_polylines(chains.pts, chains.offsets, chains.closed, tolerance)
-    fit = _frame_as_lines(fit, chains)
+    fit = fit_polylines(chains.pts, chains.offsets, chains.closed, tolerance, chains.is_frame)
+    fwd, rev, fwd_start, rev_start = chain_strings(fit)
     head = (
         f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{w}" height="{h}" '
-        f'viewBox="0 0 {w} {h}">\n'
+        f'viewBox="0 0 {w * UNITS_PER_PX} {h * UNITS_PER_PX}">\n'
     )
     body: list[str] = []
     if outline:
-        for c in range(len(chains.edges)):
-            if chains.regions[c, 0] < 0:
-                continue  # the frame
-            ctrl, line = _chain_segments(fit, c)
-            d = "".join(_segments_d(ctrl, line, False, True))
-            body.append(f'<path d="{d}" fill="none" stroke="#000" stroke-width="1"/>\n')
-    else:
-        for region, trails in enumerate(region_cycles(chains, f.n_regions)):
-            parts = []
-            for trail in trails:
-                for i, (c, rev) in enumerate(trail):
-                    ctrl, line = _chain_segments(fit, c)
-                    parts.extend(_segments_d(ctrl, line, rev, i == 0))
-                parts.append("Z")
-            r, g, b = (int(x) for x in colours[region])
-            body.append(
-                f'<path d="{"".join(parts)}" fill="#{r:02x}{g:02x}{b:02x}" fill-rule="evenodd"/>\n'
-            )
-    return head + "".join(body) + "</svg>\n"
-
-
-def _frame_as_lines(fit: Fit, chains: VisibleChains) -> Fit:
-    """Replace the fitted segments of frame chains by straight lines between their turns."""
-    frame = chains.regions[:, 0] < 0
-    if not frame.any():
-        return fit
-    ctrl_parts, line_parts, counts = [], [], []
-    for c in range(len(chains.edges)):
-        if frame[c]:
-            p = chains.pts[chains.offsets[c] : chains.offsets[c + 1]]
-            a, b = p[:-1], p[1:]
-            ctrl_parts.append(np.stack([a, a, b, b], axis=1))
-            line_parts.append(np.ones(a.shape[0], bool))
-        else:
-            lo, hi = fit.seg_offsets[c], fit.seg_offsets[c + 1]
-            ctrl_parts.append(fit.ctrl[lo:hi])
-            line_parts.append(fit.is_line[lo:hi])
-        counts.append(ctrl_parts[-1].shape[0])
-    return Fit(
-        seg_offsets=np.r_[0, np.cumsum(counts)].astype(np.int64),
-        ctrl=np.concatenate(ctrl_parts),
-        is_line=np.concatenate(line_parts),
-    )
-
-
-def _chain_segments(fit: Fit, c: int) -> tuple[np.ndarray, np.ndarray]:
-    lo, hi = fit.seg_offsets[c], fit.seg_offsets[c + 1]
-    return fit.ctrl[lo:hi], fit.is_line[lo:hi]
+        body.append(f'<g fill="none" stroke="#000" stroke-width="{UNITS_PER_PX}">\n')
+        for c in np.flatnonzero(~chains.is_frame).tolist():
+            body.append(f'<path d="{fwd_start[c]}{fwd[c]}"/>\n')
+        body.append("</g>\n")
+        return head + "".join(body) + "</svg>\n"
+    half_chain, half_rev, trail_start, half_region = region_cycles(chains)
+    hexes = [f"#{r:02x}{g:02x}{b:02x}" for r, g, b in colours.tolist()]
+    regions = half_region.tolist()
+    parts: list[str] = []
+    current = regions[0] if regions else -1
+    for c, r, first, region in zip(
+        half_chain.tolist(), half_rev.tolist(), trail_start.tolist(), regions, strict=True
+    ):
+        if region != current:
+            body.append(f'<path d="{"".join(parts)}Z" fill="{hexes[current]}"/>\n')
+            parts, current = [], region
+        elif first and parts:
+            parts.append("Z")
+        if first:
+            parts.append(rev_start[c] if r else fwd_start[c])
+        parts.append(rev[c] if r else fwd[c])
+    if parts:
+        body.append(f'<path d="{"".join(parts)}Z" fill="{hexes[current]}"/>\n')
+    return head + '<g fill-rule="evenodd">\n' + "".join(body) + "</g>\n</svg>\n"
