@@ -25,6 +25,7 @@ from PIL import Image
 
 from bench.svg_raster import psnr, rasterize
 from engine.document import apply_event, initial_state, prepare, render_svg, state_faces
+from engine.regions import faces
 
 IMAGES = ("coffee", "chelsea", "astronaut")
 LAMBDAS = (0.1, 0.2, 0.3)
@@ -71,12 +72,15 @@ def main() -> None:
             base = prepare(img)
             times.append(time.perf_counter() - t)
         state = initial_state(base)
-        lam_times = []
+        lam_times, event_times = [], []
+        forced = state.content.forced
         for lam in rng.uniform(0.02, 0.6, 60):
-            st, _, _ = apply_event(base, state, "threshold.set", {"lambda": float(lam)})
             t = time.perf_counter()
-            state_faces(base, st)
+            faces(base.graph, base.n_leaves, forced, float(lam))
             lam_times.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            apply_event(base, state, "threshold.set", {"lambda": float(lam)})
+            event_times.append(time.perf_counter() - t)
         print(
             f"\n{name} {img.shape[1]}x{img.shape[0]}: {base.n_leaves} leaf regions, "
             f"{base.graph.n_edges} edges"
