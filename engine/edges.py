@@ -2,10 +2,28 @@
 
 Two detectors behind one function, :func:`edge_strength`:
 
-- ``builtin`` (default, needs no model file): multi-scale colour gradients in CIE Lab, in the
-  Pb/mPb family of Arbelaez et al., followed by the seed's 3×3 local-gradient re-weighting.
+- ``builtin`` (default, needs no model file): oriented histogram gradients in the Pb/mPb family
+  (Martin et al. 2004; Arbelaez et al. 2011) on four cues — lightness, the a and b colour
+  channels of CIE Lab, and textons (k-means clusters of a small filter bank's responses) — at
+  three scales each, then the seed's 3×3 local-gradient re-weighting.
 - ``se``: Structured Edges (Dollár & Zitnick) through OpenCV's ximgproc, given a trained model
   file (``model.yml.gz`` from opencv_extra), then the same re-weighting.
+
+How the built-in detector gets the oriented χ² gradient cheaply. Pb compares the histograms of
+a cue in the two halves of a disc split at angle θ: χ²(θ) = ½ Σ_k (L_k − R_k)² / (L_k + R_k). We
+soft-bin each cue into K channels, weight the discs with a Gaussian, and replace the sign of the
+half-disc split by the Gaussian's derivative across θ (scaled so that a step between two pure
+bins still gives χ² = 1). Then L_k − R_k = cos θ X_k + sin θ Y_k, with X_k, Y_k the bin channel's
+x and y Gaussian-derivative responses, and L_k + R_k = S_k, its Gaussian blur; so
+χ²(θ) = cos²θ A + 2 cos θ sin θ B + sin²θ C with A = Σ X²/S, B = Σ XY/S, C = Σ Y²/S — a 2×2
+quadratic form whose largest eigenvalue is the maximum over every θ and whose eigenvector is the
+boundary normal. Weighted sums over cues and scales stay quadratic forms (mPb sums the cues'
+χ²(θ) before taking the maximum), so all orientations cost three separable filters per bin.
+Coarse scales are filtered on a block-averaged pyramid level and interpolated back.
+
+The detector runs at a working scale of about :data:`ANALYSIS_SIDE` pixels (the scale of the
+benchmark images the constants were chosen on); the re-weighting by the 3×3 gradient of the full
+image brings back the fine localisation.
 
 The hierarchy is built on the *unthinned* map (a non-maximum-suppressed map wrecks the
 oriented watershed); :func:`thin` gives the suppressed map for display and inspection.
@@ -13,6 +31,7 @@ oriented watershed); :func:`thin` gives the suppressed map for display and inspe
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -20,44 +39,267 @@ import numpy as np
 
 from engine.errors import InputError
 
-SCALES = (1.0, 2.0, 4.0)  # Gaussian derivative scales in pixels at working size
-SCALE_WEIGHTS = (0.25, 0.4, 0.35)
-# Lab channel weights: lightness carries most boundaries, chroma separates isoluminant ones.
-CHANNEL_WEIGHTS = (1.0, 0.7, 0.7)
+ANALYSIS_SIDE = 512  # longest side (px) the built-in detector works at; larger images shrink
+
+
+@dataclass(frozen=True)
+class PbParams:
+    """Constants of the built-in detector (pixel scales are at the analysis size).
+
+    sigmas_* are Gaussian scales of the disc weighting per cue; bins_* the histogram sizes;
+    weight_* the cue weights of the mPb-style linear combination; gamma shapes the summed χ²
+    (strength = χ²^gamma); mix is the share of the 3×3 re-weighting.
+    """
+
+    sigmas_l: tuple[float, ...] = (1.0, 2.0, 4.0)
+    sigmas_ab: tuple[float, ...] = (2.0, 4.0, 8.0)
+    sigmas_texture: tuple[float, ...] = (4.0, 8.0, 16.0)
+    bins_l: int = 8
+    bins_ab: int = 6
+    ab_range: tuple[float, float] = (-50.0, 70.0)
+    textons: int = 16
+    weight_l: float = 1.0
+    weight_a: float = 1.0
+    weight_b: float = 1.0
+    weight_texture: float = 1.0
+    gamma: float = 0.5
+    mix: float = 0.5
+    pyramid_sigma: float = 2.0  # coarser scales are filtered on a pyramid level at ≥ this σ
+
+
+DEFAULT_PB = PbParams()
+
+
+def _check_image(image: np.ndarray) -> None:
+    if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
+        shape = getattr(image, "shape", None)
+        raise InputError(f"edge_strength needs an (H, W, 3) uint8 image, got shape {shape}")
+    if image.dtype != np.uint8:
+        raise InputError(f"edge_strength needs a uint8 image, got dtype {image.dtype}")
+    if min(image.shape[:2]) < 2:
+        raise InputError(f"edge_strength needs an image at least 2×2, got {image.shape[:2]}")
 
 
 def edge_strength(
-    image: np.ndarray, method: str = "builtin", se_model: str | Path | None = None
+    image: np.ndarray,
+    method: str = "builtin",
+    se_model: str | Path | None = None,
+    params: PbParams = DEFAULT_PB,
 ) -> np.ndarray:
     """Return the edge strength of ``image`` (H, W, 3) uint8 as float32 (H, W) in [0, 1]."""
-    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
-        raise InputError(f"edge_strength needs an (H, W, 3) uint8 image, got {image.shape}")
+    _check_image(image)
     if method == "builtin":
-        raw = builtin_strength(image)
+        raw = builtin_strength(image, params)
     elif method == "se":
         raw = structured_edges(image, se_model)
     else:
         raise InputError(f"unknown edge detector {method!r} (builtin or se)")
-    return reweight_local_gradient(raw, image)
+    return reweight_local_gradient(raw, image, params.mix)
+
+
+# --- the built-in detector -------------------------------------------------------------------
 
 
 def _lab(image: np.ndarray) -> np.ndarray:
-    lab = cv2.cvtColor(image.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
-    lab *= np.asarray(CHANNEL_WEIGHTS, np.float32) / np.asarray([100.0, 128.0, 128.0], np.float32)
-    return lab
+    """CIE Lab, float32: L in [0, 100], a and b roughly in [-100, 100]."""
+    return cv2.cvtColor(image.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
 
 
-def builtin_strength(image: np.ndarray) -> np.ndarray:
-    """Multi-scale Lab gradient magnitude, each scale normalised, float32 (H, W) in [0, 1]."""
+def _analysis_image(image: np.ndarray) -> np.ndarray:
+    h, w = image.shape[:2]
+    scale = ANALYSIS_SIDE / max(h, w)
+    if scale >= 1.0:
+        return image
+    size = (max(2, round(w * scale)), max(2, round(h * scale)))
+    return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+
+
+def soft_bins(values: np.ndarray, n: int, lo: float, hi: float) -> np.ndarray:
+    """(H, W) float → (H, W, n) float32 channels, linear interpolation between bin centres."""
+    pos = np.clip((values - lo) * ((n - 1) / (hi - lo)), 0.0, n - 1 - 1e-4).astype(np.float32)
+    low = pos.astype(np.int32)
+    frac = pos - low
+    out = np.zeros(values.shape + (n,), np.float32)
+    np.put_along_axis(out, low[..., None], (1.0 - frac)[..., None], axis=2)
+    np.put_along_axis(out, low[..., None] + 1, frac[..., None], axis=2)
+    return out
+
+
+def _gaussian_pair(sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """1-D Gaussian and its derivative, the latter scaled to turn a pure step into ½."""
+    r = int(np.ceil(3.0 * sigma))
+    x = np.arange(-r, r + 1, dtype=np.float64)
+    g = np.exp(-0.5 * (x / sigma) ** 2)
+    g /= g.sum()
+    # Σ_{x·n>0} (x·n)/σ² G = 1/(σ√(2π)) for a unit Gaussian; ×σ√(2π)/2 makes a half-disc of mass ½.
+    d = -x / sigma**2 * g * (sigma * np.sqrt(2.0 * np.pi) / 2.0)
+    return g.astype(np.float32), d.astype(np.float32)
+
+
+def _block_mean(x: np.ndarray, f: int) -> np.ndarray:
+    if f == 1:
+        return x
+    h, w = x.shape[:2]
+    hh, ww = -(-h // f) * f, -(-w // f) * f
+    x = np.pad(x, ((0, hh - h), (0, ww - w), (0, 0)), mode="edge")
+    return x.reshape(hh // f, f, ww // f, f, x.shape[2]).mean(axis=(1, 3), dtype=np.float32)
+
+
+def _upsample(x: np.ndarray, f: int, h: int, w: int) -> np.ndarray:
+    if f == 1:
+        return x
+    size = (x.shape[1] * f, x.shape[0] * f)
+    return cv2.resize(x, size, interpolation=cv2.INTER_LINEAR)[:h, :w]
+
+
+def chi2_tensor(bins: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """χ²(θ) quadratic form (A, B, C), each (H, W) float32, of soft-binned channels (H, W, K)."""
+    g, d = _gaussian_pair(sigma)
+    border = cv2.BORDER_REFLECT
+    s = cv2.sepFilter2D(bins, cv2.CV_32F, g, g, borderType=border).reshape(bins.shape)
+    x = cv2.sepFilter2D(bins, cv2.CV_32F, d, g, borderType=border).reshape(bins.shape)
+    y = cv2.sepFilter2D(bins, cv2.CV_32F, g, d, borderType=border).reshape(bins.shape)
+    inv = 1.0 / np.maximum(s, 1e-3)
+    xi = x * inv
+    yi = y * inv
+    return (
+        np.einsum("ijk,ijk->ij", x, xi),
+        np.einsum("ijk,ijk->ij", y, xi),
+        np.einsum("ijk,ijk->ij", y, yi),
+    )
+
+
+def texton_filter_bank(lightness: np.ndarray) -> np.ndarray:
+    """(H, W) lightness in [0, 1] → (H, W, 10) float32 responses.
+
+    First and second Gaussian derivatives (x, y, xx, yy, xy) at σ = 1 and 2, scale-normalised:
+    a small, fixed, oriented bank in the spirit of the Leung–Malik bank Pb's textons use.
+    """
+    out = []
+    for sigma in (1.0, 2.0):
+        r = int(np.ceil(3.0 * sigma))
+        x = np.arange(-r, r + 1, dtype=np.float64)
+        g = np.exp(-0.5 * (x / sigma) ** 2)
+        g /= g.sum()
+        d1 = (-x / sigma**2 * g * sigma).astype(np.float32)
+        d2 = ((x**2 / sigma**4 - 1 / sigma**2) * g * sigma**2).astype(np.float32)
+        g = g.astype(np.float32)
+        f = lightness.astype(np.float32)
+        gx = cv2.sepFilter2D(f, cv2.CV_32F, d1, g)
+        out += [
+            gx,
+            cv2.sepFilter2D(f, cv2.CV_32F, g, d1),
+            cv2.sepFilter2D(f, cv2.CV_32F, d2, g),
+            cv2.sepFilter2D(f, cv2.CV_32F, g, d2),
+            cv2.sepFilter2D(gx, cv2.CV_32F, g, d1) * np.float32(sigma),
+        ]
+    return np.stack(out, axis=2)
+
+
+def kmeans(samples: np.ndarray, k: int, iterations: int = 10, seed: int = 0) -> np.ndarray:
+    """Lloyd's k-means with k-means++ seeding from a fixed-seed generator: (k, D) centres."""
+    rng = np.random.default_rng(seed)
+    x = samples.astype(np.float64)
+    centres = np.empty((k, x.shape[1]))
+    centres[0] = x[rng.integers(len(x))]
+    d2 = ((x - centres[0]) ** 2).sum(axis=1)
+    for j in range(1, k):
+        total = d2.sum()
+        pick = rng.choice(len(x), p=d2 / total) if total > 0 else rng.integers(len(x))
+        centres[j] = x[pick]
+        d2 = np.minimum(d2, ((x - centres[j]) ** 2).sum(axis=1))
+    for _ in range(iterations):
+        assign = _nearest(x, centres)
+        counts = np.bincount(assign, minlength=k)
+        moved = counts > 0
+        for dim in range(x.shape[1]):
+            sums = np.bincount(assign, weights=x[:, dim], minlength=k)
+            centres[moved, dim] = sums[moved] / counts[moved]
+    return centres
+
+
+def _nearest(x: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Index of the nearest centre of each row.
+
+    einsum rather than a matrix product: BLAS's thread pool spins badly on a busy 2-core box.
+    """
+    c = centres.astype(np.float32)
+    cross = np.einsum("ij,kj->ik", x.astype(np.float32, copy=False), c)
+    return np.argmin((c * c).sum(axis=1)[None, :] - 2.0 * cross, axis=1)
+
+
+def texton_map(lightness: np.ndarray, k: int, max_samples: int = 20000) -> np.ndarray:
+    """(H, W) int32 texton label of each pixel, from k-means on the filter-bank responses.
+
+    Centres are fitted on an evenly strided sample of pixels (deterministic), then every pixel
+    takes its nearest centre.
+    """
+    resp = texton_filter_bank(lightness)
+    h, w, nf = resp.shape
+    flat = resp.reshape(-1, nf)
+    step = max(1, len(flat) // max_samples)
+    centres = kmeans(flat[::step], k)
+    return _nearest(flat, centres).reshape(h, w).astype(np.int32)
+
+
+def pb_tensor(
+    image: np.ndarray, params: PbParams = DEFAULT_PB
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The summed χ² quadratic form (A, B, C) of ``image`` at its own size, float32 (H, W)."""
     lab = _lab(image)
-    total = np.zeros(image.shape[:2], np.float32)
-    for sigma, weight in zip(SCALES, SCALE_WEIGHTS, strict=True):
-        blurred = cv2.GaussianBlur(lab, (0, 0), sigma)
-        gx = cv2.Sobel(blurred, cv2.CV_32F, 1, 0, ksize=3)
-        gy = cv2.Sobel(blurred, cv2.CV_32F, 0, 1, ksize=3)
-        mag = np.sqrt((gx * gx + gy * gy).sum(axis=2)) * sigma  # scale-normalised derivative
-        total += weight * mag / (np.percentile(mag, 99.5) + 1e-6)
-    return np.clip(total, 0.0, 1.0).astype(np.float32)
+    h, w = lab.shape[:2]
+    cues = []
+    if params.weight_l:
+        cues.append(
+            (soft_bins(lab[..., 0], params.bins_l, 0.0, 100.0), params.sigmas_l, params.weight_l)
+        )
+    for ch, weight in ((1, params.weight_a), (2, params.weight_b)):
+        if weight:
+            cues.append(
+                (
+                    soft_bins(lab[..., ch], params.bins_ab, *params.ab_range),
+                    params.sigmas_ab,
+                    weight,
+                )
+            )
+    if params.weight_texture:
+        labels = texton_map(lab[..., 0] / 100.0, params.textons)
+        onehot = (labels[..., None] == np.arange(params.textons)).astype(np.float32)
+        cues.append((onehot, params.sigmas_texture, params.weight_texture))
+    acc = [np.zeros((h, w), np.float32) for _ in range(3)]
+    total = sum(weight for _, _, weight in cues) or 1.0
+    for bins, sigmas, weight in cues:
+        for sigma in sigmas:
+            f = max(1, int(2 ** np.floor(np.log2(sigma / params.pyramid_sigma))))
+            parts = chi2_tensor(_block_mean(bins, f), sigma / f)
+            for a, part in zip(acc, parts, strict=True):
+                a += np.float32(weight / (len(sigmas) * total)) * _upsample(part, f, h, w)
+    return acc[0], acc[1], acc[2]
+
+
+def max_over_orientation(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Largest eigenvalue and its direction in [0, π) of the 2×2 forms [[a, b], [b, c]]."""
+    half = 0.5 * (a - c)
+    lam = 0.5 * (a + c) + np.sqrt(half * half + b * b)
+    theta = np.mod(0.5 * np.arctan2(2.0 * b, a - c), np.pi)
+    return lam.astype(np.float32), theta.astype(np.float32)
+
+
+def builtin_strength(image: np.ndarray, params: PbParams = DEFAULT_PB) -> np.ndarray:
+    """The built-in Pb-family strength (before re-weighting), float32 (H, W) in [0, 1]."""
+    _check_image(image)
+    h, w = image.shape[:2]
+    small = _analysis_image(image)
+    lam, _ = max_over_orientation(*pb_tensor(small, params))
+    strength = np.clip(lam, 0.0, 1.0) ** np.float32(params.gamma)
+    if small.shape[:2] != (h, w):
+        strength = cv2.resize(strength, (w, h), interpolation=cv2.INTER_LINEAR)
+    return strength.astype(np.float32)
+
+
+# --- Structured Edges ------------------------------------------------------------------------
 
 
 def structured_edges(image: np.ndarray, model_path: str | Path | None) -> np.ndarray:
@@ -75,9 +317,12 @@ def structured_edges(image: np.ndarray, model_path: str | Path | None) -> np.nda
     return np.clip(detector.detectEdges(rgb), 0.0, 1.0).astype(np.float32)
 
 
+# --- the seed's 3×3 re-weighting, orientation, thinning --------------------------------------
+
+
 def local_gradient(image: np.ndarray) -> np.ndarray:
     """Colour gradient magnitude with 3×3 support, float32 (H, W) in [0, 1]."""
-    lab = _lab(image)
+    lab = _lab(image) / np.asarray([100.0, 128.0, 128.0], np.float32)
     gx = cv2.Sobel(lab, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(lab, cv2.CV_32F, 0, 1, ksize=3)
     mag = np.sqrt((gx * gx + gy * gy).sum(axis=2))
@@ -92,14 +337,13 @@ def reweight_local_gradient(
     Small structures are where large-support detectors are weak and noisy; multiplying by a
     blend of 1 and the fine gradient sharpens them without erasing coarse edges.
     """
-    fine = local_gradient(image)
-    out = strength * ((1.0 - mix) + mix * fine)
+    out = strength if mix == 0 else strength * ((1.0 - mix) + mix * local_gradient(image))
     top = float(out.max())
     return (out / top if top > 0 else out).astype(np.float32)
 
 
 def orientation(strength: np.ndarray) -> np.ndarray:
-    """Boundary orientation in [0, π) per pixel, float32 (H, W), from the strength map."""
+    """Boundary normal orientation in [0, π) per pixel, float32 (H, W), from the strength map."""
     smooth = cv2.GaussianBlur(strength, (0, 0), 2.0)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
@@ -107,7 +351,7 @@ def orientation(strength: np.ndarray) -> np.ndarray:
 
 
 def thin(strength: np.ndarray) -> np.ndarray:
-    """Non-maximum suppression across the boundary orientation, float32 (H, W)."""
+    """Non-maximum suppression across the boundary orientation, float32 (H, W); display only."""
     theta = orientation(strength)
     dx = np.rint(np.cos(theta)).astype(np.int32)
     dy = np.rint(np.sin(theta)).astype(np.int32)

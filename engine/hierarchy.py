@@ -54,12 +54,20 @@ def grid_edge_weights(pixel_weights: np.ndarray) -> np.ndarray:
     return flat[~np.isnan(flat)]
 
 
-def build_hierarchy(strength: np.ndarray) -> Hierarchy:
+def grid_edge_orientations(theta: np.ndarray) -> np.ndarray:
+    """Per-edge orientation in [0, π) from per-pixel ones (the mean of the doubled angles)."""
+    c = grid_edge_weights(np.cos(2.0 * theta))
+    s = grid_edge_weights(np.sin(2.0 * theta))
+    return np.mod(0.5 * np.arctan2(s, c), np.pi)
+
+
+def build_hierarchy(strength: np.ndarray, orientation: np.ndarray | None = None) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1]."""
     shape = strength.shape
     graph = hg.get_4_adjacency_graph(shape)
     weights = grid_edge_weights(strength)
-    tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape)
+    ori = None if orientation is None else grid_edge_orientations(orientation)
+    tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
     rag = hg.CptHierarchy.get_leaf_graph(tree)
     labels = hg.CptRegionAdjacencyGraph.get_vertex_map(rag).reshape(shape).astype(np.int32)
     n_leaves = int(tree.num_leaves())

@@ -1,0 +1,247 @@
+"""Boundary quality of the hierarchy's contours on the BSDS500 validation sample, and timings.
+
+Run: ``.venv/bin/python -m bench.bench_bsds [--data DIR] [--variants a,b] [--no-timing]``
+
+For every variant, each of the 20 images gets an ultrametric contour map (UCM, each boundary
+pixel's strength, :func:`engine.ucm.ucm_image`: every crack between two leaf regions given to
+one pixel, so contours are one pixel wide). Thresholded at a common λ it is matched against each
+human annotation with higra's ``match_pixels_image_2d`` (the BSDS ``correspondPixels``
+re-implementation) at the benchmark's tolerance, 0.0075 × the image diagonal. Counts follow the
+BSDS protocol: a machine pixel is a hit when it matches any annotator (precision = hits /
+machine pixels); recall = Σ over annotators of matched ground-truth pixels / Σ of their pixels.
+Counts are summed over images per threshold; ODS is the best F at one common threshold, OIS the
+F of the per-image best thresholds' summed counts. The threshold sweep is coarse to fine
+(quantiles of all the variant's boundary strengths, then a finer grid around the best).
+
+Baselines in the same run: Canny (an edge map, no hierarchy: hysteresis thresholds swept) and a
+plain Lab-gradient OWT-UCM. Timings: edges + hierarchy at longest side 1024 on skimage.data
+coffee, chelsea and astronaut (median of 3 runs each).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from multiprocessing import Pool
+from pathlib import Path
+
+import cv2
+import higra as hg
+import numpy as np
+import scipy.io
+
+from engine import edges
+from engine.hierarchy import build_hierarchy
+from engine.ucm import ucm_image
+
+DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val"
+MAX_DIST = 0.0075  # the benchmark's matching tolerance, relative to the image diagonal
+N_COARSE = 20
+N_FINE = 12
+
+
+def load_dataset(root: Path) -> list[tuple[str, np.ndarray, list[np.ndarray]]]:
+    """(id, RGB uint8 image, list of (H, W) bool ground-truth boundary maps) per image."""
+    out = []
+    for path in sorted((root / "images").glob("*.jpg")):
+        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        mat = scipy.io.loadmat(str(root / "groundTruth" / f"{path.stem}.mat"))["groundTruth"]
+        gts = [mat[0, k]["Boundaries"][0, 0].astype(bool) for k in range(mat.shape[1])]
+        out.append((path.stem, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), gts))
+    return out
+
+
+def match_counts(machine: np.ndarray, gts: list[np.ndarray]) -> tuple[int, int, int, int]:
+    """BSDS counts of one binary machine map: (hits, machine pixels, matched GT, GT pixels)."""
+    m = machine.astype(np.uint8)
+    hit = np.zeros(m.size, dtype=bool)
+    cnt_r = sum_r = 0
+    n_machine = int(m.sum())
+    for gt in gts:
+        g = gt.astype(np.uint8)
+        sum_r += int(g.sum())
+        if n_machine == 0:
+            continue
+        src, dst = hg.match_pixels_image_2d(m, g, MAX_DIST, "relative")
+        hit[src] = True
+        cnt_r += int(len(dst))
+    return int(hit.sum()), n_machine, cnt_r, sum_r
+
+
+# --- variants: image → UCM (H, W) float, or a "binary maps at thresholds" function -------------
+
+
+def ucm_of(strength_fn: Callable[[np.ndarray], np.ndarray], **hier_kw) -> Callable:
+    def run(image: np.ndarray) -> np.ndarray:
+        return ucm_image(build_hierarchy(strength_fn(image), **hier_kw))
+
+    return run
+
+
+def lab_gradient(image: np.ndarray) -> np.ndarray:
+    """Baseline: Sobel Lab gradient magnitude (σ = 1 smoothing), no re-weighting."""
+    lab = cv2.cvtColor(image.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
+    lab = cv2.GaussianBlur(lab, (0, 0), 1.0)
+    gx = cv2.Sobel(lab, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(lab, cv2.CV_32F, 0, 1, ksize=3)
+    mag = np.sqrt((gx * gx + gy * gy).sum(axis=2))
+    return (mag / mag.max()).astype(np.float32)
+
+
+class Canny:
+    """Baseline edge map (no hierarchy): OpenCV Canny on σ=2 grey, high threshold swept."""
+
+    is_binary = True
+
+    def __call__(self, image: np.ndarray) -> np.ndarray:
+        grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+        return cv2.GaussianBlur(grey, (0, 0), 2.0)
+
+    @staticmethod
+    def maps(prepared: np.ndarray, thresholds: np.ndarray) -> list[np.ndarray]:
+        return [cv2.Canny(prepared, 0.4 * t, t, L2gradient=True) > 0 for t in thresholds]
+
+
+VARIANTS: dict[str, Callable] = {
+    "canny": Canny(),
+    "lab-gradient owt-ucm": ucm_of(lab_gradient),
+    "builtin": ucm_of(lambda im: edges.edge_strength(im)),
+}
+
+
+# --- evaluation ------------------------------------------------------------------------------
+
+
+def _image_counts(job) -> np.ndarray:
+    kind, data, gts, thresholds = job
+    if kind == "binary":
+        prepared, maps_fn = data
+        maps = maps_fn(prepared, thresholds)
+    else:
+        maps = [data >= t for t in thresholds]
+    return np.asarray([match_counts(m, gts) for m in maps], dtype=np.int64)
+
+
+def _f(p: np.ndarray, r: np.ndarray) -> np.ndarray:
+    return np.where(p + r > 0, 2 * p * r / np.maximum(p + r, 1e-12), 0.0)
+
+
+def _prf(c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    p = c[..., 0] / np.maximum(c[..., 1], 1)
+    r = c[..., 2] / np.maximum(c[..., 3], 1)
+    return p, r, _f(p, r)
+
+
+def evaluate(variant: Callable, dataset, pool: Pool) -> dict:
+    """ODS / OIS / P / R / best threshold and per-image seconds of one variant."""
+    t0 = time.perf_counter()
+    outputs = [variant(image) for _, image, _ in dataset]
+    seconds = (time.perf_counter() - t0) / len(dataset)
+    binary = getattr(variant, "is_binary", False)
+    if binary:
+        coarse = np.linspace(10, 250, N_COARSE)
+    else:
+        pooled = np.concatenate([u[u > 0] for u in outputs])
+        coarse = np.unique(np.quantile(pooled, np.linspace(0.05, 0.995, N_COARSE)))
+
+    def counts_at(thresholds: np.ndarray) -> np.ndarray:
+        jobs = [
+            (
+                "binary" if binary else "ucm",
+                (out, variant.maps) if binary else out,
+                gts,
+                thresholds,
+            )
+            for out, (_, _, gts) in zip(outputs, dataset, strict=True)
+        ]
+        return np.stack(pool.map(_image_counts, jobs))  # (images, thresholds, 4)
+
+    c_coarse = counts_at(coarse)
+    best = int(np.argmax(_prf(c_coarse.sum(axis=0))[2]))
+    lo = coarse[max(best - 1, 0)]
+    hi = coarse[min(best + 1, len(coarse) - 1)]
+    fine = np.setdiff1d(np.linspace(lo, hi, N_FINE + 2)[1:-1], coarse)
+    thresholds = np.concatenate([coarse, fine])
+    counts = np.concatenate([c_coarse, counts_at(fine)], axis=1) if len(fine) else c_coarse
+    p, r, f = _prf(counts.sum(axis=0))
+    k = int(np.argmax(f))
+    per_image_best = np.argmax(_prf(counts)[2], axis=1)
+    ois_counts = counts[np.arange(len(dataset)), per_image_best].sum(axis=0)
+    return {
+        "ods": float(f[k]),
+        "p": float(p[k]),
+        "r": float(r[k]),
+        "threshold": float(thresholds[k]),
+        "ois": float(_prf(ois_counts)[2]),
+        "seconds": seconds,
+    }
+
+
+def timing_images() -> dict[str, np.ndarray]:
+    """skimage.data coffee, chelsea, astronaut upscaled to longest side 1024 (bicubic)."""
+    import skimage.data
+
+    out = {}
+    for name in ("coffee", "chelsea", "astronaut"):
+        img = getattr(skimage.data, name)()[..., :3]
+        h, w = img.shape[:2]
+        s = 1024 / max(h, w)
+        out[name] = cv2.resize(img, (round(w * s), round(h * s)), interpolation=cv2.INTER_CUBIC)
+    return out
+
+
+def time_prepare_edges(variant: Callable, images: dict[str, np.ndarray], repeats: int = 3):
+    """Median seconds (edges + hierarchy) per image at 1024 for a strength-map variant."""
+    result = {}
+    for name, img in images.items():
+        runs = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            variant(img)
+            runs.append(time.perf_counter() - t0)
+        result[name] = statistics.median(runs)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--no-timing", action="store_true")
+    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    args = ap.parse_args(argv)
+    names = [n.strip() for n in args.variants.split(",") if n.strip()]
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        print(f"unknown variants {unknown}; known: {list(VARIANTS)}", file=sys.stderr)
+        return 2
+    if not (args.data / "images").is_dir():
+        print(f"{args.data}: BSDS500 sample not found, skipping quality", file=sys.stderr)
+        dataset = []
+    else:
+        dataset = load_dataset(args.data)
+    print(f"BSDS500 val sample: {len(dataset)} images, tolerance {MAX_DIST} × diagonal")
+    timing = None if args.no_timing else timing_images()
+    with Pool(args.workers) as pool:
+        for name in names:
+            variant = VARIANTS[name]
+            line = f"{name:40s}"
+            if dataset:
+                r = evaluate(variant, dataset, pool)
+                line += (
+                    f" ODS {r['ods']:.3f} (P {r['p']:.3f} R {r['r']:.3f} at {r['threshold']:.4g})"
+                    f" OIS {r['ois']:.3f}  {r['seconds'] * 1000:.0f} ms/img at BSDS size"
+                )
+            if timing is not None and not getattr(variant, "is_binary", False):
+                t = time_prepare_edges(variant, timing)
+                line += "  1024: " + " ".join(f"{k} {v:.2f}s" for k, v in t.items())
+            print(line, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
