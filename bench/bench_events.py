@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import os
 import random
 import shutil
 import sqlite3
@@ -160,13 +161,15 @@ def session_events(n: int, brushes: list[str], rng: random.Random, size: int) ->
     return out
 
 
-def bench_replay(n_events: int, snapshot_every: int, n_seeks: int, max_side: int) -> dict:
+def bench_replay(
+    n_events: int, snapshot_every: int, n_seeks: int, max_side: int, use_brushes: bool = True
+) -> dict:
     import skimage.data
     from PIL import Image
 
     import engine.document as engine_document
-    from engine.document import BRUSHES, state_hash
-    from events.replay import LiveDocument, load_base, replay
+    from engine.document import BRUSHES, apply_event, state_from_bytes, state_hash
+    from events.replay import SNAPSHOT_FORMAT, LiveDocument, fold, load_base, replay
     from events.store import Store
 
     buf = io.BytesIO()
@@ -185,7 +188,18 @@ def bench_replay(n_events: int, snapshot_every: int, n_seeks: int, max_side: int
     t_prepare = time.perf_counter() - t
     base = live.base
     h, w = base.shape
-    brushes = sorted(k for k in BRUSHES if k.endswith(".stroke"))
+    # Brushes the engine has and that apply on this image (one probe each).
+    brushes, excluded = [], {}
+    probe_rng = random.Random(2)
+    for kind in sorted(k for k in BRUSHES if k.endswith(".stroke") and use_brushes):
+        p = stroke_payload(probe_rng, 20, min(h, w))
+        p.update({"mode": "snap"} if kind == "freehand.stroke" else {})
+        p.update({"shift": False} if kind == "split.stroke" else {})
+        try:
+            apply_event(base, live.state, kind, p, "probe")
+            brushes.append(kind)
+        except Exception as err:  # noqa: BLE001 (report and leave it out)
+            excluded[kind] = f"{type(err).__name__}: {err}"[:120]
     rng = random.Random(3)
     evs = session_events(n_events - 1, brushes, rng, min(h, w))
     t = time.perf_counter()
@@ -200,6 +214,17 @@ def bench_replay(n_events: int, snapshot_every: int, n_seeks: int, max_side: int
     full = replay(store, doc, use_snapshots=False, base=base)
     t_full = time.perf_counter() - t
     assert full.state_hash == state_hash(live.state)
+    # Where the time goes: reading and decoding the log, the engine, the hash checks.
+    t = time.perf_counter()
+    logged = store.read(doc)
+    t_read = time.perf_counter() - t
+    t = time.perf_counter()
+    fold(base, logged, check=False)
+    t_fold_nocheck = time.perf_counter() - t
+    last_snap = store.nearest_snapshot(doc, head, SNAPSHOT_FORMAT)
+    t = time.perf_counter()
+    state_from_bytes(base, last_snap.data)
+    t_decode_last = time.perf_counter() - t
 
     seeks = []
     seek_rng = random.Random(4)
@@ -227,6 +252,11 @@ def bench_replay(n_events: int, snapshot_every: int, n_seeks: int, max_side: int
         "prepare_s": t_prepare,
         "build_s": t_build,
         "full_s": t_full,
+        "read_s": t_read,
+        "fold_nocheck_s": t_fold_nocheck,
+        "decode_last_ms": t_decode_last * 1000,
+        "last_snapshot_bytes": len(last_snap.data),
+        "excluded": excluded,
         "seek_ms": seeks,
         "base_cold_s": t_base_cold,
         "snapshots": len(snaps),
@@ -271,13 +301,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--events", type=int, default=10_000)
     ap.add_argument("--snapshot-every", type=int, default=100)
     ap.add_argument("--max-side", type=int, default=512)
+    ap.add_argument("--no-brushes", action="store_true", help="session of λ / undo / redo only")
+    ap.add_argument("--skip-appends", action="store_true")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     rounds, per_round = (3, 200) if args.quick else (7, 500)
-    n_events = 1000 if args.quick else args.events
 
-    print(f"python {sys.version.split()[0]}, sqlite {sqlite3.sqlite_version}", flush=True)
-    a = bench_appends(rounds, per_round)
+    sys.stdout.reconfigure(line_buffering=True)
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(
+        f"python {sys.version.split()[0]}, sqlite {sqlite3.sqlite_version}, {os.cpu_count()} "
+        f"cores, load average at start {load}"
+    )
+    if not args.skip_appends:
+        print_appends(bench_appends(rounds, per_round), rounds)
+    print_replay(args)
+    return 0
+
+
+def print_appends(a: dict, rounds: int) -> None:
     m = a["median"]
     print(
         f"\n[1] durable appends, 1 event a transaction, WAL synchronous=FULL, "
@@ -298,14 +340,26 @@ def main(argv: list[str] | None = None) -> int:
     for size, rate in a["batched"].items():
         print(f"  {size:4} events a transaction      {rate:8.0f}/s")
 
-    r = bench_replay(n_events, args.snapshot_every, 30 if args.quick else 100, args.max_side)
+
+def print_replay(args) -> None:
+    n_events = 1000 if args.quick else args.events
+    r = bench_replay(
+        n_events, args.snapshot_every, 10 if args.quick else 30, args.max_side, not args.no_brushes
+    )
     seeks = sorted(r["seek_ms"])
     print(
         f"\n[3] replay of a {r['events']}-event session from scratch (astronaut at "
         f"{r['shape'][1]}x{r['shape'][0]}, {r['edges']} edges; event types {r['types']}):"
     )
     print(f"  prepare {r['prepare_s']:.2f} s, building the session live {r['build_s']:.2f} s")
+    if r["excluded"]:
+        print(f"  brushes left out (they fail on this engine build): {r['excluded']}")
     print(f"  replay from scratch, every hash checked: {r['full_s']:.2f} s (target ≤ 5 s)")
+    print(
+        f"    of which reading + decoding the log {r['read_s']:.2f} s; the engine's fold without "
+        f"hash checks {r['fold_nocheck_s']:.2f} s "
+        f"({r['fold_nocheck_s'] / r['events'] * 1000:.2f} ms/event)"
+    )
     print(
         f"\n[4] replay to a random seq from the nearest snapshot (every {args.snapshot_every}; "
         f"{len(seeks)} seeks, Base in memory):"
@@ -318,14 +372,17 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"  loading the Base from the disk cache first (a cold process): {r['base_cold_s']:.2f} s"
     )
-    print(f"  {r['snapshots']} snapshots, {r['snapshot_bytes'] / 1e6:.1f} MB in all")
+    print(
+        f"  {r['snapshots']} snapshots, {r['snapshot_bytes'] / 1e6:.1f} MB in all; the last one "
+        f"{r['last_snapshot_bytes'] / 1e3:.0f} kB, decoding it {r['decode_last_ms']:.0f} ms"
+    )
 
+    print(f"  load average now {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
     z = bench_size()
     print(
         f"\n[5] database bytes per 1,000 strokes ({z['points']} points each, no snapshots): "
         f"{z['bytes_per_1000'] / 1e3:.0f} kB"
     )
-    return 0
 
 
 if __name__ == "__main__":

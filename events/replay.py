@@ -44,6 +44,10 @@ from events.store import (
 
 #: Default snapshot interval (events). Replay to a seq applies at most this many - 1 events.
 SNAPSHOT_EVERY = 100
+#: A LiveDocument also keeps the State of every MEMORY_EVERY-th seq in memory (States share
+#: their unchanged parts, so this is cheap), so scrubbing its timeline applies fewer events and
+#: decodes no snapshot.
+MEMORY_EVERY = 10
 #: Snapshots are engine-encoded; one written by another engine version is ignored, not trusted.
 SNAPSHOT_FORMAT = f"engine-state/{ENGINE_VERSION}"
 
@@ -304,7 +308,8 @@ class LiveDocument:
 
     One per document per process. Writers in other processes are fine: a conflict makes the
     document catch up from the store (checking hashes) and, unless the caller pinned
-    ``expected_seq``, apply the batch again on the new head.
+    ``expected_seq``, apply the batch again on the new head. ``snapshot_every``: stored
+    snapshots; ``memory_every``: States kept in memory for :meth:`state_at` (0: none).
     """
 
     def __init__(
@@ -315,11 +320,13 @@ class LiveDocument:
         cache_dir: str | Path | None = None,
         snapshot_every: int = SNAPSHOT_EVERY,
         base: Base | None = None,
+        memory_every: int = MEMORY_EVERY,
     ):
         self.store = store
         self.snapshot_every = snapshot_every
+        self.memory_every = memory_every
         self.cache_dir = cache_dir
-        self.cache = StateCache()
+        self.cache = StateCache(max_entries=256)
         r = replay(store, doc_id, base=base, cache_dir=cache_dir, cache=self.cache)
         self.document, self.base, self.state, self.head = r.document, r.base, r.state, r.seq
         self.doc_id = doc_id
@@ -336,6 +343,7 @@ class LiveDocument:
         media_type: str = "application/octet-stream",
         cache_dir: str | Path | None = None,
         snapshot_every: int = SNAPSHOT_EVERY,
+        memory_every: int = MEMORY_EVERY,
     ) -> tuple[LiveDocument, CreatedDocument]:
         """Prepare the image (raises InputError for a bad one, before storing anything), store
         the document and return it open, with the tokens."""
@@ -355,15 +363,17 @@ class LiveDocument:
             cache_dir=cache_dir,
             snapshot_every=snapshot_every,
             base=base,
+            memory_every=memory_every,
         )
         return live, created
 
     def catch_up(self) -> list[StoredEvent]:
         """Fold in what other writers appended since ``head``; returns those events."""
         new = self.store.read(self.doc_id, self.head)
-        if new:
-            self.state = fold(self.base, new, self.state)
-            self.head = new[-1].seq
+        for ev in new:
+            self.state = fold(self.base, [ev], self.state)
+            self.head = ev.seq
+            self._remember(ev.seq, self.state)
         return new
 
     def submit(
@@ -420,8 +430,13 @@ class LiveDocument:
         self.catch_up()
         return [Applied(e, None, None, duplicate=e.seq <= base_head) for e in stored]
 
+    def _remember(self, seq: int, state: State) -> None:
+        if self.memory_every and seq % self.memory_every == 0:
+            self.cache.put(self.doc_id, seq, state)
+
     def _snapshot(self, stored: Sequence[StoredEvent], states: Sequence[State]) -> None:
         for ev, st in zip(stored, states, strict=True):
+            self._remember(ev.seq, st)
             if self.snapshot_every and ev.seq % self.snapshot_every == 0:
                 self.store.put_snapshot(
                     self.doc_id, ev.seq, SNAPSHOT_FORMAT, ev.state_hash, state_to_bytes(st)

@@ -249,3 +249,18 @@ def test_time_travel_reuses_recent_states(store):
     assert c.snapshot_seq == 5  # the snapshot at 5 was cached when it was written
     for r in (a, b, c):
         assert r.state_hash == replay(store, live.doc_id, r.seq, use_snapshots=False).state_hash
+
+
+def test_live_document_keeps_recent_states_in_memory(store):
+    live, created = LiveDocument.create(store, IMAGE, snapshot_every=0, memory_every=3)
+    for i in range(8):
+        live.submit([lam_event(i, round(0.1 + 0.05 * i, 2))])
+    assert store.snapshot_seqs(live.doc_id) == []  # nothing stored, yet time travel is short:
+    r = live.state_at(7)
+    assert r.snapshot_seq == 6 and r.events_applied == 1
+    assert r.state_hash == replay(store, live.doc_id, 7, use_snapshots=False).state_hash
+    # Another process's appends, folded in by catch_up, are remembered too.
+    other = LiveDocument(store, live.doc_id, snapshot_every=0, memory_every=3)
+    other.submit([lam_event(20, 0.5)])
+    live.catch_up()
+    assert live.head == 10 and live.state_at(10).events_applied == 1
