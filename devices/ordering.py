@@ -1,9 +1,11 @@
 """Pen-up travel minimisation: the order (and direction) in which to draw a set of paths.
 
-Only the paths' end points matter. The order is built greedily (nearest free end point, found
-with a k-d tree) and then improved by 2-opt (reverse a run of paths; only when paths may be
-reversed) and Or-opt (move a run of one to three paths elsewhere, reversed or not), both driven by
-neighbour lists from the same k-d tree, until no move improves or the effort budget is spent.
+Only the paths' end points matter. The order is built greedily (nearest free end point, from
+neighbour lists and a k-d tree) and then improved by 2-opt (reverse a run of paths; only when
+paths may be reversed) and Or-opt (move a run of one to three paths elsewhere, reversed or not),
+both driven by the neighbour lists, until no move improves; then by iterated local search (swap
+two short adjacent runs, repair, keep only if shorter) until the effort budget is spent. The
+move loop is in :mod:`devices._tour`, compiled with numba for large inputs.
 
 The effort budget is counted in move evaluations, not seconds, so a plan is the same on every
 machine; an optional wall-clock budget caps the time on top of that.
@@ -17,7 +19,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-DEFAULT_EVALUATIONS = 3_000_000
+DEFAULT_EVALUATIONS = None  # budget_for(n)
+COMPILE_FROM = 1500  # paths: from here on the local search runs compiled (numba)
+
+
+def budget_for(n: int) -> int:
+    """Default effort in move evaluations: about a second or two of work on a 2-core machine,
+    compiled from ``COMPILE_FROM`` paths on, interpreted (and so much smaller) below."""
+    if n >= COMPILE_FROM:
+        return int(min(1_500_000, 20_000 + 150 * n))
+    return int(5_000 + 20 * n)
 
 
 @dataclass(frozen=True)
@@ -48,46 +59,68 @@ def travel_length(starts, ends, order, reverse, origin=None) -> float:
     return float(hops)
 
 
-def _greedy(starts: np.ndarray, ends: np.ndarray, reversible: bool, origin: np.ndarray):
+def _neighbours(starts: np.ndarray, ends: np.ndarray, k: int):
+    """End point coordinates (id 2p: start of path p, 2p + 1: its end), their k-d tree, and
+    for every end point the ids of its ``k`` nearest end points of other paths, nearest first
+    ((2n, k) int64, -1 where there are fewer)."""
     n = len(starts)
-    if reversible:
-        pts = np.empty((2 * n, 2))
-        pts[0::2], pts[1::2] = starts, ends
-    else:
-        pts = starts.copy()
-    ids = np.arange(len(pts))
-    visited = np.zeros(n, bool)
+    pts = np.empty((2 * n, 2))
+    pts[0::2], pts[1::2] = starts, ends
+    tree = cKDTree(pts)
+    kq = min(k + 2, 2 * n)
+    _, nb = tree.query(pts, k=kq)
+    nb = np.atleast_2d(nb).astype(np.int64).reshape(2 * n, kq)
+    mask = (nb >> 1) != (np.arange(2 * n)[:, None] >> 1)
+    idx = np.argsort(~mask, axis=1, kind="stable")[:, :k]
+    out = np.take_along_axis(nb, idx, 1)
+    out[~np.take_along_axis(mask, idx, 1)] = -1
+    if out.shape[1] < k:
+        out = np.hstack([out, np.full((2 * n, k - out.shape[1]), -1, np.int64)])
+    return pts, tree, out
+
+
+def _greedy(pts, tree, nbl, n: int, reversible: bool, origin: np.ndarray):
+    """Nearest free end point first. The precomputed neighbour lists answer most steps; a k-d
+    tree over the free end points (rebuilt as they run out) answers the rest."""
+    visited = [False] * n
     order = np.empty(n, np.intp)
     reverse = np.zeros(n, bool)
-    tree, tree_ids = cKDTree(pts), ids
-    alive = len(pts)
-    cur = origin
-    for k in range(n):
-        # Rebuild the tree over the free end points once most of it is spent, so queries
-        # never wade through visited points.
-        if alive < len(tree_ids) // 3 and len(tree_ids) > 64:
-            keep = ~visited[tree_ids // 2] if reversible else ~visited[tree_ids]
-            tree_ids = tree_ids[keep]
-            tree = cKDTree(pts[tree_ids])
+    free_ids = np.arange(2 * n) if reversible else np.arange(0, 2 * n, 2)
+    ftree = cKDTree(pts[free_ids])
+    alive = n
+
+    def from_tree(cur):
+        nonlocal free_ids, ftree
+        if alive < len(free_ids) // (6 if reversible else 3) and len(free_ids) > 64:
+            keep = ~np.asarray(visited)[free_ids // 2]
+            free_ids = free_ids[keep]
+            ftree = cKDTree(pts[free_ids])
         kq = 8
         while True:
-            kq = min(kq, len(tree_ids))
-            _, idx = tree.query(cur, k=kq)
-            idx = np.atleast_1d(idx)
-            cand = tree_ids[idx]
-            paths = cand // 2 if reversible else cand
-            free = np.flatnonzero(~visited[paths])
-            if len(free):
-                e = int(cand[free[0]])
-                break
+            kq = min(kq, len(free_ids))
+            _, idx = ftree.query(cur, k=kq)
+            for c in np.atleast_1d(free_ids[idx]).tolist():
+                if not visited[c >> 1]:
+                    return c
             kq *= 4
-        p = e // 2 if reversible else e
-        rev = reversible and (e & 1) == 1
+
+    e = None
+    cur_id = -1
+    for k in range(n):
+        e = None
+        if cur_id >= 0:
+            for c in nbl[cur_id]:
+                if c >= 0 and not visited[c >> 1] and (reversible or not c & 1):
+                    e = c
+                    break
+        if e is None:
+            e = from_tree(origin if cur_id < 0 else pts[cur_id])
+        p = e >> 1
         visited[p] = True
-        alive -= 2 if reversible else 1
+        alive -= 1
         order[k] = p
-        reverse[k] = rev
-        cur = starts[p] if rev else ends[p]
+        reverse[k] = bool(e & 1)
+        cur_id = e ^ 1  # leave by the other end
     return order, reverse
 
 
@@ -96,7 +129,7 @@ def order_paths(
     ends,
     reversible: bool = True,
     origin=(0.0, 0.0),
-    max_evaluations: int = DEFAULT_EVALUATIONS,
+    max_evaluations: int | None = DEFAULT_EVALUATIONS,
     time_budget: float | None = None,
     neighbours: int = 8,
 ) -> Order:
@@ -110,8 +143,9 @@ def order_paths(
         Whether a path may be drawn end to start (pens yes, brushes no).
     origin : (2,) array_like
         Where the tool is before the first path.
-    max_evaluations : int
-        Effort budget for the improvement phase, in candidate-move evaluations.
+    max_evaluations : int, optional
+        Effort budget for the improvement phase, in candidate-move evaluations (default:
+        :func:`budget_for`).
     time_budget : float, optional
         Wall-clock cap in seconds for the improvement phase (makes the result machine-dependent).
     neighbours : int
@@ -127,206 +161,58 @@ def order_paths(
     n = len(starts)
     if n == 0:
         return Order(np.zeros(0, np.intp), np.zeros(0, bool), 0.0, 0.0, 0)
-    order, reverse = _greedy(starts, ends, reversible, origin)
+    pts, tree, nb = _neighbours(starts, ends, max(neighbours, 10))
+    order, reverse = _greedy(pts, tree, nb.tolist(), n, reversible, origin)
     greedy = travel_length(starts, ends, order, reverse, origin)
+    if max_evaluations is None:
+        max_evaluations = budget_for(n)
     if n < 3 or max_evaluations <= 0:
         return Order(order, reverse, greedy, greedy, 0)
     order, reverse, evals = _improve(
-        starts, ends, order, reverse, reversible, origin, max_evaluations, time_budget, neighbours
+        starts,
+        ends,
+        np.ascontiguousarray(nb[:, :neighbours]),
+        order,
+        reverse,
+        reversible,
+        origin,
+        max_evaluations,
+        time_budget,
     )
     travel = travel_length(starts, ends, order, reverse, origin)
     return Order(order, reverse, travel, greedy, evals)
 
 
-def _improve(starts, ends, order, reverse, reversible, origin, max_evals, time_budget, kn):
-    """2-opt + Or-opt with neighbour lists and a queue of paths to look at ("don't-look bits").
+def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, time_budget):
+    """Run the compiled 2-opt / Or-opt / iterated local search (:mod:`devices._tour`): one
+    local search from every path, then kicks in chunks, checking the optional wall-clock
+    budget between chunks. The kicks are seeded from the size and the chunk number."""
+    from devices import _tour
 
-    Positions 0..n: position 0 is the fixed origin, position q >= 1 holds path ``ordr[q]``
-    entered at ``A[q]`` and left at ``B[q]`` (complex numbers, for cheap distances).
-    """
     n = len(starts)
     t_end = None if time_budget is None else time.perf_counter() + time_budget
-    S = (starts[:, 0] + 1j * starts[:, 1]).tolist()
-    E = (ends[:, 0] + 1j * ends[:, 1]).tolist()
+    S = starts[:, 0] + 1j * starts[:, 1]
+    E = ends[:, 0] + 1j * ends[:, 1]
     o = complex(origin[0], origin[1])
-    ordr = [-1] + order.tolist()
-    rv = [False] + reverse.tolist()
-    A = [o] + [E[p] if r else S[p] for p, r in zip(order.tolist(), reverse.tolist(), strict=True)]
-    B = [o] + [S[p] if r else E[p] for p, r in zip(order.tolist(), reverse.tolist(), strict=True)]
-    pos = np.empty(n, np.intp)
+    ordr = np.concatenate([[-1], order]).astype(np.int64)
+    rv = np.concatenate([[False], reverse]).astype(np.bool_)
+    A = np.concatenate([[o], np.where(reverse, E[order], S[order])]).astype(np.complex128)
+    B = np.concatenate([[o], np.where(reverse, S[order], E[order])]).astype(np.complex128)
+    pos = np.empty(n, np.int64)
     pos[order] = np.arange(1, n + 1)
-
-    # Neighbour lists over end points: id 2p is the start of path p, 2p + 1 its end.
-    pts = np.empty((2 * n, 2))
-    pts[0::2], pts[1::2] = starts, ends
-    k = min(kn + 2, 2 * n)
-    _, nb = cKDTree(pts).query(pts, k=k)
-    nbl = [[int(c) for c in row if c >> 1 != i >> 1][:kn] for i, row in enumerate(nb.tolist())]
-    P = [complex(x, y) for x, y in pts.tolist()]
-
-    def ends_of(q):
-        """End point ids (entry, exit) of the path at position q."""
-        p = ordr[q]
-        return (2 * p + 1, 2 * p) if rv[q] else (2 * p, 2 * p + 1)
-
-    def reverse_run(lo, hi):
-        """Reverse positions lo..hi (inclusive), flipping every path in it."""
-        a, b = A[lo : hi + 1], B[lo : hi + 1]
-        A[lo : hi + 1] = b[::-1]
-        B[lo : hi + 1] = a[::-1]
-        ordr[lo : hi + 1] = ordr[lo : hi + 1][::-1]
-        rv[lo : hi + 1] = [not r for r in rv[lo : hi + 1][::-1]]
-        pos[ordr[lo : hi + 1]] = np.arange(lo, hi + 1)
-
-    def move_run(s, e, t, flip):
-        """Move positions s..e to just after position t (t outside s-1..e), maybe flipped."""
-        seg_o, seg_r, seg_a, seg_b = ordr[s : e + 1], rv[s : e + 1], A[s : e + 1], B[s : e + 1]
-        if flip:
-            seg_o, seg_a, seg_b = seg_o[::-1], seg_b[::-1], seg_a[::-1]
-            seg_r = [not r for r in seg_r[::-1]]
-        for lst, seg in ((ordr, seg_o), (rv, seg_r), (A, seg_a), (B, seg_b)):
-            if t > e:
-                lst[s : t + 1] = lst[e + 1 : t + 1] + seg
-            else:
-                lst[t + 1 : e + 1] = seg + lst[t + 1 : s]
-        lo, hi = (s, t) if t > e else (t + 1, e)
-        pos[ordr[lo : hi + 1]] = np.arange(lo, hi + 1)
-
-    queue = list(range(n - 1, -1, -1))
-    queued = [True] * n
-    evals = 0
-    eps = 1e-9
-
-    def push_path(p):
-        if p >= 0 and not queued[p]:
-            queued[p] = True
-            queue.append(p)
-
-    def push(q):
-        if 1 <= q <= n:
-            push_path(ordr[q])
-
-    while queue and evals < max_evals:
-        if t_end is not None and (evals & 0x3FF) == 0 and time.perf_counter() > t_end:
+    P = np.empty(2 * n, np.complex128)
+    P[0::2], P[1::2] = S, E
+    args = (ordr, rv, A, B, pos, P, nb, bool(reversible))
+    improve = _tour.compiled_improve() if n >= COMPILE_FROM else _tour.improve
+    # one local search from every path, to its end (or the whole budget) ...
+    evals = int(improve(*args, 0, max_evals, True, False, 0))
+    # ... then kicks, in chunks so the optional wall-clock budget can stop them
+    chunk = 0
+    chunk_evals = max(50_000, max_evals // 20)
+    while evals < max_evals:
+        if t_end is not None and time.perf_counter() > t_end:
             break
-        p = queue.pop()
-        queued[p] = False
-        q = int(pos[p])
-        improved = False
-
-        # 2-opt on the edges into and out of this path: edge i joins B[i] -> A[i+1].
-        if reversible:
-            for i in (q - 1, q):
-                if i >= n:
-                    continue
-                bi, ai1 = B[i], A[i + 1]
-                d_old = abs(bi - ai1)
-                # new edge B[i] -> B[j]: candidates near B[i] that are exits
-                cands = nbl[ends_of(i)[1]] if i >= 1 else ()
-                for c in cands:
-                    evals += 1
-                    dc = abs(P[c] - bi)
-                    if dc >= d_old:
-                        break
-                    j = int(pos[c >> 1])
-                    if ends_of(j)[1] != c or j == i:
-                        continue
-                    lo, hi = (i, j) if i < j else (j, i)
-                    gain = abs(B[lo] - A[lo + 1]) - abs(B[lo] - B[hi])
-                    if hi < n:
-                        gain += abs(B[hi] - A[hi + 1]) - abs(A[lo + 1] - A[hi + 1])
-                    if gain > eps:
-                        reverse_run(lo + 1, hi)
-                        for x in (lo, lo + 1, hi, hi + 1):
-                            push(x)
-                        improved = True
-                        break
-                if improved:
-                    break
-                # new edge A[i+1] -> A[j+1]: candidates near A[i+1] that are entries
-                for c in nbl[ends_of(i + 1)[0]]:
-                    evals += 1
-                    dc = abs(P[c] - ai1)
-                    if dc >= d_old:
-                        break
-                    r = int(pos[c >> 1])
-                    if ends_of(r)[0] != c:
-                        continue
-                    j = r - 1
-                    if j == i:
-                        continue
-                    lo, hi = (i, j) if i < j else (j, i)
-                    gain = (
-                        abs(B[lo] - A[lo + 1])
-                        + abs(B[hi] - A[hi + 1])
-                        - abs(B[lo] - B[hi])
-                        - abs(A[lo + 1] - A[hi + 1])
-                    )
-                    if gain > eps:
-                        reverse_run(lo + 1, hi)
-                        for x in (lo, lo + 1, hi, hi + 1):
-                            push(x)
-                        improved = True
-                        break
-                if improved:
-                    break
-        if improved:
-            push(q)
-            continue
-
-        # Or-opt: move the run q..e (1 to 3 paths) between t and t+1.
-        for length in (1, 2, 3):
-            s, e = q, q + length - 1
-            if e > n:
-                break
-            remove = abs(B[s - 1] - A[s])
-            if e < n:
-                remove += abs(B[e] - A[e + 1]) - abs(B[s - 1] - A[e + 1])
-            if remove <= eps:
-                continue
-            best = None
-            entry_id, exit_id = ends_of(s)[0], ends_of(e)[1]
-            for from_entry, near, c_list in (
-                (True, A[s], nbl[entry_id]),
-                (False, B[e], nbl[exit_id]),
-            ):
-                for c in c_list:
-                    evals += 1
-                    if abs(P[c] - near) >= remove:
-                        break
-                    r = int(pos[c >> 1])
-                    if s <= r <= e:
-                        continue
-                    is_exit = ends_of(r)[1] == c
-                    # Which insertion does this candidate propose?
-                    if from_entry:
-                        t, flip = (r, False) if is_exit else (r - 1, True)
-                    else:
-                        t, flip = (r, True) if is_exit else (r - 1, False)
-                    if s - 1 <= t <= e or (flip and not reversible):
-                        continue
-                    if t < n:
-                        base = abs(B[t] - A[t + 1])
-                        add = (
-                            abs(B[t] - B[e]) + abs(A[s] - A[t + 1])
-                            if flip
-                            else abs(B[t] - A[s]) + abs(B[e] - A[t + 1])
-                        ) - base
-                    else:
-                        add = abs(B[t] - B[e]) if flip else abs(B[t] - A[s])
-                    gain = remove - add
-                    if gain > eps and (best is None or gain > best[0]):
-                        best = (gain, t, flip)
-            if best is not None:
-                _, t, flip = best
-                touched = [ordr[x] for x in (s - 1, e + 1, t, t + 1) if 1 <= x <= n]
-                touched += ordr[s : e + 1]
-                move_run(s, e, t, flip)
-                for x in touched:
-                    push_path(x)
-                improved = True
-                break
-
-    order = np.asarray(ordr[1:], np.intp)
-    reverse = np.asarray(rv[1:], bool)
-    return order, reverse, evals
+        limit = min(max_evals, evals + chunk_evals)
+        evals = int(improve(*args, evals, limit, False, True, n * 1009 + chunk + 1))
+        chunk += 1
+    return ordr[1:].copy(), rv[1:].copy(), evals

@@ -83,7 +83,7 @@ def build_plan(
     profile: Profile,
     scale: float | None = None,
     offset: tuple[float, float] | None = None,
-    max_evaluations: int = DEFAULT_EVALUATIONS,
+    max_evaluations: int | None = DEFAULT_EVALUATIONS,
     time_budget: float | None = None,
 ) -> Plan:
     """Turn a stroke list into a checked, ordered plan for ``profile``.

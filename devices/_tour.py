@@ -1,0 +1,421 @@
+"""Core of :mod:`devices.ordering`: 2-opt, Or-opt and iterated local search on an order of
+paths. The functions are plain Python over numpy arrays; :func:`compiled_improve` compiles them
+with numba (cached on disk), which large inputs need: the move loop is millions of tiny steps.
+Small inputs run them as Python and never pay the compile.
+
+The order lives in arrays over positions 0..n: position 0 is the fixed start (the tool's
+position), position q ≥ 1 holds path ``ordr[q]``, entered at ``A[q]`` and left at ``B[q]``
+(complex numbers: cheap distances), drawn reversed when ``rv[q]``. ``pos[p]`` is the position of
+path p. End point ids: ``2p`` is the start of path p, ``2p + 1`` its end; ``nb[id]`` lists the
+ids nearest to an end point (other paths' only, nearest first, -1 padded).
+"""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+
+EPS = 1e-9
+KICK_SPAN = 1 << 40  # positions a repair after a kick may span (no limit: long repairs pay)
+
+
+def _randint(state, lo, hi):
+    """A xorshift64 draw in [lo, hi): a generator numba compiles, seeded by the caller."""
+    x = state[0]
+    x ^= x << np.uint64(13)
+    x ^= x >> np.uint64(7)
+    x ^= x << np.uint64(17)
+    state[0] = x
+    return lo + np.int64(x % np.uint64(hi - lo))
+
+
+def _entry_id(ordr, rv, q):
+    p = ordr[q]
+    return 2 * p + 1 if rv[q] else 2 * p
+
+
+def _exit_id(ordr, rv, q):
+    p = ordr[q]
+    return 2 * p if rv[q] else 2 * p + 1
+
+
+def _reverse_run(ordr, rv, A, B, pos, lo, hi):
+    """Reverse positions lo..hi (inclusive), flipping every path in it."""
+    i, j = lo, hi
+    while i < j:
+        ordr[i], ordr[j] = ordr[j], ordr[i]
+        rv[i], rv[j] = rv[j], rv[i]
+        A[i], A[j] = A[j], A[i]
+        B[i], B[j] = B[j], B[i]
+        i += 1
+        j -= 1
+    for q in range(lo, hi + 1):
+        a = A[q]
+        A[q] = B[q]
+        B[q] = a
+        rv[q] = not rv[q]
+        pos[ordr[q]] = q
+
+
+def _move_run(ordr, rv, A, B, pos, s, e, t, flip):
+    """Move positions s..e to just after position t (t outside s-1..e), flipped if asked."""
+    k = e - s + 1
+    so = ordr[s : e + 1].copy()
+    sr = rv[s : e + 1].copy()
+    sa = A[s : e + 1].copy()
+    sb = B[s : e + 1].copy()
+    if flip:
+        so = so[::-1].copy()
+        sr = ~sr[::-1]
+        sa, sb = sb[::-1].copy(), sa[::-1].copy()
+    if t > e:
+        lo, hi = s, t
+        for q in range(s, t + 1 - k):
+            ordr[q] = ordr[q + k]
+            rv[q] = rv[q + k]
+            A[q] = A[q + k]
+            B[q] = B[q + k]
+        base = t + 1 - k
+    else:
+        lo, hi = t + 1, e
+        for q in range(e, t + k, -1):
+            ordr[q] = ordr[q - k]
+            rv[q] = rv[q - k]
+            A[q] = A[q - k]
+            B[q] = B[q - k]
+        base = t + 1
+    for m in range(k):
+        ordr[base + m] = so[m]
+        rv[base + m] = sr[m]
+        A[base + m] = sa[m]
+        B[base + m] = sb[m]
+    for q in range(lo, hi + 1):
+        pos[ordr[q]] = q
+
+
+def _log(journal, jlen, kind, a, b, c, f):
+    """Note a move for undoing; ``jlen[0] < 0``: not noting; past the end: overflowed."""
+    k = jlen[0]
+    if k < 0:
+        return
+    if k >= len(journal):
+        jlen[0] = len(journal) + 1
+        return
+    journal[k, 0] = kind
+    journal[k, 1] = a
+    journal[k, 2] = b
+    journal[k, 3] = c
+    journal[k, 4] = f
+    jlen[0] = k + 1
+
+
+def _search(
+    ordr,
+    rv,
+    A,
+    B,
+    pos,
+    P,
+    nb,
+    reversible,
+    queue,
+    qlen,
+    queued,
+    evals,
+    max_evals,
+    journal,
+    jlen,
+    max_span,
+):
+    """Local search from the paths in ``queue`` until it is empty or ``max_evals`` is reached.
+
+    Moves spanning more than ``max_span`` positions are skipped (the kicks are local, so are
+    their repairs; long moves would cost O(n) to make and to undo). Returns (gain, qlen,
+    evals); moves are noted in ``journal`` (see :func:`_log`).
+    """
+    n = len(pos)
+    gained = 0.0
+    while qlen > 0 and evals < max_evals:
+        qlen -= 1
+        p = queue[qlen]
+        queued[p] = False
+        q = pos[p]
+        improved = False
+        # ---- 2-opt on the edges into and out of this path (edge i: B[i] -> A[i+1])
+        if reversible:
+            for i in (q - 1, q):
+                if i >= n or improved:
+                    continue
+                bi = B[i]
+                ai1 = A[i + 1]
+                d_old = abs(bi - ai1)
+                if i >= 1:
+                    own = _exit_id(ordr, rv, i)
+                    for c in nb[own]:
+                        if c < 0:
+                            break
+                        evals += 1
+                        if abs(P[c] - bi) >= d_old:
+                            break
+                        j = pos[c >> 1]
+                        if j == i or _exit_id(ordr, rv, j) != c:
+                            continue
+                        lo, hi = (i, j) if i < j else (j, i)
+                        if hi - lo > max_span:
+                            continue
+                        gain = abs(B[lo] - A[lo + 1]) - abs(B[lo] - B[hi])
+                        if hi < n:
+                            gain += abs(B[hi] - A[hi + 1]) - abs(A[lo + 1] - A[hi + 1])
+                        if gain > EPS:
+                            _reverse_run(ordr, rv, A, B, pos, lo + 1, hi)
+                            gained += gain
+                            _log(journal, jlen, 0, lo + 1, hi, 0, 0)
+                            for x in (lo, lo + 1, hi, hi + 1):
+                                if 1 <= x <= n and not queued[ordr[x]]:
+                                    queued[ordr[x]] = True
+                                    queue[qlen] = ordr[x]
+                                    qlen += 1
+                            improved = True
+                            break
+                if improved:
+                    break
+                own = _entry_id(ordr, rv, i + 1)
+                for c in nb[own]:
+                    if c < 0:
+                        break
+                    evals += 1
+                    if abs(P[c] - ai1) >= d_old:
+                        break
+                    r = pos[c >> 1]
+                    if _entry_id(ordr, rv, r) != c:
+                        continue
+                    j = r - 1
+                    if j == i:
+                        continue
+                    lo, hi = (i, j) if i < j else (j, i)
+                    if hi - lo > max_span:
+                        continue
+                    gain = (
+                        abs(B[lo] - A[lo + 1])
+                        + abs(B[hi] - A[hi + 1])
+                        - abs(B[lo] - B[hi])
+                        - abs(A[lo + 1] - A[hi + 1])
+                    )
+                    if gain > EPS:
+                        _reverse_run(ordr, rv, A, B, pos, lo + 1, hi)
+                        gained += gain
+                        _log(journal, jlen, 0, lo + 1, hi, 0, 0)
+                        for x in (lo, lo + 1, hi, hi + 1):
+                            if 1 <= x <= n and not queued[ordr[x]]:
+                                queued[ordr[x]] = True
+                                queue[qlen] = ordr[x]
+                                qlen += 1
+                        improved = True
+                        break
+        if improved:
+            if not queued[p]:
+                queued[p] = True
+                queue[qlen] = p
+                qlen += 1
+            continue
+        # ---- Or-opt: move the run q..e (1 to 3 paths) between t and t+1, maybe flipped
+        for length in range(1, 4):
+            s = q
+            e = q + length - 1
+            if e > n:
+                break
+            remove = abs(B[s - 1] - A[s])
+            if e < n:
+                remove += abs(B[e] - A[e + 1]) - abs(B[s - 1] - A[e + 1])
+            if remove <= EPS:
+                continue
+            best_gain = 0.0
+            best_t = -1
+            best_flip = False
+            for side in range(2):
+                if side == 0:
+                    near = A[s]
+                    own = _entry_id(ordr, rv, s)
+                else:
+                    near = B[e]
+                    own = _exit_id(ordr, rv, e)
+                for c in nb[own]:
+                    if c < 0:
+                        break
+                    evals += 1
+                    if abs(P[c] - near) >= remove:
+                        break
+                    r = pos[c >> 1]
+                    if s <= r <= e:
+                        continue
+                    is_exit = _exit_id(ordr, rv, r) == c
+                    if side == 0:
+                        t, flip = (r, False) if is_exit else (r - 1, True)
+                    else:
+                        t, flip = (r, True) if is_exit else (r - 1, False)
+                    if s - 1 <= t <= e or (flip and not reversible) or abs(t - s) > max_span:
+                        continue
+                    if t < n:
+                        if flip:
+                            add = abs(B[t] - B[e]) + abs(A[s] - A[t + 1])
+                        else:
+                            add = abs(B[t] - A[s]) + abs(B[e] - A[t + 1])
+                        add -= abs(B[t] - A[t + 1])
+                    else:
+                        add = abs(B[t] - B[e]) if flip else abs(B[t] - A[s])
+                    gain = remove - add
+                    if gain > EPS and gain > best_gain:
+                        best_gain, best_t, best_flip = gain, t, flip
+            if best_t >= 0:
+                t = best_t
+                touched = np.empty(4 + length, np.int64)
+                m = 0
+                for x in (s - 1, e + 1, t, t + 1):
+                    if 1 <= x <= n:
+                        touched[m] = ordr[x]
+                        m += 1
+                for x in range(s, e + 1):
+                    touched[m] = ordr[x]
+                    m += 1
+                _move_run(ordr, rv, A, B, pos, s, e, t, best_flip)
+                gained += best_gain
+                _log(journal, jlen, 1, s, e, t, 1 if best_flip else 0)
+                for x in range(m):
+                    pp = touched[x]
+                    if not queued[pp]:
+                        queued[pp] = True
+                        queue[qlen] = pp
+                        qlen += 1
+                break
+    return gained, qlen, evals
+
+
+def _undo(ordr, rv, A, B, pos, journal, jlen):
+    for k in range(jlen - 1, -1, -1):
+        kind, a, b, c, f = journal[k, 0], journal[k, 1], journal[k, 2], journal[k, 3], journal[k, 4]
+        if kind == 0:
+            _reverse_run(ordr, rv, A, B, pos, a, b)
+        elif c > b:
+            m = b - a + 1
+            _move_run(ordr, rv, A, B, pos, c + 1 - m, c, a - 1, f == 1)
+        else:
+            m = b - a + 1
+            _move_run(ordr, rv, A, B, pos, c + 1, c + m, b, f == 1)
+
+
+def improve(ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed):
+    """With ``initial``, local search from every path; then iterated local search (double-
+    bridge kicks on short adjacent runs, kept only when the repaired order is shorter) until
+    ``max_evals`` evaluations in all. Returns the evaluations counted so far."""
+    n = len(pos)
+    queue = np.empty(n, np.int64)
+    queued = np.zeros(n, np.bool_)
+    qlen = 0
+    journal = np.zeros((4096, 5), np.int64)
+    jlen = np.array([-1], np.int64)
+    if initial:
+        for k in range(n):
+            queue[k] = ordr[n - k]
+            queued[ordr[n - k]] = True
+        qlen = n
+        gain, qlen, evals = _search(
+            ordr,
+            rv,
+            A,
+            B,
+            pos,
+            P,
+            nb,
+            reversible,
+            queue,
+            qlen,
+            queued,
+            evals,
+            max_evals,
+            journal,
+            jlen,
+            n + 1,
+        )
+        while qlen > 0:
+            qlen -= 1
+            queued[queue[qlen]] = False
+    if n < 8 or not kicks:
+        return evals if not kicks else max_evals
+    rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
+    span = max(1, min(30, n // 4))
+    while evals < max_evals:
+        l1 = _randint(rng, 1, span + 1)
+        l2 = _randint(rng, 1, span + 1)
+        p1 = _randint(rng, 1, n - l1 - l2 + 2)
+        p2 = p1 + l1
+        p3 = p2 + l2
+        old = abs(B[p1 - 1] - A[p1]) + abs(B[p2 - 1] - A[p2])
+        new = abs(B[p1 - 1] - A[p2]) + abs(B[p3 - 1] - A[p1])
+        if p3 <= n:
+            old += abs(B[p3 - 1] - A[p3])
+            new += abs(B[p2 - 1] - A[p3])
+        delta = new - old
+        jlen[0] = 0
+        _move_run(ordr, rv, A, B, pos, p1, p2 - 1, p3 - 1, False)
+        _log(journal, jlen, 1, p1, p2 - 1, p3 - 1, 0)
+        for x in (p1 - 1, p1, p1 + l2 - 1, p1 + l2, p3 - 1, p3):
+            if 1 <= x <= n and not queued[ordr[x]]:
+                queued[ordr[x]] = True
+                queue[qlen] = ordr[x]
+                qlen += 1
+        evals += 6
+        gain, qlen, evals = _search(
+            ordr,
+            rv,
+            A,
+            B,
+            pos,
+            P,
+            nb,
+            reversible,
+            queue,
+            qlen,
+            queued,
+            evals,
+            max_evals,
+            journal,
+            jlen,
+            KICK_SPAN,
+        )
+        if gain - delta > EPS or jlen[0] > len(journal):
+            continue  # shorter (or too many moves to undo: keep it, it is still valid)
+        _undo(ordr, rv, A, B, pos, journal, jlen[0])
+        while qlen > 0:
+            qlen -= 1
+            queued[queue[qlen]] = False
+    return evals
+
+
+_FUNCS = (
+    "_randint",
+    "_entry_id",
+    "_exit_id",
+    "_reverse_run",
+    "_move_run",
+    "_log",
+    "_search",
+    "_undo",
+    "improve",
+)
+_compiled = None
+
+
+def compiled_improve():
+    """:func:`improve` compiled by numba, with every function it calls compiled too (in a
+    namespace of their own, so the plain functions stay plain)."""
+    global _compiled
+    if _compiled is None:
+        from numba import njit
+
+        ns = dict(globals())
+        for name in _FUNCS:
+            f = globals()[name]
+            ns[name] = njit(cache=True)(types.FunctionType(f.__code__, ns, name, f.__defaults__))
+        _compiled = ns["improve"]
+    return _compiled
