@@ -23,14 +23,20 @@ from engine.document import (
     state_to_bytes,
 )
 
-LAM = 0.3  # the shapes image's background is one region from here up
 STROKE = [[100.3, 0.0], [101.0, 80.0], [100.0, 160.0]]
 
 
 @pytest.fixture(scope="module")
 def shapes_base(shapes_image):
+    """The shapes image prepared, and the lowest λ (on a 0.05 grid) at which its flat
+    background is a single region (the edge map is tuned elsewhere; the tests need only that)."""
     img, truth = shapes_image
-    return prepare(img), truth
+    base = prepare(img)
+    for lam in np.arange(0.05, 1.0, 0.05):
+        lab = region_labels(base, initial_state(base, float(lam)))
+        if np.unique(lab[truth == 0]).size == 1:
+            return base, truth, float(lam)
+    raise AssertionError("the background of the shapes image never becomes one region")
 
 
 def assert_map_consistent(content) -> None:
@@ -64,10 +70,8 @@ def _stroke_distance(points: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("mode, radius", [("manual", 5.0), ("snap", 1.0)])
 def test_freehand_splits_a_flat_region_in_two_along_the_stroke(shapes_base, mode, radius):
-    base, truth = shapes_base
-    st0 = initial_state(base, LAM)
-    lab0 = region_labels(base, st0)
-    assert np.unique(lab0[truth == 0]).size == 1
+    base, truth, lam = shapes_base
+    st0 = initial_state(base, lam)
     payload = {"points": STROKE, "radius": radius, "mode": mode}
     st1, diff, rep = apply_event(base, st0, "freehand.stroke", payload)
     assert rep["applied"], rep
@@ -106,8 +110,8 @@ def test_freehand_splits_a_flat_region_in_two_along_the_stroke(shapes_base, mode
 
 
 def test_freehand_then_brushes_keep_the_map_consistent(shapes_base):
-    base, truth = shapes_base
-    st = initial_state(base, LAM)
+    base, truth, lam = shapes_base
+    st = initial_state(base, lam)
     st, _, rep = apply_event(
         base, st, "freehand.stroke", {"points": STROKE, "radius": 4, "mode": "manual"}
     )
@@ -124,13 +128,13 @@ def test_freehand_then_brushes_keep_the_map_consistent(shapes_base):
         base, st, "merge.stroke", {"points": [[95, 80], [106, 80]], "radius": 3}
     )
     assert state_faces(base, st).n_regions < before
-    st, _, _ = apply_event(base, st, "threshold.set", {"lambda": 0.6})
+    st, _, _ = apply_event(base, st, "threshold.set", {"lambda": min(lam + 0.3, 1.0)})
     assert_map_consistent(st.content)
 
 
 def test_freehand_refuses_with_a_reason(shapes_base):
-    base, _ = shapes_base
-    st0 = initial_state(base, LAM)
+    base, _, lam = shapes_base
+    st0 = initial_state(base, lam)
     far = {"points": [[100, 70], [101, 90]], "radius": 3, "mode": "manual"}
     st1, _, rep = apply_event(base, st0, "freehand.stroke", far)
     assert not rep["applied"] and "farther than its brush radius" in rep["reason"]
@@ -141,8 +145,8 @@ def test_freehand_refuses_with_a_reason(shapes_base):
 
 
 def test_shift_turns_a_split_into_freehand(shapes_base):
-    base, _ = shapes_base
-    st0 = initial_state(base, LAM)
+    base, _, lam = shapes_base
+    st0 = initial_state(base, lam)
     st1, _, rep = apply_event(
         base, st0, "split.stroke", {"points": STROKE, "radius": 1.0, "shift": True}
     )

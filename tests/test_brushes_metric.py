@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from engine.brushes.metric import outline_distance, outline_mask
-from engine.document import initial_state, prepare, state_faces
+from engine.document import initial_state, state_faces
 
 
 def _line(shape, y=None, x=None):
@@ -53,13 +53,17 @@ def test_empty_drawings():
         outline_distance(a, np.zeros((10, 10), bool))
 
 
-def test_outline_of_a_state_tracks_the_true_shapes(shapes_image):
+def test_outline_of_a_state_is_the_boundary_of_its_regions(shapes_image):
+    from engine.brushes.synthetic import base_from_labels
+
     img, truth = shapes_image
-    base = prepare(img)
+    base = base_from_labels(img, truth, {}, default=0.8)
     f = state_faces(base, initial_state(base, 0.3))
     ours = outline_mask(base.graph, f.visible)
-    edges = np.zeros_like(ours)
+    edges = np.zeros_like(ours)  # pixels just below / right of a label change
     edges[:, 1:] |= truth[:, 1:] != truth[:, :-1]
     edges[1:, :] |= truth[1:, :] != truth[:-1, :]
-    assert outline_distance(ours, edges) < 1.5
+    assert outline_distance(ours, edges) < 0.5
     assert outline_distance(ours, np.zeros_like(ours)) == pytest.approx(20.0)
+    hidden = outline_mask(base.graph, np.zeros_like(f.visible))
+    assert not hidden.any()

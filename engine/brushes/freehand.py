@@ -31,8 +31,8 @@ def _visible_corners(ctx: Context, at: np.ndarray, radius: float):
     x0, x1 = max(int(np.floor(at[0] - r)), 0), min(int(np.ceil(at[0] + r)) + 1, w + 1)
     y0, y1 = max(int(np.floor(at[1] - r)), 0), min(int(np.ceil(at[1] + r)) + 1, h + 1)
     vis = ctx.faces.visible
-    hc = ctx.index.hc[y0:y1, x0 : min(x1, w)]
-    vc = ctx.index.vc[y0 : min(y1, h), x0:x1]
+    hc = ctx.index.hc.window(y0, y1, x0, min(x1, w))
+    vc = ctx.index.vc.window(y0, min(y1, h), x0, x1)
     ys, xs = np.nonzero((hc >= 0) & vis[np.maximum(hc, 0)])
     c_h = np.concatenate([np.stack([xs, ys], 1), np.stack([xs + 1, ys], 1)])
     ys, xs = np.nonzero((vc >= 0) & vis[np.maximum(vc, 0)])
@@ -138,9 +138,9 @@ def corner_path(poly: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 def _crack_visible(ctx: Context, a, b) -> bool:
     h, w = ctx.graph.shape
     if a[0] == b[0]:
-        e = ctx.index.vc[min(a[1], b[1]), a[0]]
+        e = ctx.index.vc.at(min(a[1], b[1]), a[0])
     else:
-        e = ctx.index.hc[a[1], min(a[0], b[0])]
+        e = ctx.index.hc.at(a[1], min(a[0], b[0]))
     return bool(e >= 0 and ctx.faces.visible[e])
 
 

@@ -6,16 +6,84 @@ corner (x, y) to (x + 1, y) and ``vc[y, x]`` for the vertical crack from (x, y) 
 ``node_at[y, x]`` is the junction at corner (x, y). Retired edges (replaced by a Freehand
 insertion) are absent. Indexes are cached per (base_id, topology digest) in a small module
 dictionary, never rebuilt per brush call.
+
+A Freehand insertion changes a few thousand cells at most, so the index of the new map shares
+its parent's arrays and carries the changed cells as a sorted *patch* (copying three full
+rasters would cost more than the insertion itself); a patch grown past ``CONSOLIDATE`` cells is
+folded into fresh arrays.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from engine.contour_graph import ContourGraph
+
+CONSOLIDATE = 262_144
+
+
+@dataclass(frozen=True, eq=False)
+class Raster:
+    """An int32 raster: a shared ``base`` array overridden at sorted flat ``keys`` by ``vals``."""
+
+    base: np.ndarray
+    keys: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    vals: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.base.shape
+
+    def window(self, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+        """Values in rows y0..y1-1, columns x0..x1-1 (clipped to the raster); do not modify."""
+        h, w = self.base.shape
+        y0, y1, x0, x1 = max(y0, 0), min(y1, h), max(x0, 0), min(x1, w)
+        win = self.base[y0:y1, x0:x1]
+        if self.keys.shape[0] == 0 or y1 <= y0 or x1 <= x0:
+            return win
+        lo = np.searchsorted(self.keys, y0 * w + x0)
+        hi = np.searchsorted(self.keys, (y1 - 1) * w + x1)
+        if hi <= lo:
+            return win
+        r, c = np.divmod(self.keys[lo:hi], w)
+        sel = (c >= x0) & (c < x1)
+        if not sel.any():
+            return win
+        win = win.copy()
+        win[r[sel] - y0, c[sel] - x0] = self.vals[lo:hi][sel]
+        return win
+
+    def at(self, ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
+        """Values at integer cells (ys, xs) (k,)."""
+        ys, xs = np.asarray(ys), np.asarray(xs)
+        out = self.base[ys, xs]
+        if self.keys.shape[0]:
+            flat = ys.astype(np.int64) * self.base.shape[1] + xs
+            pos = np.minimum(np.searchsorted(self.keys, flat), self.keys.shape[0] - 1)
+            hit = self.keys[pos] == flat
+            if np.ndim(out) == 0:
+                return self.vals[pos] if hit else out
+            out = out.copy()
+            out[hit] = self.vals[pos[hit]]
+        return out
+
+    def patched(self, ys: np.ndarray, xs: np.ndarray, vals: np.ndarray) -> Raster:
+        """A new Raster with cells (ys, xs) set to ``vals`` (later duplicates win)."""
+        flat = ys.astype(np.int64) * self.base.shape[1] + xs
+        keys = np.concatenate([self.keys, flat])
+        v = np.concatenate([self.vals, vals.astype(np.int32)])
+        order = np.argsort(keys, kind="stable")
+        keys, v = keys[order], v[order]
+        last = np.r_[keys[1:] != keys[:-1], True] if keys.shape[0] else np.zeros(0, bool)
+        keys, v = keys[last], v[last]
+        if keys.shape[0] > CONSOLIDATE:
+            base = self.base.copy()
+            base.reshape(-1)[keys] = v
+            return Raster(base)
+        return Raster(self.base, keys, v)
 
 
 @dataclass(frozen=True, eq=False)
@@ -24,14 +92,14 @@ class CrackIndex:
 
     Attributes
     ----------
-    hc : (H + 1, W) int32 edge of each horizontal crack, -1 where none.
-    vc : (H, W + 1) int32 edge of each vertical crack, -1 where none.
-    node_at : (H + 1, W + 1) int32 node id at each corner, -1 where none.
+    hc : (H + 1, W) edge of each horizontal crack, -1 where none.
+    vc : (H, W + 1) edge of each vertical crack, -1 where none.
+    node_at : (H + 1, W + 1) node id at each corner, -1 where none.
     """
 
-    hc: np.ndarray
-    vc: np.ndarray
-    node_at: np.ndarray
+    hc: Raster
+    vc: Raster
+    node_at: Raster
 
 
 def edge_cracks(points: np.ndarray, offsets: np.ndarray):
@@ -74,7 +142,7 @@ def build_index(graph: ContourGraph, live: np.ndarray | None = None) -> CrackInd
     vc[y[vertical], x[vertical]] = edge[vertical]
     node_at = np.full((h + 1, w + 1), -1, dtype=np.int32)
     node_at[graph.node_xy[:, 1], graph.node_xy[:, 0]] = np.arange(graph.n_nodes, dtype=np.int32)
-    return CrackIndex(hc=hc, vc=vc, node_at=node_at)
+    return CrackIndex(hc=Raster(hc), vc=Raster(vc), node_at=Raster(node_at))
 
 
 _INDEXES: OrderedDict[tuple[str, str], CrackIndex] = OrderedDict()
@@ -110,8 +178,8 @@ def edges_in_window(
     Returns the sorted unique edge ids and, per id, the smallest corner distance.
     """
     hh, ww = dist.shape
-    hc = idx.hc[y0 : y0 + hh, x0 : x0 + ww - 1]
-    vc = idx.vc[y0 : y0 + hh - 1, x0 : x0 + ww]
+    hc = idx.hc.window(y0, y0 + hh, x0, x0 + ww - 1)
+    vc = idx.vc.window(y0, y0 + hh - 1, x0, x0 + ww)
     dh = np.minimum(dist[:, :-1], dist[:, 1:])
     dv = np.minimum(dist[:-1, :], dist[1:, :])
     mh = (hc >= 0) & (dh <= limit)

@@ -79,7 +79,7 @@ def _terminals(ctx: Context, at: np.ndarray, r: float, allowed: np.ndarray, k: i
     h, w = ctx.graph.shape
     x0, x1 = max(int(np.floor(at[0] - r)), 0), min(int(np.ceil(at[0] + r)) + 1, w + 1)
     y0, y1 = max(int(np.floor(at[1] - r)), 0), min(int(np.ceil(at[1] + r)) + 1, h + 1)
-    win = ctx.index.node_at[y0:y1, x0:x1]
+    win = ctx.index.node_at.window(y0, y1, x0, x1)
     ys, xs = np.nonzero(win >= 0)
     ids = win[ys, xs].astype(np.int64)
     d2 = (xs + x0 - at[0]) ** 2 + (ys + y0 - at[1]) ** 2

@@ -341,7 +341,7 @@ def insert_path(
     first_crack = np.r_[0, np.cumsum(lengths - 1)[:-1]]
     fx, fy, fv = lx[first_crack], ly[first_crack], lv[first_crack]
     owner = np.where(
-        fv, old_idx.vc[np.minimum(fy, h - 1), fx], old_idx.hc[fy, np.minimum(fx, w - 1)]
+        fv, old_idx.vc.at(np.minimum(fy, h - 1), fx), old_idx.hc.at(fy, np.minimum(fx, w - 1))
     )
 
     new_local = np.flatnonzero(match < 0)
@@ -357,7 +357,7 @@ def insert_path(
     gnode = np.full(local.n_nodes, -1, dtype=np.int64)
     if used_nodes.shape[0]:
         cxy = lnode_corner[used_nodes]
-        existing = old_idx.node_at[cxy[:, 1], cxy[:, 0]].astype(np.int64)
+        existing = old_idx.node_at.at(cxy[:, 1], cxy[:, 0]).astype(np.int64)
         fresh = existing < 0
         existing[fresh] = g.n_nodes + np.arange(int(fresh.sum()))
         gnode[used_nodes] = existing
@@ -501,7 +501,7 @@ def _map_strength(edge_map: np.ndarray, polylines: list) -> np.ndarray:
 
 def _patch_index(old: CrackIndex, graph, retired_ids, changed_ids, node_xy, n_old_nodes):
     """The index of the new graph from the old one: retired cracks cleared, window rewritten."""
-    hc, vc, node_at = old.hc.copy(), old.vc.copy(), old.node_at.copy()
+    parts = {False: ([], [], []), True: ([], [], [])}  # vertical? -> ys, xs, values
     for ids, clear in ((retired_ids, True), (np.unique(changed_ids), False)):
         if ids.shape[0] == 0:
             continue
@@ -512,24 +512,32 @@ def _patch_index(old: CrackIndex, graph, retired_ids, changed_ids, node_xy, n_ol
         )
         sub_off = np.r_[0, np.cumsum(lengths)]
         edge, x, y, vertical = edge_cracks(graph.points[idx], sub_off)
-        value = np.full(edge.shape[0], -1, np.int32) if clear else ids[edge].astype(np.int32)
-        if clear:  # only where the retired edge still holds the crack
-            h_ok = ~vertical & (hc[y, np.minimum(x, hc.shape[1] - 1)] == ids[edge])
-            v_ok = vertical & (vc[np.minimum(y, vc.shape[0] - 1), x] == ids[edge])
-        else:
-            h_ok, v_ok = ~vertical, vertical
-        hc[y[h_ok], x[h_ok]] = value[h_ok]
-        vc[y[v_ok], x[v_ok]] = value[v_ok]
+        for vert, raster in ((False, old.hc), (True, old.vc)):
+            m = vertical == vert
+            ys, xs, e = y[m], x[m], ids[edge[m]]
+            if clear:  # only where the retired edge still holds the crack
+                keep = raster.at(ys, xs) == e
+                ys, xs, e = ys[keep], xs[keep], np.full(int(keep.sum()), -1)
+            parts[vert][0].append(ys)
+            parts[vert][1].append(xs)
+            parts[vert][2].append(e)
+    rasters = []
+    for vert, raster in ((False, old.hc), (True, old.vc)):
+        ys, xs, vals = parts[vert]
+        if ys:
+            raster = raster.patched(np.concatenate(ys), np.concatenate(xs), np.concatenate(vals))
+        rasters.append(raster)
+    node_at = old.node_at
     if node_xy.shape[0] > n_old_nodes:
         nx = node_xy[n_old_nodes:]
-        node_at[nx[:, 1], nx[:, 0]] = np.arange(n_old_nodes, node_xy.shape[0], dtype=np.int32)
-    return CrackIndex(hc=hc, vc=vc, node_at=node_at)
+        node_at = node_at.patched(nx[:, 1], nx[:, 0], np.arange(n_old_nodes, node_xy.shape[0]))
+    return CrackIndex(hc=rasters[0], vc=rasters[1], node_at=node_at)
 
 
 def _edges_wholly_on(idx: CrackIndex, px, py, pv, graph, live) -> np.ndarray:
     """Live edges every crack of which lies on the path."""
     h, w = graph.shape
-    ids = np.where(pv, idx.vc[np.minimum(py, h - 1), px], idx.hc[py, np.minimum(px, w - 1)])
+    ids = np.where(pv, idx.vc.at(np.minimum(py, h - 1), px), idx.hc.at(py, np.minimum(px, w - 1)))
     ids = ids[ids >= 0]
     if ids.shape[0] == 0:
         return np.zeros(0, np.int64)
