@@ -234,6 +234,15 @@ def bench_replay(
         r = replay(store, doc, target, base=base)
         seeks.append((time.perf_counter() - t) * 1000)
         assert r.seq == target
+    # The same seeks through the LiveDocument (States kept in memory every 10 seqs).
+    warm = []
+    seek_rng = random.Random(4)
+    for _ in range(n_seeks):
+        target = seek_rng.randint(1, head)
+        t = time.perf_counter()
+        r = live.state_at(target)
+        warm.append((time.perf_counter() - t) * 1000)
+        assert r.seq == target
     # Cold: a new process would also load the Base from the disk cache first.
     engine_document._CACHE.clear()
     t = time.perf_counter()
@@ -258,6 +267,7 @@ def bench_replay(
         "last_snapshot_bytes": len(last_snap.data),
         "excluded": excluded,
         "seek_ms": seeks,
+        "warm_ms": warm,
         "base_cold_s": t_base_cold,
         "snapshots": len(snaps),
         "snapshot_bytes": int(snap_bytes),
@@ -368,6 +378,12 @@ def print_replay(args) -> None:
     print(
         f"  median {statistics.median(seeks):.1f} ms, p95 {p95:.1f} ms, max {seeks[-1]:.1f} ms "
         f"(target ≤ 150 ms)"
+    )
+    warm = sorted(r["warm_ms"])
+    print(
+        f"  through LiveDocument.state_at (every 10th State in memory): median "
+        f"{statistics.median(warm):.1f} ms, p95 {warm[int(0.95 * (len(warm) - 1))]:.1f} ms, "
+        f"max {warm[-1]:.1f} ms"
     )
     print(
         f"  loading the Base from the disk cache first (a cold process): {r['base_cold_s']:.2f} s"
