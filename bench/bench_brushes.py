@@ -1,7 +1,8 @@
 """Brush latency on skimage.data.coffee upscaled to 1024 px (longest side), after prepare.
 
-For each of split, merge and freehand, a sequence of deterministic strokes (drawn along,
-across or between edges of the map) is applied one after another, as in a live session; we
+For each of split, merge and freehand, deterministic strokes (drawn along, across or between
+edges of the initial map) are applied: Split and Merge strokes each to the initial map (so none
+is made redundant by an earlier one), Freehand strokes one after another (the map grows); we
 time the brush itself (the handler) and the whole ``apply_event`` (handler + the document's
 diff). Smooth is timed per added stroke point (the online match plus eqs. 5-7 and the B-spline
 of the current path, i.e. one preview update). Targets: p50 ≤ 30 ms and p95 ≤ 60 ms per action,
@@ -103,8 +104,10 @@ def freehand_strokes(base, state, rng, n):
     return out
 
 
-def run(base, kind, payloads):
-    state = initial_state(base)
+def run(base, kind, payloads, sequential):
+    """Time each payload; ``sequential`` applies each to the previous result, otherwise every
+    stroke meets the initial map (its targets were drawn from it)."""
+    start = state = initial_state(base)
     handler_ms, cpu_ms, total_ms, applied = [], [], [], []
     behaviours: dict[str, int] = {}
     for payload in payloads:
@@ -119,7 +122,7 @@ def run(base, kind, payloads):
         applied.append(bool(rep.get("applied")))
         b = f"{rep.get('behaviour')}{'' if rep.get('applied') else ' (refused)'}"
         behaviours[b] = behaviours.get(b, 0) + 1
-        state = state2
+        state = state2 if sequential else start
     return (
         np.array(handler_ms),
         np.array(cpu_ms),
@@ -172,13 +175,13 @@ def main(argv=None) -> None:
     state = initial_state(base)
     # warm the per-Base caches (crack index, base topology) once, as a live document would
     BRUSHES["merge.stroke"](base, state.content, {"points": [[5, 5]], "radius": 2}, "")
-    for kind, make in (
-        ("split.stroke", split_strokes),
-        ("merge.stroke", merge_strokes),
-        ("freehand.stroke", freehand_strokes),
+    for kind, make, sequential in (
+        ("split.stroke", split_strokes, False),
+        ("merge.stroke", merge_strokes, False),
+        ("freehand.stroke", freehand_strokes, True),
     ):
         payloads = make(base, state, rng, args.n)
-        hand, cpu, total, ok, behaviours = run(base, kind, payloads)
+        hand, cpu, total, ok, behaviours = run(base, kind, payloads, sequential)
         print(f"{kind:16s} wall {_fmt(hand)} | cpu {_fmt(cpu)} | apply_event {_fmt(total)}")
         print(
             f"{'  applied only':16s} wall {_fmt(hand[ok])} | cpu {_fmt(cpu[ok])} "
