@@ -128,6 +128,8 @@ def bench_streaming(quick: bool = False) -> list[dict]:
             assert not sim.errors and sim.dropped_bytes == 0
             row[mode] = t_end
             row[mode + "_wall"] = wall
+            drawn = sim.drawn_segments()
+            row[mode + "_circle"] = drawn[-1].t1 - drawn[0].t0
         ideal = 300.0 / (prof.feed_draw / 60.0)
         row["ideal_s"] = ideal
         rows.append(row)
@@ -154,31 +156,32 @@ def hops(entries: np.ndarray, exits: np.ndarray) -> float:
     return float(np.abs(entries[1:] - exits[:-1]).sum())
 
 
-def ours(paths: list[np.ndarray]) -> tuple[float, float]:
+def ours(paths: list[np.ndarray]) -> tuple[float, float, float]:
+    """Pen-up travel, wall seconds and CPU seconds of our ordering."""
     starts = np.array([p[0] for p in paths])
     ends = np.array([p[-1] for p in paths])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     o = order_paths(starts, ends, reversible=True, origin=starts[0])
-    dt = time.perf_counter() - t0
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
     s = np.where(o.reverse[:, None], ends[o.order], starts[o.order])
     e = np.where(o.reverse[:, None], starts[o.order], ends[o.order])
-    return hops(s[:, 0] + 1j * s[:, 1], e[:, 0] + 1j * e[:, 1]), dt
+    return hops(s[:, 0] + 1j * s[:, 1], e[:, 0] + 1j * e[:, 1]), dt, dc
 
 
-def vpype_sort(paths: list[np.ndarray], two_opt: bool) -> tuple[float, float]:
+def vpype_sort(paths: list[np.ndarray], two_opt: bool) -> tuple[float, float, float]:
     import vpype as vp
     import vpype_cli
 
     lc = vp.LineCollection([p[:, 0] + 1j * p[:, 1] for p in paths])
     doc = vp.Document()
     doc.add(lc, 1)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out = vpype_cli.execute("linesort --two-opt" if two_opt else "linesort", doc)
-    dt = time.perf_counter() - t0
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
     lines = out.layers[1]
     entries = np.array([ln[0] for ln in lines])
     exits = np.array([ln[-1] for ln in lines])
-    return hops(entries, exits), dt
+    return hops(entries, exits), dt, dc
 
 
 def painting_paths(name: str, scale: float = 0.5) -> list[np.ndarray]:
@@ -197,6 +200,14 @@ def painting_paths(name: str, scale: float = 0.5) -> list[np.ndarray]:
     return [pl.apply(s.points) for s in sl.strokes]
 
 
+def warm_up() -> float:
+    """Load (or, the first time on a machine, compile) the numba core; returns wall seconds."""
+    a, b = random_lines(2000, seed=99)
+    t0 = time.perf_counter()
+    order_paths(a, b, max_evaluations=1000)
+    return time.perf_counter() - t0
+
+
 def bench_ordering(quick: bool = False) -> list[dict]:
     rows = []
     a, b = random_lines()
@@ -206,10 +217,10 @@ def bench_ordering(quick: bool = False) -> list[dict]:
             cases.append((f"{name} painting", painting_paths(name)))
     for label, paths in cases:
         row = {"case": label, "paths": len(paths)}
-        row["ours"], row["ours_s"] = ours(paths)
-        row["vpype"], row["vpype_s"] = vpype_sort(paths, False)
+        row["ours"], row["ours_s"], row["ours_cpu"] = ours(paths)
+        row["vpype"], row["vpype_s"], row["vpype_cpu"] = vpype_sort(paths, False)
         if not (quick and len(paths) > 5000):
-            row["vpype_2opt"], row["vpype_2opt_s"] = vpype_sort(paths, True)
+            row["vpype_2opt"], row["vpype_2opt_s"], row["vpype_2opt_cpu"] = vpype_sort(paths, True)
         rows.append(row)
     return rows
 

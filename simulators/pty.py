@@ -142,9 +142,11 @@ class PtyPlotter:
                     out += self._to_host.pop(0)[1]
                 if out and self._master >= 0:
                     try:
-                        os.write(self._master, bytes(out))
+                        n = os.write(self._master, bytes(out))
                     except (BlockingIOError, OSError):
-                        self._to_host.insert(0, (now, bytes(out)))
+                        n = 0
+                    if n < len(out):
+                        self._to_host.insert(0, (now, bytes(out[n:])))
                 # when to wake up next
                 due = [t for t, _ in self._to_board[:1]] + [t for t, _ in self._to_host[:1]]
                 nxt = self.sim.next_event()
@@ -154,14 +156,11 @@ class PtyPlotter:
             if due:
                 wait = min(wait, max(0.0, self._wall_for(min(due)) - time.monotonic()))
             try:
-                r, _, _ = select.select([self._master], [], [], wait)
+                r, _, _ = select.select(self._select_fds(), [], [], wait)
             except (OSError, ValueError):
                 r = []
-            if r:
-                try:
-                    data = os.read(self._master, 4096)
-                except (BlockingIOError, OSError):
-                    data = b""
+            for fd in r:
+                data = self._readable(fd)
                 if data:
                     t = self.sim_time()
                     self.bytes_from_host += len(data)
@@ -169,6 +168,15 @@ class PtyPlotter:
                         start = max(self._tx_free, t)
                         self._tx_free = start + len(data) * byte_time
                         self._to_board.append((self._tx_free + self.latency_out, data))
+
+    def _select_fds(self) -> list[int]:
+        return [self._master] if self._master >= 0 else []
+
+    def _readable(self, fd: int) -> bytes:
+        try:
+            return os.read(fd, 4096)
+        except (BlockingIOError, OSError):
+            return b""
 
     def _drop(self) -> None:
         """The simulated board lost its link: close this pty, open the next one."""

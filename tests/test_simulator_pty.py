@@ -182,3 +182,16 @@ def test_pause_lifts_the_pen_before_stopping(pen_plan):
     assert any(isinstance(e, Paused) and e.last_finished_step >= 10 for e in seen)
     cmp = compare_drawing(plan, sim)
     assert cmp["missing"] <= 0.1 and cmp["stray"] <= 0.1
+
+
+def test_plot_over_a_loopback_socket(pen_plan):
+    from simulators.tcp import TcpPlotter
+
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile)
+    with TcpPlotter(sim, speed=SPEED) as link:
+        assert link.device_path.startswith("socket://127.0.0.1:")
+        result, _ = stream(plan, prog, link.device_path)
+    assert result.status == "finished", result
+    cmp = compare_drawing(plan, sim)
+    assert cmp["stray"] <= 0.1 and cmp["missing"] <= 0.1 and np.allclose(cmp["ratios"], 1.0)
