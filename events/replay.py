@@ -422,13 +422,23 @@ class LiveDocument:
     def _settle(self, stored, base_head, states, diffs, reports) -> list[Applied]:
         expected = list(range(base_head + 1, base_head + 1 + len(stored)))
         if [e.seq for e in stored] == expected:
-            self.state, self.head = states[-1], stored[-1].seq
-            self._snapshot(stored, states)
+            self.advance(stored, states)
             return [Applied(e, d, r) for e, d, r in zip(stored, diffs, reports, strict=True)]
         # Some were retries of stored events: our computed States assumed otherwise, so take the
         # truth from the store.
         self.catch_up()
         return [Applied(e, None, None, duplicate=e.seq <= base_head) for e in stored]
+
+    def advance(self, stored: Sequence[StoredEvent], states: Sequence[State]) -> None:
+        """Take in events appended at the head by the caller itself (a hub's group commit):
+        ``states[i]`` is the State after ``stored[i]``. Moves the head, writes the snapshots due
+        and remembers States for time travel, as :meth:`submit` does."""
+        if not stored:
+            return
+        if stored[0].seq != self.head + 1:
+            raise ReplayError(f"advance from seq {stored[0].seq}, the head is {self.head}")
+        self.state, self.head = states[-1], stored[-1].seq
+        self._snapshot(stored, states)
 
     def _remember(self, seq: int, state: State) -> None:
         if self.memory_every and seq % self.memory_every == 0:
