@@ -229,29 +229,34 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="skip the slow vpype runs")
     args = ap.parse_args(argv)
-    print("== ordering: pen-up travel (mm) and planning time (s), same lines, same run ==")
+    print(f"numba core loaded in {warm_up():.2f} s (it compiles on a machine's first run)")
+    print("== ordering: pen-up travel (mm), planning time wall/CPU (s), same lines, same run ==")
     for r in bench_ordering(args.quick):
         line = (
-            f"{r['case']:<22} {r['paths']:>6} paths  ours {r['ours']:9.0f} mm {r['ours_s']:5.2f} s"
-            f" | vpype linesort {r['vpype']:9.0f} mm {r['vpype_s']:5.2f} s"
+            f"{r['case']:<20} {r['paths']:>6} paths  ours {r['ours']:7.0f} mm "
+            f"{r['ours_s']:5.2f}/{r['ours_cpu']:5.2f} s | vpype linesort {r['vpype']:7.0f} mm "
+            f"{r['vpype_s']:5.2f}/{r['vpype_cpu']:5.2f} s"
         )
         if "vpype_2opt" in r:
             line += (
-                f" | --two-opt {r['vpype_2opt']:9.0f} mm {r['vpype_2opt_s']:6.2f} s"
-                f" | ours/two-opt {r['ours'] / r['vpype_2opt']:.3f}"
+                f" | --two-opt {r['vpype_2opt']:7.0f} mm {r['vpype_2opt_s']:6.2f}/"
+                f"{r['vpype_2opt_cpu']:6.2f} s | ours/two-opt {r['ours'] / r['vpype_2opt']:.3f}"
             )
         print(line, flush=True)
     print("== streaming: 300 mm circle, 115200 baud, 16 ms latency, simulated time ==")
     for r in bench_streaming(args.quick):
         line = (
-            f"segments {r['segment_mm']:>4} mm, {r['lines']:>5} lines: char-counting "
-            f"{r['count']:7.2f} s"
+            f"segments {r['segment_mm']:>4} mm, {r['lines']:>5} lines: job (circle) "
+            f"char-counting {r['count']:6.2f} s ({r['count_circle']:5.2f} s)"
         )
         if "send-response" in r:
-            line += f", send-response {r['send-response']:7.2f} s"
+            line += (
+                f", send-response {r['send-response']:6.2f} s ({r['send-response_circle']:5.2f} s)"
+            )
         line += (
-            f", ideal {r['ideal_s']:.2f} s, estimate {r['estimate_s']:.2f} s "
-            f"({100 * (r['estimate_s'] / r['count'] - 1):+.1f}% vs simulated)"
+            f"; circle at full feed {r['ideal_s']:.2f} s; estimate {r['estimate_s']:.2f} s "
+            f"({100 * (r['estimate_s'] / r['count'] - 1):+.1f}% vs simulated job); "
+            f"co-simulation {r['count_wall']:.2f} s wall"
         )
         print(line, flush=True)
 

@@ -6,6 +6,7 @@ plotter on a pty); the two packages never import each other, only this CLI layer
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -61,9 +62,9 @@ def _profile(name: str) -> Profile:
 
 
 def _job_log(args, output_hint: Path) -> JobLog:
-    if args.store:
-        if not args.doc:
-            raise UserError("--store needs --doc DOC_ID (the document whose log holds the job)")
+    if args.doc:
+        if not args.store:
+            raise UserError("--doc needs --store URL (the store holding the document)")
         from events.store import Store  # noqa: PLC0415 (only when asked for)
 
         return StoreJobLog(Store(args.store), args.doc)
@@ -81,16 +82,32 @@ def _offset(text: str | None):
     return (x, y)
 
 
+def _document_strokes(args):
+    """The stroke list of document ``args.input`` in the store: its State's painting."""
+    if not args.store:
+        raise UserError(
+            f"{args.input}: not a .json stroke list; to plot a document give --store URL "
+            "(or set BRUSHGRAPH_DB)"
+        )
+    from devices.strokes import parse_strokes  # noqa: PLC0415
+    from events.hub_exports import stroke_list  # noqa: PLC0415
+    from events.replay import replay  # noqa: PLC0415
+    from events.store import Store  # noqa: PLC0415
+
+    store = Store(args.store)
+    try:
+        rep = replay(store, args.input)
+    except (KeyError, BrushgraphError) as exc:
+        raise UserError(f"document {args.input}: {exc}") from None
+    args.doc = args.input
+    return parse_strokes(stroke_list(rep.base, rep.state).to_json())
+
+
 def cmd_plot(args) -> int:
     profile = _profile(args.profile)
     src = Path(args.input)
-    if src.suffix.lower() != ".json":
-        raise UserError(
-            f"{args.input}: give a stroke list (.json); plotting a document id directly needs "
-            "the painting view of documents"
-        )
     try:
-        strokes = load_strokes(src)
+        strokes = load_strokes(src) if src.suffix.lower() == ".json" else _document_strokes(args)
         plan = build_plan(
             strokes,
             profile,
@@ -218,7 +235,7 @@ def register(subparsers) -> None:
         help="plot a stroke list on a GRBL pen or brush plotter",
         description="Plan, check and stream a stroke list to a plotter.",
     )
-    p.add_argument("input", help="stroke list JSON (brushgraph-strokes)")
+    p.add_argument("input", help="stroke list JSON (brushgraph-strokes), or a document id")
     p.add_argument("--profile", required=True, help="machine profile name or .toml path")
     p.add_argument("--port", help="serial port: /dev/ttyUSB0, socket://host:port, a pty")
     p.add_argument("--dry-run", action="store_true", help="print the plan; send nothing")
@@ -239,7 +256,11 @@ def register(subparsers) -> None:
     )
     p.add_argument("--resume", metavar="JOB_ID", help="continue a stopped job from its log")
     p.add_argument("--job-log", help="JSON-lines job log (default: next to the output)")
-    p.add_argument("--store", help="event store URL (sqlite:///...) to log the job in")
+    p.add_argument(
+        "--store",
+        default=os.environ.get("BRUSHGRAPH_DB"),
+        help="event store URL (sqlite:///...): where the document is, and where its job goes",
+    )
     p.add_argument("--doc", help="document id whose log holds the job (with --store)")
     p.set_defaults(func=cmd_plot)
 
