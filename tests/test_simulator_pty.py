@@ -195,3 +195,37 @@ def test_plot_over_a_loopback_socket(pen_plan):
     assert result.status == "finished", result
     cmp = compare_drawing(plan, sim)
     assert cmp["stray"] <= 0.1 and cmp["missing"] <= 0.1 and np.allclose(cmp["ratios"], 1.0)
+
+
+def test_plot_a_document_and_log_the_job_in_its_event_log(tmp_path, capsys):
+    import io
+
+    import skimage.data
+    from PIL import Image
+
+    from brushgraph.cli import main
+    from events.replay import LiveDocument, verify
+    from events.store import Store
+
+    img = Image.fromarray(skimage.data.coffee())
+    buf = io.BytesIO()
+    img.resize((72, 48)).save(buf, format="PNG")
+    url = f"sqlite:///{tmp_path / 'docs.db'}"
+    store = Store(url)
+    _, created = LiveDocument.create(
+        store, buf.getvalue(), params={"max_side": 72}, cache_dir=tmp_path / "cache"
+    )
+    doc = created.document.doc_id
+    assert main(["plot", doc, "--store", url, "--profile", "pen-z", "--dry-run"]) == 0
+    assert "paths" in capsys.readouterr().out
+    sim = simulator_for(load_profile("pen-z"))
+    with PtyPlotter(sim, speed=SPEED) as pty:
+        code = main(["plot", doc, "--store", url, "--profile", "pen-z", "--port", pty.device_path])
+    assert code == 0
+    types = [e.type for e in store.read(doc)]
+    assert types[0] == "document.created" and types[1] == "plot.started"
+    assert types[-1] == "plot.finished" and "plot.progress" in types
+    assert store.read(doc)[-1].payload["status"] == "finished"
+    assert sim.drawn_segments()
+    report = verify(store, doc, cache_dir=tmp_path / "cache")  # the log still replays, hashes
+    assert report.events == len(types)  # checked, with the plot events in it
