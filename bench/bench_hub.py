@@ -1,6 +1,7 @@
 """Load benchmark of the live hub: 50 clients on one document, 20 strokes/s in total.
 
     .venv/bin/python -m bench.bench_hub [--clients 50] [--rate 20] [--seconds 60]
+        [--side 512] [--workload brushes|light]
 
 Runs, on this machine, each server in its own process and all clients in this one:
 
@@ -8,8 +9,8 @@ Runs, on this machine, each server in its own process and all clients in this on
    its share of brush strokes (Split / Merge / Smooth, random short paths from a fixed seed);
    for every stroke and every client the latency from the author's send to that client's
    receipt of the broadcast. "Excluding the brush's own compute" subtracts the time the
-   engine takes to apply that same event, measured afterwards by folding the stored log in
-   this process (``apply_event`` timed per event).
+   engine took to apply that same event in the hub (``timing.compute_ms`` of the broadcast);
+   queueing behind other strokes' compute stays in.
 2. the floor: a bare ``websockets`` server that broadcasts (``websockets.broadcast``) a message
    of the same size as the hub's broadcast of the same stroke to the same clients.
 3. a λ change's round trip from one client (threshold.set sent → its broadcast received), with
@@ -60,7 +61,7 @@ async def floor_server() -> None:
         finally:
             clients.discard(ws)
 
-    async with serve(handler, "127.0.0.1", 0, max_size=None) as server:
+    async with serve(handler, "127.0.0.1", 0, max_size=None, compression=None) as server:
         print(server.sockets[0].getsockname()[1], flush=True)
         await asyncio.Future()
 
@@ -104,6 +105,9 @@ class Receiver:
         self.arrivals: dict[str, list[float]] = {}
         self.seqs: list[int] = []
         self.sizes: dict[str, int] = {}
+        self.compute: dict[str, float] = {}
+        self.server: dict[str, float] = {}
+        self.batch: list[int] = []
         self.task = asyncio.create_task(self.run())
 
     async def run(self):
@@ -117,6 +121,9 @@ class Receiver:
                     key = m["event"]["event_id"]
                     self.seqs.append(m["event"]["seq"])
                     self.sizes[key] = len(raw)
+                    self.compute[key] = m.get("timing", {}).get("compute_ms", 0.0)
+                    self.server[key] = m.get("timing", {}).get("server_ms", 0.0)
+                    self.batch.append(m.get("timing", {}).get("batch", 1))
                 else:
                     key = m["id"]
                 self.arrivals.setdefault(key, []).append(t)
@@ -158,6 +165,14 @@ async def run_load(
     return sent, receivers
 
 
+async def _drain(ws) -> None:
+    try:
+        async for _ in ws:
+            pass
+    except Exception:  # noqa: BLE001
+        pass
+
+
 def latencies(sent: dict, receivers: list[Receiver], subtract: dict | None = None):
     out, lost, dup = [], 0, 0
     for r in receivers:
@@ -172,27 +187,6 @@ def latencies(sent: dict, receivers: list[Receiver], subtract: dict | None = Non
 
 
 # --- main ----------------------------------------------------------------------------------------
-
-
-def brush_compute_ms(db_url: str, doc_id: str) -> dict[str, float]:
-    """Time the engine applying each stored event, in log order, on the document's Base."""
-    from engine.document import apply_event, initial_state  # noqa: PLC0415
-    from events.replay import load_base  # noqa: PLC0415
-    from events.store import Store  # noqa: PLC0415
-
-    store = Store(db_url)
-    try:
-        doc = store.get_document(doc_id)
-        base = load_base(store, doc)
-        state = initial_state(base)
-        out = {}
-        for ev in store.read(doc_id, 1):
-            t = time.perf_counter()
-            state, _, _ = apply_event(base, state, ev.type, ev.payload, ev.event_id)
-            out[ev.event_id] = (time.perf_counter() - t) * 1000
-        return out
-    finally:
-        store.close()
 
 
 async def main_async(args) -> int:
@@ -215,7 +209,12 @@ async def main_async(args) -> int:
         buf = io.BytesIO()
         Image.fromarray(data.astronaut()).save(buf, "PNG")
         doc = await create_document(url, buf.getvalue(), title="bench", max_side=args.side)
-        work = strokes(n_strokes, doc["width"], doc["height"])
+        if args.workload == "brushes":
+            work = strokes(n_strokes, doc["width"], doc["height"])
+        else:  # λ nudged by 1e-4 each time: a real event with a tiny diff and compute
+            work = [
+                ("threshold.set", {"lambda": 0.1 + 1e-4 * (i % 2 + 1)}) for i in range(n_strokes)
+            ]
         ids = [str(uuid.uuid4()) for _ in work]
         ws_url = url.replace("http://", "ws://") + f"/ws/{doc['doc_id']}"
 
@@ -233,7 +232,7 @@ async def main_async(args) -> int:
         sent, recv = await run_load(
             [ws_url] * args.clients, hello, hub_msg, n_strokes, args.rate, hub=True
         )
-        compute = brush_compute_ms(db_url, doc["doc_id"])
+        compute = recv[0].compute
         raw, lost, dup = latencies(sent, recv)
         excl, _, _ = latencies(sent, recv, compute)
         in_order = all(r.seqs == sorted(r.seqs) and len(set(r.seqs)) == len(r.seqs) for r in recv)
@@ -245,12 +244,16 @@ async def main_async(args) -> int:
         sizes = [recv[0].sizes.get(k, 0) for k in ids]
 
         # λ round trip from one client (everyone still connected).
+        from websockets.asyncio.client import connect  # noqa: PLC0415
+
         from clients.python.client import HubClient  # noqa: PLC0415
 
-        clients = [
-            await HubClient.connect(url, doc["doc_id"], doc["view_token"])
-            for _ in range(args.clients - 1)
-        ]
+        others = []
+        for _ in range(args.clients - 1):  # joined, reading everything, parsing nothing
+            ws = await connect(ws_url, max_size=None)
+            await ws.send(json.dumps({**hello, "token": doc["view_token"]}))
+            await ws.recv()
+            others.append((ws, asyncio.create_task(_drain(ws))))
         me = await HubClient.connect(url, doc["doc_id"], doc["edit_token"])
         rts = []
         for i in range(args.lambda_trips):
@@ -258,8 +261,10 @@ async def main_async(args) -> int:
             await me.submit("threshold.set", {"lambda": 0.08 + 0.3 * (i % 2)})
             rts.append((time.perf_counter() - t) * 1000)
         lam_edges = me.events[-1]["diff"]["edges_changed"]
-        for c in [*clients, me]:
-            await c.close()
+        await me.close()
+        for ws, task in others:
+            await ws.close()
+            await task
     finally:
         hub_proc.terminate()
         hub_proc.wait(10)
@@ -283,7 +288,7 @@ async def main_async(args) -> int:
     p99_floor = pct(floor, 99)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     print(
-        f"workload: {args.clients} clients, {n_strokes} strokes ({args.rate}/s for "
+        f"workload {args.workload}: {args.clients} clients, {n_strokes} intents ({args.rate}/s for "
         f"{args.seconds} s), broadcast size p50 {pct(sizes, 50):.0f} B, max {max(sizes)} B"
     )
     print(f"{'':34} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}")
@@ -292,9 +297,14 @@ async def main_async(args) -> int:
         ("hub, excluding brush compute", excl),
         ("floor: bare websockets broadcast", floor),
         ("brush compute (engine apply)", list(compute.values())),
+        ("hub: received → broadcast built", list(recv[0].server.values())),
     ]:
         print(f"{name:34} {pct(v, 50):8.2f} {pct(v, 99):8.2f} {max(v):8.2f}")
     print(f"p99 excluding compute / floor p99: {pct(excl, 99) / p99_floor:.2f}× (target ≤ 3×)")
+    print(
+        f"group commit: events per transaction p50 {pct(recv[0].batch, 50):.0f}, "
+        f"max {max(recv[0].batch)}"
+    )
     print(
         f"lost: hub {lost}, floor {f_lost}; duplicates {dup}; every client in seq order: "
         f"{in_order}; stored {stored} of {n_strokes} sent"
@@ -314,6 +324,12 @@ def main(argv=None) -> int:
     p.add_argument("--rate", type=float, default=20.0, help="strokes per second in total")
     p.add_argument("--seconds", type=float, default=60.0)
     p.add_argument("--side", type=int, default=512, help="working size of the document")
+    p.add_argument(
+        "--workload",
+        choices=["brushes", "light"],
+        default="brushes",
+        help="brushes: random Split/Merge/Smooth strokes; light: tiny λ nudges (hub overhead)",
+    )
     p.add_argument("--lambda-trips", type=int, default=50)
     p.add_argument("--floor-server", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)

@@ -44,9 +44,10 @@ from websockets.protocol import Protocol
 from engine.document import State, render_svg
 from engine.errors import BrushgraphError, InputError
 from events import hub
-from events.replay import EventRejected, LiveDocument, ReplayError
+from events.hub_commit import commit
+from events.replay import LiveDocument
 from events.schema import SCHEMA_JSON_PATH, EventValidationError
-from events.store import DocumentNotFound, EventIdConflict, SeqConflict, Store, StoreError
+from events.store import DocumentNotFound, EventIdConflict, SeqConflict, Store
 
 log = logging.getLogger("brushgraph.hub")
 
@@ -54,6 +55,8 @@ WEB_DIR = Path(__file__).resolve().parent.parent / "clients" / "web"
 #: Browsers on this machine, any port: the default Origin allow-list (no Origin: non-browser).
 LOCAL_ORIGINS: tuple = (re.compile(r"^https?://(localhost|127\.0\.0\.1|\[::1\])(:\d+)?$"), None)
 MAX_UPLOAD_BYTES = 40 * 1024 * 1024
+#: Most intents committed in one transaction.
+MAX_BATCH = 64
 _DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
 _WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
 
@@ -104,6 +107,19 @@ class _Connection(ServerConnection):
         protocol.parser = _parse_request_with_body(protocol, self.max_body)
         next(protocol.parser)
         super().__init__(protocol, *args, **kwargs)
+
+
+def _error_for(exc: Exception, ref: Any) -> dict:
+    """The typed protocol error for a failed commit."""
+    if isinstance(exc, SeqConflict):
+        return hub.error("stale", str(exc), ref=ref, head=exc.head)
+    if isinstance(exc, EventIdConflict):
+        return hub.error("event_id_conflict", str(exc), ref=ref)
+    if isinstance(exc, EventValidationError):
+        return hub.error("invalid_event", str(exc), ref=ref, field=exc.field)
+    if isinstance(exc, InputError):
+        return hub.error("rejected", str(exc), ref=ref)
+    return hub.error("internal", str(exc), ref=ref)
 
 
 def _response(status: int, body: bytes | str, content_type: str, **headers: str) -> Response:
@@ -214,7 +230,8 @@ class _Channel:
         self.live = live
         self.base = live.base
         self.doc_id = live.doc_id
-        self.lock = asyncio.Lock()
+        self.pending: deque[tuple[_Client, hub.Submit, float]] = deque()
+        self.committer: asyncio.Task | None = None
         self.clients: dict[str, _Client] = {}
         # The published State (what subscribers have been told), updated only in the loop.
         self.seq: int = live.head
@@ -315,6 +332,9 @@ class HubServer:
             process_request=self._process_request,
             origins=list(self.origins),
             max_size=self.limits.hard_max_bytes,
+            # permessage-deflate compresses every broadcast once per client: for a 40 KB λ diff
+            # to 50 clients that was ~300 ms of CPU per event here. Off: CPU over bandwidth.
+            compression=None,
             open_timeout=120,
             create_connection=conn_cls,
             server_header="brushgraph",
@@ -483,59 +503,78 @@ class HubServer:
         return True
 
     async def _submit(self, client: _Client, sub: hub.Submit) -> None:
+        """Queue the intent; the channel's committer applies and appends queued intents together
+        (group commit), in arrival order."""
         ch = client.channel
         assert ch is not None
-        ref = sub.ref
-        async with ch.lock:
-            try:
-                result = await asyncio.to_thread(self._submit_sync, ch, sub)
-            except SeqConflict as exc:
-                err = hub.error("stale", str(exc), ref=ref, head=exc.head)
-            except EventValidationError as exc:
-                err = hub.error("invalid_event", str(exc), ref=ref, field=exc.field)
-            except EventRejected as exc:
-                err = hub.error("rejected", str(exc.__cause__ or exc), ref=ref)
-            except EventIdConflict as exc:
-                err = hub.error("event_id_conflict", str(exc), ref=ref)
-            except (StoreError, ReplayError) as exc:
-                err = hub.error("internal", str(exc), ref=ref)
-            except InputError as exc:
-                err = hub.error("rejected", str(exc), ref=ref)
-            else:
-                err = None
-            if err is not None:
-                err["event_id"] = sub.event.event_id
-                client.enqueue(hub.dumps(err))
-                if ch.live.head != ch.seq:  # another process appended: tell everyone
-                    self._resync_all(ch)
-                return
-            seq, state, text, duplicate = result
-            if duplicate:
-                client.enqueue(text)
-                return
-            if seq != ch.seq + 1:  # events from another writer were folded in first
-                ch.seq, ch.state = seq - 1, state
-                self._resync_all(ch)
-            ch.publish(seq, state, text)
+        ch.pending.append((client, sub, time.perf_counter()))
+        if ch.committer is None or ch.committer.done():
+            ch.committer = asyncio.create_task(self._commit_loop(ch))
 
-    def _submit_sync(self, ch: _Channel, sub: hub.Submit) -> tuple[int, State, str, bool]:
-        """In a worker thread (the document lock held): apply and append, build the broadcast."""
-        live = ch.live
-        old = live.state
-        t0 = time.perf_counter()
-        applied = live.submit([sub.event], sub.expected_seq)[0]
-        server_ms = (time.perf_counter() - t0) * 1000
-        if applied.duplicate:
-            msg = hub.event_message(applied.event.to_dict(), None, None)
-            msg["duplicate"] = True
-            if sub.ref is not None:
-                msg["ref"] = sub.ref
-            return applied.event.seq, live.state, hub.dumps(msg), True
-        new = live.state
-        diff = hub.encode_diff(ch.base, old, new, applied.diff)
-        msg = hub.event_message(applied.event.to_dict(), diff, applied.report)
-        msg["timing"] = {"server_ms": round(server_ms, 3)}
-        return applied.event.seq, new, hub.dumps(msg), False
+    async def _commit_loop(self, ch: _Channel) -> None:
+        while ch.pending:
+            batch: list[tuple[_Client, hub.Submit, float]] = []
+            # An intent pinned to an expected seq is committed on its own.
+            while ch.pending and len(batch) < MAX_BATCH:
+                if ch.pending[0][1].expected_seq is not None and batch:
+                    break
+                batch.append(ch.pending.popleft())
+                if batch[-1][1].expected_seq is not None:
+                    break
+            try:
+                results = await asyncio.to_thread(self._commit_sync, ch, batch)
+            except Exception as exc:  # noqa: BLE001 (answer every intent, never drop)
+                log.exception("commit failed")
+                for client, sub, _t in batch:
+                    err = hub.error("internal", f"server error: {exc}", ref=sub.ref)
+                    err["event_id"] = sub.event.event_id
+                    client.enqueue(hub.dumps(err))
+                continue
+            resync = False
+            for (client, _sub, _t), (kind, payload) in zip(batch, results, strict=True):
+                if kind == "error":
+                    client.enqueue(payload)
+                elif kind == "duplicate":
+                    client.enqueue(payload)
+                elif kind == "resync":
+                    resync = True
+                else:
+                    seq, state, text = payload
+                    if seq != ch.seq + 1:  # another writer's events came first
+                        resync = True
+                    ch.publish(seq, state, text)
+            if resync or ch.live.head != ch.seq:
+                self._resync_all(ch)
+
+    def _commit_sync(self, ch: _Channel, batch) -> list[tuple[str, Any]]:
+        """In a worker thread: commit the batch, build each broadcast or error text."""
+        expected = batch[0][1].expected_seq if len(batch) == 1 else None
+        outcomes = commit(ch.live, [sub.event for _, sub, _ in batch], expected)
+        results: list[tuple[str, Any]] = []
+        for (_, sub, t_recv), o in zip(batch, outcomes, strict=True):
+            if o.error is not None:
+                err = _error_for(o.error, sub.ref)
+                err["event_id"] = sub.event.event_id
+                results.append(("error", hub.dumps(err)))
+            elif o.duplicate:
+                msg = hub.event_message(o.stored.to_dict(), None, None)
+                msg["duplicate"] = True
+                if sub.ref is not None:
+                    msg["ref"] = sub.ref
+                results.append(("duplicate", hub.dumps(msg)))
+            elif o.diff is None:
+                results.append(("resync", None))
+            else:
+                diff = hub.encode_diff(ch.base, o.before, o.after, o.diff)
+                msg = hub.event_message(o.stored.to_dict(), diff, o.report)
+                msg["timing"] = {
+                    "compute_ms": round(o.compute_ms, 3),
+                    # received → broadcast built (queue, compute, durable append, encoding)
+                    "server_ms": round((time.perf_counter() - t_recv) * 1000, 3),
+                    "batch": len(batch),
+                }
+                results.append(("event", (o.stored.seq, o.after, hub.dumps(msg))))
+        return results
 
     def _resync_all(self, ch: _Channel) -> None:
         ch.seq, ch.state = ch.live.head, ch.live.state

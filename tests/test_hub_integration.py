@@ -57,6 +57,7 @@ def test_two_clients_see_one_order_and_end_at_the_replayed_hash(server):
             ids.append(await c.send_event("threshold.set", {"lambda": lam}))
         ids.append(await a.send_event("undo", {}))
         ids.append(await b.send_event("redo", {}))
+        await a.until(lambda: len(a.events) >= len(ids))
         # Then a known λ and the brushes in a known order: the merge removes a side of the
         # square the split closed.
         ids.append((await a.submit("threshold.set", {"lambda": 0.99}))["event"]["event_id"])

@@ -1,0 +1,120 @@
+"""Group commit for the hub: apply a batch of intents in order, append them in one transaction.
+
+At 20 strokes/s the durable append (one fsync each) would otherwise queue every stroke behind
+the previous one's fsync. The hub gathers the intents that arrived while the last commit ran and
+commits them together here, keeping, per intent, what a broadcast needs: the State before and
+after it, the engine's diff and report, and how long the engine took (``compute_ms``, so the
+load benchmark can leave the brush's own compute out).
+
+Semantics per intent are those of :meth:`events.replay.LiveDocument.submit` for one event: an
+intent the engine rejects is answered with its error and the others go on as if it had never
+been sent; a retried event id already stored comes back as a duplicate; a conflict with another
+writer makes the document catch up and the batch is applied again on the new head.
+
+Runs in a worker thread with the document's commit lock held by the caller.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from engine.document import State, state_hash, state_to_bytes
+from engine.errors import InputError
+from events.replay import SNAPSHOT_FORMAT, LiveDocument, step
+from events.schema import ValidEvent
+from events.store import EventIdConflict, SeqConflict, StoredEvent
+
+
+@dataclass
+class Outcome:
+    """One intent's result: ``stored`` (with before/after States) or ``error`` (an exception)."""
+
+    stored: StoredEvent | None = None
+    before: State | None = None
+    after: State | None = None
+    diff: dict | None = None
+    report: dict | None = None
+    compute_ms: float = 0.0
+    duplicate: bool = False
+    error: Exception | None = None
+
+
+def commit(
+    live: LiveDocument, events: Sequence[ValidEvent], expected_seq: int | None = None
+) -> list[Outcome]:
+    """Apply ``events`` in order on ``live`` and append the applicable ones atomically.
+
+    ``expected_seq`` (only for a batch of one): the head the author built on, else
+    :class:`SeqConflict` as its error.
+    """
+    for _attempt in range(5):
+        try:
+            return _commit_once(live, events, expected_seq)
+        except SeqConflict as exc:
+            live.catch_up()  # another process appended: apply again on the new head
+            if expected_seq is not None:
+                return [Outcome(error=exc)]
+        except EventIdConflict as exc:
+            if len(events) == 1:
+                return [Outcome(error=exc)]
+            # Find the culprit: one at a time (each its own transaction).
+            out = []
+            for ev in events:
+                try:
+                    out.extend(_commit_once(live, [ev], None))
+                except (EventIdConflict, SeqConflict) as exc:
+                    out.append(Outcome(error=exc))
+            return out
+    return [Outcome(error=SeqConflict(live.doc_id, live.head, live.head)) for _ in events]
+
+
+def _commit_once(
+    live: LiveDocument, events: Sequence[ValidEvent], expected_seq: int | None
+) -> list[Outcome]:
+    if expected_seq is not None and expected_seq != live.head:
+        live.catch_up()
+        if expected_seq != live.head:
+            raise SeqConflict(live.doc_id, expected_seq, live.head)
+    out = [Outcome() for _ in events]
+    good: list[int] = []
+    state = live.state
+    for i, ev in enumerate(events):
+        t0 = time.perf_counter()
+        try:
+            new, diff, report = step(live.base, state, ev.type, ev.payload, ev.event_id)
+        except InputError as exc:
+            out[i].error = exc
+            continue
+        out[i].compute_ms = (time.perf_counter() - t0) * 1000
+        out[i].before, out[i].after, out[i].diff, out[i].report = state, new, diff, report
+        good.append(i)
+        state = new
+    if not good:
+        return out
+    head = live.head
+    stored = live.store.append(
+        live.doc_id,
+        [events[i] for i in good],
+        head,
+        state_hashes=[state_hash(out[i].after) for i in good],
+    )
+    if [e.seq for e in stored] != list(range(head + 1, head + 1 + len(stored))):
+        # Some were retries of stored events: the States computed here assumed otherwise.
+        live.catch_up()
+        for i, e in zip(good, stored, strict=True):
+            fresh = e.seq > head
+            out[i] = Outcome(stored=e, duplicate=not fresh, after=live.state if fresh else None)
+        return out
+    for i, e in zip(good, stored, strict=True):
+        out[i].stored = e
+    live.state, live.head = out[good[-1]].after, stored[-1].seq
+    every = live.snapshot_every
+    for i in good:
+        e = out[i].stored
+        if every and e.seq % every == 0:
+            live.store.put_snapshot(
+                live.doc_id, e.seq, SNAPSHOT_FORMAT, e.state_hash, state_to_bytes(out[i].after)
+            )
+    return out
