@@ -314,6 +314,18 @@ def _stored(row) -> StoredEvent:
     )
 
 
+_loads = json.loads
+
+
+def _stored_rows(rows) -> list[StoredEvent]:
+    """Rows of ``select(events)`` (columns in table order) as StoredEvents; positional unpacking
+    is several times faster than attribute access on SQLAlchemy rows, and replay reads many."""
+    return [
+        StoredEvent(d, seq, eid, typ, ver, _loads(payload), author, created, h)
+        for d, seq, eid, typ, ver, payload, author, created, h in rows
+    ]
+
+
 def _stored_new(row: dict, payload: dict) -> StoredEvent:
     return StoredEvent(
         doc_id=row["doc_id"],
@@ -787,7 +799,7 @@ class Store:
                 is None
             ):
                 raise DocumentNotFound(doc_id)
-        return [_stored(r) for r in rows]
+        return _stored_rows(rows)
 
     def get_event(self, event_id: str) -> StoredEvent | None:
         """The stored event with this id, if any (for a hub to spot a retried intent)."""
