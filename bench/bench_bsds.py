@@ -10,8 +10,10 @@ re-implementation) at the benchmark's tolerance, 0.0075 × the image diagonal. C
 BSDS protocol: a machine pixel is a hit when it matches any annotator (precision = hits /
 machine pixels); recall = Σ over annotators of matched ground-truth pixels / Σ of their pixels.
 Counts are summed over images per threshold; ODS is the best F at one common threshold, OIS the
-F of the per-image best thresholds' summed counts. The threshold sweep is coarse to fine
-(quantiles of all the variant's boundary strengths, then a finer grid around the best).
+F of the per-image best thresholds' summed counts. Thresholds: 40 quantiles of all the variant's
+boundary strengths, scanned with a cheap distance-transform upper bound (no one-to-one
+assignment); the exact matching runs on the 7 around the bound's best, widened while the exact
+best sits on the window's edge.
 
 Baselines in the same run: Canny (an edge map, no hierarchy: hysteresis thresholds swept) and a
 plain Lab-gradient OWT-UCM. Timings: edges + hierarchy at longest side 1024 on skimage.data
@@ -40,8 +42,8 @@ from engine.ucm import ucm_image
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val"
 MAX_DIST = 0.0075  # the benchmark's matching tolerance, relative to the image diagonal
-N_COARSE = 20
-N_FINE = 12
+N_GRID = 40  # thresholds scanned with the distance-transform bound
+WINDOW = 6  # exact matching on WINDOW + 1 thresholds around the bound's best
 
 
 def load_dataset(root: Path) -> list[tuple[str, np.ndarray, list[np.ndarray]]]:
@@ -75,11 +77,18 @@ def match_counts(machine: np.ndarray, gts: list[np.ndarray]) -> tuple[int, int, 
 # --- variants: image → UCM (H, W) float, or a "binary maps at thresholds" function -------------
 
 
-def ucm_of(strength_fn: Callable[[np.ndarray], np.ndarray], **hier_kw) -> Callable:
-    def run(image: np.ndarray) -> np.ndarray:
-        return ucm_image(build_hierarchy(strength_fn(image), **hier_kw))
+class ucm_of:  # noqa: N801 (used like a function)
+    """A variant: strength map → hierarchy → UCM; :meth:`prepare` is the timed part."""
 
-    return run
+    def __init__(self, strength_fn: Callable[[np.ndarray], np.ndarray], **hier_kw):
+        self.strength_fn = strength_fn
+        self.hier_kw = hier_kw
+
+    def prepare(self, image: np.ndarray):
+        return build_hierarchy(self.strength_fn(image), **self.hier_kw)
+
+    def __call__(self, image: np.ndarray) -> np.ndarray:
+        return ucm_image(self.prepare(image))
 
 
 def lab_gradient(image: np.ndarray) -> np.ndarray:
@@ -110,6 +119,8 @@ VARIANTS: dict[str, Callable] = {
     "canny": Canny(),
     "lab-gradient owt-ucm": ucm_of(lab_gradient),
     "builtin": ucm_of(lambda im: edges.edge_strength(im)),
+    "builtin mix0": ucm_of(lambda im: edges.edge_strength(im, params=edges.PbParams(mix=0.0))),
+    "builtin mix0.25": ucm_of(lambda im: edges.edge_strength(im, params=edges.PbParams(mix=0.25))),
 }
 
 
@@ -136,37 +147,81 @@ def _prf(c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return p, r, _f(p, r)
 
 
+def proxy_counts(machine: np.ndarray, gt_dist: list[np.ndarray], tol: float) -> np.ndarray:
+    """Counts like :func:`match_counts`, but a pixel is matched when *any* pixel of the other
+    map is within ``tol`` (distance transforms, no one-to-one assignment): an upper bound,
+    cheap enough to scan every threshold and find where to run the exact matching."""
+    n_machine = int(machine.sum())
+    hit = np.zeros(machine.shape, bool)
+    cnt_r = sum_r = 0
+    d_machine = cv2.distanceTransform((~machine).astype(np.uint8), cv2.DIST_L2, 5)
+    for dist in gt_dist:
+        gt = dist == 0
+        sum_r += int(gt.sum())
+        if n_machine:
+            hit |= machine & (dist <= tol)
+            cnt_r += int((gt & (d_machine <= tol)).sum())
+    return np.asarray([hit.sum(), n_machine, cnt_r, sum_r], np.int64)
+
+
 def evaluate(variant: Callable, dataset, pool: Pool) -> dict:
-    """ODS / OIS / P / R / best threshold and per-image seconds of one variant."""
+    """ODS / OIS / P / R / best threshold and per-image seconds of one variant.
+
+    The distance-transform upper bound is scanned over N_GRID thresholds; the exact BSDS
+    matching then runs on a window of WINDOW thresholds around the bound's best, widened while
+    the exact best sits on the window's edge. OIS takes each image's best threshold within the
+    evaluated window (so it can only be under-estimated).
+    """
     t0 = time.perf_counter()
     outputs = [variant(image) for _, image, _ in dataset]
     seconds = (time.perf_counter() - t0) / len(dataset)
     binary = getattr(variant, "is_binary", False)
     if binary:
-        coarse = np.linspace(10, 250, N_COARSE)
+        grid = np.linspace(5, 300, N_GRID)
     else:
         pooled = np.concatenate([u[u > 0] for u in outputs])
-        coarse = np.unique(np.quantile(pooled, np.linspace(0.05, 0.995, N_COARSE)))
+        grid = np.unique(np.quantile(pooled, np.linspace(0.02, 0.998, N_GRID)))
 
-    def counts_at(thresholds: np.ndarray) -> np.ndarray:
+    def maps_of(i: int, thresholds: np.ndarray) -> list[np.ndarray]:
+        out = outputs[i]
+        return variant.maps(out, thresholds) if binary else [out >= t for t in thresholds]
+
+    bound = np.zeros((len(grid), 4), np.int64)
+    for i, (_, image, gts) in enumerate(dataset):
+        tol = MAX_DIST * float(np.hypot(*image.shape[:2]))
+        gt_dist = [cv2.distanceTransform((~g).astype(np.uint8), cv2.DIST_L2, 5) for g in gts]
+        for j, m in enumerate(maps_of(i, grid)):
+            bound[j] += proxy_counts(m, gt_dist, tol)
+    k_bound = int(np.argmax(_prf(bound)[2]))
+
+    done: dict[int, np.ndarray] = {}  # grid index → (images, 4) exact counts
+
+    def exact(indices: list[int]) -> None:
+        todo = [j for j in indices if j not in done and 0 <= j < len(grid)]
+        if not todo:
+            return
         jobs = [
-            (
-                "binary" if binary else "ucm",
-                (out, variant.maps) if binary else out,
-                gts,
-                thresholds,
-            )
+            ("binary" if binary else "ucm", (out, variant.maps) if binary else out, gts, grid[todo])
             for out, (_, _, gts) in zip(outputs, dataset, strict=True)
         ]
-        return np.stack(pool.map(_image_counts, jobs))  # (images, thresholds, 4)
+        counts = np.stack(pool.map(_image_counts, jobs))  # (images, len(todo), 4)
+        for n, j in enumerate(todo):
+            done[j] = counts[:, n]
 
-    c_coarse = counts_at(coarse)
-    best = int(np.argmax(_prf(c_coarse.sum(axis=0))[2]))
-    lo = coarse[max(best - 1, 0)]
-    hi = coarse[min(best + 1, len(coarse) - 1)]
-    fine = np.setdiff1d(np.linspace(lo, hi, N_FINE + 2)[1:-1], coarse)
-    thresholds = np.concatenate([coarse, fine])
-    counts = np.concatenate([c_coarse, counts_at(fine)], axis=1) if len(fine) else c_coarse
+    lo, hi = k_bound - WINDOW // 2, k_bound + WINDOW // 2
+    exact(list(range(lo, hi + 1)))
+    while True:
+        idx = sorted(done)
+        f = _prf(np.stack([done[j].sum(axis=0) for j in idx]))[2]
+        best = idx[int(np.argmax(f))]
+        if best == idx[0] and best > 0:
+            exact([best - 1, best - 2])
+        elif best == idx[-1] and best < len(grid) - 1:
+            exact([best + 1, best + 2])
+        else:
+            break
+    idx = sorted(done)
+    counts = np.stack([done[j] for j in idx], axis=1)  # (images, thresholds, 4)
     p, r, f = _prf(counts.sum(axis=0))
     k = int(np.argmax(f))
     per_image_best = np.argmax(_prf(counts)[2], axis=1)
@@ -175,8 +230,9 @@ def evaluate(variant: Callable, dataset, pool: Pool) -> dict:
         "ods": float(f[k]),
         "p": float(p[k]),
         "r": float(r[k]),
-        "threshold": float(thresholds[k]),
+        "threshold": float(grid[idx[k]]),
         "ois": float(_prf(ois_counts)[2]),
+        "bound": float(_prf(bound)[2][k_bound]),
         "seconds": seconds,
     }
 
@@ -201,7 +257,7 @@ def time_prepare_edges(variant: Callable, images: dict[str, np.ndarray], repeats
         runs = []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            variant(img)
+            variant.prepare(img)
             runs.append(time.perf_counter() - t0)
         result[name] = statistics.median(runs)
     return result
@@ -234,7 +290,8 @@ def main(argv: list[str] | None = None) -> int:
                 r = evaluate(variant, dataset, pool)
                 line += (
                     f" ODS {r['ods']:.3f} (P {r['p']:.3f} R {r['r']:.3f} at {r['threshold']:.4g})"
-                    f" OIS {r['ois']:.3f}  {r['seconds'] * 1000:.0f} ms/img at BSDS size"
+                    f" OIS {r['ois']:.3f}  [bound {r['bound']:.3f}]"
+                    f"  {r['seconds'] * 1000:.0f} ms/img at BSDS size"
                 )
             if timing is not None and not getattr(variant, "is_binary", False):
                 t = time_prepare_edges(variant, timing)

@@ -89,12 +89,18 @@ def edge_strength(
     """Return the edge strength of ``image`` (H, W, 3) uint8 as float32 (H, W) in [0, 1]."""
     _check_image(image)
     if method == "builtin":
-        raw = builtin_strength(image, params)
-    elif method == "se":
-        raw = structured_edges(image, se_model)
-    else:
-        raise InputError(f"unknown edge detector {method!r} (builtin or se)")
-    return reweight_local_gradient(raw, image, params.mix)
+        # The whole detector, re-weighting included, works at the analysis size: its constants
+        # are chosen there, and the interpolated map has few spurious minima, which keeps the
+        # watershed's leaf regions (and so the hierarchy's cost) down.
+        small = _analysis_image(image)
+        out = reweight_local_gradient(builtin_strength(small, params), small, params.mix)
+        if small.shape[:2] != image.shape[:2]:
+            h, w = image.shape[:2]
+            out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
+        return np.clip(out, 0.0, 1.0).astype(np.float32)
+    if method == "se":
+        return reweight_local_gradient(structured_edges(image, se_model), image, params.mix)
+    raise InputError(f"unknown edge detector {method!r} (builtin or se)")
 
 
 # --- the built-in detector -------------------------------------------------------------------
@@ -288,15 +294,11 @@ def max_over_orientation(
 
 
 def builtin_strength(image: np.ndarray, params: PbParams = DEFAULT_PB) -> np.ndarray:
-    """The built-in Pb-family strength (before re-weighting), float32 (H, W) in [0, 1]."""
+    """The built-in Pb-family strength at the image's own size (no re-weighting, no resizing),
+    float32 (H, W) in [0, 1]."""
     _check_image(image)
-    h, w = image.shape[:2]
-    small = _analysis_image(image)
-    lam, _ = max_over_orientation(*pb_tensor(small, params))
-    strength = np.clip(lam, 0.0, 1.0) ** np.float32(params.gamma)
-    if small.shape[:2] != (h, w):
-        strength = cv2.resize(strength, (w, h), interpolation=cv2.INTER_LINEAR)
-    return strength.astype(np.float32)
+    lam, _ = max_over_orientation(*pb_tensor(image, params))
+    return (np.clip(lam, 0.0, 1.0) ** np.float32(params.gamma)).astype(np.float32)
 
 
 # --- Structured Edges ------------------------------------------------------------------------

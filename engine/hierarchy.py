@@ -10,9 +10,14 @@ strength at any λ yields a partition into closed regions.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import higra as hg
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from engine.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -61,27 +66,101 @@ def grid_edge_orientations(theta: np.ndarray) -> np.ndarray:
     return np.mod(0.5 * np.arctan2(s, c), np.pi)
 
 
-def build_hierarchy(strength: np.ndarray, orientation: np.ndarray | None = None) -> Hierarchy:
-    """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1]."""
-    shape = strength.shape
-    graph = hg.get_4_adjacency_graph(shape)
+@lru_cache(maxsize=4)
+def _grid_graph(shape: tuple[int, int]):
+    # Building the 4-adjacency graph of a 1024² grid costs ~0.15 s; the graph is never mutated.
+    return hg.get_4_adjacency_graph(shape)
+
+
+def _check(strength: np.ndarray, orientation: np.ndarray | None) -> None:
+    if not isinstance(strength, np.ndarray) or strength.ndim != 2 or min(strength.shape) < 2:
+        shape = getattr(strength, "shape", None)
+        raise InputError(f"build_hierarchy needs an (H, W) strength map, H, W ≥ 2; got {shape}")
+    if not np.issubdtype(strength.dtype, np.floating) or not np.isfinite(strength).all():
+        raise InputError(f"build_hierarchy needs a finite float strength map, got {strength.dtype}")
+    if orientation is not None and np.shape(orientation) != strength.shape:
+        raise InputError(
+            f"orientation shape {np.shape(orientation)} does not match strength {strength.shape}"
+        )
+
+
+def _absorb_small_regions(tree, altitudes, rag, vertex_map, min_area: int):
+    """Remove every region smaller than ``min_area`` pixels from the hierarchy.
+
+    Tiny watershed basins on the flank of a strong edge otherwise survive up to high λ (their
+    short boundary runs along the edge's slope, so its mean strength is high): slivers that are
+    no region of the image. higra merges each into its most similar neighbour (the frontier of
+    every node with a too-small child drops to altitude 0); leaves joined at 0 become one leaf
+    region. Returns (leaf id per old leaf, number of new leaves, new pairs a, b, strength).
+    """
+    leaf_area = np.bincount(vertex_map, minlength=rag.num_vertices()).astype(np.float64)
+
+    def too_small(t, _alt):
+        # pixel areas (higra's default would count leaf regions, not pixels, on a RAG)
+        area = hg.attribute_area(t, vertex_area=leaf_area)
+        return hg.accumulate_parallel(t, area, hg.Accumulators.min) < min_area
+
+    tree_f, alt_f = hg.filter_non_relevant_node_from_tree(tree, altitudes, too_small, rag)
+    src, dst = rag.edge_list()
+    sal = np.asarray(alt_f, dtype=np.float64)[tree_f.lowest_common_ancestor(src, dst)]
+    joined = sal <= 0
+    n = rag.num_vertices()
+    adj = sp.coo_matrix((np.ones(int(joined.sum())), (src[joined], dst[joined])), shape=(n, n))
+    n_groups, group = connected_components(adj, directed=False)
+    ga, gb = group[src[~joined]], group[dst[~joined]]
+    a, b = np.minimum(ga, gb), np.maximum(ga, gb)
+    # every old pair between the same two new leaves has the same (ultrametric) strength
+    key, first = np.unique(a.astype(np.int64) * n_groups + b, return_index=True)
+    return group, n_groups, key // n_groups, key % n_groups, sal[~joined][first]
+
+
+def build_hierarchy(
+    strength: np.ndarray, orientation: np.ndarray | None = None, min_area: int = 0
+) -> Hierarchy:
+    """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
+
+    ``orientation`` (H, W), optional: the boundary normal's angle in [0, π) per pixel (x axis
+    towards the column index, y towards the row index). Given, the oriented watershed
+    re-weights each watershed arc fragment by how well its direction agrees with it.
+    ``min_area``: regions smaller than this many pixels are merged away (0: keep all).
+    """
+    _check(strength, orientation)
+    shape = (int(strength.shape[0]), int(strength.shape[1]))
+    graph = _grid_graph(shape)
     weights = grid_edge_weights(strength)
     ori = None if orientation is None else grid_edge_orientations(orientation)
     tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
-    rag = hg.CptHierarchy.get_leaf_graph(tree)
-    labels = hg.CptRegionAdjacencyGraph.get_vertex_map(rag).reshape(shape).astype(np.int32)
-    n_leaves = int(tree.num_leaves())
     altitudes = np.asarray(altitudes, dtype=np.float64)
-    top = float(altitudes.max())
+    rag = hg.CptHierarchy.get_leaf_graph(tree)
+    vertex_map = np.asarray(hg.CptRegionAdjacencyGraph.get_vertex_map(rag))
+    if min_area > 1 and tree.num_leaves() > 1:
+        group, n_leaves, a, b, sal = _absorb_small_regions(
+            tree, altitudes, rag, vertex_map, min_area
+        )
+        labels = group[vertex_map].reshape(shape).astype(np.int32)
+        if n_leaves > 1:
+            contracted = hg.UndirectedGraph(n_leaves)
+            contracted.add_edges(a, b)
+            tree, altitudes = hg.bpt_canonical(contracted, sal)
+            parents = np.asarray(tree.parents(), dtype=np.int64)
+            altitudes = np.asarray(altitudes, dtype=np.float64)
+        else:
+            parents, altitudes = np.zeros(1, np.int64), np.zeros(1)
+    else:
+        labels = vertex_map.reshape(shape).astype(np.int32)
+        n_leaves = int(tree.num_leaves())
+        src, dst = rag.edge_list()
+        sal = altitudes[tree.lowest_common_ancestor(src, dst)]
+        a, b = np.minimum(src, dst), np.maximum(src, dst)
+        parents = np.asarray(tree.parents(), dtype=np.int64)
+    top = float(altitudes.max()) if len(altitudes) else 0.0
     if top <= 0:
         top = 1.0
     altitudes = altitudes / top
-    src, dst = rag.edge_list()
-    saliency = altitudes[tree.lowest_common_ancestor(src, dst)]
-    a = np.minimum(src, dst).astype(np.int32)
-    b = np.maximum(src, dst).astype(np.int32)
+    a = a.astype(np.int32)
+    b = b.astype(np.int32)
     order = np.lexsort((b, a))
-    strength_pairs = np.asarray(saliency, dtype=np.float32)[order]
+    strength_pairs = (np.asarray(sal, dtype=np.float64) / top).astype(np.float32)[order]
     # A watershed line never has zero mean boundary strength, but the lowest leaves of a flat
     # image can; keep every boundary strictly above λ = 0 so λ = 0 shows all leaf regions.
     strength_pairs = np.maximum(strength_pairs, np.float32(1e-6))
@@ -91,6 +170,6 @@ def build_hierarchy(strength: np.ndarray, orientation: np.ndarray | None = None)
         pair_a=a[order],
         pair_b=b[order],
         pair_strength=strength_pairs,
-        parents=np.asarray(tree.parents(), dtype=np.int64),
+        parents=parents,
         altitudes=altitudes,
     )

@@ -1,0 +1,176 @@
+"""The edge strength map: range and shape, known boundaries, texture boundaries, bad input."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import scipy.ndimage as ndi
+import skimage.data
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from engine import edges
+from engine.errors import InputError
+
+
+def shapes_image(n: int = 128, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A disc and three squares of several contrasts on a grey background, mild noise.
+
+    Returns the RGB uint8 image and the (n, n) int32 truth labels (0 background, 1 disc,
+    2..4 squares; square 4 is the weakest: 35 grey levels plus a small red shift).
+    """
+    rng = np.random.default_rng(seed)
+    truth = np.zeros((n, n), np.int32)
+    yy, xx = np.mgrid[0:n, 0:n]
+    truth[(yy - 40) ** 2 + (xx - 40) ** 2 <= 22**2] = 1
+    truth[15:45, 75:110] = 2
+    truth[75:110, 20:55] = 3
+    truth[70:112, 70:112] = 4
+    grey = np.array([110, 190, 150, 60, 145], np.float64)[truth]
+    img = np.stack([grey, grey, grey], axis=-1)
+    img[truth == 4, 0] += 20
+    img += rng.normal(0.0, 3.0, img.shape)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8), truth
+
+
+def boundary_mask(truth: np.ndarray) -> np.ndarray:
+    """Pixels on either side of a label change (4-neighbourhood)."""
+    out = np.zeros(truth.shape, bool)
+    dy = truth[:-1] != truth[1:]
+    dx = truth[:, :-1] != truth[:, 1:]
+    out[:-1] |= dy
+    out[1:] |= dy
+    out[:, :-1] |= dx
+    out[:, 1:] |= dx
+    return out
+
+
+def small_astronaut(side: int = 96) -> np.ndarray:
+    return cv2.resize(skimage.data.astronaut(), (side, side), interpolation=cv2.INTER_AREA)
+
+
+def test_shape_dtype_range_on_a_photo():
+    img = small_astronaut()
+    s = edges.edge_strength(img)
+    assert s.shape == img.shape[:2] and s.dtype == np.float32
+    assert np.isfinite(s).all() and s.min() >= 0.0 and s.max() == pytest.approx(1.0)
+
+
+def test_deterministic():
+    img = small_astronaut()
+    assert np.array_equal(edges.edge_strength(img), edges.edge_strength(img.copy()))
+
+
+def test_known_boundaries_are_strong_and_interiors_weak():
+    img, truth = shapes_image()
+    s = edges.edge_strength(img)
+    bd = boundary_mask(truth)
+    interior = ndi.distance_transform_edt(~bd) >= 8
+    inner_p99 = np.percentile(s[interior], 99)
+    for k in range(1, 5):  # every shape, down to the weakest square, stands out all round
+        ring = bd & ndi.binary_dilation(truth == k) & ndi.binary_dilation(truth != k)
+        assert np.median(s[ring]) > 1.5 * inner_p99, k
+        # and at least 90 % of its boundary is above the interior's 99th percentile
+        assert (s[ring] > inner_p99).mean() > 0.9, k
+
+
+def test_strength_peaks_on_the_true_boundary():
+    """Across a vertical step, the strength's maximum lies within a pixel of the step."""
+    img = np.full((64, 64, 3), 80, np.uint8)
+    img[:, 32:] = 170
+    s = edges.edge_strength(img)
+    peaks = np.argmax(s[8:-8], axis=1)
+    assert np.all((peaks >= 31) & (peaks <= 32))
+
+
+def stripes(n: int, vertical: bool, period: int = 4) -> np.ndarray:
+    idx = np.arange(n)
+    wave = np.where((idx // (period // 2)) % 2 == 0, 70, 170).astype(np.uint8)
+    return np.tile(wave[None, :], (n, 1)) if vertical else np.tile(wave[:, None], (1, n))
+
+
+def test_texture_boundary_between_equal_mean_textures():
+    """Vertical stripes | horizontal stripes: the same mean and histogram, only texture differs."""
+    n = 96
+    grey = np.where(np.arange(n)[None, :] < n // 2, stripes(n, True), stripes(n, False))
+    img = np.repeat(grey[..., None], 3, axis=2)
+    s = edges.builtin_strength(img)
+    columns = s[10:-10].mean(axis=0)
+    seam = columns[n // 2 - 3 : n // 2 + 3].max()
+    inside = np.r_[columns[12 : n // 2 - 12], columns[n // 2 + 12 : -12]]
+    assert seam > 2.0 * inside.mean()
+    assert seam > inside.max()
+    # without the texture cue the seam is no longer the strongest thing in the image
+    plain = edges.builtin_strength(img, edges.PbParams(weight_texture=0.0))[10:-10].mean(axis=0)
+    assert plain[n // 2 - 3 : n // 2 + 3].max() < 2.0 * plain[12 : n // 2 - 12].mean()
+
+
+def test_thin_keeps_a_subset_of_ridge_pixels():
+    img, _ = shapes_image(96)
+    s = edges.edge_strength(img)
+    t = edges.thin(s)
+    assert t.shape == s.shape and t.dtype == np.float32
+    kept = t > 0
+    assert np.array_equal(t[kept], s[kept])
+    assert 0 < kept.mean() < 0.6
+
+
+def test_kmeans_recovers_separated_clusters_deterministically():
+    rng = np.random.default_rng(3)
+    centres = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    x = np.concatenate([c + rng.normal(0, 0.3, (200, 2)) for c in centres])
+    found = edges.kmeans(x, 3)
+    assert np.array_equal(found, edges.kmeans(x, 3))
+    dist = np.linalg.norm(found[:, None] - centres[None], axis=2)
+    assert np.all(dist.min(axis=0) < 0.2)
+
+
+def test_reweighting_brings_out_a_thin_line():
+    """A one-pixel line: the 3×3 re-weighting sharpens its response relative to the plain map."""
+    img = np.full((64, 64, 3), 120, np.uint8)
+    img[:, 32] = 200
+    raw = edges.builtin_strength(img)
+    out = edges.reweight_local_gradient(raw, img, 0.5)
+    band = slice(8, -8)
+    assert out[band, 30:35].mean() / out[band, 10:20].mean() > (
+        raw[band, 30:35].mean() / raw[band, 10:20].mean()
+    )
+
+
+@settings(max_examples=15, deadline=None)
+@given(arrays(np.uint8, st.tuples(st.integers(2, 24), st.integers(2, 24), st.just(3))))
+def test_any_small_image_gives_a_valid_map(img):
+    s = edges.edge_strength(img)
+    assert s.shape == img.shape[:2] and s.dtype == np.float32
+    assert np.isfinite(s).all() and 0.0 <= s.min() and s.max() <= 1.0
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.zeros((10, 10), np.uint8),
+        np.zeros((10, 10, 4), np.uint8),
+        np.zeros((10, 10, 3), np.float32),
+        np.zeros((1, 10, 3), np.uint8),
+        "not an image",
+    ],
+)
+def test_bad_images_are_refused(bad):
+    with pytest.raises(InputError):
+        edges.edge_strength(bad)
+
+
+def test_bad_detector_choices_are_refused(tmp_path):
+    img = small_astronaut(32)
+    with pytest.raises(InputError, match="unknown edge detector"):
+        edges.edge_strength(img, "sobel")
+    with pytest.raises(InputError, match="se-model"):
+        edges.edge_strength(img, "se")
+    with pytest.raises(InputError, match="not found"):
+        edges.edge_strength(img, "se", tmp_path / "missing.yml.gz")
+    bogus = tmp_path / "bogus.yml.gz"
+    bogus.write_bytes(b"this is not a model")
+    with pytest.raises(InputError, match="not a Structured Edges model"):
+        edges.edge_strength(img, "se", bogus)
