@@ -157,3 +157,16 @@ def test_servo_contact_and_path_record():
     drawn = sim.drawn_segments()
     assert len(drawn) == 1 and drawn[0].start[0] == 10 and drawn[0].end[0] == 20
     assert math.isclose(sim.pos[0], 0.0)
+
+
+def test_bytes_arriving_during_an_eeprom_write_are_lost():
+    sim = GrblSim(eeprom_time=0.05)
+    replies(sim)
+    # a settings write and the next line in one burst: the line's bytes arrive while the
+    # board writes EEPROM and are dropped, which is why the host sends `$` lines alone
+    sim.receive(b"$110=5000\n", 0.0)
+    sim.advance(0.01)
+    sim.receive(b"G0X5\n", 0.01)
+    finish(sim, 0.01)
+    assert sim.settings[110] == 5000 and sim.dropped_bytes == 5
+    assert replies(sim) == ["ok"] and sim.pos[0] == 0.0

@@ -229,3 +229,86 @@ def test_plot_a_document_and_log_the_job_in_its_event_log(tmp_path, capsys):
     assert sim.drawn_segments()
     report = verify(store, doc, cache_dir=tmp_path / "cache")  # the log still replays, hashes
     assert report.events == len(types)  # checked, with the plot events in it
+
+
+def test_abort_holds_resets_and_lifts_the_pen(pen_plan, tmp_path):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile)
+    controls = Controls()
+    log = FileJobLog(tmp_path / "jobs.jsonl")
+
+    def on_event(ev):
+        if isinstance(ev, Progress) and ev.step == 5:
+            controls.abort("stop for a test")
+
+    with PtyPlotter(sim, speed=SPEED) as pty:
+        result, job = stream(
+            plan, prog, pty.device_path, log=log, controls=controls, on_event=on_event
+        )
+    assert result.status == "aborted" and result.reason == "stop for a test"
+    assert 5 <= result.last_finished_step < len(plan.steps) - 1
+    assert sim.pos[2] == plan.profile.z_up and not sim.alarm
+    assert log.job(job)[-1]["payload"] == {
+        "job_id": job,
+        "status": "aborted",
+        "reason": "stop for a test",
+    }
+
+
+def test_simulate_command_prints_a_device_path_and_renders_the_drawing(tmp_path):
+    import json
+    import signal as sig
+
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(strokes_to_json(painted_strokes("chelsea"))))
+    png = tmp_path / "drawn.png"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "brushgraph",
+            "simulate",
+            "--profile",
+            "pen-z",
+            "--speed",
+            "200",
+            "--link",
+            str(tmp_path / "grbl"),
+            "--png",
+            str(png),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        device = proc.stdout.readline().strip()
+        assert device == str(tmp_path / "grbl")
+        out = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "brushgraph",
+                "plot",
+                str(f),
+                "--profile",
+                "pen-z",
+                "--port",
+                device,
+                "--job-log",
+                str(tmp_path / "j.jsonl"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert out.returncode == 0, out.stderr
+        assert "finished" in out.stdout
+    finally:
+        proc.send_signal(sig.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and "0 bytes dropped" in err
+    from PIL import Image
+
+    im = np.asarray(Image.open(png).convert("L"))
+    assert im.shape == (800, 1200) and (im < 100).mean() > 0.01  # lines were drawn
