@@ -134,36 +134,18 @@ class Tokens:
         return len(self.pos)
 
 
-def box_colors(image: np.ndarray, xy: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """Mean colour of the image in a square box around each point (thesis 6.2).
-
-    The box is the square inscribed in the point's disc (half side radius / sqrt 2), so it stays
-    inside the segment. xy (n, 2) pixel-centre coords, radius (n,) px; returns (n, 3) float64.
-    """
-    h, w = image.shape[:2]
-    sat = np.zeros((h + 1, w + 1, 3), np.float64)
-    sat[1:, 1:] = image.astype(np.float64).cumsum(0).cumsum(1)
-    col = np.floor(xy[:, 0]).astype(np.int64)
-    row = np.floor(xy[:, 1]).astype(np.int64)
-    half = np.floor(radius / np.sqrt(2.0)).astype(np.int64)
-    r0, r1 = np.clip(row - half, 0, h - 1), np.clip(row + half, 0, h - 1) + 1
-    c0, c1 = np.clip(col - half, 0, w - 1), np.clip(col + half, 0, w - 1) + 1
-    total = sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0]
-    area = ((r1 - r0) * (c1 - c0))[:, None]
-    return total / area
-
-
 def make_tokens(
     xy: np.ndarray,
     widths: np.ndarray,
     piece: np.ndarray,
     segments: np.ndarray,
-    image: np.ndarray,
+    colors: np.ndarray,
 ) -> Tokens:
     """Summarise pieces of chains by width-weighted moments.
 
     xy: (N, 2) float (x, y) points, ordered along their pieces; widths: (N,) full widths;
-    piece: (N,) ascending token ids 0..T-1; segments: (T,) segment ids. Each point stands for a
+    piece: (N,) ascending token ids 0..T-1; segments: (T,) segment ids; colors: (N, 3) colour
+    sampled at each point. Each point stands for a
     disc of its width, so the token's second moments include the disc's own spread (radius^2 / 4
     per axis): the minor axis of a straight token is then its width (thesis: "the minor axis ...
     used for the width"), the major axis its length.
@@ -196,7 +178,6 @@ def make_tokens(
     axis[flip] *= -1
     length = np.sqrt(12 * lam_max)
     width = 4 * np.sqrt(lam_min + disc)
-    colors = box_colors(image, xy, wd / 2)
     color = np.stack([np.bincount(ids, wt * colors[:, c], t) for c in range(3)], 1) / sw[:, None]
     # Outward directions at both ends, looking up to 3 points in (a one-pixel step alone has only
     # 8 directions; the thesis uses the first two points).
