@@ -278,3 +278,27 @@ def test_export_and_import_reproduce_the_log(store, doc, new_url):
     assert third.list_documents() == []
     other.close()
     third.close()
+
+
+def test_processes_opening_a_new_database_at_once_migrate_it_once(new_url):
+    url = new_url("racing")
+    pids = []
+    for _ in range(3):
+        pid = os.fork()
+        if pid == 0:
+            code = 1
+            try:
+                Store(url).close()
+                code = 0
+            finally:
+                os._exit(code)
+        pids.append(pid)
+    for pid in pids:
+        _, status = os.waitpid(pid, 0)
+        assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+    store = Store(url)
+    from events import migrations
+
+    assert migrations.current_revision(store.engine) == migrations.HEAD
+    assert store.create_document(image=b"x", params={}, state_hash="h").event.seq == 1
+    store.close()

@@ -16,6 +16,7 @@ from sqlalchemy import Engine, inspect, text
 #: The newest revision; opening a database already there skips importing Alembic at all.
 HEAD = "0002"
 SCRIPT_LOCATION = Path(__file__).parent
+_LOCK_KEY = 0x6272757368  # "brush": the advisory lock migrations take on PostgreSQL
 
 
 def _config(connection=None):
@@ -43,6 +44,10 @@ def upgrade(engine: Engine, revision: str = "head") -> None:
 
     with engine.connect() as conn:
         conn.execution_options(brushgraph_write=True)
+        if engine.dialect.name == "postgresql":
+            # Processes starting together queue here; the next one finds the schema at HEAD.
+            # (On SQLite the write transaction's BEGIN IMMEDIATE does the same.)
+            conn.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": _LOCK_KEY})
         command.upgrade(_config(conn), revision)
         conn.commit()
 
