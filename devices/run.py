@@ -217,6 +217,7 @@ class PlotRun:
                 for line in self.program.modal:
                     self.protocol.send_line(line)
                 self.protocol.send_line(self._pen_up)
+                self.protocol.send_line("G4P0")  # its ok: the pen is up, the machine still
 
     def _begin_stop(self, status: str, reason: str) -> None:
         self._stopping = (status, reason)

@@ -76,7 +76,7 @@ def stream(
     controls: Controls | None = None,
     on_event=None,
     progress_interval: float = 1.0,
-    banner_timeout: float = 5.0,
+    banner_timeout: float = 10.0,
     show_progress: bool = False,
 ) -> tuple[Finished, str]:
     """Plot ``program`` on ``port`` from plan step ``start_step``; returns (result, job id).
