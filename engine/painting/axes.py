@@ -1,0 +1,214 @@
+"""Medial axes of all segments at once (thesis chapters 4-5): packed cut-outs, smoothing,
+distance transform, ridge set, thinning, tracing, and the colour at each axis point."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy import ndimage as ndi
+
+from engine.painting import segmentation, thinning, tokens
+
+Progress = Callable[[float, str], None]
+_PAD = 3  # room for expand/shrink twice and a background ring for the distance transform
+
+
+def _pack(sizes: np.ndarray, width: int) -> tuple[np.ndarray, int]:
+    """Shelf-pack rectangles (n, 2) of (height, width) into rows of at most ``width`` px; returns
+    top-left corners (n, 2) and the total height. Tallest first, so shelves waste little."""
+    order = np.lexsort((np.arange(len(sizes)), -sizes[:, 0]))
+    corners = np.zeros((len(sizes), 2), np.int64)
+    x = y = shelf = 0
+    for k in order:
+        hh, ww = sizes[k]
+        if x + ww > width and x > 0:
+            y, x, shelf = y + shelf, 0, 0
+        corners[k] = (y, x)
+        x += ww
+        shelf = max(shelf, hh)
+    return corners, y + shelf
+
+
+def segment_axes(
+    labels: np.ndarray,
+    image: np.ndarray | None = None,
+    progress: Progress | None = None,
+    cover_scale: float | None = None,
+    min_residual: int = 25,
+) -> Axes:
+    """Smooth every segment and extract its thinned ridge set as point chains (thesis 4-5).
+
+    Every segment is cut out with a margin of empty pixels and the cut-outs are packed side by
+    side into one canvas, so hole filling, expand/shrink, the distance transform, the ridge test
+    and thinning each run once over all segments (they only look a few pixels around a pixel,
+    and the hole filling is told each pixel's own box).
+
+    labels: (H, W) int segment ids, 0 = not painted; image: (H, W, 3) uint8 for the colour at
+    each point (else zeros). Returns the points of every chain, chains ordered by segment.
+    """
+    h, w = labels.shape
+    ids = np.unique(labels)
+    ids = ids[ids > 0]
+    if len(ids) == 0:
+        e = np.zeros(0, np.int64)
+        return Axes(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3)), e, e)
+    dense = np.zeros(int(ids.max()) + 1, np.int64)
+    dense[ids] = np.arange(1, len(ids) + 1)
+    packed_labels = dense[np.where(labels > 0, labels, 0)]
+    boxes = ndi.find_objects(packed_labels)
+    src = np.array([(b[0].start, b[0].stop, b[1].start, b[1].stop) for b in boxes], np.int64)
+    sizes = np.stack([src[:, 1] - src[:, 0], src[:, 3] - src[:, 2]], 1) + 2 * _PAD
+    width = int(max(sizes[:, 1].max(), 2 * w))
+    corners, height = _pack(sizes, width)
+    canvas = np.zeros((height, width), bool)
+    owner = np.zeros((height, width), np.int32)
+    rgb = np.zeros((height, width, 3), np.uint8) if image is not None else None
+    for k in range(len(ids)):
+        y, x = corners[k]
+        r0, r1, c0, c1 = src[k]
+        hh, ww = sizes[k]
+        inside = packed_labels[r0:r1, c0:c1] == k + 1
+        canvas[y + _PAD : y + hh - _PAD, x + _PAD : x + ww - _PAD] = inside
+        owner[y : y + hh, x : x + ww] = k
+        if rgb is not None:
+            rgb[y + _PAD : y + hh - _PAD, x + _PAD : x + ww - _PAD][inside] = image[r0:r1, c0:c1][
+                inside
+            ]
+    dest = np.concatenate([corners, corners + sizes], 1)[:, [0, 2, 1, 3]]  # row0 row1 col0 col1
+    if progress:
+        progress(0.15, f"smoothing {len(ids)} segments")
+    mask = segmentation.expand_shrink(segmentation.fill_holes(canvas, owner, dest), 2)
+    dist = thinning.distance_transform(mask)
+    if progress:
+        progress(0.3, "thinning ridge sets")
+    axis, _ = thinning.thin(thinning.ridge_set(dist))
+    if cover_scale is not None:
+        axis, dist = _cover_residuals(mask, axis, dist, cover_scale, min_residual)
+    if progress:
+        progress(0.45, "tracing ridge points")
+    pts, chain = tokens.trace_chains(axis)
+    rows, cols = pts[:, 0], pts[:, 1]
+    k = owner[rows, cols].astype(np.int64)
+    width_px = np.maximum(2 * dist[rows, cols] - 1, 1.0).astype(np.float64)
+    xy = np.stack(
+        [
+            cols - corners[k, 1] + src[k, 2] - _PAD + 0.5,
+            rows - corners[k, 0] + src[k, 0] - _PAD + 0.5,
+        ],
+        1,
+    ).astype(np.float64)
+    if rgb is not None:
+        seg_mean = (
+            np.stack(
+                [
+                    np.bincount(packed_labels.ravel(), image[..., c].ravel(), len(ids) + 1)
+                    for c in range(3)
+                ],
+                1,
+            )[1:]
+            / np.maximum(np.bincount(packed_labels.ravel(), minlength=len(ids) + 1)[1:], 1)[:, None]
+        )
+        colors = _segment_box_colors(canvas, rgb, rows, cols, width_px / 2, seg_mean[k])
+    else:
+        colors = np.zeros((len(rows), 3))
+    # Smoothing may push an axis point just past the image edge: keep it on the canvas.
+    xy[:, 0] = np.clip(xy[:, 0], 0.5, w - 0.5)
+    xy[:, 1] = np.clip(xy[:, 1], 0.5, h - 0.5)
+    # Renumber chains by segment (stable: chains keep their raster order inside a segment).
+    n_chain = int(chain.max()) + 1 if len(chain) else 0
+    chain_seg = np.zeros(n_chain, np.int64)
+    chain_seg[chain] = k
+    new_id = np.empty(n_chain, np.int64)
+    new_id[np.lexsort((np.arange(n_chain), chain_seg))] = np.arange(n_chain)
+    chain = new_id[chain]
+    order = np.lexsort((np.arange(len(chain)), chain))
+    seg_of_chain = np.empty(n_chain, np.int64)
+    seg_of_chain[new_id] = ids[chain_seg]
+    return Axes(xy[order], width_px[order], colors[order], chain[order], seg_of_chain)
+
+
+def _segment_box_colors(
+    inside: np.ndarray,
+    rgb: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    radius: np.ndarray,
+    fallback: np.ndarray,
+) -> np.ndarray:
+    """Mean colour of the segment's own pixels in a box around each point (thesis 6.2).
+
+    The box is the square inscribed in the point's disc (half side radius / sqrt 2); only pixels
+    of the point's segment count (hole filling may have made the disc cover other segments, a
+    helmet inside a dark background, say), and a box with none of them takes the segment's mean.
+    inside (Hc, Wc) bool and rgb (Hc, Wc, 3) are the packed canvas; returns (n, 3) float64.
+    """
+    hc, wc = inside.shape
+    half = np.floor(radius / np.sqrt(2.0)).astype(np.int64)
+    r0, r1 = np.clip(rows - half, 0, hc - 1), np.clip(rows + half, 0, hc - 1) + 1
+    c0, c1 = np.clip(cols - half, 0, wc - 1), np.clip(cols + half, 0, wc - 1) + 1
+
+    def box_sum(a: np.ndarray) -> np.ndarray:
+        sat = np.zeros((hc + 1, wc + 1), np.float64)
+        sat[1:, 1:] = a.cumsum(0, dtype=np.float64).cumsum(1)
+        return sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0]
+
+    count = box_sum(inside)
+    out = np.stack([box_sum(rgb[..., c]) for c in range(3)], 1)
+    ok = count > 0
+    out[ok] /= count[ok][:, None]
+    out[~ok] = fallback[~ok]
+    return out
+
+
+def _cover_residuals(
+    mask: np.ndarray, axis: np.ndarray, dist: np.ndarray, scale: float, min_area: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Add axes for the parts of each segment its brushes would miss.
+
+    The strict ridge test keeps few branches toward a segment's corners, so brushes of radius
+    ``scale`` x (distance - 0.5) along the axis leave parts of a big, irregular segment bare
+    (on paper, unlike on a blurred under painting, the canvas would show). Such leftovers of at
+    least ``min_area`` px get their own distance transform, ridge set and thinned axis, with
+    their own distances as widths. One pass: what a second pass would find is small.
+    """
+    if not axis.any():
+        return axis, dist
+    # Union of the brush discs, by radius class: a pixel is covered when it is within r of an
+    # axis point of its class, r the largest radius in the class (classes 20 % apart, so a disc
+    # is at most that much over-estimated: only clearly bare parts get strokes).
+    ay, ax_ = np.nonzero(axis)
+    radius = scale * np.maximum(dist[ay, ax_] - 0.5, 0.5)
+    edges = 0.75 * 1.2 ** np.arange(int(np.ceil(np.log(radius.max() / 0.75) / np.log(1.2))) + 1)
+    cls = np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, len(edges) - 1)
+    covered = np.zeros(mask.shape, bool)
+    for c in np.unique(cls):
+        pts = np.ones(mask.shape, np.uint8)
+        pts[ay[cls == c], ax_[cls == c]] = 0
+        covered |= cv2.distanceTransform(pts, cv2.DIST_L2, 5) <= radius[cls == c].max()
+    bare = mask & ~covered
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(bare.astype(np.uint8), connectivity=8)
+    big = stats[:, cv2.CC_STAT_AREA] >= min_area
+    big[0] = False
+    if not big.any():
+        return axis, dist
+    rest = big[lab]
+    d2 = thinning.distance_transform(rest)
+    extra, _ = thinning.thin(thinning.ridge_set(d2))
+    extra &= ~axis
+    return axis | extra, np.where(extra, d2, dist)
+
+
+@dataclass
+class Axes:
+    """Thinned ridge points of all segments: xy (N, 2) float pixel-centre (x, y), widths (N,)
+    full width px, colors (N, 3) float, chain (N,) ascending chain ids, chain_segment (C,)
+    segment id per chain."""
+
+    xy: np.ndarray
+    widths: np.ndarray
+    colors: np.ndarray
+    chain: np.ndarray
+    chain_segment: np.ndarray

@@ -1,0 +1,110 @@
+"""Stroke geometry from grouped tokens, on flat arrays (thesis 7.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.painting import curves, grouping, tokens
+from engine.painting.config import PaintConfig
+from engine.painting.strokes import Stroke
+
+
+def build_strokes(
+    tok: tokens.Tokens, groups: list[grouping.Stroke], cfg: PaintConfig, layer: int
+) -> list[Stroke]:
+    """Centre lines, widths and colours of all grouped strokes, computed on flat arrays.
+
+    Moment strokes (thesis 7.1): token centroids are the control polygon of a B-spline, token
+    widths its width coefficients, and the polygon is extended at both ends; a stroke of one
+    token spans that token's major axis. Cone strokes (and ungrouped ones) use the ridge points
+    directly. A stroke of a lone orphan point is a dab as long as it is wide.
+    """
+    n = len(groups)
+    if n == 0:
+        return []
+    sizes = np.array([len(g) for g in groups], np.int64)
+    flat = np.array([t for g in groups for t, _ in g], np.int64)
+    rev = np.array([r for g in groups for _, r in g], bool)
+    g_off, gid, _ = curves.ragged(sizes)
+    wts = tok.weight[flat]
+    color = np.stack([np.bincount(gid, wts * tok.color[flat, c], n) for c in range(3)], 1)
+    color /= np.bincount(gid, wts, n)[:, None]
+    first_tok = flat[g_off[:-1]]
+    segment = tok.segment[first_tok]
+    dab = (sizes == 1) & tok.orphan[first_tok]
+    parts = []  # (stroke indices, points, widths, offsets)
+    if cfg.grouping == "moments":
+        spl = np.flatnonzero(~dab)
+        parts.append((spl, *_moment_curves(tok, flat, g_off, sizes, spl, cfg)))
+    else:
+        counts = np.array([len(p) for p in tok.points], np.int64)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        all_xy = np.concatenate(tok.points)
+        all_w = np.concatenate(tok.point_widths)
+        _, tid, j = curves.ragged(counts[flat])
+        t = flat[tid]
+        src = np.where(rev[tid], starts[t] + counts[t] - 1 - j, starts[t] + j)
+        per = np.bincount(gid[tid], minlength=n)
+        dab |= per == 1
+        keep = ~dab
+        sel = np.repeat(keep, per)
+        off = np.concatenate([[0], np.cumsum(per[keep])])
+        parts.append((np.flatnonzero(keep), all_xy[src][sel], all_w[src][sel], off))
+    d = np.flatnonzero(dab)
+    if len(d):
+        c, w = tok.pos[first_tok[d]], tok.width[first_tok[d]]
+        half = np.stack([w / 2, np.zeros_like(w)], 1)
+        pts = np.stack([c - half, c + half], 1).reshape(-1, 2)
+        parts.append((d, pts, np.repeat(w, 2), np.arange(0, 2 * len(d) + 1, 2)))
+    out: list[Stroke | None] = [None] * n
+    for which, pts, wid, off in parts:
+        if len(which) == 0:
+            continue
+        pts, wid = curves.widest_first_all(pts, wid * cfg.width_scale, off)
+        pts = np.round(pts, 3) + 0.0
+        wid = np.round(wid, 3) + 0.0
+        rgb = np.clip(np.round(color[which]), 0, 255).astype(int).tolist()
+        for k, s in enumerate(which.tolist()):
+            lo, hi = off[k], off[k + 1]
+            out[s] = Stroke.trusted(pts[lo:hi], wid[lo:hi], tuple(rgb[k]), layer, int(segment[s]))
+    return [s for s in out if s is not None]
+
+
+def _moment_curves(tok, flat, g_off, sizes, which, cfg):
+    """Control polygons of the moment strokes ``which`` (indices of groups), extended at both
+    ends and sampled as B-splines. Returns points, widths, offsets in the order of ``which``."""
+    sz = sizes[which]
+    first = g_off[which]
+    single = sz == 1
+    # Control points per stroke: one token -> 5 (its major axis, extended); k tokens -> k + 2.
+    n_ctrl = np.where(single, 5, sz + 2)
+    _, cid, cj = curves.ragged(n_ctrl)
+    # Multi-token strokes: centroids, with the extension points added after.
+    inner = np.clip(cj - 1, 0, sz[cid] - 1)
+    t = flat[first[cid] + inner]
+    ctrl = tok.pos[t].copy()
+    cw = tok.width[t].copy()
+    t0 = flat[first]
+    t1 = flat[first + sz - 1]
+    t0b = flat[first + np.minimum(1, sz - 1)]
+    t1b = flat[first + np.maximum(sz - 2, 0)]
+    # Extension (thesis 7.1): direction of the end pair, out past the end token's reach plus
+    # half its width (a ridge ends about half a width from the segment's end).
+    d0 = tok.pos[t0] - tok.pos[t0b]
+    d1 = tok.pos[t1] - tok.pos[t1b]
+    d0 = np.where(single[:, None], -tok.axis[t0], d0)
+    d1 = np.where(single[:, None], tok.axis[t1], d1)
+    d0 /= np.maximum(np.hypot(d0[:, 0], d0[:, 1]), 1e-9)[:, None]
+    d1 /= np.maximum(np.hypot(d1[:, 0], d1[:, 1]), 1e-9)[:, None]
+    head = tok.pos[t0] + d0 * (tok.length[t0] / 2 + tok.width[t0] / 2)[:, None]
+    tail = tok.pos[t1] + d1 * (tok.length[t1] / 2 + tok.width[t1] / 2)[:, None]
+    is_head = cj == 0
+    is_tail = cj == n_ctrl[cid] - 1
+    ctrl[is_head] = head[cid[is_head]]
+    ctrl[is_tail] = tail[cid[is_tail]]
+    # One-token strokes: head, -L/2, centre, +L/2, tail along the major axis.
+    s1 = single[cid] & ~is_head & ~is_tail
+    frac = (cj[s1] - 2) / 2.0  # -0.5, 0, 0.5
+    tt = t[s1]
+    ctrl[s1] = tok.pos[tt] + tok.axis[tt] * (tok.length[tt] * frac)[:, None]
+    return curves.bspline_strokes(ctrl, cw, n_ctrl, cfg.sample_step)
