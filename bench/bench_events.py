@@ -2,7 +2,7 @@
 
 1. Durable appends per second, one event a transaction, SQLite WAL + synchronous=FULL, through
    ``Store.append`` against raw ``sqlite3`` doing the same insert (and the same insert plus the
-   head compare-and-set the store does), in interleaved rounds of the same run.
+   head compare-and-set the store does), taking turns append by append in the same run.
 2. Batched appends (events per second at 10 and 100 events a transaction).
 3. Replay of a 10,000-event session from scratch, hashes checked after every event (target ≤ 5 s).
 4. Replay to random seqs from the nearest snapshot (target ≤ 150 ms).
@@ -67,32 +67,29 @@ def raw_setup(path: Path) -> sqlite3.Connection:
     return conn
 
 
-def raw_round(conn, events, start: int, cas: bool) -> float:
-    t = time.perf_counter()
-    for i, e in enumerate(events):
-        seq = start + i + 1
-        conn.execute("BEGIN IMMEDIATE")
-        if cas:
-            cur = conn.execute(
-                "UPDATE documents SET head_seq = head_seq + 1 "
-                "WHERE doc_id = 'doc' AND head_seq = ?",
-                (seq - 1,),
-            )
-            assert cur.rowcount == 1
-        conn.execute(
-            "INSERT INTO events VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            ("doc", seq, e.event_id, e.type, 1, e.payload_json, "", "t", "0" * 64),
+def raw_append(conn, e, seq: int, cas: bool) -> None:
+    """What a hand-written sqlite3 store would do for one durable append."""
+    conn.execute("BEGIN IMMEDIATE")
+    if cas:
+        cur = conn.execute(
+            "UPDATE documents SET head_seq = head_seq + 1 WHERE doc_id = 'doc' AND head_seq = ?",
+            (seq - 1,),
         )
-        conn.execute("COMMIT")
-    return len(events) / (time.perf_counter() - t)
+        assert cur.rowcount == 1
+    conn.execute(
+        "INSERT INTO events VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        ("doc", seq, e.event_id, e.type, 1, e.payload_json, "", "t", "0" * 64),
+    )
+    conn.execute("COMMIT")
 
 
-def bench_appends(rounds: int, per_round: int) -> dict:
+def bench_appends(total: int) -> dict:
+    """The four ways take turns append by append, so each sees the same disk: this machine's
+    fsync time swings tenfold within a minute when other jobs write."""
     from events.schema import validate_event
     from events.store import Store
 
     rng = random.Random(1)
-    total = rounds * per_round
     envelopes = [
         {"type": "split.stroke", "payload": stroke_payload(rng), "event_id": eid("a", i)}
         for i in range(total)
@@ -104,21 +101,23 @@ def bench_appends(rounds: int, per_round: int) -> dict:
     doc2 = store_dicts.create_document(image=b"img", params={}, state_hash="h").document.doc_id
     raw = raw_setup(fresh("raw.db"))
     raw_cas = raw_setup(fresh("raw_cas.db"))
-    rates: dict[str, list[float]] = {k: [] for k in ("raw", "raw_cas", "store", "store_validating")}
     hashes = ["0" * 64]
-    for r in range(rounds):
-        chunk = slice(r * per_round, (r + 1) * per_round)
-        rates["raw"].append(raw_round(raw, valid[chunk], r * per_round, cas=False))
-        t = time.perf_counter()
-        for i, v in enumerate(valid[chunk]):
-            store.append(doc, [v], r * per_round + i + 1, state_hashes=hashes)
-        rates["store"].append(per_round / (time.perf_counter() - t))
-        rates["raw_cas"].append(raw_round(raw_cas, valid[chunk], r * per_round, cas=True))
-        t = time.perf_counter()
-        for i, e in enumerate(envelopes[chunk]):
-            store_dicts.append(doc2, [e], r * per_round + i + 1, state_hashes=hashes)
-        rates["store_validating"].append(per_round / (time.perf_counter() - t))
-    med = {k: statistics.median(v) for k, v in rates.items()}
+    ways = {
+        "raw": lambda i: raw_append(raw, valid[i], i + 1, cas=False),
+        "raw_cas": lambda i: raw_append(raw_cas, valid[i], i + 1, cas=True),
+        "store": lambda i: store.append(doc, [valid[i]], i + 1, state_hashes=hashes),
+        "store_validating": lambda i: store_dicts.append(
+            doc2, [envelopes[i]], i + 1, state_hashes=hashes
+        ),
+    }
+    times: dict[str, list[float]] = {k: [] for k in ways}
+    for i in range(total):
+        for k, fn in ways.items():
+            t = time.perf_counter()
+            fn(i)
+            times[k].append(time.perf_counter() - t)
+    rates = {k: len(v) / sum(v) for k, v in times.items()}
+    lat = {k: sorted(v) for k, v in times.items()}
 
     # Batched: the same events again, in transactions of 10 and 100.
     batched = {}
@@ -134,7 +133,7 @@ def bench_appends(rounds: int, per_round: int) -> dict:
     store_dicts.close()
     raw.close()
     raw_cas.close()
-    return {"median": med, "rounds": rates, "batched": batched, "n": total}
+    return {"rates": rates, "latency": lat, "batched": batched, "n": total}
 
 
 # --- 3, 4: replay ------------------------------------------------------------------------------
@@ -313,9 +312,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-side", type=int, default=512)
     ap.add_argument("--no-brushes", action="store_true", help="session of λ / undo / redo only")
     ap.add_argument("--skip-appends", action="store_true")
+    ap.add_argument("--skip-replay", action="store_true")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
-    rounds, per_round = (3, 200) if args.quick else (7, 500)
 
     sys.stdout.reconfigure(line_buffering=True)
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
@@ -324,16 +323,18 @@ def main(argv: list[str] | None = None) -> int:
         f"cores, load average at start {load}"
     )
     if not args.skip_appends:
-        print_appends(bench_appends(rounds, per_round), rounds)
-    print_replay(args)
+        print_appends(bench_appends(600 if args.quick else 3000))
+    if not args.skip_replay:
+        print_replay(args)
+    print_size()
     return 0
 
 
-def print_appends(a: dict, rounds: int) -> None:
-    m = a["median"]
+def print_appends(a: dict) -> None:
+    m = a["rates"]
     print(
-        f"\n[1] durable appends, 1 event a transaction, WAL synchronous=FULL, "
-        f"{a['n']} events in {rounds} interleaved rounds (median of rounds, events/s):"
+        f"\n[1] durable appends, 1 event a transaction, WAL synchronous=FULL, {a['n']} events "
+        f"each way, the ways taking turns append by append (events/s; per-append ms p50 / p99):"
     )
     for k, label in (
         ("raw", "raw sqlite3 INSERT"),
@@ -341,8 +342,9 @@ def print_appends(a: dict, rounds: int) -> None:
         ("store", "Store.append (pre-validated)"),
         ("store_validating", "Store.append (validating dicts)"),
     ):
-        rounds_txt = ", ".join(f"{x:.0f}" for x in a["rounds"][k])
-        print(f"  {label:34} {m[k]:7.0f}/s   rounds: {rounds_txt}")
+        lat = a["latency"][k]
+        p50, p99 = lat[len(lat) // 2] * 1000, lat[int(0.99 * (len(lat) - 1))] * 1000
+        print(f"  {label:34} {m[k]:7.0f}/s   {p50:6.2f} / {p99:6.2f} ms")
     print(f"  ratio store / raw INSERT         {m['store'] / m['raw']:.2f}x (target ≥ 0.5x)")
     print(f"  ratio store / raw CAS + INSERT   {m['store'] / m['raw_cas']:.2f}x")
     print(f"  ratio validating / raw INSERT    {m['store_validating'] / m['raw']:.2f}x")
@@ -394,6 +396,9 @@ def print_replay(args) -> None:
     )
 
     print(f"  load average now {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
+
+
+def print_size() -> None:
     z = bench_size()
     print(
         f"\n[5] database bytes per 1,000 strokes ({z['points']} points each, no snapshots): "
