@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "store",
     "plot",
     "serve",
+    "paint",
 ]
 
 

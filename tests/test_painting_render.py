@@ -23,7 +23,7 @@ def one_stroke(width: float = 10.0, color=(200, 40, 40)) -> StrokeList:
 
 def test_filbert_stroke_is_round_at_the_start_and_tapers_off():
     img = render(one_stroke(), PLAIN)
-    painted = (np.abs(img.astype(int) - 255).sum(2) > 60)
+    painted = np.abs(img.astype(int) - 255).sum(2) > 60
     cols = painted.sum(0)
     assert cols[35:45].min() >= 9 and cols[35:45].max() <= 11  # full width in the middle
     assert not painted[:, :9].any() and not painted[:, 72:].any()  # within the centre line
