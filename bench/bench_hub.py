@@ -74,6 +74,15 @@ def start(cmd: list[str], env=None) -> tuple[subprocess.Popen, str]:
     return proc, line
 
 
+def stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 # --- workload ------------------------------------------------------------------------------------
 
 
@@ -154,11 +163,16 @@ async def run_load(
         key, text = make_msg(i)
         sent[key] = time.perf_counter()
         await wss[i % len(wss)].send(text)
-    deadline = time.perf_counter() + 30
-    while time.perf_counter() < deadline:
-        if all(len(r.arrivals) >= n_strokes for r in receivers):
+    # Wait for everything (a hub behind on compute catches up); give up after 30 s of no progress.
+    progress, last_change = -1, time.perf_counter()
+    while time.perf_counter() - last_change < 30:
+        got = sum(len(r.arrivals) for r in receivers)
+        if got >= n_strokes * len(receivers):
             break
+        if got != progress:
+            progress, last_change = got, time.perf_counter()
         await asyncio.sleep(0.05)
+    sent["_drained_s"] = time.perf_counter() - t0
     await asyncio.sleep(0.3)
     for ws in wss:
         await ws.close()
@@ -177,6 +191,8 @@ def latencies(sent: dict, receivers: list[Receiver], subtract: dict | None = Non
     out, lost, dup = [], 0, 0
     for r in receivers:
         for key, t_send in sent.items():
+            if key.startswith("_"):
+                continue
             got = r.arrivals.get(key, [])
             if not got:
                 lost += 1
@@ -266,8 +282,7 @@ async def main_async(args) -> int:
             await ws.close()
             await task
     finally:
-        hub_proc.terminate()
-        hub_proc.wait(10)
+        stop(hub_proc)
 
     floor_proc, port = start([sys.executable, "-m", "bench.bench_hub", "--floor-server"], env)
     try:
@@ -282,8 +297,7 @@ async def main_async(args) -> int:
         )
         floor, f_lost, _ = latencies(f_sent, f_recv)
     finally:
-        floor_proc.terminate()
-        floor_proc.wait(10)
+        stop(floor_proc)
 
     p99_floor = pct(floor, 99)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
@@ -301,6 +315,10 @@ async def main_async(args) -> int:
     ]:
         print(f"{name:34} {pct(v, 50):8.2f} {pct(v, 99):8.2f} {max(v):8.2f}")
     print(f"p99 excluding compute / floor p99: {pct(excl, 99) / p99_floor:.2f}× (target ≤ 3×)")
+    print(
+        f"all broadcasts delivered {sent['_drained_s']:.1f} s after the first send "
+        f"(sending took {args.seconds:.0f} s; floor {f_sent['_drained_s']:.1f} s)"
+    )
     print(
         f"group commit: events per transaction p50 {pct(recv[0].batch, 50):.0f}, "
         f"max {max(recv[0].batch)}"

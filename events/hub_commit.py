@@ -110,11 +110,27 @@ def _commit_once(
     for i, e in zip(good, stored, strict=True):
         out[i].stored = e
     live.state, live.head = out[good[-1]].after, stored[-1].seq
-    every = live.snapshot_every
-    for i in good:
-        e = out[i].stored
-        if every and e.seq % every == 0:
-            live.store.put_snapshot(
-                live.doc_id, e.seq, SNAPSHOT_FORMAT, e.state_hash, state_to_bytes(out[i].after)
-            )
     return out
+
+
+def due_snapshots(live: LiveDocument, outcomes: Sequence[Outcome]) -> list[tuple[int, str, State]]:
+    """The (seq, state_hash, State) of the committed events at which a snapshot is due.
+
+    Snapshots are a cache (the log is the truth), so the hub writes them after the broadcast,
+    off the edit's path: encoding a State with its undo history takes tens of ms late in a
+    session."""
+    every = live.snapshot_every
+    return [
+        (o.stored.seq, o.stored.state_hash, o.after)
+        for o in outcomes
+        if every
+        and o.stored is not None
+        and not o.duplicate
+        and o.diff is not None
+        and o.stored.seq % every == 0
+    ]
+
+
+def write_snapshots(live: LiveDocument, due: Sequence[tuple[int, str, State]]) -> None:
+    for seq, h, state in due:
+        live.store.put_snapshot(live.doc_id, seq, SNAPSHOT_FORMAT, h, state_to_bytes(state))

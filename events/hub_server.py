@@ -44,7 +44,7 @@ from websockets.protocol import Protocol
 from engine.document import State, render_svg
 from engine.errors import BrushgraphError, InputError
 from events import hub
-from events.hub_commit import commit
+from events.hub_commit import commit, due_snapshots, write_snapshots
 from events.replay import LiveDocument
 from events.schema import SCHEMA_JSON_PATH, EventValidationError
 from events.store import DocumentNotFound, EventIdConflict, SeqConflict, Store
@@ -232,6 +232,8 @@ class _Channel:
         self.doc_id = live.doc_id
         self.pending: deque[tuple[_Client, hub.Submit, float]] = deque()
         self.committer: asyncio.Task | None = None
+        self.snapshots_due: list = []
+        self.snapshotter: asyncio.Task | None = None
         self.clients: dict[str, _Client] = {}
         # The published State (what subscribers have been told), updated only in the loop.
         self.seq: int = live.head
@@ -545,11 +547,24 @@ class HubServer:
                     ch.publish(seq, state, text)
             if resync or ch.live.head != ch.seq:
                 self._resync_all(ch)
+            if ch.snapshots_due and (ch.snapshotter is None or ch.snapshotter.done()):
+                ch.snapshotter = asyncio.create_task(self._snapshot_loop(ch))
+
+    async def _snapshot_loop(self, ch: _Channel) -> None:
+        """Write due snapshots in the background, after their events were broadcast."""
+        while ch.snapshots_due:
+            due = list(ch.snapshots_due)
+            ch.snapshots_due.clear()
+            try:
+                await asyncio.to_thread(write_snapshots, ch.live, due)
+            except Exception:  # noqa: BLE001 (a snapshot is a cache; the log stays the truth)
+                log.exception("snapshot failed")
 
     def _commit_sync(self, ch: _Channel, batch) -> list[tuple[str, Any]]:
         """In a worker thread: commit the batch, build each broadcast or error text."""
         expected = batch[0][1].expected_seq if len(batch) == 1 else None
         outcomes = commit(ch.live, [sub.event for _, sub, _ in batch], expected)
+        ch.snapshots_due.extend(due_snapshots(ch.live, outcomes))
         results: list[tuple[str, Any]] = []
         for (_, sub, t_recv), o in zip(batch, outcomes, strict=True):
             if o.error is not None:

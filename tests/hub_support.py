@@ -4,8 +4,11 @@ small images with a known structure."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import io
+import os
 import threading
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -53,11 +56,40 @@ SQUARE_LOOP = [*SQUARE_LOOP, [20, 120], [20, 105]]
 ACROSS_TOP = [[40, 100], [40, 110]]
 
 
-class ServerThread:
-    """A HubServer on 127.0.0.1 (free port) in a background thread with its own loop."""
+#: Backends the hub suites run on: PostgreSQL too when BRUSHGRAPH_TEST_POSTGRES names a server.
+BACKENDS = ["sqlite"] + (["postgresql"] if os.environ.get("BRUSHGRAPH_TEST_POSTGRES") else [])
 
-    def __init__(self, db_path: Path, limits: Limits | None = None, **kwargs):
-        self.store = Store(f"sqlite:///{db_path}")
+
+@contextlib.contextmanager
+def database_url(backend: str, tmp_path: Path):
+    """A fresh, empty database on ``backend`` (a throwaway PostgreSQL database is dropped)."""
+    if backend == "sqlite":
+        yield f"sqlite:///{tmp_path / 'hub.db'}"
+        return
+    from sqlalchemy import create_engine, text  # noqa: PLC0415
+    from sqlalchemy.engine import make_url  # noqa: PLC0415
+
+    server = make_url(os.environ["BRUSHGRAPH_TEST_POSTGRES"])
+    db = f"bghub_{uuid.uuid4().hex[:12]}"
+    admin = create_engine(server, isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text(f"CREATE DATABASE {db}"))
+    try:
+        yield server.set(database=db).render_as_string(hide_password=False)
+    finally:
+        with admin.connect() as conn:
+            conn.execute(text(f"DROP DATABASE IF EXISTS {db} WITH (FORCE)"))
+        admin.dispose()
+
+
+class ServerThread:
+    """A HubServer on 127.0.0.1 (free port) in a background thread with its own loop.
+
+    ``db``: a database URL, or the path of a SQLite file."""
+
+    def __init__(self, db: Path | str, limits: Limits | None = None, **kwargs):
+        url = db if isinstance(db, str) and "://" in db else f"sqlite:///{db}"
+        self.store = Store(url)
         self.hub = HubServer(self.store, limits=limits, **kwargs)
         self.loop = asyncio.new_event_loop()
         self._ready = threading.Event()

@@ -13,6 +13,7 @@ import svgelements
 from hub_support import ACROSS_TOP, SQUARE_LOOP, ServerThread, shapes_png
 from playwright.sync_api import Page, sync_playwright
 
+from engine.document import state_faces
 from events.replay import replay
 
 pytestmark = pytest.mark.browser
@@ -176,6 +177,22 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
     page.keyboard.press("Control+Shift+z")
     wait_seq(page, 8)
     page.wait_for_function("document.body.dataset.lambda === '0.3'", timeout=TIMEOUT)
+
+    # Shift turns Add edges into freehand: a new edge from frame to frame between the shapes.
+    page.keyboard.down("Shift")
+    brush(page, [[100, 1], [100, 80], [100, 159]], "a")
+    page.keyboard.up("Shift")
+    wait_seq(page, 9)
+    rep = page.evaluate("window.brushgraph.lastReport")
+    assert rep["event"]["payload"]["shift"] is True
+    assert (
+        rep["diff"]["topology_changed"] and rep["diff"]["n_edges"] > rep["diff"]["added"]["first"]
+    )
+    r = replay(server.store, doc_id)
+    assert int(body(page, "visible")) == int(state_faces(r.base, r.state).visible.sum())
+    wait_seq(page2, 9)
+    assert int(body(page2, "visible")) == int(body(page, "visible"))
+    shot(page, "7-freehand")
 
     # Stray regions: found, and the view jumps to the first.
     page.click("#find-strays")

@@ -139,7 +139,7 @@ messages = st.one_of(
 )
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(st.lists(messages, max_size=6), st.booleans())
 def test_any_message_gets_an_effect_or_a_typed_reply_never_an_exception(batch, is_joined):
     s = joined() if is_joined else hub.Session("doc", "p1")

@@ -10,7 +10,15 @@ import uuid
 import numpy as np
 import pytest
 import svgelements
-from hub_support import ACROSS_TOP, SQUARE_LOOP, ServerThread, astronaut_png, shapes_png
+from hub_support import (
+    ACROSS_TOP,
+    BACKENDS,
+    SQUARE_LOOP,
+    ServerThread,
+    astronaut_png,
+    database_url,
+    shapes_png,
+)
 from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidStatus
 
@@ -26,9 +34,12 @@ from events.hub import Limits
 from events.replay import replay
 
 
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with ServerThread(tmp_path_factory.mktemp("hub") / "hub.db") as s:
+@pytest.fixture(scope="module", params=BACKENDS)
+def server(request, tmp_path_factory):
+    with (
+        database_url(request.param, tmp_path_factory.mktemp("hub")) as url,
+        ServerThread(url) as s,
+    ):
         yield s
 
 
