@@ -53,10 +53,10 @@ def fresh(name: str) -> Path:
 # --- 1, 2: appends ------------------------------------------------------------------------------
 
 
-def raw_setup(path: Path) -> sqlite3.Connection:
+def raw_setup(path: Path, sync: str = "FULL") -> sqlite3.Connection:
     conn = sqlite3.connect(path, isolation_level=None)
     conn.execute("PRAGMA journal_mode=WAL")
-    conn.execute("PRAGMA synchronous=FULL")
+    conn.execute(f"PRAGMA synchronous={sync}")
     conn.execute(
         "CREATE TABLE events (doc_id TEXT, seq INTEGER, event_id TEXT UNIQUE, type TEXT, "
         "schema_version INTEGER, payload TEXT, author TEXT, created_at TEXT, state_hash TEXT, "
@@ -83,7 +83,7 @@ def raw_append(conn, e, seq: int, cas: bool) -> None:
     conn.execute("COMMIT")
 
 
-def bench_appends(total: int) -> dict:
+def bench_appends(total: int, sync: str = "FULL") -> dict:
     """The four ways take turns append by append, so each sees the same disk: this machine's
     fsync time swings tenfold within a minute when other jobs write."""
     from events.schema import validate_event
@@ -95,12 +95,12 @@ def bench_appends(total: int) -> dict:
         for i in range(total)
     ]
     valid = [validate_event(e) for e in envelopes]
-    store = Store(f"sqlite:///{fresh('store.db')}")
+    store = Store(f"sqlite:///{fresh('store.db')}", sqlite_synchronous=sync)
     doc = store.create_document(image=b"img", params={}, state_hash="h").document.doc_id
-    store_dicts = Store(f"sqlite:///{fresh('store_dicts.db')}")
+    store_dicts = Store(f"sqlite:///{fresh('store_dicts.db')}", sqlite_synchronous=sync)
     doc2 = store_dicts.create_document(image=b"img", params={}, state_hash="h").document.doc_id
-    raw = raw_setup(fresh("raw.db"))
-    raw_cas = raw_setup(fresh("raw_cas.db"))
+    raw = raw_setup(fresh("raw.db"), sync)
+    raw_cas = raw_setup(fresh("raw_cas.db"), sync)
     hashes = ["0" * 64]
     ways = {
         "raw": lambda i: raw_append(raw, valid[i], i + 1, cas=False),
@@ -133,7 +133,7 @@ def bench_appends(total: int) -> dict:
     store_dicts.close()
     raw.close()
     raw_cas.close()
-    return {"rates": rates, "latency": lat, "batched": batched, "n": total}
+    return {"rates": rates, "latency": lat, "batched": batched, "n": total, "sync": sync}
 
 
 # --- 3, 4: replay ------------------------------------------------------------------------------
@@ -324,6 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     if not args.skip_appends:
         print_appends(bench_appends(600 if args.quick else 3000))
+        print_appends(bench_appends(600 if args.quick else 3000, "OFF"))
     if not args.skip_replay:
         print_replay(args)
     print_size()
@@ -333,9 +334,11 @@ def main(argv: list[str] | None = None) -> int:
 def print_appends(a: dict) -> None:
     m = a["rates"]
     print(
-        f"\n[1] durable appends, 1 event a transaction, WAL synchronous=FULL, {a['n']} events "
+        f"\n[1] appends, 1 event a transaction, WAL synchronous={a['sync']}, {a['n']} events "
         f"each way, the ways taking turns append by append (events/s; per-append ms p50 / p99):"
     )
+    if a["sync"] == "OFF":
+        print("  (not durable: no fsync, so this is the code's own cost, without the disk)")
     for k, label in (
         ("raw", "raw sqlite3 INSERT"),
         ("raw_cas", "raw sqlite3 head CAS + INSERT"),
@@ -345,10 +348,11 @@ def print_appends(a: dict) -> None:
         lat = a["latency"][k]
         p50, p99 = lat[len(lat) // 2] * 1000, lat[int(0.99 * (len(lat) - 1))] * 1000
         print(f"  {label:34} {m[k]:7.0f}/s   {p50:6.2f} / {p99:6.2f} ms")
-    print(f"  ratio store / raw INSERT         {m['store'] / m['raw']:.2f}x (target ≥ 0.5x)")
+    target = " (target ≥ 0.5x)" if a["sync"] == "FULL" else ""
+    print(f"  ratio store / raw INSERT         {m['store'] / m['raw']:.2f}x{target}")
     print(f"  ratio store / raw CAS + INSERT   {m['store'] / m['raw_cas']:.2f}x")
     print(f"  ratio validating / raw INSERT    {m['store_validating'] / m['raw']:.2f}x")
-    print("\n[2] batched appends (events/s):")
+    print(f"\n[2] batched appends, synchronous={a['sync']} (events/s):")
     for size, rate in a["batched"].items():
         print(f"  {size:4} events a transaction      {rate:8.0f}/s")
 
