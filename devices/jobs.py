@@ -91,13 +91,17 @@ class JobLog:
         return [e["payload"]["job_id"] for e in self.events() if e["type"] == "plot.started"]
 
     def resume_point(self, job_id: str, step_last_lines: list[int]) -> int:
-        """First plan step not known finished in ``job_id`` (and the jobs it resumed).
+        """First plan step not known finished in ``job_id`` (a resumed job counts the steps
+        before its start as finished).
 
         ``step_last_lines``: the last program line of every plan step. A progress event names the
         last acknowledged line of a finished step.
         """
         done = -1
         for e in self.job(job_id):
+            if e["type"] == "plot.started":
+                # a resumed job starts with everything before its first step done
+                done = max(done, int(e["payload"].get("options", {}).get("start_step", 0)) - 1)
             if e["type"] == "plot.progress":
                 line = e["payload"]["line"]
                 # steps whose last line is at or before the acknowledged line

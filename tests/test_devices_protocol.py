@@ -135,3 +135,23 @@ def test_bad_lines_are_refused_before_sending():
         p.send_line("G1" + "X1" * 60)
     with pytest.raises(ProtocolError):
         p.send_line("G0\nG1")
+
+
+def test_resume_point_follows_progress_and_resumed_starts(tmp_path):
+    from devices.jobs import FileJobLog, JobNotFound
+
+    log = FileJobLog(tmp_path / "j.jsonl")
+    last_lines = [4, 9, 14, 19, 24]  # five steps
+    job = log.new_job_id("a" * 64)
+    log.started(job, "pen-z", 25, "a" * 64, options={"start_step": 0})
+    assert log.resume_point(job, last_lines) == 0
+    log.progress(job, 9, 1)  # step 1 finished
+    log.finished(job, "aborted", "disconnected")
+    assert log.resume_point(job, last_lines) == 2
+    job2 = log.new_job_id("a" * 64)
+    assert job2 != job
+    log.started(job2, "pen-z", 25, "a" * 64, resume_from_line=10, options={"start_step": 2})
+    log.finished(job2, "aborted", "disconnected")  # dropped again before any progress
+    assert log.resume_point(job2, last_lines) == 2
+    with pytest.raises(JobNotFound):
+        log.resume_point("nope", last_lines)
