@@ -27,7 +27,7 @@ def budget_for(n: int) -> int:
     """Default effort in move evaluations: about a second or two of work on a 2-core machine,
     compiled from ``COMPILE_FROM`` paths on, interpreted (and so much smaller) below."""
     if n >= COMPILE_FROM:
-        return int(min(1_500_000, 20_000 + 150 * n))
+        return int(min(1_200_000, 20_000 + 150 * n))
     return int(5_000 + 20 * n)
 
 
