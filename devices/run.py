@@ -13,6 +13,7 @@ ends with the firmware's message. A streamer (serial, or a simulated link) calls
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 from devices.gcode import Program, fmt, resume_program
@@ -65,11 +66,11 @@ class PlotRun:
             tagged = [(line, ends.get(i, -1)) for i, line in enumerate(lines)]
         else:
             lines = resume_program(plan, program, start_step)
-            offset = program.step_lines[start_step][0] - (
-                len(lines) - (len(program.lines) - program.step_lines[start_step][0])
-            )
+            # the resumed lines are a preamble, then program lines from the step's first on
+            first = program.step_lines[start_step][0]
+            pre = len(lines) - (len(program.lines) - first)
             ends = {
-                last - offset: k
+                last - first + pre: k
                 for k, (_, last) in enumerate(program.step_lines)
                 if k >= start_step
             }
@@ -88,7 +89,7 @@ class PlotRun:
         self._unlock_sent = False
         self._lift_sent = False
         self.started = False
-        self.log: list = []  # every protocol event, for tests and debugging
+        self.log: deque = deque(maxlen=2000)  # the latest protocol events, for debugging
 
     # ---- control ------------------------------------------------------------------------
 
