@@ -312,3 +312,29 @@ def test_simulate_command_prints_a_device_path_and_renders_the_drawing(tmp_path)
 
     im = np.asarray(Image.open(png).convert("L"))
     assert im.shape == (800, 1200) and (im < 100).mean() > 0.01  # lines were drawn
+
+
+def test_cli_resumes_a_dropped_job_and_refuses_a_changed_plan(tmp_path, capsys):
+    import json
+
+    from brushgraph.cli import main
+
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(strokes_to_json(painted_strokes("chelsea"))))
+    jobs = tmp_path / "jobs.jsonl"
+    args = [str(f), "--profile", "pen-z", "--job-log", str(jobs)]
+    sim = simulator_for(load_profile("pen-z"), Faults(drop_after_line=400))
+    with PtyPlotter(sim, speed=SPEED, link_path=tmp_path / "grbl") as pty:
+        assert main(["plot", *args, "--port", pty.device_path]) == 1
+        (job,) = FileJobLog(jobs).jobs()
+        assert f"--resume {job}" in capsys.readouterr().err
+        # a different placement is a different program: refused, nothing sent
+        sent = pty.bytes_from_host
+        changed = ["plot", *args, "--port", pty.device_path, "--resume", job, "--scale", "1"]
+        assert main(changed) == 2
+        assert "plotted different G-code" in capsys.readouterr().err
+        assert pty.bytes_from_host == sent
+        assert main(["plot", *args, "--port", pty.device_path, "--resume", job]) == 0
+    plan = build_plan(painted_strokes("chelsea"), load_profile("pen-z"))
+    cmp = compare_drawing(plan, sim)
+    assert cmp["missing"] <= 0.1 and cmp["stray"] <= 0.1 and (cmp["ratios"] > 1.01).sum() <= 1

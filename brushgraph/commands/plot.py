@@ -18,7 +18,7 @@ from devices.jobs import FileJobLog, JobLog, StoreJobLog
 from devices.plan import build_plan
 from devices.profiles import Profile, all_profiles, load_profile
 from devices.run import Finished
-from devices.streamer import Controls
+from devices.streamer import Controls, gcode_sha256
 from devices.strokes import load_strokes
 from engine.errors import BrushgraphError
 from simulators.grbl_sim import Contact, Faults, GrblSim
@@ -141,14 +141,20 @@ def cmd_plot(args) -> int:
         last_lines = [last for _, last in program.step_lines]
         try:
             start_step = log.resume_point(args.resume, last_lines)
+            started = log.job(args.resume)[0]["payload"]
         except BrushgraphError as exc:
             raise UserError(str(exc)) from None
+        if started.get("gcode_sha256") != gcode_sha256(program):
+            raise UserError(
+                f"job {args.resume} plotted different G-code: resume needs the same strokes, "
+                "profile and placement options"
+            )
         if start_step >= len(plan.steps):
             print(f"job {args.resume} already finished every step")
             return 0
         print(f"resuming {args.resume} at step {start_step + 1}/{len(plan.steps)}", file=sys.stderr)
     controls = Controls()
-    _install_signals(controls)
+    restore = _install_signals(controls)
     try:
         result, job_id = adapter.plot(
             plan,
@@ -162,6 +168,8 @@ def cmd_plot(args) -> int:
         )
     except BrushgraphError as exc:
         raise UserError(str(exc)) from None
+    finally:
+        restore()
     return _report(result, job_id)
 
 
@@ -177,13 +185,23 @@ def _report(result: Finished, job_id: str) -> int:
     return 1
 
 
-def _install_signals(controls: Controls) -> None:
-    """Ctrl-C aborts (pen up); SIGUSR1 pauses at the next pen-up, SIGUSR2 resumes."""
+def _install_signals(controls: Controls):
+    """Ctrl-C aborts (pen up); SIGUSR1 pauses at the next pen-up, SIGUSR2 resumes. Returns a
+    function that puts the previous handlers back."""
     if threading.current_thread() is not threading.main_thread():
-        return
-    signal.signal(signal.SIGINT, lambda *_: controls.abort("interrupted (Ctrl-C)"))
-    signal.signal(signal.SIGUSR1, lambda *_: controls.pause())
-    signal.signal(signal.SIGUSR2, lambda *_: controls.resume())
+        return lambda: None
+    handlers = {
+        signal.SIGINT: lambda *_: controls.abort("interrupted (Ctrl-C)"),
+        signal.SIGUSR1: lambda *_: controls.pause(),
+        signal.SIGUSR2: lambda *_: controls.resume(),
+    }
+    previous = {sig: signal.signal(sig, h) for sig, h in handlers.items()}
+
+    def restore():
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+
+    return restore
 
 
 def cmd_profiles(args) -> int:
