@@ -149,6 +149,7 @@ class GrblSim:
         line_time: float = 0.0025,
         homing: bool | None = None,
         eeprom_time: float = 0.02,
+        home: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ):
         self.settings = dict(DEFAULT_SETTINGS)
         if settings:
@@ -159,6 +160,7 @@ class GrblSim:
         self.contact = contact or Contact()
         self.line_time = line_time
         self.eeprom_time = eeprom_time
+        self.home = tuple(float(v) for v in home)  # where $H leaves the tool (Z at the top)
         self.now = 0.0
         self.pos = [0.0, 0.0, 0.0]
         self.segments: list[Segment] = []
@@ -394,7 +396,7 @@ class GrblSim:
 
             def home():
                 self.state = "Home"
-                self.pos = [0.0, 0.0, 0.0]
+                self.pos = list(self.home)
                 self.alarm = False
                 self.state = "Idle"
                 self._reply(b"ok\r\n")

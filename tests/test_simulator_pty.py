@@ -338,3 +338,22 @@ def test_cli_resumes_a_dropped_job_and_refuses_a_changed_plan(tmp_path, capsys):
     plan = build_plan(painted_strokes("chelsea"), load_profile("pen-z"))
     cmp = compare_drawing(plan, sim)
     assert cmp["missing"] <= 0.1 and cmp["stray"] <= 0.1 and (cmp["ratios"] > 1.01).sum() <= 1
+
+
+def test_brush_plotter_resumes_with_homing_after_a_drop(tmp_path):
+    prof = load_profile("brush-z")
+    plan = build_plan(painted_strokes("chelsea"), prof)
+    prog = to_gcode(plan)
+    sim = simulator_for(prof, Faults(drop_after_line=len(prog.lines) // 2))
+    log = FileJobLog(tmp_path / "jobs.jsonl")
+    with PtyPlotter(sim, speed=400.0, link_path=tmp_path / "grbl") as pty:
+        first, job = stream(plan, prog, pty.device_path, log=log)
+        assert first.status == "disconnected"
+        start = log.resume_point(job, [last for _, last in prog.step_lines])
+        second, _ = stream(plan, prog, pty.device_path, log=log, start_step=start)
+    assert second.status == "finished", second
+    assert sim.errors == [] and sim.dropped_bytes == 0
+    cmp = compare_drawing(plan, sim)
+    assert cmp["stray"] <= 0.1 and cmp["missing"] <= 0.1
+    assert (cmp["ratios"] >= 0.99).all() and (cmp["ratios"] > 1.01).sum() <= 1
+    assert sim.pos == [0.0, 0.0, prof.z_up]  # back home, brush up

@@ -51,6 +51,7 @@ def simulator_for(
         contact=contact,
         line_time=line_time,
         homing=profile.homing,
+        home=(0.0, 0.0, profile.z_up),
     )
 
 
