@@ -304,7 +304,9 @@ def _undo(ordr, rv, A, B, pos, journal, jlen):
             _move_run(ordr, rv, A, B, pos, c + 1, c + m, b, f == 1)
 
 
-def improve(ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed):
+def improve(
+    ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed, kick_len
+):
     """With ``initial``, local search from every path; then iterated local search (double-
     bridge kicks on short adjacent runs, kept only when the repaired order is shorter) until
     ``max_evals`` evaluations in all. Returns the evaluations counted so far."""
@@ -343,7 +345,7 @@ def improve(ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, k
     if n < 8 or not kicks:
         return evals if not kicks else max_evals
     rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
-    span = max(1, min(30, n // 4))
+    span = max(1, min(kick_len, n // 4))
     while evals < max_evals:
         l1 = _randint(rng, 1, span + 1)
         l2 = _randint(rng, 1, span + 1)

@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 
 DEFAULT_EVALUATIONS = None  # budget_for(n)
 COMPILE_FROM = 1500  # paths: from here on the local search runs compiled (numba)
+KICK_LEN = 5  # longest run a kick swaps (short kicks did best on random lines)
 
 
 def budget_for(n: int) -> int:
@@ -205,7 +206,7 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
     args = (ordr, rv, A, B, pos, P, nb, bool(reversible))
     improve = _tour.compiled_improve() if n >= COMPILE_FROM else _tour.improve
     # one local search from every path, to its end (or the whole budget) ...
-    evals = int(improve(*args, 0, max_evals, True, False, 0))
+    evals = int(improve(*args, 0, max_evals, True, False, 0, KICK_LEN))
     # ... then kicks, in chunks so the optional wall-clock budget can stop them
     chunk = 0
     chunk_evals = max(50_000, max_evals // 20)
@@ -213,6 +214,6 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
         if t_end is not None and time.perf_counter() > t_end:
             break
         limit = min(max_evals, evals + chunk_evals)
-        evals = int(improve(*args, evals, limit, False, True, n * 1009 + chunk + 1))
+        evals = int(improve(*args, evals, limit, False, True, n * 1009 + chunk + 1, KICK_LEN))
         chunk += 1
     return ordr[1:].copy(), rv[1:].copy(), evals
