@@ -9,6 +9,9 @@ human annotation with higra's ``match_pixels_image_2d`` (the BSDS ``correspondPi
 re-implementation) at the benchmark's tolerance, 0.0075 × the image diagonal. Counts follow the
 BSDS protocol: a machine pixel is a hit when it matches any annotator (precision = hits /
 machine pixels); recall = Σ over annotators of matched ground-truth pixels / Σ of their pixels.
+Each thresholded machine map is thinned first (skimage's ``thin``, the Guo–Hall thinning that
+the BSDS code applies with ``bwmorph(bmap, 'thin', inf)``): it removes the redundant corner
+pixels of 4-connected staircase contours.
 Counts are summed over images per threshold; ODS is the best F at one common threshold, OIS the
 F of the per-image best thresholds' summed counts. Thresholds: 40 quantiles of all the variant's
 boundary strengths, scanned with a cheap distance-transform upper bound (no one-to-one
@@ -35,6 +38,7 @@ import cv2
 import higra as hg
 import numpy as np
 import scipy.io
+from skimage.morphology import thin
 
 from engine import edges
 from engine.hierarchy import build_hierarchy
@@ -134,6 +138,7 @@ def _image_counts(job) -> np.ndarray:
         maps = maps_fn(prepared, thresholds)
     else:
         maps = [data >= t for t in thresholds]
+    maps = [thin(m) for m in maps]  # as the BSDS code's bwmorph(bmap, 'thin', inf)
     return np.asarray([match_counts(m, gts) for m in maps], dtype=np.int64)
 
 
@@ -191,7 +196,7 @@ def evaluate(variant: Callable, dataset, pool: Pool) -> dict:
         tol = MAX_DIST * float(np.hypot(*image.shape[:2]))
         gt_dist = [cv2.distanceTransform((~g).astype(np.uint8), cv2.DIST_L2, 5) for g in gts]
         for j, m in enumerate(maps_of(i, grid)):
-            bound[j] += proxy_counts(m, gt_dist, tol)
+            bound[j] += proxy_counts(thin(m), gt_dist, tol)
     k_bound = int(np.argmax(_prf(bound)[2]))
 
     done: dict[int, np.ndarray] = {}  # grid index → (images, 4) exact counts
@@ -251,15 +256,21 @@ def timing_images() -> dict[str, np.ndarray]:
 
 
 def time_prepare_edges(variant: Callable, images: dict[str, np.ndarray], repeats: int = 3):
-    """Median seconds (edges + hierarchy) per image at 1024 for a strength-map variant."""
+    """Median wall and CPU seconds (edges + hierarchy) per image at 1024, and leaf count.
+
+    CPU time (all threads of this process) is printed beside wall time because the machine
+    is shared: when other jobs load it, wall time measures them too.
+    """
     result = {}
     for name, img in images.items():
-        runs = []
+        variant.prepare(img)  # warm caches (grid graph, imports)
+        wall, cpu = [], []
         for _ in range(repeats):
-            t0 = time.perf_counter()
-            variant.prepare(img)
-            runs.append(time.perf_counter() - t0)
-        result[name] = statistics.median(runs)
+            t0, c0 = time.perf_counter(), time.process_time()
+            hier = variant.prepare(img)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        result[name] = (statistics.median(wall), statistics.median(cpu), hier.n_leaves)
     return result
 
 
@@ -295,7 +306,9 @@ def main(argv: list[str] | None = None) -> int:
                 )
             if timing is not None and not getattr(variant, "is_binary", False):
                 t = time_prepare_edges(variant, timing)
-                line += "  1024: " + " ".join(f"{k} {v:.2f}s" for k, v in t.items())
+                line += "  at 1024 (wall/cpu s, leaves): " + ", ".join(
+                    f"{k} {w:.2f}/{c:.2f} {n}" for k, (w, c, n) in t.items()
+                )
             print(line, flush=True)
     return 0
 

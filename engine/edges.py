@@ -31,6 +31,7 @@ oriented watershed); :func:`thin` gives the suppressed map for display and inspe
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -248,38 +249,61 @@ def texton_map(lightness: np.ndarray, k: int, max_samples: int = 20000) -> np.nd
     return _nearest(flat, centres).reshape(h, w).astype(np.int32)
 
 
+def _cue_tensor(
+    bins: np.ndarray, sigmas: tuple[float, ...], pyramid_sigma: float
+) -> list[np.ndarray]:
+    """One cue's χ² form (A, B, C) averaged over its scales, at the bins' size."""
+    h, w = bins.shape[:2]
+    acc = [np.zeros((h, w), np.float32) for _ in range(3)]
+    for sigma in sigmas:
+        f = max(1, int(2 ** np.floor(np.log2(sigma / pyramid_sigma))))
+        parts = chi2_tensor(_block_mean(bins, f), sigma / f)
+        for a, part in zip(acc, parts, strict=True):
+            a += _upsample(part, f, h, w) * np.float32(1.0 / len(sigmas))
+    return acc
+
+
 def pb_tensor(
     image: np.ndarray, params: PbParams = DEFAULT_PB
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The summed χ² quadratic form (A, B, C) of ``image`` at its own size, float32 (H, W)."""
+    """The summed χ² quadratic form (A, B, C) of ``image`` at its own size, float32 (H, W).
+
+    The four cues run on two threads (OpenCV and numpy release the GIL); their forms are summed
+    in a fixed order, so the result does not depend on scheduling.
+    """
     lab = _lab(image)
     h, w = lab.shape[:2]
-    cues = []
-    if params.weight_l:
-        cues.append(
-            (soft_bins(lab[..., 0], params.bins_l, 0.0, 100.0), params.sigmas_l, params.weight_l)
-        )
-    for ch, weight in ((1, params.weight_a), (2, params.weight_b)):
-        if weight:
-            cues.append(
-                (
-                    soft_bins(lab[..., ch], params.bins_ab, *params.ab_range),
-                    params.sigmas_ab,
-                    weight,
-                )
-            )
-    if params.weight_texture:
+
+    def lightness():
+        return soft_bins(lab[..., 0], params.bins_l, 0.0, 100.0), params.sigmas_l
+
+    def chroma(ch):
+        return soft_bins(lab[..., ch], params.bins_ab, *params.ab_range), params.sigmas_ab
+
+    def texture():
         labels = texton_map(lab[..., 0] / 100.0, params.textons)
         onehot = (labels[..., None] == np.arange(params.textons)).astype(np.float32)
-        cues.append((onehot, params.sigmas_texture, params.weight_texture))
+        return onehot, params.sigmas_texture
+
+    cues = [
+        (params.weight_texture, texture),
+        (params.weight_l, lightness),
+        (params.weight_a, lambda: chroma(1)),
+        (params.weight_b, lambda: chroma(2)),
+    ]
+    cues = [(weight, make) for weight, make in cues if weight]
+    total = sum(weight for weight, _ in cues) or 1.0
+
+    def run(make):
+        bins, sigmas = make()
+        return _cue_tensor(bins, sigmas, params.pyramid_sigma)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        forms = list(pool.map(run, [make for _, make in cues]))
     acc = [np.zeros((h, w), np.float32) for _ in range(3)]
-    total = sum(weight for _, _, weight in cues) or 1.0
-    for bins, sigmas, weight in cues:
-        for sigma in sigmas:
-            f = max(1, int(2 ** np.floor(np.log2(sigma / params.pyramid_sigma))))
-            parts = chi2_tensor(_block_mean(bins, f), sigma / f)
-            for a, part in zip(acc, parts, strict=True):
-                a += np.float32(weight / (len(sigmas) * total)) * _upsample(part, f, h, w)
+    for (weight, _), form in zip(cues, forms, strict=True):
+        for a, part in zip(acc, form, strict=True):
+            a += part * np.float32(weight / total)
     return acc[0], acc[1], acc[2]
 
 
