@@ -271,11 +271,13 @@ async def main_async(args) -> int:
             await ws.recv()
             others.append((ws, asyncio.create_task(_drain(ws))))
         me = await HubClient.connect(url, doc["doc_id"], doc["edit_token"])
-        rts = []
+        rts, lam_compute, lam_server = [], [], []
         for i in range(args.lambda_trips):
             t = time.perf_counter()
-            await me.submit("threshold.set", {"lambda": 0.08 + 0.3 * (i % 2)})
+            m = await me.submit("threshold.set", {"lambda": 0.08 + 0.3 * (i % 2)})
             rts.append((time.perf_counter() - t) * 1000)
+            lam_compute.append(m["timing"]["compute_ms"])
+            lam_server.append(m["timing"]["server_ms"])
         lam_edges = me.events[-1]["diff"]["edges_changed"]
         await me.close()
         for ws, task in others:
@@ -329,7 +331,9 @@ async def main_async(args) -> int:
     )
     print(
         f"λ round trip ({args.lambda_trips}×, {lam_edges} edges changed, {args.clients} "
-        f"clients): p50 {pct(rts, 50):.2f} ms, p99 {pct(rts, 99):.2f} ms (target ≤ 30 ms)"
+        f"clients): p50 {pct(rts, 50):.2f} ms, p99 {pct(rts, 99):.2f} ms (target ≤ 30 ms); "
+        f"of which engine p50 {pct(lam_compute, 50):.2f} ms, received → built p50 "
+        f"{pct(lam_server, 50):.2f} ms"
     )
     return 0 if lost == 0 and dup == 0 and in_order and stored == n_strokes else 1
 
