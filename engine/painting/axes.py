@@ -151,12 +151,12 @@ def _segment_box_colors(
     c0, c1 = np.clip(cols - half, 0, wc - 1), np.clip(cols + half, 0, wc - 1) + 1
 
     def box_sum(a: np.ndarray) -> np.ndarray:
-        sat = np.zeros((hc + 1, wc + 1), np.float64)
-        sat[1:, 1:] = a.cumsum(0, dtype=np.float64).cumsum(1)
+        # Summed-area table in float64: exact for these integer sums (< 2^53).
+        sat = cv2.integral(a, sdepth=cv2.CV_64F)
         return sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0]
 
-    count = box_sum(inside)
-    out = np.stack([box_sum(rgb[..., c]) for c in range(3)], 1)
+    count = box_sum(inside.astype(np.uint8))
+    out = box_sum(rgb).reshape(len(rows), 3)
     ok = count > 0
     out[ok] /= count[ok][:, None]
     out[~ok] = fallback[~ok]

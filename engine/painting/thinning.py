@@ -102,12 +102,13 @@ def thin(mask: np.ndarray) -> tuple[np.ndarray, int]:
     cuts = 0
     while True:
         changed = True
+        alive = np.argwhere(m)  # raster order; filtered as points go (no rescan of the mask)
         while changed:
             changed = False
             for side in ((-1, 0), (1, 0), (0, 1), (0, -1)):
-                pts = np.argwhere(m)
+                alive = alive[m[alive[:, 0], alive[:, 1]]]
                 # Border points as the pass starts (parallel: one layer per side per sweep).
-                pts = pts[~m[pts[:, 0] + side[0], pts[:, 1] + side[1]]]
+                pts = alive[~m[alive[:, 0] + side[0], alive[:, 1] + side[1]]]
                 for a, b in ((0, 0), (0, 1), (1, 0), (1, 1)):
                     sel = pts[(pts[:, 0] % 2 == a) & (pts[:, 1] % 2 == b)]
                     if len(sel) == 0:
