@@ -184,10 +184,18 @@ def _cover_residuals(
     edges = 0.75 * 1.2 ** np.arange(int(np.ceil(np.log(radius.max() / 0.75) / np.log(1.2))) + 1)
     cls = np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, len(edges) - 1)
     covered = np.zeros(mask.shape, bool)
+    hm, wm = mask.shape
     for c in np.unique(cls):
-        pts = np.ones(mask.shape, np.uint8)
-        pts[ay[cls == c], ax_[cls == c]] = 0
-        covered |= cv2.distanceTransform(pts, cv2.DIST_L2, 5) <= radius[cls == c].max()
+        yy, xx = ay[cls == c], ax_[cls == c]
+        r = float(radius[cls == c].max())
+        # Only pixels within r of the class's points can be covered by it: work in their box
+        # (a chamfer distance only depends on the two points, so the result is the same).
+        m = int(np.ceil(r)) + 2
+        y0, y1 = max(0, int(yy.min()) - m), min(hm, int(yy.max()) + m + 1)
+        x0, x1 = max(0, int(xx.min()) - m), min(wm, int(xx.max()) + m + 1)
+        pts = np.ones((y1 - y0, x1 - x0), np.uint8)
+        pts[yy - y0, xx - x0] = 0
+        covered[y0:y1, x0:x1] |= cv2.distanceTransform(pts, cv2.DIST_L2, 5) <= r
     bare = mask & ~covered
     n, lab, stats, _ = cv2.connectedComponentsWithStats(bare.astype(np.uint8), connectivity=8)
     big = stats[:, cv2.CC_STAT_AREA] >= min_area
