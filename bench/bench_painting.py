@@ -136,10 +136,13 @@ def run_ours(img: np.ndarray, levels: int):
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="512 only, chelsea only")
+    ap.add_argument("--images", nargs="+", choices=IMAGES, help="images to run (default all)")
+    ap.add_argument("--sides", nargs="+", type=int, help="longest sides (default 512 1024)")
+    ap.add_argument("--no-baseline", action="store_true", help="time our painter only")
     ap.add_argument("--sheet", default="docs/painting_contact_sheet.png", help="contact sheet")
     args = ap.parse_args(argv)
-    images = IMAGES[:1] if args.quick else IMAGES
-    sides = SIDES[:1] if args.quick else SIDES
+    images = IMAGES[:1] if args.quick else tuple(args.images or IMAGES)
+    sides = SIDES[:1] if args.quick else tuple(args.sides or SIDES)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at start")
     print(f"python {sys.version.split()[0]}; render metrics: opaque clean strokes on mean colour\n")
     rows, base_rows, tiles = [], [], {}
@@ -157,8 +160,10 @@ def main(argv: list[str] | None = None) -> int:
                     f"PSNR {psnr:5.2f} SSIM {ssim:.3f}", flush=True,
                 )  # fmt: skip
                 if side == 512 and name in ("chelsea", "coffee"):
-                    tiles[(name, f"ours {levels} lv, {len(sl)} strokes")] = styled
-            for radii in BRUSH_SETS:
+                    tiles[(name, f"ours {levels} lv, {len(sl)} strokes")] = clean
+                    if levels == 48:
+                        tiles[(name, f"ours {levels} lv styled (blur under)")] = styled
+            for radii in [] if args.no_baseline else BRUSH_SETS:
                 scaled = tuple(max(1, round(r * side / 512)) for r in radii)
                 t0 = time.perf_counter()
                 sl, canvas = hertzmann(img, scaled)
@@ -171,12 +176,16 @@ def main(argv: list[str] | None = None) -> int:
                 )  # fmt: skip
                 if side == 512 and name in ("chelsea", "coffee"):
                     tiles[(name, f"baseline R={scaled}, {len(sl)} strokes", len(sl))] = canvas
+    if args.no_baseline:
+        base_rows = []
     print("\n## matched stroke counts (baseline run with the nearest count)\n")
     print("| image | side | levels | ours strokes | ours PSNR | ours SSIM | baseline R | "
           "baseline strokes | baseline PSNR | baseline SSIM |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name, side, levels, n, _tp, _tr, psnr, ssim in rows:
         cands = [b for b in base_rows if b[0] == name and b[1] == side]
+        if not cands:
+            continue
         b = min(cands, key=lambda b: abs(np.log(b[3] / n)))
         print(f"| {name} | {side} | {levels} | {n} | {psnr:.2f} | {ssim:.3f} | {b[2]} | {b[3]} | "
               f"{b[5]:.2f} | {b[6]:.3f} |")  # fmt: skip
@@ -186,6 +195,8 @@ def main(argv: list[str] | None = None) -> int:
     for name in images:
         for side in sides:
             cands = [b for b in base_rows if b[0] == name and b[1] == side]
+            if not cands:
+                continue
             best = max(cands, key=lambda b: b[5])
             mine = [r for r in rows if r[0] == name and r[1] == side and r[3] <= best[3] / 4]
             ours = max(mine, key=lambda r: r[6]) if mine else None
@@ -205,11 +216,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _contact_sheet(tiles: dict, rows, path: Path, tile: int = 256) -> None:
-    """Per image: the source, ours at 12/48/150 levels, the baseline nearest to our 48 levels."""
+    """Per image: the source; ours at 12/48/150 levels and the baseline run nearest to our 48
+    levels' stroke count, all rendered alike (opaque, no effects, on the mean colour); then ours
+    at 48 levels as the CLI renders it (effects, over the blurred source)."""
     sheet_rows = []
     for name in ("chelsea", "coffee"):
         src = load(name, 512)
         ours = [(k[1], v) for k, v in tiles.items() if k[0] == name and k[1].startswith("ours")]
+        styled = [kv for kv in ours if "styled" in kv[0]]
+        ours = [kv for kv in ours if "styled" not in kv[0]]
         n48 = next((r[3] for r in rows if r[0] == name and r[1] == 512 and r[2] == 48), None)
         if n48 is None:
             continue
@@ -217,7 +232,7 @@ def _contact_sheet(tiles: dict, rows, path: Path, tile: int = 256) -> None:
         if not ours or not base:
             continue
         bk, bv = min(base, key=lambda kv: abs(np.log(kv[0][2] / n48)))
-        cells = [("source", src), *ours, (bk[1], bv)]
+        cells = [("source", src), *ours, (bk[1], bv), *styled]
         row = []
         for label, im in cells:
             s = tile / max(im.shape[:2])
