@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import weakref
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -208,6 +209,9 @@ def _load_base(path: Path, data: bytes, params: PrepareParams) -> Base:
 # --------------------------------------------------------------------------- State
 
 DEFAULT_LAMBDA = 0.1
+# Undo history kept per document: deep enough for a session, bounded so a long log's States
+# (and their snapshots) do not grow without limit.
+UNDO_DEPTH = 100
 
 
 @dataclass(frozen=True, eq=False)
@@ -361,46 +365,90 @@ def diff_contents(base: Base, old: Content, new: Content) -> dict:
     }
 
 
+def _push(stack: tuple, item) -> tuple:
+    """Push onto an undo or redo stack, keeping the newest ``UNDO_DEPTH`` entries."""
+    return (stack + (item,))[-UNDO_DEPTH:]
+
+
+def _history_step(state: State, event_type: str) -> tuple[Content | None, State]:
+    """Undo or redo: the Content to show and the State with its stacks moved."""
+    back = event_type == "undo"
+    source = state.undo_stack if back else state.redo_stack
+    if not source:
+        return None, replace(state, seq=state.seq + 1)
+    target = source[-1]
+    old = state.content
+    if back:
+        stacks = {"undo_stack": source[:-1], "redo_stack": _push(state.redo_stack, old)}
+    else:
+        stacks = {"undo_stack": _push(state.undo_stack, old), "redo_stack": source[:-1]}
+    return target, replace(state, content=target, seq=state.seq + 1, **stacks)
+
+
+def _paint_configured(payload: dict) -> dict:
+    from engine.painting import PaintConfig  # painting is optional for vectorizing
+
+    config = payload.get("config")
+    if not isinstance(config, dict):
+        raise InputError("paint.configured: 'config' must be an object of paint settings")
+    return PaintConfig.from_payload(config).to_payload()
+
+
+def _paint_enhanced(base: Base, payload: dict) -> dict:
+    from engine.brushes.strokes import parse_stroke
+
+    levels = payload.get("levels")
+    if isinstance(levels, bool) or not isinstance(levels, int) or not 1 <= levels <= 64:
+        raise InputError(f"paint.enhanced: 'levels' must be an integer in 1..64, got {levels!r}")
+    brush = {"points": payload.get("mask_points"), "radius": payload.get("radius")}
+    stroke = parse_stroke(brush, "paint.enhanced (mask_points)", base.shape)
+    return {"mask_points": stroke.points.tolist(), "radius": stroke.radius, "levels": levels}
+
+
+def brush_mask(shape: tuple[int, int], points: np.ndarray, radius: float) -> np.ndarray:
+    """(H, W) bool: pixels whose centre lies within ``radius`` of the polyline (area coords)."""
+    import cv2
+
+    mask = np.zeros(shape, dtype=np.uint8)
+    centre = np.rint((np.asarray(points, float) - 0.5) * 16).astype(np.int32).reshape(-1, 1, 2)
+    thickness = max(1, int(round(2 * radius)))
+    cv2.polylines(mask, [centre], False, 1, thickness=thickness, lineType=cv2.LINE_8, shift=4)
+    for x, y in centre.reshape(-1, 2):  # round caps at both ends
+        cv2.circle(mask, (int(x), int(y)), int(round(radius * 16)), 1, -1, cv2.LINE_8, shift=4)
+    return mask.astype(bool)
+
+
 def apply_event(
-    base: Base, state: State, event_type: str, payload: dict, event_id: str = ""
-) -> tuple[State, dict, dict]:
+    base: Base,
+    state: State,
+    event_type: str,
+    payload: dict,
+    event_id: str = "",
+    *,
+    with_diff: bool = True,
+) -> tuple[State, dict | None, dict]:
     """Apply one event; returns the new State, its diff and a report for clients.
 
-    Raises :class:`InputError` for an event the engine cannot apply (unknown type, bad
-    value); the State is then unchanged (it is immutable).
+    ``with_diff=False`` skips the diff (None is returned in its place): a replay needs only
+    the States, and the diff costs two region computations. Raises :class:`InputError` for
+    an event the engine cannot apply (unknown type, bad value); the State is then unchanged
+    (it is immutable).
     """
     if state.base_id != base.base_id:
         raise InputError("state belongs to another image")
     old = state.content
     report: dict[str, Any] = {"type": event_type}
-    if event_type == "undo":
-        if not state.undo_stack:
-            report.update(action="undo", applied=False, reason="nothing to undo")
-            return replace(state, seq=state.seq + 1), diff_contents(base, old, old), report
-        prev = state.undo_stack[-1]
-        new_state = replace(
-            state,
-            content=prev,
-            undo_stack=state.undo_stack[:-1],
-            redo_stack=state.redo_stack + (old,),
-            seq=state.seq + 1,
-        )
-        report.update(action="undo", applied=True)
-        return new_state, diff_contents(base, old, prev), report
-    if event_type == "redo":
-        if not state.redo_stack:
-            report.update(action="redo", applied=False, reason="nothing to redo")
-            return replace(state, seq=state.seq + 1), diff_contents(base, old, old), report
-        nxt = state.redo_stack[-1]
-        new_state = replace(
-            state,
-            content=nxt,
-            undo_stack=state.undo_stack + (old,),
-            redo_stack=state.redo_stack[:-1],
-            seq=state.seq + 1,
-        )
-        report.update(action="redo", applied=True)
-        return new_state, diff_contents(base, old, nxt), report
+
+    def diff_to(new: Content) -> dict | None:
+        return diff_contents(base, old, new) if with_diff else None
+
+    if event_type in ("undo", "redo"):
+        target, new_state = _history_step(state, event_type)
+        if target is None:
+            report.update(action=event_type, applied=False, reason=f"nothing to {event_type}")
+            return new_state, diff_to(old), report
+        report.update(action=event_type, applied=True)
+        return new_state, diff_to(target), report
 
     if event_type == "threshold.set":
         new = replace(old, lam=_lam(payload))
@@ -408,21 +456,52 @@ def apply_event(
     elif event_type in BRUSHES:
         new, brush_report = BRUSHES[event_type](base, old, payload, event_id)
         report.update(brush_report)
+    elif event_type == "paint.configured":
+        new = replace(old, paint=_paint_configured(payload))
+        report.update(action="paint", applied=new.paint != old.paint)
+    elif event_type == "paint.enhanced":
+        new = replace(old, enhancements=old.enhancements + (_paint_enhanced(base, payload),))
+        report.update(action="enhance", applied=True)
     elif event_type in STATE_EVENT_TYPES:
-        raise InputError(f"{event_type}: this engine build cannot apply it yet")
+        raise InputError(f"{event_type}: this engine build cannot apply it")
     else:
         raise InputError(f"unknown event type {event_type!r}")
-    diff = diff_contents(base, old, new)
+    diff = diff_to(new)
     if new is old:
         return replace(state, seq=state.seq + 1), diff, report
     new_state = replace(
         state,
         content=new,
-        undo_stack=state.undo_stack + (old,),
+        undo_stack=_push(state.undo_stack, old),
         redo_stack=(),
         seq=state.seq + 1,
     )
     return new_state, diff, report
+
+
+_STROKES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def stroke_list(base: Base, state: State):
+    """The State's painting (an ``engine.painting.StrokeList``), computed once per Content.
+
+    The paint settings are the last ``paint.configured`` (defaults before one), the segments
+    the luminance levels or the current regions, then each enhancement in order.
+    """
+    from engine.painting import PaintConfig, enhance, paint
+
+    c = state.content
+    cached = _STROKES.get(c)
+    if cached is not None:
+        return cached
+    config = PaintConfig.from_payload(c.paint or {})
+    labels = region_labels(base, state) if config.source == "regions" else None
+    strokes = paint(base.image, config, labels)
+    for e in c.enhancements:
+        mask = brush_mask(base.shape, np.asarray(e["mask_points"], float), e["radius"])
+        strokes = enhance(base.image, strokes, mask, e["levels"], config)
+    _STROKES[c] = strokes
+    return strokes
 
 
 # --------------------------------------------------------------------------- snapshots

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 
-from engine.document import Base, State, region_labels
+from engine.document import Base, State
 from engine.errors import BrushgraphError, InputError
 
 DEFAULT_PROFILE = "pen-servo"
@@ -21,15 +21,13 @@ class Unavailable(BrushgraphError):
 
 
 def stroke_list(base: Base, state: State):
-    """The State's painting: an ``engine.painting`` StrokeList."""
+    """The State's painting: an ``engine.painting`` StrokeList (settings and enhancements)."""
     try:
-        from engine.painting.config import PaintConfig  # noqa: PLC0415
-        from engine.painting.pipeline import paint  # noqa: PLC0415
+        import engine.painting  # noqa: F401, PLC0415
+        from engine.document import stroke_list as state_strokes  # noqa: PLC0415
     except ImportError as exc:
         raise Unavailable(f"the painting engine is not installed: {exc}") from None
-    config = PaintConfig.from_payload(state.content.paint or {})
-    labels = region_labels(base, state) if config.source == "regions" else None
-    return paint(base.image, config, labels)
+    return state_strokes(base, state)
 
 
 def strokes_json(base: Base, state: State) -> bytes:

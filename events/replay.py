@@ -82,13 +82,20 @@ def load_base(store: Store, doc: Document, cache_dir: str | Path | None = None) 
 
 
 def step(
-    base: Base, state: State, event_type: str, payload: Mapping[str, Any], event_id: str
+    base: Base,
+    state: State,
+    event_type: str,
+    payload: Mapping[str, Any],
+    event_id: str,
+    *,
+    with_diff: bool = True,
 ) -> tuple[State, dict | None, dict]:
     """One fold step. Events outside ``STATE_EVENT_TYPES`` (document.created, plot.*) leave the
-    State as it is and never reach the engine."""
+    State as it is and never reach the engine. A replay passes ``with_diff=False``: it needs
+    the States only, and the diff for clients costs two region computations."""
     if event_type not in STATE_EVENT_TYPES:
         return state, None, {"type": event_type, "applied": False, "reason": "not a state event"}
-    return apply_event(base, state, event_type, dict(payload), event_id)
+    return apply_event(base, state, event_type, dict(payload), event_id, with_diff=with_diff)
 
 
 def fold(
@@ -110,7 +117,7 @@ def fold(
         else:
             payload = upcast(ev.type, ev.schema_version, ev.payload)
             try:
-                state, _, _ = step(base, state, ev.type, payload, ev.event_id)
+                state, _, _ = step(base, state, ev.type, payload, ev.event_id, with_diff=False)
             except InputError as err:
                 raise ReplayError(
                     f"document {ev.doc_id}: the engine rejects stored event seq {ev.seq} "
