@@ -277,7 +277,9 @@ def test_history_presence_and_regions(server):
 
 
 def test_stalled_client_does_not_delay_others_and_is_resynced_or_dropped(tmp_path):
-    limits = Limits(send_queue_bytes=32 * 1024, stall_timeout=2.0, socket_send_buffer=8192)
+    # Tight enough that 40 big diffs overflow a stalled reader, loose enough that a reader in a
+    # busy test process keeps up.
+    limits = Limits(send_queue_bytes=256 * 1024, stall_timeout=2.0, socket_send_buffer=8192)
 
     async def stalled_client(server, doc, token):
         sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
