@@ -103,7 +103,7 @@ def outlines(
     off = np.maximum(taper_off * w1, 1e-3)
     over = (on + off) > total
     shrink = np.where(over, total / np.maximum(on + off, 1e-9), 1.0)
-    on, off = on * shrink, off * shrink
+    on, off = np.maximum(on * shrink, 1e-9), np.maximum(off * shrink, 1e-9)  # dots: no 0/0
     wmax = np.maximum.reduceat(wid, start)
     k = np.where(wmax >= 4, 7, 4)
     body = np.maximum(2, np.ceil((total - on - off) / 2.0).astype(np.int64) + 1) - 2
