@@ -198,6 +198,23 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
     page.click("#find-strays")
     page.wait_for_function("window.brushgraph.strayIndex === 0", timeout=TIMEOUT)
 
+    # The connection drops; bob edits meanwhile; the page reconnects with its last seq and
+    # catches up (the hub sends what it missed), then an edit made offline is delivered.
+    page.evaluate("window.brushgraph.channel.ws.close()")
+    page.wait_for_function("document.body.dataset.status !== 'live'", timeout=TIMEOUT)
+    page2.keyboard.press("Control+z")
+    wait_seq(page2, 10)
+    wait_seq(page, 10)
+    page.wait_for_function("document.body.dataset.status === 'live'", timeout=TIMEOUT)
+    assert body(page, "hash") == body(page2, "hash")
+    page.evaluate(
+        """() => { const b = window.brushgraph; b.channel.ws.close();
+                   b.sendEvent('threshold.set', {lambda: 0.45}); }"""
+    )
+    wait_seq(page, 11)  # the intent made while offline was resent after the reconnect
+    page.wait_for_function("document.body.dataset.lambda === '0.45'", timeout=TIMEOUT)
+    assert server.store.event_count(doc_id) == 11
+
     # Export the SVG; it parses and has filled paths.
     with page.expect_download(timeout=TIMEOUT) as dl:
         page.click("button.export[data-what='svg']")

@@ -40,7 +40,8 @@ const app = {
   peers: new Map(),
   brush: "split.stroke",
   radius: 6,
-  pending: new Map(), // event_id -> type, for feedback on our own edits
+  pending: new Map(), // event_id -> envelope of our intents not yet broadcast (or refused)
+  welcomed: false,
   strays: [],
   strayIndex: -1,
   lastReport: null,
@@ -196,6 +197,12 @@ function onWelcome(msg) {
     loadImage();
   }
   if (msg.state) app.live = new Mirror(app.base, msg.state);
+  if (app.welcomed) {
+    // Reconnected: intents in flight when the connection dropped may or may not be stored;
+    // resending is safe (the hub stores an event id once and answers a retry as a duplicate).
+    for (const env of app.pending.values()) app.channel.send({ type: "intent", event: env });
+  }
+  app.welcomed = true;
   app.channel.lastSeq = app.live.seq;
   app.peers = new Map(msg.peers.filter((p) => p.peer !== msg.you.peer).map((p) => [p.peer, p]));
   setEditable();
@@ -218,7 +225,12 @@ async function loadImage() {
 
 function onEvent(msg) {
   const ev = msg.event;
-  if (msg.duplicate) return; // a retried intent that had been stored already
+  if (msg.duplicate) {
+    // A resent intent that had been stored already: its broadcast came (or comes) as an event.
+    app.pending.delete(ev.event_id);
+    app.view.trail = null;
+    return;
+  }
   if (ev.seq <= app.live.seq) return;
   if (!app.live.apply(msg)) {
     // A gap: reconnect with the last seq we have; the hub sends what we missed.
@@ -260,7 +272,7 @@ function describe(type, d, report) {
 function onError(msg) {
   app.lastError = msg;
   if (msg.event_id && app.pending.has(msg.event_id)) {
-    const type = app.pending.get(msg.event_id);
+    const type = app.pending.get(msg.event_id).type;
     app.pending.delete(msg.event_id);
     app.view.trail = null;
     app.view.dirty = true;
@@ -355,7 +367,7 @@ function sendEvent(type, payload) {
   } catch (err) {
     return toast(err.message, "error");
   }
-  app.pending.set(env.event_id, type);
+  app.pending.set(env.event_id, env);
   app.channel.send({ type: "intent", event: env });
   return env.event_id;
 }
@@ -364,6 +376,8 @@ function setEditable() {
   const on = app.access === "edit" && app.mode === "live";
   for (const el of document.querySelectorAll("#tools button.brush, #lambda")) el.disabled = !on;
 }
+
+app.sendEvent = sendEvent;
 
 function goLive() {
   app.mode = "live";
@@ -569,7 +583,10 @@ function wireUi() {
     toast(`${label} link ready (the token rides after #, never sent to the server in a URL)`);
   };
   $("share-edit").addEventListener("click", () => share(app.tokens.edit, "Edit"));
-  $("share-view").addEventListener("click", () => share(app.tokens.view || app.token, "View"));
+  // Never hand out the edit token as a "view" link: only a view token known here is shared.
+  $("share-view").addEventListener("click", () =>
+    share(app.tokens.view || (app.access === "view" ? app.token : null), "View"),
+  );
 }
 
 async function exportFile(what) {

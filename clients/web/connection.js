@@ -15,7 +15,6 @@ export class Channel {
     this.ws = null;
     this.closedForGood = false;
     this.retry = 0;
-    this.pending = [];
   }
 
   url() {
@@ -39,7 +38,6 @@ export class Channel {
       if (msg.type === "welcome") {
         this.retry = 0;
         this.onStatus("live");
-        for (const m of this.pending.splice(0)) ws.send(m);
       }
       this.onMessage(msg);
     };
@@ -55,10 +53,10 @@ export class Channel {
     };
   }
 
+  // Messages while disconnected are dropped: the app resends its unanswered intents after
+  // the next welcome (safe: the hub stores an event id once).
   send(msg) {
-    const text = JSON.stringify(msg);
-    if (this.ws && this.ws.readyState === WebSocket.OPEN) this.ws.send(text);
-    else if (msg.type === "intent") this.pending.push(text); // resent after the next welcome
+    if (this.ws && this.ws.readyState === WebSocket.OPEN) this.ws.send(JSON.stringify(msg));
   }
 
   close() {
