@@ -60,6 +60,7 @@ ERROR_CODES: dict[str, str] = {
     "stale": "expected_seq is not the document's head; head gives the current one",
     "event_id_conflict": "this event_id is already stored with another payload",
     "bad_seq": "a history seq outside 1..head",
+    "busy": "the document has too many intents waiting; nothing was stored, send it again later",
     "internal": "the server failed; nothing was stored for this message",
 }
 

@@ -57,6 +57,8 @@ LOCAL_ORIGINS: tuple = (re.compile(r"^https?://(localhost|127\.0\.0\.1|\[::1\])(
 MAX_UPLOAD_BYTES = 40 * 1024 * 1024
 #: Most intents committed in one transaction.
 MAX_BATCH = 64
+#: Most intents waiting for the engine per document (beyond: the error ``busy``).
+MAX_PENDING = 4096
 _DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
 _WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
 
@@ -308,6 +310,7 @@ class HubServer:
         snapshot_every: int = 100,
         default_max_side: int = 512,
         max_upload_bytes: int = MAX_UPLOAD_BYTES,
+        max_pending: int = MAX_PENDING,
     ):
         self.store = store
         self.static_dir = Path(static_dir).resolve()
@@ -317,6 +320,7 @@ class HubServer:
         self.snapshot_every = snapshot_every
         self.default_max_side = default_max_side
         self.max_upload_bytes = max_upload_bytes
+        self.max_pending = max_pending
         self.channels: dict[str, _Channel] = {}
         self._opening: dict[str, asyncio.Task] = {}
         self._peer_ids = itertools.count(1)
@@ -509,6 +513,11 @@ class HubServer:
         (group commit), in arrival order."""
         ch = client.channel
         assert ch is not None
+        if len(ch.pending) >= self.max_pending:  # bounded: the engine is far behind
+            err = hub.error("busy", f"{len(ch.pending)} intents are waiting", ref=sub.ref)
+            err["event_id"] = sub.event.event_id
+            client.enqueue(hub.dumps(err))
+            return
         ch.pending.append((client, sub, time.perf_counter()))
         if ch.committer is None or ch.committer.done():
             ch.committer = asyncio.create_task(self._commit_loop(ch))

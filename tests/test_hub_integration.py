@@ -414,3 +414,20 @@ def test_freehand_edges_reach_every_mirror_and_undo_takes_them_back(server):
             await x.close()
 
     run(go())
+
+
+def test_a_full_document_queue_answers_busy_and_stores_nothing_for_it(tmp_path):
+    async def go(server):
+        doc = await new_doc(server)
+        a = await HubClient.connect(server.url, doc["doc_id"], doc["edit_token"])
+        ids = [await a.send_event("threshold.set", {"lambda": 0.05 + 0.02 * i}) for i in range(40)]
+        done = lambda: len(a.events) + sum(e["code"] == "busy" for e in a.errors) >= 40  # noqa: E731
+        await a.until(done)
+        busy = {e["event_id"] for e in a.errors if e["code"] == "busy"}
+        stored = {m["event"]["event_id"] for m in a.events}
+        assert busy and not busy & stored and busy | stored == set(ids)
+        assert server.store.event_count(doc["doc_id"]) == 1 + len(stored)
+        await a.close()
+
+    with ServerThread(tmp_path / "q.db", max_pending=2) as server:
+        run(go(server))
