@@ -119,12 +119,16 @@ class Canny:
         return [cv2.Canny(prepared, 0.4 * t, t, L2gradient=True) > 0 for t in thresholds]
 
 
+def _builtin(**pb):
+    return lambda im: edges.edge_strength(im, params=edges.PbParams(**pb))
+
+
 VARIANTS: dict[str, Callable] = {
     "canny": Canny(),
-    "lab-gradient owt-ucm": ucm_of(lab_gradient),
-    "builtin": ucm_of(lambda im: edges.edge_strength(im)),
-    "builtin mix0": ucm_of(lambda im: edges.edge_strength(im, params=edges.PbParams(mix=0.0))),
-    "builtin mix0.25": ucm_of(lambda im: edges.edge_strength(im, params=edges.PbParams(mix=0.25))),
+    "lab-gradient owt-ucm": ucm_of(lab_gradient, min_area=0),
+    "builtin (default)": ucm_of(_builtin()),
+    "builtin, min_area 0": ucm_of(_builtin(), min_area=0),
+    "builtin + seed re-weighting 0.5": ucm_of(_builtin(mix=0.5)),
 }
 
 

@@ -5,7 +5,9 @@ Two detectors behind one function, :func:`edge_strength`:
 - ``builtin`` (default, needs no model file): oriented histogram gradients in the Pb/mPb family
   (Martin et al. 2004; Arbelaez et al. 2011) on four cues — lightness, the a and b colour
   channels of CIE Lab, and textons (k-means clusters of a small filter bank's responses) — at
-  three scales each, then the seed's 3×3 local-gradient re-weighting.
+  three scales each; the seed's 3×3 local-gradient re-weighting is available (``PbParams.mix``)
+  but off by default: measured on BSDS500 it lowered this detector's ODS (0.592 → 0.556 at
+  mix 0.5) and displaced boundaries by up to 8 px at square corners.
 - ``se``: Structured Edges (Dollár & Zitnick) through OpenCV's ximgproc, given a trained model
   file (``model.yml.gz`` from opencv_extra), then the same re-weighting.
 
@@ -41,6 +43,7 @@ import numpy as np
 from engine.errors import InputError
 
 ANALYSIS_SIDE = 512  # longest side (px) the built-in detector works at; larger images shrink
+SE_MIX = 0.5  # share of the seed's 3×3 re-weighting applied to Structured Edges
 
 
 @dataclass(frozen=True)
@@ -64,7 +67,7 @@ class PbParams:
     weight_b: float = 1.0
     weight_texture: float = 1.0
     gamma: float = 0.5
-    mix: float = 0.5
+    mix: float = 0.0  # the seed's re-weighting hurts this detector on BSDS500 (see above)
     pyramid_sigma: float = 2.0  # coarser scales are filtered on a pyramid level at ≥ this σ
 
 
@@ -100,7 +103,9 @@ def edge_strength(
             out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
         return np.clip(out, 0.0, 1.0).astype(np.float32)
     if method == "se":
-        return reweight_local_gradient(structured_edges(image, se_model), image, params.mix)
+        # the seed's pipeline: SE re-weighted by the 3×3 gradient (SE's responses are thin and
+        # weak on small structures, which is what the re-weighting was made for)
+        return reweight_local_gradient(structured_edges(image, se_model), image, SE_MIX)
     raise InputError(f"unknown edge detector {method!r} (builtin or se)")
 
 

@@ -114,17 +114,24 @@ def _absorb_small_regions(tree, altitudes, rag, vertex_map, min_area: int):
     return group, n_groups, key // n_groups, key % n_groups, sal[~joined][first]
 
 
+AUTO_MIN_AREA = 2e-4  # default smallest region, as a fraction of the image's pixels
+
+
 def build_hierarchy(
-    strength: np.ndarray, orientation: np.ndarray | None = None, min_area: int = 0
+    strength: np.ndarray, orientation: np.ndarray | None = None, min_area: int | None = None
 ) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
 
     ``orientation`` (H, W), optional: the boundary normal's angle in [0, π) per pixel (x axis
     towards the column index, y towards the row index). Given, the oriented watershed
     re-weights each watershed arc fragment by how well its direction agrees with it.
-    ``min_area``: regions smaller than this many pixels are merged away (0: keep all).
+    ``min_area``: regions smaller than this many pixels are merged away (0: keep every
+    watershed basin; None: :data:`AUTO_MIN_AREA` of the image, 31 px on a 481×321 benchmark
+    image, 210 px at 1024²: on BSDS500 this lifts ODS and it removes the slivers).
     """
     _check(strength, orientation)
+    if min_area is None:
+        min_area = int(AUTO_MIN_AREA * strength.size)
     shape = (int(strength.shape[0]), int(strength.shape[1]))
     graph = _grid_graph(shape)
     weights = grid_edge_weights(strength)

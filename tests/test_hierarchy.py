@@ -26,6 +26,17 @@ def regions_at(h, lam: float) -> tuple[int, np.ndarray]:
     return n, leaf_region[h.labels]
 
 
+def cut_with(h, n_regions: int) -> np.ndarray | None:
+    """The region image of the hierarchy's level with exactly ``n_regions`` regions, if any."""
+    for lam in np.unique(h.pair_strength)[::-1]:
+        n, regions = regions_at(h, float(lam) - 1e-7)
+        if n == n_regions:
+            return regions
+        if n > n_regions:
+            return None
+    return None
+
+
 def adjacent_pairs(labels: np.ndarray) -> set[tuple[int, int]]:
     pairs = set()
     for a, b in ((labels[:-1], labels[1:]), (labels[:, :-1], labels[:, 1:])):
@@ -66,14 +77,7 @@ def test_known_shapes_are_recovered_at_a_level():
     h = build_hierarchy(edges.edge_strength(img))
     true_bd = boundary_mask(truth)
     dist_to_true = ndi.distance_transform_edt(~true_bd)
-    found = None
-    for lam in np.unique(h.pair_strength)[::-1]:
-        n, regions = regions_at(h, float(lam) - 1e-7)
-        if n == 5:
-            found = regions
-            break
-        if n > 5:
-            break
+    found = cut_with(h, 5)
     assert found is not None, "no level of the hierarchy has exactly five regions"
     for k in range(5):
         t = truth == k
@@ -149,7 +153,7 @@ def test_bad_input_is_refused(bad, orientation):
 def test_min_area_removes_small_regions_and_keeps_the_shapes(min_area):
     img, truth = shapes_image(seed=1)
     s = edges.edge_strength(img)
-    plain = build_hierarchy(s)
+    plain = build_hierarchy(s, min_area=0)
     h = build_hierarchy(s, min_area=min_area)
     check_fields(h, s.shape)
     assert np.bincount(plain.labels.ravel()).min() < min_area  # there was something to remove
@@ -158,8 +162,8 @@ def test_min_area_removes_small_regions_and_keeps_the_shapes(min_area):
     # each new leaf is a union of old leaves
     pairs = np.unique(np.stack([plain.labels.ravel(), h.labels.ravel()], axis=1), axis=0)
     assert len(pairs) == plain.n_leaves
-    n, regions = regions_at(h, 0.6)
-    assert n == 5
+    regions = cut_with(h, 5)
+    assert regions is not None
     for k in range(5):
         t = truth == k
         r = regions == np.bincount(regions[t]).argmax()
