@@ -427,9 +427,12 @@ def encode_state(base: Base, state: State, seq: int) -> dict:
     }
 
 
-def encode_diff(base: Base, old: State, new: State, diff: dict | None) -> dict:
+def encode_diff(
+    base: Base, old: State, new: State, diff: dict | None, new_hash: str | None = None
+) -> dict:
     """The broadcast diff: the engine's diff plus the changed forced marks and the new geometry
-    of changed edges (``null`` where an override was removed)."""
+    of changed edges (``null`` where an override was removed). ``new_hash``: the new State's
+    hash when the caller has it (the stored event's)."""
     out = dict(diff or {})
     oc, nc = old.content, new.content
     n = max(oc.forced.shape[0], nc.forced.shape[0])
@@ -441,10 +444,11 @@ def encode_diff(base: Base, old: State, new: State, diff: dict | None) -> dict:
     for k in out.get("geometry", []):
         geom[str(k)] = _geometry_json(nc.geometry[k]) if k in nc.geometry else None
     out["geometry"] = geom
-    out["n_edges"] = int(state_faces(base, new).visible.shape[0])
+    if "n_edges" not in out:  # the engine's diff has it
+        out["n_edges"] = int(state_faces(base, new).visible.shape[0])
     if out.get("topology_changed"):
         out["added"] = encode_added(base, nc)
-    out["state_hash"] = state_hash(new)
+    out["state_hash"] = new_hash or state_hash(new)
     out["undo"], out["redo"] = len(new.undo_stack), len(new.redo_stack)
     return out
 

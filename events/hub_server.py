@@ -589,7 +589,7 @@ class HubServer:
             elif o.diff is None:
                 results.append(("resync", None))
             else:
-                diff = hub.encode_diff(ch.base, o.before, o.after, o.diff)
+                diff = hub.encode_diff(ch.base, o.before, o.after, o.diff, o.stored.state_hash)
                 msg = hub.event_message(o.stored.to_dict(), diff, o.report)
                 msg["timing"] = {
                     "compute_ms": round(o.compute_ms, 3),
