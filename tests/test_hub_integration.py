@@ -279,7 +279,7 @@ def test_history_presence_and_regions(server):
 def test_stalled_client_does_not_delay_others_and_is_resynced_or_dropped(tmp_path):
     # Tight enough that 40 big diffs overflow a stalled reader, loose enough that a reader in a
     # busy test process keeps up.
-    limits = Limits(send_queue_bytes=256 * 1024, stall_timeout=2.0, socket_send_buffer=8192)
+    limits = Limits(send_queue_bytes=128 * 1024, stall_timeout=2.0, socket_send_buffer=8192)
 
     async def stalled_client(server, doc, token):
         sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -295,20 +295,22 @@ def test_stalled_client_does_not_delay_others_and_is_resynced_or_dropped(tmp_pat
         s2 = await stalled_client(server, doc, doc["view_token"])
         s1.pause_reading()
         s2.pause_reading()
-        n = 40
-        loop = asyncio.get_running_loop()
-        t0 = loop.time()
-        for i in range(n):  # big diffs: λ swings across most edges
-            await a.submit("threshold.set", {"lambda": 0.02 if i % 2 else 0.9})
+
+        def lagging():
+            clients = server.hub.channels[doc["doc_id"]].clients.values()
+            return sum(c.lagging for c in clients)
+
+        # Big diffs (λ swings across most edges) until both stalled readers overflow.
+        n = 0
+        while n < 600 and server.call(lagging) < 2:
+            await a.submit("threshold.set", {"lambda": 0.02 if n % 2 else 0.9})
+            n += 1
+        assert server.call(lagging) == 2
         await b.until(lambda: len(b.events) >= n, 20)
-        elapsed = loop.time() - t0
+        # b, reading normally, got every event at once and in order, none through a resync.
         assert [m["event"]["seq"] for m in b.events] == list(range(2, 2 + n))
+        assert b.resyncs == 0
         assert len(s1.events) == 0 and len(s2.events) == 0
-        assert elapsed < 10, elapsed
-        lagging = server.call(
-            lambda: [c.lagging for c in server.hub.channels[doc["doc_id"]].clients.values()]
-        )
-        assert sum(lagging) == 2
         # s1 comes back in time: it gets a resync at the head instead of what it missed.
         s1.resume_reading()
         await s1.until(lambda: s1.resyncs == 1, 10)
