@@ -1,9 +1,8 @@
 """The hub's painting downloads: a document State as a stroke list (JSON) and as G-code.
 
-The hub composes the engine's painting pipeline with the devices' planner only here, and
-imports both lazily, so the hub starts without them. The paint settings are the State's
-(``paint.configured``), defaults otherwise; with ``source = "regions"`` the segments are the
-current contour graph's regions.
+The hub composes the engine's painting view (``engine.document.stroke_list``: the State's
+``paint.configured`` settings, defaults before one, then its enhancements) with the devices'
+planner only here, and imports both lazily, so the hub starts without them.
 """
 
 from __future__ import annotations
@@ -21,13 +20,13 @@ class Unavailable(BrushgraphError):
 
 
 def stroke_list(base: Base, state: State):
-    """The State's painting: an ``engine.painting`` StrokeList (settings and enhancements)."""
+    """The State's painting: the engine's StrokeList view (paint settings, then enhancements;
+    computed once per Content)."""
     try:
-        import engine.painting  # noqa: F401, PLC0415
-        from engine.document import stroke_list as state_strokes  # noqa: PLC0415
+        from engine.document import stroke_list as engine_stroke_list  # noqa: PLC0415
     except ImportError as exc:
         raise Unavailable(f"the painting engine is not installed: {exc}") from None
-    return state_strokes(base, state)
+    return engine_stroke_list(base, state)
 
 
 def strokes_json(base: Base, state: State) -> bytes:

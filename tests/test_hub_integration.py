@@ -355,6 +355,18 @@ def test_http_create_download_and_refusals(server):
         parsed = svgelements.SVG.parse(__import__("io").BytesIO(svg))
         paths = [e for e in parsed.elements() if isinstance(e, svgelements.Path)]
         assert len(paths) >= 2
+        strokes = json.loads(
+            await download(server.url, doc["doc_id"], "strokes.json", doc["view_token"])
+        )
+        assert strokes["format"] == "brushgraph-strokes" and strokes["strokes"]
+        assert (strokes["width"], strokes["height"]) == (200, 160)
+        gcode = (await download(server.url, doc["doc_id"], "gcode", doc["view_token"])).decode()
+        assert gcode.startswith("G21") and gcode.count("\nG1") > 10
+        with pytest.raises(HubError) as err:
+            await download(
+                server.url, doc["doc_id"], "gcode", doc["view_token"], profile="/etc/passwd"
+            )
+        assert err.value.code == "bad_request"
         status, _, _ = await http_request(f"{server.url}/api/documents/{doc['doc_id']}/svg")
         assert status == 401
         status, _, _ = await http_request(
