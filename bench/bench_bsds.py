@@ -127,8 +127,8 @@ VARIANTS: dict[str, Callable] = {
     "canny": Canny(),
     "lab-gradient owt-ucm": ucm_of(lab_gradient, min_area=0),
     "builtin (default)": ucm_of(_builtin()),
-    "builtin, min_area 0": ucm_of(_builtin(), min_area=0),
-    "builtin + seed re-weighting 0.5": ucm_of(_builtin(mix=0.5)),
+    "builtin min_area=0": ucm_of(_builtin(), min_area=0),
+    "builtin + seed re-weighting mix=0.5": ucm_of(_builtin(mix=0.5)),
 }
 
 
