@@ -23,9 +23,9 @@ boundary normal. Weighted sums over cues and scales stay quadratic forms (mPb su
 χ²(θ) before taking the maximum), so all orientations cost three separable filters per bin.
 Coarse scales are filtered on a block-averaged pyramid level and interpolated back.
 
-The detector runs at a working scale of about :data:`ANALYSIS_SIDE` pixels (the scale of the
-benchmark images the constants were chosen on); the re-weighting by the 3×3 gradient of the full
-image brings back the fine localisation.
+The detector runs at a working scale of at most :data:`ANALYSIS_SIDE` pixels (the scale of the
+benchmark images the constants were chosen on) and its map is interpolated back up: smooth, so
+the watershed finds few spurious minima, which keeps the hierarchy fast at 1024 px.
 
 The hierarchy is built on the *unthinned* map (a non-maximum-suppressed map wrecks the
 oriented watershed); :func:`thin` gives the suppressed map for display and inspection.

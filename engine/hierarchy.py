@@ -4,7 +4,8 @@ An oriented-watershed, mean-boundary-probability hierarchy (Arbelaez et al. 2011
 ``higra.mean_pb_hierarchy``) over the 4-adjacency pixel graph. Its leaves are the watershed
 super-pixels of the edge map (the *leaf regions*); the ultrametric strength of the boundary
 between two adjacent leaf regions is the altitude at which they merge. Thresholding that
-strength at any λ yields a partition into closed regions.
+strength at any λ yields a partition into closed regions. Regions smaller than ``min_area``
+pixels (slivers on the flanks of strong edges) are absorbed into their most similar neighbour.
 """
 
 from __future__ import annotations
