@@ -17,11 +17,11 @@ def small(name: str, max_side: int = 192) -> np.ndarray:
     return resize_to_max_side(np.ascontiguousarray(img[:, :, :3]), max_side)
 
 
-@pytest.fixture(scope="session")
-def shapes_image():
+def make_shapes_image() -> tuple[np.ndarray, np.ndarray]:
     """A 160×200 grey background with a disc and three squares of different contrasts.
 
-    Returns the RGB image and the true label image (0 background, 1 disc, 2..4 squares).
+    Returns the RGB image (with a little seeded noise) and the true label image
+    (0 background, 1 disc, 2..4 squares).
     """
     h, w = 160, 200
     truth = np.zeros((h, w), dtype=np.int32)
@@ -37,3 +37,9 @@ def shapes_image():
     rng = np.random.default_rng(7)
     noisy = np.clip(img.astype(np.int16) + rng.normal(0, 3, img.shape).round(), 0, 255)
     return noisy.astype(np.uint8), truth
+
+
+@pytest.fixture(scope="session")
+def shapes_image():
+    """The shapes picture of :func:`make_shapes_image` and its true labels."""
+    return make_shapes_image()

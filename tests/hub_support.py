@@ -17,25 +17,14 @@ from PIL import Image
 from events.hub import Limits
 from events.hub_server import HubServer
 from events.store import Store
+from tests.conftest import make_shapes_image
 
 
 def shapes_png() -> bytes:
     """160×200 grey background, a red disc and three squares (the conftest picture), as PNG.
 
     The square spanning x 20..60, y 105..135 is used by the brush tests."""
-    h, w = 160, 200
-    truth = np.zeros((h, w), dtype=np.int32)
-    yy, xx = np.mgrid[0:h, 0:w]
-    truth[(yy - 55.5) ** 2 + (xx - 60.5) ** 2 <= 32.0**2] = 1
-    truth[20:60, 120:170] = 2
-    truth[100:140, 110:150] = 3
-    truth[105:135, 20:60] = 4
-    grey = np.array([128, 30, 220, 170, 90], dtype=np.uint8)
-    colour = np.stack([grey, grey, grey], axis=1)
-    colour[1] = (200, 60, 60)
-    img = colour[truth]
-    rng = np.random.default_rng(7)
-    img = np.clip(img.astype(np.int16) + rng.normal(0, 3, img.shape).round(), 0, 255)
+    img, _ = make_shapes_image()
     buf = io.BytesIO()
     Image.fromarray(img.astype(np.uint8)).save(buf, "PNG")
     return buf.getvalue()
