@@ -119,6 +119,17 @@ class Canny:
         return [cv2.Canny(prepared, 0.4 * t, t, L2gradient=True) > 0 for t in thresholds]
 
 
+class Multiscale(ucm_of):
+    """The opt-in quality mode: the default map plus one at 0.7× scale, aligned and averaged."""
+
+    def __init__(self):
+        super().__init__(lambda im: edges.edge_strength(im))
+
+    def prepare(self, image: np.ndarray):
+        coarser = edges.coarser_strengths(image, (0.7,))
+        return build_hierarchy(edges.edge_strength(image), coarser=coarser)
+
+
 def _builtin(**pb):
     return lambda im: edges.edge_strength(im, params=edges.PbParams(**pb))
 
@@ -129,6 +140,7 @@ VARIANTS: dict[str, Callable] = {
     "builtin (default)": ucm_of(_builtin()),
     "builtin min_area=0": ucm_of(_builtin(), min_area=0),
     "builtin + seed re-weighting mix=0.5": ucm_of(_builtin(mix=0.5)),
+    "builtin multiscale 0.7": Multiscale(),
 }
 
 

@@ -330,6 +330,33 @@ def builtin_strength(image: np.ndarray, params: PbParams = DEFAULT_PB) -> np.nda
     return (np.clip(lam, 0.0, 1.0) ** np.float32(params.gamma)).astype(np.float32)
 
 
+def coarser_strengths(
+    image: np.ndarray,
+    factors: tuple[float, ...] = (0.7,),
+    method: str = "builtin",
+    se_model: str | Path | None = None,
+    params: PbParams = DEFAULT_PB,
+) -> list[np.ndarray]:
+    """:func:`edge_strength` of ``image`` shrunk by each factor, interpolated back to (H, W).
+
+    The extra scales of :func:`engine.hierarchy.build_hierarchy`'s multiscale mode (its
+    ``coarser`` argument); shrinking is relative to the analysis size the detector works at.
+    """
+    _check_image(image)
+    small = _analysis_image(image)
+    h, w = image.shape[:2]
+    out = []
+    for f in factors:
+        if not 0.0 < f < 1.0:
+            raise InputError(f"coarser scale factors must lie in (0, 1), got {f}")
+        sh, sw = small.shape[:2]
+        size = (max(2, round(sw * f)), max(2, round(sh * f)))
+        shrunk = cv2.resize(small, size, interpolation=cv2.INTER_AREA)
+        s = edge_strength(shrunk, method, se_model, params)
+        out.append(cv2.resize(s, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32))
+    return out
+
+
 # --- Structured Edges ------------------------------------------------------------------------
 
 

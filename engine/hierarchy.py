@@ -10,6 +10,7 @@ pixels (slivers on the flanks of strong edges) are absorbed into their most simi
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -119,7 +120,10 @@ AUTO_MIN_AREA = 2e-4  # default smallest region, as a fraction of the image's pi
 
 
 def build_hierarchy(
-    strength: np.ndarray, orientation: np.ndarray | None = None, min_area: int | None = None
+    strength: np.ndarray,
+    orientation: np.ndarray | None = None,
+    min_area: int | None = None,
+    coarser: Sequence[np.ndarray] = (),
 ) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
 
@@ -129,6 +133,10 @@ def build_hierarchy(
     ``min_area``: regions smaller than this many pixels are merged away (0: keep every
     watershed basin; None: :data:`AUTO_MIN_AREA` of the image, 31 px on a 481×321 benchmark
     image, 210 px at 1024²: on BSDS500 this lifts ODS and it removes the slivers).
+    ``coarser``: strength maps of the same image computed at coarser scales, each (H, W) like
+    ``strength`` (see :func:`engine.edges.coarser_strengths`). Given, the hierarchy is the
+    multiscale mean-pb one (Pont-Tuset et al., MCG): each scale's hierarchy is aligned to the
+    fine leaves and their saliencies averaged — better boundaries, about 3× the cost.
     """
     _check(strength, orientation)
     if min_area is None:
@@ -137,7 +145,17 @@ def build_hierarchy(
     graph = _grid_graph(shape)
     weights = grid_edge_weights(strength)
     ori = None if orientation is None else grid_edge_orientations(orientation)
-    tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
+    if coarser:
+        for c in coarser:
+            _check(c, None)
+            if c.shape != strength.shape:
+                raise InputError(f"coarser map shape {c.shape} does not match {strength.shape}")
+        others = [grid_edge_weights(c) for c in coarser]
+        tree, altitudes = hg.multiscale_mean_pb_hierarchy(
+            graph, weights, others, shape, edge_orientations=ori
+        )
+    else:
+        tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
     altitudes = np.asarray(altitudes, dtype=np.float64)
     rag = hg.CptHierarchy.get_leaf_graph(tree)
     vertex_map = np.asarray(hg.CptRegionAdjacencyGraph.get_vertex_map(rag))

@@ -168,3 +168,22 @@ def test_min_area_removes_small_regions_and_keeps_the_shapes(min_area):
         t = truth == k
         r = regions == np.bincount(regions[t]).argmax()
         assert (t & r).sum() / (t | r).sum() > 0.98, k
+
+
+def test_multiscale_mode_keeps_the_invariants_and_the_shapes():
+    img, truth = shapes_image(seed=2)
+    s = edges.edge_strength(img)
+    coarser = edges.coarser_strengths(img, (0.7,))
+    assert coarser[0].shape == s.shape and coarser[0].dtype == np.float32
+    h = build_hierarchy(s, coarser=coarser)
+    check_fields(h, s.shape)
+    regions = cut_with(h, 5)
+    assert regions is not None
+    for k in range(5):
+        t = truth == k
+        r = regions == np.bincount(regions[t]).argmax()
+        assert (t & r).sum() / (t | r).sum() > 0.97, k
+    with pytest.raises(InputError):
+        build_hierarchy(s, coarser=[s[:-1]])
+    with pytest.raises(InputError):
+        edges.coarser_strengths(img, (1.5,))
