@@ -39,6 +39,9 @@ class PrepareParams:
     max_side: int = DEFAULT_MAX_SIDE
     edges: str = "builtin"  # builtin | se
     se_model: str | None = None
+    # Smallest leaf region in pixels (None: a fixed fraction of the image, see
+    # engine.hierarchy.AUTO_MIN_AREA). Lower keeps finer candidate edges for the brushes.
+    min_region: int | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_side, int) or not 16 <= self.max_side <= 8192:
@@ -47,6 +50,15 @@ class PrepareParams:
             raise InputError(f"edges must be 'builtin' or 'se', got {self.edges!r}")
         if self.edges == "se" and not self.se_model:
             raise InputError("edges 'se' needs se_model, the path of a Structured Edges model")
+        if self.min_region is not None and (
+            isinstance(self.min_region, bool)
+            or not isinstance(self.min_region, int)
+            or not 0 <= self.min_region <= 100_000
+        ):
+            raise InputError(
+                f"min_region must be an integer number of pixels in 0..100000, "
+                f"got {self.min_region!r}"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -54,13 +66,16 @@ class PrepareParams:
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> PrepareParams:
         d = dict(d or {})
-        unknown = sorted(set(d) - {"max_side", "edges", "se_model"})
+        unknown = sorted(set(d) - {"max_side", "edges", "se_model", "min_region"})
         if unknown:
             raise InputError(f"unknown prepare parameter {unknown[0]!r}")
         return cls(**d)
 
     def canonical(self) -> bytes:
-        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":")).encode()
+        d = self.to_dict()
+        if d["min_region"] is None:
+            del d["min_region"]  # bases prepared before the option existed keep their id
+        return json.dumps(d, sort_keys=True, separators=(",", ":")).encode()
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,7 +126,7 @@ def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=Non
     step("edges")
     strength = edge_maps.edge_strength(image, params.edges, params.se_model)
     step("hierarchy")
-    hier = build_hierarchy(strength)
+    hier = build_hierarchy(strength, min_area=params.min_region)
     step("graph")
     graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
     step("colours")

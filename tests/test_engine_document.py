@@ -102,3 +102,17 @@ def test_bad_prepare_params():
         PrepareParams(edges="se")
     with pytest.raises(InputError, match="unknown"):
         PrepareParams.from_dict({"colour": 1})
+
+
+def test_min_region_keeps_finer_leaves():
+    img = small("astronaut", 160)
+    coarse = prepare(img, PrepareParams(min_region=64))
+    fine = prepare(img, PrepareParams(min_region=2))
+    assert fine.n_leaves > coarse.n_leaves
+    assert np.bincount(coarse.hierarchy.labels.ravel()).min() >= 64
+    assert fine.base_id != coarse.base_id
+    # The default leaves the id of a Base prepared before the option existed unchanged.
+    assert b"min_region" not in PrepareParams().canonical()
+    with pytest.raises(InputError, match="min_region"):
+        PrepareParams(min_region=-1)
+    assert PrepareParams.from_dict({"min_region": 8}).min_region == 8

@@ -62,6 +62,13 @@ def _add_input_args(p) -> None:
         help="edge detector: built-in (default) or Structured Edges (needs --se-model)",
     )
     p.add_argument("--se-model", metavar="PATH", help="Structured Edges model file (model.yml.gz)")
+    p.add_argument(
+        "--min-region",
+        type=int,
+        metavar="PX",
+        help="smallest leaf region in pixels (default: 0.02%% of the image); lower keeps "
+        "finer detail for the brushes",
+    )
 
 
 def register(sub) -> None:
@@ -92,7 +99,12 @@ def _params(args) -> PrepareParams:
         raise UserError("--edges se needs --se-model PATH (a Structured Edges model.yml.gz)")
     if not 16 <= args.max_side <= 8192:
         raise UserError(f"--max-side must be in 16..8192, got {args.max_side}")
-    return PrepareParams(max_side=args.max_side, edges=args.edges, se_model=args.se_model)
+    return PrepareParams(
+        max_side=args.max_side,
+        edges=args.edges,
+        se_model=args.se_model,
+        min_region=args.min_region,
+    )
 
 
 def _prepare(args, stages: Stages):
