@@ -29,7 +29,7 @@ from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
 from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
 
-ENGINE_VERSION = "1"
+ENGINE_VERSION = "2"  # 2: Pb-family built-in detector, small-region absorption
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,9 @@ class PrepareParams:
     # Smallest leaf region in pixels (None: a fixed fraction of the image, see
     # engine.hierarchy.AUTO_MIN_AREA). Lower keeps finer candidate edges for the brushes.
     min_region: int | None = None
+    # "fast" (default) or "best": the multiscale hierarchy, a little better boundaries
+    # (BSDS ODS 0.608 against 0.601) for about twice the preparation time.
+    quality: str = "fast"
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_side, int) or not 16 <= self.max_side <= 8192:
@@ -50,6 +53,8 @@ class PrepareParams:
             raise InputError(f"edges must be 'builtin' or 'se', got {self.edges!r}")
         if self.edges == "se" and not self.se_model:
             raise InputError("edges 'se' needs se_model, the path of a Structured Edges model")
+        if self.quality not in ("fast", "best"):
+            raise InputError(f"quality must be 'fast' or 'best', got {self.quality!r}")
         if self.min_region is not None and (
             isinstance(self.min_region, bool)
             or not isinstance(self.min_region, int)
@@ -66,15 +71,18 @@ class PrepareParams:
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> PrepareParams:
         d = dict(d or {})
-        unknown = sorted(set(d) - {"max_side", "edges", "se_model", "min_region"})
+        unknown = sorted(set(d) - {"max_side", "edges", "se_model", "min_region", "quality"})
         if unknown:
             raise InputError(f"unknown prepare parameter {unknown[0]!r}")
         return cls(**d)
 
     def canonical(self) -> bytes:
         d = self.to_dict()
+        # Options at their defaults stay out, so adding an option keeps existing Base ids.
         if d["min_region"] is None:
-            del d["min_region"]  # bases prepared before the option existed keep their id
+            del d["min_region"]
+        if d["quality"] == "fast":
+            del d["quality"]
         return json.dumps(d, sort_keys=True, separators=(",", ":")).encode()
 
 
@@ -126,7 +134,10 @@ def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=Non
     step("edges")
     strength = edge_maps.edge_strength(image, params.edges, params.se_model)
     step("hierarchy")
-    hier = build_hierarchy(strength, min_area=params.min_region)
+    coarser = ()
+    if params.quality == "best":
+        coarser = edge_maps.coarser_strengths(image, (0.7,), params.edges, params.se_model)
+    hier = build_hierarchy(strength, min_area=params.min_region, coarser=coarser)
     step("graph")
     graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
     step("colours")

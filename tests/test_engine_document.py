@@ -116,3 +116,11 @@ def test_min_region_keeps_finer_leaves():
     with pytest.raises(InputError, match="min_region"):
         PrepareParams(min_region=-1)
     assert PrepareParams.from_dict({"min_region": 8}).min_region == 8
+    with pytest.raises(InputError, match="quality"):
+        PrepareParams(quality="ultra")
+
+
+def test_best_quality_prepares_a_valid_map():
+    base = prepare(small("coffee", 128), PrepareParams(quality="best"))
+    assert base.n_leaves > 1 and base.graph.n_edges > 0
+    assert base.base_id != prepare(small("coffee", 128)).base_id

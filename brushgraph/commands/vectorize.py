@@ -63,6 +63,12 @@ def _add_input_args(p) -> None:
     )
     p.add_argument("--se-model", metavar="PATH", help="Structured Edges model file (model.yml.gz)")
     p.add_argument(
+        "--quality",
+        choices=("fast", "best"),
+        default="fast",
+        help="best: multiscale hierarchy, slightly better boundaries, about twice as slow",
+    )
+    p.add_argument(
         "--min-region",
         type=int,
         metavar="PX",
@@ -104,6 +110,7 @@ def _params(args) -> PrepareParams:
         edges=args.edges,
         se_model=args.se_model,
         min_region=args.min_region,
+        quality=args.quality,
     )
 
 
