@@ -234,7 +234,7 @@ def _load_base(path: Path, data: bytes, params: PrepareParams) -> Base:
 
 # --------------------------------------------------------------------------- State
 
-DEFAULT_LAMBDA = 0.1
+DEFAULT_LAMBDA = 0.5  # a moderate level of detail with the built-in detector
 # Undo history kept per document: deep enough for a session, bounded so a long log's States
 # (and their snapshots) do not grow without limit.
 UNDO_DEPTH = 100

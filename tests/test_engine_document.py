@@ -49,7 +49,7 @@ def test_prepare_is_deterministic_here_and_in_a_fresh_process():
 def test_hash_changes_with_content_and_undo_restores_it():
     base = prepare(small("coffee", 128))
     s0 = initial_state(base)
-    s1, diff, report = apply_event(base, s0, "threshold.set", {"lambda": 0.4})
+    s1, diff, report = apply_event(base, s0, "threshold.set", {"lambda": 0.9})
     assert state_hash(s1) != state_hash(s0)
     assert diff["regions_after"] < diff["regions_before"] and diff["hidden"]
     s2, diff2, _ = apply_event(base, s1, "undo", {})
