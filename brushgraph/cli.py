@@ -27,6 +27,19 @@ class UserError(BrushgraphError):
     """An error the user can fix (bad input file, bad argument); printed as one line."""
 
 
+def add_max_side_argument(parser: argparse.ArgumentParser) -> None:
+    """``--max-side N``: the working size every command that reads an image shares."""
+    from engine.image import DEFAULT_MAX_SIDE
+
+    parser.add_argument(
+        "--max-side",
+        type=int,
+        default=DEFAULT_MAX_SIDE,
+        metavar="N",
+        help=f"working size: longest side in pixels (default {DEFAULT_MAX_SIDE})",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="brushgraph",

@@ -9,9 +9,9 @@ from pathlib import Path
 
 from PIL import Image
 
-from brushgraph.cli import UserError
+from brushgraph.cli import UserError, add_max_side_argument
 from engine.errors import BrushgraphError
-from engine.image import DEFAULT_MAX_SIDE, load_image
+from engine.image import load_image
 from engine.painting import (
     PaintConfig,
     make_underpainting,
@@ -36,13 +36,7 @@ def register(sub) -> None:
     p.add_argument("--source", choices=SOURCES, help="segments: luminance (default) or regions")
     p.add_argument("--underpainting", choices=UNDERPAINTINGS, help="canvas (default blur)")
     p.add_argument("--seed", type=int, metavar="N", help="seed of the brush effects")
-    p.add_argument(
-        "--max-side",
-        type=int,
-        default=DEFAULT_MAX_SIDE,
-        metavar="N",
-        help=f"working size: longest side in pixels (default {DEFAULT_MAX_SIDE})",
-    )
+    add_max_side_argument(p)
     p.add_argument(
         "--threshold",
         type=float,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brushgraph.cli import UserError
+from brushgraph.cli import UserError, add_max_side_argument
 from engine.document import (
     DEFAULT_LAMBDA,
     PrepareParams,
@@ -18,7 +18,7 @@ from engine.document import (
     render_svg,
     state_faces,
 )
-from engine.image import DEFAULT_MAX_SIDE, load_image
+from engine.image import load_image
 
 
 class Stages:
@@ -48,13 +48,7 @@ class Stages:
 
 def _add_input_args(p) -> None:
     p.add_argument("image", help="input image (PNG, JPEG, TIFF, WebP)")
-    p.add_argument(
-        "--max-side",
-        type=int,
-        default=DEFAULT_MAX_SIDE,
-        metavar="N",
-        help=f"working size: longest side in pixels (default {DEFAULT_MAX_SIDE})",
-    )
+    add_max_side_argument(p)
     p.add_argument(
         "--edges",
         choices=("builtin", "se"),
