@@ -15,6 +15,7 @@ the log's contents, never from the clock.
 
 from __future__ import annotations
 
+import abc
 import hashlib
 import json
 import uuid
@@ -27,15 +28,16 @@ class JobNotFound(InputError):
     """No job of that id in the log."""
 
 
-class JobLog:
+class JobLog(abc.ABC):
     """Where a plot's events go. Subclasses implement :meth:`_append` and :meth:`events`."""
 
+    @abc.abstractmethod
     def events(self) -> list[dict]:
         """Every plot event, oldest first, as ``{"type": ..., "payload": {...}}``."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def _append(self, type_: str, payload: dict) -> None:
-        raise NotImplementedError
+        """Store one plot event."""
 
     # ---- writing ----------------------------------------------------------------------
 
