@@ -20,13 +20,14 @@ import time
 
 import numpy as np
 
+from brushgraph.commands.plot import simulator_for
 from devices.estimate import estimate_seconds
 from devices.gcode import to_gcode
 from devices.ordering import order_paths
 from devices.plan import Plan, PlanPath, Step
 from devices.profiles import load_profile
 from devices.run import PlotRun
-from simulators.grbl_sim import Contact, GrblSim
+from simulators.grbl_sim import GrblSim
 
 # ---- co-simulation in simulated time --------------------------------------------------------
 
@@ -87,16 +88,8 @@ def cosimulate(
 
 
 def sim_for(profile) -> GrblSim:
-    settings = {
-        11: profile.junction_deviation,
-        110: profile.feed_travel,
-        111: profile.feed_travel,
-        112: profile.feed_z,
-        120: profile.acceleration,
-        121: profile.acceleration,
-        122: profile.z_acceleration,
-    }
-    return GrblSim(settings=settings, contact=Contact(paper_z=profile.z_down))
+    """The simulated board the CLI's ``simulate`` and tests use, set up like ``profile``."""
+    return simulator_for(profile)
 
 
 def circle_plan(profile, seg_mm: float, circumference: float = 300.0) -> Plan:
