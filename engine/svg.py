@@ -57,7 +57,7 @@ class VisibleChains:
         return self.regions[:, 0] < 0
 
 
-def _ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _ranges(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Concatenated ``arange(counts[i])`` and the owner ``i`` of every element."""
     owner = np.repeat(np.arange(counts.shape[0]), counts)
     first = np.r_[0, np.cumsum(counts)[:-1]]
@@ -121,13 +121,13 @@ def visible_chains(
     rev = flip[seq]
     drop = (~is_start).astype(np.int64)
     counts = length[e] - drop
-    j, owner = _ranges(np.zeros_like(counts), counts)
+    j, owner = _ranges(counts)
     j = j + drop[owner]
     le = length[e][owner]
     corners = src[off[e][owner] + np.where(rev[owner], le - 1 - j, j)]
     corner_chain = chain_of[owner]
     chain_counts = np.bincount(corner_chain, minlength=n_chains)
-    k, _ = _ranges(np.zeros(n_chains, np.int64), chain_counts)
+    k, _ = _ranges(chain_counts)
 
     # Fitting polylines. Inner chains: crack midpoints (ends kept exact where chains meet);
     # the frame: its turning corners only, since it is straight and the image's corner
@@ -198,7 +198,9 @@ def chain_strings(fit: Fit) -> tuple[list[str], list[str], list[str], list[str]]
     return fwd, rev, fwd_start, rev_start
 
 
-def region_cycles(chains: VisibleChains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def region_cycles(
+    chains: VisibleChains,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every region's boundary as closed trails of half-chains.
 
     A half-chain is a chain walked with one of its regions on the normal side: forwards for
@@ -207,9 +209,9 @@ def region_cycles(chains: VisibleChains) -> tuple[np.ndarray, np.ndarray, np.nda
     each (region, node) makes the successor relation a permutation, whose cycles are closed
     trails: the subpaths of the region's even-odd path.
 
-    Returns ``half_chain`` (H,) chain ids and ``half_rev`` (H,) bool in trail order,
-    ``trail_start`` (H,) bool marking each trail's first half-chain, and the region of each
-    half-chain is ``half_region`` as third element.
+    Returns, in trail order with each region's trails together: ``half_chain`` (H,) chain
+    ids, ``half_rev`` (H,) bool, ``trail_start`` (H,) bool marking each trail's first
+    half-chain, and ``half_region`` (H,) the region each half-chain bounds.
     """
     c = np.arange(chains.n_chains)
     inner = chains.regions[:, 0] >= 0
