@@ -325,11 +325,10 @@ def render_svg(
     """The State's drawing as an SVG document."""
     f = state_faces(base, state)
     t = state.content.topology
-    if t is None:
-        colours = region_colours(base.leaf_sum, base.leaf_count, f)
-        return to_svg(base.graph, f, colours, state.content.geometry, outline, tolerance)
-    colours = region_colours(t.leaf_sum, t.leaf_count, f)
-    return to_svg(t.graph, f, colours, state.content.geometry, outline, tolerance)
+    leaves = base if t is None else t  # both carry leaf_sum / leaf_count
+    colours = region_colours(leaves.leaf_sum, leaves.leaf_count, f)
+    graph = content_graph(base, state.content)
+    return to_svg(graph, f, colours, state.content.geometry, outline, tolerance)
 
 
 # --------------------------------------------------------------------------- events
