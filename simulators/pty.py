@@ -184,6 +184,14 @@ class PtyPlotter:
         self._to_board.clear()
         self._to_host.clear()
         self.sim.take_output()
-        self._close_pty()
+        # Open the next pty (which moves the symlink) before closing this one: closed first,
+        # the link would point for a moment at a freed /dev/pts/N and a host reconnecting in
+        # that moment would get "no such file".
+        old = (self._master, self._slave)
         self._open_pty()
+        for fd in old:
+            try:
+                os.close(fd)
+            except OSError:
+                pass
         self._await_reconnect = True
