@@ -4,7 +4,8 @@ The brush tapers on along a circle (a round tip) and off along a parabola; colou
 per stroke, ridges of drying paint are light and dark bands, and a dry brush stops some of its
 bristle bands early. All randomness is seeded from ``config.seed`` and the stroke's index, so a
 render is a pure function of its inputs. Drawing is done by skia (anti-aliased path filling with
-source-over blending, ~50 ms for 2,000 strokes at 1024 x 683).
+source-over blending, ~50 ms for 2,000 strokes at 1024 x 683); the outlines are built on flat
+arrays and handed to skia in its serialized path format, so no Python loop runs per point.
 """
 
 from __future__ import annotations
@@ -172,9 +173,64 @@ def _band(centre, normal, half, lo: float, hi: float, upto: int | None = None) -
     return path
 
 
-def _rgba(color, alpha: float) -> skia.Color4f:
-    c = np.clip(np.asarray(color, np.float64), 0, 255) / 255.0
-    return skia.Color4f(float(c[0]), float(c[1]), float(c[2]), float(alpha))
+def _ring_index(offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index of a closed ring per stroke: samples a..b-1 forward, then back (2 n points each).
+    Returns (M2,) sample indices (first side, the second side reversed) and ring offsets."""
+    n = np.diff(offsets)
+    ring_off = np.concatenate([[0], np.cumsum(2 * n)])
+    sid = np.repeat(np.arange(len(n)), 2 * n)
+    j = np.arange(int(ring_off[-1])) - ring_off[sid]
+    back = j >= n[sid]
+    idx = np.where(back, offsets[1:][sid] - 1 - (j - n[sid]), offsets[:-1][sid] + j)
+    return idx, back, ring_off
+
+
+def _path_blobs(xy: np.ndarray, offsets: np.ndarray) -> tuple[memoryview, np.ndarray]:
+    """Closed polygons (xy (M, 2), polygon i = ``xy[offsets[i]:offsets[i + 1]]``, offsets[0] = 0,
+    at least one point each) as skia's
+    serialized path format (version 5: a header of version, point, conic and verb counts, the
+    float32 points, then the verbs move, line..., close padded to 4 bytes), built with numpy so
+    no Python loop runs per point. Returns the buffer and the byte offsets of each path."""
+    n = np.diff(offsets).astype(np.int64)
+    nverb = n + 1
+    size = 16 + 8 * n + (nverb + 3) // 4 * 4
+    start = np.concatenate([[0], np.cumsum(size)]).astype(np.int64)
+    buf = np.zeros(int(start[-1]), np.uint8)
+    words = buf.view(np.int32)
+    base = start[:-1] // 4
+    words[base] = 5  # serialization version 5, winding fill
+    words[base + 1] = n
+    words[base + 3] = nverb
+    sid = np.repeat(np.arange(len(n)), n)
+    at = base[sid] + 4 + 2 * (np.arange(len(sid)) - offsets[:-1][sid])
+    floats = buf.view(np.float32)
+    floats[at] = xy[: len(at), 0]
+    floats[at + 1] = xy[: len(at), 1]
+    vsid = np.repeat(np.arange(len(n)), nverb)
+    vstart = start[:-1] + 16 + 8 * n
+    buf[vstart[vsid] + np.arange(len(vsid)) - np.repeat(np.cumsum(nverb) - nverb, nverb)] = 1
+    buf[vstart] = 0  # move
+    buf[vstart + n] = 5  # close
+    return memoryview(buf), start
+
+
+def _paths(xy: np.ndarray, offsets: np.ndarray) -> list[skia.Path]:
+    """skia paths of closed polygons, read from one serialized buffer."""
+    buf, start = _path_blobs(xy, offsets)
+    out = []
+    for a, b in zip(start[:-1].tolist(), start[1:].tolist(), strict=True):
+        path = skia.Path()
+        if not path.readFromMemory(buf[a:b]):
+            raise InputError("a stroke outline could not be built (non-finite coordinates?)")
+        out.append(path)
+    return out
+
+
+def _argb(colors: np.ndarray, alpha: float) -> list[int]:
+    """(n, 3) float colours 0-255 and an opacity as skia's packed 0xAARRGGBB ints."""
+    c = np.clip(np.round(np.asarray(colors, np.float64)), 0, 255).astype(np.int64)
+    a = int(round(float(np.clip(alpha, 0, 1)) * 255))
+    return ((a << 24) | (c[:, 0] << 16) | (c[:, 1] << 8) | c[:, 2]).tolist()
 
 
 def _effects(n: int, config: PaintConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -187,33 +243,55 @@ def _effects(n: int, config: PaintConfig) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 _BRISTLES = ((-1.0, -1 / 3), (-1 / 3, 1 / 3), (1 / 3, 1.0))
+_RIDGES = ((0.55, 0.8), (-0.45, -0.2))  # a dark band on one side, a light one on the other
 
 
 def _draw_all(canvas, strokes, config: PaintConfig, scale: float, on_stroke=None) -> None:
     centre, normal, half, offsets = outlines(strokes, scale, config.taper_off)
-    jitter, dry, stops = _effects(len(strokes), config)
+    n = len(strokes)
+    jitter, dry, stops = _effects(n, config)
     colors = np.array([s.color for s in strokes], np.float64).reshape(-1, 3) + jitter
-    left = centre + normal * half[:, None]
-    right = centre - normal * half[:, None]
-    for i in range(len(strokes)):
-        a, b = offsets[i], offsets[i + 1]
-        paint = skia.Paint(AntiAlias=True, Color=_rgba(colors[i], config.alpha))
-        c, nrm, h = centre[a:b], normal[a:b], half[a:b]
-        if dry[i]:  # three bristle bands, each halting at a random point past the middle
+    # Every outline and ridge band is built at once on flat arrays (the per-point Python work
+    # was most of the render time); dry-brush strokes, rare, build their bands one by one.
+    idx, back, ring_off = _ring_index(offsets)
+    sign = np.where(back, -1.0, 1.0)
+    ring = centre[idx] + normal[idx] * (half[idx] * sign)[:, None]
+    bodies = _paths(ring, ring_off)
+    body_argb = _argb(colors, config.alpha)
+    hmax = np.maximum.reduceat(half, offsets[:-1]) if n else np.zeros(0)
+    ridged = (hmax >= 3) & (config.ridge > 0) if n else np.zeros(0, bool)
+    bands: list[list[skia.Path]] = []
+    if ridged.any():
+        sel = np.flatnonzero(ridged)
+        sub = np.concatenate([[0], np.cumsum(np.diff(offsets)[sel])])
+        take = np.concatenate([np.arange(offsets[i], offsets[i + 1]) for i in sel])
+        r_idx, r_back, r_off = _ring_index(sub)
+        c, nrm, h = centre[take][r_idx], normal[take][r_idx], half[take][r_idx]
+        for lo, hi in _RIDGES:
+            k = np.where(r_back, lo, hi)
+            bands.append(_paths(c + nrm * (h * k)[:, None], r_off))
+        dark = colors[sel] * (1 - config.ridge)
+        light = colors[sel] + config.ridge * (255 - colors[sel])
+        band_argb = [_argb(dark, config.alpha * 0.6), _argb(light, config.alpha * 0.6)]
+    band_of = np.full(n, -1, np.int64)
+    band_of[np.flatnonzero(ridged)] = np.arange(int(ridged.sum()))
+    paint = skia.Paint(AntiAlias=True)
+    band_of_l = band_of.tolist()
+    dry_l = dry.tolist()
+    for i in range(n):
+        paint.setColor(body_argb[i])
+        if dry_l[i]:  # three bristle bands, each halting at a random point past the middle
+            a, b = offsets[i], offsets[i + 1]
+            c, nrm, h = centre[a:b], normal[a:b], half[a:b]
             for (lo, hi), stop in zip(_BRISTLES, stops[i], strict=True):
                 canvas.drawPath(_band(c, nrm, h, lo, hi, max(3, int((b - a) * stop))), paint)
         else:
-            ring = np.vstack([left[a:b], right[a:b][::-1]]).tolist()
-            path = skia.Path()
-            path.addPoly([skia.Point(x, y) for x, y in ring], True)
-            canvas.drawPath(path, paint)
-        if config.ridge > 0 and h.max() >= 3:  # bands on thin strokes would not show
-            dark = colors[i] * (1 - config.ridge)
-            light = colors[i] + config.ridge * (255 - colors[i])
-            alpha = config.alpha * 0.6
-            for lo, hi, tone in ((0.55, 0.8, dark), (-0.45, -0.2, light)):
-                band_paint = skia.Paint(AntiAlias=True, Color=_rgba(tone, alpha))
-                canvas.drawPath(_band(c, nrm, h, lo, hi), band_paint)
+            canvas.drawPath(bodies[i], paint)
+        k = band_of_l[i]
+        if k >= 0:
+            for paths, argb in zip(bands, band_argb, strict=True):
+                paint.setColor(argb[k])
+                canvas.drawPath(paths[k], paint)
         if on_stroke is not None:
             on_stroke(i)
 
