@@ -9,7 +9,9 @@ load benchmark can leave the brush's own compute out).
 Semantics per intent are those of :meth:`events.replay.LiveDocument.submit` for one event: an
 intent the engine rejects is answered with its error and the others go on as if it had never
 been sent; a retried event id already stored comes back as a duplicate; a conflict with another
-writer makes the document catch up and the batch is applied again on the new head.
+writer makes the document catch up and the batch is applied again on the new head. The events
+caught up on (another hub process's, another writer's) are collected in ``followed`` with their
+diffs, so the hub broadcasts them, in seq order, before the batch's own.
 
 Runs in a worker thread with the document's commit lock held by the caller.
 """
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 
 from engine.document import State, state_hash, state_to_bytes
 from engine.errors import InputError
-from events.replay import SNAPSHOT_FORMAT, LiveDocument, step
+from events.replay import SNAPSHOT_FORMAT, Followed, LiveDocument, step
 from events.schema import ValidEvent
 from events.store import EventIdConflict, SeqConflict, StoredEvent
 
@@ -42,18 +44,24 @@ class Outcome:
 
 
 def commit(
-    live: LiveDocument, events: Sequence[ValidEvent], expected_seq: int | None = None
+    live: LiveDocument,
+    events: Sequence[ValidEvent],
+    expected_seq: int | None = None,
+    followed: list[Followed] | None = None,
 ) -> list[Outcome]:
     """Apply ``events`` in order on ``live`` and append the applicable ones atomically.
 
     ``expected_seq`` (only for a batch of one): the head the author built on, else
-    :class:`SeqConflict` as its error.
+    :class:`SeqConflict` as its error. ``followed``: where other writers' events that had to be
+    caught up on go (none kept when ``None``).
     """
+    if followed is None:
+        followed = []
     for _attempt in range(5):
         try:
-            return _commit_once(live, events, expected_seq)
+            return _commit_once(live, events, expected_seq, followed)
         except SeqConflict as exc:
-            live.catch_up()  # another process appended: apply again on the new head
+            followed.extend(live.follow())  # another process appended: apply on the new head
             if expected_seq is not None:
                 return [Outcome(error=exc)]
         except EventIdConflict as exc:
@@ -63,7 +71,7 @@ def commit(
             out = []
             for ev in events:
                 try:
-                    out.extend(_commit_once(live, [ev], None))
+                    out.extend(_commit_once(live, [ev], None, followed))
                 except (EventIdConflict, SeqConflict) as exc:
                     out.append(Outcome(error=exc))
             return out
@@ -71,10 +79,13 @@ def commit(
 
 
 def _commit_once(
-    live: LiveDocument, events: Sequence[ValidEvent], expected_seq: int | None
+    live: LiveDocument,
+    events: Sequence[ValidEvent],
+    expected_seq: int | None,
+    followed: list[Followed],
 ) -> list[Outcome]:
     if expected_seq is not None and expected_seq != live.head:
-        live.catch_up()
+        followed.extend(live.follow())
         if expected_seq != live.head:
             raise SeqConflict(live.doc_id, expected_seq, live.head)
     out = [Outcome() for _ in events]
@@ -101,8 +112,9 @@ def _commit_once(
         state_hashes=[state_hash(out[i].after) for i in good],
     )
     if [e.seq for e in stored] != list(range(head + 1, head + 1 + len(stored))):
-        # Some were retries of stored events: the States computed here assumed otherwise.
-        live.catch_up()
+        # Some were retries of stored events: the States computed here assumed otherwise. The
+        # fresh ones come back among the followed events (with their diffs).
+        followed.extend(live.follow())
         for i, e in zip(good, stored, strict=True):
             fresh = e.seq > head
             out[i] = Outcome(stored=e, duplicate=not fresh, after=live.state if fresh else None)

@@ -44,8 +44,9 @@ from websockets.protocol import Protocol
 from engine.document import State, render_svg
 from engine.errors import BrushgraphError, InputError
 from events import hub
+from events.fanout import POLL_INTERVAL, behind, listen, listen_conninfo
 from events.hub_commit import commit, due_snapshots, write_snapshots
-from events.replay import LiveDocument
+from events.replay import Followed, LiveDocument
 from events.schema import SCHEMA_JSON_PATH, EventValidationError
 from events.store import DocumentNotFound, EventIdConflict, SeqConflict, Store
 
@@ -233,6 +234,9 @@ class _Channel:
         self.base = live.base
         self.doc_id = live.doc_id
         self.pending: deque[tuple[_Client, hub.Submit, float]] = deque()
+        # Another process appended (a notification or the poll said so): the committer folds
+        # those events in and broadcasts them.
+        self.behind = False
         self.committer: asyncio.Task | None = None
         self.snapshots_due: list = []
         self.snapshotter: asyncio.Task | None = None
@@ -278,6 +282,15 @@ class _Channel:
         return [_peer(c) for c in self.clients.values()]
 
 
+def _followed_broadcast(ch: _Channel, f: Followed) -> tuple[int, State, str]:
+    """The broadcast of an event another process appended (as its own hub sent it, less the
+    timing, which was that hub's)."""
+    diff = None
+    if f.diff is not None:
+        diff = hub.encode_diff(ch.base, f.before, f.after, f.diff, f.event.state_hash)
+    return f.event.seq, f.after, hub.dumps(hub.event_message(f.event.to_dict(), diff, f.report))
+
+
 def _peer(c: _Client) -> dict:
     s = c.session
     return {
@@ -311,6 +324,7 @@ class HubServer:
         default_max_side: int = 512,
         max_upload_bytes: int = MAX_UPLOAD_BYTES,
         max_pending: int = MAX_PENDING,
+        poll_interval: float = POLL_INTERVAL,
     ):
         self.store = store
         self.static_dir = Path(static_dir).resolve()
@@ -324,8 +338,9 @@ class HubServer:
         self.channels: dict[str, _Channel] = {}
         self._opening: dict[str, asyncio.Task] = {}
         self._peer_ids = itertools.count(1)
+        self.poll_interval = poll_interval
         self.server: Server | None = None
-        self._watchdog: asyncio.Task | None = None
+        self._tasks: list[asyncio.Task] = []
 
     # -- lifecycle
 
@@ -345,7 +360,12 @@ class HubServer:
             create_connection=conn_cls,
             server_header="brushgraph",
         )
-        self._watchdog = asyncio.create_task(self._watch())
+        self._tasks = [asyncio.create_task(self._watch()), asyncio.create_task(self._poll())]
+        conninfo = listen_conninfo(self.store.url)
+        if conninfo is not None:
+            self._tasks.append(
+                asyncio.create_task(listen(conninfo, self._note_head, self._check_all))
+            )
         return self
 
     @property
@@ -354,8 +374,8 @@ class HubServer:
         return self.server.sockets[0].getsockname()[1]
 
     async def close(self) -> None:
-        if self._watchdog:
-            self._watchdog.cancel()
+        for task in self._tasks:
+            task.cancel()
         if self.server is not None:
             self.server.close()
             await self.server.wait_closed()
@@ -376,6 +396,38 @@ class HubServer:
                         ch.clients.pop(c.session.peer, None)
                         if c.ws.transport is not None:
                             c.ws.transport.abort()
+
+    # -- other processes' appends (events.fanout)
+
+    def _note_head(self, doc_id: str, seq: int) -> None:
+        """The store's head of ``doc_id`` is at least ``seq``: catch up if that is news."""
+        ch = self.channels.get(doc_id)
+        if ch is not None and behind(seq, max(ch.seq, ch.live.head)):
+            self._follow(ch)
+
+    def _follow(self, ch: _Channel) -> None:
+        ch.behind = True
+        if ch.committer is None or ch.committer.done():
+            ch.committer = asyncio.create_task(self._commit_loop(ch))
+
+    def _check_all(self) -> None:
+        """After a (re)connected LISTEN: anything may have gone unannounced meanwhile."""
+        for ch in self.channels.values():
+            self._follow(ch)
+
+    async def _poll(self) -> None:
+        """The fallback to notifications (and all there is between processes on SQLite)."""
+        while True:
+            await asyncio.sleep(self.poll_interval)
+            if not self.channels:
+                continue
+            try:
+                heads = await asyncio.to_thread(self.store.heads, list(self.channels))
+            except Exception:  # noqa: BLE001 (the database may be restarting; poll again)
+                log.warning("polling document heads failed", exc_info=True)
+                continue
+            for doc_id, head in heads.items():
+                self._note_head(doc_id, head)
 
     async def _open_channel(self, doc_id: str) -> _Channel:
         ch = self.channels.get(doc_id)
@@ -400,6 +452,8 @@ class HubServer:
         ch = self.channels.get(doc_id)
         if ch is None:
             ch = self.channels[doc_id] = _Channel(live, self.limits)
+            # Appends announced while the replay ran found no channel to tell.
+            self._follow(ch)
         return ch
 
     # -- websocket
@@ -523,7 +577,7 @@ class HubServer:
             ch.committer = asyncio.create_task(self._commit_loop(ch))
 
     async def _commit_loop(self, ch: _Channel) -> None:
-        while ch.pending:
+        while ch.pending or ch.behind:
             batch: list[tuple[_Client, hub.Submit, float]] = []
             # An intent pinned to an expected seq is committed on its own.
             while ch.pending and len(batch) < MAX_BATCH:
@@ -532,24 +586,31 @@ class HubServer:
                 batch.append(ch.pending.popleft())
                 if batch[-1][1].expected_seq is not None:
                     break
+            follow_first, ch.behind = ch.behind, False
             try:
-                results = await asyncio.to_thread(self._commit_sync, ch, batch)
+                followed, results = await asyncio.to_thread(
+                    self._commit_sync, ch, batch, follow_first
+                )
             except Exception as exc:  # noqa: BLE001 (answer every intent, never drop)
                 log.exception("commit failed")
                 for client, sub, _t in batch:
                     err = hub.error("internal", f"server error: {exc}", ref=sub.ref)
                     err["event_id"] = sub.event.event_id
                     client.enqueue(hub.dumps(err))
+                if ch.live.head != ch.seq:
+                    self._resync_all(ch)
                 continue
             resync = False
+            for seq, state, text in followed:
+                if seq != ch.seq + 1:
+                    resync = True
+                ch.publish(seq, state, text)
             for (client, _sub, _t), (kind, payload) in zip(batch, results, strict=True):
-                if kind == "error":
-                    client.enqueue(payload)
-                elif kind == "duplicate":
+                if kind in ("error", "duplicate"):
                     client.enqueue(payload)
                 elif kind == "resync":
                     resync = True
-                else:
+                elif kind == "event":
                     seq, state, text = payload
                     if seq != ch.seq + 1:  # another writer's events came first
                         resync = True
@@ -569,11 +630,18 @@ class HubServer:
             except Exception:  # noqa: BLE001 (a snapshot is a cache; the log stays the truth)
                 log.exception("snapshot failed")
 
-    def _commit_sync(self, ch: _Channel, batch) -> list[tuple[str, Any]]:
-        """In a worker thread: commit the batch, build each broadcast or error text."""
-        expected = batch[0][1].expected_seq if len(batch) == 1 else None
-        outcomes = commit(ch.live, [sub.event for _, sub, _ in batch], expected)
+    def _commit_sync(self, ch: _Channel, batch, follow_first: bool = False):
+        """In a worker thread: fold in other writers' events (when told there are some), commit
+        the batch, build each broadcast or error text. Returns the other writers' broadcasts
+        ``[(seq, State, text)]`` and one ``(kind, payload)`` per intent."""
+        followed: list[Followed] = ch.live.follow() if follow_first else []
+        outcomes = []
+        if batch:
+            expected = batch[0][1].expected_seq if len(batch) == 1 else None
+            outcomes = commit(ch.live, [sub.event for _, sub, _ in batch], expected, followed)
         ch.snapshots_due.extend(due_snapshots(ch.live, outcomes))
+        broadcasts = [_followed_broadcast(ch, f) for f in followed]
+        seen = {f.event.seq for f in followed}
         results: list[tuple[str, Any]] = []
         for (_, sub, t_recv), o in zip(batch, outcomes, strict=True):
             if o.error is not None:
@@ -586,6 +654,8 @@ class HubServer:
                 if sub.ref is not None:
                     msg["ref"] = sub.ref
                 results.append(("duplicate", hub.dumps(msg)))
+            elif o.diff is None and o.stored is not None and o.stored.seq in seen:
+                results.append(("followed", None))  # broadcast among the followed events
             elif o.diff is None:
                 results.append(("resync", None))
             else:
@@ -598,7 +668,7 @@ class HubServer:
                     "batch": len(batch),
                 }
                 results.append(("event", (o.stored.seq, o.after, hub.dumps(msg))))
-        return results
+        return broadcasts, results
 
     def _resync_all(self, ch: _Channel) -> None:
         ch.seq, ch.state = ch.live.head, ch.live.state

@@ -110,24 +110,41 @@ def fold(
     With ``check`` every resulting hash is compared with the stored one (:class:`HashMismatch`).
     """
     for ev in events:
-        if ev.type == "document.created":
-            state = initial_state(base)
-        elif state is None:
-            raise ReplayError(f"document {ev.doc_id}: seq {ev.seq} comes before document.created")
-        else:
-            payload = upcast(ev.type, ev.schema_version, ev.payload)
-            try:
-                state, _, _ = step(base, state, ev.type, payload, ev.event_id, with_diff=False)
-            except InputError as err:
-                raise ReplayError(
-                    f"document {ev.doc_id}: the engine rejects stored event seq {ev.seq} "
-                    f"({ev.type}): {err}"
-                ) from err
-        if check:
-            computed = state_hash(state)
-            if computed != ev.state_hash:
-                raise HashMismatch(ev.doc_id, ev.seq, ev.state_hash, computed)
+        state, _, _ = fold_one(base, ev, state, check=check, with_diff=False)
     return state
+
+
+def fold_one(
+    base: Base,
+    ev: StoredEvent,
+    state: State | None,
+    *,
+    check: bool = True,
+    with_diff: bool = True,
+) -> tuple[State, dict | None, dict | None]:
+    """One stored event onto ``state``: the new State, the engine's diff and report (None for
+    ``document.created``). Upcasts old payloads; checks the stored hash unless ``check=False``."""
+    diff = report = None
+    if ev.type == "document.created":
+        state = initial_state(base)
+    elif state is None:
+        raise ReplayError(f"document {ev.doc_id}: seq {ev.seq} comes before document.created")
+    else:
+        payload = upcast(ev.type, ev.schema_version, ev.payload)
+        try:
+            state, diff, report = step(
+                base, state, ev.type, payload, ev.event_id, with_diff=with_diff
+            )
+        except InputError as err:
+            raise ReplayError(
+                f"document {ev.doc_id}: the engine rejects stored event seq {ev.seq} "
+                f"({ev.type}): {err}"
+            ) from err
+    if check:
+        computed = state_hash(state)
+        if computed != ev.state_hash:
+            raise HashMismatch(ev.doc_id, ev.seq, ev.state_hash, computed)
+    return state, diff, report
 
 
 @dataclass(frozen=True)
@@ -310,6 +327,17 @@ class Applied:
     duplicate: bool = False
 
 
+@dataclass(frozen=True)
+class Followed:
+    """An event another writer appended, as :meth:`LiveDocument.follow` folded it in."""
+
+    event: StoredEvent
+    before: State
+    after: State
+    diff: dict | None
+    report: dict | None
+
+
 class LiveDocument:
     """An open document: its Base, its State at ``head``, and submit (validate → apply → append).
 
@@ -376,12 +404,19 @@ class LiveDocument:
 
     def catch_up(self) -> list[StoredEvent]:
         """Fold in what other writers appended since ``head``; returns those events."""
-        new = self.store.read(self.doc_id, self.head)
-        for ev in new:
-            self.state = fold(self.base, [ev], self.state)
+        return [f.event for f in self.follow(with_diff=False)]
+
+    def follow(self, *, with_diff: bool = True) -> list[Followed]:
+        """Fold in what other writers appended since ``head`` (hashes checked), keeping for each
+        event what a hub needs to broadcast it: the States before and after, the diff."""
+        out = []
+        for ev in self.store.read(self.doc_id, self.head):
+            before = self.state
+            self.state, diff, report = fold_one(self.base, ev, before, with_diff=with_diff)
             self.head = ev.seq
             self._remember(ev.seq, self.state)
-        return new
+            out.append(Followed(ev, before, self.state, diff, report))
+        return out
 
     def submit(
         self,

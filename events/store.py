@@ -630,6 +630,18 @@ class Store:
             raise DocumentNotFound(doc_id)
         return head
 
+    def heads(self, doc_ids: Sequence[str]) -> dict[str, int]:
+        """The head seq of each of ``doc_ids`` that exists, in one query (a hub's poll)."""
+        if not doc_ids:
+            return {}
+        with self._read() as conn:
+            rows = conn.execute(
+                select(documents.c.doc_id, documents.c.head_seq).where(
+                    documents.c.doc_id.in_(list(doc_ids))
+                )
+            ).all()
+        return {d: h for d, h in rows}
+
     def check_token(self, doc_id: str, token: str) -> Access | None:
         """``"edit"``, ``"view"`` or ``None`` (unknown token or document); constant-time compare."""
         with self._read() as conn:

@@ -13,6 +13,7 @@ import signal
 import sys
 
 from brushgraph.cli import UserError
+from events.fanout import POLL_INTERVAL
 
 DEFAULT_DB = "sqlite:///var/brushgraph.db"
 DEFAULT_CACHE = "var/cache"
@@ -58,6 +59,15 @@ def _options(p: argparse.ArgumentParser) -> None:
         help="SQLite durability (default FULL: an acknowledged edit survives power loss)",
     )
     p.add_argument("--max-side", type=int, default=512, help="default working size of uploads")
+    p.add_argument(
+        "--poll-interval",
+        type=float,
+        default=POLL_INTERVAL,
+        metavar="S",
+        help="seconds between checks for edits made through other hub processes (default "
+        f"{POLL_INTERVAL:g}; on PostgreSQL notifications bring them at once, the poll is the "
+        "fallback)",
+    )
     p.add_argument("-v", "--verbose", action="store_true", help="log connections")
 
 
@@ -69,6 +79,8 @@ def run_serve(args) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(asctime)s %(name)s %(message)s",
     )
+    if not 0.05 <= args.poll_interval <= 3600:
+        raise UserError(f"--poll-interval {args.poll_interval}: expected 0.05 to 3600 seconds")
     for o in args.allow_origin:
         if not re.match(r"^https?://[^/\s]+$", o):
             raise UserError(f"--allow-origin {o!r}: expected scheme://host[:port]")
@@ -81,6 +93,7 @@ def run_serve(args) -> int:
         origins=(*LOCAL_ORIGINS, *args.allow_origin),
         cache_dir=args.cache_dir,
         default_max_side=args.max_side,
+        poll_interval=args.poll_interval,
     )
 
     async def main() -> None:

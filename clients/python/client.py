@@ -163,6 +163,7 @@ class HubClient:
         colour: str | None = None,
         last_seq: int | None = None,
         base: BaseGeometry | None = None,
+        mirror: MirrorState | None = None,
         origin: str | None = None,
         timeout: float = 30.0,
         **connect_kwargs: Any,
@@ -170,7 +171,9 @@ class HubClient:
         """Connect to ``url`` (``http://host:port``), send hello, wait for the welcome.
 
         ``last_seq`` resumes (the hub then sends what was missed); ``base`` is a cached
-        BaseGeometry, sent as ``have_base`` so the hub does not send the geometry again.
+        BaseGeometry, sent as ``have_base`` so the hub does not send the geometry again;
+        ``mirror``: the State mirror kept from before, which the missed events complete (a
+        resume to another hub process of the same database works the same way).
         """
         parts = urlsplit(url)
         scheme = "wss" if parts.scheme == "https" else "ws"
@@ -180,6 +183,7 @@ class HubClient:
         ws = await connect(f"{scheme}://{parts.netloc}/ws/{doc_id}", **kwargs)
         self = cls(ws, doc_id)
         self.base = base
+        self.state = mirror
         hello: dict[str, Any] = {"type": "hello", "token": token, "name": name}
         if colour:
             hello["colour"] = colour
@@ -202,9 +206,8 @@ class HubClient:
             self.base = BaseGeometry.decode(w["base"])
         if "state" in w:
             self.state = MirrorState.decode(w["state"], self.base.n_edges)
-        elif self.state is None:
-            # Resumed without a local mirror: only the seq is known until events arrive.
-            self.state = None
+        elif self.state is not None and self.state.seq != last_seq:
+            self.state = None  # a mirror of another seq cannot be completed by these events
         self.resume_seq = last_seq
         for p in w.get("peers", []):
             self.presence[p["peer"]] = p
