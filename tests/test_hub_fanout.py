@@ -19,11 +19,11 @@ import uuid
 from pathlib import Path
 
 import pytest
-from hub_support import ACROSS_TOP, BACKENDS, SQUARE_LOOP, database_url, shapes_png
+from hub_support import ACROSS_TOP, BACKENDS, SQUARE_LOOP, ServerThread, database_url, shapes_png
 
 from clients.python.client import HubClient, create_document
 from events.fanout import CHANNEL, behind, listen_conninfo, parse_notification
-from events.replay import replay
+from events.replay import LiveDocument, replay
 from events.store import Store
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -242,3 +242,42 @@ def test_an_append_commits_a_notification_naming_the_document_and_head(backend, 
     assert {d for d, _ in got} == {doc_id}
     seqs = [s for _, s in got]
     assert seqs[0] == 1 and seqs[-1] == 4 and seqs == sorted(set(seqs))
+
+
+@pytest.mark.parametrize("backend", [b for b in BACKENDS if b != "sqlite"])
+def test_a_hub_whose_listen_connection_drops_reconnects_and_misses_nothing(backend, tmp_path):
+    from sqlalchemy import text  # noqa: PLC0415
+
+    async def go(server, other: Store) -> None:
+        doc = await create_document(server.url, shapes_png(), title="drop", max_side=200)
+        c = await HubClient.connect(server.url, doc["doc_id"], doc["view_token"])
+        # Cut the hub's LISTEN connection from the database side.
+        cut = []
+        for _ in range(100):
+            with other.engine.connect() as conn:
+                cut = conn.execute(
+                    text(
+                        "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+                        f"WHERE query = 'LISTEN {CHANNEL}' AND pid <> pg_backend_pid()"
+                    )
+                ).all()
+            if cut:
+                break
+            await asyncio.sleep(0.1)
+        assert cut, "the hub holds no LISTEN connection"
+        # Another writer appends meanwhile (a second process, as far as the hub knows).
+        eid = str(uuid.uuid4())
+        live = await asyncio.to_thread(LiveDocument, other, doc["doc_id"])
+        await asyncio.to_thread(
+            live.submit, [{"type": "threshold.set", "payload": {"lambda": 0.3}, "event_id": eid}]
+        )
+        # The hub reconnects (back-off 0.5 s), checks its open documents, and tells its client;
+        # the heads poll is 30 s away, so only the reconnection can have done it.
+        await c.until(lambda: c.seq == 2, 15)
+        assert c.events[-1]["event"]["event_id"] == eid
+        assert c.state.state_hash == replay(other, doc["doc_id"]).state_hash
+        await c.close()
+
+    with database_url(backend, tmp_path) as url, Store(url) as other:
+        with ServerThread(url, poll_interval=30.0) as server:
+            asyncio.run(asyncio.wait_for(go(server, other), 60))
