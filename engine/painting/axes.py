@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 from scipy import ndimage as ndi
 
-from engine.painting import segmentation, thinning, tokens
+from engine.painting import _kernels, segmentation, thinning, tokens
 
 Progress = Callable[[float, str], None]
 _PAD = 3  # room for expand/shrink twice and a background ring for the distance transform
@@ -63,24 +63,16 @@ def segment_axes(
     sizes = np.stack([src[:, 1] - src[:, 0], src[:, 3] - src[:, 2]], 1) + 2 * _PAD
     width = int(max(sizes[:, 1].max(), 2 * w))
     corners, height = _pack(sizes, width)
-    canvas = np.zeros((height, width), bool)
-    owner = np.zeros((height, width), np.int32)
-    rgb = np.zeros((height, width, 3), np.uint8) if image is not None else None
-    for k in range(len(ids)):
-        y, x = corners[k]
-        r0, r1, c0, c1 = src[k]
-        hh, ww = sizes[k]
-        inside = packed_labels[r0:r1, c0:c1] == k + 1
-        canvas[y + _PAD : y + hh - _PAD, x + _PAD : x + ww - _PAD] = inside
-        owner[y : y + hh, x : x + ww] = k
-        if rgb is not None:
-            rgb[y + _PAD : y + hh - _PAD, x + _PAD : x + ww - _PAD][inside] = image[r0:r1, c0:c1][
-                inside
-            ]
+    canvas, owner, rgb = _kernels.pack(
+        packed_labels, image if image is not None else np.zeros((h, w, 3), np.uint8),
+        src, corners, _PAD, height, width,
+    )  # fmt: skip
+    if image is None:
+        rgb = None
     dest = np.concatenate([corners, corners + sizes], 1)[:, [0, 2, 1, 3]]  # row0 row1 col0 col1
     if progress:
         progress(0.15, f"smoothing {len(ids)} segments")
-    mask = segmentation.expand_shrink(segmentation.fill_holes(canvas, owner, dest), 2)
+    mask = segmentation.expand_shrink(segmentation.fill_holes(canvas, dest), 2)
     dist = thinning.distance_transform(mask)
     if progress:
         progress(0.3, "thinning ridge sets")
@@ -183,19 +175,10 @@ def _cover_residuals(
     radius = scale * np.maximum(dist[ay, ax_] - 0.5, 0.5)
     edges = 0.75 * 1.2 ** np.arange(int(np.ceil(np.log(radius.max() / 0.75) / np.log(1.2))) + 1)
     cls = np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, len(edges) - 1)
-    covered = np.zeros(mask.shape, bool)
-    hm, wm = mask.shape
-    for c in np.unique(cls):
-        yy, xx = ay[cls == c], ax_[cls == c]
-        r = float(radius[cls == c].max())
-        # Only pixels within r of the class's points can be covered by it: work in their box
-        # (a chamfer distance only depends on the two points, so the result is the same).
-        m = int(np.ceil(r)) + 2
-        y0, y1 = max(0, int(yy.min()) - m), min(hm, int(yy.max()) + m + 1)
-        x0, x1 = max(0, int(xx.min()) - m), min(wm, int(xx.max()) + m + 1)
-        pts = np.ones((y1 - y0, x1 - x0), np.uint8)
-        pts[yy - y0, xx - x0] = 0
-        covered[y0:y1, x0:x1] |= cv2.distanceTransform(pts, cv2.DIST_L2, 5) <= r
+    # Each point's disc at its class's radius (stamped in one compiled loop).
+    r_cls = np.zeros(len(edges))
+    np.maximum.at(r_cls, cls, radius)
+    covered = _kernels.stamp_discs(mask.shape[0], mask.shape[1], ay, ax_, r_cls[cls])
     bare = mask & ~covered
     n, lab, stats, _ = cv2.connectedComponentsWithStats(bare.astype(np.uint8), connectivity=8)
     big = stats[:, cv2.CC_STAT_AREA] >= min_area

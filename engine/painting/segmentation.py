@@ -10,6 +10,8 @@ import cv2
 import numpy as np
 from scipy import ndimage as ndi
 
+from engine.painting import _kernels
+
 # Rec. 709 weights on linear light: the thesis segments on luminance and its levels are
 # perceptually spaced (geometric) in intensity, so intensity must be linear.
 _LUMA = np.array([0.2126, 0.7152, 0.0722])
@@ -97,9 +99,7 @@ def segment_luminance(
     return labels
 
 
-def fill_holes(
-    mask: np.ndarray, owner: np.ndarray | None = None, boxes: np.ndarray | None = None
-) -> np.ndarray:
+def fill_holes(mask: np.ndarray, boxes: np.ndarray | None = None) -> np.ndarray:
     """The thesis's hole filling (4.1) on a (H, W) bool mask; returns a new mask.
 
     1. A false pixel with more than five true 8-neighbours becomes true.
@@ -107,9 +107,10 @@ def fill_holes(
        when every pixel of its vertical false run has true pixels to its left and right, and
        every pixel of its horizontal false run has true pixels above and below.
 
-    owner: optional (H, W) int index into boxes (K, 4) of (row0, row1, col0, col1), the box each
-    pixel belongs to, for masks of many segments packed side by side in one array: "somewhere
-    above" then means inside the pixel's own box, so segments never fill each other's holes.
+    boxes: optional (K, 4) int of disjoint (row0, row1, col0, col1), for masks of many segments
+    packed side by side in one array: "somewhere above" then means inside the pixel's own box,
+    so segments never fill each other's holes (pixels outside every box are never filled).
+    Default: the whole array is one box.
     """
     m = mask.astype(bool)
     k = np.ones((3, 3), np.float32)
@@ -117,46 +118,9 @@ def fill_holes(
     count = cv2.filter2D(m.astype(np.uint8), cv2.CV_16S, k, borderType=cv2.BORDER_CONSTANT)
     m = m | (count > 5)
     h, w = m.shape
-    rows = np.arange(h, dtype=np.int32)[:, None]
-    cols = np.arange(w, dtype=np.int32)[None, :]
-    big = np.int32(max(h, w) + 1)
-    # Index of the nearest true pixel in each direction (or -1 / big when there is none).
-    left = np.maximum.accumulate(np.where(m, cols, -1), axis=1)
-    right = np.minimum.accumulate(np.where(m, cols, big)[:, ::-1], axis=1)[:, ::-1]
-    up = np.maximum.accumulate(np.where(m, rows, -1), axis=0)
-    down = np.minimum.accumulate(np.where(m, rows, big)[::-1], axis=0)[::-1]
-    if owner is None or boxes is None:
-        r0, r1, c0, c1 = 0, h, 0, w
-    else:
-        bx = boxes.astype(np.int32)
-        r0, r1, c0, c1 = (bx[:, i][owner] for i in range(4))
-    free = ~m
-    h_ok = free & (left >= c0) & (right < c1)  # enclosed horizontally
-    v_ok = free & (up >= r0) & (down < r1)  # enclosed vertically
-    both = h_ok & v_ok
-    if not both.any():
-        return m
-    all_h_in_vrun = _runs_all(free, h_ok, axis=0)
-    all_v_in_hrun = _runs_all(free, v_ok, axis=1)
-    return m | (both & all_h_in_vrun & all_v_in_hrun)
-
-
-def _runs_all(free: np.ndarray, cond: np.ndarray, axis: int) -> np.ndarray:
-    """For each pixel of ``free``, whether ``cond`` holds on its whole run of free pixels along
-    ``axis`` (runs are maximal stretches of ``free`` in one column (axis 0) or row (axis 1))."""
-    f = np.ascontiguousarray(free.T if axis == 0 else free)
-    c = np.ascontiguousarray(cond.T if axis == 0 else cond)
-    flat_f = f.ravel()
-    starts = flat_f.copy()
-    starts[1:] &= ~flat_f[:-1]
-    starts[:: f.shape[1]] = flat_f[:: f.shape[1]]  # a run never continues onto the next line
-    run = np.cumsum(starts)
-    sel = run[flat_f]
-    bad = np.bincount(sel, weights=~c.ravel()[flat_f], minlength=int(run[-1]) + 1)
-    ok = np.zeros(flat_f.shape, bool)
-    ok[flat_f] = bad[sel] == 0
-    ok = ok.reshape(f.shape)
-    return ok.T if axis == 0 else ok
+    if boxes is None:
+        boxes = np.array([[0, h, 0, w]], np.int64)
+    return _kernels.fill_enclosed(m, np.ascontiguousarray(boxes, dtype=np.int64))
 
 
 _K3 = np.ones((3, 3), np.uint8)

@@ -1,0 +1,135 @@
+"""Pixel loops of the painting pipeline that whole-array numpy cannot express cheaply, compiled
+by numba (cached on disk, so only the first run on a machine pays the compile).
+
+Each works over the packed canvas of all segments (``axes.segment_axes``): segment cut-outs side
+by side, each in its own box (row0, row1, col0, col1) with an empty margin.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def pack(labels, image, src, corners, pad, height, width):  # pragma: no cover - compiled
+    """Cut every segment out of ``labels`` ((H, W) int, ids 1..K) into its box of a new canvas.
+
+    src (K, 4) int64: each segment's bounding box (row0, row1, col0, col1) in the image;
+    corners (K, 2): the top-left of its box in the canvas (the box is the source box plus ``pad``
+    px on every side). Returns the canvas mask (Hc, Wc) bool, owner (Hc, Wc) int32 (the segment
+    index 0..K-1 of every pixel of a box, 0 elsewhere) and the image colours at the mask's
+    pixels (Hc, Wc, 3) uint8.
+    """
+    canvas = np.zeros((height, width), np.bool_)
+    owner = np.zeros((height, width), np.int32)
+    rgb = np.zeros((height, width, 3), np.uint8)
+    for k in range(src.shape[0]):
+        r0, r1, c0, c1 = src[k, 0], src[k, 1], src[k, 2], src[k, 3]
+        y, x = corners[k, 0], corners[k, 1]
+        for i in range(r1 - r0 + 2 * pad):
+            for j in range(c1 - c0 + 2 * pad):
+                owner[y + i, x + j] = k
+        for i in range(r0, r1):
+            for j in range(c0, c1):
+                if labels[i, j] == k + 1:
+                    yy, xx = y + pad + i - r0, x + pad + j - c0
+                    canvas[yy, xx] = True
+                    for c in range(3):
+                        rgb[yy, xx, c] = image[i, j, c]
+    return canvas, owner, rgb
+
+
+@njit(cache=True)
+def fill_enclosed(m, boxes):  # pragma: no cover - compiled
+    """Step 2 of the thesis's hole filling on every box of a packed mask (see
+    ``segmentation.fill_holes``): a false pixel becomes true when it has true pixels left and
+    right and above and below it inside its box, every pixel of its vertical false run has
+    true pixels left and right, and every pixel of its horizontal false run above and below.
+
+    m: (H, W) bool (not modified); boxes: (K, 4) int64 (row0, row1, col0, col1), disjoint.
+    Returns the filled mask.
+    """
+    out = m.copy()
+    big = 1
+    for b in range(boxes.shape[0]):
+        big = max(big, (boxes[b, 1] - boxes[b, 0]) * (boxes[b, 3] - boxes[b, 2]))
+    h_ok = np.zeros(big, np.bool_)
+    v_ok = np.zeros(big, np.bool_)
+    run_h = np.zeros(big, np.bool_)
+    for b in range(boxes.shape[0]):
+        r0, r1, c0, c1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
+        hh, ww = r1 - r0, c1 - c0
+        for i in range(hh):  # enclosed left and right
+            seen = False
+            for j in range(ww):
+                if m[r0 + i, c0 + j]:
+                    seen = True
+                h_ok[i * ww + j] = seen
+            seen = False
+            for j in range(ww - 1, -1, -1):
+                if m[r0 + i, c0 + j]:
+                    seen = True
+                h_ok[i * ww + j] = h_ok[i * ww + j] and seen and not m[r0 + i, c0 + j]
+        for j in range(ww):  # enclosed above and below
+            seen = False
+            for i in range(hh):
+                if m[r0 + i, c0 + j]:
+                    seen = True
+                v_ok[i * ww + j] = seen
+            seen = False
+            for i in range(hh - 1, -1, -1):
+                if m[r0 + i, c0 + j]:
+                    seen = True
+                v_ok[i * ww + j] = v_ok[i * ww + j] and seen and not m[r0 + i, c0 + j]
+        for j in range(ww):  # vertical false runs: all enclosed left and right?
+            i = 0
+            while i < hh:
+                if m[r0 + i, c0 + j]:
+                    i += 1
+                    continue
+                e = i
+                ok = True
+                while e < hh and not m[r0 + e, c0 + j]:
+                    ok = ok and h_ok[e * ww + j]
+                    e += 1
+                for q in range(i, e):
+                    run_h[q * ww + j] = ok
+                i = e
+        for i in range(hh):  # horizontal false runs: all enclosed above and below?
+            j = 0
+            while j < ww:
+                if m[r0 + i, c0 + j]:
+                    j += 1
+                    continue
+                e = j
+                ok = True
+                while e < ww and not m[r0 + i, c0 + e]:
+                    ok = ok and v_ok[i * ww + e]
+                    e += 1
+                if ok:
+                    for q in range(j, e):
+                        p = i * ww + q
+                        if h_ok[p] and v_ok[p] and run_h[p]:
+                            out[r0 + i, c0 + q] = True
+                j = e
+    return out
+
+
+@njit(cache=True)
+def stamp_discs(height, width, ys, xs, radius):  # pragma: no cover - compiled
+    """(H, W) bool: true within ``radius[k]`` px (Euclidean, pixel centres) of a point
+    (ys[k], xs[k])."""
+    out = np.zeros((height, width), np.bool_)
+    for k in range(ys.shape[0]):
+        y, x, r = ys[k], xs[k], radius[k]
+        rr = int(np.floor(r))
+        for dy in range(-rr, rr + 1):
+            yy = y + dy
+            if yy < 0 or yy >= height:
+                continue
+            half = int(np.floor(np.sqrt(max(r * r - dy * dy, 0.0))))
+            lo, hi = max(x - half, 0), min(x + half + 1, width)
+            for xx in range(lo, hi):
+                out[yy, xx] = True
+    return out
