@@ -133,3 +133,53 @@ def stamp_discs(height, width, ys, xs, radius):  # pragma: no cover - compiled
             for xx in range(lo, hi):
                 out[yy, xx] = True
     return out
+
+
+@njit(cache=True)
+def ball_pairs(qx, qy, radius, tx, ty, cell):  # pragma: no cover - compiled
+    """Every (query q, target t) with squared distance <= radius[q]^2, found through a grid of
+    ``cell`` px over the targets. Returns (q, t) int64 arrays, by query then target index."""
+    n_q, n_t = qx.shape[0], tx.shape[0]
+    if n_q == 0 or n_t == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    x0, y0 = tx.min(), ty.min()
+    ncx = int((tx.max() - x0) / cell) + 1
+    ncy = int((ty.max() - y0) / cell) + 1
+    cid = np.empty(n_t, np.int64)
+    for t in range(n_t):
+        cid[t] = int((ty[t] - y0) / cell) * ncx + int((tx[t] - x0) / cell)
+    order = np.argsort(cid, kind="mergesort")  # stable: targets ascend inside a cell
+    start = np.zeros(ncx * ncy + 1, np.int64)
+    for t in range(n_t):
+        start[cid[t] + 1] += 1
+    for c in range(ncx * ncy):
+        start[c + 1] += start[c]
+    out_q = np.empty(0, np.int64)
+    out_t = np.empty(0, np.int64)
+    for fill in range(2):  # count, then fill
+        k = 0
+        for q in range(n_q):
+            r = radius[q]
+            r2 = r * r
+            cx0 = max(int(np.floor((qx[q] - r - x0) / cell)), 0)
+            cx1 = min(int(np.floor((qx[q] + r - x0) / cell)), ncx - 1)
+            cy0 = max(int(np.floor((qy[q] - r - y0) / cell)), 0)
+            cy1 = min(int(np.floor((qy[q] + r - y0) / cell)), ncy - 1)
+            first = k
+            for cy in range(cy0, cy1 + 1):
+                for cx in range(cx0, cx1 + 1):
+                    c = cy * ncx + cx
+                    for s in range(start[c], start[c + 1]):
+                        t = order[s]
+                        dx, dy = tx[t] - qx[q], ty[t] - qy[q]
+                        if dx * dx + dy * dy <= r2:  # squared, as cKDTree compares
+                            if fill:
+                                out_q[k] = q
+                                out_t[k] = t
+                            k += 1
+            if fill and k > first + 1:
+                out_t[first:k] = np.sort(out_t[first:k])
+        if not fill:
+            out_q = np.empty(k, np.int64)
+            out_t = np.empty(k, np.int64)
+    return out_q, out_t

@@ -37,10 +37,9 @@ def build_strokes(
         spl = np.flatnonzero(~dab)
         parts.append((spl, *_moment_curves(tok, flat, g_off, sizes, spl, cfg)))
     else:
-        counts = np.array([len(p) for p in tok.points], np.int64)
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        all_xy = np.concatenate(tok.points)
-        all_w = np.concatenate(tok.point_widths)
+        counts = np.diff(tok.offsets)
+        starts = tok.offsets[:-1]
+        all_xy, all_w = tok.xy, tok.widths
         _, tid, j = curves.ragged(counts[flat])
         t = flat[tid]
         src = np.where(rev[tid], starts[t] + counts[t] - 1 - j, starts[t] + j)

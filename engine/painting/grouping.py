@@ -13,6 +13,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+from engine.painting import _kernels
 from engine.painting.config import PaintConfig
 from engine.painting.tokens import Tokens
 
@@ -177,16 +178,24 @@ def _absorb_orphans(tok: Tokens, ch: _Chains) -> None:
         ch.items.pop(ch.of[int(o)])
 
 
+def _ball(queries: np.ndarray, radius: np.ndarray, targets: np.ndarray):
+    """(query, target) index pairs with |query - target| <= radius[query], by query then
+    target (the cKDTree ball query, without a Python list per query)."""
+    radius = np.ascontiguousarray(radius, dtype=np.float64)
+    cell = float(max(np.median(radius), 2.0)) if len(radius) else 1.0
+    q, t = queries.astype(np.float64), targets.astype(np.float64)
+    return _kernels.ball_pairs(
+        np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), radius,
+        np.ascontiguousarray(t[:, 0]), np.ascontiguousarray(t[:, 1]), cell,
+    )  # fmt: skip
+
+
 def _pairs(pos: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All index pairs i < j with |pos_i - pos_j| <= max(reach_i, reach_j), and distances."""
     if len(pos) < 2:
         e = np.zeros(0, np.int64)
         return e, e, np.zeros(0)
-    tree = cKDTree(pos)
-    hits = tree.query_ball_point(pos, reach)
-    counts = np.array([len(h) for h in hits])
-    i = np.repeat(np.arange(len(pos)), counts)
-    j = np.concatenate(hits).astype(np.int64) if counts.sum() else np.zeros(0, np.int64)
+    i, j = _ball(pos, reach, pos)
     d = np.hypot(*(pos[i] - pos[j]).T)
     # Each pair once: from the lower index, or from the higher when the lower's reach misses it.
     keep = (i < j) | ((i > j) & (d > reach[j]))
@@ -205,7 +214,6 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
     if len(orphans) == 0 or len(orphans) == len(tok):
         return
     cos_cone = np.cos(np.radians(cfg.merge_angle / 2))
-    tree = cKDTree(tok.pos[orphans])
     free = np.zeros(len(tok), bool)
     free[orphans] = True
     end_tok, end_dir = [], []
@@ -225,12 +233,10 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
     v = _unit(np.array(end_dir, np.float64))
     reach = 2 * np.hypot(tok.length[e_arr] / 2, tok.width[e_arr] / 2)
     for _ in range(16):
-        hits = tree.query_ball_point(tok.pos[e_arr], reach)
-        counts = np.array([len(h) for h in hits])
-        if counts.sum() == 0:
+        k_end, hit = _ball(tok.pos[e_arr], reach, tok.pos[orphans])
+        if len(k_end) == 0:
             return
-        k_end = np.repeat(np.arange(len(e_arr)), counts)
-        o = orphans[np.concatenate(hits).astype(np.int64)]
+        o = orphans[hit]
         e = e_arr[k_end]
         dv = tok.pos[o] - tok.pos[e]
         dist = np.hypot(dv[:, 0], dv[:, 1])
@@ -299,8 +305,8 @@ def group_cones(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
         # Width at each end: across a segment boundary the cones reach past the half widths by
         # which both ridges stop short of it (thesis 6.4).
         ew = np.empty(2 * n)
-        ew[0::2] = [w[0] for w in tok.point_widths]
-        ew[1::2] = [w[-1] for w in tok.point_widths]
+        ew[0::2] = tok.widths[tok.offsets[:-1]]
+        ew[1::2] = tok.widths[tok.offsets[1:] - 1]
         extra = ew[ends] if cfg.cross_region else np.zeros(len(ends))
         i, j, d = _pairs(ep[ends], cfg.cone_length + extra)
         i, j = ends[i], ends[j]

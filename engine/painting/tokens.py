@@ -112,7 +112,8 @@ class Tokens:
     first point to its last; length, width (T,) from the second moments; color (T, 3) float;
     weight (T,) sum of point widths; segment (T,) int; orphan (T,) bool (single-point token);
     start, end (T, 2) first and last points, start_dir, end_dir (T, 2) outward unit directions at
-    them; points: per-token (n, 2) point arrays and point_widths (n,) full widths.
+    them; xy (N, 2) and widths (N,) every token's points and full widths one token after
+    another, token t at ``offsets[t]:offsets[t + 1]``.
     """
 
     pos: np.ndarray
@@ -127,11 +128,22 @@ class Tokens:
     end: np.ndarray
     start_dir: np.ndarray
     end_dir: np.ndarray
-    points: list[np.ndarray]
-    point_widths: list[np.ndarray]
+    xy: np.ndarray
+    widths: np.ndarray
+    offsets: np.ndarray
 
     def __len__(self) -> int:
         return len(self.pos)
+
+    @property
+    def points(self) -> list[np.ndarray]:
+        """Per-token (n, 2) point arrays (views of ``xy``)."""
+        return np.split(self.xy, self.offsets[1:-1])
+
+    @property
+    def point_widths(self) -> list[np.ndarray]:
+        """Per-token (n,) full widths (views of ``widths``)."""
+        return np.split(self.widths, self.offsets[1:-1])
 
 
 def make_tokens(
@@ -154,7 +166,7 @@ def make_tokens(
     if t == 0:
         z2, z1 = np.zeros((0, 2)), np.zeros(0)
         return Tokens(z2, z2, z1, z1, np.zeros((0, 3)), z1, np.zeros(0, np.int64),
-                      np.zeros(0, bool), z2, z2, z2, z2, [], [])  # fmt: skip
+                      np.zeros(0, bool), z2, z2, z2, z2, z2, z1, np.zeros(1, np.int64))  # fmt: skip
     ids = piece
     counts = np.bincount(ids, minlength=t)
     xy = xy.astype(np.float64)
@@ -184,7 +196,6 @@ def make_tokens(
     k = np.minimum(3, counts - 1)
     start_dir = _unit(xy[offs] - xy[offs + k])
     end_dir = _unit(xy[offs + counts - 1] - xy[offs + counts - 1 - k])
-    cuts = offs[1:]
     return Tokens(
         pos=np.stack([cx, cy], 1),
         axis=axis,
@@ -198,8 +209,9 @@ def make_tokens(
         end=last,
         start_dir=start_dir,
         end_dir=end_dir,
-        points=np.split(xy, cuts),
-        point_widths=np.split(wd, cuts),
+        xy=xy,
+        widths=wd,
+        offsets=np.concatenate([offs, [len(xy)]]).astype(np.int64),
     )
 
 
