@@ -183,3 +183,116 @@ def ball_pairs(qx, qy, radius, tx, ty, cell):  # pragma: no cover - compiled
             out_q = np.empty(k, np.int64)
             out_t = np.empty(k, np.int64)
     return out_q, out_t
+
+
+@njit(cache=True)
+def flood_levels(band, starts, order, h, w, min_region):  # pragma: no cover - compiled
+    """The level-by-level flood fill of ``segmentation.segment_luminance``.
+
+    band (H*W,) int: each pixel's band (``levels`` = never segmented); order: pixel indices
+    sorted by band, band k at ``order[starts[k]:starts[k + 1]]``. At level k the pixels of
+    bands <= k not yet taken are candidates; every 8-connected component of candidates that
+    holds a band-k pixel and at least ``min_region`` pixels becomes a region. Regions are
+    numbered level by level, within a level by their first pixel in raster order. Returns
+    (H*W,) int32 labels, 0 = not taken.
+    """
+    n = h * w
+    labels = np.zeros(n, np.int32)
+    cand = np.zeros(n, np.bool_)
+    seen = np.full(n, -1, np.int64)  # the level at which a pixel was last visited
+    stack = np.empty(n, np.int64)
+    comp = np.empty(n, np.int64)
+    next_id = 1
+    levels = starts.shape[0] - 1
+    for k in range(levels):
+        for s in range(starts[k], starts[k + 1]):
+            cand[order[s]] = True
+        # Components grown from this band's pixels: (first pixel, start, size) in comp.
+        firsts = np.empty(starts[k + 1] - starts[k], np.int64)
+        begin = np.empty(starts[k + 1] - starts[k], np.int64)
+        size = np.empty(starts[k + 1] - starts[k], np.int64)
+        n_comp = 0
+        used = 0
+        for s in range(starts[k], starts[k + 1]):
+            p0 = order[s]
+            if seen[p0] == k or not cand[p0]:
+                continue
+            seen[p0] = k
+            top = 0
+            stack[0] = p0
+            top = 1
+            b = used
+            first = p0
+            while top > 0:
+                top -= 1
+                p = stack[top]
+                comp[used] = p
+                used += 1
+                if p < first:
+                    first = p
+                y, x = p // w, p % w
+                for dy in range(-1, 2):
+                    yy = y + dy
+                    if yy < 0 or yy >= h:
+                        continue
+                    for dx in range(-1, 2):
+                        xx = x + dx
+                        if xx < 0 or xx >= w:
+                            continue
+                        q = yy * w + xx
+                        if cand[q] and seen[q] != k:
+                            seen[q] = k
+                            stack[top] = q
+                            top += 1
+            firsts[n_comp] = first
+            begin[n_comp] = b
+            size[n_comp] = used - b
+            n_comp += 1
+        keep = np.flatnonzero(size[:n_comp] >= min_region)
+        keep = keep[np.argsort(firsts[keep])]
+        for c in keep:
+            for i in range(begin[c], begin[c] + size[c]):
+                labels[comp[i]] = next_id
+                cand[comp[i]] = False
+            next_id += 1
+    return labels
+
+
+@njit(cache=True)
+def thin_sweeps(m, removable):  # pragma: no cover - compiled
+    """Rosenfeld's parallel thinning sweeps of ``thinning.thin`` on a padded mask (modified in
+    place): north, south, east, west border points in turn, each side's pass over the four
+    2x2 sub-lattices, removing the points whose neighbourhood code is ``removable``; repeated
+    until a sweep removes nothing. Points of one sub-lattice are never neighbours, so removing
+    them one by one is the same as removing them at once."""
+    ys, xs = np.nonzero(m)
+    n = ys.shape[0]
+    border = np.zeros(n, np.bool_)
+    sides = ((-1, 0), (1, 0), (0, 1), (0, -1))
+    changed = True
+    while changed:
+        changed = False
+        for side in sides:
+            k = 0
+            for i in range(n):  # drop removed points, keep raster order
+                if m[ys[i], xs[i]]:
+                    ys[k], xs[k] = ys[i], xs[i]
+                    k += 1
+            n = k
+            for i in range(n):  # border points as the pass starts
+                border[i] = not m[ys[i] + side[0], xs[i] + side[1]]
+            for a in range(2):
+                for b in range(2):
+                    for i in range(n):
+                        y, x = ys[i], xs[i]
+                        if not border[i] or y % 2 != a or x % 2 != b:
+                            continue
+                        code = (
+                            m[y - 1, x - 1] * 1 + m[y - 1, x] * 2 + m[y - 1, x + 1] * 4
+                            + m[y, x + 1] * 8 + m[y + 1, x + 1] * 16 + m[y + 1, x] * 32
+                            + m[y + 1, x - 1] * 64 + m[y, x - 1] * 128
+                        )  # fmt: skip
+                        if removable[code]:
+                            m[y, x] = False
+                            changed = True
+    return m

@@ -60,34 +60,15 @@ def segment_luminance(
     h, w = y.shape
     # Band of every pixel: 0 = brightest. A pixel of band k can only be taken at level k or
     # later (earlier regions hold only brighter pixels), so each level adds its band's pixels
-    # to the candidates and only the connected-component labelling touches the whole image.
+    # to the candidates.
     band = np.searchsorted(-thresholds(levels, min_intensity), -y, side="right")
     band = np.where(allowed, band, levels).ravel()
     order = np.argsort(band, kind="stable")
     starts = np.searchsorted(band[order], np.arange(levels + 1))
-    labels = np.zeros(h * w, np.int32)
-    cand = np.zeros(h * w, np.uint8)
-    next_id = 1
-    for k in range(levels):
-        new_px = order[starts[k] : starts[k + 1]]
-        if len(new_px) == 0:
-            continue
-        cand[new_px] = 1
-        n, lab = cv2.connectedComponents(cand.reshape(h, w), connectivity=8, ltype=cv2.CV_32S)
-        lab = lab.ravel()
-        idx = np.flatnonzero(cand)
-        lab_c = lab[idx]
-        area = np.bincount(lab_c, minlength=n)
-        has_band = np.bincount(lab[new_px], minlength=n) > 0
-        keep = has_band & (area >= min_region)
-        keep[0] = False
-        ids = np.zeros(n, np.int32)
-        ids[keep] = np.arange(next_id, next_id + int(keep.sum()), dtype=np.int32)
-        next_id += int(keep.sum())
-        got = ids[lab_c]
-        taken = idx[got > 0]
-        labels[taken] = got[got > 0]
-        cand[taken] = 0
+    # The flood fill itself: a compiled walk from each band's pixels over the candidates, so
+    # each level only touches the components it can take (no labelling of the whole image).
+    labels = _kernels.flood_levels(band, starts, order, h, w, min_region)
+    next_id = int(labels.max()) + 1 if labels.size else 1
     labels = labels.reshape(h, w)
     unassigned = allowed & (labels == 0)
     if unassigned.any():

@@ -10,6 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from engine.painting import _kernels
+
 # 3x3 chamfer weights OpenCV uses for DIST_L2 / mask 3. Dividing by the first makes a step to an
 # edge neighbour cost 1 and to a corner neighbour 1.434: the thesis's 1 and sqrt(2) passes.
 _CHAMFER_A = 0.955
@@ -101,23 +103,7 @@ def thin(mask: np.ndarray) -> tuple[np.ndarray, int]:
     m = np.pad(mask.astype(bool), 1)
     cuts = 0
     while True:
-        changed = True
-        alive = np.argwhere(m)  # raster order; filtered as points go (no rescan of the mask)
-        while changed:
-            changed = False
-            for side in ((-1, 0), (1, 0), (0, 1), (0, -1)):
-                alive = alive[m[alive[:, 0], alive[:, 1]]]
-                # Border points as the pass starts (parallel: one layer per side per sweep).
-                pts = alive[~m[alive[:, 0] + side[0], alive[:, 1] + side[1]]]
-                for a, b in ((0, 0), (0, 1), (1, 0), (1, 1)):
-                    sel = pts[(pts[:, 0] % 2 == a) & (pts[:, 1] % 2 == b)]
-                    if len(sel) == 0:
-                        continue
-                    y, x = sel[:, 0], sel[:, 1]
-                    drop = REMOVABLE[_codes(m, y, x)]
-                    if drop.any():
-                        m[y[drop], x[drop]] = False
-                        changed = True
+        _kernels.thin_sweeps(m, REMOVABLE)
         pts = np.argwhere(m)
         deg = DEGREE[_codes(m, pts[:, 0], pts[:, 1])]
         crowded = pts[deg >= 4]
