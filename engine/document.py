@@ -370,11 +370,13 @@ def diff_contents(base: Base, old: Content, new: Content) -> dict:
     vo[: fo.visible.shape[0]] = fo.visible
     vn[: fn.visible.shape[0]] = fn.visible
     changed_vis = np.flatnonzero(vo != vn)
+    og, ng = old.geometry, new.geometry
+    # An override a brush left alone is the same array in both (States share what is
+    # unchanged): only the others need comparing, which matters once hundreds accumulate.
     geom_changed = sorted(
         k
-        for k in set(old.geometry) | set(new.geometry)
-        if (k in old.geometry) != (k in new.geometry)
-        or not np.array_equal(old.geometry[k], new.geometry[k])
+        for k in og.keys() | ng.keys()
+        if (k in og) != (k in ng) or (og[k] is not ng[k] and not np.array_equal(og[k], ng[k]))
     )
     return {
         "lambda": new.lam,

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 
@@ -18,13 +18,15 @@ class EdgeGraph:
     """A compact undirected graph over some edges.
 
     nodes : (n,) global node ids of the compact vertices, sorted.
-    csr : (n, n) sparse matrix of the kept weights.
-    pair_edge : dict (u, v) compact with u < v → the cheapest edge id joining them.
+    csr : (n, n) sparse matrix of the kept weights (upper triangle: u < v).
+    keys : (k,) int64 ``u * n + v`` of the kept pairs (u < v, compact ids), sorted.
+    pair_edges : (k,) the cheapest edge id joining each pair of ``keys``.
     """
 
     nodes: np.ndarray
     csr: object
-    pair_edge: dict
+    keys: np.ndarray
+    pair_edges: np.ndarray
 
     def compact(self, global_nodes: np.ndarray) -> np.ndarray:
         """Compact ids of global node ids (-1 where absent)."""
@@ -33,6 +35,12 @@ class EdgeGraph:
         ok = (self.nodes.shape[0] > 0) & (self.nodes[pos] == global_nodes)
         return np.where(ok, pos, -1)
 
+    def edges_between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The edge ids joining compact node pairs (a[i], b[i]) (each pair must be joined)."""
+        n = self.nodes.shape[0]
+        keys = np.minimum(a, b).astype(np.int64) * n + np.maximum(a, b)
+        return self.pair_edges[np.searchsorted(self.keys, keys)]
+
 
 def edge_graph(edge_nodes: np.ndarray, edges: np.ndarray, weights: np.ndarray) -> EdgeGraph:
     """Graph of ``edges`` (k,) with ``weights`` (k,) ≥ 0 and their (E, 2) end nodes."""
@@ -40,18 +48,20 @@ def edge_graph(edge_nodes: np.ndarray, edges: np.ndarray, weights: np.ndarray) -
     ok = (en[:, 0] >= 0) & (en[:, 0] != en[:, 1]) & np.isfinite(weights)
     edges, en, wts = edges[ok], en[ok], weights[ok]
     nodes = np.unique(en)
+    n = nodes.shape[0]
     u = np.searchsorted(nodes, np.minimum(en[:, 0], en[:, 1]))
     v = np.searchsorted(nodes, np.maximum(en[:, 0], en[:, 1]))
     order = np.lexsort((edges, wts, v, u))  # cheapest first, ties by edge id
     u, v, wts, edges = u[order], v[order], wts[order], edges[order]
     first = np.r_[True, (u[1:] != u[:-1]) | (v[1:] != v[:-1])] if u.shape[0] else np.zeros(0, bool)
     u, v, wts, edges = u[first], v[first], wts[first], edges[first]
-    n = nodes.shape[0]
-    # dijkstra treats an explicit 0 as "no edge": keep weights strictly positive
-    w_pos = np.maximum(wts, 1e-9)
-    csr = coo_matrix((w_pos, (u, v)), shape=(n, n)).tocsr()
-    pair_edge = {(int(a), int(b)): int(e) for a, b, e in zip(u, v, edges, strict=True)}
-    return EdgeGraph(nodes=nodes, csr=csr, pair_edge=pair_edge)
+    # (u, v) is sorted and unique, so the CSR arrays are direct; dijkstra treats an explicit 0
+    # as "no edge": keep weights strictly positive.
+    indptr = np.zeros(n + 1, np.int32)
+    np.cumsum(np.bincount(u, minlength=n), out=indptr[1:])
+    csr = csr_matrix((np.maximum(wts, 1e-9), v.astype(np.int32), indptr), shape=(n, n))
+    keys = u.astype(np.int64) * n + v
+    return EdgeGraph(nodes=nodes, csr=csr, keys=keys, pair_edges=edges)
 
 
 def shortest_from(g: EdgeGraph, sources: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -70,8 +80,8 @@ def walk(g: EdgeGraph, pred_row: np.ndarray, src: int, dst: int) -> list[tuple[i
             return []
         seq.append(p)
     seq.reverse()
-    out = []
-    for a, b in zip(seq[:-1], seq[1:], strict=True):
-        e = g.pair_edge[(min(a, b), max(a, b))]
-        out.append((e, int(g.nodes[a]), int(g.nodes[b])))
-    return out
+    if len(seq) < 2:
+        return []
+    a, b = np.array(seq[:-1]), np.array(seq[1:])
+    edges = g.edges_between(a, b)
+    return [(int(e), int(g.nodes[x]), int(g.nodes[y])) for e, x, y in zip(edges, a, b, strict=True)]
