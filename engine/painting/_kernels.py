@@ -296,3 +296,58 @@ def thin_sweeps(m, removable):  # pragma: no cover - compiled
                             m[y, x] = False
                             changed = True
     return m
+
+
+@njit(cache=True)
+def near_pairs(x, y, reach, group, cell):  # pragma: no cover - compiled
+    """Every pair i < j of points of one group with squared distance <= max(reach_i,
+    reach_j)^2, through a grid of ``cell`` px. Returns (i, j) int64 arrays, unordered."""
+    n = x.shape[0]
+    if n < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    x0, y0 = x.min(), y.min()
+    ncx = int((x.max() - x0) / cell) + 1
+    ncy = int((y.max() - y0) / cell) + 1
+    cid = np.empty(n, np.int64)
+    for t in range(n):
+        cid[t] = int((y[t] - y0) / cell) * ncx + int((x[t] - x0) / cell)
+    order = np.argsort(cid, kind="mergesort")
+    start = np.zeros(ncx * ncy + 1, np.int64)
+    for t in range(n):
+        start[cid[t] + 1] += 1
+    for c in range(ncx * ncy):
+        start[c + 1] += start[c]
+    out_i = np.empty(0, np.int64)
+    out_j = np.empty(0, np.int64)
+    for fill in range(2):  # count, then fill
+        k = 0
+        for q in range(n):
+            r = reach[q]
+            r2 = r * r
+            cx0 = max(int(np.floor((x[q] - r - x0) / cell)), 0)
+            cx1 = min(int(np.floor((x[q] + r - x0) / cell)), ncx - 1)
+            cy0 = max(int(np.floor((y[q] - r - y0) / cell)), 0)
+            cy1 = min(int(np.floor((y[q] + r - y0) / cell)), ncy - 1)
+            for cy in range(cy0, cy1 + 1):
+                for cx in range(cx0, cx1 + 1):
+                    c = cy * ncx + cx
+                    for s in range(start[c], start[c + 1]):
+                        t = order[s]
+                        if t == q or group[t] != group[q]:
+                            continue
+                        dx, dy = x[t] - x[q], y[t] - y[q]
+                        d2 = dx * dx + dy * dy
+                        if d2 > r2:
+                            continue
+                        # Each pair once: from the lower index, or from the higher when the
+                        # lower's own reach misses it.
+                        if t < q and d2 <= reach[t] * reach[t]:
+                            continue
+                        if fill:
+                            out_i[k] = min(q, t)
+                            out_j[k] = max(q, t)
+                        k += 1
+        if not fill:
+            out_i = np.empty(k, np.int64)
+            out_j = np.empty(k, np.int64)
+    return out_i, out_j

@@ -10,21 +10,20 @@ from engine.painting.strokes import Stroke
 
 
 def build_strokes(
-    tok: tokens.Tokens, groups: list[grouping.Stroke], cfg: PaintConfig, layer: int
+    tok: tokens.Tokens, groups: grouping.Groups, cfg: PaintConfig, layer: int
 ) -> list[Stroke]:
     """Centre lines, widths and colours of all grouped strokes, computed on flat arrays.
 
     Moment strokes (thesis 7.1): token centroids are the control polygon of a B-spline, token
     widths its width coefficients, and the polygon is extended at both ends; a stroke of one
     token spans that token's major axis. Cone strokes (and ungrouped ones) use the ridge points
-    directly. A stroke of a lone orphan point is a dab as long as it is wide.
+    directly. A stroke of a lone orphan point is a dab as long as it is wide. Returns the
+    strokes in painting order.
     """
     n = len(groups)
     if n == 0:
         return []
-    sizes = np.array([len(g) for g in groups], np.int64)
-    flat = np.array([t for g in groups for t, _ in g], np.int64)
-    rev = np.array([r for g in groups for _, r in g], bool)
+    sizes, flat, rev = groups.sizes, groups.tokens, groups.reversed
     g_off, gid, _ = curves.ragged(sizes)
     wts = tok.weight[flat]
     color = np.stack([np.bincount(gid, wts * tok.color[flat, c], n) for c in range(3)], 1)
@@ -56,17 +55,25 @@ def build_strokes(
         pts = np.stack([c - half, c + half], 1).reshape(-1, 2)
         parts.append((d, pts, np.repeat(w, 2), np.arange(0, 2 * len(d) + 1, 2)))
     out: list[Stroke | None] = [None] * n
+    broad = np.zeros(n)  # the painting-order keys: widest width, first point
+    head = np.zeros((n, 2))
     for which, pts, wid, off in parts:
         if len(which) == 0:
             continue
         pts, wid = curves.widest_first_all(pts, wid * cfg.width_scale, off)
         pts = np.round(pts, 3) + 0.0
         wid = np.round(wid, 3) + 0.0
+        # Python's round of each stroke's widest width (to 0.1 px, as painters sort brushes).
+        broad[which] = [round(v, 1) for v in np.maximum.reduceat(wid, off[:-1]).tolist()]
+        head[which] = pts[off[:-1]]
         rgb = np.clip(np.round(color[which]), 0, 255).astype(int).tolist()
         for k, s in enumerate(which.tolist()):
             lo, hi = off[k], off[k + 1]
             out[s] = Stroke.trusted(pts[lo:hi], wid[lo:hi], tuple(rgb[k]), layer, int(segment[s]))
-    return [s for s in out if s is not None]
+    # Painting order: broad strokes first, details over them (block in, then refine); ties
+    # broken by segment and position so the order is total and deterministic.
+    order = np.lexsort((head[:, 1], head[:, 0], segment, -broad))
+    return [out[i] for i in order.tolist()]
 
 
 def _moment_curves(tok, flat, g_off, sizes, which, cfg):

@@ -1,6 +1,7 @@
 """Grouping tokens into strokes (thesis 6.2-6.4).
 
-A stroke is an ordered list of (token index, reversed) pairs. ``group_moments`` is the
+A grouping is a :class:`Groups`: strokes as ordered runs of token indices, each token maybe
+reversed. ``group_moments`` is the
 Prim-like merge of token moments with the 45 degree test, then orphan attachment;
 ``group_cones`` merges chains whose end cones (7 px) reach each other. Tokens of different
 segments are only joined when cross-region merging is on and their colours are close (6.4).
@@ -8,7 +9,9 @@ segments are only joined when cross-region merging is on and their colours are c
 
 from __future__ import annotations
 
+import itertools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -17,16 +20,27 @@ from engine.painting import _kernels
 from engine.painting.config import PaintConfig
 from engine.painting.tokens import Tokens
 
-Stroke = list[tuple[int, bool]]
+
+@dataclass(frozen=True)
+class Groups:
+    """Strokes as flat arrays: stroke k is the tokens ``tokens[offsets[k]:offsets[k + 1]]`` in
+    order, token i drawn reversed when ``reversed[i]``; strokes ordered by their first token."""
+
+    sizes: np.ndarray
+    tokens: np.ndarray
+    reversed: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.sizes)
 
 
 class _Chains:
     """Strokes under construction: ordered token lists with O(1) end lookup."""
 
-    def __init__(self, n: int, members: np.ndarray):
-        self.of = {int(t): int(t) for t in members}
-        self.items: dict[int, list[int]] = {int(t): [int(t)] for t in members}
-        self.rev: dict[int, bool] = {int(t): False for t in members}
+    def __init__(self, n: int):
+        self.of = list(range(n))
+        self.items: dict[int, list[int]] = {t: [t] for t in range(n)}
+        self.rev = [False] * n
 
     def end_of(self, t: int) -> str | None:
         """'head', 'tail', 'both' (single token) or None when t is inside its stroke."""
@@ -59,10 +73,11 @@ class _Chains:
         for t in lb:
             self.of[t] = sa
 
-    def strokes(self) -> list[Stroke]:
-        out = [[(t, self.rev[t]) for t in items] for items in self.items.values()]
-        out.sort(key=lambda s: s[0][0])
-        return out
+    def strokes(self) -> Groups:
+        items = sorted(self.items.values(), key=lambda s: s[0])
+        sizes = np.fromiter(map(len, items), np.int64, len(items))
+        flat = np.fromiter(itertools.chain.from_iterable(items), np.int64, int(sizes.sum()))
+        return Groups(sizes, flat, np.array(self.rev, bool)[flat])
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -99,7 +114,7 @@ def _outward_fast(pos, axis, ch: _Chains, t: int, tx: float, ty: float) -> tuple
     return (ax, ay) if ax * tx + ay * ty >= 0 else (-ax, -ay)
 
 
-def group_moments(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
+def group_moments(tok: Tokens, cfg: PaintConfig) -> Groups:
     """Prim-like merge of tokens by weighted moments, then orphan attachment (thesis 6.2).
 
     Edges join tokens whose centroids are within a distance tolerance (half their lengths plus
@@ -109,7 +124,7 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
     ``merge_angle`` and make an angle under ``merge_angle`` with each other.
     """
     regular = np.flatnonzero(~tok.orphan)
-    ch = _Chains(len(tok), np.arange(len(tok)))
+    ch = _Chains(len(tok))
     cos_merge = np.cos(np.radians(cfg.merge_angle))
     if len(regular) > 1:
         i, j, d = _pairs(
@@ -117,6 +132,7 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
             tok.length[regular]
             + cfg.merge_gap
             + (1.0 if cfg.cross_region else 0.5) * tok.width[regular],
+            None if cfg.cross_region else tok.segment[regular],
         )
         i, j = regular[i], regular[j]
         tol = 0.5 * (tok.length[i] + tok.length[j]) + cfg.merge_gap
@@ -190,19 +206,25 @@ def _ball(queries: np.ndarray, radius: np.ndarray, targets: np.ndarray):
     )  # fmt: skip
 
 
-def _pairs(pos: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All index pairs i < j with |pos_i - pos_j| <= max(reach_i, reach_j), and distances."""
+def _pairs(
+    pos: np.ndarray, reach: np.ndarray, group: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All index pairs i < j with |pos_i - pos_j| <= max(reach_i, reach_j) (and the same
+    ``group``, when given), ordered by (i, j), and their distances."""
     if len(pos) < 2:
         e = np.zeros(0, np.int64)
         return e, e, np.zeros(0)
-    i, j = _ball(pos, reach, pos)
-    d = np.hypot(*(pos[i] - pos[j]).T)
-    # Each pair once: from the lower index, or from the higher when the lower's reach misses it.
-    keep = (i < j) | ((i > j) & (d > reach[j]))
-    i, j, d = i[keep], j[keep], d[keep]
-    lo, hi = np.minimum(i, j), np.maximum(i, j)
-    order = np.lexsort((hi, lo))
-    return lo[order], hi[order], d[order]
+    reach = np.ascontiguousarray(reach, dtype=np.float64)
+    g = np.zeros(len(pos), np.int64) if group is None else np.asarray(group, np.int64)
+    p = pos.astype(np.float64)
+    cell = float(max(np.median(reach), 2.0))
+    i, j = _kernels.near_pairs(
+        np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]), reach,
+        np.ascontiguousarray(g), cell,
+    )  # fmt: skip
+    order = np.argsort(i * len(pos) + j, kind="stable")
+    i, j = i[order], j[order]
+    return i, j, np.hypot(*(p[i] - p[j]).T)
 
 
 def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
@@ -282,7 +304,7 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
         reach = np.array(new_r)
 
 
-def group_cones(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
+def group_cones(tok: Tokens, cfg: PaintConfig) -> Groups:
     """Merge chain tokens whose end cones reach each other (thesis 6.3).
 
     A cone opens at each end of a chain along its outward direction, ``cone_angle`` degrees to
@@ -290,7 +312,7 @@ def group_cones(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
     candidate joins are taken nearest first. Orphans inside a free end's cone are attached.
     """
     n = len(tok)
-    ch = _Chains(n, np.arange(n))
+    ch = _Chains(n)
     regular = np.flatnonzero(~tok.orphan)
     cos_c = np.cos(np.radians(cfg.cone_angle))
     # End points: 2k = start of token k, 2k + 1 = end of token k.
@@ -367,6 +389,7 @@ def group_cones(tok: Tokens, cfg: PaintConfig) -> list[Stroke]:
     return ch.strokes()
 
 
-def group_none(tok: Tokens) -> list[Stroke]:
+def group_none(tok: Tokens) -> Groups:
     """Every token its own stroke (the ungrouped case of the thesis's Figure 6.2)."""
-    return [[(t, False)] for t in range(len(tok))]
+    n = len(tok)
+    return Groups(np.ones(n, np.int64), np.arange(n, dtype=np.int64), np.zeros(n, bool))

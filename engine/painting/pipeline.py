@@ -70,11 +70,7 @@ def strokes_from_labels(
         groups = grouping.group_none(tok)
     if progress:
         progress(0.9, f"building {len(groups)} strokes")
-    made = build_strokes(tok, groups, config, layer)
-    # Painting order: broad strokes first, details over them (block in, then refine); ties
-    # broken by segment and position so the order is total and deterministic.
-    made.sort(key=lambda s: (-round(float(s.widths.max()), 1), s.segment, *s.points[0].tolist()))
-    return made
+    return build_strokes(tok, groups, config, layer)  # in painting order
 
 
 def _background(image: np.ndarray, config: PaintConfig) -> tuple[int, int, int]:
