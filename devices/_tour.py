@@ -1,7 +1,7 @@
-"""Core of :mod:`devices.ordering`: 2-opt, Or-opt and iterated local search on an order of
-paths. The functions are plain Python over numpy arrays; :func:`compiled_improve` compiles them
-with numba (cached on disk), which large inputs need: the move loop is millions of tiny steps.
-Small inputs run them as Python and never pay the compile.
+"""Core of :mod:`devices.ordering`: 2-opt, Or-opt, 3-opt and iterated local search on an
+order of paths. The functions are plain Python over numpy arrays; :func:`compiled_improve`
+compiles them with numba (cached on disk), which large inputs need: the move loop is millions
+of tiny steps. Small inputs run them as Python and never pay the compile.
 
 The order lives in arrays over positions 0..n: position 0 is the fixed start (the tool's
 position), position q ≥ 1 holds path ``ordr[q]``, entered at ``A[q]`` and left at ``B[q]``
@@ -17,6 +17,7 @@ import types
 import numpy as np
 
 EPS = 1e-9
+KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
 KICK_SPAN = 1 << 40  # positions a repair after a kick may span (no limit: long repairs pay)
 
 
@@ -127,6 +128,7 @@ def _search(
     journal,
     jlen,
     max_span,
+    k3,
 ):
     """Local search from the paths in ``queue`` until it is empty or ``max_evals`` is reached.
 
@@ -220,6 +222,7 @@ def _search(
                 qlen += 1
             continue
         # ---- Or-opt: move the run q..e (1 to 3 paths) between t and t+1, maybe flipped
+        moved = False
         for length in range(1, 4):
             s = q
             e = q + length - 1
@@ -287,8 +290,199 @@ def _search(
                         queued[pp] = True
                         queue[qlen] = pp
                         qlen += 1
+                moved = True
+                break
+        if moved or k3 == 0:
+            continue
+        # ---- 3-opt: swap and/or reverse two adjacent runs of any length
+        for i in (q - 1, q):
+            if i >= n:
+                continue
+            gain, qlen, evals = _three_opt(
+                ordr,
+                rv,
+                A,
+                B,
+                pos,
+                P,
+                nb,
+                reversible,
+                i,
+                queue,
+                qlen,
+                queued,
+                evals,
+                journal,
+                jlen,
+                max_span,
+                k3,
+            )
+            if gain > 0.0:
+                gained += gain
+                if not queued[p]:
+                    queued[p] = True
+                    queue[qlen] = p
+                    qlen += 1
+                moved = True
                 break
     return gained, qlen, evals
+
+
+def _reconnect_gain(A, B, x, y, z, n, kind):
+    """Gain of cutting hops x < y < z and reconnecting the runs S1 = x+1..y, S2 = y+1..z as
+    0: S2 S1, 1: S2' S1, 2: S2 S1', 3: S1' S2' (' = reversed). Hop z may be the free last one."""
+    a, b, c, d, e = B[x], A[x + 1], B[y], A[y + 1], B[z]
+    last = z < n
+    f = A[z + 1] if last else 0j
+    old = abs(a - b) + abs(c - d) + (abs(e - f) if last else 0.0)
+    if kind == 0:
+        new = abs(a - d) + abs(e - b) + (abs(c - f) if last else 0.0)
+    elif kind == 1:
+        new = abs(a - e) + abs(d - b) + (abs(c - f) if last else 0.0)
+    elif kind == 2:
+        new = abs(a - d) + abs(e - c) + (abs(b - f) if last else 0.0)
+    else:
+        new = abs(a - c) + abs(b - e) + (abs(d - f) if last else 0.0)
+    return old - new
+
+
+def _hop_of(ordr, rv, pos, c):
+    """The hop at end point id c (hop x joins B[x] -> A[x + 1]): (hop, True if c is B[x])."""
+    r = pos[c >> 1]
+    if _exit_id(ordr, rv, r) == c:
+        return r, True
+    return r - 1, False
+
+
+def _three_opt(
+    ordr,
+    rv,
+    A,
+    B,
+    pos,
+    P,
+    nb,
+    reversible,
+    i,
+    queue,
+    qlen,
+    queued,
+    evals,
+    journal,
+    jlen,
+    max_span,
+    k3,
+):
+    """Best improving sequential 3-opt move with hop i among the three hops cut.
+
+    Hop i is replaced by a hop from one of its ends t2 to a near end point c (that cuts the hop
+    j at c), and a third hop k is cut next to an end point near one of the two loose ends (or
+    the free hop after the last path); the runs between the cuts are then swapped, reversed or
+    both, whichever is shortest (without reversal: only swapped, so brushes may use it too).
+    Returns (gain, qlen, evals); gain 0: no move.
+    """
+    n = len(pos)
+    d_i = abs(B[i] - A[i + 1])
+    if d_i <= EPS:
+        return 0.0, qlen, evals
+    kinds = 4 if reversible else 1
+    best = 0.0
+    bx = by = bz = bkind = -1
+    for side in range(2):
+        if side == 0:
+            if i < 1:
+                continue
+            t2 = _exit_id(ordr, rv, i)
+            t1 = _entry_id(ordr, rv, i + 1)
+        else:
+            t2 = _entry_id(ordr, rv, i + 1)
+            t1 = _exit_id(ordr, rv, i) if i >= 1 else -1
+        for c in nb[t2][:k3]:
+            if c < 0:
+                break
+            evals += 1
+            g1 = d_i - abs(P[c] - P[t2])
+            if g1 <= EPS:
+                break
+            j, at_b = _hop_of(ordr, rv, pos, c)
+            if j == i:
+                continue
+            if at_b:  # the loose end of hop j is A[j + 1] (none past the last path)
+                t4 = _entry_id(ordr, rv, j + 1) if j < n else -1
+                g2 = g1 + (abs(B[j] - A[j + 1]) if j < n else 0.0)
+            else:
+                t4 = _exit_id(ordr, rv, j) if j >= 1 else -1
+                g2 = g1 + abs(B[j] - A[j + 1])
+            for end in range(3):
+                if end == 0:
+                    if t4 < 0:
+                        continue
+                    cands = nb[t4][:k3]
+                    t = t4
+                elif end == 1:
+                    if t1 < 0:
+                        continue
+                    cands = nb[t1][:k3]
+                    t = t1
+                else:
+                    cands = nb[t2][:1]  # one pass: the free hop after the last path
+                    t = t2
+                for c2 in cands:
+                    if c2 < 0:
+                        break
+                    evals += 1
+                    if end < 2:
+                        if abs(P[c2] - P[t]) >= g2:
+                            break
+                        k, _ = _hop_of(ordr, rv, pos, c2)
+                    else:
+                        k = n
+                    if k == i or k == j:
+                        continue
+                    x, y, z = i, j, k
+                    if x > y:
+                        x, y = y, x
+                    if y > z:
+                        y, z = z, y
+                    if x > y:
+                        x, y = y, x
+                    if z - x > max_span:
+                        continue
+                    for kind in range(kinds):
+                        gain = _reconnect_gain(A, B, x, y, z, n, kind)
+                        if gain > best + EPS:
+                            best, bx, by, bz, bkind = gain, x, y, z, kind
+    if bx < 0:
+        return 0.0, qlen, evals
+    touched = np.empty(6, np.int64)
+    m = 0
+    for x in (bx, bx + 1, by, by + 1, bz, bz + 1):
+        if 1 <= x <= n:
+            touched[m] = ordr[x]
+            m += 1
+    if bkind == 0:
+        _move_run(ordr, rv, A, B, pos, bx + 1, by, bz, False)
+        _log(journal, jlen, 1, bx + 1, by, bz, 0)
+    elif bkind == 1:
+        _reverse_run(ordr, rv, A, B, pos, by + 1, bz)
+        _log(journal, jlen, 0, by + 1, bz, 0, 0)
+        _move_run(ordr, rv, A, B, pos, bx + 1, by, bz, False)
+        _log(journal, jlen, 1, bx + 1, by, bz, 0)
+    elif bkind == 2:
+        _move_run(ordr, rv, A, B, pos, bx + 1, by, bz, True)
+        _log(journal, jlen, 1, bx + 1, by, bz, 1)
+    else:
+        _reverse_run(ordr, rv, A, B, pos, bx + 1, by)
+        _log(journal, jlen, 0, bx + 1, by, 0, 0)
+        _reverse_run(ordr, rv, A, B, pos, by + 1, bz)
+        _log(journal, jlen, 0, by + 1, bz, 0, 0)
+    for x in range(m):
+        pp = touched[x]
+        if not queued[pp]:
+            queued[pp] = True
+            queue[qlen] = pp
+            qlen += 1
+    return best, qlen, evals
 
 
 def _undo(ordr, rv, A, B, pos, journal, jlen):
@@ -305,11 +499,13 @@ def _undo(ordr, rv, A, B, pos, journal, jlen):
 
 
 def improve(
-    ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed, kick_len
+    ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed, window, k3
 ):
-    """With ``initial``, local search from every path; then iterated local search (double-
-    bridge kicks on short adjacent runs, kept only when the repaired order is shorter) until
-    ``max_evals`` evaluations in all. Returns the evaluations counted so far."""
+    """With ``initial``, local search from every path (3-opt from the first ``k3`` neighbours);
+    with ``kicks``, then iterated local search until ``max_evals`` evaluations in all: shuffle
+    the paths of a ``window`` of consecutive positions (at the longest of a few random hops),
+    repair by local search, keep the result only when the order got shorter. Returns the
+    evaluations counted so far."""
     n = len(pos)
     queue = np.empty(n, np.int64)
     queued = np.zeros(n, np.bool_)
@@ -338,6 +534,7 @@ def improve(
             journal,
             jlen,
             n + 1,
+            k3,
         )
         while qlen > 0:
             qlen -= 1
@@ -345,28 +542,41 @@ def improve(
     if n < 8 or not kicks:
         return evals if not kicks else max_evals
     rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
-    span = max(1, min(kick_len, n // 4))
+    L = max(2, min(window, n))
     while evals < max_evals:
-        l1 = _randint(rng, 1, span + 1)
-        l2 = _randint(rng, 1, span + 1)
-        p1 = _randint(rng, 1, n - l1 - l2 + 2)
-        p2 = p1 + l1
-        p3 = p2 + l2
-        old = abs(B[p1 - 1] - A[p1]) + abs(B[p2 - 1] - A[p2])
-        new = abs(B[p1 - 1] - A[p2]) + abs(B[p3 - 1] - A[p1])
-        if p3 <= n:
-            old += abs(B[p3 - 1] - A[p3])
-            new += abs(B[p2 - 1] - A[p3])
-        delta = new - old
+        p1 = _randint(rng, 1, n - L + 2)
+        worst = abs(B[p1 - 1] - A[p1])
+        for _ in range(KICK_TOURNEY - 1):  # kick where the order has a long hop
+            p = _randint(rng, 1, n - L + 2)
+            h = abs(B[p - 1] - A[p])
+            if h > worst:
+                p1, worst = p, h
+        pe = p1 + L - 1
+        old = 0.0
+        for x in range(p1 - 1, min(pe, n - 1) + 1):
+            old += abs(B[x] - A[x + 1])
         jlen[0] = 0
-        _move_run(ordr, rv, A, B, pos, p1, p2 - 1, p3 - 1, False)
-        _log(journal, jlen, 1, p1, p2 - 1, p3 - 1, 0)
-        for x in (p1 - 1, p1, p1 + l2 - 1, p1 + l2, p3 - 1, p3):
+        for _ in range(L):  # L random moves of one path within the window, some flipped
+            u = _randint(rng, p1, pe + 1)
+            v = _randint(rng, p1 - 1, pe + 1)
+            if v == u or v == u - 1:
+                if reversible:
+                    _reverse_run(ordr, rv, A, B, pos, u, u)
+                    _log(journal, jlen, 0, u, u, 0, 0)
+                continue
+            flip = reversible and _randint(rng, 0, 2) == 1
+            _move_run(ordr, rv, A, B, pos, u, u, v, flip)
+            _log(journal, jlen, 1, u, u, v, 1 if flip else 0)
+        new = 0.0
+        for x in range(p1 - 1, min(pe, n - 1) + 1):
+            new += abs(B[x] - A[x + 1])
+        delta = new - old
+        for x in range(p1 - 1, pe + 2):
             if 1 <= x <= n and not queued[ordr[x]]:
                 queued[ordr[x]] = True
                 queue[qlen] = ordr[x]
                 qlen += 1
-        evals += 6
+        evals += L
         gain, qlen, evals = _search(
             ordr,
             rv,
@@ -384,6 +594,7 @@ def improve(
             journal,
             jlen,
             KICK_SPAN,
+            k3,
         )
         if gain - delta > EPS or jlen[0] > len(journal):
             continue  # shorter (or too many moves to undo: keep it, it is still valid)
@@ -401,6 +612,9 @@ _FUNCS = (
     "_reverse_run",
     "_move_run",
     "_log",
+    "_reconnect_gain",
+    "_hop_of",
+    "_three_opt",
     "_search",
     "_undo",
     "improve",

@@ -1,14 +1,19 @@
 """Pen-up travel minimisation: the order (and direction) in which to draw a set of paths.
 
-Only the paths' end points matter. The order is built greedily (nearest free end point, from
-neighbour lists and a k-d tree) and then improved by 2-opt (reverse a run of paths; only when
-paths may be reversed) and Or-opt (move a run of one to three paths elsewhere, reversed or not),
-both driven by the neighbour lists, until no move improves; then by iterated local search (swap
-two short adjacent runs, repair, keep only if shorter) until the effort budget is spent. The
-move loop is in :mod:`devices._tour`, compiled with numba for large inputs.
+Only the paths' end points matter. Two starting orders are built, nearest-neighbour (nearest
+free end point, from neighbour lists and a k-d tree) and greedy matching of end points
+(:mod:`devices._construct`), and local search starts from the shorter: 2-opt (reverse a run of
+paths; only when paths may be reversed), Or-opt (move a run of one to three paths elsewhere,
+reversed or not) and 3-opt (swap two adjacent runs of any length, reversing either where
+allowed), all driven by the neighbour lists, until no move improves; then iterated local search
+(shuffle a short window of the order, repair, keep only if shorter) until the effort budget is
+spent. Last, when paths may be reversed, every path's direction is re-chosen for the final
+order by an exact dynamic programme. The move loop is in :mod:`devices._tour`, compiled with
+numba for large inputs.
 
 The effort budget is counted in move evaluations, not seconds, so a plan is the same on every
-machine; an optional wall-clock budget caps the time on top of that.
+machine. The optional wall-clock budget is only a safety net on top of that: when it cuts the
+search short the result depends on the machine's speed and load.
 """
 
 from __future__ import annotations
@@ -19,16 +24,20 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from devices._construct import best_directions, greedy_matching
+
 DEFAULT_EVALUATIONS = None  # budget_for(n)
 COMPILE_FROM = 1500  # paths: from here on the local search runs compiled (numba)
-KICK_LEN = 5  # longest run a kick swaps (short kicks did best on random lines)
+K3 = 8  # neighbours tried at each step of a 3-opt move in the first descent ...
+K3_KICK = 4  # ... and in the repairs after kicks (cheaper repairs: more kicks for the effort)
+KICK_WINDOW = 8  # consecutive positions a kick shuffles
 
 
 def budget_for(n: int) -> int:
-    """Default effort in move evaluations: about a second or two of work on a 2-core machine,
-    compiled from ``COMPILE_FROM`` paths on, interpreted (and so much smaller) below."""
+    """Default effort in move evaluations: about 1.5 s of CPU on a 2-core machine for 10,000
+    paths, compiled from ``COMPILE_FROM`` paths on, interpreted (and so much smaller) below."""
     if n >= COMPILE_FROM:
-        return int(min(1_200_000, 20_000 + 150 * n))
+        return 3_500_000
     return int(5_000 + 20 * n)
 
 
@@ -39,7 +48,7 @@ class Order:
     order: np.ndarray  # (N,) intp
     reverse: np.ndarray  # (N,) bool
     travel: float  # pen-up length, mm, from ``origin`` through every path
-    greedy_travel: float
+    greedy_travel: float  # the same for the nearest-neighbour order (never shorter than travel)
     evaluations: int
 
 
@@ -148,7 +157,8 @@ def order_paths(
         Effort budget for the improvement phase, in candidate-move evaluations (default:
         :func:`budget_for`).
     time_budget : float, optional
-        Wall-clock cap in seconds for the improvement phase (makes the result machine-dependent).
+        Wall-clock cap in seconds for the improvement phase: a safety net only (when it cuts
+        the search short, the result depends on the machine's speed and load).
     neighbours : int
         Candidate end points per end point in the neighbour lists.
 
@@ -163,29 +173,38 @@ def order_paths(
     if n == 0:
         return Order(np.zeros(0, np.intp), np.zeros(0, bool), 0.0, 0.0, 0)
     pts, tree, nb = _neighbours(starts, ends, max(neighbours, 10))
+    fast = n >= COMPILE_FROM
     order, reverse = _greedy(pts, tree, nb.tolist(), n, reversible, origin)
     greedy = travel_length(starts, ends, order, reverse, origin)
+    m_order, m_reverse = greedy_matching(pts, nb, reversible, origin, fast)
+    if travel_length(starts, ends, m_order, m_reverse, origin) < greedy:
+        order, reverse = m_order, m_reverse
     if max_evaluations is None:
         max_evaluations = budget_for(n)
-    if n < 3 or max_evaluations <= 0:
-        return Order(order, reverse, greedy, greedy, 0)
-    order, reverse, evals = _improve(
-        starts,
-        ends,
-        np.ascontiguousarray(nb[:, :neighbours]),
-        order,
-        reverse,
-        reversible,
-        origin,
-        max_evaluations,
-        time_budget,
-    )
+    evals = 0
+    if n >= 3 and max_evaluations > 0:
+        order, reverse, evals = _improve(
+            starts,
+            ends,
+            np.ascontiguousarray(nb[:, :neighbours]),
+            order,
+            reverse,
+            reversible,
+            origin,
+            max_evaluations,
+            time_budget,
+        )
     travel = travel_length(starts, ends, order, reverse, origin)
+    if reversible:  # exact for the order found; kept unless rounding made it no better
+        dp = best_directions(starts, ends, order, origin, fast)
+        dp_travel = travel_length(starts, ends, order, dp, origin)
+        if dp_travel < travel:
+            reverse, travel = dp, dp_travel
     return Order(order, reverse, travel, greedy, evals)
 
 
 def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, time_budget):
-    """Run the compiled 2-opt / Or-opt / iterated local search (:mod:`devices._tour`): one
+    """Run the 2-opt / Or-opt / 3-opt / iterated local search of :mod:`devices._tour`: one
     local search from every path, then kicks in chunks, checking the optional wall-clock
     budget between chunks. The kicks are seeded from the size and the chunk number."""
     from devices import _tour
@@ -206,7 +225,7 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
     args = (ordr, rv, A, B, pos, P, nb, bool(reversible))
     improve = _tour.compiled_improve() if n >= COMPILE_FROM else _tour.improve
     # one local search from every path, to its end (or the whole budget) ...
-    evals = int(improve(*args, 0, max_evals, True, False, 0, KICK_LEN))
+    evals = int(improve(*args, 0, max_evals, True, False, 0, KICK_WINDOW, K3))
     # ... then kicks, in chunks so the optional wall-clock budget can stop them
     chunk = 0
     chunk_evals = max(50_000, max_evals // 20)
@@ -214,6 +233,8 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
         if t_end is not None and time.perf_counter() > t_end:
             break
         limit = min(max_evals, evals + chunk_evals)
-        evals = int(improve(*args, evals, limit, False, True, n * 1009 + chunk + 1, KICK_LEN))
+        evals = int(
+            improve(*args, evals, limit, False, True, n * 1009 + chunk + 1, KICK_WINDOW, K3_KICK)
+        )
         chunk += 1
     return ordr[1:].copy(), rv[1:].copy(), evals
