@@ -115,47 +115,27 @@ class StrokeList:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> StrokeList:
-        """Parse the JSON format; raises InputError naming what is wrong."""
+        """Parse the JSON format (the one reader: ``devices.strokes`` uses it too).
+
+        ``background`` may be left out (white paper), and so may a stroke's ``widths`` (1 px
+        each), ``layer`` (0) and ``segment`` (-1, none); anything else missing, mistyped, out of
+        range or unknown raises InputError naming the field, e.g. ``strokes[3].color``.
+        """
         if not isinstance(d, dict):
             raise InputError("stroke list must be a JSON object")
         if d.get("format") != FORMAT:
             raise InputError(f"stroke list: format must be {FORMAT!r}, got {d.get('format')!r}")
         if d.get("version") != VERSION:
-            raise InputError(f"stroke list: unsupported version {d.get('version')!r}")
-        w, h = _int(d, "width", 1), _int(d, "height", 1)
-        bg = _rgb(d.get("background"), "background")
+            raise InputError(
+                f"unsupported stroke list version {d.get('version')!r} (this reader knows "
+                f"{VERSION})"
+            )
+        w, h = _size(d, "width"), _size(d, "height")
+        bg = _rgb(d.get("background", [255, 255, 255]), "background")
         raw = d.get("strokes")
         if not isinstance(raw, list):
             raise InputError("stroke list: strokes must be a list")
-        strokes = []
-        for i, s in enumerate(raw):
-            where = f"strokes[{i}]"
-            if not isinstance(s, dict):
-                raise InputError(f"stroke list: {where} must be an object")
-            unknown = set(s) - {"points", "widths", "color", "layer", "segment"}
-            if unknown:
-                raise InputError(f"stroke list: {where} has unknown field {sorted(unknown)[0]!r}")
-            try:
-                pts = np.asarray(s["points"], dtype=np.float64)
-                wid = np.asarray(s["widths"], dtype=np.float64)
-            except (KeyError, TypeError, ValueError):
-                raise InputError(f"stroke list: {where} needs numeric points and widths") from None
-            if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] == 0:
-                raise InputError(f"stroke list: {where}.points must be a list of [x, y]")
-            if wid.shape != (pts.shape[0],):
-                raise InputError(f"stroke list: {where}.widths must have one width per point")
-            if not (np.isfinite(pts).all() and np.isfinite(wid).all()) or (wid < 0).any():
-                raise InputError(f"stroke list: {where} has non-finite or negative values")
-            strokes.append(
-                Stroke.make(
-                    pts,
-                    wid,
-                    _rgb(s.get("color"), f"{where}.color"),
-                    _int(s, "layer", 0, where),
-                    _int(s, "segment", None, where),
-                )
-            )
-        return cls(w, h, bg, tuple(strokes))
+        return cls(w, h, bg, tuple(_stroke(s, f"strokes[{i}]") for i, s in enumerate(raw)))
 
     def canonical_bytes(self) -> bytes:
         """Compact sorted-key JSON: equal lists give equal bytes."""
@@ -167,8 +147,56 @@ def stroke_list_hash(strokes: StrokeList) -> str:
     return hashlib.sha256(strokes.canonical_bytes()).hexdigest()
 
 
-def _int(d: dict, key: str, lo: int | None, where: str = "") -> int:
+def _stroke(s: Any, where: str) -> Stroke:
+    if not isinstance(s, dict):
+        raise InputError(f"stroke list: {where} must be an object")
+    unknown = set(s) - {"points", "widths", "color", "layer", "segment"}
+    if unknown:
+        raise InputError(f"stroke list: {where} has unknown field {sorted(unknown)[0]!r}")
+    pts = _numbers(s.get("points"), f"{where}.points", "a non-empty list of [x, y] pairs")
+    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] == 0:
+        raise InputError(f"stroke list: {where}.points must be a non-empty list of [x, y] pairs")
+    if not np.isfinite(pts).all():
+        raise InputError(
+            f"stroke list: {where}.points must hold finite numbers (found a non-finite one or null)"
+        )
+    wid = _numbers(s.get("widths", [1.0] * len(pts)), f"{where}.widths", "a list of numbers")
+    if wid.shape != (len(pts),):
+        raise InputError(
+            f"stroke list: {where}.widths must have one number per point ({len(pts)}), got "
+            f"shape {wid.shape}"
+        )
+    if not np.isfinite(wid).all() or (wid < 0).any():
+        raise InputError(f"stroke list: {where}.widths must be finite and non-negative")
+    color = _rgb(s.get("color"), f"{where}.color")
+    layer = _int(s, "layer", 0, where, default=0)
+    return Stroke.make(pts, wid, color, layer, _int(s, "segment", None, where, default=-1))
+
+
+def _numbers(v: Any, name: str, what: str) -> np.ndarray:
+    """A JSON list of numbers (or of number pairs) as float64."""
+    try:
+        return np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"stroke list: {name} must be {what}, got {_short(v)}") from None
+
+
+def _short(v: Any) -> str:
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _size(d: dict, key: str) -> int:
     v = d.get(key)
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise InputError(
+            f"stroke list: {key} must be a positive number of pixels (an integer), got {v!r}"
+        )
+    return v
+
+
+def _int(d: dict, key: str, lo: int | None, where: str = "", default: int | None = None) -> int:
+    v = d.get(key, default)
     name = f"{where}.{key}" if where else key
     if isinstance(v, bool) or not isinstance(v, int) or (lo is not None and v < lo):
         bound = f" >= {lo}" if lo is not None else ""
@@ -180,5 +208,5 @@ def _rgb(v: Any, name: str) -> tuple[int, int, int]:
     ok = isinstance(v, list | tuple) and len(v) == 3
     ok = ok and all(isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 255 for c in v)
     if not ok:
-        raise InputError(f"stroke list: {name} must be [r, g, b] integers 0-255, got {v!r}")
+        raise InputError(f"stroke list: {name} must be three integers 0-255, got {_short(v)}")
     return (int(v[0]), int(v[1]), int(v[2]))
