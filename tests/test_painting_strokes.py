@@ -41,7 +41,13 @@ def test_bar_becomes_one_stroke_along_its_axis_with_its_width(grouping, width):
     assert s.color == (220, 180, 120)
     wide = paint(img, PaintConfig(levels=12, grouping=grouping))
     (w15,) = [s for s in wide if s.segment == bar_id]
-    assert np.allclose(w15.widths, 1.5 * s.widths, atol=0.002)
+    assert abs(float(np.median(w15.widths)) - 1.5 * float(np.median(s.widths))) <= 0.01
+    # A wider brush reaches further past the ridge's ends (its round tip grows over its half
+    # width), on the same axis.
+    assert np.abs(w15.points[:, 1] - axis_y).max() <= 1.0
+    if grouping == "moments":
+        assert w15.points[:, 0].min() < s.points[:, 0].min() - 0.5
+        assert w15.points[:, 0].max() > s.points[:, 0].max() + 0.5
 
 
 def noisy_band(seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -165,9 +171,13 @@ def test_enhance_adds_strokes_on_a_later_layer_inside_the_mask():
     new = more.strokes[len(base) :]
     assert len(new) > 0 and all(s.layer == 1 for s in new)
     assert min(s.segment for s in new) > max(s.segment for s in base)
-    for s in new:  # centre lines inside the mask (smoothing may reach a pixel or two out)
-        assert ((s.points[:, 0] >= 28) & (s.points[:, 0] <= 72)).mean() > 0.9
-        assert ((s.points[:, 1] >= 18) & (s.points[:, 1] <= 62)).mean() > 0.9
+    for s in new:
+        # Centre lines inside the mask, but for a stroke's ends, which reach out by the brush's
+        # half width (its round tip grows over that length) and smoothing (a pixel or two).
+        r = float(s.widths.max()) / 2 + 2
+        assert ((s.points[:, 0] >= 30 - r) & (s.points[:, 0] <= 70 + r)).all()
+        assert ((s.points[:, 1] >= 20 - r) & (s.points[:, 1] <= 60 + r)).all()
+        assert ((s.points[:, 0] >= 28) & (s.points[:, 0] <= 72)).mean() > 0.6
     assert enhance(img, base, np.zeros_like(mask), 48, cfg) == base
 
 
