@@ -45,18 +45,28 @@ def _reverse_run(ordr, rv, A, B, pos, lo, hi):
     """Reverse positions lo..hi (inclusive), flipping every path in it."""
     i, j = lo, hi
     while i < j:
-        ordr[i], ordr[j] = ordr[j], ordr[i]
-        rv[i], rv[j] = rv[j], rv[i]
-        A[i], A[j] = A[j], A[i]
-        B[i], B[j] = B[j], B[i]
+        oi = ordr[i]
+        oj = ordr[j]
+        ordr[i] = oj
+        ordr[j] = oi
+        pos[oj] = i
+        pos[oi] = j
+        ri = rv[i]
+        rv[i] = not rv[j]
+        rv[j] = not ri
+        ai = A[i]
+        bi = B[i]
+        A[i] = B[j]
+        B[i] = A[j]
+        A[j] = bi
+        B[j] = ai
         i += 1
         j -= 1
-    for q in range(lo, hi + 1):
-        a = A[q]
-        A[q] = B[q]
-        B[q] = a
-        rv[q] = not rv[q]
-        pos[ordr[q]] = q
+    if i == j:
+        a = A[i]
+        A[i] = B[i]
+        B[i] = a
+        rv[i] = not rv[i]
 
 
 def _move_run(ordr, rv, A, B, pos, s, e, t, flip):
@@ -499,13 +509,12 @@ def _undo(ordr, rv, A, B, pos, journal, jlen):
 
 
 def improve(
-    ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed, window, k3
+    ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed, run, k3
 ):
     """With ``initial``, local search from every path (3-opt from the first ``k3`` neighbours);
-    with ``kicks``, then iterated local search until ``max_evals`` evaluations in all: shuffle
-    the paths of a ``window`` of consecutive positions (at the longest of a few random hops),
-    repair by local search, keep the result only when the order got shorter. Returns the
-    evaluations counted so far."""
+    with ``kicks``, then iterated local search until ``max_evals`` evaluations in all: a double
+    bridge on three adjacent runs of 1 to ``run`` paths, repaired by local search and kept only
+    when the order got shorter. Returns the evaluations counted so far."""
     n = len(pos)
     queue = np.empty(n, np.int64)
     queued = np.zeros(n, np.bool_)
@@ -542,11 +551,17 @@ def improve(
     if n < 8 or not kicks:
         return evals if not kicks else max_evals
     rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
-    L = max(2, min(window, n))
+    longest = max(1, min(run, (n - 1) // 3))
     while evals < max_evals:
+        # a double bridge: runs S1 S2 S3 become S3 S2 S1 (four hops change, no path flips: a
+        # move that no single 3-opt move undoes), placed at the longest of a few random hops
+        l1 = _randint(rng, 1, longest + 1)
+        l2 = _randint(rng, 1, longest + 1)
+        l3 = _randint(rng, 1, longest + 1)
+        L = l1 + l2 + l3
         p1 = _randint(rng, 1, n - L + 2)
         worst = abs(B[p1 - 1] - A[p1])
-        for _ in range(KICK_TOURNEY - 1):  # kick where the order has a long hop
+        for _ in range(KICK_TOURNEY - 1):
             p = _randint(rng, 1, n - L + 2)
             h = abs(B[p - 1] - A[p])
             if h > worst:
@@ -556,17 +571,10 @@ def improve(
         for x in range(p1 - 1, min(pe, n - 1) + 1):
             old += abs(B[x] - A[x + 1])
         jlen[0] = 0
-        for _ in range(L):  # L random moves of one path within the window, some flipped
-            u = _randint(rng, p1, pe + 1)
-            v = _randint(rng, p1 - 1, pe + 1)
-            if v == u or v == u - 1:
-                if reversible:
-                    _reverse_run(ordr, rv, A, B, pos, u, u)
-                    _log(journal, jlen, 0, u, u, 0, 0)
-                continue
-            flip = reversible and _randint(rng, 0, 2) == 1
-            _move_run(ordr, rv, A, B, pos, u, u, v, flip)
-            _log(journal, jlen, 1, u, u, v, 1 if flip else 0)
+        _move_run(ordr, rv, A, B, pos, p1, p1 + l1 - 1, pe, False)  # S2 S3 S1
+        _log(journal, jlen, 1, p1, p1 + l1 - 1, pe, 0)
+        _move_run(ordr, rv, A, B, pos, p1 + l2, p1 + l2 + l3 - 1, p1 - 1, False)  # S3 S2 S1
+        _log(journal, jlen, 1, p1 + l2, p1 + l2 + l3 - 1, p1 - 1, 0)
         new = 0.0
         for x in range(p1 - 1, min(pe, n - 1) + 1):
             new += abs(B[x] - A[x + 1])

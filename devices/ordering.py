@@ -6,10 +6,10 @@ free end point, from neighbour lists and a k-d tree) and greedy matching of end 
 paths; only when paths may be reversed), Or-opt (move a run of one to three paths elsewhere,
 reversed or not) and 3-opt (swap two adjacent runs of any length, reversing either where
 allowed), all driven by the neighbour lists, until no move improves; then iterated local search
-(shuffle a short window of the order, repair, keep only if shorter) until the effort budget is
-spent. Last, when paths may be reversed, every path's direction is re-chosen for the final
-order by an exact dynamic programme. The move loop is in :mod:`devices._tour`, compiled with
-numba for large inputs.
+(a double bridge on three short adjacent runs at a long hop, repair, keep only if shorter)
+until the effort budget is spent. Last, when paths may be reversed, every path's direction is
+re-chosen for the final order by an exact dynamic programme. The move loop is in
+:mod:`devices._tour`, compiled with numba for large inputs.
 
 The effort budget is counted in move evaluations, not seconds, so a plan is the same on every
 machine. The optional wall-clock budget is only a safety net on top of that: when it cuts the
@@ -30,15 +30,16 @@ DEFAULT_EVALUATIONS = None  # budget_for(n)
 COMPILE_FROM = 1500  # paths: from here on the local search runs compiled (numba)
 K3 = 8  # neighbours tried at each step of a 3-opt move in the first descent ...
 K3_KICK = 4  # ... and in the repairs after kicks (cheaper repairs: more kicks for the effort)
-KICK_WINDOW = 8  # consecutive positions a kick shuffles
+KICK_RUN = 3  # longest run of paths a double-bridge kick moves
 
 
 def budget_for(n: int) -> int:
-    """Default effort in move evaluations: about 1.5 s of CPU on a 2-core machine for 10,000
-    paths, compiled from ``COMPILE_FROM`` paths on, interpreted (and so much smaller) below."""
+    """Default effort in move evaluations: about 1.5 s of CPU on the 2-core machine for 10,000
+    paths, compiled from ``COMPILE_FROM`` paths on; interpreted (and so much smaller) below,
+    about 0.6 s for 1,400 paths. A count, not a time, so that the plan is the same anywhere."""
     if n >= COMPILE_FROM:
         return 3_500_000
-    return int(5_000 + 20 * n)
+    return int(8_000 + 40 * n)
 
 
 @dataclass(frozen=True)
@@ -225,7 +226,7 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
     args = (ordr, rv, A, B, pos, P, nb, bool(reversible))
     improve = _tour.compiled_improve() if n >= COMPILE_FROM else _tour.improve
     # one local search from every path, to its end (or the whole budget) ...
-    evals = int(improve(*args, 0, max_evals, True, False, 0, KICK_WINDOW, K3))
+    evals = int(improve(*args, 0, max_evals, True, False, 0, KICK_RUN, K3))
     # ... then kicks, in chunks so the optional wall-clock budget can stop them
     chunk = 0
     chunk_evals = max(50_000, max_evals // 20)
@@ -234,7 +235,7 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
             break
         limit = min(max_evals, evals + chunk_evals)
         evals = int(
-            improve(*args, evals, limit, False, True, n * 1009 + chunk + 1, KICK_WINDOW, K3_KICK)
+            improve(*args, evals, limit, False, True, n * 1009 + chunk + 1, KICK_RUN, K3_KICK)
         )
         chunk += 1
     return ordr[1:].copy(), rv[1:].copy(), evals
