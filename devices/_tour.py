@@ -338,22 +338,29 @@ def _search(
     return gained, qlen, evals
 
 
-def _reconnect_gain(A, B, x, y, z, n, kind):
-    """Gain of cutting hops x < y < z and reconnecting the runs S1 = x+1..y, S2 = y+1..z as
-    0: S2 S1, 1: S2' S1, 2: S2 S1', 3: S1' S2' (' = reversed). Hop z may be the free last one."""
+def _reconnect(A, B, x, y, z, n, reversible):
+    """Best way to cut hops x < y < z and reconnect the runs S1 = x+1..y, S2 = y+1..z:
+    0: S2 S1, 1: S2' S1, 2: S2 S1', 3: S1' S2' (' = reversed; only 0 without reversal).
+    Hop z may be the free last one. Returns (gain, kind)."""
     a, b, c, d, e = B[x], A[x + 1], B[y], A[y + 1], B[z]
     last = z < n
     f = A[z + 1] if last else 0j
     old = abs(a - b) + abs(c - d) + (abs(e - f) if last else 0.0)
-    if kind == 0:
-        new = abs(a - d) + abs(e - b) + (abs(c - f) if last else 0.0)
-    elif kind == 1:
-        new = abs(a - e) + abs(d - b) + (abs(c - f) if last else 0.0)
-    elif kind == 2:
-        new = abs(a - d) + abs(e - c) + (abs(b - f) if last else 0.0)
-    else:
-        new = abs(a - c) + abs(b - e) + (abs(d - f) if last else 0.0)
-    return old - new
+    ad = abs(a - d)
+    cf = abs(c - f) if last else 0.0
+    best = old - (ad + abs(e - b) + cf)
+    kind = 0
+    if reversible:
+        g = old - (abs(a - e) + abs(d - b) + cf)
+        if g > best:
+            best, kind = g, 1
+        g = old - (ad + abs(e - c) + (abs(b - f) if last else 0.0))
+        if g > best:
+            best, kind = g, 2
+        g = old - (abs(a - c) + abs(b - e) + (abs(d - f) if last else 0.0))
+        if g > best:
+            best, kind = g, 3
+    return best, kind
 
 
 def _hop_of(ordr, rv, pos, c):
@@ -395,7 +402,6 @@ def _three_opt(
     d_i = abs(B[i] - A[i + 1])
     if d_i <= EPS:
         return 0.0, qlen, evals
-    kinds = 4 if reversible else 1
     best = 0.0
     bx = by = bz = bkind = -1
     for side in range(2):
@@ -458,10 +464,9 @@ def _three_opt(
                         x, y = y, x
                     if z - x > max_span:
                         continue
-                    for kind in range(kinds):
-                        gain = _reconnect_gain(A, B, x, y, z, n, kind)
-                        if gain > best + EPS:
-                            best, bx, by, bz, bkind = gain, x, y, z, kind
+                    gain, kind = _reconnect(A, B, x, y, z, n, reversible)
+                    if gain > best + EPS:
+                        best, bx, by, bz, bkind = gain, x, y, z, kind
     if bx < 0:
         return 0.0, qlen, evals
     touched = np.empty(6, np.int64)
@@ -620,7 +625,7 @@ _FUNCS = (
     "_reverse_run",
     "_move_run",
     "_log",
-    "_reconnect_gain",
+    "_reconnect",
     "_hop_of",
     "_three_opt",
     "_search",

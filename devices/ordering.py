@@ -34,11 +34,11 @@ KICK_RUN = 3  # longest run of paths a double-bridge kick moves
 
 
 def budget_for(n: int) -> int:
-    """Default effort in move evaluations: about 1.5 s of CPU on the 2-core machine for 10,000
+    """Default effort in move evaluations: about 1.3 s of CPU on the 2-core machine for 10,000
     paths, compiled from ``COMPILE_FROM`` paths on; interpreted (and so much smaller) below,
     about 0.6 s for 1,400 paths. A count, not a time, so that the plan is the same anywhere."""
     if n >= COMPILE_FROM:
-        return 3_500_000
+        return 4_500_000
     return int(8_000 + 40 * n)
 
 
