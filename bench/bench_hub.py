@@ -116,6 +116,8 @@ class Receiver:
         self.sizes: dict[str, int] = {}
         self.compute: dict[str, float] = {}
         self.server: dict[str, float] = {}
+        self.queued: dict[str, float] = {}
+        self.batch_ms: dict[str, float] = {}
         self.batch: list[int] = []
         self.task = asyncio.create_task(self.run())
 
@@ -132,6 +134,8 @@ class Receiver:
                     self.sizes[key] = len(raw)
                     self.compute[key] = m.get("timing", {}).get("compute_ms", 0.0)
                     self.server[key] = m.get("timing", {}).get("server_ms", 0.0)
+                    self.queued[key] = m.get("timing", {}).get("queued_ms", 0.0)
+                    self.batch_ms[key] = m.get("timing", {}).get("batch_ms", 0.0)
                     self.batch.append(m.get("timing", {}).get("batch", 1))
                 else:
                     key = m["id"]
@@ -314,6 +318,8 @@ async def main_async(args) -> int:
         ("floor: bare websockets broadcast", floor),
         ("brush compute (engine apply)", list(compute.values())),
         ("hub: received → broadcast built", list(recv[0].server.values())),
+        ("  of which: waiting for its batch", list(recv[0].queued.values())),
+        ("  of which: its batch (computes, append)", list(recv[0].batch_ms.values())),
     ]:
         print(f"{name:34} {pct(v, 50):8.2f} {pct(v, 99):8.2f} {max(v):8.2f}")
     print(f"p99 excluding compute / floor p99: {pct(excl, 99) / p99_floor:.2f}× (target ≤ 3×)")

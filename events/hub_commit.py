@@ -22,11 +22,14 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from engine.document import State, state_hash, state_to_bytes
+from engine.document import Base, State, state_hash, state_to_bytes
 from engine.errors import InputError
 from events.replay import SNAPSHOT_FORMAT, Followed, LiveDocument, step
 from events.schema import ValidEvent
-from events.store import EventIdConflict, SeqConflict, StoredEvent
+from events.store import EventIdConflict, PartlyStored, SeqConflict, StoredEvent
+
+#: Optimistic appends tried (each after catching up) before taking the document's lock.
+OPTIMISTIC_ATTEMPTS = 3
 
 
 @dataclass
@@ -57,13 +60,26 @@ def commit(
     """
     if followed is None:
         followed = []
-    for _attempt in range(5):
+    for attempt in range(OPTIMISTIC_ATTEMPTS + 1):
         try:
-            return _commit_once(live, events, expected_seq, followed)
+            if attempt < OPTIMISTIC_ATTEMPTS:
+                return _commit_once(live, events, expected_seq, followed)
+            # Lost the race to other writers every time: hold the document's lock for one
+            # read-apply-append, which cannot lose.
+            return _commit_locked(live, events, expected_seq, followed)
         except SeqConflict as exc:
             followed.extend(live.follow())  # another process appended: apply on the new head
             if expected_seq is not None:
                 return [Outcome(error=exc)]
+        except PartlyStored as exc:
+            # Retries of stored events among new ones: answer those as duplicates and apply
+            # the others without them (their States assumed the retries applied again).
+            out = [Outcome(stored=exc.stored.get(ev.event_id), duplicate=True) for ev in events]
+            rest = [i for i, ev in enumerate(events) if ev.event_id not in exc.stored]
+            again = commit(live, [events[i] for i in rest], None, followed)
+            for i, o in zip(rest, again, strict=True):
+                out[i] = o
+            return out
         except EventIdConflict as exc:
             if len(events) == 1:
                 return [Outcome(error=exc)]
@@ -78,23 +94,67 @@ def commit(
     return [Outcome(error=SeqConflict(live.doc_id, live.head, live.head)) for _ in events]
 
 
-def _commit_once(
+def _commit_locked(
     live: LiveDocument,
     events: Sequence[ValidEvent],
     expected_seq: int | None,
     followed: list[Followed],
 ) -> list[Outcome]:
-    if expected_seq is not None and expected_seq != live.head:
+    saved, n_followed = (live.state, live.head), len(followed)
+    try:
+        with live.store.locked(live.doc_id) as append:
+            return _commit_once(live, events, expected_seq, followed, append)
+    except Exception:
+        # Nothing of the transaction is stored: neither may the live State say so.
+        live.state, live.head = saved
+        del followed[n_followed:]
+        raise
+
+
+def _commit_once(
+    live: LiveDocument,
+    events: Sequence[ValidEvent],
+    expected_seq: int | None,
+    followed: list[Followed],
+    append=None,
+) -> list[Outcome]:
+    if append is not None or (expected_seq is not None and expected_seq != live.head):
         followed.extend(live.follow())
-        if expected_seq != live.head:
+        if expected_seq is not None and expected_seq != live.head:
             raise SeqConflict(live.doc_id, expected_seq, live.head)
+    return settle(live, prepare(live.base, live.state, live.head, events), followed, append)
+
+
+@dataclass
+class Prepared:
+    """A batch applied on ``start`` (the State after seq ``head``), not yet stored.
+
+    ``outcomes`` has one entry per intent (an engine error, or the States and diff); ``good``
+    the indices of those to append; ``state`` the State after them all; ``next_head`` the head
+    once they are stored (unless some turn out to be retries)."""
+
+    events: Sequence[ValidEvent]
+    head: int
+    start: State
+    outcomes: list[Outcome]
+    good: list[int]
+    state: State
+
+    @property
+    def next_head(self) -> int:
+        return self.head + len(self.good)
+
+
+def prepare(base: Base, start: State, head: int, events: Sequence[ValidEvent]) -> Prepared:
+    """Apply ``events`` in order from ``start`` (pure: nothing is stored, ``live`` untouched),
+    so a hub can prepare the next batch while the previous one is being appended."""
     out = [Outcome() for _ in events]
     good: list[int] = []
-    state = live.state
+    state = start
     for i, ev in enumerate(events):
         t0 = time.perf_counter()
         try:
-            new, diff, report = step(live.base, state, ev.type, ev.payload, ev.event_id)
+            new, diff, report = step(base, state, ev.type, ev.payload, ev.event_id)
         except InputError as exc:
             out[i].error = exc
             continue
@@ -102,27 +162,44 @@ def _commit_once(
         out[i].before, out[i].after, out[i].diff, out[i].report = state, new, diff, report
         good.append(i)
         state = new
+    return Prepared(events, head, start, out, good, state)
+
+
+def settle(live: LiveDocument, p: Prepared, followed: list[Followed], append=None) -> list[Outcome]:
+    """Append a prepared batch atomically and move ``live`` to the State after it.
+
+    ``p`` must build on ``live``'s head (else :class:`SeqConflict`, with nothing stored and
+    ``live`` untouched, as when another writer came first; :class:`EventIdConflict` likewise).
+    ``append``: the store's append to use (:meth:`Store.locked`'s), default ``Store.append``.
+    """
+    if p.head != live.head or p.start is not live.state:
+        raise SeqConflict(live.doc_id, p.head, live.head)
+    out, good = p.outcomes, p.good
     if not good:
         return out
     head = live.head
-    stored = live.store.append(
-        live.doc_id,
-        [events[i] for i in good],
+    stored = (append or _store_append(live))(
+        [p.events[i] for i in good],
         head,
         state_hashes=[state_hash(out[i].after) for i in good],
+        partial=False,
     )
     if [e.seq for e in stored] != list(range(head + 1, head + 1 + len(stored))):
-        # Some were retries of stored events: the States computed here assumed otherwise. The
-        # fresh ones come back among the followed events (with their diffs).
+        # All were retries of stored events (a mix raises PartlyStored): nothing new. Ones
+        # stored after our head by another writer come back among the followed events.
         followed.extend(live.follow())
         for i, e in zip(good, stored, strict=True):
-            fresh = e.seq > head
-            out[i] = Outcome(stored=e, duplicate=not fresh, after=live.state if fresh else None)
+            out[i] = Outcome(stored=e, duplicate=True)
         return out
     for i, e in zip(good, stored, strict=True):
         out[i].stored = e
-    live.state, live.head = out[good[-1]].after, stored[-1].seq
+    live.state, live.head = p.state, stored[-1].seq
     return out
+
+
+def _store_append(live: LiveDocument):
+    """``live``'s store's append for its document."""
+    return lambda events, expected, **kw: live.store.append(live.doc_id, events, expected, **kw)
 
 
 def due_snapshots(live: LiveDocument, outcomes: Sequence[Outcome]) -> list[tuple[int, str, State]]:

@@ -634,14 +634,15 @@ class HubServer:
         """In a worker thread: fold in other writers' events (when told there are some), commit
         the batch, build each broadcast or error text. Returns the other writers' broadcasts
         ``[(seq, State, text)]`` and one ``(kind, payload)`` per intent."""
+        t_start = time.perf_counter()
         followed: list[Followed] = ch.live.follow() if follow_first else []
         outcomes = []
         if batch:
             expected = batch[0][1].expected_seq if len(batch) == 1 else None
             outcomes = commit(ch.live, [sub.event for _, sub, _ in batch], expected, followed)
         ch.snapshots_due.extend(due_snapshots(ch.live, outcomes))
+        t_done = time.perf_counter()
         broadcasts = [_followed_broadcast(ch, f) for f in followed]
-        seen = {f.event.seq for f in followed}
         results: list[tuple[str, Any]] = []
         for (_, sub, t_recv), o in zip(batch, outcomes, strict=True):
             if o.error is not None:
@@ -654,8 +655,6 @@ class HubServer:
                 if sub.ref is not None:
                     msg["ref"] = sub.ref
                 results.append(("duplicate", hub.dumps(msg)))
-            elif o.diff is None and o.stored is not None and o.stored.seq in seen:
-                results.append(("followed", None))  # broadcast among the followed events
             elif o.diff is None:
                 results.append(("resync", None))
             else:
@@ -663,6 +662,10 @@ class HubServer:
                 msg = hub.event_message(o.stored.to_dict(), diff, o.report)
                 msg["timing"] = {
                     "compute_ms": round(o.compute_ms, 3),
+                    # received → its batch started (waiting behind the batch before)
+                    "queued_ms": round((t_start - t_recv) * 1000, 3),
+                    # the whole batch: every intent's compute and the one durable append
+                    "batch_ms": round((t_done - t_start) * 1000, 3),
                     # received → broadcast built (queue, compute, durable append, encoding)
                     "server_ms": round((time.perf_counter() - t_recv) * 1000, 3),
                     "batch": len(batch),

@@ -36,6 +36,7 @@ from events.schema import ValidEvent, upcast, validate_event
 from events.store import (
     CreatedDocument,
     Document,
+    PartlyStored,
     SeqConflict,
     Store,
     StoredEvent,
@@ -432,6 +433,8 @@ class LiveDocument:
         stored.
         """
         valid = [e if isinstance(e, ValidEvent) else validate_event(e) for e in events]
+        order = [v.event_id for v in valid]
+        retried: dict[str, StoredEvent] = {}  # already stored: answered as duplicates
         for attempt in range(attempts):
             if expected_seq is not None and expected_seq != self.head:
                 self.catch_up()
@@ -452,13 +455,24 @@ class LiveDocument:
                     valid,
                     base_head if expected_seq is None else expected_seq,
                     state_hashes=[state_hash(s) for s in states],
+                    partial=False,
                 )
             except SeqConflict:
                 self.catch_up()
                 if expected_seq is not None or attempt == attempts - 1:
                     raise
                 continue
-            return self._settle(stored, base_head, states, diffs, reports)
+            except PartlyStored as exc:
+                # The States above assumed the stored ones apply again: without them.
+                retried.update(exc.stored)
+                valid = [v for v in valid if v.event_id not in exc.stored]
+                continue
+            applied = self._settle(stored, base_head, states, diffs, reports)
+            if not retried:
+                return applied
+            by_id = {a.event.event_id: a for a in applied}
+            by_id.update({i: Applied(e, None, None, duplicate=True) for i, e in retried.items()})
+            return [by_id[i] for i in order]
         raise AssertionError("unreachable")
 
     def _settle(self, stored, base_head, states, diffs, reports) -> list[Applied]:

@@ -29,7 +29,7 @@ import threading
 import time
 import uuid
 import zipfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -179,6 +179,19 @@ class EventIdConflict(StoreError):
     def __init__(self, event_id: str, reason: str):
         self.event_id = event_id
         super().__init__(f"event_id {event_id} is already stored with {reason}")
+
+
+class PartlyStored(StoreError):
+    """A batch in which some events are already stored and others are not, refused as a whole
+    (``append(..., partial=False)``): the caller computed the new events' state hashes as if
+    the stored ones came before them in this batch, which they do not. ``stored``: event id →
+    the stored event."""
+
+    def __init__(self, doc_id: str, stored: dict):
+        self.doc_id, self.stored = doc_id, stored
+        super().__init__(
+            f"document {doc_id}: {len(stored)} event(s) of the batch are already stored"
+        )
 
 
 class SnapshotMismatch(StoreError):
@@ -683,6 +696,7 @@ class Store:
         expected_seq: int | None,
         *,
         state_hashes: Sequence[str],
+        partial: bool = True,
     ) -> list[StoredEvent]:
         """Append a batch atomically; returns the stored events in the order given.
 
@@ -691,7 +705,26 @@ class Store:
         built on (``None``: append at whatever the head is). Events already stored (same id and
         content) come back as stored and are not appended again; if every event is such a
         duplicate, ``expected_seq`` is not checked, so a retry after a lost reply succeeds.
+        ``partial=False``: a batch mixing stored and new events raises :class:`PartlyStored`
+        with nothing appended (for callers whose hashes assumed every event applies).
         """
+        valid = self._check_batch(events_, state_hashes)
+        if not valid:
+            return []
+        now = _now()
+        stored = self._append_fast(doc_id, valid, expected_seq, state_hashes, now)
+        if stored is not None:
+            return stored
+        return self._retrying(
+            lambda conn: self._append_careful(
+                conn, doc_id, valid, expected_seq, state_hashes, now, partial
+            )
+        )
+
+    @staticmethod
+    def _check_batch(
+        events_: Sequence[ValidEvent | Mapping[str, Any]], state_hashes: Sequence[str]
+    ) -> list[ValidEvent]:
         valid = [e if isinstance(e, ValidEvent) else validate_event(e) for e in events_]
         if len(state_hashes) != len(valid):
             raise StoreError(f"{len(valid)} events but {len(state_hashes)} state hashes")
@@ -704,15 +737,7 @@ class Store:
                 raise StoreError(f"events[{i}]: state_hash must be a non-empty string")
         if len({v.event_id for v in valid}) != len(valid):
             raise EventValidationError(None, "event_id", "the same event_id twice in one batch")
-        if not valid:
-            return []
-        now = _now()
-        stored = self._append_fast(doc_id, valid, expected_seq, state_hashes, now)
-        if stored is not None:
-            return stored
-        return self._retrying(
-            lambda conn: self._append_careful(conn, doc_id, valid, expected_seq, state_hashes, now)
-        )
+        return valid
 
     def _append_fast(
         self,
@@ -751,6 +776,37 @@ class Store:
             return None
         return [_stored_new(r, v.payload) for r, v in zip(rows, valid, strict=True)]
 
+    @contextmanager
+    def locked(self, doc_id: str) -> Iterator[Callable[..., list[StoredEvent]]]:
+        """Hold the document's write lock for a read-compute-append that must not lose a race.
+
+        Yields ``append(events, expected_seq, state_hashes=…, partial=…)``, which appends
+        inside the locked transaction (committed when the block ends, rolled back if it
+        raises). While held, no other writer — in this process or another — can append to the
+        document, so events read meanwhile (:meth:`read`) are the head. For a writer whose
+        optimistic appends keep losing to others: slower, but it always gets through. SQLite
+        locks the whole database (``BEGIN IMMEDIATE``); PostgreSQL the document's row.
+        """
+        with self._write() as conn:
+            if self.engine.dialect.name == "postgresql":
+                conn.execute(_SELECT_HEAD.with_for_update(), {"d": doc_id})
+
+            def append(
+                events_: Sequence[ValidEvent | Mapping[str, Any]],
+                expected_seq: int | None,
+                *,
+                state_hashes: Sequence[str],
+                partial: bool = True,
+            ) -> list[StoredEvent]:
+                valid = self._check_batch(events_, state_hashes)
+                if not valid:
+                    return []
+                return self._append_careful(
+                    conn, doc_id, valid, expected_seq, state_hashes, _now(), partial
+                )
+
+            yield append
+
     def _bump_head(
         self, conn: Connection, doc_id: str, n: int, expected_seq: int | None
     ) -> int | None:
@@ -777,6 +833,7 @@ class Store:
         expected_seq: int | None,
         state_hashes: Sequence[str],
         now: str,
+        partial: bool = True,
     ) -> list[StoredEvent]:
         ids = [v.event_id for v in valid]
         existing = {r.event_id: r for r in conn.execute(_SELECT_BY_IDS, {"ids": ids})}
@@ -794,6 +851,8 @@ class Store:
                 v.payload_json,
             ):
                 raise EventIdConflict(v.event_id, f"a different {row.type} payload (seq {row.seq})")
+        if fresh and existing and not partial:
+            raise PartlyStored(doc_id, {i: _stored(r) for i, r in existing.items()})
         if fresh:
             first = self._bump_head(conn, doc_id, len(fresh), expected_seq)
             if first is None:

@@ -239,6 +239,24 @@ def test_two_live_documents_catch_up_on_conflict(store):
     assert state_hash(a.state) == replay(store, a.doc_id).state_hash
 
 
+def test_a_retried_event_among_new_ones_is_answered_as_a_duplicate_and_the_log_verifies(store):
+    # A retried undo in front of a new redo: applying the undo again would make the redo
+    # restore 0.3 instead of 0.6, and store that State's hash.
+    def history(i, kind):
+        return {"type": kind, "payload": {}, "event_id": eid(kind, i)}
+
+    live, _ = LiveDocument.create(store, IMAGE)
+    live.submit([lam_event(1, 0.3), lam_event(2, 0.6)])
+    undo = live.submit([history(3, "undo")])
+    assert live.state.content.lam == 0.3
+    out = live.submit([history(3, "undo"), history(4, "redo")])
+    assert out[0].duplicate and out[0].event == undo[0].event
+    assert not out[1].duplicate and out[1].event.seq == 5 and live.head == 5
+    assert live.state.content.lam == 0.6
+    r = replay(store, live.doc_id)  # every stored hash checked
+    assert r.state_hash == state_hash(live.state)
+
+
 def test_time_travel_reuses_recent_states(store):
     live = _session(store, n=12, every=5)  # 16 events, snapshots at 5, 10, 15
     a = live.state_at(12)

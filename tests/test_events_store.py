@@ -16,6 +16,7 @@ from events.schema import EventValidationError
 from events.store import (
     DocumentNotFound,
     EventIdConflict,
+    PartlyStored,
     SeqConflict,
     SnapshotMismatch,
     Store,
@@ -302,3 +303,42 @@ def test_processes_opening_a_new_database_at_once_migrate_it_once(new_url):
     assert migrations.current_revision(store.engine) == migrations.HEAD
     assert store.create_document(image=b"x", params={}, state_hash="h").event.seq == 1
     store.close()
+
+
+def test_a_batch_mixing_stored_and_new_events_can_be_refused_whole(store, doc):
+    # The new events' hashes were computed as if the stored one applied again in this batch.
+    d = doc.document.doc_id
+    old = store.append(d, [ev(0)], 1, state_hashes=["a"])
+    with pytest.raises(PartlyStored) as err:
+        store.append(d, [ev(0), ev(1)], 2, state_hashes=["a", "b"], partial=False)
+    assert err.value.stored == {ev(0)["event_id"]: old[0]}
+    assert seqs(store, d) == [1, 2]
+    # All of them stored already is a plain retry, even with partial=False.
+    assert store.append(d, [ev(0)], 1, state_hashes=["x"], partial=False) == old
+
+
+def test_locked_append_holds_other_writers_off_until_it_ends(store, doc, tmp_path):
+    import threading  # noqa: PLC0415
+
+    d = doc.document.doc_id
+    other = Store(store.url)  # another writer, as another process would be
+    done = threading.Event()
+    try:
+        with store.locked(d) as append:
+            t = threading.Thread(
+                target=lambda: (other.append(d, [ev(9)], None, state_hashes=["z"]), done.set())
+            )
+            t.start()
+            assert not done.wait(0.5), "another writer appended inside the lock"
+            assert store.read(d)[-1].seq == 1  # the head cannot move under the lock
+            out = append([ev(0)], 1, state_hashes=["a"])
+        t.join(30)
+        assert done.is_set()
+        assert out[0].seq == 2 and seqs(store, d) == [1, 2, 3]
+        # A block that raises stores nothing.
+        with pytest.raises(RuntimeError), store.locked(d) as append:
+            append([ev(1)], 3, state_hashes=["b"])
+            raise RuntimeError("the engine failed")
+        assert seqs(store, d) == [1, 2, 3]
+    finally:
+        other.close()

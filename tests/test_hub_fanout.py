@@ -193,8 +193,8 @@ def test_two_hub_processes_one_order_and_a_killed_hub_loses_nothing(backend, tmp
         assert len(set(ids)) == len(ids)
         sent = set().union(*(e.sent for e in everyone))
         assert acked_by_a <= set(ids), "an event A acknowledged is missing"
+        assert not any(e.client.errors for e in everyone), [e.client.errors for e in everyone]
         assert sent == set(ids[1:]), "every intent is stored exactly once"
-        assert not any(e.client.errors for e in everyone)
         truth = (await asyncio.to_thread(replay, store, doc_id)).state_hash
         for e in everyone:
             assert e.client.state.state_hash == truth, e.name
