@@ -165,13 +165,16 @@ def vpype_sort(paths: list[np.ndarray], two_opt: bool) -> tuple[float, float, fl
     import vpype as vp
     import vpype_cli
 
-    lc = vp.LineCollection([p[:, 0] + 1j * p[:, 1] for p in paths])
+    # vpype drops one-point lines (the painter's dabs): give them as two equal points, so
+    # that both sorters visit the same lines (checked below)
+    lc = vp.LineCollection([np.resize(p[:, 0] + 1j * p[:, 1], max(2, len(p))) for p in paths])
     doc = vp.Document()
     doc.add(lc, 1)
     t0, c0 = time.perf_counter(), time.process_time()
     out = vpype_cli.execute("linesort --two-opt" if two_opt else "linesort", doc)
     dt, dc = time.perf_counter() - t0, time.process_time() - c0
     lines = out.layers[1]
+    assert len(lines) == len(paths), (len(lines), len(paths))
     entries = np.array([ln[0] for ln in lines])
     exits = np.array([ln[-1] for ln in lines])
     return hops(entries, exits), dt, dc
@@ -224,6 +227,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     print(f"numba core loaded in {warm_up():.2f} s (it compiles on a machine's first run)")
     print("== ordering: pen-up travel (mm), planning time wall/CPU (s), same lines, same run ==")
+    print("   (issue 7's goal: ours/two-opt <= 0.9 with planning <= 2 s)")
     for r in bench_ordering(args.quick):
         line = (
             f"{r['case']:<20} {r['paths']:>6} paths  ours {r['ours']:7.0f} mm "
