@@ -247,8 +247,14 @@ def evaluate(variant: Callable, dataset, pool: Pool) -> dict:
     k = int(np.argmax(f))
     per_image_best = np.argmax(_prf(counts)[2], axis=1)
     ois_counts = counts[np.arange(len(dataset)), per_image_best].sum(axis=0)
+    # the 2-fold split used to choose constants honestly: even / odd images in id order
+    folds = [
+        float(_prf(counts[part].sum(axis=0))[2].max())
+        for part in (slice(0, None, 2), slice(1, None, 2))
+    ]
     return {
         "ods": float(f[k]),
+        "ods_folds": folds,
         "p": float(p[k]),
         "r": float(r[k]),
         "threshold": float(grid[idx[k]]),
@@ -318,6 +324,7 @@ def main(argv: list[str] | None = None) -> int:
                 line += (
                     f" ODS {r['ods']:.3f} (P {r['p']:.3f} R {r['r']:.3f} at {r['threshold']:.4g})"
                     f" OIS {r['ois']:.3f}  [bound {r['bound']:.3f}]"
+                    f"  folds {r['ods_folds'][0]:.3f}/{r['ods_folds'][1]:.3f}"
                     f"  {r['seconds'] * 1000:.0f} ms/img at BSDS size"
                 )
             if timing is not None and not getattr(variant, "is_binary", False):

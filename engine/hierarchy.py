@@ -20,6 +20,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from engine.errors import InputError
+from engine.spectral import region_spectral_boundaries
 
 
 @dataclass(frozen=True)
@@ -119,11 +120,60 @@ def _absorb_small_regions(tree, altitudes, rag, vertex_map, min_area: int):
 AUTO_MIN_AREA = 2e-4  # default smallest region, as a fraction of the image's pixels
 
 
+SPECTRAL_VECTORS = 16  # eigenvectors of the region graph's normalised cut
+SPECTRAL_RHO = 0.3  # intervening-contour softness of the region affinities (strength units)
+
+
+def spectral_mean_pb_hierarchy(graph, weights: np.ndarray, spectral: float = 0.0):
+    """Watershed regions of ``weights`` (4-adjacency edge weights) merged by average linkage of
+    their frontier means raised by the region graph's spectral boundary strength.
+
+    Average linkage over the watershed regions' adjacency graph, each frontier weighted by its
+    length, is what ``hg.mean_pb_hierarchy`` computes (without orientations); here a frontier's
+    value is mean + ``spectral`` · top · sPb, with top the largest frontier mean and sPb
+    :func:`engine.spectral.region_spectral_boundaries` in [0, 1]. Returns (tree, altitudes).
+    """
+    labels = hg.labelisation_watershed(graph, weights)
+    rag = hg.make_region_adjacency_graph_from_labelisation(graph, labels)
+    mean, length, area = _frontiers(rag, weights)
+    values = mean
+    if spectral:
+        values = mean + spectral * float(mean.max()) * _spb(rag, mean, length, area)
+    return hg.binary_partition_tree_average_linkage(rag, values, length)
+
+
+def _frontiers(rag, weights: np.ndarray):
+    """Per region-graph edge: mean weight and length of the frontier; per region: its area."""
+    mean = np.asarray(hg.rag_accumulate_on_edges(rag, hg.Accumulators.mean, weights))
+    ones = np.ones_like(weights)
+    length = np.asarray(hg.rag_accumulate_on_edges(rag, hg.Accumulators.sum, ones))
+    vertex_map = np.asarray(hg.CptRegionAdjacencyGraph.get_vertex_map(rag))
+    area = np.bincount(vertex_map, minlength=rag.num_vertices()).astype(np.float64)
+    return mean, length, area
+
+
+def _spb(rag, mean, length, area) -> np.ndarray:
+    src, dst = rag.edge_list()
+    return region_spectral_boundaries(src, dst, mean, length, area, SPECTRAL_VECTORS, SPECTRAL_RHO)
+
+
+def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
+    """Raise the leaf-boundary saliency of any hierarchy over watershed regions by their
+    spectral strength and rebuild it (for the multiscale mode, whose merges are not a single
+    average linkage)."""
+    rag = hg.CptHierarchy.get_leaf_graph(tree)
+    src, dst = rag.edge_list()
+    sal = np.asarray(altitudes, dtype=np.float64)[tree.lowest_common_ancestor(src, dst)]
+    mean, length, area = _frontiers(rag, weights)
+    return hg.bpt_canonical(rag, sal + spectral * float(sal.max()) * _spb(rag, mean, length, area))
+
+
 def build_hierarchy(
     strength: np.ndarray,
     orientation: np.ndarray | None = None,
     min_area: int | None = None,
     coarser: Sequence[np.ndarray] = (),
+    spectral: float = 0.0,
 ) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
 
@@ -154,6 +204,10 @@ def build_hierarchy(
         tree, altitudes = hg.multiscale_mean_pb_hierarchy(
             graph, weights, others, shape, edge_orientations=ori
         )
+        if spectral:
+            tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
+    elif spectral and ori is None:
+        tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral)
     else:
         tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
     altitudes = np.asarray(altitudes, dtype=np.float64)
