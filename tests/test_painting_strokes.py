@@ -133,11 +133,12 @@ def test_paint_is_deterministic_and_round_trips_json():
 
 def test_strokes_stay_on_the_canvas_and_are_sane():
     img = skimage.data.coffee()[::5, ::5]
-    sl = paint(img, PaintConfig(levels=16, grouping="cones"))
     h, w = img.shape[:2]
-    for s in sl:
-        assert (s.points[:, 0] >= -w * 0.05).all() and (s.points[:, 0] <= w * 1.05).all()
-        assert (s.points[:, 1] >= -h * 0.05).all() and (s.points[:, 1] <= h * 1.05).all()
+    for grouping in ("cones", "moments"):  # moment strokes' ends reach out: clipped at the edge
+        for s in paint(img, PaintConfig(levels=16, grouping=grouping)):
+            assert (s.points[:, 0] >= 0).all() and (s.points[:, 0] <= w).all()
+            assert (s.points[:, 1] >= 0).all() and (s.points[:, 1] <= h).all()
+    for s in paint(img, PaintConfig(levels=16, grouping="cones")):
         assert (s.widths > 0).all()
 
 

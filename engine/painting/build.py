@@ -10,15 +10,20 @@ from engine.painting.strokes import Stroke
 
 
 def build_strokes(
-    tok: tokens.Tokens, groups: grouping.Groups, cfg: PaintConfig, layer: int
+    tok: tokens.Tokens,
+    groups: grouping.Groups,
+    cfg: PaintConfig,
+    layer: int,
+    canvas: tuple[int, int] | None = None,
 ) -> list[Stroke]:
     """Centre lines, widths and colours of all grouped strokes, computed on flat arrays.
 
     Moment strokes (thesis 7.1): token centroids are the control polygon of a B-spline, token
     widths its width coefficients, and the polygon is extended at both ends; a stroke of one
     token spans that token's major axis. Cone strokes (and ungrouped ones) use the ridge points
-    directly. A stroke of a lone orphan point is a dab: a disc of its width. Returns the
-    strokes in painting order.
+    directly. A stroke of a lone orphan point is a dab: one point, a disc of its width.
+    canvas: (H, W) px; centre lines are clipped to [0, W] x [0, H] (an extended end stops at
+    the edge: machines refuse points off their bed). Returns the strokes in painting order.
     """
     n = len(groups)
     if n == 0:
@@ -50,19 +55,20 @@ def build_strokes(
         parts.append((np.flatnonzero(keep), all_xy[src][sel], all_w[src][sel], off))
     d = np.flatnonzero(dab)
     if len(d):
-        # A dab is a touch of the brush: two equal points, which the renderer draws as a disc
-        # of the width (a stroke as long as it is wide tapers to a lens covering about half
-        # of that disc, leaving bare canvas around every lone orphan).
+        # A dab is a touch of the brush: one point, which the renderer draws as a disc of the
+        # width and a plotter as a dot (a stroke as long as it is wide tapers to a lens
+        # covering about half of that disc, leaving bare canvas around every lone orphan).
         c, w = tok.pos[first_tok[d]], tok.width[first_tok[d]]
-        pts = np.stack([c, c], 1).reshape(-1, 2)
-        parts.append((d, pts, np.repeat(w, 2), np.arange(0, 2 * len(d) + 1, 2)))
+        parts.append((d, c.copy(), w.copy(), np.arange(len(d) + 1)))
     out: list[Stroke | None] = [None] * n
     broad = np.zeros(n)  # the painting-order keys: widest width, first point
     head = np.zeros((n, 2))
     for which, pts, wid, off in parts:
         if len(which) == 0:
             continue
-        pts, wid = curves.widest_first_all(pts, wid * cfg.width_scale, off)
+        if canvas is not None:
+            pts = np.clip(pts, 0.0, [float(canvas[1]), float(canvas[0])])
+        pts, wid = curves.widest_first_all(pts, brush_widths(wid, cfg), off)
         pts = np.round(pts, 3) + 0.0
         wid = np.round(wid, 3) + 0.0
         # Python's round of each stroke's widest width (to 0.1 px, as painters sort brushes).
@@ -72,10 +78,34 @@ def build_strokes(
         for k, s in enumerate(which.tolist()):
             lo, hi = off[k], off[k + 1]
             out[s] = Stroke.trusted(pts[lo:hi], wid[lo:hi], tuple(rgb[k]), layer, int(segment[s]))
-    # Painting order: broad strokes first, details over them (block in, then refine); ties
-    # broken by segment and position so the order is total and deterministic.
-    order = np.lexsort((head[:, 1], head[:, 0], segment, -broad))
-    return [out[i] for i in order.tolist()]
+    return [out[i] for i in _order(broad, segment, head).tolist()]
+
+
+def _order(broad: np.ndarray, segment: np.ndarray, head: np.ndarray) -> np.ndarray:
+    """Painting order: broad strokes first, details over them (block in, then refine); ties
+    broken by segment and position so the order is total and deterministic."""
+    return np.lexsort((head[:, 1], head[:, 0], segment, -broad))
+
+
+def painting_order(strokes: list[Stroke]) -> list[Stroke]:
+    """Strokes sorted as :func:`build_strokes` returns them (by their widest width to 0.1 px,
+    widest first, then segment, then first point)."""
+    if not strokes:
+        return strokes
+    n_pts = np.array([len(s.points) for s in strokes], np.int64)
+    off = np.concatenate([[0], np.cumsum(n_pts)[:-1]])
+    wmax = np.maximum.reduceat(np.concatenate([s.widths for s in strokes]), off)
+    broad = np.array([round(v, 1) for v in wmax.tolist()])
+    head = np.array([s.points[0] for s in strokes])
+    segment = np.array([s.segment for s in strokes], np.int64)
+    return [strokes[i] for i in _order(broad, segment, head).tolist()]
+
+
+def brush_widths(widths: np.ndarray, cfg: PaintConfig) -> np.ndarray:
+    """Brush width for medial widths (px): ``width_scale`` times wider, but at most
+    ``max_overlap`` px wider on each side (a broad brush 1.5 times a 200 px segment would
+    spill 50 px over its neighbours)."""
+    return np.minimum(widths * cfg.width_scale, widths + 2 * cfg.max_overlap)
 
 
 def _moment_curves(tok, flat, g_off, sizes, which, cfg):
@@ -105,11 +135,11 @@ def _moment_curves(tok, flat, g_off, sizes, which, cfg):
     d0 /= np.maximum(np.hypot(d0[:, 0], d0[:, 1]), 1e-9)[:, None]
     d1 /= np.maximum(np.hypot(d1[:, 0], d1[:, 1]), 1e-9)[:, None]
     # The brush's round tip spends its first half width growing, so the end points go out by
-    # the brush's half width (``width_scale`` x the token's) past where the ridge ends: the tip
-    # then covers the segment's end instead of stopping short of it (measured +0.6 to +1.4 dB
-    # PSNR at 512 px over reaching out by the token's half width alone).
-    head_reach = tok.length[t0] / 2 + cfg.width_scale * tok.width[t0] / 2
-    tail_reach = tok.length[t1] / 2 + cfg.width_scale * tok.width[t1] / 2
+    # the brush's half width past where the ridge ends: the tip then covers the segment's end
+    # instead of stopping short of it (measured +0.6 to +1.4 dB PSNR at 512 px over reaching
+    # out by the token's half width alone).
+    head_reach = tok.length[t0] / 2 + brush_widths(tok.width[t0], cfg) / 2
+    tail_reach = tok.length[t1] / 2 + brush_widths(tok.width[t1], cfg) / 2
     head = tok.pos[t0] + d0 * head_reach[:, None]
     tail = tok.pos[t1] + d1 * tail_reach[:, None]
     is_head = cj == 0

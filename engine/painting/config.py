@@ -43,11 +43,17 @@ class PaintConfig:
     cross_region: bool = False
     cross_region_color: float = 24.0
     sample_step: float = 2.0
+    # Widen strokes (by at most max(3 px, half their radius)) where they leave pixels of their
+    # own segment bare, so plain paper does not show between them (``gaps``).
+    cover_gaps: bool = True
     # Rendering. The brush is wider than the medial axis's inscribed disc by ``width_scale``:
     # the strict ridge set misses corners and the Filbert tips taper, and painters overlap
     # strokes (1.5 measured +2 dB PSNR over 1.0 on chelsea at 48 levels, same strokes).
     alpha: float = 0.85
     width_scale: float = 1.5
+    # ... but at most this many px wider on each side: 1.5 times a 200 px wide segment would
+    # spill 50 px over its neighbours (12 measured +0.5 to +1.4 dB at 1024 px, 12 levels).
+    max_overlap: float = 12.0
     taper_off: float = 1.0
     color_jitter: float = 0.03
     ridge: float = 0.12
@@ -158,9 +164,11 @@ def _validate(c: PaintConfig) -> None:
         isinstance(c.cross_region, bool), "cross_region", "must be true or false", c.cross_region
     )
     num("cross_region_color", 0.0, 255.0)
+    _check(isinstance(c.cover_gaps, bool), "cover_gaps", "must be true or false", c.cover_gaps)
     num("sample_step", 0.25, 50.0)
     num("alpha", 0.0, 1.0, lo_open=True)
     num("width_scale", 0.1, 10.0)
+    num("max_overlap", 0.0, 1000.0)
     num("taper_off", 0.0, 10.0)
     num("color_jitter", 0.0, 1.0)
     num("ridge", 0.0, 1.0)

@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from engine.errors import InputError
-from engine.painting import grouping, segmentation, tokens
+from engine.painting import gaps, grouping, segmentation, tokens
 from engine.painting.axes import Progress, segment_axes
-from engine.painting.build import build_strokes
+from engine.painting.build import build_strokes, painting_order
 from engine.painting.config import PaintConfig
 from engine.painting.strokes import Stroke, StrokeList
 
@@ -70,7 +70,12 @@ def strokes_from_labels(
         groups = grouping.group_none(tok)
     if progress:
         progress(0.9, f"building {len(groups)} strokes")
-    return build_strokes(tok, groups, config, layer)  # in painting order
+    made = build_strokes(tok, groups, config, layer, labels.shape)  # in painting order
+    if config.cover_gaps:
+        if progress:
+            progress(0.95, "covering gaps")
+        made = painting_order(gaps.cover_gaps(made, labels, config.taper_off))
+    return made
 
 
 def _background(image: np.ndarray, config: PaintConfig) -> tuple[int, int, int]:
