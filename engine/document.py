@@ -29,7 +29,7 @@ from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
 from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
 
-ENGINE_VERSION = "2"  # 2: Pb-family built-in detector, small-region absorption
+ENGINE_VERSION = "3"  # 2: Pb-family detector, small-region absorption; 3: spectral merge order
 
 
 @dataclass(frozen=True)

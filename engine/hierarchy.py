@@ -6,6 +6,11 @@ super-pixels of the edge map (the *leaf regions*); the ultrametric strength of t
 between two adjacent leaf regions is the altitude at which they merge. Thresholding that
 strength at any λ yields a partition into closed regions. Regions smaller than ``min_area``
 pixels (slivers on the flanks of strong edges) are absorbed into their most similar neighbour.
+
+By default the merge order is globalised as gPb does (its "sPb"): each frontier's mean
+strength is raised by the normalised-cut boundary strength of the watershed regions
+(:mod:`engine.spectral`), so boundaries that split the image into large parts outrank locally
+strong but enclosed ones; on BSDS500 that raised ODS 0.601 → 0.611 (BENCHMARKS.md).
 """
 
 from __future__ import annotations
@@ -120,8 +125,11 @@ def _absorb_small_regions(tree, altitudes, rag, vertex_map, min_area: int):
 AUTO_MIN_AREA = 2e-4  # default smallest region, as a fraction of the image's pixels
 
 
-SPECTRAL_VECTORS = 16  # eigenvectors of the region graph's normalised cut
-SPECTRAL_RHO = 0.3  # intervening-contour softness of the region affinities (strength units)
+# The spectral step's constants, chosen by 2-fold cross-validation on the BSDS500 sample (see
+# BENCHMARKS.md): weight of sPb against the frontier mean, eigenvectors, affinity softness.
+SPECTRAL_WEIGHT = 0.25
+SPECTRAL_VECTORS = 8
+SPECTRAL_RHO = 0.3
 
 
 def spectral_mean_pb_hierarchy(graph, weights: np.ndarray, spectral: float = 0.0):
@@ -137,7 +145,7 @@ def spectral_mean_pb_hierarchy(graph, weights: np.ndarray, spectral: float = 0.0
     rag = hg.make_region_adjacency_graph_from_labelisation(graph, labels)
     mean, length, area = _frontiers(rag, weights)
     values = mean
-    if spectral:
+    if spectral and len(mean):
         values = mean + spectral * float(mean.max()) * _spb(rag, mean, length, area)
     return hg.binary_partition_tree_average_linkage(rag, values, length)
 
@@ -162,6 +170,8 @@ def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
     spectral strength and rebuild it (for the multiscale mode, whose merges are not a single
     average linkage)."""
     rag = hg.CptHierarchy.get_leaf_graph(tree)
+    if rag.num_edges() == 0:
+        return tree, altitudes
     src, dst = rag.edge_list()
     sal = np.asarray(altitudes, dtype=np.float64)[tree.lowest_common_ancestor(src, dst)]
     mean, length, area = _frontiers(rag, weights)
@@ -173,7 +183,7 @@ def build_hierarchy(
     orientation: np.ndarray | None = None,
     min_area: int | None = None,
     coarser: Sequence[np.ndarray] = (),
-    spectral: float = 0.0,
+    spectral: float = SPECTRAL_WEIGHT,
 ) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
 
@@ -187,6 +197,10 @@ def build_hierarchy(
     ``strength`` (see :func:`engine.edges.coarser_strengths`). Given, the hierarchy is the
     multiscale mean-pb one (Pont-Tuset et al., MCG): each scale's hierarchy is aligned to the
     fine leaves and their saliencies averaged — better boundaries, about 3× the cost.
+    ``spectral``: weight of the spectral (normalised-cut) boundary strength of the watershed
+    regions added to each frontier's mean strength before merging (0: plain mean-pb; see
+    :func:`spectral_mean_pb_hierarchy`); with ``orientation`` or ``coarser`` it is added to
+    the finished hierarchy's leaf-boundary saliencies instead, and the tree rebuilt.
     """
     _check(strength, orientation)
     if min_area is None:
@@ -206,10 +220,12 @@ def build_hierarchy(
         )
         if spectral:
             tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
-    elif spectral and ori is None:
+    elif ori is None:
         tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral)
     else:
         tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
+        if spectral:
+            tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
     altitudes = np.asarray(altitudes, dtype=np.float64)
     rag = hg.CptHierarchy.get_leaf_graph(tree)
     vertex_map = np.asarray(hg.CptRegionAdjacencyGraph.get_vertex_map(rag))

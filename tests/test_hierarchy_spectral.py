@@ -73,7 +73,7 @@ def test_average_linkage_is_the_mean_pb_hierarchy():
 def test_spectral_hierarchy_keeps_the_invariants_and_the_shapes():
     img, truth = shapes_image(seed=2)
     s = edges.edge_strength(img)
-    h = build_hierarchy(s, spectral=0.25)
+    h = build_hierarchy(s)  # the spectral merge order is the default
     check_fields(h, s.shape)
     regions = cut_with(h, 5)
     assert regions is not None
@@ -81,10 +81,10 @@ def test_spectral_hierarchy_keeps_the_invariants_and_the_shapes():
         t = truth == k
         r = regions == np.bincount(regions[t]).argmax()
         assert (t & r).sum() / (t | r).sum() > 0.97, k
-    again = build_hierarchy(s, spectral=0.25)
+    again = build_hierarchy(s)
     np.testing.assert_array_equal(h.pair_strength, again.pair_strength)
-    # the spectral term changes the merge order, not the leaves
-    plain = build_hierarchy(s)
+    # the spectral term changes the merge order, not the watershed leaves
+    h, plain = build_hierarchy(s, min_area=0), build_hierarchy(s, min_area=0, spectral=0.0)
     np.testing.assert_array_equal(h.labels, plain.labels)
     assert not np.array_equal(h.pair_strength, plain.pair_strength)
 
@@ -94,5 +94,7 @@ def test_spectral_hierarchy_keeps_the_invariants_and_the_shapes():
 def test_random_maps_give_valid_spectral_hierarchies(h_, w_, seed):
     rng = np.random.default_rng(seed)
     s = rng.random((h_, w_)).astype(np.float32)
-    h = build_hierarchy(s, min_area=0, spectral=0.5)
-    check_fields(h, s.shape)
+    check_fields(build_hierarchy(s, min_area=0, spectral=0.5), s.shape)
+    # the post-hoc form (orientation given) keeps the invariants too
+    theta = rng.random((h_, w_)).astype(np.float32) * np.pi
+    check_fields(build_hierarchy(s, theta, min_area=0, spectral=0.5), s.shape)
