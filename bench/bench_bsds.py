@@ -19,8 +19,10 @@ assignment); the exact matching runs on the 7 around the bound's best, widened w
 best sits on the window's edge.
 
 Baselines in the same run: Canny (an edge map, no hierarchy: hysteresis thresholds swept) and a
-plain Lab-gradient OWT-UCM. Timings: edges + hierarchy at longest side 1024 on skimage.data
-coffee, chelsea and astronaut (median of 3 runs each).
+plain Lab-gradient OWT-UCM (mean-pb, no spectral step, no small-region absorption). "folds" is
+the ODS of the even / odd images (id order) alone: the 2-fold split on which the hierarchy's
+spectral constants were chosen (fit on one half, checked on the other). Timings: edges +
+hierarchy at longest side 1024 on skimage.data coffee, chelsea and astronaut (median of 3).
 """
 
 from __future__ import annotations
@@ -120,14 +122,14 @@ class Canny:
 
 
 class Multiscale(ucm_of):
-    """The opt-in quality mode: the default map plus one at 0.7× scale, aligned and averaged."""
+    """The "best" quality mode: the default map plus one at 0.7× scale, aligned and averaged."""
 
-    def __init__(self):
-        super().__init__(lambda im: edges.edge_strength(im))
+    def __init__(self, **hier_kw):
+        super().__init__(lambda im: edges.edge_strength(im), **hier_kw)
 
     def prepare(self, image: np.ndarray):
         coarser = edges.coarser_strengths(image, (0.7,))
-        return build_hierarchy(edges.edge_strength(image), coarser=coarser)
+        return build_hierarchy(edges.edge_strength(image), coarser=coarser, **self.hier_kw)
 
 
 def _builtin(**pb):
@@ -136,11 +138,13 @@ def _builtin(**pb):
 
 VARIANTS: dict[str, Callable] = {
     "canny": Canny(),
-    "lab-gradient owt-ucm": ucm_of(lab_gradient, min_area=0),
+    "lab-gradient owt-ucm": ucm_of(lab_gradient, min_area=0, spectral=0.0),
     "builtin (default)": ucm_of(_builtin()),
+    "builtin no spectral": ucm_of(_builtin(), spectral=0.0),
     "builtin min_area=0": ucm_of(_builtin(), min_area=0),
     "builtin + seed re-weighting mix=0.5": ucm_of(_builtin(mix=0.5)),
-    "builtin multiscale 0.7": Multiscale(),
+    "builtin multiscale 0.7 (best)": Multiscale(),
+    "builtin multiscale 0.7 no spectral": Multiscale(spectral=0.0),
 }
 
 
