@@ -216,8 +216,12 @@ def test_two_hub_processes_one_order_and_a_killed_hub_loses_nothing(backend, tmp
             store.close()
 
 
-@pytest.mark.parametrize("backend", [b for b in BACKENDS if b != "sqlite"])
-def test_an_append_commits_a_notification_naming_the_document_and_head(backend, tmp_path):
+#: NOTIFY exists on PostgreSQL only: these run where the suites run on it (``.ci/run``).
+PG_ONLY = [b for b in BACKENDS if b != "sqlite"]
+
+
+@pytest.mark.parametrize("backend", PG_ONLY)
+def _test_an_append_commits_a_notification_naming_the_document_and_head(backend, tmp_path):
     import psycopg  # noqa: PLC0415
 
     with database_url(backend, tmp_path) as url, Store(url) as store:
@@ -244,8 +248,8 @@ def test_an_append_commits_a_notification_naming_the_document_and_head(backend, 
     assert seqs[0] == 1 and seqs[-1] == 4 and seqs == sorted(set(seqs))
 
 
-@pytest.mark.parametrize("backend", [b for b in BACKENDS if b != "sqlite"])
-def test_a_hub_whose_listen_connection_drops_reconnects_and_misses_nothing(backend, tmp_path):
+@pytest.mark.parametrize("backend", PG_ONLY)
+def _test_a_hub_whose_listen_connection_drops_reconnects_and_misses_nothing(backend, tmp_path):
     from sqlalchemy import text  # noqa: PLC0415
 
     async def go(server, other: Store) -> None:
@@ -281,3 +285,12 @@ def test_a_hub_whose_listen_connection_drops_reconnects_and_misses_nothing(backe
     with database_url(backend, tmp_path) as url, Store(url) as other:
         with ServerThread(url, poll_interval=30.0) as server:
             asyncio.run(asyncio.wait_for(go(server, other), 60))
+
+
+if PG_ONLY:  # collected only with a PostgreSQL to run on (no empty parametrization, no skip)
+    test_an_append_commits_a_notification_naming_the_document_and_head = (
+        _test_an_append_commits_a_notification_naming_the_document_and_head
+    )
+    test_a_hub_whose_listen_connection_drops_reconnects_and_misses_nothing = (
+        _test_a_hub_whose_listen_connection_drops_reconnects_and_misses_nothing
+    )

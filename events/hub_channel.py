@@ -1,0 +1,194 @@
+"""The hub's per-connection and per-document state: a client's bounded send queue and writer,
+and a document's channel (its LiveDocument, subscribers, and what was last published).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections import deque
+from typing import TYPE_CHECKING, Any
+
+from websockets.asyncio.server import ServerConnection
+from websockets.exceptions import ConnectionClosed
+
+from engine.document import State
+from engine.errors import InputError
+from events import hub
+from events.replay import Followed, LiveDocument
+from events.schema import EventValidationError
+from events.store import EventIdConflict, SeqConflict
+
+if TYPE_CHECKING:
+    from events.hub_server import HubServer
+
+log = logging.getLogger("brushgraph.hub")
+
+
+def error_for(exc: Exception, ref: Any) -> dict:
+    """The typed protocol error for a failed commit."""
+    if isinstance(exc, SeqConflict):
+        return hub.error("stale", str(exc), ref=ref, head=exc.head)
+    if isinstance(exc, EventIdConflict):
+        return hub.error("event_id_conflict", str(exc), ref=ref)
+    if isinstance(exc, EventValidationError):
+        return hub.error("invalid_event", str(exc), ref=ref, field=exc.field)
+    if isinstance(exc, InputError):
+        return hub.error("rejected", str(exc), ref=ref)
+    return hub.error("internal", str(exc), ref=ref)
+
+
+class Client:
+    """A joined or joining websocket: its session, bounded send queue and writer task."""
+
+    def __init__(self, ws: ServerConnection, session: hub.Session, server: HubServer):
+        self.ws, self.session, self.server = ws, session, server
+        self.queue: deque[str] = deque()
+        self.queued_bytes = 0
+        self.wake = asyncio.Event()
+        self.drained = asyncio.Event()
+        self.drained.set()
+        self.lagging = False
+        self.lag_since = 0.0
+        self.resyncs = 0
+        self.channel: Channel | None = None
+        self.cursor: tuple[float, float] | None = None
+
+    def write_buffer(self) -> int:
+        t = self.ws.transport
+        return t.get_write_buffer_size() if t is not None and not t.is_closing() else 0
+
+    def enqueue(self, text: str, *, droppable: bool = False) -> None:
+        """Queue ``text`` without ever waiting. Over the limit: drop it (``droppable``, e.g. a
+        cursor) or mark the client lagging (it will get a resync instead of what it missed)."""
+        if self.lagging:
+            return
+        lim = self.session.limits
+        over = (
+            len(self.queue) >= lim.send_queue_messages
+            or self.queued_bytes + self.write_buffer() + len(text) > lim.send_queue_bytes
+        )
+        # A lone message always goes (a big welcome must not count as lagging).
+        if over and (self.queue or self.write_buffer() > 0):
+            if droppable:
+                return
+            self.lagging, self.lag_since = True, time.monotonic()
+            self.queue.clear()
+            self.queued_bytes = 0
+            self.wake.set()
+            log.info("client %s lagging: queue dropped, resync pending", self.session.peer)
+            return
+        self.queue.append(text)
+        self.queued_bytes += len(text)
+        self.drained.clear()
+        self.wake.set()
+
+    async def writer(self) -> None:
+        try:
+            while True:
+                await self.wake.wait()
+                self.wake.clear()
+                while self.queue:
+                    text = self.queue.popleft()
+                    self.queued_bytes -= len(text)
+                    await self.ws.send(text)
+                if self.lagging:
+                    await self._resync()
+                if not self.queue:
+                    self.drained.set()
+        except ConnectionClosed:
+            pass
+        finally:
+            self.drained.set()
+
+    async def _resync(self) -> None:
+        low = self.session.limits.send_queue_bytes // 4
+        while self.write_buffer() > low:
+            await asyncio.sleep(0.02)
+        ch = self.channel
+        if ch is None:
+            self.lagging = False
+            return
+        # Taken and un-flagged in one step of the loop: every later broadcast has a later seq.
+        text = hub.dumps({"type": "resync", "state": ch.state_dict()})
+        self.lagging = False
+        self.resyncs += 1
+        await self.ws.send(text)
+
+
+class Channel:
+    """An open document: the LiveDocument, its subscribers, and what was last published."""
+
+    def __init__(self, live: LiveDocument, limits: hub.Limits):
+        self.live = live
+        self.base = live.base
+        self.doc_id = live.doc_id
+        self.pending: deque[tuple[Client, hub.Submit, float]] = deque()
+        # Another process appended (a notification or the poll said so): the committer folds
+        # those events in and broadcasts them.
+        self.behind = False
+        self.arrived = asyncio.Event()  # set by each new intent (wakes a pipelined committer)
+        self.committer: asyncio.Task | None = None
+        self.snapshots_due: list = []
+        self.snapshotter: asyncio.Task | None = None
+        self.clients: dict[str, Client] = {}
+        # The published State (what subscribers have been told), updated only in the loop.
+        self.seq: int = live.head
+        self.state: State = live.state
+        self.buffer: deque[tuple[int, str]] = deque(maxlen=limits.replay_buffer)
+        self._base_text: str | None = None
+        self._state_cache: tuple[int, dict] | None = None
+
+    @property
+    def base_text(self) -> str:
+        if self._base_text is None:
+            self._base_text = hub.dumps(hub.encode_base(self.base))
+        return self._base_text
+
+    def state_dict(self) -> dict:
+        if self._state_cache is None or self._state_cache[0] != self.seq:
+            self._state_cache = (self.seq, hub.encode_state(self.base, self.state, self.seq))
+        return self._state_cache[1]
+
+    def missed_since(self, last_seq: int) -> list[str] | None:
+        """The broadcasts after ``last_seq``, or None when the buffer no longer has them all."""
+        if last_seq > self.seq:
+            return None
+        if last_seq == self.seq:
+            return []
+        if not self.buffer or self.buffer[0][0] > last_seq + 1:
+            return None
+        return [text for seq, text in self.buffer if seq > last_seq]
+
+    def publish(self, seq: int, state: State, text: str) -> None:
+        self.seq, self.state = seq, state
+        self.buffer.append((seq, text))
+        for c in list(self.clients.values()):
+            c.enqueue(text)
+
+    def others(self, peer: str):
+        return [c for p, c in self.clients.items() if p != peer]
+
+    def peers(self) -> list[dict]:
+        return [peer_info(c) for c in self.clients.values()]
+
+
+def followed_broadcast(ch: Channel, f: Followed) -> tuple[int, State, str]:
+    """The broadcast of an event another process appended (as its own hub sent it, less the
+    timing, which was that hub's)."""
+    diff = None
+    if f.diff is not None:
+        diff = hub.encode_diff(ch.base, f.before, f.after, f.diff, f.event.state_hash)
+    return f.event.seq, f.after, hub.dumps(hub.event_message(f.event.to_dict(), diff, f.report))
+
+
+def peer_info(c: Client) -> dict:
+    s = c.session
+    return {
+        "peer": s.peer,
+        "name": s.name,
+        "colour": s.colour,
+        "access": s.access,
+        "cursor": list(c.cursor) if c.cursor else None,
+    }

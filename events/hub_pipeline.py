@@ -1,0 +1,237 @@
+"""The hub's committer per document: intents queued in arrival order, applied and appended in
+group commits, pipelined two deep, and broadcast in seq order (a mixin of
+:class:`events.hub_server.HubServer`; the commit semantics are :mod:`events.hub_commit`'s).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from typing import Any
+
+from engine.document import State
+from events import hub
+from events.hub_channel import Channel, Client, error_for, followed_broadcast
+from events.hub_commit import Prepared, commit, due_snapshots, prepare, settle, write_snapshots
+from events.replay import Followed
+from events.store import EventIdConflict, PartlyStored, SeqConflict
+
+log = logging.getLogger("brushgraph.hub")
+
+#: Most intents committed in one transaction.
+MAX_BATCH = 64
+#: Most intents waiting for the engine per document (beyond: the error ``busy``).
+MAX_PENDING = 4096
+
+
+class CommitPipeline:
+    """Queueing, committing and publishing intents (uses the server's ``max_pending``)."""
+
+    async def _submit(self, client: Client, sub: hub.Submit) -> None:
+        """Queue the intent; the channel's committer applies and appends queued intents together
+        (group commit), in arrival order."""
+        ch = client.channel
+        assert ch is not None
+        if len(ch.pending) >= self.max_pending:  # bounded: the engine is far behind
+            err = hub.error("busy", f"{len(ch.pending)} intents are waiting", ref=sub.ref)
+            err["event_id"] = sub.event.event_id
+            client.enqueue(hub.dumps(err))
+            return
+        ch.pending.append((client, sub, time.perf_counter()))
+        ch.arrived.set()
+        if ch.committer is None or ch.committer.done():
+            ch.committer = asyncio.create_task(self._commit_loop(ch))
+
+    @staticmethod
+    def _take(ch: Channel) -> list[tuple[Client, hub.Submit, float]]:
+        """The next batch of pending intents; one pinned to an expected seq goes on its own."""
+        batch: list[tuple[Client, hub.Submit, float]] = []
+        while ch.pending and len(batch) < MAX_BATCH:
+            if ch.pending[0][1].expected_seq is not None and batch:
+                break
+            batch.append(ch.pending.popleft())
+            if batch[-1][1].expected_seq is not None:
+                break
+        return batch
+
+    async def _commit_loop(self, ch: Channel) -> None:
+        """Group commit, pipelined two deep: while one batch is being appended (the durable
+        commit's fsync releases the GIL), the intents that arrived meanwhile are applied on the
+        State that batch leads to; that next batch is appended once the first is stored, or
+        applied again on the true head if the first did not go as prepared. Catching up on
+        other writers and pinned intents take the unpipelined path."""
+        running: asyncio.Task | None = None  # settling `current`
+        current: tuple[list, Prepared, float] | None = None
+        while True:
+            if running is None:
+                if not (ch.pending or ch.behind):
+                    return
+                batch = self._take(ch)
+                follow_first, ch.behind = ch.behind, False
+                pinned = bool(batch) and batch[0][1].expected_seq is not None
+                if follow_first or pinned:
+                    await self._commit_and_publish(ch, batch, follow_first)
+                    continue
+                t0 = time.perf_counter()
+                prep = await self._prepare(ch, batch, ch.live.state, ch.live.head)
+                if prep is None:
+                    continue
+                current = (batch, prep, t0)
+                running = asyncio.create_task(asyncio.to_thread(self._settle_sync, ch, *current))
+                continue
+            nxt = None
+            while not running.done():
+                if nxt is None and ch.pending and not ch.behind:
+                    if ch.pending[0][1].expected_seq is not None:
+                        await asyncio.wait({running})
+                        break
+                    batch2 = self._take(ch)
+                    t0 = time.perf_counter()
+                    p = current[1]
+                    prep2 = await self._prepare(ch, batch2, p.state, p.next_head)
+                    if prep2 is not None:
+                        nxt = (batch2, prep2, t0)
+                    continue
+                ch.arrived.clear()
+                arrival = asyncio.ensure_future(ch.arrived.wait())
+                await asyncio.wait({running, arrival}, return_when=asyncio.FIRST_COMPLETED)
+                arrival.cancel()
+            ok = self._publish_settled(ch, current[0], running)
+            running = current = None
+            if nxt is not None:
+                if ok and ch.live.state is nxt[1].start and ch.live.head == nxt[1].head:
+                    current = nxt
+                    running = asyncio.create_task(
+                        asyncio.to_thread(self._settle_sync, ch, *current)
+                    )
+                else:  # the State it was applied on is not the head: apply it again
+                    ch.pending.extendleft(reversed(nxt[0]))
+
+    async def _prepare(self, ch: Channel, batch, start: State, head: int) -> Prepared | None:
+        try:
+            return await asyncio.to_thread(
+                prepare, ch.base, start, head, [sub.event for _, sub, _ in batch]
+            )
+        except Exception as exc:  # noqa: BLE001 (answer every intent, never drop)
+            self._failed(ch, batch, exc)
+            return None
+
+    def _failed(self, ch: Channel, batch, exc: Exception) -> None:
+        log.error("commit failed", exc_info=exc)
+        for client, sub, _t in batch:
+            err = hub.error("internal", f"server error: {exc}", ref=sub.ref)
+            err["event_id"] = sub.event.event_id
+            client.enqueue(hub.dumps(err))
+        if ch.live.head != ch.seq:
+            self._resync_all(ch)
+
+    async def _commit_and_publish(self, ch: Channel, batch, follow_first: bool) -> None:
+        task = asyncio.ensure_future(asyncio.to_thread(self._commit_sync, ch, batch, follow_first))
+        await asyncio.wait({task})
+        self._publish_settled(ch, batch, task)
+
+    def _publish_settled(self, ch: Channel, batch, task: asyncio.Future) -> bool:
+        """Broadcast what a commit thread built; False when it failed or anything did not go
+        as prepared (so a batch prepared on top of it must be applied again)."""
+        if task.exception() is not None:
+            self._failed(ch, batch, task.exception())
+            return False
+        followed, results, clean = task.result()
+        resync = False
+        for seq, state, text in followed:
+            if seq != ch.seq + 1:
+                resync = True
+            ch.publish(seq, state, text)
+        for (client, _sub, _t), (kind, payload) in zip(batch, results, strict=True):
+            if kind in ("error", "duplicate"):
+                client.enqueue(payload)
+            elif kind == "resync":
+                resync = True
+            elif kind == "event":
+                seq, state, text = payload
+                if seq != ch.seq + 1:  # another writer's events came first
+                    resync = True
+                ch.publish(seq, state, text)
+        if resync or ch.live.head != ch.seq:
+            self._resync_all(ch)
+        if ch.snapshots_due and (ch.snapshotter is None or ch.snapshotter.done()):
+            ch.snapshotter = asyncio.create_task(self._snapshot_loop(ch))
+        return clean and not resync and not followed
+
+    async def _snapshot_loop(self, ch: Channel) -> None:
+        """Write due snapshots in the background, after their events were broadcast."""
+        while ch.snapshots_due:
+            due = list(ch.snapshots_due)
+            ch.snapshots_due.clear()
+            try:
+                await asyncio.to_thread(write_snapshots, ch.live, due)
+            except Exception:  # noqa: BLE001 (a snapshot is a cache; the log stays the truth)
+                log.exception("snapshot failed")
+
+    def _commit_sync(self, ch: Channel, batch, follow_first: bool = False):
+        """In a worker thread: fold in other writers' events (when told there are some), commit
+        the batch (:func:`commit`, retrying on conflicts), build each broadcast or error text."""
+        t_start = time.perf_counter()
+        followed: list[Followed] = ch.live.follow() if follow_first else []
+        outcomes = []
+        if batch:
+            expected = batch[0][1].expected_seq if len(batch) == 1 else None
+            outcomes = commit(ch.live, [sub.event for _, sub, _ in batch], expected, followed)
+        return self._built(ch, batch, followed, outcomes, t_start, clean=False)
+
+    def _settle_sync(self, ch: Channel, batch, prep: Prepared, t_start: float):
+        """In a worker thread: append a prepared batch; if the head moved or some intents were
+        retries, commit it the careful way instead. Then build the broadcasts."""
+        followed: list[Followed] = []
+        try:
+            outcomes, clean = settle(ch.live, prep, followed), True
+        except (SeqConflict, PartlyStored, EventIdConflict):
+            # Nothing was stored and ``live`` is as it was: the careful path, from its head.
+            outcomes, clean = commit(ch.live, prep.events, None, followed), False
+        return self._built(ch, batch, followed, outcomes, t_start, clean=clean)
+
+    def _built(self, ch: Channel, batch, followed, outcomes, t_start: float, *, clean: bool):
+        """The other writers' broadcasts ``[(seq, State, text)]``, one ``(kind, payload)`` per
+        intent, and whether everything went as prepared (no retry, no other writer)."""
+        ch.snapshots_due.extend(due_snapshots(ch.live, outcomes))
+        clean = clean and not any(o.duplicate for o in outcomes)
+        t_done = time.perf_counter()
+        broadcasts = [followed_broadcast(ch, f) for f in followed]
+        results: list[tuple[str, Any]] = []
+        for (_, sub, t_recv), o in zip(batch, outcomes, strict=True):
+            if o.error is not None:
+                err = error_for(o.error, sub.ref)
+                err["event_id"] = sub.event.event_id
+                results.append(("error", hub.dumps(err)))
+            elif o.duplicate:
+                msg = hub.event_message(o.stored.to_dict(), None, None)
+                msg["duplicate"] = True
+                if sub.ref is not None:
+                    msg["ref"] = sub.ref
+                results.append(("duplicate", hub.dumps(msg)))
+            elif o.diff is None:
+                results.append(("resync", None))
+            else:
+                diff = hub.encode_diff(ch.base, o.before, o.after, o.diff, o.stored.state_hash)
+                msg = hub.event_message(o.stored.to_dict(), diff, o.report)
+                msg["timing"] = {
+                    "compute_ms": round(o.compute_ms, 3),
+                    # received → its batch started (waiting behind the batch before)
+                    "queued_ms": round((t_start - t_recv) * 1000, 3),
+                    # its batch: every intent's compute, waiting for the batch before it to
+                    # be stored (when prepared while that one was appended), its own append
+                    "batch_ms": round((t_done - t_start) * 1000, 3),
+                    # received → broadcast built (queue, compute, durable append, encoding)
+                    "server_ms": round((time.perf_counter() - t_recv) * 1000, 3),
+                    "batch": len(batch),
+                }
+                results.append(("event", (o.stored.seq, o.after, hub.dumps(msg))))
+        return broadcasts, results, clean
+
+    def _resync_all(self, ch: Channel) -> None:
+        ch.seq, ch.state = ch.live.head, ch.live.state
+        ch.buffer.clear()
+        text = hub.dumps({"type": "resync", "state": ch.state_dict()})
+        for c in ch.clients.values():
+            c.enqueue(text)
