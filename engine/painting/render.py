@@ -15,6 +15,7 @@ import numpy as np
 import skia
 
 from engine.errors import InputError
+from engine.painting import _kernels
 from engine.painting.config import PaintConfig
 from engine.painting.strokes import Stroke, StrokeList
 
@@ -111,55 +112,13 @@ def outlines(
     count = 2 * k + body
     dots = total <= 1e-6  # points: a disc
     count[dots] = 13
-    offsets = np.concatenate([[0], np.cumsum(count)])
-    m = int(offsets[-1])
-    q = np.repeat(np.arange(len(strokes)), count)
-    j = np.arange(m) - offsets[q]
-    kq, bq = k[q], body[q]
-    t_on = j / np.maximum(kq - 1, 1)
-    t_off = (j - kq - bq) / np.maximum(kq - 1, 1)
-    t_body = (j - kq + 1) / (bq + 1)
-    s = np.where(
-        j < kq,
-        on[q] * (1 - np.cos(t_on * np.pi / 2)),
-        np.where(
-            j < kq + bq,
-            on[q] + t_body * (total[q] - on[q] - off[q]),
-            total[q] - off[q] * (1 - t_off) ** 2,
-        ),
-    )
-    # Interpolate along each stroke's own polyline: search in (stroke, arc length) order.
-    big = float(total.max()) + 1.0
-    key_in = sid * big + s_in
-    idx = np.searchsorted(key_in, q * big + s, side="right") - 1
-    lo = start[q]
-    hi = start[q] + np.maximum(n_pts[q] - 2, 0)
-    idx = np.clip(idx, lo, hi)
-    nxt = np.minimum(idx + 1, start[q] + n_pts[q] - 1)
-    seg = s_in[nxt] - s_in[idx]
-    f = np.clip((s - s_in[idx]) / np.where(seg > 0, seg, 1), 0, 1)
-    centre = pts[idx] + (pts[nxt] - pts[idx]) * f[:, None]
-    half = (wid[idx] + (wid[nxt] - wid[idx]) * f) / 2
-    f_on = np.sqrt(np.clip(1 - (1 - np.minimum(s / on[q], 1)) ** 2, 0, 1))
-    f_off = np.sqrt(np.clip((total[q] - s) / off[q], 0, 1))
-    half = half * np.minimum(f_on, f_off)
-    # Tangents: central differences of the centre line inside each stroke.
-    prev = np.arange(len(pts)) - 1
-    prev[start] = start
-    after = np.arange(len(pts)) + 1
-    after[start + n_pts - 1] = start + n_pts - 1
-    tan_in = pts[after] - pts[prev]
-    tangent = tan_in[idx] + (tan_in[nxt] - tan_in[idx]) * f[:, None]
-    norm = np.hypot(tangent[:, 0], tangent[:, 1])
-    tangent = tangent / np.where(norm > 0, norm, 1)[:, None]
-    normal = np.stack([-tangent[:, 1], tangent[:, 0]], 1)
-    if dots.any():  # discs for zero-length strokes
-        sel = dots[q]
-        ang = np.pi * (j[sel] / 12.0)
-        r = np.maximum(wmax[q[sel]] / 2, 0.5)
-        centre[sel] = pts[start[q[sel]]] + np.stack([-np.cos(ang) * r, np.zeros_like(r)], 1)
-        normal[sel] = (0.0, 1.0)
-        half[sel] = np.sin(ang) * r
+    offsets = np.concatenate([[0], np.cumsum(count)]).astype(np.int64)
+    # The samples themselves: a compiled loop per stroke (arc-length interpolation, tapers,
+    # tangents), the same arithmetic as :func:`outline`.
+    centre, normal, half = _kernels.outline_samples(
+        pts, wid, s_in, start.astype(np.int64), n_pts, total, on, off, k.astype(np.int64),
+        body.astype(np.int64), dots, wmax, offsets,
+    )  # fmt: skip
     return centre, normal, half, offsets
 
 
