@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -133,12 +135,43 @@ def run_ours(img: np.ndarray, levels: int):
     return sl, (t1 - t0, c1 - c0), (t2 - t1, c2 - c1), clean, styled
 
 
+_FIRST_PAINT = """
+import time
+c0, t0 = time.process_time(), time.perf_counter()
+from bench.bench_painting import load
+from engine.painting import PaintConfig, paint
+img = load("chelsea", 1024)
+c1, t1 = time.process_time(), time.perf_counter()
+paint(img, PaintConfig(levels=12))
+c2, t2 = time.process_time(), time.perf_counter()
+paint(img, PaintConfig(levels=12))
+c3, t3 = time.process_time(), time.perf_counter()
+print(c2 - c1, t2 - t1, c3 - c2, t3 - t2, c1 - c0)
+"""
+
+
+def first_paint(cold: bool) -> tuple[float, ...]:
+    """A fresh process painting chelsea at 1024 px, 12 levels, twice: (cpu, wall) of the first
+    paint, then of the second, and the cpu of the imports. ``cold``: with an empty numba cache
+    (the kernels compile, as on a machine's very first run); else the cache on disk is used."""
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as tmp:
+        if cold:
+            env["NUMBA_CACHE_DIR"] = tmp
+        out = subprocess.run(
+            [sys.executable, "-c", _FIRST_PAINT], env=env, capture_output=True, text=True,
+            check=True, cwd=Path(__file__).resolve().parent.parent,
+        )  # fmt: skip
+    return tuple(float(v) for v in out.stdout.split())
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="512 only, chelsea only")
     ap.add_argument("--images", nargs="+", choices=IMAGES, help="images to run (default all)")
     ap.add_argument("--sides", nargs="+", type=int, help="longest sides (default 512 1024)")
     ap.add_argument("--no-baseline", action="store_true", help="time our painter only")
+    ap.add_argument("--no-jit", action="store_true", help="skip the fresh-process JIT timings")
     ap.add_argument("--sheet", default="docs/painting_contact_sheet.png", help="contact sheet")
     args = ap.parse_args(argv)
     images = IMAGES[:1] if args.quick else tuple(args.images or IMAGES)
@@ -209,6 +242,13 @@ def main(argv: list[str] | None = None) -> int:
         if side == 1024:
             print(f"| {name} | {levels} | {n} | {tp[0]:.2f} ({tp[1]:.2f}) | {tr[0]:.2f} "
                   f"({tr[1]:.2f}) | {tp[1] + tr[1]:.2f} |")  # fmt: skip
+    if 1024 in sides and not args.no_jit:
+        print("\n## numba kernels: first paint in a fresh process (chelsea 1024, 12 levels)\n")
+        for cold in (True, False):
+            c1, w1, c2, w2, imp = first_paint(cold)
+            what = "empty cache (kernels compile)" if cold else "cache on disk (kernels load)"
+            print(f"{what}: first paint cpu {c1:.2f} s (wall {w1:.2f}), second paint cpu "
+                  f"{c2:.2f} s (wall {w2:.2f}); imports cpu {imp:.2f} s")  # fmt: skip
     if tiles and args.sheet:
         _contact_sheet(tiles, rows, Path(args.sheet))
     print(f"\nload average at end {os.getloadavg()[0]:.1f}")
