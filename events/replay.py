@@ -32,6 +32,7 @@ from engine.document import (
     state_to_bytes,
 )
 from engine.errors import BrushgraphError, InputError
+from events.bundle import bundle_from_bytes
 from events.schema import ValidEvent, upcast, validate_event
 from events.store import (
     CreatedDocument,
@@ -40,7 +41,6 @@ from events.store import (
     SeqConflict,
     Store,
     StoredEvent,
-    bundle_from_bytes,
 )
 
 #: Default snapshot interval (events). Replay to a seq applies at most this many - 1 events.
@@ -292,7 +292,7 @@ def import_bundle(
     cache_dir: str | Path | None = None,
     snapshot_every: int = SNAPSHOT_EVERY,
 ) -> CreatedDocument:
-    """Import an exported file (:func:`events.store.bundle_to_bytes`): the log is replayed first
+    """Import an exported file (:func:`events.bundle.bundle_to_bytes`): the log is replayed first
     and must reproduce every stored hash (else :class:`HashMismatch`, nothing stored); then it
     is stored as it was, with fresh tokens, and snapshotted."""
     bundle = bundle_from_bytes(data)

@@ -1,9 +1,10 @@
 """The event store: documents, content-addressed images, the event log and snapshots.
 
-SQLAlchemy 2 models (the schema of record, kept equal to ``events/migrations`` by a test) and a
-:class:`Store` whose writes are SQLAlchemy Core statements (the ORM's unit of work costs several
-times the fsync we pay per durable append). The same code runs on SQLite and PostgreSQL; the only
-dialect-specific part is :func:`make_engine`'s SQLite set-up.
+A :class:`Store` over the tables of :mod:`events.tables`, whose writes are SQLAlchemy Core
+statements (the ORM's unit of work costs several times the fsync we pay per durable append).
+The same code runs on SQLite and PostgreSQL; the only dialect-specific parts are
+:func:`events.store_engine.make_engine`'s SQLite set-up and :meth:`Store.locked`. Errors:
+:mod:`events.store_errors`; the portable file: :mod:`events.bundle`.
 
 Guarantees of :meth:`Store.append`:
 
@@ -21,44 +22,27 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import hmac
-import io
 import json
 import secrets
-import sqlite3
 import threading
-import time
 import uuid
-import zipfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from pathlib import Path
 from typing import Any, Literal
 
 from sqlalchemy import (
-    CheckConstraint,
     Engine,
-    ForeignKey,
-    ForeignKeyConstraint,
-    Integer,
-    LargeBinary,
-    MetaData,
-    String,
-    Text,
     bindparam,
-    create_engine,
-    event,
     exc,
     func,
     insert,
     select,
     update,
 )
-from sqlalchemy.engine import Connection, make_url
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.engine import Connection
 
-from engine.errors import BrushgraphError
 from events.schema import (
     CURRENT_VERSION,
     EventValidationError,
@@ -67,136 +51,21 @@ from events.schema import (
     validate_event,
     validate_payload,
 )
-
-# Constraint names fixed so migrations can refer to them on every dialect.
-NAMING = {
-    "ix": "ix_%(column_0_label)s",
-    "uq": "uq_%(table_name)s_%(column_0_name)s",
-    "ck": "ck_%(table_name)s_%(constraint_name)s",
-    "fk": "fk_%(table_name)s_%(column_0_name)s_%(referred_table_name)s",
-    "pk": "pk_%(table_name)s",
-}
-
-
-class Model(DeclarativeBase):
-    metadata = MetaData(naming_convention=NAMING)
-
-
-class ImageRow(Model):
-    """An uploaded image, stored once per content (sha256 of the bytes)."""
-
-    __tablename__ = "images"
-    sha256: Mapped[str] = mapped_column(String(64), primary_key=True)
-    media_type: Mapped[str] = mapped_column(String(100))
-    size: Mapped[int] = mapped_column(Integer)
-    data: Mapped[bytes] = mapped_column(LargeBinary)
-    created_at: Mapped[str] = mapped_column(String(32))
-
-
-class DocumentRow(Model):
-    """A document: its image, prepare params, head seq (the optimistic-concurrency token)."""
-
-    __tablename__ = "documents"
-    doc_id: Mapped[str] = mapped_column(String(36), primary_key=True)
-    title: Mapped[str] = mapped_column(Text)
-    image_sha256: Mapped[str] = mapped_column(ForeignKey("images.sha256"))
-    params: Mapped[str] = mapped_column(Text)
-    head_seq: Mapped[int] = mapped_column(Integer)
-    edit_token_hash: Mapped[str] = mapped_column(String(64))
-    view_token_hash: Mapped[str] = mapped_column(String(64))
-    created_at: Mapped[str] = mapped_column(String(32))
-    __table_args__ = (CheckConstraint("head_seq >= 0", name="head_seq_nonneg"),)
-
-
-class EventRow(Model):
-    """One event. ``created_at`` is informational only; ``apply`` never reads it."""
-
-    __tablename__ = "events"
-    doc_id: Mapped[str] = mapped_column(ForeignKey("documents.doc_id"), primary_key=True)
-    seq: Mapped[int] = mapped_column(Integer, primary_key=True)
-    event_id: Mapped[str] = mapped_column(String(36), unique=True)
-    type: Mapped[str] = mapped_column(String(64))
-    schema_version: Mapped[int] = mapped_column(Integer)
-    payload: Mapped[str] = mapped_column(Text)
-    author: Mapped[str] = mapped_column(String(200))
-    created_at: Mapped[str] = mapped_column(String(32))
-    state_hash: Mapped[str] = mapped_column(String(128))
-    __table_args__ = (CheckConstraint("seq >= 1", name="seq_positive"),)
-
-
-class SnapshotRow(Model):
-    """The State after event ``seq``, serialized by the engine (``format`` names the encoder)."""
-
-    __tablename__ = "snapshots"
-    doc_id: Mapped[str] = mapped_column(String(36), primary_key=True)
-    seq: Mapped[int] = mapped_column(Integer, primary_key=True)
-    format: Mapped[str] = mapped_column(String(64))
-    state_hash: Mapped[str] = mapped_column(String(128))
-    data: Mapped[bytes] = mapped_column(LargeBinary)
-    created_at: Mapped[str] = mapped_column(String(32))
-    __table_args__ = (
-        ForeignKeyConstraint(
-            ["doc_id", "seq"],
-            ["events.doc_id", "events.seq"],
-            name="fk_snapshots_event",
-        ),
-    )
-
-
-images = ImageRow.__table__
-documents = DocumentRow.__table__
-events = EventRow.__table__
-snapshots = SnapshotRow.__table__
-
-
-# --- errors ------------------------------------------------------------------------------------
-
-
-class StoreError(BrushgraphError):
-    """Base of the store's errors."""
-
-
-class DocumentNotFound(StoreError, KeyError):
-    def __init__(self, doc_id: str):
-        self.doc_id = doc_id
-        super().__init__(f"no document {doc_id!r}")
-
-    def __str__(self) -> str:  # KeyError would quote the message
-        return self.args[0]
-
-
-class SeqConflict(StoreError):
-    """``expected_seq`` was not the document's head: someone else appended first."""
-
-    def __init__(self, doc_id: str, expected: int, head: int):
-        self.doc_id, self.expected, self.head = doc_id, expected, head
-        super().__init__(f"document {doc_id}: expected head seq {expected}, it is {head}")
-
-
-class EventIdConflict(StoreError):
-    """An ``event_id`` already stored with a different document, type or payload."""
-
-    def __init__(self, event_id: str, reason: str):
-        self.event_id = event_id
-        super().__init__(f"event_id {event_id} is already stored with {reason}")
-
-
-class PartlyStored(StoreError):
-    """A batch in which some events are already stored and others are not, refused as a whole
-    (``append(..., partial=False)``): the caller computed the new events' state hashes as if
-    the stored ones came before them in this batch, which they do not. ``stored``: event id →
-    the stored event."""
-
-    def __init__(self, doc_id: str, stored: dict):
-        self.doc_id, self.stored = doc_id, stored
-        super().__init__(
-            f"document {doc_id}: {len(stored)} event(s) of the batch are already stored"
-        )
-
-
-class SnapshotMismatch(StoreError):
-    """A snapshot whose hash disagrees with the event log: refused, the log is the truth."""
-
+from events.store_engine import make_engine
+from events.store_errors import (
+    DocumentNotFound,
+    EventIdConflict,
+    PartlyStored,
+    SeqConflict,
+    SnapshotMismatch,
+    StoreError,
+)
+from events.tables import (
+    documents,
+    events,
+    images,
+    snapshots,
+)
 
 # --- values returned -----------------------------------------------------------------------------
 
@@ -257,70 +126,6 @@ class Snapshot:
 
 
 Access = Literal["edit", "view"]
-
-
-# --- engine set-up (the one dialect switch) -------------------------------------------------------
-
-
-def make_engine(
-    url: str,
-    *,
-    sqlite_synchronous: str = "FULL",
-    busy_timeout_ms: int = 30_000,
-    echo: bool = False,
-) -> Engine:
-    """An Engine for ``url`` (``sqlite:///path`` or ``postgresql+psycopg://…``).
-
-    On SQLite every connection gets WAL, ``synchronous`` (FULL by default: an acknowledged append
-    survives power loss), foreign keys and a busy timeout, and the pysqlite driver's own
-    transaction handling is switched off so that SQLAlchemy's ``begin`` emits ``BEGIN IMMEDIATE``
-    for writers (a deferred BEGIN that reads then writes fails at once with "database is locked"
-    under contention, whatever the timeout) and a plain ``BEGIN`` for readers.
-    """
-    sa_url = make_url(url)
-    if sa_url.get_backend_name() != "sqlite":
-        return create_engine(sa_url, echo=echo, pool_pre_ping=True)
-    sync = sqlite_synchronous.upper()
-    if sync not in {"OFF", "NORMAL", "FULL", "EXTRA"}:
-        raise StoreError(f"sqlite synchronous must be OFF, NORMAL, FULL or EXTRA, not {sync!r}")
-    if sa_url.database and sa_url.database != ":memory:":
-        Path(sa_url.database).parent.mkdir(parents=True, exist_ok=True)
-    engine = create_engine(sa_url, echo=echo, connect_args={"timeout": busy_timeout_ms / 1000})
-
-    @event.listens_for(engine, "connect")
-    def _on_connect(dbapi_connection, _record):
-        dbapi_connection.isolation_level = None  # we emit BEGIN ourselves (see below)
-        cursor = dbapi_connection.cursor()
-        cursor.execute(f"PRAGMA busy_timeout={int(busy_timeout_ms)}")
-        _set_wal(cursor, busy_timeout_ms / 1000)
-        cursor.execute(f"PRAGMA synchronous={sync}")
-        cursor.execute("PRAGMA foreign_keys=ON")
-        cursor.execute(f"PRAGMA busy_timeout={int(busy_timeout_ms)}")
-        cursor.close()
-
-    @event.listens_for(engine, "begin")
-    def _on_begin(conn):
-        write = conn.get_execution_options().get("brushgraph_write", False)
-        # Straight to the driver: the BEGIN is part of every durable append's cost.
-        conn.connection.dbapi_connection.execute("BEGIN IMMEDIATE" if write else "BEGIN")
-
-    return engine
-
-
-def _set_wal(cursor, timeout_s: float) -> None:
-    """Switch to WAL, retrying: SQLite can answer "database is locked" at once, without its busy
-    handler, while another process is creating the same new database file."""
-    deadline = time.monotonic() + timeout_s
-    delay = 0.005
-    while True:
-        try:
-            cursor.execute("PRAGMA journal_mode=WAL")
-            return
-        except sqlite3.OperationalError as exc:
-            if "locked" not in str(exc) or time.monotonic() > deadline:
-                raise
-            time.sleep(delay)
-            delay = min(delay * 2, 0.2)
 
 
 def _now() -> str:
@@ -1067,68 +872,6 @@ class Store:
             return conn.execute(query).scalar_one()
 
 
-# --- the portable file: one zip holding the image and the log ----------------------------------
-
-BUNDLE_FORMAT = "brushgraph-document"
-BUNDLE_VERSION = 1
-_ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # fixed, so the same document always exports the same bytes
-
-
-def bundle_to_bytes(bundle: Mapping[str, Any]) -> bytes:
-    """An exported document (:meth:`Store.export_document`) as one zip: ``manifest.json``,
-    ``image`` and ``events.jsonl`` (one stored event per line, seq order)."""
-    doc, image = bundle["document"], bundle["image"]
-    manifest = {
-        "format": BUNDLE_FORMAT,
-        "version": BUNDLE_VERSION,
-        "document": doc,
-        "image": {
-            "file": "image",
-            "media_type": image["media_type"],
-            "sha256": doc["image_sha256"],
-        },
-        "events": {"file": "events.jsonl", "count": len(bundle["events"])},
-    }
-    lines = "".join(canonical_json(e) + "\n" for e in bundle["events"])
-    out = io.BytesIO()
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in (
-            ("manifest.json", json.dumps(manifest, indent=2, sort_keys=True).encode()),
-            ("image", image["data"]),
-            ("events.jsonl", lines.encode("utf-8")),
-        ):
-            z.writestr(zipfile.ZipInfo(name, _ZIP_TIME), data, zipfile.ZIP_DEFLATED)
-    return out.getvalue()
-
-
-def bundle_from_bytes(data: bytes) -> dict[str, Any]:
-    """Inverse of :func:`bundle_to_bytes`; :class:`StoreError` naming what is wrong."""
-    try:
-        with zipfile.ZipFile(io.BytesIO(data)) as z:
-            manifest = json.loads(z.read("manifest.json"))
-            if manifest.get("format") != BUNDLE_FORMAT:
-                raise StoreError(f"not a {BUNDLE_FORMAT} file")
-            if manifest.get("version") != BUNDLE_VERSION:
-                raise StoreError(f"unsupported {BUNDLE_FORMAT} version {manifest.get('version')!r}")
-            image = z.read(manifest["image"]["file"])
-            text = z.read(manifest["events"]["file"]).decode("utf-8")
-    except (zipfile.BadZipFile, KeyError, ValueError) as err:
-        raise StoreError(f"not a readable {BUNDLE_FORMAT} file: {err}") from None
-    events_ = []
-    for n, line in enumerate(text.splitlines(), start=1):
-        try:
-            events_.append(json.loads(line))
-        except ValueError as err:
-            raise StoreError(f"events.jsonl line {n}: {err}") from None
-    if len(events_) != manifest["events"].get("count"):
-        raise StoreError(f"events.jsonl has {len(events_)} events, the manifest says otherwise")
-    return {
-        "document": manifest["document"],
-        "image": {"media_type": manifest["image"]["media_type"], "data": image},
-        "events": events_,
-    }
-
-
 class _CasMissed(Exception):
     """Internal: the head moved; roll back the fast path."""
 
@@ -1152,6 +895,7 @@ __all__ = [
     "Document",
     "DocumentNotFound",
     "EventIdConflict",
+    "PartlyStored",
     "SeqConflict",
     "Snapshot",
     "SnapshotMismatch",

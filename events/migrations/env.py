@@ -3,7 +3,7 @@
 from alembic import context
 from sqlalchemy import create_engine
 
-from events.store import Model
+from events.tables import Model
 
 connection = context.config.attributes.get("connection")
 
