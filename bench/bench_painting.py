@@ -172,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sides", nargs="+", type=int, help="longest sides (default 512 1024)")
     ap.add_argument("--no-baseline", action="store_true", help="time our painter only")
     ap.add_argument("--no-jit", action="store_true", help="skip the fresh-process JIT timings")
+    ap.add_argument("--levels", nargs="+", type=int, help="grey levels (default 12 48 150)")
     ap.add_argument("--sheet", default="docs/painting_contact_sheet.png", help="contact sheet")
     args = ap.parse_args(argv)
     images = IMAGES[:1] if args.quick else tuple(args.images or IMAGES)
@@ -182,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in images:
         for side in sides:
             img = load(name, side)
-            for levels in LEVELS:
+            for levels in args.levels or LEVELS:
                 sl, t_paint, t_render, clean, styled = run_ours(img, levels)
                 psnr, ssim = metrics(clean, img)
                 rows.append((name, side, levels, len(sl), t_paint, t_render, psnr, ssim))
