@@ -154,6 +154,18 @@ class HubServer(HttpRoutes, CommitPipeline):
         if ch.committer is None or ch.committer.done():
             ch.committer = asyncio.create_task(self._commit_loop(ch))
 
+    async def _caught_up(self, ch: Channel, seq: int, timeout: float = 5.0) -> None:
+        """Wait (bounded) until ``ch`` has published ``seq``, if the store has it."""
+        self._follow(ch)
+        deadline = time.monotonic() + timeout
+        while ch.seq < seq and time.monotonic() < deadline:
+            if not ch.behind and (ch.committer is None or ch.committer.done()):
+                head = await asyncio.to_thread(self.store.head, ch.doc_id)
+                if head < seq:
+                    return  # a seq the store does not have: the full state will do
+                self._follow(ch)
+            await asyncio.sleep(0.01)
+
     def _check_all(self) -> None:
         """After a (re)connected LISTEN: anything may have gone unannounced meanwhile."""
         for ch in self.channels.values():
@@ -271,6 +283,10 @@ class HubServer(HttpRoutes, CommitPipeline):
             ch = await self._open_channel(s.doc_id)
         except DocumentNotFound:
             return await self._refuse(client, "not_found", f"no document {s.doc_id}", 4404)
+        if j.last_seq is not None and j.last_seq > ch.seq:
+            # A client resuming from another hub process may have seen events this one has not
+            # folded in yet: catch up first, so it resumes forward, never back in time.
+            await self._caught_up(ch, j.last_seq)
         s.join(access, j.name, j.colour)
         # From here to the subscription there is no await: nothing can be published in between.
         missed = ch.missed_since(j.last_seq) if j.last_seq is not None else None

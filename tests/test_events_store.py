@@ -5,6 +5,7 @@ With ``BRUSHGRAPH_TEST_POSTGRES=postgresql+psycopg://user@host/db`` (a server th
 create databases on) every backend-neutral test runs on PostgreSQL as well."""
 
 import os
+import traceback
 import sqlite3
 import uuid
 
@@ -291,6 +292,8 @@ def test_processes_opening_a_new_database_at_once_migrate_it_once(new_url):
             try:
                 Store(url).close()
                 code = 0
+            except BaseException:
+                traceback.print_exc()  # the child's reason, in the test's captured stderr
             finally:
                 os._exit(code)
         pids.append(pid)
