@@ -5,7 +5,8 @@
 
 Runs, on this machine, each server in its own process and all clients in this one:
 
-1. the hub (``brushgraph serve`` on a fresh SQLite file, synchronous=FULL): every client sends
+1. the hub (``brushgraph serve`` on a fresh SQLite file, synchronous=FULL unless
+   ``--synchronous NORMAL``): every client sends
    its share of brush strokes (Split / Merge / Smooth, random short paths from a fixed seed);
    for every stroke and every client the latency from the author's send to that client's
    receipt of the broadcast. "Excluding the brush's own compute" subtracts the time the
@@ -221,7 +222,7 @@ async def main_async(args) -> int:
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     hub_proc, url = start(
         [sys.executable, "-m", "brushgraph", "serve", "--db", db_url, "--port", "0",
-         "--cache-dir", str(tmp / "cache")],
+         "--cache-dir", str(tmp / "cache"), "--sqlite-synchronous", args.synchronous],
         env,
     )  # fmt: skip
     url = url.rstrip("/")
@@ -306,7 +307,10 @@ async def main_async(args) -> int:
         stop(floor_proc)
 
     p99_floor = pct(floor, 99)
-    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
+    print(
+        f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; "
+        f"SQLite synchronous={args.synchronous}"
+    )
     print(
         f"workload {args.workload}: {args.clients} clients, {n_strokes} intents ({args.rate}/s for "
         f"{args.seconds} s), broadcast size p50 {pct(sizes, 50):.0f} B, max {max(sizes)} B"
@@ -359,6 +363,13 @@ def main(argv=None) -> int:
         help="brushes: random Split/Merge/Smooth strokes; light: tiny λ nudges (hub overhead)",
     )
     p.add_argument("--lambda-trips", type=int, default=50)
+    p.add_argument(
+        "--synchronous",
+        choices=["FULL", "NORMAL"],
+        default="FULL",
+        help="the hub's SQLite durability: FULL (default: an acknowledged edit survives power "
+        "loss; an fsync per commit) or NORMAL (survives the process crashing, not power loss)",
+    )
     p.add_argument("--floor-server", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.floor_server:
