@@ -90,14 +90,23 @@ def edge_strength(
     se_model: str | Path | None = None,
     params: PbParams = DEFAULT_PB,
 ) -> np.ndarray:
-    """Return the edge strength of ``image`` (H, W, 3) uint8 as float32 (H, W) in [0, 1]."""
+    """Return the edge strength of ``image`` (H, W, 3) uint8 as float32 (H, W) in [0, 1].
+
+    ``builtin``: in the detector's absolute units (not stretched to reach 1); ``se``: the
+    seed's pipeline, normalised so its maximum is 1.
+    """
     _check_image(image)
     if method == "builtin":
         # The whole detector, re-weighting included, works at the analysis size: its constants
         # are chosen there, and the interpolated map has few spurious minima, which keeps the
         # watershed's leaf regions (and so the hierarchy's cost) down.
+        # The map keeps its absolute units (χ² of the summed cues, ^gamma; 1 = a step between
+        # pure bins in every cue), not divided by its per-image maximum: the hierarchy's
+        # strengths inherit them, so one λ means the same contrast on every image (BSDS ODS
+        # 0.611 → 0.619 against the per-image normalisation).
         small = _analysis_image(image)
-        out = reweight_local_gradient(builtin_strength(small, params), small, params.mix)
+        strength = builtin_strength(small, params)
+        out = reweight_local_gradient(strength, small, params.mix, normalize=False)
         if small.shape[:2] != image.shape[:2]:
             h, w = image.shape[:2]
             out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
@@ -388,16 +397,18 @@ def local_gradient(image: np.ndarray) -> np.ndarray:
 
 
 def reweight_local_gradient(
-    strength: np.ndarray, image: np.ndarray, mix: float = 0.5
+    strength: np.ndarray, image: np.ndarray, mix: float = 0.5, normalize: bool = True
 ) -> np.ndarray:
     """The seed's re-weighting of a coarse edge map by the 3×3 local gradient.
 
     Small structures are where large-support detectors are weak and noisy; multiplying by a
-    blend of 1 and the fine gradient sharpens them without erasing coarse edges.
+    blend of 1 and the fine gradient sharpens them without erasing coarse edges. With
+    ``normalize`` the result is divided by its maximum (the seed's pipeline); without, it
+    keeps the strength's own units (the factor is at most 1).
     """
     out = strength if mix == 0 else strength * ((1.0 - mix) + mix * local_gradient(image))
     top = float(out.max())
-    return (out / top if top > 0 else out).astype(np.float32)
+    return (out / top if normalize and top > 0 else out).astype(np.float32)
 
 
 def orientation(strength: np.ndarray) -> np.ndarray:

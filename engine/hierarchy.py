@@ -37,10 +37,11 @@ class Hierarchy:
     labels : (H, W) int32, leaf-region id of every pixel, 0 .. n_leaves-1.
     n_leaves : number of leaf regions.
     pair_a, pair_b : (P,) int32, adjacent leaf-region pairs with pair_a < pair_b, sorted.
-    pair_strength : (P,) float32 in (0, 1], ultrametric strength of each pair's boundary,
-        normalised by the largest one.
+    pair_strength : (P,) float32 in (0, 1], ultrametric strength of each pair's boundary in
+        the strength map's own units (not normalised per image, so one λ means the same
+        contrast on every image), clipped to 1.
     parents, altitudes : the hierarchy itself (higra parent array over leaves then merge
-        nodes; normalised merge altitudes), for horizontal cuts and benchmarks.
+        nodes; merge altitudes in the same units), for horizontal cuts and benchmarks.
     """
 
     labels: np.ndarray
@@ -127,7 +128,7 @@ AUTO_MIN_AREA = 2e-4  # default smallest region, as a fraction of the image's pi
 
 # The spectral step's constants, chosen by 2-fold cross-validation on the BSDS500 sample (see
 # BENCHMARKS.md): weight of sPb against the frontier mean, eigenvectors, affinity softness.
-SPECTRAL_WEIGHT = 0.25
+SPECTRAL_WEIGHT = 0.2  # = 0.25 added to the mean, then scaled by 1/1.25
 SPECTRAL_VECTORS = 8
 SPECTRAL_RHO = 0.3
 
@@ -138,15 +139,15 @@ def spectral_mean_pb_hierarchy(graph, weights: np.ndarray, spectral: float = 0.0
 
     Average linkage over the watershed regions' adjacency graph, each frontier weighted by its
     length, is what ``hg.mean_pb_hierarchy`` computes (without orientations); here a frontier's
-    value is mean + ``spectral`` · top · sPb, with top the largest frontier mean and sPb
-    :func:`engine.spectral.region_spectral_boundaries` in [0, 1]. Returns (tree, altitudes).
+    value is (1 − w) · mean + w · top · sPb, w = ``spectral``, top the largest frontier mean and
+    sPb :func:`engine.spectral.region_spectral_boundaries` in [0, 1]. Returns (tree, altitudes).
     """
     labels = hg.labelisation_watershed(graph, weights)
     rag = hg.make_region_adjacency_graph_from_labelisation(graph, labels)
     mean, length, area = _frontiers(rag, weights)
     values = mean
     if spectral and len(mean):
-        values = mean + spectral * float(mean.max()) * _spb(rag, mean, length, area)
+        values = _blend(mean, _spb(rag, mean, length, area), spectral)
     return hg.binary_partition_tree_average_linkage(rag, values, length)
 
 
@@ -162,7 +163,17 @@ def _frontiers(rag, weights: np.ndarray):
 
 def _spb(rag, mean, length, area) -> np.ndarray:
     src, dst = rag.edge_list()
-    return region_spectral_boundaries(src, dst, mean, length, area, SPECTRAL_VECTORS, SPECTRAL_RHO)
+    # affinities from the means relative to the image's strongest frontier, so the cut (and
+    # ρ) does not depend on the map's overall contrast
+    top = float(mean.max()) if len(mean) else 0.0
+    rel = mean / top if top > 0 else mean
+    return region_spectral_boundaries(src, dst, rel, length, area, SPECTRAL_VECTORS, SPECTRAL_RHO)
+
+
+def _blend(values: np.ndarray, spb: np.ndarray, weight: float) -> np.ndarray:
+    """(1 − w) · values + w · top · sPb, top the largest value: a convex blend, so the result
+    stays in the values' units and range (one λ keeps meaning the same contrast)."""
+    return (1.0 - weight) * values + weight * float(values.max()) * spb
 
 
 def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
@@ -175,7 +186,7 @@ def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
     src, dst = rag.edge_list()
     sal = np.asarray(altitudes, dtype=np.float64)[tree.lowest_common_ancestor(src, dst)]
     mean, length, area = _frontiers(rag, weights)
-    return hg.bpt_canonical(rag, sal + spectral * float(sal.max()) * _spb(rag, mean, length, area))
+    return hg.bpt_canonical(rag, _blend(sal, _spb(rag, mean, length, area), spectral))
 
 
 def build_hierarchy(
@@ -197,12 +208,15 @@ def build_hierarchy(
     ``strength`` (see :func:`engine.edges.coarser_strengths`). Given, the hierarchy is the
     multiscale mean-pb one (Pont-Tuset et al., MCG): each scale's hierarchy is aligned to the
     fine leaves and their saliencies averaged — better boundaries, about 3× the cost.
-    ``spectral``: weight of the spectral (normalised-cut) boundary strength of the watershed
-    regions added to each frontier's mean strength before merging (0: plain mean-pb; see
-    :func:`spectral_mean_pb_hierarchy`); with ``orientation`` or ``coarser`` it is added to
-    the finished hierarchy's leaf-boundary saliencies instead, and the tree rebuilt.
+    ``spectral``: weight in [0, 1] of the spectral (normalised-cut) boundary strength of the
+    watershed regions, blended into each frontier's mean strength before merging (0: plain
+    mean-pb; see :func:`spectral_mean_pb_hierarchy`); with ``orientation`` or ``coarser`` it
+    is blended into the finished hierarchy's leaf-boundary saliencies instead, tree rebuilt.
+    Strengths are in the map's own units, never normalised per image.
     """
     _check(strength, orientation)
+    if not 0.0 <= spectral <= 1.0:
+        raise InputError(f"spectral weight must lie in [0, 1], got {spectral}")
     if min_area is None:
         min_area = int(AUTO_MIN_AREA * strength.size)
     shape = (int(strength.shape[0]), int(strength.shape[1]))
@@ -249,14 +263,15 @@ def build_hierarchy(
         sal = altitudes[tree.lowest_common_ancestor(src, dst)]
         a, b = np.minimum(src, dst), np.maximum(src, dst)
         parents = np.asarray(tree.parents(), dtype=np.int64)
-    top = float(altitudes.max()) if len(altitudes) else 0.0
-    if top <= 0:
-        top = 1.0
-    altitudes = altitudes / top
+    # No per-image normalisation: with it a common λ (the benchmark's ODS, a user's default)
+    # cuts a low-contrast image as deep as a high-contrast one (BSDS ODS 0.611 → 0.619 without).
+    # (The blends keep the altitudes within the map's range; the clip only guards the type.)
+    altitudes = np.clip(altitudes, 0.0, 1.0)
     a = a.astype(np.int32)
     b = b.astype(np.int32)
     order = np.lexsort((b, a))
-    strength_pairs = (np.asarray(sal, dtype=np.float64) / top).astype(np.float32)[order]
+    strength_pairs = np.clip(np.asarray(sal, dtype=np.float64), 0.0, 1.0).astype(np.float32)
+    strength_pairs = strength_pairs[order]
     # A watershed line never has zero mean boundary strength, but the lowest leaves of a flat
     # image can; keep every boundary strictly above λ = 0 so λ = 0 shows all leaf regions.
     strength_pairs = np.maximum(strength_pairs, np.float32(1e-6))

@@ -55,7 +55,17 @@ def test_shape_dtype_range_on_a_photo():
     img = small_astronaut()
     s = edges.edge_strength(img)
     assert s.shape == img.shape[:2] and s.dtype == np.float32
-    assert np.isfinite(s).all() and s.min() >= 0.0 and s.max() == pytest.approx(1.0)
+    assert np.isfinite(s).all() and s.min() >= 0.0 and 0.3 < s.max() <= 1.0
+
+
+def test_strength_is_in_absolute_units():
+    # Not stretched per image: the same picture at a third of its contrast has weaker edges
+    # (a per-image normalisation would give both a maximum of 1).
+    img = small_astronaut()
+    faint = np.rint(128 + (img.astype(np.float64) - 128) / 3).astype(np.uint8)
+    s, f = edges.edge_strength(img), edges.edge_strength(faint)
+    assert f.max() < 0.9 * s.max()
+    assert np.percentile(f, 90) < 0.9 * np.percentile(s, 90)
 
 
 def test_deterministic():

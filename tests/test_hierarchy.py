@@ -58,7 +58,7 @@ def check_fields(h, shape) -> None:
     assert np.all(np.diff(keys) > 0)  # sorted lexicographically, no duplicates
     assert set(zip(h.pair_a.tolist(), h.pair_b.tolist(), strict=True)) == adjacent_pairs(h.labels)
     if len(h.pair_strength):
-        assert h.pair_strength.min() > 0 and h.pair_strength.max() == pytest.approx(1.0)
+        assert h.pair_strength.min() > 0 and h.pair_strength.max() <= 1.0
     # a binary tree over the leaves whose altitudes never decrease towards the root
     assert len(h.parents) == 2 * h.n_leaves - 1
     inner = np.arange(len(h.parents) - 1)
