@@ -30,13 +30,14 @@ import os
 import shutil
 import socket
 import subprocess
-import sys
 import tempfile
 import time
 import uuid
 from pathlib import Path
 
 import numpy as np
+
+from tests.hub_support import database_url, hub_process
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -83,24 +84,6 @@ def postgres():
         shutil.rmtree(root, ignore_errors=True)
 
 
-@contextlib.contextmanager
-def fresh_database(server: str):
-    from sqlalchemy import create_engine, text  # noqa: PLC0415
-    from sqlalchemy.engine import make_url  # noqa: PLC0415
-
-    url = make_url(server)
-    name = f"bench_{uuid.uuid4().hex[:10]}"
-    admin = create_engine(url, isolation_level="AUTOCOMMIT")
-    with admin.connect() as conn:
-        conn.execute(text(f"CREATE DATABASE {name}"))
-    try:
-        yield url.set(database=name).render_as_string(hide_password=False)
-    finally:
-        with admin.connect() as conn:
-            conn.execute(text(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)"))
-        admin.dispose()
-
-
 # --- 1. appends ----------------------------------------------------------------------------------
 
 
@@ -129,30 +112,6 @@ def appends(url: str, n: int, batch: int) -> dict:
 
 
 # --- 2. delivery ---------------------------------------------------------------------------------
-
-
-@contextlib.contextmanager
-def hub(url: str, cache: Path, poll: float):
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "brushgraph", "serve", "--db", url, "--port", "0"]
-        + ["--cache-dir", str(cache), "--poll-interval", str(poll)],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-    )
-    line = proc.stdout.readline().strip()
-    try:
-        if not line.startswith("http://"):
-            raise SystemExit(f"hub did not start on {url}")
-        yield line.rstrip("/")
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def _image_png() -> bytes:
@@ -199,6 +158,18 @@ async def delivery(send_url: str, recv_url: str, n: int, interval: float) -> dic
     await sender.close()
     lat = [1000 * (arrivals[e] - t) for e, t in sent.items() if e in arrivals]
     return {"p50": pct(lat, 50), "p99": pct(lat, 99), "received": len(lat), "sent": n}
+
+
+@contextlib.contextmanager
+def fresh_database(server: str):
+    with database_url("postgresql", Path(tempfile.gettempdir()), server) as url:
+        yield url
+
+
+@contextlib.contextmanager
+def hub(url: str, cache: Path, poll: float):
+    with hub_process(url, cache, poll) as (_proc, base):
+        yield base
 
 
 def run_delivery(url_a: str, url_b: str, n: int, interval: float) -> dict:

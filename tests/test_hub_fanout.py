@@ -9,17 +9,21 @@ tested).
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import random
 import signal
-import subprocess
-import sys
-import threading
 import uuid
 from pathlib import Path
 
 import pytest
-from hub_support import ACROSS_TOP, BACKENDS, SQUARE_LOOP, ServerThread, database_url, shapes_png
+from hub_support import (
+    ACROSS_TOP,
+    BACKENDS,
+    SQUARE_LOOP,
+    ServerThread,
+    database_url,
+    hub_process,
+    shapes_png,
+)
 
 from clients.python.client import HubClient, create_document
 from events.fanout import CHANNEL, behind, listen_conninfo, parse_notification
@@ -43,36 +47,6 @@ def test_notifications_parse_and_the_trigger_names_the_same_channel():
     )
     trigger = (ROOT / "events/migrations/versions/0003_notify_events.py").read_text()
     assert f'CHANNEL = "{CHANNEL}"' in trigger
-
-
-@contextlib.contextmanager
-def hub_process(url: str, cache: Path, poll: float):
-    """`brushgraph serve` on a free loopback port; yields (process, base URL)."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "brushgraph", "serve", "--db", url, "--port", "0"]
-        + ["--cache-dir", str(cache), "--poll-interval", str(poll)],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.append(proc.stdout.readline()), daemon=True)
-    reader.start()
-    reader.join(90)
-    try:
-        if not lines or not lines[0].startswith("http://"):
-            proc.kill()
-            raise AssertionError(f"hub did not start: {lines} {proc.stderr.read()[-2000:]}")
-        yield proc, lines[0].strip().rstrip("/")
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
 
 
 def _intent(rng: random.Random) -> tuple[str, dict]:
