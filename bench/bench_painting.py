@@ -165,6 +165,68 @@ def first_paint(cold: bool) -> tuple[float, ...]:
     return tuple(float(v) for v in out.stdout.split())
 
 
+# (module, function, stage label) wrapped by --stages; stages nest (the coverage pass runs its
+# own distance transform, ridge set and thinning, counted in those rows too).
+_STAGES = (
+    ("engine.painting.segmentation", "segment_luminance", "segmentation (flood fill)"),
+    ("engine.painting._kernels", "pack", "packing segments"),
+    ("engine.painting.segmentation", "fill_holes", "hole filling"),
+    ("engine.painting.segmentation", "expand_shrink", "expand/shrink"),
+    ("engine.painting.thinning", "distance_transform", "distance transform"),
+    ("engine.painting.thinning", "ridge_set", "ridge set"),
+    ("engine.painting.thinning", "thin", "thinning"),
+    ("engine.painting.axes", "_cover_residuals", "coverage pass"),
+    ("engine.painting.tokens", "trace_chains", "tracing chains"),
+    ("engine.painting.axes", "_segment_box_colors", "colour sampling"),
+    ("engine.painting.tokens", "make_tokens", "tokens (moments)"),
+    ("engine.painting.grouping", "group_moments", "grouping"),
+    ("engine.painting.pipeline", "build_strokes", "splines + stroke building"),
+    ("engine.painting.gaps", "cover_gaps", "gap covering"),
+)
+
+
+def stages(name: str, levels: int, side: int = 1024) -> None:
+    """Print the CPU time of each pipeline stage of one painting (each function wrapped where
+    the pipeline looks it up), after a small warm-up painting."""
+    import importlib  # noqa: PLC0415
+
+    acc: dict[str, float] = {}
+
+    def wrap(mod, fn, label):
+        def timed(*a, **k):
+            c = time.process_time()
+            try:
+                return fn(*a, **k)
+            finally:
+                acc[label] = acc.get(label, 0.0) + time.process_time() - c
+
+        return timed
+
+    mods = [importlib.import_module(m) for m in {m for m, _, _ in _STAGES}] + [
+        importlib.import_module(m)
+        for m in ("engine.painting.pipeline", "engine.painting.axes", "engine.painting.build")
+    ]
+    for m, f, label in _STAGES:
+        orig = getattr(importlib.import_module(m), f)
+        timed = wrap(m, orig, label)
+        for mod in mods:  # wherever the pipeline looks the function up
+            if getattr(mod, f, None) is orig:
+                setattr(mod, f, timed)
+    img, cfg = load(name, side), PaintConfig(levels=levels)
+    paint(load(name, 128), cfg)
+    acc.clear()
+    c0, t0 = time.process_time(), time.perf_counter()
+    sl = paint(img, cfg)
+    c1, t1 = time.process_time(), time.perf_counter()
+    render(sl, cfg, underpainting=make_underpainting(img, sl, cfg))
+    c2, t2 = time.process_time(), time.perf_counter()
+    print(f"{name} {side} px, {levels} levels: {len(sl)} strokes; paint cpu {c1 - c0:.2f} s "
+          f"(wall {t1 - t0:.2f}), render cpu {c2 - c1:.2f} s (wall {t2 - t1:.2f})")  # fmt: skip
+    for _m, _f, label in _STAGES:
+        if label in acc:
+            print(f"  {label:30s} {acc[label]:.3f}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="512 only, chelsea only")
@@ -174,7 +236,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-jit", action="store_true", help="skip the fresh-process JIT timings")
     ap.add_argument("--levels", nargs="+", type=int, help="grey levels (default 12 48 150)")
     ap.add_argument("--sheet", default="docs/painting_contact_sheet.png", help="contact sheet")
+    ap.add_argument("--stages", nargs=2, metavar=("IMAGE", "LEVELS"), help="per-stage cpu times")
     args = ap.parse_args(argv)
+    if args.stages:
+        stages(args.stages[0], int(args.stages[1]), (args.sides or [1024])[0])
+        return 0
     images = IMAGES[:1] if args.quick else tuple(args.images or IMAGES)
     sides = SIDES[:1] if args.quick else tuple(args.sides or SIDES)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at start")
