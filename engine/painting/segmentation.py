@@ -15,13 +15,13 @@ from engine.painting import _kernels
 # Rec. 709 weights on linear light: the thesis segments on luminance and its levels are
 # perceptually spaced (geometric) in intensity, so intensity must be linear.
 _LUMA = np.array([0.2126, 0.7152, 0.0722])
+_C = np.arange(256) / 255.0
+_LINEAR = np.where(_C <= 0.04045, _C / 12.92, ((_C + 0.055) / 1.055) ** 2.4)  # sRGB -> linear
 
 
 def luminance(image: np.ndarray) -> np.ndarray:
     """Linear relative luminance in [0, 1], (H, W) float64, of an sRGB (H, W, 3) uint8 image."""
-    c = image.astype(np.float64) / 255.0
-    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-    return lin @ _LUMA
+    return _LINEAR[image] @ _LUMA
 
 
 def thresholds(levels: int, min_intensity: float) -> np.ndarray:
@@ -63,7 +63,7 @@ def segment_luminance(
     # to the candidates.
     band = np.searchsorted(-thresholds(levels, min_intensity), -y, side="right")
     band = np.where(allowed, band, levels).ravel()
-    order = np.argsort(band, kind="stable")
+    order = np.argsort(band.astype(np.int16), kind="stable")  # levels <= 1024: a radix sort
     starts = np.searchsorted(band[order], np.arange(levels + 1))
     # The flood fill itself: a compiled walk from each band's pixels over the candidates, so
     # each level only touches the components it can take (no labelling of the whole image).
