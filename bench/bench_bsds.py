@@ -19,7 +19,9 @@ assignment); the exact matching runs on the 7 around the bound's best, widened w
 best sits on the window's edge.
 
 Baselines in the same run: Canny (an edge map, no hierarchy: hysteresis thresholds swept) and a
-plain Lab-gradient OWT-UCM (mean-pb, no spectral step, no small-region absorption). "folds" is
+plain Lab-gradient OWT-UCM (mean-pb, no spectral step, no small-region absorption, its map
+and UCM each divided by their per-image maximum, as the engine did before strengths became
+absolute). "folds" is
 the ODS of the even / odd images (id order) alone: the 2-fold split on which the hierarchy's
 spectral constants were chosen (fit on one half, checked on the other). Timings: edges +
 hierarchy at longest side 1024 on skimage.data coffee, chelsea and astronaut (median of 3).
@@ -86,15 +88,21 @@ def match_counts(machine: np.ndarray, gts: list[np.ndarray]) -> tuple[int, int, 
 class ucm_of:  # noqa: N801 (used like a function)
     """A variant: strength map → hierarchy → UCM; :meth:`prepare` is the timed part."""
 
-    def __init__(self, strength_fn: Callable[[np.ndarray], np.ndarray], **hier_kw):
+    def __init__(
+        self, strength_fn: Callable[[np.ndarray], np.ndarray], per_image_max=False, **hier_kw
+    ):
         self.strength_fn = strength_fn
+        self.per_image_max = per_image_max
         self.hier_kw = hier_kw
 
     def prepare(self, image: np.ndarray):
         return build_hierarchy(self.strength_fn(image), **self.hier_kw)
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
-        return ucm_image(self.prepare(image))
+        ucm = ucm_image(self.prepare(image))
+        if self.per_image_max:  # the UCM stretched to reach 1 on every image
+            ucm = ucm / max(float(ucm.max()), 1e-12)
+        return ucm
 
 
 def lab_gradient(image: np.ndarray) -> np.ndarray:
@@ -138,7 +146,10 @@ def _builtin(**pb):
 
 VARIANTS: dict[str, Callable] = {
     "canny": Canny(),
-    "lab-gradient owt-ucm": ucm_of(lab_gradient, min_area=0, spectral=0.0),
+    # the anchor as first measured: per-image-max map, plain mean-pb, UCM stretched to 1
+    "lab-gradient owt-ucm": ucm_of(lab_gradient, per_image_max=True, min_area=0, spectral=0.0),
+    "lab-gradient owt-ucm absolute": ucm_of(lab_gradient, min_area=0, spectral=0.0),
+    "builtin no spectral, per-image max": ucm_of(_builtin(), per_image_max=True, spectral=0.0),
     "builtin (default)": ucm_of(_builtin()),
     "builtin no spectral": ucm_of(_builtin(), spectral=0.0),
     "builtin min_area=0": ucm_of(_builtin(), min_area=0),

@@ -170,6 +170,22 @@ def _spb(rag, mean, length, area) -> np.ndarray:
     return region_spectral_boundaries(src, dst, rel, length, area, SPECTRAL_VECTORS, SPECTRAL_RHO)
 
 
+def multiscale_spectral_hierarchy(graph, weights: np.ndarray, others, spectral: float):
+    """higra's multiscale mean-pb (MCG) with each scale's hierarchy the spectral one.
+
+    Each scale's hierarchy (:func:`spectral_mean_pb_hierarchy`) is aligned to the fine
+    scale's leaves (``hg.align_hierarchies``), the saliencies of the pixel graph's edges are
+    averaged, and the result is merged once more by plain average linkage.
+    """
+    tree_f, alt_f = spectral_mean_pb_hierarchy(graph, weights, spectral)
+    saliency = np.asarray(hg.saliency(tree_f, alt_f), dtype=np.float64)
+    supervertices = hg.labelisation_hierarchy_supervertices(tree_f, alt_f)
+    coarse = [spectral_mean_pb_hierarchy(graph, w, spectral) for w in others]
+    for aligned in hg.align_hierarchies(graph, supervertices, coarse):
+        saliency = saliency + np.asarray(aligned, dtype=np.float64)
+    return spectral_mean_pb_hierarchy(graph, saliency / (1 + len(others)))
+
+
 def _blend(values: np.ndarray, spb: np.ndarray, weight: float) -> np.ndarray:
     """(1 − w) · values + w · top · sPb, top the largest value: a convex blend, so the result
     stays in the values' units and range (one λ keeps meaning the same contrast)."""
@@ -229,11 +245,14 @@ def build_hierarchy(
             if c.shape != strength.shape:
                 raise InputError(f"coarser map shape {c.shape} does not match {strength.shape}")
         others = [grid_edge_weights(c) for c in coarser]
-        tree, altitudes = hg.multiscale_mean_pb_hierarchy(
-            graph, weights, others, shape, edge_orientations=ori
-        )
-        if spectral:
-            tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
+        if ori is None:
+            tree, altitudes = multiscale_spectral_hierarchy(graph, weights, others, spectral)
+        else:
+            tree, altitudes = hg.multiscale_mean_pb_hierarchy(
+                graph, weights, others, shape, edge_orientations=ori
+            )
+            if spectral:
+                tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
     elif ori is None:
         tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral)
     else:
