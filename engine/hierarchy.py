@@ -205,6 +205,25 @@ def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
     return hg.bpt_canonical(rag, _blend(sal, _spb(rag, mean, length, area), spectral))
 
 
+STRENGTH_GAIN = 1.4  # mean-strength units → λ; see :func:`calibrate`
+_KNEE = 0.9
+
+
+def calibrate(x: np.ndarray) -> np.ndarray:
+    """Merge altitudes (mean edge-strength units) → boundary strengths λ in [0, 1), float64.
+
+    ×:data:`STRENGTH_GAIN` (chosen so λ 0.3 / 0.5 / 0.7 cut the skimage coffee, chelsea and
+    astronaut pictures into about as many regions as they did when every image's strengths
+    were stretched to reach 1), rolling off smoothly above 0.9 so the strongest boundaries
+    stay distinct below 1. Fixed and strictly increasing: it changes which λ gives a cut,
+    never which cuts exist or their order across images.
+    """
+    y = STRENGTH_GAIN * np.maximum(np.asarray(x, dtype=np.float64), 0.0)
+    top = 1.0 - _KNEE
+    t = np.maximum(y - _KNEE, 0.0) / top
+    return np.where(y <= _KNEE, y, _KNEE + top * t / (1.0 + t))
+
+
 def build_hierarchy(
     strength: np.ndarray,
     orientation: np.ndarray | None = None,
@@ -283,14 +302,13 @@ def build_hierarchy(
         a, b = np.minimum(src, dst), np.maximum(src, dst)
         parents = np.asarray(tree.parents(), dtype=np.int64)
     # No per-image normalisation: with it a common λ (the benchmark's ODS, a user's default)
-    # cuts a low-contrast image as deep as a high-contrast one (BSDS ODS 0.611 → 0.619 without).
-    # (The blends keep the altitudes within the map's range; the clip only guards the type.)
-    altitudes = np.clip(altitudes, 0.0, 1.0)
+    # cuts a low-contrast image as deep as a high-contrast one (BSDS ODS 0.601 → 0.611 without,
+    # same run). One fixed, strictly increasing calibration instead (it changes no cut).
+    altitudes = calibrate(altitudes)
     a = a.astype(np.int32)
     b = b.astype(np.int32)
     order = np.lexsort((b, a))
-    strength_pairs = np.clip(np.asarray(sal, dtype=np.float64), 0.0, 1.0).astype(np.float32)
-    strength_pairs = strength_pairs[order]
+    strength_pairs = calibrate(np.asarray(sal, dtype=np.float64)).astype(np.float32)[order]
     # A watershed line never has zero mean boundary strength, but the lowest leaves of a flat
     # image can; keep every boundary strictly above λ = 0 so λ = 0 shows all leaf regions.
     strength_pairs = np.maximum(strength_pairs, np.float32(1e-6))

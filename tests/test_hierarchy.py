@@ -8,11 +8,12 @@ import scipy.ndimage as ndi
 import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from scipy.sparse.csgraph import connected_components
 
 from engine import edges
 from engine.errors import InputError
-from engine.hierarchy import build_hierarchy
+from engine.hierarchy import build_hierarchy, calibrate
 from tests.test_edges import boundary_mask, shapes_image, small_astronaut
 
 
@@ -187,3 +188,21 @@ def test_multiscale_mode_keeps_the_invariants_and_the_shapes():
         build_hierarchy(s, coarser=[s[:-1]])
     with pytest.raises(InputError):
         edges.coarser_strengths(img, (1.5,))
+
+
+@settings(max_examples=50, deadline=None)
+@given(arrays(np.float64, st.integers(2, 50), elements=st.floats(0.0, 5.0)))
+def test_calibration_is_strictly_increasing_into_the_unit_interval(x):
+    y = calibrate(x)
+    assert np.all((y >= 0) & (y < 1))
+    order = np.argsort(x, kind="stable")
+    xs, ys = x[order], y[order]
+    assert np.all(np.diff(ys)[np.diff(xs) > 1e-9] > 0)
+
+
+def test_strengths_are_absolute_not_stretched_per_image():
+    # the same shapes at a third of the contrast: the same cuts exist, at lower strengths
+    img, _ = shapes_image(seed=4)
+    faint = np.rint(128 + (img.astype(np.float64) - 128) / 3).astype(np.uint8)
+    h, f = build_hierarchy(edges.edge_strength(img)), build_hierarchy(edges.edge_strength(faint))
+    assert f.pair_strength.max() < 0.9 * h.pair_strength.max()
