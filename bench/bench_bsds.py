@@ -149,7 +149,7 @@ VARIANTS: dict[str, Callable] = {
     # the anchor as first measured: per-image-max map, plain mean-pb, UCM stretched to 1
     "lab-gradient owt-ucm": ucm_of(lab_gradient, per_image_max=True, min_area=0, spectral=0.0),
     "lab-gradient owt-ucm absolute": ucm_of(lab_gradient, min_area=0, spectral=0.0),
-    "builtin no spectral, per-image max": ucm_of(_builtin(), per_image_max=True, spectral=0.0),
+    "builtin no spectral per-image max": ucm_of(_builtin(), per_image_max=True, spectral=0.0),
     "builtin (default)": ucm_of(_builtin()),
     "builtin no spectral": ucm_of(_builtin(), spectral=0.0),
     "builtin min_area=0": ucm_of(_builtin(), min_area=0),
