@@ -146,7 +146,11 @@ def visible_chains(
     keep_corner |= c_frame & ((k == 0) | (k == n_c - 1) | turns)
     corner_idx = np.flatnonzero(keep_corner)
     # Closed inner chains repeat their first midpoint at the end.
-    first_mid = mid_idx[np.r_[True, corner_chain[mid_idx[1:]] != corner_chain[mid_idx[:-1]]]]
+    if mid_idx.shape[0]:
+        starts = np.r_[True, corner_chain[mid_idx[1:]] != corner_chain[mid_idx[:-1]]]
+        first_mid = mid_idx[starts]
+    else:  # only the frame is visible: one region (λ above every boundary)
+        first_mid = mid_idx
     repeat_idx = first_mid[closed[corner_chain[first_mid]]]
     pts = np.concatenate([corners[corner_idx], mids[mid_idx], mids[repeat_idx]])
     p_chain = np.concatenate(

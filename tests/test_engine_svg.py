@@ -37,6 +37,23 @@ def test_svg_renders_back_the_mean_colour_labels(name, lam):
     assert psnr(got, expected) >= 30.0
 
 
+@pytest.mark.parametrize("name", ["chelsea", "camera"])
+def test_one_region_above_every_boundary_is_one_rectangle_of_the_mean_colour(name):
+    base = prepare(small(name, 256))
+    top = float(base.graph.edge_strength.max())
+    for lam in (min(top + 1e-3, 1.0), 1.0):
+        st_ = _state(base, lam)
+        assert state_faces(base, st_).n_regions == 1
+        svg = render_svg(base, st_)
+        doc = se.SVG.parse(io.StringIO(svg))
+        paths = [e for e in doc.elements() if isinstance(e, se.Path)]
+        assert len(paths) == 1
+        h, w = base.shape
+        got = rasterize(svg, w, h).reshape(-1, 3).astype(float)
+        assert np.ptp(got, axis=0).max() <= 1  # one flat colour over the whole canvas
+        assert render_svg(base, st_, outline=True).count("<path") == 0
+
+
 def test_outline_svg_has_one_path_per_inner_chain():
     base = prepare(small("camera", 160))
     svg = render_svg(base, _state(base, 0.3), outline=True)
