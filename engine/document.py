@@ -43,7 +43,7 @@ class PrepareParams:
     # engine.hierarchy.AUTO_MIN_AREA). Lower keeps finer candidate edges for the brushes.
     min_region: int | None = None
     # "fast" (default) or "best": the multiscale hierarchy, a little better boundaries
-    # (BSDS ODS 0.608 against 0.601) for about twice the preparation time.
+    # (BSDS ODS 0.622 against 0.619) for about three times the preparation time.
     quality: str = "fast"
 
     def __post_init__(self) -> None:
