@@ -13,8 +13,6 @@ large inputs.
 
 from __future__ import annotations
 
-import types
-
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -87,12 +85,9 @@ def compiled() -> dict:
     """The functions above compiled by numba (cached on disk), by name."""
     global _compiled
     if _compiled is None:
-        from numba import njit
+        from devices._tour import njit_namespace  # noqa: PLC0415
 
-        ns = dict(globals())
-        for name in _FUNCS:
-            f = globals()[name]
-            ns[name] = njit(cache=True)(types.FunctionType(f.__code__, ns, name, f.__defaults__))
+        ns = njit_namespace(globals(), _FUNCS)
         _compiled = {name: ns[name] for name in _FUNCS}
     return _compiled
 

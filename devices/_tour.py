@@ -635,16 +635,22 @@ _FUNCS = (
 _compiled = None
 
 
+def njit_namespace(module_globals: dict, names) -> dict:
+    """Copies of the plain functions ``names`` of a module compiled by numba (cached on disk),
+    in a namespace of their own where they call one another compiled, so the module's plain
+    functions stay plain (tests and small inputs run them interpreted)."""
+    from numba import njit  # noqa: PLC0415 (numba is slow to import; small inputs skip it)
+
+    ns = dict(module_globals)
+    for name in names:
+        f = module_globals[name]
+        ns[name] = njit(cache=True)(types.FunctionType(f.__code__, ns, name, f.__defaults__))
+    return ns
+
+
 def compiled_improve():
-    """:func:`improve` compiled by numba, with every function it calls compiled too (in a
-    namespace of their own, so the plain functions stay plain)."""
+    """:func:`improve` compiled by numba, with every function it calls compiled too."""
     global _compiled
     if _compiled is None:
-        from numba import njit
-
-        ns = dict(globals())
-        for name in _FUNCS:
-            f = globals()[name]
-            ns[name] = njit(cache=True)(types.FunctionType(f.__code__, ns, name, f.__defaults__))
-        _compiled = ns["improve"]
+        _compiled = njit_namespace(globals(), _FUNCS)["improve"]
     return _compiled
