@@ -5,8 +5,8 @@ With ``BRUSHGRAPH_TEST_POSTGRES=postgresql+psycopg://user@host/db`` (a server th
 create databases on) every backend-neutral test runs on PostgreSQL as well."""
 
 import os
-import traceback
 import sqlite3
+import traceback
 import uuid
 
 import pytest
