@@ -41,6 +41,7 @@ import cv2
 import numpy as np
 
 from engine.errors import InputError
+from engine.image import check_rgb_image
 
 ANALYSIS_SIDE = 512  # longest side (px) the built-in detector works at; larger images shrink
 SE_MIX = 0.5  # share of the seed's 3×3 re-weighting applied to Structured Edges
@@ -74,16 +75,6 @@ class PbParams:
 DEFAULT_PB = PbParams()
 
 
-def _check_image(image: np.ndarray) -> None:
-    if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
-        shape = getattr(image, "shape", None)
-        raise InputError(f"edge_strength needs an (H, W, 3) uint8 image, got shape {shape}")
-    if image.dtype != np.uint8:
-        raise InputError(f"edge_strength needs a uint8 image, got dtype {image.dtype}")
-    if min(image.shape[:2]) < 2:
-        raise InputError(f"edge_strength needs an image at least 2×2, got {image.shape[:2]}")
-
-
 def edge_strength(
     image: np.ndarray,
     method: str = "builtin",
@@ -95,7 +86,7 @@ def edge_strength(
     ``builtin``: in the detector's absolute units (not stretched to reach 1); ``se``: the
     seed's pipeline, normalised so its maximum is 1.
     """
-    _check_image(image)
+    check_rgb_image(image, "edge_strength")
     if method == "builtin":
         # The whole detector, re-weighting included, works at the analysis size: its constants
         # are chosen there, and the interpolated map has few spurious minima, which keeps the
@@ -334,7 +325,7 @@ def max_over_orientation(
 def builtin_strength(image: np.ndarray, params: PbParams = DEFAULT_PB) -> np.ndarray:
     """The built-in Pb-family strength at the image's own size (no re-weighting, no resizing),
     float32 (H, W) in [0, 1]."""
-    _check_image(image)
+    check_rgb_image(image, "edge_strength")
     lam, _ = max_over_orientation(*pb_tensor(image, params))
     return (np.clip(lam, 0.0, 1.0) ** np.float32(params.gamma)).astype(np.float32)
 
@@ -351,7 +342,7 @@ def coarser_strengths(
     The extra scales of :func:`engine.hierarchy.build_hierarchy`'s multiscale mode (its
     ``coarser`` argument); shrinking is relative to the analysis size the detector works at.
     """
-    _check_image(image)
+    check_rgb_image(image, "edge_strength")
     small = _analysis_image(image)
     h, w = image.shape[:2]
     out = []

@@ -108,6 +108,21 @@ def _to_rgb_uint8(im: Image.Image) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(im.convert("RGB"), dtype=np.uint8))
 
 
+def check_rgb_image(image: np.ndarray, who: str) -> np.ndarray:
+    """``image`` if it is an (H, W, 3) uint8 array of at least 2×2 px, else :class:`InputError`
+    naming ``who`` needs it and what was given instead."""
+    if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
+        shape = getattr(image, "shape", None)
+        raise InputError(f"{who} needs an (H, W, 3) uint8 image, got shape {shape}")
+    if image.dtype != np.uint8:
+        raise InputError(f"{who} needs a uint8 image, got dtype {image.dtype}")
+    if min(image.shape[:2]) < 2:
+        raise InputError(
+            f"{who} needs an image at least 2×2 px, got {image.shape[1]}×{image.shape[0]}"
+        )
+    return image
+
+
 def resize_to_max_side(rgb: np.ndarray, max_side: int | None) -> np.ndarray:
     """Downscale (area interpolation) so the longest side is at most ``max_side``."""
     h, w = rgb.shape[:2]

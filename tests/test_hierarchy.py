@@ -178,12 +178,7 @@ def test_multiscale_mode_keeps_the_invariants_and_the_shapes():
     assert coarser[0].shape == s.shape and coarser[0].dtype == np.float32
     h = build_hierarchy(s, coarser=coarser)
     check_fields(h, s.shape)
-    regions = cut_with(h, 5)
-    assert regions is not None
-    for k in range(5):
-        t = truth == k
-        r = regions == np.bincount(regions[t]).argmax()
-        assert (t & r).sum() / (t | r).sum() > 0.97, k
+    assert_recovers_shapes(h, truth)
     with pytest.raises(InputError):
         build_hierarchy(s, coarser=[s[:-1]])
     with pytest.raises(InputError):
@@ -206,3 +201,13 @@ def test_strengths_are_absolute_not_stretched_per_image():
     faint = np.rint(128 + (img.astype(np.float64) - 128) / 3).astype(np.uint8)
     h, f = build_hierarchy(edges.edge_strength(img)), build_hierarchy(edges.edge_strength(faint))
     assert f.pair_strength.max() < 0.9 * h.pair_strength.max()
+
+
+def assert_recovers_shapes(h, truth: np.ndarray, n: int = 5) -> None:
+    """The cut into ``n`` regions matches the ``n`` shapes of ``truth`` (IoU > 0.97 each)."""
+    regions = cut_with(h, n)
+    assert regions is not None
+    for k in range(n):
+        t = truth == k
+        r = regions == np.bincount(regions[t]).argmax()
+        assert (t & r).sum() / (t | r).sum() > 0.97, k

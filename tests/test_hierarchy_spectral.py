@@ -17,7 +17,7 @@ from engine.hierarchy import (
 )
 from engine.spectral import region_spectral_boundaries
 from tests.test_edges import shapes_image
-from tests.test_hierarchy import check_fields, cut_with
+from tests.test_hierarchy import assert_recovers_shapes, check_fields
 
 
 def grid_rag(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
@@ -75,12 +75,7 @@ def test_spectral_hierarchy_keeps_the_invariants_and_the_shapes():
     s = edges.edge_strength(img)
     h = build_hierarchy(s)  # the spectral merge order is the default
     check_fields(h, s.shape)
-    regions = cut_with(h, 5)
-    assert regions is not None
-    for k in range(5):
-        t = truth == k
-        r = regions == np.bincount(regions[t]).argmax()
-        assert (t & r).sum() / (t | r).sum() > 0.97, k
+    assert_recovers_shapes(h, truth)
     again = build_hierarchy(s)
     np.testing.assert_array_equal(h.pair_strength, again.pair_strength)
     # the spectral term changes the merge order, not the watershed leaves

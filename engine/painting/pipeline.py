@@ -8,22 +8,12 @@ from __future__ import annotations
 import numpy as np
 
 from engine.errors import InputError
+from engine.image import check_rgb_image
 from engine.painting import gaps, grouping, segmentation, tokens
 from engine.painting.axes import Progress, segment_axes
 from engine.painting.build import build_strokes, painting_order
 from engine.painting.config import PaintConfig
 from engine.painting.strokes import Stroke, StrokeList
-
-
-def _check_image(image: np.ndarray) -> np.ndarray:
-    if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
-        shape = getattr(image, "shape", None)
-        raise InputError(f"image must be an (H, W, 3) array, got shape {shape}")
-    if image.dtype != np.uint8:
-        raise InputError(f"image must be uint8, got {image.dtype}")
-    if min(image.shape[:2]) < 2:
-        raise InputError(f"image must be at least 2x2 px, got {image.shape[1]}x{image.shape[0]}")
-    return image
 
 
 def _pieces(chain: np.ndarray, n: int) -> np.ndarray:
@@ -99,7 +89,7 @@ def paint(
     e.g. the regions of the current contour graph). The ground colour is ``config.ground`` or the
     image's mean colour. ``progress(fraction, message)`` is called now and then.
     """
-    image = _check_image(image)
+    image = check_rgb_image(image, "painting")
     h, w = image.shape[:2]
     if config.source == "regions":
         if region_labels is None:
@@ -149,7 +139,7 @@ def enhance(
     mask: (H, W) bool. Returns a new StrokeList: the old strokes, then the new ones. New
     segment ids follow the largest id already used, so ids stay unique.
     """
-    image = _check_image(image)
+    image = check_rgb_image(image, "painting")
     h, w = image.shape[:2]
     mask = np.asarray(mask)
     if mask.shape != (h, w):
