@@ -207,6 +207,29 @@ def latencies(sent: dict, receivers: list[Receiver], subtract: dict | None = Non
     return out, lost, dup
 
 
+def per_intent(work, ids, sent: dict, receivers: list[Receiver]) -> list[dict]:
+    """One record per intent: what it was, what the hub says it spent, when clients got it."""
+    r0 = receivers[0]
+    out = []
+    for (kind, _), key in zip(work, ids, strict=True):
+        got = [(r.arrivals[key][0] - sent[key]) * 1000 for r in receivers if key in r.arrivals]
+        out.append(
+            {
+                "kind": kind,
+                "sent_s": round(sent[key] - min(sent[k] for k in ids[:1]), 4),
+                "bytes": r0.sizes.get(key, 0),
+                "compute_ms": r0.compute.get(key),
+                "queued_ms": r0.queued.get(key),
+                "batch_ms": r0.batch_ms.get(key),
+                "server_ms": r0.server.get(key),
+                "latency_ms": [round(min(got), 2), round(pct(got, 50), 2), round(max(got), 2)]
+                if got
+                else None,
+            }
+        )
+    return out
+
+
 # --- main ----------------------------------------------------------------------------------------
 
 
@@ -306,6 +329,8 @@ async def main_async(args) -> int:
     finally:
         stop(floor_proc)
 
+    if args.dump:
+        Path(args.dump).write_text(json.dumps(per_intent(work, ids, sent, recv), indent=0))
     p99_floor = pct(floor, 99)
     print(
         f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; "
@@ -369,6 +394,11 @@ def main(argv=None) -> int:
         default="FULL",
         help="the hub's SQLite durability: FULL (default: an acknowledged edit survives power "
         "loss; an fsync per commit) or NORMAL (survives the process crashing, not power loss)",
+    )
+    p.add_argument(
+        "--dump",
+        metavar="JSON",
+        help="write one record per intent (kind, size, the hub's timings, latency over clients)",
     )
     p.add_argument("--floor-server", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)

@@ -10,7 +10,7 @@ import time
 from collections import deque
 from typing import TYPE_CHECKING, Any
 
-from websockets.asyncio.server import ServerConnection
+from websockets.asyncio.server import ServerConnection, broadcast
 from websockets.exceptions import ConnectionClosed
 
 from engine.document import State
@@ -50,6 +50,7 @@ class Client:
         self.drained = asyncio.Event()
         self.drained.set()
         self.lagging = False
+        self.sending = False  # the writer is inside ws.send (its frame may not be out yet)
         self.lag_since = 0.0
         self.resyncs = 0
         self.channel: Channel | None = None
@@ -58,6 +59,15 @@ class Client:
     def write_buffer(self) -> int:
         t = self.ws.transport
         return t.get_write_buffer_size() if t is not None and not t.is_closing() else 0
+
+    def writable(self, size: int) -> bool:
+        """Whether a message of ``size`` bytes may be written to the socket at once: nothing
+        queued or being sent before it (order), and room in the limits (else :meth:`enqueue`
+        decides between queueing and marking the client lagging)."""
+        if self.lagging or self.queue or self.sending:
+            return False
+        buffered = self.write_buffer()
+        return buffered == 0 or buffered + size <= self.session.limits.send_queue_bytes
 
     def enqueue(self, text: str, *, droppable: bool = False) -> None:
         """Queue ``text`` without ever waiting. Over the limit: drop it (``droppable``, e.g. a
@@ -92,7 +102,11 @@ class Client:
                 while self.queue:
                     text = self.queue.popleft()
                     self.queued_bytes -= len(text)
-                    await self.ws.send(text)
+                    self.sending = True
+                    try:
+                        await self.ws.send(text)
+                    finally:
+                        self.sending = False
                 if self.lagging:
                     await self._resync()
                 if not self.queue:
@@ -162,10 +176,20 @@ class Channel:
         return [text for seq, text in self.buffer if seq > last_seq]
 
     def publish(self, seq: int, state: State, text: str) -> None:
+        """Send a broadcast to every subscriber. Clients with nothing queued get it written
+        to their sockets in this step of the loop, all at once (websockets' ``broadcast``:
+        the message encoded once, no writer task to wake per client, as fast as a bare
+        broadcast); the others get it queued behind what they are still being sent."""
         self.seq, self.state = seq, state
         self.buffer.append((seq, text))
+        now: list[ServerConnection] = []
         for c in list(self.clients.values()):
-            c.enqueue(text)
+            if c.writable(len(text)):
+                now.append(c.ws)
+            else:
+                c.enqueue(text)
+        if now:
+            broadcast(now, text)
 
     def others(self, peer: str):
         return [c for p, c in self.clients.items() if p != peer]

@@ -25,7 +25,7 @@ from scipy.linalg import solve_banded
 from scipy.spatial import cKDTree
 
 from engine.brushes.context import context
-from engine.brushes.index import edges_in_window
+from engine.brushes.index import edge_cracks, edges_in_window
 from engine.brushes.paths import edge_graph, shortest_from, walk
 from engine.brushes.split import edge_point_slices
 from engine.brushes.strokes import parse_stroke, resample
@@ -59,17 +59,16 @@ class SmoothSession:
         self.eta_prev: tuple[int, int] | None = None
         self.q_prev: int | None = None
         self.ignored = {"no_edge": 0, "same_point": 0, "junction_far": 0, "no_path": 0}
+        self._edges = _WindowedEdges(self.ctx, self.usable, self.shape)
 
     # -- matching
     def _nearest(self, s: np.ndarray):
-        g, idx = self.ctx.graph, self.ctx.index
+        g = self.ctx.graph
         h, w = self.shape
         r = self.radius
         x0, x1 = max(int(np.floor(s[0] - r)), 0), min(int(np.ceil(s[0] + r)) + 1, w + 1)
         y0, y1 = max(int(np.floor(s[1] - r)), 0), min(int(np.ceil(s[1] + r)) + 1, h + 1)
-        zero = np.zeros((y1 - y0, x1 - x0), np.float32)
-        ids, _ = edges_in_window(idx, zero, x0, y0, 0.0)
-        ids = ids[self.usable[ids]]
+        ids = self._edges.within(x0, x1, y0, y1)
         if ids.shape[0] == 0:
             return None
         pts, which = edge_point_slices(g, ids)
@@ -125,7 +124,7 @@ class SmoothSession:
         self.kept.append(s)
 
     def _connect(self, qa: int, qb: int, s: np.ndarray):
-        g, idx = self.ctx.graph, self.ctx.index
+        g = self.ctx.graph
         h, w = self.shape
         ends = np.stack([g.node_xy[qa], g.node_xy[qb]]).astype(np.float64)
         r = max(self.radius, self.p.reach)
@@ -133,9 +132,7 @@ class SmoothSession:
         x1 = min(int(np.ceil(ends[:, 0].max() + r)) + 1, w + 1)
         y0 = max(int(np.floor(ends[:, 1].min() - r)), 0)
         y1 = min(int(np.ceil(ends[:, 1].max() + r)) + 1, h + 1)
-        zero = np.zeros((y1 - y0, x1 - x0), np.float32)
-        ids, _ = edges_in_window(idx, zero, x0, y0, 0.0)
-        ids = ids[self.usable[ids]]
+        ids = self._edges.within(x0, x1, y0, y1)
         if ids.shape[0] == 0:
             return None
         stroke = np.array(self.kept + [s])
@@ -198,6 +195,49 @@ class SmoothSession:
             curve = _bspline(seg, self.radius)
             out[e] = curve[::-1].copy() if rev else curve
         return out
+
+
+class _WindowedEdges:
+    """The usable edges with a crack inside a corner window, for the many small windows of one
+    stroke: the cracks of every usable edge around the stroke are listed once (with a margin,
+    re-listed when a window leaves that region), so each window is a comparison over that
+    list, not a fresh raster scan. Returns what ``edges_in_window`` with a zero distance
+    window returns, filtered to ``usable``."""
+
+    MARGIN = 48
+
+    def __init__(self, ctx, usable: np.ndarray, shape: tuple[int, int]):
+        self.ctx, self.usable, self.shape = ctx, usable, shape
+        self.box: tuple[int, int, int, int] | None = None
+
+    def _load(self, x0: int, x1: int, y0: int, y1: int) -> None:
+        h, w = self.shape
+        m = self.MARGIN
+        x0, x1 = max(x0 - m, 0), min(x1 + m, w + 1)
+        y0, y1 = max(y0 - m, 0), min(y1 + m, h + 1)
+        zero = np.zeros((y1 - y0, x1 - x0), np.float32)
+        ids, _ = edges_in_window(self.ctx.index, zero, x0, y0, 0.0)
+        ids = ids[self.usable[ids]]
+        g = self.ctx.graph
+        pts, which = edge_point_slices(g, ids)
+        offsets = np.r_[0, np.cumsum(np.bincount(which, minlength=ids.shape[0]))]
+        local, cx, cy, vertical = edge_cracks(pts, offsets)
+        self.ids, self.box = ids, (x0, x1, y0, y1)
+        # a crack lies in a window when both of its corners do: keep its far corner
+        self.crack_edge = local
+        self.cx0, self.cy0 = cx, cy
+        self.cx1, self.cy1 = cx + ~vertical, cy + vertical
+
+    def within(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """Sorted ids of usable edges with a crack whose corners lie in columns x0..x1-1 and
+        rows y0..y1-1 (the corner window ``edges_in_window`` scans)."""
+        b = self.box
+        if b is None or x0 < b[0] or x1 > b[1] or y0 < b[2] or y1 > b[3]:
+            self._load(x0, x1, y0, y1)
+        inside = (self.cx0 >= x0) & (self.cy0 >= y0) & (self.cx1 < x1) & (self.cy1 < y1)
+        hit = np.zeros(self.ids.shape[0], dtype=bool)
+        hit[self.crack_edge[inside]] = True
+        return self.ids[hit]
 
 
 def _solve(d: np.ndarray, s: np.ndarray, fixed: np.ndarray, theta: float) -> np.ndarray:
