@@ -1,5 +1,5 @@
-"""The hub's committer per document: intents queued in arrival order, applied and appended in
-group commits, pipelined two deep, and broadcast in seq order (a mixin of
+"""The hub's committer per document: intents queued in arrival order, applied one at a time
+while what was applied before is appended (group commit), and broadcast in seq order (a mixin of
 :class:`events.hub_server.HubServer`; the commit semantics are :mod:`events.hub_commit`'s).
 """
 
@@ -56,66 +56,71 @@ class CommitPipeline:
         return batch
 
     async def _commit_loop(self, ch: Channel) -> None:
-        """Group commit, pipelined two deep: while one batch is being appended (the durable
-        commit's fsync releases the GIL), the intents that arrived meanwhile are applied on the
-        State that batch leads to; that next batch is appended once the first is stored, or
-        applied again on the true head if the first did not go as prepared. Catching up on
-        other writers and pinned intents take the unpipelined path."""
-        running: asyncio.Task | None = None  # settling `current`
-        current: tuple[list, Prepared, float] | None = None
+        """Two stages, overlapped: the engine applies queued intents one at a time, each on
+        the State the previous one led to, while the store appends, in one transaction,
+        everything applied since its last append began (group commit; the fsync releases the
+        GIL). An intent's broadcast so waits for its own compute and at most one append
+        before its own, never for the compute of intents queued after it. When an append did
+        not go as prepared (another writer, a retry), what was applied on top of it is queued
+        again and applied on the true head. Catching up on other writers and pinned intents
+        take the unpipelined path once both stages are idle."""
+        ready: list[tuple[list, Prepared, float]] = []  # applied, waiting for the store
+        computing: asyncio.Task | None = None
+        computing_item: tuple[Any, float] | None = None
+        running: asyncio.Task | None = None  # appending ``running_batch``
+        running_batch: list = []
+        chain: tuple[State, int] = (ch.live.state, ch.live.head)  # after everything applied
         while True:
-            if running is None:
+            if running is None and ready:
+                batch, prep, starts = _joined(ready[:MAX_BATCH])
+                ready = ready[MAX_BATCH:]
+                running_batch = batch
+                running = asyncio.create_task(
+                    asyncio.to_thread(self._settle_sync, ch, batch, prep, starts)
+                )
+            if computing is None and ch.pending and not ch.behind:
+                if ch.pending[0][1].expected_seq is None:
+                    item = ch.pending.popleft()
+                    computing_item = (item, time.perf_counter())
+                    computing = asyncio.create_task(
+                        asyncio.to_thread(prepare, ch.base, chain[0], chain[1], [item[1].event])
+                    )
+            if running is None and computing is None:
                 if not (ch.pending or ch.behind):
                     return
                 batch = self._take(ch)
                 follow_first, ch.behind = ch.behind, False
-                pinned = bool(batch) and batch[0][1].expected_seq is not None
-                if follow_first or pinned:
-                    await self._commit_and_publish(ch, batch, follow_first)
-                    continue
-                t0 = time.perf_counter()
-                prep = await self._prepare(ch, batch, ch.live.state, ch.live.head)
-                if prep is None:
-                    continue
-                current = (batch, prep, t0)
-                running = asyncio.create_task(asyncio.to_thread(self._settle_sync, ch, *current))
+                await self._commit_and_publish(ch, batch, follow_first)
+                chain = (ch.live.state, ch.live.head)
                 continue
-            nxt = None
-            while not running.done():
-                if nxt is None and ch.pending and not ch.behind:
-                    if ch.pending[0][1].expected_seq is not None:
-                        await asyncio.wait({running})
-                        break
-                    batch2 = self._take(ch)
-                    t0 = time.perf_counter()
-                    p = current[1]
-                    prep2 = await self._prepare(ch, batch2, p.state, p.next_head)
-                    if prep2 is not None:
-                        nxt = (batch2, prep2, t0)
-                    continue
+            waits = {t for t in (running, computing) if t is not None}
+            arrival = None
+            if computing is None:  # an intent arriving now can be applied at once
                 ch.arrived.clear()
                 arrival = asyncio.ensure_future(ch.arrived.wait())
-                await asyncio.wait({running, arrival}, return_when=asyncio.FIRST_COMPLETED)
+                waits.add(arrival)
+            await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
+            if arrival is not None:
                 arrival.cancel()
-            ok = self._publish_settled(ch, current[0], running)
-            running = current = None
-            if nxt is not None:
-                if ok and ch.live.state is nxt[1].start and ch.live.head == nxt[1].head:
-                    current = nxt
-                    running = asyncio.create_task(
-                        asyncio.to_thread(self._settle_sync, ch, *current)
-                    )
-                else:  # the State it was applied on is not the head: apply it again
-                    ch.pending.extendleft(reversed(nxt[0]))
-
-    async def _prepare(self, ch: Channel, batch, start: State, head: int) -> Prepared | None:
-        try:
-            return await asyncio.to_thread(
-                prepare, ch.base, start, head, [sub.event for _, sub, _ in batch]
-            )
-        except Exception as exc:  # noqa: BLE001 (answer every intent, never drop)
-            self._failed(ch, batch, exc)
-            return None
+            if computing is not None and computing.done():
+                item, t0 = computing_item
+                task, computing, computing_item = computing, None, None
+                if task.exception() is not None:
+                    self._failed(ch, [item], task.exception())
+                elif task.result().start is chain[0]:
+                    prep = task.result()
+                    ready.append(([item], prep, t0))
+                    chain = (prep.state, prep.next_head)
+                else:  # applied on a chain since dropped: apply it again
+                    ch.pending.appendleft(item)
+            if running is not None and running.done():
+                ok = self._publish_settled(ch, running_batch, running)
+                running, running_batch = None, []
+                if not ok or (ready and ready[0][1].start is not ch.live.state):
+                    requeue = [it for items, _, _ in ready for it in items]
+                    ready = []
+                    ch.pending.extendleft(reversed(requeue))
+                    chain = (ch.live.state, ch.live.head)
 
     def _failed(self, ch: Channel, batch, exc: Exception) -> None:
         log.error("commit failed", exc_info=exc)
@@ -180,7 +185,7 @@ class CommitPipeline:
             outcomes = commit(ch.live, [sub.event for _, sub, _ in batch], expected, followed)
         return self._built(ch, batch, followed, outcomes, t_start, clean=False)
 
-    def _settle_sync(self, ch: Channel, batch, prep: Prepared, t_start: float):
+    def _settle_sync(self, ch: Channel, batch, prep: Prepared, t_start: list[float]):
         """In a worker thread: append a prepared batch; if the head moved or some intents were
         retries, commit it the careful way instead. Then build the broadcasts."""
         followed: list[Followed] = []
@@ -191,15 +196,19 @@ class CommitPipeline:
             outcomes, clean = commit(ch.live, prep.events, None, followed), False
         return self._built(ch, batch, followed, outcomes, t_start, clean=clean)
 
-    def _built(self, ch: Channel, batch, followed, outcomes, t_start: float, *, clean: bool):
+    def _built(
+        self, ch: Channel, batch, followed, outcomes, t_start: float | list[float], *, clean: bool
+    ):
         """The other writers' broadcasts ``[(seq, State, text)]``, one ``(kind, payload)`` per
-        intent, and whether everything went as prepared (no retry, no other writer)."""
+        intent, and whether everything went as prepared (no retry, no other writer).
+        ``t_start``: when the batch began (or, per intent, when its compute began)."""
         ch.snapshots_due.extend(due_snapshots(ch.live, outcomes))
         clean = clean and not any(o.duplicate for o in outcomes)
         t_done = time.perf_counter()
         broadcasts = [followed_broadcast(ch, f) for f in followed]
         results: list[tuple[str, Any]] = []
-        for (_, sub, t_recv), o in zip(batch, outcomes, strict=True):
+        starts = t_start if isinstance(t_start, list) else [t_start] * len(batch)
+        for (_, sub, t_recv), o, t_start in zip(batch, outcomes, starts, strict=True):
             if o.error is not None:
                 err = error_for(o.error, sub.ref)
                 err["event_id"] = sub.event.event_id
@@ -217,10 +226,11 @@ class CommitPipeline:
                 msg = hub.event_message(o.stored.to_dict(), diff, o.report)
                 msg["timing"] = {
                     "compute_ms": round(o.compute_ms, 3),
-                    # received → its batch started (waiting behind the batch before)
+                    # received → the engine began applying it (waiting behind the intents
+                    # before it)
                     "queued_ms": round((t_start - t_recv) * 1000, 3),
-                    # its batch: every intent's compute, waiting for the batch before it to
-                    # be stored (when prepared while that one was appended), its own append
+                    # the engine began applying it → stored: its compute, waiting for the
+                    # append running meanwhile, its own batch's append
                     "batch_ms": round((t_done - t_start) * 1000, 3),
                     # received → broadcast built (queue, compute, durable append, encoding)
                     "server_ms": round((time.perf_counter() - t_recv) * 1000, 3),
@@ -235,3 +245,17 @@ class CommitPipeline:
         text = hub.dumps({"type": "resync", "state": ch.state_dict()})
         for c in ch.clients.values():
             c.enqueue(text)
+
+
+def _joined(ready: list[tuple[list, Prepared, float]]) -> tuple[list, Prepared, list[float]]:
+    """Intents applied one after another (each Prepared starting where the last one ended) as
+    one batch to append: the items, one Prepared, and each intent's compute start."""
+    items = [it for its, _, _ in ready for it in its]
+    first, last = ready[0][1], ready[-1][1]
+    events, outcomes, good, starts = [], [], [], []
+    for its, p, t0 in ready:
+        good.extend(len(events) + i for i in p.good)
+        events.extend(p.events)
+        outcomes.extend(p.outcomes)
+        starts.extend([t0] * len(its))
+    return items, Prepared(events, first.head, first.start, outcomes, good, last.state), starts
