@@ -534,57 +534,88 @@ def stroke_list(base: Base, state: State):
 # --------------------------------------------------------------------------- snapshots
 
 
-def _content_arrays(prefix: str, c: Content, arrays: dict, meta: list) -> None:
-    arrays[f"{prefix}forced"] = c.forced
-    keys = sorted(c.geometry)
-    for k in keys:
-        arrays[f"{prefix}g{k}"] = c.geometry[k]
+class _ArrayTable:
+    """The arrays of a snapshot, each stored once however many Contents share it (an undo
+    history of 100 Contents shares nearly all of its geometry overrides and Freehand paths:
+    storing each per Content made a late-session snapshot 22,000 zip members, 4 s to write)."""
+
+    def __init__(self) -> None:
+        self.arrays: dict[str, np.ndarray] = {}
+        self._names: dict[int, str] = {}
+
+    def name(self, arr: np.ndarray) -> str:
+        key = id(arr)
+        got = self._names.get(key)
+        if got is None:
+            got = self._names[key] = f"a{len(self.arrays)}"
+            self.arrays[got] = arr
+        return got
+
+
+def _content_meta(c: Content, table: _ArrayTable) -> dict:
     recipe = c.topology.recipe if c.topology is not None else ()
-    for j, path in enumerate(recipe):
-        arrays[f"{prefix}t{j}"] = path
-    meta.append(
-        {
-            "lam": c.lam,
-            "geometry": keys,
-            "paint": c.paint,
-            "enh": list(c.enhancements),
-            "topology": len(recipe),
-        }
-    )
+    return {
+        "lam": c.lam,
+        "forced": table.name(c.forced),
+        "geometry": [[k, table.name(c.geometry[k])] for k in sorted(c.geometry)],
+        "paint": c.paint,
+        "enh": list(c.enhancements),
+        "topology": [table.name(path) for path in recipe],
+    }
 
 
 def state_to_bytes(state: State) -> bytes:
     """Serialise a State (content and undo/redo stacks) for snapshots."""
-    arrays: dict[str, np.ndarray] = {}
-    meta: list[dict] = []
+    table = _ArrayTable()
     contents = [state.content, *state.undo_stack, *state.redo_stack]
-    for i, c in enumerate(contents):
-        _content_arrays(f"c{i}_", c, arrays, meta)
     header = {
+        "layout": 2,  # arrays by name, shared between Contents (1: per-Content copies)
         "base_id": state.base_id,
         "seq": state.seq,
         "undo": len(state.undo_stack),
         "redo": len(state.redo_stack),
-        "contents": meta,
+        "contents": [_content_meta(c, table) for c in contents],
     }
+    arrays = dict(table.arrays)
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
     return buf.getvalue()
 
 
+def _read_contents(z, header: dict) -> list[tuple[dict, np.ndarray, dict, tuple]]:
+    """(meta, forced, geometry, recipe) per Content, from either snapshot layout."""
+    out = []
+    if header.get("layout", 1) == 2:
+        cache: dict[str, np.ndarray] = {}
+
+        def get(name: str) -> np.ndarray:
+            if name not in cache:  # one read per stored array, shared again once read
+                cache[name] = z[name]
+            return cache[name]
+
+        for m in header["contents"]:
+            geometry = {int(k): get(n) for k, n in m["geometry"]}
+            recipe = tuple(get(n) for n in m["topology"])
+            out.append((m, get(m["forced"]), geometry, recipe))
+        return out
+    for i, m in enumerate(header["contents"]):
+        geometry = {int(k): z[f"c{i}_g{k}"] for k in m["geometry"]}
+        recipe = tuple(z[f"c{i}_t{j}"] for j in range(m.get("topology", 0)))
+        out.append((m, z[f"c{i}_forced"], geometry, recipe))
+    return out
+
+
 def state_from_bytes(base: Base, data: bytes) -> State:
     """Inverse of :func:`state_to_bytes`; raises InputError for a snapshot of another image."""
     with np.load(io.BytesIO(data)) as z:
         header = json.loads(bytes(z["header"]).decode())
-        contents = []
-        for i, m in enumerate(header["contents"]):
-            geometry = {int(k): z[f"c{i}_g{k}"] for k in m["geometry"]}
-            recipe = tuple(z[f"c{i}_t{j}"] for j in range(m.get("topology", 0)))
-            contents.append((m, z[f"c{i}_forced"], geometry, recipe))
+        contents = _read_contents(z, header)
     if header["base_id"] != base.base_id:
         raise InputError("snapshot belongs to another image")
-    # Freehand maps are rebuilt from their recipes (deterministic, memoised per prefix)
+    # Freehand maps are rebuilt from their recipes (deterministic); the undo history's
+    # recipes are prefixes of one another, so each prefix is rebuilt once for them all.
+    rebuilt: dict = {}
     contents = [
         Content(
             lam=float(m["lam"]),
@@ -592,7 +623,7 @@ def state_from_bytes(base: Base, data: bytes) -> State:
             geometry=geometry,
             paint=m["paint"],
             enhancements=tuple(m["enh"]),
-            topology=topology_from_recipe(base, recipe),
+            topology=topology_from_recipe(base, recipe, rebuilt),
         )
         for m, forced, geometry, recipe in contents
     ]

@@ -3,6 +3,9 @@ stays consistent with its leaf labels; snapshots and undo restore exact hashes."
 
 from __future__ import annotations
 
+import io
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -206,3 +209,36 @@ def test_svg_after_freehand_renders_back_the_new_regions():
     f = state_faces(base, st)
     expected = region_colours(t.leaf_sum, t.leaf_count, f)[region_labels(base, st)]
     assert psnr(rasterize(render_svg(base, st), w, h), expected) >= 30.0
+
+
+def test_snapshot_of_a_history_stores_and_rebuilds_shared_parts_once(shapes_base):
+    """Three insertions and λ changes after them: the undo history's Contents share their
+    Freehand paths, so the snapshot stores each path once, and decoding rebuilds each prefix of
+    the recipe once (the Contents of the history share the rebuilt maps, as the live ones do)."""
+    base, _, lam = shapes_base
+    st = initial_state(base, lam)
+    strokes = [STROKE, [[0.0, 80.3], [60.0, 81.0], [199.0, 80.6]], [[50.2, 0.0], [50.7, 160.0]]]
+    for pts in strokes:
+        st, _, rep = apply_event(
+            base, st, "freehand.stroke", {"points": pts, "radius": 4, "mode": "manual"}
+        )
+        assert rep["applied"], rep
+    for k in range(4):
+        st, _, _ = apply_event(base, st, "threshold.set", {"lambda": lam + 0.01 * (k + 1)})
+    data = state_to_bytes(st)
+    with np.load(io.BytesIO(data)) as z:
+        stored_paths = [n for n in z.files if n != "header" and z[n].ndim == 2]
+    assert len(stored_paths) == len(strokes)  # not one copy per Content of the history
+    back = state_from_bytes(base, data)
+    assert state_hash(back) == state_hash(st)
+    contents = [back.content, *back.undo_stack]
+    assert [len(c.topology.recipe) if c.topology else 0 for c in contents] == [
+        len(c.topology.recipe) if c.topology else 0 for c in [st.content, *st.undo_stack]
+    ]
+    # the Contents around the λ changes kept the map: one rebuilt Topology, not equal copies
+    full = [c for c in contents if c.topology is not None and len(c.topology.recipe) == 3]
+    assert len(full) == 5 and all(c.topology is back.content.topology for c in full)
+    for c0, c1 in zip(contents, [st.content, *st.undo_stack], strict=True):
+        assert state_hash(replace(back, content=c0, undo_stack=(), redo_stack=())) == state_hash(
+            replace(st, content=c1, undo_stack=(), redo_stack=())
+        )

@@ -142,19 +142,26 @@ def index_of(base, topo: Topology) -> CrackIndex:
 _REBUILT: OrderedDict[tuple[str, str], Topology] = OrderedDict()
 
 
-def topology_from_recipe(base, recipe: tuple) -> Topology | None:
-    """Rebuild the Topology of a recipe (each prefix memoised), None for an empty recipe."""
+def topology_from_recipe(base, recipe: tuple, memo: dict | None = None) -> Topology | None:
+    """Rebuild the Topology of a recipe, None for an empty recipe. Each prefix is memoised (a
+    few recent ones per process, and all of them in ``memo`` when given: rebuilding many
+    recipes that share prefixes, as an undo history does, then inserts each path once)."""
     if not recipe:
         return None
     topo = base_topology(base)
     for path in recipe:
         digest = chain_digest(topo.digest, path)
-        hit = _REBUILT.get((base.base_id, digest))
+        key = (base.base_id, digest)
+        hit = memo.get(key) if memo is not None else None
+        if hit is None:
+            hit = _REBUILT.get(key)
         if hit is None:
             hit, _ = insert_path(base, topo, np.asarray(path, dtype=np.int32), base.strength)
-            _REBUILT[(base.base_id, digest)] = hit
+            _REBUILT[key] = hit
             while len(_REBUILT) > 16:
                 _REBUILT.popitem(last=False)
+        if memo is not None:
+            memo[key] = hit
         topo = hit
     return topo
 
