@@ -552,12 +552,18 @@ class _ArrayTable:
         return got
 
 
-def _content_meta(c: Content, table: _ArrayTable) -> dict:
+def _content_meta(c: Content, table: _ArrayTable, geometries: dict[int, int], out: list) -> dict:
+    """A Content's header entry; its geometry overrides as an index into ``out``, the list of
+    distinct override dicts (most brushes leave the dict itself unchanged)."""
+    g = geometries.get(id(c.geometry))
+    if g is None:
+        g = geometries[id(c.geometry)] = len(out)
+        out.append([[k, table.name(c.geometry[k])] for k in sorted(c.geometry)])
     recipe = c.topology.recipe if c.topology is not None else ()
     return {
         "lam": c.lam,
         "forced": table.name(c.forced),
-        "geometry": [[k, table.name(c.geometry[k])] for k in sorted(c.geometry)],
+        "geometry": g,
         "paint": c.paint,
         "enh": list(c.enhancements),
         "topology": [table.name(path) for path in recipe],
@@ -568,13 +574,18 @@ def state_to_bytes(state: State) -> bytes:
     """Serialise a State (content and undo/redo stacks) for snapshots."""
     table = _ArrayTable()
     contents = [state.content, *state.undo_stack, *state.redo_stack]
+    geometries: list = []
+    seen: dict[int, int] = {}
+    metas = [_content_meta(c, table, seen, geometries) for c in contents]
     header = {
-        "layout": 2,  # arrays by name, shared between Contents (1: per-Content copies)
+        # 2: arrays by name and override dicts by index, each stored once (1: copies per Content)
+        "layout": 2,
         "base_id": state.base_id,
         "seq": state.seq,
         "undo": len(state.undo_stack),
         "redo": len(state.redo_stack),
-        "contents": [_content_meta(c, table) for c in contents],
+        "geometries": geometries,
+        "contents": metas,
     }
     arrays = dict(table.arrays)
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
@@ -594,8 +605,9 @@ def _read_contents(z, header: dict) -> list[tuple[dict, np.ndarray, dict, tuple]
                 cache[name] = z[name]
             return cache[name]
 
+        dicts = [{int(k): get(n) for k, n in g} for g in header["geometries"]]
         for m in header["contents"]:
-            geometry = {int(k): get(n) for k, n in m["geometry"]}
+            geometry = dicts[m["geometry"]]
             recipe = tuple(get(n) for n in m["topology"])
             out.append((m, get(m["forced"]), geometry, recipe))
         return out
