@@ -89,14 +89,20 @@ class ucm_of:  # noqa: N801 (used like a function)
     """A variant: strength map → hierarchy → UCM; :meth:`prepare` is the timed part."""
 
     def __init__(
-        self, strength_fn: Callable[[np.ndarray], np.ndarray], per_image_max=False, **hier_kw
+        self,
+        strength_fn: Callable[[np.ndarray], np.ndarray],
+        per_image_max=False,
+        colour=False,
+        **hier_kw,
     ):
         self.strength_fn = strength_fn
         self.per_image_max = per_image_max
+        self.colour = colour  # build the colour levels too, as prepare does
         self.hier_kw = hier_kw
 
     def prepare(self, image: np.ndarray):
-        return build_hierarchy(self.strength_fn(image), **self.hier_kw)
+        colour = {"image": image} if self.colour else {}
+        return build_hierarchy(self.strength_fn(image), **colour, **self.hier_kw)
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         ucm = ucm_image(self.prepare(image))
@@ -132,12 +138,20 @@ class Canny:
 class Multiscale(ucm_of):
     """The "best" quality mode: the default map plus one at 0.7× scale, aligned and averaged."""
 
-    def __init__(self, **hier_kw):
-        super().__init__(lambda im: edges.edge_strength(im), **hier_kw)
+    def __init__(self, colour=False, **hier_kw):
+        super().__init__(lambda im: edges.edge_strength(im), colour=colour, **hier_kw)
 
     def prepare(self, image: np.ndarray):
         coarser = edges.coarser_strengths(image, (0.7,))
-        return build_hierarchy(edges.edge_strength(image), coarser=coarser, **self.hier_kw)
+        colour = {"image": image} if self.colour else {}
+        return build_hierarchy(
+            edges.edge_strength(image), coarser=coarser, **colour, **self.hier_kw
+        )
+
+
+def builtin_thinned(image: np.ndarray) -> np.ndarray:
+    """The local detector alone: its map's crests (``edges.thin``), thresholded like a UCM."""
+    return edges.thin(edges.edge_strength(image))
 
 
 def _builtin(**pb):
@@ -150,12 +164,17 @@ VARIANTS: dict[str, Callable] = {
     "lab-gradient owt-ucm": ucm_of(lab_gradient, per_image_max=True, min_area=0, spectral=0.0),
     "lab-gradient owt-ucm absolute": ucm_of(lab_gradient, min_area=0, spectral=0.0),
     "builtin no spectral per-image max": ucm_of(_builtin(), per_image_max=True, spectral=0.0),
-    "builtin (default)": ucm_of(_builtin()),
+    # what prepare builds: crest-weighted frontiers, spectral order, colour levels below 0.5
+    "builtin (default)": ucm_of(_builtin(), colour=True),
+    "builtin no colour levels": ucm_of(_builtin()),
+    "builtin no crest (before session 3)": ucm_of(_builtin(), crest=0.0),
     "builtin no spectral": ucm_of(_builtin(), spectral=0.0),
     "builtin min_area=0": ucm_of(_builtin(), min_area=0),
     "builtin + seed re-weighting mix=0.5": ucm_of(_builtin(mix=0.5)),
-    "builtin multiscale 0.7 (best)": Multiscale(),
+    "builtin multiscale 0.7 (best)": Multiscale(colour=True),
+    "builtin multiscale 0.7 no crest (before)": Multiscale(crest=0.0),
     "builtin multiscale 0.7 no spectral": Multiscale(spectral=0.0),
+    "builtin edge map, thinned (no hierarchy)": builtin_thinned,
 }
 
 
@@ -342,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
                     f"  folds {r['ods_folds'][0]:.3f}/{r['ods_folds'][1]:.3f}"
                     f"  {r['seconds'] * 1000:.0f} ms/img at BSDS size"
                 )
-            if timing is not None and not getattr(variant, "is_binary", False):
+            if timing is not None and hasattr(variant, "prepare"):
                 t = time_prepare_edges(variant, timing)
                 line += "  at 1024 (wall/cpu s, leaves): " + ", ".join(
                     f"{k} {w:.2f}/{c:.2f} {n}" for k, (w, c, n) in t.items()

@@ -29,7 +29,7 @@ from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
 from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
 
-ENGINE_VERSION = "3"  # 2: Pb-family detector, small-region absorption; 3: spectral merge order
+ENGINE_VERSION = "4"  # 3: spectral order; 4: crest-weighted frontiers, colour levels (λ < 0.5)
 
 
 @dataclass(frozen=True)
@@ -137,7 +137,7 @@ def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=Non
     coarser = ()
     if params.quality == "best":
         coarser = edge_maps.coarser_strengths(image, (0.7,), params.edges, params.se_model)
-    hier = build_hierarchy(strength, min_area=params.min_region, coarser=coarser)
+    hier = build_hierarchy(strength, min_area=params.min_region, coarser=coarser, image=image)
     step("graph")
     graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
     step("colours")

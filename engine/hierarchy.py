@@ -19,11 +19,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
+import cv2
 import higra as hg
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from engine.colour_levels import colour_levels
 from engine.errors import InputError
 from engine.spectral import region_spectral_boundaries
 
@@ -133,18 +135,42 @@ SPECTRAL_VECTORS = 8
 SPECTRAL_RHO = 0.3
 
 
-def spectral_mean_pb_hierarchy(graph, weights: np.ndarray, spectral: float = 0.0):
+CREST_MIX = 0.5  # share of the crest map in the frontier means; 2-fold CV (BENCHMARKS.md)
+
+
+def frontier_map(strength: np.ndarray, mix: float = CREST_MIX) -> np.ndarray:
+    """The map whose means along the watershed lines rank the boundaries, float32 (H, W).
+
+    (1 − mix) · strength + mix · its crests (non-maximum suppressed
+    across the ridges, then widened to 3×3). A watershed line that runs along the flank of a
+    strong edge, not on its crest, sees the flank's high strength but none of the crest: so
+    the crest share does what the oriented watershed (OWT) is for — on BSDS500 OWT itself
+    lowered ODS here (0.619 → 0.606), the crest map raised it (BENCHMARKS.md).
+    """
+    from engine.edges import non_maximum_suppression, ridge_orientation
+
+    s = strength.astype(np.float32)
+    crest = non_maximum_suppression(s, ridge_orientation(s))
+    crest = cv2.dilate(crest, np.ones((3, 3), np.uint8))
+    return ((1.0 - mix) * s + mix * crest).astype(np.float32)
+
+
+def spectral_mean_pb_hierarchy(
+    graph, weights: np.ndarray, spectral: float = 0.0, frontier: np.ndarray | None = None
+):
     """Watershed regions of ``weights`` (4-adjacency edge weights) merged by average linkage of
     their frontier means raised by the region graph's spectral boundary strength.
 
     Average linkage over the watershed regions' adjacency graph, each frontier weighted by its
     length, is what ``hg.mean_pb_hierarchy`` computes (without orientations); here a frontier's
     value is (1 − w) · mean + w · top · sPb, w = ``spectral``, top the largest frontier mean and
-    sPb :func:`engine.spectral.region_spectral_boundaries` in [0, 1]. Returns (tree, altitudes).
+    sPb :func:`engine.spectral.region_spectral_boundaries` in [0, 1]. ``frontier``: other
+    edge weights for the means (the watershed is always of ``weights``). Returns (tree,
+    altitudes).
     """
     labels = hg.labelisation_watershed(graph, weights)
     rag = hg.make_region_adjacency_graph_from_labelisation(graph, labels)
-    mean, length, area = _frontiers(rag, weights)
+    mean, length, area = _frontiers(rag, weights if frontier is None else frontier)
     values = mean
     if spectral and len(mean):
         values = _blend(mean, _spb(rag, mean, length, area), spectral)
@@ -170,17 +196,24 @@ def _spb(rag, mean, length, area) -> np.ndarray:
     return region_spectral_boundaries(src, dst, rel, length, area, SPECTRAL_VECTORS, SPECTRAL_RHO)
 
 
-def multiscale_spectral_hierarchy(graph, weights: np.ndarray, others, spectral: float):
+def multiscale_spectral_hierarchy(
+    graph, weights: np.ndarray, others, spectral: float, frontiers=None
+):
     """higra's multiscale mean-pb (MCG) with each scale's hierarchy the spectral one.
 
-    Each scale's hierarchy (:func:`spectral_mean_pb_hierarchy`) is aligned to the fine
+    Each scale's hierarchy (:func:`spectral_mean_pb_hierarchy`, with that scale's
+    ``frontiers`` weights if given) is aligned to the fine
     scale's leaves (``hg.align_hierarchies``), the saliencies of the pixel graph's edges are
     averaged, and the result is merged once more by plain average linkage.
     """
-    tree_f, alt_f = spectral_mean_pb_hierarchy(graph, weights, spectral)
+    frontiers = frontiers or [None] * (1 + len(others))
+    tree_f, alt_f = spectral_mean_pb_hierarchy(graph, weights, spectral, frontiers[0])
     saliency = np.asarray(hg.saliency(tree_f, alt_f), dtype=np.float64)
     supervertices = hg.labelisation_hierarchy_supervertices(tree_f, alt_f)
-    coarse = [spectral_mean_pb_hierarchy(graph, w, spectral) for w in others]
+    coarse = [
+        spectral_mean_pb_hierarchy(graph, w, spectral, f)
+        for w, f in zip(others, frontiers[1:], strict=True)
+    ]
     for aligned in hg.align_hierarchies(graph, supervertices, coarse):
         saliency = saliency + np.asarray(aligned, dtype=np.float64)
     return spectral_mean_pb_hierarchy(graph, saliency / (1 + len(others)))
@@ -230,6 +263,8 @@ def build_hierarchy(
     min_area: int | None = None,
     coarser: Sequence[np.ndarray] = (),
     spectral: float = SPECTRAL_WEIGHT,
+    image: np.ndarray | None = None,
+    crest: float = CREST_MIX,
 ) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
 
@@ -247,11 +282,19 @@ def build_hierarchy(
     watershed regions, blended into each frontier's mean strength before merging (0: plain
     mean-pb; see :func:`spectral_mean_pb_hierarchy`); with ``orientation`` or ``coarser`` it
     is blended into the finished hierarchy's leaf-boundary saliencies instead, tree rebuilt.
+    ``crest``: share in [0, 1] of the map's crests in the frontier means that rank the
+    boundaries (:func:`frontier_map`; 0: the plain map).
     Strengths are in the map's own units, never normalised per image.
+    ``image``: the (H, W, 3) uint8 RGB picture the map is of. Given, the levels below
+    λ = :data:`engine.colour_levels.COLOUR_BELOW` are rebuilt from finer leaves by colour
+    (Ward; :mod:`engine.colour_levels`): the cuts above are unchanged, those below split each
+    region where its colour says so (finer leaves, far better mean-colour fidelity).
     """
     _check(strength, orientation)
     if not 0.0 <= spectral <= 1.0:
         raise InputError(f"spectral weight must lie in [0, 1], got {spectral}")
+    if not 0.0 <= crest <= 1.0:
+        raise InputError(f"crest share must lie in [0, 1], got {crest}")
     if min_area is None:
         min_area = int(AUTO_MIN_AREA * strength.size)
     shape = (int(strength.shape[0]), int(strength.shape[1]))
@@ -265,7 +308,12 @@ def build_hierarchy(
                 raise InputError(f"coarser map shape {c.shape} does not match {strength.shape}")
         others = [grid_edge_weights(c) for c in coarser]
         if ori is None:
-            tree, altitudes = multiscale_spectral_hierarchy(graph, weights, others, spectral)
+            fronts = None
+            if crest:
+                fronts = [grid_edge_weights(frontier_map(m, crest)) for m in (strength, *coarser)]
+            tree, altitudes = multiscale_spectral_hierarchy(
+                graph, weights, others, spectral, fronts
+            )
         else:
             tree, altitudes = hg.multiscale_mean_pb_hierarchy(
                 graph, weights, others, shape, edge_orientations=ori
@@ -273,7 +321,8 @@ def build_hierarchy(
             if spectral:
                 tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
     elif ori is None:
-        tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral)
+        front = grid_edge_weights(frontier_map(strength, crest)) if crest else None
+        tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral, front)
     else:
         tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
         if spectral:
@@ -309,6 +358,22 @@ def build_hierarchy(
     b = b.astype(np.int32)
     order = np.lexsort((b, a))
     strength_pairs = calibrate(np.asarray(sal, dtype=np.float64)).astype(np.float32)[order]
+    if image is not None and n_leaves > 1:
+        if np.shape(image) != shape + (3,) or np.asarray(image).dtype != np.uint8:
+            raise InputError(
+                f"build_hierarchy: image must be (H, W, 3) uint8 like the map {shape}, "
+                f"got {np.shape(image)} {np.asarray(image).dtype}"
+            )
+        labels, n_leaves, a, b, sal = colour_levels(
+            image, labels, (a[order], b[order], strength_pairs), parents, altitudes, graph
+        )
+        order = np.arange(len(a))  # colour_levels returns its pairs sorted
+        strength_pairs = sal.astype(np.float32)
+        leaf_graph = hg.UndirectedGraph(n_leaves)
+        leaf_graph.add_edges(a, b)
+        tree, alt = hg.bpt_canonical(leaf_graph, sal)
+        parents = np.asarray(tree.parents(), dtype=np.int64)
+        altitudes = np.asarray(alt, dtype=np.float64)
     # A watershed line never has zero mean boundary strength, but the lowest leaves of a flat
     # image can; keep every boundary strictly above λ = 0 so λ = 0 shows all leaf regions.
     strength_pairs = np.maximum(strength_pairs, np.float32(1e-6))

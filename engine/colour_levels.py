@@ -1,0 +1,152 @@
+"""Colour levels of the hierarchy: below λ = :data:`COLOUR_BELOW`, regions merge by colour.
+
+The boundary hierarchy (:func:`engine.hierarchy.build_hierarchy`) merges by boundary strength,
+which is what boundary quality (BSDS500) rewards at the λ a user cuts a photo at, but its finest
+cut is its leaf regions — the basins of a smooth edge map, about a thousand at 1024 px — and a
+boundary-ordered merge says nothing about colour: on skimage's astronaut the 1,063 leaves give
+22.8 dB of mean-colour PSNR. For a drawing with many regions, colour fidelity is what counts.
+
+So the hierarchy's low levels are rebuilt from finer leaves by colour:
+
+1. fine regions: the watershed basins of a fine colour gradient (CIE Lab, σ = :data:`FINE_SIGMA`
+   px at the working size) intersected with the boundary hierarchy's leaves (tens of thousands);
+2. Ward's agglomeration of them (higra, RGB means, the merge that adds least squared error);
+3. each fine boundary's strength: the boundary hierarchy's own where that is above
+   :data:`COLOUR_BELOW`, else COLOUR_BELOW · w / (w + :data:`WARD_SCALE`), w the Ward merge
+   height per image pixel (mean squared RGB error added, RGB in [0, 1]); made ultrametric again
+   by a canonical binary partition tree;
+4. the leaf regions are the cut at :data:`LEAF_FLOOR`.
+
+At every λ ≥ COLOUR_BELOW the cut is exactly the boundary hierarchy's (so its benchmark, whose
+best λ lies above, is unchanged there); below it, each of those regions is split by colour.
+"""
+
+from __future__ import annotations
+
+import cv2
+import higra as hg
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from skimage.measure import label as label_components
+
+COLOUR_BELOW = 0.5  # λ below which regions split by colour; under the BSDS500 best λ (≈ 0.63)
+FINE_SIDE = 512  # px, longest side at which the fine gradient is taken
+FINE_SIGMA = (
+    2.0  # px at the working size: smoothing of the fine gradient (its basins: fine regions)
+)
+WARD_SCALE = 2e-5  # Ward height per pixel (RGB in [0, 1]) that maps to COLOUR_BELOW / 2
+LEAF_FLOOR = 0.02  # λ of the finest cut: the leaf regions
+
+
+def fine_regions(image: np.ndarray, coarse_labels: np.ndarray, graph) -> np.ndarray:
+    """(H, W) int64 labels 0..n-1: the connected pieces of the fine Lab gradient's basins ∩
+    the regions of ``coarse_labels``."""
+    from engine.hierarchy import grid_edge_weights  # (import cycle: hierarchy imports us)
+
+    h, w = coarse_labels.shape
+    # the gradient is taken at most FINE_SIDE px on the longest side and interpolated back:
+    # as many basins as at that size (Ward's cost grows with them), boundaries still smooth
+    scale = min(1.0, FINE_SIDE / max(h, w))
+    small = image
+    if scale < 1.0:
+        size = (max(2, round(w * scale)), max(2, round(h * scale)))
+        small = cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    lab = cv2.cvtColor(small.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
+    lab = cv2.GaussianBlur(lab, (0, 0), max(0.7, FINE_SIGMA * scale))
+    gx = cv2.Sobel(lab, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(lab, cv2.CV_32F, 0, 1, ksize=3)
+    magnitude = np.sqrt((gx * gx + gy * gy).sum(axis=2))
+    if scale < 1.0:
+        magnitude = cv2.resize(magnitude, (w, h), interpolation=cv2.INTER_LINEAR)
+    basins = np.asarray(hg.labelisation_watershed(graph, grid_edge_weights(magnitude)))
+    key = coarse_labels.astype(np.int64) * (int(basins.max()) + 1) + basins.reshape(
+        coarse_labels.shape
+    )
+    # a basin can cross a leaf's boundary more than once: its pieces are separate regions
+    return label_components(key, connectivity=1, background=-1).astype(np.int64) - 1
+
+
+def adjacent_pairs(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 4-adjacent label pairs (a < b) of a label image, sorted, as two int64 arrays."""
+    n = np.int64(int(labels.max()) + 1)
+    a = np.concatenate([labels[:, :-1].ravel(), labels[:-1, :].ravel()])
+    b = np.concatenate([labels[:, 1:].ravel(), labels[1:, :].ravel()])
+    differ = a != b
+    lo, hi = np.minimum(a[differ], b[differ]), np.maximum(a[differ], b[differ])
+    key = np.unique(lo.astype(np.int64) * n + hi)
+    return key // n, key % n
+
+
+def colour_levels(
+    image: np.ndarray,
+    labels: np.ndarray,
+    pairs: tuple[np.ndarray, np.ndarray, np.ndarray],
+    parents: np.ndarray,
+    altitudes: np.ndarray,
+    graph,
+):
+    """Finer leaves and their ultrametric strengths, colour-merged below :data:`COLOUR_BELOW`.
+
+    ``image`` (H, W, 3) uint8 RGB; ``labels`` (H, W) the boundary hierarchy's leaves,
+    ``pairs`` its adjacent leaf pairs (a, b, λ strength), ``parents`` and ``altitudes`` its
+    tree (altitudes in λ units); ``graph`` the (H, W) 4-adjacency graph. Returns (labels
+    (H, W) int32, n_leaves, pair_a int32, pair_b int32, pair_strength float64), the pairs
+    sorted, as :class:`engine.hierarchy.Hierarchy` has them.
+    """
+    tree = hg.Tree(parents)
+    alt = np.asarray(altitudes, dtype=np.float64)
+    # the boundary hierarchy's regions at COLOUR_BELOW: the only structure kept below it
+    pa, pb, ps = pairs
+    n_coarse = tree.num_leaves()
+    inside = ps <= COLOUR_BELOW
+    adj = sp.coo_matrix(
+        (np.ones(int(inside.sum())), (pa[inside], pb[inside])), shape=(n_coarse, n_coarse)
+    )
+    region_of_leaf = connected_components(adj, directed=False)[1]
+    region = region_of_leaf[labels]
+    fine = fine_regions(image, region, graph)
+    rgb = image.reshape(-1, 3).astype(np.float64) / 255.0
+    flat = fine.ravel()
+    n = int(flat.max()) + 1
+    fa, fb = adjacent_pairs(fine)
+    if len(fa) == 0:
+        return fine.astype(np.int32), 1, fa.astype(np.int32), fb.astype(np.int32), np.zeros(0)
+    size = np.bincount(flat, minlength=n).astype(np.float64)
+    centroid = np.stack([np.bincount(flat, rgb[:, c], n) for c in range(3)], axis=1)
+    centroid /= size[:, None]
+    leaf_of = np.zeros(n, np.int64)
+    leaf_of[flat] = labels.ravel()  # a boundary leaf under each fine region (any will do)
+    region_of = region_of_leaf[leaf_of]
+    # across two COLOUR_BELOW regions the strength is the boundary hierarchy's, which is the
+    # same for any leaves on either side (ultrametric)
+    across = region_of[fa] != region_of[fb]
+    u = np.zeros(len(fa))
+    u[across] = alt[tree.lowest_common_ancestor(leaf_of[fa[across]], leaf_of[fb[across]])]
+    # Ward on the fine regions' RGB means, kept inside those regions: a fourth coordinate,
+    # the region's index × a gap wider than any colour merge can cost, puts every merge
+    # across two of them after all merges inside (higra's Ward needs a connected graph)
+    gap = 10.0 * np.sqrt(labels.size)  # gap² / 2 > 3 · pixels, the largest colour merge
+    centroid = np.concatenate([centroid, gap * region_of[:, None].astype(np.float64)], axis=1)
+    fine_graph = hg.UndirectedGraph(n)
+    fine_graph.add_edges(fa, fb)
+    ward_tree, ward_alt = hg.binary_partition_tree_ward_linkage(fine_graph, centroid, size)
+    w = np.asarray(ward_alt)[ward_tree.lowest_common_ancestor(fa, fb)] / labels.size
+    s = np.where(across, u, COLOUR_BELOW * w / (w + WARD_SCALE))
+    # made ultrametric by its canonical tree (the minimax strengths; a no-op up to rounding)
+    tree_s, alt_s = hg.bpt_canonical(fine_graph, s)
+    d = np.asarray(alt_s)[tree_s.lowest_common_ancestor(fa, fb)]
+    joined = d <= LEAF_FLOOR
+    adj = sp.coo_matrix((np.ones(int(joined.sum())), (fa[joined], fb[joined])), shape=(n, n))
+    n_leaves, leaf = connected_components(adj, directed=False)
+    la, lb = leaf[fa[~joined]], leaf[fb[~joined]]
+    lo, hi = np.minimum(la, lb), np.maximum(la, lb)
+    # every fine boundary between the same two leaves has the same (ultrametric) strength
+    key, first = np.unique(lo.astype(np.int64) * n_leaves + hi, return_index=True)
+    return (
+        leaf[fine].astype(np.int32),
+        int(n_leaves),
+        (key // n_leaves).astype(np.int32),
+        (key % n_leaves).astype(np.int32),
+        d[~joined][first],
+    )

@@ -1,0 +1,101 @@
+"""The colour levels of the hierarchy (engine.colour_levels): finer leaves merged by colour
+below COLOUR_BELOW, the boundary hierarchy's cuts unchanged above it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from engine import edges
+from engine.colour_levels import COLOUR_BELOW
+from engine.errors import InputError
+from engine.hierarchy import build_hierarchy
+from tests.conftest import small
+from tests.test_hierarchy import check_fields, regions_at
+
+
+def same_partition(x: np.ndarray, y: np.ndarray) -> bool:
+    """True when two label images split the pixels into the same parts."""
+    pairs = np.unique(np.stack([x.ravel(), y.ravel()], axis=1), axis=0)
+    return len(pairs) == len(np.unique(x)) == len(np.unique(y))
+
+
+def mean_colour_psnr(image: np.ndarray, regions: np.ndarray) -> float:
+    flat = regions.ravel()
+    n = int(flat.max()) + 1
+    rgb = image.reshape(-1, 3).astype(np.float64)
+    count = np.bincount(flat, minlength=n)
+    mean = np.stack([np.bincount(flat, rgb[:, c], n) for c in range(3)], axis=1) / count[:, None]
+    return float(10 * np.log10(255.0**2 / ((mean[flat] - rgb) ** 2).mean()))
+
+
+@pytest.fixture(scope="module", params=["astronaut", "coffee"])
+def pair(request):
+    image = small(request.param, 256)
+    strength = edges.edge_strength(image)
+    return image, build_hierarchy(strength), build_hierarchy(strength, image=image)
+
+
+def test_fields_and_ultrametric(pair):
+    image, _, h = pair
+    check_fields(h, image.shape[:2])
+    # every leaf is one 4-connected piece
+    from skimage.measure import label
+
+    assert label(h.labels, connectivity=1, background=-1).max() == h.n_leaves
+
+
+def test_cuts_from_colour_below_up_are_the_boundary_hierarchys(pair):
+    _, boundary, colour = pair
+    top = float(boundary.pair_strength.max())
+    for lam in [COLOUR_BELOW, 0.55, 0.62, 0.7, 0.8, top - 1e-6, top + 1e-6]:
+        n0, r0 = regions_at(boundary, lam)
+        n1, r1 = regions_at(colour, lam)
+        assert n0 == n1
+        assert same_partition(r0, r1)
+
+
+def test_finer_leaves_nested_in_the_colour_below_cut(pair):
+    _, boundary, colour = pair
+    assert colour.n_leaves > boundary.n_leaves
+    _, coarse = regions_at(boundary, COLOUR_BELOW)
+    joint = np.unique(np.stack([colour.labels.ravel(), coarse.ravel()], axis=1), axis=0)
+    assert len(joint) == colour.n_leaves  # each leaf lies inside one region of that cut
+
+
+def test_colour_levels_raise_colour_fidelity_at_equal_region_counts(pair):
+    image, boundary, colour = pair
+    n_top, _ = regions_at(boundary, COLOUR_BELOW)
+    assert n_top < boundary.n_leaves
+    for target in ((n_top + boundary.n_leaves) // 2, boundary.n_leaves):
+        got = {}
+        for name, h in (("boundary", boundary), ("colour", colour)):
+            # the finest cut with at most `target` regions
+            for lam in np.unique(h.pair_strength):
+                n, regions = regions_at(h, float(lam))
+                if n <= target:
+                    got[name] = (n, mean_colour_psnr(image, regions))
+                    break
+        assert got["colour"][0] >= got["boundary"][0] * 0.9
+        assert got["colour"][1] > got["boundary"][1] + 0.5
+
+
+def test_same_result_twice(pair):
+    image, _, h = pair
+    again = build_hierarchy(edges.edge_strength(image), image=image)
+    assert np.array_equal(h.labels, again.labels)
+    assert np.array_equal(h.pair_strength, again.pair_strength)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.zeros((10, 12, 3), np.uint8),
+        np.zeros((12, 10, 3), np.float32),
+        np.zeros((12, 10), np.uint8),
+    ],
+)
+def test_image_must_match_the_map(bad):
+    strength = np.random.default_rng(0).random((12, 10)).astype(np.float32)
+    with pytest.raises(InputError):
+        build_hierarchy(strength, image=bad)
