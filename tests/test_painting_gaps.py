@@ -43,8 +43,9 @@ def test_other_segments_bare_pixels_never_widen_a_stroke():
 
 def test_gap_covering_bares_less_paper_and_paints_closer_to_the_image():
     img = skimage.data.chelsea()[::4, ::4]
-    on = paint(img, PaintConfig(levels=24))
-    off = paint(img, PaintConfig(levels=24, cover_gaps=False))
+    base = PaintConfig(levels=24, cover_residuals=False, prune=False)
+    on = paint(img, base)
+    off = paint(img, base.replace(cover_gaps=False))
     assert len(on) == len(off)  # no strokes added
     labels = segment_luminance(img, 24)
     bare_on = ((labels > 0) & ~coverage(list(on), labels.shape, 1.0)).mean()

@@ -14,6 +14,10 @@ from engine.errors import InputError
 from engine.painting import PaintConfig, StrokeList, enhance, paint, stroke_list_hash
 from engine.painting.segmentation import segment_luminance, thresholds
 
+# The thesis's strokes alone: no strokes for leftovers, no pruning, box-sampled colours (the
+# economy steps on top of them are tested in test_painting_economy).
+THESIS = {"cover_residuals": False, "prune": False, "color_sampling": "boxes"}
+
 
 def bar_image(width: int, top: int = 18) -> np.ndarray:
     img = np.full((48, 120, 3), 30, np.uint8)
@@ -26,8 +30,9 @@ def bar_image(width: int, top: int = 18) -> np.ndarray:
 def test_bar_becomes_one_stroke_along_its_axis_with_its_width(grouping, width):
     img = bar_image(width)
     # width_scale 1: the stroke list's widths are then the medial widths themselves (the
-    # default paints 1.5 times wider to overlap neighbours).
-    strokes = paint(img, PaintConfig(levels=12, grouping=grouping, width_scale=1.0))
+    # default paints 1.5 times wider to overlap neighbours). The thesis's strokes alone (the
+    # leftover pieces would get strokes of their own: the corners a cone stroke stops short of).
+    strokes = paint(img, PaintConfig(levels=12, grouping=grouping, width_scale=1.0, **THESIS))
     labels = segment_luminance(img, 12)
     bar_id = labels[18 + width // 2, 60]
     bar = [s for s in strokes if s.segment == bar_id]
@@ -39,7 +44,7 @@ def test_bar_becomes_one_stroke_along_its_axis_with_its_width(grouping, width):
     # Along the bar: from near one end to near the other (12..108).
     assert s.points[:, 0].min() <= 12 + width and s.points[:, 0].max() >= 108 - width
     assert s.color == (220, 180, 120)
-    wide = paint(img, PaintConfig(levels=12, grouping=grouping))
+    wide = paint(img, PaintConfig(levels=12, grouping=grouping, **THESIS))
     (w15,) = [s for s in wide if s.segment == bar_id]
     assert abs(float(np.median(w15.widths)) - 1.5 * float(np.median(s.widths))) <= 0.01
     # A wider brush reaches further past the ridge's ends (its round tip grows over its half
@@ -67,7 +72,7 @@ def test_grouping_cuts_the_stroke_count_of_a_noisy_region(seed):
     img, labels = noisy_band(seed)
 
     def count(grouping: str) -> int:
-        cfg = PaintConfig(source="regions", grouping=grouping)
+        cfg = PaintConfig(source="regions", grouping=grouping, **THESIS)
         return sum(s.segment == 1 for s in paint(img, cfg, region_labels=labels))
 
     ungrouped, grouped = count("none"), count("moments")
@@ -150,7 +155,7 @@ def test_regions_source_paints_the_given_labels_with_their_ids():
     img[labels == 0] = (200, 30, 30)
     img[labels == 7] = (30, 200, 30)
     img[labels == 42] = (30, 30, 200)
-    sl = paint(img, PaintConfig(source="regions"), region_labels=labels)
+    sl = paint(img, PaintConfig(source="regions", **THESIS), region_labels=labels)
     assert {s.segment for s in sl} == {0, 7, 42}
     for s in sl:
         expected = img[labels == s.segment][0]
@@ -253,7 +258,7 @@ def test_cross_region_merging_joins_a_bar_split_in_two_of_one_colour(grouping):
     labels[15:24, 70:130] = 2
 
     def bar_strokes(image, cross):
-        cfg = PaintConfig(source="regions", grouping=grouping, cross_region=cross)
+        cfg = PaintConfig(source="regions", grouping=grouping, cross_region=cross, **THESIS)
         return [s for s in paint(image, cfg, region_labels=labels) if s.segment in (1, 2)]
 
     assert len(bar_strokes(img, False)) == 2

@@ -18,6 +18,7 @@ from engine.errors import InputError
 GROUPINGS = ("moments", "cones", "none")
 SOURCES = ("luminance", "regions")
 UNDERPAINTINGS = ("blur", "solid", "none")
+COLOR_SAMPLINGS = ("visible", "boxes")
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,16 @@ class PaintConfig:
     # Widen strokes (by at most max(3 px, half their radius)) where they leave pixels of their
     # own segment bare, so plain paper does not show between them (``gaps``).
     cover_gaps: bool = True
+    # Paint what stays bare after that (pieces of at least ``min_region`` px of a segment) with
+    # strokes of their own, found the same way (distance transform, ridge set, thinning, ...).
+    cover_residuals: bool = True
+    # Stroke colour: "boxes", the thesis's box samples along the ridge (6.2), or "visible", the
+    # mean source colour where the stroke shows in the finished painting (``economy``).
+    color_sampling: str = "visible"
+    # Drop strokes whose removal would raise the painting's mean squared error (per channel,
+    # 0-255) by less than ``min_gain`` (``economy``; painting from scratch only).
+    prune: bool = True
+    min_gain: float = 0.01
     # Rendering. The brush is wider than the medial axis's inscribed disc by ``width_scale``:
     # the strict ridge set misses corners and the Filbert tips taper, and painters overlap
     # strokes (1.5 measured +2 dB PSNR over 1.0 on chelsea at 48 levels, same strokes).
@@ -165,6 +176,10 @@ def _validate(c: PaintConfig) -> None:
     )
     num("cross_region_color", 0.0, 255.0)
     _check(isinstance(c.cover_gaps, bool), "cover_gaps", "must be true or false", c.cover_gaps)
+    for flag in ("cover_residuals", "prune"):
+        _check(isinstance(getattr(c, flag), bool), flag, "must be true or false", getattr(c, flag))
+    choice("color_sampling", COLOR_SAMPLINGS)
+    num("min_gain", 0.0, 1e6)
     num("sample_step", 0.25, 50.0)
     num("alpha", 0.0, 1.0, lo_open=True)
     num("width_scale", 0.1, 10.0)

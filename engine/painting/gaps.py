@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from engine.painting import _kernels, curves
-from engine.painting.render import outlines
+from engine.painting import curves, economy
 from engine.painting.strokes import Stroke
 
 # How much wider a point may get: its radius plus the larger of these (px, fraction of it).
@@ -23,14 +22,9 @@ _MARGIN = 0.7  # past the pixel centre, so the anti-aliased edge covers the pixe
 
 
 def coverage(strokes: list[Stroke], shape: tuple[int, int], taper_off: float) -> np.ndarray:
-    """(H, W) bool: pixels whose centre the strokes' Filbert outlines cover (the union of the
-    discs of the outline's samples: the renderer's shape, tips included, within a fraction of
-    a px)."""
-    centre, _normal, half, _off = outlines(strokes, 1.0, taper_off)
-    return _kernels.stamp_discs_at(
-        shape[0], shape[1], np.ascontiguousarray(centre[:, 0]),
-        np.ascontiguousarray(centre[:, 1]), np.ascontiguousarray(np.abs(half)),
-    )  # fmt: skip
+    """(H, W) bool: pixels whose centre the strokes' Filbert outlines cover (the quads between
+    the outline's samples: the renderer's shape, tips included)."""
+    return economy.layers(strokes, shape, taper_off)[0] >= 0
 
 
 def cover_gaps(strokes: list[Stroke], labels: np.ndarray, taper_off: float) -> list[Stroke]:

@@ -5,11 +5,12 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from engine.errors import InputError
 from engine.image import check_rgb_image
-from engine.painting import gaps, grouping, segmentation, tokens
+from engine.painting import economy, gaps, grouping, segmentation, tokens
 from engine.painting.axes import Progress, segment_axes
 from engine.painting.build import build_strokes, painting_order
 from engine.painting.config import PaintConfig
@@ -31,14 +32,74 @@ def _pieces(chain: np.ndarray, n: int) -> np.ndarray:
     return base[chain] + local
 
 
+def _residual_labels(left: np.ndarray, labels: np.ndarray, min_area: int):
+    """Pieces of segments left bare: 8-connected parts of ``left`` (H, W) bool within one
+    segment of ``labels``, at least ``min_area`` px. Returns (H, W) int32 piece ids 1..R (0
+    elsewhere) and (R + 1,) the segment id of each piece (index 0 unused)."""
+    n, comp = cv2.connectedComponents(left.astype(np.uint8), connectivity=8)
+    yy, xx = np.nonzero(left)
+    key = comp[yy, xx].astype(np.int64) * (int(labels.max()) + 1) + labels[yy, xx]
+    uniq, inv, count = np.unique(key, return_inverse=True, return_counts=True)
+    big = count >= min_area
+    ids = np.zeros(len(uniq), np.int64)
+    ids[big] = np.arange(1, int(big.sum()) + 1)
+    pieces = np.zeros(labels.shape, np.int32)
+    pieces[yy, xx] = ids[inv]
+    parent = np.zeros(int(big.sum()) + 1, np.int64)
+    parent[ids[big]] = (uniq[big] % (int(labels.max()) + 1)).astype(np.int64)
+    return pieces, parent
+
+
 def strokes_from_labels(
     image: np.ndarray,
     labels: np.ndarray,
     config: PaintConfig,
     layer: int = 0,
     progress: Progress | None = None,
+    background: tuple[int, int, int] | None = None,
 ) -> list[Stroke]:
-    """Paint the segments of a label image (ids > 0); strokes in painting order."""
+    """Paint the segments of a label image (ids > 0); strokes in painting order. With a
+    ``background`` (the ground colour, painting from scratch) strokes may be pruned
+    (``config.prune``)."""
+    made = _strokes(image, labels, config, layer, progress)
+    if config.cover_gaps:
+        if progress:
+            progress(0.95, "covering gaps")
+        made = painting_order(gaps.cover_gaps(made, labels, config.taper_off))
+    stamped = None
+    if config.cover_residuals:
+        # What stays bare is painted last, a touch-up over the finished layer.
+        top, below = economy.layers(made, labels.shape, config.taper_off)
+        left = (labels > 0) & (top < 0)
+        if left.any():
+            pieces, parent = _residual_labels(left, labels, config.min_region)
+            if len(parent) > 1:
+                extra = [
+                    Stroke.trusted(s.points, s.widths, s.color, s.layer, int(parent[s.segment]))
+                    for s in _strokes(image, pieces, config, layer, None)
+                ]
+                economy.layers(extra, labels.shape, config.taper_off, (top, below, len(made)))
+                made = made + extra
+        stamped = (top, below)
+    if config.color_sampling == "visible" or (config.prune and background is not None):
+        if progress:
+            progress(0.97, "colouring strokes")
+        made = economy.refine(
+            made, image, config.taper_off,
+            background if config.prune else None, config.min_gain,
+            recolor=config.color_sampling == "visible", stamped=stamped,
+        )  # fmt: skip
+    return made
+
+
+def _strokes(
+    image: np.ndarray,
+    labels: np.ndarray,
+    config: PaintConfig,
+    layer: int,
+    progress: Progress | None,
+) -> list[Stroke]:
+    """Segments -> axes -> tokens -> groups -> strokes, in painting order (thesis 4-7)."""
     ax = segment_axes(
         labels, image, progress, cover_scale=config.width_scale, min_residual=config.min_region
     )
@@ -60,12 +121,7 @@ def strokes_from_labels(
         groups = grouping.group_none(tok)
     if progress:
         progress(0.9, f"building {len(groups)} strokes")
-    made = build_strokes(tok, groups, config, layer, labels.shape)  # in painting order
-    if config.cover_gaps:
-        if progress:
-            progress(0.95, "covering gaps")
-        made = painting_order(gaps.cover_gaps(made, labels, config.taper_off))
-    return made
+    return build_strokes(tok, groups, config, layer, labels.shape)  # in painting order
 
 
 def _background(image: np.ndarray, config: PaintConfig) -> tuple[int, int, int]:
@@ -101,7 +157,7 @@ def paint(
         labels = segmentation.segment_luminance(
             image, config.levels, config.min_intensity, config.min_region
         )
-    made = strokes_from_labels(image, labels, config, 0, progress)
+    made = strokes_from_labels(image, labels, config, 0, progress, _background(image, config))
     if config.source == "regions":  # report the caller's own region ids
         made = [
             Stroke.make(s.points, s.widths, s.color, s.layer, int(values[s.segment - 1]))

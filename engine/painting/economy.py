@@ -1,0 +1,134 @@
+"""Stroke colours from what each stroke shows, and dropping strokes that do not pay (economy).
+
+The thesis samples a stroke's colour in boxes along its ridge (6.2). Painted, a stroke is seen
+only where no later stroke covers it, and it also shows past its own segment (brushes are
+wider than the medial axis). So, once the strokes are laid out, each takes the mean source
+colour of the pixels where it is on top: for opaque paint that is the colour that brings the
+painting closest to the image (least squares), given the strokes' shapes and order.
+
+With the same map of which stroke is on top and which lies beneath, each stroke's worth is the
+squared error it removes: on its visible pixels, the error of what would show without it (the
+stroke beneath, or the ground) minus its own. Strokes worth less than ``min_gain`` are dropped
+(a painter leaves out strokes that change nothing), never two touching ones at once, so the
+stroke beneath each dropped one is known to stay, and the colours are then taken again.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.painting import _kernels
+from engine.painting.render import outlines
+from engine.painting.strokes import Stroke
+
+
+def layers(
+    strokes: list[Stroke],
+    shape: tuple[int, int],
+    taper_off: float,
+    over: tuple[np.ndarray, np.ndarray, int] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """For opaque strokes painted in order on an (H, W) canvas: the index of the stroke on top
+    at each pixel and of the one just beneath it, (H, W) int32 each, -1 for the bare ground.
+    Shapes are the renderer's Filbert outlines (a pixel counts when its centre is inside).
+    ``over``: (top, below, k) of k strokes painted before these, which then number from k
+    (the arrays are updated in place)."""
+    h, w = shape
+    if over is None:
+        top, below, first = np.full((h, w), -1, np.int32), np.full((h, w), -1, np.int32), 0
+    else:
+        top, below, first = over
+    if strokes:
+        centre, normal, half, offsets = outlines(strokes, 1.0, taper_off)
+        _kernels.stamp_layers(top, below, first, centre, normal, half, offsets)
+    return top, below
+
+
+def _visible_means(top: np.ndarray, image: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mean source colour (n, 3) float of each stroke's visible pixels and their count (n,)."""
+    on = top >= 0
+    t = top[on]
+    count = np.bincount(t, minlength=n)
+    px = image[on]
+    sums = np.stack([np.bincount(t, px[:, c], n) for c in range(3)], 1)
+    return sums / np.maximum(count, 1)[:, None], count
+
+
+def refine(
+    strokes: list[Stroke],
+    image: np.ndarray,
+    taper_off: float,
+    background: tuple[int, int, int] | None = None,
+    min_gain: float = 0.0,
+    recolor: bool = True,
+    rounds: int = 2,
+    stamped: tuple[np.ndarray, np.ndarray] | None = None,
+) -> list[Stroke]:
+    """Recolour strokes to the mean of the pixels they show on, and drop those not worth it.
+
+    strokes: in painting order on the (H, W, 3) uint8 ``image``'s canvas. With a
+    ``background`` (the ground colour) strokes whose removal would raise the painting's mean
+    squared error (per channel, 0-255 scale) by less than ``min_gain`` are dropped (with
+    ``min_gain`` 0, those that make it worse); without, none is. A stroke showing nowhere keeps
+    its colour (or, pruning, goes); with ``recolor`` False every stroke keeps its colour (and
+    is only pruned). Pruning runs ``rounds`` times, the strokes stamped again in between.
+    ``stamped``: the strokes' :func:`layers` when already known. Returns the kept strokes in
+    the same order.
+    """
+    n = len(strokes)
+    if n == 0:
+        return strokes
+    h, w = image.shape[:2]
+    top, below = stamped if stamped is not None else layers(strokes, (h, w), taper_off)
+    old = np.array([s.color for s in strokes], np.float64)
+    mean, count = _visible_means(top, image, n)
+    color = np.where((count[:, None] > 0) & recolor, np.clip(np.round(mean), 0, 255), old)
+    keep = np.ones(n, bool)
+    if background is not None:
+        limit = min_gain * 3.0 * h * w
+        for round_ in range(rounds):
+            removed = _prune(top, below, image, color, background, limit, keep)
+            if not removed.any():
+                break
+            keep &= ~removed
+            if round_ + 1 < rounds:  # stamp the kept strokes again for the next round
+                idx = np.flatnonzero(keep)
+                t2, b2 = layers([strokes[i] for i in idx.tolist()], (h, w), taper_off)
+                top = np.where(t2 >= 0, idx[np.maximum(t2, 0)], -1).astype(np.int32)
+                below = np.where(b2 >= 0, idx[np.maximum(b2, 0)], -1).astype(np.int32)
+            else:  # where a dropped stroke was on top, the one beneath it (kept) now shows
+                top = np.where(top >= 0, np.where(removed[np.maximum(top, 0)], below, top), -1)
+            mean, count = _visible_means(top, image, n)
+            color = np.where((count[:, None] > 0) & recolor, np.clip(np.round(mean), 0, 255), color)
+        keep &= count > 0
+    rgb = color.astype(np.int64).tolist()
+    return [
+        s if tuple(rgb[i]) == s.color else Stroke.trusted(
+            s.points, s.widths, tuple(rgb[i]), s.layer, s.segment
+        )
+        for i, s in enumerate(strokes) if keep[i]
+    ]  # fmt: skip
+
+
+def _prune(top, below, image, color, background, limit: float, keep) -> np.ndarray:
+    """(S,) bool: the strokes to drop (see the module docstring); only kept ones can go."""
+    n = len(color)
+    on = top >= 0
+    t, b = top[on], below[on]
+    px = image[on].astype(np.float64)
+    palette = np.vstack([color, np.asarray(background, np.float64)[None]])
+    own = ((palette[t] - px) ** 2).sum(1)
+    under = ((palette[np.where(b >= 0, b, n)] - px) ** 2).sum(1)
+    gain = np.bincount(t, under - own, n)
+    may_go = (gain < limit) & keep
+    if not may_go.any():
+        return np.zeros(n, bool)
+    # Strokes that touch (one lies on the other somewhere): an undirected graph in CSR form.
+    both = b >= 0
+    pairs = np.unique(t[both].astype(np.int64) * n + b[both])
+    i, j = pairs // n, pairs % n
+    src, dst = np.concatenate([i, j]), np.concatenate([j, i])
+    by = np.argsort(src, kind="stable")
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))]).astype(np.int64)
+    order = np.lexsort((np.arange(n), gain))  # cheapest first, ties by painting order
+    return _kernels.independent_prune(order, may_go, indptr, dst[by].astype(np.int64))
