@@ -192,44 +192,87 @@ def prepare_cached(
     return base
 
 
+#: What :func:`base_to_bytes` writes (named in the blob, so a reader can refuse another).
+BASE_FORMAT = "brushgraph-base/1"
+
+
+def base_to_bytes(base: Base, *, with_image: bool = True) -> bytes:
+    """Serialise what is costly or library-dependent to compute of a Base: the working image
+    (decoding and resizing depend on the image libraries), the edge map, leaf labels and
+    boundary strengths. The contour graph and leaf colours are rebuilt from them by this
+    package's own integer code. ``with_image=False`` (the disk cache, which has the upload at
+    hand) leaves the image out."""
+    h = base.hierarchy
+    meta = {
+        "format": BASE_FORMAT,
+        "base_id": base.base_id,
+        "engine_version": ENGINE_VERSION,
+        "params": base.params.to_dict(),
+    }
+    arrays = {
+        "strength": base.strength,
+        "labels": h.labels,
+        "pair_a": h.pair_a,
+        "pair_b": h.pair_b,
+        "pair_strength": h.pair_strength,
+        "parents": h.parents,
+        "altitudes": h.altitudes,
+        "meta": np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
+    }
+    if with_image:
+        arrays["image"] = base.image
+    buf = io.BytesIO()
+    (np.savez_compressed if with_image else np.savez)(buf, **arrays)
+    return buf.getvalue()
+
+
+def base_from_bytes(blob: bytes, image: np.ndarray | None = None) -> Base:
+    """Inverse of :func:`base_to_bytes` (``image``: the working image when the blob has none).
+    Raises InputError for anything that is not a whole Base of this format."""
+    try:
+        with np.load(io.BytesIO(blob)) as z:
+            meta = json.loads(bytes(z["meta"]).decode())
+            if meta.get("format") != BASE_FORMAT:
+                raise InputError(f"not a {BASE_FORMAT} blob: {meta.get('format')!r}")
+            if image is None:
+                image = z["image"]
+            labels = z["labels"]
+            hier = Hierarchy(
+                labels=labels,
+                n_leaves=int(labels.max()) + 1,
+                pair_a=z["pair_a"],
+                pair_b=z["pair_b"],
+                pair_strength=z["pair_strength"],
+                parents=z["parents"],
+                altitudes=z["altitudes"],
+            )
+            strength = z["strength"]
+    except (OSError, ValueError, KeyError, EOFError) as exc:
+        raise InputError(f"damaged Base blob: {exc}") from exc
+    if labels.shape != image.shape[:2] or strength.shape != labels.shape:
+        raise InputError(f"Base blob shapes disagree: labels {labels.shape}, image {image.shape}")
+    params = PrepareParams.from_dict(meta["params"])
+    graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
+    leaf_sum, leaf_count = leaf_colour_sums(image, hier.labels, hier.n_leaves)
+    return Base(meta["base_id"], params, image, strength, hier, graph, leaf_sum, leaf_count)
+
+
 def _save_base(path: Path, base: Base) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    h = base.hierarchy
     tmp = path.with_suffix(".tmp.npz")
-    np.savez(
-        tmp,
-        strength=base.strength,
-        labels=h.labels,
-        pair_a=h.pair_a,
-        pair_b=h.pair_b,
-        pair_strength=h.pair_strength,
-        parents=h.parents,
-        altitudes=h.altitudes,
-        base_id=np.frombuffer(base.base_id.encode(), dtype=np.uint8),
-    )
+    tmp.write_bytes(base_to_bytes(base, with_image=False))
     tmp.replace(path)
 
 
 def _load_base(path: Path, data: bytes, params: PrepareParams) -> Base:
     image = load_image_bytes(data, max_side=params.max_side)
-    with np.load(path) as z:
-        labels = z["labels"]
-        hier = Hierarchy(
-            labels=labels,
-            n_leaves=int(labels.max()) + 1,
-            pair_a=z["pair_a"],
-            pair_b=z["pair_b"],
-            pair_strength=z["pair_strength"],
-            parents=z["parents"],
-            altitudes=z["altitudes"],
-        )
-        strength = z["strength"]
-        stored_id = bytes(z["base_id"]).decode()
-    if stored_id != image_id(image, params) or labels.shape != image.shape[:2]:
+    try:
+        base = base_from_bytes(path.read_bytes(), image)
+    except InputError as exc:
+        raise ValueError(str(exc)) from exc
+    if base.base_id != image_id(image, params) or base.params != params:
         raise ValueError("stale cache entry")
-    graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
-    leaf_sum, leaf_count = leaf_colour_sums(image, hier.labels, hier.n_leaves)
-    return Base(stored_id, params, image, strength, hier, graph, leaf_sum, leaf_count)
+    return base
 
 
 # --------------------------------------------------------------------------- State

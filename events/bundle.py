@@ -1,6 +1,7 @@
-"""The portable file of a document: one zip holding its image and its log
-(``brushgraph export`` / ``import``; :meth:`events.store.Store.export_document` gives the dict).
-The bytes are reproducible: the same document always exports the same file."""
+"""The portable file of a document: one zip holding its image, its log and, when the document
+has one kept, the Base it was made on (so another machine replays it without re-running the
+edge detector) (``brushgraph export`` / ``import``; :meth:`events.store.Store.export_document`
+gives the dict). The bytes are reproducible: the same document always exports the same file."""
 
 from __future__ import annotations
 
@@ -34,13 +35,19 @@ def bundle_to_bytes(bundle: Mapping[str, Any]) -> bytes:
         "events": {"file": "events.jsonl", "count": len(bundle["events"])},
     }
     lines = "".join(canonical_json(e) + "\n" for e in bundle["events"])
+    members = [("image", image["data"]), ("events.jsonl", lines.encode("utf-8"))]
+    base = bundle.get("base")
+    if base is not None:  # optional: readers of files without it prepare the Base themselves
+        manifest["base"] = {
+            "file": "base",
+            "base_id": base["base_id"],
+            "engine_version": base["engine_version"],
+        }
+        members.append(("base", base["data"]))
+    head = ("manifest.json", json.dumps(manifest, indent=2, sort_keys=True).encode())
     out = io.BytesIO()
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in (
-            ("manifest.json", json.dumps(manifest, indent=2, sort_keys=True).encode()),
-            ("image", image["data"]),
-            ("events.jsonl", lines.encode("utf-8")),
-        ):
+        for name, data in [head, *members]:
             z.writestr(zipfile.ZipInfo(name, _ZIP_TIME), data, zipfile.ZIP_DEFLATED)
     return out.getvalue()
 
@@ -56,6 +63,14 @@ def bundle_from_bytes(data: bytes) -> dict[str, Any]:
                 raise StoreError(f"unsupported {BUNDLE_FORMAT} version {manifest.get('version')!r}")
             image = z.read(manifest["image"]["file"])
             text = z.read(manifest["events"]["file"]).decode("utf-8")
+            base = None
+            if "base" in manifest:
+                m = manifest["base"]
+                base = {
+                    "base_id": str(m["base_id"]),
+                    "engine_version": str(m["engine_version"]),
+                    "data": z.read(m["file"]),
+                }
     except (zipfile.BadZipFile, KeyError, ValueError) as err:
         raise StoreError(f"not a readable {BUNDLE_FORMAT} file: {err}") from None
     events_ = []
@@ -67,6 +82,7 @@ def bundle_from_bytes(data: bytes) -> dict[str, Any]:
     if len(events_) != manifest["events"].get("count"):
         raise StoreError(f"events.jsonl has {len(events_)} events, the manifest says otherwise")
     return {
+        "base": base,
         "document": manifest["document"],
         "image": {"media_type": manifest["image"]["media_type"], "data": image},
         "events": events_,

@@ -11,6 +11,7 @@ document: validate → apply → append (optimistic on its head) → snapshot.
 from __future__ import annotations
 
 import hashlib
+import logging
 import uuid
 from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
@@ -25,6 +26,8 @@ from engine.document import (
     PrepareParams,
     State,
     apply_event,
+    base_from_bytes,
+    base_to_bytes,
     initial_state,
     prepare_cached,
     state_from_bytes,
@@ -40,8 +43,11 @@ from events.store import (
     PartlyStored,
     SeqConflict,
     Store,
+    StoredBase,
     StoredEvent,
 )
+
+log = logging.getLogger("brushgraph.replay")
 
 #: Default snapshot interval (events). Replay to a seq applies at most this many - 1 events.
 SNAPSHOT_EVERY = 100
@@ -76,10 +82,47 @@ class EventRejected(InputError):
         super().__init__(f"events[{index}] ({event_type}): {reason}")
 
 
+#: Bases decoded from the store, by their bytes' sha256 (a few: each is tens of MB in memory).
+_KEPT_BASES: OrderedDict[str, Base] = OrderedDict()
+_MAX_KEPT_BASES = 4
+
+
+def kept_base(base: Base) -> StoredBase:
+    """What the store keeps of a document's Base."""
+    return StoredBase(base.base_id, ENGINE_VERSION, base_to_bytes(base))
+
+
+def _decode_kept(kept: StoredBase) -> Base:
+    key = hashlib.sha256(kept.data).hexdigest()  # the bytes, not the id: a damaged row misses
+    base = _KEPT_BASES.get(key)
+    if base is None:
+        base = base_from_bytes(kept.data)
+        _KEPT_BASES[key] = base
+        while len(_KEPT_BASES) > _MAX_KEPT_BASES:
+            _KEPT_BASES.popitem(last=False)
+    _KEPT_BASES.move_to_end(key)
+    return base
+
+
 def load_base(store: Store, doc: Document, cache_dir: str | Path | None = None) -> Base:
-    """The document's Base (prepared from its stored image; cached in memory and on disk)."""
+    """The document's Base: the one kept with it, so a log replays to the same hashes after
+    the edge detector or the image libraries change. A document stored before Bases were kept
+    has it prepared from its image (cached in memory and on disk) and, when that is the Base
+    its log was made on (its ``document.created`` hash agrees), kept from then on."""
+    kept = store.get_document_base(doc.doc_id)
+    if kept is not None:
+        try:
+            return _decode_kept(kept)
+        except InputError as exc:  # a damaged row: the image is still there to prepare from
+            log.warning(
+                "document %s: kept Base unreadable (%s); preparing it again", doc.doc_id, exc
+            )
     data, _ = store.get_image(doc.image_sha256)
-    return prepare_cached(data, PrepareParams.from_dict(doc.params), cache_dir)
+    base = prepare_cached(data, PrepareParams.from_dict(doc.params), cache_dir)
+    first = store.read(doc.doc_id, 0, limit=1)
+    if first and first[0].state_hash == state_hash(initial_state(base)):
+        store.put_document_base(doc.doc_id, kept_base(base), replace=kept is not None)
+    return base
 
 
 def step(
@@ -297,9 +340,17 @@ def import_bundle(
     is stored as it was, with fresh tokens, and snapshotted."""
     bundle = bundle_from_bytes(data)
     doc = bundle["document"]
-    base = prepare_cached(
-        bundle["image"]["data"], PrepareParams.from_dict(doc["params"]), cache_dir
-    )
+    if bundle.get("base") is not None:  # the Base the log was made on, as it was
+        base = _decode_kept(StoredBase(**bundle["base"]))
+    else:
+        base = prepare_cached(
+            bundle["image"]["data"], PrepareParams.from_dict(doc["params"]), cache_dir
+        )
+        bundle["base"] = {
+            "base_id": base.base_id,
+            "engine_version": ENGINE_VERSION,
+            "data": base_to_bytes(base),
+        }
     try:
         evs = [StoredEvent(**{**e, "doc_id": doc["doc_id"]}) for e in bundle["events"]]
     except TypeError as err:
@@ -392,6 +443,7 @@ class LiveDocument:
             state_hash=state_hash(initial_state(base)),
             media_type=media_type,
             author=author,
+            base=kept_base(base),
         )
         live = cls(
             store,

@@ -61,6 +61,7 @@ from events.store_errors import (
     StoreError,
 )
 from events.tables import (
+    document_bases,
     documents,
     events,
     images,
@@ -122,6 +123,15 @@ class Snapshot:
     seq: int
     format: str
     state_hash: str
+    data: bytes
+
+
+@dataclass(frozen=True, slots=True)
+class StoredBase:
+    """The Base a document was made on, as ``engine.document.base_to_bytes`` wrote it."""
+
+    base_id: str
+    engine_version: str
     data: bytes
 
 
@@ -385,10 +395,12 @@ class Store:
         author: str = "",
         event_id: str | None = None,
         doc_id: str | None = None,
+        base: StoredBase | None = None,
     ) -> CreatedDocument:
-        """Store the image, the document and its ``document.created`` event (seq 1) in one
-        transaction. ``state_hash`` is the hash of the initial State (the caller computed it from
-        the prepared Base). Returns the document and its two tokens, which are stored hashed only.
+        """Store the image, the document, its Base (when given) and its ``document.created``
+        event (seq 1) in one transaction. ``state_hash`` is the hash of the initial State (the
+        caller computed it from the prepared Base). Returns the document and its two tokens,
+        which are stored hashed only.
         """
         sha = hashlib.sha256(image).hexdigest()
         doc_id = str(uuid.UUID(doc_id)) if doc_id else str(uuid.uuid4())
@@ -417,7 +429,10 @@ class Store:
                     created_at=now,
                 )
             )
-            return self._append_careful(conn, doc_id, [created], 0, [state_hash], now)[0]
+            stored = self._append_careful(conn, doc_id, [created], 0, [state_hash], now)[0]
+            if base is not None:
+                self._put_base(conn, doc_id, base)
+            return stored
 
         stored = self._retrying(tx)
         document = Document(doc_id, payload["title"], sha, payload["params"], 1, now)
@@ -702,6 +717,50 @@ class Store:
             row = conn.execute(select(events).where(events.c.event_id == event_id)).first()
         return None if row is None else _stored(row)
 
+    # -- the Base a document was made on
+
+    def _put_base(
+        self, conn: Connection, doc_id: str, base: StoredBase, replace: bool = False
+    ) -> bool:
+        there = conn.execute(
+            select(document_bases.c.doc_id).where(document_bases.c.doc_id == doc_id)
+        ).first()
+        if there is not None:
+            if not replace:
+                return False
+            conn.execute(document_bases.delete().where(document_bases.c.doc_id == doc_id))
+        conn.execute(
+            insert(document_bases).values(
+                doc_id=doc_id,
+                base_id=base.base_id,
+                engine_version=base.engine_version,
+                data=base.data,
+                created_at=_now(),
+            )
+        )
+        return True
+
+    def put_document_base(self, doc_id: str, base: StoredBase, *, replace: bool = False) -> bool:
+        """Keep the document's Base. One already kept stays (returns False) unless ``replace``
+        (for a kept row that no longer decodes)."""
+
+        def tx(conn: Connection) -> bool:
+            if conn.execute(_SELECT_HEAD, {"d": doc_id}).scalar() is None:
+                raise DocumentNotFound(doc_id)
+            return self._put_base(conn, doc_id, base, replace)
+
+        return self._retrying(tx)
+
+    def get_document_base(self, doc_id: str) -> StoredBase | None:
+        """The Base kept with the document (None for one stored before Bases were kept)."""
+        with self._read() as conn:
+            row = conn.execute(
+                select(document_bases).where(document_bases.c.doc_id == doc_id)
+            ).first()
+        if row is None:
+            return None
+        return StoredBase(row.base_id, row.engine_version, bytes(row.data))
+
     # -- snapshots
 
     def put_snapshot(self, doc_id: str, seq: int, fmt: str, state_hash: str, data: bytes) -> bool:
@@ -777,7 +836,8 @@ class Store:
     # -- export / import (the log as one portable bundle)
 
     def export_document(self, doc_id: str) -> dict[str, Any]:
-        """The document, its image and its whole log as plain data (no tokens, no snapshots)."""
+        """The document, its image, its kept Base (or None) and its whole log as plain data (no
+        tokens, no snapshots)."""
         with self._read() as conn:
             doc = conn.execute(select(*_DOC_COLUMNS).where(documents.c.doc_id == doc_id)).first()
             if doc is None:
@@ -786,7 +846,18 @@ class Store:
             rows = conn.execute(
                 select(events).where(events.c.doc_id == doc_id).order_by(events.c.seq)
             ).all()
+            kept = conn.execute(
+                select(document_bases).where(document_bases.c.doc_id == doc_id)
+            ).first()
+        base = None
+        if kept is not None:
+            base = {
+                "base_id": kept.base_id,
+                "engine_version": kept.engine_version,
+                "data": bytes(kept.data),
+            }
         return {
+            "base": base,
             "document": {
                 "doc_id": doc.doc_id,
                 "title": doc.title,
@@ -859,6 +930,8 @@ class Store:
                 )
             )
             conn.execute(insert(events), rows)
+            if bundle.get("base") is not None:
+                self._put_base(conn, doc["doc_id"], StoredBase(**bundle["base"]))
         document = self.get_document(doc["doc_id"])
         return CreatedDocument(document, edit_token, view_token, _stored(_Row(rows[0])))
 

@@ -2,7 +2,8 @@
 ``events/migrations`` by a test).
 
 images (content-addressed), documents (with their head seq and token hashes), events (the
-log: unique ``(doc_id, seq)`` and ``event_id``) and snapshots (a State after a seq, a cache).
+log: unique ``(doc_id, seq)`` and ``event_id``), snapshots (a State after a seq, a cache) and
+document_bases (the Base each document was made on, so replay never recomputes it).
 """
 
 from __future__ import annotations
@@ -75,6 +76,18 @@ class EventRow(Model):
     __table_args__ = (CheckConstraint("seq >= 1", name="seq_positive"),)
 
 
+class DocumentBaseRow(Model):
+    """The Base a document was made on (``engine.document.base_to_bytes``), kept with it so its
+    log replays to the same hashes after the edge detector or the image libraries change."""
+
+    __tablename__ = "document_bases"
+    doc_id: Mapped[str] = mapped_column(ForeignKey("documents.doc_id"), primary_key=True)
+    base_id: Mapped[str] = mapped_column(String(64))
+    engine_version: Mapped[str] = mapped_column(String(32))
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    created_at: Mapped[str] = mapped_column(String(32))
+
+
 class SnapshotRow(Model):
     """The State after event ``seq``, serialized by the engine (``format`` names the encoder)."""
 
@@ -98,3 +111,4 @@ images = ImageRow.__table__
 documents = DocumentRow.__table__
 events = EventRow.__table__
 snapshots = SnapshotRow.__table__
+document_bases = DocumentBaseRow.__table__
