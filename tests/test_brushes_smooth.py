@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.sparse.csgraph import dijkstra
 
+from engine.brushes.paths import cheapest_path
 from engine.brushes.smooth import SmoothSession
 from engine.brushes.synthetic import base_from_labels
 from engine.document import apply_event, initial_state, render_svg, state_hash
@@ -88,3 +92,33 @@ def test_online_session_grows_with_the_stroke(jagged):
         seen.append(len(s.matched_edges()))
     assert seen[0] == 0 and seen[-1] == 1
     assert edge in s.geometry()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n_nodes=st.integers(2, 12),
+    pairs=st.lists(st.tuples(st.integers(-1, 11), st.integers(0, 11)), min_size=1, max_size=40),
+    seed=st.integers(0, 2**16),
+)
+def test_cheapest_path_costs_what_dijkstra_says(n_nodes, pairs, seed):
+    """The heap Dijkstra Smooth uses agrees with scipy's on cost, on random multigraphs with
+    parallel edges, self-loops and closed loops (node −1), and returns a connected path."""
+    rng = np.random.default_rng(seed)
+    en = np.array([(a % n_nodes if a >= 0 else -1, b % n_nodes) for a, b in pairs], np.int64)
+    edges = np.arange(en.shape[0])
+    wts = rng.uniform(0.0, 2.0, en.shape[0]).round(2)  # ties happen
+    src, dst = 0, n_nodes - 1
+    path = cheapest_path(en, edges, wts, src, dst)
+    ok = (en[:, 0] >= 0) & (en[:, 0] != en[:, 1])
+    m = np.full((n_nodes, n_nodes), np.inf)
+    for (a, b), w in zip(en[ok], wts[ok], strict=True):
+        m[a, b] = m[b, a] = min(m[a, b], w)
+    dense = np.where(np.isfinite(m), np.maximum(m, 1e-12), 0.0)
+    best = dijkstra(dense, directed=False, indices=src)[dst]
+    if not np.isfinite(best):
+        assert path is None
+        return
+    assert path is not None and path[0][1] == src and path[-1][2] == dst
+    assert all(p[2] == q[1] for p, q in zip(path, path[1:], strict=False))
+    assert all({int(en[e, 0]), int(en[e, 1])} == {a, b} for e, a, b in path)
+    assert abs(sum(wts[e] for e, _, _ in path) - best) < 1e-6 * (1 + len(path))

@@ -6,6 +6,7 @@ Between two nodes joined by several edges, only the cheapest one is kept.
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,3 +86,53 @@ def walk(g: EdgeGraph, pred_row: np.ndarray, src: int, dst: int) -> list[tuple[i
     a, b = np.array(seq[:-1]), np.array(seq[1:])
     edges = g.edges_between(a, b)
     return [(int(e), int(g.nodes[x]), int(g.nodes[y])) for e, x, y in zip(edges, a, b, strict=True)]
+
+
+def cheapest_path(
+    edge_nodes: np.ndarray, edges: np.ndarray, weights: np.ndarray, src: int, dst: int
+) -> list[tuple[int, int, int]] | None:
+    """The cheapest path of ``edges`` (k,) with ``weights`` (k,) ≥ 0 from node ``src`` to node
+    ``dst`` (global ids), as (edge id, from node, to node) in order; None when there is none.
+
+    Dijkstra with a binary heap, stopped at ``dst``: for the few hundred edges of one brush
+    window this beats building a sparse matrix for ``scipy.sparse.csgraph`` by a wide margin.
+    Ties go to the smaller node id, then the smaller edge id (deterministic)."""
+    en = edge_nodes[edges]
+    adj: dict[int, list[tuple[float, int, int]]] = {}
+    for e, (a, b), w in zip(edges.tolist(), en.tolist(), weights.tolist(), strict=True):
+        if a < 0 or a == b or not np.isfinite(w):
+            continue
+        adj.setdefault(a, []).append((w, b, e))
+        adj.setdefault(b, []).append((w, a, e))
+    if src not in adj or dst not in adj:
+        return None
+    best = {src: 0.0}
+    came: dict[int, tuple[int, int]] = {}
+    heap = [(0.0, src)]
+    done: set[int] = set()
+    while heap:
+        d, u = heapq.heappop(heap)
+        if u in done:
+            continue
+        if u == dst:
+            break
+        done.add(u)
+        for w, v, e in adj[u]:
+            if v in done or v == src:
+                continue
+            nd = d + w
+            old = best.get(v)
+            if old is None or nd < old or (nd == old and e < came[v][1]):
+                best[v] = nd
+                came[v] = (u, e)
+                heapq.heappush(heap, (nd, v))
+    if dst not in came:
+        return None if src != dst else []
+    out = []
+    v = dst
+    while v != src:
+        u, e = came[v]
+        out.append((e, u, v))
+        v = u
+    out.reverse()
+    return out

@@ -26,9 +26,9 @@ from scipy.spatial import cKDTree
 
 from engine.brushes.context import context
 from engine.brushes.index import edge_cracks, edges_in_window
-from engine.brushes.paths import edge_graph, shortest_from, walk
+from engine.brushes.paths import cheapest_path
 from engine.brushes.split import edge_point_slices
-from engine.brushes.strokes import parse_stroke, resample
+from engine.brushes.strokes import parse_stroke, resample, stroke_map
 
 
 @dataclass(frozen=True)
@@ -63,22 +63,13 @@ class SmoothSession:
 
     # -- matching
     def _nearest(self, s: np.ndarray):
-        g = self.ctx.graph
+        """η: the closest point of a usable edge within the brush radius of ``s`` (edge, its
+        index along the edge, the point), or None."""
         h, w = self.shape
         r = self.radius
         x0, x1 = max(int(np.floor(s[0] - r)), 0), min(int(np.ceil(s[0] + r)) + 1, w + 1)
         y0, y1 = max(int(np.floor(s[1] - r)), 0), min(int(np.ceil(s[1] + r)) + 1, h + 1)
-        ids = self._edges.within(x0, x1, y0, y1)
-        if ids.shape[0] == 0:
-            return None
-        pts, which = edge_point_slices(g, ids)
-        d2 = ((pts - s) ** 2).sum(axis=1)
-        k = int(np.argmin(d2))
-        if d2[k] > r * r:
-            return None
-        e = int(ids[which[k]])
-        i = k - int(np.flatnonzero(which == which[k])[0])
-        return e, i, pts[k]
+        return self._edges.nearest_point(s, r, (x0, x1, y0, y1))
 
     def add(self, s) -> None:
         s = np.asarray(s, dtype=np.float64)
@@ -135,22 +126,14 @@ class SmoothSession:
         ids = self._edges.within(x0, x1, y0, y1)
         if ids.shape[0] == 0:
             return None
-        stroke = np.array(self.kept + [s])
-        tree = cKDTree(resample(stroke, 1.0))
+        # eq. 1's distance term: M of the stroke so far, from a distance transform around it
+        smap = stroke_map(np.array(self.kept + [s]), self.shape, r)
         pts, which = edge_point_slices(g, ids)
-        m, _ = tree.query(pts)
-        mean_m = np.bincount(which, weights=m) / np.bincount(which)
+        mean_m = np.bincount(which, weights=smap.at(pts)) / np.bincount(which)
         wts = (
             1.0 - np.minimum(g.edge_strength[ids].astype(np.float64), 1.0)
         ) + self.p.sigma * mean_m
-        eg = edge_graph(g.edge_nodes, ids, wts)
-        ca, cb = eg.compact(np.array([qa, qb]))
-        if ca < 0 or cb < 0:
-            return None
-        dist, pred = shortest_from(eg, np.array([ca]))
-        if not np.isfinite(dist[0, cb]):
-            return None
-        return walk(eg, pred[0], int(ca), int(cb))
+        return cheapest_path(g.edge_nodes, ids, wts, qa, qb)
 
     # -- optimisation
     def matched_edges(self) -> list[int]:
@@ -223,17 +206,36 @@ class _WindowedEdges:
         offsets = np.r_[0, np.cumsum(np.bincount(which, minlength=ids.shape[0]))]
         local, cx, cy, vertical = edge_cracks(pts, offsets)
         self.ids, self.box = ids, (x0, x1, y0, y1)
+        self.pts, self.which, self.starts = pts, which, offsets[:-1]
+        self._tree = None
         # a crack lies in a window when both of its corners do: keep its far corner
         self.crack_edge = local
         self.cx0, self.cy0 = cx, cy
         self.cx1, self.cy1 = cx + ~vertical, cy + vertical
 
-    def within(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
-        """Sorted ids of usable edges with a crack whose corners lie in columns x0..x1-1 and
-        rows y0..y1-1 (the corner window ``edges_in_window`` scans)."""
+    def _cover(self, x0: int, x1: int, y0: int, y1: int) -> None:
         b = self.box
         if b is None or x0 < b[0] or x1 > b[1] or y0 < b[2] or y1 > b[3]:
             self._load(x0, x1, y0, y1)
+
+    def nearest_point(self, s: np.ndarray, r: float, window: tuple[int, int, int, int]):
+        """The point of a usable edge closest to ``s`` if within ``r`` (``window``: the corner
+        window ``s`` ± r): (edge id, index along the edge, (2,) point), or None."""
+        self._cover(*window)
+        if self.pts.shape[0] == 0:
+            return None
+        if self._tree is None:
+            self._tree = cKDTree(self.pts)
+        d, k = self._tree.query(s, distance_upper_bound=r + 1e-9)
+        if not np.isfinite(d) or d > r:
+            return None
+        j = int(self.which[k])
+        return int(self.ids[j]), int(k - self.starts[j]), self.pts[k]
+
+    def within(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """Sorted ids of usable edges with a crack whose corners lie in columns x0..x1-1 and
+        rows y0..y1-1 (the corner window ``edges_in_window`` scans)."""
+        self._cover(x0, x1, y0, y1)
         inside = (self.cx0 >= x0) & (self.cy0 >= y0) & (self.cx1 < x1) & (self.cy1 < y1)
         hit = np.zeros(self.ids.shape[0], dtype=bool)
         hit[self.crack_edge[inside]] = True
