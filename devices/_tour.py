@@ -3,11 +3,14 @@ order of paths. The functions are plain Python over numpy arrays; :func:`compile
 compiles them with numba (cached on disk), which large inputs need: the move loop is millions
 of tiny steps. Small inputs run them as Python and never pay the compile.
 
-The order lives in arrays over positions 0..n: position 0 is the fixed start (the tool's
-position), position q ≥ 1 holds path ``ordr[q]``, entered at ``A[q]`` and left at ``B[q]``
-(complex numbers: cheap distances), drawn reversed when ``rv[q]``. ``pos[p]`` is the position of
-path p. End point ids: ``2p`` is the start of path p, ``2p + 1`` its end; ``nb[id]`` lists the
-ids nearest to an end point (other paths' only, nearest first, -1 padded).
+The order lives in one array over positions 0..n: ``ent[q]`` is the end point id by which the
+path at position q ≥ 1 is entered (it is left by the other end, ``ent[q] ^ 1``); ``ent[0]`` is
+the fixed start (the tool's position, id 2n). End point ids: ``2p`` is the start of path p,
+``2p + 1`` its end, so position q holds path ``ent[q] >> 1``, drawn reversed when ``ent[q] & 1``;
+``P[id]`` is the end point as a complex number (cheap distances; ``P[2n] = P[2n + 1]`` is the
+start). ``pos[p]`` is the position of path p; ``nb[id]`` lists the ids nearest to an end point
+(other paths' only, nearest first, -1 padded). One int array to permute keeps the long
+reversals of the search cheap (they dominate its time).
 """
 
 from __future__ import annotations
@@ -31,78 +34,46 @@ def _randint(state, lo, hi):
     return lo + np.int64(x % np.uint64(hi - lo))
 
 
-def _entry_id(ordr, rv, q):
-    p = ordr[q]
-    return 2 * p + 1 if rv[q] else 2 * p
+def _entry_id(ent, q):
+    return ent[q]
 
 
-def _exit_id(ordr, rv, q):
-    p = ordr[q]
-    return 2 * p if rv[q] else 2 * p + 1
+def _exit_id(ent, q):
+    return ent[q] ^ 1
 
 
-def _reverse_run(ordr, rv, A, B, pos, lo, hi):
+def _reverse_run(ent, pos, lo, hi):
     """Reverse positions lo..hi (inclusive), flipping every path in it."""
     i, j = lo, hi
     while i < j:
-        oi = ordr[i]
-        oj = ordr[j]
-        ordr[i] = oj
-        ordr[j] = oi
-        pos[oj] = i
-        pos[oi] = j
-        ri = rv[i]
-        rv[i] = not rv[j]
-        rv[j] = not ri
-        ai = A[i]
-        bi = B[i]
-        A[i] = B[j]
-        B[i] = A[j]
-        A[j] = bi
-        B[j] = ai
+        ei = ent[i]
+        ej = ent[j]
+        ent[i] = ej ^ 1
+        ent[j] = ei ^ 1
+        pos[ej >> 1] = i
+        pos[ei >> 1] = j
         i += 1
         j -= 1
     if i == j:
-        a = A[i]
-        A[i] = B[i]
-        B[i] = a
-        rv[i] = not rv[i]
+        ent[i] ^= 1
 
 
-def _move_run(ordr, rv, A, B, pos, s, e, t, flip):
-    """Move positions s..e to just after position t (t outside s-1..e), flipped if asked."""
+def _move_run(ent, pos, s, e, t, flip):
+    """Move positions s..e to just after position t (t outside s-1..e), flipped if asked.
+
+    Done in place by reversals (reversing X Y gives Y' X'; reversing a part again unflips it),
+    so the move allocates nothing."""
     k = e - s + 1
-    so = ordr[s : e + 1].copy()
-    sr = rv[s : e + 1].copy()
-    sa = A[s : e + 1].copy()
-    sb = B[s : e + 1].copy()
-    if flip:
-        so = so[::-1].copy()
-        sr = ~sr[::-1]
-        sa, sb = sb[::-1].copy(), sa[::-1].copy()
-    if t > e:
-        lo, hi = s, t
-        for q in range(s, t + 1 - k):
-            ordr[q] = ordr[q + k]
-            rv[q] = rv[q + k]
-            A[q] = A[q + k]
-            B[q] = B[q + k]
-        base = t + 1 - k
-    else:
-        lo, hi = t + 1, e
-        for q in range(e, t + k, -1):
-            ordr[q] = ordr[q - k]
-            rv[q] = rv[q - k]
-            A[q] = A[q - k]
-            B[q] = B[q - k]
-        base = t + 1
-    for m in range(k):
-        ordr[base + m] = so[m]
-        rv[base + m] = sr[m]
-        A[base + m] = sa[m]
-        B[base + m] = sb[m]
-    for q in range(lo, hi + 1):
-        pos[ordr[q]] = q
+    if t > e:  # X = s..e, Y = e+1..t  ->  Y X
+        _reverse_run(ent, pos, s, t)
+        _reverse_run(ent, pos, s, s + t - e - 1)
+        if not flip:
+            _reverse_run(ent, pos, s + t - e, t)
+    else:  # Y = t+1..s-1, X = s..e  ->  X Y
+        _reverse_run(ent, pos, t + 1, e)
+        _reverse_run(ent, pos, t + k + 1, e)
+        if not flip:
+            _reverse_run(ent, pos, t + 1, t + k)
 
 
 def _log(journal, jlen, kind, a, b, c, f):
@@ -122,10 +93,7 @@ def _log(journal, jlen, kind, a, b, c, f):
 
 
 def _search(
-    ordr,
-    rv,
-    A,
-    B,
+    ent,
     pos,
     P,
     nb,
@@ -154,16 +122,16 @@ def _search(
         queued[p] = False
         q = pos[p]
         improved = False
-        # ---- 2-opt on the edges into and out of this path (edge i: B[i] -> A[i+1])
+        # ---- 2-opt on the edges into and out of this path (edge i: exit of i -> entry of i + 1)
         if reversible:
             for i in (q - 1, q):
                 if i >= n or improved:
                     continue
-                bi = B[i]
-                ai1 = A[i + 1]
+                bi = P[ent[i] ^ 1]
+                ai1 = P[ent[i + 1]]
                 d_old = abs(bi - ai1)
                 if i >= 1:
-                    own = _exit_id(ordr, rv, i)
+                    own = _exit_id(ent, i)
                     for c in nb[own]:
                         if c < 0:
                             break
@@ -171,28 +139,32 @@ def _search(
                         if abs(P[c] - bi) >= d_old:
                             break
                         j = pos[c >> 1]
-                        if j == i or _exit_id(ordr, rv, j) != c:
+                        if j == i or _exit_id(ent, j) != c:
                             continue
                         lo, hi = (i, j) if i < j else (j, i)
                         if hi - lo > max_span:
                             continue
-                        gain = abs(B[lo] - A[lo + 1]) - abs(B[lo] - B[hi])
+                        gain = abs(P[ent[lo] ^ 1] - P[ent[lo + 1]]) - abs(
+                            P[ent[lo] ^ 1] - P[ent[hi] ^ 1]
+                        )
                         if hi < n:
-                            gain += abs(B[hi] - A[hi + 1]) - abs(A[lo + 1] - A[hi + 1])
+                            gain += abs(P[ent[hi] ^ 1] - P[ent[hi + 1]]) - abs(
+                                P[ent[lo + 1]] - P[ent[hi + 1]]
+                            )
                         if gain > EPS:
-                            _reverse_run(ordr, rv, A, B, pos, lo + 1, hi)
+                            _reverse_run(ent, pos, lo + 1, hi)
                             gained += gain
                             _log(journal, jlen, 0, lo + 1, hi, 0, 0)
                             for x in (lo, lo + 1, hi, hi + 1):
-                                if 1 <= x <= n and not queued[ordr[x]]:
-                                    queued[ordr[x]] = True
-                                    queue[qlen] = ordr[x]
+                                if 1 <= x <= n and not queued[(ent[x] >> 1)]:
+                                    queued[(ent[x] >> 1)] = True
+                                    queue[qlen] = ent[x] >> 1
                                     qlen += 1
                             improved = True
                             break
                 if improved:
                     break
-                own = _entry_id(ordr, rv, i + 1)
+                own = _entry_id(ent, i + 1)
                 for c in nb[own]:
                     if c < 0:
                         break
@@ -200,7 +172,7 @@ def _search(
                     if abs(P[c] - ai1) >= d_old:
                         break
                     r = pos[c >> 1]
-                    if _entry_id(ordr, rv, r) != c:
+                    if _entry_id(ent, r) != c:
                         continue
                     j = r - 1
                     if j == i:
@@ -209,19 +181,19 @@ def _search(
                     if hi - lo > max_span:
                         continue
                     gain = (
-                        abs(B[lo] - A[lo + 1])
-                        + abs(B[hi] - A[hi + 1])
-                        - abs(B[lo] - B[hi])
-                        - abs(A[lo + 1] - A[hi + 1])
+                        abs(P[ent[lo] ^ 1] - P[ent[lo + 1]])
+                        + abs(P[ent[hi] ^ 1] - P[ent[hi + 1]])
+                        - abs(P[ent[lo] ^ 1] - P[ent[hi] ^ 1])
+                        - abs(P[ent[lo + 1]] - P[ent[hi + 1]])
                     )
                     if gain > EPS:
-                        _reverse_run(ordr, rv, A, B, pos, lo + 1, hi)
+                        _reverse_run(ent, pos, lo + 1, hi)
                         gained += gain
                         _log(journal, jlen, 0, lo + 1, hi, 0, 0)
                         for x in (lo, lo + 1, hi, hi + 1):
-                            if 1 <= x <= n and not queued[ordr[x]]:
-                                queued[ordr[x]] = True
-                                queue[qlen] = ordr[x]
+                            if 1 <= x <= n and not queued[(ent[x] >> 1)]:
+                                queued[(ent[x] >> 1)] = True
+                                queue[qlen] = ent[x] >> 1
                                 qlen += 1
                         improved = True
                         break
@@ -238,9 +210,11 @@ def _search(
             e = q + length - 1
             if e > n:
                 break
-            remove = abs(B[s - 1] - A[s])
+            remove = abs(P[ent[s - 1] ^ 1] - P[ent[s]])
             if e < n:
-                remove += abs(B[e] - A[e + 1]) - abs(B[s - 1] - A[e + 1])
+                remove += abs(P[ent[e] ^ 1] - P[ent[e + 1]]) - abs(
+                    P[ent[s - 1] ^ 1] - P[ent[e + 1]]
+                )
             if remove <= EPS:
                 continue
             best_gain = 0.0
@@ -248,11 +222,11 @@ def _search(
             best_flip = False
             for side in range(2):
                 if side == 0:
-                    near = A[s]
-                    own = _entry_id(ordr, rv, s)
+                    near = P[ent[s]]
+                    own = _entry_id(ent, s)
                 else:
-                    near = B[e]
-                    own = _exit_id(ordr, rv, e)
+                    near = P[ent[e] ^ 1]
+                    own = _exit_id(ent, e)
                 for c in nb[own]:
                     if c < 0:
                         break
@@ -262,7 +236,7 @@ def _search(
                     r = pos[c >> 1]
                     if s <= r <= e:
                         continue
-                    is_exit = _exit_id(ordr, rv, r) == c
+                    is_exit = _exit_id(ent, r) == c
                     if side == 0:
                         t, flip = (r, False) if is_exit else (r - 1, True)
                     else:
@@ -271,12 +245,20 @@ def _search(
                         continue
                     if t < n:
                         if flip:
-                            add = abs(B[t] - B[e]) + abs(A[s] - A[t + 1])
+                            add = abs(P[ent[t] ^ 1] - P[ent[e] ^ 1]) + abs(
+                                P[ent[s]] - P[ent[t + 1]]
+                            )
                         else:
-                            add = abs(B[t] - A[s]) + abs(B[e] - A[t + 1])
-                        add -= abs(B[t] - A[t + 1])
+                            add = abs(P[ent[t] ^ 1] - P[ent[s]]) + abs(
+                                P[ent[e] ^ 1] - P[ent[t + 1]]
+                            )
+                        add -= abs(P[ent[t] ^ 1] - P[ent[t + 1]])
                     else:
-                        add = abs(B[t] - B[e]) if flip else abs(B[t] - A[s])
+                        add = (
+                            abs(P[ent[t] ^ 1] - P[ent[e] ^ 1])
+                            if flip
+                            else abs(P[ent[t] ^ 1] - P[ent[s]])
+                        )
                     gain = remove - add
                     if gain > EPS and gain > best_gain:
                         best_gain, best_t, best_flip = gain, t, flip
@@ -286,12 +268,12 @@ def _search(
                 m = 0
                 for x in (s - 1, e + 1, t, t + 1):
                     if 1 <= x <= n:
-                        touched[m] = ordr[x]
+                        touched[m] = ent[x] >> 1
                         m += 1
                 for x in range(s, e + 1):
-                    touched[m] = ordr[x]
+                    touched[m] = ent[x] >> 1
                     m += 1
-                _move_run(ordr, rv, A, B, pos, s, e, t, best_flip)
+                _move_run(ent, pos, s, e, t, best_flip)
                 gained += best_gain
                 _log(journal, jlen, 1, s, e, t, 1 if best_flip else 0)
                 for x in range(m):
@@ -309,10 +291,7 @@ def _search(
             if i >= n:
                 continue
             gain, qlen, evals = _three_opt(
-                ordr,
-                rv,
-                A,
-                B,
+                ent,
                 pos,
                 P,
                 nb,
@@ -338,13 +317,13 @@ def _search(
     return gained, qlen, evals
 
 
-def _reconnect(A, B, x, y, z, n, reversible):
+def _reconnect(ent, P, x, y, z, n, reversible):
     """Best way to cut hops x < y < z and reconnect the runs S1 = x+1..y, S2 = y+1..z:
     0: S2 S1, 1: S2' S1, 2: S2 S1', 3: S1' S2' (' = reversed; only 0 without reversal).
     Hop z may be the free last one. Returns (gain, kind)."""
-    a, b, c, d, e = B[x], A[x + 1], B[y], A[y + 1], B[z]
+    a, b, c, d, e = P[ent[x] ^ 1], P[ent[x + 1]], P[ent[y] ^ 1], P[ent[y + 1]], P[ent[z] ^ 1]
     last = z < n
-    f = A[z + 1] if last else 0j
+    f = P[ent[z + 1]] if last else 0j
     old = abs(a - b) + abs(c - d) + (abs(e - f) if last else 0.0)
     ad = abs(a - d)
     cf = abs(c - f) if last else 0.0
@@ -363,19 +342,17 @@ def _reconnect(A, B, x, y, z, n, reversible):
     return best, kind
 
 
-def _hop_of(ordr, rv, pos, c):
-    """The hop at end point id c (hop x joins B[x] -> A[x + 1]): (hop, True if c is B[x])."""
+def _hop_of(ent, pos, c):
+    """The hop at end point id c (hop x joins the exit of position x to the entry of x + 1):
+    (hop, True if c is the exit of position x)."""
     r = pos[c >> 1]
-    if _exit_id(ordr, rv, r) == c:
+    if _exit_id(ent, r) == c:
         return r, True
     return r - 1, False
 
 
 def _three_opt(
-    ordr,
-    rv,
-    A,
-    B,
+    ent,
     pos,
     P,
     nb,
@@ -399,7 +376,7 @@ def _three_opt(
     Returns (gain, qlen, evals); gain 0: no move.
     """
     n = len(pos)
-    d_i = abs(B[i] - A[i + 1])
+    d_i = abs(P[ent[i] ^ 1] - P[ent[i + 1]])
     if d_i <= EPS:
         return 0.0, qlen, evals
     best = 0.0
@@ -408,11 +385,11 @@ def _three_opt(
         if side == 0:
             if i < 1:
                 continue
-            t2 = _exit_id(ordr, rv, i)
-            t1 = _entry_id(ordr, rv, i + 1)
+            t2 = _exit_id(ent, i)
+            t1 = _entry_id(ent, i + 1)
         else:
-            t2 = _entry_id(ordr, rv, i + 1)
-            t1 = _exit_id(ordr, rv, i) if i >= 1 else -1
+            t2 = _entry_id(ent, i + 1)
+            t1 = _exit_id(ent, i) if i >= 1 else -1
         for c in nb[t2][:k3]:
             if c < 0:
                 break
@@ -420,15 +397,15 @@ def _three_opt(
             g1 = d_i - abs(P[c] - P[t2])
             if g1 <= EPS:
                 break
-            j, at_b = _hop_of(ordr, rv, pos, c)
+            j, at_b = _hop_of(ent, pos, c)
             if j == i:
                 continue
-            if at_b:  # the loose end of hop j is A[j + 1] (none past the last path)
-                t4 = _entry_id(ordr, rv, j + 1) if j < n else -1
-                g2 = g1 + (abs(B[j] - A[j + 1]) if j < n else 0.0)
+            if at_b:  # the loose end of hop j is the entry of j + 1 (none past the last)
+                t4 = _entry_id(ent, j + 1) if j < n else -1
+                g2 = g1 + (abs(P[ent[j] ^ 1] - P[ent[j + 1]]) if j < n else 0.0)
             else:
-                t4 = _exit_id(ordr, rv, j) if j >= 1 else -1
-                g2 = g1 + abs(B[j] - A[j + 1])
+                t4 = _exit_id(ent, j) if j >= 1 else -1
+                g2 = g1 + abs(P[ent[j] ^ 1] - P[ent[j + 1]])
             for end in range(3):
                 if end == 0:
                     if t4 < 0:
@@ -450,7 +427,7 @@ def _three_opt(
                     if end < 2:
                         if abs(P[c2] - P[t]) >= g2:
                             break
-                        k, _ = _hop_of(ordr, rv, pos, c2)
+                        k, _ = _hop_of(ent, pos, c2)
                     else:
                         k = n
                     if k == i or k == j:
@@ -464,7 +441,7 @@ def _three_opt(
                         x, y = y, x
                     if z - x > max_span:
                         continue
-                    gain, kind = _reconnect(A, B, x, y, z, n, reversible)
+                    gain, kind = _reconnect(ent, P, x, y, z, n, reversible)
                     if gain > best + EPS:
                         best, bx, by, bz, bkind = gain, x, y, z, kind
     if bx < 0:
@@ -473,23 +450,23 @@ def _three_opt(
     m = 0
     for x in (bx, bx + 1, by, by + 1, bz, bz + 1):
         if 1 <= x <= n:
-            touched[m] = ordr[x]
+            touched[m] = ent[x] >> 1
             m += 1
     if bkind == 0:
-        _move_run(ordr, rv, A, B, pos, bx + 1, by, bz, False)
+        _move_run(ent, pos, bx + 1, by, bz, False)
         _log(journal, jlen, 1, bx + 1, by, bz, 0)
     elif bkind == 1:
-        _reverse_run(ordr, rv, A, B, pos, by + 1, bz)
+        _reverse_run(ent, pos, by + 1, bz)
         _log(journal, jlen, 0, by + 1, bz, 0, 0)
-        _move_run(ordr, rv, A, B, pos, bx + 1, by, bz, False)
+        _move_run(ent, pos, bx + 1, by, bz, False)
         _log(journal, jlen, 1, bx + 1, by, bz, 0)
     elif bkind == 2:
-        _move_run(ordr, rv, A, B, pos, bx + 1, by, bz, True)
+        _move_run(ent, pos, bx + 1, by, bz, True)
         _log(journal, jlen, 1, bx + 1, by, bz, 1)
     else:
-        _reverse_run(ordr, rv, A, B, pos, bx + 1, by)
+        _reverse_run(ent, pos, bx + 1, by)
         _log(journal, jlen, 0, bx + 1, by, 0, 0)
-        _reverse_run(ordr, rv, A, B, pos, by + 1, bz)
+        _reverse_run(ent, pos, by + 1, bz)
         _log(journal, jlen, 0, by + 1, bz, 0, 0)
     for x in range(m):
         pp = touched[x]
@@ -500,22 +477,20 @@ def _three_opt(
     return best, qlen, evals
 
 
-def _undo(ordr, rv, A, B, pos, journal, jlen):
+def _undo(ent, pos, journal, jlen):
     for k in range(jlen - 1, -1, -1):
         kind, a, b, c, f = journal[k, 0], journal[k, 1], journal[k, 2], journal[k, 3], journal[k, 4]
         if kind == 0:
-            _reverse_run(ordr, rv, A, B, pos, a, b)
+            _reverse_run(ent, pos, a, b)
         elif c > b:
             m = b - a + 1
-            _move_run(ordr, rv, A, B, pos, c + 1 - m, c, a - 1, f == 1)
+            _move_run(ent, pos, c + 1 - m, c, a - 1, f == 1)
         else:
             m = b - a + 1
-            _move_run(ordr, rv, A, B, pos, c + 1, c + m, b, f == 1)
+            _move_run(ent, pos, c + 1, c + m, b, f == 1)
 
 
-def improve(
-    ordr, rv, A, B, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed, run, k3
-):
+def improve(ent, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed, run, k3):
     """With ``initial``, local search from every path (3-opt from the first ``k3`` neighbours);
     with ``kicks``, then iterated local search until ``max_evals`` evaluations in all: a double
     bridge on three adjacent runs of 1 to ``run`` paths, repaired by local search and kept only
@@ -528,14 +503,11 @@ def improve(
     jlen = np.array([-1], np.int64)
     if initial:
         for k in range(n):
-            queue[k] = ordr[n - k]
-            queued[ordr[n - k]] = True
+            queue[k] = ent[n - k] >> 1
+            queued[(ent[n - k] >> 1)] = True
         qlen = n
         gain, qlen, evals = _search(
-            ordr,
-            rv,
-            A,
-            B,
+            ent,
             pos,
             P,
             nb,
@@ -565,36 +537,33 @@ def improve(
         l3 = _randint(rng, 1, longest + 1)
         L = l1 + l2 + l3
         p1 = _randint(rng, 1, n - L + 2)
-        worst = abs(B[p1 - 1] - A[p1])
+        worst = abs(P[ent[p1 - 1] ^ 1] - P[ent[p1]])
         for _ in range(KICK_TOURNEY - 1):
             p = _randint(rng, 1, n - L + 2)
-            h = abs(B[p - 1] - A[p])
+            h = abs(P[ent[p - 1] ^ 1] - P[ent[p]])
             if h > worst:
                 p1, worst = p, h
         pe = p1 + L - 1
         old = 0.0
         for x in range(p1 - 1, min(pe, n - 1) + 1):
-            old += abs(B[x] - A[x + 1])
+            old += abs(P[ent[x] ^ 1] - P[ent[x + 1]])
         jlen[0] = 0
-        _move_run(ordr, rv, A, B, pos, p1, p1 + l1 - 1, pe, False)  # S2 S3 S1
+        _move_run(ent, pos, p1, p1 + l1 - 1, pe, False)  # S2 S3 S1
         _log(journal, jlen, 1, p1, p1 + l1 - 1, pe, 0)
-        _move_run(ordr, rv, A, B, pos, p1 + l2, p1 + l2 + l3 - 1, p1 - 1, False)  # S3 S2 S1
+        _move_run(ent, pos, p1 + l2, p1 + l2 + l3 - 1, p1 - 1, False)  # S3 S2 S1
         _log(journal, jlen, 1, p1 + l2, p1 + l2 + l3 - 1, p1 - 1, 0)
         new = 0.0
         for x in range(p1 - 1, min(pe, n - 1) + 1):
-            new += abs(B[x] - A[x + 1])
+            new += abs(P[ent[x] ^ 1] - P[ent[x + 1]])
         delta = new - old
         for x in range(p1 - 1, pe + 2):
-            if 1 <= x <= n and not queued[ordr[x]]:
-                queued[ordr[x]] = True
-                queue[qlen] = ordr[x]
+            if 1 <= x <= n and not queued[(ent[x] >> 1)]:
+                queued[(ent[x] >> 1)] = True
+                queue[qlen] = ent[x] >> 1
                 qlen += 1
         evals += L
         gain, qlen, evals = _search(
-            ordr,
-            rv,
-            A,
-            B,
+            ent,
             pos,
             P,
             nb,
@@ -611,7 +580,7 @@ def improve(
         )
         if gain - delta > EPS or jlen[0] > len(journal):
             continue  # shorter (or too many moves to undo: keep it, it is still valid)
-        _undo(ordr, rv, A, B, pos, journal, jlen[0])
+        _undo(ent, pos, journal, jlen[0])
         while qlen > 0:
             qlen -= 1
             queued[queue[qlen]] = False

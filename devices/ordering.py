@@ -212,18 +212,16 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
 
     n = len(starts)
     t_end = None if time_budget is None else time.perf_counter() + time_budget
-    S = starts[:, 0] + 1j * starts[:, 1]
-    E = ends[:, 0] + 1j * ends[:, 1]
-    o = complex(origin[0], origin[1])
-    ordr = np.concatenate([[-1], order]).astype(np.int64)
-    rv = np.concatenate([[False], reverse]).astype(np.bool_)
-    A = np.concatenate([[o], np.where(reverse, E[order], S[order])]).astype(np.complex128)
-    B = np.concatenate([[o], np.where(reverse, S[order], E[order])]).astype(np.complex128)
+    ent = np.empty(n + 1, np.int64)
+    ent[0] = 2 * n
+    ent[1:] = 2 * np.asarray(order, np.int64) + np.asarray(reverse, bool)
     pos = np.empty(n, np.int64)
     pos[order] = np.arange(1, n + 1)
-    P = np.empty(2 * n, np.complex128)
-    P[0::2], P[1::2] = S, E
-    args = (ordr, rv, A, B, pos, P, nb, bool(reversible))
+    P = np.empty(2 * n + 2, np.complex128)
+    P[0 : 2 * n : 2] = starts[:, 0] + 1j * starts[:, 1]
+    P[1 : 2 * n : 2] = ends[:, 0] + 1j * ends[:, 1]
+    P[2 * n :] = complex(origin[0], origin[1])
+    args = (ent, pos, P, nb, bool(reversible))
     improve = _tour.compiled_improve() if n >= COMPILE_FROM else _tour.improve
     # one local search from every path, to its end (or the whole budget) ...
     evals = int(improve(*args, 0, max_evals, True, False, 0, KICK_RUN, K3))
@@ -238,4 +236,4 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
             improve(*args, evals, limit, False, True, n * 1009 + chunk + 1, KICK_RUN, K3_KICK)
         )
         chunk += 1
-    return ordr[1:].copy(), rv[1:].copy(), evals
+    return (ent[1:] >> 1).astype(np.intp), (ent[1:] & 1).astype(bool), evals
