@@ -3,7 +3,6 @@ fresh run of the edge detector over its image, so an upgrade of the detector or 
 libraries leaves stored drawings replayable; bundles carry the Base to other machines."""
 
 import io
-import sqlite3
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ from engine.errors import InputError
 from events.bundle import bundle_from_bytes, bundle_to_bytes
 from events.replay import HashMismatch, LiveDocument, import_bundle, load_base, verify
 from events.store import Store
-from tests.test_events_replay import IMAGE, eid, lam_event
+from tests.test_events_replay import IMAGE, _sql, eid, lam_event
 
 
 @pytest.fixture
@@ -22,13 +21,6 @@ def store(tmp_path):
     s = Store(f"sqlite:///{tmp_path / 'b.db'}")
     yield s
     s.close()
-
-
-def _sql(store, sql, *args):
-    raw = sqlite3.connect(store.engine.url.database)
-    raw.execute(sql, args)
-    raw.commit()
-    raw.close()
 
 
 def _session(store):
