@@ -102,7 +102,11 @@ class ucm_of:  # noqa: N801 (used like a function)
 
     def prepare(self, image: np.ndarray):
         colour = {"image": image} if self.colour else {}
-        return build_hierarchy(self.strength_fn(image), **colour, **self.hier_kw)
+        strength = self.strength_fn(image)
+        if isinstance(strength, tuple):  # (strength, the detector's boundary normal)
+            strength, normal = strength
+            colour["normal"] = normal
+        return build_hierarchy(strength, **colour, **self.hier_kw)
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         ucm = ucm_image(self.prepare(image))
@@ -144,9 +148,8 @@ class Multiscale(ucm_of):
     def prepare(self, image: np.ndarray):
         coarser = edges.coarser_strengths(image, (0.7,))
         colour = {"image": image} if self.colour else {}
-        return build_hierarchy(
-            edges.edge_strength(image), coarser=coarser, **colour, **self.hier_kw
-        )
+        strength, normal = edges.edge_strength_and_normal(image)
+        return build_hierarchy(strength, coarser=coarser, normal=normal, **colour, **self.hier_kw)
 
 
 def builtin_thinned(image: np.ndarray) -> np.ndarray:
@@ -158,6 +161,10 @@ def _builtin(**pb):
     return lambda im: edges.edge_strength(im, params=edges.PbParams(**pb))
 
 
+def _builtin_normal(**pb):
+    return lambda im: edges.edge_strength_and_normal(im, params=edges.PbParams(**pb))
+
+
 VARIANTS: dict[str, Callable] = {
     "canny": Canny(),
     # the anchor as first measured: per-image-max map, plain mean-pb, UCM stretched to 1
@@ -165,8 +172,9 @@ VARIANTS: dict[str, Callable] = {
     "lab-gradient owt-ucm absolute": ucm_of(lab_gradient, min_area=0, spectral=0.0),
     "builtin no spectral per-image max": ucm_of(_builtin(), per_image_max=True, spectral=0.0),
     # what prepare builds: crest-weighted frontiers, spectral order, colour levels below 0.5
-    "builtin (default)": ucm_of(_builtin(), colour=True),
-    "builtin no colour levels": ucm_of(_builtin()),
+    "builtin (default)": ucm_of(_builtin_normal(), colour=True),
+    "builtin no colour levels": ucm_of(_builtin_normal()),
+    "builtin crest on the map's ridge normal": ucm_of(_builtin()),
     "builtin no crest (before session 3)": ucm_of(_builtin(), crest=0.0),
     "builtin no spectral": ucm_of(_builtin(), spectral=0.0),
     "builtin min_area=0": ucm_of(_builtin(), min_area=0),
@@ -174,7 +182,7 @@ VARIANTS: dict[str, Callable] = {
     "builtin multiscale 0.7 (best)": Multiscale(colour=True),
     "builtin multiscale 0.7 no crest (before)": Multiscale(crest=0.0),
     "builtin multiscale 0.7 no spectral": Multiscale(spectral=0.0),
-    "builtin edge map, thinned (no hierarchy)": builtin_thinned,
+    "builtin edge map thinned (no hierarchy)": builtin_thinned,
 }
 
 

@@ -132,12 +132,14 @@ def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=Non
         raise InputError(f"prepare needs an (H, W, 3) uint8 image, got {image.shape} {image.dtype}")
     step = progress or (lambda stage: None)
     step("edges")
-    strength = edge_maps.edge_strength(image, params.edges, params.se_model)
+    strength, normal = edge_maps.edge_strength_and_normal(image, params.edges, params.se_model)
     step("hierarchy")
     coarser = ()
     if params.quality == "best":
         coarser = edge_maps.coarser_strengths(image, (0.7,), params.edges, params.se_model)
-    hier = build_hierarchy(strength, min_area=params.min_region, coarser=coarser, image=image)
+    hier = build_hierarchy(
+        strength, min_area=params.min_region, coarser=coarser, image=image, normal=normal
+    )
     step("graph")
     graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
     step("colours")

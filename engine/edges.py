@@ -86,6 +86,23 @@ def edge_strength(
     ``builtin``: in the detector's absolute units (not stretched to reach 1); ``se``: the
     seed's pipeline, normalised so its maximum is 1.
     """
+    return edge_strength_and_normal(image, method, se_model, params)[0]
+
+
+def edge_strength_and_normal(
+    image: np.ndarray,
+    method: str = "builtin",
+    se_model: str | Path | None = None,
+    params: PbParams = DEFAULT_PB,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`edge_strength` and the boundary normal's angle in [0, π) per pixel, both float32
+    (H, W) (x towards the column index, y towards the row index).
+
+    ``builtin``: the detector's own orientation (the eigenvector of its χ² form: the
+    orientation of the largest histogram difference); ``se``: :func:`ridge_orientation` of
+    the map. On BSDS500 the crest map of the hierarchy (``engine.hierarchy.frontier_map``)
+    scored ODS 0.641 with the detector's normal against 0.621 with the map's ridge normal.
+    """
     check_rgb_image(image, "edge_strength")
     if method == "builtin":
         # The whole detector, re-weighting included, works at the analysis size: its constants
@@ -96,16 +113,22 @@ def edge_strength(
         # strengths inherit them, so one λ means the same contrast on every image (BSDS ODS
         # 0.611 → 0.619 against the per-image normalisation).
         small = _analysis_image(image)
-        strength = builtin_strength(small, params)
+        lam, theta = max_over_orientation(*pb_tensor(small, params))
+        strength = (np.clip(lam, 0.0, 1.0) ** np.float32(params.gamma)).astype(np.float32)
         out = reweight_local_gradient(strength, small, params.mix, normalize=False)
         if small.shape[:2] != image.shape[:2]:
             h, w = image.shape[:2]
             out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
-        return np.clip(out, 0.0, 1.0).astype(np.float32)
+            # angles mod π are interpolated as the doubled angle's unit vector
+            c = cv2.resize(np.cos(2.0 * theta), (w, h), interpolation=cv2.INTER_LINEAR)
+            s = cv2.resize(np.sin(2.0 * theta), (w, h), interpolation=cv2.INTER_LINEAR)
+            theta = np.mod(0.5 * np.arctan2(s, c), np.pi)
+        return np.clip(out, 0.0, 1.0).astype(np.float32), theta.astype(np.float32)
     if method == "se":
         # the seed's pipeline: SE re-weighted by the 3×3 gradient (SE's responses are thin and
         # weak on small structures, which is what the re-weighting was made for)
-        return reweight_local_gradient(structured_edges(image, se_model), image, SE_MIX)
+        out = reweight_local_gradient(structured_edges(image, se_model), image, SE_MIX)
+        return out, ridge_orientation(out)
     raise InputError(f"unknown edge detector {method!r} (builtin or se)")
 
 

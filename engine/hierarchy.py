@@ -138,11 +138,14 @@ SPECTRAL_RHO = 0.3
 CREST_MIX = 0.5  # share of the crest map in the frontier means; 2-fold CV (BENCHMARKS.md)
 
 
-def frontier_map(strength: np.ndarray, mix: float = CREST_MIX) -> np.ndarray:
+def frontier_map(
+    strength: np.ndarray, mix: float = CREST_MIX, normal: np.ndarray | None = None
+) -> np.ndarray:
     """The map whose means along the watershed lines rank the boundaries, float32 (H, W).
 
     (1 − mix) · strength + mix · its crests (non-maximum suppressed
-    across the ridges, then widened to 3×3). A watershed line that runs along the flank of a
+    across ``normal``, the boundary normal per pixel — the detector's, or else the map's
+    ridge normal — then widened to 3×3). A watershed line that runs along the flank of a
     strong edge, not on its crest, sees the flank's high strength but none of the crest: so
     the crest share does what the oriented watershed (OWT) is for — on BSDS500 OWT itself
     lowered ODS here (0.619 → 0.606), the crest map raised it (BENCHMARKS.md).
@@ -150,7 +153,7 @@ def frontier_map(strength: np.ndarray, mix: float = CREST_MIX) -> np.ndarray:
     from engine.edges import non_maximum_suppression, ridge_orientation
 
     s = strength.astype(np.float32)
-    crest = non_maximum_suppression(s, ridge_orientation(s))
+    crest = non_maximum_suppression(s, ridge_orientation(s) if normal is None else normal)
     crest = cv2.dilate(crest, np.ones((3, 3), np.uint8))
     return ((1.0 - mix) * s + mix * crest).astype(np.float32)
 
@@ -238,7 +241,7 @@ def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
     return hg.bpt_canonical(rag, _blend(sal, _spb(rag, mean, length, area), spectral))
 
 
-STRENGTH_GAIN = 1.4  # mean-strength units → λ; see :func:`calibrate`
+STRENGTH_GAIN = 1.68  # mean-strength units → λ (1.4 before the crest share lowered means ×≈1.2)
 _KNEE = 0.9
 
 
@@ -265,6 +268,7 @@ def build_hierarchy(
     spectral: float = SPECTRAL_WEIGHT,
     image: np.ndarray | None = None,
     crest: float = CREST_MIX,
+    normal: np.ndarray | None = None,
 ) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
 
@@ -283,7 +287,9 @@ def build_hierarchy(
     mean-pb; see :func:`spectral_mean_pb_hierarchy`); with ``orientation`` or ``coarser`` it
     is blended into the finished hierarchy's leaf-boundary saliencies instead, tree rebuilt.
     ``crest``: share in [0, 1] of the map's crests in the frontier means that rank the
-    boundaries (:func:`frontier_map`; 0: the plain map).
+    boundaries (:func:`frontier_map`; 0: the plain map); ``normal`` (H, W), optional: the
+    detector's boundary normal per pixel for it (see
+    :func:`engine.edges.edge_strength_and_normal`), else the map's ridge normal.
     Strengths are in the map's own units, never normalised per image.
     ``image``: the (H, W, 3) uint8 RGB picture the map is of. Given, the levels below
     λ = :data:`engine.colour_levels.COLOUR_BELOW` are rebuilt from finer leaves by colour
@@ -291,6 +297,8 @@ def build_hierarchy(
     region where its colour says so (finer leaves, far better mean-colour fidelity).
     """
     _check(strength, orientation)
+    if normal is not None and np.shape(normal) != strength.shape:
+        raise InputError(f"normal shape {np.shape(normal)} does not match {strength.shape}")
     if not 0.0 <= spectral <= 1.0:
         raise InputError(f"spectral weight must lie in [0, 1], got {spectral}")
     if not 0.0 <= crest <= 1.0:
@@ -310,7 +318,8 @@ def build_hierarchy(
         if ori is None:
             fronts = None
             if crest:
-                fronts = [grid_edge_weights(frontier_map(m, crest)) for m in (strength, *coarser)]
+                fronts = [grid_edge_weights(frontier_map(strength, crest, normal))]
+                fronts += [grid_edge_weights(frontier_map(m, crest)) for m in coarser]
             tree, altitudes = multiscale_spectral_hierarchy(
                 graph, weights, others, spectral, fronts
             )
@@ -321,7 +330,7 @@ def build_hierarchy(
             if spectral:
                 tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
     elif ori is None:
-        front = grid_edge_weights(frontier_map(strength, crest)) if crest else None
+        front = grid_edge_weights(frontier_map(strength, crest, normal)) if crest else None
         tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral, front)
     else:
         tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
