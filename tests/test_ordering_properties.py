@@ -141,3 +141,103 @@ def test_local_search_improves_on_both_starts_for_random_lines():
     order, reverse = greedy_matching(pts, nb, True, np.zeros(2))
     assert o.travel < 0.85 * o.greedy_travel
     assert o.travel < 0.9 * travel_length(a, b, order, reverse, (0, 0))
+
+
+# ---- the move primitives and the local search of devices._tour, on its own arrays ----------
+
+
+def tour_arrays(a, b, order, reverse, origin):
+    """The search's arrays for an order: ent (entry end point per position, ent[0] = 2n),
+    pos (position of every path) and P (end points as complex, P[2n] = P[2n + 1] = origin)."""
+    n = len(a)
+    ent = np.concatenate([[2 * n], 2 * np.asarray(order) + np.asarray(reverse, int)]).astype(
+        np.int64
+    )
+    pos = np.empty(n, np.int64)
+    pos[np.asarray(order)] = np.arange(1, n + 1)
+    P = np.empty(2 * n + 2, np.complex128)
+    P[0 : 2 * n : 2] = a[:, 0] + 1j * a[:, 1]
+    P[1 : 2 * n : 2] = b[:, 0] + 1j * b[:, 1]
+    P[2 * n :] = complex(*origin)
+    return ent, pos, P
+
+
+def model_move(seq, s, e, t, flip):
+    """Reference for _move_run on a list of (path, reversed) for positions 1..n."""
+    run = seq[s - 1 : e]
+    if flip:
+        run = [(p, not r) for p, r in reversed(run)]
+    rest = seq[: s - 1] + seq[e:]
+    at = t if t < s else t - (e - s + 1)  # positions before the insertion point, run removed
+    return rest[:at] + run + rest[at:]
+
+
+moves = st.lists(
+    st.tuples(st.booleans(), st.integers(0, 10**6), st.integers(0, 10**6), st.integers(0, 10**6)),
+    min_size=1,
+    max_size=30,
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(2, 30), moves, st.booleans())
+def test_reversals_and_run_moves_match_a_list_model_and_undo(n, ops, flip_any):
+    from devices import _tour
+
+    ent = np.concatenate([[2 * n], 2 * np.arange(n)]).astype(np.int64)
+    pos = np.arange(1, n + 1, dtype=np.int64)
+    seq = [(p, False) for p in range(n)]
+    journal = np.zeros((64, 5), np.int64)
+    jlen = np.array([0], np.int64)
+    for is_move, u, v, w in ops:
+        if is_move:
+            s = 1 + u % n
+            e = s + v % (n - s + 1)
+            outside = [t for t in range(0, n + 1) if not s - 1 <= t <= e]
+            if not outside:
+                continue
+            t = outside[w % len(outside)]
+            flip = flip_any and bool(w & 1)
+            _tour._move_run(ent, pos, s, e, t, flip)
+            _tour._log(journal, jlen, 1, s, e, t, int(flip))
+            seq = model_move(seq, s, e, t, flip)
+        else:
+            lo = 1 + u % n
+            hi = lo + v % (n - lo + 1)
+            _tour._reverse_run(ent, pos, lo, hi)
+            _tour._log(journal, jlen, 0, lo, hi, 0, 0)
+            seq = seq[: lo - 1] + [(p, not r) for p, r in reversed(seq[lo - 1 : hi])] + seq[hi:]
+        assert [(int(x) >> 1, bool(x & 1)) for x in ent[1:]] == seq
+        assert (pos[ent[1:] >> 1] == np.arange(1, n + 1)).all()
+        assert ent[0] == 2 * n
+    _tour._undo(ent, pos, journal, jlen[0])
+    assert (ent == np.concatenate([[2 * n], 2 * np.arange(n)])).all()
+    assert (pos == np.arange(1, n + 1)).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(cases, st.booleans())
+def test_local_search_and_kicks_never_lengthen_and_keep_directions(case, kicks):
+    # _tour.improve (interpreted) from a random order: every path once, the positions index
+    # consistent, no path flipped without reversal, and never longer than where it started
+    from devices import _tour
+
+    n, seed, longest, reversible = case
+    if n < 3:
+        return
+    a, b = random_lines(n, seed, longest)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(n)
+    reverse = rng.random(n) < 0.5 if reversible else np.zeros(n, bool)
+    origin = (150.0, 0.0)
+    ent, pos, P = tour_arrays(a, b, order, reverse, origin)
+    _, _, nb = _neighbours(a, b, 8)
+    before = travel_length(a, b, order, reverse, origin)
+    evals = _tour.improve(ent, pos, P, nb, reversible, 0, 3000, True, kicks, seed + 1, 3, 8)
+    assert evals >= 0
+    got_order, got_rev = ent[1:] >> 1, (ent[1:] & 1).astype(bool)
+    assert sorted(got_order.tolist()) == list(range(n))
+    assert (pos[got_order] == np.arange(1, n + 1)).all()
+    if not reversible:
+        assert not got_rev.any()
+    assert travel_length(a, b, got_order, got_rev, origin) <= before + 1e-9
