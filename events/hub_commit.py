@@ -44,6 +44,8 @@ class Outcome:
     compute_ms: float = 0.0
     duplicate: bool = False
     error: Exception | None = None
+    state_hash: str | None = None  # of ``after``, computed with it (off the append's path)
+    encoded: dict | None = None  # the broadcast diff, when the hub built it before the append
 
 
 def commit(
@@ -160,6 +162,7 @@ def prepare(base: Base, start: State, head: int, events: Sequence[ValidEvent]) -
             continue
         out[i].compute_ms = (time.perf_counter() - t0) * 1000
         out[i].before, out[i].after, out[i].diff, out[i].report = state, new, diff, report
+        out[i].state_hash = state_hash(new)
         good.append(i)
         state = new
     return Prepared(events, head, start, out, good, state)
@@ -181,7 +184,7 @@ def settle(live: LiveDocument, p: Prepared, followed: list[Followed], append=Non
     stored = (append or _store_append(live))(
         [p.events[i] for i in good],
         head,
-        state_hashes=[state_hash(out[i].after) for i in good],
+        state_hashes=[out[i].state_hash or state_hash(out[i].after) for i in good],
         partial=False,
     )
     if [e.seq for e in stored] != list(range(head + 1, head + 1 + len(stored))):

@@ -83,7 +83,7 @@ class CommitPipeline:
                     item = ch.pending.popleft()
                     computing_item = (item, time.perf_counter())
                     computing = asyncio.create_task(
-                        asyncio.to_thread(prepare, ch.base, chain[0], chain[1], [item[1].event])
+                        asyncio.to_thread(_compute, ch, chain[0], chain[1], item[1].event)
                     )
             if running is None and computing is None:
                 if not (ch.pending or ch.behind):
@@ -222,7 +222,9 @@ class CommitPipeline:
             elif o.diff is None:
                 results.append(("resync", None))
             else:
-                diff = hub.encode_diff(ch.base, o.before, o.after, o.diff, o.stored.state_hash)
+                diff = o.encoded
+                if diff is None or o.state_hash != o.stored.state_hash:
+                    diff = hub.encode_diff(ch.base, o.before, o.after, o.diff, o.stored.state_hash)
                 msg = hub.event_message(o.stored.to_dict(), diff, o.report)
                 msg["timing"] = {
                     "compute_ms": round(o.compute_ms, 3),
@@ -245,6 +247,16 @@ class CommitPipeline:
         text = hub.dumps({"type": "resync", "state": ch.state_dict()})
         for c in ch.clients.values():
             c.enqueue(text)
+
+
+def _compute(ch: Channel, start: State, head: int, event) -> Prepared:
+    """The compute stage for one intent: apply it (with its state hash) and build its
+    broadcast diff, all while the previous batch is being appended."""
+    p = prepare(ch.base, start, head, [event])
+    for o in p.outcomes:
+        if o.error is None and o.diff is not None:
+            o.encoded = hub.encode_diff(ch.base, o.before, o.after, o.diff, o.state_hash)
+    return p
 
 
 def _joined(ready: list[tuple[list, Prepared, float]]) -> tuple[list, Prepared, list[float]]:
