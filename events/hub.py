@@ -54,6 +54,8 @@ ERROR_CODES: dict[str, str] = {
     "already_joined": "hello was already accepted on this connection",
     "unauthorized": "no valid token for this document (the connection is then closed)",
     "not_found": "no such document (the connection is then closed)",
+    "unreplayable": "the document's log does not replay to its stored hashes (e.g. it was made "
+    "by another engine version); message says where (the connection is then closed)",
     "forbidden": "this connection has view-only access and cannot edit",
     "invalid_event": "the event does not match the schema; field names the culprit",
     "rejected": "the engine cannot apply this event (nothing was stored)",

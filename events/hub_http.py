@@ -26,7 +26,7 @@ from websockets.protocol import Protocol
 from engine.document import State, render_svg
 from engine.errors import BrushgraphError
 from events.hub_channel import Channel
-from events.replay import LiveDocument
+from events.replay import LiveDocument, ReplayError
 from events.schema import SCHEMA_JSON_PATH
 
 MAX_UPLOAD_BYTES = 40 * 1024 * 1024
@@ -135,6 +135,8 @@ class HttpRoutes:
                     request, m.group(1), m.group(2) or "", parse_qs(query)
                 )
             return self._static(path)
+        except ReplayError as exc:  # the store is fine, this log is not (e.g. another engine)
+            return http_error(409, "unreplayable", str(exc))
         except BrushgraphError as exc:
             return http_error(400, "bad_request", str(exc))
 

@@ -36,7 +36,7 @@ from events.fanout import POLL_INTERVAL, behind, listen, listen_conninfo
 from events.hub_channel import Channel, Client, peer_info
 from events.hub_http import MAX_UPLOAD_BYTES, WS_PATH, BodyConnection, HttpRoutes
 from events.hub_pipeline import MAX_PENDING, CommitPipeline
-from events.replay import LiveDocument
+from events.replay import LiveDocument, ReplayError
 from events.store import DocumentNotFound, Store
 
 log = logging.getLogger("brushgraph.hub")
@@ -283,6 +283,9 @@ class HubServer(HttpRoutes, CommitPipeline):
             ch = await self._open_channel(s.doc_id)
         except DocumentNotFound:
             return await self._refuse(client, "not_found", f"no document {s.doc_id}", 4404)
+        except ReplayError as exc:
+            log.error("document %s does not replay: %s", s.doc_id, exc)
+            return await self._refuse(client, "unreplayable", str(exc), 4409)
         if j.last_seq is not None and j.last_seq > ch.seq:
             # A client resuming from another hub process may have seen events this one has not
             # folded in yet: catch up first, so it resumes forward, never back in time.

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import json
 import socket
+import sqlite3
 import uuid
 
 import numpy as np
@@ -444,4 +445,32 @@ def test_a_full_document_queue_answers_busy_and_stores_nothing_for_it(tmp_path):
         await a.close()
 
     with ServerThread(tmp_path / "q.db", max_pending=2) as server:
+        run(go(server))
+
+
+def test_a_document_whose_log_does_not_replay_is_refused_with_its_reason(tmp_path):
+    """A log that no longer reproduces its stored hashes (as one made by another engine version
+    would; simulated by editing a stored hash in the SQLite file) is refused, with the reason,
+    on the websocket and over HTTP: never a dropped connection or a bare 500."""
+    db = tmp_path / "u.db"
+    with ServerThread(db) as server:
+        doc = run(new_doc(server))
+    raw = sqlite3.connect(db)
+    raw.execute(
+        "UPDATE events SET state_hash = 'f00d' WHERE doc_id = ? AND seq = 1", (doc["doc_id"],)
+    )
+    raw.commit()
+    raw.close()
+
+    async def go(server):
+        with pytest.raises(HubError) as err:
+            await HubClient.connect(server.url, doc["doc_id"], doc["edit_token"])
+        assert err.value.code == "unreplayable" and "HASH MISMATCH" in str(err.value)
+        status, _, body = await http_request(
+            server.url + f"/api/documents/{doc['doc_id']}/svg",
+            headers={"Authorization": f"Bearer {doc['view_token']}"},
+        )
+        assert status == 409 and json.loads(body)["error"] == "unreplayable"
+
+    with ServerThread(db) as server:
         run(go(server))
