@@ -182,6 +182,10 @@ _STAGES = (
     ("engine.painting.grouping", "group_moments", "grouping"),
     ("engine.painting.pipeline", "build_strokes", "splines + stroke building"),
     ("engine.painting.gaps", "cover_gaps", "gap covering"),
+    ("engine.painting.pipeline", "_residual_labels", "leftover pieces (labelling)"),
+    ("engine.painting.economy", "layers", "stamping (which stroke shows)"),
+    ("engine.painting.economy", "refine", "recolouring + pruning"),
+    ("engine.painting.grouping", "_attach_orphans", "  of grouping: orphan attachment"),
 )
 
 
@@ -204,7 +208,10 @@ def stages(name: str, levels: int, side: int = 1024) -> None:
 
     mods = [importlib.import_module(m) for m in {m for m, _, _ in _STAGES}] + [
         importlib.import_module(m)
-        for m in ("engine.painting.pipeline", "engine.painting.axes", "engine.painting.build")
+        for m in (
+            "engine.painting.pipeline", "engine.painting.axes", "engine.painting.build",
+            "engine.painting.gaps", "engine.painting.economy", "engine.painting.grouping",
+        )  # fmt: skip
     ]
     for m, f, label in _STAGES:
         orig = getattr(importlib.import_module(m), f)

@@ -470,15 +470,15 @@ def _fill_quad(top, second, s, xs, ys):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def stamp_layers(top, second, first, centre, normal, half, offsets):  # pragma: no cover
+def stamp_layers(top, second, sel, centre, normal, half, offsets):  # pragma: no cover
     """Which stroke shows at each pixel, and which lies just beneath it, for opaque strokes
     painted in order: (H, W) int32 ``top`` and ``second`` (-1: bare canvas), updated in place
-    by painting strokes numbered ``first``, ``first`` + 1, ... over them. Each stroke is the
-    union of the quads between consecutive outline samples (the thesis's own rendering, 7.1),
-    a pixel counting when its centre is inside."""
+    by painting the strokes ``sel`` (indices into the outlines' ``offsets``, in painting
+    order) over them. Each stroke is the union of the quads between consecutive outline
+    samples (the thesis's own rendering, 7.1), a pixel counting when its centre is inside."""
     xs = np.empty(4)
     ys = np.empty(4)
-    for s in range(offsets.shape[0] - 1):
+    for s in sel:
         for k in range(offsets[s], offsets[s + 1] - 1):
             h0, h1 = half[k], half[k + 1]
             xs[0] = centre[k, 0] + normal[k, 0] * h0
@@ -489,7 +489,7 @@ def stamp_layers(top, second, first, centre, normal, half, offsets):  # pragma: 
             ys[2] = centre[k + 1, 1] - normal[k + 1, 1] * h1
             xs[3] = centre[k, 0] - normal[k, 0] * h0
             ys[3] = centre[k, 1] - normal[k, 1] * h0
-            _fill_quad(top, second, first + s, xs, ys)
+            _fill_quad(top, second, s, xs, ys)
 
 
 @njit(cache=True)
@@ -508,3 +508,158 @@ def independent_prune(order, limit, indptr, neighbours):  # pragma: no cover - c
         for k in range(indptr[i], indptr[i + 1]):
             blocked[neighbours[k]] = True
     return removed
+
+
+@njit(cache=True)
+def _reverse(r, head, tail, nxt, prv, rev):  # pragma: no cover - compiled
+    """Reverse stroke r of the linked token lists (each token's draw direction flips too)."""
+    t = head[r]
+    while t >= 0:
+        a = nxt[t]
+        nxt[t], prv[t] = prv[t], a
+        rev[t] = not rev[t]
+        t = a
+    head[r], tail[r] = tail[r], head[r]
+
+
+@njit(cache=True)
+def merge_moments(ii, jj, pos, axis, cos_merge, n):  # pragma: no cover - compiled
+    """The Prim-like merge of ``grouping.group_moments`` over candidate pairs (ii[k], jj[k]) in
+    rising cost order, on strokes kept as linked lists of tokens. Returns (of, head, tail,
+    size, nxt, prv, rev, joined): stroke id of each token (a stroke's id is its first
+    token's before any merge), each stroke's first and last token and size, the token links,
+    whether a token is drawn reversed, and the sequence number of each stroke's last join
+    (-1: never joined; the order strokes would be listed in by insertion)."""
+    of = np.arange(n)
+    head = np.arange(n)
+    tail = np.arange(n)
+    size = np.ones(n, np.int64)
+    nxt = np.full(n, -1, np.int64)
+    prv = np.full(n, -1, np.int64)
+    rev = np.zeros(n, np.bool_)
+    joined = np.full(n, -1, np.int64)
+    seq = 0
+    for k in range(ii.shape[0]):
+        a, b = ii[k], jj[k]
+        ra, rb = of[a], of[b]
+        if ra == rb:
+            continue
+        if size[ra] > 1 and head[ra] != a and tail[ra] != a:
+            continue
+        if size[rb] > 1 and head[rb] != b and tail[rb] != b:
+            continue
+        dx, dy = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1]
+        nrm = np.hypot(dx, dy)
+        ux, uy = dx / nrm, dy / nrm
+        # Outward direction at each end: away from the stroke neighbour, or the token's own
+        # axis facing the other token when it is alone.
+        if size[ra] > 1:
+            nb = nxt[a] if head[ra] == a else prv[a]
+            vx, vy = pos[a, 0] - pos[nb, 0], pos[a, 1] - pos[nb, 1]
+            m = np.hypot(vx, vy)
+            if m == 0:
+                m = 1.0
+            vax, vay = vx / m, vy / m
+        else:
+            vax, vay = axis[a, 0], axis[a, 1]
+            if vax * ux + vay * uy < 0:
+                vax, vay = -vax, -vay
+        if size[rb] > 1:
+            nb = nxt[b] if head[rb] == b else prv[b]
+            vx, vy = pos[b, 0] - pos[nb, 0], pos[b, 1] - pos[nb, 1]
+            m = np.hypot(vx, vy)
+            if m == 0:
+                m = 1.0
+            vbx, vby = vx / m, vy / m
+        else:
+            vbx, vby = axis[b, 0], axis[b, 1]
+            if vbx * -ux + vby * -uy < 0:
+                vbx, vby = -vbx, -vby
+        if vax * ux + vay * uy < cos_merge or -(vbx * ux + vby * uy) < cos_merge:
+            continue
+        if -(vax * vbx + vay * vby) < cos_merge:
+            continue
+        # Join: a's stroke must end at a, b's begin at b.
+        if tail[ra] != a:
+            _reverse(ra, head, tail, nxt, prv, rev)
+        if head[rb] != b:
+            _reverse(rb, head, tail, nxt, prv, rev)
+        nxt[a] = b
+        prv[b] = a
+        tail[ra] = tail[rb]
+        size[ra] += size[rb]
+        t = b
+        while t >= 0:
+            of[t] = ra
+            t = nxt[t]
+        size[rb] = 0
+        joined[ra] = seq
+        joined[rb] = -2
+        seq += 1
+    return of, head, tail, size, nxt, prv, rev, joined
+
+
+@njit(cache=True)
+def walk_strokes(roots, head, size, nxt):  # pragma: no cover - compiled
+    """The tokens of the strokes ``roots`` one stroke after another, each from its head."""
+    total = 0
+    for r in roots:
+        total += size[r]
+    out = np.empty(total, np.int64)
+    k = 0
+    for r in roots:
+        t = head[r]
+        while t >= 0:
+            out[k] = t
+            k += 1
+            t = nxt[t]
+    return out
+
+
+@njit(cache=True)
+def visible_sums(top, image, n):  # pragma: no cover - compiled
+    """Per stroke: how many pixels it shows on (top == its index) and their colour sums,
+    (n,) int64 and (n, 3) float64."""
+    count = np.zeros(n, np.int64)
+    sums = np.zeros((n, 3))
+    h, w = top.shape
+    for i in range(h):
+        for j in range(w):
+            t = top[i, j]
+            if t >= 0:
+                count[t] += 1
+                for c in range(3):
+                    sums[t, c] += image[i, j, c]
+    return count, sums
+
+
+@njit(cache=True)
+def stroke_gains(top, below, image, color, ground, may_go):  # pragma: no cover - compiled
+    """Per stroke, the squared error it removes where it shows (what is beneath, or the
+    ``ground``, against the image, minus its own), (n,) float64; and the keys t * n + b of the
+    (top, beneath) pairs of strokes that may both go (``may_go`` (n,) bool), for the pruning's
+    independence test (not unique)."""
+    n = color.shape[0]
+    gain = np.zeros(n)
+    h, w = top.shape
+    keys = np.empty(h * w, np.int64)
+    k = 0
+    for i in range(h):
+        for j in range(w):
+            t = top[i, j]
+            if t < 0:
+                continue
+            b = below[i, j]
+            own = 0.0
+            under = 0.0
+            for c in range(3):
+                v = float(image[i, j, c])
+                d = color[t, c] - v
+                own += d * d
+                u = (color[b, c] if b >= 0 else ground[c]) - v
+                under += u * u
+            gain[t] += under - own
+            if b >= 0 and may_go[t] and may_go[b]:
+                keys[k] = t * n + b
+                k += 1
+    return gain, keys[:k]

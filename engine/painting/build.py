@@ -75,13 +75,17 @@ def build_strokes(
         broad[which] = [round(v, 1) for v in np.maximum.reduceat(wid, off[:-1]).tolist()]
         head[which] = pts[off[:-1]]
         rgb = np.clip(np.round(color[which]), 0, 255).astype(int).tolist()
+        pts.flags.writeable = False  # read-only once: every stroke's slices are views of these
+        wid.flags.writeable = False
+        seg_l = segment[which].tolist()
+        off_l = off.tolist()
         for k, s in enumerate(which.tolist()):
-            lo, hi = off[k], off[k + 1]
-            out[s] = Stroke.trusted(pts[lo:hi], wid[lo:hi], tuple(rgb[k]), layer, int(segment[s]))
-    return [out[i] for i in _order(broad, segment, head).tolist()]
+            lo, hi = off_l[k], off_l[k + 1]
+            out[s] = Stroke.trusted(pts[lo:hi], wid[lo:hi], tuple(rgb[k]), layer, seg_l[k])
+    return [out[i] for i in stroke_order(broad, segment, head).tolist()]
 
 
-def _order(broad: np.ndarray, segment: np.ndarray, head: np.ndarray) -> np.ndarray:
+def stroke_order(broad: np.ndarray, segment: np.ndarray, head: np.ndarray) -> np.ndarray:
     """Painting order: broad strokes first, details over them (block in, then refine); ties
     broken by segment and position so the order is total and deterministic."""
     return np.lexsort((head[:, 1], head[:, 0], segment, -broad))
@@ -98,7 +102,7 @@ def painting_order(strokes: list[Stroke]) -> list[Stroke]:
     broad = np.array([round(v, 1) for v in wmax.tolist()])
     head = np.array([s.points[0] for s in strokes])
     segment = np.array([s.segment for s in strokes], np.int64)
-    return [strokes[i] for i in _order(broad, segment, head).tolist()]
+    return [strokes[i] for i in stroke_order(broad, segment, head).tolist()]
 
 
 def brush_widths(widths: np.ndarray, cfg: PaintConfig) -> np.ndarray:

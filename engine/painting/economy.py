@@ -21,36 +21,50 @@ from engine.painting import _kernels
 from engine.painting.render import outlines
 from engine.painting.strokes import Stroke
 
+Outlines = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # render.outlines' result
+
 
 def layers(
-    strokes: list[Stroke],
-    shape: tuple[int, int],
-    taper_off: float,
-    over: tuple[np.ndarray, np.ndarray, int] | None = None,
+    strokes: list[Stroke], shape: tuple[int, int], taper_off: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """For opaque strokes painted in order on an (H, W) canvas: the index of the stroke on top
     at each pixel and of the one just beneath it, (H, W) int32 each, -1 for the bare ground.
-    Shapes are the renderer's Filbert outlines (a pixel counts when its centre is inside).
-    ``over``: (top, below, k) of k strokes painted before these, which then number from k
-    (the arrays are updated in place)."""
+    Shapes are the renderer's Filbert outlines (a pixel counts when its centre is inside)."""
+    return stamp(outlines(strokes, 1.0, taper_off), shape)
+
+
+def stamp(
+    outl: Outlines,
+    shape: tuple[int, int],
+    select: np.ndarray | None = None,
+    over: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`layers` from outlines already computed (``render.outlines``), for the strokes
+    ``select`` only (indices, ascending; default all), numbered by those indices; painted over
+    ``over`` (top, below), which is updated in place, instead of bare canvas."""
     h, w = shape
     if over is None:
-        top, below, first = np.full((h, w), -1, np.int32), np.full((h, w), -1, np.int32), 0
+        top, below = np.full((h, w), -1, np.int32), np.full((h, w), -1, np.int32)
     else:
-        top, below, first = over
-    if strokes:
-        centre, normal, half, offsets = outlines(strokes, 1.0, taper_off)
-        _kernels.stamp_layers(top, below, first, centre, normal, half, offsets)
+        top, below = over
+    n = len(outl[3]) - 1
+    sel = np.arange(n, dtype=np.int64) if select is None else np.asarray(select, np.int64)
+    if len(sel):
+        _kernels.stamp_layers(top, below, sel, outl[0], outl[1], outl[2], outl[3])
     return top, below
+
+
+def join_outlines(a: Outlines, b: Outlines) -> Outlines:
+    """The outlines of two stroke lists, one after the other."""
+    return (
+        np.concatenate([a[0], b[0]]), np.concatenate([a[1], b[1]]),
+        np.concatenate([a[2], b[2]]), np.concatenate([a[3][:-1], b[3] + a[3][-1]]),
+    )  # fmt: skip
 
 
 def _visible_means(top: np.ndarray, image: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Mean source colour (n, 3) float of each stroke's visible pixels and their count (n,)."""
-    on = top >= 0
-    t = top[on]
-    count = np.bincount(t, minlength=n)
-    px = image[on]
-    sums = np.stack([np.bincount(t, px[:, c], n) for c in range(3)], 1)
+    count, sums = _kernels.visible_sums(top, image, n)
     return sums / np.maximum(count, 1)[:, None], count
 
 
@@ -63,6 +77,7 @@ def refine(
     recolor: bool = True,
     rounds: int = 2,
     stamped: tuple[np.ndarray, np.ndarray] | None = None,
+    outl: Outlines | None = None,
 ) -> list[Stroke]:
     """Recolour strokes to the mean of the pixels they show on, and drop those not worth it.
 
@@ -72,14 +87,16 @@ def refine(
     ``min_gain`` 0, those that make it worse); without, none is. A stroke showing nowhere keeps
     its colour (or, pruning, goes); with ``recolor`` False every stroke keeps its colour (and
     is only pruned). Pruning runs ``rounds`` times, the strokes stamped again in between.
-    ``stamped``: the strokes' :func:`layers` when already known. Returns the kept strokes in
-    the same order.
+    ``stamped``, ``outl``: the strokes' :func:`layers` and outlines when already known.
+    Returns the kept strokes in the same order.
     """
     n = len(strokes)
     if n == 0:
         return strokes
     h, w = image.shape[:2]
-    top, below = stamped if stamped is not None else layers(strokes, (h, w), taper_off)
+    if outl is None:
+        outl = outlines(strokes, 1.0, taper_off)
+    top, below = stamped if stamped is not None else stamp(outl, (h, w))
     old = np.array([s.color for s in strokes], np.float64)
     mean, count = _visible_means(top, image, n)
     color = np.where((count[:, None] > 0) & recolor, np.clip(np.round(mean), 0, 255), old)
@@ -92,10 +109,7 @@ def refine(
                 break
             keep &= ~removed
             if round_ + 1 < rounds:  # stamp the kept strokes again for the next round
-                idx = np.flatnonzero(keep)
-                t2, b2 = layers([strokes[i] for i in idx.tolist()], (h, w), taper_off)
-                top = np.where(t2 >= 0, idx[np.maximum(t2, 0)], -1).astype(np.int32)
-                below = np.where(b2 >= 0, idx[np.maximum(b2, 0)], -1).astype(np.int32)
+                top, below = stamp(outl, (h, w), np.flatnonzero(keep))
             else:  # where a dropped stroke was on top, the one beneath it (kept) now shows
                 top = np.where(top >= 0, np.where(removed[np.maximum(top, 0)], below, top), -1)
             mean, count = _visible_means(top, image, n)
@@ -113,19 +127,15 @@ def refine(
 def _prune(top, below, image, color, background, limit: float, keep) -> np.ndarray:
     """(S,) bool: the strokes to drop (see the module docstring); only kept ones can go."""
     n = len(color)
-    on = top >= 0
-    t, b = top[on], below[on]
-    px = image[on].astype(np.float64)
-    palette = np.vstack([color, np.asarray(background, np.float64)[None]])
-    own = ((palette[t] - px) ** 2).sum(1)
-    under = ((palette[np.where(b >= 0, b, n)] - px) ** 2).sum(1)
-    gain = np.bincount(t, under - own, n)
+    ground = np.asarray(background, np.float64)
+    # Gains first with every stroke a candidate, then the touching pairs among real candidates.
+    gain, _ = _kernels.stroke_gains(top, below, image, color, ground, np.zeros(n, bool))
     may_go = (gain < limit) & keep
     if not may_go.any():
         return np.zeros(n, bool)
+    _, keys = _kernels.stroke_gains(top, below, image, color, ground, may_go)
     # Strokes that touch (one lies on the other somewhere): an undirected graph in CSR form.
-    both = b >= 0
-    pairs = np.unique(t[both].astype(np.int64) * n + b[both])
+    pairs = np.unique(keys)
     i, j = pairs // n, pairs % n
     src, dst = np.concatenate([i, j]), np.concatenate([j, i])
     by = np.argsort(src, kind="stable")

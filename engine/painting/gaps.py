@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from engine.painting import curves, economy
+from engine.painting import build, curves, economy
 from engine.painting.strokes import Stroke
 
 # How much wider a point may get: its radius plus the larger of these (px, fraction of it).
@@ -33,8 +33,8 @@ def cover_gaps(strokes: list[Stroke], labels: np.ndarray, taper_off: float) -> l
     labels: (H, W) int segment ids (the ids in ``Stroke.segment``; 0 = not painted). Each bare
     pixel of segment s goes to the nearest centre-line point of the strokes of s; that point's
     width becomes enough to reach the pixel, if it need not grow by more than
-    max(3 px, half its radius). Returns new strokes (same order, same points; widths rounded as
-    stored), each still starting at its widest end.
+    max(3 px, half its radius). Returns new strokes (same points; widths rounded as stored),
+    each still starting at its widest end, in painting order (``build.painting_order``).
     """
     if not strokes:
         return strokes
@@ -64,8 +64,13 @@ def cover_gaps(strokes: list[Stroke], labels: np.ndarray, taper_off: float) -> l
     offs = np.concatenate([[0], np.cumsum(n_pts)])
     pts, new_w = curves.widest_first_all(pts, new_w, offs)  # keep the widest end first
     out = list(strokes)
+    pts.flags.writeable = False
+    new_w.flags.writeable = False
     for i in np.flatnonzero(changed).tolist():
         s = strokes[i]
         a, b = offs[i], offs[i + 1]
         out[i] = Stroke.trusted(pts[a:b], new_w[a:b], s.color, s.layer, s.segment)
-    return out
+    # Back in painting order (a widened stroke may now sort as a broader one).
+    broad = np.array([round(v, 1) for v in np.maximum.reduceat(new_w, offs[:-1]).tolist()])
+    segment = np.array([s.segment for s in strokes], np.int64)
+    return [out[i] for i in build.stroke_order(broad, segment, pts[offs[:-1]]).tolist()]

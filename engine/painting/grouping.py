@@ -124,7 +124,7 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> Groups:
     ``merge_angle`` and make an angle under ``merge_angle`` with each other.
     """
     regular = np.flatnonzero(~tok.orphan)
-    ch = _Chains(len(tok))
+    ch = None
     cos_merge = np.cos(np.radians(cfg.merge_angle))
     if len(regular) > 1:
         i, j, d = _pairs(
@@ -153,25 +153,35 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> Groups:
         fits &= np.cos(dtheta) >= cos_merge
         order = np.lexsort((j, i, cost))
         order = order[fits[order]]
-        pos = tok.pos.tolist()
-        axis = tok.axis.tolist()
-        for a, b in zip(i[order].tolist(), j[order].tolist(), strict=True):
-            if ch.of[a] == ch.of[b] or ch.end_of(a) is None or ch.end_of(b) is None:
-                continue
-            (xa, ya), (xb, yb) = pos[a], pos[b]
-            dx, dy = xb - xa, yb - ya
-            n = math.hypot(dx, dy)
-            ux, uy = dx / n, dy / n
-            vax, vay = _outward_fast(pos, axis, ch, a, ux, uy)
-            vbx, vby = _outward_fast(pos, axis, ch, b, -ux, -uy)
-            if vax * ux + vay * uy < cos_merge or -(vbx * ux + vby * uy) < cos_merge:
-                continue
-            if -(vax * vbx + vay * vby) < cos_merge:
-                continue
-            ch.join(a, b)
+        ch = _merged(len(tok), i[order], j[order], tok, cos_merge)
+    if ch is None:
+        ch = _Chains(len(tok))
     _attach_orphans(tok, ch, cfg)
     _absorb_orphans(tok, ch)
     return ch.strokes()
+
+
+def _merged(n: int, i: np.ndarray, j: np.ndarray, tok: Tokens, cos_merge: float) -> _Chains:
+    """Run the merge over the candidate pairs (i, j) in order (a compiled loop on linked
+    lists) and return the strokes as a :class:`_Chains`, listed as joining would have left
+    them (untouched tokens first, then strokes in the order of their last join)."""
+    of, head, _tail, size, nxt, _prv, rev, joined = _kernels.merge_moments(
+        np.ascontiguousarray(i, np.int64), np.ascontiguousarray(j, np.int64),
+        np.ascontiguousarray(tok.pos, np.float64), np.ascontiguousarray(tok.axis, np.float64),
+        float(cos_merge), n,
+    )  # fmt: skip
+    alive = size > 0
+    ids = np.arange(n)
+    once = alive & (joined >= 0)
+    roots = np.concatenate([ids[alive & (joined == -1)], ids[once][np.argsort(joined[once])]])
+    flat = _kernels.walk_strokes(roots, head, size, nxt)
+    ch = _Chains.__new__(_Chains)
+    ch.of = of.tolist()
+    ch.rev = rev.tolist()
+    ends = np.cumsum(size[roots]).tolist()
+    fl = flat.tolist()
+    ch.items = {r: fl[a:b] for r, a, b in zip(roots.tolist(), [0, *ends[:-1]], ends, strict=True)}
+    return ch
 
 
 def _absorb_orphans(tok: Tokens, ch: _Chains) -> None:

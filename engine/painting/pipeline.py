@@ -12,8 +12,9 @@ from engine.errors import InputError
 from engine.image import check_rgb_image
 from engine.painting import economy, gaps, grouping, segmentation, tokens
 from engine.painting.axes import Progress, segment_axes
-from engine.painting.build import build_strokes, painting_order
+from engine.painting.build import build_strokes
 from engine.painting.config import PaintConfig
+from engine.painting.render import outlines
 from engine.painting.strokes import Stroke, StrokeList
 
 
@@ -65,12 +66,13 @@ def strokes_from_labels(
     if config.cover_gaps:
         if progress:
             progress(0.95, "covering gaps")
-        made = painting_order(gaps.cover_gaps(made, labels, config.taper_off))
-    stamped = None
+        made = gaps.cover_gaps(made, labels, config.taper_off)  # in painting order
+    stamped = outl = None
     if config.cover_residuals:
         # What stays bare is painted last, a touch-up over the finished layer.
-        top, below = economy.layers(made, labels.shape, config.taper_off)
-        left = (labels > 0) & (top < 0)
+        outl = outlines(made, 1.0, config.taper_off)
+        stamped = economy.stamp(outl, labels.shape)
+        left = (labels > 0) & (stamped[0] < 0)
         if left.any():
             pieces, parent = _residual_labels(left, labels, config.min_region)
             if len(parent) > 1:
@@ -78,16 +80,18 @@ def strokes_from_labels(
                     Stroke.trusted(s.points, s.widths, s.color, s.layer, int(parent[s.segment]))
                     for s in _strokes(image, pieces, config, layer, None)
                 ]
-                economy.layers(extra, labels.shape, config.taper_off, (top, below, len(made)))
+                outl = economy.join_outlines(outl, outlines(extra, 1.0, config.taper_off))
+                economy.stamp(
+                    outl, labels.shape, np.arange(len(made), len(made) + len(extra)), stamped
+                )
                 made = made + extra
-        stamped = (top, below)
     if config.color_sampling == "visible" or (config.prune and background is not None):
         if progress:
             progress(0.97, "colouring strokes")
         made = economy.refine(
             made, image, config.taper_off,
             background if config.prune else None, config.min_gain,
-            recolor=config.color_sampling == "visible", stamped=stamped,
+            recolor=config.color_sampling == "visible", stamped=stamped, outl=outl,
         )  # fmt: skip
     return made
 
@@ -100,9 +104,11 @@ def _strokes(
     progress: Progress | None,
 ) -> list[Stroke]:
     """Segments -> axes -> tokens -> groups -> strokes, in painting order (thesis 4-7)."""
-    ax = segment_axes(
-        labels, image, progress, cover_scale=config.width_scale, min_residual=config.min_region
-    )
+    # The axes' own estimate of what the brushes miss (discs along the axis) is only needed
+    # without the leftover pass, which looks at the strokes' real shapes instead (with both,
+    # the same PSNR at 512 and 1024 px, 12-150 levels, for 0.3-0.45 s more at 1024 px).
+    scale = None if config.cover_residuals else config.width_scale
+    ax = segment_axes(labels, image, progress, cover_scale=scale, min_residual=config.min_region)
     if config.grouping == "cones":
         piece = ax.chain
     else:

@@ -60,10 +60,16 @@ class Stroke:
 
     @classmethod
     def trusted(cls, points: np.ndarray, widths: np.ndarray, color, layer: int, segment: int):
-        """Build from arrays already rounded to the stored precision (the pipeline's fast path)."""
-        points.flags.writeable = False
-        widths.flags.writeable = False
-        return cls(points, widths, color, layer, segment)
+        """Build from arrays already rounded to the stored precision (the pipeline's fast path:
+        tens of thousands per painting, so the frozen dataclass's checked ``__init__`` is skipped
+        and the fields are set directly; arrays made read-only unless they are already)."""
+        if points.flags.writeable:
+            points.flags.writeable = False
+        if widths.flags.writeable:
+            widths.flags.writeable = False
+        obj = object.__new__(cls)
+        obj.__dict__.update(points=points, widths=widths, color=color, layer=layer, segment=segment)
+        return obj
 
     def to_json(self) -> dict[str, Any]:
         return {
