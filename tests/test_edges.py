@@ -127,6 +127,35 @@ def test_thin_keeps_a_subset_of_ridge_pixels():
     assert 0 < kept.mean() < 0.6
 
 
+@pytest.mark.parametrize("angle", [0, 30, 60, 90, 135])
+def test_normal_is_across_a_straight_boundary(angle):
+    """A straight step at any angle: the detector's normal and the map's ridge normal point
+    across it, and suppression leaves a line about one pixel wide on it."""
+    n = 96
+    yy, xx = np.mgrid[0:n, 0:n].astype(np.float64)
+    t = np.deg2rad(angle)
+    d = (xx - n / 2) * np.cos(t) + (yy - n / 2) * np.sin(t)
+    # a moderate step (a saturated one flattens every cue's χ² into a plateau at 1)
+    noise = np.random.default_rng(angle).normal(0.0, 2.0, d.shape)
+    grey = np.clip(np.where(d > 0, 140, 115) + noise, 0, 255).astype(np.uint8)
+    img = np.repeat(grey[..., None], 3, axis=2)
+    s, normal = edges.edge_strength_and_normal(img)
+    assert np.array_equal(s, edges.edge_strength(img))
+    disc = np.hypot(xx - n / 2, yy - n / 2) < 30
+    near = (np.abs(d) < 1.0) & disc
+
+    def error(theta):
+        e = np.abs(np.mod(theta[near] - t + np.pi / 2, np.pi) - np.pi / 2)
+        return np.rad2deg(np.median(e))
+
+    assert error(normal) < 5.0
+    assert error(edges.ridge_orientation(s)) < 5.0
+    # suppression keeps the step's crest
+    kept = edges.thin(s) > 0
+    on = (np.abs(d) <= 1.5) & disc
+    assert kept[on].sum() >= 0.8 * 60  # the step is 60 px long inside the disc
+
+
 def test_kmeans_recovers_separated_clusters_deterministically():
     rng = np.random.default_rng(3)
     centres = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
