@@ -207,11 +207,8 @@ def stages(name: str, levels: int, side: int = 1024) -> None:
         return timed
 
     mods = [importlib.import_module(m) for m in {m for m, _, _ in _STAGES}] + [
-        importlib.import_module(m)
-        for m in (
-            "engine.painting.pipeline", "engine.painting.axes", "engine.painting.build",
-            "engine.painting.gaps", "engine.painting.economy", "engine.painting.grouping",
-        )  # fmt: skip
+        importlib.import_module(f"engine.painting.{m}")
+        for m in ("pipeline", "axes", "build", "gaps", "economy", "grouping")
     ]
     for m, f, label in _STAGES:
         orig = getattr(importlib.import_module(m), f)
