@@ -27,18 +27,21 @@ from scipy.spatial import cKDTree
 from devices._construct import best_directions, greedy_matching
 
 DEFAULT_EVALUATIONS = None  # budget_for(n)
-COMPILE_FROM = 1500  # paths: from here on the local search runs compiled (numba)
+COMPILE_FROM = 300  # paths: from here on the local search runs compiled (numba)
 K3 = 8  # neighbours tried at each step of a 3-opt move in the first descent ...
 K3_KICK = 4  # ... and in the repairs after kicks (cheaper repairs: more kicks for the effort)
 KICK_RUN = 3  # longest run of paths a double-bridge kick moves
 
 
 def budget_for(n: int) -> int:
-    """Default effort in move evaluations: about 1.3 s of CPU on the 2-core machine for 10,000
-    paths, compiled from ``COMPILE_FROM`` paths on; interpreted (and so much smaller) below,
-    about 0.6 s for 1,400 paths. A count, not a time, so that the plan is the same anywhere."""
+    """Default effort in move evaluations: 4.5 M, about 1.1 s of CPU on the 2-core machine for
+    10,000 paths and under 1 s for 1,000 to 2,000, compiled (numba) from ``COMPILE_FROM``
+    paths on; 4,500 a path below 1,000 paths; interpreted (and so much smaller) below
+    ``COMPILE_FROM``. A count, not a time, so that the plan is the same anywhere. (The
+    compiled search once started at 1,500 paths: paintings of 1,200 to 1,400 strokes then got
+    an interpreted 60 k evaluations and ended 5-12 % longer than vpype's 2-opt.)"""
     if n >= COMPILE_FROM:
-        return 4_500_000
+        return min(4_500_000, 4_500 * n)
     return int(8_000 + 40 * n)
 
 
