@@ -180,7 +180,7 @@ _STAGES = (
     ("engine.painting.axes", "_segment_box_colors", "colour sampling"),
     ("engine.painting.tokens", "make_tokens", "tokens (moments)"),
     ("engine.painting.grouping", "group_moments", "grouping"),
-    ("engine.painting.pipeline", "build_strokes", "splines + stroke building"),
+    ("engine.painting.pipeline", "build_flat", "splines + stroke building"),
     ("engine.painting.gaps", "cover_gaps", "gap covering"),
     ("engine.painting.pipeline", "_residual_labels", "leftover pieces (labelling)"),
     ("engine.painting.economy", "layers", "stamping (which stroke shows)"),

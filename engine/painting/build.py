@@ -6,6 +6,7 @@ import numpy as np
 
 from engine.painting import curves, grouping, tokens
 from engine.painting.config import PaintConfig
+from engine.painting.flat import Flat
 from engine.painting.strokes import Stroke
 
 
@@ -16,6 +17,17 @@ def build_strokes(
     layer: int,
     canvas: tuple[int, int] | None = None,
 ) -> list[Stroke]:
+    """:func:`build_flat` as Stroke objects."""
+    return build_flat(tok, groups, cfg, layer, canvas).to_strokes()
+
+
+def build_flat(
+    tok: tokens.Tokens,
+    groups: grouping.Groups,
+    cfg: PaintConfig,
+    layer: int,
+    canvas: tuple[int, int] | None = None,
+) -> Flat:
     """Centre lines, widths and colours of all grouped strokes, computed on flat arrays.
 
     Moment strokes (thesis 7.1): token centroids are the control polygon of a B-spline, token
@@ -27,7 +39,7 @@ def build_strokes(
     """
     n = len(groups)
     if n == 0:
-        return []
+        return Flat.empty()
     sizes, flat, rev = groups.sizes, groups.tokens, groups.reversed
     g_off, gid, _ = curves.ragged(sizes)
     wts = tok.weight[flat]
@@ -60,9 +72,9 @@ def build_strokes(
         # covering about half of that disc, leaving bare canvas around every lone orphan).
         c, w = tok.pos[first_tok[d]], tok.width[first_tok[d]]
         parts.append((d, c.copy(), w.copy(), np.arange(len(d) + 1)))
-    out: list[Stroke | None] = [None] * n
     broad = np.zeros(n)  # the painting-order keys: widest width, first point
     head = np.zeros((n, 2))
+    made = []
     for which, pts, wid, off in parts:
         if len(which) == 0:
             continue
@@ -74,15 +86,23 @@ def build_strokes(
         # Python's round of each stroke's widest width (to 0.1 px, as painters sort brushes).
         broad[which] = [round(v, 1) for v in np.maximum.reduceat(wid, off[:-1]).tolist()]
         head[which] = pts[off[:-1]]
-        rgb = np.clip(np.round(color[which]), 0, 255).astype(int).tolist()
-        pts.flags.writeable = False  # read-only once: every stroke's slices are views of these
-        wid.flags.writeable = False
-        seg_l = segment[which].tolist()
-        off_l = off.tolist()
-        for k, s in enumerate(which.tolist()):
-            lo, hi = off_l[k], off_l[k + 1]
-            out[s] = Stroke.trusted(pts[lo:hi], wid[lo:hi], tuple(rgb[k]), layer, seg_l[k])
-    return [out[i] for i in stroke_order(broad, segment, head).tolist()]
+        rgb = np.clip(np.round(color[which]), 0, 255).astype(np.int64)
+        k = len(which)
+        made.append(
+            (
+                which,
+                Flat(
+                    pts, wid, off.astype(np.int64), rgb, np.full(k, layer, np.int64), segment[which]
+                ),
+            )
+        )
+    which = np.concatenate([w for w, _ in made])
+    flat = made[0][1]
+    for _, f in made[1:]:
+        flat = flat.then(f)
+    pos = np.empty(n, np.int64)
+    pos[which] = np.arange(n)
+    return flat.take(pos[stroke_order(broad, segment, head)])
 
 
 def stroke_order(broad: np.ndarray, segment: np.ndarray, head: np.ndarray) -> np.ndarray:

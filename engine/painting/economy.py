@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.painting import _kernels
+from engine.painting.flat import Flat
 from engine.painting.render import outlines
 from engine.painting.strokes import Stroke
 
@@ -56,6 +57,8 @@ def stamp(
 
 def join_outlines(a: Outlines, b: Outlines) -> Outlines:
     """The outlines of two stroke lists, one after the other."""
+    if len(a[3]) == 1:
+        return b
     return (
         np.concatenate([a[0], b[0]]), np.concatenate([a[1], b[1]]),
         np.concatenate([a[2], b[2]]), np.concatenate([a[3][:-1], b[3] + a[3][-1]]),
@@ -69,7 +72,7 @@ def _visible_means(top: np.ndarray, image: np.ndarray, n: int) -> tuple[np.ndarr
 
 
 def refine(
-    strokes: list[Stroke],
+    strokes: list[Stroke] | Flat,
     image: np.ndarray,
     taper_off: float,
     background: tuple[int, int, int] | None = None,
@@ -78,7 +81,7 @@ def refine(
     rounds: int = 2,
     stamped: tuple[np.ndarray, np.ndarray] | None = None,
     outl: Outlines | None = None,
-) -> list[Stroke]:
+):
     """Recolour strokes to the mean of the pixels they show on, and drop those not worth it.
 
     strokes: in painting order on the (H, W, 3) uint8 ``image``'s canvas. With a
@@ -88,8 +91,14 @@ def refine(
     its colour (or, pruning, goes); with ``recolor`` False every stroke keeps its colour (and
     is only pruned). Pruning runs ``rounds`` times, the strokes stamped again in between.
     ``stamped``, ``outl``: the strokes' :func:`layers` and outlines when already known.
-    Returns the kept strokes in the same order.
+    Returns the kept strokes in the same order (a list of Stroke for a list, a Flat for a
+    Flat).
     """
+    if not isinstance(strokes, Flat):
+        flat = Flat.from_strokes(strokes)
+        return refine(
+            flat, image, taper_off, background, min_gain, recolor, rounds, stamped, outl
+        ).to_strokes()
     n = len(strokes)
     if n == 0:
         return strokes
@@ -97,7 +106,7 @@ def refine(
     if outl is None:
         outl = outlines(strokes, 1.0, taper_off)
     top, below = stamped if stamped is not None else stamp(outl, (h, w))
-    old = np.array([s.color for s in strokes], np.float64)
+    old = strokes.color.astype(np.float64)
     mean, count = _visible_means(top, image, n)
     color = np.where((count[:, None] > 0) & recolor, np.clip(np.round(mean), 0, 255), old)
     keep = np.ones(n, bool)
@@ -115,13 +124,9 @@ def refine(
             mean, count = _visible_means(top, image, n)
             color = np.where((count[:, None] > 0) & recolor, np.clip(np.round(mean), 0, 255), color)
         keep &= count > 0
-    rgb = color.astype(np.int64).tolist()
-    return [
-        s if tuple(rgb[i]) == s.color else Stroke.trusted(
-            s.points, s.widths, tuple(rgb[i]), s.layer, s.segment
-        )
-        for i, s in enumerate(strokes) if keep[i]
-    ]  # fmt: skip
+    out = strokes.take(np.flatnonzero(keep))
+    out.color = color[keep].astype(np.int64)
+    return out
 
 
 def _prune(top, below, image, color, background, limit: float, keep) -> np.ndarray:

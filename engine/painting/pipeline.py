@@ -12,8 +12,9 @@ from engine.errors import InputError
 from engine.image import check_rgb_image
 from engine.painting import economy, gaps, grouping, segmentation, tokens
 from engine.painting.axes import Progress, segment_axes
-from engine.painting.build import build_strokes
+from engine.painting.build import build_flat
 from engine.painting.config import PaintConfig
+from engine.painting.flat import Flat
 from engine.painting.render import outlines
 from engine.painting.strokes import Stroke, StrokeList
 
@@ -76,15 +77,13 @@ def strokes_from_labels(
         if left.any():
             pieces, parent = _residual_labels(left, labels, config.min_region)
             if len(parent) > 1:
-                extra = [
-                    Stroke.trusted(s.points, s.widths, s.color, s.layer, int(parent[s.segment]))
-                    for s in _strokes(image, pieces, config, layer, None)
-                ]
+                extra = _strokes(image, pieces, config, layer, None)
+                extra.segment = parent[extra.segment]
                 outl = economy.join_outlines(outl, outlines(extra, 1.0, config.taper_off))
                 economy.stamp(
                     outl, labels.shape, np.arange(len(made), len(made) + len(extra)), stamped
                 )
-                made = made + extra
+                made = made.then(extra)
     if config.color_sampling == "visible" or (config.prune and background is not None):
         if progress:
             progress(0.97, "colouring strokes")
@@ -93,7 +92,7 @@ def strokes_from_labels(
             background if config.prune else None, config.min_gain,
             recolor=config.color_sampling == "visible", stamped=stamped, outl=outl,
         )  # fmt: skip
-    return made
+    return made.to_strokes()
 
 
 def _strokes(
@@ -102,7 +101,7 @@ def _strokes(
     config: PaintConfig,
     layer: int,
     progress: Progress | None,
-) -> list[Stroke]:
+) -> Flat:
     """Segments -> axes -> tokens -> groups -> strokes, in painting order (thesis 4-7)."""
     # The axes' own estimate of what the brushes miss (discs along the axis) is only needed
     # without the leftover pass, which looks at the strokes' real shapes instead (with both,
@@ -127,7 +126,7 @@ def _strokes(
         groups = grouping.group_none(tok)
     if progress:
         progress(0.9, f"building {len(groups)} strokes")
-    return build_strokes(tok, groups, config, layer, labels.shape)  # in painting order
+    return build_flat(tok, groups, config, layer, labels.shape)  # in painting order
 
 
 def _background(image: np.ndarray, config: PaintConfig) -> tuple[int, int, int]:

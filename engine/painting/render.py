@@ -17,7 +17,7 @@ import skia
 from engine.errors import InputError
 from engine.painting import _kernels
 from engine.painting.config import PaintConfig
-from engine.painting.strokes import Stroke, StrokeList
+from engine.painting.strokes import StrokeList
 
 
 def make_underpainting(image: np.ndarray, strokes: StrokeList, config: PaintConfig) -> np.ndarray:
@@ -79,19 +79,25 @@ def outline(
 
 
 def outlines(
-    strokes: list[Stroke] | tuple[Stroke, ...], scale: float, taper_off: float
+    strokes, scale: float, taper_off: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`outline` for many strokes at once (flat arrays, no Python loop per stroke).
+
+    strokes: a list or tuple of Stroke, or a ``flat.Flat``.
 
     Returns centre (M, 2), normal (M, 2), half (M,) and offsets (S + 1,) such that stroke i's
     samples are ``offsets[i]:offsets[i + 1]``.
     """
-    n_pts = np.array([len(s.points) for s in strokes], np.int64)
     if len(strokes) == 0:
         z = np.zeros((0, 2))
         return z, z, np.zeros(0), np.zeros(1, np.int64)
-    pts = np.concatenate([s.points for s in strokes]) * scale
-    wid = np.concatenate([s.widths for s in strokes]) * scale
+    if hasattr(strokes, "offsets"):  # a Flat (the pipeline's strokes as arrays)
+        n_pts = np.diff(strokes.offsets)
+        pts, wid = strokes.points * scale, strokes.widths * scale
+    else:
+        n_pts = np.array([len(s.points) for s in strokes], np.int64)
+        pts = np.concatenate([s.points for s in strokes]) * scale
+        wid = np.concatenate([s.widths for s in strokes]) * scale
     sid = np.repeat(np.arange(len(strokes)), n_pts)
     start = np.concatenate([[0], np.cumsum(n_pts)[:-1]])
     step = np.zeros(len(pts))
