@@ -34,14 +34,16 @@ KICK_RUN = 3  # longest run of paths a double-bridge kick moves
 
 
 def budget_for(n: int) -> int:
-    """Default effort in move evaluations: 4.5 M, about 1.1 s of CPU on the 2-core machine for
-    10,000 paths and under 1 s for 1,000 to 2,000, compiled (numba) from ``COMPILE_FROM``
-    paths on; 4,500 a path below 1,000 paths; interpreted (and so much smaller) below
-    ``COMPILE_FROM``. A count, not a time, so that the plan is the same anywhere. (The
-    compiled search once started at 1,500 paths: paintings of 1,200 to 1,400 strokes then got
-    an interpreted 60 k evaluations and ended 5-12 % longer than vpype's 2-opt.)"""
+    """Default effort in move evaluations, compiled (numba) from ``COMPILE_FROM`` paths on:
+    4.5 M for 10,000 paths (about 1.1-1.3 s of CPU on the 2-core machine), more for fewer
+    paths, whose evaluations are cheaper (shorter reversals): 4.5 M x (10,000 / n)^0.4, never
+    under 4.5 M, at most 9 M (about 1.2 s for 1,200-1,800 paths) and 9,000 a path;
+    interpreted (and so much smaller) below ``COMPILE_FROM``. A count, not a time, so that
+    the plan is the same anywhere. (The compiled search once started at 1,500 paths:
+    paintings of 1,200 to 1,400 strokes then got an interpreted 60 k evaluations and ended
+    5-12 % longer than vpype's 2-opt.)"""
     if n >= COMPILE_FROM:
-        return min(4_500_000, 4_500 * n)
+        return int(min(9_000_000, 9_000 * n, max(4_500_000, 4_500_000 * (10_000 / n) ** 0.4)))
     return int(8_000 + 40 * n)
 
 
