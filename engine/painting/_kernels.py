@@ -663,3 +663,45 @@ def stroke_gains(top, below, image, color, ground, may_go):  # pragma: no cover 
                 keys[k] = t * n + b
                 k += 1
     return gain, keys[:k]
+
+
+@njit(cache=True)
+def attach_pass(order, o, e, k_end, free, n_ends, of, head, tail, size, nxt, prv, v, axis):
+    """One pass of ``grouping._attach_orphans``' attachments: candidates c in ``order`` (orphan
+    o[c] at end k_end[c] of end token e[c]) are taken unless the orphan is taken, the end has
+    had one this pass or e[c] no longer ends its stroke; the orphan joins the linked token
+    list at that end. Returns the taken orphans and their ends' indices."""
+    used = np.zeros(n_ends, np.bool_)
+    new_o = np.empty(order.shape[0], np.int64)
+    new_k = np.empty(order.shape[0], np.int64)
+    m = 0
+    for c in order:
+        oc, ec, kc = o[c], e[c], k_end[c]
+        if not free[oc] or used[kc]:
+            continue
+        r = of[ec]
+        if size[r] > 1 and head[r] != ec and tail[r] != ec:
+            continue
+        if size[r] == 1:  # one token: the cone's side says which end it extends
+            front = v[kc, 0] * axis[ec, 0] + v[kc, 1] * axis[ec, 1] < 0
+        else:
+            front = head[r] == ec
+        size[of[oc]] = 0  # the orphan's own one-token stroke goes
+        of[oc] = r
+        if front:
+            nxt[oc] = head[r]
+            prv[head[r]] = oc
+            prv[oc] = -1
+            head[r] = oc
+        else:
+            prv[oc] = tail[r]
+            nxt[tail[r]] = oc
+            nxt[oc] = -1
+            tail[r] = oc
+        size[r] += 1
+        free[oc] = False
+        used[kc] = True
+        new_o[m] = oc
+        new_k[m] = kc
+        m += 1
+    return new_o[:m], new_k[:m]

@@ -124,8 +124,8 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> Groups:
     ``merge_angle`` and make an angle under ``merge_angle`` with each other.
     """
     regular = np.flatnonzero(~tok.orphan)
-    ch = None
     cos_merge = np.cos(np.radians(cfg.merge_angle))
+    i = j = np.zeros(0, np.int64)
     if len(regular) > 1:
         i, j, d = _pairs(
             tok.pos[regular],
@@ -153,19 +153,41 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> Groups:
         fits &= np.cos(dtheta) >= cos_merge
         order = np.lexsort((j, i, cost))
         order = order[fits[order]]
-        ch = _merged(len(tok), i[order], j[order], tok, cos_merge)
-    if ch is None:
-        ch = _Chains(len(tok))
-    _attach_orphans(tok, ch, cfg)
-    _absorb_orphans(tok, ch)
-    return ch.strokes()
+        i, j = i[order], j[order]
+    st = _merged(len(tok), i, j, tok, cos_merge)
+    _attach_orphans(tok, st, cfg)
+    _absorb_orphans(tok, st)
+    return st.groups()
 
 
-def _merged(n: int, i: np.ndarray, j: np.ndarray, tok: Tokens, cos_merge: float) -> _Chains:
+@dataclass
+class _Linked:
+    """Strokes under construction as linked lists of tokens (arrays over tokens): ``of`` the
+    stroke (root id) of each token, ``head``/``tail``/``size`` per root (size 0: gone),
+    ``nxt``/``prv`` links, ``rev`` draw reversed; ``roots`` the live strokes in the order
+    the Prim-like merge leaves them (untouched ones first, then by their last join)."""
+
+    of: np.ndarray
+    head: np.ndarray
+    tail: np.ndarray
+    size: np.ndarray
+    nxt: np.ndarray
+    prv: np.ndarray
+    rev: np.ndarray
+    roots: np.ndarray
+
+    def groups(self) -> Groups:
+        """The strokes ordered by their first token."""
+        alive = np.flatnonzero(self.size > 0)
+        order = alive[np.argsort(self.head[alive], kind="stable")]
+        flat = _kernels.walk_strokes(order, self.head, self.size, self.nxt)
+        return Groups(self.size[order].astype(np.int64), flat, self.rev[flat])
+
+
+def _merged(n: int, i: np.ndarray, j: np.ndarray, tok: Tokens, cos_merge: float) -> _Linked:
     """Run the merge over the candidate pairs (i, j) in order (a compiled loop on linked
-    lists) and return the strokes as a :class:`_Chains`, listed as joining would have left
-    them (untouched tokens first, then strokes in the order of their last join)."""
-    of, head, _tail, size, nxt, _prv, rev, joined = _kernels.merge_moments(
+    lists)."""
+    of, head, tail, size, nxt, prv, rev, joined = _kernels.merge_moments(
         np.ascontiguousarray(i, np.int64), np.ascontiguousarray(j, np.int64),
         np.ascontiguousarray(tok.pos, np.float64), np.ascontiguousarray(tok.axis, np.float64),
         float(cos_merge), n,
@@ -174,34 +196,26 @@ def _merged(n: int, i: np.ndarray, j: np.ndarray, tok: Tokens, cos_merge: float)
     ids = np.arange(n)
     once = alive & (joined >= 0)
     roots = np.concatenate([ids[alive & (joined == -1)], ids[once][np.argsort(joined[once])]])
-    flat = _kernels.walk_strokes(roots, head, size, nxt)
-    ch = _Chains.__new__(_Chains)
-    ch.of = of.tolist()
-    ch.rev = rev.tolist()
-    ends = np.cumsum(size[roots]).tolist()
-    fl = flat.tolist()
-    ch.items = {r: fl[a:b] for r, a, b in zip(roots.tolist(), [0, *ends[:-1]], ends, strict=True)}
-    return ch
+    return _Linked(of, head, tail, size, nxt, prv, rev, roots)
 
 
-def _absorb_orphans(tok: Tokens, ch: _Chains) -> None:
+def _absorb_orphans(tok: Tokens, st: _Linked) -> None:
     """Drop orphans still alone whose dab would lie (all but two pixels) inside the body of a token
     of another stroke of the same segment: it would repaint paint already laid. These are mostly
     ridge points of boundary noise, which the thesis notes the medial axis is very sensitive
     to; its residual orphans are painted, here they are dropped (an economy)."""
-    lone = [items[0] for items in ch.items.values() if len(items) == 1 and tok.orphan[items[0]]]
+    alive = np.flatnonzero(st.size > 0)
+    lone_arr = st.head[alive[(st.size[alive] == 1) & tok.orphan[st.head[alive]]]]
     body = np.flatnonzero(~tok.orphan)
-    if not lone or len(body) == 0:
+    if len(lone_arr) == 0 or len(body) == 0:
         return
-    lone_arr = np.array(lone)
     tree = cKDTree(tok.pos[body])
     dist, k = tree.query(tok.pos[lone_arr], k=min(4, len(body)))
     dist, k = dist.reshape(len(lone_arr), -1), k.reshape(len(lone_arr), -1)
     near = body[k]
     reach = 0.5 * tok.width[near] + 0.5 * tok.width[lone_arr][:, None] + 2.0
     inside = (dist <= reach) & (tok.segment[near] == tok.segment[lone_arr][:, None])
-    for o in lone_arr[inside.any(1)]:
-        ch.items.pop(ch.of[int(o)])
+    st.size[st.of[lone_arr[inside.any(1)]]] = 0
 
 
 def _ball(queries: np.ndarray, radius: np.ndarray, targets: np.ndarray):
@@ -237,7 +251,7 @@ def _pairs(
     return i, j, np.hypot(*(p[i] - p[j]).T)
 
 
-def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
+def _attach_orphans(tok: Tokens, st: _Linked, cfg: PaintConfig) -> None:
     """Attach orphans lying in the 45 degree cone at a stroke end, out to twice the hypotenuse of
     the end token's semi-axes (thesis 6.2). Repeated while attachments happen: an attached
     orphan becomes the stroke's end, facing on from the old end with the old end's reach; each
@@ -248,22 +262,25 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
     cos_cone = np.cos(np.radians(cfg.merge_angle / 2))
     free = np.zeros(len(tok), bool)
     free[orphans] = True
-    end_tok, end_dir = [], []
-    for items in ch.items.values():
-        if len(items) == 1:
-            e = items[0]
-            if not tok.orphan[e]:
-                end_tok += [e, e]
-                end_dir += [tok.axis[e], -tok.axis[e]]
-            continue
-        for e, nb in ((items[0], items[1]), (items[-1], items[-2])):
-            end_tok.append(e)
-            end_dir.append(tok.pos[e] - tok.pos[nb])
-    if not end_tok:
+    # Ends in the strokes' order: a lone regular token has two (along and against its axis),
+    # a longer stroke its head and tail, facing away from their neighbours.
+    roots = st.roots[st.size[st.roots] > 0]
+    h, t, sz = st.head[roots], st.tail[roots], st.size[roots]
+    lone = (sz == 1) & ~tok.orphan[h]
+    multi = sz > 1
+    keep = lone | multi
+    h, t, lone = h[keep], t[keep], lone[keep]
+    nb_h = np.where(lone, h, st.nxt[h])
+    nb_t = np.where(lone, t, st.prv[t])
+    e_arr = np.stack([h, t], 1).ravel()
+    d_lone = np.stack([tok.axis[h], -tok.axis[h]], 1)
+    d_multi = np.stack([tok.pos[h] - tok.pos[nb_h], tok.pos[t] - tok.pos[nb_t]], 1)
+    end_dir = np.where(lone[:, None, None], d_lone, d_multi).reshape(-1, 2)
+    if len(e_arr) == 0:
         return
-    e_arr = np.array(end_tok)
-    v = _unit(np.array(end_dir, np.float64))
+    v = _unit(end_dir.astype(np.float64))
     reach = 2 * np.hypot(tok.length[e_arr] / 2, tok.width[e_arr] / 2)
+    axis = np.ascontiguousarray(tok.axis, np.float64)
     for _ in range(16):
         k_end, hit = _ball(tok.pos[e_arr], reach, tok.pos[orphans])
         if len(k_end) == 0:
@@ -285,33 +302,17 @@ def _attach_orphans(tok: Tokens, ch: _Chains, cfg: PaintConfig) -> None:
         rank = np.arange(len(by_end)) - np.repeat(first, np.diff(np.r_[first, len(by_end)]))
         top = by_end[rank < 3]
         k_end, o, e, cost = k_end[top], o[top], e[top], cost[top]
-        used: set[int] = set()
-        new_e, new_v, new_r = [], [], []
-        for c in np.lexsort((o, k_end, cost)):
-            oc, ec, kc = int(o[c]), int(e[c]), int(k_end[c])
-            if not free[oc] or kc in used or ch.end_of(ec) is None:
-                continue
-            items = ch.items[ch.of[ec]]
-            if len(items) == 1:  # one token: the cone's side says which end it extends
-                front = bool(np.dot(v[kc], tok.axis[ec]) < 0)
-            else:
-                front = items[0] == ec
-            ch.items.pop(ch.of[oc])
-            ch.of[oc] = ch.of[ec]
-            if front:
-                items.insert(0, oc)
-            else:
-                items.append(oc)
-            free[oc] = False
-            used.add(kc)
-            new_e.append(oc)
-            new_v.append(tok.pos[oc] - tok.pos[ec])
-            new_r.append(reach[kc])
-        if not new_e:
+        new_o, new_k = _kernels.attach_pass(
+            np.lexsort((o, k_end, cost)).astype(np.int64), o.astype(np.int64),
+            e.astype(np.int64), k_end.astype(np.int64), free, len(e_arr), st.of, st.head,
+            st.tail, st.size, st.nxt, st.prv, v, axis,
+        )  # fmt: skip
+        if len(new_o) == 0:
             return
-        e_arr = np.array(new_e)
-        v = _unit(np.array(new_v, np.float64))
-        reach = np.array(new_r)
+        new_v = tok.pos[new_o] - tok.pos[e_arr[new_k]]
+        e_arr = new_o
+        v = _unit(new_v.astype(np.float64))
+        reach = reach[new_k]
 
 
 def group_cones(tok: Tokens, cfg: PaintConfig) -> Groups:
