@@ -7,6 +7,8 @@ by side, each in its own box (row0, row1, col0, col1) with an empty margin.
 
 from __future__ import annotations
 
+import heapq
+
 import numpy as np
 from numba import njit
 
@@ -705,3 +707,97 @@ def attach_pass(order, o, e, k_end, free, n_ends, of, head, tail, size, nxt, prv
         new_k[m] = kc
         m += 1
     return new_o[:m], new_k[:m]
+
+
+@njit(cache=True)
+def chain_graph(pts, index, branch, offsets_y, offsets_x, weights):  # pragma: no cover
+    """The links of ``tokens.trace_chains`` as a CSR graph: points within each other's 5x5
+    window (the window's forward half given by ``offsets``), branch points only to touching
+    branch points. index: (H + 4, W + 4) point number at each padded pixel, -1 elsewhere.
+    Returns indptr (n + 1,), neighbours and weights (both directions listed)."""
+    n = pts.shape[0]
+    deg = np.zeros(n, np.int64)
+    m = offsets_y.shape[0]
+    for p in range(n):
+        y, x = pts[p, 0] + 2, pts[p, 1] + 2
+        for k in range(m):
+            dy, dx = offsets_y[k], offsets_x[k]
+            q = index[y + dy, x + dx]
+            if q < 0 or branch[p] != branch[q]:
+                continue
+            if branch[p] and max(abs(dy), abs(dx)) != 1:
+                continue
+            deg[p] += 1
+            deg[q] += 1
+    indptr = np.zeros(n + 1, np.int64)
+    for p in range(n):
+        indptr[p + 1] = indptr[p] + deg[p]
+    fill = indptr[:-1].copy()
+    nbr = np.empty(indptr[n], np.int64)
+    wt = np.empty(indptr[n])
+    for p in range(n):
+        y, x = pts[p, 0] + 2, pts[p, 1] + 2
+        for k in range(m):
+            dy, dx = offsets_y[k], offsets_x[k]
+            q = index[y + dy, x + dx]
+            if q < 0 or branch[p] != branch[q]:
+                continue
+            if branch[p] and max(abs(dy), abs(dx)) != 1:
+                continue
+            nbr[fill[p]] = q
+            wt[fill[p]] = weights[k]
+            fill[p] += 1
+            nbr[fill[q]] = p
+            wt[fill[q]] = weights[k]
+            fill[q] += 1
+    return indptr, nbr, wt
+
+
+@njit(cache=True)
+def components_and_distances(indptr, nbr, wt):  # pragma: no cover - compiled
+    """Connected components of a CSR graph (numbered by their lowest point), each one's start
+    (fewest links, then lowest index) and every point's path length from its component's
+    start (Dijkstra). Returns comp (n,), dist (n,)."""
+    n = indptr.shape[0] - 1
+    comp = np.full(n, -1, np.int64)
+    stack = np.empty(n, np.int64)
+    ncomp = 0
+    for s in range(n):
+        if comp[s] >= 0:
+            continue
+        comp[s] = ncomp
+        top = 0
+        stack[0] = s
+        while top >= 0:
+            p = stack[top]
+            top -= 1
+            for k in range(indptr[p], indptr[p + 1]):
+                q = nbr[k]
+                if comp[q] < 0:
+                    comp[q] = ncomp
+                    top += 1
+                    stack[top] = q
+        ncomp += 1
+    start = np.full(ncomp, -1, np.int64)
+    for p in range(n):
+        c = comp[p]
+        s = start[c]
+        if s < 0 or indptr[p + 1] - indptr[p] < indptr[s + 1] - indptr[s]:
+            start[c] = p
+    dist = np.full(n, np.inf)
+    heap = [(0.0, np.int64(0))]
+    heap.pop()
+    for c in range(ncomp):
+        dist[start[c]] = 0.0
+        heapq.heappush(heap, (0.0, start[c]))
+    while len(heap) > 0:
+        d, p = heapq.heappop(heap)
+        if d > dist[p]:
+            continue
+        for k in range(indptr[p], indptr[p + 1]):
+            q = nbr[k]
+            nd = d + wt[k]
+            if nd < dist[q]:
+                dist[q] = nd
+                heapq.heappush(heap, (nd, q))
+    return comp, dist

@@ -4,8 +4,8 @@ chains, and summarised by width-weighted moments.
 The thesis classifies each ridge point by the ridge points in its 16-neighbourhood (the outer
 ring of the 5x5 window around it): none = orphan, one = seed, two = line, three = branch, and
 grows tokens from seeds through line points, ending them at branch points. Here that walk is
-done for all points at once on a sparse graph (scipy.sparse.csgraph), which gives the same
-chains without a Python loop per point.
+done for all points at once on the graph of their links (compiled loops: components, and each
+point's path length from its chain's start), which gives the same chains.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse import csgraph
+
+from engine.painting import _kernels
 
 ORPHAN, SEED, LINE, BRANCH = 0, 1, 2, 3
 # The 16-neighbourhood: the outer ring of the 5x5 window (thesis 6.1, "two pixel rings out").
@@ -23,6 +23,9 @@ _RING16 = np.zeros((5, 5), np.float32)
 _RING16[[0, -1], :] = 1
 _RING16[:, [0, -1]] = 1
 _WINDOW = [(dy, dx) for dy in range(-2, 3) for dx in range(-2, 3) if (dy, dx) > (0, 0)]
+_WIN_Y = np.array([dy for dy, _ in _WINDOW], np.int64)
+_WIN_X = np.array([dx for _, dx in _WINDOW], np.int64)
+_WIN_W = np.array([np.hypot(dy, dx) for dy, dx in _WINDOW])
 
 
 def classify(ridge: np.ndarray) -> np.ndarray:
@@ -52,28 +55,12 @@ def trace_chains(ridge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     index = np.full((h + 4, w + 4), -1, np.int64)
     index[pts[:, 0] + 2, pts[:, 1] + 2] = np.arange(n)
     branch = classify(ridge)[pts[:, 0], pts[:, 1]] >= BRANCH
-    src, dst, wt = [], [], []
-    for dy, dx in _WINDOW:
-        j = index[pts[:, 0] + 2 + dy, pts[:, 1] + 2 + dx]
-        ok = j >= 0
-        i = np.flatnonzero(ok)
-        j = j[ok]
-        near = max(abs(dy), abs(dx)) == 1
-        keep = branch[i] == branch[j]
-        keep &= ~branch[i] | near  # branch clusters: touching points only
-        src.append(i[keep])
-        dst.append(j[keep])
-        wt.append(np.full(int(keep.sum()), np.hypot(dy, dx)))
-    i, j, d = np.concatenate(src), np.concatenate(dst), np.concatenate(wt)
-    graph = sp.coo_matrix((np.r_[d, d], (np.r_[i, j], np.r_[j, i])), shape=(n, n)).tocsr()
-    ncomp, comp = csgraph.connected_components(graph, directed=False)
-    degree = np.diff(graph.indptr)
-    # Start of each chain: fewest links, then lowest index (raster order).
-    order = np.lexsort((np.arange(n), degree, comp))
-    first = np.ones(n, bool)
-    first[1:] = comp[order][1:] != comp[order][:-1]
-    starts = order[first]
-    dist = csgraph.dijkstra(graph, directed=False, indices=starts, min_only=True)
+    # Links, components, each chain's start (fewest links, then lowest index: raster order)
+    # and the path length from it (Dijkstra), in compiled loops.
+    indptr, nbr, wt = _kernels.chain_graph(pts, index, branch, _WIN_Y, _WIN_X, _WIN_W)
+    comp, dist = _kernels.components_and_distances(indptr, nbr, wt)
+    ncomp = int(comp.max()) + 1
+    degree = np.diff(indptr)
     # Closed loops (no point with fewer links than a line interior) go by angle instead.
     min_deg = np.full(ncomp, np.iinfo(np.int64).max)
     np.minimum.at(min_deg, comp, degree)
