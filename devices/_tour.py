@@ -20,6 +20,7 @@ import types
 import numpy as np
 
 EPS = 1e-9
+SHIFT_RUN = 8  # runs of up to this many paths are moved by shifting (see _move_run)
 KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
 KICK_SPAN = 1 << 40  # positions a repair after a kick may span (no limit: long repairs pay)
 
@@ -61,10 +62,30 @@ def _reverse_run(ent, pos, lo, hi):
 def _move_run(ent, pos, s, e, t, flip):
     """Move positions s..e to just after position t (t outside s-1..e), flipped if asked.
 
-    Done in place by reversals (reversing X Y gives Y' X'; reversing a part again unflips it),
-    so the move allocates nothing."""
+    A short run (up to ``SHIFT_RUN`` paths) is lifted out and the paths between shifted over
+    it: one write a position. A longer one is moved in place by reversals (reversing X Y
+    gives Y' X'; reversing a part again unflips it): two writes a position, no buffer."""
     k = e - s + 1
-    if t > e:  # X = s..e, Y = e+1..t  ->  Y X
+    if k <= SHIFT_RUN:
+        run = np.empty(SHIFT_RUN, np.int64)
+        for m in range(k):
+            run[m] = ent[e - m] ^ 1 if flip else ent[s + m]
+        if t > e:
+            for q in range(s, t + 1 - k):
+                x = ent[q + k]
+                ent[q] = x
+                pos[x >> 1] = q
+            base = t + 1 - k
+        else:
+            for q in range(e, t + k, -1):
+                x = ent[q - k]
+                ent[q] = x
+                pos[x >> 1] = q
+            base = t + 1
+        for m in range(k):
+            ent[base + m] = run[m]
+            pos[run[m] >> 1] = base + m
+    elif t > e:  # X = s..e, Y = e+1..t  ->  Y X
         _reverse_run(ent, pos, s, t)
         _reverse_run(ent, pos, s, s + t - e - 1)
         if not flip:
