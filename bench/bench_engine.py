@@ -28,7 +28,7 @@ from engine.document import apply_event, initial_state, prepare, render_svg, sta
 from engine.regions import faces
 
 IMAGES = ("coffee", "chelsea", "astronaut")
-LAMBDAS = (0.1, 0.3, 0.5, 0.7)
+LAMBDAS = (0.05, 0.1, 0.3, 0.5, 0.7)
 
 
 def image_at(name: str, side: int = 1024) -> np.ndarray:

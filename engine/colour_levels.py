@@ -85,12 +85,14 @@ def colour_levels(
     parents: np.ndarray,
     altitudes: np.ndarray,
     graph,
+    min_area: int = 0,
 ):
     """Finer leaves and their ultrametric strengths, colour-merged below :data:`COLOUR_BELOW`.
 
     ``image`` (H, W, 3) uint8 RGB; ``labels`` (H, W) the boundary hierarchy's leaves,
     ``pairs`` its adjacent leaf pairs (a, b, λ strength), ``parents`` and ``altitudes`` its
-    tree (altitudes in λ units); ``graph`` the (H, W) 4-adjacency graph. Returns (labels
+    tree (altitudes in λ units); ``graph`` the (H, W) 4-adjacency graph; ``min_area``: no
+    leaf smaller than this many pixels (as the boundary hierarchy's). Returns (labels
     (H, W) int32, n_leaves, pair_a int32, pair_b int32, pair_strength float64), the pairs
     sorted, as :class:`engine.hierarchy.Hierarchy` has them.
     """
@@ -135,7 +137,16 @@ def colour_levels(
     s = np.where(across, u, COLOUR_BELOW * w / (w + WARD_SCALE))
     # made ultrametric by its canonical tree (the minimax strengths; a no-op up to rounding)
     tree_s, alt_s = hg.bpt_canonical(fine_graph, s)
-    d = np.asarray(alt_s)[tree_s.lowest_common_ancestor(fa, fb)]
+    if min_area > 1:
+        # regions under min_area px are absorbed into their closest neighbour, as the
+        # boundary hierarchy's are (every region above COLOUR_BELOW is a union of its leaves,
+        # which are at least that large, so nothing changes there)
+        from engine.hierarchy import _absorb_small_regions  # (import cycle)
+
+        group, n, fa, fb, d = _absorb_small_regions(tree_s, alt_s, fine_graph, flat, min_area)
+        fine = group[fine]
+    else:
+        d = np.asarray(alt_s)[tree_s.lowest_common_ancestor(fa, fb)]
     joined = d <= LEAF_FLOOR
     adj = sp.coo_matrix((np.ones(int(joined.sum())), (fa[joined], fb[joined])), shape=(n, n))
     n_leaves, leaf = connected_components(adj, directed=False)

@@ -469,10 +469,15 @@ def non_maximum_suppression(strength: np.ndarray, theta: np.ndarray) -> np.ndarr
     return np.where(keep, s, np.float32(0.0)).astype(np.float32)
 
 
-def thin(strength: np.ndarray) -> np.ndarray:
-    """The strength map's crests (non-maximum suppression across its ridges), float32 (H, W).
+def thin(strength: np.ndarray, normal: np.ndarray | None = None) -> np.ndarray:
+    """The strength map's crests, float32 (H, W): non-maximum suppression across ``normal``
+    (the detector's boundary normal, :func:`edge_strength_and_normal`), else across the
+    map's own ridges.
 
-    On BSDS500 this thinned built-in map scores ODS 0.626 (BENCHMARKS.md); the earlier
-    version (gradient direction of the blurred map, rounded to the 8 neighbours) 0.562.
+    On BSDS500 the thinned built-in map scores ODS 0.626 with the detector's normal, 0.594
+    with the ridge normal; the earlier version (gradient direction of the blurred map,
+    rounded to the 8 neighbours) 0.562 (BENCHMARKS.md).
     """
-    return non_maximum_suppression(strength, ridge_orientation(strength))
+    return non_maximum_suppression(
+        strength, ridge_orientation(strength) if normal is None else normal
+    )

@@ -126,6 +126,10 @@ def _absorb_small_regions(tree, altitudes, rag, vertex_map, min_area: int):
 
 
 AUTO_MIN_AREA = 2e-4  # default smallest region, as a fraction of the image's pixels
+# default smallest colour-level leaf (21 px at 1024²): small patches of their own colour are
+# what colour fidelity needs (at AUTO_MIN_AREA astronaut's best cut with ≤ 1,266 regions
+# loses ≈ 1 dB)
+COLOUR_MIN_AREA = 2e-5
 
 
 # The spectral step's constants, chosen by 2-fold cross-validation on the BSDS500 sample (see
@@ -241,7 +245,7 @@ def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
     return hg.bpt_canonical(rag, _blend(sal, _spb(rag, mean, length, area), spectral))
 
 
-STRENGTH_GAIN = 1.68  # mean-strength units → λ (1.4 before the crest share lowered means ×≈1.2)
+STRENGTH_GAIN = 1.4  # mean-strength units → λ; see :func:`calibrate`
 _KNEE = 0.9
 
 
@@ -277,7 +281,8 @@ def build_hierarchy(
     re-weights each watershed arc fragment by how well its direction agrees with it.
     ``min_area``: regions smaller than this many pixels are merged away (0: keep every
     watershed basin; None: :data:`AUTO_MIN_AREA` of the image, 31 px on a 481×321 benchmark
-    image, 210 px at 1024²: on BSDS500 this lifts ODS and it removes the slivers).
+    image, 210 px at 1024²: on BSDS500 this lifts ODS and it removes the slivers; the colour
+    levels' leaves then default to :data:`COLOUR_MIN_AREA`, an explicit value sets both).
     ``coarser``: strength maps of the same image computed at coarser scales, each (H, W) like
     ``strength`` (see :func:`engine.edges.coarser_strengths`). Given, the hierarchy is the
     multiscale mean-pb one (Pont-Tuset et al., MCG): each scale's hierarchy is aligned to the
@@ -303,8 +308,10 @@ def build_hierarchy(
         raise InputError(f"spectral weight must lie in [0, 1], got {spectral}")
     if not 0.0 <= crest <= 1.0:
         raise InputError(f"crest share must lie in [0, 1], got {crest}")
+    colour_min_area = min_area
     if min_area is None:
         min_area = int(AUTO_MIN_AREA * strength.size)
+        colour_min_area = int(COLOUR_MIN_AREA * strength.size)
     shape = (int(strength.shape[0]), int(strength.shape[1]))
     graph = _grid_graph(shape)
     weights = grid_edge_weights(strength)
@@ -374,7 +381,13 @@ def build_hierarchy(
                 f"got {np.shape(image)} {np.asarray(image).dtype}"
             )
         labels, n_leaves, a, b, sal = colour_levels(
-            image, labels, (a[order], b[order], strength_pairs), parents, altitudes, graph
+            image,
+            labels,
+            (a[order], b[order], strength_pairs),
+            parents,
+            altitudes,
+            graph,
+            colour_min_area,
         )
         order = np.arange(len(a))  # colour_levels returns its pairs sorted
         strength_pairs = sal.astype(np.float32)

@@ -57,8 +57,8 @@ def test_cuts_from_colour_below_up_are_the_boundary_hierarchys(pair):
 
 def test_finer_leaves_nested_in_the_colour_below_cut(pair):
     _, boundary, colour = pair
-    assert colour.n_leaves > boundary.n_leaves
-    _, coarse = regions_at(boundary, COLOUR_BELOW)
+    n_top, coarse = regions_at(boundary, COLOUR_BELOW)
+    assert colour.n_leaves > n_top
     joint = np.unique(np.stack([colour.labels.ravel(), coarse.ravel()], axis=1), axis=0)
     assert len(joint) == colour.n_leaves  # each leaf lies inside one region of that cut
 
