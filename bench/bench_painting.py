@@ -2,14 +2,15 @@
 
     .venv/bin/python -m bench.bench_painting [--quick] [--sheet docs/painting_contact_sheet.png]
 
-Our painter (engine.painting, moment grouping) runs on chelsea, coffee and astronaut at
-longest side 512 and 1024 with 12, 48 and 150 grey levels. The baseline, written here for the
-benchmark only, is a compact painter in the manner of Hertzmann (1998), "Painterly rendering
-with curved brush strokes of multiple sizes": coarse-to-fine layers of brush radius R on a
-grid of spacing R, a stroke started where the layer's reference (the source blurred by 0.5 R)
-differs most from the canvas, grown along the normal of the image gradient in steps of R for at
-most 16 steps while it improves the canvas, strokes shuffled within a layer. It runs at several
-brush sets so its stroke counts span ours.
+Our painter (engine.painting with its defaults: moment grouping, gap covering, strokes for the
+leftovers, colours from the pixels each stroke shows on, pruning below ``min_gain``) runs on
+chelsea, coffee and astronaut at longest side 512 and 1024 with 12, 48 and 150 grey levels.
+The baseline, written here for the benchmark only, is a compact painter in the manner of
+Hertzmann (1998), "Painterly rendering with curved brush strokes of multiple sizes":
+coarse-to-fine layers of brush radius R on a grid of spacing R, a stroke started where the
+layer's reference (the source blurred by 0.5 R) differs most from the canvas, grown along the
+normal of the image gradient in steps of R for at most 16 steps while it improves the canvas,
+strokes shuffled within a layer. It runs at several brush sets so its stroke counts span ours.
 
 PSNR rewards blur, so paintings are compared at matched stroke counts, and both are rendered
 the same way for the metrics: opaque strokes, no texture effects, on the image's mean colour.
