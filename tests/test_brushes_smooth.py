@@ -106,14 +106,15 @@ def test_cheapest_path_costs_what_dijkstra_says(n_nodes, pairs, seed):
     rng = np.random.default_rng(seed)
     en = np.array([(a % n_nodes if a >= 0 else -1, b % n_nodes) for a, b in pairs], np.int64)
     edges = np.arange(en.shape[0])
-    wts = rng.uniform(0.0, 2.0, en.shape[0]).round(2)  # ties happen
+    # ties happen; no zero weights: scipy takes a (near-)zero dense entry for "no edge"
+    wts = rng.uniform(0.01, 2.0, en.shape[0]).round(2)
     src, dst = 0, n_nodes - 1
     path = cheapest_path(en, edges, wts, src, dst)
     ok = (en[:, 0] >= 0) & (en[:, 0] != en[:, 1])
     m = np.full((n_nodes, n_nodes), np.inf)
     for (a, b), w in zip(en[ok], wts[ok], strict=True):
         m[a, b] = m[b, a] = min(m[a, b], w)
-    dense = np.where(np.isfinite(m), np.maximum(m, 1e-12), 0.0)
+    dense = np.where(np.isfinite(m), m, 0.0)
     best = dijkstra(dense, directed=False, indices=src)[dst]
     if not np.isfinite(best):
         assert path is None
