@@ -13,8 +13,8 @@ Each thresholded machine map is thinned first (skimage's ``thin``, the Guo–Hal
 the BSDS code applies with ``bwmorph(bmap, 'thin', inf)``): it removes the redundant corner
 pixels of 4-connected staircase contours.
 Counts are summed over images per threshold; ODS is the best F at one common threshold, OIS the
-F of the per-image best thresholds' summed counts. Thresholds: 40 quantiles of all the variant's
-boundary strengths, scanned with a cheap distance-transform upper bound (no one-to-one
+F of the per-image best thresholds' summed counts. Thresholds: the BSDS code's 99 uniform
+ones (0.01 .. 0.99), scanned with a cheap distance-transform upper bound (no one-to-one
 assignment); the exact matching runs on the 7 around the bound's best, widened while the exact
 best sits on the window's edge.
 
@@ -50,7 +50,7 @@ from engine.ucm import ucm_image
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val"
 MAX_DIST = 0.0075  # the benchmark's matching tolerance, relative to the image diagonal
-N_GRID = 40  # thresholds scanned with the distance-transform bound
+N_GRID = 40  # hysteresis thresholds of the Canny baseline
 WINDOW = 6  # exact matching on WINDOW + 1 thresholds around the bound's best
 
 
@@ -230,7 +230,7 @@ def proxy_counts(machine: np.ndarray, gt_dist: list[np.ndarray], tol: float) -> 
 def evaluate(variant: Callable, dataset, pool: Pool) -> dict:
     """ODS / OIS / P / R / best threshold and per-image seconds of one variant.
 
-    The distance-transform upper bound is scanned over N_GRID thresholds; the exact BSDS
+    The distance-transform upper bound is scanned over the thresholds; the exact BSDS
     matching then runs on a window of WINDOW thresholds around the bound's best, widened while
     the exact best sits on the window's edge. OIS takes each image's best threshold within the
     evaluated window (so it can only be under-estimated).
@@ -242,8 +242,10 @@ def evaluate(variant: Callable, dataset, pool: Pool) -> dict:
     if binary:
         grid = np.linspace(5, 300, N_GRID)
     else:
-        pooled = np.concatenate([u[u > 0] for u in outputs])
-        grid = np.unique(np.quantile(pooled, np.linspace(0.02, 0.998, N_GRID)))
+        # the BSDS code's 99 uniform thresholds (nthresh = 99). Quantiles of the values (used
+        # before) put few thresholds where a UCM with many weak boundaries has its best λ:
+        # the colour levels cost 0.005 ODS on that grid and nothing on this one
+        grid = np.arange(1, 100) / 100.0
 
     def maps_of(i: int, thresholds: np.ndarray) -> list[np.ndarray]:
         out = outputs[i]

@@ -32,9 +32,9 @@ from skimage.measure import label as label_components
 
 COLOUR_BELOW = 0.5  # λ below which regions split by colour; under the BSDS500 best λ (≈ 0.63)
 FINE_SIDE = 512  # px, longest side at which the fine gradient is taken
-FINE_SIGMA = (
-    2.0  # px at the working size: smoothing of the fine gradient (its basins: fine regions)
-)
+# px at the working size: smoothing of the fine gradient whose basins are the fine regions
+# (2 gave 0.3 dB more on astronaut at 1,266 regions for 0.2 s more CPU at 1024²)
+FINE_SIGMA = 3.0
 WARD_SCALE = 2e-5  # Ward height per pixel (RGB in [0, 1]) that maps to COLOUR_BELOW / 2
 LEAF_FLOOR = 0.02  # λ of the finest cut: the leaf regions
 
