@@ -801,3 +801,27 @@ def components_and_distances(indptr, nbr, wt):  # pragma: no cover - compiled
                 dist[q] = nd
                 heapq.heappush(heap, (nd, q))
     return comp, dist
+
+
+@njit(cache=True)
+def box_sums(inside, rgb, r0, r1, c0, c1):  # pragma: no cover - compiled
+    """Per box k (rows r0[k]:r1[k], cols c0[k]:c1[k]): the number of ``inside`` pixels and the
+    colour sums of ``rgb`` over the whole box, (n,) float64 and (n, 3) float64 (the sums a
+    summed-area table would give, without building one over the whole canvas)."""
+    n = r0.shape[0]
+    count = np.zeros(n)
+    sums = np.zeros((n, 3))
+    for k in range(n):
+        cnt = 0
+        s0 = s1 = s2 = 0
+        for i in range(r0[k], r1[k]):
+            for j in range(c0[k], c1[k]):
+                cnt += inside[i, j]
+                s0 += rgb[i, j, 0]
+                s1 += rgb[i, j, 1]
+                s2 += rgb[i, j, 2]
+        count[k] = cnt
+        sums[k, 0] = s0
+        sums[k, 1] = s1
+        sums[k, 2] = s2
+    return count, sums

@@ -141,14 +141,9 @@ def _segment_box_colors(
     half = np.floor(radius / np.sqrt(2.0)).astype(np.int64)
     r0, r1 = np.clip(rows - half, 0, hc - 1), np.clip(rows + half, 0, hc - 1) + 1
     c0, c1 = np.clip(cols - half, 0, wc - 1), np.clip(cols + half, 0, wc - 1) + 1
-
-    def box_sum(a: np.ndarray) -> np.ndarray:
-        # Summed-area table in float64: exact for these integer sums (< 2^53).
-        sat = cv2.integral(a, sdepth=cv2.CV_64F)
-        return sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0]
-
-    count = box_sum(inside.astype(np.uint8))
-    out = box_sum(rgb).reshape(len(rows), 3)
+    # Summed directly per box (a compiled loop): the boxes cover far less than the packed
+    # canvas a summed-area table would span.
+    count, out = _kernels.box_sums(inside, rgb, r0, r1, c0, c1)
     ok = count > 0
     out[ok] /= count[ok][:, None]
     out[~ok] = fallback[~ok]
