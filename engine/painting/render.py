@@ -138,6 +138,13 @@ def _band(centre, normal, half, lo: float, hi: float, upto: int | None = None) -
     return path
 
 
+def _ragged(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For ragged groups of the given sizes: offsets (S+1,), group id (N,), index in group (N,)."""
+    off = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    gid = np.repeat(np.arange(len(counts)), counts)
+    return off, gid, np.arange(int(off[-1])) - off[gid]
+
+
 def _ring_index(offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Index of a closed ring per stroke: samples a..b-1 forward, then back (2 n points each).
     Returns (M2,) sample indices (first side, the second side reversed) and ring offsets."""
@@ -229,7 +236,8 @@ def _draw_all(canvas, strokes, config: PaintConfig, scale: float, on_stroke=None
     if ridged.any():
         sel = np.flatnonzero(ridged)
         sub = np.concatenate([[0], np.cumsum(np.diff(offsets)[sel])])
-        take = np.concatenate([np.arange(offsets[i], offsets[i + 1]) for i in sel])
+        _, sid, j = _ragged(np.diff(offsets)[sel])
+        take = offsets[sel][sid] + j
         r_idx, r_back, r_off = _ring_index(sub)
         c, nrm, h = centre[take][r_idx], normal[take][r_idx], half[take][r_idx]
         for lo, hi in _RIDGES:
