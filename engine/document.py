@@ -29,7 +29,7 @@ from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
 from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
 
-ENGINE_VERSION = "4"  # 3: spectral order; 4: crest-weighted frontiers, colour levels (λ < 0.5)
+ENGINE_VERSION = "5"  # 3: spectral order; 4-5: crest-weighted frontiers, colour levels (λ < 0.5)
 
 
 @dataclass(frozen=True)
