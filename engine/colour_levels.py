@@ -45,8 +45,8 @@ def fine_regions(image: np.ndarray, coarse_labels: np.ndarray, graph) -> np.ndar
     from engine.hierarchy import grid_edge_weights  # (import cycle: hierarchy imports us)
 
     h, w = coarse_labels.shape
-    # the gradient is taken at most FINE_SIDE px on the longest side and interpolated back:
-    # as many basins as at that size (Ward's cost grows with them), boundaries still smooth
+    # the gradient and its watershed are taken at most FINE_SIDE px on the longest side (the
+    # watershed of a 1024² grid alone costs 0.25 s) and the basins scaled back (nearest)
     scale = min(1.0, FINE_SIDE / max(h, w))
     small = image
     if scale < 1.0:
@@ -58,13 +58,21 @@ def fine_regions(image: np.ndarray, coarse_labels: np.ndarray, graph) -> np.ndar
     gy = cv2.Sobel(lab, cv2.CV_32F, 0, 1, ksize=3)
     magnitude = np.sqrt((gx * gx + gy * gy).sum(axis=2))
     if scale < 1.0:
-        magnitude = cv2.resize(magnitude, (w, h), interpolation=cv2.INTER_LINEAR)
-    basins = np.asarray(hg.labelisation_watershed(graph, grid_edge_weights(magnitude)))
-    key = coarse_labels.astype(np.int64) * (int(basins.max()) + 1) + basins.reshape(
-        coarse_labels.shape
-    )
+        basins = np.asarray(
+            hg.labelisation_watershed(_small_graph(magnitude.shape), grid_edge_weights(magnitude))
+        ).reshape(magnitude.shape)
+        basins = cv2.resize(basins.astype(np.int32), (w, h), interpolation=cv2.INTER_NEAREST)
+    else:
+        basins = np.asarray(hg.labelisation_watershed(graph, grid_edge_weights(magnitude)))
+    key = coarse_labels.astype(np.int64) * (int(basins.max()) + 1) + basins.reshape(h, w)
     # a basin can cross a leaf's boundary more than once: its pieces are separate regions
     return label_components(key, connectivity=1, background=-1).astype(np.int64) - 1
+
+
+def _small_graph(shape: tuple[int, int]):
+    from engine.hierarchy import _grid_graph  # cached per shape
+
+    return _grid_graph((int(shape[0]), int(shape[1])))
 
 
 def adjacent_pairs(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
