@@ -22,9 +22,9 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from engine.document import Base, State, state_hash, state_to_bytes
+from engine.document import Base, State, state_hash
 from engine.errors import InputError
-from events.replay import SNAPSHOT_FORMAT, Followed, LiveDocument, step
+from events.replay import Followed, LiveDocument, step
 from events.schema import ValidEvent
 from events.store import EventIdConflict, PartlyStored, SeqConflict, StoredEvent
 
@@ -221,8 +221,3 @@ def due_snapshots(live: LiveDocument, outcomes: Sequence[Outcome]) -> list[tuple
         and o.diff is not None
         and o.stored.seq % every == 0
     ]
-
-
-def write_snapshots(live: LiveDocument, due: Sequence[tuple[int, str, State]]) -> None:
-    for seq, h, state in due:
-        live.store.put_snapshot(live.doc_id, seq, SNAPSHOT_FORMAT, h, state_to_bytes(state))

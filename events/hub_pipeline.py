@@ -10,11 +10,11 @@ import logging
 import time
 from typing import Any
 
-from engine.document import State
+from engine.document import State, state_to_bytes
 from events import hub
 from events.hub_channel import Channel, Client, error_for, followed_broadcast
-from events.hub_commit import Prepared, commit, due_snapshots, prepare, settle, write_snapshots
-from events.replay import Followed
+from events.hub_commit import Prepared, commit, due_snapshots, prepare, settle
+from events.replay import SNAPSHOT_FORMAT, Followed
 from events.store import EventIdConflict, PartlyStored, SeqConflict
 
 log = logging.getLogger("brushgraph.hub")
@@ -23,6 +23,8 @@ log = logging.getLogger("brushgraph.hub")
 MAX_BATCH = 64
 #: Most intents waiting for the engine per document (beyond: the error ``busy``).
 MAX_PENDING = 4096
+#: Longest a snapshot waits for its document to be idle (under constant load it goes anyway).
+SNAPSHOT_IDLE_WAIT = 2.0
 
 
 class CommitPipeline:
@@ -165,14 +167,23 @@ class CommitPipeline:
         return clean and not resync and not followed
 
     async def _snapshot_loop(self, ch: Channel) -> None:
-        """Write due snapshots in the background, after their events were broadcast."""
+        """Write due snapshots in the background, after their events were broadcast, each
+        step in a moment the document is idle: encoding competes with the engine for the
+        interpreter, and the write's transaction holds SQLite's one write lock, which the
+        next append would wait for."""
         while ch.snapshots_due:
             due = list(ch.snapshots_due)
             ch.snapshots_due.clear()
-            try:
-                await asyncio.to_thread(write_snapshots, ch.live, due)
-            except Exception:  # noqa: BLE001 (a snapshot is a cache; the log stays the truth)
-                log.exception("snapshot failed")
+            for seq, h, state in due:
+                try:
+                    await _idle(ch)
+                    data = await asyncio.to_thread(state_to_bytes, state)
+                    await _idle(ch)
+                    await asyncio.to_thread(
+                        ch.live.store.put_snapshot, ch.doc_id, seq, SNAPSHOT_FORMAT, h, data
+                    )
+                except Exception:  # noqa: BLE001 (a snapshot is a cache; the log is the truth)
+                    log.exception("snapshot failed")
 
     def _commit_sync(self, ch: Channel, batch, follow_first: bool = False):
         """In a worker thread: fold in other writers' events (when told there are some), commit
@@ -247,6 +258,15 @@ class CommitPipeline:
         text = hub.dumps({"type": "resync", "state": ch.state_dict()})
         for c in ch.clients.values():
             c.enqueue(text)
+
+
+async def _idle(ch: Channel, most: float = SNAPSHOT_IDLE_WAIT) -> None:
+    """Return once no intent waits or is being committed on ``ch`` (or after ``most`` s)."""
+    deadline = time.monotonic() + most
+    while (ch.pending or (ch.committer is not None and not ch.committer.done())) and (
+        time.monotonic() < deadline
+    ):
+        await asyncio.sleep(0.005)
 
 
 def _compute(ch: Channel, start: State, head: int, event) -> Prepared:

@@ -32,7 +32,7 @@ from clients.python.client import (
 )
 from engine.document import state_faces
 from events.hub import Limits
-from events.replay import replay
+from events.replay import replay, verify
 
 
 @pytest.fixture(scope="module", params=BACKENDS)
@@ -474,3 +474,26 @@ def test_a_document_whose_log_does_not_replay_is_refused_with_its_reason(tmp_pat
 
     with ServerThread(db) as server:
         run(go(server))
+
+
+def test_the_hub_writes_snapshots_when_the_document_is_idle(tmp_path):
+    """Snapshots due during a burst of edits are written once the burst is over (they wait for
+    an idle moment), each one decoding to its event's stored hash."""
+
+    async def go(server):
+        doc = await new_doc(server)
+        a = await HubClient.connect(server.url, doc["doc_id"], doc["edit_token"])
+        for i in range(12):
+            await a.submit("threshold.set", {"lambda": 0.1 + 0.03 * i})
+        for _ in range(200):
+            if server.store.snapshot_seqs(doc["doc_id"]) == [5, 10]:
+                break
+            await asyncio.sleep(0.05)
+        assert server.store.snapshot_seqs(doc["doc_id"]) == [5, 10]
+        await a.close()
+        return doc
+
+    with ServerThread(tmp_path / "s.db", snapshot_every=5) as server:
+        doc = run(go(server))
+        report = verify(server.store, doc["doc_id"])
+        assert report.snapshots == 2 and report.events == 13
