@@ -11,6 +11,12 @@ By default the merge order is globalised as gPb does (its "sPb"): each frontier'
 strength is raised by the normalised-cut boundary strength of the watershed regions
 (:mod:`engine.spectral`), so boundaries that split the image into large parts outrank locally
 strong but enclosed ones; on BSDS500 that raised ODS 0.601 → 0.611 (BENCHMARKS.md).
+
+The watershed runs on the unthinned map, but the frontier means that order the merges are taken
+on :func:`frontier_map` (half the map, half its crests suppressed across the detector's normal):
+a watershed line along an edge's flank ranks low, one on its crest keeps its strength (ODS
+0.619 → 0.641). Given the image, the levels below λ 0.5 are rebuilt by colour
+(:mod:`engine.colour_levels`).
 """
 
 from __future__ import annotations
