@@ -11,7 +11,9 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import struct
 import weakref
+import zlib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -622,52 +624,65 @@ def state_to_bytes(state: State) -> bytes:
     geometries: list = []
     seen: dict[int, int] = {}
     metas = [_content_meta(c, table, seen, geometries) for c in contents]
+    specs, parts, offset = [], [], 0
+    for name, arr in table.arrays.items():
+        a = np.ascontiguousarray(arr)
+        specs.append([name, a.dtype.str, list(a.shape), offset])
+        parts.append(a.tobytes())
+        offset += a.nbytes
     header = {
-        # 2: arrays by name and override dicts by index, each stored once (1: copies per Content)
-        "layout": 2,
+        # one compressed buffer of every array, each stored once, described in the header
+        "layout": 3,
         "base_id": state.base_id,
         "seq": state.seq,
         "undo": len(state.undo_stack),
         "redo": len(state.redo_stack),
         "geometries": geometries,
         "contents": metas,
+        "arrays": specs,
     }
-    arrays = dict(table.arrays)
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
+    head = json.dumps(header).encode()
+    # One zlib call over one buffer: the interpreter lock is released while it compresses (a
+    # hub writes snapshots beside live edits), where an npz spends it on hundreds of members.
+    return _SNAPSHOT_MAGIC + struct.pack("<I", len(head)) + head + zlib.compress(b"".join(parts))
 
 
-def _read_contents(z, header: dict) -> list[tuple[dict, np.ndarray, dict, tuple]]:
-    """(meta, forced, geometry, recipe) per Content, from either snapshot layout."""
-    out = []
-    if header.get("layout", 1) == 2:
-        cache: dict[str, np.ndarray] = {}
+_SNAPSHOT_MAGIC = b"BGS3"
 
-        def get(name: str) -> np.ndarray:
-            if name not in cache:  # one read per stored array, shared again once read
-                cache[name] = z[name]
-            return cache[name]
 
-        dicts = [{int(k): get(n) for k, n in g} for g in header["geometries"]]
-        for m in header["contents"]:
-            geometry = dicts[m["geometry"]]
-            recipe = tuple(get(n) for n in m["topology"])
-            out.append((m, get(m["forced"]), geometry, recipe))
-        return out
-    for i, m in enumerate(header["contents"]):
-        geometry = {int(k): z[f"c{i}_g{k}"] for k in m["geometry"]}
-        recipe = tuple(z[f"c{i}_t{j}"] for j in range(m.get("topology", 0)))
-        out.append((m, z[f"c{i}_forced"], geometry, recipe))
-    return out
+def unpack_snapshot(data: bytes) -> tuple[dict, dict[str, np.ndarray]]:
+    """The header and the named arrays of a :func:`state_to_bytes` snapshot (layout 3)."""
+    n = struct.unpack("<I", data[4:8])[0]
+    header = json.loads(data[8 : 8 + n].decode())
+    blob = zlib.decompress(data[8 + n :])
+    arrays = {}
+    for name, dtype, shape, offset in header["arrays"]:
+        count = int(np.prod(shape, dtype=np.int64))
+        a = np.frombuffer(blob, dtype=np.dtype(dtype), count=count, offset=offset)
+        arrays[name] = a.reshape(shape).copy()
+    return header, arrays
+
+
+def _read_contents(arrays: dict, header: dict) -> list[tuple[dict, np.ndarray, dict, tuple]]:
+    """(meta, forced, geometry, recipe) per Content; Contents share what they shared."""
+    dicts = [{int(k): arrays[n] for k, n in g} for g in header["geometries"]]
+    return [
+        (m, arrays[m["forced"]], dicts[m["geometry"]], tuple(arrays[n] for n in m["topology"]))
+        for m in header["contents"]
+    ]
 
 
 def state_from_bytes(base: Base, data: bytes) -> State:
     """Inverse of :func:`state_to_bytes`; raises InputError for a snapshot of another image."""
-    with np.load(io.BytesIO(data)) as z:
-        header = json.loads(bytes(z["header"]).decode())
-        contents = _read_contents(z, header)
+    # Snapshots are stored under engine-state/<ENGINE_VERSION>; earlier layouts belong to
+    # earlier engine versions, whose snapshots are never read.
+    if data[:4] != _SNAPSHOT_MAGIC:
+        raise InputError("not a snapshot of this engine's layout")
+    try:
+        header, arrays = unpack_snapshot(data)
+        contents = _read_contents(arrays, header)
+    except (zlib.error, struct.error, ValueError, KeyError, IndexError, TypeError) as exc:
+        raise InputError(f"damaged snapshot: {exc}") from exc
     if header["base_id"] != base.base_id:
         raise InputError("snapshot belongs to another image")
     # Freehand maps are rebuilt from their recipes (deterministic); the undo history's

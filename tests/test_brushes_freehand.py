@@ -3,7 +3,6 @@ stays consistent with its leaf labels; snapshots and undo restore exact hashes."
 
 from __future__ import annotations
 
-import io
 from dataclasses import replace
 
 import numpy as np
@@ -24,6 +23,7 @@ from engine.document import (
     state_from_bytes,
     state_hash,
     state_to_bytes,
+    unpack_snapshot,
 )
 
 STROKE = [[100.3, 0.0], [101.0, 80.0], [100.0, 160.0]]
@@ -226,8 +226,8 @@ def test_snapshot_of_a_history_stores_and_rebuilds_shared_parts_once(shapes_base
     for k in range(4):
         st, _, _ = apply_event(base, st, "threshold.set", {"lambda": lam + 0.01 * (k + 1)})
     data = state_to_bytes(st)
-    with np.load(io.BytesIO(data)) as z:
-        stored_paths = [n for n in z.files if n != "header" and z[n].ndim == 2]
+    _, arrays = unpack_snapshot(data)
+    stored_paths = [n for n, a in arrays.items() if a.ndim == 2]
     assert len(stored_paths) == len(strokes)  # not one copy per Content of the history
     back = state_from_bytes(base, data)
     assert state_hash(back) == state_hash(st)
