@@ -261,7 +261,10 @@ def replay(
             start, state = hit
         snap = store.nearest_snapshot(doc_id, target, SNAPSHOT_FORMAT, after_seq=start)
         if snap is not None:
-            state = state_from_bytes(base, snap.data)
+            try:
+                state = state_from_bytes(base, snap.data)
+            except InputError as exc:
+                raise ReplayError(f"document {doc_id}: snapshot at seq {snap.seq}: {exc}") from exc
             if check and state_hash(state) != snap.state_hash:
                 raise HashMismatch(doc_id, snap.seq, snap.state_hash, state_hash(state), "snapshot")
             start = snap.seq
