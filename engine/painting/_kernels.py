@@ -525,6 +525,23 @@ def _reverse(r, head, tail, nxt, prv, rev):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _outward(a, ra, size, head, nxt, prv, pos, axis, ux, uy):  # pragma: no cover - compiled
+    """Unit outward direction at token ``a`` (end of stroke ``ra``): away from its stroke
+    neighbour, or, alone, its own axis turned to face (ux, uy)."""
+    if size[ra] > 1:
+        nb = nxt[a] if head[ra] == a else prv[a]
+        vx, vy = pos[a, 0] - pos[nb, 0], pos[a, 1] - pos[nb, 1]
+        m = np.hypot(vx, vy)
+        if m == 0:
+            m = 1.0
+        return vx / m, vy / m
+    vx, vy = axis[a, 0], axis[a, 1]
+    if vx * ux + vy * uy < 0:
+        return -vx, -vy
+    return vx, vy
+
+
+@njit(cache=True)
 def merge_moments(ii, jj, pos, axis, cos_merge, n):  # pragma: no cover - compiled
     """The Prim-like merge of ``grouping.group_moments`` over candidate pairs (ii[k], jj[k]) in
     rising cost order, on strokes kept as linked lists of tokens. Returns (of, head, tail,
@@ -555,28 +572,8 @@ def merge_moments(ii, jj, pos, axis, cos_merge, n):  # pragma: no cover - compil
         ux, uy = dx / nrm, dy / nrm
         # Outward direction at each end: away from the stroke neighbour, or the token's own
         # axis facing the other token when it is alone.
-        if size[ra] > 1:
-            nb = nxt[a] if head[ra] == a else prv[a]
-            vx, vy = pos[a, 0] - pos[nb, 0], pos[a, 1] - pos[nb, 1]
-            m = np.hypot(vx, vy)
-            if m == 0:
-                m = 1.0
-            vax, vay = vx / m, vy / m
-        else:
-            vax, vay = axis[a, 0], axis[a, 1]
-            if vax * ux + vay * uy < 0:
-                vax, vay = -vax, -vay
-        if size[rb] > 1:
-            nb = nxt[b] if head[rb] == b else prv[b]
-            vx, vy = pos[b, 0] - pos[nb, 0], pos[b, 1] - pos[nb, 1]
-            m = np.hypot(vx, vy)
-            if m == 0:
-                m = 1.0
-            vbx, vby = vx / m, vy / m
-        else:
-            vbx, vby = axis[b, 0], axis[b, 1]
-            if vbx * -ux + vby * -uy < 0:
-                vbx, vby = -vbx, -vby
+        vax, vay = _outward(a, ra, size, head, nxt, prv, pos, axis, ux, uy)
+        vbx, vby = _outward(b, rb, size, head, nxt, prv, pos, axis, -ux, -uy)
         if vax * ux + vay * uy < cos_merge or -(vbx * ux + vby * uy) < cos_merge:
             continue
         if -(vax * vbx + vay * vby) < cos_merge:
