@@ -707,6 +707,19 @@ def attach_pass(order, o, e, k_end, free, n_ends, of, head, tail, size, nxt, prv
 
 
 @njit(cache=True)
+def _chain_link(p, k, pts, index, branch, offsets_y, offsets_x):  # pragma: no cover
+    """The point linked to point p by window offset k, or -1 (none there, a branch point and a
+    line point, or two branch points that do not touch)."""
+    dy, dx = offsets_y[k], offsets_x[k]
+    q = index[pts[p, 0] + 2 + dy, pts[p, 1] + 2 + dx]
+    if q < 0 or branch[p] != branch[q]:
+        return -1
+    if branch[p] and max(abs(dy), abs(dx)) != 1:
+        return -1
+    return q
+
+
+@njit(cache=True)
 def chain_graph(pts, index, branch, offsets_y, offsets_x, weights):  # pragma: no cover
     """The links of ``tokens.trace_chains`` as a CSR graph: points within each other's 5x5
     window (the window's forward half given by ``offsets``), branch points only to touching
@@ -716,16 +729,11 @@ def chain_graph(pts, index, branch, offsets_y, offsets_x, weights):  # pragma: n
     deg = np.zeros(n, np.int64)
     m = offsets_y.shape[0]
     for p in range(n):
-        y, x = pts[p, 0] + 2, pts[p, 1] + 2
         for k in range(m):
-            dy, dx = offsets_y[k], offsets_x[k]
-            q = index[y + dy, x + dx]
-            if q < 0 or branch[p] != branch[q]:
-                continue
-            if branch[p] and max(abs(dy), abs(dx)) != 1:
-                continue
-            deg[p] += 1
-            deg[q] += 1
+            q = _chain_link(p, k, pts, index, branch, offsets_y, offsets_x)
+            if q >= 0:
+                deg[p] += 1
+                deg[q] += 1
     indptr = np.zeros(n + 1, np.int64)
     for p in range(n):
         indptr[p + 1] = indptr[p] + deg[p]
@@ -733,13 +741,9 @@ def chain_graph(pts, index, branch, offsets_y, offsets_x, weights):  # pragma: n
     nbr = np.empty(indptr[n], np.int64)
     wt = np.empty(indptr[n])
     for p in range(n):
-        y, x = pts[p, 0] + 2, pts[p, 1] + 2
         for k in range(m):
-            dy, dx = offsets_y[k], offsets_x[k]
-            q = index[y + dy, x + dx]
-            if q < 0 or branch[p] != branch[q]:
-                continue
-            if branch[p] and max(abs(dy), abs(dx)) != 1:
+            q = _chain_link(p, k, pts, index, branch, offsets_y, offsets_x)
+            if q < 0:
                 continue
             nbr[fill[p]] = q
             wt[fill[p]] = weights[k]
