@@ -28,7 +28,9 @@ import higra as hg
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
-from skimage.measure import label as label_components
+
+from engine.pieces import adjacent_pairs, overlay_pieces
+from engine.ward import ward_linkage
 
 COLOUR_BELOW = 0.5  # λ below which regions split by colour; under the BSDS500 best λ (≈ 0.63)
 FINE_SIDE = 512  # px, longest side at which the fine gradient is taken
@@ -39,14 +41,15 @@ WARD_SCALE = 2e-5  # Ward height per pixel (RGB in [0, 1]) that maps to COLOUR_B
 LEAF_FLOOR = 0.02  # λ of the finest cut: the leaf regions
 
 
-def fine_regions(image: np.ndarray, coarse_labels: np.ndarray, graph) -> np.ndarray:
-    """(H, W) int64 labels 0..n-1: the connected pieces of the fine Lab gradient's basins ∩
-    the regions of ``coarse_labels``."""
+def fine_basins(image: np.ndarray) -> np.ndarray:
+    """(H, W) int32: the watershed basins of the image's fine Lab gradient.
+
+    The gradient and its watershed are taken at most :data:`FINE_SIDE` px on the longest side
+    (the watershed of a 1024² grid alone costs 0.25 s) and the basins scaled back (nearest).
+    """
     from engine.hierarchy import grid_edge_weights  # (import cycle: hierarchy imports us)
 
-    h, w = coarse_labels.shape
-    # the gradient and its watershed are taken at most FINE_SIDE px on the longest side (the
-    # watershed of a 1024² grid alone costs 0.25 s) and the basins scaled back (nearest)
+    h, w = image.shape[:2]
     scale = min(1.0, FINE_SIDE / max(h, w))
     small = image
     if scale < 1.0:
@@ -57,33 +60,18 @@ def fine_regions(image: np.ndarray, coarse_labels: np.ndarray, graph) -> np.ndar
     gx = cv2.Sobel(lab, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(lab, cv2.CV_32F, 0, 1, ksize=3)
     magnitude = np.sqrt((gx * gx + gy * gy).sum(axis=2))
+    graph = _small_graph(magnitude.shape)
+    basins = np.asarray(hg.labelisation_watershed(graph, grid_edge_weights(magnitude)))
+    basins = basins.reshape(magnitude.shape).astype(np.int32)
     if scale < 1.0:
-        basins = np.asarray(
-            hg.labelisation_watershed(_small_graph(magnitude.shape), grid_edge_weights(magnitude))
-        ).reshape(magnitude.shape)
-        basins = cv2.resize(basins.astype(np.int32), (w, h), interpolation=cv2.INTER_NEAREST)
-    else:
-        basins = np.asarray(hg.labelisation_watershed(graph, grid_edge_weights(magnitude)))
-    key = coarse_labels.astype(np.int64) * (int(basins.max()) + 1) + basins.reshape(h, w)
-    # a basin can cross a leaf's boundary more than once: its pieces are separate regions
-    return label_components(key, connectivity=1, background=-1).astype(np.int64) - 1
+        basins = cv2.resize(basins, (w, h), interpolation=cv2.INTER_NEAREST)
+    return basins
 
 
 def _small_graph(shape: tuple[int, int]):
     from engine.hierarchy import _grid_graph  # cached per shape
 
     return _grid_graph((int(shape[0]), int(shape[1])))
-
-
-def adjacent_pairs(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The 4-adjacent label pairs (a < b) of a label image, sorted, as two int64 arrays."""
-    n = np.int64(int(labels.max()) + 1)
-    a = np.concatenate([labels[:, :-1].ravel(), labels[:-1, :].ravel()])
-    b = np.concatenate([labels[:, 1:].ravel(), labels[1:, :].ravel()])
-    differ = a != b
-    lo, hi = np.minimum(a[differ], b[differ]), np.maximum(a[differ], b[differ])
-    key = np.unique(lo.astype(np.int64) * n + hi)
-    return key // n, key % n
 
 
 def colour_levels(
@@ -114,34 +102,31 @@ def colour_levels(
         (np.ones(int(inside.sum())), (pa[inside], pb[inside])), shape=(n_coarse, n_coarse)
     )
     region_of_leaf = connected_components(adj, directed=False)[1]
-    region = region_of_leaf[labels]
-    fine = fine_regions(image, region, graph)
-    rgb = image.reshape(-1, 3).astype(np.float64) / 255.0
+    # fine regions: the connected pieces of the fine basins ∩ those regions (a basin can
+    # cross a region's boundary more than once: its pieces are separate regions)
+    fine, n, size, centroid, leaf_of = overlay_pieces(
+        labels, region_of_leaf, fine_basins(image), image
+    )
     flat = fine.ravel()
-    n = int(flat.max()) + 1
-    fa, fb = adjacent_pairs(fine)
+    fa, fb = adjacent_pairs(fine, n)
     if len(fa) == 0:
         return fine.astype(np.int32), 1, fa.astype(np.int32), fb.astype(np.int32), np.zeros(0)
-    size = np.bincount(flat, minlength=n).astype(np.float64)
-    centroid = np.stack([np.bincount(flat, rgb[:, c], n) for c in range(3)], axis=1)
     centroid /= size[:, None]
-    leaf_of = np.zeros(n, np.int64)
-    leaf_of[flat] = labels.ravel()  # a boundary leaf under each fine region (any will do)
     region_of = region_of_leaf[leaf_of]
     # across two COLOUR_BELOW regions the strength is the boundary hierarchy's, which is the
     # same for any leaves on either side (ultrametric)
     across = region_of[fa] != region_of[fb]
     u = np.zeros(len(fa))
     u[across] = alt[tree.lowest_common_ancestor(leaf_of[fa[across]], leaf_of[fb[across]])]
-    # Ward on the fine regions' RGB means, kept inside those regions: a fourth coordinate,
-    # the region's index × a gap wider than any colour merge can cost, puts every merge
-    # across two of them after all merges inside (higra's Ward needs a connected graph)
-    gap = 10.0 * np.sqrt(labels.size)  # gap² / 2 > 3 · pixels, the largest colour merge
-    centroid = np.concatenate([centroid, gap * region_of[:, None].astype(np.float64)], axis=1)
+    # Ward on the fine regions' RGB means, inside each of those regions: only their inner
+    # pairs are candidates (the regions' trees are joined at +inf, never read)
+    inner = ~across
+    ward_parents, ward_alt = ward_linkage(n, fa[inner], fb[inner], centroid, size)
+    w = np.zeros(len(fa))
+    w[inner] = ward_alt[hg.Tree(ward_parents).lowest_common_ancestor(fa[inner], fb[inner])]
+    w /= labels.size
     fine_graph = hg.UndirectedGraph(n)
     fine_graph.add_edges(fa, fb)
-    ward_tree, ward_alt = hg.binary_partition_tree_ward_linkage(fine_graph, centroid, size)
-    w = np.asarray(ward_alt)[ward_tree.lowest_common_ancestor(fa, fb)] / labels.size
     s = np.where(across, u, COLOUR_BELOW * w / (w + WARD_SCALE))
     # made ultrametric by its canonical tree (the minimax strengths; a no-op up to rounding)
     tree_s, alt_s = hg.bpt_canonical(fine_graph, s)

@@ -3,13 +3,19 @@ below COLOUR_BELOW, the boundary hierarchy's cuts unchanged above it."""
 
 from __future__ import annotations
 
+import higra as hg
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from skimage.measure import label
 
 from engine import edges
 from engine.colour_levels import COLOUR_BELOW
 from engine.errors import InputError
 from engine.hierarchy import build_hierarchy
+from engine.pieces import adjacent_pairs, overlay_pieces
+from engine.ward import ward_linkage
 from tests.conftest import small
 from tests.test_hierarchy import check_fields, regions_at
 
@@ -99,3 +105,65 @@ def test_image_must_match_the_map(bad):
     strength = np.random.default_rng(0).random((12, 10)).astype(np.float32)
     with pytest.raises(InputError):
         build_hierarchy(strength, image=bad)
+
+
+# --------------------------------------------------------------------------- compiled parts
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(2, 9),
+    st.integers(2, 9),
+    st.integers(0, 2**31 - 1),
+)
+def test_ward_matches_higras_merge_heights(h, w, seed):
+    """engine.ward gives every grid edge the merge height of higra's Ward tree (random
+    colours: no ties), on a graph cut into two components."""
+    rng = np.random.default_rng(seed)
+    graph = hg.get_4_adjacency_graph((h, w))
+    src, dst = (np.asarray(x) for x in graph.edge_list())
+    n = h * w
+    centroid = rng.random((n, 3))
+    size = rng.integers(1, 50, n).astype(np.float64)
+    parents, alt = ward_linkage(n, src, dst, centroid, size)
+    tree = hg.Tree(parents)
+    assert tree.num_leaves() == n
+    assert np.all(alt[tree.parents()] >= alt)  # non-decreasing towards the root
+    got = alt[tree.lowest_common_ancestor(src, dst)]
+    ref_tree, ref_alt = hg.binary_partition_tree_ward_linkage(graph, centroid, size)
+    want = np.asarray(ref_alt)[ref_tree.lowest_common_ancestor(src, dst)]
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    # two components (left and right halves): their trees join at +inf, nowhere else
+    cut = (src % w < w // 2) == (dst % w < w // 2)
+    parents, alt = ward_linkage(n, src[cut], dst[cut], centroid, size)
+    tree = hg.Tree(parents)
+    between = tree.lowest_common_ancestor(src[~cut], dst[~cut])
+    assert np.all(np.isinf(alt[between]))
+    assert np.all(np.isfinite(alt[tree.lowest_common_ancestor(src[cut], dst[cut])]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 12), st.integers(1, 12), st.integers(0, 2**31 - 1))
+def test_overlay_pieces_are_the_connected_parts_of_both_labellings(h, w, seed):
+    rng = np.random.default_rng(seed)
+    leaves = rng.integers(0, 4, (h, w))
+    region_of_leaf = rng.integers(0, 3, 4)
+    basins = rng.integers(0, 3, (h, w)).astype(np.int32)
+    image = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+    pieces, n, size, rgb, leaf_of = overlay_pieces(leaves, region_of_leaf, basins, image)
+    key = region_of_leaf[leaves] * 3 + basins
+    want = label(key, connectivity=1, background=-1) - 1  # raster order of first pixels
+    assert np.array_equal(pieces, want)
+    assert n == want.max() + 1
+    flat = pieces.ravel()
+    np.testing.assert_array_equal(size, np.bincount(flat, minlength=n))
+    for c in range(3):
+        sums = np.bincount(flat, image[:, :, c].ravel() / 255.0, n)
+        np.testing.assert_allclose(rgb[:, c], sums, rtol=1e-12)
+    assert np.array_equal(region_of_leaf[leaf_of][flat], region_of_leaf[leaves].ravel())
+    a, b = adjacent_pairs(pieces)
+    first = np.r_[pieces[:, :-1].ravel(), pieces[:-1].ravel()]
+    second = np.r_[pieces[:, 1:].ravel(), pieces[1:].ravel()]
+    lo, hi = np.minimum(first, second), np.maximum(first, second)
+    pairs = sorted(set(zip(lo[lo != hi].tolist(), hi[lo != hi].tolist(), strict=True)))
+    assert list(zip(a.tolist(), b.tolist(), strict=True)) == pairs
