@@ -1,10 +1,11 @@
 """Piecewise cubic Bézier fitting of many polylines at once, within a distance tolerance.
 
-A vectorised form of Schneider's algorithm (Graphics Gems, 1990): each span is fitted with
-one cubic by least squares with end tangents estimated from the data, so neighbouring cubics
-share their tangent and join smoothly; a span whose points stray more than ``tolerance`` from
-the curve is split at its worst point. All spans of all polylines are fitted in the same
-numpy pass, round after round. Spans of two points are straight lines.
+Schneider's algorithm (Graphics Gems, 1990): each span is fitted with one cubic by least
+squares with end tangents estimated from the data, so neighbouring cubics share their tangent
+and join smoothly; a span whose points stray more than ``tolerance`` from the curve is split
+at its worst point. Spans of two points are straight lines. Compiled by numba, one polyline
+after another (a vectorised numpy form, every span of every polyline per round, took ≈ 0.3 s
+for the 20 k segments of a fine 1024 px map; this ≈ 0.02 s).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 TANGENT_REACH = 3  # points on each side used to estimate a tangent
 
@@ -32,93 +34,139 @@ class Fit:
     is_line: np.ndarray
 
 
-class _Polylines:
-    """Per-point lookups shared by every round of fitting."""
-
-    def __init__(self, pts: np.ndarray, offsets: np.ndarray, closed: np.ndarray):
-        self.pts = pts
-        lengths = np.diff(offsets)
-        self.chain_of_point = np.repeat(np.arange(lengths.shape[0]), lengths)
-        self.chain_start = offsets[:-1][self.chain_of_point]
-        self.chain_len = lengths[self.chain_of_point]
-        self.closed = np.asarray(closed, dtype=bool)[self.chain_of_point]
-        step = np.r_[0.0, np.hypot(*(pts[1:] - pts[:-1]).T)]
-        step[offsets[:-1]] = 0.0
-        self.cum = np.cumsum(step)
-
-    def tangents(self, idx: np.ndarray) -> np.ndarray:
-        """Unit forward tangent at flat point indices ``idx``, from nearby points."""
-        c0 = self.chain_start[idx]
-        m = self.chain_len[idx]
-        j = idx - c0
-        k = TANGENT_REACH
-        ring = np.maximum(m - 1, 1)
-        closed = self.closed[idx]
-        fwd = np.where(closed, (j + k) % ring, np.minimum(j + k, m - 1))
-        back = np.where(closed, (j - k) % ring, np.maximum(j - k, 0))
-        t = self.pts[c0 + fwd] - self.pts[c0 + back]
-        norm = np.hypot(t[:, 0], t[:, 1])
-        return t / np.maximum(norm, 1e-12)[:, None]
+@njit(cache=True)
+def _tangent(pts, c0, m, closed, j):  # pragma: no cover - compiled
+    """Unit forward tangent at point j of the polyline pts[c0 : c0 + m], from nearby points."""
+    k = TANGENT_REACH
+    if closed:
+        ring = max(m - 1, 1)
+        fwd = (j + k) % ring
+        back = (j - k) % ring
+    else:
+        fwd = min(j + k, m - 1)
+        back = max(j - k, 0)
+    tx = pts[c0 + fwd, 0] - pts[c0 + back, 0]
+    ty = pts[c0 + fwd, 1] - pts[c0 + back, 1]
+    norm = max(np.hypot(tx, ty), 1e-12)
+    return tx / norm, ty / norm
 
 
-def _fit_spans(p: _Polylines, s: np.ndarray, e: np.ndarray, tolerance: float):
-    """Fit one cubic to each span [s, e] (inclusive point indices).
+@njit(cache=True)
+def _fit_span(pts, cum, c0, m, closed, s, e, tol2, out):  # pragma: no cover - compiled
+    """Fit one cubic to points s..e (inclusive) by least squares with fixed end tangents.
 
-    Returns control points (n, 4, 2), whether each fit is within tolerance, and the index of
-    each span's worst point.
+    Writes P0..P3 into ``out`` (4, 2); returns -1 when every point lies within the
+    tolerance (or no inner point is the worst), else the inner point where it strays most.
     """
-    n = s.shape[0]
-    counts = e - s + 1
-    span_of = np.repeat(np.arange(n), counts)
-    first_row = np.r_[0, np.cumsum(counts)[:-1]]
-    idx = s[span_of] + (np.arange(span_of.shape[0]) - first_row[span_of])
-    d = p.pts[idx]
-    total = np.maximum(p.cum[e] - p.cum[s], 1e-12)
-    u = (p.cum[idx] - p.cum[s][span_of]) / total[span_of]
-    p0, p3 = p.pts[s], p.pts[e]
-    t1 = p.tangents(s)
-    t2 = -p.tangents(e)
-    mu = 1.0 - u
-    b0, b1, b2, b3 = mu**3, 3 * u * mu**2, 3 * u**2 * mu, u**3
-    a1 = t1[span_of] * b1[:, None]
-    a2 = t2[span_of] * b2[:, None]
-    tmp = d - (p0[span_of] * (b0 + b1)[:, None] + p3[span_of] * (b2 + b3)[:, None])
-
-    def total_of(x):
-        return np.add.reduceat(x, first_row)
-
-    c00 = total_of((a1 * a1).sum(1))
-    c01 = total_of((a1 * a2).sum(1))
-    c11 = total_of((a2 * a2).sum(1))
-    x0 = total_of((a1 * tmp).sum(1))
-    x1 = total_of((a2 * tmp).sum(1))
+    x0, y0 = pts[s, 0], pts[s, 1]
+    x3, y3 = pts[e, 0], pts[e, 1]
+    t1x, t1y = _tangent(pts, c0, m, closed, s - c0)
+    t2x, t2y = _tangent(pts, c0, m, closed, e - c0)
+    t2x, t2y = -t2x, -t2y
+    total = max(cum[e] - cum[s], 1e-12)
+    c00 = c01 = c11 = r0 = r1 = 0.0
+    for i in range(s, e + 1):
+        u = (cum[i] - cum[s]) / total
+        mu = 1.0 - u
+        b0, b1, b2, b3 = mu * mu * mu, 3.0 * u * mu * mu, 3.0 * u * u * mu, u * u * u
+        a1x, a1y = t1x * b1, t1y * b1
+        a2x, a2y = t2x * b2, t2y * b2
+        tx = pts[i, 0] - (x0 * (b0 + b1) + x3 * (b2 + b3))
+        ty = pts[i, 1] - (y0 * (b0 + b1) + y3 * (b2 + b3))
+        c00 += a1x * a1x + a1y * a1y
+        c01 += a1x * a2x + a1y * a2y
+        c11 += a2x * a2x + a2y * a2y
+        r0 += a1x * tx + a1y * ty
+        r1 += a2x * tx + a2y * ty
     det = c00 * c11 - c01 * c01
-    safe = np.abs(det) > 1e-12
-    alpha1 = np.where(safe, (x0 * c11 - x1 * c01) / np.where(safe, det, 1.0), 0.0)
-    alpha2 = np.where(safe, (c00 * x1 - c01 * x0) / np.where(safe, det, 1.0), 0.0)
-    chord = np.hypot(*(p3 - p0).T)
-    # Schneider's fallback when the solve degenerates or points the handles backwards.
-    bad = (alpha1 < 1e-6 * chord) | (alpha2 < 1e-6 * chord) | ~safe
-    alpha1 = np.where(bad, chord / 3.0, alpha1)
-    alpha2 = np.where(bad, chord / 3.0, alpha2)
-    p1 = p0 + t1 * alpha1[:, None]
-    p2 = p3 + t2 * alpha2[:, None]
-    curve = (
-        p0[span_of] * b0[:, None]
-        + p1[span_of] * b1[:, None]
-        + p2[span_of] * b2[:, None]
-        + p3[span_of] * b3[:, None]
-    )
-    err = ((curve - d) ** 2).sum(1)
-    worst = np.maximum.reduceat(err, first_row)
-    # First row of each span reaching its maximum error: the split point.
-    is_worst = err == worst[span_of]
-    is_worst &= (idx != s[span_of]) & (idx != e[span_of])
-    split = np.full(n, -1, dtype=np.int64)
-    rows = np.flatnonzero(is_worst)
-    split[span_of[rows[::-1]]] = idx[rows[::-1]]
-    ctrl = np.stack([p0, p1, p2, p3], axis=1)
-    return ctrl, worst <= tolerance * tolerance, split
+    chord = np.hypot(x3 - x0, y3 - y0)
+    alpha1 = alpha2 = 0.0
+    safe = abs(det) > 1e-12
+    if safe:
+        alpha1 = (r0 * c11 - r1 * c01) / det
+        alpha2 = (c00 * r1 - c01 * r0) / det
+    # Schneider's fallback when the solve degenerates or points the handles backwards
+    if not safe or alpha1 < 1e-6 * chord or alpha2 < 1e-6 * chord:
+        alpha1 = alpha2 = chord / 3.0
+    x1, y1 = x0 + t1x * alpha1, y0 + t1y * alpha1
+    x2, y2 = x3 + t2x * alpha2, y3 + t2y * alpha2
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = x0, y0, x1, y1
+    out[2, 0], out[2, 1], out[3, 0], out[3, 1] = x2, y2, x3, y3
+    worst = -1.0
+    split = -1
+    for i in range(s, e + 1):
+        u = (cum[i] - cum[s]) / total
+        mu = 1.0 - u
+        b0, b1, b2, b3 = mu * mu * mu, 3.0 * u * mu * mu, 3.0 * u * u * mu, u * u * u
+        dx = x0 * b0 + x1 * b1 + x2 * b2 + x3 * b3 - pts[i, 0]
+        dy = y0 * b0 + y1 * b1 + y2 * b2 + y3 * b3 - pts[i, 1]
+        err = dx * dx + dy * dy
+        # the split is the first inner point of largest error (as numpy's argmax would)
+        if err > worst:
+            worst = err
+            split = i if s < i < e else -1
+        elif err == worst and split < 0 and s < i < e:
+            split = i
+    return -1 if worst <= tol2 else split
+
+
+@njit(cache=True)
+def _fit(pts, offsets, closed, straight, tol2):  # pragma: no cover - compiled
+    n_pts = pts.shape[0]
+    n_chains = offsets.shape[0] - 1
+    # chord length along each polyline (one running sum, as it always was: same rounding)
+    cum = np.zeros(n_pts)
+    at = 0.0
+    c = 0
+    for i in range(1, n_pts):
+        while c < n_chains and offsets[c + 1] <= i:
+            c += 1
+        if i != offsets[c]:
+            at += np.hypot(pts[i, 0] - pts[i - 1, 0], pts[i, 1] - pts[i - 1, 1])
+        cum[i] = at
+    ctrl = np.empty((max(n_pts, 1), 4, 2))
+    is_line = np.zeros(max(n_pts, 1), np.bool_)
+    seg_offsets = np.zeros(n_chains + 1, np.int64)
+    stack = np.empty((max(n_pts, 2), 2), np.int64)
+    k = 0
+    for c in range(n_chains):
+        first, last = offsets[c], offsets[c + 1] - 1
+        m = last - first + 1
+        top = 0
+        if straight[c]:
+            for i in range(last - 1, first - 1, -1):
+                stack[top, 0], stack[top, 1] = i, i + 1
+                top += 1
+        elif closed[c] and m >= 4:
+            mid = first + m // 2
+            stack[0, 0], stack[0, 1] = mid, last
+            stack[1, 0], stack[1, 1] = first, mid
+            top = 2
+        elif last > first:
+            stack[0, 0], stack[0, 1] = first, last
+            top = 1
+        # depth first, left half first: segments come out in chain order
+        while top > 0:
+            top -= 1
+            s, e = stack[top, 0], stack[top, 1]
+            if e - s <= 1:
+                ctrl[k, 0, 0], ctrl[k, 0, 1] = pts[s, 0], pts[s, 1]
+                ctrl[k, 1, 0], ctrl[k, 1, 1] = pts[s, 0], pts[s, 1]
+                ctrl[k, 2, 0], ctrl[k, 2, 1] = pts[e, 0], pts[e, 1]
+                ctrl[k, 3, 0], ctrl[k, 3, 1] = pts[e, 0], pts[e, 1]
+                is_line[k] = True
+                k += 1
+                continue
+            split = _fit_span(pts, cum, first, m, closed[c], s, e, tol2, ctrl[k])
+            if split < 0:
+                is_line[k] = False
+                k += 1
+            else:
+                stack[top, 0], stack[top, 1] = split, e
+                stack[top + 1, 0], stack[top + 1, 1] = s, split
+                top += 2
+        seg_offsets[c + 1] = k
+    return seg_offsets, ctrl[:k].copy(), is_line[:k].copy()
 
 
 def fit_polylines(
@@ -135,48 +183,14 @@ def fit_polylines(
     chord-length parameter, so the curve never strays further from the data than that.
     Polylines flagged in ``straight`` (C,) bool are kept as they are: one line per step.
     """
-    pts = np.asarray(pts, dtype=np.float64)
-    offsets = np.asarray(offsets, dtype=np.int64)
-    closed = np.asarray(closed, dtype=bool)
+    pts = np.ascontiguousarray(pts, dtype=np.float64).reshape(-1, 2)
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
     n_chains = offsets.shape[0] - 1
-    poly = _Polylines(pts, offsets, closed)
-    lengths = np.diff(offsets)
-    straight = np.zeros(n_chains, bool) if straight is None else np.asarray(straight, bool)
-    first, last = offsets[:-1], offsets[1:] - 1
-    split_loop = closed & (lengths >= 4) & ~straight
-    mid = first + lengths // 2
-    fit = ~split_loop & ~straight
-    step_start = np.flatnonzero(straight[poly.chain_of_point])
-    step_start = step_start[~np.isin(step_start, last)]
-    s = np.concatenate([first[fit], first[split_loop], mid[split_loop], step_start])
-    e = np.concatenate([last[fit], mid[split_loop], last[split_loop], step_start + 1])
-    keep = e > s
-    s, e = s[keep], e[keep]
-
-    out_s, out_ctrl, out_line = [], [], []
-    while s.size:
-        is_line = e - s <= 1
-        ctrl, ok, split = _fit_spans(poly, s, e, tolerance)
-        line_ctrl = np.stack([pts[s], pts[s], pts[e], pts[e]], axis=1)
-        ctrl = np.where(is_line[:, None, None], line_ctrl, ctrl)
-        accept = ok | is_line | (split < 0)
-        out_s.append(s[accept])
-        out_ctrl.append(ctrl[accept])
-        out_line.append(is_line[accept])
-        rs, re, rm = s[~accept], e[~accept], split[~accept]
-        s = np.concatenate([rs, rm])
-        e = np.concatenate([rm, re])
-
-    if out_s:
-        s_all = np.concatenate(out_s)
-        ctrl_all = np.concatenate(out_ctrl)
-        line_all = np.concatenate(out_line)
-    else:
-        s_all = np.zeros(0, np.int64)
-        ctrl_all = np.zeros((0, 4, 2))
-        line_all = np.zeros(0, bool)
-    order = np.argsort(s_all, kind="stable")
-    s_all, ctrl_all, line_all = s_all[order], ctrl_all[order], line_all[order]
-    seg_chain = poly.chain_of_point[s_all] if s_all.size else s_all
-    seg_offsets = np.searchsorted(seg_chain, np.arange(n_chains + 1)).astype(np.int64)
-    return Fit(seg_offsets=seg_offsets, ctrl=ctrl_all, is_line=line_all)
+    closed = np.ascontiguousarray(closed, dtype=np.bool_)
+    straight = (
+        np.zeros(n_chains, np.bool_)
+        if straight is None
+        else np.ascontiguousarray(straight, dtype=np.bool_)
+    )
+    seg_offsets, ctrl, is_line = _fit(pts, offsets, closed, straight, float(tolerance) ** 2)
+    return Fit(seg_offsets=seg_offsets, ctrl=ctrl, is_line=is_line)

@@ -4,7 +4,8 @@ Visible edges meeting at a junction whose other edges are hidden are joined into
 first, so curves are not cut where nothing meets. Every chain is fitted with cubic Béziers
 once; a region's path walks its chains (reversed where the region lies on the other side),
 so neighbouring fills share exactly the same curve: no gaps, no overlaps. Holes are separate
-subpaths under the even-odd rule. Everything up to the final string joins is vectorised.
+subpaths under the even-odd rule. The chains are vectorised numpy, the fit and the path text
+compiled (:mod:`engine.bezier`, :mod:`engine.svg_text`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from engine.bezier import Fit, fit_polylines
 from engine.chains import order_chains
 from engine.contour_graph import OUTSIDE, ContourGraph
 from engine.regions import Faces
+from engine.svg_text import fill_paths, outline_paths
 
 DEFAULT_TOLERANCE = 0.5  # px: how far a fitted curve may stray from the crack midpoints
 # Path coordinates are integers in 1/100 px, scaled back by the viewBox (as potrace writes
@@ -172,34 +174,9 @@ def visible_chains(
     )
 
 
-def _numbers(values: np.ndarray) -> list[str]:
-    """Coordinates (px) as integer strings in 1 / UNITS_PER_PX px."""
-    return list(map(str, np.rint(values * UNITS_PER_PX).astype(np.int64).tolist()))
-
-
-def chain_strings(fit: Fit) -> tuple[list[str], list[str], list[str], list[str]]:
-    """Per chain: start point and segments walked forwards, and the same walked backwards."""
-    n = fit.ctrl.shape[0]
-    num = _numbers(fit.ctrl.reshape(-1))
-    x = [num[i * 8 : i * 8 + 8] for i in range(n)]
-    line = fit.is_line.tolist()
-    fwd_seg = [
-        f"L{q[6]} {q[7]}" if ln else f"C{q[2]} {q[3]} {q[4]} {q[5]} {q[6]} {q[7]}"
-        for q, ln in zip(x, line, strict=True)
-    ]
-    rev_seg = [
-        f"L{q[0]} {q[1]}" if ln else f"C{q[4]} {q[5]} {q[2]} {q[3]} {q[0]} {q[1]}"
-        for q, ln in zip(x, line, strict=True)
-    ]
-    offs = fit.seg_offsets.tolist()
-    fwd, rev, fwd_start, rev_start = [], [], [], []
-    for c in range(len(offs) - 1):
-        lo, hi = offs[c], offs[c + 1]
-        fwd.append("".join(fwd_seg[lo:hi]))
-        rev.append("".join(reversed(rev_seg[lo:hi])))
-        fwd_start.append(f"M{x[lo][0]} {x[lo][1]}" if hi > lo else "")
-        rev_start.append(f"M{x[hi - 1][6]} {x[hi - 1][7]}" if hi > lo else "")
-    return fwd, rev, fwd_start, rev_start
+def segment_units(fit: Fit) -> np.ndarray:
+    """(S, 8) int64: every segment's control points in 1 / UNITS_PER_PX px."""
+    return np.rint(fit.ctrl.reshape(-1, 8) * UNITS_PER_PX).astype(np.int64)
 
 
 def region_cycles(
@@ -263,34 +240,22 @@ def to_svg(
     h, w = graph.shape
     chains = visible_chains(graph, f, geometry)
     fit = fit_polylines(chains.pts, chains.offsets, chains.closed, tolerance, chains.is_frame)
-    fwd, rev, fwd_start, rev_start = chain_strings(fit)
+    q = segment_units(fit)
     head = (
         f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{w}" height="{h}" '
         f'viewBox="0 0 {w * UNITS_PER_PX} {h * UNITS_PER_PX}">\n'
     )
-    body: list[str] = []
     if outline:
-        body.append(f'<g fill="none" stroke="#000" stroke-width="{UNITS_PER_PX}">\n')
-        for c in np.flatnonzero(~chains.is_frame).tolist():
-            body.append(f'<path d="{fwd_start[c]}{fwd[c]}"/>\n')
-        body.append("</g>\n")
-        return head + "".join(body) + "</svg>\n"
+        inner = np.flatnonzero(~chains.is_frame)
+        body = outline_paths(q, fit.is_line, fit.seg_offsets, inner)
+        return (
+            head
+            + f'<g fill="none" stroke="#000" stroke-width="{UNITS_PER_PX}">\n'
+            + body
+            + "</g>\n</svg>\n"
+        )
     half_chain, half_rev, trail_start, half_region = region_cycles(chains)
-    hexes = [f"#{r:02x}{g:02x}{b:02x}" for r, g, b in colours.tolist()]
-    regions = half_region.tolist()
-    parts: list[str] = []
-    current = regions[0] if regions else -1
-    for c, r, first, region in zip(
-        half_chain.tolist(), half_rev.tolist(), trail_start.tolist(), regions, strict=True
-    ):
-        if region != current:
-            body.append(f'<path d="{"".join(parts)}Z" fill="{hexes[current]}"/>\n')
-            parts, current = [], region
-        elif first and parts:
-            parts.append("Z")
-        if first:
-            parts.append(rev_start[c] if r else fwd_start[c])
-        parts.append(rev[c] if r else fwd[c])
-    if parts:
-        body.append(f'<path d="{"".join(parts)}Z" fill="{hexes[current]}"/>\n')
-    return head + '<g fill-rule="evenodd">\n' + "".join(body) + "</g>\n</svg>\n"
+    body = fill_paths(
+        q, fit.is_line, fit.seg_offsets, half_chain, half_rev, trail_start, half_region, colours
+    )
+    return head + '<g fill-rule="evenodd">\n' + body + "</g>\n</svg>\n"

@@ -7,11 +7,14 @@ import io
 import numpy as np
 import pytest
 import svgelements as se
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bench.svg_raster import psnr, rasterize
 from engine.bezier import fit_polylines
 from engine.document import apply_event, initial_state, prepare, render_svg, state_faces
 from engine.regions import region_colours, region_label_image
+from engine.svg_text import fill_paths, outline_paths
 from tests.conftest import small
 
 
@@ -102,3 +105,79 @@ def test_bezier_fit_stays_within_tolerance():
         assert d.max() <= 0.5 + 1e-6
         assert (ctrl[1:, 0] == ctrl[:-1, 3]).all()  # consecutive segments join
     assert fit.seg_offsets[2] - fit.seg_offsets[1] == 1  # a straight run is one segment
+
+
+def _reference_fills(q, is_line, seg_offsets, half_chain, half_rev, trail_start, region, rgb):
+    """The path text written plainly in Python, as the writer did before it was compiled."""
+    x = [[str(v) for v in row] for row in q.tolist()]
+
+    def walk(c, rev):
+        lo, hi = seg_offsets[c], seg_offsets[c + 1]
+        if rev:
+            start = f"M{x[hi - 1][6]} {x[hi - 1][7]}" if hi > lo else ""
+            segs = [
+                f"L{x[s][0]} {x[s][1]}"
+                if is_line[s]
+                else f"C{x[s][4]} {x[s][5]} {x[s][2]} {x[s][3]} {x[s][0]} {x[s][1]}"
+                for s in range(hi - 1, lo - 1, -1)
+            ]
+        else:
+            start = f"M{x[lo][0]} {x[lo][1]}" if hi > lo else ""
+            segs = [
+                f"L{x[s][6]} {x[s][7]}"
+                if is_line[s]
+                else f"C{x[s][2]} {x[s][3]} {x[s][4]} {x[s][5]} {x[s][6]} {x[s][7]}"
+                for s in range(lo, hi)
+            ]
+        return start, "".join(segs)
+
+    out, parts = [], []
+    for h in range(len(half_chain)):
+        if h and region[h] != region[h - 1]:
+            out.append(f'<path d="{"".join(parts)}Z" fill="#{bytes(rgb[region[h - 1]]).hex()}"/>\n')
+            parts = []
+        elif trail_start[h] and parts:
+            parts.append("Z")
+        start, segs = walk(half_chain[h], half_rev[h])
+        if trail_start[h]:
+            parts.append(start)
+        parts.append(segs)
+    if parts:
+        out.append(f'<path d="{"".join(parts)}Z" fill="#{bytes(rgb[region[-1]]).hex()}"/>\n')
+    return "".join(out)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 6), st.integers(1, 5))
+def test_compiled_path_text_is_the_plain_formatting(seed, n_chains, n_regions):
+    rng = np.random.default_rng(seed)
+    counts = rng.integers(0, 4, n_chains)
+    seg_offsets = np.r_[0, np.cumsum(counts)]
+    q = rng.integers(-123_456, 10_000_000, (int(seg_offsets[-1]), 8))
+    q[rng.random(q.shape) < 0.1] = 0
+    is_line = rng.random(q.shape[0]) < 0.4
+    n_h = int(rng.integers(1, 12))
+    half_chain = rng.integers(0, n_chains, n_h)
+    half_rev = rng.random(n_h) < 0.5
+    region = np.sort(rng.integers(0, n_regions, n_h))
+    trail_start = (rng.random(n_h) < 0.4) | np.r_[True, region[1:] != region[:-1]]
+    rgb = rng.integers(0, 256, (n_regions, 3)).astype(np.uint8)
+    got = fill_paths(q, is_line, seg_offsets, half_chain, half_rev, trail_start, region, rgb)
+    want = _reference_fills(q, is_line, seg_offsets, half_chain, half_rev, trail_start, region, rgb)
+    assert got == want
+    lines = outline_paths(q, is_line, seg_offsets, np.arange(n_chains))
+    want = "".join(
+        f'<path d="{"".join(_walk_fwd(q, is_line, seg_offsets, c))}"/>\n' for c in range(n_chains)
+    )
+    assert lines == want
+
+
+def _walk_fwd(q, is_line, seg_offsets, c):
+    lo, hi = seg_offsets[c], seg_offsets[c + 1]
+    if hi > lo:
+        yield f"M{q[lo, 0]} {q[lo, 1]}"
+    for s in range(lo, hi):
+        if is_line[s]:
+            yield f"L{q[s, 6]} {q[s, 7]}"
+        else:
+            yield f"C{q[s, 2]} {q[s, 3]} {q[s, 4]} {q[s, 5]} {q[s, 6]} {q[s, 7]}"
