@@ -6,6 +6,10 @@ peak memory; and, side by side, vtracer (defaults) on the same images: paths, pa
 bytes, and PSNR of the rasterised SVG against the image.
 
     .venv/bin/python -m bench.bench_engine [--repeat N] [--no-vtracer]
+
+Times are wall (time.perf_counter) with CPU (time.process_time, all threads) beside: on a
+shared machine the CPU figure is the steadier one. The first prepare of a process also
+loads the compiled (numba) kernels from their cache; every run here is counted.
 """
 
 from __future__ import annotations
@@ -66,11 +70,12 @@ def main() -> None:
     rows = []
     for name in IMAGES:
         img = image_at(name)
-        times = []
+        times, cpu = [], []
         for _ in range(args.repeat):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             base = prepare(img)
             times.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
         state = initial_state(base)
         lam_times, event_times = [], []
         forced = state.content.forced
@@ -86,8 +91,9 @@ def main() -> None:
             f"{base.graph.n_edges} edges"
         )
         print(
-            f"  prepare median {statistics.median(times):.3f} s (runs: "
-            + ", ".join(f"{t:.3f}" for t in times)
+            f"  prepare median {statistics.median(times):.3f} s wall, "
+            f"{statistics.median(cpu):.3f} s CPU (runs: "
+            + ", ".join(f"{t:.3f}/{c:.3f}" for t, c in zip(times, cpu, strict=True))
             + ")"
         )
         print(
@@ -96,11 +102,12 @@ def main() -> None:
         )
         for lam in LAMBDAS:
             st, _, _ = apply_event(base, state, "threshold.set", {"lambda": lam})
-            svg_times = []
+            svg_times, svg_cpu = [], []
             for _ in range(args.repeat):
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 svg = render_svg(base, st)
                 svg_times.append(time.perf_counter() - t)
+                svg_cpu.append(time.process_time() - c)
             f = state_faces(base, st)
             got = rasterize(svg, img.shape[1], img.shape[0])
             paths, nodes, size = svg_stats(svg)
@@ -108,7 +115,8 @@ def main() -> None:
             rows.append((name, f"brushgraph λ={lam}", paths, nodes, size, q))
             print(
                 f"  λ={lam}: {f.n_regions} regions, "
-                f"svg {statistics.median(svg_times) * 1e3:.0f} ms,"
+                f"svg {statistics.median(svg_times) * 1e3:.0f} ms wall "
+                f"({statistics.median(svg_cpu) * 1e3:.0f} CPU),"
                 f" {paths} paths, {nodes} nodes, {size / 1024:.0f} KiB, PSNR {q:.2f} dB"
             )
         if not args.no_vtracer:
