@@ -76,12 +76,15 @@ def segment_axes(
     dist = thinning.distance_transform(mask)
     if progress:
         progress(0.3, "thinning ridge sets")
-    axis, _ = thinning.thin(thinning.ridge_set(dist))
     if cover_scale is not None:
+        axis, _ = thinning.thin(thinning.ridge_set(dist))
         axis, dist = _cover_residuals(mask, axis, dist, cover_scale, min_residual)
+        pts = np.argwhere(axis)
+    else:
+        pts, _ = thinning.thin_points(thinning.ridge_set(dist))
     if progress:
         progress(0.45, "tracing ridge points")
-    pts, chain = tokens.trace_chains(axis)
+    pts, chain = tokens.trace_points(pts, mask.shape[0])
     rows, cols = pts[:, 0], pts[:, 1]
     k = owner[rows, cols].astype(np.int64)
     width_px = np.maximum(2 * dist[rows, cols] - 1, 1.0).astype(np.float64)

@@ -99,7 +99,21 @@ def thin(mask: np.ndarray) -> tuple[np.ndarray, int]:
     neighbours of its own is cut off (that arm becomes its own axis, one pixel away) and thinning
     resumes. Returns (thinned (H, W) bool, number of such cuts).
     """
-    h, w = mask.shape
+    m, _, cuts = _thin(mask)
+    return m[1:-1, 1:-1].copy(), cuts
+
+
+def thin_points(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """:func:`thin`, returning the points of the thinned set instead of a mask: (N, 2) int64
+    (row, col) in raster order, and the number of cuts (what ``tokens.trace_points`` takes;
+    spares a pass over the mask)."""
+    _, pts, cuts = _thin(mask)
+    return pts - 1, cuts
+
+
+def _thin(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Thinning on a copy padded by one pixel: (padded mask, its points (N, 2) in raster order,
+    cuts)."""
     m = np.pad(mask.astype(bool), 1)
     cuts = 0
     while True:
@@ -108,7 +122,7 @@ def thin(mask: np.ndarray) -> tuple[np.ndarray, int]:
         deg = DEGREE[_codes(m, pts[:, 0], pts[:, 1])]
         crowded = pts[deg >= 4]
         if len(crowded) == 0:
-            return m[1:-1, 1:-1].copy(), cuts
+            return m, pts, cuts
         for y, x in crowded:  # rare: a handful per image, in raster order
             if not m[y, x] or DEGREE[_code_at(m, y, x)] < 4:
                 continue

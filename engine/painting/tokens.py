@@ -22,10 +22,8 @@ ORPHAN, SEED, LINE, BRANCH = 0, 1, 2, 3
 _RING16 = np.zeros((5, 5), np.float32)
 _RING16[[0, -1], :] = 1
 _RING16[:, [0, -1]] = 1
-_WINDOW = [(dy, dx) for dy in range(-2, 3) for dx in range(-2, 3) if (dy, dx) > (0, 0)]
-_WIN_Y = np.array([dy for dy, _ in _WINDOW], np.int64)
-_WIN_X = np.array([dx for _, dx in _WINDOW], np.int64)
-_WIN_W = np.array([np.hypot(dy, dx) for dy, dx in _WINDOW])
+# Length of each offset of the 5x5 window (the links' weights along a chain).
+_WEIGHTS = np.array([[np.hypot(dy, dx) for dx in range(-2, 3)] for dy in range(-2, 3)])
 
 
 def classify(ridge: np.ndarray) -> np.ndarray:
@@ -47,43 +45,37 @@ def trace_chains(ridge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     one point (orphans). Returns points (N, 2) int (row, col) in chain order and chain (N,) int
     ids, ascending, chains numbered by their first point in raster order.
     """
-    pts = np.argwhere(ridge)
+    return trace_points(np.argwhere(ridge), ridge.shape[0])
+
+
+def trace_points(pts: np.ndarray, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`trace_chains` from the ridge points themselves: pts (N, 2) int (row, col) in
+    raster order on a canvas of ``height`` rows (what ``thinning.thin_points`` returns)."""
     n = len(pts)
     if n == 0:
         return np.zeros((0, 2), np.int64), np.zeros(0, np.int64)
-    h, w = ridge.shape
-    index = np.full((h + 4, w + 4), -1, np.int64)
-    index[pts[:, 0] + 2, pts[:, 1] + 2] = np.arange(n)
-    branch = classify(ridge)[pts[:, 0], pts[:, 1]] >= BRANCH
+    ys = np.ascontiguousarray(pts[:, 0], dtype=np.int64)
+    xs = np.ascontiguousarray(pts[:, 1], dtype=np.int64)
     # Links, components, each chain's start (fewest links, then lowest index: raster order)
-    # and the path length from it (Dijkstra), in compiled loops.
-    indptr, nbr, wt = _kernels.chain_graph(pts, index, branch, _WIN_Y, _WIN_X, _WIN_W)
-    comp, dist = _kernels.components_and_distances(indptr, nbr, wt)
-    ncomp = int(comp.max()) + 1
-    degree = np.diff(indptr)
+    # and the path length from it (Dijkstra), in compiled loops working on the points only
+    # (the canvas of all segments is 8x the image at 150 levels, the points 3 % of it).
+    branch, indptr, nbr, wt = _kernels.window_graph(ys, xs, int(height), _WEIGHTS)
+    comp, dist, size, min_deg = _kernels.components_and_lengths(indptr, nbr, wt)
+    ncomp = len(size)
     # Closed loops (no point with fewer links than a line interior) go by angle instead.
-    min_deg = np.full(ncomp, np.iinfo(np.int64).max)
-    np.minimum.at(min_deg, comp, degree)
-    size = np.bincount(comp, minlength=ncomp)
     loop = (min_deg >= 4) & ~np.bincount(comp, weights=branch, minlength=ncomp).astype(bool)
     loop &= size >= 8
-    key = dist.copy()
+    key = dist
     if loop.any():
         cy = np.bincount(comp, pts[:, 0], ncomp) / size
         cx = np.bincount(comp, pts[:, 1], ncomp) / size
         ang = np.arctan2(pts[:, 0] - cy[comp], pts[:, 1] - cx[comp])
         in_loop = loop[comp]
         key[in_loop] = ang[in_loop]
-    order = np.lexsort((np.arange(n), key, comp))
-    # Number chains by their first point in raster order (deterministic, independent of csgraph).
-    head = np.ones(n, bool)
-    head[1:] = comp[order][1:] != comp[order][:-1]
-    rank = np.empty(ncomp, np.int64)
-    heads = order[head]
-    rank[comp[heads]] = np.argsort(np.argsort(heads, kind="stable"), kind="stable")
-    chain = rank[comp[order]]
-    final = np.lexsort((np.arange(n), chain))
-    return pts[order][final], chain[final]
+    # By component, then key, then raster order; chains numbered by their first point in
+    # raster order (deterministic).
+    order, chain = _kernels.chain_order(comp, key, ncomp)
+    return pts[order], chain
 
 
 def split_chains(points: np.ndarray, chain: np.ndarray) -> list[np.ndarray]:
