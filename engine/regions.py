@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
@@ -72,15 +73,27 @@ def region_label_image(leaf_labels: np.ndarray, f: Faces) -> np.ndarray:
     return f.leaf_region[leaf_labels]
 
 
-def leaf_colour_sums(image: np.ndarray, leaf_labels: np.ndarray, n_leaves: int):
-    """Per-leaf RGB sums (L, 3) float64 and pixel counts (L,) float64 of ``image`` (H, W, 3)."""
-    flat = leaf_labels.reshape(-1)
-    counts = np.bincount(flat, minlength=n_leaves).astype(np.float64)
-    sums = np.stack(
-        [
-            np.bincount(flat, weights=image[:, :, c].reshape(-1), minlength=n_leaves)
-            for c in range(3)
-        ],
-        axis=1,
-    )
+@njit(cache=True)
+def _colour_sums(image, labels, n):  # pragma: no cover - compiled
+    sums = np.zeros((n, 3))
+    counts = np.zeros(n)
+    h, w = labels.shape
+    for i in range(h):
+        for j in range(w):
+            k = labels[i, j]
+            counts[k] += 1.0
+            for c in range(3):
+                sums[k, c] += image[i, j, c]
     return sums, counts
+
+
+def leaf_colour_sums(image: np.ndarray, leaf_labels: np.ndarray, n_leaves: int):
+    """Per-leaf RGB sums (L, 3) float64 and pixel counts (L,) float64 of ``image`` (H, W, 3).
+
+    (Sums of integers, exact in float64 in any order; one compiled pass instead of three
+    bincounts over strided channel views.)
+    """
+    labels = np.ascontiguousarray(leaf_labels).reshape(image.shape[:2])
+    if labels.size and (int(labels.min()) < 0 or int(labels.max()) >= n_leaves):
+        raise ValueError(f"leaf labels must lie in 0..{n_leaves - 1}")
+    return _colour_sums(np.ascontiguousarray(image, dtype=np.uint8), labels, int(n_leaves))
