@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
+from engine.chains import order_chains
 from engine.contour_graph import OUTSIDE, trace_contours
 from engine.document import apply_event, initial_state, prepare, state_faces
 from engine.regions import faces
@@ -186,3 +187,32 @@ def test_faces_respect_forced_marks():
     a, b = g.edge_regions[weakest]
     if f.visible[weakest]:
         assert f.leaf_region[a] != f.leaf_region[b]
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.permutations(list(range(24))), st.lists(st.integers(1, 6), min_size=24, max_size=24))
+def test_order_chains_walks_every_list_and_cycle(perm, cuts):
+    """Random lists and cycles: each chain is walked in link order, a cycle from its lowest
+    element, chains in order of their last element, every element once."""
+    succ = np.full(len(perm), -1, np.int64)
+    groups, i = [], 0
+    for k, length in enumerate(cuts):
+        if i >= len(perm):
+            break
+        g = perm[i : i + length]
+        i += length
+        for a, b in zip(g[:-1], g[1:], strict=True):
+            succ[a] = b
+        if k % 3 == 0:  # every third group is a cycle, cut before its lowest element
+            succ[g[-1]] = g[0]
+            low = g.index(min(g))
+            g = g[low:] + g[:low]
+        groups.append((g, k % 3 == 0))
+    groups.sort(key=lambda gc: gc[0][-1])
+    seq, is_start, is_cycle = order_chains(succ)
+    assert seq.tolist() == [x for g, _ in groups for x in g]
+    assert (
+        np.flatnonzero(is_start).tolist()
+        == np.cumsum([0] + [len(g) for g, _ in groups])[:-1].tolist()
+    )
+    assert is_cycle.tolist() == [c for _, c in groups]
