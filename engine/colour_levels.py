@@ -31,6 +31,7 @@ from scipy.sparse.csgraph import connected_components
 
 from engine.pieces import adjacent_pairs, overlay_pieces
 from engine.ward import ward_linkage
+from engine.watershed import watershed_labels
 
 COLOUR_BELOW = 0.5  # λ below which regions split by colour; under the BSDS500 best λ (≈ 0.63)
 FINE_SIDE = 512  # px, longest side at which the fine gradient is taken
@@ -60,18 +61,11 @@ def fine_basins(image: np.ndarray) -> np.ndarray:
     gx = cv2.Sobel(lab, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(lab, cv2.CV_32F, 0, 1, ksize=3)
     magnitude = np.sqrt((gx * gx + gy * gy).sum(axis=2))
-    graph = _small_graph(magnitude.shape)
-    basins = np.asarray(hg.labelisation_watershed(graph, grid_edge_weights(magnitude)))
+    basins = watershed_labels(grid_edge_weights(magnitude), magnitude.shape)
     basins = basins.reshape(magnitude.shape).astype(np.int32)
     if scale < 1.0:
         basins = cv2.resize(basins, (w, h), interpolation=cv2.INTER_NEAREST)
     return basins
-
-
-def _small_graph(shape: tuple[int, int]):
-    from engine.hierarchy import _grid_graph  # cached per shape
-
-    return _grid_graph((int(shape[0]), int(shape[1])))
 
 
 def colour_levels(
@@ -87,7 +81,8 @@ def colour_levels(
 
     ``image`` (H, W, 3) uint8 RGB; ``labels`` (H, W) the boundary hierarchy's leaves,
     ``pairs`` its adjacent leaf pairs (a, b, λ strength), ``parents`` and ``altitudes`` its
-    tree (altitudes in λ units); ``graph`` the (H, W) 4-adjacency graph; ``min_area``: no
+    tree (altitudes in λ units); ``graph`` the (H, W) 4-adjacency graph (no longer used: the
+    fine watershed runs on :mod:`engine.watershed`'s grid); ``min_area``: no
     leaf smaller than this many pixels (as the boundary hierarchy's). Returns (labels
     (H, W) int32, n_leaves, pair_a int32, pair_b int32, pair_strength float64), the pairs
     sorted, as :class:`engine.hierarchy.Hierarchy` has them.

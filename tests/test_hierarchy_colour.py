@@ -13,9 +13,10 @@ from skimage.measure import label
 from engine import edges
 from engine.colour_levels import COLOUR_BELOW
 from engine.errors import InputError
-from engine.hierarchy import build_hierarchy
+from engine.hierarchy import build_hierarchy, grid_edge_weights
 from engine.pieces import adjacent_pairs, overlay_pieces
 from engine.ward import ward_linkage
+from engine.watershed import higra_rag, watershed_labels
 from tests.conftest import small
 from tests.test_hierarchy import check_fields, regions_at
 
@@ -167,3 +168,29 @@ def test_overlay_pieces_are_the_connected_parts_of_both_labellings(h, w, seed):
     lo, hi = np.minimum(first, second), np.maximum(first, second)
     pairs = sorted(set(zip(lo[lo != hi].tolist(), hi[lo != hi].tolist(), strict=True)))
     assert list(zip(a.tolist(), b.tolist(), strict=True)) == pairs
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 10), st.integers(1, 10), st.integers(0, 2**31 - 1), st.booleans())
+def test_grid_watershed_and_region_graph_are_higras(h, w, seed, from_pixels):
+    """engine.watershed gives higra's labels, region numbering and edge numbering, on
+    weights with plateaus and ties (few distinct values) — where the order of the streams
+    and of the search decides the result."""
+    if h * w < 2:
+        return
+    rng = np.random.default_rng(seed)
+    graph = hg.get_4_adjacency_graph((h, w))
+    if from_pixels:
+        weights = grid_edge_weights(rng.integers(0, 4, (h, w)).astype(np.float64))
+    else:
+        weights = rng.integers(0, 3, graph.num_edges()).astype(np.float64)
+    want = np.asarray(hg.labelisation_watershed(graph, weights)).ravel()
+    assert np.array_equal(watershed_labels(weights, (h, w)), want)
+    labels = rng.integers(0, 3, h * w)
+    ref = hg.make_region_adjacency_graph_from_labelisation(graph, labels)
+    rag = higra_rag(graph, labels)
+    assert rag.num_vertices() == ref.num_vertices()
+    for got, exp in zip(rag.edge_list(), ref.edge_list(), strict=True):
+        assert np.array_equal(got, exp)
+    for get in (hg.CptRegionAdjacencyGraph.get_vertex_map, hg.CptRegionAdjacencyGraph.get_edge_map):
+        assert np.array_equal(np.asarray(get(rag)), np.asarray(get(ref)))
