@@ -49,68 +49,64 @@ def fill_enclosed(m, boxes):  # pragma: no cover - compiled
 
     m: (H, W) bool (not modified); boxes: (K, 4) int64 (row0, row1, col0, col1), disjoint.
     Returns the filled mask.
+
+    Only the spans between each row's and each column's first and last true pixel can hold
+    such a pixel (and its runs), so after one pass for the spans the work stays inside them:
+    most boxes of a packed canvas are sparse.
     """
     out = m.copy()
-    big = 1
+    big_r = big_c = big = 1
     for b in range(boxes.shape[0]):
-        big = max(big, (boxes[b, 1] - boxes[b, 0]) * (boxes[b, 3] - boxes[b, 2]))
-    h_ok = np.zeros(big, np.bool_)
-    v_ok = np.zeros(big, np.bool_)
-    run_h = np.zeros(big, np.bool_)
+        hh, ww = boxes[b, 1] - boxes[b, 0], boxes[b, 3] - boxes[b, 2]
+        big_r, big_c, big = max(big_r, hh), max(big_c, ww), max(big, hh * ww)
+    left = np.empty(big_r, np.int64)
+    right = np.empty(big_r, np.int64)
+    top = np.empty(big_c, np.int64)
+    bottom = np.empty(big_c, np.int64)
+    run_h = np.zeros(big, np.bool_)  # vertical false run enclosed left and right throughout
     for b in range(boxes.shape[0]):
         r0, r1, c0, c1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
         hh, ww = r1 - r0, c1 - c0
-        for i in range(hh):  # enclosed left and right
-            seen = False
+        top[:ww] = hh
+        bottom[:ww] = -1
+        for i in range(hh):  # first and last true pixel of every row and column
+            left[i], right[i] = ww, -1
             for j in range(ww):
                 if m[r0 + i, c0 + j]:
-                    seen = True
-                h_ok[i * ww + j] = seen
-            seen = False
-            for j in range(ww - 1, -1, -1):
-                if m[r0 + i, c0 + j]:
-                    seen = True
-                h_ok[i * ww + j] = h_ok[i * ww + j] and seen and not m[r0 + i, c0 + j]
-        for j in range(ww):  # enclosed above and below
-            seen = False
-            for i in range(hh):
-                if m[r0 + i, c0 + j]:
-                    seen = True
-                v_ok[i * ww + j] = seen
-            seen = False
-            for i in range(hh - 1, -1, -1):
-                if m[r0 + i, c0 + j]:
-                    seen = True
-                v_ok[i * ww + j] = v_ok[i * ww + j] and seen and not m[r0 + i, c0 + j]
-        for j in range(ww):  # vertical false runs: all enclosed left and right?
-            i = 0
-            while i < hh:
+                    if left[i] == ww:
+                        left[i] = j
+                    right[i] = j
+                    if top[j] == hh:
+                        top[j] = i
+                    bottom[j] = i
+        for j in range(ww):  # vertical false runs inside the column's span
+            i = top[j] + 1
+            while i < bottom[j]:
                 if m[r0 + i, c0 + j]:
                     i += 1
                     continue
                 e = i
                 ok = True
-                while e < hh and not m[r0 + e, c0 + j]:
-                    ok = ok and h_ok[e * ww + j]
+                while not m[r0 + e, c0 + j]:  # ends at a true pixel: bottom[j] is one
+                    ok = ok and left[e] < j < right[e]
                     e += 1
                 for q in range(i, e):
                     run_h[q * ww + j] = ok
                 i = e
-        for i in range(hh):  # horizontal false runs: all enclosed above and below?
-            j = 0
-            while j < ww:
+        for i in range(hh):  # horizontal false runs inside the row's span
+            j = left[i] + 1
+            while j < right[i]:
                 if m[r0 + i, c0 + j]:
                     j += 1
                     continue
                 e = j
                 ok = True
-                while e < ww and not m[r0 + i, c0 + e]:
-                    ok = ok and v_ok[i * ww + e]
+                while not m[r0 + i, c0 + e]:
+                    ok = ok and top[e] < i < bottom[e]
                     e += 1
-                if ok:
+                if ok:  # every pixel enclosed above and below, and left and right (in span)
                     for q in range(j, e):
-                        p = i * ww + q
-                        if h_ok[p] and v_ok[p] and run_h[p]:
+                        if run_h[i * ww + q]:
                             out[r0 + i, c0 + q] = True
                 j = e
     return out
@@ -264,7 +260,8 @@ def thin_sweeps(m, removable):  # pragma: no cover - compiled
     place): north, south, east, west border points in turn, each side's pass over the four
     2x2 sub-lattices, removing the points whose neighbourhood code is ``removable``; repeated
     until a sweep removes nothing. Points of one sub-lattice are never neighbours, so removing
-    them one by one is the same as removing them at once."""
+    them one by one is the same as removing them at once. Returns the points left (ys, xs)
+    in raster order."""
     ys, xs = np.nonzero(m)
     n = ys.shape[0]
     border = np.zeros(n, np.bool_)
@@ -295,7 +292,7 @@ def thin_sweeps(m, removable):  # pragma: no cover - compiled
                         if removable[code]:
                             m[y, x] = False
                             changed = True
-    return m
+    return ys[:n].copy(), xs[:n].copy()
 
 
 @njit(cache=True)

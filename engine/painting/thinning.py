@@ -117,8 +117,8 @@ def _thin(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     m = np.pad(mask.astype(bool), 1)
     cuts = 0
     while True:
-        _kernels.thin_sweeps(m, REMOVABLE)
-        pts = np.argwhere(m)
+        ys, xs = _kernels.thin_sweeps(m, REMOVABLE)
+        pts = np.stack([ys, xs], 1)
         deg = DEGREE[_codes(m, pts[:, 0], pts[:, 1])]
         crowded = pts[deg >= 4]
         if len(crowded) == 0:
