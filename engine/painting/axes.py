@@ -50,7 +50,11 @@ def segment_axes(
     each point (else zeros). Returns the points of every chain, chains ordered by segment.
     """
     h, w = labels.shape
-    ids = np.unique(labels)
+    top = int(labels.max()) if labels.size else 0
+    if 0 <= labels.min() and top <= 4 * labels.size:  # ids present, by counting (no sort)
+        ids = np.flatnonzero(np.bincount(labels.ravel(), minlength=top + 1))
+    else:
+        ids = np.unique(labels)
     ids = ids[ids > 0]
     if len(ids) == 0:
         e = np.zeros(0, np.int64)
@@ -96,17 +100,14 @@ def segment_axes(
         1,
     ).astype(np.float64)
     if rgb is not None:
-        seg_mean = (
-            np.stack(
-                [
-                    np.bincount(packed_labels.ravel(), image[..., c].ravel(), len(ids) + 1)
-                    for c in range(3)
-                ],
-                1,
-            )[1:]
-            / np.maximum(np.bincount(packed_labels.ravel(), minlength=len(ids) + 1)[1:], 1)[:, None]
-        )
-        colors = _segment_box_colors(canvas, rgb, rows, cols, width_px / 2, seg_mean[k])
+        colors = _segment_box_colors(canvas, rgb, rows, cols, width_px / 2)
+        bare = np.isnan(colors[:, 0])
+        if bare.any():  # rare: the segment's mean colour instead
+            flat = packed_labels.ravel()
+            count = np.maximum(np.bincount(flat, minlength=len(ids) + 1), 1)
+            for c in range(3):
+                mean = np.bincount(flat, image[..., c].ravel(), len(ids) + 1) / count
+                colors[bare, c] = mean[1:][k[bare]]
     else:
         colors = np.zeros((len(rows), 3))
     # Smoothing may push an axis point just past the image edge: keep it on the canvas.
@@ -131,14 +132,14 @@ def _segment_box_colors(
     rows: np.ndarray,
     cols: np.ndarray,
     radius: np.ndarray,
-    fallback: np.ndarray,
 ) -> np.ndarray:
     """Mean colour of the segment's own pixels in a box around each point (thesis 6.2).
 
     The box is the square inscribed in the point's disc (half side radius / sqrt 2); only pixels
     of the point's segment count (hole filling may have made the disc cover other segments, a
-    helmet inside a dark background, say), and a box with none of them takes the segment's mean.
-    inside (Hc, Wc) bool and rgb (Hc, Wc, 3) are the packed canvas; returns (n, 3) float64.
+    helmet inside a dark background, say); a box with none of them gets NaN (the caller takes
+    the segment's mean). inside (Hc, Wc) bool and rgb (Hc, Wc, 3) are the packed canvas;
+    returns (n, 3) float64.
     """
     hc, wc = inside.shape
     half = np.floor(radius / np.sqrt(2.0)).astype(np.int64)
@@ -149,7 +150,7 @@ def _segment_box_colors(
     count, out = _kernels.box_sums(inside, rgb, r0, r1, c0, c1)
     ok = count > 0
     out[ok] /= count[ok][:, None]
-    out[~ok] = fallback[~ok]
+    out[~ok] = np.nan
     return out
 
 

@@ -132,7 +132,11 @@ def _strokes(
 def _background(image: np.ndarray, config: PaintConfig) -> tuple[int, int, int]:
     if config.ground is not None:
         return config.ground
-    mean = image.reshape(-1, 3).mean(0)
+    # The channel sums are whole numbers, exact in float64, so this is the mean to the last bit
+    # (in one SIMD pass instead of numpy's strided reduction).
+    total = cv2.sumElems(np.ascontiguousarray(image))
+    n = image.shape[0] * image.shape[1]
+    mean = [total[0] / n, total[1] / n, total[2] / n]
     return (int(round(mean[0])), int(round(mean[1])), int(round(mean[2])))
 
 
@@ -162,7 +166,8 @@ def paint(
         labels = segmentation.segment_luminance(
             image, config.levels, config.min_intensity, config.min_region
         )
-    made = strokes_from_labels(image, labels, config, 0, progress, _background(image, config))
+    ground = _background(image, config)
+    made = strokes_from_labels(image, labels, config, 0, progress, ground)
     if config.source == "regions":  # report the caller's own region ids
         made = [
             Stroke.make(s.points, s.widths, s.color, s.layer, int(values[s.segment - 1]))
@@ -170,7 +175,7 @@ def paint(
         ]
     if progress:
         progress(1.0, f"{len(made)} strokes")
-    return StrokeList(w, h, _background(image, config), tuple(made))
+    return StrokeList(w, h, ground, tuple(made))
 
 
 def _check_labels(
