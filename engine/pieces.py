@@ -34,19 +34,26 @@ def _union(parent, p, q):  # pragma: no cover - compiled
         parent[a] = b
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pieces(leaves, region_of_leaf, basins, image):  # pragma: no cover - compiled
     h, w = leaves.shape
-    parent = np.arange(h * w)
+    parent = np.empty(h * w, np.int64)
+    region = np.empty(w, np.int64)  # the row above's regions, then this row's
     for i in range(h):
         for j in range(w):
             p = i * w + j
             r = region_of_leaf[leaves[i, j]]
             b = basins[i, j]
-            if j > 0 and basins[i, j - 1] == b and region_of_leaf[leaves[i, j - 1]] == r:
-                _union(parent, p, p - 1)
-            if i > 0 and basins[i - 1, j] == b and region_of_leaf[leaves[i - 1, j]] == r:
-                _union(parent, p, p - w)
+            # joined to the left neighbour: share its root (found when that was linked)
+            if j > 0 and basins[i, j - 1] == b and region[j - 1] == r:
+                parent[p] = parent[p - 1]
+                if i > 0 and basins[i - 1, j] == b and region[j] == r:
+                    _union(parent, p, p - w)
+            elif i > 0 and basins[i - 1, j] == b and region[j] == r:
+                parent[p] = _find(parent, p - w)
+            else:
+                parent[p] = p
+            region[j] = r
     out = np.empty((h, w), np.int64)
     piece = np.empty(h * w, np.int64)
     n = 0
