@@ -31,6 +31,10 @@ COMPILE_FROM = 300  # paths: from here on the local search runs compiled (numba)
 K3 = 8  # neighbours tried at each step of a 3-opt move in the first descent ...
 K3_KICK = 4  # ... and in the repairs after kicks (cheaper repairs: more kicks for the effort)
 KICK_RUN = 3  # longest run of paths a double-bridge kick moves
+# the cyclic search (devices._ils), for reversible paths from COMPILE_FROM on:
+CYCLE_KICK_RUN = 12  # kicks move runs of up to 3 paths, half of them up to this many
+KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
+K3_CYCLE_KICK = 0  # no 3-opt in its repairs: more kicks for the effort did as well
 
 
 def budget_for(n: int) -> int:
@@ -45,6 +49,14 @@ def budget_for(n: int) -> int:
     if n >= COMPILE_FROM:
         return int(min(9_000_000, 9_000 * n, max(4_500_000, 4_500_000 * (10_000 / n) ** 0.4)))
     return int(8_000 + 40 * n)
+
+
+def cycle_budget_for(n: int) -> int:
+    """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on): 14 M
+    evaluations up to 2,000 paths, 14 M x (2,000 / n)^0.75 above (4.2 M for 10,000), since
+    its moves write more positions the longer the order; about 1 s of CPU on the 2-core
+    machine for 1,200-10,000 paths."""
+    return int(min(14_000_000, 14_000_000 * (2_000 / n) ** 0.75))
 
 
 @dataclass(frozen=True)
@@ -185,10 +197,23 @@ def order_paths(
     m_order, m_reverse = greedy_matching(pts, nb, reversible, origin, fast)
     if travel_length(starts, ends, m_order, m_reverse, origin) < greedy:
         order, reverse = m_order, m_reverse
+    cyclic = reversible and fast
     if max_evaluations is None:
-        max_evaluations = budget_for(n)
+        max_evaluations = cycle_budget_for(n) if cyclic else budget_for(n)
     evals = 0
-    if n >= 3 and max_evaluations > 0:
+    if cyclic and max_evaluations > 0:
+        order, reverse, evals = _improve_cycle(
+            starts,
+            ends,
+            np.ascontiguousarray(nb[:, :neighbours]),
+            order,
+            reverse,
+            origin,
+            max_evaluations,
+            n * 1009 + 1,
+            time_budget,
+        )
+    elif n >= 3 and max_evaluations > 0:
         order, reverse, evals = _improve(
             starts,
             ends,
@@ -242,3 +267,59 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
         )
         chunk += 1
     return (ent[1:] >> 1).astype(np.intp), (ent[1:] & 1).astype(bool), evals
+
+
+def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, time_budget):
+    """Run the iterated 2-opt / Or-opt / 3-opt of :mod:`devices._ils` (paths reversible):
+    the order closed into a cycle through a dummy item (its end points: the tool's start,
+    id 2n, and a free end, id 2n + 1), read back into an open order from the dummy."""
+    from devices import _ils
+
+    n = len(starts)
+    m = n + 1
+    t = np.empty(m, np.int64)
+    t[0] = 2 * n + 1  # the dummy, entered by its free end, left at the tool's start
+    t[1:] = 2 * np.asarray(order, np.int64) + np.asarray(reverse, bool)
+    pos = np.empty(m, np.int64)
+    pos[t >> 1] = np.arange(m)
+    X = np.empty(2 * m)
+    Y = np.empty(2 * m)
+    X[0 : 2 * n : 2], Y[0 : 2 * n : 2] = starts[:, 0], starts[:, 1]
+    X[1 : 2 * n : 2], Y[1 : 2 * n : 2] = ends[:, 0], ends[:, 1]
+    X[2 * n :], Y[2 * n :] = origin[0], origin[1]
+    k = nb.shape[1]
+    nb2 = np.full((2 * m, k), -1, np.int64)
+    nb2[: 2 * n] = nb
+    near = np.argsort(np.hypot(X[: 2 * n] - origin[0], Y[: 2 * n] - origin[1]), kind="stable")
+    nb2[2 * n, : min(k, 2 * n)] = near[:k]  # the free end has no neighbours: it is everywhere
+    improve = _ils.compiled()
+    t_end = None if time_budget is None else time.perf_counter() + time_budget
+    evals = chunk = 0
+    chunk_evals = max(50_000, max_evals // 20)
+    while evals < max_evals:  # in chunks, so that the optional wall-clock budget can stop it
+        if chunk and t_end is not None and time.perf_counter() > t_end:
+            break
+        limit = max_evals if t_end is None else min(max_evals, evals + chunk_evals)
+        evals, _, _ = improve(
+            t,
+            pos,
+            X,
+            Y,
+            nb2,
+            True,
+            evals,
+            limit,
+            seed + chunk,
+            CYCLE_KICK_RUN,
+            KICK_TOURNEY,
+            K3,
+            K3_CYCLE_KICK,
+            chunk == 0,
+        )
+        chunk += 1
+    d0 = pos[n]
+    if t[d0] == 2 * n + 1:  # read forward from the dummy
+        seq = np.roll(t, -d0)[1:]
+    else:  # entered at the tool's start: read backward, every path flipped
+        seq = (np.roll(t, -d0 - 1)[::-1] ^ 1)[1:]
+    return (seq >> 1).astype(np.intp), (seq & 1).astype(bool), int(evals)

@@ -1,0 +1,629 @@
+"""Iterated Or-opt / 2-opt on a cyclic array: the large-input search of :mod:`devices.ordering`.
+
+The open tour (from the tool's position through every path, ending anywhere) is closed into a
+cycle by one extra item, the *dummy*, with two end points: ``O`` (id 2n, at the tool's start)
+and ``F`` (id 2n + 1, the free end: zero distance to everything). Drawn as ``F -> O`` the dummy
+is the tour's start; the hop into ``F`` is the free end of the tour. All costs are symmetric,
+so a cycle and its reverse cost the same, and a 2-opt move may reverse whichever side of the
+cycle is shorter (at most half of it), and a run may be moved either way round: no move costs
+more than n / 2 writes, and the local moves after a kick cost a few.
+
+``t[i]`` (i = 0 .. n, cyclic) is the end point id by which the item at position i is entered
+(left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p (path p, or the dummy n). End
+point ids as in :mod:`devices._tour`. ``X``, ``Y``: coordinates of the 2n + 2 end points.
+
+Moves, driven by the neighbour lists and a queue of items whose surroundings changed (the
+"don't-look bits" of the TSP literature): 2-opt (replace two hops, reversing the run between,
+only when paths may be reversed) and Or-opt (move a run of 1 to 3 items between two others,
+flipped if that is shorter and allowed). Kicks: a double bridge of three short adjacent runs at
+the longest of a few random hops (S1 S2 S3 -> S3 S2 S1), repaired from the dozen items around
+it only, and undone from a journal unless the tour got shorter; each costs a few hundred
+evaluations, so tens of thousands fit the budget. Plain Python over numpy arrays; compiled by
+numba through :func:`compiled` (the same functions).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+EPS = 1e-9
+JOURNAL = 1 << 14
+RUIN_MAX = 64  # moves noted per kick for undoing (past it the kick is kept as it is)
+
+
+def _d(X, Y, free, a, b):
+    """Distance between end points a and b (zero to or from the free end)."""
+    if a == free or b == free:
+        return 0.0
+    dx = X[a] - X[b]
+    dy = Y[a] - Y[b]
+    return np.sqrt(dx * dx + dy * dy)
+
+
+def _w(x, m):
+    """x wrapped into 0 .. m - 1, for x in -m .. 2m - 1 (cheaper than %)."""
+    if x >= m:
+        return x - m
+    if x < 0:
+        return x + m
+    return x
+
+
+def _rand(state, lo, hi):
+    """A xorshift64 draw in [lo, hi)."""
+    x = state[0]
+    x ^= x << np.uint64(13)
+    x ^= x >> np.uint64(7)
+    x ^= x << np.uint64(17)
+    state[0] = x
+    return lo + np.int64(x % np.uint64(hi - lo))
+
+
+def _reverse(t, pos, i, length):
+    """Reverse the ``length`` positions from i on (cyclic), flipping every item."""
+    m = len(t)
+    j = (i + length - 1) % m
+    for _ in range(length // 2):
+        a = t[i]
+        b = t[j]
+        t[i] = b ^ 1
+        t[j] = a ^ 1
+        pos[b >> 1] = i
+        pos[a >> 1] = j
+        i += 1
+        if i == m:
+            i = 0
+        j -= 1
+        if j < 0:
+            j = m - 1
+    if length & 1:
+        t[i] ^= 1
+
+
+def _two_opt_move(t, pos, i, j):
+    """Replace hops i and j (i != j) by the two that reverse the items i + 1 .. j (cyclic);
+    the shorter side of the cycle is the one reversed. Returns (start, length) reversed."""
+    m = len(t)
+    length = (j - i) % m
+    if 2 * length <= m:
+        start = (i + 1) % m
+    else:
+        start = (j + 1) % m
+        length = m - length
+    _reverse(t, pos, start, length)
+    return start, length
+
+
+def _or_move(t, pos, s, k, c, flip, buf):
+    """Move the k items from position s on (cyclic) into hop c (between positions c, c + 1;
+    c not in s - 1 .. s + k - 1), reversed and flipped if ``flip``. Shifts the shorter of the
+    two stretches between the run and the hop. Returns the run's new first position."""
+    m = len(t)
+    for r in range(k):
+        buf[r] = t[(s + k - 1 - r) % m] ^ 1 if flip else t[(s + r) % m]
+    fwd = (c - (s + k - 1)) % m  # items between the run's end and the hop, going forward
+    back = m - k - fwd  # ... and between the hop and the run's start, going back
+    if fwd <= back:  # shift those fwd items back by k, the run after them
+        q = s
+        src = (s + k) % m
+        for _ in range(fwd):
+            x = t[src]
+            t[q] = x
+            pos[x >> 1] = q
+            q += 1
+            if q == m:
+                q = 0
+            src += 1
+            if src == m:
+                src = 0
+        new = q
+    else:  # shift the back items forward by k, the run before them
+        q = (s + k - 1) % m
+        src = (s - 1) % m
+        for _ in range(back):
+            x = t[src]
+            t[q] = x
+            pos[x >> 1] = q
+            q -= 1
+            if q < 0:
+                q = m - 1
+            src -= 1
+            if src < 0:
+                src = m - 1
+        new = (q - k + 1) % m
+    q = new
+    for r in range(k):
+        t[q] = buf[r]
+        pos[buf[r] >> 1] = q
+        q += 1
+        if q == m:
+            q = 0
+    return new
+
+
+def _push(queue, qlen, queued, p):
+    if not queued[p]:
+        queued[p] = True
+        queue[qlen] = p
+        qlen += 1
+    return qlen
+
+
+def _note(journal, jlen, kind, a, b, c):
+    """Note a move for undoing, by items (an undone Or-opt move may leave the cycle rotated):
+    kind 0, a reversal (the item now first in it, its length); kind 1, a run moved (the item
+    now first in it, its length, the item it sat before); ``jlen[0] < 0``: not noting."""
+    k = jlen[0]
+    if k < 0:
+        return
+    if k >= len(journal):
+        jlen[0] = len(journal) + 1
+        return
+    journal[k, 0] = kind
+    journal[k, 1] = a
+    journal[k, 2] = b
+    journal[k, 3] = c
+    jlen[0] = k + 1
+
+
+def _undo(t, pos, journal, jlen, buf, flips):
+    m = len(t)
+    for k in range(jlen - 1, -1, -1):
+        if journal[k, 0] == 0:
+            _reverse(t, pos, pos[journal[k, 1]], journal[k, 2])
+        else:
+            s = pos[journal[k, 1]]
+            ln = journal[k, 2]
+            before = pos[journal[k, 3]]
+            f = flips[k]
+            _or_move(t, pos, s, ln, (before - 1) % m, f, buf)
+
+
+def _hop_at(t, pos, c, m):
+    """The hop with end point c (hop h joins the exit of position h to the entry of h + 1)."""
+    r = pos[c >> 1]
+    if t[r] == c:
+        return _w(r - 1, m)
+    return r
+
+
+def _rev_items(t, pos, u, v, length, jr, jlen):
+    """Reverse the run of ``length`` items whose end items are u and v (in either order along
+    the cycle), noting the reversal for undoing."""
+    m = len(t)
+    pu = pos[u]
+    if _w(pos[v] - pu, m) == length - 1:  # runs u .. v forward
+        st, ln = _two_opt_move(t, pos, _w(pu - 1, m), pos[v])
+    else:
+        st, ln = _two_opt_move(t, pos, _w(pos[v] - 1, m), pu)
+    _note(jr, jlen, 0, t[st] >> 1, ln, 0)
+
+
+def _three_opt(t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued):
+    """Best improving sequential 3-opt move with hop i among the three hops cut: hop i is
+    replaced by one from either of its ends t2 to a near end point (which cuts a second hop),
+    a third hop is cut next to an end point near one of the loose ends (or at the free end);
+    the two runs between the cuts are swapped, reversed or both, whichever is shortest
+    (without reversal: only swapped). Returns (gain, qlen, evals); gain 0: no move."""
+    m = len(t)
+    d_i = _d(X, Y, free, t[i] ^ 1, t[_w(i + 1, m)])
+    if d_i <= EPS:
+        return 0.0, qlen, evals
+    hf = _hop_at(t, pos, free, m)  # the hop at the free end
+    best = EPS
+    bx = by = bz = bkind = -1
+    for side in range(2):
+        if side == 0:
+            t2 = t[i] ^ 1
+            t1 = t[_w(i + 1, m)]
+        else:
+            t2 = t[_w(i + 1, m)]
+            t1 = t[i] ^ 1
+        for n1 in range(k3):
+            c = nb[t2, n1]
+            if c < 0:
+                break
+            evals += 1
+            g1 = d_i - _d(X, Y, free, c, t2)
+            if g1 <= EPS:
+                break
+            j = _hop_at(t, pos, c, m)
+            if j == i:
+                continue
+            t4 = t[j] ^ 1 if t[_w(j + 1, m)] == c else t[_w(j + 1, m)]
+            g2 = g1 + _d(X, Y, free, t[j] ^ 1, t[_w(j + 1, m)])
+            for end in range(3):
+                tt = t4 if end == 0 else t1
+                for n2 in range(k3 if end < 2 else 1):
+                    if end < 2:
+                        c2 = nb[tt, n2]
+                        if c2 < 0:
+                            break
+                        evals += 1
+                        if _d(X, Y, free, c2, tt) >= g2:
+                            break
+                        k = _hop_at(t, pos, c2, m)
+                    else:
+                        evals += 1
+                        k = hf
+                    if k == i or k == j:
+                        continue
+                    # the three hops in cycle order from i
+                    oj = _w(j - i, m)
+                    ok = _w(k - i, m)
+                    x = i
+                    if oj < ok:
+                        y, z = j, k
+                    else:
+                        y, z = k, j
+                    gain, kind = _reconnect(t, X, Y, free, x, y, z, m, rev)
+                    if gain > best:
+                        best, bx, by, bz, bkind = gain, x, y, z, kind
+    if bx < 0:
+        return 0.0, qlen, evals
+    # items at the six ends, and the runs S1 = x+1 .. y, S2 = y+1 .. z
+    ia = t[bx] >> 1
+    ib = t[_w(bx + 1, m)] >> 1
+    ic = t[by] >> 1
+    idd = t[_w(by + 1, m)] >> 1
+    ie = t[bz] >> 1
+    iff = t[_w(bz + 1, m)] >> 1
+    l1 = _w(by - bx, m)
+    l2 = _w(bz - by, m)
+    for it in (ia, ib, ic, idd, ie, iff):
+        qlen = _push(queue, qlen, queued, it)
+    if bkind == 3:  # S1' S2'
+        _rev_items(t, pos, ib, ic, l1, jr, jlen)
+        _rev_items(t, pos, idd, ie, l2, jr, jlen)
+    else:  # reverse S1 S2 whole (-> S2' S1'), then unreverse what should not be
+        _rev_items(t, pos, ib, ie, l1 + l2, jr, jlen)
+        if bkind == 0 or bkind == 2:  # S2 wanted forward
+            _rev_items(t, pos, ie, idd, l2, jr, jlen)
+        if bkind == 0 or bkind == 1:  # S1 wanted forward
+            _rev_items(t, pos, ic, ib, l1, jr, jlen)
+    return best, qlen, evals
+
+
+def _reconnect(t, X, Y, free, x, y, z, m, rev):
+    """Best way to cut hops x, y, z (in cycle order) and reconnect the runs S1 = x+1 .. y and
+    S2 = y+1 .. z: 0: S2 S1, 1: S2' S1, 2: S2 S1', 3: S1' S2' (' = reversed; only 0 without
+    reversal). Returns (gain, kind)."""
+    a = t[x] ^ 1
+    b = t[_w(x + 1, m)]
+    c = t[y] ^ 1
+    d = t[_w(y + 1, m)]
+    e = t[z] ^ 1
+    f = t[_w(z + 1, m)]
+    old = _d(X, Y, free, a, b) + _d(X, Y, free, c, d) + _d(X, Y, free, e, f)
+    ad = _d(X, Y, free, a, d)
+    cf = _d(X, Y, free, c, f)
+    best = old - (ad + _d(X, Y, free, e, b) + cf)
+    kind = 0
+    if rev:
+        g = old - (_d(X, Y, free, a, e) + _d(X, Y, free, d, b) + cf)
+        if g > best:
+            best, kind = g, 1
+        g = old - (ad + _d(X, Y, free, e, c) + _d(X, Y, free, b, f))
+        if g > best:
+            best, kind = g, 2
+        g = old - (_d(X, Y, free, a, c) + _d(X, Y, free, b, e) + _d(X, Y, free, d, f))
+        if g > best:
+            best, kind = g, 3
+    return best, kind
+
+
+def _search(
+    t, pos, X, Y, nb, free, rev, queue, qlen, queued, evals, max_evals, jr, jlen, flips, buf, k3
+):
+    """Local search until the queue is empty or ``max_evals``. Returns (gain, qlen, evals)."""
+    m = len(t)
+    gained = 0.0
+    while qlen > 0 and evals < max_evals:
+        qlen -= 1
+        p = queue[qlen]
+        queued[p] = False
+        q = pos[p]
+        improved = False
+        # ---- 2-opt on the two hops at this item (hop i: exit of i -> entry of i + 1)
+        if rev:
+            for side in range(2):
+                i = _w(q - 1, m) if side == 0 else q
+                i1 = _w(i + 1, m)
+                a = t[i] ^ 1
+                b = t[i1]
+                dab = _d(X, Y, free, a, b)
+                if dab <= EPS:
+                    continue
+                # new hop a -> c with c the exit of j: reverse i + 1 .. j
+                for c in nb[a]:
+                    if c < 0:
+                        break
+                    evals += 1
+                    dac = _d(X, Y, free, a, c)
+                    if dac >= dab:
+                        break
+                    j = pos[c >> 1]
+                    if t[j] == c or j == i:
+                        continue
+                    dj = t[_w(j + 1, m)]
+                    gain = dab + _d(X, Y, free, c, dj) - dac - _d(X, Y, free, b, dj)
+                    if gain > EPS:
+                        st, ln = _two_opt_move(t, pos, i, j)
+                        _note(jr, jlen, 0, t[st] >> 1, ln, 0)
+                        gained += gain
+                        qlen = _push(queue, qlen, queued, a >> 1)
+                        qlen = _push(queue, qlen, queued, b >> 1)
+                        qlen = _push(queue, qlen, queued, c >> 1)
+                        qlen = _push(queue, qlen, queued, dj >> 1)
+                        improved = True
+                        break
+                if improved:
+                    break
+                # new hop b <- c with c the entry of j: reverse i + 1 .. j - 1
+                for c in nb[b]:
+                    if c < 0:
+                        break
+                    evals += 1
+                    dbc = _d(X, Y, free, b, c)
+                    if dbc >= dab:
+                        break
+                    j = pos[c >> 1]
+                    if t[j] != c or j == i1:
+                        continue
+                    j0 = _w(j - 1, m)
+                    cj = t[j0] ^ 1
+                    gain = dab + _d(X, Y, free, cj, c) - dbc - _d(X, Y, free, a, cj)
+                    if gain > EPS:
+                        st, ln = _two_opt_move(t, pos, i, j0)
+                        _note(jr, jlen, 0, t[st] >> 1, ln, 0)
+                        gained += gain
+                        qlen = _push(queue, qlen, queued, a >> 1)
+                        qlen = _push(queue, qlen, queued, b >> 1)
+                        qlen = _push(queue, qlen, queued, c >> 1)
+                        qlen = _push(queue, qlen, queued, cj >> 1)
+                        improved = True
+                        break
+                if improved:
+                    break
+        if improved:
+            qlen = _push(queue, qlen, queued, p)
+            continue
+        # ---- Or-opt: a run of 1 to 3 items starting or ending here, into a hop near its ends
+        for variant in range(5):
+            k = 1 + (variant + 1) // 2  # 1, 2, 2, 3, 3
+            s = q if variant % 2 == 1 or variant == 0 else _w(q - k + 1, m)
+            if k >= m - 2:
+                continue
+            e = _w(s + k - 1, m)
+            sp = _w(s - 1, m)
+            en = _w(e + 1, m)
+            a = t[s]  # the run's entry ...
+            b = t[e] ^ 1  # ... and exit
+            x = t[sp] ^ 1
+            y = t[en]
+            remove = _d(X, Y, free, x, a) + _d(X, Y, free, b, y) - _d(X, Y, free, x, y)
+            if remove <= EPS:
+                continue
+            best = EPS
+            bc = -1
+            bflip = False
+            for end in range(2):
+                u = a if end == 0 else b
+                for c in nb[u]:
+                    if c < 0:
+                        break
+                    evals += 1
+                    duc = _d(X, Y, free, u, c)
+                    if duc >= remove:
+                        break
+                    r = pos[c >> 1]
+                    if _w(r - s, m) < k:
+                        continue
+                    if t[r] == c:  # c is an entry: the run goes into hop r - 1, ending at c
+                        h = _w(r - 1, m)
+                        flip = end == 0
+                        w = t[h] ^ 1
+                        add = duc + _d(X, Y, free, w, b if end == 0 else a) - _d(X, Y, free, w, c)
+                    else:  # c is an exit: the run goes into hop r, starting at c
+                        h = r
+                        flip = end == 1
+                        w = t[_w(r + 1, m)]
+                        add = duc + _d(X, Y, free, b if end == 0 else a, w) - _d(X, Y, free, c, w)
+                    if h == sp or h == e or (flip and not rev):
+                        continue
+                    if remove - add > best:
+                        best = remove - add
+                        bc = h
+                        bflip = flip
+            if bc >= 0:
+                hn = _w(bc + 1, m)
+                qlen = _push(queue, qlen, queued, t[sp] >> 1)
+                qlen = _push(queue, qlen, queued, t[en] >> 1)
+                qlen = _push(queue, qlen, queued, t[bc] >> 1)
+                qlen = _push(queue, qlen, queued, t[hn] >> 1)
+                before = t[en] >> 1
+                for r in range(k):
+                    qlen = _push(queue, qlen, queued, t[_w(s + r, m)] >> 1)
+                new = _or_move(t, pos, s, k, bc, bflip, buf)
+                if jlen[0] >= 0 and jlen[0] < len(jr):
+                    flips[jlen[0]] = bflip
+                _note(jr, jlen, 1, t[new] >> 1, k, before)
+                gained += best
+                improved = True
+                break
+        if improved or k3 == 0:
+            continue
+        # ---- 3-opt: swap and/or reverse two adjacent runs of any length
+        for side in range(2):
+            i = _w(q - 1, m) if side == 0 else q
+            g, qlen, evals = _three_opt(
+                t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued
+            )
+            if g > 0.0:
+                gained += g
+                qlen = _push(queue, qlen, queued, p)
+                break
+    return gained, qlen, evals
+
+
+def _kick(
+    t, pos, X, Y, free, rev, rng, longest, tourney, queue, qlen, queued, jr, jlen, flips, buf
+):
+    """A double bridge S1 S2 S3 -> S3 S2 S1 (four hops change; S1 and S3 flipped at random
+    where allowed) on three adjacent runs of 1 to 3 items, or half the time of 1 to
+    ``longest``, at the longest of ``tourney`` random hops. The moves are noted in the
+    journal and the items around queued. Returns (change in length, qlen, items moved)."""
+    m = len(t)
+    lg = longest if _rand(rng, 0, 2) == 0 else min(3, longest)
+    l1 = _rand(rng, 1, lg + 1)
+    l2 = _rand(rng, 1, lg + 1)
+    l3 = _rand(rng, 1, lg + 1)
+    L = l1 + l2 + l3
+    p1 = _rand(rng, 0, m)
+    worst = _d(X, Y, free, t[_w(p1 - 1, m)] ^ 1, t[p1])
+    for _ in range(tourney - 1):
+        p = _rand(rng, 0, m)
+        h = _d(X, Y, free, t[_w(p - 1, m)] ^ 1, t[p])
+        if h > worst:
+            p1, worst = p, h
+    prev = t[_w(p1 - 1, m)] >> 1
+    f1 = t[p1] >> 1
+    f2 = t[(p1 + l1) % m] >> 1
+    f3 = t[(p1 + l1 + l2) % m] >> 1
+    old = 0.0
+    for r in range(L + 1):
+        old += _d(X, Y, free, t[(p1 - 1 + r) % m] ^ 1, t[(p1 + r) % m])
+    fa = False
+    fb = False
+    if rev:
+        fa = _rand(rng, 0, 2) == 1
+        fb = _rand(rng, 0, 2) == 1
+    jlen[0] = 0
+    flips[0] = fa  # S1 S2 S3 -> S2 S3 S1
+    new = _or_move(t, pos, pos[f1], l1, (pos[f3] + l3 - 1) % m, fa, buf)
+    g1 = t[new] >> 1  # S1's first item now
+    _note(jr, jlen, 1, g1, l1, f2)
+    flips[1] = fb  # -> S3 S2 S1
+    new = _or_move(t, pos, pos[f3], l3, _w(pos[f2] - 1, m), fb, buf)
+    _note(jr, jlen, 1, t[new] >> 1, l3, g1)
+    st = pos[prev]
+    new_len = 0.0
+    for r in range(L + 1):
+        new_len += _d(X, Y, free, t[(st + r) % m] ^ 1, t[(st + r + 1) % m])
+    for r in range(L + 2):
+        qlen = _push(queue, qlen, queued, t[(st + r) % m] >> 1)
+    return new_len - old, qlen, L
+
+
+def improve(t, pos, X, Y, nb, rev, evals, max_evals, seed, run, tourney, k3, k3_kick, initial):
+    """With ``initial``, local search from every item (3-opt from the first ``k3``
+    neighbours); then kicks
+    (:func:`_kick`, runs of up to ``run`` items) until ``max_evals`` evaluations in all, each
+    repaired from the items around it (3-opt from ``k3_kick`` neighbours; 0: none) and undone
+    unless the tour got shorter. ``t``, ``pos`` are changed in place. Returns (evaluations,
+    kicks, kicks kept)."""
+    m = len(t)
+    free = 2 * m - 1
+    queue = np.empty(m, np.int64)
+    queued = np.zeros(m, np.bool_)
+    buf = np.empty(max(3, run) + 1, np.int64)
+    jr = np.zeros((JOURNAL, 4), np.int64)
+    flips = np.zeros(JOURNAL, np.bool_)
+    jlen = np.array([-1], np.int64)  # not noting during the first descent
+    qlen = 0
+    if initial:
+        for k in range(m):
+            queue[k] = t[m - 1 - k] >> 1
+            queued[t[m - 1 - k] >> 1] = True
+        qlen = m
+    gain, qlen, evals = _search(
+        t, pos, X, Y, nb, free, rev, queue, qlen, queued, evals, max_evals, jr, jlen, flips, buf, k3
+    )
+    while qlen > 0:
+        qlen -= 1
+        queued[queue[qlen]] = False
+    kicks = 0
+    kept = 0
+    if m < 10:
+        return evals, kicks, kept
+    rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
+    longest = max(1, min(run, (m - 2) // 3))
+    while evals < max_evals:
+        delta, qlen, moved = _kick(
+            t,
+            pos,
+            X,
+            Y,
+            free,
+            rev,
+            rng,
+            longest,
+            tourney,
+            queue,
+            qlen,
+            queued,
+            jr,
+            jlen,
+            flips,
+            buf,
+        )
+        evals += moved
+        gain, qlen, evals = _search(
+            t,
+            pos,
+            X,
+            Y,
+            nb,
+            free,
+            rev,
+            queue,
+            qlen,
+            queued,
+            evals,
+            max_evals,
+            jr,
+            jlen,
+            flips,
+            buf,
+            k3_kick,
+        )
+        kicks += 1
+        if gain - delta > EPS or jlen[0] > len(jr):  # shorter (or too many moves to undo)
+            kept += 1
+            continue
+        _undo(t, pos, jr, jlen[0], buf, flips)
+        while qlen > 0:
+            qlen -= 1
+            queued[queue[qlen]] = False
+    return evals, kicks, kept
+
+
+_FUNCS = (
+    "_d",
+    "_w",
+    "_rand",
+    "_reverse",
+    "_two_opt_move",
+    "_or_move",
+    "_push",
+    "_note",
+    "_undo",
+    "_hop_at",
+    "_rev_items",
+    "_reconnect",
+    "_three_opt",
+    "_search",
+    "_kick",
+    "improve",
+)
+_compiled = None
+
+
+def compiled():
+    """:func:`improve` compiled by numba, with every function it calls compiled too."""
+    global _compiled
+    if _compiled is None:
+        from devices._tour import njit_namespace  # noqa: PLC0415
+
+        _compiled = njit_namespace(globals(), _FUNCS)["improve"]
+    return _compiled
