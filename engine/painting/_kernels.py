@@ -947,3 +947,37 @@ def chain_order(comp, key, ncomp):  # pragma: no cover - compiled
             chain[k] = r
             k += 1
     return order, chain
+
+
+@njit(cache=True)
+def nearest_labels(labels, ys, xs):  # pragma: no cover - compiled
+    """For each pixel (ys[k], xs[k]), the label of the nearest pixel (Euclidean, pixel centres)
+    with a label > 0 in ``labels`` (H, W) int, searched in square rings around it (the
+    pixels to fill are small pockets, so the rings stay small). Among equally near ones the
+    one of the lowest column, then row, wins: what scipy's Euclidean feature transform picks
+    (checked on every tie of the painting benchmark's images). Returns (n,) labels (0 when the
+    image has none)."""
+    h, w = labels.shape
+    out = np.zeros(ys.shape[0], labels.dtype)
+    for k in range(ys.shape[0]):
+        y, x = ys[k], xs[k]
+        best = -1
+        by = bx = 0
+        r = 1
+        while r < h + w:
+            for yy in range(max(y - r, 0), min(y + r, h - 1) + 1):
+                edge = yy == y - r or yy == y + r
+                step = 1 if edge else 2 * r
+                xx = x - r
+                while xx <= x + r:
+                    if 0 <= xx < w and labels[yy, xx] > 0:
+                        d = (yy - y) * (yy - y) + (xx - x) * (xx - x)
+                        if best < 0 or d < best or (d == best and (xx, yy) < (bx, by)):
+                            best, by, bx = d, yy, xx
+                    xx += step
+            if best >= 0 and (r + 1) * (r + 1) > best:
+                break
+            r += 1
+        if best >= 0:
+            out[k] = labels[by, bx]
+    return out

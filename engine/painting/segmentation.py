@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-from scipy import ndimage as ndi
 
 from engine.painting import _kernels
 
@@ -74,9 +73,9 @@ def segment_luminance(
     if unassigned.any():
         if next_id == 1:  # nothing reached min_region: the whole area is one segment
             labels[unassigned] = 1
-        else:
-            _, (ii, jj) = ndi.distance_transform_edt(labels == 0, return_indices=True)
-            labels[unassigned] = labels[ii[unassigned], jj[unassigned]]
+        else:  # the nearest region's label (small pockets: a search around each pixel)
+            yy, xx = np.nonzero(unassigned)
+            labels[yy, xx] = _kernels.nearest_labels(labels, yy, xx)
     return labels
 
 
