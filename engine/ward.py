@@ -4,10 +4,10 @@ The same merge rule as ``higra.binary_partition_tree_ward_linkage`` — repeated
 adjacent clusters X, Y of least |X||Y| / (|X| + |Y|) · ‖x̄ − ȳ‖², altitudes made non-decreasing
 by taking the maximum over each subtree — but with a binary heap of candidate pairs (stale
 entries skipped, never updated) instead of higra's per-merge bookkeeping, which on the 10–25 k
-fine regions of the colour levels cost 0.1–0.2 s (here ≈ 10 ms). Ties go to the pair pushed
-first, so the tree depends on the input alone. A graph in several components gives a forest,
-whose roots are then joined (in order of their ids) at altitude +inf, so the result is always
-one tree in higra's parent-array layout.
+fine regions of the colour levels cost 0.1–0.2 s (here 0.03–0.04 s on the shared machine).
+Ties go to the pair pushed first, so the tree depends on the input alone. A graph in several
+components gives a forest, whose roots are then joined (in order of their ids) at altitude
++inf, so the result is always one tree in higra's parent-array layout.
 """
 
 from __future__ import annotations
