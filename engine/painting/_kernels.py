@@ -181,6 +181,9 @@ def ball_pairs(qx, qy, radius, tx, ty, cell):  # pragma: no cover - compiled
     return out_q, out_t
 
 
+_OFF = np.int16(32767)  # flood_levels: not a candidate
+
+
 @njit(cache=True)
 def flood_levels(band, starts, order, h, w, min_region):  # pragma: no cover - compiled
     """The level-by-level flood fill of ``segmentation.segment_luminance``.
@@ -194,15 +197,19 @@ def flood_levels(band, starts, order, h, w, min_region):  # pragma: no cover - c
     """
     n = h * w
     labels = np.zeros(n, np.int32)
-    cand = np.zeros(n, np.bool_)
-    seen = np.full(n, -1, np.int64)  # the level at which a pixel was last visited
-    stack = np.empty(n, np.int64)
-    comp = np.empty(n, np.int64)
+    # One small array for "candidate, and not yet visited at this level": a candidate holds
+    # the level it was last visited at (-1: never), anything else _OFF; so at level k a
+    # pixel may be walked to exactly when its value is below k (2 bytes a pixel: the walk
+    # is bound by memory traffic).
+    state = np.full(n, _OFF, np.int16)
+    stack = np.empty(n, np.int32)
+    comp = np.empty(n, np.int32)
+    nbr = np.array([-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1], np.int64)
     next_id = 1
     levels = starts.shape[0] - 1
     for k in range(levels):
         for s in range(starts[k], starts[k + 1]):
-            cand[order[s]] = True
+            state[order[s]] = -1
         # Components grown from this band's pixels: (first pixel, start, size) in comp.
         firsts = np.empty(starts[k + 1] - starts[k], np.int64)
         begin = np.empty(starts[k + 1] - starts[k], np.int64)
@@ -211,10 +218,9 @@ def flood_levels(band, starts, order, h, w, min_region):  # pragma: no cover - c
         used = 0
         for s in range(starts[k], starts[k + 1]):
             p0 = order[s]
-            if seen[p0] == k or not cand[p0]:
+            if state[p0] >= k:
                 continue
-            seen[p0] = k
-            top = 0
+            state[p0] = k
             stack[0] = p0
             top = 1
             b = used
@@ -227,6 +233,14 @@ def flood_levels(band, starts, order, h, w, min_region):  # pragma: no cover - c
                 if p < first:
                     first = p
                 y, x = p // w, p % w
+                if 0 < y < h - 1 and 0 < x < w - 1:  # inside: no bounds to check
+                    for d in range(8):
+                        q = p + nbr[d]
+                        if state[q] < k:
+                            state[q] = k
+                            stack[top] = q
+                            top += 1
+                    continue
                 for dy in range(-1, 2):
                     yy = y + dy
                     if yy < 0 or yy >= h:
@@ -236,8 +250,8 @@ def flood_levels(band, starts, order, h, w, min_region):  # pragma: no cover - c
                         if xx < 0 or xx >= w:
                             continue
                         q = yy * w + xx
-                        if cand[q] and seen[q] != k:
-                            seen[q] = k
+                        if state[q] < k:
+                            state[q] = k
                             stack[top] = q
                             top += 1
             firsts[n_comp] = first
@@ -249,7 +263,7 @@ def flood_levels(band, starts, order, h, w, min_region):  # pragma: no cover - c
         for c in keep:
             for i in range(begin[c], begin[c] + size[c]):
                 labels[comp[i]] = next_id
-                cand[comp[i]] = False
+                state[comp[i]] = _OFF
             next_id += 1
     return labels
 
