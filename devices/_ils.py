@@ -187,15 +187,18 @@ def _hop_at(t, pos, c, m):
     return r
 
 
-def _rev_items(t, pos, u, v, length, jr, jlen):
-    """Reverse the run of ``length`` items whose end items are u and v (in either order along
-    the cycle), noting the reversal for undoing."""
+def _rev_items(t, pos, ua, vb, length, jr, jlen):
+    """Reverse the run of ``length`` items entered at end point ua and left at vb, whichever
+    way the array holds it now (the end point ids say which), noting it for undoing."""
     m = len(t)
-    pu = pos[u]
-    if _w(pos[v] - pu, m) == length - 1:  # runs u .. v forward
-        st, ln = _two_opt_move(t, pos, _w(pu - 1, m), pos[v])
-    else:
-        st, ln = _two_opt_move(t, pos, _w(pos[v] - 1, m), pu)
+    pu = pos[ua >> 1]
+    pv = pos[vb >> 1]
+    if t[pu] == ua:  # held forward: positions pu .. pv
+        st, ln = _two_opt_move(t, pos, _w(pu - 1, m), pv)
+    else:  # held backward: positions pv .. pu
+        st, ln = _two_opt_move(t, pos, _w(pv - 1, m), pu)
+    if ln != length and ln != m - length:
+        raise AssertionError("run not where expected")
     _note(jr, jlen, 0, t[st] >> 1, ln, 0)
 
 
@@ -261,26 +264,24 @@ def _three_opt(t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen,
                         best, bx, by, bz, bkind = gain, x, y, z, kind
     if bx < 0:
         return 0.0, qlen, evals
-    # items at the six ends, and the runs S1 = x+1 .. y, S2 = y+1 .. z
-    ia = t[bx] >> 1
-    ib = t[_w(bx + 1, m)] >> 1
-    ic = t[by] >> 1
-    idd = t[_w(by + 1, m)] >> 1
-    ie = t[bz] >> 1
-    iff = t[_w(bz + 1, m)] >> 1
+    # the runs S1 = x+1 .. y (entered at b, left at c) and S2 = y+1 .. z (d to e)
+    b = t[_w(bx + 1, m)]
+    c = t[by] ^ 1
+    d = t[_w(by + 1, m)]
+    e = t[bz] ^ 1
     l1 = _w(by - bx, m)
     l2 = _w(bz - by, m)
-    for it in (ia, ib, ic, idd, ie, iff):
-        qlen = _push(queue, qlen, queued, it)
+    for it in (t[bx], b, c, d, e, t[_w(bz + 1, m)]):
+        qlen = _push(queue, qlen, queued, it >> 1)
     if bkind == 3:  # S1' S2'
-        _rev_items(t, pos, ib, ic, l1, jr, jlen)
-        _rev_items(t, pos, idd, ie, l2, jr, jlen)
-    else:  # reverse S1 S2 whole (-> S2' S1'), then unreverse what should not be
-        _rev_items(t, pos, ib, ie, l1 + l2, jr, jlen)
+        _rev_items(t, pos, b, c, l1, jr, jlen)
+        _rev_items(t, pos, d, e, l2, jr, jlen)
+    else:  # reverse S1 S2 whole: S2' (e to d) S1' (c to b); then unreverse what should not be
+        _rev_items(t, pos, b, e, l1 + l2, jr, jlen)
         if bkind == 0 or bkind == 2:  # S2 wanted forward
-            _rev_items(t, pos, ie, idd, l2, jr, jlen)
+            _rev_items(t, pos, e, d, l2, jr, jlen)
         if bkind == 0 or bkind == 1:  # S1 wanted forward
-            _rev_items(t, pos, ic, ib, l1, jr, jlen)
+            _rev_items(t, pos, c, b, l1, jr, jlen)
     return best, qlen, evals
 
 

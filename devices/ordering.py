@@ -275,23 +275,7 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
     id 2n, and a free end, id 2n + 1), read back into an open order from the dummy."""
     from devices import _ils
 
-    n = len(starts)
-    m = n + 1
-    t = np.empty(m, np.int64)
-    t[0] = 2 * n + 1  # the dummy, entered by its free end, left at the tool's start
-    t[1:] = 2 * np.asarray(order, np.int64) + np.asarray(reverse, bool)
-    pos = np.empty(m, np.int64)
-    pos[t >> 1] = np.arange(m)
-    X = np.empty(2 * m)
-    Y = np.empty(2 * m)
-    X[0 : 2 * n : 2], Y[0 : 2 * n : 2] = starts[:, 0], starts[:, 1]
-    X[1 : 2 * n : 2], Y[1 : 2 * n : 2] = ends[:, 0], ends[:, 1]
-    X[2 * n :], Y[2 * n :] = origin[0], origin[1]
-    k = nb.shape[1]
-    nb2 = np.full((2 * m, k), -1, np.int64)
-    nb2[: 2 * n] = nb
-    near = np.argsort(np.hypot(X[: 2 * n] - origin[0], Y[: 2 * n] - origin[1]), kind="stable")
-    nb2[2 * n, : min(k, 2 * n)] = near[:k]  # the free end has no neighbours: it is everywhere
+    t, pos, X, Y, nb2 = cycle_arrays(starts, ends, nb, order, reverse, origin)
     improve = _ils.compiled()
     t_end = None if time_budget is None else time.perf_counter() + time_budget
     evals = chunk = 0
@@ -317,9 +301,44 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
             chunk == 0,
         )
         chunk += 1
+    order, reverse = open_order(t, pos)
+    return order, reverse, int(evals)
+
+
+def cycle_arrays(starts, ends, nb, order, reverse, origin):
+    """The cycle of :mod:`devices._ils` for an open order: ``t`` ((n + 1,) int64 entry ids,
+    the dummy first), ``pos`` ((n + 1,) int64), ``X``, ``Y`` ((2n + 2,) float end point
+    coordinates, the dummy's two at ``origin``) and the neighbour lists ``nb`` ((2n, K)
+    int64) with two rows added for the dummy: the tool's start gets the end points nearest
+    to it, the free end none (it is at zero distance from everything)."""
+    n = len(starts)
+    m = n + 1
+    t = np.empty(m, np.int64)
+    t[0] = 2 * n + 1  # the dummy, entered by its free end, left at the tool's start
+    t[1:] = 2 * np.asarray(order, np.int64) + np.asarray(reverse, bool)
+    pos = np.empty(m, np.int64)
+    pos[t >> 1] = np.arange(m)
+    X = np.empty(2 * m)
+    Y = np.empty(2 * m)
+    X[0 : 2 * n : 2], Y[0 : 2 * n : 2] = starts[:, 0], starts[:, 1]
+    X[1 : 2 * n : 2], Y[1 : 2 * n : 2] = ends[:, 0], ends[:, 1]
+    X[2 * n :], Y[2 * n :] = origin[0], origin[1]
+    k = nb.shape[1]
+    nb2 = np.full((2 * m, k), -1, np.int64)
+    nb2[: 2 * n] = nb
+    near = np.argsort(np.hypot(X[: 2 * n] - origin[0], Y[: 2 * n] - origin[1]), kind="stable")
+    nb2[2 * n, : min(k, 2 * n)] = near[:k]
+    return t, pos, X, Y, nb2
+
+
+def open_order(t: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The open order (and directions) of a cycle of :mod:`devices._ils`, read from the
+    dummy: forward when it is entered by its free end, else backward with every path
+    flipped (the same hops, the same length)."""
+    n = len(t) - 1
     d0 = pos[n]
-    if t[d0] == 2 * n + 1:  # read forward from the dummy
+    if t[d0] == 2 * n + 1:
         seq = np.roll(t, -d0)[1:]
-    else:  # entered at the tool's start: read backward, every path flipped
+    else:
         seq = (np.roll(t, -d0 - 1)[::-1] ^ 1)[1:]
-    return (seq >> 1).astype(np.intp), (seq & 1).astype(bool), int(evals)
+    return (seq >> 1).astype(np.intp), (seq & 1).astype(bool)

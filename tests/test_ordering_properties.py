@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from devices._construct import best_directions, greedy_matching
-from devices.ordering import _neighbours, order_paths, travel_length
+from devices.ordering import _neighbours, cycle_arrays, open_order, order_paths, travel_length
 
 
 def random_lines(n: int, seed: int, longest: float):
@@ -241,3 +241,202 @@ def test_local_search_and_kicks_never_lengthen_and_keep_directions(case, kicks):
     if not reversible:
         assert not got_rev.any()
     assert travel_length(a, b, got_order, got_rev, origin) <= before + 1e-9
+
+
+# ---- the cyclic search of devices._ils (reversible paths, compiled from 300 on) -------------
+
+
+def cycle_length(t, X, Y):
+    """Length of the cycle (the free end, id 2n + 1, at zero distance from everything)."""
+    free = len(X) - 1
+    total = 0.0
+    for i in range(len(t)):
+        a, b = int(t[i]) ^ 1, int(t[(i + 1) % len(t)])
+        if free not in (a, b):
+            total += float(np.hypot(X[a] - X[b], Y[a] - Y[b]))
+    return total
+
+
+def hops(t):
+    """The cycle's hops as unordered pairs of end point ids: they fix it up to where it is
+    read from and in which direction."""
+    m = len(t)
+    return sorted(tuple(sorted((int(t[i]) ^ 1, int(t[(i + 1) % m])))) for i in range(m))
+
+
+def same_way(t, items_dir) -> bool:
+    """Whether every item (the dummy too) is entered as in ``items_dir``, or every one the
+    other way (the same cycle stored in the array read backward: no path flipped)."""
+    now = {int(x) >> 1: int(x) & 1 for x in t}
+    return now == items_dir or now == {p: 1 - f for p, f in items_dir.items()}
+
+
+small_cases = st.tuples(
+    st.integers(4, 50),  # paths (interpreted search with 3-opt: kept small)
+    st.integers(0, 2**32 - 1),  # seed
+    st.sampled_from([0.5, 5.0, 60.0]),  # longest line, mm
+    st.booleans(),  # reversible
+)
+
+
+def random_cycle(n, seed, longest, reversible):
+    a, b = random_lines(n, seed, longest)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(n)
+    reverse = rng.random(n) < 0.5 if reversible else np.zeros(n, bool)
+    _, _, nb = _neighbours(a, b, 8)
+    origin = np.array([150.0, 0.0])
+    return a, b, origin, cycle_arrays(a, b, nb, order, reverse, origin)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(4, 30), moves, st.booleans())
+def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any):
+    from devices import _ils
+
+    t = 2 * np.arange(m, dtype=np.int64)
+    pos = np.arange(m, dtype=np.int64)
+    seq = [(p, False) for p in range(m)]  # a list model of the cycle: (item, flipped)
+    start = hops(t)
+    journal = np.zeros((64, 4), np.int64)
+    flips = np.zeros(64, np.bool_)
+    jlen = np.array([0], np.int64)
+    buf = np.empty(4, np.int64)
+    for is_move, u, v, w in ops:
+        where = {p: x for x, (p, _) in enumerate(seq)}  # the model's index of every item
+        if is_move:  # a run of 1 to 3 items from position s into hop c, maybe flipped
+            k = 1 + v % 3
+            if k >= m - 1:
+                continue
+            s = u % m
+            c = (s + k + w % (m - k - 1)) % m  # any hop but the two at the run
+            flip = flip_any and bool(w & 1)
+            x0 = where[int(t[s]) >> 1]
+            step = 1 if seq[x0][1] == bool(t[s] & 1) else -1  # the model may read it backward
+            run = [seq[(x0 + step * r) % m] for r in range(k)]
+            rest = [seq[(x0 + step * (k + r)) % m] for r in range(m - k)]
+            if step < 0:
+                run = [(p, not f) for p, f in run]
+                rest = [(p, not f) for p, f in rest]
+            at = (c - (s + k - 1)) % m  # items of rest up to the hop
+            if flip:
+                run = [(p, not f) for p, f in reversed(run)]
+            seq = rest[:at] + run + rest[at:]
+            before = int(t[(s + k) % m]) >> 1
+            flips[jlen[0]] = flip
+            new = _ils._or_move(t, pos, s, k, c, flip, buf)
+            _ils._note(journal, jlen, 1, int(t[new]) >> 1, k, before)
+        else:  # the 2-opt move on hops i, j: items i+1 .. j reversed (or the other side)
+            i, j = u % m, v % m
+            if i == j:
+                continue
+            length = (j - i) % m
+            x0 = where[int(t[(i + 1) % m]) >> 1]
+            step = 1 if seq[x0][1] == bool(t[(i + 1) % m] & 1) else -1
+            seq = [seq[(x0 + step * r) % m] for r in range(m)]  # items i+1 .. j first
+            if step < 0:
+                seq = [(p, not f) for p, f in seq]
+            seq = [(p, not f) for p, f in reversed(seq[:length])] + seq[length:]
+            st_, ln = _ils._two_opt_move(t, pos, i, j)
+            _ils._note(journal, jlen, 0, int(t[st_]) >> 1, ln, 0)
+        model = np.array([2 * p + f for p, f in seq], np.int64)
+        assert hops(t) == hops(model)
+        assert (pos[t >> 1] == np.arange(m)).all()
+    _ils._undo(t, pos, journal, jlen[0], buf, flips)
+    assert hops(t) == start
+    assert (pos[t >> 1] == np.arange(m)).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(small_cases)
+def test_cycle_search_gains_what_it_says_and_undoes(case):
+    # _ils._search (interpreted, 3-opt on) from a random cycle: the length drops by exactly
+    # the gain it reports, every item stays once, nothing flips without reversal; the journal
+    # restores the starting cycle
+    from devices import _ils
+
+    n, seed, longest, reversible = case
+    a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, reversible)
+    m = n + 1
+    items_dir = {int(x) >> 1: int(x) & 1 for x in t}
+    start, before = hops(t), cycle_length(t, X, Y)
+    queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
+    queued = np.ones(m, np.bool_)
+    journal = np.zeros((4096, 4), np.int64)
+    flips = np.zeros(4096, np.bool_)
+    jlen = np.array([0], np.int64)
+    buf = np.empty(4, np.int64)
+    gain, _, evals = _ils._search(
+        t,
+        pos,
+        X,
+        Y,
+        nb,
+        2 * m - 1,
+        reversible,
+        queue,
+        m,
+        queued,
+        0,
+        10**9,
+        journal,
+        jlen,
+        flips,
+        buf,
+        8,
+    )
+    assert gain >= 0 and evals > 0
+    assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
+    assert sorted((t >> 1).tolist()) == list(range(m))
+    assert (pos[t >> 1] == np.arange(m)).all()
+    if not reversible:
+        assert same_way(t, items_dir)
+    _ils._undo(t, pos, journal, jlen[0], buf, flips)
+    assert hops(t) == start
+
+
+@settings(max_examples=40, deadline=None)
+@given(small_cases, st.booleans())
+def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initial):
+    # _ils.improve (interpreted) with kicks: never longer than where it started, every item
+    # once, no path flipped without reversal; the open order read from the dummy has the
+    # cycle's length as its travel from the origin
+    from devices import _ils
+
+    n, seed, longest, reversible = case
+    a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, reversible)
+    m = n + 1
+    before = cycle_length(t, X, Y)
+    items_dir = {int(x) >> 1: int(x) & 1 for x in t}
+    evals, kicks, kept = _ils.improve(
+        t, pos, X, Y, nb, reversible, 0, 3000, seed, 12, 3, 8, 0, initial
+    )
+    if m >= 10:  # kicks spend the whole budget ...
+        assert evals >= 3000 and 0 <= kept <= kicks
+    else:  # ... but a cycle of under 10 items gets only the local search, no kicks
+        assert kicks == 0 and kept == 0 and evals < 3000
+    assert cycle_length(t, X, Y) <= before + 1e-9
+    assert sorted((t >> 1).tolist()) == list(range(m))
+    assert (pos[t >> 1] == np.arange(m)).all()
+    order, reverse = open_order(t, pos)
+    assert sorted(order.tolist()) == list(range(n))
+    if not reversible:  # brushes keep their widest-end start
+        assert same_way(t, items_dir)
+        assert not reverse.any()
+    assert travel_length(a, b, order, reverse, origin) == pytest.approx(cycle_length(t, X, Y))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 40), st.integers(0, 2**32 - 1), st.booleans())
+def test_open_order_reads_any_cycle_from_the_dummy(n, seed, backward):
+    # the dummy anywhere, entered either way: the open order's travel is the cycle's length
+    a, b, origin, (t, pos, X, Y, _) = random_cycle(n, seed, 5.0, True)
+    m = n + 1
+    rng = np.random.default_rng(seed)
+    t = np.roll(t, int(rng.integers(0, m)))
+    if backward:
+        t = t[::-1] ^ 1
+    pos[t >> 1] = np.arange(m)
+    order, reverse = open_order(t, pos)
+    assert sorted(order.tolist()) == list(range(n))
+    assert travel_length(a, b, order, reverse, origin) == pytest.approx(cycle_length(t, X, Y))
