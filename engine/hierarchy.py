@@ -34,6 +34,7 @@ from scipy.sparse.csgraph import connected_components
 from engine.colour_levels import colour_levels
 from engine.errors import InputError
 from engine.spectral import region_spectral_boundaries
+from engine.watershed import higra_rag, watershed_labels
 
 
 @dataclass(frozen=True)
@@ -181,8 +182,10 @@ def spectral_mean_pb_hierarchy(
     edge weights for the means (the watershed is always of ``weights``). Returns (tree,
     altitudes).
     """
-    labels = hg.labelisation_watershed(graph, weights)
-    rag = hg.make_region_adjacency_graph_from_labelisation(graph, labels)
+    # the grid versions of hg.labelisation_watershed / make_region_adjacency_graph_from_
+    # labelisation: the same labels and numbering, a fifth of the CPU, the GIL released
+    labels = watershed_labels(weights, tuple(hg.CptGridGraph.get_shape(graph)))
+    rag = higra_rag(graph, labels)
     mean, length, area = _frontiers(rag, weights if frontier is None else frontier)
     values = mean
     if spectral and len(mean):
