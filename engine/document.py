@@ -31,7 +31,10 @@ from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
 from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
 
-ENGINE_VERSION = "5"  # 3: spectral order; 4-5: crest-weighted frontiers, colour levels (λ < 0.5)
+# 3: spectral order; 4-5: crest-weighted frontiers, colour levels (λ < 0.5); 6: the colour
+# levels' Ward heights compiled (equal to higra's to ≤ 1.1e-16, not to the bit), so a Base
+# cached by 5 is not taken for a 6 one
+ENGINE_VERSION = "6"
 
 
 @dataclass(frozen=True)
