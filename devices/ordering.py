@@ -34,7 +34,9 @@ KICK_RUN = 3  # longest run of paths a double-bridge kick moves
 # the cyclic search (devices._ils), for reversible paths from COMPILE_FROM on:
 CYCLE_KICK_RUN = 12  # kicks move runs of up to 3 paths, half of them up to this many
 KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
-K3_CYCLE_KICK = 0  # no 3-opt in its repairs: more kicks for the effort did as well
+K3_CYCLE_KICK = 0  # no 3-opt in its repairs above 2,000 paths: more kicks for the effort ...
+K3_CYCLE_KICK_SMALL = 8  # ... up to 2,000 (where the kicks plateau): 3-opt from 8 neighbours
+CYCLE_SMALL = 2_000
 
 
 def budget_for(n: int) -> int:
@@ -299,7 +301,7 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
             CYCLE_KICK_RUN,
             KICK_TOURNEY,
             K3,
-            K3_CYCLE_KICK,
+            K3_CYCLE_KICK_SMALL if len(starts) <= CYCLE_SMALL else K3_CYCLE_KICK,
             chunk == 0,
         )
         chunk += 1
