@@ -525,6 +525,8 @@ def improve(t, pos, X, Y, nb, rev, evals, max_evals, seed, run, tourney, k3, k3_
     kicks, kicks kept)."""
     m = len(t)
     free = 2 * m - 1
+    k3 = min(k3, nb.shape[1])  # never past the neighbour lists
+    k3_kick = min(k3_kick, nb.shape[1])
     queue = np.empty(m, np.int64)
     queued = np.zeros(m, np.bool_)
     buf = np.empty(max(3, run) + 1, np.int64)

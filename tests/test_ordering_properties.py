@@ -440,3 +440,24 @@ def test_open_order_reads_any_cycle_from_the_dummy(n, seed, backward):
     order, reverse = open_order(t, pos)
     assert sorted(order.tolist()) == list(range(n))
     assert travel_length(a, b, order, reverse, origin) == pytest.approx(cycle_length(t, X, Y))
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(12, 40), st.integers(0, 2**32 - 1))
+def test_cycle_three_opt_breadth_stops_at_the_neighbour_lists(n, seed):
+    # a 3-opt breadth above the lists' width is the lists' width (it used to read past each
+    # row: the next row's ids compiled, an IndexError interpreted)
+    from devices import _ils
+
+    a, b = random_lines(n, seed, 5.0)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(n)
+    reverse = rng.random(n) < 0.5
+    _, _, nb = _neighbours(a, b, 4)
+    origin = np.array([150.0, 0.0])
+    got = []
+    for k3 in (4, 9):
+        t, pos, X, Y, nb2 = cycle_arrays(a, b, nb, order, reverse, origin)
+        _ils.improve(t, pos, X, Y, nb2, True, 0, 2000, seed, 12, 3, k3, k3, True)
+        got.append(t.copy())
+    assert (got[0] == got[1]).all()
