@@ -54,13 +54,13 @@ def budget_for(n: int) -> int:
 
 
 def cycle_budget_for(n: int) -> int:
-    """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on): 28 M
-    evaluations up to 2,000 paths, 28 M x (2,000 / n)^0.75 above (8.4 M for 10,000), since
-    its moves write more positions the longer the order; about 1.0-1.1 s of CPU on the
-    2-core machine when it is quiet (1.2-1.8 s under a load of 4-6) for 1,200-10,000 paths.
-    (Half of it, the budget until session 5, took 0.5 s there: the machine of session 4
-    measured twice that.)"""
-    return int(min(28_000_000, 28_000_000 * (2_000 / n) ** 0.75))
+    """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on): 21 M
+    evaluations up to 2,000 paths, 21 M x (2,000 / n)^0.75 above (6.3 M for 10,000), since
+    its moves write more positions the longer the order; about 0.8 s of CPU on the 2-core
+    machine when it is quiet, 1.2-1.4 s when the other jobs keep both cores busy, for
+    1,200-10,000 paths. (Session 4 had 14 M: 0.5 s quiet, 0.9-1.5 s loaded; 28 M took
+    1.6-1.7 s loaded, too near the 2 s wall budget.)"""
+    return int(min(21_000_000, 21_000_000 * (2_000 / n) ** 0.75))
 
 
 @dataclass(frozen=True)
