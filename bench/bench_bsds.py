@@ -157,6 +157,59 @@ def builtin_thinned(image: np.ndarray) -> np.ndarray:
     return edges.thin(edges.edge_strength(image))
 
 
+class LearnedCV:
+    """The learned detector (engine/learned_edges.py), honestly cross-validated: before
+    scoring, :meth:`fit` fits one model on the even images (id order) and one on the odd ones
+    (``bench/fit_edge_model.py``); each image is then scored by the model fitted on the other
+    half, so its "folds" are held-out ODS. ``ucm``: the default hierarchy (no colour levels)
+    on √p with the detector's normal; else the map thinned across that normal.
+    """
+
+    def __init__(self, ucm: bool, hidden: int = 0, label_tol: float = 1.0, crest=False):
+        self.ucm, self.hidden, self.label_tol, self.crest = ucm, hidden, label_tol, crest
+        self.by_image: dict[bytes, tuple] = {}
+
+    def fit(self, dataset) -> None:
+        from bench import fit_edge_model as fe  # it imports this module
+
+        recs = [fe.image_record(im, gts, self.label_tol) for _, im, gts in dataset]
+        fe.set_labels(recs, dataset, self.label_tol)
+        keys = [im.tobytes() for _, im, _ in dataset]
+        for train, test in fe.FOLDS:
+            train = [i for i in train if i < len(recs)]
+            x, y = fe.training_rows(recs, train, 1.0 if self.crest else 1 / 3, crest=self.crest)
+            model = fe.fit_mlp(x, y, self.hidden)
+            for i in test:
+                if i < len(recs):
+                    self.by_image[keys[i]] = (model, recs[i])
+
+    def __call__(self, image: np.ndarray) -> np.ndarray:
+        from bench import fit_edge_model as fe
+
+        model, rec = self.by_image[image.tobytes()]
+        p = model.predict(rec["x"])
+        if self.ucm:
+            return fe.hierarchy_ucm(p, rec["theta"])
+        if self.crest:
+            return np.where(rec["crest"], np.sqrt(p), 0)
+        return np.sqrt(edges.non_maximum_suppression(p, rec["theta"]))
+
+
+def learned_shipped_thinned(image: np.ndarray) -> np.ndarray:
+    """The shipped learned map thinned (fitted on all 20 images: in-sample here)."""
+    from engine.learned_edges import learned_strength_and_normal
+
+    p, normal = learned_strength_and_normal(image)
+    return np.sqrt(edges.thin(p, normal))
+
+
+def _learned_shipped(image: np.ndarray):
+    from engine.learned_edges import learned_strength_and_normal
+
+    p, normal = learned_strength_and_normal(image)
+    return np.sqrt(p), normal
+
+
 def _builtin(**pb):
     return lambda im: edges.edge_strength(im, params=edges.PbParams(**pb))
 
@@ -183,6 +236,18 @@ VARIANTS: dict[str, Callable] = {
     "builtin multiscale 0.7 no crest (before)": Multiscale(crest=0.0),
     "builtin multiscale 0.7 no spectral": Multiscale(spectral=0.0),
     "builtin edge map thinned (no hierarchy)": builtin_thinned,
+    "builtin edge map thinned on its detector normal": lambda im: edges.thin(
+        *edges.edge_strength_and_normal(im)
+    ),
+    # the learned detector, 2-fold cross-validated (the claim: its "folds" are held out)
+    "learned edge map thinned (2-fold CV)": LearnedCV(ucm=False),
+    "learned UCM (2-fold CV)": LearnedCV(ucm=True),
+    "learned MLP16 edge map thinned (2-fold CV)": LearnedCV(ucm=False, hidden=16),
+    "learned MLP16 UCM (2-fold CV)": LearnedCV(ucm=True, hidden=16),
+    "learned crest re-score, matched labels (2-fold CV)": LearnedCV(False, 0, 0.0, crest=True),
+    # the shipped model, fitted on all 20 images: in-sample here, never a result
+    "learned shipped edge map thinned (in-sample)": learned_shipped_thinned,
+    "learned shipped UCM (in-sample)": ucm_of(_learned_shipped),
 }
 
 
@@ -235,6 +300,8 @@ def evaluate(variant: Callable, dataset, pool: Pool) -> dict:
     the exact best sits on the window's edge. OIS takes each image's best threshold within the
     evaluated window (so it can only be under-estimated).
     """
+    if hasattr(variant, "fit"):  # a cross-validated variant fits its fold models first
+        variant.fit(dataset)
     t0 = time.perf_counter()
     outputs = [variant(image) for _, image, _ in dataset]
     seconds = (time.perf_counter() - t0) / len(dataset)

@@ -277,30 +277,42 @@ def texton_map(lightness: np.ndarray, k: int, max_samples: int = 20000) -> np.nd
     return _nearest(flat, centres).reshape(h, w).astype(np.int32)
 
 
+def _cue_scale_forms(
+    bins: np.ndarray, sigmas: tuple[float, ...], pyramid_sigma: float
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """One cue's χ² form (A, B, C) at each of its scales, at the bins' size."""
+    h, w = bins.shape[:2]
+    out = []
+    for sigma in sigmas:
+        f = max(1, int(2 ** np.floor(np.log2(sigma / pyramid_sigma))))
+        parts = chi2_tensor(_block_mean(bins, f), sigma / f)
+        out.append(tuple(_upsample(part, f, h, w) for part in parts))
+    return out
+
+
+def _average_scales(forms: list[tuple[np.ndarray, ...]]) -> list[np.ndarray]:
+    """A cue's forms at its scales → their mean form (A, B, C), accumulated in scale order."""
+    h, w = forms[0][0].shape
+    acc = [np.zeros((h, w), np.float32) for _ in range(3)]
+    for parts in forms:
+        for a, part in zip(acc, parts, strict=True):
+            a += part * np.float32(1.0 / len(forms))
+    return acc
+
+
 def _cue_tensor(
     bins: np.ndarray, sigmas: tuple[float, ...], pyramid_sigma: float
 ) -> list[np.ndarray]:
     """One cue's χ² form (A, B, C) averaged over its scales, at the bins' size."""
-    h, w = bins.shape[:2]
-    acc = [np.zeros((h, w), np.float32) for _ in range(3)]
-    for sigma in sigmas:
-        f = max(1, int(2 ** np.floor(np.log2(sigma / pyramid_sigma))))
-        parts = chi2_tensor(_block_mean(bins, f), sigma / f)
-        for a, part in zip(acc, parts, strict=True):
-            a += _upsample(part, f, h, w) * np.float32(1.0 / len(sigmas))
-    return acc
+    return _average_scales(_cue_scale_forms(bins, sigmas, pyramid_sigma))
 
 
-def pb_tensor(
-    image: np.ndarray, params: PbParams = DEFAULT_PB
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The summed χ² quadratic form (A, B, C) of ``image`` at its own size, float32 (H, W).
+CUE_NAMES = ("texture", "L", "a", "b")  # the order :func:`cue_scale_tensors` returns them in
 
-    The four cues run on two threads (OpenCV and numpy release the GIL); their forms are summed
-    in a fixed order, so the result does not depend on scheduling.
-    """
-    lab = _lab(image)
-    h, w = lab.shape[:2]
+
+def _cue_makers(lab: np.ndarray, params: PbParams) -> list[tuple[str, float, object]]:
+    """(name, weight, maker) of the four cues, in :data:`CUE_NAMES` order; a maker returns
+    the cue's soft-binned channels (H, W, K) and its scales."""
 
     def lightness():
         return soft_bins(lab[..., 0], params.bins_l, 0.0, 100.0), params.sigmas_l
@@ -313,14 +325,63 @@ def pb_tensor(
         onehot = (labels[..., None] == np.arange(params.textons)).astype(np.float32)
         return onehot, params.sigmas_texture
 
-    cues = [
-        (params.weight_texture, texture),
-        (params.weight_l, lightness),
-        (params.weight_a, lambda: chroma(1)),
-        (params.weight_b, lambda: chroma(2)),
+    return [
+        ("texture", params.weight_texture, texture),
+        ("L", params.weight_l, lightness),
+        ("a", params.weight_a, lambda: chroma(1)),
+        ("b", params.weight_b, lambda: chroma(2)),
     ]
-    cues = [(weight, make) for weight, make in cues if weight]
-    total = sum(weight for weight, _ in cues) or 1.0
+
+
+def cue_scale_tensors(
+    image: np.ndarray, params: PbParams = DEFAULT_PB
+) -> dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+    """Every cue's χ² form (A, B, C) at each of its scales (finest first), float32 (H, W), at
+    the image's own size: {cue name: [form per scale]}, cues in :data:`CUE_NAMES` order
+    (all four, whatever their weights). :func:`combine_cue_forms` sums them exactly as
+    :func:`pb_tensor` does. The learned detector's features (:mod:`engine.learned_edges`).
+    """
+    lab = _lab(image)
+
+    def run(make):
+        bins, sigmas = make()
+        return _cue_scale_forms(bins, sigmas, params.pyramid_sigma)
+
+    makers = _cue_makers(lab, params)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        forms = list(pool.map(run, [make for _, _, make in makers]))
+    return {name: f for (name, _, _), f in zip(makers, forms, strict=True)}
+
+
+def combine_cue_forms(
+    forms: dict[str, list[tuple[np.ndarray, ...]]], params: PbParams = DEFAULT_PB
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The weighted sum of :func:`cue_scale_tensors`' forms: the same (A, B, C), to the last
+    bit, as :func:`pb_tensor` of the same image."""
+    weights = {name: w for name, w, _ in _cue_makers(np.zeros((1, 1, 3), np.float32), params)}
+    return _sum_cues([(weights[n], _average_scales(f)) for n, f in forms.items() if weights[n]])
+
+
+def _sum_cues(weighted: list[tuple[float, list[np.ndarray]]]):
+    total = sum(weight for weight, _ in weighted) or 1.0
+    h, w = weighted[0][1][0].shape
+    acc = [np.zeros((h, w), np.float32) for _ in range(3)]
+    for weight, form in weighted:
+        for a, part in zip(acc, form, strict=True):
+            a += part * np.float32(weight / total)
+    return acc[0], acc[1], acc[2]
+
+
+def pb_tensor(
+    image: np.ndarray, params: PbParams = DEFAULT_PB
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The summed χ² quadratic form (A, B, C) of ``image`` at its own size, float32 (H, W).
+
+    The four cues run on two threads (OpenCV and numpy release the GIL); their forms are summed
+    in a fixed order, so the result does not depend on scheduling.
+    """
+    lab = _lab(image)
+    cues = [(weight, make) for _, weight, make in _cue_makers(lab, params) if weight]
 
     def run(make):
         bins, sigmas = make()
@@ -328,11 +389,10 @@ def pb_tensor(
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         forms = list(pool.map(run, [make for _, make in cues]))
-    acc = [np.zeros((h, w), np.float32) for _ in range(3)]
-    for (weight, _), form in zip(cues, forms, strict=True):
-        for a, part in zip(acc, form, strict=True):
-            a += part * np.float32(weight / total)
-    return acc[0], acc[1], acc[2]
+    if not cues:  # every weight zero: a zero form
+        zero = np.zeros(lab.shape[:2], np.float32)
+        return zero, zero.copy(), zero.copy()
+    return _sum_cues([(weight, form) for (weight, _), form in zip(cues, forms, strict=True)])
 
 
 def max_over_orientation(
