@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from devices._tour import _log
+
 EPS = 1e-9
 JOURNAL = 1 << 14
 RUIN_MAX = 64  # moves noted per kick for undoing (past it the kick is kept as it is)
@@ -149,24 +151,11 @@ def _push(queue, qlen, queued, p):
     return qlen
 
 
-def _note(journal, jlen, kind, a, b, c):
-    """Note a move for undoing, by items (an undone Or-opt move may leave the cycle rotated):
-    kind 0, a reversal (the item now first in it, its length); kind 1, a run moved (the item
-    now first in it, its length, the item it sat before); ``jlen[0] < 0``: not noting."""
-    k = jlen[0]
-    if k < 0:
-        return
-    if k >= len(journal):
-        jlen[0] = len(journal) + 1
-        return
-    journal[k, 0] = kind
-    journal[k, 1] = a
-    journal[k, 2] = b
-    journal[k, 3] = c
-    jlen[0] = k + 1
-
-
 def _undo(t, pos, journal, jlen, buf, flips):
+    """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`devices._tour._log`, by
+    items, since an undone Or-opt move may leave the cycle rotated): kind 0, a reversal (the
+    item now first in it, its length); kind 1, a run moved (the item now first in it, its
+    length, the item it sat before)."""
     m = len(t)
     for k in range(jlen - 1, -1, -1):
         if journal[k, 0] == 0:
@@ -199,7 +188,7 @@ def _rev_items(t, pos, ua, vb, length, jr, jlen):
         st, ln = _two_opt_move(t, pos, _w(pv - 1, m), pu)
     if ln != length and ln != m - length:
         raise AssertionError("run not where expected")
-    _note(jr, jlen, 0, t[st] >> 1, ln, 0)
+    _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
 
 
 def _three_opt(t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued):
@@ -350,7 +339,7 @@ def _search(
                     gain = dab + _d(X, Y, free, c, dj) - dac - _d(X, Y, free, b, dj)
                     if gain > EPS:
                         st, ln = _two_opt_move(t, pos, i, j)
-                        _note(jr, jlen, 0, t[st] >> 1, ln, 0)
+                        _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
                         gained += gain
                         qlen = _push(queue, qlen, queued, a >> 1)
                         qlen = _push(queue, qlen, queued, b >> 1)
@@ -376,7 +365,7 @@ def _search(
                     gain = dab + _d(X, Y, free, cj, c) - dbc - _d(X, Y, free, a, cj)
                     if gain > EPS:
                         st, ln = _two_opt_move(t, pos, i, j0)
-                        _note(jr, jlen, 0, t[st] >> 1, ln, 0)
+                        _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
                         gained += gain
                         qlen = _push(queue, qlen, queued, a >> 1)
                         qlen = _push(queue, qlen, queued, b >> 1)
@@ -448,7 +437,7 @@ def _search(
                 new = _or_move(t, pos, s, k, bc, bflip, buf)
                 if jlen[0] >= 0 and jlen[0] < len(jr):
                     flips[jlen[0]] = bflip
-                _note(jr, jlen, 1, t[new] >> 1, k, before)
+                _log(jr, jlen, 1, t[new] >> 1, k, before, 0)
                 gained += best
                 improved = True
                 break
@@ -503,10 +492,10 @@ def _kick(
     flips[0] = fa  # S1 S2 S3 -> S2 S3 S1
     new = _or_move(t, pos, pos[f1], l1, (pos[f3] + l3 - 1) % m, fa, buf)
     g1 = t[new] >> 1  # S1's first item now
-    _note(jr, jlen, 1, g1, l1, f2)
+    _log(jr, jlen, 1, g1, l1, f2, 0)
     flips[1] = fb  # -> S3 S2 S1
     new = _or_move(t, pos, pos[f3], l3, _w(pos[f2] - 1, m), fb, buf)
-    _note(jr, jlen, 1, t[new] >> 1, l3, g1)
+    _log(jr, jlen, 1, t[new] >> 1, l3, g1, 0)
     st = pos[prev]
     new_len = 0.0
     for r in range(L + 1):
@@ -530,7 +519,7 @@ def improve(t, pos, X, Y, nb, rev, evals, max_evals, seed, run, tourney, k3, k3_
     queue = np.empty(m, np.int64)
     queued = np.zeros(m, np.bool_)
     buf = np.empty(max(3, run) + 1, np.int64)
-    jr = np.zeros((JOURNAL, 4), np.int64)
+    jr = np.zeros((JOURNAL, 5), np.int64)  # :func:`devices._tour._log`'s rows; the fifth unused
     flips = np.zeros(JOURNAL, np.bool_)
     jlen = np.array([-1], np.int64)  # not noting during the first descent
     qlen = 0
@@ -609,7 +598,7 @@ _FUNCS = (
     "_two_opt_move",
     "_or_move",
     "_push",
-    "_note",
+    "_log",
     "_undo",
     "_hop_at",
     "_rev_items",
