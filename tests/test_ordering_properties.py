@@ -298,7 +298,7 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
     pos = np.arange(m, dtype=np.int64)
     seq = [(p, False) for p in range(m)]  # a list model of the cycle: (item, flipped)
     start = hops(t)
-    journal = np.zeros((64, 4), np.int64)
+    journal = np.zeros((64, 5), np.int64)
     flips = np.zeros(64, np.bool_)
     jlen = np.array([0], np.int64)
     buf = np.empty(4, np.int64)
@@ -325,7 +325,7 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             before = int(t[(s + k) % m]) >> 1
             flips[jlen[0]] = flip
             new = _ils._or_move(t, pos, s, k, c, flip, buf)
-            _ils._note(journal, jlen, 1, int(t[new]) >> 1, k, before)
+            _ils._log(journal, jlen, 1, int(t[new]) >> 1, k, before, 0)
         else:  # the 2-opt move on hops i, j: items i+1 .. j reversed (or the other side)
             i, j = u % m, v % m
             if i == j:
@@ -338,7 +338,7 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
                 seq = [(p, not f) for p, f in seq]
             seq = [(p, not f) for p, f in reversed(seq[:length])] + seq[length:]
             st_, ln = _ils._two_opt_move(t, pos, i, j)
-            _ils._note(journal, jlen, 0, int(t[st_]) >> 1, ln, 0)
+            _ils._log(journal, jlen, 0, int(t[st_]) >> 1, ln, 0, 0)
         model = np.array([2 * p + f for p, f in seq], np.int64)
         assert hops(t) == hops(model)
         assert (pos[t >> 1] == np.arange(m)).all()
@@ -362,7 +362,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case):
     start, before = hops(t), cycle_length(t, X, Y)
     queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
     queued = np.ones(m, np.bool_)
-    journal = np.zeros((4096, 4), np.int64)
+    journal = np.zeros((4096, 5), np.int64)
     flips = np.zeros(4096, np.bool_)
     jlen = np.array([0], np.int64)
     buf = np.empty(4, np.int64)
