@@ -244,7 +244,7 @@ VARIANTS: dict[str, Callable] = {
     "learned UCM (2-fold CV)": LearnedCV(ucm=True),
     "learned MLP16 edge map thinned (2-fold CV)": LearnedCV(ucm=False, hidden=16),
     "learned MLP16 UCM (2-fold CV)": LearnedCV(ucm=True, hidden=16),
-    "learned crest re-score, matched labels (2-fold CV)": LearnedCV(False, 0, 0.0, crest=True),
+    "learned crest re-score matched labels (2-fold CV)": LearnedCV(False, 0, 0.0, crest=True),
     # the shipped model, fitted on all 20 images: in-sample here, never a result
     "learned shipped edge map thinned (in-sample)": learned_shipped_thinned,
     "learned shipped UCM (in-sample)": ucm_of(_learned_shipped),

@@ -40,7 +40,7 @@ import higra as hg
 import numpy as np
 
 from bench.bench_bsds import DEFAULT_DATA, MAX_DIST, evaluate, load_dataset
-from bench.fit_merge_model import _Precomputed, proxy_scores
+from bench.fit_merge_model import _Precomputed, fit_logistic, proxy_scores
 from engine import edges
 from engine.hierarchy import build_hierarchy
 from engine.learned_edges import EdgeModel, feature_names, features
@@ -112,8 +112,17 @@ def fit_mlp(
     l2: float = 1e-2,
     seed: int = 0,
 ) -> EdgeModel:
-    """One-hidden-layer ReLU perceptron (hidden = 0: logistic regression) on soft labels,
-    Adam on the mean cross-entropy + l2 · |W|²; standardised inputs; fixed seed."""
+    """One-hidden-layer ReLU perceptron on soft labels, Adam on the mean cross-entropy +
+    l2 · |W|²; standardised inputs; fixed seed. ``hidden`` = 0: logistic regression fitted to
+    convergence by Newton's method (``bench.fit_merge_model.fit_logistic``, same l2 on the
+    standardised weights), written as a two-unit perceptron (relu(u) − relu(−u) = u)."""
+    if hidden == 0:
+        mean, scale, beta = fit_logistic(
+            x.astype(np.float64), y.astype(np.float64), np.ones(len(y)), l2
+        )
+        w = beta[:-1]
+        meta = {"hidden": 0, "fit": "newton", "l2": l2, "training rows": int(len(y))}
+        return EdgeModel(mean, scale, np.vstack([w, -w]), np.zeros(2), [1.0, -1.0], beta[-1], meta)
     rng = np.random.default_rng(seed)
     mean = x.mean(axis=0, dtype=np.float64)
     scale = x.std(axis=0, dtype=np.float64) + 1e-6

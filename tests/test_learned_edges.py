@@ -135,3 +135,35 @@ def test_large_images_are_analysed_at_the_analysis_side():
     prob, theta = le.learned_strength_and_normal(big)
     assert prob.shape == (800, 1000) and theta.shape == (800, 1000)
     assert theta.min() >= 0.0 and theta.max() < np.pi + 1e-6
+
+
+def test_fit_mlp_learns_a_nonlinear_rule_and_the_logistic_case_is_linear():
+    from bench.fit_edge_model import fit_mlp
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(0, 1, (20000, 3)).astype(np.float32)
+    y = (np.abs(x[:, 0]) > 1.0).astype(np.float32)  # not linearly separable
+    mlp = fit_mlp(x, y, hidden=8, epochs=30, batch=256, lr=1e-2, l2=1e-4)
+    acc = ((mlp.predict(x) > 0.5) == (y > 0.5)).mean()
+    assert acc > 0.95
+    lin = fit_mlp(x, (x[:, 1] > 0).astype(np.float32), hidden=0)
+    assert ((lin.predict(x) > 0.5) == (x[:, 1] > 0)).mean() > 0.97
+    # the logistic model, written as a perceptron, is linear in its inputs
+    z = (x[:5].astype(np.float64) - lin.mean) / lin.scale
+    o = np.maximum(z @ lin.w1.T + lin.b1, 0) @ lin.w2 + lin.b2
+    assert np.allclose(o, z @ (lin.w1[0] * lin.w2[0]) + lin.b1[0] * lin.w2[0] + lin.b2)
+
+
+def test_matched_labels_count_a_parallel_duplicate_as_negative():
+    from bench.fit_edge_model import matched_labels
+
+    gt = np.zeros((300, 400), bool)  # tolerance 0.0075 × 500 = 3.75 px
+    gt[150, 50:350] = True
+    crest = np.zeros_like(gt)
+    crest[151, 50:350] = True  # one px off the human boundary: matched
+    crest[153, 50:350] = True  # a second, parallel crest within the tolerance: not matched
+    crest[200, 50:350] = True  # far from it: not matched
+    y = matched_labels(crest, [gt, gt])
+    assert y[151, 50:350].mean() > 0.95 and y[153, 50:350].mean() < 0.05
+    assert y[200].max() == 0.0
+    assert y[~crest].max() == 0.0
