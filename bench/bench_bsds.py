@@ -158,7 +158,7 @@ def builtin_thinned(image: np.ndarray) -> np.ndarray:
 
 
 class LearnedCV:
-    """The learned detector (engine/learned_edges.py), honestly cross-validated: before
+    """The learned detector (bench/learned_edges.py), honestly cross-validated: before
     scoring, :meth:`fit` fits one model on the even images (id order) and one on the odd ones
     (``bench/fit_edge_model.py``); each image is then scored by the model fitted on the other
     half, so its "folds" are held-out ODS. ``ucm``: the default hierarchy (no colour levels)
@@ -197,14 +197,14 @@ class LearnedCV:
 
 def learned_shipped_thinned(image: np.ndarray) -> np.ndarray:
     """The shipped learned map thinned (fitted on all 20 images: in-sample here)."""
-    from engine.learned_edges import learned_strength_and_normal
+    from bench.learned_edges import learned_strength_and_normal
 
     p, normal = learned_strength_and_normal(image)
     return np.sqrt(edges.thin(p, normal))
 
 
 def _learned_shipped(image: np.ndarray):
-    from engine.learned_edges import learned_strength_and_normal
+    from bench.learned_edges import learned_strength_and_normal
 
     p, normal = learned_strength_and_normal(image)
     return np.sqrt(p), normal

@@ -3,7 +3,7 @@
 Run: ``.venv/bin/python -m bench.fit_edge_model [--data DIR] [--hidden 0,16] [--label-tol 1]
 [--crest] [--cues] [--no-ucm] [--baseline] [--proxy] [--save PATH]``
 
-Features: :func:`engine.learned_edges.features` of every image (the built-in map, the map
+Features: :func:`bench.learned_edges.features` of every image (the built-in map, the map
 across the detector's normal, its crest, the fine Lab gradient, crest continuity along the
 boundary, crest density, the map at half size, the map over the image's 95th percentile;
 ``--cues``: also the per-cue, per-scale χ² forms). Label of a pixel: the fraction of the
@@ -20,10 +20,11 @@ across the detector's normal, √p thresholded like a UCM) and as the full hiera
 (:func:`hierarchy_ucm`). "folds" are the held-out ODS of the even and odd images; CV is their
 mean. The all-20 ODS pools two different models and is printed for information only.
 
-``--save PATH`` fits one model on all 20 images and writes it (what the engine ships: it has
-then seen every benchmark image, so its own score on them is not a result).
-Results (BSDS500 sample, /work/notes/edgemodel-bench.md): no learned variant beat the built-in
-map held out (thinned CV 0.632–0.635 against its 0.633; UCM below the default's).
+``--save PATH`` fits one model on all 20 images and writes it (as
+``bench/learned_edges_model.json`` was: it has then seen every benchmark image, so its own
+score on them is not a result). Results (BSDS500 sample; BENCHMARKS.md, "Boundary quality",
+session 5): no learned variant beat the built-in map held out (thinned CV 0.632–0.635
+against its 0.633; UCM below the default's).
 """
 
 from __future__ import annotations
@@ -41,9 +42,9 @@ import numpy as np
 
 from bench.bench_bsds import DEFAULT_DATA, MAX_DIST, evaluate, load_dataset
 from bench.fit_merge_model import _Precomputed, fit_logistic, proxy_scores
+from bench.learned_edges import EdgeModel, feature_names, features
 from engine import edges
 from engine.hierarchy import build_hierarchy
-from engine.learned_edges import EdgeModel, feature_names, features
 from engine.ucm import ucm_image
 
 CREST_FLOOR = 0.02  # crest pixels weaker than this are never boundaries at any useful λ

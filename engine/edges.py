@@ -339,7 +339,7 @@ def cue_scale_tensors(
     """Every cue's χ² form (A, B, C) at each of its scales (finest first), float32 (H, W), at
     the image's own size: {cue name: [form per scale]}, cues in :data:`CUE_NAMES` order
     (all four, whatever their weights). :func:`combine_cue_forms` sums them exactly as
-    :func:`pb_tensor` does. The learned detector's features (:mod:`engine.learned_edges`).
+    :func:`pb_tensor` does. The learned detector's features (:mod:`bench.learned_edges`).
     """
     lab = _lab(image)
 

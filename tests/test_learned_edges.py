@@ -1,4 +1,4 @@
-"""The learned boundary detector (engine/learned_edges.py) and its features."""
+"""The learned boundary detector (bench/learned_edges.py) and its features."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
+from bench import learned_edges as le
 from engine import edges
-from engine import learned_edges as le
 from engine.errors import InputError
 
 

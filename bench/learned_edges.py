@@ -9,7 +9,8 @@ scale's χ²) with a one-hidden-layer perceptron (ReLU; a logistic regression is
 case shipped) to the probability that a human marks a boundary nearby. The weights were fitted
 on the 20 BSDS500 validation images by ``bench/fit_edge_model.py`` and ship as
 ``learned_edges_model.json`` beside this module. Held out (2-fold CV) it did not beat the
-built-in map there (/work/notes/edgemodel-bench.md, BENCHMARKS.md): nothing uses it by default.
+built-in map there (BENCHMARKS.md, "Boundary quality", session 5), so it lives with the
+benchmarks, not in the engine: nothing of the engine uses it.
 
 Inference is deterministic to the last bit: the perceptron runs in a compiled loop (numba) in
 float64 in a fixed order (no BLAS, whose blocking and threads vary by machine), and its
