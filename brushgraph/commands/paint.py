@@ -12,6 +12,7 @@ from PIL import Image
 from brushgraph.cli import UserError, add_max_side_argument
 from engine.errors import BrushgraphError
 from engine.image import load_image
+from engine.jit_cache import PAINT_MODULES, PREPARE_MODULES, first_run_notice
 from engine.painting import (
     PaintConfig,
     make_underpainting,
@@ -105,6 +106,9 @@ def _run(args) -> int:
         labels = _contour_regions(image, args, say)
     elif args.threshold is not None:
         raise UserError("--threshold only applies with --source regions")
+    notice = first_run_notice("painting", PAINT_MODULES)
+    if notice:
+        say(notice)
     strokes = paint(image, cfg, labels, progress=lambda f, m: say(f"{100 * f:3.0f}% {m}"))
     say("rendering")
     under = make_underpainting(image, strokes, cfg)
@@ -137,6 +141,9 @@ def _contour_regions(image, args, say):
     if not 0.0 <= lam <= 1.0:
         raise UserError(f"--threshold must be in [0, 1], got {lam}")
     say("contour graph (edges, hierarchy)")
+    notice = first_run_notice("contour-graph", PREPARE_MODULES)
+    if notice:
+        say(notice)
     base = prepare(image, PrepareParams(max_side=args.max_side), progress=lambda s: say(s))
     state, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": lam})
     return region_labels(base, state)

@@ -19,6 +19,7 @@ from engine.document import (
     state_faces,
 )
 from engine.image import load_image
+from engine.jit_cache import PREPARE_MODULES, first_run_notice
 
 
 class Stages:
@@ -112,6 +113,10 @@ def _prepare(args, stages: Stages):
     params = _params(args)
     stages("read")
     image = load_image(args.image, max_side=params.max_side)
+    notice = first_run_notice("contour-graph", PREPARE_MODULES)
+    if notice and not stages.quiet:
+        stages.done()
+        print(f"  {notice}", file=sys.stderr, flush=True)
     base = prepare(image, params, progress=stages)
     stages.done()
     return base
