@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import importlib
 import logging
 import os
 import re
@@ -72,6 +73,7 @@ def _options(p: argparse.ArgumentParser) -> None:
 
 
 def run_serve(args) -> int:
+    from engine.jit_cache import PAINT_MODULES, PREPARE_MODULES, kernels_compiled  # noqa: PLC0415
     from events.hub_server import LOCAL_ORIGINS, HubServer  # noqa: PLC0415 (slow imports)
     from events.store import Store, StoreError  # noqa: PLC0415
 
@@ -108,6 +110,14 @@ def run_serve(args) -> int:
             print(f"  database {args.db}; stop with Ctrl+C", flush=True)
         else:
             print(url, flush=True)
+        modules = [importlib.import_module(m) for m in (*PREPARE_MODULES, *PAINT_MODULES)]
+        if not kernels_compiled(modules):
+            print(
+                "  first run here: the first document compiles the engine's kernels "
+                "(20–40 s, once; later runs load them)",
+                file=sys.stderr,
+                flush=True,
+            )
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
