@@ -218,10 +218,5 @@ def learned_strength_and_normal(
     small = edges._analysis_image(image)
     feats, _, theta = features(small, params, cues=bool(model.meta.get("cues", False)))
     prob = model.predict(feats)
-    if small.shape[:2] != image.shape[:2]:
-        h, w = image.shape[:2]
-        prob = cv2.resize(prob, (w, h), interpolation=cv2.INTER_LINEAR)
-        c = cv2.resize(np.cos(2.0 * theta), (w, h), interpolation=cv2.INTER_LINEAR)
-        s = cv2.resize(np.sin(2.0 * theta), (w, h), interpolation=cv2.INTER_LINEAR)
-        theta = np.mod(0.5 * np.arctan2(s, c), np.pi)
+    prob, theta = edges.upsample_map_and_normal(prob, theta, image.shape[:2])
     return np.clip(prob, 0.0, 1.0).astype(np.float32), theta.astype(np.float32)

@@ -116,13 +116,7 @@ def edge_strength_and_normal(
         lam, theta = max_over_orientation(*pb_tensor(small, params))
         strength = (np.clip(lam, 0.0, 1.0) ** np.float32(params.gamma)).astype(np.float32)
         out = reweight_local_gradient(strength, small, params.mix, normalize=False)
-        if small.shape[:2] != image.shape[:2]:
-            h, w = image.shape[:2]
-            out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
-            # angles mod π are interpolated as the doubled angle's unit vector
-            c = cv2.resize(np.cos(2.0 * theta), (w, h), interpolation=cv2.INTER_LINEAR)
-            s = cv2.resize(np.sin(2.0 * theta), (w, h), interpolation=cv2.INTER_LINEAR)
-            theta = np.mod(0.5 * np.arctan2(s, c), np.pi)
+        out, theta = upsample_map_and_normal(out, theta, image.shape[:2])
         return np.clip(out, 0.0, 1.0).astype(np.float32), theta.astype(np.float32)
     if method == "se":
         # the seed's pipeline: SE re-weighted by the 3×3 gradient (SE's responses are thin and
@@ -133,6 +127,22 @@ def edge_strength_and_normal(
 
 
 # --- the built-in detector -------------------------------------------------------------------
+
+
+def upsample_map_and_normal(
+    strength: np.ndarray, theta: np.ndarray, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """A map and its normal angle (both (h, w), float) computed at the analysis size, brought
+    to ``shape`` (H, W) by bilinear interpolation; returned as they are when already there.
+    Angles mod π are interpolated as the doubled angle's unit vector (a normal at 179° and
+    one at 1° average to 0°, not 90°)."""
+    if strength.shape[:2] == tuple(shape):
+        return strength, theta
+    h, w = shape
+    strength = cv2.resize(strength, (w, h), interpolation=cv2.INTER_LINEAR)
+    c = cv2.resize(np.cos(2.0 * theta), (w, h), interpolation=cv2.INTER_LINEAR)
+    s = cv2.resize(np.sin(2.0 * theta), (w, h), interpolation=cv2.INTER_LINEAR)
+    return strength, np.mod(0.5 * np.arctan2(s, c), np.pi)
 
 
 def _lab(image: np.ndarray) -> np.ndarray:
