@@ -56,10 +56,10 @@ def budget_for(n: int) -> int:
 def cycle_budget_for(n: int) -> int:
     """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on): 21 M
     evaluations up to 2,000 paths, 21 M x (2,000 / n)^0.75 above (6.3 M for 10,000), since
-    its moves write more positions the longer the order; about 0.8 s of CPU on the 2-core
-    machine when it is quiet, 1.2-1.4 s when the other jobs keep both cores busy, for
-    1,200-10,000 paths. (Session 4 had 14 M: 0.5 s quiet, 0.9-1.5 s loaded; 28 M took
-    1.6-1.7 s loaded, too near the 2 s wall budget.)"""
+    its moves write more positions the longer the order: 1.05-1.17 s of the whole plan's CPU
+    on the 2-core machine when quiet, 1.2-1.4 s when other jobs keep both cores busy, for
+    1,200-10,000 paths (BENCHMARKS.md, Devices). 28 M took 1.6-1.7 s loaded, too near the
+    2 s wall budget."""
     return int(min(21_000_000, 21_000_000 * (2_000 / n) ** 0.75))
 
 
