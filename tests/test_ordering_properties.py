@@ -279,12 +279,12 @@ small_cases = st.tuples(
 )
 
 
-def random_cycle(n, seed, longest, reversible):
+def random_cycle(n, seed, longest, reversible, width=8):
     a, b = random_lines(n, seed, longest)
     rng = np.random.default_rng(seed)
     order = rng.permutation(n)
     reverse = rng.random(n) < 0.5 if reversible else np.zeros(n, bool)
-    _, _, nb = _neighbours(a, b, 8)
+    _, _, nb = _neighbours(a, b, width)
     origin = np.array([150.0, 0.0])
     return a, b, origin, cycle_arrays(a, b, nb, order, reverse, origin)
 
@@ -449,15 +449,9 @@ def test_cycle_three_opt_breadth_stops_at_the_neighbour_lists(n, seed):
     # row: the next row's ids compiled, an IndexError interpreted)
     from devices import _ils
 
-    a, b = random_lines(n, seed, 5.0)
-    rng = np.random.default_rng(seed)
-    order = rng.permutation(n)
-    reverse = rng.random(n) < 0.5
-    _, _, nb = _neighbours(a, b, 4)
-    origin = np.array([150.0, 0.0])
     got = []
     for k3 in (4, 9):
-        t, pos, X, Y, nb2 = cycle_arrays(a, b, nb, order, reverse, origin)
+        _, _, _, (t, pos, X, Y, nb2) = random_cycle(n, seed, 5.0, True, width=4)
         _ils.improve(t, pos, X, Y, nb2, True, 0, 2000, seed, 12, 3, k3, k3, True)
         got.append(t.copy())
     assert (got[0] == got[1]).all()
