@@ -1,4 +1,4 @@
-"""Iterated Or-opt / 2-opt on a cyclic array: the large-input search of :mod:`devices.ordering`.
+"""Iterated 2-opt / Or-opt / 3-opt on a cycle: the large-input search of :mod:`devices.ordering`.
 
 The open tour (from the tool's position through every path, ending anywhere) is closed into a
 cycle by one extra item, the *dummy*, with two end points: ``O`` (id 2n, at the tool's start)
@@ -14,8 +14,10 @@ point ids as in :mod:`devices._tour`. ``X``, ``Y``: coordinates of the 2n + 2 en
 
 Moves, driven by the neighbour lists and a queue of items whose surroundings changed (the
 "don't-look bits" of the TSP literature): 2-opt (replace two hops, reversing the run between,
-only when paths may be reversed) and Or-opt (move a run of 1 to 3 items between two others,
-flipped if that is shorter and allowed). Kicks: a double bridge of three short adjacent runs at
+only when paths may be reversed), Or-opt (move a run of 1 to 3 items between two others,
+flipped if that is shorter and allowed), 3-opt (:func:`_three_opt`) and, where asked for,
+sequential k-opt up to 5 hops (:mod:`devices._kopt`). The distances and reversals are in
+:mod:`devices._cycle`. Kicks: a double bridge of three short adjacent runs at
 the longest of a few random hops (S1 S2 S3 -> S3 S2 S1), repaired from the dozen items around
 it only, and undone from a journal unless the tour got shorter; each costs a few hundred
 evaluations, so tens of thousands fit the budget. Plain Python over numpy arrays; compiled by
@@ -26,29 +28,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from devices._cycle import EPS, _d, _hop_at, _push, _rev_items, _reverse, _two_opt_move, _w
+from devices._kopt import _kopt
 from devices._tour import _log
 
-EPS = 1e-9
 JOURNAL = 1 << 14
 RUIN_MAX = 64  # moves noted per kick for undoing (past it the kick is kept as it is)
-
-
-def _d(X, Y, free, a, b):
-    """Distance between end points a and b (zero to or from the free end)."""
-    if a == free or b == free:
-        return 0.0
-    dx = X[a] - X[b]
-    dy = Y[a] - Y[b]
-    return np.sqrt(dx * dx + dy * dy)
-
-
-def _w(x, m):
-    """x wrapped into 0 .. m - 1, for x in -m .. 2m - 1 (cheaper than %)."""
-    if x >= m:
-        return x - m
-    if x < 0:
-        return x + m
-    return x
 
 
 def _rand(state, lo, hi):
@@ -59,41 +44,6 @@ def _rand(state, lo, hi):
     x ^= x << np.uint64(17)
     state[0] = x
     return lo + np.int64(x % np.uint64(hi - lo))
-
-
-def _reverse(t, pos, i, length):
-    """Reverse the ``length`` positions from i on (cyclic), flipping every item."""
-    m = len(t)
-    j = (i + length - 1) % m
-    for _ in range(length // 2):
-        a = t[i]
-        b = t[j]
-        t[i] = b ^ 1
-        t[j] = a ^ 1
-        pos[b >> 1] = i
-        pos[a >> 1] = j
-        i += 1
-        if i == m:
-            i = 0
-        j -= 1
-        if j < 0:
-            j = m - 1
-    if length & 1:
-        t[i] ^= 1
-
-
-def _two_opt_move(t, pos, i, j):
-    """Replace hops i and j (i != j) by the two that reverse the items i + 1 .. j (cyclic);
-    the shorter side of the cycle is the one reversed. Returns (start, length) reversed."""
-    m = len(t)
-    length = (j - i) % m
-    if 2 * length <= m:
-        start = (i + 1) % m
-    else:
-        start = (j + 1) % m
-        length = m - length
-    _reverse(t, pos, start, length)
-    return start, length
 
 
 def _or_move(t, pos, s, k, c, flip, buf):
@@ -143,14 +93,6 @@ def _or_move(t, pos, s, k, c, flip, buf):
     return new
 
 
-def _push(queue, qlen, queued, p):
-    if not queued[p]:
-        queued[p] = True
-        queue[qlen] = p
-        qlen += 1
-    return qlen
-
-
 def _undo(t, pos, journal, jlen, buf, flips):
     """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`devices._tour._log`, by
     items, since an undone Or-opt move may leave the cycle rotated): kind 0, a reversal (the
@@ -166,29 +108,6 @@ def _undo(t, pos, journal, jlen, buf, flips):
             before = pos[journal[k, 3]]
             f = flips[k]
             _or_move(t, pos, s, ln, (before - 1) % m, f, buf)
-
-
-def _hop_at(t, pos, c, m):
-    """The hop with end point c (hop h joins the exit of position h to the entry of h + 1)."""
-    r = pos[c >> 1]
-    if t[r] == c:
-        return _w(r - 1, m)
-    return r
-
-
-def _rev_items(t, pos, ua, vb, length, jr, jlen):
-    """Reverse the run of ``length`` items entered at end point ua and left at vb, whichever
-    way the array holds it now (the end point ids say which), noting it for undoing."""
-    m = len(t)
-    pu = pos[ua >> 1]
-    pv = pos[vb >> 1]
-    if t[pu] == ua:  # held forward: positions pu .. pv
-        st, ln = _two_opt_move(t, pos, _w(pu - 1, m), pv)
-    else:  # held backward: positions pv .. pu
-        st, ln = _two_opt_move(t, pos, _w(pv - 1, m), pu)
-    if ln != length and ln != m - length:
-        raise AssertionError("run not where expected")
-    _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
 
 
 def _three_opt(t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued):
@@ -303,7 +222,25 @@ def _reconnect(t, X, Y, free, x, y, z, m, rev):
 
 
 def _search(
-    t, pos, X, Y, nb, free, rev, queue, qlen, queued, evals, max_evals, jr, jlen, flips, buf, k3
+    t,
+    pos,
+    X,
+    Y,
+    nb,
+    free,
+    rev,
+    queue,
+    qlen,
+    queued,
+    evals,
+    max_evals,
+    jr,
+    jlen,
+    flips,
+    buf,
+    k3,
+    kmax,
+    breadth,
 ):
     """Local search until the queue is empty or ``max_evals``. Returns (gain, qlen, evals)."""
     m = len(t)
@@ -441,13 +378,26 @@ def _search(
                 gained += best
                 improved = True
                 break
-        if improved or k3 == 0:
+        if improved:
             continue
         # ---- 3-opt: swap and/or reverse two adjacent runs of any length
-        for side in range(2):
+        for side in range(2 if k3 > 0 else 0):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _three_opt(
                 t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued
+            )
+            if g > 0.0:
+                gained += g
+                qlen = _push(queue, qlen, queued, p)
+                improved = True
+                break
+        if improved or kmax < 3 or not rev:  # k-opt reverses runs
+            continue
+        # ---- sequential k-opt from the two hops at this item
+        for side in range(2):
+            i = _w(q - 1, m) if side == 0 else q
+            g, qlen, evals = _kopt(
+                t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued
             )
             if g > 0.0:
                 gained += g
@@ -505,15 +455,39 @@ def _kick(
     return new_len - old, qlen, L
 
 
-def improve(t, pos, X, Y, nb, rev, evals, max_evals, seed, run, tourney, k3, k3_kick, initial):
+def improve(
+    t,
+    pos,
+    X,
+    Y,
+    nb,
+    rev,
+    evals,
+    max_evals,
+    seed,
+    run,
+    tourney,
+    k3,
+    k3_kick,
+    initial,
+    kmax=0,
+    kmax_kick=0,
+    breadth=None,
+):
     """With ``initial``, local search from every item (3-opt from the first ``k3``
-    neighbours); then kicks
+    neighbours, k-opt up to ``kmax`` hops with ``breadth[l]`` near end points at level l;
+    ``kmax`` < 3: none); then kicks
     (:func:`_kick`, runs of up to ``run`` items) until ``max_evals`` evaluations in all, each
-    repaired from the items around it (3-opt from ``k3_kick`` neighbours; 0: none) and undone
+    repaired from the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to
+    ``kmax_kick`` hops; 0: none) and undone
     unless the tour got shorter. ``t``, ``pos`` are changed in place. Returns (evaluations,
     kicks, kicks kept)."""
     m = len(t)
     free = 2 * m - 1
+    br = np.zeros(6, np.int64)
+    if breadth is not None:
+        for x in range(min(6, len(breadth))):
+            br[x] = breadth[x]
     k3 = min(k3, nb.shape[1])  # never past the neighbour lists
     k3_kick = min(k3_kick, nb.shape[1])
     queue = np.empty(m, np.int64)
@@ -529,7 +503,25 @@ def improve(t, pos, X, Y, nb, rev, evals, max_evals, seed, run, tourney, k3, k3_
             queued[t[m - 1 - k] >> 1] = True
         qlen = m
     gain, qlen, evals = _search(
-        t, pos, X, Y, nb, free, rev, queue, qlen, queued, evals, max_evals, jr, jlen, flips, buf, k3
+        t,
+        pos,
+        X,
+        Y,
+        nb,
+        free,
+        rev,
+        queue,
+        qlen,
+        queued,
+        evals,
+        max_evals,
+        jr,
+        jlen,
+        flips,
+        buf,
+        k3,
+        kmax,
+        br,
     )
     while qlen > 0:
         qlen -= 1
@@ -578,6 +570,8 @@ def improve(t, pos, X, Y, nb, rev, evals, max_evals, seed, run, tourney, k3, k3_
             flips,
             buf,
             k3_kick,
+            kmax_kick,
+            br,
         )
         kicks += 1
         if gain - delta > EPS or jlen[0] > len(jr):  # shorter (or too many moves to undo)
@@ -604,6 +598,12 @@ _FUNCS = (
     "_rev_items",
     "_reconnect",
     "_three_opt",
+    "_hop_partner",
+    "_epos",
+    "_segments",
+    "_one_cycle",
+    "_apply_kopt",
+    "_kopt",
     "_search",
     "_kick",
     "improve",
@@ -615,7 +615,11 @@ def compiled():
     """:func:`improve` compiled by numba, with every function it calls compiled too."""
     global _compiled
     if _compiled is None:
+        from devices import _cycle as cycle_module  # noqa: PLC0415
+        from devices import _kopt as kopt_module  # noqa: PLC0415
         from devices._tour import njit_namespace  # noqa: PLC0415
 
-        _compiled = njit_namespace(globals(), _FUNCS)["improve"]
+        # one namespace for the three modules, so the compiled functions call one another
+        names = {**vars(cycle_module), **vars(kopt_module), **globals()}
+        _compiled = njit_namespace(names, _FUNCS)["improve"]
     return _compiled

@@ -37,6 +37,10 @@ KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
 K3_CYCLE_KICK = 0  # no 3-opt in its repairs above 2,000 paths: more kicks for the effort ...
 K3_CYCLE_KICK_SMALL = 8  # ... up to 2,000 (where the kicks plateau): 3-opt from 8 neighbours
 CYCLE_SMALL = 2_000
+# above CYCLE_SMALL, sequential k-opt (devices._kopt) in the first descent and the repairs,
+# up to 5 hops cut, trying this many near end points at each level (the first entry unused)
+KOPT_DEPTH = 5
+KOPT_BREADTH = (0, 5, 3, 2, 1, 1)
 
 
 def budget_for(n: int) -> int:
@@ -55,12 +59,14 @@ def budget_for(n: int) -> int:
 
 def cycle_budget_for(n: int) -> int:
     """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on): 21 M
-    evaluations up to 2,000 paths, 21 M x (2,000 / n)^0.75 above (6.3 M for 10,000), since
-    its moves write more positions the longer the order: 1.05-1.17 s of the whole plan's CPU
-    on the 2-core machine when quiet, 1.2-1.4 s when other jobs keep both cores busy, for
-    1,200-10,000 paths (BENCHMARKS.md, Devices). 28 M took 1.6-1.7 s loaded, too near the
-    2 s wall budget."""
-    return int(min(21_000_000, 21_000_000 * (2_000 / n) ** 0.75))
+    evaluations up to 2,000 paths, 21 M x (2,000 / n)^0.27 above (13.6 M for 10,000), where
+    the search runs k-opt, whose evaluations are cheaper than the kicks' but whose moves write
+    more positions the longer the order: about 1.1 s of the whole plan's CPU on the 2-core
+    machine when quiet for 1,200-10,000 paths (BENCHMARKS.md, Devices). 28 M took 1.6-1.7 s
+    with other jobs busy on both cores, too near the 2 s wall budget."""
+    if n <= CYCLE_SMALL:
+        return 21_000_000
+    return int(21_000_000 * (CYCLE_SMALL / n) ** 0.27)
 
 
 @dataclass(frozen=True)
@@ -274,7 +280,8 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
 
 
 def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, time_budget):
-    """Run the iterated 2-opt / Or-opt / 3-opt of :mod:`devices._ils` (paths reversible):
+    """Run the iterated 2-opt / Or-opt / 3-opt (k-opt above ``CYCLE_SMALL`` paths) of
+    :mod:`devices._ils` (paths reversible):
     the order closed into a cycle through a dummy item (its end points: the tool's start,
     id 2n, and a free end, id 2n + 1), read back into an open order from the dummy."""
     from devices import _ils
@@ -284,6 +291,8 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
     t_end = None if time_budget is None else time.perf_counter() + time_budget
     evals = chunk = 0
     chunk_evals = max(50_000, max_evals // 20)
+    small = len(starts) <= CYCLE_SMALL
+    breadth = np.array(KOPT_BREADTH, np.int64)
     while evals < max_evals:  # in chunks, so that the optional wall-clock budget can stop it
         if chunk and t_end is not None and time.perf_counter() > t_end:
             break
@@ -301,8 +310,11 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
             CYCLE_KICK_RUN,
             KICK_TOURNEY,
             K3,
-            K3_CYCLE_KICK_SMALL if len(starts) <= CYCLE_SMALL else K3_CYCLE_KICK,
+            K3_CYCLE_KICK_SMALL if small else K3_CYCLE_KICK,
             chunk == 0,
+            0 if small else KOPT_DEPTH,
+            0 if small else KOPT_DEPTH,
+            breadth,
         )
         chunk += 1
     order, reverse = open_order(t, pos)

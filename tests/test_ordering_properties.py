@@ -347,15 +347,16 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
     assert (pos[t >> 1] == np.arange(m)).all()
 
 
-@settings(max_examples=40, deadline=None)
-@given(small_cases)
-def test_cycle_search_gains_what_it_says_and_undoes(case):
-    # _ils._search (interpreted, 3-opt on) from a random cycle: the length drops by exactly
-    # the gain it reports, every item stays once, nothing flips without reversal; the journal
-    # restores the starting cycle
+@settings(max_examples=60, deadline=None)
+@given(small_cases, st.sampled_from([(8, 0), (0, 5), (8, 5), (0, 3)]))
+def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
+    # _ils._search (interpreted; 3-opt from k3 neighbours, sequential k-opt up to kmax) from a
+    # random cycle: the length drops by exactly the gain it reports, every item stays once,
+    # nothing flips without reversal; the journal restores the starting cycle
     from devices import _ils
 
     n, seed, longest, reversible = case
+    k3, kmax = depths
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, reversible)
     m = n + 1
     items_dir = {int(x) >> 1: int(x) & 1 for x in t}
@@ -383,7 +384,9 @@ def test_cycle_search_gains_what_it_says_and_undoes(case):
         jlen,
         flips,
         buf,
-        8,
+        k3,
+        kmax,
+        np.array([0, 5, 3, 2, 1, 1], np.int64),
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
@@ -455,3 +458,68 @@ def test_cycle_three_opt_breadth_stops_at_the_neighbour_lists(n, seed):
         _ils.improve(t, pos, X, Y, nb2, True, 0, 2000, seed, 12, 3, k3, k3, True)
         got.append(t.copy())
     assert (got[0] == got[1]).all()
+
+
+def cycles_after(t, cut, added) -> int:
+    """How many cycles the end points form with each path's own edge, the hops of ``t`` not
+    in ``cut`` and the ``added`` edges (brute force, for checking :mod:`devices._kopt`)."""
+    m = len(t)
+    adj = {e: [e ^ 1] for e in range(2 * m)}
+    for i in range(m):
+        h = tuple(sorted((int(t[i]) ^ 1, int(t[(i + 1) % m]))))
+        if h not in cut:
+            adj[h[0]].append(h[1])
+            adj[h[1]].append(h[0])
+    for a, b in added:
+        adj[a].append(b)
+        adj[b].append(a)
+    seen, count = set(), 0
+    for s in adj:
+        if s in seen:
+            continue
+        count += 1
+        stack = [s]
+        while stack:
+            x = stack.pop()
+            if x not in seen:
+                seen.add(x)
+                stack.extend(adj[x])
+    return count
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(3, 40), st.integers(2, 5), st.integers(0, 2**32 - 1))
+def test_kopt_one_cycle_test_and_move_agree_with_brute_force(m, k, seed):
+    # any k hops cut, joined back sequentially (t2 - t3, ..., t2k - t1): devices._kopt says
+    # "one cycle" exactly when a brute-force count finds one; a move it then makes leaves the
+    # cycle with exactly the old hops minus the cut plus the added edges
+    from devices import _kopt
+
+    k = min(k, m)
+    rng = np.random.default_rng(seed)
+    t = 2 * rng.permutation(m).astype(np.int64) + rng.integers(0, 2, m)
+    pos = np.empty(m, np.int64)
+    pos[t >> 1] = np.arange(m)
+    T = np.empty(2 * k, np.int64)
+    for j, h in enumerate(rng.choice(m, k, replace=False)):
+        a, b = int(t[h]) ^ 1, int(t[(h + 1) % m])
+        T[2 * j], T[2 * j + 1] = (a, b) if rng.random() < 0.5 else (b, a)
+    added = [(int(T[2 * j + 1]), int(T[(2 * j + 2) % (2 * k)])) for j in range(k)]
+    if any(a == b ^ 1 for a, b in added):
+        return  # an edge a path already has: the search never proposes one
+    cut = {tuple(sorted((int(T[2 * j]), int(T[2 * j + 1])))) for j in range(k)}
+    work = [np.empty(2 * k, np.int64) for _ in range(3)] + [np.empty(2 * k, np.bool_)]
+    one = _kopt._one_cycle(t, pos, T, 2 * k, *work)
+    assert one == (cycles_after(t, cut, added) == 1)
+    if not one:
+        return
+    old = set(hops(t))
+    queue = np.empty(m, np.int64)
+    queued = np.zeros(m, np.bool_)
+    journal = np.zeros((64, 5), np.int64)
+    jlen = np.array([0], np.int64)
+    _kopt._apply_kopt(t, pos, T, 2 * k, journal, jlen, queue, 0, queued)
+    assert sorted((t >> 1).tolist()) == list(range(m))
+    assert (pos[t >> 1] == np.arange(m)).all()
+    assert set(hops(t)) == (old - cut) | {tuple(sorted(e)) for e in added}
+    assert jlen[0] <= 2 * (k - 1)

@@ -1,0 +1,100 @@
+"""The cycle of :mod:`devices._ils`: distances between end points, and runs reversed in place.
+
+``t[i]`` (i = 0 .. m - 1, cyclic) is the end point id by which the item at position i is
+entered (left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p. Hop h joins the exit of
+position h to the entry of h + 1. ``X``, ``Y``: the end points' coordinates; ``free``: the id
+of the free end, at zero distance from everything. Plain Python over numpy arrays, compiled by
+numba with the search that calls them (:func:`devices._ils.compiled`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from devices._tour import _log
+
+EPS = 1e-9
+
+
+def _d(X, Y, free, a, b):
+    """Distance between end points a and b (zero to or from the free end)."""
+    if a == free or b == free:
+        return 0.0
+    dx = X[a] - X[b]
+    dy = Y[a] - Y[b]
+    return np.sqrt(dx * dx + dy * dy)
+
+
+def _w(x, m):
+    """x wrapped into 0 .. m - 1, for x in -m .. 2m - 1 (cheaper than %)."""
+    if x >= m:
+        return x - m
+    if x < 0:
+        return x + m
+    return x
+
+
+def _reverse(t, pos, i, length):
+    """Reverse the ``length`` positions from i on (cyclic), flipping every item."""
+    m = len(t)
+    j = (i + length - 1) % m
+    for _ in range(length // 2):
+        a = t[i]
+        b = t[j]
+        t[i] = b ^ 1
+        t[j] = a ^ 1
+        pos[b >> 1] = i
+        pos[a >> 1] = j
+        i += 1
+        if i == m:
+            i = 0
+        j -= 1
+        if j < 0:
+            j = m - 1
+    if length & 1:
+        t[i] ^= 1
+
+
+def _two_opt_move(t, pos, i, j):
+    """Replace hops i and j (i != j) by the two that reverse the items i + 1 .. j (cyclic);
+    the shorter side of the cycle is the one reversed. Returns (start, length) reversed."""
+    m = len(t)
+    length = (j - i) % m
+    if 2 * length <= m:
+        start = (i + 1) % m
+    else:
+        start = (j + 1) % m
+        length = m - length
+    _reverse(t, pos, start, length)
+    return start, length
+
+
+def _push(queue, qlen, queued, p):
+    if not queued[p]:
+        queued[p] = True
+        queue[qlen] = p
+        qlen += 1
+    return qlen
+
+
+def _hop_at(t, pos, c, m):
+    """The hop with end point c (hop h joins the exit of position h to the entry of h + 1)."""
+    r = pos[c >> 1]
+    if t[r] == c:
+        return _w(r - 1, m)
+    return r
+
+
+def _rev_items(t, pos, ua, vb, length, jr, jlen):
+    """Reverse the run of ``length`` items entered at end point ua and left at vb, whichever
+    way the array holds it now (the end point ids say which), noting it for undoing."""
+    m = len(t)
+    pu = pos[ua >> 1]
+    pv = pos[vb >> 1]
+    if t[pu] == ua:  # held forward: positions pu .. pv
+        st, ln = _two_opt_move(t, pos, _w(pu - 1, m), pv)
+    else:  # held backward: positions pv .. pu
+        st, ln = _two_opt_move(t, pos, _w(pv - 1, m), pu)
+    if ln != length and ln != m - length:
+        raise AssertionError("run not where expected")
+    _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
