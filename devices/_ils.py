@@ -222,27 +222,13 @@ def _reconnect(t, X, Y, free, x, y, z, m, rev):
 
 
 def _search(
-    t,
-    pos,
-    X,
-    Y,
-    nb,
-    free,
-    rev,
-    queue,
-    qlen,
-    queued,
-    evals,
-    max_evals,
-    jr,
-    jlen,
-    flips,
-    buf,
-    k3,
-    kmax,
-    breadth,
+    t, pos, X, Y, nb, free, rev, queue, qlen, queued, evals, max_evals, jr, jlen, flips, buf, mv
 ):
-    """Local search until the queue is empty or ``max_evals``. Returns (gain, qlen, evals)."""
+    """Local search until the queue is empty or ``max_evals``. ``mv``: 3-opt from the first
+    ``mv[0]`` neighbours (0: none), sequential k-opt up to ``mv[1]`` hops (< 3: none) with
+    ``mv[1 + l]`` near end points at level l. Returns (gain, qlen, evals)."""
+    k3 = mv[0]
+    kmax = mv[1]
     m = len(t)
     gained = 0.0
     while qlen > 0 and evals < max_evals:
@@ -397,7 +383,7 @@ def _search(
         for side in range(2):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _kopt(
-                t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued
+                t, pos, X, Y, nb, free, i, kmax, mv[1:], evals, jr, jlen, queue, qlen, queued
             )
             if g > 0.0:
                 gained += g
@@ -484,12 +470,18 @@ def improve(
     kicks, kicks kept)."""
     m = len(t)
     free = 2 * m - 1
-    br = np.zeros(6, np.int64)
+    # the moves (:func:`_search`'s ``mv``) of the first descent (fd) and of the repairs
+    # (rp); 3-opt never past the neighbour lists
+    fd = np.zeros(7, np.int64)
+    rp = np.zeros(7, np.int64)
+    fd[0] = min(k3, nb.shape[1])
+    rp[0] = min(k3_kick, nb.shape[1])
+    fd[1] = kmax
+    rp[1] = kmax_kick
     if breadth is not None:
-        for x in range(min(6, len(breadth))):
-            br[x] = breadth[x]
-    k3 = min(k3, nb.shape[1])  # never past the neighbour lists
-    k3_kick = min(k3_kick, nb.shape[1])
+        for x in range(1, min(6, len(breadth))):
+            fd[1 + x] = breadth[x]
+            rp[1 + x] = breadth[x]
     queue = np.empty(m, np.int64)
     queued = np.zeros(m, np.bool_)
     buf = np.empty(max(3, run) + 1, np.int64)
@@ -503,25 +495,7 @@ def improve(
             queued[t[m - 1 - k] >> 1] = True
         qlen = m
     gain, qlen, evals = _search(
-        t,
-        pos,
-        X,
-        Y,
-        nb,
-        free,
-        rev,
-        queue,
-        qlen,
-        queued,
-        evals,
-        max_evals,
-        jr,
-        jlen,
-        flips,
-        buf,
-        k3,
-        kmax,
-        br,
+        t, pos, X, Y, nb, free, rev, queue, qlen, queued, evals, max_evals, jr, jlen, flips, buf, fd
     )
     while qlen > 0:
         qlen -= 1
@@ -569,9 +543,7 @@ def improve(
             jlen,
             flips,
             buf,
-            k3_kick,
-            kmax_kick,
-            br,
+            rp,
         )
         kicks += 1
         if gain - delta > EPS or jlen[0] > len(jr):  # shorter (or too many moves to undo)

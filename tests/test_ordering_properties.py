@@ -384,9 +384,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
         jlen,
         flips,
         buf,
-        k3,
-        kmax,
-        np.array([0, 5, 3, 2, 1, 1], np.int64),
+        np.array([k3, kmax, 5, 3, 2, 1, 1], np.int64),
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
