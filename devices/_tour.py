@@ -628,14 +628,43 @@ _compiled = None
 def njit_namespace(module_globals: dict, names) -> dict:
     """Copies of the plain functions ``names`` of a module compiled by numba (cached on disk),
     in a namespace of their own where they call one another compiled, so the module's plain
-    functions stay plain (tests and small inputs run them interpreted)."""
+    functions stay plain (tests and small inputs run them interpreted). The functions may
+    come from several source files; see :func:`_drop_stale_cache`."""
     from numba import njit  # noqa: PLC0415 (numba is slow to import; small inputs skip it)
 
     ns = dict(module_globals)
     for name in names:
         f = module_globals[name]
         ns[name] = njit(cache=True)(types.FunctionType(f.__code__, ns, name, f.__defaults__))
+    _drop_stale_cache([ns[name] for name in names])
     return ns
+
+
+def _drop_stale_cache(dispatchers) -> None:
+    """Empty the disk cache of ``dispatchers`` when any of their source files changed since it
+    was written. Numba checks only a function's own file, but a compiled function carries
+    the code of those it calls: after an edit to a callee in another file it would load the
+    old machine code. A stamp of all the files' contents beside the cache decides."""
+    import hashlib  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    try:
+        files = sorted({d.py_func.__code__.co_filename for d in dispatchers})
+        digest = hashlib.sha256()
+        for name in files:
+            digest.update(name.encode() + b"\0" + Path(name).read_bytes())
+        first = dispatchers[0]
+        key = f"{first.py_func.__code__.co_filename}:{first.__name__}".encode()
+        stamp = Path(first._cache.cache_path) / (
+            "sources-" + hashlib.sha256(key).hexdigest()[:16] + ".sha256"
+        )
+        if stamp.exists() and stamp.read_text() == digest.hexdigest():
+            return
+        for d in dispatchers:
+            d._cache.flush()
+        stamp.write_text(digest.hexdigest())
+    except Exception:  # noqa: BLE001 - numba's private layout, a read-only cache: never fail
+        return
 
 
 def compiled_improve():
