@@ -59,14 +59,14 @@ def budget_for(n: int) -> int:
 
 def cycle_budget_for(n: int) -> int:
     """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on): 21 M
-    evaluations up to 2,000 paths, 21 M x (2,000 / n)^0.27 above (13.6 M for 10,000), where
-    the search runs k-opt, whose evaluations are cheaper than the kicks' but whose moves write
-    more positions the longer the order: about 1.1 s of the whole plan's CPU on the 2-core
-    machine when quiet for 1,200-10,000 paths (BENCHMARKS.md, Devices). 28 M took 1.6-1.7 s
-    with other jobs busy on both cores, too near the 2 s wall budget."""
+    evaluations up to 2,000 paths, 21 M x (2,000 / n)^0.17 above (16 M for 10,000, where the
+    k-opt makes evaluations cheaper), and 16 M x (10,000 / n)^0.75 beyond 10,000 paths, since
+    the moves write more positions the longer the order: 1.1-1.2 s of the whole plan's CPU on
+    the 2-core machine when quiet for 1,200-10,000 paths (BENCHMARKS.md, Devices). 28 M took
+    1.6-1.7 s with other jobs busy on both cores, too near the 2 s wall budget."""
     if n <= CYCLE_SMALL:
         return 21_000_000
-    return int(21_000_000 * (CYCLE_SMALL / n) ** 0.27)
+    return int(min(21_000_000 * (CYCLE_SMALL / n) ** 0.17, 16_000_000 * (10_000 / n) ** 0.75))
 
 
 @dataclass(frozen=True)
