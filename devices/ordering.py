@@ -69,6 +69,17 @@ def cycle_budget_for(n: int) -> int:
     return int(min(21_000_000 * (CYCLE_SMALL / n) ** 0.17, 16_000_000 * (10_000 / n) ** 0.75))
 
 
+def kernels_compiled(reversible: bool) -> bool:
+    """Whether numba's disk cache holds the compiled search that plans of ``COMPILE_FROM``
+    paths or more run (the cyclic one for reversible paths), with the starting orders'
+    kernels; False on a machine's first run, when they take 20-40 s of CPU to compile."""
+    from devices import _construct, _ils, _tour  # noqa: PLC0415
+    from engine.jit_cache import dispatchers_compiled  # noqa: PLC0415
+
+    search = _ils.compiled() if reversible else _tour.compiled_improve()
+    return dispatchers_compiled([search]) and dispatchers_compiled(_construct.compiled().values())
+
+
 @dataclass(frozen=True)
 class Order:
     """``order[k]`` is the path drawn k-th; ``reverse[k]`` whether it is drawn end to start."""

@@ -10,6 +10,7 @@ everything stays on the bed — all before any port is opened.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,9 +21,10 @@ from devices.geometry import (
     fit_placement,
     simplify_indices,
 )
-from devices.ordering import DEFAULT_EVALUATIONS, order_paths
+from devices.ordering import COMPILE_FROM, DEFAULT_EVALUATIONS, kernels_compiled, order_paths
 from devices.profiles import Profile
 from devices.strokes import StrokeList
+from engine.jit_cache import compiling_notice
 
 
 @dataclass(frozen=True)
@@ -85,11 +87,14 @@ def build_plan(
     offset: tuple[float, float] | None = None,
     max_evaluations: int | None = DEFAULT_EVALUATIONS,
     time_budget: float | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> Plan:
     """Turn a stroke list into a checked, ordered plan for ``profile``.
 
     ``scale`` (mm/px) and ``offset`` (mm) place the drawing explicitly instead of fitting it to
     the canvas; a placement that leaves the bed raises :class:`~devices.geometry.OffBedError`.
+    ``notice`` is told, once, when the ordering is about to compile its kernels (a machine's
+    first large plan), so a long pause is not taken for a hang.
     """
     placement = fit_placement(strokes.width, strokes.height, profile, scale, offset)
     brush = profile.kind == "brush"
@@ -135,6 +140,10 @@ def build_plan(
             painted_since_dip = 0.0
         starts = np.array([raw[m].xy[0] for m in members])
         ends = np.array([raw[m].xy[-1] for m in members])
+        if notice is not None and len(members) >= COMPILE_FROM:
+            if not kernels_compiled(profile.reversible):
+                notice(compiling_notice("ordering"))
+            notice = None
         o = order_paths(
             starts,
             ends,

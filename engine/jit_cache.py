@@ -17,22 +17,27 @@ def kernels_compiled(modules: Iterable[ModuleType]) -> bool:
     ``modules`` (in ``__pycache__`` beside the source, or under ``NUMBA_CACHE_DIR``); False
     on a fresh checkout, a new machine or after the sources changed. Errors (a numba whose
     cache internals differ) count as compiled: say nothing rather than something wrong."""
+    return dispatchers_compiled(v for module in modules for v in vars(module).values())
+
+
+def dispatchers_compiled(dispatchers: Iterable[object]) -> bool:
+    """:func:`kernels_compiled` for numba dispatchers given directly (objects that are not
+    cached dispatchers are skipped), e.g. those :func:`devices._tour.njit_namespace` makes."""
     try:
         from numba.core.caching import FunctionCache  # noqa: PLC0415
     except ImportError:
         return True
-    for module in modules:
-        for value in vars(module).values():
-            cache = getattr(value, "_cache", None)  # a dispatcher's; NullCache unless cache=True
-            if not isinstance(cache, FunctionCache):
-                continue
-            try:
-                # the index lists the compiled signatures; numba empties it when the
-                # source file's timestamp or size no longer match
-                if cache._cache_file._load_index():
-                    return True
-            except Exception:  # noqa: BLE001 - numba's private layout: never fail a run on it
+    for value in dispatchers:
+        cache = getattr(value, "_cache", None)  # a dispatcher's; NullCache unless cache=True
+        if not isinstance(cache, FunctionCache):
+            continue
+        try:
+            # the index lists the compiled signatures; numba empties it when the source
+            # file's timestamp or size no longer match
+            if cache._cache_file._load_index():
                 return True
+        except Exception:  # noqa: BLE001 - numba's private layout: never fail a run on it
+            return True
     return False
 
 
@@ -56,4 +61,9 @@ def first_run_notice(what: str, module_names: Iterable[str]) -> str | None:
 
     if kernels_compiled(importlib.import_module(name) for name in module_names):
         return None
+    return compiling_notice(what)
+
+
+def compiling_notice(what: str) -> str:
+    """The first-run line for ``what``'s kernels."""
     return f"first run here: compiling the {what} kernels (20–40 s, once; later runs load them)"

@@ -69,3 +69,33 @@ def test_first_run_notice_on_an_empty_cache(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     assert "compiling the painting kernels" in out.stdout
+
+
+def test_the_ordering_reports_its_first_compile_once(tmp_path):
+    # an empty numba cache: a plan of 300+ pen paths says, once, that the ordering compiles;
+    # once compiled, the cache says so and a second plan says nothing
+    code = textwrap.dedent(
+        """
+        import numpy as np
+        from devices.ordering import kernels_compiled
+        from devices.plan import build_plan
+        from devices.profiles import load_profile
+        from engine.painting.strokes import Stroke, StrokeList
+        rng = np.random.default_rng(0)
+        strokes = StrokeList(400, 400, (255, 255, 255), tuple(
+            Stroke.make(p, np.full(2, 2.0), (0, 0, 0)) for p in rng.uniform(0, 400, (320, 2, 2))))
+        print(kernels_compiled(True))
+        said = []
+        build_plan(strokes, load_profile("pen-z"), notice=said.append)
+        build_plan(strokes, load_profile("pen-z"), notice=said.append)
+        print(len(said), "compiling the ordering kernels" in said[0])
+        print(kernels_compiled(True))
+        """
+    )
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty"))
+    env["PYTHONPATH"] = str(Path(__file__).parents[1])
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "1", "True", "True"]

@@ -115,6 +115,7 @@ def cmd_plot(args) -> int:
             scale=args.scale,
             offset=_offset(args.offset),
             time_budget=args.time_budget,
+            notice=lambda line: print(f"  {line}", file=sys.stderr, flush=True),
         )
     except BrushgraphError as exc:
         raise UserError(str(exc)) from None
