@@ -36,7 +36,7 @@ def _segments(t, pos, T, n2, srt, other, seg, low):
     order, rotated to start at a cut hop; ``other[x]`` the far end of x's run (the stretch
     between two cuts); ``seg[x]`` that run's rank along the cycle; ``low[x]`` whether x is the
     run's first end point."""
-    P = np.empty(n2, np.int64)
+    P = other  # holds the places while sorting (no allocation: this runs for every closing)
     for x in range(n2):
         P[x] = _epos(t, pos, T[x])
         srt[x] = x

@@ -69,7 +69,7 @@ def cycle_budget_for(n: int) -> int:
     return int(min(21_000_000 * (CYCLE_SMALL / n) ** 0.17, 16_000_000 * (10_000 / n) ** 0.75))
 
 
-def kernels_compiled(reversible: bool) -> bool:
+def search_compiled(reversible: bool) -> bool:
     """Whether numba's disk cache holds the compiled search that plans of ``COMPILE_FROM``
     paths or more run (the cyclic one for reversible paths), with the starting orders'
     kernels; False on a machine's first run, when they take 20-40 s of CPU to compile."""

@@ -21,7 +21,7 @@ from devices.geometry import (
     fit_placement,
     simplify_indices,
 )
-from devices.ordering import COMPILE_FROM, DEFAULT_EVALUATIONS, kernels_compiled, order_paths
+from devices.ordering import COMPILE_FROM, DEFAULT_EVALUATIONS, order_paths, search_compiled
 from devices.profiles import Profile
 from devices.strokes import StrokeList
 from engine.jit_cache import compiling_notice
@@ -141,7 +141,7 @@ def build_plan(
         starts = np.array([raw[m].xy[0] for m in members])
         ends = np.array([raw[m].xy[-1] for m in members])
         if notice is not None and len(members) >= COMPILE_FROM:
-            if not kernels_compiled(profile.reversible):
+            if not search_compiled(profile.reversible):
                 notice(compiling_notice("ordering"))
             notice = None
         o = order_paths(

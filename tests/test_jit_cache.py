@@ -77,19 +77,19 @@ def test_the_ordering_reports_its_first_compile_once(tmp_path):
     code = textwrap.dedent(
         """
         import numpy as np
-        from devices.ordering import kernels_compiled
+        from devices.ordering import search_compiled
         from devices.plan import build_plan
         from devices.profiles import load_profile
         from engine.painting.strokes import Stroke, StrokeList
         rng = np.random.default_rng(0)
         strokes = StrokeList(400, 400, (255, 255, 255), tuple(
             Stroke.make(p, np.full(2, 2.0), (0, 0, 0)) for p in rng.uniform(0, 400, (320, 2, 2))))
-        print(kernels_compiled(True))
+        print(search_compiled(True))
         said = []
         build_plan(strokes, load_profile("pen-z"), notice=said.append)
         build_plan(strokes, load_profile("pen-z"), notice=said.append)
         print(len(said), "compiling the ordering kernels" in said[0])
-        print(kernels_compiled(True))
+        print(search_compiled(True))
         """
     )
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty"))
