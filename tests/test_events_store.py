@@ -282,10 +282,13 @@ def test_export_and_import_reproduce_the_log(store, doc, new_url):
     third.close()
 
 
-def test_processes_opening_a_new_database_at_once_migrate_it_once(new_url):
-    url = new_url("racing")
+@pytest.mark.parametrize("round_", range(4))
+def test_processes_opening_a_new_database_at_once_migrate_it_once(new_url, round_):
+    # Six processes, four rounds: a process that read the revision before another committed
+    # a step re-ran that step, which three processes in one round caught only now and then.
+    url = new_url(f"racing{round_}")
     pids = []
-    for _ in range(3):
+    for _ in range(6):
         pid = os.fork()
         if pid == 0:
             code = 1

@@ -44,9 +44,13 @@ def upgrade(engine: Engine, revision: str = "head") -> None:
 
     with engine.connect() as conn:
         conn.execution_options(brushgraph_write=True)
+        # One transaction, begun here, for every step: Alembic then leaves it alone. Left to
+        # itself on a dialect without transactional DDL (SQLite) it commits after each step,
+        # so a process that read the revision before another's first commit re-runs that
+        # other's later steps ("table snapshots already exists").
+        conn.begin()  # BEGIN IMMEDIATE on SQLite: processes starting together queue here
         if engine.dialect.name == "postgresql":
-            # Processes starting together queue here; the next one finds the schema at HEAD.
-            # (On SQLite the write transaction's BEGIN IMMEDIATE does the same.)
+            # The same queue on PostgreSQL; the next one in finds the schema at HEAD.
             conn.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": _LOCK_KEY})
         command.upgrade(_config(conn), revision)
         conn.commit()
