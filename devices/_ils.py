@@ -226,7 +226,8 @@ def _search(
 ):
     """Local search until the queue is empty or ``max_evals``. ``mv``: 3-opt from the first
     ``mv[0]`` neighbours (0: none), sequential k-opt up to ``mv[1]`` hops (< 3: none) with
-    ``mv[1 + l]`` near end points at level l. Returns (gain, qlen, evals)."""
+    ``mv[1 + l]`` near end points at level l (l = 1 .. 5), chained up to ``mv[7]`` times
+    (:func:`devices._kopt._kopt`). Returns (gain, qlen, evals)."""
     k3 = mv[0]
     kmax = mv[1]
     m = len(t)
@@ -459,10 +460,11 @@ def improve(
     kmax=0,
     kmax_kick=0,
     breadth=None,
+    chain=0,
 ):
     """With ``initial``, local search from every item (3-opt from the first ``k3``
-    neighbours, k-opt up to ``kmax`` hops with ``breadth[l]`` near end points at level l;
-    ``kmax`` < 3: none); then kicks
+    neighbours, k-opt up to ``kmax`` hops with ``breadth[l]`` near end points at level l,
+    chained up to ``chain`` times; ``kmax`` < 3: none); then kicks
     (:func:`_kick`, runs of up to ``run`` items) until ``max_evals`` evaluations in all, each
     repaired from the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to
     ``kmax_kick`` hops; 0: none) and undone
@@ -472,8 +474,8 @@ def improve(
     free = 2 * m - 1
     # the moves (:func:`_search`'s ``mv``) of the first descent (fd) and of the repairs
     # (rp); 3-opt never past the neighbour lists
-    fd = np.zeros(7, np.int64)
-    rp = np.zeros(7, np.int64)
+    fd = np.zeros(8, np.int64)
+    rp = np.zeros(8, np.int64)
     fd[0] = min(k3, nb.shape[1])
     rp[0] = min(k3_kick, nb.shape[1])
     fd[1] = kmax
@@ -482,6 +484,8 @@ def improve(
         for x in range(1, min(6, len(breadth))):
             fd[1 + x] = breadth[x]
             rp[1 + x] = breadth[x]
+    fd[7] = chain
+    rp[7] = chain
     queue = np.empty(m, np.int64)
     queued = np.zeros(m, np.bool_)
     buf = np.empty(max(3, run) + 1, np.int64)

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices._cycle import EPS, _d, _push, _rev_items, _w
+from devices._cycle import EPS, _d, _push, _rev_items, _reverse, _w
+from devices._tour import _log
 
 
 def _hop_partner(t, pos, e, m):
@@ -135,81 +136,139 @@ def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
 
 def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued):
     """Best improving sequential k-opt move (k = 2 .. ``kmax`` <= 5) that cuts hop i, with
-    ``breadth[l]`` near end points tried at level l; made if found. Returns (gain, qlen,
-    evals)."""
+    ``breadth[l]`` near end points tried at level l; made if found.
+
+    With ``breadth[6]`` = c > 0 and no improving move, the search chains as LK and LKH do: it
+    makes the closable move of the two deepest levels with the largest partial gain, then
+    searches on from that move's closing hop (t1 kept, the partial gain carried), up to c
+    times. As in LKH, a step may only end by cutting a hop the chain has not added, else the
+    greedy steps wander off on the chain's own hops. A chain that ends no shorter is undone
+    (cycle and queue as before). Returns (gain, qlen, evals)."""
     m = len(t)
     T = np.empty(10, np.int64)
     best_t = np.empty(10, np.int64)
+    open_t = np.empty(10, np.int64)
     G = np.empty(6)
     ci = np.empty(6, np.int64)
     srt = np.empty(10, np.int64)
     other = np.empty(10, np.int64)
     seg = np.empty(10, np.int64)
     low = np.empty(10, np.bool_)
+    chain = breadth[6]
+    cj = np.zeros((8 * (chain + 1) + 8, 5), np.int64)
+    added = np.empty((5 * chain + 5, 2), np.int64)  # hops the chain has added
+    n_added = 0
+    cjlen = np.zeros(1, np.int64)
     best = EPS
     best_n = 0
     width = nb.shape[1]
-    for side in range(2):
-        a = t[i] ^ 1
-        b = t[_w(i + 1, m)]
-        if side == 1:
-            a, b = b, a
-        G[0] = _d(X, Y, free, a, b)
-        if G[0] <= EPS:
-            return 0.0, qlen, evals
-        T[0] = a
-        T[1] = b
-        lev = 1
-        ci[1] = -1  # -1: the free end; then the near end points in order
-        while lev >= 1:
-            t2 = T[2 * lev - 1]
-            moved = False
-            while ci[lev] < breadth[lev] and ci[lev] < width:
-                idx = ci[lev]
-                ci[lev] += 1
-                if idx < 0:
-                    c = free
-                    if t2 == free:
-                        continue
-                else:
-                    c = nb[t2, idx]
-                    if c < 0:
-                        break
-                evals += 1
-                g = G[lev - 1] - _d(X, Y, free, t2, c)
-                if g <= EPS:
+    steps = 0
+    g0 = 0.0
+    qlen0 = qlen
+    while True:
+        open_g = 0.0
+        open_n = 0
+        for side in range(2):
+            if steps == 0:
+                a = t[i] ^ 1
+                b = t[_w(i + 1, m)]
+                if side == 1:
+                    a, b = b, a
+                G[0] = _d(X, Y, free, a, b)
+                if G[0] <= EPS:
+                    return 0.0, qlen, evals
+            else:
+                if side == 1:
+                    break
+                a = T[0]
+                b = _hop_partner(t, pos, a, m)
+                G[0] = g0
+            T[0] = a
+            T[1] = b
+            lev = 1
+            ci[1] = -1  # -1: the free end; then the near end points in order
+            while lev >= 1:
+                t2 = T[2 * lev - 1]
+                moved = False
+                while ci[lev] < breadth[lev] and ci[lev] < width:
+                    idx = ci[lev]
+                    ci[lev] += 1
                     if idx < 0:
-                        continue
-                    break
-                if c == (t2 ^ 1):
-                    continue
-                c2 = _hop_partner(t, pos, c, m)
-                dup = False
-                for x in range(2 * lev):
-                    if T[x] == c or T[x] == c2:
-                        dup = True
+                        c = free
+                        if t2 == free:
+                            continue
+                    else:
+                        c = nb[t2, idx]
+                        if c < 0:
+                            break
+                    evals += 1
+                    g = G[lev - 1] - _d(X, Y, free, t2, c)
+                    if g <= EPS:
+                        if idx < 0:
+                            continue
                         break
-                if dup:
-                    continue
-                T[2 * lev] = c
-                T[2 * lev + 1] = c2
-                G[lev] = g + _d(X, Y, free, c, c2)
-                n2 = 2 * lev + 2
-                if c2 != (T[0] ^ 1):
-                    gain = G[lev] - _d(X, Y, free, c2, T[0])
-                    if gain > best and _one_cycle(t, pos, T, n2, srt, other, seg, low):
-                        best = gain
-                        best_n = n2
-                        for x in range(n2):
-                            best_t[x] = T[x]
-                if lev + 1 < kmax:
-                    lev += 1
-                    ci[lev] = -1
-                    moved = True
-                    break
-            if not moved:
-                lev -= 1
+                    if c == (t2 ^ 1):
+                        continue
+                    c2 = _hop_partner(t, pos, c, m)
+                    dup = False
+                    for x in range(2 * lev):
+                        if T[x] == c or T[x] == c2:
+                            dup = True
+                            break
+                    if dup:
+                        continue
+                    T[2 * lev] = c
+                    T[2 * lev + 1] = c2
+                    G[lev] = g + _d(X, Y, free, c, c2)
+                    n2 = 2 * lev + 2
+                    if c2 != (T[0] ^ 1):
+                        gain = G[lev] - _d(X, Y, free, c2, T[0])
+                        cont = steps < chain and lev + 2 >= kmax and G[lev] > open_g
+                        if cont:  # go on only by cutting a hop the chain has not added (LKH)
+                            for x in range(n_added):
+                                if (added[x, 0] == c and added[x, 1] == c2) or (
+                                    added[x, 0] == c2 and added[x, 1] == c
+                                ):
+                                    cont = False
+                                    break
+                        if (gain > best or cont) and _one_cycle(
+                            t, pos, T, n2, srt, other, seg, low
+                        ):
+                            if gain > best:
+                                best = gain
+                                best_n = n2
+                                for x in range(n2):
+                                    best_t[x] = T[x]
+                            if cont:
+                                open_g = G[lev]
+                                open_n = n2
+                                for x in range(n2):
+                                    open_t[x] = T[x]
+                    if lev + 1 < kmax:
+                        lev += 1
+                        ci[lev] = -1
+                        moved = True
+                        break
+                if not moved:
+                    lev -= 1
+        if best_n > 0 or open_n == 0 or steps >= chain:
+            break
+        # no step shorter yet: make the most promising one and search on from its closing hop
+        qlen = _apply_kopt(t, pos, open_t, open_n, cj, cjlen, queue, qlen, queued)
+        for x in range(1, open_n, 2):
+            added[n_added, 0] = open_t[x]
+            added[n_added, 1] = open_t[(x + 1) % open_n]
+            n_added += 1
+        T[0] = open_t[0]
+        g0 = open_g
+        steps += 1
     if best_n == 0:
-        return 0.0, qlen, evals
-    qlen = _apply_kopt(t, pos, best_t, best_n, jr, jlen, queue, qlen, queued)
+        for k in range(cjlen[0] - 1, -1, -1):  # the chain ended no shorter: undo it
+            _reverse(t, pos, pos[cj[k, 1]], cj[k, 2])
+        for k in range(qlen0, qlen):  # nor is anything queued for it
+            queued[queue[k]] = False
+        return 0.0, qlen0, evals
+    qlen = _apply_kopt(t, pos, best_t, best_n, cj, cjlen, queue, qlen, queued)
+    for k in range(cjlen[0]):
+        _log(jr, jlen, cj[k, 0], cj[k, 1], cj[k, 2], cj[k, 3], cj[k, 4])
     return best, qlen, evals

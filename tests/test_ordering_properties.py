@@ -348,15 +348,19 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
 
 
 @settings(max_examples=60, deadline=None)
-@given(small_cases, st.sampled_from([(8, 0), (0, 5), (8, 5), (0, 3)]))
+@given(
+    small_cases,
+    st.sampled_from([(8, 0, 0), (0, 5, 0), (8, 5, 0), (0, 3, 0), (0, 5, 30), (8, 3, 4), (0, 4, 2)]),
+)
 def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
-    # _ils._search (interpreted; 3-opt from k3 neighbours, sequential k-opt up to kmax) from a
-    # random cycle: the length drops by exactly the gain it reports, every item stays once,
-    # nothing flips without reversal; the journal restores the starting cycle
+    # _ils._search (interpreted; 3-opt from k3 neighbours, sequential k-opt up to kmax,
+    # chained up to `chain` steps) from a random cycle: the length drops by exactly the gain
+    # it reports, every item stays once, nothing flips without reversal; the journal
+    # restores the starting cycle (a chain's kept steps are in it, its undone ones not)
     from devices import _ils
 
     n, seed, longest, reversible = case
-    k3, kmax = depths
+    k3, kmax, chain = depths
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, reversible)
     m = n + 1
     items_dir = {int(x) >> 1: int(x) & 1 for x in t}
@@ -384,7 +388,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
         jlen,
         flips,
         buf,
-        np.array([k3, kmax, 5, 3, 2, 1, 1], np.int64),
+        np.array([k3, kmax, 5, 3, 2, 1, 1, chain], np.int64),
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
@@ -521,3 +525,87 @@ def test_kopt_one_cycle_test_and_move_agree_with_brute_force(m, k, seed):
     assert (pos[t >> 1] == np.arange(m)).all()
     assert set(hops(t)) == (old - cut) | {tuple(sorted(e)) for e in added}
     assert jlen[0] <= 2 * (k - 1)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(12, 60), st.integers(0, 2**32 - 1), st.sampled_from([0.5, 5.0, 60.0]))
+def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, seed, longest):
+    # _kopt (interpreted) chained up to 30 steps, from every hop of a cycle already at a
+    # local optimum of the unchained search: each call either shortens the cycle by exactly
+    # the gain it reports or, having undone its chain, leaves the cycle and the queue as
+    # they were (chains that end no shorter must not queue anything)
+    from devices import _ils, _kopt
+
+    a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
+    m = n + 1
+    free = 2 * m - 1
+    journal = np.zeros((4096, 5), np.int64)
+    flips = np.zeros(4096, np.bool_)
+    buf = np.empty(4, np.int64)
+    queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
+    queued = np.ones(m, np.bool_)
+    mv = np.array([0, 5, 5, 3, 2, 1, 1, 0], np.int64)
+    jlen = np.array([-1], np.int64)
+    _ils._search(
+        t, pos, X, Y, nb, free, True, queue, m, queued, 0, 10**9, journal, jlen, flips, buf, mv
+    )
+    chained = np.array([5, 8, 6, 5, 4, 3, 30], np.int64)  # _kopt's breadth: mv[1:]
+    queue = np.zeros(m, np.int64)
+    queued = np.zeros(m, np.bool_)
+    for i in range(m):
+        before, start = cycle_length(t, X, Y), hops(t)
+        jlen = np.array([0], np.int64)
+        gain, qlen, _ = _kopt._kopt(
+            t, pos, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued
+        )
+        assert sorted((t >> 1).tolist()) == list(range(m))
+        assert (pos[t >> 1] == np.arange(m)).all()
+        if gain > 0:
+            assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
+            assert qlen > 0
+            _ils._undo(t, pos, journal, jlen[0], buf, flips)  # the journal holds the chain
+            assert hops(t) == start  # undone: go on from the same cycle
+        else:
+            assert hops(t) == start and qlen == 0 and not queued.any()
+        queued[:] = False
+
+
+def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
+    # The first descent alone (no kicks, compiled) from the same starting orders, over five
+    # sets of 400 random lines: chaining the k-opt (LK style) must end shorter in total
+    from devices import _cycle, _ils, _kopt
+    from devices._tour import njit_namespace
+
+    search = njit_namespace({**vars(_cycle), **vars(_kopt), **vars(_ils)}, _ils._FUNCS)["_search"]
+
+    def descent(seed, chain):
+        a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)
+        m = len(t)
+        queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
+        queued = np.ones(m, np.bool_)
+        journal = np.zeros((16, 5), np.int64)
+        mv = np.array([8, 5, 8, 6, 5, 4, 3, chain], np.int64)
+        search(
+            t,
+            pos,
+            X,
+            Y,
+            nb,
+            2 * m - 1,
+            True,
+            queue,
+            m,
+            queued,
+            0,
+            10**12,
+            journal,
+            np.array([-1], np.int64),
+            np.zeros(16, np.bool_),
+            np.empty(4, np.int64),
+            mv,
+        )
+        return cycle_length(t, X, Y)
+
+    plain = sum(descent(s, 0) for s in range(5))
+    chained = sum(descent(s, 30) for s in range(5))
+    assert chained < 0.99 * plain
