@@ -41,7 +41,7 @@ CYCLE_SMALL = 2_000
 KOPT_DEPTH = 5
 KOPT_BREADTH = (0, 5, 3, 2, 1, 1)  # ... above CYCLE_SMALL paths, unchained ...
 KOPT_BREADTH_SMALL = (0, 8, 6, 5, 4, 3)  # ... up to CYCLE_SMALL, chained LK-style up to
-KOPT_CHAIN_SMALL = 30  # this many steps (above, a chain's reversals of long runs cost too much)
+KOPT_CHAIN_SMALL = 10  # this many steps (above, a chain's reversals of long runs cost too much)
 
 
 def budget_for(n: int) -> int:
