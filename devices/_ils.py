@@ -222,7 +222,24 @@ def _reconnect(t, X, Y, free, x, y, z, m, rev):
 
 
 def _search(
-    t, pos, X, Y, nb, free, rev, queue, qlen, queued, evals, max_evals, jr, jlen, flips, buf, mv
+    t,
+    pos,
+    X,
+    Y,
+    nb,
+    free,
+    rev,
+    queue,
+    qlen,
+    queued,
+    evals,
+    max_evals,
+    jr,
+    jlen,
+    flips,
+    buf,
+    mv,
+    vpart,
 ):
     """Local search until the queue is empty or ``max_evals``. ``mv``: 3-opt from the first
     ``mv[0]`` neighbours (0: none), sequential k-opt up to ``mv[1]`` hops (< 3: none) with
@@ -384,7 +401,7 @@ def _search(
         for side in range(2):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _kopt(
-                t, pos, X, Y, nb, free, i, kmax, mv[1:], evals, jr, jlen, queue, qlen, queued
+                t, pos, X, Y, nb, free, i, kmax, mv[1:], evals, jr, jlen, queue, qlen, queued, vpart
             )
             if g > 0.0:
                 gained += g
@@ -498,8 +515,26 @@ def improve(
             queue[k] = t[m - 1 - k] >> 1
             queued[t[m - 1 - k] >> 1] = True
         qlen = m
+    vpart = np.full(2 * m, -1, np.int64)  # the k-opt chains' scratch (see devices._kopt)
     gain, qlen, evals = _search(
-        t, pos, X, Y, nb, free, rev, queue, qlen, queued, evals, max_evals, jr, jlen, flips, buf, fd
+        t,
+        pos,
+        X,
+        Y,
+        nb,
+        free,
+        rev,
+        queue,
+        qlen,
+        queued,
+        evals,
+        max_evals,
+        jr,
+        jlen,
+        flips,
+        buf,
+        fd,
+        vpart,
     )
     while qlen > 0:
         qlen -= 1
@@ -548,6 +583,7 @@ def improve(
             flips,
             buf,
             rp,
+            vpart,
         )
         kicks += 1
         if gain - delta > EPS or jlen[0] > len(jr):  # shorter (or too many moves to undo)
@@ -576,8 +612,14 @@ _FUNCS = (
     "_three_opt",
     "_hop_partner",
     "_epos",
+    "_cuts",
     "_segments",
+    "_closes_once",
     "_one_cycle",
+    "_vpos",
+    "_vstretch",
+    "_vend",
+    "_vapply",
     "_apply_kopt",
     "_kopt",
     "_search",

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices._cycle import EPS, _d, _push, _rev_items, _reverse, _w
-from devices._tour import _log
+from devices._cycle import EPS, _d, _push, _rev_items, _w
 
 
 def _hop_partner(t, pos, e, m):
@@ -32,14 +31,12 @@ def _epos(t, pos, e):
     return 2 * r if t[r] == e else 2 * r + 1
 
 
-def _segments(t, pos, T, n2, srt, other, seg, low):
-    """For the end points T[:n2] (hops T[2j], T[2j + 1] cut): ``srt`` their indices in cycle
-    order, rotated to start at a cut hop; ``other[x]`` the far end of x's run (the stretch
-    between two cuts); ``seg[x]`` that run's rank along the cycle; ``low[x]`` whether x is the
-    run's first end point."""
-    P = other  # holds the places while sorting (no allocation: this runs for every closing)
+def _cuts(P, n2, srt, other, seg, low):
+    """For 2k end points at places P[:n2] along a cycle (hops 2j, 2j + 1 cut): ``srt`` their
+    indices in cycle order, rotated to start at a cut hop; ``other[x]`` the far end of x's run
+    (the stretch between two cuts); ``seg[x]`` that run's rank along the cycle; ``low[x]``
+    whether x is the run's first end point. Returns the rotation. P may be ``other`` itself."""
     for x in range(n2):
-        P[x] = _epos(t, pos, T[x])
         srt[x] = x
     for x in range(1, n2):  # insertion sort: n2 <= 10
         v = srt[x]
@@ -62,10 +59,16 @@ def _segments(t, pos, T, n2, srt, other, seg, low):
     return rot
 
 
-def _one_cycle(t, pos, T, n2, srt, other, seg, low):
-    """Whether cutting the hops of T[:n2] and adding (T[1], T[2]), ..., (T[n2 - 1], T[0])
-    leaves one cycle."""
-    rot = _segments(t, pos, T, n2, srt, other, seg, low)
+def _segments(t, pos, T, n2, srt, other, seg, low):
+    """:func:`_cuts` for the end points T[:n2] of the cycle ``t``."""
+    for x in range(n2):  # the places go in ``other`` (no allocation: this runs very often)
+        other[x] = _epos(t, pos, T[x])
+    return _cuts(other, n2, srt, other, seg, low)
+
+
+def _closes_once(srt, other, n2, rot):
+    """Whether the added edges (T[1], T[2]), ..., (T[n2 - 1], T[0]) join the runs of
+    :func:`_cuts` into one cycle."""
     start = srt[(1 + rot) % n2]
     x = start
     count = 0
@@ -76,6 +79,129 @@ def _one_cycle(t, pos, T, n2, srt, other, seg, low):
         if x == start or count > n2:
             break
     return count == n2 // 2
+
+
+def _one_cycle(t, pos, T, n2, srt, other, seg, low):
+    """Whether cutting the hops of T[:n2] and adding (T[1], T[2]), ..., (T[n2 - 1], T[0])
+    leaves one cycle."""
+    rot = _segments(t, pos, T, n2, srt, other, seg, low)
+    return _closes_once(srt, other, n2, rot)
+
+
+# A chain's steps are made on a virtual cycle first: a short list of stretches of the real
+# one (places sa..sb of its end points, read backward where sr), so that a step costs a few
+# list entries instead of reversals of long runs; only a chain that ends shorter is made for
+# real. ``vs`` holds (sa, sb, sr, off) per stretch in cycle order, ``off`` its first virtual
+# place; ``pidx`` the stretches by real place, for finding one.
+
+
+def _vpos(t, pos, e, vs, pidx, ns):
+    """e's place on the virtual cycle."""
+    p = _epos(t, pos, e)
+    lo = 0
+    hi = ns - 1
+    while lo < hi:
+        mid = (lo + hi + 1) >> 1
+        if vs[pidx[mid], 0] <= p:
+            lo = mid
+        else:
+            hi = mid - 1
+    s = pidx[lo]
+    if vs[s, 2]:
+        return vs[s, 3] + vs[s, 1] - p
+    return vs[s, 3] + p - vs[s, 0]
+
+
+def _vstretch(v, vs, ns):
+    """The stretch holding virtual place v."""
+    lo = 0
+    hi = ns - 1
+    while lo < hi:
+        mid = (lo + hi + 1) >> 1
+        if vs[mid, 3] <= v:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+def _vend(t, v, vs, ns):
+    """The end point at virtual place v."""
+    s = _vstretch(v, vs, ns)
+    p = vs[s, 1] - (v - vs[s, 3]) if vs[s, 2] else vs[s, 0] + (v - vs[s, 3])
+    r = p >> 1
+    return t[r] if (p & 1) == 0 else t[r] ^ 1
+
+
+def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2):
+    """Make the move of T[:n2] (one cycle) on the virtual cycle: its runs, in their new order
+    and direction, cut out of the stretches into ``nv``, then copied back. Returns ns."""
+    P = np.empty(n2, np.int64)
+    srt = np.empty(n2, np.int64)
+    other = np.empty(n2, np.int64)
+    seg = np.empty(n2, np.int64)
+    low = np.empty(n2, np.bool_)
+    for x in range(n2):
+        P[x] = _vpos(t, pos, T[x], vs, pidx, ns)
+    rot = _cuts(P, n2, srt, other, seg, low)
+    k = n2 // 2
+    first = np.empty(k, np.int64)  # each run's first and last virtual place
+    last = np.empty(k, np.int64)
+    for q in range(k):
+        first[q] = P[srt[(2 * q + 1 + rot) % n2]]
+        last[q] = P[srt[(2 * q + 2 + rot) % n2]]
+    cnt = 0
+    x = srt[(1 + rot) % n2]
+    for _ in range(k):
+        q = seg[x]
+        back = not low[x]
+        start = cnt
+        v = first[q]  # cut the run's pieces out, in virtual order
+        while True:
+            s = _vstretch(v, vs, ns)
+            top = vs[s, 3] + vs[s, 1] - vs[s, 0]  # the stretch's last virtual place
+            end = last[q] if (last[q] >= v and last[q] <= top) else top
+            if vs[s, 2]:
+                nv[cnt, 0] = vs[s, 1] - (end - vs[s, 3])
+                nv[cnt, 1] = vs[s, 1] - (v - vs[s, 3])
+            else:
+                nv[cnt, 0] = vs[s, 0] + (v - vs[s, 3])
+                nv[cnt, 1] = vs[s, 0] + (end - vs[s, 3])
+            nv[cnt, 2] = vs[s, 2]
+            cnt += 1
+            if end == last[q]:
+                break
+            v = (end + 1) % m2
+        if back:  # the run is passed the other way: its pieces reversed, each read backward
+            a = start
+            b = cnt - 1
+            while a < b:
+                for c in range(3):
+                    tmp = nv[a, c]
+                    nv[a, c] = nv[b, c]
+                    nv[b, c] = tmp
+                a += 1
+                b -= 1
+            for c in range(start, cnt):
+                nv[c, 2] = 1 - nv[c, 2]
+        y = other[x]
+        x = (y + 1) % n2 if y & 1 else (y - 1 + n2) % n2
+    off = 0
+    for c in range(cnt):
+        vs[c, 0] = nv[c, 0]
+        vs[c, 1] = nv[c, 1]
+        vs[c, 2] = nv[c, 2]
+        vs[c, 3] = off
+        off += nv[c, 1] - nv[c, 0] + 1
+        pidx[c] = c
+    for c in range(1, cnt):  # by real place
+        u = pidx[c]
+        d = c - 1
+        while d >= 0 and vs[pidx[d], 0] > vs[u, 0]:
+            pidx[d + 1] = pidx[d]
+            d -= 1
+        pidx[d + 1] = u
+    return cnt
 
 
 def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
@@ -134,7 +260,7 @@ def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
     return qlen
 
 
-def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued):
+def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued, vpart):
     """Best improving sequential k-opt move (k = 2 .. ``kmax`` <= 5) that cuts hop i, with
     ``breadth[l]`` near end points tried at level l; made if found.
 
@@ -142,10 +268,14 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
     makes the closable move of the two deepest levels with the largest partial gain, then
     searches on from that move's closing hop (t1 kept, the partial gain carried), up to c
     times. As in LKH, a step may only end by cutting a hop the chain has not added, else the
-    greedy steps wander off on the chain's own hops. A chain that ends no shorter is undone
-    (cycle and queue as before). Returns (gain, qlen, evals)."""
+    greedy steps wander off on the chain's own hops. The steps are made on a virtual cycle
+    (see :func:`_vapply`), their new hops noted in ``vpart`` ((2m,) int64, -1 where an end
+    point's hop is the cycle's own; all -1 again on return); only a chain that ends shorter
+    is made on ``t`` (and queued). Returns (gain, qlen, evals)."""
     m = len(t)
+    m2 = 2 * m
     T = np.empty(10, np.int64)
+    TP = np.empty(10, np.int64)
     best_t = np.empty(10, np.int64)
     open_t = np.empty(10, np.int64)
     G = np.empty(6)
@@ -155,16 +285,20 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
     seg = np.empty(10, np.int64)
     low = np.empty(10, np.bool_)
     chain = breadth[6]
-    cj = np.zeros((8 * (chain + 1) + 8, 5), np.int64)
+    steps_t = np.empty((chain, 10), np.int64)  # the chain's steps, made for real on success
+    steps_n = np.empty(chain, np.int64)
     added = np.empty((5 * chain + 5, 2), np.int64)  # hops the chain has added
+    cap = 4 + 5 * (chain + 1)
+    vs = np.empty((0, 4), np.int64)
+    nv = np.empty((0, 4), np.int64)
+    pidx = np.empty(0, np.int64)
+    ns = 0
     n_added = 0
-    cjlen = np.zeros(1, np.int64)
     best = EPS
     best_n = 0
     width = nb.shape[1]
     steps = 0
     g0 = 0.0
-    qlen0 = qlen
     while True:
         open_g = 0.0
         open_n = 0
@@ -181,10 +315,11 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                 if side == 1:
                     break
                 a = T[0]
-                b = _hop_partner(t, pos, a, m)
+                b = vpart[a]  # the chain's closing hop
                 G[0] = g0
             T[0] = a
             T[1] = b
+            tp_ok = 0  # TP[:tp_ok] hold the places of T[:tp_ok] (found only when needed)
             lev = 1
             ci[1] = -1  # -1: the free end; then the near end points in order
             while lev >= 1:
@@ -209,7 +344,9 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                         break
                     if c == (t2 ^ 1):
                         continue
-                    c2 = _hop_partner(t, pos, c, m)
+                    c2 = vpart[c]
+                    if c2 < 0:  # a hop the chain has not changed
+                        c2 = _hop_partner(t, pos, c, m)
                     dup = False
                     for x in range(2 * lev):
                         if T[x] == c or T[x] == c2:
@@ -219,6 +356,8 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                         continue
                     T[2 * lev] = c
                     T[2 * lev + 1] = c2
+                    if tp_ok > 2 * lev:
+                        tp_ok = 2 * lev
                     G[lev] = g + _d(X, Y, free, c, c2)
                     n2 = 2 * lev + 2
                     if c2 != (T[0] ^ 1):
@@ -231,19 +370,27 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                                 ):
                                     cont = False
                                     break
-                        if (gain > best or cont) and _one_cycle(
-                            t, pos, T, n2, srt, other, seg, low
-                        ):
-                            if gain > best:
-                                best = gain
-                                best_n = n2
-                                for x in range(n2):
-                                    best_t[x] = T[x]
-                            if cont:
-                                open_g = G[lev]
-                                open_n = n2
-                                for x in range(n2):
-                                    open_t[x] = T[x]
+                        if gain > best or cont:
+                            for x in range(tp_ok, n2):
+                                if steps == 0:
+                                    TP[x] = _epos(t, pos, T[x])
+                                else:
+                                    TP[x] = _vpos(t, pos, T[x], vs, pidx, ns)
+                            tp_ok = n2
+                            for x in range(n2):
+                                other[x] = TP[x]
+                            rot = _cuts(other, n2, srt, other, seg, low)
+                            if _closes_once(srt, other, n2, rot):
+                                if gain > best:
+                                    best = gain
+                                    best_n = n2
+                                    for x in range(n2):
+                                        best_t[x] = T[x]
+                                if cont:
+                                    open_g = G[lev]
+                                    open_n = n2
+                                    for x in range(n2):
+                                        open_t[x] = T[x]
                     if lev + 1 < kmax:
                         lev += 1
                         ci[lev] = -1
@@ -253,8 +400,27 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                     lev -= 1
         if best_n > 0 or open_n == 0 or steps >= chain:
             break
-        # no step shorter yet: make the most promising one and search on from its closing hop
-        qlen = _apply_kopt(t, pos, open_t, open_n, cj, cjlen, queue, qlen, queued)
+        # no step shorter yet: make the most promising one (virtually) and search on from
+        # its closing hop
+        if steps == 0:
+            vs = np.empty((cap, 4), np.int64)
+            nv = np.empty((cap, 4), np.int64)
+            pidx = np.empty(cap, np.int64)
+            vs[0, 0] = 0
+            vs[0, 1] = m2 - 1
+            vs[0, 2] = 0
+            vs[0, 3] = 0
+            pidx[0] = 0
+            ns = 1
+        ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2)
+        for x in range(1, open_n, 2):
+            u = open_t[x]
+            v = open_t[(x + 1) % open_n]
+            vpart[u] = v
+            vpart[v] = u
+        for x in range(open_n):
+            steps_t[steps, x] = open_t[x]
+        steps_n[steps] = open_n
         for x in range(1, open_n, 2):
             added[n_added, 0] = open_t[x]
             added[n_added, 1] = open_t[(x + 1) % open_n]
@@ -262,13 +428,12 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
         T[0] = open_t[0]
         g0 = open_g
         steps += 1
+    for s in range(steps):  # vpart back to all -1
+        for x in range(steps_n[s]):
+            vpart[steps_t[s, x]] = -1
     if best_n == 0:
-        for k in range(cjlen[0] - 1, -1, -1):  # the chain ended no shorter: undo it
-            _reverse(t, pos, pos[cj[k, 1]], cj[k, 2])
-        for k in range(qlen0, qlen):  # nor is anything queued for it
-            queued[queue[k]] = False
-        return 0.0, qlen0, evals
-    qlen = _apply_kopt(t, pos, best_t, best_n, cj, cjlen, queue, qlen, queued)
-    for k in range(cjlen[0]):
-        _log(jr, jlen, cj[k, 0], cj[k, 1], cj[k, 2], cj[k, 3], cj[k, 4])
+        return 0.0, qlen, evals
+    for s in range(steps):  # the chain ended shorter: make its steps, then the last move
+        qlen = _apply_kopt(t, pos, steps_t[s], steps_n[s], jr, jlen, queue, qlen, queued)
+    qlen = _apply_kopt(t, pos, best_t, best_n, jr, jlen, queue, qlen, queued)
     return best, qlen, evals

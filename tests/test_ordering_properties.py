@@ -389,6 +389,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
         flips,
         buf,
         np.array([k3, kmax, 5, 3, 2, 1, 1, chain], np.int64),
+        np.full(2 * m, -1, np.int64),
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
@@ -546,8 +547,26 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     queued = np.ones(m, np.bool_)
     mv = np.array([0, 5, 5, 3, 2, 1, 1, 0], np.int64)
     jlen = np.array([-1], np.int64)
+    vpart = np.full(2 * m, -1, np.int64)
     _ils._search(
-        t, pos, X, Y, nb, free, True, queue, m, queued, 0, 10**9, journal, jlen, flips, buf, mv
+        t,
+        pos,
+        X,
+        Y,
+        nb,
+        free,
+        True,
+        queue,
+        m,
+        queued,
+        0,
+        10**9,
+        journal,
+        jlen,
+        flips,
+        buf,
+        mv,
+        vpart,
     )
     chained = np.array([5, 8, 6, 5, 4, 3, 30], np.int64)  # _kopt's breadth: mv[1:]
     queue = np.zeros(m, np.int64)
@@ -556,8 +575,9 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
         gain, qlen, _ = _kopt._kopt(
-            t, pos, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued
+            t, pos, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued, vpart
         )
+        assert (vpart == -1).all()  # the chain's scratch is left clean
         assert sorted((t >> 1).tolist()) == list(range(m))
         assert (pos[t >> 1] == np.arange(m)).all()
         if gain > 0:
@@ -603,6 +623,7 @@ def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
             np.zeros(16, np.bool_),
             np.empty(4, np.int64),
             mv,
+            np.full(2 * m, -1, np.int64),
         )
         return cycle_length(t, X, Y)
 
