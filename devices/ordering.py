@@ -35,13 +35,12 @@ KICK_RUN = 3  # longest run of paths a double-bridge kick moves
 CYCLE_KICK_RUN = 12  # kicks move runs of up to 3 paths, half of them up to this many
 KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
 K3_CYCLE_KICK = 0  # no 3-opt in the repairs after kicks (the k-opt below covers it)
-CYCLE_SMALL = 2_000
 # sequential k-opt (devices._kopt) in the first descent and the repairs, up to 5 hops cut,
-# trying this many near end points at each level (the first entry unused) ...
+# trying this many near end points at each level (the first entry unused), chained LK-style
+# up to KOPT_CHAIN steps
 KOPT_DEPTH = 5
-KOPT_BREADTH = (0, 5, 3, 2, 1, 1)  # ... above CYCLE_SMALL paths, unchained ...
-KOPT_BREADTH_SMALL = (0, 8, 6, 5, 4, 3)  # ... up to CYCLE_SMALL, chained LK-style up to
-KOPT_CHAIN_SMALL = 10  # this many steps (above, a chain's reversals of long runs cost too much)
+KOPT_BREADTH = (0, 8, 6, 5, 4, 3)
+KOPT_CHAIN = 10
 
 
 def budget_for(n: int) -> int:
@@ -59,15 +58,13 @@ def budget_for(n: int) -> int:
 
 
 def cycle_budget_for(n: int) -> int:
-    """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on): 30 M
-    evaluations up to 2,000 paths (the chained k-opt counts every end point it tries), 21 M x
-    (2,000 / n)^0.17 above (16 M for 10,000), and 16 M x (10,000 / n)^0.75 beyond 10,000
-    paths, since the moves write more positions the longer the order: 0.9-1.2 s of the whole
+    """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on), in move
+    evaluations (the chained k-opt counts every end point it tries): 30 M up to 2,000 paths,
+    30 M x (2,000 / n)^0.3 above, but never under 3,600 a path, what the first descent alone
+    needs on random lines (about 3,450 a path): 36 M for 10,000 paths. About 1 s of the whole
     plan's CPU on the 2-core machine when quiet for 1,200-10,000 paths (BENCHMARKS.md,
-    Devices), leaving room under the 2 s wall budget for a busy machine."""
-    if n <= CYCLE_SMALL:
-        return 30_000_000
-    return int(min(21_000_000 * (CYCLE_SMALL / n) ** 0.17, 16_000_000 * (10_000 / n) ** 0.75))
+    Devices), and linear in the paths beyond."""
+    return int(max(3_600 * n, 30_000_000 * min(1.0, 2_000 / n) ** 0.3))
 
 
 def search_compiled(reversible: bool) -> bool:
@@ -293,7 +290,7 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
 
 def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, time_budget):
     """Run the iterated 2-opt / Or-opt / 3-opt / k-opt of :mod:`devices._ils` (paths
-    reversible; the k-opt chained up to ``CYCLE_SMALL`` paths):
+    reversible; the k-opt chained):
     the order closed into a cycle through a dummy item (its end points: the tool's start,
     id 2n, and a free end, id 2n + 1), read back into an open order from the dummy."""
     from devices import _ils
@@ -303,8 +300,7 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
     t_end = None if time_budget is None else time.perf_counter() + time_budget
     evals = chunk = 0
     chunk_evals = max(50_000, max_evals // 20)
-    small = len(starts) <= CYCLE_SMALL
-    breadth = np.array(KOPT_BREADTH_SMALL if small else KOPT_BREADTH, np.int64)
+    breadth = np.array(KOPT_BREADTH, np.int64)
     while evals < max_evals:  # in chunks, so that the optional wall-clock budget can stop it
         if chunk and t_end is not None and time.perf_counter() > t_end:
             break
@@ -327,7 +323,7 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
             KOPT_DEPTH,
             KOPT_DEPTH,
             breadth,
-            KOPT_CHAIN_SMALL if small else 0,
+            KOPT_CHAIN,
         )
         chunk += 1
     order, reverse = open_order(t, pos)
