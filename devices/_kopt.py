@@ -265,7 +265,7 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
     ``breadth[l]`` near end points tried at level l; made if found.
 
     With ``breadth[6]`` = c > 0 and no improving move, the search chains as LK and LKH do: it
-    makes the closable move of the two deepest levels with the largest partial gain, then
+    makes the closable move of the deepest level with the largest partial gain, then
     searches on from that move's closing hop (t1 kept, the partial gain carried), up to c
     times. As in LKH, a step may only end by cutting a hop the chain has not added, else the
     greedy steps wander off on the chain's own hops. The steps are made on a virtual cycle
@@ -362,7 +362,7 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                     n2 = 2 * lev + 2
                     if c2 != (T[0] ^ 1):
                         gain = G[lev] - _d(X, Y, free, c2, T[0])
-                        cont = steps < chain and lev + 2 >= kmax and G[lev] > open_g
+                        cont = steps < chain and lev + 1 == kmax and G[lev] > open_g
                         if cont:  # go on only by cutting a hop the chain has not added (LKH)
                             for x in range(n_added):
                                 if (added[x, 0] == c and added[x, 1] == c2) or (

@@ -40,7 +40,7 @@ K3_CYCLE_KICK = 0  # no 3-opt in the repairs after kicks (the k-opt below covers
 # up to KOPT_CHAIN steps
 KOPT_DEPTH = 5
 KOPT_BREADTH = (0, 8, 6, 5, 4, 3)
-KOPT_CHAIN = 10
+KOPT_CHAIN = 30
 
 
 def budget_for(n: int) -> int:
