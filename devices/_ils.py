@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from devices._cycle import EPS, _d, _hop_at, _push, _rev_items, _reverse, _two_opt_move, _w
-from devices._kopt import _kopt
+from devices._kopt import _kopt, kopt_work
 from devices._tour import _log
 
 JOURNAL = 1 << 14
@@ -239,12 +239,13 @@ def _search(
     flips,
     buf,
     mv,
-    vpart,
+    kw,
 ):
     """Local search until the queue is empty or ``max_evals``. ``mv``: 3-opt from the first
     ``mv[0]`` neighbours (0: none), sequential k-opt up to ``mv[1]`` hops (< 3: none) with
     ``mv[1 + l]`` near end points at level l (l = 1 .. 5), chained up to ``mv[7]`` times
-    (:func:`devices._kopt._kopt`). Returns (gain, qlen, evals)."""
+    (:func:`devices._kopt._kopt`; ``kw``: its :func:`devices._kopt.kopt_work`). Returns
+    (gain, qlen, evals)."""
     k3 = mv[0]
     kmax = mv[1]
     m = len(t)
@@ -401,7 +402,7 @@ def _search(
         for side in range(2):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _kopt(
-                t, pos, X, Y, nb, free, i, kmax, mv[1:], evals, jr, jlen, queue, qlen, queued, vpart
+                t, pos, X, Y, nb, free, i, kmax, mv[1:], evals, jr, jlen, queue, qlen, queued, kw
             )
             if g > 0.0:
                 gained += g
@@ -515,7 +516,7 @@ def improve(
             queue[k] = t[m - 1 - k] >> 1
             queued[t[m - 1 - k] >> 1] = True
         qlen = m
-    vpart = np.full(2 * m, -1, np.int64)  # the k-opt chains' scratch (see devices._kopt)
+    kw = kopt_work(m, max(fd[7], rp[7]))  # the k-opt's scratch, made once
     gain, qlen, evals = _search(
         t,
         pos,
@@ -534,7 +535,7 @@ def improve(
         flips,
         buf,
         fd,
-        vpart,
+        kw,
     )
     while qlen > 0:
         qlen -= 1
@@ -583,7 +584,7 @@ def improve(
             flips,
             buf,
             rp,
-            vpart,
+            kw,
         )
         kicks += 1
         if gain - delta > EPS or jlen[0] > len(jr):  # shorter (or too many moves to undo)
@@ -621,6 +622,7 @@ _FUNCS = (
     "_vend",
     "_vapply",
     "_apply_kopt",
+    "kopt_work",
     "_kopt",
     "_search",
     "_kick",

@@ -260,7 +260,32 @@ def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
     return qlen
 
 
-def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued, vpart):
+def kopt_work(m, chain):
+    """The scratch arrays of :func:`_kopt` for a cycle of m items and chains of up to
+    ``chain`` steps, made once per search (``vpart`` first: all -1 between calls)."""
+    cap = 4 + 5 * (chain + 1)
+    return (
+        np.full(2 * m, -1, np.int64),  # vpart
+        np.empty(10, np.int64),  # T
+        np.empty(10, np.int64),  # TP
+        np.empty(10, np.int64),  # best_t
+        np.empty(10, np.int64),  # open_t
+        np.empty(6, np.int64),  # ci
+        np.empty(10, np.int64),  # srt
+        np.empty(10, np.int64),  # other
+        np.empty(10, np.int64),  # seg
+        np.empty(10, np.bool_),  # low
+        np.empty(6),  # G
+        np.empty((chain, 10), np.int64),  # steps_t
+        np.empty(chain, np.int64),  # steps_n
+        np.empty((5 * chain + 5, 2), np.int64),  # added
+        np.empty((cap, 4), np.int64),  # vs
+        np.empty((cap, 4), np.int64),  # nv
+        np.empty(cap, np.int64),  # pidx
+    )
+
+
+def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued, kw):
     """Best improving sequential k-opt move (k = 2 .. ``kmax`` <= 5) that cuts hop i, with
     ``breadth[l]`` near end points tried at level l; made if found.
 
@@ -271,27 +296,13 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
     greedy steps wander off on the chain's own hops. The steps are made on a virtual cycle
     (see :func:`_vapply`), their new hops noted in ``vpart`` ((2m,) int64, -1 where an end
     point's hop is the cycle's own; all -1 again on return); only a chain that ends shorter
-    is made on ``t`` (and queued). Returns (gain, qlen, evals)."""
+    is made on ``t`` (and queued). ``kw``: :func:`kopt_work`. Returns (gain, qlen, evals)."""
     m = len(t)
     m2 = 2 * m
-    T = np.empty(10, np.int64)
-    TP = np.empty(10, np.int64)
-    best_t = np.empty(10, np.int64)
-    open_t = np.empty(10, np.int64)
-    G = np.empty(6)
-    ci = np.empty(6, np.int64)
-    srt = np.empty(10, np.int64)
-    other = np.empty(10, np.int64)
-    seg = np.empty(10, np.int64)
-    low = np.empty(10, np.bool_)
-    chain = breadth[6]
-    steps_t = np.empty((chain, 10), np.int64)  # the chain's steps, made for real on success
-    steps_n = np.empty(chain, np.int64)
-    added = np.empty((5 * chain + 5, 2), np.int64)  # hops the chain has added
-    cap = 4 + 5 * (chain + 1)
-    vs = np.empty((0, 4), np.int64)
-    nv = np.empty((0, 4), np.int64)
-    pidx = np.empty(0, np.int64)
+    vpart, T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:11]
+    steps_t, steps_n, added, vs, nv, pidx = kw[11:]  # the chain's steps (made for real on
+    # success), the hops it has added, its virtual cycle
+    chain = min(breadth[6], len(steps_n))
     ns = 0
     n_added = 0
     best = EPS
@@ -403,9 +414,6 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
         # no step shorter yet: make the most promising one (virtually) and search on from
         # its closing hop
         if steps == 0:
-            vs = np.empty((cap, 4), np.int64)
-            nv = np.empty((cap, 4), np.int64)
-            pidx = np.empty(cap, np.int64)
             vs[0, 0] = 0
             vs[0, 1] = m2 - 1
             vs[0, 2] = 0

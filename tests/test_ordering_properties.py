@@ -357,7 +357,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     # chained up to `chain` steps) from a random cycle: the length drops by exactly the gain
     # it reports, every item stays once, nothing flips without reversal; the journal
     # restores the starting cycle (a chain's kept steps are in it, its undone ones not)
-    from devices import _ils
+    from devices import _ils, _kopt
 
     n, seed, longest, reversible = case
     k3, kmax, chain = depths
@@ -389,7 +389,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
         flips,
         buf,
         np.array([k3, kmax, 5, 3, 2, 1, 1, chain], np.int64),
-        np.full(2 * m, -1, np.int64),
+        _kopt.kopt_work(m, chain),
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
@@ -547,7 +547,8 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     queued = np.ones(m, np.bool_)
     mv = np.array([0, 5, 5, 3, 2, 1, 1, 0], np.int64)
     jlen = np.array([-1], np.int64)
-    vpart = np.full(2 * m, -1, np.int64)
+    kw = _kopt.kopt_work(m, 30)
+    vpart = kw[0]
     _ils._search(
         t,
         pos,
@@ -566,7 +567,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
         flips,
         buf,
         mv,
-        vpart,
+        kw,
     )
     chained = np.array([5, 8, 6, 5, 4, 3, 30], np.int64)  # _kopt's breadth: mv[1:]
     queue = np.zeros(m, np.int64)
@@ -575,7 +576,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
         gain, qlen, _ = _kopt._kopt(
-            t, pos, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued, vpart
+            t, pos, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued, kw
         )
         assert (vpart == -1).all()  # the chain's scratch is left clean
         assert sorted((t >> 1).tolist()) == list(range(m))
@@ -596,7 +597,8 @@ def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
     from devices import _cycle, _ils, _kopt
     from devices._tour import njit_namespace
 
-    search = njit_namespace({**vars(_cycle), **vars(_kopt), **vars(_ils)}, _ils._FUNCS)["_search"]
+    ns = njit_namespace({**vars(_cycle), **vars(_kopt), **vars(_ils)}, _ils._FUNCS)
+    search, kw_of = ns["_search"], ns["kopt_work"]
 
     def descent(seed, chain):
         a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)
@@ -623,7 +625,7 @@ def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
             np.zeros(16, np.bool_),
             np.empty(4, np.int64),
             mv,
-            np.full(2 * m, -1, np.int64),
+            kw_of(m, chain),
         )
         return cycle_length(t, X, Y)
 
