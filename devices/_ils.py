@@ -516,7 +516,7 @@ def improve(
             queue[k] = t[m - 1 - k] >> 1
             queued[t[m - 1 - k] >> 1] = True
         qlen = m
-    kw = kopt_work(m, max(fd[7], rp[7]))  # the k-opt's scratch, made once
+    kw = kopt_work(m, max(fd[7], rp[7]), X, Y, nb, free)  # the k-opt's scratch, made once
     gain, qlen, evals = _search(
         t,
         pos,

@@ -260,10 +260,15 @@ def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
     return qlen
 
 
-def kopt_work(m, chain):
-    """The scratch arrays of :func:`_kopt` for a cycle of m items and chains of up to
-    ``chain`` steps, made once per search (``vpart`` first: all -1 between calls)."""
+def kopt_work(m, chain, X, Y, nb, free):
+    """The scratch arrays of :func:`_kopt` for a cycle of m items with neighbour lists ``nb``
+    and chains of up to ``chain`` steps, made once per search (``vpart`` first: all -1
+    between calls; last, the distances to the near end points, as ``nb``)."""
     cap = 4 + 5 * (chain + 1)
+    nbd = np.empty(nb.shape)
+    for e in range(nb.shape[0]):
+        for x in range(nb.shape[1]):
+            nbd[e, x] = _d(X, Y, free, e, nb[e, x]) if nb[e, x] >= 0 else np.inf
     return (
         np.full(2 * m, -1, np.int64),  # vpart
         np.empty(10, np.int64),  # T
@@ -282,6 +287,7 @@ def kopt_work(m, chain):
         np.empty((cap, 4), np.int64),  # vs
         np.empty((cap, 4), np.int64),  # nv
         np.empty(cap, np.int64),  # pidx
+        nbd,
     )
 
 
@@ -300,7 +306,7 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
     m = len(t)
     m2 = 2 * m
     vpart, T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:11]
-    steps_t, steps_n, added, vs, nv, pidx = kw[11:]  # the chain's steps (made for real on
+    steps_t, steps_n, added, vs, nv, pidx, nbd = kw[11:]  # the chain's steps (made for real on
     # success), the hops it has added, its virtual cycle
     chain = min(breadth[6], len(steps_n))
     ns = 0
@@ -348,7 +354,7 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                         if c < 0:
                             break
                     evals += 1
-                    g = G[lev - 1] - _d(X, Y, free, t2, c)
+                    g = G[lev - 1] if idx < 0 else G[lev - 1] - nbd[t2, idx]
                     if g <= EPS:
                         if idx < 0:
                             continue

@@ -389,7 +389,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
         flips,
         buf,
         np.array([k3, kmax, 5, 3, 2, 1, 1, chain], np.int64),
-        _kopt.kopt_work(m, chain),
+        _kopt.kopt_work(m, chain, X, Y, nb, 2 * m - 1),
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
@@ -547,7 +547,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     queued = np.ones(m, np.bool_)
     mv = np.array([0, 5, 5, 3, 2, 1, 1, 0], np.int64)
     jlen = np.array([-1], np.int64)
-    kw = _kopt.kopt_work(m, 30)
+    kw = _kopt.kopt_work(m, 30, X, Y, nb, free)
     vpart = kw[0]
     _ils._search(
         t,
@@ -625,7 +625,7 @@ def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
             np.zeros(16, np.bool_),
             np.empty(4, np.int64),
             mv,
-            kw_of(m, chain),
+            kw_of(m, chain, X, Y, nb, 2 * m - 1),
         )
         return cycle_length(t, X, Y)
 
