@@ -59,11 +59,15 @@ def budget_for(n: int) -> int:
 
 def cycle_budget_for(n: int) -> int:
     """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on), in move
-    evaluations (the chained k-opt counts every end point it tries): 30 M up to 2,000 paths,
-    30 M x (2,000 / n)^0.3 above, but never under 3,600 a path, what the first descent alone
-    needs on random lines (about 3,450 a path): 36 M for 10,000 paths. About 1 s of the whole
-    plan's CPU on the 2-core machine when quiet for 1,200-10,000 paths (BENCHMARKS.md,
-    Devices), and linear in the paths beyond."""
+    evaluations (the chained k-opt counts every end point it tries): 30 M from 1,000 to 2,000
+    paths, 30 M x (2,000 / n)^0.3 above, but never under 3,600 a path, what the first descent
+    alone needs on random lines (about 3,450 a path): 36 M for 10,000 paths. About 1 s of the
+    whole plan's CPU on the 2-core machine when quiet for 1,200-10,000 paths (BENCHMARKS.md,
+    Devices), and linear in the paths beyond. Below 1,000 paths, 30,000 a path: a small plan's
+    kicks cost more time per evaluation (30 M took 1.8 s for 300 random lines, 9 M 0.4 s for
+    0.3 % more travel)."""
+    if n < 1_000:
+        return 30_000 * n
     return int(max(3_600 * n, 30_000_000 * min(1.0, 2_000 / n) ** 0.3))
 
 
