@@ -66,6 +66,12 @@ def _segments(t, pos, T, n2, srt, other, seg, low):
     return _cuts(other, n2, srt, other, seg, low)
 
 
+def _joined(y, n2):
+    """The index of the end point that the added edge (T[1], T[2]), ..., (T[n2 - 1], T[0])
+    at index y joins to y."""
+    return (y + 1) % n2 if y & 1 else (y - 1 + n2) % n2
+
+
 def _closes_once(srt, other, n2, rot):
     """Whether the added edges (T[1], T[2]), ..., (T[n2 - 1], T[0]) join the runs of
     :func:`_cuts` into one cycle."""
@@ -73,12 +79,20 @@ def _closes_once(srt, other, n2, rot):
     x = start
     count = 0
     while True:
-        y = other[x]
         count += 1
-        x = (y + 1) % n2 if y & 1 else (y - 1 + n2) % n2  # the added edge's other end
+        x = _joined(other[x], n2)
         if x == start or count > n2:
             break
     return count == n2 // 2
+
+
+def _run_order(srt, other, seg, low, n2, rot, want):
+    """The runs of :func:`_cuts` in the order the added edges join them (one cycle), into
+    ``want``: run id + 1, negative where the run is passed from its last end point."""
+    x = srt[(1 + rot) % n2]
+    for j in range(n2 // 2):
+        want[j] = (seg[x] + 1) if low[x] else -(seg[x] + 1)
+        x = _joined(other[x], n2)
 
 
 def _one_cycle(t, pos, T, n2, srt, other, seg, low):
@@ -125,14 +139,6 @@ def _vstretch(v, vs, ns):
     return lo
 
 
-def _vend(t, v, vs, ns):
-    """The end point at virtual place v."""
-    s = _vstretch(v, vs, ns)
-    p = vs[s, 1] - (v - vs[s, 3]) if vs[s, 2] else vs[s, 0] + (v - vs[s, 3])
-    r = p >> 1
-    return t[r] if (p & 1) == 0 else t[r] ^ 1
-
-
 def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2):
     """Make the move of T[:n2] (one cycle) on the virtual cycle: its runs, in their new order
     and direction, cut out of the stretches into ``nv``, then copied back. Returns ns."""
@@ -150,11 +156,11 @@ def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2):
     for q in range(k):
         first[q] = P[srt[(2 * q + 1 + rot) % n2]]
         last[q] = P[srt[(2 * q + 2 + rot) % n2]]
+    want = np.empty(k, np.int64)
+    _run_order(srt, other, seg, low, n2, rot, want)
     cnt = 0
-    x = srt[(1 + rot) % n2]
-    for _ in range(k):
-        q = seg[x]
-        back = not low[x]
+    for j in range(k):
+        q = abs(want[j]) - 1
         start = cnt
         v = first[q]  # cut the run's pieces out, in virtual order
         while True:
@@ -172,7 +178,7 @@ def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2):
             if end == last[q]:
                 break
             v = (end + 1) % m2
-        if back:  # the run is passed the other way: its pieces reversed, each read backward
+        if want[j] < 0:  # the run is passed the other way: its pieces reversed, each backward
             a = start
             b = cnt - 1
             while a < b:
@@ -184,8 +190,6 @@ def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2):
                 b -= 1
             for c in range(start, cnt):
                 nv[c, 2] = 1 - nv[c, 2]
-        y = other[x]
-        x = (y + 1) % n2 if y & 1 else (y - 1 + n2) % n2
     off = 0
     for c in range(cnt):
         vs[c, 0] = nv[c, 0]
@@ -222,12 +226,8 @@ def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
         lo[q] = T[srt[(2 * q + 1 + rot) % n2]]
         hi[q] = T[srt[(2 * q + 2 + rot) % n2]]
         ln[q] = ((_epos(t, pos, hi[q]) - _epos(t, pos, lo[q])) % (2 * m) + 1) // 2
-    want = np.empty(k, np.int64)  # the new order: run ids, + 1, negative when reversed
-    x = srt[(1 + rot) % n2]
-    for j in range(k):
-        want[j] = (seg[x] + 1) if low[x] else -(seg[x] + 1)
-        y = other[x]
-        x = (y + 1) % n2 if y & 1 else (y - 1 + n2) % n2
+    want = np.empty(k, np.int64)  # the new order
+    _run_order(srt, other, seg, low, n2, rot, want)
     cur = np.empty(k, np.int64)
     for q in range(k):
         cur[q] = q + 1
@@ -283,7 +283,6 @@ def kopt_work(m, chain, X, Y, nb, free):
         np.empty(6),  # G
         np.empty((chain, 10), np.int64),  # steps_t
         np.empty(chain, np.int64),  # steps_n
-        np.empty((5 * chain + 5, 2), np.int64),  # added
         np.empty((cap, 4), np.int64),  # vs
         np.empty((cap, 4), np.int64),  # nv
         np.empty(cap, np.int64),  # pidx
@@ -306,11 +305,10 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
     m = len(t)
     m2 = 2 * m
     vpart, T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:11]
-    steps_t, steps_n, added, vs, nv, pidx, nbd = kw[11:]  # the chain's steps (made for real on
-    # success), the hops it has added, its virtual cycle
+    # the chain's steps (made for real on success) and its virtual cycle
+    steps_t, steps_n, vs, nv, pidx, nbd = kw[11:]
     chain = min(breadth[6], len(steps_n))
     ns = 0
-    n_added = 0
     best = EPS
     best_n = 0
     width = nb.shape[1]
@@ -379,14 +377,11 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                     n2 = 2 * lev + 2
                     if c2 != (T[0] ^ 1):
                         gain = G[lev] - _d(X, Y, free, c2, T[0])
-                        cont = steps < chain and lev + 1 == kmax and G[lev] > open_g
-                        if cont:  # go on only by cutting a hop the chain has not added (LKH)
-                            for x in range(n_added):
-                                if (added[x, 0] == c and added[x, 1] == c2) or (
-                                    added[x, 0] == c2 and added[x, 1] == c
-                                ):
-                                    cont = False
-                                    break
+                        # go on only by cutting a hop the chain has not added (LKH): one
+                        # whose end point vpart does not know
+                        cont = (
+                            steps < chain and lev + 1 == kmax and G[lev] > open_g and vpart[c] < 0
+                        )
                         if gain > best or cont:
                             for x in range(tp_ok, n2):
                                 if steps == 0:
@@ -427,7 +422,7 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
             pidx[0] = 0
             ns = 1
         ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2)
-        for x in range(1, open_n, 2):
+        for x in range(1, open_n, 2):  # the step's added hops
             u = open_t[x]
             v = open_t[(x + 1) % open_n]
             vpart[u] = v
@@ -435,10 +430,6 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
         for x in range(open_n):
             steps_t[steps, x] = open_t[x]
         steps_n[steps] = open_n
-        for x in range(1, open_n, 2):
-            added[n_added, 0] = open_t[x]
-            added[n_added, 1] = open_t[(x + 1) % open_n]
-            n_added += 1
         T[0] = open_t[0]
         g0 = open_g
         steps += 1

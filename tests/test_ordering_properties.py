@@ -289,6 +289,34 @@ def random_cycle(n, seed, longest, reversible, width=8):
     return a, b, origin, cycle_arrays(a, b, nb, order, reverse, origin)
 
 
+def full_search(search, t, pos, X, Y, nb, rev, mv, kw, journal, jlen, flips, buf):
+    """``search`` (devices._ils._search, interpreted or compiled) from every item of the
+    cycle, with no limit on evaluations. Returns (gain, qlen, evals)."""
+    m = len(t)
+    queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
+    queued = np.ones(m, np.bool_)
+    return search(
+        t,
+        pos,
+        X,
+        Y,
+        nb,
+        2 * m - 1,
+        rev,
+        queue,
+        m,
+        queued,
+        0,
+        10**12,
+        journal,
+        jlen,
+        flips,
+        buf,
+        mv,
+        kw,
+    )
+
+
 @settings(max_examples=80, deadline=None)
 @given(st.integers(4, 30), moves, st.booleans())
 def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any):
@@ -365,31 +393,14 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     m = n + 1
     items_dir = {int(x) >> 1: int(x) & 1 for x in t}
     start, before = hops(t), cycle_length(t, X, Y)
-    queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
-    queued = np.ones(m, np.bool_)
     journal = np.zeros((4096, 5), np.int64)
     flips = np.zeros(4096, np.bool_)
     jlen = np.array([0], np.int64)
     buf = np.empty(4, np.int64)
-    gain, _, evals = _ils._search(
-        t,
-        pos,
-        X,
-        Y,
-        nb,
-        2 * m - 1,
-        reversible,
-        queue,
-        m,
-        queued,
-        0,
-        10**9,
-        journal,
-        jlen,
-        flips,
-        buf,
-        np.array([k3, kmax, 5, 3, 2, 1, 1, chain], np.int64),
-        _kopt.kopt_work(m, chain, X, Y, nb, 2 * m - 1),
+    mv = np.array([k3, kmax, 5, 3, 2, 1, 1, chain], np.int64)
+    kw = _kopt.kopt_work(m, chain, X, Y, nb, 2 * m - 1)
+    gain, _, evals = full_search(
+        _ils._search, t, pos, X, Y, nb, reversible, mv, kw, journal, jlen, flips, buf
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
@@ -543,32 +554,11 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     journal = np.zeros((4096, 5), np.int64)
     flips = np.zeros(4096, np.bool_)
     buf = np.empty(4, np.int64)
-    queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
-    queued = np.ones(m, np.bool_)
     mv = np.array([0, 5, 5, 3, 2, 1, 1, 0], np.int64)
     jlen = np.array([-1], np.int64)
     kw = _kopt.kopt_work(m, 30, X, Y, nb, free)
     vpart = kw[0]
-    _ils._search(
-        t,
-        pos,
-        X,
-        Y,
-        nb,
-        free,
-        True,
-        queue,
-        m,
-        queued,
-        0,
-        10**9,
-        journal,
-        jlen,
-        flips,
-        buf,
-        mv,
-        kw,
-    )
+    full_search(_ils._search, t, pos, X, Y, nb, True, mv, kw, journal, jlen, flips, buf)
     chained = np.array([5, 8, 6, 5, 4, 3, 30], np.int64)  # _kopt's breadth: mv[1:]
     queue = np.zeros(m, np.int64)
     queued = np.zeros(m, np.bool_)
@@ -603,30 +593,11 @@ def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
     def descent(seed, chain):
         a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)
         m = len(t)
-        queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
-        queued = np.ones(m, np.bool_)
-        journal = np.zeros((16, 5), np.int64)
         mv = np.array([8, 5, 8, 6, 5, 4, 3, chain], np.int64)
-        search(
-            t,
-            pos,
-            X,
-            Y,
-            nb,
-            2 * m - 1,
-            True,
-            queue,
-            m,
-            queued,
-            0,
-            10**12,
-            journal,
-            np.array([-1], np.int64),
-            np.zeros(16, np.bool_),
-            np.empty(4, np.int64),
-            mv,
-            kw_of(m, chain, X, Y, nb, 2 * m - 1),
-        )
+        kw = kw_of(m, chain, X, Y, nb, 2 * m - 1)
+        journal, flips = np.zeros((16, 5), np.int64), np.zeros(16, np.bool_)
+        jlen, buf = np.array([-1], np.int64), np.empty(4, np.int64)
+        full_search(search, t, pos, X, Y, nb, True, mv, kw, journal, jlen, flips, buf)
         return cycle_length(t, X, Y)
 
     plain = sum(descent(s, 0) for s in range(5))
