@@ -16,11 +16,14 @@ Moves, driven by the neighbour lists and a queue of items whose surroundings cha
 "don't-look bits" of the TSP literature): 2-opt (replace two hops, reversing the run between,
 only when paths may be reversed), Or-opt (move a run of 1 to 3 items between two others,
 flipped if that is shorter and allowed), 3-opt (:func:`_three_opt`) and, where asked for,
-sequential k-opt up to 5 hops (:mod:`devices._kopt`). The distances and reversals are in
-:mod:`devices._cycle`. Kicks: a double bridge of three short adjacent runs at
-the longest of a few random hops (S1 S2 S3 -> S3 S2 S1), repaired from the dozen items around
-it only, and undone from a journal unless the tour got shorter; each costs a few hundred
-evaluations, so tens of thousands fit the budget. Plain Python over numpy arrays; compiled by
+sequential k-opt up to 5 hops (:mod:`devices._kopt`) and non-sequential moves
+(:mod:`devices._bridge`). The distances and reversals are in :mod:`devices._cycle`. Kicks: a
+double bridge at the longest of a few random hops, repaired from the items around it only,
+and undone from a journal unless the tour got shorter. Its other three hops are either those
+that random walks over the neighbour lists reach (:func:`_walk_kick`: near in the plane,
+anywhere along the cycle) or the ends of three short adjacent runs (:func:`_kick`,
+S1 S2 S3 -> S3 S2 S1). With chained k-opt repairs a kick costs ten to twenty thousand
+evaluations, so a few thousand fit the budget. Plain Python over numpy arrays; compiled by
 numba through :func:`compiled` (the same functions).
 """
 
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from devices._bridge import _bridge, _make_bridge
 from devices._cycle import EPS, _d, _hop_at, _push, _rev_items, _reverse, _two_opt_move, _w
 from devices._kopt import _kopt, kopt_work
 from devices._tour import _log
@@ -244,8 +248,9 @@ def _search(
     """Local search until the queue is empty or ``max_evals``. ``mv``: 3-opt from the first
     ``mv[0]`` neighbours (0: none), sequential k-opt up to ``mv[1]`` hops (< 3: none) with
     ``mv[1 + l]`` near end points at level l (l = 1 .. 5), chained up to ``mv[7]`` times
-    (:func:`devices._kopt._kopt`; ``kw``: its :func:`devices._kopt.kopt_work`). Returns
-    (gain, qlen, evals)."""
+    (:func:`devices._kopt._kopt`; ``kw``: its :func:`devices._kopt.kopt_work`), then
+    non-sequential moves scanning up to ``mv[8]`` hops for the bridge (0: none;
+    :func:`devices._bridge._bridge`). Returns (gain, qlen, evals)."""
     k3 = mv[0]
     kmax = mv[1]
     m = len(t)
@@ -396,13 +401,26 @@ def _search(
                 qlen = _push(queue, qlen, queued, p)
                 improved = True
                 break
-        if improved or kmax < 3 or not rev:  # k-opt reverses runs
+        if improved or not rev:  # k-opt and bridges reverse runs
             continue
         # ---- sequential k-opt from the two hops at this item
-        for side in range(2):
+        for side in range(2 if kmax >= 3 else 0):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _kopt(
                 t, pos, X, Y, nb, free, i, kmax, mv[1:], evals, jr, jlen, queue, qlen, queued, kw
+            )
+            if g > 0.0:
+                gained += g
+                qlen = _push(queue, qlen, queued, p)
+                improved = True
+                break
+        if improved:
+            continue
+        # ---- non-sequential: a split at one of the two hops, then a bridge
+        for side in range(2 if mv[8] > 0 else 0):
+            i = _w(q - 1, m) if side == 0 else q
+            g, qlen, evals = _bridge(
+                t, pos, X, Y, nb, free, i, mv[8], evals, jr, jlen, queue, qlen, queued
             )
             if g > 0.0:
                 gained += g
@@ -460,6 +478,64 @@ def _kick(
     return new_len - old, qlen, L
 
 
+def _walk_kick(t, pos, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued, jr, jlen):
+    """A double bridge whose four hops are near one another in the plane, wherever they are
+    along the cycle (the random-walk kick of Applegate, Cook and Rohe's chained LK): the
+    longest of ``tourney`` random hops, and the hops reached by three random walks of
+    ``steps`` steps over the neighbour lists from its end. Returns (change in length, qlen,
+    cost), cost 0 when the walks found no four different hops (nothing moved)."""
+    m = len(t)
+    i = _rand(rng, 0, m)
+    worst = _d(X, Y, free, t[i] ^ 1, t[_w(i + 1, m)])
+    for _ in range(tourney - 1):
+        p = _rand(rng, 0, m)
+        h = _d(X, Y, free, t[p] ^ 1, t[_w(p + 1, m)])
+        if h > worst:
+            i, worst = p, h
+    width = min(5, nb.shape[1])
+    hs = np.empty(4, np.int64)
+    hs[0] = 0  # offsets along the cycle from hop i
+    found = 1
+    for _ in range(3):
+        e = t[i] ^ 1
+        for _ in range(steps):
+            c = nb[e, _rand(rng, 0, width)]
+            if c < 0:
+                break
+            e = c if _rand(rng, 0, 2) == 0 else c ^ 1
+        h = _w(_hop_at(t, pos, e, m) - i, m)
+        dup = False
+        for x in range(found):
+            if hs[x] == h:
+                dup = True
+        if not dup:
+            hs[found] = h
+            found += 1
+    if found < 4:
+        return 0.0, qlen, 0
+    hs.sort()
+    hi = i
+    hk = _w(i + hs[1], m)
+    hj = _w(i + hs[2], m)
+    hl = _w(i + hs[3], m)
+    old = 0.0
+    for h in (hi, hk, hj, hl):
+        old += _d(X, Y, free, t[h] ^ 1, t[_w(h + 1, m)])
+    a = t[hi] ^ 1
+    b = t[_w(hi + 1, m)]
+    c = t[hj] ^ 1
+    d = t[_w(hj + 1, m)]
+    e = t[hk] ^ 1
+    f = t[_w(hk + 1, m)]
+    g = t[hl] ^ 1
+    h4 = t[_w(hl + 1, m)]
+    new = _d(X, Y, free, a, d) + _d(X, Y, free, c, b) + _d(X, Y, free, e, h4)
+    new += _d(X, Y, free, g, f)
+    jlen[0] = 0
+    qlen = _make_bridge(t, pos, hi, hj, e, f, h4, g, jr, jlen, queue, qlen, queued)
+    return new - old, qlen, 3 * steps + 4
+
+
 def improve(
     t,
     pos,
@@ -479,21 +555,27 @@ def improve(
     kmax_kick=0,
     breadth=None,
     chain=0,
+    bridge=0,
+    bridge_kick=0,
+    breadth_kick=None,
+    walk=0,
 ):
     """With ``initial``, local search from every item (3-opt from the first ``k3``
     neighbours, k-opt up to ``kmax`` hops with ``breadth[l]`` near end points at level l,
-    chained up to ``chain`` times; ``kmax`` < 3: none); then kicks
-    (:func:`_kick`, runs of up to ``run`` items) until ``max_evals`` evaluations in all, each
-    repaired from the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to
-    ``kmax_kick`` hops; 0: none) and undone
-    unless the tour got shorter. ``t``, ``pos`` are changed in place. Returns (evaluations,
-    kicks, kicks kept)."""
+    chained up to ``chain`` times, ``kmax`` < 3: none; non-sequential moves scanning up to
+    ``bridge`` hops, 0: none); then kicks until ``max_evals`` evaluations in all: random-walk
+    double bridges (:func:`_walk_kick`, walks of ``walk`` steps) or, with ``walk`` 0 or when
+    the walks meet, :func:`_kick` (runs of up to ``run`` items). Each kick is repaired from
+    the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to ``kmax_kick`` hops
+    with ``breadth_kick`` (default ``breadth``), non-sequential moves scanning up to
+    ``bridge_kick`` hops; 0: none) and undone unless the tour got shorter. ``t``, ``pos`` are
+    changed in place. Returns (evaluations, kicks, kicks kept)."""
     m = len(t)
     free = 2 * m - 1
     # the moves (:func:`_search`'s ``mv``) of the first descent (fd) and of the repairs
     # (rp); 3-opt never past the neighbour lists
-    fd = np.zeros(8, np.int64)
-    rp = np.zeros(8, np.int64)
+    fd = np.zeros(9, np.int64)
+    rp = np.zeros(9, np.int64)
     fd[0] = min(k3, nb.shape[1])
     rp[0] = min(k3_kick, nb.shape[1])
     fd[1] = kmax
@@ -502,8 +584,13 @@ def improve(
         for x in range(1, min(6, len(breadth))):
             fd[1 + x] = breadth[x]
             rp[1 + x] = breadth[x]
+    if breadth_kick is not None:
+        for x in range(1, min(6, len(breadth_kick))):
+            rp[1 + x] = breadth_kick[x]
     fd[7] = chain
     rp[7] = chain
+    fd[8] = bridge
+    rp[8] = bridge_kick
     queue = np.empty(m, np.int64)
     queued = np.zeros(m, np.bool_)
     buf = np.empty(max(3, run) + 1, np.int64)
@@ -547,24 +634,30 @@ def improve(
     rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
     longest = max(1, min(run, (m - 2) // 3))
     while evals < max_evals:
-        delta, qlen, moved = _kick(
-            t,
-            pos,
-            X,
-            Y,
-            free,
-            rev,
-            rng,
-            longest,
-            tourney,
-            queue,
-            qlen,
-            queued,
-            jr,
-            jlen,
-            flips,
-            buf,
-        )
+        moved = 0
+        if walk > 0 and rev:
+            delta, qlen, moved = _walk_kick(
+                t, pos, X, Y, nb, free, rng, tourney, walk, queue, qlen, queued, jr, jlen
+            )
+        if moved == 0:
+            delta, qlen, moved = _kick(
+                t,
+                pos,
+                X,
+                Y,
+                free,
+                rev,
+                rng,
+                longest,
+                tourney,
+                queue,
+                qlen,
+                queued,
+                jr,
+                jlen,
+                flips,
+                buf,
+            )
         evals += moved
         gain, qlen, evals = _search(
             t,
@@ -625,8 +718,12 @@ _FUNCS = (
     "_apply_kopt",
     "kopt_work",
     "_kopt",
+    "_bridge_scan",
+    "_make_bridge",
+    "_bridge",
     "_search",
     "_kick",
+    "_walk_kick",
     "improve",
 )
 _compiled = None
@@ -636,11 +733,12 @@ def compiled():
     """:func:`improve` compiled by numba, with every function it calls compiled too."""
     global _compiled
     if _compiled is None:
+        from devices import _bridge as bridge_module  # noqa: PLC0415
         from devices import _cycle as cycle_module  # noqa: PLC0415
         from devices import _kopt as kopt_module  # noqa: PLC0415
         from devices._tour import njit_namespace  # noqa: PLC0415
 
         # one namespace for the three modules, so the compiled functions call one another
-        names = {**vars(cycle_module), **vars(kopt_module), **globals()}
+        names = {**vars(cycle_module), **vars(kopt_module), **vars(bridge_module), **globals()}
         _compiled = njit_namespace(names, _FUNCS)["improve"]
     return _compiled

@@ -35,12 +35,22 @@ KICK_RUN = 3  # longest run of paths a double-bridge kick moves
 CYCLE_KICK_RUN = 12  # kicks move runs of up to 3 paths, half of them up to this many
 KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
 K3_CYCLE_KICK = 0  # no 3-opt in the repairs after kicks (the k-opt below covers it)
-# sequential k-opt (devices._kopt) in the first descent and the repairs, up to 5 hops cut,
+# sequential k-opt (devices._kopt) in the first descent, up to 5 hops cut,
 # trying this many near end points at each level (the first entry unused), chained LK-style
 # up to KOPT_CHAIN steps
 KOPT_DEPTH = 5
 KOPT_BREADTH = (0, 8, 6, 5, 4, 3)
 KOPT_CHAIN = 30
+# ... and in the repairs after kicks, shallower: 4-opt with 8 / 6 / 3 near end points (more
+# kicks for the effort; measured better on all four bench plans than the first descent's 5-opt)
+KOPT_DEPTH_KICK = 4
+KOPT_BREADTH_KICK = (0, 8, 6, 3)
+# non-sequential moves (a split into two cycles bridged back into one, :mod:`devices._bridge`)
+# in the repairs, scanning up to this many hops for the bridge. Not in the first descent: it
+# ends 0.2-0.6 % shorter with them, but the kicks from there end longer on the paintings
+BRIDGE_SCAN_KICK = 1000
+# kicks: random-walk double bridges, walks of this many steps over the neighbour lists
+WALK_STEPS = 10
 
 
 def budget_for(n: int) -> int:
@@ -305,6 +315,7 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
     evals = chunk = 0
     chunk_evals = max(50_000, max_evals // 20)
     breadth = np.array(KOPT_BREADTH, np.int64)
+    breadth_kick = np.array(KOPT_BREADTH_KICK, np.int64)
     while evals < max_evals:  # in chunks, so that the optional wall-clock budget can stop it
         if chunk and t_end is not None and time.perf_counter() > t_end:
             break
@@ -325,9 +336,13 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
             K3_CYCLE_KICK,
             chunk == 0,
             KOPT_DEPTH,
-            KOPT_DEPTH,
+            KOPT_DEPTH_KICK,
             breadth,
             KOPT_CHAIN,
+            0,
+            BRIDGE_SCAN_KICK,
+            breadth_kick,
+            WALK_STEPS,
         )
         chunk += 1
     order, reverse = open_order(t, pos)

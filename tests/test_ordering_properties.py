@@ -378,17 +378,31 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
 @settings(max_examples=60, deadline=None)
 @given(
     small_cases,
-    st.sampled_from([(8, 0, 0), (0, 5, 0), (8, 5, 0), (0, 3, 0), (0, 5, 30), (8, 3, 4), (0, 4, 2)]),
+    st.sampled_from(
+        [
+            (8, 0, 0, 0),
+            (0, 5, 0, 0),
+            (8, 5, 0, 0),
+            (0, 3, 0, 0),
+            (0, 5, 30, 0),
+            (8, 3, 4, 0),
+            (0, 4, 2, 0),
+            (0, 0, 0, 1000),
+            (0, 4, 30, 5),
+            (8, 5, 30, 1000),
+        ]
+    ),
 )
 def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     # _ils._search (interpreted; 3-opt from k3 neighbours, sequential k-opt up to kmax,
-    # chained up to `chain` steps) from a random cycle: the length drops by exactly the gain
-    # it reports, every item stays once, nothing flips without reversal; the journal
-    # restores the starting cycle (a chain's kept steps are in it, its undone ones not)
+    # chained up to `chain` steps, non-sequential moves scanning up to `scan` hops) from a
+    # random cycle: the length drops by exactly the gain it reports, every item stays once,
+    # nothing flips without reversal; the journal restores the starting cycle (a chain's
+    # kept steps are in it, its undone ones not)
     from devices import _ils, _kopt
 
     n, seed, longest, reversible = case
-    k3, kmax, chain = depths
+    k3, kmax, chain, scan = depths
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, reversible)
     m = n + 1
     items_dir = {int(x) >> 1: int(x) & 1 for x in t}
@@ -397,7 +411,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     flips = np.zeros(4096, np.bool_)
     jlen = np.array([0], np.int64)
     buf = np.empty(4, np.int64)
-    mv = np.array([k3, kmax, 5, 3, 2, 1, 1, chain], np.int64)
+    mv = np.array([k3, kmax, 5, 3, 2, 1, 1, chain, scan], np.int64)
     kw = _kopt.kopt_work(m, chain, X, Y, nb, 2 * m - 1)
     gain, _, evals = full_search(
         _ils._search, t, pos, X, Y, nb, reversible, mv, kw, journal, jlen, flips, buf
@@ -413,11 +427,12 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
 
 
 @settings(max_examples=40, deadline=None)
-@given(small_cases, st.booleans())
-def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initial):
-    # _ils.improve (interpreted) with kicks: never longer than where it started, every item
-    # once, no path flipped without reversal; the open order read from the dummy has the
-    # cycle's length as its travel from the origin
+@given(small_cases, st.booleans(), st.sampled_from([0, 3, 10]))
+def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initial, walk):
+    # _ils.improve (interpreted) with kicks (adjacent runs, or random-walk double bridges of
+    # `walk` steps, repaired with k-opt and non-sequential moves): never longer than where it
+    # started, every item once, no path flipped without reversal; the open order read from
+    # the dummy has the cycle's length as its travel from the origin
     from devices import _ils
 
     n, seed, longest, reversible = case
@@ -425,8 +440,24 @@ def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initi
     m = n + 1
     before = cycle_length(t, X, Y)
     items_dir = {int(x) >> 1: int(x) & 1 for x in t}
+    breadth = np.array([0, 8, 6, 5, 4, 3], np.int64)
+    kick_breadth = np.array([0, 8, 6, 3], np.int64)
     evals, kicks, kept = _ils.improve(
-        t, pos, X, Y, nb, reversible, 0, 3000, seed, 12, 3, 8, 0, initial
+        t,
+        pos,
+        X,
+        Y,
+        nb,
+        reversible,
+        0,
+        3000,
+        seed,
+        12,
+        3,
+        8,
+        0,
+        initial,
+        *((4, 4, breadth, 5, 0, 1000, kick_breadth, walk) if walk else ()),
     )
     if m >= 10:  # kicks spend the whole budget ...
         assert evals >= 3000 and 0 <= kept <= kicks
@@ -554,7 +585,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     journal = np.zeros((4096, 5), np.int64)
     flips = np.zeros(4096, np.bool_)
     buf = np.empty(4, np.int64)
-    mv = np.array([0, 5, 5, 3, 2, 1, 1, 0], np.int64)
+    mv = np.array([0, 5, 5, 3, 2, 1, 1, 0, 0], np.int64)
     jlen = np.array([-1], np.int64)
     kw = _kopt.kopt_work(m, 30, X, Y, nb, free)
     vpart = kw[0]
@@ -581,19 +612,117 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
         queued[:] = False
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(5, 60), st.integers(0, 2**32 - 1), st.sampled_from([0.5, 5.0, 60.0]))
+def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, seed, longest):
+    # _bridge._bridge (interpreted) from every hop of a random cycle (random cycles have many
+    # splits worth bridging): either the cycle shortens by exactly the reported gain, the
+    # four hops' items are queued and the journal undoes it, or nothing changed at all
+    from devices import _bridge, _ils
+
+    a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
+    m = n + 1
+    journal = np.zeros((64, 5), np.int64)
+    flips = np.zeros(64, np.bool_)
+    buf = np.empty(4, np.int64)
+    queue = np.zeros(m, np.int64)
+    queued = np.zeros(m, np.bool_)
+    for i in range(m):
+        before, start = cycle_length(t, X, Y), hops(t)
+        jlen = np.array([0], np.int64)
+        gain, qlen, evals = _bridge._bridge(
+            t, pos, X, Y, nb, 2 * m - 1, i, 10**6, 0, journal, jlen, queue, 0, queued
+        )
+        assert sorted((t >> 1).tolist()) == list(range(m))
+        assert (pos[t >> 1] == np.arange(m)).all()
+        if gain > 0:
+            assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
+            assert 0 < qlen <= 8 and evals > 0
+            assert 2 <= jlen[0] <= 4  # a double bridge, or two 2-opt moves
+            _ils._undo(t, pos, journal, jlen[0], buf, flips)
+            assert hops(t) == start
+        else:
+            assert hops(t) == start and qlen == 0
+        queued[:] = False
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(9, 60), st.integers(0, 2**32 - 1), st.integers(1, 12))
+def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
+    # _ils._walk_kick (interpreted): a double bridge of four different hops, anywhere along
+    # the cycle; the length changes by the delta it reports and the journal undoes it
+    from devices import _ils
+
+    a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
+    m = n + 1
+    journal = np.zeros((64, 5), np.int64)
+    flips = np.zeros(64, np.bool_)
+    buf = np.empty(4, np.int64)
+    queue = np.zeros(m, np.int64)
+    queued = np.zeros(m, np.bool_)
+    rng = np.array([seed | 1], np.uint64)
+    made = 0
+    for _ in range(10):
+        before, start = cycle_length(t, X, Y), hops(t)
+        jlen = np.array([0], np.int64)
+        delta, qlen, cost = _ils._walk_kick(
+            t, pos, X, Y, nb, 2 * m - 1, rng, 3, steps, queue, 0, queued, journal, jlen
+        )
+        assert sorted((t >> 1).tolist()) == list(range(m))
+        if cost == 0:  # the walks met: nothing moved
+            assert hops(t) == start and qlen == 0
+            continue
+        made += 1
+        now = hops(t)
+        assert len(set(now) - set(start)) == 4  # four hops replaced
+        assert cycle_length(t, X, Y) == pytest.approx(before + delta, abs=1e-6)
+        _ils._undo(t, pos, journal, jlen[0], buf, flips)
+        assert hops(t) == start
+        queued[:] = False
+    assert made > 0
+
+
+def test_bridges_shorten_cycles_no_sequential_move_improves():
+    # Compiled, five sets of 400 random lines: the search with 3-opt and chained 5-opt run to
+    # its end, then the same search with non-sequential moves as well must find more (and
+    # gain exactly what it reports)
+    from devices import _bridge, _cycle, _ils, _kopt
+    from devices._tour import njit_namespace
+
+    ns = njit_namespace({**vars(_cycle), **vars(_kopt), **vars(_bridge), **vars(_ils)}, _ils._FUNCS)
+    search, kw_of = ns["_search"], ns["kopt_work"]
+    total = 0.0
+    for seed in range(5):
+        a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)
+        m = len(t)
+        kw = kw_of(m, 30, X, Y, nb, 2 * m - 1)
+        journal, flips = np.zeros((16, 5), np.int64), np.zeros(16, np.bool_)
+        jlen, buf = np.array([-1], np.int64), np.empty(4, np.int64)
+        for scan in (0, 1000):
+            mv = np.array([8, 5, 8, 6, 5, 4, 3, 30, scan], np.int64)
+            before = cycle_length(t, X, Y)
+            gain, _, _ = full_search(
+                search, t, pos, X, Y, nb, True, mv, kw, journal, jlen, flips, buf
+            )
+            assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
+        total += gain
+        assert sorted((t >> 1).tolist()) == list(range(m))
+    assert total > 0.0
+
+
 def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
     # The first descent alone (no kicks, compiled) from the same starting orders, over five
     # sets of 400 random lines: chaining the k-opt (LK style) must end shorter in total
-    from devices import _cycle, _ils, _kopt
+    from devices import _bridge, _cycle, _ils, _kopt
     from devices._tour import njit_namespace
 
-    ns = njit_namespace({**vars(_cycle), **vars(_kopt), **vars(_ils)}, _ils._FUNCS)
+    ns = njit_namespace({**vars(_cycle), **vars(_kopt), **vars(_bridge), **vars(_ils)}, _ils._FUNCS)
     search, kw_of = ns["_search"], ns["kopt_work"]
 
     def descent(seed, chain):
         a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)
         m = len(t)
-        mv = np.array([8, 5, 8, 6, 5, 4, 3, chain], np.int64)
+        mv = np.array([8, 5, 8, 6, 5, 4, 3, chain, 0], np.int64)
         kw = kw_of(m, chain, X, Y, nb, 2 * m - 1)
         journal, flips = np.zeros((16, 5), np.int64), np.zeros(16, np.bool_)
         jlen, buf = np.array([-1], np.int64), np.empty(4, np.int64)
