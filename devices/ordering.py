@@ -28,6 +28,8 @@ from devices._construct import best_directions, greedy_matching
 
 DEFAULT_EVALUATIONS = None  # budget_for(n)
 COMPILE_FROM = 300  # paths: from here on the local search runs compiled (numba)
+NEIGHBOURS = 8  # near end points per end point: the search of devices._tour ...
+CYCLE_NEIGHBOURS = 10  # ... and the cyclic search (more were measured worse: 12)
 K3 = 8  # neighbours tried at each step of a 3-opt move in the first descent ...
 K3_KICK = 4  # ... and in the repairs after kicks (cheaper repairs: more kicks for the effort)
 KICK_RUN = 3  # longest run of paths a double-bridge kick moves
@@ -41,10 +43,10 @@ K3_CYCLE_KICK = 0  # no 3-opt in the repairs after kicks (the k-opt below covers
 KOPT_DEPTH = 5
 KOPT_BREADTH = (0, 8, 6, 5, 4, 3)
 KOPT_CHAIN = 30
-# ... and in the repairs after kicks, shallower: 4-opt with 8 / 6 / 3 near end points (more
+# ... and in the repairs after kicks, shallower: 4-opt with 10 / 6 / 3 near end points (more
 # kicks for the effort; measured better on all four bench plans than the first descent's 5-opt)
 KOPT_DEPTH_KICK = 4
-KOPT_BREADTH_KICK = (0, 8, 6, 3)
+KOPT_BREADTH_KICK = (0, 10, 6, 3)
 # non-sequential moves (a split into two cycles bridged back into one, :mod:`devices._bridge`)
 # in the repairs, scanning up to this many hops for the bridge. Not in the first descent: it
 # ends 0.2-0.6 % shorter with them, but the kicks from there end longer on the paintings
@@ -192,7 +194,7 @@ def order_paths(
     origin=(0.0, 0.0),
     max_evaluations: int | None = DEFAULT_EVALUATIONS,
     time_budget: float | None = None,
-    neighbours: int = 8,
+    neighbours: int | None = None,
 ) -> Order:
     """Order paths to minimise pen-up travel.
 
@@ -210,8 +212,9 @@ def order_paths(
     time_budget : float, optional
         Wall-clock cap in seconds for the improvement phase: a safety net only (when it cuts
         the search short, the result depends on the machine's speed and load).
-    neighbours : int
-        Candidate end points per end point in the neighbour lists.
+    neighbours : int, optional
+        Candidate end points per end point in the neighbour lists (default
+        ``CYCLE_NEIGHBOURS`` for the cyclic search, ``NEIGHBOURS`` otherwise).
 
     Returns
     -------
@@ -223,14 +226,16 @@ def order_paths(
     n = len(starts)
     if n == 0:
         return Order(np.zeros(0, np.intp), np.zeros(0, bool), 0.0, 0.0, 0)
-    pts, tree, nb = _neighbours(starts, ends, max(neighbours, 10))
     fast = n >= COMPILE_FROM
+    cyclic = reversible and fast
+    if neighbours is None:
+        neighbours = CYCLE_NEIGHBOURS if cyclic else NEIGHBOURS
+    pts, tree, nb = _neighbours(starts, ends, max(neighbours, 10))
     order, reverse = _greedy(pts, tree, nb.tolist(), n, reversible, origin)
     greedy = travel_length(starts, ends, order, reverse, origin)
     m_order, m_reverse = greedy_matching(pts, nb, reversible, origin, fast)
     if travel_length(starts, ends, m_order, m_reverse, origin) < greedy:
         order, reverse = m_order, m_reverse
-    cyclic = reversible and fast
     if max_evaluations is None:
         max_evaluations = cycle_budget_for(n) if cyclic else budget_for(n)
     evals = 0

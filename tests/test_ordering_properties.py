@@ -462,7 +462,9 @@ def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initi
     if m >= 10:  # kicks spend the whole budget ...
         assert evals >= 3000 and 0 <= kept <= kicks
     else:  # ... but a cycle of under 10 items gets only the local search, no kicks
-        assert kicks == 0 and kept == 0 and evals < 3000
+        assert kicks == 0 and kept == 0
+        if not walk:  # (chained k-opt on a few items may spend the budget on its own)
+            assert evals < 3000
     assert cycle_length(t, X, Y) <= before + 1e-9
     assert sorted((t >> 1).tolist()) == list(range(m))
     assert (pos[t >> 1] == np.arange(m)).all()
