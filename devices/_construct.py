@@ -130,7 +130,9 @@ def greedy_matching(
         ok &= (src & 1 == 1) & (dst & 1 == 0)  # end -> start
         a, b = src[ok], dst[ok]
     key = np.sort(a * (2 * n) + b)  # each hop once: np.unique's result, but its hashing
-    key = key[np.r_[True, key[1:] != key[:-1]]]  # path took 10x a sort here (numpy 2.4)
+    first = np.ones(len(key), bool)  # path took 10x a sort here (numpy 2.4)
+    first[1:] = key[1:] != key[:-1]
+    key = key[first]
     a, b = key // (2 * n), key % (2 * n)
     length = np.hypot(*(pts[a] - pts[b]).T)
     by = np.argsort(length, kind="stable")

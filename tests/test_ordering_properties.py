@@ -289,6 +289,14 @@ def random_cycle(n, seed, longest, reversible, width=8):
     return a, b, origin, cycle_arrays(a, b, nb, order, reverse, origin)
 
 
+def move_scratch(m, rows=64):
+    """A journal (and its flips), a run buffer and an empty queue for single moves on a cycle
+    of m items."""
+    journal = np.zeros((rows, 5), np.int64)
+    flips = np.zeros(rows, np.bool_)
+    return journal, flips, np.empty(4, np.int64), np.zeros(m, np.int64), np.zeros(m, np.bool_)
+
+
 def full_search(search, t, pos, X, Y, nb, rev, mv, kw, journal, jlen, flips, buf):
     """``search`` (devices._ils._search, interpreted or compiled) from every item of the
     cycle, with no limit on evaluations. Returns (gain, qlen, evals)."""
@@ -624,11 +632,7 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
     m = n + 1
-    journal = np.zeros((64, 5), np.int64)
-    flips = np.zeros(64, np.bool_)
-    buf = np.empty(4, np.int64)
-    queue = np.zeros(m, np.int64)
-    queued = np.zeros(m, np.bool_)
+    journal, flips, buf, queue, queued = move_scratch(m)
     for i in range(m):
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
@@ -657,11 +661,7 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
     m = n + 1
-    journal = np.zeros((64, 5), np.int64)
-    flips = np.zeros(64, np.bool_)
-    buf = np.empty(4, np.int64)
-    queue = np.zeros(m, np.int64)
-    queued = np.zeros(m, np.bool_)
+    journal, flips, buf, queue, queued = move_scratch(m)
     rng = np.array([seed | 1], np.uint64)
     made = 0
     for _ in range(10):
