@@ -482,7 +482,8 @@ def _walk_kick(t, pos, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued,
     """A double bridge whose four hops are near one another in the plane, wherever they are
     along the cycle (the random-walk kick of Applegate, Cook and Rohe's chained LK): the
     longest of ``tourney`` random hops, and the hops reached by three random walks of
-    ``steps`` steps over the neighbour lists from its end. Returns (change in length, qlen,
+    ``steps`` steps over the neighbour lists from its end. The moves are noted in the
+    journal from row ``jlen[0]`` on (the caller starts it). Returns (change in length, qlen,
     cost), cost 0 when the walks found no four different hops (nothing moved)."""
     m = len(t)
     i = _rand(rng, 0, m)
@@ -531,7 +532,6 @@ def _walk_kick(t, pos, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued,
     h4 = t[_w(hl + 1, m)]
     new = _d(X, Y, free, a, d) + _d(X, Y, free, c, b) + _d(X, Y, free, e, h4)
     new += _d(X, Y, free, g, f)
-    jlen[0] = 0
     qlen = _make_bridge(t, pos, hi, hj, e, f, h4, g, jr, jlen, queue, qlen, queued)
     return new - old, qlen, 3 * steps + 4
 
@@ -559,13 +559,15 @@ def improve(
     bridge_kick=0,
     breadth_kick=None,
     walk=0,
+    walk_bridges=1,
 ):
     """With ``initial``, local search from every item (3-opt from the first ``k3``
     neighbours, k-opt up to ``kmax`` hops with ``breadth[l]`` near end points at level l,
     chained up to ``chain`` times, ``kmax`` < 3: none; non-sequential moves scanning up to
-    ``bridge`` hops, 0: none); then kicks until ``max_evals`` evaluations in all: random-walk
-    double bridges (:func:`_walk_kick`, walks of ``walk`` steps) or, with ``walk`` 0 or when
-    the walks meet, :func:`_kick` (runs of up to ``run`` items). Each kick is repaired from
+    ``bridge`` hops, 0: none); then kicks until ``max_evals`` evaluations in all:
+    ``walk_bridges`` random-walk double bridges at once (:func:`_walk_kick`, walks of
+    ``walk`` steps) or, with ``walk`` 0 or when the walks meet, :func:`_kick` (runs of up to
+    ``run`` items). Each kick is repaired from
     the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to ``kmax_kick`` hops
     with ``breadth_kick`` (default ``breadth``), non-sequential moves scanning up to
     ``bridge_kick`` hops; 0: none) and undone unless the tour got shorter. ``t``, ``pos`` are
@@ -636,9 +638,14 @@ def improve(
     while evals < max_evals:
         moved = 0
         if walk > 0 and rev:
-            delta, qlen, moved = _walk_kick(
-                t, pos, X, Y, nb, free, rng, tourney, walk, queue, qlen, queued, jr, jlen
-            )
+            jlen[0] = 0
+            delta = 0.0
+            for _ in range(walk_bridges):
+                dl, qlen, mv1 = _walk_kick(
+                    t, pos, X, Y, nb, free, rng, tourney, walk, queue, qlen, queued, jr, jlen
+                )
+                delta += dl
+                moved += mv1
         if moved == 0:
             delta, qlen, moved = _kick(
                 t,

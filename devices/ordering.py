@@ -51,8 +51,10 @@ KOPT_BREADTH_KICK = (0, 10, 6, 3)
 # in the repairs, scanning up to this many hops for the bridge. Not in the first descent: it
 # ends 0.2-0.6 % shorter with them, but the kicks from there end longer on the paintings
 BRIDGE_SCAN_KICK = 1000
-# kicks: random-walk double bridges, walks of this many steps over the neighbour lists
+# kicks: WALK_BRIDGES random-walk double bridges at once, walks of WALK_STEPS steps over the
+# neighbour lists (three at once: coffee 0.9013 -> 0.9006 over 16 kick seeds, the rest even)
 WALK_STEPS = 10
+WALK_BRIDGES = 3
 
 
 def budget_for(n: int) -> int:
@@ -348,6 +350,7 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
             BRIDGE_SCAN_KICK,
             breadth_kick,
             WALK_STEPS,
+            WALK_BRIDGES,
         )
         chunk += 1
     order, reverse = open_order(t, pos)

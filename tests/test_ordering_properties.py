@@ -465,7 +465,11 @@ def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initi
         8,
         0,
         initial,
-        *((4, 4, breadth, 5, 1000 if walk < 10 else 0, 1000, kick_breadth, walk) if walk else ()),
+        *(
+            (4, 4, breadth, 5, 1000 if walk < 10 else 0, 1000, kick_breadth, walk, 3)
+            if walk
+            else ()
+        ),
     )
     if m >= 10:  # kicks spend the whole budget ...
         assert evals >= 3000 and 0 <= kept <= kicks
