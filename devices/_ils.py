@@ -22,9 +22,10 @@ double bridge at the longest of a few random hops, repaired from the items aroun
 and undone from a journal unless the tour got shorter. Its other three hops are either those
 that random walks over the neighbour lists reach (:func:`_walk_kick`: near in the plane,
 anywhere along the cycle) or the ends of three short adjacent runs (:func:`_kick`,
-S1 S2 S3 -> S3 S2 S1). With chained k-opt repairs a kick costs ten to twenty thousand
-evaluations, so a few thousand fit the budget. Plain Python over numpy arrays; compiled by
-numba through :func:`compiled` (the same functions).
+S1 S2 S3 -> S3 S2 S1); several at once where asked. With three bridges a kick and chained
+k-opt repairs a kick costs some 40,000 to 70,000 evaluations, so a few hundred fit the
+budget. Plain Python over numpy arrays; compiled by numba through :func:`compiled` (the same
+functions).
 """
 
 from __future__ import annotations
