@@ -50,6 +50,27 @@ def test_collinear_shuffled_segments_reach_the_optimum():
     assert o.travel == pytest.approx(5.0 * (n - 1))
 
 
+def test_a_time_budget_cuts_the_cyclic_search_between_chunks_and_keeps_a_valid_order():
+    # 600 random lines (the compiled cyclic search): a generous time budget runs the chunks
+    # to the whole budget; a tiny one stops after the first chunk, the same one (so the full
+    # search can only be shorter); both give a permutation no longer than nearest-neighbour
+    from devices.ordering import cycle_budget_for
+
+    rng = np.random.default_rng(11)
+    n = 600
+    a = rng.uniform([0, 0], [300, 200], (n, 2))
+    b = a + rng.uniform(-5, 5, (n, 2))
+    full = order_paths(a, b, time_budget=600.0)
+    cut = order_paths(a, b, time_budget=1e-9)
+    assert full.evaluations >= cycle_budget_for(n)
+    assert cut.evaluations < full.evaluations
+    for o in (full, cut):
+        assert sorted(o.order.tolist()) == list(range(n))
+        assert o.travel <= o.greedy_travel
+        assert o.travel == pytest.approx(travel_length(a, b, o.order, o.reverse, (0, 0)))
+    assert full.travel <= cut.travel
+
+
 def test_improvement_beats_greedy_on_random_short_lines():
     rng = np.random.default_rng(7)
     n = 2000
