@@ -568,11 +568,11 @@ def improve(
     ``bridge`` hops, 0: none); then kicks until ``max_evals`` evaluations in all:
     ``walk_bridges`` random-walk double bridges at once (:func:`_walk_kick`, walks of
     ``walk`` steps) or, with ``walk`` 0 or when the walks meet, :func:`_kick` (runs of up to
-    ``run`` items). Each kick is repaired from
-    the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to ``kmax_kick`` hops
-    with ``breadth_kick`` (default ``breadth``), non-sequential moves scanning up to
-    ``bridge_kick`` hops; 0: none) and undone unless the tour got shorter. ``t``, ``pos`` are
-    changed in place. Returns (evaluations, kicks, kicks kept)."""
+    ``run`` items). Each kick is repaired from the items around it (3-opt from ``k3_kick``
+    neighbours, k-opt up to ``kmax_kick`` hops with ``breadth_kick`` (default ``breadth``),
+    non-sequential moves scanning up to ``bridge_kick`` hops; 0: none) and undone unless the
+    tour got shorter. ``t``, ``pos`` are changed in place. Returns (evaluations, kicks, kicks
+    kept)."""
     m = len(t)
     free = 2 * m - 1
     # the moves (:func:`_search`'s ``mv``) of the first descent (fd) and of the repairs

@@ -34,7 +34,7 @@ K3 = 8  # neighbours tried at each step of a 3-opt move in the first descent ...
 K3_KICK = 4  # ... and in the repairs after kicks (cheaper repairs: more kicks for the effort)
 KICK_RUN = 3  # longest run of paths a double-bridge kick moves
 # the cyclic search (devices._ils), for reversible paths from COMPILE_FROM on:
-CYCLE_KICK_RUN = 12  # kicks move runs of up to 3 paths, half of them up to this many
+CYCLE_KICK_RUN = 12  # fallback kicks (the walks met) move runs of up to 3 paths, half up to this
 KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
 K3_CYCLE_KICK = 0  # no 3-opt in the repairs after kicks (the k-opt below covers it)
 # sequential k-opt (devices._kopt) in the first descent, up to 5 hops cut,
