@@ -1,4 +1,4 @@
-"""The cycle of :mod:`devices._ils`: distances between end points, and runs reversed in place.
+"""The cycle of :mod:`devices._ils`: distances between end points, runs reversed or moved in place.
 
 ``t[i]`` (i = 0 .. m - 1, cyclic) is the end point id by which the item at position i is
 entered (left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p. Hop h joins the exit of
@@ -67,6 +67,53 @@ def _two_opt_move(t, pos, i, j):
         length = m - length
     _reverse(t, pos, start, length)
     return start, length
+
+
+def _or_move(t, pos, s, k, c, flip, buf):
+    """Move the k items from position s on (cyclic) into hop c (between positions c, c + 1;
+    c not in s - 1 .. s + k - 1), reversed and flipped if ``flip``. Shifts the shorter of the
+    two stretches between the run and the hop. Returns the run's new first position."""
+    m = len(t)
+    for r in range(k):
+        buf[r] = t[(s + k - 1 - r) % m] ^ 1 if flip else t[(s + r) % m]
+    fwd = (c - (s + k - 1)) % m  # items between the run's end and the hop, going forward
+    back = m - k - fwd  # ... and between the hop and the run's start, going back
+    if fwd <= back:  # shift those fwd items back by k, the run after them
+        q = s
+        src = (s + k) % m
+        for _ in range(fwd):
+            x = t[src]
+            t[q] = x
+            pos[x >> 1] = q
+            q += 1
+            if q == m:
+                q = 0
+            src += 1
+            if src == m:
+                src = 0
+        new = q
+    else:  # shift the back items forward by k, the run before them
+        q = (s + k - 1) % m
+        src = (s - 1) % m
+        for _ in range(back):
+            x = t[src]
+            t[q] = x
+            pos[x >> 1] = q
+            q -= 1
+            if q < 0:
+                q = m - 1
+            src -= 1
+            if src < 0:
+                src = m - 1
+        new = (q - k + 1) % m
+    q = new
+    for r in range(k):
+        t[q] = buf[r]
+        pos[buf[r] >> 1] = q
+        q += 1
+        if q == m:
+            q = 0
+    return new
 
 
 def _push(queue, qlen, queued, p):

@@ -17,85 +17,36 @@ Moves, driven by the neighbour lists and a queue of items whose surroundings cha
 only when paths may be reversed), Or-opt (move a run of 1 to 3 items between two others,
 flipped if that is shorter and allowed), 3-opt (:func:`_three_opt`) and, where asked for,
 sequential k-opt up to 5 hops (:mod:`devices._kopt`) and non-sequential moves
-(:mod:`devices._bridge`). The distances and reversals are in :mod:`devices._cycle`. Kicks: a
-double bridge at the longest of a few random hops, repaired from the items around it only,
-and undone from a journal unless the tour got shorter. Its other three hops are either those
-that random walks over the neighbour lists reach (:func:`_walk_kick`: near in the plane,
-anywhere along the cycle) or the ends of three short adjacent runs (:func:`_kick`,
-S1 S2 S3 -> S3 S2 S1); several at once where asked. With three bridges a kick and chained
-k-opt repairs a kick costs some 40,000 to 70,000 evaluations, so a few hundred fit the
-budget. Plain Python over numpy arrays; compiled by numba through :func:`compiled` (the same
-functions).
+(:mod:`devices._bridge`). The distances, reversals and run moves are in
+:mod:`devices._cycle`. Kicks (:mod:`devices._kicks`): ruin and recreate of an area at the
+longest of a few random hops, or double bridges there; each kick is repaired from the items
+around it only, and undone from a journal unless the tour got shorter. A kick and its
+chained k-opt repair cost some 40,000 to 70,000 evaluations (three double bridges) or about
+150,000 (ruin of 80 items), so a few hundred fit the budget. Plain Python over numpy arrays;
+compiled by numba through :func:`compiled` (the same functions).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from devices._bridge import _bridge, _make_bridge
-from devices._cycle import EPS, _d, _hop_at, _push, _rev_items, _reverse, _two_opt_move, _w
+from devices._bridge import _bridge
+from devices._cycle import (
+    EPS,
+    _d,
+    _hop_at,
+    _or_move,
+    _push,
+    _rev_items,
+    _reverse,
+    _two_opt_move,
+    _w,
+)
+from devices._kicks import _kick, _ruin_kick, _walk_kick
 from devices._kopt import _kopt, kopt_work
 from devices._tour import _log
 
 JOURNAL = 1 << 14
-RUIN_MAX = 64  # moves noted per kick for undoing (past it the kick is kept as it is)
-
-
-def _rand(state, lo, hi):
-    """A xorshift64 draw in [lo, hi)."""
-    x = state[0]
-    x ^= x << np.uint64(13)
-    x ^= x >> np.uint64(7)
-    x ^= x << np.uint64(17)
-    state[0] = x
-    return lo + np.int64(x % np.uint64(hi - lo))
-
-
-def _or_move(t, pos, s, k, c, flip, buf):
-    """Move the k items from position s on (cyclic) into hop c (between positions c, c + 1;
-    c not in s - 1 .. s + k - 1), reversed and flipped if ``flip``. Shifts the shorter of the
-    two stretches between the run and the hop. Returns the run's new first position."""
-    m = len(t)
-    for r in range(k):
-        buf[r] = t[(s + k - 1 - r) % m] ^ 1 if flip else t[(s + r) % m]
-    fwd = (c - (s + k - 1)) % m  # items between the run's end and the hop, going forward
-    back = m - k - fwd  # ... and between the hop and the run's start, going back
-    if fwd <= back:  # shift those fwd items back by k, the run after them
-        q = s
-        src = (s + k) % m
-        for _ in range(fwd):
-            x = t[src]
-            t[q] = x
-            pos[x >> 1] = q
-            q += 1
-            if q == m:
-                q = 0
-            src += 1
-            if src == m:
-                src = 0
-        new = q
-    else:  # shift the back items forward by k, the run before them
-        q = (s + k - 1) % m
-        src = (s - 1) % m
-        for _ in range(back):
-            x = t[src]
-            t[q] = x
-            pos[x >> 1] = q
-            q -= 1
-            if q < 0:
-                q = m - 1
-            src -= 1
-            if src < 0:
-                src = m - 1
-        new = (q - k + 1) % m
-    q = new
-    for r in range(k):
-        t[q] = buf[r]
-        pos[buf[r] >> 1] = q
-        q += 1
-        if q == m:
-            q = 0
-    return new
 
 
 def _undo(t, pos, journal, jlen, buf, flips):
@@ -430,113 +381,6 @@ def _search(
     return gained, qlen, evals
 
 
-def _kick(
-    t, pos, X, Y, free, rev, rng, longest, tourney, queue, qlen, queued, jr, jlen, flips, buf
-):
-    """A double bridge S1 S2 S3 -> S3 S2 S1 (four hops change; S1 and S3 flipped at random
-    where allowed) on three adjacent runs of 1 to 3 items, or half the time of 1 to
-    ``longest``, at the longest of ``tourney`` random hops. The moves are noted in the
-    journal and the items around queued. Returns (change in length, qlen, items moved)."""
-    m = len(t)
-    lg = longest if _rand(rng, 0, 2) == 0 else min(3, longest)
-    l1 = _rand(rng, 1, lg + 1)
-    l2 = _rand(rng, 1, lg + 1)
-    l3 = _rand(rng, 1, lg + 1)
-    L = l1 + l2 + l3
-    p1 = _rand(rng, 0, m)
-    worst = _d(X, Y, free, t[_w(p1 - 1, m)] ^ 1, t[p1])
-    for _ in range(tourney - 1):
-        p = _rand(rng, 0, m)
-        h = _d(X, Y, free, t[_w(p - 1, m)] ^ 1, t[p])
-        if h > worst:
-            p1, worst = p, h
-    prev = t[_w(p1 - 1, m)] >> 1
-    f1 = t[p1] >> 1
-    f2 = t[(p1 + l1) % m] >> 1
-    f3 = t[(p1 + l1 + l2) % m] >> 1
-    old = 0.0
-    for r in range(L + 1):
-        old += _d(X, Y, free, t[(p1 - 1 + r) % m] ^ 1, t[(p1 + r) % m])
-    fa = False
-    fb = False
-    if rev:
-        fa = _rand(rng, 0, 2) == 1
-        fb = _rand(rng, 0, 2) == 1
-    jlen[0] = 0
-    flips[0] = fa  # S1 S2 S3 -> S2 S3 S1
-    new = _or_move(t, pos, pos[f1], l1, (pos[f3] + l3 - 1) % m, fa, buf)
-    g1 = t[new] >> 1  # S1's first item now
-    _log(jr, jlen, 1, g1, l1, f2, 0)
-    flips[1] = fb  # -> S3 S2 S1
-    new = _or_move(t, pos, pos[f3], l3, _w(pos[f2] - 1, m), fb, buf)
-    _log(jr, jlen, 1, t[new] >> 1, l3, g1, 0)
-    st = pos[prev]
-    new_len = 0.0
-    for r in range(L + 1):
-        new_len += _d(X, Y, free, t[(st + r) % m] ^ 1, t[(st + r + 1) % m])
-    for r in range(L + 2):
-        qlen = _push(queue, qlen, queued, t[(st + r) % m] >> 1)
-    return new_len - old, qlen, L
-
-
-def _walk_kick(t, pos, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued, jr, jlen):
-    """A double bridge whose four hops are near one another in the plane, wherever they are
-    along the cycle (the random-walk kick of Applegate, Cook and Rohe's chained LK): the
-    longest of ``tourney`` random hops, and the hops reached by three random walks of
-    ``steps`` steps over the neighbour lists from its end. The moves are noted in the
-    journal from row ``jlen[0]`` on (the caller starts it). Returns (change in length, qlen,
-    cost), cost 0 when the walks found no four different hops (nothing moved)."""
-    m = len(t)
-    i = _rand(rng, 0, m)
-    worst = _d(X, Y, free, t[i] ^ 1, t[_w(i + 1, m)])
-    for _ in range(tourney - 1):
-        p = _rand(rng, 0, m)
-        h = _d(X, Y, free, t[p] ^ 1, t[_w(p + 1, m)])
-        if h > worst:
-            i, worst = p, h
-    width = min(5, nb.shape[1])
-    hs = np.empty(4, np.int64)
-    hs[0] = 0  # offsets along the cycle from hop i
-    found = 1
-    for _ in range(3):
-        e = t[i] ^ 1
-        for _ in range(steps):
-            c = nb[e, _rand(rng, 0, width)]
-            if c < 0:
-                break
-            e = c if _rand(rng, 0, 2) == 0 else c ^ 1
-        h = _w(_hop_at(t, pos, e, m) - i, m)
-        dup = False
-        for x in range(found):
-            if hs[x] == h:
-                dup = True
-        if not dup:
-            hs[found] = h
-            found += 1
-    if found < 4:
-        return 0.0, qlen, 0
-    hs.sort()
-    hi = i
-    hk = _w(i + hs[1], m)
-    hj = _w(i + hs[2], m)
-    hl = _w(i + hs[3], m)
-    old = 0.0
-    for h in (hi, hk, hj, hl):
-        old += _d(X, Y, free, t[h] ^ 1, t[_w(h + 1, m)])
-    a = t[hi] ^ 1
-    b = t[_w(hi + 1, m)]
-    c = t[hj] ^ 1
-    d = t[_w(hj + 1, m)]
-    e = t[hk] ^ 1
-    f = t[_w(hk + 1, m)]
-    g = t[hl] ^ 1
-    h4 = t[_w(hl + 1, m)]
-    new = _d(X, Y, free, a, d) + _d(X, Y, free, c, b) + _d(X, Y, free, e, h4)
-    new += _d(X, Y, free, g, f)
-    qlen = _make_bridge(t, pos, hi, hj, e, f, h4, g, jr, jlen, queue, qlen, queued)
-    return new - old, qlen, 3 * steps + 4
-
-
 def improve(
     t,
     pos,
@@ -561,18 +405,20 @@ def improve(
     breadth_kick=None,
     walk=0,
     walk_bridges=1,
+    ruin=0,
 ):
     """With ``initial``, local search from every item (3-opt from the first ``k3``
     neighbours, k-opt up to ``kmax`` hops with ``breadth[l]`` near end points at level l,
     chained up to ``chain`` times, ``kmax`` < 3: none; non-sequential moves scanning up to
-    ``bridge`` hops, 0: none); then kicks until ``max_evals`` evaluations in all:
-    ``walk_bridges`` random-walk double bridges at once (:func:`_walk_kick`, walks of
-    ``walk`` steps) or, with ``walk`` 0 or when the walks meet, :func:`_kick` (runs of up to
-    ``run`` items). Each kick is repaired from the items around it (3-opt from ``k3_kick``
-    neighbours, k-opt up to ``kmax_kick`` hops with ``breadth_kick`` (default ``breadth``),
-    non-sequential moves scanning up to ``bridge_kick`` hops; 0: none) and undone unless the
-    tour got shorter. ``t``, ``pos`` are changed in place. Returns (evaluations, kicks, kicks
-    kept)."""
+    ``bridge`` hops, 0: none); then kicks until ``max_evals`` evaluations in all: with
+    ``ruin`` > 0, ruin and recreate of that many items (:func:`devices._kicks._ruin_kick`),
+    else ``walk_bridges`` random-walk double bridges at once
+    (:func:`devices._kicks._walk_kick`, walks of ``walk`` steps) or, with ``walk`` 0 or when
+    the walks meet, :func:`devices._kicks._kick` (runs of up to ``run`` items). Each kick is
+    repaired from the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to
+    ``kmax_kick`` hops with ``breadth_kick`` (default ``breadth``), non-sequential moves
+    scanning up to ``bridge_kick`` hops; 0: none) and undone unless the tour got shorter.
+    ``t``, ``pos`` are changed in place. Returns (evaluations, kicks, kicks kept)."""
     m = len(t)
     free = 2 * m - 1
     # the moves (:func:`_search`'s ``mv``) of the first descent (fd) and of the repairs
@@ -630,6 +476,8 @@ def improve(
     while qlen > 0:
         qlen -= 1
         queued[queue[qlen]] = False
+    ruin_items = np.empty(max(1, ruin), np.int64)
+    mark = np.zeros(m, np.bool_)
     kicks = 0
     kept = 0
     if m < 10:
@@ -638,7 +486,29 @@ def improve(
     longest = max(1, min(run, (m - 2) // 3))
     while evals < max_evals:
         moved = 0
-        if walk > 0 and rev:
+        if ruin > 0 and rev:
+            jlen[0] = 0
+            delta, qlen, moved = _ruin_kick(
+                t,
+                pos,
+                X,
+                Y,
+                nb,
+                free,
+                rng,
+                tourney,
+                ruin,
+                queue,
+                qlen,
+                queued,
+                jr,
+                jlen,
+                flips,
+                buf,
+                ruin_items,
+                mark,
+            )
+        elif walk > 0 and rev:
             jlen[0] = 0
             delta = 0.0
             for _ in range(walk_bridges):
@@ -731,22 +601,35 @@ _FUNCS = (
     "_bridge",
     "_search",
     "_kick",
+    "_long_hop",
     "_walk_kick",
+    "_ruin_kick",
     "improve",
 )
-_compiled = None
+_namespace = None
+
+
+def compiled_namespace() -> dict:
+    """The functions of ``_FUNCS`` compiled by numba, by name, calling one another compiled."""
+    global _namespace
+    if _namespace is None:
+        from devices import _bridge as bridge_module  # noqa: PLC0415
+        from devices import _cycle as cycle_module  # noqa: PLC0415
+        from devices import _kicks as kicks_module  # noqa: PLC0415
+        from devices import _kopt as kopt_module  # noqa: PLC0415
+        from devices._tour import njit_namespace  # noqa: PLC0415
+
+        names = {
+            **vars(cycle_module),
+            **vars(kopt_module),
+            **vars(bridge_module),
+            **vars(kicks_module),
+            **globals(),
+        }
+        _namespace = njit_namespace(names, _FUNCS)
+    return _namespace
 
 
 def compiled():
     """:func:`improve` compiled by numba, with every function it calls compiled too."""
-    global _compiled
-    if _compiled is None:
-        from devices import _bridge as bridge_module  # noqa: PLC0415
-        from devices import _cycle as cycle_module  # noqa: PLC0415
-        from devices import _kopt as kopt_module  # noqa: PLC0415
-        from devices._tour import njit_namespace  # noqa: PLC0415
-
-        # one namespace for the three modules, so the compiled functions call one another
-        names = {**vars(cycle_module), **vars(kopt_module), **vars(bridge_module), **globals()}
-        _compiled = njit_namespace(names, _FUNCS)["improve"]
-    return _compiled
+    return compiled_namespace()["improve"]

@@ -55,6 +55,13 @@ BRIDGE_SCAN_KICK = 1000
 # neighbour lists (three at once: coffee 0.9013 -> 0.9006 over 16 kick seeds, the rest even)
 WALK_STEPS = 10
 WALK_BRIDGES = 3
+# ... up to RUIN_MAX_PATHS paths the kicks are ruin and recreate of RUIN_SIZE items instead
+# (devices._kicks._ruin_kick). Means over kick seeds: coffee 0.9006 -> 0.9002 (16), chelsea
+# 0.8917 -> 0.8910 and astronaut 0.8836 -> 0.8834 (8), 600 and 3,000 random lines 0.2 % and
+# 0.1 % shorter (4); 5,000 lines 0.05 % longer, where moving the items out costs long shifts.
+# 50 to 80 items measured best (30: 0.9010, 120: 0.9007 on coffee)
+RUIN_SIZE = 80
+RUIN_MAX_PATHS = 3_000
 
 
 def budget_for(n: int) -> int:
@@ -351,6 +358,7 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
             breadth_kick,
             WALK_STEPS,
             WALK_BRIDGES,
+            RUIN_SIZE if len(starts) <= RUIN_MAX_PATHS else 0,
         )
         chunk += 1
     order, reverse = open_order(t, pos)

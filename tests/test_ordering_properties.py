@@ -435,14 +435,16 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
 
 
 @settings(max_examples=40, deadline=None)
-@given(small_cases, st.booleans(), st.sampled_from([0, 3, 10]))
-def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initial, walk):
-    # _ils.improve (interpreted) with kicks (adjacent runs, or random-walk double bridges of
-    # `walk` steps, repaired with k-opt and non-sequential moves): never longer than where it
-    # started, every item once, no path flipped without reversal; the open order read from
-    # the dummy has the cycle's length as its travel from the origin
+@given(small_cases, st.booleans(), st.sampled_from([(0, 0), (3, 0), (10, 0), (10, 5), (10, 30)]))
+def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initial, kind):
+    # _ils.improve (interpreted) with kicks (adjacent runs, random-walk double bridges of
+    # `walk` steps, or ruin and recreate of `ruin` items where paths may be reversed, repaired
+    # with k-opt and non-sequential moves): never longer than where it started, every item
+    # once, no path flipped without reversal; the open order read from the dummy has the
+    # cycle's length as its travel from the origin
     from devices import _ils
 
+    walk, ruin = kind
     n, seed, longest, reversible = case
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, reversible)
     m = n + 1
@@ -466,7 +468,7 @@ def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initi
         0,
         initial,
         *(
-            (4, 4, breadth, 5, 1000 if walk < 10 else 0, 1000, kick_breadth, walk, 3)
+            (4, 4, breadth, 5, 1000 if walk < 10 else 0, 1000, kick_breadth, walk, 3, ruin)
             if walk
             else ()
         ),
@@ -688,14 +690,92 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
     assert made > 0
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(9, 60), st.integers(0, 2**32 - 1), st.integers(1, 40), st.sampled_from([3, 10]))
+def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, width):
+    # _kicks._ruin_kick (interpreted): up to `size` items taken out and put back; every item
+    # stays once, the length changes by the delta it reports, the moved items are queued,
+    # its scratch marks are left clear, and the journal undoes it
+    from devices import _ils, _kicks
+
+    a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
+    nb = np.ascontiguousarray(nb[:, :width])
+    m = n + 1
+    journal, flips, buf, queue, queued = move_scratch(m, rows=4 * size)
+    rng = np.array([seed | 1], np.uint64)
+    ruin, mark = np.empty(size, np.int64), np.zeros(m, np.bool_)
+    changed = 0
+    for _ in range(5):
+        before, start = cycle_length(t, X, Y), hops(t)
+        jlen = np.array([0], np.int64)
+        delta, qlen, cost = _kicks._ruin_kick(
+            t,
+            pos,
+            X,
+            Y,
+            nb,
+            2 * m - 1,
+            rng,
+            3,
+            size,
+            queue,
+            0,
+            queued,
+            journal,
+            jlen,
+            flips,
+            buf,
+            ruin,
+            mark,
+        )
+        assert sorted((t >> 1).tolist()) == list(range(m))
+        assert (pos[t >> 1] == np.arange(m)).all()
+        assert not mark.any() and cost > 0
+        assert cycle_length(t, X, Y) == pytest.approx(before + delta, abs=1e-6)
+        if hops(t) != start:
+            changed += 1
+            assert qlen > 0 and jlen[0] > 0
+        _ils._undo(t, pos, journal, jlen[0], buf, flips)
+        assert hops(t) == start
+        queued[:] = False
+    assert size < 3 or changed > 0
+
+
+def test_ruin_kicks_end_shorter_than_double_bridges_on_small_plans():
+    # Compiled, through order_paths: three sets of 600 random short lines, planned with the
+    # ruin-and-recreate kicks (the default up to RUIN_MAX_PATHS paths) and with random-walk
+    # double bridges instead; the ruin kicks must end shorter in total (measured: 0.2 %)
+    from devices import ordering
+
+    def total(ruin_max):
+        saved = ordering.RUIN_MAX_PATHS
+        ordering.RUIN_MAX_PATHS = ruin_max
+        try:
+            out = 0.0
+            for seed in range(3):
+                rng = np.random.default_rng(seed)
+                a = rng.uniform([0, 0], [300, 200], (600, 2))
+                ang = rng.uniform(0, 2 * np.pi, 600)
+                b = (
+                    a
+                    + np.column_stack([np.cos(ang), np.sin(ang)]) * rng.uniform(1, 10, 600)[:, None]
+                )
+                out += ordering.order_paths(a, b, origin=a[0]).travel
+            return out
+        finally:
+            ordering.RUIN_MAX_PATHS = saved
+
+    assert 600 <= ordering.RUIN_MAX_PATHS
+    assert total(ordering.RUIN_MAX_PATHS) < total(0)
+
+
 def test_bridges_shorten_cycles_no_sequential_move_improves():
     # Compiled, five sets of 400 random lines: the search with 3-opt and chained 5-opt run to
     # its end, then the same search with non-sequential moves as well must find more (and
     # gain exactly what it reports)
-    from devices import _bridge, _cycle, _ils, _kopt
-    from devices._tour import njit_namespace
+    from devices import _ils
 
-    ns = njit_namespace({**vars(_cycle), **vars(_kopt), **vars(_bridge), **vars(_ils)}, _ils._FUNCS)
+    ns = _ils.compiled_namespace()
     search, kw_of = ns["_search"], ns["kopt_work"]
     total = 0.0
     for seed in range(5):
@@ -719,10 +799,9 @@ def test_bridges_shorten_cycles_no_sequential_move_improves():
 def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
     # The first descent alone (no kicks, compiled) from the same starting orders, over five
     # sets of 400 random lines: chaining the k-opt (LK style) must end shorter in total
-    from devices import _bridge, _cycle, _ils, _kopt
-    from devices._tour import njit_namespace
+    from devices import _ils
 
-    ns = njit_namespace({**vars(_cycle), **vars(_kopt), **vars(_bridge), **vars(_ils)}, _ils._FUNCS)
+    ns = _ils.compiled_namespace()
     search, kw_of = ns["_search"], ns["kopt_work"]
 
     def descent(seed, chain):
