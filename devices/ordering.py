@@ -6,10 +6,13 @@ free end point, from neighbour lists and a k-d tree) and greedy matching of end 
 paths; only when paths may be reversed), Or-opt (move a run of one to three paths elsewhere,
 reversed or not) and 3-opt (swap two adjacent runs of any length, reversing either where
 allowed), all driven by the neighbour lists, until no move improves; then iterated local search
-(a double bridge on three short adjacent runs at a long hop, repair, keep only if shorter)
-until the effort budget is spent. Last, when paths may be reversed, every path's direction is
-re-chosen for the final order by an exact dynamic programme. The move loop is in
-:mod:`devices._tour`, compiled with numba for large inputs.
+(a kick, repair, keep only if shorter) until the effort budget is spent. Last, when paths may
+be reversed, every path's direction is re-chosen for the final order by an exact dynamic
+programme. The move loop is in :mod:`devices._tour` (kicks: a double bridge on three short
+adjacent runs at a long hop), compiled with numba for large inputs; reversible paths from
+``COMPILE_FROM`` on take the cyclic search of :mod:`devices._ils` instead (chained k-opt,
+non-sequential moves; kicks of :mod:`devices._kicks`: ruin and recreate of an area up to
+``RUIN_MAX_PATHS`` paths, random-walk double bridges above).
 
 The effort budget is counted in move evaluations, not seconds, so a plan is the same on every
 machine. The optional wall-clock budget is only a safety net on top of that: when it cuts the
@@ -56,7 +59,7 @@ BRIDGE_SCAN_KICK = 1000
 WALK_STEPS = 10
 WALK_BRIDGES = 3
 # ... up to RUIN_MAX_PATHS paths the kicks are ruin and recreate of RUIN_SIZE items instead
-# (devices._kicks._ruin_kick). Means over kick seeds: coffee 0.9006 -> 0.9002 (16), chelsea
+# (devices._kicks._ruin_kick). Means over kick seeds at 30 M: coffee 0.9006 -> 0.9002 (16), chelsea
 # 0.8917 -> 0.8910 and astronaut 0.8836 -> 0.8834 (8), 600 and 3,000 random lines 0.2 % and
 # 0.1 % shorter (4); 5,000 lines 0.05 % longer, where moving the items out costs long shifts.
 # 50 to 80 items measured best (30: 0.9010, 120: 0.9007 on coffee)
@@ -80,16 +83,18 @@ def budget_for(n: int) -> int:
 
 def cycle_budget_for(n: int) -> int:
     """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on), in move
-    evaluations (the chained k-opt counts every end point it tries): 30 M from 1,000 to 2,000
-    paths, 30 M x (2,000 / n)^0.3 above, but never under 3,600 a path, what the first descent
-    alone needs on random lines (about 3,450 a path): 36 M for 10,000 paths. About 1 s of the
-    whole plan's CPU on the 2-core machine when quiet for 1,200-10,000 paths (BENCHMARKS.md,
-    Devices), and linear in the paths beyond. Below 1,000 paths, 30,000 a path: a small plan's
-    kicks cost more time per evaluation (30 M took 1.8 s for 300 random lines, 9 M 0.4 s for
-    0.3 % more travel)."""
+    evaluations (the chained k-opt counts every end point it tries): 36 M from 1,000 to
+    10,000 paths, 3,600 a path beyond (what the first descent alone needs on random lines is
+    about 3,450 a path). About 1.2-1.6 s of the whole plan's CPU on the 2-core machine for
+    the bench's 1,190-10,000 paths, more when the machine is busy (BENCHMARKS.md, Devices),
+    and linear in the paths beyond. (Coffee's painting, mean over 32 kick seeds with the ruin
+    kicks: 0.90025 of vpype's 2-opt at 30 M, 0.90005 at 36 M, 0.8999 at 40 M, 0.8998 at
+    45 M; 45 M took 1.6-2.3 s, too close to the 2 s planning target.) Below 1,000 paths,
+    30,000 a path: a small plan's kicks cost more time per evaluation (30 M took 1.8 s for
+    300 random lines, 9 M 0.4 s for 0.3 % more travel)."""
     if n < 1_000:
         return 30_000 * n
-    return int(max(3_600 * n, 30_000_000 * min(1.0, 2_000 / n) ** 0.3))
+    return max(3_600 * n, 36_000_000)
 
 
 def search_compiled(reversible: bool) -> bool:
