@@ -21,16 +21,7 @@ import numpy as np
 from devices._bridge import _make_bridge
 from devices._cycle import _d, _hop_at, _or_move, _push, _w
 from devices._tour import _log
-
-
-def _rand(state, lo, hi):
-    """A xorshift64 draw in [lo, hi)."""
-    x = state[0]
-    x ^= x << np.uint64(13)
-    x ^= x >> np.uint64(7)
-    x ^= x << np.uint64(17)
-    state[0] = x
-    return lo + np.int64(x % np.uint64(hi - lo))
+from devices._tour import _randint as _rand  # one xorshift64 for both searches
 
 
 def _long_hop(t, X, Y, free, rng, tourney):
