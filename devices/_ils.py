@@ -476,12 +476,12 @@ def improve(
     while qlen > 0:
         qlen -= 1
         queued[queue[qlen]] = False
-    ruin_items = np.empty(max(1, ruin), np.int64)
-    mark = np.zeros(m, np.bool_)
     kicks = 0
     kept = 0
     if m < 10:
         return evals, kicks, kept
+    ruin_items = np.empty(max(1, ruin), np.int64)  # the ruin kick's scratch
+    mark = np.zeros(m, np.bool_)
     rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
     longest = max(1, min(run, (m - 2) // 3))
     while evals < max_evals:
