@@ -661,19 +661,23 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
 @settings(max_examples=40, deadline=None)
 @given(st.integers(9, 60), st.integers(0, 2**32 - 1), st.integers(1, 12))
 def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
-    # _ils._walk_kick (interpreted): a double bridge of four different hops, anywhere along
-    # the cycle; the length changes by the delta it reports and the journal undoes it
-    from devices import _ils
+    # _kicks._walk_kick (interpreted): a double bridge of four different hops, anywhere along
+    # the cycle; the length changes by the delta it reports and the journal undoes it. On a
+    # cycle of ten items the walks meet (nothing moves) in about 60 % of the tries, so it gets
+    # up to 60 tries to make 10 kicks (10 tries failed all in 0.6 % of the cases)
+    from devices import _ils, _kicks
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
     m = n + 1
     journal, flips, buf, queue, queued = move_scratch(m)
     rng = np.array([seed | 1], np.uint64)
     made = 0
-    for _ in range(10):
+    for _ in range(60):
+        if made == 10:
+            break
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
-        delta, qlen, cost = _ils._walk_kick(
+        delta, qlen, cost = _kicks._walk_kick(
             t, pos, X, Y, nb, 2 * m - 1, rng, 3, steps, queue, 0, queued, journal, jlen
         )
         assert sorted((t >> 1).tolist()) == list(range(m))
