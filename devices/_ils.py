@@ -381,6 +381,186 @@ def _search(
     return gained, qlen, evals
 
 
+def moves(k3, k3_kick, width, kmax, kmax_kick, breadth, chain, bridge, bridge_kick, breadth_kick):
+    """The moves (:func:`_search`'s ``mv``) of the first descent and of the repairs after
+    kicks, from :func:`improve`'s parameters (``breadth_kick`` None: ``breadth``; 3-opt never
+    past the ``width`` neighbours). Returns (fd, rp), (9,) int64 each."""
+    fd = np.zeros(9, np.int64)
+    rp = np.zeros(9, np.int64)
+    fd[0] = min(k3, width)
+    rp[0] = min(k3_kick, width)
+    fd[1] = kmax
+    rp[1] = kmax_kick
+    if breadth is not None:
+        for x in range(1, min(6, len(breadth))):
+            fd[1 + x] = breadth[x]
+            rp[1 + x] = breadth[x]
+    if breadth_kick is not None:
+        for x in range(1, min(6, len(breadth_kick))):
+            rp[1 + x] = breadth_kick[x]
+    fd[7] = chain
+    rp[7] = chain
+    fd[8] = bridge
+    rp[8] = bridge_kick
+    return fd, rp
+
+
+def workspace(m, run, ruin):
+    """The scratch of one search over a cycle of m items (kicks moving runs of up to ``run``
+    items, ruins of ``ruin``): (queue, queued, buf, journal, flips, jlen, ruin_items, mark);
+    the journal's rows as :func:`devices._tour._log`'s, the fifth entry unused; ``jlen`` -1:
+    not noting (the first descent)."""
+    return (
+        np.empty(m, np.int64),
+        np.zeros(m, np.bool_),
+        np.empty(max(3, run) + 1, np.int64),
+        np.zeros((JOURNAL, 5), np.int64),
+        np.zeros(JOURNAL, np.bool_),
+        np.array([-1], np.int64),
+        np.empty(max(1, ruin), np.int64),
+        np.zeros(m, np.bool_),
+    )
+
+
+def first_descent(t, pos, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws):
+    """Local search with the moves ``fd`` (:func:`moves`) until no move improves or
+    ``max_evals``: from every item with ``initial``, else from none (then nothing happens).
+    ``kw``: :func:`devices._kopt.kopt_work`; ``ws``: :func:`workspace`, its queue left empty.
+    Returns evals."""
+    m = len(t)
+    queue, queued, buf, jr, flips, jlen = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
+    jlen[0] = -1
+    qlen = 0
+    if initial:
+        for k in range(m):
+            queue[k] = t[m - 1 - k] >> 1
+            queued[t[m - 1 - k] >> 1] = True
+        qlen = m
+    gain, qlen, evals = _search(
+        t,
+        pos,
+        X,
+        Y,
+        nb,
+        2 * m - 1,
+        rev,
+        queue,
+        qlen,
+        queued,
+        evals,
+        max_evals,
+        jr,
+        jlen,
+        flips,
+        buf,
+        fd,
+        kw,
+    )
+    while qlen > 0:
+        qlen -= 1
+        queued[queue[qlen]] = False
+    return evals
+
+
+def kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
+    """One kick, its repair with the moves ``rp`` (:func:`moves`) and, unless the tour got
+    shorter, its undoing. ``kick``: (run, tourney, ruin, walk, walk_bridges) as in
+    :func:`improve`; ``rng``: (1,) uint64 xorshift state; ``kw``, ``ws`` as in
+    :func:`first_descent`. Returns (evals, whether the kick was kept)."""
+    m = len(t)
+    free = 2 * m - 1
+    queue, queued, buf, jr, flips, jlen, ruin_items, mark = ws
+    run = kick[0]
+    tourney = kick[1]
+    ruin = kick[2]
+    walk = kick[3]
+    qlen = 0
+    moved = 0
+    delta = 0.0
+    jlen[0] = 0
+    if ruin > 0 and rev:
+        delta, qlen, moved = _ruin_kick(
+            t,
+            pos,
+            X,
+            Y,
+            nb,
+            free,
+            rng,
+            tourney,
+            ruin,
+            queue,
+            qlen,
+            queued,
+            jr,
+            jlen,
+            flips,
+            buf,
+            ruin_items,
+            mark,
+        )
+    elif walk > 0 and rev:
+        for _ in range(kick[4]):
+            dl, qlen, mv1 = _walk_kick(
+                t, pos, X, Y, nb, free, rng, tourney, walk, queue, qlen, queued, jr, jlen
+            )
+            delta += dl
+            moved += mv1
+    if moved == 0:
+        longest = max(1, min(run, (m - 2) // 3))
+        delta, qlen, moved = _kick(
+            t,
+            pos,
+            X,
+            Y,
+            free,
+            rev,
+            rng,
+            longest,
+            tourney,
+            queue,
+            qlen,
+            queued,
+            jr,
+            jlen,
+            flips,
+            buf,
+        )
+    evals += moved
+    gain, qlen, evals = _search(
+        t,
+        pos,
+        X,
+        Y,
+        nb,
+        free,
+        rev,
+        queue,
+        qlen,
+        queued,
+        evals,
+        max_evals,
+        jr,
+        jlen,
+        flips,
+        buf,
+        rp,
+        kw,
+    )
+    kept = gain - delta > EPS or jlen[0] > len(jr)  # shorter (or too many moves to undo)
+    if not kept:
+        _undo(t, pos, jr, jlen[0], buf, flips)
+    while qlen > 0:  # left when the budget ran out mid-repair, or by an undone kick
+        qlen -= 1
+        queued[queue[qlen]] = False
+    return evals, kept
+
+
+def seed_state(seed):
+    """The kicks' xorshift64 state for ``seed``: (1,) uint64."""
+    return np.array([seed * 2654435761 + 88172645463325252], np.uint64)
+
+
 def improve(
     t,
     pos,
@@ -417,154 +597,26 @@ def improve(
     the walks meet, :func:`devices._kicks._kick` (runs of up to ``run`` items). Each kick is
     repaired from the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to
     ``kmax_kick`` hops with ``breadth_kick`` (default ``breadth``), non-sequential moves
-    scanning up to ``bridge_kick`` hops; 0: none) and undone unless the tour got shorter.
-    ``t``, ``pos`` are changed in place. Returns (evaluations, kicks, kicks kept)."""
+    scanning up to ``bridge_kick`` hops; 0: none) and undone unless the tour got shorter
+    (:func:`first_descent`, :func:`kick_once`). ``t``, ``pos`` are changed in place.
+    Returns (evaluations, kicks, kicks kept)."""
     m = len(t)
-    free = 2 * m - 1
-    # the moves (:func:`_search`'s ``mv``) of the first descent (fd) and of the repairs
-    # (rp); 3-opt never past the neighbour lists
-    fd = np.zeros(9, np.int64)
-    rp = np.zeros(9, np.int64)
-    fd[0] = min(k3, nb.shape[1])
-    rp[0] = min(k3_kick, nb.shape[1])
-    fd[1] = kmax
-    rp[1] = kmax_kick
-    if breadth is not None:
-        for x in range(1, min(6, len(breadth))):
-            fd[1 + x] = breadth[x]
-            rp[1 + x] = breadth[x]
-    if breadth_kick is not None:
-        for x in range(1, min(6, len(breadth_kick))):
-            rp[1 + x] = breadth_kick[x]
-    fd[7] = chain
-    rp[7] = chain
-    fd[8] = bridge
-    rp[8] = bridge_kick
-    queue = np.empty(m, np.int64)
-    queued = np.zeros(m, np.bool_)
-    buf = np.empty(max(3, run) + 1, np.int64)
-    jr = np.zeros((JOURNAL, 5), np.int64)  # :func:`devices._tour._log`'s rows; the fifth unused
-    flips = np.zeros(JOURNAL, np.bool_)
-    jlen = np.array([-1], np.int64)  # not noting during the first descent
-    qlen = 0
-    if initial:
-        for k in range(m):
-            queue[k] = t[m - 1 - k] >> 1
-            queued[t[m - 1 - k] >> 1] = True
-        qlen = m
-    kw = kopt_work(m, max(fd[7], rp[7]), X, Y, nb, free)  # the k-opt's scratch, made once
-    gain, qlen, evals = _search(
-        t,
-        pos,
-        X,
-        Y,
-        nb,
-        free,
-        rev,
-        queue,
-        qlen,
-        queued,
-        evals,
-        max_evals,
-        jr,
-        jlen,
-        flips,
-        buf,
-        fd,
-        kw,
+    fd, rp = moves(
+        k3, k3_kick, nb.shape[1], kmax, kmax_kick, breadth, chain, bridge, bridge_kick, breadth_kick
     )
-    while qlen > 0:
-        qlen -= 1
-        queued[queue[qlen]] = False
+    ws = workspace(m, run, ruin)
+    kw = kopt_work(m, max(fd[7], rp[7]), X, Y, nb, 2 * m - 1)  # the k-opt's scratch, made once
+    evals = first_descent(t, pos, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws)
     kicks = 0
     kept = 0
     if m < 10:
         return evals, kicks, kept
-    ruin_items = np.empty(max(1, ruin), np.int64)  # the ruin kick's scratch
-    mark = np.zeros(m, np.bool_)
-    rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
-    longest = max(1, min(run, (m - 2) // 3))
+    rng = seed_state(seed)
+    kick = np.array([run, tourney, ruin, walk, walk_bridges], np.int64)
     while evals < max_evals:
-        moved = 0
-        if ruin > 0 and rev:
-            jlen[0] = 0
-            delta, qlen, moved = _ruin_kick(
-                t,
-                pos,
-                X,
-                Y,
-                nb,
-                free,
-                rng,
-                tourney,
-                ruin,
-                queue,
-                qlen,
-                queued,
-                jr,
-                jlen,
-                flips,
-                buf,
-                ruin_items,
-                mark,
-            )
-        elif walk > 0 and rev:
-            jlen[0] = 0
-            delta = 0.0
-            for _ in range(walk_bridges):
-                dl, qlen, mv1 = _walk_kick(
-                    t, pos, X, Y, nb, free, rng, tourney, walk, queue, qlen, queued, jr, jlen
-                )
-                delta += dl
-                moved += mv1
-        if moved == 0:
-            delta, qlen, moved = _kick(
-                t,
-                pos,
-                X,
-                Y,
-                free,
-                rev,
-                rng,
-                longest,
-                tourney,
-                queue,
-                qlen,
-                queued,
-                jr,
-                jlen,
-                flips,
-                buf,
-            )
-        evals += moved
-        gain, qlen, evals = _search(
-            t,
-            pos,
-            X,
-            Y,
-            nb,
-            free,
-            rev,
-            queue,
-            qlen,
-            queued,
-            evals,
-            max_evals,
-            jr,
-            jlen,
-            flips,
-            buf,
-            rp,
-            kw,
-        )
+        evals, k = kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws)
         kicks += 1
-        if gain - delta > EPS or jlen[0] > len(jr):  # shorter (or too many moves to undo)
-            kept += 1
-            continue
-        _undo(t, pos, jr, jlen[0], buf, flips)
-        while qlen > 0:
-            qlen -= 1
-            queued[queue[qlen]] = False
+        kept += k
     return evals, kicks, kept
 
 
@@ -604,6 +656,11 @@ _FUNCS = (
     "_long_hop",
     "_walk_kick",
     "_ruin_kick",
+    "moves",
+    "workspace",
+    "first_descent",
+    "kick_once",
+    "seed_state",
     "improve",
 )
 _namespace = None
