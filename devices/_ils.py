@@ -422,27 +422,17 @@ def workspace(m, run, ruin):
     )
 
 
-def first_descent(t, pos, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws):
-    """Local search with the moves ``fd`` (:func:`moves`) until no move improves or
-    ``max_evals``: from every item with ``initial``, else from none (then nothing happens).
-    ``kw``: :func:`devices._kopt.kopt_work`; ``ws``: :func:`workspace`, its queue left empty.
-    Returns evals."""
-    m = len(t)
+def _search_in(t, pos, X, Y, nb, rev, qlen, evals, max_evals, mv, kw, ws):
+    """:func:`_search` with the scratch of a :func:`workspace` (its queue holding ``qlen``
+    items)."""
     queue, queued, buf, jr, flips, jlen = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
-    jlen[0] = -1
-    qlen = 0
-    if initial:
-        for k in range(m):
-            queue[k] = t[m - 1 - k] >> 1
-            queued[t[m - 1 - k] >> 1] = True
-        qlen = m
-    gain, qlen, evals = _search(
+    return _search(
         t,
         pos,
         X,
         Y,
         nb,
-        2 * m - 1,
+        2 * len(t) - 1,
         rev,
         queue,
         qlen,
@@ -453,9 +443,26 @@ def first_descent(t, pos, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws):
         jlen,
         flips,
         buf,
-        fd,
+        mv,
         kw,
     )
+
+
+def first_descent(t, pos, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws):
+    """Local search with the moves ``fd`` (:func:`moves`) until no move improves or
+    ``max_evals``: from every item with ``initial``, else from none (then nothing happens).
+    ``kw``: :func:`devices._kopt.kopt_work`; ``ws``: :func:`workspace`, its queue left empty.
+    Returns evals."""
+    m = len(t)
+    queue, queued, jlen = ws[0], ws[1], ws[5]
+    jlen[0] = -1  # not noting: nothing is undone
+    qlen = 0
+    if initial:
+        for k in range(m):
+            queue[k] = t[m - 1 - k] >> 1
+            queued[t[m - 1 - k] >> 1] = True
+        qlen = m
+    _, qlen, evals = _search_in(t, pos, X, Y, nb, rev, qlen, evals, max_evals, fd, kw, ws)
     while qlen > 0:
         qlen -= 1
         queued[queue[qlen]] = False
@@ -527,26 +534,7 @@ def kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
             buf,
         )
     evals += moved
-    gain, qlen, evals = _search(
-        t,
-        pos,
-        X,
-        Y,
-        nb,
-        free,
-        rev,
-        queue,
-        qlen,
-        queued,
-        evals,
-        max_evals,
-        jr,
-        jlen,
-        flips,
-        buf,
-        rp,
-        kw,
-    )
+    gain, qlen, evals = _search_in(t, pos, X, Y, nb, rev, qlen, evals, max_evals, rp, kw, ws)
     kept = gain - delta > EPS or jlen[0] > len(jr)  # shorter (or too many moves to undo)
     if not kept:
         _undo(t, pos, jr, jlen[0], buf, flips)
@@ -658,6 +646,7 @@ _FUNCS = (
     "_ruin_kick",
     "moves",
     "workspace",
+    "_search_in",
     "first_descent",
     "kick_once",
     "seed_state",
