@@ -301,11 +301,15 @@ def test_stalled_client_does_not_delay_others_and_is_resynced_or_dropped(tmp_pat
             clients = server.hub.channels[doc["doc_id"]].clients.values()
             return sum(c.lagging for c in clients)
 
-        # Big diffs (λ swings across most edges) until both stalled readers overflow.
+        # Big diffs (λ swings across most edges) until both stalled readers overflow. Each is
+        # sent once b has read the one before: b's queue then never holds more than one diff,
+        # however busy the machine (without that, a loaded CI machine once let b fall 128 KB
+        # behind too), while the stalled readers' queues only grow.
         n = 0
         while n < 600 and server.call(lagging) < 2:
             await a.submit("threshold.set", {"lambda": 0.02 if n % 2 else 0.9})
             n += 1
+            await b.until(lambda k=n: len(b.events) >= k, 20)
         assert server.call(lagging) == 2
         await b.until(lambda: len(b.events) >= n, 20)
         # b, reading normally, got every event at once and in order, none through a resync.
