@@ -180,6 +180,12 @@ def vpype_sort(paths: list[np.ndarray], two_opt: bool) -> tuple[float, float, fl
     return hops(entries, exits), dt, dc
 
 
+def line_paths(n: int = 10_000, seed: int = 0) -> list[np.ndarray]:
+    """:func:`random_lines` as two-point paths, (2, 2) mm each."""
+    a, b = random_lines(n, seed)
+    return [np.vstack([p, q]) for p, q in zip(a, b, strict=True)]
+
+
 def painting_paths(name: str, scale: float = 0.5) -> list[np.ndarray]:
     from skimage import data, transform
 
@@ -206,8 +212,7 @@ def warm_up() -> float:
 
 def bench_ordering(quick: bool = False) -> list[dict]:
     rows = []
-    a, b = random_lines()
-    cases = [("10,000 random lines", [np.vstack([p, q]) for p, q in zip(a, b, strict=True)])]
+    cases = [("10,000 random lines", line_paths())]
     if not quick:
         for name in ("chelsea", "coffee", "astronaut"):
             cases.append((f"{name} painting", painting_paths(name)))

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from bench.bench_devices import painting_paths, random_lines, warm_up
+from bench.bench_devices import line_paths, painting_paths, warm_up
 from devices.ordering import order_paths
 
 # (image, scale) of the paintings; scale 0.5 of chelsea, coffee and astronaut are the bench's
@@ -54,8 +54,7 @@ def plans(quick: bool = False) -> dict[str, list[np.ndarray]]:
     for name, scale in PAINTINGS[:4] if quick else PAINTINGS:
         out[f"{name}@{scale}"] = painting_paths(name, scale)
     for n, seed in LINES[:2] if quick else LINES:
-        a, b = random_lines(n, seed=seed)
-        out[f"lines{n}"] = [np.vstack([p, q]) for p, q in zip(a, b, strict=True)]
+        out[f"lines{n}"] = line_paths(n, seed)
     return out
 
 

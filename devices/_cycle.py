@@ -34,6 +34,11 @@ def _w(x, m):
     return x
 
 
+def _hop_ends(t, h, m):
+    """The two end points of hop h: the exit of position h and the entry of h + 1."""
+    return t[h] ^ 1, t[_w(h + 1, m)]
+
+
 def _reverse(t, pos, i, length):
     """Reverse the ``length`` positions from i on (cyclic), flipping every item."""
     m = len(t)

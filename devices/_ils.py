@@ -35,6 +35,7 @@ from devices._cycle import (
     EPS,
     _d,
     _hop_at,
+    _hop_ends,
     _or_move,
     _push,
     _rev_items,
@@ -44,7 +45,7 @@ from devices._cycle import (
 )
 from devices._kicks import _kick, _ruin_kick, _walk_kick
 from devices._kopt import _kopt, kopt_work
-from devices._tour import _log
+from devices._tour import _log, seed_state
 
 JOURNAL = 1 << 14
 
@@ -153,12 +154,9 @@ def _reconnect(t, X, Y, free, x, y, z, m, rev):
     """Best way to cut hops x, y, z (in cycle order) and reconnect the runs S1 = x+1 .. y and
     S2 = y+1 .. z: 0: S2 S1, 1: S2' S1, 2: S2 S1', 3: S1' S2' (' = reversed; only 0 without
     reversal). Returns (gain, kind)."""
-    a = t[x] ^ 1
-    b = t[_w(x + 1, m)]
-    c = t[y] ^ 1
-    d = t[_w(y + 1, m)]
-    e = t[z] ^ 1
-    f = t[_w(z + 1, m)]
+    a, b = _hop_ends(t, x, m)
+    c, d = _hop_ends(t, y, m)
+    e, f = _hop_ends(t, z, m)
     old = _d(X, Y, free, a, b) + _d(X, Y, free, c, d) + _d(X, Y, free, e, f)
     ad = _d(X, Y, free, a, d)
     cf = _d(X, Y, free, c, f)
@@ -544,11 +542,6 @@ def kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
     return evals, kept
 
 
-def seed_state(seed):
-    """The kicks' xorshift64 state for ``seed``: (1,) uint64."""
-    return np.array([seed * 2654435761 + 88172645463325252], np.uint64)
-
-
 def improve(
     t,
     pos,
@@ -611,6 +604,7 @@ def improve(
 _FUNCS = (
     "_d",
     "_w",
+    "_hop_ends",
     "_rand",
     "_reverse",
     "_two_opt_move",

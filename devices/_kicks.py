@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from devices._bridge import _make_bridge
-from devices._cycle import _d, _hop_at, _or_move, _push, _w
+from devices._cycle import _d, _hop_at, _hop_ends, _or_move, _push, _w
 from devices._tour import _log
 from devices._tour import _randint as _rand  # one xorshift64 for both searches
 
@@ -122,16 +122,12 @@ def _walk_kick(t, pos, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued,
     hj = _w(i + hs[2], m)
     hl = _w(i + hs[3], m)
     old = 0.0
-    for h in (hi, hk, hj, hl):
-        old += _d(X, Y, free, t[h] ^ 1, t[_w(h + 1, m)])
-    a = t[hi] ^ 1
-    b = t[_w(hi + 1, m)]
-    c = t[hj] ^ 1
-    d = t[_w(hj + 1, m)]
-    e = t[hk] ^ 1
-    f = t[_w(hk + 1, m)]
-    g = t[hl] ^ 1
-    h4 = t[_w(hl + 1, m)]
+    a, b = _hop_ends(t, hi, m)
+    c, d = _hop_ends(t, hj, m)
+    e, f = _hop_ends(t, hk, m)
+    g, h4 = _hop_ends(t, hl, m)
+    old = _d(X, Y, free, a, b) + _d(X, Y, free, e, f) + _d(X, Y, free, c, d)
+    old += _d(X, Y, free, g, h4)
     new = _d(X, Y, free, a, d) + _d(X, Y, free, c, b) + _d(X, Y, free, e, h4)
     new += _d(X, Y, free, g, f)
     qlen = _make_bridge(t, pos, hi, hj, e, f, h4, g, jr, jlen, queue, qlen, queued)

@@ -25,6 +25,11 @@ KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
 KICK_SPAN = 1 << 40  # positions a repair after a kick may span (no limit: long repairs pay)
 
 
+def seed_state(seed):
+    """The xorshift64 state of :func:`_randint` for ``seed``: (1,) uint64."""
+    return np.array([seed * 2654435761 + 88172645463325252], np.uint64)
+
+
 def _randint(state, lo, hi):
     """A xorshift64 draw in [lo, hi): a generator numba compiles, seeded by the caller."""
     x = state[0]
@@ -548,7 +553,7 @@ def improve(ent, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed,
             queued[queue[qlen]] = False
     if n < 8 or not kicks:
         return evals if not kicks else max_evals
-    rng = np.array([seed * 2654435761 + 88172645463325252], np.uint64)
+    rng = seed_state(seed)
     longest = max(1, min(run, (n - 1) // 3))
     while evals < max_evals:
         # a double bridge: runs S1 S2 S3 become S3 S2 S1 (four hops change, no path flips: a
@@ -609,6 +614,7 @@ def improve(ent, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed,
 
 
 _FUNCS = (
+    "seed_state",
     "_randint",
     "_entry_id",
     "_exit_id",
