@@ -19,16 +19,17 @@ from devices._cycle import EPS, _d, _push, _rev_items, _w
 def _hop_partner(t, pos, e, m):
     """The end point at the other side of e's hop."""
     r = pos[e >> 1]
-    if t[r] == e:  # an entry: the hop comes from the exit before it
-        return t[_w(r - 1, m)] ^ 1
-    return t[_w(r + 1, m)]
+    # an entry's hop comes from the exit before it, an exit's goes to the entry after it;
+    # written without a branch, which would be mispredicted half the time
+    entry = np.int64(t[r] == e)
+    return t[_w(r + 1 - 2 * entry, m)] ^ entry
 
 
 def _epos(t, pos, e):
     """e's place along the cycle of end points: 2 r for the entry of position r, 2 r + 1 for
     its exit."""
     r = pos[e >> 1]
-    return 2 * r if t[r] == e else 2 * r + 1
+    return 2 * r + np.int64(t[r] != e)
 
 
 def _cuts(P, n2, srt, other, seg, low):
