@@ -140,24 +140,21 @@ def _vstretch(v, vs, ns):
     return lo
 
 
-def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2):
+def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2, P, srt, other, seg, low, runs):
     """Make the move of T[:n2] (one cycle) on the virtual cycle: its runs, in their new order
-    and direction, cut out of the stretches into ``nv``, then copied back. Returns ns."""
-    P = np.empty(n2, np.int64)
-    srt = np.empty(n2, np.int64)
-    other = np.empty(n2, np.int64)
-    seg = np.empty(n2, np.int64)
-    low = np.empty(n2, np.bool_)
+    and direction, cut out of the stretches into ``nv``, then copied back. ``P``, ``srt``,
+    ``other``, ``seg``, ``low`` ((10,)) and ``runs`` ((3, 5)): scratch (this runs at every
+    chain step, too often to allocate). Returns ns."""
     for x in range(n2):
         P[x] = _vpos(t, pos, T[x], vs, pidx, ns)
     rot = _cuts(P, n2, srt, other, seg, low)
     k = n2 // 2
-    first = np.empty(k, np.int64)  # each run's first and last virtual place
-    last = np.empty(k, np.int64)
+    first = runs[0]  # each run's first and last virtual place
+    last = runs[1]
     for q in range(k):
         first[q] = P[srt[(2 * q + 1 + rot) % n2]]
         last[q] = P[srt[(2 * q + 2 + rot) % n2]]
-    want = np.empty(k, np.int64)
+    want = runs[2]
     _run_order(srt, other, seg, low, n2, rot, want)
     cnt = 0
     for j in range(k):
@@ -287,6 +284,7 @@ def kopt_work(m, chain, X, Y, nb, free):
         np.empty((cap, 4), np.int64),  # vs
         np.empty((cap, 4), np.int64),  # nv
         np.empty(cap, np.int64),  # pidx
+        np.empty((3, 5), np.int64),  # runs: _vapply's scratch
         nbd,
     )
 
@@ -307,7 +305,7 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
     m2 = 2 * m
     vpart, T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:11]
     # the chain's steps (made for real on success) and its virtual cycle
-    steps_t, steps_n, vs, nv, pidx, nbd = kw[11:]
+    steps_t, steps_n, vs, nv, pidx, runs, nbd = kw[11:]
     chain = min(breadth[6], len(steps_n))
     ns = 0
     best = EPS
@@ -422,7 +420,7 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
             vs[0, 3] = 0
             pidx[0] = 0
             ns = 1
-        ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2)
+        ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2, TP, srt, other, seg, low, runs)
         for x in range(1, open_n, 2):  # the step's added hops
             u = open_t[x]
             v = open_t[(x + 1) % open_n]
