@@ -14,8 +14,6 @@ flush the planner, so the tool stops there; dwells add their time.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from devices.gcode import Program
@@ -37,110 +35,119 @@ def estimate_seconds(
 ) -> float:
     """Estimated run time (s) of ``program`` on the machine of ``profile``.
 
-    ``baud`` and ``latency`` (board-to-host, s) default to the profile's link.
+    ``baud`` and ``latency`` (board-to-host, s) default to the profile's link. Whole-program
+    array arithmetic: a plot has tens of thousands of lines; only the planner's two passes
+    run block by block.
     """
     rate_max, acc_max = _axis_limits(profile)
     baud = baud or profile.baud
     latency = profile.latency if latency is None else latency
     parse = 1.0 / profile.max_lines_per_second
-
-    def floor(line: str) -> float:
-        n = len(line) + 1
-        wire = n * 10.0 / baud
-        # Character counting keeps at most 127 bytes unacknowledged, and an ok comes back a
-        # round trip after its line went out: that caps the line rate on a slow link.
-        # (On average half a line of the window stays unused: a line waits until it fits.)
-        rtt = wire + USB_FRAME + parse + 4 * 10.0 / baud + latency
-        return max(parse, wire, n * rtt / (RX_USABLE - n / 2))
-
-    line_floor = [floor(line) for line in program.lines]
-    # Build blocks; a "sync" or "dwell" ends a run of blocks with a full stop.
+    n = np.array([len(line) + 1 for line in program.lines], float)
+    wire = n * 10.0 / baud
+    # Character counting keeps at most 127 bytes unacknowledged, and an ok comes back a round
+    # trip after its line went out: that caps the line rate on a slow link. (On average half
+    # a line of the window stays unused: a line waits until it fits.)
+    rtt = wire + USB_FRAME + parse + 4 * 10.0 / baud + latency
+    line_floor = np.maximum(np.maximum(parse, wire), n * rtt / (RX_USABLE - n / 2))
     # Connecting: a soft reset, the banner, then a status reply before the first line.
     total = 2 * (latency + USB_FRAME)
-    run: list[tuple[float, float, float, np.ndarray, float]] = []  # L, v_nom, a, unit, floor
-    pos = np.zeros(3)  # where GRBL believes it is at power-up
+    moves = program.moves
+    if not moves:
+        return total
+    kind = np.array([mv.kind for mv in moves])
+    line = np.array([mv.line for mv in moves], np.int64)
+    target = np.array([mv.target for mv in moves], float).reshape(-1, 3)
+    motion = (kind == "rapid") | (kind == "feed")
+    homing = (kind == "sync") & np.array([program.lines[k] == "$H" for k in line])
+    # where GRBL believes the tool is before each move: at the origin at power-up, then at
+    # the last motion's (or homing's) target
+    sets = np.where(motion | homing, np.arange(len(moves)), -1)
+    last = np.maximum.accumulate(sets)
+    after = np.where((last >= 0)[:, None], target[np.maximum(last, 0)], 0.0)
+    before = np.vstack([np.zeros((1, 3)), after[:-1]])
+    d = target - before
+    length = np.linalg.norm(d, axis=1)
+    block = motion & (length >= 1e-9)
+    # a sync (planner flush) or a dwell ends a run of blocks with a full stop
+    stops = (kind == "sync") | (kind == "dwell")
+    run_id = np.cumsum(stops)[block]
+    total += float(line_floor[line[~block]].sum())
+    total += float(sum(mv.seconds for mv in moves if mv.kind == "dwell"))
+    if not block.any():
+        return total
+    L = length[block]
+    u = d[block] / L[:, None]
+    au = np.abs(u)
+    with np.errstate(divide="ignore"):
+        cap_v = np.min(np.where(au > 1e-12, rate_max / au, np.inf), axis=1)
+        cap_a = np.min(np.where(au > 1e-12, acc_max / au, np.inf), axis=1)
+    feed = np.array([mv.feed for mv in moves], float)[block] / 60.0
+    v_nom = np.where(kind[block] == "rapid", cap_v, np.minimum(feed, cap_v))
+    first = np.ones(len(L), bool)
+    first[1:] = run_id[1:] != run_id[:-1]
+    return total + _blocks_time(
+        L, v_nom, cap_a, u, line_floor[line[block]], first, profile.junction_deviation, acc_max
+    )
 
-    def flush():
-        nonlocal total
-        total += _run_time(run, profile.junction_deviation, acc_max)
-        run.clear()
 
-    for mv in program.moves:
-        if mv.kind in ("rapid", "feed"):
-            target = np.asarray(mv.target, float)
-            d = target - pos
-            L = float(np.linalg.norm(d))
-            pos = target
-            if L < 1e-9:
-                total += line_floor[mv.line]
-                continue
-            u = d / L
-            au = np.abs(u)
-            with np.errstate(divide="ignore"):
-                cap_v = float(np.min(np.where(au > 1e-12, rate_max / au, np.inf)))
-                cap_a = float(np.min(np.where(au > 1e-12, acc_max / au, np.inf)))
-            v_nom = cap_v if mv.kind == "rapid" else min(mv.feed / 60.0, cap_v)
-            run.append((L, v_nom, cap_a, u, line_floor[mv.line]))
-        elif mv.kind == "sync":
-            flush()
-            total += line_floor[mv.line]
-            if program.lines[mv.line] == "$H":
-                pos = np.asarray(mv.target, float)
-        elif mv.kind == "dwell":
-            flush()
-            total += mv.seconds + line_floor[mv.line]
-        else:
-            total += line_floor[mv.line]
-    flush()
-    return total
-
-
-def _junction_sqr(u_prev, u, v_prev, v_nom, a_lim_prev, a_lim, jd, acc_max) -> float:
-    cos_t = -float(u_prev @ u)
-    vmax2 = min(v_prev, v_nom) ** 2
-    if cos_t > 0.999999:
-        return 0.0  # a full reversal: stop
-    if cos_t < -0.999999:
-        return vmax2  # straight on
+def _junction_sqr(u_prev, u, v_prev, v_nom, jd, acc_max) -> np.ndarray:
+    """GRBL's junction deviation: the largest entry speed² into blocks of directions ``u``
+    ((N, 3) unit) after blocks of directions ``u_prev``, at nominal speeds ``v_prev`` and
+    ``v_nom`` (mm/s)."""
+    cos_t = -np.einsum("ij,ij->i", u_prev, u)
+    vmax2 = np.minimum(v_prev, v_nom) ** 2
     ju = u - u_prev
-    n = np.linalg.norm(ju)
-    ju = ju / n
+    norm = np.linalg.norm(ju, axis=1)
+    ju = ju / np.where(norm > 0, norm, 1.0)[:, None]
     aj = np.abs(ju)
-    a = float(np.min(np.where(aj > 1e-12, acc_max / np.maximum(aj, 1e-12), np.inf)))
-    sin_half = math.sqrt(0.5 * (1.0 - cos_t))
-    return min(vmax2, a * jd * sin_half / (1.0 - sin_half))
+    with np.errstate(divide="ignore"):
+        a = np.min(np.where(aj > 1e-12, acc_max / np.maximum(aj, 1e-12), np.inf), axis=1)
+    sin_half = np.sqrt(np.maximum(0.5 * (1.0 - cos_t), 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        turn = np.minimum(vmax2, a * jd * sin_half / (1.0 - sin_half))
+    # a full reversal stops; straight on keeps the speed
+    return np.where(cos_t > 0.999999, 0.0, np.where(cos_t < -0.999999, vmax2, turn))
 
 
-def _run_time(run, jd, acc_max) -> float:
-    """Time of a run of blocks that starts and ends at rest."""
-    n = len(run)
-    if n == 0:
-        return 0.0
-    L = np.array([b[0] for b in run])
-    vn = np.array([b[1] for b in run])
-    a = np.array([b[2] for b in run])
-    floor = np.array([b[4] for b in run])
-    # Max entry speed² of block i (junction with block i-1); block 0 enters at rest.
+def _blocks_time(L, vn, a, u, floor, first, jd, acc_max) -> float:
+    """Time of runs of blocks, each run starting and ending at rest. Per block (N,): length
+    ``L`` mm, nominal speed ``vn`` mm/s, acceleration ``a`` mm/s², direction ``u`` (N, 3),
+    least time ``floor`` s; ``first`` marks the first block of each run."""
+    n = len(L)
+    idx = np.arange(n)
+    # Max entry speed² of block i (junction with block i-1); a run's first block enters at rest.
     entry_max = np.zeros(n)
-    for i in range(1, n):
-        entry_max[i] = _junction_sqr(
-            run[i - 1][3], run[i][3], vn[i - 1], vn[i], a[i - 1], a[i], jd, acc_max
-        )
+    if n > 1:
+        entry_max[1:] = _junction_sqr(u[:-1], u[1:], vn[:-1], vn[1:], jd, acc_max)
+    entry_max[first] = 0.0
     # Look-ahead: while block i-1 runs, the planner holds it and the 14 after it, the last
-    # planned to stop; so block i may be entered no faster than a stop within blocks i..i+13.
+    # planned to stop; so block i may be entered no faster than a stop within blocks i..i+13
+    # (and within its run).
+    starts = np.flatnonzero(first)
+    run_end = np.append(starts[1:], n)[np.cumsum(first) - 1]  # one past each block's run
     csum = np.concatenate([[0.0], np.cumsum(2 * a * L)])
-    hi = np.minimum(np.arange(n) + PLANNER_BLOCKS - 1, n)
-    entry_max = np.minimum(entry_max, csum[hi] - csum[np.arange(n)])
-    # Backward pass (exit of last block is 0), then forward pass.
-    v2 = entry_max.copy()
+    hi = np.minimum(idx + PLANNER_BLOCKS - 1, run_end)
+    entry_max = np.minimum(entry_max, csum[hi] - csum[idx])
+    # Backward pass (a run's last block exits at rest), then forward pass.
+    room = (2 * a * L).tolist()
+    cap = entry_max.tolist()
+    last = np.append(first[1:], True).tolist()
+    v2 = [0.0] * n
     nxt = 0.0
     for i in range(n - 1, -1, -1):
-        v2[i] = min(entry_max[i], nxt + 2 * a[i] * L[i])
-        nxt = v2[i]
-    v2[0] = 0.0
-    for i in range(1, n):
-        v2[i] = min(v2[i], v2[i - 1] + 2 * a[i - 1] * L[i - 1])
+        if last[i]:
+            nxt = 0.0
+        nxt = v2[i] = min(cap[i], nxt + room[i])
+    starts_at_rest = first.tolist()
+    for i in range(n):
+        if starts_at_rest[i]:
+            v2[i] = 0.0
+        else:
+            v2[i] = min(v2[i], v2[i - 1] + room[i - 1])
+    v2 = np.array(v2)
     exit2 = np.append(v2[1:], 0.0)
+    exit2[np.append(first[1:], True)] = 0.0
     ve, vx, vn2 = np.sqrt(v2), np.sqrt(exit2), vn**2
     acc_d = (vn2 - v2) / (2 * a)
     dec_d = (vn2 - exit2) / (2 * a)
