@@ -29,7 +29,7 @@ class UserError(BrushgraphError):
 
 def add_max_side_argument(parser: argparse.ArgumentParser) -> None:
     """``--max-side N``: the working size every command that reads an image shares."""
-    from engine.image import DEFAULT_MAX_SIDE
+    from engine.defaults import DEFAULT_MAX_SIDE
 
     parser.add_argument(
         "--max-side",

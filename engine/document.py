@@ -25,9 +25,10 @@ from engine.brushes import HANDLERS as BRUSH_HANDLERS
 from engine.brushes.context import content_faces as brush_faces
 from engine.brushes.topology import topology_from_recipe
 from engine.contour_graph import ContourGraph, trace_contours
+from engine.defaults import DEFAULT_LAMBDA, DEFAULT_MAX_SIDE
 from engine.errors import InputError
 from engine.hierarchy import Hierarchy, build_hierarchy
-from engine.image import DEFAULT_MAX_SIDE, load_image_bytes
+from engine.image import load_image_bytes
 from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
 
@@ -284,7 +285,6 @@ def _load_base(path: Path, data: bytes, params: PrepareParams) -> Base:
 
 # --------------------------------------------------------------------------- State
 
-DEFAULT_LAMBDA = 0.5  # a moderate level of detail with the built-in detector
 # Undo history kept per document: deep enough for a session, bounded so a long log's States
 # (and their snapshots) do not grow without limit.
 UNDO_DEPTH = 100

@@ -16,9 +16,9 @@ import cv2
 import numpy as np
 from PIL import Image
 
+from engine.defaults import DEFAULT_MAX_SIDE
 from engine.errors import InputError
 
-DEFAULT_MAX_SIDE = 1024
 # 100 megapixels: larger than any camera image a user would vectorize, far below what would
 # exhaust memory when decoded (RGBA 16-bit at this size is 800 MB).
 DEFAULT_MAX_PIXELS = 100_000_000

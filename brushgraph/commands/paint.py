@@ -1,4 +1,6 @@
-"""``brushgraph paint``: image -> brush strokes (JSON), a rendered PNG, an SVG, a time-lapse."""
+"""``brushgraph paint``: image -> brush strokes (JSON), a rendered PNG, an SVG, a time-lapse.
+
+The painting engine is imported by the command, not here (see ``vectorize``)."""
 
 from __future__ import annotations
 
@@ -7,21 +9,10 @@ import sys
 import time
 from pathlib import Path
 
-from PIL import Image
-
 from brushgraph.cli import UserError, add_max_side_argument
 from engine.errors import BrushgraphError
-from engine.image import load_image
 from engine.jit_cache import PAINT_MODULES, PREPARE_MODULES, first_run_notice
-from engine.painting import (
-    PaintConfig,
-    make_underpainting,
-    paint,
-    render,
-    render_svg,
-    save_timelapse,
-)
-from engine.painting.config import GROUPINGS, SOURCES, UNDERPAINTINGS
+from engine.painting.config import GROUPINGS, SOURCES, UNDERPAINTINGS, PaintConfig
 
 
 def register(sub) -> None:
@@ -86,6 +77,11 @@ def run_paint(args) -> int:
 
 
 def _run(args) -> int:
+    from PIL import Image
+
+    from engine.image import load_image
+    from engine.painting import make_underpainting, paint, render, render_svg, save_timelapse
+
     cfg = _config(args)
     _check_output(args.output, (".png",), "painting")
     _check_output(args.strokes, (".json",), "stroke list")

@@ -11,17 +11,17 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from brushgraph.cli import UserError
-from devices.adapter import adapter_for
 from devices.jobs import FileJobLog, JobLog, StoreJobLog
-from devices.plan import build_plan
 from devices.profiles import Profile, all_profiles, load_profile
-from devices.run import Finished
-from devices.streamer import Controls, gcode_sha256
-from devices.strokes import load_strokes
 from engine.errors import BrushgraphError
 from simulators.grbl_sim import Contact, Faults, GrblSim
+
+if TYPE_CHECKING:
+    from devices.run import Finished
+    from devices.streamer import Controls
 
 
 def simulator_for(
@@ -105,6 +105,12 @@ def _document_strokes(args):
 
 
 def cmd_plot(args) -> int:
+    # planning and streaming imported here: ``profiles`` and ``simulate`` need neither
+    from devices.adapter import adapter_for
+    from devices.plan import build_plan
+    from devices.streamer import Controls, gcode_sha256
+    from devices.strokes import load_strokes
+
     profile = _profile(args.profile)
     src = Path(args.input)
     try:

@@ -1,25 +1,21 @@
-"""``brushgraph vectorize`` and ``brushgraph inspect``: image → contour graph → SVG."""
+"""``brushgraph vectorize`` and ``brushgraph inspect``: image → contour graph → SVG.
+
+The engine is imported by the commands, not here: every ``brushgraph`` command builds this
+module's parsers, and loading the engine takes seconds.
+"""
 
 from __future__ import annotations
 
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from brushgraph.cli import UserError, add_max_side_argument
-from engine.document import (
-    DEFAULT_LAMBDA,
-    PrepareParams,
-    apply_event,
-    initial_state,
-    prepare,
-    render_svg,
-    state_faces,
-)
-from engine.image import load_image
-from engine.jit_cache import PREPARE_MODULES, first_run_notice
+from engine.defaults import DEFAULT_LAMBDA
+
+if TYPE_CHECKING:
+    from engine.document import PrepareParams
 
 
 class Stages:
@@ -96,6 +92,8 @@ def register(sub) -> None:
 
 
 def _params(args) -> PrepareParams:
+    from engine.document import PrepareParams
+
     if args.edges == "se" and not args.se_model:
         raise UserError("--edges se needs --se-model PATH (a Structured Edges model.yml.gz)")
     if not 16 <= args.max_side <= 8192:
@@ -110,6 +108,10 @@ def _params(args) -> PrepareParams:
 
 
 def _prepare(args, stages: Stages):
+    from engine.document import prepare
+    from engine.image import load_image
+    from engine.jit_cache import PREPARE_MODULES, first_run_notice
+
     params = _params(args)
     stages("read")
     image = load_image(args.image, max_side=params.max_side)
@@ -123,6 +125,8 @@ def _prepare(args, stages: Stages):
 
 
 def run_vectorize(args) -> int:
+    from engine.document import apply_event, initial_state, render_svg, state_faces
+
     if not 0.0 <= args.threshold <= 1.0:
         raise UserError(f"--threshold must be in [0, 1], got {args.threshold}")
     out = Path(args.output)
@@ -146,8 +150,10 @@ def run_vectorize(args) -> int:
 
 
 def run_inspect(args) -> int:
+    import numpy as np
     from PIL import Image
 
+    from engine.document import apply_event, initial_state, state_faces
     from engine.edges import thin
     from engine.ucm import to_uint16, ucm_image
 
