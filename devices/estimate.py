@@ -146,8 +146,7 @@ def _blocks_time(L, vn, a, u, floor, first, jd, acc_max) -> float:
         else:
             v2[i] = min(v2[i], v2[i - 1] + room[i - 1])
     v2 = np.array(v2)
-    exit2 = np.append(v2[1:], 0.0)
-    exit2[np.append(first[1:], True)] = 0.0
+    exit2 = np.append(v2[1:], 0.0)  # a run's last block exits into the next run's rest
     ve, vx, vn2 = np.sqrt(v2), np.sqrt(exit2), vn**2
     acc_d = (vn2 - v2) / (2 * a)
     dec_d = (vn2 - exit2) / (2 * a)

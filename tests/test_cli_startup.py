@@ -22,12 +22,11 @@ def _loaded_after(code: str) -> set[str]:
 
 def test_help_and_profiles_load_no_engine():
     code = (
-        "from brushgraph.cli import main\n"
+        "from brushgraph.cli import build_parser, main\n"
         "import contextlib, io\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
         "    assert main(['profiles']) == 0\n"
-        "    parser = __import__('brushgraph.cli', fromlist=['x']).build_parser()\n"
-        "    parser.format_help()\n"
+        "    build_parser().format_help()\n"
     )
     loaded = _loaded_after(code)
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
