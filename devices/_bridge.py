@@ -16,7 +16,7 @@ from __future__ import annotations
 from devices._cycle import EPS, _d, _push, _rev_items, _w
 
 
-def _bridge(t, pos, X, Y, nb, free, i, scan, evals, jr, jlen, queue, qlen, queued):
+def _bridge(t, pos, hop, hlen, X, Y, nb, free, i, scan, evals, jr, jlen, queue, qlen, queued):
     """Find and make an improving non-sequential 4-opt move whose split cuts hop i (see the
     module's text), scanning at most ``scan`` hops of the smaller cycle for the bridge; the
     first improving one found is made. Returns (gain, qlen, evals); gain 0: no move."""
@@ -61,7 +61,9 @@ def _bridge(t, pos, X, Y, nb, free, i, scan, evals, jr, jlen, queue, qlen, queue
                 continue
             gain, e, f, u, v, evals = _bridge_scan(t, pos, X, Y, nb, free, i, j, g, scan, evals)
             if gain > 0.0:
-                qlen = _make_bridge(t, pos, i, j, e, f, u, v, jr, jlen, queue, qlen, queued)
+                qlen = _make_bridge(
+                    t, pos, hop, hlen, i, j, e, f, u, v, jr, jlen, queue, qlen, queued
+                )
                 return gain, qlen, evals
     return 0.0, qlen, evals
 
@@ -121,7 +123,7 @@ def _bridge_scan(t, pos, X, Y, nb, free, i, j, g, scan, evals):
     return 0.0, -1, -1, -1, -1, evals
 
 
-def _make_bridge(t, pos, i, j, e, f, u, v, jr, jlen, queue, qlen, queued):
+def _make_bridge(t, pos, hop, hlen, i, j, e, f, u, v, jr, jlen, queue, qlen, queued):
     """Make the move: split at hops i (a -> b) and j (c -> d), bridge hop e -> f of b .. c to
     the hop of d .. a with the added edges e - u, f - v. With that hop g -> h the runs
     P1 = b .. e, P2 = f .. c, P3 = d .. g, P4 = h .. a become P1 P4 P3 P2 (u = h, the
@@ -140,13 +142,13 @@ def _make_bridge(t, pos, i, j, e, f, u, v, jr, jlen, queue, qlen, queued):
     l3 = _w(lh - j, m)
     l4 = _w(i - lh, m)
     if u == hh:  # P2 P3 P4 reversed whole, then each of them back
-        _rev_items(t, pos, f, a, l2 + l3 + l4, jr, jlen)
-        _rev_items(t, pos, a, hh, l4, jr, jlen)
-        _rev_items(t, pos, gg, d, l3, jr, jlen)
-        _rev_items(t, pos, c, f, l2, jr, jlen)
+        _rev_items(t, pos, hop, hlen, f, a, l2 + l3 + l4, jr, jlen)
+        _rev_items(t, pos, hop, hlen, a, hh, l4, jr, jlen)
+        _rev_items(t, pos, hop, hlen, gg, d, l3, jr, jlen)
+        _rev_items(t, pos, hop, hlen, c, f, l2, jr, jlen)
     else:  # P2 P3 -> P3' P2', then P2' P4 -> P4' P2
-        _rev_items(t, pos, f, gg, l2 + l3, jr, jlen)
-        _rev_items(t, pos, c, a, l2 + l4, jr, jlen)
+        _rev_items(t, pos, hop, hlen, f, gg, l2 + l3, jr, jlen)
+        _rev_items(t, pos, hop, hlen, c, a, l2 + l4, jr, jlen)
     for x in (a, b, c, d, e, f, gg, hh):
         qlen = _push(queue, qlen, queued, x >> 1)
     return qlen

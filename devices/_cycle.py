@@ -2,9 +2,13 @@
 
 ``t[i]`` (i = 0 .. m - 1, cyclic) is the end point id by which the item at position i is
 entered (left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p. Hop h joins the exit of
-position h to the entry of h + 1. ``X``, ``Y``: the end points' coordinates; ``free``: the id
-of the free end, at zero distance from everything. Plain Python over numpy arrays, compiled by
-numba with the search that calls them (:func:`devices._ils.compiled`).
+position h to the entry of h + 1. ``hop[e]`` is the end point at the other side of e's hop and
+``hlen[e]`` that hop's length, or -1 until someone asks (:func:`hop_arrays`); every move here
+keeps both, so the k-opt's innermost loop reads a hop in one load instead of three dependent
+ones (pos, t, t) and a square root (coffee's plan 5-10 % faster). ``X``, ``Y``: the end
+points' coordinates; ``free``: the id of the free end, at zero distance from everything. Plain
+Python over numpy arrays, compiled by numba with the search that calls them
+(:func:`devices._ils.compiled`).
 """
 
 from __future__ import annotations
@@ -39,10 +43,26 @@ def _hop_ends(t, h, m):
     return t[h] ^ 1, t[_w(h + 1, m)]
 
 
-def _reverse(t, pos, i, length):
-    """Reverse the ``length`` positions from i on (cyclic), flipping every item."""
+def hop_arrays(t):
+    """``hop`` ((2m,) int64) and ``hlen`` ((2m,) float64, all -1: no length known yet) for
+    the cycle ``t`` of m items."""
+    m = len(t)
+    hop = np.empty(2 * m, np.int64)
+    for r in range(m):
+        u = t[r] ^ 1
+        v = t[_w(r + 1, m)]
+        hop[u] = v
+        hop[v] = u
+    return hop, np.full(2 * m, -1.0)
+
+
+def _reverse(t, pos, hop, hlen, i, length):
+    """Reverse the ``length`` positions from i on (cyclic), flipping every item; ``hop`` and
+    ``hlen`` kept."""
     m = len(t)
     j = (i + length - 1) % m
+    i0 = i
+    j0 = j
     for _ in range(length // 2):
         a = t[i]
         b = t[j]
@@ -58,9 +78,24 @@ def _reverse(t, pos, i, length):
             j = m - 1
     if length & 1:
         t[i] ^= 1
+    # only the hops at the two ends changed: inside, each still joins the same end points
+    _rehop(t, hop, hlen, i0 - 1, m)
+    _rehop(t, hop, hlen, j0, m)
 
 
-def _two_opt_move(t, pos, i, j):
+def _rehop(t, hop, hlen, h, m):
+    """Note hop h (exit of position h to the entry of h + 1; h in -1 .. m - 1) in ``hop``,
+    its length not known."""
+    h = _w(h, m)
+    u = t[h] ^ 1
+    v = t[_w(h + 1, m)]
+    hop[u] = v
+    hop[v] = u
+    hlen[u] = -1.0
+    hlen[v] = -1.0
+
+
+def _two_opt_move(t, pos, hop, hlen, i, j):
     """Replace hops i and j (i != j) by the two that reverse the items i + 1 .. j (cyclic);
     the shorter side of the cycle is the one reversed. Returns (start, length) reversed."""
     m = len(t)
@@ -70,15 +105,18 @@ def _two_opt_move(t, pos, i, j):
     else:
         start = (j + 1) % m
         length = m - length
-    _reverse(t, pos, start, length)
+    _reverse(t, pos, hop, hlen, start, length)
     return start, length
 
 
-def _or_move(t, pos, s, k, c, flip, buf):
+def _or_move(t, pos, hop, hlen, s, k, c, flip, buf):
     """Move the k items from position s on (cyclic) into hop c (between positions c, c + 1;
     c not in s - 1 .. s + k - 1), reversed and flipped if ``flip``. Shifts the shorter of the
-    two stretches between the run and the hop. Returns the run's new first position."""
+    two stretches between the run and the hop; ``hop`` and ``hlen`` kept. Returns the run's
+    new first position."""
     m = len(t)
+    gx = t[_w(s - 1, m)] ^ 1
+    gy = t[(s + k) % m]
     for r in range(k):
         buf[r] = t[(s + k - 1 - r) % m] ^ 1 if flip else t[(s + r) % m]
     fwd = (c - (s + k - 1)) % m  # items between the run's end and the hop, going forward
@@ -118,6 +156,12 @@ def _or_move(t, pos, s, k, c, flip, buf):
         q += 1
         if q == m:
             q = 0
+    hop[gx] = gy  # the gap the run left, closed
+    hop[gy] = gx
+    hlen[gx] = -1.0
+    hlen[gy] = -1.0
+    _rehop(t, hop, hlen, new - 1, m)
+    _rehop(t, hop, hlen, _w(new + k - 1, m), m)
     return new
 
 
@@ -137,16 +181,16 @@ def _hop_at(t, pos, c, m):
     return r
 
 
-def _rev_items(t, pos, ua, vb, length, jr, jlen):
+def _rev_items(t, pos, hop, hlen, ua, vb, length, jr, jlen):
     """Reverse the run of ``length`` items entered at end point ua and left at vb, whichever
     way the array holds it now (the end point ids say which), noting it for undoing."""
     m = len(t)
     pu = pos[ua >> 1]
     pv = pos[vb >> 1]
     if t[pu] == ua:  # held forward: positions pu .. pv
-        st, ln = _two_opt_move(t, pos, _w(pu - 1, m), pv)
+        st, ln = _two_opt_move(t, pos, hop, hlen, _w(pu - 1, m), pv)
     else:  # held backward: positions pv .. pu
-        st, ln = _two_opt_move(t, pos, _w(pv - 1, m), pu)
+        st, ln = _two_opt_move(t, pos, hop, hlen, _w(pv - 1, m), pu)
     if ln != length and ln != m - length:
         raise AssertionError("run not where expected")
     _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)

@@ -42,6 +42,7 @@ from devices._cycle import (
     _reverse,
     _two_opt_move,
     _w,
+    hop_arrays,
 )
 from devices._kicks import _kick, _ruin_kick, _walk_kick
 from devices._kopt import _kopt, kopt_work
@@ -50,7 +51,7 @@ from devices._tour import _log, seed_state
 JOURNAL = 1 << 14
 
 
-def _undo(t, pos, journal, jlen, buf, flips):
+def _undo(t, pos, hop, hlen, journal, jlen, buf, flips):
     """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`devices._tour._log`, by
     items, since an undone Or-opt move may leave the cycle rotated): kind 0, a reversal (the
     item now first in it, its length); kind 1, a run moved (the item now first in it, its
@@ -58,16 +59,16 @@ def _undo(t, pos, journal, jlen, buf, flips):
     m = len(t)
     for k in range(jlen - 1, -1, -1):
         if journal[k, 0] == 0:
-            _reverse(t, pos, pos[journal[k, 1]], journal[k, 2])
+            _reverse(t, pos, hop, hlen, pos[journal[k, 1]], journal[k, 2])
         else:
             s = pos[journal[k, 1]]
             ln = journal[k, 2]
             before = pos[journal[k, 3]]
             f = flips[k]
-            _or_move(t, pos, s, ln, (before - 1) % m, f, buf)
+            _or_move(t, pos, hop, hlen, s, ln, (before - 1) % m, f, buf)
 
 
-def _three_opt(t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued):
+def _three_opt(t, pos, hop, hlen, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued):
     """Best improving sequential 3-opt move with hop i among the three hops cut: hop i is
     replaced by one from either of its ends t2 to a near end point (which cuts a second hop),
     a third hop is cut next to an end point near one of the loose ends (or at the free end);
@@ -139,14 +140,14 @@ def _three_opt(t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen,
     for it in (t[bx], b, c, d, e, t[_w(bz + 1, m)]):
         qlen = _push(queue, qlen, queued, it >> 1)
     if bkind == 3:  # S1' S2'
-        _rev_items(t, pos, b, c, l1, jr, jlen)
-        _rev_items(t, pos, d, e, l2, jr, jlen)
+        _rev_items(t, pos, hop, hlen, b, c, l1, jr, jlen)
+        _rev_items(t, pos, hop, hlen, d, e, l2, jr, jlen)
     else:  # reverse S1 S2 whole: S2' (e to d) S1' (c to b); then unreverse what should not be
-        _rev_items(t, pos, b, e, l1 + l2, jr, jlen)
+        _rev_items(t, pos, hop, hlen, b, e, l1 + l2, jr, jlen)
         if bkind == 0 or bkind == 2:  # S2 wanted forward
-            _rev_items(t, pos, e, d, l2, jr, jlen)
+            _rev_items(t, pos, hop, hlen, e, d, l2, jr, jlen)
         if bkind == 0 or bkind == 1:  # S1 wanted forward
-            _rev_items(t, pos, c, b, l1, jr, jlen)
+            _rev_items(t, pos, hop, hlen, c, b, l1, jr, jlen)
     return best, qlen, evals
 
 
@@ -178,6 +179,8 @@ def _reconnect(t, X, Y, free, x, y, z, m, rev):
 def _search(
     t,
     pos,
+    hop,
+    hlen,
     X,
     Y,
     nb,
@@ -235,7 +238,7 @@ def _search(
                     dj = t[_w(j + 1, m)]
                     gain = dab + _d(X, Y, free, c, dj) - dac - _d(X, Y, free, b, dj)
                     if gain > EPS:
-                        st, ln = _two_opt_move(t, pos, i, j)
+                        st, ln = _two_opt_move(t, pos, hop, hlen, i, j)
                         _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
                         gained += gain
                         qlen = _push(queue, qlen, queued, a >> 1)
@@ -261,7 +264,7 @@ def _search(
                     cj = t[j0] ^ 1
                     gain = dab + _d(X, Y, free, cj, c) - dbc - _d(X, Y, free, a, cj)
                     if gain > EPS:
-                        st, ln = _two_opt_move(t, pos, i, j0)
+                        st, ln = _two_opt_move(t, pos, hop, hlen, i, j0)
                         _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
                         gained += gain
                         qlen = _push(queue, qlen, queued, a >> 1)
@@ -331,7 +334,7 @@ def _search(
                 before = t[en] >> 1
                 for r in range(k):
                     qlen = _push(queue, qlen, queued, t[_w(s + r, m)] >> 1)
-                new = _or_move(t, pos, s, k, bc, bflip, buf)
+                new = _or_move(t, pos, hop, hlen, s, k, bc, bflip, buf)
                 if jlen[0] >= 0 and jlen[0] < len(jr):
                     flips[jlen[0]] = bflip
                 _log(jr, jlen, 1, t[new] >> 1, k, before, 0)
@@ -344,7 +347,7 @@ def _search(
         for side in range(2 if k3 > 0 else 0):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _three_opt(
-                t, pos, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued
+                t, pos, hop, hlen, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued
             )
             if g > 0.0:
                 gained += g
@@ -357,7 +360,24 @@ def _search(
         for side in range(2 if kmax >= 3 else 0):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _kopt(
-                t, pos, X, Y, nb, free, i, kmax, mv[1:], evals, jr, jlen, queue, qlen, queued, kw
+                t,
+                pos,
+                hop,
+                hlen,
+                X,
+                Y,
+                nb,
+                free,
+                i,
+                kmax,
+                mv[1:],
+                evals,
+                jr,
+                jlen,
+                queue,
+                qlen,
+                queued,
+                kw,
             )
             if g > 0.0:
                 gained += g
@@ -370,7 +390,7 @@ def _search(
         for side in range(2 if mv[8] > 0 else 0):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _bridge(
-                t, pos, X, Y, nb, free, i, mv[8], evals, jr, jlen, queue, qlen, queued
+                t, pos, hop, hlen, X, Y, nb, free, i, mv[8], evals, jr, jlen, queue, qlen, queued
             )
             if g > 0.0:
                 gained += g
@@ -420,13 +440,15 @@ def workspace(m, run, ruin):
     )
 
 
-def _search_in(t, pos, X, Y, nb, rev, qlen, evals, max_evals, mv, kw, ws):
+def _search_in(t, pos, hop, hlen, X, Y, nb, rev, qlen, evals, max_evals, mv, kw, ws):
     """:func:`_search` with the scratch of a :func:`workspace` (its queue holding ``qlen``
     items)."""
     queue, queued, buf, jr, flips, jlen = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     return _search(
         t,
         pos,
+        hop,
+        hlen,
         X,
         Y,
         nb,
@@ -446,7 +468,7 @@ def _search_in(t, pos, X, Y, nb, rev, qlen, evals, max_evals, mv, kw, ws):
     )
 
 
-def first_descent(t, pos, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws):
+def first_descent(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws):
     """Local search with the moves ``fd`` (:func:`moves`) until no move improves or
     ``max_evals``: from every item with ``initial``, else from none (then nothing happens).
     ``kw``: :func:`devices._kopt.kopt_work`; ``ws``: :func:`workspace`, its queue left empty.
@@ -460,14 +482,16 @@ def first_descent(t, pos, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws):
             queue[k] = t[m - 1 - k] >> 1
             queued[t[m - 1 - k] >> 1] = True
         qlen = m
-    _, qlen, evals = _search_in(t, pos, X, Y, nb, rev, qlen, evals, max_evals, fd, kw, ws)
+    _, qlen, evals = _search_in(
+        t, pos, hop, hlen, X, Y, nb, rev, qlen, evals, max_evals, fd, kw, ws
+    )
     while qlen > 0:
         qlen -= 1
         queued[queue[qlen]] = False
     return evals
 
 
-def kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
+def kick_once(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
     """One kick, its repair with the moves ``rp`` (:func:`moves`) and, unless the tour got
     shorter, its undoing. ``kick``: (run, tourney, ruin, walk, walk_bridges) as in
     :func:`improve`; ``rng``: (1,) uint64 xorshift state; ``kw``, ``ws`` as in
@@ -487,6 +511,8 @@ def kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
         delta, qlen, moved = _ruin_kick(
             t,
             pos,
+            hop,
+            hlen,
             X,
             Y,
             nb,
@@ -507,7 +533,7 @@ def kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
     elif walk > 0 and rev:
         for _ in range(kick[4]):
             dl, qlen, mv1 = _walk_kick(
-                t, pos, X, Y, nb, free, rng, tourney, walk, queue, qlen, queued, jr, jlen
+                t, pos, hop, hlen, X, Y, nb, free, rng, tourney, walk, queue, qlen, queued, jr, jlen
             )
             delta += dl
             moved += mv1
@@ -516,6 +542,8 @@ def kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
         delta, qlen, moved = _kick(
             t,
             pos,
+            hop,
+            hlen,
             X,
             Y,
             free,
@@ -532,10 +560,12 @@ def kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws):
             buf,
         )
     evals += moved
-    gain, qlen, evals = _search_in(t, pos, X, Y, nb, rev, qlen, evals, max_evals, rp, kw, ws)
+    gain, qlen, evals = _search_in(
+        t, pos, hop, hlen, X, Y, nb, rev, qlen, evals, max_evals, rp, kw, ws
+    )
     kept = gain - delta > EPS or jlen[0] > len(jr)  # shorter (or too many moves to undo)
     if not kept:
-        _undo(t, pos, jr, jlen[0], buf, flips)
+        _undo(t, pos, hop, hlen, jr, jlen[0], buf, flips)
     while qlen > 0:  # left when the budget ran out mid-repair, or by an undone kick
         qlen -= 1
         queued[queue[qlen]] = False
@@ -582,12 +612,13 @@ def improve(
     (:func:`first_descent`, :func:`kick_once`). ``t``, ``pos`` are changed in place.
     Returns (evaluations, kicks, kicks kept)."""
     m = len(t)
+    hop, hlen = hop_arrays(t)
     fd, rp = moves(
         k3, k3_kick, nb.shape[1], kmax, kmax_kick, breadth, chain, bridge, bridge_kick, breadth_kick
     )
     ws = workspace(m, run, ruin)
     kw = kopt_work(m, max(fd[7], rp[7]), X, Y, nb, 2 * m - 1)  # the k-opt's scratch, made once
-    evals = first_descent(t, pos, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws)
+    evals = first_descent(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws)
     kicks = 0
     kept = 0
     if m < 10:
@@ -595,7 +626,9 @@ def improve(
     rng = seed_state(seed)
     kick = np.array([run, tourney, ruin, walk, walk_bridges], np.int64)
     while evals < max_evals:
-        evals, k = kick_once(t, pos, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws)
+        evals, k = kick_once(
+            t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, rng, kick, rp, kw, ws
+        )
         kicks += 1
         kept += k
     return evals, kicks, kept
@@ -606,6 +639,8 @@ _FUNCS = (
     "_w",
     "_hop_ends",
     "_rand",
+    "_rehop",
+    "hop_arrays",
     "_reverse",
     "_two_opt_move",
     "_or_move",
@@ -616,7 +651,6 @@ _FUNCS = (
     "_rev_items",
     "_reconnect",
     "_three_opt",
-    "_hop_partner",
     "_epos",
     "_cuts",
     "_segments",

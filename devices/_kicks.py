@@ -38,7 +38,24 @@ def _long_hop(t, X, Y, free, rng, tourney):
 
 
 def _kick(
-    t, pos, X, Y, free, rev, rng, longest, tourney, queue, qlen, queued, jr, jlen, flips, buf
+    t,
+    pos,
+    hop,
+    hlen,
+    X,
+    Y,
+    free,
+    rev,
+    rng,
+    longest,
+    tourney,
+    queue,
+    qlen,
+    queued,
+    jr,
+    jlen,
+    flips,
+    buf,
 ):
     """A double bridge S1 S2 S3 -> S3 S2 S1 (four hops change; S1 and S3 flipped at random
     where allowed) on three adjacent runs of 1 to 3 items, or half the time of 1 to
@@ -71,11 +88,11 @@ def _kick(
         fb = _rand(rng, 0, 2) == 1
     jlen[0] = 0
     flips[0] = fa  # S1 S2 S3 -> S2 S3 S1
-    new = _or_move(t, pos, pos[f1], l1, (pos[f3] + l3 - 1) % m, fa, buf)
+    new = _or_move(t, pos, hop, hlen, pos[f1], l1, (pos[f3] + l3 - 1) % m, fa, buf)
     g1 = t[new] >> 1  # S1's first item now
     _log(jr, jlen, 1, g1, l1, f2, 0)
     flips[1] = fb  # -> S3 S2 S1
-    new = _or_move(t, pos, pos[f3], l3, _w(pos[f2] - 1, m), fb, buf)
+    new = _or_move(t, pos, hop, hlen, pos[f3], l3, _w(pos[f2] - 1, m), fb, buf)
     _log(jr, jlen, 1, t[new] >> 1, l3, g1, 0)
     st = pos[prev]
     new_len = 0.0
@@ -86,7 +103,9 @@ def _kick(
     return new_len - old, qlen, L
 
 
-def _walk_kick(t, pos, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued, jr, jlen):
+def _walk_kick(
+    t, pos, hop, hlen, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued, jr, jlen
+):
     """A double bridge whose four hops are near one another in the plane, wherever they are
     along the cycle (the random-walk kick of Applegate, Cook and Rohe's chained LK): the
     longest of ``tourney`` random hops, and the hops reached by three random walks of
@@ -130,13 +149,15 @@ def _walk_kick(t, pos, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued,
     old += _d(X, Y, free, g, h4)
     new = _d(X, Y, free, a, d) + _d(X, Y, free, c, b) + _d(X, Y, free, e, h4)
     new += _d(X, Y, free, g, f)
-    qlen = _make_bridge(t, pos, hi, hj, e, f, h4, g, jr, jlen, queue, qlen, queued)
+    qlen = _make_bridge(t, pos, hop, hlen, hi, hj, e, f, h4, g, jr, jlen, queue, qlen, queued)
     return new - old, qlen, 3 * steps + 4
 
 
 def _ruin_kick(
     t,
     pos,
+    hop,
+    hlen,
     X,
     Y,
     nb,
@@ -204,7 +225,7 @@ def _ruin_kick(
         qlen = _push(queue, qlen, queued, a >> 1)
         qlen = _push(queue, qlen, queued, b >> 1)
         before = b >> 1
-        new = _or_move(t, pos, s, 1, c, False, buf)
+        new = _or_move(t, pos, hop, hlen, s, 1, c, False, buf)
         if jlen[0] >= 0 and jlen[0] < len(jr):
             flips[jlen[0]] = False
         _log(jr, jlen, 1, t[new] >> 1, 1, before, 0)
@@ -260,7 +281,7 @@ def _ruin_kick(
         qlen = _push(queue, qlen, queued, b >> 1)
         flip = t[s] != bentry
         before = b >> 1
-        new = _or_move(t, pos, s, 1, bh, flip, buf)
+        new = _or_move(t, pos, hop, hlen, s, 1, bh, flip, buf)
         if jlen[0] >= 0 and jlen[0] < len(jr):
             flips[jlen[0]] = flip
         _log(jr, jlen, 1, t[new] >> 1, 1, before, 0)

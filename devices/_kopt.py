@@ -16,15 +16,6 @@ import numpy as np
 from devices._cycle import EPS, _d, _push, _rev_items, _w
 
 
-def _hop_partner(t, pos, e, m):
-    """The end point at the other side of e's hop."""
-    r = pos[e >> 1]
-    # an entry's hop comes from the exit before it, an exit's goes to the entry after it;
-    # written without a branch, which would be mispredicted half the time
-    entry = np.int64(t[r] == e)
-    return t[_w(r + 1 - 2 * entry, m)] ^ entry
-
-
 def _epos(t, pos, e):
     """e's place along the cycle of end points: 2 r for the entry of position r, 2 r + 1 for
     its exit."""
@@ -49,8 +40,8 @@ def _cuts(P, n2, srt, other, seg, low):
     rot = 0 if (srt[0] >> 1) == (srt[1] >> 1) else 1
     k = n2 // 2
     for q in range(k):
-        u = srt[(2 * q + 1 + rot) % n2]
-        v = srt[(2 * q + 2 + rot) % n2]
+        u = srt[_w(2 * q + 1 + rot, n2)]
+        v = srt[_w(2 * q + 2 + rot, n2)]
         other[u] = v
         other[v] = u
         seg[u] = q
@@ -70,13 +61,14 @@ def _segments(t, pos, T, n2, srt, other, seg, low):
 def _joined(y, n2):
     """The index of the end point that the added edge (T[1], T[2]), ..., (T[n2 - 1], T[0])
     at index y joins to y."""
-    return (y + 1) % n2 if y & 1 else (y - 1 + n2) % n2
+    # written without % (a division) or a branch (odd or even is a coin flip)
+    return _w(y - 1 + 2 * (y & 1), n2)
 
 
 def _closes_once(srt, other, n2, rot):
     """Whether the added edges (T[1], T[2]), ..., (T[n2 - 1], T[0]) join the runs of
     :func:`_cuts` into one cycle."""
-    start = srt[(1 + rot) % n2]
+    start = srt[1 + rot]  # n2 >= 4
     x = start
     count = 0
     while True:
@@ -90,7 +82,7 @@ def _closes_once(srt, other, n2, rot):
 def _run_order(srt, other, seg, low, n2, rot, want):
     """The runs of :func:`_cuts` in the order the added edges join them (one cycle), into
     ``want``: run id + 1, negative where the run is passed from its last end point."""
-    x = srt[(1 + rot) % n2]
+    x = srt[1 + rot]  # n2 >= 4
     for j in range(n2 // 2):
         want[j] = (seg[x] + 1) if low[x] else -(seg[x] + 1)
         x = _joined(other[x], n2)
@@ -152,8 +144,8 @@ def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2, P, srt, other, seg, low, runs):
     first = runs[0]  # each run's first and last virtual place
     last = runs[1]
     for q in range(k):
-        first[q] = P[srt[(2 * q + 1 + rot) % n2]]
-        last[q] = P[srt[(2 * q + 2 + rot) % n2]]
+        first[q] = P[srt[_w(2 * q + 1 + rot, n2)]]
+        last[q] = P[srt[_w(2 * q + 2 + rot, n2)]]
     want = runs[2]
     _run_order(srt, other, seg, low, n2, rot, want)
     cnt = 0
@@ -175,7 +167,7 @@ def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2, P, srt, other, seg, low, runs):
             cnt += 1
             if end == last[q]:
                 break
-            v = (end + 1) % m2
+            v = _w(end + 1, m2)
         if want[j] < 0:  # the run is passed the other way: its pieces reversed, each backward
             a = start
             b = cnt - 1
@@ -206,7 +198,7 @@ def _vapply(t, pos, T, n2, vs, pidx, ns, nv, m2, P, srt, other, seg, low, runs):
     return cnt
 
 
-def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
+def _apply_kopt(t, pos, hop, hlen, T, n2, jr, jlen, queue, qlen, queued):
     """Make the k-opt move of T[:n2] (known to leave one cycle) by reversing whole runs: the
     runs' new order read off the added edges, reached from the old one by sorting the signed
     permutation with reversals (at most two for each run but the first). Returns qlen."""
@@ -221,8 +213,8 @@ def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
     hi = np.empty(k, np.int64)
     ln = np.empty(k, np.int64)  # its length in items
     for q in range(k):
-        lo[q] = T[srt[(2 * q + 1 + rot) % n2]]
-        hi[q] = T[srt[(2 * q + 2 + rot) % n2]]
+        lo[q] = T[srt[_w(2 * q + 1 + rot, n2)]]
+        hi[q] = T[srt[_w(2 * q + 2 + rot, n2)]]
         ln[q] = ((_epos(t, pos, hi[q]) - _epos(t, pos, lo[q])) % (2 * m) + 1) // 2
     want = np.empty(k, np.int64)  # the new order
     _run_order(srt, other, seg, low, n2, rot, want)
@@ -246,7 +238,7 @@ def _apply_kopt(t, pos, T, n2, jr, jlen, queue, qlen, queued):
             total = 0
             for r in range(j, l2 + 1):
                 total += ln[abs(cur[r]) - 1]
-            _rev_items(t, pos, ua, vb, total, jr, jlen)
+            _rev_items(t, pos, hop, hlen, ua, vb, total, jr, jlen)
             for r in range((l2 - j + 1) // 2):
                 c = cur[j + r]
                 cur[j + r] = -cur[l2 - r]
@@ -289,7 +281,9 @@ def kopt_work(m, chain, X, Y, nb, free):
     )
 
 
-def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued, kw):
+def _kopt(
+    t, pos, hop, hlen, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued, kw
+):
     """Best improving sequential k-opt move (k = 2 .. ``kmax`` <= 5) that cuts hop i, with
     ``breadth[l]`` near end points tried at level l; made if found.
 
@@ -359,8 +353,9 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                     if c == (t2 ^ 1):
                         continue
                     c2 = vpart[c]
-                    if c2 < 0:  # a hop the chain has not changed
-                        c2 = _hop_partner(t, pos, c, m)
+                    own = c2 < 0  # a hop the chain has not changed
+                    if own:
+                        c2 = hop[c]
                     dup = False
                     for x in range(2 * lev):
                         if T[x] == c or T[x] == c2:
@@ -372,7 +367,15 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
                     T[2 * lev + 1] = c2
                     if tp_ok > 2 * lev:
                         tp_ok = 2 * lev
-                    G[lev] = g + _d(X, Y, free, c, c2)
+                    if own:
+                        dc = hlen[c]
+                        if dc < 0.0:
+                            dc = _d(X, Y, free, c, c2)
+                            hlen[c] = dc
+                            hlen[c2] = dc
+                    else:
+                        dc = _d(X, Y, free, c, c2)
+                    G[lev] = g + dc
                     n2 = 2 * lev + 2
                     if c2 != (T[0] ^ 1):
                         gain = G[lev] - _d(X, Y, free, c2, T[0])
@@ -423,7 +426,7 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
         ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2, TP, srt, other, seg, low, runs)
         for x in range(1, open_n, 2):  # the step's added hops
             u = open_t[x]
-            v = open_t[(x + 1) % open_n]
+            v = open_t[_w(x + 1, open_n)]
             vpart[u] = v
             vpart[v] = u
         for x in range(open_n):
@@ -438,6 +441,6 @@ def _kopt(t, pos, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen
     if best_n == 0:
         return 0.0, qlen, evals
     for s in range(steps):  # the chain ended shorter: make its steps, then the last move
-        qlen = _apply_kopt(t, pos, steps_t[s], steps_n[s], jr, jlen, queue, qlen, queued)
-    qlen = _apply_kopt(t, pos, best_t, best_n, jr, jlen, queue, qlen, queued)
+        qlen = _apply_kopt(t, pos, hop, hlen, steps_t[s], steps_n[s], jr, jlen, queue, qlen, queued)
+    qlen = _apply_kopt(t, pos, hop, hlen, best_t, best_n, jr, jlen, queue, qlen, queued)
     return best, qlen, evals

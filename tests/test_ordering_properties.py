@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from devices._construct import best_directions, greedy_matching
+from devices._cycle import hop_arrays
 from devices.ordering import _neighbours, cycle_arrays, open_order, order_paths, travel_length
 
 
@@ -264,6 +265,37 @@ def hops(t):
     return sorted(tuple(sorted((int(t[i]) ^ 1, int(t[(i + 1) % m])))) for i in range(m))
 
 
+def partners(t):
+    """Each end point's partner across its hop, by the definition: the exit of position i
+    and the entry of i + 1."""
+    m = len(t)
+    want = np.empty(2 * m, np.int64)
+    for i in range(m):
+        a, b = int(t[i]) ^ 1, int(t[(i + 1) % m])
+        want[a], want[b] = b, a
+    return want
+
+
+def assert_hops_kept(t, hop, hlen, X=None, Y=None, key=None):
+    """``hop`` / ``hlen`` as devices._cycle must keep them through every move: each end
+    point's hop partner, and that hop's length or -1 (unknown). The length is checked
+    against the end points' coordinates (bit for bit: the search compares them with lengths
+    it computes afresh) or, without coordinates, against ``key`` of the pair (a stand-in
+    length planted before the moves: a hop that changed must have been forgotten)."""
+    assert (hop == partners(t)).all()
+    known = np.flatnonzero(hlen != -1.0)
+    for e in known:
+        f = int(hop[e])
+        if X is None:
+            want = key(e, f)
+        elif len(X) - 1 in (e, f):  # the free end: zero from everything
+            want = 0.0
+        else:
+            dx, dy = X[e] - X[f], Y[e] - Y[f]
+            want = float(np.sqrt(dx * dx + dy * dy))
+        assert hlen[e] == want, (e, f, hlen[e], want)
+
+
 def same_way(t, items_dir) -> bool:
     """Whether every item (the dummy too) is entered as in ``items_dir``, or every one the
     other way (the same cycle stored in the array read backward: no path flipped)."""
@@ -297,7 +329,7 @@ def move_scratch(m, rows=64):
     return journal, flips, np.empty(4, np.int64), np.zeros(m, np.int64), np.zeros(m, np.bool_)
 
 
-def full_search(search, t, pos, X, Y, nb, rev, mv, kw, journal, jlen, flips, buf):
+def full_search(search, t, pos, hop, hlen, X, Y, nb, rev, mv, kw, journal, jlen, flips, buf):
     """``search`` (devices._ils._search, interpreted or compiled) from every item of the
     cycle, with no limit on evaluations. Returns (gain, qlen, evals)."""
     m = len(t)
@@ -306,6 +338,8 @@ def full_search(search, t, pos, X, Y, nb, rev, mv, kw, journal, jlen, flips, buf
     return search(
         t,
         pos,
+        hop,
+        hlen,
         X,
         Y,
         nb,
@@ -332,6 +366,12 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
 
     t = 2 * np.arange(m, dtype=np.int64)
     pos = np.arange(m, dtype=np.int64)
+    hop, hlen = hop_arrays(t)
+
+    def key(e, f):  # a stand-in length for the hop e - f, the same from either end
+        return float(min(e, f) * 1000 + max(e, f))
+
+    hlen[:] = [key(e, int(hop[e])) for e in range(2 * m)]
     seq = [(p, False) for p in range(m)]  # a list model of the cycle: (item, flipped)
     start = hops(t)
     journal = np.zeros((64, 5), np.int64)
@@ -360,7 +400,7 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             seq = rest[:at] + run + rest[at:]
             before = int(t[(s + k) % m]) >> 1
             flips[jlen[0]] = flip
-            new = _ils._or_move(t, pos, s, k, c, flip, buf)
+            new = _ils._or_move(t, pos, hop, hlen, s, k, c, flip, buf)
             _ils._log(journal, jlen, 1, int(t[new]) >> 1, k, before, 0)
         else:  # the 2-opt move on hops i, j: items i+1 .. j reversed (or the other side)
             i, j = u % m, v % m
@@ -373,14 +413,16 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             if step < 0:
                 seq = [(p, not f) for p, f in seq]
             seq = [(p, not f) for p, f in reversed(seq[:length])] + seq[length:]
-            st_, ln = _ils._two_opt_move(t, pos, i, j)
+            st_, ln = _ils._two_opt_move(t, pos, hop, hlen, i, j)
             _ils._log(journal, jlen, 0, int(t[st_]) >> 1, ln, 0, 0)
         model = np.array([2 * p + f for p, f in seq], np.int64)
         assert hops(t) == hops(model)
         assert (pos[t >> 1] == np.arange(m)).all()
-    _ils._undo(t, pos, journal, jlen[0], buf, flips)
+        assert_hops_kept(t, hop, hlen, key=key)
+    _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
     assert hops(t) == start
     assert (pos[t >> 1] == np.arange(m)).all()
+    assert_hops_kept(t, hop, hlen, key=key)
 
 
 @settings(max_examples=60, deadline=None)
@@ -412,6 +454,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     n, seed, longest, reversible = case
     k3, kmax, chain, scan = depths
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, reversible)
+    hop, hlen = hop_arrays(t)
     m = n + 1
     items_dir = {int(x) >> 1: int(x) & 1 for x in t}
     start, before = hops(t), cycle_length(t, X, Y)
@@ -422,7 +465,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     mv = np.array([k3, kmax, 5, 3, 2, 1, 1, chain, scan], np.int64)
     kw = _kopt.kopt_work(m, chain, X, Y, nb, 2 * m - 1)
     gain, _, evals = full_search(
-        _ils._search, t, pos, X, Y, nb, reversible, mv, kw, journal, jlen, flips, buf
+        _ils._search, t, pos, hop, hlen, X, Y, nb, reversible, mv, kw, journal, jlen, flips, buf
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
@@ -430,8 +473,10 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     assert (pos[t >> 1] == np.arange(m)).all()
     if not reversible:
         assert same_way(t, items_dir)
-    _ils._undo(t, pos, journal, jlen[0], buf, flips)
+    assert_hops_kept(t, hop, hlen, X, Y)
+    _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
     assert hops(t) == start
+    assert_hops_kept(t, hop, hlen, X, Y)
 
 
 @settings(max_examples=40, deadline=None)
@@ -561,6 +606,7 @@ def test_kopt_one_cycle_test_and_move_agree_with_brute_force(m, k, seed):
     t = 2 * rng.permutation(m).astype(np.int64) + rng.integers(0, 2, m)
     pos = np.empty(m, np.int64)
     pos[t >> 1] = np.arange(m)
+    hop, hlen = hop_arrays(t)
     T = np.empty(2 * k, np.int64)
     for j, h in enumerate(rng.choice(m, k, replace=False)):
         a, b = int(t[h]) ^ 1, int(t[(h + 1) % m])
@@ -579,11 +625,12 @@ def test_kopt_one_cycle_test_and_move_agree_with_brute_force(m, k, seed):
     queued = np.zeros(m, np.bool_)
     journal = np.zeros((64, 5), np.int64)
     jlen = np.array([0], np.int64)
-    _kopt._apply_kopt(t, pos, T, 2 * k, journal, jlen, queue, 0, queued)
+    _kopt._apply_kopt(t, pos, hop, hlen, T, 2 * k, journal, jlen, queue, 0, queued)
     assert sorted((t >> 1).tolist()) == list(range(m))
     assert (pos[t >> 1] == np.arange(m)).all()
     assert set(hops(t)) == (old - cut) | {tuple(sorted(e)) for e in added}
     assert jlen[0] <= 2 * (k - 1)
+    assert (hop == partners(t)).all()
 
 
 @settings(max_examples=25, deadline=None)
@@ -596,6 +643,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     from devices import _ils, _kopt
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
+    hop, hlen = hop_arrays(t)
     m = n + 1
     free = 2 * m - 1
     journal = np.zeros((4096, 5), np.int64)
@@ -605,7 +653,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     jlen = np.array([-1], np.int64)
     kw = _kopt.kopt_work(m, 30, X, Y, nb, free)
     vpart = kw[0]
-    full_search(_ils._search, t, pos, X, Y, nb, True, mv, kw, journal, jlen, flips, buf)
+    full_search(_ils._search, t, pos, hop, hlen, X, Y, nb, True, mv, kw, journal, jlen, flips, buf)
     chained = np.array([5, 8, 6, 5, 4, 3, 30], np.int64)  # _kopt's breadth: mv[1:]
     queue = np.zeros(m, np.int64)
     queued = np.zeros(m, np.bool_)
@@ -613,16 +661,20 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
         gain, qlen, _ = _kopt._kopt(
-            t, pos, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued, kw
+            t, pos, hop, hlen, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued, kw
         )
         assert (vpart == -1).all()  # the chain's scratch is left clean
         assert sorted((t >> 1).tolist()) == list(range(m))
         assert (pos[t >> 1] == np.arange(m)).all()
+        assert_hops_kept(t, hop, hlen, X, Y)
         if gain > 0:
             assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
             assert qlen > 0
-            _ils._undo(t, pos, journal, jlen[0], buf, flips)  # the journal holds the chain
+            _ils._undo(
+                t, pos, hop, hlen, journal, jlen[0], buf, flips
+            )  # the journal holds the chain
             assert hops(t) == start  # undone: go on from the same cycle
+            assert_hops_kept(t, hop, hlen, X, Y)
         else:
             assert hops(t) == start and qlen == 0 and not queued.any()
         queued[:] = False
@@ -637,13 +689,14 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
     from devices import _bridge, _ils
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
+    hop, hlen = hop_arrays(t)
     m = n + 1
     journal, flips, buf, queue, queued = move_scratch(m)
     for i in range(m):
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
         gain, qlen, evals = _bridge._bridge(
-            t, pos, X, Y, nb, 2 * m - 1, i, 10**6, 0, journal, jlen, queue, 0, queued
+            t, pos, hop, hlen, X, Y, nb, 2 * m - 1, i, 10**6, 0, journal, jlen, queue, 0, queued
         )
         assert sorted((t >> 1).tolist()) == list(range(m))
         assert (pos[t >> 1] == np.arange(m)).all()
@@ -651,8 +704,10 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
             assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
             assert 0 < qlen <= 8 and evals > 0
             assert 2 <= jlen[0] <= 4  # a double bridge, or two 2-opt moves
-            _ils._undo(t, pos, journal, jlen[0], buf, flips)
+            assert_hops_kept(t, hop, hlen, X, Y)
+            _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
             assert hops(t) == start
+            assert_hops_kept(t, hop, hlen, X, Y)
         else:
             assert hops(t) == start and qlen == 0
         queued[:] = False
@@ -668,6 +723,7 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
     from devices import _ils, _kicks
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
+    hop, hlen = hop_arrays(t)
     m = n + 1
     journal, flips, buf, queue, queued = move_scratch(m)
     rng = np.array([seed | 1], np.uint64)
@@ -678,7 +734,7 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
         delta, qlen, cost = _kicks._walk_kick(
-            t, pos, X, Y, nb, 2 * m - 1, rng, 3, steps, queue, 0, queued, journal, jlen
+            t, pos, hop, hlen, X, Y, nb, 2 * m - 1, rng, 3, steps, queue, 0, queued, journal, jlen
         )
         assert sorted((t >> 1).tolist()) == list(range(m))
         if cost == 0:  # the walks met: nothing moved
@@ -688,8 +744,10 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
         now = hops(t)
         assert len(set(now) - set(start)) == 4  # four hops replaced
         assert cycle_length(t, X, Y) == pytest.approx(before + delta, abs=1e-6)
-        _ils._undo(t, pos, journal, jlen[0], buf, flips)
+        assert_hops_kept(t, hop, hlen, X, Y)
+        _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
         assert hops(t) == start
+        assert_hops_kept(t, hop, hlen, X, Y)
         queued[:] = False
     assert made > 0
 
@@ -703,6 +761,7 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
     from devices import _ils, _kicks
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
+    hop, hlen = hop_arrays(t)
     nb = np.ascontiguousarray(nb[:, :width])
     m = n + 1
     journal, flips, buf, queue, queued = move_scratch(m, rows=4 * size)
@@ -715,6 +774,8 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
         delta, qlen, cost = _kicks._ruin_kick(
             t,
             pos,
+            hop,
+            hlen,
             X,
             Y,
             nb,
@@ -739,8 +800,10 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
         if hops(t) != start:
             changed += 1
             assert qlen > 0 and jlen[0] > 0
-        _ils._undo(t, pos, journal, jlen[0], buf, flips)
+        assert_hops_kept(t, hop, hlen, X, Y)
+        _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
         assert hops(t) == start
+        assert_hops_kept(t, hop, hlen, X, Y)
         queued[:] = False
     assert size < 3 or changed > 0
 
@@ -784,6 +847,7 @@ def test_bridges_shorten_cycles_no_sequential_move_improves():
     total = 0.0
     for seed in range(5):
         a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)
+        hop, hlen = hop_arrays(t)
         m = len(t)
         kw = kw_of(m, 30, X, Y, nb, 2 * m - 1)
         journal, flips = np.zeros((16, 5), np.int64), np.zeros(16, np.bool_)
@@ -792,9 +856,10 @@ def test_bridges_shorten_cycles_no_sequential_move_improves():
             mv = np.array([8, 5, 8, 6, 5, 4, 3, 30, scan], np.int64)
             before = cycle_length(t, X, Y)
             gain, _, _ = full_search(
-                search, t, pos, X, Y, nb, True, mv, kw, journal, jlen, flips, buf
+                search, t, pos, hop, hlen, X, Y, nb, True, mv, kw, journal, jlen, flips, buf
             )
             assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
+            assert_hops_kept(t, hop, hlen, X, Y)
         total += gain
         assert sorted((t >> 1).tolist()) == list(range(m))
     assert total > 0.0
@@ -810,12 +875,13 @@ def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
 
     def descent(seed, chain):
         a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)
+        hop, hlen = hop_arrays(t)
         m = len(t)
         mv = np.array([8, 5, 8, 6, 5, 4, 3, chain, 0], np.int64)
         kw = kw_of(m, chain, X, Y, nb, 2 * m - 1)
         journal, flips = np.zeros((16, 5), np.int64), np.zeros(16, np.bool_)
         jlen, buf = np.array([-1], np.int64), np.empty(4, np.int64)
-        full_search(search, t, pos, X, Y, nb, True, mv, kw, journal, jlen, flips, buf)
+        full_search(search, t, pos, hop, hlen, X, Y, nb, True, mv, kw, journal, jlen, flips, buf)
         return cycle_length(t, X, Y)
 
     plain = sum(descent(s, 0) for s in range(5))
