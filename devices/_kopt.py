@@ -253,7 +253,8 @@ def _apply_kopt(t, pos, hop, hlen, T, n2, jr, jlen, queue, qlen, queued):
 def kopt_work(m, chain, X, Y, nb, free):
     """The scratch arrays of :func:`_kopt` for a cycle of m items with neighbour lists ``nb``
     and chains of up to ``chain`` steps, made once per search (``vpart`` first: all -1
-    between calls; last, the distances to the near end points, as ``nb``)."""
+    between calls; ``inT`` all False between calls; last, the distances to the near end
+    points, as ``nb``)."""
     cap = 4 + 5 * (chain + 1)
     nbd = np.empty(nb.shape)
     for e in range(nb.shape[0]):
@@ -277,6 +278,7 @@ def kopt_work(m, chain, X, Y, nb, free):
         np.empty((cap, 4), np.int64),  # nv
         np.empty(cap, np.int64),  # pidx
         np.empty((3, 5), np.int64),  # runs: _vapply's scratch
+        np.zeros(2 * m, np.bool_),  # inT
         nbd,
     )
 
@@ -299,7 +301,7 @@ def _kopt(
     m2 = 2 * m
     vpart, T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:11]
     # the chain's steps (made for real on success) and its virtual cycle
-    steps_t, steps_n, vs, nv, pidx, runs, nbd = kw[11:]
+    steps_t, steps_n, vs, nv, pidx, runs, inT, nbd = kw[11:]
     chain = min(breadth[6], len(steps_n))
     ns = 0
     best = EPS
@@ -327,6 +329,8 @@ def _kopt(
                 G[0] = g0
             T[0] = a
             T[1] = b
+            inT[a] = True  # inT marks T[:2 lev], the end points the move already has
+            inT[b] = True
             tp_ok = 0  # TP[:tp_ok] hold the places of T[:tp_ok] (found only when needed)
             lev = 1
             ci[1] = -1  # -1: the free end; then the near end points in order
@@ -356,12 +360,7 @@ def _kopt(
                     own = c2 < 0  # a hop the chain has not changed
                     if own:
                         c2 = hop[c]
-                    dup = False
-                    for x in range(2 * lev):
-                        if T[x] == c or T[x] == c2:
-                            dup = True
-                            break
-                    if dup:
+                    if inT[c] | inT[c2]:
                         continue
                     T[2 * lev] = c
                     T[2 * lev + 1] = c2
@@ -406,12 +405,16 @@ def _kopt(
                                     for x in range(n2):
                                         open_t[x] = T[x]
                     if lev + 1 < kmax:
+                        inT[c] = True
+                        inT[c2] = True
                         lev += 1
                         ci[lev] = -1
                         moved = True
                         break
                 if not moved:
                     lev -= 1
+                    inT[T[2 * lev]] = False  # T[0], T[1] too when the search of this hop ends
+                    inT[T[2 * lev + 1]] = False
         if best_n > 0 or open_n == 0 or steps >= chain:
             break
         # no step shorter yet: make the most promising one (virtually) and search on from
