@@ -333,9 +333,14 @@ def _kopt(
             inT[b] = True
             tp_ok = 0  # TP[:tp_ok] hold the places of T[:tp_ok] (found only when needed)
             lev = 1
+            # t1 and its place, held in registers: the stores into T below could alias them
+            t1 = a
+            t1x = X[a]
+            t1y = Y[a]
             ci[1] = -1  # -1: the free end; then the near end points in order
             while lev >= 1:
                 t2 = T[2 * lev - 1]
+                gprev = G[lev - 1]  # in a register: G[lev] is stored at every candidate
                 moved = False
                 while ci[lev] < breadth[lev] and ci[lev] < width:
                     idx = ci[lev]
@@ -349,7 +354,7 @@ def _kopt(
                         if c < 0:
                             break
                     evals += 1
-                    g = G[lev - 1] if idx < 0 else G[lev - 1] - nbd[t2, idx]
+                    g = gprev if idx < 0 else gprev - nbd[t2, idx]
                     if g <= EPS:
                         if idx < 0:
                             continue
@@ -376,8 +381,13 @@ def _kopt(
                         dc = _d(X, Y, free, c, c2)
                     G[lev] = g + dc
                     n2 = 2 * lev + 2
-                    if c2 != (T[0] ^ 1):
-                        gain = G[lev] - _d(X, Y, free, c2, T[0])
+                    if c2 != (t1 ^ 1):
+                        if c2 == free or t1 == free:
+                            gain = G[lev]
+                        else:
+                            dx = X[c2] - t1x
+                            dy = Y[c2] - t1y
+                            gain = G[lev] - np.sqrt(dx * dx + dy * dy)
                         # go on only by cutting a hop the chain has not added (LKH): one
                         # whose end point vpart does not know
                         cont = (
