@@ -226,6 +226,28 @@ def bench_ordering(quick: bool = False) -> list[dict]:
     return rows
 
 
+# vpype's --two-opt on these 10,000 lines at the quietest pace seen (session 7), seconds;
+# sessions 5-12 saw 10.2-15.2 s
+QUIET_TWO_OPT_S = 10.2
+
+
+def pace_line(rows: list[dict]) -> str:
+    """The machine's pace in this run (the 2-core VM's speed swings by up to 2x from one minute
+    to the next), read off vpype's pure-Python --two-opt on the lines, and our planning times
+    scaled to the quietest pace seen."""
+    ref = rows[0].get("vpype_2opt_s")
+    if ref is None:
+        return "   (machine pace: needs the --two-opt run on the lines)"
+    k = QUIET_TWO_OPT_S / ref
+    scaled = ", ".join(
+        f"{r['case'].replace(' painting', '')} {r['ours_s'] * k:.2f} s" for r in rows
+    )
+    return (
+        f"   machine pace: vpype --two-opt took {ref:.1f} s on the lines ({QUIET_TWO_OPT_S} s at "
+        f"the quietest seen); our planning scaled to that pace: {scaled}"
+    )
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="skip the slow vpype runs")
@@ -233,7 +255,8 @@ def main(argv=None) -> None:
     print(f"numba core loaded in {warm_up():.2f} s (it compiles on a machine's first run)")
     print("== ordering: pen-up travel (mm), planning time wall/CPU (s), same lines, same run ==")
     print("   (issue 7's goal: ours/two-opt <= 0.9 with planning <= 2 s)")
-    for r in bench_ordering(args.quick):
+    rows = bench_ordering(args.quick)
+    for r in rows:
         line = (
             f"{r['case']:<20} {r['paths']:>6} paths  ours {r['ours']:7.0f} mm "
             f"{r['ours_s']:5.2f}/{r['ours_cpu']:5.2f} s | vpype linesort {r['vpype']:7.0f} mm "
@@ -245,6 +268,7 @@ def main(argv=None) -> None:
                 f"{r['vpype_2opt_cpu']:6.2f} s | ours/two-opt {r['ours'] / r['vpype_2opt']:.3f}"
             )
         print(line, flush=True)
+    print(pace_line(rows))
     print("== streaming: 300 mm circle, 115200 baud, 16 ms latency, simulated time ==")
     for r in bench_streaming(args.quick):
         line = (
