@@ -252,16 +252,17 @@ def _apply_kopt(t, pos, hop, hlen, T, n2, jr, jlen, queue, qlen, queued):
 
 def kopt_work(m, chain, X, Y, nb, free):
     """The scratch arrays of :func:`_kopt` for a cycle of m items with neighbour lists ``nb``
-    and chains of up to ``chain`` steps, made once per search (``vpart`` first: all -1
-    between calls; ``inT`` all False between calls; last, the distances to the near end
-    points, as ``nb``)."""
+    and chains of up to ``chain`` steps, made once per search (``inT`` all False between
+    calls; last, ``nb`` flattened and the distances to its near end points, flattened the
+    same way)."""
     cap = 4 + 5 * (chain + 1)
-    nbd = np.empty(nb.shape)
+    width = nb.shape[1]
+    nbf = nb.reshape(nb.shape[0] * width)  # nb flat (a view): one index to wrap, not two
+    nbd = np.empty(nb.shape[0] * width)
     for e in range(nb.shape[0]):
-        for x in range(nb.shape[1]):
-            nbd[e, x] = _d(X, Y, free, e, nb[e, x]) if nb[e, x] >= 0 else np.inf
+        for x in range(width):
+            nbd[e * width + x] = _d(X, Y, free, e, nb[e, x]) if nb[e, x] >= 0 else np.inf
     return (
-        np.full(2 * m, -1, np.int64),  # vpart
         np.empty(10, np.int64),  # T
         np.empty(10, np.int64),  # TP
         np.empty(10, np.int64),  # best_t
@@ -274,11 +275,14 @@ def kopt_work(m, chain, X, Y, nb, free):
         np.empty(6),  # G
         np.empty((chain, 10), np.int64),  # steps_t
         np.empty(chain, np.int64),  # steps_n
+        np.empty((chain, 10), np.int64),  # steps_hop: hop of steps_t before the step
+        np.empty((chain, 10)),  # steps_hlen: hlen of steps_t before the step
         np.empty((cap, 4), np.int64),  # vs
         np.empty((cap, 4), np.int64),  # nv
         np.empty(cap, np.int64),  # pidx
         np.empty((3, 5), np.int64),  # runs: _vapply's scratch
         np.zeros(2 * m, np.bool_),  # inT
+        nbf,
         nbd,
     )
 
@@ -294,14 +298,14 @@ def _kopt(
     searches on from that move's closing hop (t1 kept, the partial gain carried), up to c
     times. As in LKH, a step may only end by cutting a hop the chain has not added, else the
     greedy steps wander off on the chain's own hops. The steps are made on a virtual cycle
-    (see :func:`_vapply`), their new hops noted in ``vpart`` ((2m,) int64, -1 where an end
-    point's hop is the cycle's own; all -1 again on return); only a chain that ends shorter
-    is made on ``t`` (and queued). ``kw``: :func:`kopt_work`. Returns (gain, qlen, evals)."""
+    (see :func:`_vapply`), their new hops written into ``hop`` with length -2 in ``hlen``
+    (added by the chain), both put back on return; only a chain that ends shorter is made on
+    ``t`` (and queued). ``kw``: :func:`kopt_work`. Returns (gain, qlen, evals)."""
     m = len(t)
     m2 = 2 * m
-    vpart, T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:11]
-    # the chain's steps (made for real on success) and its virtual cycle
-    steps_t, steps_n, vs, nv, pidx, runs, inT, nbd = kw[11:]
+    T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:10]
+    # the chain's steps (made for real on success, else put back) and its virtual cycle
+    steps_t, steps_n, steps_hop, steps_hlen, vs, nv, pidx, runs, inT, nbf, nbd = kw[10:]
     chain = min(breadth[6], len(steps_n))
     ns = 0
     best = EPS
@@ -325,7 +329,7 @@ def _kopt(
                 if side == 1:
                     break
                 a = T[0]
-                b = vpart[a]  # the chain's closing hop
+                b = hop[a]  # the chain's closing hop
                 G[0] = g0
             T[0] = a
             T[1] = b
@@ -340,45 +344,45 @@ def _kopt(
             ci[1] = -1  # -1: the free end; then the near end points in order
             while lev >= 1:
                 t2 = T[2 * lev - 1]
-                gprev = G[lev - 1]  # in a register: G[lev] is stored at every candidate
+                # in registers: G[lev] and T are stored at every candidate
+                gprev = G[lev - 1]
+                row = t2 * width
+                lim = min(breadth[lev], width)
+                cur = ci[lev]
                 moved = False
-                while ci[lev] < breadth[lev] and ci[lev] < width:
-                    idx = ci[lev]
-                    ci[lev] += 1
+                while cur < lim:
+                    idx = cur
+                    cur += 1
                     if idx < 0:
                         c = free
                         if t2 == free:
                             continue
                     else:
-                        c = nb[t2, idx]
+                        c = nbf[row + idx]
                         if c < 0:
                             break
                     evals += 1
-                    g = gprev if idx < 0 else gprev - nbd[t2, idx]
+                    g = gprev if idx < 0 else gprev - nbd[row + idx]
                     if g <= EPS:
                         if idx < 0:
                             continue
                         break
                     if c == (t2 ^ 1):
                         continue
-                    c2 = vpart[c]
-                    own = c2 < 0  # a hop the chain has not changed
-                    if own:
-                        c2 = hop[c]
+                    c2 = hop[c]
                     if inT[c] | inT[c2]:
                         continue
                     T[2 * lev] = c
                     T[2 * lev + 1] = c2
                     if tp_ok > 2 * lev:
                         tp_ok = 2 * lev
-                    if own:
-                        dc = hlen[c]
-                        if dc < 0.0:
-                            dc = _d(X, Y, free, c, c2)
+                    dc = hlen[c]
+                    own = dc != -2.0  # a hop the chain has not added
+                    if dc < 0.0:
+                        dc = _d(X, Y, free, c, c2)
+                        if own:
                             hlen[c] = dc
                             hlen[c2] = dc
-                    else:
-                        dc = _d(X, Y, free, c, c2)
                     G[lev] = g + dc
                     n2 = 2 * lev + 2
                     if c2 != (t1 ^ 1):
@@ -388,11 +392,8 @@ def _kopt(
                             dx = X[c2] - t1x
                             dy = Y[c2] - t1y
                             gain = G[lev] - np.sqrt(dx * dx + dy * dy)
-                        # go on only by cutting a hop the chain has not added (LKH): one
-                        # whose end point vpart does not know
-                        cont = (
-                            steps < chain and lev + 1 == kmax and G[lev] > open_g and vpart[c] < 0
-                        )
+                        # go on only by cutting a hop the chain has not added (LKH)
+                        cont = steps < chain and lev + 1 == kmax and G[lev] > open_g and own
                         if gain > best or cont:
                             for x in range(tp_ok, n2):
                                 if steps == 0:
@@ -417,6 +418,7 @@ def _kopt(
                     if lev + 1 < kmax:
                         inT[c] = True
                         inT[c2] = True
+                        ci[lev] = cur  # where this level goes on after the deeper ones
                         lev += 1
                         ci[lev] = -1
                         moved = True
@@ -437,20 +439,27 @@ def _kopt(
             pidx[0] = 0
             ns = 1
         ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2, TP, srt, other, seg, low, runs)
+        for x in range(open_n):
+            e = open_t[x]
+            steps_t[steps, x] = e
+            steps_hop[steps, x] = hop[e]
+            steps_hlen[steps, x] = hlen[e]
         for x in range(1, open_n, 2):  # the step's added hops
             u = open_t[x]
             v = open_t[_w(x + 1, open_n)]
-            vpart[u] = v
-            vpart[v] = u
-        for x in range(open_n):
-            steps_t[steps, x] = open_t[x]
+            hop[u] = v
+            hop[v] = u
+            hlen[u] = -2.0
+            hlen[v] = -2.0
         steps_n[steps] = open_n
         T[0] = open_t[0]
         g0 = open_g
         steps += 1
-    for s in range(steps):  # vpart back to all -1
+    for s in range(steps - 1, -1, -1):  # the cycle's own hops back
         for x in range(steps_n[s]):
-            vpart[steps_t[s, x]] = -1
+            e = steps_t[s, x]
+            hop[e] = steps_hop[s, x]
+            hlen[e] = steps_hlen[s, x]
     if best_n == 0:
         return 0.0, qlen, evals
     for s in range(steps):  # the chain ended shorter: make its steps, then the last move

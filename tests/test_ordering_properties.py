@@ -652,7 +652,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     mv = np.array([0, 5, 5, 3, 2, 1, 1, 0, 0], np.int64)
     jlen = np.array([-1], np.int64)
     kw = _kopt.kopt_work(m, 30, X, Y, nb, free)
-    vpart, in_move = kw[0], kw[-2]
+    in_move = kw[-3]
     full_search(_ils._search, t, pos, hop, hlen, X, Y, nb, True, mv, kw, journal, jlen, flips, buf)
     chained = np.array([5, 8, 6, 5, 4, 3, 30], np.int64)  # _kopt's breadth: mv[1:]
     queue = np.zeros(m, np.int64)
@@ -663,7 +663,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
         gain, qlen, _ = _kopt._kopt(
             t, pos, hop, hlen, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued, kw
         )
-        assert (vpart == -1).all() and not in_move.any()  # the scratch is left clean
+        assert not in_move.any()  # the scratch is left clean (hop and hlen: below)
         assert sorted((t >> 1).tolist()) == list(range(m))
         assert (pos[t >> 1] == np.arange(m)).all()
         assert_hops_kept(t, hop, hlen, X, Y)
