@@ -498,7 +498,7 @@ def kick_once(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, rng, kick, rp,
     :func:`first_descent`. Returns (evals, whether the kick was kept)."""
     m = len(t)
     free = 2 * m - 1
-    queue, queued, buf, jr, flips, jlen, ruin_items, mark = ws
+    queue, queued, buf, jr, flips, jlen = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     run = kick[0]
     tourney = kick[1]
     ruin = kick[2]
@@ -509,55 +509,19 @@ def kick_once(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, rng, kick, rp,
     jlen[0] = 0
     if ruin > 0 and rev:
         delta, qlen, moved = _ruin_kick(
-            t,
-            pos,
-            hop,
-            hlen,
-            X,
-            Y,
-            nb,
-            free,
-            rng,
-            tourney,
-            ruin,
-            queue,
-            qlen,
-            queued,
-            jr,
-            jlen,
-            flips,
-            buf,
-            ruin_items,
-            mark,
+            t, pos, hop, hlen, X, Y, nb, free, rng, tourney, ruin, qlen, ws
         )
     elif walk > 0 and rev:
         for _ in range(kick[4]):
             dl, qlen, mv1 = _walk_kick(
-                t, pos, hop, hlen, X, Y, nb, free, rng, tourney, walk, queue, qlen, queued, jr, jlen
+                t, pos, hop, hlen, X, Y, nb, free, rng, tourney, walk, qlen, ws
             )
             delta += dl
             moved += mv1
     if moved == 0:
         longest = max(1, min(run, (m - 2) // 3))
         delta, qlen, moved = _kick(
-            t,
-            pos,
-            hop,
-            hlen,
-            X,
-            Y,
-            free,
-            rev,
-            rng,
-            longest,
-            tourney,
-            queue,
-            qlen,
-            queued,
-            jr,
-            jlen,
-            flips,
-            buf,
+            t, pos, hop, hlen, X, Y, free, rev, rng, longest, tourney, qlen, ws
         )
     evals += moved
     gain, qlen, evals = _search_in(

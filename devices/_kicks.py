@@ -37,30 +37,14 @@ def _long_hop(t, X, Y, free, rng, tourney):
     return i
 
 
-def _kick(
-    t,
-    pos,
-    hop,
-    hlen,
-    X,
-    Y,
-    free,
-    rev,
-    rng,
-    longest,
-    tourney,
-    queue,
-    qlen,
-    queued,
-    jr,
-    jlen,
-    flips,
-    buf,
-):
+def _kick(t, pos, hop, hlen, X, Y, free, rev, rng, longest, tourney, qlen, ws):
     """A double bridge S1 S2 S3 -> S3 S2 S1 (four hops change; S1 and S3 flipped at random
     where allowed) on three adjacent runs of 1 to 3 items, or half the time of 1 to
     ``longest``, at the longest of ``tourney`` random hops. The moves are noted in the
-    journal and the items around queued. Returns (change in length, qlen, items moved)."""
+    journal and the items around queued (``ws``: the search's
+    :func:`devices._ils.workspace`, its queue holding ``qlen`` items). Returns (change in
+    length, qlen, items moved)."""
+    queue, queued, buf, jr, flips, jlen = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     m = len(t)
     lg = longest if _rand(rng, 0, 2) == 0 else min(3, longest)
     l1 = _rand(rng, 1, lg + 1)
@@ -103,15 +87,15 @@ def _kick(
     return new_len - old, qlen, L
 
 
-def _walk_kick(
-    t, pos, hop, hlen, X, Y, nb, free, rng, tourney, steps, queue, qlen, queued, jr, jlen
-):
+def _walk_kick(t, pos, hop, hlen, X, Y, nb, free, rng, tourney, steps, qlen, ws):
     """A double bridge whose four hops are near one another in the plane, wherever they are
     along the cycle (the random-walk kick of Applegate, Cook and Rohe's chained LK): the
     longest of ``tourney`` random hops, and the hops reached by three random walks of
     ``steps`` steps over the neighbour lists from its end. The moves are noted in the
-    journal from row ``jlen[0]`` on (the caller starts it). Returns (change in length, qlen,
-    cost), cost 0 when the walks found no four different hops (nothing moved)."""
+    journal from row ``jlen[0]`` on (the caller starts it; ``ws`` as in :func:`_kick`).
+    Returns (change in length, qlen, cost), cost 0 when the walks found no four different
+    hops (nothing moved)."""
+    queue, queued, jr, jlen = ws[0], ws[1], ws[3], ws[5]
     m = len(t)
     i = _long_hop(t, X, Y, free, rng, tourney)
     width = min(5, nb.shape[1])
@@ -153,34 +137,14 @@ def _walk_kick(
     return new - old, qlen, 3 * steps + 4
 
 
-def _ruin_kick(
-    t,
-    pos,
-    hop,
-    hlen,
-    X,
-    Y,
-    nb,
-    free,
-    rng,
-    tourney,
-    size,
-    queue,
-    qlen,
-    queued,
-    jr,
-    jlen,
-    flips,
-    buf,
-    ruin,
-    mark,
-):
+def _ruin_kick(t, pos, hop, hlen, X, Y, nb, free, rng, tourney, size, qlen, ws):
     """Take out up to ``size`` items near the longest of ``tourney`` random hops (breadth
     first over the neighbour lists) and put each back at its cheapest hop next to one of its
     near end points. The moves are noted in the journal from row ``jlen[0]`` on (the caller
-    starts it) and the items around queued. ``ruin`` ((size,) int64) and ``mark`` ((m,)
-    bool, all False) are scratch; ``mark`` is left all False. Returns (change in length,
-    qlen, cost)."""
+    starts it; ``ws`` as in :func:`_kick`) and the items around queued. The workspace's
+    ``ruin_items`` (at least ``size``) and ``mark`` ((m,) bool, all False) are scratch;
+    ``mark`` is left all False. Returns (change in length, qlen, cost)."""
+    queue, queued, buf, jr, flips, jlen, ruin, mark = ws
     m = len(t)
     dummy = m - 1
     i = _long_hop(t, X, Y, free, rng, tourney)

@@ -733,8 +733,9 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
             break
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
+        ws = (queue, queued, buf, journal, flips, jlen, np.empty(1, np.int64), np.zeros(m, bool))
         delta, qlen, cost = _kicks._walk_kick(
-            t, pos, hop, hlen, X, Y, nb, 2 * m - 1, rng, 3, steps, queue, 0, queued, journal, jlen
+            t, pos, hop, hlen, X, Y, nb, 2 * m - 1, rng, 3, steps, 0, ws
         )
         assert sorted((t >> 1).tolist()) == list(range(m))
         if cost == 0:  # the walks met: nothing moved
@@ -771,27 +772,9 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
     for _ in range(5):
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
+        ws = (queue, queued, buf, journal, flips, jlen, ruin, mark)  # as _ils.workspace's
         delta, qlen, cost = _kicks._ruin_kick(
-            t,
-            pos,
-            hop,
-            hlen,
-            X,
-            Y,
-            nb,
-            2 * m - 1,
-            rng,
-            3,
-            size,
-            queue,
-            0,
-            queued,
-            journal,
-            jlen,
-            flips,
-            buf,
-            ruin,
-            mark,
+            t, pos, hop, hlen, X, Y, nb, 2 * m - 1, rng, 3, size, 0, ws
         )
         assert sorted((t >> 1).tolist()) == list(range(m))
         assert (pos[t >> 1] == np.arange(m)).all()
