@@ -226,9 +226,9 @@ def bench_ordering(quick: bool = False) -> list[dict]:
     return rows
 
 
-# vpype's --two-opt on these 10,000 lines at the quietest pace seen (session 7), seconds;
-# sessions 5-12 saw 10.2-15.2 s
-QUIET_TWO_OPT_S = 10.2
+# vpype's --two-opt on these 10,000 lines at the quietest pace seen (session 12), seconds;
+# sessions 5-12 saw 9.9-16.4 s (9.7 s on the lines issue 7 was written with)
+QUIET_TWO_OPT_S = 9.9
 
 
 def pace_line(rows: list[dict]) -> str:
