@@ -88,7 +88,8 @@ def cycle_budget_for(n: int) -> int:
     paths), never under 3,600 a path (what the first descent alone needs on random lines).
 
     An evaluation costs about the same from 300 to 5,000 paths (38-46 ns on the 2-core
-    machine: 45 M took 1.5-2.5 s of the whole plan's CPU, by the VM's pace; BENCHMARKS.md), more
+    machine: 45 M take 1.2-1.6 s of the whole plan's CPU at its usual pace, up to 2.5 s in
+    its slow spells; BENCHMARKS.md), more
     beyond as the arrays outgrow the caches (43 ns at 10,000 paths, 53 at 20,000): the
     exponent keeps the time about level. Coffee's painting, mean over 32 kick seeds with the
     ruin kicks: 0.90025 of vpype's 2-opt at 30 M, 0.90005 at 36 M, 0.8999 at 40 M, 0.8998 at
