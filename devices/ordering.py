@@ -83,19 +83,18 @@ def budget_for(n: int) -> int:
 
 def cycle_budget_for(n: int) -> int:
     """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on), in move
-    evaluations (the chained k-opt counts every end point it tries): 45,000 a path up to
-    1,000 paths, 45 M from 1,000 to 5,000, then 45 M x (5,000 / n)^0.14 (40.8 M for 10,000
-    paths), never under 3,600 a path (what the first descent alone needs on random lines).
+    evaluations (the chained k-opt counts every end point it tries): 45,000 a path up to 1,000
+    paths, 45 M from 1,000 to 5,000, then 45 M x (5,000 / n)^0.14 (40.8 M for 10,000 paths),
+    never under 3,600 a path (what the first descent alone needs on random lines).
 
-    An evaluation costs about the same from 300 to 5,000 paths (38-46 ns on the 2-core
-    machine: 45 M take 1.2-1.6 s of the whole plan's CPU at its usual pace, up to 2.5 s in
-    its slow spells; BENCHMARKS.md), more
-    beyond as the arrays outgrow the caches (43 ns at 10,000 paths, 53 at 20,000): the
-    exponent keeps the time about level. Coffee's painting, mean over 32 kick seeds with the
-    ruin kicks: 0.90025 of vpype's 2-opt at 30 M, 0.90005 at 36 M, 0.8999 at 40 M, 0.8998 at
-    45 M (the target is 0.9; the bench's own draw 0.9007 at 36 M, 0.89998 from 44 M on). The
-    20 plans of ``bench.bench_ordering_sweep``: 0.032 % shorter on average than with 36 M,
-    shorter on 13, longer on none. Below 1,000 paths the search settles sooner (9 M gave 300
+    An evaluation costs about the same from 300 to 5,000 paths (38-46 ns on the 2-core machine:
+    45 M take 1.2-1.6 s of the whole plan's CPU at its usual pace, up to 2.5 s in its slow
+    spells; BENCHMARKS.md), more beyond as the arrays outgrow the caches (43 ns at 10,000 paths,
+    53 at 20,000): the exponent keeps the time about level. Coffee's painting, mean over 32 kick
+    seeds with the ruin kicks: 0.90025 of vpype's 2-opt at 30 M, 0.90005 at 36 M, 0.8999 at 40
+    M, 0.8998 at 45 M (the target is 0.9; the bench's own draw 0.9007 at 36 M, 0.89998 from 44 M
+    on). The 20 plans of ``bench.bench_ordering_sweep``: 0.032 % shorter on average than with 36
+    M, shorter on 13, longer on none. Below 1,000 paths the search settles sooner (9 M gave 300
     random lines 0.3 % more travel than 30 M), so the budget there goes with the paths."""
     if n < 1_000:
         return 45_000 * n
