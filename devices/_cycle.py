@@ -3,11 +3,11 @@
 ``t[i]`` (i = 0 .. m - 1, cyclic) is the end point id by which the item at position i is
 entered (left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p. Hop h joins the exit of
 position h to the entry of h + 1. ``hop[e]`` is the end point at the other side of e's hop and
-``hlen[e]`` that hop's length, or -1 until someone asks (:func:`hop_arrays`); every move here
-keeps both, so the k-opt's innermost loop reads a hop in one load instead of three dependent
-ones (pos, t, t) and a square root (coffee's plan 5-10 % faster). ``X``, ``Y``: the end
-points' coordinates; ``free``: the id of the free end, at zero distance from everything. Plain
-Python over numpy arrays, compiled by numba with the search that calls them
+``hlen[e]`` that hop's length, or ``UNKNOWN`` (-1) until someone asks (:func:`hop_arrays`);
+every move here keeps both, so the k-opt's innermost loop reads a hop in one load instead of
+three dependent ones (pos, t, t) and a square root (coffee's plan 5-10 % faster). ``X``,
+``Y``: the end points' coordinates; ``free``: the id of the free end, at zero distance from
+everything. Plain Python over numpy arrays, compiled by numba with the search that calls them
 (:func:`devices._ils.compiled`).
 """
 
@@ -18,6 +18,7 @@ import numpy as np
 from devices._tour import _log
 
 EPS = 1e-9
+UNKNOWN = -1.0  # in hlen: the hop's length not measured yet
 
 
 def _d(X, Y, free, a, b):
@@ -48,12 +49,10 @@ def hop_arrays(t):
     the cycle ``t`` of m items."""
     m = len(t)
     hop = np.empty(2 * m, np.int64)
-    for r in range(m):
-        u = t[r] ^ 1
-        v = t[_w(r + 1, m)]
-        hop[u] = v
-        hop[v] = u
-    return hop, np.full(2 * m, -1.0)
+    hlen = np.full(2 * m, UNKNOWN)
+    for h in range(m):
+        _rehop(t, hop, hlen, h, m)
+    return hop, hlen
 
 
 def _reverse(t, pos, hop, hlen, i, length):
@@ -83,16 +82,19 @@ def _reverse(t, pos, hop, hlen, i, length):
     _rehop(t, hop, hlen, j0, m)
 
 
+def _join(hop, hlen, u, v, length):
+    """Note end points u and v as the two ends of one hop of ``length`` (or a marker)."""
+    hop[u] = v
+    hop[v] = u
+    hlen[u] = length
+    hlen[v] = length
+
+
 def _rehop(t, hop, hlen, h, m):
     """Note hop h (exit of position h to the entry of h + 1; h in -1 .. m - 1) in ``hop``,
     its length not known."""
-    h = _w(h, m)
-    u = t[h] ^ 1
-    v = t[_w(h + 1, m)]
-    hop[u] = v
-    hop[v] = u
-    hlen[u] = -1.0
-    hlen[v] = -1.0
+    u, v = _hop_ends(t, _w(h, m), m)
+    _join(hop, hlen, u, v, UNKNOWN)
 
 
 def _two_opt_move(t, pos, hop, hlen, i, j):
@@ -156,10 +158,7 @@ def _or_move(t, pos, hop, hlen, s, k, c, flip, buf):
         q += 1
         if q == m:
             q = 0
-    hop[gx] = gy  # the gap the run left, closed
-    hop[gy] = gx
-    hlen[gx] = -1.0
-    hlen[gy] = -1.0
+    _join(hop, hlen, gx, gy, UNKNOWN)  # the gap the run left, closed
     _rehop(t, hop, hlen, new - 1, m)
     _rehop(t, hop, hlen, _w(new + k - 1, m), m)
     return new

@@ -603,6 +603,7 @@ _FUNCS = (
     "_w",
     "_hop_ends",
     "_rand",
+    "_join",
     "_rehop",
     "hop_arrays",
     "_reverse",

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices._cycle import EPS, _d, _push, _rev_items, _w
+from devices._cycle import EPS, _d, _join, _push, _rev_items, _w
+
+CHAIN_HOP = -2.0  # in hlen, while a chain runs: a hop the chain added (its length not kept)
 
 
 def _epos(t, pos, e):
@@ -275,7 +277,6 @@ def kopt_work(m, chain, X, Y, nb, free):
         np.empty(6),  # G
         np.empty((chain, 10), np.int64),  # steps_t
         np.empty(chain, np.int64),  # steps_n
-        np.empty((chain, 10), np.int64),  # steps_hop: hop of steps_t before the step
         np.empty((chain, 10)),  # steps_hlen: hlen of steps_t before the step
         np.empty((cap, 4), np.int64),  # vs
         np.empty((cap, 4), np.int64),  # nv
@@ -298,14 +299,14 @@ def _kopt(
     searches on from that move's closing hop (t1 kept, the partial gain carried), up to c
     times. As in LKH, a step may only end by cutting a hop the chain has not added, else the
     greedy steps wander off on the chain's own hops. The steps are made on a virtual cycle
-    (see :func:`_vapply`), their new hops written into ``hop`` with length -2 in ``hlen``
+    (see :func:`_vapply`), their new hops written into ``hop`` with ``CHAIN_HOP`` in ``hlen``
     (added by the chain), both put back on return; only a chain that ends shorter is made on
     ``t`` (and queued). ``kw``: :func:`kopt_work`. Returns (gain, qlen, evals)."""
     m = len(t)
     m2 = 2 * m
     T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:10]
     # the chain's steps (made for real on success, else put back) and its virtual cycle
-    steps_t, steps_n, steps_hop, steps_hlen, vs, nv, pidx, runs, inT, nbf, nbd = kw[10:]
+    steps_t, steps_n, steps_hlen, vs, nv, pidx, runs, inT, nbf, nbd = kw[10:]
     chain = min(breadth[6], len(steps_n))
     ns = 0
     best = EPS
@@ -377,7 +378,7 @@ def _kopt(
                     if tp_ok > 2 * lev:
                         tp_ok = 2 * lev
                     dc = hlen[c]
-                    own = dc != -2.0  # a hop the chain has not added
+                    own = dc != CHAIN_HOP
                     if dc < 0.0:
                         dc = _d(X, Y, free, c, c2)
                         if own:
@@ -442,23 +443,17 @@ def _kopt(
         for x in range(open_n):
             e = open_t[x]
             steps_t[steps, x] = e
-            steps_hop[steps, x] = hop[e]
             steps_hlen[steps, x] = hlen[e]
         for x in range(1, open_n, 2):  # the step's added hops
-            u = open_t[x]
-            v = open_t[_w(x + 1, open_n)]
-            hop[u] = v
-            hop[v] = u
-            hlen[u] = -2.0
-            hlen[v] = -2.0
+            _join(hop, hlen, open_t[x], open_t[_w(x + 1, open_n)], CHAIN_HOP)
         steps_n[steps] = open_n
         T[0] = open_t[0]
         g0 = open_g
         steps += 1
-    for s in range(steps - 1, -1, -1):  # the cycle's own hops back
-        for x in range(steps_n[s]):
+    for s in range(steps - 1, -1, -1):  # the hops back as they were before each step:
+        for x in range(steps_n[s]):  # the step cut (T[0], T[1]), (T[2], T[3]), ...
             e = steps_t[s, x]
-            hop[e] = steps_hop[s, x]
+            hop[e] = steps_t[s, x ^ 1]
             hlen[e] = steps_hlen[s, x]
     if best_n == 0:
         return 0.0, qlen, evals
