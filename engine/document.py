@@ -34,8 +34,8 @@ from engine.svg import DEFAULT_TOLERANCE, to_svg
 
 # 3: spectral order; 4-5: crest-weighted frontiers, colour levels (λ < 0.5); 6: the colour
 # levels' Ward heights compiled (equal to higra's to ≤ 1.1e-16, not to the bit), so a Base
-# cached by 5 is not taken for a 6 one
-ENGINE_VERSION = "6"
+# cached by 5 is not taken for a 6 one; 7: the colour co-occurrence cue in the edge map
+ENGINE_VERSION = "7"
 
 
 @dataclass(frozen=True)

@@ -110,9 +110,9 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
 
     # λ: the preview and then the hub's answer change the edges drawn.
     v0 = int(body(page, "visible"))
-    set_range(page, "#lambda", 0.6)
+    set_range(page, "#lambda", 0.75)
     wait_seq(page, 2)
-    page.wait_for_function("document.body.dataset.lambda === '0.6'", timeout=TIMEOUT)
+    page.wait_for_function("document.body.dataset.lambda === '0.75'", timeout=TIMEOUT)
     v1 = int(body(page, "visible"))
     assert v1 < v0
     shot(page, "2-lambda")
@@ -156,13 +156,13 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
     shot(page, "5-second-person")
     shot(page2, "5-second-person-bob")
 
-    # Scrub the timeline back to seq 2 (λ 0.6, before the brushes) and back to live.
+    # Scrub the timeline back to seq 2 (λ 0.75, before the brushes) and back to live.
     set_range(page, "#timeline", 2)
     page.wait_for_function(
         "document.body.dataset.mode === 'history' && document.body.dataset.shownSeq === '2'",
         timeout=TIMEOUT,
     )
-    assert body(page, "lambda") == "0.6" and int(body(page, "visible")) == v1
+    assert body(page, "lambda") == "0.75" and int(body(page, "visible")) == v1
     shot(page, "6-history")
     page.click("#live")
     page.wait_for_function(
