@@ -227,6 +227,11 @@ VARIANTS: dict[str, Callable] = {
     # what prepare builds: crest-weighted frontiers, spectral order, colour levels below 0.5
     "builtin (default)": ucm_of(_builtin_normal(), colour=True),
     "builtin no colour levels": ucm_of(_builtin_normal()),
+    # the detector before session 13: the four χ² cues without colour co-occurrence
+    "builtin without co-occurrence (before)": ucm_of(_builtin_normal(weight_pmi=0.0)),
+    "builtin without co-occurrence, thinned": lambda im: edges.thin(
+        *edges.edge_strength_and_normal(im, params=edges.PbParams(weight_pmi=0.0))
+    ),
     "builtin crest on the map's ridge normal": ucm_of(_builtin()),
     "builtin no crest (before session 3)": ucm_of(_builtin(), crest=0.0),
     "builtin no spectral": ucm_of(_builtin(), spectral=0.0),

@@ -5,9 +5,13 @@ Two detectors behind one function, :func:`edge_strength`:
 - ``builtin`` (default, needs no model file): oriented histogram gradients in the Pb/mPb family
   (Martin et al. 2004; Arbelaez et al. 2011) on four cues — lightness, the a and b colour
   channels of CIE Lab, and textons (k-means clusters of a small filter bank's responses) — at
-  three scales each; the seed's 3×3 local-gradient re-weighting is available (``PbParams.mix``)
-  but off by default: measured on BSDS500 it lowered this detector's ODS (0.592 → 0.556 at
-  mix 0.5) and displaced boundaries by up to 8 px at square corners.
+  three scales each, plus a fifth, image-adaptive one: colour co-occurrence (which colours of
+  *this* picture meet side by side; :mod:`engine.cooccurrence`, after Isola et al. 2014). On
+  the BSDS500 sample the fifth cue lifts the hierarchy's ODS from 0.641 to 0.672 (the four
+  χ² cues are still needed beside it: alone with texture it scores 0.605). The seed's 3×3
+  local-gradient re-weighting is available (``PbParams.mix``) but off by default: measured on
+  BSDS500 it lowered this detector's ODS (0.592 → 0.556 at mix 0.5) and displaced boundaries
+  by up to 8 px at square corners.
 - ``se``: Structured Edges (Dollár & Zitnick) through OpenCV's ximgproc, given a trained model
   file (``model.yml.gz`` from opencv_extra), then the same re-weighting.
 
@@ -21,6 +25,8 @@ x and y Gaussian-derivative responses, and L_k + R_k = S_k, its Gaussian blur; s
 quadratic form whose largest eigenvalue is the maximum over every θ and whose eigenvector is the
 boundary normal. Weighted sums over cues and scales stay quadratic forms (mPb sums the cues'
 χ²(θ) before taking the maximum), so all orientations cost three separable filters per bin.
+The co-occurrence cue is the same construction with the χ² weights 1/S_k replaced by the
+image's PMI matrix M of colour clusters: (L − R)ᵀ M (L − R) (:func:`pmi_tensor`).
 Coarse scales are filtered on a block-averaged pyramid level and interpolated back.
 
 The detector runs at a working scale of at most :data:`ANALYSIS_SIDE` pixels (the scale of the
@@ -433,7 +439,7 @@ def pb_tensor(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The summed χ² quadratic form (A, B, C) of ``image`` at its own size, float32 (H, W).
 
-    The four cues run on two threads (OpenCV and numpy release the GIL); their forms are summed
+    The five cues run on two threads (OpenCV and numpy release the GIL); their forms are summed
     in a fixed order, so the result does not depend on scheduling.
     """
     lab = _lab(image)
