@@ -229,7 +229,7 @@ VARIANTS: dict[str, Callable] = {
     "builtin no colour levels": ucm_of(_builtin_normal()),
     # the detector before session 13: the four χ² cues without colour co-occurrence
     "builtin without co-occurrence (before)": ucm_of(_builtin_normal(weight_pmi=0.0)),
-    "builtin without co-occurrence, thinned": lambda im: edges.thin(
+    "builtin without co-occurrence thinned": lambda im: edges.thin(
         *edges.edge_strength_and_normal(im, params=edges.PbParams(weight_pmi=0.0))
     ),
     "builtin crest on the map's ridge normal": ucm_of(_builtin()),
