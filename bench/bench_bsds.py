@@ -218,6 +218,12 @@ def _builtin_normal(**pb):
     return lambda im: edges.edge_strength_and_normal(im, params=edges.PbParams(**pb))
 
 
+def _thinned_on_normal(**pb):
+    """The map suppressed across the detector's own normal, thresholded like a UCM."""
+    normal_fn = _builtin_normal(**pb)
+    return lambda im: edges.thin(*normal_fn(im))
+
+
 VARIANTS: dict[str, Callable] = {
     "canny": Canny(),
     # the anchor as first measured: per-image-max map, plain mean-pb, UCM stretched to 1
@@ -229,9 +235,7 @@ VARIANTS: dict[str, Callable] = {
     "builtin no colour levels": ucm_of(_builtin_normal()),
     # the detector before session 13: the four χ² cues without colour co-occurrence
     "builtin without co-occurrence (before)": ucm_of(_builtin_normal(weight_pmi=0.0)),
-    "builtin without co-occurrence thinned": lambda im: edges.thin(
-        *edges.edge_strength_and_normal(im, params=edges.PbParams(weight_pmi=0.0))
-    ),
+    "builtin without co-occurrence thinned": _thinned_on_normal(weight_pmi=0.0),
     "builtin crest on the map's ridge normal": ucm_of(_builtin()),
     "builtin no crest (before session 3)": ucm_of(_builtin(), crest=0.0),
     "builtin no spectral": ucm_of(_builtin(), spectral=0.0),
@@ -241,9 +245,7 @@ VARIANTS: dict[str, Callable] = {
     "builtin multiscale 0.7 no crest (before)": Multiscale(crest=0.0),
     "builtin multiscale 0.7 no spectral": Multiscale(spectral=0.0),
     "builtin edge map thinned (no hierarchy)": builtin_thinned,
-    "builtin edge map thinned on its detector normal": lambda im: edges.thin(
-        *edges.edge_strength_and_normal(im)
-    ),
+    "builtin edge map thinned on its detector normal": _thinned_on_normal(),
     # the learned detector, 2-fold cross-validated (the claim: its "folds" are held out)
     "learned edge map thinned (2-fold CV)": LearnedCV(ucm=False),
     "learned UCM (2-fold CV)": LearnedCV(ucm=True),

@@ -246,12 +246,17 @@ def pmi_tensor(bins: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray, 
     )
 
 
-def colour_clusters(lab: np.ndarray, k: int, max_samples: int = 20000) -> np.ndarray:
-    """(H, W) int32 cluster of each pixel of a Lab image (H, W, 3): k-means on an evenly
+def cluster_pixels(features: np.ndarray, k: int, max_samples: int = 20000) -> np.ndarray:
+    """(H, W) int32 cluster of each pixel of a feature image (H, W, D): k-means on an evenly
     strided sample of its pixels (deterministic), then every pixel's nearest centre."""
-    flat = lab.reshape(-1, 3)
+    flat = features.reshape(-1, features.shape[2])
     step = max(1, len(flat) // max_samples)
-    return _nearest(flat, kmeans(flat[::step], k)).reshape(lab.shape[:2]).astype(np.int32)
+    return _nearest(flat, kmeans(flat[::step], k)).reshape(features.shape[:2]).astype(np.int32)
+
+
+def _onehot(labels: np.ndarray, k: int) -> np.ndarray:
+    """(H, W) int labels in [0, k) → (H, W, k) float32 indicator channels."""
+    return (labels[..., None] == np.arange(k)).astype(np.float32)
 
 
 def texton_filter_bank(lightness: np.ndarray) -> np.ndarray:
@@ -316,15 +321,9 @@ def _nearest(x: np.ndarray, centres: np.ndarray) -> np.ndarray:
 def texton_map(lightness: np.ndarray, k: int, max_samples: int = 20000) -> np.ndarray:
     """(H, W) int32 texton label of each pixel, from k-means on the filter-bank responses.
 
-    Centres are fitted on an evenly strided sample of pixels (deterministic), then every pixel
-    takes its nearest centre.
+    Centres are fitted on an evenly strided sample of pixels (:func:`cluster_pixels`).
     """
-    resp = texton_filter_bank(lightness)
-    h, w, nf = resp.shape
-    flat = resp.reshape(-1, nf)
-    step = max(1, len(flat) // max_samples)
-    centres = kmeans(flat[::step], k)
-    return _nearest(flat, centres).reshape(h, w).astype(np.int32)
+    return cluster_pixels(texton_filter_bank(lightness), k, max_samples)
 
 
 def _cue_scale_forms(
@@ -375,16 +374,15 @@ def _cue_makers(lab: np.ndarray, params: PbParams) -> list[tuple[str, float, obj
 
     def texture():
         labels = texton_map(lab[..., 0] / 100.0, params.textons)
-        onehot = (labels[..., None] == np.arange(params.textons)).astype(np.float32)
-        return onehot, params.sigmas_texture, chi2_tensor
+        return _onehot(labels, params.textons), params.sigmas_texture, chi2_tensor
 
     def cooccurrence():
         # which colours meet in this picture (engine.cooccurrence): on BSDS500 it lifts the
         # hierarchy's ODS from 0.641 to 0.672 with the χ² cues kept beside it
-        labels = colour_clusters(lab, params.colours)
+        labels = cluster_pixels(lab, params.colours)
         m = pmi_matrix(labels, params.colours, params.pair_sigma)
-        onehot = (labels[..., None] == np.arange(params.colours)).astype(np.float32)
-        return np.concatenate([onehot, m[labels]], axis=2), params.sigmas_pmi, pmi_tensor
+        bins = np.concatenate([_onehot(labels, params.colours), m[labels]], axis=2)
+        return bins, params.sigmas_pmi, pmi_tensor
 
     return [
         ("colour co-occurrence", params.weight_pmi, cooccurrence),
@@ -437,7 +435,8 @@ def _sum_cues(weighted: list[tuple[float, list[np.ndarray]]]):
 def pb_tensor(
     image: np.ndarray, params: PbParams = DEFAULT_PB
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The summed χ² quadratic form (A, B, C) of ``image`` at its own size, float32 (H, W).
+    """The summed quadratic form (A, B, C) of the cues of ``image`` (χ² and co-occurrence) at
+    its own size, float32 (H, W).
 
     The five cues run on two threads (OpenCV and numpy release the GIL); their forms are summed
     in a fixed order, so the result does not depend on scheduling.
