@@ -106,6 +106,9 @@ class ucm_of:  # noqa: N801 (used like a function)
         if isinstance(strength, tuple):  # (strength, the detector's boundary normal)
             strength, normal = strength
             colour["normal"] = normal
+        elif isinstance(strength, edges.OrientedEdges):  # what prepare passes
+            colour["oriented"] = strength
+            strength = strength.strength
         return build_hierarchy(strength, **colour, **self.hier_kw)
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
@@ -218,6 +221,10 @@ def _builtin_normal(**pb):
     return lambda im: edges.edge_strength_and_normal(im, params=edges.PbParams(**pb))
 
 
+def _builtin_oriented(**pb):
+    return lambda im: edges.oriented_edges(im, params=edges.PbParams(**pb))
+
+
 def _thinned_on_normal(**pb):
     """The map suppressed across the detector's own normal, thresholded like a UCM."""
     normal_fn = _builtin_normal(**pb)
@@ -230,9 +237,12 @@ VARIANTS: dict[str, Callable] = {
     "lab-gradient owt-ucm": ucm_of(lab_gradient, per_image_max=True, min_area=0, spectral=0.0),
     "lab-gradient owt-ucm absolute": ucm_of(lab_gradient, min_area=0, spectral=0.0),
     "builtin no spectral per-image max": ucm_of(_builtin(), per_image_max=True, spectral=0.0),
-    # what prepare builds: crest-weighted frontiers, spectral order, colour levels below 0.5
-    "builtin (default)": ucm_of(_builtin_normal(), colour=True),
-    "builtin no colour levels": ucm_of(_builtin_normal()),
+    # what prepare builds: the oriented watershed's and the crests' frontiers, spectral
+    # order, colour levels below 0.5
+    "builtin (default)": ucm_of(_builtin_oriented(), colour=True),
+    "builtin no colour levels": ucm_of(_builtin_oriented()),
+    # session 13's hierarchy: frontiers of the plain map and its crests (no OWT, no frame)
+    "builtin without OWT (session 13)": ucm_of(_builtin_normal()),
     # the detector before session 13: the four χ² cues without colour co-occurrence
     "builtin without co-occurrence (before)": ucm_of(_builtin_normal(weight_pmi=0.0)),
     "builtin without co-occurrence thinned": _thinned_on_normal(weight_pmi=0.0),

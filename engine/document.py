@@ -35,7 +35,7 @@ from engine.svg import DEFAULT_TOLERANCE, to_svg
 # 3: spectral order; 4-5: crest-weighted frontiers, colour levels (λ < 0.5); 6: the colour
 # levels' Ward heights compiled (equal to higra's to ≤ 1.1e-16, not to the bit), so a Base
 # cached by 5 is not taken for a 6 one; 7: the colour co-occurrence cue in the edge map
-ENGINE_VERSION = "7"
+ENGINE_VERSION = "8"
 
 
 @dataclass(frozen=True)
@@ -138,13 +138,14 @@ def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=Non
         raise InputError(f"prepare needs an (H, W, 3) uint8 image, got {image.shape} {image.dtype}")
     step = progress or (lambda stage: None)
     step("edges")
-    strength, normal = edge_maps.edge_strength_and_normal(image, params.edges, params.se_model)
+    oriented = edge_maps.oriented_edges(image, params.edges, params.se_model)
+    strength = oriented.strength
     step("hierarchy")
     coarser = ()
     if params.quality == "best":
         coarser = edge_maps.coarser_strengths(image, (0.7,), params.edges, params.se_model)
     hier = build_hierarchy(
-        strength, min_area=params.min_region, coarser=coarser, image=image, normal=normal
+        strength, min_area=params.min_region, coarser=coarser, image=image, oriented=oriented
     )
     step("graph")
     graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)

@@ -114,6 +114,37 @@ def edge_strength_and_normal(
     the map. On BSDS500 the crest map of the hierarchy (``engine.hierarchy.frontier_map``)
     scored ODS 0.641 with the detector's normal against 0.621 with the map's ridge normal.
     """
+    edges = oriented_edges(image, method, se_model, params)
+    return edges.strength, edges.normal
+
+
+@dataclass(frozen=True)
+class OrientedEdges:
+    """An edge map with its orientation, all float32 (H, W) at the image's size.
+
+    ``strength`` in [0, 1]; ``normal``: the boundary normal's angle in [0, π); ``minor``: for
+    the built-in detector, the smaller eigenvalue of its quadratic form over the larger, in
+    [−1, 1] (0: the histograms differ only across ``normal``; 1: as much along it), so its
+    response across any direction at angle Δ from the normal is
+    strength · (cos²Δ + minor · sin²Δ)^γ, ``gamma`` the map's exponent
+    (:func:`oriented_strength`); None for Structured Edges, which has no such form.
+    """
+
+    strength: np.ndarray
+    normal: np.ndarray
+    minor: np.ndarray | None
+    gamma: float
+
+
+def oriented_edges(
+    image: np.ndarray,
+    method: str = "builtin",
+    se_model: str | Path | None = None,
+    params: PbParams = DEFAULT_PB,
+) -> OrientedEdges:
+    """:func:`edge_strength_and_normal` of ``image`` (H, W, 3) uint8, with the built-in
+    detector's anisotropy (see :class:`OrientedEdges`), which the hierarchy's oriented
+    watershed reads (:mod:`engine.owt`)."""
     check_rgb_image(image, "edge_strength")
     if method == "builtin":
         # The whole detector, re-weighting included, works at the analysis size: its constants
@@ -124,17 +155,50 @@ def edge_strength_and_normal(
         # strengths inherit them, so one λ means the same contrast on every image (BSDS ODS
         # 0.611 → 0.619 against the per-image normalisation).
         small = _analysis_image(image)
-        lam, theta = max_over_orientation(*pb_tensor(small, params))
+        a, b, c = pb_tensor(small, params)
+        lam, theta = max_over_orientation(a, b, c)
         strength = (np.clip(lam, 0.0, 1.0) ** np.float32(params.gamma)).astype(np.float32)
+        minor = minor_ratio(a, b, c, lam)
         out = reweight_local_gradient(strength, small, params.mix, normalize=False)
         out, theta = upsample_map_and_normal(out, theta, image.shape[:2])
-        return np.clip(out, 0.0, 1.0).astype(np.float32), theta.astype(np.float32)
+        if minor.shape != out.shape:
+            h, w = out.shape
+            minor = cv2.resize(minor, (w, h), interpolation=cv2.INTER_LINEAR)
+        return OrientedEdges(
+            np.clip(out, 0.0, 1.0).astype(np.float32),
+            theta.astype(np.float32),
+            minor,
+            float(params.gamma),
+        )
     if method == "se":
         # the seed's pipeline: SE re-weighted by the 3×3 gradient (SE's responses are thin and
         # weak on small structures, which is what the re-weighting was made for)
         out = reweight_local_gradient(structured_edges(image, se_model), image, SE_MIX)
-        return out, ridge_orientation(out)
+        return OrientedEdges(out, ridge_orientation(out), None, 1.0)
     raise InputError(f"unknown edge detector {method!r} (builtin or se)")
+
+
+def minor_ratio(a: np.ndarray, b: np.ndarray, c: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """The smaller eigenvalue of the 2×2 forms [[a, b], [b, c]] over the larger ``lam``
+    (:func:`max_over_orientation`), float32 (H, W) in [−1, 1]; 1 where the form is zero."""
+    lam = lam.astype(np.float64)
+    small = (a.astype(np.float64) + c) - lam  # the trace is the sum of the two eigenvalues
+    ratio = np.divide(small, lam, out=np.ones_like(lam), where=lam > 1e-12)
+    return np.clip(ratio, -1.0, 1.0).astype(np.float32)
+
+
+def oriented_strength(edges: OrientedEdges, angle: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """The map's response across direction ``angle`` (radians, (N,)) at the flat pixel
+    indices ``index`` (N,): strength · max(cos²Δ + minor · sin²Δ, 0)^γ, Δ the angle from the
+    detector's normal — the χ² form evaluated at that orientation instead of its best one
+    (gPb's E(x, θ)). float64 (N,); the plain strength when the map has no form."""
+    s = edges.strength.reshape(-1)[index].astype(np.float64)
+    if edges.minor is None:
+        return s
+    delta = angle - edges.normal.reshape(-1)[index]
+    cos2 = np.cos(delta) ** 2
+    q = edges.minor.reshape(-1)[index].astype(np.float64)
+    return s * np.maximum(cos2 + q * (1.0 - cos2), 0.0) ** edges.gamma
 
 
 # --- the built-in detector -------------------------------------------------------------------

@@ -21,7 +21,7 @@ a watershed line along an edge's flank ranks low, one on its crest keeps its str
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -32,7 +32,9 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from engine.colour_levels import colour_levels
+from engine.edges import OrientedEdges
 from engine.errors import InputError
+from engine.owt import oriented_frontier
 from engine.spectral import region_spectral_boundaries
 from engine.watershed import higra_rag, watershed_labels
 
@@ -147,6 +149,9 @@ SPECTRAL_RHO = 0.3
 
 
 CREST_MIX = 0.5  # share of the crest map in the frontier means; 2-fold CV (BENCHMARKS.md)
+# the crest's share beside the oriented watershed's response (engine.owt): BENCHMARKS.md,
+# session 14 (0.5 / 0.65 / 0.8 scored 0.679 / 0.683 / 0.678 on BSDS500)
+OWT_CREST_MIX = 0.65
 
 
 def frontier_map(
@@ -170,7 +175,10 @@ def frontier_map(
 
 
 def spectral_mean_pb_hierarchy(
-    graph, weights: np.ndarray, spectral: float = 0.0, frontier: np.ndarray | None = None
+    graph,
+    weights: np.ndarray,
+    spectral: float = 0.0,
+    frontier: np.ndarray | Callable[[np.ndarray], np.ndarray] | None = None,
 ):
     """Watershed regions of ``weights`` (4-adjacency edge weights) merged by average linkage of
     their frontier means raised by the region graph's spectral boundary strength.
@@ -179,13 +187,17 @@ def spectral_mean_pb_hierarchy(
     length, is what ``hg.mean_pb_hierarchy`` computes (without orientations); here a frontier's
     value is (1 − w) · mean + w · top · sPb, w = ``spectral``, top the largest frontier mean and
     sPb :func:`engine.spectral.region_spectral_boundaries` in [0, 1]. ``frontier``: other
-    edge weights for the means (the watershed is always of ``weights``). Returns (tree,
-    altitudes).
+    edge weights for the means (the watershed is always of ``weights``), or a function of the
+    (H, W) watershed labels that returns them (the oriented watershed needs the lines).
+    Returns (tree, altitudes).
     """
     # the grid versions of hg.labelisation_watershed / make_region_adjacency_graph_from_
     # labelisation: the same labels and numbering, a fifth of the CPU, the GIL released
-    labels = watershed_labels(weights, tuple(hg.CptGridGraph.get_shape(graph)))
+    shape = tuple(hg.CptGridGraph.get_shape(graph))
+    labels = watershed_labels(weights, shape)
     rag = higra_rag(graph, labels)
+    if callable(frontier):
+        frontier = frontier(labels.reshape(shape))
     mean, length, area = _frontiers(rag, weights if frontier is None else frontier)
     values = mean
     if spectral and len(mean):
@@ -280,8 +292,9 @@ def build_hierarchy(
     coarser: Sequence[np.ndarray] = (),
     spectral: float = SPECTRAL_WEIGHT,
     image: np.ndarray | None = None,
-    crest: float = CREST_MIX,
+    crest: float | None = None,
     normal: np.ndarray | None = None,
+    oriented: OrientedEdges | None = None,
 ) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
 
@@ -301,9 +314,15 @@ def build_hierarchy(
     mean-pb; see :func:`spectral_mean_pb_hierarchy`); with ``orientation`` or ``coarser`` it
     is blended into the finished hierarchy's leaf-boundary saliencies instead, tree rebuilt.
     ``crest``: share in [0, 1] of the map's crests in the frontier means that rank the
-    boundaries (:func:`frontier_map`; 0: the plain map); ``normal`` (H, W), optional: the
+    boundaries (:func:`frontier_map`; 0: the plain map; None: :data:`CREST_MIX`, or
+    :data:`OWT_CREST_MIX` beside the oriented watershed); ``normal`` (H, W), optional: the
     detector's boundary normal per pixel for it (see
     :func:`engine.edges.edge_strength_and_normal`), else the map's ridge normal.
+    ``oriented``: the detector's oriented response (:func:`engine.edges.oriented_edges`, its
+    ``strength`` the map given); with it (and no ``coarser`` or ``orientation``) the other
+    share of the means is the oriented watershed's (:mod:`engine.owt`: the response across
+    each line's own direction, lines hugging the frame at zero) instead of the plain map —
+    on BSDS500 ODS 0.672 → 0.683 (BENCHMARKS.md, session 14). Its normal is the crest's.
     Strengths are in the map's own units, never normalised per image.
     ``image``: the (H, W, 3) uint8 RGB picture the map is of. Given, the levels below
     λ = :data:`engine.colour_levels.COLOUR_BELOW` are rebuilt from finer leaves by colour
@@ -315,6 +334,18 @@ def build_hierarchy(
         raise InputError(f"normal shape {np.shape(normal)} does not match {strength.shape}")
     if not 0.0 <= spectral <= 1.0:
         raise InputError(f"spectral weight must lie in [0, 1], got {spectral}")
+    use_owt = (
+        oriented is not None and oriented.minor is not None and not coarser and orientation is None
+    )
+    if oriented is not None:
+        if np.shape(oriented.strength) != strength.shape:
+            raise InputError(
+                f"oriented edges shape {np.shape(oriented.strength)} does not match "
+                f"{strength.shape}"
+            )
+        normal = oriented.normal if normal is None else normal
+    if crest is None:
+        crest = OWT_CREST_MIX if use_owt else CREST_MIX
     if not 0.0 <= crest <= 1.0:
         raise InputError(f"crest share must lie in [0, 1], got {crest}")
     colour_min_area = min_area
@@ -345,6 +376,13 @@ def build_hierarchy(
             )
             if spectral:
                 tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
+    elif use_owt:
+        crest_w = grid_edge_weights(frontier_map(strength, 1.0, normal))
+
+        def front(labels: np.ndarray) -> np.ndarray:
+            return oriented_frontier(labels, oriented, crest_w, crest)
+
+        tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral, front)
     elif ori is None:
         front = grid_edge_weights(frontier_map(strength, crest, normal)) if crest else None
         tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral, front)
