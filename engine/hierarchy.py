@@ -15,8 +15,10 @@ strong but enclosed ones; on BSDS500 that raised ODS 0.601 → 0.611 (BENCHMARKS
 The watershed runs on the unthinned map, but the frontier means that order the merges are taken
 on :func:`frontier_map` (half the map, half its crests suppressed across the detector's normal):
 a watershed line along an edge's flank ranks low, one on its crest keeps its strength (ODS
-0.619 → 0.641). Given the image, the levels below λ 0.5 are rebuilt by colour
-(:mod:`engine.colour_levels`).
+0.619 → 0.641). Given the detector's oriented response, the map's share is replaced by the
+oriented watershed's (:mod:`engine.owt`: the response across each line's own direction, lines
+that hug the frame at zero; ODS 0.672 → 0.683). Given the image, the levels below λ 0.5 are
+rebuilt by colour (:mod:`engine.colour_levels`).
 """
 
 from __future__ import annotations
@@ -163,8 +165,10 @@ def frontier_map(
     across ``normal``, the boundary normal per pixel — the detector's, or else the map's
     ridge normal — then widened to 3×3). A watershed line that runs along the flank of a
     strong edge, not on its crest, sees the flank's high strength but none of the crest: so
-    the crest share does what the oriented watershed (OWT) is for — on BSDS500 OWT itself
-    lowered ODS here (0.619 → 0.606), the crest map raised it (BENCHMARKS.md).
+    the crest share does part of what the oriented watershed (OWT) is for. On BSDS500
+    higra's OWT (each line element's weight scaled by its agreement with the normal) lowered
+    ODS (0.619 → 0.606) and the crest map raised it; the detector's own form evaluated
+    across each line (:mod:`engine.owt`) raises it further beside the crest (BENCHMARKS.md).
     """
     from engine.edges import non_maximum_suppression, ridge_orientation
 

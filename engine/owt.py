@@ -106,7 +106,7 @@ def oriented_frontier(
     u, v = grid_edge_endpoints(shape)
     flat = labels.reshape(-1)
     on = np.flatnonzero(flat[u] != flat[v])
-    angle = crack_normals(shape, u[on], v[on])
+    angle = crack_normals(shape, u[on], v[on], CRACK_SIGMA)
     across = 0.5 * (oriented_strength(edges, angle, u[on]) + oriented_strength(edges, angle, v[on]))
     crest = np.asarray(crest, dtype=np.float64)
     out = crest_share * crest
