@@ -151,8 +151,10 @@ class Multiscale(ucm_of):
     def prepare(self, image: np.ndarray):
         coarser = edges.coarser_strengths(image, (0.7,))
         colour = {"image": image} if self.colour else {}
-        strength, normal = edges.edge_strength_and_normal(image)
-        return build_hierarchy(strength, coarser=coarser, normal=normal, **colour, **self.hier_kw)
+        oriented = edges.oriented_edges(image)  # what prepare passes
+        return build_hierarchy(
+            oriented.strength, coarser=coarser, oriented=oriented, **colour, **self.hier_kw
+        )
 
 
 def builtin_thinned(image: np.ndarray) -> np.ndarray:

@@ -48,8 +48,9 @@ class PrepareParams:
     # Smallest leaf region in pixels (None: a fixed fraction of the image, see
     # engine.hierarchy.AUTO_MIN_AREA). Lower keeps finer candidate edges for the brushes.
     min_region: int | None = None
-    # "fast" (default) or "best": the multiscale hierarchy, a little better boundaries
-    # (BSDS ODS 0.622 against 0.619) for about three times the preparation time.
+    # "fast" (default) or "best": the multiscale hierarchy (a 0.7× scale averaged in: fewer,
+    # smoother boundaries) for about twice the preparation time. Since session 13 it scores
+    # below the default on BSDS500 (ODS 0.672 against 0.683, BENCHMARKS.md).
     quality: str = "fast"
 
     def __post_init__(self) -> None:

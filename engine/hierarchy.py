@@ -270,6 +270,16 @@ def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
     return hg.bpt_canonical(rag, _blend(sal, _spb(rag, mean, length, area), spectral))
 
 
+def _fine_frontier(strength, crest: float, normal, oriented: OrientedEdges | None):
+    """The frontier weights of the full-scale map: the crest blend of :func:`frontier_map`,
+    or, given the detector's oriented response, the oriented watershed's
+    (:func:`engine.owt.oriented_frontier`, a function of the watershed labels)."""
+    if oriented is None:
+        return grid_edge_weights(frontier_map(strength, crest, normal))
+    crest_w = grid_edge_weights(frontier_map(strength, 1.0, normal))
+    return lambda labels: oriented_frontier(labels, oriented, crest_w, crest)
+
+
 STRENGTH_GAIN = 1.4  # mean-strength units → λ; see :func:`calibrate`
 _KNEE = 0.9
 
@@ -323,10 +333,11 @@ def build_hierarchy(
     detector's boundary normal per pixel for it (see
     :func:`engine.edges.edge_strength_and_normal`), else the map's ridge normal.
     ``oriented``: the detector's oriented response (:func:`engine.edges.oriented_edges`, its
-    ``strength`` the map given); with it (and no ``coarser`` or ``orientation``) the other
-    share of the means is the oriented watershed's (:mod:`engine.owt`: the response across
-    each line's own direction, lines hugging the frame at zero) instead of the plain map —
-    on BSDS500 ODS 0.672 → 0.683 (BENCHMARKS.md, session 14). Its normal is the crest's.
+    ``strength`` the map given); with it (and no ``orientation``; with ``coarser``, at the
+    full scale) the other share of the means is the oriented watershed's (:mod:`engine.owt`:
+    the response across each line's own direction, lines hugging the frame at zero) instead
+    of the plain map — on BSDS500 ODS 0.672 → 0.683 (BENCHMARKS.md, session 14). Its normal
+    is the crest's.
     Strengths are in the map's own units, never normalised per image.
     ``image``: the (H, W, 3) uint8 RGB picture the map is of. Given, the levels below
     λ = :data:`engine.colour_levels.COLOUR_BELOW` are rebuilt from finer leaves by colour
@@ -338,9 +349,7 @@ def build_hierarchy(
         raise InputError(f"normal shape {np.shape(normal)} does not match {strength.shape}")
     if not 0.0 <= spectral <= 1.0:
         raise InputError(f"spectral weight must lie in [0, 1], got {spectral}")
-    use_owt = (
-        oriented is not None and oriented.minor is not None and not coarser and orientation is None
-    )
+    use_owt = oriented is not None and oriented.minor is not None and orientation is None
     if oriented is not None:
         if np.shape(oriented.strength) != strength.shape:
             raise InputError(
@@ -368,8 +377,8 @@ def build_hierarchy(
         others = [grid_edge_weights(c) for c in coarser]
         if ori is None:
             fronts = None
-            if crest:
-                fronts = [grid_edge_weights(frontier_map(strength, crest, normal))]
+            if crest or use_owt:
+                fronts = [_fine_frontier(strength, crest, normal, oriented if use_owt else None)]
                 fronts += [grid_edge_weights(frontier_map(m, crest)) for m in coarser]
             tree, altitudes = multiscale_spectral_hierarchy(
                 graph, weights, others, spectral, fronts
@@ -380,15 +389,10 @@ def build_hierarchy(
             )
             if spectral:
                 tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
-    elif use_owt:
-        crest_w = grid_edge_weights(frontier_map(strength, 1.0, normal))
-
-        def front(labels: np.ndarray) -> np.ndarray:
-            return oriented_frontier(labels, oriented, crest_w, crest)
-
-        tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral, front)
     elif ori is None:
-        front = grid_edge_weights(frontier_map(strength, crest, normal)) if crest else None
+        front = None
+        if crest or use_owt:
+            front = _fine_frontier(strength, crest, normal, oriented if use_owt else None)
         tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral, front)
     else:
         tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)

@@ -57,7 +57,8 @@ def _add_input_args(p) -> None:
         "--quality",
         choices=("fast", "best"),
         default="fast",
-        help="best: multiscale hierarchy, slightly better boundaries, about twice as slow",
+        help="best: a 0.7x-scale hierarchy averaged in (fewer, smoother boundaries; on"
+        " BSDS500 it scores below the default), about twice as slow",
     )
     p.add_argument(
         "--min-region",
