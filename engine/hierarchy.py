@@ -351,11 +351,13 @@ def build_hierarchy(
         raise InputError(f"spectral weight must lie in [0, 1], got {spectral}")
     use_owt = oriented is not None and oriented.minor is not None and orientation is None
     if oriented is not None:
-        if np.shape(oriented.strength) != strength.shape:
-            raise InputError(
-                f"oriented edges shape {np.shape(oriented.strength)} does not match "
-                f"{strength.shape}"
-            )
+        for name in ("strength", "normal", "minor"):
+            field = getattr(oriented, name)
+            if field is not None and np.shape(field) != strength.shape:
+                raise InputError(
+                    f"oriented edges' {name} shape {np.shape(field)} does not match "
+                    f"{strength.shape}"
+                )
         normal = oriented.normal if normal is None else normal
     if crest is None:
         crest = OWT_CREST_MIX if use_owt else CREST_MIX

@@ -4,9 +4,11 @@ the frame strips it demotes."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import scipy.ndimage as ndi
 
 from engine import edges
+from engine.errors import InputError
 from engine.hierarchy import build_hierarchy
 from engine.owt import (
     crack_normals,
@@ -158,3 +160,14 @@ def test_oriented_frontier_is_the_blend_on_lines_and_zero_on_the_frame():
     assert frame.any() and np.all(w[frame] == 0.0)
     assert np.allclose(w[~on & ~frame], 0.65 * 0.4)
     assert np.all(w[on & ~frame] > 0.65 * 0.4)  # plus the response across each line
+
+
+def test_oriented_edges_of_another_shape_are_refused():
+    img, _ = shapes_image(64)
+    oriented = edges.oriented_edges(img)
+    other = edges.oriented_edges(img[:, :60])
+    with pytest.raises(InputError, match="strength shape"):
+        build_hierarchy(oriented.strength, oriented=other)
+    bad_minor = edges.OrientedEdges(oriented.strength, oriented.normal, other.minor, 0.5)
+    with pytest.raises(InputError, match="minor shape"):
+        build_hierarchy(oriented.strength, oriented=bad_minor)
