@@ -73,19 +73,22 @@ def test_fields_on_a_photo():
     assert h.n_leaves > 20
 
 
-def test_known_shapes_are_recovered_at_a_level():
-    img, truth = shapes_image()
-    h = build_hierarchy(edges.edge_strength(img))
-    true_bd = boundary_mask(truth)
-    dist_to_true = ndi.distance_transform_edt(~true_bd)
+def assert_shapes_recovered(h, truth: np.ndarray) -> None:
+    """A level of ``h`` has exactly the five regions of :func:`shapes_image`'s truth, each
+    overlapping its true region by > 98 %, every boundary pixel within 1.5 px of a true one."""
+    dist_to_true = ndi.distance_transform_edt(~boundary_mask(truth))
     found = cut_with(h, 5)
     assert found is not None, "no level of the hierarchy has exactly five regions"
     for k in range(5):
         t = truth == k
         r = found == np.bincount(found[t]).argmax()
         assert (t & r).sum() / (t | r).sum() > 0.98, k
-    # every boundary pixel of that cut lies within 1.5 px of a true boundary
     assert dist_to_true[boundary_mask(found)].max() <= 1.5
+
+
+def test_known_shapes_are_recovered_at_a_level():
+    img, truth = shapes_image()
+    assert_shapes_recovered(build_hierarchy(edges.edge_strength(img)), truth)
 
 
 def test_cuts_are_nested():

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import scipy.ndimage as ndi
 
 from engine import edges
 from engine.errors import InputError
@@ -17,8 +16,8 @@ from engine.owt import (
     grid_edge_endpoints,
     oriented_frontier,
 )
-from tests.test_edges import boundary_mask, shapes_image, small_astronaut
-from tests.test_hierarchy import check_fields, cut_with, regions_at
+from tests.test_edges import shapes_image, small_astronaut
+from tests.test_hierarchy import assert_shapes_recovered, check_fields, cut_with, regions_at
 
 
 def test_grid_edge_endpoints_follow_higras_order():
@@ -135,14 +134,7 @@ def test_known_shapes_are_recovered_with_the_oriented_watershed():
     oriented = edges.oriented_edges(img)
     h = build_hierarchy(oriented.strength, oriented=oriented)
     check_fields(h, truth.shape)
-    found = cut_with(h, 5)
-    assert found is not None, "no level of the hierarchy has exactly five regions"
-    for k in range(5):
-        t = truth == k
-        r = found == np.bincount(found[t]).argmax()
-        assert (t & r).sum() / (t | r).sum() > 0.98, k
-    dist_to_true = ndi.distance_transform_edt(~boundary_mask(truth))
-    assert dist_to_true[boundary_mask(found)].max() <= 1.5
+    assert_shapes_recovered(h, truth)
     # regions are nested and one at the top, as without it
     counts = [regions_at(h, lam)[0] for lam in np.linspace(0.0, 1.0, 21)]
     assert all(x >= y for x, y in zip(counts, counts[1:], strict=False)) and counts[-1] == 1
