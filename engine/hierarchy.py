@@ -270,14 +270,14 @@ def _add_spectral(tree, altitudes, weights: np.ndarray, spectral: float):
     return hg.bpt_canonical(rag, _blend(sal, _spb(rag, mean, length, area), spectral))
 
 
-def _fine_frontier(strength, crest: float, normal, oriented: OrientedEdges | None):
+def _fine_frontier(graph, strength, crest: float, normal, oriented: OrientedEdges | None):
     """The frontier weights of the full-scale map: the crest blend of :func:`frontier_map`,
     or, given the detector's oriented response, the oriented watershed's
     (:func:`engine.owt.oriented_frontier`, a function of the watershed labels)."""
     if oriented is None:
         return grid_edge_weights(frontier_map(strength, crest, normal))
     crest_w = grid_edge_weights(frontier_map(strength, 1.0, normal))
-    return lambda labels: oriented_frontier(labels, oriented, crest_w, crest)
+    return lambda labels: oriented_frontier(graph, labels, oriented, crest_w, crest)
 
 
 STRENGTH_GAIN = 1.4  # mean-strength units → λ; see :func:`calibrate`
@@ -371,6 +371,9 @@ def build_hierarchy(
     graph = _grid_graph(shape)
     weights = grid_edge_weights(strength)
     ori = None if orientation is None else grid_edge_orientations(orientation)
+    fine = None  # the full-scale frontier weights, for the mean-pb hierarchies below
+    if ori is None and (crest or use_owt):
+        fine = _fine_frontier(graph, strength, crest, normal, oriented if use_owt else None)
     if coarser:
         for c in coarser:
             _check(c, None)
@@ -379,9 +382,8 @@ def build_hierarchy(
         others = [grid_edge_weights(c) for c in coarser]
         if ori is None:
             fronts = None
-            if crest or use_owt:
-                fronts = [_fine_frontier(strength, crest, normal, oriented if use_owt else None)]
-                fronts += [grid_edge_weights(frontier_map(m, crest)) for m in coarser]
+            if fine is not None:
+                fronts = [fine] + [grid_edge_weights(frontier_map(m, crest)) for m in coarser]
             tree, altitudes = multiscale_spectral_hierarchy(
                 graph, weights, others, spectral, fronts
             )
@@ -392,10 +394,7 @@ def build_hierarchy(
             if spectral:
                 tree, altitudes = _add_spectral(tree, altitudes, weights, spectral)
     elif ori is None:
-        front = None
-        if crest or use_owt:
-            front = _fine_frontier(strength, crest, normal, oriented if use_owt else None)
-        tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral, front)
+        tree, altitudes = spectral_mean_pb_hierarchy(graph, weights, spectral, fine)
     else:
         tree, altitudes = hg.mean_pb_hierarchy(graph, weights, shape, edge_orientations=ori)
         if spectral:

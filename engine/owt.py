@@ -31,19 +31,6 @@ CRACK_SIGMA = 2.0  # inter-pixel units (half pixels): the blur of the crack imag
 FRAME_FRACTION = 0.008  # of the longest side: 4 px on a 481×321 benchmark image, 8 at 1024
 
 
-def grid_edge_endpoints(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Flat pixel indices (u, v) of every edge of higra's 4-adjacency graph of ``shape``, in
-    its order (raster order of u; the right neighbour before the one below)."""
-    h, w = shape
-    idx = np.arange(h * w, dtype=np.int64).reshape(h, w)
-    u = np.full((h, w, 2), -1, np.int64)
-    v = np.full((h, w, 2), -1, np.int64)
-    u[:, :-1, 0], v[:, :-1, 0] = idx[:, :-1], idx[:, 1:]
-    u[:-1, :, 1], v[:-1, :, 1] = idx[:-1, :], idx[1:, :]
-    keep = u.reshape(-1) >= 0
-    return u.reshape(-1)[keep], v.reshape(-1)[keep]
-
-
 def crack_normals(
     shape: tuple[int, int], u: np.ndarray, v: np.ndarray, sigma: float = CRACK_SIGMA
 ) -> np.ndarray:
@@ -92,10 +79,11 @@ def frame_width(shape: tuple[int, int]) -> int:
 
 
 def oriented_frontier(
-    labels: np.ndarray, edges: OrientedEdges, crest: np.ndarray, crest_share: float
+    graph, labels: np.ndarray, edges: OrientedEdges, crest: np.ndarray, crest_share: float
 ) -> np.ndarray:
     """Weights of the 4-adjacency grid edges that rank the watershed lines, float64 (E,).
 
+    ``graph``: higra's 4-adjacency graph of the picture (its edge order is the weights');
     ``labels`` (H, W): the watershed basins; ``crest`` (E,): the crest map's edge weights
     (:func:`engine.hierarchy.frontier_map` at share 1). On a line (two basins meet):
     (1 − share) · the detector's response across the line's direction (the OWT) + share ·
@@ -103,7 +91,7 @@ def oriented_frontier(
     are taken on the lines only).
     """
     shape = (int(labels.shape[0]), int(labels.shape[1]))
-    u, v = grid_edge_endpoints(shape)
+    u, v = graph.edge_list()
     flat = labels.reshape(-1)
     on = np.flatnonzero(flat[u] != flat[v])
     angle = crack_normals(shape, u[on], v[on], CRACK_SIGMA)

@@ -3,6 +3,7 @@ the frame strips it demotes."""
 
 from __future__ import annotations
 
+import higra as hg
 import numpy as np
 import pytest
 
@@ -13,20 +14,10 @@ from engine.owt import (
     crack_normals,
     frame_parallel_edges,
     frame_width,
-    grid_edge_endpoints,
     oriented_frontier,
 )
 from tests.test_edges import shapes_image, small_astronaut
 from tests.test_hierarchy import assert_shapes_recovered, check_fields, cut_with, regions_at
-
-
-def test_grid_edge_endpoints_follow_higras_order():
-    import higra as hg
-
-    shape = (5, 7)
-    u, v = grid_edge_endpoints(shape)
-    src, dst = hg.get_4_adjacency_graph(shape).edge_list()
-    assert np.array_equal(u, src) and np.array_equal(v, dst)
 
 
 def test_oriented_strength_is_the_form_at_that_angle():
@@ -54,7 +45,7 @@ def test_crack_normals_are_perpendicular_to_the_lines():
     yy, xx = np.mgrid[0:n, 0:n]
     labels = ((yy - 40) ** 2 + (xx - 40) ** 2 <= 25**2).astype(np.int32)
     labels[:, 70:] = 2  # and a straight vertical line at x = 69.5
-    u, v = grid_edge_endpoints(labels.shape)
+    u, v = hg.get_4_adjacency_graph(labels.shape).edge_list()
     flat = labels.reshape(-1)
     on = flat[u] != flat[v]
     angle = crack_normals(labels.shape, u[on], v[on])
@@ -73,7 +64,7 @@ def test_crack_normals_are_perpendicular_to_the_lines():
 def test_frame_band_marks_only_cracks_parallel_to_the_nearest_side():
     shape = (40, 60)
     mask = frame_parallel_edges(shape, 3)
-    u, v = grid_edge_endpoints(shape)
+    u, v = hg.get_4_adjacency_graph(shape).edge_list()
     ru, cu, rv, cv = u // 60, u % 60, v // 60, v % 60
     vertical_crack = ru == rv  # left-right neighbours: the crack between them is vertical
     near_side = np.minimum(cu, 59 - cv) < 3
@@ -144,8 +135,9 @@ def test_oriented_frontier_is_the_blend_on_lines_and_zero_on_the_frame():
     img, truth = shapes_image(64)
     oriented = edges.oriented_edges(img)
     crest = np.full(2 * 64 * 63, 0.4)
-    w = oriented_frontier(truth, oriented, crest, 0.65)
-    u, v = grid_edge_endpoints(truth.shape)
+    graph = hg.get_4_adjacency_graph(truth.shape)
+    w = oriented_frontier(graph, truth, oriented, crest, 0.65)
+    u, v = graph.edge_list()
     flat = truth.reshape(-1)
     on = flat[u] != flat[v]
     frame = frame_parallel_edges(truth.shape, frame_width(truth.shape))
