@@ -5,44 +5,30 @@ from __future__ import annotations
 
 import io
 import json
-import urllib.request
 from pathlib import Path
 
 import pytest
 import svgelements
-from hub_support import ACROSS_TOP, SQUARE_LOOP, ServerThread, shapes_png
-from playwright.sync_api import Page, sync_playwright
+from browser_support import (
+    ARTIFACTS,
+    TIMEOUT,
+    body,
+    browser,
+    brush,
+    create_document,
+    open_page,
+    server,
+    set_range,
+    shot,
+    wait_seq,
+)
+from hub_support import ACROSS_TOP, SQUARE_LOOP, shapes_png
 
 from engine.document import state_faces
 from events.replay import replay
 
 pytestmark = pytest.mark.browser
-
-CHROMIUM = "/usr/bin/chromium"
-ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
-TIMEOUT = 20_000
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with ServerThread(tmp_path_factory.mktemp("browser") / "hub.db") as s:
-        yield s
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
-        yield b
-        b.close()
+__all__ = ["browser", "server"]  # fixtures
 
 
 @pytest.fixture(scope="module")
@@ -50,51 +36,6 @@ def image_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("img") / "shapes.png"
     path.write_bytes(shapes_png())
     return path
-
-
-def shot(page: Page, name: str) -> None:
-    ARTIFACTS.mkdir(exist_ok=True)
-    page.screenshot(path=str(ARTIFACTS / f"browser-{name}.png"))
-
-
-def body(page: Page, key: str) -> str:
-    return page.evaluate(f"document.body.dataset.{key}")
-
-
-def wait_seq(page: Page, seq: int) -> None:
-    page.wait_for_function(f"Number(document.body.dataset.seq) >= {seq}", timeout=TIMEOUT)
-
-
-def set_range(page: Page, selector: str, value: float) -> None:
-    """Move a slider as a user does: input events while dragging, change on release."""
-    page.eval_on_selector(
-        selector,
-        """(el, v) => { el.value = String(v);
-            el.dispatchEvent(new Event('input', {bubbles: true}));
-            el.dispatchEvent(new Event('change', {bubbles: true})); }""",
-        value,
-    )
-
-
-def brush(page: Page, points: list[list[float]], key: str) -> None:
-    """Select a brush by its shortcut and drag it through image-pixel ``points``."""
-    page.keyboard.press(key)
-    screen = [page.evaluate("([x, y]) => window.brushgraph.toScreen(x, y)", p) for p in points]
-    page.mouse.move(*screen[0])
-    page.mouse.down()
-    for (x0, y0), (x1, y1) in zip(screen, screen[1:], strict=False):
-        for t in (0.25, 0.5, 0.75, 1.0):
-            page.mouse.move(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t)
-    page.mouse.up()
-
-
-def open_page(browser, url: str) -> tuple[Page, list[str]]:
-    ctx = browser.new_context(viewport={"width": 1280, "height": 820}, accept_downloads=True)
-    page = ctx.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    page.goto(url)
-    return page, errors
 
 
 def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
@@ -231,12 +172,7 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
 
 
 def test_view_only_link_watches_but_cannot_edit(server, browser):
-    # Playwright's sync API owns this thread's event loop: create the document with urllib.
-    req = urllib.request.Request(
-        f"{server.url}/api/documents?max_side=200", data=shapes_png(), method="POST"
-    )
-    with urllib.request.urlopen(req, timeout=60) as r:
-        doc = json.loads(r.read())
+    doc = create_document(server)
     page, errors = open_page(
         browser, f"{server.url}/#doc={doc['doc_id']}&token={doc['view_token']}"
     )

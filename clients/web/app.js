@@ -555,6 +555,10 @@ function wireUi() {
   });
 
   $("timeline").addEventListener("input", (e) => scrubTo(Number(e.target.value)));
+  // Released at the right end: live, even if the last input event said otherwise.
+  $("timeline").addEventListener("change", (e) => {
+    if (Number(e.target.value) >= Number(e.target.max)) goLive();
+  });
   $("live").addEventListener("click", goLive);
 
   $("find-strays").addEventListener("click", () => app.channel.send({ type: "regions", ref: "strays" }));

@@ -1,0 +1,102 @@
+"""Fixtures and helpers for the browser tests: Debian's Chromium (headless, driven by Playwright)
+against a real hub on 127.0.0.1. Screenshots go to tests/artifacts/."""
+
+from __future__ import annotations
+
+import json
+import urllib.request
+from pathlib import Path
+
+import pytest
+from hub_support import ServerThread, shapes_png
+from playwright.sync_api import Page, sync_playwright
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
+TIMEOUT = 20_000
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with ServerThread(tmp_path_factory.mktemp("browser") / "hub.db") as s:
+        yield s
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+def shot(page: Page, name: str) -> None:
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / f"browser-{name}.png"))
+
+
+def body(page: Page, key: str) -> str:
+    return page.evaluate(f"document.body.dataset.{key}")
+
+
+def wait_seq(page: Page, seq: int) -> None:
+    page.wait_for_function(f"Number(document.body.dataset.seq) >= {seq}", timeout=TIMEOUT)
+
+
+def set_range(page: Page, selector: str, value: float) -> None:
+    """Move a slider as a user does: input events while dragging, change on release."""
+    page.eval_on_selector(
+        selector,
+        """(el, v) => { el.value = String(v);
+            el.dispatchEvent(new Event('input', {bubbles: true}));
+            el.dispatchEvent(new Event('change', {bubbles: true})); }""",
+        value,
+    )
+
+
+def brush(page: Page, points: list[list[float]], key: str) -> None:
+    """Select a brush by its shortcut and drag it through image-pixel ``points``."""
+    page.keyboard.press(key)
+    screen = [page.evaluate("([x, y]) => window.brushgraph.toScreen(x, y)", p) for p in points]
+    page.mouse.move(*screen[0])
+    page.mouse.down()
+    for (x0, y0), (x1, y1) in zip(screen, screen[1:], strict=False):
+        for t in (0.25, 0.5, 0.75, 1.0):
+            page.mouse.move(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t)
+    page.mouse.up()
+
+
+def open_page(browser, url: str, width: int = 1280, height: int = 820) -> tuple[Page, list[str]]:
+    ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True)
+    page = ctx.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(url)
+    return page, errors
+
+
+def create_document(server, image: bytes | None = None, max_side: int = 200, title: str = ""):
+    """A new document made over HTTP (urllib: Playwright's sync API owns this thread's loop)."""
+    q = f"max_side={max_side}" + (f"&title={title}" if title else "")
+    req = urllib.request.Request(
+        f"{server.url}/api/documents?{q}", data=image or shapes_png(), method="POST"
+    )
+    with urllib.request.urlopen(req, timeout=120) as r:
+        return json.loads(r.read())
+
+
+def open_document(browser, server, doc: dict, token: str = "edit_token", name: str = "ann"):
+    """A page on ``doc``'s share link, waited until the editor is ready."""
+    page, errors = open_page(
+        browser, f"{server.url}/#doc={doc['doc_id']}&token={doc[token]}&name={name}"
+    )
+    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    return page, errors
