@@ -1,0 +1,38 @@
+"""Drawings made for a machine's real tool: what a plotter can put on paper.
+
+Public API (all return :class:`engine.painting.strokes.StrokeList`, points in image px):
+
+- :func:`hatch_strokes` (``hatch``): tone for a single pen by hatching;
+- :func:`outline_strokes`, :func:`outline_strokes_from_svg` (``outlines``): the vector
+  drawing's visible edges as pen paths;
+- :func:`palette_strokes` (``palette``): painting in a brush plotter's paint colours.
+
+Names are loaded on first use (PEP 562), so importing one does not load the others' kernels.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+# public name -> the submodule that defines it
+_EXPORTS = {
+    "hatch_strokes": "hatch",
+    "outline_strokes": "outlines",
+    "outline_strokes_from_svg": "outlines",
+    "palette_strokes": "palette",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"engine.hardcopy.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))
