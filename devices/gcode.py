@@ -25,13 +25,15 @@ from devices.profiles import Profile
 @dataclass(frozen=True)
 class Move:
     """What one line makes the machine do. ``kind``: "rapid", "feed", "dwell" (``seconds``),
-    "sync" (planner flush, e.g. M3) or "none"; ``target`` (x, y, z) mm; ``feed`` mm/min."""
+    "sync" (planner flush, e.g. M3) or "none"; ``target`` (x, y, z) mm; ``feed`` mm/min;
+    ``tool``: on a pen change's pause (M0), the index of the pen put in, else -1."""
 
     line: int
     kind: str
     target: tuple[float, float, float] = (0.0, 0.0, 0.0)
     feed: float = 0.0
     seconds: float = 0.0
+    tool: int = -1
 
 
 @dataclass
@@ -58,12 +60,12 @@ class _Emitter:
         self.z = profile.z_up
         self.feed = None
 
-    def emit(self, text: str, kind: str = "none", target=None, feed=0.0, seconds=0.0):
+    def emit(self, text: str, kind: str = "none", target=None, feed=0.0, seconds=0.0, tool=-1):
         n = len(self.lines)
         self.lines.append(text)
         if target is not None:
             self.x, self.y, self.z = target
-        self.moves.append(Move(n, kind, (self.x, self.y, self.z), feed, seconds))
+        self.moves.append(Move(n, kind, (self.x, self.y, self.z), feed, seconds, tool))
 
     def feed_word(self, f: float) -> str:
         if self.feed == f:
@@ -160,6 +162,14 @@ def to_gcode(plan: Plan) -> Program:
                 # the stroke is finished, not just received: resume relies on it. (A servo's
                 # pen-up already ends in a dwell.)
                 em.emit("G4P0", "dwell", seconds=0.0)
+        elif step.kind == "pen":
+            # the operator changes pens at the origin; M0 holds the machine until cycle start
+            pen = p.pens[step.index]
+            r, g, b = pen.color
+            em.pen_up()
+            em.rapid(0.0, 0.0)
+            em.emit(f"(pen {step.index + 1} {pen.width:g}mm ink {r} {g} {b})")
+            em.emit("M0", "sync", tool=step.index)
         else:
             if step.kind == "reload":
                 w = p.wells[step.index]

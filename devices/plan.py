@@ -37,6 +37,7 @@ class PlanPath:
     color: tuple[int, int, int]
     well: int  # index into profile.wells, -1 for pens
     strokes: tuple[int, ...]
+    pen: int = 0  # index into profile.pens (pens only)
 
     @property
     def length(self) -> float:
@@ -45,9 +46,10 @@ class PlanPath:
 
 @dataclass(frozen=True)
 class Step:
-    """One step of the plan: draw ``paths[index]``, dip into ``wells[index]`` or rinse."""
+    """One step of the plan: draw ``paths[index]``, dip into ``wells[index]``, rinse, or pause
+    for the operator to put in ``pens[index]``."""
 
-    kind: str  # "draw" | "reload" | "rinse"
+    kind: str  # "draw" | "reload" | "rinse" | "pen"
     index: int
 
 
@@ -68,6 +70,12 @@ def nearest_well(color, profile: Profile) -> int:
     """Index of the profile's well whose paint colour is closest (RGB distance)."""
     wells = np.array([w.color for w in profile.wells], float)
     return int(np.argmin(((wells - np.asarray(color, float)) ** 2).sum(axis=1)))
+
+
+def nearest_pen(color, profile: Profile) -> int:
+    """Index of the profile's pen whose ink colour is closest (RGB distance)."""
+    inks = np.array([p.color for p in profile.pens], float)
+    return int(np.argmin(((inks - np.asarray(color, float)) ** 2).sum(axis=1)))
 
 
 def _prepare_path(points_mm, z, profile: Profile):
@@ -105,28 +113,41 @@ def build_plan(
         z = profile.depth_for_width(s.widths * placement.scale) if brush else None
         xy, z = _prepare_path(xy, z, profile)
         well = nearest_well(s.color, profile) if brush else -1
-        raw.append(PlanPath(xy, z, s.color, well, (i,)))
+        pen = nearest_pen(s.color, profile) if len(profile.pens) > 1 else 0
+        raw.append(PlanPath(xy, z, s.color, well, (i,), pen))
     for w in profile.wells:
         check_on_bed(np.array([[w.x, w.y]]), profile, "a paint well")
     if profile.rinse is not None:
         check_on_bed(np.array([profile.rinse[:2]]), profile, "the rinse well")
 
-    # Groups keep the painter's layer order; brushes then go colour by colour.
-    keys = sorted({(strokes.strokes[p.strokes[0]].layer, p.well) for p in raw})
+    # Groups keep the painter's layer order; brushes then go colour by colour. Several pens
+    # plot pen by pen (one change each), each pen's strokes in layer order.
+    pens = len(profile.pens) > 1
+
+    def key_of(p: PlanPath) -> tuple[int, int]:
+        layer = strokes.strokes[p.strokes[0]].layer
+        return (p.pen, layer) if pens else (layer, p.well)
+
+    keys = sorted({key_of(p) for p in raw})
     group_of = {k: g for g, k in enumerate(keys)}
     groups: list[list[int]] = [[] for _ in keys]
     for idx, p in enumerate(raw):
-        groups[group_of[(strokes.strokes[p.strokes[0]].layer, p.well)]].append(idx)
+        groups[group_of[key_of(p)]].append(idx)
 
     paths: list[PlanPath] = []
     steps: list[Step] = []
     pos = np.zeros(2)
     travel = 0.0
     evaluations = 0
-    current_well = None
+    current_well = current_pen = None
     painted_since_dip = 0.0
     for key, members in zip(keys, groups, strict=True):
         well = key[1]
+        if pens and key[0] != current_pen:
+            steps.append(Step("pen", key[0]))
+            travel += float(np.hypot(*pos))  # the pen is changed at the origin
+            pos = np.zeros(2)
+            current_pen = key[0]
         if brush and well != current_well:
             if current_well is not None and profile.rinse is not None:
                 steps.append(Step("rinse", 0))
@@ -163,6 +184,7 @@ def build_plan(
                     p.color,
                     p.well,
                     p.strokes,
+                    p.pen,
                 )
             ordered.append(p)
         if profile.join_distance > 0 and not brush:
@@ -193,6 +215,7 @@ def build_plan(
         "drawn_mm": float(sum(p.length for p in paths)),
         "travel_mm": travel,
         "reloads": sum(1 for s in steps if s.kind == "reload"),
+        "pen_changes": sum(1 for s in steps if s.kind == "pen"),
         "evaluations": evaluations,
     }
     return plan
@@ -210,6 +233,7 @@ def _join(paths: list[PlanPath], distance: float) -> list[PlanPath]:
                 last.color,
                 last.well,
                 last.strokes + p.strokes,
+                last.pen,
             )
         else:
             out.append(p)

@@ -32,6 +32,14 @@ class Well:
 
 
 @dataclass(frozen=True)
+class Pen:
+    """A pen: ink of ``color`` drawing lines ``width`` mm wide."""
+
+    color: tuple[int, int, int]
+    width: float
+
+
+@dataclass(frozen=True)
 class Profile:
     """One machine. Lengths in mm, feeds in mm/min, accelerations in mm/s², times in s."""
 
@@ -72,6 +80,24 @@ class Profile:
     rinse: tuple[float, float, float] | None
     wells: tuple[Well, ...] = field(default_factory=tuple)
     source: str = ""
+    pens: tuple[Pen, ...] = (Pen((0, 0, 0), 0.5),)  # pens in plotting order (pen kinds)
+    paper: tuple[int, int, int] = (255, 255, 255)
+    opacity: float = 1.0  # brush: how much of the paper a fresh stroke hides (1: opaque)
+    fade: float = 0.0  # brush: opacity lost by the end of reload_length of painting
+
+    @property
+    def brush_range(self) -> tuple[float, float]:
+        """Narrowest and widest brush mark (mm) the depth table can make."""
+        return (self.width_mm[0], self.width_mm[-1])
+
+    def width_for_depth(self, z):
+        """Brush width (mm) pressed at depth ``z`` (mm, scalar or array), the inverse of
+        :meth:`depth_for_width`; 0 where the brush is above the paper (z >= 0)."""
+        import numpy as np
+
+        z = np.asarray(z, float)
+        w = np.interp(z, self.depth_z[::-1], self.width_mm[::-1])
+        return np.where(z < 0, w, 0.0)
 
     def depth_for_width(self, width_mm):
         """Z depth (mm) for a brush width (mm, scalar or array): linear in the profile's table."""
@@ -83,6 +109,8 @@ class Profile:
         """One line for ``brushgraph profiles``."""
         tool = f"{self.kind}/{self.lift}"
         wells = f", {len(self.wells)} wells" if self.wells else ""
+        if self.kind == "pen":
+            wells = ", pens " + " ".join(f"{p.width:g} mm" for p in self.pens)
         return (
             f"{self.name:<10} {tool:<10} bed {self.bed_width:g}x{self.bed_height:g} mm, "
             f"draw {self.feed_draw:g} mm/min{wells} — {self.description}"
@@ -145,6 +173,39 @@ class _Reader:
         return tuple(float(v) for v in value)
 
 
+def _rgb(r: _Reader, key: str, default=None) -> tuple[int, int, int]:
+    if key not in r.data and default is not None:
+        return default
+    color = r.numbers(key)
+    if len(color) != 3 or any(not 0 <= c <= 255 or c != int(c) for c in color):
+        raise ProfileError(f"{r._name(key)} must be three integers 0-255")
+    return tuple(int(c) for c in color)
+
+
+def _pens(data: dict, tool: _Reader, where: str, room: float) -> tuple[Pen, ...]:
+    """The pens: ``[[pens]]`` entries, or the one pen of ``[tool] pen_width`` and
+    ``pen_color``; each must fit the drawable room (mm, the canvas minus its margins)."""
+    width = tool.get("pen_width", float, 0.5, positive=True)
+    pens = [Pen(_rgb(tool, "pen_color", (0, 0, 0)), width)]
+    raw = data.get("pens")
+    if raw is not None:
+        if not isinstance(raw, list) or not raw:
+            raise ProfileError(f"{where}: pens must be a list of [[pens]] tables")
+        pens = []
+        for i, entry in enumerate(raw):
+            if not isinstance(entry, dict):
+                raise ProfileError(f"{where}: pens #{i + 1} must be a table")
+            r = _Reader(entry, where, f"pens #{i + 1}")
+            pens.append(Pen(_rgb(r, "color"), r.get("width", float, positive=True)))
+    for i, pen in enumerate(pens):
+        if pen.width > room:
+            raise ProfileError(
+                f"{where}: pen {i + 1} ({pen.width:g} mm) is wider than the canvas room "
+                f"({room:g} mm)"
+            )
+    return tuple(pens)
+
+
 def parse_profile(data: dict, where: str = "<profile>") -> Profile:
     """Validate a profile's TOML tables and build a :class:`Profile`."""
     top = _Reader(data, where)
@@ -200,6 +261,15 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
             raise ProfileError(f"{where}: [tool] width_mm must be strictly increasing")
         if max(depth_z) >= z_up:
             raise ProfileError(f"{where}: [tool] every depth_z must be below z_up ({z_up:g})")
+        if min(width_mm) <= 0:
+            raise ProfileError(f"{where}: [tool] every width_mm must be a positive number")
+        if any(b >= a for a, b in zip(depth_z, depth_z[1:], strict=False)) or depth_z[0] >= 0:
+            raise ProfileError(
+                f"{where}: [tool] depth_z must fall below the paper (z < 0) and go deeper as "
+                "width_mm grows"
+            )
+        if width_mm[0] > min(cw, ch) - 2 * margin:
+            raise ProfileError(f"{where}: [tool] the narrowest brush mark does not fit the canvas")
     else:
         width_mm, depth_z = (1.0,), (z_down,)
 
@@ -221,6 +291,17 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
         wells.append(Well(tuple(int(c) for c in color), x, y))
     if kind == "brush" and not wells:
         raise ProfileError(f"{where}: a brush profile needs at least one [[wells]] entry")
+
+    room = min(cw, ch) - 2 * margin
+    pens = _pens(data, tool, where, room) if kind == "pen" else ()
+    paper_t = top.sub("paper", required=False)
+    paper = _rgb(paper_t, "color", (255, 255, 255)) if paper_t else (255, 255, 255)
+    opacity = fade = None
+    if kind == "brush":
+        opacity = tool.get("opacity", float, 1.0, positive=True)
+        fade = tool.get("fade", float, 0.0, minimum=0.0)
+        if opacity > 1 or fade > 1:
+            raise ProfileError(f"{where}: [tool] opacity and fade must be between 0 and 1")
 
     rinse = None
     if kind == "brush" and "rinse" in plan.data:
@@ -267,6 +348,10 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
         rinse=rinse,
         wells=tuple(wells),
         source=where,
+        pens=pens,
+        paper=paper,
+        opacity=1.0 if opacity is None else opacity,
+        fade=0.0 if fade is None else fade,
     )
 
 

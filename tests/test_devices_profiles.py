@@ -123,3 +123,80 @@ def test_stroke_file_errors_name_the_file(tmp_path):
     assert sl.strokes[0].points.shape == (2, 2) and sl.width == 100
     with pytest.raises(StrokeFileError, match="does not exist"):
         load_strokes(tmp_path / "missing.json")
+
+
+@pytest.mark.parametrize(
+    "name, edit, words",
+    [
+        ("pen-z", lambda d: d["tool"].update(pen_width=0), "[tool] pen_width must be a positive"),
+        (
+            "pen-z",
+            lambda d: d["tool"].update(pen_width=-1.0),
+            "[tool] pen_width must be a positive",
+        ),
+        ("pen-z", lambda d: d["tool"].update(pen_width=500.0), "wider than the canvas room"),
+        ("pen-z", lambda d: d["tool"].update(pen_color=[0, 0]), "[tool] pen_color must be three"),
+        ("pen-z", lambda d: d.update(pens=[{"color": [0, 0, 255]}]), "[pens #1] width is missing"),
+        ("pen-z", lambda d: d.update(pens=[{"color": [1, 2, 3], "width": 0}]), "[pens #1] width"),
+        ("pen-z", lambda d: d.update(paper={"color": [255, 255]}), "[paper] color must be three"),
+        ("brush-z", lambda d: d["tool"].update(width_mm=[0, 2, 5, 10]), "width_mm must be a pos"),
+        ("brush-z", lambda d: d["tool"].update(depth_z=[0.5, -1, -2, -3]), "depth_z must fall"),
+        ("brush-z", lambda d: d["tool"].update(opacity=1.5), "opacity and fade"),
+        ("brush-z", lambda d: d["tool"].update(fade=-0.1), "[tool] fade must be at least 0"),
+    ],
+)
+def test_bad_hard_copy_fields_name_the_file_and_field(name, edit, words):
+    d = copy.deepcopy(_raw(name))
+    edit(d)
+    with pytest.raises(ProfileError) as info:
+        parse_profile(d, f"{name}.toml")
+    assert words in str(info.value) and f"{name}.toml" in str(info.value)
+
+
+def test_hard_copy_fields_default_and_parse():
+    pen = load_profile("pen-z")
+    assert [(p.color, p.width) for p in pen.pens] == [((0, 0, 0), 0.5)]
+    assert pen.paper == (255, 255, 255)
+    brush = load_profile("brush-z")
+    assert brush.brush_range == (0.5, 10.0) and brush.opacity == 1.0 and brush.fade == 0.0
+    # the width for a depth inverts the depth for a width; above the paper nothing marks
+    w = np.array([0.5, 1.3, 4.0, 10.0])
+    assert np.allclose(brush.width_for_depth(brush.depth_for_width(w)), w)
+    assert brush.width_for_depth(0.5) == 0.0
+    d = _raw("pen-z")
+    d["pens"] = [{"color": [0, 0, 0], "width": 0.3}, {"color": [200, 0, 0], "width": 0.8}]
+    d["paper"] = {"color": [250, 245, 230]}
+    two = parse_profile(d, "x.toml")
+    assert [p.width for p in two.pens] == [0.3, 0.8] and two.paper == (250, 245, 230)
+
+
+@pytest.mark.parametrize(
+    "name, edit, words",
+    [
+        ("brush-z", lambda t: t[: t.index("[[wells]]")], "needs at least one [[wells]]"),
+        ("pen-z", lambda t: t.replace("pen_width = 0.5", "pen_width = 0"), "pen_width must be"),
+        (
+            "pen-z",
+            lambda t: t.replace(
+                "width = 300.0\nheight = 200.0\nmargin = 10.0",
+                "width = 20.0\nheight = 20.0\nmargin = 9.9",
+            ),
+            "wider than the canvas room",
+        ),
+    ],
+)
+def test_bad_profiles_get_one_line_and_exit_2_from_plot(tmp_path, name, edit, words):
+    text = (PROFILE_DIR / f"{name}.toml").read_text()
+    path = tmp_path / "bad.toml"
+    path.write_text(edit(text))
+    assert path.read_text() != text
+    strokes = tmp_path / "s.json"
+    strokes.write_text(json.dumps(GOOD))
+    r = subprocess.run(
+        [sys.executable, "-m", "brushgraph", "plot", str(strokes), "--profile", str(path)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0] and "bad.toml" in lines[0]

@@ -1,0 +1,129 @@
+"""The as-plotted preview: a program's physical marks (:mod:`devices.medium`) drawn on paper.
+
+``as_plotted(plan, program)`` shows the drawing the way the image was given (its placement on
+the bed undone), ``bed_preview(program, profile)`` the profile's canvas in top view. Both render
+at ``px_per_mm`` (default 4) with skia: anti-aliased round-capped lines, widths in real mm, a
+mark of opacity below 1 composited over what is under it once per touch-down (its own overlaps
+do not darken it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import skia
+
+from devices.gcode import Program
+from devices.medium import Marks, program_marks
+from devices.plan import Plan
+from devices.profiles import Profile
+
+PX_PER_MM = 4.0
+_TAPER_STEP = 0.25  # px: a mark whose width changes more than this is drawn in pieces
+
+
+def render_marks(
+    marks: Marks,
+    size: tuple[int, int],
+    transform: np.ndarray,
+    px_per_mm: float,
+    paper: tuple[int, int, int] = (255, 255, 255),
+) -> np.ndarray:
+    """Draw ``marks`` on paper. ``size``: (width, height) px; ``transform``: (2, 3) affine map
+    from machine mm to output px (``[u, v] = T @ [x, y, 1]``); widths scale by ``px_per_mm``.
+    Returns (height, width, 3) uint8 RGB."""
+    w, h = size
+    rgba = np.empty((h, w, 4), np.uint8)
+    rgba[..., :3] = paper
+    rgba[..., 3] = 255
+    if len(marks):
+        t = np.asarray(transform, np.float64)
+        a = marks.start @ t[:, :2].T + t[:, 2]
+        b = marks.end @ t[:, :2].T + t[:, 2]
+        width = marks.width * px_per_mm
+        surface = skia.Surface(rgba, colorType=skia.kRGBA_8888_ColorType)
+        with surface as canvas:
+            _draw(canvas, a, b, width, marks)
+    return np.ascontiguousarray(rgba[..., :3])
+
+
+def _draw(canvas, a, b, width, marks: Marks) -> None:
+    paint = skia.Paint(AntiAlias=True, Style=skia.Paint.kStroke_Style)
+    paint.setStrokeCap(skia.Paint.kRound_Cap)
+    dot = skia.Paint(AntiAlias=True)
+    # A touch-down that is not opaque is drawn in a layer of its own, each mark replacing what
+    # the earlier ones put there (kSrc), so its overlapping caps do not darken it; the layer is
+    # then composited over the paper.
+    starts = np.flatnonzero(np.concatenate([[True], np.diff(marks.run) != 0])).tolist()
+    starts.append(len(marks))
+    color = marks.color.tolist()
+    alpha = np.clip(np.round(marks.alpha * 255), 0, 255).astype(int).tolist()
+    a_l, b_l, w_l = a.tolist(), b.tolist(), width.tolist()
+    for g0, g1 in zip(starts[:-1], starts[1:], strict=True):
+        layered = min(alpha[g0:g1]) < 255
+        mode = skia.BlendMode.kSrc if layered else skia.BlendMode.kSrcOver
+        paint.setBlendMode(mode)
+        dot.setBlendMode(mode)
+        if layered:
+            canvas.saveLayer()
+        for i in range(g0, g1):
+            r, g, bl = color[i]
+            argb = skia.ColorSetARGB(alpha[i], r, g, bl)
+            paint.setColor(argb)
+            dot.setColor(argb)
+            _segment(canvas, a_l[i], b_l[i], w_l[i], paint, dot)
+        if layered:
+            canvas.restore()
+
+
+def _segment(canvas, a, b, w, paint, dot) -> None:
+    (x0, y0), (x1, y1), (w0, w1) = a, b, w
+    if abs(x1 - x0) < 1e-9 and abs(y1 - y0) < 1e-9:
+        canvas.drawCircle(x0, y0, max(w0, w1) / 2, dot)
+        return
+    pieces = max(1, int(abs(w1 - w0) / _TAPER_STEP))
+    for k in range(pieces):
+        t0, t1 = k / pieces, (k + 1) / pieces
+        paint.setStrokeWidth(w0 + (w1 - w0) * (k + 0.5) / pieces)
+        canvas.drawLine(
+            x0 + (x1 - x0) * t0,
+            y0 + (y1 - y0) * t0,
+            x0 + (x1 - x0) * t1,
+            y0 + (y1 - y0) * t1,
+            paint,
+        )
+
+
+def image_transform(placement, px_per_mm: float) -> tuple[np.ndarray, tuple[int, int]]:
+    """The (2, 3) mm -> px map that undoes ``placement`` (image orientation, image x right, y
+    down, at ``px_per_mm``) and the output size (width, height) px."""
+    s = placement.scale
+    ox, oy = placement.offset
+    iw, ih = placement.image_size
+    k = s * px_per_mm
+    if placement.rotate:
+        t = [[0.0, -px_per_mm, k * iw + px_per_mm * oy], [-px_per_mm, 0.0, k * ih + px_per_mm * ox]]
+    else:
+        t = [[px_per_mm, 0.0, -px_per_mm * ox], [0.0, -px_per_mm, k * ih + px_per_mm * oy]]
+    return np.array(t), (max(1, round(iw * k)), max(1, round(ih * k)))
+
+
+def bed_transform(area, px_per_mm: float) -> tuple[np.ndarray, tuple[int, int]]:
+    """The (2, 3) mm -> px map of a top view of ``area`` (x, y, width, height mm; machine y up,
+    so rows run away from the operator upwards) and its size (width, height) px."""
+    x0, y0, w, h = area
+    t = np.array([[px_per_mm, 0.0, -px_per_mm * x0], [0.0, -px_per_mm, px_per_mm * (y0 + h)]])
+    return t, (max(1, round(w * px_per_mm)), max(1, round(h * px_per_mm)))
+
+
+def as_plotted(plan: Plan, program: Program, px_per_mm: float = PX_PER_MM) -> np.ndarray:
+    """What ``program`` puts on paper, over the drawing's area in the image's orientation:
+    (H, W, 3) uint8 at ``px_per_mm`` (W, H: the image size times its mm/px times px_per_mm)."""
+    t, size = image_transform(plan.placement, px_per_mm)
+    marks = program_marks(program, plan.profile)
+    return render_marks(marks, size, t, px_per_mm, plan.profile.paper)
+
+
+def bed_preview(program: Program, profile: Profile, px_per_mm: float = PX_PER_MM) -> np.ndarray:
+    """What ``program`` puts on the profile's canvas, top view: (H, W, 3) uint8."""
+    t, size = bed_transform(profile.canvas, px_per_mm)
+    return render_marks(program_marks(program, profile), size, t, px_per_mm, profile.paper)
