@@ -216,11 +216,12 @@ def test_plot_a_document_and_log_the_job_in_its_event_log(tmp_path, capsys):
         store, buf.getvalue(), params={"max_side": 72}, cache_dir=tmp_path / "cache"
     )
     doc = created.document.doc_id
-    assert main(["plot", doc, "--store", url, "--profile", "pen-z", "--dry-run"]) == 0
+    plot = ["plot", doc, "--store", url, "--profile", "pen-z", "--drawing", "painting"]
+    assert main([*plot, "--dry-run"]) == 0
     assert "paths" in capsys.readouterr().out
     sim = simulator_for(load_profile("pen-z"))
     with PtyPlotter(sim, speed=SPEED) as pty:
-        code = main(["plot", doc, "--store", url, "--profile", "pen-z", "--port", pty.device_path])
+        code = main([*plot, "--port", pty.device_path])
     assert code == 0
     types = [e.type for e in store.read(doc)]
     assert types[0] == "document.created" and types[1] == "plot.started"

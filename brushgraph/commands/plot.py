@@ -83,65 +83,157 @@ def _offset(text: str | None):
     return (x, y)
 
 
-def _document_strokes(args):
-    """The stroke list of document ``args.input`` in the store: its State's painting."""
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp", ".gif")
+
+
+def _say(line: str) -> None:
+    print(f"  {line}", file=sys.stderr, flush=True)
+
+
+def _replay(args):
+    """The replayed document ``args.input`` (its Base and State)."""
     if not args.store:
         raise UserError(
-            f"{args.input}: not a .json stroke list; to plot a document give --store URL "
-            "(or set BRUSHGRAPH_DB)"
+            f"{args.input}: not a stroke list, SVG or image file; to plot a document give "
+            "--store URL (or set BRUSHGRAPH_DB)"
         )
-    from devices.strokes import parse_strokes  # noqa: PLC0415
-    from events.hub_exports import stroke_list  # noqa: PLC0415
     from events.replay import replay  # noqa: PLC0415
     from events.store import Store  # noqa: PLC0415
 
-    store = Store(args.store)
     try:
-        rep = replay(store, args.input)
+        rep = replay(Store(args.store), args.input)
     except (KeyError, BrushgraphError) as exc:
         raise UserError(f"document {args.input}: {exc}") from None
     args.doc = args.input
-    return parse_strokes(stroke_list(rep.base, rep.state).to_json())
+    return rep
+
+
+def _svg_size(text: str, name: str) -> tuple[float, float]:
+    """The width and height (px) of an SVG's root element."""
+    import re  # noqa: PLC0415
+
+    root = re.search(r"<svg\b[^>]*>", text)
+    sizes = [
+        re.search(rf'\b{key}="([0-9.]+)(?:px)?"', root.group(0)) if root else None
+        for key in ("width", "height")
+    ]
+    if not all(sizes):
+        raise UserError(f"{name}: not an SVG with a width and height in px (from vectorize)")
+    return float(sizes[0].group(1)), float(sizes[1].group(1))
+
+
+def _hardcopy_api(name: str):
+    try:
+        from engine import hardcopy  # noqa: PLC0415
+
+        return getattr(hardcopy, name)
+    except ImportError as exc:
+        raise UserError(f"{name} is not available in this installation: {exc}") from None
+
+
+def _input_strokes(args, profile: Profile):
+    """The stroke list to plot: a stroke list file as it is; an SVG from ``vectorize`` as pen
+    outlines; an image or a document drawn for the tool (``--drawing tool``) or as its
+    on-screen painting (``--drawing painting``)."""
+    from devices.hardcopy import mm_per_px, tool_drawing  # noqa: PLC0415
+    from devices.strokes import load_strokes, parse_strokes  # noqa: PLC0415
+
+    src = Path(args.input)
+    suffix = src.suffix.lower()
+    if suffix == ".json":
+        return load_strokes(src)
+    pen = profile.pens[0] if profile.kind == "pen" else None
+    if suffix == ".svg":
+        if pen is None:
+            raise UserError(f"{src.name}: an SVG drawing is plotted with a pen, not a brush")
+        try:
+            text = src.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UserError(f"{src}: cannot read the SVG ({exc})") from None
+        w, h = _svg_size(text, src.name)
+        outline = _hardcopy_api("outline_strokes_from_svg")
+        return outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.color)
+    if suffix in IMAGE_SUFFIXES or src.is_file():
+        from engine.image import load_image  # noqa: PLC0415
+
+        image = load_image(src, max_side=args.max_side)
+        if args.drawing == "painting":
+            from engine.painting import PaintConfig, paint  # noqa: PLC0415
+
+            _say(f"painting {src.name} for the screen")
+            return parse_strokes(paint(image, PaintConfig()).to_json())
+        _say(f"drawing {src.name} for the {profile.kind} of {profile.name}")
+        return tool_drawing(image, profile, plot_minutes=args.plot_minutes, scale=args.scale)
+    rep = _replay(args)
+    if args.drawing == "painting":
+        from events.hub_exports import stroke_list  # noqa: PLC0415
+
+        return parse_strokes(stroke_list(rep.base, rep.state).to_json())
+    image = rep.base.image
+    outlines = None
+    if pen is not None:
+        h, w = image.shape[:2]
+        outline = _hardcopy_api("outline_strokes")
+        scale = mm_per_px(w, h, profile, args.scale)
+        outlines = outline(rep.base, rep.state, scale, pen.width, pen.color)
+    _say(f"drawing document {args.input} for the {profile.kind} of {profile.name}")
+    return tool_drawing(
+        image, profile, outlines=outlines, plot_minutes=args.plot_minutes, scale=args.scale
+    )
+
+
+def _write_preview(copy, path: str) -> None:
+    from PIL import Image  # noqa: PLC0415
+
+    try:
+        Image.fromarray(copy.preview()).save(path)
+    except (OSError, ValueError) as exc:
+        raise UserError(f"cannot write the preview {path}: {exc}") from None
+    _say(f"wrote the as-plotted preview {path}")
 
 
 def cmd_plot(args) -> int:
     # planning and streaming imported here: ``profiles`` and ``simulate`` need neither
-    from devices.adapter import adapter_for
-    from devices.plan import build_plan
-    from devices.streamer import Controls, gcode_sha256
-    from devices.strokes import load_strokes
+    from devices.hardcopy import hard_copy
+    from devices.streamer import gcode_sha256
 
     profile = _profile(args.profile)
     src = Path(args.input)
     try:
-        strokes = load_strokes(src) if src.suffix.lower() == ".json" else _document_strokes(args)
-        plan = build_plan(
+        strokes = _input_strokes(args, profile)
+        _say(f"planning {len(strokes.strokes)} strokes for {profile.name}")
+        copy = hard_copy(
             strokes,
             profile,
+            notice=_say,
             scale=args.scale,
             offset=_offset(args.offset),
             time_budget=args.time_budget,
-            notice=lambda line: print(f"  {line}", file=sys.stderr, flush=True),
         )
     except BrushgraphError as exc:
         raise UserError(str(exc)) from None
-    adapter = adapter_for(profile)
-    program = adapter.emit(plan)
-    est = adapter.estimate(program)
+    plan, program, est = copy.plan, copy.program, copy.seconds
     st = plan.stats
+    changes = f", {st['pen_changes']} pen changes" if st.get("pen_changes") else ""
     summary = (
         f"{st['strokes']} strokes -> {st['paths']} paths, {st['segments']} segments, "
         f"{len(program.lines)} lines; drawn {st['drawn_mm'] / 1000:.2f} m, pen-up "
-        f"{st['travel_mm'] / 1000:.2f} m, {st['reloads']} reloads; estimated "
+        f"{st['travel_mm'] / 1000:.2f} m, {st['reloads']} reloads{changes}; estimated "
         f"{est / 60:.1f} min on {profile.name}"
     )
     if args.output:
         Path(args.output).write_text("\n".join(program.lines) + "\n", encoding="ascii")
+    if args.preview:
+        _write_preview(copy, args.preview)
     if args.dry_run or not args.port:
         print(summary)
         if not args.dry_run and not args.port:
             print("(no --port given: nothing sent)", file=sys.stderr)
         return 0
+    from devices.adapter import adapter_for  # noqa: PLC0415
+    from devices.streamer import Controls  # noqa: PLC0415
+
+    adapter = adapter_for(profile)
     print(summary, file=sys.stderr)
     log = _job_log(args, Path(args.output) if args.output else src)
     start_step = 0
@@ -258,14 +350,33 @@ def cmd_simulate(args) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "plot",
-        help="plot a stroke list on a GRBL pen or brush plotter",
-        description="Plan, check and stream a stroke list to a plotter.",
+        help="plot an image, drawing or stroke list on a GRBL pen or brush plotter",
+        description="Draw for the machine's tool, plan, check, preview and stream to a plotter.",
     )
-    p.add_argument("input", help="stroke list JSON (brushgraph-strokes), or a document id")
+    p.add_argument(
+        "input",
+        help="an image, a stroke list JSON (brushgraph-strokes), an SVG from vectorize, or a "
+        "document id",
+    )
     p.add_argument("--profile", required=True, help="machine profile name or .toml path")
     p.add_argument("--port", help="serial port: /dev/ttyUSB0, socket://host:port, a pty")
     p.add_argument("--dry-run", action="store_true", help="print the plan; send nothing")
     p.add_argument("-o", "--output", help="write the G-code here")
+    p.add_argument("--preview", metavar="OUT.png", help="write what the machine would plot")
+    p.add_argument(
+        "--drawing",
+        choices=("tool", "painting"),
+        default="tool",
+        help="for an image or document: draw for the tool (brush: paint in the wells' "
+        "colours; pen: hatching plus outlines; default) or plot the on-screen painting",
+    )
+    p.add_argument(
+        "--plot-minutes",
+        type=float,
+        default=60.0,
+        help="plot time a brush painting is budgeted for (default 60)",
+    )
+    p.add_argument("--max-side", type=int, default=1024, help="working size of an image input (px)")
     p.add_argument(
         "--mode",
         choices=("count", "send-response"),
