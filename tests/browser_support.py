@@ -4,6 +4,7 @@ against a real hub on 127.0.0.1. Screenshots go to tests/artifacts/."""
 from __future__ import annotations
 
 import json
+import os
 import urllib.request
 from pathlib import Path
 
@@ -26,7 +27,11 @@ TIMEOUT = 20_000
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    with ServerThread(tmp_path_factory.mktemp("browser") / "hub.db") as s:
+    """A hub serving clients/web, or the client in ``$BRUSHGRAPH_WEB_DIR`` (to check that a
+    test fails on an older client: ``git archive REV clients/web | tar -x -C DIR``)."""
+    web = os.environ.get("BRUSHGRAPH_WEB_DIR")
+    kwargs = {"static_dir": web} if web else {}
+    with ServerThread(tmp_path_factory.mktemp("browser") / "hub.db", **kwargs) as s:
         yield s
 
 

@@ -3,6 +3,8 @@ real hub on loopback; each test is named after the defect it covers."""
 
 from __future__ import annotations
 
+import uuid
+
 import pytest
 from browser_support import (
     TIMEOUT,
@@ -10,6 +12,7 @@ from browser_support import (
     browser,
     create_document,
     open_document,
+    open_page,
     server,
     shot,
     wait_seq,
@@ -53,5 +56,40 @@ def test_3_history_slider_drag_to_right_end_returns_to_live(server, browser):
     # The next edit is accepted.
     add_lambda_events(page, [0.25])
     assert server.store.event_count(doc["doc_id"]) == head + 1
+    assert errors == []
+    page.context.close()
+
+
+def test_6_share_link_pasted_on_start_page_opens_it(server, browser):
+    doc = create_document(server)
+    page, errors = open_page(browser, server.url + "/")
+    page.wait_for_selector("#start:not([hidden])")
+    # Pasting a link into the address bar of this tab changes only the part after '#'.
+    page.goto(f"{server.url}/#doc={doc['doc_id']}&token={doc['edit_token']}")
+    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    assert "token" not in page.url
+    assert page.is_enabled("button.brush[data-brush='split.stroke']")
+    assert errors == []
+    page.context.close()
+
+
+@pytest.mark.parametrize(
+    ("link", "says"),
+    [
+        (f"#doc={uuid.UUID(int=7)}&token=not-a-real-token", "Unknown document"),
+        ("#doc=nonsense&token=abc", "does not name a document"),
+        ("#doc={doc}&token=wrong-token", "key does not open"),
+    ],
+    ids=["unknown-document", "malformed-link", "wrong-token"],
+)
+def test_6_bad_or_unknown_link_says_so_and_offers_the_way_back(server, browser, link, says):
+    doc = create_document(server)
+    page, errors = open_page(browser, f"{server.url}/{link.format(doc=doc['doc_id'])}")
+    page.wait_for_selector(f"#problem:has-text('{says}')", timeout=TIMEOUT)
+    assert page.is_hidden("#editor")  # no empty editor with live controls
+    shot(page, f"6-bad-link-{says.split()[0].lower()}")
+    page.click("#problem-back")
+    page.wait_for_selector("#start:not([hidden])", timeout=TIMEOUT)
+    assert page.is_visible("#create")
     assert errors == []
     page.context.close()

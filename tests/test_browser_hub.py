@@ -77,7 +77,7 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
     shot(page, "4-merge")
 
     # A second person opens the edit share link in another browser context.
-    tokens = json.loads(page.evaluate(f"sessionStorage.getItem('bg:{doc_id}')"))
+    tokens = json.loads(page.evaluate("localStorage.getItem('bg:documents')"))[doc_id]
     page2, errors2 = open_page(
         browser, f"{server.url}/#doc={doc_id}&token={tokens['edit']}&name=bob"
     )

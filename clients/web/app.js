@@ -2,6 +2,7 @@
 // Protocol: docs/protocol.md. Event payloads are checked against the server's exported schema.
 
 import { Channel } from "./connection.js";
+import { forgetDocument, getDocument, isDocId, saveDocument } from "./documents.js";
 import { BaseGeometry, Mirror } from "./model.js";
 import { EventSchema } from "./schema.js";
 import { View } from "./view.js";
@@ -83,23 +84,47 @@ function readHash() {
   return { doc: h.get("doc"), token: h.get("token"), name: h.get("name") };
 }
 
-function saveTokens(docId, tokens) {
-  const key = `bg:${docId}`;
-  const old = JSON.parse(sessionStorage.getItem(key) || "{}");
-  sessionStorage.setItem(key, JSON.stringify({ ...old, ...tokens }));
-}
-
 async function main() {
   app.schema = await EventSchema.load();
+  // A link pasted into this tab changes only the part after #: open what it names.
+  window.addEventListener("hashchange", () => location.reload());
   const { doc, token, name } = readHash();
   if (name) localStorage.setItem("bg:name", name);
-  if (doc && token) {
-    saveTokens(doc, { token });
+  if (!doc) {
+    $("create-form").addEventListener("submit", createDocument);
+    return;
+  }
+  if (!isDocId(doc)) {
+    return showProblem(
+      "This link does not name a document",
+      "A brushgraph link looks like …/#doc=<document id>&token=<token>. Ask for the link again.",
+    );
+  }
+  if (token) {
+    saveDocument(doc, { token, opened: Date.now() });
     history.replaceState(null, "", `#doc=${doc}`); // the token leaves the address bar
   }
-  const stored = doc ? JSON.parse(sessionStorage.getItem(`bg:${doc}`) || "{}") : {};
-  if (doc && stored.token) return openDocument(doc, stored);
-  $("create-form").addEventListener("submit", createDocument);
+  const stored = getDocument(doc);
+  if (!stored.token) {
+    return showProblem(
+      "This browser has no key for this document",
+      "Open the full share link (it ends in &token=…) once in this browser, then this address works too.",
+    );
+  }
+  openDocument(doc, stored);
+}
+
+// An unknown document or an unusable link: say so, and no editor at all.
+function showProblem(title, text) {
+  $("start").hidden = true;
+  $("editor").hidden = true;
+  $("timeline-bar").hidden = true;
+  $("problem").hidden = false;
+  $("problem-title").textContent = title;
+  $("problem-text").textContent = text;
+  document.title = "brushgraph: link not opened";
+  document.body.dataset.problem = title;
+  if (app.channel) app.channel.close();
 }
 
 async function createDocument(e) {
@@ -118,7 +143,7 @@ async function createDocument(e) {
     const d = await r.json();
     if (!r.ok) throw new Error(d.message || d.error);
     const tokens = { token: d.edit_token, edit: d.edit_token, view: d.view_token };
-    saveTokens(d.doc_id, tokens);
+    saveDocument(d.doc_id, { ...tokens, title: d.title, opened: Date.now() });
     history.replaceState(null, "", `#doc=${d.doc_id}`);
     openDocument(d.doc_id, tokens);
   } catch (err) {
@@ -135,6 +160,7 @@ function openDocument(docId, tokens) {
   $("editor").hidden = false;
   $("timeline-bar").hidden = false;
   app.view = new View($("view"), $("minimap"));
+  setEditable();
   wireUi();
   const name = localStorage.getItem("bg:name") || `guest-${Math.random().toString(36).slice(2, 6)}`;
   app.channel = new Channel({
@@ -145,6 +171,22 @@ function openDocument(docId, tokens) {
     onStatus: (s) => {
       $("status").textContent = s;
       document.body.dataset.status = s;
+    },
+    onRefused: (code, reason) => {
+      if (code === 4409) {
+        return showProblem("This document cannot be opened here", reason || "its log does not replay on this server");
+      }
+      if (code === 4404) {
+        forgetDocument(docId);
+        return showProblem(
+          "Unknown document",
+          "This server has no document with that id: it may live on another server, or the link was cut short.",
+        );
+      }
+      showProblem(
+        "This link's key does not open the document",
+        "The token in the link is not valid for this document. Ask for a fresh share link.",
+      );
     },
   });
   app.channel.open();
@@ -355,7 +397,92 @@ function refresh() {
 
 function draw() {
   app.view.setVisible(app.shown, app.shown.visible);
+  if (app.view.mode === "result") refreshResult();
+  if (app.view.mode === "plotted") refreshPlotted();
   expose();
+}
+
+// -- the Result and As-plotted views: the server's own renderings of the shown seq ----------
+
+const VIEW_MODES = ["outlines", "result", "plotted"];
+
+function setViewMode(mode) {
+  app.view.mode = mode;
+  for (const b of document.querySelectorAll("button.viewmode")) {
+    b.setAttribute("aria-pressed", String(b.dataset.view === mode));
+  }
+  $("plot-profile").hidden = mode !== "plotted";
+  $("view-note").textContent = "";
+  document.body.dataset.view = mode;
+  app.view.dirty = true;
+  draw();
+}
+
+// Fetch a rendering of the shown seq; `show(blob, response)` is called only if it is still
+// the one wanted when it arrives.
+async function fetchRendering(path, key, slot) {
+  if (app[slot] === key) return null;
+  app[slot] = key;
+  $("view-note").textContent = "updating…";
+  try {
+    const r = await fetch(path, { headers: { Authorization: `Bearer ${app.token}` } });
+    if (app[slot] !== key) return null;
+    if (!r.ok) {
+      let message = `HTTP ${r.status}`;
+      try {
+        message = (await r.json()).message;
+      } catch {}
+      $("view-note").textContent = `not available: ${message}`;
+      return null;
+    }
+    const blob = await r.blob();
+    const img = new Image();
+    img.src = URL.createObjectURL(blob);
+    await img.decode();
+    if (app[slot] !== key) return null;
+    $("view-note").textContent = "";
+    return { img, r };
+  } catch (err) {
+    if (app[slot] === key) $("view-note").textContent = `not available: ${err.message}`;
+    app[slot] = null;
+    return null;
+  }
+}
+
+async function refreshResult() {
+  const seq = app.shown.seq;
+  const got = await fetchRendering(`/api/documents/${app.docId}/svg?seq=${seq}`, seq, "resultSeq");
+  if (!got) return;
+  if (app.view.result) URL.revokeObjectURL(app.view.result.src);
+  app.view.result = got.img;
+  app.view.dirty = true;
+  document.body.dataset.resultSeq = String(seq);
+}
+
+async function refreshPlotted() {
+  const seq = app.shown.seq;
+  const profile = $("plot-profile").value;
+  const key = `${seq}:${profile}`;
+  const q = new URLSearchParams({ profile, seq: String(seq) });
+  const got = await fetchRendering(`/api/documents/${app.docId}/preview.png?${q}`, key, "plottedKey");
+  if (!got) return;
+  if (app.view.plotted) URL.revokeObjectURL(app.view.plotted.src);
+  app.view.plotted = got.img;
+  app.view.dirty = true;
+  $("view-note").textContent = plotSummary(got.r.headers);
+  document.body.dataset.plottedSeq = String(seq);
+}
+
+// The estimates the preview's response carries (docs/protocol.md), in words.
+function plotSummary(h) {
+  const parts = [];
+  const t = Number(h.get("X-Estimated-Seconds"));
+  if (t) parts.push(`about ${t >= 90 ? `${Math.round(t / 60)} min` : `${Math.round(t)} s`}`);
+  const len = Number(h.get("X-Drawn-Length-Mm"));
+  if (len) parts.push(`${(len / 1000).toFixed(1)} m drawn`);
+  const reloads = h.get("X-Reloads");
+  if (reloads !== null) parts.push(`${reloads} reload${reloads === "1" ? "" : "s"}`);
+  return parts.join(" · ");
 }
 
 function sendEvent(type, payload) {
@@ -375,6 +502,11 @@ function sendEvent(type, payload) {
 function setEditable() {
   const on = app.access === "edit" && app.mode === "live";
   for (const el of document.querySelectorAll("#tools button.brush, #lambda")) el.disabled = !on;
+  // Until the hub has welcomed us nothing in the tools can work.
+  for (const el of document.querySelectorAll("#tools button, #tools input")) {
+    if (!app.access) el.disabled = true;
+    else if (!el.matches("button.brush, #lambda, #next-stray, #undo, #redo")) el.disabled = false;
+  }
 }
 
 app.sendEvent = sendEvent;
@@ -444,6 +576,7 @@ function wireUi() {
       return;
     }
     if (e.button !== 0 || !app.base) return;
+    if (view.mode === "plotted") return toast("Switch to Outlines or Result to edit", "warn");
     if (app.access !== "edit") return toast("This link is view-only", "warn");
     if (app.mode !== "live") return toast("Go back to live to edit", "warn");
     const [x, y] = view.toImage(e.clientX, e.clientY);
@@ -527,6 +660,7 @@ function wireUi() {
     if (k === "+" || k === "=") return view.zoomAt(innerWidth / 2, innerHeight / 2, 1.25);
     if (k === "-") return view.zoomAt(innerWidth / 2, innerHeight / 2, 0.8);
     if (k === "n") return nextStray();
+    if (k === "v") return setViewMode(VIEW_MODES[(VIEW_MODES.indexOf(app.view.mode) + 1) % 3]);
   });
   window.addEventListener("keyup", (e) => {
     if (e.key === " ") spaceDown = false;
@@ -535,6 +669,10 @@ function wireUi() {
   for (const b of document.querySelectorAll("button.brush")) {
     b.addEventListener("click", () => selectBrush(b.dataset.brush));
   }
+  for (const b of document.querySelectorAll("button.viewmode")) {
+    b.addEventListener("click", () => setViewMode(b.dataset.view));
+  }
+  $("plot-profile").addEventListener("change", () => draw());
   $("radius").addEventListener("input", (e) => setRadius(Number(e.target.value)));
   $("undo").addEventListener("click", () => sendEvent("undo", {}));
   $("redo").addEventListener("click", () => sendEvent("redo", {}));

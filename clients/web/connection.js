@@ -3,13 +3,14 @@
 // the hub sends exactly what was missed; the base geometry is kept and announced as have_base.
 
 export class Channel {
-  constructor({ docId, token, name, colour, onMessage, onStatus }) {
+  constructor({ docId, token, name, colour, onMessage, onStatus, onRefused }) {
     this.docId = docId;
     this.token = token;
     this.name = name;
     this.colour = colour;
     this.onMessage = onMessage;
     this.onStatus = onStatus || (() => {});
+    this.onRefused = onRefused || (() => {});
     this.lastSeq = null; // set by the app as it applies events
     this.baseId = null;
     this.ws = null;
@@ -43,8 +44,10 @@ export class Channel {
     };
     ws.onclose = (e) => {
       if (this.ws !== ws) return;
-      if (e.code === 4401 || e.code === 4404 || this.closedForGood) {
-        this.onStatus(e.code === 4404 ? "no such document" : e.code === 4401 ? "refused" : "closed");
+      const refused = e.code === 4401 || e.code === 4404 || e.code === 4409;
+      if (refused || this.closedForGood) {
+        this.onStatus(refused ? "refused" : "closed");
+        if (refused) this.onRefused(e.code, e.reason);
         return;
       }
       this.onStatus("reconnecting");

@@ -19,7 +19,45 @@ export class BaseGeometry {
     this.points = new Uint16Array(b64bytes(msg.points).buffer);
     this.offsets = new Int32Array(b64bytes(msg.offsets).buffer);
     this.strength = new Float32Array(b64bytes(msg.strength).buffer);
+    this.curves = curvePoints(this.points, this.offsets);
   }
+}
+
+// The fitting polyline of each edge, as the SVG export builds it: the midpoints of its crack
+// steps with its two ends kept exact (edge k: offsets[k] + k .. offsets[k+1] + k). Drawn as a
+// quadratic B-spline through them, a staircase becomes the slope it stands for.
+export function curvePoints(points, offsets) {
+  const n = offsets.length - 1;
+  const out = new Float32Array(2 * (offsets[n] + n));
+  for (let k = 0; k < n; k++) {
+    const a = offsets[k];
+    const b = offsets[k + 1];
+    let o = 2 * (a + k);
+    out[o++] = points[2 * a];
+    out[o++] = points[2 * a + 1];
+    for (let i = a; i < b - 1; i++) {
+      out[o++] = (points[2 * i] + points[2 * i + 2]) / 2;
+      out[o++] = (points[2 * i + 1] + points[2 * i + 3]) / 2;
+    }
+    out[o++] = points[2 * (b - 1)];
+    out[o++] = points[2 * (b - 1) + 1];
+  }
+  return out;
+}
+
+// Append the curve through q[a .. b) (flat x, y pairs) to `path`.
+function curveTo(path, q, a, b) {
+  path.moveTo(q[2 * a], q[2 * a + 1]);
+  if (b - a <= 2) {
+    path.lineTo(q[2 * b - 2], q[2 * b - 1]);
+    return;
+  }
+  for (let i = a + 1; i < b - 2; i++) {
+    const x = q[2 * i];
+    const y = q[2 * i + 1];
+    path.quadraticCurveTo(x, y, (x + q[2 * i + 2]) / 2, (y + q[2 * i + 3]) / 2);
+  }
+  path.quadraticCurveTo(q[2 * b - 4], q[2 * b - 3], q[2 * b - 2], q[2 * b - 1]);
 }
 
 // The State after `seq`: lambda, visible (Uint8Array 0/1 per edge), forced marks, geometry.
@@ -111,35 +149,33 @@ function decodeAdded(a) {
     points: new Uint16Array(b64bytes(a.points).buffer),
     offsets: new Int32Array(b64bytes(a.offsets).buffer),
     strength: new Float32Array(b64bytes(a.strength).buffer),
+    get curves() {
+      // Computed when first drawn: most states never have added edges drawn at all.
+      const value = curvePoints(this.points, this.offsets);
+      Object.defineProperty(this, "curves", { value });
+      return value;
+    },
   };
 }
 
-// A Path2D of the edges whose flag is set (or of the ids in `only`), in image pixel units;
-// `mirror` gives the geometry overrides and the edges Freehand added.
+// A Path2D of the edges whose flag is set (or of the ids in `only`), in image pixel units, as
+// fitted curves (smoothing overrides as they are); `mirror` gives the overrides and the edges
+// Freehand added.
 export function edgesPath(base, flags, mirror, only = null) {
   const path = new Path2D();
   const geometry = mirror && mirror.geometry;
   const added = mirror && mirror.added;
   const add = (k) => {
-    const g = geometry && geometry.get(k);
+    const g = geometry && geometry.size && geometry.get(k);
     if (g) {
       path.moveTo(g[0], g[1]);
       for (let i = 2; i < g.length; i += 2) path.lineTo(g[i], g[i + 1]);
       return;
     }
-    let points = base.points;
-    let offsets = base.offsets;
-    let j = k;
-    if (k >= base.nEdges) {
-      if (!added || k - added.first >= added.n) return;
-      points = added.points;
-      offsets = added.offsets;
-      j = k - added.first;
-    }
-    const a = offsets[j];
-    const b = offsets[j + 1];
-    path.moveTo(points[2 * a], points[2 * a + 1]);
-    for (let i = a + 1; i < b; i++) path.lineTo(points[2 * i], points[2 * i + 1]);
+    if (k < base.nEdges) return curveTo(path, base.curves, base.offsets[k] + k, base.offsets[k + 1] + k + 1);
+    const j = k - (added ? added.first : 0);
+    if (!added || j >= added.n) return;
+    curveTo(path, added.curves, added.offsets[j] + j, added.offsets[j + 1] + j + 1);
   };
   if (only) {
     for (const k of only) add(k);

@@ -1,6 +1,8 @@
-// Drawing: the faded image under the visible edges, crisp at any zoom (lines are a constant
-// width in screen pixels), pan and zoom, brush trails, flashes of what an edit changed, other
-// people's cursors, and a minimap of the whole drawing with the viewport on it.
+// Drawing, in one of three views: "outlines" (the faded photo under the visible edges, drawn as
+// fitted curves a constant width in screen pixels), "result" (the server's SVG export itself,
+// so what is shown is what is exported) and "plotted" (the server's as-plotted preview). Pan and
+// zoom, brush trails, flashes of what an edit changed, other people's cursors, and a minimap of
+// the whole drawing with the viewport on it.
 
 import { edgesPath } from "./model.js";
 
@@ -13,6 +15,9 @@ export class View {
     this.base = null;
     this.image = null;
     this.opacity = 0.35;
+    this.mode = "outlines";
+    this.result = null; // an <img> of the SVG export of what is shown
+    this.plotted = null; // an <img> of the as-plotted preview
     this.zoom = 1;
     this.panX = 0;
     this.panY = 0;
@@ -129,16 +134,21 @@ export class View {
     ctx.setTransform(z, 0, 0, z, this.panX * dpr, this.panY * dpr);
     ctx.fillStyle = "#ffffff";
     ctx.fillRect(0, 0, this.base.width, this.base.height);
-    if (this.image && this.opacity > 0) {
+    if (this.mode === "plotted") return this.drawPlotted();
+    const outlines = this.mode === "outlines" || !this.result;
+    if (outlines && this.image && this.opacity > 0) {
       ctx.globalAlpha = this.opacity;
-      ctx.imageSmoothingEnabled = this.zoom < 2;
+      // Smooth up to 4x (a photo, not a grid); beyond, the pixels are what one zoomed in to see.
+      ctx.imageSmoothingEnabled = this.zoom < 4;
+      ctx.imageSmoothingQuality = "high";
       ctx.drawImage(this.image, 0, 0, this.base.width, this.base.height);
       ctx.globalAlpha = 1;
     }
+    if (!outlines) ctx.drawImage(this.result, 0, 0, this.base.width, this.base.height);
     const px = 1 / this.zoom; // one CSS pixel in image units
     ctx.lineJoin = "round";
     ctx.lineCap = "round";
-    if (this.path) {
+    if (this.path && outlines) {
       ctx.strokeStyle = "#1b1f3b";
       ctx.lineWidth = 1.3 * px;
       ctx.stroke(this.path);
@@ -180,15 +190,56 @@ export class View {
       ctx.arc(this.pointer.x, this.pointer.y, this.pointer.radius, 0, 2 * Math.PI);
       ctx.stroke();
     }
-    ctx.font = `${12 * px}px sans-serif`;
+    this.drawCursors(px);
+    this.drawMinimap();
+  }
+
+  // Other people's pointers with a name tag, kept inside the canvas.
+  drawCursors(px) {
+    const { ctx } = this;
+    const r = this.canvas.getBoundingClientRect();
+    ctx.font = `600 ${12 * px}px system-ui, sans-serif`;
+    ctx.textBaseline = "middle";
     for (const c of this.cursors.values()) {
       ctx.fillStyle = c.colour;
       ctx.beginPath();
       ctx.arc(c.x, c.y, 4 * px, 0, 2 * Math.PI);
       ctx.fill();
-      ctx.fillText(c.name, c.x + 6 * px, c.y - 6 * px);
+      const w = ctx.measureText(c.name).width + 10 * px;
+      const h = 18 * px;
+      // The tag sits up-right of the pointer, flipped to the other side near an edge.
+      const left = (r.width - this.panX) / this.zoom - w - 2 * px;
+      const top = -this.panY / this.zoom + 2 * px;
+      let x = c.x + 8 * px;
+      if (x > left) x = c.x - 8 * px - w;
+      let y = c.y - 8 * px - h;
+      if (y < top) y = c.y + 8 * px;
+      ctx.beginPath();
+      ctx.roundRect(x, y, w, h, 4 * px);
+      ctx.fill();
+      ctx.fillStyle = "#fff";
+      ctx.fillText(c.name, x + 5 * px, y + h / 2);
     }
-    this.drawMinimap();
+    ctx.textBaseline = "alphabetic";
+  }
+
+  // The as-plotted preview fit to the stage (paper, not image, coordinates: no pan or zoom).
+  drawPlotted() {
+    const { ctx, canvas } = this;
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.fillStyle = "#e9e7e1";
+    ctx.fillRect(0, 0, canvas.width, canvas.height);
+    const img = this.plotted;
+    if (!img) return;
+    const s = Math.min(canvas.width / img.naturalWidth, canvas.height / img.naturalHeight) * 0.94;
+    const w = img.naturalWidth * s;
+    const h = img.naturalHeight * s;
+    ctx.imageSmoothingEnabled = true;
+    ctx.imageSmoothingQuality = "high";
+    ctx.shadowColor = "rgba(0,0,0,.18)";
+    ctx.shadowBlur = 12;
+    ctx.drawImage(img, (canvas.width - w) / 2, (canvas.height - h) / 2, w, h);
+    ctx.shadowBlur = 0;
   }
 
   drawMinimap() {
