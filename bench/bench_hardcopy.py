@@ -1,0 +1,299 @@
+"""Benchmark of the hard copy: what the machine puts on paper against the photo.
+
+Run: ``.venv/bin/python -m bench.bench_hardcopy [--images coffee,chelsea] [--profiles brush-z]
+[--no-references]``
+
+For skimage coffee, chelsea, astronaut and the 20 images of ``../shared/data/bsds500-val``
+(skipped with a note when missing), and for brush-z (its 7 wells) and pen-z (one 0.5 mm black
+pen): the image is drawn for the tool (``devices.hardcopy.tool_drawing``), planned, emitted as
+G-code and rendered as plotted at 4 px/mm (``devices.preview``), and compared with the photo
+resized to the same canvas size, both blurred by a Gaussian of sigma = 1 mm (the copy seen
+from about a metre): SSIM and PSNR in colour for brushes, of luminance for pens. The same G-code
+is also drawn by an independent plain renderer (``bench.hardcopy_plain``, PIL lines with round
+caps, reading the G-code text) and scored, so the preview cannot flatter itself.
+
+References in the same run: ``painting`` (today's mapping: the on-screen painting plotted with
+each stroke in its nearest well / the pen), ``nearest`` (every pixel in its nearest well colour),
+``dither`` (Floyd-Steinberg to the wells and the paper, PIL), ``hatched`` (PyPI ``hatched``
+0.2.0 at 0.8 mm pitch, run in its own venv, ``$HATCHED_PYTHON`` or /tmp/hatched-venv, through
+a subprocess; skipped with a note when absent), ``paper`` (blank paper). Columns: drawn length
+and pen-up travel (m), estimated plot time (min), planning time (s: drawing + plan + G-code).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import skimage.data
+from PIL import Image
+from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+
+from bench.hardcopy_plain import render_gcode
+from devices.geometry import fit_placement
+from devices.hardcopy import hard_copy, tool_drawing
+from devices.profiles import load_profile
+from devices.strokes import Stroke, StrokeList
+from engine.image import load_image, resize_to_max_side
+
+PX_PER_MM = 4.0
+SIGMA_MM = 1.0
+BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
+HATCHED_PYTHON = os.environ.get("HATCHED_PYTHON", "/tmp/hatched-venv/bin/python")
+HATCHED_PITCH_MM = 0.8
+LUMA = np.array([0.2125, 0.7154, 0.0721])
+
+
+def images(names: list[str] | None) -> dict[str, np.ndarray]:
+    out = {}
+    for name in ("coffee", "chelsea", "astronaut"):
+        out[name] = resize_to_max_side(getattr(skimage.data, name)(), 1024)
+    if BSDS.is_dir():
+        for p in sorted(BSDS.glob("*.jpg")):
+            out[p.stem] = load_image(p)
+    else:
+        print(f"note: {BSDS} is missing: the BSDS500 images are skipped", file=sys.stderr)
+    if names:
+        missing = [n for n in names if n not in out]
+        if missing:
+            print(f"note: no image named {', '.join(missing)}", file=sys.stderr)
+        out = {n: out[n] for n in names if n in out}
+    return out
+
+
+def seen(img: np.ndarray, luminance: bool) -> np.ndarray:
+    """The picture seen from a metre: float, blurred sigma = 1 mm (luminance if asked)."""
+    f = img.astype(np.float64)
+    if luminance:
+        f = f @ LUMA
+    s = SIGMA_MM * PX_PER_MM
+    return cv2.GaussianBlur(f, (0, 0), s)
+
+
+def score(copy: np.ndarray, photo_seen: np.ndarray, luminance: bool) -> tuple[float, float]:
+    c = seen(copy, luminance)
+    kw = {} if luminance else {"channel_axis": 2}
+    ssim = structural_similarity(photo_seen, c, data_range=255.0, **kw)
+    return float(ssim), float(peak_signal_noise_ratio(photo_seen, c, data_range=255.0))
+
+
+def photo_at(img: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    interp = cv2.INTER_AREA if size[0] < img.shape[1] else cv2.INTER_CUBIC
+    return cv2.resize(img, size, interpolation=interp)
+
+
+def plotted(strokes: StrokeList, profile) -> dict:
+    """Plan, emit, preview and plain-render ``strokes``; figures of the plan."""
+    t = time.perf_counter()
+    copy = hard_copy(strokes, profile)
+    plan_s = time.perf_counter() - t
+    preview = copy.preview(PX_PER_MM)
+    plain = render_gcode(copy.program.lines, profile, copy.plan.placement, PX_PER_MM)
+    st = copy.plan.stats
+    return {
+        "preview": preview,
+        "plain": plain,
+        "drawn_m": st["drawn_mm"] / 1000,
+        "travel_m": st["travel_mm"] / 1000,
+        "reloads": st["reloads"],
+        "minutes": copy.seconds / 60,
+        "plan_s": plan_s,
+        "lines": len(copy.program.lines),
+    }
+
+
+def nearest_well(img: np.ndarray, wells: np.ndarray) -> np.ndarray:
+    d = ((img[:, :, None, :].astype(np.float64) - wells[None, None]) ** 2).sum(axis=3)
+    return wells[np.argmin(d, axis=2)].astype(np.uint8)
+
+
+def dither(img: np.ndarray, palette: np.ndarray) -> np.ndarray:
+    pal = Image.new("P", (1, 1))
+    flat = palette.astype(np.uint8).ravel().tolist()
+    pal.putpalette(flat + flat[:3] * (256 - len(palette)))
+    q = Image.fromarray(img).quantize(palette=pal, dither=Image.Dither.FLOYDSTEINBERG)
+    return np.asarray(q.convert("RGB"))
+
+
+def hatched_strokes(img: np.ndarray, mm_per_px: float, pen_width_px: float) -> StrokeList | None:
+    """``hatched``'s lines for ``img`` at 0.8 mm pitch, as a stroke list, or None if absent."""
+    if not Path(HATCHED_PYTHON).exists():
+        return None
+    script = (
+        "import json, sys, hatched\n"
+        "m = hatched.hatch(sys.argv[1], hatch_pitch=float(sys.argv[2]), show_plot=False,"
+        " save_svg=False)\n"
+        "print(json.dumps([list(g.coords) for g in m.geoms]))\n"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "in.png"
+        Image.fromarray(img).save(path)
+        r = subprocess.run(
+            [HATCHED_PYTHON, "-c", script, str(path), str(HATCHED_PITCH_MM / mm_per_px)],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "MPLBACKEND": "Agg"},
+        )
+    if r.returncode:
+        print(f"note: hatched failed: {r.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
+        return None
+    h, w = img.shape[:2]
+    strokes = []
+    for coords in json.loads(r.stdout):
+        p = np.clip(np.array(coords, float).reshape(-1, 2), 0, [w, h])
+        if len(p) >= 2:
+            strokes.append(Stroke.make(p, np.full(len(p), pen_width_px), (0, 0, 0)))
+    return StrokeList(w, h, (255, 255, 255), tuple(strokes))
+
+
+def run_image(name: str, img: np.ndarray, profile, references: bool) -> list[dict]:
+    brush = profile.kind == "brush"
+    lum = not brush
+    h, w = img.shape[:2]
+    placement = fit_placement(w, h, profile)
+    k = placement.scale * PX_PER_MM
+    size = (max(1, round(w * k)), max(1, round(h * k)))
+    photo = photo_at(img, size)
+    target = seen(photo, lum)
+    rows = []
+
+    def add(method: str, figures: dict | None, picture: np.ndarray | None = None):
+        row = {"image": name, "profile": profile.name, "method": method}
+        if figures is not None:
+            row["ssim"], row["psnr"] = score(figures["preview"], target, lum)
+            row["plain_ssim"], row["plain_psnr"] = score(figures["plain"], target, lum)
+            for key in ("drawn_m", "travel_m", "reloads", "minutes", "plan_s"):
+                row[key] = figures[key]
+        else:
+            row["ssim"], row["psnr"] = score(picture, target, lum)
+        rows.append(row)
+        return row
+
+    t = time.perf_counter()
+    strokes = tool_drawing(img, profile)
+    draw_s = time.perf_counter() - t
+    fig = plotted(strokes, profile)
+    fig["plan_s"] += draw_s
+    add("palette" if brush else "hatch", fig)
+    if not references:
+        return rows
+    from engine.painting import PaintConfig, paint  # noqa: PLC0415
+
+    add("painting", plotted(paint(img, PaintConfig()), profile))
+    if brush:
+        wells = np.array([wl.color for wl in profile.wells], np.float64)
+        add("nearest", None, nearest_well(photo, wells))
+        add("dither", None, dither(photo, np.vstack([wells, [profile.paper]])))
+    else:
+        pen_px = profile.pens[0].width / placement.scale
+        hs = hatched_strokes(img, placement.scale, pen_px)
+        if hs is None:
+            print("note: hatched is not installed (see the module docstring)", file=sys.stderr)
+        else:
+            add("hatched", plotted(hs, profile))
+    add("paper", None, np.full_like(photo, 255))
+    return rows
+
+
+COLUMNS = [
+    ("image", "{}"),
+    ("profile", "{}"),
+    ("method", "{}"),
+    ("ssim", "{:.3f}"),
+    ("psnr", "{:.1f}"),
+    ("plain_ssim", "{:.3f}"),
+    ("plain_psnr", "{:.1f}"),
+    ("drawn_m", "{:.1f}"),
+    ("travel_m", "{:.1f}"),
+    ("reloads", "{}"),
+    ("minutes", "{:.1f}"),
+    ("plan_s", "{:.1f}"),
+]
+
+
+def table(rows: list[dict]) -> str:
+    head = "| " + " | ".join(c for c, _ in COLUMNS) + " |"
+    out = [head, "|" + "---|" * len(COLUMNS)]
+    for r in rows:
+        cells = [f.format(r[c]) if c in r else "" for c, f in COLUMNS]
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def summary(rows: list[dict]) -> str:
+    out = []
+    for prof, method, ssim_t, psnr_t in (
+        ("brush-z", "palette", 0.85, 22),
+        ("pen-z", "hatch", 0.75, 16),
+    ):
+        mine = [r for r in rows if r["profile"] == prof and r["method"] == method]
+        if not mine:
+            continue
+        ok = [r for r in mine if r["ssim"] >= ssim_t and r["psnr"] >= psnr_t and r["minutes"] <= 60]
+        worst = min(mine, key=lambda r: r["ssim"])
+        out.append(
+            f"{prof} {method}: {len(ok)}/{len(mine)} images meet SSIM >= {ssim_t}, PSNR >= "
+            f"{psnr_t} dB, <= 60 min; median SSIM {np.median([r['ssim'] for r in mine]):.3f}, "
+            f"PSNR {np.median([r['psnr'] for r in mine]):.1f} dB, worst {worst['image']} "
+            f"{worst['ssim']:.3f}; plan <= {max(r['plan_s'] for r in mine):.1f} s, "
+            f"<= {max(r['minutes'] for r in mine):.0f} min"
+        )
+        if prof == "pen-z":
+            refs = {
+                r["image"]: r for r in rows if r["profile"] == prof and r["method"] == "hatched"
+            }
+            ahead = [
+                r
+                for r in mine
+                if r["image"] in refs
+                and r["ssim"] > refs[r["image"]]["ssim"]
+                and r["psnr"] > refs[r["image"]]["psnr"]
+                and r["drawn_m"] <= refs[r["image"]]["drawn_m"]
+            ]
+            if refs:
+                out.append(
+                    f"pen-z hatch ahead of hatched on both scores at no more drawn length: "
+                    f"{len(ahead)}/{len(refs)}"
+                )
+    return "\n".join(out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--images", help="comma-separated names (coffee, chelsea, astronaut, BSDS ids)")
+    ap.add_argument("--profiles", default="brush-z,pen-z", help="comma-separated profile names")
+    ap.add_argument("--no-references", action="store_true", help="only the drawing for the tool")
+    ap.add_argument("--json", help="also write the rows here")
+    args = ap.parse_args()
+    imgs = images(args.images.split(",") if args.images else None)
+    profiles = [load_profile(p) for p in args.profiles.split(",")]
+    rows = []
+    for name, img in imgs.items():
+        for prof in profiles:
+            t = time.perf_counter()
+            new = run_image(name, img, prof, not args.no_references)
+            rows += new
+            print(
+                f"{name} {prof.name}: {new[0]['method']} SSIM {new[0]['ssim']:.3f} PSNR "
+                f"{new[0]['psnr']:.1f} ({time.perf_counter() - t:.0f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
+    print(table(rows))
+    print()
+    print(summary(rows))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
