@@ -36,7 +36,8 @@ from engine.document import (
 )
 from engine.errors import BrushgraphError, InputError
 from events.bundle import bundle_from_bytes
-from events.schema import ValidEvent, upcast, validate_event
+from events.chain import GENESIS, chain_hash
+from events.schema import ValidEvent, canonical_json, upcast, validate_event
 from events.store import (
     CreatedDocument,
     Document,
@@ -72,6 +73,39 @@ class HashMismatch(ReplayError):
             f"HASH MISMATCH in document {doc_id} at {what} seq {seq}: stored {stored}, "
             f"replay computed {computed}"
         )
+
+
+class ChainMismatch(HashMismatch):
+    """An event's stored chain hash is not what its fields and its predecessor's hash to
+    (:mod:`events.chain`): the log was altered after it was written."""
+
+    def __init__(self, doc_id: str, seq: int, stored: str, computed: str):
+        self.doc_id, self.seq, self.stored, self.computed = doc_id, seq, stored, computed
+        ReplayError.__init__(
+            self,
+            f"CHAIN MISMATCH in document {doc_id} at event seq {seq}: stored chain hash "
+            f"{stored or '(none)'}, its fields hash to {computed} (the log was altered)",
+        )
+
+
+def check_chain(ev: StoredEvent, prev: str) -> str:
+    """``ev``'s chain hash after ``prev`` (the previous event's), checked against the stored
+    one (:class:`ChainMismatch`)."""
+    computed = chain_hash(
+        prev,
+        doc_id=ev.doc_id,
+        seq=ev.seq,
+        event_id=ev.event_id,
+        type=ev.type,
+        schema_version=ev.schema_version,
+        payload_json=canonical_json(ev.payload),
+        author=ev.author,
+        created_at=ev.created_at,
+        state_hash=ev.state_hash,
+    )
+    if computed != ev.chain_hash:
+        raise ChainMismatch(ev.doc_id, ev.seq, ev.chain_hash, computed)
+    return computed
 
 
 class EventRejected(InputError):
@@ -285,18 +319,25 @@ class VerifyReport:
     snapshots: int
     head_seq: int
     head_hash: str
+    #: The head event's chain hash: it pins the whole log (keep it to detect a rewrite).
+    head_chain: str = ""
 
 
 def verify(
     store: Store, doc_id: str, *, base: Base | None = None, cache_dir: str | Path | None = None
 ) -> VerifyReport:
-    """Replay the whole log from seq 1 (no snapshots), checking every stored hash, then check
-    every snapshot against the log. Raises :class:`HashMismatch` at the first disagreement."""
+    """Replay the whole log from seq 1 (no snapshots), checking every event's chain hash
+    (:class:`ChainMismatch`) and state hash, and every snapshot against the log. Raises
+    :class:`HashMismatch` at the first disagreement."""
     doc = store.get_document(doc_id)
     base = base if base is not None else load_base(store, doc, cache_dir)
     snap_seqs = set(store.snapshot_seqs(doc_id))
-    state, checked = None, 0
-    for ev in store.read(doc_id):
+    state, checked, chain, seen = None, 0, GENESIS, 0
+    for expected_seq, ev in enumerate(store.read(doc_id), start=1):
+        seen = expected_seq
+        if ev.seq != expected_seq:
+            raise ReplayError(f"document {doc_id}: seq {ev.seq} follows {expected_seq - 1}")
+        chain = check_chain(ev, chain)
         state = fold(base, [ev], state)
         if ev.seq in snap_seqs:
             snap = store.nearest_snapshot(doc_id, ev.seq, SNAPSHOT_FORMAT)
@@ -305,7 +346,9 @@ def verify(
                 if decoded != ev.state_hash:
                     raise HashMismatch(doc_id, ev.seq, ev.state_hash, decoded, "snapshot")
                 checked += 1
-    return VerifyReport(doc_id, doc.head_seq, checked, doc.head_seq, state_hash(state))
+    if seen != doc.head_seq:
+        raise ReplayError(f"document {doc_id}: head seq {doc.head_seq}, the log has {seen} events")
+    return VerifyReport(doc_id, doc.head_seq, checked, doc.head_seq, state_hash(state), chain)
 
 
 def write_snapshots(
@@ -343,7 +386,7 @@ def import_bundle(
     is stored as it was, with fresh tokens, and snapshotted."""
     bundle = bundle_from_bytes(data)
     doc = bundle["document"]
-    if bundle.get("base") is not None:  # the Base the log was made on, as it was
+    if bundle["base"] is not None:  # the Base the log was made on, as it was
         base = _decode_kept(StoredBase(**bundle["base"]))
     else:
         base = prepare_cached(
@@ -354,10 +397,7 @@ def import_bundle(
             "engine_version": ENGINE_VERSION,
             "data": base_to_bytes(base),
         }
-    try:
-        evs = [StoredEvent(**{**e, "doc_id": doc["doc_id"]}) for e in bundle["events"]]
-    except TypeError as err:
-        raise ReplayError(f"malformed event in the file: {err}") from None
+    evs = [StoredEvent(**{k: e[k] for k in StoredEvent.__slots__}) for e in bundle["events"]]
     fold(base, evs)
     created = store.import_document(bundle)
     if snapshot_every:

@@ -43,6 +43,8 @@ from sqlalchemy import (
 )
 from sqlalchemy.engine import Connection
 
+from events.bundle_check import check_bundle
+from events.chain import GENESIS, chain_of_rows
 from events.schema import (
     CURRENT_VERSION,
     EventValidationError,
@@ -82,8 +84,11 @@ class StoredEvent:
     author: str
     created_at: str
     state_hash: str
+    #: :func:`events.chain.chain_hash` of this event after the previous one.
+    chain_hash: str = ""
 
     def to_dict(self) -> dict[str, Any]:
+        """The event as clients see it (without its chain hash, which only the log needs)."""
         return {
             "doc_id": self.doc_id,
             "seq": self.seq,
@@ -158,6 +163,7 @@ def _stored(row) -> StoredEvent:
         author=row.author,
         created_at=row.created_at,
         state_hash=row.state_hash,
+        chain_hash=row.chain_hash,
     )
 
 
@@ -168,8 +174,8 @@ def _stored_rows(rows) -> list[StoredEvent]:
     """Rows of ``select(events)`` (columns in table order) as StoredEvents; positional unpacking
     is several times faster than attribute access on SQLAlchemy rows, and replay reads many."""
     return [
-        StoredEvent(d, seq, eid, typ, ver, _loads(payload), author, created, h)
-        for d, seq, eid, typ, ver, payload, author, created, h in rows
+        StoredEvent(d, seq, eid, typ, ver, _loads(payload), author, created, h, chain)
+        for d, seq, eid, typ, ver, payload, author, created, h, chain in rows
     ]
 
 
@@ -184,13 +190,20 @@ def _stored_new(row: dict, payload: dict) -> StoredEvent:
         author=row["author"],
         created_at=row["created_at"],
         state_hash=row["state_hash"],
+        chain_hash=row["chain_hash"],
     )
 
 
 def _event_rows(
-    doc_id: str, first: int, valid: Sequence[ValidEvent], hashes: Sequence[str], now: str
+    doc_id: str,
+    first: int,
+    valid: Sequence[ValidEvent],
+    hashes: Sequence[str],
+    now: str,
+    prev_chain: str,
 ) -> list[dict]:
-    return [
+    """The new events' rows, seqs from ``first``, chained after ``prev_chain``."""
+    rows = [
         {
             "doc_id": doc_id,
             "seq": first + i,
@@ -204,6 +217,8 @@ def _event_rows(
         }
         for i, (v, h) in enumerate(zip(valid, hashes, strict=True))
     ]
+    chain_of_rows(prev_chain, rows)
+    return rows
 
 
 def _document(row) -> Document:
@@ -240,6 +255,9 @@ _BUMP_HEAD_CAS = (
     .where(documents.c.doc_id == bindparam("d"), documents.c.head_seq == bindparam("expected"))
     .values(head_seq=documents.c.head_seq + bindparam("n"))
 )
+_SELECT_CHAIN = select(events.c.chain_hash).where(
+    events.c.doc_id == bindparam("d"), events.c.seq == bindparam("seq")
+)
 _INSERT_EVENT = insert(events)
 _EVENT_COLUMNS = [c.name for c in events.columns]
 
@@ -270,6 +288,7 @@ class _FastStatements:
         self.cas = _DriverStatement(engine, _BUMP_HEAD_CAS)
         self.bump = _DriverStatement(engine, _BUMP_HEAD)
         self.head = _DriverStatement(engine, _SELECT_HEAD)
+        self.chain = _DriverStatement(engine, _SELECT_CHAIN)
         self.insert = _DriverStatement(engine, _INSERT_EVENT, _EVENT_COLUMNS)
 
 
@@ -588,7 +607,11 @@ class Store:
                         raise _CasMissed
                     fast.head.run(cursor, {"d": doc_id})
                     first = cursor.fetchone()[0] - n + 1
-                rows = _event_rows(doc_id, first, valid, state_hashes, now)
+                prev = GENESIS
+                if first > 1:
+                    fast.chain.run(cursor, {"d": doc_id, "seq": first - 1})
+                    prev = cursor.fetchone()[0]
+                rows = _event_rows(doc_id, first, valid, state_hashes, now, prev)
                 fast.insert.run_many(cursor, rows)
         except _CasMissed:
             return None
@@ -678,7 +701,10 @@ class Store:
             if first is None:
                 head = conn.execute(_SELECT_HEAD, {"d": doc_id}).scalar()
                 raise SeqConflict(doc_id, expected_seq, head)
-            rows = _event_rows(doc_id, first, fresh, hashes, now)
+            prev = GENESIS
+            if first > 1:
+                prev = conn.execute(_SELECT_CHAIN, {"d": doc_id, "seq": first - 1}).scalar_one()
+            rows = _event_rows(doc_id, first, fresh, hashes, now, prev)
             conn.execute(_INSERT_EVENT, rows)
             for row in rows:
                 existing[row["event_id"]] = _Row(row)
@@ -866,43 +892,26 @@ class Store:
                 "created_at": doc.created_at,
             },
             "image": {"media_type": img.media_type, "data": bytes(img.data)},
-            "events": [_stored(r).to_dict() for r in rows],
+            "events": [{**(e := _stored(r)).to_dict(), "chain_hash": e.chain_hash} for r in rows],
         }
 
     def import_document(self, bundle: Mapping[str, Any]) -> CreatedDocument:
         """Insert an exported document as it was (same doc id, seqs, event ids, hashes, times),
-        validating every event; the caller verifies the hashes by replay before calling this.
-        Fresh tokens are issued. Nothing is stored if anything is wrong."""
-        doc = bundle["document"]
-        data = bundle["image"]["data"]
-        sha = hashlib.sha256(data).hexdigest()
-        if sha != doc["image_sha256"]:
-            raise StoreError(f"image bytes hash to {sha}, the document says {doc['image_sha256']}")
-        evs = bundle["events"]
-        rows = []
-        for i, ev in enumerate(evs, start=1):
-            if ev.get("seq") != i:
-                raise StoreError(f"event {i}: seq {ev.get('seq')!r}, expected {i} (gapless from 1)")
-            v = validate_event(
-                {k: ev[k] for k in ("type", "payload", "event_id", "schema_version", "author")}
-            )
-            if (i == 1) != (v.type == "document.created"):
-                raise StoreError(f"event {i}: document.created must be exactly the first event")
-            rows.append(
-                {
-                    "doc_id": doc["doc_id"],
-                    "seq": i,
-                    "event_id": v.event_id,
-                    "type": v.type,
-                    "schema_version": v.schema_version,
-                    "payload": v.payload_json,
-                    "author": v.author,
-                    "created_at": str(ev["created_at"]),
-                    "state_hash": str(ev["state_hash"]),
-                }
-            )
-        if not rows:
-            raise StoreError("the bundle has no events")
+        checked as :func:`events.bundle_check.check_bundle` does (its metadata exactly as
+        creation validates it, every event); the caller verifies the hashes by replay before
+        calling this. Fresh tokens are issued. Nothing is stored if anything is wrong."""
+        bundle = check_bundle(bundle)
+        doc, data = bundle["document"], bundle["image"]["data"]
+        sha = doc["image_sha256"]
+        rows = [{**ev, "payload": canonical_json(ev["payload"])} for ev in bundle["events"]]
+        given = [row.pop("chain_hash", None) for row in rows]
+        chain_of_rows(GENESIS, rows)
+        for row, chain in zip(rows, given, strict=True):
+            if chain is not None and chain != row["chain_hash"]:
+                raise StoreError(
+                    f"events.jsonl line {row['seq']}: chain hash {str(chain)[:64]!r}, the "
+                    f"events hash to {row['chain_hash']} (the log was altered)"
+                )
         edit_token, view_token = secrets.token_urlsafe(32), secrets.token_urlsafe(32)
         with self._write() as conn:
             if conn.execute(
@@ -930,7 +939,7 @@ class Store:
                 )
             )
             conn.execute(insert(events), rows)
-            if bundle.get("base") is not None:
+            if bundle["base"] is not None:
                 self._put_base(conn, doc["doc_id"], StoredBase(**bundle["base"]))
         document = self.get_document(doc["doc_id"])
         return CreatedDocument(document, edit_token, view_token, _stored(_Row(rows[0])))

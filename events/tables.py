@@ -61,7 +61,8 @@ class DocumentRow(Model):
 
 
 class EventRow(Model):
-    """One event. ``created_at`` is informational only; ``apply`` never reads it."""
+    """One event. ``created_at`` is informational only; ``apply`` never reads it. ``chain_hash``
+    links it to the one before (:mod:`events.chain`): the log is tamper-evident."""
 
     __tablename__ = "events"
     doc_id: Mapped[str] = mapped_column(ForeignKey("documents.doc_id"), primary_key=True)
@@ -73,6 +74,8 @@ class EventRow(Model):
     author: Mapped[str] = mapped_column(String(200))
     created_at: Mapped[str] = mapped_column(String(32))
     state_hash: Mapped[str] = mapped_column(String(128))
+    #: events.chain.chain_hash of this event after the document's previous one.
+    chain_hash: Mapped[str] = mapped_column(String(64), server_default="")
     __table_args__ = (CheckConstraint("seq >= 1", name="seq_positive"),)
 
 

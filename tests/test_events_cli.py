@@ -108,7 +108,7 @@ def test_new_apply_history_replay_verify(capsys, env):
     raw.commit()
     raw.close()
     code, _, err = run(capsys, "verify", d)
-    assert code == 1 and "HASH MISMATCH" in err and "seq 2" in err
+    assert code == 1 and "CHAIN MISMATCH" in err and "seq 2" in err
 
 
 def test_export_import_reproduces_the_hashes(capsys, env, monkeypatch):

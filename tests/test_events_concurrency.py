@@ -11,8 +11,7 @@ from sqlalchemy import create_engine, text
 from sqlalchemy.engine import make_url
 
 from events.store import SeqConflict, Store
-
-BACKENDS = ["sqlite"] + (["postgresql"] if os.environ.get("BRUSHGRAPH_TEST_POSTGRES") else [])
+from tests.backends import BACKENDS
 
 
 @pytest.fixture(params=BACKENDS)

@@ -3,6 +3,7 @@ models are exactly what the migrations build."""
 
 import sqlite3
 
+import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 from alembic.script import ScriptDirectory
@@ -86,3 +87,43 @@ def test_upgrade_from_the_first_schema_keeps_the_data(tmp_path):
         assert conn.exec_driver_sql("PRAGMA integrity_check").scalar() == "ok"
         assert conn.exec_driver_sql("PRAGMA foreign_key_check").all() == []
     store.close()
+
+
+def test_upgrade_chains_an_existing_log_as_the_store_would_have(tmp_path):
+    """A log written before events were chained (revision 0004) gets, on upgrade, exactly the
+    chain hashes the store writes today, so it verifies; an edit afterwards is caught."""
+    from events.replay import ChainMismatch, LiveDocument, verify  # noqa: PLC0415
+    from tests.test_events_replay import IMAGE, _sql, eid, lam_event  # noqa: PLC0415
+
+    new = Store(f"sqlite:///{tmp_path / 'new.db'}")
+    live, _ = LiveDocument.create(new, IMAGE, snapshot_every=0)
+    for i in range(5):
+        live.submit([lam_event(i, 0.1 * (i + 1))])
+    live.submit([{"type": "undo", "payload": {}, "event_id": eid("u")}])
+    want = [e.chain_hash for e in new.read(live.doc_id)]
+    new.close()
+
+    path = tmp_path / "old.db"
+    engine = make_engine(f"sqlite:///{path}")
+    migrations.upgrade(engine, "0004")
+    engine.dispose()
+    raw = sqlite3.connect(path)
+    raw.execute("ATTACH DATABASE ? AS src", (str(tmp_path / "new.db"),))
+    for table in ("images", "documents", "document_bases"):
+        raw.execute(f"INSERT INTO {table} SELECT * FROM src.{table}")
+    cols = "doc_id, seq, event_id, type, schema_version, payload, author, created_at, state_hash"
+    raw.execute(f"INSERT INTO events ({cols}) SELECT {cols} FROM src.events")
+    raw.commit()
+    raw.close()
+
+    old = Store(f"sqlite:///{path}")
+    try:
+        assert migrations.current_revision(old.engine) == migrations.HEAD
+        assert [e.chain_hash for e in old.read(live.doc_id)] == want
+        assert verify(old, live.doc_id).head_chain == want[-1]
+        _sql(old, "UPDATE events SET author = 'x' WHERE seq = 3")
+        with pytest.raises(ChainMismatch) as err:
+            verify(old, live.doc_id)
+        assert err.value.seq == 3
+    finally:
+        old.close()

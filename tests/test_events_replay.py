@@ -14,10 +14,13 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from engine.document import BRUSHES, _hash_content, state_hash
+from events.chain import GENESIS
 from events.replay import (
+    ChainMismatch,
     HashMismatch,
     LiveDocument,
     ReplayError,
+    check_chain,
     replay,
     verify,
     write_snapshots,
@@ -162,19 +165,50 @@ def _sql(store, sql, *args):
     raw.close()
 
 
+def _rechain(store, doc):
+    """Recompute the document's chain hashes from what is stored: a forger who rewrote the log
+    and its chain (only the state hashes can catch that, or a copy of the head's chain)."""
+    prev = GENESIS
+    for ev in store.read(doc):
+        prev = check_chain_value(ev, prev)
+        _sql(
+            store,
+            "UPDATE events SET chain_hash = ? WHERE doc_id = ? AND seq = ?",
+            prev,
+            doc,
+            ev.seq,
+        )
+
+
+def check_chain_value(ev, prev):
+    try:
+        return check_chain(ev, prev)
+    except ChainMismatch as err:
+        return err.computed
+
+
 def test_tampered_hash_is_a_loud_error(store):
     live = _session(store)
     doc = live.doc_id
-    assert verify(store, doc).events == live.head
+    report = verify(store, doc)
+    assert report.events == live.head and len(report.head_chain) == 64
     _sql(store, "UPDATE events SET state_hash = ? WHERE doc_id = ? AND seq = 7", "0" * 64, doc)
+    with pytest.raises(ChainMismatch) as err:
+        verify(store, doc)
+    assert err.value.seq == 7 and "CHAIN MISMATCH" in str(err.value) and doc in str(err.value)
+    # with the chain rewritten to match, replay still catches the state hash
+    _rechain(store, doc)
     with pytest.raises(HashMismatch) as err:
         verify(store, doc)
+    assert not isinstance(err.value, ChainMismatch)
     assert err.value.seq == 7 and err.value.stored == "0" * 64
     assert "HASH MISMATCH" in str(err.value) and doc in str(err.value)
     with pytest.raises(HashMismatch):
         replay(store, doc, 9, use_snapshots=False)
     # Replaying to before the damage still works.
     assert replay(store, doc, 6).seq == 6
+    # the rewrite changed the head's chain hash: a copy of the old one exposes it
+    assert store.read(doc)[-1].chain_hash != report.head_chain
 
 
 def test_tampered_payload_is_caught_at_its_seq(store):
@@ -186,6 +220,45 @@ def test_tampered_payload_is_caught_at_its_seq(store):
     with pytest.raises(HashMismatch) as err:
         verify(store, doc)
     assert err.value.seq == 4
+
+
+@pytest.mark.parametrize(
+    ("column", "value"),
+    [
+        ("payload", '{"points":[[48.0,36.0]],"radius":2.5}'),
+        ("author", "someone else"),
+        ("created_at", "2020-01-01T00:00:00.000000Z"),
+    ],
+)
+def test_an_edit_that_leaves_the_state_alone_still_fails_verify(store, column, value):
+    """A merge stroke's radius changed within flat ground (the drawing comes out the same), or
+    its author or time rewritten: the state hashes all still match, the chain does not."""
+    live = _session(store, n=3)
+    stroke = {"points": [[48.0, 36.0]], "radius": 2.0}
+    live.submit([{"type": "merge.stroke", "payload": stroke, "event_id": eid("merge")}])
+    live.submit([lam_event(99, 0.3)])
+    doc, seq = live.doc_id, live.head - 1
+    before = verify(store, doc)
+    _sql(store, f"UPDATE events SET {column} = ? WHERE doc_id = ? AND seq = ?", value, doc, seq)
+    # the edit leaves every state hash as it was ...
+    assert replay(store, doc, use_snapshots=False).state_hash == before.head_hash
+    # ... and verify still fails, at the edited event
+    with pytest.raises(ChainMismatch) as err:
+        verify(store, doc)
+    assert err.value.seq == seq
+
+
+def test_a_dropped_event_breaks_the_chain(store):
+    live = _session(store, n=4, every=0)
+    doc = live.doc_id
+    # drop event 3 and renumber the rest: the seqs are gapless again
+    _sql(store, "DELETE FROM events WHERE doc_id = ? AND seq = 3", doc)
+    _sql(store, "UPDATE events SET seq = seq + 1000 WHERE doc_id = ? AND seq > 3", doc)
+    _sql(store, "UPDATE events SET seq = seq - 1001 WHERE doc_id = ? AND seq > 1000", doc)
+    _sql(store, "UPDATE documents SET head_seq = head_seq - 1 WHERE doc_id = ?", doc)
+    with pytest.raises(HashMismatch) as err:
+        verify(store, doc)
+    assert err.value.seq == 3
 
 
 def test_tampered_snapshot_is_refused(store):

@@ -23,6 +23,7 @@ from events.store import (
     Store,
     StoreError,
 )
+from tests.backends import BACKENDS
 
 IMAGE = b"\x89PNG fake bytes: the store treats images as opaque blobs"
 
@@ -40,9 +41,6 @@ def stroke(i):
         "event_id": eid,
         "author": "ann",
     }
-
-
-BACKENDS = ["sqlite"] + (["postgresql"] if os.environ.get("BRUSHGRAPH_TEST_POSTGRES") else [])
 
 
 @pytest.fixture(params=BACKENDS)
@@ -236,7 +234,9 @@ def test_sqlite_connections_are_durable_wal_with_foreign_keys(sqlite_store, tmp_
     raw = sqlite3.connect(tmp_path / "events.db")
     raw.execute("PRAGMA foreign_keys=ON")
     with pytest.raises(sqlite3.IntegrityError):
-        raw.execute("INSERT INTO events VALUES ('ghost', 1, 'e', 'undo', 1, '{}', '', 't', 'h')")
+        raw.execute(
+            "INSERT INTO events VALUES ('ghost', 1, 'e', 'undo', 1, '{}', '', 't', 'h', 'c')"
+        )
     raw.close()
 
 
@@ -348,3 +348,36 @@ def test_locked_append_holds_other_writers_off_until_it_ends(store, doc, tmp_pat
         assert seqs(store, d) == [1, 2, 3]
     finally:
         other.close()
+
+
+def test_every_write_path_chains_each_event_to_the_one_before(store, doc, new_url):
+    """Fast appends (with and without an expected head), the careful path after a conflict or a
+    retried duplicate, a locked append and an import all store the chain ``verify`` recomputes."""
+    from events.chain import GENESIS  # noqa: PLC0415
+    from events.replay import check_chain  # noqa: PLC0415
+
+    d = doc.document.doc_id
+    store.append(d, [ev(0), ev(1)], 1, state_hashes=["a", "b"])
+    store.append(d, [ev(2)], None, state_hashes=["c"])
+    with pytest.raises(SeqConflict):
+        store.append(d, [ev(3)], 1, state_hashes=["d"])
+    store.append(d, [ev(2), ev(3)], None, state_hashes=["c", "d"])  # careful: 2 is stored
+    with store.locked(d) as append:
+        append([ev(4)], 5, state_hashes=["e"])
+    prev = GENESIS
+    stored = store.read(d)
+    assert [e.seq for e in stored] == [1, 2, 3, 4, 5, 6]
+    for e in stored:
+        prev = check_chain(e, prev)
+    assert len({e.chain_hash for e in stored}) == 6
+    bundle = store.export_document(d)
+    assert [e["chain_hash"] for e in bundle["events"]] == [e.chain_hash for e in stored]
+    # the same log imported elsewhere keeps its chain; an altered one is refused
+    with Store(new_url("other")) as other:
+        bundle["events"][3]["author"] = "mallory"
+        with pytest.raises(StoreError, match="line 4: chain hash"):
+            other.import_document(bundle)
+        assert other.list_documents() == []
+        bundle["events"][3]["author"] = stored[3].author
+        other.import_document(bundle)
+        assert [e.chain_hash for e in other.read(d)] == [e.chain_hash for e in stored]

@@ -357,8 +357,9 @@ def cmd_verify(args) -> int:
                 failed += 1
                 continue
             print(
-                f"ok {doc_id}: {rep.events} events and {rep.snapshots} snapshots match "
-                f"their hashes; head {rep.head_seq} {rep.head_hash}"
+                f"ok {doc_id}: {rep.events} events (hash chain intact) and {rep.snapshots} "
+                f"snapshots match their hashes; head {rep.head_seq} state {rep.head_hash} "
+                f"chain {rep.head_chain}"
             )
     return 1 if failed else 0
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from sqlalchemy import Engine, inspect, text
 
 #: The newest revision; opening a database already there skips importing Alembic at all.
-HEAD = "0004"
+HEAD = "0005"
 SCRIPT_LOCATION = Path(__file__).parent
 _LOCK_KEY = 0x6272757368  # "brush": the advisory lock migrations take on PostgreSQL
 
