@@ -20,6 +20,7 @@ from PIL import Image
 from events.hub import Limits
 from events.hub_server import HubServer
 from events.store import Store
+from tests.backends import BACKENDS  # noqa: F401 (the hub suites import it from here)
 from tests.conftest import make_shapes_image
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -48,10 +49,6 @@ SQUARE_LOOP = [[20, 105], [40, 105], [60, 105], [60, 120], [60, 135], [40, 135],
 SQUARE_LOOP = [*SQUARE_LOOP, [20, 120], [20, 105]]
 #: A short stroke across the square's top side.
 ACROSS_TOP = [[40, 100], [40, 110]]
-
-
-#: Backends the hub suites run on: PostgreSQL too when BRUSHGRAPH_TEST_POSTGRES names a server.
-BACKENDS = ["sqlite"] + (["postgresql"] if os.environ.get("BRUSHGRAPH_TEST_POSTGRES") else [])
 
 
 @contextlib.contextmanager
