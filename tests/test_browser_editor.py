@@ -3,6 +3,8 @@ real hub on loopback; each test is named after the defect it covers."""
 
 from __future__ import annotations
 
+import io
+import re
 import uuid
 
 import pytest
@@ -17,6 +19,10 @@ from browser_support import (
     shot,
     wait_seq,
 )
+from PIL import Image
+
+from engine.document import render_svg
+from events.replay import replay
 
 pytestmark = pytest.mark.browser
 __all__ = ["browser", "server"]  # fixtures
@@ -91,5 +97,68 @@ def test_6_bad_or_unknown_link_says_so_and_offers_the_way_back(server, browser, 
     page.click("#problem-back")
     page.wait_for_selector("#start:not([hidden])", timeout=TIMEOUT)
     assert page.is_visible("#create")
+    assert errors == []
+    page.context.close()
+
+
+#: The share of the drawn edges' interior turning corners that their drawn stroke (0.2 px wide)
+#: passes through: 1 for crack-grid stairs, near 0 for curves fitted through the midpoints.
+CORNERS_ON_STROKE = """() => {
+  const v = window.brushgraph.view, b = v.base, vis = window.brushgraph.shown.visible;
+  const ctx = v.ctx;
+  ctx.save(); ctx.setTransform(1, 0, 0, 1, 0, 0); ctx.lineWidth = 0.2;
+  let on = 0, n = 0;
+  for (let k = 0; k < b.nEdges; k++) {
+    if (!vis[k]) continue;
+    for (let i = b.offsets[k] + 1; i < b.offsets[k + 1] - 1; i++) {
+      const [x0, y0, x, y, x1, y1] = b.points.slice(2 * i - 2, 2 * i + 4);
+      if ((x - x0) * (y1 - y) === (y - y0) * (x1 - x)) continue;  // not a turn
+      n += 1;
+      if (ctx.isPointInStroke(v.path, x, y)) on += 1;
+    }
+  }
+  ctx.restore();
+  return [on, n];
+}"""
+
+
+def disc_pixel(page) -> tuple[int, int, int]:
+    """The canvas colour at the centre of the shapes picture's red disc (60.5, 55.5)."""
+    x, y = page.evaluate("window.brushgraph.toScreen(60.5, 55.5)")
+    png = page.screenshot(clip={"x": x - 1, "y": y - 1, "width": 3, "height": 3})
+    return Image.open(io.BytesIO(png)).convert("RGB").getpixel((1, 1))
+
+
+def test_4_three_views_result_is_the_export_and_edges_are_fitted_curves(server, browser):
+    doc = create_document(server)
+    page, errors = open_document(browser, server, doc)
+    on, n = page.evaluate(CORNERS_ON_STROKE)
+    assert n > 50 and on / n < 0.05, (on, n)  # no crack-grid stairs, at any zoom
+    page.evaluate("window.brushgraph.view.zoomAt(...window.brushgraph.toScreen(92, 55), 8)")
+    shot(page, "4-outlines-zoomed")
+    page.keyboard.press("f")
+
+    # Outlines: the faded photo; Result: the SVG export's fill colour of the disc.
+    faded = disc_pixel(page)
+    assert faded[1] > 150  # the photo at 35 % over white
+    page.click("button.viewmode[data-view='result']")
+    page.wait_for_function("document.body.dataset.resultSeq === '1'", timeout=TIMEOUT)
+    page.wait_for_timeout(100)
+    r = replay(server.store, doc["doc_id"])
+    svg = render_svg(r.base, r.state)
+    fills = {m.group(1) for m in re.finditer(r'fill="(#[0-9a-f]{6})"', svg)}
+    shown = "#{:02x}{:02x}{:02x}".format(*disc_pixel(page))
+    assert shown in fills  # exactly a colour of the export, not a blend with the photo
+    assert abs(int(shown[1:3], 16) - 200) < 15 and abs(int(shown[3:5], 16) - 60) < 15
+    shot(page, "4-result")
+
+    # The result view follows the shown seq: an edit, then the history.
+    add_lambda_events(page, [0.99])
+    page.wait_for_function("document.body.dataset.resultSeq === '2'", timeout=TIMEOUT)
+    page.evaluate(
+        """() => { const el = document.getElementById('timeline'); el.value = '1';
+                   el.dispatchEvent(new Event('input', {bubbles: true})); }"""
+    )
+    page.wait_for_function("document.body.dataset.resultSeq === '1'", timeout=TIMEOUT)
     assert errors == []
     page.context.close()

@@ -23,26 +23,70 @@ export class BaseGeometry {
   }
 }
 
-// The fitting polyline of each edge, as the SVG export builds it: the midpoints of its crack
-// steps with its two ends kept exact (edge k: offsets[k] + k .. offsets[k+1] + k). Drawn as a
-// quadratic B-spline through them, a staircase becomes the slope it stands for.
+// The fitting polyline of each edge, built as the SVG export's is from the midpoints of its
+// unit crack steps with its two ends kept exact, then smoothed by a 5-point moving average (a
+// staircase becomes the slope it stands for; points stay within about half a pixel) and
+// stripped of collinear points. Returns {pts: Float32Array of x, y, offsets: Int32Array}.
 export function curvePoints(points, offsets) {
   const n = offsets.length - 1;
-  const out = new Float32Array(2 * (offsets[n] + n));
+  const outOffsets = new Int32Array(n + 1);
+  const out = [];
+  const mx = [];
+  const my = [];
   for (let k = 0; k < n; k++) {
     const a = offsets[k];
     const b = offsets[k + 1];
-    let o = 2 * (a + k);
-    out[o++] = points[2 * a];
-    out[o++] = points[2 * a + 1];
+    mx.length = 0;
+    my.length = 0;
+    mx.push(points[2 * a]);
+    my.push(points[2 * a + 1]);
     for (let i = a; i < b - 1; i++) {
-      out[o++] = (points[2 * i] + points[2 * i + 2]) / 2;
-      out[o++] = (points[2 * i + 1] + points[2 * i + 3]) / 2;
+      const x0 = points[2 * i];
+      const y0 = points[2 * i + 1];
+      const dx = points[2 * i + 2] - x0;
+      const dy = points[2 * i + 3] - y0;
+      const steps = Math.max(Math.abs(dx), Math.abs(dy));
+      for (let t = 0; t < steps; t++) {
+        mx.push(x0 + (dx * (t + 0.5)) / steps);
+        my.push(y0 + (dy * (t + 0.5)) / steps);
+      }
     }
-    out[o++] = points[2 * (b - 1)];
-    out[o++] = points[2 * (b - 1) + 1];
+    mx.push(points[2 * (b - 1)]);
+    my.push(points[2 * (b - 1) + 1]);
+    smoothInto(mx, my, out);
+    outOffsets[k + 1] = out.length / 2;
   }
-  return out;
+  return { pts: Float32Array.from(out), offsets: outOffsets };
+}
+
+// Append the moving average of (xs, ys) (ends pinned, the window shrinking near them) to `out`,
+// leaving out points collinear with their neighbours.
+function smoothInto(xs, ys, out) {
+  const m = xs.length;
+  const sx = new Float64Array(m);
+  const sy = new Float64Array(m);
+  for (let i = 0; i < m; i++) {
+    const h = Math.min(2, i, m - 1 - i);
+    let x = 0;
+    let y = 0;
+    for (let j = i - h; j <= i + h; j++) {
+      x += xs[j];
+      y += ys[j];
+    }
+    sx[i] = x / (2 * h + 1);
+    sy[i] = y / (2 * h + 1);
+  }
+  let px = sx[0];
+  let py = sy[0];
+  out.push(px, py);
+  for (let i = 1; i < m - 1; i++) {
+    const cross = (sx[i] - px) * (sy[i + 1] - sy[i]) - (sy[i] - py) * (sx[i + 1] - sx[i]);
+    if (Math.abs(cross) < 1e-4) continue;
+    px = sx[i];
+    py = sy[i];
+    out.push(px, py);
+  }
+  out.push(sx[m - 1], sy[m - 1]);
 }
 
 // Append the curve through q[a .. b) (flat x, y pairs) to `path`.
@@ -172,10 +216,11 @@ export function edgesPath(base, flags, mirror, only = null) {
       for (let i = 2; i < g.length; i += 2) path.lineTo(g[i], g[i + 1]);
       return;
     }
-    if (k < base.nEdges) return curveTo(path, base.curves, base.offsets[k] + k, base.offsets[k + 1] + k + 1);
+    if (k < base.nEdges) return curveTo(path, base.curves.pts, base.curves.offsets[k], base.curves.offsets[k + 1]);
     const j = k - (added ? added.first : 0);
     if (!added || j >= added.n) return;
-    curveTo(path, added.curves, added.offsets[j] + j, added.offsets[j + 1] + j + 1);
+    const c = added.curves;
+    curveTo(path, c.pts, c.offsets[j], c.offsets[j + 1]);
   };
   if (only) {
     for (const k of only) add(k);
