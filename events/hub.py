@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import base64
 import json
+import logging
 import math
 import re
 from collections.abc import Mapping
@@ -44,6 +45,13 @@ from events.schema import MAX_AUTHOR, EventValidationError, ValidEvent, validate
 
 PROTOCOL_VERSION = 1
 
+log = logging.getLogger("brushgraph.hub")
+
+#: Deepest nesting of arrays and objects a message may have (a stroke's points are 5 deep).
+MAX_DEPTH = 32
+#: Largest absolute cursor coordinate (pixels) a client may send.
+MAX_CURSOR = 1e6
+
 #: Every error code a client can receive, with what it means (docs/protocol.md lists these).
 ERROR_CODES: dict[str, str] = {
     "bad_json": "the message is not valid UTF-8 JSON text",
@@ -64,7 +72,14 @@ ERROR_CODES: dict[str, str] = {
     "bad_seq": "a history seq outside 1..head",
     "busy": "the document has too many intents waiting; nothing was stored, send it again later",
     "internal": "the server failed; nothing was stored for this message",
+    "hello_timeout": "no hello arrived in time (the connection is then closed)",
 }
+
+#: Close codes beyond the protocol's ordinary ones (docs/protocol.md lists these).
+CLOSE_UNAUTHORIZED = 4401
+CLOSE_NOT_FOUND = 4404
+CLOSE_HELLO_TIMEOUT = 4408
+CLOSE_UNREPLAYABLE = 4409
 
 CLIENT_MESSAGE_TYPES = ("hello", "intent", "cursor", "history", "regions", "ping")
 
@@ -162,7 +177,16 @@ class Regions:
     ref: Any = None
 
 
-Effect = Join | Submit | Presence | History | Regions
+@dataclass(frozen=True)
+class Refuse:
+    """Send the error ``code`` and close the connection with ``close_code``."""
+
+    code: str
+    message: str
+    close_code: int
+
+
+Effect = Join | Submit | Presence | History | Regions | Refuse
 
 
 # --- messages ------------------------------------------------------------------------------------
@@ -222,8 +246,76 @@ def handle(
     """Process one client message. ``now`` (seconds, any monotonic origin) feeds the rate limit.
 
     Never raises for anything a client can send: every problem is an ``error`` reply. Every
-    message costs a rate-limit token, oversized and malformed ones included.
+    message costs a rate-limit token, oversized and malformed ones included. A failure of the
+    server's own (a bug) is answered ``internal`` and logged on one line.
     """
+    try:
+        return _handle(message, session, now)
+    except Exception as exc:  # noqa: BLE001 (the contract: a reply, never an exception)
+        log.error("handle failed on a message from %s: %r", session.peer, exc)
+        return [], [error("internal", "the server could not process this message")]
+
+
+_SURROGATE_ESCAPE = re.compile(r"\\u[dD][89a-fA-F]")
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+_NOT_BRACKET = re.compile(r"[^\[\]{}]+")
+_OPENS = np.zeros(256, np.int8)
+_OPENS[[ord("["), ord("{")]] = 1
+_OPENS[[ord("]"), ord("}")]] = -1
+
+
+def json_depth(text: str) -> int:
+    """The deepest nesting of arrays and objects in the valid JSON ``text`` (0 for a scalar).
+
+    A scan at C speed (strings removed, then the brackets' running sum), so a 4,096-point
+    stroke costs well under a millisecond and a client cannot make the check itself slow."""
+    brackets = _NOT_BRACKET.sub("", _JSON_STRING.sub("", text))
+    if not brackets:
+        return 0
+    steps = _OPENS[np.frombuffer(brackets.encode("ascii"), np.uint8)]
+    return int(np.cumsum(steps, dtype=np.int32).max())
+
+
+def message_problem(msg: Any, text: str) -> tuple[str, str] | None:
+    """``(field, problem)`` for the first part of a parsed message no field may hold: nesting
+    deeper than :data:`MAX_DEPTH`, or a string or object key that is not valid Unicode (a lone
+    surrogate, which JSON's ``\\ud800`` escape makes and UTF-8 cannot carry). None when clean.
+
+    ``text`` is the message's JSON text: lone surrogates come only from ``\\u`` escapes of
+    D800..DFFF, so the strings are walked only when the text has one."""
+    if json_depth(text) > MAX_DEPTH:
+        return "message", f"nested deeper than {MAX_DEPTH} levels"
+    if _SURROGATE_ESCAPE.search(text) is None:
+        return None
+    stack: list[tuple[Any, str]] = [(msg, "")]
+    while stack:
+        value, path = stack.pop()
+        if isinstance(value, str):
+            if not _valid_unicode(value):
+                return path, "not valid Unicode (a lone surrogate)"
+        elif isinstance(value, dict):
+            for k, v in value.items():
+                if not _valid_unicode(k):
+                    return path or "message", "an object key is not valid Unicode"
+                stack.append((v, f"{path}.{k}" if path else k))
+        elif isinstance(value, list):
+            stack.extend((v, f"{path}[{i}]") for i, v in enumerate(value) if not _number(v))
+    return None
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float))
+
+
+def _valid_unicode(s: str) -> bool:
+    try:
+        s.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def _handle(message: str | bytes, session: Session, now: float) -> tuple[list[Effect], list[dict]]:
     if not _refill(session, now):
         wait = (1.0 - session.tokens) / session.limits.rate
         return [], [error("rate_limited", "too many messages", retry_after=round(wait, 3))]
@@ -246,7 +338,13 @@ def handle(
         return [], [error("bad_json", f"not JSON: {str(exc)[:120]}")]
     if not isinstance(msg, dict):
         return [], [error("bad_message", "a message must be a JSON object", field="type")]
+    problem = message_problem(msg, message)
     ref, bad = _ref(msg)
+    if problem is not None:
+        where, what = problem
+        if isinstance(ref, str) and not _valid_unicode(ref):
+            ref = None
+        return [], [error("bad_message", f"{where}: {what}", field=where, ref=ref)]
     if bad:
         return [], [bad]
     kind = msg.get("type")
@@ -282,7 +380,8 @@ def _hello(msg: dict, session: Session, ref: Any) -> tuple[list[Effect], list[di
         return [], [error("already_joined", "this connection already joined", ref=ref)]
     token = msg.get("token")
     if not isinstance(token, str) or not 0 < len(token) <= 200:
-        return [], [error("unauthorized", "hello needs a token (string)", field="token", ref=ref)]
+        why = "hello needs a token (a string of ≤ 200 chars)"
+        return [Refuse("unauthorized", why, CLOSE_UNAUTHORIZED)], []
     name = msg.get("name", "")
     if not isinstance(name, str) or len(name) > min(40, MAX_AUTHOR):
         return [], [error("bad_message", "name must be a string of ≤ 40 chars", field="name")]
@@ -346,10 +445,15 @@ def _cursor(msg: dict, ref: Any) -> tuple[list[Effect], list[dict]]:
     x, y = msg.get("x"), msg.get("y")
     if x is None and y is None:
         return [Presence(None)], []
+    # Compared before any float conversion: an integer of 309 digits has none.
     ok = all(
-        not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) for v in (x, y)
+        not isinstance(v, bool)
+        and isinstance(v, (int, float))
+        and -MAX_CURSOR <= v <= MAX_CURSOR
+        and math.isfinite(v)
+        for v in (x, y)
     )
-    if not ok or abs(x) > 1e6 or abs(y) > 1e6:
+    if not ok:
         return [], [error("bad_message", "cursor needs finite numbers x and y", field="x", ref=ref)]
     return [Presence((float(x), float(y)))], []
 

@@ -105,6 +105,10 @@ class Client:
                     self.sending = True
                     try:
                         await self.ws.send(text)
+                    except UnicodeEncodeError:
+                        # The hub refuses invalid Unicode at the edge; should a text still hold
+                        # some, it is this message that is lost, not the connection.
+                        log.error("dropped an unencodable message to %s", self.session.peer)
                     finally:
                         self.sending = False
                 if self.lagging:

@@ -153,8 +153,6 @@ class CommitPipeline:
         for (client, _sub, _t), (kind, payload) in zip(batch, results, strict=True):
             if kind in ("error", "duplicate"):
                 client.enqueue(payload)
-            elif kind == "resync":
-                resync = True
             elif kind == "event":
                 seq, state, text = payload
                 if seq != ch.seq + 1:  # another writer's events came first
@@ -230,11 +228,11 @@ class CommitPipeline:
                 if sub.ref is not None:
                     msg["ref"] = sub.ref
                 results.append(("duplicate", hub.dumps(msg)))
-            elif o.diff is None:
-                results.append(("resync", None))
             else:
+                # An event that leaves the drawing as it is (plot.*) is broadcast like any
+                # other, with no diff.
                 diff = o.encoded
-                if diff is None or o.state_hash != o.stored.state_hash:
+                if o.diff is not None and (diff is None or o.state_hash != o.stored.state_hash):
                     diff = hub.encode_diff(ch.base, o.before, o.after, o.diff, o.stored.state_hash)
                 msg = hub.event_message(o.stored.to_dict(), diff, o.report)
                 msg["timing"] = {

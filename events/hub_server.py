@@ -256,6 +256,8 @@ class HubServer(HttpRoutes, CommitPipeline):
         try:
             if isinstance(effect, hub.Join):
                 return await self._join(client, effect)
+            if isinstance(effect, hub.Refuse):
+                return await self._refuse(client, effect.code, effect.message, effect.close_code)
             if isinstance(effect, hub.Submit):
                 await self._submit(client, effect)
             elif isinstance(effect, hub.Presence):
@@ -276,16 +278,22 @@ class HubServer(HttpRoutes, CommitPipeline):
         s = client.session
         access = await asyncio.to_thread(self.store.check_token, s.doc_id, j.token)
         if access is None:
+            if not await asyncio.to_thread(self._exists, s.doc_id):
+                return await self._refuse(
+                    client, "not_found", f"no document {s.doc_id}", hub.CLOSE_NOT_FOUND
+                )
             return await self._refuse(
-                client, "unauthorized", "no valid token for this document", 4401
+                client, "unauthorized", "no valid token for this document", hub.CLOSE_UNAUTHORIZED
             )
         try:
             ch = await self._open_channel(s.doc_id)
         except DocumentNotFound:
-            return await self._refuse(client, "not_found", f"no document {s.doc_id}", 4404)
+            return await self._refuse(
+                client, "not_found", f"no document {s.doc_id}", hub.CLOSE_NOT_FOUND
+            )
         except ReplayError as exc:
             log.error("document %s does not replay: %s", s.doc_id, exc)
-            return await self._refuse(client, "unreplayable", str(exc), 4409)
+            return await self._refuse(client, "unreplayable", str(exc), hub.CLOSE_UNREPLAYABLE)
         if j.last_seq is not None and j.last_seq > ch.seq:
             # A client resuming from another hub process may have seen events this one has not
             # folded in yet: catch up first, so it resumes forward, never back in time.
@@ -323,6 +331,13 @@ class HubServer(HttpRoutes, CommitPipeline):
         for other in ch.others(s.peer):
             other.enqueue(joined, droppable=True)
         ch.clients[s.peer] = client
+        return True
+
+    def _exists(self, doc_id: str) -> bool:
+        try:
+            self.store.get_document(doc_id)
+        except DocumentNotFound:
+            return False
         return True
 
     def _presence(self, client: Client, p: hub.Presence) -> None:

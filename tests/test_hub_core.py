@@ -48,7 +48,9 @@ def test_hello_becomes_a_join_effect_and_nothing_else_works_before_it():
     assert (j.token, j.name, j.last_seq, j.have_base) == ("t0k", "ann", 4, None)
     assert j.colour.startswith("#")
     assert not s.joined  # only the I/O layer, having checked the token, joins the session
-    assert only_error(hub.handle('{"type": "hello"}', s))["code"] == "unauthorized"
+    # A hello without a usable token is refused and the connection closed, as a wrong one is.
+    (refuse,) = hub.handle('{"type": "hello"}', s)[0]
+    assert (refuse.code, refuse.close_code) == ("unauthorized", hub.CLOSE_UNAUTHORIZED)
     bad_colour = json.dumps({"type": "hello", "token": "t", "colour": "red"})
     assert only_error(hub.handle(bad_colour, s))["field"] == "colour"
     s.join("edit", "ann", "#000000")
