@@ -162,3 +162,32 @@ def test_4_three_views_result_is_the_export_and_edges_are_fitted_curves(server, 
     page.wait_for_function("document.body.dataset.resultSeq === '1'", timeout=TIMEOUT)
     assert errors == []
     page.context.close()
+
+
+def test_7_your_documents_list_on_the_start_page(server, browser):
+    doc = create_document(server, title="harbour")
+    page, errors = open_document(browser, server, doc)
+    requests: list[str] = []
+    page.on("request", lambda r: requests.append(r.url))
+    add_lambda_events(page, [0.3])
+    page.wait_for_function(
+        f"(JSON.parse(localStorage.getItem('bg:documents'))['{doc['doc_id']}'] || {{}}).thumb",
+        timeout=TIMEOUT,
+    )
+    # A new tab of this browser on the start page lists it, with thumbnail and last edit.
+    page2 = page.context.new_page()
+    page2.on("request", lambda r: requests.append(r.url))
+    page2.goto(server.url + "/")
+    item = page2.locator(f"#doc-list .doc[data-doc='{doc['doc_id']}']")
+    item.wait_for(timeout=TIMEOUT)
+    assert "harbour" in item.inner_text() and "edited just now" in item.inner_text()
+    assert item.locator("img").get_attribute("src").startswith("data:image/jpeg")
+    shot(page2, "7-your-documents")
+    item.locator("a").click()
+    page2.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    assert body(page2, "access") == "edit" and body(page2, "seq") == "2"
+    assert page2.title().startswith("harbour")
+    # The keys never travel in a URL.
+    assert requests and not any(doc["edit_token"] in u for u in requests)
+    assert errors == []
+    page.context.close()

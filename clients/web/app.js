@@ -2,7 +2,7 @@
 // Protocol: docs/protocol.md. Event payloads are checked against the server's exported schema.
 
 import { Channel } from "./connection.js";
-import { forgetDocument, getDocument, isDocId, saveDocument } from "./documents.js";
+import { ago, forgetDocument, getDocument, isDocId, listDocuments, saveDocument } from "./documents.js";
 import { BaseGeometry, Mirror } from "./model.js";
 import { EventSchema } from "./schema.js";
 import { View } from "./view.js";
@@ -68,13 +68,37 @@ function expose() {
   b.peers = String(app.peers.size);
 }
 
-function toast(text, kind = "info") {
+function toast(text, kind = "info", colour = null) {
   const el = document.createElement("div");
   el.className = `toast ${kind}`;
   el.textContent = text;
+  if (colour) el.style.borderLeftColor = colour;
   $("toasts").appendChild(el);
   app.feedback.push({ text, kind });
-  setTimeout(() => el.remove(), kind === "info" ? 3500 : 6000);
+  setTimeout(() => el.remove(), kind === "info" || kind === "peer" ? 3500 : 6000);
+  return el;
+}
+
+// The name others see: chosen in the header, kept in this browser.
+function myName() {
+  let name = localStorage.getItem("bg:name");
+  if (!name) {
+    name = `guest-${Math.random().toString(36).slice(2, 6)}`;
+    localStorage.setItem("bg:name", name);
+  }
+  return name;
+}
+
+function setMyName(name) {
+  name = name.trim().slice(0, 40);
+  if (!name || name === myName()) return;
+  localStorage.setItem("bg:name", name);
+  if (app.channel) {
+    // The hub takes the name from hello: rejoin (with the last seq, so nothing is missed).
+    app.channel.name = name;
+    if (app.channel.ws) app.channel.ws.close();
+  }
+  toast(`Others now see you as ${name}`);
 }
 
 // -- start: a share link, or the create form ------------------------------------------------
@@ -90,8 +114,11 @@ async function main() {
   window.addEventListener("hashchange", () => location.reload());
   const { doc, token, name } = readHash();
   if (name) localStorage.setItem("bg:name", name);
+  $("my-name").value = myName();
+  $("my-name").addEventListener("change", (e) => setMyName(e.target.value));
   if (!doc) {
     $("create-form").addEventListener("submit", createDocument);
+    renderDocumentList();
     return;
   }
   if (!isDocId(doc)) {
@@ -114,6 +141,52 @@ async function main() {
   openDocument(doc, stored);
 }
 
+// The start page's list of the documents this browser has opened.
+function renderDocumentList() {
+  const docs = listDocuments();
+  $("my-docs").hidden = docs.length === 0;
+  const list = $("doc-list");
+  list.replaceChildren();
+  for (const d of docs) {
+    const li = document.createElement("li");
+    li.className = "doc";
+    li.dataset.doc = d.docId;
+    const a = document.createElement("a");
+    a.href = `#doc=${d.docId}`; // the id only: the key stays in localStorage
+    const img = document.createElement("img");
+    img.alt = "";
+    if (d.thumb) img.src = d.thumb;
+    const title = document.createElement("span");
+    title.className = "doc-title";
+    title.textContent = d.title || "untitled";
+    const meta = document.createElement("span");
+    meta.className = "doc-meta";
+    const when = d.lastEdit ? `edited ${ago(d.lastEdit)}` : `opened ${ago(d.opened || Date.now())}`;
+    meta.textContent = `${when}${d.seq ? ` · ${d.seq} events` : ""}${d.access === "view" ? " · view only" : ""}`;
+    a.append(img, title, meta);
+    const forget = document.createElement("button");
+    forget.className = "forget";
+    forget.textContent = "Forget";
+    forget.title = "Remove from this list (the document stays on the server)";
+    forget.addEventListener("click", () => {
+      forgetDocument(d.docId);
+      renderDocumentList();
+    });
+    li.append(a, forget);
+    list.appendChild(li);
+  }
+}
+
+// Remember what the list shows: title, access, head seq, the last edit, a thumbnail.
+let thumbTimer = null;
+function rememberDocument(edited) {
+  const fields = { title: app.title, access: app.access, seq: app.live.seq };
+  if (edited) fields.lastEdit = Date.now();
+  saveDocument(app.docId, fields);
+  clearTimeout(thumbTimer);
+  thumbTimer = setTimeout(() => saveDocument(app.docId, { thumb: app.view.thumbnail(120) }), 1500);
+}
+
 // An unknown document or an unusable link: say so, and no editor at all.
 function showProblem(title, text) {
   $("start").hidden = true;
@@ -133,7 +206,11 @@ async function createDocument(e) {
   if (!file) return;
   $("create").disabled = true;
   $("start-error").textContent = "Preparing the contour graph…";
-  const q = new URLSearchParams({ title: $("new-title").value || file.name, max_side: $("max-side").value });
+  const q = new URLSearchParams({
+    title: $("new-title").value || file.name,
+    max_side: $("max-side").value,
+    author: myName(),
+  });
   try {
     const r = await fetch(`/api/documents?${q}`, {
       method: "POST",
@@ -162,7 +239,7 @@ function openDocument(docId, tokens) {
   app.view = new View($("view"), $("minimap"));
   setEditable();
   wireUi();
-  const name = localStorage.getItem("bg:name") || `guest-${Math.random().toString(36).slice(2, 6)}`;
+  const name = myName();
   app.channel = new Channel({
     docId,
     token: app.token,
@@ -211,7 +288,8 @@ function onMessage(msg) {
         $("lambda").value = String(app.shown.lambda);
         $("lambda-out").textContent = `${app.shown.lambda.toFixed(3)} (seq ${msg.seq})`;
         const ev = msg.event;
-        $("timeline-out").textContent = `seq ${msg.seq}/${msg.head}: ${ev.type} by ${ev.author || "?"}`;
+        $("timeline-out").textContent = `${msg.seq}/${msg.head} · ${eventLabel(ev)}`;
+        $("timeline-out").title = $("timeline-out").textContent;
         draw();
       }
       return;
@@ -229,7 +307,9 @@ function onMessage(msg) {
 function onWelcome(msg) {
   app.access = msg.access;
   app.me = msg.you;
-  $("title").textContent = msg.title || "";
+  app.title = msg.title || "";
+  $("title").textContent = app.title;
+  document.title = `${app.title || "untitled"} · brushgraph`;
   $("access").textContent = msg.access === "view" ? "view only" : "";
   document.body.dataset.access = msg.access;
   if (msg.base) {
@@ -254,6 +334,7 @@ function onWelcome(msg) {
   selectBrush(app.brush);
   renderPeers();
   refresh();
+  rememberDocument(false);
 }
 
 async function loadImage() {
@@ -263,6 +344,7 @@ async function loadImage() {
   if (!r.ok) return toast("Could not load the image", "error");
   app.view.image = await createImageBitmap(await r.blob());
   app.view.dirty = true;
+  rememberDocument(false);
 }
 
 function onEvent(msg) {
@@ -280,6 +362,7 @@ function onEvent(msg) {
     return;
   }
   app.channel.lastSeq = app.live.seq;
+  rememberDocument(true);
   const d = msg.diff;
   if (d && app.mode === "live") {
     app.view.flash(d.shown, "#2e9d44", app.live);
@@ -292,23 +375,59 @@ function onEvent(msg) {
     app.view.trail = null;
     app.lastReport = { event: ev, diff: d, report: msg.report };
     describe(ev.type, d, msg.report);
+  } else if (app.welcomed) {
+    describePeer(ev, d);
   }
   refresh();
 }
 
-const EVENT_NAMES = { "threshold.set": "Detail (λ)", undo: "Undo", redo: "Redo" };
+const EVENT_NAMES = {
+  "threshold.set": "Detail (λ)",
+  undo: "Undo",
+  redo: "Redo",
+  "freehand.stroke": "Freehand",
+  "document.created": "Document created",
+  "paint.configured": "Painting settings",
+  "paint.enhanced": "Painting enhanced",
+};
 
-function describe(type, d, report) {
-  const name = (BRUSHES[type] && BRUSHES[type].name) || EVENT_NAMES[type] || type;
+function eventName(type) {
+  return (BRUSHES[type] && BRUSHES[type].name) || EVENT_NAMES[type] || type;
+}
+
+// "Detail (λ) 0.300 by bob": one timeline entry in the user's words.
+function eventLabel(ev) {
+  let what = eventName(ev.type);
+  if (ev.type === "threshold.set" && ev.payload) what += ` ${Number(ev.payload.lambda).toFixed(3)}`;
+  if (ev.type === "split.stroke" && ev.payload && ev.payload.shift) what = "Freehand edge";
+  return ev.author ? `${what} by ${ev.author}` : what;
+}
+
+// What an edit did, in words ("Add edges: 2 edges added, regions 3 → 4"), or null if nothing.
+function summary(type, d) {
+  const name = eventName(type);
   const parts = [];
   if (d.shown.length) parts.push(`${d.shown.length} edge${d.shown.length > 1 ? "s" : ""} added`);
   if (d.hidden.length) parts.push(`${d.hidden.length} edge${d.hidden.length > 1 ? "s" : ""} removed`);
   const g = Object.keys(d.geometry).length;
   if (g) parts.push(`${g} edge${g > 1 ? "s" : ""} reshaped`);
   if (d.regions_before !== d.regions_after) parts.push(`regions ${d.regions_before} → ${d.regions_after}`);
-  if (parts.length) return toast(`${name}: ${parts.join(", ")}`);
+  return parts.length ? `${name}: ${parts.join(", ")}` : null;
+}
+
+function describe(type, d, report) {
+  const said = summary(type, d);
+  if (said) return toast(said);
   const why = (report && report.reason) || NOTHING_HINT[type] || "";
-  toast(`${name} changed nothing${why ? `: ${why}` : ""}`, "warn");
+  toast(`${eventName(type)} changed nothing${why ? `: ${why}` : ""}`, "warn");
+}
+
+// Someone else's edit: who did what, in their colour.
+function describePeer(ev, d) {
+  const said = d && summary(ev.type, d);
+  if (!said) return;
+  const peer = [...app.peers.values()].find((p) => p.name === ev.author);
+  toast(`${ev.author || "Someone"} · ${said}`, "peer", peer && peer.colour);
 }
 
 function onError(msg) {

@@ -279,6 +279,30 @@ export class View {
     if (x1 > x0 && y1 > y0) c.strokeRect(x0, y0, x1 - x0, y1 - y0);
   }
 
+  // A small JPEG data URL of the photo and the edges (the start page's list).
+  thumbnail(width) {
+    if (!this.base) return null;
+    const s = width / this.base.width;
+    const c = document.createElement("canvas");
+    c.width = width;
+    c.height = Math.max(1, Math.round(this.base.height * s));
+    const g = c.getContext("2d");
+    g.fillStyle = "#fff";
+    g.fillRect(0, 0, c.width, c.height);
+    g.scale(s, s);
+    if (this.image) {
+      g.globalAlpha = 0.55;
+      g.drawImage(this.image, 0, 0, this.base.width, this.base.height);
+      g.globalAlpha = 1;
+    }
+    if (this.path) {
+      g.strokeStyle = "#1b1f3b";
+      g.lineWidth = 1 / s;
+      g.stroke(this.path);
+    }
+    return c.toDataURL("image/jpeg", 0.7);
+  }
+
   minimapToImage(e) {
     const r = this.minimap.getBoundingClientRect();
     const s = Math.min(this.minimap.width / this.base.width, this.minimap.height / this.base.height);
