@@ -31,11 +31,7 @@ from engine.hierarchy import Hierarchy, build_hierarchy
 from engine.image import load_image_bytes
 from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
-
-# 3: spectral order; 4-5: crest-weighted frontiers, colour levels (λ < 0.5); 6: the colour
-# levels' Ward heights compiled (equal to higra's to ≤ 1.1e-16, not to the bit), so a Base
-# cached by 5 is not taken for a 6 one; 7: the colour co-occurrence cue in the edge map
-ENGINE_VERSION = "8"
+from engine.versions import ENGINE_VERSION
 
 
 @dataclass(frozen=True)
@@ -109,6 +105,8 @@ class Base:
     graph: ContourGraph
     leaf_sum: np.ndarray
     leaf_count: np.ndarray
+    # the engine version that prepared it: its brushes follow that version's rules
+    engine_version: str = ENGINE_VERSION
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -216,7 +214,7 @@ def base_to_bytes(base: Base, *, with_image: bool = True) -> bytes:
     meta = {
         "format": BASE_FORMAT,
         "base_id": base.base_id,
-        "engine_version": ENGINE_VERSION,
+        "engine_version": base.engine_version,
         "params": base.params.to_dict(),
     }
     arrays = {
@@ -264,7 +262,10 @@ def base_from_bytes(blob: bytes, image: np.ndarray | None = None) -> Base:
     params = PrepareParams.from_dict(meta["params"])
     graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
     leaf_sum, leaf_count = leaf_colour_sums(image, hier.labels, hier.n_leaves)
-    return Base(meta["base_id"], params, image, strength, hier, graph, leaf_sum, leaf_count)
+    version = str(meta.get("engine_version", ENGINE_VERSION))
+    return Base(
+        meta["base_id"], params, image, strength, hier, graph, leaf_sum, leaf_count, version
+    )
 
 
 def _save_base(path: Path, base: Base) -> None:

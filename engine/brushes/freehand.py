@@ -18,10 +18,14 @@ from dataclasses import replace
 import cv2
 import numpy as np
 
+from engine.brushes import bounds
 from engine.brushes.context import Context, context, remember_faces, update_faces
+from engine.brushes.freehand_fix import inherited_geometry, refuse_empty, without_slivers
 from engine.brushes.strokes import Stroke, parse_stroke, resample
 from engine.brushes.topology import insert_path
+from engine.deadline import check
 from engine.regions import FORCED_HIDDEN, FORCED_VISIBLE
+from engine.versions import bounded_brushes
 
 
 def _visible_corners(ctx: Context, at: np.ndarray, radius: float):
@@ -167,8 +171,34 @@ def _refuse(reason: str, why: str | None = None):
     return rep
 
 
+def _snapped(base, stroke: Stroke, a, b, inner, bounded: bool):
+    """The snapped polyline from anchor ``a`` to ``b`` and the mode it was made in: the live
+    wire between waypoints; under the bounded rules its crops stay within
+    ``bounds.LIVE_WIRE_MARGIN`` of the stroke, and a stroke whose crops would exceed
+    ``bounds.LIVE_WIRE_PIXELS`` is used as drawn ("manual")."""
+    spacing = float(np.clip(3 * stroke.radius, 12.0, 48.0))
+    reach = min(stroke.radius, bounds.LIVE_WIRE_MARGIN) if bounded else stroke.radius
+    way = resample(stroke.points, spacing)[1:-1] if stroke.points.shape[0] > 1 else inner
+    if bounded:
+        nodes = [a.astype(float), *way, b.astype(float)]
+        if bounds.live_wire_area(nodes, reach, base.shape) > bounds.LIVE_WIRE_PIXELS:
+            return np.concatenate([a[None].astype(float), inner, b[None].astype(float)]), "manual"
+    way = [_snap_waypoint(base.strength, p, reach) for p in way]
+    nodes = [a.astype(float)] + way + [b.astype(float)]
+    parts = []
+    for p, q in zip(nodes[:-1], nodes[1:], strict=True):
+        check("freehand live wire")
+        seg = _live_wire(base.image, p, q, reach)
+        seg[0], seg[-1] = p, q
+        parts.append(seg if not parts else seg[1:])
+    return np.concatenate(parts), "snap"
+
+
 def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | None = None):
     """Insert a stroke as a new edge; returns (new Content, report)."""
+    bounded = bounded_brushes(base)
+    if bounded:
+        stroke = bounds.bounded_stroke(stroke, base.shape, "freehand")
     ctx = context(base, content)
     a = anchor(ctx, stroke.points[0], stroke.radius)
     if a is None:
@@ -194,19 +224,11 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
     if mode == "manual":
         poly = np.concatenate([a[None].astype(float), inner, b[None].astype(float)])
     else:
-        spacing = float(np.clip(3 * stroke.radius, 12.0, 48.0))
-        way = resample(stroke.points, spacing)[1:-1] if stroke.points.shape[0] > 1 else inner
-        way = [_snap_waypoint(base.strength, p, stroke.radius) for p in way]
-        nodes = [a.astype(float)] + way + [b.astype(float)]
-        parts = []
-        for p, q in zip(nodes[:-1], nodes[1:], strict=True):
-            seg = _live_wire(base.image, p, q, stroke.radius)
-            seg[0], seg[-1] = p, q
-            parts.append(seg if not parts else seg[1:])
-        poly = np.concatenate(parts)
+        poly, mode = _snapped(base, stroke, a, b, inner, bounded)
     path = trim_visible_ends(ctx, corner_path(poly, base.shape))
     if path.shape[0] < 2:
         return content, _refuse("the stroke runs only along edges that are already visible", why)
+    check("freehand insertion")
     topo, ins = insert_path(base, ctx.topo, path, base.strength)
     n_new = topo.graph.n_edges
     forced = np.zeros(n_new, dtype=np.int8)
@@ -228,6 +250,11 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
         ]
     )
     f_new = update_faces(ctx.faces, topo.graph, topo.n_leaves, forced, content.lam, touched)
+    if bounded:
+        forced, f_new = without_slivers(ctx, topo, ins, forced, content.lam, f_new, touched)
+        empty = refuse_empty(ctx, topo, ins, f_new)
+        if empty:
+            return content, _refuse(empty, why)
     if f_new.n_regions <= ctx.faces.n_regions:
         return content, _refuse(
             "the stroke does not cut a region in two: run it across a region from one visible "
@@ -240,6 +267,8 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
             geometry[k] = geometry[k][::-1].copy()
     for k in ins.restarted.tolist():
         geometry.pop(k, None)
+    if bounded:
+        geometry.update(inherited_geometry(ctx.graph, topo.graph, ins, content.geometry))
     new = replace(
         content,
         forced=forced,

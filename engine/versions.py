@@ -1,0 +1,33 @@
+"""The engine's version, and which brush rules a Base's version selects.
+
+``ENGINE_VERSION`` names everything the engine computes: a Base records the version it was
+prepared by (``Base.engine_version``, kept with its document), and the brushes apply the rules
+of that version, so a stored log replays to the same hashes after the brushes change. A change
+of what a brush does for some payload is a new version here plus a rule below.
+"""
+
+from __future__ import annotations
+
+# 3: spectral order; 4-5: crest-weighted frontiers, colour levels (λ < 0.5); 6: the colour
+# levels' Ward heights compiled (equal to higra's to ≤ 1.1e-16, not to the bit), so a Base
+# cached by 5 is not taken for a 6 one; 7: the colour co-occurrence cue in the edge map; 8: the
+# oriented watershed; 9: bounded brushes (strokes resampled and capped, the live wire kept near
+# the stroke, Smooth linear) and Freehand that refuses a line separating nothing, leaves no
+# sliver regions and keeps the smoothing of the edges it cuts
+ENGINE_VERSION = "9"
+
+#: The first version whose brushes bound their work (engine.brushes.bounds).
+BOUNDED_BRUSHES = 9
+
+
+def version_number(version: str) -> int:
+    """The integer of an engine version string ("8" -> 8); unknown forms count as current."""
+    try:
+        return int(version)
+    except (TypeError, ValueError):
+        return int(ENGINE_VERSION)
+
+
+def bounded_brushes(base) -> bool:
+    """Whether ``base`` (anything with ``engine_version``) takes the bounded brush rules."""
+    return version_number(getattr(base, "engine_version", ENGINE_VERSION)) >= BOUNDED_BRUSHES
