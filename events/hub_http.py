@@ -161,6 +161,7 @@ class HttpRoutes:
         if not body:
             return http_error(400, "bad_request", "POST the image bytes as the request body")
         title = query.get("title", [""])[0][:500]
+        author = query.get("author", [""])[0][:40]  # the creator's name, as hello's
         try:
             max_side = int(query.get("max_side", [str(self.default_max_side)])[0])
         except ValueError:
@@ -173,6 +174,7 @@ class HttpRoutes:
                 body,
                 params={"max_side": max_side},
                 title=title,
+                author=author,
                 media_type=media,
                 cache_dir=self.cache_dir,
                 snapshot_every=self.snapshot_every,

@@ -4,6 +4,7 @@ real hub on loopback; each test is named after the defect it covers."""
 from __future__ import annotations
 
 import io
+import json
 import re
 import uuid
 
@@ -19,6 +20,7 @@ from browser_support import (
     shot,
     wait_seq,
 )
+from hub_support import shapes_png
 from PIL import Image
 
 from engine.document import render_svg
@@ -190,4 +192,43 @@ def test_7_your_documents_list_on_the_start_page(server, browser):
     # The keys never travel in a URL.
     assert requests and not any(doc["edit_token"] in u for u in requests)
     assert errors == []
+    page.context.close()
+
+
+def test_9_others_edits_are_attributed_and_names_can_be_set(server, browser, tmp_path):
+    image = tmp_path / "shapes.png"
+    image.write_bytes(shapes_png())
+    page, errors = open_page(browser, server.url + "/#name=ann")
+    page.set_input_files("#upload", str(image))
+    page.select_option("#max-side", "256")
+    page.click("#create")
+    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    doc_id = page.url.split("#doc=")[1]
+    edit = json.loads(page.evaluate("localStorage.getItem('bg:documents')"))[doc_id]["edit"]
+    page2, errors2 = open_page(browser, f"{server.url}/#doc={doc_id}&token={edit}&name=bob")
+    page2.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+
+    # Bob's edit reaches Ann as a toast naming him and what changed.
+    add_lambda_events(page2, [0.99])
+    page.wait_for_selector(".toast.peer:has-text('bob · Detail (λ)')", timeout=TIMEOUT)
+    shot(page, "9-peer-toast")
+
+    # Ann renames herself; Bob sees the new name, and her next edit is stored under it.
+    page.fill("#my-name", "Ann Lee")
+    page.press("#my-name", "Enter")
+    page2.wait_for_selector("#peers .peer:has-text('Ann Lee')", timeout=TIMEOUT)
+    page.wait_for_function("document.body.dataset.status === 'live'", timeout=TIMEOUT)
+    add_lambda_events(page, [0.3])
+    page2.wait_for_selector(".toast.peer:has-text('Ann Lee')", timeout=TIMEOUT)
+    events = list(server.store.read(doc_id))
+    assert events[-1].author == "Ann Lee"
+
+    # The history names the document's creator.
+    page2.evaluate(
+        """() => { const el = document.getElementById('timeline'); el.value = '1';
+                   el.dispatchEvent(new Event('input', {bubbles: true})); }"""
+    )
+    page2.wait_for_selector("#timeline-out:has-text('Document created by ann')", timeout=TIMEOUT)
+    assert errors == [] and errors2 == []
+    page2.context.close()
     page.context.close()

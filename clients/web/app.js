@@ -205,7 +205,8 @@ async function createDocument(e) {
   const file = $("upload").files[0];
   if (!file) return;
   $("create").disabled = true;
-  $("start-error").textContent = "Preparing the contour graph…";
+  $("start-error").textContent = "";
+  $("start-status").textContent = "Preparing the contour graph… (a few seconds for a large photo)";
   const q = new URLSearchParams({
     title: $("new-title").value || file.name,
     max_side: $("max-side").value,
@@ -224,6 +225,7 @@ async function createDocument(e) {
     history.replaceState(null, "", `#doc=${d.doc_id}`);
     openDocument(d.doc_id, tokens);
   } catch (err) {
+    $("start-status").textContent = "";
     $("start-error").textContent = `Could not create the document: ${err.message}`;
     $("create").disabled = false;
   }
@@ -483,6 +485,7 @@ function onRegions(msg) {
   $("strays-out").textContent = msg.regions.length
     ? `${msg.regions.length} found (${tiny} tiny, ${iso} isolated)`
     : "none found";
+  if (msg.regions.length >= 50) $("strays-out").textContent += "; the 50 smallest are listed";
   $("next-stray").disabled = msg.regions.length === 0;
   if (msg.regions.length) nextStray();
 }
@@ -493,7 +496,8 @@ function nextStray() {
   const r = app.strays[app.strayIndex];
   app.view.showBox(r.bbox);
   app.view.highlight(r.bbox);
-  $("strays-out").textContent = `${app.strayIndex + 1}/${app.strays.length}: ${r.area} px${r.isolated ? ", isolated" : ""}`;
+  const capped = app.strays.length >= 50 ? " (the 50 smallest)" : "";
+  $("strays-out").textContent = `${app.strayIndex + 1}/${app.strays.length}${capped}: ${r.area} px${r.isolated ? ", isolated" : ""}`;
 }
 
 // -- drawing and state ------------------------------------------------------------------------
@@ -509,6 +513,9 @@ function refresh() {
     $("lambda-out").textContent = app.live.lambda.toFixed(3);
   }
   const editing = app.access === "edit" && app.mode === "live";
+  $("find-strays").disabled = app.mode !== "live";
+  $("find-strays").title =
+    app.mode === "live" ? "Tiny or isolated regions, often stray outlines (N: next)" : "Stray regions are found in the live drawing";
   $("undo").disabled = !editing || app.live.undo === 0;
   $("redo").disabled = !editing || app.live.redo === 0;
   draw();
@@ -630,7 +637,18 @@ function setEditable() {
 
 app.sendEvent = sendEvent;
 
+// Stray regions belong to the live drawing: the list is dropped when the shown seq changes
+// mode, and the search is for live only.
+function clearStrays() {
+  app.strays = [];
+  app.strayIndex = -1;
+  app.view.minimapBoxes = [];
+  $("strays-out").textContent = "";
+  $("next-stray").disabled = true;
+}
+
 function goLive() {
+  if (app.mode === "history") clearStrays();
   app.mode = "live";
   app.historySeq = null;
   $("live").disabled = true;
@@ -642,6 +660,7 @@ function goLive() {
 let historyTimer = null;
 function scrubTo(seq) {
   if (seq >= app.live.seq) return goLive();
+  if (app.mode === "live") clearStrays();
   app.mode = "history";
   app.historySeq = seq;
   $("live").disabled = false;
@@ -834,7 +853,7 @@ function wireUi() {
   });
 
   for (const b of document.querySelectorAll("button.export")) {
-    b.addEventListener("click", () => exportFile(b.dataset.what));
+    b.addEventListener("click", () => exportFile(b.dataset.what, b));
   }
   const share = (token, label) => {
     if (!token) return toast(`No ${label} token is known in this browser`, "warn");
@@ -850,28 +869,57 @@ function wireUi() {
   );
 }
 
-async function exportFile(what) {
-  const q = app.mode === "history" ? `?seq=${app.historySeq}` : "";
-  const r = await fetch(`/api/documents/${app.docId}/${what}${q}`, {
-    headers: { Authorization: `Bearer ${app.token}` },
-  });
-  if (!r.ok) {
-    let message = `HTTP ${r.status}`;
-    try {
-      message = (await r.json()).message;
-    } catch {}
-    return toast(`Export ${what} failed: ${message}`, "error");
+const EXPORT_NAMES = { svg: "SVG", "strokes.json": "Strokes JSON", gcode: "G-code" };
+
+// A toast that stays while something runs, counting the seconds; returns {done(text, kind)}.
+function progress(text) {
+  const el = toast(`${text}…`, "progress");
+  el.classList.add("busy");
+  const t0 = performance.now();
+  const tick = setInterval(() => {
+    el.textContent = `${text}… ${Math.round((performance.now() - t0) / 1000)} s`;
+  }, 1000);
+  return {
+    done(result, kind = "info") {
+      clearInterval(tick);
+      el.remove();
+      if (result) toast(result, kind);
+    },
+  };
+}
+
+async function exportFile(what, button) {
+  if (button.getAttribute("aria-busy") === "true") return;
+  const name = EXPORT_NAMES[what] || what;
+  const seq = app.mode === "history" ? app.historySeq : app.live.seq;
+  const work = progress(`Preparing ${name} of seq ${seq}`);
+  button.setAttribute("aria-busy", "true");
+  try {
+    const r = await fetch(`/api/documents/${app.docId}/${what}?seq=${seq}`, {
+      headers: { Authorization: `Bearer ${app.token}` },
+    });
+    if (!r.ok) {
+      let message = `HTTP ${r.status}`;
+      try {
+        message = (await r.json()).message;
+      } catch {}
+      return work.done(`Export ${name} failed: ${message}`, "error");
+    }
+    const cd = r.headers.get("Content-Disposition") || "";
+    const m = cd.match(/filename="([^"]+)"/);
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(await r.blob());
+    a.download = m ? m[1] : `brushgraph.${what}`;
+    document.body.appendChild(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+    work.done(`Exported ${a.download}`);
+  } catch (err) {
+    work.done(`Export ${name} failed: ${err.message}`, "error");
+  } finally {
+    button.removeAttribute("aria-busy");
   }
-  const cd = r.headers.get("Content-Disposition") || "";
-  const m = cd.match(/filename="([^"]+)"/);
-  const a = document.createElement("a");
-  a.href = URL.createObjectURL(await r.blob());
-  a.download = m ? m[1] : `brushgraph.${what}`;
-  document.body.appendChild(a);
-  a.click();
-  a.remove();
-  setTimeout(() => URL.revokeObjectURL(a.href), 10000);
-  toast(`Exported ${a.download}`);
 }
 
 main().catch((err) => {

@@ -78,8 +78,7 @@ export class View {
   fit() {
     if (!this.base) return;
     const r = this.canvas.getBoundingClientRect();
-    const z = Math.min(r.width / this.base.width, r.height / this.base.height) * 0.95;
-    this.zoom = z > 0 ? z : 1;
+    this.zoom = this.fitZoom();
     this.panX = (r.width - this.base.width * this.zoom) / 2;
     this.panY = (r.height - this.base.height * this.zoom) / 2;
     this.dirty = true;
@@ -102,12 +101,20 @@ export class View {
     this.dirty = true;
   }
 
-  // Centre the view on an image-space box and zoom so that it fills about a third of it.
+  // The zoom at which the whole image fits the stage.
+  fitZoom() {
+    const r = this.canvas.getBoundingClientRect();
+    return Math.min(r.width / this.base.width, r.height / this.base.height) * 0.95 || 1;
+  }
+
+  // Centre the view on an image-space box, zoomed so that it fills about a third of the stage
+  // but never more than 4x the fit zoom (2x at least): a tiny region keeps its surroundings.
   showBox([x0, y0, x1, y1]) {
     const r = this.canvas.getBoundingClientRect();
     const w = Math.max(8, x1 - x0);
     const h = Math.max(8, y1 - y0);
-    this.zoom = Math.min(64, Math.min(r.width / w, r.height / h) / 3);
+    const cap = Math.max(4 * this.fitZoom(), 2);
+    this.zoom = Math.min(cap, Math.min(r.width / w, r.height / h) / 3);
     this.panX = r.width / 2 - ((x0 + x1) / 2) * this.zoom;
     this.panY = r.height / 2 - ((y0 + y1) / 2) * this.zoom;
     this.dirty = true;
@@ -169,7 +176,12 @@ export class View {
       const [x0, y0, x1, y1] = b.bbox;
       ctx.strokeStyle = b.colour;
       ctx.lineWidth = 2 * px;
-      ctx.strokeRect(x0 - 3 * px, y0 - 3 * px, x1 - x0 + 6 * px, y1 - y0 + 6 * px);
+      // At least 24 screen pixels across, so a 1-px region is seen at a modest zoom.
+      const cx = (x0 + x1) / 2;
+      const cy = (y0 + y1) / 2;
+      const hw = Math.max((x1 - x0) / 2 + 3 * px, 12 * px);
+      const hh = Math.max((y1 - y0) / 2 + 3 * px, 12 * px);
+      ctx.strokeRect(cx - hw, cy - hh, 2 * hw, 2 * hh);
     }
     if (this.trail && this.trail.points.length) {
       ctx.strokeStyle = this.trail.colour;
