@@ -6,6 +6,7 @@ plotter on a pty); the two packages never import each other, only this CLI layer
 
 from __future__ import annotations
 
+import argparse
 import os
 import signal
 import sys
@@ -64,11 +65,11 @@ def _profile(name: str) -> Profile:
 
 def _job_log(args, output_hint: Path) -> JobLog:
     if args.doc:
-        if not args.store:
-            raise UserError("--doc needs --store URL (the store holding the document)")
+        if not args.db:
+            raise UserError("--doc needs --db URL (the database holding the document)")
         from events.store import Store  # noqa: PLC0415 (only when asked for)
 
-        return StoreJobLog(Store(args.store), args.doc)
+        return StoreJobLog(Store(args.db), args.doc)
     path = Path(args.job_log) if args.job_log else output_hint.with_suffix(".jobs.jsonl")
     return FileJobLog(path)
 
@@ -92,16 +93,16 @@ def _say(line: str) -> None:
 
 def _replay(args):
     """The replayed document ``args.input`` (its Base and State)."""
-    if not args.store:
+    if not args.db:
         raise UserError(
             f"{args.input}: not a stroke list, SVG or image file; to plot a document give "
-            "--store URL (or set BRUSHGRAPH_DB)"
+            "--db URL (or set BRUSHGRAPH_DB)"
         )
     from events.replay import replay  # noqa: PLC0415
     from events.store import Store  # noqa: PLC0415
 
     try:
-        rep = replay(Store(args.store), args.input)
+        rep = replay(Store(args.db), args.input)
     except (KeyError, BrushgraphError) as exc:
         raise UserError(f"document {args.input}: {exc}") from None
     args.doc = args.input
@@ -197,6 +198,8 @@ def cmd_plot(args) -> int:
     from devices.hardcopy import hard_copy
     from devices.streamer import gcode_sha256
 
+    if args.resume and args.dry_run:
+        raise UserError("--resume sends the rest of a job to the plotter; --dry-run sends nothing")
     profile = _profile(args.profile)
     src = Path(args.input)
     try:
@@ -394,11 +397,14 @@ def register(subparsers) -> None:
     p.add_argument("--resume", metavar="JOB_ID", help="continue a stopped job from its log")
     p.add_argument("--job-log", help="JSON-lines job log (default: next to the output)")
     p.add_argument(
-        "--store",
+        "--db",
         default=os.environ.get("BRUSHGRAPH_DB"),
-        help="event store URL (sqlite:///...): where the document is, and where its job goes",
+        metavar="URL",
+        help="database URL (sqlite:///...; default $BRUSHGRAPH_DB): where the document is, and "
+        "where its job goes",
     )
-    p.add_argument("--doc", help="document id whose log holds the job (with --store)")
+    p.add_argument("--store", dest="db", help=argparse.SUPPRESS)  # the old spelling of --db
+    p.add_argument("--doc", help="document id whose log holds the job (with --db)")
     p.set_defaults(func=cmd_plot)
 
     q = subparsers.add_parser("profiles", help="list the machine profiles")
@@ -408,7 +414,7 @@ def register(subparsers) -> None:
     s.add_argument("--profile", required=True, help="machine profile to simulate")
     s.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
     s.add_argument("--latency", type=float, default=0.016, help="link latency, s")
-    s.add_argument("--baud", type=int, default=115200)
+    s.add_argument("--baud", type=int, default=115200, help="serial speed (default 115200)")
     s.add_argument("--link", help="keep a symlink to the pty here (survives link drops)")
     s.add_argument("--png", help="render the recorded tool path to this PNG on exit")
     s.add_argument("--drop-after", type=int, help="fault: drop the link after line N")

@@ -1,0 +1,155 @@
+"""Hatching for one pen (engine.hardcopy.hatch): the tone it draws, its geometry, its errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import skimage.data
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from PIL import Image, ImageDraw
+
+from engine.errors import InputError
+from engine.hardcopy import hatch_strokes
+from engine.hardcopy.hatch import level_fractions, target_coverage
+
+MM_PER_PX = 0.5
+PEN_MM = 0.5
+
+
+def ink(strokes, px_per_image_px: int = 8) -> np.ndarray:
+    """Covered share (H, W) of each image pixel: the strokes drawn as round-capped lines of
+    their width, supersampled ``px_per_image_px`` times."""
+    k = px_per_image_px
+    canvas = Image.new("L", (strokes.width * k, strokes.height * k), 0)
+    draw = ImageDraw.Draw(canvas)
+    for s in strokes:
+        width = max(int(round(float(s.widths[0]) * k)), 1)
+        pts = [tuple(p) for p in (s.points * k).tolist()]
+        if len(pts) > 1:
+            draw.line(pts, fill=255, width=width, joint="curve")
+        r = width / 2
+        for x, y in (pts[0], pts[-1]):
+            draw.ellipse([x - r, y - r, x + r, y + r], fill=255)
+    small = canvas.resize((strokes.width, strokes.height), Image.Resampling.BOX)
+    return np.asarray(small, np.float64) / 255.0
+
+
+def ramp(levels: np.ndarray, band: int = 40, height: int = 100) -> np.ndarray:
+    """Vertical bands of the grey ``levels`` (0-255), ``band`` px wide each."""
+    row = np.repeat(np.asarray(levels, np.uint8), band)
+    return np.repeat(np.repeat(row[None, :, None], height, axis=0), 3, axis=2)
+
+
+def test_coverage_rises_monotonically_on_a_grey_ramp_and_matches_the_tone():
+    greys = np.linspace(255, 0, 12).round()
+    strokes = hatch_strokes(ramp(greys), MM_PER_PX, PEN_MM)
+    cover = ink(strokes)
+    # each band's middle, away from its neighbours' and the frame's influence
+    bands = np.array([cover[20:-20, 40 * i + 10 : 40 * i + 30].mean() for i in range(len(greys))])
+    assert np.all(np.diff(bands) > 0.01), bands
+    want = 1 - greys / 255
+    # up to the darkest two levels of 83 % can give (1 - 0.17^2 = 0.97), the tone is matched
+    reachable = want <= 0.9
+    assert np.abs(bands - want)[reachable].max() < 0.05, (bands, want)
+    assert bands[0] < 0.01  # white paper stays bare
+    assert bands[-1] > 0.9
+
+
+def test_coverage_of_a_photo_follows_it_after_a_blur():
+    image = skimage.data.camera()[::2, ::2]
+    rgb = np.repeat(image[..., None], 3, axis=2)
+    strokes = hatch_strokes(rgb, MM_PER_PX, PEN_MM)
+    from scipy.ndimage import gaussian_filter
+
+    seen = gaussian_filter(1 - ink(strokes), 2.0)  # sigma 1 mm
+    photo = gaussian_filter(image / 255.0, 2.0)
+    assert np.corrcoef(seen.ravel(), photo.ravel())[0, 1] > 0.95
+    assert np.abs(seen - photo).mean() < 0.06
+
+
+def test_lines_are_long_and_levels_cross():
+    strokes = hatch_strokes(ramp([100] * 5), MM_PER_PX, PEN_MM)
+    lengths = [np.hypot(*np.diff(s.points, axis=0).T).sum() * MM_PER_PX for s in strokes]
+    # 100 x 200 px = 50 x 100 mm at about half coverage: metres of line in few paths
+    assert sum(lengths) > 3000
+    assert np.mean(lengths) > 40 * PEN_MM
+    assert {s.segment for s in strokes} == {0}  # one level holds this grey
+    # darker than one level can give: the second level crosses the first
+    dark = hatch_strokes(ramp([20] * 5), MM_PER_PX, PEN_MM)
+    for level, angle in ((0, 45.0), (1, 135.0)):
+        d = np.concatenate([np.diff(s.points, axis=0) for s in dark if s.segment == level])
+        long = np.hypot(*d.T) > 10  # runs, not the links between them
+        assert long.sum() > 20
+        off = (np.degrees(np.arctan2(d[long, 1], d[long, 0])) - angle + 90) % 180 - 90
+        assert np.abs(off).max() < 0.5
+
+
+def test_white_image_draws_nothing_and_pen_colour_sets_the_tone():
+    white = np.full((40, 60, 3), 255, np.uint8)
+    assert len(hatch_strokes(white, MM_PER_PX, PEN_MM)) == 0
+    grey = np.full((60, 80, 3), 128, np.uint8)
+    black_pen = ink(hatch_strokes(grey, MM_PER_PX, PEN_MM))[10:-10, 10:-10].mean()
+    grey_pen = ink(hatch_strokes(grey, MM_PER_PX, PEN_MM, pen_color=(60, 60, 60)))
+    # a lighter ink must cover more to give the same grey
+    assert grey_pen[10:-10, 10:-10].mean() > black_pen + 0.1
+
+
+def test_level_fractions_stack_to_the_coverage():
+    cover = np.linspace(0, 1, 51)
+    fr = level_fractions(cover, np.array([0.8, 0.8]))
+    got = 1 - (1 - 0.8 * fr[0]) * (1 - 0.8 * fr[1])
+    reachable = cover <= 0.96  # 1 - 0.2^2
+    assert np.allclose(got[reachable], cover[reachable])
+    assert np.allclose(got[~reachable], 0.96)
+    assert np.all(fr[1][cover <= 0.8] == 0)  # the second level only where the first is full
+
+
+def test_deterministic():
+    image = skimage.data.coffee()[::3, ::3]
+    a = hatch_strokes(image, 0.7, PEN_MM)
+    b = hatch_strokes(image.copy(), 0.7, PEN_MM)
+    assert a.canonical_bytes() == b.canonical_bytes()
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    h=st.integers(1, 40),
+    w=st.integers(1, 40),
+    seed=st.integers(0, 2**16),
+    mm_per_px=st.floats(0.2, 2.0),
+    pen=st.floats(0.2, 1.0),
+    angle=st.floats(-180, 180),
+)
+def test_points_inside_the_image_widths_the_pen(h, w, seed, mm_per_px, pen, angle):
+    image = np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8)
+    strokes = hatch_strokes(image, mm_per_px, pen, (10, 20, 30), angles=(angle, angle + 90))
+    assert (strokes.width, strokes.height) == (w, h)
+    for s in strokes:
+        assert np.all(s.points >= 0) and np.all(s.points[:, 0] <= w) and np.all(s.points[:, 1] <= h)
+        assert np.all(s.widths == round(pen / mm_per_px, 3))
+        assert s.color == (10, 20, 30)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"pen_width_mm": 0.0}, "pen_width_mm"),
+        ({"mm_per_px": -1.0}, "mm_per_px"),
+        ({"pitch_mm": 0.3}, "pitch_mm"),
+        ({"pen_color": (255, 255, 255)}, "not darker"),
+        ({"angles": ()}, "angles"),
+        ({"image": np.zeros((4, 4), np.uint8)}, "(H, W, 3)"),
+    ],
+)
+def test_bad_input_is_named(kwargs, message):
+    args = {"image": np.zeros((8, 8, 3), np.uint8), "mm_per_px": 0.5, "pen_width_mm": 0.5}
+    args.update(kwargs)
+    with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        hatch_strokes(**args)
+
+
+def test_target_coverage_of_paper_and_ink():
+    px = np.array([[[255, 255, 255], [0, 0, 0], [128, 128, 128]]], np.uint8)
+    c = target_coverage(px)
+    assert c[0, 0] == 0 and c[0, 1] == 1 and abs(c[0, 2] - (1 - 128 / 255)) < 1e-9
