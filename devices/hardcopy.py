@@ -11,6 +11,7 @@ list for a profile and renders what the machine would put on paper.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -23,6 +24,7 @@ from devices.plan import Plan, build_plan
 from devices.preview import PX_PER_MM, as_plotted
 from devices.profiles import Profile
 from devices.strokes import StrokeList
+from engine.errors import InputError
 
 #: Plot time the brush painting's painted length is budgeted for, minutes.
 PLOT_MINUTES = 60.0
@@ -71,6 +73,56 @@ def tool_drawing(
     return merge_layers(hatch, outlines)
 
 
+def document_drawing(
+    base,
+    state,
+    profile: Profile,
+    drawing: str = "tool",
+    plot_minutes: float = PLOT_MINUTES,
+    scale: float | None = None,
+) -> StrokeList:
+    """The strokes that plot a document (its engine ``Base`` and ``State``): drawn for the tool
+    from its image, with its contour graph's visible edges as a pen's outlines
+    (``drawing="tool"``), or its on-screen painting (``drawing="painting"``)."""
+    if drawing == "painting":
+        from engine.document import stroke_list  # noqa: PLC0415
+
+        return stroke_list(base, state)
+    if drawing != "tool":
+        raise InputError(f"drawing must be tool or painting, got {drawing!r}")
+    image = base.image
+    outlines = None
+    if profile.kind == "pen":
+        from engine.hardcopy import outline_strokes  # noqa: PLC0415
+
+        h, w = image.shape[:2]
+        pen = profile.pens[0]
+        outlines = outline_strokes(
+            base, state, mm_per_px(w, h, profile, scale), pen.width, pen.color
+        )
+    return tool_drawing(image, profile, outlines, plot_minutes, scale)
+
+
+_DOCUMENT_COPIES: OrderedDict = OrderedDict()
+_KEEP = 4
+
+
+def document_hard_copy(base, state, profile: Profile, drawing: str = "tool") -> HardCopy:
+    """:func:`hard_copy` of :func:`document_drawing`, the last few kept by document content
+    (base id, state hash), profile and drawing, so a preview and its figures cost one plan."""
+    from engine.document import state_hash  # noqa: PLC0415
+
+    key = (base.base_id, state_hash(state), profile.name, profile.source, drawing)
+    if key in _DOCUMENT_COPIES:
+        _DOCUMENT_COPIES.move_to_end(key)
+        return _DOCUMENT_COPIES[key]
+    copy = hard_copy(document_drawing(base, state, profile, drawing), profile)
+    _DOCUMENT_COPIES[key] = copy
+    while len(_DOCUMENT_COPIES) > _KEEP:
+        _DOCUMENT_COPIES.popitem(last=False)
+    return copy
+
+
 def merge_layers(first: StrokeList, *more: StrokeList) -> StrokeList:
     """One stroke list of ``first``'s canvas: its strokes, then each further list's on the
     next layers (so a plan draws them after)."""
@@ -96,6 +148,13 @@ class HardCopy:
     def preview(self, px_per_mm: float = PX_PER_MM) -> np.ndarray:
         """What the program puts on paper, in the image's orientation: (H, W, 3) uint8."""
         return as_plotted(self.plan, self.program, px_per_mm)
+
+    def preview_png(self, px_per_mm: float = PX_PER_MM) -> bytes:
+        """:meth:`preview` as PNG bytes."""
+        import cv2  # noqa: PLC0415
+
+        ok, data = cv2.imencode(".png", self.preview(px_per_mm)[:, :, ::-1])
+        return data.tobytes()
 
     def summary(self) -> dict:
         """The figures a user decides by: time, lengths, reloads, sizes."""

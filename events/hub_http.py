@@ -2,9 +2,11 @@
 browser client's static files and the exported event schema, ``POST /api/documents`` (the image
 as the body) to create a document, and the downloads (SVG, stroke JSON, G-code).
 
-websockets' HTTP parser refuses request bodies (a handshake has none), so
-:class:`BodyConnection` swaps in a request parser that also reads a bounded ``Content-Length``
-body; the rest of the library is used as it is.
+Requests arrive through :mod:`events.hub_intake` (h11, a spooled and bounded body). An upload is
+checked before it is decoded: its pixel count from the image header (Pillow reads only the
+header until asked for pixels) against ``max_upload_pixels``, its working size against
+``max_side_limit``; documents are prepared :data:`CREATE_CONCURRENCY` at a time, so concurrent
+uploads wait on disk rather than all decoding at once.
 """
 
 from __future__ import annotations
@@ -17,11 +19,10 @@ import re
 from typing import Any
 from urllib.parse import parse_qs
 
+from PIL import Image, UnidentifiedImageError
 from websockets.asyncio.server import ServerConnection
 from websockets.datastructures import Headers
-from websockets.exceptions import InvalidMessage
-from websockets.http11 import Request, Response, parse_headers, parse_line
-from websockets.protocol import Protocol
+from websockets.http11 import Request, Response
 
 from engine.document import State, render_svg
 from engine.errors import BrushgraphError
@@ -29,54 +30,15 @@ from events.hub_channel import Channel
 from events.replay import LiveDocument, ReplayError
 from events.schema import SCHEMA_JSON_PATH
 
-MAX_UPLOAD_BYTES = 40 * 1024 * 1024
+#: Most decoded pixels (width × height) of an uploaded image: 25 MP, a phone camera's photo;
+#: decoding it as RGBA floats takes about 0.4 GB.
+MAX_UPLOAD_PIXELS = 25_000_000
+#: Largest working size (``max_side``) an upload may ask for.
+MAX_SIDE_LIMIT = 2048
+#: Documents prepared at once (each is CPU-bound and holds its decoded image).
+CREATE_CONCURRENCY = 1
 DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
 WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
-
-
-def parse_request_with_body(protocol: Protocol, max_body: int):
-    """Replacement for ServerProtocol.parse: the request line, headers, then a bounded body
-    (kept as ``request.body``), then websockets' own frame parser."""
-    reader = protocol.reader
-    try:
-        line = yield from parse_line(reader.read_line)
-        method, path, version = line.split(b" ", 2)
-        if version not in (b"HTTP/1.1", b"HTTP/1.0"):
-            raise ValueError(f"unsupported protocol {version!r}")
-        headers = yield from parse_headers(reader.read_line)
-        if "Transfer-Encoding" in headers:
-            raise ValueError("transfer codings are not supported; send Content-Length")
-        lengths = set(headers.get_all("Content-Length"))
-        if len(lengths) > 1:
-            raise ValueError("conflicting Content-Length headers")
-        n = int(lengths.pop()) if lengths else 0
-        if n < 0:
-            raise ValueError("negative Content-Length")
-        too_big = n > max_body
-        body = b"" if too_big or n == 0 else bytes((yield from reader.read_exact(n)))
-    except Exception as exc:  # noqa: BLE001 (mirrors websockets: any parse failure ends here)
-        protocol.handshake_exc = InvalidMessage("did not receive a valid HTTP request")
-        protocol.handshake_exc.__cause__ = exc
-        protocol.send_eof()
-        protocol.parser = protocol.discard()
-        next(protocol.parser)
-        yield
-        return
-    request = Request(path.decode("ascii"), headers, method.decode("ascii"), version.decode())
-    request.body = body  # type: ignore[attr-defined]
-    request.body_too_large = too_big  # type: ignore[attr-defined]
-    protocol.events.append(request)
-    yield from Protocol.parse(protocol)
-
-
-class BodyConnection(ServerConnection):
-    max_body = MAX_UPLOAD_BYTES
-
-    def __init__(self, protocol, *args, **kwargs):
-        # No data has reached the protocol yet, so restarting its parser is safe.
-        protocol.parser = parse_request_with_body(protocol, self.max_body)
-        next(protocol.parser)
-        super().__init__(protocol, *args, **kwargs)
 
 
 def response(status: int, body: bytes | str, content_type: str, **headers: str) -> Response:
@@ -123,7 +85,7 @@ class HttpRoutes:
                 return None  # the handshake (websockets checks Origin and Upgrade)
             if getattr(request, "body_too_large", False):
                 return http_error(
-                    413, "too_large", f"uploads are limited to {self.max_upload_bytes} bytes"
+                    413, "too_large", f"request bodies are limited to {self.max_upload_bytes} bytes"
                 )
             if request.method == "POST" and path == "/api/documents":
                 return await self._create(request, parse_qs(query))
@@ -144,9 +106,13 @@ class HttpRoutes:
         if path == "/schema.json":
             return response(200, SCHEMA_JSON_PATH.read_bytes(), "application/schema+json")
         rel = "index.html" if path in ("/", "") else path.lstrip("/")
-        target = (self.static_dir / rel).resolve()
-        if self.static_dir not in target.parents or not target.is_file():
-            return http_error(404, "not_found", f"no file {path}")
+        try:
+            target = (self.static_dir / rel).resolve()
+            found = self.static_dir in target.parents and target.is_file()
+        except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+            found = False
+        if not found:
+            return http_error(404, "not_found", f"no file {path[:100]}")
         ctype = {".js": "text/javascript", ".css": "text/css", ".html": "text/html"}.get(
             target.suffix, mimetypes.guess_type(target.name)[0] or "application/octet-stream"
         )
@@ -157,18 +123,28 @@ class HttpRoutes:
     async def _create(self, request: Request, query: dict) -> Response:
         if request.headers.get("Origin") is not None and not self._origin_ok(request):
             return http_error(403, "forbidden", "Origin not allowed")
-        body: bytes = getattr(request, "body", b"")
-        if not body:
+        spool = getattr(request, "body", None)
+        if spool is None:
             return http_error(400, "bad_request", "POST the image bytes as the request body")
         title = query.get("title", [""])[0][:500]
         author = query.get("author", [""])[0][:40]  # the creator's name, as hello's
-        try:
-            max_side = int(query.get("max_side", [str(self.default_max_side)])[0])
-        except ValueError:
+        raw_side = query.get("max_side", [str(self.default_max_side)])[0]
+        if not raw_side.isascii() or not raw_side.isdigit() or len(raw_side) > 6:
             return http_error(400, "bad_request", "max_side must be an integer")
+        max_side = int(raw_side)
+        if not 16 <= max_side <= self.max_side_limit:
+            return http_error(
+                400, "bad_request", f"max_side must be in 16..{self.max_side_limit}, got {max_side}"
+            )
+        refused = await asyncio.to_thread(self._too_many_pixels, spool)
+        if refused is not None:
+            spool.close()
+            return http_error(413, "too_many_pixels", refused)
         media = request.headers.get("Content-Type", "application/octet-stream")[:100]
 
         def work():
+            with spool:
+                body = spool.read()
             return LiveDocument.create(
                 self.store,
                 body,
@@ -180,7 +156,8 @@ class HttpRoutes:
                 snapshot_every=self.snapshot_every,
             )
 
-        live, created = await asyncio.to_thread(work)
+        async with self._creating:
+            live, created = await asyncio.to_thread(work)
         if live.doc_id not in self.channels:
             self.channels[live.doc_id] = Channel(live, self.limits)
         doc = created.document
@@ -199,6 +176,26 @@ class HttpRoutes:
                 "ws": f"/ws/{doc.doc_id}",
             },
         )
+
+    def _too_many_pixels(self, spool) -> str | None:
+        """Why the spooled upload is refused before decoding (None: it may be decoded). Only
+        the header is read; what is not an image is left for the engine to name."""
+        try:
+            with Image.open(spool) as im:
+                w, h = im.size
+        except Image.DecompressionBombError:
+            limit = self.max_upload_pixels
+            return f"the image has more pixels than this server accepts ({limit:,})"
+        except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
+            w = h = 0
+        finally:
+            spool.seek(0)
+        if w * h > self.max_upload_pixels:
+            return (
+                f"the image is {w}x{h} = {w * h:,} pixels; this server accepts at most "
+                f"{self.max_upload_pixels:,}"
+            )
+        return None
 
     async def _document_get(self, request: Request, doc_id: str, what: str, query: dict):
         auth = request.headers.get("Authorization", "")
@@ -235,7 +232,39 @@ class HttpRoutes:
             )
         if what in ("/strokes.json", "/gcode"):
             return await self._painting(ch, state, what, stem, query)
+        if what in ("/preview.png", "/plot.json"):
+            return await self._as_plotted(ch, state, what, query)
         return http_error(404, "not_found", f"no resource {what}")
+
+    async def _as_plotted(self, ch: Channel, state: State, what: str, query: dict):
+        """What a profile's machine would put on paper (devices.hardcopy, one plan cached for
+        both): the PNG with the plan's figures in X-Plot-* headers, or the figures as JSON."""
+        try:
+            from devices.hardcopy import document_hard_copy  # noqa: PLC0415
+            from devices.profiles import load_profile, profile_names  # noqa: PLC0415
+        except ImportError as exc:
+            return http_error(501, "unavailable", f"the devices package is not installed: {exc}")
+        name = query.get("profile", ["pen-z"])[0]
+        drawing = query.get("drawing", ["tool"])[0]
+        if name not in profile_names():  # names only: a path would read the server's files
+            return http_error(400, "bad_profile", f"unknown profile {name!r}")
+        if drawing not in ("tool", "painting"):
+            return http_error(400, "bad_request", "drawing must be tool or painting")
+
+        def work():
+            copy = document_hard_copy(ch.base, state, load_profile(name), drawing)
+            return copy.summary(), (copy.preview_png() if what == "/preview.png" else None)
+
+        try:
+            figures, png = await asyncio.to_thread(work)
+        except ImportError as exc:
+            return http_error(501, "unavailable", str(exc))
+        except BrushgraphError as exc:
+            return http_error(400, "bad_request", str(exc))
+        if png is None:
+            return jsonresponse(200, figures)
+        headers = {f"X-Plot-{k.replace('_', '-').title()}": str(v) for k, v in figures.items()}
+        return response(200, png, "image/png", Cache_Control="no-store", **headers)
 
     async def _painting(self, ch: Channel, state: State, what: str, stem: str, query: dict):
         from events import hub_exports as exports  # noqa: PLC0415 (painting and devices are heavy to import)

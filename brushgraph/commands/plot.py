@@ -136,7 +136,7 @@ def _input_strokes(args, profile: Profile):
     """The stroke list to plot: a stroke list file as it is; an SVG from ``vectorize`` as pen
     outlines; an image or a document drawn for the tool (``--drawing tool``) or as its
     on-screen painting (``--drawing painting``)."""
-    from devices.hardcopy import mm_per_px, tool_drawing  # noqa: PLC0415
+    from devices.hardcopy import document_drawing, mm_per_px, tool_drawing  # noqa: PLC0415
     from devices.strokes import load_strokes, parse_strokes  # noqa: PLC0415
 
     src = Path(args.input)
@@ -166,21 +166,14 @@ def _input_strokes(args, profile: Profile):
         _say(f"drawing {src.name} for the {profile.kind} of {profile.name}")
         return tool_drawing(image, profile, plot_minutes=args.plot_minutes, scale=args.scale)
     rep = _replay(args)
-    if args.drawing == "painting":
-        from events.hub_exports import stroke_list  # noqa: PLC0415
-
-        return parse_strokes(stroke_list(rep.base, rep.state).to_json())
-    image = rep.base.image
-    outlines = None
-    if pen is not None:
-        h, w = image.shape[:2]
-        outline = _hardcopy_api("outline_strokes")
-        scale = mm_per_px(w, h, profile, args.scale)
-        outlines = outline(rep.base, rep.state, scale, pen.width, pen.color)
     _say(f"drawing document {args.input} for the {profile.kind} of {profile.name}")
-    return tool_drawing(
-        image, profile, outlines=outlines, plot_minutes=args.plot_minutes, scale=args.scale
-    )
+    try:
+        sl = document_drawing(
+            rep.base, rep.state, profile, args.drawing, args.plot_minutes, args.scale
+        )
+    except ImportError as exc:
+        raise UserError(f"drawing a document for a pen needs the outlines: {exc}") from None
+    return parse_strokes(sl.to_json())
 
 
 def _write_preview(copy, path: str) -> None:
