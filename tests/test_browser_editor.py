@@ -232,3 +232,43 @@ def test_9_others_edits_are_attributed_and_names_can_be_set(server, browser, tmp
     assert errors == [] and errors2 == []
     page2.context.close()
     page.context.close()
+
+
+def test_11_slow_export_shows_progress_until_done(server, browser):
+    doc = create_document(server)
+    page, errors = open_document(browser, server, doc)
+    with page.expect_download(timeout=60_000):
+        page.click("button.export[data-what='gcode']")
+        page.wait_for_selector("button.export[data-what='gcode'][aria-busy='true']")
+    page.wait_for_selector(".toast:has-text('Exported')", timeout=TIMEOUT)
+    kinds = [(f["kind"], f["text"]) for f in page.evaluate("window.brushgraph.feedback")]
+    started = [i for i, (k, t) in enumerate(kinds) if k == "progress" and "G-code" in t]
+    finished = [i for i, (k, t) in enumerate(kinds) if t.startswith("Exported")]
+    assert started and finished and started[0] < finished[0]
+    assert page.get_attribute("button.export[data-what='gcode']", "aria-busy") is None
+    assert errors == []
+    page.context.close()
+
+
+def test_12_stray_regions_keep_context_disclose_the_cap_and_follow_history(server, browser):
+    doc = create_document(server)
+    page, errors = open_document(browser, server, doc)
+    add_lambda_events(page, [0.02])
+    page.click("#find-strays")
+    page.wait_for_function("window.brushgraph.strayIndex === 0", timeout=TIMEOUT)
+    n = page.evaluate("window.brushgraph.strays.length")
+    zoom = page.evaluate("window.brushgraph.view.zoom / window.brushgraph.view.fitZoom()")
+    assert n > 0 and zoom <= 4.001  # a tiny region is shown with its surroundings
+    if n >= 50:
+        assert "the 50 smallest" in page.inner_text("#strays-out")
+    shot(page, "12-stray")
+    # History mode: the live list is gone and the search is for the live drawing only.
+    page.evaluate(
+        """() => { const el = document.getElementById('timeline'); el.value = '1';
+                   el.dispatchEvent(new Event('input', {bubbles: true})); }"""
+    )
+    page.wait_for_function("document.body.dataset.mode === 'history'", timeout=TIMEOUT)
+    assert page.is_disabled("#find-strays") and page.is_disabled("#next-stray")
+    assert page.evaluate("window.brushgraph.strays.length") == 0
+    assert errors == []
+    page.context.close()

@@ -513,7 +513,6 @@ function refresh() {
     $("lambda-out").textContent = app.live.lambda.toFixed(3);
   }
   const editing = app.access === "edit" && app.mode === "live";
-  $("find-strays").disabled = app.mode !== "live";
   $("find-strays").title =
     app.mode === "live" ? "Tiny or isolated regions, often stray outlines (N: next)" : "Stray regions are found in the live drawing";
   $("undo").disabled = !editing || app.live.undo === 0;
@@ -633,6 +632,9 @@ function setEditable() {
     if (!app.access) el.disabled = true;
     else if (!el.matches("button.brush, #lambda, #next-stray, #undo, #redo")) el.disabled = false;
   }
+  $("find-strays").disabled = !app.access || app.mode !== "live";
+  $("undo").disabled = !on || !app.live || app.live.undo === 0;
+  $("redo").disabled = !on || !app.live || app.live.redo === 0;
 }
 
 app.sendEvent = sendEvent;
