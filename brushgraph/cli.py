@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+from pathlib import Path
 
+from brushgraph import __version__
 from engine.errors import BrushgraphError
 
 # Command modules, in the order ``brushgraph --help`` lists them.
@@ -40,10 +43,86 @@ def add_max_side_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def data_dir() -> Path:
+    """Where brushgraph keeps its database by default: ``$XDG_DATA_HOME/brushgraph`` or
+    ``~/.local/share/brushgraph`` (the same whatever the current directory)."""
+    base = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
+    return Path(base) / "brushgraph"
+
+
+def cache_dir() -> Path:
+    """Where prepared images are cached by default: ``$XDG_CACHE_HOME/brushgraph`` or
+    ``~/.cache/brushgraph``."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "brushgraph"
+
+
+def default_db_url() -> str:
+    """``$BRUSHGRAPH_DB``, else SQLite in :func:`data_dir`."""
+    return os.environ.get("BRUSHGRAPH_DB") or f"sqlite:///{data_dir() / 'brushgraph.db'}"
+
+
+def default_cache_dir() -> str:
+    """``$BRUSHGRAPH_CACHE``, else :func:`cache_dir`."""
+    return os.environ.get("BRUSHGRAPH_CACHE") or str(cache_dir())
+
+
+def add_db_argument(parser: argparse.ArgumentParser, *names: str, hidden: tuple = ()) -> None:
+    """``--db URL`` (and any ``hidden`` old spellings, accepted but not listed): resolved by
+    :func:`resolve_db` to ``$BRUSHGRAPH_DB`` or the per-user default."""
+    parser.add_argument(
+        *(names or ("--db",)),
+        dest="db",
+        default=None,
+        metavar="URL",
+        help="database: sqlite:///FILE or postgresql+psycopg://USER@HOST/DB (default "
+        "$BRUSHGRAPH_DB, else sqlite in $XDG_DATA_HOME/brushgraph or "
+        "~/.local/share/brushgraph)",
+    )
+    for old in hidden:
+        parser.add_argument(old, dest="db", metavar="URL", help=argparse.SUPPRESS)
+
+
+def resolve_db(given: str | None) -> str:
+    """The database URL a command uses, said on stderr when it is the per-user default, and any
+    directory SQLite needs made (said too)."""
+    url = given or default_db_url()
+    if not given and not os.environ.get("BRUSHGRAPH_DB"):
+        print(f"brushgraph: database {url}", file=sys.stderr, flush=True)
+    if url.startswith("sqlite:///") and url not in ("sqlite:///", "sqlite:///:memory:"):
+        parent = Path(url.removeprefix("sqlite:///").split("?", 1)[0]).parent
+        make_dir(parent, "for the database")
+    return url
+
+
+def make_dir(path: Path, why: str) -> None:
+    """Create ``path`` (and its parents) if missing, saying so on stderr."""
+    if path.is_dir():
+        return
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create directory {path} {why}: {exc.strerror or exc}") from exc
+    print(f"brushgraph: created directory {path} {why}", file=sys.stderr, flush=True)
+
+
+def port_number(text: str) -> int:
+    """An argparse ``type``: a TCP port, 0..65535 (0: any free one)."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port {port} is outside 0..65535")
+    return port
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="brushgraph",
         description="Vectorize photographs with brushes, paint them as strokes, plot them.",
+    )
+    parser.add_argument(
+        "--version", action="version", version=f"brushgraph {__version__}", help="print the version"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:

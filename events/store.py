@@ -147,6 +147,19 @@ def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="microseconds").replace("+00:00", "Z")
 
 
+def _shown(url: str) -> str:
+    """``url`` without its password, for messages."""
+    from sqlalchemy.engine import make_url  # noqa: PLC0415
+
+    return make_url(url).render_as_string(hide_password=True)
+
+
+def _reason(err: exc.DBAPIError) -> str:
+    """The driver's message, on one line."""
+    text = str(err.orig) if err.orig is not None else str(err)
+    return " ".join(text.split())[:300]
+
+
 def _token_hash(token: str) -> str:
     # Tokens are 256-bit random strings, so a plain sha256 is enough (no password stretching).
     return hashlib.sha256(token.encode("utf-8")).hexdigest()
@@ -315,10 +328,17 @@ class Store:
         self._driver_integrity_error = self.engine.dialect.loaded_dbapi.IntegrityError
         self._write_lock = threading.Lock()
         self._writer: Connection | None = None
-        if migrate:
-            from events.migrations import upgrade  # noqa: PLC0415 (alembic is slow to import)
+        try:
+            if migrate:
+                from events.migrations import upgrade  # noqa: PLC0415 (alembic is slow to import)
 
-            upgrade(self.engine)
+                upgrade(self.engine)
+            else:
+                with self.engine.connect():
+                    pass
+        except exc.DBAPIError as err:
+            self.engine.dispose()
+            raise StoreError(f"cannot open the database {_shown(url)}: {_reason(err)}") from err
 
     def close(self) -> None:
         with self._write_lock:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
+from sqlalchemy.exc import ArgumentError, NoSuchModuleError
 
 from events.store_errors import StoreError
 
@@ -27,9 +28,17 @@ def make_engine(
     for writers (a deferred BEGIN that reads then writes fails at once with "database is locked"
     under contention, whatever the timeout) and a plain ``BEGIN`` for readers.
     """
-    sa_url = make_url(url)
-    if sa_url.get_backend_name() != "sqlite":
-        return create_engine(sa_url, echo=echo, pool_pre_ping=True)
+    try:
+        sa_url = make_url(url)
+        if sa_url.get_backend_name() != "sqlite":
+            # An unreachable server is an error in seconds, not a hang (the URL may say otherwise).
+            connect = {} if "connect_timeout" in sa_url.query else {"connect_timeout": 10}
+            return create_engine(sa_url, echo=echo, pool_pre_ping=True, connect_args=connect)
+    except (ArgumentError, NoSuchModuleError, ImportError) as err:
+        raise StoreError(
+            f"not a database URL this build can open: {url!r} (expected sqlite:///FILE or "
+            f"postgresql+psycopg://USER@HOST/DB; {err})"
+        ) from None
     sync = sqlite_synchronous.upper()
     if sync not in {"OFF", "NORMAL", "FULL", "EXTRA"}:
         raise StoreError(f"sqlite synchronous must be OFF, NORMAL, FULL or EXTRA, not {sync!r}")

@@ -171,3 +171,120 @@ def test_user_errors_are_one_line(capsys, env):
     assert code == 2 and err.strip().splitlines()[-1].startswith("brushgraph: error:")
     code, out, _ = run(capsys, "docs", "--json")
     assert out == ""
+
+
+def _one_line_error(code, err, *needles):
+    """Exit 2 and one error line holding ``needles``: the last line of stderr, progress lines
+    (which start with two spaces or "preparing") before it, nothing else."""
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    assert code == 2 and "Traceback" not in err, err
+    assert lines[-1].startswith("brushgraph: error: "), err
+    assert all(ln.startswith(("  ", "preparing ")) for ln in lines[:-1]), err
+    for needle in needles:
+        assert needle in lines[-1], lines[-1]
+    return lines[-1]
+
+
+@pytest.mark.parametrize(
+    ("literal", "named"),
+    [("NaN", "NaN"), ("Infinity", "Infinity"), ("-Infinity", "-Infinity"), ("1e400", "1e400")],
+)
+def test_apply_refuses_non_finite_numbers_in_one_line(capsys, env, literal, named):
+    d = new_doc(capsys, env)["doc_id"]
+    write_jsonl(
+        env / "nan.jsonl", ['{"type": "threshold.set", "payload": {"lambda": ' + literal + "}}"]
+    )
+    code, _, err = run(capsys, "apply", d, env / "nan.jsonl")
+    _one_line_error(code, err, "line 1", named)
+    assert run(capsys, "history", d)[1].count("\n") == 1  # nothing stored
+
+
+def test_a_json_error_names_its_own_line_and_column(capsys, env):
+    d = new_doc(capsys, env)["doc_id"]
+    write_jsonl(env / "cut.jsonl", ['{"type": "undo", "payload": {}'])
+    code, _, err = run(capsys, "apply", d, env / "cut.jsonl")
+    message = _one_line_error(code, err, "line 1:", "column 31")
+    assert "line 2" not in message
+
+
+def test_database_urls_that_cannot_be_opened_are_one_line_errors(capsys, env):
+    for url, needle in [
+        ("bogus://x", "bogus://x"),
+        ("not a url", "not a url"),
+        ("postgresql+psycopg://nobody:secret@127.0.0.1:1/x", "cannot open the database"),
+    ]:
+        code, _, err = run(capsys, "docs", "--db", url)
+        line = _one_line_error(code, err, needle)
+        assert "secret" not in line
+
+
+def test_new_names_the_image_it_cannot_read(capsys, env):
+    (env / "bad.png").write_bytes(b"not an image")
+    code, _, err = run(capsys, "new", env / "bad.png")
+    _one_line_error(code, err, str(env / "bad.png"))
+
+
+def test_apply_and_history_say_what_each_brush_did(capsys, env):
+    d = new_doc(capsys, env)["doc_id"]
+    write_jsonl(
+        env / "ev.jsonl",
+        [
+            '{"type": "threshold.set", "payload": {"lambda": 0.4}}',
+            '{"type": "threshold.set", "payload": {"lambda": 0.4}}',
+            # across the red rectangle's top edge, and over flat ground where there is none
+            '{"type": "merge.stroke", "payload": {"points": [[18, 3], [18, 9]], "radius": 3}}',
+            '{"type": "merge.stroke", "payload": {"points": [[3, 44]], "radius": 1}}',
+            '{"type": "undo", "payload": {}}',
+        ],
+    )
+    code, _, err = run(capsys, "apply", d, env / "ev.jsonl")
+    assert code == 0
+    said = [ln.strip() for ln in err.splitlines() if ln.strip().startswith("seq ")]
+    assert said[0] == "seq 2 threshold.set: threshold"
+    assert said[1] == "seq 3 threshold.set: changed nothing"
+    assert said[2].startswith("seq 4 merge.stroke: merge: ") and "edges changed" in said[2]
+    assert "0 edges changed" not in said[2]
+    assert said[3].startswith("seq 5 merge.stroke: changed nothing (no visible edge")
+    assert said[4] == "seq 6 undo: undo"
+    code, out, _ = run(capsys, "history", d)
+    lines = out.splitlines()
+    assert "→ changed nothing" in lines[2] and "→ merge: " in lines[3]
+    assert "→ changed nothing (no visible edge" in lines[4]
+    # from an offset, the State before it is replayed first: the same reports
+    code, out, _ = run(capsys, "history", d, "--after", 3)
+    assert out.splitlines() == lines[3:]
+
+
+def test_version_and_help_on_every_option(capsys):
+    import argparse  # noqa: PLC0415
+
+    from brushgraph import __version__  # noqa: PLC0415
+    from brushgraph.cli import build_parser  # noqa: PLC0415
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip() == f"brushgraph {__version__}"
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    missing = [
+        f"{name} {a.option_strings or a.dest}"
+        for name, command in sub.choices.items()
+        for a in command._actions
+        if not a.help and not isinstance(a, argparse._HelpAction)
+    ]
+    assert missing == []
+
+
+def test_plot_takes_db_like_every_command_and_refuses_resume_with_dry_run(capsys, env):
+    from brushgraph.cli import build_parser  # noqa: PLC0415
+
+    parser = build_parser()
+    args = parser.parse_args(["plot", "d", "--profile", "pen-z", "--db", "sqlite:///a.db"])
+    assert args.db == "sqlite:///a.db"
+    old = parser.parse_args(["plot", "d", "--profile", "pen-z", "--store", "sqlite:///b.db"])
+    assert old.db == "sqlite:///b.db"  # the old spelling still works, unlisted
+    assert "--store" not in parser._subparsers._group_actions[0].choices["plot"].format_help()
+    code, _, err = run(
+        capsys, "plot", env / "in.png", "--profile", "pen-z", "--resume", "j1", "--dry-run"
+    )
+    _one_line_error(code, err, "--resume", "--dry-run")

@@ -15,15 +15,15 @@ from hub_support import shapes_png
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def start(args: list[str], cwd: Path) -> tuple[subprocess.Popen, str]:
+def start(args: list[str], cwd: Path, **env: str) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen(
         [sys.executable, "-m", "brushgraph", *args],
         cwd=cwd,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env={k: v for k, v in os.environ.items() if k != "BRUSHGRAPH_DB"}
-        | {"PYTHONPATH": str(ROOT)},
+        env={k: v for k, v in os.environ.items() if not k.startswith("BRUSHGRAPH_")}
+        | {"PYTHONPATH": str(ROOT), **env},
     )
     return proc, proc.stdout.readline().strip()
 
@@ -51,8 +51,13 @@ def test_serve_answers_http_and_stops_cleanly(tmp_path):
     assert db.is_file()
 
 
-def test_run_default_prints_the_url_and_uses_var(tmp_path):
-    proc, line = start(["run-default", "--port", "0"], tmp_path)
+def test_run_default_uses_the_per_user_data_directory_and_says_so(tmp_path):
+    """The default database is in $XDG_DATA_HOME/brushgraph whatever the current directory,
+    and the directories it creates are named on stderr."""
+    data, cache, cwd = tmp_path / "data", tmp_path / "cache", tmp_path / "elsewhere"
+    cwd.mkdir()
+    env = {"XDG_DATA_HOME": str(data), "XDG_CACHE_HOME": str(cache)}
+    proc, line = start(["run-default", "--port", "0"], cwd, **env)
     try:
         assert line.startswith("brushgraph is running: open http://127.0.0.1:")
         url = line.split("open ", 1)[1]
@@ -60,7 +65,26 @@ def test_run_default_prints_the_url_and_uses_var(tmp_path):
             assert b"brushgraph" in r.read()
     finally:
         assert stop(proc) == 0
-    assert (tmp_path / "var" / "brushgraph.db").is_file()
+    db = data / "brushgraph" / "brushgraph.db"
+    assert db.is_file() and not (cwd / "var").exists()
+    err = proc.stderr.read()
+    assert f"database sqlite:///{db}" in err
+    assert f"created directory {db.parent} for the database" in err
+    assert f"created directory {cache / 'brushgraph'}" in err
+
+
+def test_serve_refuses_a_port_out_of_range_in_one_line(tmp_path):
+    for port in ("99999", "-1", "http"):
+        proc = subprocess.run(
+            [sys.executable, "-m", "brushgraph", "serve", "--port", port],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+            timeout=60,
+        )
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+        assert "--port" in proc.stderr.splitlines()[-1], proc.stderr
 
 
 def test_serve_refuses_a_bad_origin_option(tmp_path):

@@ -8,16 +8,20 @@ import argparse
 import asyncio
 import importlib
 import logging
-import os
 import re
 import signal
 import sys
+from pathlib import Path
 
-from brushgraph.cli import UserError
+from brushgraph.cli import (
+    UserError,
+    add_db_argument,
+    default_cache_dir,
+    make_dir,
+    port_number,
+    resolve_db,
+)
 from events.fanout import POLL_INTERVAL
-
-DEFAULT_DB = "sqlite:///var/brushgraph.db"
-DEFAULT_CACHE = "var/cache"
 
 
 def register(subparsers) -> None:
@@ -30,7 +34,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=run_serve)
     d = subparsers.add_parser(
         "run-default",
-        help="serve on SQLite at ./var/brushgraph.db and print the URL to open",
+        help="serve on the default database and print the URL to open",
         description="Start `serve` with the default database and print the URL to open.",
     )
     _options(d)
@@ -38,13 +42,11 @@ def register(subparsers) -> None:
 
 
 def _options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--db",
-        default=os.environ.get("BRUSHGRAPH_DB", DEFAULT_DB),
-        help=f"database URL (default $BRUSHGRAPH_DB or {DEFAULT_DB})",
-    )
+    add_db_argument(p)
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0 picks a free one)")
+    p.add_argument(
+        "--port", type=port_number, default=8765, help="port (default 8765; 0 picks a free one)"
+    )
     p.add_argument(
         "--allow-origin",
         action="append",
@@ -52,7 +54,12 @@ def _options(p: argparse.ArgumentParser) -> None:
         metavar="ORIGIN",
         help="also accept browsers from this Origin (repeatable; localhost is always accepted)",
     )
-    p.add_argument("--cache-dir", default=DEFAULT_CACHE, help="where prepared images are cached")
+    p.add_argument(
+        "--cache-dir",
+        default=None,
+        help="where prepared images are cached (default $BRUSHGRAPH_CACHE, else "
+        "$XDG_CACHE_HOME/brushgraph or ~/.cache/brushgraph)",
+    )
     p.add_argument(
         "--sqlite-synchronous",
         default="FULL",
@@ -86,6 +93,9 @@ def run_serve(args) -> int:
     for o in args.allow_origin:
         if not re.match(r"^https?://[^/\s]+$", o):
             raise UserError(f"--allow-origin {o!r}: expected scheme://host[:port]")
+    args.db = resolve_db(args.db)
+    args.cache_dir = args.cache_dir or default_cache_dir()
+    make_dir(Path(args.cache_dir), "for prepared images")
     try:
         store = Store(args.db, sqlite_synchronous=args.sqlite_synchronous)
     except StoreError as exc:

@@ -1,22 +1,26 @@
 """The event log from the command line: new, apply, docs, history, replay, verify, export, import.
 
-Every command takes ``--db URL`` (default ``$BRUSHGRAPH_DB`` or ``sqlite:///var/brushgraph.db``)
-and ``--cache-dir`` for prepared Bases (default ``$BRUSHGRAPH_CACHE`` or ``var/cache``).
+Every command takes ``--db URL`` (default ``$BRUSHGRAPH_DB``, else SQLite in the per-user data
+directory, :func:`brushgraph.cli.data_dir`) and ``--cache-dir`` for prepared Bases (default
+``$BRUSHGRAPH_CACHE``, else :func:`brushgraph.cli.cache_dir`).
 """
 
 from __future__ import annotations
 
 import functools
 import json
-import os
+import math
 import sys
 from pathlib import Path
 
-from brushgraph.cli import UserError
+from brushgraph.cli import (
+    UserError,
+    add_db_argument,
+    default_cache_dir,
+    resolve_db,
+)
 from engine.errors import BrushgraphError
 
-DEFAULT_DB = "sqlite:///var/brushgraph.db"
-DEFAULT_CACHE = "var/cache"
 APPLY_CHUNK = 256  # events per transaction when applying a file
 
 
@@ -33,6 +37,13 @@ def _user_errors(func):
             raise UserError(str(err)) from err
         except OSError as err:
             raise UserError(f"{err.filename or ''}: {err.strerror or err}") from err
+        except Exception as err:
+            from sqlalchemy.exc import SQLAlchemyError  # noqa: PLC0415
+
+            if isinstance(err, SQLAlchemyError):  # the database went away mid-command
+                orig = getattr(err, "orig", None) or err
+                raise UserError("database error: " + " ".join(str(orig).split())[:300]) from err
+            raise
 
     return wrapper
 
@@ -40,21 +51,18 @@ def _user_errors(func):
 def _open(args):
     from events.store import Store  # noqa: PLC0415 (keep `brushgraph --help` fast)
 
-    return Store(args.db)
+    args.cache_dir = args.cache_dir or default_cache_dir()
+    return Store(resolve_db(args.db))
 
 
 def _common(p) -> None:
-    p.add_argument(
-        "--db",
-        default=os.environ.get("BRUSHGRAPH_DB", DEFAULT_DB),
-        metavar="URL",
-        help="database URL (sqlite:///FILE or postgresql+psycopg://…)",
-    )
+    add_db_argument(p)
     p.add_argument(
         "--cache-dir",
-        default=os.environ.get("BRUSHGRAPH_CACHE", DEFAULT_CACHE),
+        default=None,
         metavar="DIR",
-        help="cache of prepared images",
+        help="cache of prepared images (default $BRUSHGRAPH_CACHE, else $XDG_CACHE_HOME/"
+        "brushgraph or ~/.cache/brushgraph)",
     )
 
 
@@ -80,40 +88,61 @@ def _print_json(obj) -> None:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("new", help="create a document from an image; prints id and tokens")
-    p.add_argument("image", type=Path)
-    p.add_argument("--title", default="")
-    p.add_argument("--author", default="")
-    p.add_argument("--max-side", type=int, default=None, metavar="N", help="working size")
-    p.add_argument("--edges", choices=("builtin", "se"), default=None)
-    p.add_argument("--se-model", default=None, metavar="FILE")
+    p.add_argument("image", type=Path, help="the photograph (PNG, JPEG, TIFF, WebP, BMP, GIF)")
+    p.add_argument("--title", default="", help="the document's title (≤ 500 characters)")
+    p.add_argument("--author", default="", help="who made it (stored with its first event)")
+    p.add_argument(
+        "--max-side",
+        type=int,
+        default=None,
+        metavar="N",
+        help="working size: longest side in pixels (default the engine's)",
+    )
+    p.add_argument(
+        "--edges",
+        choices=("builtin", "se"),
+        default=None,
+        help="edge detector: builtin (default) or se (structured forests; needs --se-model)",
+    )
+    p.add_argument(
+        "--se-model", default=None, metavar="FILE", help="structured-forest model file (--edges se)"
+    )
     _common(p)
     p.set_defaults(func=cmd_new)
 
     p = subparsers.add_parser("apply", help="append events from a JSONL file (one event a line)")
-    p.add_argument("doc")
+    p.add_argument("doc", help="document id")
     p.add_argument("file", type=Path, help="JSONL: {type, payload, event_id?, author?} a line")
     p.add_argument("--author", default="", help="author for lines that name none")
-    p.add_argument("--snapshot-every", type=int, default=None, metavar="N")
+    p.add_argument(
+        "--snapshot-every",
+        type=int,
+        default=None,
+        metavar="N",
+        help="store the State every N events (default 100)",
+    )
     _common(p)
     p.set_defaults(func=cmd_apply)
 
     p = subparsers.add_parser("docs", help="list documents")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="one document as JSON a line")
     _common(p)
     p.set_defaults(func=cmd_docs)
 
-    p = subparsers.add_parser("history", help="a document's events: seq, time, author, type")
-    p.add_argument("doc")
-    p.add_argument("--after", type=int, default=0, metavar="SEQ")
-    p.add_argument("--limit", type=int, default=None, metavar="N")
+    p = subparsers.add_parser(
+        "history", help="a document's events: seq, time, author, type, what it did"
+    )
+    p.add_argument("doc", help="document id")
+    p.add_argument("--after", type=int, default=0, metavar="SEQ", help="start after this seq")
+    p.add_argument("--limit", type=int, default=None, metavar="N", help="at most N events")
     p.add_argument("--json", action="store_true", help="one stored event as JSON a line")
     _common(p)
     p.set_defaults(func=cmd_history)
 
     p = subparsers.add_parser("replay", help="the drawing at any seq, as SVG")
-    p.add_argument("doc")
+    p.add_argument("doc", help="document id")
     p.add_argument("--to", type=int, default=None, metavar="SEQ", help="default: the head")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.svg")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.svg", help="SVG file")
     p.add_argument("--outline", action="store_true", help="edges only, no fills")
     _common(p)
     p.set_defaults(func=cmd_replay)
@@ -124,22 +153,25 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_verify)
 
     p = subparsers.add_parser("export", help="image + log as one portable file")
-    p.add_argument("doc")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="FILE")
+    p.add_argument("doc", help="document id")
+    p.add_argument(
+        "-o", "--output", type=Path, required=True, metavar="FILE", help="the file to write (zip)"
+    )
     _common(p)
     p.set_defaults(func=cmd_export)
 
     p = subparsers.add_parser("import", help="import an exported file (hashes re-checked)")
-    p.add_argument("file", type=Path)
+    p.add_argument("file", type=Path, help="a file written by brushgraph export")
     _common(p)
     p.set_defaults(func=cmd_import)
 
 
 @_user_errors
 def cmd_new(args) -> int:
+    from engine.document import PrepareParams  # noqa: PLC0415
+    from engine.errors import InputError  # noqa: PLC0415
     from events.replay import LiveDocument  # noqa: PLC0415
 
-    data = args.image.read_bytes()
     params = {
         k: v
         for k, v in (
@@ -149,17 +181,22 @@ def cmd_new(args) -> int:
         )
         if v is not None
     }
-    print(f"preparing {args.image} …", file=sys.stderr, flush=True)
+    PrepareParams.from_dict(params)  # a bad option is named as such, not as a bad image
+    data = args.image.read_bytes()
     with _open(args) as store:
-        live, created = LiveDocument.create(
-            store,
-            data,
-            params=params,
-            title=args.title,
-            author=args.author,
-            media_type=_media_type(data),
-            cache_dir=args.cache_dir,
-        )
+        print(f"preparing {args.image} …", file=sys.stderr, flush=True)
+        try:
+            live, created = LiveDocument.create(
+                store,
+                data,
+                params=params,
+                title=args.title,
+                author=args.author,
+                media_type=_media_type(data),
+                cache_dir=args.cache_dir,
+            )
+        except InputError as err:
+            raise UserError(f"{args.image}: {err}") from err
     _print_json(
         {
             "doc_id": created.document.doc_id,
@@ -173,6 +210,27 @@ def cmd_new(args) -> int:
     return 0
 
 
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a number (JSON has no NaN or Infinity)")
+
+
+def _finite(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text} is out of range for a number")
+    return value
+
+
+def parse_line(line: str):
+    """One line of a JSONL file as JSON, refusing NaN, Infinity and numbers that overflow to
+    them; a ValueError names the column (of this line: the file's line is the caller's)."""
+    text = line.rstrip("\r\n")
+    try:
+        return json.loads(text, parse_constant=_no_constant, parse_float=_finite)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{err.msg} at column {err.colno}") from None
+
+
 def _read_lines(path: Path, doc_id: str, author: str):
     """Yield (line number, ValidEvent); a bad line raises UserError naming its number."""
     from events.replay import derived_event_id  # noqa: PLC0415
@@ -183,7 +241,7 @@ def _read_lines(path: Path, doc_id: str, author: str):
             if not line.strip():
                 continue
             try:
-                obj = json.loads(line)
+                obj = parse_line(line)
             except ValueError as err:
                 raise _BadLine(n, f"not JSON: {err}") from None
             if isinstance(obj, dict) and author and "author" not in obj:
@@ -219,6 +277,9 @@ def cmd_apply(args) -> int:
         def flush(chunk):
             for applied in live.submit([v for _, v in chunk]) if chunk else []:
                 counts["duplicates" if applied.duplicate else "stored"] += 1
+                e = applied.event
+                did = "already stored" if applied.duplicate else describe(applied.report)
+                print(f"  seq {e.seq} {e.type}: {did or 'stored'}", file=sys.stderr)
 
         def submit(chunk):
             try:
@@ -305,19 +366,61 @@ def summarize(event_type: str, p: dict) -> str:
     return ""
 
 
+def describe(report: dict | None) -> str:
+    """What an applied event did, from the engine's report: "changed nothing (why)", or its
+    action and the edges it changed ("" for events that do not reach the engine)."""
+    if report is None or report.get("reason") == "not a state event":
+        return ""
+    if not report.get("applied", True):
+        reason = report.get("reason")
+        return "changed nothing" + (f" ({reason})" if reason else "")
+    what = str(report.get("behaviour") or report.get("action") or report.get("type", ""))
+    if report.get("mode"):
+        what += f" {report['mode']}"
+    counts = []
+    if report.get("edges_added"):
+        counts.append(f"{len(report['edges_added'])} edges added")
+    if report.get("edges_changed") is not None:
+        counts.append(f"{len(report['edges_changed'])} edges changed")
+    return what + (": " + ", ".join(counts) if counts else "")
+
+
+def _reports(store, doc_id: str, evs, cache_dir) -> list[dict | None]:
+    """The engine's report of each of ``evs`` (consecutive stored events), by replaying them
+    from the State before the first (the nearest snapshot, then the events between)."""
+    from events.replay import fold_one, load_base, replay  # noqa: PLC0415
+
+    if not evs:
+        return []
+    if evs[0].seq > 1:
+        r = replay(store, doc_id, evs[0].seq - 1, cache_dir=cache_dir)
+        base, state = r.base, r.state
+    else:
+        base, state = load_base(store, store.get_document(doc_id), cache_dir), None
+    reports = []
+    for e in evs:
+        state, _, report = fold_one(base, e, state, check=False, with_diff=False)
+        reports.append(report)
+    return reports
+
+
 @_user_errors
 def cmd_history(args) -> int:
     with _open(args) as store:
         evs = store.read(args.doc, args.after, limit=args.limit)
-    for e in evs:
         if args.json:
-            print(json.dumps(e.to_dict(), sort_keys=True, ensure_ascii=False))
-        else:
-            when = e.created_at[:19].replace("T", " ")
-            print(
-                f"{e.seq:>6}  {when}  {e.author or '-':12}  {e.type:16}  "
-                f"{summarize(e.type, e.payload)}"
-            )
+            for e in evs:
+                row = {**e.to_dict(), "chain_hash": e.chain_hash}
+                print(json.dumps(row, sort_keys=True, ensure_ascii=False))
+            return 0
+        reports = _reports(store, args.doc, evs, args.cache_dir)
+    for e, report in zip(evs, reports, strict=True):
+        when = e.created_at[:19].replace("T", " ")
+        did = describe(report)
+        print(
+            f"{e.seq:>6}  {when}  {e.author or '-':12}  {e.type:16}  "
+            f"{summarize(e.type, e.payload)}" + (f"  → {did}" if did else "")
+        )
     return 0
 
 
