@@ -1,0 +1,191 @@
+"""Palette painting for brush-z, judged as the copy would look: ``python -m bench.palette_eval``.
+
+For each image: place it on the brush-z canvas (devices.geometry.fit_placement), paint it with
+``engine.hardcopy.palette.palette_strokes`` at the canvas's real mm scale, render the strokes as
+opaque round-capped marks at 4 px/mm, blur photo and copy by a Gaussian of sigma 1 mm and report
+colour SSIM and PSNR. In the same run: every pixel in its nearest well (or paper) colour and a
+Floyd-Steinberg dither to the wells + paper, the references of issue 22. The plot time is the
+devices estimate of the G-code ``build_plan`` + the GRBL adapter make of the strokes.
+
+Options: ``--images coffee,chelsea,...`` (skimage names or paths), ``--bsds`` adds the 20 images
+of ../shared/data/bsds500-val, ``--sheet OUT.png`` writes photo | copy rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import skia
+from skimage import data as skdata
+from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+
+from devices.adapter import adapter_for
+from devices.geometry import fit_placement
+from devices.plan import build_plan
+from devices.profiles import load_profile
+from engine.hardcopy.palette import palette_strokes
+
+PX_PER_MM = 4.0
+SIGMA_MM = 1.0
+BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
+
+
+def load(name: str) -> np.ndarray:
+    if hasattr(skdata, name):
+        img = getattr(skdata, name)()
+    else:
+        img = cv2.cvtColor(cv2.imread(name, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    if img.ndim == 2:
+        img = np.stack([img] * 3, -1)
+    return np.ascontiguousarray(img[..., :3])
+
+
+def render_marks(strokes, mm_per_px: float, size: tuple[int, int], paper) -> np.ndarray:
+    """Opaque round-capped marks of the strokes on paper, (h, w, 3) uint8 at PX_PER_MM."""
+    w, h = size
+    canvas = np.zeros((h, w, 4), np.uint8)
+    canvas[..., :3] = paper
+    canvas[..., 3] = 255
+    surface = skia.Surface(canvas, colorType=skia.kRGBA_8888_ColorType)
+    k = mm_per_px * PX_PER_MM
+    with surface as c:
+        for s in strokes:
+            paint = skia.Paint(
+                Color=skia.Color(*s.color),
+                AntiAlias=True,
+                Style=skia.Paint.kStroke_Style,
+                StrokeCap=skia.Paint.kRound_Cap,
+            )
+            p = s.points * k
+            wd = s.widths * k
+            if len(p) == 1:
+                paint.setStyle(skia.Paint.kFill_Style)
+                c.drawCircle(float(p[0, 0]), float(p[0, 1]), float(wd[0]) / 2, paint)
+                continue
+            for i in range(len(p) - 1):
+                paint.setStrokeWidth(float(wd[i] + wd[i + 1]) / 2)
+                c.drawLine(
+                    float(p[i, 0]), float(p[i, 1]), float(p[i + 1, 0]), float(p[i + 1, 1]), paint
+                )
+    return canvas[..., :3].copy()
+
+
+def nearest(img: np.ndarray, pal: np.ndarray) -> np.ndarray:
+    d = ((img[:, :, None, :].astype(np.float32) - pal[None, None].astype(np.float32)) ** 2).sum(-1)
+    return pal[np.argmin(d, -1)]
+
+
+def floyd_steinberg(img: np.ndarray, pal: np.ndarray) -> np.ndarray:
+    from numba import njit
+
+    @njit(cache=False)
+    def fs(a, pal):
+        h, w, _ = a.shape
+        out = np.empty((h, w, 3), np.uint8)
+        for i in range(h):
+            for j in range(w):
+                best, bd = 0, 1e30
+                for k in range(len(pal)):
+                    d = 0.0
+                    for c in range(3):
+                        d += (a[i, j, c] - pal[k, c]) ** 2
+                    if d < bd:
+                        bd, best = d, k
+                for c in range(3):
+                    e = a[i, j, c] - pal[best, c]
+                    out[i, j, c] = pal[best, c]
+                    if j + 1 < w:
+                        a[i, j + 1, c] += e * 7 / 16
+                    if i + 1 < h:
+                        if j > 0:
+                            a[i + 1, j - 1, c] += e * 3 / 16
+                        a[i + 1, j, c] += e * 5 / 16
+                        if j + 1 < w:
+                            a[i + 1, j + 1, c] += e * 1 / 16
+        return out
+
+    return fs(img.astype(np.float64).copy(), pal.astype(np.float64))
+
+
+def scores(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    s = SIGMA_MM * PX_PER_MM
+    ba = cv2.GaussianBlur(a, (0, 0), s)
+    bb = cv2.GaussianBlur(b, (0, 0), s)
+    ssim = structural_similarity(ba, bb, channel_axis=2, data_range=255)
+    return float(ssim), float(peak_signal_noise_ratio(ba, bb, data_range=255))
+
+
+def evaluate(name: str, profile, sheet_rows: list | None = None) -> dict:
+    img = load(name)
+    h, w = img.shape[:2]
+    pl = fit_placement(w, h, profile)
+    wells = np.array([wl.color for wl in profile.wells], np.uint8)
+    paper = np.array([255, 255, 255], np.uint8)
+    t0 = time.perf_counter()
+    sl = palette_strokes(img, pl.scale, wells, reload_length_mm=profile.reload_length)
+    t_paint = time.perf_counter() - t0
+    plan = build_plan(sl, profile)
+    prog = adapter_for(profile).emit(plan)
+    t_plan = time.perf_counter() - t0
+    minutes = adapter_for(profile).estimate(prog) / 60
+    size = (round(w * pl.scale * PX_PER_MM), round(h * pl.scale * PX_PER_MM))
+    photo = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+    copy = render_marks(sl, pl.scale, size, paper)
+    pal = np.vstack([wells, paper[None]])
+    r = {
+        "name": Path(name).stem,
+        "copy": scores(photo, copy),
+        "nearest": scores(photo, nearest(photo, pal)),
+        "dither": scores(photo, floyd_steinberg(photo, pal)),
+        "minutes": minutes,
+        "strokes": len(sl),
+        "drawn_m": plan.stats["drawn_mm"] / 1000,
+        "reloads": plan.stats["reloads"],
+        "paint_s": t_paint,
+        "plan_s": t_plan,
+    }
+    if sheet_rows is not None:
+        b = SIGMA_MM * PX_PER_MM
+        blur = [cv2.GaussianBlur(x, (0, 0), b) for x in (photo, copy)]
+        sheet_rows.append(np.hstack([photo, copy, *blur]))
+    return r
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--images", default="coffee,chelsea,astronaut")
+    ap.add_argument("--bsds", action="store_true")
+    ap.add_argument("--sheet", default=None)
+    args = ap.parse_args()
+    names = [n for n in args.images.split(",") if n]
+    if args.bsds:
+        names += sorted(str(p) for p in BSDS.glob("*.jpg"))
+    profile = load_profile("brush-z")
+    rows: list | None = [] if args.sheet else None
+    print(
+        f"{'image':<12} {'copy SSIM/PSNR':>16} {'nearest':>14} {'dither':>14} "
+        f"{'min':>6} {'strokes':>7} {'drawn m':>7} {'reloads':>7} {'paint s':>7} {'plan s':>6}"
+    )
+    for n in names:
+        r = evaluate(n, profile, rows)
+        print(
+            f"{r['name']:<12} {r['copy'][0]:>7.3f}/{r['copy'][1]:>5.1f} dB "
+            f"{r['nearest'][0]:>5.2f}/{r['nearest'][1]:>5.1f} {r['dither'][0]:>5.2f}/"
+            f"{r['dither'][1]:>5.1f} {r['minutes']:>6.1f} {r['strokes']:>7} {r['drawn_m']:>7.1f} "
+            f"{r['reloads']:>7} {r['paint_s']:>7.2f} {r['plan_s']:>6.2f}",
+            flush=True,
+        )
+    if rows:
+        wmax = max(r.shape[1] for r in rows)
+        pad = [
+            np.pad(r, ((0, 8), (0, wmax - r.shape[1]), (0, 0)), constant_values=255) for r in rows
+        ]
+        cv2.imwrite(args.sheet, cv2.cvtColor(np.vstack(pad), cv2.COLOR_RGB2BGR))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,241 @@
+"""Palette-constrained painting for a brush plotter: strokes in the machine's own paint colours.
+
+A screen painting may use any RGB and sub-millimetre widths; a brush plotter has a few paint
+wells, a brush whose width its Z depth sets, and a lift, a plunge and a dip in a well that cost
+seconds each. :func:`palette_strokes` paints for that machine in two layers of parallel rows:
+
+- an under-layer of the widest brush, one well colour (or bare paper) per block, chosen so that
+  the layer above can reach the photo's colours over it;
+- a top layer of rows one pitch apart whose marks cover a fraction of their row's band: the
+  narrow mark and the under-colour beside it are mixed by the eye at a viewing distance
+  (the pitch is below its blur), so each cell shows ``under + a * (paint - under)``, a colour
+  between two wells. Each row's colours are chosen by dynamic programming over its cells with a
+  cost for starting a new stroke (a lift and a plunge on the machine); what a row gets wrong is
+  carried into the next (error diffusion across rows).
+
+Opaque paint covers what is under it, so the under-layer is painted first (layer 0, then 1).
+Runs of one colour along a row become strokes whose width follows the coverage; runs whose
+ends meet in the next row are joined back and forth into one stroke, up to the reload length.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from engine.errors import InputError
+from engine.hardcopy._palette_kernels import base_rows, top_rows
+from engine.painting.strokes import Stroke, StrokeList
+
+#: Length of a top-layer cell along its row, mm: the step at which colour and width may change.
+CELL_MM = 1.0
+#: Top-layer row pitch, mm, when no drawn-length budget asks for a coarser one.
+PITCH_MM = 2.5
+#: Length of an under-layer cell along its row, mm.
+BASE_CELL_MM = 2.0
+#: Squared sRGB error a cell pays to start a new stroke (top layer, under-layer).
+SWITCH_COST = 3000.0
+BASE_SWITCH_COST = 40000.0
+#: Passes of 1/4-1/2-1/4 smoothing of the mark width along a run (a steadier Z).
+SMOOTH_PASSES = 2
+#: Part of a row's error carried into the next row.
+DIFFUSION = 0.0
+#: Largest sideways step, in row pitches, of a back-and-forth stroke turning into the next row.
+TURN_PITCHES = 1.5
+
+
+def palette_strokes(
+    image: np.ndarray,
+    mm_per_px: float,
+    wells: np.ndarray,
+    paper=(255, 255, 255),
+    width_range_mm: tuple[float, float] = (0.5, 10.0),
+    reload_length_mm: float = 250.0,
+    max_drawn_mm: float | None = None,
+) -> StrokeList:
+    """Strokes that paint ``image`` with the colours of ``wells`` only, for a brush plotter.
+
+    image: (H, W, 3) uint8 sRGB; mm_per_px: the canvas scale the plot will use; wells: (K, 3)
+    uint8 paint colours; paper: the paper's colour (left bare, never painted); width_range_mm:
+    the narrowest and widest brush mark; reload_length_mm: the longest stroke (the painted
+    length a dip lasts); max_drawn_mm: a budget of total painted length (None: no budget; the
+    top layer's pitch is widened until the strokes fit it, or reaches the widest brush).
+
+    Returns a StrokeList of the image's size in px, background ``paper``: strokes in painting
+    order (under-layer as layer 0, top layer as layer 1, each well by well), colours exactly
+    well colours, widths in px within ``width_range_mm`` at ``mm_per_px``, each no longer than
+    ``reload_length_mm``. Deterministic: a pure function of its inputs.
+    """
+    image, wells, paper = _check(image, mm_per_px, wells, paper, width_range_mm, reload_length_mm)
+    h, w = image.shape[:2]
+    w_min, w_max = float(width_range_mm[0]), float(width_range_mm[1])
+    pitch = min(max(PITCH_MM, w_min), w_max)
+    args = (image, mm_per_px, wells, paper, w_min, w_max, reload_length_mm)
+    strokes = _paint(pitch, *args)
+    if max_drawn_mm is not None:
+        drawn = _drawn_mm(strokes, mm_per_px)
+        while drawn > max_drawn_mm and pitch < w_max:
+            pitch = min(w_max, pitch * max(1.1, math.sqrt(drawn / max_drawn_mm)))
+            strokes = _paint(pitch, *args)
+            drawn = _drawn_mm(strokes, mm_per_px)
+    return StrokeList(w, h, tuple(int(round(c)) for c in paper), tuple(strokes))
+
+
+def _check(image, mm_per_px, wells, paper, width_range_mm, reload_length_mm):
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8 or 0 in image.shape:
+        raise InputError(
+            f"palette painting needs an (H, W, 3) uint8 image, got {image.shape} {image.dtype}"
+        )
+    if not (np.isfinite(mm_per_px) and mm_per_px > 0):
+        raise InputError(f"mm_per_px must be a positive number, got {mm_per_px!r}")
+    wells = np.asarray(wells)
+    if wells.ndim != 2 or wells.shape[1] != 3 or len(wells) == 0:
+        raise InputError(f"wells must be a (K, 3) array of colours, K >= 1, got {wells.shape}")
+    lo, hi = width_range_mm
+    if not (0 < lo <= hi and np.isfinite(hi)):
+        raise InputError(f"width_range_mm must be 0 < narrowest <= widest, got {width_range_mm}")
+    if not reload_length_mm > 0:
+        raise InputError(f"reload_length_mm must be positive, got {reload_length_mm!r}")
+    paper = np.asarray(paper, np.float64).reshape(3)
+    return image, wells.astype(np.float64), paper
+
+
+def _paint(pitch, image, mm_per_px, wells, paper, w_min, w_max, reload_length_mm):
+    """Both layers at top-row ``pitch`` mm, as strokes in painting order."""
+    h, w = image.shape[:2]
+    rows = max(1, round(h * mm_per_px / pitch))
+    cols = max(1, round(w * mm_per_px / CELL_MM))
+    target = cv2.resize(image, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
+    row_px, col_px = h / rows, w / cols
+    a_min = min(1.0, w_min / (row_px * mm_per_px))
+
+    m = max(1, int(w_max / (row_px * mm_per_px)))  # top rows per under-layer row
+    n = max(1, round(BASE_CELL_MM / (col_px * mm_per_px)))
+    base = base_rows(target, m, n, paper, wells, wells, a_min, BASE_SWITCH_COST)
+    palette = np.vstack([wells, paper[None]])
+    under = palette[base][np.minimum(np.arange(rows) // m, len(base) - 1)][:, np.arange(cols) // n]
+    label, cover = top_rows(target, under, wells, a_min, SWITCH_COST, DIFFUSION, SMOOTH_PASSES)
+
+    limit_px = reload_length_mm / mm_per_px
+    w_min_px, w_max_px = w_min / mm_per_px, w_max / mm_per_px
+    base_px = min(m * row_px, w_max_px)
+    strokes = _layer_strokes(
+        base,
+        np.full(base.shape, base_px),
+        m * row_px,
+        n * col_px,
+        wells,
+        0,
+        limit_px,
+        (h, w),
+    )
+    widths = np.clip(cover * row_px, w_min_px, w_max_px)
+    strokes += _layer_strokes(label, widths, row_px, col_px, wells, 1, limit_px, (h, w))
+    return strokes
+
+
+def _layer_strokes(label, widths, row_px, col_px, wells, layer, limit_px, size):
+    """Strokes of one layer: its runs joined back and forth, well by well.
+
+    label: (R, C) int (-1 bare, else well index); widths: (R, C) mark width px; row_px,
+    col_px: the grid's pitch across and along rows.
+    """
+    h, w = size
+    runs = _row_runs(label, widths, row_px, col_px, limit_px, w)
+    strokes = []
+    for k in range(len(wells)):
+        color = tuple(int(v) for v in wells[k])
+        for pts, wid in _chains(runs.get(k, {}), row_px * TURN_PITCHES, limit_px):
+            pts[:, 1] = np.minimum(pts[:, 1], h)
+            strokes.append(Stroke.make(pts, wid, color, layer=layer, segment=k))
+    return strokes
+
+
+def _row_runs(label, widths, row_px, col_px, limit_px, w):
+    """Runs of one colour along each row, cut to ``limit_px``: {well: {row: [(pts, wid)]}}.
+
+    Ends are pulled in by the part of the round cap that would reach past the run's cells.
+    """
+    rows, cols = label.shape
+    xs = np.minimum((np.arange(cols) + 0.5) * col_px, w)
+    max_cells = max(1, int(limit_px / col_px))
+    out: dict[int, dict[int, list]] = {}
+    for i in range(rows):
+        y = (i + 0.5) * row_px
+        lab = label[i]
+        cut = np.flatnonzero(np.diff(lab)) + 1
+        for a, b in zip(np.r_[0, cut].tolist(), np.r_[cut, cols].tolist(), strict=True):
+            k = int(lab[a])
+            if k < 0:
+                continue
+            for c0 in range(a, b, max_cells):
+                c1 = min(b, c0 + max_cells)
+                x = xs[c0:c1].copy()
+                wd = widths[i, c0:c1].copy()
+                # a cut for the reload length is no end: the next piece goes on from there
+                lo = x[0] - col_px / 2 + (wd[0] / 2 if c0 == a else 0.0)
+                hi = x[-1] + col_px / 2 - (wd[-1] / 2 if c1 == b else 0.0)
+                if lo >= hi:
+                    x, wd = np.array([(x[0] + x[-1]) / 2]), np.array([wd.max()])
+                else:
+                    keep = (x > lo) & (x < hi)
+                    x = np.r_[lo, x[keep], hi]
+                    wd = np.r_[wd[0], wd[keep], wd[-1]]
+                pts = np.column_stack([x, np.full(len(x), y)])
+                out.setdefault(k, {}).setdefault(i, []).append((pts, wd))
+    return out
+
+
+def _chains(rows: dict[int, list], turn_px: float, limit_px: float):
+    """Join runs back and forth: a run ending near the start of one in the next row (walked
+    the other way) continues into it while the stroke stays within ``limit_px``."""
+    taken = {i: [False] * len(r) for i, r in rows.items()}
+    for i in sorted(rows):
+        for q in range(len(rows[i])):
+            if taken[i][q]:
+                continue
+            taken[i][q] = True
+            pts, wid = rows[i][q]
+            parts_p, parts_w = [pts], [wid]
+            length = _length(pts)
+            row, rightward = i, True
+            while True:
+                end = parts_p[-1][-1]
+                nxt = rows.get(row + 1)
+                if nxt is None:
+                    break
+                best, best_d = -1, turn_px
+                for r, (p2, _) in enumerate(nxt):
+                    if taken[row + 1][r]:
+                        continue
+                    entry = p2[-1] if rightward else p2[0]
+                    d = abs(entry[0] - end[0])
+                    if d <= best_d:
+                        best, best_d = r, d
+                if best < 0:
+                    break
+                p2, w2 = nxt[best]
+                if not rightward:
+                    pass
+                else:
+                    p2, w2 = p2[::-1], w2[::-1]
+                add = float(np.hypot(*(p2[0] - end))) + _length(p2)
+                if length + add > limit_px:
+                    break
+                taken[row + 1][best] = True
+                parts_p.append(p2)
+                parts_w.append(w2)
+                length += add
+                row, rightward = row + 1, not rightward
+            yield np.vstack(parts_p), np.concatenate(parts_w)
+
+
+def _length(pts: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(pts, axis=0).T).sum()) if len(pts) > 1 else 0.0
+
+
+def _drawn_mm(strokes: list[Stroke], mm_per_px: float) -> float:
+    return mm_per_px * sum(_length(s.points) for s in strokes)

@@ -1,0 +1,198 @@
+"""Palette painting for a brush plotter: only well colours, the tool's widths, the reload length,
+and colours chosen by what the copy shows (flat patches in their own wells, grey as a density)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import skia
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from skimage import data
+
+from engine.errors import InputError
+from engine.hardcopy.palette import palette_strokes
+from engine.painting.strokes import stroke_list_hash
+
+BRUSH_Z_WELLS = np.array(
+    [
+        [20, 20, 20],
+        [240, 240, 235],
+        [200, 40, 40],
+        [230, 190, 60],
+        [40, 80, 170],
+        [60, 130, 60],
+        [120, 80, 50],
+    ],
+    np.uint8,
+)
+# a 3:2 image fitted to brush-z's 340 x 280 mm drawable canvas is 340 mm wide
+COFFEE = cv2.resize(data.coffee(), (240, 160), interpolation=cv2.INTER_AREA)
+COFFEE_MM_PER_PX = 340.0 / 240
+
+
+def render(strokes, mm_per_px: float, px_per_mm: float = 4.0) -> np.ndarray:
+    """The strokes as opaque round-capped marks on their background, (h, w, 3) uint8."""
+    k = mm_per_px * px_per_mm
+    w, h = round(strokes.width * k), round(strokes.height * k)
+    canvas = np.zeros((h, w, 4), np.uint8)
+    canvas[..., :3] = strokes.background
+    canvas[..., 3] = 255
+    surface = skia.Surface(canvas, colorType=skia.kRGBA_8888_ColorType)
+    with surface as c:
+        for s in strokes:
+            paint = skia.Paint(
+                Color=skia.Color(*s.color),
+                AntiAlias=True,
+                Style=skia.Paint.kStroke_Style,
+                StrokeCap=skia.Paint.kRound_Cap,
+            )
+            p, wd = s.points * k, s.widths * k
+            if len(p) == 1:
+                paint.setStyle(skia.Paint.kFill_Style)
+                c.drawCircle(float(p[0, 0]), float(p[0, 1]), float(wd[0]) / 2, paint)
+            for i in range(len(p) - 1):
+                paint.setStrokeWidth(float(wd[i] + wd[i + 1]) / 2)
+                c.drawLine(*map(float, (*p[i], *p[i + 1])), paint)
+    return canvas[..., :3].copy()
+
+
+def stroke_lengths_mm(strokes, mm_per_px: float) -> np.ndarray:
+    return np.array([mm_per_px * np.hypot(*np.diff(s.points, axis=0).T).sum() for s in strokes])
+
+
+@pytest.fixture(scope="module")
+def coffee_strokes():
+    return palette_strokes(COFFEE, COFFEE_MM_PER_PX, BRUSH_Z_WELLS, reload_length_mm=250.0)
+
+
+def test_only_well_colours_and_the_paper_left_bare(coffee_strokes):
+    wells = {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
+    colours = {s.color for s in coffee_strokes}
+    assert colours <= wells
+    assert len(colours) >= 3  # a photo of a brown table and a red cup needs several
+    assert coffee_strokes.background == (255, 255, 255)
+    assert (coffee_strokes.width, coffee_strokes.height) == (240, 160)
+
+
+def test_widths_within_the_brush_range_at_the_mm_scale(coffee_strokes):
+    widths_mm = np.concatenate([s.widths for s in coffee_strokes]) * COFFEE_MM_PER_PX
+    slack = 1e-3 * COFFEE_MM_PER_PX  # widths are stored to 1/1000 px
+    assert widths_mm.min() >= 0.5 - slack
+    assert widths_mm.max() <= 10.0 + slack
+    # both ends of the range are used: wide marks for large areas, narrow ones for tone
+    assert widths_mm.max() > 5.0 and widths_mm.min() < 1.0
+
+
+def test_strokes_no_longer_than_the_reload_length(coffee_strokes):
+    lengths = stroke_lengths_mm(coffee_strokes, COFFEE_MM_PER_PX)
+    assert lengths.max() <= 250.0 + 1e-6
+    short = palette_strokes(COFFEE, COFFEE_MM_PER_PX, BRUSH_Z_WELLS, reload_length_mm=40.0)
+    assert stroke_lengths_mm(short, COFFEE_MM_PER_PX).max() <= 40.0 + 1e-6
+
+
+def test_deterministic_across_runs(coffee_strokes):
+    again = palette_strokes(COFFEE.copy(), COFFEE_MM_PER_PX, BRUSH_Z_WELLS.copy())
+    assert stroke_list_hash(again) == stroke_list_hash(coffee_strokes)
+
+
+def test_the_copy_looks_like_the_photo(coffee_strokes):
+    """Seen from a metre (both blurred by 1 mm), the copy is closer to the photo than every
+    pixel in its nearest well colour is."""
+    copy = render(coffee_strokes, COFFEE_MM_PER_PX).astype(np.float64)
+    photo = cv2.resize(COFFEE, copy.shape[1::-1], interpolation=cv2.INTER_AREA).astype(float)
+    pal = np.vstack([BRUSH_Z_WELLS, [[255, 255, 255]]]).astype(float)
+    nearest = pal[np.argmin(((photo[:, :, None] - pal) ** 2).sum(-1), -1)]
+
+    def mse(a):
+        return np.mean(
+            (cv2.GaussianBlur(a, (0, 0), 4.0) - cv2.GaussianBlur(photo, (0, 0), 4.0)) ** 2
+        )
+
+    assert mse(copy) < 0.7 * mse(nearest)
+
+
+def test_a_smaller_budget_paints_less(coffee_strokes):
+    full = stroke_lengths_mm(coffee_strokes, COFFEE_MM_PER_PX).sum()
+    budget = 0.6 * full
+    less = palette_strokes(COFFEE, COFFEE_MM_PER_PX, BRUSH_Z_WELLS, max_drawn_mm=budget)
+    assert stroke_lengths_mm(less, COFFEE_MM_PER_PX).sum() <= budget
+
+
+def test_flat_patches_of_two_well_colours_are_painted_in_their_own_wells():
+    red, blue = BRUSH_Z_WELLS[2], BRUSH_Z_WELLS[4]
+    img = np.empty((60, 120, 3), np.uint8)
+    img[:, :60] = red
+    img[:, 60:] = blue
+    mm = 1.0
+    sl = palette_strokes(img, mm, BRUSH_Z_WELLS)
+    copy = render(sl, mm).astype(int)
+    h, w = copy.shape[:2]
+    # inside each patch (away from the seam and the edge) the copy is that patch's well colour
+    left = copy[h // 8 : -h // 8, w // 16 : w // 2 - w // 16]
+    right = copy[h // 8 : -h // 8, w // 2 + w // 16 : -w // 16]
+    assert np.abs(left - red).max(-1).mean() < 3
+    assert np.abs(right - blue).max(-1).mean() < 3
+    for s in sl:
+        x = s.points[:, 0]
+        if x.max() < 55:
+            assert s.color == tuple(red)
+        if x.min() > 65:
+            assert s.color == tuple(blue)
+
+
+def test_mid_grey_with_only_black_and_white_is_a_density_of_black():
+    wells = np.array([[0, 0, 0], [255, 255, 255]], np.uint8)
+    shades = {}
+    for level in (0, 128, 200, 255):
+        img = np.full((40, 80, 3), level, np.uint8)
+        sl = palette_strokes(img, 1.0, wells)
+        copy = render(sl, 1.0)
+        inner = copy[16:-16, 16:-16].astype(float)
+        shades[level] = inner.mean()
+        if level == 255:
+            assert len(sl) == 0  # paper is left bare
+    # black where the photo is black, bare paper where it is white, a density in between
+    assert shades[0] < 10 and shades[255] == 255
+    assert 0.25 * 255 < shades[128] < 0.75 * 255
+    assert shades[128] < shades[200] < 255
+    assert abs(shades[128] - 128) < 30
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    img=arrays(np.uint8, st.tuples(st.integers(1, 24), st.integers(1, 24), st.just(3))),
+    mm=st.floats(0.3, 4.0),
+    reload=st.floats(5.0, 300.0),
+)
+def test_invariants_on_any_image(img, mm, reload):
+    sl = palette_strokes(img, mm, BRUSH_Z_WELLS, reload_length_mm=reload)
+    wells = {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
+    for s in sl:
+        assert s.color in wells
+        assert np.all(s.widths * mm >= 0.5 - 1e-3 * mm)
+        assert np.all(s.widths * mm <= 10.0 + 1e-3 * mm)
+        assert np.all(s.points >= -1e-3) and np.all(s.points[:, 0] <= img.shape[1] + 1e-3)
+        assert np.all(s.points[:, 1] <= img.shape[0] + 1e-3)
+    if len(sl):
+        assert stroke_lengths_mm(sl, mm).max() <= reload + 1e-6
+
+
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        ({"image": np.zeros((4, 4), np.uint8)}, "image"),
+        ({"image": np.zeros((4, 4, 3), np.float32)}, "image"),
+        ({"mm_per_px": 0.0}, "mm_per_px"),
+        ({"wells": np.zeros((0, 3), np.uint8)}, "wells"),
+        ({"width_range_mm": (2.0, 1.0)}, "width_range_mm"),
+        ({"reload_length_mm": 0.0}, "reload_length_mm"),
+    ],
+)
+def test_bad_input_is_refused_with_the_field_named(kwargs, word):
+    args = {"image": np.zeros((4, 4, 3), np.uint8), "mm_per_px": 1.0, "wells": BRUSH_Z_WELLS}
+    args.update(kwargs)
+    with pytest.raises(InputError, match=word):
+        palette_strokes(**args)
