@@ -66,6 +66,8 @@ class PaintConfig:
     # spill 50 px over its neighbours (12 measured +0.5 to +1.4 dB at 1024 px, 12 levels).
     max_overlap: float = 12.0
     taper_off: float = 1.0
+    # Each stroke's paint a little lighter or darker, by up to this fraction of full scale
+    # (the same on every channel: the hue is the region's).
     color_jitter: float = 0.03
     ridge: float = 0.12
     dry_brush: float = 0.0

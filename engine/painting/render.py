@@ -207,8 +207,12 @@ def _argb(colors: np.ndarray, alpha: float) -> list[int]:
 
 def _effects(n: int, config: PaintConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-stroke random draws, prefix-stable (stroke i gets the same draws whatever the number
-    of strokes, so a time-lapse frame and an enhancement keep earlier strokes' looks)."""
-    jitter = np.random.default_rng([config.seed, 0]).uniform(-1, 1, (n, 3))
+    of strokes, so a time-lapse frame and an enhancement keep earlier strokes' looks).
+
+    The colour jitter is (n, 1), one lightness offset per stroke added to all three channels
+    alike: a paint mixed a little lighter or darker, never another hue (a grey photograph stays
+    grey; per-channel draws tinted it pink, cyan and yellow)."""
+    jitter = np.random.default_rng([config.seed, 0]).uniform(-1, 1, (n, 1))
     dry = np.random.default_rng([config.seed, 1]).random(n) < config.dry_brush
     stops = np.random.default_rng([config.seed, 2]).uniform(0.55, 1.0, (n, 3))
     return jitter * config.color_jitter * 255, dry, stops
