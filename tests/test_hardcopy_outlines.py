@@ -1,0 +1,117 @@
+"""Outlines for a pen (engine.hardcopy.outlines): a vectorized drawing's edges as strokes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from engine.document import initial_state, prepare, render_svg
+from engine.errors import InputError
+from engine.hardcopy import outline_strokes, outline_strokes_from_svg
+
+H, W = 80, 120
+MM_PER_PX = 0.5
+PEN_MM = 0.4
+
+
+def shapes() -> tuple[np.ndarray, np.ndarray]:
+    """A disk and a rectangle on light paper, and points every 0.1 px along their true
+    boundaries (the disk's circle, the rectangle's sides), in px."""
+    yy, xx = np.mgrid[0:H, 0:W] + 0.5
+    img = np.full((H, W, 3), 230, np.uint8)
+    img[(xx - 35) ** 2 + (yy - 40) ** 2 < 20**2] = (40, 60, 160)
+    img[20:60, 70:105] = (180, 40, 40)
+    t = np.linspace(0, 2 * np.pi, 1300, endpoint=False)
+    circle = np.column_stack([35 + 20 * np.cos(t), 40 + 20 * np.sin(t)])
+    s = np.linspace(0, 1, 400)[:, None]
+    corners = np.array([[70, 20], [105, 20], [105, 60], [70, 60], [70, 20]], float)
+    sides = [a + s * (b - a) for a, b in zip(corners[:-1], corners[1:], strict=True)]
+    return img, np.concatenate([circle, *sides])
+
+
+@pytest.fixture(scope="module")
+def drawing():
+    img, truth = shapes()
+    base = prepare(img)
+    return base, initial_state(base), truth
+
+
+def points(strokes) -> np.ndarray:
+    return np.concatenate([s.points for s in strokes])
+
+
+def assert_on_edges(strokes, truth: np.ndarray) -> None:
+    p = points(strokes)
+    off, _ = cKDTree(truth).query(p)
+    assert off.max() < 2.0 and off.mean() < 0.75, (off.max(), off.mean())
+    missed, _ = cKDTree(p).query(truth)
+    assert missed.max() < 2.0, missed.max()  # every edge is drawn
+
+
+def length(strokes) -> float:
+    return sum(float(np.hypot(*np.diff(s.points, axis=0).T).sum()) for s in strokes)
+
+
+def test_outlines_of_a_document_land_on_its_edges(drawing):
+    base, state, truth = drawing
+    strokes = outline_strokes(base, state, MM_PER_PX, PEN_MM, (0, 0, 200))
+    assert len(strokes) == 2  # two closed curves, one stroke each, no frame
+    assert_on_edges(strokes, truth)
+    for s in strokes:
+        assert np.allclose(s.points[0], s.points[-1])
+        assert np.all(s.widths == PEN_MM / MM_PER_PX) and s.color == (0, 0, 200)
+        # flattened to steps of about 0.5 mm on paper
+        assert np.hypot(*np.diff(s.points, axis=0).T).max() <= 1.5 * 0.5 / MM_PER_PX
+    perimeters = 2 * np.pi * 20 + 2 * (35 + 40)
+    assert abs(length(strokes) - perimeters) < 0.05 * perimeters
+
+
+def test_outlines_of_the_vectorize_svg_draw_each_shared_edge_once(drawing):
+    base, state, truth = drawing
+    svg = render_svg(base, state)
+    strokes = outline_strokes_from_svg(svg, MM_PER_PX, PEN_MM)
+    assert (strokes.width, strokes.height) == (W, H)
+    assert_on_edges(strokes, truth)
+    # both regions of each curve write it, and the background's path the frame: drawn once
+    assert abs(length(strokes) - length(outline_strokes(base, state, MM_PER_PX, PEN_MM))) < 1.0
+    assert len(strokes) == 2
+
+
+def test_shared_edges_are_joined_into_one_stroke_per_chain():
+    # two squares side by side: three chains meet at two junctions on the frame-free middle
+    svg = (
+        '<svg xmlns="http://www.w3.org/2000/svg" width="30" height="20" viewBox="0 0 30 20">'
+        '<path d="M5 5L15 5L15 15L5 15Z"/><path d="M15 5L25 5L25 15L15 15Z"/>'
+        '<path d="M0 0L30 0L30 20L0 20Z M5 5L5 15L15 15L25 15L25 5L15 5Z"/></svg>'
+    )
+    strokes = outline_strokes_from_svg(svg, 1.0, 0.5)
+    # the outer square's frame is dropped; the middle edge is one stroke, the two open
+    # sides meeting only at the junctions are one stroke each
+    assert len(strokes) == 3
+    assert abs(length(strokes) - (10 + 30 + 30)) < 1e-6
+
+
+def test_deterministic(drawing):
+    base, state, _ = drawing
+    a = outline_strokes_from_svg(render_svg(base, state), MM_PER_PX, PEN_MM)
+    b = outline_strokes_from_svg(render_svg(base, state), MM_PER_PX, PEN_MM)
+    assert a.canonical_bytes() == b.canonical_bytes()
+
+
+def test_bad_svg_is_named_and_an_empty_one_draws_nothing():
+    for text in ("not svg at all <", ""):
+        with pytest.raises(InputError, match="not a readable SVG"):
+            outline_strokes_from_svg(text, 0.5, 0.5)
+    empty = outline_strokes_from_svg(
+        "<svg xmlns='http://www.w3.org/2000/svg' width='10' height='5'/>", 0.5, 0.5
+    )
+    assert (empty.width, empty.height, len(empty)) == (10, 5, 0)
+
+
+def test_bad_pen_is_named(drawing):
+    base, state, _ = drawing
+    with pytest.raises(InputError, match="pen_width_mm"):
+        outline_strokes(base, state, 0.5, 0.0)
+    with pytest.raises(InputError, match="mm_per_px"):
+        outline_strokes_from_svg("<svg/>", float("nan"), 0.5)
