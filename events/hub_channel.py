@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 from websockets.asyncio.server import ServerConnection, broadcast
 from websockets.exceptions import ConnectionClosed
 
+from engine.deadline import DeadlineExceeded
 from engine.document import State
 from engine.errors import InputError
 from events import hub
@@ -36,6 +37,8 @@ def error_for(exc: Exception, ref: Any) -> dict:
         return hub.error("invalid_event", str(exc), ref=ref, field=exc.field)
     if isinstance(exc, InputError):
         return hub.error("rejected", str(exc), ref=ref)
+    if isinstance(exc, DeadlineExceeded):
+        return hub.error("too_costly", str(exc), ref=ref)
     return hub.error("internal", str(exc), ref=ref)
 
 
@@ -157,6 +160,21 @@ class Channel:
         self.buffer: deque[tuple[int, str]] = deque(maxlen=limits.replay_buffer)
         self._base_text: str | None = None
         self._state_cache: tuple[int, dict] | None = None
+        self.last_used = time.monotonic()
+
+    def touch(self) -> None:
+        """Someone opened, joined or left the document: its idle time starts again."""
+        self.last_used = time.monotonic()
+
+    def idle(self) -> bool:
+        """Nobody is connected and nothing runs or waits on the document: it may be closed."""
+        running = (self.committer, self.snapshotter)
+        return (
+            not self.clients
+            and not self.pending
+            and not self.snapshots_due
+            and all(t is None or t.done() for t in running)
+        )
 
     @property
     def base_text(self) -> str:

@@ -5,7 +5,7 @@ as the body) to create a document, and the downloads (SVG, stroke JSON, G-code).
 Requests arrive through :mod:`events.hub_intake` (h11, a spooled and bounded body). An upload is
 checked before it is decoded: its pixel count from the image header (Pillow reads only the
 header until asked for pixels) against ``max_upload_pixels``, its working size against
-``max_side_limit``; documents are prepared :data:`CREATE_CONCURRENCY` at a time, so concurrent
+``max_side_limit``; documents are prepared ``CREATE_CONCURRENCY`` at a time, so concurrent
 uploads wait on disk rather than all decoding at once.
 """
 
@@ -30,13 +30,6 @@ from events.hub_channel import Channel
 from events.replay import LiveDocument, ReplayError
 from events.schema import SCHEMA_JSON_PATH
 
-#: Most decoded pixels (width × height) of an uploaded image: 25 MP, a phone camera's photo;
-#: decoding it as RGBA floats takes about 0.4 GB.
-MAX_UPLOAD_PIXELS = 25_000_000
-#: Largest working size (``max_side``) an upload may ask for.
-MAX_SIDE_LIMIT = 2048
-#: Documents prepared at once (each is CPU-bound and holds its decoded image).
-CREATE_CONCURRENCY = 1
 DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
 WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
 

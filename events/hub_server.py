@@ -34,7 +34,19 @@ from websockets.exceptions import ConnectionClosed
 from events import hub
 from events.fanout import POLL_INTERVAL, behind, listen, listen_conninfo
 from events.hub_channel import Channel, Client, peer_info
-from events.hub_http import MAX_UPLOAD_BYTES, WS_PATH, BodyConnection, HttpRoutes
+from events.hub_http import WS_PATH, HttpRoutes
+from events.hub_intake import (
+    CREATE_CONCURRENCY,
+    HEAD_TIMEOUT,
+    MAX_CONNECTIONS,
+    MAX_CONNECTIONS_PER_IP,
+    MAX_SIDE_LIMIT,
+    MAX_UPLOAD_BYTES,
+    MAX_UPLOAD_PIXELS,
+    MIN_BODY_RATE,
+    ConnectionGate,
+    IntakeConnection,
+)
 from events.hub_pipeline import MAX_PENDING, CommitPipeline
 from events.replay import LiveDocument, ReplayError
 from events.store import DocumentNotFound, Store
@@ -45,6 +57,26 @@ WEB_DIR = Path(__file__).resolve().parent.parent / "clients" / "web"
 #: Browsers on this machine, any port: the default Origin allow-list (no Origin: non-browser).
 LOCAL_ORIGINS: tuple = (re.compile(r"^https?://(localhost|127\.0\.0\.1|\[::1\])(:\d+)?$"), None)
 
+#: Seconds between checks for stalled clients.
+STALL_CHECK_INTERVAL = 0.25
+#: Seconds between checks for idle channels to close.
+EVICT_CHECK_INTERVAL = 5.0
+#: Seconds a document nobody has open stays in memory.
+CHANNEL_IDLE_TIMEOUT = 60.0
+#: Most documents held open with nobody connected (the least recently used go first).
+MAX_IDLE_CHANNELS = 16
+#: Seconds a new websocket has to send an accepted ``hello``.
+HELLO_TIMEOUT = 10.0
+#: Messages larger than this (bytes) are parsed and validated in a worker thread, so a long
+#: stroke does not hold up the event loop.
+OFFLOAD_BYTES = 16 * 1024
+#: Seconds a websocket handshake (or an HTTP request, its processing included) may take in all.
+OPEN_TIMEOUT = 300.0
+#: Seconds the bounded wait for catching up to a resuming client's seq may take.
+CATCH_UP_TIMEOUT = 5.0
+#: Seconds between checks while catching up.
+CATCH_UP_POLL = 0.01
+
 
 # --- the server ----------------------------------------------------------------------------------
 
@@ -53,7 +85,10 @@ class HubServer(HttpRoutes, CommitPipeline):
     """The hub on one Store. ``await start(host, port)``, then ``await close()``.
 
     ``origins``: allowed ``Origin`` values (strings, compiled regexes, ``None`` for clients that
-    send none); default: any port on localhost.
+    send none); default: any port on localhost. The bounds on what a client may cost (upload
+    bytes and pixels, working size, connections in total and per address, the hello and
+    request deadlines, how long and how many idle documents stay open) default to this
+    module's and :mod:`events.hub_intake`'s constants.
     """
 
     def __init__(
@@ -69,6 +104,15 @@ class HubServer(HttpRoutes, CommitPipeline):
         max_upload_bytes: int = MAX_UPLOAD_BYTES,
         max_pending: int = MAX_PENDING,
         poll_interval: float = POLL_INTERVAL,
+        max_upload_pixels: int = MAX_UPLOAD_PIXELS,
+        max_side_limit: int = MAX_SIDE_LIMIT,
+        max_connections: int = MAX_CONNECTIONS,
+        max_connections_per_ip: int = MAX_CONNECTIONS_PER_IP,
+        hello_timeout: float = HELLO_TIMEOUT,
+        channel_idle_timeout: float = CHANNEL_IDLE_TIMEOUT,
+        max_idle_channels: int = MAX_IDLE_CHANNELS,
+        head_timeout: float = HEAD_TIMEOUT,
+        min_body_rate: float = MIN_BODY_RATE,
     ):
         self.store = store
         self.static_dir = Path(static_dir).resolve()
@@ -79,6 +123,14 @@ class HubServer(HttpRoutes, CommitPipeline):
         self.default_max_side = default_max_side
         self.max_upload_bytes = max_upload_bytes
         self.max_pending = max_pending
+        self.max_upload_pixels = max_upload_pixels
+        self.max_side_limit = max_side_limit
+        self.gate = ConnectionGate(max_connections, max_connections_per_ip)
+        self.hello_timeout = hello_timeout
+        self.head_timeout, self.min_body_rate = head_timeout, min_body_rate
+        self.channel_idle_timeout = channel_idle_timeout
+        self.max_idle_channels = max_idle_channels
+        self._creating = asyncio.Semaphore(CREATE_CONCURRENCY)
         self.channels: dict[str, Channel] = {}
         self._opening: dict[str, asyncio.Task] = {}
         self._peer_ids = itertools.count(1)
@@ -89,7 +141,16 @@ class HubServer(HttpRoutes, CommitPipeline):
     # -- lifecycle
 
     async def start(self, host: str = "127.0.0.1", port: int = 8765) -> HubServer:
-        conn_cls = type("_Conn", (BodyConnection,), {"max_body": self.max_upload_bytes})
+        conn_cls = type(
+            "_Conn",
+            (IntakeConnection,),
+            {
+                "max_body": self.max_upload_bytes,
+                "gate": self.gate,
+                "head_timeout": self.head_timeout,
+                "min_body_rate": self.min_body_rate,
+            },
+        )
         self.server = await serve(
             self._handler,
             host,
@@ -100,11 +161,15 @@ class HubServer(HttpRoutes, CommitPipeline):
             # permessage-deflate compresses every broadcast once per client: for a 40 KB λ diff
             # to 50 clients that was ~300 ms of CPU per event here. Off: CPU over bandwidth.
             compression=None,
-            open_timeout=120,
+            open_timeout=OPEN_TIMEOUT,
             create_connection=conn_cls,
             server_header="brushgraph",
         )
-        self._tasks = [asyncio.create_task(self._watch()), asyncio.create_task(self._poll())]
+        self._tasks = [
+            asyncio.create_task(self._watch()),
+            asyncio.create_task(self._poll()),
+            asyncio.create_task(self._evict_idle()),
+        ]
         conninfo = listen_conninfo(self.store.url)
         if conninfo is not None:
             self._tasks.append(
@@ -131,7 +196,7 @@ class HubServer(HttpRoutes, CommitPipeline):
     async def _watch(self) -> None:
         """Drop clients stalled longer than stall_timeout (their writer is stuck in a send)."""
         while True:
-            await asyncio.sleep(0.25)
+            await asyncio.sleep(STALL_CHECK_INTERVAL)
             now = time.monotonic()
             for ch in list(self.channels.values()):
                 for c in list(ch.clients.values()):
@@ -140,6 +205,30 @@ class HubServer(HttpRoutes, CommitPipeline):
                         ch.clients.pop(c.session.peer, None)
                         if c.ws.transport is not None:
                             c.ws.transport.abort()
+
+    async def _evict_idle(self) -> None:
+        """Forever: close the channels of documents nobody has open (see :meth:`evict_idle`)."""
+        while True:
+            await asyncio.sleep(EVICT_CHECK_INTERVAL)
+            self.evict_idle()
+
+    def evict_idle(self, now: float | None = None) -> list[str]:
+        """Drop the channels nobody is connected to and nothing is running on, once idle for
+        ``channel_idle_timeout`` seconds, and beyond ``max_idle_channels`` the least recently
+        used; returns their doc ids. A document is reopened (from its snapshots) when
+        someone asks for it again."""
+        now = time.monotonic() if now is None else now
+        idle = [ch for ch in self.channels.values() if ch.idle()]
+        idle.sort(key=lambda ch: ch.last_used)
+        excess = len(idle) - self.max_idle_channels
+        gone = []
+        for i, ch in enumerate(idle):
+            if i < excess or now - ch.last_used > self.channel_idle_timeout:
+                del self.channels[ch.doc_id]
+                gone.append(ch.doc_id)
+        if gone:
+            log.info("closed %d idle documents", len(gone))
+        return gone
 
     # -- other processes' appends (events.fanout)
 
@@ -154,7 +243,7 @@ class HubServer(HttpRoutes, CommitPipeline):
         if ch.committer is None or ch.committer.done():
             ch.committer = asyncio.create_task(self._commit_loop(ch))
 
-    async def _caught_up(self, ch: Channel, seq: int, timeout: float = 5.0) -> None:
+    async def _caught_up(self, ch: Channel, seq: int, timeout: float = CATCH_UP_TIMEOUT) -> None:
         """Wait (bounded) until ``ch`` has published ``seq``, if the store has it."""
         self._follow(ch)
         deadline = time.monotonic() + timeout
@@ -164,7 +253,7 @@ class HubServer(HttpRoutes, CommitPipeline):
                 if head < seq:
                     return  # a seq the store does not have: the full state will do
                 self._follow(ch)
-            await asyncio.sleep(0.01)
+            await asyncio.sleep(CATCH_UP_POLL)
 
     def _check_all(self) -> None:
         """After a (re)connected LISTEN: anything may have gone unannounced meanwhile."""
@@ -188,6 +277,7 @@ class HubServer(HttpRoutes, CommitPipeline):
     async def _open_channel(self, doc_id: str) -> Channel:
         ch = self.channels.get(doc_id)
         if ch is not None:
+            ch.touch()
             return ch
         task = self._opening.get(doc_id)
         if task is None:
@@ -210,6 +300,7 @@ class HubServer(HttpRoutes, CommitPipeline):
             ch = self.channels[doc_id] = Channel(live, self.limits)
             # Appends announced while the replay ran found no channel to tell.
             self._follow(ch)
+        ch.touch()
         return ch
 
     # -- websocket
@@ -223,10 +314,17 @@ class HubServer(HttpRoutes, CommitPipeline):
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.limits.socket_send_buffer)
         client = Client(ws, session, self)
         writer = asyncio.create_task(client.writer())
+        deadline = asyncio.create_task(self._hello_deadline(client))
         loop = asyncio.get_running_loop()
         try:
             async for message in ws:
-                effects, replies = hub.handle(message, session, now=loop.time())
+                if len(message) > OFFLOAD_BYTES:
+                    # The handler waits for it: this session is touched by one thread at a time.
+                    effects, replies = await asyncio.to_thread(
+                        hub.handle, message, session, now=loop.time()
+                    )
+                else:
+                    effects, replies = hub.handle(message, session, now=loop.time())
                 for reply in replies:
                     client.enqueue(hub.dumps(reply))
                 for effect in effects:
@@ -235,7 +333,10 @@ class HubServer(HttpRoutes, CommitPipeline):
         except ConnectionClosed:
             pass
         finally:
+            deadline.cancel()
             ch = client.channel
+            if ch is not None:
+                ch.touch()
             if ch is not None and ch.clients.pop(session.peer, None) is not None:
                 left = hub.dumps({"type": "presence", "state": "left", "peer": session.peer})
                 for other in ch.clients.values():
@@ -243,6 +344,17 @@ class HubServer(HttpRoutes, CommitPipeline):
             writer.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await writer
+
+    async def _hello_deadline(self, client: Client) -> None:
+        """Close a connection that has not joined ``hello_timeout`` seconds after it opened."""
+        await asyncio.sleep(self.hello_timeout)
+        if not client.session.joined:
+            await self._refuse(
+                client,
+                "hello_timeout",
+                f"no accepted hello within {self.hello_timeout:g} s",
+                hub.CLOSE_HELLO_TIMEOUT,
+            )
 
     async def _refuse(self, client: Client, code: str, message: str, close_code: int) -> bool:
         client.enqueue(hub.dumps(hub.error(code, message)))
@@ -298,6 +410,8 @@ class HubServer(HttpRoutes, CommitPipeline):
             # A client resuming from another hub process may have seen events this one has not
             # folded in yet: catch up first, so it resumes forward, never back in time.
             await self._caught_up(ch, j.last_seq)
+        if self.channels.get(s.doc_id) is not ch:  # closed as idle while this join waited
+            return await self._join(client, j)
         s.join(access, j.name, j.colour)
         # From here to the subscription there is no await: nothing can be published in between.
         missed = ch.missed_since(j.last_seq) if j.last_seq is not None else None

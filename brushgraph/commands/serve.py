@@ -22,6 +22,7 @@ from brushgraph.cli import (
     resolve_db,
 )
 from events.fanout import POLL_INTERVAL
+from events.hub_intake import MAX_CONNECTIONS, MAX_CONNECTIONS_PER_IP, MAX_UPLOAD_PIXELS
 
 
 def register(subparsers) -> None:
@@ -76,6 +77,28 @@ def _options(p: argparse.ArgumentParser) -> None:
         f"{POLL_INTERVAL:g}; on PostgreSQL notifications bring them at once, the poll is the "
         "fallback)",
     )
+    p.add_argument(
+        "--max-upload-pixels",
+        type=int,
+        default=MAX_UPLOAD_PIXELS,
+        metavar="N",
+        help="refuse uploaded images of more pixels (width × height), read from the image "
+        f"header before decoding (default {MAX_UPLOAD_PIXELS:,})",
+    )
+    p.add_argument(
+        "--max-connections",
+        type=int,
+        default=MAX_CONNECTIONS,
+        metavar="N",
+        help=f"most open connections in total (default {MAX_CONNECTIONS})",
+    )
+    p.add_argument(
+        "--max-connections-per-ip",
+        type=int,
+        default=MAX_CONNECTIONS_PER_IP,
+        metavar="N",
+        help=f"most open connections from one address (default {MAX_CONNECTIONS_PER_IP})",
+    )
     p.add_argument("-v", "--verbose", action="store_true", help="log connections")
 
 
@@ -90,6 +113,10 @@ def run_serve(args) -> int:
     )
     if not 0.05 <= args.poll_interval <= 3600:
         raise UserError(f"--poll-interval {args.poll_interval}: expected 0.05 to 3600 seconds")
+    for name in ("max_upload_pixels", "max_connections", "max_connections_per_ip"):
+        if getattr(args, name) < 1:
+            flag = "--" + name.replace("_", "-")
+            raise UserError(f"{flag} {getattr(args, name)}: expected a positive integer")
     for o in args.allow_origin:
         if not re.match(r"^https?://[^/\s]+$", o):
             raise UserError(f"--allow-origin {o!r}: expected scheme://host[:port]")
@@ -106,6 +133,9 @@ def run_serve(args) -> int:
         cache_dir=args.cache_dir,
         default_max_side=args.max_side,
         poll_interval=args.poll_interval,
+        max_upload_pixels=args.max_upload_pixels,
+        max_connections=args.max_connections,
+        max_connections_per_ip=args.max_connections_per_ip,
     )
 
     async def main() -> None:
