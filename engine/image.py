@@ -1,7 +1,8 @@
 """Reading images into the engine's working form: RGB uint8 at a bounded working size.
 
 Accepts PNG, JPEG, TIFF and WebP (whatever Pillow decodes), grayscale, palette, RGBA (composited
-on white) and 16-bit. A file that is corrupt, truncated or not an image raises
+on white) and 16-bit. The EXIF orientation is applied (a phone photo held upright is upright, as
+every viewer shows it). A file that is corrupt, truncated or not an image raises
 :class:`~engine.errors.InputError` naming it. A pixel-count limit guards against decompression
 bombs before any pixel is decoded.
 """
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from PIL import Image
+from PIL import Image, ImageOps
 
 from engine.defaults import DEFAULT_MAX_SIDE
 from engine.errors import InputError
@@ -78,10 +79,50 @@ def load_image_bytes(
     except Exception as exc:  # Pillow raises many types for damaged files
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"{name}: not a readable image ({reason})") from None
-    rgb = _to_rgb_uint8(im)
+    rgb = _to_rgb_uint8(_upright(im))
     if min(rgb.shape[:2]) < 2:
         raise InputError(f"{name}: {w}x{h} is too small to vectorize")
     return resize_to_max_side(rgb, max_side)
+
+
+#: The EXIF tag holding how the stored pixels must be turned to be seen upright (1: as stored).
+EXIF_ORIENTATION = 0x0112
+
+
+def exif_orientation(im: Image.Image) -> int:
+    """The image's EXIF orientation, 1..8 (1 when absent or unreadable: a damaged EXIF block
+    does not make the pixels unusable)."""
+    try:
+        value = im.getexif().get(EXIF_ORIENTATION, 1)
+    except Exception:  # Pillow raises many types for damaged metadata
+        return 1
+    return value if isinstance(value, int) and 1 <= value <= 8 else 1
+
+
+def _upright(im: Image.Image) -> Image.Image:
+    """``im`` turned as its EXIF orientation says (itself when it needs no turn)."""
+    if exif_orientation(im) == 1:
+        return im
+    return ImageOps.exif_transpose(im)
+
+
+def upright_image_bytes(data: bytes) -> tuple[bytes, str | None]:
+    """The bytes of a photo to show as the engine sees it: ``data`` itself when it needs no
+    turn (returns ``(data, None)``), else the pixels turned upright, re-encoded as PNG with no
+    orientation tag (returns ``(png, "image/png")``). For servers handing the stored photo back
+    to a client that draws it under the engine's edges."""
+    try:
+        im = Image.open(io.BytesIO(data))
+        if exif_orientation(im) == 1:
+            return data, None
+        turned = ImageOps.exif_transpose(im)
+        if turned.mode not in ("1", "L", "LA", "I", "I;16", "P", "RGB", "RGBA"):
+            turned = turned.convert("RGB")  # CMYK and the like: PNG cannot hold them
+        out = io.BytesIO()
+        turned.save(out, "PNG")
+    except Exception:  # not an image we can turn: hand it back as it is
+        return data, None
+    return out.getvalue(), "image/png"
 
 
 def _to_rgb_uint8(im: Image.Image) -> np.ndarray:

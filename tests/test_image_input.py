@@ -118,3 +118,78 @@ def test_cli_vectorize_and_inspect(tmp_path):
     assert "leaf regions" in r.stdout and "λ=0.5" in r.stdout
     u = np.asarray(Image.open(ucm))
     assert u.dtype == np.uint16 and u.shape == (107, 160) and u.max() > 0 and (u == 0).mean() > 0.5
+
+
+def _upright_picture() -> np.ndarray:
+    """A 24×40 landscape picture whose every turn and mirror differs: a red block top-left, a
+    blue bar along the bottom, green at the right edge's top."""
+    img = np.full((24, 40, 3), 220, np.uint8)
+    img[2:10, 2:12] = (200, 30, 30)
+    img[18:22, 4:30] = (30, 30, 200)
+    img[2:6, 34:38] = (30, 170, 30)
+    return img
+
+
+#: EXIF orientation -> how a camera stored an upright picture under that tag.
+STORED_AS = {
+    1: lambda a: a,
+    2: lambda a: a[:, ::-1],
+    3: lambda a: a[::-1, ::-1],
+    4: lambda a: a[::-1, :],
+    5: lambda a: np.transpose(a, (1, 0, 2)),
+    6: lambda a: np.rot90(a, 1),  # turned a quarter anticlockwise: shown after a clockwise turn
+    7: lambda a: np.transpose(a[::-1, ::-1], (1, 0, 2)),
+    8: lambda a: np.rot90(a, -1),
+}
+
+
+def _with_orientation(arr: np.ndarray, orientation: int, fmt: str) -> bytes:
+    im = Image.fromarray(np.ascontiguousarray(arr))
+    exif = Image.Exif()
+    exif[0x0112] = orientation
+    buf = io.BytesIO()
+    im.save(buf, format=fmt, exif=exif, **({"quality": 95} if fmt == "JPEG" else {}))
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("fmt", ["PNG", "JPEG"])
+@pytest.mark.parametrize("orientation", range(1, 9))
+def test_exif_orientation_is_applied_on_load(fmt, orientation, tmp_path):
+    upright = _upright_picture()
+    data = _with_orientation(STORED_AS[orientation](upright), orientation, fmt)
+    (tmp_path / "photo").write_bytes(data)
+    for got in (load_image_bytes(data, max_side=None), load_image(tmp_path / "photo", None)):
+        assert got.shape == upright.shape
+        if fmt == "PNG":
+            assert np.array_equal(got, upright)
+            continue
+        # JPEG blurs the blocks: the upright picture is by far the nearest of its four
+        # same-shaped arrangements
+        errors = [
+            np.abs(got.astype(int) - a).mean()
+            for a in (upright, upright[:, ::-1], upright[::-1], upright[::-1, ::-1])
+        ]
+        assert errors[0] < 8 and min(errors[1:]) > 3 * errors[0], errors
+
+
+def test_upright_bytes_hand_back_what_the_engine_sees():
+    from engine.image import upright_image_bytes  # noqa: PLC0415
+
+    upright = _upright_picture()
+    plain = _encode(upright, "PNG")
+    assert upright_image_bytes(plain) == (plain, None)
+    assert upright_image_bytes(b"not an image") == (b"not an image", None)
+    turned, media = upright_image_bytes(_with_orientation(STORED_AS[6](upright), 6, "PNG"))
+    assert media == "image/png"
+    with Image.open(io.BytesIO(turned)) as im:
+        assert im.getexif().get(0x0112, 1) == 1
+        assert np.array_equal(np.asarray(im.convert("RGB")), upright)
+
+
+def test_a_damaged_exif_block_leaves_the_pixels_usable():
+    upright = _upright_picture()
+    data = _with_orientation(upright, 1, "JPEG")
+    at = data.index(b"Exif\x00\x00")
+    broken = data[: at + 6] + b"\xff" * 8 + data[at + 14 :]  # the TIFF header garbled
+    got = load_image_bytes(broken, max_side=None)
+    assert got.shape == upright.shape
