@@ -67,6 +67,7 @@ ERROR_CODES: dict[str, str] = {
     "forbidden": "this connection has view-only access and cannot edit",
     "invalid_event": "the event does not match the schema; field names the culprit",
     "rejected": "the engine cannot apply this event (nothing was stored)",
+    "too_costly": "the edit ran past the engine's deadline and was stopped (nothing was stored)",
     "stale": "expected_seq is not the document's head; head gives the current one",
     "event_id_conflict": "this event_id is already stored with another payload",
     "bad_seq": "a history seq outside 1..head",

@@ -22,6 +22,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from engine.deadline import DeadlineExceeded, deadline
 from engine.document import Base, State, state_hash
 from engine.errors import InputError
 from events.replay import Followed, LiveDocument, step
@@ -30,6 +31,9 @@ from events.store import EventIdConflict, PartlyStored, SeqConflict, StoredEvent
 
 #: Optimistic appends tried (each after catching up) before taking the document's lock.
 OPTIMISTIC_ATTEMPTS = 3
+#: Engine time one edit may take (s). The brushes bound their own work well below this (the
+#: engine's rules, bench/bench_brush_worst.py); this is the safety net, and it only refuses.
+ENGINE_DEADLINE = 2.0
 
 
 @dataclass
@@ -156,8 +160,9 @@ def prepare(base: Base, start: State, head: int, events: Sequence[ValidEvent]) -
     for i, ev in enumerate(events):
         t0 = time.perf_counter()
         try:
-            new, diff, report = step(base, state, ev.type, ev.payload, ev.event_id)
-        except InputError as exc:
+            with deadline(ENGINE_DEADLINE):
+                new, diff, report = step(base, state, ev.type, ev.payload, ev.event_id)
+        except (InputError, DeadlineExceeded) as exc:
             out[i].error = exc
             continue
         out[i].compute_ms = (time.perf_counter() - t0) * 1000

@@ -21,11 +21,15 @@ from engine.errors import InputError
 #: A stroke may trace at most this many times (H + W) px.
 LENGTH_PER_SIDE = 4
 #: Points a stroke is resampled to at most, per brush.
-MAX_POINTS = {"split": 512, "merge": 512, "smooth": 256, "freehand": 1024}
+MAX_POINTS = {"split": 512, "merge": 512, "smooth": 160, "freehand": 1024}
 #: Freehand snap: the live wire's margin around each segment and its waypoint snap radius (px).
 LIVE_WIRE_MARGIN = 16.0
-#: Freehand snap: the total area (px) of the live-wire crops of one stroke.
+#: Freehand snap: the total area (px) of the live-wire crops of one stroke, and their number
+#: (the waypoints spread out along a longer stroke).
 LIVE_WIRE_PIXELS = 262_144
+LIVE_WIRE_SEGMENTS = 64
+#: Smooth: the spacing (px) its strokes are resampled at, whatever the brush size.
+SMOOTH_SPACING = 2.0
 #: Smooth: how far from the stroke a connecting path may run (px), whatever the brush size.
 SMOOTH_REACH = 64.0
 
@@ -62,7 +66,9 @@ def bounded_stroke(stroke: Stroke, shape: tuple[int, int], kind: str) -> Stroke:
         )
     if length == 0:
         return replace(stroke, points=pts[:1].copy())
-    step = max(spacing_for(stroke.radius), length / (MAX_POINTS[kind] - 1))
+    # Smooth's K (eqs. 5-7) counts stroke points: its spacing stays fine at any radius
+    fine = SMOOTH_SPACING if kind == "smooth" else spacing_for(stroke.radius)
+    step = max(fine, length / (MAX_POINTS[kind] - 1))
     return replace(stroke, points=resample(pts, step))
 
 

@@ -177,7 +177,11 @@ def _snapped(base, stroke: Stroke, a, b, inner, bounded: bool):
     ``bounds.LIVE_WIRE_MARGIN`` of the stroke, and a stroke whose crops would exceed
     ``bounds.LIVE_WIRE_PIXELS`` is used as drawn ("manual")."""
     spacing = float(np.clip(3 * stroke.radius, 12.0, 48.0))
-    reach = min(stroke.radius, bounds.LIVE_WIRE_MARGIN) if bounded else stroke.radius
+    reach = stroke.radius
+    if bounded:
+        reach = min(stroke.radius, bounds.LIVE_WIRE_MARGIN)
+        length = bounds.arc_length(stroke.points)
+        spacing = max(spacing, length / bounds.LIVE_WIRE_SEGMENTS)
     way = resample(stroke.points, spacing)[1:-1] if stroke.points.shape[0] > 1 else inner
     if bounded:
         nodes = [a.astype(float), *way, b.astype(float)]

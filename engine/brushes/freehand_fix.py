@@ -17,9 +17,10 @@ from scipy import ndimage
 from engine.brushes.context import Context, update_faces
 from engine.regions import FORCED_HIDDEN, Faces
 
-#: A region the insertion made is a sliver when at most this many pixels, or nowhere thicker
-#: than two pixels (nothing left after a 3 x 3 erosion).
+#: A region the insertion made is a sliver when at most this many pixels, or (up to
+#: ``THIN_AREA`` px) nowhere thicker than two pixels (nothing left after a 3 x 3 erosion).
 SLIVER_AREA = 8
+THIN_AREA = 256
 
 
 def _made_regions(ctx: Context, topo, ins, f: Faces) -> np.ndarray:
@@ -43,7 +44,11 @@ def slivers(ctx: Context, topo, ins, f: Faces) -> np.ndarray:
     if made.shape[0] == 0:
         return made
     area = np.bincount(f.leaf_region, weights=topo.leaf_count, minlength=f.n_regions)
-    out = [int(r) for r in made if area[r] <= SLIVER_AREA or _is_thin(topo, f, int(r))]
+    out = [
+        int(r)
+        for r in made
+        if area[r] <= SLIVER_AREA or (area[r] <= THIN_AREA and _is_thin(topo, f, int(r)))
+    ]
     return np.array(out, dtype=np.int64)
 
 

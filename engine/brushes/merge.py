@@ -9,16 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from engine.brushes.bounds import bounded_stroke
 from engine.brushes.context import commit_marks, context
 from engine.brushes.index import edges_in_window
 from engine.brushes.kmeans import low_cluster
 from engine.brushes.strokes import parse_stroke, stroke_map
 from engine.regions import FORCED_HIDDEN
+from engine.versions import bounded_brushes
 
 
 def merge_stroke(base, content, payload: dict, event_id: str = ""):
     """The ``merge.stroke`` handler: (new Content, report)."""
     stroke = parse_stroke(payload, "merge.stroke", base.shape)
+    if bounded_brushes(base):
+        stroke = bounded_stroke(stroke, base.shape, "merge")
     ctx = context(base, content)
     smap = stroke_map(stroke.points, base.shape, stroke.radius)
     under, _ = edges_in_window(ctx.index, smap.dist, smap.x0, smap.y0, stroke.radius)

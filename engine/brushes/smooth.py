@@ -24,11 +24,14 @@ from scipy.interpolate import make_interp_spline
 from scipy.linalg import solve_banded
 from scipy.spatial import cKDTree
 
+from engine.brushes import bounds
 from engine.brushes.context import context
 from engine.brushes.index import edge_cracks, edges_in_window
 from engine.brushes.paths import cheapest_path
 from engine.brushes.split import edge_point_slices
 from engine.brushes.strokes import parse_stroke, resample, stroke_map
+from engine.deadline import check
+from engine.versions import bounded_brushes
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,14 @@ DEFAULT = SmoothParams()
 class SmoothSession:
     """The online matcher of one stroke; :meth:`add` per point, :meth:`geometry` any time."""
 
-    def __init__(self, base, content, radius: float, params: SmoothParams = DEFAULT):
+    def __init__(
+        self,
+        base,
+        content,
+        radius: float,
+        params: SmoothParams = DEFAULT,
+        whole_stroke: np.ndarray | None = None,
+    ):
         self.ctx = context(base, content)
         self.radius = float(radius)
         self.p = params
@@ -59,7 +69,29 @@ class SmoothSession:
         self.eta_prev: tuple[int, int] | None = None
         self.q_prev: int | None = None
         self.ignored = {"no_edge": 0, "same_point": 0, "junction_far": 0, "no_path": 0}
-        self._edges = _WindowedEdges(self.ctx, self.usable, self.shape)
+        # Bounded rules (engine version 9) with the whole stroke known: eq. 1's distance term
+        # is M of the whole stroke, one distance transform, and paths run at most
+        # bounds.SMOOTH_REACH px from it; otherwise M of the stroke so far, per connection.
+        self.whole_map = None
+        self.reach = max(float(radius), params.reach)
+        if whole_stroke is not None and bounded_brushes(base):
+            self.reach = min(self.reach, bounds.SMOOTH_REACH)
+            self.whole_map = stroke_map(np.asarray(whole_stroke, float), base.shape, self.reach)
+            self._edges = _WindowedEdges(self.ctx, self.usable, self.shape, scan=True)
+            self._edges.preload(np.asarray(whole_stroke, float), self.radius)
+            self._mean_m = self._whole_mean_m()
+        else:
+            self._edges = _WindowedEdges(self.ctx, self.usable, self.shape)
+
+    def _whole_mean_m(self) -> np.ndarray:
+        """(E,) mean M of the whole stroke along every usable edge (eq. 1's distance term)."""
+        g = self.ctx.graph
+        ids = np.flatnonzero(self.usable)
+        out = np.full(g.n_edges, np.inf)
+        if ids.shape[0]:
+            pts, which = edge_point_slices(g, ids)
+            out[ids] = np.bincount(which, weights=self.whole_map.at(pts)) / np.bincount(which)
+        return out
 
     # -- matching
     def _nearest(self, s: np.ndarray):
@@ -118,7 +150,7 @@ class SmoothSession:
         g = self.ctx.graph
         h, w = self.shape
         ends = np.stack([g.node_xy[qa], g.node_xy[qb]]).astype(np.float64)
-        r = max(self.radius, self.p.reach)
+        r = self.reach
         x0 = max(int(np.floor(ends[:, 0].min() - r)), 0)
         x1 = min(int(np.ceil(ends[:, 0].max() + r)) + 1, w + 1)
         y0 = max(int(np.floor(ends[:, 1].min() - r)), 0)
@@ -127,9 +159,12 @@ class SmoothSession:
         if ids.shape[0] == 0:
             return None
         # eq. 1's distance term: M of the stroke so far, from a distance transform around it
-        smap = stroke_map(np.array(self.kept + [s]), self.shape, r)
-        pts, which = edge_point_slices(g, ids)
-        mean_m = np.bincount(which, weights=smap.at(pts)) / np.bincount(which)
+        if self.whole_map is not None:
+            mean_m = self._mean_m[ids]
+        else:
+            smap = stroke_map(np.array(self.kept + [s]), self.shape, r)
+            pts, which = edge_point_slices(g, ids)
+            mean_m = np.bincount(which, weights=smap.at(pts)) / np.bincount(which)
         wts = (
             1.0 - np.minimum(g.edge_strength[ids].astype(np.float64), 1.0)
         ) + self.p.sigma * mean_m
@@ -189,9 +224,20 @@ class _WindowedEdges:
 
     MARGIN = 48
 
-    def __init__(self, ctx, usable: np.ndarray, shape: tuple[int, int]):
-        self.ctx, self.usable, self.shape = ctx, usable, shape
+    def __init__(self, ctx, usable: np.ndarray, shape: tuple[int, int], scan: bool = False):
+        # scan: windows are read from the crack rasters (cost: the window), the point list
+        # serves only nearest-point queries; for a whole stroke preloaded at once
+        self.ctx, self.usable, self.shape, self.scan = ctx, usable, shape, scan
         self.box: tuple[int, int, int, int] | None = None
+
+    def preload(self, points: np.ndarray, radius: float) -> None:
+        """List the usable edges within ``radius`` of any of ``points`` (n, 2) at once."""
+        h, w = self.shape
+        x0 = max(int(np.floor(points[:, 0].min() - radius)), 0)
+        x1 = min(int(np.ceil(points[:, 0].max() + radius)) + 1, w + 1)
+        y0 = max(int(np.floor(points[:, 1].min() - radius)), 0)
+        y1 = min(int(np.ceil(points[:, 1].max() + radius)) + 1, h + 1)
+        self._load(x0, x1, y0, y1)
 
     def _load(self, x0: int, x1: int, y0: int, y1: int) -> None:
         h, w = self.shape
@@ -235,6 +281,12 @@ class _WindowedEdges:
     def within(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
         """Sorted ids of usable edges with a crack whose corners lie in columns x0..x1-1 and
         rows y0..y1-1 (the corner window ``edges_in_window`` scans)."""
+        if self.scan:
+            idx = self.ctx.index
+            hit = np.zeros(self.usable.shape[0], dtype=bool)
+            for win in (idx.hc.window(y0, y1, x0, x1 - 1), idx.vc.window(y0, y1 - 1, x0, x1)):
+                hit[win[win >= 0]] = True
+            return np.flatnonzero(hit & self.usable)
         self._cover(x0, x1, y0, y1)
         inside = (self.cx0 >= x0) & (self.cy0 >= y0) & (self.cx1 < x1) & (self.cy1 < y1)
         hit = np.zeros(self.ids.shape[0], dtype=bool)
@@ -305,8 +357,14 @@ def _bspline(pts: np.ndarray, spacing: float) -> np.ndarray:
 def smooth_stroke(base, content, payload: dict, event_id: str = "", params: SmoothParams = DEFAULT):
     """The ``smooth.stroke`` handler: the online match over the stroke's points, then smooth."""
     stroke = parse_stroke(payload, "smooth.stroke", base.shape)
-    session = SmoothSession(base, content, stroke.radius, params)
-    for pt in stroke.points:
+    whole = None
+    if bounded_brushes(base):
+        stroke = bounds.bounded_stroke(stroke, base.shape, "smooth")
+        whole = stroke.points
+    session = SmoothSession(base, content, stroke.radius, params, whole_stroke=whole)
+    for i, pt in enumerate(stroke.points):
+        if i % 16 == 0:
+            check("smooth matching")
         session.add(pt)
     geom = session.geometry()
     report = {

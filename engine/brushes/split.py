@@ -23,12 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from engine.brushes.bounds import bounded_stroke
 from engine.brushes.context import Context, commit_marks, context
 from engine.brushes.index import edges_in_window
 from engine.brushes.kmeans import two_means
 from engine.brushes.paths import edge_graph, shortest_from, walk
 from engine.brushes.strokes import Stroke, parse_stroke, resample, stroke_map
 from engine.regions import FORCED_VISIBLE
+from engine.versions import bounded_brushes
 
 
 @dataclass(frozen=True)
@@ -132,6 +134,8 @@ def cut_candidates(ctx: Context, smap, stroke: Stroke, hidden_near: np.ndarray, 
 def split_stroke(base, content, payload: dict, event_id: str = "", params: SplitParams = DEFAULT):
     """The ``split.stroke`` handler: (new Content, report)."""
     stroke = parse_stroke(payload, "split.stroke", base.shape)
+    if bounded_brushes(base):
+        stroke = bounded_stroke(stroke, base.shape, "split")
     if stroke.shift:
         from engine.brushes.freehand import freehand_from_stroke
 
