@@ -22,7 +22,7 @@ from engine.brushes import bounds
 from engine.brushes.context import Context, context, remember_faces, update_faces
 from engine.brushes.freehand_fix import inherited_geometry, refuse_empty, without_slivers
 from engine.brushes.strokes import Stroke, parse_stroke, resample
-from engine.brushes.topology import insert_path
+from engine.brushes.topology import insert_path, remember_index
 from engine.deadline import check
 from engine.regions import FORCED_HIDDEN, FORCED_VISIBLE
 from engine.versions import bounded_brushes
@@ -273,6 +273,7 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
         geometry.pop(k, None)
     if bounded:
         geometry.update(inherited_geometry(ctx.graph, topo.graph, ins, content.geometry))
+    remember_index(base, topo, ins)
     new = replace(
         content,
         forced=forced,

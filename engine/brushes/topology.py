@@ -12,7 +12,9 @@ corner of a crossed pixel has its four pixels inside the crop). Edge ids stay st
   absent from the spatial index, its old points kept;
 - every new edge is appended, in trace order.
 
-A :class:`Topology` is a pure function of the Base and its *recipe* (the inserted paths in
+:func:`insert_path` is pure: it returns the new map's crack index with the insertion, and the
+caller keeps it (:func:`remember_index`). A :class:`Topology` is a pure function of the Base
+and its *recipe* (the inserted paths in
 order), so a State stores the recipe and its digest; any machine rebuilds the same arrays.
 """
 
@@ -85,6 +87,8 @@ class Insertion:
     flipped: np.ndarray
     restarted: np.ndarray
     crossed: np.ndarray = field(default_factory=lambda: _EMPTY_I32)
+    #: the crack index of the new map, for the caller to keep (see :func:`remember_index`)
+    index: CrackIndex | None = None
 
 
 def chain_digest(previous: str, path: np.ndarray) -> str:
@@ -156,7 +160,8 @@ def topology_from_recipe(base, recipe: tuple, memo: dict | None = None) -> Topol
         if hit is None:
             hit = _REBUILT.get(key)
         if hit is None:
-            hit, _ = insert_path(base, topo, np.asarray(path, dtype=np.int32), base.strength)
+            hit, ins = insert_path(base, topo, np.asarray(path, dtype=np.int32), base.strength)
+            remember_index(base, hit, ins)
             _REBUILT[key] = hit
             while len(_REBUILT) > 16:
                 _REBUILT.popitem(last=False)
@@ -441,7 +446,6 @@ def insert_path(
         leaf_bbox=leaf_bbox,
     )
     new_idx = _patch_index(old_idx, graph, retired_ids, edge_id, node_xy, g.n_nodes)
-    put_index((base.base_id, digest), new_idx)
     on_path = _edges_wholly_on(new_idx, px, py, pv, graph, ~retired)
     return new_topo, Insertion(
         on_path=on_path,
@@ -451,7 +455,14 @@ def insert_path(
         flipped=np.array(flipped, np.int64),
         restarted=np.array(restarted, np.int64),
         crossed=crossed.astype(np.int64),
+        index=new_idx,
     )
+
+
+def remember_index(base, topo: Topology, ins: Insertion) -> None:
+    """Keep the index an insertion built for ``topo`` (rebuilding it costs a full scan)."""
+    if ins.index is not None and topo.digest:
+        put_index((base.base_id, topo.digest), ins.index)
 
 
 def _leaf_stats(image, new_crop, origin, touched, leaf_sum, leaf_count, leaf_bbox, n_new):
