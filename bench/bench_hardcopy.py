@@ -131,26 +131,34 @@ def hatched_strokes(img: np.ndarray, mm_per_px: float, pen_width_px: float) -> S
         "import json, sys, hatched\n"
         "m = hatched.hatch(sys.argv[1], hatch_pitch=float(sys.argv[2]), show_plot=False,"
         " save_svg=False)\n"
-        "print(json.dumps([list(g.coords) for g in m.geoms]))\n"
+        "geoms = getattr(m, 'geoms', [m])\n"
+        "open(sys.argv[3], 'w').write(json.dumps([list(g.coords) for g in geoms]))\n"
     )
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "in.png"
+        out = str(Path(tmp) / "lines.json")
         Image.fromarray(img).save(path)
         r = subprocess.run(
-            [HATCHED_PYTHON, "-c", script, str(path), str(HATCHED_PITCH_MM / mm_per_px)],
+            [HATCHED_PYTHON, "-c", script, str(path), str(HATCHED_PITCH_MM / mm_per_px), out],
             capture_output=True,
             text=True,
             env={**os.environ, "MPLBACKEND": "Agg"},
         )
-    if r.returncode:
-        print(f"note: hatched failed: {r.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
-        return None
+        if r.returncode:
+            print(f"note: hatched failed: {r.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
+            return None
+        lines = json.loads(Path(out).read_text())
     h, w = img.shape[:2]
     strokes = []
-    for coords in json.loads(r.stdout):
+    for coords in lines:
         p = np.clip(np.array(coords, float).reshape(-1, 2), 0, [w, h])
         if len(p) >= 2:
             strokes.append(Stroke.make(p, np.full(len(p), pen_width_px), (0, 0, 0)))
+    if not strokes:
+        print(
+            "note: hatched returned no lines (its contours failed on this image)", file=sys.stderr
+        )
+        return None
     return StrokeList(w, h, (255, 255, 255), tuple(strokes))
 
 
@@ -195,9 +203,9 @@ def run_image(name: str, img: np.ndarray, profile, references: bool) -> list[dic
     else:
         pen_px = profile.pens[0].width / placement.scale
         hs = hatched_strokes(img, placement.scale, pen_px)
-        if hs is None:
+        if hs is None and not Path(HATCHED_PYTHON).exists():
             print("note: hatched is not installed (see the module docstring)", file=sys.stderr)
-        else:
+        elif hs is not None:
             add("hatched", plotted(hs, profile))
     add("paper", None, np.full_like(photo, 255))
     return rows

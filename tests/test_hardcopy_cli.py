@@ -96,3 +96,67 @@ def test_plot_refuses_an_unreadable_image_in_one_line(tmp_path):
     )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "broken.png" in r.stderr
+
+
+def _disk(size=120, radius=35) -> np.ndarray:
+    """A dark disk on light grey, centred."""
+    yy, xx = np.mgrid[:size, :size]
+    inside = (xx - size / 2 + 0.5) ** 2 + (yy - size / 2 + 0.5) ** 2 < radius**2
+    img = np.where(inside[:, :, None], 40, 220).astype(np.uint8)
+    return np.repeat(img, 3, axis=2)
+
+
+def _ring_and_centre(preview: np.ndarray, size: int, radius: float):
+    """From an (H, W, 3) preview of the ``size`` px disk image: the share of 90 directions in
+    which a line is drawn within 1 px of the disk's edge, and the darkness (0-1) inside it."""
+    dark = preview.astype(float).mean(axis=2) < 128
+    k = preview.shape[1] / size
+    yy, xx = np.mgrid[: dark.shape[0], : dark.shape[1]]
+    dx, dy = xx + 0.5 - size * k / 2, yy + 0.5 - size * k / 2
+    r = np.hypot(dx, dy) / k
+    band = dark & (np.abs(r - radius) < 1.0)
+    angle = ((np.arctan2(dy, dx) + np.pi) / (2 * np.pi) * 90).astype(int) % 90
+    return len(np.unique(angle[band])) / 90, dark[r < radius - 6].mean()
+
+
+def test_plot_a_vectorize_svg_draws_its_edges_as_pen_outlines(tmp_path):
+    src = tmp_path / "disk.png"
+    Image.fromarray(_disk()).save(src)
+    svg = tmp_path / "disk.svg"
+    cli = [sys.executable, "-m", "brushgraph"]
+    subprocess.run([*cli, "vectorize", str(src), "-o", str(svg)], check=True, capture_output=True)
+    out = tmp_path / "preview.png"
+    r = subprocess.run(
+        [*cli, "plot", str(svg), "--profile", "pen-z", "--scale", "1", "--dry-run"]
+        + ["--preview", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    ring, centre = _ring_and_centre(np.asarray(Image.open(out).convert("RGB")), 120, 35)
+    assert ring > 0.8 and centre == 0.0  # line art: the edge, no tone
+    r = subprocess.run(
+        [*cli, "plot", str(svg), "--profile", "brush-z", "--dry-run"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "with a pen" in r.stderr
+
+
+def test_a_document_plots_as_hatching_plus_its_outlines(tmp_path):
+    from devices.hardcopy import document_hard_copy
+    from engine.document import initial_state, prepare
+
+    prof = load_profile("pen-z")
+    base = prepare(_disk())
+    copy = document_hard_copy(base, initial_state(base), prof)
+    layers = {s.layer for s in copy.strokes.strokes}
+    assert layers == {0, 1}  # hatching, then the outlines over it
+    outline_px = sum(
+        float(np.hypot(*np.diff(s.points, axis=0).T).sum())
+        for s in copy.strokes.strokes
+        if s.layer == 1
+    )
+    assert outline_px == pytest.approx(2 * np.pi * 35, rel=0.1)  # the disk's edge, once
+    ring, centre = _ring_and_centre(copy.preview(), 120, 35)
+    assert ring > 0.8 and 0.3 < centre < 0.95  # the edge drawn; the dark disk hatched

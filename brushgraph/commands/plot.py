@@ -153,7 +153,10 @@ def _input_strokes(args, profile: Profile):
             raise UserError(f"{src}: cannot read the SVG ({exc})") from None
         w, h = _svg_size(text, src.name)
         outline = _hardcopy_api("outline_strokes_from_svg")
-        return outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.color)
+        try:
+            return outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.color)
+        except ImportError as exc:
+            raise UserError(f"reading an SVG needs a package not installed: {exc}") from None
     if suffix in IMAGE_SUFFIXES or src.is_file():
         from engine.image import load_image  # noqa: PLC0415
 
