@@ -37,6 +37,9 @@ def test_preview_png_and_plot_json_show_what_the_machine_would_plot(tmp_path):
             f"{base}/plot.json?profile=pen-z&drawing=painting", "GET", b"", auth
         )
         assert status == 200 and json.loads(body)["reloads"] == 0
+        status, _, body = await http_request(f"{base}/plot.json?profile=pen-z", "GET", b"", auth)
+        pen = json.loads(body)  # hatching plus the drawing's outlines
+        assert status == 200 and pen["drawn_mm"] > 1000 and pen["reloads"] == 0
         status, _, _ = await http_request(
             f"{base}/preview.png?profile=/etc/passwd", "GET", b"", auth
         )
