@@ -18,12 +18,14 @@ from engine.bezier import Fit, fit_polylines
 from engine.chains import order_chains
 from engine.contour_graph import OUTSIDE, ContourGraph
 from engine.regions import Faces
-from engine.svg_text import fill_paths, outline_paths
+from engine.svg_text import fill_paths, outline_paths, stroke_paths
 
 DEFAULT_TOLERANCE = 0.5  # px: how far a fitted curve may stray from the crack midpoints
 # Path coordinates are integers in 1/100 px, scaled back by the viewBox (as potrace writes
 # integers under a transform): exact to 0.01 px, shorter, and much faster to format.
 UNITS_PER_PX = 100
+# px: width of the seam layer, every inner chain stroked beneath the fills (see seam_layer)
+SEAM_WIDTH = 2.0
 
 
 @dataclass(frozen=True)
@@ -228,6 +230,27 @@ def region_cycles(
     return half_chain[seq], half_rev[seq], trail_start, half_region[seq]
 
 
+def seam_layer(chains: VisibleChains, q: np.ndarray, fit: Fit, colours: np.ndarray) -> str:
+    """The inner chains stroked beneath the fills, each in the colour of its lower region.
+
+    Two anti-aliased fills meeting on a curve each cover a boundary pixel only partly, and a
+    renderer compositing them one after the other lets the background show through the
+    seam. Beneath both, a stroke in the colour of the region drawn first (the lower id) fills
+    that gap exactly: over it, the first fill at coverage ``a`` then the second at ``1 - a``
+    composite to ``a·first + (1 - a)·second``, what a single exact coverage would give. The
+    stroke is hidden wherever the fills are opaque, so no edge moves.
+    """
+    inner = np.flatnonzero(~chains.is_frame)
+    owner = chains.regions[inner, 0]
+    order = np.argsort(owner, kind="stable")
+    body = stroke_paths(q, fit.is_line, fit.seg_offsets, inner[order], owner[order], colours)
+    width = round(SEAM_WIDTH * UNITS_PER_PX)
+    return (
+        f'<g fill="none" stroke-width="{width}" stroke-linejoin="round" '
+        f'stroke-linecap="round">\n{body}</g>\n'
+    )
+
+
 def to_svg(
     graph: ContourGraph,
     f: Faces,
@@ -258,4 +281,5 @@ def to_svg(
     body = fill_paths(
         q, fit.is_line, fit.seg_offsets, half_chain, half_rev, trail_start, half_region, colours
     )
-    return head + '<g fill-rule="evenodd">\n' + body + "</g>\n</svg>\n"
+    seams = seam_layer(chains, q, fit, colours)
+    return head + seams + '<g fill-rule="evenodd">\n' + body + "</g>\n</svg>\n"

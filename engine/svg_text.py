@@ -16,6 +16,7 @@ _HEX = np.frombuffer(b"0123456789abcdef", dtype=np.uint8)
 _HEAD = np.frombuffer(b'<path d="', dtype=np.uint8)
 _FILL = np.frombuffer(b'Z" fill="#', dtype=np.uint8)
 _END = np.frombuffer(b'"/>\n', dtype=np.uint8)
+_STROKE = np.frombuffer(b'" stroke="#', dtype=np.uint8)
 
 
 @njit(cache=True)
@@ -110,10 +111,32 @@ def _fills(buf, q, is_line, seg_offsets, half_chain, half_rev, trail_start, half
         at = _chain(buf, at, q, is_line, lo, hi, half_rev[h], trail_start[h])
         if h == n - 1 or half_region[h + 1] != region:
             at = _put(buf, at, _FILL)
-            for k in range(3):
-                buf[at] = _HEX[rgb[region, k] >> 4]
-                buf[at + 1] = _HEX[rgb[region, k] & 15]
-                at += 2
+            at = _hex_colour(buf, at, rgb, region)
+            at = _put(buf, at, _END)
+    return at
+
+
+@njit(cache=True)
+def _hex_colour(buf, at, rgb, region):  # pragma: no cover - compiled
+    for k in range(3):
+        buf[at] = _HEX[rgb[region, k] >> 4]
+        buf[at + 1] = _HEX[rgb[region, k] & 15]
+        at += 2
+    return at
+
+
+@njit(cache=True)
+def _strokes(buf, q, is_line, seg_offsets, chains, owner, rgb):  # pragma: no cover - compiled
+    at = 0
+    n = chains.shape[0]
+    for i in range(n):
+        if i == 0 or owner[i] != owner[i - 1]:
+            at = _put(buf, at, _HEAD)
+        c = chains[i]
+        at = _chain(buf, at, q, is_line, seg_offsets[c], seg_offsets[c + 1], False, True)
+        if i == n - 1 or owner[i + 1] != owner[i]:
+            at = _put(buf, at, _STROKE)
+            at = _hex_colour(buf, at, rgb, owner[i])
             at = _put(buf, at, _END)
     return at
 
@@ -173,4 +196,33 @@ def outline_paths(
     chains = np.ascontiguousarray(chains, dtype=np.int64)
     buf = np.empty(_capacity(q, seg_offsets, chains), np.uint8)
     at = _outlines(buf, q, np.ascontiguousarray(is_line, dtype=np.bool_), seg_offsets, chains)
+    return buf[:at].tobytes().decode("ascii")
+
+
+def stroke_paths(
+    q: np.ndarray,
+    is_line: np.ndarray,
+    seg_offsets: np.ndarray,
+    chains: np.ndarray,
+    owner: np.ndarray,
+    colours: np.ndarray,
+) -> str:
+    """One ``<path d="M…M…" stroke="#rrggbb"/>`` line per run of equal ``owner``.
+
+    ``chains`` (K,) chain ids walked forwards, ``owner`` (K,) the region whose colour strokes
+    each, equal owners adjacent; ``colours`` (R, 3) uint8.
+    """
+    q = np.ascontiguousarray(q, dtype=np.int64).reshape(-1, 8)
+    seg_offsets = np.ascontiguousarray(seg_offsets, dtype=np.int64)
+    chains = np.ascontiguousarray(chains, dtype=np.int64)
+    buf = np.empty(_capacity(q, seg_offsets, chains), np.uint8)
+    at = _strokes(
+        buf,
+        q,
+        np.ascontiguousarray(is_line, dtype=np.bool_),
+        seg_offsets,
+        chains,
+        np.ascontiguousarray(owner, dtype=np.int64),
+        np.ascontiguousarray(colours, dtype=np.uint8),
+    )
     return buf[:at].tobytes().decode("ascii")

@@ -18,6 +18,12 @@ from engine.svg_text import fill_paths, outline_paths
 from tests.conftest import small
 
 
+def _fills(svg: str) -> list:
+    """The filled paths of an SVG (the seam layer beneath them is stroked only)."""
+    doc = se.SVG.parse(io.StringIO(svg))
+    return [e for e in doc.elements() if isinstance(e, se.Path) and e.fill.value is not None]
+
+
 def _state(base, lam):
     st_, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": lam})
     return st_
@@ -28,8 +34,7 @@ def test_svg_renders_back_the_mean_colour_labels(name, lam):
     base = prepare(small(name, 200))
     st_ = _state(base, lam)
     svg = render_svg(base, st_)
-    doc = se.SVG.parse(io.StringIO(svg))
-    paths = [e for e in doc.elements() if isinstance(e, se.Path)]
+    paths = _fills(svg)
     f = state_faces(base, st_)
     assert len(paths) == f.n_regions
     h, w = base.shape
@@ -48,9 +53,7 @@ def test_one_region_above_every_boundary_is_one_rectangle_of_the_mean_colour(nam
         st_ = _state(base, lam)
         assert state_faces(base, st_).n_regions == 1
         svg = render_svg(base, st_)
-        doc = se.SVG.parse(io.StringIO(svg))
-        paths = [e for e in doc.elements() if isinstance(e, se.Path)]
-        assert len(paths) == 1
+        assert len(_fills(svg)) == 1
         h, w = base.shape
         got = rasterize(svg, w, h).reshape(-1, 3).astype(float)
         assert np.ptp(got, axis=0).max() <= 1  # one flat colour over the whole canvas
@@ -69,9 +72,8 @@ def test_neighbours_share_identical_curves(shapes_image):
     image, _ = shapes_image
     base = prepare(image)
     svg = render_svg(base, _state(base, 0.25))
-    doc = se.SVG.parse(io.StringIO(svg))
     segs = {}
-    for i, p in enumerate(e for e in doc.elements() if isinstance(e, se.Path)):
+    for i, p in enumerate(_fills(svg)):
         for s in p.segments():
             if isinstance(s, se.CubicBezier):
                 key = tuple(np.round([s.start.x, s.start.y, s.end.x, s.end.y], 2))
