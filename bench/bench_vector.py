@@ -1,0 +1,164 @@
+"""Vector drawing against vtracer, the same rasterizer for both (issue 24).
+
+On skimage coffee, chelsea, astronaut and rocket and the 20 images of
+``../shared/data/bsds500-val`` (when present), each at its own size: brushgraph's SVG at each
+λ and each preset, and vtracer's (defaults, colour), both rendered by resvg (anti-aliased, on
+white, at the photo's size) and scored against the photo: paths (filled regions for
+brushgraph; its seam layer's stroked paths beside as ``+strokes``), bytes, PSNR (dB, RGB) and
+SSIM (colour, skimage, channel axis). Then the issue's targets, per image:
+
+- "slider": some λ has SSIM ≥ vtracer's with at most half of vtracer's paths;
+- "default": the default preset has PSNR ≥ vtracer's with at most a quarter of its paths.
+
+    .venv/bin/python -m bench.bench_vector [--images coffee,rocket,101085] [--bsds N]
+        [--lambdas 0,0.1,0.3,0.5] [--presets photo,poster] [--no-vtracer] [--json OUT]
+
+Times: prepare and SVG export (wall, after one warm-up export) of each image.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import skimage.data
+from PIL import Image
+from skimage.metrics import structural_similarity
+
+from bench.svg_raster import psnr, rasterize
+from engine.document import PrepareParams, apply_event, initial_state, prepare, render_svg
+from engine.presets import DEFAULT_PRESET, PRESETS, svg_options
+
+SKIMAGE = ("coffee", "chelsea", "astronaut", "rocket")
+BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
+LAMBDAS = (0.0, 0.1, 0.3, 0.5)
+
+
+def load(name: str) -> np.ndarray:
+    """(H, W, 3) uint8: a skimage.data picture by name, else a BSDS500 image by id."""
+    if name in SKIMAGE:
+        img = getattr(skimage.data, name)()
+    else:
+        img = np.asarray(Image.open(BSDS / f"{name}.jpg").convert("RGB"))
+    return np.ascontiguousarray(img[:, :, :3])
+
+
+def score(svg: str, photo: np.ndarray) -> dict:
+    h, w = photo.shape[:2]
+    got = rasterize(svg, w, h, crisp=False)
+    fills = svg.count(' fill="#') + svg.count(' fill="url(')
+    return {
+        "paths": fills if 'stroke="#' in svg else svg.count("<path"),
+        "elements": svg.count("<path"),
+        "bytes": len(svg.encode()),
+        "psnr": round(psnr(got, photo), 2),
+        "ssim": round(float(structural_similarity(got, photo, channel_axis=2, data_range=255)), 4),
+    }
+
+
+def run_vtracer(photo: np.ndarray) -> str:
+    import vtracer
+
+    buf = io.BytesIO()
+    Image.fromarray(photo).save(buf, format="PNG")
+    return vtracer.convert_raw_image_to_svg(buf.getvalue(), img_format="png")
+
+
+def bench_image(name: str, lambdas, presets, with_vtracer: bool) -> dict:
+    photo = load(name)
+    t0 = time.perf_counter()
+    base = prepare(photo, PrepareParams(max_side=max(photo.shape[:2])))
+    row = {"image": name, "size": list(photo.shape[:2]), "prepare_s": time.perf_counter() - t0}
+    state0 = initial_state(base)
+
+    def draw(lam: float, **options) -> tuple[str, float]:
+        state, _, _ = apply_event(base, state0, "threshold.set", {"lambda": lam})
+        render_svg(base, state, **options)
+        t = time.perf_counter()
+        svg = render_svg(base, state, **options)
+        return svg, time.perf_counter() - t
+
+    row["lambdas"] = {}
+    for lam in lambdas:
+        svg, dt = draw(lam)
+        row["lambdas"][str(lam)] = {**score(svg, photo), "svg_s": round(dt, 4)}
+    row["presets"] = {}
+    for p in presets:
+        svg, dt = draw(PRESETS[p].lam, **svg_options(PRESETS[p]))
+        row["presets"][p] = {**score(svg, photo), "svg_s": round(dt, 4)}
+    if with_vtracer:
+        t = time.perf_counter()
+        svg = run_vtracer(photo)
+        row["vtracer"] = {**score(svg, photo), "svg_s": round(time.perf_counter() - t, 3)}
+    return row
+
+
+def targets(row: dict) -> dict:
+    vt = row.get("vtracer")
+    if vt is None:
+        return {}
+    slider = any(
+        r["ssim"] >= vt["ssim"] and r["paths"] <= vt["paths"] / 2 for r in row["lambdas"].values()
+    )
+    d = row["presets"].get(DEFAULT_PRESET)
+    default = d is not None and d["psnr"] >= vt["psnr"] and d["paths"] <= vt["paths"] / 4
+    return {"slider": slider, "default": default}
+
+
+def _line(label: str, r: dict) -> str:
+    return (
+        f"  {label:<14} {r['paths']:>6} paths {r['elements']:>6} el {r['bytes'] / 1e3:>8.1f} kB "
+        f"{r['psnr']:>6.2f} dB SSIM {r['ssim']:.3f}  {r['svg_s'] * 1e3:>6.0f} ms"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--images", help="comma-separated skimage names or BSDS500 ids")
+    ap.add_argument("--bsds", type=int, default=20, help="how many BSDS500 images (default 20)")
+    ap.add_argument("--lambdas", default=",".join(str(v) for v in LAMBDAS))
+    ap.add_argument("--presets", default=",".join(PRESETS))
+    ap.add_argument("--no-vtracer", action="store_true")
+    ap.add_argument("--json", metavar="OUT", help="write every figure as JSON")
+    args = ap.parse_args(argv)
+    if args.images:
+        names = args.images.split(",")
+    else:
+        bsds = sorted(p.stem for p in BSDS.glob("*.jpg"))[: args.bsds] if BSDS.is_dir() else []
+        names = [*SKIMAGE, *bsds]
+    lambdas = [float(v) for v in args.lambdas.split(",") if v]
+    presets = [p for p in args.presets.split(",") if p]
+    rows = []
+    for name in names:
+        row = bench_image(name, lambdas, presets, not args.no_vtracer)
+        row["targets"] = targets(row)
+        rows.append(row)
+        h, w = row["size"]
+        print(f"{name} {w}x{h}: prepare {row['prepare_s']:.2f} s  targets {row['targets']}")
+        for lam, r in row["lambdas"].items():
+            print(_line(f"λ {lam}", r))
+        for p, r in row["presets"].items():
+            print(_line(f"preset {p}", r))
+        if "vtracer" in row:
+            print(_line("vtracer", row["vtracer"]))
+    if rows and "vtracer" in rows[0]:
+        n = len(rows)
+        slider = sum(r["targets"]["slider"] for r in rows)
+        default = sum(r["targets"]["default"] for r in rows)
+        print(f"\nslider target (some λ: SSIM ≥ vtracer, ≤ ½ its paths): {slider}/{n} images")
+        print(f"default preset target ({DEFAULT_PRESET}: PSNR ≥ vtracer, ≤ ¼ paths): {default}/{n}")
+        best = [max(v["ssim"] for v in r["lambdas"].values()) for r in rows]
+        vts = [r["vtracer"]["ssim"] for r in rows]
+        print(f"best SSIM over λ {min(best):.3f}-{max(best):.3f}", end="; ")
+        print(f"vtracer {min(vts):.3f}-{max(vts):.3f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
