@@ -79,8 +79,14 @@ def brush(page: Page, points: list[list[float]], key: str) -> None:
     page.mouse.up()
 
 
-def open_page(browser, url: str, width: int = 1280, height: int = 820) -> tuple[Page, list[str]]:
+def open_page(
+    browser, url: str, width: int = 1280, height: int = 820, intro: bool = False
+) -> tuple[Page, list[str]]:
+    """A page in a fresh browser context; ``intro``: show the first-visit hint (else it is
+    marked seen, so that it covers nothing a test clicks)."""
     ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True)
+    if not intro:
+        ctx.add_init_script("localStorage.setItem('bg:intro-seen', '1')")
     page = ctx.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))

@@ -257,7 +257,11 @@ def test_12_stray_regions_keep_context_disclose_the_cap_and_follow_history(serve
     page.click("#find-strays")
     page.wait_for_function("window.brushgraph.strayIndex === 0", timeout=TIMEOUT)
     n = page.evaluate("window.brushgraph.strays.length")
-    zoom = page.evaluate("window.brushgraph.view.zoom / window.brushgraph.view.fitZoom()")
+    zoom = page.evaluate(
+        """() => { const v = window.brushgraph.view, r = v.canvas.getBoundingClientRect();
+                   const fit = Math.min(r.width / v.base.width, r.height / v.base.height);
+                   return v.zoom / (fit * 0.95); }"""
+    )
     assert n > 0 and zoom <= 4.001  # a tiny region is shown with its surroundings
     if n >= 50:
         assert "the 50 smallest" in page.inner_text("#strays-out")
@@ -271,4 +275,76 @@ def test_12_stray_regions_keep_context_disclose_the_cap_and_follow_history(serve
     assert page.is_disabled("#find-strays") and page.is_disabled("#next-stray")
     assert page.evaluate("window.brushgraph.strays.length") == 0
     assert errors == []
+    page.context.close()
+
+
+def test_13_finish(server, browser, tmp_path):
+    image = tmp_path / "shapes.png"
+    image.write_bytes(shapes_png())
+    page, errors = open_page(browser, server.url + "/", intro=True)
+    page.set_input_files("#upload", str(image))
+    page.fill("#new-title", "shapes")
+    page.select_option("#max-side", "256")
+    page.click("#create")
+    # The progress message is not styled as an error.
+    status = page.locator("#start-status")
+    assert "Preparing" in status.inner_text() and page.inner_text("#start-error") == ""
+    assert status.evaluate("e => getComputedStyle(e).color") != page.locator(
+        "#start-error"
+    ).evaluate("e => getComputedStyle(e).color")
+    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    assert page.title() == "shapes · brushgraph"
+    # A first-visit hint explains the idea, once.
+    page.wait_for_selector("#intro:has-text('region by region')")
+    shot(page, "13-first-visit")
+    page.click("#intro-ok")
+    assert page.is_hidden("#intro")
+
+    # The brush buttons share one row; the λ readout stays on one line.
+    tops = {round(b.bounding_box()["y"]) for b in page.locator("button.brush").all()}
+    assert len(tops) == 1
+    page.eval_on_selector(
+        "#lambda", "el => { el.value = '0.345'; el.dispatchEvent(new Event('input')); }"
+    )
+    out = page.locator("#lambda-out")
+    assert "preview" in out.inner_text()
+    line = out.evaluate("e => parseFloat(getComputedStyle(e).lineHeight)")
+    assert out.bounding_box()["height"] < 1.5 * line
+    # The photo is sampled smoothly at the fit zoom.
+    assert page.evaluate("window.brushgraph.view.ctx.imageSmoothingEnabled")
+
+    # Undo is off in history mode.
+    add_lambda_events(page, [0.5, 0.6])
+    assert page.is_enabled("#undo")
+    page.evaluate(
+        """() => { const el = document.getElementById('timeline'); el.value = '2';
+                   el.dispatchEvent(new Event('input', {bubbles: true})); }"""
+    )
+    page.wait_for_function("document.body.dataset.mode === 'history'", timeout=TIMEOUT)
+    assert page.is_disabled("#undo") and page.is_disabled("#redo")
+    page.click("#live")
+
+    # A peer's cursor at the drawing's top-right corner keeps its whole name tag in view.
+    doc_id = page.url.split("#doc=")[1]
+    edit = json.loads(page.evaluate("localStorage.getItem('bg:documents')"))[doc_id]["edit"]
+    page2, errors2 = open_page(browser, f"{server.url}/#doc={doc_id}&token={edit}&name=bartholomew")
+    page2.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    page.evaluate("window.brushgraph.view.zoomAt(innerWidth - 100, 100, 3)")
+    corner = page2.evaluate("window.brushgraph.toScreen(199, 1)")
+    page2.mouse.move(*corner)
+    page.wait_for_function("(window.brushgraph.view.tagBoxes || []).length === 1", timeout=TIMEOUT)
+    # The cursor 10 px from the canvas's top-right corner: a tag drawn up-right would be cut.
+    page.evaluate(
+        """() => { const v = window.brushgraph.view, r = v.canvas.getBoundingClientRect();
+                   v.panX = r.width - 10 - 199 * v.zoom; v.panY = 10 - v.zoom; v.draw(); }"""
+    )
+    x, y, w, h = page.evaluate("window.brushgraph.view.tagBoxes[0]")
+    canvas = page.locator("#view").bounding_box()
+    assert 0 <= x and x + w <= canvas["width"] and 0 <= y and y + h <= canvas["height"]
+    shot(page, "13-peer-cursor")
+    page.reload()
+    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    assert page.is_hidden("#intro")
+    assert errors == [] and errors2 == []
+    page2.context.close()
     page.context.close()

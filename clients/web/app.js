@@ -288,7 +288,7 @@ function onMessage(msg) {
       if (app.mode === "history" && msg.seq === app.historySeq) {
         app.shown = new Mirror(app.base, msg.state);
         $("lambda").value = String(app.shown.lambda);
-        $("lambda-out").textContent = `${app.shown.lambda.toFixed(3)} (seq ${msg.seq})`;
+        $("lambda-out").textContent = `${app.shown.lambda.toFixed(3)} at ${msg.seq}`;
         const ev = msg.event;
         $("timeline-out").textContent = `${msg.seq}/${msg.head} · ${eventLabel(ev)}`;
         $("timeline-out").title = $("timeline-out").textContent;
@@ -337,6 +337,8 @@ function onWelcome(msg) {
   renderPeers();
   refresh();
   rememberDocument(false);
+  // The first time this browser opens an editable document: what the idea is.
+  if (app.access === "edit" && !localStorage.getItem("bg:intro-seen")) $("intro").hidden = false;
 }
 
 async function loadImage() {
@@ -358,6 +360,7 @@ function onEvent(msg) {
     return;
   }
   if (ev.seq <= app.live.seq) return;
+  const lambdaBefore = app.live.lambda;
   if (!app.live.apply(msg)) {
     // A gap: reconnect with the last seq we have; the hub sends what we missed.
     app.channel.ws.close();
@@ -376,7 +379,7 @@ function onEvent(msg) {
     app.pending.delete(ev.event_id);
     app.view.trail = null;
     app.lastReport = { event: ev, diff: d, report: msg.report };
-    describe(ev.type, d, msg.report);
+    describe(ev.type, d, msg.report, lambdaBefore);
   } else if (app.welcomed) {
     describePeer(ev, d);
   }
@@ -417,9 +420,13 @@ function summary(type, d) {
   return parts.length ? `${name}: ${parts.join(", ")}` : null;
 }
 
-function describe(type, d, report) {
+function describe(type, d, report, lambdaBefore) {
   const said = summary(type, d);
   if (said) return toast(said);
+  if (type === "threshold.set" && d && d.lambda !== lambdaBefore) {
+    const [a, b] = [lambdaBefore, d.lambda].map((x) => x.toFixed(3));
+    return toast(`Detail (λ) ${b}: the same edges (none lies between ${a} and ${b})`);
+  }
   const why = (report && report.reason) || NOTHING_HINT[type] || "";
   toast(`${eventName(type)} changed nothing${why ? `: ${why}` : ""}`, "warn");
 }
@@ -820,7 +827,7 @@ function wireUi() {
   $("lambda").addEventListener("input", (e) => {
     if (app.mode !== "live" || !app.live) return;
     const lam = Number(e.target.value);
-    $("lambda-out").textContent = `${lam.toFixed(3)} (preview)`;
+    $("lambda-out").textContent = `${lam.toFixed(3)} preview`;
     view.setVisible(app.live, app.live.previewVisible(lam));
   });
   $("lambda").addEventListener("change", (e) => {
@@ -838,6 +845,10 @@ function wireUi() {
     if (Number(e.target.value) >= Number(e.target.max)) goLive();
   });
   $("live").addEventListener("click", goLive);
+  $("intro-ok").addEventListener("click", () => {
+    $("intro").hidden = true;
+    localStorage.setItem("bg:intro-seen", "1");
+  });
 
   $("find-strays").addEventListener("click", () => app.channel.send({ type: "regions", ref: "strays" }));
   $("next-stray").addEventListener("click", nextStray);

@@ -145,8 +145,9 @@ export class View {
     const outlines = this.mode === "outlines" || !this.result;
     if (outlines && this.image && this.opacity > 0) {
       ctx.globalAlpha = this.opacity;
-      // Smooth up to 4x (a photo, not a grid); beyond, the pixels are what one zoomed in to see.
-      ctx.imageSmoothingEnabled = this.zoom < 4;
+      // Smooth at the fit zoom and up to 4x (a photo, not a grid); far beyond both, the pixels
+      // are what one zoomed in to see.
+      ctx.imageSmoothingEnabled = this.zoom < Math.max(4, 2 * this.fitZoom());
       ctx.imageSmoothingQuality = "high";
       ctx.drawImage(this.image, 0, 0, this.base.width, this.base.height);
       ctx.globalAlpha = 1;
@@ -212,6 +213,7 @@ export class View {
     const r = this.canvas.getBoundingClientRect();
     ctx.font = `600 ${12 * px}px system-ui, sans-serif`;
     ctx.textBaseline = "middle";
+    this.tagBoxes = []; // the name tags drawn, in CSS pixels of the canvas
     for (const c of this.cursors.values()) {
       ctx.fillStyle = c.colour;
       ctx.beginPath();
@@ -231,6 +233,8 @@ export class View {
       ctx.fill();
       ctx.fillStyle = "#fff";
       ctx.fillText(c.name, x + 5 * px, y + h / 2);
+      const z = this.zoom;
+      this.tagBoxes.push([this.panX + x * z, this.panY + y * z, w * z, h * z]);
     }
     ctx.textBaseline = "alphabetic";
   }
