@@ -71,25 +71,44 @@ def test_first_run_notice_on_an_empty_cache(tmp_path):
     assert "compiling the painting kernels" in out.stdout
 
 
-def test_the_ordering_reports_its_first_compile_once(tmp_path):
-    # an empty numba cache: a plan of 300+ pen paths says, once, that the ordering compiles;
-    # once compiled, the cache says so and a second plan says nothing
+def _pen_paths(n: int):
+    """``n`` short pen paths at seeded random places on a 400 px page."""
+    import numpy as np  # noqa: PLC0415
+
+    from engine.painting.strokes import Stroke, StrokeList  # noqa: PLC0415
+
+    rng = np.random.default_rng(0)
+    return StrokeList(
+        400,
+        400,
+        (255, 255, 255),
+        tuple(Stroke.make(p, np.full(2, 2.0), (0, 0, 0)) for p in rng.uniform(0, 400, (n, 2, 2))),
+    )
+
+
+def test_the_ordering_says_it_compiles_before_it_does(tmp_path):
+    """On an empty numba cache a plan below COMPILE_FROM paths says nothing (it runs
+    interpreted); one of COMPILE_FROM paths says, before compiling, that the ordering compiles.
+    The probe stops at the notice, so nothing is compiled here: a compile into an empty cache
+    of its own cost this test minutes and the suite's other tests compile the same kernels."""
     code = textwrap.dedent(
         """
-        import numpy as np
-        from devices.ordering import search_compiled
+        import os
+        from devices.ordering import COMPILE_FROM, search_compiled
         from devices.plan import build_plan
         from devices.profiles import load_profile
-        from engine.painting.strokes import Stroke, StrokeList
-        rng = np.random.default_rng(0)
-        strokes = StrokeList(400, 400, (255, 255, 255), tuple(
-            Stroke.make(p, np.full(2, 2.0), (0, 0, 0)) for p in rng.uniform(0, 400, (320, 2, 2))))
-        print(search_compiled(True))
-        said = []
-        build_plan(strokes, load_profile("pen-z"), notice=said.append)
-        build_plan(strokes, load_profile("pen-z"), notice=said.append)
-        print(len(said), "compiling the ordering kernels" in said[0])
-        print(search_compiled(True))
+        from tests.test_jit_cache import _pen_paths
+
+        def stop(line):
+            print("notice:", line, flush=True)
+            os._exit(0)
+
+        print(search_compiled(True), flush=True)
+        small = []
+        build_plan(_pen_paths(COMPILE_FROM - 1), load_profile("pen-z"), notice=small.append)
+        print("small:", len(small), flush=True)
+        build_plan(_pen_paths(COMPILE_FROM), load_profile("pen-z"), notice=stop)
+        print("no notice", flush=True)
         """
     )
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty"))
@@ -98,4 +117,22 @@ def test_the_ordering_reports_its_first_compile_once(tmp_path):
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
     )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["False", "1", "True", "True"]
+    lines = out.stdout.splitlines()
+    assert lines[:2] == ["False", "small: 0"], out.stdout
+    assert lines[2].startswith("notice: ") and "compiling the ordering kernels" in lines[2]
+    assert len(lines) == 3  # stopped at the notice: before the compile
+
+
+def test_a_compiled_ordering_says_nothing_and_the_cache_says_so():
+    """With the kernels compiled (in the suite's own cache, as ``make setup`` leaves it, or
+    compiled here once), plans of any size say nothing and the cache reports them compiled."""
+    from devices.ordering import COMPILE_FROM, search_compiled  # noqa: PLC0415
+    from devices.plan import build_plan  # noqa: PLC0415
+    from devices.profiles import load_profile  # noqa: PLC0415
+
+    strokes = _pen_paths(COMPILE_FROM + 20)
+    build_plan(strokes, load_profile("pen-z"))  # loads the kernels, or compiles them once
+    assert search_compiled(True)
+    said: list[str] = []
+    build_plan(strokes, load_profile("pen-z"), notice=said.append)
+    assert said == []
