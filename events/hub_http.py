@@ -147,12 +147,14 @@ class HttpRoutes:
                 media_type=media,
                 cache_dir=self.cache_dir,
                 snapshot_every=self.snapshot_every,
+                engine_cache=self.engine_cache,
             )
 
         async with self._creating:
             live, created = await asyncio.to_thread(work)
         if live.doc_id not in self.channels:
             self.channels[live.doc_id] = Channel(live, self.limits)
+        self.settle_heap()
         doc = created.document
         h, w = live.base.shape
         return jsonresponse(

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import itertools
 import logging
 import re
@@ -31,6 +32,7 @@ from typing import Any
 from websockets.asyncio.server import Server, ServerConnection, serve
 from websockets.exceptions import ConnectionClosed
 
+from engine.cache import EngineCache
 from events import hub
 from events.fanout import POLL_INTERVAL, behind, listen, listen_conninfo
 from events.hub_channel import Channel, Client, peer_info
@@ -57,6 +59,8 @@ WEB_DIR = Path(__file__).resolve().parent.parent / "clients" / "web"
 #: Browsers on this machine, any port: the default Origin allow-list (no Origin: non-browser).
 LOCAL_ORIGINS: tuple = (re.compile(r"^https?://(localhost|127\.0\.0\.1|\[::1\])(:\d+)?$"), None)
 
+#: Bytes of the hub's engine cache (Bases, Freehand maps, indexes, faces of its documents).
+ENGINE_CACHE_BYTES = 768 * 2**20
 #: Seconds between checks for stalled clients.
 STALL_CHECK_INTERVAL = 0.25
 #: Seconds between checks for idle channels to close.
@@ -119,6 +123,8 @@ class HubServer(HttpRoutes, CommitPipeline):
         self.origins = tuple(origins) if origins is not None else LOCAL_ORIGINS
         self.limits = limits or hub.Limits()
         self.cache_dir = cache_dir
+        # one bounded cache for every open document's Base and what the brushes derive from it
+        self.engine_cache = EngineCache(ENGINE_CACHE_BYTES)
         self.snapshot_every = snapshot_every
         self.default_max_side = default_max_side
         self.max_upload_bytes = max_upload_bytes
@@ -137,6 +143,7 @@ class HubServer(HttpRoutes, CommitPipeline):
         self.poll_interval = poll_interval
         self.server: Server | None = None
         self._tasks: list[asyncio.Task] = []
+        self._heap_settled = False
 
     # -- lifecycle
 
@@ -176,6 +183,17 @@ class HubServer(HttpRoutes, CommitPipeline):
                 asyncio.create_task(listen(conninfo, self._note_head, self._check_all))
             )
         return self
+
+    def settle_heap(self) -> None:
+        """Once, when the first document is open (the engine and its kernels loaded): move
+        every object alive to the collector's permanent generation. A full collection walks
+        every tracked object; with the engine's modules that took 0.1-0.7 s with the loop
+        stopped, every few long strokes (each parsed stroke is thousands of lists). Frozen
+        objects are never collected as cycles, so this is done once, not per document."""
+        if not self._heap_settled:
+            self._heap_settled = True
+            gc.collect()
+            gc.freeze()
 
     @property
     def port(self) -> int:
@@ -288,6 +306,7 @@ class HubServer(HttpRoutes, CommitPipeline):
                     doc_id,
                     cache_dir=self.cache_dir,
                     snapshot_every=self.snapshot_every,
+                    engine_cache=self.engine_cache,
                 )
             )
             self._opening[doc_id] = task
@@ -301,6 +320,7 @@ class HubServer(HttpRoutes, CommitPipeline):
             # Appends announced while the replay ran found no channel to tell.
             self._follow(ch)
         ch.touch()
+        self.settle_heap()
         return ch
 
     # -- websocket
