@@ -348,3 +348,20 @@ def test_13_finish(server, browser, tmp_path):
     assert errors == [] and errors2 == []
     page2.context.close()
     page.context.close()
+
+
+def test_4_as_plotted_view_shows_the_preview_and_its_figures(server, browser):
+    doc = create_document(server)
+    page, errors = open_document(browser, server, doc)
+    page.click("button.viewmode[data-view='plotted']")
+    page.wait_for_function("document.body.dataset.plottedSeq === '1'", timeout=60_000)
+    note = page.inner_text("#view-note")
+    assert "to plot" in note and "m drawn" in note
+    size = page.evaluate("(i => [i.naturalWidth, i.naturalHeight])(window.brushgraph.view.plotted)")
+    assert size[0] > 100 and size[1] > 100
+    shot(page, "4-as-plotted")
+    brush_points = page.evaluate("window.brushgraph.toScreen(40, 120)")
+    page.mouse.click(*brush_points)  # editing needs a view in image coordinates
+    page.wait_for_selector(".toast:has-text('Switch to Outlines or Result')", timeout=TIMEOUT)
+    assert errors == []
+    page.context.close()

@@ -555,6 +555,12 @@ function setViewMode(mode) {
 async function fetchRendering(path, key, slot) {
   if (app[slot] === key) return null;
   app[slot] = key;
+  const t0 = performance.now();
+  const note = () => {
+    if (app[slot] !== key || !$("view-note").textContent.startsWith("updating")) return clearInterval(tick);
+    $("view-note").textContent = `updating… ${Math.round((performance.now() - t0) / 1000)} s`;
+  };
+  const tick = setInterval(note, 1000);
   $("view-note").textContent = "updating…";
   try {
     const r = await fetch(path, { headers: { Authorization: `Bearer ${app.token}` } });
@@ -605,15 +611,16 @@ async function refreshPlotted() {
   document.body.dataset.plottedSeq = String(seq);
 }
 
-// The estimates the preview's response carries (docs/protocol.md), in words.
+// The plan's figures the preview's response carries (X-Plot-*, docs/protocol.md), in words.
 function plotSummary(h) {
-  const parts = [];
-  const t = Number(h.get("X-Estimated-Seconds"));
-  if (t) parts.push(`about ${t >= 90 ? `${Math.round(t / 60)} min` : `${Math.round(t)} s`}`);
-  const len = Number(h.get("X-Drawn-Length-Mm"));
-  if (len) parts.push(`${(len / 1000).toFixed(1)} m drawn`);
-  const reloads = h.get("X-Reloads");
-  if (reloads !== null) parts.push(`${reloads} reload${reloads === "1" ? "" : "s"}`);
+  const num = (k) => Number(h.get(`X-Plot-${k}`) || 0);
+  const t = num("Seconds");
+  const parts = [`about ${t >= 90 ? `${Math.round(t / 60)} min` : `${Math.round(t)} s`} to plot`];
+  parts.push(`${(num("Drawn-Mm") / 1000).toFixed(2)} m drawn`);
+  const reloads = num("Reloads");
+  if (reloads) parts.push(`${reloads} reload${reloads === 1 ? "" : "s"}`);
+  const changes = num("Pen-Changes");
+  if (changes) parts.push(`${changes} pen change${changes === 1 ? "" : "s"}`);
   return parts.join(" · ");
 }
 
