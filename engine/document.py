@@ -12,7 +12,6 @@ import hashlib
 import io
 import json
 import struct
-import weakref
 import zlib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -24,11 +23,14 @@ from engine import edges as edge_maps
 from engine.brushes import HANDLERS as BRUSH_HANDLERS
 from engine.brushes.context import content_faces as brush_faces
 from engine.brushes.topology import topology_from_recipe
+from engine.cache import DEFAULT_CACHE, EngineCache, cache_of
 from engine.contour_graph import ContourGraph, trace_contours
 from engine.defaults import DEFAULT_LAMBDA, DEFAULT_MAX_SIDE
 from engine.errors import InputError
+from engine.gradients import fit_linear_fills
 from engine.hierarchy import Hierarchy, build_hierarchy
 from engine.image import load_image_bytes
+from engine.presets import ink_colours
 from engine.regions import Faces, leaf_colour_sums, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, to_svg
 from engine.versions import ENGINE_VERSION
@@ -107,6 +109,8 @@ class Base:
     leaf_count: np.ndarray
     # the engine version that prepared it: its brushes follow that version's rules
     engine_version: str = ENGINE_VERSION
+    # where what the brushes derive from it is kept (engine.cache; None: the default one)
+    cache: EngineCache | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -127,10 +131,16 @@ def image_id(image: np.ndarray, params: PrepareParams) -> str:
     return h.hexdigest()
 
 
-def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=None) -> Base:
+def prepare(
+    image: np.ndarray,
+    params: PrepareParams | None = None,
+    progress=None,
+    cache: EngineCache | None = None,
+) -> Base:
     """Build the Base of a working-size image (H, W, 3) uint8.
 
     ``progress(stage: str)`` is called before each stage (edges, hierarchy, graph, colours).
+    ``cache``: the owner's :class:`engine.cache.EngineCache`, which the Base keeps.
     """
     params = params or PrepareParams()
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
@@ -144,7 +154,12 @@ def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=Non
     if params.quality == "best":
         coarser = edge_maps.coarser_strengths(image, (0.7,), params.edges, params.se_model)
     hier = build_hierarchy(
-        strength, min_area=params.min_region, coarser=coarser, image=image, oriented=oriented
+        strength,
+        min_area=params.min_region,
+        coarser=coarser,
+        image=image,
+        oriented=oriented,
+        cache=cache,
     )
     step("graph")
     graph = trace_contours(hier.labels, hier.pair_a, hier.pair_b, hier.pair_strength)
@@ -159,22 +174,30 @@ def prepare(image: np.ndarray, params: PrepareParams | None = None, progress=Non
         graph=graph,
         leaf_sum=leaf_sum,
         leaf_count=leaf_count,
+        cache=cache,
     )
 
 
-def prepare_bytes(data: bytes, params: PrepareParams | None = None, progress=None) -> Base:
+def prepare_bytes(
+    data: bytes,
+    params: PrepareParams | None = None,
+    progress=None,
+    cache: EngineCache | None = None,
+) -> Base:
     """Decode image bytes at the parameters' working size, then :func:`prepare`."""
     params = params or PrepareParams()
-    return prepare(load_image_bytes(data, max_side=params.max_side), params, progress)
-
-
-_CACHE: dict[str, Base] = {}
+    return prepare(load_image_bytes(data, max_side=params.max_side), params, progress, cache)
 
 
 def prepare_cached(
-    data: bytes, params: PrepareParams | None = None, cache_dir: str | Path | None = None
+    data: bytes,
+    params: PrepareParams | None = None,
+    cache_dir: str | Path | None = None,
+    cache: EngineCache | None = None,
 ) -> Base:
-    """:func:`prepare_bytes`, memoised in this process and (optionally) on disk.
+    """:func:`prepare_bytes`, memoised in ``cache`` (the owner's
+    :class:`engine.cache.EngineCache`, default :data:`engine.cache.DEFAULT_CACHE`) and
+    (optionally) on disk.
 
     The disk cache holds only what is costly to compute (edge map, leaf labels, boundary
     strengths); the graph is re-traced from them, which is fast and keeps the file small.
@@ -183,21 +206,22 @@ def prepare_cached(
     key = hashlib.sha256(
         f"{ENGINE_VERSION}/".encode() + params.canonical() + b"/" + hashlib.sha256(data).digest()
     ).hexdigest()
-    if key in _CACHE:
-        return _CACHE[key]
+    memory = DEFAULT_CACHE if cache is None else cache
+    hit = memory.get(("base", key))
+    if hit is not None:
+        return hit
     path = Path(cache_dir) / f"base-{key}.npz" if cache_dir else None
     base = None
     if path is not None and path.is_file():
         try:
-            base = _load_base(path, data, params)
+            base = _load_base(path, data, params, cache)
         except (OSError, ValueError, KeyError):
             base = None  # a damaged cache entry is rebuilt, never trusted
     if base is None:
-        base = prepare_bytes(data, params)
+        base = prepare_bytes(data, params, cache=cache)
         if path is not None:
             _save_base(path, base)
-    _CACHE[key] = base
-    return base
+    return memory.put(("base", key), base)
 
 
 #: What :func:`base_to_bytes` writes (named in the blob, so a reader can refuse another).
@@ -234,9 +258,12 @@ def base_to_bytes(base: Base, *, with_image: bool = True) -> bytes:
     return buf.getvalue()
 
 
-def base_from_bytes(blob: bytes, image: np.ndarray | None = None) -> Base:
-    """Inverse of :func:`base_to_bytes` (``image``: the working image when the blob has none).
-    Raises InputError for anything that is not a whole Base of this format."""
+def base_from_bytes(
+    blob: bytes, image: np.ndarray | None = None, cache: EngineCache | None = None
+) -> Base:
+    """Inverse of :func:`base_to_bytes` (``image``: the working image when the blob has none;
+    ``cache``: the owner's cache, which the Base keeps). Raises InputError for anything that
+    is not a whole Base of this format."""
     try:
         with np.load(io.BytesIO(blob)) as z:
             meta = json.loads(bytes(z["meta"]).decode())
@@ -264,7 +291,7 @@ def base_from_bytes(blob: bytes, image: np.ndarray | None = None) -> Base:
     leaf_sum, leaf_count = leaf_colour_sums(image, hier.labels, hier.n_leaves)
     version = str(meta.get("engine_version", ENGINE_VERSION))
     return Base(
-        meta["base_id"], params, image, strength, hier, graph, leaf_sum, leaf_count, version
+        meta["base_id"], params, image, strength, hier, graph, leaf_sum, leaf_count, version, cache
     )
 
 
@@ -275,10 +302,10 @@ def _save_base(path: Path, base: Base) -> None:
     tmp.replace(path)
 
 
-def _load_base(path: Path, data: bytes, params: PrepareParams) -> Base:
+def _load_base(path: Path, data: bytes, params: PrepareParams, cache=None) -> Base:
     image = load_image_bytes(data, max_side=params.max_side)
     try:
-        base = base_from_bytes(path.read_bytes(), image)
+        base = base_from_bytes(path.read_bytes(), image, cache)
     except InputError as exc:
         raise ValueError(str(exc)) from exc
     if base.base_id != image_id(image, params) or base.params != params:
@@ -336,7 +363,7 @@ def content_graph(base: Base, content: Content) -> ContourGraph:
 
 
 def content_faces(base: Base, content: Content) -> Faces:
-    """The regions of a Content (memoised per Content object by the brushes package)."""
+    """The regions of a Content (kept in the Base's cache by the brushes package)."""
     return brush_faces(base, content)
 
 
@@ -373,15 +400,31 @@ def region_labels(base: Base, state: State) -> np.ndarray:
 
 
 def render_svg(
-    base: Base, state: State, outline: bool = False, tolerance: float = DEFAULT_TOLERANCE
+    base: Base,
+    state: State,
+    outline: bool = False,
+    tolerance: float = DEFAULT_TOLERANCE,
+    gradients: bool = False,
+    palette: str = "mean",
 ) -> str:
-    """The State's drawing as an SVG document."""
+    """The State's drawing as an SVG document.
+
+    ``gradients``: a region may be filled with a linear gradient fitted to its pixels
+    (:mod:`engine.gradients`); ``palette``: "mean" colours or "ink" (black or white by
+    lightness, :func:`engine.presets.ink_colours`).
+    """
     f = state_faces(base, state)
     t = state.content.topology
     leaves = base if t is None else t  # both carry leaf_sum / leaf_count
     colours = region_colours(leaves.leaf_sum, leaves.leaf_count, f)
     graph = content_graph(base, state.content)
-    return to_svg(graph, f, colours, state.content.geometry, outline, tolerance)
+    fills = None
+    if palette == "ink":
+        colours = ink_colours(colours)
+    elif gradients and not outline:
+        labels = region_label_image(base.hierarchy.labels if t is None else t.labels, f)
+        fills = fit_linear_fills(base.image, labels, f.n_regions)
+    return to_svg(graph, f, colours, state.content.geometry, outline, tolerance, fills)
 
 
 # --------------------------------------------------------------------------- events
@@ -559,11 +602,8 @@ def apply_event(
     return new_state, diff, report
 
 
-_STROKES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def stroke_list(base: Base, state: State):
-    """The State's painting (an ``engine.painting.StrokeList``), computed once per Content.
+    """The State's painting (an ``engine.painting.StrokeList``), kept in the Base's cache.
 
     The paint settings are the last ``paint.configured`` (defaults before one), the segments
     the luminance levels or the current regions, then each enhancement in order.
@@ -571,7 +611,8 @@ def stroke_list(base: Base, state: State):
     from engine.painting import PaintConfig, enhance, paint
 
     c = state.content
-    cached = _STROKES.get(c)
+    key = ("strokes", state_hash(state))
+    cached = cache_of(base).get(key)
     if cached is not None:
         return cached
     config = PaintConfig.from_payload(c.paint or {})
@@ -580,8 +621,7 @@ def stroke_list(base: Base, state: State):
     for e in c.enhancements:
         mask = brush_mask(base.shape, np.asarray(e["mask_points"], float), e["radius"])
         strokes = enhance(base.image, strokes, mask, e["levels"], config)
-    _STROKES[c] = strokes
-    return strokes
+    return cache_of(base).put(key, strokes)
 
 
 # --------------------------------------------------------------------------- snapshots

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from engine.errors import InputError
 
 
@@ -76,4 +78,12 @@ def preset(name: str) -> Preset:
 
 def svg_options(p: Preset) -> dict:
     """The keyword options of :func:`engine.document.render_svg` that draw preset ``p``."""
-    return {"outline": p.outline}
+    return {"outline": p.outline, "gradients": p.gradients, "palette": p.palette}
+
+
+def ink_colours(colours: np.ndarray) -> np.ndarray:
+    """(R, 3) uint8: black for regions darker than mid-grey (Rec. 601 luma), else white."""
+    luma = np.asarray(colours, dtype=np.float64) @ np.array([0.299, 0.587, 0.114])
+    return np.where((luma < 128.0)[:, None], 0, 255).astype(np.uint8) * np.ones(
+        (1, 3), np.uint8
+    )

@@ -17,6 +17,7 @@ import numpy as np
 from engine.bezier import Fit, fit_polylines
 from engine.chains import order_chains
 from engine.contour_graph import OUTSIDE, ContourGraph
+from engine.gradients import LinearFills, gradient_defs
 from engine.regions import Faces
 from engine.svg_text import fill_paths, outline_paths, stroke_paths
 
@@ -230,7 +231,13 @@ def region_cycles(
     return half_chain[seq], half_rev[seq], trail_start, half_region[seq]
 
 
-def seam_layer(chains: VisibleChains, q: np.ndarray, fit: Fit, colours: np.ndarray) -> str:
+def seam_layer(
+    chains: VisibleChains,
+    q: np.ndarray,
+    fit: Fit,
+    colours: np.ndarray,
+    paint: np.ndarray | None = None,
+) -> str:
     """The inner chains stroked beneath the fills, each in the colour of its lower region.
 
     Two anti-aliased fills meeting on a curve each cover a boundary pixel only partly, and a
@@ -238,12 +245,15 @@ def seam_layer(chains: VisibleChains, q: np.ndarray, fit: Fit, colours: np.ndarr
     seam. Beneath both, a stroke in the colour of the region drawn first (the lower id) fills
     that gap exactly: over it, the first fill at coverage ``a`` then the second at ``1 - a``
     composite to ``a·first + (1 - a)·second``, what a single exact coverage would give. The
-    stroke is hidden wherever the fills are opaque, so no edge moves.
+    stroke is hidden wherever the fills are opaque, so no edge moves. A region with a
+    gradient (``paint``, as :func:`engine.svg_text.fill_paths`) strokes with its gradient.
     """
     inner = np.flatnonzero(~chains.is_frame)
     owner = chains.regions[inner, 0]
     order = np.argsort(owner, kind="stable")
-    body = stroke_paths(q, fit.is_line, fit.seg_offsets, inner[order], owner[order], colours)
+    body = stroke_paths(
+        q, fit.is_line, fit.seg_offsets, inner[order], owner[order], colours, paint
+    )
     width = round(SEAM_WIDTH * UNITS_PER_PX)
     return (
         f'<g fill="none" stroke-width="{width}" stroke-linejoin="round" '
@@ -258,8 +268,12 @@ def to_svg(
     geometry: dict[int, np.ndarray] | None = None,
     outline: bool = False,
     tolerance: float = DEFAULT_TOLERANCE,
+    fills: LinearFills | None = None,
 ) -> str:
-    """The SVG document of the map: filled regions (mean colours) or outlines only."""
+    """The SVG document of the map: filled regions (mean colours) or outlines only.
+
+    ``fills``: regions drawn with a fitted linear gradient instead of their flat colour.
+    """
     h, w = graph.shape
     chains = visible_chains(graph, f, geometry)
     fit = fit_polylines(chains.pts, chains.offsets, chains.closed, tolerance, chains.is_frame)
@@ -278,8 +292,18 @@ def to_svg(
             + "</g>\n</svg>\n"
         )
     half_chain, half_rev, trail_start, half_region = region_cycles(chains)
+    paint = None if fills is None else fills.paint_index(colours.shape[0])
+    defs = "" if fills is None else gradient_defs(fills, UNITS_PER_PX)
     body = fill_paths(
-        q, fit.is_line, fit.seg_offsets, half_chain, half_rev, trail_start, half_region, colours
+        q,
+        fit.is_line,
+        fit.seg_offsets,
+        half_chain,
+        half_rev,
+        trail_start,
+        half_region,
+        colours,
+        paint,
     )
-    seams = seam_layer(chains, q, fit, colours)
-    return head + seams + '<g fill-rule="evenodd">\n' + body + "</g>\n</svg>\n"
+    seams = seam_layer(chains, q, fit, colours, paint)
+    return head + defs + seams + '<g fill-rule="evenodd">\n' + body + "</g>\n</svg>\n"

@@ -17,6 +17,9 @@ _HEAD = np.frombuffer(b'<path d="', dtype=np.uint8)
 _FILL = np.frombuffer(b'Z" fill="#', dtype=np.uint8)
 _END = np.frombuffer(b'"/>\n', dtype=np.uint8)
 _STROKE = np.frombuffer(b'" stroke="#', dtype=np.uint8)
+_FILL_URL = np.frombuffer(b'Z" fill="url(#g', dtype=np.uint8)
+_STROKE_URL = np.frombuffer(b'" stroke="url(#g', dtype=np.uint8)
+_URL_END = np.frombuffer(b')"/>\n', dtype=np.uint8)
 
 
 @njit(cache=True)
@@ -91,11 +94,13 @@ def _capacity(q: np.ndarray, seg_offsets: np.ndarray, walked: np.ndarray) -> int
     """Bytes enough for the chains ``walked`` (ids, repeats counted), each in its own path."""
     digits = len(str(int(np.abs(q).max(initial=0)))) + 2  # sign and separator
     segments = int(np.diff(seg_offsets)[walked].sum())
-    return segments * (1 + 6 * digits) + walked.shape[0] * (2 + 2 * digits + 64) + 64
+    return segments * (1 + 6 * digits) + walked.shape[0] * (2 + 2 * digits + 96) + 64
 
 
 @njit(cache=True)
-def _fills(buf, q, is_line, seg_offsets, half_chain, half_rev, trail_start, half_region, rgb):
+def _fills(
+    buf, q, is_line, seg_offsets, half_chain, half_rev, trail_start, half_region, rgb, paint
+):
     # pragma: no cover - compiled
     at = 0
     n = half_chain.shape[0]
@@ -110,10 +115,20 @@ def _fills(buf, q, is_line, seg_offsets, half_chain, half_rev, trail_start, half
         lo, hi = seg_offsets[c], seg_offsets[c + 1]
         at = _chain(buf, at, q, is_line, lo, hi, half_rev[h], trail_start[h])
         if h == n - 1 or half_region[h + 1] != region:
-            at = _put(buf, at, _FILL)
-            at = _hex_colour(buf, at, rgb, region)
-            at = _put(buf, at, _END)
+            at = _paint(buf, at, rgb, paint, region, _FILL, _FILL_URL)
     return at
+
+
+@njit(cache=True)
+def _paint(buf, at, rgb, paint, region, colour_head, url_head):  # pragma: no cover - compiled
+    """The region's paint and the element's end: a colour, or its gradient ``url(#g<k>)``."""
+    if paint[region] >= 0:
+        at = _put(buf, at, url_head)
+        at = _int(buf, at, paint[region])
+        return _put(buf, at, _URL_END)
+    at = _put(buf, at, colour_head)
+    at = _hex_colour(buf, at, rgb, region)
+    return _put(buf, at, _END)
 
 
 @njit(cache=True)
@@ -126,7 +141,8 @@ def _hex_colour(buf, at, rgb, region):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _strokes(buf, q, is_line, seg_offsets, chains, owner, rgb):  # pragma: no cover - compiled
+def _strokes(buf, q, is_line, seg_offsets, chains, owner, rgb, paint):
+    # pragma: no cover - compiled
     at = 0
     n = chains.shape[0]
     for i in range(n):
@@ -135,9 +151,7 @@ def _strokes(buf, q, is_line, seg_offsets, chains, owner, rgb):  # pragma: no co
         c = chains[i]
         at = _chain(buf, at, q, is_line, seg_offsets[c], seg_offsets[c + 1], False, True)
         if i == n - 1 or owner[i + 1] != owner[i]:
-            at = _put(buf, at, _STROKE)
-            at = _hex_colour(buf, at, rgb, owner[i])
-            at = _put(buf, at, _END)
+            at = _paint(buf, at, rgb, paint, owner[i], _STROKE, _STROKE_URL)
     return at
 
 
@@ -151,6 +165,12 @@ def _outlines(buf, q, is_line, seg_offsets, chains):  # pragma: no cover - compi
     return at
 
 
+def _paint_index(paint: np.ndarray | None, colours: np.ndarray) -> np.ndarray:
+    if paint is None:
+        return np.full(np.shape(colours)[0], -1, dtype=np.int64)
+    return np.ascontiguousarray(paint, dtype=np.int64)
+
+
 def fill_paths(
     q: np.ndarray,
     is_line: np.ndarray,
@@ -160,6 +180,7 @@ def fill_paths(
     trail_start: np.ndarray,
     half_region: np.ndarray,
     colours: np.ndarray,
+    paint: np.ndarray | None = None,
 ) -> str:
     """One ``<path d="…Z" fill="#rrggbb"/>`` line per region.
 
@@ -167,7 +188,8 @@ def fill_paths(
     the segments of each chain; ``half_chain``, ``half_rev``, ``trail_start``,
     ``half_region`` (H,) the regions' trails of half-chains in path order (see
     :func:`engine.svg.region_cycles`), each region's together; ``colours`` (R, 3) uint8.
-    Each trail starts with 'M' at its first half-chain and is closed by 'Z'.
+    Each trail starts with 'M' at its first half-chain and is closed by 'Z'. ``paint`` (R,)
+    int, optional: a region's gradient number k ≥ 0 fills it with ``url(#g<k>)`` instead.
     """
     q = np.ascontiguousarray(q, dtype=np.int64).reshape(-1, 8)
     seg_offsets = np.ascontiguousarray(seg_offsets, dtype=np.int64)
@@ -183,6 +205,7 @@ def fill_paths(
         np.ascontiguousarray(trail_start, dtype=np.bool_),
         np.ascontiguousarray(half_region, dtype=np.int64),
         np.ascontiguousarray(colours, dtype=np.uint8),
+        _paint_index(paint, colours),
     )
     return buf[:at].tobytes().decode("ascii")
 
@@ -206,11 +229,12 @@ def stroke_paths(
     chains: np.ndarray,
     owner: np.ndarray,
     colours: np.ndarray,
+    paint: np.ndarray | None = None,
 ) -> str:
     """One ``<path d="M…M…" stroke="#rrggbb"/>`` line per run of equal ``owner``.
 
     ``chains`` (K,) chain ids walked forwards, ``owner`` (K,) the region whose colour strokes
-    each, equal owners adjacent; ``colours`` (R, 3) uint8.
+    each, equal owners adjacent; ``colours`` (R, 3) uint8; ``paint`` as :func:`fill_paths`.
     """
     q = np.ascontiguousarray(q, dtype=np.int64).reshape(-1, 8)
     seg_offsets = np.ascontiguousarray(seg_offsets, dtype=np.int64)
@@ -224,5 +248,6 @@ def stroke_paths(
         chains,
         np.ascontiguousarray(owner, dtype=np.int64),
         np.ascontiguousarray(colours, dtype=np.uint8),
+        _paint_index(paint, colours),
     )
     return buf[:at].tobytes().decode("ascii")

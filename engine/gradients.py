@@ -1,0 +1,145 @@
+"""Linear-gradient fills fitted to a region's pixels by least squares.
+
+A region whose colour changes smoothly (a sky, a lit wall) drawn flat shows its mean as a band
+with a step at each edge. The best affine colour field c(p) ≈ m + G (p - p̄) has a direction per
+channel; an SVG ``linearGradient`` varies along one, so the field is fitted as
+m + a · wᵀ(p - p̄) with one direction w for all three channels: w maximises the squared error
+explained, wᵀBw / wᵀΣw (Σ the pixels' position scatter, B = Σ_k b_k b_kᵀ with b_k the
+covariance of channel k with position), the top generalised eigenvector of (B, Σ), and the
+explained error is its eigenvalue. A region takes the gradient when that gain is worth its
+bytes: at least :data:`MIN_GAIN` squared levels per pixel (RGB summed) and
+:data:`MIN_SHARE` of the flat fill's own error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+MIN_GAIN = 6.0  # squared RGB levels per pixel (three channels summed) a gradient must remove
+MIN_SHARE = 0.2  # of the flat fill's squared error
+MIN_PIXELS = 24  # regions smaller than this stay flat
+# the gradient's ends: the centroid ± this many standard deviations of the pixels along it (a
+# uniform spread reaches ±√3; beyond the ends the fill holds its end colours)
+REACH = 2.0
+
+
+@dataclass(frozen=True)
+class LinearFills:
+    """Which regions take a linear gradient, and its ends (user space px, RGB).
+
+    Attributes
+    ----------
+    region : (G,) int64 ids of the regions with a gradient, ascending.
+    start, end : (G, 2) float64 the gradient vector's ends (x, y) in px.
+    start_rgb, end_rgb : (G, 3) uint8 the colours at those ends.
+    """
+
+    region: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    start_rgb: np.ndarray
+    end_rgb: np.ndarray
+
+    def paint_index(self, n_regions: int) -> np.ndarray:
+        """(R,) int64: each region's gradient number, -1 for a flat fill."""
+        out = np.full(n_regions, -1, dtype=np.int64)
+        out[self.region] = np.arange(self.region.shape[0])
+        return out
+
+
+@njit(cache=True)
+def _moments(image, labels, n):  # pragma: no cover - compiled
+    # per region: count, Σx, Σy, Σxx, Σxy, Σyy, then per channel Σc, Σcx, Σcy, Σcc
+    m = np.zeros((n, 18))
+    h, w = labels.shape
+    for i in range(h):
+        y = i + 0.5
+        for j in range(w):
+            r = labels[i, j]
+            x = j + 0.5
+            row = m[r]
+            row[0] += 1.0
+            row[1] += x
+            row[2] += y
+            row[3] += x * x
+            row[4] += x * y
+            row[5] += y * y
+            for k in range(3):
+                c = float(image[i, j, k])
+                row[6 + k] += c
+                row[9 + k] += c * x
+                row[12 + k] += c * y
+                row[15 + k] += c * c
+    return m
+
+
+def fit_linear_fills(
+    image: np.ndarray, labels: np.ndarray, n_regions: int, min_gain: float = MIN_GAIN
+) -> LinearFills:
+    """The regions of ``labels`` (H, W) int 0..n_regions-1 worth a linear gradient of ``image``.
+
+    ``image`` (H, W, 3) uint8 RGB. Pixel p's centre is (j + 0.5, i + 0.5) in px.
+    """
+    m = _moments(
+        np.ascontiguousarray(image, dtype=np.uint8),
+        np.ascontiguousarray(labels, dtype=np.int64),
+        int(n_regions),
+    )
+    n = np.maximum(m[:, 0], 1.0)
+    mean_p = m[:, 1:3] / n[:, None]
+    sxx = m[:, 3] - m[:, 1] * mean_p[:, 0]
+    sxy = m[:, 4] - m[:, 1] * mean_p[:, 1]
+    syy = m[:, 5] - m[:, 2] * mean_p[:, 1]
+    mean_c = m[:, 6:9] / n[:, None]
+    bx = m[:, 9:12] - m[:, 6:9] * mean_p[:, 0:1]  # (R, 3): Σ (c - c̄)(x - x̄)
+    by = m[:, 12:15] - m[:, 6:9] * mean_p[:, 1:2]
+    flat_sse = (m[:, 15:18] - m[:, 6:9] * mean_c).sum(axis=1)
+    sigma = np.stack([np.stack([sxx, sxy], -1), np.stack([sxy, syy], -1)], -2)  # (R, 2, 2)
+    b = np.stack([bx, by], -1)  # (R, 3, 2)
+    bb = np.einsum("rki,rkj->rij", b, b)
+    det = sxx * syy - sxy * sxy
+    ok = (m[:, 0] >= MIN_PIXELS) & (det > 1e-9 * np.maximum(sxx * syy, 1.0))
+    # generalised eigenproblem through Σ^{-1/2}: its eigen-decomposition, then the top pair
+    sig = np.where(ok[:, None, None], sigma, np.eye(2)[None])
+    ev, evec = np.linalg.eigh(sig)
+    inv_sqrt = np.einsum("rik,rk,rjk->rij", evec, 1.0 / np.sqrt(np.maximum(ev, 1e-12)), evec)
+    mtx = np.einsum("rij,rjk,rkl->ril", inv_sqrt, bb, inv_sqrt)
+    gain_all, vecs = np.linalg.eigh(mtx)
+    gain = gain_all[:, 1]
+    wdir = np.einsum("rij,rj->ri", inv_sqrt, vecs[:, :, 1])  # s = wᵀ(p - p̄)
+    take = ok & (gain >= min_gain * n) & (gain >= MIN_SHARE * flat_sse)
+    region = np.flatnonzero(take)
+    w = wdir[region]
+    sig_r = sigma[region]
+    var_s = np.einsum("ri,rij,rj->r", w, sig_r, w)  # Σ s², summed over the pixels
+    a = np.einsum("rkj,rj->rk", b[region], w) / var_s[:, None]  # colour per unit of s
+    std_s = np.sqrt(var_s / n[region])
+    norm_w = np.linalg.norm(w, axis=1)
+    u = w / norm_w[:, None]
+    half = REACH * std_s / norm_w  # px along u
+    centre = mean_p[region]
+    start = centre - u * half[:, None]
+    end = centre + u * half[:, None]
+    step = a * (REACH * std_s)[:, None]
+    c = mean_c[region]
+    rgb = lambda v: np.clip(np.rint(v), 0, 255).astype(np.uint8)  # noqa: E731
+    return LinearFills(region, start, end, rgb(c - step), rgb(c + step))
+
+
+def gradient_defs(fills: LinearFills, units_per_px: int) -> str:
+    """``<defs>`` with one ``linearGradient`` (id ``g<k>``) per fill, in user-space units."""
+    if fills.region.shape[0] == 0:
+        return ""
+    ends = np.rint(np.c_[fills.start, fills.end] * units_per_px).astype(np.int64)
+    out = ["<defs>\n"]
+    for k, (e, c0, c1) in enumerate(zip(ends.tolist(), fills.start_rgb, fills.end_rgb)):
+        out.append(
+            f'<linearGradient id="g{k}" gradientUnits="userSpaceOnUse" x1="{e[0]}" '
+            f'y1="{e[1]}" x2="{e[2]}" y2="{e[3]}"><stop stop-color="#{bytes(c0).hex()}"/>'
+            f'<stop offset="1" stop-color="#{bytes(c1).hex()}"/></linearGradient>\n'
+        )
+    out.append("</defs>\n")
+    return "".join(out)
