@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import urllib.error
 import urllib.request
 from pathlib import Path
 
@@ -97,3 +98,30 @@ def test_serve_refuses_a_bad_origin_option(tmp_path):
         timeout=60,
     )
     assert proc.returncode == 2 and "--allow-origin" in proc.stderr
+
+
+def test_serve_refuses_a_bad_upload_cap_in_one_line_and_applies_a_good_one(tmp_path):
+    bad = subprocess.run(
+        [sys.executable, "-m", "brushgraph", "serve", "--max-upload-pixels", "0", "--port", "0"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        timeout=60,
+    )
+    assert bad.returncode == 2
+    assert bad.stderr.strip().count("\n") == 0 and "--max-upload-pixels 0" in bad.stderr
+    db = tmp_path / "s.db"
+    args = ["serve", "--db", f"sqlite:///{db}", "--port", "0", "--max-upload-pixels", "1000"]
+    proc, url = start(args, tmp_path)
+    try:
+        req = urllib.request.Request(url + "api/documents", data=shapes_png(), method="POST")
+        try:
+            urllib.request.urlopen(req, timeout=60)
+        except urllib.error.HTTPError as exc:
+            assert exc.code == 413
+            assert json.loads(exc.read())["error"] == "too_many_pixels"
+        else:
+            raise AssertionError("a 200x160 image passed a 1000-pixel cap")
+    finally:
+        assert stop(proc) == 0
