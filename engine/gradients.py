@@ -135,7 +135,8 @@ def gradient_defs(fills: LinearFills, units_per_px: int) -> str:
         return ""
     ends = np.rint(np.c_[fills.start, fills.end] * units_per_px).astype(np.int64)
     out = ["<defs>\n"]
-    for k, (e, c0, c1) in enumerate(zip(ends.tolist(), fills.start_rgb, fills.end_rgb)):
+    rows = zip(ends.tolist(), fills.start_rgb, fills.end_rgb, strict=True)
+    for k, (e, c0, c1) in enumerate(rows):
         out.append(
             f'<linearGradient id="g{k}" gradientUnits="userSpaceOnUse" x1="{e[0]}" '
             f'y1="{e[1]}" x2="{e[2]}" y2="{e[3]}"><stop stop-color="#{bytes(c0).hex()}"/>'
