@@ -84,6 +84,4 @@ def svg_options(p: Preset) -> dict:
 def ink_colours(colours: np.ndarray) -> np.ndarray:
     """(R, 3) uint8: black for regions darker than mid-grey (Rec. 601 luma), else white."""
     luma = np.asarray(colours, dtype=np.float64) @ np.array([0.299, 0.587, 0.114])
-    return np.where((luma < 128.0)[:, None], 0, 255).astype(np.uint8) * np.ones(
-        (1, 3), np.uint8
-    )
+    return np.where((luma < 128.0)[:, None], 0, 255).astype(np.uint8) * np.ones((1, 3), np.uint8)

@@ -251,9 +251,7 @@ def seam_layer(
     inner = np.flatnonzero(~chains.is_frame)
     owner = chains.regions[inner, 0]
     order = np.argsort(owner, kind="stable")
-    body = stroke_paths(
-        q, fit.is_line, fit.seg_offsets, inner[order], owner[order], colours, paint
-    )
+    body = stroke_paths(q, fit.is_line, fit.seg_offsets, inner[order], owner[order], colours, paint)
     width = round(SEAM_WIDTH * UNITS_PER_PX)
     return (
         f'<g fill="none" stroke-width="{width}" stroke-linejoin="round" '
