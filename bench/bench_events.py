@@ -166,7 +166,7 @@ def bench_replay(
     import skimage.data
     from PIL import Image
 
-    import engine.document as engine_document
+    from engine.cache import DEFAULT_CACHE
     from engine.document import BRUSHES, apply_event, state_from_bytes, state_hash
     from events.replay import SNAPSHOT_FORMAT, LiveDocument, fold, load_base, replay
     from events.store import Store
@@ -243,7 +243,7 @@ def bench_replay(
         warm.append((time.perf_counter() - t) * 1000)
         assert r.seq == target
     # Cold: a new process would also load the Base from the disk cache first.
-    engine_document._CACHE.clear()
+    DEFAULT_CACHE.clear()  # the engine's in-memory cache (Bases, maps, faces)
     t = time.perf_counter()
     load_base(store, store.get_document(doc), cache)
     t_base_cold = time.perf_counter() - t

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 
 import cv2
 import higra as hg
@@ -33,6 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from engine.cache import DEFAULT_CACHE, EngineCache
 from engine.colour_levels import colour_levels
 from engine.edges import OrientedEdges
 from engine.errors import InputError
@@ -88,10 +88,12 @@ def grid_edge_orientations(theta: np.ndarray) -> np.ndarray:
     return np.mod(0.5 * np.arctan2(s, c), np.pi)
 
 
-@lru_cache(maxsize=4)
-def _grid_graph(shape: tuple[int, int]):
-    # Building the 4-adjacency graph of a 1024² grid costs ~0.15 s; the graph is never mutated.
-    return hg.get_4_adjacency_graph(shape)
+def _grid_graph(shape: tuple[int, int], cache: EngineCache | None = None):
+    # Building the 4-adjacency graph of a 1024² grid costs ~0.15 s; the graph is never mutated,
+    # so it is kept (about 40 bytes per grid edge, two edges per pixel)
+    cache = DEFAULT_CACHE if cache is None else cache
+    make = lambda: hg.get_4_adjacency_graph(shape)  # noqa: E731
+    return cache.get_or_make(("grid-graph", tuple(shape)), make, 80 * shape[0] * shape[1])
 
 
 def _check(strength: np.ndarray, orientation: np.ndarray | None) -> None:
@@ -309,6 +311,7 @@ def build_hierarchy(
     crest: float | None = None,
     normal: np.ndarray | None = None,
     oriented: OrientedEdges | None = None,
+    cache: EngineCache | None = None,
 ) -> Hierarchy:
     """Build the hierarchy of an unthinned edge strength map (H, W) float32 in [0, 1].
 
@@ -343,6 +346,8 @@ def build_hierarchy(
     λ = :data:`engine.colour_levels.COLOUR_BELOW` are rebuilt from finer leaves by colour
     (Ward; :mod:`engine.colour_levels`): the cuts above are unchanged, those below split each
     region where its colour says so (finer leaves, far better mean-colour fidelity).
+    ``cache``: where the grid graph of this shape is kept (default
+    :data:`engine.cache.DEFAULT_CACHE`).
     """
     _check(strength, orientation)
     if normal is not None and np.shape(normal) != strength.shape:
@@ -368,7 +373,7 @@ def build_hierarchy(
         min_area = int(AUTO_MIN_AREA * strength.size)
         colour_min_area = int(COLOUR_MIN_AREA * strength.size)
     shape = (int(strength.shape[0]), int(strength.shape[1]))
-    graph = _grid_graph(shape)
+    graph = _grid_graph(shape, cache)
     weights = grid_edge_weights(strength)
     ori = None if orientation is None else grid_edge_orientations(orientation)
     fine = None  # the full-scale frontier weights, for the mean-pb hierarchies below

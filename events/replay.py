@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from engine.cache import DEFAULT_CACHE, EngineCache
 from engine.document import (
     ENGINE_VERSION,
     STATE_EVENT_TYPES,
@@ -116,29 +117,25 @@ class EventRejected(InputError):
         super().__init__(f"events[{index}] ({event_type}): {reason}")
 
 
-#: Bases decoded from the store, by their bytes' sha256 (a few: each is tens of MB in memory).
-_KEPT_BASES: OrderedDict[str, Base] = OrderedDict()
-_MAX_KEPT_BASES = 4
-
-
 def kept_base(base: Base) -> StoredBase:
     """What the store keeps of a document's Base."""
-    return StoredBase(base.base_id, ENGINE_VERSION, base_to_bytes(base))
+    return StoredBase(base.base_id, base.engine_version, base_to_bytes(base))
 
 
-def _decode_kept(kept: StoredBase) -> Base:
-    key = hashlib.sha256(kept.data).hexdigest()  # the bytes, not the id: a damaged row misses
-    base = _KEPT_BASES.get(key)
-    if base is None:
-        base = base_from_bytes(kept.data)
-        _KEPT_BASES[key] = base
-        while len(_KEPT_BASES) > _MAX_KEPT_BASES:
-            _KEPT_BASES.popitem(last=False)
-    _KEPT_BASES.move_to_end(key)
-    return base
+def _decode_kept(kept: StoredBase, engine_cache: EngineCache | None = None) -> Base:
+    """The Base of a kept row, kept in ``engine_cache`` (the owner's; default the engine's)
+    by the bytes' sha256 (not the id: a damaged row misses)."""
+    cache = DEFAULT_CACHE if engine_cache is None else engine_cache
+    key = ("kept-base", hashlib.sha256(kept.data).hexdigest())
+    return cache.get_or_make(key, lambda: base_from_bytes(kept.data, cache=engine_cache))
 
 
-def load_base(store: Store, doc: Document, cache_dir: str | Path | None = None) -> Base:
+def load_base(
+    store: Store,
+    doc: Document,
+    cache_dir: str | Path | None = None,
+    engine_cache: EngineCache | None = None,
+) -> Base:
     """The document's Base: the one kept with it, so a log replays to the same hashes after
     the edge detector or the image libraries change. A document stored before Bases were kept
     has it prepared from its image (cached in memory and on disk) and, when that is the Base
@@ -146,13 +143,13 @@ def load_base(store: Store, doc: Document, cache_dir: str | Path | None = None) 
     kept = store.get_document_base(doc.doc_id)
     if kept is not None:
         try:
-            return _decode_kept(kept)
+            return _decode_kept(kept, engine_cache)
         except InputError as exc:  # a damaged row: the image is still there to prepare from
             log.warning(
                 "document %s: kept Base unreadable (%s); preparing it again", doc.doc_id, exc
             )
     data, _ = store.get_image(doc.image_sha256)
-    base = prepare_cached(data, PrepareParams.from_dict(doc.params), cache_dir)
+    base = prepare_cached(data, PrepareParams.from_dict(doc.params), cache_dir, engine_cache)
     first = store.read(doc.doc_id, 0, limit=1)
     if first and first[0].state_hash == state_hash(initial_state(base)):
         store.put_document_base(doc.doc_id, kept_base(base), replace=kept is not None)
@@ -278,6 +275,7 @@ def replay(
     use_snapshots: bool = True,
     check: bool = True,
     cache: StateCache | None = None,
+    engine_cache: EngineCache | None = None,
 ) -> Replayed:
     """The document's State after ``to_seq`` (default: its head), from the nearest snapshot (or
     the nearest State in ``cache``, which is filled with the result).
@@ -287,7 +285,7 @@ def replay(
     target = doc.head_seq if to_seq is None else to_seq
     if not 1 <= target <= doc.head_seq:
         raise ReplayError(f"document {doc_id} has seqs 1..{doc.head_seq}, not {target}")
-    base = base if base is not None else load_base(store, doc, cache_dir)
+    base = base if base is not None else load_base(store, doc, cache_dir, engine_cache)
     state, start, snap_seq = None, 0, None
     if use_snapshots:
         hit = cache.nearest(doc_id, target) if cache is not None else None
@@ -451,13 +449,21 @@ class LiveDocument:
         snapshot_every: int = SNAPSHOT_EVERY,
         base: Base | None = None,
         memory_every: int = MEMORY_EVERY,
+        engine_cache: EngineCache | None = None,
     ):
         self.store = store
         self.snapshot_every = snapshot_every
         self.memory_every = memory_every
         self.cache_dir = cache_dir
         self.cache = StateCache(max_entries=256)
-        r = replay(store, doc_id, base=base, cache_dir=cache_dir, cache=self.cache)
+        r = replay(
+            store,
+            doc_id,
+            base=base,
+            cache_dir=cache_dir,
+            cache=self.cache,
+            engine_cache=engine_cache,
+        )
         self.document, self.base, self.state, self.head = r.document, r.base, r.state, r.seq
         self.doc_id = doc_id
 
@@ -474,11 +480,13 @@ class LiveDocument:
         cache_dir: str | Path | None = None,
         snapshot_every: int = SNAPSHOT_EVERY,
         memory_every: int = MEMORY_EVERY,
+        engine_cache: EngineCache | None = None,
     ) -> tuple[LiveDocument, CreatedDocument]:
         """Prepare the image (raises InputError for a bad one, before storing anything), store
-        the document and return it open, with the tokens."""
+        the document and return it open, with the tokens. ``engine_cache``: the owner's
+        :class:`engine.cache.EngineCache` (the hub's, shared by its documents)."""
         prep = PrepareParams.from_dict(dict(params or {}))
-        base = prepare_cached(image, prep, cache_dir)
+        base = prepare_cached(image, prep, cache_dir, engine_cache)
         created = store.create_document(
             image=image,
             params=prep.to_dict(),

@@ -9,7 +9,7 @@ a Split candidate that would only dangle keeps its previous mark.
 
 from __future__ import annotations
 
-import weakref
+import hashlib
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -18,6 +18,7 @@ from scipy.sparse.csgraph import connected_components
 
 from engine.brushes.index import CrackIndex
 from engine.brushes.topology import Topology, index_of, topology_of
+from engine.cache import cache_of
 from engine.contour_graph import OUTSIDE, ContourGraph
 from engine.regions import FORCED_HIDDEN, Faces, faces, raw_visibility
 
@@ -29,6 +30,7 @@ class Context:
     editable : (E,) bool, edges a brush may change (not the frame, not retired).
     """
 
+    base: object
     topo: Topology
     graph: ContourGraph
     index: CrackIndex
@@ -36,16 +38,22 @@ class Context:
     editable: np.ndarray
 
 
-_FACES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+def faces_key(base, content) -> tuple:
+    """The cache key of a Content's faces: what they depend on (map, marks, λ)."""
+    topo = getattr(content, "topology", None)
+    digest = "" if topo is None else topo.digest
+    marks = hashlib.blake2b(np.ascontiguousarray(content.forced).tobytes(), digest_size=16)
+    return ("faces", base.base_id, digest, float(content.lam), marks.digest())
 
 
 def content_faces(base, content) -> Faces:
-    """The faces of a Content, computed once per Content object (Contents are immutable)."""
-    f = _FACES.get(content)
+    """The faces of a Content, kept in the Base's cache (Contents are immutable)."""
+    key = faces_key(base, content)
+    cache = cache_of(base)
+    f = cache.get(key)
     if f is None:
         topo = topology_of(base, content)
-        f = faces(topo.graph, topo.n_leaves, content.forced, content.lam)
-        _FACES[content] = f
+        f = cache.put(key, faces(topo.graph, topo.n_leaves, content.forced, content.lam))
     return f
 
 
@@ -97,9 +105,9 @@ def update_faces(
     return Faces(visible=visible, leaf_region=leaf_region, n_regions=int(present.shape[0]))
 
 
-def remember_faces(content, f: Faces) -> None:
+def remember_faces(base, content, f: Faces) -> None:
     """Record the faces a brush already computed for the Content it returns."""
-    _FACES[content] = f
+    cache_of(base).put(faces_key(base, content), f)
 
 
 def context(base, content) -> Context:
@@ -107,7 +115,8 @@ def context(base, content) -> Context:
     g = topo.graph
     f = content_faces(base, content)
     editable = ~g.is_frame & ~topo.retired
-    return Context(topo=topo, graph=g, index=index_of(base, topo), faces=f, editable=editable)
+    idx = index_of(base, topo)
+    return Context(base=base, topo=topo, graph=g, index=idx, faces=f, editable=editable)
 
 
 def commit_marks(ctx: Context, content, edges: np.ndarray, mark: int):
@@ -138,5 +147,5 @@ def commit_marks(ctx: Context, content, edges: np.ndarray, mark: int):
     # the cleanup only re-marks orphans, whose sides are already one region: faces unchanged
     f_final = f_new
     new = replace(content, forced=forced)
-    _FACES[new] = f_final
+    remember_faces(ctx.base, new, f_final)
     return new, changed, f_final

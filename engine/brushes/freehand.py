@@ -280,7 +280,7 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
         geometry=geometry,
         topology=topo if topo.recipe else None,
     )
-    remember_faces(new, f_new)
+    remember_faces(base, new, f_new)
     changed = np.flatnonzero(forced[: content.forced.shape[0]] != content.forced)
     report = {
         "action": "freehand",

@@ -4,8 +4,8 @@ Every crack (unit segment between two pixel corners) belongs to at most one edge
 rasters answer "which edge runs here" in O(1): ``hc[y, x]`` for the horizontal crack from
 corner (x, y) to (x + 1, y) and ``vc[y, x]`` for the vertical crack from (x, y) to (x, y + 1).
 ``node_at[y, x]`` is the junction at corner (x, y). Retired edges (replaced by a Freehand
-insertion) are absent. Indexes are cached per (base_id, topology digest) in a small module
-dictionary, never rebuilt per brush call.
+insertion) are absent. Indexes are kept per (base_id, topology digest) in the Base's
+:class:`engine.cache.EngineCache`, never rebuilt per brush call.
 
 A Freehand insertion changes a few thousand cells at most, so the index of the new map shares
 its parent's arrays and carries the changed cells as a sorted *patch* (copying three full
@@ -15,7 +15,6 @@ folded into fresh arrays.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -145,28 +144,22 @@ def build_index(graph: ContourGraph, live: np.ndarray | None = None) -> CrackInd
     return CrackIndex(hc=Raster(hc), vc=Raster(vc), node_at=Raster(node_at))
 
 
-_INDEXES: OrderedDict[tuple[str, str], CrackIndex] = OrderedDict()
-_MAX_INDEXES = 8
+def cached_index(cache, key: tuple[str, str], make) -> CrackIndex:
+    """The index under ``key`` (base_id, topology digest) in ``cache`` (an
+    :class:`engine.cache.EngineCache`), built by ``make()`` on a miss."""
+    return cache.get_or_make(("index", *key), make)
 
 
-def cached_index(key: tuple[str, str], make) -> CrackIndex:
-    """The index under ``key`` (base_id, topology digest), built by ``make()`` on a miss."""
-    idx = _INDEXES.get(key)
-    if idx is None:
-        idx = make()
-        _INDEXES[key] = idx
-        while len(_INDEXES) > _MAX_INDEXES:
-            _INDEXES.popitem(last=False)
-    else:
-        _INDEXES.move_to_end(key)
-    return idx
+def put_index(cache, key: tuple[str, str], idx: CrackIndex) -> None:
+    cache.put(("index", *key), idx, index_nbytes(idx))
 
 
-def put_index(key: tuple[str, str], idx: CrackIndex) -> None:
-    _INDEXES[key] = idx
-    _INDEXES.move_to_end(key)
-    while len(_INDEXES) > _MAX_INDEXES:
-        _INDEXES.popitem(last=False)
+def index_nbytes(idx: CrackIndex) -> int:
+    """Bytes an index adds: a patched raster shares its parent's array, so only its patch."""
+    total = 0
+    for r in (idx.hc, idx.vc, idx.node_at):
+        total += r.keys.nbytes + r.vals.nbytes + (r.base.nbytes if r.keys.shape[0] == 0 else 0)
+    return total
 
 
 def edges_in_window(

@@ -21,7 +21,6 @@ order), so a State stores the recipe and its digest; any machine rebuilds the sa
 from __future__ import annotations
 
 import hashlib
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +34,7 @@ from engine.brushes.index import (
     edge_cracks,
     put_index,
 )
+from engine.cache import cache_of
 from engine.contour_graph import OUTSIDE, ContourGraph, trace_contours
 
 _EMPTY_I32 = np.zeros(0, dtype=np.int32)
@@ -100,14 +100,13 @@ def chain_digest(previous: str, path: np.ndarray) -> str:
 
 # ----------------------------------------------------------------------------- base topology
 
-_BASE_TOPOLOGY: OrderedDict[str, Topology] = OrderedDict()
-
 
 def base_topology(base) -> Topology:
-    """The Base's own map as a Topology with an empty recipe (cached per base_id)."""
-    t = _BASE_TOPOLOGY.get(base.base_id)
-    if t is not None:
-        return t
+    """The Base's own map as a Topology with an empty recipe (kept in the Base's cache)."""
+    return cache_of(base).get_or_make(("base-topology", base.base_id), lambda: _own_map(base))
+
+
+def _own_map(base) -> Topology:
     labels = base.hierarchy.labels
     n = base.n_leaves
     objs = ndimage.find_objects(labels + 1, max_label=n)
@@ -115,7 +114,7 @@ def base_topology(base) -> Topology:
     for i, s in enumerate(objs):
         if s is not None:
             bbox[i] = s[0].start, s[0].stop, s[1].start, s[1].stop
-    t = Topology(
+    return Topology(
         recipe=(),
         digest="",
         labels=labels,
@@ -126,10 +125,6 @@ def base_topology(base) -> Topology:
         leaf_count=base.leaf_count,
         leaf_bbox=bbox,
     )
-    _BASE_TOPOLOGY[base.base_id] = t
-    while len(_BASE_TOPOLOGY) > 4:
-        _BASE_TOPOLOGY.popitem(last=False)
-    return t
 
 
 def topology_of(base, content) -> Topology:
@@ -140,31 +135,29 @@ def topology_of(base, content) -> Topology:
 
 def index_of(base, topo: Topology) -> CrackIndex:
     """The crack index of ``topo`` (cached; rebuilt from the graph after eviction)."""
-    return cached_index((base.base_id, topo.digest), lambda: build_index(topo.graph, ~topo.retired))
-
-
-_REBUILT: OrderedDict[tuple[str, str], Topology] = OrderedDict()
+    return cached_index(
+        cache_of(base), (base.base_id, topo.digest), lambda: build_index(topo.graph, ~topo.retired)
+    )
 
 
 def topology_from_recipe(base, recipe: tuple, memo: dict | None = None) -> Topology | None:
-    """Rebuild the Topology of a recipe, None for an empty recipe. Each prefix is memoised (a
-    few recent ones per process, and all of them in ``memo`` when given: rebuilding many
-    recipes that share prefixes, as an undo history does, then inserts each path once)."""
+    """Rebuild the Topology of a recipe, None for an empty recipe. Each prefix is memoised (in
+    the Base's cache, and all of them in ``memo`` when given: rebuilding many recipes that
+    share prefixes, as an undo history does, then inserts each path once)."""
     if not recipe:
         return None
+    cache = cache_of(base)
     topo = base_topology(base)
     for path in recipe:
         digest = chain_digest(topo.digest, path)
         key = (base.base_id, digest)
         hit = memo.get(key) if memo is not None else None
         if hit is None:
-            hit = _REBUILT.get(key)
+            hit = cache.get(("topology", *key))
         if hit is None:
             hit, ins = insert_path(base, topo, np.asarray(path, dtype=np.int32), base.strength)
             remember_index(base, hit, ins)
-            _REBUILT[key] = hit
-            while len(_REBUILT) > 16:
-                _REBUILT.popitem(last=False)
+            cache.put(("topology", *key), hit, topology_nbytes(hit, topo))
         if memo is not None:
             memo[key] = hit
         topo = hit
@@ -462,7 +455,16 @@ def insert_path(
 def remember_index(base, topo: Topology, ins: Insertion) -> None:
     """Keep the index an insertion built for ``topo`` (rebuilding it costs a full scan)."""
     if ins.index is not None and topo.digest:
-        put_index((base.base_id, topo.digest), ins.index)
+        put_index(cache_of(base), (base.base_id, topo.digest), ins.index)
+
+
+def topology_nbytes(topo: Topology, parent: Topology) -> int:
+    """Bytes a Topology holds beyond its parent (arrays it shares with it are not counted)."""
+    shared = {id(a) for a in (parent.labels, parent.leaf_sum, parent.leaf_count, parent.leaf_bbox)}
+    arrays = [topo.labels, topo.retired, topo.leaf_sum, topo.leaf_count, topo.leaf_bbox]
+    g = topo.graph
+    arrays += [g.node_xy, g.edge_regions, g.edge_nodes, g.edge_strength, g.offsets, g.points]
+    return sum(a.nbytes for a in arrays if id(a) not in shared) + sum(p.nbytes for p in topo.recipe)
 
 
 def _leaf_stats(image, new_crop, origin, touched, leaf_sum, leaf_count, leaf_bbox, n_new):
