@@ -125,7 +125,9 @@ def corner_path(poly: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
         out.append(p)
 
     prev = None
-    for x, y in c.tolist():
+    for i, (x, y) in enumerate(c.tolist()):
+        if i % 65536 == 0:
+            check("freehand path")
         if prev is not None:
             px, py = prev
             while abs(x - px) + abs(y - py) > 1:
@@ -187,7 +189,12 @@ def _snapped(base, stroke: Stroke, a, b, inner, bounded: bool):
         nodes = [a.astype(float), *way, b.astype(float)]
         if bounds.live_wire_area(nodes, reach, base.shape) > bounds.LIVE_WIRE_PIXELS:
             return np.concatenate([a[None].astype(float), inner, b[None].astype(float)]), "manual"
-    way = [_snap_waypoint(base.strength, p, reach) for p in way]
+    snapped = []
+    for i, p in enumerate(way):
+        if i % 64 == 0:
+            check("freehand waypoints")
+        snapped.append(_snap_waypoint(base.strength, p, reach))
+    way = snapped
     nodes = [a.astype(float)] + way + [b.astype(float)]
     parts = []
     for p, q in zip(nodes[:-1], nodes[1:], strict=True):
