@@ -6,10 +6,14 @@ PYTHON ?= python3
 
 .PHONY: run test bench lint setup clean
 
+# Installing also compiles the engine's numba kernels once (brushgraph.warm), so that a first
+# command or test run loads them instead of compiling for a minute (and two test workers do not
+# compile the same kernels side by side).
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test,bench,dev]'
+	$(PY) -m brushgraph.warm
 	touch $(STAMP)
 
 setup: $(STAMP)
@@ -17,8 +21,9 @@ setup: $(STAMP)
 run: $(STAMP)
 	$(VENV)/bin/brushgraph run-default
 
+# -rs: every skipped test says why (no Chromium, no BRUSHGRAPH_TEST_POSTGRES).
 test: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadfile
+	$(PY) -m pytest -n 2 --dist loadfile -rs
 
 bench: $(STAMP)
 	$(PY) -m bench

@@ -2,7 +2,8 @@
 
 The engine's compiled kernels (``numba.njit(cache=True)``) are compiled on a machine's first
 run — 20–40 s of CPU — and loaded from numba's cache on every later run (well under a second).
-The command line says so before that long first stage, so a first run is not taken for a hang.
+``make setup`` compiles them all at install (``python -m brushgraph.warm``); when they are not
+compiled the command line says so before that long first stage, so it is not taken for a hang.
 This is a hint, not a promise: numba also recompiles, silently, for another CPU.
 """
 
@@ -52,6 +53,7 @@ PREPARE_MODULES = (
     "engine.svg_text",
 )
 PAINT_MODULES = ("engine.painting._kernels",)
+HARD_COPY_MODULES = ("engine.hardcopy._hatch_kernels", "engine.hardcopy._palette_kernels")
 
 
 def first_run_notice(what: str, module_names: Iterable[str]) -> str | None:

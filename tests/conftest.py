@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 import skimage.data
@@ -43,3 +45,27 @@ def make_shapes_image() -> tuple[np.ndarray, np.ndarray]:
 def shapes_image():
     """The shapes picture of :func:`make_shapes_image` and its true labels."""
     return make_shapes_image()
+
+
+#: Where the browser tests find Chromium (tests/browser_support.py drives it through Playwright;
+#: Debian's package, no browser download). Without it they are skipped, saying why.
+CHROMIUM = "/usr/bin/chromium"
+
+
+def _browser_missing() -> str | None:
+    if not os.access(CHROMIUM, os.X_OK):
+        return (
+            f"browser test: no Chromium at {CHROMIUM} (apt-get install chromium, as .ci/run "
+            "does)"
+        )
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    reason = _browser_missing()
+    if reason is None:
+        return
+    skip = pytest.mark.skip(reason=reason)
+    for item in items:
+        if item.get_closest_marker("browser") is not None:
+            item.add_marker(skip)

@@ -136,3 +136,25 @@ def test_a_compiled_ordering_says_nothing_and_the_cache_says_so():
     said: list[str] = []
     build_plan(strokes, load_profile("pen-z"), notice=said.append)
     assert said == []
+
+
+def test_warming_compiles_every_stage_s_kernels():
+    """``make setup``'s warm-up runs every stage without skipping one, and leaves each group of
+    cached kernels compiled (here in the suite's cache: loaded when already there)."""
+    import importlib  # noqa: PLC0415
+
+    from brushgraph import warm  # noqa: PLC0415
+    from devices.ordering import search_compiled  # noqa: PLC0415
+    from engine.jit_cache import (  # noqa: PLC0415
+        HARD_COPY_MODULES,
+        PAINT_MODULES,
+        PREPARE_MODULES,
+        kernels_compiled,
+    )
+
+    for _, stage in warm.STAGES:
+        stage()  # raises if a stage no longer runs
+    for group in (PREPARE_MODULES, PAINT_MODULES, HARD_COPY_MODULES):
+        for name in group:
+            assert kernels_compiled([importlib.import_module(name)]), name
+    assert search_compiled(True) and search_compiled(False)

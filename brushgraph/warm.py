@@ -1,0 +1,121 @@
+"""Compile every cached numba kernel once, at install (``make setup`` runs ``python -m
+brushgraph.warm``), so that a user's first ``vectorize``, ``paint``, ``plot`` or ``serve`` loads
+them from numba's cache in about a second instead of compiling for 30-75 s.
+
+Each stage runs the real code on a small synthetic picture, which compiles the same kernels (the
+same argument types) as a full-size run. A stage whose kernels are already compiled only loads
+them. A stage that fails is named and skipped: warming is only a head start.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+
+def _picture() -> np.ndarray:
+    """A 96×128 RGB picture with flat regions, a disc and a gradient: every stage has edges,
+    regions and colours to work on."""
+    h, w = 96, 128
+    yy, xx = np.mgrid[0:h, 0:w]
+    img = np.zeros((h, w, 3), np.uint8)
+    img[...] = (np.stack([xx * 2, yy * 2, 255 - xx], axis=2) % 256).astype(np.uint8)
+    img[10:50, 10:60] = (200, 40, 40)
+    img[(yy - 60) ** 2 + (xx - 90) ** 2 < 400] = (30, 60, 190)
+    img[70:90, 20:70] = (240, 230, 210)
+    rng = np.random.default_rng(0)
+    return np.clip(img.astype(np.int16) + rng.integers(-4, 5, img.shape), 0, 255).astype(np.uint8)
+
+
+def _prepare_and_brushes() -> None:
+    from engine.document import (  # noqa: PLC0415
+        PrepareParams,
+        apply_event,
+        initial_state,
+        prepare,
+        render_svg,
+    )
+
+    base = prepare(_picture(), PrepareParams(max_side=128))
+    state = initial_state(base)
+    stroke = {"points": [[20.0, 30.0], [70.0, 30.0]], "radius": 6.0}
+    for event_type, payload in (
+        ("split.stroke", stroke),
+        ("merge.stroke", stroke),
+        ("smooth.stroke", stroke),
+        ("freehand.stroke", {**stroke, "mode": "snap"}),
+    ):
+        state, _, _ = apply_event(base, state, event_type, payload, f"warm-{event_type}")
+    render_svg(base, state)
+
+
+def _painting() -> None:
+    from engine.painting import PaintConfig, paint, render  # noqa: PLC0415
+    from engine.painting.render import make_underpainting  # noqa: PLC0415
+
+    img = _picture()
+    cfg = PaintConfig()
+    strokes = paint(img, cfg)
+    render(strokes, cfg, underpainting=make_underpainting(img, strokes, cfg))
+
+
+def _ordering() -> None:
+    from devices.ordering import COMPILE_FROM  # noqa: PLC0415
+    from devices.plan import build_plan  # noqa: PLC0415
+    from devices.profiles import all_profiles  # noqa: PLC0415
+    from engine.painting.strokes import Stroke, StrokeList  # noqa: PLC0415
+
+    rng = np.random.default_rng(0)
+    paths = rng.uniform(0, 400, (COMPILE_FROM + 20, 2, 2))
+    strokes = StrokeList(
+        400, 400, (255, 255, 255), tuple(Stroke.make(p, np.full(2, 2.0), (0, 0, 0)) for p in paths)
+    )
+    seen = set()
+    for profile in all_profiles():  # reversible pens and one-way brushes take other searches
+        if profile.reversible not in seen:
+            seen.add(profile.reversible)
+            build_plan(strokes, profile)
+
+
+def _hard_copy() -> None:
+    from devices.hardcopy import tool_drawing  # noqa: PLC0415
+    from devices.profiles import all_profiles  # noqa: PLC0415
+
+    kinds = set()
+    for profile in all_profiles():  # a pen's hatching, a brush's palette
+        if profile.kind not in kinds:
+            kinds.add(profile.kind)
+            tool_drawing(_picture(), profile, plot_minutes=1.0)
+
+
+STAGES: tuple[tuple[str, Callable[[], None]], ...] = (
+    ("contour graph and brushes", _prepare_and_brushes),
+    ("painting", _painting),
+    ("plot ordering", _ordering),
+    ("hard copy", _hard_copy),
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run every stage, saying what it compiles and how long it took."""
+    print("brushgraph: compiling the engine's kernels once (a few minutes at most) …", flush=True)
+    failed = 0
+    for name, stage in STAGES:
+        t0 = time.perf_counter()
+        print(f"  {name} …", end="", flush=True)
+        try:
+            stage()
+        except Exception as exc:  # noqa: BLE001 - a head start only: name it, go on
+            failed += 1
+            print(f" skipped ({type(exc).__name__}: {exc})", flush=True)
+            continue
+        print(f" {time.perf_counter() - t0:.1f} s", flush=True)
+    print("brushgraph: kernels ready" + (f" ({failed} stage(s) skipped)" if failed else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
