@@ -8,7 +8,8 @@ document pings the hub every PING_EVERY seconds, runs in turn:
 
 1. ``docs``: documents created and opened one after another (upload, hello, one λ edit, leave);
 2. ``uploads``: that many concurrent uploads of the largest image the server accepts (5000×5000
-   = 25 MP, its default pixel cap, as JPEG) at the default working size;
+   = 25 MP, its default pixel cap, as JPEG) at the default working size (the images are
+   encoded before the uploads start; the phase's wall time includes that);
 3. ``strokes``: an editor sending 4,096-point strokes at the rate limit (40/s); each fails
    validation only at its last field (radius), so the whole stroke is validated and nothing
    reaches the engine: what is measured is the validation's hold on the event loop;
@@ -55,12 +56,17 @@ def reset_peak(pid: int) -> None:
     Path(f"/proc/{pid}/clear_refs").write_text("5")
 
 
-def image_bytes(side: int, fmt: str = "PNG") -> bytes:
+def image_bytes(side: int, fmt: str = "PNG", variant: int = 0) -> bytes:
+    """skimage's astronaut at ``side`` px, rolled by ``variant`` px: distinct variants are
+    distinct images (nothing is served from the hub's prepare cache)."""
+    import numpy as np  # noqa: PLC0415
     import skimage.data  # noqa: PLC0415
     from PIL import Image  # noqa: PLC0415
 
+    img = np.asarray(Image.fromarray(skimage.data.astronaut()).resize((side, side)))
+    img = np.roll(img, (variant * 7, variant * 13), axis=(0, 1))
     buf = io.BytesIO()
-    Image.fromarray(skimage.data.astronaut()).resize((side, side)).save(buf, fmt, quality=90)
+    Image.fromarray(img).save(buf, fmt, quality=90)
     return buf.getvalue()
 
 
@@ -86,21 +92,25 @@ class Victim:
         return out
 
 
-async def phase_docs(url: str, n: int, png: bytes) -> None:
+async def phase_docs(url: str, n: int) -> None:
     from clients.python.client import HubClient, create_document  # noqa: PLC0415
 
     for i in range(n):
-        doc = await create_document(url, png, title=f"doc {i}")
+        doc = await create_document(url, image_bytes(512, variant=i + 1), title=f"doc {i}")
         c = await HubClient.connect(url, doc["doc_id"], doc["edit_token"])
         await c.submit("threshold.set", {"lambda": 0.3})
         await c.close()
 
 
-async def phase_uploads(url: str, n: int, jpeg: bytes) -> int:
+async def phase_uploads(url: str, n: int) -> int:
     from clients.python.client import create_document  # noqa: PLC0415
 
+    jpegs = [image_bytes(LARGEST_SIDE, "JPEG", variant=i + 1) for i in range(n)]
     got = await asyncio.gather(
-        *(create_document(url, jpeg, title=f"big {i}", media_type="image/jpeg") for i in range(n)),
+        *(
+            create_document(url, b, title=f"big {i}", media_type="image/jpeg")
+            for i, b in enumerate(jpegs)
+        ),
         return_exceptions=True,
     )
     return sum(isinstance(g, dict) for g in got)
@@ -186,11 +196,10 @@ async def attack(name: str, url: str, doc: dict, args) -> str:
         await asyncio.sleep(3.0)
         return ""
     if name == "docs":
-        await phase_docs(url, args.docs, image_bytes(512))
+        await phase_docs(url, args.docs)
         return ""
     if name == "uploads":
-        jpeg = image_bytes(LARGEST_SIDE, "JPEG")
-        return f"{await phase_uploads(url, args.uploads, jpeg)} created"
+        return f"{await phase_uploads(url, args.uploads)} created"
     if name == "strokes":
         return f"{await phase_strokes(url, doc, args.stroke_seconds)} sent"
     if name == "joins":

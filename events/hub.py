@@ -74,12 +74,14 @@ ERROR_CODES: dict[str, str] = {
     "busy": "the document has too many intents waiting; nothing was stored, send it again later",
     "internal": "the server failed; nothing was stored for this message",
     "hello_timeout": "no hello arrived in time (the connection is then closed)",
+    "full": "the document has as many clients as the server allows (the connection is then closed)",
 }
 
 #: Close codes beyond the protocol's ordinary ones (docs/protocol.md lists these).
 CLOSE_UNAUTHORIZED = 4401
 CLOSE_NOT_FOUND = 4404
 CLOSE_HELLO_TIMEOUT = 4408
+CLOSE_FULL = 4429
 CLOSE_UNREPLAYABLE = 4409
 
 CLIENT_MESSAGE_TYPES = ("hello", "intent", "cursor", "history", "regions", "ping")

@@ -26,6 +26,9 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("brushgraph.hub")
 
+#: Seconds between checks of a lagging client's socket buffer before its resync is sent.
+RESYNC_DRAIN_POLL = 0.02
+
 
 def error_for(exc: Exception, ref: Any) -> dict:
     """The typed protocol error for a failed commit."""
@@ -126,7 +129,7 @@ class Client:
     async def _resync(self) -> None:
         low = self.session.limits.send_queue_bytes // 4
         while self.write_buffer() > low:
-            await asyncio.sleep(0.02)
+            await asyncio.sleep(RESYNC_DRAIN_POLL)
         ch = self.channel
         if ch is None:
             self.lagging = False

@@ -25,6 +25,8 @@ MAX_BATCH = 64
 MAX_PENDING = 4096
 #: Longest a snapshot waits for its document to be idle (under constant load it goes anyway).
 SNAPSHOT_IDLE_WAIT = 2.0
+#: Seconds between checks for the document being idle, while a snapshot waits.
+SNAPSHOT_IDLE_POLL = 0.005
 
 
 class CommitPipeline:
@@ -264,7 +266,7 @@ async def _idle(ch: Channel, most: float = SNAPSHOT_IDLE_WAIT) -> None:
     while (ch.pending or (ch.committer is not None and not ch.committer.done())) and (
         time.monotonic() < deadline
     ):
-        await asyncio.sleep(0.005)
+        await asyncio.sleep(SNAPSHOT_IDLE_POLL)
 
 
 def _compute(ch: Channel, start: State, head: int, event) -> Prepared:

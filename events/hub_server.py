@@ -69,6 +69,8 @@ EVICT_CHECK_INTERVAL = 5.0
 CHANNEL_IDLE_TIMEOUT = 60.0
 #: Most documents held open with nobody connected (the least recently used go first).
 MAX_IDLE_CHANNELS = 16
+#: Most clients joined to one document (each join is announced to every other client).
+MAX_CLIENTS_PER_DOCUMENT = 200
 #: Seconds a new websocket has to send an accepted ``hello``.
 HELLO_TIMEOUT = 10.0
 #: Messages larger than this (bytes) are parsed and validated in a worker thread, so a long
@@ -115,6 +117,7 @@ class HubServer(HttpRoutes, CommitPipeline):
         hello_timeout: float = HELLO_TIMEOUT,
         channel_idle_timeout: float = CHANNEL_IDLE_TIMEOUT,
         max_idle_channels: int = MAX_IDLE_CHANNELS,
+        max_clients_per_document: int = MAX_CLIENTS_PER_DOCUMENT,
         head_timeout: float = HEAD_TIMEOUT,
         min_body_rate: float = MIN_BODY_RATE,
     ):
@@ -136,6 +139,7 @@ class HubServer(HttpRoutes, CommitPipeline):
         self.head_timeout, self.min_body_rate = head_timeout, min_body_rate
         self.channel_idle_timeout = channel_idle_timeout
         self.max_idle_channels = max_idle_channels
+        self.max_clients_per_document = max_clients_per_document
         self._creating = asyncio.Semaphore(CREATE_CONCURRENCY)
         self.channels: dict[str, Channel] = {}
         self._opening: dict[str, asyncio.Task] = {}
@@ -432,6 +436,9 @@ class HubServer(HttpRoutes, CommitPipeline):
             await self._caught_up(ch, j.last_seq)
         if self.channels.get(s.doc_id) is not ch:  # closed as idle while this join waited
             return await self._join(client, j)
+        if len(ch.clients) >= self.max_clients_per_document:
+            why = f"{len(ch.clients)} clients are connected to this document, the limit"
+            return await self._refuse(client, "full", why, hub.CLOSE_FULL)
         s.join(access, j.name, j.colour)
         # From here to the subscription there is no await: nothing can be published in between.
         missed = ch.missed_since(j.last_seq) if j.last_seq is not None else None

@@ -30,6 +30,7 @@ def server(tmp_path_factory):
         max_upload_bytes=SMALL_BODY,
         max_upload_pixels=40_000,
         max_connections_per_ip=12,
+        max_clients_per_document=3,
         hello_timeout=1.0,
         head_timeout=1.0,
         min_body_rate=64 * 1024,
@@ -197,6 +198,24 @@ def test_a_websocket_without_hello_is_closed_after_the_timeout(server):
         await asyncio.sleep(1.5)
         assert (await a.request({"type": "ping"}))["type"] == "pong"
         await a.close()
+
+    run(go())
+
+
+def test_a_document_takes_clients_up_to_its_cap(server):
+    async def go():
+        doc = await create_document(server.url, png(100, 80), title="t", max_side=100)
+        joined = [
+            await HubClient.connect(server.url, doc["doc_id"], doc["view_token"]) for _ in range(3)
+        ]
+        with pytest.raises(HubError) as err:
+            await HubClient.connect(server.url, doc["doc_id"], doc["view_token"])
+        assert err.value.code == "full"
+        await joined.pop().close()
+        await asyncio.sleep(0.2)
+        joined.append(await HubClient.connect(server.url, doc["doc_id"], doc["view_token"]))
+        for c in joined:
+            await c.close()
 
     run(go())
 
