@@ -158,3 +158,20 @@ def test_warming_compiles_every_stage_s_kernels():
         for name in group:
             assert kernels_compiled([importlib.import_module(name)]), name
     assert search_compiled(True) and search_compiled(False)
+
+
+def test_the_store_commands_say_when_the_engine_compiles(tmp_path):
+    """``verify`` (like new, apply, history, replay and import) says so before the engine's
+    first compile on a machine: here an empty numba cache and an empty database."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty"))
+    env["PYTHONPATH"] = str(Path(__file__).parents[1])
+    db = f"sqlite:///{tmp_path / 'x.db'}"
+    out = subprocess.run(
+        [sys.executable, "-m", "brushgraph", "verify", "--db", db],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "compiling the contour-graph kernels" in out.stderr

@@ -55,6 +55,16 @@ def _open(args):
     return Store(resolve_db(args.db))
 
 
+def _say_if_compiling() -> None:
+    """Before a command's first use of the engine: the first-run line when its kernels are not
+    compiled on this machine yet (``make setup`` compiles them)."""
+    from engine.jit_cache import PREPARE_MODULES, first_run_notice  # noqa: PLC0415
+
+    notice = first_run_notice("contour-graph", PREPARE_MODULES)
+    if notice:
+        print(f"  {notice}", file=sys.stderr, flush=True)
+
+
 def _common(p) -> None:
     add_db_argument(p)
     p.add_argument(
@@ -185,6 +195,7 @@ def cmd_new(args) -> int:
     data = args.image.read_bytes()
     with _open(args) as store:
         print(f"preparing {args.image} …", file=sys.stderr, flush=True)
+        _say_if_compiling()
         try:
             live, created = LiveDocument.create(
                 store,
@@ -265,6 +276,7 @@ def cmd_apply(args) -> int:
     from engine.document import state_hash  # noqa: PLC0415
     from events.replay import SNAPSHOT_EVERY, EventRejected, LiveDocument  # noqa: PLC0415
 
+    _say_if_compiling()
     with _open(args) as store:
         live = LiveDocument(
             store,
@@ -413,6 +425,7 @@ def cmd_history(args) -> int:
                 row = {**e.to_dict(), "chain_hash": e.chain_hash}
                 print(json.dumps(row, sort_keys=True, ensure_ascii=False))
             return 0
+        _say_if_compiling()
         reports = _reports(store, args.doc, evs, args.cache_dir)
     for e, report in zip(evs, reports, strict=True):
         when = e.created_at[:19].replace("T", " ")
@@ -429,6 +442,7 @@ def cmd_replay(args) -> int:
     from engine.document import render_svg  # noqa: PLC0415
     from events.replay import replay  # noqa: PLC0415
 
+    _say_if_compiling()
     with _open(args) as store:
         r = replay(store, args.doc, args.to, cache_dir=args.cache_dir)
     args.output.write_text(render_svg(r.base, r.state, outline=args.outline), encoding="utf-8")
@@ -449,6 +463,7 @@ def cmd_replay(args) -> int:
 def cmd_verify(args) -> int:
     from events.replay import HashMismatch, verify  # noqa: PLC0415
 
+    _say_if_compiling()
     with _open(args) as store:
         ids = [args.doc] if args.doc else [d.doc_id for d in store.list_documents()]
         failed = 0
@@ -483,6 +498,7 @@ def cmd_import(args) -> int:
     from events.replay import import_bundle  # noqa: PLC0415
 
     data = args.file.read_bytes()
+    _say_if_compiling()
     with _open(args) as store:
         created = import_bundle(store, data, cache_dir=args.cache_dir)
     _print_json(
