@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import os
+import uuid
 
 import numpy as np
 import pytest
 import skimage.data
+from sqlalchemy import create_engine, text
+from sqlalchemy.engine import make_url
 
 from engine.image import resize_to_max_side
+from tests.backends import BACKENDS
 
 
 def small(name: str, max_side: int = 192) -> np.ndarray:
@@ -55,8 +59,7 @@ CHROMIUM = "/usr/bin/chromium"
 def _browser_missing() -> str | None:
     if not os.access(CHROMIUM, os.X_OK):
         return (
-            f"browser test: no Chromium at {CHROMIUM} (apt-get install chromium, as .ci/run "
-            "does)"
+            f"browser test: no Chromium at {CHROMIUM} (apt-get install chromium, as .ci/run does)"
         )
     return None
 
@@ -69,3 +72,29 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.get_closest_marker("browser") is not None:
             item.add_marker(skip)
+
+
+@pytest.fixture(params=BACKENDS)
+def new_url(request, tmp_path):
+    """A factory of URLs of fresh, empty databases on the backend under test."""
+    made = []
+
+    def make(name: str = "events") -> str:
+        if request.param == "sqlite":
+            return f"sqlite:///{tmp_path / (name + '.db')}"
+        server = make_url(os.environ["BRUSHGRAPH_TEST_POSTGRES"])
+        db = f"bgtest_{uuid.uuid4().hex[:12]}"
+        admin = create_engine(server, isolation_level="AUTOCOMMIT")
+        with admin.connect() as conn:
+            conn.execute(text(f"CREATE DATABASE {db}"))
+        admin.dispose()
+        made.append(db)
+        return server.set(database=db).render_as_string(hide_password=False)
+
+    yield make
+    if made:
+        admin = create_engine(os.environ["BRUSHGRAPH_TEST_POSTGRES"], isolation_level="AUTOCOMMIT")
+        with admin.connect() as conn:
+            for db in made:
+                conn.execute(text(f"DROP DATABASE IF EXISTS {db} WITH (FORCE)"))
+        admin.dispose()

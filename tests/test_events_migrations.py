@@ -89,11 +89,14 @@ def test_upgrade_from_the_first_schema_keeps_the_data(tmp_path):
     store.close()
 
 
-def test_upgrade_chains_an_existing_log_as_the_store_would_have(tmp_path):
+def test_upgrade_chains_an_existing_log_as_the_store_would_have(tmp_path, new_url):
     """A log written before events were chained (revision 0004) gets, on upgrade, exactly the
-    chain hashes the store writes today, so it verifies; an edit afterwards is caught."""
+    chain hashes the store writes today, so it verifies; an edit afterwards is caught. On
+    SQLite and, with BRUSHGRAPH_TEST_POSTGRES, on PostgreSQL."""
+    from sqlalchemy import text  # noqa: PLC0415
+
     from events.replay import ChainMismatch, LiveDocument, verify  # noqa: PLC0415
-    from tests.test_events_replay import IMAGE, _sql, eid, lam_event  # noqa: PLC0415
+    from tests.test_events_replay import IMAGE, eid, lam_event  # noqa: PLC0415
 
     new = Store(f"sqlite:///{tmp_path / 'new.db'}")
     live, _ = LiveDocument.create(new, IMAGE, snapshot_every=0)
@@ -101,27 +104,35 @@ def test_upgrade_chains_an_existing_log_as_the_store_would_have(tmp_path):
         live.submit([lam_event(i, 0.1 * (i + 1))])
     live.submit([{"type": "undo", "payload": {}, "event_id": eid("u")}])
     want = [e.chain_hash for e in new.read(live.doc_id)]
+    with new.engine.connect() as conn:
+        tables = {
+            t: [dict(r._mapping) for r in conn.execute(text(f"SELECT * FROM {t}"))]
+            for t in ("images", "documents", "document_bases", "events")
+        }
     new.close()
 
-    path = tmp_path / "old.db"
-    engine = make_engine(f"sqlite:///{path}")
+    url = new_url("old")
+    engine = make_engine(url)
     migrations.upgrade(engine, "0004")
+    with engine.begin() as conn:
+        for table, rows in tables.items():
+            cols = [c for c in rows[0] if c != "chain_hash"]
+            conn.execute(
+                text(
+                    f"INSERT INTO {table} ({', '.join(cols)}) "
+                    f"VALUES ({', '.join(':' + c for c in cols)})"
+                ),
+                [{c: r[c] for c in cols} for r in rows],
+            )
     engine.dispose()
-    raw = sqlite3.connect(path)
-    raw.execute("ATTACH DATABASE ? AS src", (str(tmp_path / "new.db"),))
-    for table in ("images", "documents", "document_bases"):
-        raw.execute(f"INSERT INTO {table} SELECT * FROM src.{table}")
-    cols = "doc_id, seq, event_id, type, schema_version, payload, author, created_at, state_hash"
-    raw.execute(f"INSERT INTO events ({cols}) SELECT {cols} FROM src.events")
-    raw.commit()
-    raw.close()
 
-    old = Store(f"sqlite:///{path}")
+    old = Store(url)
     try:
         assert migrations.current_revision(old.engine) == migrations.HEAD
         assert [e.chain_hash for e in old.read(live.doc_id)] == want
         assert verify(old, live.doc_id).head_chain == want[-1]
-        _sql(old, "UPDATE events SET author = 'x' WHERE seq = 3")
+        with old.engine.begin() as conn:
+            conn.execute(text("UPDATE events SET author = 'x' WHERE seq = 3"))
         with pytest.raises(ChainMismatch) as err:
             verify(old, live.doc_id)
         assert err.value.seq == 3

@@ -10,8 +10,6 @@ import traceback
 import uuid
 
 import pytest
-from sqlalchemy import create_engine, text
-from sqlalchemy.engine import make_url
 
 from events.schema import EventValidationError
 from events.store import (
@@ -23,7 +21,6 @@ from events.store import (
     Store,
     StoreError,
 )
-from tests.backends import BACKENDS
 
 IMAGE = b"\x89PNG fake bytes: the store treats images as opaque blobs"
 
@@ -41,32 +38,6 @@ def stroke(i):
         "event_id": eid,
         "author": "ann",
     }
-
-
-@pytest.fixture(params=BACKENDS)
-def new_url(request, tmp_path):
-    """A factory of URLs of fresh, empty databases on the backend under test."""
-    made = []
-
-    def make(name: str = "events") -> str:
-        if request.param == "sqlite":
-            return f"sqlite:///{tmp_path / (name + '.db')}"
-        server = make_url(os.environ["BRUSHGRAPH_TEST_POSTGRES"])
-        db = f"bgtest_{uuid.uuid4().hex[:12]}"
-        admin = create_engine(server, isolation_level="AUTOCOMMIT")
-        with admin.connect() as conn:
-            conn.execute(text(f"CREATE DATABASE {db}"))
-        admin.dispose()
-        made.append(db)
-        return server.set(database=db).render_as_string(hide_password=False)
-
-    yield make
-    if made:
-        admin = create_engine(os.environ["BRUSHGRAPH_TEST_POSTGRES"], isolation_level="AUTOCOMMIT")
-        with admin.connect() as conn:
-            for db in made:
-                conn.execute(text(f"DROP DATABASE IF EXISTS {db} WITH (FORCE)"))
-        admin.dispose()
 
 
 @pytest.fixture
