@@ -4,14 +4,17 @@ them from numba's cache in about a second instead of compiling for 30-75 s.
 
 Each stage runs the real code on a small synthetic picture, which compiles the same kernels (the
 same argument types) as a full-size run. A stage whose kernels are already compiled only loads
-them. A stage that fails is named and skipped: warming is only a head start.
+them. Stages run in two processes at once (the machine's two cores). A stage that fails is
+named and skipped: warming is only a head start.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import sys
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
@@ -91,28 +94,43 @@ def _hard_copy() -> None:
             tool_drawing(_picture(), profile, plot_minutes=1.0)
 
 
+#: (name, stage), the longest first: with two processes the ordering runs beside the rest.
 STAGES: tuple[tuple[str, Callable[[], None]], ...] = (
+    ("plot ordering", _ordering),
     ("contour graph and brushes", _prepare_and_brushes),
     ("painting", _painting),
-    ("plot ordering", _ordering),
     ("hard copy", _hard_copy),
 )
 
 
+def _timed(stage: Callable[[], None]) -> tuple[float, str | None]:
+    """Run ``stage`` (in a worker process): its seconds and, if it failed, why."""
+    t0 = time.perf_counter()
+    try:
+        stage()
+    except Exception as exc:  # noqa: BLE001 - a head start only: name it, go on
+        return time.perf_counter() - t0, f"{type(exc).__name__}: {exc}"
+    return time.perf_counter() - t0, None
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run every stage, saying what it compiles and how long it took."""
+    """Run every stage, two at a time (``--jobs N`` for another number; each stage compiles its
+    own kernels, into numba's shared cache), saying what each compiled and how long it took."""
+    jobs = 2
+    if argv and argv[0] == "--jobs" and len(argv) == 2 and argv[1].isdigit():
+        jobs = max(1, int(argv[1]))
     print("brushgraph: compiling the engine's kernels once (a few minutes at most) …", flush=True)
     failed = 0
-    for name, stage in STAGES:
-        t0 = time.perf_counter()
-        print(f"  {name} …", end="", flush=True)
-        try:
-            stage()
-        except Exception as exc:  # noqa: BLE001 - a head start only: name it, go on
-            failed += 1
-            print(f" skipped ({type(exc).__name__}: {exc})", flush=True)
-            continue
-        print(f" {time.perf_counter() - t0:.1f} s", flush=True)
+    context = multiprocessing.get_context("spawn")  # a fresh interpreter per worker
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        running = {pool.submit(_timed, stage): name for name, stage in STAGES}
+        for done in as_completed(running):
+            seconds, error = done.result()
+            if error is None:
+                print(f"  {running[done]}: {seconds:.1f} s", flush=True)
+            else:
+                failed += 1
+                print(f"  {running[done]}: skipped ({error})", flush=True)
     print("brushgraph: kernels ready" + (f" ({failed} stage(s) skipped)" if failed else ""))
     return 0
 
