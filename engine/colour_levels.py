@@ -17,6 +17,12 @@ So the hierarchy's low levels are rebuilt from finer leaves by colour:
    by a canonical binary partition tree;
 4. the leaf regions are the cut at :data:`LEAF_FLOOR`.
 
+Thin structures (lines up to :data:`THIN_WIDTH` - 1 px wide, darker or lighter than both
+sides) vanish in the smoothed gradient, whose watershed line runs along them; so the fine
+basins are first cut along the lines' pixels (:func:`thin_structures`, morphological top-hats
+of the lightness), which then stand as fine regions of their own that Ward merges only by their
+colour.
+
 At every λ ≥ COLOUR_BELOW the cut is exactly the boundary hierarchy's (so its benchmark, whose
 best λ lies above, is unchanged there); below it, each of those regions is split by colour.
 """
@@ -40,13 +46,61 @@ FINE_SIDE = 512  # px, longest side at which the fine gradient is taken
 FINE_SIGMA = 3.0
 WARD_SCALE = 2e-5  # Ward height per pixel (RGB in [0, 1]) that maps to COLOUR_BELOW / 2
 LEAF_FLOOR = 0.02  # λ of the finest cut: the leaf regions
+THIN_WIDTH = 5  # px: square opening / closing size; structures narrower than it are thin
+THIN_CONTRAST = 12.0  # CIE L* units a thin structure stands out from its surroundings by
+THIN_MIN_AREA = 12  # px: thinner specks than this are noise, not structure
+TEXTURE_COLOURS = 16  # palette size of the quantised image whose pieces cut the fine basins
+TEXTURE_WINDOW = 5  # px
+TEXTURE_SLOPE = 2.0  # ΔE per px, mean over the window: texture
 
 
-def fine_basins(image: np.ndarray) -> np.ndarray:
+def colour_pieces(image: np.ndarray, colours: int = TEXTURE_COLOURS) -> np.ndarray:
+    """(H, W) int32: where the picture has texture, each pixel's entry in an octree palette
+    (PIL) of ``colours`` of the 3×3 median-filtered image; ``colours`` elsewhere.
+
+    Texture is where the colour changes fast all around: the mean of |∇Lab| (CIE76 ΔE per
+    px) over :data:`TEXTURE_WINDOW`² px reaches :data:`TEXTURE_SLOPE`. There, finer
+    than the smoothed gradient sees (a checkerboard, foliage), the palette's pieces split the
+    fine basins along its cells; a smooth shading (a sky) is left whole rather than banded.
+    """
+    from PIL import Image
+
+    smooth = cv2.medianBlur(np.ascontiguousarray(image, dtype=np.uint8), 3)
+    q = Image.fromarray(smooth).quantize(colours, method=Image.Quantize.FASTOCTREE, dither=0)
+    lab = cv2.cvtColor(smooth.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
+    gy, gx = np.gradient(lab, axis=(0, 1))
+    change = np.sqrt((gx * gx + gy * gy).sum(axis=2))
+    slope = cv2.blur(change, (TEXTURE_WINDOW, TEXTURE_WINDOW))
+    return np.where(slope >= TEXTURE_SLOPE, np.asarray(q, dtype=np.int32), colours)
+
+
+def thin_structures(image: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels of lines narrower than :data:`THIN_WIDTH` px, dark or light.
+
+    The black top-hat (closing minus image) of the CIE L* lightness is the depth of a dark
+    line below the surroundings on both sides, the white top-hat the height of a light one;
+    a pixel is thin where either reaches :data:`THIN_CONTRAST`, in a connected piece of at
+    least :data:`THIN_MIN_AREA` px.
+    """
+    lab = cv2.cvtColor(np.ascontiguousarray(image).astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
+    light = np.ascontiguousarray(lab[:, :, 0])
+    kernel = np.ones((THIN_WIDTH, THIN_WIDTH), np.uint8)
+    dark = cv2.morphologyEx(light, cv2.MORPH_CLOSE, kernel, borderType=cv2.BORDER_REFLECT) - light
+    bright = light - cv2.morphologyEx(light, cv2.MORPH_OPEN, kernel, borderType=cv2.BORDER_REFLECT)
+    mask = ((dark >= THIN_CONTRAST) | (bright >= THIN_CONTRAST)).astype(np.uint8)
+    n, comp, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    keep = stats[:, cv2.CC_STAT_AREA] >= THIN_MIN_AREA
+    keep[0] = False
+    return keep[comp]
+
+
+def fine_basins(image: np.ndarray, thin: bool = True) -> np.ndarray:
     """(H, W) int32: the watershed basins of the image's fine Lab gradient.
 
     The gradient and its watershed are taken at most :data:`FINE_SIDE` px on the longest side
     (the watershed of a 1024² grid alone costs 0.25 s) and the basins scaled back (nearest).
+    ``thin``: the pixels of :func:`thin_structures` take labels of their own (a basin's thin
+    pixels one label, its other pixels another; their connected pieces are the regions).
     """
     from engine.hierarchy import grid_edge_weights  # (import cycle: hierarchy imports us)
 
@@ -65,6 +119,9 @@ def fine_basins(image: np.ndarray) -> np.ndarray:
     basins = basins.reshape(magnitude.shape).astype(np.int32)
     if scale < 1.0:
         basins = cv2.resize(basins, (w, h), interpolation=cv2.INTER_NEAREST)
+    if thin:
+        thin_key = basins * 2 + thin_structures(image)
+        basins = thin_key * (TEXTURE_COLOURS + 1) + colour_pieces(image)
     return basins
 
 
@@ -76,6 +133,7 @@ def colour_levels(
     altitudes: np.ndarray,
     graph,
     min_area: int = 0,
+    thin: bool = True,
 ):
     """Finer leaves and their ultrametric strengths, colour-merged below :data:`COLOUR_BELOW`.
 
@@ -85,7 +143,8 @@ def colour_levels(
     fine watershed runs on :mod:`engine.watershed`'s grid); ``min_area``: no
     leaf smaller than this many pixels (as the boundary hierarchy's). Returns (labels
     (H, W) int32, n_leaves, pair_a int32, pair_b int32, pair_strength float64), the pairs
-    sorted, as :class:`engine.hierarchy.Hierarchy` has them.
+    sorted, as :class:`engine.hierarchy.Hierarchy` has them. ``thin``: thin structures are
+    fine regions of their own (:func:`fine_basins`; False: the leaves of engine version 9).
     """
     tree = hg.Tree(parents)
     alt = np.asarray(altitudes, dtype=np.float64)
@@ -100,7 +159,7 @@ def colour_levels(
     # fine regions: the connected pieces of the fine basins ∩ those regions (a basin can
     # cross a region's boundary more than once: its pieces are separate regions)
     fine, n, size, centroid, leaf_of = overlay_pieces(
-        labels, region_of_leaf, fine_basins(image), image
+        labels, region_of_leaf, fine_basins(image, thin), image
     )
     flat = fine.ravel()
     fa, fb = adjacent_pairs(fine, n)
