@@ -78,3 +78,15 @@ def test_the_hub_answers_a_deadline_with_a_typed_error():
     err = error_for(DeadlineExceeded(2.0, "freehand live wire"), "r1")
     assert err["code"] == "too_costly" and err["ref"] == "r1"
     assert "2000 ms" in err["message"]
+
+
+def test_a_stroke_too_long_to_snap_is_used_as_drawn_and_says_so(scene, monkeypatch):
+    base, st = scene
+    payload = {"points": [[30, 41], [32, 80], [30, 120]], "radius": 16, "mode": "snap"}
+    _, _, snapped = apply_event(base, st, "freehand.stroke", payload)
+    assert snapped["mode"] == "snap" and "note" not in snapped
+    # the crops of this stroke (about 50 x 110 px) exceed a bound of 2,000 px
+    monkeypatch.setattr(bounds, "LIVE_WIRE_PIXELS", 2000)
+    _, _, rep = apply_event(base, st, "freehand.stroke", payload)
+    assert rep["applied"] and rep["mode"] == "manual", rep
+    assert "too long to snap" in rep["note"]

@@ -208,6 +208,7 @@ def _snapped(base, stroke: Stroke, a, b, inner, bounded: bool):
 def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | None = None):
     """Insert a stroke as a new edge; returns (new Content, report)."""
     bounded = bounded_brushes(base)
+    requested = mode
     if bounded:
         stroke = bounds.bounded_stroke(stroke, base.shape, "freehand")
     ctx = context(base, content)
@@ -308,6 +309,8 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
     }
     if why:
         report["because"] = why
+    if requested == "snap" and mode == "manual":
+        report["note"] = "the stroke is too long to snap to the image; it was used as drawn"
     return new, report
 
 
