@@ -202,6 +202,10 @@ def test_bad_base_arrays_are_refused(tmp_path, capsys, exported):
         ("image", np.zeros((4, 4), np.uint8)),
         ("pair_a", np.zeros((3, 3), np.int64)),
         ("parents", np.array(["a"])),
+        ("labels", np.full_like(arrays["labels"], -1)),  # in range of nothing
+        ("pair_b", arrays["pair_b"] + 10_000),  # a pair naming a leaf that is not there
+        ("parents", arrays["parents"] * 0 + 10**9),  # nodes beyond the tree
+        ("strength", arrays["strength"] * np.float32("nan")),
     ]:
         base = io.BytesIO()
         np.savez(base, **{**arrays, name: bad})
