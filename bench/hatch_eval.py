@@ -35,7 +35,7 @@ from devices.geometry import fit_placement
 from devices.plan import build_plan
 from devices.preview import as_plotted
 from devices.profiles import load_profile
-from engine.hardcopy.hatch import hatch_strokes, luminance
+from engine.hardcopy.hatch import PlotPace, hatch_strokes, luminance
 from engine.painting.strokes import Stroke, StrokeList
 
 PX_PER_MM = 4
@@ -50,6 +50,19 @@ import hatched
 mls = hatched.hatch(sys.argv[1], hatch_pitch=float(sys.argv[2]), show_plot=False, save_svg=False)
 json.dump([list(g.coords) for g in mls.geoms], open(sys.argv[3], "w"))
 """
+
+
+# The pen-z plots' pace, fitted (least squares, 12 hatchings of 4 images, errors under 30 s) to
+# the adapter's estimate: 0.97 of the draw feed, 0.50 s a path, 0.104 s a run.
+DRAW_EFFICIENCY = 0.97
+S_PER_PATH = 0.50
+S_PER_RUN = 0.104
+TIME_LIMIT_S = 58 * 60
+
+
+def pace_for(profile) -> PlotPace:
+    mm_per_s = profile.feed_draw / 60 * DRAW_EFFICIENCY
+    return PlotPace(TIME_LIMIT_S, mm_per_s, S_PER_PATH, S_PER_RUN)
 
 
 def load(name: str) -> tuple[str, np.ndarray]:
@@ -144,7 +157,7 @@ def main() -> int:
         size = (int(round(w * mm_per_px * PX_PER_MM)), int(round(h * mm_per_px * PX_PER_MM)))
         photo = cv2.resize(luminance(image), size, interpolation=cv2.INTER_AREA)
         t0 = time.perf_counter()
-        ours = hatch_strokes(image, mm_per_px, PEN_MM)
+        ours = hatch_strokes(image, mm_per_px, PEN_MM, pace=pace_for(profile))
         t_hatch = time.perf_counter() - t0
         drawn, (m, travel, paths, sec) = preview(ours, profile)
         drawn = cv2.resize(drawn, size, interpolation=cv2.INTER_AREA)

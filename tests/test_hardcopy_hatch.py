@@ -11,7 +11,7 @@ from PIL import Image, ImageDraw
 
 from engine.errors import InputError
 from engine.hardcopy import hatch_strokes
-from engine.hardcopy.hatch import level_fractions, target_coverage
+from engine.hardcopy.hatch import PlotPace, level_fractions, target_coverage
 
 MM_PER_PX = 0.5
 PEN_MM = 0.5
@@ -153,3 +153,24 @@ def test_target_coverage_of_paper_and_ink():
     px = np.array([[[255, 255, 255], [0, 0, 0], [128, 128, 128]]], np.uint8)
     c = target_coverage(px)
     assert c[0, 0] == 0 and c[0, 1] == 1 and abs(c[0, 2] - (1 - 128 / 255)) < 1e-9
+
+
+def test_a_time_limit_trades_even_tone_for_fewer_paths():
+    image = np.repeat(skimage.data.camera()[::2, ::2, None], 3, axis=2)
+    free = hatch_strokes(image, MM_PER_PX, PEN_MM)
+    roomy = PlotPace(seconds=1e9, mm_per_s=50.0, s_per_path=0.5, s_per_run=0.1)
+    assert hatch_strokes(image, MM_PER_PX, PEN_MM, pace=roomy).canonical_bytes() == (
+        free.canonical_bytes()
+    )
+    counts = []
+    for seconds in (1500.0, 1000.0, 1.0):
+        pace = PlotPace(seconds, 50.0, 0.5, 0.1)
+        counts.append(len(hatch_strokes(image, MM_PER_PX, PEN_MM, pace=pace)))
+    assert len(free) >= counts[0] >= counts[1] >= counts[2]
+    assert counts[2] < 0.6 * len(free)  # the quickest tried: long links, less error along lines
+    # unlimited, this one takes about 1,630 s by the pace's own estimate (drawn length, paths
+    # and runs of the result); held to 1,200 s it fits
+    tight = hatch_strokes(image, MM_PER_PX, PEN_MM, pace=PlotPace(1200.0, 50.0, 0.5, 0.1))
+    drawn = sum(np.hypot(*np.diff(s.points, axis=0).T).sum() for s in tight) * MM_PER_PX
+    runs = sum(len(s.points) // 2 for s in tight)
+    assert drawn / 50.0 + 0.5 * len(tight) + 0.1 * runs <= 1200.0

@@ -16,8 +16,9 @@ def diffuse_rows(
     f (R, S) float64: the wanted fraction of each cell the pen should cover (0..1, in units of
     a drawn cell); inside (R, S) bool: cells on the image (others stay off and pass no error).
     Rows are scanned alternately left to right and right to left. A cell's error goes a
-    fraction ``forward`` to the next cell of its row and the rest to the next row through the
-    normalised weights ``down`` (odd length, centred on the cell), so a run carries on while its
+    fraction ``forward[r, j]`` ((R, S) float64) to the next cell of its row and the rest to the
+    next row through the normalised weights ``down`` (odd length, centred on the cell), so a
+    run carries on while its
     row is dark enough and the tone it cannot hold moves to the rows beside it: long lines, few
     lifts. ``hysteresis`` widens the threshold (on above 0.5 + h, off below 0.5 - h); a run,
     once started, lasts ``min_on`` cells and a gap ``min_off`` cells. Returns on (R, S) bool.
@@ -49,7 +50,7 @@ def diffuse_rows(
             if now != state:
                 hold = (min_on if now else min_off) - 1
             e = v - (1.0 if now else 0.0)
-            carry = forward * e
+            carry = forward[r, j] * e
             rest = e - carry
             for o in range(-half, half + 1):
                 err[r + 1, j + half + o] += rest * down[o + half]
@@ -59,21 +60,22 @@ def diffuse_rows(
 
 
 @njit(cache=True)
-def link_runs(row, a, b, pitch, max_rows, max_shift):  # pragma: no cover - compiled
+def link_runs(row, a, b, reach, pitch):  # pragma: no cover - compiled
     """Chain the runs of one level's rows into serpentine paths.
 
     row (N,) int64, a, b (N,) float64: each run's row and its two ends along the row (a <= b),
-    sorted by row then ``a``. A run is entered from the free exit of a run at most ``max_rows``
-    rows before it whose end lies within ``max_shift`` of one of its own ends (the nearest such
-    exit, the link drawn across the rows between), and then left from its other end. Returns
-    prev (N,) int64 (the run it is entered from, -1 for a path's first run) and flip (N,) bool
-    (walked from ``b`` to ``a``).
+    sorted by row then ``a``; reach (N,) float64: the longest link drawn to or from each run.
+    A run is entered from the free exit of a run in an earlier row whose end lies close to one
+    of its own ends (the shortest such link, at most both runs' reach, drawn across the rows
+    between), and then left from its other end. Returns prev (N,) int64 (the run it is entered
+    from, -1 for a path's first run) and flip (N,) bool (walked from ``b`` to ``a``).
     """
     n = row.shape[0]
     prev = np.full(n, -1, np.int64)
     flip = np.zeros(n, np.bool_)
     exit_at = np.empty(n, np.float64)
     taken = np.zeros(n, np.bool_)
+    max_rows = int(reach.max() // pitch) if n else 0
     lo = 0
     for i in range(n):
         while row[lo] < row[i] - max_rows:
@@ -86,15 +88,17 @@ def link_runs(row, a, b, pitch, max_rows, max_shift):  # pragma: no cover - comp
                 break
             if taken[k]:
                 continue
+            limit = min(reach[i], reach[k])
             dt = (row[i] - row[k]) * pitch
+            if dt > limit:
+                continue
             for enter_b in (False, True):
                 d = abs(exit_at[k] - (b[i] if enter_b else a[i]))
-                if d <= max_shift:
-                    length = np.sqrt(d * d + dt * dt)
-                    if length < best_len:
-                        best_len = length
-                        best = k
-                        best_flip = enter_b
+                length = np.sqrt(d * d + dt * dt)
+                if length <= limit and length < best_len:
+                    best_len = length
+                    best = k
+                    best_flip = enter_b
         if best >= 0:
             prev[i] = best
             taken[best] = True

@@ -10,13 +10,19 @@ the levels lie over one another (cross-hatching) and together cover
 give. Along each level's lines the pen-down cells are placed by error diffusion, so the local
 coverage follows the image continuously instead of in a few steps: most of a cell's error goes
 to the neighbouring line, so a line runs on while its row is dark and tone it cannot hold is
-taken up by the lines beside it, which keeps lines long and pen lifts few. Runs of neighbouring
-lines whose ends meet are chained into serpentine paths.
+taken up by the lines beside it, which keeps lines long and pen lifts few. Near either end of a
+level's range more of the error runs along the line, so a light grey becomes dashes close
+together rather than whole lines far apart (and a dark one short breaks rather than whole gaps),
+which the eye reads as an even tone. Runs of neighbouring lines whose ends meet are chained into
+serpentine paths; in light tones only runs that nearly touch, since a link's ink there clumps
+the dashes. Even tone costs pen lifts: given a :class:`PlotPace`, the hatching gives up the
+most even tone, step by step, until the plot fits its time limit.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
@@ -31,9 +37,19 @@ DEFAULT_ANGLES = (45.0, 135.0)  # degrees from image x towards image y, one per 
 DEFAULT_PITCH_FACTOR = 1.2  # line pitch over pen width: each level covers 1 / 1.2 = 83 %
 CELL_FACTOR = 0.5  # cell length along a line over pen width
 FORWARD = 0.2  # share of a cell's error passed along its line (the rest to the next line)
+# Near the ends of a level's range (few cells drawn, or few left bare) more of it goes along
+# the line: a light grey drawn as whole lines far apart (or a dark one with whole gaps far
+# apart) shows stripes; as dashes (or breaks) close together it reads as an even tone.
+FORWARD_EDGES = (0.4, 0.3, 0.2)  # tried in turn, the first whose plot fits the time limit
+EDGE_BELOW = 0.5  # cell fraction (or its complement) under which the along-line share rises
 HYSTERESIS = 0.3
 DOWN_WEIGHTS = np.array([1.0, 2.0, 3.0, 2.0, 1.0]) / 9.0
-LINK_FACTOR = 5.0  # longest link between two runs, in pen widths
+LINK_FACTOR = 5.0  # longest link between two runs, in pen widths, where their level is dark
+# In a light tone a link's ink is as long as the dashes it joins and clumps them into zigzags;
+# there only neighbouring lines' runs that nearly touch are joined, unless the plot would take
+# too long: then light links grow, step by step, until it fits.
+LINK_LIGHT_FACTORS = (1.5, 2.5, 3.5, 5.0, 7.0)  # after the last of FORWARD_EDGES
+LINK_DARK_FROM = 0.5  # a run's mean wanted cell fraction from which its links may be long
 MIN_RUN_FACTOR = 3.0  # shortest run of cells, in pen widths (a shorter dash is a lift for a dot)
 MIN_GAP_CELLS = 2
 # A round-capped run of centre length l covers w l + pi w^2 / 4; its cells cover w (l + w):
@@ -87,8 +103,11 @@ def _check(image: np.ndarray, mm_per_px: float, pen_width_mm: float) -> None:
             raise InputError(f"{name} must be a positive number, got {v!r}")
 
 
-def _level_runs(frac: np.ndarray, angle: float, pitch: float, cell: float, w: float):
-    """One level's pen-down runs: (row (N,), a (N,), b (N,)) along-line ends in px, plus the
+def _level_runs(
+    frac: np.ndarray, angle: float, pitch: float, cell: float, w: float, forward_edge: float
+):
+    """One level's pen-down runs: row (N,), a, b (N,) along-line ends in px, dark (N,) bool
+    (the run's cells want at least LINK_DARK_FROM on average), and the
     line frame (u (2,) along the rows, n (2,) across them, t (R,) each row's offset on n)."""
     h, wd = frac.shape
     th = math.radians(angle)
@@ -107,22 +126,24 @@ def _level_runs(frac: np.ndarray, angle: float, pitch: float, cell: float, w: fl
     f = ndimage.map_coordinates(frac, [y - 0.5, x - 0.5], order=1, mode="nearest")
     f = np.where(inside, f, 0.0)
     min_on = max(int(math.ceil(MIN_RUN_FACTOR * w / cell - 1e-9)), int(math.ceil(w / cell)) + 1)
-    on = diffuse_rows(f, inside, FORWARD, HYSTERESIS, DOWN_WEIGHTS, min_on, MIN_GAP_CELLS)
+    light = np.clip(1.0 - np.minimum(f, 1.0 - f) / EDGE_BELOW, 0.0, 1.0)
+    forward = FORWARD + (forward_edge - FORWARD) * light
+    on = diffuse_rows(f, inside, forward, HYSTERESIS, DOWN_WEIGHTS, min_on, MIN_GAP_CELLS)
     edges = np.diff(np.pad(on, ((0, 0), (1, 1))).astype(np.int8), axis=1)
     r0, j0 = np.nonzero(edges == 1)
     _, j1 = np.nonzero(edges == -1)
     shrink = 0.5 * w - 0.5 * CAP_LOSS * w
     a = s_lo + j0 * cell + shrink
     b = np.maximum(s_lo + j1 * cell - shrink, a)
-    return r0.astype(np.int64), a, b, (u, n, t)
+    total = np.pad(np.cumsum(f, axis=1), ((0, 0), (1, 0)))
+    dark = (total[r0, j1] - total[r0, j0]) / np.maximum(j1 - j0, 1) >= LINK_DARK_FROM
+    return r0.astype(np.int64), a, b, dark, (u, n, t)
 
 
-def _paths(row, a, b, frame, pitch: float, link: float) -> list[np.ndarray]:
-    """Chain runs into (M, 2) polylines in image px."""
-    if len(row) == 0:
-        return []
+def _paths(row, a, b, frame, prev, flip) -> list[np.ndarray]:
+    """Chain runs linked by ``prev`` / ``flip`` (:func:`link_runs`) into (M, 2) polylines in
+    image px."""
     u, n, t = frame
-    prev, flip = link_runs(row, a, b, pitch, int(link // pitch), link)
     nxt = np.full(len(row), -1, np.int64)
     linked = prev >= 0
     nxt[prev[linked]] = np.nonzero(linked)[0]
@@ -142,6 +163,49 @@ def _paths(row, a, b, frame, pitch: float, link: float) -> list[np.ndarray]:
     return out
 
 
+@dataclass(frozen=True)
+class PlotPace:
+    """A machine's rough pace, to keep a hatching's plot within ``seconds``: drawing at
+    ``mm_per_s`` on paper, plus ``s_per_path`` per path (lift, travel, plunge) and ``s_per_run``
+    per run of a line (slowing into the turn at its end and out of it)."""
+
+    seconds: float
+    mm_per_s: float
+    s_per_path: float
+    s_per_run: float
+
+    def estimate(self, drawn_mm: float, paths: int, runs: int) -> float:
+        return drawn_mm / self.mm_per_s + paths * self.s_per_path + runs * self.s_per_run
+
+
+def _plan(fracs, angles, pitch: float, cell: float, w: float, mm_per_px: float, pace):
+    """Each level's runs and links: the most even tone (most error along light and dark lines,
+    shortest light links) whose plot fits ``pace``, else the quickest tried."""
+    tries = [(fe, LINK_LIGHT_FACTORS[0]) for fe in FORWARD_EDGES]
+    tries += [(FORWARD_EDGES[-1], f) for f in LINK_LIGHT_FACTORS[1:]]
+    if pace is None:
+        tries = tries[:1]
+    levels, edge, runs, drawn_mm = [], None, 0, 0.0
+    for fe, factor in tries:
+        if fe != edge:
+            levels = [
+                _level_runs(frac, float(angle), pitch, cell, w, fe)
+                for angle, frac in zip(angles, fracs, strict=True)
+            ]
+            edge = fe
+            runs = sum(len(lv[0]) for lv in levels)
+            drawn_mm = sum(float((lv[2] - lv[1]).sum()) + len(lv[1]) * w for lv in levels)
+            drawn_mm *= mm_per_px
+        links = []
+        for row, a, b, dark, _ in levels:
+            reach = np.where(dark, LINK_FACTOR, factor) * w
+            links.append(link_runs(row, a, b, reach, pitch) if len(row) else (row, row > 0))
+        paths = sum(int((prev < 0).sum()) for prev, _ in links)
+        if pace is None or pace.estimate(drawn_mm, paths, runs) <= pace.seconds:
+            break
+    return levels, links
+
+
 def hatch_strokes(
     image: np.ndarray,
     mm_per_px: float,
@@ -151,6 +215,7 @@ def hatch_strokes(
     *,
     angles: tuple[float, ...] = DEFAULT_ANGLES,
     pitch_mm: float | None = None,
+    pace: PlotPace | None = None,
 ) -> StrokeList:
     """Hatch an image for one pen.
 
@@ -164,6 +229,9 @@ def hatch_strokes(
         first level draws the light tones, each further one darkens what is still too light.
     pitch_mm : distance between neighbouring lines of a level, mm (>= the pen width); default
         ``1.2 * pen_width_mm``.
+    pace : the machine's rough pace and a time limit: runs of light tones, left apart where
+        the limit allows (an even tone), are joined by longer links until the plot fits it
+        (or the longest link is reached). None: no limit.
 
     Returns
     -------
@@ -186,10 +254,10 @@ def hatch_strokes(
         cover = ndimage.gaussian_filter(cover, 0.35 * pitch, mode="nearest")
     fracs = level_fractions(cover, np.full(len(angles), pen_width_mm / pitch_mm))
     color = tuple(int(c) for c in pen_color)
+    levels, links = _plan(fracs, angles, pitch, cell, w, mm_per_px, pace)
     strokes = []
-    for k, (angle, frac) in enumerate(zip(angles, fracs, strict=True)):
-        row, a, b, frame = _level_runs(frac, float(angle), pitch, cell, w)
-        for xy in _paths(row, a, b, frame, pitch, LINK_FACTOR * w):
+    for k, ((row, a, b, _, frame), (prev, flip)) in enumerate(zip(levels, links, strict=True)):
+        for xy in _paths(row, a, b, frame, prev, flip):
             xy = np.clip(np.round(xy, 3), [0.0, 0.0], [float(wd), float(h)]) + 0.0
             strokes.append(Stroke.trusted(xy, np.full(len(xy), round(w, 3)), color, 0, k))
     return StrokeList(wd, h, tuple(int(c) for c in paper), tuple(strokes))
