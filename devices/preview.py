@@ -49,6 +49,7 @@ def render_marks(
 def _draw(canvas, a, b, width, marks: Marks) -> None:
     paint = skia.Paint(AntiAlias=True, Style=skia.Paint.kStroke_Style)
     paint.setStrokeCap(skia.Paint.kRound_Cap)
+    paint.setStrokeJoin(skia.Paint.kRound_Join)
     dot = skia.Paint(AntiAlias=True)
     # A touch-down that is not opaque is drawn in a layer of its own, each mark replacing what
     # the earlier ones put there (kSrc), so its overlapping caps do not darken it; the layer is
@@ -65,14 +66,46 @@ def _draw(canvas, a, b, width, marks: Marks) -> None:
         dot.setBlendMode(mode)
         if layered:
             canvas.saveLayer()
-        for i in range(g0, g1):
+        i = g0
+        while i < g1:
             r, g, bl = color[i]
             argb = skia.ColorSetARGB(alpha[i], r, g, bl)
             paint.setColor(argb)
             dot.setColor(argb)
-            _segment(canvas, a_l[i], b_l[i], w_l[i], paint, dot)
+            j = _constant_stretch(i, g1, a_l, b_l, w_l, color, alpha)
+            if j > i + 1 or (w_l[i][0] == w_l[i][1] and a_l[i] != b_l[i]):
+                # one path for a stretch of constant width: anti-aliased once, so the rims
+                # of its many short segments do not pile up into a wider line
+                path = skia.Path()
+                path.moveTo(*a_l[i])
+                for k in range(i, j):
+                    path.lineTo(*b_l[k])
+                paint.setStrokeWidth(w_l[i][0])
+                canvas.drawPath(path, paint)
+            else:
+                _segment(canvas, a_l[i], b_l[i], w_l[i], paint, dot)
+            i = j
         if layered:
             canvas.restore()
+
+
+def _constant_stretch(i, end, a_l, b_l, w_l, color, alpha) -> int:
+    """One past the last mark from ``i`` that continues mark ``i``'s line at its width."""
+    w = w_l[i][0]
+    if w_l[i][1] != w or a_l[i] == b_l[i]:
+        return i + 1
+    j = i + 1
+    while (
+        j < end
+        and w_l[j][0] == w
+        and w_l[j][1] == w
+        and a_l[j] == b_l[j - 1]
+        and a_l[j] != b_l[j]
+        and color[j] == color[i]
+        and alpha[j] == alpha[i]
+    ):
+        j += 1
+    return j
 
 
 def _segment(canvas, a, b, w, paint, dot) -> None:
