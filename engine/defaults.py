@@ -5,3 +5,15 @@ libraries, so that the command line can show them in its help without loading an
 DEFAULT_MAX_SIDE = 1024  # working size: longest side in pixels
 # the starting threshold: a moderate level of detail with the built-in detector
 DEFAULT_LAMBDA = 0.5
+# the vector drawing's preset when none is named, and what each preset draws (engine.presets
+# holds their options; tests/test_vector_presets.py checks the words against them)
+DEFAULT_PRESET = "photo"
+PRESET_SUMMARIES = {
+    "photo": "close to the photo (λ 0.05): fine regions, thin lines and texture kept, smoothly "
+    "shaded regions filled with fitted linear gradients; large files",
+    "poster": "λ 0.3: fewer, flat regions, each its mean colour; small files",
+    "outline": "the edges of the λ 0.5 drawing as black lines, no fills (for a pen plotter or "
+    "colouring in)",
+    "lineart": "the λ 0.3 regions filled black or white by their lightness (Rec. 601 luma below "
+    "or above mid-grey); neighbours of one ink merge visually",
+}

@@ -2,7 +2,14 @@
 
 A preset fixes the global detail level λ and how the regions are drawn; nothing else. Each is
 documented by its ``summary`` (what the command line's help and the API show) so the words a
-user reads are the options applied.
+user reads are the options applied. :func:`preset_table` is the JSON a client shows as a
+selector; a client applies one by sending its ``lambda`` as a ``threshold.set`` and asking the
+export for its drawing options.
+
+:func:`detail_lambda` makes the slider even: λ itself is a contrast, and equal steps of it
+change the drawing very unequally (most boundaries of a photo lie in a narrow band of λ). A
+detail level d in [0, 1] instead names the λ at which the drawing has ``n_leaves ** d``
+regions, so every equal step of d multiplies the number of regions by the same factor.
 """
 
 from __future__ import annotations
@@ -11,7 +18,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from engine.defaults import DEFAULT_PRESET, PRESET_SUMMARIES
 from engine.errors import InputError
+
+__all__ = [
+    "DEFAULT_PRESET",
+    "PRESETS",
+    "Preset",
+    "detail_lambda",
+    "ink_colours",
+    "preset",
+    "preset_table",
+    "svg_options",
+]
 
 
 @dataclass(frozen=True)
@@ -25,7 +44,8 @@ class Preset:
     outline : draw the visible edges only, no fills.
     gradients : a region's fill may be a linear gradient fitted to its pixels.
     palette : "mean" (each region its mean colour) or "ink" (black or white by lightness).
-    summary : one sentence on what it draws.
+    summary : what it draws, in the words the command line's help shows
+        (:data:`engine.defaults.PRESET_SUMMARIES`, kept there so the help loads no engine).
     """
 
     name: str
@@ -33,39 +53,21 @@ class Preset:
     outline: bool = False
     gradients: bool = False
     palette: str = "mean"
-    summary: str = ""
+
+    @property
+    def summary(self) -> str:
+        return PRESET_SUMMARIES[self.name]
 
 
 PRESETS: dict[str, Preset] = {
     p.name: p
     for p in (
-        Preset(
-            "photo",
-            0.1,
-            gradients=True,
-            summary="fine detail (λ 0.1): many regions, shaded ones filled with fitted "
-            "linear gradients",
-        ),
-        Preset(
-            "poster",
-            0.5,
-            summary="λ 0.5: a few hundred flat regions at most, each its mean colour",
-        ),
-        Preset(
-            "outline",
-            0.5,
-            outline=True,
-            summary="the edges of the λ 0.5 drawing as black lines, no fills",
-        ),
-        Preset(
-            "lineart",
-            0.3,
-            palette="ink",
-            summary="λ 0.3 regions filled black or white by their lightness",
-        ),
+        Preset("photo", 0.05, gradients=True),
+        Preset("poster", 0.3),
+        Preset("outline", 0.5, outline=True),
+        Preset("lineart", 0.3, palette="ink"),
     )
 }
-DEFAULT_PRESET = "photo"
 
 
 def preset(name: str) -> Preset:
@@ -85,3 +87,39 @@ def ink_colours(colours: np.ndarray) -> np.ndarray:
     """(R, 3) uint8: black for regions darker than mid-grey (Rec. 601 luma), else white."""
     luma = np.asarray(colours, dtype=np.float64) @ np.array([0.299, 0.587, 0.114])
     return np.where((luma < 128.0)[:, None], 0, 255).astype(np.uint8) * np.ones((1, 3), np.uint8)
+
+
+def preset_table() -> list[dict]:
+    """Every preset as JSON-able options: name, lambda, outline, gradients, palette, summary."""
+    return [
+        {
+            "name": p.name,
+            "lambda": p.lam,
+            "outline": p.outline,
+            "gradients": p.gradients,
+            "palette": p.palette,
+            "summary": p.summary,
+        }
+        for p in PRESETS.values()
+    ]
+
+
+def detail_lambda(n_leaves: int, merge_altitudes: np.ndarray, detail: float) -> float:
+    """The λ whose cut has about ``n_leaves ** detail`` regions (detail in [0, 1]).
+
+    ``merge_altitudes``: the λ of each merge of the hierarchy (a binary partition tree's
+    non-leaf altitudes, ``Hierarchy.altitudes[n_leaves:]``); at λ the drawing has
+    ``n_leaves`` minus the merges at or below λ regions. detail 1 is λ 0 (every leaf region),
+    0 the λ of the last merge (one region).
+    """
+    if isinstance(detail, bool) or not 0.0 <= float(detail) <= 1.0:
+        raise InputError(f"detail must be a number in [0, 1], got {detail!r}")
+    alt = np.sort(np.asarray(merge_altitudes, dtype=np.float64))
+    alt = alt[np.isfinite(alt)]
+    if n_leaves <= 1 or alt.shape[0] == 0:
+        return 0.0
+    target = max(1, int(round(n_leaves ** float(detail))))
+    merges = n_leaves - target  # merges that must have happened
+    if merges <= 0:
+        return 0.0
+    return float(min(1.0, alt[min(merges, alt.shape[0]) - 1]))

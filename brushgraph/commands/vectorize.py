@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from brushgraph.cli import UserError, add_max_side_argument
-from engine.defaults import DEFAULT_LAMBDA
+from engine.defaults import DEFAULT_LAMBDA, DEFAULT_PRESET, PRESET_SUMMARIES
 
 if TYPE_CHECKING:
     from engine.document import PrepareParams
@@ -57,8 +57,9 @@ def _add_input_args(p) -> None:
         "--quality",
         choices=("fast", "best"),
         default="fast",
-        help="best: a 0.7x-scale hierarchy averaged in (fewer, smoother boundaries; on"
-        " BSDS500 it scores below the default), about twice as slow",
+        help="best: a 0.7x-scale hierarchy averaged in; at one λ it gives as many regions"
+        " as fast or more (twice as many at λ 0.5 on skimage's coffee), scores below fast on"
+        " BSDS500 (ODS 0.672 against 0.683) and takes 1-2x its CPU; fast is better",
     )
     p.add_argument(
         "--min-region",
@@ -74,12 +75,26 @@ def register(sub) -> None:
     _add_input_args(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT.svg", help="SVG file to write")
     p.add_argument(
+        "--preset",
+        choices=tuple(PRESET_SUMMARIES),
+        default=DEFAULT_PRESET,
+        help=f"a set of drawing options (default {DEFAULT_PRESET}): "
+        + "; ".join(f"{k}: {v}" for k, v in PRESET_SUMMARIES.items()),
+    )
+    level = p.add_mutually_exclusive_group()
+    level.add_argument(
         "--threshold",
         type=float,
-        default=DEFAULT_LAMBDA,
         metavar="λ",
-        help="global edge threshold in [0, 1]; higher gives fewer regions "
-        f"(default {DEFAULT_LAMBDA})",
+        help="global edge threshold in [0, 1], instead of the preset's; higher gives fewer "
+        f"regions (the web editor starts at {DEFAULT_LAMBDA})",
+    )
+    level.add_argument(
+        "--detail",
+        type=float,
+        metavar="D",
+        help="detail level in [0, 1] instead of λ: the drawing has about N**D regions of the "
+        "N finest, so equal steps of D multiply the regions by equal factors",
     )
     p.add_argument("--outline", action="store_true", help="write outlines only, no fills")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
@@ -127,25 +142,35 @@ def _prepare(args, stages: Stages):
 
 def run_vectorize(args) -> int:
     from engine.document import apply_event, initial_state, render_svg, state_faces
+    from engine.presets import detail_lambda, preset, svg_options
 
-    if not 0.0 <= args.threshold <= 1.0:
-        raise UserError(f"--threshold must be in [0, 1], got {args.threshold}")
+    for name in ("threshold", "detail"):
+        value = getattr(args, name)
+        if value is not None and not 0.0 <= value <= 1.0:
+            raise UserError(f"--{name} must be in [0, 1], got {value}")
     out = Path(args.output)
     if not out.parent.exists():
         raise UserError(f"{out.parent}: output directory does not exist")
+    chosen = preset(args.preset)
     stages = Stages(args.quiet)
     base = _prepare(args, stages)
-    state, _, _ = apply_event(
-        base, initial_state(base), "threshold.set", {"lambda": args.threshold}
-    )
+    lam = chosen.lam if args.threshold is None else args.threshold
+    if args.detail is not None:
+        h = base.hierarchy
+        lam = detail_lambda(h.n_leaves, h.altitudes[h.n_leaves :], args.detail)
+    args.threshold = lam
+    state, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": lam})
     stages("svg")
-    svg = render_svg(base, state, outline=args.outline)
+    options = svg_options(chosen)
+    options["outline"] = options["outline"] or args.outline
+    svg = render_svg(base, state, **options)
     out.write_text(svg)
     stages.done()
     f = state_faces(base, state)
     h, w = base.shape
     print(
-        f"{out}: {w}x{h}, {f.n_regions} regions, {int(f.visible.sum())} edges, λ={args.threshold}"
+        f"{out}: {w}x{h}, {f.n_regions} regions, {int(f.visible.sum())} edges, "
+        f"λ={args.threshold:.4g}, preset {args.preset}"
     )
     return 0
 
