@@ -11,7 +11,7 @@ SSIM (colour, skimage, channel axis). Then the issue's targets, per image:
 - "default": the default preset has PSNR ≥ vtracer's with at most a quarter of its paths.
 
     .venv/bin/python -m bench.bench_vector [--images coffee,rocket,101085] [--bsds N]
-        [--lambdas 0,0.1,0.3,0.5] [--presets photo,poster] [--no-vtracer] [--json OUT]
+        [--lambdas 0,0.05,0.1,0.3,0.5] [--presets photo,poster] [--no-vtracer] [--json OUT]
 
 Times: prepare and SVG export (wall, after one warm-up export) of each image.
 """
@@ -35,7 +35,7 @@ from engine.presets import DEFAULT_PRESET, PRESETS, svg_options
 
 SKIMAGE = ("coffee", "chelsea", "astronaut", "rocket")
 BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
-LAMBDAS = (0.0, 0.1, 0.3, 0.5)
+LAMBDAS = (0.0, 0.05, 0.1, 0.3, 0.5)
 
 
 def load(name: str) -> np.ndarray:
