@@ -263,8 +263,8 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
     )
     f_new = update_faces(ctx.faces, topo.graph, topo.n_leaves, forced, content.lam, touched)
     if bounded:
-        forced, f_new = without_slivers(ctx, topo, ins, forced, content.lam, f_new, touched)
-        empty = refuse_empty(ctx, topo, ins, f_new)
+        forced, f_new, thin = without_slivers(ctx, topo, ins, forced, content.lam, f_new, touched)
+        empty = refuse_empty(ctx, topo, ins, f_new, thin)
         if empty:
             return content, _refuse(empty, why)
     if f_new.n_regions <= ctx.faces.n_regions:

@@ -53,25 +53,34 @@ def slivers(ctx: Context, topo, ins, f: Faces) -> np.ndarray:
 
 
 def without_slivers(ctx: Context, topo, ins, forced, lam: float, f: Faces, touched):
-    """Hide the path's edges around each sliver region; returns (forced, faces)."""
+    """Hide the path's edges around each sliver region; returns (forced, faces, the number
+    of slivers folded back)."""
     thin = slivers(ctx, topo, ins, f)
     if thin.shape[0] == 0 or ins.on_path.shape[0] == 0:
-        return forced, f
+        return forced, f, 0
     g = topo.graph
     sides = g.edge_regions[ins.on_path]
     region = np.where(sides >= 0, f.leaf_region[np.maximum(sides, 0)], -1)
     around = np.isin(region, thin).any(axis=1) & f.visible[ins.on_path]
     if not around.any():
-        return forced, f
+        return forced, f, 0
     forced = forced.copy()
     forced[ins.on_path[around]] = FORCED_HIDDEN
-    return forced, update_faces(ctx.faces, g, topo.n_leaves, forced, lam, touched)
+    f = update_faces(ctx.faces, g, topo.n_leaves, forced, lam, touched)
+    return forced, f, int(thin.shape[0])
 
 
-def refuse_empty(ctx: Context, topo, ins, f: Faces) -> str | None:
-    """The reason to refuse an insertion that splits no region, else None."""
+def refuse_empty(ctx: Context, topo, ins, f: Faces, thin: int = 0) -> str | None:
+    """The reason to refuse an insertion that splits no region, else None (``thin``: how
+    many sliver regions :func:`without_slivers` folded back)."""
     if f.n_regions > ctx.faces.n_regions:
         return None
+    if thin:
+        return (
+            f"the line separates nothing: it would only cut off {thin} sliver"
+            f"{'s' if thin > 1 else ''} (at most 2 px thick) along edges already there; "
+            "draw it across a region, from one visible edge to another"
+        )
     return (
         "the line separates nothing: the region on both sides of it is still one region "
         "(it joins around an end of the line); draw it from one visible edge to another "
