@@ -160,7 +160,13 @@ def main() -> None:
     ap.add_argument("--images", default="coffee,chelsea,astronaut")
     ap.add_argument("--bsds", action="store_true")
     ap.add_argument("--sheet", default=None)
+    ap.add_argument("--set", default="", help="NAME=VALUE,... module constants to try")
     args = ap.parse_args()
+    import engine.hardcopy.palette as palette  # noqa: PLC0415
+
+    for item in filter(None, args.set.split(",")):
+        key, value = item.split("=")
+        setattr(palette, key, type(getattr(palette, key))(float(value)))
     names = [n for n in args.images.split(",") if n]
     if args.bsds:
         names += sorted(str(p) for p in BSDS.glob("*.jpg"))

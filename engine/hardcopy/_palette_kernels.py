@@ -15,15 +15,26 @@ import numpy as np
 
 
 @numba.njit(cache=True, inline="always")
-def _mix(t0, t1, t2, u0, u1, u2, c0, c1, c2, a_min):
-    """Best coverage in [a_min, 1] of paint c over u for wanted t, and its squared error."""
+def _mix(t0, t1, t2, u0, u1, u2, c0, c1, c2, a_min, stripe):
+    """Best coverage in [a_min, 1] of paint c over u for wanted t, and its cost: the squared
+    error of the mixed colour plus ``stripe`` * sin(pi a)^2 * |c - u|^2, the part of the
+    row pattern that survives the viewer's blur (its fundamental's power). The least-squares
+    coverage and the two ends of the range are tried."""
     d0, d1, d2 = c0 - u0, c1 - u1, c2 - u2
     dd = d0 * d0 + d1 * d1 + d2 * d2
     if dd < 1e-9:
         return 1.0, (u0 - t0) ** 2 + (u1 - t1) ** 2 + (u2 - t2) ** 2
-    a = ((t0 - u0) * d0 + (t1 - u1) * d1 + (t2 - u2) * d2) / dd
-    a = min(max(a, a_min), 1.0)
-    return a, (u0 + a * d0 - t0) ** 2 + (u1 + a * d1 - t1) ** 2 + (u2 + a * d2 - t2) ** 2
+    a_ls = ((t0 - u0) * d0 + (t1 - u1) * d1 + (t2 - u2) * d2) / dd
+    a_ls = min(max(a_ls, a_min), 1.0)
+    best_a, best = 1.0, 1e300
+    for q in range(3):
+        a = a_ls if q == 0 else (a_min if q == 1 else 1.0)
+        sn = np.sin(np.pi * a)
+        e = (u0 + a * d0 - t0) ** 2 + (u1 + a * d1 - t1) ** 2 + (u2 + a * d2 - t2) ** 2
+        e += stripe * sn * sn * dd
+        if e < best:
+            best, best_a = e, a
+    return best_a, best
 
 
 @numba.njit(cache=True)
@@ -63,14 +74,28 @@ def _viterbi(cost, switch_cost):
 
 
 @numba.njit(cache=True)
-def base_rows(target, rows_per_cell, cols_per_cell, paper, base, top, a_min_top, switch_cost):
+def base_rows(
+    target,
+    rows_per_cell,
+    cols_per_cell,
+    paper,
+    base,
+    top,
+    a_min_top,
+    switch_cost,
+    paint_cost,
+    top_paint_cost,
+    stripe,
+    vertical_cost,
+):
     """Under-colours for a coarse layer of wide marks, one per block of the fine grid.
 
     target: (R, C, 3) wanted colour of the fine cells; a coarse cell covers rows_per_cell x
     cols_per_cell fine cells; paper: (3,); base: (KB, 3) colours a coarse cell may take (besides
     bare paper); top: (KT, 3) colours the fine layer will mix over it with coverage >= a_min_top.
     A coarse cell's cost for an under-colour is the sum over its fine cells of the best error
-    the fine layer can reach over it; each coarse row is labelled by :func:`_viterbi`.
+    the fine layer can reach over it (``top_paint_cost`` added per fine cell it paints), plus
+    ``paint_cost`` if it is painted; each coarse row is labelled by :func:`_viterbi`.
     Returns (RB, CB) int64: -1 bare, else index into base.
     """
     R, C, _ = target.shape
@@ -91,24 +116,40 @@ def base_rows(target, rows_per_cell, cols_per_cell, paper, base, top, a_min_top,
                             u0, u1, u2 = base[b - 1, 0], base[b - 1, 1], base[b - 1, 2]
                         best = (u0 - t0) ** 2 + (u1 - t1) ** 2 + (u2 - t2) ** 2
                         for k in range(KT):
-                            _, e = _mix(
-                                t0, t1, t2, u0, u1, u2, top[k, 0], top[k, 1], top[k, 2], a_min_top
-                            )
-                            best = min(best, e)
+                            c0, c1, c2 = top[k, 0], top[k, 1], top[k, 2]
+                            _, e = _mix(t0, t1, t2, u0, u1, u2, c0, c1, c2, a_min_top, stripe)
+                            best = min(best, e + top_paint_cost)
                         cost[J, b] += best
+            for b in range(1, KB + 1):
+                cost[J, b] += paint_cost
+                if I > 0 and out[I - 1, J] != b - 1:
+                    cost[J, b] += vertical_cost
         out[I] = _viterbi(cost, switch_cost) - 1
     return out
 
 
 @numba.njit(cache=True)
-def top_rows(target, under, colors, a_min, switch_cost, diffusion, smooth_passes):
+def top_rows(
+    target,
+    under,
+    colors,
+    a_min,
+    stripe,
+    switch_cost,
+    paint_cost,
+    vertical_cost,
+    diffusion,
+    smooth_passes,
+):
     """Paint colour and coverage of each fine cell over ``under``, row by row.
 
-    target, under: (R, C, 3); colors: (K, 3). Each row is labelled by :func:`_viterbi` on the
-    cells' best mixing errors; the error it leaves (wanted minus shown) is carried, times
-    ``diffusion`` and spread 1/4, 1/2, 1/4, into the wanted colour of the next row. Coverage is
-    smoothed along each run (``smooth_passes`` of 1/4, 1/2, 1/4): the brush's width is its Z
-    depth, and a Z that jitters cell to cell slows the machine to a crawl.
+    target, under: (R, C, 3); colors: (K, 3); a_min, stripe: as for :func:`_mix`. Each row is
+    labelled by :func:`_viterbi` on its cells' best mixing costs, plus ``paint_cost`` for each
+    painted cell and ``vertical_cost`` for a colour other than the cell's above (colours that
+    agree from row to row read as one area and join into long strokes). Coverage is smoothed
+    along each run (``smooth_passes`` of 1/4, 1/2, 1/4): the brush's width is its Z depth, and
+    a Z that jitters cell to cell slows the machine down. The error a row leaves (wanted minus
+    shown) is carried, times ``diffusion`` and spread 1/4, 1/2, 1/4, into the next row.
     Returns label (R, C) int64 (-1 bare, else index into colors) and coverage (R, C) float64.
     """
     R, C, _ = target.shape
@@ -127,20 +168,15 @@ def top_rows(target, under, colors, a_min, switch_cost, diffusion, smooth_passes
             cost[j, 0] = (u0 - t[j, 0]) ** 2 + (u1 - t[j, 1]) ** 2 + (u2 - t[j, 2]) ** 2
             amix[j, 0] = 0.0
             for k in range(K):
-                a, e = _mix(
-                    t[j, 0],
-                    t[j, 1],
-                    t[j, 2],
-                    u0,
-                    u1,
-                    u2,
-                    colors[k, 0],
-                    colors[k, 1],
-                    colors[k, 2],
-                    a_min,
-                )
-                cost[j, k + 1] = e
+                c0, c1, c2 = colors[k, 0], colors[k, 1], colors[k, 2]
+                a, e = _mix(t[j, 0], t[j, 1], t[j, 2], u0, u1, u2, c0, c1, c2, a_min, stripe)
+                cost[j, k + 1] = e + paint_cost
                 amix[j, k + 1] = a
+        if i > 0:
+            for j in range(C):
+                for k in range(K):
+                    if label[i - 1, j] != k:
+                        cost[j, k + 1] += vertical_cost
         lab = _viterbi(cost, switch_cost)
         a_row = np.empty(C)
         for j in range(C):

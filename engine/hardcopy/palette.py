@@ -32,18 +32,31 @@ from engine.painting.strokes import Stroke, StrokeList
 #: Length of a top-layer cell along its row, mm: the step at which colour and width may change.
 CELL_MM = 1.0
 #: Top-layer row pitch, mm, when no drawn-length budget asks for a coarser one.
-PITCH_MM = 2.5
-#: Length of an under-layer cell along its row, mm.
+PITCH_MM = 2.0
+#: Length of an under-layer cell along its row, mm, and the fine rows it is judged on.
 BASE_CELL_MM = 2.0
+BASE_SUBROWS = 4
 #: Squared sRGB error a cell pays to start a new stroke (top layer, under-layer).
-SWITCH_COST = 3000.0
-BASE_SWITCH_COST = 40000.0
+SWITCH_COST = 15000.0
+BASE_SWITCH_COST = 100000.0
+#: Squared sRGB error a cell pays for being painted (top layer, under-layer): painted length
+#: is plot time, in drawing and in dips.
+PAINT_COST = 0.0
+BASE_PAINT_COST = 0.0
+#: The viewer's blur, mm (the copy seen from about a metre), and how much the row pattern it
+#: leaves counts against the colour error (SSIM sees a faint stripe on a flat area).
+VIEW_SIGMA_MM = 1.0
+STRIPE_WEIGHT = 0.0
 #: Passes of 1/4-1/2-1/4 smoothing of the mark width along a run (a steadier Z).
 SMOOTH_PASSES = 2
+#: Squared sRGB error a painted cell pays for a colour other than the cell's above (top layer,
+#: under-layer): colours that agree from row to row read as one area, not a patchwork.
+VERTICAL_COST = 2000.0
+BASE_VERTICAL_COST = 5000.0
 #: Part of a row's error carried into the next row.
 DIFFUSION = 0.0
 #: Largest sideways step, in row pitches, of a back-and-forth stroke turning into the next row.
-TURN_PITCHES = 1.5
+TURN_PITCHES = 3.0
 
 
 def palette_strokes(
@@ -77,7 +90,8 @@ def palette_strokes(
     if max_drawn_mm is not None:
         drawn = _drawn_mm(strokes, mm_per_px)
         while drawn > max_drawn_mm and pitch < w_max:
-            pitch = min(w_max, pitch * max(1.1, math.sqrt(drawn / max_drawn_mm)))
+            # the top layer's length goes as one over its pitch
+            pitch = min(w_max, pitch * max(1.02, 1.02 * drawn / max_drawn_mm))
             strokes = _paint(pitch, *args)
             drawn = _drawn_mm(strokes, mm_per_px)
     return StrokeList(w, h, tuple(int(round(c)) for c in paper), tuple(strokes))
@@ -104,34 +118,59 @@ def _check(image, mm_per_px, wells, paper, width_range_mm, reload_length_mm):
 
 
 def _paint(pitch, image, mm_per_px, wells, paper, w_min, w_max, reload_length_mm):
-    """Both layers at top-row ``pitch`` mm, as strokes in painting order."""
+    """Both layers, the top one at row ``pitch`` mm, as strokes in painting order."""
     h, w = image.shape[:2]
-    rows = max(1, round(h * mm_per_px / pitch))
     cols = max(1, round(w * mm_per_px / CELL_MM))
-    target = cv2.resize(image, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
-    row_px, col_px = h / rows, w / cols
+    col_px = w / cols
+    rows = max(1, round(h * mm_per_px / pitch))
+    row_px = h / rows
     a_min = min(1.0, w_min / (row_px * mm_per_px))
+    # power of the row pattern's fundamental that survives the viewer's blur, per unit contrast
+    blur = math.exp(-2 * (math.pi * VIEW_SIGMA_MM / (row_px * mm_per_px)) ** 2)
+    stripe = STRIPE_WEIGHT * 2 / math.pi**2 * blur**2
 
-    m = max(1, int(w_max / (row_px * mm_per_px)))  # top rows per under-layer row
+    # the under-layer: rows as wide as the widest brush allows, judged on a grid of
+    # BASE_SUBROWS fine rows each (what the top layer will mix over them)
+    base_rows_n = max(1, math.ceil(h * mm_per_px / w_max - 1e-9))
+    base_px = h / base_rows_n
     n = max(1, round(BASE_CELL_MM / (col_px * mm_per_px)))
-    base = base_rows(target, m, n, paper, wells, wells, a_min, BASE_SWITCH_COST)
+    grid = cv2.resize(image, (cols, base_rows_n * BASE_SUBROWS), interpolation=cv2.INTER_AREA)
+    base = base_rows(
+        grid.astype(np.float64),
+        BASE_SUBROWS,
+        n,
+        paper,
+        wells,
+        wells,
+        a_min,
+        BASE_SWITCH_COST,
+        BASE_PAINT_COST,
+        PAINT_COST,
+        stripe,
+        BASE_VERTICAL_COST,
+    )
     palette = np.vstack([wells, paper[None]])
-    under = palette[base][np.minimum(np.arange(rows) // m, len(base) - 1)][:, np.arange(cols) // n]
-    label, cover = top_rows(target, under, wells, a_min, SWITCH_COST, DIFFUSION, SMOOTH_PASSES)
+    under_rows = np.minimum(((np.arange(rows) + 0.5) * row_px / base_px).astype(int), len(base) - 1)
+    under = palette[base][under_rows][:, np.minimum(np.arange(cols) // n, base.shape[1] - 1)]
+
+    target = cv2.resize(image, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
+    label, cover = top_rows(
+        target,
+        under,
+        wells,
+        a_min,
+        stripe,
+        SWITCH_COST,
+        PAINT_COST,
+        VERTICAL_COST,
+        DIFFUSION,
+        SMOOTH_PASSES,
+    )
 
     limit_px = reload_length_mm / mm_per_px
     w_min_px, w_max_px = w_min / mm_per_px, w_max / mm_per_px
-    base_px = min(m * row_px, w_max_px)
-    strokes = _layer_strokes(
-        base,
-        np.full(base.shape, base_px),
-        m * row_px,
-        n * col_px,
-        wells,
-        0,
-        limit_px,
-        (h, w),
-    )
+    base_widths = np.full(base.shape, min(base_px, w_max_px))
+    strokes = _layer_strokes(base, base_widths, base_px, n * col_px, wells, 0, limit_px, (h, w))
     widths = np.clip(cover * row_px, w_min_px, w_max_px)
     strokes += _layer_strokes(label, widths, row_px, col_px, wells, 1, limit_px, (h, w))
     return strokes
