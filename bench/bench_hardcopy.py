@@ -5,12 +5,13 @@ Run: ``.venv/bin/python -m bench.bench_hardcopy [--images coffee,chelsea] [--pro
 
 For skimage coffee, chelsea, astronaut and the 20 images of ``../shared/data/bsds500-val``
 (skipped with a note when missing), and for brush-z (its 7 wells) and pen-z (one 0.5 mm black
-pen): the image is drawn for the tool (``devices.hardcopy.tool_drawing``), planned, emitted as
-G-code and rendered as plotted at 4 px/mm (``devices.preview``), and compared with the photo
-resized to the same canvas size, both blurred by a Gaussian of sigma = 1 mm (the copy seen
+pen): the image is drawn for the tool (``devices.hardcopy.tool_copy``, as ``brushgraph plot
+IMAGE`` does: drawn again on a smaller budget when its first plan is over 60 min), planned,
+emitted as G-code and rendered as plotted at 4 px/mm (``devices.preview``), and compared with
+the photo resized to the same canvas size, both blurred by a Gaussian of sigma = 1 mm (the copy seen
 from about a metre): SSIM and PSNR in colour for brushes, of luminance for pens. The same G-code
-is also drawn by an independent plain renderer (``bench.hardcopy_plain``, PIL lines with round
-caps, reading the G-code text) and scored, so the preview cannot flatter itself.
+is also drawn by an independent plain renderer (``bench.hardcopy_plain``, PIL polygons and
+discs, reading the G-code text) and scored, so the preview cannot flatter itself.
 
 References in the same run: ``painting`` (today's mapping: the on-screen painting plotted with
 each stroke in its nearest well / the pen), ``nearest`` (every pixel in its nearest well colour),
@@ -39,7 +40,7 @@ from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
 from bench.hardcopy_plain import render_gcode
 from devices.geometry import fit_placement
-from devices.hardcopy import hard_copy, tool_drawing
+from devices.hardcopy import hard_copy, tool_copy
 from devices.profiles import load_profile
 from devices.strokes import Stroke, StrokeList
 from engine.image import load_image, resize_to_max_side
@@ -94,13 +95,15 @@ def plotted(strokes: StrokeList, profile) -> dict:
     """Plan, emit, preview and plain-render ``strokes``; figures of the plan."""
     t = time.perf_counter()
     copy = hard_copy(strokes, profile)
-    plan_s = time.perf_counter() - t
-    preview = copy.preview(PX_PER_MM)
-    plain = render_gcode(copy.program.lines, profile, copy.plan.placement, PX_PER_MM)
+    return figures(copy, time.perf_counter() - t)
+
+
+def figures(copy, plan_s: float) -> dict:
+    """The preview, the plain rendering and the plan's figures of a hard copy."""
     st = copy.plan.stats
     return {
-        "preview": preview,
-        "plain": plain,
+        "preview": copy.preview(PX_PER_MM),
+        "plain": render_gcode(copy.program.lines, copy.plan.profile, copy.plan.placement),
         "drawn_m": st["drawn_mm"] / 1000,
         "travel_m": st["travel_mm"] / 1000,
         "reloads": st["reloads"],
@@ -186,11 +189,8 @@ def run_image(name: str, img: np.ndarray, profile, references: bool) -> list[dic
         return row
 
     t = time.perf_counter()
-    strokes = tool_drawing(img, profile)
-    draw_s = time.perf_counter() - t
-    fig = plotted(strokes, profile)
-    fig["plan_s"] += draw_s
-    add("palette" if brush else "hatch", fig)
+    copy = tool_copy(img, profile)
+    add("palette" if brush else "hatch", figures(copy, time.perf_counter() - t))
     if not references:
         return rows
     from engine.painting import PaintConfig, paint  # noqa: PLC0415

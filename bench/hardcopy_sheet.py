@@ -19,7 +19,7 @@ import skimage.data
 from PIL import Image, ImageDraw
 
 from bench.bench_hardcopy import photo_at, score, seen
-from devices.hardcopy import hard_copy, tool_drawing
+from devices.hardcopy import tool_copy
 from devices.profiles import load_profile
 from engine.image import resize_to_max_side
 
@@ -44,7 +44,7 @@ def row(name: str, width: int) -> list[Image.Image]:
     tiles.append(tile(render(paint(img, cfg), cfg), width, "on-screen painting"))
     for profile in ("brush-z", "pen-z"):
         prof = load_profile(profile)
-        copy = hard_copy(tool_drawing(img, prof), prof)
+        copy = tool_copy(img, prof)
         preview = copy.preview()
         lum = prof.kind == "pen"
         ssim, psnr = score(preview, seen(photo_at(img, preview.shape[1::-1]), lum), lum)

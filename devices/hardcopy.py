@@ -30,6 +30,8 @@ from engine.errors import InputError
 PLOT_MINUTES = 60.0
 #: Share of the plot time a brush spends painting (the rest: lifts, travel, dips).
 PAINTING_SHARE = 0.5
+#: Share of the plot time the hatching aims at (its pace is rougher than the estimate).
+PACE_SHARE = 0.93
 
 
 def mm_per_px(width: int, height: int, profile: Profile, scale: float | None = None) -> float:
@@ -38,19 +40,31 @@ def mm_per_px(width: int, height: int, profile: Profile, scale: float | None = N
     return fit_placement(width, height, profile, scale).scale
 
 
+def _pen_pace(profile: Profile, seconds: float):
+    """The hatching's rough model of this pen machine's pace (``engine.hardcopy.PlotPace``):
+    fitted to pen-z's estimate (0.97 of the draw feed, 0.5 s a path, 0.104 s a run of a
+    line); a servo pen adds its two dwells and planner stops to every path."""
+    from engine.hardcopy.hatch import PlotPace  # noqa: PLC0415
+
+    per_path = 0.5 + (2 * profile.dwell + 0.2 if profile.lift == "servo" else 0.0)
+    return PlotPace(seconds, 0.97 * profile.feed_draw / 60.0, per_path, 0.104)
+
+
 def tool_drawing(
     image: np.ndarray,
     profile: Profile,
     outlines: StrokeList | None = None,
     plot_minutes: float = PLOT_MINUTES,
     scale: float | None = None,
+    budget: float = 1.0,
 ) -> StrokeList:
     """The strokes that draw ``image`` ((H, W, 3) uint8) with the tool of ``profile``.
 
     Brush: palette painting in the wells' colours, painted length at most
     ``PAINTING_SHARE * plot_minutes`` at the draw feed. Pen: hatching with the first pen, then
     ``outlines`` (a stroke list on the same W x H px canvas, drawn last as layer 1) if given.
-    ``scale``: mm per px when the drawing is not fitted to the canvas.
+    ``scale``: mm per px when the drawing is not fitted to the canvas. ``budget`` scales the
+    painted length (brush) or the time the hatching aims at (pen), for :func:`tool_copy`.
     """
     from engine import hardcopy  # noqa: PLC0415 (loads the kernels only when drawing)
 
@@ -64,43 +78,75 @@ def tool_drawing(
             paper=profile.paper,
             width_range_mm=profile.brush_range,
             reload_length_mm=profile.reload_length or float("inf"),
-            max_drawn_mm=PAINTING_SHARE * plot_minutes * profile.feed_draw,
+            max_drawn_mm=budget * PAINTING_SHARE * plot_minutes * profile.feed_draw,
         )
     pen = profile.pens[0]
-    hatch = hardcopy.hatch_strokes(image, scale, pen.width, pen.color, profile.paper)
+    pace = _pen_pace(profile, budget * PACE_SHARE * plot_minutes * 60.0)
+    hatch = hardcopy.hatch_strokes(image, scale, pen.width, pen.color, profile.paper, pace=pace)
     if outlines is None:
         return hatch
     return merge_layers(hatch, outlines)
 
 
-def document_drawing(
+def tool_copy(
+    image: np.ndarray,
+    profile: Profile,
+    outlines: StrokeList | None = None,
+    plot_minutes: float = PLOT_MINUTES,
+    scale: float | None = None,
+    notice: Callable[[str], None] | None = None,
+    **plan_options,
+) -> HardCopy:
+    """:func:`tool_drawing` planned as :func:`hard_copy`; when the estimate is over
+    ``plot_minutes``, drawn once more on a budget cut by the overshoot (so at most two plans)."""
+    sl = tool_drawing(image, profile, outlines, plot_minutes, scale)
+    copy = hard_copy(sl, profile, notice=notice, scale=scale, **plan_options)
+    limit = plot_minutes * 60.0
+    if copy.seconds > limit:
+        budget = 0.97 * limit / copy.seconds
+        if profile.kind == "brush":  # the budget bounds the length painted, not asked for
+            painted = copy.plan.stats["drawn_mm"]
+            budget *= painted / (PAINTING_SHARE * plot_minutes * profile.feed_draw)
+        if notice is not None:
+            notice(f"estimated {copy.seconds / 60:.0f} min: drawing again for {plot_minutes:g}")
+        sl = tool_drawing(image, profile, outlines, plot_minutes, scale, budget)
+        copy = hard_copy(sl, profile, notice=notice, scale=scale, **plan_options)
+    return copy
+
+
+def document_outlines(base, state, profile: Profile, scale: float | None = None):
+    """A document's visible edges as strokes of the profile's first pen; None for a brush."""
+    if profile.kind != "pen":
+        return None
+    from engine.hardcopy import outline_strokes  # noqa: PLC0415
+
+    h, w = base.image.shape[:2]
+    pen = profile.pens[0]
+    return outline_strokes(base, state, mm_per_px(w, h, profile, scale), pen.width, pen.color)
+
+
+def document_copy(
     base,
     state,
     profile: Profile,
     drawing: str = "tool",
     plot_minutes: float = PLOT_MINUTES,
     scale: float | None = None,
-) -> StrokeList:
-    """The strokes that plot a document (its engine ``Base`` and ``State``): drawn for the tool
-    from its image, with its contour graph's visible edges as a pen's outlines
-    (``drawing="tool"``), or its on-screen painting (``drawing="painting"``)."""
+    notice: Callable[[str], None] | None = None,
+    **plan_options,
+) -> HardCopy:
+    """The hard copy of a document (its engine ``Base`` and ``State``): drawn for the tool from
+    its image, with its contour graph's visible edges as a pen's outlines (``drawing="tool"``,
+    :func:`tool_copy`), or its on-screen painting (``drawing="painting"``)."""
     if drawing == "painting":
         from engine.document import stroke_list  # noqa: PLC0415
 
-        return stroke_list(base, state)
+        sl = stroke_list(base, state)
+        return hard_copy(sl, profile, notice=notice, scale=scale, **plan_options)
     if drawing != "tool":
         raise InputError(f"drawing must be tool or painting, got {drawing!r}")
-    image = base.image
-    outlines = None
-    if profile.kind == "pen":
-        from engine.hardcopy import outline_strokes  # noqa: PLC0415
-
-        h, w = image.shape[:2]
-        pen = profile.pens[0]
-        outlines = outline_strokes(
-            base, state, mm_per_px(w, h, profile, scale), pen.width, pen.color
-        )
-    return tool_drawing(image, profile, outlines, plot_minutes, scale)
+    outlines = document_outlines(base, state, profile, scale)
+    return tool_copy(base.image, profile, outlines, plot_minutes, scale, notice, **plan_options)
 
 
 _DOCUMENT_COPIES: OrderedDict = OrderedDict()
@@ -108,7 +154,7 @@ _KEEP = 4
 
 
 def document_hard_copy(base, state, profile: Profile, drawing: str = "tool") -> HardCopy:
-    """:func:`hard_copy` of :func:`document_drawing`, the last few kept by document content
+    """:func:`document_copy` with its defaults, the last few kept by document content
     (base id, state hash), profile and drawing, so a preview and its figures cost one plan."""
     from engine.document import state_hash  # noqa: PLC0415
 
@@ -116,7 +162,7 @@ def document_hard_copy(base, state, profile: Profile, drawing: str = "tool") -> 
     if key in _DOCUMENT_COPIES:
         _DOCUMENT_COPIES.move_to_end(key)
         return _DOCUMENT_COPIES[key]
-    copy = hard_copy(document_drawing(base, state, profile, drawing), profile)
+    copy = document_copy(base, state, profile, drawing)
     _DOCUMENT_COPIES[key] = copy
     while len(_DOCUMENT_COPIES) > _KEEP:
         _DOCUMENT_COPIES.popitem(last=False)

@@ -160,3 +160,15 @@ def test_a_document_plots_as_hatching_plus_its_outlines(tmp_path):
     assert outline_px == pytest.approx(2 * np.pi * 35, rel=0.1)  # the disk's edge, once
     ring, centre = _ring_and_centre(copy.preview(), 120, 35)
     assert ring > 0.8 and 0.3 < centre < 0.95  # the edge drawn; the dark disk hatched
+
+
+def test_a_brush_copy_over_its_plot_time_is_drawn_again_within_it():
+    from devices.hardcopy import tool_copy
+
+    prof = load_profile("brush-z")
+    img = resize_to_max_side(skimage.data.coffee(), 96)
+    said = []
+    copy = tool_copy(img, prof, plot_minutes=30, notice=said.append)
+    assert any("drawing again for 30" in s for s in said)  # the first plan was over
+    assert copy.seconds <= 30 * 60
+    assert {s.color for s in copy.strokes.strokes} <= {w.color for w in prof.wells}

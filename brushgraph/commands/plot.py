@@ -132,17 +132,20 @@ def _hardcopy_api(name: str):
         raise UserError(f"{name} is not available in this installation: {exc}") from None
 
 
-def _input_strokes(args, profile: Profile):
-    """The stroke list to plot: a stroke list file as it is; an SVG from ``vectorize`` as pen
+def _input_copy(args, profile: Profile, **plan_options):
+    """The hard copy to plot: a stroke list file as it is; an SVG from ``vectorize`` as pen
     outlines; an image or a document drawn for the tool (``--drawing tool``) or as its
     on-screen painting (``--drawing painting``)."""
-    from devices.hardcopy import document_drawing, mm_per_px, tool_drawing  # noqa: PLC0415
+    from devices.hardcopy import document_copy, hard_copy, mm_per_px, tool_copy  # noqa: PLC0415
     from devices.strokes import load_strokes, parse_strokes  # noqa: PLC0415
 
     src = Path(args.input)
     suffix = src.suffix.lower()
+    options = dict(notice=_say, scale=args.scale, **plan_options)
     if suffix == ".json":
-        return load_strokes(src)
+        strokes = load_strokes(src)
+        _say(f"planning {len(strokes.strokes)} strokes for {profile.name}")
+        return hard_copy(strokes, profile, **options)
     pen = profile.pens[0] if profile.kind == "pen" else None
     if suffix == ".svg":
         if pen is None:
@@ -154,9 +157,10 @@ def _input_strokes(args, profile: Profile):
         w, h = _svg_size(text, src.name)
         outline = _hardcopy_api("outline_strokes_from_svg")
         try:
-            return outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.color)
+            strokes = outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.color)
         except ImportError as exc:
             raise UserError(f"reading an SVG needs a package not installed: {exc}") from None
+        return hard_copy(strokes, profile, **options)
     if suffix in IMAGE_SUFFIXES or src.is_file():
         from engine.image import load_image  # noqa: PLC0415
 
@@ -165,18 +169,18 @@ def _input_strokes(args, profile: Profile):
             from engine.painting import PaintConfig, paint  # noqa: PLC0415
 
             _say(f"painting {src.name} for the screen")
-            return parse_strokes(paint(image, PaintConfig()).to_json())
+            strokes = parse_strokes(paint(image, PaintConfig()).to_json())
+            return hard_copy(strokes, profile, **options)
         _say(f"drawing {src.name} for the {profile.kind} of {profile.name}")
-        return tool_drawing(image, profile, plot_minutes=args.plot_minutes, scale=args.scale)
+        return tool_copy(image, profile, None, args.plot_minutes, **options)
     rep = _replay(args)
     _say(f"drawing document {args.input} for the {profile.kind} of {profile.name}")
     try:
-        sl = document_drawing(
-            rep.base, rep.state, profile, args.drawing, args.plot_minutes, args.scale
+        return document_copy(
+            rep.base, rep.state, profile, args.drawing, args.plot_minutes, **options
         )
     except ImportError as exc:
         raise UserError(f"drawing a document for a pen needs the outlines: {exc}") from None
-    return parse_strokes(sl.to_json())
 
 
 def _write_preview(copy, path: str) -> None:
@@ -191,7 +195,6 @@ def _write_preview(copy, path: str) -> None:
 
 def cmd_plot(args) -> int:
     # planning and streaming imported here: ``profiles`` and ``simulate`` need neither
-    from devices.hardcopy import hard_copy
     from devices.streamer import gcode_sha256
 
     if args.resume and args.dry_run:
@@ -199,16 +202,7 @@ def cmd_plot(args) -> int:
     profile = _profile(args.profile)
     src = Path(args.input)
     try:
-        strokes = _input_strokes(args, profile)
-        _say(f"planning {len(strokes.strokes)} strokes for {profile.name}")
-        copy = hard_copy(
-            strokes,
-            profile,
-            notice=_say,
-            scale=args.scale,
-            offset=_offset(args.offset),
-            time_budget=args.time_budget,
-        )
+        copy = _input_copy(args, profile, offset=_offset(args.offset), time_budget=args.time_budget)
     except BrushgraphError as exc:
         raise UserError(str(exc)) from None
     plan, program, est = copy.plan, copy.program, copy.seconds
