@@ -105,3 +105,33 @@ def link_runs(row, a, b, reach, pitch):  # pragma: no cover - compiled
             flip[i] = best_flip
         exit_at[i] = a[i] if flip[i] else b[i]
     return prev, flip
+
+
+@njit(cache=True)
+def chain_order(prev):  # pragma: no cover - compiled
+    """The runs path by path: order (N,) int64, each path's runs from its first (prev -1) on,
+    paths in the order of their first runs; starts (P + 1,) int64 offsets into ``order``."""
+    n = prev.shape[0]
+    nxt = np.full(n, -1, np.int64)
+    heads = 0
+    for i in range(n):
+        if prev[i] >= 0:
+            nxt[prev[i]] = i
+        else:
+            heads += 1
+    order = np.empty(n, np.int64)
+    starts = np.empty(heads + 1, np.int64)
+    k = 0
+    p = 0
+    for i in range(n):
+        if prev[i] >= 0:
+            continue
+        starts[p] = k
+        p += 1
+        j = i
+        while j >= 0:
+            order[k] = j
+            k += 1
+            j = nxt[j]
+    starts[p] = k
+    return order, starts

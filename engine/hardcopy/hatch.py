@@ -24,11 +24,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
 from engine.errors import InputError
-from engine.hardcopy._hatch_kernels import diffuse_rows, link_runs
+from engine.hardcopy._hatch_kernels import chain_order, diffuse_rows, link_runs
 from engine.painting.strokes import Stroke, StrokeList
 
 # Rec. 709 luma weights, those of skimage.color.rgb2gray
@@ -103,12 +104,25 @@ def _check(image: np.ndarray, mm_per_px: float, pen_width_mm: float) -> None:
             raise InputError(f"{name} must be a positive number, got {v!r}")
 
 
-def _level_runs(
-    frac: np.ndarray, angle: float, pitch: float, cell: float, w: float, forward_edge: float
-):
-    """One level's pen-down runs: row (N,), a, b (N,) along-line ends in px, dark (N,) bool
-    (the run's cells want at least LINK_DARK_FROM on average), and the
-    line frame (u (2,) along the rows, n (2,) across them, t (R,) each row's offset on n)."""
+@dataclass(frozen=True)
+class _Grid:
+    """One level's cells: f (R, S) the wanted cell fractions, inside (R, S) bool, edge (R, S)
+    how near f is to either end of its range (0..1), total (R, S + 1) f summed along each row;
+    s_lo the along-line position of the cells' start, px; u (2,) along the rows, n (2,) across
+    them, t (R,) each row's offset on n, px."""
+
+    f: np.ndarray
+    inside: np.ndarray
+    edge: np.ndarray
+    total: np.ndarray
+    s_lo: float
+    u: np.ndarray
+    n: np.ndarray
+    t: np.ndarray
+
+
+def _level_grid(frac: np.ndarray, angle: float, pitch: float, cell: float) -> _Grid:
+    """Sample a level's wanted fractions (H, W) at the cells of its rows at ``angle``."""
     h, wd = frac.shape
     th = math.radians(angle)
     u = np.array([math.cos(th), math.sin(th)])
@@ -123,44 +137,45 @@ def _level_runs(
     x = s[None, :] * u[0] + t[:, None] * n[0]
     y = s[None, :] * u[1] + t[:, None] * n[1]
     inside = (x >= 0) & (x <= wd) & (y >= 0) & (y <= h)
-    f = ndimage.map_coordinates(frac, [y - 0.5, x - 0.5], order=1, mode="nearest")
-    f = np.where(inside, f, 0.0)
+    mx, my = (x - 0.5).astype(np.float32), (y - 0.5).astype(np.float32)
+    f = cv2.remap(frac.astype(np.float32), mx, my, cv2.INTER_LINEAR, None, cv2.BORDER_REPLICATE)
+    f = np.where(inside, f.astype(np.float64), 0.0)
+    edge = np.clip(1.0 - np.minimum(f, 1.0 - f) / EDGE_BELOW, 0.0, 1.0)
+    total = np.pad(np.cumsum(f, axis=1), ((0, 0), (1, 0)))
+    return _Grid(f, inside, edge, total, float(s_lo), u, n, t)
+
+
+def _level_runs(grid: _Grid, cell: float, w: float, forward_edge: float):
+    """One level's pen-down runs: row (N,), a, b (N,) along-line ends in px, and dark (N,)
+    bool (the run's cells want at least LINK_DARK_FROM on average)."""
+    f = grid.f
     min_on = max(int(math.ceil(MIN_RUN_FACTOR * w / cell - 1e-9)), int(math.ceil(w / cell)) + 1)
-    light = np.clip(1.0 - np.minimum(f, 1.0 - f) / EDGE_BELOW, 0.0, 1.0)
-    forward = FORWARD + (forward_edge - FORWARD) * light
-    on = diffuse_rows(f, inside, forward, HYSTERESIS, DOWN_WEIGHTS, min_on, MIN_GAP_CELLS)
+    forward = FORWARD + (forward_edge - FORWARD) * grid.edge
+    on = diffuse_rows(f, grid.inside, forward, HYSTERESIS, DOWN_WEIGHTS, min_on, MIN_GAP_CELLS)
     edges = np.diff(np.pad(on, ((0, 0), (1, 1))).astype(np.int8), axis=1)
     r0, j0 = np.nonzero(edges == 1)
     _, j1 = np.nonzero(edges == -1)
     shrink = 0.5 * w - 0.5 * CAP_LOSS * w
-    a = s_lo + j0 * cell + shrink
-    b = np.maximum(s_lo + j1 * cell - shrink, a)
-    total = np.pad(np.cumsum(f, axis=1), ((0, 0), (1, 0)))
+    a = grid.s_lo + j0 * cell + shrink
+    b = np.maximum(grid.s_lo + j1 * cell - shrink, a)
+    total = grid.total
     dark = (total[r0, j1] - total[r0, j0]) / np.maximum(j1 - j0, 1) >= LINK_DARK_FROM
-    return r0.astype(np.int64), a, b, dark, (u, n, t)
+    return r0.astype(np.int64), a, b, dark
 
 
-def _paths(row, a, b, frame, prev, flip) -> list[np.ndarray]:
+def _paths(row, a, b, grid: _Grid, prev, flip, size) -> list[np.ndarray]:
     """Chain runs linked by ``prev`` / ``flip`` (:func:`link_runs`) into (M, 2) polylines in
-    image px."""
-    u, n, t = frame
-    nxt = np.full(len(row), -1, np.int64)
-    linked = prev >= 0
-    nxt[prev[linked]] = np.nonzero(linked)[0]
-    out = []
-    for head in np.nonzero(~linked)[0].tolist():
-        chain = []
-        i = head
-        while i >= 0:
-            chain.append(i)
-            i = int(nxt[i])
-        idx = np.asarray(chain)
-        first = np.where(flip[idx], b[idx], a[idx])
-        last = np.where(flip[idx], a[idx], b[idx])
-        s = np.column_stack([first, last]).reshape(-1)
-        tt = np.repeat(t[row[idx]], 2)
-        out.append(s[:, None] * u[None, :] + tt[:, None] * n[None, :])
-    return out
+    image px, rounded to the stroke list's precision and kept on the ``size`` (W, H) canvas."""
+    if len(row) == 0:
+        return []
+    order, starts = chain_order(prev)
+    first = np.where(flip[order], b[order], a[order])
+    last = np.where(flip[order], a[order], b[order])
+    s = np.column_stack([first, last]).reshape(-1)
+    t = np.repeat(grid.t[row[order]], 2)
+    xy = s[:, None] * grid.u[None, :] + t[:, None] * grid.n[None, :]
+    xy = np.clip(np.round(xy, 3), [0.0, 0.0], [float(size[0]), float(size[1])]) + 0.0
+    return np.split(xy, 2 * starts[1:-1])
 
 
 @dataclass(frozen=True)
@@ -178,7 +193,7 @@ class PlotPace:
         return drawn_mm / self.mm_per_s + paths * self.s_per_path + runs * self.s_per_run
 
 
-def _plan(fracs, angles, pitch: float, cell: float, w: float, mm_per_px: float, pace):
+def _plan(grids: list[_Grid], pitch: float, cell: float, w: float, mm_per_px: float, pace):
     """Each level's runs and links: the most even tone (most error along light and dark lines,
     shortest light links) whose plot fits ``pace``, else the quickest tried."""
     tries = [(fe, LINK_LIGHT_FACTORS[0]) for fe in FORWARD_EDGES]
@@ -188,16 +203,13 @@ def _plan(fracs, angles, pitch: float, cell: float, w: float, mm_per_px: float, 
     levels, edge, runs, drawn_mm = [], None, 0, 0.0
     for fe, factor in tries:
         if fe != edge:
-            levels = [
-                _level_runs(frac, float(angle), pitch, cell, w, fe)
-                for angle, frac in zip(angles, fracs, strict=True)
-            ]
+            levels = [_level_runs(g, cell, w, fe) for g in grids]
             edge = fe
             runs = sum(len(lv[0]) for lv in levels)
             drawn_mm = sum(float((lv[2] - lv[1]).sum()) + len(lv[1]) * w for lv in levels)
             drawn_mm *= mm_per_px
         links = []
-        for row, a, b, dark, _ in levels:
+        for row, a, b, dark in levels:
             reach = np.where(dark, LINK_FACTOR, factor) * w
             links.append(link_runs(row, a, b, reach, pitch) if len(row) else (row, row > 0))
         paths = sum(int((prev < 0).sum()) for prev, _ in links)
@@ -254,10 +266,14 @@ def hatch_strokes(
         cover = ndimage.gaussian_filter(cover, 0.35 * pitch, mode="nearest")
     fracs = level_fractions(cover, np.full(len(angles), pen_width_mm / pitch_mm))
     color = tuple(int(c) for c in pen_color)
-    levels, links = _plan(fracs, angles, pitch, cell, w, mm_per_px, pace)
+    grids = [
+        _level_grid(frac, float(g), pitch, cell) for g, frac in zip(angles, fracs, strict=True)
+    ]
+    levels, links = _plan(grids, pitch, cell, w, mm_per_px, pace)
     strokes = []
-    for k, ((row, a, b, _, frame), (prev, flip)) in enumerate(zip(levels, links, strict=True)):
-        for xy in _paths(row, a, b, frame, prev, flip):
-            xy = np.clip(np.round(xy, 3), [0.0, 0.0], [float(wd), float(h)]) + 0.0
+    for k, ((row, a, b, _), grid, (prev, flip)) in enumerate(
+        zip(levels, grids, links, strict=True)
+    ):
+        for xy in _paths(row, a, b, grid, prev, flip, (wd, h)):
             strokes.append(Stroke.trusted(xy, np.full(len(xy), round(w, 3)), color, 0, k))
     return StrokeList(wd, h, tuple(int(c) for c in paper), tuple(strokes))
