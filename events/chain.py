@@ -14,6 +14,8 @@ a rewrite that recomputed the chain.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Mapping
+from typing import Any
 
 from events.schema import canonical_json
 
@@ -21,33 +23,24 @@ from events.schema import canonical_json
 GENESIS = ""
 
 
-def chain_hash(
-    prev: str,
-    *,
-    doc_id: str,
-    seq: int,
-    event_id: str,
-    type: str,  # noqa: A002 (the envelope's own field name)
-    schema_version: int,
-    payload_json: str,
-    author: str,
-    created_at: str,
-    state_hash: str,
-) -> str:
-    """The chain hash of one event (64 hex digits); ``payload_json`` is
-    ``events.schema.canonical_json(payload)``, the text the store keeps."""
-    envelope = canonical_json(
-        {
-            "author": author,
-            "created_at": created_at,
-            "doc_id": doc_id,
-            "event_id": event_id,
-            "schema_version": schema_version,
-            "seq": seq,
-            "state_hash": state_hash,
-            "type": type,
-        }
-    )
+#: The stored fields the envelope holds (every one but the payload and the chain hash).
+ENVELOPE_FIELDS = (
+    "author",
+    "created_at",
+    "doc_id",
+    "event_id",
+    "schema_version",
+    "seq",
+    "state_hash",
+    "type",
+)
+
+
+def chain_hash(prev: str, fields: Mapping[str, Any], payload_json: str) -> str:
+    """The chain hash of one event (64 hex digits) after ``prev``: ``fields`` holds (at least)
+    :data:`ENVELOPE_FIELDS`; ``payload_json`` is ``events.schema.canonical_json(payload)``, the
+    text the store keeps."""
+    envelope = canonical_json({k: fields[k] for k in ENVELOPE_FIELDS})
     text = f"{prev}\n{envelope}\n{payload_json}"
     return hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()
 
@@ -56,16 +49,5 @@ def chain_of_rows(prev: str, rows: list[dict]) -> str:
     """Fill ``chain_hash`` into event rows (the store's column dicts, ``payload`` as canonical
     JSON text, consecutive seqs) following ``prev``; returns the last one's."""
     for row in rows:
-        prev = row["chain_hash"] = chain_hash(
-            prev,
-            doc_id=row["doc_id"],
-            seq=row["seq"],
-            event_id=row["event_id"],
-            type=row["type"],
-            schema_version=row["schema_version"],
-            payload_json=row["payload"],
-            author=row["author"],
-            created_at=row["created_at"],
-            state_hash=row["state_hash"],
-        )
+        prev = row["chain_hash"] = chain_hash(prev, row, row["payload"])
     return prev

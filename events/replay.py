@@ -37,7 +37,7 @@ from engine.document import (
 )
 from engine.errors import BrushgraphError, InputError
 from events.bundle import bundle_from_bytes
-from events.chain import GENESIS, chain_hash
+from events.chain import ENVELOPE_FIELDS, GENESIS, chain_hash
 from events.schema import ValidEvent, canonical_json, upcast, validate_event
 from events.store import (
     CreatedDocument,
@@ -92,18 +92,8 @@ class ChainMismatch(HashMismatch):
 def check_chain(ev: StoredEvent, prev: str) -> str:
     """``ev``'s chain hash after ``prev`` (the previous event's), checked against the stored
     one (:class:`ChainMismatch`)."""
-    computed = chain_hash(
-        prev,
-        doc_id=ev.doc_id,
-        seq=ev.seq,
-        event_id=ev.event_id,
-        type=ev.type,
-        schema_version=ev.schema_version,
-        payload_json=canonical_json(ev.payload),
-        author=ev.author,
-        created_at=ev.created_at,
-        state_hash=ev.state_hash,
-    )
+    fields = {k: getattr(ev, k) for k in ENVELOPE_FIELDS}
+    computed = chain_hash(prev, fields, canonical_json(ev.payload))
     if computed != ev.chain_hash:
         raise ChainMismatch(ev.doc_id, ev.seq, ev.chain_hash, computed)
     return computed

@@ -69,18 +69,8 @@ def upgrade() -> None:
                 break
             updates = []
             for r in rows:
-                prev = chain_hash(
-                    prev,
-                    doc_id=r.doc_id,
-                    seq=r.seq,
-                    event_id=r.event_id,
-                    type=r.type,
-                    schema_version=r.schema_version,
-                    payload_json=canonical_json(json.loads(r.payload)),
-                    author=r.author,
-                    created_at=r.created_at,
-                    state_hash=r.state_hash,
-                )
+                payload = canonical_json(json.loads(r.payload))
+                prev = chain_hash(prev, r._mapping, payload)
                 updates.append({"d": doc_id, "s": r.seq, "h": prev})
             conn.execute(set_chain, updates)
             after = rows[-1].seq
