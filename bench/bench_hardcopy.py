@@ -18,7 +18,8 @@ each stroke in its nearest well / the pen), ``nearest`` (every pixel in its near
 ``dither`` (Floyd-Steinberg to the wells and the paper, PIL), ``hatched`` (PyPI ``hatched``
 0.2.0 at 0.8 mm pitch, run in its own venv, ``$HATCHED_PYTHON`` or /tmp/hatched-venv, through
 a subprocess; skipped with a note when absent), ``paper`` (blank paper). Columns: drawn length
-and pen-up travel (m), estimated plot time (min), planning time (s: drawing + plan + G-code).
+and pen-up travel (m), estimated plot time (min), planning time (s: drawing + plan + G-code,
+wall clock and CPU of this process; on a loaded machine the CPU time is the fairer one).
 """
 
 from __future__ import annotations
@@ -165,7 +166,23 @@ def hatched_strokes(img: np.ndarray, mm_per_px: float, pen_width_px: float) -> S
     return StrokeList(w, h, (255, 255, 255), tuple(strokes))
 
 
-def run_image(name: str, img: np.ndarray, profile, references: bool) -> list[dict]:
+def accepted(copy) -> str:
+    """ "ok" when the simulated GRBL board runs the whole program without an error, else why."""
+    from bench.bench_devices import cosimulate  # noqa: PLC0415
+    from brushgraph.commands.plot import simulator_for  # noqa: PLC0415
+    from devices.run import PlotRun  # noqa: PLC0415
+
+    sim = simulator_for(copy.plan.profile)
+    run = PlotRun(copy.plan, copy.program)
+    cosimulate(run, sim)
+    if run.result.status != "finished" or sim.errors or sim.dropped_bytes:
+        return f"{run.result.status}: {sim.errors[:3]}"
+    return "ok"
+
+
+def run_image(
+    name: str, img: np.ndarray, profile, references: bool, simulate: bool = False
+) -> list[dict]:
     brush = profile.kind == "brush"
     lum = not brush
     h, w = img.shape[:2]
@@ -176,21 +193,26 @@ def run_image(name: str, img: np.ndarray, profile, references: bool) -> list[dic
     target = seen(photo, lum)
     rows = []
 
-    def add(method: str, figures: dict | None, picture: np.ndarray | None = None):
+    def add(method: str, plotted_fig: dict | None, picture: np.ndarray | None = None):
         row = {"image": name, "profile": profile.name, "method": method}
-        if figures is not None:
-            row["ssim"], row["psnr"] = score(figures["preview"], target, lum)
-            row["plain_ssim"], row["plain_psnr"] = score(figures["plain"], target, lum)
-            for key in ("drawn_m", "travel_m", "reloads", "minutes", "plan_s"):
-                row[key] = figures[key]
+        if plotted_fig is not None:
+            row["ssim"], row["psnr"] = score(plotted_fig["preview"], target, lum)
+            row["plain_ssim"], row["plain_psnr"] = score(plotted_fig["plain"], target, lum)
+            for key in ("drawn_m", "travel_m", "reloads", "minutes", "plan_s", "plan_cpu_s"):
+                if key in plotted_fig:
+                    row[key] = plotted_fig[key]
         else:
             row["ssim"], row["psnr"] = score(picture, target, lum)
         rows.append(row)
         return row
 
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     copy = tool_copy(img, profile)
-    add("palette" if brush else "hatch", figures(copy, time.perf_counter() - t))
+    fig = figures(copy, time.perf_counter() - t)
+    fig["plan_cpu_s"] = time.process_time() - cpu
+    row = add("palette" if brush else "hatch", fig)
+    if simulate:
+        row["grbl"] = accepted(copy)
     if not references:
         return rows
     from engine.painting import PaintConfig, paint  # noqa: PLC0415
@@ -224,6 +246,8 @@ COLUMNS = [
     ("reloads", "{}"),
     ("minutes", "{:.1f}"),
     ("plan_s", "{:.1f}"),
+    ("plan_cpu_s", "{:.1f}"),
+    ("grbl", "{}"),
 ]
 
 
@@ -251,7 +275,8 @@ def summary(rows: list[dict]) -> str:
             f"{prof} {method}: {len(ok)}/{len(mine)} images meet SSIM >= {ssim_t}, PSNR >= "
             f"{psnr_t} dB, <= 60 min; median SSIM {np.median([r['ssim'] for r in mine]):.3f}, "
             f"PSNR {np.median([r['psnr'] for r in mine]):.1f} dB, worst {worst['image']} "
-            f"{worst['ssim']:.3f}; plan <= {max(r['plan_s'] for r in mine):.1f} s, "
+            f"{worst['ssim']:.3f}; plan <= {max(r['plan_s'] for r in mine):.1f} s wall, "
+            f"<= {max(r.get('plan_cpu_s', 0) for r in mine):.1f} s CPU, "
             f"<= {max(r['minutes'] for r in mine):.0f} min"
         )
         if prof == "pen-z":
@@ -280,6 +305,11 @@ def main() -> int:
     ap.add_argument("--profiles", default="brush-z,pen-z", help="comma-separated profile names")
     ap.add_argument("--no-references", action="store_true", help="only the drawing for the tool")
     ap.add_argument("--json", help="also write the rows here")
+    ap.add_argument(
+        "--simulate",
+        action="store_true",
+        help="also stream each tool drawing's G-code to the simulated GRBL board (slow)",
+    )
     args = ap.parse_args()
     imgs = images(args.images.split(",") if args.images else None)
     profiles = [load_profile(p) for p in args.profiles.split(",")]
@@ -287,7 +317,7 @@ def main() -> int:
     for name, img in imgs.items():
         for prof in profiles:
             t = time.perf_counter()
-            new = run_image(name, img, prof, not args.no_references)
+            new = run_image(name, img, prof, not args.no_references, args.simulate)
             rows += new
             print(
                 f"{name} {prof.name}: {new[0]['method']} SSIM {new[0]['ssim']:.3f} PSNR "
