@@ -115,3 +115,27 @@ def test_bad_pen_is_named(drawing):
         outline_strokes(base, state, 0.5, 0.0)
     with pytest.raises(InputError, match="mm_per_px"):
         outline_strokes_from_svg("<svg/>", float("nan"), 0.5)
+
+
+def test_own_svg_reader_agrees_with_svgelements(drawing, monkeypatch):
+    import engine.hardcopy.outlines as outlines
+
+    base, state, _ = drawing
+    svg = render_svg(base, state)
+    fast = outlines._svg_segments(svg)
+    assert outlines._own_segments(svg) is not None  # brushgraph's own SVG takes the fast path
+    monkeypatch.setattr(outlines, "_own_segments", lambda text: None)
+    general = outlines._svg_segments(svg)
+    assert fast[1] == general[1]
+    assert np.allclose(fast[0], general[0], atol=1e-9)
+
+
+def test_any_svg_with_transforms_is_read():
+    svg = (
+        '<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20">'
+        '<g transform="translate(10,0)"><path d="m5 5 h10 v10 h-10 z"/></g></svg>'
+    )
+    strokes = outline_strokes_from_svg(svg, 1.0, 0.5)
+    p = points(strokes)
+    assert len(strokes) == 1 and abs(length(strokes) - 40) < 1e-6
+    assert np.allclose(p.min(axis=0), [15, 5]) and np.allclose(p.max(axis=0), [25, 15])

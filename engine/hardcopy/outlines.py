@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 
 import numpy as np
 
@@ -85,9 +86,71 @@ def outline_strokes(
     return _stroke_list(ctrl, (w, h), mm_per_px, pen_width_mm, pen_color)
 
 
+_ROOT = re.compile(r"<svg\b[^>]*>", re.S)
+_ATTR = re.compile(r'\b(width|height|viewBox)="([^"]*)"')
+_PATH_D = re.compile(r'<path\b[^>]*?\bd="([^"]*)"')
+_OWN_D = re.compile(r"[MLCZ0-9 .\-]*")
+_TOKEN = re.compile(r"[MLCZ]|-?\d+(?:\.\d+)?")
+_ARITY = {"M": 2, "L": 2, "C": 6, "Z": 0}
+
+
+def _own_segments(svg_text: str):
+    """:func:`_svg_segments` for the SVGs brushgraph writes (:func:`engine.svg.to_svg`: a
+    viewBox of integer units 1/UNITS_PER_PX px, no transforms, absolute M, L, C and Z only),
+    read directly, ten times faster than a general parser; None for any other SVG."""
+    root = _ROOT.search(svg_text)
+    if root is None or "transform" in svg_text:
+        return None
+    attrs = dict(_ATTR.findall(root.group(0)))
+    try:
+        w, h = float(attrs["width"]), float(attrs["height"])
+        box = [float(v) for v in attrs["viewBox"].split()]
+    except (KeyError, ValueError):
+        return None
+    if len(box) != 4 or box[:2] != [0.0, 0.0] or w <= 0 or h <= 0:
+        return None
+    unit = box[2] / w
+    if unit <= 0 or abs(box[3] / h - unit) > 1e-9 * unit:
+        return None
+    ds = _PATH_D.findall(svg_text)
+    if not all(_OWN_D.fullmatch(d) for d in ds):
+        return None
+    out = []
+    for d in ds:
+        tokens = _TOKEN.findall(d)
+        cmd, i, start, here = "M", 0, None, None
+        while i < len(tokens):
+            if tokens[i] in _ARITY:
+                cmd = tokens[i]
+                i += 1
+            if cmd == "Z":
+                if here is not None and start is not None and here != start:
+                    out.append([here, here, start, start])
+                here = start
+                continue
+            v = [float(x) for x in tokens[i : i + _ARITY[cmd]]]
+            if len(v) < _ARITY[cmd]:
+                return None
+            i += _ARITY[cmd]
+            pts = [complex(v[k], v[k + 1]) / unit for k in range(0, len(v), 2)]
+            if cmd == "M":
+                start = here = pts[0]
+                cmd = "L"  # coordinates after a moveto are linetos
+            elif here is not None:
+                c = [here, here, pts[0], pts[0]] if cmd == "L" else [here, *pts]
+                if c[0] != c[3] or c[1] != c[0] or c[2] != c[0]:
+                    out.append(c)
+                here = pts[-1]
+    z = np.array(out, np.complex128).reshape(-1, 4)
+    return np.stack([z.real, z.imag], axis=-1), (w, h)
+
+
 def _svg_segments(svg_text: str):
     """Every drawn segment of an SVG's paths as cubic control points (N, 4, 2) in px (the
     document's width/height units, transforms applied), and the canvas size."""
+    own = _own_segments(svg_text)
+    if own is not None:
+        return own
     try:
         import svgelements  # noqa: PLC0415 - only reading an SVG needs it
     except ImportError:  # pragma: no cover - a dependency
