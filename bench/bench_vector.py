@@ -2,10 +2,12 @@
 
 On skimage coffee, chelsea, astronaut and rocket and the 20 images of
 ``../shared/data/bsds500-val`` (when present), each at its own size: brushgraph's SVG at each
-λ and each preset, and vtracer's (defaults, colour), both rendered by resvg (anti-aliased, on
-white, at the photo's size) and scored against the photo: paths (filled regions for
-brushgraph; its seam layer's stroked paths beside as ``+strokes``), bytes, PSNR (dB, RGB) and
-SSIM (colour, skimage, channel axis). Then the issue's targets, per image:
+λ (drawn as the default preset draws, with gradient fills) and each preset, and vtracer's
+(defaults, colour), both rendered by resvg (anti-aliased, on white, at the photo's size) and
+scored against the photo: paths (filled regions for brushgraph; "el", every path element, its
+seam layer's stroked ones included), bytes, PSNR (dB, RGB) and
+SSIM (colour, skimage, channel axis); also at the finest λ whose cut has at most half of
+vtracer's paths (``½ vtracer``). Then the issue's targets, per image:
 
 - "slider": some λ has SSIM ≥ vtracer's with at most half of vtracer's paths;
 - "default": the default preset has PSNR ≥ vtracer's with at most a quarter of its paths.
@@ -31,7 +33,7 @@ from skimage.metrics import structural_similarity
 
 from bench.svg_raster import psnr, rasterize
 from engine.document import PrepareParams, apply_event, initial_state, prepare, render_svg
-from engine.presets import DEFAULT_PRESET, PRESETS, svg_options
+from engine.presets import DEFAULT_PRESET, PRESETS, regions_lambda, svg_options
 
 SKIMAGE = ("coffee", "chelsea", "astronaut", "rocket")
 BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
@@ -84,7 +86,7 @@ def bench_image(name: str, lambdas, presets, with_vtracer: bool) -> dict:
 
     row["lambdas"] = {}
     for lam in lambdas:
-        svg, dt = draw(lam)
+        svg, dt = draw(lam, gradients=True)
         row["lambdas"][str(lam)] = {**score(svg, photo), "svg_s": round(dt, 4)}
     row["presets"] = {}
     for p in presets:
@@ -94,6 +96,11 @@ def bench_image(name: str, lambdas, presets, with_vtracer: bool) -> dict:
         t = time.perf_counter()
         svg = run_vtracer(photo)
         row["vtracer"] = {**score(svg, photo), "svg_s": round(time.perf_counter() - t, 3)}
+        # the slider's finest λ within half of vtracer's paths
+        h = base.hierarchy
+        lam = regions_lambda(h.n_leaves, h.altitudes[h.n_leaves :], row["vtracer"]["paths"] // 2)
+        svg, dt = draw(lam, gradients=True)
+        row["lambdas"][f"{lam:.4f} (½ vtracer)"] = {**score(svg, photo), "svg_s": round(dt, 4)}
     return row
 
 

@@ -29,6 +29,7 @@ __all__ = [
     "ink_colours",
     "preset",
     "preset_table",
+    "regions_lambda",
     "svg_options",
 ]
 
@@ -115,22 +116,29 @@ def preset_table() -> list[dict]:
     ]
 
 
-def detail_lambda(n_leaves: int, merge_altitudes: np.ndarray, detail: float) -> float:
-    """The λ whose cut has about ``n_leaves ** detail`` regions (detail in [0, 1]).
+def regions_lambda(n_leaves: int, merge_altitudes: np.ndarray, regions: int) -> float:
+    """The lowest λ whose cut has at most ``regions`` regions (λ 0 when every leaf fits).
 
     ``merge_altitudes``: the λ of each merge of the hierarchy (a binary partition tree's
     non-leaf altitudes, ``Hierarchy.altitudes[n_leaves:]``); at λ the drawing has
-    ``n_leaves`` minus the merges at or below λ regions. detail 1 is λ 0 (every leaf region),
-    0 the λ of the last merge (one region).
+    ``n_leaves`` minus the merges at or below λ regions.
+    """
+    alt = np.sort(np.asarray(merge_altitudes, dtype=np.float64))
+    alt = alt[np.isfinite(alt)]
+    merges = n_leaves - max(1, int(regions))  # merges that must have happened
+    if merges <= 0 or alt.shape[0] == 0:
+        return 0.0
+    return float(min(1.0, alt[min(merges, alt.shape[0]) - 1]))
+
+
+def detail_lambda(n_leaves: int, merge_altitudes: np.ndarray, detail: float) -> float:
+    """The λ whose cut has about ``n_leaves ** detail`` regions (detail in [0, 1]).
+
+    detail 1 is λ 0 (every leaf region), 0 the λ of the last merge (one region); see
+    :func:`regions_lambda` for ``merge_altitudes``.
     """
     if isinstance(detail, bool) or not 0.0 <= float(detail) <= 1.0:
         raise InputError(f"detail must be a number in [0, 1], got {detail!r}")
-    alt = np.sort(np.asarray(merge_altitudes, dtype=np.float64))
-    alt = alt[np.isfinite(alt)]
-    if n_leaves <= 1 or alt.shape[0] == 0:
+    if n_leaves <= 1:
         return 0.0
-    target = max(1, int(round(n_leaves ** float(detail))))
-    merges = n_leaves - target  # merges that must have happened
-    if merges <= 0:
-        return 0.0
-    return float(min(1.0, alt[min(merges, alt.shape[0]) - 1]))
+    return regions_lambda(n_leaves, merge_altitudes, round(n_leaves ** float(detail)))
