@@ -7,32 +7,18 @@ import pytest
 import skimage.data
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from PIL import Image, ImageDraw
 
 from engine.errors import InputError
 from engine.hardcopy import hatch_strokes
-from engine.hardcopy.hatch import PlotPace, level_fractions, target_coverage
+from engine.hardcopy.hatch import PlotPace, ink_coverage, level_fractions, target_coverage
+from engine.painting.strokes import Stroke, StrokeList
 
 MM_PER_PX = 0.5
 PEN_MM = 0.5
 
 
-def ink(strokes, px_per_image_px: int = 8) -> np.ndarray:
-    """Covered share (H, W) of each image pixel: the strokes drawn as round-capped lines of
-    their width, supersampled ``px_per_image_px`` times."""
-    k = px_per_image_px
-    canvas = Image.new("L", (strokes.width * k, strokes.height * k), 0)
-    draw = ImageDraw.Draw(canvas)
-    for s in strokes:
-        width = max(int(round(float(s.widths[0]) * k)), 1)
-        pts = [tuple(p) for p in (s.points * k).tolist()]
-        if len(pts) > 1:
-            draw.line(pts, fill=255, width=width, joint="curve")
-        r = width / 2
-        for x, y in (pts[0], pts[-1]):
-            draw.ellipse([x - r, y - r, x + r, y + r], fill=255)
-    small = canvas.resize((strokes.width, strokes.height), Image.Resampling.BOX)
-    return np.asarray(small, np.float64) / 255.0
+def ink(strokes) -> np.ndarray:
+    return ink_coverage(strokes, supersample=8)
 
 
 def ramp(levels: np.ndarray, band: int = 40, height: int = 100) -> np.ndarray:
@@ -174,3 +160,33 @@ def test_a_time_limit_trades_even_tone_for_fewer_paths():
     drawn = sum(np.hypot(*np.diff(s.points, axis=0).T).sum() for s in tight) * MM_PER_PX
     runs = sum(len(s.points) // 2 for s in tight)
     assert drawn / 50.0 + 0.5 * len(tight) + 0.1 * runs <= 1200.0
+
+
+def test_ink_coverage_of_a_known_line():
+    line = Stroke.make(np.array([[10.0, 20.0], [90.0, 20.0]]), np.full(2, 2.0), (0, 0, 0))
+    c = ink_coverage(StrokeList(100, 40, (255, 255, 255), (line,)), supersample=8)
+    assert abs(c.sum() - (80 * 2 + np.pi)) < 1.5  # the line's area and its two round caps
+    assert np.all(c[19:21, 12:88] == 1) and c[17, 50] == 0 and c[22, 50] == 0
+
+
+def test_hatching_counts_the_ink_of_strokes_drawn_under_it():
+    grey = np.full((80, 120, 3), 128, np.uint8)
+    # lines 1 px wide every 4 px over the left half: a quarter of it inked already
+    rows = np.arange(2.0, 80.0, 4.0)
+    lines = tuple(
+        Stroke.make(np.array([[0.0, y], [60.0, y]]), np.full(2, 1.0), (0, 0, 0)) for y in rows
+    )
+    under = StrokeList(120, 80, (255, 255, 255), lines)
+    drawn = ink(under)
+    assert abs(drawn[:, :56].mean() - 0.25) < 0.02
+    alone = ink(hatch_strokes(grey, MM_PER_PX, PEN_MM))
+    over = ink(hatch_strokes(grey, MM_PER_PX, PEN_MM, under=under))
+    both = 1 - (1 - over) * (1 - drawn)
+    left, right = (slice(8, -8), slice(8, 52)), (slice(8, -8), slice(68, -8))
+    want = 1 - 128 / 255
+    # together they give the grey where the lines are, as the hatching alone does elsewhere
+    assert abs(both[left].mean() - want) < 0.04, both[left].mean()
+    assert abs(over[right].mean() - alone[right].mean()) < 0.03
+    assert over[left].mean() < alone[left].mean() - 0.1
+    with pytest.raises(InputError, match="under"):
+        hatch_strokes(grey, MM_PER_PX, PEN_MM, under=StrokeList(10, 10, (255, 255, 255), ()))

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from PIL import Image, ImageDraw
 from scipy import ndimage
 
 from engine.errors import InputError
@@ -74,6 +75,25 @@ def target_coverage(image: np.ndarray, pen_color=(0, 0, 0), paper=(255, 255, 255
             "hatching needs ink darker than its paper"
         )
     return np.clip((yp - luminance(image)) / (yp - yk), 0.0, 1.0)
+
+
+def ink_coverage(strokes: StrokeList, supersample: int = 4) -> np.ndarray:
+    """(H, W) float64 in 0..1: the share of each pixel the strokes' ink covers (round-capped
+    lines of their widths, drawn ``supersample`` times finer and averaged)."""
+    k = supersample
+    canvas = Image.new("L", (strokes.width * k, strokes.height * k), 0)
+    draw = ImageDraw.Draw(canvas)
+    for s in strokes:
+        width = max(int(round(float(s.widths.max()) * k)), 1)
+        # PIL's pixel (i, j) is centred on (j, i): ours on (j + 0.5, i + 0.5)
+        pts = [tuple(p) for p in (s.points * k - 0.5).tolist()]
+        if len(pts) > 1:
+            draw.line(pts, fill=255, width=width, joint="curve")
+        r = width / 2
+        for x, y in (pts[0], pts[-1]):
+            draw.ellipse([x - r, y - r, x + r, y + r], fill=255)
+    small = canvas.resize((strokes.width, strokes.height), Image.Resampling.BOX)
+    return np.asarray(small, np.float64) / 255.0
 
 
 def level_fractions(coverage: np.ndarray, level_cover: np.ndarray) -> list[np.ndarray]:
@@ -228,6 +248,7 @@ def hatch_strokes(
     angles: tuple[float, ...] = DEFAULT_ANGLES,
     pitch_mm: float | None = None,
     pace: PlotPace | None = None,
+    under: StrokeList | None = None,
 ) -> StrokeList:
     """Hatch an image for one pen.
 
@@ -244,6 +265,8 @@ def hatch_strokes(
     pace : the machine's rough pace and a time limit: runs of light tones, left apart where
         the limit allows (an even tone), are joined by longer links until the plot fits it
         (or the longest link is reached). None: no limit.
+    under : strokes of the same pen drawn as well (e.g. outlines, on the same W x H canvas):
+        their ink is counted, so the hatching adds only the darkness they leave to give.
 
     Returns
     -------
@@ -262,6 +285,14 @@ def hatch_strokes(
     pitch = pitch_mm / mm_per_px
     cell = CELL_FACTOR * w
     cover = target_coverage(image, pen_color, paper)
+    if under is not None:
+        if (under.width, under.height) != (wd, h):
+            raise InputError(
+                f"under is a {under.width} x {under.height} drawing, the image {wd} x {h}"
+            )
+        # what is left to cover where a share c is inked already: 1 - (1 - D) / (1 - c)
+        inked = np.minimum(ink_coverage(under), 0.999)
+        cover = np.clip(1.0 - (1.0 - cover) / (1.0 - inked), 0.0, 1.0)
     if pitch > 1.5:
         cover = ndimage.gaussian_filter(cover, 0.35 * pitch, mode="nearest")
     fracs = level_fractions(cover, np.full(len(angles), pen_width_mm / pitch_mm))
