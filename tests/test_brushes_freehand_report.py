@@ -145,3 +145,35 @@ def test_freehand_across_a_smoothed_edge_keeps_its_smoothing(scene):
     assert np.quantile(d, 0.95) < 0.75
     for k in after:  # ends meet the map's junctions exactly
         assert np.allclose(geometry[k][[0, -1]], g.edge_points(k)[[0, -1]])
+
+
+def test_faces_after_sliver_folding_equal_a_full_recomputation():
+    from engine.document import prepare
+    from engine.regions import faces
+    from tests.conftest import small
+
+    base = prepare(small("astronaut", 160))
+    st0 = initial_state(base, 0.5)
+    g0 = base.graph
+    shown = np.flatnonzero(state_faces(base, st0).visible)
+    pts = np.concatenate([g0.edge_points(k) for k in shown])
+    rng = np.random.default_rng(3)
+    tiny_before = (_region_areas(base, st0) <= 3).sum()
+    applied = 0
+    for _ in range(12):
+        a = pts[rng.integers(pts.shape[0])].astype(float)
+        b = np.clip(a + rng.normal(0, 40, 2), 0, base.shape[::-1])
+        stroke = [a.tolist(), ((a + b) / 2 + rng.normal(0, 2, 2)).tolist(), b.tolist()]
+        payload = {"points": stroke, "radius": 6, "shift": True}
+        st, _, rep = apply_event(base, st0, "split.stroke", payload)
+        if not rep["applied"]:
+            continue
+        applied += 1
+        t = st.content.topology
+        full = faces(t.graph, t.n_leaves, st.content.forced, st.content.lam)
+        kept = state_faces(base, st)
+        assert np.array_equal(kept.visible, full.visible)
+        assert np.array_equal(kept.leaf_region, full.leaf_region)
+        # no new region of 1-3 px (the image has some of its own)
+        assert (_region_areas(base, st) <= 3).sum() <= tiny_before
+    assert applied >= 3

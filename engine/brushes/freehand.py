@@ -20,7 +20,12 @@ import numpy as np
 
 from engine.brushes import bounds
 from engine.brushes.context import Context, context, remember_faces, update_faces
-from engine.brushes.freehand_fix import inherited_geometry, refuse_empty, without_slivers
+from engine.brushes.freehand_fix import (
+    SLIVER_ROUNDS,
+    inherited_geometry,
+    refuse_empty,
+    without_slivers,
+)
 from engine.brushes.strokes import Stroke, parse_stroke, resample
 from engine.brushes.topology import insert_path, remember_index
 from engine.deadline import check
@@ -263,7 +268,14 @@ def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | No
     )
     f_new = update_faces(ctx.faces, topo.graph, topo.n_leaves, forced, content.lam, touched)
     if bounded:
-        forced, f_new, thin = without_slivers(ctx, topo, ins, forced, content.lam, f_new, touched)
+        thin = 0
+        for _ in range(SLIVER_ROUNDS):  # a sliver folded into a small neighbour may be one
+            forced, f_new, k, touched = without_slivers(
+                ctx, topo, ins, forced, content.lam, f_new, touched
+            )
+            thin += k
+            if k == 0:
+                break
         empty = refuse_empty(ctx, topo, ins, f_new, thin)
         if empty:
             return content, _refuse(empty, why)

@@ -21,12 +21,32 @@ from engine.regions import FORCED_HIDDEN, Faces
 #: ``THIN_AREA`` px) nowhere thicker than two pixels (nothing left after a 3 x 3 erosion).
 SLIVER_AREA = 8
 THIN_AREA = 256
+#: Rounds of :func:`without_slivers` (each may leave a small region a sliver joined).
+SLIVER_ROUNDS = 3
 
 
-def _made_regions(ctx: Context, topo, ins, f: Faces) -> np.ndarray:
-    """Sorted ids of the regions holding a leaf this insertion cut or created."""
-    leaves = np.r_[ins.crossed, np.arange(ctx.topo.n_leaves, topo.n_leaves)].astype(np.int64)
-    return np.unique(f.leaf_region[leaves]) if leaves.shape[0] else np.zeros(0, np.int64)
+def _made_regions(ctx: Context, topo, ins, f: Faces, touched) -> np.ndarray:
+    """Sorted ids of the regions this insertion changed: those holding a leaf it cut, created
+    or touched, unless they are an old region exactly (the same leaves, none of them cut)."""
+    n_old = ctx.topo.n_leaves
+    leaves = np.r_[ins.crossed, np.arange(n_old, topo.n_leaves), touched].astype(np.int64)
+    leaves = leaves[(leaves >= 0) & (leaves < topo.n_leaves)]
+    if leaves.shape[0] == 0:
+        return np.zeros(0, np.int64)
+    out = []
+    old_sizes = np.bincount(ctx.faces.leaf_region, minlength=ctx.faces.n_regions)
+    for r in np.unique(f.leaf_region[leaves]).tolist():
+        members = np.flatnonzero(f.leaf_region == r)
+        old = ctx.faces.leaf_region[members[members < n_old]]
+        same = (
+            members.shape[0] == old.shape[0]
+            and not np.isin(members, ins.crossed).any()
+            and np.unique(old).shape[0] == 1
+            and old_sizes[old[0]] == members.shape[0]
+        )
+        if not same:
+            out.append(r)
+    return np.array(out, dtype=np.int64)
 
 
 def _is_thin(topo, f: Faces, region: int) -> bool:
@@ -38,9 +58,9 @@ def _is_thin(topo, f: Faces, region: int) -> bool:
     return not ndimage.binary_erosion(mask, np.ones((3, 3), bool), border_value=0).any()
 
 
-def slivers(ctx: Context, topo, ins, f: Faces) -> np.ndarray:
+def slivers(ctx: Context, topo, ins, f: Faces, touched) -> np.ndarray:
     """Ids of the sliver regions the insertion made (see ``SLIVER_AREA``)."""
-    made = _made_regions(ctx, topo, ins, f)
+    made = _made_regions(ctx, topo, ins, f, touched)
     if made.shape[0] == 0:
         return made
     area = np.bincount(f.leaf_region, weights=topo.leaf_count, minlength=f.n_regions)
@@ -53,21 +73,39 @@ def slivers(ctx: Context, topo, ins, f: Faces) -> np.ndarray:
 
 
 def without_slivers(ctx: Context, topo, ins, forced, lam: float, f: Faces, touched):
-    """Hide the path's edges around each sliver region; returns (forced, faces, the number
-    of slivers folded back)."""
-    thin = slivers(ctx, topo, ins, f)
-    if thin.shape[0] == 0 or ins.on_path.shape[0] == 0:
-        return forced, f, 0
+    """Fold each sliver region into one neighbour: hide the longest of the path's visible
+    edges around it, or, where none is, its weakest visible edge (ties: the lower id).
+    Returns (forced, faces, the number of slivers folded back, the leaves touched so far)."""
+    thin = slivers(ctx, topo, ins, f, touched)
+    if thin.shape[0] == 0:
+        return forced, f, 0, touched
     g = topo.graph
-    sides = g.edge_regions[ins.on_path]
+    sides = g.edge_regions
     region = np.where(sides >= 0, f.leaf_region[np.maximum(sides, 0)], -1)
-    around = np.isin(region, thin).any(axis=1) & f.visible[ins.on_path]
-    if not around.any():
-        return forced, f, 0
+    on_path = np.zeros(g.n_edges, dtype=bool)
+    on_path[ins.on_path] = True
+    editable = f.visible & ~g.is_frame & ~topo.retired
+    hide = []
+    for r in thin.tolist():
+        around = editable & (region == r).any(axis=1)
+        path_side = np.flatnonzero(around & on_path)
+        if path_side.shape[0]:  # one edge: hiding all could join the line's two sides
+            length = np.diff(g.offsets)[path_side]
+            hide.append(path_side[np.lexsort((path_side, -length))][:1])
+        elif around.any():
+            ids = np.flatnonzero(around)
+            hide.append(ids[np.lexsort((ids, g.edge_strength[ids]))][:1])
+    if not hide:
+        return forced, f, 0, touched
+    ids = np.concatenate(hide)
     forced = forced.copy()
-    forced[ins.on_path[around]] = FORCED_HIDDEN
+    forced[ids] = FORCED_HIDDEN
+    # update_faces needs the sides of every edge whose mark changed, old and new
+    old_ids = ids[ids < ctx.graph.n_edges]
+    sides = [touched, g.edge_regions[ids].reshape(-1), ctx.graph.edge_regions[old_ids].reshape(-1)]
+    touched = np.concatenate(sides).astype(np.int64)
     f = update_faces(ctx.faces, g, topo.n_leaves, forced, lam, touched)
-    return forced, f, int(thin.shape[0])
+    return forced, f, len(hide), touched
 
 
 def refuse_empty(ctx: Context, topo, ins, f: Faces, thin: int = 0) -> str | None:
