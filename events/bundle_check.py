@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from events.schema import EventValidationError, validate_event, validate_payload
+from events.chain import GENESIS, chain_hash
+from events.schema import EventValidationError, canonical_json, validate_event, validate_payload
 from events.store_errors import StoreError
 
 #: What ``Store`` writes as a time (``_now``): ISO 8601, UTC or an offset, ≤ 32 characters.
@@ -129,7 +130,22 @@ def check_events(evs: Any, doc: Mapping[str, Any]) -> list[dict[str, Any]]:
     for key in ("image_sha256", "params", "title"):
         if created[key] != doc[key]:
             raise StoreError(f"events.jsonl line 1: document.created {key} is not the document's")
+    _check_chain(out)
     return out
+
+
+def _check_chain(evs: list[dict[str, Any]]) -> None:
+    """A file's chain hashes, where it carries them (files written before the chain do not),
+    must be the ones its events hash to: else the log was altered after export."""
+    prev = GENESIS
+    for ev in evs:
+        prev = chain_hash(prev, ev, canonical_json(ev["payload"]))
+        given = ev.get("chain_hash")
+        if given is not None and given != prev:
+            raise StoreError(
+                f"events.jsonl line {ev['seq']}: chain hash {str(given)[:64]!r}, the events "
+                f"hash to {prev} (the log was altered)"
+            )
 
 
 # --- the Base --------------------------------------------------------------------------------

@@ -385,7 +385,9 @@ def import_bundle(
             "engine_version": ENGINE_VERSION,
             "data": base_to_bytes(base),
         }
-    evs = [StoredEvent(**{k: e[k] for k in StoredEvent.__slots__}) for e in bundle["events"]]
+    evs = [
+        StoredEvent(**{k: e[k] for k in StoredEvent.__slots__ if k in e}) for e in bundle["events"]
+    ]
     fold(base, evs)
     created = store.import_document(bundle)
     if snapshot_every:

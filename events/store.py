@@ -924,14 +924,7 @@ class Store:
         doc, data = bundle["document"], bundle["image"]["data"]
         sha = doc["image_sha256"]
         rows = [{**ev, "payload": canonical_json(ev["payload"])} for ev in bundle["events"]]
-        given = [row.pop("chain_hash", None) for row in rows]
-        chain_of_rows(GENESIS, rows)
-        for row, chain in zip(rows, given, strict=True):
-            if chain is not None and chain != row["chain_hash"]:
-                raise StoreError(
-                    f"events.jsonl line {row['seq']}: chain hash {str(chain)[:64]!r}, the "
-                    f"events hash to {row['chain_hash']} (the log was altered)"
-                )
+        chain_of_rows(GENESIS, rows)  # check_bundle refused a file whose chain disagrees
         edit_token, view_token = secrets.token_urlsafe(32), secrets.token_urlsafe(32)
         with self._write() as conn:
             if conn.execute(

@@ -145,16 +145,29 @@ def test_import_refuses_a_doctored_file(capsys, env, monkeypatch):
     run(capsys, "apply", d, env / "ev.jsonl")
     run(capsys, "export", d, "-o", env / "doc.zip")
     src = zipfile.ZipFile(env / "doc.zip")
-    out = io.BytesIO()
-    with zipfile.ZipFile(out, "w") as z:
-        for name in src.namelist():
-            data = src.read(name)
-            if name == "events.jsonl":
-                data = data.replace(b'"lambda":0.3', b'"lambda":0.8')
-            z.writestr(name, data)
-    (env / "bad.zip").write_bytes(out.getvalue())
+
+    def doctored(path, drop_chain: bool) -> None:
+        out = io.BytesIO()
+        with zipfile.ZipFile(out, "w") as z:
+            for name in src.namelist():
+                data = src.read(name)
+                if name == "events.jsonl":
+                    data = data.replace(b'"lambda":0.3', b'"lambda":0.8')
+                    if drop_chain:  # as a file written before the chain: the replay catches it
+                        lines = [json.loads(x) for x in data.decode().splitlines()]
+                        data = "".join(
+                            json.dumps({k: v for k, v in e.items() if k != "chain_hash"}) + "\n"
+                            for e in lines
+                        ).encode()
+                z.writestr(name, data)
+        path.write_bytes(out.getvalue())
+
+    doctored(env / "bad.zip", drop_chain=False)
+    doctored(env / "bad_unchained.zip", drop_chain=True)
     monkeypatch.setenv("BRUSHGRAPH_DB", f"sqlite:///{env / 'other.db'}")
     code, _, err = run(capsys, "import", env / "bad.zip")
+    assert code == 2 and "events.jsonl line 2: chain hash" in err and "altered" in err
+    code, _, err = run(capsys, "import", env / "bad_unchained.zip")
     assert code == 2 and "HASH MISMATCH" in err and "seq 2" in err
     code, out, _ = run(capsys, "docs", "--json")
     assert out == ""  # nothing was stored

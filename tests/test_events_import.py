@@ -111,6 +111,18 @@ def test_an_intact_bundle_imports(tmp_path, exported):
         created = import_bundle(dst, data, snapshot_every=0)
         assert created.document.doc_id == bundle["document"]["doc_id"]
         assert dst.event_count() == len(bundle["events"])
+    # a file written before the chain (no chain hashes) imports, and gets the same chain
+    unchained = _edited(data, events=lambda evs: [_without(e, "chain_hash") for e in evs])
+    with Store(f"sqlite:///{tmp_path / 'old.db'}") as dst:
+        import_bundle(dst, unchained, snapshot_every=0)
+        doc_id = bundle["document"]["doc_id"]
+        assert [e.chain_hash for e in dst.read(doc_id)] == [
+            e["chain_hash"] for e in bundle["events"]
+        ]
+
+
+def _without(d: dict, key: str) -> dict:
+    return {k: v for k, v in d.items() if k != key}
 
 
 @pytest.mark.parametrize(
@@ -147,6 +159,12 @@ def test_an_intact_bundle_imports(tmp_path, exported):
             "state_hash",
         ),
         (lambda d: _edited(d, events=lambda evs: [{"seq": 1}, *evs[1:]]), "line 1"),
+        (
+            lambda d: _edited(
+                d, events=lambda evs: [*evs[:3], {**evs[3], "author": "x"}, *evs[4:]]
+            ),
+            "line 4: chain hash",
+        ),
     ],
     ids=[
         "manifest-list",
@@ -163,6 +181,7 @@ def test_an_intact_bundle_imports(tmp_path, exported):
         "event-created-at-object",
         "state-hash-number",
         "event-missing-fields",
+        "author-rewritten",
     ],
 )
 def test_malformed_bundles_are_one_line_errors(tmp_path, capsys, exported, edit, match):
