@@ -236,9 +236,9 @@ async def main_async(args) -> int:
         passed = [
             f"--{k.replace('_', '-')}={v}"
             for k, v in vars(args).items()
-            if k not in ("attack", "url", "doc")
+            if k not in ("attack", "url", "doc", "phases")
         ]
-        for name in ATTACKS:
+        for name in args.phases.split(","):
             reset_peak(proc.pid)
             victim.take()
             t0 = time.perf_counter()
@@ -288,6 +288,7 @@ def main(argv=None) -> int:
     p.add_argument("--slow", type=int, default=30)
     p.add_argument("--slow-seconds", type=float, default=10.0)
     p.add_argument("--stroke-seconds", type=float, default=10.0)
+    p.add_argument("--phases", default=",".join(ATTACKS), help="which phases, comma-separated")
     p.add_argument("--attack", choices=ATTACKS, help=argparse.SUPPRESS)
     p.add_argument("--url", help=argparse.SUPPRESS)
     p.add_argument("--doc", help=argparse.SUPPRESS)
