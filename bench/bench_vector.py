@@ -14,6 +14,7 @@ vtracer's paths (``½ vtracer``). Then the issue's targets, per image:
 
     .venv/bin/python -m bench.bench_vector [--images coffee,rocket,101085] [--bsds N]
         [--lambdas 0,0.05,0.1,0.3,0.5] [--presets photo,poster] [--no-vtracer] [--json OUT]
+    .venv/bin/python -m bench.bench_vector --seams --images coffee,chelsea,astronaut,rocket
 
 Times: prepare and SVG export (wall, after one warm-up export) of each image.
 """
@@ -23,6 +24,7 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import re
 import time
 from pathlib import Path
 
@@ -31,9 +33,17 @@ import skimage.data
 from PIL import Image
 from skimage.metrics import structural_similarity
 
-from bench.svg_raster import psnr, rasterize
-from engine.document import PrepareParams, apply_event, initial_state, prepare, render_svg
+from bench.svg_raster import psnr, rasterize, seam_error
+from engine.document import (
+    PrepareParams,
+    apply_event,
+    initial_state,
+    prepare,
+    render_svg,
+    state_faces,
+)
 from engine.presets import DEFAULT_PRESET, PRESETS, regions_lambda, svg_options
+from engine.regions import region_colours, region_label_image
 
 SKIMAGE = ("coffee", "chelsea", "astronaut", "rocket")
 BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
@@ -104,6 +114,27 @@ def bench_image(name: str, lambdas, presets, with_vtracer: bool) -> dict:
     return row
 
 
+def seams(name: str, lam: float = 0.1) -> dict:
+    """Mean seam error (RGB levels, :func:`bench.svg_raster.seam_error`) of the flat drawing at
+    ``lam``, with the seam layer and with the bare fills, rendered anti-aliased at 1x and 3x."""
+    photo = load(name)
+    h, w = photo.shape[:2]
+    base = prepare(photo, PrepareParams(max_side=max(h, w)))
+    state, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": lam})
+    f = state_faces(base, state)
+    colours = region_colours(base.leaf_sum, base.leaf_count, f)
+    labels = region_label_image(base.hierarchy.labels, f)
+    svg = render_svg(base, state)
+    bare = re.sub(r'<g fill="none".*?</g>\n', "", svg, flags=re.S)
+    out = {"image": name, "regions": f.n_regions}
+    for zoom in (1, 3):
+        big = np.repeat(np.repeat(labels, zoom, 0), zoom, 1)
+        for key, text in (("layer", svg), ("bare", bare)):
+            got = rasterize(text, w * zoom, h * zoom, crisp=False)
+            out[f"{key} {zoom}x"] = round(seam_error(got, big, colours), 3)
+    return out
+
+
 def targets(row: dict) -> dict:
     vt = row.get("vtracer")
     if vt is None:
@@ -131,12 +162,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--presets", default=",".join(PRESETS))
     ap.add_argument("--no-vtracer", action="store_true")
     ap.add_argument("--json", metavar="OUT", help="write every figure as JSON")
+    ap.add_argument(
+        "--seams", action="store_true", help="only the seam error, with and without the layer"
+    )
     args = ap.parse_args(argv)
     if args.images:
         names = args.images.split(",")
     else:
         bsds = sorted(p.stem for p in BSDS.glob("*.jpg"))[: args.bsds] if BSDS.is_dir() else []
         names = [*SKIMAGE, *bsds]
+    if args.seams:
+        for name in names:
+            print(seams(name))
+        return 0
     lambdas = [float(v) for v in args.lambdas.split(",") if v]
     presets = [p for p in args.presets.split(",") if p]
     rows = []
