@@ -26,6 +26,7 @@ from websockets.http11 import Request, Response
 
 from engine.document import State, render_svg
 from engine.errors import BrushgraphError
+from engine.image import upright_image_bytes
 from events.hub_channel import Channel
 from events.replay import LiveDocument, ReplayError
 from events.schema import SCHEMA_JSON_PATH
@@ -219,7 +220,12 @@ class HttpRoutes:
             data, media = await asyncio.to_thread(
                 self.store.get_image, ch.live.document.image_sha256
             )
-            return response(200, data, media, Cache_Control="private, max-age=31536000, immutable")
+            # the photo as the engine drew on it, turned by its EXIF orientation: a client then
+            # lines it up with the drawing whatever its browser does with EXIF
+            data, turned = await asyncio.to_thread(upright_image_bytes, data)
+            return response(
+                200, data, turned or media, Cache_Control="private, max-age=31536000, immutable"
+            )
         if what == "/svg":
             svg = await asyncio.to_thread(render_svg, ch.base, state)
             return response(
