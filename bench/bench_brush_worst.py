@@ -3,11 +3,11 @@
 Each brush (split, merge, smooth, freehand snap and manual, split with Shift) gets adversarial
 payloads — the most points at the largest and smallest radius, zig-zags across the image as
 long as a stroke may be, strokes that run along many visible edges, dense scribbles — then
-random ones, then mutations of the slowest so far (a hill climb on engine time). Each payload
-is applied to the initial State of the 1024-px document; the figure is the engine's CPU time
-for ``apply_event`` (process CPU time, all threads, so other processes on the machine do not
-inflate it).
-Refusals (a stroke longer than the engine takes) count with the time they took. Target: every
+random ones, then mutations of the slowest so far (a hill climb on engine time); the three
+slowest are timed again, three runs each, and each keeps its least. Each payload is applied
+to the initial State of the 1024-px document; the figure is the engine's CPU time for
+``apply_event`` (process CPU time, all threads: a busy host still slows it through shared
+caches, which the least of three runs discounts). Refusals (a stroke longer than the engine takes) count with the time they took. Target: every
 brush ≤ 250 ms at its worst payload.
 
 ``--rules 8`` runs the version-8 (unbounded) rules for comparison, each payload stopped after
@@ -40,6 +40,7 @@ BRUSHES = {
     "freehand manual": ("freehand.stroke", {"mode": "manual"}),
 }
 MAX_POINTS, RADII = 4096, (0.5, 6.0, 40.0, 512.0)
+REPEATS = 3
 
 
 def zigzag(shape, n: int, length: float) -> np.ndarray:
@@ -147,7 +148,14 @@ def main(argv=None) -> None:
             pts, r, what = mutate(rng, pts, r, base.shape)
             ms, outcome = timed(base, state, kind, extra, pts, r, args.stop)
             results.append((ms, outcome, pts, r, what))
-        ms, outcome, pts, r, what = max(results, key=lambda t: t[0])
+        # the slowest few again, each the least of REPEATS runs: noise on a shared host only
+        # ever adds time, so the least is the payload's own cost
+        top = sorted(results, key=lambda t: -t[0])[:3]
+        again = []
+        for _, _, pts, r, what in top:
+            runs = [timed(base, state, kind, extra, pts, r, args.stop) for _ in range(REPEATS)]
+            again.append((min(t[0] for t in runs), runs[0][1], pts, r, what))
+        ms, outcome, pts, r, what = max(again, key=lambda t: t[0])
         length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
         med = float(np.median([t[0] for t in results]))
         print(

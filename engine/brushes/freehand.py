@@ -56,8 +56,14 @@ def _visible_corners(ctx: Context, at: np.ndarray, radius: float):
 
 
 def anchor(ctx: Context, at: np.ndarray, radius: float) -> np.ndarray | None:
-    c = _visible_corners(ctx, at, radius)
-    return c[0].astype(np.int64) if c.shape[0] else None
+    """The nearest corner of a visible crack within ``radius`` of ``at`` (ties: lower y, then
+    x), or None. Searched in growing discs: a corner found within one is the nearest of all."""
+    r = min(8.0, radius)
+    while True:
+        c = _visible_corners(ctx, at, r)
+        if c.shape[0] or r >= radius:
+            return c[0].astype(np.int64) if c.shape[0] else None
+        r = min(4 * r, radius)
 
 
 def _snap_waypoint(edge_map: np.ndarray, p: np.ndarray, radius: float) -> np.ndarray:
