@@ -172,5 +172,9 @@ def _read_events(z: zipfile.ZipFile, name: Any) -> list[Any]:
 def _event_line(n: int, line: bytes) -> Any:
     try:
         return json.loads(line)
+    except json.JSONDecodeError as err:  # its own "line 1" would contradict ours
+        raise StoreError(
+            f"events.jsonl line {n}: not JSON: {err.msg} at column {err.colno}"
+        ) from None
     except (ValueError, UnicodeDecodeError) as err:
         raise StoreError(f"events.jsonl line {n}: not JSON: {err}") from None

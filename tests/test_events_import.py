@@ -137,6 +137,11 @@ def _without(d: dict, key: str) -> dict:
         (lambda d: _edited(d, events=lambda evs: [*evs[:2], "an event", *evs[2:]]), "line 3"),
         (lambda d: _edited(d, events=lambda evs: [*evs, [1]]), "line 9"),
         (
+            lambda d: _zip({**_members(d), "events.jsonl": _members(d)["events.jsonl"] + b"{x\n"}),
+            "events.jsonl line 9: not JSON: Expecting property name enclosed in double quotes at "
+            "column 2",
+        ),
+        (
             lambda d: _edited(d, events=lambda evs: [*evs[:-1], {**evs[-1], "type": "no.such"}]),
             "no.such",
         ),
@@ -175,6 +180,7 @@ def _without(d: dict, key: str) -> dict:
         "document-string",
         "event-line-string",
         "event-line-list",
+        "event-line-not-json",
         "unknown-event-type",
         "duplicate-event-id",
         "seq-string",
