@@ -266,6 +266,8 @@ def test_apply_and_history_say_what_each_brush_did(capsys, env):
     # from an offset, the State before it is replayed first: the same reports
     code, out, _ = run(capsys, "history", d, "--after", 3)
     assert out.splitlines() == lines[3:]
+    code, out, _ = run(capsys, "history", d, "--no-reports")
+    assert [ln.split("  → ")[0] for ln in lines] == out.splitlines() and "→" not in out
 
 
 def test_version_and_help_on_every_option(capsys):

@@ -146,6 +146,11 @@ def register(subparsers) -> None:
     p.add_argument("--after", type=int, default=0, metavar="SEQ", help="start after this seq")
     p.add_argument("--limit", type=int, default=None, metavar="N", help="at most N events")
     p.add_argument("--json", action="store_true", help="one stored event as JSON a line")
+    p.add_argument(
+        "--no-reports",
+        action="store_true",
+        help="skip what each event did (saves replaying the events shown)",
+    )
     _common(p)
     p.set_defaults(func=cmd_history)
 
@@ -425,8 +430,11 @@ def cmd_history(args) -> int:
                 row = {**e.to_dict(), "chain_hash": e.chain_hash}
                 print(json.dumps(row, sort_keys=True, ensure_ascii=False))
             return 0
-        _say_if_compiling()
-        reports = _reports(store, args.doc, evs, args.cache_dir)
+        if args.no_reports:
+            reports = [None] * len(evs)
+        else:
+            _say_if_compiling()
+            reports = _reports(store, args.doc, evs, args.cache_dir)
     for e, report in zip(evs, reports, strict=True):
         when = e.created_at[:19].replace("T", " ")
         did = describe(report)
