@@ -165,6 +165,15 @@ def _outlines(buf, q, is_line, seg_offsets, chains):  # pragma: no cover - compi
     return at
 
 
+def _writer_inputs(q, is_line, seg_offsets, walked):
+    """Contiguous writer arrays and a buffer large enough for the chains ``walked``."""
+    q = np.ascontiguousarray(q, dtype=np.int64).reshape(-1, 8)
+    seg_offsets = np.ascontiguousarray(seg_offsets, dtype=np.int64)
+    walked = np.ascontiguousarray(walked, dtype=np.int64)
+    buf = np.empty(_capacity(q, seg_offsets, walked), np.uint8)
+    return buf, q, np.ascontiguousarray(is_line, dtype=np.bool_), seg_offsets, walked
+
+
 def _paint_index(paint: np.ndarray | None, colours: np.ndarray) -> np.ndarray:
     if paint is None:
         return np.full(np.shape(colours)[0], -1, dtype=np.int64)
@@ -191,14 +200,11 @@ def fill_paths(
     Each trail starts with 'M' at its first half-chain and is closed by 'Z'. ``paint`` (R,)
     int, optional: a region's gradient number k ≥ 0 fills it with ``url(#g<k>)`` instead.
     """
-    q = np.ascontiguousarray(q, dtype=np.int64).reshape(-1, 8)
-    seg_offsets = np.ascontiguousarray(seg_offsets, dtype=np.int64)
-    half_chain = np.ascontiguousarray(half_chain, dtype=np.int64)
-    buf = np.empty(_capacity(q, seg_offsets, half_chain), np.uint8)
+    buf, q, is_line, seg_offsets, half_chain = _writer_inputs(q, is_line, seg_offsets, half_chain)
     at = _fills(
         buf,
         q,
-        np.ascontiguousarray(is_line, dtype=np.bool_),
+        is_line,
         seg_offsets,
         half_chain,
         np.ascontiguousarray(half_rev, dtype=np.bool_),
@@ -214,11 +220,8 @@ def outline_paths(
     q: np.ndarray, is_line: np.ndarray, seg_offsets: np.ndarray, chains: np.ndarray
 ) -> str:
     """One ``<path d="M…"/>`` line per chain in ``chains`` (ids), walked forwards."""
-    q = np.ascontiguousarray(q, dtype=np.int64).reshape(-1, 8)
-    seg_offsets = np.ascontiguousarray(seg_offsets, dtype=np.int64)
-    chains = np.ascontiguousarray(chains, dtype=np.int64)
-    buf = np.empty(_capacity(q, seg_offsets, chains), np.uint8)
-    at = _outlines(buf, q, np.ascontiguousarray(is_line, dtype=np.bool_), seg_offsets, chains)
+    buf, q, is_line, seg_offsets, chains = _writer_inputs(q, is_line, seg_offsets, chains)
+    at = _outlines(buf, q, is_line, seg_offsets, chains)
     return buf[:at].tobytes().decode("ascii")
 
 
@@ -236,14 +239,11 @@ def stroke_paths(
     ``chains`` (K,) chain ids walked forwards, ``owner`` (K,) the region whose colour strokes
     each, equal owners adjacent; ``colours`` (R, 3) uint8; ``paint`` as :func:`fill_paths`.
     """
-    q = np.ascontiguousarray(q, dtype=np.int64).reshape(-1, 8)
-    seg_offsets = np.ascontiguousarray(seg_offsets, dtype=np.int64)
-    chains = np.ascontiguousarray(chains, dtype=np.int64)
-    buf = np.empty(_capacity(q, seg_offsets, chains), np.uint8)
+    buf, q, is_line, seg_offsets, chains = _writer_inputs(q, is_line, seg_offsets, chains)
     at = _strokes(
         buf,
         q,
-        np.ascontiguousarray(is_line, dtype=np.bool_),
+        is_line,
         seg_offsets,
         chains,
         np.ascontiguousarray(owner, dtype=np.int64),

@@ -14,7 +14,7 @@ from bench.svg_raster import psnr, rasterize
 from engine.bezier import fit_polylines
 from engine.document import apply_event, initial_state, prepare, render_svg, state_faces
 from engine.regions import region_colours, region_label_image
-from engine.svg_text import fill_paths, outline_paths
+from engine.svg_text import fill_paths, outline_paths, stroke_paths
 from tests.conftest import small
 
 
@@ -183,3 +183,44 @@ def _walk_fwd(q, is_line, seg_offsets, c):
             yield f"L{q[s, 6]} {q[s, 7]}"
         else:
             yield f"C{q[s, 2]} {q[s, 3]} {q[s, 4]} {q[s, 5]} {q[s, 6]} {q[s, 7]}"
+
+
+def _paint_text(kind, rgb, paint, region):
+    if paint is not None and paint[region] >= 0:
+        return f'{kind}="url(#g{paint[region]})"'
+    return f'{kind}="#{bytes(rgb[region]).hex()}"'
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 6), st.integers(1, 5))
+def test_compiled_stroke_and_gradient_text_is_the_plain_formatting(seed, n_chains, n_regions):
+    rng = np.random.default_rng(seed)
+    seg_offsets = np.r_[0, np.cumsum(rng.integers(1, 4, n_chains))]
+    q = rng.integers(-5_000, 10_000_000, (int(seg_offsets[-1]), 8))
+    is_line = rng.random(q.shape[0]) < 0.4
+    rgb = rng.integers(0, 256, (n_regions, 3)).astype(np.uint8)
+    paint = np.where(rng.random(n_regions) < 0.5, rng.integers(0, 40, n_regions), -1)
+    k = int(rng.integers(1, 10))
+    chains = rng.integers(0, n_chains, k)
+    owner = np.sort(rng.integers(0, n_regions, k))
+    got = stroke_paths(q, is_line, seg_offsets, chains, owner, rgb, paint)
+    want, parts = [], []
+    for i in range(k):
+        parts.append("".join(_walk_fwd(q, is_line, seg_offsets, chains[i])))
+        if i == k - 1 or owner[i + 1] != owner[i]:
+            paint_text = _paint_text("stroke", rgb, paint, owner[i])
+            want.append(f'<path d="{"".join(parts)}" {paint_text}/>\n')
+            parts = []
+    assert got == "".join(want)
+    # fills: a region with a gradient number is filled with it, the others with their colour
+    half_region = np.sort(rng.integers(0, n_regions, k))
+    trail_start = np.r_[True, half_region[1:] != half_region[:-1]]
+    half_rev = rng.random(k) < 0.5
+    walk = (q, is_line, seg_offsets, chains, half_rev, trail_start, half_region)
+    got = fill_paths(*walk, rgb, paint)
+    flat = _reference_fills(*walk, rgb)
+    for region in np.unique(half_region):
+        flat = flat.replace(
+            f'fill="#{bytes(rgb[region]).hex()}"', _paint_text("fill", rgb, paint, region), 1
+        )
+    assert got == flat
