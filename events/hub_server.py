@@ -61,6 +61,8 @@ LOCAL_ORIGINS: tuple = (re.compile(r"^https?://(localhost|127\.0\.0\.1|\[::1\])(
 
 #: Bytes of the hub's engine cache (Bases, Freehand maps, indexes, faces of its documents).
 ENGINE_CACHE_BYTES = 768 * 2**20
+#: Non-empty once the process's heap was frozen (:meth:`HubServer.settle_heap`).
+_HEAP_SETTLED: list[bool] = []
 #: Seconds between checks for stalled clients.
 STALL_CHECK_INTERVAL = 0.25
 #: Seconds between checks for idle channels to close.
@@ -147,7 +149,6 @@ class HubServer(HttpRoutes, CommitPipeline):
         self.poll_interval = poll_interval
         self.server: Server | None = None
         self._tasks: list[asyncio.Task] = []
-        self._heap_settled = False
 
     # -- lifecycle
 
@@ -193,9 +194,10 @@ class HubServer(HttpRoutes, CommitPipeline):
         every object alive to the collector's permanent generation. A full collection walks
         every tracked object; with the engine's modules that took 0.1-0.7 s with the loop
         stopped, every few long strokes (each parsed stroke is thousands of lists). Frozen
-        objects are never collected as cycles, so this is done once, not per document."""
-        if not self._heap_settled:
-            self._heap_settled = True
+        objects are never collected as cycles, so this is done once per process, not per
+        document (nor per server, when a process runs several)."""
+        if not _HEAP_SETTLED:
+            _HEAP_SETTLED.append(True)
             gc.collect()
             gc.freeze()
 
