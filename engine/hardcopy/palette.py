@@ -32,7 +32,7 @@ from engine.painting.strokes import Stroke, StrokeList
 #: Length of a top-layer cell along its row, mm: the step at which colour and width may change.
 CELL_MM = 1.0
 #: Top-layer row pitch, mm, when no drawn-length budget asks for a coarser one.
-PITCH_MM = 2.0
+PITCH_MM = 2.2
 #: Length of an under-layer cell along its row, mm, and the fine rows it is judged on.
 BASE_CELL_MM = 2.0
 BASE_SUBROWS = 4
@@ -48,7 +48,7 @@ BASE_PAINT_COST = 0.0
 VIEW_SIGMA_MM = 1.0
 STRIPE_WEIGHT = 0.0
 #: Passes of 1/4-1/2-1/4 smoothing of the mark width along a run (a steadier Z).
-SMOOTH_PASSES = 2
+SMOOTH_PASSES = 1
 #: Squared sRGB error a painted cell pays for a colour other than the cell's above (top layer,
 #: under-layer): colours that agree from row to row read as one area, not a patchwork.
 VERTICAL_COST = 2000.0
