@@ -2,7 +2,8 @@
 
 Public API (all return :class:`engine.painting.strokes.StrokeList`, points in image px):
 
-- :func:`hatch_strokes` (``hatch``): tone for a single pen by hatching;
+- :func:`hatch_strokes` (``hatch``): tone for a single pen by hatching, held to a plot time
+  by a :class:`PlotPace`; :func:`ink_coverage`, the share of each pixel strokes ink;
 - :func:`outline_strokes`, :func:`outline_strokes_from_svg` (``outlines``): the vector
   drawing's visible edges as pen paths;
 - :func:`palette_strokes` (``palette``): painting in a brush plotter's paint colours.
@@ -16,7 +17,9 @@ import importlib
 
 # public name -> the submodule that defines it
 _EXPORTS = {
+    "PlotPace": "hatch",
     "hatch_strokes": "hatch",
+    "ink_coverage": "hatch",
     "outline_strokes": "outlines",
     "outline_strokes_from_svg": "outlines",
     "palette_strokes": "palette",
