@@ -175,3 +175,32 @@ def test_the_store_commands_say_when_the_engine_compiles(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     assert "compiling the contour-graph kernels" in out.stderr
+
+
+def test_plot_says_when_the_hard_copy_compiles(tmp_path):
+    """``plot IMAGE`` on an empty numba cache says the hard-copy kernels compile before they do
+    (the process is stopped at that line: the compile itself is not this test's)."""
+    import numpy as np  # noqa: PLC0415
+    from PIL import Image  # noqa: PLC0415
+
+    Image.fromarray(np.full((40, 60, 3), 128, np.uint8)).save(tmp_path / "grey.png")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty"))
+    env["PYTHONPATH"] = str(Path(__file__).parents[1])
+    args = ["plot", str(tmp_path / "grey.png"), "--profile", "pen-z", "--dry-run"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "brushgraph", *args],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    said = []
+    try:
+        for line in proc.stderr:
+            said.append(line)
+            if "compiling the hard-copy kernels" in line:
+                break
+    finally:
+        proc.kill()
+        proc.wait(30)
+    assert "compiling the hard-copy kernels" in said[-1], said

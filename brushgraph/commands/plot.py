@@ -169,18 +169,32 @@ def _input_copy(args, profile: Profile, **plan_options):
             from engine.painting import PaintConfig, paint  # noqa: PLC0415
 
             _say(f"painting {src.name} for the screen")
+            _say_if_compiling("painting", "PAINT_MODULES")
             strokes = parse_strokes(paint(image, PaintConfig()).to_json())
             return hard_copy(strokes, profile, **options)
         _say(f"drawing {src.name} for the {profile.kind} of {profile.name}")
+        _say_if_compiling("hard-copy", "HARD_COPY_MODULES")
         return tool_copy(image, profile, None, args.plot_minutes, **options)
+    _say_if_compiling("contour-graph", "PREPARE_MODULES")
     rep = _replay(args)
     _say(f"drawing document {args.input} for the {profile.kind} of {profile.name}")
+    _say_if_compiling("hard-copy", "HARD_COPY_MODULES")
     try:
         return document_copy(
             rep.base, rep.state, profile, args.drawing, args.plot_minutes, **options
         )
     except ImportError as exc:
         raise UserError(f"drawing a document for a pen needs the outlines: {exc}") from None
+
+
+def _say_if_compiling(what: str, group: str) -> None:
+    """The first-run line when ``what``'s kernels (``engine.jit_cache``'s ``group``) are not
+    compiled on this machine yet."""
+    from engine import jit_cache  # noqa: PLC0415
+
+    notice = jit_cache.first_run_notice(what, getattr(jit_cache, group))
+    if notice:
+        _say(notice)
 
 
 def _write_preview(copy, path: str) -> None:
