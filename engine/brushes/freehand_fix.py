@@ -113,16 +113,14 @@ def refuse_empty(ctx: Context, topo, ins, f: Faces, thin: int = 0) -> str | None
     many sliver regions :func:`without_slivers` folded back)."""
     if f.n_regions > ctx.faces.n_regions:
         return None
+    slivers_cut = ""
     if thin:
-        return (
-            f"the line separates nothing: it would only cut off {thin} sliver"
-            f"{'s' if thin > 1 else ''} (at most 2 px thick) along edges already there; "
-            "draw it across a region, from one visible edge to another"
-        )
+        s = "s" if thin > 1 else ""
+        slivers_cut = f" (it would only cut off {thin} sliver{s} along edges already there)"
     return (
-        "the line separates nothing: the region on both sides of it is still one region "
-        "(it joins around an end of the line); draw it from one visible edge to another "
-        "so that it closes a region off"
+        f"the line separates nothing{slivers_cut}: the region on both sides of it is still "
+        "one region, joined around the line; draw it from one visible edge to another so "
+        "that it closes a region off"
     )
 
 
