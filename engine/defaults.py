@@ -14,7 +14,6 @@ PRESET_SUMMARIES = {
     "poster": "λ 0.3: fewer, flat regions, each its mean colour; small files",
     "outline": "the edges of the λ 0.5 drawing as black lines, no fills (for a pen plotter or "
     "colouring in)",
-    "lineart": "the λ 0.3 regions filled black or white by their lightness (Rec. 601 luma at or "
-    "below the picture's median, so about half of it is ink); neighbours of one ink merge "
-    "visually",
+    "lineart": "the λ 0.3 regions filled black or white by their lightness (Rec. 601 luma below "
+    "or above mid-grey); neighbours of one ink merge visually",
 }

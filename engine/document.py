@@ -411,7 +411,7 @@ def render_svg(
 
     ``gradients``: a region may be filled with a linear gradient fitted to its pixels
     (:mod:`engine.gradients`); ``palette``: "mean" colours or "ink" (black or white by
-    lightness about the picture's median, :func:`engine.presets.ink_colours`).
+    lightness, :func:`engine.presets.ink_colours`).
     """
     f = state_faces(base, state)
     t = state.content.topology
@@ -420,7 +420,7 @@ def render_svg(
     graph = content_graph(base, state.content)
     fills = None
     if palette == "ink":
-        colours = ink_colours(colours, np.bincount(f.leaf_region, leaves.leaf_count, f.n_regions))
+        colours = ink_colours(colours)
     elif gradients and not outline:
         labels = region_label_image(base.hierarchy.labels if t is None else t.labels, f)
         fills = fit_linear_fills(base.image, labels, f.n_regions)

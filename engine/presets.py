@@ -84,21 +84,15 @@ def svg_options(p: Preset) -> dict:
     return {"outline": p.outline, "gradients": p.gradients, "palette": p.palette}
 
 
-def ink_colours(colours: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
-    """(R, 3) uint8: black for regions darker than the picture's median lightness, else white.
+def ink_colours(colours: np.ndarray) -> np.ndarray:
+    """(R, 3) uint8: black for regions darker than mid-grey (Rec. 601 luma < 128), else white.
 
-    Lightness is Rec. 601 luma of each region's colour; the median is over the regions
-    weighted by ``weights`` (R,) (their pixel counts: about half the picture takes ink),
-    mid-grey (128) when no weights are given.
+    A fixed split, not one fitted per picture: tried on skimage's rocket and astronaut and a
+    BSDS500 photo, the weighted median and Otsu's split cut big shaded regions (a night sky,
+    a face) into ink and paper, where mid-grey keeps them whole.
     """
     luma = np.asarray(colours, dtype=np.float64) @ np.array([0.299, 0.587, 0.114])
-    split = 128.0
-    if weights is not None and luma.shape[0]:
-        order = np.argsort(luma, kind="stable")
-        cum = np.cumsum(np.asarray(weights, dtype=np.float64)[order])
-        split = float(luma[order][np.searchsorted(cum, 0.5 * cum[-1])])
-    dark = luma < split if weights is None else luma <= split
-    return np.where(dark[:, None], 0, 255).astype(np.uint8) * np.ones((1, 3), np.uint8)
+    return np.where((luma < 128.0)[:, None], 0, 255).astype(np.uint8) * np.ones((1, 3), np.uint8)
 
 
 def preset_table() -> list[dict]:

@@ -82,11 +82,3 @@ def test_gradient_fills_reference_defs_and_seam_strokes_use_them():
 def test_ink_palette_is_black_or_white_by_lightness():
     got = ink_colours(np.array([[0, 0, 0], [250, 250, 250], [200, 30, 30], [30, 200, 60]]))
     assert got.tolist() == [[0, 0, 0], [255, 255, 255], [0, 0, 0], [255, 255, 255]]
-
-
-def test_ink_palette_splits_at_the_weighted_median_lightness():
-    greys = np.array([[20] * 3, [60] * 3, [90] * 3, [110] * 3])
-    # a dark picture: by mid-grey all ink; by its median, the lighter half of its area is paper
-    assert (ink_colours(greys) == 0).all()
-    got = ink_colours(greys, weights=np.array([10, 40, 30, 20]))
-    assert got[:, 0].tolist() == [0, 0, 255, 255]
