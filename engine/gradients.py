@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-MIN_GAIN = 6.0  # squared RGB levels per pixel (three channels summed) a gradient must remove
-MIN_SHARE = 0.2  # of the flat fill's squared error
+MIN_GAIN = 2.0  # squared RGB levels per pixel (three channels summed) a gradient must remove
+MIN_SHARE = 0.1  # of the flat fill's squared error
 MIN_PIXELS = 24  # regions smaller than this stay flat
 # the gradient's ends: the centroid ± this many standard deviations of the pixels along it (a
 # uniform spread reaches ±√3; beyond the ends the fill holds its end colours)
