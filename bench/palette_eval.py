@@ -8,7 +8,8 @@ Floyd-Steinberg dither to the wells + paper, the references of issue 22. The plo
 devices estimate of the G-code ``build_plan`` + the GRBL adapter make of the strokes.
 
 Options: ``--images coffee,chelsea,...`` (skimage names or paths), ``--bsds`` adds the 20 images
-of ../shared/data/bsds500-val, ``--sheet OUT.png`` writes photo | copy rows.
+of ../shared/data/bsds500-val, ``--sheet OUT.png`` writes photo | copy rows, ``--preview``
+scores H1's as-plotted preview of the G-code (devices.preview) instead of the strokes.
 """
 
 from __future__ import annotations
@@ -26,11 +27,13 @@ from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 from devices.adapter import adapter_for
 from devices.geometry import fit_placement
 from devices.plan import build_plan
+from devices.preview import as_plotted
 from devices.profiles import load_profile
 from engine.hardcopy.palette import palette_strokes
 
 PX_PER_MM = 4.0
 SIGMA_MM = 1.0
+PREVIEW = False
 BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
 
 
@@ -134,7 +137,11 @@ def evaluate(name: str, profile, sheet_rows: list | None = None) -> dict:
     minutes = adapter_for(profile).estimate(prog) / 60
     size = (round(w * pl.scale * PX_PER_MM), round(h * pl.scale * PX_PER_MM))
     photo = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
-    copy = render_marks(sl, pl.scale, size, paper)
+    if PREVIEW:
+        # the as-plotted preview of the G-code (devices.preview), at the same canvas size
+        copy = cv2.resize(as_plotted(plan, prog, PX_PER_MM), size, interpolation=cv2.INTER_AREA)
+    else:
+        copy = render_marks(sl, pl.scale, size, paper)
     pal = np.vstack([wells, paper[None]])
     r = {
         "name": Path(name).stem,
@@ -160,8 +167,11 @@ def main() -> None:
     ap.add_argument("--images", default="coffee,chelsea,astronaut")
     ap.add_argument("--bsds", action="store_true")
     ap.add_argument("--sheet", default=None)
+    ap.add_argument("--preview", action="store_true", help="score the G-code's preview")
     ap.add_argument("--set", default="", help="NAME=VALUE,... module constants to try")
     args = ap.parse_args()
+    global PREVIEW  # noqa: PLW0603
+    PREVIEW = args.preview
     import engine.hardcopy.palette as palette  # noqa: PLC0415
 
     for item in filter(None, args.set.split(",")):

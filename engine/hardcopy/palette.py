@@ -48,7 +48,7 @@ BASE_PAINT_COST = 0.0
 VIEW_SIGMA_MM = 1.0
 STRIPE_WEIGHT = 0.0
 #: Passes of 1/4-1/2-1/4 smoothing of the mark width along a run (a steadier Z).
-SMOOTH_PASSES = 1
+SMOOTH_PASSES = 0
 #: Squared sRGB error a painted cell pays for a colour other than the cell's above (top layer,
 #: under-layer): colours that agree from row to row read as one area, not a patchwork.
 VERTICAL_COST = 2000.0
