@@ -195,7 +195,11 @@ def test_svg_after_freehand_renders_back_the_new_regions():
     h, w = base.shape
     rng = np.random.default_rng(5)
     applied = 0
-    for i in range(8):
+    # random lines: on this busy map many only run beside edges already there, cutting off
+    # slivers, and are refused; draw until four have cut regions
+    for i in range(32):
+        if applied >= 4:
+            break
         a, b = rng.uniform([0, 0], [w, h]), rng.uniform([0, 0], [w, h])
         payload = {
             "points": [a.tolist(), ((a + b) / 2).tolist(), b.tolist()],
