@@ -41,6 +41,8 @@ from bench.bench_hub import pct, start, stop
 PING_EVERY = 0.05
 #: The largest upload the hub accepts by default (events.hub_intake.MAX_UPLOAD_PIXELS).
 LARGEST_SIDE = 5000
+#: Seconds an upload may wait for its answer (the hub prepares one document at a time).
+UPLOAD_WAIT = 1800.0
 
 
 def rss_mb(pid: int) -> tuple[float, float]:
@@ -103,17 +105,18 @@ async def phase_docs(url: str, n: int) -> None:
 
 
 async def phase_uploads(url: str, n: int) -> int:
-    from clients.python.client import create_document  # noqa: PLC0415
+    from clients.python.client import http_request  # noqa: PLC0415
 
     jpegs = [image_bytes(LARGEST_SIDE, "JPEG", variant=i + 1) for i in range(n)]
+    headers = {"Content-Type": "image/jpeg"}
     got = await asyncio.gather(
         *(
-            create_document(url, b, title=f"big {i}", media_type="image/jpeg")
-            for i, b in enumerate(jpegs)
+            http_request(f"{url}/api/documents?title=big", "POST", b, headers, timeout=UPLOAD_WAIT)
+            for b in jpegs
         ),
         return_exceptions=True,
     )
-    return sum(isinstance(g, dict) for g in got)
+    return sum(not isinstance(g, BaseException) and g[0] == 201 for g in got)
 
 
 async def phase_strokes(url: str, doc: dict, seconds: float) -> int:

@@ -27,6 +27,7 @@ from websockets.http11 import Request, Response
 from engine.document import State, render_svg
 from engine.errors import BrushgraphError
 from engine.image import upright_image_bytes
+from events import hub_memory
 from events.hub_channel import Channel
 from events.replay import LiveDocument, ReplayError
 from events.schema import SCHEMA_JSON_PATH
@@ -152,7 +153,10 @@ class HttpRoutes:
             )
 
         async with self._creating:
-            live, created = await asyncio.to_thread(work)
+            try:
+                live, created = await asyncio.to_thread(work)
+            finally:
+                await asyncio.to_thread(hub_memory.release)  # the decoded image's pages
         if live.doc_id not in self.channels:
             self.channels[live.doc_id] = Channel(live, self.limits)
         self.settle_heap()

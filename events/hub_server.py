@@ -33,7 +33,7 @@ from websockets.asyncio.server import Server, ServerConnection, serve
 from websockets.exceptions import ConnectionClosed
 
 from engine.cache import EngineCache
-from events import hub
+from events import hub, hub_memory
 from events.fanout import POLL_INTERVAL, behind, listen, listen_conninfo
 from events.hub_channel import Channel, Client, peer_info
 from events.hub_http import WS_PATH, HttpRoutes
@@ -79,7 +79,7 @@ HELLO_TIMEOUT = 10.0
 #: stroke does not hold up the event loop.
 OFFLOAD_BYTES = 16 * 1024
 #: Seconds a websocket handshake (or an HTTP request, its processing included) may take in all.
-OPEN_TIMEOUT = 300.0
+OPEN_TIMEOUT = 900.0
 #: Seconds the bounded wait for catching up to a resuming client's seq may take.
 CATCH_UP_TIMEOUT = 5.0
 #: Seconds between checks while catching up.
@@ -153,6 +153,7 @@ class HubServer(HttpRoutes, CommitPipeline):
     # -- lifecycle
 
     async def start(self, host: str = "127.0.0.1", port: int = 8765) -> HubServer:
+        hub_memory.tune()
         conn_cls = type(
             "_Conn",
             (IntakeConnection,),
@@ -252,6 +253,7 @@ class HubServer(HttpRoutes, CommitPipeline):
                 gone.append(ch.doc_id)
         if gone:
             log.info("closed %d idle documents", len(gone))
+            asyncio.get_running_loop().run_in_executor(None, hub_memory.release)
         return gone
 
     # -- other processes' appends (events.fanout)
