@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from devices.ebb_adapter import EbbAdapter
 from devices.estimate import estimate_seconds
 from devices.gcode import Program, to_gcode
 from devices.jobs import JobLog
@@ -72,7 +73,7 @@ class GrblAdapter:
         )
 
 
-ADAPTERS: dict[str, type] = {"grbl": GrblAdapter}
+ADAPTERS: dict[str, type] = {"grbl": GrblAdapter, "ebb": EbbAdapter}
 
 
 def adapter_for(profile: Profile) -> Adapter:

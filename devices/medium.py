@@ -89,8 +89,13 @@ def _pen_marks(program: Program, profile: Profile) -> Marks:
             pen = profile.pens[mv.tool]
         if servo and mv.kind == "sync":
             line = program.lines[mv.line]
-            if line.startswith("M3S"):
-                now = int(float(line[3:])) == profile.servo_down
+            if line.startswith(("M3S", "SP,")):
+                # GRBL's M3 S<servo value>, or the EBB's SP,<0 down | 1 up>,<ms>
+                now = (
+                    int(float(line[3:])) == profile.servo_down
+                    if line[0] == "M"
+                    else line.split(",")[1] == "0"
+                )
                 if now and not down:
                     out.run += 1
                     out.add(pos, pos, pen.width, pen.width, pen.color, 1.0)

@@ -14,7 +14,7 @@ from pathlib import Path
 from engine.errors import InputError
 
 PROFILE_DIR = Path(__file__).parent / "profiles"
-DIALECTS = ("grbl",)
+DIALECTS = ("grbl", "ebb")
 TRANSPORTS = ("serial",)
 
 
@@ -84,6 +84,7 @@ class Profile:
     paper: tuple[int, int, int] = (255, 255, 255)
     opacity: float = 1.0  # brush: how much of the paper a fresh stroke hides (1: opaque)
     fade: float = 0.0  # brush: opacity lost by the end of reload_length of painting
+    steps_per_mm: float = 80.0  # ebb: motor steps per mm of carriage travel along x or y
 
     @property
     def brush_range(self) -> tuple[float, float]:
@@ -352,6 +353,7 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
         paper=paper,
         opacity=1.0 if opacity is None else opacity,
         fade=0.0 if fade is None else fade,
+        steps_per_mm=machine.get("steps_per_mm", float, 80.0, positive=True),
     )
 
 

@@ -1,0 +1,91 @@
+"""Benchmarks for the AxiDraw (EBB) adapter: planning time, and the time estimate against the
+simulated board in simulated time.
+
+The co-simulation joins the host's sans-I/O :class:`~devices.ebb_run.EbbRun` to the simulator's
+core through a modelled USB link (bytes at the profile's baud, ``latency`` board to host, one
+USB frame host to board), so a plot of minutes runs in seconds and the clock is the
+simulator's, not the test machine's.
+
+    .venv/bin/python -m bench.bench_ebb [image]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from devices.ebb_adapter import estimate_ebb, to_ebb
+from devices.plan import build_plan
+from devices.profiles import load_profile
+from simulators.ebb_sim import EbbSim
+
+
+def cosimulate_ebb(run, sim, baud: int, latency: float, latency_out: float = 0.001) -> float:
+    """Run ``run`` against ``sim`` over a modelled link; returns the simulated end time (s)."""
+    bt = 10.0 / baud
+    to_board: list[tuple[float, bytes]] = []
+    to_host: list[tuple[float, bytes]] = []
+    tx_free = rx_free = t = 0.0
+
+    def collect():
+        nonlocal rx_free
+        for tt, out in sim.take_output():
+            rx_free = max(rx_free, tt) + len(out) * bt
+            to_host.append((rx_free + latency, out))
+
+    while not run.done:
+        data = run.data_to_send(t)
+        if data:
+            tx_free = max(tx_free, t) + len(data) * bt
+            to_board.append((tx_free + latency_out, data))
+        collect()
+        cands = [c[0][0] for c in (to_board, to_host) if c]
+        nxt = sim.next_event()
+        if nxt is not None:
+            cands.append(max(nxt, t))
+        if not cands:
+            break
+        t = max(t, min(cands))
+        sim.advance(t)
+        while to_board and to_board[0][0] <= t + 1e-12:
+            sim.receive(to_board.pop(0)[1], t)
+        collect()
+        while to_host and to_host[0][0] <= t + 1e-12:
+            run.receive_data(to_host.pop(0)[1], t)
+        run.events()
+    return t
+
+
+def coffee_strokes():
+    """The coffee painting's strokes (``brushgraph paint`` on skimage's coffee)."""
+    sys.path.insert(0, "tests")
+    from test_devices_standin import painted_strokes  # noqa: PLC0415
+
+    return painted_strokes("coffee")
+
+
+def main(image: str = "coffee") -> int:
+    from test_devices_standin import painted_strokes  # noqa: PLC0415
+
+    from devices.ebb_run import EbbRun  # noqa: PLC0415
+
+    prof = load_profile("axidraw-v3")
+    strokes = painted_strokes(image)
+    t0 = time.perf_counter()
+    plan = build_plan(strokes, prof)
+    prog = to_ebb(plan)
+    planning = time.perf_counter() - t0
+    est = estimate_ebb(prog, prof)
+    sim = EbbSim(prof.steps_per_mm)
+    simulated = cosimulate_ebb(EbbRun(plan, prog), sim, prof.baud, prof.latency)
+    print(
+        f"axidraw-v3 {image}: {len(plan.paths)} paths, {len(prog.lines)} commands, planning "
+        f"{planning:.2f} s, estimate {est:.1f} s, simulated {simulated:.1f} s "
+        f"({100 * (est / simulated - 1):+.2f}%), errors {len(sim.errors)}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, "tests")
+    raise SystemExit(main(*sys.argv[1:]))

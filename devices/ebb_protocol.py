@@ -1,0 +1,197 @@
+"""The EiBotBoard (EBB) serial protocol as a sans-I/O state machine.
+
+Shaped like :mod:`devices.grbl_protocol`: bytes from the board go in through
+:meth:`EbbProtocol.receive_data`, parsed replies come out of :meth:`events_received`,
+commands go in through :meth:`send_command`, and :meth:`data_to_send` returns the bytes that
+may go on the wire now. No port, clock or thread inside.
+
+The commands used (EBB firmware 2.x syntax, each ended by a carriage return):
+
+* ``SM,<ms>,<steps 1>,<steps 2>``: move both motors by signed step counts in ``ms``
+  milliseconds at constant rates; replies ``OK`` once the move is in the board's one-slot
+  motion queue (so an ``OK`` also says the move before it has started).
+* ``SP,<0|1>,<ms>``: pen down (0) or up (1), then hold the queue for ``ms``; queued like SM.
+* ``SC,4,<n>`` / ``SC,5,<n>``: the servo's pen-up / pen-down positions; ``OK``.
+* ``EM,<m1>,<m2>``: enable the motors (1: 1/16 microstepping, 0: off); ``OK``.
+* ``QM``: motion status, replies ``QM,<cmd>,<m1>,<m2>,<fifo>`` (no ``OK``).
+* ``QS``: the motors' step positions, ``<a>,<b>`` then ``OK``.
+* ``QB``: whether the button was pressed since the last ``QB``, ``<0|1>`` then ``OK``.
+* ``V``: the firmware's version line (no ``OK``).
+
+A refused command is answered by ``!<n> Err: <message>`` instead of its reply. Replies come in
+command order, so each acknowledges the oldest command in flight. At most ``window`` commands
+are in flight: enough to hide the link's latency, few enough that a pause or stop is prompt.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+WINDOW = 3
+MOTION = ("SM", "SP")  # commands that go through the motion queue
+
+
+class EbbProtocolError(Exception):
+    """The host tried something the protocol does not allow (a bug in the caller)."""
+
+
+@dataclass(frozen=True)
+class Ack:
+    id: int
+    command: str
+
+
+@dataclass(frozen=True)
+class Error:
+    id: int
+    command: str
+    message: str  # the firmware's line, e.g. "!8 Err: Unknown command 'XY:'"
+
+    def __str__(self) -> str:
+        return f"{self.message} (command {self.id}: {self.command})"
+
+
+@dataclass(frozen=True)
+class Version:
+    id: int
+    text: str
+
+
+@dataclass(frozen=True)
+class MotionStatus:
+    """A ``QM`` reply: anything executing, motor 1 moving, motor 2 moving, queue not empty."""
+
+    id: int
+    command: bool
+    motor1: bool
+    motor2: bool
+    fifo: bool
+
+    @property
+    def idle(self) -> bool:
+        return not (self.command or self.motor1 or self.motor2 or self.fifo)
+
+
+@dataclass(frozen=True)
+class StepPosition:
+    id: int
+    a: int
+    b: int
+
+
+@dataclass(frozen=True)
+class Button:
+    id: int
+    pressed: bool
+
+
+@dataclass(frozen=True)
+class Other:
+    text: str
+
+
+@dataclass
+class _Sent:
+    id: int
+    command: str
+    value: str | None = None  # the data line of a two-line reply (QS, QB)
+
+
+@dataclass
+class EbbProtocol:
+    """Host side of one EBB link. See the module docstring."""
+
+    window: int = WINDOW
+    _pending: deque = field(default_factory=deque)
+    _in_flight: deque = field(default_factory=deque)
+    _in: bytearray = field(default_factory=bytearray)
+    _events: list = field(default_factory=list)
+    _next_id: int = 0
+
+    def send_command(self, command: str) -> int:
+        """Queue one command (no terminator); returns its id (0, 1, 2, ...)."""
+        command = command.strip()
+        if not command or any(c in command for c in "\r\n"):
+            raise EbbProtocolError(f"one command at a time: {command!r}")
+        i = self._next_id
+        self._next_id += 1
+        self._pending.append(_Sent(i, command))
+        return i
+
+    def data_to_send(self) -> bytes:
+        out = bytearray()
+        while self._pending and len(self._in_flight) < self.window:
+            s = self._pending.popleft()
+            self._in_flight.append(s)
+            out += s.command.encode("ascii") + b"\r"
+        return bytes(out)
+
+    def receive_data(self, data: bytes) -> None:
+        """Feed bytes read from the board; complete lines become events."""
+        self._in += data.replace(b"\r", b"\n")
+        while True:
+            k = self._in.find(b"\n")
+            if k < 0:
+                break
+            text = bytes(self._in[:k]).decode("ascii", "replace").strip()
+            del self._in[: k + 1]
+            if text:
+                self._handle(text)
+
+    def _handle(self, text: str) -> None:
+        head = self._in_flight[0] if self._in_flight else None
+        if head is None:
+            self._events.append(Other(text))
+            return
+        name = head.command.split(",", 1)[0].upper()
+        if text.startswith("!"):
+            self._in_flight.popleft()
+            self._events.append(Error(head.id, head.command, text))
+        elif name == "V" and text.startswith("EBB"):
+            self._in_flight.popleft()
+            self._events.append(Version(head.id, text))
+        elif name == "QM" and text.startswith("QM,"):
+            self._in_flight.popleft()
+            flags = [f.strip() == "1" for f in text.split(",")[1:5]]
+            flags += [False] * (4 - len(flags))
+            self._events.append(MotionStatus(head.id, *flags))
+        elif text == "OK":
+            self._in_flight.popleft()
+            if name == "QS" and head.value is not None:
+                a, _, b = head.value.partition(",")
+                self._events.append(StepPosition(head.id, int(a), int(b)))
+            elif name == "QB" and head.value is not None:
+                self._events.append(Button(head.id, head.value.strip() == "1"))
+            self._events.append(Ack(head.id, head.command))
+        elif name in ("QS", "QB", "QP", "ES") and head.value is None:
+            head.value = text
+        else:
+            self._events.append(Other(text))
+
+    def events_received(self) -> list:
+        ev, self._events = self._events, []
+        return ev
+
+    @property
+    def in_flight(self) -> int:
+        return len(self._in_flight)
+
+    @property
+    def pending(self) -> int:
+        return len(self._pending)
+
+    def sent_ids(self) -> list[int]:
+        """Ids of the commands sent and not yet answered, oldest first."""
+        return [s.id for s in self._in_flight]
+
+    def drop_pending(self) -> list[int]:
+        ids = [s.id for s in self._pending]
+        self._pending.clear()
+        return ids
+
+    def connection_lost(self) -> list[int]:
+        ids = [s.id for s in self._in_flight] + self.drop_pending()
+        self._in_flight.clear()
+        self._in.clear()
+        return ids

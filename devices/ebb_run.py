@@ -1,0 +1,298 @@
+"""Driving one plot over an EBB link, without I/O, and the thin serial loop around it.
+
+:class:`EbbRun` wraps an :class:`~devices.ebb_protocol.EbbProtocol`. It checks the board with
+``V``, hands the protocol one plan step at a time (so a pause stops at a pen-up), and marks a
+step finished when the board has taken its pen-up: the board runs whatever it has queued, link
+or no link. On a refusal it stops streaming, lifts the pen and ends with the firmware's line;
+an abort stops the motors at once (``ES``) and lifts the pen.
+
+A resumed run (``start_step`` > 0) first asks where the motors are (``QS``): the board may have
+gone on past the last reply the host saw, so the first unfinished step is the first whose
+drawing ends after the board's position on the plan. It then lifts the pen, travels there and
+goes on. The carriage's position comes from the board, so nothing is assumed about where the
+operator left it.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import serial
+
+from devices.ebb_adapter import header_commands, steps_after
+from devices.ebb_motion import carriage_mm, plan_polyline
+from devices.ebb_protocol import Ack, EbbProtocol, Error, MotionStatus, StepPosition, Version
+from devices.gcode import Program
+from devices.jobs import JobLog
+from devices.plan import Plan
+from devices.run import Finished, Paused, Progress
+from devices.streamer import Controls, PortError, gcode_sha256, progress_bar
+
+
+class EbbRun:
+    def __init__(self, plan: Plan, program: Program, start_step: int = 0):
+        self.plan = plan
+        self.program = program
+        self.protocol = EbbProtocol()
+        self.start_step = start_step
+        self.last_finished_step = start_step - 1
+        self._lines: list[tuple[str, int, int]] = []  # (command, step it ends or -1, line)
+        self._next = 0
+        self._tag: dict[int, tuple[int, int]] = {}  # protocol id -> (step ended, line)
+        self.ready = False
+        self.started = False
+        self.paused = False
+        self.pause_requested = False
+        self.result: Finished | None = None
+        self._stopping: tuple[str, str] | None = None
+        self._final_poll = False
+        self._events: list = []
+        self.last_line = -1  # the last program line the board took
+        self.protocol.send_command("V")
+        if start_step == 0:
+            self._queue_program(0)
+        else:
+            for text in header_commands(plan.profile):
+                self.protocol.send_command(text)
+            self._qs = self.protocol.send_command("QS")
+
+    # ---- control ------------------------------------------------------------------------
+
+    def pause(self) -> None:
+        self.pause_requested = True
+
+    def resume(self) -> None:
+        self.pause_requested = False
+        self.paused = False
+
+    def abort(self, reason: str = "aborted by the user") -> None:
+        if self.result is None and self._stopping is None:
+            self._stop("aborted", reason, emergency=True)
+
+    @property
+    def done(self) -> bool:
+        return self.result is not None
+
+    # ---- I/O hooks ----------------------------------------------------------------------
+
+    def data_to_send(self, now: float) -> bytes:
+        if self.result is None and self._stopping is None and self.ready:
+            self._feed()
+        return self.protocol.data_to_send()
+
+    def receive_data(self, data: bytes, now: float) -> None:
+        self.protocol.receive_data(data)
+        for ev in self.protocol.events_received():
+            self._on_event(ev)
+
+    def events(self) -> list:
+        ev, self._events = self._events, []
+        return ev
+
+    def connection_lost(self, reason: str = "link lost") -> None:
+        self.protocol.connection_lost()
+        if self.result is None:
+            self._finish("disconnected", reason)
+
+    # ---- internals ----------------------------------------------------------------------
+
+    def _queue_program(self, step: int, preamble: list[str] = ()) -> None:
+        prog = self.program
+        ends = {last: k for k, (_, last) in enumerate(prog.step_lines)}
+        first = prog.step_lines[step][0] if step else 0
+        self._lines = [(c, -1, -1) for c in preamble]
+        self._lines += [(prog.lines[i], ends.get(i, -1), i) for i in range(first, len(prog.lines))]
+
+    def _feed(self) -> None:
+        if self.pause_requested and not self.paused and self.protocol.in_flight == 0:
+            if self.protocol.pending == 0:
+                self.paused = True
+                self._events.append(Paused(self.last_finished_step))
+        while self._next < len(self._lines) and self.protocol.pending < 2:
+            if self.pause_requested and (self._next == 0 or self._lines[self._next - 1][1] >= 0):
+                break
+            text, step, line = self._lines[self._next]
+            self._tag[self.protocol.send_command(text)] = (step, line)
+            self._next += 1
+            self.started = True
+        if self._next >= len(self._lines) and not self._final_poll and self._lines:
+            self._final_poll = True
+            self.protocol.send_command("QM")
+
+    def _resume_at(self, a: int, b: int) -> None:
+        """Where the board is (steps): the first unfinished step from there, and the way to it."""
+        prog, p = self.program, self.plan.profile
+        s = self.start_step
+        lo = prog.step_lines[s - 1][1]
+        hi = min(prog.step_lines[s][1] + self.protocol.window + 1, len(prog.lines) - 1)
+        here = np.array([a, b])
+        reached = lo
+        for j in range(lo, hi + 1):
+            if np.abs(steps_after(prog, j, p.steps_per_mm) - here).max() <= 1:
+                reached = j  # the first match: a closed loop's end is not taken for its start
+                break
+        k = s
+        while k < len(prog.step_lines) and prog.step_lines[k][1] - 1 <= reached:
+            k += 1
+        self.last_finished_step = k - 1
+        if k >= len(prog.step_lines):
+            self._lines = []
+            self._finish("finished", "all steps drawn")
+            return
+        ms = int(round(p.dwell * 1000))
+        pre = [f"SP,1,{ms}"]
+        target = steps_after(prog, prog.step_lines[k][0] - 1, p.steps_per_mm)
+        mm = carriage_mm(np.array([here, target]), p.steps_per_mm)
+        moved = here.copy()
+        for dt, da, db in plan_polyline(
+            mm, p.feed_travel / 60, p.acceleration, p.junction_deviation, p.steps_per_mm
+        ):
+            pre.append(f"SM,{dt},{da},{db}")
+            moved += (da, db)
+        if (moved != target).any():  # rounding on the way there: land on the exact step
+            pre.append(f"SM,10,{target[0] - moved[0]},{target[1] - moved[1]}")
+        self.start_step = k
+        self._queue_program(k, pre)
+
+    def _on_event(self, ev) -> None:
+        if isinstance(ev, Version):
+            self.ready = True
+        elif isinstance(ev, StepPosition) and self._stopping is None:
+            self._resume_at(ev.a, ev.b)
+        elif isinstance(ev, Error):
+            if self._stopping is None:
+                self._stop("error", f"the board refused a command: {ev}")
+            else:
+                self._finish(*self._stopping)
+        elif isinstance(ev, MotionStatus):
+            if not ev.idle:
+                self.protocol.send_command("QM")
+            elif self._stopping is not None:
+                self._finish(*self._stopping)
+            elif self._next >= len(self._lines):
+                self._finish("finished", "all steps drawn")
+        elif isinstance(ev, Ack):
+            step, line = self._tag.pop(ev.id, (-1, -1))
+            if line >= 0:
+                self.last_line = line
+            if step >= 0 and self._stopping is None:
+                self.last_finished_step = step
+                self._events.append(Progress(step, len(self.plan.steps), ev.id, line))
+
+    def _stop(self, status: str, reason: str, emergency: bool = False) -> None:
+        self._stopping = (status, reason)
+        self.protocol.drop_pending()
+        if emergency:
+            self.protocol.send_command("ES")
+        ms = int(round(self.plan.profile.dwell * 1000))
+        self.protocol.send_command(f"SP,1,{ms}")
+        self.protocol.send_command("QM")
+
+    def _finish(self, status: str, reason: str) -> None:
+        if self.result is None:
+            self.result = Finished(status, reason, self.last_finished_step)
+            self._events.append(self.result)
+
+
+def stream_ebb(
+    plan: Plan,
+    program: Program,
+    port: str,
+    *,
+    baud: int | None = None,
+    start_step: int = 0,
+    log: JobLog | None = None,
+    job_id: str | None = None,
+    controls: Controls | None = None,
+    on_event=None,
+    progress_interval: float = 1.0,
+    banner_timeout: float = 5.0,
+    show_progress: bool = False,
+    mode: str = "window",
+) -> tuple[Finished, str]:
+    """Plot an EBB ``program`` on ``port`` from plan step ``start_step``; returns (result, job
+    id). Logs the job like :func:`devices.streamer.stream`: started, progress (the last line of
+    the last finished step, at most every ``progress_interval`` s and always the last), finished
+    or stopped with the reason."""
+    sha = gcode_sha256(program)
+    if log is not None and job_id is None:
+        job_id = log.new_job_id(sha)
+    job_id = job_id or f"plot-{sha[:12]}"
+    run = EbbRun(plan, program, start_step=start_step)
+    try:
+        ser = serial.serial_for_url(
+            port, baudrate=baud or plan.profile.baud, timeout=0.002, write_timeout=5
+        )
+    except (serial.SerialException, OSError, ValueError) as exc:
+        raise PortError(f"cannot open {port}: {exc}") from None
+    if log is not None:
+        first_line = program.step_lines[start_step][0] if start_step else 0
+        log.started(
+            job_id, plan.profile.name, len(program.lines), sha, port, first_line,
+            {"mode": mode, "start_step": start_step, "dialect": "ebb"},
+        )  # fmt: skip
+    t0 = time.monotonic()
+    pending: Progress | None = None
+    last_log = -1e9
+    last_bar = -1e9
+    try:
+        while run.result is None:
+            now = time.monotonic()
+            if not run.ready and now - t0 > banner_timeout:
+                raise PortError(f"no EBB version reply from {port} within {banner_timeout:g} s")
+            if controls is not None:
+                for what, arg in controls.take():
+                    if what == "pause":
+                        run.pause()
+                    elif what == "resume":
+                        run.resume()
+                    else:
+                        run.abort(arg)
+            try:
+                data = run.data_to_send(now)
+                if data:
+                    ser.write(data)
+                incoming = ser.read(max(1, ser.in_waiting))
+            except (serial.SerialException, OSError) as exc:
+                run.connection_lost(f"link lost: {exc}")
+                incoming = b""
+            if incoming:
+                run.receive_data(incoming, time.monotonic())
+            for ev in run.events():
+                if on_event is not None:
+                    on_event(ev)
+                if isinstance(ev, Progress):
+                    pending = ev
+                    if show_progress and time.monotonic() - last_bar >= 0.1:
+                        last_bar = time.monotonic()
+                        print(progress_bar(ev), end="", file=sys.stderr, flush=True)
+            if (
+                pending is not None
+                and log is not None
+                and (time.monotonic() - last_log >= progress_interval or run.result is not None)
+            ):
+                log.progress(
+                    job_id, program.step_lines[pending.step][1], plan.steps[pending.step].index
+                )
+                last_log, pending = time.monotonic(), None
+    except PortError:
+        if log is not None:
+            log.finished(job_id, "error", f"no EBB version reply from {port}")
+        raise
+    finally:
+        try:
+            ser.close()
+        except (serial.SerialException, OSError):
+            pass
+    if show_progress:
+        print(file=sys.stderr)
+    result = run.result
+    if log is not None:
+        status = {"finished": "finished", "aborted": "aborted", "disconnected": "aborted"}
+        reason = result.reason
+        if result.status == "disconnected":
+            reason = f"disconnected: {reason}; resume from step {result.last_finished_step + 1}"
+        log.finished(job_id, status.get(result.status, "error"), reason)
+    return result, job_id
