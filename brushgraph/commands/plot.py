@@ -322,10 +322,19 @@ def cmd_simulate(args) -> int:
     from simulators.render import render_path  # noqa: PLC0415
 
     profile = _profile(args.profile)
-    faults = Faults(
-        drop_after_line=args.drop_after, error_on_line=args.error_on, alarm_on_line=args.alarm_on
-    )
-    sim = simulator_for(profile, faults)
+    if profile.dialect == "ebb":
+        from simulators.ebb_sim import EbbFaults, EbbSim  # noqa: PLC0415
+
+        # an EBB counts commands; a refusal comes from a command garbled on the wire
+        faults = EbbFaults(drop_at_command=args.drop_after, garble_command=args.error_on)
+        sim = EbbSim(profile.steps_per_mm, faults)
+    else:
+        faults = Faults(
+            drop_after_line=args.drop_after,
+            error_on_line=args.error_on,
+            alarm_on_line=args.alarm_on,
+        )
+        sim = simulator_for(profile, faults)
     plotter = PtyPlotter(
         sim, baud=args.baud, latency=args.latency, speed=args.speed, link_path=args.link
     )
@@ -414,7 +423,9 @@ def register(subparsers) -> None:
     q = subparsers.add_parser("profiles", help="list the machine profiles")
     q.set_defaults(func=cmd_profiles)
 
-    s = subparsers.add_parser("simulate", help="a simulated GRBL plotter on a pseudo-terminal")
+    s = subparsers.add_parser(
+        "simulate", help="a simulated plotter (GRBL or EBB, from the profile) on a pseudo-terminal"
+    )
     s.add_argument("--profile", required=True, help="machine profile to simulate")
     s.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
     s.add_argument("--latency", type=float, default=0.016, help="link latency, s")
