@@ -122,8 +122,11 @@ def plan_polyline(
     for i in range(1, len(ms)):
         if ms[i] - ms[last] < 1 and i < len(ms) - 1:
             continue  # too short for the board's clock: folded into the next move
-        dt = int(max(ms[i] - ms[last], 1))
         da, db = (int(x) for x in steps[i] - steps[last])
+        # rounding the clock may shorten a move by up to a millisecond: never past the board's
+        # step rate
+        least = int(np.ceil(max(abs(da), abs(db)) * 1000.0 / MAX_STEP_RATE - 1e-9))
+        dt = int(max(ms[i] - ms[last], 1, least))
         if da or db:
             out.append((dt, da, db))
         last = i
