@@ -6,9 +6,23 @@ one plan step at a time, so a pause can stop at a step boundary, where the pen i
 step finished when the step's last line is acknowledged, and every draw step ends with a dwell
 that GRBL acknowledges only after its planner drained, so "acknowledged" means "drawn". On an
 ``error:N`` or ``ALARM:N`` it stops streaming, holds and resets the board, lifts the pen and
-ends with the firmware's message. A streamer (serial, or a simulated link) calls
-:meth:`receive_data` and :meth:`data_to_send` with the current time and reads
-:meth:`events` for progress.
+ends with the firmware's message.
+
+Every wait of the stop has a way out, because real boards do not always answer:
+
+* after a critical alarm (``ALARM:1`` hard limit, ``ALARM:2`` soft limit) GRBL 1.1h discards a
+  reset that arrives before it prints ``[MSG:Reset to continue]``: the reset is sent on that
+  message, or after ``alarm_message_timeout`` without it, and sent again every
+  ``reset_timeout`` until a banner comes;
+* a feed hold that never reports ``Hold:0``, or a position that stops changing while the board
+  still reports ``Run`` or ``Hold``, is ended by a reset after ``hold_timeout`` or
+  ``stall_timeout``;
+* an alarm while lifting the pen (the pen-up height outside the travel) resets the board and ends
+  the job saying the pen was not lifted, instead of waiting for the lift's ``ok``;
+* a second :meth:`PlotRun.abort` during the stop resets the board and ends at once.
+
+A streamer (serial, or a simulated link) calls :meth:`receive_data` and :meth:`data_to_send`
+with the current time and reads :meth:`events` for progress.
 """
 
 from __future__ import annotations
@@ -17,8 +31,10 @@ from collections import deque
 from dataclasses import dataclass
 
 from devices.gcode import Program, fmt, resume_program
-from devices.grbl_protocol import Ack, Alarm, Error, GrblProtocol, Reset, Status
+from devices.grbl_protocol import Ack, Alarm, Error, GrblProtocol, Message, Reset, Status
 from devices.plan import Plan
+
+CRITICAL_ALARMS = (1, 2)  # hard and soft limit: GRBL waits for a reset after its message
 
 
 @dataclass(frozen=True)
@@ -52,11 +68,22 @@ class PlotRun:
         program: Program,
         start_step: int = 0,
         mode: str = "count",
+        *,
+        alarm_message_timeout: float = 1.0,
+        reset_timeout: float = 2.0,
+        hold_timeout: float = 30.0,
+        stall_timeout: float = 3.0,
+        lift_timeout: float = 60.0,
     ):
         self.plan = plan
         self.program = program
         self.protocol = GrblProtocol(mode=mode)
         self.start_step = start_step
+        self.alarm_message_timeout = alarm_message_timeout
+        self.reset_timeout = reset_timeout
+        self.hold_timeout = hold_timeout
+        self.stall_timeout = stall_timeout
+        self.lift_timeout = lift_timeout
         p = plan.profile
         self._pen_up = f"M3S{p.servo_up}" if p.lift == "servo" else f"G0Z{fmt(p.z_up)}"
         # Lines to stream, each tagged with the plan step it ends (or -1).
@@ -85,6 +112,10 @@ class PlotRun:
         self.result: Finished | None = None
         self._stopping: tuple[str, str] | None = None  # (status, reason) while winding down
         self._stop_phase = ""
+        self._phase_since: float | None = None  # when the current stop phase began (or None)
+        self._reset_sent_at: float | None = None
+        self._last_move: tuple[tuple[float, ...] | None, float | None] = (None, None)
+        self._lift_failed = ""
         self._events: list = []
         self._unlock_sent = False
         self._lift_sent = False
@@ -102,9 +133,20 @@ class PlotRun:
         self.paused = False
 
     def abort(self, reason: str = "aborted by the user") -> None:
-        """Stop now: feed hold, soft reset when the hold is complete, lift the pen."""
-        if self.result is None and self._stopping is None:
+        """Stop now: feed hold, soft reset when the hold is complete, lift the pen. A second
+        abort while stopping resets the board and ends at once (the pen may stay down)."""
+        if self.result is not None:
+            return
+        if self._stopping is None:
             self._begin_stop("aborted", reason)
+            return
+        status, first = self._stopping
+        self.protocol.drop_pending()
+        self.protocol.soft_reset()
+        self._finish(
+            status,
+            f"{first}; stop forced ({reason}) while {self._phase_name()}: the pen may be down",
+        )
 
     @property
     def done(self) -> bool:
@@ -119,6 +161,8 @@ class PlotRun:
             self._on_event(ev, now)
 
     def data_to_send(self, now: float) -> bytes:
+        if self.result is None:
+            self._check_stop_timeouts(now)
         if self.result is None:
             self._feed()
             if self.protocol.ready:
@@ -166,6 +210,55 @@ class PlotRun:
     def _at_step_boundary(self) -> bool:
         return self._next == 0 or self._lines[self._next - 1][1] >= 0
 
+    def _phase_name(self) -> str:
+        return {
+            "hold": "waiting for the feed hold",
+            "alarm": "waiting for the alarm's reset message",
+            "reset": "waiting for the board to reset",
+            "lifting": "lifting the pen",
+        }.get(self._stop_phase, self._stop_phase)
+
+    def _enter(self, phase: str, now: float | None) -> None:
+        self._stop_phase = phase
+        self._phase_since = now
+        if phase == "reset":
+            self._reset_sent_at = now
+            self.protocol.drop_pending()
+            self.protocol.soft_reset()
+
+    def _check_stop_timeouts(self, now: float) -> None:
+        """Give every wait of the stop sequence an end; see the module docstring."""
+        if self._stopping is None:
+            return
+        if self._phase_since is None:
+            self._phase_since = now  # the phase began in an event handler without a clock
+        waited = now - self._phase_since
+        phase = self._stop_phase
+        if phase == "hold":
+            pos, since = self._last_move
+            stalled = since is not None and now - since > self.stall_timeout
+            if waited > self.hold_timeout or stalled:
+                self._enter("reset", now)
+        elif phase == "alarm" and waited > self.alarm_message_timeout:
+            self._enter("reset", now)
+        elif phase == "reset":
+            if self._reset_sent_at is None:
+                self._reset_sent_at = now
+            elif now - self._reset_sent_at > self.reset_timeout:
+                self._enter("reset", now)
+        elif phase == "lifting" and waited > self.lift_timeout:
+            status, reason = self._stopping
+            self._finish(status, f"{reason}; the pen lift was not confirmed")
+
+    def _on_alarm_while_stopping(self, ev: Alarm, now: float) -> None:
+        if self._stop_phase == "lifting":
+            # the lift itself alarmed (e.g. the pen-up height is outside the travel)
+            self._lift_failed = str(ev)
+        elif self._stop_phase != "hold":
+            return  # e.g. ALARM:3 reported by the reset we sent
+        self.protocol.drop_pending()
+        self._enter("alarm" if ev.code in CRITICAL_ALARMS else "reset", now)
+
     def _on_event(self, ev, now: float) -> None:
         if isinstance(ev, Ack):
             self.acked += 1
@@ -192,19 +285,27 @@ class PlotRun:
         elif isinstance(ev, Alarm):
             if self._stopping is None:
                 self._begin_stop("alarm", str(ev))
-                self._stop_phase = "reset"  # GRBL needs a reset after an alarm
-                self.protocol.drop_pending()
-                self.protocol.soft_reset()
+                self._stop_phase = "hold"
+            self._on_alarm_while_stopping(ev, now)
+        elif isinstance(ev, Message):
+            if self._stopping is not None and ev.text == "MSG:Reset to continue":
+                if self._stop_phase in ("alarm", "reset"):
+                    self._enter("reset", now)  # any reset sent before this was discarded
         elif isinstance(ev, Status):
             if self._stopping is not None and self._stop_phase == "hold":
                 if ev.state == "Hold" and ev.substate == 0 or ev.state in ("Idle", "Alarm"):
-                    self._stop_phase = "reset"
-                    self.protocol.soft_reset()
+                    self._enter("reset", now)
+                elif ev.mpos is not None and ev.mpos != self._last_move[0]:
+                    self._last_move = (ev.mpos, now)
         elif isinstance(ev, Reset):
             if self._stopping is not None and self._stop_phase == "reset":
-                self._stop_phase = "lifting"
                 self._step_of_id.clear()
                 self.protocol.drop_pending()
+                if self._lift_failed:
+                    status, reason = self._stopping
+                    self._finish(status, f"{reason}; the pen was not lifted: {self._lift_failed}")
+                    return
+                self._enter("lifting", now)
             elif self.started and self._stopping is None and self.acked > 0:
                 # the board reset under us: everything in flight is gone
                 self._begin_stop("alarm", f"board reset unexpectedly ({ev.banner})")
@@ -223,6 +324,7 @@ class PlotRun:
     def _begin_stop(self, status: str, reason: str) -> None:
         self._stopping = (status, reason)
         self._stop_phase = "hold"
+        self._phase_since = None
         self.protocol.drop_pending()
         self.protocol.feed_hold()
 

@@ -164,6 +164,14 @@ def stream(
                 pending_progress = None
     finally:
         try:
+            # a forced stop's reset is queued as the run ends: it must still reach the board
+            tail = run.protocol.data_to_send()
+            if tail:
+                ser.write(tail)
+                ser.flush()
+        except (serial.SerialException, OSError):
+            pass
+        try:
             ser.close()
         except (serial.SerialException, OSError):
             pass

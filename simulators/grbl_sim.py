@@ -20,6 +20,10 @@ What it models, as the real board does:
   the end of what the planner holds) and run with a trapezoidal speed profile;
 * faults: link drop after line N (the board halts, as on a power or USB reset), error on line N,
   alarm on line N (a hard limit: halt, ``ALARM:1``, wait for a reset, then locked until ``$X``);
+* critical alarms (hard limit ``ALARM:1``, soft limit ``ALARM:2``) as GRBL 1.1h handles them: the
+  board halts, reports the alarm, and only ``critical_delay`` later prints
+  ``[MSG:Reset to continue]`` and arms its reset; a reset that arrived before that is discarded,
+  and nothing else (not even ``?``) is answered until a reset arrives after it;
 * the tool's path, recorded segment by segment with whether the tool touched the paper.
 """
 
@@ -27,7 +31,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 RX_RING = 128  # bytes; one slot stays empty, so 127 usable
 PLANNER_BLOCKS = 15
@@ -150,6 +154,7 @@ class GrblSim:
         homing: bool | None = None,
         eeprom_time: float = 0.02,
         home: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        critical_delay: float = 0.1,
     ):
         self.settings = dict(DEFAULT_SETTINGS)
         if settings:
@@ -159,6 +164,8 @@ class GrblSim:
         self.faults = faults or Faults()
         self.contact = contact or Contact()
         self.line_time = line_time
+        self.critical_delay = critical_delay
+        self.discarded_resets = 0
         self.eeprom_time = eeprom_time
         self.home = tuple(float(v) for v in home)  # where $H leaves the tool (Z at the top)
         self.now = 0.0
@@ -195,6 +202,7 @@ class GrblSim:
         self.pending_reply: bytes | None = None
         self.pending_action = None
         self.locked_for_reset = False
+        self.reset_armed_at: float | None = None  # when [MSG:Reset to continue] is printed
         self.eeprom_busy_until = -1.0
         locked = alarm or (power_up and self.settings[22] >= 1) or getattr(self, "alarm", False)
         self.alarm = locked
@@ -209,6 +217,10 @@ class GrblSim:
 
     def reset(self) -> None:
         """Soft reset (0x18). Stopping a moving machine costs its position certainty: alarm 3."""
+        if self.locked_for_reset and self.reset_armed_at is not None:
+            # GRBL clears any pending reset when it enters the critical-event loop
+            self.discarded_resets += 1
+            return
         moving = self.running is not None and not (self.hold and self.hold_done)
         self._halt()
         if self.locked_for_reset:
@@ -234,6 +246,10 @@ class GrblSim:
         if self.link_down:
             return
         for b in data:
+            if self.locked_for_reset and b != 0x18:
+                if b not in (0x3F, 0x21, 0x7E):
+                    self.dropped_bytes += 1  # the ring is flushed by the reset anyway
+                continue
             if b == 0x3F:  # ?
                 self._emit(self._status().encode() + b"\r\n")
             elif b == 0x21:  # !
@@ -287,6 +303,8 @@ class GrblSim:
             times.append(self.wait_until)
         if self.eeprom_busy_until > self.now:
             times.append(self.eeprom_busy_until)
+        if self.reset_armed_at is not None:
+            times.append(self.reset_armed_at)
         return min(times) if times else None
 
     def advance(self, t: float) -> None:
@@ -303,6 +321,9 @@ class GrblSim:
             self.now = t
 
     def _tick(self) -> None:
+        if self.reset_armed_at is not None and self.now >= self.reset_armed_at - 1e-12:
+            self.reset_armed_at = None
+            self._emit(b"[MSG:Reset to continue]\r\n")
         if self.hold and not self.hold_done and self.now >= self.hold_until - 1e-12:
             self.hold_done = True
         if self.running is not None and self.now >= self.running.t_end - 1e-12:
@@ -816,7 +837,7 @@ class GrblSim:
         self._emit(f"ALARM:{code}\r\n".encode())
         self.locked_for_reset = True
         self.rx.clear()
-        self._emit(b"[MSG:Reset to continue]\r\n")
+        self.reset_armed_at = self.now + self.critical_delay
 
     # ---- status -----------------------------------------------------------------------
 
@@ -866,13 +887,3 @@ class GrblSim:
             and self.wait is None
             and b"\n" not in self.rx
         )
-
-
-@dataclass
-class SimConfig:
-    """How to build a simulator for a machine: settings ($ numbers), tool contact, homing."""
-
-    settings: dict = field(default_factory=dict)
-    contact: Contact = field(default_factory=Contact)
-    homing: bool = False
-    line_time: float = 0.0025

@@ -1,0 +1,84 @@
+"""The streamer against a simulator that behaves as GRBL 1.1h documents, in simulated time.
+
+Each test is a fault real firmware showed: a reset lost after a critical alarm, a pen lift that
+alarms, a stop that never completes. ``cosimulate`` runs the host's :class:`PlotRun` and the
+simulated board over a modelled serial link (16 ms latency), so no wall clock is involved.
+"""
+
+from __future__ import annotations
+
+import pytest
+from test_devices_standin import painted_strokes
+
+from bench.bench_devices import cosimulate
+from brushgraph.commands.plot import simulator_for
+from devices.gcode import to_gcode
+from devices.plan import build_plan
+from devices.profiles import load_profile
+from devices.run import PlotRun
+from simulators.grbl_sim import BANNER, Faults, GrblSim
+
+
+@pytest.fixture(scope="module")
+def pen_plan():
+    plan = build_plan(painted_strokes("chelsea"), load_profile("pen-z"))
+    return plan, to_gcode(plan)
+
+
+def test_a_reset_before_the_critical_alarm_message_is_discarded():
+    sim = GrblSim(faults=Faults(alarm_on_line=1, alarm_code=2), critical_delay=0.1)
+    sim.take_output()
+    sim.receive(b"G0X10\n", 0.0)
+    sim.advance(0.05)
+    out = b"".join(d for _, d in sim.take_output())
+    assert out == b"ALARM:2\r\n"  # and not yet the message
+    sim.receive(b"\x18?", 0.05)  # too early: discarded; and no status in the critical loop
+    sim.advance(0.2)
+    assert sim.discarded_resets == 1
+    assert b"".join(d for _, d in sim.take_output()) == b"[MSG:Reset to continue]\r\n"
+    sim.receive(b"\x18", 0.3)
+    out = b"".join(d for _, d in sim.take_output())
+    assert out.startswith(BANNER) and b"'$H'|'$X' to unlock" in out and sim.alarm
+
+
+def test_a_soft_limit_alarm_mid_job_ends_with_the_pen_up(pen_plan):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile, Faults(alarm_on_line=60, alarm_code=2))
+    run = PlotRun(plan, prog)
+    cosimulate(run, sim, t_max=600)
+    assert run.done, "the stop hung"
+    assert run.result.status == "alarm" and run.result.reason.startswith("ALARM:2")
+    assert sim.discarded_resets == 0  # the reset waited for [MSG:Reset to continue]
+    assert sim.pos[2] == plan.profile.z_up and not sim.alarm
+
+
+def test_a_reset_lost_anyway_is_sent_again(pen_plan):
+    plan, prog = pen_plan
+    # the message comes 3 s late and the host gives up waiting for it after 1 s
+    sim = simulator_for(plan.profile, Faults(alarm_on_line=60, alarm_code=1))
+    sim.critical_delay = 3.0
+    run = PlotRun(plan, prog, alarm_message_timeout=1.0, reset_timeout=2.0)
+    cosimulate(run, sim, t_max=600)
+    assert run.done and run.result.reason.startswith("ALARM:1")
+    assert sim.discarded_resets >= 1
+    assert sim.pos[2] == plan.profile.z_up and not sim.alarm
+
+
+def test_a_second_abort_during_the_stop_forces_the_way_out(pen_plan):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile, Faults(alarm_on_line=60, alarm_code=2))
+    sim.critical_delay = 1e9  # the board never arms its reset
+    run = PlotRun(plan, prog, alarm_message_timeout=1e9)
+    original = run._on_event
+
+    def on_event(ev, now):
+        original(ev, now)
+        if run._stopping is not None and run.result is None:
+            run.abort("interrupted (Ctrl-C)")
+
+    run._on_event = on_event
+    cosimulate(run, sim, t_max=600)
+    assert run.done
+    assert run.result.status == "alarm"
+    assert "stop forced (interrupted (Ctrl-C))" in run.result.reason
+    assert "the pen may be down" in run.result.reason
