@@ -53,16 +53,18 @@ def main(argv=None) -> None:
     import numpy as np  # noqa: PLC0415 (after NUMBA_CACHE_DIR is set)
 
     from bench.bench_devices import line_paths, painting_paths  # noqa: PLC0415
-    from devices import _ils  # noqa: PLC0415
-    from devices.ordering import order_paths  # noqa: PLC0415
+    from devices.ordering import (
+        _cycle_search,  # noqa: PLC0415
+        order_paths,  # noqa: PLC0415
+    )
 
     paths = line_paths() if args.case == "lines" else painting_paths(args.case)
     starts = np.array([p[0] for p in paths])
     ends = np.array([p[-1] for p in paths])
     t0 = time.perf_counter()
     order_paths(starts[:400], ends[:400], origin=starts[0], max_evaluations=100_000)
-    ns = _ils.compiled_namespace()
-    n = write_perf_map([ns[name] for name in _ils._FUNCS], f"/tmp/perf-{os.getpid()}.map")
+    ns = _cycle_search.compiled_namespace()
+    n = write_perf_map([ns[name] for name in _cycle_search._FUNCS], f"/tmp/perf-{os.getpid()}.map")
     print(f"compiled in {time.perf_counter() - t0:.1f} s; {n} functions in the perf map")
     for _ in range(args.repeat):
         c0 = time.process_time()

@@ -23,7 +23,7 @@ def kernels_compiled(modules: Iterable[ModuleType]) -> bool:
 
 def dispatchers_compiled(dispatchers: Iterable[object]) -> bool:
     """:func:`kernels_compiled` for numba dispatchers given directly (objects that are not
-    cached dispatchers are skipped), e.g. those :func:`devices._tour.njit_namespace` makes."""
+    cached dispatchers are skipped), e.g. numba-compiled copies."""
     try:
         from numba.core.caching import FunctionCache  # noqa: PLC0415
     except ImportError:

@@ -10,9 +10,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from devices._construct import best_directions, greedy_matching
-from devices._cycle import hop_arrays
-from devices.ordering import _neighbours, cycle_arrays, open_order, order_paths, travel_length
+from devices.ordering._cycle_moves import hop_arrays
+from devices.ordering.construct import best_directions, greedy_matching
+from devices.ordering.search import (
+    _neighbours,
+    cycle_arrays,
+    open_order,
+    order_paths,
+    travel_length,
+)
 
 
 def random_lines(n: int, seed: int, longest: float):
@@ -144,7 +150,7 @@ def test_local_search_improves_on_both_starts_for_random_lines():
     assert o.travel < 0.9 * travel_length(a, b, order, reverse, (0, 0))
 
 
-# ---- the move primitives and the local search of devices._tour, on its own arrays ----------
+# ---- the move primitives and the local search of _open_search, on its own arrays ----------
 
 
 def tour_arrays(a, b, order, reverse, origin):
@@ -183,7 +189,7 @@ moves = st.lists(
 @settings(max_examples=80, deadline=None)
 @given(st.integers(2, 30), moves, st.booleans())
 def test_reversals_and_run_moves_match_a_list_model_and_undo(n, ops, flip_any):
-    from devices import _tour
+    from devices.ordering import _open_search
 
     ent = np.concatenate([[2 * n], 2 * np.arange(n)]).astype(np.int64)
     pos = np.arange(1, n + 1, dtype=np.int64)
@@ -199,19 +205,19 @@ def test_reversals_and_run_moves_match_a_list_model_and_undo(n, ops, flip_any):
                 continue
             t = outside[w % len(outside)]
             flip = flip_any and bool(w & 1)
-            _tour._move_run(ent, pos, s, e, t, flip)
-            _tour._log(journal, jlen, 1, s, e, t, int(flip))
+            _open_search._move_run(ent, pos, s, e, t, flip)
+            _open_search._log(journal, jlen, 1, s, e, t, int(flip))
             seq = model_move(seq, s, e, t, flip)
         else:
             lo = 1 + u % n
             hi = lo + v % (n - lo + 1)
-            _tour._reverse_run(ent, pos, lo, hi)
-            _tour._log(journal, jlen, 0, lo, hi, 0, 0)
+            _open_search._reverse_run(ent, pos, lo, hi)
+            _open_search._log(journal, jlen, 0, lo, hi, 0, 0)
             seq = seq[: lo - 1] + [(p, not r) for p, r in reversed(seq[lo - 1 : hi])] + seq[hi:]
         assert [(int(x) >> 1, bool(x & 1)) for x in ent[1:]] == seq
         assert (pos[ent[1:] >> 1] == np.arange(1, n + 1)).all()
         assert ent[0] == 2 * n
-    _tour._undo(ent, pos, journal, jlen[0])
+    _open_search._undo(ent, pos, journal, jlen[0])
     assert (ent == np.concatenate([[2 * n], 2 * np.arange(n)])).all()
     assert (pos == np.arange(1, n + 1)).all()
 
@@ -219,9 +225,9 @@ def test_reversals_and_run_moves_match_a_list_model_and_undo(n, ops, flip_any):
 @settings(max_examples=40, deadline=None)
 @given(cases, st.booleans())
 def test_local_search_and_kicks_never_lengthen_and_keep_directions(case, kicks):
-    # _tour.improve (interpreted) from a random order: every path once, the positions index
+    # _open_search.improve (interpreted) from a random order: every path once, the positions index
     # consistent, no path flipped without reversal, and never longer than where it started
-    from devices import _tour
+    from devices.ordering import _open_search
 
     n, seed, longest, reversible = case
     if n < 3:
@@ -234,7 +240,7 @@ def test_local_search_and_kicks_never_lengthen_and_keep_directions(case, kicks):
     ent, pos, P = tour_arrays(a, b, order, reverse, origin)
     _, _, nb = _neighbours(a, b, 8)
     before = travel_length(a, b, order, reverse, origin)
-    evals = _tour.improve(ent, pos, P, nb, reversible, 0, 3000, True, kicks, seed + 1, 3, 8)
+    evals = _open_search.improve(ent, pos, P, nb, reversible, 0, 3000, True, kicks, seed + 1, 3, 8)
     assert evals >= 0
     got_order, got_rev = ent[1:] >> 1, (ent[1:] & 1).astype(bool)
     assert sorted(got_order.tolist()) == list(range(n))
@@ -244,7 +250,7 @@ def test_local_search_and_kicks_never_lengthen_and_keep_directions(case, kicks):
     assert travel_length(a, b, got_order, got_rev, origin) <= before + 1e-9
 
 
-# ---- the cyclic search of devices._ils (reversible paths, compiled from 300 on) -------------
+# ---- the cyclic search of _cycle_search (reversible paths, compiled from 300 on) -------------
 
 
 def cycle_length(t, X, Y):
@@ -277,7 +283,7 @@ def partners(t):
 
 
 def assert_hops_kept(t, hop, hlen, X=None, Y=None, key=None):
-    """``hop`` / ``hlen`` as devices._cycle must keep them through every move: each end
+    """``hop`` / ``hlen`` as _cycle_moves must keep them through every move: each end
     point's hop partner, and that hop's length or -1 (unknown). The length is checked
     against the end points' coordinates (bit for bit: the search compares them with lengths
     it computes afresh) or, without coordinates, against ``key`` of the pair (a stand-in
@@ -330,7 +336,7 @@ def move_scratch(m, rows=64):
 
 
 def full_search(search, t, pos, hop, hlen, X, Y, nb, rev, mv, kw, journal, jlen, flips, buf):
-    """``search`` (devices._ils._search, interpreted or compiled) from every item of the
+    """``search`` (_cycle_search._search, interpreted or compiled) from every item of the
     cycle, with no limit on evaluations. Returns (gain, qlen, evals)."""
     m = len(t)
     queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
@@ -362,7 +368,7 @@ def full_search(search, t, pos, hop, hlen, X, Y, nb, rev, mv, kw, journal, jlen,
 @settings(max_examples=80, deadline=None)
 @given(st.integers(4, 30), moves, st.booleans())
 def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any):
-    from devices import _ils
+    from devices.ordering import _cycle_search
 
     t = 2 * np.arange(m, dtype=np.int64)
     pos = np.arange(m, dtype=np.int64)
@@ -400,8 +406,8 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             seq = rest[:at] + run + rest[at:]
             before = int(t[(s + k) % m]) >> 1
             flips[jlen[0]] = flip
-            new = _ils._or_move(t, pos, hop, hlen, s, k, c, flip, buf)
-            _ils._log(journal, jlen, 1, int(t[new]) >> 1, k, before, 0)
+            new = _cycle_search._or_move(t, pos, hop, hlen, s, k, c, flip, buf)
+            _cycle_search._log(journal, jlen, 1, int(t[new]) >> 1, k, before, 0)
         else:  # the 2-opt move on hops i, j: items i+1 .. j reversed (or the other side)
             i, j = u % m, v % m
             if i == j:
@@ -413,13 +419,13 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             if step < 0:
                 seq = [(p, not f) for p, f in seq]
             seq = [(p, not f) for p, f in reversed(seq[:length])] + seq[length:]
-            st_, ln = _ils._two_opt_move(t, pos, hop, hlen, i, j)
-            _ils._log(journal, jlen, 0, int(t[st_]) >> 1, ln, 0, 0)
+            st_, ln = _cycle_search._two_opt_move(t, pos, hop, hlen, i, j)
+            _cycle_search._log(journal, jlen, 0, int(t[st_]) >> 1, ln, 0, 0)
         model = np.array([2 * p + f for p, f in seq], np.int64)
         assert hops(t) == hops(model)
         assert (pos[t >> 1] == np.arange(m)).all()
         assert_hops_kept(t, hop, hlen, key=key)
-    _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+    _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
     assert hops(t) == start
     assert (pos[t >> 1] == np.arange(m)).all()
     assert_hops_kept(t, hop, hlen, key=key)
@@ -444,12 +450,12 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
     ),
 )
 def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
-    # _ils._search (interpreted; 3-opt from k3 neighbours, sequential k-opt up to kmax,
+    # _cycle_search._search (interpreted; 3-opt from k3 neighbours, sequential k-opt up to kmax,
     # chained up to `chain` steps, non-sequential moves scanning up to `scan` hops) from a
     # random cycle: the length drops by exactly the gain it reports, every item stays once,
     # nothing flips without reversal; the journal restores the starting cycle (a chain's
     # kept steps are in it, its undone ones not)
-    from devices import _ils, _kopt
+    from devices.ordering import _cycle_search, _kopt
 
     n, seed, longest, reversible = case
     k3, kmax, chain, scan = depths
@@ -465,7 +471,21 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     mv = np.array([k3, kmax, 5, 3, 2, 1, 1, chain, scan], np.int64)
     kw = _kopt.kopt_work(m, chain, X, Y, nb, 2 * m - 1)
     gain, _, evals = full_search(
-        _ils._search, t, pos, hop, hlen, X, Y, nb, reversible, mv, kw, journal, jlen, flips, buf
+        _cycle_search._search,
+        t,
+        pos,
+        hop,
+        hlen,
+        X,
+        Y,
+        nb,
+        reversible,
+        mv,
+        kw,
+        journal,
+        jlen,
+        flips,
+        buf,
     )
     assert gain >= 0 and evals > 0
     assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
@@ -474,7 +494,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     if not reversible:
         assert same_way(t, items_dir)
     assert_hops_kept(t, hop, hlen, X, Y)
-    _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+    _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
     assert hops(t) == start
     assert_hops_kept(t, hop, hlen, X, Y)
 
@@ -482,12 +502,12 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
 @settings(max_examples=40, deadline=None)
 @given(small_cases, st.booleans(), st.sampled_from([(0, 0), (3, 0), (10, 0), (10, 5), (10, 30)]))
 def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initial, kind):
-    # _ils.improve (interpreted) with kicks (adjacent runs, random-walk double bridges of
+    # _cycle_search.improve (interpreted) with kicks (adjacent runs, random-walk double bridges of
     # `walk` steps, or ruin and recreate of `ruin` items where paths may be reversed, repaired
     # with k-opt and non-sequential moves): never longer than where it started, every item
     # once, no path flipped without reversal; the open order read from the dummy has the
     # cycle's length as its travel from the origin
-    from devices import _ils
+    from devices.ordering import _cycle_search
 
     walk, ruin = kind
     n, seed, longest, reversible = case
@@ -497,7 +517,7 @@ def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initi
     items_dir = {int(x) >> 1: int(x) & 1 for x in t}
     breadth = np.array([0, 8, 6, 5, 4, 3], np.int64)
     kick_breadth = np.array([0, 8, 6, 3], np.int64)
-    evals, kicks, kept = _ils.improve(
+    evals, kicks, kept = _cycle_search.improve(
         t,
         pos,
         X,
@@ -556,19 +576,19 @@ def test_open_order_reads_any_cycle_from_the_dummy(n, seed, backward):
 def test_cycle_three_opt_breadth_stops_at_the_neighbour_lists(n, seed):
     # a 3-opt breadth above the lists' width is the lists' width (it used to read past each
     # row: the next row's ids compiled, an IndexError interpreted)
-    from devices import _ils
+    from devices.ordering import _cycle_search
 
     got = []
     for k3 in (4, 9):
         _, _, _, (t, pos, X, Y, nb2) = random_cycle(n, seed, 5.0, True, width=4)
-        _ils.improve(t, pos, X, Y, nb2, True, 0, 2000, seed, 12, 3, k3, k3, True)
+        _cycle_search.improve(t, pos, X, Y, nb2, True, 0, 2000, seed, 12, 3, k3, k3, True)
         got.append(t.copy())
     assert (got[0] == got[1]).all()
 
 
 def cycles_after(t, cut, added) -> int:
     """How many cycles the end points form with each path's own edge, the hops of ``t`` not
-    in ``cut`` and the ``added`` edges (brute force, for checking :mod:`devices._kopt`)."""
+    in ``cut`` and the ``added`` edges (brute force, for checking :mod:`_kopt`)."""
     m = len(t)
     adj = {e: [e ^ 1] for e in range(2 * m)}
     for i in range(m):
@@ -596,10 +616,10 @@ def cycles_after(t, cut, added) -> int:
 @settings(max_examples=150, deadline=None)
 @given(st.integers(3, 40), st.integers(2, 5), st.integers(0, 2**32 - 1))
 def test_kopt_one_cycle_test_and_move_agree_with_brute_force(m, k, seed):
-    # any k hops cut, joined back sequentially (t2 - t3, ..., t2k - t1): devices._kopt says
+    # any k hops cut, joined back sequentially (t2 - t3, ..., t2k - t1): _kopt says
     # "one cycle" exactly when a brute-force count finds one; a move it then makes leaves the
     # cycle with exactly the old hops minus the cut plus the added edges
-    from devices import _kopt
+    from devices.ordering import _kopt
 
     k = min(k, m)
     rng = np.random.default_rng(seed)
@@ -640,7 +660,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     # local optimum of the unchained search: each call either shortens the cycle by exactly
     # the gain it reports or, having undone its chain, leaves the cycle and the queue as
     # they were (chains that end no shorter must not queue anything)
-    from devices import _ils, _kopt
+    from devices.ordering import _cycle_search, _kopt
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
     hop, hlen = hop_arrays(t)
@@ -653,7 +673,9 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     jlen = np.array([-1], np.int64)
     kw = _kopt.kopt_work(m, 30, X, Y, nb, free)
     in_move = kw[-3]
-    full_search(_ils._search, t, pos, hop, hlen, X, Y, nb, True, mv, kw, journal, jlen, flips, buf)
+    full_search(
+        _cycle_search._search, t, pos, hop, hlen, X, Y, nb, True, mv, kw, journal, jlen, flips, buf
+    )
     chained = np.array([5, 8, 6, 5, 4, 3, 30], np.int64)  # _kopt's breadth: mv[1:]
     queue = np.zeros(m, np.int64)
     queued = np.zeros(m, np.bool_)
@@ -670,7 +692,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
         if gain > 0:
             assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
             assert qlen > 0
-            _ils._undo(
+            _cycle_search._undo(
                 t, pos, hop, hlen, journal, jlen[0], buf, flips
             )  # the journal holds the chain
             assert hops(t) == start  # undone: go on from the same cycle
@@ -686,7 +708,7 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
     # _bridge._bridge (interpreted) from every hop of a random cycle (random cycles have many
     # splits worth bridging): either the cycle shortens by exactly the reported gain, the
     # four hops' items are queued and the journal undoes it, or nothing changed at all
-    from devices import _bridge, _ils
+    from devices.ordering import _bridge, _cycle_search
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
     hop, hlen = hop_arrays(t)
@@ -705,7 +727,7 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
             assert 0 < qlen <= 8 and evals > 0
             assert 2 <= jlen[0] <= 4  # a double bridge, or two 2-opt moves
             assert_hops_kept(t, hop, hlen, X, Y)
-            _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+            _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
             assert hops(t) == start
             assert_hops_kept(t, hop, hlen, X, Y)
         else:
@@ -720,7 +742,7 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
     # the cycle; the length changes by the delta it reports and the journal undoes it. On a
     # cycle of ten items the walks meet (nothing moves) in about 60 % of the tries, so it gets
     # up to 60 tries to make 10 kicks (10 tries failed all in 0.6 % of the cases)
-    from devices import _ils, _kicks
+    from devices.ordering import _cycle_search, _kicks
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
     hop, hlen = hop_arrays(t)
@@ -746,7 +768,7 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
         assert len(set(now) - set(start)) == 4  # four hops replaced
         assert cycle_length(t, X, Y) == pytest.approx(before + delta, abs=1e-6)
         assert_hops_kept(t, hop, hlen, X, Y)
-        _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+        _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
         assert hops(t) == start
         assert_hops_kept(t, hop, hlen, X, Y)
         queued[:] = False
@@ -759,7 +781,7 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
     # _kicks._ruin_kick (interpreted): up to `size` items taken out and put back; every item
     # stays once, the length changes by the delta it reports, the moved items are queued,
     # its scratch marks are left clear, and the journal undoes it
-    from devices import _ils, _kicks
+    from devices.ordering import _cycle_search, _kicks
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
     hop, hlen = hop_arrays(t)
@@ -772,7 +794,7 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
     for _ in range(5):
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
-        ws = (queue, queued, buf, journal, flips, jlen, ruin, mark)  # as _ils.workspace's
+        ws = (queue, queued, buf, journal, flips, jlen, ruin, mark)  # as _cycle_search.workspace's
         delta, qlen, cost = _kicks._ruin_kick(
             t, pos, hop, hlen, X, Y, nb, 2 * m - 1, rng, 3, size, 0, ws
         )
@@ -784,7 +806,7 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
             changed += 1
             assert qlen > 0 and jlen[0] > 0
         assert_hops_kept(t, hop, hlen, X, Y)
-        _ils._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+        _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
         assert hops(t) == start
         assert_hops_kept(t, hop, hlen, X, Y)
         queued[:] = False
@@ -795,11 +817,11 @@ def test_ruin_kicks_end_shorter_than_double_bridges_on_small_plans():
     # Compiled, through order_paths: three sets of 600 random short lines, planned with the
     # ruin-and-recreate kicks (the default up to RUIN_MAX_PATHS paths) and with random-walk
     # double bridges instead; the ruin kicks must end shorter in total (measured: 0.2 %)
-    from devices import ordering
+    from devices.ordering import search
 
     def total(ruin_max):
-        saved = ordering.RUIN_MAX_PATHS
-        ordering.RUIN_MAX_PATHS = ruin_max
+        saved = search.RUIN_MAX_PATHS
+        search.RUIN_MAX_PATHS = ruin_max
         try:
             out = 0.0
             for seed in range(3):
@@ -810,22 +832,22 @@ def test_ruin_kicks_end_shorter_than_double_bridges_on_small_plans():
                     a
                     + np.column_stack([np.cos(ang), np.sin(ang)]) * rng.uniform(1, 10, 600)[:, None]
                 )
-                out += ordering.order_paths(a, b, origin=a[0]).travel
+                out += search.order_paths(a, b, origin=a[0]).travel
             return out
         finally:
-            ordering.RUIN_MAX_PATHS = saved
+            search.RUIN_MAX_PATHS = saved
 
-    assert 600 <= ordering.RUIN_MAX_PATHS
-    assert total(ordering.RUIN_MAX_PATHS) < total(0)
+    assert 600 <= search.RUIN_MAX_PATHS
+    assert total(search.RUIN_MAX_PATHS) < total(0)
 
 
 def test_bridges_shorten_cycles_no_sequential_move_improves():
     # Compiled, five sets of 400 random lines: the search with 3-opt and chained 5-opt run to
     # its end, then the same search with non-sequential moves as well must find more (and
     # gain exactly what it reports)
-    from devices import _ils
+    from devices.ordering import _cycle_search
 
-    ns = _ils.compiled_namespace()
+    ns = _cycle_search.compiled_namespace()
     search, kw_of = ns["_search"], ns["kopt_work"]
     total = 0.0
     for seed in range(5):
@@ -851,9 +873,9 @@ def test_bridges_shorten_cycles_no_sequential_move_improves():
 def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
     # The first descent alone (no kicks, compiled) from the same starting orders, over five
     # sets of 400 random lines: chaining the k-opt (LK style) must end shorter in total
-    from devices import _ils
+    from devices.ordering import _cycle_search
 
-    ns = _ils.compiled_namespace()
+    ns = _cycle_search.compiled_namespace()
     search, kw_of = ns["_search"], ns["kopt_work"]
 
     def descent(seed, chain):

@@ -1,6 +1,6 @@
-"""Non-sequential moves on the cycle of :mod:`devices._ils`: a cut into two cycles, then a bridge.
+"""Non-sequential moves on the cycle of :mod:`_cycle_search`: a cut into two cycles, then a bridge.
 
-No sequential k-opt move (:mod:`devices._kopt`) reaches a double bridge: its cut and added
+No sequential k-opt move (:mod:`_kopt`) reaches a double bridge: its cut and added
 hops form two alternating cycles, not one. Where the cycle passes one place twice in the same
 direction, cutting hops a -> b and c -> d there and adding a - d and c - b is shorter but leaves
 two cycles, b .. c and d .. a. A second exchange, one hop e -> f of the one and one g -> h of
@@ -13,7 +13,8 @@ finds them by trying the bridge from every hop of the smaller of the two cycles;
 
 from __future__ import annotations
 
-from devices._cycle import EPS, _d, _push, _rev_items, _w
+from devices.ordering._cycle_moves import _d, _push, _rev_items, _w
+from devices.ordering._shared import EPS
 
 
 def _bridge(t, pos, hop, hlen, X, Y, nb, free, i, scan, evals, jr, jlen, queue, qlen, queued):

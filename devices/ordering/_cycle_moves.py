@@ -1,4 +1,4 @@
-"""The cycle of :mod:`devices._ils`: distances between end points, runs reversed or moved in place.
+"""The cycle of :mod:`_cycle_search`: distances between end points, runs reversed or moved in place.
 
 ``t[i]`` (i = 0 .. m - 1, cyclic) is the end point id by which the item at position i is
 entered (left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p. Hop h joins the exit of
@@ -8,16 +8,15 @@ every move here keeps both, so the k-opt's innermost loop reads a hop in one loa
 three dependent ones (pos, t, t) and a square root (coffee's plan 5-10 % faster). ``X``,
 ``Y``: the end points' coordinates; ``free``: the id of the free end, at zero distance from
 everything. Plain Python over numpy arrays, compiled by numba with the search that calls them
-(:func:`devices._ils.compiled`).
+(:func:`_cycle_search.compiled`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from devices._tour import _log
+from devices.ordering._shared import _log
 
-EPS = 1e-9
 UNKNOWN = -1.0  # in hlen: the hop's length not measured yet
 
 

@@ -10,15 +10,15 @@ more than n / 2 writes, and the local moves after a kick cost a few.
 
 ``t[i]`` (i = 0 .. n, cyclic) is the end point id by which the item at position i is entered
 (left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p (path p, or the dummy n). End
-point ids as in :mod:`devices._tour`. ``X``, ``Y``: coordinates of the 2n + 2 end points.
+point ids as in :mod:`_open_search`. ``X``, ``Y``: coordinates of the 2n + 2 end points.
 
 Moves, driven by the neighbour lists and a queue of items whose surroundings changed (the
 "don't-look bits" of the TSP literature): 2-opt (replace two hops, reversing the run between,
 only when paths may be reversed), Or-opt (move a run of 1 to 3 items between two others,
 flipped if that is shorter and allowed), 3-opt (:func:`_three_opt`) and, where asked for,
-sequential k-opt up to 5 hops (:mod:`devices._kopt`) and non-sequential moves
-(:mod:`devices._bridge`). The distances, reversals and run moves are in
-:mod:`devices._cycle`. Kicks (:mod:`devices._kicks`): ruin and recreate of an area at the
+sequential k-opt up to 5 hops (:mod:`_kopt`) and non-sequential moves
+(:mod:`_bridge`). The distances, reversals and run moves are in
+:mod:`_cycle_moves`. Kicks (:mod:`_kicks`): ruin and recreate of an area at the
 longest of a few random hops, or double bridges there; each kick is repaired from the items
 around it only, and undone from a journal unless the tour got shorter. A kick and its
 chained k-opt repair cost some 40,000 to 70,000 evaluations (three double bridges) or about
@@ -30,9 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices._bridge import _bridge
-from devices._cycle import (
-    EPS,
+from devices.ordering._bridge import _bridge
+from devices.ordering._cycle_moves import (
     _d,
     _hop_at,
     _hop_ends,
@@ -44,15 +43,15 @@ from devices._cycle import (
     _w,
     hop_arrays,
 )
-from devices._kicks import _kick, _ruin_kick, _walk_kick
-from devices._kopt import _kopt, kopt_work
-from devices._tour import _log, seed_state
+from devices.ordering._kicks import _kick, _ruin_kick, _walk_kick
+from devices.ordering._kopt import _kopt, kopt_work
+from devices.ordering._shared import EPS, _log, seed_state
 
 JOURNAL = 1 << 14
 
 
 def _undo(t, pos, hop, hlen, journal, jlen, buf, flips):
-    """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`devices._tour._log`, by
+    """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`_open_search._log`, by
     items, since an undone Or-opt move may leave the cycle rotated): kind 0, a reversal (the
     item now first in it, its length); kind 1, a run moved (the item now first in it, its
     length, the item it sat before)."""
@@ -201,9 +200,9 @@ def _search(
     """Local search until the queue is empty or ``max_evals``. ``mv``: 3-opt from the first
     ``mv[0]`` neighbours (0: none), sequential k-opt up to ``mv[1]`` hops (< 3: none) with
     ``mv[1 + l]`` near end points at level l (l = 1 .. 5), chained up to ``mv[7]`` times
-    (:func:`devices._kopt._kopt`; ``kw``: its :func:`devices._kopt.kopt_work`), then
+    (:func:`_kopt._kopt`; ``kw``: its :func:`_kopt.kopt_work`), then
     non-sequential moves scanning up to ``mv[8]`` hops for the bridge (0: none;
-    :func:`devices._bridge._bridge`). Returns (gain, qlen, evals)."""
+    :func:`_bridge._bridge`). Returns (gain, qlen, evals)."""
     k3 = mv[0]
     kmax = mv[1]
     m = len(t)
@@ -426,7 +425,7 @@ def moves(k3, k3_kick, width, kmax, kmax_kick, breadth, chain, bridge, bridge_ki
 def workspace(m, run, ruin):
     """The scratch of one search over a cycle of m items (kicks moving runs of up to ``run``
     items, ruins of ``ruin``): (queue, queued, buf, journal, flips, jlen, ruin_items, mark);
-    the journal's rows as :func:`devices._tour._log`'s, the fifth entry unused; ``jlen`` -1:
+    the journal's rows as :func:`_open_search._log`'s, the fifth entry unused; ``jlen`` -1:
     not noting (the first descent)."""
     return (
         np.empty(m, np.int64),
@@ -471,7 +470,7 @@ def _search_in(t, pos, hop, hlen, X, Y, nb, rev, qlen, evals, max_evals, mv, kw,
 def first_descent(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, initial, fd, kw, ws):
     """Local search with the moves ``fd`` (:func:`moves`) until no move improves or
     ``max_evals``: from every item with ``initial``, else from none (then nothing happens).
-    ``kw``: :func:`devices._kopt.kopt_work`; ``ws``: :func:`workspace`, its queue left empty.
+    ``kw``: :func:`_kopt.kopt_work`; ``ws``: :func:`workspace`, its queue left empty.
     Returns evals."""
     m = len(t)
     queue, queued, jlen = ws[0], ws[1], ws[5]
@@ -566,10 +565,10 @@ def improve(
     neighbours, k-opt up to ``kmax`` hops with ``breadth[l]`` near end points at level l,
     chained up to ``chain`` times, ``kmax`` < 3: none; non-sequential moves scanning up to
     ``bridge`` hops, 0: none); then kicks until ``max_evals`` evaluations in all: with
-    ``ruin`` > 0, ruin and recreate of that many items (:func:`devices._kicks._ruin_kick`),
+    ``ruin`` > 0, ruin and recreate of that many items (:func:`_kicks._ruin_kick`),
     else ``walk_bridges`` random-walk double bridges at once
-    (:func:`devices._kicks._walk_kick`, walks of ``walk`` steps) or, with ``walk`` 0 or when
-    the walks meet, :func:`devices._kicks._kick` (runs of up to ``run`` items). Each kick is
+    (:func:`_kicks._walk_kick`, walks of ``walk`` steps) or, with ``walk`` 0 or when
+    the walks meet, :func:`_kicks._kick` (runs of up to ``run`` items). Each kick is
     repaired from the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to
     ``kmax_kick`` hops with ``breadth_kick`` (default ``breadth``), non-sequential moves
     scanning up to ``bridge_kick`` hops; 0: none) and undone unless the tour got shorter
@@ -652,13 +651,15 @@ def compiled_namespace() -> dict:
     """The functions of ``_FUNCS`` compiled by numba, by name, calling one another compiled."""
     global _namespace
     if _namespace is None:
-        from devices import _bridge as bridge_module  # noqa: PLC0415
-        from devices import _cycle as cycle_module  # noqa: PLC0415
-        from devices import _kicks as kicks_module  # noqa: PLC0415
-        from devices import _kopt as kopt_module  # noqa: PLC0415
-        from devices._tour import njit_namespace  # noqa: PLC0415
+        from devices.ordering import _bridge as bridge_module  # noqa: PLC0415
+        from devices.ordering import _cycle_moves as cycle_module  # noqa: PLC0415
+        from devices.ordering import _kicks as kicks_module  # noqa: PLC0415
+        from devices.ordering import _kopt as kopt_module  # noqa: PLC0415
+        from devices.ordering import _shared as shared_module  # noqa: PLC0415
+        from devices.ordering._jit import njit_namespace  # noqa: PLC0415
 
         names = {
+            **vars(shared_module),
             **vars(cycle_module),
             **vars(kopt_module),
             **vars(bridge_module),

@@ -1,4 +1,4 @@
-"""Kicks for the iterated search of :mod:`devices._ils`: changes that leave a local optimum.
+"""Kicks for the iterated search of :mod:`_cycle_search`: changes that leave a local optimum.
 
 Each kick makes its moves on the cycle, notes them in the journal for undoing and queues the
 items around them; the caller repairs the result with the local search and undoes the whole
@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices._bridge import _make_bridge
-from devices._cycle import _d, _hop_at, _hop_ends, _or_move, _push, _w
-from devices._tour import _log
-from devices._tour import _randint as _rand  # one xorshift64 for both searches
+from devices.ordering._bridge import _make_bridge
+from devices.ordering._cycle_moves import _d, _hop_at, _hop_ends, _or_move, _push, _w
+from devices.ordering._shared import _log
+from devices.ordering._shared import _randint as _rand
 
 
 def _long_hop(t, X, Y, free, rng, tourney):
@@ -42,7 +42,7 @@ def _kick(t, pos, hop, hlen, X, Y, free, rev, rng, longest, tourney, qlen, ws):
     where allowed) on three adjacent runs of 1 to 3 items, or half the time of 1 to
     ``longest``, at the longest of ``tourney`` random hops. The moves are noted in the
     journal and the items around queued (``ws``: the search's
-    :func:`devices._ils.workspace`, its queue holding ``qlen`` items). Returns (change in
+    :func:`_cycle_search.workspace`, its queue holding ``qlen`` items). Returns (change in
     length, qlen, items moved)."""
     queue, queued, buf, jr, flips, jlen = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     m = len(t)

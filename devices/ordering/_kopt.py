@@ -1,4 +1,4 @@
-"""Sequential k-opt (k <= 5) on the cycle of :mod:`devices._ils`, evaluated before anything moves.
+"""Sequential k-opt (k <= 5) on the cycle of :mod:`_cycle_search`, evaluated before anything moves.
 
 A sequential k-opt move cuts hops (t1, t2), (t3, t4), ..., (t2k-1, t2k) and adds (t2, t3),
 (t4, t5), ..., (t2k, t1), as in Lin and Kernighan's and Helsgaun's (LKH) searches. Here every
@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices._cycle import EPS, _d, _join, _push, _rev_items, _w
+from devices.ordering._cycle_moves import _d, _join, _push, _rev_items, _w
+from devices.ordering._shared import EPS
 
 CHAIN_HOP = -2.0  # in hlen, while a chain runs: a hop the chain added (its length not kept)
 

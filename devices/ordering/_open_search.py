@@ -15,29 +15,12 @@ reversals of the search cheap (they dominate its time).
 
 from __future__ import annotations
 
-import types
-
 import numpy as np
 
-EPS = 1e-9
+from devices.ordering._shared import EPS, KICK_TOURNEY, _log, _randint, seed_state
+
 SHIFT_RUN = 8  # runs of up to this many paths are moved by shifting (see _move_run)
-KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
 KICK_SPAN = 1 << 40  # positions a repair after a kick may span (no limit: long repairs pay)
-
-
-def seed_state(seed):
-    """The xorshift64 state of :func:`_randint` for ``seed``: (1,) uint64."""
-    return np.array([seed * 2654435761 + 88172645463325252], np.uint64)
-
-
-def _randint(state, lo, hi):
-    """A xorshift64 draw in [lo, hi): a generator numba compiles, seeded by the caller."""
-    x = state[0]
-    x ^= x << np.uint64(13)
-    x ^= x >> np.uint64(7)
-    x ^= x << np.uint64(17)
-    state[0] = x
-    return lo + np.int64(x % np.uint64(hi - lo))
 
 
 def _entry_id(ent, q):
@@ -100,22 +83,6 @@ def _move_run(ent, pos, s, e, t, flip):
         _reverse_run(ent, pos, t + k + 1, e)
         if not flip:
             _reverse_run(ent, pos, t + 1, t + k)
-
-
-def _log(journal, jlen, kind, a, b, c, f):
-    """Note a move for undoing; ``jlen[0] < 0``: not noting; past the end: overflowed."""
-    k = jlen[0]
-    if k < 0:
-        return
-    if k >= len(journal):
-        jlen[0] = len(journal) + 1
-        return
-    journal[k, 0] = kind
-    journal[k, 1] = a
-    journal[k, 2] = b
-    journal[k, 3] = c
-    journal[k, 4] = f
-    jlen[0] = k + 1
 
 
 def _search(
@@ -631,51 +598,11 @@ _FUNCS = (
 _compiled = None
 
 
-def njit_namespace(module_globals: dict, names) -> dict:
-    """Copies of the plain functions ``names`` of a module compiled by numba (cached on disk),
-    in a namespace of their own where they call one another compiled, so the module's plain
-    functions stay plain (tests and small inputs run them interpreted). The functions may
-    come from several source files; see :func:`_drop_stale_cache`."""
-    from numba import njit  # noqa: PLC0415 (numba is slow to import; small inputs skip it)
-
-    ns = dict(module_globals)
-    for name in names:
-        f = module_globals[name]
-        ns[name] = njit(cache=True)(types.FunctionType(f.__code__, ns, name, f.__defaults__))
-    _drop_stale_cache([ns[name] for name in names])
-    return ns
-
-
-def _drop_stale_cache(dispatchers) -> None:
-    """Empty the disk cache of ``dispatchers`` when any of their source files changed since it
-    was written. Numba checks only a function's own file, but a compiled function carries
-    the code of those it calls: after an edit to a callee in another file it would load the
-    old machine code. A stamp of all the files' contents beside the cache decides."""
-    import hashlib  # noqa: PLC0415
-    from pathlib import Path  # noqa: PLC0415
-
-    try:
-        files = sorted({d.py_func.__code__.co_filename for d in dispatchers})
-        digest = hashlib.sha256()
-        for name in files:
-            digest.update(name.encode() + b"\0" + Path(name).read_bytes())
-        first = dispatchers[0]
-        key = f"{first.py_func.__code__.co_filename}:{first.__name__}".encode()
-        stamp = Path(first._cache.cache_path) / (
-            "sources-" + hashlib.sha256(key).hexdigest()[:16] + ".sha256"
-        )
-        if stamp.exists() and stamp.read_text() == digest.hexdigest():
-            return
-        for d in dispatchers:
-            d._cache.flush()
-        stamp.write_text(digest.hexdigest())
-    except Exception:  # noqa: BLE001 - numba's private layout, a read-only cache: never fail
-        return
-
-
 def compiled_improve():
     """:func:`improve` compiled by numba, with every function it calls compiled too."""
     global _compiled
     if _compiled is None:
+        from devices.ordering._jit import njit_namespace  # noqa: PLC0415
+
         _compiled = njit_namespace(globals(), _FUNCS)["improve"]
     return _compiled

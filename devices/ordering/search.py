@@ -2,16 +2,16 @@
 
 Only the paths' end points matter. Two starting orders are built, nearest-neighbour (nearest
 free end point, from neighbour lists and a k-d tree) and greedy matching of end points
-(:mod:`devices._construct`), and local search starts from the shorter: 2-opt (reverse a run of
+(:mod:`construct`), and local search starts from the shorter: 2-opt (reverse a run of
 paths; only when paths may be reversed), Or-opt (move a run of one to three paths elsewhere,
 reversed or not) and 3-opt (swap two adjacent runs of any length, reversing either where
 allowed), all driven by the neighbour lists, until no move improves; then iterated local search
 (a kick, repair, keep only if shorter) until the effort budget is spent. Last, when paths may
 be reversed, every path's direction is re-chosen for the final order by an exact dynamic
-programme. The move loop is in :mod:`devices._tour` (kicks: a double bridge on three short
+programme. The move loop is in :mod:`_open_search` (kicks: a double bridge on three short
 adjacent runs at a long hop), compiled with numba for large inputs; reversible paths from
-``COMPILE_FROM`` on take the cyclic search of :mod:`devices._ils` instead (chained k-opt,
-non-sequential moves; kicks of :mod:`devices._kicks`: ruin and recreate of an area up to
+``COMPILE_FROM`` on take the cyclic search of :mod:`_cycle_search` instead (chained k-opt,
+non-sequential moves; kicks of :mod:`_kicks`: ruin and recreate of an area up to
 ``RUIN_MAX_PATHS`` paths, random-walk double bridges above).
 
 The effort budget is counted in move evaluations, not seconds, so a plan is the same on every
@@ -27,55 +27,47 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from devices._construct import best_directions, greedy_matching
+from devices.ordering import _cycle_search, _open_search, construct
+from devices.ordering._jit import is_compiled, note_compiled
+from devices.ordering._shared import KICK_TOURNEY
+from devices.ordering.construct import best_directions, greedy_matching
 
-DEFAULT_EVALUATIONS = None  # budget_for(n)
+DEFAULT_EVALUATIONS = None  # budget_for(n), or cycle_budget_for(n) for the cyclic search
 COMPILE_FROM = 300  # paths: from here on the local search runs compiled (numba)
-NEIGHBOURS = 8  # near end points per end point: the search of devices._tour ...
-CYCLE_NEIGHBOURS = 10  # ... and the cyclic search (more were measured worse: 12)
+NEIGHBOURS = 8  # near end points listed per end point: the open search ...
+CYCLE_NEIGHBOURS = 10  # ... and the cyclic search
 K3 = 8  # neighbours tried at each step of a 3-opt move in the first descent ...
-K3_KICK = 4  # ... and in the repairs after kicks (cheaper repairs: more kicks for the effort)
-KICK_RUN = 3  # longest run of paths a double-bridge kick moves
-# the cyclic search (devices._ils), for reversible paths from COMPILE_FROM on:
-CYCLE_KICK_RUN = 12  # fallback kicks (the walks met) move runs of up to 3 paths, half up to this
-KICK_TOURNEY = 3  # random hops drawn per kick; the kick goes to the longest
-K3_CYCLE_KICK = 0  # no 3-opt in the repairs after kicks (the k-opt below covers it)
-# sequential k-opt (devices._kopt) in the first descent, up to 5 hops cut,
-# trying this many near end points at each level (the first entry unused), chained LK-style
-# up to KOPT_CHAIN steps
+K3_KICK = 4  # ... and in the repairs after kicks (cheaper repairs leave effort for more kicks)
+KICK_RUN = 3  # longest run of paths a double-bridge kick of the open search moves
+# the cyclic search (reversible paths from COMPILE_FROM on):
+CYCLE_KICK_RUN = 12  # fallback kicks (when the walks meet): runs of up to 3 paths, half up to this
+K3_CYCLE_KICK = 0  # no 3-opt in the repairs after kicks: the k-opt covers those moves
+# sequential k-opt in the first descent: up to KOPT_DEPTH hops cut, KOPT_BREADTH[l] near end
+# points tried at level l (entry 0 unused), chained up to KOPT_CHAIN steps
 KOPT_DEPTH = 5
 KOPT_BREADTH = (0, 8, 6, 5, 4, 3)
 KOPT_CHAIN = 30
-# ... and in the repairs after kicks, shallower: 4-opt with 10 / 6 / 3 near end points (more
-# kicks for the effort; measured better on all four bench plans than the first descent's 5-opt)
+# ... and in the repairs after kicks, shallower, so the effort buys more kicks
 KOPT_DEPTH_KICK = 4
 KOPT_BREADTH_KICK = (0, 10, 6, 3)
-# non-sequential moves (a split into two cycles bridged back into one, :mod:`devices._bridge`)
-# in the repairs, scanning up to this many hops for the bridge. Not in the first descent: it
-# ends 0.2-0.6 % shorter with them, but the kicks from there end longer on the paintings
+# non-sequential moves (two cycles bridged back into one) in the repairs only, scanning up to
+# this many hops for the bridge; in the first descent they leave a start the kicks do worse from
 BRIDGE_SCAN_KICK = 1000
-# kicks: WALK_BRIDGES random-walk double bridges at once, walks of WALK_STEPS steps over the
-# neighbour lists (three at once: coffee 0.9013 -> 0.9006 over 16 kick seeds, the rest even)
+# kicks: WALK_BRIDGES double bridges at once, found by random walks of WALK_STEPS steps over
+# the neighbour lists ...
 WALK_STEPS = 10
 WALK_BRIDGES = 3
-# ... up to RUIN_MAX_PATHS paths the kicks are ruin and recreate of RUIN_SIZE items instead
-# (devices._kicks._ruin_kick). Means over kick seeds at 30 M: coffee 0.9006 -> 0.9002 (16), chelsea
-# 0.8917 -> 0.8910 and astronaut 0.8836 -> 0.8834 (8), 600 and 3,000 random lines 0.2 % and
-# 0.1 % shorter (4); 5,000 lines 0.05 % longer, where moving the items out costs long shifts.
-# 50 to 80 items measured best (30: 0.9010, 120: 0.9007 on coffee)
+# ... but up to RUIN_MAX_PATHS paths, ruin and recreate of RUIN_SIZE items instead (above it,
+# moving the ruined items out costs long shifts). BENCHMARKS.md, Devices, has the measurements
 RUIN_SIZE = 80
 RUIN_MAX_PATHS = 3_000
 
 
 def budget_for(n: int) -> int:
-    """Default effort in move evaluations, compiled (numba) from ``COMPILE_FROM`` paths on:
-    4.5 M for 10,000 paths (about 1.1-1.3 s of CPU on the 2-core machine), more for fewer
-    paths, whose evaluations are cheaper (shorter reversals): 4.5 M x (10,000 / n)^0.4, never
-    under 4.5 M, at most 9 M (about 1.2 s for 1,200-1,800 paths) and 9,000 a path;
-    interpreted (and so much smaller) below ``COMPILE_FROM``. A count, not a time, so that
-    the plan is the same anywhere. (The compiled search once started at 1,500 paths:
-    paintings of 1,200 to 1,400 strokes then got an interpreted 60 k evaluations and ended
-    5-12 % longer than vpype's 2-opt.)"""
+    """Default effort of the open search, in move evaluations: compiled (``COMPILE_FROM``
+    paths on), 4.5 M x (10,000 / n)^0.4, at least 4.5 M, at most 9 M and 9,000 a path (fewer
+    paths have cheaper evaluations: shorter reversals); interpreted, 8,000 + 40 a path. A count,
+    not a time, so that the plan is the same on every machine."""
     if n >= COMPILE_FROM:
         return int(min(9_000_000, 9_000 * n, max(4_500_000, 4_500_000 * (10_000 / n) ** 0.4)))
     return int(8_000 + 40 * n)
@@ -83,19 +75,11 @@ def budget_for(n: int) -> int:
 
 def cycle_budget_for(n: int) -> int:
     """Default effort of the cyclic search (reversible paths, ``COMPILE_FROM`` on), in move
-    evaluations (the chained k-opt counts every end point it tries): 45,000 a path up to 1,000
-    paths, 45 M from 1,000 to 5,000, then 45 M x (5,000 / n)^0.14 (40.8 M for 10,000 paths),
-    never under 3,600 a path (what the first descent alone needs on random lines).
-
-    An evaluation costs about the same from 300 to 5,000 paths (38-46 ns on the 2-core machine:
-    45 M take 1.2-1.6 s of the whole plan's CPU at its usual pace, up to 2.5 s in its slow
-    spells; BENCHMARKS.md), more beyond as the arrays outgrow the caches (43 ns at 10,000 paths,
-    53 at 20,000): the exponent keeps the time about level. Coffee's painting, mean over 32 kick
-    seeds with the ruin kicks: 0.90025 of vpype's 2-opt at 30 M, 0.90005 at 36 M, 0.8999 at 40
-    M, 0.8998 at 45 M (the target is 0.9; the bench's own draw 0.9007 at 36 M, 0.89998 from 44 M
-    on). The 20 plans of ``bench.bench_ordering_sweep``: 0.032 % shorter on average than with 36
-    M, shorter on 13, longer on none. Below 1,000 paths the search settles sooner (9 M gave 300
-    random lines 0.3 % more travel than 30 M), so the budget there goes with the paths."""
+    evaluations (the chained k-opt counts every end point it tries): 45,000 a path below 1,000
+    paths (fewer paths settle sooner), 45 M up to 5,000, then 45 M x (5,000 / n)^0.14, never
+    under 3,600 a path (what the first descent alone needs). An evaluation costs about the same
+    up to 5,000 paths and more beyond, as the arrays outgrow the CPU caches: the exponent keeps
+    the planning time about level."""
     if n < 1_000:
         return 45_000 * n
     if n <= 5_000:
@@ -103,15 +87,18 @@ def cycle_budget_for(n: int) -> int:
     return int(max(3_600 * n, 45_000_000 * (5_000 / n) ** 0.14))
 
 
-def search_compiled(reversible: bool) -> bool:
-    """Whether numba's disk cache holds the compiled search that plans of ``COMPILE_FROM``
-    paths or more run (the cyclic one for reversible paths), with the starting orders'
-    kernels; False on a machine's first run, when they take 20-40 s of CPU to compile."""
-    from devices import _construct, _ils, _tour  # noqa: PLC0415
-    from engine.jit_cache import dispatchers_compiled  # noqa: PLC0415
+def _compiled_kernels(reversible: bool) -> list:
+    """The compiled entry points a plan of ``COMPILE_FROM`` paths or more runs: the search
+    (the cyclic one for reversible paths) and the greedy matching of the starting order."""
+    search = _cycle_search.compiled() if reversible else _open_search.compiled_improve()
+    return [search, construct.compiled()["_match"]]
 
-    search = _ils.compiled() if reversible else _tour.compiled_improve()
-    return dispatchers_compiled([search]) and dispatchers_compiled(_construct.compiled().values())
+
+def search_compiled(reversible: bool) -> bool:
+    """Whether numba's disk cache holds the compiled kernels that plans of ``COMPILE_FROM``
+    paths or more run; False on a machine's first run, when they take 20-40 s of CPU to
+    compile (and after their sources changed)."""
+    return all(is_compiled(kernel) for kernel in _compiled_kernels(reversible))
 
 
 @dataclass(frozen=True)
@@ -289,15 +276,15 @@ def order_paths(
         dp_travel = travel_length(starts, ends, order, dp, origin)
         if dp_travel < travel:
             reverse, travel = dp, dp_travel
+    if fast:
+        note_compiled(_compiled_kernels(reversible))
     return Order(order, reverse, travel, greedy, evals)
 
 
 def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, time_budget):
-    """Run the 2-opt / Or-opt / 3-opt / iterated local search of :mod:`devices._tour`: one
+    """Run the 2-opt / Or-opt / 3-opt / iterated local search of :mod:`_open_search`: one
     local search from every path, then kicks in chunks, checking the optional wall-clock
     budget between chunks. The kicks are seeded from the size and the chunk number."""
-    from devices import _tour
-
     n = len(starts)
     t_end = None if time_budget is None else time.perf_counter() + time_budget
     ent = np.empty(n + 1, np.int64)
@@ -310,7 +297,7 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
     P[1 : 2 * n : 2] = ends[:, 0] + 1j * ends[:, 1]
     P[2 * n :] = complex(origin[0], origin[1])
     args = (ent, pos, P, nb, bool(reversible))
-    improve = _tour.compiled_improve() if n >= COMPILE_FROM else _tour.improve
+    improve = _open_search.compiled_improve() if n >= COMPILE_FROM else _open_search.improve
     # one local search from every path, to its end (or the whole budget) ...
     evals = int(improve(*args, 0, max_evals, True, False, 0, KICK_RUN, K3))
     # ... then kicks, in chunks so the optional wall-clock budget can stop them
@@ -328,14 +315,12 @@ def _improve(starts, ends, nb, order, reverse, reversible, origin, max_evals, ti
 
 
 def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, time_budget):
-    """Run the iterated 2-opt / Or-opt / 3-opt / k-opt of :mod:`devices._ils` (paths
+    """Run the iterated 2-opt / Or-opt / 3-opt / k-opt of :mod:`_cycle_search` (paths
     reversible; the k-opt chained):
     the order closed into a cycle through a dummy item (its end points: the tool's start,
     id 2n, and a free end, id 2n + 1), read back into an open order from the dummy."""
-    from devices import _ils
-
     t, pos, X, Y, nb2 = cycle_arrays(starts, ends, nb, order, reverse, origin)
-    improve = _ils.compiled()
+    improve = _cycle_search.compiled()
     t_end = None if time_budget is None else time.perf_counter() + time_budget
     evals = chunk = 0
     chunk_evals = max(50_000, max_evals // 20)
@@ -377,7 +362,7 @@ def _improve_cycle(starts, ends, nb, order, reverse, origin, max_evals, seed, ti
 
 
 def cycle_arrays(starts, ends, nb, order, reverse, origin):
-    """The cycle of :mod:`devices._ils` for an open order: ``t`` ((n + 1,) int64 entry ids,
+    """The cycle of :mod:`_cycle_search` for an open order: ``t`` ((n + 1,) int64 entry ids,
     the dummy first), ``pos`` ((n + 1,) int64), ``X``, ``Y`` ((2n + 2,) float end point
     coordinates, the dummy's two at ``origin``) and the neighbour lists ``nb`` ((2n, K)
     int64) with two rows added for the dummy: the tool's start gets the end points nearest
@@ -403,7 +388,7 @@ def cycle_arrays(starts, ends, nb, order, reverse, origin):
 
 
 def open_order(t: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The open order (and directions) of a cycle of :mod:`devices._ils`, read from the
+    """The open order (and directions) of a cycle of :mod:`_cycle_search`, read from the
     dummy: forward when it is entered by its free end, else backward with every path
     flipped (the same hops, the same length)."""
     n = len(t) - 1
