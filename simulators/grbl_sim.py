@@ -85,6 +85,10 @@ class Faults:
     error_code: int = 20
     alarm_on_line: int | None = None
     alarm_code: int = 1
+    # a stuck machine: motion of this line never progresses (``Run``, position unchanged, feed
+    # hold ignored) until a reset
+    freeze_on_line: int | None = None
+    hold_never_completes: bool = False  # a feed hold stays ``Hold:1``
 
 
 @dataclass
@@ -178,6 +182,7 @@ class GrblSim:
         self.alarms: list[int] = []
         self.link_down = False
         self.max_rx_used = 0
+        self.frozen = False
         self.max_planner_used = 0
         self.starved_time = 0.0
         self._out: list[tuple[float, bytes]] = []
@@ -577,7 +582,7 @@ class GrblSim:
                 target[i] = v if modal.absolute else base[i] + v
         if self.settings[20] >= 1:
             limits = (self.settings[130], self.settings[131], self.settings[132])
-            if any(not 0 - 1e-9 <= target[i] <= limits[i] + 1e-9 for i in range(2)):
+            if any(not 0 - 1e-9 <= target[i] <= limits[i] + 1e-9 for i in range(3)):
                 self._hard_alarm(2)
                 return
         block = self._make_block(base, tuple(target), modal.motion, self._line_no)
@@ -671,6 +676,9 @@ class GrblSim:
         blk.t_end = self.now + t_acc + t_cruise + t_dec
         self.running = blk
         self.state = "Run"
+        if self.faults.freeze_on_line is not None and blk.line == self.faults.freeze_on_line:
+            self.frozen = True
+            blk.t_end = math.inf
 
     def _exit_sqr_for(self, blk: _Block, v_entry: float, length: float) -> float:
         """Exit speed² of a block entered at ``v_entry``, from what the planner holds now."""
@@ -714,6 +722,8 @@ class GrblSim:
 
     def _dist_at(self, blk: _Block, t: float) -> tuple[float, float]:
         """Distance along the block and speed at time t."""
+        if self.frozen and blk is self.running:
+            return 0.0, 0.0
         tau = min(max(t - blk.t_start, 0.0), blk.t_end - blk.t_start)
         a = blk.accel
         if tau <= blk.t_acc:
@@ -772,13 +782,14 @@ class GrblSim:
             self._record(blk.start, p, blk.t_start, self.now, blk.line, blk.spindle_s)
             self.pos = list(p)
         self.running = None
+        self.frozen = False
         self.planner = []
         self.v_now = 0.0
         self.parse_line = None
         self.wait = None
 
     def _feed_hold(self) -> None:
-        if self.hold or self.state not in ("Run", "Idle"):
+        if self.hold or self.frozen or self.state not in ("Run", "Idle"):
             return
         self.hold = True
         blk = self.running
@@ -812,7 +823,7 @@ class GrblSim:
         if self.planner:
             self.planner[0].entry_max_sqr = 0.0
         self.hold_done = False
-        self.hold_until = self.now + t_stop
+        self.hold_until = math.inf if self.faults.hold_never_completes else self.now + t_stop
         self.state = "Hold"
         # the tool is still moving until hold_until; model it as a block that cannot be
         # interrupted again

@@ -82,3 +82,46 @@ def test_a_second_abort_during_the_stop_forces_the_way_out(pen_plan):
     assert run.result.status == "alarm"
     assert "stop forced (interrupted (Ctrl-C))" in run.result.reason
     assert "the pen may be down" in run.result.reason
+
+
+def test_a_pen_lift_that_alarms_too_ends_the_job_instead_of_hanging(pen_plan):
+    plan, prog = pen_plan
+    z_up = plan.profile.z_up
+    sim = simulator_for(plan.profile)
+    # soft limits on, with the pen-up height above the Z travel: every pen-up alarms
+    sim.settings.update({20: 1.0, 132: z_up - 1.0})
+    run = PlotRun(plan, prog)
+    cosimulate(run, sim, t_max=600)
+    assert run.done, "the stop hung"
+    assert run.result.status == "alarm" and run.result.reason.startswith("ALARM:2")
+    assert "the pen was not lifted: ALARM:2" in run.result.reason
+    assert sim.alarms.count(2) == 2  # the job's move and the lift: nothing tried a third time
+    assert sim.discarded_resets == 0
+
+
+def _abort_when(run: PlotRun, condition) -> None:
+    original = run._on_event
+
+    def on_event(ev, now):
+        original(ev, now)
+        if condition() and run._stopping is None:
+            run.abort("stop for a test")
+
+    run._on_event = on_event
+
+
+@pytest.mark.parametrize(
+    "faults", [Faults(freeze_on_line=80), Faults(hold_never_completes=True)], ids=str
+)
+def test_a_stop_that_stalls_ends_in_a_reset_and_the_pen_up(pen_plan, faults):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile, faults)
+    run = PlotRun(plan, prog, hold_timeout=10.0, stall_timeout=3.0)
+    if faults.freeze_on_line:
+        _abort_when(run, lambda: sim.frozen)
+    else:
+        _abort_when(run, lambda: run.last_finished_step >= 5)
+    end = cosimulate(run, sim, t_max=600)
+    assert run.done and run.result.status == "aborted", run.result
+    assert end < 120  # a bounded wait, not the 600 s limit
+    assert sim.pos[2] == plan.profile.z_up and not sim.alarm
