@@ -311,7 +311,7 @@ def test_13_finish(server, browser, tmp_path):
     line = out.evaluate("e => parseFloat(getComputedStyle(e).lineHeight)")
     assert out.bounding_box()["height"] < 1.5 * line
     # The photo is sampled smoothly at the fit zoom.
-    assert page.evaluate("window.brushgraph.view.ctx.imageSmoothingEnabled")
+    assert page.evaluate("window.brushgraph.view.photoSmoothed")
 
     # Undo is off in history mode.
     add_lambda_events(page, [0.5, 0.6])

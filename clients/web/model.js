@@ -60,7 +60,7 @@ export function curvePoints(points, offsets) {
 }
 
 // Append the moving average of (xs, ys) (ends pinned, the window shrinking near them) to `out`,
-// leaving out points collinear with their neighbours.
+// reduced by Douglas-Peucker to the points that matter at 0.15 px (fewer segments to draw).
 function smoothInto(xs, ys, out) {
   const m = xs.length;
   const sx = new Float64Array(m);
@@ -76,17 +76,30 @@ function smoothInto(xs, ys, out) {
     sx[i] = x / (2 * h + 1);
     sy[i] = y / (2 * h + 1);
   }
-  let px = sx[0];
-  let py = sy[0];
-  out.push(px, py);
-  for (let i = 1; i < m - 1; i++) {
-    const cross = (sx[i] - px) * (sy[i + 1] - sy[i]) - (sy[i] - py) * (sx[i + 1] - sx[i]);
-    if (Math.abs(cross) < 1e-4) continue;
-    px = sx[i];
-    py = sy[i];
-    out.push(px, py);
+  const keep = new Uint8Array(m);
+  keep[0] = 1;
+  keep[m - 1] = 1;
+  const stack = [0, m - 1];
+  while (stack.length) {
+    const j = stack.pop();
+    const i = stack.pop();
+    const dx = sx[j] - sx[i];
+    const dy = sy[j] - sy[i];
+    const len = Math.hypot(dx, dy) || 1;
+    let worst = -1;
+    let far = 0.15;
+    for (let k = i + 1; k < j; k++) {
+      const d = Math.abs((sx[k] - sx[i]) * dy - (sy[k] - sy[i]) * dx) / len;
+      if (d > far) {
+        far = d;
+        worst = k;
+      }
+    }
+    if (worst < 0) continue;
+    keep[worst] = 1;
+    stack.push(i, worst, worst, j);
   }
-  out.push(sx[m - 1], sy[m - 1]);
+  for (let i = 0; i < m; i++) if (keep[i]) out.push(sx[i], sy[i]);
 }
 
 // Append the curve through q[a .. b) (flat x, y pairs) to `path`.

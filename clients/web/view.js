@@ -43,6 +43,7 @@ export class View {
     this.canvas.height = Math.max(1, Math.round(r.height * dpr));
     this.canvas.style.width = `${r.width}px`;
     this.canvas.style.height = `${r.height}px`;
+    this.cssSize = [r.width, r.height];
     this.dirty = true;
   }
 
@@ -53,11 +54,14 @@ export class View {
 
   setVisible(mirror, visible) {
     this.path = edgesPath(this.base, visible, mirror);
+    this.pathVersion = (this.pathVersion || 0) + 1;
     this.dirty = true;
   }
 
+  // Flash the edges an edit changed. A change of hundreds of edges (a λ step) is the whole
+  // picture changing: seen without a flash, which would cost a slow wide stroke of them all.
   flash(edges, colour, mirror, dash = false) {
-    if (!edges.length) return;
+    if (!edges.length || edges.length > 300) return;
     const path = edgesPath(this.base, null, mirror, edges);
     this.flashes.push({ path, colour, dash, until: performance.now() + 1600 });
     this.dirty = true;
@@ -101,9 +105,15 @@ export class View {
     this.dirty = true;
   }
 
+  // The canvas's size in CSS pixels, known without a layout (drawing must not force one).
+  size() {
+    if (this.cssSize) return { width: this.cssSize[0], height: this.cssSize[1] };
+    return this.canvas.getBoundingClientRect();
+  }
+
   // The zoom at which the whole image fits the stage.
   fitZoom() {
-    const r = this.canvas.getBoundingClientRect();
+    const r = this.size();
     return Math.min(r.width / this.base.width, r.height / this.base.height) * 0.95 || 1;
   }
 
@@ -134,44 +144,35 @@ export class View {
     const { ctx, canvas } = this;
     const dpr = window.devicePixelRatio || 1;
     ctx.setTransform(1, 0, 0, 1, 0, 0);
-    ctx.fillStyle = "#f4f4f2";
-    ctx.fillRect(0, 0, canvas.width, canvas.height);
-    if (!this.base) return;
+    if (!this.base) {
+      ctx.fillStyle = "#f4f4f2";
+      ctx.fillRect(0, 0, canvas.width, canvas.height);
+      return;
+    }
+    if (this.mode === "plotted") return this.drawPlotted();
+    // The photo, the result and the edges change far less often than the overlays (flashes
+    // fading, the brush outline, cursors): they are drawn once into a layer and copied.
+    const key = [this.pathVersion, this.zoom, this.panX, this.panY, this.opacity, this.mode,
+      this.result, this.image, canvas.width, canvas.height].join();
+    if (key !== this.layerKey) this.drawLayer(key, dpr);
+    ctx.drawImage(this.layer, 0, 0);
     const z = this.zoom * dpr;
     ctx.setTransform(z, 0, 0, z, this.panX * dpr, this.panY * dpr);
-    ctx.fillStyle = "#ffffff";
-    ctx.fillRect(0, 0, this.base.width, this.base.height);
-    if (this.mode === "plotted") return this.drawPlotted();
-    const outlines = this.mode === "outlines" || !this.result;
-    if (outlines && this.image && this.opacity > 0) {
-      ctx.globalAlpha = this.opacity;
-      // Smooth at the fit zoom and up to 4x (a photo, not a grid); far beyond both, the pixels
-      // are what one zoomed in to see.
-      ctx.imageSmoothingEnabled = this.zoom < Math.max(4, 2 * this.fitZoom());
-      ctx.imageSmoothingQuality = "high";
-      ctx.drawImage(this.image, 0, 0, this.base.width, this.base.height);
-      ctx.globalAlpha = 1;
-    }
-    if (!outlines) ctx.drawImage(this.result, 0, 0, this.base.width, this.base.height);
     const px = 1 / this.zoom; // one CSS pixel in image units
     ctx.lineJoin = "round";
     ctx.lineCap = "round";
-    if (this.path && outlines) {
-      ctx.strokeStyle = "#1b1f3b";
-      ctx.lineWidth = 1.3 * px;
-      ctx.stroke(this.path);
-    }
     const now = performance.now();
     this.flashes = this.flashes.filter((f) => f.until > now);
+    // A flash is stroked once into its own layer (wide strokes are slow to rasterize) and
+    // faded by copying that layer with less and less alpha.
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
     for (const f of this.flashes) {
+      if (f.key !== this.layerKey) this.drawFlash(f, dpr);
       ctx.globalAlpha = Math.min(1, (f.until - now) / 600);
-      ctx.strokeStyle = f.colour;
-      ctx.lineWidth = 3 * px;
-      ctx.setLineDash(f.dash ? [4 * px, 3 * px] : []);
-      ctx.stroke(f.path);
+      ctx.drawImage(f.layer, 0, 0);
     }
-    ctx.setLineDash([]);
     ctx.globalAlpha = 1;
+    ctx.setTransform(z, 0, 0, z, this.panX * dpr, this.panY * dpr);
     this.boxes = this.boxes.filter((b) => b.until > now);
     for (const b of this.boxes) {
       const [x0, y0, x1, y1] = b.bbox;
@@ -207,10 +208,83 @@ export class View {
     this.drawMinimap();
   }
 
+  // The photo (or the result) and the edges at the current pan and zoom, into this.layer: the
+  // edges over a copy of this.photoLayer, which is redrawn only when the view moves.
+  drawLayer(key, dpr) {
+    const layer = this.sized("layer");
+    const ctx = layer.getContext("2d");
+    this.layerKey = key;
+    const outlines = this.mode === "outlines" || !this.result;
+    const photoKey = [this.zoom, this.panX, this.panY, this.opacity, outlines, this.result,
+      this.image, layer.width, layer.height].join();
+    if (photoKey !== this.photoKey) this.drawPhoto(photoKey, dpr, outlines);
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.drawImage(this.photoLayer, 0, 0);
+    if (this.path && outlines) {
+      const z = this.zoom * dpr;
+      ctx.setTransform(z, 0, 0, z, this.panX * dpr, this.panY * dpr);
+      ctx.strokeStyle = "#1b1f3b";
+      // One device pixel: the rasterizer's hairline path, ~50x faster than 1.3 px here.
+      ctx.lineWidth = 1 / z;
+      ctx.stroke(this.path);
+    }
+  }
+
+  drawPhoto(key, dpr, outlines) {
+    const ctx = this.sized("photoLayer").getContext("2d");
+    this.photoKey = key;
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.fillStyle = "#f4f4f2";
+    ctx.fillRect(0, 0, this.canvas.width, this.canvas.height);
+    const z = this.zoom * dpr;
+    ctx.setTransform(z, 0, 0, z, this.panX * dpr, this.panY * dpr);
+    ctx.fillStyle = "#ffffff";
+    ctx.fillRect(0, 0, this.base.width, this.base.height);
+    if (outlines && this.image && this.opacity > 0) {
+      ctx.globalAlpha = this.opacity;
+      // Smooth at the fit zoom and up to 4x (a photo, not a grid); far beyond both, the pixels
+      // are what one zoomed in to see.
+      ctx.imageSmoothingEnabled = this.zoom < Math.max(4, 2 * this.fitZoom());
+      ctx.imageSmoothingQuality = "low";
+      ctx.drawImage(this.image, 0, 0, this.base.width, this.base.height);
+      ctx.globalAlpha = 1;
+    }
+    this.photoSmoothed = ctx.imageSmoothingEnabled;
+    if (!outlines) ctx.drawImage(this.result, 0, 0, this.base.width, this.base.height);
+  }
+
+  drawFlash(f, dpr) {
+    if (!f.layer) f.layer = document.createElement("canvas");
+    f.layer.width = this.canvas.width;
+    f.layer.height = this.canvas.height;
+    f.key = this.layerKey;
+    const ctx = f.layer.getContext("2d");
+    const z = this.zoom * dpr;
+    const px = 1 / this.zoom;
+    ctx.setTransform(z, 0, 0, z, this.panX * dpr, this.panY * dpr);
+    ctx.lineJoin = "round";
+    ctx.lineCap = "round";
+    ctx.strokeStyle = f.colour;
+    ctx.lineWidth = 3 * px;
+    ctx.setLineDash(f.dash ? [4 * px, 3 * px] : []);
+    ctx.stroke(f.path);
+  }
+
+  // this[name], an offscreen canvas the size of the view's.
+  sized(name) {
+    if (!this[name]) this[name] = document.createElement("canvas");
+    const c = this[name];
+    if (c.width !== this.canvas.width || c.height !== this.canvas.height) {
+      c.width = this.canvas.width;
+      c.height = this.canvas.height;
+    }
+    return c;
+  }
+
   // Other people's pointers with a name tag, kept inside the canvas.
   drawCursors(px) {
     const { ctx } = this;
-    const r = this.canvas.getBoundingClientRect();
+    const r = this.size();
     ctx.font = `600 ${12 * px}px system-ui, sans-serif`;
     ctx.textBaseline = "middle";
     this.tagBoxes = []; // the name tags drawn, in CSS pixels of the canvas
@@ -258,21 +332,33 @@ export class View {
     ctx.shadowBlur = 0;
   }
 
+  // Redrawn only when what it shows changed; its photo is scaled down once, into a layer.
   drawMinimap() {
     const m = this.minimap;
     const c = this.mctx;
+    const key = [this.layerKey, (this.minimapBoxes || []).length].join();
+    if (key === this.minimapKey) return;
+    this.minimapKey = key;
     const s = Math.min(m.width / this.base.width, m.height / this.base.height);
-    c.setTransform(1, 0, 0, 1, 0, 0);
-    c.fillStyle = "#e8e8e4";
-    c.fillRect(0, 0, m.width, m.height);
-    c.setTransform(s, 0, 0, s, 0, 0);
-    c.fillStyle = "#fff";
-    c.fillRect(0, 0, this.base.width, this.base.height);
-    if (this.image) {
-      c.globalAlpha = 0.5;
-      c.drawImage(this.image, 0, 0, this.base.width, this.base.height);
-      c.globalAlpha = 1;
+    if (this.minimapPhotoOf !== this.image) {
+      this.minimapPhotoOf = this.image;
+      this.minimapPhoto = document.createElement("canvas");
+      this.minimapPhoto.width = m.width;
+      this.minimapPhoto.height = m.height;
+      const g = this.minimapPhoto.getContext("2d");
+      g.fillStyle = "#e8e8e4";
+      g.fillRect(0, 0, m.width, m.height);
+      g.setTransform(s, 0, 0, s, 0, 0);
+      g.fillStyle = "#fff";
+      g.fillRect(0, 0, this.base.width, this.base.height);
+      if (this.image) {
+        g.globalAlpha = 0.5;
+        g.drawImage(this.image, 0, 0, this.base.width, this.base.height);
+      }
     }
+    c.setTransform(1, 0, 0, 1, 0, 0);
+    c.drawImage(this.minimapPhoto, 0, 0);
+    c.setTransform(s, 0, 0, s, 0, 0);
     if (this.path) {
       c.strokeStyle = "#1b1f3b";
       c.lineWidth = 1 / s;
@@ -284,7 +370,7 @@ export class View {
       const [x0, y0, x1, y1] = b;
       c.strokeRect(x0 - 2 / s, y0 - 2 / s, x1 - x0 + 4 / s, y1 - y0 + 4 / s);
     }
-    const r = this.canvas.getBoundingClientRect();
+    const r = this.size();
     c.strokeStyle = "#0a84ff";
     c.lineWidth = 2 / s;
     // The part of the image in view (clamped to the image, so it stays on the minimap).
