@@ -7,16 +7,25 @@ simulated board over a modelled serial link (16 ms latency), so no wall clock is
 
 from __future__ import annotations
 
+import json
+import signal
+import subprocess
+import sys
+import time
+
 import pytest
 from test_devices_standin import painted_strokes
 
 from bench.bench_devices import cosimulate
 from brushgraph.commands.plot import simulator_for
 from devices.gcode import to_gcode
+from devices.jobs import FileJobLog
 from devices.plan import build_plan
 from devices.profiles import load_profile
 from devices.run import PlotRun
+from devices.strokes import strokes_to_json
 from simulators.grbl_sim import BANNER, Faults, GrblSim
+from simulators.pty import PtyPlotter
 
 
 @pytest.fixture(scope="module")
@@ -125,3 +134,31 @@ def test_a_stop_that_stalls_ends_in_a_reset_and_the_pen_up(pen_plan, faults):
     assert run.done and run.result.status == "aborted", run.result
     assert end < 120  # a bounded wait, not the 600 s limit
     assert sim.pos[2] == plan.profile.z_up and not sim.alarm
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
+def test_sigterm_and_sighup_stop_like_ctrl_c(tmp_path, signum):
+    f = tmp_path / "strokes.json"
+    f.write_text(json.dumps(strokes_to_json(painted_strokes("chelsea"))))
+    jobs = tmp_path / "jobs.jsonl"
+    sim = simulator_for(load_profile("pen-z"))
+    cmd = [sys.executable, "-m", "brushgraph", "plot", str(f), "--profile", "pen-z"]
+    with PtyPlotter(sim, speed=20.0) as pty:
+        proc = subprocess.Popen(
+            [*cmd, "--port", pty.device_path, "--job-log", str(jobs)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        deadline = time.monotonic() + 60
+        while sim.lines_received < 150 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=60)
+        with pty.lock:
+            z = sim.pos[2]
+    assert proc.returncode == 1, err
+    (job,) = FileJobLog(jobs).jobs()
+    last = FileJobLog(jobs).job(job)[-1]
+    assert last["type"] == "plot.finished" and last["payload"]["status"] == "aborted"
+    assert z == load_profile("pen-z").z_up  # the pen is up

@@ -293,12 +293,15 @@ def _report(result: Finished, job_id: str) -> int:
 
 
 def _install_signals(controls: Controls):
-    """Ctrl-C aborts (pen up); SIGUSR1 pauses at the next pen-up, SIGUSR2 resumes. Returns a
-    function that puts the previous handlers back."""
+    """Ctrl-C, SIGTERM and SIGHUP abort (pen up; a second one ends the stop at once); SIGUSR1
+    pauses at the next pen-up, SIGUSR2 resumes. Returns a function that puts the previous
+    handlers back."""
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
     handlers = {
         signal.SIGINT: lambda *_: controls.abort("interrupted (Ctrl-C)"),
+        signal.SIGTERM: lambda *_: controls.abort("terminated (SIGTERM)"),
+        signal.SIGHUP: lambda *_: controls.abort("hung up (SIGHUP)"),
         signal.SIGUSR1: lambda *_: controls.pause(),
         signal.SIGUSR2: lambda *_: controls.resume(),
     }
