@@ -278,6 +278,13 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
     feed_draw = feeds.get("draw", float, positive=True)
     feed_travel = feeds.get("travel", float, positive=True)
     feed_z = feeds.get("z", float, positive=True)
+    for key, value in (("draw", feed_draw), ("travel", feed_travel), ("z", feed_z)):
+        if round(value, 3) == 0:
+            # G-code writes feeds to three decimals: this one would be F0, which GRBL refuses
+            raise ProfileError(
+                f"{where}: [feeds] {key} must be at least 0.001 mm/min (written as F0, "
+                f"which GRBL refuses with error:22), got {value!r}"
+            )
 
     wells = []
     for i, w in enumerate(data.get("wells", []) or []):

@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 
 import pytest
 from test_devices_standin import painted_strokes
@@ -21,7 +22,7 @@ from brushgraph.commands.plot import simulator_for
 from devices.gcode import to_gcode
 from devices.jobs import FileJobLog
 from devices.plan import build_plan
-from devices.profiles import load_profile
+from devices.profiles import PROFILE_DIR, ProfileError, load_profile, parse_profile
 from devices.run import PlotRun
 from devices.strokes import strokes_to_json
 from simulators.grbl_sim import BANNER, Faults, GrblSim
@@ -162,3 +163,13 @@ def test_sigterm_and_sighup_stop_like_ctrl_c(tmp_path, signum):
     last = FileJobLog(jobs).job(job)[-1]
     assert last["type"] == "plot.finished" and last["payload"]["status"] == "aborted"
     assert z == load_profile("pen-z").z_up  # the pen is up
+
+
+@pytest.mark.parametrize("key", ["draw", "travel", "z"])
+def test_a_feed_that_would_be_written_as_f0_is_refused(key):
+    data = tomllib.loads((PROFILE_DIR / "pen-z.toml").read_text())
+    data["feeds"][key] = 0.0004
+    with pytest.raises(ProfileError, match=rf"\[feeds\] {key} must be at least 0.001 mm/min"):
+        parse_profile(data, "pen-z.toml")
+    data["feeds"][key] = 0.001  # written as F0.001: accepted
+    assert parse_profile(data, "pen-z.toml")
