@@ -49,6 +49,9 @@ def cosimulate_ebb(run, sim, baud: int, latency: float, latency_out: float = 0.0
         sim.advance(t)
         while to_board and to_board[0][0] <= t + 1e-12:
             sim.receive(to_board.pop(0)[1], t)
+        if sim.link_down:
+            run.connection_lost("link lost")
+            break
         collect()
         while to_host and to_host[0][0] <= t + 1e-12:
             run.receive_data(to_host.pop(0)[1], t)

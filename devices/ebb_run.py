@@ -6,11 +6,14 @@ step finished when the board has taken its pen-up: the board runs whatever it ha
 or no link. On a refusal it stops streaming, lifts the pen and ends with the firmware's line;
 an abort stops the motors at once (``ES``) and lifts the pen.
 
-A resumed run (``start_step`` > 0) first asks where the motors are (``QS``): the board may have
-gone on past the last reply the host saw, so the first unfinished step is the first whose
-drawing ends after the board's position on the plan. It then lifts the pen, travels there and
-goes on. The carriage's position comes from the board, so nothing is assumed about where the
-operator left it.
+Every run first asks where the motors are (``QS``); a fresh plot away from home goes home
+first. A resumed run (``start_step`` > 0) uses it to find its place: the board may have
+gone on past the last reply the host saw (by at most the commands in flight), so the board's
+place in the program is the first line at or after the last acknowledged one whose planned
+position is the board's (the first, so a closed loop's end is never taken for its start), and
+the first unfinished step is the first whose drawing ends after it. The run then lifts the pen,
+travels there and goes on. The job log keeps the last acknowledged line (a stopped job's last
+``plot.progress``) for this.
 """
 
 from __future__ import annotations
@@ -32,8 +35,11 @@ from devices.streamer import Controls, PortError, gcode_sha256, progress_bar
 
 
 class EbbRun:
-    def __init__(self, plan: Plan, program: Program, start_step: int = 0):
+    def __init__(
+        self, plan: Plan, program: Program, start_step: int = 0, last_acked_line: int = -1
+    ):
         self.plan = plan
+        self.last_acked_line = last_acked_line  # of the stopped job this one resumes
         self.program = program
         self.protocol = EbbProtocol()
         self.start_step = start_step
@@ -51,12 +57,9 @@ class EbbRun:
         self._events: list = []
         self.last_line = -1  # the last program line the board took
         self.protocol.send_command("V")
-        if start_step == 0:
-            self._queue_program(0)
-        else:
-            for text in header_commands(plan.profile):
-                self.protocol.send_command(text)
-            self._qs = self.protocol.send_command("QS")
+        for text in header_commands(plan.profile):
+            self.protocol.send_command(text)
+        self.protocol.send_command("QS")
 
     # ---- control ------------------------------------------------------------------------
 
@@ -125,13 +128,19 @@ class EbbRun:
         """Where the board is (steps): the first unfinished step from there, and the way to it."""
         prog, p = self.program, self.plan.profile
         s = self.start_step
-        lo = prog.step_lines[s - 1][1]
-        hi = min(prog.step_lines[s][1] + self.protocol.window + 1, len(prog.lines) - 1)
         here = np.array([a, b])
+        if s == 0 and self.last_acked_line < 0:
+            if (here == 0).all():
+                self._queue_program(0)  # a fresh plot from home
+                return
+            lo = hi = -1  # a fresh plot with the carriage elsewhere: go home first
+        else:
+            lo = max(prog.step_lines[s - 1][1] if s else -1, self.last_acked_line)
+            hi = min(lo + self.protocol.window + 1, len(prog.lines) - 1)
         reached = lo
         for j in range(lo, hi + 1):
             if np.abs(steps_after(prog, j, p.steps_per_mm) - here).max() <= 1:
-                reached = j  # the first match: a closed loop's end is not taken for its start
+                reached = j
                 break
         k = s
         while k < len(prog.step_lines) and prog.step_lines[k][1] - 1 <= reached:
@@ -220,7 +229,8 @@ def stream_ebb(
     if log is not None and job_id is None:
         job_id = log.new_job_id(sha)
     job_id = job_id or f"plot-{sha[:12]}"
-    run = EbbRun(plan, program, start_step=start_step)
+    acked = last_acked_line(log, sha) if log is not None and start_step else -1
+    run = EbbRun(plan, program, start_step=start_step, last_acked_line=acked)
     try:
         ser = serial.serial_for_url(
             port, baudrate=baud or plan.profile.baud, timeout=0.002, write_timeout=5
@@ -289,6 +299,10 @@ def stream_ebb(
     if show_progress:
         print(file=sys.stderr)
     result = run.result
+    if log is not None and result.status != "finished" and run.last_line >= 0:
+        # the last line the board took: a resume starts looking for the board's place there
+        stroke = plan.steps[max(result.last_finished_step, 0)].index
+        log.progress(job_id, run.last_line, stroke)
     if log is not None:
         status = {"finished": "finished", "aborted": "aborted", "disconnected": "aborted"}
         reason = result.reason
@@ -296,3 +310,14 @@ def stream_ebb(
             reason = f"disconnected: {reason}; resume from step {result.last_finished_step + 1}"
         log.finished(job_id, status.get(result.status, "error"), reason)
     return result, job_id
+
+
+def last_acked_line(log: JobLog, sha: str) -> int:
+    """The last line acknowledged in the latest logged job of the program ``sha``, or -1."""
+    for job in reversed(log.jobs()):
+        events = log.job(job)
+        if events[0]["payload"].get("gcode_sha256") != sha:
+            continue
+        lines = [e["payload"]["line"] for e in events if e["type"] == "plot.progress"]
+        return max(lines, default=-1)
+    return -1

@@ -168,3 +168,47 @@ def test_the_estimate_matches_the_simulated_board(latency):
     prog = to_ebb(plan)
     simulated = cosimulate_ebb(EbbRun(plan, prog), EbbSim(80.0), prof.baud, latency)
     assert estimate_ebb(prog, prof) == pytest.approx(simulated, rel=0.05)
+
+
+def drawn_length_per_path(plan: Plan, segments) -> np.ndarray:
+    """Pen-down length (mm) drawn per planned path, each pen-down run given to the path that
+    starts nearest its first point."""
+    starts = np.array([p.xy[0] for p in plan.paths])
+    out = np.zeros(len(plan.paths))
+    owner = -1
+    down = False
+    for s in segments:
+        if s.touch and not down:
+            owner = int(np.argmin(np.linalg.norm(starts - np.array(s.start[:2]), axis=1)))
+        if s.touch:
+            out[owner] += float(np.hypot(s.end[0] - s.start[0], s.end[1] - s.start[1]))
+        down = s.touch
+    return out
+
+
+def test_resume_after_a_drop_at_ten_random_moments_redraws_no_finished_stroke():
+    from simulators.ebb_sim import EbbFaults
+
+    plan = star_plan(30)
+    prog = to_ebb(plan)
+    planned = np.array([p.length for p in plan.paths])
+    rng = np.random.default_rng(11)
+    for drop in rng.integers(prog.header_lines + 2, len(prog.lines) - 2, 10):
+        sim = EbbSim(80.0, EbbFaults(drop_at_command=int(drop) + 1))  # +1: the V handshake
+        first = EbbRun(plan, prog)
+        cosimulate_ebb(first, sim, PROFILE.baud, PROFILE.latency)
+        assert first.result.status == "disconnected"
+        sim.advance(sim.now + 60.0)  # the board runs what it has queued, then rests
+        assert sim.idle
+        cut = len(sim.segments)
+        before = drawn_length_per_path(plan, sim.segments)
+        sim.reconnect()
+        second = EbbRun(plan, prog, first.last_finished_step + 1, first.last_line)
+        cosimulate_ebb(second, sim, PROFILE.baud, PROFILE.latency)
+        assert second.result is not None and second.result.status == "finished", drop
+        after = drawn_length_per_path(plan, sim.segments[cut:])
+        finished = before >= planned - 0.05
+        assert after[finished & (planned > 0)].max(initial=0) == 0, f"drop at {drop}: redrawn"
+        total = before + after
+        assert (total >= planned - 0.05).all()  # and everything is drawn
+        assert sim.pen_up and sim.position_mm() == (0.0, 0.0)

@@ -95,7 +95,10 @@ def test_a_dropped_link_resumes_at_the_first_unfinished_stroke(axidraw_plan, tmp
 
 def test_a_refused_command_stops_with_the_firmware_line_and_the_pen_up(axidraw_plan, tmp_path):
     plan, prog = axidraw_plan
-    sim = EbbSim(plan.profile.steps_per_mm, EbbFaults(garble_command=400))
+    # the board counts V, the three header commands and QS before the program's first line
+    line = next(i for i in range(400, len(prog.lines)) if prog.lines[i].startswith("SM"))
+    garble = line + 5 + 1
+    sim = EbbSim(plan.profile.steps_per_mm, EbbFaults(garble_command=garble))
     log = FileJobLog(tmp_path / "jobs.jsonl")
     with PtyPlotter(sim, latency=plan.profile.latency, speed=SPEED) as pty:
         result, job = plot(plan, prog, pty.device_path, log=log)
@@ -103,7 +106,8 @@ def test_a_refused_command_stops_with_the_firmware_line_and_the_pen_up(axidraw_p
     assert "!8 Err: Unknown command 'XM:'" in result.reason
     assert sim.pen_up and sim.idle
     assert log.job(job)[-1]["payload"]["status"] == "error"
-    assert sim.segments[-1].line < 400 + 4  # nothing streamed after the refusal
+    assert f"(command {line + 5}: {prog.lines[line]})" in result.reason
+    assert sim.segments[-1].line < garble  # no move after the refused one
 
 
 def test_pause_stops_at_a_pen_up_and_resume_finishes(axidraw_plan):
