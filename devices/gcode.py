@@ -59,6 +59,7 @@ class _Emitter:
         self.x = self.y = 0.0
         self.z = profile.z_up
         self.feed = None
+        self.servo_up = False  # the servo's state is unknown at the start: lift it once
 
     def emit(self, text: str, kind: str = "none", target=None, feed=0.0, seconds=0.0, tool=-1):
         n = len(self.lines)
@@ -104,6 +105,9 @@ class _Emitter:
     def pen_up(self):
         p = self.p
         if p.lift == "servo":
+            if self.servo_up:
+                return  # already up: a second lift would only cost its dwell
+            self.servo_up = True
             self.emit(f"M3S{p.servo_up}", "sync")
             if p.dwell > 0:
                 self.emit(f"G4P{fmt(p.dwell)}", "dwell", seconds=p.dwell)
@@ -113,6 +117,7 @@ class _Emitter:
     def pen_down(self, z=None):
         p = self.p
         if p.lift == "servo":
+            self.servo_up = False
             self.emit(f"M3S{p.servo_down}", "sync")
             if p.dwell > 0:
                 self.emit(f"G4P{fmt(p.dwell)}", "dwell", seconds=p.dwell)

@@ -15,7 +15,7 @@ import time
 import tomllib
 
 import pytest
-from test_devices_standin import painted_strokes
+from test_devices_standin import compare_drawing, painted_strokes
 
 from bench.bench_devices import cosimulate
 from brushgraph.commands.plot import simulator_for
@@ -173,3 +173,20 @@ def test_a_feed_that_would_be_written_as_f0_is_refused(key):
         parse_profile(data, "pen-z.toml")
     data["feeds"][key] = 0.001  # written as F0.001: accepted
     assert parse_profile(data, "pen-z.toml")
+
+
+def test_a_servo_pen_is_lifted_once_at_the_end_and_the_plot_still_matches():
+    plan = build_plan(painted_strokes("chelsea"), load_profile("pen-servo"))
+    prog = to_gcode(plan)
+    up, down = f"M3S{plan.profile.servo_up}", f"M3S{plan.profile.servo_down}"
+    last_down = max(i for i, line in enumerate(prog.lines) if line == down)
+    assert prog.lines[last_down:].count(up) == 1
+    # and no two lifts in a row anywhere
+    servo = [line for line in prog.lines if line in (up, down)]
+    assert all(a != b for a, b in zip(servo, servo[1:], strict=False))
+    sim = simulator_for(plan.profile)
+    run = PlotRun(plan, prog)
+    cosimulate(run, sim, t_max=3600)
+    assert run.result.status == "finished" and sim.errors == []
+    cmp = compare_drawing(plan, sim)
+    assert cmp["stray"] <= 0.1 and cmp["missing"] <= 0.1
