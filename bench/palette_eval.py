@@ -1,15 +1,17 @@
 """Palette painting for brush-z, judged as the copy would look: ``python -m bench.palette_eval``.
 
 For each image: place it on the brush-z canvas (devices.geometry.fit_placement), paint it with
-``engine.hardcopy.palette.palette_strokes`` at the canvas's real mm scale, render the strokes as
-opaque round-capped marks at 4 px/mm, blur photo and copy by a Gaussian of sigma 1 mm and report
-colour SSIM and PSNR. In the same run: every pixel in its nearest well (or paper) colour and a
-Floyd-Steinberg dither to the wells + paper, the references of issue 22. The plot time is the
-devices estimate of the G-code ``build_plan`` + the GRBL adapter make of the strokes.
+``engine.hardcopy.palette.palette_strokes`` at the canvas's real mm scale, plan it
+(``devices.plan.build_plan``), emit and estimate its G-code (the GRBL adapter), render the
+G-code as plotted at 4 px/mm (``devices.preview.as_plotted``), blur photo and copy by a
+Gaussian of sigma 1 mm and report colour SSIM and PSNR. In the same run: every pixel in its
+nearest well (or paper) colour and a Floyd-Steinberg dither to the wells + paper, the
+references of issue 22. ``bench.bench_hardcopy`` is the full benchmark; this one is for trying
+the painter's settings quickly.
 
 Options: ``--images coffee,chelsea,...`` (skimage names or paths), ``--bsds`` adds the 20 images
-of ../shared/data/bsds500-val, ``--sheet OUT.png`` writes photo | copy rows, ``--preview``
-scores H1's as-plotted preview of the G-code (devices.preview) instead of the strokes.
+of ../shared/data/bsds500-val, ``--sheet OUT.png`` writes photo | copy | both blurred rows,
+``--set NAME=VALUE,...`` tries other values of engine.hardcopy.palette's module constants.
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import skia
 from skimage import data as skdata
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
@@ -33,7 +34,6 @@ from engine.hardcopy.palette import palette_strokes
 
 PX_PER_MM = 4.0
 SIGMA_MM = 1.0
-PREVIEW = False
 BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
 
 
@@ -45,36 +45,6 @@ def load(name: str) -> np.ndarray:
     if img.ndim == 2:
         img = np.stack([img] * 3, -1)
     return np.ascontiguousarray(img[..., :3])
-
-
-def render_marks(strokes, mm_per_px: float, size: tuple[int, int], paper) -> np.ndarray:
-    """Opaque round-capped marks of the strokes on paper, (h, w, 3) uint8 at PX_PER_MM."""
-    w, h = size
-    canvas = np.zeros((h, w, 4), np.uint8)
-    canvas[..., :3] = paper
-    canvas[..., 3] = 255
-    surface = skia.Surface(canvas, colorType=skia.kRGBA_8888_ColorType)
-    k = mm_per_px * PX_PER_MM
-    with surface as c:
-        for s in strokes:
-            paint = skia.Paint(
-                Color=skia.Color(*s.color),
-                AntiAlias=True,
-                Style=skia.Paint.kStroke_Style,
-                StrokeCap=skia.Paint.kRound_Cap,
-            )
-            p = s.points * k
-            wd = s.widths * k
-            if len(p) == 1:
-                paint.setStyle(skia.Paint.kFill_Style)
-                c.drawCircle(float(p[0, 0]), float(p[0, 1]), float(wd[0]) / 2, paint)
-                continue
-            for i in range(len(p) - 1):
-                paint.setStrokeWidth(float(wd[i] + wd[i + 1]) / 2)
-                c.drawLine(
-                    float(p[i, 0]), float(p[i, 1]), float(p[i + 1, 0]), float(p[i + 1, 1]), paint
-                )
-    return canvas[..., :3].copy()
 
 
 def nearest(img: np.ndarray, pal: np.ndarray) -> np.ndarray:
@@ -137,11 +107,8 @@ def evaluate(name: str, profile, sheet_rows: list | None = None) -> dict:
     minutes = adapter_for(profile).estimate(prog) / 60
     size = (round(w * pl.scale * PX_PER_MM), round(h * pl.scale * PX_PER_MM))
     photo = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
-    if PREVIEW:
-        # the as-plotted preview of the G-code (devices.preview), at the same canvas size
-        copy = cv2.resize(as_plotted(plan, prog, PX_PER_MM), size, interpolation=cv2.INTER_AREA)
-    else:
-        copy = render_marks(sl, pl.scale, size, paper)
+    # what the G-code puts on paper (devices.preview), at the photo's canvas size
+    copy = cv2.resize(as_plotted(plan, prog, PX_PER_MM), size, interpolation=cv2.INTER_AREA)
     pal = np.vstack([wells, paper[None]])
     r = {
         "name": Path(name).stem,
@@ -167,11 +134,8 @@ def main() -> None:
     ap.add_argument("--images", default="coffee,chelsea,astronaut")
     ap.add_argument("--bsds", action="store_true")
     ap.add_argument("--sheet", default=None)
-    ap.add_argument("--preview", action="store_true", help="score the G-code's preview")
     ap.add_argument("--set", default="", help="NAME=VALUE,... module constants to try")
     args = ap.parse_args()
-    global PREVIEW  # noqa: PLW0603
-    PREVIEW = args.preview
     import engine.hardcopy.palette as palette  # noqa: PLC0415
 
     for item in filter(None, args.set.split(",")):
