@@ -72,21 +72,28 @@ def main(image: str = "coffee") -> int:
 
     from devices.ebb_run import EbbRun  # noqa: PLC0415
 
-    prof = load_profile("axidraw-v3")
     strokes = painted_strokes(image)
-    t0 = time.perf_counter()
-    plan = build_plan(strokes, prof)
-    prog = to_ebb(plan)
-    planning = time.perf_counter() - t0
-    est = estimate_ebb(prog, prof)
-    sim = EbbSim(prof.steps_per_mm)
-    simulated = cosimulate_ebb(EbbRun(plan, prog), sim, prof.baud, prof.latency)
-    print(
-        f"axidraw-v3 {image}: {len(plan.paths)} paths, {len(prog.lines)} commands, planning "
-        f"{planning:.2f} s, estimate {est:.1f} s, simulated {simulated:.1f} s "
-        f"({100 * (est / simulated - 1):+.2f}%), errors {len(sim.errors)}"
-    )
-    return 0
+    failed = False
+    for name in ("axidraw-v3", "axidraw-v3-a3"):
+        prof = load_profile(name)
+        t0 = time.perf_counter()
+        plan = build_plan(strokes, prof)
+        t1 = time.perf_counter()
+        prog = to_ebb(plan)
+        t2 = time.perf_counter()
+        est = estimate_ebb(prog, prof)
+        t3 = time.perf_counter()
+        sim = EbbSim(prof.steps_per_mm)
+        simulated = cosimulate_ebb(EbbRun(plan, prog), sim, prof.baud, prof.latency)
+        off = est / simulated - 1
+        print(
+            f"{name} {image}: {len(plan.paths)} paths, {len(prog.lines)} commands; planning "
+            f"{t2 - t0:.2f} s (order {t1 - t0:.2f} + EBB moves {t2 - t1:.2f}), estimate "
+            f"{est:.1f} s in {t3 - t2:.3f} s, simulated {simulated:.1f} s ({100 * off:+.2f}%), "
+            f"board errors {len(sim.errors)}"
+        )
+        failed |= abs(off) > 0.05 or t2 - t0 > 2.0 or bool(sim.errors)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -12,6 +12,8 @@ be finished (the board keeps running what it has queued even if the link drops).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from devices.ebb_motion import MAX_STEP_RATE, carriage_mm, motor_steps, plan_polyline
@@ -38,10 +40,11 @@ class _Emitter:
         self.p = profile
         self.lines: list[str] = []
         self.moves: list[Move] = []
-        self.steps = np.zeros(2, np.int64)  # absolute motor position
+        self.a = self.b = 0  # absolute motor position, steps
+        self.per_step = 1.0 / (2 * profile.steps_per_mm)
 
     def command(self, text: str, kind: str = "none", seconds: float = 0.0, feed: float = 0.0):
-        x, y = carriage_mm(self.steps, self.p.steps_per_mm)[0]
+        x, y = (self.a + self.b) * self.per_step, (self.a - self.b) * self.per_step
         self.moves.append(Move(len(self.lines), kind, (x, y, self.p.z_up), feed, seconds))
         self.lines.append(text)
 
@@ -52,14 +55,16 @@ class _Emitter:
     def path(self, xy: np.ndarray, up: bool) -> None:
         p = self.p
         feed = p.feed_travel if up else p.feed_draw
-        start = carriage_mm(self.steps, p.steps_per_mm)
+        start = carriage_mm(np.array([[self.a, self.b]]), p.steps_per_mm)
         xy = np.vstack([start, np.asarray(xy, float)])
+        kind = "rapid" if up else "feed"
         for ms, da, db in plan_polyline(
             xy, feed / 60.0, p.acceleration, p.junction_deviation, p.steps_per_mm
         ):
-            self.steps += (da, db)
-            speed = np.hypot(*(carriage_mm(np.array([[da, db]]), p.steps_per_mm)[0])) / ms
-            self.command(f"SM,{ms},{da},{db}", "rapid" if up else "feed", ms / 1000.0, speed * 6e4)
+            self.a += da
+            self.b += db
+            mm = math.hypot(da + db, da - db) * self.per_step
+            self.command(f"SM,{ms},{da},{db}", kind, ms / 1000.0, mm / ms * 6e4)
 
 
 def header_commands(profile: Profile) -> list[str]:
