@@ -104,23 +104,30 @@ def test_6_bad_or_unknown_link_says_so_and_offers_the_way_back(server, browser, 
 
 
 #: The share of the drawn edges' interior turning corners that their drawn stroke (0.2 px wide)
-#: passes through: 1 for crack-grid stairs, near 0 for curves fitted through the midpoints.
+#: passes through (1 for crack-grid stairs, near 0 for curves fitted through the midpoints), and
+#: of their crack midpoints within half a pixel of it (near 1 when the edges are drawn at all).
 CORNERS_ON_STROKE = """() => {
   const v = window.brushgraph.view, b = v.base, vis = window.brushgraph.shown.visible;
   const ctx = v.ctx;
   ctx.save(); ctx.setTransform(1, 0, 0, 1, 0, 0); ctx.lineWidth = 0.2;
-  let on = 0, n = 0;
+  let on = 0, n = 0, near = 0, mids = 0;
   for (let k = 0; k < b.nEdges; k++) {
     if (!vis[k]) continue;
     for (let i = b.offsets[k] + 1; i < b.offsets[k + 1] - 1; i++) {
       const [x0, y0, x, y, x1, y1] = b.points.slice(2 * i - 2, 2 * i + 4);
+      // Every crack midpoint is within half a pixel of the drawn curve...
+      ctx.lineWidth = 1.0;
+      mids += 1;
+      if (ctx.isPointInStroke(v.path, (x + x1) / 2, (y + y1) / 2)) near += 1;
+      ctx.lineWidth = 0.2;
       if ((x - x0) * (y1 - y) === (y - y0) * (x1 - x)) continue;  // not a turn
+      // ... and no turning corner of the crack grid is on it.
       n += 1;
       if (ctx.isPointInStroke(v.path, x, y)) on += 1;
     }
   }
   ctx.restore();
-  return [on, n];
+  return [on, n, near, mids];
 }"""
 
 
@@ -134,8 +141,9 @@ def disc_pixel(page) -> tuple[int, int, int]:
 def test_4_three_views_result_is_the_export_and_edges_are_fitted_curves(server, browser):
     doc = create_document(server)
     page, errors = open_document(browser, server, doc)
-    on, n = page.evaluate(CORNERS_ON_STROKE)
+    on, n, near, mids = page.evaluate(CORNERS_ON_STROKE)
     assert n > 50 and on / n < 0.05, (on, n)  # no crack-grid stairs, at any zoom
+    assert near / mids > 0.9, (near, mids)  # the edges are drawn where they are
     page.evaluate("window.brushgraph.view.zoomAt(...window.brushgraph.toScreen(92, 55), 8)")
     shot(page, "4-outlines-zoomed")
     page.keyboard.press("f")

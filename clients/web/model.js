@@ -85,11 +85,15 @@ function smoothInto(xs, ys, out) {
     const i = stack.pop();
     const dx = sx[j] - sx[i];
     const dy = sy[j] - sy[i];
-    const len = Math.hypot(dx, dy) || 1;
+    const len = Math.hypot(dx, dy);
     let worst = -1;
     let far = 0.15;
     for (let k = i + 1; k < j; k++) {
-      const d = Math.abs((sx[k] - sx[i]) * dy - (sy[k] - sy[i]) * dx) / len;
+      // Distance to the chord, or to its one point when the piece is closed (a loop).
+      const d =
+        len > 1e-9
+          ? Math.abs((sx[k] - sx[i]) * dy - (sy[k] - sy[i]) * dx) / len
+          : Math.hypot(sx[k] - sx[i], sy[k] - sy[i]);
       if (d > far) {
         far = d;
         worst = k;
