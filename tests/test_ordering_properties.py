@@ -816,7 +816,7 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
 def test_ruin_kicks_end_shorter_than_double_bridges_on_small_plans():
     # Compiled, through order_paths: three sets of 600 random short lines, planned with the
     # ruin-and-recreate kicks (the default up to RUIN_MAX_PATHS paths) and with random-walk
-    # double bridges instead; the ruin kicks must end shorter in total (measured: 0.2 %)
+    # double bridges instead; the ruin kicks must end shorter in total
     from devices.ordering import search
 
     def total(ruin_max):

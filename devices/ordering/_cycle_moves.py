@@ -5,7 +5,7 @@ entered (left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p. Hop h join
 position h to the entry of h + 1. ``hop[e]`` is the end point at the other side of e's hop and
 ``hlen[e]`` that hop's length, or ``UNKNOWN`` (-1) until someone asks (:func:`hop_arrays`);
 every move here keeps both, so the k-opt's innermost loop reads a hop in one load instead of
-three dependent ones (pos, t, t) and a square root (coffee's plan 5-10 % faster). ``X``,
+three dependent ones (pos, t, t) and a square root. ``X``,
 ``Y``: the end points' coordinates; ``free``: the id of the free end, at zero distance from
 everything. Plain Python over numpy arrays, compiled by numba with the search that calls them
 (:func:`_cycle_search.compiled`).

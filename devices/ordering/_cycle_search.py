@@ -21,9 +21,8 @@ sequential k-opt up to 5 hops (:mod:`_kopt`) and non-sequential moves
 :mod:`_cycle_moves`. Kicks (:mod:`_kicks`): ruin and recreate of an area at the
 longest of a few random hops, or double bridges there; each kick is repaired from the items
 around it only, and undone from a journal unless the tour got shorter. A kick and its
-chained k-opt repair cost some 40,000 to 70,000 evaluations (three double bridges) or about
-150,000 (ruin of 80 items), so a few hundred fit the budget. Plain Python over numpy arrays;
-compiled by numba through :func:`compiled` (the same functions).
+repair cost many thousands of evaluations, so a budget buys some hundreds of kicks. Plain
+Python over numpy arrays; compiled by numba through :func:`compiled` (the same functions).
 """
 
 from __future__ import annotations

@@ -10,9 +10,11 @@ Numba checks only a function's own source file before loading it from its disk c
 compiled caller carries the code of every function it calls. So each copy's qualified name
 (which names its cache entry) carries a digest of the contents of all the namespace's source
 files: an edit to any of them gives new names, and a new cache entry, instead of the old
-machine code. Whether the cache holds a namespace's code is told by a marker file written
-beside the cache once a kernel has compiled (:func:`note_compiled`, :func:`is_compiled`): a
-hint, not a promise, since numba also recompiles silently for another CPU.
+machine code (old entries stay in ``__pycache__`` until it is cleared; only a developer's
+machine, where sources change, gathers them). Whether the cache holds a namespace's code is
+told by a marker file written beside the cache once a kernel has compiled
+(:func:`note_compiled`, :func:`is_compiled`): a hint, not a promise, since numba also
+recompiles silently for another CPU.
 """
 
 from __future__ import annotations
