@@ -31,10 +31,22 @@ from collections import deque
 from dataclasses import dataclass
 
 from devices.gcode import Program, fmt, resume_program
-from devices.grbl_protocol import Ack, Alarm, Error, GrblProtocol, Message, Reset, Status
+from devices.grbl_protocol import (
+    STATUS_INTERVAL,
+    Ack,
+    Alarm,
+    Error,
+    GrblProtocol,
+    Message,
+    Reset,
+    Status,
+)
 from devices.plan import Plan
 
 CRITICAL_ALARMS = (1, 2)  # hard and soft limit: GRBL waits for a reset after its message
+# While lines stream, the acks say what is drawn and a status only costs the link and the
+# board's time; a stop or a pause watches the machine closely (STATUS_INTERVAL).
+STREAMING_STATUS_INTERVAL = 2.0  # s
 
 
 @dataclass(frozen=True)
@@ -165,6 +177,10 @@ class PlotRun:
             self._check_stop_timeouts(now)
         if self.result is None:
             self._feed()
+            watching = self._stopping is not None or self.pause_requested or self.paused
+            self.protocol.status_interval = (
+                STATUS_INTERVAL if watching else STREAMING_STATUS_INTERVAL
+            )
             if self.protocol.ready:
                 self.protocol.query_status(now)
         return self.protocol.data_to_send()

@@ -190,3 +190,26 @@ def test_a_servo_pen_is_lifted_once_at_the_end_and_the_plot_still_matches():
     assert run.result.status == "finished" and sim.errors == []
     cmp = compare_drawing(plan, sim)
     assert cmp["stray"] <= 0.1 and cmp["missing"] <= 0.1
+
+
+def test_status_is_polled_rarely_while_streaming_and_often_while_stopping(pen_plan):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile)
+    run = PlotRun(plan, prog)
+    sent = []
+    original = run.data_to_send
+
+    def data_to_send(now):
+        data = original(now)
+        sent.append((now, data.count(b"?"), run._stopping is not None))
+        return data
+
+    run.data_to_send = data_to_send
+    _abort_when(run, lambda: run.last_finished_step >= 40)
+    cosimulate(run, sim, t_max=3600)
+    assert run.result.status == "aborted"
+    streaming = sum(n for _, n, stopping in sent if not stopping)
+    t_stop = min(t for t, _, stopping in sent if stopping)
+    assert streaming <= t_stop / 2.0 + 3  # one every 2 s, plus the banner's sync
+    stopping = sum(n for _, n, s in sent if s)
+    assert stopping >= 2  # the feed hold is watched until it completes (within 0.3 s here)
