@@ -45,7 +45,8 @@ FINE_SIDE = 512  # px, longest side at which the fine gradient is taken
 # (2 gave 0.3 dB more on astronaut at 1,266 regions for 0.2 s more CPU at 1024²)
 FINE_SIGMA = 3.0
 WARD_SCALE = 2e-5  # Ward height per pixel (RGB in [0, 1]) that maps to COLOUR_BELOW / 2
-LEAF_FLOOR = 0.02  # λ of the finest cut: the leaf regions
+LEAF_FLOOR = 0.02  # λ of the finest colour cut; below it, the fine end (fine_end)
+FINE_END_FLOOR = 0.002  # λ of the finest cut of the fine end: the leaf regions
 THIN_WIDTH = 5  # px: square opening / closing size; structures narrower than it are thin
 THIN_CONTRAST = 12.0  # CIE L* units a thin structure stands out from its surroundings by
 THIN_MIN_AREA = 12  # px: thinner specks than this are noise, not structure
@@ -94,7 +95,7 @@ def thin_structures(image: np.ndarray) -> np.ndarray:
     return keep[comp]
 
 
-def fine_basins(image: np.ndarray, thin: bool = True) -> np.ndarray:
+def fine_basins(image: np.ndarray, thin: bool = False) -> np.ndarray:
     """(H, W) int32: the watershed basins of the image's fine Lab gradient.
 
     The gradient and its watershed are taken at most :data:`FINE_SIDE` px on the longest side
@@ -143,8 +144,9 @@ def colour_levels(
     fine watershed runs on :mod:`engine.watershed`'s grid); ``min_area``: no
     leaf smaller than this many pixels (as the boundary hierarchy's). Returns (labels
     (H, W) int32, n_leaves, pair_a int32, pair_b int32, pair_strength float64), the pairs
-    sorted, as :class:`engine.hierarchy.Hierarchy` has them. ``thin``: thin structures are
-    fine regions of their own (:func:`fine_basins`; False: the leaves of engine version 9).
+    sorted, as :class:`engine.hierarchy.Hierarchy` has them. ``thin``: the leaves are split
+    along thin structures and texture below λ = LEAF_FLOOR (:func:`fine_end`; False: the
+    leaves of engine version 9).
     """
     tree = hg.Tree(parents)
     alt = np.asarray(altitudes, dtype=np.float64)
@@ -159,7 +161,7 @@ def colour_levels(
     # fine regions: the connected pieces of the fine basins ∩ those regions (a basin can
     # cross a region's boundary more than once: its pieces are separate regions)
     fine, n, size, centroid, leaf_of = overlay_pieces(
-        labels, region_of_leaf, fine_basins(image, thin), image
+        labels, region_of_leaf, fine_basins(image, False), image
     )
     flat = fine.ravel()
     fa, fb = adjacent_pairs(fine, n)
@@ -201,10 +203,66 @@ def colour_levels(
     lo, hi = np.minimum(la, lb), np.maximum(la, lb)
     # every fine boundary between the same two leaves has the same (ultrametric) strength
     key, first = np.unique(lo.astype(np.int64) * n_leaves + hi, return_index=True)
-    return (
+    out = (
         leaf[fine].astype(np.int32),
         int(n_leaves),
         (key // n_leaves).astype(np.int32),
         (key % n_leaves).astype(np.int32),
+        d[~joined][first],
+    )
+    return fine_end(image, *out, min_area) if thin else out
+
+
+def fine_end(image, labels, n_leaves, pair_a, pair_b, pair_s, min_area: int = 0):
+    """The leaves split along thin structures and texture, below λ = :data:`LEAF_FLOOR`.
+
+    Each leaf is cut by :func:`thin_structures` and :func:`colour_pieces`; its pieces merge
+    back by Ward inside it, at strengths LEAF_FLOOR · w / (w + WARD_SCALE) (w the Ward height
+    per image pixel), the finest cut at :data:`FINE_END_FLOOR` being the new leaves. Every
+    boundary between two old leaves keeps its strength, so every cut at λ ≥ LEAF_FLOOR, and
+    what the brushes do there, is the same as without the fine end. Arguments and result as
+    :func:`colour_levels` returns them.
+    """
+    key = thin_structures(image).astype(np.int32) * (TEXTURE_COLOURS + 1) + colour_pieces(image)
+    ident = np.arange(n_leaves)
+    fine, n, size, centroid, leaf_of = overlay_pieces(labels, ident, key, image)
+    fa, fb = adjacent_pairs(fine, n)
+    if n == n_leaves or len(fa) == 0:
+        return labels, n_leaves, pair_a, pair_b, pair_s
+    centroid /= size[:, None]
+    across = leaf_of[fa] != leaf_of[fb]
+    la, lb = leaf_of[fa], leaf_of[fb]
+    keys = pair_a.astype(np.int64) * n_leaves + pair_b
+    q = np.minimum(la, lb).astype(np.int64) * n_leaves + np.maximum(la, lb)
+    u = np.zeros(len(fa))
+    u[across] = pair_s[np.searchsorted(keys, q[across])]
+    inner = ~across
+    ward_parents, ward_alt = ward_linkage(n, fa[inner], fb[inner], centroid, size)
+    w = np.zeros(len(fa))
+    w[inner] = ward_alt[hg.Tree(ward_parents).lowest_common_ancestor(fa[inner], fb[inner])]
+    w /= labels.size
+    graph = hg.UndirectedGraph(n)
+    graph.add_edges(fa, fb)
+    tree, alt = hg.bpt_canonical(graph, np.where(across, u, LEAF_FLOOR * w / (w + WARD_SCALE)))
+    if min_area > 1:
+        # a piece under min_area px joins its closest neighbour inside its leaf (its first
+        # merge: every inner strength is below every strength between leaves)
+        from engine.hierarchy import _absorb_small_regions  # (import cycle)
+
+        group, n, fa, fb, d = _absorb_small_regions(tree, alt, graph, fine.ravel(), min_area)
+        fine = group[fine]
+    else:
+        d = np.asarray(alt)[tree.lowest_common_ancestor(fa, fb)]
+    joined = d <= FINE_END_FLOOR
+    adj = sp.coo_matrix((np.ones(int(joined.sum())), (fa[joined], fb[joined])), shape=(n, n))
+    n_new, leaf = connected_components(adj, directed=False)
+    la, lb = leaf[fa[~joined]], leaf[fb[~joined]]
+    lo, hi = np.minimum(la, lb), np.maximum(la, lb)
+    key, first = np.unique(lo.astype(np.int64) * n_new + hi, return_index=True)
+    return (
+        leaf[fine].astype(np.int32),
+        int(n_new),
+        (key // n_new).astype(np.int32),
+        (key % n_new).astype(np.int32),
         d[~joined][first],
     )

@@ -63,7 +63,7 @@ class Preset:
 PRESETS: dict[str, Preset] = {
     p.name: p
     for p in (
-        Preset("photo", 0.05, gradients=True),
+        Preset("photo", 0.0, gradients=True),
         Preset("poster", 0.3),
         Preset("outline", 0.5, outline=True),
         Preset("lineart", 0.3, palette="ink"),

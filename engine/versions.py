@@ -13,9 +13,9 @@ from __future__ import annotations
 # cached by 5 is not taken for a 6 one; 7: the colour co-occurrence cue in the edge map; 8: the
 # oriented watershed; 9: bounded brushes (strokes resampled and capped, the live wire kept near
 # the stroke, Smooth linear) and Freehand that refuses a line separating nothing, leaves no
-# sliver regions and keeps the smoothing of the edges it cuts; 10: thin structures (lines
-# 1-4 px wide) are fine regions of their own in the colour levels (new Bases only: a stored
-# Base keeps its leaves, so no rule below selects it)
+# sliver regions and keeps the smoothing of the edges it cuts; 10: below λ 0.02 the leaves
+# are split along thin structures (lines 1-4 px wide) and texture (new Bases only: a stored
+# Base keeps its leaves, so no rule below selects it; every cut above 0.02 is unchanged)
 ENGINE_VERSION = "10"
 
 #: The first version whose brushes bound their work (engine.brushes.bounds).

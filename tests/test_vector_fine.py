@@ -64,7 +64,7 @@ def test_a_two_colour_checkerboard_is_not_one_flat_average():
     image = np.empty((h, w, 3), np.uint8)
     image[:] = (120, 120, 120)
     square = (yy >= 20) & (yy < 100) & (xx >= 40) & (xx < 120)
-    cells = (yy // 4 + xx // 4) % 2 == 0
+    cells = (yy // 5 + xx // 5) % 2 == 0  # 25 px cells: above the smallest leaf (12 px)
     red, blue = np.array((230, 60, 50)), np.array((40, 90, 210))
     image[square & cells] = red
     image[square & ~cells] = blue

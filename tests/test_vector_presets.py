@@ -21,7 +21,7 @@ from tests.conftest import small
 def test_each_presets_words_say_its_options(name):
     p = PRESETS[name]
     words = p.summary
-    assert f"λ {p.lam}" in words
+    assert f"λ {p.lam:g}" in words
     assert ("gradient" in words) == p.gradients
     assert ("no fills" in words) == p.outline
     assert ("black or white" in words) == (p.palette == "ink")
