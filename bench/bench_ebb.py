@@ -96,6 +96,34 @@ def main(image: str = "coffee") -> int:
     return 1 if failed else 0
 
 
+def on_pty(image: str = "chelsea", speed: float = 1.0) -> int:
+    """The estimate against the simulated board's clock with the real host loop (pyserial on a
+    pty) instead of the co-simulation: what the host's own delays cost. At ``speed`` > 1 the
+    host's delays are magnified, so 1.0 (real time) is the honest setting."""
+    from test_devices_standin import painted_strokes  # noqa: PLC0415
+
+    from devices.ebb_run import stream_ebb  # noqa: PLC0415
+    from simulators.pty import PtyPlotter  # noqa: PLC0415
+
+    prof = load_profile("axidraw-v3")
+    plan = build_plan(painted_strokes(image), prof)
+    prog = to_ebb(plan)
+    est = estimate_ebb(prog, prof)
+    sim = EbbSim(prof.steps_per_mm)
+    with PtyPlotter(sim, latency=prof.latency, speed=speed) as pty:
+        t0 = pty.sim_time()
+        result, _ = stream_ebb(plan, prog, pty.device_path)
+        t1 = max(s.t1 for s in sim.segments)
+    print(
+        f"axidraw-v3 {image} on a pty at {speed:g}x: {result.status}, estimate {est:.1f} s, "
+        f"board clock {t1 - t0:.1f} s ({100 * (est / (t1 - t0) - 1):+.2f}%)"
+    )
+    return 0
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--pty"]:
+        sys.path.insert(0, "tests")
+        raise SystemExit(on_pty(*sys.argv[2:3], *map(float, sys.argv[3:4])))
     sys.path.insert(0, "tests")
     raise SystemExit(main(*sys.argv[1:]))

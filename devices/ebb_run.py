@@ -31,7 +31,14 @@ from devices.gcode import Program
 from devices.jobs import JobLog
 from devices.plan import Plan
 from devices.run import Finished, Paused, Progress
-from devices.streamer import Controls, PortError, gcode_sha256, progress_bar
+from devices.streamer import (
+    Controls,
+    PortError,
+    apply_controls,
+    exchange,
+    gcode_sha256,
+    progress_bar,
+)
 
 
 class EbbRun:
@@ -252,24 +259,8 @@ def stream_ebb(
             now = time.monotonic()
             if not run.ready and now - t0 > banner_timeout:
                 raise PortError(f"no EBB version reply from {port} within {banner_timeout:g} s")
-            if controls is not None:
-                for what, arg in controls.take():
-                    if what == "pause":
-                        run.pause()
-                    elif what == "resume":
-                        run.resume()
-                    else:
-                        run.abort(arg)
-            try:
-                data = run.data_to_send(now)
-                if data:
-                    ser.write(data)
-                incoming = ser.read(max(1, ser.in_waiting))
-            except (serial.SerialException, OSError) as exc:
-                run.connection_lost(f"link lost: {exc}")
-                incoming = b""
-            if incoming:
-                run.receive_data(incoming, time.monotonic())
+            apply_controls(run, controls)
+            exchange(run, ser, now)
             for ev in run.events():
                 if on_event is not None:
                     on_event(ev)

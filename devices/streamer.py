@@ -63,6 +63,35 @@ def progress_bar(p: Progress, width: int = 30) -> str:
     return f"\rplot [{bar}] {100 * frac:5.1f}% step {p.step + 1}/{p.steps}"
 
 
+def apply_controls(run, controls: Controls | None) -> None:
+    """Hand pending pause / resume / abort requests to a run (a PlotRun or any run with the
+    same three methods)."""
+    if controls is None:
+        return
+    for what, arg in controls.take():
+        if what == "pause":
+            run.pause()
+        elif what == "resume":
+            run.resume()
+        else:
+            run.abort(arg)
+
+
+def exchange(run, ser, now: float) -> None:
+    """One turn of a serial loop: write what the run may send, read what the board said; a
+    failing port ends the run as disconnected."""
+    try:
+        data = run.data_to_send(now)
+        if data:
+            ser.write(data)
+        incoming = ser.read(max(1, ser.in_waiting))
+    except (serial.SerialException, OSError) as exc:
+        run.connection_lost(f"link lost: {exc}")
+        incoming = b""
+    if incoming:
+        run.receive_data(incoming, time.monotonic())
+
+
 def stream(
     plan: Plan,
     program: Program,
@@ -129,24 +158,8 @@ def stream(
             now = time.monotonic()
             if not run.protocol.ready and now - t0 > banner_timeout and not run.started:
                 raise PortError(f"no GRBL banner from {port} within {banner_timeout:g} s")
-            if controls is not None:
-                for what, arg in controls.take():
-                    if what == "pause":
-                        run.pause()
-                    elif what == "resume":
-                        run.resume()
-                    else:
-                        run.abort(arg)
-            try:
-                data = run.data_to_send(now)
-                if data:
-                    ser.write(data)
-                incoming = ser.read(max(1, ser.in_waiting))
-            except (serial.SerialException, OSError) as exc:
-                run.connection_lost(f"link lost: {exc}")
-                incoming = b""
-            if incoming:
-                run.receive_data(incoming, time.monotonic())
+            apply_controls(run, controls)
+            exchange(run, ser, now)
             for ev in run.events():
                 if on_event is not None:
                     on_event(ev)
@@ -187,7 +200,8 @@ def stream(
             result.reason
             if result.status != "disconnected"
             else (
-                f"disconnected: {result.reason}; resume from step {result.last_finished_step + 1}"
+                f"disconnected: {result.reason}; "
+                f"resume from step {result.last_finished_step + 2} of {len(plan.steps)}"
             )
         )
         log.finished(job_id, status, reason)
