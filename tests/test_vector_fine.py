@@ -75,3 +75,24 @@ def test_a_two_colour_checkerboard_is_not_one_flat_average():
     near_blue = np.abs(inside - blue).max(axis=1) <= 20
     assert near_red.mean() >= 0.4 and near_blue.mean() >= 0.4
     assert (near_red | near_blue).mean() >= 0.9
+
+
+def test_cuts_at_and_above_the_leaf_floor_are_unchanged_by_the_fine_end(monkeypatch):
+    import engine.colour_levels as colour_levels
+    from engine.cache import EngineCache
+    from engine.colour_levels import LEAF_FLOOR
+    from engine.document import state_faces
+    from tests.conftest import small
+
+    image = small("astronaut", 160)
+    fine = prepare(image)
+    monkeypatch.setattr(colour_levels, "fine_end", lambda image, *out: out[:5])
+    plain = prepare(image, cache=EngineCache())  # same base id: its own cache of faces
+    assert fine.n_leaves > plain.n_leaves
+    for lam in (LEAF_FLOOR, 0.05, 0.1, 0.3, 0.6):
+        a = region_labels(fine, _at(fine, lam))
+        b = region_labels(plain, _at(plain, lam))
+        assert state_faces(fine, _at(fine, lam)).n_regions == len(np.unique(b))
+        # the same partition: each region of one is one region of the other
+        pairs = np.unique(np.stack([a.ravel(), b.ravel()], 1), axis=0)
+        assert len(pairs) == len(np.unique(a)) == len(np.unique(b))
