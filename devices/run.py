@@ -103,6 +103,7 @@ class PlotRun:
             lines = program.lines
             ends = {last: k for k, (_, last) in enumerate(program.step_lines)}
             tagged = [(line, ends.get(i, -1)) for i, line in enumerate(lines)]
+            file_lines = [i + 1 for i in range(len(lines))]
         else:
             lines = resume_program(plan, program, start_step)
             # the resumed lines are a preamble, then program lines from the step's first on
@@ -114,7 +115,11 @@ class PlotRun:
                 if k >= start_step
             }
             tagged = [(line, ends.get(i, -1)) for i, line in enumerate(lines)]
+            file_lines = [first + i - pre + 1 if i >= pre else 0 for i in range(len(lines))]
         self._lines = tagged
+        # each streamed line's number in the G-code file (1-based; 0: the resume preamble)
+        self._file_line = file_lines
+        self._file_line_of_id: dict[int, int] = {}
         self._next = 0  # next index into _lines to hand to the protocol
         self._step_of_id: dict[int, int] = {}
         self.last_finished_step = start_step - 1
@@ -220,6 +225,7 @@ class PlotRun:
             line, step = self._lines[self._next]
             i = self.protocol.send_line(line)
             self._step_of_id[i] = step
+            self._file_line_of_id[i] = self._file_line[self._next]
             self._next += 1
         self.started = True
 
@@ -295,7 +301,7 @@ class PlotRun:
                 self._finish("finished", "all steps drawn")
         elif isinstance(ev, Error):
             if self._stopping is None:
-                self._begin_stop("error", str(ev))
+                self._begin_stop("error", self._describe_error(ev))
             elif self._stop_phase == "lifting":
                 self._finish(*self._stopping)
         elif isinstance(ev, Alarm):
@@ -336,6 +342,12 @@ class PlotRun:
                     self.protocol.send_line(line)
                 self.protocol.send_line(self._pen_up)
                 self.protocol.send_line("G4P0")  # its ok: the pen is up, the machine still
+
+    def _describe_error(self, ev: Error) -> str:
+        """The firmware's message and the line it refused, by its number in the G-code file."""
+        n = self._file_line_of_id.get(ev.id, 0)
+        where = f"G-code line {n}" if n else "a line the streamer added"
+        return f"error:{ev.code} {ev.message} ({where}: {ev.line})"
 
     def _begin_stop(self, status: str, reason: str) -> None:
         self._stopping = (status, reason)

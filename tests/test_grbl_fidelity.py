@@ -213,3 +213,28 @@ def test_status_is_polled_rarely_while_streaming_and_often_while_stopping(pen_pl
     assert streaming <= t_stop / 2.0 + 3  # one every 2 s, plus the banner's sync
     stopping = sum(n for _, n, s in sent if s)
     assert stopping >= 2  # the feed hold is watched until it completes (within 0.3 s here)
+
+
+def test_an_error_names_the_line_of_the_gcode_file(pen_plan):
+    plan, prog = pen_plan
+    sim = simulator_for(plan.profile, Faults(error_on_line=60, error_code=20))
+    run = PlotRun(plan, prog)
+    cosimulate(run, sim, t_max=600)
+    assert run.result.status == "error"
+    assert run.result.reason == (
+        f"error:20 Unsupported or invalid g-code command found in block. "
+        f"(G-code line 60: {prog.lines[59]})"
+    )
+    assert sim.pos[2] == plan.profile.z_up
+
+
+def test_an_error_in_a_resumed_job_names_the_same_file_line(pen_plan):
+    plan, prog = pen_plan
+    start = 10
+    first = prog.step_lines[start][0]
+    # the resumed stream is a preamble, then the file from the step's first line on
+    run = PlotRun(plan, prog, start_step=start)
+    pre = len(run._lines) - (len(prog.lines) - first)
+    sim = simulator_for(plan.profile, Faults(error_on_line=pre + 5))
+    cosimulate(run, sim, t_max=600)
+    assert run.result.reason.endswith(f"(G-code line {first + 5}: {prog.lines[first + 4]})")
