@@ -62,7 +62,8 @@ def test_servo_profile_needs_distinct_positions():
 
 
 def test_unknown_and_broken_profiles(tmp_path):
-    with pytest.raises(ProfileError, match="unknown profile 'nope'; known: axidraw-v3, axidraw-v3-a3, brush-z"):
+    known = "known: axidraw-v3, axidraw-v3-a3, brush-z"
+    with pytest.raises(ProfileError, match=f"unknown profile 'nope'; {known}"):
         load_profile("nope")
     bad = tmp_path / "bad.toml"
     bad.write_text("name = [unclosed\n")
