@@ -170,3 +170,57 @@ def test_unknown_dialect_is_a_one_line_profile_error():
     data["dialect"] = "hpgl"
     with pytest.raises(ProfileError, match="dialect must be one of grbl, ebb, got 'hpgl'"):
         parse_profile(data, "axidraw-v3.toml")
+
+
+def test_ctrl_c_stops_the_motors_at_once_and_lifts_the_pen(axidraw_plan):
+    plan, prog = axidraw_plan
+    sim = EbbSim(plan.profile.steps_per_mm)
+    controls = Controls()
+
+    def on_event(ev):
+        if isinstance(ev, Progress) and ev.step == 5:
+            controls.abort("interrupted (Ctrl-C)")
+
+    with PtyPlotter(sim, latency=plan.profile.latency, speed=SPEED) as pty:
+        result, _ = plot(plan, prog, pty.device_path, controls=controls, on_event=on_event)
+    assert result.status == "aborted" and result.reason == "interrupted (Ctrl-C)"
+    assert sim.pen_up and sim.idle
+    drawn = {s.line for s in sim.segments if s.touch}
+    assert max(drawn) < prog.step_lines[12][0] + 6  # stopped within a few steps
+
+
+def run_cli(*args, cwd):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "brushgraph", *args], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def test_cli_bad_dialect_and_missing_port_are_one_line_errors(tmp_path):
+    import json
+    from pathlib import Path
+
+    from devices.profiles import PROFILE_DIR
+    from devices.strokes import strokes_to_json
+
+    text = Path(PROFILE_DIR / "axidraw-v3.toml").read_text()
+    bad = tmp_path / "plotter.toml"
+    bad.write_text(text.replace('dialect = "ebb"', 'dialect = "hpgl"'))
+    strokes = tmp_path / "s.json"
+    strokes.write_text(json.dumps(strokes_to_json(painted_strokes("chelsea", 0.05))))
+    out = run_cli("plot", str(strokes), "--profile", str(bad), "--dry-run", cwd=tmp_path)
+    assert out.returncode == 2
+    assert (
+        out.stderr.strip()
+        .splitlines()[-1]
+        .endswith("plotter.toml: dialect must be one of grbl, ebb, got 'hpgl'")
+    )
+    assert "Traceback" not in out.stderr
+    out = run_cli(
+        "plot", str(strokes), "--profile", "axidraw-v3", "--port", "/nonexistent/ttyACM9",
+        "--job-log", str(tmp_path / "jobs.jsonl"), cwd=tmp_path,
+    )  # fmt: skip
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert "cannot open /nonexistent/ttyACM9" in out.stderr.strip().splitlines()[-1]
