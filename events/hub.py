@@ -73,7 +73,7 @@ ERROR_CODES: dict[str, str] = {
     "bad_seq": "a history seq outside 1..head",
     "busy": "the document has too many intents waiting; nothing was stored, send it again later",
     "internal": "the server failed; nothing was stored for this message",
-    "hello_timeout": "no hello arrived in time (the connection is then closed)",
+    "hello_timeout": "no well-formed hello arrived in time (the connection is then closed)",
     "full": "the document has as many clients as the server allows (the connection is then closed)",
 }
 

@@ -61,6 +61,7 @@ class Client:
         self.resyncs = 0
         self.channel: Channel | None = None
         self.cursor: tuple[float, float] | None = None
+        self.greeted = False  # a well-formed hello arrived (its token is being checked)
 
     def write_buffer(self) -> int:
         t = self.ws.transport

@@ -73,7 +73,7 @@ CHANNEL_IDLE_TIMEOUT = 60.0
 MAX_IDLE_CHANNELS = 16
 #: Most clients joined to one document (each join is announced to every other client).
 MAX_CLIENTS_PER_DOCUMENT = 200
-#: Seconds a new websocket has to send an accepted ``hello``.
+#: Seconds a new websocket has to send a well-formed ``hello`` (its check may take longer).
 HELLO_TIMEOUT = 10.0
 #: Messages larger than this (bytes) are parsed and validated in a worker thread, so a long
 #: stroke does not hold up the event loop.
@@ -374,9 +374,10 @@ class HubServer(HttpRoutes, CommitPipeline):
                 await writer
 
     async def _hello_deadline(self, client: Client) -> None:
-        """Close a connection that has not joined ``hello_timeout`` seconds after it opened."""
+        """Close a connection that has sent no well-formed hello ``hello_timeout`` seconds
+        after it opened."""
         await asyncio.sleep(self.hello_timeout)
-        if not client.session.joined:
+        if not client.session.joined and not client.greeted:
             await self._refuse(
                 client,
                 "hello_timeout",
@@ -395,6 +396,7 @@ class HubServer(HttpRoutes, CommitPipeline):
         """Carry out one effect; False ends the connection."""
         try:
             if isinstance(effect, hub.Join):
+                client.greeted = True  # a slow first open of the document is not a timeout
                 return await self._join(client, effect)
             if isinstance(effect, hub.Refuse):
                 return await self._refuse(client, effect.code, effect.message, effect.close_code)

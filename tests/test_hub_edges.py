@@ -202,6 +202,28 @@ def test_a_websocket_without_hello_is_closed_after_the_timeout(server):
     run(go())
 
 
+def test_a_hello_whose_check_outlasts_the_timeout_still_joins(server):
+    store = server.hub.store
+    check = store.check_token
+
+    def slow_check(doc_id, token):
+        time.sleep(1.5)  # longer than the server's hello_timeout of 1 s
+        return check(doc_id, token)
+
+    async def go():
+        doc = await create_document(server.url, png(100, 80), title="t", max_side=100)
+        store.check_token = slow_check
+        try:
+            c = await HubClient.connect(server.url, doc["doc_id"], doc["view_token"])
+        finally:
+            del store.check_token
+        await asyncio.sleep(0.2)
+        assert (await c.request({"type": "ping"}))["type"] == "pong"
+        await c.close()
+
+    run(go())
+
+
 def test_a_document_takes_clients_up_to_its_cap(server):
     async def go():
         doc = await create_document(server.url, png(100, 80), title="t", max_side=100)
