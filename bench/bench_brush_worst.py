@@ -7,8 +7,8 @@ random ones, then mutations of the slowest so far (a hill climb on engine time);
 slowest are timed again, three runs each, and each keeps its least. Each payload is applied
 to the initial State of the 1024-px document; the figure is the engine's CPU time for
 ``apply_event`` (process CPU time, all threads: a busy host still slows it through shared
-caches, which the least of three runs discounts). Refusals (a stroke longer than the engine takes) count with the time they took. Target: every
-brush ≤ 250 ms at its worst payload.
+caches, which the least of three runs discounts). Refusals (a stroke longer than the engine
+takes) count with the time they took. Target: every brush ≤ 250 ms at its worst payload.
 
 ``--rules 8`` runs the version-8 (unbounded) rules for comparison, each payload stopped after
 ``--stop`` seconds by the engine's deadline.
