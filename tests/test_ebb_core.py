@@ -212,3 +212,23 @@ def test_resume_after_a_drop_at_ten_random_moments_redraws_no_finished_stroke():
         total = before + after
         assert (total >= planned - 0.05).all()  # and everything is drawn
         assert sim.pen_up and sim.position_mm() == (0.0, 0.0)
+
+
+def test_the_as_plotted_marks_of_an_ebb_program_are_the_plan():
+    from devices.medium import program_marks
+
+    plan = star_plan(20)
+    prog = to_ebb(plan)
+    marks = program_marks(prog, PROFILE)
+    planned = sum(p.length for p in plan.paths)
+    assert marks.length_mm() == pytest.approx(planned, abs=0.05 * len(plan.paths))
+    assert len(set(marks.run.tolist())) == len(plan.paths)  # one pen-down run per path
+    # every mark's ends lie on a planned segment, within the steps' rounding
+    a = np.vstack([p.xy[:-1] for p in plan.paths if len(p.xy) > 1])
+    b = np.vstack([p.xy[1:] for p in plan.paths if len(p.xy) > 1])
+    for q in (marks.start[:, :2], marks.end[:, :2]):
+        ab = b - a
+        along = np.einsum("qij,ij->qi", q[:, None] - a[None], ab)
+        t = np.clip(along / np.maximum((ab**2).sum(1), 1e-12), 0, 1)
+        d = np.linalg.norm(q[:, None] - (a[None] + t[..., None] * ab[None]), axis=2).min(1)
+        assert d.max() <= 0.05
