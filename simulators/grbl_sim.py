@@ -141,7 +141,10 @@ class _Modal:
     feed: float | None = None
     spindle_on: bool = False
     spindle_s: int = 0
+    wcs: int = 0  # G54 + wcs
 
+
+_WCS_NAMES = ("G54", "G55", "G56", "G57", "G58", "G59")
 
 _WORD_RE = re.compile(r"([A-Z])([-+]?(?:\d+\.?\d*|\.\d+))")
 
@@ -185,6 +188,10 @@ class GrblSim:
         self.frozen = False
         self.max_planner_used = 0
         self.starved_time = 0.0
+        # work coordinate offsets (kept in EEPROM: they survive a reset), G28/G30 positions
+        self.wcs = [[0.0, 0.0, 0.0] for _ in _WCS_NAMES]
+        self.g28 = [0.0, 0.0, 0.0]
+        self.g30 = [0.0, 0.0, 0.0]
         self._out: list[tuple[float, bytes]] = []
         self._line_no = 0
         self._boot(power_up=True)
@@ -196,6 +203,8 @@ class GrblSim:
         self.planner: list[_Block] = []
         self.running: _Block | None = None
         self.modal = _Modal()
+        self.g92 = [0.0, 0.0, 0.0]  # cleared by a reset
+        self.check_mode = False
         self.v_now = 0.0
         self.hold = False
         self.hold_done = False
@@ -387,10 +396,11 @@ class GrblSim:
     def _execute(self, raw: bytes) -> None:
         line_no = self._line_no
         text = raw.decode("ascii", "replace").strip().upper()
-        if len(text) > LINE_MAX:
+        text = re.sub(r"\([^)]*\)", "", text).split(";")[0].replace(" ", "")
+        # GRBL stores a line without spaces or comments in an 80-byte buffer, one byte its end
+        if len(text) >= LINE_MAX:
             self._error(11)
             return
-        text = re.sub(r"\([^)]*\)", "", text).split(";")[0].replace(" ", "")
         if not text:
             self._reply(b"ok\r\n")
             return
@@ -438,11 +448,22 @@ class GrblSim:
         elif text == "$G":
             m = self.modal
             self._reply(
-                f"[GC:G{m.motion} G54 G17 {'G20' if m.inches else 'G21'} "
+                f"[GC:G{m.motion} {_WCS_NAMES[m.wcs]} G17 {'G20' if m.inches else 'G21'} "
                 f"{'G90' if m.absolute else 'G91'} G94 M{3 if m.spindle_on else 5} M9 T0 "
                 f"F{m.feed or 0:g} S{m.spindle_s}]\r\n".encode()
             )
             self._reply(b"ok\r\n")
+        elif text == "$#":
+            self._parameters()
+        elif text == "$C":
+            self.check_mode = not self.check_mode
+            if self.check_mode:
+                self._reply(b"[MSG:Enabled]\r\nok\r\n")
+            else:  # leaving check mode resets the board, as GRBL does
+                self._reply(b"[MSG:Disabled]\r\nok\r\n")
+                self.reset()
+        elif text.startswith("$J="):
+            self._jog(text[3:])
         elif text == "$I":
             self._reply(b"[VER:1.1h.sim:]\r\n[OPT:V,15,128]\r\nok\r\n")
         elif re.fullmatch(r"\$\d+=[-+]?\d*\.?\d+", text):
@@ -458,6 +479,23 @@ class GrblSim:
             self._reply(b"ok\r\n")
         else:
             self._error(3)
+
+    def _jog(self, body: str) -> None:
+        """``$J=``: a G1 at its own F, in axis words only, leaving the modal state as it was."""
+        if self.alarm:
+            self._error(9)
+            return
+        gs = [float(g) for g in re.findall(r"G([-+]?\d*\.?\d+)", body)]
+        if re.search(r"[^GXYZF0-9.+\-]", body) or any(g not in (20, 21, 53, 90, 91) for g in gs):
+            self._error(16)
+            return
+        if "F" not in body:
+            self._error(22)
+            return
+        m = self.modal
+        saved = (m.motion, m.feed, m.absolute, m.inches)
+        self._gcode("G1" + body)
+        m.motion, m.feed, m.absolute, m.inches = saved
 
     def _gcode(self, text: str) -> None:
         pos = 0
@@ -475,6 +513,9 @@ class GrblSim:
             elif letter == "M":
                 ms.append(value)
             elif letter == "N":
+                if not 0 <= value <= 9999999 or value != int(value):
+                    self._error(27)
+                    return
                 continue
             else:
                 if letter in words:
@@ -487,6 +528,8 @@ class GrblSim:
         modal = self.modal
         motion = None
         dwell = None
+        machine = False  # G53: this block's axis words are machine coordinates
+        special = None  # G10, G28, G28.1, G30, G30.1 or G92
         for g in gs:
             if g in (0, 1):
                 if motion is not None:
@@ -503,19 +546,38 @@ class GrblSim:
                 modal.inches = False
             elif g == 20:
                 modal.inches = True
-            elif g in (17, 94, 54):
+            elif g in (17, 94):
                 pass
+            elif g in (54, 55, 56, 57, 58, 59):
+                modal.wcs = int(g) - 54
+            elif g == 53:
+                machine = True
+            elif g in (10, 28, 28.1, 30, 30.1, 92):
+                special = g
+            elif 59 < g < 60:
+                self._error(29)
+                return
             else:
                 self._error(20)
                 return
         for k in words:
-            if k not in "XYZFPS":
-                self._error(20)
+            if k not in "XYZFPSL" or (k == "L" and special != 10):
+                self._error(20 if k != "L" else 36)
                 return
-        if "F" in words:
-            if words["F"] <= 0:
+        if machine and (motion if motion is not None else modal.motion) not in (0, 1):
+            self._error(30)
+            return
+        for k in "FPS":
+            if words.get(k, 0.0) < 0:
                 self._error(4)
                 return
+        if special is not None and special not in (28, 30):
+            self._coordinates(special, words)
+            return
+        if "P" in words and not dwell:
+            self._error(36)  # a value word nothing in the block uses
+            return
+        if "F" in words:
             modal.feed = words["F"] * (25.4 if modal.inches else 1.0)
         spindle = None
         for mm in ms:
@@ -531,6 +593,9 @@ class GrblSim:
         if "S" in words and spindle is None:
             modal.spindle_s = int(words["S"])
             self._reply(b"ok\r\n")
+            return
+        if self.check_mode:
+            self._reply(b"ok\r\n")  # parsed and checked; nothing moves
             return
         if dwell:
             if "P" not in words:
@@ -564,22 +629,24 @@ class GrblSim:
         axes = [k for k in "XYZ" if k in words]
         if motion is not None:
             modal.motion = motion
-        if not axes:
-            if motion is not None:
-                self._error(26)
-                return
-            self._reply(b"ok\r\n")
+        if not axes and special is None:
+            self._reply(b"ok\r\n")  # a bare G0/G1 only sets the motion mode
             return
-        if modal.motion == 1 and modal.feed is None:
+        if modal.motion == 1 and not modal.feed and special is None:
             self._error(22)
             return
         scale = 25.4 if modal.inches else 1.0
         base = self._planned_end()
         target = list(base)
+        off = [0.0] * 3 if machine else self._work_offset()
         for i, k in enumerate("XYZ"):
             if k in words:
                 v = words[k] * scale
-                target[i] = v if modal.absolute else base[i] + v
+                target[i] = v + off[i] if modal.absolute or machine else base[i] + v
+        if special in (28, 30):
+            stored = self.g28 if special == 28 else self.g30
+            self._go_home_via(tuple(target), tuple(stored))
+            return
         if self.settings[20] >= 1:
             limits = (self.settings[130], self.settings[131], self.settings[132])
             if any(not 0 - 1e-9 <= target[i] <= limits[i] + 1e-9 for i in range(3)):
@@ -604,6 +671,67 @@ class GrblSim:
         plan()
         self._reply(b"ok\r\n")
         self._start_motion()
+
+    # ---- coordinate systems -----------------------------------------------------------
+
+    def _work_offset(self) -> list[float]:
+        w = self.wcs[self.modal.wcs]
+        return [w[i] + self.g92[i] for i in range(3)]
+
+    def _coordinates(self, g: float, words: dict[str, float]) -> None:
+        """G10 L2/L20, G28.1, G30.1 and G92: set offsets or stored positions, no motion."""
+        scale = 25.4 if self.modal.inches else 1.0
+        pos = self._planned_end()
+        given = {i: words[k] * scale for i, k in enumerate("XYZ") if k in words}
+        if g == 10:
+            if "L" not in words or "P" not in words:
+                self._error(28)
+                return
+            n = int(words["P"])
+            if words["L"] not in (2, 20) or not 0 <= n <= 6:
+                self._error(20 if words["L"] not in (2, 20) else 29)
+                return
+            w = self.wcs[(n or self.modal.wcs + 1) - 1]
+            for i, v in given.items():
+                w[i] = v if words["L"] == 2 else pos[i] - self.g92[i] - v
+        elif g == 92:
+            if not given:
+                self._error(26)
+                return
+            for i, v in given.items():
+                self.g92[i] = pos[i] - self.wcs[self.modal.wcs][i] - v
+        else:
+            (self.g28 if g == 28.1 else self.g30)[:] = pos
+        self._reply(b"ok\r\n")
+
+    def _go_home_via(self, via: tuple, stored: tuple) -> None:
+        """G28/G30: a rapid to the intermediate point, then to the stored machine position."""
+
+        def go():
+            a = self._make_block(self._planned_end(), via, 0, self._line_no)
+            if a is not None:
+                self.planner.append(a)
+            b = self._make_block(self._planned_end(), stored, 0, self._line_no)
+            if b is not None:
+                self.planner.append(b)
+            self.modal.motion = 0
+            self._reply(b"ok\r\n")
+            self._start_motion()
+
+        self.wait = "drain"
+        self.pending_action = go
+
+    def _parameters(self) -> None:
+        """``$#``: the offsets and stored positions, as GRBL prints them."""
+
+        def xyz(v):
+            return ",".join(f"{x:.3f}" for x in v)
+
+        for name, w in zip(_WCS_NAMES, self.wcs, strict=True):
+            self._reply(f"[{name}:{xyz(w)}]\r\n".encode())
+        self._reply(f"[G28:{xyz(self.g28)}]\r\n[G30:{xyz(self.g30)}]\r\n".encode())
+        self._reply(f"[G92:{xyz(self.g92)}]\r\n[TLO:0.000]\r\n".encode())
+        self._reply(b"[PRB:0.000,0.000,0.000:0]\r\nok\r\n")
 
     # ---- planner and motion -----------------------------------------------------------
 
@@ -867,6 +995,8 @@ class GrblSim:
             state = "Hold:0" if self.hold_done or self.now >= self.hold_until else "Hold:1"
         elif self.alarm:
             state = "Alarm"
+        elif self.check_mode:
+            state = "Check"
         elif self.running is not None:
             state = "Run"
         elif self.wait == "dwell":

@@ -238,3 +238,66 @@ def test_an_error_in_a_resumed_job_names_the_same_file_line(pen_plan):
     sim = simulator_for(plan.profile, Faults(error_on_line=pre + 5))
     cosimulate(run, sim, t_max=600)
     assert run.result.reason.endswith(f"(G-code line {first + 5}: {prog.lines[first + 4]})")
+
+
+def _answer(sim: GrblSim, line: str, wait: float = 5.0) -> str:
+    """Send one line, run the board ``wait`` s, return what it printed."""
+    sim.take_output()
+    sim.receive(line.encode() + b"\n", sim.now)
+    sim.advance(sim.now + wait)
+    return b"".join(d for _, d in sim.take_output()).decode()
+
+
+@pytest.mark.parametrize(
+    "line, reply",
+    [
+        ("G0X10P5", "error:36"),  # P unused without G4/G10
+        ("M3S-5", "error:4"),  # negative S
+        ("G1X1F-10", "error:4"),
+        ("N10000000G0X1", "error:27"),  # line numbers stop at 9999999
+        ("G0X1" + "0" * 76, "error:11"),  # 80 characters: over GRBL's 79
+        ("G0 X1" + " " * 80, "ok"),  # spaces do not count
+        ("G1F0X5", "error:22"),  # F0 is no feed
+        ("G59.1", "error:29"),
+        ("G0", "ok"),  # a bare motion mode
+        ("G1", "ok"),
+        ("G92X0", "ok"),
+        ("G10L2P1X5", "ok"),
+        ("G10L2X5", "error:28"),
+        ("G55", "ok"),
+        ("$#", "[G54:0.000,0.000,0.000]"),
+        ("$C", "[MSG:Enabled]"),
+        ("$J=G91X5", "error:22"),
+        ("$J=G91X5M3F100", "error:16"),
+    ],
+)
+def test_the_simulator_answers_as_grbl_documents(line, reply):
+    sim = GrblSim()
+    assert _answer(sim, line).split("\r\n")[0] == reply
+
+
+def test_work_offsets_move_the_machine_where_grbl_would():
+    sim = GrblSim()
+    assert _answer(sim, "G0X10Y10") == "ok\r\n"
+    assert _answer(sim, "G92X0Y0") == "ok\r\n"  # here is now work 0,0
+    _answer(sim, "G0X5")
+    assert sim.pos[:2] == [15.0, 10.0]
+    _answer(sim, "G10L2P2X100Y100")
+    _answer(sim, "G55G0X1Y2")  # G55 plus the G92 offset
+    assert sim.pos[:2] == [111.0, 112.0]
+    _answer(sim, "G53G0X3Y4")  # machine coordinates, this block only
+    assert sim.pos[:2] == [3.0, 4.0]
+    _answer(sim, "G28")  # to the stored G28 position, machine 0,0,0
+    assert sim.pos == [0.0, 0.0, 0.0]
+    assert "[G55:100.000,100.000,0.000]" in _answer(sim, "$#")
+    _answer(sim, "$J=G91X7F600")  # a jog leaves the modal state alone
+    assert sim.pos[0] == 7.0 and sim.modal.absolute and sim.modal.motion == 0
+
+
+def test_check_mode_moves_nothing_and_leaving_it_resets():
+    sim = GrblSim()
+    _answer(sim, "$C")
+    assert _answer(sim, "G0X50") == "ok\r\n" and sim.pos == [0.0, 0.0, 0.0]
+    assert sim._status().startswith("<Check|")
+    out = _answer(sim, "$C")
+    assert "[MSG:Disabled]" in out and BANNER.decode() in out and not sim.check_mode
