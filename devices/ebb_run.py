@@ -226,7 +226,7 @@ def stream_ebb(
     progress_interval: float = 1.0,
     banner_timeout: float = 5.0,
     show_progress: bool = False,
-    mode: str = "window",
+    mode: str = "window",  # the CLI's GRBL streaming modes do not apply: always a window
 ) -> tuple[Finished, str]:
     """Plot an EBB ``program`` on ``port`` from plan step ``start_step``; returns (result, job
     id). Logs the job like :func:`devices.streamer.stream`: started, progress (the last line of
@@ -248,7 +248,7 @@ def stream_ebb(
         first_line = program.step_lines[start_step][0] if start_step else 0
         log.started(
             job_id, plan.profile.name, len(program.lines), sha, port, first_line,
-            {"mode": mode, "start_step": start_step, "dialect": "ebb"},
+            {"mode": "window", "start_step": start_step, "dialect": "ebb"},
         )  # fmt: skip
     t0 = time.monotonic()
     pending: Progress | None = None
