@@ -83,7 +83,7 @@ class PlotRun:
         *,
         alarm_message_timeout: float = 1.0,
         reset_timeout: float = 2.0,
-        hold_timeout: float = 30.0,
+        hold_timeout: float = 10.0,
         stall_timeout: float = 3.0,
         lift_timeout: float = 60.0,
     ):

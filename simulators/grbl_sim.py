@@ -24,6 +24,8 @@ What it models, as the real board does:
   board halts, reports the alarm, and only ``critical_delay`` later prints
   ``[MSG:Reset to continue]`` and arms its reset; a reset that arrived before that is discarded,
   and nothing else (not even ``?``) is answered until a reset arrives after it;
+* work coordinates (G54-G59, G10 L2/L20, G92, G53, G28/G30, ``$#``), check mode (``$C``) and
+  jogging (``$J=``), with the error codes GRBL 1.1h's docs give for malformed lines;
 * the tool's path, recorded segment by segment with whether the tool touched the paper.
 """
 
