@@ -342,6 +342,9 @@ class GrblSim:
             self._emit(b"[MSG:Reset to continue]\r\n")
         if self.hold and not self.hold_done and self.now >= self.hold_until - 1e-12:
             self.hold_done = True
+        if self.wait == "soft-limit" and self.hold_done:
+            self.hold = self.hold_done = False
+            self._hard_alarm(2)
         if self.running is not None and self.now >= self.running.t_end - 1e-12:
             self._finish_block()
         if self.wait == "dwell" and self.now >= self.wait_until - 1e-12:
@@ -371,7 +374,7 @@ class GrblSim:
                     self.pending_action()
                 else:
                     return
-            elif self.wait == "dwell":
+            elif self.wait in ("dwell", "soft-limit"):
                 return
             if self.parse_line is not None:
                 if self.now + 1e-12 < self.parse_done_at:
@@ -652,7 +655,7 @@ class GrblSim:
         if self.settings[20] >= 1:
             limits = (self.settings[130], self.settings[131], self.settings[132])
             if any(not 0 - 1e-9 <= target[i] <= limits[i] + 1e-9 for i in range(3)):
-                self._hard_alarm(2)
+                self._soft_limit()
                 return
         block = self._make_block(base, tuple(target), modal.motion, self._line_no)
         if block is None:
@@ -968,6 +971,15 @@ class GrblSim:
         self.hold_done = False
         self.state = "Idle"
         self._start_motion()
+
+    def _soft_limit(self) -> None:
+        """A target outside the travel: GRBL holds the motion in progress to a controlled stop
+        (so the position is kept), and only then raises ``ALARM:2``. The parser waits."""
+        if self.running is None and not self.hold:
+            self._hard_alarm(2)
+            return
+        self._feed_hold()
+        self.wait = "soft-limit"
 
     def _hard_alarm(self, code: int) -> None:
         # a limit alarm is a critical event: halt, and nothing more until a reset

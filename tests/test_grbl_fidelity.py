@@ -301,3 +301,21 @@ def test_check_mode_moves_nothing_and_leaving_it_resets():
     assert sim._status().startswith("<Check|")
     out = _answer(sim, "$C")
     assert "[MSG:Disabled]" in out and BANNER.decode() in out and not sim.check_mode
+
+
+def test_a_soft_limit_mid_motion_stops_under_control_before_the_alarm():
+    sim = GrblSim(settings={20: 1, 22: 1, 130: 100, 131: 100})
+    _answer(sim, "$X")
+    sim.take_output()
+    sim.receive(b"G1X90F3000\n", sim.now)
+    sim.advance(sim.now + 0.5)  # cruising at 50 mm/s
+    sim.receive(b"G1X150\n", sim.now)  # this target leaves the travel
+    sim.advance(sim.now + 0.01)  # parsed (2.5 ms); braking from 50 mm/s takes 0.1 s
+    assert sim.state == "Hold" and sim.alarms == []  # braking first, position kept
+    moving_at = sim.now
+    sim.advance(sim.now + 5)
+    out = sim.take_output()
+    alarm_t = next(t for t, d in out if d == b"ALARM:2\r\n")
+    assert alarm_t > moving_at and sim.alarms == [2]
+    assert sim.segments[-1].t1 == pytest.approx(alarm_t)  # it stopped just as it reported
+    assert 0 < sim.pos[0] < 90  # where the hold brought it, inside the travel
