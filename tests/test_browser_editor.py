@@ -39,6 +39,15 @@ def add_lambda_events(page, values) -> int:
     return int(body(page, "seq"))
 
 
+def scrub(page, seq: int) -> None:
+    """Move the History slider to ``seq`` (an input event, as while dragging)."""
+    page.eval_on_selector(
+        "#timeline",
+        "(el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', {bubbles: 1})); }",
+        seq,
+    )
+
+
 def test_3_history_slider_drag_to_right_end_returns_to_live(server, browser):
     doc = create_document(server)
     page, errors = open_document(browser, server, doc)
@@ -165,10 +174,7 @@ def test_4_three_views_result_is_the_export_and_edges_are_fitted_curves(server, 
     # The result view follows the shown seq: an edit, then the history.
     add_lambda_events(page, [0.99])
     page.wait_for_function("document.body.dataset.resultSeq === '2'", timeout=TIMEOUT)
-    page.evaluate(
-        """() => { const el = document.getElementById('timeline'); el.value = '1';
-                   el.dispatchEvent(new Event('input', {bubbles: true})); }"""
-    )
+    scrub(page, 1)
     page.wait_for_function("document.body.dataset.resultSeq === '1'", timeout=TIMEOUT)
     assert errors == []
     page.context.close()
@@ -232,10 +238,7 @@ def test_9_others_edits_are_attributed_and_names_can_be_set(server, browser, tmp
     assert events[-1].author == "Ann Lee"
 
     # The history names the document's creator.
-    page2.evaluate(
-        """() => { const el = document.getElementById('timeline'); el.value = '1';
-                   el.dispatchEvent(new Event('input', {bubbles: true})); }"""
-    )
+    scrub(page2, 1)
     page2.wait_for_selector("#timeline-out:has-text('Document created by ann')", timeout=TIMEOUT)
     assert errors == [] and errors2 == []
     page2.context.close()
@@ -275,10 +278,7 @@ def test_12_stray_regions_keep_context_disclose_the_cap_and_follow_history(serve
         assert "the 50 smallest" in page.inner_text("#strays-out")
     shot(page, "12-stray")
     # History mode: the live list is gone and the search is for the live drawing only.
-    page.evaluate(
-        """() => { const el = document.getElementById('timeline'); el.value = '1';
-                   el.dispatchEvent(new Event('input', {bubbles: true})); }"""
-    )
+    scrub(page, 1)
     page.wait_for_function("document.body.dataset.mode === 'history'", timeout=TIMEOUT)
     assert page.is_disabled("#find-strays") and page.is_disabled("#next-stray")
     assert page.evaluate("window.brushgraph.strays.length") == 0
@@ -324,10 +324,7 @@ def test_13_finish(server, browser, tmp_path):
     # Undo is off in history mode.
     add_lambda_events(page, [0.5, 0.6])
     assert page.is_enabled("#undo")
-    page.evaluate(
-        """() => { const el = document.getElementById('timeline'); el.value = '2';
-                   el.dispatchEvent(new Event('input', {bubbles: true})); }"""
-    )
+    scrub(page, 2)
     page.wait_for_function("document.body.dataset.mode === 'history'", timeout=TIMEOUT)
     assert page.is_disabled("#undo") and page.is_disabled("#redo")
     page.click("#live")
@@ -359,16 +356,18 @@ def test_13_finish(server, browser, tmp_path):
 
 
 def test_4_as_plotted_view_shows_the_preview_and_its_figures(server, browser):
-    doc = create_document(server)
+    # A small, coarse drawing: the plan behind the preview takes seconds on a busy machine.
+    doc = create_document(server, max_side=120)
     page, errors = open_document(browser, server, doc)
+    add_lambda_events(page, [0.95])
     page.click("button.viewmode[data-view='plotted']")
-    page.wait_for_function("document.body.dataset.plottedSeq === '1'", timeout=60_000)
+    page.wait_for_function("document.body.dataset.plottedSeq === '2'", timeout=120_000)
     note = page.inner_text("#view-note")
     assert "to plot" in note and "m drawn" in note
     size = page.evaluate("(i => [i.naturalWidth, i.naturalHeight])(window.brushgraph.view.plotted)")
     assert size[0] > 100 and size[1] > 100
     shot(page, "4-as-plotted")
-    brush_points = page.evaluate("window.brushgraph.toScreen(40, 120)")
+    brush_points = page.evaluate("window.brushgraph.toScreen(60, 48)")
     page.mouse.click(*brush_points)  # editing needs a view in image coordinates
     page.wait_for_selector(".toast:has-text('Switch to Outlines or Result')", timeout=TIMEOUT)
     assert errors == []
