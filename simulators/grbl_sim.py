@@ -479,6 +479,15 @@ class GrblSim:
             if int(k) not in self.settings:
                 self._error(3)
                 return
+            if float(v) < 0:
+                self._error(4)
+                return
+            if int(k) == 20 and float(v) >= 1 and self.settings[22] < 1:
+                self._error(10)  # soft limits need homing
+                return
+            if int(k) == 0 and float(v) < 3:
+                self._error(6)  # step pulse under 3 us
+                return
             self.settings[int(k)] = float(v)
             self.eeprom_busy_until = self.now + self.eeprom_time
             self._reply(b"ok\r\n")

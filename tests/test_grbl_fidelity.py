@@ -269,6 +269,10 @@ def _answer(sim: GrblSim, line: str, wait: float = 5.0) -> str:
         ("$C", "[MSG:Enabled]"),
         ("$J=G91X5", "error:22"),
         ("$J=G91X5M3F100", "error:16"),
+        ("$20=1", "error:10"),  # soft limits without homing
+        ("$0=2", "error:6"),
+        ("$110=-5", "error:4"),
+        ("$999=1", "error:3"),
     ],
 )
 def test_the_simulator_answers_as_grbl_documents(line, reply):
