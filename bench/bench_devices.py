@@ -16,6 +16,7 @@ Run: ``.venv/bin/python -m bench.bench_devices [--quick]``
 from __future__ import annotations
 
 import argparse
+import hashlib
 import time
 
 import numpy as np
@@ -248,11 +249,36 @@ def pace_line(rows: list[dict]) -> str:
     )
 
 
+def order_rows() -> None:
+    """Our ordering alone on the four plans: travel, CPU seconds and the sha1 of the order and
+    directions, for comparing two versions of the code in alternating runs (the plans must
+    stay the same bit for bit when a change only moves code)."""
+    cases = [("lines", line_paths())]
+    cases += [(name, painting_paths(name)) for name in ("chelsea", "coffee", "astronaut")]
+    for label, paths in cases:
+        starts = np.array([p[0] for p in paths])
+        ends = np.array([p[-1] for p in paths])
+        c0 = time.process_time()
+        o = order_paths(starts, ends, reversible=True, origin=starts[0])
+        cpu = time.process_time() - c0
+        digest = hashlib.sha1(np.asarray(o.order, np.int64).tobytes())
+        digest.update(np.asarray(o.reverse, np.uint8).tobytes())
+        print(
+            f"{label:<10} {len(paths):>6} paths  travel {o.travel:9.1f} mm  CPU {cpu:5.2f} s  "
+            f"order sha1 {digest.hexdigest()[:8]}",
+            flush=True,
+        )
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="skip the slow vpype runs")
+    ap.add_argument("--orders", action="store_true", help="our ordering alone, with order sha1")
     args = ap.parse_args(argv)
     print(f"numba core loaded in {warm_up():.2f} s (it compiles on a machine's first run)")
+    if args.orders:
+        order_rows()
+        return
     print("== ordering: pen-up travel (mm), planning time wall/CPU (s), same lines, same run ==")
     print("   (issue 7's goal: ours/two-opt <= 0.9 with planning <= 2 s)")
     rows = bench_ordering(args.quick)
