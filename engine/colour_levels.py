@@ -196,21 +196,27 @@ def colour_levels(
         fine = group[fine]
     else:
         d = np.asarray(alt_s)[tree_s.lowest_common_ancestor(fa, fb)]
-    joined = d <= LEAF_FLOOR
+    out = _cut(fine, n, fa, fb, d, LEAF_FLOOR)
+    return fine_end(image, *out, min_area) if thin else out
+
+
+def _cut(fine, n, fa, fb, d, floor: float):
+    """The leaves of the fine regions joined at strengths ≤ ``floor``, and their pairs, as
+    :func:`colour_levels` returns them (``d`` the ultrametric strength of each pair fa, fb)."""
+    joined = d <= floor
     adj = sp.coo_matrix((np.ones(int(joined.sum())), (fa[joined], fb[joined])), shape=(n, n))
     n_leaves, leaf = connected_components(adj, directed=False)
     la, lb = leaf[fa[~joined]], leaf[fb[~joined]]
     lo, hi = np.minimum(la, lb), np.maximum(la, lb)
     # every fine boundary between the same two leaves has the same (ultrametric) strength
     key, first = np.unique(lo.astype(np.int64) * n_leaves + hi, return_index=True)
-    out = (
+    return (
         leaf[fine].astype(np.int32),
         int(n_leaves),
         (key // n_leaves).astype(np.int32),
         (key % n_leaves).astype(np.int32),
         d[~joined][first],
     )
-    return fine_end(image, *out, min_area) if thin else out
 
 
 def fine_end(image, labels, n_leaves, pair_a, pair_b, pair_s, min_area: int = 0):
@@ -253,16 +259,4 @@ def fine_end(image, labels, n_leaves, pair_a, pair_b, pair_s, min_area: int = 0)
         fine = group[fine]
     else:
         d = np.asarray(alt)[tree.lowest_common_ancestor(fa, fb)]
-    joined = d <= FINE_END_FLOOR
-    adj = sp.coo_matrix((np.ones(int(joined.sum())), (fa[joined], fb[joined])), shape=(n, n))
-    n_new, leaf = connected_components(adj, directed=False)
-    la, lb = leaf[fa[~joined]], leaf[fb[~joined]]
-    lo, hi = np.minimum(la, lb), np.maximum(la, lb)
-    key, first = np.unique(lo.astype(np.int64) * n_new + hi, return_index=True)
-    return (
-        leaf[fine].astype(np.int32),
-        int(n_new),
-        (key // n_new).astype(np.int32),
-        (key % n_new).astype(np.int32),
-        d[~joined][first],
-    )
+    return _cut(fine, n, fa, fb, d, FINE_END_FLOOR)
