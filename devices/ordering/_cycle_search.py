@@ -174,6 +174,134 @@ def _reconnect(t, X, Y, free, x, y, z, m, rev):
     return best, kind
 
 
+def _two_opt_at(t, pos, hop, hlen, X, Y, nb, free, q, queue, qlen, queued, evals, jr, jlen):
+    """The first improving 2-opt move on one of the two hops at position q (hop i: exit of i
+    -> entry of i + 1), made. Returns (gain, qlen, evals); gain 0: no move."""
+    m = len(t)
+    for side in range(2):
+        i = _w(q - 1, m) if side == 0 else q
+        i1 = _w(i + 1, m)
+        a = t[i] ^ 1
+        b = t[i1]
+        dab = _d(X, Y, free, a, b)
+        if dab <= EPS:
+            continue
+        # new hop a -> c with c the exit of j: reverse i + 1 .. j
+        for c in nb[a]:
+            if c < 0:
+                break
+            evals += 1
+            dac = _d(X, Y, free, a, c)
+            if dac >= dab:
+                break
+            j = pos[c >> 1]
+            if t[j] == c or j == i:
+                continue
+            dj = t[_w(j + 1, m)]
+            gain = dab + _d(X, Y, free, c, dj) - dac - _d(X, Y, free, b, dj)
+            if gain > EPS:
+                st, ln = _two_opt_move(t, pos, hop, hlen, i, j)
+                _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
+                qlen = _push(queue, qlen, queued, a >> 1)
+                qlen = _push(queue, qlen, queued, b >> 1)
+                qlen = _push(queue, qlen, queued, c >> 1)
+                qlen = _push(queue, qlen, queued, dj >> 1)
+                return gain, qlen, evals
+        # new hop b <- c with c the entry of j: reverse i + 1 .. j - 1
+        for c in nb[b]:
+            if c < 0:
+                break
+            evals += 1
+            dbc = _d(X, Y, free, b, c)
+            if dbc >= dab:
+                break
+            j = pos[c >> 1]
+            if t[j] != c or j == i1:
+                continue
+            j0 = _w(j - 1, m)
+            cj = t[j0] ^ 1
+            gain = dab + _d(X, Y, free, cj, c) - dbc - _d(X, Y, free, a, cj)
+            if gain > EPS:
+                st, ln = _two_opt_move(t, pos, hop, hlen, i, j0)
+                _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
+                qlen = _push(queue, qlen, queued, a >> 1)
+                qlen = _push(queue, qlen, queued, b >> 1)
+                qlen = _push(queue, qlen, queued, c >> 1)
+                qlen = _push(queue, qlen, queued, cj >> 1)
+                return gain, qlen, evals
+    return 0.0, qlen, evals
+
+
+def _or_opt_at(
+    t, pos, hop, hlen, X, Y, nb, free, rev, q, queue, qlen, queued, evals, jr, jlen, flips, buf
+):
+    """The best improving Or-opt move of the first run of 1 to 3 items starting or ending at
+    position q that has one: the run moved into a hop near one of its ends, flipped where that
+    is shorter and allowed. Returns (gain, qlen, evals); gain 0: no move."""
+    m = len(t)
+    for variant in range(5):
+        k = 1 + (variant + 1) // 2  # 1, 2, 2, 3, 3
+        s = q if variant % 2 == 1 or variant == 0 else _w(q - k + 1, m)
+        if k >= m - 2:
+            continue
+        e = _w(s + k - 1, m)
+        sp = _w(s - 1, m)
+        en = _w(e + 1, m)
+        a = t[s]  # the run's entry ...
+        b = t[e] ^ 1  # ... and exit
+        x = t[sp] ^ 1
+        y = t[en]
+        remove = _d(X, Y, free, x, a) + _d(X, Y, free, b, y) - _d(X, Y, free, x, y)
+        if remove <= EPS:
+            continue
+        best = EPS
+        bc = -1
+        bflip = False
+        for end in range(2):
+            u = a if end == 0 else b
+            for c in nb[u]:
+                if c < 0:
+                    break
+                evals += 1
+                duc = _d(X, Y, free, u, c)
+                if duc >= remove:
+                    break
+                r = pos[c >> 1]
+                if _w(r - s, m) < k:
+                    continue
+                if t[r] == c:  # c is an entry: the run goes into hop r - 1, ending at c
+                    h = _w(r - 1, m)
+                    flip = end == 0
+                    w = t[h] ^ 1
+                    add = duc + _d(X, Y, free, w, b if end == 0 else a) - _d(X, Y, free, w, c)
+                else:  # c is an exit: the run goes into hop r, starting at c
+                    h = r
+                    flip = end == 1
+                    w = t[_w(r + 1, m)]
+                    add = duc + _d(X, Y, free, b if end == 0 else a, w) - _d(X, Y, free, c, w)
+                if h == sp or h == e or (flip and not rev):
+                    continue
+                if remove - add > best:
+                    best = remove - add
+                    bc = h
+                    bflip = flip
+        if bc >= 0:
+            hn = _w(bc + 1, m)
+            qlen = _push(queue, qlen, queued, t[sp] >> 1)
+            qlen = _push(queue, qlen, queued, t[en] >> 1)
+            qlen = _push(queue, qlen, queued, t[bc] >> 1)
+            qlen = _push(queue, qlen, queued, t[hn] >> 1)
+            before = t[en] >> 1
+            for r in range(k):
+                qlen = _push(queue, qlen, queued, t[_w(s + r, m)] >> 1)
+            new = _or_move(t, pos, hop, hlen, s, k, bc, bflip, buf)
+            if jlen[0] >= 0 and jlen[0] < len(jr):
+                flips[jlen[0]] = bflip
+            _log(jr, jlen, 1, t[new] >> 1, k, before, 0)
+            return best, qlen, evals
+    return 0.0, qlen, evals
+
+
 def _search(
     t,
     pos,
@@ -212,134 +340,36 @@ def _search(
         queued[p] = False
         q = pos[p]
         improved = False
-        # ---- 2-opt on the two hops at this item (hop i: exit of i -> entry of i + 1)
         if rev:
-            for side in range(2):
-                i = _w(q - 1, m) if side == 0 else q
-                i1 = _w(i + 1, m)
-                a = t[i] ^ 1
-                b = t[i1]
-                dab = _d(X, Y, free, a, b)
-                if dab <= EPS:
-                    continue
-                # new hop a -> c with c the exit of j: reverse i + 1 .. j
-                for c in nb[a]:
-                    if c < 0:
-                        break
-                    evals += 1
-                    dac = _d(X, Y, free, a, c)
-                    if dac >= dab:
-                        break
-                    j = pos[c >> 1]
-                    if t[j] == c or j == i:
-                        continue
-                    dj = t[_w(j + 1, m)]
-                    gain = dab + _d(X, Y, free, c, dj) - dac - _d(X, Y, free, b, dj)
-                    if gain > EPS:
-                        st, ln = _two_opt_move(t, pos, hop, hlen, i, j)
-                        _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
-                        gained += gain
-                        qlen = _push(queue, qlen, queued, a >> 1)
-                        qlen = _push(queue, qlen, queued, b >> 1)
-                        qlen = _push(queue, qlen, queued, c >> 1)
-                        qlen = _push(queue, qlen, queued, dj >> 1)
-                        improved = True
-                        break
-                if improved:
-                    break
-                # new hop b <- c with c the entry of j: reverse i + 1 .. j - 1
-                for c in nb[b]:
-                    if c < 0:
-                        break
-                    evals += 1
-                    dbc = _d(X, Y, free, b, c)
-                    if dbc >= dab:
-                        break
-                    j = pos[c >> 1]
-                    if t[j] != c or j == i1:
-                        continue
-                    j0 = _w(j - 1, m)
-                    cj = t[j0] ^ 1
-                    gain = dab + _d(X, Y, free, cj, c) - dbc - _d(X, Y, free, a, cj)
-                    if gain > EPS:
-                        st, ln = _two_opt_move(t, pos, hop, hlen, i, j0)
-                        _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
-                        gained += gain
-                        qlen = _push(queue, qlen, queued, a >> 1)
-                        qlen = _push(queue, qlen, queued, b >> 1)
-                        qlen = _push(queue, qlen, queued, c >> 1)
-                        qlen = _push(queue, qlen, queued, cj >> 1)
-                        improved = True
-                        break
-                if improved:
-                    break
-        if improved:
-            qlen = _push(queue, qlen, queued, p)
-            continue
-        # ---- Or-opt: a run of 1 to 3 items starting or ending here, into a hop near its ends
-        for variant in range(5):
-            k = 1 + (variant + 1) // 2  # 1, 2, 2, 3, 3
-            s = q if variant % 2 == 1 or variant == 0 else _w(q - k + 1, m)
-            if k >= m - 2:
+            g, qlen, evals = _two_opt_at(
+                t, pos, hop, hlen, X, Y, nb, free, q, queue, qlen, queued, evals, jr, jlen
+            )
+            if g > 0.0:
+                gained += g
+                qlen = _push(queue, qlen, queued, p)
                 continue
-            e = _w(s + k - 1, m)
-            sp = _w(s - 1, m)
-            en = _w(e + 1, m)
-            a = t[s]  # the run's entry ...
-            b = t[e] ^ 1  # ... and exit
-            x = t[sp] ^ 1
-            y = t[en]
-            remove = _d(X, Y, free, x, a) + _d(X, Y, free, b, y) - _d(X, Y, free, x, y)
-            if remove <= EPS:
-                continue
-            best = EPS
-            bc = -1
-            bflip = False
-            for end in range(2):
-                u = a if end == 0 else b
-                for c in nb[u]:
-                    if c < 0:
-                        break
-                    evals += 1
-                    duc = _d(X, Y, free, u, c)
-                    if duc >= remove:
-                        break
-                    r = pos[c >> 1]
-                    if _w(r - s, m) < k:
-                        continue
-                    if t[r] == c:  # c is an entry: the run goes into hop r - 1, ending at c
-                        h = _w(r - 1, m)
-                        flip = end == 0
-                        w = t[h] ^ 1
-                        add = duc + _d(X, Y, free, w, b if end == 0 else a) - _d(X, Y, free, w, c)
-                    else:  # c is an exit: the run goes into hop r, starting at c
-                        h = r
-                        flip = end == 1
-                        w = t[_w(r + 1, m)]
-                        add = duc + _d(X, Y, free, b if end == 0 else a, w) - _d(X, Y, free, c, w)
-                    if h == sp or h == e or (flip and not rev):
-                        continue
-                    if remove - add > best:
-                        best = remove - add
-                        bc = h
-                        bflip = flip
-            if bc >= 0:
-                hn = _w(bc + 1, m)
-                qlen = _push(queue, qlen, queued, t[sp] >> 1)
-                qlen = _push(queue, qlen, queued, t[en] >> 1)
-                qlen = _push(queue, qlen, queued, t[bc] >> 1)
-                qlen = _push(queue, qlen, queued, t[hn] >> 1)
-                before = t[en] >> 1
-                for r in range(k):
-                    qlen = _push(queue, qlen, queued, t[_w(s + r, m)] >> 1)
-                new = _or_move(t, pos, hop, hlen, s, k, bc, bflip, buf)
-                if jlen[0] >= 0 and jlen[0] < len(jr):
-                    flips[jlen[0]] = bflip
-                _log(jr, jlen, 1, t[new] >> 1, k, before, 0)
-                gained += best
-                improved = True
-                break
-        if improved:
+        g, qlen, evals = _or_opt_at(
+            t,
+            pos,
+            hop,
+            hlen,
+            X,
+            Y,
+            nb,
+            free,
+            rev,
+            q,
+            queue,
+            qlen,
+            queued,
+            evals,
+            jr,
+            jlen,
+            flips,
+            buf,
+        )
+        if g > 0.0:
+            gained += g
             continue
         # ---- 3-opt: swap and/or reverse two adjacent runs of any length
         for side in range(2 if k3 > 0 else 0):
@@ -597,6 +627,8 @@ def improve(
 
 
 _FUNCS = (
+    "_two_opt_at",
+    "_or_opt_at",
     "_d",
     "_w",
     "_hop_ends",

@@ -85,6 +85,159 @@ def _move_run(ent, pos, s, e, t, flip):
             _reverse_run(ent, pos, t + 1, t + k)
 
 
+def _queue_paths(ent, n, queue, qlen, queued, a, b, c, d):
+    """Queue the paths at positions a, b, c and d (those in 1..n, not queued yet)."""
+    for x in (a, b, c, d):
+        if 1 <= x <= n and not queued[(ent[x] >> 1)]:
+            queued[(ent[x] >> 1)] = True
+            queue[qlen] = ent[x] >> 1
+            qlen += 1
+    return qlen
+
+
+def _two_opt_at(ent, pos, P, nb, q, queue, qlen, queued, evals, journal, jlen, max_span):
+    """The first improving 2-opt move on the hop into or out of position q (hop i: exit of i
+    -> entry of i + 1), made. Returns (gain, qlen, evals); gain 0: no move."""
+    n = len(pos)
+    for i in (q - 1, q):
+        if i >= n:
+            continue
+        bi = P[ent[i] ^ 1]
+        ai1 = P[ent[i + 1]]
+        d_old = abs(bi - ai1)
+        if i >= 1:
+            own = _exit_id(ent, i)
+            for c in nb[own]:
+                if c < 0:
+                    break
+                evals += 1
+                if abs(P[c] - bi) >= d_old:
+                    break
+                j = pos[c >> 1]
+                if j == i or _exit_id(ent, j) != c:
+                    continue
+                lo, hi = (i, j) if i < j else (j, i)
+                if hi - lo > max_span:
+                    continue
+                gain = abs(P[ent[lo] ^ 1] - P[ent[lo + 1]]) - abs(P[ent[lo] ^ 1] - P[ent[hi] ^ 1])
+                if hi < n:
+                    gain += abs(P[ent[hi] ^ 1] - P[ent[hi + 1]]) - abs(
+                        P[ent[lo + 1]] - P[ent[hi + 1]]
+                    )
+                if gain > EPS:
+                    _reverse_run(ent, pos, lo + 1, hi)
+                    _log(journal, jlen, 0, lo + 1, hi, 0, 0)
+                    qlen = _queue_paths(ent, n, queue, qlen, queued, lo, lo + 1, hi, hi + 1)
+                    return gain, qlen, evals
+        own = _entry_id(ent, i + 1)
+        for c in nb[own]:
+            if c < 0:
+                break
+            evals += 1
+            if abs(P[c] - ai1) >= d_old:
+                break
+            r = pos[c >> 1]
+            if _entry_id(ent, r) != c:
+                continue
+            j = r - 1
+            if j == i:
+                continue
+            lo, hi = (i, j) if i < j else (j, i)
+            if hi - lo > max_span:
+                continue
+            gain = (
+                abs(P[ent[lo] ^ 1] - P[ent[lo + 1]])
+                + abs(P[ent[hi] ^ 1] - P[ent[hi + 1]])
+                - abs(P[ent[lo] ^ 1] - P[ent[hi] ^ 1])
+                - abs(P[ent[lo + 1]] - P[ent[hi + 1]])
+            )
+            if gain > EPS:
+                _reverse_run(ent, pos, lo + 1, hi)
+                _log(journal, jlen, 0, lo + 1, hi, 0, 0)
+                qlen = _queue_paths(ent, n, queue, qlen, queued, lo, lo + 1, hi, hi + 1)
+                return gain, qlen, evals
+    return 0.0, qlen, evals
+
+
+def _or_opt_at(ent, pos, P, nb, reversible, q, queue, qlen, queued, evals, journal, jlen, max_span):
+    """The best improving Or-opt move of the first run q..e (1 to 3 paths) that has one: the
+    run moved between t and t + 1, flipped where that is shorter and allowed. Returns (gain,
+    qlen, evals); gain 0: no move."""
+    n = len(pos)
+    for length in range(1, 4):
+        s = q
+        e = q + length - 1
+        if e > n:
+            break
+        remove = abs(P[ent[s - 1] ^ 1] - P[ent[s]])
+        if e < n:
+            remove += abs(P[ent[e] ^ 1] - P[ent[e + 1]]) - abs(P[ent[s - 1] ^ 1] - P[ent[e + 1]])
+        if remove <= EPS:
+            continue
+        best_gain = 0.0
+        best_t = -1
+        best_flip = False
+        for side in range(2):
+            if side == 0:
+                near = P[ent[s]]
+                own = _entry_id(ent, s)
+            else:
+                near = P[ent[e] ^ 1]
+                own = _exit_id(ent, e)
+            for c in nb[own]:
+                if c < 0:
+                    break
+                evals += 1
+                if abs(P[c] - near) >= remove:
+                    break
+                r = pos[c >> 1]
+                if s <= r <= e:
+                    continue
+                is_exit = _exit_id(ent, r) == c
+                if side == 0:
+                    t, flip = (r, False) if is_exit else (r - 1, True)
+                else:
+                    t, flip = (r, True) if is_exit else (r - 1, False)
+                if s - 1 <= t <= e or (flip and not reversible) or abs(t - s) > max_span:
+                    continue
+                if t < n:
+                    if flip:
+                        add = abs(P[ent[t] ^ 1] - P[ent[e] ^ 1]) + abs(P[ent[s]] - P[ent[t + 1]])
+                    else:
+                        add = abs(P[ent[t] ^ 1] - P[ent[s]]) + abs(P[ent[e] ^ 1] - P[ent[t + 1]])
+                    add -= abs(P[ent[t] ^ 1] - P[ent[t + 1]])
+                else:
+                    add = (
+                        abs(P[ent[t] ^ 1] - P[ent[e] ^ 1])
+                        if flip
+                        else abs(P[ent[t] ^ 1] - P[ent[s]])
+                    )
+                gain = remove - add
+                if gain > EPS and gain > best_gain:
+                    best_gain, best_t, best_flip = gain, t, flip
+        if best_t >= 0:
+            t = best_t
+            touched = np.empty(4 + length, np.int64)
+            m = 0
+            for x in (s - 1, e + 1, t, t + 1):
+                if 1 <= x <= n:
+                    touched[m] = ent[x] >> 1
+                    m += 1
+            for x in range(s, e + 1):
+                touched[m] = ent[x] >> 1
+                m += 1
+            _move_run(ent, pos, s, e, t, best_flip)
+            _log(journal, jlen, 1, s, e, t, 1 if best_flip else 0)
+            for x in range(m):
+                pp = touched[x]
+                if not queued[pp]:
+                    queued[pp] = True
+                    queue[qlen] = pp
+                    qlen += 1
+            return best_gain, qlen, evals
+    return 0.0, qlen, evals
+
+
 def _search(
     ent,
     pos,
@@ -101,11 +254,13 @@ def _search(
     max_span,
     k3,
 ):
-    """Local search from the paths in ``queue`` until it is empty or ``max_evals`` is reached.
+    """Local search from the paths in ``queue`` until it is empty or ``max_evals`` is reached:
+    at each path 2-opt (reversible paths only), else Or-opt, else 3-opt from ``k3`` neighbours
+    (0: none); a path whose surroundings a move changed is queued again.
 
     Moves spanning more than ``max_span`` positions are skipped (the kicks are local, so are
     their repairs; long moves would cost O(n) to make and to undo). Returns (gain, qlen,
-    evals); moves are noted in ``journal`` (see :func:`_log`).
+    evals); moves are noted in ``journal`` (see :func:`_shared._log`).
     """
     n = len(pos)
     gained = 0.0
@@ -114,172 +269,23 @@ def _search(
         p = queue[qlen]
         queued[p] = False
         q = pos[p]
-        improved = False
-        # ---- 2-opt on the edges into and out of this path (edge i: exit of i -> entry of i + 1)
         if reversible:
-            for i in (q - 1, q):
-                if i >= n or improved:
-                    continue
-                bi = P[ent[i] ^ 1]
-                ai1 = P[ent[i + 1]]
-                d_old = abs(bi - ai1)
-                if i >= 1:
-                    own = _exit_id(ent, i)
-                    for c in nb[own]:
-                        if c < 0:
-                            break
-                        evals += 1
-                        if abs(P[c] - bi) >= d_old:
-                            break
-                        j = pos[c >> 1]
-                        if j == i or _exit_id(ent, j) != c:
-                            continue
-                        lo, hi = (i, j) if i < j else (j, i)
-                        if hi - lo > max_span:
-                            continue
-                        gain = abs(P[ent[lo] ^ 1] - P[ent[lo + 1]]) - abs(
-                            P[ent[lo] ^ 1] - P[ent[hi] ^ 1]
-                        )
-                        if hi < n:
-                            gain += abs(P[ent[hi] ^ 1] - P[ent[hi + 1]]) - abs(
-                                P[ent[lo + 1]] - P[ent[hi + 1]]
-                            )
-                        if gain > EPS:
-                            _reverse_run(ent, pos, lo + 1, hi)
-                            gained += gain
-                            _log(journal, jlen, 0, lo + 1, hi, 0, 0)
-                            for x in (lo, lo + 1, hi, hi + 1):
-                                if 1 <= x <= n and not queued[(ent[x] >> 1)]:
-                                    queued[(ent[x] >> 1)] = True
-                                    queue[qlen] = ent[x] >> 1
-                                    qlen += 1
-                            improved = True
-                            break
-                if improved:
-                    break
-                own = _entry_id(ent, i + 1)
-                for c in nb[own]:
-                    if c < 0:
-                        break
-                    evals += 1
-                    if abs(P[c] - ai1) >= d_old:
-                        break
-                    r = pos[c >> 1]
-                    if _entry_id(ent, r) != c:
-                        continue
-                    j = r - 1
-                    if j == i:
-                        continue
-                    lo, hi = (i, j) if i < j else (j, i)
-                    if hi - lo > max_span:
-                        continue
-                    gain = (
-                        abs(P[ent[lo] ^ 1] - P[ent[lo + 1]])
-                        + abs(P[ent[hi] ^ 1] - P[ent[hi + 1]])
-                        - abs(P[ent[lo] ^ 1] - P[ent[hi] ^ 1])
-                        - abs(P[ent[lo + 1]] - P[ent[hi + 1]])
-                    )
-                    if gain > EPS:
-                        _reverse_run(ent, pos, lo + 1, hi)
-                        gained += gain
-                        _log(journal, jlen, 0, lo + 1, hi, 0, 0)
-                        for x in (lo, lo + 1, hi, hi + 1):
-                            if 1 <= x <= n and not queued[(ent[x] >> 1)]:
-                                queued[(ent[x] >> 1)] = True
-                                queue[qlen] = ent[x] >> 1
-                                qlen += 1
-                        improved = True
-                        break
-        if improved:
-            if not queued[p]:
-                queued[p] = True
-                queue[qlen] = p
-                qlen += 1
-            continue
-        # ---- Or-opt: move the run q..e (1 to 3 paths) between t and t+1, maybe flipped
-        moved = False
-        for length in range(1, 4):
-            s = q
-            e = q + length - 1
-            if e > n:
-                break
-            remove = abs(P[ent[s - 1] ^ 1] - P[ent[s]])
-            if e < n:
-                remove += abs(P[ent[e] ^ 1] - P[ent[e + 1]]) - abs(
-                    P[ent[s - 1] ^ 1] - P[ent[e + 1]]
-                )
-            if remove <= EPS:
+            gain, qlen, evals = _two_opt_at(
+                ent, pos, P, nb, q, queue, qlen, queued, evals, journal, jlen, max_span
+            )
+            if gain > 0.0:
+                gained += gain
+                if not queued[p]:
+                    queued[p] = True
+                    queue[qlen] = p
+                    qlen += 1
                 continue
-            best_gain = 0.0
-            best_t = -1
-            best_flip = False
-            for side in range(2):
-                if side == 0:
-                    near = P[ent[s]]
-                    own = _entry_id(ent, s)
-                else:
-                    near = P[ent[e] ^ 1]
-                    own = _exit_id(ent, e)
-                for c in nb[own]:
-                    if c < 0:
-                        break
-                    evals += 1
-                    if abs(P[c] - near) >= remove:
-                        break
-                    r = pos[c >> 1]
-                    if s <= r <= e:
-                        continue
-                    is_exit = _exit_id(ent, r) == c
-                    if side == 0:
-                        t, flip = (r, False) if is_exit else (r - 1, True)
-                    else:
-                        t, flip = (r, True) if is_exit else (r - 1, False)
-                    if s - 1 <= t <= e or (flip and not reversible) or abs(t - s) > max_span:
-                        continue
-                    if t < n:
-                        if flip:
-                            add = abs(P[ent[t] ^ 1] - P[ent[e] ^ 1]) + abs(
-                                P[ent[s]] - P[ent[t + 1]]
-                            )
-                        else:
-                            add = abs(P[ent[t] ^ 1] - P[ent[s]]) + abs(
-                                P[ent[e] ^ 1] - P[ent[t + 1]]
-                            )
-                        add -= abs(P[ent[t] ^ 1] - P[ent[t + 1]])
-                    else:
-                        add = (
-                            abs(P[ent[t] ^ 1] - P[ent[e] ^ 1])
-                            if flip
-                            else abs(P[ent[t] ^ 1] - P[ent[s]])
-                        )
-                    gain = remove - add
-                    if gain > EPS and gain > best_gain:
-                        best_gain, best_t, best_flip = gain, t, flip
-            if best_t >= 0:
-                t = best_t
-                touched = np.empty(4 + length, np.int64)
-                m = 0
-                for x in (s - 1, e + 1, t, t + 1):
-                    if 1 <= x <= n:
-                        touched[m] = ent[x] >> 1
-                        m += 1
-                for x in range(s, e + 1):
-                    touched[m] = ent[x] >> 1
-                    m += 1
-                _move_run(ent, pos, s, e, t, best_flip)
-                gained += best_gain
-                _log(journal, jlen, 1, s, e, t, 1 if best_flip else 0)
-                for x in range(m):
-                    pp = touched[x]
-                    if not queued[pp]:
-                        queued[pp] = True
-                        queue[qlen] = pp
-                        qlen += 1
-                moved = True
-                break
-        if moved or k3 == 0:
+        gain, qlen, evals = _or_opt_at(
+            ent, pos, P, nb, reversible, q, queue, qlen, queued, evals, journal, jlen, max_span
+        )
+        if gain > 0.0 or k3 == 0:
+            gained += gain
             continue
-        # ---- 3-opt: swap and/or reverse two adjacent runs of any length
         for i in (q - 1, q):
             if i >= n:
                 continue
@@ -305,7 +311,6 @@ def _search(
                     queued[p] = True
                     queue[qlen] = p
                     qlen += 1
-                moved = True
                 break
     return gained, qlen, evals
 
@@ -439,6 +444,14 @@ def _three_opt(
                         best, bx, by, bz, bkind = gain, x, y, z, kind
     if bx < 0:
         return 0.0, qlen, evals
+    qlen = _make_three_opt(ent, pos, bx, by, bz, bkind, queue, qlen, queued, journal, jlen)
+    return best, qlen, evals
+
+
+def _make_three_opt(ent, pos, bx, by, bz, bkind, queue, qlen, queued, journal, jlen):
+    """Make the 3-opt move of :func:`_reconnect`'s ``bkind`` on hops bx < by < bz, note it in
+    the journal and queue the paths at its six ends. Returns qlen."""
+    n = len(pos)
     touched = np.empty(6, np.int64)
     m = 0
     for x in (bx, bx + 1, by, by + 1, bz, bz + 1):
@@ -467,7 +480,7 @@ def _three_opt(
             queued[pp] = True
             queue[qlen] = pp
             qlen += 1
-    return best, qlen, evals
+    return qlen
 
 
 def _undo(ent, pos, journal, jlen):
@@ -582,6 +595,9 @@ def improve(ent, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed,
 
 _FUNCS = (
     "seed_state",
+    "_queue_paths",
+    "_two_opt_at",
+    "_or_opt_at",
     "_randint",
     "_entry_id",
     "_exit_id",
@@ -590,6 +606,7 @@ _FUNCS = (
     "_log",
     "_reconnect",
     "_hop_of",
+    "_make_three_opt",
     "_three_opt",
     "_search",
     "_undo",

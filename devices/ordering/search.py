@@ -246,29 +246,15 @@ def order_paths(
     if max_evaluations is None:
         max_evaluations = cycle_budget_for(n) if cyclic else budget_for(n)
     evals = 0
+    near = np.ascontiguousarray(nb[:, :neighbours])
     if cyclic and max_evaluations > 0:
+        seed = n * 1009 + 1
         order, reverse, evals = _improve_cycle(
-            starts,
-            ends,
-            np.ascontiguousarray(nb[:, :neighbours]),
-            order,
-            reverse,
-            origin,
-            max_evaluations,
-            n * 1009 + 1,
-            time_budget,
+            starts, ends, near, order, reverse, origin, max_evaluations, seed, time_budget
         )
     elif n >= 3 and max_evaluations > 0:
         order, reverse, evals = _improve(
-            starts,
-            ends,
-            np.ascontiguousarray(nb[:, :neighbours]),
-            order,
-            reverse,
-            reversible,
-            origin,
-            max_evaluations,
-            time_budget,
+            starts, ends, near, order, reverse, reversible, origin, max_evaluations, time_budget
         )
     travel = travel_length(starts, ends, order, reverse, origin)
     if reversible:  # exact for the order found; kept unless rounding made it no better
