@@ -137,7 +137,7 @@ class _Block:
 
 @dataclass
 class _Modal:
-    motion: int = 0  # 0 or 1
+    motion: int = 0  # G0, G1, G2 or G3
     absolute: bool = True
     inches: bool = False
     feed: float | None = None
@@ -206,6 +206,7 @@ class GrblSim:
         self.running: _Block | None = None
         self.modal = _Modal()
         self.g92 = [0.0, 0.0, 0.0]  # cleared by a reset
+        self._arc_queue: list[tuple[float, float, float]] = []
         self.check_mode = False
         self.v_now = 0.0
         self.hold = False
@@ -368,6 +369,20 @@ class GrblSim:
                     self._start_motion()
                 else:
                     return
+            elif self.wait == "arc":
+                while self._arc_queue and (
+                    len(self.planner) + (self.running is not None) < PLANNER_BLOCKS
+                ):
+                    end = self._arc_queue.pop(0)
+                    blk = self._make_block(self._planned_end(), end, 1, self._line_no)
+                    if blk is not None:
+                        self.planner.append(blk)
+                        self._replan_running()
+                    self._start_motion()
+                if self._arc_queue:
+                    return
+                self.wait = None
+                self._reply(b"ok\r\n")
             elif self.wait == "drain":
                 if self.running is None and not self.planner:
                     self.wait = None
@@ -545,7 +560,7 @@ class GrblSim:
         machine = False  # G53: this block's axis words are machine coordinates
         special = None  # G10, G28, G28.1, G30, G30.1 or G92
         for g in gs:
-            if g in (0, 1):
+            if g in (0, 1, 2, 3):
                 if motion is not None:
                     self._error(21)
                     return
@@ -575,9 +590,13 @@ class GrblSim:
                 self._error(20)
                 return
         for k in words:
-            if k not in "XYZFPSL" or (k == "L" and special != 10):
+            if k not in "XYZFPSLIJKR" or (k == "L" and special != 10):
                 self._error(20 if k != "L" else 36)
                 return
+        arc = (motion if motion is not None else modal.motion) in (2, 3)
+        if not arc and any(k in words for k in "IJKR"):
+            self._error(36)  # arc words without an arc
+            return
         if machine and (motion if motion is not None else modal.motion) not in (0, 1):
             self._error(30)
             return
@@ -643,10 +662,13 @@ class GrblSim:
         axes = [k for k in "XYZ" if k in words]
         if motion is not None:
             modal.motion = motion
+        if arc and special is None and not any(k in words for k in "XY"):
+            self._error(26 if not axes else 32)  # an arc needs an in-plane axis word
+            return
         if not axes and special is None:
             self._reply(b"ok\r\n")  # a bare G0/G1 only sets the motion mode
             return
-        if modal.motion == 1 and not modal.feed and special is None:
+        if modal.motion in (1, 2, 3) and not modal.feed and special is None:
             self._error(22)
             return
         scale = 25.4 if modal.inches else 1.0
@@ -666,6 +688,13 @@ class GrblSim:
             if any(not 0 - 1e-9 <= target[i] <= limits[i] + 1e-9 for i in range(3)):
                 self._soft_limit()
                 return
+        if arc:
+            points = self._arc_points(base, target, words, modal.motion == 2, scale)
+            if points is None:
+                return
+            self._arc_queue = points
+            self.wait = "arc"
+            return
         block = self._make_block(base, tuple(target), modal.motion, self._line_no)
         if block is None:
             self._reply(b"ok\r\n")  # zero-length: GRBL drops it
@@ -685,6 +714,52 @@ class GrblSim:
         plan()
         self._reply(b"ok\r\n")
         self._start_motion()
+
+    def _arc_points(self, base, target, words, clockwise: bool, scale: float):
+        """G2/G3 in the XY plane as GRBL's mc_arc cuts it: chords within ``$12`` of the arc,
+        Z moving linearly (a helix). Returns the chord ends, or None after an error."""
+        dx, dy = target[0] - base[0], target[1] - base[1]
+        if "R" in words:
+            r = words["R"] * scale
+            h2 = 4.0 * r * r - dx * dx - dy * dy
+            if h2 < 0:
+                self._error(33)
+                return None
+            h = -math.sqrt(h2) / math.hypot(dx, dy)
+            if not clockwise:
+                h = -h
+            if r < 0:
+                h, r = -h, -r
+            ci, cj = 0.5 * (dx - dy * h), 0.5 * (dy + dx * h)
+        else:
+            if "I" not in words and "J" not in words:
+                self._error(35)
+                return None
+            ci, cj = words.get("I", 0.0) * scale, words.get("J", 0.0) * scale
+            r = math.hypot(ci, cj)
+            r_end = math.hypot(dx - ci, dy - cj)
+            if abs(r_end - r) > 0.005 and abs(r_end - r) > 0.001 * r:
+                self._error(33)
+                return None
+        cx, cy = base[0] + ci, base[1] + cj
+        a0x, a0y = base[0] - cx, base[1] - cy
+        a1x, a1y = target[0] - cx, target[1] - cy
+        travel = math.atan2(a0x * a1y - a0y * a1x, a0x * a1x + a0y * a1y)
+        if clockwise and travel >= -5e-7:
+            travel -= 2 * math.pi
+        elif not clockwise and travel <= 5e-7:
+            travel += 2 * math.pi
+        tol = self.settings[12]
+        n = max(1, int(abs(0.5 * travel * r) / math.sqrt(tol * (2 * r - tol))))
+        start_angle = math.atan2(a0y, a0x)
+        points = []
+        for k in range(1, n):
+            f = k / n
+            a = start_angle + travel * f
+            z = base[2] + (target[2] - base[2]) * f
+            points.append((cx + r * math.cos(a), cy + r * math.sin(a), z))
+        points.append(tuple(target))
+        return points
 
     # ---- coordinate systems -----------------------------------------------------------
 

@@ -14,6 +14,7 @@ import sys
 import time
 import tomllib
 
+import numpy as np
 import pytest
 from test_devices_standin import compare_drawing, painted_strokes
 
@@ -269,6 +270,11 @@ def _answer(sim: GrblSim, line: str, wait: float = 5.0) -> str:
         ("$C", "[MSG:Enabled]"),
         ("$J=G91X5", "error:22"),
         ("$J=G91X5M3F100", "error:16"),
+        ("G2", "error:26"),  # an arc needs axis words
+        ("G2Z1I5F100", "error:32"),  # ... in the plane
+        ("G2X10F100", "error:35"),  # ... and an offset or a radius
+        ("G2X10Y0I1F100", "error:33"),  # the end is not on the circle
+        ("G1X5I2F100", "error:36"),  # an arc word without an arc
         ("$20=1", "error:10"),  # soft limits without homing
         ("$0=2", "error:6"),
         ("$110=-5", "error:4"),
@@ -323,3 +329,27 @@ def test_a_soft_limit_mid_motion_stops_under_control_before_the_alarm():
     assert alarm_t > moving_at and sim.alarms == [2]
     assert sim.segments[-1].t1 == pytest.approx(alarm_t)  # it stopped just as it reported
     assert 0 < sim.pos[0] < 90  # where the hold brought it, inside the travel
+
+
+@pytest.mark.parametrize(
+    "line, sweep",
+    [
+        ("G3X10Y20I-10J0F600", 0.5 * np.pi),  # counter-clockwise: a quarter
+        ("G3X10Y20R10F600", 0.5 * np.pi),
+        ("G2X10Y20R-10F600", 1.5 * np.pi),  # a negative R takes the arc over 180 degrees
+    ],
+)
+def test_arcs_are_cut_into_chords_on_the_circle(line, sweep):
+    sim = GrblSim()
+    _answer(sim, "G0X20Y10")
+    assert _answer(sim, line, wait=30) == "ok\r\n"
+    assert sim.pos == pytest.approx([10.0, 20.0, 0.0])
+    arc = [sg for sg in sim.segments if sg.line == 2]
+    ends = np.array([(20.0, 10.0)] + [sg.end[:2] for sg in arc])
+    assert len(arc) > 10
+    assert np.allclose(np.hypot(ends[:, 0] - 10, ends[:, 1] - 10), 10, atol=1e-6)
+    turn = np.unwrap(np.arctan2(ends[:, 1] - 10, ends[:, 0] - 10))
+    assert abs(turn[-1] - turn[0]) == pytest.approx(sweep, abs=1e-6)
+    # each chord about $12 (0.002 mm) from the arc: GRBL's chord count rounds down
+    chord = np.hypot(*np.diff(ends, axis=0).T)
+    assert 0.0015 <= (10 - np.sqrt(100 - (chord / 2) ** 2)).max() <= 1.05 * 0.002
