@@ -13,8 +13,8 @@ finds them by trying the bridge from every hop of the smaller of the two cycles;
 
 from __future__ import annotations
 
-from devices.ordering._cycle_moves import _d, _push, _rev_items, _w
-from devices.ordering._shared import EPS
+from devices.ordering._cycle_moves import _d, _rev_items, _w
+from devices.ordering._shared import EPS, _push
 
 
 def _bridge(t, pos, hop, hlen, X, Y, nb, free, i, scan, evals, jr, jlen, queue, qlen, queued):

@@ -163,14 +163,6 @@ def _or_move(t, pos, hop, hlen, s, k, c, flip, buf):
     return new
 
 
-def _push(queue, qlen, queued, p):
-    if not queued[p]:
-        queued[p] = True
-        queue[qlen] = p
-        qlen += 1
-    return qlen
-
-
 def _hop_at(t, pos, c, m):
     """The hop with end point c (hop h joins the exit of position h to the entry of h + 1)."""
     r = pos[c >> 1]

@@ -35,7 +35,6 @@ from devices.ordering._cycle_moves import (
     _hop_at,
     _hop_ends,
     _or_move,
-    _push,
     _rev_items,
     _reverse,
     _two_opt_move,
@@ -44,7 +43,7 @@ from devices.ordering._cycle_moves import (
 )
 from devices.ordering._kicks import _kick, _ruin_kick, _walk_kick
 from devices.ordering._kopt import _kopt, kopt_work
-from devices.ordering._shared import EPS, _log, seed_state
+from devices.ordering._shared import EPS, _log, _push, seed_state
 
 JOURNAL = 1 << 14
 

@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from devices.ordering._bridge import _make_bridge
-from devices.ordering._cycle_moves import _d, _hop_at, _hop_ends, _or_move, _push, _w
-from devices.ordering._shared import _log
+from devices.ordering._cycle_moves import _d, _hop_at, _hop_ends, _or_move, _w
+from devices.ordering._shared import _log, _push
 from devices.ordering._shared import _randint as _rand
 
 

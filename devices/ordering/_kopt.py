@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices.ordering._cycle_moves import _d, _join, _push, _rev_items, _w
-from devices.ordering._shared import EPS
+from devices.ordering._cycle_moves import _d, _join, _rev_items, _w
+from devices.ordering._shared import EPS, _push
 
 CHAIN_HOP = -2.0  # in hlen, while a chain runs: a hop the chain added (its length not kept)
 

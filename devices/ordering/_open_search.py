@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices.ordering._shared import EPS, KICK_TOURNEY, _log, _randint, seed_state
+from devices.ordering._shared import EPS, KICK_TOURNEY, _log, _push, _randint, seed_state
 
 SHIFT_RUN = 8  # runs of up to this many paths are moved by shifting (see _move_run)
 KICK_SPAN = 1 << 40  # positions a repair after a kick may span (no limit: long repairs pay)
@@ -88,10 +88,8 @@ def _move_run(ent, pos, s, e, t, flip):
 def _queue_paths(ent, n, queue, qlen, queued, a, b, c, d):
     """Queue the paths at positions a, b, c and d (those in 1..n, not queued yet)."""
     for x in (a, b, c, d):
-        if 1 <= x <= n and not queued[(ent[x] >> 1)]:
-            queued[(ent[x] >> 1)] = True
-            queue[qlen] = ent[x] >> 1
-            qlen += 1
+        if 1 <= x <= n:
+            qlen = _push(queue, qlen, queued, ent[x] >> 1)
     return qlen
 
 
@@ -230,10 +228,7 @@ def _or_opt_at(ent, pos, P, nb, reversible, q, queue, qlen, queued, evals, journ
             _log(journal, jlen, 1, s, e, t, 1 if best_flip else 0)
             for x in range(m):
                 pp = touched[x]
-                if not queued[pp]:
-                    queued[pp] = True
-                    queue[qlen] = pp
-                    qlen += 1
+                qlen = _push(queue, qlen, queued, pp)
             return best_gain, qlen, evals
     return 0.0, qlen, evals
 
@@ -275,10 +270,7 @@ def _search(
             )
             if gain > 0.0:
                 gained += gain
-                if not queued[p]:
-                    queued[p] = True
-                    queue[qlen] = p
-                    qlen += 1
+                qlen = _push(queue, qlen, queued, p)
                 continue
         gain, qlen, evals = _or_opt_at(
             ent, pos, P, nb, reversible, q, queue, qlen, queued, evals, journal, jlen, max_span
@@ -307,10 +299,7 @@ def _search(
             )
             if gain > 0.0:
                 gained += gain
-                if not queued[p]:
-                    queued[p] = True
-                    queue[qlen] = p
-                    qlen += 1
+                qlen = _push(queue, qlen, queued, p)
                 break
     return gained, qlen, evals
 
@@ -476,10 +465,7 @@ def _make_three_opt(ent, pos, bx, by, bz, bkind, queue, qlen, queued, journal, j
         _log(journal, jlen, 0, by + 1, bz, 0, 0)
     for x in range(m):
         pp = touched[x]
-        if not queued[pp]:
-            queued[pp] = True
-            queue[qlen] = pp
-            qlen += 1
+        qlen = _push(queue, qlen, queued, pp)
     return qlen
 
 
@@ -563,10 +549,8 @@ def improve(ent, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed,
             new += abs(P[ent[x] ^ 1] - P[ent[x + 1]])
         delta = new - old
         for x in range(p1 - 1, pe + 2):
-            if 1 <= x <= n and not queued[(ent[x] >> 1)]:
-                queued[(ent[x] >> 1)] = True
-                queue[qlen] = ent[x] >> 1
-                qlen += 1
+            if 1 <= x <= n:
+                qlen = _push(queue, qlen, queued, ent[x] >> 1)
         evals += L
         gain, qlen, evals = _search(
             ent,
@@ -595,6 +579,7 @@ def improve(ent, pos, P, nb, reversible, evals, max_evals, initial, kicks, seed,
 
 _FUNCS = (
     "seed_state",
+    "_push",
     "_queue_paths",
     "_two_opt_at",
     "_or_opt_at",

@@ -1,5 +1,6 @@
 """What both searches share: the tolerance on gains, the kick tournament, the seeded random
-generator numba compiles and the journal of moves a rejected kick is undone from."""
+generator numba compiles, the journal of moves a rejected kick is undone from and the queue of
+items to search from."""
 
 from __future__ import annotations
 
@@ -38,3 +39,12 @@ def _log(journal, jlen, kind, a, b, c, f):
     journal[k, 3] = c
     journal[k, 4] = f
     jlen[0] = k + 1
+
+
+def _push(queue, qlen, queued, p):
+    """Queue item p unless it is queued already; returns the new queue length."""
+    if not queued[p]:
+        queued[p] = True
+        queue[qlen] = p
+        qlen += 1
+    return qlen
