@@ -19,8 +19,10 @@ The commands used (EBB firmware 2.x syntax, each ended by a carriage return):
 * ``V``: the firmware's version line (no ``OK``).
 
 A refused command is answered by ``!<n> Err: <message>`` instead of its reply. Replies come in
-command order, so each acknowledges the oldest command in flight. At most ``window`` commands
-are in flight: enough to hide the link's latency, few enough that a pause or stop is prompt.
+command order, so each acknowledges the oldest command in flight; a connection starts with
+``V``, and anything before its version line is left over from an earlier connection. At most
+``window`` commands are in flight: enough to hide the link's latency, few enough that a pause
+or stop is prompt.
 """
 
 from __future__ import annotations
@@ -145,7 +147,11 @@ class EbbProtocol:
             self._events.append(Other(text))
             return
         name = head.command.split(",", 1)[0].upper()
-        if text.startswith("!"):
+        if name == "V" and not text.startswith("EBB"):
+            # a reply left over from before this connection (a queued move taken by the board
+            # after the link came back): it answers nothing we sent
+            self._events.append(Other(text))
+        elif text.startswith("!"):
             self._in_flight.popleft()
             self._events.append(Error(head.id, head.command, text))
         elif name == "V" and text.startswith("EBB"):

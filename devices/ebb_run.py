@@ -6,14 +6,14 @@ step finished when the board has taken its pen-up: the board runs whatever it ha
 or no link. On a refusal it stops streaming, lifts the pen and ends with the firmware's line;
 an abort stops the motors at once (``ES``) and lifts the pen.
 
-Every run first asks where the motors are (``QS``); a fresh plot away from home goes home
-first. A resumed run (``start_step`` > 0) uses it to find its place: the board may have
-gone on past the last reply the host saw (by at most the commands in flight), so the board's
-place in the program is the first line at or after the last acknowledged one whose planned
-position is the board's (the first, so a closed loop's end is never taken for its start), and
-the first unfinished step is the first whose drawing ends after it. The run then lifts the pen,
-travels there and goes on. The job log keeps the last acknowledged line (a stopped job's last
-``plot.progress``) for this.
+Every run first asks where the motors are (``QS``, once ``QM`` says they stand still); a
+fresh plot away from home goes home first. A resumed run (``start_step`` > 0) uses it to find
+its place: the board may have gone on past the last reply the host saw (by at most the
+commands in flight), so the board's place in the program is the first line at or after the
+last acknowledged one whose planned position is the board's (the first, so a closed loop's end
+is never taken for its start), and the first unfinished step is the first whose drawing ends
+after it. The run then lifts the pen, travels there and goes on. The job log keeps the last
+acknowledged line (a stopped job's last ``plot.progress``) for this.
 """
 
 from __future__ import annotations
@@ -66,7 +66,10 @@ class EbbRun:
         self.protocol.send_command("V")
         for text in header_commands(plan.profile):
             self.protocol.send_command(text)
-        self.protocol.send_command("QS")
+        # where the motors are, once they stand still (the board may still be running moves
+        # queued before a drop)
+        self._locating = True
+        self.protocol.send_command("QM")
 
     # ---- control ------------------------------------------------------------------------
 
@@ -182,6 +185,9 @@ class EbbRun:
                 self._stop("error", f"the board refused a command: {ev}")
             else:
                 self._finish(*self._stopping)
+        elif isinstance(ev, MotionStatus) and self._locating:
+            self.protocol.send_command("QS" if ev.idle else "QM")
+            self._locating = not ev.idle
         elif isinstance(ev, MotionStatus):
             if not ev.idle:
                 self.protocol.send_command("QM")

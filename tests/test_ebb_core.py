@@ -49,6 +49,16 @@ def test_replies_acknowledge_commands_in_order_and_parse():
     assert p.in_flight == 0
 
 
+def test_replies_left_over_from_an_earlier_connection_are_not_taken_for_new_ones():
+    p = EbbProtocol()
+    v, em = p.send_command("V"), p.send_command("EM,1,1")
+    p.data_to_send()
+    p.receive_data(b"OK\r\nEBBv13_and_above EB Firmware Version 2.8.1\r\nOK\r\n")
+    ev = p.events_received()
+    assert [type(e).__name__ for e in ev] == ["Other", "Version", "Ack"]
+    assert ev[1].id == v and ev[2] == Ack(em, "EM,1,1")
+
+
 def test_at_most_a_window_of_commands_is_in_flight():
     p = EbbProtocol(window=3)
     for k in range(5):

@@ -95,9 +95,10 @@ def test_a_dropped_link_resumes_at_the_first_unfinished_stroke(axidraw_plan, tmp
 
 def test_a_refused_command_stops_with_the_firmware_line_and_the_pen_up(axidraw_plan, tmp_path):
     plan, prog = axidraw_plan
-    # the board counts V, the three header commands and QS before the program's first line
+    # the board counts V, the three header commands, QM and QS before the program's first line
+    before = 6
     line = next(i for i in range(400, len(prog.lines)) if prog.lines[i].startswith("SM"))
-    garble = line + 5 + 1
+    garble = line + before + 1
     sim = EbbSim(plan.profile.steps_per_mm, EbbFaults(garble_command=garble))
     log = FileJobLog(tmp_path / "jobs.jsonl")
     with PtyPlotter(sim, latency=plan.profile.latency, speed=SPEED) as pty:
@@ -106,8 +107,9 @@ def test_a_refused_command_stops_with_the_firmware_line_and_the_pen_up(axidraw_p
     assert "!8 Err: Unknown command 'XM:'" in result.reason
     assert sim.pen_up and sim.idle
     assert log.job(job)[-1]["payload"]["status"] == "error"
-    assert f"(command {line + 5}: {prog.lines[line]})" in result.reason
-    assert sim.segments[-1].line < garble  # no move after the refused one
+    assert f"(command {line + before}: {prog.lines[line]})" in result.reason
+    # the board runs the commands already in flight behind the refused one, then nothing
+    assert sim.segments[-1].line <= garble + 3
 
 
 def test_pause_stops_at_a_pen_up_and_resume_finishes(axidraw_plan):
@@ -224,3 +226,43 @@ def test_cli_bad_dialect_and_missing_port_are_one_line_errors(tmp_path):
     )  # fmt: skip
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert "cannot open /nonexistent/ttyACM9" in out.stderr.strip().splitlines()[-1]
+
+
+def test_cli_simulate_plot_drop_and_resume_on_an_axidraw(tmp_path):
+    import json
+    import re
+    import signal as sig
+    import subprocess
+    import sys
+
+    from devices.strokes import strokes_to_json
+
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(strokes_to_json(painted_strokes("chelsea"))))
+    png, jobs = tmp_path / "drawn.png", tmp_path / "jobs.jsonl"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "brushgraph", "simulate", "--profile", "axidraw-v3", "--speed",
+         str(SPEED), "--link", str(tmp_path / "ebb"), "--drop-after", "900", "--png", str(png)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        device = proc.stdout.readline().strip()
+        plot_args = ["plot", str(f), "--profile", "axidraw-v3", "--port", device]
+        plot_args += ["--job-log", str(jobs)]
+        first = run_cli(*plot_args, cwd=tmp_path)
+        assert first.returncode == 1 and "disconnected" in first.stderr
+        (job,) = FileJobLog(jobs).jobs()
+        second = run_cli(*plot_args, "--resume", job, cwd=tmp_path)
+        assert second.returncode == 0, second.stderr
+        assert "finished" in second.stdout
+    finally:
+        proc.send_signal(sig.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and png.exists()
+    # as many pen-down moves as one uninterrupted plot makes: nothing drawn twice
+    on_paper = int(re.search(r"\((\d+) on the paper\)", err).group(1))
+    plan = build_plan(painted_strokes("chelsea"), load_profile("axidraw-v3"))
+    prog = to_ebb(plan)
+    # the board records a pen-down move per SM drawn and a landing per pen-down
+    whole = sum(1 for mv in prog.moves if mv.kind == "feed") + len(plan.paths)
+    assert whole <= on_paper <= whole + 40  # at most the stroke the drop cut, drawn again

@@ -339,7 +339,11 @@ def cmd_simulate(args) -> int:
         )
         sim = simulator_for(profile, faults)
     plotter = PtyPlotter(
-        sim, baud=args.baud, latency=args.latency, speed=args.speed, link_path=args.link
+        sim,
+        baud=args.baud,
+        latency=profile.latency if args.latency is None else args.latency,
+        speed=args.speed,
+        link_path=args.link,
     )
     path = plotter.start()
     print(path, flush=True)
@@ -431,7 +435,9 @@ def register(subparsers) -> None:
     )
     s.add_argument("--profile", required=True, help="machine profile to simulate")
     s.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
-    s.add_argument("--latency", type=float, default=0.016, help="link latency, s")
+    s.add_argument(
+        "--latency", type=float, help="board-to-host link latency, s (default: the profile's)"
+    )
     s.add_argument("--baud", type=int, default=115200, help="serial speed (default 115200)")
     s.add_argument("--link", help="keep a symlink to the pty here (survives link drops)")
     s.add_argument("--png", help="render the recorded tool path to this PNG on exit")
