@@ -368,7 +368,7 @@ def full_search(search, t, pos, hop, hlen, X, Y, nb, rev, mv, kw, journal, jlen,
 @settings(max_examples=80, deadline=None)
 @given(st.integers(4, 30), moves, st.booleans())
 def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any):
-    from devices.ordering import _cycle_search
+    from devices.ordering import _cycle_moves, _cycle_search, _shared
 
     t = 2 * np.arange(m, dtype=np.int64)
     pos = np.arange(m, dtype=np.int64)
@@ -406,8 +406,8 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             seq = rest[:at] + run + rest[at:]
             before = int(t[(s + k) % m]) >> 1
             flips[jlen[0]] = flip
-            new = _cycle_search._or_move(t, pos, hop, hlen, s, k, c, flip, buf)
-            _cycle_search._log(journal, jlen, 1, int(t[new]) >> 1, k, before, 0)
+            new = _cycle_moves._or_move(t, pos, hop, hlen, s, k, c, flip, buf)
+            _shared._log(journal, jlen, 1, int(t[new]) >> 1, k, before, 0)
         else:  # the 2-opt move on hops i, j: items i+1 .. j reversed (or the other side)
             i, j = u % m, v % m
             if i == j:
@@ -419,8 +419,8 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             if step < 0:
                 seq = [(p, not f) for p, f in seq]
             seq = [(p, not f) for p, f in reversed(seq[:length])] + seq[length:]
-            st_, ln = _cycle_search._two_opt_move(t, pos, hop, hlen, i, j)
-            _cycle_search._log(journal, jlen, 0, int(t[st_]) >> 1, ln, 0, 0)
+            st_, ln = _cycle_moves._two_opt_move(t, pos, hop, hlen, i, j)
+            _shared._log(journal, jlen, 0, int(t[st_]) >> 1, ln, 0, 0)
         model = np.array([2 * p + f for p, f in seq], np.int64)
         assert hops(t) == hops(model)
         assert (pos[t >> 1] == np.arange(m)).all()

@@ -8,8 +8,9 @@
 - ``_open_search``: 2-opt / Or-opt / 3-opt and double-bridge kicks on the open order, for
   one-way paths and inputs under ``COMPILE_FROM`` paths;
 - ``_cycle_search``: the search for reversible paths from ``COMPILE_FROM`` on, on the order
-  closed into a cycle, with its moves (``_cycle_moves``), sequential k-opt (``_kopt``),
-  non-sequential moves (``_bridge``) and kicks (``_kicks``);
+  closed into a cycle, with its reversals and run moves (``_cycle_moves``), local moves at
+  one item (``_cycle_local``), sequential k-opt (``_kopt``), non-sequential moves
+  (``_bridge``) and kicks (``_kicks``);
 - ``_shared``: what both searches share; ``_jit``: how the kernels are compiled.
 """
 

@@ -15,7 +15,7 @@ point ids as in :mod:`_open_search`. ``X``, ``Y``: coordinates of the 2n + 2 end
 Moves, driven by the neighbour lists and a queue of items whose surroundings changed (the
 "don't-look bits" of the TSP literature): 2-opt (replace two hops, reversing the run between,
 only when paths may be reversed), Or-opt (move a run of 1 to 3 items between two others,
-flipped if that is shorter and allowed), 3-opt (:func:`_three_opt`) and, where asked for,
+flipped if that is shorter and allowed), 3-opt (:mod:`_cycle_local`) and, where asked for,
 sequential k-opt up to 5 hops (:mod:`_kopt`) and non-sequential moves
 (:mod:`_bridge`). The distances, reversals and run moves are in
 :mod:`_cycle_moves`. Kicks (:mod:`_kicks`): ruin and recreate of an area at the
@@ -30,20 +30,16 @@ from __future__ import annotations
 import numpy as np
 
 from devices.ordering._bridge import _bridge
+from devices.ordering._cycle_local import _or_opt_at, _three_opt, _two_opt_at
 from devices.ordering._cycle_moves import (
-    _d,
-    _hop_at,
-    _hop_ends,
     _or_move,
-    _rev_items,
     _reverse,
-    _two_opt_move,
     _w,
     hop_arrays,
 )
 from devices.ordering._kicks import _kick, _ruin_kick, _walk_kick
 from devices.ordering._kopt import _kopt, kopt_work
-from devices.ordering._shared import EPS, _log, _push, seed_state
+from devices.ordering._shared import EPS, _push, seed_state
 
 JOURNAL = 1 << 14
 
@@ -63,242 +59,6 @@ def _undo(t, pos, hop, hlen, journal, jlen, buf, flips):
             before = pos[journal[k, 3]]
             f = flips[k]
             _or_move(t, pos, hop, hlen, s, ln, (before - 1) % m, f, buf)
-
-
-def _three_opt(t, pos, hop, hlen, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued):
-    """Best improving sequential 3-opt move with hop i among the three hops cut: hop i is
-    replaced by one from either of its ends t2 to a near end point (which cuts a second hop),
-    a third hop is cut next to an end point near one of the loose ends (or at the free end);
-    the two runs between the cuts are swapped, reversed or both, whichever is shortest
-    (without reversal: only swapped). Returns (gain, qlen, evals); gain 0: no move."""
-    m = len(t)
-    d_i = _d(X, Y, free, t[i] ^ 1, t[_w(i + 1, m)])
-    if d_i <= EPS:
-        return 0.0, qlen, evals
-    hf = _hop_at(t, pos, free, m)  # the hop at the free end
-    best = EPS
-    bx = by = bz = bkind = -1
-    for side in range(2):
-        if side == 0:
-            t2 = t[i] ^ 1
-            t1 = t[_w(i + 1, m)]
-        else:
-            t2 = t[_w(i + 1, m)]
-            t1 = t[i] ^ 1
-        for n1 in range(k3):
-            c = nb[t2, n1]
-            if c < 0:
-                break
-            evals += 1
-            g1 = d_i - _d(X, Y, free, c, t2)
-            if g1 <= EPS:
-                break
-            j = _hop_at(t, pos, c, m)
-            if j == i:
-                continue
-            t4 = t[j] ^ 1 if t[_w(j + 1, m)] == c else t[_w(j + 1, m)]
-            g2 = g1 + _d(X, Y, free, t[j] ^ 1, t[_w(j + 1, m)])
-            for end in range(3):
-                tt = t4 if end == 0 else t1
-                for n2 in range(k3 if end < 2 else 1):
-                    if end < 2:
-                        c2 = nb[tt, n2]
-                        if c2 < 0:
-                            break
-                        evals += 1
-                        if _d(X, Y, free, c2, tt) >= g2:
-                            break
-                        k = _hop_at(t, pos, c2, m)
-                    else:
-                        evals += 1
-                        k = hf
-                    if k == i or k == j:
-                        continue
-                    # the three hops in cycle order from i
-                    oj = _w(j - i, m)
-                    ok = _w(k - i, m)
-                    x = i
-                    if oj < ok:
-                        y, z = j, k
-                    else:
-                        y, z = k, j
-                    gain, kind = _reconnect(t, X, Y, free, x, y, z, m, rev)
-                    if gain > best:
-                        best, bx, by, bz, bkind = gain, x, y, z, kind
-    if bx < 0:
-        return 0.0, qlen, evals
-    # the runs S1 = x+1 .. y (entered at b, left at c) and S2 = y+1 .. z (d to e)
-    b = t[_w(bx + 1, m)]
-    c = t[by] ^ 1
-    d = t[_w(by + 1, m)]
-    e = t[bz] ^ 1
-    l1 = _w(by - bx, m)
-    l2 = _w(bz - by, m)
-    for it in (t[bx], b, c, d, e, t[_w(bz + 1, m)]):
-        qlen = _push(queue, qlen, queued, it >> 1)
-    if bkind == 3:  # S1' S2'
-        _rev_items(t, pos, hop, hlen, b, c, l1, jr, jlen)
-        _rev_items(t, pos, hop, hlen, d, e, l2, jr, jlen)
-    else:  # reverse S1 S2 whole: S2' (e to d) S1' (c to b); then unreverse what should not be
-        _rev_items(t, pos, hop, hlen, b, e, l1 + l2, jr, jlen)
-        if bkind == 0 or bkind == 2:  # S2 wanted forward
-            _rev_items(t, pos, hop, hlen, e, d, l2, jr, jlen)
-        if bkind == 0 or bkind == 1:  # S1 wanted forward
-            _rev_items(t, pos, hop, hlen, c, b, l1, jr, jlen)
-    return best, qlen, evals
-
-
-def _reconnect(t, X, Y, free, x, y, z, m, rev):
-    """Best way to cut hops x, y, z (in cycle order) and reconnect the runs S1 = x+1 .. y and
-    S2 = y+1 .. z: 0: S2 S1, 1: S2' S1, 2: S2 S1', 3: S1' S2' (' = reversed; only 0 without
-    reversal). Returns (gain, kind)."""
-    a, b = _hop_ends(t, x, m)
-    c, d = _hop_ends(t, y, m)
-    e, f = _hop_ends(t, z, m)
-    old = _d(X, Y, free, a, b) + _d(X, Y, free, c, d) + _d(X, Y, free, e, f)
-    ad = _d(X, Y, free, a, d)
-    cf = _d(X, Y, free, c, f)
-    best = old - (ad + _d(X, Y, free, e, b) + cf)
-    kind = 0
-    if rev:
-        g = old - (_d(X, Y, free, a, e) + _d(X, Y, free, d, b) + cf)
-        if g > best:
-            best, kind = g, 1
-        g = old - (ad + _d(X, Y, free, e, c) + _d(X, Y, free, b, f))
-        if g > best:
-            best, kind = g, 2
-        g = old - (_d(X, Y, free, a, c) + _d(X, Y, free, b, e) + _d(X, Y, free, d, f))
-        if g > best:
-            best, kind = g, 3
-    return best, kind
-
-
-def _two_opt_at(t, pos, hop, hlen, X, Y, nb, free, q, queue, qlen, queued, evals, jr, jlen):
-    """The first improving 2-opt move on one of the two hops at position q (hop i: exit of i
-    -> entry of i + 1), made. Returns (gain, qlen, evals); gain 0: no move."""
-    m = len(t)
-    for side in range(2):
-        i = _w(q - 1, m) if side == 0 else q
-        i1 = _w(i + 1, m)
-        a = t[i] ^ 1
-        b = t[i1]
-        dab = _d(X, Y, free, a, b)
-        if dab <= EPS:
-            continue
-        # new hop a -> c with c the exit of j: reverse i + 1 .. j
-        for c in nb[a]:
-            if c < 0:
-                break
-            evals += 1
-            dac = _d(X, Y, free, a, c)
-            if dac >= dab:
-                break
-            j = pos[c >> 1]
-            if t[j] == c or j == i:
-                continue
-            dj = t[_w(j + 1, m)]
-            gain = dab + _d(X, Y, free, c, dj) - dac - _d(X, Y, free, b, dj)
-            if gain > EPS:
-                st, ln = _two_opt_move(t, pos, hop, hlen, i, j)
-                _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
-                qlen = _push(queue, qlen, queued, a >> 1)
-                qlen = _push(queue, qlen, queued, b >> 1)
-                qlen = _push(queue, qlen, queued, c >> 1)
-                qlen = _push(queue, qlen, queued, dj >> 1)
-                return gain, qlen, evals
-        # new hop b <- c with c the entry of j: reverse i + 1 .. j - 1
-        for c in nb[b]:
-            if c < 0:
-                break
-            evals += 1
-            dbc = _d(X, Y, free, b, c)
-            if dbc >= dab:
-                break
-            j = pos[c >> 1]
-            if t[j] != c or j == i1:
-                continue
-            j0 = _w(j - 1, m)
-            cj = t[j0] ^ 1
-            gain = dab + _d(X, Y, free, cj, c) - dbc - _d(X, Y, free, a, cj)
-            if gain > EPS:
-                st, ln = _two_opt_move(t, pos, hop, hlen, i, j0)
-                _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
-                qlen = _push(queue, qlen, queued, a >> 1)
-                qlen = _push(queue, qlen, queued, b >> 1)
-                qlen = _push(queue, qlen, queued, c >> 1)
-                qlen = _push(queue, qlen, queued, cj >> 1)
-                return gain, qlen, evals
-    return 0.0, qlen, evals
-
-
-def _or_opt_at(
-    t, pos, hop, hlen, X, Y, nb, free, rev, q, queue, qlen, queued, evals, jr, jlen, flips, buf
-):
-    """The best improving Or-opt move of the first run of 1 to 3 items starting or ending at
-    position q that has one: the run moved into a hop near one of its ends, flipped where that
-    is shorter and allowed. Returns (gain, qlen, evals); gain 0: no move."""
-    m = len(t)
-    for variant in range(5):
-        k = 1 + (variant + 1) // 2  # 1, 2, 2, 3, 3
-        s = q if variant % 2 == 1 or variant == 0 else _w(q - k + 1, m)
-        if k >= m - 2:
-            continue
-        e = _w(s + k - 1, m)
-        sp = _w(s - 1, m)
-        en = _w(e + 1, m)
-        a = t[s]  # the run's entry ...
-        b = t[e] ^ 1  # ... and exit
-        x = t[sp] ^ 1
-        y = t[en]
-        remove = _d(X, Y, free, x, a) + _d(X, Y, free, b, y) - _d(X, Y, free, x, y)
-        if remove <= EPS:
-            continue
-        best = EPS
-        bc = -1
-        bflip = False
-        for end in range(2):
-            u = a if end == 0 else b
-            for c in nb[u]:
-                if c < 0:
-                    break
-                evals += 1
-                duc = _d(X, Y, free, u, c)
-                if duc >= remove:
-                    break
-                r = pos[c >> 1]
-                if _w(r - s, m) < k:
-                    continue
-                if t[r] == c:  # c is an entry: the run goes into hop r - 1, ending at c
-                    h = _w(r - 1, m)
-                    flip = end == 0
-                    w = t[h] ^ 1
-                    add = duc + _d(X, Y, free, w, b if end == 0 else a) - _d(X, Y, free, w, c)
-                else:  # c is an exit: the run goes into hop r, starting at c
-                    h = r
-                    flip = end == 1
-                    w = t[_w(r + 1, m)]
-                    add = duc + _d(X, Y, free, b if end == 0 else a, w) - _d(X, Y, free, c, w)
-                if h == sp or h == e or (flip and not rev):
-                    continue
-                if remove - add > best:
-                    best = remove - add
-                    bc = h
-                    bflip = flip
-        if bc >= 0:
-            hn = _w(bc + 1, m)
-            qlen = _push(queue, qlen, queued, t[sp] >> 1)
-            qlen = _push(queue, qlen, queued, t[en] >> 1)
-            qlen = _push(queue, qlen, queued, t[bc] >> 1)
-            qlen = _push(queue, qlen, queued, t[hn] >> 1)
-            before = t[en] >> 1
-            for r in range(k):
-                qlen = _push(queue, qlen, queued, t[_w(s + r, m)] >> 1)
-            new = _or_move(t, pos, hop, hlen, s, k, bc, bflip, buf)
-            if jlen[0] >= 0 and jlen[0] < len(jr):
-                flips[jlen[0]] = bflip
-            _log(jr, jlen, 1, t[new] >> 1, k, before, 0)
-            return best, qlen, evals
-    return 0.0, qlen, evals
 
 
 def _search(
@@ -682,6 +442,7 @@ def compiled_namespace() -> dict:
     global _namespace
     if _namespace is None:
         from devices.ordering import _bridge as bridge_module  # noqa: PLC0415
+        from devices.ordering import _cycle_local as local_module  # noqa: PLC0415
         from devices.ordering import _cycle_moves as cycle_module  # noqa: PLC0415
         from devices.ordering import _kicks as kicks_module  # noqa: PLC0415
         from devices.ordering import _kopt as kopt_module  # noqa: PLC0415
@@ -691,6 +452,7 @@ def compiled_namespace() -> dict:
         names = {
             **vars(shared_module),
             **vars(cycle_module),
+            **vars(local_module),
             **vars(kopt_module),
             **vars(bridge_module),
             **vars(kicks_module),
