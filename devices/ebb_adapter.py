@@ -153,21 +153,11 @@ class EbbAdapter:
     def estimate(self, program: Program) -> float:
         return estimate_ebb(program, self.profile)
 
-    def plot(
-        self, plan, program, port, *, start_step=0, log=None, job_id=None, controls=None, **options
-    ):
+    def plot(self, plan, program, port, **options):
+        """:func:`devices.ebb_run.stream_ebb` (start_step, log, job_id, controls, ...)."""
         from devices.ebb_run import stream_ebb  # noqa: PLC0415  (pyserial only when plotting)
 
-        return stream_ebb(
-            plan,
-            program,
-            port,
-            start_step=start_step,
-            log=log,
-            job_id=job_id,
-            controls=controls,
-            **options,
-        )
+        return stream_ebb(plan, program, port, **options)
 
 
 def steps_after(program: Program, line: int, steps_per_mm: float) -> np.ndarray:
