@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -40,12 +41,14 @@ def cosimulate(
     latency: float = 0.016,
     latency_out: float = 0.001,
     t_max: float = 1e6,
+    on_event: Callable[[object, float], None] | None = None,
 ) -> float:
     """Run ``run`` against ``sim`` over a modelled serial link; returns the simulated end time.
 
     Bytes are serialised at ``baud`` (10 bits a byte) and delivered after ``latency`` (board to
     host) or ``latency_out`` (host to board). The host reacts at once to what it receives and
-    wakes every 50 ms for status polls and controls.
+    wakes every 50 ms for status polls and controls. ``on_event(event, t)`` sees each of the
+    run's events (a pen change's pause, say, which it may answer with ``run.resume()``).
     """
     bt = 10.0 / baud
     to_board: list[tuple[float, bytes]] = []
@@ -84,7 +87,9 @@ def cosimulate(
             to_host.append((rx_free + latency, out))
         while to_host and to_host[0][0] <= t + 1e-12:
             run.receive_data(to_host.pop(0)[1], t)
-        run.events()
+        for ev in run.events():
+            if on_event is not None:
+                on_event(ev, t)
     return t
 
 

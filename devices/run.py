@@ -59,9 +59,12 @@ class Progress:
 
 @dataclass(frozen=True)
 class Paused:
-    """The machine stopped at a step boundary with the pen up, as asked."""
+    """The machine stopped at a step boundary with the pen up: as asked, or at a pen change
+    (``pen``: the index of the profile's pen to put in, else -1), where the board holds on
+    ``M0`` until the run resumes it with a cycle start."""
 
     last_finished_step: int
+    pen: int = -1
 
 
 @dataclass(frozen=True)
@@ -136,6 +139,7 @@ class PlotRun:
         self._events: list = []
         self._unlock_sent = False
         self._lift_sent = False
+        self._held_for_pen = -1  # a pen change's M0 was sent: the pen the operator puts in
         self.started = False
         self.log: deque = deque(maxlen=2000)  # the latest protocol events, for debugging
 
@@ -146,6 +150,9 @@ class PlotRun:
         self.pause_requested = True
 
     def resume(self) -> None:
+        if self._held_for_pen >= 0 and self.paused:
+            self.protocol.cycle_start()  # the board holds on M0 until a cycle start
+            self._held_for_pen = -1
         self.pause_requested = False
         self.paused = False
 
@@ -216,7 +223,7 @@ class PlotRun:
             and self.protocol.pending == 0
         ):
             self.paused = True
-            self._events.append(Paused(self.last_finished_step))
+            self._events.append(Paused(self.last_finished_step, self._held_for_pen))
         # Keep only a few lines queued past what GRBL's buffer holds, so a pause takes effect
         # at the next step boundary.
         while self._next < len(self._lines) and self.protocol.pending < 8:
@@ -227,7 +234,18 @@ class PlotRun:
             self._step_of_id[i] = step
             self._file_line_of_id[i] = self._file_line[self._next]
             self._next += 1
+            if line == "M0":
+                # a pen change: pause here, and resume with the cycle start the board waits for
+                self._held_for_pen = self._pen_of_line(self._next - 1)
+                self.pause_requested = True
         self.started = True
+
+    def _pen_of_line(self, index: int) -> int:
+        """The pen a streamed ``M0`` line asks for (from the program's moves), else 0."""
+        file_line = self._file_line[index]
+        if file_line <= 0:
+            return 0
+        return max(self.program.moves[file_line - 1].tool, 0)
 
     def _at_step_boundary(self) -> bool:
         return self._next == 0 or self._lines[self._next - 1][1] >= 0

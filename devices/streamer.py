@@ -9,6 +9,7 @@ every ``progress_interval`` seconds, to the job log.
 from __future__ import annotations
 
 import hashlib
+import os
 import sys
 import threading
 import time
@@ -18,7 +19,7 @@ import serial
 from devices.gcode import Program
 from devices.jobs import JobLog
 from devices.plan import Plan
-from devices.run import Finished, PlotRun, Progress
+from devices.run import Finished, Paused, PlotRun, Progress
 from engine.errors import BrushgraphError
 
 
@@ -61,6 +62,20 @@ def progress_bar(p: Progress, width: int = 30) -> str:
     filled = int(round(frac * width))
     bar = "#" * filled + "." * (width - filled)
     return f"\rplot [{bar}] {100 * frac:5.1f}% step {p.step + 1}/{p.steps}"
+
+
+def pen_change_prompt(plan: Plan, pen: int) -> str:
+    """What the operator reads when the machine holds for a pen change."""
+    p = plan.profile
+    if 0 <= pen < len(p.pens):
+        r, g, b = p.pens[pen].color
+        what = f"pen {pen + 1} ({p.pens[pen].width:g} mm, ink {r} {g} {b})"
+    else:
+        what = f"pen {pen + 1}"
+    return (
+        f"\npen change: put in {what}, then resume (kill -USR2 {os.getpid()}); "
+        "the machine holds at the origin"
+    )
 
 
 def apply_controls(run, controls: Controls | None) -> None:
@@ -168,6 +183,8 @@ def stream(
                     if show_progress and time.monotonic() - last_bar >= 0.1:
                         last_bar = time.monotonic()
                         print(progress_bar(ev), end="", file=sys.stderr, flush=True)
+                elif isinstance(ev, Paused) and ev.pen >= 0 and show_progress:
+                    print(pen_change_prompt(plan, ev.pen), file=sys.stderr, flush=True)
                 elif isinstance(ev, Finished):
                     result = ev
             if pending_progress is not None and (

@@ -613,16 +613,31 @@ class GrblSim:
         if "F" in words:
             modal.feed = words["F"] * (25.4 if modal.inches else 1.0)
         spindle = None
+        program_pause = False
         for mm in ms:
             if mm in (3, 4):
                 spindle = True
             elif mm == 5:
                 spindle = False
-            elif mm in (2, 30, 0, 1, 9, 8, 7):
+            elif mm == 0:
+                program_pause = True
+            elif mm in (2, 30, 1, 9, 8, 7):
                 pass
             else:
                 self._error(20)
                 return
+        if program_pause and not self.check_mode:
+            # M0: GRBL drains the planner, then holds (Hold:0) until a cycle start; lines
+            # after it are still parsed and queued meanwhile.
+            def do_program_pause():
+                self.hold = True
+                self.hold_done = True
+                self.state = "Hold"
+                self._reply(b"ok\r\n")
+
+            self.wait = "drain"
+            self.pending_action = do_program_pause
+            return
         if "S" in words and spindle is None:
             modal.spindle_s = int(words["S"])
             self._reply(b"ok\r\n")

@@ -162,7 +162,7 @@ def test_as_plotted_keeps_the_images_orientation_when_the_plan_turns_it():
 def test_several_pens_plot_as_layers_with_a_pause_and_their_own_ink():
     from bench.bench_devices import cosimulate
     from brushgraph.commands.plot import simulator_for
-    from devices.run import PlotRun
+    from devices.run import Paused, PlotRun
 
     pens = [{"color": [0, 0, 0], "width": 0.3}, {"color": [220, 30, 30], "width": 1.0}]
     prof = _profile("pen-z", lambda d: d.update(pens=pens))
@@ -183,5 +183,14 @@ def test_several_pens_plot_as_layers_with_a_pause_and_their_own_ink():
     assert by_colour == {(0, 0, 0): {0.3}, (220, 30, 30): {1.0}}
     sim = simulator_for(prof)
     run = PlotRun(plan, prog)
-    cosimulate(run, sim)
-    assert run.result.status == "finished" and sim.errors == []
+    changes = []
+
+    def change_pen(ev, t):
+        # the board holds on each M0 until the run's cycle start: the operator's resume
+        if isinstance(ev, Paused):
+            changes.append((ev.pen, sim.state))
+            run.resume()
+
+    cosimulate(run, sim, t_max=3600.0, on_event=change_pen)
+    assert run.result is not None and run.result.status == "finished" and sim.errors == []
+    assert changes == [(0, "Hold"), (1, "Hold")]
