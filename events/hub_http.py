@@ -12,16 +12,12 @@ uploads wait on disk rather than all decoding at once.
 from __future__ import annotations
 
 import asyncio
-import http
-import json
 import mimetypes
 import re
-from typing import Any
 from urllib.parse import parse_qs
 
 from PIL import Image, UnidentifiedImageError
 from websockets.asyncio.server import ServerConnection
-from websockets.datastructures import Headers
 from websockets.http11 import Request, Response
 
 from engine.document import State, render_svg
@@ -29,31 +25,12 @@ from engine.errors import BrushgraphError
 from engine.image import upright_image_bytes
 from events import hub_memory
 from events.hub_channel import Channel
+from events.hub_intake import error_response, json_response, response
 from events.replay import LiveDocument, ReplayError
 from events.schema import SCHEMA_JSON_PATH
 
 DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
 WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
-
-
-def response(status: int, body: bytes | str, content_type: str, **headers: str) -> Response:
-    data = body.encode("utf-8") if isinstance(body, str) else body
-    h = Headers()
-    h["Content-Type"] = content_type
-    h["Content-Length"] = str(len(data))
-    h["Connection"] = "close"
-    h["X-Content-Type-Options"] = "nosniff"
-    for k, v in headers.items():
-        h[k.replace("_", "-")] = v
-    return Response(status, http.HTTPStatus(status).phrase, h, data)
-
-
-def jsonresponse(status: int, obj: Any, **headers: str) -> Response:
-    return response(status, json.dumps(obj), "application/json", **headers)
-
-
-def http_error(status: int, code: str, message: str) -> Response:
-    return jsonresponse(status, {"error": code, "message": message})
 
 
 class HttpRoutes:
@@ -76,16 +53,16 @@ class HttpRoutes:
         try:
             if path.startswith("/ws/"):
                 if not WS_PATH.match(path):
-                    return http_error(404, "not_found", "websocket path is /ws/<doc_id>")
+                    return error_response(404, "not_found", "websocket path is /ws/<doc_id>")
                 return None  # the handshake (websockets checks Origin and Upgrade)
             if getattr(request, "body_too_large", False):
-                return http_error(
+                return error_response(
                     413, "too_large", f"request bodies are limited to {self.max_upload_bytes} bytes"
                 )
             if request.method == "POST" and path == "/api/documents":
                 return await self._create(request, parse_qs(query))
             if request.method != "GET":
-                return http_error(405, "method_not_allowed", f"{request.method} {path}")
+                return error_response(405, "method_not_allowed", f"{request.method} {path}")
             m = DOC_PATH.match(path)
             if m:
                 return await self._document_get(
@@ -93,9 +70,9 @@ class HttpRoutes:
                 )
             return self._static(path)
         except ReplayError as exc:  # the store is fine, this log is not (e.g. another engine)
-            return http_error(409, "unreplayable", str(exc))
+            return error_response(409, "unreplayable", str(exc))
         except BrushgraphError as exc:
-            return http_error(400, "bad_request", str(exc))
+            return error_response(400, "bad_request", str(exc))
 
     def _static(self, path: str) -> Response:
         if path == "/schema.json":
@@ -107,7 +84,7 @@ class HttpRoutes:
         except (OSError, ValueError):  # a name too long for the file system, a NUL byte
             found = False
         if not found:
-            return http_error(404, "not_found", f"no file {path[:100]}")
+            return error_response(404, "not_found", f"no file {path[:100]}")
         ctype = {".js": "text/javascript", ".css": "text/css", ".html": "text/html"}.get(
             target.suffix, mimetypes.guess_type(target.name)[0] or "application/octet-stream"
         )
@@ -117,24 +94,24 @@ class HttpRoutes:
 
     async def _create(self, request: Request, query: dict) -> Response:
         if request.headers.get("Origin") is not None and not self._origin_ok(request):
-            return http_error(403, "forbidden", "Origin not allowed")
+            return error_response(403, "forbidden", "Origin not allowed")
         spool = getattr(request, "body", None)
         if spool is None:
-            return http_error(400, "bad_request", "POST the image bytes as the request body")
+            return error_response(400, "bad_request", "POST the image bytes as the request body")
         title = query.get("title", [""])[0][:500]
         author = query.get("author", [""])[0][:40]  # the creator's name, as hello's
         raw_side = query.get("max_side", [str(self.default_max_side)])[0]
         if not raw_side.isascii() or not raw_side.isdigit() or len(raw_side) > 6:
-            return http_error(400, "bad_request", "max_side must be an integer")
+            return error_response(400, "bad_request", "max_side must be an integer")
         max_side = int(raw_side)
         if not 16 <= max_side <= self.max_side_limit:
-            return http_error(
+            return error_response(
                 400, "bad_request", f"max_side must be in 16..{self.max_side_limit}, got {max_side}"
             )
         refused = await asyncio.to_thread(self._too_many_pixels, spool)
         if refused is not None:
             spool.close()
-            return http_error(413, "too_many_pixels", refused)
+            return error_response(413, "too_many_pixels", refused)
         media = request.headers.get("Content-Type", "application/octet-stream")[:100]
 
         def work():
@@ -162,7 +139,7 @@ class HttpRoutes:
         self.settle_heap()
         doc = created.document
         h, w = live.base.shape
-        return jsonresponse(
+        return json_response(
             201,
             {
                 "doc_id": doc.doc_id,
@@ -202,7 +179,7 @@ class HttpRoutes:
         token = auth[7:] if auth.startswith("Bearer ") else ""
         access = await asyncio.to_thread(self.store.check_token, doc_id, token) if token else None
         if access is None:
-            return http_error(401, "unauthorized", "send Authorization: Bearer <token>")
+            return error_response(401, "unauthorized", "send Authorization: Bearer <token>")
         ch = await self._open_channel(doc_id)
         seq_arg = query.get("seq", [None])[0]
         state, seq = ch.state, ch.seq
@@ -210,16 +187,16 @@ class HttpRoutes:
             try:
                 seq = int(seq_arg)
             except ValueError:
-                return http_error(400, "bad_request", "seq must be an integer")
+                return error_response(400, "bad_request", "seq must be an integer")
             if not 1 <= seq <= ch.seq:
-                return http_error(400, "bad_seq", f"seq must be in 1..{ch.seq}")
+                return error_response(400, "bad_seq", f"seq must be in 1..{ch.seq}")
             state = (await asyncio.to_thread(ch.live.state_at, seq)).state
         stem = f"brushgraph-{doc_id[:8]}-{seq}"
         if what == "":
             h, w = ch.base.shape
             meta = {"doc_id": doc_id, "title": ch.live.document.title, "seq": ch.seq}
             meta.update(access=access, base_id=ch.base.base_id, width=w, height=h)
-            return jsonresponse(200, meta)
+            return json_response(200, meta)
         if what == "/image":
             data, media = await asyncio.to_thread(
                 self.store.get_image, ch.live.document.image_sha256
@@ -239,7 +216,7 @@ class HttpRoutes:
             return await self._painting(ch, state, what, stem, query)
         if what in ("/preview.png", "/plot.json"):
             return await self._as_plotted(ch, state, what, query)
-        return http_error(404, "not_found", f"no resource {what}")
+        return error_response(404, "not_found", f"no resource {what}")
 
     async def _as_plotted(self, ch: Channel, state: State, what: str, query: dict):
         """What a profile's machine would put on paper (devices.hardcopy, one plan cached for
@@ -248,13 +225,15 @@ class HttpRoutes:
             from devices.hardcopy import document_hard_copy  # noqa: PLC0415
             from devices.profiles import load_profile, profile_names  # noqa: PLC0415
         except ImportError as exc:
-            return http_error(501, "unavailable", f"the devices package is not installed: {exc}")
+            return error_response(
+                501, "unavailable", f"the devices package is not installed: {exc}"
+            )
         name = query.get("profile", ["pen-z"])[0]
         drawing = query.get("drawing", ["tool"])[0]
         if name not in profile_names():  # names only: a path would read the server's files
-            return http_error(400, "bad_profile", f"unknown profile {name!r}")
+            return error_response(400, "bad_profile", f"unknown profile {name!r}")
         if drawing not in ("tool", "painting"):
-            return http_error(400, "bad_request", "drawing must be tool or painting")
+            return error_response(400, "bad_request", "drawing must be tool or painting")
 
         def work():
             copy = document_hard_copy(ch.base, state, load_profile(name), drawing)
@@ -263,11 +242,11 @@ class HttpRoutes:
         try:
             figures, png = await asyncio.to_thread(work)
         except ImportError as exc:
-            return http_error(501, "unavailable", str(exc))
+            return error_response(501, "unavailable", str(exc))
         except BrushgraphError as exc:
-            return http_error(400, "bad_request", str(exc))
+            return error_response(400, "bad_request", str(exc))
         if png is None:
-            return jsonresponse(200, figures)
+            return json_response(200, figures)
         headers = {f"X-Plot-{k.replace('_', '-').title()}": str(v) for k, v in figures.items()}
         return response(200, png, "image/png", Cache_Control="no-store", **headers)
 
@@ -292,4 +271,4 @@ class HttpRoutes:
                 Content_Disposition=f'attachment; filename="{stem}.gcode"',
             )
         except exports.Unavailable as exc:
-            return http_error(501, "unavailable", str(exc))
+            return error_response(501, "unavailable", str(exc))

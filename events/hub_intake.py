@@ -30,7 +30,7 @@ import tempfile
 import time
 from collections import Counter
 from collections.abc import Generator
-from typing import IO
+from typing import IO, Any
 
 import h11
 from websockets.asyncio.server import ServerConnection
@@ -66,17 +66,23 @@ MAX_CONNECTIONS = 1000
 MAX_CONNECTIONS_PER_IP = 100
 
 
-def json_response(status: int, obj: dict, **headers: str) -> Response:
-    """A complete response with a JSON body (``Connection: close``: one request each)."""
-    data = json.dumps(obj).encode("utf-8")
+def response(status: int, body: bytes | str, content_type: str, **headers: str) -> Response:
+    """A complete response (``Connection: close``: one request each); ``headers`` keyword
+    names take ``-`` for ``_`` (``X_Plot_Seconds`` -> ``X-Plot-Seconds``)."""
+    data = body.encode("utf-8") if isinstance(body, str) else body
     h = Headers()
-    h["Content-Type"] = "application/json"
+    h["Content-Type"] = content_type
     h["Content-Length"] = str(len(data))
     h["Connection"] = "close"
     h["X-Content-Type-Options"] = "nosniff"
     for k, v in headers.items():
         h[k.replace("_", "-")] = v
     return Response(status, http.HTTPStatus(status).phrase, h, data)
+
+
+def json_response(status: int, obj: Any, **headers: str) -> Response:
+    """A complete response with a JSON body."""
+    return response(status, json.dumps(obj), "application/json", **headers)
 
 
 def error_response(status: int, code: str, message: str) -> Response:
