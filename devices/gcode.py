@@ -102,7 +102,8 @@ class _Emitter:
         tz = self.z if z is None else z
         self.emit(words + self.feed_word(feed), "feed", (tx, ty, tz), feed)
 
-    def pen_up(self):
+    def pen_up(self, z: float | None = None):
+        """Lift to ``z`` (a Z lift's clearance height; default: ``z_up``)."""
         p = self.p
         if p.lift == "servo":
             if self.servo_up:
@@ -111,8 +112,8 @@ class _Emitter:
             self.emit(f"M3S{p.servo_up}", "sync")
             if p.dwell > 0:
                 self.emit(f"G4P{fmt(p.dwell)}", "dwell", seconds=p.dwell)
-        elif self.z != p.z_up:
-            self.rapid(z=p.z_up)
+        elif self.z != (p.z_up if z is None else z):
+            self.rapid(z=p.z_up if z is None else z)
 
     def pen_down(self, z=None):
         p = self.p
@@ -130,6 +131,15 @@ def modal_lines(profile: Profile) -> list[str]:
     return ["G21G90G94G17"]
 
 
+def _clearance(plan: Plan, k: int) -> float | None:
+    """The height to lift to after draw step ``k``: the profile's ``z_travel`` when the next
+    step is another stroke on the paper, else ``None`` (full ``z_up``: wells, pen changes and
+    the end need the whole lift)."""
+    z_travel = plan.profile.z_travel
+    nxt = plan.steps[k + 1] if k + 1 < len(plan.steps) else None
+    return z_travel if nxt is not None and nxt.kind == "draw" else None
+
+
 def to_gcode(plan: Plan) -> Program:
     """Emit the plan as GRBL G-code. See the module docstring for the dialect."""
     p = plan.profile
@@ -145,7 +155,7 @@ def to_gcode(plan: Plan) -> Program:
         em.rapid(z=p.z_up)
     header = len(em.lines)
     step_lines: list[tuple[int, int]] = []
-    for step in plan.steps:
+    for k, step in enumerate(plan.steps):
         first = len(em.lines)
         if step.kind == "draw":
             path = plan.paths[step.index]
@@ -161,7 +171,7 @@ def to_gcode(plan: Plan) -> Program:
                 em.pen_down(float(path.z[0]))
                 for (x, y), z in zip(path.xy[1:], path.z[1:], strict=True):
                     em.linear(x, y, float(z), p.feed_draw)
-            em.pen_up()
+            em.pen_up(_clearance(plan, k))
             if p.lift != "servo":
                 # GRBL answers a dwell only once the planner has drained, so this ``ok`` says
                 # the stroke is finished, not just received: resume relies on it. (A servo's
@@ -181,6 +191,7 @@ def to_gcode(plan: Plan) -> Program:
                 wx, wy, wz = w.x, w.y, p.dip_z
             else:
                 wx, wy, wz = p.rinse
+            em.pen_up()  # to the wells at full height, clear of their rims
             em.rapid(wx, wy)
             em.linear(None, None, wz, p.feed_z)
             em.emit("G4P0.3", "dwell", seconds=0.3)  # let the brush take up paint

@@ -85,6 +85,7 @@ class Profile:
     opacity: float = 1.0  # brush: how much of the paper a fresh stroke hides (1: opaque)
     fade: float = 0.0  # brush: opacity lost by the end of reload_length of painting
     steps_per_mm: float = 80.0  # ebb: motor steps per mm of carriage travel along x or y
+    z_travel: float | None = None  # Z lift: clearance height between strokes (None: z_up)
 
     @property
     def brush_range(self) -> tuple[float, float]:
@@ -208,6 +209,23 @@ def _pens(data: dict, tool: _Reader, where: str, room: float) -> tuple[Pen, ...]
     return tuple(pens)
 
 
+def _z_travel(tool: _Reader, where: str, lift: str, z_up: float, deepest: float) -> float | None:
+    """The optional ``[tool] z_travel`` (mm): must lie above the paper (z = 0) and every
+    drawing depth, and below ``z_up``; only a Z lift has one."""
+    z_travel = tool.get("z_travel", float, None)
+    if z_travel is None:
+        return None
+    if lift != "z":
+        raise ProfileError(f'{where}: [tool] z_travel needs lift = "z"')
+    floor = max(0.0, deepest)
+    if not floor < z_travel < z_up:
+        raise ProfileError(
+            f"{where}: [tool] z_travel ({z_travel:g}) must be above the paper and every "
+            f"drawing depth ({floor:g}) and below z_up ({z_up:g})"
+        )
+    return z_travel
+
+
 def parse_profile(data: dict, where: str = "<profile>") -> Profile:
     """Validate a profile's TOML tables and build a :class:`Profile`."""
     top = _Reader(data, where)
@@ -274,6 +292,7 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
             raise ProfileError(f"{where}: [tool] the narrowest brush mark does not fit the canvas")
     else:
         width_mm, depth_z = (1.0,), (z_down,)
+    z_travel = _z_travel(tool, where, lift, z_up, max(depth_z))
 
     feed_draw = feeds.get("draw", float, positive=True)
     feed_travel = feeds.get("travel", float, positive=True)
@@ -358,6 +377,7 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
         wells=tuple(wells),
         source=where,
         pens=pens,
+        z_travel=z_travel,
         paper=paper,
         opacity=1.0 if opacity is None else opacity,
         fade=0.0 if fade is None else fade,
