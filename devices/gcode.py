@@ -5,6 +5,8 @@ or by servo (``M3 S<value>`` then ``G4 P<dwell>``; GRBL flushes its planner on e
 change, so each lift stops the machine). A brush paints with ``G1 X Y Z`` moves whose Z is the
 depth for the brush width. Words are packed without spaces and feeds are written only when they
 change, since every byte counts against the 127 usable bytes of GRBL's receive buffer.
+A Z lift with a ``z_travel`` lifts only that far between two strokes on the paper; trips to
+the wells, pen changes and the end lift to ``z_up``.
 
 Every draw step ends with a dwell after its pen-up (``G4P0``, or the servo's own dwell): GRBL
 acknowledges a dwell only after the planner has drained, so that ``ok`` proves the stroke was
