@@ -151,8 +151,11 @@ async def phase_joins(url: str, doc: dict, n: int, at_once: int = 90) -> int:
     host = url.removeprefix("http://")
 
     async def one(i: int) -> bool:
+        # max_queue=None: a joiner that reads only its welcome would otherwise stop reading at
+        # 16 unread presence messages, and its close would wait out the 10 s close timeout.
         try:
-            async with connect(f"ws://{host}/ws/{doc['doc_id']}", max_size=None) as ws:
+            url_ws = f"ws://{host}/ws/{doc['doc_id']}"
+            async with connect(url_ws, max_size=None, max_queue=None) as ws:
                 hello = {"type": "hello", "token": doc["view_token"], "name": f"j{i}"}
                 await ws.send(json.dumps(hello))
                 return json.loads(await ws.recv())["type"] == "welcome"
