@@ -34,20 +34,19 @@ def strokes_json(base: Base, state: State) -> bytes:
     return json.dumps(stroke_list(base, state).to_json(), separators=(",", ":")).encode()
 
 
-def gcode(base: Base, state: State, profile: str | None = None) -> str:
-    """G-code for plotting the State's painting on ``profile`` (a profile name or path)."""
+def gcode(base: Base, state: State, profile: str | None = None, drawing: str = "tool") -> str:
+    """G-code for plotting the document on ``profile`` (a shipped profile's name): the same
+    plan the as-plotted preview shows (``devices.hardcopy.document_hard_copy``), drawn for the
+    tool (``drawing="tool"``) or from the State's on-screen painting (``"painting"``)."""
     try:
-        from devices.adapter import adapter_for  # noqa: PLC0415
-        from devices.plan import build_plan  # noqa: PLC0415
+        from devices.hardcopy import document_hard_copy  # noqa: PLC0415
         from devices.profiles import load_profile, profile_names  # noqa: PLC0415
-        from devices.strokes import parse_strokes  # noqa: PLC0415
     except ImportError as exc:
         raise Unavailable(f"the devices package is not installed: {exc}") from None
     name = profile or DEFAULT_PROFILE
     if name not in profile_names():  # names only: a path would read the server's files
         raise InputError(f"unknown profile {name!r} (known: {', '.join(profile_names())})")
-    prof = load_profile(name)
-    strokes = parse_strokes(stroke_list(base, state).to_json())
-    plan = build_plan(strokes, prof)
-    program = adapter_for(prof).emit(plan)
-    return "\n".join(program.lines) + "\n"
+    if drawing not in ("tool", "painting"):
+        raise InputError(f"drawing must be tool or painting, got {drawing!r}")
+    copy = document_hard_copy(base, state, load_profile(name), drawing)
+    return "\n".join(copy.program.lines) + "\n"

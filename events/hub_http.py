@@ -263,7 +263,8 @@ class HttpRoutes:
                     "application/json",
                     Content_Disposition=f'attachment; filename="{stem}-strokes.json"',
                 )
-            data = await asyncio.to_thread(exports.gcode, ch.base, state, profile)
+            drawing = query.get("drawing", ["tool"])[0]
+            data = await asyncio.to_thread(exports.gcode, ch.base, state, profile, drawing)
             return response(
                 200,
                 data,

@@ -40,6 +40,17 @@ def test_preview_png_and_plot_json_show_what_the_machine_would_plot(tmp_path):
         status, _, body = await http_request(f"{base}/plot.json?profile=pen-z", "GET", b"", auth)
         pen = json.loads(body)  # hatching plus the drawing's outlines
         assert status == 200 and pen["drawn_mm"] > 1000 and pen["reloads"] == 0
+        # the G-code download is the program the preview shows, for the tool or the painting
+        for drawing, figures in (("tool", pen), ("painting", None)):
+            query = f"profile=pen-z&drawing={drawing}"
+            status, _, body = await http_request(f"{base}/gcode?{query}", "GET", b"", auth)
+            assert status == 200
+            if figures is None:
+                _, _, fig = await http_request(f"{base}/plot.json?{query}", "GET", b"", auth)
+                figures = json.loads(fig)
+            assert len(body.decode().splitlines()) == figures["lines"]
+        status, _, _ = await http_request(f"{base}/gcode?drawing=ink", "GET", b"", auth)
+        assert status == 400
         status, _, _ = await http_request(
             f"{base}/preview.png?profile=/etc/passwd", "GET", b"", auth
         )
