@@ -11,7 +11,6 @@ list for a profile and renders what the machine would put on paper.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -149,24 +148,15 @@ def document_copy(
     return tool_copy(base.image, profile, outlines, plot_minutes, scale, notice, **plan_options)
 
 
-_DOCUMENT_COPIES: OrderedDict = OrderedDict()
-_KEEP = 4
-
-
 def document_hard_copy(base, state, profile: Profile, drawing: str = "tool") -> HardCopy:
-    """:func:`document_copy` with its defaults, the last few kept by document content
-    (base id, state hash), profile and drawing, so a preview and its figures cost one plan."""
+    """:func:`document_copy` with its defaults, kept in the Base's own engine cache (its owner's,
+    e.g. the hub's) by document content (base id, state hash), profile and drawing, so a preview,
+    its figures and the G-code download cost one plan."""
+    from engine.cache import cache_of  # noqa: PLC0415
     from engine.document import state_hash  # noqa: PLC0415
 
-    key = (base.base_id, state_hash(state), profile.name, profile.source, drawing)
-    if key in _DOCUMENT_COPIES:
-        _DOCUMENT_COPIES.move_to_end(key)
-        return _DOCUMENT_COPIES[key]
-    copy = document_copy(base, state, profile, drawing)
-    _DOCUMENT_COPIES[key] = copy
-    while len(_DOCUMENT_COPIES) > _KEEP:
-        _DOCUMENT_COPIES.popitem(last=False)
-    return copy
+    key = ("hard_copy", base.base_id, state_hash(state), profile.name, profile.source, drawing)
+    return cache_of(base).get_or_make(key, lambda: document_copy(base, state, profile, drawing))
 
 
 def merge_layers(first: StrokeList, *more: StrokeList) -> StrokeList:
