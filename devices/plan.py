@@ -88,6 +88,120 @@ def _prepare_path(points_mm, z, profile: Profile):
     return xy, (None if z is None else cols[:, 2].copy())
 
 
+def _placed_paths(strokes: StrokeList, profile: Profile, placement) -> list[PlanPath]:
+    """Each stroke placed on the bed (mm), checked, simplified, with its brush depth and the
+    well or pen of its colour, in stroke order."""
+    brush = profile.kind == "brush"
+    raw: list[PlanPath] = []
+    for i, s in enumerate(strokes.strokes):
+        xy = placement.apply(s.points)
+        check_on_bed(xy, profile, f"stroke {i}")
+        z = profile.depth_for_width(s.widths * placement.scale) if brush else None
+        xy, z = _prepare_path(xy, z, profile)
+        well = nearest_well(s.color, profile) if brush else -1
+        pen = nearest_pen(s.color, profile) if len(profile.pens) > 1 else 0
+        raw.append(PlanPath(xy, z, s.color, well, (i,), pen))
+    return raw
+
+
+def _check_stations(profile: Profile) -> None:
+    """The paint wells and the rinse well are on the bed."""
+    for w in profile.wells:
+        check_on_bed(np.array([[w.x, w.y]]), profile, "a paint well")
+    if profile.rinse is not None:
+        check_on_bed(np.array([profile.rinse[:2]]), profile, "the rinse well")
+
+
+def _groups(
+    raw: list[PlanPath], strokes: StrokeList, profile: Profile
+) -> tuple[list[tuple[int, int]], list[list[int]]]:
+    """The paths split into plotting groups, in plotting order: their keys and members.
+
+    Groups keep the painter's layer order; brushes then go colour by colour (key: layer, well).
+    Several pens plot pen by pen (one change each), each pen's strokes in layer order (key:
+    pen, layer)."""
+    pens = len(profile.pens) > 1
+
+    def key_of(p: PlanPath) -> tuple[int, int]:
+        layer = strokes.strokes[p.strokes[0]].layer
+        return (p.pen, layer) if pens else (layer, p.well)
+
+    keys = sorted({key_of(p) for p in raw})
+    group_of = {k: g for g, k in enumerate(keys)}
+    groups: list[list[int]] = [[] for _ in keys]
+    for idx, p in enumerate(raw):
+        groups[group_of[key_of(p)]].append(idx)
+    return keys, groups
+
+
+def _reversed(p: PlanPath) -> PlanPath:
+    return PlanPath(
+        p.xy[::-1].copy(),
+        None if p.z is None else p.z[::-1].copy(),
+        p.color,
+        p.well,
+        p.strokes,
+        p.pen,
+    )
+
+
+class _Machine:
+    """The plan as it is written: its steps and paths, where the tool is, the pen-up travel so
+    far, the pen and paint on it and the length painted since the last dip."""
+
+    def __init__(self, profile: Profile):
+        self.profile = profile
+        self.paths: list[PlanPath] = []
+        self.steps: list[Step] = []
+        self.pos = np.zeros(2)
+        self.travel = 0.0
+        self.well: int | None = None
+        self.pen: int | None = None
+        self.painted_since_dip = 0.0
+
+    def go(self, xy) -> None:
+        """Travel pen-up to ``xy`` (mm)."""
+        xy = np.asarray(xy, float)
+        self.travel += float(np.hypot(*(xy - self.pos)))
+        self.pos = xy
+
+    def change_pen(self, pen: int) -> None:
+        """Pause for the operator to put in ``pen``, at the origin."""
+        self.steps.append(Step("pen", pen))
+        self.go(np.zeros(2))
+        self.pen = pen
+
+    def change_well(self, well: int) -> None:
+        """Rinse the brush (when it has paint and the profile has a rinse) and dip in ``well``."""
+        rinse = self.profile.rinse
+        if self.well is not None and rinse is not None:
+            self.steps.append(Step("rinse", 0))
+            self.go(rinse[:2])
+        self.reload(well)
+        self.well = well
+
+    def reload(self, well: int) -> None:
+        """Dip the brush in ``well``."""
+        w = self.profile.wells[well]
+        self.steps.append(Step("reload", well))
+        self.go([w.x, w.y])
+        self.painted_since_dip = 0.0
+
+    def draw(self, p: PlanPath) -> None:
+        """Travel to ``p``'s start and draw it."""
+        self.go(p.xy[0])
+        self.steps.append(Step("draw", len(self.paths)))
+        self.paths.append(p)
+        self.painted_since_dip += p.length
+        self.pos = p.xy[-1]
+
+    def needs_paint(self, p: PlanPath) -> bool:
+        """Whether the paint on the brush runs out before the end of ``p`` (a fresh dip does
+        ``p`` however long it is)."""
+        left = self.profile.reload_length - self.painted_since_dip
+        return self.profile.reload_length > 0 and self.painted_since_dip > 0 and p.length > left
+
+
 def build_plan(
     strokes: StrokeList,
     profile: Profile,
@@ -105,123 +219,89 @@ def build_plan(
     first large plan), so a long pause is not taken for a hang.
     """
     placement = fit_placement(strokes.width, strokes.height, profile, scale, offset)
+    raw = _placed_paths(strokes, profile, placement)
+    _check_stations(profile)
+    keys, groups = _groups(raw, strokes, profile)
     brush = profile.kind == "brush"
-    raw: list[PlanPath] = []
-    for i, s in enumerate(strokes.strokes):
-        xy = placement.apply(s.points)
-        check_on_bed(xy, profile, f"stroke {i}")
-        z = profile.depth_for_width(s.widths * placement.scale) if brush else None
-        xy, z = _prepare_path(xy, z, profile)
-        well = nearest_well(s.color, profile) if brush else -1
-        pen = nearest_pen(s.color, profile) if len(profile.pens) > 1 else 0
-        raw.append(PlanPath(xy, z, s.color, well, (i,), pen))
-    for w in profile.wells:
-        check_on_bed(np.array([[w.x, w.y]]), profile, "a paint well")
-    if profile.rinse is not None:
-        check_on_bed(np.array([profile.rinse[:2]]), profile, "the rinse well")
-
-    # Groups keep the painter's layer order; brushes then go colour by colour. Several pens
-    # plot pen by pen (one change each), each pen's strokes in layer order.
     pens = len(profile.pens) > 1
-
-    def key_of(p: PlanPath) -> tuple[int, int]:
-        layer = strokes.strokes[p.strokes[0]].layer
-        return (p.pen, layer) if pens else (layer, p.well)
-
-    keys = sorted({key_of(p) for p in raw})
-    group_of = {k: g for g, k in enumerate(keys)}
-    groups: list[list[int]] = [[] for _ in keys]
-    for idx, p in enumerate(raw):
-        groups[group_of[key_of(p)]].append(idx)
-
-    paths: list[PlanPath] = []
-    steps: list[Step] = []
-    pos = np.zeros(2)
-    travel = 0.0
+    machine = _Machine(profile)
     evaluations = 0
-    current_well = current_pen = None
-    painted_since_dip = 0.0
     for key, members in zip(keys, groups, strict=True):
-        well = key[1]
-        if pens and key[0] != current_pen:
-            steps.append(Step("pen", key[0]))
-            travel += float(np.hypot(*pos))  # the pen is changed at the origin
-            pos = np.zeros(2)
-            current_pen = key[0]
-        if brush and well != current_well:
-            if current_well is not None and profile.rinse is not None:
-                steps.append(Step("rinse", 0))
-                travel += float(np.hypot(*(np.asarray(profile.rinse[:2]) - pos)))
-                pos = np.asarray(profile.rinse[:2], float)
-            w = profile.wells[well]
-            steps.append(Step("reload", well))
-            travel += float(np.hypot(*(np.array([w.x, w.y]) - pos)))
-            pos = np.array([w.x, w.y])
-            current_well = well
-            painted_since_dip = 0.0
-        starts = np.array([raw[m].xy[0] for m in members])
-        ends = np.array([raw[m].xy[-1] for m in members])
+        if pens and key[0] != machine.pen:
+            machine.change_pen(key[0])
+        if brush and key[1] != machine.well:
+            machine.change_well(key[1])
         if notice is not None and len(members) >= COMPILE_FROM:
             if not search_compiled(profile.reversible):
                 notice(compiling_notice("ordering"))
             notice = None
-        o = order_paths(
-            starts,
-            ends,
-            reversible=profile.reversible,
-            origin=pos,
-            max_evaluations=max_evaluations,
-            time_budget=time_budget,
-        )
-        evaluations += o.evaluations
-        ordered = []
-        for k, rev in zip(o.order.tolist(), o.reverse.tolist(), strict=True):
-            p = raw[members[k]]
-            if rev:
-                p = PlanPath(
-                    p.xy[::-1].copy(),
-                    None if p.z is None else p.z[::-1].copy(),
-                    p.color,
-                    p.well,
-                    p.strokes,
-                    p.pen,
-                )
-            ordered.append(p)
-        if profile.join_distance > 0 and not brush:
-            ordered = _join(ordered, profile.join_distance)
-        reloads = brush and profile.reload_length > 0
-        for i in range(len(ordered)):
-            p = ordered[i]
-            left = profile.reload_length - painted_since_dip
-            if reloads and painted_since_dip > 0 and p.length > left:
-                j = _fitting(ordered, i, left, pos)
-                if j > i:  # the paint left does a later path nearby: that one first
-                    ordered.insert(i, ordered.pop(j))
-                    p = ordered[i]
-            if reloads and painted_since_dip > 0 and p.length > left:
-                w = profile.wells[p.well]
-                steps.append(Step("reload", p.well))
-                travel += float(np.hypot(*(np.array([w.x, w.y]) - pos)))
-                pos = np.array([w.x, w.y])
-                painted_since_dip = 0.0
-            travel += float(np.hypot(*(p.xy[0] - pos)))
-            steps.append(Step("draw", len(paths)))
-            paths.append(p)
-            painted_since_dip += p.length
-            pos = p.xy[-1]
+        group = [raw[m] for m in members]
+        ordered, spent = _travel_order(group, profile, machine.pos, max_evaluations, time_budget)
+        evaluations += spent
+        if brush:
+            _paint_group(machine, ordered)
+        else:
+            for p in (
+                _join(ordered, profile.join_distance) if profile.join_distance > 0 else ordered
+            ):
+                machine.draw(p)
+    plan = Plan(profile, machine.paths, machine.steps, placement)
+    plan.stats = _stats(strokes, machine, evaluations)
+    return plan
 
-    plan = Plan(profile, paths, steps, placement)
-    plan.stats = {
+
+def _travel_order(
+    group: list[PlanPath],
+    profile: Profile,
+    origin: np.ndarray,
+    max_evaluations: int | None,
+    time_budget: float | None,
+) -> tuple[list[PlanPath], int]:
+    """``group`` in the order (and directions) of least pen-up travel from ``origin``, and the
+    evaluations the search spent."""
+    o = order_paths(
+        np.array([p.xy[0] for p in group]),
+        np.array([p.xy[-1] for p in group]),
+        reversible=profile.reversible,
+        origin=origin,
+        max_evaluations=max_evaluations,
+        time_budget=time_budget,
+    )
+    ordered = [
+        _reversed(group[k]) if rev else group[k]
+        for k, rev in zip(o.order.tolist(), o.reverse.tolist(), strict=True)
+    ]
+    return ordered, o.evaluations
+
+
+def _paint_group(machine: _Machine, ordered: list[PlanPath]) -> None:
+    """Paint one colour's paths in ``ordered``'s order, dipping again when the paint left would
+    run out; a later path nearby that the paint left does is painted first."""
+    for i in range(len(ordered)):
+        p = ordered[i]
+        if machine.needs_paint(p):
+            left = machine.profile.reload_length - machine.painted_since_dip
+            j = _fitting(ordered, i, left, machine.pos)
+            if j > i:  # the paint left does a later path nearby: that one first
+                ordered.insert(i, ordered.pop(j))
+                p = ordered[i]
+        if machine.needs_paint(p):
+            machine.reload(p.well)
+        machine.draw(p)
+
+
+def _stats(strokes: StrokeList, machine: _Machine, evaluations: int) -> dict:
+    paths, steps = machine.paths, machine.steps
+    return {
         "strokes": len(strokes.strokes),
         "paths": len(paths),
         "segments": int(sum(max(len(p.xy) - 1, 0) for p in paths)),
         "drawn_mm": float(sum(p.length for p in paths)),
-        "travel_mm": travel,
+        "travel_mm": machine.travel,
         "reloads": sum(1 for s in steps if s.kind == "reload"),
         "pen_changes": sum(1 for s in steps if s.kind == "pen"),
         "evaluations": evaluations,
     }
-    return plan
 
 
 #: How far ahead in a colour's order, and how far away (mm), a path may be taken early to use up
