@@ -780,7 +780,8 @@ class GrblSim:
         if "R" in words:
             r = words["R"] * scale
             h2 = 4.0 * r * r - dx * dx - dy * dy
-            if h2 < 0:
+            # GRBL 1.1: a radius arc needs a target other than where it starts
+            if h2 < 0 or dx == dy == 0:
                 self._error(33)
                 return None
             h = -math.sqrt(h2) / math.hypot(dx, dy)
@@ -808,7 +809,10 @@ class GrblSim:
         elif not clockwise and travel <= 5e-7:
             travel += 2 * math.pi
         tol = self.settings[12]
-        n = max(1, int(abs(0.5 * travel * r) / math.sqrt(tol * (2 * r - tol))))
+        if 2 * r <= tol:  # a circle smaller than the tolerance: one chord to the end
+            n = 1
+        else:
+            n = max(1, int(abs(0.5 * travel * r) / math.sqrt(tol * (2 * r - tol))))
         start_angle = math.atan2(a0y, a0x)
         points = []
         for k in range(1, n):

@@ -279,6 +279,8 @@ def _answer(sim: GrblSim, line: str, wait: float = 5.0) -> str:
         ("G2Z1I5F100", "error:32"),  # ... in the plane
         ("G2X10F100", "error:35"),  # ... and an offset or a radius
         ("G2X10Y0I1F100", "error:33"),  # the end is not on the circle
+        ("G2X0Y0R5F100", "error:33"),  # a radius arc back to where it starts
+        ("G2X0.001Y0I0J0F100", "ok"),  # a circle under the arc tolerance: one chord
         ("G1X5I2F100", "error:36"),  # an arc word without an arc
         ("$20=1", "error:10"),  # soft limits without homing
         ("$0=2", "error:6"),
