@@ -122,10 +122,12 @@ class LiveDocument:
         snapshot_every: int = SNAPSHOT_EVERY,
         memory_every: int = MEMORY_EVERY,
         engine_cache: EngineCache | None = None,
+        preset: str | None = None,
     ) -> tuple[LiveDocument, CreatedDocument]:
         """Prepare the image (raises InputError for a bad one, before storing anything), store
         the document and return it open, with the tokens. ``engine_cache``: the owner's
-        :class:`engine.cache.EngineCache` (the hub's, shared by its documents)."""
+        :class:`engine.cache.EngineCache` (the hub's, shared by its documents); ``preset``: the
+        drawing its views default to (:meth:`Store.create_document`)."""
         prep = PrepareParams.from_dict(dict(params or {}))
         base = prepare_cached(image, prep, cache_dir, engine_cache)
         created = store.create_document(
@@ -136,6 +138,7 @@ class LiveDocument:
             media_type=media_type,
             author=author,
             base=kept_base(base),
+            preset=preset,
         )
         live = cls(
             store,

@@ -26,6 +26,7 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, create_model
 
+from engine.defaults import PRESET_SUMMARIES
 from engine.errors import InputError
 from engine.limits import MAX_ENHANCE_LEVELS, MAX_POINTS, MAX_RADIUS, MIN_ENHANCE_LEVELS, MIN_RADIUS
 
@@ -79,6 +80,16 @@ class DocumentCreated(_Payload):
     image_sha256: Sha256
     params: dict[str, Any] = Field(description="engine.document.PrepareParams as a dict.")
     title: Annotated[str, Field(max_length=500)] = ""
+    # a view choice, not an edit: the State and its hash are the same with or without it, and
+    # a payload without one is stored (and hashed) exactly as before presets existed
+    preset: Annotated[
+        Literal[tuple(PRESET_SUMMARIES)] | None,
+        Field(
+            description="The engine.presets drawing the document's SVG export and editor default "
+            "to (absent: the plain drawing, each region its mean colour).",
+            exclude_if=lambda v: v is None,
+        ),
+    ] = None
 
 
 class ThresholdSet(_Payload):

@@ -400,13 +400,17 @@ async def create_document(
     title: str = "",
     max_side: int | None = None,
     media_type: str = "image/png",
+    preset: str | None = None,
 ) -> dict:
-    """POST an image; returns the hub's answer (doc_id, edit_token, view_token, ...)."""
+    """POST an image; returns the hub's answer (doc_id, edit_token, view_token, ...).
+    ``preset``: the drawing the document's SVG export and editor default to."""
     from urllib.parse import urlencode  # noqa: PLC0415
 
     q = {"title": title}
     if max_side is not None:
         q["max_side"] = str(max_side)
+    if preset is not None:
+        q["preset"] = preset
     status, _, body = await http_request(
         f"{url.rstrip('/')}/api/documents?{urlencode(q)}",
         "POST",

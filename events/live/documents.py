@@ -32,6 +32,8 @@ EVICT_CHECK_INTERVAL = 5.0
 CATCH_UP_TIMEOUT = 5.0
 #: Seconds between checks while catching up.
 CATCH_UP_POLL = 0.01
+#: Documents whose preset is remembered (:meth:`Documents.preset`; each a few bytes).
+PRESET_MEMORY = 65536
 #: Non-empty once the process's heap was frozen (:func:`settle_heap`).
 _HEAP_SETTLED: list[bool] = []
 
@@ -70,6 +72,7 @@ class Documents:
         self.engine_cache = EngineCache(ENGINE_CACHE_BYTES)
         self.channels: dict[str, Channel] = {}
         self._opening: dict[str, asyncio.Task] = {}
+        self._presets: dict[str, str | None] = {}
 
     # -- opening and creating
 
@@ -110,7 +113,7 @@ class Documents:
         self, image: bytes, params: Mapping[str, Any], **document: Any
     ) -> tuple[LiveDocument, CreatedDocument]:
         """Prepare ``image`` and store it as a new document (in the calling thread: a worker);
-        ``document``: title, author, media_type. :meth:`adopt` then opens it."""
+        ``document``: title, author, media_type, preset. :meth:`adopt` then opens it."""
         return LiveDocument.create(
             self.store,
             image,
@@ -120,6 +123,16 @@ class Documents:
             engine_cache=self.engine_cache,
             **document,
         )
+
+    def preset(self, doc_id: str) -> str | None:
+        """The preset ``doc_id`` was created with (None: the plain drawing), from its
+        ``document.created`` payload; it never changes, so it is read once per document."""
+        if doc_id not in self._presets:
+            if len(self._presets) >= PRESET_MEMORY:
+                self._presets.clear()
+            first = self.store.read(doc_id, 0, to_seq=1)
+            self._presets[doc_id] = first[0].payload.get("preset") if first else None
+        return self._presets[doc_id]
 
     def adopt(self, live: LiveDocument) -> Channel:
         """Open a document just created here (:meth:`create`)."""

@@ -27,6 +27,7 @@ from engine.image import upright_image_bytes
 from engine.presets import PRESETS, svg_options
 from events.live import memory
 from events.live.channel import Channel
+from events.live.detail import detail_scale
 from events.live.documents import Documents
 from events.live.intake import CREATE_CONCURRENCY, error_response, json_response, response
 from events.live.settings import HubSettings
@@ -35,6 +36,15 @@ from events.schema import SCHEMA_JSON_PATH
 
 DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
 WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
+
+
+def bad_preset(name: str | None) -> Response | None:
+    """The 400 answer to a preset name that is not one of :data:`engine.presets.PRESETS`
+    (None: ``name`` is one, or absent)."""
+    if name is None or name in PRESETS:
+        return None
+    message = f"unknown preset {name[:40]!r}; choose one of {', '.join(PRESETS)}"
+    return error_response(400, "bad_preset", message)
 
 
 def history_rows(store, doc_id: str, head: int) -> list[list]:
@@ -135,6 +145,11 @@ class HttpRoutes:
             return error_response(
                 400, "bad_request", f"max_side must be in 16..{self.max_side_limit}, got {max_side}"
             )
+        # the drawing the document's views default to: a view choice, so neither its Base nor
+        # any State (nor their hashes) depend on it
+        preset = query.get("preset", [None])[0]
+        if (refused := bad_preset(preset)) is not None:
+            return refused
         refused = await asyncio.to_thread(self._too_many_pixels, spool)
         if refused is not None:
             spool.close()
@@ -145,7 +160,9 @@ class HttpRoutes:
             with spool:
                 body = spool.read()
             params = {"max_side": max_side}
-            return self.documents.create(body, params, title=title, author=author, media_type=media)
+            return self.documents.create(
+                body, params, title=title, author=author, media_type=media, preset=preset
+            )
 
         async with self._creating:
             try:
@@ -166,6 +183,7 @@ class HttpRoutes:
                 "base_id": live.base.base_id,
                 "width": w,
                 "height": h,
+                "preset": preset,
                 "ws": f"/ws/{doc.doc_id}",
             },
         )
@@ -212,7 +230,10 @@ class HttpRoutes:
             h, w = ch.base.shape
             meta = {"doc_id": doc_id, "title": ch.live.document.title, "seq": ch.seq}
             meta.update(access=access, base_id=ch.base.base_id, width=w, height=h)
+            meta["preset"] = await asyncio.to_thread(self.documents.preset, doc_id)
             return json_response(200, meta)
+        if what == "/detail":
+            return json_response(200, await asyncio.to_thread(detail_scale, ch.base))
         if what == "/history":
             rows = await asyncio.to_thread(history_rows, self.store, doc_id, ch.seq)
             return json_response(200, {"head": ch.seq, "events": rows})
@@ -228,12 +249,12 @@ class HttpRoutes:
             )
         if what == "/svg":
             # ?preset=NAME: that preset's drawing options (engine.presets) on the document's
-            # own regions, its λ and edits kept
+            # own regions, its λ and edits kept; without one, the preset it was created with
             name = query.get("preset", [None])[0]
-            if name is not None and name not in PRESETS:
-                choices = ", ".join(PRESETS)
-                message = f"unknown preset {name!r}; choose one of {choices}"
-                return error_response(400, "bad_preset", message)
+            if (refused := bad_preset(name)) is not None:
+                return refused
+            if name is None:
+                name = await asyncio.to_thread(self.documents.preset, doc_id)
             options = {} if name is None else svg_options(PRESETS[name])
             svg = await asyncio.to_thread(render_svg, ch.base, state, **options)
             return response(

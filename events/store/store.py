@@ -166,17 +166,20 @@ class Store:
         event_id: str | None = None,
         doc_id: str | None = None,
         base: StoredBase | None = None,
+        preset: str | None = None,
     ) -> CreatedDocument:
         """Store the image, the document, its Base (when given) and its ``document.created``
         event (seq 1) in one transaction. ``state_hash`` is the hash of the initial State (the
-        caller computed it from the prepared Base). Returns the document and its two tokens,
-        which are stored hashed only.
+        caller computed it from the prepared Base). ``preset``: the drawing its views default
+        to, kept in the event's payload (a view choice: no State depends on it). Returns the
+        document and its two tokens, which are stored hashed only.
         """
         sha = hashlib.sha256(image).hexdigest()
         doc_id = str(uuid.UUID(doc_id)) if doc_id else str(uuid.uuid4())
-        payload = validate_payload(
-            "document.created", {"image_sha256": sha, "params": dict(params), "title": title}
-        )
+        created_payload = {"image_sha256": sha, "params": dict(params), "title": title}
+        if preset is not None:
+            created_payload["preset"] = preset
+        payload = validate_payload("document.created", created_payload)
         created = validate_event(
             {"type": "document.created", "payload": payload, "author": author},
             default_event_id=event_id
