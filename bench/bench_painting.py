@@ -170,7 +170,7 @@ def first_paint(cold: bool) -> tuple[float, ...]:
 # own distance transform, ridge set and thinning, counted in those rows too).
 _STAGES = (
     ("engine.painting.segmentation", "segment_luminance", "segmentation (flood fill)"),
-    ("engine.painting._kernels", "pack", "packing segments"),
+    ("engine.painting._axes_kernels", "pack", "packing segments"),
     ("engine.painting.segmentation", "fill_holes", "hole filling"),
     ("engine.painting.segmentation", "expand_shrink", "expand/shrink"),
     ("engine.painting.thinning", "distance_transform", "distance transform"),

@@ -52,7 +52,15 @@ PREPARE_MODULES = (
     "engine.bezier",
     "engine.svg_text",
 )
-PAINT_MODULES = ("engine.painting._kernels",)
+PAINT_MODULES = (
+    "engine.painting._segmentation_kernels",
+    "engine.painting._axes_kernels",
+    "engine.painting._thinning_kernels",
+    "engine.painting._tokens_kernels",
+    "engine.painting._grouping_kernels",
+    "engine.painting._economy_kernels",
+    "engine.painting._rendering_kernels",
+)
 HARD_COPY_MODULES = ("engine.hardcopy._hatch_kernels", "engine.hardcopy._palette_kernels")
 
 

@@ -10,7 +10,7 @@ from scipy import ndimage as ndi
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from engine.painting import _kernels, segmentation, thinning, tokens
+from engine.painting import _segmentation_kernels, segmentation, thinning, tokens
 
 
 def _masks(draw, lo=1, hi=28) -> np.ndarray:
@@ -31,7 +31,7 @@ def test_nearest_labels_match_the_euclidean_feature_transform(data):
         labels[0, 0] = 3
     _, (ii, jj) = ndi.distance_transform_edt(labels == 0, return_indices=True)
     yy, xx = np.nonzero(labels == 0)
-    got = _kernels.nearest_labels(labels, yy, xx)
+    got = _segmentation_kernels.nearest_labels(labels, yy, xx)
     # Same labels, ties included (the feature transform's choice among equally near pixels).
     assert np.array_equal(got, labels[ii[yy, xx], jj[yy, xx]])
 
@@ -77,7 +77,7 @@ def test_fill_enclosed_follows_the_rule_inside_each_box(data):
     cuts = sorted(data.draw(st.sets(st.integers(1, max(w - 1, 1)), max_size=3))) if w > 1 else []
     xs = [0, *[c for c in cuts if 0 < c < w], w]
     boxes = np.array([[0, h, xs[k], xs[k + 1]] for k in range(len(xs) - 1)], np.int64)
-    got = _kernels.fill_enclosed(m, boxes)
+    got = _segmentation_kernels.fill_enclosed(m, boxes)
     want = np.concatenate([_enclosed_reference(m[:, a:b]) for _, _, a, b in boxes], 1)
     assert np.array_equal(got, want)
 

@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 from scipy import ndimage as ndi
 
-from engine.painting import _kernels, segmentation, thinning, tokens
+from engine.painting import _axes_kernels, segmentation, thinning, tokens
 
 Progress = Callable[[float, str], None]
 _PAD = 3  # room for expand/shrink twice and a background ring for the distance transform
@@ -67,7 +67,7 @@ def segment_axes(
     sizes = np.stack([src[:, 1] - src[:, 0], src[:, 3] - src[:, 2]], 1) + 2 * _PAD
     width = int(max(sizes[:, 1].max(), 2 * w))
     corners, height = _pack(sizes, width)
-    canvas, owner, rgb = _kernels.pack(
+    canvas, owner, rgb = _axes_kernels.pack(
         packed_labels, image if image is not None else np.zeros((h, w, 3), np.uint8),
         src, corners, _PAD, height, width,
     )  # fmt: skip
@@ -147,7 +147,7 @@ def _segment_box_colors(
     c0, c1 = np.clip(cols - half, 0, wc - 1), np.clip(cols + half, 0, wc - 1) + 1
     # Summed directly per box (a compiled loop): the boxes cover far less than the packed
     # canvas a summed-area table would span.
-    count, out = _kernels.box_sums(inside, rgb, r0, r1, c0, c1)
+    count, out = _axes_kernels.box_sums(inside, rgb, r0, r1, c0, c1)
     ok = count > 0
     out[ok] /= count[ok][:, None]
     out[~ok] = np.nan
@@ -177,7 +177,7 @@ def _cover_residuals(
     # Each point's disc at its class's radius (stamped in one compiled loop).
     r_cls = np.zeros(len(edges))
     np.maximum.at(r_cls, cls, radius)
-    covered = _kernels.stamp_discs(mask.shape[0], mask.shape[1], ay, ax_, r_cls[cls])
+    covered = _axes_kernels.stamp_discs(mask.shape[0], mask.shape[1], ay, ax_, r_cls[cls])
     bare = mask & ~covered
     n, lab, stats, _ = cv2.connectedComponentsWithStats(bare.astype(np.uint8), connectivity=8)
     big = stats[:, cv2.CC_STAT_AREA] >= min_area

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.painting import _kernels
+from engine.painting import _economy_kernels
 from engine.painting.flat import Flat
 from engine.painting.rendering import outlines
 from engine.painting.strokes import Stroke
@@ -51,7 +51,7 @@ def stamp(
     n = len(outl[3]) - 1
     sel = np.arange(n, dtype=np.int64) if select is None else np.asarray(select, np.int64)
     if len(sel):
-        _kernels.stamp_layers(top, below, sel, outl[0], outl[1], outl[2], outl[3])
+        _economy_kernels.stamp_layers(top, below, sel, outl[0], outl[1], outl[2], outl[3])
     return top, below
 
 
@@ -67,7 +67,7 @@ def join_outlines(a: Outlines, b: Outlines) -> Outlines:
 
 def _visible_means(top: np.ndarray, image: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Mean source colour (n, 3) float of each stroke's visible pixels and their count (n,)."""
-    count, sums = _kernels.visible_sums(top, image, n)
+    count, sums = _economy_kernels.visible_sums(top, image, n)
     return sums / np.maximum(count, 1)[:, None], count
 
 
@@ -134,11 +134,11 @@ def _prune(top, below, image, color, background, limit: float, keep) -> np.ndarr
     n = len(color)
     ground = np.asarray(background, np.float64)
     # Gains first with every stroke a candidate, then the touching pairs among real candidates.
-    gain, _ = _kernels.stroke_gains(top, below, image, color, ground, np.zeros(n, bool))
+    gain, _ = _economy_kernels.stroke_gains(top, below, image, color, ground, np.zeros(n, bool))
     may_go = (gain < limit) & keep
     if not may_go.any():
         return np.zeros(n, bool)
-    _, keys = _kernels.stroke_gains(top, below, image, color, ground, may_go)
+    _, keys = _economy_kernels.stroke_gains(top, below, image, color, ground, may_go)
     # Strokes that touch (one lies on the other somewhere): an undirected graph in CSR form.
     pairs = np.unique(keys)
     i, j = pairs // n, pairs % n
@@ -146,4 +146,4 @@ def _prune(top, below, image, color, background, limit: float, keep) -> np.ndarr
     by = np.argsort(src, kind="stable")
     indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))]).astype(np.int64)
     order = np.lexsort((np.arange(n), gain))  # cheapest first, ties by painting order
-    return _kernels.independent_prune(order, may_go, indptr, dst[by].astype(np.int64))
+    return _economy_kernels.independent_prune(order, may_go, indptr, dst[by].astype(np.int64))

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from engine.painting import _kernels
+from engine.painting import _grouping_kernels
 from engine.painting.config import PaintConfig
 from engine.painting.tokens import Tokens
 
@@ -168,14 +168,14 @@ class _Linked:
         """The strokes ordered by their first token."""
         alive = np.flatnonzero(self.size > 0)
         order = alive[np.argsort(self.head[alive], kind="stable")]
-        flat = _kernels.walk_strokes(order, self.head, self.size, self.nxt)
+        flat = _grouping_kernels.walk_strokes(order, self.head, self.size, self.nxt)
         return Groups(self.size[order].astype(np.int64), flat, self.rev[flat])
 
 
 def _merged(n: int, i: np.ndarray, j: np.ndarray, tok: Tokens, cos_merge: float) -> _Linked:
     """Run the merge over the candidate pairs (i, j) in order (a compiled loop on linked
     lists)."""
-    of, head, tail, size, nxt, prv, rev, joined = _kernels.merge_moments(
+    of, head, tail, size, nxt, prv, rev, joined = _grouping_kernels.merge_moments(
         np.ascontiguousarray(i, np.int64), np.ascontiguousarray(j, np.int64),
         np.ascontiguousarray(tok.pos, np.float64), np.ascontiguousarray(tok.axis, np.float64),
         float(cos_merge), n,
@@ -212,7 +212,7 @@ def _ball(queries: np.ndarray, radius: np.ndarray, targets: np.ndarray):
     radius = np.ascontiguousarray(radius, dtype=np.float64)
     cell = float(max(np.median(radius), 2.0)) if len(radius) else 1.0
     q, t = queries.astype(np.float64), targets.astype(np.float64)
-    return _kernels.ball_pairs(
+    return _grouping_kernels.ball_pairs(
         np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), radius,
         np.ascontiguousarray(t[:, 0]), np.ascontiguousarray(t[:, 1]), cell,
     )  # fmt: skip
@@ -230,7 +230,7 @@ def _pairs(
     g = np.zeros(len(pos), np.int64) if group is None else np.asarray(group, np.int64)
     p = pos.astype(np.float64)
     cell = float(max(np.median(reach), 2.0))
-    i, j = _kernels.near_pairs(
+    i, j = _grouping_kernels.near_pairs(
         np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]), reach,
         np.ascontiguousarray(g), cell,
     )  # fmt: skip
@@ -290,7 +290,7 @@ def _attach_orphans(tok: Tokens, st: _Linked, cfg: PaintConfig) -> None:
         rank = np.arange(len(by_end)) - np.repeat(first, np.diff(np.r_[first, len(by_end)]))
         top = by_end[rank < 3]
         k_end, o, e, cost = k_end[top], o[top], e[top], cost[top]
-        new_o, new_k = _kernels.attach_pass(
+        new_o, new_k = _grouping_kernels.attach_pass(
             np.lexsort((o, k_end, cost)).astype(np.int64), o.astype(np.int64),
             e.astype(np.int64), k_end.astype(np.int64), free, len(e_arr), st.of, st.head,
             st.tail, st.size, st.nxt, st.prv, v, axis,

@@ -15,7 +15,7 @@ import numpy as np
 import skia
 
 from engine.errors import InputError
-from engine.painting import _kernels
+from engine.painting import _rendering_kernels
 from engine.painting.config import PaintConfig
 from engine.painting.strokes import StrokeList
 
@@ -121,7 +121,7 @@ def outlines(
     offsets = np.concatenate([[0], np.cumsum(count)]).astype(np.int64)
     # The samples themselves: a compiled loop per stroke (arc-length interpolation, tapers,
     # tangents), the same arithmetic as :func:`outline`.
-    centre, normal, half = _kernels.outline_samples(
+    centre, normal, half = _rendering_kernels.outline_samples(
         pts, wid, s_in, start.astype(np.int64), n_pts, total, on, off, k.astype(np.int64),
         body.astype(np.int64), dots, wmax, offsets,
     )  # fmt: skip

@@ -9,7 +9,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from engine.painting import _kernels
+from engine.painting import _segmentation_kernels
 
 # Rec. 709 weights on linear light: the thesis segments on luminance and its levels are
 # perceptually spaced (geometric) in intensity, so intensity must be linear.
@@ -66,7 +66,7 @@ def segment_luminance(
     starts = np.searchsorted(band[order], np.arange(levels + 1))
     # The flood fill itself: a compiled walk from each band's pixels over the candidates, so
     # each level only touches the components it can take (no labelling of the whole image).
-    labels = _kernels.flood_levels(band, starts, order, h, w, min_region)
+    labels = _segmentation_kernels.flood_levels(band, starts, order, h, w, min_region)
     next_id = int(labels.max()) + 1 if labels.size else 1
     labels = labels.reshape(h, w)
     unassigned = allowed & (labels == 0)
@@ -75,7 +75,7 @@ def segment_luminance(
             labels[unassigned] = 1
         else:  # the nearest region's label (small pockets: a search around each pixel)
             yy, xx = np.nonzero(unassigned)
-            labels[yy, xx] = _kernels.nearest_labels(labels, yy, xx)
+            labels[yy, xx] = _segmentation_kernels.nearest_labels(labels, yy, xx)
     return labels
 
 
@@ -100,7 +100,7 @@ def fill_holes(mask: np.ndarray, boxes: np.ndarray | None = None) -> np.ndarray:
     h, w = m.shape
     if boxes is None:
         boxes = np.array([[0, h, 0, w]], np.int64)
-    return _kernels.fill_enclosed(m, np.ascontiguousarray(boxes, dtype=np.int64))
+    return _segmentation_kernels.fill_enclosed(m, np.ascontiguousarray(boxes, dtype=np.int64))
 
 
 _K3 = np.ones((3, 3), np.uint8)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from engine.painting import _kernels
+from engine.painting import _thinning_kernels
 
 # 3x3 chamfer weights OpenCV uses for DIST_L2 / mask 3. Dividing by the first makes a step to an
 # edge neighbour cost 1 and to a corner neighbour 1.434: the thesis's 1 and sqrt(2) passes.
@@ -117,7 +117,7 @@ def _thin(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     m = np.pad(mask.astype(bool), 1)
     cuts = 0
     while True:
-        ys, xs = _kernels.thin_sweeps(m, REMOVABLE)
+        ys, xs = _thinning_kernels.thin_sweeps(m, REMOVABLE)
         pts = np.stack([ys, xs], 1)
         deg = DEGREE[_codes(m, pts[:, 0], pts[:, 1])]
         crowded = pts[deg >= 4]

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from engine.painting import _kernels
+from engine.painting import _tokens_kernels
 
 ORPHAN, SEED, LINE, BRANCH = 0, 1, 2, 3
 # The 16-neighbourhood: the outer ring of the 5x5 window (thesis 6.1, "two pixel rings out").
@@ -59,8 +59,8 @@ def trace_points(pts: np.ndarray, height: int) -> tuple[np.ndarray, np.ndarray]:
     # Links, components, each chain's start (fewest links, then lowest index: raster order)
     # and the path length from it (Dijkstra), in compiled loops working on the points only
     # (the canvas of all segments is 8x the image at 150 levels, the points 3 % of it).
-    branch, indptr, nbr, wt = _kernels.window_graph(ys, xs, int(height), _WEIGHTS)
-    comp, dist, size, min_deg = _kernels.components_and_lengths(indptr, nbr, wt)
+    branch, indptr, nbr, wt = _tokens_kernels.window_graph(ys, xs, int(height), _WEIGHTS)
+    comp, dist, size, min_deg = _tokens_kernels.components_and_lengths(indptr, nbr, wt)
     ncomp = len(size)
     # Closed loops (no point with fewer links than a line interior) go by angle instead.
     loop = (min_deg >= 4) & ~np.bincount(comp, weights=branch, minlength=ncomp).astype(bool)
@@ -74,7 +74,7 @@ def trace_points(pts: np.ndarray, height: int) -> tuple[np.ndarray, np.ndarray]:
         key[in_loop] = ang[in_loop]
     # By component, then key, then raster order; chains numbered by their first point in
     # raster order (deterministic).
-    order, chain = _kernels.chain_order(comp, key, ncomp)
+    order, chain = _tokens_kernels.chain_order(comp, key, ncomp)
     return pts[order], chain
 
 
