@@ -232,6 +232,8 @@ def run(url: str, clock: CpuClock, args) -> None:
             serve_web_dir(page, args.web_dir)
         page.goto(f"{url}/#doc={doc['doc_id']}&token={doc['edit_token']}&name=bench")
         page.wait_for_selector("body[data-ready='1']", timeout=120_000)
+        # the Detail slider previews once its scale is here (a client before it has none)
+        page.wait_for_function("document.body.dataset.scale !== '0'", timeout=120_000)
         page.evaluate(INSTRUMENT)
         n_edges = page.evaluate("window.brushgraph.base.nEdges")
         load = ", ".join(f"{x:.1f}" for x in psutil.getloadavg())

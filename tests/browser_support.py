@@ -60,6 +60,27 @@ def set_range(page: Page, selector: str, value: float) -> None:
     )
 
 
+def set_detail(page: Page, lam: float) -> float:
+    """Move the Detail slider as a user does (:func:`set_range`) to the position whose λ is
+    nearest ``lam`` on the document's scale (clients/web/detail.js); returns the λ that
+    position sends."""
+    page.wait_for_function("document.body.dataset.scale === '1'", timeout=TIMEOUT)
+    pos = page.evaluate(
+        "lam => { const s = window.brushgraph.scale; "
+        "return s.index(s.positionOf(lam)) / s.steps; }",
+        lam,
+    )
+    set_range(page, "#lambda", pos)
+    return page.evaluate("pos => window.brushgraph.scale.lambdaAt(pos)", pos)
+
+
+def wait_lambda(page: Page, lam: float) -> None:
+    """Wait until the page shows the State at λ ``lam``."""
+    page.wait_for_function(
+        "lam => Number(document.body.dataset.lambda) === lam", arg=lam, timeout=TIMEOUT
+    )
+
+
 def brush(page: Page, points: list[list[float]], key: str, shift: bool = False) -> None:
     """Select a brush by its shortcut and drag it through image-pixel ``points``; ``shift``:
     with Shift held (Add edges draws a Freehand line)."""
@@ -92,9 +113,13 @@ def open_page(
     return page, errors
 
 
-def create_document(server, image: bytes | None = None, max_side: int = 200, title: str = ""):
-    """A new document made over HTTP (urllib: Playwright's sync API owns this thread's loop)."""
+def create_document(
+    server, image: bytes | None = None, max_side: int = 200, title: str = "", preset: str = ""
+):
+    """A new document made over HTTP (urllib: Playwright's sync API owns this thread's loop);
+    ``preset``: the drawing it defaults to."""
     q = f"max_side={max_side}" + (f"&title={title}" if title else "")
+    q += f"&preset={preset}" if preset else ""
     req = urllib.request.Request(
         f"{server.url}/api/documents?{q}", data=image or shapes_png(), method="POST"
     )
@@ -107,5 +132,5 @@ def open_document(browser, server, doc: dict, token: str = "edit_token", name: s
     page, errors = open_page(
         browser, f"{server.url}/#doc={doc['doc_id']}&token={doc[token]}&name={name}"
     )
-    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    page.wait_for_selector("body[data-ready='1'][data-scale='1']", timeout=TIMEOUT)
     return page, errors

@@ -302,7 +302,7 @@ def test_13_finish(server, browser, tmp_path):
     assert status.evaluate("e => getComputedStyle(e).color") != page.locator(
         "#start-error"
     ).evaluate("e => getComputedStyle(e).color")
-    page.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+    page.wait_for_selector("body[data-ready='1'][data-scale='1']", timeout=TIMEOUT)
     assert page.title() == "shapes · brushgraph"
     # A first-visit hint explains the idea, once.
     page.wait_for_selector("#intro:has-text('region by region')")
@@ -428,7 +428,13 @@ def test_8_history_shows_only_what_changed_the_drawing(server, browser):
     # A redo with nothing to redo is not sent at all.
     page.keyboard.press("Control+y")
     page.wait_for_selector(".toast:has-text('Nothing to redo')", timeout=TIMEOUT)
-    # Five arrow-key presses on the λ slider are one intent, sent when the keys rest.
+    # Five arrow-key presses on the Detail slider are one intent, sent when the keys rest:
+    # the λ five steps of its scale to the right of λ 0.3's position.
+    want = page.evaluate(
+        """() => { const s = window.brushgraph.scale;
+                   const i = Math.round(Number(document.getElementById('lambda').value) * s.steps);
+                   return s.lambdas[i + 5]; }"""
+    )
     page.focus("#lambda")
     for _ in range(5):
         page.keyboard.press("ArrowRight")
@@ -442,7 +448,7 @@ def test_8_history_shows_only_what_changed_the_drawing(server, browser):
         "merge.stroke",
         "threshold.set",
     ]
-    assert events[-1].payload["lambda"] == pytest.approx(0.325)
+    assert events[-1].payload["lambda"] == want < 0.3
 
     def entries(p) -> list:
         return p.evaluate(

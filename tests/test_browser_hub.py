@@ -21,8 +21,10 @@ from tests.browser_support import (
     create_document,
     open_page,
     server,
+    set_detail,
     set_range,
     shot,
+    wait_lambda,
     wait_seq,
 )
 from tests.hub_support import ACROSS_TOP, SQUARE_LOOP, shapes_png
@@ -51,15 +53,16 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
 
     # λ: the preview and then the hub's answer change the edges drawn.
     v0 = int(body(page, "visible"))
-    set_range(page, "#lambda", 0.75)
+    lam1 = set_detail(page, 0.75)
     wait_seq(page, 2)
-    page.wait_for_function("document.body.dataset.lambda === '0.75'", timeout=TIMEOUT)
+    wait_lambda(page, lam1)
     v1 = int(body(page, "visible"))
     assert v1 < v0
     shot(page, "2-lambda")
 
-    # Add edges (Split) around the square hidden at λ 0.99, then Remove edges (Merge).
-    set_range(page, "#lambda", 0.99)
+    # Add edges (Split) around the square hidden at the slider's left end (one region), then
+    # Remove edges (Merge).
+    lam2 = set_detail(page, 0.99)
     wait_seq(page, 3)
     brush(page, SQUARE_LOOP, "a")
     wait_seq(page, 4)
@@ -90,20 +93,20 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
         "[...window.brushgraph.view.cursors.values()].some(c => c.name === 'bob')",
         timeout=TIMEOUT,
     )
-    set_range(page2, "#lambda", 0.3)
+    lam3 = set_detail(page2, 0.3)
     wait_seq(page, 6)  # bob's edit arrives live
-    page.wait_for_function("document.body.dataset.lambda === '0.3'", timeout=TIMEOUT)
+    wait_lambda(page, lam3)
     assert body(page, "hash") == body(page2, "hash")
     shot(page, "5-second-person")
     shot(page2, "5-second-person-bob")
 
-    # Scrub the timeline back to seq 2 (λ 0.75, before the brushes) and back to live.
+    # Scrub the timeline back to seq 2 (λ near 0.75, before the brushes) and back to live.
     set_range(page, "#timeline", 2)
     page.wait_for_function(
         "document.body.dataset.mode === 'history' && document.body.dataset.shownSeq === '2'",
         timeout=TIMEOUT,
     )
-    assert body(page, "lambda") == "0.75" and int(body(page, "visible")) == v1
+    assert float(body(page, "lambda")) == lam1 and int(body(page, "visible")) == v1
     shot(page, "6-history")
     page.click("#live")
     page.wait_for_function(
@@ -114,10 +117,10 @@ def test_create_edit_collaborate_scrub_and_export(server, browser, image_file):
     # Undo and redo from the keyboard undo bob's λ change and bring it back.
     page.keyboard.press("Control+z")
     wait_seq(page, 7)
-    page.wait_for_function("document.body.dataset.lambda === '0.99'", timeout=TIMEOUT)
+    wait_lambda(page, lam2)
     page.keyboard.press("Control+Shift+z")
     wait_seq(page, 8)
-    page.wait_for_function("document.body.dataset.lambda === '0.3'", timeout=TIMEOUT)
+    wait_lambda(page, lam3)
 
     # Shift turns Add edges into freehand: a new edge from frame to frame between the shapes.
     page.keyboard.down("Shift")

@@ -2,6 +2,7 @@
 // Protocol: docs/protocol.md. Event payloads are checked against the server's exported schema.
 
 import { Channel } from "./connection.js";
+import { DetailScale } from "./detail.js";
 import { ago, forgetDocument, getDocument, isDocId, listDocuments, saveDocument } from "./documents.js";
 import { BaseGeometry, Mirror, outlineChanges } from "./model.js";
 import { EventSchema } from "./schema.js";
@@ -36,6 +37,8 @@ const app = {
   live: null, // Mirror of the live State
   timeline: new Timeline(), // the History slider's entries: the seqs that changed the drawing
   shown: null, // what is drawn: the live Mirror or a historical one
+  scale: null, // the Detail slider's DetailScale, once the hub sent it
+  presetChosen: false, // the user picked a drawing: the document's own no longer overrides it
   mode: "live",
   historySeq: null,
   docId: null,
@@ -69,6 +72,8 @@ function expose() {
   b.shownSeq = app.shown ? String(app.shown.seq) : "0";
   b.visible = app.shown ? String(app.shown.nVisible) : "0";
   b.lambda = app.shown ? String(app.shown.lambda) : "";
+  b.scale = app.scale ? "1" : "0";
+  b.preset = $("svg-preset").value;
   b.hash = app.live ? app.live.stateHash : "";
   b.peers = String(app.peers.size);
 }
@@ -228,6 +233,7 @@ async function createDocument(e) {
     title: $("new-title").value || file.name,
     max_side: $("max-side").value,
     author: myName(),
+    preset: $("new-preset").value,
   });
   try {
     const r = await fetch(`/api/documents?${q}`, {
@@ -305,8 +311,7 @@ function onMessage(msg) {
     case "history_state":
       if (app.mode === "history" && msg.seq === app.historySeq) {
         app.shown = new Mirror(app.base, msg.state);
-        $("lambda").value = String(app.shown.lambda);
-        $("lambda-out").textContent = `${app.shown.lambda.toFixed(3)} at ${msg.seq}`;
+        showLambda(app.shown.lambda, ` at ${msg.seq}`);
         const ev = msg.event;
         const quiet = app.timeline.folded(app.timeline.position(msg.seq));
         const also = quiet ? ` (+${quiet} that changed nothing)` : "";
@@ -339,7 +344,9 @@ function onWelcome(msg) {
     app.channel.baseId = app.base.baseId;
     app.view.setBase(app.base);
     loadImage();
+    loadScale();
   }
+  if (!app.welcomed) loadPreset();
   if (msg.state) {
     app.live = new Mirror(app.base, msg.state);
     loadTimeline();
@@ -362,6 +369,52 @@ function onWelcome(msg) {
   rememberDocument(false);
   // The first time this browser opens an editable document: what the idea is.
   if (app.access === "edit" && !localStorage.getItem("bg:intro-seen")) $("intro").hidden = false;
+}
+
+// The Detail slider's scale of this Base; until it is here the slider waits (disabled).
+async function loadScale() {
+  const baseId = app.base.baseId;
+  try {
+    const scale = await DetailScale.load(app.docId, app.token);
+    if (!app.base || app.base.baseId !== baseId) return;
+    app.scale = scale;
+  } catch (err) {
+    return toast(`Could not load the Detail scale: ${err.message}`, "error");
+  }
+  setEditable();
+  if (app.shown) showLambda(app.shown.lambda);
+  expose();
+}
+
+// The drawing the document was created with: what the Result view and the SVG export start
+// at (a view choice of this browser's; choosing another changes no one else's).
+async function loadPreset() {
+  const r = await fetch(`/api/documents/${app.docId}`, {
+    headers: { Authorization: `Bearer ${app.token}` },
+  });
+  if (!r.ok) return;
+  const meta = await r.json();
+  if (meta.preset && !app.presetChosen) {
+    $("svg-preset").value = meta.preset;
+    draw();
+  }
+}
+
+// The slider at the position of λ `lam` (right: more detail), its readout, and how many
+// regions that is about; `suffix` follows the λ in the readout.
+function showLambda(lam, suffix = "") {
+  $("lambda-out").textContent = `${lam.toFixed(3)}${suffix}`;
+  if (!app.scale) return;
+  const pos = app.scale.positionOf(lam);
+  $("lambda").value = String(pos);
+  describeDetail(Number($("lambda").value));
+}
+
+function describeDetail(pos) {
+  const factor = app.scale.factorPerTenth();
+  $("lambda-hint").textContent =
+    `About ${app.scale.regionsAt(pos)} regions; each tenth of the slider about ×${factor.toFixed(1)}. ` +
+    "Edges a brush set keep their mark.";
 }
 
 async function loadImage() {
@@ -547,8 +600,7 @@ function refresh() {
     app.shown = app.live;
     tl.value = tl.max;
     $("timeline-out").textContent = `seq ${app.live.seq} (live)`;
-    $("lambda").value = String(app.live.lambda);
-    $("lambda-out").textContent = app.live.lambda.toFixed(3);
+    showLambda(app.live.lambda);
   } else {
     tl.value = String(app.timeline.position(app.historySeq));
   }
@@ -622,12 +674,15 @@ async function fetchRendering(path, key, slot) {
 
 async function refreshResult() {
   const seq = app.shown.seq;
-  const got = await fetchRendering(`/api/documents/${app.docId}/svg?seq=${seq}`, seq, "resultSeq");
+  const preset = $("svg-preset").value;
+  const q = new URLSearchParams({ seq: String(seq), preset });
+  const got = await fetchRendering(`/api/documents/${app.docId}/svg?${q}`, `${seq}:${preset}`, "resultSeq");
   if (!got) return;
   if (app.view.result) URL.revokeObjectURL(app.view.result.src);
   app.view.result = got.img;
   app.view.dirty = true;
   document.body.dataset.resultSeq = String(seq);
+  document.body.dataset.resultPreset = preset;
 }
 
 async function refreshPlotted() {
@@ -674,6 +729,7 @@ function sendEvent(type, payload) {
 function setEditable() {
   const on = app.access === "edit" && app.mode === "live";
   for (const el of document.querySelectorAll("#tools button.brush, #lambda")) el.disabled = !on;
+  if (!app.scale) $("lambda").disabled = true;
   // Until the hub has welcomed us nothing in the tools can work.
   for (const el of document.querySelectorAll("#tools button, #tools input")) {
     if (!app.access) el.disabled = true;
@@ -884,14 +940,21 @@ function wireUi() {
     b.addEventListener("click", () => setViewMode(b.dataset.view));
   }
   $("plot-profile").addEventListener("change", () => draw());
+  // Choosing how the drawing is drawn shows it: the Result view at that preset.
+  $("svg-preset").addEventListener("change", () => {
+    app.presetChosen = true;
+    if (app.view.mode === "result") draw();
+    else setViewMode("result");
+  });
   $("radius").addEventListener("input", (e) => setRadius(Number(e.target.value)));
   $("undo").addEventListener("click", () => undoRedo("undo"));
   $("redo").addEventListener("click", () => undoRedo("redo"));
 
   $("lambda").addEventListener("input", (e) => {
-    if (app.mode !== "live" || !app.live) return;
-    const lam = Number(e.target.value);
+    if (app.mode !== "live" || !app.live || !app.scale) return;
+    const lam = app.scale.lambdaAt(Number(e.target.value));
     $("lambda-out").textContent = `${lam.toFixed(3)} preview`;
+    describeDetail(Number(e.target.value));
     view.setVisible(app.live, app.live.previewVisible(lam));
   });
   // Arrow keys step the slider a press at a time: a run of presses is one intent, sent once
@@ -901,8 +964,8 @@ function wireUi() {
   const commitLambda = () => {
     clearTimeout(lambdaTimer);
     lambdaTimer = null;
-    if (app.mode !== "live" || !app.live) return;
-    const lam = Number($("lambda").value);
+    if (app.mode !== "live" || !app.live || !app.scale) return;
+    const lam = app.scale.lambdaAt(Number($("lambda").value));
     const inFlight = [...app.pending.values()].some((env) => env.type === "threshold.set");
     if (lam === app.live.lambda && !inFlight) return;
     sendEvent("threshold.set", { lambda: lam });

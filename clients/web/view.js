@@ -204,8 +204,9 @@ export class View {
     }
     // The photo, the result and the edges change far less often than the overlays: they are
     // redrawn only when their key changes.
+    // (an image joins as "[object …]": the result is keyed by its blob URL, one per rendering)
     const key = [this.pathVersion, this.zoom, this.panX, this.panY, this.opacity, this.mode,
-      this.result, this.image, canvas.width, canvas.height].join();
+      this.result && this.result.src, this.image, canvas.width, canvas.height].join();
     if (key !== this.layerKey) this.drawLayer(key, dpr);
     this.drawOverlay(dpr);
     this.drawMinimap();
@@ -300,8 +301,8 @@ export class View {
     const ctx = this.ctx;
     this.layerKey = key;
     const outlines = this.mode === "outlines" || !this.result;
-    const photoKey = [this.zoom, this.panX, this.panY, this.opacity, outlines, this.result,
-      this.image, this.canvas.width, this.canvas.height].join();
+    const photoKey = [this.zoom, this.panX, this.panY, this.opacity, outlines,
+      this.result && this.result.src, this.image, this.canvas.width, this.canvas.height].join();
     if (photoKey !== this.photoKey) this.drawPhoto(photoKey, dpr, outlines);
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.drawImage(this.photoLayer, 0, 0);
