@@ -29,7 +29,7 @@ from devices.ordering import order_paths
 from devices.plan import Plan, PlanPath, Step
 from devices.profiles import load_profile
 from devices.run import PlotRun
-from simulators.grbl_sim import GrblSim
+from simulators.grbl import GrblSim
 
 # ---- co-simulation in simulated time --------------------------------------------------------
 

@@ -13,7 +13,7 @@ from skimage import transform
 
 from devices.plan import Plan
 from devices.strokes import StrokeList, parse_strokes
-from simulators.grbl_sim import GrblSim
+from simulators.grbl import GrblSim
 
 
 def data_image(name: str, scale: float) -> np.ndarray:

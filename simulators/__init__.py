@@ -4,7 +4,8 @@ They share nothing with ``devices/`` but the protocol. The modules, from the boa
 outward to the link:
 
 - :mod:`simulators.clock`: simulated time for a board whose state changes at known moments;
-- the boards, without I/O: :mod:`simulators.grbl_sim` (GRBL 1.1), :mod:`simulators.ebb_sim`
+- :mod:`simulators.toolpath`: the tool's path every board records, and when the tool touches;
+- the boards, without I/O: :mod:`simulators.grbl` (GRBL 1.1, a package), :mod:`simulators.ebb_sim`
   (EiBotBoard), :mod:`simulators.dobot_sim` (Dobot Magician);
 - the links: :mod:`simulators.pty` (a real pseudo-terminal, with the baud rate modelled) and
   :mod:`simulators.tcp` (a loopback ``socket://`` port);

@@ -1,6 +1,6 @@
 """A simulated Dobot Magician, byte for byte on its binary serial protocol.
 
-Same driving interface as :class:`~simulators.grbl_sim.GrblSim` (``receive``, ``advance``,
+Same driving interface as :class:`~simulators.grbl.GrblSim` (``receive``, ``advance``,
 ``take_output``, ``next_event``, ``reconnect``), so :class:`~simulators.pty.PtyPlotter` serves
 it on a real pty. It shares nothing with ``devices/``: its frame codec and kinematics are its
 own, written from the protocol and the arm's geometry. It models what a host depends on:
@@ -33,7 +33,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from simulators.clock import EventClock
-from simulators.grbl_sim import Contact, Segment
+from simulators.toolpath import Contact, Segment
 
 REAR_ARM = 135.0
 FOREARM = 147.0

@@ -1,6 +1,6 @@
 """A simulated EiBotBoard (the AxiDraw's controller), byte for byte on the EBB protocol.
 
-Same driving interface as :class:`~simulators.grbl_sim.GrblSim` (``receive``, ``advance``,
+Same driving interface as :class:`~simulators.grbl.GrblSim` (``receive``, ``advance``,
 ``take_output``, ``next_event``, ``reconnect``), so :class:`~simulators.pty.PtyPlotter` serves
 it on a real pty. It models what the host depends on:
 
@@ -21,7 +21,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from simulators.clock import EventClock
-from simulators.grbl_sim import Contact, Segment
+from simulators.toolpath import Contact, Segment
 
 VERSION = b"EBBv13_and_above EB Firmware Version 2.8.1\r\n"
 MAX_RATE = 25000.0

@@ -1,6 +1,6 @@
 """The simulated plotter on a real pseudo-terminal.
 
-:class:`PtyPlotter` runs a :class:`~simulators.grbl_sim.GrblSim` in a thread behind a pty, so any
+:class:`PtyPlotter` runs a :class:`~simulators.grbl.GrblSim` in a thread behind a pty, so any
 serial program (pyserial, a G-code sender, ``screen``) can open :attr:`PtyPlotter.device_path`
 and talk to it. The link is modelled in both directions: bytes are serialised at the baud rate
 (10 bits a byte) and delivered after a fixed latency: ``latency`` from board to host (a USB-serial
@@ -23,7 +23,7 @@ import time
 import tty
 from pathlib import Path
 
-from simulators.grbl_sim import GrblSim
+from simulators.grbl import GrblSim
 
 
 class PtyPlotter:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from PIL import Image, ImageDraw
 
-from simulators.grbl_sim import Contact, Segment
+from simulators.toolpath import Contact, Segment
 
 
 def render_path(

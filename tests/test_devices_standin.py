@@ -29,7 +29,7 @@ def test_compare_drawing_sees_strays_gaps_and_repeats():
     from devices.plan import build_plan
     from devices.profiles import load_profile
     from devices.run import PlotRun
-    from simulators.grbl_sim import Segment
+    from simulators.toolpath import Segment
 
     prof = load_profile("pen-z")
     plan = build_plan(painted_strokes("chelsea"), prof)

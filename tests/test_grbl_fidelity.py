@@ -26,7 +26,7 @@ from devices.plan import build_plan
 from devices.profiles import PROFILE_DIR, ProfileError, load_profile, parse_profile
 from devices.run import PlotRun
 from devices.strokes import strokes_to_json
-from simulators.grbl_sim import BANNER, Faults, GrblSim
+from simulators.grbl import BANNER, Faults, GrblSim
 from simulators.pty import PtyPlotter
 from tests.devices_support import compare_drawing, painted_strokes
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from simulators.grbl_sim import Faults, GrblSim
+from simulators.grbl import Faults, GrblSim
 
 
 def replies(sim: GrblSim) -> list[str]:
@@ -148,7 +148,7 @@ def test_injected_faults():
 
 
 def test_servo_contact_and_path_record():
-    from simulators.grbl_sim import Contact
+    from simulators.toolpath import Contact
 
     sim = GrblSim(contact=Contact(servo_down=30))
     replies(sim)

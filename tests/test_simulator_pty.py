@@ -20,7 +20,7 @@ from devices.profiles import load_profile
 from devices.run import Paused, Progress
 from devices.streamer import Controls, stream
 from devices.strokes import strokes_to_json
-from simulators.grbl_sim import Faults
+from simulators.grbl import Faults
 from simulators.pty import PtyPlotter
 from tests.devices_support import compare_drawing, painted_strokes
 

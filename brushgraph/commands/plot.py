@@ -18,7 +18,8 @@ from brushgraph.cli import UserError
 from devices.jobs import FileJobLog, JobLog, StoreJobLog
 from devices.profiles import Profile, all_profiles, load_profile
 from engine.errors import BrushgraphError
-from simulators.grbl_sim import Contact, Faults, GrblSim
+from simulators.grbl import Faults, GrblSim
+from simulators.toolpath import Contact
 
 if TYPE_CHECKING:
     from devices.run import Finished

@@ -32,50 +32,41 @@ What it models, as the real board does:
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
-RX_RING = 128  # bytes; one slot stays empty, so 127 usable
-PLANNER_BLOCKS = 15
-BANNER = b"\r\nGrbl 1.1h ['$' for help]\r\n"
-LINE_MAX = 80
+from simulators.grbl.motion import (
+    PLANNER_BLOCKS,
+    Block,
+    arc_points,
+    distance_at,
+    exit_sqr,
+    hold_stop,
+    make_block,
+    point_at,
+    schedule,
+)
+from simulators.grbl.parser import (
+    LINE_MAX,
+    WCS_NAMES,
+    Command,
+    Modal,
+    clean_line,
+    jog_error,
+    modal_report,
+    parameters_report,
+    parse_command,
+    parse_modes,
+)
+from simulators.grbl.settings import (
+    DEFAULT_SETTINGS,
+    is_setting_write,
+    settings_report,
+    write_error,
+)
+from simulators.toolpath import Contact, Segment
 
-DEFAULT_SETTINGS = {
-    0: 10.0,
-    1: 25.0,
-    2: 0.0,
-    3: 0.0,
-    4: 0.0,
-    5: 0.0,
-    6: 0.0,
-    10: 1.0,
-    11: 0.010,
-    12: 0.002,
-    13: 0.0,
-    20: 0.0,
-    21: 0.0,
-    22: 0.0,
-    23: 0.0,
-    24: 25.0,
-    25: 500.0,
-    26: 250.0,
-    27: 1.0,
-    30: 1000.0,
-    31: 0.0,
-    32: 0.0,
-    100: 80.0,
-    101: 80.0,
-    102: 400.0,
-    110: 6000.0,
-    111: 6000.0,
-    112: 1500.0,
-    120: 500.0,
-    121: 500.0,
-    122: 200.0,
-    130: 300.0,
-    131: 200.0,
-    132: 50.0,
-}
+RX_RING = 128  # bytes; one slot stays empty, so 127 usable
+BANNER = b"\r\nGrbl 1.1h ['$' for help]\r\n"
 
 
 @dataclass
@@ -91,64 +82,6 @@ class Faults:
     # hold ignored) until a reset
     freeze_on_line: int | None = None
     hold_never_completes: bool = False  # a feed hold stays ``Hold:1``
-
-
-@dataclass
-class Contact:
-    """When the tool touches the paper: Z at or below ``paper_z`` (pens on Z, brushes), or the
-    spindle on with S equal to ``servo_down`` (servo pens), if given."""
-
-    paper_z: float = 0.0
-    servo_down: int | None = None
-
-
-@dataclass
-class Segment:
-    """A straight piece of tool motion. ``touch``: the tool was on the paper throughout."""
-
-    start: tuple[float, float, float]
-    end: tuple[float, float, float]
-    t0: float
-    t1: float
-    touch: bool
-    line: int
-
-
-@dataclass
-class _Block:
-    start: tuple[float, float, float]
-    end: tuple[float, float, float]
-    length: float
-    unit: tuple[float, float, float]
-    v_nom: float
-    accel: float
-    entry_max_sqr: float
-    line: int
-    spindle_s: int | None
-    # filled when it starts
-    v_entry: float = 0.0
-    v_exit: float = 0.0
-    t_start: float = 0.0
-    t_end: float = 0.0
-    t_acc: float = 0.0
-    t_cruise: float = 0.0
-    v_peak: float = 0.0
-
-
-@dataclass
-class _Modal:
-    motion: int = 0  # G0, G1, G2 or G3
-    absolute: bool = True
-    inches: bool = False
-    feed: float | None = None
-    spindle_on: bool = False
-    spindle_s: int = 0
-    wcs: int = 0  # G54 + wcs
-
-
-_WCS_NAMES = ("G54", "G55", "G56", "G57", "G58", "G59")
-
-_WORD_RE = re.compile(r"([A-Z])([-+]?(?:\d+\.?\d*|\.\d+))")
 
 
 class GrblSim:
@@ -193,7 +126,7 @@ class GrblSim:
         self.max_planner_used = 0
         self.starved_time = 0.0
         # work coordinate offsets (kept in EEPROM: they survive a reset), G28/G30 positions
-        self.wcs = [[0.0, 0.0, 0.0] for _ in _WCS_NAMES]
+        self.wcs = [[0.0, 0.0, 0.0] for _ in WCS_NAMES]
         self.g28 = [0.0, 0.0, 0.0]
         self.g30 = [0.0, 0.0, 0.0]
         self._out: list[tuple[float, bytes]] = []
@@ -204,9 +137,9 @@ class GrblSim:
 
     def _boot(self, power_up: bool = False, alarm: bool = False) -> None:
         self.rx = bytearray()
-        self.planner: list[_Block] = []
-        self.running: _Block | None = None
-        self.modal = _Modal()
+        self.planner: list[Block] = []
+        self.running: Block | None = None
+        self.modal = Modal()
         self.g92 = [0.0, 0.0, 0.0]  # cleared by a reset
         self._arc_queue: list[tuple[float, float, float]] = []
         self.check_mode = False
@@ -365,7 +298,7 @@ class GrblSim:
             if self.link_down or self.locked_for_reset:
                 return
             if self.wait == "planner":
-                if len(self.planner) + (self.running is not None) < PLANNER_BLOCKS:
+                if self._planner_used() < PLANNER_BLOCKS:
                     self.wait = None
                     self.pending_action()
                     self._reply(b"ok\r\n")
@@ -373,9 +306,7 @@ class GrblSim:
                 else:
                     return
             elif self.wait == "arc":
-                while self._arc_queue and (
-                    len(self.planner) + (self.running is not None) < PLANNER_BLOCKS
-                ):
+                while self._arc_queue and (self._planner_used() < PLANNER_BLOCKS):
                     end = self._arc_queue.pop(0)
                     blk = self._make_block(self._planned_end(), end, 1, self._line_no)
                     if blk is not None:
@@ -418,8 +349,7 @@ class GrblSim:
 
     def _execute(self, raw: bytes) -> None:
         line_no = self._line_no
-        text = raw.decode("ascii", "replace").strip().upper()
-        text = re.sub(r"\([^)]*\)", "", text).split(";")[0].replace(" ", "")
+        text = clean_line(raw)
         # GRBL stores a line without spaces or comments in an 80-byte buffer, one byte its end
         if len(text) >= LINE_MAX:
             self._error(11)
@@ -452,25 +382,17 @@ class GrblSim:
             if self.settings[22] < 1:
                 self._error(5)
                 return
-
-            self.wait = "drain"
-            self.pending_action = self._start_homing
+            self._after_drain(self._start_homing)
         elif text == "$$":
-            for k in sorted(self.settings):
-                v = self.settings[k]
-                s = f"{int(v)}" if float(v).is_integer() and k not in (11, 12) else f"{v:.3f}"
-                self._reply(f"${k}={s}\r\n".encode())
+            for line in settings_report(self.settings):
+                self._reply(line)
             self._reply(b"ok\r\n")
         elif text == "$G":
-            m = self.modal
-            self._reply(
-                f"[GC:G{m.motion} {_WCS_NAMES[m.wcs]} G17 {'G20' if m.inches else 'G21'} "
-                f"{'G90' if m.absolute else 'G91'} G94 M{3 if m.spindle_on else 5} M9 T0 "
-                f"F{m.feed or 0:g} S{m.spindle_s}]\r\n".encode()
-            )
+            self._reply(modal_report(self.modal))
             self._reply(b"ok\r\n")
         elif text == "$#":
-            self._parameters()
+            for line in parameters_report(self.wcs, self.g28, self.g30, self.g92):
+                self._reply(line)
         elif text == "$C":
             self.check_mode = not self.check_mode
             if self.check_mode:
@@ -482,28 +404,24 @@ class GrblSim:
             self._jog(text[3:])
         elif text == "$I":
             self._reply(b"[VER:1.1h.sim:]\r\n[OPT:V,15,128]\r\nok\r\n")
-        elif re.fullmatch(r"\$\d+=[-+]?\d*\.?\d+", text):
-            if self.running is not None or self.planner:
-                self._error(8)
-                return
-            k, v = text[1:].split("=")
-            if int(k) not in self.settings:
-                self._error(3)
-                return
-            if float(v) < 0:
-                self._error(4)
-                return
-            if int(k) == 20 and float(v) >= 1 and self.settings[22] < 1:
-                self._error(10)  # soft limits need homing
-                return
-            if int(k) == 0 and float(v) < 3:
-                self._error(6)  # step pulse under 3 us
-                return
-            self.settings[int(k)] = float(v)
-            self.eeprom_busy_until = self.now + self.eeprom_time
-            self._reply(b"ok\r\n")
+        elif is_setting_write(text):
+            self._write_setting(text)
         else:
             self._error(3)
+
+    def _write_setting(self, text: str) -> None:
+        """``$N=value``: refused while anything moves; the EEPROM write then deafens the port."""
+        if self.running is not None or self.planner:
+            self._error(8)
+            return
+        k, v = text[1:].split("=")
+        code = write_error(self.settings, int(k), float(v))
+        if code is not None:
+            self._error(code)
+            return
+        self.settings[int(k)] = float(v)
+        self.eeprom_busy_until = self.now + self.eeprom_time
+        self._reply(b"ok\r\n")
 
     def _start_homing(self) -> None:
         """``$H`` as GRBL 1.1 runs it: Z first, then X and Y together, each group seeking its
@@ -540,12 +458,9 @@ class GrblSim:
         if self.alarm:
             self._error(9)
             return
-        gs = [float(g) for g in re.findall(r"G([-+]?\d*\.?\d+)", body)]
-        if re.search(r"[^GXYZF0-9.+\-]", body) or any(g not in (20, 21, 53, 90, 91) for g in gs):
-            self._error(16)
-            return
-        if "F" not in body:
-            self._error(22)
+        code = jog_error(body)
+        if code is not None:
+            self._error(code)
             return
         m = self.modal
         saved = (m.motion, m.feed, m.absolute, m.inches)
@@ -553,275 +468,147 @@ class GrblSim:
         m.motion, m.feed, m.absolute, m.inches = saved
 
     def _gcode(self, text: str) -> None:
-        pos = 0
-        words: dict[str, float] = {}
-        gs: list[float] = []
-        ms: list[float] = []
-        for m in _WORD_RE.finditer(text):
-            if m.start() != pos:
-                self._error(1 if not text[pos].isalpha() else 2)
-                return
-            pos = m.end()
-            letter, value = m.group(1), float(m.group(2))
-            if letter == "G":
-                gs.append(value)
-            elif letter == "M":
-                ms.append(value)
-            elif letter == "N":
-                if not 0 <= value <= 9999999 or value != int(value):
-                    self._error(27)
-                    return
-                continue
-            else:
-                if letter in words:
-                    self._error(25)
-                    return
-                words[letter] = value
-        if pos != len(text):
-            self._error(2 if text[pos].isalpha() else 1)
+        cmd = parse_command(text, self.modal)
+        if isinstance(cmd, int):
+            self._error(cmd)
             return
-        modal = self.modal
-        motion = None
-        dwell = None
-        machine = False  # G53: this block's axis words are machine coordinates
-        special = None  # G10, G28, G28.1, G30, G30.1 or G92
-        for g in gs:
-            if g in (0, 1, 2, 3):
-                if motion is not None:
-                    self._error(21)
-                    return
-                motion = int(g)
-            elif g == 4:
-                dwell = True
-            elif g == 90:
-                modal.absolute = True
-            elif g == 91:
-                modal.absolute = False
-            elif g == 21:
-                modal.inches = False
-            elif g == 20:
-                modal.inches = True
-            elif g in (17, 94):
-                pass
-            elif g in (54, 55, 56, 57, 58, 59):
-                modal.wcs = int(g) - 54
-            elif g == 53:
-                machine = True
-            elif g in (10, 28, 28.1, 30, 30.1, 92):
-                special = g
-            elif 59 < g < 60:
-                self._error(29)
-                return
-            else:
-                self._error(20)
-                return
-        for k in words:
-            if k not in "XYZFPSLIJKR" or (k == "L" and special != 10):
-                self._error(20 if k != "L" else 36)
-                return
-        arc = (motion if motion is not None else modal.motion) in (2, 3)
-        if not arc and any(k in words for k in "IJKR"):
-            self._error(36)  # arc words without an arc
+        if cmd.special is not None and cmd.special not in (28, 30):
+            self._coordinates(cmd.special, cmd.words)
             return
-        if machine and (motion if motion is not None else modal.motion) not in (0, 1):
-            self._error(30)
+        code = parse_modes(cmd, self.modal)
+        if code is not None:
+            self._error(code)
             return
-        for k in "FPS":
-            if words.get(k, 0.0) < 0:
-                self._error(4)
-                return
-        if special is not None and special not in (28, 30):
-            self._coordinates(special, words)
-            return
-        if "P" in words and not dwell:
-            self._error(36)  # a value word nothing in the block uses
-            return
-        if "F" in words:
-            modal.feed = words["F"] * (25.4 if modal.inches else 1.0)
-        spindle = None
-        program_pause = False
-        program_end = False
-        for mm in ms:
-            if mm in (3, 4):
-                spindle = True
-            elif mm == 5:
-                spindle = False
-            elif mm == 0:
-                program_pause = True
-            elif mm in (2, 30):
-                program_end = True
-            elif mm in (1, 9, 8, 7):
-                pass
-            else:
-                self._error(20)
-                return
-        if program_end and not self.check_mode:
-            # M2 / M30: GRBL finishes the motion queued before it, then resets the modes a
-            # program end resets (G1 G17 G90 G94 G54 M5 M9; units, feed value and G92 stay)
-            def do_program_end():
-                modal.motion = 1
-                modal.absolute = True
-                modal.wcs = 0
-                modal.spindle_on = False
-                self._reply(b"ok\r\n")
-
-            self.wait = "drain"
-            self.pending_action = do_program_end
-            return
-        if program_pause and not self.check_mode:
-            # M0: GRBL drains the planner, then holds (Hold:0) until a cycle start; lines
-            # after it are still parsed and queued meanwhile.
-            def do_program_pause():
-                self.hold = True
-                self.hold_done = True
-                self.state = "Hold"
-                self._reply(b"ok\r\n")
-
-            self.wait = "drain"
-            self.pending_action = do_program_pause
-            return
-        if "S" in words and spindle is None:
-            modal.spindle_s = int(words["S"])
+        if cmd.program_end and not self.check_mode:
+            self._after_drain(self._program_end)
+        elif cmd.program_pause and not self.check_mode:
+            self._after_drain(self._program_pause)
+        elif "S" in cmd.words and cmd.spindle is None:
+            self.modal.spindle_s = int(cmd.words["S"])
             self._reply(b"ok\r\n")
-            return
-        if self.check_mode:
+        elif self.check_mode:
             self._reply(b"ok\r\n")  # parsed and checked; nothing moves
-            return
-        if dwell:
-            if "P" not in words:
-                self._error(28)
-                return
-            if words["P"] < 0:
-                self._error(4)
-                return
-            seconds = words["P"]
+        elif cmd.dwell:
+            self._dwell(cmd.words)
+        elif cmd.spindle is not None:
+            self._spindle(cmd.spindle, int(cmd.words.get("S", self.modal.spindle_s)))
+        else:
+            self._move(cmd)
 
-            def do_dwell():
-                self.wait = "dwell"
-                self.wait_until = self.now + seconds
-                self.state = "Idle"
+    def _after_drain(self, action) -> None:
+        """Run ``action`` once the planner has drained (GRBL's buffer synchronisation)."""
+        self.wait = "drain"
+        self.pending_action = action
 
-            self.wait = "drain"
-            self.pending_action = do_dwell
-            return
-        if spindle is not None:
-            s_new = int(words.get("S", modal.spindle_s))
+    def _program_end(self) -> None:
+        # M2 / M30: GRBL finishes the motion queued before it, then resets the modes a program
+        # end resets (G1 G17 G90 G94 G54 M5 M9; units, feed value and G92 stay)
+        modal = self.modal
+        modal.motion = 1
+        modal.absolute = True
+        modal.wcs = 0
+        modal.spindle_on = False
+        self._reply(b"ok\r\n")
 
-            def do_spindle():
-                modal.spindle_on = spindle
-                modal.spindle_s = s_new
-                self._reply(b"ok\r\n")
+    def _program_pause(self) -> None:
+        # M0: GRBL drains the planner, then holds (Hold:0) until a cycle start; lines after it
+        # are still parsed and queued meanwhile.
+        self.hold = True
+        self.hold_done = True
+        self.state = "Hold"
+        self._reply(b"ok\r\n")
 
-            # GRBL synchronises the planner on every spindle change
-            self.wait = "drain"
-            self.pending_action = do_spindle
+    def _dwell(self, words: dict[str, float]) -> None:
+        if "P" not in words:
+            self._error(28)
             return
-        axes = [k for k in "XYZ" if k in words]
-        if motion is not None:
-            modal.motion = motion
-        if arc and special is None and not any(k in words for k in "XY"):
-            self._error(26 if not axes else 32)  # an arc needs an in-plane axis word
+        if words["P"] < 0:
+            self._error(4)
             return
-        if not axes and special is None:
+        seconds = words["P"]
+
+        def do_dwell():
+            self.wait = "dwell"
+            self.wait_until = self.now + seconds
+            self.state = "Idle"
+
+        self._after_drain(do_dwell)
+
+    def _spindle(self, on: bool, s: int) -> None:
+        def do_spindle():
+            self.modal.spindle_on = on
+            self.modal.spindle_s = s
+            self._reply(b"ok\r\n")
+
+        # GRBL synchronises the planner on every spindle change
+        self._after_drain(do_spindle)
+
+    def _move(self, cmd: Command) -> None:
+        """A line that moves (or only sets the motion mode): G0/G1/G2/G3, G28/G30."""
+        modal, words, special = self.modal, cmd.words, cmd.special
+        if cmd.motion is not None:
+            modal.motion = cmd.motion
+        if cmd.arc and special is None and not any(k in words for k in "XY"):
+            self._error(26 if not cmd.axes else 32)  # an arc needs an in-plane axis word
+            return
+        if not cmd.axes and special is None:
             self._reply(b"ok\r\n")  # a bare G0/G1 only sets the motion mode
             return
         if modal.motion in (1, 2, 3) and not modal.feed and special is None:
             self._error(22)
             return
-        scale = 25.4 if modal.inches else 1.0
         base = self._planned_end()
-        target = list(base)
-        off = [0.0] * 3 if machine else self._work_offset()
-        for i, k in enumerate("XYZ"):
-            if k in words:
-                v = words[k] * scale
-                target[i] = v + off[i] if modal.absolute or machine else base[i] + v
+        target = self._target(cmd, base)
         if special in (28, 30):
-            stored = self.g28 if special == 28 else self.g30
-            self._go_home_via(tuple(target), tuple(stored))
-            return
-        if self.settings[20] >= 1:
-            limits = (self.settings[130], self.settings[131], self.settings[132])
-            # GRBL 1.1 homing toward the positive ends: the machine space is [-max_travel, 0]
-            if any(not -limits[i] - 1e-9 <= target[i] <= 1e-9 for i in range(3)):
-                self._soft_limit()
-                return
-        if arc:
-            points = self._arc_points(base, target, words, modal.motion == 2, scale)
-            if points is None:
+            self._go_home_via(target, tuple(self.g28 if special == 28 else self.g30))
+        elif self.settings[20] >= 1 and not self._within_travel(target):
+            self._soft_limit()
+        elif cmd.arc:
+            points = arc_points(
+                base, target, words, modal.motion == 2, modal.scale, self.settings[12]
+            )
+            if isinstance(points, int):
+                self._error(points)
                 return
             self._arc_queue = points
             self.wait = "arc"
-            return
-        block = self._make_block(base, tuple(target), modal.motion, self._line_no)
+        else:
+            self._line_to(base, target)
+
+    def _target(self, cmd: Command, base: tuple) -> tuple[float, float, float]:
+        """Where the line's axis words send the tool, machine mm."""
+        scale = self.modal.scale
+        target = list(base)
+        off = [0.0] * 3 if cmd.machine else self._work_offset()
+        for i, k in enumerate("XYZ"):
+            if k in cmd.words:
+                v = cmd.words[k] * scale
+                target[i] = v + off[i] if self.modal.absolute or cmd.machine else base[i] + v
+        return tuple(target)
+
+    def _within_travel(self, target: tuple) -> bool:
+        limits = (self.settings[130], self.settings[131], self.settings[132])
+        # GRBL 1.1 homing toward the positive ends: the machine space is [-max_travel, 0]
+        return all(-limits[i] - 1e-9 <= target[i] <= 1e-9 for i in range(3))
+
+    def _line_to(self, base: tuple, target: tuple) -> None:
+        block = self._make_block(base, target, self.modal.motion, self._line_no)
         if block is None:
             self._reply(b"ok\r\n")  # zero-length: GRBL drops it
             return
 
         def plan():
             self.planner.append(block)
-            self.max_planner_used = max(
-                self.max_planner_used, len(self.planner) + (self.running is not None)
-            )
+            self.max_planner_used = max(self.max_planner_used, self._planner_used())
             self._replan_running()
 
-        if len(self.planner) + (self.running is not None) >= PLANNER_BLOCKS:
+        if self._planner_used() >= PLANNER_BLOCKS:
             self.wait = "planner"
             self.pending_action = plan
             return
         plan()
         self._reply(b"ok\r\n")
         self._start_motion()
-
-    def _arc_points(self, base, target, words, clockwise: bool, scale: float):
-        """G2/G3 in the XY plane as GRBL's mc_arc cuts it: chords within ``$12`` of the arc,
-        Z moving linearly (a helix). Returns the chord ends, or None after an error."""
-        dx, dy = target[0] - base[0], target[1] - base[1]
-        if "R" in words:
-            r = words["R"] * scale
-            h2 = 4.0 * r * r - dx * dx - dy * dy
-            # GRBL 1.1: a radius arc needs a target other than where it starts
-            if h2 < 0 or dx == dy == 0:
-                self._error(33)
-                return None
-            h = -math.sqrt(h2) / math.hypot(dx, dy)
-            if not clockwise:
-                h = -h
-            if r < 0:
-                h, r = -h, -r
-            ci, cj = 0.5 * (dx - dy * h), 0.5 * (dy + dx * h)
-        else:
-            if "I" not in words and "J" not in words:
-                self._error(35)
-                return None
-            ci, cj = words.get("I", 0.0) * scale, words.get("J", 0.0) * scale
-            r = math.hypot(ci, cj)
-            r_end = math.hypot(dx - ci, dy - cj)
-            if abs(r_end - r) > 0.005 and abs(r_end - r) > 0.001 * r:
-                self._error(33)
-                return None
-        cx, cy = base[0] + ci, base[1] + cj
-        a0x, a0y = base[0] - cx, base[1] - cy
-        a1x, a1y = target[0] - cx, target[1] - cy
-        travel = math.atan2(a0x * a1y - a0y * a1x, a0x * a1x + a0y * a1y)
-        if clockwise and travel >= -5e-7:
-            travel -= 2 * math.pi
-        elif not clockwise and travel <= 5e-7:
-            travel += 2 * math.pi
-        tol = self.settings[12]
-        if 2 * r <= tol:  # a circle smaller than the tolerance: one chord to the end
-            n = 1
-        else:
-            n = max(1, int(abs(0.5 * travel * r) / math.sqrt(tol * (2 * r - tol))))
-        start_angle = math.atan2(a0y, a0x)
-        points = []
-        for k in range(1, n):
-            f = k / n
-            a = start_angle + travel * f
-            z = base[2] + (target[2] - base[2]) * f
-            points.append((cx + r * math.cos(a), cy + r * math.sin(a), z))
-        points.append(tuple(target))
-        return points
 
     # ---- coordinate systems -----------------------------------------------------------
 
@@ -831,7 +618,7 @@ class GrblSim:
 
     def _coordinates(self, g: float, words: dict[str, float]) -> None:
         """G10 L2/L20, G28.1, G30.1 and G92: set offsets or stored positions, no motion."""
-        scale = 25.4 if self.modal.inches else 1.0
+        scale = self.modal.scale
         pos = self._planned_end()
         given = {i: words[k] * scale for i, k in enumerate("XYZ") if k in words}
         if g == 10:
@@ -869,20 +656,7 @@ class GrblSim:
             self._reply(b"ok\r\n")
             self._start_motion()
 
-        self.wait = "drain"
-        self.pending_action = go
-
-    def _parameters(self) -> None:
-        """``$#``: the offsets and stored positions, as GRBL prints them."""
-
-        def xyz(v):
-            return ",".join(f"{x:.3f}" for x in v)
-
-        for name, w in zip(_WCS_NAMES, self.wcs, strict=True):
-            self._reply(f"[{name}:{xyz(w)}]\r\n".encode())
-        self._reply(f"[G28:{xyz(self.g28)}]\r\n[G30:{xyz(self.g30)}]\r\n".encode())
-        self._reply(f"[G92:{xyz(self.g92)}]\r\n[TLO:0.000]\r\n".encode())
-        self._reply(b"[PRB:0.000,0.000,0.000:0]\r\nok\r\n")
+        self._after_drain(go)
 
     # ---- planner and motion -----------------------------------------------------------
 
@@ -893,80 +667,28 @@ class GrblSim:
             return self.running.end
         return tuple(self.pos)
 
-    def _make_block(self, start, end, motion, line):
-        d = [end[i] - start[i] for i in range(3)]
-        L = math.sqrt(sum(x * x for x in d))
-        if L < 1e-9:
-            return None
-        u = tuple(x / L for x in d)
-        rates = [self.settings[110 + i] / 60.0 for i in range(3)]
-        accs = [self.settings[120 + i] for i in range(3)]
-        cap_v = min(rates[i] / abs(u[i]) for i in range(3) if abs(u[i]) > 1e-12)
-        cap_a = min(accs[i] / abs(u[i]) for i in range(3) if abs(u[i]) > 1e-12)
-        v_nom = cap_v if motion == 0 else min(self.modal.feed / 60.0, cap_v)
+    def _planner_used(self) -> int:
+        """Planner blocks in use, the running one included."""
+        return len(self.planner) + (self.running is not None)
+
+    def _make_block(self, start, end, motion: int, line: int) -> Block | None:
         prev = self.planner[-1] if self.planner else self.running
-        if prev is None:
-            entry_max = 0.0
-        else:
-            cos_t = -sum(prev.unit[i] * u[i] for i in range(3))
-            vmax2 = min(prev.v_nom, v_nom) ** 2
-            if cos_t > 0.999999:
-                entry_max = 0.0
-            elif cos_t < -0.999999:
-                entry_max = vmax2
-            else:
-                ju = [u[i] - prev.unit[i] for i in range(3)]
-                n = math.sqrt(sum(x * x for x in ju))
-                ju = [x / n for x in ju]
-                a_j = min(accs[i] / abs(ju[i]) for i in range(3) if abs(ju[i]) > 1e-12)
-                sin_half = math.sqrt(0.5 * (1.0 - cos_t))
-                entry_max = min(vmax2, a_j * self.settings[11] * sin_half / (1.0 - sin_half))
         spindle = self.modal.spindle_s if self.modal.spindle_on else None
-        return _Block(start, end, L, u, v_nom, cap_a, entry_max, line, spindle)
+        return make_block(
+            start, end, motion == 0, self.modal.feed, self.settings, prev, line, spindle
+        )
 
     def _start_motion(self) -> None:
         if self.running is not None or not self.planner or self.hold or self.alarm:
             return
         blk = self.planner.pop(0)
         # Plan backwards from a stop at the end of what the planner holds now.
-        exit_sqr = self._exit_sqr_for(blk, self.v_now, blk.length)
-        v_e = self.v_now
-        v_x = math.sqrt(max(exit_sqr, 0.0))
-        # the exit must be reachable from the entry within the block
-        v_x = min(v_x, math.sqrt(v_e**2 + 2 * blk.accel * blk.length))
-        a, L, vn = blk.accel, blk.length, blk.v_nom
-        # entry may exceed what a stop allows only by planning error; clamp
-        v_e = min(v_e, math.sqrt(v_x**2 + 2 * a * L))
-        d_acc = max(vn * vn - v_e * v_e, 0) / (2 * a)
-        d_dec = max(vn * vn - v_x * v_x, 0) / (2 * a)
-        if d_acc + d_dec <= L:
-            vp = vn
-            t_acc = (vn - v_e) / a
-            t_cruise = (L - d_acc - d_dec) / vn
-            t_dec = (vn - v_x) / a
-        else:
-            vp = math.sqrt(max((2 * a * L + v_e * v_e + v_x * v_x) / 2, 0))
-            t_acc = (vp - v_e) / a
-            t_cruise = 0.0
-            t_dec = (vp - v_x) / a
-        blk.v_entry, blk.v_exit, blk.v_peak = v_e, v_x, vp
-        blk.t_start = self.now
-        blk.t_acc, blk.t_cruise = t_acc, t_cruise
-        blk.t_end = self.now + t_acc + t_cruise + t_dec
+        schedule(blk, self.v_now, exit_sqr(self.planner, blk, self.v_now, blk.length), self.now)
         self.running = blk
         self.state = "Run"
         if self.faults.freeze_on_line is not None and blk.line == self.faults.freeze_on_line:
             self.frozen = True
             blk.t_end = math.inf
-
-    def _exit_sqr_for(self, blk: _Block, v_entry: float, length: float) -> float:
-        """Exit speed² of a block entered at ``v_entry``, from what the planner holds now."""
-        if not self.planner:
-            return 0.0
-        nxt = 0.0
-        for b in reversed(self.planner):
-            nxt = min(b.entry_max_sqr, nxt + 2 * b.accel * b.length)
-        return min(nxt, v_entry**2 + 2 * blk.accel * length)
 
     def _replan_running(self) -> None:
         """A block arrived: raise the running block's exit speed if the planner now allows it
@@ -978,47 +700,21 @@ class GrblSim:
         rest = blk.length - s
         if rest < 1e-6:
             return
-        if self._exit_sqr_for(blk, v, rest) <= blk.v_exit**2 + 1e-9:
+        if exit_sqr(self.planner, blk, v, rest) <= blk.v_exit**2 + 1e-9:
             return
-        p = self._point(blk, s)
+        p = point_at(blk, s)
         self._record(blk.start, p, blk.t_start, self.now, blk.line, blk.spindle_s)
         self.pos = list(p)
-        blk2 = _Block(
-            p,
-            blk.end,
-            rest,
-            blk.unit,
-            blk.v_nom,
-            blk.accel,
-            blk.entry_max_sqr,
-            blk.line,
-            blk.spindle_s,
-        )
         self.running = None
         self.v_now = v
-        self.planner.insert(0, blk2)
+        self.planner.insert(0, blk.rest_from(p, rest, blk.entry_max_sqr))
         self._start_motion()
 
-    def _dist_at(self, blk: _Block, t: float) -> tuple[float, float]:
-        """Distance along the block and speed at time t."""
+    def _dist_at(self, blk: Block, t: float) -> tuple[float, float]:
+        """Distance along the block and speed at time t (a frozen machine does not move)."""
         if self.frozen and blk is self.running:
             return 0.0, 0.0
-        tau = min(max(t - blk.t_start, 0.0), blk.t_end - blk.t_start)
-        a = blk.accel
-        if tau <= blk.t_acc:
-            return blk.v_entry * tau + 0.5 * a * tau * tau, blk.v_entry + a * tau
-        s_acc = blk.v_entry * blk.t_acc + 0.5 * a * blk.t_acc**2
-        tau2 = tau - blk.t_acc
-        if tau2 <= blk.t_cruise:
-            return s_acc + blk.v_peak * tau2, blk.v_peak
-        s_cr = s_acc + blk.v_peak * blk.t_cruise
-        tau3 = tau2 - blk.t_cruise
-        return min(s_cr + blk.v_peak * tau3 - 0.5 * a * tau3 * tau3, blk.length), max(
-            blk.v_peak - a * tau3, 0.0
-        )
-
-    def _point(self, blk: _Block, s: float) -> tuple[float, float, float]:
-        return tuple(blk.start[i] + blk.unit[i] * s for i in range(3))
+        return distance_at(blk, t)
 
     def _touch(self, z: float, spindle_s: int | None) -> bool:
         c = self.contact
@@ -1061,7 +757,7 @@ class GrblSim:
         blk = self.running
         if blk is not None:
             s, _ = self._dist_at(blk, self.now)
-            p = self._point(blk, s)
+            p = point_at(blk, s)
             self._record(blk.start, p, blk.t_start, self.now, blk.line, blk.spindle_s)
             self.pos = list(p)
         self.running = None
@@ -1081,17 +777,9 @@ class GrblSim:
             self.state = "Hold"
             return
         s, v = self._dist_at(blk, self.now)
-        a = blk.accel
-        remaining = blk.length - s
-        d = v * v / (2 * a)
-        if d <= remaining:
-            t_stop = v / a
-            s_stop = s + d
-        else:  # stop at the block's end at the latest (a hard brake)
-            t_stop = 2 * remaining / max(v, 1e-9)
-            s_stop = blk.length
-        p_now = self._point(blk, s)
-        p_stop = self._point(blk, s_stop)
+        t_stop, s_stop = hold_stop(blk, s, v)
+        p_now = point_at(blk, s)
+        p_stop = point_at(blk, s_stop)
         self._record(blk.start, p_now, blk.t_start, self.now, blk.line, blk.spindle_s)
         self._record(p_now, p_stop, self.now, self.now + t_stop, blk.line, blk.spindle_s)
         rest = blk.length - s_stop
@@ -1099,18 +787,12 @@ class GrblSim:
         self.pos = list(p_stop)
         self.v_now = 0.0
         if rest > 1e-9:
-            blk2 = _Block(
-                p_stop, blk.end, rest, blk.unit, blk.v_nom, blk.accel, 0.0, blk.line, blk.spindle_s
-            )
-            self.planner.insert(0, blk2)
+            self.planner.insert(0, blk.rest_from(p_stop, rest, 0.0))
         if self.planner:
             self.planner[0].entry_max_sqr = 0.0
         self.hold_done = False
         self.hold_until = math.inf if self.faults.hold_never_completes else self.now + t_stop
         self.state = "Hold"
-        # the tool is still moving until hold_until; model it as a block that cannot be
-        # interrupted again
-        self._hold_pos = p_stop
 
     def _cycle_start(self) -> None:
         if not self.hold:
@@ -1150,7 +832,7 @@ class GrblSim:
         if blk is None:
             return tuple(self.pos)
         s, _ = self._dist_at(blk, t)
-        return self._point(blk, s)
+        return point_at(blk, s)
 
     def _status(self) -> str:
         x, y, z = self.position()
@@ -1165,7 +847,7 @@ class GrblSim:
             state = "Run"
         elif self.wait == "dwell":
             state = "Idle"
-        free = PLANNER_BLOCKS - len(self.planner) - (self.running is not None)
+        free = PLANNER_BLOCKS - self._planner_used()
         feed = 0.0 if self.running is None else self.running.v_nom * 60
         s = self.modal.spindle_s if self.modal.spindle_on else 0
         return (

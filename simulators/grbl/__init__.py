@@ -1,0 +1,16 @@
+"""A GRBL-1.1-like plotter in simulated time, without I/O (:class:`GrblSim`).
+
+The modules, from the board inward:
+
+- :mod:`simulators.grbl.board`: the board: the serial receive ring, real-time bytes, the
+  parser's timing, waits, resets, alarms and faults, the status report and the recorded path;
+- :mod:`simulators.grbl.parser`: a line's words, modal state and GRBL's error codes;
+- :mod:`simulators.grbl.motion`: planner blocks, junction speeds, trapezoids, holds and arcs;
+- :mod:`simulators.grbl.settings`: the ``$`` settings, their defaults and checks.
+
+Public API: :class:`GrblSim`, :class:`Faults` and :data:`BANNER` (the board's greeting).
+"""
+
+from simulators.grbl.board import BANNER, Faults, GrblSim
+
+__all__ = ["BANNER", "Faults", "GrblSim"]
