@@ -54,13 +54,13 @@ def hatch_pens(
 ) -> StrokeList:
     """Hatch an image with several pens.
 
+    ``image`` (H, W, 3 uint8 RGB), ``mm_per_px`` and ``paper`` are those of
+    :func:`hatch.hatch_strokes`.
+
     Parameters
     ----------
-    image : (H, W, 3) uint8 RGB.
-    mm_per_px : size of an image pixel on paper, mm.
     pens : (ink RGB 0-255, line width mm) per pen, in plotting order (lighter inks first);
         each ink darker than the paper.
-    paper : RGB 0-255 of the paper.
     pace : the machine's pace and time limit: its time shared equally among the pens that
         draw.
     max_length_mm : the most pen-down length of all pens together, mm (None: no limit).
