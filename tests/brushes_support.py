@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from engine.brushes.retrace import crack_set_keys
 from engine.brushes.synthetic import base_from_labels
-from engine.brushes.topology import crack_set_keys
 from engine.contour_graph import OUTSIDE, trace_contours
 
 SKY, BEAR = 0, 1

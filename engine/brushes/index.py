@@ -185,3 +185,51 @@ def edges_in_window(
     ids, dd = ids[order], dd[order]
     first = np.r_[True, ids[1:] != ids[:-1]]
     return ids[first].astype(np.int64), dd[first]
+
+
+def patched_index(old: CrackIndex, graph, retired_ids, changed_ids, node_xy, n_old_nodes):
+    """The index of the new graph from the old one: retired cracks cleared, window rewritten."""
+    parts = {False: ([], [], []), True: ([], [], [])}  # vertical? -> ys, xs, values
+    for ids, clear in ((retired_ids, True), (np.unique(changed_ids), False)):
+        if ids.shape[0] == 0:
+            continue
+        starts, ends = graph.offsets[ids], graph.offsets[ids + 1]
+        lengths = ends - starts
+        idx = np.repeat(starts - np.r_[0, np.cumsum(lengths)[:-1]], lengths) + np.arange(
+            lengths.sum()
+        )
+        sub_off = np.r_[0, np.cumsum(lengths)]
+        edge, x, y, vertical = edge_cracks(graph.points[idx], sub_off)
+        for vert, raster in ((False, old.hc), (True, old.vc)):
+            m = vertical == vert
+            ys, xs, e = y[m], x[m], ids[edge[m]]
+            if clear:  # only where the retired edge still holds the crack
+                keep = raster.at(ys, xs) == e
+                ys, xs, e = ys[keep], xs[keep], np.full(int(keep.sum()), -1)
+            parts[vert][0].append(ys)
+            parts[vert][1].append(xs)
+            parts[vert][2].append(e)
+    rasters = []
+    for vert, raster in ((False, old.hc), (True, old.vc)):
+        ys, xs, vals = parts[vert]
+        if ys:
+            raster = raster.patched(np.concatenate(ys), np.concatenate(xs), np.concatenate(vals))
+        rasters.append(raster)
+    node_at = old.node_at
+    if node_xy.shape[0] > n_old_nodes:
+        nx = node_xy[n_old_nodes:]
+        node_at = node_at.patched(nx[:, 1], nx[:, 0], np.arange(n_old_nodes, node_xy.shape[0]))
+    return CrackIndex(hc=rasters[0], vc=rasters[1], node_at=node_at)
+
+
+def edges_wholly_on(idx: CrackIndex, px, py, pv, graph, live) -> np.ndarray:
+    """Live edges every crack of which lies on the path."""
+    h, w = graph.shape
+    ids = np.where(pv, idx.vc.at(np.minimum(py, h - 1), px), idx.hc.at(py, np.minimum(px, w - 1)))
+    ids = ids[ids >= 0]
+    if ids.shape[0] == 0:
+        return np.zeros(0, np.int64)
+    uniq, cnt = np.unique(ids, return_counts=True)
+    length = np.diff(graph.offsets)[uniq] - 1
+    full = uniq[(cnt >= length) & live[uniq]]
+    return full.astype(np.int64)
