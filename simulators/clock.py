@@ -26,6 +26,11 @@ class EventClock(ABC):
 
     def advance(self, t: float) -> None:
         """Run the board until time ``t`` (s)."""
+        self._run_events_until(t)
+        self._step()
+
+    def _run_events_until(self, t: float) -> None:
+        """Step through each event due by time ``t`` (s) at its own time, then stand at ``t``."""
         while True:
             nxt = self.next_event()
             if nxt is None or nxt > t + 1e-12:
@@ -33,7 +38,6 @@ class EventClock(ABC):
             self.now = max(self.now, nxt)
             self._step()
         self.now = max(self.now, t)
-        self._step()
 
     def _emit(self, data: bytes) -> None:
         if not self.link_down:

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from simulators.clock import EventClock
 from simulators.grbl.motion import (
     PLANNER_BLOCKS,
     Block,
@@ -84,7 +85,7 @@ class Faults:
     hold_never_completes: bool = False  # a feed hold stays ``Hold:1``
 
 
-class GrblSim:
+class GrblSim(EventClock):
     """See the module docstring. Times are seconds of simulated time."""
 
     def __init__(
@@ -163,10 +164,6 @@ class GrblSim:
         if locked:
             self._emit(b"[MSG:'$H'|'$X' to unlock]\r\n")
 
-    def _emit(self, data: bytes) -> None:
-        if not self.link_down:
-            self._out.append((self.now, data))
-
     def reset(self) -> None:
         """Soft reset (0x18). Stopping a moving machine costs its position certainty: alarm 3."""
         if self.locked_for_reset and self.reset_armed_at is not None:
@@ -238,10 +235,6 @@ class GrblSim:
         self.alarm = self.alarm or moving
         self.rx.clear()
 
-    def take_output(self) -> list[tuple[float, bytes]]:
-        out, self._out = self._out, []
-        return out
-
     # ---- time -------------------------------------------------------------------------
 
     def next_event(self) -> float | None:
@@ -262,16 +255,11 @@ class GrblSim:
         return min(times) if times else None
 
     def advance(self, t: float) -> None:
-        """Run the machine until time ``t``."""
-        while True:
-            nxt = self.next_event()
-            if nxt is None or nxt > t + 1e-12:
-                break
-            self.now = max(self.now, nxt)
-            self._tick()
-        self.now = max(self.now, t)
+        """Run the machine until time ``t``. Its state changes only at its events (the parser
+        and motion are moved on at each), so nothing is left to bring up to ``t``."""
+        self._run_events_until(t)
 
-    def _tick(self) -> None:
+    def _step(self) -> None:
         if self.reset_armed_at is not None and self.now >= self.reset_armed_at - 1e-12:
             self.reset_armed_at = None
             self._emit(b"[MSG:Reset to continue]\r\n")
