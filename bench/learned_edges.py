@@ -107,7 +107,7 @@ def features(
         chans += [np.maximum(*sides), np.minimum(*sides)]
     crest = edges.non_maximum_suppression(strength, theta)
     chans.append((crest > 0).astype(np.float32))
-    lab = cv2.GaussianBlur(edges._lab(image) / np.float32(100.0), (0, 0), 1.0)
+    lab = cv2.GaussianBlur(edges.cie_lab(image) / np.float32(100.0), (0, 0), 1.0)
     gx = cv2.Sobel(lab, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(lab, cv2.CV_32F, 0, 1, ksize=3)
     chans.append(np.sqrt((gx * gx + gy * gy).sum(axis=2)).astype(np.float32))
@@ -215,7 +215,7 @@ def learned_strength_and_normal(
     at longest side ≤ :data:`engine.edges.ANALYSIS_SIDE`, interpolated back up."""
     check_rgb_image(image, "learned_strength_and_normal")
     model = load_model() if model is None else model
-    small = edges._analysis_image(image)
+    small = edges.analysis_image(image)
     feats, _, theta = features(small, params, cues=bool(model.meta.get("cues", False)))
     prob = model.predict(feats)
     prob, theta = edges.upsample_map_and_normal(prob, theta, image.shape[:2])

@@ -65,8 +65,8 @@ def test_the_cue_fires_on_the_texture_edge_and_not_inside_the_texture():
     _, image = texture_beside_flat()
     params = edges.PbParams()
     forms = edges.cue_scale_tensors(image, params)
-    co = edges.max_over_orientation(*edges._average_scales(forms["colour co-occurrence"]))[0]
-    lightness = edges.max_over_orientation(*edges._average_scales(forms["L"]))[0]
+    co = edges.max_over_orientation(*edges.average_scales(forms["colour co-occurrence"]))[0]
+    lightness = edges.max_over_orientation(*edges.average_scales(forms["L"]))[0]
     rows = slice(20, 76)
     edge = co[rows, 94:98].max(axis=1).mean()
     inside = co[rows, 30:66].mean()
@@ -87,13 +87,13 @@ def test_the_cue_is_part_of_the_builtin_map_and_can_be_switched_off():
 
 def test_the_pmi_matrix_is_the_same_in_a_fresh_process():
     image = skimage.data.astronaut()[::4, ::4]
-    labels = edges.cluster_pixels(edges._lab(image), 32)
+    labels = edges.cluster_pixels(edges.cie_lab(image), 32)
     here = cooccurrence.pmi_matrix(labels, 32, 16.0)
     code = (
         "import numpy as np, skimage.data, sys\n"
         "from engine import cooccurrence, edges\n"
         "im = skimage.data.astronaut()[::4, ::4]\n"
-        "lab = edges.cluster_pixels(edges._lab(im), 32)\n"
+        "lab = edges.cluster_pixels(edges.cie_lab(im), 32)\n"
         "sys.stdout.write(cooccurrence.pmi_matrix(lab, 32, 16.0).tobytes().hex())\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
