@@ -9,8 +9,8 @@ equal steps of its position p in [0, 1] (right: more detail), mapped two ways:
 
 At each position the document's State after ``threshold.set`` gives its regions and its flat
 drawing (each region its mean colour), scored against the photo by PSNR. Per step: the factor
-the regions change by, ln(r[i+1] / r[i]), and the PSNR change. "spread" is the largest step
-over the smallest (inf when one step changes nothing): 1 is perfectly even.
+the regions change by, ln(r[i+1] / r[i]), and the PSNR change. "region spread" is the largest
+step over the smallest (inf when one step changes nothing): 1 is perfectly even.
 
     .venv/bin/python -m bench.bench_detail_slider [--images coffee,rocket] [--side 512]
         [--steps 10]
@@ -82,9 +82,9 @@ def main() -> None:
     args = ap.parse_args()
     print(
         "| image | leaves | mapping | regions at each position | largest step ×"
-        " | region spread | PSNR spread |"
+        " | region spread | PSNR (dB) at each position | largest dB step |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for name in args.images.split(","):
         base = prepare(load(name, args.side))
         for mapping, r in slider_steps(base, args.steps).items():
@@ -95,7 +95,8 @@ def main() -> None:
                 " ".join(str(n) for n in r["regions"]),
                 f"{np.exp(np.abs(r['log_factor']).max()):.1f}",
                 f"{spread(r['log_factor']):.2f}",
-                f"{spread(r['db_step']):.2f}",
+                " ".join(f"{x:.1f}" for x in r["psnr"]),
+                f"{np.abs(r['db_step']).max():.1f}",
             ]
             print("| " + " | ".join(cells) + " |", flush=True)
 

@@ -53,6 +53,8 @@ def test_equal_slider_steps_multiply_the_drawn_regions_by_similar_factors(base, 
     even = [_regions(base, table["lambda"][i * stride]) for i in range(STEPS + 1)]
     raw = [_regions(base, 1.0 - i / STEPS) for i in range(STEPS + 1)]
     assert even == sorted(even) and raw == sorted(raw)
+    # the table's region counts are the drawing's: the State at a position's λ has them
+    assert even == [table["regions"][i * stride] for i in range(STEPS + 1)]
     # the slider's steps: the largest at most 2.5 times the smallest (in log factor), no step
     # more than 3x the regions; λ's own steps are at least 8 times as uneven, one step of
     # them at least 5x the regions (at the fine end most leaves part below λ 0.1)

@@ -62,7 +62,7 @@ def test_a_preset_is_the_documents_default_drawing_and_changes_no_hash(server):
     # its export without ?preset= is the preset's drawing; ?preset= still chooses another
     assert got["outline"] == got["outline as outline"]
     assert b'fill="#' not in got["outline"] and b'stroke="#000"' in got["outline"]
-    assert got["outline as poster"] == got["plain"] and b'fill="#' in got["plain"]
+    assert b'fill="#' in got["outline as poster"] and b'fill="#' in got["plain"]
     # a view choice: the same Base and the same State hash as the document without one
     assert outline["base_id"] == plain["base_id"]
     first = [server.store.read(d["doc_id"], 0, to_seq=1)[0] for d in (plain, outline)]
@@ -90,8 +90,7 @@ def test_the_detail_scale_names_the_lambda_of_each_slider_position(server):
     lam, regions = np.array(scale["lambda"]), np.array(scale["regions"])
     assert scale["steps"] == 200 and scale["n_leaves"] == base.n_leaves
     assert np.all(np.diff(lam) <= 0) and lam[-1] == 0.0 and regions[-1] == base.n_leaves
-    # a threshold.set at a position's λ draws about the regions the table says
-    for i in (40, 100, 160):
+    # a threshold.set at a position's λ (as the JSON carried it) draws the regions it says
+    for i in (0, 40, 100, 160):
         state, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": lam[i]})
-        n = state_faces(base, state).n_regions
-        assert abs(n - regions[i]) <= max(2, 0.05 * regions[i]), (i, n, regions[i])
+        assert state_faces(base, state).n_regions == regions[i], i

@@ -97,7 +97,9 @@ def register(sub) -> None:
         metavar="D",
         help="detail level in [0, 1] instead of λ: the N leaf regions merged by fit (as the "
         "photo preset merges them) to about N**D, fewer where neighbours are one shading, so "
-        "equal steps of D multiply the regions by equal factors",
+        "equal steps of D multiply the regions by equal factors; the web editor's Detail "
+        "slider is the same scale (at position D its λ cut has about N**D regions, a cut so "
+        "the brushes can edit it; --detail D draws as many merged by fit, closer to the photo)",
     )
     p.add_argument("--outline", action="store_true", help="write outlines only, no fills")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")

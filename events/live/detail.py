@@ -43,6 +43,6 @@ def detail_scale(base: Base, steps: int = SLIDER_STEPS) -> dict:
     return {
         "steps": steps,
         "n_leaves": int(h.n_leaves),
-        "lambda": [round(float(x), 6) for x in lams],
+        "lambda": [float(x) for x in lams],
         "regions": [int(r) for r in regions],
     }

@@ -1,6 +1,8 @@
 """The hub's HTTP side, answered from websockets' ``process_request`` on the hub's one port: the
 browser client's static files and the exported event schema, ``POST /api/documents`` (the image
-as the body) to create a document, and the downloads (SVG, stroke JSON, G-code).
+as the body) to create a document, optionally with the preset its drawing defaults to, the
+Detail slider's scale (:mod:`events.live.detail`), and the downloads (SVG at any preset, stroke
+JSON, G-code).
 
 Requests arrive through :mod:`events.live.intake` (h11, a spooled and bounded body). An upload is
 checked before it is decoded: its pixel count from the image header (Pillow reads only the
