@@ -16,6 +16,7 @@ from devices.profile_tables import ProfileError, TableReader
 PROFILE_DIR = Path(__file__).parent / "profiles"
 DIALECTS = ("grbl", "ebb", "dobot")
 TRANSPORTS = ("serial",)
+ORIENTATIONS = ("auto", "landscape", "portrait")
 
 
 @dataclass(frozen=True)
@@ -131,6 +132,14 @@ def _rgb(r: TableReader, key: str, default=None) -> tuple[int, int, int]:
     return tuple(int(c) for c in color)
 
 
+def _tables(entries: list, where: str, name: str):
+    """A TableReader for each entry of a ``[[name]]`` array of tables."""
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise ProfileError(f"{where}: {name} #{i + 1} must be a table")
+        yield TableReader(entry, where, f"{name} #{i + 1}")
+
+
 def _pens(data: dict, tool: TableReader, where: str, room: float) -> tuple[Pen, ...]:
     """The pens: ``[[pens]]`` entries, or the one pen of ``[tool] pen_width`` and
     ``pen_color``; each must fit the drawable room (mm, the canvas minus its margins)."""
@@ -140,12 +149,10 @@ def _pens(data: dict, tool: TableReader, where: str, room: float) -> tuple[Pen, 
     if raw is not None:
         if not isinstance(raw, list) or not raw:
             raise ProfileError(f"{where}: pens must be a list of [[pens]] tables")
-        pens = []
-        for i, entry in enumerate(raw):
-            if not isinstance(entry, dict):
-                raise ProfileError(f"{where}: pens #{i + 1} must be a table")
-            r = TableReader(entry, where, f"pens #{i + 1}")
-            pens.append(Pen(_rgb(r, "color"), r.get("width", float, positive=True)))
+        pens = [
+            Pen(_rgb(r, "color"), r.get("width", float, positive=True))
+            for r in _tables(raw, where, "pens")
+        ]
     for i, pen in enumerate(pens):
         if pen.width > room:
             raise ProfileError(
@@ -153,6 +160,21 @@ def _pens(data: dict, tool: TableReader, where: str, room: float) -> tuple[Pen, 
                 f"({room:g} mm)"
             )
     return tuple(pens)
+
+
+def _wells(data: dict, where: str, bed: tuple[float, float]) -> tuple[Well, ...]:
+    """The ``[[wells]]`` entries; each must stand on the bed (``bed``: width, height in mm)."""
+    raw = data.get("wells", []) or []
+    if not isinstance(raw, list):
+        raise ProfileError(f"{where}: wells must be a list of [[wells]] tables")
+    wells = []
+    for r in _tables(raw, where, "wells"):
+        color = _rgb(r, "color")
+        x, y = r.get("x", float), r.get("y", float)
+        if not (0 <= x <= bed[0] and 0 <= y <= bed[1]):
+            raise ProfileError(f"{where}: [{r.table}] ({x:g}, {y:g}) is off the bed")
+        wells.append(Well(color, x, y))
+    return tuple(wells)
 
 
 def _z_travel(
@@ -192,16 +214,9 @@ def _work_offset(machine: TableReader, homing: bool, room: tuple[float, float, f
     return v
 
 
-def parse_profile(data: dict, where: str = "<profile>") -> Profile:
-    """Validate a profile's TOML tables and build a :class:`Profile`."""
-    top = TableReader(data, where)
-    bed = top.sub("bed")
-    canvas = top.sub("canvas")
-    tool = top.sub("tool")
-    feeds = top.sub("feeds")
-    machine = top.sub("machine")
-    plan = top.sub("plan")
-
+def _bed_and_canvas(bed: TableReader, canvas: TableReader, where: str) -> dict:
+    """``[bed]`` and ``[canvas]``: the canvas (x, y, width, height, mm) must fit the bed and
+    leave room to draw inside its margin."""
     bed_w = bed.get("width", float, positive=True)
     bed_h = bed.get("height", float, positive=True)
     cx = canvas.get("x", float, 0.0, minimum=0.0)
@@ -216,7 +231,12 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
     margin = canvas.get("margin", float, 0.0, minimum=0.0)
     if 2 * margin >= min(cw, ch):
         raise ProfileError(f"{where}: [canvas] margin {margin:g} mm leaves no room to draw")
+    return {"bed_width": bed_w, "bed_height": bed_h, "canvas": (cx, cy, cw, ch), "margin": margin}
 
+
+def _tool(tool: TableReader, where: str) -> dict:
+    """``[tool]``: the kind of tool, how it lifts (Z heights or servo positions), its dwell and
+    whether its strokes may be drawn backwards."""
     kind = tool.get("kind", str, choices=("pen", "brush"))
     lift = tool.get("lift", str, choices=("z", "servo"))
     if kind == "brush" and lift != "z":
@@ -234,136 +254,156 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
             raise ProfileError(f"{where}: [tool] servo_up and servo_down must differ")
     dwell = tool.get("dwell", float, 0.0, minimum=0.0)
     reversible = tool.get("reversible", bool, kind == "pen")
-    if kind == "brush":
-        if reversible:
-            raise ProfileError(
-                f"{where}: [tool] a brush is not reversible (strokes keep their start)"
-            )
-        width_mm = tool.numbers("width_mm")
-        depth_z = tool.numbers("depth_z")
-        if len(width_mm) != len(depth_z):
-            raise ProfileError(f"{where}: [tool] width_mm and depth_z must have the same length")
-        if any(b <= a for a, b in zip(width_mm, width_mm[1:], strict=False)):
-            raise ProfileError(f"{where}: [tool] width_mm must be strictly increasing")
-        if max(depth_z) >= z_up:
-            raise ProfileError(f"{where}: [tool] every depth_z must be below z_up ({z_up:g})")
-        if min(width_mm) <= 0:
-            raise ProfileError(f"{where}: [tool] every width_mm must be a positive number")
-        if any(b >= a for a, b in zip(depth_z, depth_z[1:], strict=False)) or depth_z[0] >= 0:
-            raise ProfileError(
-                f"{where}: [tool] depth_z must fall below the paper (z < 0) and go deeper as "
-                "width_mm grows"
-            )
-        if width_mm[0] > min(cw, ch) - 2 * margin:
-            raise ProfileError(f"{where}: [tool] the narrowest brush mark does not fit the canvas")
-    else:
-        width_mm, depth_z = (1.0,), (z_down,)
-    z_travel = _z_travel(tool, where, lift, z_up, max(depth_z))
+    if kind == "brush" and reversible:
+        raise ProfileError(f"{where}: [tool] a brush is not reversible (strokes keep their start)")
+    return {
+        "kind": kind,
+        "lift": lift,
+        "z_up": z_up,
+        "z_down": z_down,
+        "servo_up": servo_up,
+        "servo_down": servo_down,
+        "dwell": dwell,
+        "reversible": reversible,
+    }
 
-    feed_draw = feeds.get("draw", float, positive=True)
-    feed_travel = feeds.get("travel", float, positive=True)
-    feed_z = feeds.get("z", float, positive=True)
-    for key, value in (("draw", feed_draw), ("travel", feed_travel), ("z", feed_z)):
+
+def _brush_depths(tool: TableReader, where: str, z_up: float, room: float):
+    """``[tool] width_mm`` and ``depth_z``: the brush's mark width (mm) at each Z depth, widths
+    rising and depths falling below the paper, the narrowest mark within ``room`` (mm)."""
+    width_mm = tool.numbers("width_mm")
+    depth_z = tool.numbers("depth_z")
+    if len(width_mm) != len(depth_z):
+        raise ProfileError(f"{where}: [tool] width_mm and depth_z must have the same length")
+    if any(b <= a for a, b in zip(width_mm, width_mm[1:], strict=False)):
+        raise ProfileError(f"{where}: [tool] width_mm must be strictly increasing")
+    if max(depth_z) >= z_up:
+        raise ProfileError(f"{where}: [tool] every depth_z must be below z_up ({z_up:g})")
+    if min(width_mm) <= 0:
+        raise ProfileError(f"{where}: [tool] every width_mm must be a positive number")
+    if any(b >= a for a, b in zip(depth_z, depth_z[1:], strict=False)) or depth_z[0] >= 0:
+        raise ProfileError(
+            f"{where}: [tool] depth_z must fall below the paper (z < 0) and go deeper as "
+            "width_mm grows"
+        )
+    if width_mm[0] > room:
+        raise ProfileError(f"{where}: [tool] the narrowest brush mark does not fit the canvas")
+    return width_mm, depth_z
+
+
+def _feeds(feeds: TableReader, where: str) -> dict:
+    """``[feeds]`` draw, travel and z (mm/min), each one G-code can write (three decimals)."""
+    values = {key: feeds.get(key, float, positive=True) for key in ("draw", "travel", "z")}
+    for key, value in values.items():
         if round(value, 3) == 0:
             # G-code writes feeds to three decimals: this one would be F0, which GRBL refuses
             raise ProfileError(
                 f"{where}: [feeds] {key} must be at least 0.001 mm/min (written as F0, "
                 f"which GRBL refuses with error:22), got {value!r}"
             )
+    return {f"feed_{key}": value for key, value in values.items()}
 
-    wells = []
-    for i, w in enumerate(data.get("wells", []) or []):
-        r = TableReader(w, where, f"wells #{i + 1}") if isinstance(w, dict) else None
-        if r is None:
-            raise ProfileError(f"{where}: wells #{i + 1} must be a table")
-        color = r.numbers("color")
-        if len(color) != 3 or any(not 0 <= c <= 255 for c in color):
-            raise ProfileError(f"{where}: [wells #{i + 1}] color must be three integers 0-255")
-        x, y = r.get("x", float), r.get("y", float)
-        if not (0 <= x <= bed_w and 0 <= y <= bed_h):
-            raise ProfileError(f"{where}: [wells #{i + 1}] ({x:g}, {y:g}) is off the bed")
-        wells.append(Well(tuple(int(c) for c in color), x, y))
+
+def _brush_paint(tool: TableReader, plan: TableReader, where: str) -> dict:
+    """A brush's ``[tool] opacity`` and ``fade`` (0..1) and its optional ``[plan.rinse]``."""
+    opacity = tool.get("opacity", float, 1.0, positive=True)
+    fade = tool.get("fade", float, 0.0, minimum=0.0)
+    if opacity > 1 or fade > 1:
+        raise ProfileError(f"{where}: [tool] opacity and fade must be between 0 and 1")
+    rinse = None
+    if "rinse" in plan.data:
+        rr = plan.sub("rinse")
+        rinse = (rr.get("x", float), rr.get("y", float), rr.get("z", float))
+    return {"opacity": opacity, "fade": fade, "rinse": rinse}
+
+
+# Fields read as they are: (field, table, key, type, default, checks), in reading order.
+_PLAIN_TOP = (
+    ("name", "", "name", str, ..., {}),
+    ("description", "", "description", str, "", {}),
+    ("transport", "", "transport", str, "serial", {"choices": TRANSPORTS}),
+    ("baud", "", "baud", int, 115200, {"positive": True}),
+    ("latency", "", "latency", float, 0.016, {"minimum": 0.0}),
+    ("orientation", "canvas", "orientation", str, "auto", {"choices": ORIENTATIONS}),
+    ("acceleration", "machine", "acceleration", float, ..., {"positive": True}),
+    ("z_acceleration", "machine", "z_acceleration", float, ..., {"positive": True}),
+    ("junction_deviation", "machine", "junction_deviation", float, 0.01, {"positive": True}),
+    ("max_lines_per_second", "machine", "max_lines_per_second", float, 400.0, {"positive": True}),
+    ("homing", "machine", "homing", bool, False, {}),
+    ("tolerance", "plan", "tolerance", float, 0.05, {"minimum": 0.0}),
+    ("min_segment", "plan", "min_segment", float, 0.2, {"minimum": 0.0}),
+    ("join_distance", "plan", "join_distance", float, 0.0, {"minimum": 0.0}),
+    ("reload_length", "plan", "reload_length", float, 0.0, {"minimum": 0.0}),
+    ("dip_z", "plan", "dip_z", float, -5.0, {}),
+    ("steps_per_mm", "machine", "steps_per_mm", float, 80.0, {"positive": True}),
+)
+_PLAIN_GRBL = (
+    ("check_board", "machine", "check_board", bool, True, {}),
+    ("homing_feed", "machine", "homing_feed", float, 25.0, {"positive": True}),
+    ("homing_seek", "machine", "homing_seek", float, 500.0, {"positive": True}),
+    ("homing_pulloff", "machine", "homing_pulloff", float, 1.0, {"minimum": 0.0}),
+)
+
+
+def _plain(spec, tables: dict[str, TableReader]) -> dict:
+    return {
+        name: tables[table].get(key, kind, default, **checks)
+        for name, table, key, kind, default, checks in spec
+    }
+
+
+def parse_profile(data: dict, where: str = "<profile>") -> Profile:
+    """Validate a profile's TOML tables and build a :class:`Profile`."""
+    top = TableReader(data, where)
+    tables = {"": top}
+    tables.update({k: top.sub(k) for k in ("bed", "canvas", "tool", "feeds", "machine", "plan")})
+    tool = tables["tool"]
+    fields = _bed_and_canvas(tables["bed"], tables["canvas"], where)
+    fields.update(_tool(tool, where))
+    kind, z_up = fields["kind"], fields["z_up"]
+    _, _, cw, ch = fields["canvas"]
+    room = min(cw, ch) - 2 * fields["margin"]
+    if kind == "brush":
+        width_mm, depth_z = _brush_depths(tool, where, z_up, room)
+    else:
+        width_mm, depth_z = (1.0,), (fields["z_down"],)
+    z_travel = _z_travel(tool, where, fields["lift"], z_up, max(depth_z))
+    fields.update(_feeds(tables["feeds"], where))
+    wells = _wells(data, where, (fields["bed_width"], fields["bed_height"]))
     if kind == "brush" and not wells:
         raise ProfileError(f"{where}: a brush profile needs at least one [[wells]] entry")
-
-    room = min(cw, ch) - 2 * margin
     pens = _pens(data, tool, where, room) if kind == "pen" else ()
     paper_t = top.sub("paper", required=False)
     paper = _rgb(paper_t, "color", (255, 255, 255)) if paper_t else (255, 255, 255)
-    opacity = fade = None
+    fields["rinse"] = None
     if kind == "brush":
-        opacity = tool.get("opacity", float, 1.0, positive=True)
-        fade = tool.get("fade", float, 0.0, minimum=0.0)
-        if opacity > 1 or fade > 1:
-            raise ProfileError(f"{where}: [tool] opacity and fade must be between 0 and 1")
-
-    rinse = None
-    if kind == "brush" and "rinse" in plan.data:
-        rr = plan.sub("rinse")
-        rinse = (rr.get("x", float), rr.get("y", float), rr.get("z", float))
-
+        fields.update(_brush_paint(tool, tables["plan"], where))
     dialect = top.get("dialect", str, "grbl", choices=DIALECTS)
     arm = None
     if dialect == "dobot":
         from devices.arm import parse_arm  # noqa: PLC0415  (numpy, for dobot profiles only)
 
         arm = parse_arm(data, where)
+    fields.update(_plain(_PLAIN_TOP, tables))
+    machine = tables["machine"]
+    work_offset = _work_offset(
+        machine,
+        dialect == "grbl" and machine.get("homing", bool, False),
+        (fields["bed_width"], fields["bed_height"], max(z_up, z_travel or z_up)),
+    )
+    fields.update(_plain(_PLAIN_GRBL, tables))
     return Profile(
-        name=top.get("name", str),
-        description=top.get("description", str, ""),
         dialect=dialect,
-        transport=top.get("transport", str, "serial", choices=TRANSPORTS),
-        baud=top.get("baud", int, 115200, positive=True),
-        latency=top.get("latency", float, 0.016, minimum=0.0),
-        bed_width=bed_w,
-        bed_height=bed_h,
-        canvas=(cx, cy, cw, ch),
-        margin=margin,
-        orientation=canvas.get(
-            "orientation", str, "auto", choices=("auto", "landscape", "portrait")
-        ),
-        kind=kind,
-        lift=lift,
-        z_up=z_up,
-        z_down=z_down,
-        servo_up=servo_up,
-        servo_down=servo_down,
-        dwell=dwell,
-        reversible=reversible,
         width_mm=width_mm,
         depth_z=depth_z,
-        feed_draw=feed_draw,
-        feed_travel=feed_travel,
-        feed_z=feed_z,
-        acceleration=machine.get("acceleration", float, positive=True),
-        z_acceleration=machine.get("z_acceleration", float, positive=True),
-        junction_deviation=machine.get("junction_deviation", float, 0.01, positive=True),
-        max_lines_per_second=machine.get("max_lines_per_second", float, 400.0, positive=True),
-        homing=machine.get("homing", bool, False),
-        tolerance=plan.get("tolerance", float, 0.05, minimum=0.0),
-        min_segment=plan.get("min_segment", float, 0.2, minimum=0.0),
-        join_distance=plan.get("join_distance", float, 0.0, minimum=0.0),
-        reload_length=plan.get("reload_length", float, 0.0, minimum=0.0),
-        dip_z=plan.get("dip_z", float, -5.0),
-        rinse=rinse,
-        wells=tuple(wells),
+        wells=wells,
         source=where,
         pens=pens,
         z_travel=z_travel,
         paper=paper,
-        opacity=1.0 if opacity is None else opacity,
-        fade=0.0 if fade is None else fade,
-        steps_per_mm=machine.get("steps_per_mm", float, 80.0, positive=True),
         arm=arm,
-        work_offset=_work_offset(
-            machine,
-            dialect == "grbl" and machine.get("homing", bool, False),
-            (bed_w, bed_h, max(z_up, z_travel or z_up)),
-        ),
-        check_board=machine.get("check_board", bool, True),
-        homing_feed=machine.get("homing_feed", float, 25.0, positive=True),
-        homing_seek=machine.get("homing_seek", float, 500.0, positive=True),
-        homing_pulloff=machine.get("homing_pulloff", float, 1.0, minimum=0.0),
+        work_offset=work_offset,
+        **fields,
     )
 
 

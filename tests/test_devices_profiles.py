@@ -42,6 +42,8 @@ def _raw(name="brush-z"):
         (lambda d: d.update(dialect="marlin"), "dialect must be one of grbl"),
         (lambda d: d["wells"][0].update(x=-5.0), "off the bed"),
         (lambda d: d["wells"][1].update(color=[1, 2, 300]), "color must be three integers"),
+        (lambda d: d["wells"][1].update(color=[1, 2.5, 3]), "[wells #2] color must be three"),
+        (lambda d: d.update(wells=5), "wells must be a list of [[wells]] tables"),
         (lambda d: d["canvas"].update(margin=200.0), "margin"),
     ],
 )
