@@ -7,6 +7,12 @@ The public API is the names of ``__all__``, loaded on first use (PEP 562), so th
 stroke list (``engine.painting.strokes``, as the plotter's commands do) does not load the whole
 pipeline and its compiled kernels. ``render`` is the function of :mod:`.rendering`, which draws
 the strokes with Filbert brushes.
+
+The pixel and graph loops that whole-array numpy cannot express cheaply are numba kernels
+(``cache=True``: compiled once per machine, then loaded from numba's disk cache). A module's
+kernels live beside it, ``segmentation.py``'s in ``_segmentation_kernels.py`` and so on, and
+nowhere else: numba keys that cache on the source file, so an edit to the Python of a stage
+does not make its kernels compile again.
 """
 
 from __future__ import annotations

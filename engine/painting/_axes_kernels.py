@@ -1,12 +1,7 @@
-"""The pixel loops of :mod:`engine.painting.axes`: packing segments, box colour sums, disc stamps.
-
-They work over the packed canvas of all segments (:func:`engine.painting.axes.segment_axes`):
-segment cut-outs side by side, each in its own box (row0, row1, col0, col1) with an empty
-margin.
-
-Compiled by numba once per machine, then loaded from its disk cache. They live apart from
-:mod:`engine.painting.axes` because numba keys that cache on the source file: an edit there
-would otherwise make every kernel compile again.
+"""The pixel loops of :mod:`engine.painting.axes`, compiled by numba (see
+:mod:`engine.painting`): cutting every segment into its box of the packed canvas (segment
+cut-outs side by side, each box (row0, row1, col0, col1) with an empty margin, the canvas the
+later stages work on), colour sums over boxes and disc stamps.
 """
 
 from __future__ import annotations

@@ -1,9 +1,6 @@
-"""The loops of :mod:`engine.painting.economy`: stroke layers stamped into label rasters, the
-pixels each stroke shows on, its gain, and the greedy prune.
-
-Compiled by numba once per machine, then loaded from its disk cache. They live apart from
-:mod:`engine.painting.economy` because numba keys that cache on the source file: an edit there
-would otherwise make every kernel compile again.
+"""The loops of :mod:`engine.painting.economy`, compiled by numba (see :mod:`engine.painting`):
+stroke layers stamped into label rasters, the pixels each stroke shows on, its gain, and the
+greedy prune.
 """
 
 from __future__ import annotations

@@ -1,9 +1,5 @@
-"""The loops of :mod:`engine.painting.grouping`: grid searches for near token pairs and the
-merge of tokens into strokes kept as linked lists.
-
-Compiled by numba once per machine, then loaded from its disk cache. They live apart from
-:mod:`engine.painting.grouping` because numba keys that cache on the source file: an edit there
-would otherwise make every kernel compile again.
+"""The loops of :mod:`engine.painting.grouping`, compiled by numba (see :mod:`engine.painting`):
+grid searches for near token pairs and the merge of tokens into strokes kept as linked lists.
 """
 
 from __future__ import annotations
@@ -13,24 +9,47 @@ from numba import njit
 
 
 @njit(cache=True)
-def ball_pairs(qx, qy, radius, tx, ty, cell):  # pragma: no cover - compiled
-    """Every (query q, target t) with squared distance <= radius[q]^2, found through a grid of
-    ``cell`` px over the targets. Returns (q, t) int64 arrays, by query then target index."""
+def _grid(x, y, cell):  # pragma: no cover - compiled
+    """Points (x, y) bucketed on a grid of ``cell`` px from their minimum corner. Returns (x0,
+    y0, ncx, ncy, order, start): the points of cell c = cy * ncx + cx are
+    ``order[start[c]:start[c + 1]]``, ascending inside a cell."""
+    x0, y0 = x.min(), y.min()
+    ncx = int((x.max() - x0) / cell) + 1
+    ncy = int((y.max() - y0) / cell) + 1
+    cid = np.empty(x.shape[0], np.int64)
+    for t in range(x.shape[0]):
+        cid[t] = int((y[t] - y0) / cell) * ncx + int((x[t] - x0) / cell)
+    order = np.argsort(cid, kind="mergesort")  # stable: points ascend inside a cell
+    start = np.zeros(ncx * ncy + 1, np.int64)
+    start[1:] = np.cumsum(np.bincount(cid, minlength=ncx * ncy))
+    return x0, y0, ncx, ncy, order, start
+
+
+@njit(cache=True)
+def _cells_reached(px, py, r, x0, y0, cell, ncx, ncy):  # pragma: no cover - compiled
+    """The cells (cx0, cx1, cy0, cy1), bounds included, of a :func:`_grid` that a disc of
+    radius ``r`` at (px, py) reaches."""
+    cx0 = max(int(np.floor((px - r - x0) / cell)), 0)
+    cx1 = min(int(np.floor((px + r - x0) / cell)), ncx - 1)
+    cy0 = max(int(np.floor((py - r - y0) / cell)), 0)
+    cy1 = min(int(np.floor((py + r - y0) / cell)), ncy - 1)
+    return cx0, cx1, cy0, cy1
+
+
+@njit(cache=True)
+def ball_pairs(qx, qy, radius, tx, ty, cell, q_group, t_group, t_reach):  # pragma: no cover
+    """Every (query q, target t) of one group (``q_group[q] == t_group[t]``) with squared
+    distance <= radius[q]^2, found through a grid of ``cell`` px over the targets. Returns
+    (q, t) int64 arrays, by query then target index.
+
+    With a non-empty ``t_reach`` the queries and the targets are the same points, ``t_reach``
+    their radii, and each unordered pair within the larger of its two radii comes once: q == t
+    is skipped, and so is a (q, t) with t < q that t's own radius lists as (t, q)."""
     n_q, n_t = qx.shape[0], tx.shape[0]
     if n_q == 0 or n_t == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    x0, y0 = tx.min(), ty.min()
-    ncx = int((tx.max() - x0) / cell) + 1
-    ncy = int((ty.max() - y0) / cell) + 1
-    cid = np.empty(n_t, np.int64)
-    for t in range(n_t):
-        cid[t] = int((ty[t] - y0) / cell) * ncx + int((tx[t] - x0) / cell)
-    order = np.argsort(cid, kind="mergesort")  # stable: targets ascend inside a cell
-    start = np.zeros(ncx * ncy + 1, np.int64)
-    for t in range(n_t):
-        start[cid[t] + 1] += 1
-    for c in range(ncx * ncy):
-        start[c + 1] += start[c]
+    once = t_reach.shape[0] > 0
+    x0, y0, ncx, ncy, order, start = _grid(tx, ty, cell)
     out_q = np.empty(0, np.int64)
     out_t = np.empty(0, np.int64)
     for fill in range(2):  # count, then fill
@@ -38,83 +57,31 @@ def ball_pairs(qx, qy, radius, tx, ty, cell):  # pragma: no cover - compiled
         for q in range(n_q):
             r = radius[q]
             r2 = r * r
-            cx0 = max(int(np.floor((qx[q] - r - x0) / cell)), 0)
-            cx1 = min(int(np.floor((qx[q] + r - x0) / cell)), ncx - 1)
-            cy0 = max(int(np.floor((qy[q] - r - y0) / cell)), 0)
-            cy1 = min(int(np.floor((qy[q] + r - y0) / cell)), ncy - 1)
+            cx0, cx1, cy0, cy1 = _cells_reached(qx[q], qy[q], r, x0, y0, cell, ncx, ncy)
             first = k
             for cy in range(cy0, cy1 + 1):
                 for cx in range(cx0, cx1 + 1):
                     c = cy * ncx + cx
                     for s in range(start[c], start[c + 1]):
                         t = order[s]
+                        if t_group[t] != q_group[q]:
+                            continue
                         dx, dy = tx[t] - qx[q], ty[t] - qy[q]
-                        if dx * dx + dy * dy <= r2:  # squared, as cKDTree compares
-                            if fill:
-                                out_q[k] = q
-                                out_t[k] = t
-                            k += 1
+                        d2 = dx * dx + dy * dy
+                        if d2 > r2:  # squared, as cKDTree compares
+                            continue
+                        if once and (t == q or (t < q and d2 <= t_reach[t] * t_reach[t])):
+                            continue
+                        if fill:
+                            out_q[k] = q
+                            out_t[k] = t
+                        k += 1
             if fill and k > first + 1:
                 out_t[first:k] = np.sort(out_t[first:k])
         if not fill:
             out_q = np.empty(k, np.int64)
             out_t = np.empty(k, np.int64)
     return out_q, out_t
-
-
-@njit(cache=True)
-def near_pairs(x, y, reach, group, cell):  # pragma: no cover - compiled
-    """Every pair i < j of points of one group with squared distance <= max(reach_i,
-    reach_j)^2, through a grid of ``cell`` px. Returns (i, j) int64 arrays, unordered."""
-    n = x.shape[0]
-    if n < 2:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    x0, y0 = x.min(), y.min()
-    ncx = int((x.max() - x0) / cell) + 1
-    ncy = int((y.max() - y0) / cell) + 1
-    cid = np.empty(n, np.int64)
-    for t in range(n):
-        cid[t] = int((y[t] - y0) / cell) * ncx + int((x[t] - x0) / cell)
-    order = np.argsort(cid, kind="mergesort")
-    start = np.zeros(ncx * ncy + 1, np.int64)
-    for t in range(n):
-        start[cid[t] + 1] += 1
-    for c in range(ncx * ncy):
-        start[c + 1] += start[c]
-    out_i = np.empty(0, np.int64)
-    out_j = np.empty(0, np.int64)
-    for fill in range(2):  # count, then fill
-        k = 0
-        for q in range(n):
-            r = reach[q]
-            r2 = r * r
-            cx0 = max(int(np.floor((x[q] - r - x0) / cell)), 0)
-            cx1 = min(int(np.floor((x[q] + r - x0) / cell)), ncx - 1)
-            cy0 = max(int(np.floor((y[q] - r - y0) / cell)), 0)
-            cy1 = min(int(np.floor((y[q] + r - y0) / cell)), ncy - 1)
-            for cy in range(cy0, cy1 + 1):
-                for cx in range(cx0, cx1 + 1):
-                    c = cy * ncx + cx
-                    for s in range(start[c], start[c + 1]):
-                        t = order[s]
-                        if t == q or group[t] != group[q]:
-                            continue
-                        dx, dy = x[t] - x[q], y[t] - y[q]
-                        d2 = dx * dx + dy * dy
-                        if d2 > r2:
-                            continue
-                        # Each pair once: from the lower index, or from the higher when the
-                        # lower's own reach misses it.
-                        if t < q and d2 <= reach[t] * reach[t]:
-                            continue
-                        if fill:
-                            out_i[k] = min(q, t)
-                            out_j[k] = max(q, t)
-                        k += 1
-        if not fill:
-            out_i = np.empty(k, np.int64)
-            out_j = np.empty(k, np.int64)
-    return out_i, out_j
 
 
 @njit(cache=True)

@@ -1,9 +1,5 @@
-"""The loop of :mod:`engine.painting.rendering`: sampling a stroke's outline (centre, normal
-and half width along it).
-
-Compiled by numba once per machine, then loaded from its disk cache. They live apart from
-:mod:`engine.painting.rendering` because numba keys that cache on the source file: an edit there
-would otherwise make every kernel compile again.
+"""The loop of :mod:`engine.painting.rendering`, compiled by numba (see :mod:`engine.painting`):
+sampling a stroke's outline (centre, normal and half width along it).
 """
 
 from __future__ import annotations

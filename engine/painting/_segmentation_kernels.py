@@ -1,13 +1,6 @@
-"""The pixel loops of :mod:`engine.painting.segmentation`: the level-by-level flood fill,
-the nearest-region fill and hole filling inside boxes.
-
-They work over the packed canvas of all segments (:func:`engine.painting.axes.segment_axes`):
-segment cut-outs side by side, each in its own box (row0, row1, col0, col1) with an empty
-margin.
-
-Compiled by numba once per machine, then loaded from its disk cache. They live apart from
-:mod:`engine.painting.segmentation` because numba keys that cache on the source file: an edit there
-would otherwise make every kernel compile again.
+"""The pixel loops of :mod:`engine.painting.segmentation`, compiled by numba (see
+:mod:`engine.painting`): the level-by-level flood fill, the nearest-region fill, and hole
+filling inside each box of the packed canvas (:mod:`engine.painting._axes_kernels`).
 """
 
 from __future__ import annotations

@@ -1,12 +1,5 @@
-"""The pixel loop of :mod:`engine.painting.thinning`: Rosenfeld's parallel thinning sweeps.
-
-They work over the packed canvas of all segments (:func:`engine.painting.axes.segment_axes`):
-segment cut-outs side by side, each in its own box (row0, row1, col0, col1) with an empty
-margin.
-
-Compiled by numba once per machine, then loaded from its disk cache. They live apart from
-:mod:`engine.painting.thinning` because numba keys that cache on the source file: an edit there
-would otherwise make every kernel compile again.
+"""The pixel loop of :mod:`engine.painting.thinning`, compiled by numba (see
+:mod:`engine.painting`): Rosenfeld's parallel thinning sweeps.
 """
 
 from __future__ import annotations

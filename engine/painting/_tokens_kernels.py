@@ -1,9 +1,6 @@
-"""The graph loops of :mod:`engine.painting.tokens`: the 5x5-window graph of ridge points, its
-components and path lengths, and the chain order.
-
-Compiled by numba once per machine, then loaded from its disk cache. They live apart from
-:mod:`engine.painting.tokens` because numba keys that cache on the source file: an edit there
-would otherwise make every kernel compile again.
+"""The graph loops of :mod:`engine.painting.tokens`, compiled by numba (see
+:mod:`engine.painting`): the 5x5-window graph of ridge points, its components and path
+lengths, and the chain order.
 """
 
 from __future__ import annotations
@@ -33,11 +30,8 @@ def window_graph(ys, xs, height, weights):  # pragma: no cover - compiled
     the length of each window offset. Returns branch (n,) bool and the CSR graph indptr
     (n + 1,), neighbours, weights (both directions listed)."""
     n = ys.shape[0]
-    rowptr = np.zeros(height + 1, np.int64)
-    for p in range(n):
-        rowptr[ys[p] + 1] += 1
-    for r in range(height):
-        rowptr[r + 1] += rowptr[r]
+    rowptr = np.zeros(height + 1, np.int64)  # row r's points: rowptr[r] .. rowptr[r + 1] - 1
+    rowptr[1:] = np.cumsum(np.bincount(ys, minlength=height))
     ring = np.zeros(n, np.int64)
     ptr = np.zeros(5, np.int64)
     for p in range(n):
@@ -205,10 +199,7 @@ def chain_order(comp, key, ncomp):  # pragma: no cover - compiled
     Returns the permutation (n,) and each listed point's chain number (n,)."""
     n = comp.shape[0]
     begin = np.zeros(ncomp + 1, np.int64)
-    for p in range(n):
-        begin[comp[p] + 1] += 1
-    for c in range(ncomp):
-        begin[c + 1] += begin[c]
+    begin[1:] = np.cumsum(np.bincount(comp, minlength=ncomp))
     fill = begin[:-1].copy()
     byc = np.empty(n, np.int64)
     for p in range(n):  # ascending index inside each component

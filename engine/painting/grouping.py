@@ -212,9 +212,11 @@ def _ball(queries: np.ndarray, radius: np.ndarray, targets: np.ndarray):
     radius = np.ascontiguousarray(radius, dtype=np.float64)
     cell = float(max(np.median(radius), 2.0)) if len(radius) else 1.0
     q, t = queries.astype(np.float64), targets.astype(np.float64)
+    one_group = np.zeros(max(len(q), len(t)), np.int64)
     return _grouping_kernels.ball_pairs(
         np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), radius,
         np.ascontiguousarray(t[:, 0]), np.ascontiguousarray(t[:, 1]), cell,
+        one_group, one_group, np.zeros(0),
     )  # fmt: skip
 
 
@@ -230,10 +232,10 @@ def _pairs(
     g = np.zeros(len(pos), np.int64) if group is None else np.asarray(group, np.int64)
     p = pos.astype(np.float64)
     cell = float(max(np.median(reach), 2.0))
-    i, j = _grouping_kernels.near_pairs(
-        np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]), reach,
-        np.ascontiguousarray(g), cell,
-    )  # fmt: skip
+    x, y = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
+    g = np.ascontiguousarray(g)
+    a, b = _grouping_kernels.ball_pairs(x, y, reach, x, y, cell, g, g, reach)
+    i, j = np.minimum(a, b), np.maximum(a, b)
     order = np.argsort(i * len(pos) + j, kind="stable")
     i, j = i[order], j[order]
     return i, j, np.hypot(*(p[i] - p[j]).T)
