@@ -64,7 +64,8 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     order_paths(starts[:400], ends[:400], origin=starts[0], max_evaluations=100_000)
     ns = _cycle_search.compiled_namespace()
-    n = write_perf_map([ns[name] for name in _cycle_search._FUNCS], f"/tmp/perf-{os.getpid()}.map")
+    kernels = [f for f in ns.values() if hasattr(f, "overloads")]  # the numba dispatchers
+    n = write_perf_map(kernels, f"/tmp/perf-{os.getpid()}.map")
     print(f"compiled in {time.perf_counter() - t0:.1f} s; {n} functions in the perf map")
     for _ in range(args.repeat):
         c0 = time.process_time()

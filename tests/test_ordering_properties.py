@@ -10,13 +10,24 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from devices.ordering._cycle_moves import hop_arrays
-from devices.ordering.construct import best_directions, greedy_matching
-from devices.ordering.search import (
-    _neighbours,
+from devices.ordering import (
+    _bridge,
+    _cycle_moves,
+    _cycle_search,
+    _kicks,
+    _kopt,
+    _kopt_cycle,
+    _open_moves,
+    _open_search,
+    _shared,
+    best_directions,
     cycle_arrays,
+    greedy_matching,
+    hop_arrays,
+    neighbour_lists,
     open_order,
     order_paths,
+    search,
     travel_length,
 )
 
@@ -107,7 +118,7 @@ def test_direction_programme_is_exact(n, seed):
 @given(st.integers(2, 200), st.integers(0, 2**32 - 1), st.booleans())
 def test_greedy_matching_is_a_permutation_and_keeps_directions(n, seed, reversible):
     a, b = random_lines(n, seed, 8.0)
-    pts, _, nb = _neighbours(a, b, 10)
+    pts, _, nb = neighbour_lists(a, b, 10)
     order, reverse = greedy_matching(pts, nb, reversible, np.zeros(2))
     assert sorted(order.tolist()) == list(range(n))
     if not reversible:
@@ -121,7 +132,7 @@ def test_greedy_matching_joins_a_chain_in_order():
     a = np.column_stack([10.0 * np.arange(n), np.zeros(n)])
     b = a + [5.0, 0.0]
     perm = rng.permutation(n)
-    pts, _, nb = _neighbours(a[perm], b[perm], 10)
+    pts, _, nb = neighbour_lists(a[perm], b[perm], 10)
     order, reverse = greedy_matching(pts, nb, False, np.zeros(2))
     assert travel_length(a[perm], b[perm], order, reverse, (0, 0)) == pytest.approx(5.0 * (n - 1))
 
@@ -144,7 +155,7 @@ def test_local_search_improves_on_both_starts_for_random_lines():
     # below the greedy-matching start too
     a, b = random_lines(2000, 3, 10.0)
     o = order_paths(a, b, reversible=True)
-    pts, _, nb = _neighbours(a, b, 10)
+    pts, _, nb = neighbour_lists(a, b, 10)
     order, reverse = greedy_matching(pts, nb, True, np.zeros(2))
     assert o.travel < 0.85 * o.greedy_travel
     assert o.travel < 0.9 * travel_length(a, b, order, reverse, (0, 0))
@@ -189,7 +200,6 @@ moves = st.lists(
 @settings(max_examples=80, deadline=None)
 @given(st.integers(2, 30), moves, st.booleans())
 def test_reversals_and_run_moves_match_a_list_model_and_undo(n, ops, flip_any):
-    from devices.ordering import _open_search
 
     ent = np.concatenate([[2 * n], 2 * np.arange(n)]).astype(np.int64)
     pos = np.arange(1, n + 1, dtype=np.int64)
@@ -205,19 +215,19 @@ def test_reversals_and_run_moves_match_a_list_model_and_undo(n, ops, flip_any):
                 continue
             t = outside[w % len(outside)]
             flip = flip_any and bool(w & 1)
-            _open_search._move_run(ent, pos, s, e, t, flip)
-            _open_search._log(journal, jlen, 1, s, e, t, int(flip))
+            _open_moves.move_run(ent, pos, s, e, t, flip)
+            _shared.log_move(journal, jlen, 1, s, e, t, int(flip))
             seq = model_move(seq, s, e, t, flip)
         else:
             lo = 1 + u % n
             hi = lo + v % (n - lo + 1)
-            _open_search._reverse_run(ent, pos, lo, hi)
-            _open_search._log(journal, jlen, 0, lo, hi, 0, 0)
+            _open_moves.reverse_run(ent, pos, lo, hi)
+            _shared.log_move(journal, jlen, 0, lo, hi, 0, 0)
             seq = seq[: lo - 1] + [(p, not r) for p, r in reversed(seq[lo - 1 : hi])] + seq[hi:]
         assert [(int(x) >> 1, bool(x & 1)) for x in ent[1:]] == seq
         assert (pos[ent[1:] >> 1] == np.arange(1, n + 1)).all()
         assert ent[0] == 2 * n
-    _open_search._undo(ent, pos, journal, jlen[0])
+    _open_moves.undo(ent, pos, journal, jlen[0])
     assert (ent == np.concatenate([[2 * n], 2 * np.arange(n)])).all()
     assert (pos == np.arange(1, n + 1)).all()
 
@@ -227,7 +237,6 @@ def test_reversals_and_run_moves_match_a_list_model_and_undo(n, ops, flip_any):
 def test_local_search_and_kicks_never_lengthen_and_keep_directions(case, kicks):
     # _open_search.improve (interpreted) from a random order: every path once, the positions index
     # consistent, no path flipped without reversal, and never longer than where it started
-    from devices.ordering import _open_search
 
     n, seed, longest, reversible = case
     if n < 3:
@@ -238,7 +247,7 @@ def test_local_search_and_kicks_never_lengthen_and_keep_directions(case, kicks):
     reverse = rng.random(n) < 0.5 if reversible else np.zeros(n, bool)
     origin = (150.0, 0.0)
     ent, pos, P = tour_arrays(a, b, order, reverse, origin)
-    _, _, nb = _neighbours(a, b, 8)
+    _, _, nb = neighbour_lists(a, b, 8)
     before = travel_length(a, b, order, reverse, origin)
     evals = _open_search.improve(ent, pos, P, nb, reversible, 0, 3000, True, kicks, seed + 1, 3, 8)
     assert evals >= 0
@@ -322,7 +331,7 @@ def random_cycle(n, seed, longest, reversible, width=8):
     rng = np.random.default_rng(seed)
     order = rng.permutation(n)
     reverse = rng.random(n) < 0.5 if reversible else np.zeros(n, bool)
-    _, _, nb = _neighbours(a, b, width)
+    _, _, nb = neighbour_lists(a, b, width)
     origin = np.array([150.0, 0.0])
     return a, b, origin, cycle_arrays(a, b, nb, order, reverse, origin)
 
@@ -336,39 +345,18 @@ def move_scratch(m, rows=64):
 
 
 def full_search(search, t, pos, hop, hlen, X, Y, nb, rev, mv, kw, journal, jlen, flips, buf):
-    """``search`` (_cycle_search._search, interpreted or compiled) from every item of the
+    """``search`` (_cycle_search.local_search, interpreted or compiled) from every item of the
     cycle, with no limit on evaluations. Returns (gain, qlen, evals)."""
     m = len(t)
     queue = np.array([int(x) >> 1 for x in t[::-1]], np.int64)
     queued = np.ones(m, np.bool_)
-    return search(
-        t,
-        pos,
-        hop,
-        hlen,
-        X,
-        Y,
-        nb,
-        2 * m - 1,
-        rev,
-        queue,
-        m,
-        queued,
-        0,
-        10**12,
-        journal,
-        jlen,
-        flips,
-        buf,
-        mv,
-        kw,
-    )
+    ws = (queue, queued, buf, journal, flips, jlen, np.empty(1, np.int64), np.zeros(m, np.bool_))
+    return search(t, pos, hop, hlen, X, Y, nb, rev, m, 0, 10**12, mv, kw, ws)
 
 
 @settings(max_examples=80, deadline=None)
 @given(st.integers(4, 30), moves, st.booleans())
 def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any):
-    from devices.ordering import _cycle_moves, _cycle_search, _shared
 
     t = 2 * np.arange(m, dtype=np.int64)
     pos = np.arange(m, dtype=np.int64)
@@ -406,8 +394,8 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             seq = rest[:at] + run + rest[at:]
             before = int(t[(s + k) % m]) >> 1
             flips[jlen[0]] = flip
-            new = _cycle_moves._or_move(t, pos, hop, hlen, s, k, c, flip, buf)
-            _shared._log(journal, jlen, 1, int(t[new]) >> 1, k, before, 0)
+            new = _cycle_moves.or_move(t, pos, hop, hlen, s, k, c, flip, buf)
+            _shared.log_move(journal, jlen, 1, int(t[new]) >> 1, k, before, 0)
         else:  # the 2-opt move on hops i, j: items i+1 .. j reversed (or the other side)
             i, j = u % m, v % m
             if i == j:
@@ -419,13 +407,13 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
             if step < 0:
                 seq = [(p, not f) for p, f in seq]
             seq = [(p, not f) for p, f in reversed(seq[:length])] + seq[length:]
-            st_, ln = _cycle_moves._two_opt_move(t, pos, hop, hlen, i, j)
-            _shared._log(journal, jlen, 0, int(t[st_]) >> 1, ln, 0, 0)
+            st_, ln = _cycle_moves.two_opt_move(t, pos, hop, hlen, i, j)
+            _shared.log_move(journal, jlen, 0, int(t[st_]) >> 1, ln, 0, 0)
         model = np.array([2 * p + f for p, f in seq], np.int64)
         assert hops(t) == hops(model)
         assert (pos[t >> 1] == np.arange(m)).all()
         assert_hops_kept(t, hop, hlen, key=key)
-    _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+    _cycle_search.undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
     assert hops(t) == start
     assert (pos[t >> 1] == np.arange(m)).all()
     assert_hops_kept(t, hop, hlen, key=key)
@@ -450,12 +438,11 @@ def test_cycle_moves_keep_every_item_and_undo_to_the_same_cycle(m, ops, flip_any
     ),
 )
 def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
-    # _cycle_search._search (interpreted; 3-opt from k3 neighbours, sequential k-opt up to kmax,
-    # chained up to `chain` steps, non-sequential moves scanning up to `scan` hops) from a
+    # _cycle_search.local_search (interpreted; 3-opt from k3 neighbours, sequential k-opt up to
+    # kmax, chained up to `chain` steps, non-sequential moves scanning up to `scan` hops) from a
     # random cycle: the length drops by exactly the gain it reports, every item stays once,
     # nothing flips without reversal; the journal restores the starting cycle (a chain's
     # kept steps are in it, its undone ones not)
-    from devices.ordering import _cycle_search, _kopt
 
     n, seed, longest, reversible = case
     k3, kmax, chain, scan = depths
@@ -471,7 +458,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     mv = np.array([k3, kmax, 5, 3, 2, 1, 1, chain, scan], np.int64)
     kw = _kopt.kopt_work(m, chain, X, Y, nb, 2 * m - 1)
     gain, _, evals = full_search(
-        _cycle_search._search,
+        _cycle_search.local_search,
         t,
         pos,
         hop,
@@ -494,7 +481,7 @@ def test_cycle_search_gains_what_it_says_and_undoes(case, depths):
     if not reversible:
         assert same_way(t, items_dir)
     assert_hops_kept(t, hop, hlen, X, Y)
-    _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+    _cycle_search.undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
     assert hops(t) == start
     assert_hops_kept(t, hop, hlen, X, Y)
 
@@ -507,7 +494,6 @@ def test_cycle_kicks_never_lengthen_and_read_back_as_the_same_travel(case, initi
     # with k-opt and non-sequential moves): never longer than where it started, every item
     # once, no path flipped without reversal; the open order read from the dummy has the
     # cycle's length as its travel from the origin
-    from devices.ordering import _cycle_search
 
     walk, ruin = kind
     n, seed, longest, reversible = case
@@ -576,7 +562,6 @@ def test_open_order_reads_any_cycle_from_the_dummy(n, seed, backward):
 def test_cycle_three_opt_breadth_stops_at_the_neighbour_lists(n, seed):
     # a 3-opt breadth above the lists' width is the lists' width (it used to read past each
     # row: the next row's ids compiled, an IndexError interpreted)
-    from devices.ordering import _cycle_search
 
     got = []
     for k3 in (4, 9):
@@ -619,7 +604,6 @@ def test_kopt_one_cycle_test_and_move_agree_with_brute_force(m, k, seed):
     # any k hops cut, joined back sequentially (t2 - t3, ..., t2k - t1): _kopt says
     # "one cycle" exactly when a brute-force count finds one; a move it then makes leaves the
     # cycle with exactly the old hops minus the cut plus the added edges
-    from devices.ordering import _kopt
 
     k = min(k, m)
     rng = np.random.default_rng(seed)
@@ -636,7 +620,7 @@ def test_kopt_one_cycle_test_and_move_agree_with_brute_force(m, k, seed):
         return  # an edge a path already has: the search never proposes one
     cut = {tuple(sorted((int(T[2 * j]), int(T[2 * j + 1])))) for j in range(k)}
     work = [np.empty(2 * k, np.int64) for _ in range(3)] + [np.empty(2 * k, np.bool_)]
-    one = _kopt._one_cycle(t, pos, T, 2 * k, *work)
+    one = _kopt_cycle.one_cycle(t, pos, T, 2 * k, *work)
     assert one == (cycles_after(t, cut, added) == 1)
     if not one:
         return
@@ -645,7 +629,7 @@ def test_kopt_one_cycle_test_and_move_agree_with_brute_force(m, k, seed):
     queued = np.zeros(m, np.bool_)
     journal = np.zeros((64, 5), np.int64)
     jlen = np.array([0], np.int64)
-    _kopt._apply_kopt(t, pos, hop, hlen, T, 2 * k, journal, jlen, queue, 0, queued)
+    _kopt_cycle.apply_kopt(t, pos, hop, hlen, T, 2 * k, journal, jlen, queue, 0, queued)
     assert sorted((t >> 1).tolist()) == list(range(m))
     assert (pos[t >> 1] == np.arange(m)).all()
     assert set(hops(t)) == (old - cut) | {tuple(sorted(e)) for e in added}
@@ -660,7 +644,6 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     # local optimum of the unchained search: each call either shortens the cycle by exactly
     # the gain it reports or, having undone its chain, leaves the cycle and the queue as
     # they were (chains that end no shorter must not queue anything)
-    from devices.ordering import _cycle_search, _kopt
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
     hop, hlen = hop_arrays(t)
@@ -674,7 +657,21 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     kw = _kopt.kopt_work(m, 30, X, Y, nb, free)
     in_move = kw[-3]
     full_search(
-        _cycle_search._search, t, pos, hop, hlen, X, Y, nb, True, mv, kw, journal, jlen, flips, buf
+        _cycle_search.local_search,
+        t,
+        pos,
+        hop,
+        hlen,
+        X,
+        Y,
+        nb,
+        True,
+        mv,
+        kw,
+        journal,
+        jlen,
+        flips,
+        buf,
     )
     chained = np.array([5, 8, 6, 5, 4, 3, 30], np.int64)  # _kopt's breadth: mv[1:]
     queue = np.zeros(m, np.int64)
@@ -682,7 +679,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
     for i in range(m):
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
-        gain, qlen, _ = _kopt._kopt(
+        gain, qlen, _ = _kopt.kopt_move(
             t, pos, hop, hlen, X, Y, nb, free, i, 5, chained, 0, journal, jlen, queue, 0, queued, kw
         )
         assert not in_move.any()  # the scratch is left clean (hop and hlen: below)
@@ -692,7 +689,7 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
         if gain > 0:
             assert cycle_length(t, X, Y) == pytest.approx(before - gain, abs=1e-6)
             assert qlen > 0
-            _cycle_search._undo(
+            _cycle_search.undo(
                 t, pos, hop, hlen, journal, jlen[0], buf, flips
             )  # the journal holds the chain
             assert hops(t) == start  # undone: go on from the same cycle
@@ -705,10 +702,9 @@ def test_chained_kopt_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(
 @settings(max_examples=40, deadline=None)
 @given(st.integers(5, 60), st.integers(0, 2**32 - 1), st.sampled_from([0.5, 5.0, 60.0]))
 def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, seed, longest):
-    # _bridge._bridge (interpreted) from every hop of a random cycle (random cycles have many
+    # _bridge.bridge_move (interpreted) from every hop of a random cycle (random cycles have many
     # splits worth bridging): either the cycle shortens by exactly the reported gain, the
     # four hops' items are queued and the journal undoes it, or nothing changed at all
-    from devices.ordering import _bridge, _cycle_search
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, longest, True)
     hop, hlen = hop_arrays(t)
@@ -717,7 +713,7 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
     for i in range(m):
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
-        gain, qlen, evals = _bridge._bridge(
+        gain, qlen, evals = _bridge.bridge_move(
             t, pos, hop, hlen, X, Y, nb, 2 * m - 1, i, 10**6, 0, journal, jlen, queue, 0, queued
         )
         assert sorted((t >> 1).tolist()) == list(range(m))
@@ -727,7 +723,7 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
             assert 0 < qlen <= 8 and evals > 0
             assert 2 <= jlen[0] <= 4  # a double bridge, or two 2-opt moves
             assert_hops_kept(t, hop, hlen, X, Y)
-            _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+            _cycle_search.undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
             assert hops(t) == start
             assert_hops_kept(t, hop, hlen, X, Y)
         else:
@@ -738,11 +734,10 @@ def test_bridge_gains_what_it_says_or_leaves_cycle_and_queue_as_they_were(n, see
 @settings(max_examples=40, deadline=None)
 @given(st.integers(9, 60), st.integers(0, 2**32 - 1), st.integers(1, 12))
 def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
-    # _kicks._walk_kick (interpreted): a double bridge of four different hops, anywhere along
+    # _kicks.walk_kick (interpreted): a double bridge of four different hops, anywhere along
     # the cycle; the length changes by the delta it reports and the journal undoes it. On a
     # cycle of ten items the walks meet (nothing moves) in about 60 % of the tries, so it gets
     # up to 60 tries to make 10 kicks (10 tries failed all in 0.6 % of the cases)
-    from devices.ordering import _cycle_search, _kicks
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
     hop, hlen = hop_arrays(t)
@@ -756,7 +751,7 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
         ws = (queue, queued, buf, journal, flips, jlen, np.empty(1, np.int64), np.zeros(m, bool))
-        delta, qlen, cost = _kicks._walk_kick(
+        delta, qlen, cost = _kicks.walk_kick(
             t, pos, hop, hlen, X, Y, nb, 2 * m - 1, rng, 3, steps, 0, ws
         )
         assert sorted((t >> 1).tolist()) == list(range(m))
@@ -768,7 +763,7 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
         assert len(set(now) - set(start)) == 4  # four hops replaced
         assert cycle_length(t, X, Y) == pytest.approx(before + delta, abs=1e-6)
         assert_hops_kept(t, hop, hlen, X, Y)
-        _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+        _cycle_search.undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
         assert hops(t) == start
         assert_hops_kept(t, hop, hlen, X, Y)
         queued[:] = False
@@ -778,10 +773,9 @@ def test_walk_kick_changes_the_length_by_its_delta_and_undoes(n, seed, steps):
 @settings(max_examples=40, deadline=None)
 @given(st.integers(9, 60), st.integers(0, 2**32 - 1), st.integers(1, 40), st.sampled_from([3, 10]))
 def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, width):
-    # _kicks._ruin_kick (interpreted): up to `size` items taken out and put back; every item
+    # _kicks.ruin_kick (interpreted): up to `size` items taken out and put back; every item
     # stays once, the length changes by the delta it reports, the moved items are queued,
     # its scratch marks are left clear, and the journal undoes it
-    from devices.ordering import _cycle_search, _kicks
 
     a, b, origin, (t, pos, X, Y, nb) = random_cycle(n, seed, 5.0, True)
     hop, hlen = hop_arrays(t)
@@ -795,7 +789,7 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
         before, start = cycle_length(t, X, Y), hops(t)
         jlen = np.array([0], np.int64)
         ws = (queue, queued, buf, journal, flips, jlen, ruin, mark)  # as _cycle_search.workspace's
-        delta, qlen, cost = _kicks._ruin_kick(
+        delta, qlen, cost = _kicks.ruin_kick(
             t, pos, hop, hlen, X, Y, nb, 2 * m - 1, rng, 3, size, 0, ws
         )
         assert sorted((t >> 1).tolist()) == list(range(m))
@@ -806,7 +800,7 @@ def test_ruin_kick_changes_the_length_by_its_delta_and_undoes(n, seed, size, wid
             changed += 1
             assert qlen > 0 and jlen[0] > 0
         assert_hops_kept(t, hop, hlen, X, Y)
-        _cycle_search._undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
+        _cycle_search.undo(t, pos, hop, hlen, journal, jlen[0], buf, flips)
         assert hops(t) == start
         assert_hops_kept(t, hop, hlen, X, Y)
         queued[:] = False
@@ -817,7 +811,6 @@ def test_ruin_kicks_end_shorter_than_double_bridges_on_small_plans():
     # Compiled, through order_paths: three sets of 600 random short lines, planned with the
     # ruin-and-recreate kicks (the default up to RUIN_MAX_PATHS paths) and with random-walk
     # double bridges instead; the ruin kicks must end shorter in total
-    from devices.ordering import search
 
     def total(ruin_max):
         saved = search.RUIN_MAX_PATHS
@@ -845,10 +838,9 @@ def test_bridges_shorten_cycles_no_sequential_move_improves():
     # Compiled, five sets of 400 random lines: the search with 3-opt and chained 5-opt run to
     # its end, then the same search with non-sequential moves as well must find more (and
     # gain exactly what it reports)
-    from devices.ordering import _cycle_search
 
     ns = _cycle_search.compiled_namespace()
-    search, kw_of = ns["_search"], ns["kopt_work"]
+    search, kw_of = ns["local_search"], ns["kopt_work"]
     total = 0.0
     for seed in range(5):
         a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)
@@ -873,10 +865,9 @@ def test_bridges_shorten_cycles_no_sequential_move_improves():
 def test_chained_kopt_descends_below_the_unchained_one_on_random_lines():
     # The first descent alone (no kicks, compiled) from the same starting orders, over five
     # sets of 400 random lines: chaining the k-opt (LK style) must end shorter in total
-    from devices.ordering import _cycle_search
 
     ns = _cycle_search.compiled_namespace()
-    search, kw_of = ns["_search"], ns["kopt_work"]
+    search, kw_of = ns["local_search"], ns["kopt_work"]
 
     def descent(seed, chain):
         a, b, origin, (t, pos, X, Y, nb) = random_cycle(400, seed, 5.0, True)

@@ -8,7 +8,7 @@ the other, joins them again: e - h and g - f give the double bridge, e - g and f
 moves that are each feasible. The whole move is kept when the four exchanges together are
 shorter. This is the first of the non-sequential moves of Helsgaun's LKH (its Gain23), which
 finds them by trying the bridge from every hop of the smaller of the two cycles; so does
-:func:`_bridge`, over at most ``scan`` hops.
+:func:`bridge_move`, over at most ``scan`` hops.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from devices.ordering._cycle_moves import _d, _rev_items, _w
 from devices.ordering._shared import EPS, _push
 
 
-def _bridge(t, pos, hop, hlen, X, Y, nb, free, i, scan, evals, jr, jlen, queue, qlen, queued):
+def bridge_move(t, pos, hop, hlen, X, Y, nb, free, i, scan, evals, jr, jlen, queue, qlen, queued):
     """Find and make an improving non-sequential 4-opt move whose split cuts hop i (see the
     module's text), scanning at most ``scan`` hops of the smaller cycle for the bridge; the
     first improving one found is made. Returns (gain, qlen, evals); gain 0: no move."""

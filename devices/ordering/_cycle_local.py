@@ -10,12 +10,13 @@ from devices.ordering._cycle_moves import (
     _d,
     _hop_at,
     _hop_ends,
-    _or_move,
+    _log_or_move,
     _rev_items,
-    _two_opt_move,
     _w,
+    or_move,
+    two_opt_move,
 )
-from devices.ordering._shared import EPS, _log, _push
+from devices.ordering._shared import EPS, _push, log_move
 
 
 def _three_opt(t, pos, hop, hlen, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued):
@@ -126,6 +127,21 @@ def _reconnect(t, X, Y, free, x, y, z, m, rev):
     return best, kind
 
 
+def _make_two_opt(t, pos, hop, hlen, i, j, jr, jlen, queue, qlen, queued, u, v):
+    """Make the 2-opt move on hops i and j (:func:`_cycle_moves.two_opt_move`), note it and
+    queue the items at its four ends: those of hop i, then u's and v's (hop j's ends).
+    Returns qlen."""
+    m = len(t)
+    a = t[i] ^ 1
+    b = t[_w(i + 1, m)]
+    st, ln = two_opt_move(t, pos, hop, hlen, i, j)
+    log_move(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
+    qlen = _push(queue, qlen, queued, a >> 1)
+    qlen = _push(queue, qlen, queued, b >> 1)
+    qlen = _push(queue, qlen, queued, u >> 1)
+    return _push(queue, qlen, queued, v >> 1)
+
+
 def _two_opt_at(t, pos, hop, hlen, X, Y, nb, free, q, queue, qlen, queued, evals, jr, jlen):
     """The first improving 2-opt move on one of the two hops at position q (hop i: exit of i
     -> entry of i + 1), made. Returns (gain, qlen, evals); gain 0: no move."""
@@ -138,49 +154,33 @@ def _two_opt_at(t, pos, hop, hlen, X, Y, nb, free, q, queue, qlen, queued, evals
         dab = _d(X, Y, free, a, b)
         if dab <= EPS:
             continue
-        # new hop a -> c with c the exit of j: reverse i + 1 .. j
-        for c in nb[a]:
-            if c < 0:
-                break
-            evals += 1
-            dac = _d(X, Y, free, a, c)
-            if dac >= dab:
-                break
-            j = pos[c >> 1]
-            if t[j] == c or j == i:
-                continue
-            dj = t[_w(j + 1, m)]
-            gain = dab + _d(X, Y, free, c, dj) - dac - _d(X, Y, free, b, dj)
-            if gain > EPS:
-                st, ln = _two_opt_move(t, pos, hop, hlen, i, j)
-                _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
-                qlen = _push(queue, qlen, queued, a >> 1)
-                qlen = _push(queue, qlen, queued, b >> 1)
-                qlen = _push(queue, qlen, queued, c >> 1)
-                qlen = _push(queue, qlen, queued, dj >> 1)
-                return gain, qlen, evals
-        # new hop b <- c with c the entry of j: reverse i + 1 .. j - 1
-        for c in nb[b]:
-            if c < 0:
-                break
-            evals += 1
-            dbc = _d(X, Y, free, b, c)
-            if dbc >= dab:
-                break
-            j = pos[c >> 1]
-            if t[j] != c or j == i1:
-                continue
-            j0 = _w(j - 1, m)
-            cj = t[j0] ^ 1
-            gain = dab + _d(X, Y, free, cj, c) - dbc - _d(X, Y, free, a, cj)
-            if gain > EPS:
-                st, ln = _two_opt_move(t, pos, hop, hlen, i, j0)
-                _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
-                qlen = _push(queue, qlen, queued, a >> 1)
-                qlen = _push(queue, qlen, queued, b >> 1)
-                qlen = _push(queue, qlen, queued, c >> 1)
-                qlen = _push(queue, qlen, queued, cj >> 1)
-                return gain, qlen, evals
+        for end in range(2):
+            u = a if end == 0 else b
+            for c in nb[u]:
+                if c < 0:
+                    break
+                evals += 1
+                duc = _d(X, Y, free, u, c)
+                if duc >= dab:
+                    break
+                j = pos[c >> 1]
+                if end == 0:  # new hop a -> c, c the exit of j: reverse i + 1 .. j
+                    if t[j] == c or j == i:
+                        continue
+                    h = j
+                    x = t[_w(j + 1, m)]
+                    gain = dab + _d(X, Y, free, c, x) - duc - _d(X, Y, free, b, x)
+                else:  # new hop b <- c, c the entry of j: reverse i + 1 .. j - 1
+                    if t[j] != c or j == i1:
+                        continue
+                    h = _w(j - 1, m)
+                    x = t[h] ^ 1
+                    gain = dab + _d(X, Y, free, x, c) - duc - _d(X, Y, free, a, x)
+                if gain > EPS:
+                    qlen = _make_two_opt(
+                        t, pos, hop, hlen, i, h, jr, jlen, queue, qlen, queued, c, x
+                    )
+                    return gain, qlen, evals
     return 0.0, qlen, evals
 
 
@@ -246,9 +246,7 @@ def _or_opt_at(
             before = t[en] >> 1
             for r in range(k):
                 qlen = _push(queue, qlen, queued, t[_w(s + r, m)] >> 1)
-            new = _or_move(t, pos, hop, hlen, s, k, bc, bflip, buf)
-            if jlen[0] >= 0 and jlen[0] < len(jr):
-                flips[jlen[0]] = bflip
-            _log(jr, jlen, 1, t[new] >> 1, k, before, 0)
+            new = or_move(t, pos, hop, hlen, s, k, bc, bflip, buf)
+            _log_or_move(jr, jlen, flips, bflip, t[new] >> 1, k, before)
             return best, qlen, evals
     return 0.0, qlen, evals

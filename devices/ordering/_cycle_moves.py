@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices.ordering._shared import _log
+from devices.ordering._shared import _swap_flipped, log_move
 
 UNKNOWN = -1.0  # in hlen: the hop's length not measured yet
 
@@ -62,12 +62,7 @@ def _reverse(t, pos, hop, hlen, i, length):
     i0 = i
     j0 = j
     for _ in range(length // 2):
-        a = t[i]
-        b = t[j]
-        t[i] = b ^ 1
-        t[j] = a ^ 1
-        pos[b >> 1] = i
-        pos[a >> 1] = j
+        _swap_flipped(t, pos, i, j)
         i += 1
         if i == m:
             i = 0
@@ -96,7 +91,7 @@ def _rehop(t, hop, hlen, h, m):
     _join(hop, hlen, u, v, UNKNOWN)
 
 
-def _two_opt_move(t, pos, hop, hlen, i, j):
+def two_opt_move(t, pos, hop, hlen, i, j):
     """Replace hops i and j (i != j) by the two that reverse the items i + 1 .. j (cyclic);
     the shorter side of the cycle is the one reversed. Returns (start, length) reversed."""
     m = len(t)
@@ -110,7 +105,7 @@ def _two_opt_move(t, pos, hop, hlen, i, j):
     return start, length
 
 
-def _or_move(t, pos, hop, hlen, s, k, c, flip, buf):
+def or_move(t, pos, hop, hlen, s, k, c, flip, buf):
     """Move the k items from position s on (cyclic) into hop c (between positions c, c + 1;
     c not in s - 1 .. s + k - 1), reversed and flipped if ``flip``. Shifts the shorter of the
     two stretches between the run and the hop; ``hop`` and ``hlen`` kept. Returns the run's
@@ -171,6 +166,14 @@ def _hop_at(t, pos, c, m):
     return r
 
 
+def _log_or_move(jr, jlen, flips, flip, item, k, before):
+    """Note in the journal (:func:`_shared.log_move`, kind 1) that the run of k items now first at
+    ``item`` was moved from before the item ``before``, and whether it was flipped."""
+    if jlen[0] >= 0 and jlen[0] < len(jr):
+        flips[jlen[0]] = flip
+    log_move(jr, jlen, 1, item, k, before, 0)
+
+
 def _rev_items(t, pos, hop, hlen, ua, vb, length, jr, jlen):
     """Reverse the run of ``length`` items entered at end point ua and left at vb, whichever
     way the array holds it now (the end point ids say which), noting it for undoing."""
@@ -178,9 +181,9 @@ def _rev_items(t, pos, hop, hlen, ua, vb, length, jr, jlen):
     pu = pos[ua >> 1]
     pv = pos[vb >> 1]
     if t[pu] == ua:  # held forward: positions pu .. pv
-        st, ln = _two_opt_move(t, pos, hop, hlen, _w(pu - 1, m), pv)
+        st, ln = two_opt_move(t, pos, hop, hlen, _w(pu - 1, m), pv)
     else:  # held backward: positions pv .. pu
-        st, ln = _two_opt_move(t, pos, hop, hlen, _w(pv - 1, m), pu)
+        st, ln = two_opt_move(t, pos, hop, hlen, _w(pv - 1, m), pu)
     if ln != length and ln != m - length:
         raise AssertionError("run not where expected")
-    _log(jr, jlen, 0, t[st] >> 1, ln, 0, 0)
+    log_move(jr, jlen, 0, t[st] >> 1, ln, 0, 0)

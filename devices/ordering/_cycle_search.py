@@ -29,23 +29,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices.ordering._bridge import _bridge
+from devices.ordering._bridge import bridge_move
 from devices.ordering._cycle_local import _or_opt_at, _three_opt, _two_opt_at
 from devices.ordering._cycle_moves import (
-    _or_move,
     _reverse,
     _w,
     hop_arrays,
+    or_move,
 )
-from devices.ordering._kicks import _kick, _ruin_kick, _walk_kick
-from devices.ordering._kopt import _kopt, kopt_work
-from devices.ordering._shared import EPS, _push, seed_state
+from devices.ordering._kicks import _kick, ruin_kick, walk_kick
+from devices.ordering._kopt import kopt_move, kopt_work
+from devices.ordering._shared import EPS, _clear, _pop, _push, seed_state
 
 JOURNAL = 1 << 14
 
 
-def _undo(t, pos, hop, hlen, journal, jlen, buf, flips):
-    """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`_open_search._log`, by
+def undo(t, pos, hop, hlen, journal, jlen, buf, flips):
+    """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`_open_search.log_move`, by
     items, since an undone Or-opt move may leave the cycle rotated): kind 0, a reversal (the
     item now first in it, its length); kind 1, a run moved (the item now first in it, its
     length, the item it sat before)."""
@@ -58,47 +58,25 @@ def _undo(t, pos, hop, hlen, journal, jlen, buf, flips):
             ln = journal[k, 2]
             before = pos[journal[k, 3]]
             f = flips[k]
-            _or_move(t, pos, hop, hlen, s, ln, (before - 1) % m, f, buf)
+            or_move(t, pos, hop, hlen, s, ln, (before - 1) % m, f, buf)
 
 
-def _search(
-    t,
-    pos,
-    hop,
-    hlen,
-    X,
-    Y,
-    nb,
-    free,
-    rev,
-    queue,
-    qlen,
-    queued,
-    evals,
-    max_evals,
-    jr,
-    jlen,
-    flips,
-    buf,
-    mv,
-    kw,
-):
-    """Local search until the queue is empty or ``max_evals``. ``mv``: 3-opt from the first
-    ``mv[0]`` neighbours (0: none), sequential k-opt up to ``mv[1]`` hops (< 3: none) with
-    ``mv[1 + l]`` near end points at level l (l = 1 .. 5), chained up to ``mv[7]`` times
-    (:func:`_kopt._kopt`; ``kw``: its :func:`_kopt.kopt_work`), then
-    non-sequential moves scanning up to ``mv[8]`` hops for the bridge (0: none;
-    :func:`_bridge._bridge`). Returns (gain, qlen, evals)."""
+def local_search(t, pos, hop, hlen, X, Y, nb, rev, qlen, evals, max_evals, mv, kw, ws):
+    """Local search from the ``qlen`` items in the queue of ``ws`` (:func:`workspace`) until
+    it is empty or ``max_evals``. ``mv``: 3-opt from the first ``mv[0]`` neighbours (0: none),
+    sequential k-opt up to ``mv[1]`` hops (< 3: none) with ``mv[1 + l]`` near end points at
+    level l (l = 1 .. 5), chained up to ``mv[7]`` times (:func:`_kopt.kopt_move`; ``kw``: its
+    :func:`_kopt.kopt_work`), then non-sequential moves scanning up to ``mv[8]`` hops for the
+    bridge (0: none; :func:`_bridge.bridge_move`). Returns (gain, qlen, evals)."""
+    queue, queued, buf, jr, flips, jlen = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     k3 = mv[0]
     kmax = mv[1]
     m = len(t)
+    free = 2 * m - 1
     gained = 0.0
     while qlen > 0 and evals < max_evals:
-        qlen -= 1
-        p = queue[qlen]
-        queued[p] = False
+        p, qlen = _pop(queue, qlen, queued)
         q = pos[p]
-        improved = False
         if rev:
             g, qlen, evals = _two_opt_at(
                 t, pos, hop, hlen, X, Y, nb, free, q, queue, qlen, queued, evals, jr, jlen
@@ -114,48 +92,39 @@ def _search(
         if g > 0.0:
             gained += g
             continue
-        # ---- 3-opt: swap and/or reverse two adjacent runs of any length
+        # then, at the two hops of this item: 3-opt (swap and/or reverse two adjacent runs of
+        # any length); with reversal, sequential k-opt; last, non-sequential moves
+        g = 0.0
         for side in range(2 if k3 > 0 else 0):
             i = _w(q - 1, m) if side == 0 else q
             g, qlen, evals = _three_opt(
                 t, pos, hop, hlen, X, Y, nb, free, rev, i, k3, evals, jr, jlen, queue, qlen, queued
             )
             if g > 0.0:
-                gained += g
-                qlen = _push(queue, qlen, queued, p)
-                improved = True
                 break
-        if improved or not rev:  # k-opt and bridges reverse runs
-            continue
-        # ---- sequential k-opt from the two hops at this item
-        for side in range(2 if kmax >= 3 else 0):
+        for side in range(2 if kmax >= 3 and rev and g == 0.0 else 0):
             i = _w(q - 1, m) if side == 0 else q
-            g, qlen, evals = _kopt(
+            g, qlen, evals = kopt_move(
                 t, pos, hop, hlen, X, Y, nb, free, i, kmax, mv[1:], evals, jr, jlen, queue, qlen,
                 queued, kw,
             )  # fmt: skip
             if g > 0.0:
-                gained += g
-                qlen = _push(queue, qlen, queued, p)
-                improved = True
                 break
-        if improved:
-            continue
-        # ---- non-sequential: a split at one of the two hops, then a bridge
-        for side in range(2 if mv[8] > 0 else 0):
+        for side in range(2 if mv[8] > 0 and rev and g == 0.0 else 0):
             i = _w(q - 1, m) if side == 0 else q
-            g, qlen, evals = _bridge(
+            g, qlen, evals = bridge_move(
                 t, pos, hop, hlen, X, Y, nb, free, i, mv[8], evals, jr, jlen, queue, qlen, queued
             )
             if g > 0.0:
-                gained += g
-                qlen = _push(queue, qlen, queued, p)
                 break
+        if g > 0.0:
+            gained += g
+            qlen = _push(queue, qlen, queued, p)
     return gained, qlen, evals
 
 
 def moves(k3, k3_kick, width, kmax, kmax_kick, breadth, chain, bridge, bridge_kick, breadth_kick):
-    """The moves (:func:`_search`'s ``mv``) of the first descent and of the repairs after
+    """The moves (:func:`local_search`'s ``mv``) of the first descent and of the repairs after
     kicks, from :func:`improve`'s parameters (``breadth_kick`` None: ``breadth``; 3-opt never
     past the ``width`` neighbours). Returns (fd, rp), (9,) int64 each."""
     fd = np.zeros(9, np.int64)
@@ -181,7 +150,7 @@ def moves(k3, k3_kick, width, kmax, kmax_kick, breadth, chain, bridge, bridge_ki
 def workspace(m, run, ruin):
     """The scratch of one search over a cycle of m items (kicks moving runs of up to ``run``
     items, ruins of ``ruin``): (queue, queued, buf, journal, flips, jlen, ruin_items, mark);
-    the journal's rows as :func:`_open_search._log`'s, the fifth entry unused; ``jlen`` -1:
+    the journal's rows as :func:`_open_search.log_move`'s, the fifth entry unused; ``jlen`` -1:
     not noting (the first descent)."""
     return (
         np.empty(m, np.int64),
@@ -192,34 +161,6 @@ def workspace(m, run, ruin):
         np.array([-1], np.int64),
         np.empty(max(1, ruin), np.int64),
         np.zeros(m, np.bool_),
-    )
-
-
-def _search_in(t, pos, hop, hlen, X, Y, nb, rev, qlen, evals, max_evals, mv, kw, ws):
-    """:func:`_search` with the scratch of a :func:`workspace` (its queue holding ``qlen``
-    items)."""
-    queue, queued, buf, jr, flips, jlen = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
-    return _search(
-        t,
-        pos,
-        hop,
-        hlen,
-        X,
-        Y,
-        nb,
-        2 * len(t) - 1,
-        rev,
-        queue,
-        qlen,
-        queued,
-        evals,
-        max_evals,
-        jr,
-        jlen,
-        flips,
-        buf,
-        mv,
-        kw,
     )
 
 
@@ -237,12 +178,10 @@ def first_descent(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, initial, f
             queue[k] = t[m - 1 - k] >> 1
             queued[t[m - 1 - k] >> 1] = True
         qlen = m
-    _, qlen, evals = _search_in(
+    _, qlen, evals = local_search(
         t, pos, hop, hlen, X, Y, nb, rev, qlen, evals, max_evals, fd, kw, ws
     )
-    while qlen > 0:
-        qlen -= 1
-        queued[queue[qlen]] = False
+    _clear(queue, qlen, queued)
     return evals
 
 
@@ -263,12 +202,12 @@ def kick_once(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, rng, kick, rp,
     delta = 0.0
     jlen[0] = 0
     if ruin > 0 and rev:
-        delta, qlen, moved = _ruin_kick(
+        delta, qlen, moved = ruin_kick(
             t, pos, hop, hlen, X, Y, nb, free, rng, tourney, ruin, qlen, ws
         )
     elif walk > 0 and rev:
         for _ in range(kick[4]):
-            dl, qlen, mv1 = _walk_kick(
+            dl, qlen, mv1 = walk_kick(
                 t, pos, hop, hlen, X, Y, nb, free, rng, tourney, walk, qlen, ws
             )
             delta += dl
@@ -279,15 +218,13 @@ def kick_once(t, pos, hop, hlen, X, Y, nb, rev, evals, max_evals, rng, kick, rp,
             t, pos, hop, hlen, X, Y, free, rev, rng, longest, tourney, qlen, ws
         )
     evals += moved
-    gain, qlen, evals = _search_in(
+    gain, qlen, evals = local_search(
         t, pos, hop, hlen, X, Y, nb, rev, qlen, evals, max_evals, rp, kw, ws
     )
     kept = gain - delta > EPS or jlen[0] > len(jr)  # shorter (or too many moves to undo)
     if not kept:
-        _undo(t, pos, hop, hlen, jr, jlen[0], buf, flips)
-    while qlen > 0:  # left when the budget ran out mid-repair, or by an undone kick
-        qlen -= 1
-        queued[queue[qlen]] = False
+        undo(t, pos, hop, hlen, jr, jlen[0], buf, flips)
+    _clear(queue, qlen, queued)  # left when the budget ran out mid-repair, or by an undone kick
     return evals, kept
 
 
@@ -321,9 +258,9 @@ def improve(
     neighbours, k-opt up to ``kmax`` hops with ``breadth[l]`` near end points at level l,
     chained up to ``chain`` times, ``kmax`` < 3: none; non-sequential moves scanning up to
     ``bridge`` hops, 0: none); then kicks until ``max_evals`` evaluations in all: with
-    ``ruin`` > 0, ruin and recreate of that many items (:func:`_kicks._ruin_kick`),
+    ``ruin`` > 0, ruin and recreate of that many items (:func:`_kicks.ruin_kick`),
     else ``walk_bridges`` random-walk double bridges at once
-    (:func:`_kicks._walk_kick`, walks of ``walk`` steps) or, with ``walk`` 0 or when
+    (:func:`_kicks.walk_kick`, walks of ``walk`` steps) or, with ``walk`` 0 or when
     the walks meet, :func:`_kicks._kick` (runs of up to ``run`` items). Each kick is
     repaired from the items around it (3-opt from ``k3_kick`` neighbours, k-opt up to
     ``kmax_kick`` hops with ``breadth_kick`` (default ``breadth``), non-sequential moves
@@ -353,80 +290,30 @@ def improve(
     return evals, kicks, kept
 
 
-_FUNCS = (
-    "_two_opt_at",
-    "_or_opt_at",
-    "_d",
-    "_w",
-    "_hop_ends",
-    "_rand",
-    "_join",
-    "_rehop",
-    "hop_arrays",
-    "_reverse",
-    "_two_opt_move",
-    "_or_move",
-    "_push",
-    "_log",
-    "_undo",
-    "_hop_at",
-    "_rev_items",
-    "_reconnect",
-    "_three_opt",
-    "_epos",
-    "_cuts",
-    "_segments",
-    "_joined",
-    "_closes_once",
-    "_run_order",
-    "_one_cycle",
-    "_vpos",
-    "_vstretch",
-    "_vapply",
-    "_apply_kopt",
-    "kopt_work",
-    "_kopt",
-    "_bridge_scan",
-    "_make_bridge",
-    "_bridge",
-    "_search",
-    "_kick",
-    "_long_hop",
-    "_walk_kick",
-    "_ruin_kick",
-    "moves",
-    "workspace",
-    "_search_in",
-    "first_descent",
-    "kick_once",
-    "seed_state",
-    "improve",
-)
 _namespace = None
 
 
 def compiled_namespace() -> dict:
-    """The functions of ``_FUNCS`` compiled by numba, by name, calling one another compiled."""
+    """Every function of the cyclic search's modules compiled by numba, by name, calling one
+    another compiled."""
     global _namespace
     if _namespace is None:
-        from devices.ordering import _bridge as bridge_module
-        from devices.ordering import _cycle_local as local_module
-        from devices.ordering import _cycle_moves as cycle_module
-        from devices.ordering import _kicks as kicks_module
-        from devices.ordering import _kopt as kopt_module
-        from devices.ordering import _shared as shared_module
-        from devices.ordering._jit import njit_namespace
+        import sys
 
-        names = {
-            **vars(shared_module),
-            **vars(cycle_module),
-            **vars(local_module),
-            **vars(kopt_module),
-            **vars(bridge_module),
-            **vars(kicks_module),
-            **globals(),
-        }
-        _namespace = njit_namespace(names, _FUNCS)
+        from devices.ordering import (
+            _bridge,
+            _cycle_local,
+            _cycle_moves,
+            _kicks,
+            _kopt,
+            _kopt_cycle,
+            _kopt_virtual,
+            _shared,
+        )
+        from devices.ordering._jit import njit_modules
+
+        modules = (_shared, _cycle_moves, _cycle_local, _kopt_cycle, _kopt_virtual, _kopt)
+        _namespace = njit_modules((*modules, _bridge, _kicks, sys.modules[__name__]))
     return _namespace
 
 

@@ -37,9 +37,26 @@ def njit_namespace(module_globals: dict, names: Iterable[str]) -> dict:
     for name in names:
         f = module_globals[name]
         copy = types.FunctionType(f.__code__, ns, name, f.__defaults__)
-        copy.__qualname__ = f"{f.__qualname__}_{tag}"
+        copy.__qualname__ = f"{name}_{tag}"
         ns[name] = njit(cache=True)(copy)
     return ns
+
+
+def njit_modules(modules: Iterable[types.ModuleType]) -> dict:
+    """:func:`njit_namespace` over the globals of ``modules`` merged (a later module's names
+    win), compiling every function the modules define: the kernels and every helper they
+    call, without a list of names to keep in step with the code."""
+    modules = tuple(modules)
+    names: dict = {}
+    for module in modules:
+        names.update(vars(module))
+    own = {module.__name__ for module in modules}
+    kernels = [
+        name
+        for name, f in names.items()
+        if isinstance(f, types.FunctionType) and f.__module__ in own
+    ]
+    return njit_namespace(names, kernels)
 
 
 def _sources_digest(functions: Iterable[types.FunctionType]) -> str:

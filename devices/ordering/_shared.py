@@ -1,6 +1,6 @@
 """What both searches share: the tolerance on gains, the kick tournament, the seeded random
-generator numba compiles, the journal of moves a rejected kick is undone from and the queue of
-items to search from."""
+generator numba compiles, the journal of moves a rejected kick is undone from, the queue of
+items to search from, and the swap at the heart of every reversal."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ def _randint(state, lo, hi):
     return lo + np.int64(x % np.uint64(hi - lo))
 
 
-def _log(journal, jlen, kind, a, b, c, f):
+def log_move(journal, jlen, kind, a, b, c, f):
     """Note a move for undoing; ``jlen[0] < 0``: not noting; past the end: overflowed."""
     k = jlen[0]
     if k < 0:
@@ -48,3 +48,29 @@ def _push(queue, qlen, queued, p):
         queue[qlen] = p
         qlen += 1
     return qlen
+
+
+def _pop(queue, qlen, queued):
+    """Take the last queued item off the queue; returns (item, new queue length)."""
+    qlen -= 1
+    p = queue[qlen]
+    queued[p] = False
+    return p, qlen
+
+
+def _clear(queue, qlen, queued):
+    """Empty the queue of its ``qlen`` items; returns 0, the new length."""
+    while qlen > 0:
+        qlen -= 1
+        queued[queue[qlen]] = False
+    return qlen
+
+
+def _swap_flipped(t, pos, i, j):
+    """Swap the items at positions i and j, flipping both (one step of a reversal)."""
+    a = t[i]
+    b = t[j]
+    t[i] = b ^ 1
+    t[j] = a ^ 1
+    pos[b >> 1] = i
+    pos[a >> 1] = j

@@ -129,7 +129,7 @@ def travel_length(starts, ends, order, reverse, origin=None) -> float:
     return float(hops)
 
 
-def _neighbours(starts: np.ndarray, ends: np.ndarray, k: int):
+def neighbour_lists(starts: np.ndarray, ends: np.ndarray, k: int):
     """End point coordinates (id 2p: start of path p, 2p + 1: its end), their k-d tree, and
     for every end point the ids of its ``k`` nearest end points of other paths, nearest first
     ((2n, k) int64, -1 where there are fewer)."""
@@ -237,7 +237,7 @@ def order_paths(
     cyclic = reversible and fast
     if neighbours is None:
         neighbours = CYCLE_NEIGHBOURS if cyclic else NEIGHBOURS
-    pts, tree, nb = _neighbours(starts, ends, max(neighbours, 10))
+    pts, tree, nb = neighbour_lists(starts, ends, max(neighbours, 10))
     order, reverse = _greedy(pts, tree, nb.tolist(), n, reversible, origin)
     greedy = travel_length(starts, ends, order, reverse, origin)
     m_order, m_reverse = greedy_matching(pts, nb, reversible, origin, fast)
