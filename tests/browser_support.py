@@ -3,12 +3,14 @@ against a real hub on 127.0.0.1. Screenshots go to tests/artifacts/."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import urllib.request
 from pathlib import Path
 
 import pytest
+from PIL import Image
 from playwright.sync_api import Page, sync_playwright
 
 from bench.chromium import ARGS, CHROMIUM
@@ -43,6 +45,13 @@ def shot(page: Page, name: str) -> None:
 
 def body(page: Page, key: str) -> str:
     return page.evaluate(f"document.body.dataset.{key}")
+
+
+def disc_pixel(page: Page) -> tuple[int, int, int]:
+    """The canvas colour at the centre of the shapes picture's red disc (60.5, 55.5)."""
+    x, y = page.evaluate("window.brushgraph.toScreen(60.5, 55.5)")
+    png = page.screenshot(clip={"x": x - 1, "y": y - 1, "width": 3, "height": 3})
+    return Image.open(io.BytesIO(png)).convert("RGB").getpixel((1, 1))
 
 
 def wait_seq(page: Page, seq: int) -> None:

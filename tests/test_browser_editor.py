@@ -20,6 +20,7 @@ from tests.browser_support import (
     browser,
     brush,
     create_document,
+    disc_pixel,
     open_document,
     open_page,
     server,
@@ -140,13 +141,6 @@ CORNERS_ON_STROKE = """() => {
   ctx.restore();
   return [on, n, near, mids];
 }"""
-
-
-def disc_pixel(page) -> tuple[int, int, int]:
-    """The canvas colour at the centre of the shapes picture's red disc (60.5, 55.5)."""
-    x, y = page.evaluate("window.brushgraph.toScreen(60.5, 55.5)")
-    png = page.screenshot(clip={"x": x - 1, "y": y - 1, "width": 3, "height": 3})
-    return Image.open(io.BytesIO(png)).convert("RGB").getpixel((1, 1))
 
 
 def test_4_three_views_result_is_the_export_and_edges_are_fitted_curves(server, browser):

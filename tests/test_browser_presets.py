@@ -3,13 +3,11 @@ Chromium) against the real hub on loopback."""
 
 from __future__ import annotations
 
-import io
 import re
 from urllib.parse import parse_qs, urlsplit
 
 import numpy as np
 import pytest
-from PIL import Image
 
 from engine.core import state_faces
 from events.live.detail import detail_scale
@@ -19,6 +17,7 @@ from tests.browser_support import (
     body,
     browser,
     create_document,
+    disc_pixel,
     open_document,
     open_page,
     server,
@@ -31,13 +30,6 @@ from tests.hub_support import astronaut_png, shapes_png
 
 pytestmark = pytest.mark.browser
 __all__ = ["browser", "server"]  # fixtures
-
-
-def disc_pixel(page) -> tuple[int, int, int]:
-    """The canvas colour at the centre of the shapes picture's red disc (60.5, 55.5)."""
-    x, y = page.evaluate("window.brushgraph.toScreen(60.5, 55.5)")
-    png = page.screenshot(clip={"x": x - 1, "y": y - 1, "width": 3, "height": 3})
-    return Image.open(io.BytesIO(png)).convert("RGB").getpixel((1, 1))
 
 
 def svg_requests(requests: list[str]) -> list[dict]:
