@@ -353,13 +353,11 @@ class DobotProtocol(CommandQueue):
         return seq
 
     def data_to_send(self, now: float = 0.0) -> bytes:
-        out = bytearray()
-        while self._pending and len(self._in_flight) < self.window:
-            s = self._pending.popleft()
+        """The frames that may go out now (``now``: s, when they are written)."""
+        moved = self._fill_window(self.window)
+        for s in moved:
             s.at = now
-            self._in_flight.append(s)
-            out += s.frame.encode()
-        return bytes(out)
+        return b"".join(s.frame.encode() for s in moved)
 
     def receive_data(self, data: bytes) -> None:
         for item in self._decoder.feed(data):

@@ -30,7 +30,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
-from devices.link_events import Ack, CommandQueue, Other, ProtocolError
+from devices.link_events import Ack, CommandQueue, Other, ProtocolError, complete_lines
 
 WINDOW = 3
 MOTION = ("SM", "SP")  # commands that go through the motion queue
@@ -112,24 +112,13 @@ class EbbProtocol(CommandQueue):
         return i
 
     def data_to_send(self) -> bytes:
-        out = bytearray()
-        while self._pending and len(self._in_flight) < self.window:
-            s = self._pending.popleft()
-            self._in_flight.append(s)
-            out += s.command.encode("ascii") + b"\r"
-        return bytes(out)
+        return b"".join(s.command.encode("ascii") + b"\r" for s in self._fill_window(self.window))
 
     def receive_data(self, data: bytes) -> None:
         """Feed bytes read from the board; complete lines become events."""
         self._in += data.replace(b"\r", b"\n")
-        while True:
-            k = self._in.find(b"\n")
-            if k < 0:
-                break
-            text = bytes(self._in[:k]).decode("ascii", "replace").strip()
-            del self._in[: k + 1]
-            if text:
-                self._handle(text)
+        for text in complete_lines(self._in):
+            self._handle(text)
 
     def _handle(self, text: str) -> None:
         head = self._in_flight[0] if self._in_flight else None

@@ -24,7 +24,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from devices.grbl_messages import alarm_text, error_text
-from devices.link_events import Ack, CommandQueue, Other, ProtocolError
+from devices.link_events import Ack, CommandQueue, Other, ProtocolError, complete_lines
 
 RX_BUFFER_SIZE = 128
 RX_USABLE = RX_BUFFER_SIZE - 1
@@ -230,14 +230,8 @@ class GrblProtocol(CommandQueue):
     def receive_data(self, data: bytes) -> None:
         """Feed bytes read from the board; complete lines become events."""
         self._in += data
-        while True:
-            k = self._in.find(b"\n")
-            if k < 0:
-                break
-            raw = bytes(self._in[:k]).decode("ascii", "replace").strip()
-            del self._in[: k + 1]
-            if raw:
-                self._handle(raw)
+        for text in complete_lines(self._in):
+            self._handle(text)
 
     def _handle(self, text: str) -> None:
         if text == "ok":

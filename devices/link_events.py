@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 
@@ -69,6 +70,26 @@ class CommandQueue(ABC):
         self._clear_input()
         return ids
 
+    def _fill_window(self, window: int) -> list:
+        """Move queued commands into flight, oldest first, while fewer than ``window`` are
+        unanswered; the commands moved, to be written in that order."""
+        moved = []
+        while self._pending and len(self._in_flight) < window:
+            s = self._pending.popleft()
+            self._in_flight.append(s)
+            moved.append(s)
+        return moved
+
     @abstractmethod
     def _clear_input(self) -> None:
         """Forget the bytes received and not yet parsed (the link they came on is gone)."""
+
+
+def complete_lines(buffer: bytearray) -> Iterator[str]:
+    """Take each complete line (ending in ``\\n``) off the front of ``buffer`` as it is asked
+    for, decoded as ASCII and stripped; blank lines are dropped, a partial line stays."""
+    while (k := buffer.find(b"\n")) >= 0:
+        text = bytes(buffer[:k]).decode("ascii", "replace").strip()
+        del buffer[: k + 1]
+        if text:
+            yield text
