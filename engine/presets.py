@@ -33,6 +33,7 @@ __all__ = [
     "preset_table",
     "regions_lambda",
     "svg_options",
+    "texture_share",
 ]
 
 
@@ -51,6 +52,9 @@ class Preset:
     keep : below 1, the drawing has at most that share of the leaf regions: neighbours merge
         by how well one fill still fits them (:func:`engine.fit_merge.compact_faces`), and
         further while a merge costs next to nothing; 1 draws every region of the cut.
+    texture : a compact drawing (keep below 1) with more than :data:`COMPACT_KEEP` of the
+        leaves spends part of its paths on texture blobs over the fills
+        (:func:`texture_share`, :mod:`engine.texture`).
     summary : what it draws, in the words the command line's help shows
         (:data:`engine.defaults.PRESET_SUMMARIES`, kept there so the help loads no engine).
     """
@@ -61,6 +65,7 @@ class Preset:
     gradients: bool = False
     palette: str = "mean"
     keep: float = 1.0
+    texture: bool = False
 
     @property
     def summary(self) -> str:
@@ -70,11 +75,17 @@ class Preset:
 # the photo preset's share of the leaf regions (measured in BENCHMARKS.md, "Vector drawing":
 # fewer loses the fidelity of textured photos, more their economy)
 COMPACT_KEEP = 0.12
+# the share of a fine compact drawing's paths spent on texture blobs, reached at TEXTURE_FULL
+# of the leaves and ramped from none at COMPACT_KEEP: at the photo preset's budget a region
+# still buys more fidelity than a blob, at half a tracer's paths blobs buy more (measured in
+# BENCHMARKS.md, "Vector drawing")
+TEXTURE_SHARE = 0.45
+TEXTURE_FULL = 0.25
 
 PRESETS: dict[str, Preset] = {
     p.name: p
     for p in (
-        Preset("photo", 0.0, gradients=True, keep=COMPACT_KEEP),
+        Preset("photo", 0.0, gradients=True, keep=COMPACT_KEEP, texture=True),
         Preset("detailed", 0.0, gradients=True),
         Preset("poster", 0.3),
         Preset("outline", 0.5, outline=True),
@@ -93,12 +104,18 @@ def preset(name: str) -> Preset:
 
 def svg_options(p: Preset) -> dict:
     """The keyword options of :func:`engine.core.render_svg` that draw preset ``p``."""
-    return {"outline": p.outline, "gradients": p.gradients, "palette": p.palette, "keep": p.keep}
+    return {
+        "outline": p.outline,
+        "gradients": p.gradients,
+        "palette": p.palette,
+        "keep": p.keep,
+        "texture": p.texture,
+    }
 
 
 def preset_table() -> list[dict]:
     """Every preset as JSON-able options: name, lambda, outline, gradients, palette, keep,
-    summary."""
+    texture, summary."""
     return [
         {
             "name": p.name,
@@ -107,6 +124,7 @@ def preset_table() -> list[dict]:
             "gradients": p.gradients,
             "palette": p.palette,
             "keep": p.keep,
+            "texture": p.texture,
             "summary": p.summary,
         }
         for p in PRESETS.values()
@@ -150,3 +168,11 @@ def detail_keep(n_leaves: int, detail: float) -> float:
     if n_leaves <= 1:
         return 1.0
     return min(1.0, max(1, round(n_leaves ** float(detail))) / n_leaves)
+
+
+def texture_share(keep: float) -> float:
+    """The share of a compact drawing's paths that go to texture blobs when it keeps ``keep``
+    of the leaf regions: none up to :data:`COMPACT_KEEP`, :data:`TEXTURE_SHARE` from
+    :data:`TEXTURE_FULL`, linear between."""
+    ramp = (float(keep) - COMPACT_KEEP) / (TEXTURE_FULL - COMPACT_KEEP)
+    return TEXTURE_SHARE * min(1.0, max(0.0, ramp))

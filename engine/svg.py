@@ -268,10 +268,12 @@ def to_svg(
     outline: bool = False,
     tolerance: float = DEFAULT_TOLERANCE,
     fills: LinearFills | None = None,
+    overlay: str = "",
 ) -> str:
     """The SVG document of the map: filled regions (mean colours) or outlines only.
 
-    ``fills``: regions drawn with a fitted linear gradient instead of their flat colour.
+    ``fills``: regions drawn with a fitted linear gradient instead of their flat colour;
+    ``overlay``: SVG elements drawn over the fills (:func:`engine.texture.blob_paths`).
     """
     h, w = graph.shape
     chains = visible_chains(graph, f, geometry)
@@ -305,7 +307,9 @@ def to_svg(
         paint,
     )
     seams = seam_layer(chains, q, fit, colours, paint)
-    return head + defs + seams + '<g fill-rule="evenodd">\n' + body + "</g>\n</svg>\n"
+    return (
+        head + defs + seams + '<g fill-rule="evenodd">\n' + body + "</g>\n" + overlay + "</svg>\n"
+    )
 
 
 # lineart: the luma step across a chain (Rec. 601, levels) that draws it, and the step at which

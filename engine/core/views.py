@@ -26,8 +26,10 @@ from engine.gradients import (
     fit_linear_fills,
     region_moments,
 )
+from engine.presets import texture_share
 from engine.regions import Faces, region_colours, region_label_image
-from engine.svg import DEFAULT_TOLERANCE, to_lineart_svg, to_svg
+from engine.svg import DEFAULT_TOLERANCE, UNITS_PER_PX, to_lineart_svg, to_svg
+from engine.texture import texture_overlay
 
 
 def content_faces(base: Base, content: Content) -> Faces:
@@ -59,6 +61,7 @@ def render_svg(
     gradients: bool = False,
     palette: str = "mean",
     keep: float = 1.0,
+    texture: bool = False,
 ) -> str:
     """The State's drawing as an SVG document.
 
@@ -66,17 +69,24 @@ def render_svg(
     (:mod:`engine.gradients`); ``palette``: "mean" colours or "ink" (a pen drawing,
     :func:`engine.svg.to_lineart_svg`); ``keep`` < 1: neighbouring regions merged
     by fit to at most that share of the leaf regions (:func:`engine.fit_merge.compact_faces`;
-    the edges a user forced or drew stay).
+    the edges a user forced or drew stay); ``texture``: a compact drawing spends a share of
+    its paths on texture blobs over the fills (:func:`engine.presets.texture_share`).
     """
     f = state_faces(base, state)
     t = state.content.topology
     leaves = base if t is None else t  # both carry leaf_sum / leaf_count
     graph = content_graph(base, state.content)
+    blobs = 0
     if keep < 1.0:
         labels = region_label_image(_leaf_labels(base, state.content), f)
         moments = region_moments(base.image, labels, f.n_regions)
         locked = locked_edges(state.content.forced, graph.edge_regions.shape[0])
-        f = compact_faces(graph, f, moments, keep, locked, gradients and palette == "mean")
+        share = texture_share(keep) if texture and palette == "mean" and not outline else 0.0
+        f = compact_faces(
+            graph, f, moments, keep * (1 - share), locked, gradients and palette == "mean"
+        )
+        if share > 0:
+            blobs = max(0, round(keep * f.leaf_region.shape[0]) - f.n_regions)
     colours = region_colours(leaves.leaf_sum, leaves.leaf_count, f)
     fills = None
     if palette == "ink":
@@ -88,7 +98,11 @@ def render_svg(
         # a compact drawing fills as its merge judged its regions (engine.fit_merge)
         rule = (COMPACT_MIN_GAIN, COMPACT_MIN_SHARE) if keep < 1.0 else (MIN_GAIN, MIN_SHARE)
         fills = fit_linear_fills(base.image, labels, f.n_regions, *rule)
-    return to_svg(graph, f, colours, state.content.geometry, outline, tolerance, fills)
+    overlay = ""
+    if blobs:
+        labels = region_label_image(_leaf_labels(base, state.content), f)
+        overlay = texture_overlay(base.image, labels, colours, fills, blobs, UNITS_PER_PX)
+    return to_svg(graph, f, colours, state.content.geometry, outline, tolerance, fills, overlay)
 
 
 def _topology_digest(c: Content) -> str:

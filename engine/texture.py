@@ -1,0 +1,179 @@
+"""Texture blobs: small flat shapes stacked over a drawing's fills where the photo departs
+from them.
+
+A drawing's regions are unions of the Base's leaves, so texture finer than a leaf (gravel, the
+grain of stone, foliage) is drawn as the leaf's mean and reads as flat. :func:`texture_blobs`
+finds the connected patches where the photo is lighter or darker than the fills by more than
+:data:`THRESHOLD` levels (the luma of the difference, smoothed over :data:`SIGMA` px so a
+patch is a shape, not single noisy pixels), and keeps the ``count`` whose own mean colour
+removes the most squared error: the path budget goes where the drawing is furthest from the
+photo. :func:`blob_paths` writes them as polygon paths drawn on top of the fills, as a
+tracer stacks its shapes.
+
+The fills are modelled exactly as SVG paints them (:func:`fill_raster`): a region's mean
+colour, or its linear gradient's colour ramp held at its ends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy import ndimage as ndi
+from skimage.measure import find_contours
+
+from engine.gradients import LinearFills
+
+THRESHOLD = 4.0  # levels of luma the photo must differ from the fills by, after smoothing
+SIGMA = 0.5  # px: Gaussian smoothing of that difference before thresholding
+MIN_PIXELS = 8  # a blob smaller than this is left out (noise, not texture)
+TOLERANCE = 0.35  # px: how far a blob's polygon may stray from its pixel outline
+
+
+@dataclass(frozen=True)
+class TextureBlobs:
+    """Blobs to draw over the fills, in drawing order.
+
+    Attributes
+    ----------
+    labels : (H, W) int32, 0 where no blob, k + 1 on blob k.
+    colours : (B, 3) uint8 each blob's mean colour of the photo.
+    darker : (B,) bool, the photo is darker than the fills there (else lighter). Blobs of one
+        kind never share a pixel edge; a lighter and a darker one may.
+    """
+
+    labels: np.ndarray
+    colours: np.ndarray
+    darker: np.ndarray
+
+    @property
+    def n_blobs(self) -> int:
+        return int(self.colours.shape[0])
+
+
+def fill_raster(labels: np.ndarray, colours: np.ndarray, fills: LinearFills | None) -> np.ndarray:
+    """(H, W, 3) float64: the colour every pixel gets from the fills of regions ``labels``
+    (H, W) int 0..R-1, ``colours`` (R, 3) their flat colours, ``fills`` the regions drawn with
+    a linear gradient instead (evaluated at pixel centres, held at the gradient's ends)."""
+    out = np.asarray(colours, dtype=np.float64)[labels]
+    if fills is None or fills.region.shape[0] == 0:
+        return out
+    paint = fills.paint_index(colours.shape[0])[labels]
+    ys, xs = np.nonzero(paint >= 0)
+    k = paint[ys, xs]
+    d = fills.end - fills.start  # (G, 2)
+    rel = np.stack([xs + 0.5, ys + 0.5], 1) - fills.start[k]
+    t = np.clip((rel * d[k]).sum(1) / np.maximum((d * d).sum(1), 1e-12)[k], 0.0, 1.0)
+    c0 = fills.start_rgb.astype(np.float64)[k]
+    c1 = fills.end_rgb.astype(np.float64)[k]
+    out[ys, xs] = c0 + (c1 - c0) * t[:, None]
+    return out
+
+
+def texture_blobs(
+    image: np.ndarray,
+    drawn: np.ndarray,
+    count: int,
+    threshold: float = THRESHOLD,
+    sigma: float = SIGMA,
+    min_pixels: int = MIN_PIXELS,
+) -> TextureBlobs:
+    """At most ``count`` blobs that bring ``drawn`` (H, W, 3) float closest to ``image``
+    (H, W, 3) uint8 RGB, best first (see the module docstring)."""
+    h, w = image.shape[:2]
+    photo = image.astype(np.float64)
+    diff = photo - drawn
+    luma = diff @ np.array([0.299, 0.587, 0.114])
+    if sigma > 0:
+        luma = ndi.gaussian_filter(luma, sigma)
+    err = (diff * diff).sum(2).ravel()
+    sq = (photo * photo).sum(2).ravel()
+    labels = np.zeros((h, w), np.int32)
+    gains, means, picks = [], [], []
+    for sign in (1.0, -1.0):
+        lab, n = ndi.label(sign * luma > threshold)
+        flat = lab.ravel()
+        cnt = np.bincount(flat, minlength=n + 1)[1:]
+        sums = np.stack(
+            [np.bincount(flat, photo[:, :, k].ravel(), minlength=n + 1)[1:] for k in range(3)], 1
+        )
+        # squared error the drawing has on the blob, less the blob's own mean colour's
+        before = np.bincount(flat, err, minlength=n + 1)[1:]
+        after = np.bincount(flat, sq, minlength=n + 1)[1:] - (sums * sums).sum(1) / np.maximum(
+            cnt, 1
+        )
+        ok = cnt >= min_pixels
+        gains.append((before - after)[ok])
+        means.append(sums[ok] / cnt[ok, None])
+        picks.append((lab, np.flatnonzero(ok) + 1))
+    gain = np.concatenate(gains)
+    order = np.argsort(-gain, kind="stable")[: max(int(count), 0)]
+    order = order[gain[order] > 0]
+    n_pos = gains[0].shape[0]
+    darker = order >= n_pos
+    for kind, (lab, ids) in enumerate(picks):
+        mine = np.flatnonzero(darker == bool(kind))
+        rank = np.zeros(int(lab.max()) + 1, np.int32)
+        rank[ids[order[mine] - kind * n_pos]] = mine + 1
+        hit = rank[lab]
+        labels = np.where(hit > 0, hit, labels)
+    mean = np.concatenate(means)[order]
+    colours = np.clip(np.rint(mean), 0, 255).astype(np.uint8).reshape(-1, 3)
+    return TextureBlobs(labels=labels, colours=colours, darker=darker)
+
+
+def blob_paths(blobs: TextureBlobs, units_per_px: int, tolerance: float = TOLERANCE) -> str:
+    """One ``<path>`` per blob (its outline and holes, even-odd), in the blobs' order: drawn
+    over the fills. Coordinates in 1 / ``units_per_px`` px; a pixel's centre is at
+    (j + 0.5, i + 0.5) px, so its outline runs along the pixel edges."""
+    if blobs.n_blobs == 0:
+        return ""
+    padded = np.pad(blobs.labels, 1)
+    kind = np.r_[False, blobs.darker][padded]
+    rings: list[list[str]] = [[] for _ in range(blobs.n_blobs)]
+    for darker in (False, True):
+        # one kind at a time: blobs of a kind never touch, so every ring has one owner
+        mask = ((padded > 0) & (kind == darker)).astype(np.float64)
+        for ring in find_contours(mask, 0.5, fully_connected="low"):
+            rings[_owner(ring, mask, padded) - 1].append(_ring_d(ring, units_per_px, tolerance))
+    out = ['<g fill-rule="evenodd">\n']
+    for k, parts in enumerate(rings):
+        if parts:
+            out.append(f'<path d="{"".join(parts)}" fill="#{bytes(blobs.colours[k]).hex()}"/>\n')
+    out.append("</g>\n")
+    return "".join(out)
+
+
+def _owner(ring: np.ndarray, mask: np.ndarray, labels: np.ndarray) -> int:
+    """The label of the blob a contour ring of ``mask`` bounds: the ring passes half-way
+    between one of its pixels and a pixel outside it."""
+    r, c = ring[0]
+    i0, j0 = int(np.floor(r)), int(np.floor(c))
+    i1, j1 = int(np.ceil(r)), int(np.ceil(c))
+    return int(labels[i0, j0] if mask[i0, j0] else labels[i1, j1])
+
+
+def _ring_d(ring: np.ndarray, units_per_px: int, tolerance: float) -> str:
+    """A closed subpath of the ring (padded (row, col) -> px: minus the pad, plus the half
+    pixel from a pixel's index to its centre)."""
+    xy = ring[:-1, ::-1].astype(np.float32).reshape(-1, 1, 2) - np.float32(0.5)
+    xy = cv2.approxPolyDP(xy, tolerance, True).reshape(-1, 2)
+    pts = np.rint(xy.astype(np.float64) * units_per_px).astype(np.int64).tolist()
+    return f"M{pts[0][0]} {pts[0][1]}" + "".join(f"L{x} {y}" for x, y in pts[1:]) + "Z"
+
+
+def texture_overlay(
+    image: np.ndarray,
+    labels: np.ndarray,
+    colours: np.ndarray,
+    fills: LinearFills | None,
+    count: int,
+    units_per_px: int,
+) -> str:
+    """The SVG of at most ``count`` texture blobs over the fills of regions ``labels`` (H, W)
+    with flat ``colours`` (R, 3) and gradient ``fills`` (:func:`fill_raster`) of ``image``."""
+    if count <= 0:
+        return ""
+    drawn = fill_raster(labels, colours, fills)
+    return blob_paths(texture_blobs(image, drawn, count), units_per_px)
