@@ -174,10 +174,18 @@ def _writer_inputs(q, is_line, seg_offsets, walked):
     return buf, q, np.ascontiguousarray(is_line, dtype=np.bool_), seg_offsets, walked
 
 
-def _paint_index(paint: np.ndarray | None, colours: np.ndarray) -> np.ndarray:
+def _region_paint(colours: np.ndarray, paint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The writers' colours (R, 3) uint8 and gradient numbers (R,) int64 (-1: flat colour)."""
+    colours = np.ascontiguousarray(colours, dtype=np.uint8)
     if paint is None:
-        return np.full(np.shape(colours)[0], -1, dtype=np.int64)
-    return np.ascontiguousarray(paint, dtype=np.int64)
+        return colours, np.full(colours.shape[0], -1, dtype=np.int64)
+    return colours, np.ascontiguousarray(paint, dtype=np.int64)
+
+
+def _written(writer, inputs: tuple, *arrays: np.ndarray) -> str:
+    """The text a compiled writer puts in the buffer of ``inputs`` (:func:`_writer_inputs`)."""
+    at = writer(*inputs, *arrays)
+    return inputs[0][:at].tobytes().decode("ascii")
 
 
 def fill_paths(
@@ -200,29 +208,24 @@ def fill_paths(
     Each trail starts with 'M' at its first half-chain and is closed by 'Z'. ``paint`` (R,)
     int, optional: a region's gradient number k ≥ 0 fills it with ``url(#g<k>)`` instead.
     """
-    buf, q, is_line, seg_offsets, half_chain = _writer_inputs(q, is_line, seg_offsets, half_chain)
-    at = _fills(
-        buf,
-        q,
-        is_line,
-        seg_offsets,
-        half_chain,
+    trails = (
         np.ascontiguousarray(half_rev, dtype=np.bool_),
         np.ascontiguousarray(trail_start, dtype=np.bool_),
         np.ascontiguousarray(half_region, dtype=np.int64),
-        np.ascontiguousarray(colours, dtype=np.uint8),
-        _paint_index(paint, colours),
     )
-    return buf[:at].tobytes().decode("ascii")
+    return _written(
+        _fills,
+        _writer_inputs(q, is_line, seg_offsets, half_chain),
+        *trails,
+        *_region_paint(colours, paint),
+    )
 
 
 def outline_paths(
     q: np.ndarray, is_line: np.ndarray, seg_offsets: np.ndarray, chains: np.ndarray
 ) -> str:
     """One ``<path d="M…"/>`` line per chain in ``chains`` (ids), walked forwards."""
-    buf, q, is_line, seg_offsets, chains = _writer_inputs(q, is_line, seg_offsets, chains)
-    at = _outlines(buf, q, is_line, seg_offsets, chains)
-    return buf[:at].tobytes().decode("ascii")
+    return _written(_outlines, _writer_inputs(q, is_line, seg_offsets, chains))
 
 
 def stroke_paths(
@@ -239,15 +242,10 @@ def stroke_paths(
     ``chains`` (K,) chain ids walked forwards, ``owner`` (K,) the region whose colour strokes
     each, equal owners adjacent; ``colours`` (R, 3) uint8; ``paint`` as :func:`fill_paths`.
     """
-    buf, q, is_line, seg_offsets, chains = _writer_inputs(q, is_line, seg_offsets, chains)
-    at = _strokes(
-        buf,
-        q,
-        is_line,
-        seg_offsets,
-        chains,
-        np.ascontiguousarray(owner, dtype=np.int64),
-        np.ascontiguousarray(colours, dtype=np.uint8),
-        _paint_index(paint, colours),
+    owner = np.ascontiguousarray(owner, dtype=np.int64)
+    return _written(
+        _strokes,
+        _writer_inputs(q, is_line, seg_offsets, chains),
+        owner,
+        *_region_paint(colours, paint),
     )
-    return buf[:at].tobytes().decode("ascii")
