@@ -167,7 +167,6 @@ def colour_levels(
     fine, n, size, centroid, leaf_of = overlay_pieces(
         labels, region_of_leaf, fine_basins(image, False), image
     )
-    flat = fine.ravel()
     fa, fb = adjacent_pairs(fine, n)
     if len(fa) == 0:
         return fine.astype(np.int32), 1, fa.astype(np.int32), fb.astype(np.int32), np.zeros(0)
@@ -180,24 +179,13 @@ def colour_levels(
     u[across] = alt[tree.lowest_common_ancestor(leaf_of[fa[across]], leaf_of[fb[across]])]
     # Ward on the fine regions' RGB means, inside each of those regions: only their inner
     # pairs are candidates (the regions' trees are joined at +inf, never read)
-    inner = ~across
-    ward_parents, ward_alt = ward_linkage(n, fa[inner], fb[inner], centroid, size)
-    w = np.zeros(len(fa))
-    w[inner] = ward_alt[hg.Tree(ward_parents).lowest_common_ancestor(fa[inner], fb[inner])]
-    w /= labels.size
-    fine_graph = hg.UndirectedGraph(n)
-    fine_graph.add_edges(fa, fb)
+    w = _inner_ward_heights(n, fa, fb, across, centroid, size) / labels.size
     s = np.where(across, u, COLOUR_BELOW * w / (w + WARD_SCALE))
-    # made ultrametric by its canonical tree (the minimax strengths; a no-op up to rounding)
-    tree_s, alt_s = hg.bpt_canonical(fine_graph, s)
-    if min_area > 1:
-        # regions under min_area px are absorbed into their closest neighbour, as the
-        # boundary hierarchy's are (every region above COLOUR_BELOW is a union of its leaves,
-        # which are at least that large, so nothing changes there)
-        group, n, fa, fb, d = absorb_small_regions(tree_s, alt_s, fine_graph, flat, min_area)
-        fine = group[fine]
-    else:
-        d = np.asarray(alt_s)[tree_s.lowest_common_ancestor(fa, fb)]
+    # made ultrametric by its canonical tree (the minimax strengths; a no-op up to rounding);
+    # regions under min_area px are absorbed into their closest neighbour, as the boundary
+    # hierarchy's are (every region above COLOUR_BELOW is a union of its leaves, which are at
+    # least that large, so nothing changes there)
+    fine, n, fa, fb, d = _ultrametric_pairs(fine, n, fa, fb, s, min_area)
     out = _cut(fine, n, fa, fb, d, LEAF_FLOOR)
     return fine_end(image, *out, min_area) if thin else out
 
@@ -244,19 +232,34 @@ def fine_end(image, labels, n_leaves, pair_a, pair_b, pair_s, min_area: int = 0)
     q = np.minimum(la, lb).astype(np.int64) * n_leaves + np.maximum(la, lb)
     u = np.zeros(len(fa))
     u[across] = pair_s[np.searchsorted(keys, q[across])]
+    w = _inner_ward_heights(n, fa, fb, across, centroid, size) / labels.size
+    s = np.where(across, u, LEAF_FLOOR * w / (w + WARD_SCALE))
+    # a piece under min_area px joins its closest neighbour inside its leaf (its first merge:
+    # every inner strength is below every strength between leaves)
+    fine, n, fa, fb, d = _ultrametric_pairs(fine, n, fa, fb, s, min_area)
+    return _cut(fine, n, fa, fb, d, FINE_END_FLOOR)
+
+
+def _inner_ward_heights(n, fa, fb, across, centroid, size) -> np.ndarray:
+    """The Ward height (float64 (P,)) at which each pair fa, fb of the n fine regions not
+    ``across`` two groups merges, Ward run on the pairs inside groups only (``centroid`` (n, 3)
+    RGB means, ``size`` (n,) px); 0 for the pairs across."""
     inner = ~across
     ward_parents, ward_alt = ward_linkage(n, fa[inner], fb[inner], centroid, size)
     w = np.zeros(len(fa))
     w[inner] = ward_alt[hg.Tree(ward_parents).lowest_common_ancestor(fa[inner], fb[inner])]
-    w /= labels.size
+    return w
+
+
+def _ultrametric_pairs(fine, n, fa, fb, s, min_area: int):
+    """The fine regions (H, W) and their pairs after the canonical tree of the pair
+    strengths ``s`` (P,): regions under ``min_area`` px absorbed into their closest neighbour
+    (:func:`engine.region_tree.absorb_small_regions`). Returns (fine, n, fa, fb, d), ``d``
+    each pair's ultrametric strength."""
     graph = hg.UndirectedGraph(n)
     graph.add_edges(fa, fb)
-    tree, alt = hg.bpt_canonical(graph, np.where(across, u, LEAF_FLOOR * w / (w + WARD_SCALE)))
+    tree, alt = hg.bpt_canonical(graph, s)
     if min_area > 1:
-        # a piece under min_area px joins its closest neighbour inside its leaf (its first
-        # merge: every inner strength is below every strength between leaves)
         group, n, fa, fb, d = absorb_small_regions(tree, alt, graph, fine.ravel(), min_area)
-        fine = group[fine]
-    else:
-        d = np.asarray(alt)[tree.lowest_common_ancestor(fa, fb)]
-    return _cut(fine, n, fa, fb, d, FINE_END_FLOOR)
+        return group[fine], n, fa, fb, d
+    return fine, n, fa, fb, np.asarray(alt)[tree.lowest_common_ancestor(fa, fb)]
