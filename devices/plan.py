@@ -3,8 +3,9 @@
 ``build_plan(strokes, profile)`` places the strokes on the canvas (mm), simplifies them within the
 profile's tolerance while keeping segments above its minimum length (GRBL parses about 400 lines
 per second and its 15-block planner starves on tiny segments), groups them (brushes: by layer, then
-by the paint well of their colour; pens: by layer), orders each group to minimise pen-up travel,
-optionally joins touching ends, inserts paint reloads after a set painted length, and checks that
+by the paint well of their colour; pens: by layer), orders each group to minimise pen-up travel
+(a brush with a ``reload_length``: splits each colour into runs of one dip each, least time to
+and from the well first, :mod:`devices.dips`), optionally joins touching ends, and checks that
 everything stays on the bed — all before any port is opened.
 """
 
@@ -15,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from devices.dips import dip_runs, move_seconds
 from devices.geometry import (
     check_on_bed,
     enforce_min_segment,
@@ -78,14 +80,21 @@ def nearest_pen(color, profile: Profile) -> int:
     return int(np.argmin(((inks - np.asarray(color, float)) ** 2).sum(axis=1)))
 
 
+#: How closely a brush path's simplified depth follows its stroke's, mm. The depth is the mark's
+#: width (brush-z's table: two of width per one of depth), and a painted row's width against its
+#: pitch is the tone it shows, so it is kept to this, finer than the profile's ``tolerance``.
+DEPTH_TOLERANCE = 0.01
+
+
 def _prepare_path(points_mm, z, profile: Profile):
-    cols = points_mm if z is None else np.column_stack([points_mm, z])
+    """``points_mm`` ((N, 2) mm) and brush depths ``z`` ((N,) mm or None) simplified within the
+    profile's tolerance (the depth within ``DEPTH_TOLERANCE``), without segments shorter than
+    its ``min_segment``."""
+    z_scale = max(1.0, profile.tolerance / DEPTH_TOLERANCE)
+    cols = points_mm if z is None else np.column_stack([points_mm, z * z_scale])
     keep = simplify_indices(cols, profile.tolerance)
-    cols = cols[keep]
-    keep2 = enforce_min_segment(cols, profile.min_segment)
-    cols = cols[keep2]
-    xy = cols[:, :2].copy()
-    return xy, (None if z is None else cols[:, 2].copy())
+    keep = keep[enforce_min_segment(cols[keep], profile.min_segment)]
+    return points_mm[keep].copy(), (None if z is None else z[keep].copy())
 
 
 def _placed_paths(strokes: StrokeList, profile: Profile, placement) -> list[PlanPath]:
@@ -195,12 +204,6 @@ class _Machine:
         self.painted_since_dip += p.length
         self.pos = p.xy[-1]
 
-    def needs_paint(self, p: PlanPath) -> bool:
-        """Whether the paint on the brush runs out before the end of ``p`` (a fresh dip does
-        ``p`` however long it is)."""
-        left = self.profile.reload_length - self.painted_since_dip
-        return self.profile.reload_length > 0 and self.painted_since_dip > 0 and p.length > left
-
 
 def build_plan(
     strokes: StrokeList,
@@ -231,20 +234,20 @@ def build_plan(
             machine.change_pen(key[0])
         if brush and key[1] != machine.well:
             machine.change_well(key[1])
-        if notice is not None and len(members) >= COMPILE_FROM:
+        group = [raw[m] for m in members]
+        if brush and profile.reload_length > 0:
+            _paint_runs(machine, group)
+            continue
+        if notice is not None and len(group) >= COMPILE_FROM:
             if not search_compiled(profile.reversible):
                 notice(compiling_notice("ordering"))
             notice = None
-        group = [raw[m] for m in members]
         ordered, spent = _travel_order(group, profile, machine.pos, max_evaluations, time_budget)
         evaluations += spent
-        if brush:
-            _paint_group(machine, ordered)
-        else:
-            for p in (
-                _join(ordered, profile.join_distance) if profile.join_distance > 0 else ordered
-            ):
-                machine.draw(p)
+        if profile.join_distance > 0 and not brush:
+            ordered = _join(ordered, profile.join_distance)
+        for p in ordered:
+            machine.draw(p)
     plan = Plan(profile, machine.paths, machine.steps, placement)
     plan.stats = _stats(strokes, machine, evaluations)
     return plan
@@ -274,20 +277,37 @@ def _travel_order(
     return ordered, o.evaluations
 
 
-def _paint_group(machine: _Machine, ordered: list[PlanPath]) -> None:
-    """Paint one colour's paths in ``ordered``'s order, dipping again when the paint left would
-    run out; a later path nearby that the paint left does is painted first."""
-    for i in range(len(ordered)):
-        p = ordered[i]
-        if machine.needs_paint(p):
-            left = machine.profile.reload_length - machine.painted_since_dip
-            j = _fitting(ordered, i, left, machine.pos)
-            if j > i:  # the paint left does a later path nearby: that one first
-                ordered.insert(i, ordered.pop(j))
-                p = ordered[i]
-        if machine.needs_paint(p):
-            machine.reload(p.well)
-        machine.draw(p)
+def _paint_runs(machine: _Machine, group: list[PlanPath]) -> None:
+    """Paint one colour's paths in the runs of :func:`devices.dips.dip_runs`, a dip before each
+    run but a first one that a fresh dip starts."""
+    p = machine.profile
+    well = p.wells[group[0].well]
+    runs = dip_runs(
+        np.array([q.xy[0] for q in group]),
+        np.array([q.xy[-1] for q in group]),
+        np.array([q.length for q in group]),
+        np.array([well.x, well.y]),
+        p.reload_length,
+        p.feed_travel / 60.0,
+        p.acceleration,
+        dip_seconds(p),
+    )
+    for run in runs:
+        if machine.painted_since_dip > 0:
+            machine.reload(group[0].well)
+        for k in run:
+            machine.draw(group[k])
+
+
+def dip_seconds(profile: Profile) -> float:
+    """What a dip adds to a trip to the well, s: the Z strokes down to ``dip_z`` and back up,
+    and the full lift (``z_up``, not ``z_travel``) off the paper and back, at the Z feed."""
+    rate, acc = profile.feed_z / 60.0, profile.z_acceleration
+    lift = profile.z_travel if profile.z_travel is not None else profile.z_up
+    down = profile.z_up - profile.dip_z
+    extra = move_seconds(np.zeros(2), [profile.z_up, 0.0], rate, acc)
+    extra -= move_seconds(np.zeros(2), [lift, 0.0], rate, acc)
+    return float(2 * move_seconds(np.zeros(2), [down, 0.0], rate, acc) + 2 * extra)
 
 
 def _stats(strokes: StrokeList, machine: _Machine, evaluations: int) -> dict:
@@ -302,25 +322,6 @@ def _stats(strokes: StrokeList, machine: _Machine, evaluations: int) -> dict:
         "pen_changes": sum(1 for s in steps if s.kind == "pen"),
         "evaluations": evaluations,
     }
-
-
-#: How far ahead in a colour's order, and how far away (mm), a path may be taken early to use up
-#: the paint left on the brush: a dip costs seconds, a hop of this length about one.
-FILL_LOOKAHEAD = 100
-FILL_HOP_MM = 150.0
-
-
-def _fitting(ordered: list[PlanPath], i: int, left: float, pos: np.ndarray) -> int:
-    """Index of the path after ``ordered[i]``, within ``FILL_LOOKAHEAD``, no longer than
-    ``left`` mm and starting nearest ``pos`` within ``FILL_HOP_MM``; ``i`` when none."""
-    best, best_d = i, FILL_HOP_MM
-    for j in range(i + 1, min(len(ordered), i + 1 + FILL_LOOKAHEAD)):
-        q = ordered[j]
-        if q.length <= left:
-            d = float(np.hypot(*(q.xy[0] - pos)))
-            if d < best_d:
-                best, best_d = j, d
-    return best
 
 
 def _join(paths: list[PlanPath], distance: float) -> list[PlanPath]:

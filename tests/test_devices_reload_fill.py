@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-import devices.plan as plan_module
 from devices.plan import build_plan
 from devices.profiles import load_profile
 from devices.strokes import Stroke, StrokeList
@@ -33,15 +32,12 @@ def _painted_between_dips(plan) -> list[float]:
     return out
 
 
-def test_short_strokes_use_up_the_paint_left_instead_of_a_dip_of_their_own(monkeypatch):
+def test_short_strokes_use_up_the_paint_left_instead_of_a_dip_of_their_own():
     prof = load_profile("brush-z")
     assert prof.reload_length == 250.0
     plan = build_plan(_strokes(), prof, scale=1.0)
     assert plan.stats["reloads"] == 4  # 8 strokes, 960 mm: four dips of 240 mm
     assert all(240.0 - 1e-6 <= p <= 250.0 for p in _painted_between_dips(plan))
-    # taking them strictly in travel order, the short ones would get one more dip
-    monkeypatch.setattr(plan_module, "FILL_LOOKAHEAD", 0)
-    assert build_plan(_strokes(), prof, scale=1.0).stats["reloads"] == 5
 
 
 def test_every_stroke_is_drawn_once_and_no_dip_is_overdrawn():

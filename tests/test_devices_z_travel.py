@@ -67,8 +67,12 @@ def test_z_travel_saves_time_and_the_simulator_draws_the_same_picture():
     assert f"G0Z{fmt(2.0)}" in prog_low.lines and f"G0Z{fmt(2.0)}" not in prog_full.lines
     t_full, t_low = estimate_seconds(prog_full, full), estimate_seconds(prog_low, low)
     assert t_low < t_full
-    # the as-plotted preview marks only below the paper: the same picture either way
-    assert np.array_equal(as_plotted(plan_full, prog_full), as_plotted(plan_low, prog_low))
+    # the as-plotted preview marks only below the paper: the same plan lifted either way paints
+    # the same picture (the plans themselves may differ: a dip's time depends on the lift)
+    same_full = dataclasses.replace(plan_low, profile=full)
+    assert np.array_equal(
+        as_plotted(same_full, to_gcode(same_full)), as_plotted(plan_low, prog_low)
+    )
     sim = simulator_for(low)
     run = PlotRun(plan_low, prog_low)
     t = cosimulate(run, sim)
