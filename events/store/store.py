@@ -24,13 +24,13 @@ Guarantees of :meth:`Store.append`:
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import hmac
 import json
 import secrets
 import uuid
 from collections.abc import Callable, Mapping, Sequence
-from contextlib import AbstractContextManager
 from typing import Any
 
 from sqlalchemy import (
@@ -41,7 +41,6 @@ from sqlalchemy import (
 from sqlalchemy.engine import Connection
 
 from events.schema import (
-    ValidEvent,
     canonical_json,
     validate_event,
     validate_payload,
@@ -60,7 +59,6 @@ from events.store.records import (
     CreatedDocument,
     Document,
     Row,
-    Snapshot,
     StoredBase,
     StoredEvent,
     document_of_row,
@@ -80,29 +78,29 @@ def _token_hash(token: str) -> str:
     return hashlib.sha256(token.encode("utf-8")).hexdigest()
 
 
+def _forward(part: str, method: Callable) -> Callable:
+    """A :class:`Store` method that calls ``method`` (by name) on the store's ``part``, with
+    its signature and docstring."""
+    name = method.__name__
+
+    @functools.wraps(method)
+    def forward(self, *args, **kwargs):
+        return getattr(getattr(self, part), name)(*args, **kwargs)
+
+    return forward
+
+
 class Store:
     """The event store on one database URL. Thread-safe (a connection per operation).
 
     ``migrate=True`` (default) brings the schema to the newest migration on open.
     """
 
-    def __init__(
-        self,
-        url: str,
-        *,
-        sqlite_synchronous: str = "FULL",
-        busy_timeout_ms: int = 30_000,
-        migrate: bool = True,
-        echo: bool = False,
-    ):
+    def __init__(self, url: str, **options):
+        """``options``: ``sqlite_synchronous``, ``busy_timeout_ms``, ``migrate`` and ``echo``,
+        as :class:`~events.store.database.Database` takes them."""
         self.url = url
-        self.db = Database(
-            url,
-            sqlite_synchronous=sqlite_synchronous,
-            busy_timeout_ms=busy_timeout_ms,
-            migrate=migrate,
-            echo=echo,
-        )
+        self.db = Database(url, **options)
         self.engine = self.db.engine
         #: The event log (append, read), and the Bases and snapshots kept beside it.
         self.log = EventLog(self.db)
@@ -282,70 +280,20 @@ class Store:
 
     # -- events (:class:`~events.store.log.EventLog`)
 
-    def append(
-        self,
-        doc_id: str,
-        events_: Sequence[ValidEvent | Mapping[str, Any]],
-        expected_seq: int | None,
-        *,
-        state_hashes: Sequence[str],
-        partial: bool = True,
-    ) -> list[StoredEvent]:
-        """See :meth:`EventLog.append`."""
-        return self.log.append(
-            doc_id, events_, expected_seq, state_hashes=state_hashes, partial=partial
-        )
-
-    def locked(self, doc_id: str) -> AbstractContextManager[Callable[..., list[StoredEvent]]]:
-        """See :meth:`EventLog.locked`."""
-        return self.log.locked(doc_id)
-
-    def read(
-        self,
-        doc_id: str,
-        after_seq: int = 0,
-        *,
-        to_seq: int | None = None,
-        limit: int | None = None,
-    ) -> list[StoredEvent]:
-        """See :meth:`EventLog.read`."""
-        return self.log.read(doc_id, after_seq, to_seq=to_seq, limit=limit)
-
-    def get_event(self, event_id: str) -> StoredEvent | None:
-        """See :meth:`EventLog.get_event`."""
-        return self.log.get_event(event_id)
-
-    def event_count(self, doc_id: str | None = None) -> int:
-        """See :meth:`EventLog.count`."""
-        return self.log.count(doc_id)
+    append = _forward("log", EventLog.append)
+    locked = _forward("log", EventLog.locked)
+    read = _forward("log", EventLog.read)
+    get_event = _forward("log", EventLog.get_event)
+    event_count = _forward("log", EventLog.count)
 
     # -- the Bases and snapshots (:class:`~events.store.snapshots.Snapshots`)
 
-    def put_document_base(self, doc_id: str, base: StoredBase, *, replace: bool = False) -> bool:
-        """See :meth:`Snapshots.put_document_base`."""
-        return self.snapshots.put_document_base(doc_id, base, replace=replace)
-
-    def get_document_base(self, doc_id: str) -> StoredBase | None:
-        """See :meth:`Snapshots.get_document_base`."""
-        return self.snapshots.get_document_base(doc_id)
-
-    def put_snapshot(self, doc_id: str, seq: int, fmt: str, state_hash: str, data: bytes) -> bool:
-        """See :meth:`Snapshots.put_snapshot`."""
-        return self.snapshots.put_snapshot(doc_id, seq, fmt, state_hash, data)
-
-    def nearest_snapshot(
-        self, doc_id: str, seq: int, fmt: str, *, after_seq: int = 0
-    ) -> Snapshot | None:
-        """See :meth:`Snapshots.nearest_snapshot`."""
-        return self.snapshots.nearest_snapshot(doc_id, seq, fmt, after_seq=after_seq)
-
-    def snapshot_seqs(self, doc_id: str) -> list[int]:
-        """See :meth:`Snapshots.snapshot_seqs`."""
-        return self.snapshots.snapshot_seqs(doc_id)
-
-    def delete_snapshots(self, doc_id: str) -> int:
-        """See :meth:`Snapshots.delete_snapshots`."""
-        return self.snapshots.delete_snapshots(doc_id)
+    put_document_base = _forward("snapshots", Snapshots.put_document_base)
+    get_document_base = _forward("snapshots", Snapshots.get_document_base)
+    put_snapshot = _forward("snapshots", Snapshots.put_snapshot)
+    nearest_snapshot = _forward("snapshots", Snapshots.nearest_snapshot)
+    snapshot_seqs = _forward("snapshots", Snapshots.snapshot_seqs)
+    delete_snapshots = _forward("snapshots", Snapshots.delete_snapshots)
 
     # -- export / import (the log as one portable bundle)
 
