@@ -96,32 +96,29 @@ def overlay_pieces(
 
 
 @njit(cache=True)
+def _put_pair_keys(first, second, n, keys, k):  # pragma: no cover - compiled
+    """Write key min · n + max of every unequal pair first[i, j], second[i, j] (raster order)
+    into ``keys`` from index k, a run of one pair written once; returns the new end."""
+    last = -1
+    for i in range(first.shape[0]):
+        for j in range(first.shape[1]):
+            a, b = first[i, j], second[i, j]
+            if a != b:
+                key = min(a, b) * n + max(a, b)
+                if key != last:
+                    keys[k] = key
+                    k += 1
+                    last = key
+    return k
+
+
+@njit(cache=True)
 def _pair_keys(labels, n):  # pragma: no cover - compiled
     h, w = labels.shape
     keys = np.empty(2 * h * w, np.int64)
-    k = 0
-    last = -1
-    # along rows, then along columns (row-major pairs of vertical neighbours); a run of one
-    # pair along a boundary is written once
-    for i in range(h):
-        for j in range(w - 1):
-            a, b = labels[i, j], labels[i, j + 1]
-            if a != b:
-                key = min(a, b) * n + max(a, b)
-                if key != last:
-                    keys[k] = key
-                    k += 1
-                    last = key
-    last = -1
-    for i in range(h - 1):
-        for j in range(w):
-            a, b = labels[i, j], labels[i + 1, j]
-            if a != b:
-                key = min(a, b) * n + max(a, b)
-                if key != last:
-                    keys[k] = key
-                    k += 1
-                    last = key
+    # along rows, then along columns (row-major pairs of vertical neighbours)
+    k = _put_pair_keys(labels[:, :-1], labels[:, 1:], n, keys, 0)
+    k = _put_pair_keys(labels[:-1, :], labels[1:, :], n, keys, k)
     return keys[:k]
 
 
