@@ -120,6 +120,16 @@ def test_equal_steps_of_the_detail_slider_change_lambda_by_the_scale(server, bro
     base = replay(server.store, doc["doc_id"]).base
     table = detail_scale(base)
     assert page.evaluate("Array.from(window.brushgraph.scale.lambdas)") == table["lambda"]
+    # a position's λ is shown at that position (where λ differs from its neighbours')
+    back = page.evaluate(
+        """() => { const s = window.brushgraph.scale, out = [];
+                   for (let i = 0; i <= s.steps; i++)
+                     out.push(s.index(s.positionOf(s.lambdaAt(i / s.steps))));
+                   return out; }"""
+    )
+    lam = table["lambda"]
+    for i, j in enumerate(back):
+        assert lam[j] == lam[i], (i, j)
 
     # dragged to five equal positions: each sends the λ the scale names there, and each step
     # multiplies the regions by a similar factor
