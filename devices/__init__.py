@@ -12,7 +12,8 @@ estimate and preview -> stream):
 - :mod:`devices.hardcopy`: a drawing made for the machine's tool, and the whole hard copy;
 - programs from a plan: :mod:`devices.gcode` (GRBL), :mod:`devices.ebb_adapter` with
   :mod:`devices.ebb_motion` (EiBotBoard), :mod:`devices.dobot_adapter` with
-  :mod:`devices.arm` (Dobot Magician, its workspace);
+  :mod:`devices.arm` (Dobot Magician, its workspace), both one-pen machines that emit their
+  draw steps through :mod:`devices.one_pen`;
 - :mod:`devices.estimate`: a GRBL program's run time from the profile's feeds;
 - :mod:`devices.medium` and :mod:`devices.preview`: what a program leaves on paper, drawn;
 - :mod:`devices.adapter`: one interface per dialect (emit, estimate, plot) and

@@ -37,6 +37,7 @@ from devices.dobot_protocol import (
     set_wait_cmd,
 )
 from devices.gcode import Move, Program, fmt
+from devices.one_pen import emit_draw_steps
 from devices.plan import Plan
 from devices.profiles import Profile, ProfileError
 
@@ -136,22 +137,16 @@ def to_dobot(plan: Plan) -> Program:
     for text in header_lines(p):
         em.command(text)
     header = len(em.lines)
-    step_lines = []
-    for step in plan.steps:
-        if step.kind != "draw":
-            raise ProfileError(
-                f"{p.source}: the Dobot adapter draws with one pen; a {step.kind!r} step needs "
-                "a machine that can pause for it"
-            )
-        first = len(em.lines)
-        xy = plan.paths[step.index].xy
+
+    def draw(xy: np.ndarray) -> None:
         em.speed(em.travel_ratio)
         em.move_to(xy[0], p.z_up, "rapid")
         em.speed(em.draw_ratio)
         for point in xy:
             em.move_to(point, 0.0, "feed")
         em.move_to(xy[-1], p.z_up, "rapid")
-        step_lines.append((first, len(em.lines) - 1))
+
+    step_lines = emit_draw_steps(plan, em.lines, draw, "Dobot")
     em.speed(em.travel_ratio)
     em.move_to(arm.to_bed(arm.park)[0], p.z_up, "rapid")
     em.command("SetWAITCmd,0")

@@ -20,6 +20,7 @@ import numpy as np
 from devices.ebb_motion import MAX_STEP_RATE, carriage_mm, motor_steps, plan_polyline
 from devices.ebb_protocol import MOTION, WINDOW
 from devices.gcode import Move, Program
+from devices.one_pen import emit_draw_steps
 from devices.plan import Plan
 from devices.profiles import Profile, ProfileError
 
@@ -82,21 +83,15 @@ def to_ebb(plan: Plan) -> Program:
         em.command(text)
     em.pen(up=True)
     header = len(em.lines)
-    step_lines = []
-    for step in plan.steps:
-        if step.kind != "draw":
-            raise ProfileError(
-                f"{p.source}: the EBB adapter draws with one pen; a {step.kind!r} step needs "
-                "a machine that can pause for it"
-            )
-        first = len(em.lines)
-        xy = plan.paths[step.index].xy
+
+    def draw(xy: np.ndarray) -> None:
         em.path(xy[:1], up=True)
         em.pen(up=False)
         if len(xy) > 1:
             em.path(xy[1:], up=False)
         em.pen(up=True)
-        step_lines.append((first, len(em.lines) - 1))
+
+    step_lines = emit_draw_steps(plan, em.lines, draw, "EBB")
     em.path(np.zeros((1, 2)), up=True)
     return Program(em.lines, em.moves, step_lines, header, [])
 
