@@ -7,8 +7,9 @@ colour), both rendered by resvg (anti-aliased, on white, at the photo's size) an
 against the photo: paths (filled regions; for the outline and lineart drawings their stroked
 lines; "el", every path element, the seam layer's stroked ones included), bytes, PSNR (dB,
 RGB) and SSIM (colour, skimage, channel axis); also at the finest λ whose cut has at most half
-of vtracer's paths (``½ vtracer``), and the leaves merged by fit to half of vtracer's paths
-(the detail level, ``--detail``; ``detail ½ vt``). Then the issue's targets, per image:
+of vtracer's paths (``½ vtracer``), and the default preset's drawing with the leaves merged
+by fit to half of vtracer's paths, texture blobs included (the detail level, ``--detail``;
+``detail ½ vt``). Then the issue's targets, per image:
 
 - "slider": some λ has SSIM ≥ vtracer's with at most half of vtracer's paths;
 - "detail": the same for the detail level's drawing at half of vtracer's paths;
@@ -113,9 +114,10 @@ def bench_image(name: str, lambdas, presets, with_vtracer: bool) -> dict:
         lam = regions_lambda(h.n_leaves, h.altitudes[h.n_leaves :], row["vtracer"]["paths"] // 2)
         svg, dt = draw(lam, gradients=True)
         row["lambdas"][f"{lam:.4f} (½ vtracer)"] = {**score(svg, photo), "svg_s": round(dt, 4)}
-        # the detail level (leaves merged by fit) with half of vtracer's paths
+        # the detail level with half of vtracer's paths, as --detail draws it: the default
+        # preset's options with the leaves merged by fit to that share (and texture blobs)
         keep = min(1.0, (row["vtracer"]["paths"] // 2) / base.n_leaves)
-        svg, dt = draw(0.0, gradients=True, keep=keep)
+        svg, dt = draw(0.0, **{**svg_options(PRESETS[DEFAULT_PRESET]), "keep": keep})
         row["detail"] = {**score(svg, photo), "svg_s": round(dt, 4), "keep": round(keep, 4)}
     return row
 

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 from scipy import ndimage as ndi
-from skimage.measure import find_contours
 
 from engine.gradients import LinearFills
 
@@ -29,6 +28,7 @@ THRESHOLD = 4.0  # levels of luma the photo must differ from the fills by, after
 SIGMA = 0.5  # px: Gaussian smoothing of that difference before thresholding
 MIN_PIXELS = 8  # a blob smaller than this is left out (noise, not texture)
 TOLERANCE = 0.35  # px: how far a blob's polygon may stray from its pixel outline
+_EIGHT = np.ones((3, 3), bool)  # blobs are 8-connected, so two of a kind never meet
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ def texture_blobs(
     labels = np.zeros((h, w), np.int32)
     gains, means, picks = [], [], []
     for sign in (1.0, -1.0):
-        lab, n = ndi.label(sign * luma > threshold)
+        lab, n = ndi.label(sign * luma > threshold, structure=_EIGHT)
         flat = lab.ravel()
         cnt = np.bincount(flat, minlength=n + 1)[1:]
         sums = np.stack(
@@ -124,42 +124,39 @@ def texture_blobs(
 
 
 def blob_paths(blobs: TextureBlobs, units_per_px: int, tolerance: float = TOLERANCE) -> str:
-    """One ``<path>`` per blob (its outline and holes, even-odd), in the blobs' order: drawn
-    over the fills. Coordinates in 1 / ``units_per_px`` px; a pixel's centre is at
-    (j + 0.5, i + 0.5) px, so its outline runs along the pixel edges."""
+    """One ``<path>`` per blob, in the blobs' order: drawn over the fills.
+
+    Each blob's outline and holes run through the centres of its boundary pixels (OpenCV's
+    border following), filled even-odd and stroked 1 px wide in the same colour, so the
+    drawn shape reaches the pixel edges: half a pixel either side of those centres.
+    Coordinates in 1 / ``units_per_px`` px; pixel (i, j)'s centre is (j + 0.5, i + 0.5) px.
+    """
     if blobs.n_blobs == 0:
         return ""
-    padded = np.pad(blobs.labels, 1)
-    kind = np.r_[False, blobs.darker][padded]
+    kind = np.r_[False, blobs.darker][blobs.labels]
     rings: list[list[str]] = [[] for _ in range(blobs.n_blobs)]
     for darker in (False, True):
-        # one kind at a time: blobs of a kind never touch, so every ring has one owner
-        mask = ((padded > 0) & (kind == darker)).astype(np.float64)
-        for ring in find_contours(mask, 0.5, fully_connected="low"):
-            rings[_owner(ring, mask, padded) - 1].append(_ring_d(ring, units_per_px, tolerance))
-    out = ['<g fill-rule="evenodd">\n']
+        # one kind at a time: blobs of a kind never touch (not even at a corner), so every
+        # border is one blob's, and its pixels are that blob's
+        mask = ((blobs.labels > 0) & (kind == darker)).astype(np.uint8)
+        borders, _ = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+        for ring in borders:
+            x, y = ring[0, 0]
+            rings[blobs.labels[y, x] - 1].append(_ring_d(ring, units_per_px, tolerance))
+    out = [f'<g fill-rule="evenodd" stroke-width="{units_per_px}">\n']
     for k, parts in enumerate(rings):
         if parts:
-            out.append(f'<path d="{"".join(parts)}" fill="#{bytes(blobs.colours[k]).hex()}"/>\n')
+            c = bytes(blobs.colours[k]).hex()
+            out.append(f'<path d="{"".join(parts)}" fill="#{c}" stroke="#{c}"/>\n')
     out.append("</g>\n")
     return "".join(out)
 
 
-def _owner(ring: np.ndarray, mask: np.ndarray, labels: np.ndarray) -> int:
-    """The label of the blob a contour ring of ``mask`` bounds: the ring passes half-way
-    between one of its pixels and a pixel outside it."""
-    r, c = ring[0]
-    i0, j0 = int(np.floor(r)), int(np.floor(c))
-    i1, j1 = int(np.ceil(r)), int(np.ceil(c))
-    return int(labels[i0, j0] if mask[i0, j0] else labels[i1, j1])
-
-
 def _ring_d(ring: np.ndarray, units_per_px: int, tolerance: float) -> str:
-    """A closed subpath of the ring (padded (row, col) -> px: minus the pad, plus the half
-    pixel from a pixel's index to its centre)."""
-    xy = ring[:-1, ::-1].astype(np.float32).reshape(-1, 1, 2) - np.float32(0.5)
-    xy = cv2.approxPolyDP(xy, tolerance, True).reshape(-1, 2)
-    pts = np.rint(xy.astype(np.float64) * units_per_px).astype(np.int64).tolist()
+    """A closed subpath through a border's pixel centres (``ring`` (n, 1, 2) int32 x, y)."""
+    if ring.shape[0] > 2:
+        ring = cv2.approxPolyDP(ring, tolerance, True)
+    pts = ((ring.reshape(-1, 2).astype(np.int64) * 2 + 1) * (units_per_px // 2)).tolist()
     return f"M{pts[0][0]} {pts[0][1]}" + "".join(f"L{x} {y}" for x, y in pts[1:]) + "Z"
 
 

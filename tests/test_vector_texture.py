@@ -51,13 +51,13 @@ def test_blobs_find_the_texture_a_flat_fill_loses_and_bring_the_drawing_closer()
     drawn[:24] = drawn[72:] = 128.0
     drawn[:, :40] = drawn[:, 88:] = 128.0
     blobs = texture_blobs(image, drawn, count=10_000)
-    assert blobs.n_blobs > 10 and blobs.darker.any() and (~blobs.darker).any()
+    assert blobs.n_blobs >= 4 and blobs.darker.any() and (~blobs.darker).any()
     inside = blobs.labels > 0
     assert not inside[:20].any() and not inside[:, :36].any()  # the flat ground has none
-    # every blob is one 4-connected piece of at least MIN_PIXELS, its colour the photo's mean
+    # every blob is one 8-connected piece of at least MIN_PIXELS, its colour the photo's mean
     for k in range(blobs.n_blobs):
         mask = blobs.labels == k + 1
-        assert cc(mask)[1] == 1 and mask.sum() >= MIN_PIXELS
+        assert cc(mask, np.ones((3, 3)))[1] == 1 and mask.sum() >= MIN_PIXELS
         assert np.abs(image[mask].mean(0) - blobs.colours[k]).max() <= 0.5
     after = drawn.copy()
     after[inside] = blobs.colours[blobs.labels[inside] - 1]
@@ -92,7 +92,7 @@ def test_no_blob_where_the_fills_already_match_the_photo():
 @given(st.integers(0, 2**31 - 1))
 def test_blob_paths_cover_their_pixels(seed):
     """Rendered, each blob's pixels take its colour: inside exactly, and its outline runs on
-    the pixel edges (only the corners a polygon cuts are partly covered)."""
+    the pixel edges (only where a polygon cuts a corner is a pixel partly covered)."""
     rng = np.random.default_rng(seed)
     h, w = 40, 48
     field = rng.normal(size=(h // 4 + 1, w // 4 + 1))
@@ -186,7 +186,7 @@ def test_a_fine_compact_drawing_keeps_texture_within_its_path_budget():
     assert _drawn_paths(with_texture) <= budget and _drawn_paths(without) <= budget
     h, w = image.shape[:2]
     patch = (slice(28, 68), slice(44, 84))
-    assert with_texture.count('<g fill-rule="evenodd">') == 2  # the fills, then the blobs
+    assert '<g fill-rule="evenodd" stroke-width=' in with_texture  # blobs over the fills
     flat = ((image[patch] - image[patch].mean()) ** 2).mean()
     for svg in (with_texture, without):
         got = rasterize(svg, w, h, crisp=False).astype(float)
