@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from engine.brushes import bounds
-from engine.brushes.strokes import Stroke
+from engine.brushes.brush_stroke import BrushStroke
 from engine.core import apply_event, initial_state, state_hash
 from engine.deadline import DeadlineExceeded, deadline
 from engine.errors import InputError
@@ -49,7 +49,7 @@ def test_version_8_bases_keep_taking_long_strokes(scene):
 def test_bounded_strokes_keep_their_ends_and_respect_the_point_cap(kind, radius):
     rng = np.random.default_rng(7)
     pts = np.cumsum(rng.normal(0, 0.4, (4096, 2)), axis=0) + 60
-    s = bounds.bounded_stroke(Stroke(points=pts, radius=radius), (1024, 1024), kind)
+    s = bounds.bounded_stroke(BrushStroke(points=pts, radius=radius), (1024, 1024), kind)
     assert s.points.shape[0] <= bounds.MAX_POINTS[kind]
     assert np.array_equal(s.points[0], pts[0]) and np.allclose(s.points[-1], pts[-1])
     # every kept point lies on the drawn polyline's path (resampling, not smoothing)

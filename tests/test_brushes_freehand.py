@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from engine.brushes.strokes import resample
+from engine.brushes.brush_stroke import resample
 from engine.contour_graph import OUTSIDE
 from engine.core import (
     apply_event,

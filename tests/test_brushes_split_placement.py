@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from engine.brushes.brush_stroke import resample
 from engine.brushes.split import ALONG_STROKE, DEFAULT
-from engine.brushes.strokes import resample
 from engine.brushes.synthetic import base_from_labels
 from engine.core import apply_event, content_graph, initial_state, state_faces
 

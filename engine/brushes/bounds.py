@@ -15,7 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from engine.brushes.strokes import Stroke, resample
+from engine.brushes.brush_stroke import BrushStroke, resample
 from engine.errors import InputError
 
 #: A stroke may trace at most this many times (H + W) px.
@@ -49,7 +49,7 @@ def spacing_for(radius: float) -> float:
     return float(np.clip(radius / 2.0, 2.0, 16.0))
 
 
-def bounded_stroke(stroke: Stroke, shape: tuple[int, int], kind: str) -> Stroke:
+def bounded_stroke(stroke: BrushStroke, shape: tuple[int, int], kind: str) -> BrushStroke:
     """``stroke`` resampled at :func:`spacing_for` its radius (wider when it would exceed
     ``MAX_POINTS[kind]``), ends kept; raises InputError for a stroke longer than
     :func:`max_stroke_length`."""

@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from engine.brushes import bounds
+from engine.brushes.brush_stroke import BrushStroke, parse_stroke, resample
 from engine.brushes.context import Context, context, remember_faces, update_faces
 from engine.brushes.freehand_fix import (
     SLIVER_ROUNDS,
@@ -26,7 +27,6 @@ from engine.brushes.freehand_fix import (
     refuse_empty,
     without_slivers,
 )
-from engine.brushes.strokes import Stroke, parse_stroke, resample
 from engine.brushes.topology import insert_path, remember_index
 from engine.deadline import check
 from engine.regions import FORCED_HIDDEN, FORCED_VISIBLE
@@ -184,7 +184,7 @@ def _refuse(reason: str, why: str | None = None):
     return rep
 
 
-def _snapped(base, stroke: Stroke, a, b, inner, bounded: bool):
+def _snapped(base, stroke: BrushStroke, a, b, inner, bounded: bool):
     """The snapped polyline from anchor ``a`` to ``b`` and the mode it was made in: the live
     wire between waypoints; under the bounded rules its crops stay within
     ``bounds.LIVE_WIRE_MARGIN`` of the stroke, and a stroke whose crops would exceed
@@ -216,7 +216,7 @@ def _snapped(base, stroke: Stroke, a, b, inner, bounded: bool):
     return np.concatenate(parts), "snap"
 
 
-def freehand_from_stroke(base, content, stroke: Stroke, mode: str, why: str | None = None):
+def freehand_from_stroke(base, content, stroke: BrushStroke, mode: str, why: str | None = None):
     """Insert a stroke as a new edge; returns (new Content, report)."""
     bounded = bounded_brushes(base)
     requested = mode

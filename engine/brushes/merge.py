@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from engine.brushes.bounds import bounded_stroke
+from engine.brushes.brush_stroke import parse_stroke, stroke_map
 from engine.brushes.context import commit_marks, context
 from engine.brushes.index import edges_in_window
 from engine.brushes.kmeans import low_cluster
-from engine.brushes.strokes import parse_stroke, stroke_map
 from engine.regions import FORCED_HIDDEN
 from engine.versions import bounded_brushes
 

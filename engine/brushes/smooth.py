@@ -25,11 +25,11 @@ from scipy.linalg import solve_banded
 from scipy.spatial import cKDTree
 
 from engine.brushes import bounds
+from engine.brushes.brush_stroke import parse_stroke, resample, stroke_map
 from engine.brushes.context import context
 from engine.brushes.index import edge_cracks, edges_in_window
 from engine.brushes.paths import cheapest_path
 from engine.brushes.split import edge_point_slices
-from engine.brushes.strokes import parse_stroke, resample, stroke_map
 from engine.deadline import check
 from engine.versions import bounded_brushes
 

@@ -31,11 +31,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from engine.brushes.bounds import bounded_stroke
+from engine.brushes.brush_stroke import BrushStroke, parse_stroke, resample, stroke_map
 from engine.brushes.context import Context, commit_marks, context
 from engine.brushes.index import edges_in_window
 from engine.brushes.kmeans import two_means
 from engine.brushes.paths import edge_graph, shortest_from, walk
-from engine.brushes.strokes import Stroke, parse_stroke, resample, stroke_map
 from engine.regions import FORCED_VISIBLE
 from engine.versions import bounded_brushes, version_number
 
@@ -66,7 +66,7 @@ def edge_point_slices(graph, edges: np.ndarray):
     return graph.points[idx], np.repeat(np.arange(edges.shape[0]), lengths)
 
 
-def _beyond_ends(stroke: Stroke, pts: np.ndarray, reach: float) -> np.ndarray:
+def _beyond_ends(stroke: BrushStroke, pts: np.ndarray, reach: float) -> np.ndarray:
     """Whether each point (n, 2) lies past an end of the stroke on its line, within ``reach``
     of that line: an outline the stroke covered part of, continuing where it points."""
     out = np.zeros(pts.shape[0], dtype=bool)
@@ -84,7 +84,7 @@ def _beyond_ends(stroke: Stroke, pts: np.ndarray, reach: float) -> np.ndarray:
     return out
 
 
-def along_stroke(ctx: Context, smap, stroke: Stroke, edges: np.ndarray, reach: float):
+def along_stroke(ctx: Context, smap, stroke: BrushStroke, edges: np.ndarray, reach: float):
     """The ``edges`` every point of which lies within ``reach`` px of the stroke or past one
     of its ends on its line (within ``reach`` of that line)."""
     if edges.shape[0] == 0:
@@ -106,7 +106,7 @@ def paint_candidates(ctx: Context, hidden_under: np.ndarray) -> np.ndarray:
     return hidden_under[two_means(g.edge_strength[hidden_under])]
 
 
-def paint_score(ctx: Context, smap, stroke: Stroke, ep: np.ndarray, alpha: float):
+def paint_score(ctx: Context, smap, stroke: BrushStroke, ep: np.ndarray, alpha: float):
     """Eq. 3 and its O_BE (edge pixels inside the brush) and O_EB (stroke in edge disks)."""
     if ep.shape[0] == 0:
         return 0.0, 0.0, 0.0
@@ -135,7 +135,9 @@ def _terminals(ctx: Context, at: np.ndarray, r: float, allowed: np.ndarray, k: i
     return ids[order], d2[order]
 
 
-def cut_candidates(ctx: Context, smap, stroke: Stroke, hidden_near: np.ndarray, p: SplitParams):
+def cut_candidates(
+    ctx: Context, smap, stroke: BrushStroke, hidden_near: np.ndarray, p: SplitParams
+):
     """E^t, d_MIN and the chosen terminals, or None when no path joins the two ends."""
     g = ctx.graph
     if hidden_near.shape[0] == 0 or stroke.points.shape[0] < 2:

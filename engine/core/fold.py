@@ -44,7 +44,7 @@ def _paint_configured(base: Base, content: Content, payload: dict, event_id: str
 
 
 def _paint_enhanced(base: Base, content: Content, payload: dict, event_id: str):
-    from engine.brushes.strokes import parse_stroke
+    from engine.brushes.brush_stroke import parse_stroke
 
     levels = payload.get("levels")
     lo, hi = MIN_ENHANCE_LEVELS, MAX_ENHANCE_LEVELS

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from engine.brushes.brush_stroke import SUBPIXEL, SUBPIXEL_BITS
 from engine.brushes.context import content_faces as brush_faces
-from engine.brushes.strokes import SUBPIXEL, SUBPIXEL_BITS
 from engine.cache import cache_of
 from engine.centre_lines import centre_lines
 from engine.colour_levels import thin_structures

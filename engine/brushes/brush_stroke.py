@@ -1,9 +1,11 @@
-"""Brush strokes: payload validation, dense resampling and the stroke map M.
+"""The editing brushes' stroke: payload validation, dense resampling and the stroke map M.
 
-A stroke is a polyline in area coordinates (pixel (i, j) covers x ∈ [j, j+1], y ∈ [i, i+1])
-with a brush radius in pixels. The *stroke map* M (seed 000, Cut) is the distance transform of
-a binary image of the stroke; here it lives on the pixel-corner grid, where contour-graph
-points are, and only in the window the brush can reach.
+A :class:`BrushStroke` is a user's gesture (unlike a painting's
+:class:`engine.painting.strokes.Stroke`, a drawn mark with widths and a colour): a polyline in
+area coordinates (pixel (i, j) covers x ∈ [j, j+1], y ∈ [i, i+1]) with a brush radius in
+pixels. The *stroke map* M (seed 000, Cut) is the distance transform of a binary image of the
+stroke; here it lives on the pixel-corner grid, where contour-graph points are, and only in
+the window the brush can reach.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from scipy.spatial import cKDTree
 from engine.errors import InputError
 from engine.limits import MAX_POINTS, MAX_RADIUS, MIN_RADIUS
 
-__all__ = ["MAX_POINTS", "MAX_RADIUS", "MIN_RADIUS", "Stroke", "parse_stroke", "stroke_map"]
+__all__ = ["MAX_POINTS", "MAX_RADIUS", "MIN_RADIUS", "BrushStroke", "parse_stroke", "stroke_map"]
 
 #: OpenCV's drawing functions take integer coordinates, read as fixed point with ``shift``
 #: fractional bits: points are passed as multiples of 1/SUBPIXEL px to keep their sub-pixel
@@ -27,7 +29,7 @@ SUBPIXEL = 1 << SUBPIXEL_BITS
 
 
 @dataclass(frozen=True, eq=False)
-class Stroke:
+class BrushStroke:
     """A validated stroke: points (n, 2) float64 (x, y) area coordinates, radius in px."""
 
     points: np.ndarray
@@ -42,7 +44,7 @@ def _number(v, where: str) -> float:
     return float(v)
 
 
-def parse_stroke(payload: dict, kind: str, shape: tuple[int, int]) -> Stroke:
+def parse_stroke(payload: dict, kind: str, shape: tuple[int, int]) -> BrushStroke:
     """Validate a brush payload for an (H, W) image; raises InputError naming the field.
 
     Points may lie a little outside the image (a brush is wider than its centre line); they
@@ -75,7 +77,7 @@ def parse_stroke(payload: dict, kind: str, shape: tuple[int, int]) -> Stroke:
         raise InputError(f"{kind}: 'points' lie entirely outside the {w}x{h} image")
     arr[:, 0] = np.clip(arr[:, 0], 0, w)
     arr[:, 1] = np.clip(arr[:, 1], 0, h)
-    return Stroke(points=arr, radius=radius, shift=shift, mode=mode)
+    return BrushStroke(points=arr, radius=radius, shift=shift, mode=mode)
 
 
 def resample(points: np.ndarray, spacing: float) -> np.ndarray:
