@@ -175,6 +175,20 @@ def test_ink_coverage_of_a_known_line():
     assert np.all(c[19:21, 12:88] == 1) and c[17, 50] == 0 and c[22, 50] == 0
 
 
+@pytest.mark.parametrize("width", [0.5, 0.89, 1.0, 2.0])
+@pytest.mark.parametrize("length", [0.0, 0.7, 3.0])
+def test_ink_coverage_of_dots_and_short_dashes_is_their_area(width, length):
+    # a dash shorter than the pen is mostly its round caps: a disc of the pen's width at
+    # length 0, which the pen lays however few cells the tone asked for
+    start = np.array([20.3, 20.6])
+    dash = Stroke.make(
+        np.array([start, start + length / np.sqrt(2.0)]), np.full(2, width), (0,) * 3
+    )
+    c = ink_coverage(StrokeList(40, 40, (255, 255, 255), (dash,)))
+    # drawn 8 to 16 whole pixels to the pen's width: within 12 % of its area
+    assert c.sum() == pytest.approx(width * length + np.pi * width**2 / 4, rel=0.12)
+
+
 def test_hatching_counts_the_ink_of_strokes_drawn_under_it():
     grey = np.full((80, 120, 3), 128, np.uint8)
     # lines 1 px wide every 4 px over the left half: a quarter of it inked already

@@ -59,16 +59,41 @@ def test_under_a_budget_short_dark_links_leave_more_length_for_tone(camera, monk
     # copy that links them briefly is the closer to the photo's tone, seen blurred by 1 mm
     full = drawn_length_mm(hatch_strokes(camera, MM_PER_PX, PEN_MM), MM_PER_PX)
     want = target_coverage(camera)
-    sigma = 1.0 / MM_PER_PX
     budgeted = hatch_strokes(camera, MM_PER_PX, PEN_MM, max_length_mm=0.5 * full)
     monkeypatch.setattr(hatch, "BUDGET_LINK_FACTOR", hatch.LINK_FACTOR)
     long_links = hatch_strokes(camera, MM_PER_PX, PEN_MM, max_length_mm=0.5 * full)
     for copy in (budgeted, long_links):
         assert 0.9 * 0.5 * full <= drawn_length_mm(copy, MM_PER_PX) <= 0.5 * full
-    rms, dissimilar = tone_error(budgeted, want, sigma)
-    rms_long, dissimilar_long = tone_error(long_links, want, sigma)
+    rms, dissimilar = tone_error(budgeted, want, MM_PER_PX)
+    rms_long, dissimilar_long = tone_error(long_links, want, MM_PER_PX)
     assert rms < 0.95 * rms_long
-    assert dissimilar <= dissimilar_long
+    assert rms * dissimilar <= rms_long * dissimilar_long
+
+
+@pytest.mark.parametrize("grey", [40, 90, 150, 200])
+def test_under_a_budget_the_marks_lay_the_tone_the_solver_planned(grey, monkeypatch):
+    # every mark's ink (runs, the links between them, dashes drawn as discs) is counted in the
+    # tone planned for the budget: the copy drawn lays that tone, not more where links join runs
+    planned = []
+    fit = hatch.fit_length
+
+    def recording_fit(cover, level_cover, mm_per_cost, max_length_mm, draw, free=None):
+        def recorded(tone):
+            drawing, drawn = draw(tone)
+            planned.append((tone, drawing))
+            return drawing, drawn
+
+        return fit(cover, level_cover, mm_per_cost, max_length_mm, recorded, free)
+
+    monkeypatch.setattr(hatch, "fit_length", recording_fit)
+    image = np.full((160, 160, 3), grey, np.uint8)
+    full = drawn_length_mm(hatch_strokes(image, MM_PER_PX, PEN_MM), MM_PER_PX)
+    copy = hatch_strokes(image, MM_PER_PX, PEN_MM, max_length_mm=0.5 * full)
+    tone = next(t for t, drawing in planned if drawing is copy)
+    inner = (slice(20, -20), slice(20, -20))  # away from the lines cut by the frame
+    want = target_coverage(image)[inner].mean()
+    assert tone[inner].mean() < 0.9 * want  # the budget lowered the tone
+    assert ink_coverage(copy)[inner].mean() == pytest.approx(tone[inner].mean(), rel=0.025)
 
 
 def test_a_roomy_budget_changes_nothing(camera):

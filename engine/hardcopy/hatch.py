@@ -68,6 +68,7 @@ LINK_LIGHT_FACTORS = (1.5, 2.5, 3.5, 5.0, 7.0)  # after the last of FORWARD_EDGE
 # the one with LINK_FACTOR.
 BUDGET_LINK_FACTOR = 2.5
 VIEW_BLUR_MM = 1.0  # Gaussian sigma, mm, of the blur the copy is seen through (about a metre)
+VIEW_PX_PER_MM = 4.0  # the samples per mm at which a copy seen so is compared with its photo
 LINK_DARK_FROM = 0.5  # a run's mean wanted cell fraction from which its links may be long
 MIN_RUN_FACTOR = 3.0  # shortest run of cells, in pen widths (a shorter dash is a lift for a dot)
 MIN_GAP_CELLS = 2
@@ -94,9 +95,12 @@ def target_coverage(image: np.ndarray, pen_color=(0, 0, 0), paper=(255, 255, 255
     return np.clip((yp - luminance(image)) / (yp - yk), 0.0, 1.0)
 
 
-def ink_coverage(strokes: StrokeList, supersample: int = 4) -> np.ndarray:
+def ink_coverage(strokes: StrokeList, supersample: int | None = None) -> np.ndarray:
     """(H, W) float64 in 0..1: the share of each pixel the strokes' ink covers (round-capped
-    lines of their widths, drawn ``supersample`` times finer and averaged)."""
+    lines of their widths, drawn ``supersample`` times finer and averaged; None: the
+    :func:`ink_supersample` of the widest stroke)."""
+    if supersample is None:
+        supersample = ink_supersample(max((float(s.widths.max()) for s in strokes), default=1.0))
     k = supersample
     canvas = Image.new("L", (strokes.width * k, strokes.height * k), 0)
     draw = ImageDraw.Draw(canvas)
@@ -106,21 +110,42 @@ def ink_coverage(strokes: StrokeList, supersample: int = 4) -> np.ndarray:
         pts = [tuple(p) for p in (s.points * k - 0.5).tolist()]
         if len(pts) > 1:
             draw.line(pts, fill=255, width=width, joint="curve")
-        r = width / 2
+        # PIL fills the pixels of an ellipse's box edge to edge: a box half a pixel inside the
+        # disc on each side fills its area
+        r = width / 2 - 0.5
         for x, y in (pts[0], pts[-1]):
             draw.ellipse([x - r, y - r, x + r, y + r], fill=255)
     small = canvas.resize((strokes.width, strokes.height), Image.Resampling.BOX)
     return np.asarray(small, np.float64) / 255.0
 
 
-def tone_error(strokes: StrokeList, coverage: np.ndarray, sigma: float) -> tuple[float, float]:
-    """How far the strokes' ink is from ``coverage`` (H, W) in 0..1, both blurred by a Gaussian
-    of ``sigma`` px (the tone seen from a distance): the root mean square difference and one
-    minus their structural similarity (SSIM, data range 1), each 0 for a perfect copy."""
-    ink = ndimage.gaussian_filter(ink_coverage(strokes), sigma, mode="nearest")
-    want = ndimage.gaussian_filter(coverage, sigma, mode="nearest")
-    ssim = structural_similarity(ink, want, data_range=1.0)
-    return float(np.sqrt(np.mean((ink - want) ** 2))), 1.0 - float(ssim)
+def ink_supersample(width_px: float) -> int:
+    """The supersampling, at most 16, at which PIL's whole-pixel line width comes closest (by
+    share) to ``width_px`` among those drawing it at least 8 px wide (its round caps need as
+    much): a 0.89 px pen drawn 4 times finer is 4 px, 12 % too wide; 9 times, 8 px, 0.2 %."""
+    lo = min(max(math.ceil(8.0 / width_px - 1e-9), 1), 16)
+    return min(
+        range(lo, min(lo + 8, 16) + 1),
+        key=lambda k: abs(round(width_px * k) - width_px * k) / width_px / k,
+    )
+
+
+def tone_error(strokes: StrokeList, coverage: np.ndarray, mm_per_px: float) -> tuple[float, float]:
+    """How far the strokes' ink is from ``coverage`` (H, W) in 0..1 as the copy is seen from
+    about a metre: both blurred by a Gaussian of ``VIEW_BLUR_MM``, sampled at ``VIEW_PX_PER_MM``
+    (so that SSIM's 7-sample window spans the same paper at any image scale) and compared as
+    the light they leave (1 - coverage): the root mean square difference and one minus their
+    structural similarity (SSIM, data range 1), each 0 for a perfect copy."""
+    sigma = VIEW_BLUR_MM / mm_per_px
+    h, w = coverage.shape
+    scale = VIEW_PX_PER_MM * mm_per_px
+    size = (max(int(round(w * scale)), 7), max(int(round(h * scale)), 7))
+    seen = []
+    for c in (ink_coverage(strokes), coverage):
+        blurred = ndimage.gaussian_filter(c, sigma, mode="nearest").astype(np.float32)
+        seen.append(1.0 - cv2.resize(blurred, size, interpolation=cv2.INTER_LINEAR).astype(float))
+    ssim = structural_similarity(seen[0], seen[1], data_range=1.0)
+    return float(np.sqrt(np.mean((seen[0] - seen[1]) ** 2))), 1.0 - float(ssim)
 
 
 def level_fractions(coverage: np.ndarray, level_cover: np.ndarray) -> list[np.ndarray]:
@@ -316,7 +341,8 @@ def hatch_strokes(
         their ink is counted, so the hatching adds only the darkness they leave to give.
     max_length_mm : the most pen-down length the hatching may draw, mm (None: no limit). When
         the full tone would draw more, the tone is lowered (``hatch_budget``: light tones
-        first, contrast kept) until the drawn length is at most this.
+        first, contrast kept) until the drawn length is at most this; the ink the links lay
+        beside the runs is counted in that tone, so the runs give only the rest.
 
     Returns
     -------
@@ -352,14 +378,26 @@ def hatch_strokes(
     level_cover = np.full(len(angles), pen_width_mm / pitch_mm)
     canvas = (wd, h, tuple(int(c) for c in paper), tuple(int(c) for c in pen_color))
 
-    def draw(coverage: np.ndarray, dark_factor=None) -> tuple[StrokeList, float]:
+    sigma = VIEW_BLUR_MM / mm_per_px
+
+    def plan(coverage: np.ndarray, dark_factor):
         fracs = level_fractions(coverage, level_cover)
         grids = [
             _level_grid(frac, float(g), pitch, cell) for g, frac in zip(angles, fracs, strict=True)
         ]
-        levels, links = _plan(grids, pitch, cell, w, mm_per_px, pace, dark_factor)
+        return (*_plan(grids, pitch, cell, w, mm_per_px, pace, dark_factor), grids)
+
+    def draw(coverage: np.ndarray, dark_factor=None) -> tuple[StrokeList, float]:
+        levels, links, grids = plan(coverage, dark_factor)
         strokes = _strokes(levels, grids, links, w, canvas)
         return strokes, drawn_length_mm(strokes, mm_per_px)
+
+    def draw_counted(coverage: np.ndarray, dark_factor=None) -> tuple[StrokeList, float]:
+        # the ink a first drawing's links lay beside its runs, seen blurred, is counted as ink
+        # already down (as ``under``'s), so the runs of the drawing made give only the rest
+        linked = ndimage.gaussian_filter(link_ink(*plan(coverage, dark_factor), w, canvas), sigma)
+        left = np.clip(1.0 - (1.0 - coverage) / (1.0 - np.minimum(linked, 0.999)), 0.0, 1.0)
+        return draw(left, dark_factor)
 
     full = draw(cover)
     if max_length_mm is None or full[1] <= max_length_mm:
@@ -370,15 +408,25 @@ def hatch_strokes(
     # Under a length budget a link's length is taken from the tone, and a link between dark
     # runs (a pitch or more across the rows) lays most of its ink on the runs it joins; short
     # links cost pen lifts, which the time limit may pay for with a coarser texture (less
-    # structure). Both are fitted to the budget; the short links are kept only where, seen
-    # blurred, their copy is no further from the wanted tone by either measure.
-    long_links = fit_length(cover, level_cover, mm_per_cost, max_length_mm, draw, free=full)
+    # structure). Both are fitted to the budget, each drawing's links' ink counted in the tone;
+    # of the two, the copy kept is the one whose tone seen from a metre is the closer by the
+    # product of its RMS error and SSIM dissimilarity (a share more of one weighs as much as a
+    # share less of the other).
+    long_links = fit_length(cover, level_cover, mm_per_cost, max_length_mm, draw_counted, full)
     short_links = fit_length(
-        cover, level_cover, mm_per_cost, max_length_mm, lambda c: draw(c, BUDGET_LINK_FACTOR)
+        cover,
+        level_cover,
+        mm_per_cost,
+        max_length_mm,
+        lambda c: draw_counted(c, BUDGET_LINK_FACTOR),
+        full,
     )
-    sigma = VIEW_BLUR_MM / mm_per_px
-    worse = np.subtract(tone_error(short_links, cover, sigma), tone_error(long_links, cover, sigma))
-    return short_links if (worse <= 0.0).all() else long_links
+    short_err = np.prod(tone_error(short_links, cover, mm_per_px))
+    return (
+        short_links
+        if short_err <= np.prod(tone_error(long_links, cover, mm_per_px))
+        else long_links
+    )
 
 
 def _strokes(levels, grids, links, w: float, canvas) -> StrokeList:
@@ -391,6 +439,15 @@ def _strokes(levels, grids, links, w: float, canvas) -> StrokeList:
         for xy in _paths(row, a, b, grid, prev, flip, (wd, h)):
             strokes.append(Stroke.trusted(xy, np.full(len(xy), round(w, 3)), color, 0, k))
     return StrokeList(wd, h, paper, tuple(strokes))
+
+
+def link_ink(levels, links, grids, w: float, canvas) -> np.ndarray:
+    """(H, W) float64 in 0..1: the share of each pixel the links of a plan (``levels``,
+    ``links``, ``grids`` as :func:`_plan` and :func:`_level_grid` make them, pen width ``w``
+    px, ``canvas`` as :func:`_strokes`') ink where none of its runs does."""
+    bare = [(np.full(len(lv[0]), -1, np.int64), np.zeros(len(lv[0]), np.bool_)) for lv in levels]
+    linked = ink_coverage(_strokes(levels, grids, links, w, canvas))
+    return np.clip(linked - ink_coverage(_strokes(levels, grids, bare, w, canvas)), 0.0, 1.0)
 
 
 def drawn_length_mm(strokes: StrokeList, mm_per_px: float) -> float:
