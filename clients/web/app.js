@@ -629,6 +629,7 @@ function setViewMode(mode) {
     b.setAttribute("aria-pressed", String(b.dataset.view === mode));
   }
   $("plot-profile").hidden = mode !== "plotted";
+  $("svg-preset").hidden = mode === "plotted"; // the plot draws for its profile, not a preset
   $("view-note").textContent = "";
   document.body.dataset.view = mode;
   app.view.dirty = true;
