@@ -12,6 +12,9 @@ import pytest
 
 from clients.python.client import HubError, create_document, download, http_request
 from engine.core import apply_event, initial_state, state_faces
+from events.replay import import_bundle
+from events.store import Store
+from events.store.bundle import bundle_to_bytes
 from tests.hub_support import ServerThread, astronaut_png, database_url
 
 SIDE = 128
@@ -94,3 +97,14 @@ def test_the_detail_scale_names_the_lambda_of_each_slider_position(server):
     for i in (0, 40, 100, 160):
         state, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": lam[i]})
         assert state_faces(base, state).n_regions == regions[i], i
+
+
+def test_a_documents_preset_travels_in_its_exported_file(server, tmp_path):
+    doc = run(create_document(server.url, astronaut_png(SIDE), max_side=SIDE, preset="lineart"))
+    data = bundle_to_bytes(server.store.export_document(doc["doc_id"]))
+    other = Store(f"sqlite:///{tmp_path / 'other.db'}")
+    try:
+        import_bundle(other, data)  # the log replays to every stored hash
+        assert other.read(doc["doc_id"], 0, to_seq=1)[0].payload["preset"] == "lineart"
+    finally:
+        other.close()
