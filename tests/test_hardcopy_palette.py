@@ -242,3 +242,40 @@ def test_a_flat_patch_of_a_well_colour_shows_no_hairlines_of_paper_as_plotted():
     copy = as_plotted(plan, adapter_for(prof).emit(plan)).astype(float)
     inner = copy[40:-40, 40:-40]  # 4 px/mm, 10 mm in from the edges
     assert np.abs(inner - BRUSH_Z_WELLS[0]).max() <= 3
+
+
+def test_turns_between_rows_narrow_to_the_finest_mark(monkeypatch):
+    """A back-and-forth stroke turns into the next row at the brush's narrowest mark, so a flat
+    mid-grey patch (black at a density) is not outlined at its row ends by bars as wide as the
+    marks: as plotted and seen from a metre, its end strips differ less from its middle than
+    with turns at the marks' width."""
+    import engine.hardcopy.palette as palette  # noqa: PLC0415
+    from devices.adapter import adapter_for  # noqa: PLC0415
+    from devices.plan import build_plan  # noqa: PLC0415
+    from devices.preview import as_plotted  # noqa: PLC0415
+    from devices.profiles import load_profile  # noqa: PLC0415
+
+    prof = load_profile("brush-z")
+    img = np.full((60, 100, 3), 150, np.uint8)  # 100 x 60 mm at 1 mm/px
+
+    def painted(taper_mm):
+        monkeypatch.setattr(palette, "TURN_TAPER_MM", taper_mm)
+        strokes = palette_strokes(img, 1.0, BRUSH_Z_WELLS)
+        plan = build_plan(strokes, prof, scale=1.0)
+        copy = as_plotted(plan, adapter_for(prof).emit(plan)).astype(float).mean(2)
+        seen = cv2.GaussianBlur(copy, (0, 0), 4.0)[40:-40]  # sigma 1 mm at 4 px/mm
+        middle = seen[:, 40:-40].mean()
+        ends = np.r_[seen[:, :12].mean(), seen[:, -12:].mean()]  # 3 mm at each end
+        return strokes, np.abs(ends - middle).max()
+
+    strokes, narrow = painted(palette.TURN_TAPER_MM)
+    _, wide = painted(0.0)
+    turn_widths = [
+        w
+        for s in strokes
+        if s.layer == 1
+        for (_, y), w in zip(s.points, s.widths, strict=True)
+        if abs((y / 2.0) % 1.0 - 0.5) > 0.05  # off every row's centre line (rows 2 mm apart)
+    ]
+    assert turn_widths and np.allclose(turn_widths, 0.5)  # the narrowest mark, 0.5 mm
+    assert narrow < wide - 1.0

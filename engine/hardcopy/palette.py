@@ -17,8 +17,9 @@ Opaque paint covers what is under it, so the under-layer is painted first (layer
 a mark meant to cover its whole band, and every under-layer row, overlaps its neighbour a
 little, so no hairline of paper shows where the machine's width falls short. Runs of one colour
 along a row become strokes whose width follows the coverage; runs whose ends meet in the next
-row are joined back and forth into one stroke, up to the reload length, and a stroke takes the
-part of a further run that fits (it uses up its dip). Rows are horizontal unless a direction is
+row are joined back and forth into one stroke, up to the reload length (narrowing to the finest
+mark along each turn), and a stroke takes the part of a further run that fits (it uses up its
+dip). Rows are horizontal unless a direction is
 asked for (:mod:`engine.hardcopy.rows_frame`).
 """
 
@@ -66,6 +67,12 @@ OVERLAP_MM = 0.3
 DIFFUSION = 0.0
 #: Largest sideways step, in row pitches, of a back-and-forth stroke turning into the next row.
 TURN_PITCHES = 3.0
+#: A back-and-forth stroke narrows to the brush's narrowest mark along its turn into the next
+#: row, over this length at each end of the turn, mm: at its full width the turn would paint
+#: a bar across the gap between the rows at every run's end, outlining each area in its colour.
+#: (Longer than the plan's shortest segment, 0.5 mm on brush-z, which would otherwise drop the
+#: run's end point and taper the row's last part instead.)
+TURN_TAPER_MM = 0.6
 #: A run that does not fit a stroke whole gives it the part that does only when both parts are at
 #: least this share of the reload length (each part is a lift and a plunge on the machine).
 FILL_SHARE = 0.05
@@ -220,12 +227,15 @@ def _paint(
     limit_px = reload_length_mm / mm_per_px
     w_min_px, w_max_px = w_min / mm_per_px, w_max / mm_per_px
     base_widths = np.full(base.shape, min(base_px + OVERLAP_MM / mm_per_px, w_max_px))
-    strokes = _layer_strokes(base, base_widths, base_px, n * col_px, wells, 0, limit_px, (h, w))
+    strokes = _layer_strokes(
+        base, base_widths, base_px, n * col_px, wells, 0, limit_px, (h, w), (0.0, 0.0)
+    )
     # a mark meant to cover its whole band overlaps the next by OVERLAP_MM, so no hairline of
     # what is under it shows where the machine's width falls a little short
     full = np.where(cover >= 1.0 - 1e-9, OVERLAP_MM / mm_per_px, 0.0)
     widths = np.clip(cover * row_px + full, w_min_px, w_max_px)
-    strokes += _layer_strokes(label, widths, row_px, col_px, wells, 1, limit_px, (h, w))
+    turn = (w_min_px, TURN_TAPER_MM / mm_per_px)
+    strokes += _layer_strokes(label, widths, row_px, col_px, wells, 1, limit_px, (h, w), turn)
     return strokes
 
 
@@ -250,18 +260,19 @@ def _cells_inside(inside: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return share >= 0.5
 
 
-def _layer_strokes(label, widths, row_px, col_px, wells, layer, limit_px, size):
+def _layer_strokes(label, widths, row_px, col_px, wells, layer, limit_px, size, turn):
     """Strokes of one layer: its runs joined back and forth, well by well.
 
     label: (R, C) int (-1 bare, else well index); widths: (R, C) mark width px; row_px,
-    col_px: the grid's pitch across and along rows.
+    col_px: the grid's pitch across and along rows; turn: (width, taper) px of the turns
+    between rows (:func:`_chains`).
     """
     h, w = size
     runs = _row_runs(label, widths, row_px, col_px, limit_px, w)
     strokes = []
     for k in range(len(wells)):
         color = tuple(int(v) for v in wells[k])
-        for pts, wid in _chains(runs.get(k, {}), row_px * TURN_PITCHES, limit_px):
+        for pts, wid in _chains(runs.get(k, {}), row_px * TURN_PITCHES, limit_px, turn):
             pts[:, 1] = np.minimum(pts[:, 1], h)
             strokes.append(Stroke.make(pts, wid, color, layer=layer, segment=k))
     return strokes
@@ -302,11 +313,13 @@ def _row_runs(label, widths, row_px, col_px, limit_px, w):
     return out
 
 
-def _chains(rows: dict[int, list], turn_px: float, limit_px: float):
+def _chains(rows: dict[int, list], turn_px: float, limit_px: float, turn=(0.0, 0.0)):
     """Join runs back and forth: a run ending near the start of one in the next row (walked
     the other way) continues into it while the stroke stays within ``limit_px``. A run that
     does not fit whole gives the stroke the part that does (the rest stays for a later
-    stroke), so strokes use up their dip of paint instead of leaving it in the brush."""
+    stroke), so strokes use up their dip of paint instead of leaving it in the brush.
+    ``turn``: (width, taper) px: the stroke narrows to ``width`` within ``taper`` of each end
+    of a turn (taper 0: it keeps the runs' widths)."""
     rows = {i: list(r) for i, r in rows.items()}
     taken = {i: [False] * len(r) for i, r in rows.items()}
     for i in sorted(rows):
@@ -345,15 +358,29 @@ def _chains(rows: dict[int, list], turn_px: float, limit_px: float):
                     (p2, w2), rest = _cut_run(p2, w2, room)
                     # the rest, in the run's own left-to-right order, starts a later stroke
                     nxt[best] = (rest[0][::-1], rest[1][::-1]) if rightward else rest
+                    parts_p, parts_w = _turn(parts_p, parts_w, p2[0], hop, turn)
                     parts_p.append(p2)
                     parts_w.append(w2)
                     break
                 taken[row + 1][best] = True
+                parts_p, parts_w = _turn(parts_p, parts_w, p2[0], hop, turn)
                 parts_p.append(p2)
                 parts_w.append(w2)
                 length += hop + _length(p2)
                 row, rightward = row + 1, not rightward
             yield np.vstack(parts_p), np.concatenate(parts_w)
+
+
+def _turn(parts_p: list, parts_w: list, start: np.ndarray, hop: float, turn):
+    """``parts_p``, ``parts_w`` with the points of a narrow turn from their end to ``start``
+    (2,) appended (none when the taper is 0 or the hop too short for two tapers)."""
+    width, taper = turn
+    if taper <= 0 or hop < 3 * taper:
+        return parts_p, parts_w
+    end = parts_p[-1][-1]
+    t = taper / hop
+    pts = np.vstack([end + t * (start - end), start - t * (start - end)])
+    return parts_p + [pts], parts_w + [np.array([width, width])]
 
 
 def _cut_run(pts: np.ndarray, wid: np.ndarray, at: float):
