@@ -38,6 +38,8 @@ from events.schema import SCHEMA_JSON_PATH
 
 DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
 WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
+#: Detail slider scales kept (by base id; each about 6 KB of JSON-ready numbers).
+SCALES_KEPT = 256
 
 
 def bad_preset(name: str | None) -> Response | None:
@@ -75,6 +77,7 @@ class HttpRoutes:
         self.max_upload_pixels = settings.max_upload_pixels
         self.max_side_limit = settings.max_side_limit
         self._creating = asyncio.Semaphore(CREATE_CONCURRENCY)
+        self._scales: dict[str, dict] = {}  # base_id -> its Detail slider scale
 
     def _origin_ok(self, request: Request) -> bool:
         origin = request.headers.get("Origin")
@@ -190,6 +193,17 @@ class HttpRoutes:
             },
         )
 
+    async def _detail_scale(self, base) -> dict:
+        """The Detail slider's scale of ``base`` (computed once per Base: 0.2 s of CPU for
+        60,000 leaves, and every client asks for it when it opens the document)."""
+        scale = self._scales.get(base.base_id)
+        if scale is None:
+            scale = await asyncio.to_thread(detail_scale, base)
+            if len(self._scales) >= SCALES_KEPT:
+                self._scales.pop(next(iter(self._scales)))
+            self._scales[base.base_id] = scale
+        return scale
+
     def _too_many_pixels(self, spool) -> str | None:
         """Why the spooled upload is refused before decoding (None: it may be decoded). Only
         the header is read; what is not an image is left for the engine to name."""
@@ -235,7 +249,7 @@ class HttpRoutes:
             meta["preset"] = await asyncio.to_thread(self.documents.preset, doc_id)
             return json_response(200, meta)
         if what == "/detail":
-            return json_response(200, await asyncio.to_thread(detail_scale, ch.base))
+            return json_response(200, await self._detail_scale(ch.base))
         if what == "/history":
             rows = await asyncio.to_thread(history_rows, self.store, doc_id, ch.seq)
             return json_response(200, {"head": ch.seq, "events": rows})
