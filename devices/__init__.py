@@ -23,8 +23,7 @@ estimate and preview -> stream):
   by :mod:`devices.run`; :mod:`devices.ebb_protocol` by :mod:`devices.ebb_run`;
   :mod:`devices.dobot_protocol` by :mod:`devices.dobot_run`; what they share in
   :mod:`devices.link_events`;
-- the I/O around them: :mod:`devices.streamer` (GRBL over pyserial) and
-  :mod:`devices.run_loop` (the EBB and Dobot serial loop);
+- the I/O around them: :mod:`devices.streamer`, one serial loop (pyserial) for every run;
 - :mod:`devices.jobs`: plot jobs in a log (progress, resume).
 
 Public API: import from the modules above. The package imports nothing itself, so that

@@ -55,7 +55,7 @@ from devices.dobot_protocol import (
 from devices.gcode import Program
 from devices.plan import Plan
 from devices.run import Finished, LinkRun, Paused, Progress
-from devices.run_loop import streamer
+from devices.streamer import streamer
 
 REPLY_TIMEOUT = 1.0  # s without the answer to a frame: the arm did not take it
 AT = 0.05  # mm: how near a planned target the pose must be to be taken for it
@@ -346,5 +346,5 @@ class DobotRun(LinkRun):
 
 #: Plot a program on a port from plan step ``start_step``; returns (result, job id). Options
 #: (baud, log, job_id, controls, on_event, progress_interval, banner_timeout, show_progress)
-#: and the job log are :func:`devices.run_loop.drive`'s.
+#: and the job log are :func:`devices.streamer.drive`'s.
 stream_dobot = streamer(DobotRun, "dobot", "Dobot version reply")

@@ -26,7 +26,7 @@ from devices.ebb_protocol import Ack, EbbProtocol, Error, MotionStatus, StepPosi
 from devices.gcode import Program
 from devices.plan import Plan
 from devices.run import Finished, LinkRun, Paused, Progress
-from devices.run_loop import streamer
+from devices.streamer import streamer
 
 
 class EbbRun(LinkRun):
@@ -194,5 +194,5 @@ class EbbRun(LinkRun):
 
 #: Plot a program on a port from plan step ``start_step``; returns (result, job id). Options
 #: (baud, log, job_id, controls, on_event, progress_interval, banner_timeout, show_progress)
-#: and the job log are :func:`devices.run_loop.drive`'s.
+#: and the job log are :func:`devices.streamer.drive`'s.
 stream_ebb = streamer(EbbRun, "ebb", "EBB version reply")

@@ -88,7 +88,17 @@ class LinkRun:
     """What every machine's run does alike with its protocol core (``self.protocol``): hand
     the board's replies to the run's ``_on_event``, collect the events the run emits
     (``self._events``) for the I/O loop, and end the plot as "disconnected" when the link goes
-    (``self.result``, ``_finish``). GRBL's run also logs each reply (its own receive_data)."""
+    (``self.result``, ``_finish``). GRBL's run also logs each reply (its own receive_data).
+
+    The serial loop (:func:`devices.streamer.drive`) also reads ``ready`` (the board answered
+    its hello), ``last_line`` and :meth:`final_bytes`."""
+
+    #: the last program line the board took, for a run that tracks it (-1: none)
+    last_line: int = -1
+
+    def final_bytes(self) -> bytes:
+        """What must still reach the board after the run ended (nothing, unless a run says)."""
+        return b""
 
     def receive_data(self, data: bytes, now: float) -> None:
         self.protocol.receive_data(data)
@@ -178,6 +188,15 @@ class PlotRun(LinkRun):
         self._board_settings: dict[int, float] = {}
         self._board_offsets: dict[str, tuple[float, ...]] = {}
         self.log: deque = deque(maxlen=2000)  # the latest protocol events, for debugging
+
+    @property
+    def ready(self) -> bool:
+        """The board greeted the run (or the run has already started streaming)."""
+        return self.protocol.ready or self.started
+
+    def final_bytes(self) -> bytes:
+        """A forced stop's reset is queued as the run ends: it must still reach the board."""
+        return self.protocol.data_to_send()
 
     # ---- control ------------------------------------------------------------------------
 

@@ -360,3 +360,27 @@ def test_brush_plotter_resumes_with_homing_after_a_drop(tmp_path):
     assert (cmp["ratios"] >= 0.99).all() and (cmp["ratios"] > 1.01).sum() <= 1
     # back at the work origin, brush up (the board's position is in machine space)
     assert [p - o for p, o in zip(sim.pos, prof.work_offset, strict=True)] == [0.0, 0.0, prof.z_up]
+
+
+def test_a_board_that_never_greets_ends_the_logged_job_as_an_error(pen_plan, tmp_path):
+    """A port with no GRBL behind it (a pty nothing answers on): the streamer gives up after
+    banner_timeout with a PortError naming the port, and the job is logged as ended, not left
+    looking like it is still running."""
+    import os
+
+    from devices.streamer import PortError
+
+    plan, prog = pen_plan
+    log = FileJobLog(tmp_path / "jobs.jsonl")
+    master, slave = os.openpty()
+    try:
+        with pytest.raises(PortError, match="no GRBL banner from .* within 0.3 s"):
+            stream(plan, prog, os.ttyname(slave), log=log, banner_timeout=0.3)
+    finally:
+        os.close(master)
+        os.close(slave)
+    (job,) = log.jobs()
+    events = log.job(job)
+    assert [e["type"] for e in events] == ["plot.started", "plot.finished"]
+    assert events[0]["payload"]["options"] == {"mode": "count", "start_step": 0, "dialect": "grbl"}
+    assert events[-1]["payload"]["status"] == "error"
