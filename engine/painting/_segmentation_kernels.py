@@ -152,50 +152,54 @@ def fill_enclosed(m, boxes):  # pragma: no cover - compiled
     right = np.empty(big_r, np.int64)
     top = np.empty(big_c, np.int64)
     bottom = np.empty(big_c, np.int64)
-    run_h = np.zeros(big, np.bool_)  # vertical false run enclosed left and right throughout
+    across = np.zeros(big, np.bool_)  # per pixel: its vertical false run enclosed throughout
+    along = np.zeros(big, np.bool_)  # the same for its horizontal false run
     for b in range(boxes.shape[0]):
         r0, r1, c0, c1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
         hh, ww = r1 - r0, c1 - c0
+        box = m[r0:r1, c0:c1]
         top[:ww] = hh
         bottom[:ww] = -1
         for i in range(hh):  # first and last true pixel of every row and column
             left[i], right[i] = ww, -1
             for j in range(ww):
-                if m[r0 + i, c0 + j]:
+                if box[i, j]:
                     if left[i] == ww:
                         left[i] = j
                     right[i] = j
                     if top[j] == hh:
                         top[j] = i
                     bottom[j] = i
-        for j in range(ww):  # vertical false runs inside the column's span
-            i = top[j] + 1
-            while i < bottom[j]:
-                if m[r0 + i, c0 + j]:
-                    i += 1
-                    continue
-                e = i
-                ok = True
-                while not m[r0 + e, c0 + j]:  # ends at a true pixel: bottom[j] is one
-                    ok = ok and left[e] < j < right[e]
-                    e += 1
-                for q in range(i, e):
-                    run_h[q * ww + j] = ok
-                i = e
-        for i in range(hh):  # horizontal false runs inside the row's span
-            j = left[i] + 1
-            while j < right[i]:
-                if m[r0 + i, c0 + j]:
-                    j += 1
-                    continue
-                e = j
-                ok = True
-                while not m[r0 + i, c0 + e]:
-                    ok = ok and top[e] < i < bottom[e]
-                    e += 1
-                if ok:  # every pixel enclosed above and below, and left and right (in span)
-                    for q in range(j, e):
-                        if run_h[i * ww + q]:
-                            out[r0 + i, c0 + q] = True
-                j = e
+        vertical = across[: hh * ww].reshape(hh, ww)
+        horizontal = along[: hh * ww].reshape(hh, ww)
+        _mark_enclosed_runs(box.T, top, bottom, left, right, vertical.T)
+        _mark_enclosed_runs(box, left, right, top, bottom, horizontal)
+        for i in range(hh):
+            for j in range(left[i] + 1, right[i]):
+                # a true pixel's marks are stale; a false pixel's vertical mark is stale only
+                # outside its column's span, where its horizontal one is False
+                if not box[i, j] and horizontal[i, j] and vertical[i, j]:
+                    out[r0 + i, c0 + j] = True
     return out
+
+
+@njit(cache=True)
+def _mark_enclosed_runs(box, first, last, lo, hi, mark):  # pragma: no cover - compiled
+    """For every row i of ``box`` (h, w) bool, the false runs strictly between its first and
+    last true pixel (``first[i]``, ``last[i]``): ``mark[i, q]`` for each pixel q of a run is
+    whether every pixel e of the run has lo[e] < i < hi[e] (true pixels on both sides of it
+    across the rows). Pixels outside those runs are left as they are."""
+    for i in range(box.shape[0]):
+        j = first[i] + 1
+        while j < last[i]:
+            if box[i, j]:
+                j += 1
+                continue
+            e = j
+            ok = True
+            while not box[i, e]:  # ends at a true pixel: last[i] is one
+                ok = ok and lo[e] < i < hi[e]
+                e += 1
+            for q in range(j, e):
+                mark[i, q] = ok
+            j = e
