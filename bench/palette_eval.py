@@ -12,7 +12,8 @@ the painter's settings quickly.
 Options: ``--images coffee,chelsea,...`` (skimage names or paths), ``--bsds`` adds the 20 images
 of ../shared/data/bsds500-val, ``--sheet OUT.png`` writes photo | copy | both blurred rows,
 ``--set NAME=VALUE,...`` tries other values of engine.hardcopy.palette's module constants,
-``--gamut`` adds the best any optical mix of the wells can show (``gamut_bound``),
+``--gamut`` adds the best any optical mix of the wells can show (``gamut_bound``) and the
+best mixes of two paints, one well over an under-colour, score (``two_paint_bound``),
 ``--direction DEG|auto`` paints rows at that angle (auto: along the image's structure).
 """
 
@@ -134,12 +135,54 @@ def gamut_bound(photo: np.ndarray, pal: np.ndarray) -> tuple[float, float]:
     return float(ssim), float(peak_signal_noise_ratio(seen, best, data_range=255))
 
 
+def two_paint_projection(colors: np.ndarray, wells: np.ndarray, paper, a_min: float) -> np.ndarray:
+    """Each colour (..., 3) moved to its nearest mix of two paints, what one spot of the
+    palette painter shows: an under-colour (a well or the paper) and one well over it covering
+    a share in [a_min, 1] of the spot, or nothing over it."""
+    x = np.asarray(colors, np.float64).reshape(-1, 3)
+    w = np.asarray(wells, np.float64)
+    best = np.full(len(x), np.inf)
+    out = x.copy()
+    for u in np.vstack([w, np.asarray(paper, np.float64).reshape(1, 3)]):
+        for c in w:
+            d = c - u
+            dd = float(d @ d)
+            covers = [np.zeros(len(x))]
+            if dd > 1e-9:
+                covers.append(np.clip(((x - u) @ d) / dd, a_min, 1.0))
+            for a in covers:
+                q = u + a[:, None] * d
+                e = ((q - x) ** 2).sum(1)
+                better = e < best
+                best[better], out[better] = e[better], q[better]
+    return out.reshape(np.shape(colors))
+
+
+def two_paint_bound(photo: np.ndarray, wells: np.ndarray, paper, a_min: float):
+    """SSIM / PSNR of the photo seen from a metre against its nearest two-paint mixes
+    (:func:`two_paint_projection`): what a copy scores whose every blurred pixel shows one
+    well over one under-colour, as a spot of the painter's two layers does where the blur
+    spans no boundary between its marks."""
+    seen = cv2.GaussianBlur(photo.astype(np.float64), (0, 0), SIGMA_MM * PX_PER_MM)
+    best = two_paint_projection(seen, wells, paper, a_min)
+    ssim = structural_similarity(seen, best, channel_axis=2, data_range=255)
+    return float(ssim), float(peak_signal_noise_ratio(seen, best, data_range=255))
+
+
 def scores(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     s = SIGMA_MM * PX_PER_MM
     ba = cv2.GaussianBlur(a, (0, 0), s)
     bb = cv2.GaussianBlur(b, (0, 0), s)
     ssim = structural_similarity(ba, bb, channel_axis=2, data_range=255)
     return float(ssim), float(peak_signal_noise_ratio(ba, bb, data_range=255))
+
+
+def _a_min(profile) -> float:
+    """The painter's least coverage: its narrowest mark over its top layer's row pitch."""
+    import engine.hardcopy.palette as palette  # noqa: PLC0415
+
+    w_min, w_max = profile.brush_range
+    return min(1.0, w_min / min(max(palette.PITCH_MM, w_min), w_max))
 
 
 def evaluate(
@@ -174,6 +217,9 @@ def evaluate(
         "nearest": scores(photo, nearest(photo, pal)),
         "dither": scores(photo, floyd_steinberg(photo, pal)),
         "gamut": gamut_bound(photo, pal) if gamut else (float("nan"),) * 2,
+        "two_paint": two_paint_bound(photo, wells, paper, _a_min(profile))
+        if gamut
+        else (float("nan"),) * 2,
         "minutes": minutes,
         "strokes": len(sl),
         "drawn_m": plan.stats["drawn_mm"] / 1000,
@@ -209,6 +255,7 @@ def main() -> None:
     rows: list | None = [] if args.sheet else None
     print(
         f"{'image':<12} {'copy SSIM/PSNR':>16} {'nearest':>14} {'dither':>14} {'gamut':>14} "
+        f"{'2 paints':>11} "
         f"{'min':>6} {'strokes':>7} {'drawn m':>7} {'reloads':>7} {'paint s':>7} {'plan s':>6}"
     )
     for n in names:
@@ -218,6 +265,7 @@ def main() -> None:
             f"{r['name']:<12} {r['copy'][0]:>7.3f}/{r['copy'][1]:>5.1f} dB "
             f"{r['nearest'][0]:>5.2f}/{r['nearest'][1]:>5.1f} {r['dither'][0]:>5.2f}/"
             f"{r['dither'][1]:>5.1f} {r['gamut'][0]:>5.2f}/{r['gamut'][1]:>5.1f} "
+            f"{r['two_paint'][0]:>5.2f}/{r['two_paint'][1]:>5.1f} "
             f"{r['minutes']:>6.1f} {r['strokes']:>7} {r['drawn_m']:>7.1f} "
             f"{r['reloads']:>7} {r['paint_s']:>7.2f} {r['plan_s']:>6.2f}",
             flush=True,
