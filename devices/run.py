@@ -190,6 +190,16 @@ class PlotRun(LinkRun):
         self.log: deque = deque(maxlen=2000)  # the latest protocol events, for debugging
 
     @property
+    def stopping(self) -> bool:
+        """A stop (an abort, an error, an alarm) has begun; it stays so once the run ended."""
+        return self._stopping is not None
+
+    @property
+    def lines(self) -> list[str]:
+        """The lines this run streams, in order (a resume's preamble first)."""
+        return [line for line, _ in self._lines]
+
+    @property
     def ready(self) -> bool:
         """The board greeted the run (or the run has already started streaming)."""
         return self.protocol.ready or self.started

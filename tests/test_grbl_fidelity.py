@@ -87,7 +87,7 @@ def test_a_second_abort_during_the_stop_forces_the_way_out(pen_plan):
 
     def on_event(ev, now):
         original(ev, now)
-        if run._stopping is not None and run.result is None:
+        if run.stopping and run.result is None:
             run.abort("interrupted (Ctrl-C)")
 
     run._on_event = on_event
@@ -120,7 +120,7 @@ def _abort_when(run: PlotRun, condition) -> None:
 
     def on_event(ev, now):
         original(ev, now)
-        if condition() and run._stopping is None:
+        if condition() and not run.stopping:
             run.abort("stop for a test")
 
     run._on_event = on_event
@@ -207,7 +207,7 @@ def test_status_is_polled_rarely_while_streaming_and_often_while_stopping(pen_pl
 
     def data_to_send(now):
         data = original(now)
-        sent.append((now, data.count(b"?"), run._stopping is not None))
+        sent.append((now, data.count(b"?"), run.stopping))
         return data
 
     run.data_to_send = data_to_send
@@ -240,7 +240,7 @@ def test_an_error_in_a_resumed_job_names_the_same_file_line(pen_plan):
     first = prog.step_lines[start][0]
     # the resumed stream is a preamble, then the file from the step's first line on
     run = PlotRun(plan, prog, start_step=start)
-    pre = len(run._lines) - (len(prog.lines) - first)
+    pre = len(run.lines) - (len(prog.lines) - first)
     sim = simulator_for(plan.profile, Faults(error_on_line=BOARD_CHECK + pre + 5))
     cosimulate(run, sim, t_max=600)
     assert run.result.reason.endswith(f"(G-code line {first + 5}: {prog.lines[first + 4]})")
@@ -335,7 +335,7 @@ def test_check_mode_moves_nothing_and_leaving_it_resets():
     sim = GrblSim()
     _answer(sim, "$C")
     assert _answer(sim, "G0X50") == "ok\r\n" and sim.pos == [0.0, 0.0, 0.0]
-    assert sim._status().startswith("<Check|")
+    assert sim.status_report().startswith("<Check|")
     out = _answer(sim, "$C")
     assert "[MSG:Disabled]" in out and BANNER.decode() in out and not sim.check_mode
 

@@ -202,7 +202,7 @@ class GrblSim(EventClock):
                     self.dropped_bytes += 1  # the ring is flushed by the reset anyway
                 continue
             if b == 0x3F:  # ?
-                self._emit(self._status().encode() + b"\r\n")
+                self._emit(self.status_report().encode() + b"\r\n")
             elif b == 0x21:  # !
                 self._feed_hold()
             elif b == 0x7E:  # ~
@@ -822,7 +822,8 @@ class GrblSim(EventClock):
         s, _ = self._dist_at(blk, t)
         return point_at(blk, s)
 
-    def _status(self) -> str:
+    def status_report(self) -> str:
+        """The ``<...>`` line GRBL answers ``?`` with (without its line end)."""
         x, y, z = self.position()
         state = self.state
         if self.hold:
