@@ -27,7 +27,7 @@ def _spread(regions: list[int]) -> float:
     return float("inf") if steps.min() == 0 else float(steps.max() / steps.min())
 
 
-@pytest.fixture(scope="module", params=["coffee", "rocket"])
+@pytest.fixture(scope="module", params=["coffee", "chelsea", "astronaut", "rocket"])
 def base(request):
     return prepare(small(request.param, 256))
 
