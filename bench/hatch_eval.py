@@ -12,9 +12,10 @@ our hatching held to hatched's drawn length on that image (``max_length_mm``), a
 the coarsest finer pitch (``FINER_PITCHES_MM``) that draws at least as much as our default, so
 each is compared at equal or more length than ours.
 
-Options: ``--images coffee,chelsea,...`` (skimage names or paths), ``--bsds N`` (first N of
-../shared/data/bsds500-val), ``--no-hatched``, ``--sheet OUT.png`` (photo | ours | ours at
-hatched's length | hatched), ``--minutes M`` (our hatching's time limit, default 58)."""
+Options: ``--images coffee,chelsea,108082,...`` (skimage names, paths or BSDS stems),
+``--bsds N`` (first N of ../shared/data/bsds500-val), ``--no-hatched``, ``--sheet OUT.png``
+(photo | ours | ours at hatched's length | hatched), ``--minutes M`` (our hatching's time
+limit, default 58)."""
 
 from __future__ import annotations
 
@@ -96,9 +97,15 @@ def pace_for(profile, seconds: float = TIME_LIMIT_S) -> PlotPace:
 
 
 def load(name: str) -> tuple[str, np.ndarray]:
+    """An image by skimage.data name, path, or the stem of one of ``BSDS``'s images."""
     if hasattr(skimage.data, name):
         return name, getattr(skimage.data, name)()[..., :3]
-    return Path(name).stem, imread(name)[..., :3]
+    path = Path(name)
+    if not path.exists() and (BSDS / f"{name}.jpg").exists():
+        path = BSDS / f"{name}.jpg"
+    if not path.exists():
+        raise SystemExit(f"--images: {name!r} is no skimage.data image, file or {BSDS} stem")
+    return path.stem, imread(path)[..., :3]
 
 
 def render(strokes: StrokeList, mm_per_px: float, size: tuple[int, int]) -> np.ndarray:

@@ -67,7 +67,7 @@ def test_under_a_budget_short_dark_links_leave_more_length_for_tone(camera, monk
     rms, dissimilar = tone_error(budgeted, want, MM_PER_PX)
     rms_long, dissimilar_long = tone_error(long_links, want, MM_PER_PX)
     assert rms < 0.95 * rms_long
-    assert rms * dissimilar <= rms_long * dissimilar_long
+    assert rms * dissimilar**2 <= rms_long * dissimilar_long**2
 
 
 @pytest.mark.parametrize("grey", [40, 90, 150, 200])

@@ -410,8 +410,9 @@ def hatch_strokes(
     # links cost pen lifts, which the time limit may pay for with a coarser texture (less
     # structure). Both are fitted to the budget, each drawing's links' ink counted in the tone;
     # of the two, the copy kept is the one whose tone seen from a metre is the closer by the
-    # product of its RMS error and SSIM dissimilarity (a share more of one weighs as much as a
-    # share less of the other).
+    # product of its RMS error and its SSIM dissimilarity squared: a share of structure is
+    # given up only for twice that share of RMS (under a budget the RMS is mostly the tone the
+    # budget takes from every copy alike; the structure is what is seen).
     long_links = fit_length(cover, level_cover, mm_per_cost, max_length_mm, draw_counted, full)
     short_links = fit_length(
         cover,
@@ -421,12 +422,12 @@ def hatch_strokes(
         lambda c: draw_counted(c, BUDGET_LINK_FACTOR),
         full,
     )
-    short_err = np.prod(tone_error(short_links, cover, mm_per_px))
-    return (
-        short_links
-        if short_err <= np.prod(tone_error(long_links, cover, mm_per_px))
-        else long_links
-    )
+
+    def seen_error(copy: StrokeList) -> float:
+        rms, dissimilar = tone_error(copy, cover, mm_per_px)
+        return rms * dissimilar**2
+
+    return short_links if seen_error(short_links) <= seen_error(long_links) else long_links
 
 
 def _strokes(levels, grids, links, w: float, canvas) -> StrokeList:
