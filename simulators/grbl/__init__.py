@@ -5,6 +5,7 @@ The modules, from the board inward:
 - :mod:`simulators.grbl.board`: the board: the serial receive ring, real-time bytes, the
   parser's timing, waits, resets, alarms and faults, the status report and the recorded path;
 - :mod:`simulators.grbl.parser`: a line's words, modal state and GRBL's error codes;
+- :mod:`simulators.grbl.planner`: the motion state: queued blocks, the running one, holds;
 - :mod:`simulators.grbl.motion`: planner blocks, junction speeds, trapezoids, holds and arcs;
 - :mod:`simulators.grbl.settings`: the ``$`` settings, their defaults and checks.
 

@@ -35,17 +35,7 @@ import math
 from dataclasses import dataclass
 
 from simulators.clock import EventClock
-from simulators.grbl.motion import (
-    PLANNER_BLOCKS,
-    Block,
-    arc_points,
-    distance_at,
-    exit_sqr,
-    hold_stop,
-    make_block,
-    point_at,
-    schedule,
-)
+from simulators.grbl.motion import PLANNER_BLOCKS, Block, arc_points
 from simulators.grbl.parser import (
     LINE_MAX,
     WCS_NAMES,
@@ -58,6 +48,7 @@ from simulators.grbl.parser import (
     parse_command,
     parse_modes,
 )
+from simulators.grbl.planner import Planner
 from simulators.grbl.settings import (
     DEFAULT_SETTINGS,
     is_setting_write,
@@ -114,8 +105,8 @@ class GrblSim(EventClock):
         # axis $27 short of its switch, in the machine space [-max_travel, 0]
         self.home = None if home is None else tuple(float(v) for v in home)
         self.now = 0.0
-        self.pos = [0.0, 0.0, 0.0]
         self.segments: list[Segment] = []
+        self.motion = Planner(self.settings, self.faults, self._record)
         self.lines_received = 0
         self.dropped_bytes = 0
         self.overflows = 0
@@ -123,9 +114,6 @@ class GrblSim(EventClock):
         self.alarms: list[int] = []
         self.link_down = False
         self.max_rx_used = 0
-        self.frozen = False
-        self.max_planner_used = 0
-        self.starved_time = 0.0
         # work coordinate offsets (kept in EEPROM: they survive a reset), G28/G30 positions
         self.wcs = [[0.0, 0.0, 0.0] for _ in WCS_NAMES]
         self.g28 = [0.0, 0.0, 0.0]
@@ -138,21 +126,15 @@ class GrblSim(EventClock):
 
     def _boot(self, power_up: bool = False, alarm: bool = False) -> None:
         self.rx = bytearray()
-        self.planner: list[Block] = []
-        self.running: Block | None = None
+        self.motion.clear()
         self.modal = Modal()
         self.g92 = [0.0, 0.0, 0.0]  # cleared by a reset
         self._arc_queue: list[tuple[float, float, float]] = []
         self.check_mode = False
-        self.v_now = 0.0
-        self.hold = False
-        self.hold_done = False
-        self.hold_until = 0.0
         self.parse_line: bytes | None = None
         self.parse_done_at = 0.0
         self.wait: str | None = None  # "planner" | "drain" | "dwell"
         self.wait_until = 0.0
-        self.pending_reply: bytes | None = None
         self.pending_action = None
         self.locked_for_reset = False
         self.reset_armed_at: float | None = None  # when [MSG:Reset to continue] is printed
@@ -170,7 +152,8 @@ class GrblSim(EventClock):
             # GRBL clears any pending reset when it enters the critical-event loop
             self.discarded_resets += 1
             return
-        moving = self.running is not None and not (self.hold and self.hold_done)
+        m = self.motion
+        moving = m.running is not None and not (m.hold and m.hold_done)
         homing = self.wait == "homing"  # GRBL: ALARM:6, reset during an active homing cycle
         self._halt()
         if self.locked_for_reset:
@@ -229,7 +212,7 @@ class GrblSim(EventClock):
 
     def drop_link(self) -> None:
         """The link is gone and the board halts where it is (power or USB reset)."""
-        moving = self.running is not None
+        moving = self.motion.running is not None
         self._halt()
         self.link_down = True
         self.alarm = self.alarm or moving
@@ -240,10 +223,10 @@ class GrblSim(EventClock):
     def next_event(self) -> float | None:
         """The next simulated time at which something happens by itself, or None."""
         times = []
-        if self.running is not None:
-            times.append(self.running.t_end)
-        if self.hold and not self.hold_done:
-            times.append(self.hold_until)
+        if self.motion.running is not None:
+            times.append(self.motion.running.t_end)
+        if self.motion.hold and not self.motion.hold_done:
+            times.append(self.motion.hold_until)
         if self.parse_line is not None and self.wait is None:
             times.append(self.parse_done_at)
         if self.wait in ("dwell", "homing"):
@@ -263,12 +246,13 @@ class GrblSim(EventClock):
         if self.reset_armed_at is not None and self.now >= self.reset_armed_at - 1e-12:
             self.reset_armed_at = None
             self._emit(b"[MSG:Reset to continue]\r\n")
-        if self.hold and not self.hold_done and self.now >= self.hold_until - 1e-12:
-            self.hold_done = True
-        if self.wait == "soft-limit" and self.hold_done:
-            self.hold = self.hold_done = False
+        m = self.motion
+        if m.hold and not m.hold_done and self.now >= m.hold_until - 1e-12:
+            m.hold_done = True
+        if self.wait == "soft-limit" and m.hold_done:
+            m.hold = m.hold_done = False
             self._hard_alarm(2)
-        if self.running is not None and self.now >= self.running.t_end - 1e-12:
+        if m.running is not None and self.now >= m.running.t_end - 1e-12:
             self._finish_block()
         if self.wait == "dwell" and self.now >= self.wait_until - 1e-12:
             self.wait = None
@@ -286,7 +270,7 @@ class GrblSim(EventClock):
             if self.link_down or self.locked_for_reset:
                 return
             if self.wait == "planner":
-                if self._planner_used() < PLANNER_BLOCKS:
+                if self.motion.used() < PLANNER_BLOCKS:
                     self.wait = None
                     self.pending_action()
                     self._reply(b"ok\r\n")
@@ -294,19 +278,20 @@ class GrblSim(EventClock):
                 else:
                     return
             elif self.wait == "arc":
-                while self._arc_queue and (self._planner_used() < PLANNER_BLOCKS):
+                while self._arc_queue and (self.motion.used() < PLANNER_BLOCKS):
                     end = self._arc_queue.pop(0)
-                    blk = self._make_block(self._planned_end(), end, 1, self._line_no)
+                    blk = self._make_block(self.motion.planned_end(), end, 1, self._line_no)
                     if blk is not None:
-                        self.planner.append(blk)
-                        self._replan_running()
+                        self.motion.blocks.append(blk)
+                        if self.motion.replan(self.now):
+                            self._start_motion()
                     self._start_motion()
                 if self._arc_queue:
                     return
                 self.wait = None
                 self._reply(b"ok\r\n")
             elif self.wait == "drain":
-                if self.running is None and not self.planner:
+                if self.motion.running is None and not self.motion.blocks:
                     self.wait = None
                     self.pending_action()
                 else:
@@ -399,7 +384,7 @@ class GrblSim(EventClock):
 
     def _write_setting(self, text: str) -> None:
         """``$N=value``: refused while anything moves; the EEPROM write then deafens the port."""
-        if self.running is not None or self.planner:
+        if self.motion.running is not None or self.motion.blocks:
             self._error(8)
             return
         k, v = text[1:].split("=")
@@ -501,8 +486,8 @@ class GrblSim(EventClock):
     def _program_pause(self) -> None:
         # M0: GRBL drains the planner, then holds (Hold:0) until a cycle start; lines after it
         # are still parsed and queued meanwhile.
-        self.hold = True
-        self.hold_done = True
+        self.motion.hold = True
+        self.motion.hold_done = True
         self.state = "Hold"
         self._reply(b"ok\r\n")
 
@@ -545,7 +530,7 @@ class GrblSim(EventClock):
         if modal.motion in (1, 2, 3) and not modal.feed and special is None:
             self._error(22)
             return
-        base = self._planned_end()
+        base = self.motion.planned_end()
         target = self._target(cmd, base)
         if special in (28, 30):
             self._go_home_via(target, tuple(self.g28 if special == 28 else self.g30))
@@ -585,16 +570,11 @@ class GrblSim(EventClock):
             self._reply(b"ok\r\n")  # zero-length: GRBL drops it
             return
 
-        def plan():
-            self.planner.append(block)
-            self.max_planner_used = max(self.max_planner_used, self._planner_used())
-            self._replan_running()
-
-        if self._planner_used() >= PLANNER_BLOCKS:
+        if self.motion.used() >= PLANNER_BLOCKS:
             self.wait = "planner"
-            self.pending_action = plan
+            self.pending_action = lambda: self._queue(block)
             return
-        plan()
+        self._queue(block)
         self._reply(b"ok\r\n")
         self._start_motion()
 
@@ -607,7 +587,7 @@ class GrblSim(EventClock):
     def _coordinates(self, g: float, words: dict[str, float]) -> None:
         """G10 L2/L20, G28.1, G30.1 and G92: set offsets or stored positions, no motion."""
         scale = self.modal.scale
-        pos = self._planned_end()
+        pos = self.motion.planned_end()
         given = {i: words[k] * scale for i, k in enumerate("XYZ") if k in words}
         if g == 10:
             if "L" not in words or "P" not in words:
@@ -634,168 +614,90 @@ class GrblSim(EventClock):
         """G28/G30: a rapid to the intermediate point, then to the stored machine position."""
 
         def go():
-            a = self._make_block(self._planned_end(), via, 0, self._line_no)
+            m = self.motion
+            a = self._make_block(m.planned_end(), via, 0, self._line_no)
             if a is not None:
-                self.planner.append(a)
-            b = self._make_block(self._planned_end(), stored, 0, self._line_no)
+                m.blocks.append(a)
+            b = self._make_block(m.planned_end(), stored, 0, self._line_no)
             if b is not None:
-                self.planner.append(b)
+                m.blocks.append(b)
             self.modal.motion = 0
             self._reply(b"ok\r\n")
             self._start_motion()
 
         self._after_drain(go)
 
-    # ---- planner and motion -----------------------------------------------------------
+    # ---- motion (simulators.grbl.planner) ---------------------------------------------
 
-    def _planned_end(self) -> tuple[float, float, float]:
-        if self.planner:
-            return self.planner[-1].end
-        if self.running is not None:
-            return self.running.end
-        return tuple(self.pos)
+    @property
+    def pos(self) -> list[float]:
+        """Where the tool stood when it last stopped or a block was cut, machine mm."""
+        return self.motion.pos
 
-    def _planner_used(self) -> int:
-        """Planner blocks in use, the running one included."""
-        return len(self.planner) + (self.running is not None)
+    @pos.setter
+    def pos(self, value) -> None:
+        self.motion.pos = value
+
+    @property
+    def frozen(self) -> bool:
+        """A block of ``faults.freeze_on_line`` is stuck until a reset."""
+        return self.motion.frozen
+
+    @property
+    def max_planner_used(self) -> int:
+        """The most planner blocks ever in use at once."""
+        return self.motion.max_used
 
     def _make_block(self, start, end, motion: int, line: int) -> Block | None:
-        prev = self.planner[-1] if self.planner else self.running
         spindle = self.modal.spindle_s if self.modal.spindle_on else None
-        return make_block(
-            start, end, motion == 0, self.modal.feed, self.settings, prev, line, spindle
-        )
+        return self.motion.make_block(start, end, motion == 0, self.modal.feed, line, spindle)
+
+    def _queue(self, block: Block) -> None:
+        if self.motion.queue(block, self.now):
+            self._start_motion()
 
     def _start_motion(self) -> None:
-        if self.running is not None or not self.planner or self.hold or self.alarm:
-            return
-        blk = self.planner.pop(0)
-        # Plan backwards from a stop at the end of what the planner holds now.
-        schedule(blk, self.v_now, exit_sqr(self.planner, blk, self.v_now, blk.length), self.now)
-        self.running = blk
-        self.state = "Run"
-        if self.faults.freeze_on_line is not None and blk.line == self.faults.freeze_on_line:
-            self.frozen = True
-            blk.t_end = math.inf
-
-    def _replan_running(self) -> None:
-        """A block arrived: raise the running block's exit speed if the planner now allows it
-        (GRBL updates the executing block's profile the same way)."""
-        blk = self.running
-        if blk is None or self.hold:
-            return
-        s, v = self._dist_at(blk, self.now)
-        rest = blk.length - s
-        if rest < 1e-6:
-            return
-        if exit_sqr(self.planner, blk, v, rest) <= blk.v_exit**2 + 1e-9:
-            return
-        p = point_at(blk, s)
-        self._record(blk.start, p, blk.t_start, self.now, blk.line, blk.spindle_s)
-        self.pos = list(p)
-        self.running = None
-        self.v_now = v
-        self.planner.insert(0, blk.rest_from(p, rest, blk.entry_max_sqr))
-        self._start_motion()
-
-    def _dist_at(self, blk: Block, t: float) -> tuple[float, float]:
-        """Distance along the block and speed at time t (a frozen machine does not move)."""
-        if self.frozen and blk is self.running:
-            return 0.0, 0.0
-        return distance_at(blk, t)
-
-    def _touch(self, z: float, spindle_s: int | None) -> bool:
-        c = self.contact
-        if c.servo_down is not None:
-            return spindle_s is not None and spindle_s == c.servo_down
-        return z <= c.paper_z + 1e-6
+        if not self.alarm and self.motion.start(self.now):
+            self.state = "Run"
 
     def _record(self, a, b, t0, t1, line, spindle_s):
         # the path is kept in the work coordinates in effect (the paper's), not machine space
         off = self._work_offset()
         a = tuple(a[i] - off[i] for i in range(3))
         b = tuple(b[i] - off[i] for i in range(3))
-        ta, tb = self._touch(a[2], spindle_s), self._touch(b[2], spindle_s)
-        if ta == tb or self.contact.servo_down is not None:
-            self.segments.append(Segment(a, b, t0, t1, ta, line))
-            return
-        # crossing the paper height: split where it crosses
-        f = (self.contact.paper_z - a[2]) / (b[2] - a[2])
-        m = tuple(a[i] + f * (b[i] - a[i]) for i in range(3))
-        tm = t0 + f * (t1 - t0)
-        self.segments.append(Segment(a, m, t0, tm, ta, line))
-        self.segments.append(Segment(m, b, tm, t1, tb, line))
+        self.segments.extend(self.contact.segments(a, b, t0, t1, line, spindle_s))
 
     def _finish_block(self) -> None:
-        blk = self.running
-        self._record(blk.start, blk.end, blk.t_start, blk.t_end, blk.line, blk.spindle_s)
-        self.pos = list(blk.end)
-        self.v_now = blk.v_exit
-        self.running = None
-        if not self.planner:
-            self.v_now = 0.0
-            if not self.hold:
-                self.state = "Idle"
+        m = self.motion
+        m.finish()
+        if not m.blocks and not m.hold:
+            self.state = "Idle"
         self._start_motion()
-        if self.running is None and not self.planner and not self.hold:
+        if m.running is None and not m.blocks and not m.hold:
             self.state = "Idle" if not self.alarm else "Alarm"
 
     def _halt(self) -> None:
         """Stop dead where the tool is now (reset, alarm, power loss)."""
-        blk = self.running
-        if blk is not None:
-            s, _ = self._dist_at(blk, self.now)
-            p = point_at(blk, s)
-            self._record(blk.start, p, blk.t_start, self.now, blk.line, blk.spindle_s)
-            self.pos = list(p)
-        self.running = None
-        self.frozen = False
-        self.planner = []
-        self.v_now = 0.0
+        self.motion.halt(self.now)
         self.parse_line = None
         self.wait = None
 
     def _feed_hold(self) -> None:
-        if self.hold or self.frozen or self.state not in ("Run", "Idle"):
+        m = self.motion
+        if m.hold or m.frozen or self.state not in ("Run", "Idle"):
             return
-        self.hold = True
-        blk = self.running
-        if blk is None:
-            self.hold_done = True
-            self.state = "Hold"
-            return
-        s, v = self._dist_at(blk, self.now)
-        t_stop, s_stop = hold_stop(blk, s, v)
-        p_now = point_at(blk, s)
-        p_stop = point_at(blk, s_stop)
-        self._record(blk.start, p_now, blk.t_start, self.now, blk.line, blk.spindle_s)
-        self._record(p_now, p_stop, self.now, self.now + t_stop, blk.line, blk.spindle_s)
-        rest = blk.length - s_stop
-        self.running = None
-        self.pos = list(p_stop)
-        self.v_now = 0.0
-        if rest > 1e-9:
-            self.planner.insert(0, blk.rest_from(p_stop, rest, 0.0))
-        if self.planner:
-            self.planner[0].entry_max_sqr = 0.0
-        self.hold_done = False
-        self.hold_until = math.inf if self.faults.hold_never_completes else self.now + t_stop
+        m.feed_hold(self.now)
         self.state = "Hold"
 
     def _cycle_start(self) -> None:
-        if not self.hold:
-            return
-        if not self.hold_done:
-            return  # GRBL ignores ~ until the hold is complete
-        self.hold = False
-        self.hold_done = False
-        self.state = "Idle"
-        self._start_motion()
+        if self.motion.release():
+            self.state = "Idle"
+            self._start_motion()
 
     def _soft_limit(self) -> None:
         """A target outside the travel: GRBL holds the motion in progress to a controlled stop
         (so the position is kept), and only then raises ``ALARM:2``. The parser waits."""
-        if self.running is None and not self.hold:
+        if self.motion.running is None and not self.motion.hold:
             self._hard_alarm(2)
             return
         self._feed_hold()
@@ -815,29 +717,26 @@ class GrblSim(EventClock):
     # ---- status -----------------------------------------------------------------------
 
     def position(self, t: float | None = None) -> tuple[float, float, float]:
-        t = self.now if t is None else t
-        blk = self.running
-        if blk is None:
-            return tuple(self.pos)
-        s, _ = self._dist_at(blk, t)
-        return point_at(blk, s)
+        """Where the tool is at time ``t`` (default: now), machine mm."""
+        return self.motion.position(self.now if t is None else t)
 
     def status_report(self) -> str:
         """The ``<...>`` line GRBL answers ``?`` with (without its line end)."""
         x, y, z = self.position()
         state = self.state
-        if self.hold:
-            state = "Hold:0" if self.hold_done or self.now >= self.hold_until else "Hold:1"
+        m = self.motion
+        if m.hold:
+            state = "Hold:0" if m.hold_done or self.now >= m.hold_until else "Hold:1"
         elif self.alarm:
             state = "Alarm"
         elif self.check_mode:
             state = "Check"
-        elif self.running is not None:
+        elif m.running is not None:
             state = "Run"
         elif self.wait == "dwell":
             state = "Idle"
-        free = PLANNER_BLOCKS - self._planner_used()
-        feed = 0.0 if self.running is None else self.running.v_nom * 60
+        free = PLANNER_BLOCKS - m.used()
+        feed = 0.0 if m.running is None else m.running.v_nom * 60
         s = self.modal.spindle_s if self.modal.spindle_on else 0
         return (
             f"<{state}|MPos:{x:.3f},{y:.3f},{z:.3f}|Bf:{free},{RX_RING - 1 - len(self.rx)}"
@@ -857,8 +756,8 @@ class GrblSim(EventClock):
     @property
     def idle(self) -> bool:
         return (
-            self.running is None
-            and not self.planner
+            self.motion.running is None
+            and not self.motion.blocks
             and self.parse_line is None
             and self.wait is None
             and b"\n" not in self.rx
