@@ -96,7 +96,8 @@ def register(sub) -> None:
         type=float,
         metavar="D",
         help="detail level in [0, 1] instead of λ: the N leaf regions merged by fit (as the "
-        "photo preset merges them) to about N**D, fewer where neighbours are one shading, so "
+        "photo preset merges them) to about N**D paths, fewer where neighbours are one shading "
+        "(past 0.12 N paths some are texture blobs over the fills, 45%% from N/4 up), so "
         "equal steps of D multiply the regions by equal factors; the web editor's Detail "
         "slider is the same scale (at position D its λ cut has about N**D regions, a cut so "
         "the brushes can edit it; --detail D draws as many merged by fit, closer to the photo)",
@@ -176,7 +177,7 @@ def run_vectorize(args) -> int:
     regions = f"{f.n_regions} regions"
     if options["keep"] < 1 and not options["outline"]:
         drawn = svg.count(' fill="#') + svg.count(' fill="url(')
-        regions = f"{drawn} regions drawn (merged by fit from {f.n_regions})"
+        regions = f"{drawn} paths drawn (merged by fit from {f.n_regions} regions)"
     h, w = base.shape
     print(
         f"{out}: {w}x{h}, {regions}, {int(f.visible.sum())} edges, "
