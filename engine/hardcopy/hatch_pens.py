@@ -32,9 +32,6 @@ from engine.hardcopy.hatch import (
 )
 from engine.painting.strokes import StrokeList
 
-# the pens' ink is measured 8x finer than the image: PIL draws whole-pixel widths, so a pen of
-# 1.1 px drawn 2x finer would count 10 % less ink than it lays, and the next pen add too much
-INK_SUPERSAMPLE = 8
 TIME_MARGIN = 0.97  # a length cut to fit the time aims this much under it
 # The most coverage the pens before the last may give, tried in turn until the copy fits its
 # time and length: one level of lines (no cross-hatching), then less, down to none (the last
@@ -136,7 +133,9 @@ def _layers(image, mm_per_px, pens, order, paper, pace, budgets, cap) -> list[St
         )
         out.append(sl)
         if not darkest:
-            cover = ink_coverage(sl, supersample=INK_SUPERSAMPLE)
+            # measured at the supersampling that draws this pen at its width (a pen's ink
+            # counted short would make the next pen add too much)
+            cover = ink_coverage(sl)
             cover = ndimage.gaussian_filter(cover, width / mm_per_px * DEFAULT_PITCH_FACTOR)
             seen = seen - cover * (seen - yk)
     return out
