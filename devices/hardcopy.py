@@ -33,6 +33,10 @@ PAINTING_SHARE = 0.5
 #: with, in turn, before its painted length is cut: fewer, longer strokes (fewer lifts and dips)
 #: keep the fine rows, whose detail SSIM sees more than it sees the wider rows' mixed colours.
 REDRAW_VERTICAL = (4.0, 6.0)
+#: A brush copy over its plot time by at most this share is painted again at the same vertical
+#: cost one pitch step wider (its budget just under what it painted) before the vertical cost is
+#: raised: a small overshoot costs less PSNR and no more SSIM that way than by fewer strokes.
+STEP_OVERSHOOT = 0.02
 #: Share of the plot time the hatching aims at (its pace is rougher than the estimate).
 PACE_SHARE = 0.93
 
@@ -130,42 +134,57 @@ def tool_copy(
     **plan_options,
 ) -> HardCopy:
     """:func:`tool_drawing` planned as :func:`hard_copy`; when the estimate is over
-    ``plot_minutes``, drawn once more on a budget cut by the overshoot. A brush first paints
-    again with the painter's vertical cost raised by each factor of ``REDRAW_VERTICAL`` in turn
-    (the first copy within the time wins), and its budget is cut at the last one.
-    ``max_length_mm`` bounds a pen hatching's drawn length (:func:`tool_drawing`)."""
+    ``plot_minutes``, drawn again. A brush paints again with the painter's vertical cost raised
+    by each factor of ``REDRAW_VERTICAL`` in turn, each painting just over its time (by at most
+    ``STEP_OVERSHOOT``) tried one pitch step wider first, and the first copy within the time
+    wins; then (and for a pen) the budget is cut by the overshoot. ``max_length_mm`` bounds a
+    pen hatching's drawn length (:func:`tool_drawing`)."""
     if max_length_mm is not None and profile.kind != "pen":
         raise InputError(
             f"a drawn-length budget is for a pen; {profile.name} paints with a brush "
             "(its painted length follows the plot time)"
         )
-    sl = tool_drawing(image, profile, outlines, plot_minutes, scale, max_length_mm=max_length_mm)
-    copy = hard_copy(sl, profile, notice=notice, scale=scale, **plan_options)
     limit = plot_minutes * 60.0
+
+    def draw(budget: float = 1.0, vertical_cost: float | None = None) -> HardCopy:
+        sl = tool_drawing(
+            image, profile, outlines, plot_minutes, scale, budget, max_length_mm, vertical_cost
+        )
+        return hard_copy(sl, profile, notice=notice, scale=scale, **plan_options)
+
+    copy = draw()
     if copy.seconds > limit and notice is not None:
         notice(f"estimated {copy.seconds / 60:.0f} min: drawing again for {plot_minutes:g}")
     vertical_cost = None
     if profile.kind == "brush":
         from engine.hardcopy.palette import VERTICAL_COST  # noqa: PLC0415
 
-        for factor in REDRAW_VERTICAL:
-            if copy.seconds <= limit:
-                return copy
-            vertical_cost = factor * VERTICAL_COST
-            sl = tool_drawing(
-                image, profile, outlines, plot_minutes, scale, vertical_cost=vertical_cost
-            )
-            copy = hard_copy(sl, profile, notice=notice, scale=scale, **plan_options)
+        full = PAINTING_SHARE * plot_minutes * profile.feed_draw
+        for factor in (None, *REDRAW_VERTICAL):
+            if factor is not None:
+                if copy.seconds <= limit:
+                    return copy
+                vertical_cost = factor * VERTICAL_COST
+                copy = draw(vertical_cost=vertical_cost)
+            if limit < copy.seconds <= limit * (1 + STEP_OVERSHOOT):
+                asked = _painted_mm(copy) * (1 - 1e-6)  # the painter's least step wider
+                wider = draw(asked / full, vertical_cost)
+                if wider.seconds <= limit:
+                    return wider
     if copy.seconds > limit:
         budget = 0.97 * limit / copy.seconds
         if profile.kind == "brush":  # the budget bounds the length painted, not asked for
             painted = copy.plan.stats["drawn_mm"]
             budget *= painted / (PAINTING_SHARE * plot_minutes * profile.feed_draw)
-        sl = tool_drawing(
-            image, profile, outlines, plot_minutes, scale, budget, max_length_mm, vertical_cost
-        )
-        copy = hard_copy(sl, profile, notice=notice, scale=scale, **plan_options)
+        copy = draw(budget, vertical_cost)
     return copy
+
+
+def _painted_mm(copy: HardCopy) -> float:
+    """The length ``copy``'s strokes ask to paint, mm, as the palette painter measures it."""
+    from engine.hardcopy import drawn_length_mm  # noqa: PLC0415
+
+    return drawn_length_mm(copy.strokes, copy.plan.placement.scale)
 
 
 def document_outlines(base, state, profile: Profile, scale: float | None = None):

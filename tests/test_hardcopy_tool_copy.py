@@ -1,12 +1,20 @@
 """devices.hardcopy.tool_copy for a brush: a copy over its plot time is painted again with fewer,
-longer strokes before its rows are widened."""
+longer strokes before its rows are widened; one just over it, a pitch step wider first."""
 
 from __future__ import annotations
 
 import skimage.data
 
-from devices.hardcopy import PAINTING_SHARE, REDRAW_VERTICAL, hard_copy, tool_copy, tool_drawing
+from devices.hardcopy import (
+    PAINTING_SHARE,
+    REDRAW_VERTICAL,
+    STEP_OVERSHOOT,
+    hard_copy,
+    tool_copy,
+    tool_drawing,
+)
 from devices.profiles import load_profile
+from engine.hardcopy import drawn_length_mm
 from engine.hardcopy.palette import VERTICAL_COST
 from engine.image import resize_to_max_side
 from engine.painting.strokes import stroke_list_hash
@@ -32,3 +40,20 @@ def test_a_brush_copy_over_its_time_first_paints_fewer_strokes_at_the_same_rows(
     assert copy.seconds <= minutes * 60
     # the raised vertical cost's painting whole: no budget cut widened its rows
     assert stroke_list_hash(copy.strokes) == stroke_list_hash(cheaper.strokes)
+
+
+def test_a_brush_copy_just_over_its_time_is_painted_a_pitch_step_wider_at_the_same_cost():
+    prof = load_profile("brush-z")
+    img = resize_to_max_side(skimage.data.coffee(), 120)
+    default = hard_copy(tool_drawing(img, prof, plot_minutes=1000.0), prof)
+    # a plot time the default painting is over by half of STEP_OVERSHOOT
+    minutes = default.seconds / 60 / (1 + STEP_OVERSHOOT / 2)
+    full = PAINTING_SHARE * minutes * prof.feed_draw
+    painted = drawn_length_mm(default.strokes, default.plan.placement.scale)
+    assert painted < full  # the time's budget binds nothing: the first painting is the default
+    copy = tool_copy(img, prof, plot_minutes=minutes)
+    assert copy.seconds <= minutes * 60
+    wider = tool_drawing(img, prof, plot_minutes=minutes, budget=painted * (1 - 1e-6) / full)
+    assert stroke_list_hash(copy.strokes) == stroke_list_hash(wider)
+    # the same vertical cost, rows a step apart wider: fewer painted mm, not fewer strokes
+    assert drawn_length_mm(copy.strokes, copy.plan.placement.scale) < painted
