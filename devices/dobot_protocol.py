@@ -37,7 +37,6 @@ Commands used here (id: what, params):
 from __future__ import annotations
 
 import struct
-from collections import deque
 from dataclasses import dataclass, field
 
 from devices.link_events import CommandQueue, ProtocolError
@@ -338,19 +337,12 @@ class DobotProtocol(CommandQueue):
     library waits for each answer: 1). See the module docstring."""
 
     window: int = 1
-    _pending: deque = field(default_factory=deque)
-    _in_flight: deque = field(default_factory=deque)
     _decoder: FrameDecoder = field(default_factory=FrameDecoder)
-    _events: list = field(default_factory=list)
-    _next_seq: int = 0
 
     def send(self, frame: Frame) -> int:
         """Queue one frame; returns its sequence number (0, 1, 2, ...)."""
         frame.encode()  # refuse an impossible frame here, not at the wire
-        seq = self._next_seq
-        self._next_seq += 1
-        self._pending.append(_Sent(seq, frame))
-        return seq
+        return self._enqueue(lambda seq: _Sent(seq, frame))
 
     def data_to_send(self, now: float = 0.0) -> bytes:
         """The frames that may go out now (``now``: s, when they are written)."""

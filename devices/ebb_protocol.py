@@ -27,7 +27,6 @@ or stop is prompt.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 
 from devices.link_events import Ack, CommandQueue, Other, ProtocolError, complete_lines
@@ -95,21 +94,14 @@ class EbbProtocol(CommandQueue):
     """Host side of one EBB link. See the module docstring."""
 
     window: int = WINDOW
-    _pending: deque = field(default_factory=deque)
-    _in_flight: deque = field(default_factory=deque)
     _in: bytearray = field(default_factory=bytearray)
-    _events: list = field(default_factory=list)
-    _next_id: int = 0
 
     def send_command(self, command: str) -> int:
         """Queue one command (no terminator); returns its id (0, 1, 2, ...)."""
         command = command.strip()
         if not command or any(c in command for c in "\r\n"):
             raise EbbProtocolError(f"one command at a time: {command!r}")
-        i = self._next_id
-        self._next_id += 1
-        self._pending.append(_Sent(i, command))
-        return i
+        return self._enqueue(lambda i: _Sent(i, command))
 
     def data_to_send(self) -> bytes:
         return b"".join(s.command.encode("ascii") + b"\r" for s in self._fill_window(self.window))

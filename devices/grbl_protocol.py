@@ -20,7 +20,6 @@ resets the board, or a new start-up banner means every line in flight is lost.
 from __future__ import annotations
 
 import re
-from collections import deque
 from dataclasses import dataclass, field
 
 from devices.grbl_messages import alarm_text, error_text
@@ -144,12 +143,8 @@ class GrblProtocol(CommandQueue):
     mode: str = "count"  # "count" (character counting) | "send-response"
     rx_size: int = RX_USABLE
     status_interval: float = STATUS_INTERVAL
-    _pending: deque = field(default_factory=deque)
-    _in_flight: deque = field(default_factory=deque)
     _out: bytearray = field(default_factory=bytearray)
     _in: bytearray = field(default_factory=bytearray)
-    _events: list = field(default_factory=list)
-    _next_id: int = 0
     _last_status_query: float | None = None
     _status_outstanding: bool = False
     ready: bool = False  # a banner and then a status report seen since the last reset
@@ -172,10 +167,7 @@ class GrblProtocol(CommandQueue):
             raise ProtocolError(f"line longer than GRBL accepts ({len(line)} chars): {line!r}")
         if any(c in line for c in "?!~\x18"):
             raise ProtocolError(f"real-time characters inside a line: {line!r}")
-        i = self._next_id
-        self._next_id += 1
-        self._pending.append(_Sent(i, line, len(line.encode("ascii")) + 1))
-        return i
+        return self._enqueue(lambda i: _Sent(i, line, len(line.encode("ascii")) + 1))
 
     def feed_hold(self) -> None:
         self._out += b"!"

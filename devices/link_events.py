@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 
 
 class ProtocolError(Exception):
@@ -32,15 +32,25 @@ class Other:
     text: str
 
 
+@dataclass
 class CommandQueue(ABC):
     """The host side's queues: commands waiting to be written (``_pending``), written and not
     yet answered (``_in_flight``, oldest first; each entry has its ``id``), and the events
-    parsed from the board's replies (``_events``). A protocol class (a dataclass with those
-    three fields) derives from it and clears its own input buffer in :meth:`_clear_input`."""
+    parsed from the board's replies (``_events``). A protocol (a dataclass) derives from it,
+    queues its commands with :meth:`_enqueue` and clears its own input buffer in
+    :meth:`_clear_input`."""
 
-    _pending: deque
-    _in_flight: deque
-    _events: list
+    _pending: deque = field(default_factory=deque, kw_only=True)
+    _in_flight: deque = field(default_factory=deque, kw_only=True)
+    _events: list = field(default_factory=list, kw_only=True)
+    _next_id: int = field(default=0, kw_only=True)
+
+    def _enqueue(self, entry: Callable[[int], object]) -> int:
+        """Queue ``entry(id)`` for the next id (0, 1, 2, ...); returns the id."""
+        i = self._next_id
+        self._next_id += 1
+        self._pending.append(entry(i))
+        return i
 
     def events_received(self) -> list:
         """Events parsed since the last call, oldest first."""
