@@ -162,14 +162,11 @@ def _relocate(
             gain = costs.run(runs[a]) - costs.run(without)
             best, where = gain - costs.run([k]), None  # a run of its own
             for b, r in enumerate(runs):
-                base = without if b == a else r
                 if b != a and load[b] + lengths[k] > capacity:
                     continue
-                before = costs.run(base)
-                for pos in range(len(base) + 1):
-                    extra = costs.run(base[:pos] + [k] + base[pos:]) - before
-                    if gain - extra > best + EPS_S:
-                        best, where = gain - extra, (b, pos)
+                extra, pos = _best_insertion(costs, without if b == a else r, k)
+                if gain - extra > best + EPS_S:
+                    best, where = gain - extra, (b, pos)
             if best <= EPS_S:
                 continue
             moved = True
@@ -181,7 +178,7 @@ def _relocate(
             else:
                 b, pos = where
                 runs[b].insert(pos, k)
-                load[b] += float(lengths[k]) if b != a else float(lengths[k])
+                load[b] += float(lengths[k])
             keep = [i for i, r in enumerate(runs) if r]
             runs, load = [runs[i] for i in keep], [load[i] for i in keep]
         if not moved:
