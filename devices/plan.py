@@ -229,14 +229,14 @@ def build_plan(
     pens = len(profile.pens) > 1
     machine = _Machine(profile)
     evaluations = 0
-    for key, members in zip(keys, groups, strict=True):
+    for g, (key, members) in enumerate(zip(keys, groups, strict=True)):
         if pens and key[0] != machine.pen:
             machine.change_pen(key[0])
         if brush and key[1] != machine.well:
             machine.change_well(key[1])
         group = [raw[m] for m in members]
         if brush and profile.reload_length > 0:
-            _paint_runs(machine, group)
+            _paint_runs(machine, group, _next_stop(profile, keys[g + 1 :]))
             continue
         if notice is not None and len(group) >= COMPILE_FROM:
             if not search_compiled(profile.reversible):
@@ -277,21 +277,40 @@ def _travel_order(
     return ordered, o.evaluations
 
 
-def _paint_runs(machine: _Machine, group: list[PlanPath]) -> None:
+def _next_stop(profile: Profile, later: list[tuple[int, int]]) -> np.ndarray:
+    """Where a brush goes after painting a group, given the keys of the groups after it: the
+    rinse (or the next well) at a change of colour, the origin after the last."""
+    if not later:
+        return np.zeros(2)
+    if profile.rinse is not None:
+        return np.asarray(profile.rinse[:2], float)
+    w = profile.wells[later[0][1]]
+    return np.array([w.x, w.y])
+
+
+def _paint_runs(machine: _Machine, group: list[PlanPath], then: np.ndarray) -> None:
     """Paint one colour's paths in the runs of :func:`devices.dips.dip_runs`, a dip before each
-    run but a first one that a fresh dip starts."""
+    run but a first one that a fresh dip starts; last the run whose end is the shortest way
+    on to ``then`` (mm, where the brush goes next) rather than back to the well."""
     p = machine.profile
-    well = p.wells[group[0].well]
+    well = np.array([p.wells[group[0].well].x, p.wells[group[0].well].y])
+    rate = p.feed_travel / 60.0
+    ends = np.array([q.xy[-1] for q in group])
     runs = dip_runs(
         np.array([q.xy[0] for q in group]),
-        np.array([q.xy[-1] for q in group]),
+        ends,
         np.array([q.length for q in group]),
-        np.array([well.x, well.y]),
+        well,
         p.reload_length,
-        p.feed_travel / 60.0,
+        rate,
         p.acceleration,
         dip_seconds(p),
     )
+    last = ends[[r[-1] for r in runs]]
+    on = move_seconds(last, then, rate, p.acceleration) - move_seconds(
+        last, well, rate, p.acceleration
+    )
+    runs.append(runs.pop(int(np.argmin(on))))
     for run in runs:
         if machine.painted_since_dip > 0:
             machine.reload(group[0].well)
