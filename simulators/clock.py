@@ -9,6 +9,7 @@ runs it event by event to any time, and :meth:`take_output` hands over what it s
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 
 
 class EventClock(ABC):
@@ -38,6 +39,21 @@ class EventClock(ABC):
             self.now = max(self.now, nxt)
             self._step()
         self.now = max(self.now, t)
+
+    def _until_still(self, *moves: Callable[[], bool]) -> None:
+        """Run ``moves`` in turn, round after round, until a round changes nothing; each move
+        returns whether it changed the board's state."""
+        changed = True
+        while changed:
+            changed = False
+            for move in moves:
+                changed = move() or changed
+
+    @staticmethod
+    def _earliest(*times: float | None) -> float | None:
+        """The earliest of ``times`` (s) that are not None, or None."""
+        known = [t for t in times if t is not None]
+        return min(known) if known else None
 
     def _emit(self, data: bytes) -> None:
         if not self.link_down:

@@ -236,33 +236,42 @@ class DobotSim(EventClock):
     # ---- time ---------------------------------------------------------------------------
 
     def next_event(self) -> float | None:
-        times = []
-        if self._running is not None:
-            times.append(self._running.t1)
-        if self._parsing is not None:
-            times.append(self._parsing[1])
-        return min(times) if times else None
+        return self._earliest(
+            self._running.t1 if self._running is not None else None,
+            self._parsing[1] if self._parsing is not None else None,
+        )
 
     def _step(self) -> None:
-        progressed = True
-        while progressed:
-            progressed = False
-            if self._running is not None and self.now >= self._running.t1 - 1e-12:
-                self._finish_running()
-                progressed = True
-            if self._running is None and self._queue and self.executing:
-                self._start(self._queue.popleft())
-                progressed = True
-            if self._parsing is not None and self.now >= self._parsing[1] - 1e-12:
-                payload, _ = self._parsing
-                self._parsing = None
-                self._execute(payload)
-                progressed = True
-            if self._parsing is None and not self.link_down:
-                payload = self._next_frame()
-                if payload is not None:
-                    self._parsing = (payload, self.now + self.parse_time)
-                    progressed = True
+        self._until_still(self._end_move, self._start_move, self._end_parse, self._start_parse)
+
+    def _end_move(self) -> bool:
+        if self._running is None or self.now < self._running.t1 - 1e-12:
+            return False
+        self._finish_running()
+        return True
+
+    def _start_move(self) -> bool:
+        if self._running is not None or not self._queue or not self.executing:
+            return False
+        self._start(self._queue.popleft())
+        return True
+
+    def _end_parse(self) -> bool:
+        if self._parsing is None or self.now < self._parsing[1] - 1e-12:
+            return False
+        payload, _ = self._parsing
+        self._parsing = None
+        self._execute(payload)
+        return True
+
+    def _start_parse(self) -> bool:
+        if self._parsing is not None or self.link_down:
+            return False
+        payload = self._next_frame()
+        if payload is None:
+            return False
+        self._parsing = (payload, self.now + self.parse_time)
+        return True
 
     # ---- the queue ----------------------------------------------------------------------
 

@@ -108,41 +108,57 @@ class EbbSim(EventClock):
     # ---- time -------------------------------------------------------------------------
 
     def next_event(self) -> float | None:
-        times = []
-        if self._running is not None:
-            times.append(self._run_end)
-        if self._parsing is not None and self._blocked is None:
-            times.append(self._parsing[1])
-        return min(times) if times else None
+        return self._earliest(
+            self._run_end if self._running is not None else None,
+            self._parsing[1] if self._parsing is not None and self._blocked is None else None,
+        )
 
     def _step(self) -> None:
-        progressed = True
-        while progressed:
-            progressed = False
-            if self._running is not None and self.now >= self._run_end - 1e-12:
-                self._finish_motion()
-                progressed = True
-            if self._running is None and self._fifo:
-                self._start_motion(self._fifo.popleft())
-                progressed = True
-            if self._blocked is not None and not self._fifo:
-                self._fifo.append(self._blocked)
-                self._blocked = None
-                self._emit(b"OK\r\n")
-                progressed = True
-            if self._parsing is not None and self._blocked is None:
-                cmd, done, index = self._parsing
-                if self.now >= done - 1e-12:
-                    self._parsing = None
-                    self._execute(cmd, index)
-                    progressed = True
-            if self._parsing is None and self._blocked is None:
-                k = self._rx.find(b"\r")
-                if k >= 0:
-                    raw = bytes(self._rx[:k]).decode("ascii", "replace").strip()
-                    del self._rx[: k + 1]
-                    self._parsing = (raw, self.now + self.parse_time, self.commands_received)
-                    progressed = True
+        self._until_still(
+            self._end_motion, self._start_queued, self._unblock, self._end_parse, self._parse
+        )
+
+    def _end_motion(self) -> bool:
+        if self._running is None or self.now < self._run_end - 1e-12:
+            return False
+        self._finish_motion()
+        return True
+
+    def _start_queued(self) -> bool:
+        if self._running is not None or not self._fifo:
+            return False
+        self._start_motion(self._fifo.popleft())
+        return True
+
+    def _unblock(self) -> bool:
+        """A motion command waiting for room in the FIFO gets it, and its ``OK``."""
+        if self._blocked is None or self._fifo:
+            return False
+        self._fifo.append(self._blocked)
+        self._blocked = None
+        self._emit(b"OK\r\n")
+        return True
+
+    def _end_parse(self) -> bool:
+        if self._parsing is None or self._blocked is not None:
+            return False
+        cmd, done, index = self._parsing
+        if self.now < done - 1e-12:
+            return False
+        self._parsing = None
+        self._execute(cmd, index)
+        return True
+
+    def _parse(self) -> bool:
+        if self._parsing is not None or self._blocked is not None:
+            return False
+        k = self._rx.find(b"\r")
+        if k < 0:
+            return False
+        raw = bytes(self._rx[:k]).decode("ascii", "replace").strip()
+        del self._rx[: k + 1]
+        self._parsing = (raw, self.now + self.parse_time, self.commands_received)
+        return True
 
     # ---- motion -----------------------------------------------------------------------
 
