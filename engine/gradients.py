@@ -185,8 +185,9 @@ def fit_linear_fills(
     return LinearFills(region, start, end, rgb(c - step), rgb(c + step))
 
 
-def gradient_defs(fills: LinearFills, units_per_px: int) -> str:
-    """``<defs>`` with one ``linearGradient`` (id ``g<k>``) per fill, in user-space units."""
+def gradient_defs(fills: LinearFills, units_per_px: int, prefix: str = "g") -> str:
+    """``<defs>`` with one ``linearGradient`` (id ``<prefix><k>``) per fill, in user-space
+    units."""
     if fills.region.shape[0] == 0:
         return ""
     ends = np.rint(np.c_[fills.start, fills.end] * units_per_px).astype(np.int64)
@@ -194,7 +195,7 @@ def gradient_defs(fills: LinearFills, units_per_px: int) -> str:
     rows = zip(ends.tolist(), fills.start_rgb, fills.end_rgb, strict=True)
     for k, (e, c0, c1) in enumerate(rows):
         out.append(
-            f'<linearGradient id="g{k}" gradientUnits="userSpaceOnUse" x1="{e[0]}" '
+            f'<linearGradient id="{prefix}{k}" gradientUnits="userSpaceOnUse" x1="{e[0]}" '
             f'y1="{e[1]}" x2="{e[2]}" y2="{e[3]}"><stop stop-color="#{bytes(c0).hex()}"/>'
             f'<stop offset="1" stop-color="#{bytes(c1).hex()}"/></linearGradient>\n'
         )

@@ -33,7 +33,8 @@ __all__ = [
     "preset_table",
     "regions_lambda",
     "svg_options",
-    "texture_share",
+    "TextureRule",
+    "texture_rule",
 ]
 
 
@@ -52,9 +53,8 @@ class Preset:
     keep : below 1, the drawing has at most that share of the leaf regions: neighbours merge
         by how well one fill still fits them (:func:`engine.fit_merge.compact_faces`), and
         further while a merge costs next to nothing; 1 draws every region of the cut.
-    texture : a compact drawing (keep below 1) with more than :data:`COMPACT_KEEP` of the
-        leaves spends part of its paths on texture blobs over the fills
-        (:func:`texture_share`, :mod:`engine.texture`).
+    texture : a compact drawing (keep below 1) spends part of its paths on texture blobs
+        over the fills (:func:`texture_rule`, :mod:`engine.texture`).
     summary : what it draws, in the words the command line's help shows
         (:data:`engine.defaults.PRESET_SUMMARIES`, kept there so the help loads no engine).
     """
@@ -75,11 +75,30 @@ class Preset:
 # the photo preset's share of the leaf regions (measured in BENCHMARKS.md, "Vector drawing":
 # fewer loses the fidelity of textured photos, more their economy)
 COMPACT_KEEP = 0.12
-# the share of a fine compact drawing's paths spent on texture blobs, reached at TEXTURE_FULL
-# of the leaves and ramped from none at COMPACT_KEEP: at the photo preset's budget a region
-# still buys more fidelity than a blob, at half a tracer's paths blobs buy more (measured in
-# BENCHMARKS.md, "Vector drawing")
-TEXTURE_SHARE = 0.45
+
+
+@dataclass(frozen=True)
+class TextureRule:
+    """How a compact drawing spends paths on texture blobs (:mod:`engine.texture`).
+
+    Attributes
+    ----------
+    share : of its paths, the share that are blobs.
+    threshold : luma levels the photo must differ from the fills by to make a blob.
+    min_pixels : the smallest blob.
+    """
+
+    share: float
+    threshold: float
+    min_pixels: int
+
+
+# At the photo preset's budget (COMPACT_KEEP of the leaves, and below) a few large blobs of
+# strong contrast; from TEXTURE_FULL of the leaves (half a tracer's paths) nearly half the
+# paths as small blobs of faint texture; linear between (measured in BENCHMARKS.md, "Vector
+# drawing": small blobs lower PSNR at the coarse budget, large ones leave texture flat)
+COARSE_TEXTURE = TextureRule(share=0.2, threshold=10.0, min_pixels=32)
+FINE_TEXTURE = TextureRule(share=0.45, threshold=4.0, min_pixels=8)
 TEXTURE_FULL = 0.25
 
 PRESETS: dict[str, Preset] = {
@@ -170,9 +189,14 @@ def detail_keep(n_leaves: int, detail: float) -> float:
     return min(1.0, max(1, round(n_leaves ** float(detail))) / n_leaves)
 
 
-def texture_share(keep: float) -> float:
-    """The share of a compact drawing's paths that go to texture blobs when it keeps ``keep``
-    of the leaf regions: none up to :data:`COMPACT_KEEP`, :data:`TEXTURE_SHARE` from
-    :data:`TEXTURE_FULL`, linear between."""
-    ramp = (float(keep) - COMPACT_KEEP) / (TEXTURE_FULL - COMPACT_KEEP)
-    return TEXTURE_SHARE * min(1.0, max(0.0, ramp))
+def texture_rule(keep: float) -> TextureRule:
+    """The texture rule of a compact drawing that keeps ``keep`` of the leaf regions:
+    :data:`COARSE_TEXTURE` up to :data:`COMPACT_KEEP`, :data:`FINE_TEXTURE` from
+    :data:`TEXTURE_FULL`, each field linear between (``min_pixels`` rounded)."""
+    t = min(1.0, max(0.0, (float(keep) - COMPACT_KEEP) / (TEXTURE_FULL - COMPACT_KEEP)))
+    a, b = COARSE_TEXTURE, FINE_TEXTURE
+    return TextureRule(
+        share=a.share + t * (b.share - a.share),
+        threshold=a.threshold + t * (b.threshold - a.threshold),
+        min_pixels=round(a.min_pixels + t * (b.min_pixels - a.min_pixels)),
+    )

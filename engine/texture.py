@@ -22,12 +22,19 @@ import cv2
 import numpy as np
 from scipy import ndimage as ndi
 
-from engine.gradients import LinearFills
+from engine.gradients import (
+    COMPACT_MIN_GAIN,
+    COMPACT_MIN_SHARE,
+    LinearFills,
+    fit_linear_fills,
+    gradient_defs,
+)
 
 THRESHOLD = 4.0  # levels of luma the photo must differ from the fills by, after smoothing
 SIGMA = 0.5  # px: Gaussian smoothing of that difference before thresholding
 MIN_PIXELS = 8  # a blob smaller than this is left out (noise, not texture)
 TOLERANCE = 0.35  # px: how far a blob's polygon may stray from its pixel outline
+BLOB_GRADIENT_RULE = (COMPACT_MIN_GAIN, COMPACT_MIN_SHARE)
 _EIGHT = np.ones((3, 3), bool)  # blobs are 8-connected, so two of a kind never meet
 
 
@@ -123,13 +130,20 @@ def texture_blobs(
     return TextureBlobs(labels=labels, colours=colours, darker=darker)
 
 
-def blob_paths(blobs: TextureBlobs, units_per_px: int, tolerance: float = TOLERANCE) -> str:
+def blob_paths(
+    blobs: TextureBlobs,
+    units_per_px: int,
+    tolerance: float = TOLERANCE,
+    fills: LinearFills | None = None,
+) -> str:
     """One ``<path>`` per blob, in the blobs' order: drawn over the fills.
 
     Each blob's outline and holes run through the centres of its boundary pixels (OpenCV's
     border following), filled even-odd and stroked 1 px wide in the same colour, so the
     drawn shape reaches the pixel edges: half a pixel either side of those centres.
     Coordinates in 1 / ``units_per_px`` px; pixel (i, j)'s centre is (j + 0.5, i + 0.5) px.
+    ``fills``: blobs (region k + 1 for blob k) painted with a linear gradient of their own,
+    written as ``<defs>`` ids ``t<n>`` before them.
     """
     if blobs.n_blobs == 0:
         return ""
@@ -143,11 +157,19 @@ def blob_paths(blobs: TextureBlobs, units_per_px: int, tolerance: float = TOLERA
         for ring in borders:
             x, y = ring[0, 0]
             rings[blobs.labels[y, x] - 1].append(_ring_d(ring, units_per_px, tolerance))
-    out = [f'<g fill-rule="evenodd" stroke-width="{units_per_px}">\n']
+    paint = (
+        np.full(blobs.n_blobs + 1, -1) if fills is None else fills.paint_index(blobs.n_blobs + 1)
+    )
+    out = [] if fills is None else [gradient_defs(fills, units_per_px, "t")]
+    out.append(f'<g fill-rule="evenodd" stroke-width="{units_per_px}">\n')
     for k, parts in enumerate(rings):
         if parts:
-            c = bytes(blobs.colours[k]).hex()
-            out.append(f'<path d="{"".join(parts)}" fill="#{c}" stroke="#{c}"/>\n')
+            c = (
+                f"url(#t{paint[k + 1]})"
+                if paint[k + 1] >= 0
+                else f"#{bytes(blobs.colours[k]).hex()}"
+            )
+            out.append(f'<path d="{"".join(parts)}" fill="{c}" stroke="{c}"/>\n')
     out.append("</g>\n")
     return "".join(out)
 
@@ -167,10 +189,31 @@ def texture_overlay(
     fills: LinearFills | None,
     count: int,
     units_per_px: int,
+    threshold: float = THRESHOLD,
+    min_pixels: int = MIN_PIXELS,
 ) -> str:
     """The SVG of at most ``count`` texture blobs over the fills of regions ``labels`` (H, W)
-    with flat ``colours`` (R, 3) and gradient ``fills`` (:func:`fill_raster`) of ``image``."""
+    with flat ``colours`` (R, 3) and gradient ``fills`` (:func:`fill_raster`) of ``image``
+    (``threshold``, ``min_pixels`` as :func:`texture_blobs`)."""
     if count <= 0:
         return ""
     drawn = fill_raster(labels, colours, fills)
-    return blob_paths(texture_blobs(image, drawn, count), units_per_px)
+    blobs = texture_blobs(image, drawn, count, threshold, min_pixels=min_pixels)
+    shading = None
+    if fills is not None and blobs.n_blobs:
+        # a blob shaded like a region, by the compact drawing's gradient rule
+        shading = fit_linear_fills(image, blobs.labels, blobs.n_blobs + 1, *BLOB_GRADIENT_RULE)
+        shading = _without_background(shading)
+    return blob_paths(blobs, units_per_px, fills=shading)
+
+
+def _without_background(fills: LinearFills) -> LinearFills:
+    """``fills`` less region 0 (the pixels under no blob)."""
+    keep = fills.region > 0
+    return LinearFills(
+        fills.region[keep],
+        fills.start[keep],
+        fills.end[keep],
+        fills.start_rgb[keep],
+        fills.end_rgb[keep],
+    )

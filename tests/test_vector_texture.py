@@ -10,15 +10,16 @@ from hypothesis import strategies as st
 from scipy.ndimage import label as cc
 
 from bench.svg_raster import rasterize
-from engine.core import apply_event, initial_state, prepare, render_svg
+from engine.core import apply_event, initial_state, prepare, render_svg, state_faces
 from engine.gradients import fit_linear_fills
 from engine.presets import (
+    COARSE_TEXTURE,
     COMPACT_KEEP,
+    FINE_TEXTURE,
     PRESETS,
     TEXTURE_FULL,
-    TEXTURE_SHARE,
     svg_options,
-    texture_share,
+    texture_rule,
 )
 from engine.svg import UNITS_PER_PX
 from engine.texture import MIN_PIXELS, blob_paths, fill_raster, texture_blobs
@@ -134,7 +135,7 @@ def test_fill_raster_is_what_the_renderer_paints():
     base = prepare(image)
     state = apply_event(base, initial_state(base), "threshold.set", {"lambda": 0.3})[0]
     svg = render_svg(base, state, gradients=True)
-    from engine.core import region_labels, state_faces
+    from engine.core import region_labels
     from engine.regions import region_colours
 
     labels = region_labels(base, state)
@@ -160,11 +161,13 @@ def test_fill_raster_is_what_the_renderer_paints():
     assert np.abs(got[interior] - model[interior]).max() <= 2.0
 
 
-def test_texture_share_ramps_from_the_photo_preset_budget():
-    assert texture_share(COMPACT_KEEP) == 0.0 and texture_share(0.05) == 0.0
-    assert texture_share(TEXTURE_FULL) == TEXTURE_SHARE == texture_share(0.9)
-    mid = texture_share((COMPACT_KEEP + TEXTURE_FULL) / 2)
-    assert 0.0 < mid < TEXTURE_SHARE
+def test_texture_rule_ramps_from_the_photo_preset_budget_to_the_fine_end():
+    assert texture_rule(COMPACT_KEEP) == COARSE_TEXTURE == texture_rule(0.01)
+    assert texture_rule(TEXTURE_FULL) == FINE_TEXTURE == texture_rule(0.9)
+    mid = texture_rule((COMPACT_KEEP + TEXTURE_FULL) / 2)
+    for field in ("share", "threshold", "min_pixels"):
+        lo, hi = sorted((getattr(COARSE_TEXTURE, field), getattr(FINE_TEXTURE, field)))
+        assert lo < getattr(mid, field) < hi
     assert svg_options(PRESETS["photo"])["texture"] is True
 
 
@@ -192,6 +195,8 @@ def test_a_fine_compact_drawing_keeps_texture_within_its_path_budget():
         got = rasterize(svg, w, h, crisp=False).astype(float)
         assert got[patch].std() > 30  # not one flat average
         assert ((got[patch] - image[patch]) ** 2).mean() < 0.25 * flat
-    # the compact photo preset's own budget is unchanged: no blobs at COMPACT_KEEP
-    photo = render_svg(base, state, **svg_options(PRESETS["photo"]))
-    assert photo == render_svg(base, state, **{**svg_options(PRESETS["photo"]), "texture": False})
+    # a coarse cut exported compact stays coarse: no more paths than the cut's own regions
+    coarse = apply_event(base, initial_state(base), "threshold.set", {"lambda": 0.5})[0]
+    n_cut = int(state_faces(base, coarse).n_regions)
+    assert n_cut < budget
+    assert _drawn_paths(render_svg(base, coarse, **options)) <= n_cut

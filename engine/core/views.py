@@ -26,7 +26,7 @@ from engine.gradients import (
     fit_linear_fills,
     region_moments,
 )
-from engine.presets import texture_share
+from engine.presets import texture_rule
 from engine.regions import Faces, region_colours, region_label_image
 from engine.svg import DEFAULT_TOLERANCE, UNITS_PER_PX, to_lineart_svg, to_svg
 from engine.texture import texture_overlay
@@ -70,23 +70,28 @@ def render_svg(
     :func:`engine.svg.to_lineart_svg`); ``keep`` < 1: neighbouring regions merged
     by fit to at most that share of the leaf regions (:func:`engine.fit_merge.compact_faces`;
     the edges a user forced or drew stay); ``texture``: a compact drawing spends a share of
-    its paths on texture blobs over the fills (:func:`engine.presets.texture_share`).
+    its paths on texture blobs over the fills (:func:`engine.presets.texture_rule`).
     """
     f = state_faces(base, state)
     t = state.content.topology
     leaves = base if t is None else t  # both carry leaf_sum / leaf_count
     graph = content_graph(base, state.content)
-    blobs = 0
+    blobs, blob_rule = 0, None
     if keep < 1.0:
         labels = region_label_image(_leaf_labels(base, state.content), f)
         moments = region_moments(base.image, labels, f.n_regions)
         locked = locked_edges(state.content.forced, graph.edge_regions.shape[0])
-        share = texture_share(keep) if texture and palette == "mean" and not outline else 0.0
+        if texture and palette == "mean" and not outline:
+            blob_rule = texture_rule(keep)
+        share = 0.0 if blob_rule is None else blob_rule.share
+        cut_regions = f.n_regions
         f = compact_faces(
             graph, f, moments, keep * (1 - share), locked, gradients and palette == "mean"
         )
-        if share > 0:
-            blobs = max(0, round(keep * f.leaf_region.shape[0]) - f.n_regions)
+        # blobs take the paths the merge freed, never more than the cut's own regions (a
+        # coarse cut exported compact stays coarse)
+        total = round(keep * f.leaf_region.shape[0])
+        blobs = max(0, min(round(share * total), total - f.n_regions, cut_regions - f.n_regions))
     colours = region_colours(leaves.leaf_sum, leaves.leaf_count, f)
     fills = None
     if palette == "ink":
@@ -101,7 +106,16 @@ def render_svg(
     overlay = ""
     if blobs:
         labels = region_label_image(_leaf_labels(base, state.content), f)
-        overlay = texture_overlay(base.image, labels, colours, fills, blobs, UNITS_PER_PX)
+        overlay = texture_overlay(
+            base.image,
+            labels,
+            colours,
+            fills,
+            blobs,
+            UNITS_PER_PX,
+            blob_rule.threshold,
+            blob_rule.min_pixels,
+        )
     return to_svg(graph, f, colours, state.content.geometry, outline, tolerance, fills, overlay)
 
 
