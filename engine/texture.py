@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 from scipy import ndimage as ndi
 
 from engine.gradients import (
@@ -63,18 +64,43 @@ def fill_raster(labels: np.ndarray, colours: np.ndarray, fills: LinearFills | No
     """(H, W, 3) float64: the colour every pixel gets from the fills of regions ``labels``
     (H, W) int 0..R-1, ``colours`` (R, 3) their flat colours, ``fills`` the regions drawn with
     a linear gradient instead (evaluated at pixel centres, held at the gradient's ends)."""
-    out = np.asarray(colours, dtype=np.float64)[labels]
-    if fills is None or fills.region.shape[0] == 0:
-        return out
-    paint = fills.paint_index(colours.shape[0])[labels]
-    ys, xs = np.nonzero(paint >= 0)
-    k = paint[ys, xs]
-    d = fills.end - fills.start  # (G, 2)
-    rel = np.stack([xs + 0.5, ys + 0.5], 1) - fills.start[k]
-    t = np.clip((rel * d[k]).sum(1) / np.maximum((d * d).sum(1), 1e-12)[k], 0.0, 1.0)
-    c0 = fills.start_rgb.astype(np.float64)[k]
-    c1 = fills.end_rgb.astype(np.float64)[k]
-    out[ys, xs] = c0 + (c1 - c0) * t[:, None]
+    n = colours.shape[0]
+    if fills is None:
+        paint = np.full(n, -1, np.int64)
+        ends = np.zeros((1, 4))
+        rgb = np.zeros((1, 6))
+    else:
+        paint = fills.paint_index(n)
+        ends = np.c_[fills.start, fills.end].astype(np.float64).reshape(-1, 4)
+        rgb = np.c_[fills.start_rgb, fills.end_rgb].astype(np.float64).reshape(-1, 6)
+    return _fill_raster(
+        np.ascontiguousarray(labels, dtype=np.int64),
+        np.asarray(colours, dtype=np.float64),
+        paint,
+        ends,
+        rgb,
+    )
+
+
+@njit(cache=True)
+def _fill_raster(labels, colours, paint, ends, rgb):  # pragma: no cover - compiled
+    h, w = labels.shape
+    out = np.empty((h, w, 3))
+    for i in range(h):
+        for j in range(w):
+            r = labels[i, j]
+            k = paint[r]
+            if k < 0:
+                for c in range(3):
+                    out[i, j, c] = colours[r, c]
+                continue
+            dx, dy = ends[k, 2] - ends[k, 0], ends[k, 3] - ends[k, 1]
+            t = ((j + 0.5 - ends[k, 0]) * dx + (i + 0.5 - ends[k, 1]) * dy) / max(
+                dx * dx + dy * dy, 1e-12
+            )
+            t = min(1.0, max(0.0, t))
+            for c in range(3):
+                out[i, j, c] = rgb[k, c] + (rgb[k, 3 + c] - rgb[k, c]) * t
     return out
 
 
