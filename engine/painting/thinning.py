@@ -95,9 +95,11 @@ def rosenfeld_thin(mask: np.ndarray) -> tuple[np.ndarray, int]:
     changes. Repeated until nothing changes.
 
     A four-way crossing (an X) cannot be drawn with at most 3 neighbours per point without
-    moving arms, so where a point keeps 4 or more neighbours the arm pixel with the fewest
-    neighbours of its own is cut off (that arm becomes its own axis, one pixel away) and thinning
-    resumes. Returns (thinned (H, W) bool, number of such cuts).
+    moving arms, so where a point keeps 4 or more neighbours one arm pixel is cut off (that arm
+    becomes its own axis, one pixel away) and thinning resumes. The pixel cut is the one whose
+    own neighbours fall into the fewest groups without it (so a cut splits off one arm, not a
+    junction's three), then the one with the fewest neighbours. Returns (thinned (H, W) bool,
+    number of such cuts).
     """
     m, _, cuts = _thin(mask)
     return m[1:-1, 1:-1].copy(), cuts
@@ -129,9 +131,10 @@ def _thin(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
             best = None
             for dy, dx in _RING:
                 if m[y + dy, x + dx]:
-                    d = int(DEGREE[_code_at(m, y + dy, x + dx)])
-                    if best is None or d < best[0]:
-                        best = (d, y + dy, x + dx)
+                    code = _code_at(m, y + dy, x + dx)
+                    key = (int(GROUPS[code]), int(DEGREE[code]))
+                    if best is None or key < best[0]:
+                        best = (key, y + dy, x + dx)
             m[best[1], best[2]] = False
             cuts += 1
 
