@@ -88,6 +88,27 @@ def test_crossing_is_cut_to_three_neighbours():
     check_skeleton(m, out, cuts)
 
 
+def test_crossing_cut_does_not_split_a_junction():
+    # A mask hypothesis found: the crowded point's neighbour with the fewest neighbours was a
+    # junction of three branches, and cutting it split one component into three.
+    rows = [
+        [0, 0, 0, 0, 1, 0, 0, 0, 0, 0],
+        [0, 0, 1, 0, 1, 0, 0, 0, 0, 0],
+        [1, 0, 1, 0, 0, 1, 1, 1, 0, 0],
+        [1, 1, 0, 1, 1, 0, 0, 1, 0, 0],
+        [0, 0, 0, 1, 1, 0, 1, 0, 0, 1],
+        [0, 1, 1, 0, 1, 1, 0, 0, 1, 0],
+        [0, 0, 0, 0, 0, 0, 0, 0, 0, 0],
+        [0, 1, 0, 0, 0, 1, 0, 0, 0, 0],
+        [1, 0, 0, 1, 0, 1, 1, 1, 0, 1],
+        [1, 1, 1, 1, 0, 1, 0, 1, 0, 0],
+    ]
+    m = np.array(rows, bool)
+    out, cuts = thinning.rosenfeld_thin(m)
+    assert cuts >= 1
+    check_skeleton(m, out, cuts)
+
+
 def test_thick_line_thins_to_its_centre_row():
     m = np.zeros((9, 30), bool)
     m[3:6, 2:28] = True
