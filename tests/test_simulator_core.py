@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from simulators.grbl import Faults, GrblSim
 
@@ -170,3 +172,53 @@ def test_bytes_arriving_during_an_eeprom_write_are_lost():
     finish(sim, 0.01)
     assert sim.settings[110] == 5000 and sim.dropped_bytes == 5
     assert replies(sim) == ["ok"] and sim.pos[0] == 0.0
+
+
+_GCODE_CHARS = "GMXYZFSPLIJKRNT0123456789.-+ ()$=;#"
+_WORD = st.builds(
+    "{}{}".format,
+    st.sampled_from("GGGMXYZFSPLIJKRN"),
+    st.sampled_from(["0", "1", "2", "3", "4", "-1", "0.5", "0.001", "10", "20", "28", "30",
+                     "54", "59.1", "90", "91", "92", "100", "1000"]),
+)  # fmt: skip
+_VALUE = st.sampled_from(["0", "0.001", "1", "-1", "5"])
+_MOVE = st.builds(
+    lambda g, axes, arc, feed: g + "".join(axes) + "".join(arc) + feed,
+    st.sampled_from(["G0", "G1", "G2", "G3", ""]),
+    st.lists(st.builds("{}{}".format, st.sampled_from("XYZ"), _VALUE), max_size=3),
+    st.lists(st.builds("{}{}".format, st.sampled_from("IJR"), _VALUE), max_size=2),
+    st.sampled_from(["", "F100"]),
+)
+_LINE = st.one_of(
+    _MOVE,
+    st.lists(_WORD, max_size=6).map("".join),
+    st.text(alphabet=_GCODE_CHARS, max_size=40),
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(lines=st.lists(_LINE, max_size=8), homing=st.booleans())
+def test_every_line_gets_exactly_one_answer_and_nothing_raises(lines, homing):
+    """Whatever a host sends (well-formed or not: arcs back to their start, zero radii, stray
+    words), the board answers each line once, with ok or error:N, as GRBL does, and the
+    simulator itself never fails."""
+    sim = GrblSim(homing=homing)
+    replies(sim)
+    for line in lines:
+        sim.receive(line.encode() + b"\n", sim.now)
+        answers = []
+        for _ in range(10_000):
+            answers += [r for r in replies(sim) if r == "ok" or r.startswith("error:")]
+            if answers:
+                break
+            nxt = sim.next_event()
+            if nxt is None or nxt == math.inf:
+                break
+            sim.advance(nxt)
+        if sim.locked_for_reset:  # a hard limit: GRBL answers nothing until a reset
+            sim.receive(b"\x18", sim.now)
+            replies(sim)
+            continue
+        assert len(answers) == 1, (line, answers)
+        code = answers[0][6:]
+        assert answers[0] == "ok" or (code.isdigit() and 1 <= int(code) <= 38), answers
