@@ -267,36 +267,7 @@ class GrblSim(EventClock):
     def _step_parser(self) -> None:
         """Move the parser on as far as it can at the current time."""
         for _ in range(64):
-            if self.link_down or self.locked_for_reset:
-                return
-            if self.wait == "planner":
-                if self.motion.used() < PLANNER_BLOCKS:
-                    self.wait = None
-                    self.pending_action()
-                    self._reply(b"ok\r\n")
-                    self._start_motion()
-                else:
-                    return
-            elif self.wait == "arc":
-                while self._arc_queue and (self.motion.used() < PLANNER_BLOCKS):
-                    end = self._arc_queue.pop(0)
-                    blk = self._make_block(self.motion.planned_end(), end, 1, self._line_no)
-                    if blk is not None:
-                        self.motion.blocks.append(blk)
-                        if self.motion.replan(self.now):
-                            self._start_motion()
-                    self._start_motion()
-                if self._arc_queue:
-                    return
-                self.wait = None
-                self._reply(b"ok\r\n")
-            elif self.wait == "drain":
-                if self.motion.running is None and not self.motion.blocks:
-                    self.wait = None
-                    self.pending_action()
-                else:
-                    return
-            elif self.wait in ("dwell", "soft-limit", "homing"):
+            if self.link_down or self.locked_for_reset or not self._end_wait():
                 return
             if self.parse_line is not None:
                 if self.now + 1e-12 < self.parse_done_at:
@@ -312,6 +283,44 @@ class GrblSim(EventClock):
             self.parse_line = raw
             self.parse_done_at = self.now + self.line_time
             self._line_no = self.lines_received - self.rx.count(b"\n")
+
+    def _end_wait(self) -> bool:
+        """End the wait the last line left the parser in if it can end now; whether the parser
+        is free to go on."""
+        m = self.motion
+        if self.wait == "planner":
+            if m.used() >= PLANNER_BLOCKS:
+                return False
+            self.wait = None
+            self.pending_action()
+            self._reply(b"ok\r\n")
+            self._start_motion()
+        elif self.wait == "arc":
+            self._queue_arc_chords()
+            if self._arc_queue:
+                return False
+            self.wait = None
+            self._reply(b"ok\r\n")
+        elif self.wait == "drain":
+            if m.running is not None or m.blocks:
+                return False
+            self.wait = None
+            self.pending_action()
+        elif self.wait in ("dwell", "soft-limit", "homing"):
+            return False
+        return True
+
+    def _queue_arc_chords(self) -> None:
+        """Plan the chords of the arc being cut while the planner has room."""
+        m = self.motion
+        while self._arc_queue and m.used() < PLANNER_BLOCKS:
+            end = self._arc_queue.pop(0)
+            blk = self._make_block(m.planned_end(), end, 1, self._line_no)
+            if blk is not None:
+                m.blocks.append(blk)
+                if m.replan(self.now):
+                    self._start_motion()
+            self._start_motion()
 
     def _reply(self, data: bytes) -> None:
         self._emit(data)
