@@ -27,7 +27,7 @@ from engine.errors import BrushgraphError
 
 
 class PortError(BrushgraphError):
-    """The serial port cannot be opened or the board does not answer like GRBL."""
+    """The serial port cannot be opened, or the board does not answer its hello in time."""
 
 
 class Controls:
