@@ -405,29 +405,29 @@ def hatch_strokes(
     # length per unit of summed level coverage: an image px of area mm_per_px^2 covered
     # once by lines of the pen's width
     mm_per_cost = mm_per_px * mm_per_px / pen_width_mm
+
     # Under a length budget a link's length is taken from the tone, and a link between dark
     # runs (a pitch or more across the rows) lays most of its ink on the runs it joins; short
     # links cost pen lifts, which the time limit may pay for with a coarser texture (less
-    # structure). Both are fitted to the budget, each drawing's links' ink counted in the tone;
-    # of the two, the copy kept is the one whose tone seen from a metre is the closer by the
-    # product of its RMS error and its SSIM dissimilarity squared: a share of structure is
-    # given up only for twice that share of RMS (under a budget the RMS is mostly the tone the
-    # budget takes from every copy alike; the structure is what is seen).
-    long_links = fit_length(cover, level_cover, mm_per_cost, max_length_mm, draw_counted, full)
-    short_links = fit_length(
-        cover,
-        level_cover,
-        mm_per_cost,
-        max_length_mm,
-        lambda c: draw_counted(c, BUDGET_LINK_FACTOR),
-        full,
-    )
+    # structure). Both are fitted to the budget with each drawing's links' ink counted in the
+    # tone. Counting it frees length that the light tones spend as dashes, each a lift, and
+    # where the time limit pays for those with a coarser texture the copy that does not count
+    # it can be the closer, so it is fitted too. The copy kept is the one whose tone seen from
+    # a metre is the closest by the product of its RMS error and its SSIM dissimilarity
+    # squared: a share of structure is given up only for twice that share of RMS (under a
+    # budget the RMS is mostly the tone the budget takes from every copy alike).
+    def fitted(counted: bool, dark_factor) -> StrokeList:
+        drawing = draw_counted if counted else draw
+        return fit_length(
+            cover, level_cover, mm_per_cost, max_length_mm, lambda c: drawing(c, dark_factor), full
+        )
 
     def seen_error(copy: StrokeList) -> float:
         rms, dissimilar = tone_error(copy, cover, mm_per_px)
         return rms * dissimilar**2
 
-    return short_links if seen_error(short_links) <= seen_error(long_links) else long_links
+    copies = [fitted(True, None), fitted(True, BUDGET_LINK_FACTOR), fitted(False, None)]
+    return min(copies, key=seen_error)
 
 
 def _strokes(levels, grids, links, w: float, canvas) -> StrokeList:
