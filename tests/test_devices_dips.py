@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from skimage import data
 
+import devices.dips as dips_module
 import devices.plan as plan_module
 from devices.dips import dip_runs, move_seconds
 from devices.gcode import to_gcode
@@ -165,3 +166,17 @@ def test_a_brush_keeps_the_width_its_stroke_asks_for(monkeypatch):
     assert worst_width_error() <= 0.021
     monkeypatch.setattr(plan_module, "DEPTH_TOLERANCE", prof.tolerance)
     assert worst_width_error() >= 0.035
+
+
+def test_runs_stay_whole_and_within_a_dip_when_only_near_neighbours_are_tried(monkeypatch):
+    # a painting's thousands of short strokes: joins and moves between near neighbours only
+    monkeypatch.setattr(dips_module, "NEIGHBOURS", 8)
+    rng = np.random.default_rng(7)
+    starts = rng.uniform([70, 40], [400, 260], (300, 2))
+    ends = starts + rng.uniform(-20, 20, (300, 2))
+    lengths = np.hypot(*(ends - starts).T)
+    well = np.array([30.0, 140.0])
+    runs = dip_runs(starts, ends, lengths, well, 250.0, RATE, ACC, 2.5)
+    assert sorted(k for r in runs for k in r) == list(range(300))
+    assert all(lengths[r].sum() <= 250.0 + 1e-9 for r in runs)
+    assert len(runs) <= int(np.ceil(lengths.sum() / 250.0)) + 3  # near the least the paint needs
