@@ -9,10 +9,15 @@ lines; "el", every path element, the seam layer's stroked ones included), bytes,
 RGB) and SSIM (colour, skimage, channel axis); also at the finest λ whose cut has at most half
 of vtracer's paths (``½ vtracer``), and the default preset's drawing with the leaves merged
 by fit to half of vtracer's paths, texture blobs included (the detail level, ``--detail``;
-``detail ½ vt``). Then the issue's targets, per image:
+``detail ½ vt``); and what the web editor downloads from its Detail slider (``slider d``): the
+document's cut at the slider position's λ (:func:`engine.presets.detail_lambda`, positions
+:data:`SLIDER_POSITIONS` from the fine end) exported with the default preset, as the export
+route draws a document created with it. Then the issue's targets, per image:
 
 - "slider": some λ has SSIM ≥ vtracer's with at most half of vtracer's paths;
 - "detail": the same for the detail level's drawing at half of vtracer's paths;
+- "export": the same for the slider's download (some position's cut exported with the default
+  preset);
 - "default": the default preset has PSNR ≥ vtracer's with at most a quarter of its paths.
 
     .venv/bin/python -m bench.bench_vector [--images coffee,rocket,101085] [--bsds N]
@@ -45,12 +50,14 @@ from engine.core import (
     render_svg,
     state_faces,
 )
-from engine.presets import DEFAULT_PRESET, PRESETS, regions_lambda, svg_options
+from engine.presets import DEFAULT_PRESET, PRESETS, detail_lambda, regions_lambda, svg_options
 from engine.regions import region_colours, region_label_image
 
 SKIMAGE = ("coffee", "chelsea", "astronaut", "rocket")
 BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
 LAMBDAS = (0.0, 0.05, 0.1, 0.3, 0.5)
+# Detail slider positions (1 the fine end, every leaf) whose download is scored
+SLIDER_POSITIONS = (1.0, 0.9, 0.8, 0.7)
 
 
 def load(name: str) -> np.ndarray:
@@ -119,6 +126,14 @@ def bench_image(name: str, lambdas, presets, with_vtracer: bool) -> dict:
         keep = min(1.0, (row["vtracer"]["paths"] // 2) / base.n_leaves)
         svg, dt = draw(0.0, **{**svg_options(PRESETS[DEFAULT_PRESET]), "keep": keep})
         row["detail"] = {**score(svg, photo), "svg_s": round(dt, 4), "keep": round(keep, 4)}
+    # the web editor's download: the slider position's cut, exported with the default preset
+    row["slider"] = {}
+    h = base.hierarchy
+    merges = h.altitudes[h.n_leaves :]
+    for d in SLIDER_POSITIONS:
+        lam = detail_lambda(h.n_leaves, merges, d)
+        svg, dt = draw(lam, **svg_options(PRESETS[DEFAULT_PRESET]))
+        row["slider"][f"{d:g}"] = {**score(svg, photo), "svg_s": round(dt, 4), "lambda": lam}
     return row
 
 
@@ -154,7 +169,15 @@ def targets(row: dict) -> dict:
     default = d is not None and d["psnr"] >= vt["psnr"] and d["paths"] <= vt["paths"] / 4
     m = row["detail"]
     detail = m["ssim"] >= vt["ssim"] and m["paths"] <= vt["paths"] / 2
-    return {"slider": bool(slider), "detail": bool(detail), "default": bool(default)}
+    export = any(
+        r["ssim"] >= vt["ssim"] and r["paths"] <= vt["paths"] / 2 for r in row["slider"].values()
+    )
+    return {
+        "slider": bool(slider),
+        "detail": bool(detail),
+        "export": bool(export),
+        "default": bool(default),
+    }
 
 
 def _line(label: str, r: dict) -> str:
@@ -198,6 +221,8 @@ def main(argv: list[str] | None = None) -> int:
             print(_line(f"λ {lam}", r))
         for p, r in row["presets"].items():
             print(_line(f"preset {p}", r))
+        for d, r in row.get("slider", {}).items():
+            print(_line(f"slider {d} λ{r['lambda']:.3f}", r))
         if "vtracer" in row:
             print(_line("detail ½ vt", row["detail"]))
             print(_line("vtracer", row["vtracer"]))
@@ -208,6 +233,8 @@ def main(argv: list[str] | None = None) -> int:
         detail = sum(r["targets"]["detail"] for r in rows)
         print(f"\nslider target (some λ: SSIM ≥ vtracer, ≤ ½ its paths): {slider}/{n} images")
         print(f"the same by detail level (leaves merged by fit to ½ its paths): {detail}/{n}")
+        export = sum(r["targets"]["export"] for r in rows)
+        print(f"the same by the slider's download ({DEFAULT_PRESET} at its λ): {export}/{n}")
         print(f"default preset target ({DEFAULT_PRESET}: PSNR ≥ vtracer, ≤ ¼ paths): {default}/{n}")
         best = [max(v["ssim"] for v in r["lambdas"].values()) for r in rows]
         vts = [r["vtracer"]["ssim"] for r in rows]
