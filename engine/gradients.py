@@ -9,6 +9,11 @@ covariance of channel k with position), the top generalised eigenvector of (B, �
 explained error is its eigenvalue. A region takes the gradient when that gain is worth its
 bytes: at least :data:`MIN_GAIN` squared levels per pixel (RGB summed) and
 :data:`MIN_SHARE` of the flat fill's own error.
+
+A shading that bends along its direction (light falling off across a petal) is not a line:
+:func:`curve_fills` refits a gradient's colours as evenly spaced stops (what SVG interpolates
+linearly between) by least squares to the region's pixels, and keeps them where that removes
+at least :data:`CURVE_MIN_GAIN` squared levels per pixel more than the two-stop line.
 """
 
 from __future__ import annotations
@@ -28,6 +33,10 @@ COMPACT_MIN_SHARE = 0.02
 # the gradient's ends: the centroid ± this many standard deviations of the pixels along it (a
 # uniform spread reaches ±√3; beyond the ends the fill holds its end colours)
 REACH = 2.0
+# a curved gradient's stops (evenly spaced, ends included) and the gain over the straight one
+# its three extra stops must bring, squared RGB levels per pixel
+CURVE_STOPS = 9
+CURVE_MIN_GAIN = 1.0
 
 
 @dataclass(frozen=True)
@@ -39,6 +48,10 @@ class LinearFills:
     region : (G,) int64 ids of the regions with a gradient, ascending.
     start, end : (G, 2) float64 the gradient vector's ends (x, y) in px.
     start_rgb, end_rgb : (G, 3) uint8 the colours at those ends.
+    inner_rgb : (G, S - 2, 3) uint8 the colours of the inner stops, evenly spaced between
+        the ends, or None (two stops each).
+    curved : (G,) bool which gradients are written with their inner stops (the others' inner
+        stops lie on the line between their ends), or None.
     """
 
     region: np.ndarray
@@ -46,6 +59,29 @@ class LinearFills:
     end: np.ndarray
     start_rgb: np.ndarray
     end_rgb: np.ndarray
+    inner_rgb: np.ndarray | None = None
+    curved: np.ndarray | None = None
+
+    def stop_rgb(self) -> np.ndarray:
+        """(G, S, 3) uint8 every stop's colour, ends included, at offsets k / (S - 1)."""
+        inner = self.inner_rgb
+        if inner is None:
+            inner = np.zeros((self.region.shape[0], 0, 3), np.uint8)
+        return np.concatenate([self.start_rgb[:, None], inner, self.end_rgb[:, None]], axis=1)
+
+    def subset(self, keep: np.ndarray) -> LinearFills:
+        """The gradients where ``keep`` (G,) bool is true."""
+        inner = None if self.inner_rgb is None else self.inner_rgb[keep]
+        curved = None if self.curved is None else self.curved[keep]
+        return LinearFills(
+            self.region[keep],
+            self.start[keep],
+            self.end[keep],
+            self.start_rgb[keep],
+            self.end_rgb[keep],
+            inner,
+            curved,
+        )
 
     def paint_index(self, n_regions: int) -> np.ndarray:
         """(R,) int64: each region's gradient number, -1 for a flat fill."""
@@ -185,19 +221,119 @@ def fit_linear_fills(
     return LinearFills(region, start, end, rgb(c - step), rgb(c + step))
 
 
+@njit(cache=True)
+def offset_along(ends, k, x, y):  # pragma: no cover - compiled
+    """Gradient ``k``'s offset in [0, 1] at point (x, y) px, ``ends`` (G, 4) its x1 y1 x2 y2:
+    the projection on its vector, held at its ends (SVG's pad)."""
+    dx, dy = ends[k, 2] - ends[k, 0], ends[k, 3] - ends[k, 1]
+    t = ((x - ends[k, 0]) * dx + (y - ends[k, 1]) * dy) / max(dx * dx + dy * dy, 1e-12)
+    return min(1.0, max(0.0, t))
+
+
+@njit(cache=True)
+def _stop_sums(image, labels, paint, ends, n_stops):  # pragma: no cover - compiled
+    # per gradient: AᵀA of the stops' hat weights, Aᵀc per channel, Σc² (channels summed)
+    g = ends.shape[0]
+    ata = np.zeros((g, n_stops, n_stops))
+    atc = np.zeros((g, n_stops, 3))
+    cc = np.zeros(g)
+    h, w = labels.shape
+    for i in range(h):
+        for j in range(w):
+            k = paint[labels[i, j]]
+            if k < 0:
+                continue
+            u = offset_along(ends, k, j + 0.5, i + 0.5) * (n_stops - 1)
+            a = min(int(u), n_stops - 2)
+            f = u - a
+            ata[k, a, a] += (1.0 - f) * (1.0 - f)
+            ata[k, a, a + 1] += (1.0 - f) * f
+            ata[k, a + 1, a] += (1.0 - f) * f
+            ata[k, a + 1, a + 1] += f * f
+            for c in range(3):
+                v = float(image[i, j, c])
+                atc[k, a, c] += (1.0 - f) * v
+                atc[k, a + 1, c] += f * v
+                cc[k] += v * v
+    return ata, atc, cc
+
+
+def _stops_sse(ata: np.ndarray, atc: np.ndarray, cc: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(G,) squared error of stop colours ``x`` (G, S, 3) given the sums of :func:`_stop_sums`."""
+    quad = np.einsum("gsc,gst,gtc->g", x, ata, x)
+    return cc - 2.0 * np.einsum("gsc,gsc->g", x, atc) + quad
+
+
+def curve_fills(
+    image: np.ndarray,
+    labels: np.ndarray,
+    fills: LinearFills,
+    n_stops: int = CURVE_STOPS,
+    min_gain: float = CURVE_MIN_GAIN,
+) -> LinearFills:
+    """``fills`` (of the regions of ``labels`` (H, W) over ``image`` (H, W, 3) uint8) with
+    ``n_stops`` evenly spaced stops each: the stop colours that fit the region's pixels best
+    by least squares, as SVG paints them (linear between stops, held beyond the ends), kept
+    (``curved``) where they remove at least ``min_gain`` squared RGB levels per pixel more
+    than the straight gradient's; elsewhere the line's own colours at the stops."""
+    g = fills.region.shape[0]
+    if g == 0 or n_stops <= 2:
+        return fills
+    n = int(labels.max()) + 1 if labels.size else 0
+    n = max(n, int(fills.region.max()) + 1)
+    ends = np.c_[fills.start, fills.end].astype(np.float64).reshape(-1, 4)
+    ata, atc, cc = _stop_sums(
+        np.ascontiguousarray(image, dtype=np.uint8),
+        np.ascontiguousarray(labels, dtype=np.int64),
+        fills.paint_index(n),
+        ends,
+        int(n_stops),
+    )
+    offsets = np.linspace(0.0, 1.0, n_stops)
+    c0 = fills.start_rgb.astype(np.float64)[:, None]
+    line = c0 + (fills.end_rgb.astype(np.float64)[:, None] - c0) * offsets[None, :, None]
+    # a faint pull to the line keeps stops no pixel reaches where the line puts them
+    ridge = 1e-3 * np.eye(n_stops)
+    best = np.linalg.solve(ata + ridge, atc + 1e-3 * line)
+    best = np.clip(np.rint(best), 0, 255)
+    line_rgb = np.clip(np.rint(line), 0, 255)
+    pixels = np.einsum("gst->g", ata)  # the hat weights sum to 1 a pixel
+    gain = _stops_sse(ata, atc, cc, line_rgb) - _stops_sse(ata, atc, cc, best)
+    curved = gain >= min_gain * np.maximum(pixels, 1.0)
+    stops = np.where(curved[:, None, None], best, line_rgb).astype(np.uint8)
+    return LinearFills(
+        fills.region,
+        fills.start,
+        fills.end,
+        stops[:, 0],
+        stops[:, -1],
+        stops[:, 1:-1],
+        curved,
+    )
+
+
 def gradient_defs(fills: LinearFills, units_per_px: int, prefix: str = "g") -> str:
     """``<defs>`` with one ``linearGradient`` (id ``<prefix><k>``) per fill, in user-space
-    units."""
-    if fills.region.shape[0] == 0:
+    units: two stops, or every stop of a curved one."""
+    g = fills.region.shape[0]
+    if g == 0:
         return ""
     ends = np.rint(np.c_[fills.start, fills.end] * units_per_px).astype(np.int64)
+    stops = fills.stop_rgb()
+    curved = np.zeros(g, bool) if fills.curved is None else fills.curved
+    last = stops.shape[1] - 1
     out = ["<defs>\n"]
-    rows = zip(ends.tolist(), fills.start_rgb, fills.end_rgb, strict=True)
-    for k, (e, c0, c1) in enumerate(rows):
+    for k, e in enumerate(ends.tolist()):
+        inner = "".join(
+            f'<stop offset="{s / last:.4g}" stop-color="#{bytes(stops[k, s]).hex()}"/>'
+            for s in range(1, last)
+            if curved[k]
+        )
         out.append(
             f'<linearGradient id="{prefix}{k}" gradientUnits="userSpaceOnUse" x1="{e[0]}" '
-            f'y1="{e[1]}" x2="{e[2]}" y2="{e[3]}"><stop stop-color="#{bytes(c0).hex()}"/>'
-            f'<stop offset="1" stop-color="#{bytes(c1).hex()}"/></linearGradient>\n'
+            f'y1="{e[1]}" x2="{e[2]}" y2="{e[3]}"><stop stop-color="#{bytes(stops[k, 0]).hex()}"/>'
+            f'{inner}<stop offset="1" stop-color="#{bytes(stops[k, last]).hex()}"/>'
+            "</linearGradient>\n"
         )
     out.append("</defs>\n")
     return "".join(out)

@@ -29,6 +29,7 @@ from engine.gradients import (
     LinearFills,
     fit_linear_fills,
     gradient_defs,
+    offset_along,
 )
 
 THRESHOLD = 4.0  # levels of luma the photo must differ from the fills by, after smoothing
@@ -63,28 +64,30 @@ class TextureBlobs:
 def fill_raster(labels: np.ndarray, colours: np.ndarray, fills: LinearFills | None) -> np.ndarray:
     """(H, W, 3) float64: the colour every pixel gets from the fills of regions ``labels``
     (H, W) int 0..R-1, ``colours`` (R, 3) their flat colours, ``fills`` the regions drawn with
-    a linear gradient instead (evaluated at pixel centres, held at the gradient's ends)."""
+    a linear gradient instead (evaluated at pixel centres, linear between its evenly spaced
+    stops, held at the gradient's ends)."""
     n = colours.shape[0]
     if fills is None:
         paint = np.full(n, -1, np.int64)
         ends = np.zeros((1, 4))
-        rgb = np.zeros((1, 6))
+        stops = np.zeros((1, 2, 3))
     else:
         paint = fills.paint_index(n)
         ends = np.c_[fills.start, fills.end].astype(np.float64).reshape(-1, 4)
-        rgb = np.c_[fills.start_rgb, fills.end_rgb].astype(np.float64).reshape(-1, 6)
+        stops = fills.stop_rgb().astype(np.float64)
     return _fill_raster(
         np.ascontiguousarray(labels, dtype=np.int64),
         np.asarray(colours, dtype=np.float64),
         paint,
         ends,
-        rgb,
+        np.ascontiguousarray(stops),
     )
 
 
 @njit(cache=True)
-def _fill_raster(labels, colours, paint, ends, rgb):  # pragma: no cover - compiled
+def _fill_raster(labels, colours, paint, ends, stops):  # pragma: no cover - compiled
     h, w = labels.shape
+    last = stops.shape[1] - 1
     out = np.empty((h, w, 3))
     for i in range(h):
         for j in range(w):
@@ -94,13 +97,11 @@ def _fill_raster(labels, colours, paint, ends, rgb):  # pragma: no cover - compi
                 for c in range(3):
                     out[i, j, c] = colours[r, c]
                 continue
-            dx, dy = ends[k, 2] - ends[k, 0], ends[k, 3] - ends[k, 1]
-            t = ((j + 0.5 - ends[k, 0]) * dx + (i + 0.5 - ends[k, 1]) * dy) / max(
-                dx * dx + dy * dy, 1e-12
-            )
-            t = min(1.0, max(0.0, t))
+            u = offset_along(ends, k, j + 0.5, i + 0.5) * last
+            a = min(int(u), last - 1)
+            f = u - a
             for c in range(3):
-                out[i, j, c] = rgb[k, c] + (rgb[k, 3 + c] - rgb[k, c]) * t
+                out[i, j, c] = stops[k, a, c] + (stops[k, a + 1, c] - stops[k, a, c]) * f
     return out
 
 
@@ -235,11 +236,4 @@ def texture_overlay(
 
 def _without_background(fills: LinearFills) -> LinearFills:
     """``fills`` less region 0 (the pixels under no blob)."""
-    keep = fills.region > 0
-    return LinearFills(
-        fills.region[keep],
-        fills.start[keep],
-        fills.end[keep],
-        fills.start_rgb[keep],
-        fills.end_rgb[keep],
-    )
+    return fills.subset(fills.region > 0)

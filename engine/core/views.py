@@ -23,6 +23,7 @@ from engine.gradients import (
     COMPACT_MIN_SHARE,
     MIN_GAIN,
     MIN_SHARE,
+    curve_fills,
     fit_linear_fills,
     region_moments,
 )
@@ -103,6 +104,9 @@ def render_svg(
         # a compact drawing fills as its merge judged its regions (engine.fit_merge)
         rule = (COMPACT_MIN_GAIN, COMPACT_MIN_SHARE) if keep < 1.0 else (MIN_GAIN, MIN_SHARE)
         fills = fit_linear_fills(base.image, labels, f.n_regions, *rule)
+        if keep < 1.0:
+            # its few large regions shade along a curve where that pays (engine.gradients)
+            fills = curve_fills(base.image, labels, fills)
     overlay = ""
     if blobs:
         labels = region_label_image(_leaf_labels(base, state.content), f)
