@@ -43,6 +43,14 @@ def add_max_side_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def check_max_side(value: int) -> None:
+    """Refuse a ``--max-side`` outside the engine's working sizes."""
+    from engine.limits import MAX_MAX_SIDE, MIN_MAX_SIDE
+
+    if not MIN_MAX_SIDE <= value <= MAX_MAX_SIDE:
+        raise UserError(f"--max-side must be in {MIN_MAX_SIDE}..{MAX_MAX_SIDE}, got {value}")
+
+
 def data_dir() -> Path:
     """Where brushgraph keeps its database by default: ``$XDG_DATA_HOME/brushgraph`` or
     ``~/.local/share/brushgraph`` (the same whatever the current directory)."""
@@ -105,6 +113,26 @@ def make_dir(path: Path, why: str) -> None:
     print(f"brushgraph: created directory {path} {why}", file=sys.stderr, flush=True)
 
 
+def check_output_path(path: str | None, what: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Refuse, before any work, an output ``path`` that cannot be written: its directory
+    missing, a directory itself, or (when ``suffixes`` are given) a name not ending in one."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise UserError(f"{p}: is a directory; give the {what} file's name")
+    if not p.parent.is_dir():
+        raise UserError(f"{p.parent}: output directory does not exist")
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise UserError(f"{p}: {what} file must end in {' or '.join(suffixes)}")
+
+
+def positive(flag: str, value: float | None) -> None:
+    """Refuse a ``flag`` whose value is given but not a finite number above 0."""
+    if value is not None and not 0 < value < float("inf"):
+        raise UserError(f"{flag} must be a positive number, got {value}")
+
+
 def port_number(text: str) -> int:
     """An argparse ``type``: a TCP port, 0..65535 (0: any free one)."""
     try:
@@ -116,8 +144,16 @@ def port_number(text: str) -> int:
     return port
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, but a bad argument is one line naming it (and where help is), not the
+    whole usage block above it; exit code 2 as argparse's."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="brushgraph",
         description="Vectorize photographs with brushes, paint them as strokes, plot them.",
     )

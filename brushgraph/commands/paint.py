@@ -9,10 +9,9 @@ import sys
 import time
 from pathlib import Path
 
-from brushgraph.cli import UserError, add_max_side_argument
+from brushgraph.cli import UserError, add_max_side_argument, check_max_side, check_output_path
 from engine.errors import BrushgraphError
 from engine.jit_cache import PAINT_MODULES, PREPARE_MODULES, first_run_notice
-from engine.limits import MAX_MAX_SIDE, MIN_MAX_SIDE
 from engine.painting.config import GROUPINGS, SOURCES, UNDERPAINTINGS, PaintConfig
 
 
@@ -58,16 +57,6 @@ def _config(args) -> PaintConfig:
     return PaintConfig.from_payload(payload)
 
 
-def _check_output(path: str | None, suffixes: tuple[str, ...], what: str) -> None:
-    if path is None:
-        return
-    p = Path(path)
-    if not p.parent.exists():
-        raise UserError(f"{p.parent}: output directory does not exist")
-    if p.suffix.lower() not in suffixes:
-        raise UserError(f"{p}: {what} file must end in {' or '.join(suffixes)}")
-
-
 def run_paint(args) -> int:
     try:
         return _run(args)
@@ -84,14 +73,16 @@ def _run(args) -> int:
     from engine.painting import make_underpainting, paint, render, save_timelapse, strokes_svg
 
     cfg = _config(args)
-    _check_output(args.output, (".png",), "painting")
-    _check_output(args.strokes, (".json",), "stroke list")
-    _check_output(args.svg, (".svg",), "SVG")
-    _check_output(args.timelapse, (".gif", ".webp"), "time-lapse")
-    if not MIN_MAX_SIDE <= args.max_side <= MAX_MAX_SIDE:
-        raise UserError(
-            f"--max-side must be in {MIN_MAX_SIDE}..{MAX_MAX_SIDE}, got {args.max_side}"
-        )
+    check_output_path(args.output, "painting", (".png",))
+    check_output_path(args.strokes, "stroke list", (".json",))
+    check_output_path(args.svg, "SVG", (".svg",))
+    check_output_path(args.timelapse, "time-lapse", (".gif", ".webp"))
+    check_max_side(args.max_side)
+    if args.threshold is not None:
+        if cfg.source != "regions":
+            raise UserError("--threshold only applies with --source regions")
+        if not 0.0 <= args.threshold <= 1.0:
+            raise UserError(f"--threshold must be in [0, 1], got {args.threshold}")
     t0 = time.perf_counter()
 
     def say(message: str) -> None:
@@ -103,8 +94,6 @@ def _run(args) -> int:
     labels = None
     if cfg.source == "regions":
         labels = _contour_regions(image, args, say)
-    elif args.threshold is not None:
-        raise UserError("--threshold only applies with --source regions")
     notice = first_run_notice("painting", PAINT_MODULES)
     if notice:
         say(notice)
@@ -137,8 +126,6 @@ def _contour_regions(image, args, say):
     from engine.defaults import DEFAULT_LAMBDA
 
     lam = DEFAULT_LAMBDA if args.threshold is None else args.threshold
-    if not 0.0 <= lam <= 1.0:
-        raise UserError(f"--threshold must be in [0, 1], got {lam}")
     say("contour graph (edges, hierarchy)")
     notice = first_run_notice("contour-graph", PREPARE_MODULES)
     if notice:

@@ -14,7 +14,7 @@ import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from brushgraph.cli import UserError
+from brushgraph.cli import UserError, check_max_side, check_output_path, positive
 from devices.jobs import FileJobLog, JobLog, StoreJobLog
 from devices.profiles import Profile, all_profiles, load_profile
 from engine.errors import BrushgraphError
@@ -236,12 +236,45 @@ def _write_preview(copy, path: str) -> None:
     _say(f"wrote the as-plotted preview {path}")
 
 
+def _check_port(port: str | None) -> None:
+    """Refuse a ``--port`` device path that does not exist (a URL is pyserial's to open)."""
+    if port and "://" not in port and os.sep in port and not os.path.exists(port):
+        raise UserError(
+            f"--port {port}: no such device (give a serial port such as /dev/ttyUSB0, "
+            "socket://host:port, or the path brushgraph simulate prints)"
+        )
+
+
+def _check_plot_args(args) -> None:
+    """What ``plot`` can refuse before the minutes of drawing and planning it would waste."""
+    if args.resume and args.dry_run:
+        raise UserError("--resume sends the rest of a job to the plotter; --dry-run sends nothing")
+    for flag, value in (
+        ("--plot-minutes", args.plot_minutes),
+        ("--time-budget", args.time_budget),
+        ("--scale", args.scale),
+    ):
+        positive(flag, value)
+    check_max_side(args.max_side)
+    check_output_path(args.output, "G-code")
+    check_output_path(args.preview, "preview", (".png",))
+    check_output_path(args.job_log, "job log")
+    if not args.dry_run:
+        _check_port(args.port)
+
+
+def _write_gcode(program, path: str) -> None:
+    try:
+        Path(path).write_text("\n".join(program.lines) + "\n", encoding="ascii")
+    except OSError as exc:
+        raise UserError(f"cannot write the G-code {path}: {exc.strerror or exc}") from None
+
+
 def cmd_plot(args) -> int:
     # planning and streaming imported here: ``profiles`` and ``simulate`` need neither
     from devices.streamer import gcode_sha256
 
-    if args.resume and args.dry_run:
-        raise UserError("--resume sends the rest of a job to the plotter; --dry-run sends nothing")
+    _check_plot_args(args)
     profile = _profile(args.profile)
     src = Path(args.input)
     try:
@@ -258,7 +291,7 @@ def cmd_plot(args) -> int:
         f"{est / 60:.1f} min on {profile.name}"
     )
     if args.output:
-        Path(args.output).write_text("\n".join(program.lines) + "\n", encoding="ascii")
+        _write_gcode(program, args.output)
     if args.preview:
         _write_preview(copy, args.preview)
     if args.dry_run or not args.port:
@@ -349,10 +382,25 @@ def cmd_profiles(args) -> int:
     return 0
 
 
+def _check_simulate_args(args) -> None:
+    positive("--speed", args.speed)
+    positive("--baud", args.baud)
+    if args.latency is not None and not 0 <= args.latency < float("inf"):
+        raise UserError(f"--latency must be 0 or more seconds, got {args.latency}")
+    for flag in ("drop_after", "error_on", "alarm_on"):
+        line = getattr(args, flag)
+        if line is not None and line < 1:
+            raise UserError(f"--{flag.replace('_', '-')} counts from 1, got {line}")
+    check_output_path(args.png, "tool-path PNG", (".png",))
+    if args.link and not Path(args.link).parent.is_dir():
+        raise UserError(f"--link {args.link}: directory {Path(args.link).parent} does not exist")
+
+
 def cmd_simulate(args) -> int:
     from simulators.pty import PtyPlotter  # noqa: PLC0415
     from simulators.render import render_path  # noqa: PLC0415
 
+    _check_simulate_args(args)
     profile = _profile(args.profile)
     if profile.dialect == "ebb":
         from simulators.ebb_sim import EbbFaults, EbbSim  # noqa: PLC0415

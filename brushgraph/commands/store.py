@@ -198,7 +198,7 @@ def cmd_new(args) -> int:
         if v is not None
     }
     PrepareParams.from_dict(params)  # a bad option is named as such, not as a bad image
-    data = args.image.read_bytes()
+    data = _read_image_file(args.image)
     with _open(args) as store:
         print(f"preparing {args.image} …", file=sys.stderr, flush=True)
         _say_if_compiling()
@@ -213,7 +213,8 @@ def cmd_new(args) -> int:
                 cache_dir=args.cache_dir,
             )
         except InputError as err:
-            raise UserError(f"{args.image}: {err}") from err
+            # the decoder names the bytes it was given "image"; the user knows them by the path
+            raise UserError(f"{args.image}: {str(err).removeprefix('image: ')}") from err
     _print_json(
         {
             "doc_id": created.document.doc_id,
@@ -225,6 +226,16 @@ def cmd_new(args) -> int:
         }
     )
     return 0
+
+
+def _read_image_file(path: Path) -> bytes:
+    """The bytes of the image file ``path``; one line naming the path when it cannot be read."""
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise UserError(f"{path}: is a directory, not an image") from None
 
 
 def _no_constant(name: str):

@@ -1,0 +1,155 @@
+"""What a new user meets first on the command line: a mistake in a flag, a path or a file is one
+line naming it, exit code 2, no traceback, and it is said before minutes of work, not after."""
+
+from __future__ import annotations
+
+import math
+
+import imageio.v3 as iio
+import pytest
+import skimage.data
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from brushgraph.cli import UserError, build_parser, main
+from brushgraph.commands import plot as plot_command
+
+
+@pytest.fixture(scope="module")
+def photo(tmp_path_factory):
+    path = tmp_path_factory.mktemp("photo") / "camera.png"
+    iio.imwrite(path, skimage.data.camera()[::4, ::4])
+    return path
+
+
+def _one_line_error(capsys, argv: list[str]) -> str:
+    """Run ``brushgraph argv``; assert exit code 2 and one line on stderr; return that line."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse exits by itself
+        code = exc.code
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["plot", "x.png", "--profile", "pen-z", "--max-length", "abc"], "--max-length"),
+        (["plot", "x.png"], "--profile"),
+        (["vectorize", "x.png", "-o", "o.svg", "--threshold", "1", "--detail", "1"], "--detail"),
+        (["vectorize", "x.png", "-o", "x.svg", "--preset", "nosuch"], "nosuch"),
+        (["serve", "--port", "70000"], "70000"),
+        (["nosuch"], "nosuch"),
+    ],
+)
+def test_a_bad_argument_is_one_line_naming_it_not_the_usage_block(capsys, argv, named):
+    line = _one_line_error(capsys, argv)
+    assert named in line and "--help" in line and "usage:" not in line
+
+
+@pytest.mark.parametrize(
+    ("extra", "named"),
+    [
+        (["--plot-minutes", "0"], "--plot-minutes"),
+        (["--plot-minutes", "-5"], "--plot-minutes"),
+        (["--plot-minutes", "nan"], "--plot-minutes"),
+        (["--time-budget", "-1"], "--time-budget"),
+        (["--scale", "0"], "--scale"),
+        (["--max-side", "100000"], "--max-side"),
+        (["--preview", "copy.txt"], "copy.txt"),
+    ],
+)
+def test_plot_refuses_a_bad_option_before_drawing(capsys, photo, tmp_path, extra, named):
+    extra = [str(tmp_path / a) if a.endswith(".txt") else a for a in extra]
+    line = _one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "--dry-run", *extra])
+    assert named in line
+    # refused before the drawing: nothing on stderr says it started
+    assert "drawing" not in line and list(tmp_path.iterdir()) == []
+
+
+def test_plot_refuses_a_gcode_path_it_cannot_write_before_drawing(capsys, photo, tmp_path):
+    missing = tmp_path / "no-such-dir" / "copy.gcode"
+    line = _one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "-o", str(missing)])
+    assert str(missing.parent) in line and "does not exist" in line
+    line = _one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "-o", str(tmp_path)])
+    assert str(tmp_path) in line and "directory" in line
+
+
+def test_plot_to_a_serial_port_that_does_not_exist_says_so_before_planning(capsys, photo, tmp_path):
+    port = tmp_path / "ttyUSB9"
+    line = _one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "--port", str(port)])
+    assert f"--port {port}: no such device" in line
+    assert not list(tmp_path.iterdir())  # no job log was started
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(allow_nan=True, allow_infinity=True))
+def test_plot_minutes_are_accepted_exactly_when_positive_and_finite(minutes):
+    args = build_parser().parse_args(
+        ["plot", "x.png", "--profile", "pen-z", f"--plot-minutes={minutes!r}"]
+    )
+    good = 0 < minutes and math.isfinite(minutes)
+    try:
+        plot_command._check_plot_args(args)
+        refused = None
+    except UserError as exc:
+        refused = str(exc)
+    assert (refused is None) == good, refused
+    if refused:
+        assert refused.startswith("--plot-minutes must be a positive number")
+
+
+@pytest.mark.parametrize(
+    ("extra", "named"),
+    [
+        (["--speed", "0"], "--speed"),  # was a division by zero in the pty thread
+        (["--speed", "-1"], "--speed"),  # was a simulator that never answered
+        (["--baud", "0"], "--baud"),
+        (["--latency", "-1"], "--latency"),
+        (["--drop-after", "0"], "--drop-after"),
+        (["--png", "path.jpg"], "path.jpg"),
+        (["--png", "no-such-dir/path.png"], "no-such-dir"),
+        (["--link", "no-such-dir/grbl"], "no-such-dir"),
+    ],
+)
+def test_simulate_refuses_a_bad_option_before_opening_a_pty(capsys, tmp_path, extra, named):
+    extra = [str(tmp_path / a) if "/" in a or a.endswith(".jpg") else a for a in extra]
+    line = _one_line_error(capsys, ["simulate", "--profile", "pen-z", *extra])
+    assert named in line
+    assert not capsys.readouterr().out  # no pty path was printed
+
+
+def test_paint_checks_threshold_and_output_before_reading_the_image(capsys, tmp_path):
+    missing = str(tmp_path / "missing.png")
+    out = str(tmp_path / "out.png")
+    line = _one_line_error(capsys, ["paint", missing, "-o", out, "--threshold", "0.3"])
+    assert "--threshold only applies with --source regions" in line
+    line = _one_line_error(
+        capsys, ["paint", missing, "-o", out, "--source", "regions", "--threshold", "2"]
+    )
+    assert "--threshold must be in [0, 1]" in line
+    line = _one_line_error(capsys, ["paint", missing, "-o", str(tmp_path)])
+    assert "is a directory" in line
+
+
+def test_new_names_the_file_once_when_it_is_missing_or_not_an_image(capsys, tmp_path):
+    db = ["--db", f"sqlite:///{tmp_path / 'docs.db'}", "--cache-dir", str(tmp_path / "cache")]
+    missing = tmp_path / "missing.png"
+    assert _one_line_error(capsys, ["new", str(missing), *db]).endswith(f"{missing}: no such file")
+    line = _one_line_error(capsys, ["new", str(tmp_path), *db])
+    assert line.endswith(f"{tmp_path}: is a directory, not an image")
+    text = tmp_path / "notes.png"
+    text.write_text("not an image\n")
+    capsys.readouterr()
+    try:
+        code = main(["new", str(text), *db])
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    message = err.strip().splitlines()[-1]
+    assert message == f"brushgraph: error: {text}: not an image file (unrecognised format)"
