@@ -61,6 +61,8 @@ def test_a_bad_argument_is_one_line_naming_it_not_the_usage_block(capsys, argv, 
         (["--scale", "0"], "--scale"),
         (["--max-side", "100000"], "--max-side"),
         (["--preview", "copy.txt"], "copy.txt"),
+        (["--offset", "nan,nan"], "--offset"),  # was a traceback from the ordering's k-d tree
+        (["--offset", "5"], "--offset"),
     ],
 )
 def test_plot_refuses_a_bad_option_before_drawing(capsys, photo, tmp_path, extra, named):

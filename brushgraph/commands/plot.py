@@ -7,6 +7,7 @@ plotter on a pty); the two packages never import each other, only this CLI layer
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
@@ -85,7 +86,9 @@ def _offset(text: str | None):
     try:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
-        raise UserError(f"--offset must be X,Y in mm, got {text!r}") from None
+        x = y = float("nan")
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise UserError(f"--offset must be X,Y in mm, got {text!r}")
     return (x, y)
 
 
@@ -256,6 +259,7 @@ def _check_plot_args(args) -> None:
     ):
         positive(flag, value)
     check_max_side(args.max_side)
+    _offset(args.offset)
     check_output_path(args.output, "G-code")
     check_output_path(args.preview, "preview", (".png",))
     check_output_path(args.job_log, "job log")
