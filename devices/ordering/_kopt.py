@@ -15,9 +15,10 @@ not added, else the greedy steps wander off on the chain's own hops. The steps a
 virtual cycle (:mod:`_kopt_virtual`), their new hops written into ``hop`` with ``CHAIN_HOP`` in
 ``hlen``, both put back at the end; only a chain that ends shorter is made on the real cycle.
 
-The depth-first search over the levels stays one function, :func:`kopt_move`: it is the search's
-innermost loop, and split into a chain loop and a search helper it planned measurably slower
-(BENCHMARKS.md, Devices: history). What runs once a chain step or once a call is outside it.
+:func:`kopt_move` stays one function, the package's one over 120 lines: it is the search's
+innermost loop, and every split of it measured planned slower, even one that moved out only
+the set-up of a level-1 hop, the one-cycle test and the chain's steps, and even with numba's
+``inline="always"`` (BENCHMARKS.md, Devices).
 """
 
 from __future__ import annotations
@@ -72,29 +73,56 @@ def kopt_move(
     t, pos, hop, hlen, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued, kw
 ):
     """Best improving sequential k-opt move (k = 2 .. ``kmax`` <= 5) that cuts hop i, with
-    ``breadth[l]`` near end points tried at level l, chained up to ``breadth[6]`` steps (see
-    the module's text); made, and the items at its ends queued, if found. ``kw``:
-    :func:`kopt_work`. Returns (gain, qlen, evals); gain 0: no move, ``hop`` and ``hlen`` as
-    they were."""
+    ``breadth[l]`` near end points tried at level l; made if found.
+
+    With ``breadth[6]`` = c > 0 and no improving move, the search chains as LK and LKH do: it
+    makes the closable move of the deepest level with the largest partial gain, then
+    searches on from that move's closing hop (t1 kept, the partial gain carried), up to c
+    times. As in LKH, a step may only end by cutting a hop the chain has not added, else the
+    greedy steps wander off on the chain's own hops. The steps are made on a virtual cycle
+    (see :func:`_vapply`), their new hops written into ``hop`` with ``CHAIN_HOP`` in ``hlen``
+    (added by the chain), both put back on return; only a chain that ends shorter is made on
+    ``t`` (and queued). ``kw``: :func:`kopt_work`. Returns (gain, qlen, evals)."""
     m = len(t)
-    T, best_t, open_t, ci, G = kw[0], kw[2], kw[3], kw[4], kw[9]
-    steps_t, steps_n, inT, nbf, nbd = kw[10], kw[11], kw[17], kw[18], kw[19]
-    if _d(X, Y, free, t[i] ^ 1, t[_w(i + 1, m)]) <= EPS:
-        return 0.0, qlen, evals
+    m2 = 2 * m
+    T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:10]
+    # the chain's steps (made for real on success, else put back) and its virtual cycle
+    steps_t, steps_n, steps_hlen, vs, nv, pidx, runs, inT, nbf, nbd = kw[10:]
     chain = min(breadth[6], len(steps_n))
+    ns = 0
+    best = EPS
+    best_n = 0
     width = nb.shape[1]
-    ns = steps = best_n = 0
-    best, g0 = EPS, 0.0
+    steps = 0
+    g0 = 0.0
     while True:
         open_g = 0.0
         open_n = 0
-        for side in range(2 if steps == 0 else 1):
-            # t1 and its place, held in registers: the stores into T below could alias them
-            t1 = _start(t, hop, X, Y, free, i, side, steps, g0, kw)
-            t1x = X[t1]
-            t1y = Y[t1]
+        for side in range(2):
+            if steps == 0:
+                a = t[i] ^ 1
+                b = t[_w(i + 1, m)]
+                if side == 1:
+                    a, b = b, a
+                G[0] = _d(X, Y, free, a, b)
+                if G[0] <= EPS:
+                    return 0.0, qlen, evals
+            else:
+                if side == 1:
+                    break
+                a = T[0]
+                b = hop[a]  # the chain's closing hop
+                G[0] = g0
+            T[0] = a
+            T[1] = b
+            inT[a] = True  # inT marks T[:2 lev], the end points the move already has
+            inT[b] = True
             tp_ok = 0  # TP[:tp_ok] hold the places of T[:tp_ok] (found only when needed)
             lev = 1
+            # t1 and its place, held in registers: the stores into T below could alias them
+            t1 = a
+            t1x = X[a]
+            t1y = Y[a]
             ci[1] = -1  # -1: the free end; then the near end points in order
             while lev >= 1:
                 t2 = T[2 * lev - 1]
@@ -149,16 +177,26 @@ def kopt_move(
                         # go on only by cutting a hop the chain has not added (LKH)
                         cont = steps < chain and lev + 1 == kmax and G[lev] > open_g and own
                         if gain > best or cont:
-                            closes = _closable(t, pos, tp_ok, n2, steps, ns, kw)
+                            for x in range(tp_ok, n2):
+                                if steps == 0:
+                                    TP[x] = _epos(t, pos, T[x])
+                                else:
+                                    TP[x] = _vpos(t, pos, T[x], vs, pidx, ns)
                             tp_ok = n2
-                            if closes and gain > best:
-                                best = gain
-                                best_n = n2
-                                best_t[:n2] = T[:n2]
-                            if closes and cont:
-                                open_g = G[lev]
-                                open_n = n2
-                                open_t[:n2] = T[:n2]
+                            for x in range(n2):
+                                other[x] = TP[x]
+                            rot = _cuts(other, n2, srt, other, seg, low)
+                            if _closes_once(srt, other, n2, rot):
+                                if gain > best:
+                                    best = gain
+                                    best_n = n2
+                                    for x in range(n2):
+                                        best_t[x] = T[x]
+                                if cont:
+                                    open_g = G[lev]
+                                    open_n = n2
+                                    for x in range(n2):
+                                        open_t[x] = T[x]
                     if lev + 1 < kmax:
                         inT[c] = True
                         inT[c2] = True
@@ -173,87 +211,34 @@ def kopt_move(
                     inT[T[2 * lev + 1]] = False
         if best_n > 0 or open_n == 0 or steps >= chain:
             break
-        # no step shorter yet: make the most promising one (virtually), search on from it
-        ns = _chain_step(t, pos, hop, hlen, open_t, open_n, steps, ns, kw)
+        # no step shorter yet: make the most promising one (virtually) and search on from
+        # its closing hop
+        if steps == 0:
+            vs[0, 0] = 0
+            vs[0, 1] = m2 - 1
+            vs[0, 2] = 0
+            vs[0, 3] = 0
+            pidx[0] = 0
+            ns = 1
+        ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2, TP, srt, other, seg, low, runs)
+        for x in range(open_n):
+            e = open_t[x]
+            steps_t[steps, x] = e
+            steps_hlen[steps, x] = hlen[e]
+        for x in range(1, open_n, 2):  # the step's added hops
+            _join(hop, hlen, open_t[x], open_t[_w(x + 1, open_n)], CHAIN_HOP)
+        steps_n[steps] = open_n
         T[0] = open_t[0]
         g0 = open_g
         steps += 1
-    _restore_hops(hop, hlen, steps, kw)
+    for s in range(steps - 1, -1, -1):  # the hops back as they were before each step:
+        for x in range(steps_n[s]):  # the step cut (T[0], T[1]), (T[2], T[3]), ...
+            e = steps_t[s, x]
+            hop[e] = steps_t[s, x ^ 1]
+            hlen[e] = steps_hlen[s, x]
     if best_n == 0:
         return 0.0, qlen, evals
     for s in range(steps):  # the chain ended shorter: make its steps, then the last move
         qlen = apply_kopt(t, pos, hop, hlen, steps_t[s], steps_n[s], jr, jlen, queue, qlen, queued)
     qlen = apply_kopt(t, pos, hop, hlen, best_t, best_n, jr, jlen, queue, qlen, queued)
     return best, qlen, evals
-
-
-def _start(t, hop, X, Y, free, i, side, steps, g0, kw):
-    """Begin a search at level 1: (T[0], T[1]) hop i from either end (``side``), or after a
-    chain's first step its closing hop at T[0]; their partial gain in G[0], both marked in
-    ``inT`` (which marks T[:2 lev], the end points the move already has). Returns T[0]."""
-    T, G, inT = kw[0], kw[9], kw[17]
-    m = len(t)
-    if steps == 0:
-        a = t[i] ^ 1 if side == 0 else t[_w(i + 1, m)]
-        b = t[_w(i + 1, m)] if side == 0 else t[i] ^ 1
-        G[0] = _d(X, Y, free, a, b)
-    else:
-        a = T[0]
-        b = hop[a]
-        G[0] = g0
-    T[0] = a
-    T[1] = b
-    inT[a] = True
-    inT[b] = True
-    return a
-
-
-def _closable(t, pos, tp_ok, n2, steps, ns, kw):
-    """Whether the move of T[:n2] (``kw``'s) leaves one cycle, on the real cycle or, once a
-    chain has made steps, on the virtual one (``ns`` stretches). The places of T[:tp_ok] are
-    in TP already; those of the rest are found and kept there."""
-    T, TP, srt, other, seg, low, vs, pidx = kw[0], kw[1], kw[5], kw[6], kw[7], kw[8], kw[13], kw[15]
-    for x in range(tp_ok, n2):
-        if steps == 0:
-            TP[x] = _epos(t, pos, T[x])
-        else:
-            TP[x] = _vpos(t, pos, T[x], vs, pidx, ns)
-    for x in range(n2):
-        other[x] = TP[x]
-    rot = _cuts(other, n2, srt, other, seg, low)
-    return _closes_once(srt, other, n2, rot)
-
-
-def _chain_step(t, pos, hop, hlen, open_t, open_n, steps, ns, kw):
-    """Make the chain's next step, the move of open_t[:open_n], on the virtual cycle of ``ns``
-    stretches (none before the first step), note it as step ``steps`` and write the hops it
-    adds into ``hop`` (``CHAIN_HOP`` in ``hlen``). Returns the virtual cycle's new ns."""
-    TP, srt, other, seg, low = kw[1], kw[5], kw[6], kw[7], kw[8]
-    steps_t, steps_n, steps_hlen, vs, nv, pidx, runs = kw[10:17]
-    m2 = 2 * len(t)
-    if steps == 0:  # one stretch: the real cycle as it is
-        vs[0, 0] = 0
-        vs[0, 1] = m2 - 1
-        vs[0, 2] = 0
-        vs[0, 3] = 0
-        pidx[0] = 0
-        ns = 1
-    ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2, TP, srt, other, seg, low, runs)
-    for x in range(open_n):
-        e = open_t[x]
-        steps_t[steps, x] = e
-        steps_hlen[steps, x] = hlen[e]
-    for x in range(1, open_n, 2):  # the step's added hops
-        _join(hop, hlen, open_t[x], open_t[_w(x + 1, open_n)], CHAIN_HOP)
-    steps_n[steps] = open_n
-    return ns
-
-
-def _restore_hops(hop, hlen, steps, kw):
-    """Put ``hop`` and ``hlen`` back as they were before the chain's ``steps`` steps."""
-    steps_t, steps_n, steps_hlen = kw[10], kw[11], kw[12]
-    for s in range(steps - 1, -1, -1):
-        for x in range(steps_n[s]):  # the step cut (T[0], T[1]), (T[2], T[3]), ...
-            e = steps_t[s, x]
-            hop[e] = steps_t[s, x ^ 1]
-            hlen[e] = steps_hlen[s, x]
