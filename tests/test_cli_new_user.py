@@ -155,3 +155,19 @@ def test_new_names_the_file_once_when_it_is_missing_or_not_an_image(capsys, tmp_
     assert code == 2 and "Traceback" not in err
     message = err.strip().splitlines()[-1]
     assert message == f"brushgraph: error: {text}: not an image file (unrecognised format)"
+
+
+@pytest.mark.parametrize(
+    "root",
+    [
+        'width="0" height="0"',  # was a ZeroDivisionError traceback
+        'width="." height="10"',
+        'height="10"',
+        f'width="{"9" * 400}" height="1"',  # infinite as a float
+    ],
+)
+def test_plot_refuses_an_svg_without_a_usable_size_in_one_line(capsys, tmp_path, root):
+    svg = tmp_path / "drawing.svg"
+    svg.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" {root}><path d="M0 0 L5 5"/></svg>')
+    line = _one_line_error(capsys, ["plot", str(svg), "--profile", "pen-z", "--dry-run"])
+    assert line.endswith("drawing.svg: not an SVG with a width and height in px (from vectorize)")

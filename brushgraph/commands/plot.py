@@ -126,9 +126,13 @@ def _svg_size(text: str, name: str) -> tuple[float, float]:
         re.search(rf'\b{key}="([0-9.]+)(?:px)?"', root.group(0)) if root else None
         for key in ("width", "height")
     ]
-    if not all(sizes):
+    try:
+        w, h = (float(size.group(1)) for size in sizes)  # type: ignore[union-attr]
+    except (AttributeError, ValueError):
+        w = h = 0.0
+    if not (0 < w < math.inf and 0 < h < math.inf):
         raise UserError(f"{name}: not an SVG with a width and height in px (from vectorize)")
-    return float(sizes[0].group(1)), float(sizes[1].group(1))
+    return w, h
 
 
 def _hardcopy_api(name: str):
