@@ -3,6 +3,7 @@ line naming it, exit code 2, no traceback, and it is said before minutes of work
 
 from __future__ import annotations
 
+import json
 import math
 
 import imageio.v3 as iio
@@ -22,8 +23,9 @@ def photo(tmp_path_factory):
     return path
 
 
-def _one_line_error(capsys, argv: list[str]) -> str:
-    """Run ``brushgraph argv``; assert exit code 2 and one line on stderr; return that line."""
+def _one_line_error(capsys, argv: list[str], progress: bool = False) -> str:
+    """Run ``brushgraph argv``; assert exit code 2 and one line on stderr (the last, after
+    progress lines when ``progress``); return that line."""
     try:
         code = main(argv)
     except SystemExit as exc:  # argparse exits by itself
@@ -31,8 +33,9 @@ def _one_line_error(capsys, argv: list[str]) -> str:
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.strip()]
     assert code == 2, err
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
+    assert "Traceback" not in err and [ln for ln in lines if "error" in ln] == lines[-1:], err
+    assert progress or len(lines) == 1, err
+    return lines[-1]
 
 
 @pytest.mark.parametrize(
@@ -171,3 +174,52 @@ def test_plot_refuses_an_svg_without_a_usable_size_in_one_line(capsys, tmp_path,
     svg.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" {root}><path d="M0 0 L5 5"/></svg>')
     line = _one_line_error(capsys, ["plot", str(svg), "--profile", "pen-z", "--dry-run"])
     assert line.endswith("drawing.svg: not an SVG with a width and height in px (from vectorize)")
+
+
+@pytest.fixture
+def document(tmp_path, monkeypatch, capsys):
+    """A document made from skimage's camera (64 px) in a fresh database; its doc_id."""
+    monkeypatch.setenv("BRUSHGRAPH_DB", f"sqlite:///{tmp_path / 'docs.db'}")
+    monkeypatch.setenv("BRUSHGRAPH_CACHE", str(tmp_path / "cache"))
+    image = tmp_path / "camera.png"
+    iio.imwrite(image, skimage.data.camera()[::8, ::8])
+    assert main(["new", str(image)]) == 0
+    return json.loads(capsys.readouterr().out)["doc_id"]
+
+
+def test_apply_stores_the_good_lines_and_names_a_line_that_is_not_utf8(capsys, tmp_path, document):
+    events = tmp_path / "events.jsonl"
+    good = json.dumps({"type": "threshold.set", "payload": {"lambda": 0.3}}).encode()
+    events.write_bytes(good + b"\n\xff\xfe not text\n")  # was a UnicodeDecodeError traceback
+    line = _one_line_error(capsys, ["apply", document, str(events)], progress=True)
+    assert "events.jsonl line 2: not UTF-8 text" in line and "head seq 2" in line
+    assert main(["history", document, "--no-reports"]) == 0
+    assert "λ = 0.3" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["history", "{doc}", "--limit", "0"], "--limit"),
+        (["history", "{doc}", "--after", "-1"], "--after"),
+        (["apply", "{doc}", "{tmp}/e.jsonl", "--snapshot-every", "0"], "--snapshot-every"),
+        (["replay", "{doc}", "-o", "{tmp}/no-such-dir/r.svg"], "no-such-dir"),
+        (["export", "{doc}", "-o", "{tmp}"], "is a directory"),
+        (["import", "{tmp}/missing.zip"], "missing.zip: no such file"),
+    ],
+)
+def test_event_log_commands_refuse_bad_options_and_paths_in_one_line(
+    capsys, tmp_path, document, argv, named
+):
+    argv = [a.format(doc=document, tmp=tmp_path) for a in argv]
+    assert named in _one_line_error(capsys, argv)
+
+
+def test_import_of_a_damaged_file_names_the_file(capsys, tmp_path, document):
+    bundle = tmp_path / "doc.zip"
+    assert main(["export", document, "-o", str(bundle)]) == 0
+    damaged = tmp_path / "damaged.zip"
+    damaged.write_bytes(bundle.read_bytes()[:1000])
+    capsys.readouterr()
+    line = _one_line_error(capsys, ["import", str(damaged)])
+    assert line.startswith(f"brushgraph: error: {damaged}: not a readable brushgraph-document")

@@ -16,6 +16,7 @@ from pathlib import Path
 from brushgraph.cli import (
     UserError,
     add_db_argument,
+    check_output_path,
     default_cache_dir,
     resolve_db,
 )
@@ -264,8 +265,12 @@ def _read_lines(path: Path, doc_id: str, author: str):
     from events.replay import derived_event_id  # noqa: PLC0415
     from events.schema import EventValidationError, canonical_json, validate_event  # noqa: PLC0415
 
-    with path.open(encoding="utf-8") as fh:
-        for n, line in enumerate(fh, start=1):
+    with path.open("rb") as fh:
+        for n, raw in enumerate(fh, start=1):
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError as err:
+                raise _BadLine(n, f"not UTF-8 text (byte {err.start + 1})") from None
             if not line.strip():
                 continue
             try:
@@ -294,6 +299,8 @@ def cmd_apply(args) -> int:
     from events.live_document import LiveDocument  # noqa: PLC0415
     from events.replay import SNAPSHOT_EVERY, EventRejected  # noqa: PLC0415
 
+    if args.snapshot_every is not None and args.snapshot_every < 1:
+        raise UserError(f"--snapshot-every must be 1 or more events, got {args.snapshot_every}")
     _say_if_compiling()
     with _open(args) as store:
         live = LiveDocument(
@@ -436,6 +443,9 @@ def _reports(store, doc_id: str, evs, cache_dir) -> list[dict | None]:
 
 @_user_errors
 def cmd_history(args) -> int:
+    if args.after < 0 or (args.limit is not None and args.limit < 1):
+        flag, value = ("--after", args.after) if args.after < 0 else ("--limit", args.limit)
+        raise UserError(f"{flag} must be {'0' if flag == '--after' else '1'} or more, got {value}")
     with _open(args) as store:
         evs = store.read(args.doc, args.after, limit=args.limit)
         if args.json:
@@ -463,6 +473,7 @@ def cmd_replay(args) -> int:
     from engine.core import render_svg  # noqa: PLC0415
     from events.replay import replay  # noqa: PLC0415
 
+    check_output_path(args.output, "SVG")
     _say_if_compiling()
     with _open(args) as store:
         r = replay(store, args.doc, args.to, cache_dir=args.cache_dir)
@@ -507,6 +518,7 @@ def cmd_verify(args) -> int:
 def cmd_export(args) -> int:
     from events.store.bundle import bundle_to_bytes  # noqa: PLC0415
 
+    check_output_path(args.output, "export")
     with _open(args) as store:
         data = bundle_to_bytes(store.export_document(args.doc))
     args.output.write_bytes(data)
@@ -518,10 +530,16 @@ def cmd_export(args) -> int:
 def cmd_import(args) -> int:
     from events.replay import import_bundle  # noqa: PLC0415
 
-    data = args.file.read_bytes()
+    try:
+        data = args.file.read_bytes()
+    except FileNotFoundError:
+        raise UserError(f"{args.file}: no such file") from None
     _say_if_compiling()
     with _open(args) as store:
-        created = import_bundle(store, data, cache_dir=args.cache_dir)
+        try:
+            created = import_bundle(store, data, cache_dir=args.cache_dir)
+        except BrushgraphError as err:
+            raise UserError(f"{args.file}: {err}") from err
     _print_json(
         {
             "doc_id": created.document.doc_id,
