@@ -223,3 +223,10 @@ def test_import_of_a_damaged_file_names_the_file(capsys, tmp_path, document):
     capsys.readouterr()
     line = _one_line_error(capsys, ["import", str(damaged)])
     assert line.startswith(f"brushgraph: error: {damaged}: not a readable brushgraph-document")
+
+
+def test_serve_refuses_a_working_size_every_upload_would_fail_on(capsys, tmp_path):
+    db = f"sqlite:///{tmp_path / 'hub.db'}"
+    line = _one_line_error(capsys, ["serve", "--db", db, "--port", "0", "--max-side", "3"])
+    assert line.endswith("--max-side must be in 16..8192, got 3")
+    assert not (tmp_path / "hub.db").exists()  # refused before opening anything

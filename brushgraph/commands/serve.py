@@ -16,6 +16,7 @@ from pathlib import Path
 from brushgraph.cli import (
     UserError,
     add_db_argument,
+    check_max_side,
     default_cache_dir,
     make_dir,
     port_number,
@@ -115,6 +116,7 @@ def run_serve(args) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(asctime)s %(name)s %(message)s",
     )
+    check_max_side(args.max_side)
     if not 0.05 <= args.poll_interval <= 3600:
         raise UserError(f"--poll-interval {args.poll_interval}: expected 0.05 to 3600 seconds")
     for name in ("max_upload_pixels", "max_connections", "max_connections_per_ip"):
