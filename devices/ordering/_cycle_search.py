@@ -10,7 +10,7 @@ more than n / 2 writes, and the local moves after a kick cost a few.
 
 ``t[i]`` (i = 0 .. n, cyclic) is the end point id by which the item at position i is entered
 (left by ``t[i] ^ 1``); ``pos[p]`` is the position of item p (path p, or the dummy n). End
-point ids as in :mod:`_open_search`. ``X``, ``Y``: coordinates of the 2n + 2 end points.
+point ids as in :mod:`_open_moves`. ``X``, ``Y``: coordinates of the 2n + 2 end points.
 
 Moves, driven by the neighbour lists and a queue of items whose surroundings changed (the
 "don't-look bits" of the TSP literature): 2-opt (replace two hops, reversing the run between,
@@ -45,7 +45,7 @@ JOURNAL = 1 << 14
 
 
 def undo(t, pos, hop, hlen, journal, jlen, buf, flips):
-    """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`_open_search.log_move`, by
+    """Undo the ``jlen`` moves noted in ``journal`` (rows of :func:`_shared.log_move`, by
     items, since an undone Or-opt move may leave the cycle rotated): kind 0, a reversal (the
     item now first in it, its length); kind 1, a run moved (the item now first in it, its
     length, the item it sat before)."""
@@ -150,7 +150,7 @@ def moves(k3, k3_kick, width, kmax, kmax_kick, breadth, chain, bridge, bridge_ki
 def workspace(m, run, ruin):
     """The scratch of one search over a cycle of m items (kicks moving runs of up to ``run``
     items, ruins of ``ruin``): (queue, queued, buf, journal, flips, jlen, ruin_items, mark);
-    the journal's rows as :func:`_open_search.log_move`'s, the fifth entry unused; ``jlen`` -1:
+    the journal's rows as :func:`_shared.log_move`'s, the fifth entry unused; ``jlen`` -1:
     not noting (the first descent)."""
     return (
         np.empty(m, np.int64),

@@ -6,7 +6,7 @@ of the neighbour lists, as long as every end point keeps at most one hop and no 
 the chains it leaves are then strung together nearest first. It starts local search from a
 markedly shorter order than nearest-neighbour, which leaves long hops at the end of its walk.
 
-End point ids as in :mod:`_open_search`: ``2p`` is the start of path p, ``2p + 1`` its end.
+End point ids as in :mod:`_open_moves`: ``2p`` is the start of path p, ``2p + 1`` its end.
 The loops are plain Python over numpy arrays; :func:`compiled` compiles them with numba for
 large inputs.
 """
