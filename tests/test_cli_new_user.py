@@ -230,3 +230,22 @@ def test_serve_refuses_a_working_size_every_upload_would_fail_on(capsys, tmp_pat
     line = _one_line_error(capsys, ["serve", "--db", db, "--port", "0", "--max-side", "3"])
     assert line.endswith("--max-side must be in 16..8192, got 3")
     assert not (tmp_path / "hub.db").exists()  # refused before opening anything
+
+
+def test_plot_finds_a_document_in_the_database_new_put_it_in(capsys, tmp_path, monkeypatch):
+    """`brushgraph new photo` then `brushgraph plot DOC`, neither naming a database: the plot
+    draws that document (it said 'give --db URL')."""
+    monkeypatch.delenv("BRUSHGRAPH_DB", raising=False)
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+    monkeypatch.setenv("BRUSHGRAPH_CACHE", str(tmp_path / "cache"))
+    image = tmp_path / "camera.png"
+    iio.imwrite(image, skimage.data.camera()[::8, ::8])
+    assert main(["new", str(image)]) == 0
+    doc = json.loads(capsys.readouterr().out)["doc_id"]
+    preview = tmp_path / "copy.png"
+    assert main(["plot", doc, "--profile", "pen-z", "--dry-run", "--preview", str(preview)]) == 0
+    out, err = capsys.readouterr()
+    assert f"drawing document {doc}" in err and "estimated" in out
+    assert iio.imread(preview).min() < 128  # something was drawn
+    line = _one_line_error(capsys, ["plot", "no-such-doc", "--profile", "pen-z", "--dry-run"], True)
+    assert "no-such-doc: no such file, and no document of that id in sqlite:///" in line

@@ -15,7 +15,7 @@ import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from brushgraph.cli import UserError, check_max_side, check_output_path, positive
+from brushgraph.cli import UserError, check_max_side, check_output_path, positive, resolve_db
 from devices.jobs import FileJobLog, JobLog, StoreJobLog
 from devices.profiles import Profile, all_profiles, load_profile
 from engine.errors import BrushgraphError
@@ -71,11 +71,9 @@ def _profile(name: str) -> Profile:
 
 def _job_log(args, output_hint: Path) -> JobLog:
     if args.doc:
-        if not args.db:
-            raise UserError("--doc needs --db URL (the database holding the document)")
         from events.store import Store  # noqa: PLC0415 (only when asked for)
 
-        return StoreJobLog(Store(args.db), args.doc)
+        return StoreJobLog(Store(resolve_db(args.db)), args.doc)
     path = Path(args.job_log) if args.job_log else output_hint.with_suffix(".jobs.jsonl")
     return FileJobLog(path)
 
@@ -101,16 +99,23 @@ def _say(line: str) -> None:
 
 def _replay(args):
     """The replayed document ``args.input`` (its Base and State)."""
-    if not args.db:
-        raise UserError(
-            f"{args.input}: not a stroke list, SVG or image file; to plot a document give "
-            "--db URL (or set BRUSHGRAPH_DB)"
-        )
     from events.replay import replay  # noqa: PLC0415
-    from events.store import Store  # noqa: PLC0415
+    from events.store import DocumentNotFound, Store  # noqa: PLC0415
 
+    # the database `brushgraph new` put it in when none is named, as every event-log command
+    args.db = resolve_db(args.db)
     try:
-        rep = replay(Store(args.db), args.input)
+        store = Store(args.db)
+        try:
+            store.get_document(args.input)
+        except DocumentNotFound:
+            raise UserError(
+                f"{args.input}: no such file, and no document of that id in {args.db} "
+                "(give --db URL for another database)"
+            ) from None
+        rep = replay(store, args.input)
+    except UserError:
+        raise
     except (KeyError, BrushgraphError) as exc:
         raise UserError(f"document {args.input}: {exc}") from None
     args.doc = args.input
@@ -520,11 +525,11 @@ def register(subparsers) -> None:
         "--db",
         default=os.environ.get("BRUSHGRAPH_DB"),
         metavar="URL",
-        help="database URL (sqlite:///...; default $BRUSHGRAPH_DB): where the document is, and "
-        "where its job goes",
+        help="database URL (sqlite:///...; default $BRUSHGRAPH_DB, else the per-user one "
+        "brushgraph new uses): where the document is, and where its job goes",
     )
     p.add_argument("--store", dest="db", help=argparse.SUPPRESS)  # the old spelling of --db
-    p.add_argument("--doc", help="document id whose log holds the job (with --db)")
+    p.add_argument("--doc", help="document id whose log holds the job (in --db)")
     p.set_defaults(func=cmd_plot)
 
     q = subparsers.add_parser("profiles", help="list the machine profiles")
