@@ -249,3 +249,32 @@ def test_plot_finds_a_document_in_the_database_new_put_it_in(capsys, tmp_path, m
     assert iio.imread(preview).min() < 128  # something was drawn
     line = _one_line_error(capsys, ["plot", "no-such-doc", "--profile", "pen-z", "--dry-run"], True)
     assert "no-such-doc: no such file, and no document of that id in sqlite:///" in line
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["vectorize", "{photo}", "-o", "{tmp}"], "is a directory"),
+        (["vectorize", "{photo}", "-o", "{tmp}/drawing.png"], "must end in .svg"),
+        (["vectorize", "{photo}", "-o", "{tmp}/no-such-dir/x.svg"], "does not exist"),
+        (["inspect", "{photo}", "--ucm", "{tmp}/no-such-dir/u.png"], "does not exist"),
+        (["inspect", "{photo}", "--ucm", "{tmp}/u.txt"], "must end in .png"),
+        (["inspect", "{photo}", "--edges-map", "{tmp}"], "is a directory"),
+    ],
+)
+def test_vectorize_and_inspect_refuse_an_output_they_cannot_write_before_working(
+    capsys, photo, tmp_path, argv, named
+):
+    argv = [a.format(photo=photo, tmp=tmp_path) for a in argv]
+    line = _one_line_error(capsys, argv)
+    assert named in line
+    assert list(tmp_path.iterdir()) == []  # nothing written, and no work done to lose
+
+
+def test_vectorize_summary_says_merged_only_when_it_merged(capsys, photo, tmp_path):
+    out = tmp_path / "cut.svg"
+    assert main(["vectorize", str(photo), "-o", str(out), "--threshold", "0.5", "-q"]) == 0
+    line = capsys.readouterr().out
+    assert "merged by fit" not in line and out.read_text().startswith("<")
+    assert main(["vectorize", str(photo), "-o", str(out), "--preset", "poster", "--outline"]) == 0
+    assert "(outlines only)" in capsys.readouterr().out

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from brushgraph.cli import UserError, add_max_side_argument
+from brushgraph.cli import UserError, add_max_side_argument, check_output_path
 from engine.defaults import DEFAULT_LAMBDA, DEFAULT_PRESET, PRESET_SUMMARIES
 from engine.limits import MAX_MAX_SIDE, MIN_MAX_SIDE
 
@@ -95,12 +95,10 @@ def register(sub) -> None:
         "--detail",
         type=float,
         metavar="D",
-        help="detail level in [0, 1] instead of λ: the N leaf regions merged by fit (as the "
-        "photo preset merges them) to about N**D paths, fewer where neighbours are one shading "
-        "(past 0.12 N paths some are texture blobs over the fills, 45%% from N/4 up), so "
-        "equal steps of D multiply the regions by equal factors; the web editor's Detail "
-        "slider is the same scale (at position D its λ cut has about N**D regions, a cut so "
-        "the brushes can edit it; --detail D draws as many merged by fit, closer to the photo)",
+        help="detail level in [0, 1] instead of λ: 1 draws every leaf region, 0 almost none, "
+        "and equal steps change the number of paths by equal factors (about N**D of the N "
+        "leaves, merged where the photo allows; the web editor's Detail slider uses the same "
+        "scale)",
     )
     p.add_argument("--outline", action="store_true", help="write outlines only, no fills")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
@@ -156,9 +154,8 @@ def run_vectorize(args) -> int:
         value = getattr(args, name)
         if value is not None and not 0.0 <= value <= 1.0:
             raise UserError(f"--{name} must be in [0, 1], got {value}")
+    check_output_path(args.output, "SVG", (".svg",))
     out = Path(args.output)
-    if not out.parent.exists():
-        raise UserError(f"{out.parent}: output directory does not exist")
     chosen = preset(args.preset)
     stages = Stages(args.quiet)
     base = _prepare(args, stages)
@@ -177,11 +174,14 @@ def run_vectorize(args) -> int:
     regions = f"{f.n_regions} regions"
     if options["keep"] < 1 and not options["outline"]:
         drawn = svg.count(' fill="#') + svg.count(' fill="url(')
-        regions = f"{drawn} paths drawn (merged by fit from {f.n_regions} regions)"
+        if drawn < f.n_regions:
+            regions = f"{drawn} paths drawn (merged by fit from {f.n_regions} regions)"
+        else:
+            regions = f"{drawn} paths drawn for {f.n_regions} regions"
     h, w = base.shape
     print(
         f"{out}: {w}x{h}, {regions}, {int(f.visible.sum())} edges, "
-        f"λ={lam:.4g}, preset {args.preset}"
+        f"λ={lam:.4g}, preset {args.preset}{' (outlines only)' if options['outline'] else ''}"
     )
     return 0
 
@@ -194,6 +194,8 @@ def run_inspect(args) -> int:
     from engine.edges import thin
     from engine.ucm import to_uint16, ucm_image
 
+    check_output_path(args.ucm, "contour map", (".png",))
+    check_output_path(args.edges_map, "edge map", (".png",))
     stages = Stages(False)
     base = _prepare(args, stages)
     h, w = base.shape
