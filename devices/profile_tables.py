@@ -22,12 +22,23 @@ class TableReader:
         self.data = data
         self.where = where
         self.table = table
+        self.read: set[str] = set()  # the keys asked for, so the rest can be refused
+
+    def refuse_unread(self, also_known: frozenset[str] = frozenset()) -> None:
+        """Refuse a key of this table that nothing asked for (a typo such as ``drow``, or a
+        field this kind of profile does not use), which would otherwise be silently ignored."""
+        for key in self.data:
+            if key not in self.read and key not in also_known:
+                raise ProfileError(
+                    f"{self.field_name(key)}: unknown field, or one this profile does not use"
+                )
 
     def field_name(self, key: str) -> str:
         """``key`` named with its file and table, as every error message names it."""
         return f"{self.where}: [{self.table}] {key}" if self.table else f"{self.where}: {key}"
 
     def sub(self, key: str, required: bool = True) -> TableReader | None:
+        self.read.add(key)
         value = self.data.get(key)
         if value is None:
             if required:
@@ -38,6 +49,7 @@ class TableReader:
         return TableReader(value, self.where, key)
 
     def get(self, key: str, kind, default=..., choices=None, positive=False, minimum=None):
+        self.read.add(key)
         if key not in self.data:
             if default is ...:
                 raise ProfileError(f"{self.field_name(key)} is missing")
@@ -63,6 +75,7 @@ class TableReader:
         return value
 
     def numbers(self, key: str) -> tuple[float, ...]:
+        self.read.add(key)
         value = self.data.get(key)
         if not isinstance(value, list) or not value:
             raise ProfileError(f"{self.field_name(key)} must be a non-empty list of numbers")

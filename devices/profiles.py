@@ -124,6 +124,7 @@ class Profile:
 
 
 def _rgb(r: TableReader, key: str, default=None) -> tuple[int, int, int]:
+    r.read.add(key)
     if key not in r.data and default is not None:
         return default
     color = r.numbers(key)
@@ -173,6 +174,7 @@ def _wells(data: dict, where: str, bed: tuple[float, float]) -> tuple[Well, ...]
         x, y = r.get("x", float), r.get("y", float)
         if not (0 <= x <= bed[0] and 0 <= y <= bed[1]):
             raise ProfileError(f"{where}: [{r.table}] ({x:g}, {y:g}) is off the bed")
+        r.refuse_unread()
         wells.append(Well(color, x, y))
     return tuple(wells)
 
@@ -345,6 +347,10 @@ _PLAIN_GRBL = (
 )
 
 
+# Top-level entries read by their own parsers (lists of tables, the arm's reader).
+_READ_ELSEWHERE = frozenset({"wells", "pens", "arm"})
+
+
 def _plain(spec, tables: dict[str, TableReader]) -> dict:
     return {
         name: tables[table].get(key, kind, default, **checks)
@@ -392,6 +398,8 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
         (fields["bed_width"], fields["bed_height"], max(z_up, z_travel or z_up)),
     )
     fields.update(_plain(_PLAIN_GRBL, tables))
+    for table in tables.values():
+        table.refuse_unread(_READ_ELSEWHERE if table is top else frozenset())
     return Profile(
         dialect=dialect,
         width_mm=width_mm,

@@ -45,6 +45,10 @@ def _raw(name="brush-z"):
         (lambda d: d["wells"][1].update(color=[1, 2.5, 3]), "[wells #2] color must be three"),
         (lambda d: d.update(wells=5), "wells must be a list of [[wells]] tables"),
         (lambda d: d["canvas"].update(margin=200.0), "margin"),
+        (lambda d: d["feeds"].update(drow=5.0), "[feeds] drow: unknown field"),
+        (lambda d: d.update(baudrate=9600), "brush-z.toml: baudrate: unknown field"),
+        (lambda d: d["wells"][2].update(colour=[1, 2, 3]), "[wells #3] colour: unknown field"),
+        (lambda d: d["tool"].update(servo_up=40), "[tool] servo_up: unknown field, or one"),
     ],
 )
 def test_bad_profiles_name_the_field(edit, words):
