@@ -73,7 +73,11 @@ def open_port(port: str, baud: int):
     try:
         return serial.serial_for_url(port, baudrate=baud, timeout=0.002, write_timeout=5)
     except (serial.SerialException, OSError, ValueError) as exc:
-        raise PortError(f"cannot open {port}: {exc}") from None
+        # pyserial wraps the OSError's text in its own ("could not open port P: [Errno 2] ...
+        # 'P'"), which names the port three times; its errno says the same once.
+        code = exc.errno if isinstance(exc, OSError) else (exc.args or [None])[0]
+        reason = os.strerror(code) if isinstance(code, int) and code > 0 else str(exc)
+        raise PortError(f"cannot open {port}: {reason}") from None
 
 
 def progress_bar(p: Progress, width: int = 30) -> str:

@@ -278,3 +278,12 @@ def test_vectorize_summary_says_merged_only_when_it_merged(capsys, photo, tmp_pa
     assert "merged by fit" not in line and out.read_text().startswith("<")
     assert main(["vectorize", str(photo), "-o", str(out), "--preset", "poster", "--outline"]) == 0
     assert "(outlines only)" in capsys.readouterr().out
+
+
+def test_a_port_that_cannot_be_opened_is_named_once_with_the_reason(tmp_path, monkeypatch):
+    from devices.streamer import PortError, open_port
+
+    monkeypatch.chdir(tmp_path)  # a bare name is looked up here, where no such device is
+    with pytest.raises(PortError) as info:
+        open_port("ttyNOPE", 115200)
+    assert str(info.value) == "cannot open ttyNOPE: No such file or directory"
