@@ -350,6 +350,15 @@ def test_http_create_download_and_refusals(server):
         )
         assert status == 400 and "image" in json.loads(body)["message"]
         assert len(server.store.list_documents()) == n_docs
+        form = b"--b\r\nContent-Disposition: form-data; name=file\r\n\r\n" + shapes_png()
+        status, _, body = await http_request(
+            f"{server.url}/api/documents",
+            "POST",
+            form + b"\r\n--b--\r\n",
+            {"Content-Type": "multipart/form-data; boundary=b"},
+        )
+        assert status == 415 and "--data-binary" in json.loads(body)["message"]
+        assert len(server.store.list_documents()) == n_docs
         status, _, _ = await http_request(
             f"{server.url}/api/documents", "POST", shapes_png(), {"Origin": "http://evil.example"}
         )

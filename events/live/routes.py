@@ -155,11 +155,19 @@ class HttpRoutes:
         preset = query.get("preset", [None])[0]
         if (refused := bad_preset(preset)) is not None:
             return refused
+        media = request.headers.get("Content-Type", "application/octet-stream")[:100]
+        if media.lower().startswith("multipart/"):
+            spool.close()
+            return error_response(
+                415,
+                "unsupported_media_type",
+                "send the image file itself as the request body (curl --data-binary "
+                "@photo.png), not a multipart form",
+            )
         refused = await asyncio.to_thread(self._too_many_pixels, spool)
         if refused is not None:
             spool.close()
             return error_response(413, "too_many_pixels", refused)
-        media = request.headers.get("Content-Type", "application/octet-stream")[:100]
 
         def work():
             with spool:
