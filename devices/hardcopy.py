@@ -37,6 +37,9 @@ REDRAW_VERTICAL = (4.0, 6.0)
 #: cost one pitch step wider (its budget just under what it painted) before the vertical cost is
 #: raised: a small overshoot costs less PSNR and no more SSIM that way than by fewer strokes.
 STEP_OVERSHOOT = 0.02
+#: How many times a copy still over its plot time is drawn again on a budget cut by the overshoot
+#: (the estimate is not linear in the budget, so one cut can land just over).
+BUDGET_TRIES = 3
 #: Share of the plot time the hatching aims at (its pace is rougher than the estimate).
 PACE_SHARE = 0.93
 
@@ -95,7 +98,12 @@ def tool_drawing(
             vertical_cost=vertical_cost,
         )
     pen = profile.pens[0]
-    pace = _pen_pace(profile, budget * PACE_SHARE * plot_minutes * 60.0)
+    seconds = budget * PACE_SHARE * plot_minutes * 60.0
+    if outlines is not None:  # drawn on top of the hatching, in the same plot time
+        paths = len(outlines.strokes)
+        drawn = hardcopy.drawn_length_mm(outlines, scale)
+        seconds = max(seconds - _pen_pace(profile, 0.0).estimate(drawn, paths, paths), 0.0)
+    pace = _pen_pace(profile, seconds)
     if max_length_mm is not None and outlines is not None:
         max_length_mm -= hardcopy.drawn_length_mm(outlines, scale)
         if max_length_mm <= 0:
@@ -171,12 +179,17 @@ def tool_copy(
                 wider = draw(asked / full, vertical_cost)
                 if wider.seconds <= limit:
                     return wider
-    if copy.seconds > limit:
-        budget = 0.97 * limit / copy.seconds
-        if profile.kind == "brush":  # the budget bounds the length painted, not asked for
-            painted = copy.plan.stats["drawn_mm"]
-            budget *= painted / (PAINTING_SHARE * plot_minutes * profile.feed_draw)
+    budget = 1.0
+    if copy.seconds > limit and profile.kind == "brush":
+        # the budget bounds the length painted, not asked for
+        budget = copy.plan.stats["drawn_mm"] / (PAINTING_SHARE * plot_minutes * profile.feed_draw)
+    for _ in range(BUDGET_TRIES):
+        if copy.seconds <= limit:
+            break
+        budget *= 0.97 * limit / copy.seconds
         copy = draw(budget, vertical_cost)
+    if copy.seconds > limit and notice is not None:
+        notice(f"still estimated {copy.seconds / 60:.1f} min, over {plot_minutes:g}")
     return copy
 
 

@@ -1,5 +1,6 @@
-"""devices.hardcopy.tool_copy for a brush: a copy over its plot time is painted again with fewer,
-longer strokes before its rows are widened; one just over it, a pitch step wider first."""
+"""devices.hardcopy.tool_copy: a brush copy over its plot time is painted again with fewer,
+longer strokes before its rows are widened, one just over it a pitch step wider first; a pen
+copy's outlines take their time out of the hatching's."""
 
 from __future__ import annotations
 
@@ -57,3 +58,26 @@ def test_a_brush_copy_just_over_its_time_is_painted_a_pitch_step_wider_at_the_sa
     assert stroke_list_hash(copy.strokes) == stroke_list_hash(wider)
     # the same vertical cost, rows a step apart wider: fewer painted mm, not fewer strokes
     assert drawn_length_mm(copy.strokes, copy.plan.placement.scale) < painted
+
+
+def test_a_pen_copy_with_outlines_keeps_the_outlines_time_out_of_the_hatching():
+    from devices.hardcopy import document_outlines, mm_per_px
+    from engine.core import PrepareParams, apply_event, initial_state, prepare
+
+    prof = load_profile("pen-z")
+    img = resize_to_max_side(skimage.data.chelsea(), 160)
+    base = prepare(img, PrepareParams(max_side=160))
+    state, _, _ = apply_event(base, initial_state(base), "threshold.set", {"lambda": 0.3})
+    outlines = document_outlines(base, state, prof)
+    assert outlines is not None and outlines.strokes
+    alone = hard_copy(tool_drawing(img, prof, plot_minutes=1000.0), prof)
+    # a plot time the full-tone hatching alone would fill, so the outlines must come out of it
+    minutes = alone.seconds / 60
+    with_outlines = tool_drawing(img, prof, outlines, plot_minutes=minutes)
+    hatch_only = tool_drawing(img, prof, plot_minutes=minutes)
+    mm = mm_per_px(img.shape[1], img.shape[0], prof)
+    hatched_with = drawn_length_mm(with_outlines, mm) - drawn_length_mm(outlines, mm)
+    assert hatched_with < 0.99 * drawn_length_mm(hatch_only, mm)
+    said = []
+    copy = tool_copy(img, prof, outlines, plot_minutes=minutes, notice=said.append)
+    assert copy.seconds <= minutes * 60, said
