@@ -134,12 +134,16 @@ class _Fit:
     n: np.ndarray  # (R,) pixels (at least 1)
     mean_p: np.ndarray  # (R, 2)
     mean_c: np.ndarray  # (R, 3)
-    sigma: np.ndarray  # (R, 2, 2) position scatter
-    b: np.ndarray  # (R, 3, 2) colour-position covariance
+    sigma: np.ndarray | None  # (R, 2, 2) position scatter (None when fitted without directions)
+    b: np.ndarray | None  # (R, 3, 2) colour-position covariance (None likewise)
     flat_sse: np.ndarray  # (R,) squared error of the mean colour, channels summed
     gain: np.ndarray  # (R,) squared error the gradient removes
     wdir: np.ndarray  # (R, 2) direction, s = wᵀ(p - p̄) (zero where not taken)
     take: np.ndarray  # (R,) bool: worth a gradient
+
+
+def _rows3(v: np.ndarray) -> np.ndarray:
+    return v[:, 0] + v[:, 1] + v[:, 2]
 
 
 def _fit(m: np.ndarray, min_gain: float, min_share: float, directions: bool = True) -> _Fit:
@@ -151,19 +155,22 @@ def _fit(m: np.ndarray, min_gain: float, min_share: float, directions: bool = Tr
     mean_c = m[:, 6:9] / n[:, None]
     bx = m[:, 9:12] - m[:, 6:9] * mean_p[:, 0:1]  # (R, 3): Σ (c - c̄)(x - x̄)
     by = m[:, 12:15] - m[:, 6:9] * mean_p[:, 1:2]
-    flat_sse = np.maximum((m[:, 15:18] - m[:, 6:9] * mean_c).sum(axis=1), 0.0)
+    flat_sse = np.maximum(_rows3(m[:, 15:18] - m[:, 6:9] * mean_c), 0.0)
     det = sxx * syy - sxy * sxy
     ok = (m[:, 0] >= MIN_PIXELS) & (det > 1e-9 * np.maximum(sxx * syy, 1.0))
     # the top root g of det(B - gΣ) = 0, B = Σ_k b_k b_kᵀ: the generalised eigenvalue
-    b11, b22, b12 = (bx * bx).sum(1), (by * by).sum(1), (bx * by).sum(1)
+    # the channels added in order, as .sum(1) adds them, without its slow short-axis reduction
+    b11, b22, b12 = (_rows3(bx * bx), _rows3(by * by), _rows3(bx * by))
     trace = b11 * syy + b22 * sxx - 2.0 * b12 * sxy
     disc = np.sqrt(np.maximum(trace * trace - 4.0 * det * (b11 * b22 - b12 * b12), 0.0))
     gain = np.where(ok, (trace + disc) / (2.0 * np.where(ok, det, 1.0)), 0.0)
     take = ok & (gain >= min_gain * n) & (gain >= min_share * flat_sse)
+    wdir = np.zeros((m.shape[0], 2))
+    if not directions:  # the error alone (fill_error): no fill to write, so no Σ or B
+        return _Fit(n, mean_p, mean_c, None, None, flat_sse, gain, wdir, take)
     sigma = np.stack([np.stack([sxx, sxy], -1), np.stack([sxy, syy], -1)], -2)  # (R, 2, 2)
     b = np.stack([bx, by], -1)  # (R, 3, 2)
-    wdir = np.zeros((m.shape[0], 2))
-    if directions and take.any():
+    if take.any():
         # its vector through Σ^{-1/2}: Σ's eigen-decomposition, then the top pair
         ev, evec = np.linalg.eigh(sigma[take])
         inv_sqrt = np.einsum("rik,rk,rjk->rij", evec, 1.0 / np.sqrt(np.maximum(ev, 1e-12)), evec)

@@ -105,6 +105,12 @@ def _fill_raster(labels, colours, paint, ends, stops):  # pragma: no cover - com
     return out
 
 
+def _channel_sum(v: np.ndarray) -> np.ndarray:
+    """(..., 3) → (...): the channels added in order, as ``v.sum(-1)`` adds them, without its
+    slow reduction over a short last axis."""
+    return v[..., 0] + v[..., 1] + v[..., 2]
+
+
 def texture_blobs(
     image: np.ndarray,
     drawn: np.ndarray,
@@ -121,17 +127,16 @@ def texture_blobs(
     luma = diff @ np.array([0.299, 0.587, 0.114])
     if sigma > 0:
         luma = ndi.gaussian_filter(luma, sigma)
-    err = (diff * diff).sum(2).ravel()
-    sq = (photo * photo).sum(2).ravel()
+    err = _channel_sum(diff * diff).ravel()
+    sq = _channel_sum(photo * photo).ravel()
+    planes = [np.ascontiguousarray(photo[:, :, k]).ravel() for k in range(3)]  # read twice
     labels = np.zeros((h, w), np.int32)
     gains, means, picks = [], [], []
     for sign in (1.0, -1.0):
         lab, n = ndi.label(sign * luma > threshold, structure=_EIGHT)
         flat = lab.ravel()
         cnt = np.bincount(flat, minlength=n + 1)[1:]
-        sums = np.stack(
-            [np.bincount(flat, photo[:, :, k].ravel(), minlength=n + 1)[1:] for k in range(3)], 1
-        )
+        sums = np.stack([np.bincount(flat, plane, minlength=n + 1)[1:] for plane in planes], 1)
         # squared error the drawing has on the blob, less the blob's own mean colour's
         before = np.bincount(flat, err, minlength=n + 1)[1:]
         after = np.bincount(flat, sq, minlength=n + 1)[1:] - (sums * sums).sum(1) / np.maximum(
