@@ -24,6 +24,7 @@ kernels on different processors rarely reach the output.
 
 from __future__ import annotations
 
+import hashlib
 import threading
 from functools import lru_cache
 from pathlib import Path
@@ -52,6 +53,16 @@ def network_input(image: np.ndarray) -> np.ndarray:
     """RGB uint8 (H, W, 3) → float32 (1, 3, H, W) in the network's input scaling."""
     x = image.astype(np.float32) / np.float32(255.0) - np.asarray(MEAN, np.float32)
     return np.ascontiguousarray(x.transpose(2, 0, 1)[None])
+
+
+@lru_cache(maxsize=2)
+def model_digest(path: str = str(MODEL_PATH)) -> str:
+    """The first 16 hex digits of the model file's sha256: a Base prepared with the learned
+    detector names it (:meth:`engine.core.PrepareParams.canonical`), so a retrained model makes
+    new Base ids and never reuses a Base cached from the one before."""
+    if not Path(path).is_file():
+        raise InputError(f"{path}: learned edge model not found (reinstall brushgraph)")
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 @lru_cache(maxsize=2)

@@ -217,3 +217,16 @@ def test_augmented_labels_stay_on_the_warped_boundary():
         # every label pixel lies on (or a pixel beside) the image's own intensity step
         near = cv2.dilate(edge.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
         assert y.max() == 1.0 and near[y > 0].all()
+
+
+def test_a_learned_base_names_its_model_so_a_retrained_one_is_never_reused():
+    import hashlib
+
+    from engine.core import PrepareParams
+    from engine.learned_edges import MODEL_PATH, model_digest
+
+    digest = hashlib.sha256(MODEL_PATH.read_bytes()).hexdigest()[:16]
+    assert model_digest() == digest
+    learned = PrepareParams(edges="learned").canonical()
+    assert f'"model":"{digest}"'.encode() in learned
+    assert b'"model"' not in PrepareParams().canonical()  # built-in Base ids are unchanged

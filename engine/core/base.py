@@ -82,6 +82,10 @@ class PrepareParams:
             del d["min_region"]
         if d["quality"] == "fast":
             del d["quality"]
+        if d["edges"] == "learned":
+            from engine.learned_edges import model_digest  # noqa: PLC0415  (OpenCV's dnn)
+
+            d["model"] = model_digest()
         return json.dumps(d, sort_keys=True, separators=(",", ":")).encode()
 
 
