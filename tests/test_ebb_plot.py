@@ -225,7 +225,7 @@ def test_cli_bad_dialect_and_missing_port_are_one_line_errors(tmp_path):
         "--job-log", str(tmp_path / "jobs.jsonl"), cwd=tmp_path,
     )  # fmt: skip
     assert out.returncode == 2 and "Traceback" not in out.stderr
-    assert "cannot open /nonexistent/ttyACM9" in out.stderr.strip().splitlines()[-1]
+    assert "--port /nonexistent/ttyACM9: no such device" in out.stderr.strip().splitlines()[-1]
 
 
 def test_cli_simulate_plot_drop_and_resume_on_an_axidraw(tmp_path):
