@@ -81,7 +81,7 @@ def load_image_bytes(
         raise InputError(f"{name}: not a readable image ({reason})") from None
     rgb = _to_rgb_uint8(_upright(im))
     if min(rgb.shape[:2]) < 2:
-        raise InputError(f"{name}: {w}x{h} is too small to vectorize")
+        raise InputError(f"{name}: {w}x{h} is too small: an image needs at least 2 pixels each way")
     return resize_to_max_side(rgb, max_side)
 
 

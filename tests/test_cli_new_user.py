@@ -287,3 +287,15 @@ def test_a_port_that_cannot_be_opened_is_named_once_with_the_reason(tmp_path, mo
     with pytest.raises(PortError) as info:
         open_port("ttyNOPE", 115200)
     assert str(info.value) == "cannot open ttyNOPE: No such file or directory"
+
+
+@pytest.mark.parametrize("command", ["paint", "vectorize", "plot"])
+def test_a_one_pixel_image_is_refused_with_the_smallest_size_not_another_command(
+    capsys, tmp_path, command
+):
+    dot = tmp_path / "dot.png"
+    iio.imwrite(dot, skimage.data.camera()[:1, :1])
+    extra = {"paint": ["-o", str(tmp_path / "p.png")], "vectorize": ["-o", str(tmp_path / "v.svg")]}
+    argv = [command, str(dot), *extra.get(command, ["--profile", "pen-z", "--dry-run"])]
+    line = _one_line_error(capsys, argv, progress=True)
+    assert "1x1 is too small" in line and "at least 2 pixels" in line and "vectorize" not in line
