@@ -6,7 +6,8 @@ outward to the link:
 - :mod:`simulators.clock`: simulated time for a board whose state changes at known moments;
 - :mod:`simulators.toolpath`: the tool's path every board records, and when the tool touches;
 - the boards, without I/O: :mod:`simulators.grbl` (GRBL 1.1, a package), :mod:`simulators.ebb_sim`
-  (EiBotBoard), :mod:`simulators.dobot_sim` (Dobot Magician);
+  (EiBotBoard), :mod:`simulators.dobot_sim` (Dobot Magician, its arm's geometry in
+  :mod:`simulators.dobot_arm`);
 - the links: :mod:`simulators.pty` (a real pseudo-terminal, with the baud rate modelled) and
   :mod:`simulators.tcp` (a loopback ``socket://`` port);
 - :mod:`simulators.render`: the recorded tool path as a PNG.

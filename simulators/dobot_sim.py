@@ -3,7 +3,8 @@
 Same driving interface as :class:`~simulators.grbl.GrblSim` (``receive``, ``advance``,
 ``take_output``, ``next_event``, ``reconnect``), so :class:`~simulators.pty.PtyPlotter` serves
 it on a real pty. It shares nothing with ``devices/``: its frame codec and kinematics are its
-own, written from the protocol and the arm's geometry. It models what a host depends on:
+own, written from the protocol and the arm's geometry (:mod:`simulators.dobot_arm`). It
+models what a host depends on:
 
 * frames ``AA AA len id ctrl params checksum``; taking one takes ``parse_time``; a frame with a
   bad length or checksum is dropped without an answer, and so is a frame of an id the arm does
@@ -32,13 +33,11 @@ import struct
 from collections import deque
 from dataclasses import dataclass
 
+from simulators import dobot_arm as arm
 from simulators.clock import EventClock
+from simulators.dobot_arm import HOME_JOINTS
 from simulators.toolpath import Contact, Segment
 
-REAR_ARM = 135.0
-FOREARM = 147.0
-LIMITS = ((-90.0, 90.0), (0.0, 85.0), (-10.0, 90.0))  # J1, J2, J3 degrees
-HOME_JOINTS = (0.0, 45.0, 45.0)
 VERSION = (3, 7, 0)
 ALARM_INVERSE_KINEMATICS = 0x11  # plan: the target has no joint solution
 ALARM_JOINT_LIMIT = 0x12  # plan: the solution passes a joint limit
@@ -134,32 +133,11 @@ class DobotSim(EventClock):
 
     def tip(self, joints=None) -> tuple[float, float, float]:
         """The tool tip (arm frame, mm) for ``joints`` (degrees; default: now)."""
-        j1, j2, j3 = (math.radians(a) for a in (joints or self.joints))
-        r = REAR_ARM * math.sin(j2) + FOREARM * math.cos(j3) + self.bias[0]
-        z = REAR_ARM * math.cos(j2) - FOREARM * math.sin(j3) + self.bias[2]
-        return (r * math.cos(j1), r * math.sin(j1), z)
+        return arm.tip(joints or self.joints, self.bias)
 
     def solve(self, x: float, y: float, z: float) -> tuple[float, float, float] | None:
         """Joint angles (degrees) putting the tip at (x, y, z), or None (no solution)."""
-        rad = math.hypot(x, y) - self.bias[0]
-        h = z - self.bias[2]
-        d = math.hypot(rad, h)
-        if d == 0:
-            return None
-        c = (REAR_ARM**2 + d * d - FOREARM**2) / (2 * REAR_ARM * d)
-        if not -1.0 <= c <= 1.0:
-            return None
-        up = math.atan2(h, rad) + math.acos(c)  # the rear arm above the horizontal
-        fx, fz = rad - REAR_ARM * math.cos(up), h - REAR_ARM * math.sin(up)
-        return (
-            math.degrees(math.atan2(y, x)),
-            90.0 - math.degrees(up),
-            -math.degrees(math.atan2(fz, fx)),
-        )
-
-    @staticmethod
-    def within_limits(joints) -> bool:
-        return all(lo - 1e-4 <= a <= hi + 1e-4 for a, (lo, hi) in zip(joints, LIMITS, strict=True))
+        return arm.solve(x, y, z, self.bias)
 
     def to_paper(self, p: tuple[float, float, float]) -> tuple[float, float, float]:
         """Arm-frame point -> paper frame (x, y on the sheet, z above its surface)."""
@@ -285,7 +263,7 @@ class DobotSim(EventClock):
             if target is None:
                 self.alarms.add(ALARM_INVERSE_KINEMATICS)
                 return
-            if not self._path_within_limits(here, target, linear):
+            if not arm.path_within_limits(here, target, linear, self.bias):
                 self.alarms.add(ALARM_JOINT_LIMIT)
                 return
             a, b = self.tip(here), self.tip(target)
@@ -293,7 +271,7 @@ class DobotSim(EventClock):
             v = self.ptp[0] * self.ratio[0] / 100.0
             acc = self.ptp[1] * self.ratio[1] / 100.0
             self.r = r
-            self._running = _Running(job, self.now, self.now + _trapezoid(dist, v, acc), here,
+            self._running = _Running(job, self.now, self.now + arm.trapezoid(dist, v, acc), here,
                                      target, linear)  # fmt: skip
         elif job.fid == 110:
             (ms,) = struct.unpack("<I", job.params)
@@ -305,24 +283,10 @@ class DobotSim(EventClock):
         elif job.fid == 83:
             self.ratio = list(struct.unpack("<2f", job.params))
 
-    def _path_within_limits(self, a, b, linear: bool) -> bool:
-        if not self.within_limits(b):
-            return False
-        if not linear:
-            return True
-        p, q = self.tip(a), self.tip(b)
-        n = max(1, int(math.dist(p, q) / 5.0))
-        for k in range(1, n):
-            t = k / n
-            j = self.solve(*(u + t * (w - u) for u, w in zip(p, q, strict=True)))
-            if j is None or not self.within_limits(j):
-                return False
-        return True
-
     def _joints_at(self, run: _Running, t: float) -> tuple[float, float, float]:
         """Joints along ``run`` at time ``t`` (the trapezoid's share of the way)."""
         total = run.t1 - run.t0
-        s = 1.0 if total <= 0 else _trapezoid_share(min(max((t - run.t0) / total, 0.0), 1.0))
+        s = 1.0 if total <= 0 else arm.trapezoid_share(min(max((t - run.t0) / total, 0.0), 1.0))
         if run.linear:
             p, q = self.tip(run.start), self.tip(run.end)
             return self.solve(*(u + s * (w - u) for u, w in zip(p, q, strict=True))) or run.end
@@ -409,18 +373,3 @@ class DobotSim(EventClock):
     def drawn_segments(self) -> list[Segment]:
         """Segments drawn with the pen on the paper."""
         return [s for s in self.segments if s.touch and s.start[:2] != s.end[:2]]
-
-
-def _trapezoid(dist: float, v: float, a: float) -> float:
-    """Seconds to go ``dist`` from rest to rest at most ``v``, accelerating at ``a``."""
-    if dist <= 0:
-        return 0.0
-    if dist >= v * v / a:
-        return dist / v + v / a
-    return 2.0 * math.sqrt(dist / a)
-
-
-def _trapezoid_share(f: float) -> float:
-    """The share of the way covered at the share ``f`` of a move's time (a symmetric profile
-    read as a smooth step; used only to place a stopped move)."""
-    return f * f * (3.0 - 2.0 * f)
