@@ -10,14 +10,15 @@ RGB) and SSIM (colour, skimage, channel axis); also at the finest λ whose cut h
 of vtracer's paths (``½ vtracer``), and the default preset's drawing with the leaves merged
 by fit to half of vtracer's paths, texture blobs included (the detail level, ``--detail``;
 ``detail ½ vt``); and what the web editor downloads from its Detail slider (``slider d``): the
-document's cut at the slider position's λ (:func:`engine.presets.detail_lambda`, positions
-:data:`SLIDER_POSITIONS` from the fine end) exported with the default preset, as the export
-route draws a document created with it. Then the issue's targets, per image:
+document at the λ the slider sends at position d (:func:`events.live.detail.scale_lambdas`)
+exported with the default preset by the export route's own function
+(:func:`events.live.exports.svg`: the leaves merged by fit to the position's level), at
+positions :data:`SLIDER_POSITIONS` and at the finest step whose drawing may have at most half
+of vtracer's paths (``slider ½ vt``). Then the issue's targets, per image:
 
 - "slider": some λ has SSIM ≥ vtracer's with at most half of vtracer's paths;
 - "detail": the same for the detail level's drawing at half of vtracer's paths;
-- "export": the same for the slider's download (some position's cut exported with the default
-  preset);
+- "export": the same for the slider's download (some position of the slider);
 - "default": the default preset has PSNR ≥ vtracer's with at most a quarter of its paths.
 
     .venv/bin/python -m bench.bench_vector [--images coffee,rocket,101085] [--bsds N]
@@ -50,8 +51,10 @@ from engine.core import (
     render_svg,
     state_faces,
 )
-from engine.presets import DEFAULT_PRESET, PRESETS, detail_lambda, regions_lambda, svg_options
+from engine.presets import DEFAULT_PRESET, PRESETS, regions_lambda, svg_options
 from engine.regions import region_colours, region_label_image
+from events.live import exports
+from events.live.detail import SLIDER_STEPS, detail_scale
 
 SKIMAGE = ("coffee", "chelsea", "astronaut", "rocket")
 BSDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bsds500-val" / "images"
@@ -126,14 +129,26 @@ def bench_image(name: str, lambdas, presets, with_vtracer: bool) -> dict:
         keep = min(1.0, (row["vtracer"]["paths"] // 2) / base.n_leaves)
         svg, dt = draw(0.0, **{**svg_options(PRESETS[DEFAULT_PRESET]), "keep": keep})
         row["detail"] = {**score(svg, photo), "svg_s": round(dt, 4), "keep": round(keep, 4)}
-    # the web editor's download: the slider position's cut, exported with the default preset
+    # the web editor's download: the document at the λ the slider sends, as the route draws it
     row["slider"] = {}
-    h = base.hierarchy
-    merges = h.altitudes[h.n_leaves :]
-    for d in SLIDER_POSITIONS:
-        lam = detail_lambda(h.n_leaves, merges, d)
-        svg, dt = draw(lam, **svg_options(PRESETS[DEFAULT_PRESET]))
-        row["slider"][f"{d:g}"] = {**score(svg, photo), "svg_s": round(dt, 4), "lambda": lam}
+    table = detail_scale(base)
+    steps = [round(d * SLIDER_STEPS) for d in SLIDER_POSITIONS]
+    if with_vtracer:  # the finest step whose drawing may have at most half vtracer's paths
+        allowed = [i for i, p in enumerate(table["paths"]) if p <= row["vtracer"]["paths"] // 2]
+        steps.append(max(allowed))
+    for i in steps:
+        lam = table["lambda"][i]
+        state, _, _ = apply_event(base, state0, "threshold.set", {"lambda": lam})
+        exports.svg(base, state, DEFAULT_PRESET)
+        t = time.perf_counter()
+        svg = exports.svg(base, state, DEFAULT_PRESET)
+        dt = time.perf_counter() - t
+        row["slider"][f"{i / SLIDER_STEPS:g}"] = {
+            **score(svg, photo),
+            "svg_s": round(dt, 4),
+            "lambda": lam,
+            "budget": table["paths"][i],
+        }
     return row
 
 
@@ -222,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
         for p, r in row["presets"].items():
             print(_line(f"preset {p}", r))
         for d, r in row.get("slider", {}).items():
-            print(_line(f"slider {d} λ{r['lambda']:.3f}", r))
+            print(_line(f"slider {d} λ{r['lambda']:.3f}", r) + f"  ≤{r['budget']}")
         if "vtracer" in row:
             print(_line("detail ½ vt", row["detail"]))
             print(_line("vtracer", row["vtracer"]))
@@ -234,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nslider target (some λ: SSIM ≥ vtracer, ≤ ½ its paths): {slider}/{n} images")
         print(f"the same by detail level (leaves merged by fit to ½ its paths): {detail}/{n}")
         export = sum(r["targets"]["export"] for r in rows)
-        print(f"the same by the slider's download ({DEFAULT_PRESET} at its λ): {export}/{n}")
+        print(f"the same by the slider's download ({DEFAULT_PRESET} at its level): {export}/{n}")
         print(f"default preset target ({DEFAULT_PRESET}: PSNR ≥ vtracer, ≤ ¼ paths): {default}/{n}")
         best = [max(v["ssim"] for v in r["lambdas"].values()) for r in rows]
         vts = [r["vtracer"]["ssim"] for r in rows]

@@ -396,6 +396,7 @@ async function loadPreset() {
   const meta = await r.json();
   if (meta.preset && !app.presetChosen) {
     $("svg-preset").value = meta.preset;
+    if (app.scale) describeDetail(Number($("lambda").value));
     draw();
   }
 }
@@ -412,9 +413,15 @@ function showLambda(lam, suffix = "") {
 
 function describeDetail(pos) {
   const factor = app.scale.factorPerTenth();
+  const preset = $("svg-preset").value;
+  // a compact preset's Result and SVG follow the slider: as many paths as it names, merged
+  // by fit from the leaves (events/live/exports.py)
+  const drawn = app.scale.compact.includes(preset)
+    ? ` The ${preset} drawing: at most ${app.scale.pathsAt(pos)} paths, merged by fit.`
+    : "";
   $("lambda-hint").textContent =
-    `About ${app.scale.regionsAt(pos)} regions; each tenth of the slider about ×${factor.toFixed(1)}. ` +
-    "Edges a brush set keep their mark.";
+    `About ${app.scale.regionsAt(pos)} regions; each tenth of the slider about ×${factor.toFixed(1)}.` +
+    `${drawn} Edges a brush set keep their mark.`;
 }
 
 async function loadImage() {
@@ -944,6 +951,7 @@ function wireUi() {
   // Choosing how the drawing is drawn shows it: the Result view at that preset.
   $("svg-preset").addEventListener("change", () => {
     app.presetChosen = true;
+    if (app.scale) describeDetail(Number($("lambda").value));
     if (app.view.mode === "result") draw();
     else setViewMode("result");
   });
@@ -957,6 +965,8 @@ function wireUi() {
     $("lambda-out").textContent = `${lam.toFixed(3)} preview`;
     describeDetail(Number(e.target.value));
     view.setVisible(app.live, app.live.previewVisible(lam));
+    // the Result is the server's drawing of a committed State: it is redrawn on release
+    if (app.view.mode === "result") $("view-note").textContent = "redrawn at this Detail on release";
   });
   // Arrow keys step the slider a press at a time: a run of presses is one intent, sent once
   // the keys rest; a pointer release commits at once. A λ equal to the State's is not sent.
@@ -965,10 +975,13 @@ function wireUi() {
   const commitLambda = () => {
     clearTimeout(lambdaTimer);
     lambdaTimer = null;
+    if ($("view-note").textContent.startsWith("redrawn at this Detail")) $("view-note").textContent = "";
     if (app.mode !== "live" || !app.live || !app.scale) return;
     const lam = app.scale.lambdaAt(Number($("lambda").value));
     const inFlight = [...app.pending.values()].some((env) => env.type === "threshold.set");
-    if (lam === app.live.lambda && !inFlight) return;
+    // the same λ: the slider goes back to the step the State is drawn at (a run of steps
+    // may share one λ, and the photo SVG is drawn at the first of them)
+    if (lam === app.live.lambda && !inFlight) return showLambda(app.live.lambda);
     sendEvent("threshold.set", { lambda: lam });
   };
   $("lambda").addEventListener("keydown", () => {
@@ -1059,7 +1072,8 @@ async function exportFile(what, button) {
   const work = progress(`Preparing ${name} of seq ${seq}`);
   button.setAttribute("aria-busy", "true");
   try {
-    // the SVG at a preset's drawing options (engine.presets), on the document's own regions
+    // the SVG at a preset (events/live/exports.py: photo at the slider's level, the others
+    // the document's own cut), with its edits; the same request as the Result view's
     const preset = what === "svg" ? $("svg-preset").value : "";
     const extra = preset ? `&preset=${encodeURIComponent(preset)}` : "";
     const r = await fetch(`/api/documents/${app.docId}/${what}?seq=${seq}${extra}`, {

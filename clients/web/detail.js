@@ -1,7 +1,9 @@
 // The Detail slider's scale (GET /api/documents/<id>/detail, events/live/detail.py): the
 // slider's position p in [0, 1] names the λ whose cut has about n_leaves ** p regions, so
 // equal steps of the slider multiply the regions by about equal factors (λ itself is uneven:
-// most of a photo's boundaries lie in a narrow band of it). Right is more detail.
+// most of a photo's boundaries lie in a narrow band of it). Right is more detail. The photo
+// drawing (Result view and SVG export, events/live/exports.py) keeps about as many paths as
+// the position names, merged by fit from the leaves: `vectorize --detail` at that position.
 
 export class DetailScale {
   constructor(table) {
@@ -9,6 +11,8 @@ export class DetailScale {
     this.nLeaves = table.n_leaves;
     this.lambdas = Float64Array.from(table.lambda); // non-increasing in the position
     this.regions = Int32Array.from(table.regions);
+    this.paths = Int32Array.from(table.paths); // the compact drawing's most paths
+    this.compact = table.compact; // the presets drawn at `paths` (photo)
   }
 
   static async load(docId, token) {
@@ -33,18 +37,18 @@ export class DetailScale {
     return this.regions[this.index(position)];
   }
 
-  // The slider position that shows λ `lam`: between the two steps whose λ bracket it,
-  // interpolated (a λ set elsewhere, e.g. by another client or the History, need not be one
-  // of the scale's).
+  // At most how many paths the photo drawing has at `position`.
+  pathsAt(position) {
+    return this.paths[this.index(position)];
+  }
+
+  // The slider position that shows λ `lam`: the coarsest step whose λ is at most `lam` (its
+  // cut has at least `lam`'s regions). The hub draws the photo SVG at the same step
+  // (events/live/detail.py, position_index), so a λ set elsewhere (another client, the
+  // History) is shown where its download is drawn.
   positionOf(lam) {
     const l = this.lambdas;
-    if (lam >= l[0]) return 0;
-    for (let i = 0; i < this.steps; i++) {
-      if (lam >= l[i + 1]) {
-        const t = l[i] > l[i + 1] ? (l[i] - lam) / (l[i] - l[i + 1]) : 1;
-        return (i + t) / this.steps;
-      }
-    }
+    for (let i = 0; i <= this.steps; i++) if (l[i] <= lam) return i / this.steps;
     return 1;
   }
 

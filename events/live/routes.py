@@ -1,8 +1,8 @@
 """The hub's HTTP side, answered from websockets' ``process_request`` on the hub's one port: the
 browser client's static files and the exported event schema, ``POST /api/documents`` (the image
 as the body) to create a document, optionally with the preset its drawing defaults to, the
-Detail slider's scale (:mod:`events.live.detail`), and the downloads (SVG at any preset, stroke
-JSON, G-code).
+Detail slider's scale (:mod:`events.live.detail`), and the downloads (:mod:`events.live.exports`:
+SVG at any preset, a compact one at the slider's level; stroke JSON, G-code).
 
 Requests arrive through :mod:`events.live.intake` (h11, a spooled and bounded body). An upload is
 checked before it is decoded: its pixel count from the image header (Pillow reads only the
@@ -23,11 +23,11 @@ from PIL import Image, UnidentifiedImageError
 from websockets.asyncio.server import ServerConnection
 from websockets.http11 import Request, Response
 
-from engine.document import State, render_svg
+from engine.document import State
 from engine.errors import BrushgraphError
 from engine.image import upright_image_bytes
-from engine.presets import PRESETS, svg_options
-from events.live import memory
+from engine.presets import PRESETS
+from events.live import exports, memory
 from events.live.channel import Channel
 from events.live.detail import detail_scale
 from events.live.documents import Documents
@@ -272,15 +272,15 @@ class HttpRoutes:
                 200, data, turned or media, Cache_Control="private, max-age=31536000, immutable"
             )
         if what == "/svg":
-            # ?preset=NAME: that preset's drawing options (engine.presets) on the document's
-            # own regions, its λ and edits kept; without one, the preset it was created with
+            # ?preset=NAME: that preset's drawing (events.live.exports.svg: a compact one at
+            # the Detail slider's level, the others the document's own cut), its edits kept;
+            # without one, the preset it was created with
             name = query.get("preset", [None])[0]
             if (refused := bad_preset(name)) is not None:
                 return refused
             if name is None:
                 name = await asyncio.to_thread(self.documents.preset, doc_id)
-            options = {} if name is None else svg_options(PRESETS[name])
-            svg = await asyncio.to_thread(render_svg, ch.base, state, **options)
+            svg = await asyncio.to_thread(exports.svg, ch.base, state, name)
             return response(
                 200, svg, "image/svg+xml", Content_Disposition=f'attachment; filename="{stem}.svg"'
             )
@@ -323,8 +323,6 @@ class HttpRoutes:
         return response(200, png, "image/png", Cache_Control="no-store", **headers)
 
     async def _painting(self, ch: Channel, state: State, what: str, stem: str, query: dict):
-        from events.live import exports  # painting and devices are heavy to import
-
         profile = query.get("profile", [None])[0]
         try:
             if what == "/strokes.json":
