@@ -2,4 +2,6 @@
 
 - :mod:`clients.python`: a small async Python client (``clients/python/client.py``);
 - ``clients/web``: the browser editor (plain JavaScript modules, served by the hub).
+
+Public API: that of :mod:`clients.python`; this package imports nothing itself.
 """

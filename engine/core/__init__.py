@@ -9,6 +9,8 @@
 
 Same Base + same events ⇒ the same State and hash on any machine: nothing here reads a clock,
 draws unseeded random numbers, or iterates an unordered container into the output.
+
+Public API: the names in ``__all__``, re-exported from the modules above.
 """
 
 from engine.core.base import (
