@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from engine.limits import MAX_POINTS
 from events import schema
 from events.schema import EventValidationError, validate_event, validate_payload
 
@@ -123,7 +124,7 @@ def test_exported_json_schema_is_current_and_covers_every_type():
     }
     assert consts == set(schema.EVENT_TYPES)
     split = doc["$defs"]["SplitStroke"]["properties"]
-    assert split["points"]["maxItems"] == schema.MAX_POINTS
+    assert split["points"]["maxItems"] == MAX_POINTS
     assert split["radius"]["minimum"] == 0.5 and split["radius"]["maximum"] == 512
     assert schema.main(["--check"]) == 0
 
