@@ -144,7 +144,12 @@ def accepted(copy) -> str:
 
 
 def run_image(
-    name: str, img: np.ndarray, profile, references: bool, simulate: bool = False
+    name: str,
+    img: np.ndarray,
+    profile,
+    references: bool,
+    simulate: bool = False,
+    previews: Path | None = None,
 ) -> list[dict]:
     brush = profile.kind == "brush"
     lum = not brush
@@ -174,6 +179,10 @@ def run_image(
     fig = figures(copy, time.perf_counter() - t)
     fig["plan_cpu_s"] = time.process_time() - cpu
     row = add("palette" if brush else "hatch", fig)
+    if previews is not None:  # the tool drawing as plotted, and the photo at the same size
+        previews.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(previews / f"{name}_{profile.name}.png"), fig["preview"][:, :, ::-1])
+        cv2.imwrite(str(previews / f"{name}_photo.png"), photo[:, :, ::-1])
     if simulate:
         row["grbl"] = accepted(copy)
     if not references:
@@ -298,6 +307,12 @@ def main() -> int:
         action="store_true",
         help="also stream each tool drawing's G-code to the simulated GRBL board (slow)",
     )
+    ap.add_argument(
+        "--previews",
+        type=Path,
+        help="write each tool drawing's as-plotted preview (NAME_PROFILE.png, 4 px/mm) and the "
+        "photo at its size (NAME_photo.png) to this directory",
+    )
     args = ap.parse_args()
     imgs = images(args.images.split(",") if args.images else None)
     profiles = [load_profile(p) for p in args.profiles.split(",")]
@@ -305,7 +320,7 @@ def main() -> int:
     for name, img in imgs.items():
         for prof in profiles:
             t = time.perf_counter()
-            new = run_image(name, img, prof, not args.no_references, args.simulate)
+            new = run_image(name, img, prof, not args.no_references, args.simulate, args.previews)
             rows += new
             print(
                 f"{name} {prof.name}: {new[0]['method']} SSIM {new[0]['ssim']:.3f} PSNR "

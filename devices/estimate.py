@@ -49,6 +49,17 @@ def estimate_seconds(
     array arithmetic: a plot has tens of thousands of lines; only the planner's two passes
     run block by block.
     """
+    start, per_move = move_seconds(program, profile, baud, latency)
+    return start + float(per_move.sum())
+
+
+def move_seconds(
+    program: Program, profile: Profile, baud: int | None = None, latency: float | None = None
+) -> tuple[float, np.ndarray]:
+    """What :func:`estimate_seconds` adds up: the seconds of connecting, and the seconds of
+    each of ``program.moves`` ((M,) float: a motion block's trapezoid or its line's floor, a
+    dwell's time, homing's cycle, another line's floor), so a plan's time can be told apart
+    by what the moves do."""
     rate_max, acc_max = _axis_limits(profile)
     baud = baud or profile.baud
     latency = profile.latency if latency is None else latency
@@ -61,10 +72,10 @@ def estimate_seconds(
     rtt = wire + USB_FRAME + parse + 4 * 10.0 / baud + latency
     line_floor = np.maximum(np.maximum(parse, wire), n * rtt / (RX_USABLE - n / 2))
     # Connecting: a soft reset, the banner, then a status reply before the first line.
-    total = 2 * (latency + USB_FRAME)
+    start = 2 * (latency + USB_FRAME)
     moves = program.moves
     if not moves:
-        return total
+        return start, np.zeros(0)
     kind = np.array([mv.kind for mv in moves])
     line = np.array([mv.line for mv in moves], np.int64)
     target = np.array([mv.target for mv in moves], float).reshape(-1, 3)
@@ -82,11 +93,12 @@ def estimate_seconds(
     # a sync (planner flush) or a dwell ends a run of blocks with a full stop
     stops = (kind == "sync") | (kind == "dwell")
     run_id = np.cumsum(stops)[block]
-    total += float(line_floor[line[~block]].sum())
-    total += sum(homing_seconds(profile, before[k], target[k]) for k in np.flatnonzero(homing))
-    total += float(sum(mv.seconds for mv in moves if mv.kind == "dwell"))
+    seconds = np.where(block, 0.0, line_floor[line])
+    for k in np.flatnonzero(homing):
+        seconds[k] += homing_seconds(profile, before[k], target[k])
+    seconds += np.array([mv.seconds if mv.kind == "dwell" else 0.0 for mv in moves])
     if not block.any():
-        return total
+        return start, seconds
     L = length[block]
     u = d[block] / L[:, None]
     au = np.abs(u)
@@ -97,9 +109,10 @@ def estimate_seconds(
     v_nom = np.where(kind[block] == "rapid", cap_v, np.minimum(feed, cap_v))
     first = np.ones(len(L), bool)
     first[1:] = run_id[1:] != run_id[:-1]
-    return total + _blocks_time(
+    seconds[block] = _blocks_seconds(
         L, v_nom, cap_a, u, line_floor[line[block]], first, profile.junction_deviation, acc_max
     )
+    return start, seconds
 
 
 def _junction_sqr(u_prev, u, v_prev, v_nom, jd, acc_max) -> np.ndarray:
@@ -121,8 +134,9 @@ def _junction_sqr(u_prev, u, v_prev, v_nom, jd, acc_max) -> np.ndarray:
     return np.where(cos_t > 0.999999, 0.0, np.where(cos_t < -0.999999, vmax2, turn))
 
 
-def _blocks_time(L, vn, a, u, floor, first, jd, acc_max) -> float:
-    """Time of runs of blocks, each run starting and ending at rest. Per block (N,): length
+def _blocks_seconds(L, vn, a, u, floor, first, jd, acc_max) -> np.ndarray:
+    """Seconds of each block (N,) of runs of blocks, each run starting and ending at rest.
+    Per block (N,): length
     ``L`` mm, nominal speed ``vn`` mm/s, acceleration ``a`` mm/s², direction ``u`` (N, 3),
     least time ``floor`` s; ``first`` marks the first block of each run."""
     n = len(L)
@@ -166,4 +180,4 @@ def _blocks_time(L, vn, a, u, floor, first, jd, acc_max) -> float:
     vp = np.sqrt(np.maximum((2 * a * L + v2 + exit2) / 2, 0))
     t_tri = (vp - ve) / a + (vp - vx) / a
     t = np.where(cruise >= 0, t_trap, t_tri)
-    return float(np.maximum(t, floor).sum())
+    return np.maximum(t, floor)

@@ -5,8 +5,12 @@ or by servo (``M3 S<value>`` then ``G4 P<dwell>``; GRBL flushes its planner on e
 change, so each lift stops the machine). A brush paints with ``G1 X Y Z`` moves whose Z is the
 depth for the brush width. Words are packed without spaces and feeds are written only when they
 change, since every byte counts against the 127 usable bytes of GRBL's receive buffer.
-A Z lift with a ``z_travel`` lifts only that far between two strokes on the paper; trips to
-the wells, pen changes and the end lift to ``z_up``.
+A Z lift with a ``z_travel`` lifts only that far between two strokes on the paper; pen changes
+and the end lift to ``z_up``. A brush's trip to a well or the rinse outside the canvas lifts to
+``z_travel`` and rises to ``z_up`` while it travels over the canvas, reaching it where its way
+leaves the canvas; the way back comes down to ``z_travel`` over the canvas likewise. So the
+brush is at the full lift wherever it is off the canvas (over the wells' rims), never below
+``z_travel`` over the paper, and the Z axis (slower than X and Y) climbs while they move.
 
 Every draw step ends with a dwell after its pen-up (``G4P0``, or the servo's own dwell): GRBL
 acknowledges a dwell only after the planner has drained, so that ``ok`` proves the stroke was
@@ -20,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from devices.plan import Plan
+from devices.plan import DIP_DWELL_S, Plan, on_canvas
 from devices.profiles import Profile
 
 
@@ -135,11 +139,75 @@ def modal_lines(profile: Profile) -> list[str]:
 
 def _clearance(plan: Plan, k: int) -> float | None:
     """The height to lift to after draw step ``k``: the profile's ``z_travel`` when the next
-    step is another stroke on the paper, else ``None`` (full ``z_up``: wells, pen changes and
-    the end need the whole lift)."""
+    step is another stroke on the paper, or a dip or rinse whose way off the canvas rises as it
+    goes (:func:`_climb_point`), else ``None`` (full ``z_up``: pen changes and the end need the
+    whole lift)."""
     z_travel = plan.profile.z_travel
     nxt = plan.steps[k + 1] if k + 1 < len(plan.steps) else None
-    return z_travel if nxt is not None and nxt.kind == "draw" else None
+    if nxt is None or z_travel is None:
+        return None
+    if nxt.kind == "draw":
+        return z_travel
+    if nxt.kind in ("reload", "rinse"):
+        end = plan.paths[plan.steps[k].index].xy[-1]
+        station = _station(plan.profile, nxt)
+        return z_travel if _climb_point(plan.profile, end, station[:2]) is not None else None
+    return None
+
+
+def _station(profile: Profile, step) -> tuple[float, float, float]:
+    """Where a reload or rinse step dips: (x, y, depth) mm."""
+    if step.kind == "reload":
+        w = profile.wells[step.index]
+        return (w.x, w.y, profile.dip_z)
+    return tuple(profile.rinse)
+
+
+def _climb_point(profile: Profile, inside, outside) -> tuple[float, float] | None:
+    """Where the straight way from ``inside`` (x, y mm, on the canvas) to ``outside`` (off it)
+    leaves the canvas: the brush must be at ``z_up`` from there on. None when ``inside`` is not
+    on the canvas or ``outside`` is (no part of the way is known to be over the paper only)."""
+    (x0, y0), (x1, y1) = (float(v) for v in inside), (float(v) for v in outside)
+    if not on_canvas(profile, x0, y0) or on_canvas(profile, x1, y1):
+        return None
+    cx, cy, cw, ch = profile.canvas
+    t = 1.0  # the largest share of the way still on the canvas (Liang-Barsky exit)
+    for d, lo, hi, v in ((x1 - x0, cx, cx + cw, x0), (y1 - y0, cy, cy + ch, y0)):
+        if d > 0:
+            t = min(t, (hi - v) / d)
+        elif d < 0:
+            t = min(t, (lo - v) / d)
+    t = max(t, 0.0)
+    return (x0 + t * (x1 - x0), y0 + t * (y1 - y0))
+
+
+def _travel_off(em: _Emitter, x: float, y: float) -> None:
+    """Travel from the canvas to a station at (``x``, ``y``) off it: rising to ``z_up`` on the
+    way, reached where the way leaves the canvas (a full lift first when the tool is not on the
+    canvas at ``z_travel`` or more)."""
+    p = em.p
+    at = _climb_point(p, (em.x, em.y), (x, y)) if p.z_travel is not None else None
+    if at is None or em.z < p.z_travel - 1e-9:
+        em.pen_up()
+    elif em.z < p.z_up:
+        em.rapid(at[0], at[1], p.z_up)
+    em.rapid(x, y)
+
+
+def _travel_on(em: _Emitter, x: float, y: float) -> None:
+    """Travel to a stroke's start (``x``, ``y``): from a station off the canvas at ``z_up``, at
+    that height until the way comes onto the canvas, then down to ``z_travel`` on the way."""
+    p = em.p
+    if p.z_travel is None or em.z != p.z_up:
+        em.rapid(x, y)
+        return
+    at = _climb_point(p, (x, y), (em.x, em.y))
+    if at is None:
+        em.rapid(x, y)
+        return
+    if fmt(at[0]) != fmt(em.x) or fmt(at[1]) != fmt(em.y):
+        em.rapid(at[0], at[1])
+    em.rapid(x, y, p.z_travel)
 
 
 def to_gcode(plan: Plan) -> Program:
@@ -164,14 +232,15 @@ def to_gcode(plan: Plan) -> Program:
         if step.kind == "draw":
             path = plan.paths[step.index]
             x0, y0 = path.xy[0]
-            em.rapid(x0, y0)
             if path.z is None:
+                em.rapid(x0, y0)
                 em.pen_down()
                 for x, y in path.xy[1:]:
                     em.linear(x, y, None, p.feed_draw)
                 if len(path.xy) == 1:
                     em.emit(f"G4P{fmt(0.1)}", "dwell", seconds=0.1)  # a dot
             else:
+                _travel_on(em, float(x0), float(y0))
                 em.pen_down(float(path.z[0]))
                 for (x, y), z in zip(path.xy[1:], path.z[1:], strict=True):
                     em.linear(x, y, float(z), p.feed_draw)
@@ -190,15 +259,10 @@ def to_gcode(plan: Plan) -> Program:
             em.emit(f"(pen {step.index + 1} {pen.width:g}mm ink {r} {g} {b})")
             em.emit("M0", "sync", tool=step.index)
         else:
-            if step.kind == "reload":
-                w = p.wells[step.index]
-                wx, wy, wz = w.x, w.y, p.dip_z
-            else:
-                wx, wy, wz = p.rinse
-            em.pen_up()  # to the wells at full height, clear of their rims
-            em.rapid(wx, wy)
+            wx, wy, wz = _station(p, step)
+            _travel_off(em, wx, wy)  # at the wells at full height, clear of their rims
             em.linear(None, None, wz, p.feed_z)
-            em.emit("G4P0.3", "dwell", seconds=0.3)  # let the brush take up paint
+            em.emit(f"G4P{fmt(DIP_DWELL_S)}", "dwell", seconds=DIP_DWELL_S)  # take up paint
             em.rapid(z=p.z_up)
         step_lines.append((first, len(em.lines) - 1))
     em.pen_up()

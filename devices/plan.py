@@ -318,15 +318,30 @@ def _paint_runs(machine: _Machine, group: list[PlanPath], then: np.ndarray) -> N
             machine.draw(group[k])
 
 
+#: How long the brush rests in a well to take up paint (or in the rinse), s.
+DIP_DWELL_S = 0.3
+
+
 def dip_seconds(profile: Profile) -> float:
     """What a dip adds to a trip to the well, s: the Z strokes down to ``dip_z`` and back up,
-    and the full lift (``z_up``, not ``z_travel``) off the paper and back, at the Z feed."""
+    the rest in the paint, and, when a well is on the canvas, the full lift (``z_up``, not
+    ``z_travel``) off the paper and back at the Z feed. (With every well off the canvas, the
+    G-code climbs from ``z_travel`` to ``z_up`` while it travels: no extra.)"""
     rate, acc = profile.feed_z / 60.0, profile.z_acceleration
     lift = profile.z_travel if profile.z_travel is not None else profile.z_up
     down = profile.z_up - profile.dip_z
-    extra = move_seconds(np.zeros(2), [profile.z_up, 0.0], rate, acc)
-    extra -= move_seconds(np.zeros(2), [lift, 0.0], rate, acc)
-    return float(2 * move_seconds(np.zeros(2), [down, 0.0], rate, acc) + 2 * extra)
+    extra = 0.0
+    if any(on_canvas(profile, w.x, w.y) for w in profile.wells):
+        extra = move_seconds(np.zeros(2), [profile.z_up, 0.0], rate, acc)
+        extra -= move_seconds(np.zeros(2), [lift, 0.0], rate, acc)
+    strokes = 2 * move_seconds(np.zeros(2), [down, 0.0], rate, acc)
+    return float(strokes + 2 * extra + DIP_DWELL_S)
+
+
+def on_canvas(profile: Profile, x: float, y: float) -> bool:
+    """Whether the bed point (``x``, ``y``) mm lies on the profile's canvas (its margin in)."""
+    cx, cy, cw, ch = profile.canvas
+    return cx <= x <= cx + cw and cy <= y <= cy + ch
 
 
 def _stats(strokes: StrokeList, machine: _Machine, evaluations: int) -> dict:

@@ -106,3 +106,21 @@ def test_dry_run_prints_the_plan(tmp_path):
     n_paths = int(text.split(" -> ")[1].split(" paths")[0])
     assert n_paths == len(build_plan(painted_strokes("chelsea"), load_profile("pen-z")).paths)
     assert np.isfinite(float(text.split("estimated ")[1].split(" min")[0]))
+
+
+def test_move_seconds_add_up_to_the_estimate_and_time_each_move():
+    from devices.estimate import move_seconds
+
+    prof = load_profile("brush-z")
+    plan = build_plan(standin_strokes("coins"), prof)
+    prog = to_gcode(plan)
+    start, per_move = move_seconds(prog, prof)
+    assert per_move.shape == (len(prog.moves),) and np.all(per_move >= 0)
+    assert start + per_move.sum() == pytest.approx(estimate_seconds(prog, prof), rel=1e-12)
+    # a dip's rest in the paint takes its dwell and its line's few ms; homing takes its
+    # cycle, the longest move
+    dwells = [k for k, m in enumerate(prog.moves) if m.kind == "dwell" and m.seconds > 0]
+    assert dwells
+    for k in dwells:
+        assert prog.moves[k].seconds < per_move[k] < prog.moves[k].seconds + 0.05
+    assert int(np.argmax(per_move)) == prog.lines.index("$H")

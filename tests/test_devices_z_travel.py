@@ -36,26 +36,45 @@ def _lift_heights(plan, prog):
     return out
 
 
+def _on_canvas(prof, xy) -> np.ndarray:
+    cx, cy, cw, ch = prof.canvas
+    x, y = np.asarray(xy, float).T
+    return (x >= cx - 1e-6) & (x <= cx + cw + 1e-6) & (y >= cy - 1e-6) & (y <= cy + ch + 1e-6)
+
+
 def test_strokes_to_strokes_lift_to_z_travel_and_well_trips_to_z_up():
     prof = _brush(2.5)
     plan = build_plan(standin_strokes("coins"), prof)
     prog = to_gcode(plan)
     lifts = _lift_heights(plan, prog)
     kinds = {nxt for nxt, _ in lifts}
-    assert "draw" in kinds and kinds & {"reload", "rinse", "end"}
+    assert "draw" in kinds and kinds & {"reload", "rinse"} and "end" in kinds
+    # off the paper only the end lifts in place to z_up; a trip to a well or the rinse (all
+    # off the canvas) lifts to z_travel and climbs on its way
     for nxt, z in lifts:
-        assert z == (2.5 if nxt == "draw" else prof.z_up), nxt
-    # every trip to a well or the rinse, and the way home, travels at the full lift
+        assert z == (prof.z_up if nxt == "end" else 2.5), nxt
     for k, step in enumerate(plan.steps):
         if step.kind in ("reload", "rinse"):
             first, _ = prog.step_lines[k]
             xy = [m for m in prog.moves[first:] if m.kind == "rapid" and "X" in prog.lines[m.line]]
-            assert xy[0].target[2] == prof.z_up
+            assert xy[0].target[2] == prof.z_up  # at the full lift where it leaves the canvas
     assert prog.lines[-2] == "G0X0Y0" and prog.moves[-2].target[2] == prof.z_up
-    # no XY travel ever happens below the clearance height
+    # every travel, sampled along its way: at z_up wherever it is off the canvas, never below
+    # the clearance height over it
+    pos = np.array([0.0, 0.0, prof.z_up])
+    climbs = 0
     for m in prog.moves:
-        if m.kind == "rapid" and "X" in prog.lines[m.line]:
-            assert m.target[2] >= 2.5
+        if m.kind not in ("rapid", "feed"):
+            continue
+        b = np.asarray(m.target, float)
+        if m.kind == "rapid" and np.hypot(*(b[:2] - pos[:2])) > 1e-9:
+            way = pos + np.linspace(0.0, 1.0, 201)[:, None] * (b - pos)
+            off = ~_on_canvas(prof, way[:, :2])
+            assert np.all(way[off, 2] >= prof.z_up - 1e-9), prog.lines[m.line]
+            assert np.all(way[:, 2] >= 2.5 - 1e-9), prog.lines[m.line]
+            climbs += abs(b[2] - pos[2]) > 1e-9
+        pos = b
+    assert climbs > 0  # the Z moves with the travel somewhere
 
 
 def test_z_travel_saves_time_and_the_simulator_draws_the_same_picture():
