@@ -416,9 +416,9 @@ function describeDetail(pos) {
   const preset = $("svg-preset").value;
   // a compact preset's Result and SVG follow the slider: as many paths as it names, merged
   // by fit from the leaves (events/live/exports.py)
-  const drawn = app.scale.compact.includes(preset)
-    ? ` The ${preset} drawing: at most ${app.scale.pathsAt(pos)} paths, merged by fit.`
-    : "";
+  const paths = app.scale.pathsAt(pos);
+  const how = paths < app.scale.nLeaves ? "merged by fit" : "every leaf region";
+  const drawn = app.scale.compact.includes(preset) ? ` The ${preset} drawing: at most ${paths} paths, ${how}.` : "";
   $("lambda-hint").textContent =
     `About ${app.scale.regionsAt(pos)} regions; each tenth of the slider about ×${factor.toFixed(1)}.` +
     `${drawn} Edges a brush set keep their mark.`;
