@@ -73,9 +73,10 @@ class EdgeNet(nn.Module):
     STRIDE = STRIDE
     WIDTHS = (16, 32, 64, 96)
 
-    def __init__(self) -> None:
+    def __init__(self, widths: tuple[int, int, int, int] = WIDTHS) -> None:
         super().__init__()
-        w1, w2, w3, w4 = self.WIDTHS
+        self.widths = tuple(int(w) for w in widths)
+        w1, w2, w3, w4 = self.widths
         self.stages = nn.ModuleList(
             [
                 nn.Sequential(*_conv(3, w1), *_conv(w1, w1)),
@@ -89,9 +90,9 @@ class EdgeNet(nn.Module):
                 ),
             ]
         )
-        self.sides = nn.ModuleList([nn.Conv2d(w, 1, 1) for w in self.WIDTHS])
-        self.fuse = nn.Conv2d(len(self.WIDTHS), 1, 1)
-        nn.init.constant_(self.fuse.weight, 1.0 / len(self.WIDTHS))
+        self.sides = nn.ModuleList([nn.Conv2d(w, 1, 1) for w in self.widths])
+        self.fuse = nn.Conv2d(len(self.widths), 1, 1)
+        nn.init.constant_(self.fuse.weight, 1.0 / len(self.widths))
         nn.init.constant_(self.fuse.bias, 0.0)
 
     def forward(self, x: torch.Tensor, probability: bool = False):
@@ -209,10 +210,11 @@ def set_deterministic(threads: int = 2) -> None:
     torch.backends.mkldnn.deterministic = True
 
 
-def epoch_batches(data, seed: int, epoch: int, batch: int, crop: int = CROP):
-    """The epoch's batches: every training image once, in a seeded order, augmented."""
+def epoch_batches(data, seed: int, epoch: int, batch: int, crop: int = CROP, crops: int = 1):
+    """The epoch's batches: every training image ``crops`` times, in a seeded order, each
+    time augmented afresh."""
     rng = np.random.default_rng([seed, epoch])
-    order = rng.permutation(len(data))
+    order = rng.permutation(np.tile(np.arange(len(data)), crops))
     for start in range(0, len(order) - batch + 1, batch):
         pairs = [augment(*data[i], rng, crop) for i in order[start : start + batch]]
         xs, ys = zip(*pairs, strict=True)
@@ -238,15 +240,24 @@ def train(
     lr: float = 2e-3,
     crop: int = CROP,
     max_steps: int | None = None,
+    crops: int = 1,
+    widths: tuple[int, int, int, int] = EdgeNet.WIDTHS,
+    threads: int = 2,
 ) -> EdgeNet:
-    """Train (or resume) for ``epochs`` epochs, one checkpoint per epoch in ``out``."""
-    set_deterministic()
+    """Train (or resume) for ``epochs`` epochs, one checkpoint per epoch in ``out``.
+
+    ``crops`` augmented crops of every image make an epoch; ``widths`` are the four stages'
+    channel counts; ``threads`` is torch's thread count (the losses are reproducible for a
+    given count). A resumed run takes its widths from the checkpoint."""
+    set_deterministic(threads)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(seed)
-    net = EdgeNet()
+    ckpt = latest_checkpoint(out)
+    if ckpt is not None:
+        widths = tuple(torch.load(ckpt, weights_only=True).get("widths", EdgeNet.WIDTHS))
+    net = EdgeNet(widths)
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
     start = 0
-    ckpt = latest_checkpoint(out)
     if ckpt is not None:
         state = torch.load(ckpt, weights_only=True)
         net.load_state_dict(state["model"])
@@ -259,7 +270,7 @@ def train(
         net.train()
         wall, cpu = time.perf_counter(), time.process_time()
         losses = []
-        for x, y in epoch_batches(data, seed, epoch, batch, crop):
+        for x, y in epoch_batches(data, seed, epoch, batch, crop, crops):
             opt.zero_grad(set_to_none=True)
             loss = total_loss(net, x, y)
             loss.backward()
@@ -275,9 +286,16 @@ def train(
             "wall_s": round(time.perf_counter() - wall, 2),
             "cpu_s": round(time.process_time() - cpu, 2),
             "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+            "crops": crops,
+            "threads": threads,
         }
         torch.save(
-            {"model": net.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch},
+            {
+                "model": net.state_dict(),
+                "optimizer": opt.state_dict(),
+                "epoch": epoch,
+                "widths": list(net.widths),
+            },
             out / f"ckpt_{epoch:04d}.pt",
         )
         with open(out / "log.jsonl", "a") as f:
@@ -305,8 +323,9 @@ def export_onnx(net: EdgeNet, path: Path) -> None:
 
 
 def load_checkpoint(path: Path) -> EdgeNet:
-    net = EdgeNet()
-    net.load_state_dict(torch.load(path, weights_only=True)["model"])
+    state = torch.load(path, weights_only=True)
+    net = EdgeNet(tuple(state.get("widths", EdgeNet.WIDTHS)))
+    net.load_state_dict(state["model"])
     return net.eval()
 
 
@@ -318,6 +337,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--batch", type=int, default=8)
     ap.add_argument("--lr", type=float, default=2e-3)
+    ap.add_argument("--crops", type=int, default=1, help="augmented crops per image per epoch")
+    ap.add_argument(
+        "--widths",
+        type=lambda s: tuple(int(v) for v in s.split(",")),
+        default=EdgeNet.WIDTHS,
+        help="channels of the four stages, e.g. 16,32,64,96 (a resumed run keeps its own)",
+    )
+    ap.add_argument(
+        "--threads", type=int, default=2, help="torch threads (losses repeat per count)"
+    )
     ap.add_argument("--export", type=Path, help="write this checkpoint's model as ONNX here")
     ap.add_argument("--checkpoint", type=Path, help="export this checkpoint (default: newest)")
     args = ap.parse_args(argv)
@@ -330,7 +359,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"exported {ckpt} -> {args.export}")
         return 0
     data = load_split(args.data / "train")
-    train(data, args.out, args.epochs, args.seed, args.batch, args.lr)
+    if len(args.widths) != 4 or min(args.widths) < 1:
+        ap.error(f"--widths {args.widths}: four positive channel counts are needed")
+    if args.crops < 1 or args.threads < 1:
+        ap.error("--crops and --threads must be at least 1")
+    train(
+        data,
+        args.out,
+        args.epochs,
+        args.seed,
+        args.batch,
+        args.lr,
+        crops=args.crops,
+        widths=args.widths,
+        threads=args.threads,
+    )
     return 0
 
 
