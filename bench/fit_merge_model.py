@@ -56,11 +56,9 @@ from engine.hierarchy import (
     CREST_MIX,
     SPECTRAL_WEIGHT,
     Hierarchy,
-    _blend,
-    _frontiers,
-    _spb,
     calibrate,
 )
+from engine.mean_pb import blend, frontier_stats, spectral_strength
 from engine.region_tree import absorb_small_regions
 from engine.ucm import ucm_image
 
@@ -149,9 +147,9 @@ def leaf_record(image: np.ndarray, gts: list[np.ndarray], label_tol: float) -> d
         graph, hg.labelisation_watershed(graph, weights)
     )
     vmap = np.asarray(hg.CptRegionAdjacencyGraph.get_vertex_map(rag))
-    mean, length, area = _frontiers(rag, front_w)
-    spb = _spb(rag, mean, length, area)
-    hand = _blend(mean, spb, SPECTRAL_WEIGHT)
+    mean, length, area = frontier_stats(rag, front_w)
+    spb = spectral_strength(rag, mean, length, area)
+    hand = blend(mean, spb, SPECTRAL_WEIGHT)
     src, dst = (np.asarray(x, np.int64) for x in rag.edge_list())
     acc = hg.Accumulators
 

@@ -6,13 +6,22 @@ snapshot and Base codecs; :mod:`engine.painting` and :mod:`engine.hardcopy` make
 :mod:`engine.cache` is the bounded cache an owner passes in; :mod:`engine.errors` the errors
 (``InputError`` for bad input). The rest are the stages, in data-flow order:
 
-- image → edge map: ``image``, ``edges`` (with ``cooccurrence``, ``learned_edges``);
+- image → edge map: ``image``, ``edges`` (its cues: ``cue_forms``, ``textons``,
+  ``cooccurrence``; its crests: ``crests``), or ``learned_edges`` (the network in
+  ``models``); both return ``oriented``'s edge map;
 - edge map → hierarchy: ``watershed``, ``grid``, ``spectral``, ``owt``, ``hierarchy``
-  (with ``region_tree``), ``colour_levels`` (with ``pieces``, ``ward``), ``ucm``;
+  (with ``mean_pb`` and ``region_tree``), ``colour_levels`` (with ``pieces``, ``ward``),
+  ``ucm``;
 - hierarchy → contour graph and regions: ``contour_graph``, ``chains``, ``regions``;
-- events → State: ``core`` and the brushes (``brushes``);
-- State → drawing: ``svg``, ``svg_text``, ``bezier``, ``gradients``, ``fit_merge``,
-  ``presets``.
+- events → State: ``core`` and the brushes (``brushes``); ``document`` keeps the names
+  the document core had before it became a package; ``versions`` says which brush rules a
+  Base's version selects;
+- State → drawing: ``svg``, ``svg_text``, ``bezier``, ``gradients``, ``texture``,
+  ``centre_lines``, ``fit_merge``, ``presets``.
+
+Around them: ``defaults`` and ``limits`` (what a user may ask, shown in the help),
+``deadline`` (cooperative cancellation of long work) and ``jit_cache`` (whether numba's disk
+cache holds a module's kernels).
 
 Nothing is imported here, so that ``engine.defaults`` / ``engine.limits`` (what the command
 line shows in its help) load without the image libraries.

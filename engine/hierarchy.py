@@ -39,17 +39,11 @@ from engine.grid import grid_edge_orientations, grid_edge_weights, grid_graph
 from engine.mean_pb import (
     SPECTRAL_WEIGHT,
     add_spectral,
-    blend,
-    frontier_stats,
     multiscale_spectral_hierarchy,
     spectral_mean_pb_hierarchy,
-    spectral_strength,
 )
 from engine.owt import oriented_frontier
 from engine.region_tree import absorb_small_regions
-
-# the spectral step's pieces under the names bench.fit_merge_model imports from here
-_blend, _frontiers, _spb = blend, frontier_stats, spectral_strength
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,9 @@
 The modules, in data flow order (an event in -> checked -> applied -> stored -> replayed ->
 served):
 
-- :mod:`events.schema`: one payload definition per event type, validation, the JSON Schema
-  export (``events/schema.json``);
+- :mod:`events.schema`: validation of every event and the JSON Schema export
+  (``events/schema.json``), over :mod:`events.payloads`, one payload definition per event
+  type;
 - :mod:`events.batch`: a batch of events applied in order on a State through the engine,
   before anything is stored;
 - :mod:`events.store`: the append-only, hash-chained log of every document (SQLite or

@@ -50,13 +50,10 @@ def _public_modules(init: Path) -> list[str]:
 LIBRARY_INITS = [p for p in INITS if _name(p).split(".")[0] != "bench"]
 #: packages that do not yet do what a test asks; each entry fails the test's strict xfail
 #: once fixed, so the list only shrinks
-API_NOT_STATED = {"brushgraph.commands", "events.store.migrations"}
+API_NOT_STATED = {"brushgraph.commands"}
 MODULES_NOT_NAMED = {
-    "engine",
     "engine.hardcopy",
-    "events",
     "events.live",
-    "events.store.migrations",
     "devices",
 }
 

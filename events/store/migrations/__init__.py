@@ -5,6 +5,9 @@ migration is a file in ``versions/``: ``python -m events.store.migrations revisi
 changes"`` writes one from ``script.py.mako``; then update :data:`HEAD` (a test checks it is
 the newest revision).
 Migrations use only Alembic operations (batch mode on SQLite), so they run on PostgreSQL too.
+``env`` is the environment Alembic runs them in (the connection handed over by :func:`upgrade`).
+
+Public API: :func:`upgrade`, :func:`current_revision` and :data:`HEAD`.
 """
 
 from __future__ import annotations
