@@ -205,12 +205,6 @@ def test_2_and_5_a_freehand_cut_leaves_no_slivers_and_keeps_the_smoothing_it_mee
     assert cut["errors"] == []
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="clients/web/model.js outlineChanges counts a cut smoothed edge as reshaped unless "
-    "every point of its pieces is a point of the old curve; the junction the cut adds lies on "
-    "the curve (0.013 px off here) but between two of its points",
-)
 def test_5_the_toast_does_not_call_the_cut_horizon_reshaped(cut):
     assert cut["said"] == "Add edges: 1 outline added, regions 6 → 7", cut["said"]
 

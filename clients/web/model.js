@@ -388,6 +388,20 @@ function countOutlines(edges, endsOf) {
   return n;
 }
 
+/** How far (px) a cut piece's point may lie from the smoothed curve it was cut from. */
+const ON_CURVE_PX = 0.05;
+
+/** Whether (x, y) lies within ``eps`` px of the polyline ``c`` (flat [x0, y0, x1, y1, ...]). */
+function nearPolyline(x, y, c, eps) {
+  for (let i = 0; i + 3 < c.length; i += 2) {
+    const ax = c[i], ay = c[i + 1], dx = c[i + 2] - ax, dy = c[i + 3] - ay;
+    const len2 = dx * dx + dy * dy;
+    const t = len2 > 0 ? Math.max(0, Math.min(1, ((x - ax) * dx + (y - ay) * dy) / len2)) : 0;
+    if (Math.hypot(ax + t * dx - x, ay + t * dy - y) <= eps) return true;
+  }
+  return false;
+}
+
 // A diff as the user sees it: outlines added, removed and reshaped. An edge hidden because
 // pieces over the same pixels replaced it (a Freehand line cutting it), and those pieces, are
 // neither added nor removed; a piece whose curve lies on the smoothed curve of the edge it
@@ -433,12 +447,25 @@ export function outlineChanges(base, diff, before, after, curvesBefore = new Map
       for (let i = 0; i < g.length; i += 2) if (!s.has(`${g[i]},${g[i + 1]}`)) return false;
       return true;
     };
+    // A piece lies on the dropped curve when each of its points is one of the curve's or on
+    // one of its segments: the cut adds a junction between two of the curve's points.
+    const onCurves = (g, curves) => {
+      if (!g || !curves.length) return false;
+      const vertices = pointsIn(curves);
+      for (let i = 0; i < g.length; i += 2) {
+        if (vertices.has(`${g[i]},${g[i + 1]}`)) continue;
+        if (!curves.some((c) => nearPolyline(g[i], g[i + 1], c, ON_CURVE_PX))) return false;
+      }
+      return true;
+    };
     const dropped = reshaped.filter((k) => diff.geometry[k] === null && curvesBefore.has(k));
     const put = reshaped.filter((k) => diff.geometry[k] !== null);
-    const old = pointsIn(dropped.map((k) => curvesBefore.get(k)));
+    const oldCurves = dropped.map((k) => curvesBefore.get(k)).filter(Boolean);
     const fresh = pointsIn(put.map((k) => diff.geometry[k]));
     reshaped = reshaped.filter((k) =>
-      diff.geometry[k] === null ? !within(curvesBefore.get(k), fresh) : !within(diff.geometry[k], old),
+      diff.geometry[k] === null
+        ? !within(curvesBefore.get(k), fresh)
+        : !onCurves(diff.geometry[k], oldCurves),
     );
   }
   return {
