@@ -76,7 +76,7 @@ def test_the_photo_result_and_download_follow_the_detail_slider(server, browser,
     state = replay(server.store, doc["doc_id"]).state
     assert fine == exports.svg(base, state, "photo") == result_svg(page, 2)
     assert fills(fine) == n > 3 * fills(photo) and fills(fine) > fills(start)
-    assert f"at most {n} paths" in page.inner_text("#lambda-hint")
+    assert f"about {n} paths" in page.inner_text("#lambda-hint")
     shot(page, "detail-export-fine")
 
     # near the fine end: vectorize --detail at the position the slider shows
@@ -90,6 +90,6 @@ def test_the_photo_result_and_download_follow_the_detail_slider(server, browser,
     assert near == render_svg(base, at_zero, **{**svg_options(PRESETS["photo"]), "keep": keep})
     assert near == result_svg(page, 3)
     assert fills(photo) < fills(near) <= table["paths"][round(d * 200)] < fills(fine)
-    assert f"at most {table['paths'][round(d * 200)]} paths" in page.inner_text("#lambda-hint")
+    assert f"about {table['paths'][round(d * 200)]} paths" in page.inner_text("#lambda-hint")
     assert errors == []
     page.context.close()

@@ -418,7 +418,7 @@ function describeDetail(pos) {
   // by fit from the leaves (events/live/exports.py)
   const paths = app.scale.pathsAt(pos);
   const how = paths < app.scale.nLeaves ? "merged by fit" : "every leaf region";
-  const drawn = app.scale.compact.includes(preset) ? ` The ${preset} drawing: at most ${paths} paths, ${how}.` : "";
+  const drawn = app.scale.compact.includes(preset) ? ` The ${preset} drawing: about ${paths} paths, ${how}.` : "";
   $("lambda-hint").textContent =
     `About ${app.scale.regionsAt(pos)} regions; each tenth of the slider about ×${factor.toFixed(1)}.` +
     `${drawn} Edges a brush set keep their mark.`;

@@ -11,7 +11,7 @@ export class DetailScale {
     this.nLeaves = table.n_leaves;
     this.lambdas = Float64Array.from(table.lambda); // non-increasing in the position
     this.regions = Int32Array.from(table.regions);
-    this.paths = Int32Array.from(table.paths); // the compact drawing's most paths
+    this.paths = Int32Array.from(table.paths); // the compact drawing's allowed paths
     this.compact = table.compact; // the presets drawn at `paths` (photo)
   }
 
@@ -37,7 +37,7 @@ export class DetailScale {
     return this.regions[this.index(position)];
   }
 
-  // At most how many paths the photo drawing has at `position`.
+  // About how many paths the photo drawing has at `position` (it is allowed that many).
   pathsAt(position) {
     return this.paths[this.index(position)];
   }

@@ -77,9 +77,10 @@ def detail_scale(base: Base, steps: int = SLIDER_STEPS) -> dict:
     "paths", "compact"}``, where ``lambda[i]`` is the λ at position ``i / steps`` (non-increasing in
     ``i``: position 0 is one region, ``steps`` every leaf), ``regions[i]`` the regions of the
     Base's cut there (before any edit; the edges a brush marked keep their marks at any λ) and
-    ``paths[i]`` the most paths of the compact drawing there (``n_leaves ** (i / steps)``
-    rounded: its regions merged by fit plus its texture blobs) of the presets named in
-    ``compact``."""
+    ``paths[i]`` the paths the compact drawing is allowed there (``n_leaves ** (i / steps)``
+    rounded: its regions merged by fit plus its texture blobs; a few more at the coarse end,
+    where no merge may join neighbours as unlike as :data:`engine.fit_merge.CEILING`) of the
+    presets named in ``compact``."""
     h = base.hierarchy
     merges = h.altitudes[h.n_leaves :]
     lams = scale_lambdas(base, steps)
