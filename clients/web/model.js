@@ -442,13 +442,9 @@ export function outlineChanges(base, diff, before, after, curvesBefore = new Map
       for (const g of curves) if (g) for (let i = 0; i < g.length; i += 2) s.add(`${g[i]},${g[i + 1]}`);
       return s;
     };
-    const within = (g, s) => {
-      if (!g || !s.size) return false;
-      for (let i = 0; i < g.length; i += 2) if (!s.has(`${g[i]},${g[i + 1]}`)) return false;
-      return true;
-    };
     // A piece lies on the dropped curve when each of its points is one of the curve's or on
-    // one of its segments: the cut adds a junction between two of the curve's points.
+    // one of its segments: the cut adds a junction between two of the curve's points. Its undo
+    // is the same seen backwards: the pieces' curves dropped lie on the whole curve put back.
     const onCurves = (g, curves) => {
       if (!g || !curves.length) return false;
       const vertices = pointsIn(curves);
@@ -458,13 +454,15 @@ export function outlineChanges(base, diff, before, after, curvesBefore = new Map
       }
       return true;
     };
-    const dropped = reshaped.filter((k) => diff.geometry[k] === null && curvesBefore.has(k));
     const put = reshaped.filter((k) => diff.geometry[k] !== null);
-    const oldCurves = dropped.map((k) => curvesBefore.get(k)).filter(Boolean);
-    const fresh = pointsIn(put.map((k) => diff.geometry[k]));
+    const oldCurves = reshaped
+      .filter((k) => diff.geometry[k] === null)
+      .map((k) => curvesBefore.get(k))
+      .filter(Boolean);
+    const newCurves = put.map((k) => diff.geometry[k]);
     reshaped = reshaped.filter((k) =>
       diff.geometry[k] === null
-        ? !within(curvesBefore.get(k), fresh)
+        ? !onCurves(curvesBefore.get(k), newCurves)
         : !onCurves(diff.geometry[k], oldCurves),
     );
   }
