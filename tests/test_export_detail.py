@@ -145,3 +145,21 @@ def test_split_marks_and_reshaped_edges_stay_in_the_photo_drawing():
     reshaped = np.array([k for k in smooth.content.geometry if shown[k]])
     assert reshaped.shape[0] > 0 and np.all(drawn.forced[reshaped] == FORCED_VISIBLE)
     assert drawn.lam == 0.0 and drawn.geometry is smooth.content.geometry
+
+
+def test_a_freehand_line_stays_in_the_photo_drawing():
+    base = prepare(small("astronaut", 192))
+    state = at(base, float(scale_lambdas(base)[150]))
+    line = [[20, 100], [100, 110], [170, 90]]
+    drawn_in, _, rep = apply_event(
+        base, state, "freehand.stroke", {"points": line, "radius": 4, "mode": "manual"}
+    )
+    assert rep["applied"] and rep["edges_retired"]
+    on_path = np.flatnonzero(drawn_in.content.forced == FORCED_VISIBLE)
+    drawn = exports.detail_state(base, drawn_in)
+    assert on_path.shape[0] > 0 and np.all(drawn.content.forced[on_path] == FORCED_VISIBLE)
+    # each that parts two regions of the document parts two at λ 0 (none is merged across)
+    parts = state_faces(base, drawn_in).visible[on_path]
+    assert parts.any() and np.all(state_faces(base, drawn).visible[on_path][parts])
+    assert drawn.content.topology is drawn_in.content.topology
+    assert exports.svg(base, drawn_in, COMPACT) != exports.svg(base, state, COMPACT)
