@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 
 from engine.cooccurrence import pmi_matrix
+from engine.cue_kernels import block_means
 from engine.textons import cluster_pixels, texton_map
 
 
@@ -92,12 +93,10 @@ def _gaussian_pair(sigma: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _block_mean(x: np.ndarray, f: int) -> np.ndarray:
+    """(H, W, C) float32 → its f × f block means (:func:`engine.cue_kernels.block_means`)."""
     if f == 1:
         return x
-    h, w = x.shape[:2]
-    hh, ww = -(-h // f) * f, -(-w // f) * f
-    x = np.pad(x, ((0, hh - h), (0, ww - w), (0, 0)), mode="edge")
-    return x.reshape(hh // f, f, ww // f, f, x.shape[2]).mean(axis=(1, 3), dtype=np.float32)
+    return block_means(np.ascontiguousarray(x, dtype=np.float32), f)
 
 
 def _upsample(x: np.ndarray, f: int, h: int, w: int) -> np.ndarray:

@@ -7,6 +7,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from engine.cue_kernels import nearest_centres
+
 
 def cluster_pixels(features: np.ndarray, k: int, max_samples: int = 20000) -> np.ndarray:
     """(H, W) int32 cluster of each pixel of a feature image (H, W, D): k-means on an evenly
@@ -66,13 +68,14 @@ def kmeans(samples: np.ndarray, k: int, iterations: int = 10, seed: int = 0) -> 
 
 
 def _nearest(x: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """Index of the nearest centre of each row.
+    """Index of the nearest centre of each row of ``x`` (N, D), (N,) int64.
 
-    einsum rather than a matrix product: BLAS's thread pool spins badly on a busy 2-core box.
+    In float32, as numpy's ``einsum`` sums the dot products (:mod:`engine.cue_kernels`), one
+    compiled pass; not a matrix product: BLAS's thread pool spins badly on a busy 2-core box.
     """
-    c = centres.astype(np.float32)
-    cross = np.einsum("ij,kj->ik", x.astype(np.float32, copy=False), c)
-    return np.argmin((c * c).sum(axis=1)[None, :] - 2.0 * cross, axis=1)
+    c = np.ascontiguousarray(centres, dtype=np.float32)
+    rows = np.ascontiguousarray(x, dtype=np.float32)
+    return nearest_centres(rows, c, (c * c).sum(axis=1))
 
 
 def texton_map(lightness: np.ndarray, k: int, max_samples: int = 20000) -> np.ndarray:
