@@ -65,29 +65,32 @@ def fill_raster(labels: np.ndarray, colours: np.ndarray, fills: LinearFills | No
     """(H, W, 3) float64: the colour every pixel gets from the fills of regions ``labels``
     (H, W) int 0..R-1, ``colours`` (R, 3) their flat colours, ``fills`` the regions drawn with
     a linear gradient instead (evaluated at pixel centres, linear between its evenly spaced
-    stops, held at the gradient's ends)."""
+    stops, as many as each has, held at the gradient's ends)."""
     n = colours.shape[0]
     if fills is None:
         paint = np.full(n, -1, np.int64)
         ends = np.zeros((1, 4))
         stops = np.zeros((1, 2, 3))
+        last = np.ones(1, np.int64)
     else:
         paint = fills.paint_index(n)
         ends = np.c_[fills.start, fills.end].astype(np.float64).reshape(-1, 4)
         stops = fills.stop_rgb().astype(np.float64)
+        last = fills.stop_counts - 1
     return _fill_raster(
         np.ascontiguousarray(labels, dtype=np.int64),
         np.asarray(colours, dtype=np.float64),
         paint,
         ends,
         np.ascontiguousarray(stops),
+        np.ascontiguousarray(last),
     )
 
 
 @njit(cache=True)
-def _fill_raster(labels, colours, paint, ends, stops):  # pragma: no cover - compiled
+def _fill_raster(labels, colours, paint, ends, stops, last):  # pragma: no cover - compiled
+    # gradient k has last[k] + 1 stops, evenly spaced from its start to its end
     h, w = labels.shape
-    last = stops.shape[1] - 1
     out = np.empty((h, w, 3))
     for i in range(h):
         for j in range(w):
@@ -97,18 +100,47 @@ def _fill_raster(labels, colours, paint, ends, stops):  # pragma: no cover - com
                 for c in range(3):
                     out[i, j, c] = colours[r, c]
                 continue
-            u = offset_along(ends, k, j + 0.5, i + 0.5) * last
-            a = min(int(u), last - 1)
+            u = offset_along(ends, k, j + 0.5, i + 0.5) * last[k]
+            a = min(int(u), last[k] - 1)
             f = u - a
             for c in range(3):
                 out[i, j, c] = stops[k, a, c] + (stops[k, a + 1, c] - stops[k, a, c]) * f
     return out
 
 
-def _channel_sum(v: np.ndarray) -> np.ndarray:
-    """(..., 3) → (...): the channels added in order, as ``v.sum(-1)`` adds them, without its
-    slow reduction over a short last axis."""
-    return v[..., 0] + v[..., 1] + v[..., 2]
+def _smoothed(luma: np.ndarray, sigma: float) -> np.ndarray:
+    """``luma`` (H, W) float64 blurred by a Gaussian of ``sigma`` px: scipy.ndimage's kernel
+    (truncated at 4 sigma, mirrored at the border), applied by OpenCV, which is faster."""
+    radius = int(4.0 * sigma + 0.5)
+    x = np.arange(-radius, radius + 1, dtype=np.float64)
+    kernel = np.exp(-0.5 / (sigma * sigma) * x * x)
+    kernel /= kernel.sum()
+    return cv2.sepFilter2D(luma, -1, kernel, kernel, borderType=cv2.BORDER_REFLECT)
+
+
+@njit(cache=True)
+def _blob_sums(lab, n, image, drawn):  # pragma: no cover - compiled
+    # per component 1..n of lab: pixels, Σ colour (3), squared error of ``drawn`` and Σc²
+    # (channels summed), added in raster order
+    cnt = np.zeros(n + 1)
+    sums = np.zeros((n + 1, 3))
+    before = np.zeros(n + 1)
+    sq = np.zeros(n + 1)
+    h, w = lab.shape
+    for i in range(h):
+        for j in range(w):
+            k = lab[i, j]
+            if k == 0:
+                continue
+            p0, p1, p2 = float(image[i, j, 0]), float(image[i, j, 1]), float(image[i, j, 2])
+            d0, d1, d2 = p0 - drawn[i, j, 0], p1 - drawn[i, j, 1], p2 - drawn[i, j, 2]
+            cnt[k] += 1.0
+            sums[k, 0] += p0
+            sums[k, 1] += p1
+            sums[k, 2] += p2
+            before[k] += d0 * d0 + d1 * d1 + d2 * d2
+            sq[k] += p0 * p0 + p1 * p1 + p2 * p2
+    return cnt[1:], sums[1:], before[1:], sq[1:]
 
 
 def texture_blobs(
@@ -122,26 +154,18 @@ def texture_blobs(
     """At most ``count`` blobs that bring ``drawn`` (H, W, 3) float closest to ``image``
     (H, W, 3) uint8 RGB, best first (see the module docstring)."""
     h, w = image.shape[:2]
-    photo = image.astype(np.float64)
-    diff = photo - drawn
-    luma = diff @ np.array([0.299, 0.587, 0.114])
+    image = np.ascontiguousarray(image, dtype=np.uint8)
+    drawn = np.ascontiguousarray(drawn, dtype=np.float64)
+    luma = (image - drawn) @ np.array([0.299, 0.587, 0.114])
     if sigma > 0:
-        luma = ndi.gaussian_filter(luma, sigma)
-    err = _channel_sum(diff * diff).ravel()
-    sq = _channel_sum(photo * photo).ravel()
-    planes = [np.ascontiguousarray(photo[:, :, k]).ravel() for k in range(3)]  # read twice
+        luma = _smoothed(luma, sigma)
     labels = np.zeros((h, w), np.int32)
     gains, means, picks = [], [], []
     for sign in (1.0, -1.0):
         lab, n = ndi.label(sign * luma > threshold, structure=_EIGHT)
-        flat = lab.ravel()
-        cnt = np.bincount(flat, minlength=n + 1)[1:]
-        sums = np.stack([np.bincount(flat, plane, minlength=n + 1)[1:] for plane in planes], 1)
+        cnt, sums, before, sq = _blob_sums(lab, n, image, drawn)
         # squared error the drawing has on the blob, less the blob's own mean colour's
-        before = np.bincount(flat, err, minlength=n + 1)[1:]
-        after = np.bincount(flat, sq, minlength=n + 1)[1:] - (sums * sums).sum(1) / np.maximum(
-            cnt, 1
-        )
+        after = sq - (sums * sums).sum(1) / np.maximum(cnt, 1)
         ok = cnt >= min_pixels
         gains.append((before - after)[ok])
         means.append(sums[ok] / cnt[ok, None])
