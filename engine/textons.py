@@ -7,7 +7,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from engine.cue_kernels import nearest_centres
+from engine.cue_kernels import einsum_term_order, nearest_centres
 
 
 def cluster_pixels(features: np.ndarray, k: int, max_samples: int = 20000) -> np.ndarray:
@@ -75,7 +75,8 @@ def _nearest(x: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """
     c = np.ascontiguousarray(centres, dtype=np.float32)
     rows = np.ascontiguousarray(x, dtype=np.float32)
-    return nearest_centres(rows, c, (c * c).sum(axis=1))
+    order = einsum_term_order(c.shape[1])
+    return nearest_centres(rows, np.ascontiguousarray(c.T), (c * c).sum(axis=1), order)
 
 
 def texton_map(lightness: np.ndarray, k: int, max_samples: int = 20000) -> np.ndarray:

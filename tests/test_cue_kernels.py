@@ -7,7 +7,7 @@ import pytest
 import skimage.data
 
 from engine.cue_forms import cie_lab
-from engine.cue_kernels import _dot_in_lanes, block_means, nearest_centres
+from engine.cue_kernels import block_means, dot_products, einsum_term_order, nearest_centres
 from engine.textons import kmeans, texton_filter_bank
 
 
@@ -18,9 +18,8 @@ def test_dot_products_sum_in_einsums_order(d):
     rng = np.random.default_rng(d)
     x = rng.standard_normal((200, d)).astype(np.float32)
     c = rng.standard_normal((6, d)).astype(np.float32)
-    lanes = np.empty(4, np.float32)
-    got = np.array([[_dot_in_lanes(x, i, c, j, lanes) for j in range(6)] for i in range(200)])
-    assert np.array_equal(got.astype(np.float32), np.einsum("ij,kj->ik", x, c))
+    got = dot_products(x, np.ascontiguousarray(c.T), einsum_term_order(d))
+    assert np.array_equal(got, np.einsum("ij,kj->ik", x, c))
 
 
 def _numpy_nearest(x: np.ndarray, centres: np.ndarray) -> np.ndarray:
@@ -38,7 +37,9 @@ def test_nearest_centres_match_numpys_argmin(cue):
     x = np.ascontiguousarray(feats.reshape(-1, feats.shape[2]), dtype=np.float32)
     centres = kmeans(x[::7], 32 if cue == "colour" else 16).astype(np.float32)
     centres[1] = centres[0]  # a tie: both take centre 0's pixels, numpy gives them to 0
-    got = nearest_centres(x, centres, (centres * centres).sum(axis=1))
+    norms = (centres * centres).sum(axis=1)
+    order = einsum_term_order(x.shape[1])
+    got = nearest_centres(x, np.ascontiguousarray(centres.T), norms, order)
     assert np.array_equal(got, _numpy_nearest(x, centres))
     assert not np.any(got == 1)
 
