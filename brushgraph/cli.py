@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -125,6 +126,41 @@ def check_output_path(path: str | None, what: str, suffixes: tuple[str, ...] = (
         raise UserError(f"{p.parent}: output directory does not exist")
     if suffixes and p.suffix.lower() not in suffixes:
         raise UserError(f"{p}: {what} file must end in {' or '.join(suffixes)}")
+    _check_writable(p, what)
+
+
+def _check_writable(p: Path, what: str) -> None:
+    """Refuse an output the system will not let us write (permissions, a read-only or virtual
+    file system), by opening it for appending, which changes no file that is there; a file
+    the probe made is removed."""
+    existed = p.exists()
+    try:
+        with open(p, "ab"):
+            pass
+    except OSError as exc:
+        raise UserError(f"{p}: cannot write the {what} file ({exc.strerror or exc})") from None
+    finally:
+        if not existed and p.exists():
+            p.unlink()
+
+
+def as_option_error(exc: Exception, flags: dict[str, str]) -> UserError:
+    """``exc``'s one-line message with the internal names in it (``flags``' keys, such as
+    ``min_region``) replaced by the options the user typed (``--min-region``)."""
+    text = str(exc).removeprefix("paint config: ")
+    for name, flag in flags.items():
+        text = re.sub(rf"(?<![\w-])'?{re.escape(name)}'?(?![\w-])", flag, text)
+    return UserError(text)
+
+
+#: The largest seq, count or line number a command takes: SQLite's and PostgreSQL's BIGINT.
+MAX_COUNT = 2**63 - 1
+
+
+def check_count(flag: str, value: int | None, least: int) -> None:
+    """Refuse a ``flag`` whose integer value is given but outside ``least``..:data:`MAX_COUNT`."""
+    if value is not None and not least <= value <= MAX_COUNT:
+        raise UserError(f"{flag} must be {least} to {MAX_COUNT}, got {value}")
 
 
 def positive(flag: str, value: float | None) -> None:
@@ -167,18 +203,53 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _StderrTail:
+    """``sys.stderr``, remembering whether what was last written left a line open (a progress
+    line, a ``\r`` bar), so that an error message starts a line of its own with no blank line
+    before it."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.line_open = False
+
+    def write(self, text: str) -> int:
+        n = self.stream.write(text)
+        if text:
+            self.line_open = not text.endswith("\n")
+        return n
+
+    def __getattr__(self, name: str):
+        return getattr(self.stream, name)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 1
+    tail = _StderrTail(sys.stderr)
+    sys.stderr = tail
     try:
         return int(args.func(args) or 0)
     except BrushgraphError as exc:
-        # A progress line may be open on stderr; end it before the message.
-        print(f"\nbrushgraph: error: {exc}", file=sys.stderr)
+        _say_error(tail, str(exc))
+        return 2
+    except OSError as exc:
+        if exc.filename is None:
+            raise
+        # a file the command reads or writes, refused by the system (permissions, disk full)
+        _say_error(tail, f"{exc.filename}: {exc.strerror or exc}")
         return 2
     except KeyboardInterrupt:
-        print("brushgraph: interrupted", file=sys.stderr)
+        _say_error(tail, "interrupted", prefix="brushgraph: ")
         return 130
+    finally:
+        sys.stderr = tail.stream
+
+
+def _say_error(tail: _StderrTail, message: str, prefix: str = "brushgraph: error: ") -> None:
+    """One line on stderr, ending any progress line left open first."""
+    first_line = message.splitlines()[0] if message else "error"
+    start = "\n" if tail.line_open else ""
+    print(f"{start}{prefix}{first_line}", file=tail.stream, flush=True)

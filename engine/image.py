@@ -59,21 +59,28 @@ def load_image_bytes(
         raise InputError(f"{name}: empty file, not an image")
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            # The size is checked against ``max_pixels`` below, before any pixel is decoded;
+            # Pillow's own warning would refuse images under that limit.
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             im = Image.open(io.BytesIO(data))
             fmt = im.format
             w, h = im.size
-            if w * h > max_pixels:
-                raise InputError(
-                    f"{name}: {w}x{h} is {w * h:,} pixels, above the limit of {max_pixels:,}"
-                )
+            _check_pixel_count(name, w, h, max_pixels)
             if fmt not in ACCEPTED_FORMATS:
                 raise InputError(f"{name}: format {fmt} is not supported (PNG, JPEG, TIFF, WebP)")
             im.load()
     except InputError:
         raise
-    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
-        raise InputError(f"{name}: pixel count above the decompression-bomb limit") from None
+    except Image.DecompressionBombError:
+        # Pillow refuses past twice its own limit before handing the image over: read the
+        # declared size from the header to say it
+        limit = (
+            min(max_pixels, 2 * Image.MAX_IMAGE_PIXELS) if Image.MAX_IMAGE_PIXELS else max_pixels
+        )
+        size = declared_size(data)
+        if size is None:
+            raise InputError(f"{name}: more pixels than the limit of {limit:,}") from None
+        raise InputError(_too_many_pixels(name, *size, limit)) from None
     except Image.UnidentifiedImageError:
         raise InputError(f"{name}: not an image file (unrecognised format)") from None
     except Exception as exc:  # Pillow raises many types for damaged files
@@ -83,6 +90,33 @@ def load_image_bytes(
     if min(rgb.shape[:2]) < 2:
         raise InputError(f"{name}: {w}x{h} is too small: an image needs at least 2 pixels each way")
     return resize_to_max_side(rgb, max_side)
+
+
+def _check_pixel_count(name: str, w: int, h: int, max_pixels: int) -> None:
+    """Refuse an image of ``w`` x ``h`` px over ``max_pixels``, saying both."""
+    if w * h > max_pixels:
+        raise InputError(_too_many_pixels(name, w, h, max_pixels))
+
+
+def _too_many_pixels(name: str, w: int, h: int, limit: int) -> str:
+    return f"{name}: {w}x{h} is {w * h:,} pixels, above the limit of {limit:,}"
+
+
+def declared_size(data: bytes) -> tuple[int, int] | None:
+    """The (width, height) in px that image ``data``'s header declares, in any format Pillow
+    reads, without Pillow's pixel-count check (which refuses a bomb saying only its pixel
+    count); no pixel is decoded. None when no format recognises the header."""
+    Image.preinit()
+    Image.init()
+    for fmt in Image.ID:
+        factory, accept = Image.OPEN[fmt]
+        if accept is not None and not accept(data[:16]):
+            continue
+        try:
+            return factory(io.BytesIO(data)).size
+        except Exception:  # not this format after all: Pillow's open tries the next one too
+            continue
+    return None
 
 
 #: The EXIF tag holding how the stored pixels must be turned to be seen upright (1: as stored).

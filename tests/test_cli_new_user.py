@@ -31,8 +31,9 @@ def _one_line_error(capsys, argv: list[str], progress: bool = False) -> str:
     except SystemExit as exc:  # argparse exits by itself
         code = exc.code
     err = capsys.readouterr().err
-    lines = [line for line in err.splitlines() if line.strip()]
+    lines = err.splitlines()
     assert code == 2, err
+    assert "" not in lines, err  # no blank line before the error (nor anywhere)
     assert "Traceback" not in err and [ln for ln in lines if "error" in ln] == lines[-1:], err
     assert progress or len(lines) == 1, err
     return lines[-1]

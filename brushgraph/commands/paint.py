@@ -9,8 +9,14 @@ import sys
 import time
 from pathlib import Path
 
-from brushgraph.cli import UserError, add_max_side_argument, check_max_side, check_output_path
-from engine.errors import BrushgraphError
+from brushgraph.cli import (
+    UserError,
+    add_max_side_argument,
+    as_option_error,
+    check_max_side,
+    check_output_path,
+)
+from engine.errors import BrushgraphError, InputError
 from engine.jit_cache import PAINT_MODULES, PREPARE_MODULES, first_run_notice
 from engine.painting.config import GROUPINGS, SOURCES, UNDERPAINTINGS, PaintConfig
 
@@ -39,22 +45,42 @@ def register(sub) -> None:
     p.set_defaults(func=run_paint)
 
 
+#: The paint settings that have an option of their own.
+PAINT_OPTIONS = ("levels", "grouping", "source", "underpainting", "seed")
+
+
 def _config(args) -> PaintConfig:
+    """The paint settings: ``--config``'s file (an error names the file), then each option
+    given (an error names the option)."""
     payload: dict = {}
     if args.config:
-        try:
-            payload = json.loads(Path(args.config).read_text())
-        except FileNotFoundError:
-            raise UserError(f"{args.config}: no such file") from None
-        except (OSError, ValueError) as exc:
-            raise UserError(f"{args.config}: not a JSON paint config ({exc})") from None
-        if not isinstance(payload, dict):
-            raise UserError(f"{args.config}: must hold a JSON object of paint settings")
-    for key in ("levels", "grouping", "source", "underpainting", "seed"):
+        payload = _config_file(Path(args.config))
+    for key in PAINT_OPTIONS:
         value = getattr(args, key)
         if value is not None:
+            try:
+                PaintConfig.from_payload({key: value})
+            except InputError as exc:
+                raise as_option_error(exc, {key: "--" + key}) from None
             payload[key] = value
     return PaintConfig.from_payload(payload)
+
+
+def _config_file(path: Path) -> dict:
+    """The settings in the JSON file ``path``, checked."""
+    try:
+        payload = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file") from None
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{path}: not a JSON paint config ({exc})") from None
+    if not isinstance(payload, dict):
+        raise UserError(f"{path}: must hold a JSON object of paint settings")
+    try:
+        PaintConfig.from_payload(payload)
+    except InputError as exc:
+        raise UserError(f"{path}: {str(exc).removeprefix('paint config: ')}") from None
+    return payload
 
 
 def run_paint(args) -> int:

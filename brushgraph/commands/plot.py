@@ -395,18 +395,50 @@ def cmd_profiles(args) -> int:
     return 0
 
 
+#: The fastest simulated clock ``simulate`` runs (simulated seconds per wall second): an hour's
+#: plot in 0.36 s; beyond it the link's millisecond timings vanish in the clock's rounding.
+MAX_SPEED = 10_000.0
+#: The longest board-to-host latency ``simulate`` models, s (real adapters: 1 to 16 ms).
+MAX_LATENCY = 10.0
+
+
 def _check_simulate_args(args) -> None:
     positive("--speed", args.speed)
+    if args.speed > MAX_SPEED:
+        raise UserError(f"--speed must be at most {MAX_SPEED:g}, got {args.speed:g}")
     positive("--baud", args.baud)
-    if args.latency is not None and not 0 <= args.latency < float("inf"):
-        raise UserError(f"--latency must be 0 or more seconds, got {args.latency}")
+    if args.latency is not None and not 0 <= args.latency <= MAX_LATENCY:
+        raise UserError(f"--latency must be 0 to {MAX_LATENCY:g} seconds, got {args.latency}")
     for flag in ("drop_after", "error_on", "alarm_on"):
         line = getattr(args, flag)
         if line is not None and line < 1:
             raise UserError(f"--{flag.replace('_', '-')} counts from 1, got {line}")
     check_output_path(args.png, "tool-path PNG", (".png",))
-    if args.link and not Path(args.link).parent.is_dir():
-        raise UserError(f"--link {args.link}: directory {Path(args.link).parent} does not exist")
+    if args.link:
+        _check_link(Path(args.link))
+
+
+def _check_link(link: Path) -> None:
+    """Refuse a ``--link`` path the simulator cannot own: it replaces the path with its symlink
+    and removes it on exit, so anything but a symlink there would be lost."""
+    if not link.parent.is_dir():
+        raise UserError(f"--link {link}: directory {link.parent} does not exist")
+    if link.exists() and not link.is_symlink():
+        raise UserError(f"--link {link}: a file is there; give a new path for the symlink")
+
+
+def _simulated_times(segments, now: float) -> str:
+    """What the simulated clock was spent on: the span from the first move to the last, how
+    much of it the tool moved, and the idle rest (waiting for a host at ``--speed`` times the
+    wall clock is simulated time too, but no part of a plot)."""
+    if not segments:
+        return f"idle all {now:.1f} s simulated"
+    span = segments[-1].t1 - segments[0].t0
+    moving = sum(s.t1 - s.t0 for s in segments)
+    return (
+        f"{span:.1f} s from the first move to the last ({moving:.1f} s moving), "
+        f"idle the other {max(now - span, 0.0):.1f} s of {now:.1f} s simulated"
+    )
 
 
 def cmd_simulate(args) -> int:
@@ -457,8 +489,8 @@ def cmd_simulate(args) -> int:
         segs = list(sim.segments)
     drawn = sum(1 for s in segs if s.touch)
     print(
-        f"recorded {len(segs)} segments ({drawn} on the paper), {sim.now:.1f} s simulated, "
-        f"{sim.dropped_bytes} bytes dropped",
+        f"recorded {len(segs)} segments ({drawn} on the paper): "
+        f"{_simulated_times(segs, sim.now)}; {sim.dropped_bytes} bytes dropped",
         file=sys.stderr,
     )
     if args.png:

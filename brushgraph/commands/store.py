@@ -16,6 +16,8 @@ from pathlib import Path
 from brushgraph.cli import (
     UserError,
     add_db_argument,
+    as_option_error,
+    check_count,
     check_output_path,
     default_cache_dir,
     resolve_db,
@@ -185,6 +187,7 @@ def register(subparsers) -> None:
 
 @_user_errors
 def cmd_new(args) -> int:
+    from brushgraph.commands.vectorize import PREPARE_OPTIONS  # noqa: PLC0415
     from engine.core import PrepareParams  # noqa: PLC0415
     from engine.errors import InputError  # noqa: PLC0415
     from events.live_document import LiveDocument  # noqa: PLC0415
@@ -198,7 +201,10 @@ def cmd_new(args) -> int:
         )
         if v is not None
     }
-    PrepareParams.from_dict(params)  # a bad option is named as such, not as a bad image
+    try:
+        PrepareParams.from_dict(params)  # a bad option is named as such, not as a bad image
+    except InputError as exc:
+        raise as_option_error(exc, PREPARE_OPTIONS) from None
     data = _read_image_file(args.image)
     with _open(args) as store:
         print(f"preparing {args.image} …", file=sys.stderr, flush=True)
@@ -299,8 +305,7 @@ def cmd_apply(args) -> int:
     from events.live_document import LiveDocument  # noqa: PLC0415
     from events.replay import SNAPSHOT_EVERY, EventRejected  # noqa: PLC0415
 
-    if args.snapshot_every is not None and args.snapshot_every < 1:
-        raise UserError(f"--snapshot-every must be 1 or more events, got {args.snapshot_every}")
+    check_count("--snapshot-every", args.snapshot_every, 1)
     _say_if_compiling()
     with _open(args) as store:
         live = LiveDocument(
@@ -443,9 +448,8 @@ def _reports(store, doc_id: str, evs, cache_dir) -> list[dict | None]:
 
 @_user_errors
 def cmd_history(args) -> int:
-    if args.after < 0 or (args.limit is not None and args.limit < 1):
-        flag, value = ("--after", args.after) if args.after < 0 else ("--limit", args.limit)
-        raise UserError(f"{flag} must be {'0' if flag == '--after' else '1'} or more, got {value}")
+    check_count("--after", args.after, 0)
+    check_count("--limit", args.limit, 1)
     with _open(args) as store:
         evs = store.read(args.doc, args.after, limit=args.limit)
         if args.json:
@@ -474,6 +478,7 @@ def cmd_replay(args) -> int:
     from events.replay import replay  # noqa: PLC0415
 
     check_output_path(args.output, "SVG")
+    check_count("--to", args.to, 1)
     _say_if_compiling()
     with _open(args) as store:
         r = replay(store, args.doc, args.to, cache_dir=args.cache_dir)

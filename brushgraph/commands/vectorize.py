@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from brushgraph.cli import UserError, add_max_side_argument, check_output_path
+from brushgraph.cli import UserError, add_max_side_argument, as_option_error, check_output_path
 from engine.defaults import DEFAULT_LAMBDA, DEFAULT_PRESET, PRESET_SUMMARIES
 from engine.limits import MAX_MAX_SIDE, MIN_MAX_SIDE
 
@@ -111,8 +111,19 @@ def register(sub) -> None:
     q.set_defaults(func=run_inspect)
 
 
+#: The PrepareParams fields the image commands set, by the option that sets each.
+PREPARE_OPTIONS = {
+    "max_side": "--max-side",
+    "edges": "--edges",
+    "se_model": "--se-model",
+    "min_region": "--min-region",
+    "quality": "--quality",
+}
+
+
 def _params(args) -> PrepareParams:
     from engine.core import PrepareParams
+    from engine.errors import InputError
 
     if args.edges == "se" and not args.se_model:
         raise UserError("--edges se needs --se-model PATH (a Structured Edges model.yml.gz)")
@@ -120,13 +131,16 @@ def _params(args) -> PrepareParams:
         raise UserError(
             f"--max-side must be in {MIN_MAX_SIDE}..{MAX_MAX_SIDE}, got {args.max_side}"
         )
-    return PrepareParams(
-        max_side=args.max_side,
-        edges=args.edges,
-        se_model=args.se_model,
-        min_region=args.min_region,
-        quality=args.quality,
-    )
+    try:
+        return PrepareParams(
+            max_side=args.max_side,
+            edges=args.edges,
+            se_model=args.se_model,
+            min_region=args.min_region,
+            quality=args.quality,
+        )
+    except InputError as exc:
+        raise as_option_error(exc, PREPARE_OPTIONS) from None
 
 
 def _prepare(args, stages: Stages):
