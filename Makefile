@@ -19,8 +19,9 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
+# make run [PORT=8123]: serve on that port (default 8765) and print the URL to open.
 run: $(STAMP)
-	$(VENV)/bin/brushgraph run-default
+	$(VENV)/bin/brushgraph run-default $(if $(PORT),--port $(PORT))
 
 # -rs: every skipped test says why (no Chromium, no BRUSHGRAPH_TEST_POSTGRES).
 test: $(STAMP)
