@@ -191,18 +191,125 @@ export class Mirror {
     return true;
   }
 
-  // A local preview of a threshold (no orphan cleanup: the hub's answer replaces it).
+  // A local preview of a threshold: the edges the hub will show there (engine/regions.py):
+  // forced visible, or following λ with strength above it, less the orphans, an edge with one
+  // region on both sides. In the map those edges draw (with the frame, which always parts the
+  // picture from the outside) that is an edge no cycle passes through: a bridge.
   previewVisible(lambda) {
     const v = new Uint8Array(this.nEdges);
     const s = this.base.strength;
     const a = this.added;
+    // strengths are float32 and the engine compares them with λ in float32 (numpy casts the
+    // Python float): in double, a strength rounded up from a level λ is sits at would show
+    const lam = Math.fround(lambda);
     for (let k = 0; k < v.length; k++) {
       const f = this.forced[k];
       const st = k < s.length ? s[k] : a ? a.strength[k - a.first] : 0;
-      v[k] = f === 1 || (f === 0 && st > lambda) ? 1 : 0;
+      v[k] = f === 1 || (f === 0 && st > lam) ? 1 : 0;
     }
+    const g = this.graph();
+    const drawn = Uint8Array.from(v, (x, k) => x | g.frame[k]);
+    const bridge = bridges(g, drawn);
+    for (let k = 0; k < v.length; k++) if (bridge[k] && !g.frame[k]) v[k] = 0;
     return v;
   }
+
+  // The edge graph of this State's edges (the Base's and Freehand's), built once per set.
+  graph() {
+    if (!this.edgeGraph || this.edgeGraph.added !== this.added || this.edgeGraph.n !== this.nEdges) {
+      this.edgeGraph = edgeGraph(this.base, this.added, this.nEdges);
+    }
+    return this.edgeGraph;
+  }
+}
+
+// The graph `n` edges make: each edge's two end vertices (ids 0 .. nVertices - 1, -1 for an
+// edge with no geometry) in `ends` (2n), and `frame` (n, 0/1): the edge runs along the image
+// frame (every point on one side of the picture).
+function edgeGraph(base, added, n) {
+  const ends = new Int32Array(2 * n).fill(-1);
+  const frame = new Uint8Array(n);
+  const ids = new Map(); // end point key -> vertex id
+  const addeds = [added];
+  const two = [0, 0];
+  for (let k = 0; k < n; k++) {
+    if (!edgeEnds(base, addeds, k, two)) continue;
+    for (let e = 0; e < 2; e++) {
+      let id = ids.get(two[e]);
+      if (id === undefined) ids.set(two[e], (id = ids.size));
+      ends[2 * k + e] = id;
+    }
+    frame[k] = onFrame(edgePoints(base, addeds, k), base.width, base.height) ? 1 : 0;
+  }
+  return { ends, frame, nVertices: ids.size, added, n };
+}
+
+// Whether every point of `p` (flat x, y) lies on one side of the w × h frame.
+function onFrame(p, w, h) {
+  const all = (i0, value) => {
+    for (let i = i0; i < p.length; i += 2) if (p[i] !== value) return false;
+    return true;
+  };
+  return p.length > 0 && (all(0, 0) || all(0, w) || all(1, 0) || all(1, h));
+}
+
+// The bridges among the edges flagged in `present` (Uint8Array 0/1 per edge) of graph `g`
+// (edgeGraph): the edges on no cycle, whose removal parts their ends (Tarjan's low-link, by
+// edge so that parallel edges make a cycle; iterative, as a map has thousands of edges).
+// Returns a Uint8Array, 1 for a bridge.
+export function bridges(g, present) {
+  const n = present.length;
+  const nv = g.nVertices;
+  const start = new Int32Array(nv + 1);
+  const uses = (k) => present[k] && g.ends[2 * k] >= 0 && g.ends[2 * k] !== g.ends[2 * k + 1];
+  for (let k = 0; k < n; k++) if (uses(k)) start[g.ends[2 * k] + 1]++, start[g.ends[2 * k + 1] + 1]++;
+  for (let i = 0; i < nv; i++) start[i + 1] += start[i];
+  const fill = start.slice(0, nv);
+  const to = new Int32Array(start[nv]);
+  const via = new Int32Array(start[nv]);
+  for (let k = 0; k < n; k++) {
+    if (!uses(k)) continue;
+    const [a, b] = [g.ends[2 * k], g.ends[2 * k + 1]];
+    to[fill[a]] = b;
+    via[fill[a]++] = k;
+    to[fill[b]] = a;
+    via[fill[b]++] = k;
+  }
+  const out = new Uint8Array(n);
+  const disc = new Int32Array(nv).fill(-1);
+  const low = new Int32Array(nv);
+  const up = new Int32Array(nv).fill(-1); // the edge a vertex was reached by
+  const next = new Int32Array(nv); // its next adjacency slot to look at
+  const stack = new Int32Array(nv);
+  let time = 0;
+  for (let root = 0; root < nv; root++) {
+    if (disc[root] >= 0) continue;
+    let top = 0;
+    stack[0] = root;
+    disc[root] = low[root] = time++;
+    next[root] = start[root];
+    while (top >= 0) {
+      const v = stack[top];
+      if (next[v] < start[v + 1]) {
+        const i = next[v]++;
+        if (via[i] === up[v]) continue;
+        const w = to[i];
+        if (disc[w] < 0) {
+          disc[w] = low[w] = time++;
+          up[w] = via[i];
+          next[w] = start[w];
+          stack[++top] = w;
+        } else if (disc[w] < low[v]) low[v] = disc[w];
+        continue;
+      }
+      top -= 1;
+      if (top < 0) break;
+      const u = stack[top];
+      if (low[v] < low[u]) low[u] = low[v];
+      if (low[v] > disc[u]) out[up[v]] = 1;
+    }
+  }
+  return out;
 }
 
 // Edges appended by Freehand insertions: ids first .. first + n - 1, offsets relative.
