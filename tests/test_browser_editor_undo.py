@@ -24,11 +24,13 @@ from tests.test_browser_freehand import (
 pytestmark = pytest.mark.browser
 __all__ = ["browser", "server"]  # fixtures
 
-#: The page's mirror of the State: what it draws (visible edges, curves, Freehand's edges).
+#: The page's mirror of the State: what it draws (visible edges, curves, Freehand's edges) and
+#: what its λ preview starts from (λ, the brushes' forced marks).
 MIRROR = """() => { const m = window.brushgraph.live;
   return {hash: m.stateHash, visible: Array.from(m.visible).join(''),
           geometry: JSON.stringify([...m.geometry.entries()].sort((a, b) => a[0] - b[0])),
-          added: m.added ? m.added.n : 0, regions: m.regions}; }"""
+          added: m.added ? m.added.n : 0, regions: m.regions, lambda: m.lambda,
+          forced: Array.from(m.forced).join(',')}; }"""
 
 
 def test_undo_and_redo_of_a_freehand_cut_say_what_they_did_and_restore_the_view(server, browser):

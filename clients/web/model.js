@@ -200,7 +200,7 @@ export class Mirror {
     const s = this.base.strength;
     const a = this.added;
     // strengths are float32 and the engine compares them with λ in float32 (numpy casts the
-    // Python float): in double, a strength rounded up from a level λ is sits at would show
+    // Python float): in double, a strength rounded up from the level λ sits at would show
     const lam = Math.fround(lambda);
     for (let k = 0; k < v.length; k++) {
       const f = this.forced[k];
