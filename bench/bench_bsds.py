@@ -33,6 +33,7 @@ hierarchy at longest side 1024 on skimage.data coffee, chelsea and astronaut (me
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import sys
@@ -214,6 +215,12 @@ def _learned(scales: tuple[float, ...] | None = None):
     return oriented
 
 
+def _learned_gamma(gamma: float):
+    """The CNN detector's oriented map with the directional exponent ``gamma``."""
+    learned = _learned()
+    return lambda im: dataclasses.replace(learned(im), gamma=gamma)
+
+
 def _learned_thinned(image: np.ndarray) -> np.ndarray:
     """The CNN's probability map suppressed across its structure-tensor normal."""
     oriented = _learned()(image)
@@ -258,6 +265,15 @@ VARIANTS: dict[str, Callable] = {
     # builds, then single-scale, then its map alone
     "learned CNN (--edges learned)": ucm_of(_learned(), colour=True),
     "learned CNN single scale": ucm_of(_learned((1.0,)), colour=True),
+    "learned CNN no spectral": ucm_of(_learned(), colour=True, spectral=0.0),
+    "learned CNN no colour levels": ucm_of(_learned()),
+    "learned CNN gamma 1": ucm_of(_learned_gamma(1.0), colour=True),
+    "learned CNN gamma 0.25": ucm_of(_learned_gamma(0.25), colour=True),
+    "learned CNN scales 1 0.5 1.5 2": ucm_of(_learned((1.0, 0.5, 1.5, 2.0)), colour=True),
+    "learned CNN scales 1 0.75 1.25": ucm_of(_learned((1.0, 0.75, 1.25)), colour=True),
+    "learned CNN scales 1 0.5 0.75 1.25 1.5": ucm_of(
+        _learned((1.0, 0.5, 0.75, 1.25, 1.5)), colour=True
+    ),
     "learned CNN edge map thinned": _learned_thinned,
 }
 

@@ -93,10 +93,10 @@ def run_vtracer(photo: np.ndarray) -> str:
     return vtracer.convert_raw_image_to_svg(buf.getvalue(), img_format="png")
 
 
-def bench_image(name: str, lambdas, presets, with_vtracer: bool) -> dict:
+def bench_image(name: str, lambdas, presets, with_vtracer: bool, edges: str = "builtin") -> dict:
     photo = load(name)
     t0 = time.perf_counter()
-    base = prepare(photo, PrepareParams(max_side=max(photo.shape[:2])))
+    base = prepare(photo, PrepareParams(max_side=max(photo.shape[:2]), edges=edges))
     row = {"image": name, "size": list(photo.shape[:2]), "prepare_s": time.perf_counter() - t0}
     state0 = initial_state(base)
 
@@ -213,6 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--seams", action="store_true", help="only the seam error, with and without the layer"
     )
+    ap.add_argument(
+        "--edges", choices=("builtin", "learned"), default="builtin", help="the edge detector"
+    )
     args = ap.parse_args(argv)
     if args.images:
         names = args.images.split(",")
@@ -227,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     presets = [p for p in args.presets.split(",") if p]
     rows = []
     for name in names:
-        row = bench_image(name, lambdas, presets, not args.no_vtracer)
+        row = bench_image(name, lambdas, presets, not args.no_vtracer, args.edges)
         row["targets"] = targets(row)
         rows.append(row)
         h, w = row["size"]
