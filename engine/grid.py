@@ -35,6 +35,27 @@ def grid_edge_orientations(theta: np.ndarray) -> np.ndarray:
     return np.mod(0.5 * np.arctan2(s, c), np.pi)
 
 
+def grid_edge_ends(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v), each (E,) int64: the flat pixel indices of every grid edge's two ends, u < v,
+    in ``hg.get_4_adjacency_graph(shape).edge_list()``'s order, without building the graph."""
+    h, w = int(shape[0]), int(shape[1])
+    first = np.arange(h * w, dtype=np.int64).reshape(h, w)
+    u = np.repeat(first[..., None], 2, axis=2)
+    v = np.stack([first + 1, first + w], axis=2)
+    keep = np.ones((h, w, 2), dtype=bool)
+    keep[:, -1, 0] = False  # no right neighbour in the last column
+    keep[-1, :, 1] = False  # no down neighbour in the last row
+    return u[keep], v[keep]
+
+
+def implicit_grid_graph(shape: tuple[int, int]):
+    """higra's implicit 4-adjacency graph of an (H, W) grid, its shape attached: enough to
+    build region graphs of a labelling on it (:func:`engine.watershed.higra_rag`, whose
+    accumulations read the grid edges by index), at no cost; it has no edge list
+    (:func:`grid_edge_ends` gives one)."""
+    return hg.get_4_adjacency_implicit_graph((int(shape[0]), int(shape[1])))
+
+
 def grid_graph(shape: tuple[int, int], cache: EngineCache | None = None):
     """The 4-adjacency graph of an (H, W) grid, kept in ``cache`` when one is given: building
     it costs a noticeable share of a large image's hierarchy, and it is never mutated (about

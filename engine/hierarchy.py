@@ -35,7 +35,12 @@ from engine.cache import EngineCache
 from engine.colour_levels import colour_levels
 from engine.edges import OrientedEdges
 from engine.errors import InputError
-from engine.grid import grid_edge_orientations, grid_edge_weights, grid_graph
+from engine.grid import (
+    grid_edge_orientations,
+    grid_edge_weights,
+    grid_graph,
+    implicit_grid_graph,
+)
 from engine.mean_pb import (
     SPECTRAL_WEIGHT,
     add_spectral,
@@ -116,14 +121,14 @@ def frontier_map(
     return ((1.0 - mix) * s + mix * crest).astype(np.float32)
 
 
-def _fine_frontier(graph, strength, crest: float, normal, oriented: OrientedEdges | None):
+def _fine_frontier(strength, crest: float, normal, oriented: OrientedEdges | None):
     """The frontier weights of the full-scale map: the crest blend of :func:`frontier_map`,
     or, given the detector's oriented response, the oriented watershed's
     (:func:`engine.owt.oriented_frontier`, a function of the watershed labels)."""
     if oriented is None:
         return grid_edge_weights(frontier_map(strength, crest, normal))
     crest_w = grid_edge_weights(frontier_map(strength, 1.0, normal))
-    return lambda labels: oriented_frontier(graph, labels, oriented, crest_w, crest)
+    return lambda labels: oriented_frontier(labels, oriented, crest_w, crest)
 
 
 STRENGTH_GAIN = 1.4  # mean-strength units → λ; see :func:`calibrate`
@@ -200,12 +205,15 @@ def build_hierarchy(
         min_area = int(AUTO_MIN_AREA * strength.size)
         colour_min_area = int(COLOUR_MIN_AREA * strength.size)
     shape = (int(strength.shape[0]), int(strength.shape[1]))
-    graph = grid_graph(shape, cache)
+    # the plain (spectral) mean-pb hierarchy only builds region graphs on the grid, which
+    # higra's implicit grid graph carries; the others walk the explicit one's edges
+    explicit = bool(coarser) or orientation is not None
+    graph = grid_graph(shape, cache) if explicit else implicit_grid_graph(shape)
     weights = grid_edge_weights(strength)
     ori = None if orientation is None else grid_edge_orientations(orientation)
     fine = None  # the full-scale frontier weights, for the mean-pb hierarchies below
     if ori is None and (crest or use_owt):
-        fine = _fine_frontier(graph, strength, crest, normal, oriented if use_owt else None)
+        fine = _fine_frontier(strength, crest, normal, oriented if use_owt else None)
     tree, altitudes = _merge_tree(graph, shape, weights, ori, coarser, spectral, fine, crest)
     labels, n_leaves, a, b, sal, parents, altitudes = _leaves(tree, altitudes, min_area, shape)
     # No per-image normalisation: with it a common λ (the benchmark's ODS, a user's default)

@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 
 from engine.edges import OrientedEdges, oriented_strength
+from engine.grid import grid_edge_ends
 
 CRACK_SIGMA = 2.0  # inter-pixel units (half pixels): the blur of the crack image; BENCHMARKS
 FRAME_FRACTION = 0.008  # of the longest side: 4 px on a 481×321 benchmark image, 8 at 1024
@@ -79,11 +80,11 @@ def frame_width(shape: tuple[int, int]) -> int:
 
 
 def oriented_frontier(
-    graph, labels: np.ndarray, edges: OrientedEdges, crest: np.ndarray, crest_share: float
+    labels: np.ndarray, edges: OrientedEdges, crest: np.ndarray, crest_share: float
 ) -> np.ndarray:
-    """Weights of the 4-adjacency grid edges that rank the watershed lines, float64 (E,).
+    """Weights of the 4-adjacency grid edges that rank the watershed lines, float64 (E,),
+    in higra's grid edge order (:func:`engine.grid.grid_edge_ends`).
 
-    ``graph``: higra's 4-adjacency graph of the picture (its edge order is the weights');
     ``labels`` (H, W): the watershed basins; ``crest`` (E,): the crest map's edge weights
     (:func:`engine.hierarchy.frontier_map` at share 1). On a line (two basins meet):
     (1 − share) · the detector's response across the line's direction (the OWT) + share ·
@@ -91,7 +92,7 @@ def oriented_frontier(
     are taken on the lines only).
     """
     shape = (int(labels.shape[0]), int(labels.shape[1]))
-    u, v = graph.edge_list()
+    u, v = grid_edge_ends(shape)
     flat = labels.reshape(-1)
     on = np.flatnonzero(flat[u] != flat[v])
     angle = crack_normals(shape, u[on], v[on], CRACK_SIGMA)

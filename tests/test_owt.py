@@ -136,7 +136,7 @@ def test_oriented_frontier_is_the_blend_on_lines_and_zero_on_the_frame():
     oriented = edges.oriented_edges(img)
     crest = np.full(2 * 64 * 63, 0.4)
     graph = hg.get_4_adjacency_graph(truth.shape)
-    w = oriented_frontier(graph, truth, oriented, crest, 0.65)
+    w = oriented_frontier(truth, oriented, crest, 0.65)
     u, v = graph.edge_list()
     flat = truth.reshape(-1)
     on = flat[u] != flat[v]
