@@ -129,6 +129,15 @@ def check_output_path(path: str | None, what: str, suffixes: tuple[str, ...] = (
     _check_writable(p, what)
 
 
+def check_not_the_input(source: str, outputs: dict[str, str | None]) -> None:
+    """Refuse an output (``outputs``: by the option that names it) that is the input file
+    ``source`` itself: writing it would destroy what the command reads."""
+    src = Path(source)
+    for flag, out in outputs.items():
+        if out and src.exists() and Path(out).exists() and os.path.samefile(src, out):
+            raise UserError(f"{flag} {out} is the input file; give the output another name")
+
+
 def _check_writable(p: Path, what: str) -> None:
     """Refuse an output the system will not let us write (permissions, a read-only or virtual
     file system), by opening it for appending, which changes no file that is there; a file
@@ -250,6 +259,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _say_error(tail: _StderrTail, message: str, prefix: str = "brushgraph: error: ") -> None:
     """One line on stderr, ending any progress line left open first."""
-    first_line = message.splitlines()[0] if message else "error"
+    # a message of several lines (or a file name with a newline in it) is kept on one line
+    one_line = " ".join(part.strip() for part in message.splitlines() if part.strip())
     start = "\n" if tail.line_open else ""
-    print(f"{start}{prefix}{first_line}", file=tail.stream, flush=True)
+    print(f"{start}{prefix}{one_line or 'error'}", file=tail.stream, flush=True)

@@ -254,3 +254,53 @@ def test_make_run_passes_the_port_it_is_given(extra, tail):
         ["make", "-n", "run", *extra], cwd=REPO, capture_output=True, text=True, check=True
     )
     assert out.stdout.splitlines()[-1].rstrip() == f".venv/bin/brushgraph run-default{tail}"
+
+
+# ---- nothing overwrites the input; a drawing off the bed is refused before drawing -------
+
+
+@pytest.mark.parametrize(
+    ("command", "flag"),
+    [
+        (["paint", "{img}", "-o", "{img}", "-q"], "-o"),
+        (["inspect", "{img}", "--ucm", "{img}"], "--ucm"),
+        (["plot", "{img}", "--profile", "pen-z", "--dry-run", "--preview", "{img}"], "--preview"),
+    ],
+)
+def test_an_output_that_is_the_input_is_refused_and_the_photo_kept(capsys, tmp_path, command, flag):
+    img = tmp_path / "photo.png"
+    iio.imwrite(img, skimage.data.camera()[::8, ::8])
+    before = img.read_bytes()
+    line = error_line(capsys, [a.format(img=img) for a in command])
+    assert (
+        line == f"brushgraph: error: {flag} {img} is the input file; give the output another name"
+    )
+    assert img.read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    ("placement", "said"),
+    [
+        (["--scale", "100"], "--scale 100 makes the drawing 6400 x 6400 mm at (-3050, -3100) mm"),
+        (
+            ["--scale", "1e99"],
+            "--scale 1e+99 makes the drawing 6.4e+100 x 6.4e+100 mm",
+        ),  # traceback
+        (
+            ["--scale", "1", "--offset", "250,0"],
+            "--scale 1 makes the drawing 64 x 64 mm at (250, 0)",
+        ),
+    ],
+)
+def test_plot_refuses_a_scale_that_puts_an_image_off_the_bed_before_drawing(
+    capsys, photo, placement, said
+):
+    # the 64 x 64 px photo; pen-z's bed is 300 x 200 mm (--scale 100 hatched for minutes)
+    line = error_line(capsys, ["plot", str(photo), "--profile", "pen-z", "--dry-run", *placement])
+    assert said in line and line.endswith("off the 300 x 200 mm bed of pen-z"), line
+
+
+def test_an_error_naming_a_file_with_a_newline_stays_on_one_line(capsys, tmp_path):
+    odd = tmp_path / "two\nlines.png"
+    line = error_line(capsys, ["vectorize", str(odd), "-o", str(tmp_path / "o.svg"), "-q"])
+    assert line == f"brushgraph: error: {tmp_path}/two lines.png: no such file"

@@ -14,6 +14,7 @@ from brushgraph.cli import (
     add_max_side_argument,
     as_option_error,
     check_max_side,
+    check_not_the_input,
     check_output_path,
 )
 from engine.errors import BrushgraphError, InputError
@@ -103,6 +104,15 @@ def _run(args) -> int:
     check_output_path(args.strokes, "stroke list", (".json",))
     check_output_path(args.svg, "SVG", (".svg",))
     check_output_path(args.timelapse, "time-lapse", (".gif", ".webp"))
+    check_not_the_input(
+        args.image,
+        {
+            "-o": args.output,
+            "--strokes": args.strokes,
+            "--svg": args.svg,
+            "--timelapse": args.timelapse,
+        },
+    )
     check_max_side(args.max_side)
     if args.threshold is not None:
         if cfg.source != "regions":

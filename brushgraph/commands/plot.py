@@ -15,7 +15,14 @@ import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from brushgraph.cli import UserError, check_max_side, check_output_path, positive, resolve_db
+from brushgraph.cli import (
+    UserError,
+    check_max_side,
+    check_not_the_input,
+    check_output_path,
+    positive,
+    resolve_db,
+)
 from devices.jobs import FileJobLog, JobLog, StoreJobLog
 from devices.profiles import Profile, all_profiles, load_profile
 from engine.errors import BrushgraphError
@@ -175,6 +182,7 @@ def _input_copy(args, profile: Profile, **plan_options):
         except (OSError, UnicodeDecodeError) as exc:
             raise UserError(f"{src}: cannot read the SVG ({exc})") from None
         w, h = _svg_size(text, src.name)
+        _check_fits_bed(w, h, profile, args)
         outline = _hardcopy_api("outline_strokes_from_svg")
         try:
             strokes = outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.color)
@@ -185,6 +193,7 @@ def _input_copy(args, profile: Profile, **plan_options):
         from engine.image import load_image  # noqa: PLC0415
 
         image = load_image(src, max_side=args.max_side)
+        _check_fits_bed(image.shape[1], image.shape[0], profile, args)
         if args.drawing == "painting":
             from engine.painting import PaintConfig, paint  # noqa: PLC0415
 
@@ -199,6 +208,7 @@ def _input_copy(args, profile: Profile, **plan_options):
         )
     _say_if_compiling("contour-graph", "PREPARE_MODULES")
     rep = _replay(args)
+    _check_fits_bed(rep.base.shape[1], rep.base.shape[0], profile, args)
     _say(f"drawing document {args.input} for the {profile.kind} of {profile.name}")
     _say_if_compiling("hard-copy", "HARD_COPY_MODULES")
     try:
@@ -213,6 +223,25 @@ def _input_copy(args, profile: Profile, **plan_options):
         )
     except ImportError as exc:
         raise UserError(f"drawing a document for a pen needs the outlines: {exc}") from None
+
+
+def _check_fits_bed(width: float, height: float, profile: Profile, args) -> None:
+    """Refuse, before drawing for minutes, a ``--scale`` (and ``--offset``) that puts a
+    ``width`` x ``height`` px drawing off the profile's bed (a stroke list is checked by the
+    plan, at once)."""
+    from devices.geometry import fit_placement  # noqa: PLC0415
+
+    if args.scale is None:
+        return
+    p = fit_placement(width, height, profile, args.scale, _offset(args.offset))
+    dw, dh = (height, width) if p.rotate else (width, height)
+    (x0, y0), x1, y1 = p.offset, p.offset[0] + p.scale * dw, p.offset[1] + p.scale * dh
+    if x0 < 0 or y0 < 0 or x1 > profile.bed_width or y1 > profile.bed_height:
+        raise UserError(
+            f"--scale {args.scale:g} makes the drawing {x1 - x0:.6g} x {y1 - y0:.6g} mm at "
+            f"({x0:.6g}, {y0:.6g}) mm, off the {profile.bed_width:g} x {profile.bed_height:g} mm "
+            f"bed of {profile.name}"
+        )
 
 
 def _max_length_mm(args, profile: Profile) -> float | None:
@@ -272,6 +301,9 @@ def _check_plot_args(args) -> None:
     check_output_path(args.output, "G-code")
     check_output_path(args.preview, "preview", (".png",))
     check_output_path(args.job_log, "job log")
+    check_not_the_input(
+        args.input, {"-o": args.output, "--preview": args.preview, "--job-log": args.job_log}
+    )
     if not args.dry_run:
         _check_port(args.port)
 

@@ -11,7 +11,13 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from brushgraph.cli import UserError, add_max_side_argument, as_option_error, check_output_path
+from brushgraph.cli import (
+    UserError,
+    add_max_side_argument,
+    as_option_error,
+    check_not_the_input,
+    check_output_path,
+)
 from engine.defaults import DEFAULT_LAMBDA, DEFAULT_PRESET, PRESET_SUMMARIES
 from engine.limits import MAX_MAX_SIDE, MIN_MAX_SIDE
 
@@ -210,6 +216,7 @@ def run_inspect(args) -> int:
 
     check_output_path(args.ucm, "contour map", (".png",))
     check_output_path(args.edges_map, "edge map", (".png",))
+    check_not_the_input(args.image, {"--ucm": args.ucm, "--edges-map": args.edges_map})
     stages = Stages(False)
     base = _prepare(args, stages)
     h, w = base.shape
