@@ -15,10 +15,10 @@ not added, else the greedy steps wander off on the chain's own hops. The steps a
 virtual cycle (:mod:`_kopt_virtual`), their new hops written into ``hop`` with ``CHAIN_HOP`` in
 ``hlen``, both put back at the end; only a chain that ends shorter is made on the real cycle.
 
-:func:`kopt_move` stays one function, the package's one over 120 lines: it is the search's
-innermost loop, and every split of it measured planned slower, even one that moved out only
-the set-up of a level-1 hop, the one-cycle test and the chain's steps, and even with numba's
-``inline="always"`` (BENCHMARKS.md, Devices).
+:func:`kopt_move` keeps its depth-first search inline, up to the last candidate's test of
+whether the move closes: it is the search's innermost loop, where a helper taking arrays pays
+reference counting at every candidate (even inlined by numba). What runs once a call or a
+chain step (the chain's step, its end) is in helpers.
 """
 
 from __future__ import annotations
@@ -73,56 +73,32 @@ def kopt_move(
     t, pos, hop, hlen, X, Y, nb, free, i, kmax, breadth, evals, jr, jlen, queue, qlen, queued, kw
 ):
     """Best improving sequential k-opt move (k = 2 .. ``kmax`` <= 5) that cuts hop i, with
-    ``breadth[l]`` near end points tried at level l; made if found.
-
-    With ``breadth[6]`` = c > 0 and no improving move, the search chains as LK and LKH do: it
-    makes the closable move of the deepest level with the largest partial gain, then
-    searches on from that move's closing hop (t1 kept, the partial gain carried), up to c
-    times. As in LKH, a step may only end by cutting a hop the chain has not added, else the
-    greedy steps wander off on the chain's own hops. The steps are made on a virtual cycle
-    (see :func:`_vapply`), their new hops written into ``hop`` with ``CHAIN_HOP`` in ``hlen``
-    (added by the chain), both put back on return; only a chain that ends shorter is made on
-    ``t`` (and queued). ``kw``: :func:`kopt_work`. Returns (gain, qlen, evals)."""
-    m = len(t)
-    m2 = 2 * m
+    ``breadth[l]`` near end points tried at level l, chained up to ``breadth[6]`` steps as the
+    module's text says; made, and the items at its ends queued, if found. ``kw``:
+    :func:`kopt_work`. Returns (gain, qlen, evals); gain 0: ``hop``, ``hlen`` as they were."""
     T, TP, best_t, open_t, ci, srt, other, seg, low, G = kw[:10]
-    # the chain's steps (made for real on success, else put back) and its virtual cycle
-    steps_t, steps_n, steps_hlen, vs, nv, pidx, runs, inT, nbf, nbd = kw[10:]
+    steps_n, vs, pidx, inT, nbf, nbd = kw[11], kw[13], kw[15], kw[17], kw[18], kw[19]
+    h0 = t[i] ^ 1  # hop i's end points
+    h1 = t[_w(i + 1, len(t))]
+    g0 = _d(X, Y, free, h0, h1)  # the partial gain a search starts from
+    if g0 <= EPS:
+        return 0.0, qlen, evals
     chain = min(breadth[6], len(steps_n))
-    ns = 0
-    best = EPS
-    best_n = 0
     width = nb.shape[1]
-    steps = 0
-    g0 = 0.0
+    ns = steps = best_n = 0
+    best = EPS
     while True:
-        open_g = 0.0
-        open_n = 0
-        for side in range(2):
-            if steps == 0:
-                a = t[i] ^ 1
-                b = t[_w(i + 1, m)]
-                if side == 1:
-                    a, b = b, a
-                G[0] = _d(X, Y, free, a, b)
-                if G[0] <= EPS:
-                    return 0.0, qlen, evals
-            else:
-                if side == 1:
-                    break
-                a = T[0]
-                b = hop[a]  # the chain's closing hop
-                G[0] = g0
-            T[0] = a
-            T[1] = b
-            inT[a] = True  # inT marks T[:2 lev], the end points the move already has
-            inT[b] = True
+        open_g, open_n = 0.0, 0
+        for side in range(2 if steps == 0 else 1):
+            # t1: hop i's either end, or a chain step's closing hop (in registers: T may alias)
+            t1 = T[0] if steps > 0 else (h0 if side == 0 else h1)
+            T[0] = t1
+            T[1] = hop[t1] if steps > 0 else h0 + h1 - t1
+            G[0] = g0
+            inT[t1] = inT[T[1]] = True  # inT marks T[:2 lev], the end points the move has
+            t1x, t1y = X[t1], Y[t1]
             tp_ok = 0  # TP[:tp_ok] hold the places of T[:tp_ok] (found only when needed)
             lev = 1
-            # t1 and its place, held in registers: the stores into T below could alias them
-            t1 = a
-            t1x = X[a]
-            t1y = Y[a]
             ci[1] = -1  # -1: the free end; then the near end points in order
             while lev >= 1:
                 t2 = T[2 * lev - 1]
@@ -154,25 +130,21 @@ def kopt_move(
                     c2 = hop[c]
                     if inT[c] | inT[c2]:
                         continue
-                    T[2 * lev] = c
-                    T[2 * lev + 1] = c2
-                    if tp_ok > 2 * lev:
-                        tp_ok = 2 * lev
+                    T[2 * lev], T[2 * lev + 1] = c, c2
+                    tp_ok = min(tp_ok, 2 * lev)
                     dc = hlen[c]
                     own = dc != CHAIN_HOP
                     if dc < 0.0:
                         dc = _d(X, Y, free, c, c2)
                         if own:
-                            hlen[c] = dc
-                            hlen[c2] = dc
+                            hlen[c] = hlen[c2] = dc
                     G[lev] = g + dc
                     n2 = 2 * lev + 2
                     if c2 != (t1 ^ 1):
                         if c2 == free or t1 == free:
                             gain = G[lev]
                         else:
-                            dx = X[c2] - t1x
-                            dy = Y[c2] - t1y
+                            dx, dy = X[c2] - t1x, Y[c2] - t1y
                             gain = G[lev] - np.sqrt(dx * dx + dy * dy)
                         # go on only by cutting a hop the chain has not added (LKH)
                         cont = steps < chain and lev + 1 == kmax and G[lev] > open_g and own
@@ -188,18 +160,15 @@ def kopt_move(
                             rot = _cuts(other, n2, srt, other, seg, low)
                             if _closes_once(srt, other, n2, rot):
                                 if gain > best:
-                                    best = gain
-                                    best_n = n2
+                                    best, best_n = gain, n2
                                     for x in range(n2):
                                         best_t[x] = T[x]
                                 if cont:
-                                    open_g = G[lev]
-                                    open_n = n2
+                                    open_g, open_n = G[lev], n2
                                     for x in range(n2):
                                         open_t[x] = T[x]
                     if lev + 1 < kmax:
-                        inT[c] = True
-                        inT[c2] = True
+                        inT[c] = inT[c2] = True
                         ci[lev] = cur  # where this level goes on after the deeper ones
                         lev += 1
                         ci[lev] = -1
@@ -207,38 +176,59 @@ def kopt_move(
                         break
                 if not moved:
                     lev -= 1
-                    inT[T[2 * lev]] = False  # T[0], T[1] too when the search of this hop ends
-                    inT[T[2 * lev + 1]] = False
+                    inT[T[2 * lev]] = inT[T[2 * lev + 1]] = False  # at last T[0], T[1] too
         if best_n > 0 or open_n == 0 or steps >= chain:
             break
-        # no step shorter yet: make the most promising one (virtually) and search on from
-        # its closing hop
-        if steps == 0:
-            vs[0, 0] = 0
-            vs[0, 1] = m2 - 1
-            vs[0, 2] = 0
-            vs[0, 3] = 0
-            pidx[0] = 0
-            ns = 1
-        ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2, TP, srt, other, seg, low, runs)
-        for x in range(open_n):
-            e = open_t[x]
-            steps_t[steps, x] = e
-            steps_hlen[steps, x] = hlen[e]
-        for x in range(1, open_n, 2):  # the step's added hops
-            _join(hop, hlen, open_t[x], open_t[_w(x + 1, open_n)], CHAIN_HOP)
-        steps_n[steps] = open_n
-        T[0] = open_t[0]
-        g0 = open_g
-        steps += 1
-    for s in range(steps - 1, -1, -1):  # the hops back as they were before each step:
+        # no step shorter yet: make the most promising one (virtually), search on from it
+        ns = _chain_step(t, pos, hop, hlen, open_t, open_n, steps, ns, kw)
+        g0, steps = open_g, steps + 1
+    if steps > 0:
+        qlen = _end_chain(t, pos, hop, hlen, steps, best_n > 0, jr, jlen, queue, qlen, queued, kw)
+    if best_n == 0:
+        return 0.0, qlen, evals
+    qlen = apply_kopt(t, pos, hop, hlen, best_t, best_n, jr, jlen, queue, qlen, queued)
+    return best, qlen, evals
+
+
+def _chain_step(t, pos, hop, hlen, open_t, open_n, steps, ns, kw):
+    """Make the chain's next step, the move of open_t[:open_n], on the virtual cycle of ``ns``
+    stretches (none before the first step), note it as step ``steps`` and write the hops it
+    adds into ``hop`` (``CHAIN_HOP`` in ``hlen``). Returns the virtual cycle's new ns."""
+    TP, srt, other, seg, low = kw[1], kw[5], kw[6], kw[7], kw[8]
+    steps_t, steps_n, steps_hlen, vs, nv, pidx, runs = kw[10:17]
+    m2 = 2 * len(t)
+    if steps == 0:  # one stretch: the real cycle as it is
+        vs[0, 0] = 0
+        vs[0, 1] = m2 - 1
+        vs[0, 2] = 0
+        vs[0, 3] = 0
+        pidx[0] = 0
+        ns = 1
+    ns = _vapply(t, pos, open_t, open_n, vs, pidx, ns, nv, m2, TP, srt, other, seg, low, runs)
+    for x in range(open_n):
+        e = open_t[x]
+        steps_t[steps, x] = e
+        steps_hlen[steps, x] = hlen[e]
+    for x in range(1, open_n, 2):  # the step's added hops
+        _join(hop, hlen, open_t[x], open_t[_w(x + 1, open_n)], CHAIN_HOP)
+    steps_n[steps] = open_n
+    kw[0][0] = open_t[0]  # T[0]: the next search starts at the step's closing hop
+    return ns
+
+
+def _end_chain(t, pos, hop, hlen, steps, shorter, jr, jlen, queue, qlen, queued, kw):
+    """Put ``hop`` and ``hlen`` back as they were before the chain's ``steps`` steps; if the
+    chain ended ``shorter``, make the steps on the real cycle (the last move is the caller's).
+    Returns qlen."""
+    steps_t, steps_n, steps_hlen = kw[10], kw[11], kw[12]
+    for s in range(steps - 1, -1, -1):
         for x in range(steps_n[s]):  # the step cut (T[0], T[1]), (T[2], T[3]), ...
             e = steps_t[s, x]
             hop[e] = steps_t[s, x ^ 1]
             hlen[e] = steps_hlen[s, x]
-    if best_n == 0:
-        return 0.0, qlen, evals
-    for s in range(steps):  # the chain ended shorter: make its steps, then the last move
-        qlen = apply_kopt(t, pos, hop, hlen, steps_t[s], steps_n[s], jr, jlen, queue, qlen, queued)
-    qlen = apply_kopt(t, pos, hop, hlen, best_t, best_n, jr, jlen, queue, qlen, queued)
-    return best, qlen, evals
+    if shorter:
+        for s in range(steps):
+            qlen = apply_kopt(
+                t, pos, hop, hlen, steps_t[s], steps_n[s], jr, jlen, queue, qlen, queued
+            )
+    return qlen
