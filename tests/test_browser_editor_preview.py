@@ -1,10 +1,12 @@
 """The Detail slider's preview shows what the release will give: while the slider is dragged
 the page draws, from its own mirror, exactly the edges the hub then shows at that λ (the
 engine's visibility: forced, or strength above λ compared in float32, less the orphans), on
-skimage's coffee, unedited and after brush strokes that force edges visible and hidden."""
+skimage's coffee, unedited and after brush strokes that force edges visible and hidden, and on
+the polar bear of test_browser_freehand after a Freehand cut (edges of its own)."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from tests.browser_support import (
@@ -19,6 +21,15 @@ from tests.browser_support import (
     wait_seq,
 )
 from tests.test_browser_editor_views import coffee_png
+from tests.test_browser_freehand import (
+    H,
+    W,
+    freehand,
+    horizon_y,
+    polar_bear_png,
+    settle,
+    smooth_along,
+)
 
 pytestmark = pytest.mark.browser
 __all__ = ["browser", "server"]  # fixtures
@@ -86,3 +97,18 @@ def test_preview_after_brush_strokes_is_the_result(coffee):
         shot(page, f"editor-preview-{position}")
         assert previewed == result, (position, len(previewed), len(result))
     assert errors == []
+
+
+def test_preview_after_a_freehand_cut_is_the_result(server, browser):
+    doc = create_document(server, image=polar_bear_png(), max_side=W)
+    page, errors = open_document(browser, server, doc)
+    x = 30.0
+    smooth_along(page, x, horizon_y(x))
+    freehand(page, [[x, y] for y in np.linspace(horizon_y(x) + 2, H - 1, 43).tolist()])
+    assert settle(page, 3)["toast"] == "Add edges: 1 outline added, regions 6 → 7"
+    assert page.evaluate("window.brushgraph.live.added.n") > 0
+    for position in POSITIONS:
+        previewed, result = preview_and_result(page, position)
+        assert previewed == result, (position, len(previewed), len(result))
+    assert errors == []
+    page.context.close()
