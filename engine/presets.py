@@ -93,11 +93,12 @@ class TextureRule:
     min_pixels: int
 
 
-# At the photo preset's budget (COMPACT_KEEP of the leaves, and below) a few large blobs of
-# strong contrast; from TEXTURE_FULL of the leaves (half a tracer's paths) nearly half the
-# paths as small blobs of faint texture; linear between (measured in BENCHMARKS.md, "Vector
-# drawing": small blobs lower PSNR at the coarse budget, large ones leave texture flat)
-COARSE_TEXTURE = TextureRule(share=0.2, threshold=10.0, min_pixels=32)
+# At the photo preset's budget (COMPACT_KEEP of the leaves, and below) a few blobs of strong
+# contrast, the paths mostly regions (whose curved gradients draw shading finer than a blob
+# would); from TEXTURE_FULL of the leaves (half a tracer's paths) nearly half the paths as
+# small blobs of faint texture; linear between (measured in BENCHMARKS.md, "Vector drawing":
+# more blobs lower PSNR at the coarse budget, none leave texture flat)
+COARSE_TEXTURE = TextureRule(share=0.15, threshold=8.0, min_pixels=16)
 FINE_TEXTURE = TextureRule(share=0.45, threshold=4.0, min_pixels=8)
 TEXTURE_FULL = 0.25
 
@@ -195,8 +196,9 @@ def texture_rule(keep: float) -> TextureRule:
     :data:`TEXTURE_FULL`, each field linear between (``min_pixels`` rounded)."""
     t = min(1.0, max(0.0, (float(keep) - COMPACT_KEEP) / (TEXTURE_FULL - COMPACT_KEEP)))
     a, b = COARSE_TEXTURE, FINE_TEXTURE
+    # weighted so that either end is exactly its rule
     return TextureRule(
-        share=a.share + t * (b.share - a.share),
-        threshold=a.threshold + t * (b.threshold - a.threshold),
-        min_pixels=round(a.min_pixels + t * (b.min_pixels - a.min_pixels)),
+        share=(1 - t) * a.share + t * b.share,
+        threshold=(1 - t) * a.threshold + t * b.threshold,
+        min_pixels=round((1 - t) * a.min_pixels + t * b.min_pixels),
     )
