@@ -18,7 +18,11 @@ from devices.plan import Plan
 from devices.profiles import Profile
 
 PX_PER_MM = 4.0
-_TAPER_STEP = 0.25  # px: a mark whose width changes more than this is drawn in pieces
+#: The marks are drawn this many times finer each way, then averaged: skia's anti-aliasing
+#: samples a pixel 4 times across a line, so at 4 px/mm a brush row's width came out in
+#: 1/16 mm steps (a 0.55 mm mark on a pixel edge drew 0.50 mm wide).
+SUPERSAMPLE = 2
+_TAPER_STEP = 0.25  # px: a mark whose width changes more than this is drawn as a taper
 
 
 def render_marks(
@@ -30,20 +34,24 @@ def render_marks(
 ) -> np.ndarray:
     """Draw ``marks`` on paper. ``size``: (width, height) px; ``transform``: (2, 3) affine map
     from machine mm to output px (``[u, v] = T @ [x, y, 1]``); widths scale by ``px_per_mm``.
-    Returns (height, width, 3) uint8 RGB."""
+    Drawn ``SUPERSAMPLE`` times finer and box-averaged. Returns (height, width, 3) uint8 RGB."""
     w, h = size
-    rgba = np.empty((h, w, 4), np.uint8)
+    k = SUPERSAMPLE
+    rgba = np.empty((h * k, w * k, 4), np.uint8)
     rgba[..., :3] = paper
     rgba[..., 3] = 255
     if len(marks):
-        t = np.asarray(transform, np.float64)
+        t = k * np.asarray(transform, np.float64)
         a = marks.start @ t[:, :2].T + t[:, 2]
         b = marks.end @ t[:, :2].T + t[:, 2]
-        width = marks.width * px_per_mm
+        width = marks.width * (k * px_per_mm)
         surface = skia.Surface(rgba, colorType=skia.kRGBA_8888_ColorType)
         with surface as canvas:
             _draw(canvas, a, b, width, marks)
-    return np.ascontiguousarray(rgba[..., :3])
+    if k == 1:
+        return np.ascontiguousarray(rgba[..., :3])
+    fine = rgba[..., :3].reshape(h, k, w, k, 3).astype(np.float32).mean(axis=(1, 3))
+    return np.round(fine).astype(np.uint8)
 
 
 def _draw(canvas, a, b, width, marks: Marks) -> None:
@@ -109,21 +117,52 @@ def _constant_stretch(i, end, a_l, b_l, w_l, color, alpha) -> int:
 
 
 def _segment(canvas, a, b, w, paint, dot) -> None:
+    """One mark: a disc where it does not move; where its width changes, the exact outline of
+    a round brush swept along it (its two end discs joined by their outer tangents), filled as
+    one anti-aliased path (short capped pieces would each add their rims); else a capped line."""
     (x0, y0), (x1, y1), (w0, w1) = a, b, w
     if abs(x1 - x0) < 1e-9 and abs(y1 - y0) < 1e-9:
         canvas.drawCircle(x0, y0, max(w0, w1) / 2, dot)
         return
-    pieces = max(1, int(abs(w1 - w0) / _TAPER_STEP))
-    for k in range(pieces):
-        t0, t1 = k / pieces, (k + 1) / pieces
-        paint.setStrokeWidth(w0 + (w1 - w0) * (k + 0.5) / pieces)
-        canvas.drawLine(
-            x0 + (x1 - x0) * t0,
-            y0 + (y1 - y0) * t0,
-            x0 + (x1 - x0) * t1,
-            y0 + (y1 - y0) * t1,
-            paint,
-        )
+    if abs(w1 - w0) <= _TAPER_STEP:
+        paint.setStrokeWidth((w0 + w1) / 2)
+        canvas.drawLine(x0, y0, x1, y1, paint)
+        return
+    canvas.drawPath(taper_outline(a, b, w0 / 2, w1 / 2), dot)
+
+
+def taper_outline(a, b, r0: float, r1: float) -> skia.Path:
+    """The region a round brush covers moving from ``a`` (radius ``r0``) to ``b`` (radius
+    ``r1``), px, its radius changing linearly: both end discs and the band between their
+    outer tangents (the larger disc alone when it holds the other)."""
+    (x0, y0), (x1, y1) = a, b
+    dx, dy = x1 - x0, y1 - y0
+    d = float(np.hypot(dx, dy))
+    path = skia.Path()
+    path.setFillType(skia.PathFillType.kWinding)
+    if d <= abs(r0 - r1):
+        x, y, r = (x0, y0, r0) if r0 >= r1 else (x1, y1, r1)
+        path.addCircle(x, y, r, skia.PathDirection.kCW)
+        return path
+    ux, uy = dx / d, dy / d
+    s = (r0 - r1) / d  # the tangents' touch points lean back by asin(s) from the normal
+    c = float(np.sqrt(max(1.0 - s * s, 0.0)))
+    m = [(ux * s - uy * c, uy * s + ux * c), (ux * s + uy * c, uy * s - ux * c)]
+    quad = [
+        (x0 + r0 * m[0][0], y0 + r0 * m[0][1]),
+        (x1 + r1 * m[0][0], y1 + r1 * m[0][1]),
+        (x1 + r1 * m[1][0], y1 + r1 * m[1][1]),
+        (x0 + r0 * m[1][0], y0 + r0 * m[1][1]),
+    ]
+    area = sum(
+        xa * yb - xb * ya for (xa, ya), (xb, yb) in zip(quad, quad[1:] + quad[:1], strict=True)
+    )
+    if area < 0:  # every contour clockwise on screen (y down), so the winding fill is a union
+        quad.reverse()
+    path.addPoly([skia.Point(*q) for q in quad], True)
+    path.addCircle(x0, y0, r0, skia.PathDirection.kCW)
+    path.addCircle(x1, y1, r1, skia.PathDirection.kCW)
+    return path
 
 
 def image_transform(placement, px_per_mm: float) -> tuple[np.ndarray, tuple[int, int]]:

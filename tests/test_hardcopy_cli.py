@@ -108,15 +108,17 @@ def _disk(size=120, radius=35) -> np.ndarray:
 
 def _ring_and_centre(preview: np.ndarray, size: int, radius: float):
     """From an (H, W, 3) preview of the ``size`` px disk image: the share of 90 directions in
-    which a line is drawn within 1 px of the disk's edge, and the darkness (0-1) inside it."""
-    dark = preview.astype(float).mean(axis=2) < 128
+    which a line is drawn within 1 px of the disk's edge, and the mean darkness (0-1) inside it
+    (its tone: a pixel's share of ink, not whether it is mostly inked)."""
+    grey = preview.astype(float).mean(axis=2)
+    dark = grey < 128
     k = preview.shape[1] / size
     yy, xx = np.mgrid[: dark.shape[0], : dark.shape[1]]
     dx, dy = xx + 0.5 - size * k / 2, yy + 0.5 - size * k / 2
     r = np.hypot(dx, dy) / k
     band = dark & (np.abs(r - radius) < 1.0)
     angle = ((np.arctan2(dy, dx) + np.pi) / (2 * np.pi) * 90).astype(int) % 90
-    return len(np.unique(angle[band])) / 90, dark[r < radius - 6].mean()
+    return len(np.unique(angle[band])) / 90, 1.0 - grey[r < radius - 6].mean() / 255
 
 
 def test_plot_a_vectorize_svg_draws_its_edges_as_pen_outlines(tmp_path):
@@ -159,7 +161,8 @@ def test_a_document_plots_as_hatching_plus_its_outlines(tmp_path):
     )
     assert outline_px == pytest.approx(2 * np.pi * 35, rel=0.1)  # the disk's edge, once
     ring, centre = _ring_and_centre(copy.preview(), 120, 35)
-    assert ring > 0.8 and 0.3 < centre < 0.95  # the edge drawn; the dark disk hatched
+    # the edge drawn; the dark disk (grey 40) hatched to its tone, not solid
+    assert ring > 0.8 and abs(centre - (1 - 40 / 255)) < 0.1 and centre < 0.95
 
 
 def test_a_brush_copy_over_its_plot_time_is_drawn_again_within_it():

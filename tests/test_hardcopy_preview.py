@@ -194,3 +194,37 @@ def test_several_pens_plot_as_layers_with_a_pause_and_their_own_ink():
     cosimulate(run, sim, t_max=3600.0, on_event=change_pen)
     assert run.result is not None and run.result.status == "finished" and sim.errors == []
     assert changes == [(0, "Hold"), (1, "Hold")]
+
+
+def _swept_area_mm2(a, b, w0: float, w1: float, k: int = 200) -> float:
+    """The area a round brush of width w0 -> w1 (mm) covers moving from a to b (mm), by
+    sampling its discs along the way on a 1/k mm grid (a 10 x 6 mm field)."""
+    ys, xs = np.mgrid[0 : 6 : 1 / k, 0 : 10 : 1 / k] + 0.5 / k
+    inside = np.zeros(xs.shape, bool)
+    for t in np.linspace(0.0, 1.0, 400):
+        cx, cy = a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])
+        r = (w0 + t * (w1 - w0)) / 2
+        inside |= (xs - cx) ** 2 + (ys - cy) ** 2 <= r * r
+    return float(inside.sum()) / k / k
+
+
+@pytest.mark.parametrize(
+    "a, b, w0, w1",
+    [((3.0, 3.0), (4.0, 3.0), 2.0, 0.5), ((3.0, 3.0), (6.0, 3.4), 2.3, 0.6)],
+)
+def test_a_tapering_brush_mark_covers_the_area_the_brush_sweeps(a, b, w0, w1):
+    from devices.medium import Marks
+    from devices.preview import render_marks
+
+    marks = Marks(
+        np.array([a], float),
+        np.array([b], float),
+        np.array([[w0, w1]]),
+        np.zeros((1, 3), np.uint8),
+        np.ones(1),
+        np.zeros(1, np.int64),
+    )
+    img = render_marks(marks, (40, 24), np.array([[PPMM, 0, 0], [0, PPMM, 0]]), PPMM)
+    ink = ((255 - img[..., 0].astype(float)) / 255).sum() / PPMM**2
+    # at 4 px/mm (short capped pieces had overpainted such tapers by 7-14 %)
+    assert ink == pytest.approx(_swept_area_mm2(a, b, w0, w1), rel=0.05)
