@@ -19,14 +19,21 @@ function readAll() {
   }
 }
 
+// Whether the list was kept. Never throws: a full or refused storage must not undo what the
+// caller did (a document just created on the server, an edit just applied).
 function writeAll(all) {
-  try {
-    localStorage.setItem(KEY, JSON.stringify(all));
-  } catch {
-    // Storage full (thumbnails): keep the tokens, drop the pictures.
-    for (const d of Object.values(all)) delete d.thumb;
-    localStorage.setItem(KEY, JSON.stringify(all));
-  }
+  const put = () => {
+    try {
+      localStorage.setItem(KEY, JSON.stringify(all));
+      return true;
+    } catch {
+      return false;
+    }
+  };
+  if (put()) return true;
+  // Storage full (thumbnails): keep the tokens, drop the pictures.
+  for (const d of Object.values(all)) delete d.thumb;
+  return put();
 }
 
 // The record of one document ({} if unknown here).
