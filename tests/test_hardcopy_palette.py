@@ -279,3 +279,44 @@ def test_turns_between_rows_narrow_to_the_finest_mark(monkeypatch):
     ]
     assert turn_widths and np.allclose(turn_widths, 0.5)  # the narrowest mark, 0.5 mm
     assert narrow < wide - 1.0
+
+
+def _swept(points: np.ndarray, widths: np.ndarray, x0: float, x1: float, y: float, k=50):
+    """(columns,) mm² a round brush along ``points`` (N, 2) mm, widths (N,) mm linear between
+    them, covers in each 1 mm column from x0 to x1 of the band y +- 3 mm (a 1/k mm grid)."""
+    ys, xs = np.mgrid[y - 3 : y + 3 : 1 / k, x0 : x1 : 1 / k] + 0.5 / k
+    inside = np.zeros(xs.shape, bool)
+    for (pa, pb), (wa, wb) in zip(
+        zip(points[:-1], points[1:], strict=True),
+        zip(widths[:-1], widths[1:], strict=True),
+        strict=True,
+    ):
+        n = max(2, int(np.hypot(*(pb - pa)) * k * 2))
+        for t in np.linspace(0.0, 1.0, n):
+            c, r = pa + t * (pb - pa), (wa + t * (wb - wa)) / 2
+            if x0 - r <= c[0] <= x1 + r:
+                inside |= (xs - c[0]) ** 2 + (ys - c[1]) ** 2 <= r * r
+    return inside.reshape(inside.shape[0], -1, k).sum(axis=(0, 2)) / k / k
+
+
+def test_a_width_step_along_a_row_paints_each_side_what_it_asks():
+    # dark | light grey: black row marks, wide then narrow; a round brush tapering between
+    # the cells' centres would paint the first light cell as if dark
+    img = np.full((12, 40, 3), 190, np.uint8)
+    img[:, :20] = 40
+    sl = palette_strokes(img, 1.0, BRUSH_Z_WELLS)
+    y = 7.0  # a top-layer row's centre near the middle (rows 2 mm apart)
+    on_row = [
+        (s.points[sel], s.widths[sel])
+        for s in sl
+        if s.layer == 1 and (sel := np.abs(s.points[:, 1] - y) < 1e-6).sum() > 2
+    ]
+    assert len(on_row) == 1
+    pts, wid = on_row[0]
+    order = np.argsort(pts[:, 0])
+    wide, narrow = np.interp([10.0, 30.0], pts[order, 0], wid[order])
+    assert wide - narrow >= 1.0
+    cols = _swept(pts, wid, 16.0, 24.0, y)
+    asked = np.r_[np.full(4, wide), np.full(4, narrow)]
+    assert abs(cols.sum() - asked.sum()) <= 0.03 * asked.sum()
+    assert cols[4] - narrow <= 0.12  # the first light cell (a taper painted it +0.3 mm²)

@@ -73,6 +73,11 @@ TURN_PITCHES = 3.0
 #: (Longer than the plan's shortest segment, 0.5 mm on brush-z, which would otherwise drop the
 #: run's end point and taper the row's last part instead.)
 TURN_TAPER_MM = 0.6
+#: A top-layer mark's width step along its row of at least this, mm, is painted as a step (the
+#: wide mark pulled back from the cells' boundary, the narrow one starting under its edge), not
+#: a taper between the cells' centres, whose round brush would paint the narrow cell as if wide.
+#: (Twice the plan's shortest segment on brush-z, so the step's points survive it.)
+STEP_MM = 1.0
 #: A run that does not fit a stroke whole gives it the part that does only when both parts are at
 #: least this share of the reload length (each part is a lift and a plunge on the machine).
 FILL_SHARE = 0.05
@@ -235,7 +240,8 @@ def _paint(
     full = np.where(cover >= 1.0 - 1e-9, OVERLAP_MM / mm_per_px, 0.0)
     widths = np.clip(cover * row_px + full, w_min_px, w_max_px)
     turn = (w_min_px, TURN_TAPER_MM / mm_per_px)
-    strokes += _layer_strokes(label, widths, row_px, col_px, wells, 1, limit_px, (h, w), turn)
+    step = STEP_MM / mm_per_px
+    strokes += _layer_strokes(label, widths, row_px, col_px, wells, 1, limit_px, (h, w), turn, step)
     return strokes
 
 
@@ -260,15 +266,18 @@ def _cells_inside(inside: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return share >= 0.5
 
 
-def _layer_strokes(label, widths, row_px, col_px, wells, layer, limit_px, size, turn):
+def _layer_strokes(
+    label, widths, row_px, col_px, wells, layer, limit_px, size, turn, step_px=float("inf")
+):
     """Strokes of one layer: its runs joined back and forth, well by well.
 
     label: (R, C) int (-1 bare, else well index); widths: (R, C) mark width px; row_px,
     col_px: the grid's pitch across and along rows; turn: (width, taper) px of the turns
-    between rows (:func:`_chains`).
+    between rows (:func:`_chains`); step_px: the least width step along a run shaped as a
+    step (:func:`_run_profile`).
     """
     h, w = size
-    runs = _row_runs(label, widths, row_px, col_px, limit_px, w)
+    runs = _row_runs(label, widths, row_px, col_px, limit_px, w, step_px)
     strokes = []
     for k in range(len(wells)):
         color = tuple(int(v) for v in wells[k])
@@ -278,10 +287,13 @@ def _layer_strokes(label, widths, row_px, col_px, wells, layer, limit_px, size, 
     return strokes
 
 
-def _row_runs(label, widths, row_px, col_px, limit_px, w):
+def _row_runs(label, widths, row_px, col_px, limit_px, w, step_px=float("inf")):
     """Runs of one colour along each row, cut to ``limit_px``: {well: {row: [(pts, wid)]}}.
 
-    Ends are pulled in by the part of the round cap that would reach past the run's cells.
+    A round brush paints past the centre of its last point by its radius, so the ends of a run,
+    and the wide side of each width step of at least ``step_px`` along it, are shaped so that
+    the paint its round edge puts past a cell boundary equals what it leaves bare before it
+    (:func:`_edge_pull`): the area of each cell's mark is what its coverage asks for.
     """
     rows, cols = label.shape
     xs = np.minimum((np.arange(cols) + 0.5) * col_px, w)
@@ -297,20 +309,68 @@ def _row_runs(label, widths, row_px, col_px, limit_px, w):
                 continue
             for c0 in range(a, b, max_cells):
                 c1 = min(b, c0 + max_cells)
-                x = xs[c0:c1].copy()
-                wd = widths[i, c0:c1].copy()
                 # a cut for the reload length is no end: the next piece goes on from there
-                lo = x[0] - col_px / 2 + (wd[0] / 2 if c0 == a else 0.0)
-                hi = x[-1] + col_px / 2 - (wd[-1] / 2 if c1 == b else 0.0)
-                if lo >= hi:
-                    x, wd = np.array([(x[0] + x[-1]) / 2]), np.array([wd.max()])
-                else:
-                    keep = (x > lo) & (x < hi)
-                    x = np.r_[lo, x[keep], hi]
-                    wd = np.r_[wd[0], wd[keep], wd[-1]]
+                x, wd = _run_profile(xs[c0:c1], widths[i, c0:c1], col_px, c0 == a, c1 == b, step_px)
                 pts = np.column_stack([x, np.full(len(x), y)])
                 out.setdefault(k, {}).setdefault(i, []).append((pts, wd))
     return out
+
+
+def _edge_pull(r_wide: float, r_narrow: float) -> float:
+    """How far short of a cell boundary a round brush of radius ``r_wide`` stops (its centre)
+    where the mark narrows to radius ``r_narrow`` there (0: the run ends): its round edge then
+    paints past the boundary as much as it leaves bare before it. For a run's end, pi/4 of
+    the radius."""
+    if r_wide <= r_narrow:
+        return 0.0
+    u = math.sqrt(r_wide * r_wide - r_narrow * r_narrow)  # where the edge meets r_narrow
+    area = (u * r_narrow + r_wide * r_wide * math.asin(u / r_wide)) / 2
+    return (area - r_narrow * u) / (r_wide - r_narrow)
+
+
+def _run_profile(x, wd, col_px, starts, stops, step_px):
+    """Points along a run (their x, px) and the mark's widths there, from its cells' centres
+    ``x`` (n,) and widths ``wd`` (n,) px. Ends that are the run's own (``starts``, ``stops``)
+    are pulled in by :func:`_edge_pull`; a width step of ``step_px`` or more between two cells
+    becomes the wide mark pulled back from their boundary and the narrow one starting where
+    the wide brush's edge hides it (its centre the radii's difference on), not a taper. A run
+    too short for its ends is one touch of the brush, of the area its cells ask for."""
+    px, pw = [], []
+    n = len(x)
+    half = col_px / 2
+    for j in range(n):
+        xj, wj = float(x[j]), float(wd[j])
+        left = j > 0 and wj - wd[j - 1] >= step_px
+        right = j + 1 < n and wj - wd[j + 1] >= step_px
+        lo = xj - half + _edge_pull(wj / 2, wd[j - 1] / 2) if left else xj
+        hi = xj + half - _edge_pull(wj / 2, wd[j + 1] / 2) if right else max(xj, lo)
+        lo = min(lo, hi) if not left else lo
+        if lo > hi:  # the cell is too short for its steps: its width held at its centre
+            left = right = False
+            lo = hi = xj
+        if left:  # the narrow mark starts where the wide brush's edge hides it
+            px.append(lo - (wj - wd[j - 1]) / 2)
+            pw.append(float(wd[j - 1]))
+        held = sorted({lo, hi, xj} if lo < xj < hi else {lo, hi})
+        px += held
+        pw += [wj] * len(held)
+        if right:
+            px.append(hi + (wj - wd[j + 1]) / 2)
+            pw.append(float(wd[j + 1]))
+    px, pw = np.array(px), np.array(pw)
+    order = np.argsort(px, kind="stable")
+    px, pw = px[order], pw[order]
+    start = float(x[0]) - half + (_edge_pull(wd[0] / 2, 0.0) if starts else 0.0)
+    stop = float(x[-1]) + half - (_edge_pull(wd[-1] / 2, 0.0) if stops else 0.0)
+    if start >= stop:
+        length = float(x[-1] - x[0]) + col_px
+        # a disc of the run's painted area, no wider than its widest cell nor narrower than
+        # its narrowest (the brush's range)
+        area = length * float(np.mean(wd))
+        disc = min(max(2 * math.sqrt(area / math.pi), float(wd.min())), float(wd.max()))
+        return np.array([(x[0] + x[-1]) / 2]), np.array([disc])
+    keep = (px > start) & (px < stop)
+    return np.r_[start, px[keep], stop], np.r_[pw[0], pw[keep], pw[-1]]
 
 
 def _chains(rows: dict[int, list], turn_px: float, limit_px: float, turn=(0.0, 0.0)):
