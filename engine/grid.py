@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import higra as hg
 import numpy as np
+from numba import njit
 
 from engine.cache import EngineCache
 
@@ -38,14 +39,25 @@ def grid_edge_orientations(theta: np.ndarray) -> np.ndarray:
 def grid_edge_ends(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """(u, v), each (E,) int64: the flat pixel indices of every grid edge's two ends, u < v,
     in ``hg.get_4_adjacency_graph(shape).edge_list()``'s order, without building the graph."""
-    h, w = int(shape[0]), int(shape[1])
-    first = np.arange(h * w, dtype=np.int64).reshape(h, w)
-    u = np.repeat(first[..., None], 2, axis=2)
-    v = np.stack([first + 1, first + w], axis=2)
-    keep = np.ones((h, w, 2), dtype=bool)
-    keep[:, -1, 0] = False  # no right neighbour in the last column
-    keep[-1, :, 1] = False  # no down neighbour in the last row
-    return u[keep], v[keep]
+    return _edge_ends(int(shape[0]), int(shape[1]))
+
+
+@njit(cache=True)
+def _edge_ends(h, w):  # pragma: no cover - compiled
+    n = h * (w - 1) + (h - 1) * w
+    u = np.empty(n, np.int64)
+    v = np.empty(n, np.int64)
+    e = 0
+    for p in range(h * w):
+        if p % w < w - 1:  # the right neighbour, then the one below
+            u[e] = p
+            v[e] = p + 1
+            e += 1
+        if p < (h - 1) * w:
+            u[e] = p
+            v[e] = p + w
+            e += 1
+    return u, v
 
 
 def implicit_grid_graph(shape: tuple[int, int]):
