@@ -28,10 +28,9 @@ with the current time and reads :meth:`events` for progress.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
 
 from devices.board_check import board_problems, parse_offset
-from devices.gcode import Program, fmt, resume_program
+from devices.gcode import Program, fmt
 from devices.grbl_protocol import (
     STATUS_INTERVAL,
     Ack,
@@ -43,76 +42,17 @@ from devices.grbl_protocol import (
     Setting,
     Status,
 )
+from devices.link_run import Finished, LinkRun, Notice, Paused, Progress
 from devices.plan import Plan
+from devices.run_lines import tagged_lines
+
+# the run's events and base live in devices.link_run; they are named here as before
+__all__ = ["Finished", "LinkRun", "Notice", "Paused", "PlotRun", "Progress"]
 
 CRITICAL_ALARMS = (1, 2)  # hard and soft limit: GRBL waits for a reset after its message
 # While lines stream, the acks say what is drawn and a status only costs the link and the
 # board's time; a stop or a pause watches the machine closely (STATUS_INTERVAL).
 STREAMING_STATUS_INTERVAL = 2.0  # s
-
-
-@dataclass(frozen=True)
-class Progress:
-    step: int  # the last plan step known finished
-    steps: int
-    lines_acked: int
-    lines: int
-
-
-@dataclass(frozen=True)
-class Paused:
-    """The machine stopped at a step boundary with the pen up: as asked, or at a pen change
-    (``pen``: the index of the profile's pen to put in, else -1), where the board holds on
-    ``M0`` until the run resumes it with a cycle start."""
-
-    last_finished_step: int
-    pen: int = -1
-
-
-@dataclass(frozen=True)
-class Notice:
-    """Something the operator should know that does not stop the plot (a board setting that
-    makes it slower than estimated, say)."""
-
-    text: str
-
-
-@dataclass(frozen=True)
-class Finished:
-    status: str  # "finished" | "aborted" | "error" | "alarm"
-    reason: str
-    last_finished_step: int
-
-
-class LinkRun:
-    """What every machine's run does alike with its protocol core (``self.protocol``): hand
-    the board's replies to the run's ``_on_event``, collect the events the run emits
-    (``self._events``) for the I/O loop, and end the plot as "disconnected" when the link goes
-    (``self.result``, ``_finish``). GRBL's run also logs each reply (its own receive_data).
-
-    The serial loop (:func:`devices.streamer.drive`) also reads ``ready`` (the board answered
-    its hello), ``last_line`` and :meth:`final_bytes`."""
-
-    #: the last program line the board took, for a run that tracks it (-1: none)
-    last_line: int = -1
-
-    def final_bytes(self) -> bytes:
-        """What must still reach the board after the run ended (nothing, unless a run says)."""
-        return b""
-
-    def receive_data(self, data: bytes, now: float) -> None:
-        self.protocol.receive_data(data)
-        for ev in self.protocol.events_received():
-            self._on_event(ev)
-
-    def events(self) -> list:
-        ev, self._events = self._events, []
-        return ev
-
-    def connection_lost(self, reason: str = "link lost") -> None:
-        self.protocol.connection_lost()
-        if self.result is None:
-            self._finish("disconnected", reason)
 
 
 class PlotRun(LinkRun):
@@ -142,27 +82,9 @@ class PlotRun(LinkRun):
         self.lift_timeout = lift_timeout
         p = plan.profile
         self._pen_up = f"M3S{p.servo_up}" if p.lift == "servo" else f"G0Z{fmt(p.z_up)}"
-        # Lines to stream, each tagged with the plan step it ends (or -1).
-        if start_step == 0:
-            lines = program.lines
-            ends = {last: k for k, (_, last) in enumerate(program.step_lines)}
-            tagged = [(line, ends.get(i, -1)) for i, line in enumerate(lines)]
-            file_lines = [i + 1 for i in range(len(lines))]
-        else:
-            lines = resume_program(plan, program, start_step)
-            # the resumed lines are a preamble, then program lines from the step's first on
-            first = program.step_lines[start_step][0]
-            pre = len(lines) - (len(program.lines) - first)
-            ends = {
-                last - first + pre: k
-                for k, (_, last) in enumerate(program.step_lines)
-                if k >= start_step
-            }
-            tagged = [(line, ends.get(i, -1)) for i, line in enumerate(lines)]
-            file_lines = [first + i - pre + 1 if i >= pre else 0 for i in range(len(lines))]
-        self._lines = tagged
-        # each streamed line's number in the G-code file (1-based; 0: the resume preamble)
-        self._file_line = file_lines
+        # the lines to stream, each tagged with the plan step it ends (or -1), and each one's
+        # number in the G-code file (1-based; 0: the resume preamble)
+        self._lines, self._file_line = tagged_lines(plan, program, start_step)
         self._file_line_of_id: dict[int, int] = {}
         self._next = 0  # next index into _lines to hand to the protocol
         self._step_of_id: dict[int, int] = {}
