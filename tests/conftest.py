@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import struct
 import uuid
+import zlib
 
 import numpy as np
 import pytest
@@ -22,6 +24,19 @@ def small(name: str, max_side: int = 192) -> np.ndarray:
     if img.ndim == 2:
         img = np.repeat(img[:, :, None], 3, axis=2)
     return resize_to_max_side(np.ascontiguousarray(img[:, :, :3]), max_side)
+
+
+def png_header(width: int, height: int) -> bytes:
+    """A PNG that declares ``width`` x ``height`` px and holds almost no pixel data: what a
+    decompression bomb shows the decoder before it inflates."""
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        crc = zlib.crc32(kind + data) & 0xFFFFFFFF
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    idat = zlib.compress(b"\x00" * 16)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", idat) + chunk(b"IEND", b"")
 
 
 def make_shapes_image() -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,6 @@ import io
 import struct
 import subprocess
 import sys
-import zlib
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -22,6 +21,7 @@ from brushgraph.commands.plot import _simulated_times
 from engine.errors import InputError
 from engine.image import DEFAULT_MAX_PIXELS, declared_size, load_image_bytes
 from simulators.toolpath import Segment
+from tests.conftest import png_header
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -70,19 +70,6 @@ def simulate_error_line(argv: list[str]) -> str:
     assert "Traceback" not in out.stderr and "" not in lines and len(lines) == 1, out.stderr
     assert out.stdout == ""  # no pty path printed
     return lines[0]
-
-
-def png_header(width: int, height: int) -> bytes:
-    """A PNG that declares ``width`` x ``height`` px and holds almost no pixel data: what a
-    decompression bomb shows the decoder before it inflates."""
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        crc = zlib.crc32(kind + data) & 0xFFFFFFFF
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
-
-    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
-    idat = zlib.compress(b"\x00" * 16)
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", idat) + chunk(b"IEND", b"")
 
 
 # ---- a decompression bomb says its size and the limit ------------------------------------

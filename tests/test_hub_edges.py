@@ -18,6 +18,7 @@ from websockets.exceptions import ConnectionClosed
 
 from clients.python.client import HubClient, HubError, create_document
 from events.replay import verify
+from tests.conftest import png_header
 from tests.hub_support import ServerThread
 
 SMALL_BODY = 64 * 1024
@@ -156,6 +157,16 @@ def test_an_image_over_the_pixel_cap_is_refused_from_its_header(server):
         server, post("/api/documents?max_side=99999", image, f"Content-Length: {len(image)}")
     )
     assert status_of(reply) == 400 and "max_side" in body_of(reply)["message"]
+
+
+def test_a_decompression_bomb_is_refused_naming_its_declared_size(server):
+    """Past Pillow's own bomb limit its open raises without a size; the 413 still names it."""
+    bomb = png_header(50_000, 50_000)
+    reply = exchange(server, post("/api/documents", bomb, f"Content-Length: {len(bomb)}"))
+    assert status_of(reply) == 413
+    err = body_of(reply)
+    assert err["error"] == "too_many_pixels" and "50000x50000" in err["message"], err
+    assert "2,500,000,000" in err["message"] and "\n" not in err["message"]
 
 
 def test_a_slow_request_is_timed_out(server):

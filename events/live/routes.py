@@ -25,7 +25,7 @@ from websockets.http11 import Request, Response
 
 from engine.document import State
 from engine.errors import BrushgraphError
-from engine.image import upright_image_bytes
+from engine.image import declared_size, upright_image_bytes
 from engine.presets import PRESETS
 from events.live import exports, memory
 from events.live.channel import Channel
@@ -40,6 +40,9 @@ DOC_PATH = re.compile(r"^/api/documents/([0-9a-f-]{36})(/[a-z.]+)?$")
 WS_PATH = re.compile(r"^/ws/([0-9a-f-]{36})$")
 #: Detail slider scales kept (by base id; each about 6 KB of JSON-ready numbers).
 SCALES_KEPT = 256
+#: How much of a refused upload is read to name its declared size (every header Pillow reads
+#: lies within it, a JPEG's after its EXIF and ICC segments included).
+HEADER_BYTES = 1 << 20
 
 
 def bad_preset(name: str | None) -> Response | None:
@@ -219,8 +222,11 @@ class HttpRoutes:
             with Image.open(spool) as im:
                 w, h = im.size
         except Image.DecompressionBombError:
-            limit = self.max_upload_pixels
-            return f"the image has more pixels than this server accepts ({limit:,})"
+            spool.seek(0)
+            w, h = declared_size(spool.read(HEADER_BYTES)) or (0, 0)
+            if not w * h:
+                limit = self.max_upload_pixels
+                return f"the image has more pixels than this server accepts ({limit:,})"
         except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
             w = h = 0
         finally:
