@@ -604,9 +604,16 @@ def register(subparsers) -> None:
         help="a simulated machine (GRBL, EBB or Dobot arm, from the profile) on a pseudo-terminal",
     )
     s.add_argument("--profile", required=True, help="machine profile to simulate")
-    s.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
     s.add_argument(
-        "--latency", type=float, help="board-to-host link latency, s (default: the profile's)"
+        "--speed",
+        type=float,
+        default=1.0,
+        help=f"simulated seconds per wall second, above 0 and at most {MAX_SPEED:g} (default 1)",
+    )
+    s.add_argument(
+        "--latency",
+        type=float,
+        help=f"board-to-host link latency, 0 to {MAX_LATENCY:g} s (default: the profile's)",
     )
     s.add_argument("--baud", type=int, default=115200, help="serial speed (default 115200)")
     s.add_argument("--link", help="keep a symlink to the pty here (survives link drops)")
