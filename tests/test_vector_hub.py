@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import json
 import re
 
 import pytest
@@ -28,17 +29,20 @@ def test_svg_export_at_each_preset_and_unknown_presets_refused(server):
         get = lambda **q: download(server.url, doc["doc_id"], "svg", doc["view_token"], **q)  # noqa: E731
         plain = (await get()).decode()
         got = {name: (await get(preset=name)).decode() for name in PRESETS}
+        scale = json.loads(await download(server.url, doc["doc_id"], "detail", doc["view_token"]))
         with pytest.raises(HubError) as err:
             await get(preset="sketch")
-        return plain, got, err.value
+        return plain, got, scale, err.value
 
-    plain, got, err = asyncio.run(asyncio.wait_for(go(), 120))
+    plain, got, scale, err = asyncio.run(asyncio.wait_for(go(), 120))
     # the document's own λ, drawn as each preset draws
     assert _fills(got["detailed"]) == _fills(plain)
     assert 'fill="url(#g' in got["detailed"] and 'fill="url(#g' not in plain
-    # the photo budget is an eighth of the leaves: a document at λ 0.5 has fewer regions, so
-    # only neighbours one fill draws as well join
-    assert _fills(got["photo"]) <= _fills(plain) and 'fill="url(#g' in got["photo"]
+    # the photo drawing keeps the paths the Detail slider allows where it shows the
+    # document's λ (0.5): the coarsest step whose λ is at most it
+    step = next(i for i, lam in enumerate(scale["lambda"]) if lam <= 0.5)
+    assert 0.8 * scale["paths"][step] <= _fills(got["photo"]) <= scale["paths"][step]
+    assert 'fill="url(#g' in got["photo"]
     assert _fills(got["outline"]) == 0 and 'stroke="#000"' in got["outline"]
     assert 'stroke="#000"' in got["lineart"] and _fills(got["lineart"]) == 0
     assert err.code == "bad_preset" and "choose one of photo" in str(err)
