@@ -63,6 +63,9 @@ BASE_VERTICAL_COST = 5000.0
 #: G-code's tolerance on Z (the depth table turns 0.1 mm of Z into up to 0.2 mm of width) and
 #: the end of a row's cells make a mark come out a little short of its band.
 OVERLAP_MM = 0.3
+#: Where across a top row's band (a share of its pitch from each edge) the under-colour it
+#: shows is read: a band an under-layer boundary crosses shows both colours.
+UNDER_EDGE = 0.15
 #: Part of a row's error carried into the next row.
 DIFFUSION = 0.0
 #: Largest sideways step, in row pitches, of a back-and-forth stroke turning into the next row.
@@ -209,8 +212,13 @@ def _paint(
     if inside is not None:
         base[~_cells_inside(inside, base.shape)] = -1
     palette = np.vstack([wells, paper[None]])
-    under_rows = np.minimum(((np.arange(rows) + 0.5) * row_px / base_px).astype(int), len(base) - 1)
-    under = palette[base][under_rows][:, np.minimum(np.arange(cols) // n, base.shape[1] - 1)]
+    # what a top row's mark leaves showing is its band's edges: where an under-layer row's
+    # boundary crosses the band, each edge shows its own under-colour, seen mixed
+    under_cols = np.minimum(np.arange(cols) // n, base.shape[1] - 1)
+    under = np.zeros((rows, cols, 3))
+    for edge in (UNDER_EDGE, 1.0 - UNDER_EDGE):
+        at = np.minimum(((np.arange(rows) + edge) * row_px / base_px).astype(int), len(base) - 1)
+        under += 0.5 * palette[base][at][:, under_cols]
 
     target = cv2.resize(image, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
     label, cover = top_rows(
