@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 from numba import njit
 from scipy import ndimage
-from skimage.morphology import skeletonize
+from skimage.morphology import thin
 
 SIMPLIFY = 0.7  # px: how far a simplified centre line may stray from the skeleton
 MIN_LENGTH = 6  # px: shorter branches (spurs of the skeleton, specks) are dropped
@@ -55,7 +55,7 @@ def centre_lines(
     width are blobs, not lines, and are left out.
     """
     mask = np.asarray(mask, dtype=bool)
-    skel = skeletonize(mask)
+    skel = thin(mask)
     runs = [r for r in _branches(skel) if r.shape[0] >= min_length]
     # each mask pixel belongs to the branch of its nearest skeleton pixel: a branch's width
     # is its pixels' count over its length

@@ -6,7 +6,7 @@ import re
 
 import cv2
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from bench.svg_raster import rasterize
@@ -45,6 +45,7 @@ def test_blobs_are_not_lines_and_a_ring_is_one_closed_line():
 
 @settings(max_examples=30, deadline=None)
 @given(st.floats(0, np.pi), st.integers(1, 3), st.integers(40, 80))
+@example(0.75, 1, 40)  # Zhang-Suen's skeleton lost 10 px of this line's start
 def test_a_straight_line_at_any_angle_keeps_its_length_and_width(angle, width, length):
     # the pixels whose centres lie within about width / 2 of the segment (a little more, so
     # that a 1 px line is 8-connected at every angle)
