@@ -109,11 +109,6 @@ def test_as_plotted_view_shows_the_profile_the_gcode_download_is_for(coffee):
     assert errors == []
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="clients/web/app.js exportFile sends no profile: the G-code is the hub's default "
-    "profile's whatever profile the As plotted view shows",
-)
 def test_gcode_download_follows_the_profile_chosen_for_the_as_plotted_view(coffee):
     server, doc, page, errors = coffee
     profile = plotted(page, "brush-z")

@@ -1075,7 +1075,11 @@ async function exportFile(what, button) {
     // the SVG at a preset (events/live/exports.py: photo at the slider's level, the others
     // the document's own cut), with its edits; the same request as the Result view's
     const preset = what === "svg" ? $("svg-preset").value : "";
-    const extra = preset ? `&preset=${encodeURIComponent(preset)}` : "";
+    // the G-code for the profile the As plotted view previews, so the file is the plot shown
+    const profile = what === "gcode" ? $("plot-profile").value : "";
+    const extra =
+      (preset ? `&preset=${encodeURIComponent(preset)}` : "") +
+      (profile ? `&profile=${encodeURIComponent(profile)}` : "");
     const r = await fetch(`/api/documents/${app.docId}/${what}?seq=${seq}${extra}`, {
       headers: { Authorization: `Bearer ${app.token}` },
     });
