@@ -7,12 +7,14 @@ another shows the user a plot the file will not make)."""
 from __future__ import annotations
 
 import io
+import json
 import urllib.request
 
 import pytest
 from PIL import Image
 from skimage import data
 
+from events.live.exports import DEFAULT_PROFILE
 from tests.browser_support import (
     TIMEOUT,
     body,
@@ -115,3 +117,12 @@ def test_gcode_download_follows_the_profile_chosen_for_the_as_plotted_view(coffe
     gcode = download(page, "gcode")
     page.click("button.viewmode[data-view='outlines']")
     assert gcode == fetch(server, doc, f"gcode?seq=2&profile={profile}")
+
+
+def test_preview_without_a_profile_is_the_gcode_exports_default_profile(coffee):
+    """The hub's one default profile serves both the preview and the G-code download."""
+    server, doc, page, errors = coffee
+    figures = json.loads(fetch(server, doc, "plot.json?seq=2"))
+    assert figures["profile"] == DEFAULT_PROFILE
+    gcode = fetch(server, doc, "gcode?seq=2")
+    assert gcode == fetch(server, doc, f"gcode?seq=2&profile={DEFAULT_PROFILE}")

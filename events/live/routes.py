@@ -306,7 +306,7 @@ class HttpRoutes:
             return error_response(
                 501, "unavailable", f"the devices package is not installed: {exc}"
             )
-        name = query.get("profile", ["pen-z"])[0]
+        name = query.get("profile", [exports.DEFAULT_PROFILE])[0]
         drawing = query.get("drawing", ["tool"])[0]
         if name not in profile_names():  # names only: a path would read the server's files
             return error_response(400, "bad_profile", f"unknown profile {name!r}")
