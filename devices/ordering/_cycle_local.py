@@ -127,6 +127,20 @@ def _reconnect(t, X, Y, free, x, y, z, m, rev):
     return best, kind
 
 
+def _near(X, Y, free, nb, pos, a, b, end, nth, bound, evals):
+    """The ``nth`` near end point c of a (``end`` 0) or b (1), if nearer than ``bound``: (c,
+    its distance, its item's position, evals); c = -1 where the scan ends (the list ended,
+    or c is no nearer). Every c tried counts as an evaluation."""
+    u = a if end == 0 else b
+    c = nb[u, nth]
+    if c < 0:
+        return -1, 0.0, -1, evals
+    duc = _d(X, Y, free, u, c)
+    if duc >= bound:
+        return -1, duc, -1, evals + 1
+    return c, duc, pos[c >> 1], evals + 1
+
+
 def _make_two_opt(t, pos, hop, hlen, i, j, jr, jlen, queue, qlen, queued, u, v):
     """Make the 2-opt move on hops i and j (:func:`_cycle_moves.two_opt_move`), note it and
     queue the items at its four ends: those of hop i, then u's and v's (hop j's ends).
@@ -155,15 +169,10 @@ def _two_opt_at(t, pos, hop, hlen, X, Y, nb, free, q, queue, qlen, queued, evals
         if dab <= EPS:
             continue
         for end in range(2):
-            u = a if end == 0 else b
-            for c in nb[u]:
+            for nth in range(nb.shape[1]):
+                c, duc, j, evals = _near(X, Y, free, nb, pos, a, b, end, nth, dab, evals)
                 if c < 0:
                     break
-                evals += 1
-                duc = _d(X, Y, free, u, c)
-                if duc >= dab:
-                    break
-                j = pos[c >> 1]
                 if end == 0:  # new hop a -> c, c the exit of j: reverse i + 1 .. j
                     if t[j] == c or j == i:
                         continue
@@ -210,15 +219,10 @@ def _or_opt_at(
         bc = -1
         bflip = False
         for end in range(2):
-            u = a if end == 0 else b
-            for c in nb[u]:
+            for nth in range(nb.shape[1]):
+                c, duc, r, evals = _near(X, Y, free, nb, pos, a, b, end, nth, remove, evals)
                 if c < 0:
                     break
-                evals += 1
-                duc = _d(X, Y, free, u, c)
-                if duc >= remove:
-                    break
-                r = pos[c >> 1]
                 if _w(r - s, m) < k:
                     continue
                 if t[r] == c:  # c is an entry: the run goes into hop r - 1, ending at c
