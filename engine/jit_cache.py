@@ -44,6 +44,8 @@ def dispatchers_compiled(dispatchers: Iterable[object]) -> bool:
 
 #: The modules whose kernels a stage compiles on first use.
 PREPARE_MODULES = (
+    "engine.cue_kernels",
+    "engine.grid",
     "engine.pieces",
     "engine.watershed",
     "engine.ward",
@@ -51,6 +53,9 @@ PREPARE_MODULES = (
     "engine.regions",
     "engine.bezier",
     "engine.svg_text",
+    "engine.gradients",
+    "engine.texture",
+    "engine.centre_lines",
 )
 PAINT_MODULES = (
     "engine.painting._segmentation_kernels",
