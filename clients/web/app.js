@@ -829,6 +829,36 @@ function setRadius(r) {
   app.view.dirty = true;
 }
 
+// The distance (px) from point (x, y) to the rectangle [0, w] x [0, h]; 0 inside it.
+function distanceToPicture(x, y, w, h) {
+  const dx = Math.max(0 - x, 0, x - w);
+  const dy = Math.max(0 - y, 0, y - h);
+  return Math.hypot(dx, dy);
+}
+
+// Whether a brush of radius r (px) dragged along points (image px) reaches the w x h picture:
+// some point, or some part of a segment between two points (a fast drag leaves few points),
+// within r of it. Clamping a stroke wholly outside would draw it along the frame.
+function touchesPicture(points, r, w, h) {
+  if (points.some(([x, y]) => distanceToPicture(x, y, w, h) <= r)) return true;
+  for (let i = 1; i < points.length; i++) {
+    const [x0, y0] = points[i - 1];
+    const [x1, y1] = points[i];
+    // the distance to a convex set is convex along a line: a ternary search finds its least
+    const at = (t) => distanceToPicture(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t, w, h);
+    let lo = 0;
+    let hi = 1;
+    for (let k = 0; k < 40; k++) {
+      const a = lo + (hi - lo) / 3;
+      const b = hi - (hi - lo) / 3;
+      if (at(a) <= at(b)) hi = b;
+      else lo = a;
+    }
+    if (at((lo + hi) / 2) <= r) return true;
+  }
+  return false;
+}
+
 function decimate(points, max) {
   if (points.length <= max) return points;
   const out = [];
@@ -886,6 +916,11 @@ function wireUi() {
     drag = null;
     if (d.kind !== "stroke") return;
     const type = app.brush;
+    if (!touchesPicture(d.points, app.radius, app.base.width, app.base.height)) {
+      view.trail = null;
+      view.dirty = true;
+      return toast("The stroke is outside the picture", "warn");
+    }
     const max = app.schema.maxPoints(type);
     const points = decimate(d.points, max).map(([x, y]) => [
       Math.round(Math.min(app.base.width, Math.max(0, x)) * 100) / 100,
