@@ -261,7 +261,7 @@ function openDocument(docId, tokens) {
   $("start").hidden = true;
   $("editor").hidden = false;
   $("timeline-bar").hidden = false;
-  app.view = new View($("view"), $("minimap"));
+  app.view = new View($("view"), $("minimap"), $("views"));
   setEditable();
   wireUi();
   const name = myName();

@@ -10,8 +10,12 @@ import { EdgeBands, edgesBox, edgesPath } from "./model.js";
 const FADE_STEPS = 6;
 
 export class View {
-  constructor(canvas, minimap) {
+  // toolbar: the element over the top of the stage (the view buttons and note), kept clear of
+  // the picture at the fit zoom.
+  constructor(canvas, minimap, toolbar = null) {
     this.canvas = canvas;
+    this.toolbar = toolbar;
+    this.topInset = 0;
     // Opaque: copying the photo layer into it is a plain copy, not a blend.
     this.ctx = canvas.getContext("2d", { alpha: false });
     // What moves every frame (flashes fading, the brush outline, trails, cursors) is drawn on a
@@ -80,7 +84,17 @@ export class View {
     this.overlay.style.width = `${r.width}px`;
     this.overlay.style.height = `${r.height}px`;
     this.cssSize = [r.width, r.height];
+    this.measureToolbar();
     this.dirty = true;
+  }
+
+  // The stage's top band the toolbar covers, in CSS px (its bottom edge plus a gap), cached:
+  // fitZoom runs while drawing, which must not force a layout.
+  measureToolbar() {
+    const t = this.toolbar;
+    if (!t || t.hidden) return void (this.topInset = 0);
+    const bottom = t.getBoundingClientRect().bottom - this.canvas.getBoundingClientRect().top;
+    this.topInset = bottom > 0 ? bottom + 4 : 0;
   }
 
   setBase(base) {
@@ -130,9 +144,11 @@ export class View {
   fit() {
     if (!this.base) return;
     const r = this.canvas.getBoundingClientRect();
+    this.measureToolbar();
     this.zoom = this.fitZoom();
+    const top = this.topInset;
     this.panX = (r.width - this.base.width * this.zoom) / 2;
-    this.panY = (r.height - this.base.height * this.zoom) / 2;
+    this.panY = top + (r.height - top - this.base.height * this.zoom) / 2;
     this.dirty = true;
   }
 
@@ -159,10 +175,11 @@ export class View {
     return this.canvas.getBoundingClientRect();
   }
 
-  // The zoom at which the whole image fits the stage.
+  // The zoom at which the whole image fits the stage below the toolbar's band.
   fitZoom() {
     const r = this.size();
-    return Math.min(r.width / this.base.width, r.height / this.base.height) * 0.95 || 1;
+    const height = Math.max(1, r.height - this.topInset);
+    return Math.min(r.width / this.base.width, height / this.base.height) * 0.95 || 1;
   }
 
   // Centre the view on an image-space box, zoomed so that it fills about a third of the stage
