@@ -754,6 +754,11 @@ app.sendEvent = sendEvent;
 // is not sent (it would be a log entry and a History step for nothing).
 function undoRedo(kind) {
   if (app.live && app.mode === "live" && app.access === "edit" && app.live[kind] === 0) {
+    // our own edits still on their way change the stack once the hub confirms them
+    const waiting = app.pending.size;
+    if (waiting) {
+      return toast(`Wait: ${waiting} edit${waiting === 1 ? "" : "s"} not yet confirmed`, "warn");
+    }
     return toast(`Nothing to ${kind}`, "warn");
   }
   return sendEvent(kind, {});
