@@ -529,6 +529,55 @@ function describePeer(ev, d, before, curvesBefore) {
   toast(`${ev.author || "Someone"} · ${said}`, "peer", peer && peer.colour);
 }
 
+// The fields of a brush payload in the user's words (events/payloads.py names them).
+const FIELD_WORDS = {
+  radius: { name: "the brush size", unit: " px" },
+  points: { name: "the stroke", unit: "", items: "points" },
+  shift: { name: "the Shift (freehand) setting", unit: "" },
+};
+
+// A schema problem in words: field is a payload path ("payload.radius", "payload.points[3][0]"),
+// message the hub's (pydantic: "Input should be less than or equal to 512") or this page's
+// (schema.js: "must be ≤ 512"). Null when the field or the wording is not one known here.
+function fieldProblem(field, message) {
+  // the hub's text leads with the event and the field ("split.stroke v1: payload.radius: …")
+  const lead = `${field}: `;
+  if (message.includes(lead)) message = message.slice(message.indexOf(lead) + lead.length);
+  const m = /^payload\.(\w+)(\[\d+\])?/.exec(field || "");
+  const words = m && FIELD_WORDS[m[1]];
+  if (!words) return null;
+  const what = m[2] ? `a point of ${words.name}` : words.name;
+  const unit = m[2] ? " px" : words.unit;
+  const n = /(-?\d+(?:\.\d+)?)/.exec(message);
+  const rules = [
+    [/less than or equal to|≤/, "must be at most"],
+    [/greater than or equal to|≥/, "must be at least"],
+    [/greater than/, "must be more than"],
+    [/less than/, "must be less than"],
+  ];
+  if (/items/.test(message) && words.items && n) {
+    const bound = /at most|≤/.test(message) ? "at most" : "at least";
+    return `${what} may have ${bound} ${Number(n[1])} ${words.items}`;
+  }
+  for (const [re, said] of rules) if (re.test(message) && n) return `${what} ${said} ${Number(n[1])}${unit}`;
+  if (/number/.test(message)) return `${what} must be a number`;
+  if (/bool|true or false/.test(message)) return `${what} must be on or off`;
+  if (/missing|required/i.test(message)) return `${what} is missing`;
+  return null;
+}
+
+// "Add edges was not applied: the brush size must be at most 512 px"; the schema's own text
+// goes to the console for whoever debugs it.
+function brushRefusal(type, field, message) {
+  console.warn(`${type} refused: ${field}: ${message}`);
+  const said = fieldProblem(field, message) || "it does not fit the event schema (see the console)";
+  return `${eventName(type)} was not applied: ${said}`;
+}
+
+function isBrush(type) {
+  return Boolean(BRUSHES[type]) || type === "freehand.stroke";
+}
+
 function onError(msg) {
   app.lastError = msg;
   if (msg.event_id && app.pending.has(msg.event_id)) {
@@ -536,6 +585,9 @@ function onError(msg) {
     app.pending.delete(msg.event_id);
     app.view.trail = null;
     app.view.dirty = true;
+    if (msg.code === "invalid_event" && isBrush(type)) {
+      return toast(brushRefusal(type, msg.field, msg.message), "error");
+    }
     const name = (BRUSHES[type] && BRUSHES[type].name) || type;
     return toast(`${name} was not applied (${msg.code}): ${msg.message}`, "error");
   }
@@ -723,6 +775,11 @@ function plotSummary(h) {
 function sendEvent(type, payload) {
   if (app.access !== "edit") return toast("This link is view-only", "warn");
   if (app.mode !== "live") return toast("Go back to live to edit", "warn");
+  const problems = app.schema.check(type, payload);
+  if (problems.length && isBrush(type)) {
+    const [, field, message] = /^([^:]*): (.*)$/.exec(problems[0]) || [null, "", problems[0]];
+    return toast(brushRefusal(type, field, message), "error");
+  }
   let env;
   try {
     env = app.schema.envelope(type, payload);
