@@ -267,6 +267,14 @@ VARIANTS: dict[str, Callable] = {
     "learned CNN single scale": ucm_of(_learned((1.0,)), colour=True),
     "learned CNN no spectral": ucm_of(_learned(), colour=True, spectral=0.0),
     "learned CNN no colour levels": ucm_of(_learned()),
+    "learned CNN no crest": ucm_of(_learned(), colour=True, crest=0.0),
+    "learned CNN no crest gamma 1": ucm_of(_learned_gamma(1.0), colour=True, crest=0.0),
+    "learned CNN no crest scales 1 0.5 0.75 1.25 1.5": ucm_of(
+        _learned((1.0, 0.5, 0.75, 1.25, 1.5)), colour=True, crest=0.0
+    ),
+    "learned CNN no crest scales 1 0.5 0.75 1.25": ucm_of(
+        _learned((1.0, 0.5, 0.75, 1.25)), colour=True, crest=0.0
+    ),
     "learned CNN gamma 1": ucm_of(_learned_gamma(1.0), colour=True),
     "learned CNN gamma 0.25": ucm_of(_learned_gamma(0.25), colour=True),
     "learned CNN scales 1 0.5 1.5 2": ucm_of(_learned((1.0, 0.5, 1.5, 2.0)), colour=True),
@@ -338,8 +346,8 @@ def main(argv: list[str] | None = None) -> int:
             if dataset:
                 r = evaluate(variant, dataset, pool)
                 line += (
-                    f" ODS {r['ods']:.3f} (P {r['p']:.3f} R {r['r']:.3f} at {r['threshold']:.4g})"
-                    f" OIS {r['ois']:.3f}  [bound {r['bound']:.3f}]"
+                    f" ODS {r['ods']:.4f} (P {r['p']:.3f} R {r['r']:.3f} at {r['threshold']:.4g})"
+                    f" OIS {r['ois']:.4f}  [bound {r['bound']:.3f}]"
                     f"  folds {r['ods_folds'][0]:.3f}/{r['ods_folds'][1]:.3f}"
                     f"  {r['seconds'] * 1000:.0f} ms/img at BSDS size"
                 )

@@ -180,8 +180,9 @@ def build_hierarchy(
     mean-pb; see :func:`spectral_mean_pb_hierarchy`); with ``orientation`` or ``coarser`` it
     is blended into the finished hierarchy's leaf-boundary saliencies instead, tree rebuilt.
     ``crest``: share in [0, 1] of the map's crests in the frontier means that rank the
-    boundaries (:func:`frontier_map`; 0: the plain map; None: :data:`CREST_MIX`, or
-    :data:`OWT_CREST_MIX` beside the oriented watershed); ``normal`` (H, W), optional: the
+    boundaries (:func:`frontier_map`; 0: the plain map; None: ``oriented.crest`` if it names
+    one, else :data:`CREST_MIX`, or :data:`OWT_CREST_MIX` beside the oriented watershed);
+    ``normal`` (H, W), optional: the
     detector's boundary normal per pixel for it (see
     :func:`engine.edges.edge_strength_and_normal`), else the map's ridge normal.
     ``oriented``: the detector's oriented response (:func:`engine.edges.oriented_edges`, its
@@ -263,6 +264,8 @@ def _checked_options(strength, orientation, spectral, crest, normal, oriented, c
                     f"{strength.shape}"
                 )
         normal = oriented.normal if normal is None else normal
+    if crest is None and oriented is not None:
+        crest = oriented.crest
     if crest is None:
         crest = OWT_CREST_MIX if use_owt else CREST_MIX
     if not 0.0 <= crest <= 1.0:

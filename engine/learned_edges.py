@@ -44,6 +44,7 @@ SCALES = (1.0, 0.5, 1.5)  # of the working size; the probabilities are averaged
 THREADS = 2  # OpenCV threads during inference, fixed so the kernels' partition is too
 TENSOR_SIGMA = 2.0  # px: the structure tensor's integration scale
 GAMMA = 0.5  # exponent of the directional response (as the built-in map's)
+CREST = 0.0  # share of the crest map in the frontier means: the network's map peaks on its own
 QUANTUM = 2.0**-16  # the probabilities' rounding grid
 
 _lock = threading.Lock()  # a cv2.dnn.Net is not safe to run from two threads at once
@@ -148,4 +149,4 @@ def learned_oriented_edges(
     orientation, as :func:`engine.edges.oriented_edges` returns it."""
     strength = boundary_probability(image, scales, path)
     normal, minor = structure_orientation(strength)
-    return OrientedEdges(strength, normal, minor, GAMMA)
+    return OrientedEdges(strength, normal, minor, GAMMA, CREST)

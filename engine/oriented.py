@@ -23,9 +23,13 @@ class OrientedEdges:
     response across any direction at angle Δ from the normal is
     strength · (cos²Δ + minor · sin²Δ)^γ, ``gamma`` the map's exponent
     (:func:`engine.edges.oriented_strength`); None for Structured Edges, which has no such form.
+    ``crest``: the share of the crest map the hierarchy's frontier means should take for this
+    map (None: the hierarchy's own default); a map already peaked on its boundaries gains
+    nothing from crests.
     """
 
     strength: np.ndarray
     normal: np.ndarray
     minor: np.ndarray | None
     gamma: float
+    crest: float | None = None

@@ -230,3 +230,22 @@ def test_a_learned_base_names_its_model_so_a_retrained_one_is_never_reused():
     learned = PrepareParams(edges="learned").canonical()
     assert f'"model":"{digest}"'.encode() in learned
     assert b'"model"' not in PrepareParams().canonical()  # built-in Base ids are unchanged
+
+
+def test_the_learned_map_sets_its_crest_share_and_the_hierarchy_takes_it():
+    """The network's map already peaks on its boundaries, so the frontiers rank by it alone
+    (crest share 0, chosen on val); a map that names no share gets the hierarchy's default."""
+    from dataclasses import replace
+
+    from engine.hierarchy import build_hierarchy
+
+    image = cv2.resize(skimage.data.coffee(), (128, 85), interpolation=cv2.INTER_AREA)
+    oriented = learned_edges.learned_oriented_edges(image)
+    assert oriented.crest == learned_edges.CREST == 0.0
+
+    def altitudes(**kw):
+        return build_hierarchy(oriented.strength, image=image, **kw).altitudes
+
+    own = altitudes(oriented=oriented)
+    assert np.array_equal(own, altitudes(oriented=oriented, crest=0.0))
+    assert not np.array_equal(own, altitudes(oriented=replace(oriented, crest=None)))
