@@ -4,11 +4,14 @@ The modules, in data flow order (stroke list -> paths in mm -> order -> plan -> 
 estimate and preview -> stream):
 
 - :mod:`devices.strokes`: reading and validating stroke lists (docs/strokes.md);
-- :mod:`devices.profiles`: machine profiles (``devices/profiles/*.toml``), checked on load,
-  read with :mod:`devices.profile_tables` (``ProfileError``, the table reader);
+- :mod:`devices.profiles`: machine profiles (``devices/profiles/*.toml``), checked on load:
+  the value in :mod:`devices.profile_model` (``Profile``, ``Pen``, ``Well``), the readers of
+  its parts in :mod:`devices.profile_checks`, the tables in :mod:`devices.profile_tables`
+  (``ProfileError``, the table reader);
 - :mod:`devices.geometry`: image pixels to machine mm, simplification, the bed check;
 - :mod:`devices.ordering`: the pen-up travel search (the order and direction of paths);
-- :mod:`devices.plan`: the ordered machine paths with paint reloads (``Plan``);
+- :mod:`devices.plan`: the ordered machine paths with paint reloads (``Plan``), a brush's
+  strokes split into one run per dip by :mod:`devices.dips`;
 - :mod:`devices.hardcopy`: a drawing made for the machine's tool, and the whole hard copy;
 - programs from a plan: :mod:`devices.gcode` (GRBL), :mod:`devices.ebb_adapter` with
   :mod:`devices.ebb_motion` (EiBotBoard), :mod:`devices.dobot_adapter` with
@@ -20,9 +23,10 @@ estimate and preview -> stream):
   :func:`~devices.adapter.adapter_for`;
 - the sans-I/O protocol cores and runs: :mod:`devices.grbl_protocol` (messages in
   :mod:`devices.grbl_messages`, board settings checked by :mod:`devices.board_check`) driven
-  by :mod:`devices.run`; :mod:`devices.ebb_protocol` by :mod:`devices.ebb_run`;
-  :mod:`devices.dobot_protocol` by :mod:`devices.dobot_run`; what they share in
-  :mod:`devices.link_events`;
+  by :mod:`devices.run` (the lines it streams from :mod:`devices.run_lines`);
+  :mod:`devices.ebb_protocol` by :mod:`devices.ebb_run`; :mod:`devices.dobot_protocol` by
+  :mod:`devices.dobot_run`; what the runs share in :mod:`devices.link_run` (their events and
+  base) and :mod:`devices.link_events`;
 - the I/O around them: :mod:`devices.streamer`, one serial loop (pyserial) for every run;
 - :mod:`devices.jobs`: plot jobs in a log (progress, resume).
 

@@ -7,8 +7,8 @@ snapshot and Base codecs; :mod:`engine.painting` and :mod:`engine.hardcopy` make
 (``InputError`` for bad input). The rest are the stages, in data-flow order:
 
 - image → edge map: ``image``, ``edges`` (its cues: ``cue_forms``, ``textons``,
-  ``cooccurrence``; its crests: ``crests``), or ``learned_edges`` (the network in
-  ``models``); both return ``oriented``'s edge map;
+  ``cooccurrence``, their compiled kernels in ``cue_kernels``; its crests: ``crests``), or
+  ``learned_edges`` (the network in ``models``); both return ``oriented``'s edge map;
 - edge map → hierarchy: ``watershed``, ``grid``, ``spectral``, ``owt``, ``hierarchy``
   (with ``mean_pb`` and ``region_tree``), ``colour_levels`` (with ``pieces``, ``ward``),
   ``ucm``;

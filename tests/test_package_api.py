@@ -50,12 +50,8 @@ def _public_modules(init: Path) -> list[str]:
 LIBRARY_INITS = [p for p in INITS if _name(p).split(".")[0] != "bench"]
 #: packages that do not yet do what a test asks; each entry fails the test's strict xfail
 #: once fixed, so the list only shrinks
-API_NOT_STATED = {"brushgraph.commands"}
-MODULES_NOT_NAMED = {
-    "engine.hardcopy",
-    "events.live",
-    "devices",
-}
+API_NOT_STATED: set[str] = set()
+MODULES_NOT_NAMED: set[str] = set()
 
 
 def _with_gaps(paths: list[Path], gaps: set[str], reason: str) -> list:

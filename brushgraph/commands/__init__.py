@@ -9,4 +9,6 @@ the top, since every command builds every parser:
 - :mod:`brushgraph.commands.serve`: ``serve`` and ``run-default`` (the live hub);
 - :mod:`brushgraph.commands.plot`: ``plot``, ``profiles`` and ``simulate`` (devices and
   simulators).
+
+Public API: each module's ``register(subparsers)``; the rest is the commands' own.
 """

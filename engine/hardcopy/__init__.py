@@ -6,9 +6,11 @@ Public API (the drawings are :class:`engine.painting.strokes.StrokeList`, points
   by a :class:`PlotPace` and to a drawn length (``max_length_mm``); :func:`ink_coverage`, the
   share of each pixel strokes ink; :func:`drawn_length_mm`, the pen-down length of strokes;
 - :func:`hatch_pens` (``hatch_pens``): the same for several pens plotted one over another;
+  ``hatch_budget`` fits a hatching to a drawn-length budget;
 - :func:`outline_strokes`, :func:`outline_strokes_from_svg` (``outlines``): the vector
   drawing's visible edges as pen paths;
-- :func:`palette_strokes` (``palette``): painting in a brush plotter's paint colours.
+- :func:`palette_strokes` (``palette``): painting in a brush plotter's paint colours, its
+  rows turned along the image's dominant structure by ``rows_frame``.
 
 Names are loaded on first use (PEP 562), so importing one does not load the others' kernels.
 """

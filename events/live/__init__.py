@@ -15,6 +15,7 @@ The parts, from the protocol outward to the sockets (each knows only those above
   subscribers, what was published; it composes the document's Committer).
 - :mod:`events.live.documents`: the open documents (open, create, close when idle, follow
   other processes' appends, :mod:`events.live.fanout`).
+- :mod:`events.live.detail`: the Detail slider's scale (the λ and the paths at each position);
 - :mod:`events.live.routes` and :mod:`events.live.intake`: the HTTP side (h11 intake, routes),
   with :mod:`events.live.exports` (the painting downloads).
 - :mod:`events.live.settings`: :class:`~events.live.settings.HubSettings`, what a hub may be
