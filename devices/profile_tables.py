@@ -6,6 +6,8 @@ its ``[arm]`` table, so neither imports the other's parser.
 
 from __future__ import annotations
 
+import math
+
 from engine.errors import InputError
 
 __all__ = ["ProfileError", "TableReader"]
@@ -59,6 +61,8 @@ class TableReader:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ProfileError(f"{self.field_name(key)} must be a number, got {value!r}")
             value = float(value)
+            if not math.isfinite(value):
+                raise ProfileError(f"{self.field_name(key)} must be a finite number, got {value!r}")
         elif kind is int:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ProfileError(f"{self.field_name(key)} must be an integer, got {value!r}")
@@ -80,6 +84,8 @@ class TableReader:
         if not isinstance(value, list) or not value:
             raise ProfileError(f"{self.field_name(key)} must be a non-empty list of numbers")
         for v in value:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ProfileError(f"{self.field_name(key)} must hold numbers only, got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ProfileError(
+                    f"{self.field_name(key)} must hold finite numbers only, got {v!r}"
+                )
         return tuple(float(v) for v in value)

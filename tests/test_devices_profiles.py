@@ -49,6 +49,12 @@ def _raw(name="brush-z"):
         (lambda d: d.update(baudrate=9600), "brush-z.toml: baudrate: unknown field"),
         (lambda d: d["wells"][2].update(colour=[1, 2, 3]), "[wells #3] colour: unknown field"),
         (lambda d: d["tool"].update(servo_up=40), "[tool] servo_up: unknown field, or one"),
+        (lambda d: d["bed"].update(width=float("inf")), "[bed] width must be a finite number"),
+        (lambda d: d["tool"].update(z_up=float("nan")), "z_up must be a finite number"),
+        (
+            lambda d: d["tool"].update(width_mm=[1.0, float("inf")]),
+            "width_mm must hold finite numbers only",
+        ),
     ],
 )
 def test_bad_profiles_name_the_field(edit, words):
