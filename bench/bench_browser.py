@@ -131,7 +131,7 @@ STROKE = """([kind, i]) => {
 
 
 def coffee_png(side: int) -> bytes:
-    import skimage.data  # noqa: PLC0415
+    import skimage.data
 
     img = Image.fromarray(skimage.data.coffee())  # 600 x 400: scaled up to `side`
     w, h = img.size
@@ -178,7 +178,7 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--web-dir", type=Path, default=None, help="serve this clients/web instead")
     args = ap.parse_args()
-    import tempfile  # noqa: PLC0415
+    import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         db = f"sqlite:///{Path(tmp) / 'hub.db'}"
@@ -214,7 +214,7 @@ def timed(clock: CpuClock, n: int, work):
 
 
 def run(url: str, clock: CpuClock, args) -> None:
-    from playwright.sync_api import sync_playwright  # noqa: PLC0415
+    from playwright.sync_api import sync_playwright
 
     req = urllib.request.Request(
         f"{url}/api/documents?max_side={args.side}&title=coffee",

@@ -53,7 +53,7 @@ from engine.ucm import ucm_image
 # --- variants: image → UCM (H, W) float, or a "binary maps at thresholds" function -------------
 
 
-class ucm_of:  # noqa: N801 (used like a function)
+class ucm_of:  # used like a function
     """A variant: strength map → hierarchy → UCM; :meth:`prepare` is the timed part."""
 
     def __init__(

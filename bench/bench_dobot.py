@@ -29,8 +29,8 @@ def _sim(prof) -> DobotSim:
 
 
 def main(image: str = "coffee") -> int:
-    from bench.device_inputs import painted_strokes  # noqa: PLC0415
-    from devices.dobot_run import DobotRun  # noqa: PLC0415
+    from bench.device_inputs import painted_strokes
+    from devices.dobot_run import DobotRun
 
     prof = load_profile(PROFILE)
     strokes = painted_strokes(image)
@@ -60,9 +60,9 @@ def main(image: str = "coffee") -> int:
 def drops_redraw_nothing(image: str = "chelsea", drops: int = 10, seed: int = 0) -> bool:
     """The link dropped at ``drops`` random frames, each plot resumed on a new connection: on
     the arm's recorded path every stroke is drawn, and none twice but the one a drop cut."""
-    from bench.device_inputs import compare_drawing, painted_strokes  # noqa: PLC0415
-    from devices.dobot_run import DobotRun  # noqa: PLC0415
-    from simulators.dobot_sim import DobotFaults  # noqa: PLC0415
+    from bench.device_inputs import compare_drawing, painted_strokes
+    from devices.dobot_run import DobotRun
+    from simulators.dobot_sim import DobotFaults
 
     prof = load_profile(PROFILE)
     plan = build_plan(painted_strokes(image, 0.08), prof)
@@ -95,9 +95,9 @@ def drops_redraw_nothing(image: str = "chelsea", drops: int = 10, seed: int = 0)
 def on_pty(image: str = "chelsea", speed: float = 1.0) -> int:
     """The estimate against the simulated arm's clock with the real host loop (pyserial on a
     pty): what the host's own delays cost. At ``speed`` > 1 they are magnified."""
-    from bench.device_inputs import painted_strokes  # noqa: PLC0415
-    from devices.dobot_run import stream_dobot  # noqa: PLC0415
-    from simulators.pty import PtyPlotter  # noqa: PLC0415
+    from bench.device_inputs import painted_strokes
+    from devices.dobot_run import stream_dobot
+    from simulators.pty import PtyPlotter
 
     prof = load_profile(PROFILE)
     plan = build_plan(painted_strokes(image, 0.08), prof)

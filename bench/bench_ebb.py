@@ -64,14 +64,14 @@ def cosimulate_ebb(
 
 def coffee_strokes():
     """The coffee painting's strokes (``brushgraph paint`` on skimage's coffee)."""
-    from bench.device_inputs import painted_strokes  # noqa: PLC0415
+    from bench.device_inputs import painted_strokes
 
     return painted_strokes("coffee")
 
 
 def main(image: str = "coffee") -> int:
-    from bench.device_inputs import painted_strokes  # noqa: PLC0415
-    from devices.ebb_run import EbbRun  # noqa: PLC0415
+    from bench.device_inputs import painted_strokes
+    from devices.ebb_run import EbbRun
 
     strokes = painted_strokes(image)
     failed = False
@@ -101,9 +101,9 @@ def on_pty(image: str = "chelsea", speed: float = 1.0) -> int:
     """The estimate against the simulated board's clock with the real host loop (pyserial on a
     pty) instead of the co-simulation: what the host's own delays cost. At ``speed`` > 1 the
     host's delays are magnified, so 1.0 (real time) is the honest setting."""
-    from bench.device_inputs import painted_strokes  # noqa: PLC0415
-    from devices.ebb_run import stream_ebb  # noqa: PLC0415
-    from simulators.pty import PtyPlotter  # noqa: PLC0415
+    from bench.device_inputs import painted_strokes
+    from devices.ebb_run import stream_ebb
+    from simulators.pty import PtyPlotter
 
     prof = load_profile("axidraw-v3")
     plan = build_plan(painted_strokes(image), prof)

@@ -19,7 +19,7 @@ MOMENTS = (5, 20, 40, 60, 80, 100)  # the step after which a pause is asked
 
 def pause_lateness(profile_name: str) -> list[int]:
     """For each moment: the steps finished past the one finished when the pause was asked."""
-    from bench.device_inputs import painted_strokes  # noqa: PLC0415
+    from bench.device_inputs import painted_strokes
 
     prof = load_profile(profile_name)
     plan = build_plan(painted_strokes("chelsea"), prof)
@@ -44,7 +44,7 @@ def pause_lateness(profile_name: str) -> list[int]:
 
 def homing_estimate(image: str = "chelsea", scale: float = 0.06) -> tuple[float, float, float]:
     """(estimate, simulated, homing cycle) seconds for brush-z."""
-    from bench.device_inputs import painted_strokes  # noqa: PLC0415
+    from bench.device_inputs import painted_strokes
 
     prof = load_profile("brush-z")
     plan = build_plan(painted_strokes(image, scale), prof)

@@ -131,9 +131,9 @@ def dither(img: np.ndarray, palette: np.ndarray) -> np.ndarray:
 
 def accepted(copy) -> str:
     """ "ok" when the simulated GRBL board runs the whole program without an error, else why."""
-    from bench.bench_devices import cosimulate  # noqa: PLC0415
-    from brushgraph.commands.plot import simulator_for  # noqa: PLC0415
-    from devices.run import PlotRun  # noqa: PLC0415
+    from bench.bench_devices import cosimulate
+    from brushgraph.commands.plot import simulator_for
+    from devices.run import PlotRun
 
     sim = simulator_for(copy.plan.profile)
     run = PlotRun(copy.plan, copy.program)
@@ -187,7 +187,7 @@ def run_image(
         row["grbl"] = accepted(copy)
     if not references:
         return rows
-    from engine.painting import PaintConfig, paint  # noqa: PLC0415
+    from engine.painting import PaintConfig, paint
 
     add("painting", plotted(paint(img, PaintConfig()), profile))
     if brush:

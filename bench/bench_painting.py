@@ -193,7 +193,7 @@ _STAGES = (
 def stages(name: str, levels: int, side: int = 1024) -> None:
     """Print the CPU time of each pipeline stage of one painting (each function wrapped where
     the pipeline looks it up), after a small warm-up painting."""
-    import importlib  # noqa: PLC0415
+    import importlib
 
     acc: dict[str, float] = {}
 

@@ -36,7 +36,7 @@ def tile(img: np.ndarray, width: int, caption: str) -> Image.Image:
 
 
 def row(name: str, width: int) -> list[Image.Image]:
-    from engine.painting import PaintConfig, paint, render  # noqa: PLC0415
+    from engine.painting import PaintConfig, paint, render
 
     img = resize_to_max_side(getattr(skimage.data, name)(), 1024)
     tiles = [tile(img, width, f"{name}: photo")]

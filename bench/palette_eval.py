@@ -179,7 +179,7 @@ def scores(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
 
 def _a_min(profile) -> float:
     """The painter's least coverage: its narrowest mark over its top layer's row pitch."""
-    import engine.hardcopy.palette as palette  # noqa: PLC0415
+    import engine.hardcopy.palette as palette
 
     w_min, w_max = profile.brush_range
     return min(1.0, w_min / min(max(palette.PITCH_MM, w_min), w_max))
@@ -243,7 +243,7 @@ def main() -> None:
     ap.add_argument("--gamut", action="store_true", help="also the best any mix of the wells shows")
     ap.add_argument("--direction", default="0", help="rows' angle in degrees, or auto")
     args = ap.parse_args()
-    import engine.hardcopy.palette as palette  # noqa: PLC0415
+    import engine.hardcopy.palette as palette
 
     for item in filter(None, args.set.split(",")):
         key, value = item.split("=")

@@ -50,12 +50,12 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="bg-profile-")
 
-    import numpy as np  # noqa: PLC0415 (after NUMBA_CACHE_DIR is set)
+    import numpy as np  # after NUMBA_CACHE_DIR is set
 
-    from bench.bench_devices import line_paths, painting_paths  # noqa: PLC0415
+    from bench.bench_devices import line_paths, painting_paths
     from devices.ordering import (
-        _cycle_search,  # noqa: PLC0415
-        order_paths,  # noqa: PLC0415
+        _cycle_search,
+        order_paths,
     )
 
     paths = line_paths() if args.case == "lines" else painting_paths(args.case)

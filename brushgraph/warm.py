@@ -34,7 +34,7 @@ def _picture() -> np.ndarray:
 
 
 def _prepare_and_brushes() -> None:
-    from engine.core import (  # noqa: PLC0415
+    from engine.core import (
         PrepareParams,
         apply_event,
         initial_state,
@@ -56,8 +56,8 @@ def _prepare_and_brushes() -> None:
 
 
 def _painting() -> None:
-    from engine.painting import PaintConfig, paint, render  # noqa: PLC0415
-    from engine.painting.rendering import make_underpainting  # noqa: PLC0415
+    from engine.painting import PaintConfig, paint, render
+    from engine.painting.rendering import make_underpainting
 
     img = _picture()
     cfg = PaintConfig()
@@ -66,10 +66,10 @@ def _painting() -> None:
 
 
 def _ordering() -> None:
-    from devices.ordering import COMPILE_FROM  # noqa: PLC0415
-    from devices.plan import build_plan  # noqa: PLC0415
-    from devices.profiles import all_profiles  # noqa: PLC0415
-    from engine.painting.strokes import Stroke, StrokeList  # noqa: PLC0415
+    from devices.ordering import COMPILE_FROM
+    from devices.plan import build_plan
+    from devices.profiles import all_profiles
+    from engine.painting.strokes import Stroke, StrokeList
 
     rng = np.random.default_rng(0)
     paths = rng.uniform(0, 400, (COMPILE_FROM + 20, 2, 2))
@@ -84,8 +84,8 @@ def _ordering() -> None:
 
 
 def _hard_copy() -> None:
-    from devices.hardcopy import tool_drawing  # noqa: PLC0415
-    from devices.profiles import all_profiles  # noqa: PLC0415
+    from devices.hardcopy import tool_drawing
+    from devices.profiles import all_profiles
 
     kinds = set()
     for profile in all_profiles():  # a pen's hatching, a brush's palette
@@ -108,7 +108,7 @@ def _timed(stage: Callable[[], None]) -> tuple[float, str | None]:
     t0 = time.perf_counter()
     try:
         stage()
-    except Exception as exc:  # noqa: BLE001 - a head start only: name it, go on
+    except Exception as exc:  # a head start only: name it, go on
         return time.perf_counter() - t0, f"{type(exc).__name__}: {exc}"
     return time.perf_counter() - t0, None
 

@@ -54,7 +54,7 @@ def _pen_pace(profile: Profile, seconds: float):
     """The hatching's rough model of this pen machine's pace (``engine.hardcopy.PlotPace``):
     fitted to pen-z's estimate (0.97 of the draw feed, 0.5 s a path, 0.104 s a run of a
     line); a servo pen adds its two dwells and planner stops to every path."""
-    from engine.hardcopy.hatch import PlotPace  # noqa: PLC0415
+    from engine.hardcopy.hatch import PlotPace
 
     per_path = 0.5 + (2 * profile.dwell + 0.2 if profile.lift == "servo" else 0.0)
     return PlotPace(seconds, 0.97 * profile.feed_draw / 60.0, per_path, 0.104)
@@ -82,7 +82,7 @@ def tool_drawing(
     allows); the hatching takes what the outlines leave. ``vertical_cost``: the brush painter's
     (``engine.hardcopy.palette_strokes``; None: its default).
     """
-    from engine import hardcopy  # noqa: PLC0415 (loads the kernels only when drawing)
+    from engine import hardcopy  # loads the kernels only when drawing
 
     h, w = image.shape[:2]
     scale = mm_per_px(w, h, profile, scale)
@@ -165,7 +165,7 @@ def tool_copy(
         notice(f"estimated {copy.seconds / 60:.0f} min: drawing again for {plot_minutes:g}")
     vertical_cost = None
     if profile.kind == "brush":
-        from engine.hardcopy.palette import VERTICAL_COST  # noqa: PLC0415
+        from engine.hardcopy.palette import VERTICAL_COST
 
         full = PAINTING_SHARE * plot_minutes * profile.feed_draw
         for factor in (None, *REDRAW_VERTICAL):
@@ -195,7 +195,7 @@ def tool_copy(
 
 def _painted_mm(copy: HardCopy) -> float:
     """The length ``copy``'s strokes ask to paint, mm, as the palette painter measures it."""
-    from engine.hardcopy import drawn_length_mm  # noqa: PLC0415
+    from engine.hardcopy import drawn_length_mm
 
     return drawn_length_mm(copy.strokes, copy.plan.placement.scale)
 
@@ -205,7 +205,7 @@ def document_outlines(base, state, profile: Profile, scale: float | None = None)
     pens go light to dark); None for a brush."""
     if profile.kind != "pen":
         return None
-    from engine.hardcopy import outline_strokes  # noqa: PLC0415
+    from engine.hardcopy import outline_strokes
 
     h, w = base.image.shape[:2]
     pen = profile.pens[-1]
@@ -244,7 +244,7 @@ def document_hard_copy(base, state, profile: Profile, drawing: str = "tool") -> 
     """:func:`document_copy` with its defaults, kept in the Base's own engine cache (its owner's,
     e.g. the hub's) by document content (base id, state hash), profile and drawing, so a preview,
     its figures and the G-code download cost one plan."""
-    from engine.cache import cache_of  # noqa: PLC0415
+    from engine.cache import cache_of
     from engine.core import state_hash
 
     key = ("hard_copy", base.base_id, state_hash(state), profile.name, profile.source, drawing)
@@ -279,7 +279,7 @@ class HardCopy:
 
     def preview_png(self, px_per_mm: float = PX_PER_MM) -> bytes:
         """:meth:`preview` as PNG bytes."""
-        import cv2  # noqa: PLC0415
+        import cv2
 
         ok, data = cv2.imencode(".png", self.preview(px_per_mm)[:, :, ::-1])
         return data.tobytes()

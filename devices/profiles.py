@@ -115,7 +115,7 @@ def parse_profile(data: dict, where: str = "<profile>") -> Profile:
     dialect = top.get("dialect", str, "grbl", choices=DIALECTS)
     arm = None
     if dialect == "dobot":
-        from devices.arm import parse_arm  # noqa: PLC0415  (numpy, for dobot profiles only)
+        from devices.arm import parse_arm  # numpy, for dobot profiles only
 
         arm = parse_arm(data, where)
     fields.update(_plain(_PLAIN_TOP, tables))

@@ -25,7 +25,7 @@ def dispatchers_compiled(dispatchers: Iterable[object]) -> bool:
     """:func:`kernels_compiled` for numba dispatchers given directly (objects that are not
     cached dispatchers are skipped), e.g. numba-compiled copies."""
     try:
-        from numba.core.caching import FunctionCache  # noqa: PLC0415
+        from numba.core.caching import FunctionCache
     except ImportError:
         return True
     for value in dispatchers:
@@ -37,7 +37,7 @@ def dispatchers_compiled(dispatchers: Iterable[object]) -> bool:
             # file's timestamp or size no longer match
             if cache._cache_file._load_index():
                 return True
-        except Exception:  # noqa: BLE001 - numba's private layout: never fail a run on it
+        except Exception:  # numba's private layout: never fail a run on it
             return True
     return False
 
@@ -72,7 +72,7 @@ HARD_COPY_MODULES = ("engine.hardcopy._hatch_kernels", "engine.hardcopy._palette
 def first_run_notice(what: str, module_names: Iterable[str]) -> str | None:
     """A line for the progress display when ``what``'s kernels are not compiled yet on this
     machine (see :func:`kernels_compiled`), else None."""
-    import importlib  # noqa: PLC0415
+    import importlib
 
     if kernels_compiled(importlib.import_module(name) for name in module_names):
         return None

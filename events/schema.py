@@ -139,12 +139,12 @@ def _check_with_engine(event_type: str, payload: dict) -> None:
     """Deeper checks owned by the engine (its config objects), used once the engine has them."""
     try:
         if event_type == "paint.configured":
-            from engine.painting.config import PaintConfig  # noqa: PLC0415 (engine, lazily)
+            from engine.painting.config import PaintConfig  # engine, lazily
 
             check, field = PaintConfig.from_payload, "payload.config"
             arg = payload["config"]
         elif event_type == "document.created":
-            from engine.document import PrepareParams  # noqa: PLC0415
+            from engine.document import PrepareParams
 
             check, field = PrepareParams.from_dict, "payload.params"
             arg = payload["params"]

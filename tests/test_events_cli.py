@@ -271,10 +271,10 @@ def test_apply_and_history_say_what_each_brush_did(capsys, env):
 
 
 def test_version_and_help_on_every_option(capsys):
-    import argparse  # noqa: PLC0415
+    import argparse
 
-    from brushgraph import __version__  # noqa: PLC0415
-    from brushgraph.cli import build_parser  # noqa: PLC0415
+    from brushgraph import __version__
+    from brushgraph.cli import build_parser
 
     with pytest.raises(SystemExit) as done:
         main(["--version"])
@@ -291,7 +291,7 @@ def test_version_and_help_on_every_option(capsys):
 
 
 def test_plot_takes_db_like_every_command_and_refuses_resume_with_dry_run(capsys, env):
-    from brushgraph.cli import build_parser  # noqa: PLC0415
+    from brushgraph.cli import build_parser
 
     parser = build_parser()
     args = parser.parse_args(["plot", "d", "--profile", "pen-z", "--db", "sqlite:///a.db"])

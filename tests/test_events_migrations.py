@@ -92,11 +92,11 @@ def test_upgrade_chains_an_existing_log_as_the_store_would_have(tmp_path, new_ur
     """A log written before events were chained (revision 0004) gets, on upgrade, exactly the
     chain hashes the store writes today, so it verifies; an edit afterwards is caught. On
     SQLite and, with BRUSHGRAPH_TEST_POSTGRES, on PostgreSQL."""
-    from sqlalchemy import text  # noqa: PLC0415
+    from sqlalchemy import text
 
-    from events.live_document import LiveDocument  # noqa: PLC0415
-    from events.replay import ChainMismatch, verify  # noqa: PLC0415
-    from tests.events_support import IMAGE, eid, lam_event  # noqa: PLC0415
+    from events.live_document import LiveDocument
+    from events.replay import ChainMismatch, verify
+    from tests.events_support import IMAGE, eid, lam_event
 
     new = Store(f"sqlite:///{tmp_path / 'new.db'}")
     live, _ = LiveDocument.create(new, IMAGE, snapshot_every=0)

@@ -295,7 +295,7 @@ def test_a_batch_mixing_stored_and_new_events_can_be_refused_whole(store, doc):
 
 
 def test_locked_append_holds_other_writers_off_until_it_ends(store, doc, tmp_path):
-    import threading  # noqa: PLC0415
+    import threading
 
     d = doc.document.doc_id
     other = Store(store.url)  # another writer, as another process would be
@@ -324,8 +324,8 @@ def test_locked_append_holds_other_writers_off_until_it_ends(store, doc, tmp_pat
 def test_every_write_path_chains_each_event_to_the_one_before(store, doc, new_url):
     """Fast appends (with and without an expected head), the careful path after a conflict or a
     retried duplicate, a locked append and an import all store the chain ``verify`` recomputes."""
-    from events.replay import check_chain  # noqa: PLC0415
-    from events.store.chain import GENESIS  # noqa: PLC0415
+    from events.replay import check_chain
+    from events.store.chain import GENESIS
 
     d = doc.document.doc_id
     store.append(d, [ev(0), ev(1)], 1, state_hashes=["a", "b"])

@@ -177,8 +177,8 @@ def test_any_image_under_any_budget_draws_at_most_it(seed, share, h, w):
 
 
 def test_outlines_count_against_the_budget():
-    from devices.hardcopy import tool_drawing  # noqa: PLC0415
-    from devices.profiles import load_profile  # noqa: PLC0415
+    from devices.hardcopy import tool_drawing
+    from devices.profiles import load_profile
 
     prof = load_profile("pen-z")
     image = np.repeat(skimage.data.camera()[::4, ::4, None], 3, axis=2)

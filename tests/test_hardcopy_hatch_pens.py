@@ -85,7 +85,7 @@ def test_the_budget_holds_for_all_pens_together_and_the_lighter_ink_gives_way_fi
 
 
 def test_a_profile_with_two_pens_hatches_with_both_and_pauses_to_change_them():
-    from dataclasses import replace  # noqa: PLC0415
+    from dataclasses import replace
 
     prof = replace(load_profile("pen-z"), pens=(Pen(GREY, 0.5), Pen(BLACK, 0.5)))
     image = ramp(np.linspace(240, 20, 4).round(), band=24, height=48)

@@ -218,8 +218,8 @@ def test_the_plan_dips_little_more_often_than_the_painted_length_needs(coffee_st
     """Strokes use up their dip (a run that does not fit gives a stroke the part that does) and
     the plan fills the paint left with short strokes nearby: coffee on brush-z dips at most 12 %
     more often than its painted length over the reload length, plus one dip per colour group."""
-    from devices.plan import build_plan  # noqa: PLC0415
-    from devices.profiles import load_profile  # noqa: PLC0415
+    from devices.plan import build_plan
+    from devices.profiles import load_profile
 
     prof = load_profile("brush-z")
     plan = build_plan(coffee_strokes, prof)
@@ -231,10 +231,10 @@ def test_the_plan_dips_little_more_often_than_the_painted_length_needs(coffee_st
 def test_a_flat_patch_of_a_well_colour_shows_no_hairlines_of_paper_as_plotted():
     """Marks that cover their whole band overlap the next a little, so the G-code (widths
     within its Z tolerance) leaves no line of bare paper in a flat black patch."""
-    from devices.adapter import adapter_for  # noqa: PLC0415
-    from devices.plan import build_plan  # noqa: PLC0415
-    from devices.preview import as_plotted  # noqa: PLC0415
-    from devices.profiles import load_profile  # noqa: PLC0415
+    from devices.adapter import adapter_for
+    from devices.plan import build_plan
+    from devices.preview import as_plotted
+    from devices.profiles import load_profile
 
     prof = load_profile("brush-z")
     img = np.full((60, 100, 3), BRUSH_Z_WELLS[0], np.uint8)
@@ -249,11 +249,11 @@ def test_turns_between_rows_narrow_to_the_finest_mark(monkeypatch):
     mid-grey patch (black at a density) is not outlined at its row ends by bars as wide as the
     marks: as plotted and seen from a metre, its end strips differ less from its middle than
     with turns at the marks' width."""
-    import engine.hardcopy.palette as palette  # noqa: PLC0415
-    from devices.adapter import adapter_for  # noqa: PLC0415
-    from devices.plan import build_plan  # noqa: PLC0415
-    from devices.preview import as_plotted  # noqa: PLC0415
-    from devices.profiles import load_profile  # noqa: PLC0415
+    import engine.hardcopy.palette as palette
+    from devices.adapter import adapter_for
+    from devices.plan import build_plan
+    from devices.preview import as_plotted
+    from devices.profiles import load_profile
 
     prof = load_profile("brush-z")
     img = np.full((60, 100, 3), 150, np.uint8)  # 100 x 60 mm at 1 mm/px

@@ -173,7 +173,7 @@ def test_exif_orientation_is_applied_on_load(fmt, orientation, tmp_path):
 
 
 def test_upright_bytes_hand_back_what_the_engine_sees():
-    from engine.image import upright_image_bytes  # noqa: PLC0415
+    from engine.image import upright_image_bytes
 
     upright = _upright_picture()
     plain = _encode(upright, "PNG")

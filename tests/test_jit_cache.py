@@ -73,9 +73,9 @@ def test_first_run_notice_on_an_empty_cache(tmp_path):
 
 def _pen_paths(n: int):
     """``n`` short pen paths at seeded random places on a 400 px page."""
-    import numpy as np  # noqa: PLC0415
+    import numpy as np
 
-    from engine.painting.strokes import Stroke, StrokeList  # noqa: PLC0415
+    from engine.painting.strokes import Stroke, StrokeList
 
     rng = np.random.default_rng(0)
     return StrokeList(
@@ -126,9 +126,9 @@ def test_the_ordering_says_it_compiles_before_it_does(tmp_path):
 def test_a_compiled_ordering_says_nothing_and_the_cache_says_so():
     """With the kernels compiled (in the suite's own cache, as ``make setup`` leaves it, or
     compiled here once), plans of any size say nothing and the cache reports them compiled."""
-    from devices.ordering import COMPILE_FROM, search_compiled  # noqa: PLC0415
-    from devices.plan import build_plan  # noqa: PLC0415
-    from devices.profiles import load_profile  # noqa: PLC0415
+    from devices.ordering import COMPILE_FROM, search_compiled
+    from devices.plan import build_plan
+    from devices.profiles import load_profile
 
     strokes = _pen_paths(COMPILE_FROM + 20)
     build_plan(strokes, load_profile("pen-z"))  # loads the kernels, or compiles them once
@@ -141,11 +141,11 @@ def test_a_compiled_ordering_says_nothing_and_the_cache_says_so():
 def test_warming_compiles_every_stage_s_kernels():
     """``make setup``'s warm-up runs every stage without skipping one, and leaves each group of
     cached kernels compiled (here in the suite's cache: loaded when already there)."""
-    import importlib  # noqa: PLC0415
+    import importlib
 
-    from brushgraph import warm  # noqa: PLC0415
-    from devices.ordering import search_compiled  # noqa: PLC0415
-    from engine.jit_cache import (  # noqa: PLC0415
+    from brushgraph import warm
+    from devices.ordering import search_compiled
+    from engine.jit_cache import (
         HARD_COPY_MODULES,
         PAINT_MODULES,
         PREPARE_MODULES,
@@ -180,8 +180,8 @@ def test_the_store_commands_say_when_the_engine_compiles(tmp_path):
 def test_plot_says_when_the_hard_copy_compiles(tmp_path):
     """``plot IMAGE`` on an empty numba cache says the hard-copy kernels compile before they do
     (the process is stopped at that line: the compile itself is not this test's)."""
-    import numpy as np  # noqa: PLC0415
-    from PIL import Image  # noqa: PLC0415
+    import numpy as np
+    from PIL import Image
 
     Image.fromarray(np.full((40, 60, 3), 128, np.uint8)).save(tmp_path / "grey.png")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty"))

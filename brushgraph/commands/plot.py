@@ -78,7 +78,7 @@ def _profile(name: str) -> Profile:
 
 def _job_log(args, output_hint: Path) -> JobLog:
     if args.doc:
-        from events.store import Store  # noqa: PLC0415 (only when asked for)
+        from events.store import Store  # only when asked for
 
         return StoreJobLog(Store(resolve_db(args.db)), args.doc)
     path = Path(args.job_log) if args.job_log else output_hint.with_suffix(".jobs.jsonl")
@@ -106,8 +106,8 @@ def _say(line: str) -> None:
 
 def _replay(args):
     """The replayed document ``args.input`` (its Base and State)."""
-    from events.replay import replay  # noqa: PLC0415
-    from events.store import DocumentNotFound, Store  # noqa: PLC0415
+    from events.replay import replay
+    from events.store import DocumentNotFound, Store
 
     # the database `brushgraph new` put it in when none is named, as every event-log command
     args.db = resolve_db(args.db)
@@ -131,7 +131,7 @@ def _replay(args):
 
 def _svg_size(text: str, name: str) -> tuple[float, float]:
     """The width and height (px) of an SVG's root element."""
-    import re  # noqa: PLC0415
+    import re
 
     root = re.search(r"<svg\b[^>]*>", text)
     sizes = [
@@ -149,7 +149,7 @@ def _svg_size(text: str, name: str) -> tuple[float, float]:
 
 def _hardcopy_api(name: str):
     try:
-        from engine import hardcopy  # noqa: PLC0415
+        from engine import hardcopy
 
         return getattr(hardcopy, name)
     except ImportError as exc:
@@ -160,8 +160,8 @@ def _input_copy(args, profile: Profile, **plan_options):
     """The hard copy to plot: a stroke list file as it is; an SVG from ``vectorize`` as pen
     outlines; an image or a document drawn for the tool (``--drawing tool``) or as its
     on-screen painting (``--drawing painting``)."""
-    from devices.hardcopy import document_copy, hard_copy, mm_per_px, tool_copy  # noqa: PLC0415
-    from devices.strokes import load_strokes, parse_strokes  # noqa: PLC0415
+    from devices.hardcopy import document_copy, hard_copy, mm_per_px, tool_copy
+    from devices.strokes import load_strokes, parse_strokes
 
     src = Path(args.input)
     suffix = src.suffix.lower()
@@ -190,12 +190,12 @@ def _input_copy(args, profile: Profile, **plan_options):
             raise UserError(f"reading an SVG needs a package not installed: {exc}") from None
         return hard_copy(strokes, profile, **options)
     if suffix in IMAGE_SUFFIXES or src.is_file():
-        from engine.image import load_image  # noqa: PLC0415
+        from engine.image import load_image
 
         image = load_image(src, max_side=args.max_side)
         _check_fits_bed(image.shape[1], image.shape[0], profile, args)
         if args.drawing == "painting":
-            from engine.painting import PaintConfig, paint  # noqa: PLC0415
+            from engine.painting import PaintConfig, paint
 
             _say(f"painting {src.name} for the screen")
             _say_if_compiling("painting", "PAINT_MODULES")
@@ -229,7 +229,7 @@ def _check_fits_bed(width: float, height: float, profile: Profile, args) -> None
     """Refuse, before drawing for minutes, a ``--scale`` (and ``--offset``) that puts a
     ``width`` x ``height`` px drawing off the profile's bed (a stroke list is checked by the
     plan, at once)."""
-    from devices.geometry import fit_placement  # noqa: PLC0415
+    from devices.geometry import fit_placement
 
     if args.scale is None:
         return
@@ -260,7 +260,7 @@ def _max_length_mm(args, profile: Profile) -> float | None:
 def _say_if_compiling(what: str, group: str) -> None:
     """The first-run line when ``what``'s kernels (``engine.jit_cache``'s ``group``) are not
     compiled on this machine yet."""
-    from engine import jit_cache  # noqa: PLC0415
+    from engine import jit_cache
 
     notice = jit_cache.first_run_notice(what, getattr(jit_cache, group))
     if notice:
@@ -268,7 +268,7 @@ def _say_if_compiling(what: str, group: str) -> None:
 
 
 def _write_preview(copy, path: str) -> None:
-    from PIL import Image  # noqa: PLC0415
+    from PIL import Image
 
     try:
         Image.fromarray(copy.preview()).save(path)
@@ -344,8 +344,8 @@ def cmd_plot(args) -> int:
         if not args.dry_run and not args.port:
             print("(no --port given: nothing sent)", file=sys.stderr)
         return 0
-    from devices.adapter import adapter_for  # noqa: PLC0415
-    from devices.streamer import Controls  # noqa: PLC0415
+    from devices.adapter import adapter_for
+    from devices.streamer import Controls
 
     adapter = adapter_for(profile)
     print(summary, file=sys.stderr)
@@ -474,19 +474,19 @@ def _simulated_times(segments, now: float) -> str:
 
 
 def cmd_simulate(args) -> int:
-    from simulators.pty import PtyPlotter  # noqa: PLC0415
-    from simulators.render import render_path  # noqa: PLC0415
+    from simulators.pty import PtyPlotter
+    from simulators.render import render_path
 
     _check_simulate_args(args)
     profile = _profile(args.profile)
     if profile.dialect == "ebb":
-        from simulators.ebb_sim import EbbFaults, EbbSim  # noqa: PLC0415
+        from simulators.ebb_sim import EbbFaults, EbbSim
 
         # an EBB counts commands; a refusal comes from a command garbled on the wire
         faults = EbbFaults(drop_at_command=args.drop_after, garble_command=args.error_on)
         sim = EbbSim(profile.steps_per_mm, faults)
     elif profile.dialect == "dobot":
-        from simulators.dobot_sim import DobotFaults, DobotSim  # noqa: PLC0415
+        from simulators.dobot_sim import DobotFaults, DobotSim
 
         # a Dobot counts frames; it answers a frame it cannot take with silence
         faults = DobotFaults(drop_at_frame=args.drop_after, garble_frame=args.error_on)

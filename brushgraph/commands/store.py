@@ -41,7 +41,7 @@ def _user_errors(func):
         except OSError as err:
             raise UserError(f"{err.filename or ''}: {err.strerror or err}") from err
         except Exception as err:
-            from sqlalchemy.exc import SQLAlchemyError  # noqa: PLC0415
+            from sqlalchemy.exc import SQLAlchemyError
 
             if isinstance(err, SQLAlchemyError):  # the database went away mid-command
                 orig = getattr(err, "orig", None) or err
@@ -52,7 +52,7 @@ def _user_errors(func):
 
 
 def _open(args):
-    from events.store import Store  # noqa: PLC0415 (keep `brushgraph --help` fast)
+    from events.store import Store  # keep `brushgraph --help` fast
 
     args.cache_dir = args.cache_dir or default_cache_dir()
     return Store(resolve_db(args.db))
@@ -61,7 +61,7 @@ def _open(args):
 def _say_if_compiling() -> None:
     """Before a command's first use of the engine: the first-run line when its kernels are not
     compiled on this machine yet (``make setup`` compiles them)."""
-    from engine.jit_cache import PREPARE_MODULES, first_run_notice  # noqa: PLC0415
+    from engine.jit_cache import PREPARE_MODULES, first_run_notice
 
     notice = first_run_notice("contour-graph", PREPARE_MODULES)
     if notice:
@@ -187,10 +187,10 @@ def register(subparsers) -> None:
 
 @_user_errors
 def cmd_new(args) -> int:
-    from brushgraph.commands.vectorize import PREPARE_OPTIONS  # noqa: PLC0415
-    from engine.core import PrepareParams  # noqa: PLC0415
-    from engine.errors import InputError  # noqa: PLC0415
-    from events.live_document import LiveDocument  # noqa: PLC0415
+    from brushgraph.commands.vectorize import PREPARE_OPTIONS
+    from engine.core import PrepareParams
+    from engine.errors import InputError
+    from events.live_document import LiveDocument
 
     params = {
         k: v
@@ -268,8 +268,8 @@ def parse_line(line: str):
 
 def _read_lines(path: Path, doc_id: str, author: str):
     """Yield (line number, ValidEvent); a bad line raises UserError naming its number."""
-    from events.replay import derived_event_id  # noqa: PLC0415
-    from events.schema import EventValidationError, canonical_json, validate_event  # noqa: PLC0415
+    from events.replay import derived_event_id
+    from events.schema import EventValidationError, canonical_json, validate_event
 
     with path.open("rb") as fh:
         for n, raw in enumerate(fh, start=1):
@@ -301,9 +301,9 @@ class _BadLine(Exception):
 
 @_user_errors
 def cmd_apply(args) -> int:
-    from engine.core import state_hash  # noqa: PLC0415
-    from events.live_document import LiveDocument  # noqa: PLC0415
-    from events.replay import SNAPSHOT_EVERY, EventRejected  # noqa: PLC0415
+    from engine.core import state_hash
+    from events.live_document import LiveDocument
+    from events.replay import SNAPSHOT_EVERY, EventRejected
 
     check_count("--snapshot-every", args.snapshot_every, 1)
     _say_if_compiling()
@@ -430,7 +430,7 @@ def describe(report: dict | None) -> str:
 def _reports(store, doc_id: str, evs, cache_dir) -> list[dict | None]:
     """The engine's report of each of ``evs`` (consecutive stored events), by replaying them
     from the State before the first (the nearest snapshot, then the events between)."""
-    from events.replay import fold_one, load_base, replay  # noqa: PLC0415
+    from events.replay import fold_one, load_base, replay
 
     if not evs:
         return []
@@ -474,8 +474,8 @@ def cmd_history(args) -> int:
 
 @_user_errors
 def cmd_replay(args) -> int:
-    from engine.core import render_svg  # noqa: PLC0415
-    from events.replay import replay  # noqa: PLC0415
+    from engine.core import render_svg
+    from events.replay import replay
 
     check_output_path(args.output, "SVG")
     check_count("--to", args.to, 1)
@@ -498,7 +498,7 @@ def cmd_replay(args) -> int:
 
 @_user_errors
 def cmd_verify(args) -> int:
-    from events.replay import HashMismatch, verify  # noqa: PLC0415
+    from events.replay import HashMismatch, verify
 
     _say_if_compiling()
     with _open(args) as store:
@@ -521,7 +521,7 @@ def cmd_verify(args) -> int:
 
 @_user_errors
 def cmd_export(args) -> int:
-    from events.store.bundle import bundle_to_bytes  # noqa: PLC0415
+    from events.store.bundle import bundle_to_bytes
 
     check_output_path(args.output, "export")
     with _open(args) as store:
@@ -533,7 +533,7 @@ def cmd_export(args) -> int:
 
 @_user_errors
 def cmd_import(args) -> int:
-    from events.replay import import_bundle  # noqa: PLC0415
+    from events.replay import import_bundle
 
     try:
         data = args.file.read_bytes()

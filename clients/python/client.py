@@ -315,7 +315,7 @@ async def create_document(
 ) -> dict:
     """POST an image; returns the hub's answer (doc_id, edit_token, view_token, ...).
     ``preset``: the drawing the document's SVG export and editor default to."""
-    from urllib.parse import urlencode  # noqa: PLC0415
+    from urllib.parse import urlencode
 
     q = {"title": title}
     if max_side is not None:
@@ -336,7 +336,7 @@ async def create_document(
 
 async def download(url: str, doc_id: str, what: str, token: str, **query: Any) -> bytes:
     """GET ``/api/documents/<doc_id>/<what>`` (svg, strokes.json, gcode, image)."""
-    from urllib.parse import urlencode  # noqa: PLC0415
+    from urllib.parse import urlencode
 
     q = ("?" + urlencode(query)) if query else ""
     status, _, body = await http_request(

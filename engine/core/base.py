@@ -83,7 +83,7 @@ class PrepareParams:
         if d["quality"] == "fast":
             del d["quality"]
         if d["edges"] == "learned":
-            from engine.learned_edges import model_digest  # noqa: PLC0415  (OpenCV's dnn)
+            from engine.learned_edges import model_digest  # OpenCV's dnn
 
             d["model"] = model_digest()
         return json.dumps(d, sort_keys=True, separators=(",", ":")).encode()

@@ -152,12 +152,12 @@ def _svg_segments(svg_text: str):
     if own is not None:
         return own
     try:
-        import svgelements  # noqa: PLC0415 - only reading an SVG needs it
+        import svgelements  # only reading an SVG needs it
     except ImportError:  # pragma: no cover - a dependency
         raise InputError("reading an SVG needs the svgelements package") from None
     try:
         doc = svgelements.SVG.parse(io.StringIO(svg_text))
-    except Exception as exc:  # noqa: BLE001 - any parse failure is a bad file
+    except Exception as exc:  # any parse failure is a bad file
         raise InputError(f"not a readable SVG: {exc}") from None
     w, h = doc.width, doc.height
     if not (isinstance(w, (int, float)) and isinstance(h, (int, float)) and w > 0 and h > 0):
