@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 from playwright.sync_api import Page, sync_playwright
+from skimage import data
 
 from bench.chromium import ARGS, CHROMIUM
 from tests.hub_support import ServerThread, shapes_png
@@ -143,3 +144,21 @@ def open_document(browser, server, doc: dict, token: str = "edit_token", name: s
     )
     page.wait_for_selector("body[data-ready='1'][data-scale='1']", timeout=TIMEOUT)
     return page, errors
+
+
+#: The page's mirror of the State: what it draws (visible edges, curves, Freehand's edges) and
+#: what its λ preview starts from (λ, the brushes' forced marks).
+MIRROR = """() => { const m = window.brushgraph.live;
+  return {hash: m.stateHash, visible: Array.from(m.visible).join(''),
+          geometry: JSON.stringify([...m.geometry.entries()].sort((a, b) => a[0] - b[0])),
+          added: m.added ? m.added.n : 0, regions: m.regions, lambda: m.lambda,
+          forced: Array.from(m.forced).join(',')}; }"""
+
+
+def coffee_png(side: int = 120) -> bytes:
+    """skimage's coffee, scaled so its longer side is ``side`` px, as PNG."""
+    img = Image.fromarray(data.coffee())
+    img.thumbnail((side, side))
+    buf = io.BytesIO()
+    img.save(buf, "PNG")
+    return buf.getvalue()

@@ -14,12 +14,12 @@ from tests.browser_support import (
     body,
     browser,
     brush,
+    coffee_png,
     create_document,
     open_document,
     shot,
 )
 from tests.hub_support import ServerThread
-from tests.test_browser_editor_views import coffee_png
 
 pytestmark = pytest.mark.browser
 __all__ = ["browser"]  # fixtures

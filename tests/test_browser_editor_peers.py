@@ -4,16 +4,23 @@ outline changes nothing) reaches the other with
 the same state_hash and the same drawing (the page's mirror of visible edges, curves and
 Freehand's edges), and the other's toast says what the author's said, under the author's name.
 Then the History slider: each step shows the drawing the live page showed at that seq. On the
-synthetic polar bear of test_browser_freehand (6 regions at λ 0.5; the cut makes 7)."""
+synthetic polar bear of tests/freehand_support.py (6 regions at λ 0.5; the cut makes 7)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from tests.browser_support import TIMEOUT, browser, brush, create_document, open_document, server
-from tests.test_browser_editor_undo import MIRROR
-from tests.test_browser_freehand import (
+from tests.browser_support import (
+    MIRROR,
+    TIMEOUT,
+    browser,
+    brush,
+    create_document,
+    open_document,
+    server,
+)
+from tests.freehand_support import (
     H,
     W,
     freehand,

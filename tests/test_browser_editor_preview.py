@@ -2,7 +2,7 @@
 the page draws, from its own mirror, exactly the edges the hub then shows at that λ (the
 engine's visibility: forced, or strength above λ compared in float32, less the orphans), on
 skimage's coffee, unedited and after brush strokes that force edges visible and hidden, and on
-the polar bear of test_browser_freehand after a Freehand cut (edges of its own)."""
+the polar bear of tests/freehand_support.py after a Freehand cut (edges of its own)."""
 
 from __future__ import annotations
 
@@ -14,14 +14,14 @@ from tests.browser_support import (
     body,
     browser,
     brush,
+    coffee_png,
     create_document,
     open_document,
     server,
     shot,
     wait_seq,
 )
-from tests.test_browser_editor_views import coffee_png
-from tests.test_browser_freehand import (
+from tests.freehand_support import (
     H,
     W,
     freehand,

@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser_support import TIMEOUT, browser, server
-from tests.test_browser_editor_views import coffee_png
+from tests.browser_support import TIMEOUT, browser, coffee_png, server
 
 pytestmark = pytest.mark.browser
 __all__ = ["browser", "server"]  # fixtures

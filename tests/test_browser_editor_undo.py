@@ -1,7 +1,7 @@
 """Undo and redo in the real page tell the truth: after an undo the page shows the State from
 before the edit (the hub's state_hash, the page's own mirror of visible edges and curves, and
 the SVG export), and each toast names what the undo or redo did, in outlines and regions, as
-the edit's own toast did. Driven on the synthetic polar bear of test_browser_freehand, whose
+the edit's own toast did. Driven on the synthetic polar bear of tests/freehand_support.py, whose
 answer is known: a Freehand line from the smoothed horizon to the bottom frame cuts the snow in
 two (6 -> 7 regions)."""
 
@@ -10,8 +10,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.browser_support import body, browser, create_document, open_document, server, shot
-from tests.test_browser_freehand import (
+from tests.browser_support import (
+    MIRROR,
+    body,
+    browser,
+    create_document,
+    open_document,
+    server,
+    shot,
+)
+from tests.freehand_support import (
     H,
     W,
     freehand,
@@ -23,14 +31,6 @@ from tests.test_browser_freehand import (
 
 pytestmark = pytest.mark.browser
 __all__ = ["browser", "server"]  # fixtures
-
-#: The page's mirror of the State: what it draws (visible edges, curves, Freehand's edges) and
-#: what its λ preview starts from (λ, the brushes' forced marks).
-MIRROR = """() => { const m = window.brushgraph.live;
-  return {hash: m.stateHash, visible: Array.from(m.visible).join(''),
-          geometry: JSON.stringify([...m.geometry.entries()].sort((a, b) => a[0] - b[0])),
-          added: m.added ? m.added.n : 0, regions: m.regions, lambda: m.lambda,
-          forced: Array.from(m.forced).join(',')}; }"""
 
 
 def test_undo_and_redo_of_a_freehand_cut_say_what_they_did_and_restore_the_view(server, browser):

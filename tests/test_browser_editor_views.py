@@ -6,19 +6,17 @@ another shows the user a plot the file will not make)."""
 
 from __future__ import annotations
 
-import io
 import json
 import urllib.request
 
 import pytest
-from PIL import Image
-from skimage import data
 
 from events.live.exports import DEFAULT_PROFILE
 from tests.browser_support import (
     TIMEOUT,
     body,
     browser,
+    coffee_png,
     create_document,
     open_document,
     server,
@@ -34,15 +32,6 @@ RESULT_BYTES = """async () => {
   const r = await fetch(window.brushgraph.view.result.src);
   return await r.text();
 }"""
-
-
-def coffee_png(side: int = 120) -> bytes:
-    """skimage's coffee, scaled so its longer side is ``side`` px, as PNG."""
-    img = Image.fromarray(data.coffee())
-    img.thumbnail((side, side))
-    buf = io.BytesIO()
-    img.save(buf, "PNG")
-    return buf.getvalue()
 
 
 def download(page, what: str) -> str:
