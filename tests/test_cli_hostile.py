@@ -6,6 +6,7 @@ the limit), with exit code 2, no blank line before it, and nothing of the user's
 from __future__ import annotations
 
 import io
+import os
 import struct
 import subprocess
 import sys
@@ -237,8 +238,15 @@ def test_simulated_time_waiting_for_a_host_is_reported_as_idle_not_as_the_plot()
 
 @pytest.mark.parametrize(("extra", "tail"), [(["PORT=8123"], " --port 8123"), ([], "")])
 def test_make_run_passes_the_port_it_is_given(extra, tail):
+    # run from `make test` too: the parent make's flags would add "Entering directory" lines
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")}
     out = subprocess.run(
-        ["make", "-n", "run", *extra], cwd=REPO, capture_output=True, text=True, check=True
+        ["make", "--no-print-directory", "-n", "run", *extra],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+        env=env,
     )
     assert out.stdout.splitlines()[-1].rstrip() == f".venv/bin/brushgraph run-default{tail}"
 
