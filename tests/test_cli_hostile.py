@@ -17,11 +17,11 @@ import pytest
 import skimage.data
 from PIL import Image
 
-from brushgraph.cli import main
 from brushgraph.commands.plot import _simulated_times
 from engine.errors import InputError
 from engine.image import DEFAULT_MAX_PIXELS, declared_size, load_image_bytes
 from simulators.toolpath import Segment
+from tests.cli_support import one_line_error
 from tests.conftest import png_header
 
 REPO = Path(__file__).resolve().parents[1]
@@ -42,18 +42,8 @@ def own_database(tmp_path, monkeypatch):
 
 
 def error_line(capsys, argv: list[str]) -> str:
-    """Run ``brushgraph argv``; assert exit code 2, no traceback, no blank line, and that the
-    last line of stderr is the one error line; return it."""
-    try:
-        code = main(argv)
-    except SystemExit as exc:  # argparse exits by itself
-        code = exc.code
-    err = capsys.readouterr().err
-    lines = err.splitlines()
-    assert code == 2, err
-    assert "Traceback" not in err and "" not in lines, err
-    assert [ln for ln in lines if "error" in ln] == lines[-1:], err
-    return lines[-1]
+    """Run ``brushgraph argv``: its one error line, after any progress lines."""
+    return one_line_error(capsys, argv, progress=True)
 
 
 def simulate_error_line(argv: list[str]) -> str:

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from brushgraph.cli import UserError, build_parser, main
 from brushgraph.commands import plot as plot_command
+from tests.cli_support import one_line_error
 
 
 @pytest.fixture(scope="module")
@@ -21,22 +22,6 @@ def photo(tmp_path_factory):
     path = tmp_path_factory.mktemp("photo") / "camera.png"
     iio.imwrite(path, skimage.data.camera()[::4, ::4])
     return path
-
-
-def _one_line_error(capsys, argv: list[str], progress: bool = False) -> str:
-    """Run ``brushgraph argv``; assert exit code 2 and one line on stderr (the last, after
-    progress lines when ``progress``); return that line."""
-    try:
-        code = main(argv)
-    except SystemExit as exc:  # argparse exits by itself
-        code = exc.code
-    err = capsys.readouterr().err
-    lines = err.splitlines()
-    assert code == 2, err
-    assert "" not in lines, err  # no blank line before the error (nor anywhere)
-    assert "Traceback" not in err and [ln for ln in lines if "error" in ln] == lines[-1:], err
-    assert progress or len(lines) == 1, err
-    return lines[-1]
 
 
 @pytest.mark.parametrize(
@@ -51,7 +36,7 @@ def _one_line_error(capsys, argv: list[str], progress: bool = False) -> str:
     ],
 )
 def test_a_bad_argument_is_one_line_naming_it_not_the_usage_block(capsys, argv, named):
-    line = _one_line_error(capsys, argv)
+    line = one_line_error(capsys, argv)
     assert named in line and "--help" in line and "usage:" not in line
 
 
@@ -71,7 +56,7 @@ def test_a_bad_argument_is_one_line_naming_it_not_the_usage_block(capsys, argv, 
 )
 def test_plot_refuses_a_bad_option_before_drawing(capsys, photo, tmp_path, extra, named):
     extra = [str(tmp_path / a) if a.endswith(".txt") else a for a in extra]
-    line = _one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "--dry-run", *extra])
+    line = one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "--dry-run", *extra])
     assert named in line
     # refused before the drawing: nothing on stderr says it started
     assert "drawing" not in line and list(tmp_path.iterdir()) == []
@@ -79,15 +64,15 @@ def test_plot_refuses_a_bad_option_before_drawing(capsys, photo, tmp_path, extra
 
 def test_plot_refuses_a_gcode_path_it_cannot_write_before_drawing(capsys, photo, tmp_path):
     missing = tmp_path / "no-such-dir" / "copy.gcode"
-    line = _one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "-o", str(missing)])
+    line = one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "-o", str(missing)])
     assert str(missing.parent) in line and "does not exist" in line
-    line = _one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "-o", str(tmp_path)])
+    line = one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "-o", str(tmp_path)])
     assert str(tmp_path) in line and "directory" in line
 
 
 def test_plot_to_a_serial_port_that_does_not_exist_says_so_before_planning(capsys, photo, tmp_path):
     port = tmp_path / "ttyUSB9"
-    line = _one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "--port", str(port)])
+    line = one_line_error(capsys, ["plot", str(photo), "--profile", "pen-z", "--port", str(port)])
     assert f"--port {port}: no such device" in line
     assert not list(tmp_path.iterdir())  # no job log was started
 
@@ -124,7 +109,7 @@ def test_plot_minutes_are_accepted_exactly_when_positive_and_finite(minutes):
 )
 def test_simulate_refuses_a_bad_option_before_opening_a_pty(capsys, tmp_path, extra, named):
     extra = [str(tmp_path / a) if "/" in a or a.endswith(".jpg") else a for a in extra]
-    line = _one_line_error(capsys, ["simulate", "--profile", "pen-z", *extra])
+    line = one_line_error(capsys, ["simulate", "--profile", "pen-z", *extra])
     assert named in line
     assert not capsys.readouterr().out  # no pty path was printed
 
@@ -132,21 +117,21 @@ def test_simulate_refuses_a_bad_option_before_opening_a_pty(capsys, tmp_path, ex
 def test_paint_checks_threshold_and_output_before_reading_the_image(capsys, tmp_path):
     missing = str(tmp_path / "missing.png")
     out = str(tmp_path / "out.png")
-    line = _one_line_error(capsys, ["paint", missing, "-o", out, "--threshold", "0.3"])
+    line = one_line_error(capsys, ["paint", missing, "-o", out, "--threshold", "0.3"])
     assert "--threshold only applies with --source regions" in line
-    line = _one_line_error(
+    line = one_line_error(
         capsys, ["paint", missing, "-o", out, "--source", "regions", "--threshold", "2"]
     )
     assert "--threshold must be in [0, 1]" in line
-    line = _one_line_error(capsys, ["paint", missing, "-o", str(tmp_path)])
+    line = one_line_error(capsys, ["paint", missing, "-o", str(tmp_path)])
     assert "is a directory" in line
 
 
 def test_new_names_the_file_once_when_it_is_missing_or_not_an_image(capsys, tmp_path):
     db = ["--db", f"sqlite:///{tmp_path / 'docs.db'}", "--cache-dir", str(tmp_path / "cache")]
     missing = tmp_path / "missing.png"
-    assert _one_line_error(capsys, ["new", str(missing), *db]).endswith(f"{missing}: no such file")
-    line = _one_line_error(capsys, ["new", str(tmp_path), *db])
+    assert one_line_error(capsys, ["new", str(missing), *db]).endswith(f"{missing}: no such file")
+    line = one_line_error(capsys, ["new", str(tmp_path), *db])
     assert line.endswith(f"{tmp_path}: is a directory, not an image")
     text = tmp_path / "notes.png"
     text.write_text("not an image\n")
@@ -173,7 +158,7 @@ def test_new_names_the_file_once_when_it_is_missing_or_not_an_image(capsys, tmp_
 def test_plot_refuses_an_svg_without_a_usable_size_in_one_line(capsys, tmp_path, root):
     svg = tmp_path / "drawing.svg"
     svg.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" {root}><path d="M0 0 L5 5"/></svg>')
-    line = _one_line_error(capsys, ["plot", str(svg), "--profile", "pen-z", "--dry-run"])
+    line = one_line_error(capsys, ["plot", str(svg), "--profile", "pen-z", "--dry-run"])
     assert line.endswith("drawing.svg: not an SVG with a width and height in px (from vectorize)")
 
 
@@ -192,7 +177,7 @@ def test_apply_stores_the_good_lines_and_names_a_line_that_is_not_utf8(capsys, t
     events = tmp_path / "events.jsonl"
     good = json.dumps({"type": "threshold.set", "payload": {"lambda": 0.3}}).encode()
     events.write_bytes(good + b"\n\xff\xfe not text\n")  # was a UnicodeDecodeError traceback
-    line = _one_line_error(capsys, ["apply", document, str(events)], progress=True)
+    line = one_line_error(capsys, ["apply", document, str(events)], progress=True)
     assert "events.jsonl line 2: not UTF-8 text" in line and "head seq 2" in line
     assert main(["history", document, "--no-reports"]) == 0
     assert "λ = 0.3" in capsys.readouterr().out
@@ -213,7 +198,7 @@ def test_event_log_commands_refuse_bad_options_and_paths_in_one_line(
     capsys, tmp_path, document, argv, named
 ):
     argv = [a.format(doc=document, tmp=tmp_path) for a in argv]
-    assert named in _one_line_error(capsys, argv)
+    assert named in one_line_error(capsys, argv)
 
 
 def test_import_of_a_damaged_file_names_the_file(capsys, tmp_path, document):
@@ -222,13 +207,13 @@ def test_import_of_a_damaged_file_names_the_file(capsys, tmp_path, document):
     damaged = tmp_path / "damaged.zip"
     damaged.write_bytes(bundle.read_bytes()[:1000])
     capsys.readouterr()
-    line = _one_line_error(capsys, ["import", str(damaged)])
+    line = one_line_error(capsys, ["import", str(damaged)])
     assert line.startswith(f"brushgraph: error: {damaged}: not a readable brushgraph-document")
 
 
 def test_serve_refuses_a_working_size_every_upload_would_fail_on(capsys, tmp_path):
     db = f"sqlite:///{tmp_path / 'hub.db'}"
-    line = _one_line_error(capsys, ["serve", "--db", db, "--port", "0", "--max-side", "3"])
+    line = one_line_error(capsys, ["serve", "--db", db, "--port", "0", "--max-side", "3"])
     assert line.endswith("--max-side must be in 16..8192, got 3")
     assert not (tmp_path / "hub.db").exists()  # refused before opening anything
 
@@ -248,7 +233,7 @@ def test_plot_finds_a_document_in_the_database_new_put_it_in(capsys, tmp_path, m
     out, err = capsys.readouterr()
     assert f"drawing document {doc}" in err and "estimated" in out
     assert iio.imread(preview).min() < 128  # something was drawn
-    line = _one_line_error(capsys, ["plot", "no-such-doc", "--profile", "pen-z", "--dry-run"], True)
+    line = one_line_error(capsys, ["plot", "no-such-doc", "--profile", "pen-z", "--dry-run"], True)
     assert "no-such-doc: no such file, and no document of that id in sqlite:///" in line
 
 
@@ -267,7 +252,7 @@ def test_vectorize_and_inspect_refuse_an_output_they_cannot_write_before_working
     capsys, photo, tmp_path, argv, named
 ):
     argv = [a.format(photo=photo, tmp=tmp_path) for a in argv]
-    line = _one_line_error(capsys, argv)
+    line = one_line_error(capsys, argv)
     assert named in line
     assert list(tmp_path.iterdir()) == []  # nothing written, and no work done to lose
 
@@ -298,5 +283,5 @@ def test_a_one_pixel_image_is_refused_with_the_smallest_size_not_another_command
     iio.imwrite(dot, skimage.data.camera()[:1, :1])
     extra = {"paint": ["-o", str(tmp_path / "p.png")], "vectorize": ["-o", str(tmp_path / "v.svg")]}
     argv = [command, str(dot), *extra.get(command, ["--profile", "pen-z", "--dry-run"])]
-    line = _one_line_error(capsys, argv, progress=True)
+    line = one_line_error(capsys, argv, progress=True)
     assert "1x1 is too small" in line and "at least 2 pixels" in line and "vectorize" not in line
