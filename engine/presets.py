@@ -29,9 +29,11 @@ __all__ = [
     "Preset",
     "detail_keep",
     "detail_lambda",
+    "detail_lambdas",
     "preset",
     "preset_table",
     "regions_lambda",
+    "regions_lambdas",
     "svg_options",
     "TextureRule",
     "texture_rule",
@@ -151,8 +153,9 @@ def preset_table() -> list[dict]:
     ]
 
 
-def regions_lambda(n_leaves: int, merge_altitudes: np.ndarray, regions: int) -> float:
-    """The lowest λ whose cut has at most ``regions`` regions (λ 0 when every leaf fits).
+def regions_lambdas(n_leaves: int, merge_altitudes: np.ndarray, regions) -> np.ndarray:
+    """(len(regions),) float64: for each count in ``regions``, the lowest λ whose cut has at
+    most that many regions (λ 0 when every leaf fits), the altitudes sorted once.
 
     ``merge_altitudes``: the λ of each merge of the hierarchy (a binary partition tree's
     non-leaf altitudes, ``Hierarchy.altitudes[n_leaves:]``); at λ the drawing has
@@ -160,23 +163,39 @@ def regions_lambda(n_leaves: int, merge_altitudes: np.ndarray, regions: int) -> 
     """
     alt = np.sort(np.asarray(merge_altitudes, dtype=np.float64))
     alt = alt[np.isfinite(alt)]
-    merges = n_leaves - max(1, int(regions))  # merges that must have happened
-    if merges <= 0 or alt.shape[0] == 0:
-        return 0.0
-    return float(min(1.0, alt[min(merges, alt.shape[0]) - 1]))
+    counts = np.maximum(1, np.asarray([int(r) for r in regions], dtype=np.int64))
+    merges = n_leaves - counts  # merges that must have happened
+    out = np.zeros(merges.shape[0])
+    due = merges > 0
+    if alt.shape[0]:
+        out[due] = np.minimum(1.0, alt[np.minimum(merges[due], alt.shape[0]) - 1])
+    return out
+
+
+def regions_lambda(n_leaves: int, merge_altitudes: np.ndarray, regions: int) -> float:
+    """The lowest λ whose cut has at most ``regions`` regions: :func:`regions_lambdas` at one
+    count."""
+    return float(regions_lambdas(n_leaves, merge_altitudes, [regions])[0])
+
+
+def detail_lambdas(n_leaves: int, merge_altitudes: np.ndarray, details) -> np.ndarray:
+    """(len(details),) float64: the λ whose cut has about ``n_leaves ** d`` regions for each
+    detail level ``d`` in [0, 1] (1 is λ 0, every leaf region; 0 the λ of the last merge);
+    see :func:`regions_lambdas` for ``merge_altitudes``."""
+    details = list(details)
+    for d in details:
+        if isinstance(d, bool) or not 0.0 <= float(d) <= 1.0:
+            raise InputError(f"detail must be a number in [0, 1], got {d!r}")
+    if n_leaves <= 1:
+        return np.zeros(len(details))
+    regions = [round(n_leaves ** float(d)) for d in details]
+    return regions_lambdas(n_leaves, merge_altitudes, regions)
 
 
 def detail_lambda(n_leaves: int, merge_altitudes: np.ndarray, detail: float) -> float:
-    """The λ whose cut has about ``n_leaves ** detail`` regions (detail in [0, 1]).
-
-    detail 1 is λ 0 (every leaf region), 0 the λ of the last merge (one region); see
-    :func:`regions_lambda` for ``merge_altitudes``.
-    """
-    if isinstance(detail, bool) or not 0.0 <= float(detail) <= 1.0:
-        raise InputError(f"detail must be a number in [0, 1], got {detail!r}")
-    if n_leaves <= 1:
-        return 0.0
-    return regions_lambda(n_leaves, merge_altitudes, round(n_leaves ** float(detail)))
+    """The λ whose cut has about ``n_leaves ** detail`` regions: :func:`detail_lambdas` at one
+    level."""
+    return float(detail_lambdas(n_leaves, merge_altitudes, [detail])[0])
 
 
 def detail_keep(n_leaves: int, detail: float) -> float:

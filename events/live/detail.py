@@ -18,7 +18,7 @@ import numpy as np
 
 from engine.cache import cache_of
 from engine.document import Base
-from engine.presets import PRESETS
+from engine.presets import PRESETS, detail_lambdas
 
 #: Slider steps between detail 0 (one region) and 1 (every leaf region): the client's
 #: ``step`` is ``1 / SLIDER_STEPS``.
@@ -36,24 +36,16 @@ def cut_regions(n_leaves: int, merge_altitudes: np.ndarray, lam: np.ndarray) -> 
 
 def scale_lambdas(base: Base, steps: int = SLIDER_STEPS) -> np.ndarray:
     """(steps + 1,) float64, read-only: the λ at each slider position ``i / steps``
-    (non-increasing in ``i``), :func:`engine.presets.detail_lambda`'s at each; kept in the
+    (non-increasing in ``i``), :func:`engine.presets.detail_lambdas`; kept in the
     Base's cache."""
     key = ("detail_scale_lambdas", base.base_id, int(steps))
     return cache_of(base).get_or_make(key, lambda: _scale_lambdas(base, steps))
 
 
 def _scale_lambdas(base: Base, steps: int) -> np.ndarray:
-    # detail_lambda position by position, the merges sorted once (it sorts them per call:
-    # 0.16 s of CPU for 60,000 leaves, more than an export may take)
-    h = base.hierarchy
-    n = int(h.n_leaves)
-    alt = np.sort(np.asarray(h.altitudes[n:], dtype=np.float64))
-    alt = alt[np.isfinite(alt)]
-    lams = np.zeros(steps + 1)
-    for i in range(steps + 1):
-        merges = n - max(1, int(round(n ** float(i / steps))))  # as regions_lambda counts
-        if n > 1 and merges > 0 and alt.shape[0]:
-            lams[i] = min(1.0, alt[min(merges, alt.shape[0]) - 1])
+    n = int(base.hierarchy.n_leaves)
+    levels = [i / steps for i in range(steps + 1)]
+    lams = detail_lambdas(n, base.hierarchy.altitudes[n:], levels)
     lams.setflags(write=False)
     return lams
 
