@@ -47,7 +47,7 @@ import numpy as np
 
 from bench.bsds_eval import DEFAULT_DATA, MAX_DIST, evaluate, load_dataset
 from engine import edges
-from engine.hierarchy import build_hierarchy
+from engine.hierarchy import OWT_CREST_MIX, build_hierarchy
 from engine.ucm import ucm_image
 
 # --- variants: image → UCM (H, W) float, or a "binary maps at thresholds" function -------------
@@ -267,18 +267,14 @@ VARIANTS: dict[str, Callable] = {
     "learned CNN single scale": ucm_of(_learned((1.0,)), colour=True),
     "learned CNN no spectral": ucm_of(_learned(), colour=True, spectral=0.0),
     "learned CNN no colour levels": ucm_of(_learned()),
-    "learned CNN no crest": ucm_of(_learned(), colour=True, crest=0.0),
-    "learned CNN no crest gamma 1": ucm_of(_learned_gamma(1.0), colour=True, crest=0.0),
-    "learned CNN no crest scales 1 0.5 0.75 1.25 1.5": ucm_of(
-        _learned((1.0, 0.5, 0.75, 1.25, 1.5)), colour=True, crest=0.0
-    ),
-    "learned CNN no crest scales 1 0.5 0.75 1.25": ucm_of(
-        _learned((1.0, 0.5, 0.75, 1.25)), colour=True, crest=0.0
-    ),
+    # the shipped settings take crest share 0 from the map (learned_edges.CREST); this row
+    # gives the hierarchy's own share beside the oriented watershed instead
+    "learned CNN hierarchy's crest share": ucm_of(_learned(), colour=True, crest=OWT_CREST_MIX),
     "learned CNN gamma 1": ucm_of(_learned_gamma(1.0), colour=True),
     "learned CNN gamma 0.25": ucm_of(_learned_gamma(0.25), colour=True),
     "learned CNN scales 1 0.5 1.5 2": ucm_of(_learned((1.0, 0.5, 1.5, 2.0)), colour=True),
     "learned CNN scales 1 0.75 1.25": ucm_of(_learned((1.0, 0.75, 1.25)), colour=True),
+    "learned CNN scales 1 0.5 0.75 1.25": ucm_of(_learned((1.0, 0.5, 0.75, 1.25)), colour=True),
     "learned CNN scales 1 0.5 0.75 1.25 1.5": ucm_of(
         _learned((1.0, 0.5, 0.75, 1.25, 1.5)), colour=True
     ),
