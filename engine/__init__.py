@@ -16,8 +16,8 @@ snapshot and Base codecs; :mod:`engine.painting` and :mod:`engine.hardcopy` make
 - events → State: ``core`` and the brushes (``brushes``); ``document`` keeps the names
   the document core had before it became a package; ``versions`` says which brush rules a
   Base's version selects;
-- State → drawing: ``svg``, ``svg_text``, ``bezier``, ``gradients``, ``texture``,
-  ``centre_lines``, ``fit_merge``, ``presets``.
+- State → drawing: ``svg``, ``svg_text``, ``bezier``, ``gradients`` (with
+  ``gradient_curves``), ``texture``, ``centre_lines``, ``fit_merge``, ``presets``.
 
 Around them: ``defaults`` and ``limits`` (what a user may ask, shown in the help),
 ``deadline`` (cooperative cancellation of long work) and ``jit_cache`` (whether numba's disk

@@ -1,4 +1,4 @@
-"""Curved gradient fills: a gradient's stops fitted by least squares (engine.gradients)."""
+"""Curved gradient fills: a gradient's stops fitted by least squares (engine.gradient_curves)."""
 
 from __future__ import annotations
 
@@ -12,12 +12,10 @@ from PIL import Image
 
 from bench.svg_raster import rasterize
 from engine.core import apply_event, initial_state, prepare, render_svg
+from engine.gradient_curves import CURVE_STOPS, STOP_SPACING, curve_fills
 from engine.gradients import (
     COMPACT_MIN_GAIN,
     COMPACT_MIN_SHARE,
-    CURVE_STOPS,
-    STOP_SPACING,
-    curve_fills,
     fit_linear_fills,
     gradient_defs,
 )

@@ -18,12 +18,12 @@ from engine.colour_levels import thin_structures
 from engine.core.base import Base
 from engine.core.state import Content, State, content_graph, state_hash
 from engine.fit_merge import compact_faces, locked_edges
+from engine.gradient_curves import curve_fills
 from engine.gradients import (
     COMPACT_MIN_GAIN,
     COMPACT_MIN_SHARE,
     MIN_GAIN,
     MIN_SHARE,
-    curve_fills,
     fit_linear_fills,
     region_moments,
 )
@@ -105,7 +105,7 @@ def render_svg(
         rule = (COMPACT_MIN_GAIN, COMPACT_MIN_SHARE) if keep < 1.0 else (MIN_GAIN, MIN_SHARE)
         fills = fit_linear_fills(base.image, labels, f.n_regions, *rule)
         if keep < 1.0:
-            # its few large regions shade along a curve where that pays (engine.gradients)
+            # its few large regions shade along a curve where that pays (engine.gradient_curves)
             fills = curve_fills(base.image, labels, fills)
     overlay = ""
     if blobs:
