@@ -246,6 +246,8 @@ def structured_edges(image: np.ndarray, model_path: str | Path | None) -> np.nda
     if not model_path:
         raise InputError("--edges se needs --se-model PATH (a Structured Edges model.yml.gz)")
     path = Path(model_path)
+    if path.is_dir():
+        raise InputError(f"{path}: a folder, not a Structured Edges model file (model.yml.gz)")
     if not path.is_file():
         raise InputError(f"{path}: Structured Edges model file not found")
     try:

@@ -172,6 +172,8 @@ def test_bad_detector_choices_are_refused(tmp_path):
         edges.edge_strength(img, "se")
     with pytest.raises(InputError, match="not found"):
         edges.edge_strength(img, "se", tmp_path / "missing.yml.gz")
+    with pytest.raises(InputError, match="a folder, not a Structured Edges model file"):
+        edges.edge_strength(img, "se", tmp_path)
     bogus = tmp_path / "bogus.yml.gz"
     bogus.write_bytes(b"this is not a model")
     with pytest.raises(InputError, match="not a Structured Edges model"):
