@@ -191,7 +191,7 @@ def run_image(
 
     add("painting", plotted(paint(img, PaintConfig()), profile))
     if brush:
-        wells = np.array([wl.color for wl in profile.wells], np.float64)
+        wells = np.array([wl.colour for wl in profile.wells], np.float64)
         add("nearest", None, nearest_well(photo, wells))
         add("dither", None, dither(photo, np.vstack([wells, [profile.paper]])))
     else:

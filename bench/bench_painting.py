@@ -37,7 +37,7 @@ from engine.painting import PaintConfig, Stroke, StrokeList, make_underpainting,
 IMAGES = ("chelsea", "coffee", "astronaut")
 LEVELS = (12, 48, 150)
 SIDES = (512, 1024)
-CLEAN = PaintConfig(alpha=1.0, color_jitter=0.0, ridge=0.0, dry_brush=0.0, taper_off=0.5)
+CLEAN = PaintConfig(alpha=1.0, colour_jitter=0.0, ridge=0.0, dry_brush=0.0, taper_off=0.5)
 # Baseline brush sets (radii in px at longest side 512; scaled with the image).
 BRUSH_SETS = ((16, 8, 4), (16, 8, 4, 2), (8, 4, 2), (8, 4, 2, 1), (32, 16, 8), (12, 6, 3))
 
@@ -95,14 +95,14 @@ def hertzmann(img: np.ndarray, radii: tuple[int, ...], threshold: float = 25.0, 
 
 def _spline_stroke(x, y, radius, ref, canvas, gx, gy, min_len=4, max_len=16) -> Stroke:
     h, w = ref.shape[:2]
-    color = ref[y, x]
+    colour = ref[y, x]
     pts = [(x + 0.5, y + 0.5)]
     last = (0.0, 0.0)
     fx, fy = float(x), float(y)
     for i in range(1, max_len):
         ix, iy = int(fx), int(fy)
         if i > min_len and (
-            np.linalg.norm(ref[iy, ix] - canvas[iy, ix]) < np.linalg.norm(ref[iy, ix] - color)
+            np.linalg.norm(ref[iy, ix] - canvas[iy, ix]) < np.linalg.norm(ref[iy, ix] - colour)
         ):
             break
         dx, dy = -gy[iy, ix], gx[iy, ix]
@@ -120,7 +120,7 @@ def _spline_stroke(x, y, radius, ref, canvas, gx, gy, min_len=4, max_len=16) -> 
     p = np.array(pts)
     if len(p) == 1:
         p = np.array([pts[0], (pts[0][0] + 0.01, pts[0][1])])
-    return Stroke.make(p, np.full(len(p), 2.0 * radius), color)
+    return Stroke.make(p, np.full(len(p), 2.0 * radius), colour)
 
 
 def run_ours(img: np.ndarray, levels: int):
@@ -178,7 +178,7 @@ _STAGES = (
     ("engine.painting.thinning", "thin", "thinning"),
     ("engine.painting.axes", "_cover_residuals", "coverage pass"),
     ("engine.painting.tokens", "trace_chains", "tracing chains"),
-    ("engine.painting.axes", "_segment_box_colors", "colour sampling"),
+    ("engine.painting.axes", "_segment_box_colours", "colour sampling"),
     ("engine.painting.tokens", "make_tokens", "tokens (moments)"),
     ("engine.painting.grouping", "group_moments", "grouping"),
     ("engine.painting.pipeline", "build_flat", "splines + stroke building"),

@@ -48,7 +48,7 @@ def render_gcode(
         px, py = (iw - v, ih - u) if placement.rotate else (u, ih - v)
         return px * k, py * k
 
-    def capsule(p: np.ndarray, q: np.ndarray, w: float, color) -> None:
+    def capsule(p: np.ndarray, q: np.ndarray, w: float, colour) -> None:
         # PIL fills the pixels a shape's outline touches, half a pixel beyond it on each
         # side, so the outline is drawn half a pixel inside the true edge
         r = max(w / 2 - 0.5, 0.0)
@@ -57,12 +57,12 @@ def render_gcode(
         if n > 1e-9:
             off = np.array([-d[1], d[0]]) / n * r
             draw.polygon(
-                [tuple(p + off), tuple(q + off), tuple(q - off), tuple(p - off)], fill=color
+                [tuple(p + off), tuple(q + off), tuple(q - off), tuple(p - off)], fill=colour
             )
         for cx, cy in (p, q):
-            draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=color)
+            draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=colour)
 
-    def mark(a, b, width_mm: float, color, end_width_mm: float | None = None) -> None:
+    def mark(a, b, width_mm: float, colour, end_width_mm: float | None = None) -> None:
         """A round-capped line from a to b (mm); a brush's width goes linearly from
         ``width_mm`` to ``end_width_mm``, drawn in pieces 1 px of width apart."""
         w0 = width_mm * px_per_mm
@@ -71,10 +71,10 @@ def render_gcode(
         n = max(1, int(abs(w1 - w0)))
         for i in range(n):
             w = w0 + (w1 - w0) * (i + 0.5) / n
-            capsule(pa + (pb - pa) * i / n, pa + (pb - pa) * (i + 1) / n, w, color)
+            capsule(pa + (pb - pa) * i / n, pa + (pb - pa) * (i + 1) / n, w, colour)
 
     brush = profile.kind == "brush"
-    wells = {(round(w.x, 2), round(w.y, 2)): w.color for w in profile.wells}
+    wells = {(round(w.x, 2), round(w.y, 2)): w.colour for w in profile.wells}
     rinse = (
         None if profile.rinse is None else (round(profile.rinse[0], 2), round(profile.rinse[1], 2))
     )
@@ -108,8 +108,10 @@ def render_gcode(
                 mark((nx, ny), (nx, ny), float(np.interp(nz, depth, widths)), paint)
         elif profile.lift == "servo":
             if servo_down:
-                mark((x, y), (nx, ny), pen.width, pen.color)
+                mark((x, y), (nx, ny), pen.width, pen.colour)
         elif nz <= profile.z_down + 1e-9:
-            mark((x, y) if z <= profile.z_down + 1e-9 else (nx, ny), (nx, ny), pen.width, pen.color)
+            mark(
+                (x, y) if z <= profile.z_down + 1e-9 else (nx, ny), (nx, ny), pen.width, pen.colour
+            )
         x, y, z = nx, ny, nz
     return np.asarray(img.resize(out_size, Image.Resampling.BOX))

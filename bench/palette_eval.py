@@ -94,11 +94,11 @@ def _closest_on_segments(x, a, b):
     return a + t[:, None] * ab
 
 
-def hull_projection(colors: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+def hull_projection(colours: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """Each colour (..., 3) moved to its nearest point of the convex hull of ``vertices``
     (K, 3): the colours an optical mix of those paints can show at all (marks too fine to
     see mix linearly, and the preview and the metric both work in sRGB)."""
-    x = np.asarray(colors, np.float64).reshape(-1, 3)
+    x = np.asarray(colours, np.float64).reshape(-1, 3)
     v = np.asarray(vertices, np.float64)
     out = x.copy()
     outside = Delaunay(v).find_simplex(x) < 0
@@ -121,7 +121,7 @@ def hull_projection(colors: np.ndarray, vertices: np.ndarray) -> np.ndarray:
             better = d < best
             best[better], proj[better] = d[better], q[better]
     out[outside] = proj
-    return out.reshape(np.shape(colors))
+    return out.reshape(np.shape(colours))
 
 
 def gamut_bound(photo: np.ndarray, pal: np.ndarray) -> tuple[float, float]:
@@ -135,11 +135,11 @@ def gamut_bound(photo: np.ndarray, pal: np.ndarray) -> tuple[float, float]:
     return float(ssim), float(peak_signal_noise_ratio(seen, best, data_range=255))
 
 
-def two_paint_projection(colors: np.ndarray, wells: np.ndarray, paper, a_min: float) -> np.ndarray:
+def two_paint_projection(colours: np.ndarray, wells: np.ndarray, paper, a_min: float) -> np.ndarray:
     """Each colour (..., 3) moved to its nearest mix of two paints, what one spot of the
     palette painter shows: an under-colour (a well or the paper) and one well over it covering
     a share in [a_min, 1] of the spot, or nothing over it."""
-    x = np.asarray(colors, np.float64).reshape(-1, 3)
+    x = np.asarray(colours, np.float64).reshape(-1, 3)
     w = np.asarray(wells, np.float64)
     best = np.full(len(x), np.inf)
     out = x.copy()
@@ -155,7 +155,7 @@ def two_paint_projection(colors: np.ndarray, wells: np.ndarray, paper, a_min: fl
                 e = ((q - x) ** 2).sum(1)
                 better = e < best
                 best[better], out[better] = e[better], q[better]
-    return out.reshape(np.shape(colors))
+    return out.reshape(np.shape(colours))
 
 
 def two_paint_bound(photo: np.ndarray, wells: np.ndarray, paper, a_min: float):
@@ -195,7 +195,7 @@ def evaluate(
     img = load(name)
     h, w = img.shape[:2]
     pl = fit_placement(w, h, profile)
-    wells = np.array([wl.color for wl in profile.wells], np.uint8)
+    wells = np.array([wl.colour for wl in profile.wells], np.uint8)
     paper = np.array([255, 255, 255], np.uint8)
     t0 = time.perf_counter()
     sl = palette_strokes(

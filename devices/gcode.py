@@ -253,7 +253,7 @@ def to_gcode(plan: Plan) -> Program:
         elif step.kind == "pen":
             # the operator changes pens at the origin; M0 holds the machine until cycle start
             pen = p.pens[step.index]
-            r, g, b = pen.color
+            r, g, b = pen.colour
             em.pen_up()
             em.rapid(0.0, 0.0)
             em.emit(f"(pen {step.index + 1} {pen.width:g}mm ink {r} {g} {b})")

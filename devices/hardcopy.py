@@ -90,7 +90,7 @@ def tool_drawing(
         return hardcopy.palette_strokes(
             image,
             scale,
-            np.array([well.color for well in profile.wells], np.uint8),
+            np.array([well.colour for well in profile.wells], np.uint8),
             paper=profile.paper,
             width_range_mm=profile.brush_range,
             reload_length_mm=profile.reload_length or float("inf"),
@@ -112,7 +112,7 @@ def tool_drawing(
                 "drawn-length budget"
             )
     if len(profile.pens) > 1:  # the pens in plotting order, each over the ones before
-        pens = [(p.color, p.width) for p in profile.pens]
+        pens = [(p.colour, p.width) for p in profile.pens]
         hatch = hardcopy.hatch_pens(
             image, scale, pens, profile.paper, pace=pace, max_length_mm=max_length_mm
         )
@@ -121,7 +121,7 @@ def tool_drawing(
             image,
             scale,
             pen.width,
-            pen.color,
+            pen.colour,
             profile.paper,
             pace=pace,
             max_length_mm=max_length_mm,
@@ -209,7 +209,7 @@ def document_outlines(base, state, profile: Profile, scale: float | None = None)
 
     h, w = base.image.shape[:2]
     pen = profile.pens[-1]
-    return outline_strokes(base, state, mm_per_px(w, h, profile, scale), pen.width, pen.color)
+    return outline_strokes(base, state, mm_per_px(w, h, profile, scale), pen.width, pen.colour)
 
 
 def document_copy(
@@ -259,7 +259,7 @@ def merge_layers(first: StrokeList, *more: StrokeList) -> StrokeList:
     for sl in more:
         base = top + 1
         for s in sl.strokes:
-            strokes.append(type(s).make(s.points, s.widths, s.color, base + s.layer, s.segment))
+            strokes.append(type(s).make(s.points, s.widths, s.colour, base + s.layer, s.segment))
             top = max(top, base + s.layer)
     return StrokeList(first.width, first.height, first.background, tuple(strokes))
 

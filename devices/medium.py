@@ -32,14 +32,14 @@ _AT = 0.05  # mm: how near a well's position a dip must be
 class Marks:
     """N marks, each a round-capped line of linearly varying width.
 
-    start, end: (N, 2) float64 mm; width: (N, 2) float64 mm at start and end; color: (N, 3)
+    start, end: (N, 2) float64 mm; width: (N, 2) float64 mm at start and end; colour: (N, 3)
     uint8; alpha: (N,) float64 in (0, 1]; run: (N,) int64, marks of one touch-down share it.
     """
 
     start: np.ndarray
     end: np.ndarray
     width: np.ndarray
-    color: np.ndarray
+    colour: np.ndarray
     alpha: np.ndarray
     run: np.ndarray
 
@@ -56,8 +56,8 @@ class _Collector:
         self.rows: list[tuple] = []
         self.run = 0
 
-    def add(self, a, b, w0, w1, color, alpha):
-        self.rows.append((a[0], a[1], b[0], b[1], w0, w1, *color, alpha, self.run))
+    def add(self, a, b, w0, w1, colour, alpha):
+        self.rows.append((a[0], a[1], b[0], b[1], w0, w1, *colour, alpha, self.run))
 
     def marks(self) -> Marks:
         r = np.array(self.rows, np.float64).reshape(-1, 11)
@@ -98,7 +98,7 @@ def _pen_marks(program: Program, profile: Profile) -> Marks:
                 )
                 if now and not down:
                     out.run += 1
-                    out.add(pos, pos, pen.width, pen.width, pen.color, 1.0)
+                    out.add(pos, pos, pen.width, pen.width, pen.colour, 1.0)
                 down = now
             continue
         if mv.kind not in ("rapid", "feed"):
@@ -106,14 +106,14 @@ def _pen_marks(program: Program, profile: Profile) -> Marks:
         target = np.asarray(mv.target, float)
         if servo:
             if down:
-                out.add(pos, target, pen.width, pen.width, pen.color, 1.0)
+                out.add(pos, target, pen.width, pen.width, pen.colour, 1.0)
         else:
             was, now = pos[2] <= profile.z_down + 1e-9, target[2] <= profile.z_down + 1e-9
             if now and not was:
                 out.run += 1
-                out.add(target, target, pen.width, pen.width, pen.color, 1.0)
+                out.add(target, target, pen.width, pen.width, pen.colour, 1.0)
             elif now and was:
-                out.add(pos, target, pen.width, pen.width, pen.color, 1.0)
+                out.add(pos, target, pen.width, pen.width, pen.colour, 1.0)
         pos = target
     return out.marks()
 
@@ -131,7 +131,7 @@ def _dip(profile: Profile, xy: np.ndarray):
 
 def _brush_marks(program: Program, profile: Profile) -> Marks:
     out = _Collector()
-    color = None  # the paint on the brush; None: clean
+    colour = None  # the paint on the brush; None: clean
     painted = 0.0  # mm painted since the last dip
     pos = np.array([0.0, 0.0, profile.z_up])
     fade_per_mm = profile.fade / profile.reload_length if profile.reload_length > 0 else 0.0
@@ -145,16 +145,16 @@ def _brush_marks(program: Program, profile: Profile) -> Marks:
         if flat and b[2] <= profile.dip_z + 1e-6:
             dip = _dip(profile, b[:2])
             if dip is not None:
-                color = profile.wells[dip[1]].color if dip[0] == "well" else None
+                colour = profile.wells[dip[1]].colour if dip[0] == "well" else None
                 painted = 0.0
                 continue
-        if color is None or min(a[2], b[2]) >= 0:
+        if colour is None or min(a[2], b[2]) >= 0:
             continue
         if flat:
             if b[2] < a[2]:  # pressing down leaves the print of the brush at that depth
                 out.run += 1 if a[2] >= 0 else 0
                 w = float(profile.width_for_depth(b[2]))
-                out.add(b, b, w, w, color, _alpha(profile, painted, fade_per_mm))
+                out.add(b, b, w, w, colour, _alpha(profile, painted, fade_per_mm))
             continue
         if a[2] >= 0 or b[2] >= 0:  # only the part below the paper marks
             t = a[2] / (a[2] - b[2])
@@ -166,7 +166,7 @@ def _brush_marks(program: Program, profile: Profile) -> Marks:
             else:
                 b = cut
         w0, w1 = (float(v) for v in profile.width_for_depth([a[2], b[2]]))
-        out.add(a, b, w0, w1, color, _alpha(profile, painted, fade_per_mm))
+        out.add(a, b, w0, w1, colour, _alpha(profile, painted, fade_per_mm))
         painted += float(np.hypot(b[0] - a[0], b[1] - a[1]))
     return out.marks()
 

@@ -36,7 +36,7 @@ class PlanPath:
 
     xy: np.ndarray
     z: np.ndarray | None
-    color: tuple[int, int, int]
+    colour: tuple[int, int, int]
     well: int  # index into profile.wells, -1 for pens
     strokes: tuple[int, ...]
     pen: int = 0  # index into profile.pens (pens only)
@@ -68,16 +68,16 @@ class Plan:
         return [i for i, s in enumerate(self.steps) if s.kind == "draw"]
 
 
-def nearest_well(color, profile: Profile) -> int:
+def nearest_well(colour, profile: Profile) -> int:
     """Index of the profile's well whose paint colour is closest (RGB distance)."""
-    wells = np.array([w.color for w in profile.wells], float)
-    return int(np.argmin(((wells - np.asarray(color, float)) ** 2).sum(axis=1)))
+    wells = np.array([w.colour for w in profile.wells], float)
+    return int(np.argmin(((wells - np.asarray(colour, float)) ** 2).sum(axis=1)))
 
 
-def nearest_pen(color, profile: Profile) -> int:
+def nearest_pen(colour, profile: Profile) -> int:
     """Index of the profile's pen whose ink colour is closest (RGB distance)."""
-    inks = np.array([p.color for p in profile.pens], float)
-    return int(np.argmin(((inks - np.asarray(color, float)) ** 2).sum(axis=1)))
+    inks = np.array([p.colour for p in profile.pens], float)
+    return int(np.argmin(((inks - np.asarray(colour, float)) ** 2).sum(axis=1)))
 
 
 #: How closely a brush path's simplified depth follows its stroke's, mm. The depth is the mark's
@@ -107,9 +107,9 @@ def _placed_paths(strokes: StrokeList, profile: Profile, placement) -> list[Plan
         check_on_bed(xy, profile, f"stroke {i}")
         z = profile.depth_for_width(s.widths * placement.scale) if brush else None
         xy, z = _prepare_path(xy, z, profile)
-        well = nearest_well(s.color, profile) if brush else -1
-        pen = nearest_pen(s.color, profile) if len(profile.pens) > 1 else 0
-        raw.append(PlanPath(xy, z, s.color, well, (i,), pen))
+        well = nearest_well(s.colour, profile) if brush else -1
+        pen = nearest_pen(s.colour, profile) if len(profile.pens) > 1 else 0
+        raw.append(PlanPath(xy, z, s.colour, well, (i,), pen))
     return raw
 
 
@@ -147,7 +147,7 @@ def _reversed(p: PlanPath) -> PlanPath:
     return PlanPath(
         p.xy[::-1].copy(),
         None if p.z is None else p.z[::-1].copy(),
-        p.color,
+        p.colour,
         p.well,
         p.strokes,
         p.pen,
@@ -367,7 +367,7 @@ def _join(paths: list[PlanPath], distance: float) -> list[PlanPath]:
             out[-1] = PlanPath(
                 np.vstack([last.xy, p.xy[1:] if len(p.xy) > 1 else p.xy[:0]]),
                 None,
-                last.color,
+                last.colour,
                 last.well,
                 last.strokes + p.strokes,
                 last.pen,

@@ -64,7 +64,7 @@ def _draw(canvas, a, b, width, marks: Marks) -> None:
     # then composited over the paper.
     starts = np.flatnonzero(np.concatenate([[True], np.diff(marks.run) != 0])).tolist()
     starts.append(len(marks))
-    color = marks.color.tolist()
+    colour = marks.colour.tolist()
     alpha = np.clip(np.round(marks.alpha * 255), 0, 255).astype(int).tolist()
     a_l, b_l, w_l = a.tolist(), b.tolist(), width.tolist()
     for g0, g1 in zip(starts[:-1], starts[1:], strict=True):
@@ -76,11 +76,11 @@ def _draw(canvas, a, b, width, marks: Marks) -> None:
             canvas.saveLayer()
         i = g0
         while i < g1:
-            r, g, bl = color[i]
+            r, g, bl = colour[i]
             argb = skia.ColorSetARGB(alpha[i], r, g, bl)
             paint.setColor(argb)
             dot.setColor(argb)
-            j = _constant_stretch(i, g1, a_l, b_l, w_l, color, alpha)
+            j = _constant_stretch(i, g1, a_l, b_l, w_l, colour, alpha)
             if j > i + 1 or (w_l[i][0] == w_l[i][1] and a_l[i] != b_l[i]):
                 # one path for a stretch of constant width: anti-aliased once, so the rims
                 # of its many short segments do not pile up into a wider line
@@ -97,7 +97,7 @@ def _draw(canvas, a, b, width, marks: Marks) -> None:
             canvas.restore()
 
 
-def _constant_stretch(i, end, a_l, b_l, w_l, color, alpha) -> int:
+def _constant_stretch(i, end, a_l, b_l, w_l, colour, alpha) -> int:
     """One past the last mark from ``i`` that continues mark ``i``'s line at its width."""
     w = w_l[i][0]
     if w_l[i][1] != w or a_l[i] == b_l[i]:
@@ -109,7 +109,7 @@ def _constant_stretch(i, end, a_l, b_l, w_l, color, alpha) -> int:
         and w_l[j][1] == w
         and a_l[j] == b_l[j - 1]
         and a_l[j] != b_l[j]
-        and color[j] == color[i]
+        and colour[j] == colour[i]
         and alpha[j] == alpha[i]
     ):
         j += 1

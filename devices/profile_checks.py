@@ -18,10 +18,10 @@ def read_rgb(r: TableReader, key: str, default=None) -> tuple[int, int, int]:
     r.read.add(key)
     if key not in r.data and default is not None:
         return default
-    color = r.numbers(key)
-    if len(color) != 3 or any(not 0 <= c <= 255 or c != int(c) for c in color):
+    colour = r.numbers(key)
+    if len(colour) != 3 or any(not 0 <= c <= 255 or c != int(c) for c in colour):
         raise ProfileError(f"{r.field_name(key)} must be three integers 0-255")
-    return tuple(int(c) for c in color)
+    return tuple(int(c) for c in colour)
 
 
 def _tables(entries: list, where: str, name: str):
@@ -61,12 +61,12 @@ def read_wells(data: dict, where: str, bed: tuple[float, float]) -> tuple[Well, 
         raise ProfileError(f"{where}: wells must be a list of [[wells]] tables")
     wells = []
     for r in _tables(raw, where, "wells"):
-        color = read_rgb(r, "color")
+        colour = read_rgb(r, "color")
         x, y = r.get("x", float), r.get("y", float)
         if not (0 <= x <= bed[0] and 0 <= y <= bed[1]):
             raise ProfileError(f"{where}: [{r.table}] ({x:g}, {y:g}) is off the bed")
         r.refuse_unread()
-        wells.append(Well(color, x, y))
+        wells.append(Well(colour, x, y))
     return tuple(wells)
 
 

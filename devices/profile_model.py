@@ -15,18 +15,18 @@ ORIENTATIONS = ("auto", "landscape", "portrait")
 
 @dataclass(frozen=True)
 class Well:
-    """A paint well: the brush dips at (x, y) in machine mm for paint of ``color``."""
+    """A paint well: the brush dips at (x, y) in machine mm for paint of ``colour``."""
 
-    color: tuple[int, int, int]
+    colour: tuple[int, int, int]
     x: float
     y: float
 
 
 @dataclass(frozen=True)
 class Pen:
-    """A pen: ink of ``color`` drawing lines ``width`` mm wide."""
+    """A pen: ink of ``colour`` drawing lines ``width`` mm wide."""
 
-    color: tuple[int, int, int]
+    colour: tuple[int, int, int]
     width: float
 
 

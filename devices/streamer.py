@@ -91,7 +91,7 @@ def pen_change_prompt(plan: Plan, pen: int) -> str:
     """What the operator reads when the machine holds for a pen change."""
     p = plan.profile
     if 0 <= pen < len(p.pens):
-        r, g, b = p.pens[pen].color
+        r, g, b = p.pens[pen].colour
         what = f"pen {pen + 1} ({p.pens[pen].width:g} mm, ink {r} {g} {b})"
     else:
         what = f"pen {pen + 1}"

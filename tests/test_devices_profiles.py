@@ -168,7 +168,7 @@ def test_bad_hard_copy_fields_name_the_file_and_field(name, edit, words):
 
 def test_hard_copy_fields_default_and_parse():
     pen = load_profile("pen-z")
-    assert [(p.color, p.width) for p in pen.pens] == [((0, 0, 0), 0.5)]
+    assert [(p.colour, p.width) for p in pen.pens] == [((0, 0, 0), 0.5)]
     assert pen.paper == (255, 255, 255)
     brush = load_profile("brush-z")
     assert brush.brush_range == (0.5, 10.0) and brush.opacity == 1.0 and brush.fade == 0.0

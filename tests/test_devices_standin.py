@@ -19,7 +19,7 @@ def test_standin_is_a_valid_stroke_list_starting_at_the_widest_end():
 def test_painted_strokes_parse():
     sl = painted_strokes("chelsea")
     assert len(sl.strokes) > 50
-    assert all(0 <= c <= 255 for s in sl.strokes for c in s.color)
+    assert all(0 <= c <= 255 for s in sl.strokes for c in s.colour)
 
 
 def test_compare_drawing_sees_strays_gaps_and_repeats():

@@ -44,7 +44,7 @@ def test_a_pen_hatches_a_grey_ramp_darker_where_the_image_is_darker():
     target = np.linspace(0, 255, tone.size)
     assert np.corrcoef(tone, target)[0, 1] > 0.97
     assert tone[:10].mean() < 90 and tone[-10:].mean() > 200
-    assert {tuple(s.color) for s in copy.strokes.strokes} == {prof.pens[0].color}
+    assert {tuple(s.colour) for s in copy.strokes.strokes} == {prof.pens[0].colour}
     _accepted(copy, prof)
 
 
@@ -52,8 +52,8 @@ def test_a_brush_paints_only_in_its_wells_colours_and_grbl_accepts_it():
     prof = load_profile("brush-z")
     img = resize_to_max_side(skimage.data.coffee(), 72)
     copy = hard_copy(tool_drawing(img, prof, scale=1.0), prof, scale=1.0)
-    wells = {w.color for w in prof.wells}
-    assert {s.color for s in copy.strokes.strokes} <= wells
+    wells = {w.colour for w in prof.wells}
+    assert {s.colour for s in copy.strokes.strokes} <= wells
     preview = copy.preview(4.0)
     # inside a mark (a pixel like its 8 neighbours, not an anti-aliased rim): a well or paper
     code = preview.astype(np.int64) @ np.array([1, 256, 65536])
@@ -174,4 +174,4 @@ def test_a_brush_copy_over_its_plot_time_is_drawn_again_within_it():
     copy = tool_copy(img, prof, plot_minutes=30, notice=said.append)
     assert any("drawing again for 30" in s for s in said)  # the first plan was over
     assert copy.seconds <= 30 * 60
-    assert {s.color for s in copy.strokes.strokes} <= {w.color for w in prof.wells}
+    assert {s.colour for s in copy.strokes.strokes} <= {w.colour for w in prof.wells}

@@ -82,7 +82,7 @@ def test_white_image_draws_nothing_and_pen_colour_sets_the_tone():
     assert len(hatch_strokes(white, MM_PER_PX, PEN_MM)) == 0
     grey = np.full((60, 80, 3), 128, np.uint8)
     black_pen = ink(hatch_strokes(grey, MM_PER_PX, PEN_MM))[10:-10, 10:-10].mean()
-    grey_pen = ink(hatch_strokes(grey, MM_PER_PX, PEN_MM, pen_color=(60, 60, 60)))
+    grey_pen = ink(hatch_strokes(grey, MM_PER_PX, PEN_MM, pen_colour=(60, 60, 60)))
     # a lighter ink must cover more to give the same grey
     assert grey_pen[10:-10, 10:-10].mean() > black_pen + 0.1
 
@@ -120,7 +120,7 @@ def test_points_inside_the_image_widths_the_pen(h, w, seed, mm_per_px, pen, angl
     for s in strokes:
         assert np.all(s.points >= 0) and np.all(s.points[:, 0] <= w) and np.all(s.points[:, 1] <= h)
         assert np.all(s.widths == round(pen / mm_per_px, 3))
-        assert s.color == (10, 20, 30)
+        assert s.colour == (10, 20, 30)
 
 
 @pytest.mark.parametrize(
@@ -129,7 +129,7 @@ def test_points_inside_the_image_widths_the_pen(h, w, seed, mm_per_px, pen, angl
         ({"pen_width_mm": 0.0}, "pen_width_mm"),
         ({"mm_per_px": -1.0}, "mm_per_px"),
         ({"pitch_mm": 0.3}, "pitch_mm"),
-        ({"pen_color": (255, 255, 255)}, "not darker"),
+        ({"pen_colour": (255, 255, 255)}, "not darker"),
         ({"angles": ()}, "angles"),
         ({"image": np.zeros((4, 4), np.uint8)}, "(H, W, 3)"),
     ],

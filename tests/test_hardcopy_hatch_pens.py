@@ -24,17 +24,17 @@ def ramp(levels, band: int = 40, height: int = 100) -> np.ndarray:
     return np.repeat(np.repeat(row[None, :, None], height, axis=0), 3, axis=2)
 
 
-def pen_ink(strokes: StrokeList, color) -> np.ndarray:
-    only = tuple(s for s in strokes if s.color == color)
+def pen_ink(strokes: StrokeList, colour) -> np.ndarray:
+    only = tuple(s for s in strokes if s.colour == colour)
     return ink_coverage(StrokeList(strokes.width, strokes.height, (255, 255, 255), only), 8)
 
 
 def seen(strokes: StrokeList, pens) -> np.ndarray:
     """Luminance 0..1 of opaque inks laid pen after pen on white paper."""
     y = np.ones((strokes.height, strokes.width))
-    for color, _ in pens:
-        c = pen_ink(strokes, color)
-        y = y - c * (y - np.mean(color) / 255.0)
+    for colour, _ in pens:
+        c = pen_ink(strokes, colour)
+        y = y - c * (y - np.mean(colour) / 255.0)
     return y
 
 
@@ -69,7 +69,7 @@ def test_the_budget_holds_for_all_pens_together_and_the_lighter_ink_gives_way_fi
 
     def grey_share(sl):
         only = StrokeList(
-            sl.width, sl.height, sl.background, tuple(s for s in sl if s.color == GREY)
+            sl.width, sl.height, sl.background, tuple(s for s in sl if s.colour == GREY)
         )
         return drawn_length_mm(only, MM_PER_PX) / drawn_length_mm(sl, MM_PER_PX)
 
@@ -79,7 +79,7 @@ def test_the_budget_holds_for_all_pens_together_and_the_lighter_ink_gives_way_fi
     for part in (0.8, 0.4):
         held = hatch_pens(image, MM_PER_PX, PENS, max_length_mm=part * full)
         assert drawn_length_mm(held, MM_PER_PX) <= part * full
-        assert BLACK in {s.color for s in held}
+        assert BLACK in {s.colour for s in held}
         shares.append(grey_share(held))
     assert shares[0] > 0.3 and shares[0] > shares[1] > shares[2], shares
 

@@ -60,7 +60,7 @@ def test_outlines_of_a_document_land_on_its_edges(drawing):
     assert_on_edges(strokes, truth)
     for s in strokes:
         assert np.allclose(s.points[0], s.points[-1])
-        assert np.all(s.widths == PEN_MM / MM_PER_PX) and s.color == (0, 0, 200)
+        assert np.all(s.widths == PEN_MM / MM_PER_PX) and s.colour == (0, 0, 200)
         # flattened to steps of about 0.5 mm on paper
         assert np.hypot(*np.diff(s.points, axis=0).T).max() <= 1.5 * 0.5 / MM_PER_PX
     perimeters = 2 * np.pi * 20 + 2 * (35 + 40)

@@ -33,7 +33,7 @@ def render(strokes, mm_per_px: float, px_per_mm: float = 4.0) -> np.ndarray:
     with surface as c:
         for s in strokes:
             paint = skia.Paint(
-                Color=skia.Color(*s.color),
+                Color=skia.Color(*s.colour),
                 AntiAlias=True,
                 Style=skia.Paint.kStroke_Style,
                 StrokeCap=skia.Paint.kRound_Cap,
@@ -59,7 +59,7 @@ def coffee_strokes():
 
 def test_only_well_colours_and_the_paper_left_bare(coffee_strokes):
     wells = {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
-    colours = {s.color for s in coffee_strokes}
+    colours = {s.colour for s in coffee_strokes}
     assert colours <= wells
     assert len(colours) >= 3  # a photo of a brown table and a red cup needs several
     assert coffee_strokes.background == (255, 255, 255)
@@ -119,7 +119,7 @@ def test_a_higher_vertical_cost_paints_fewer_longer_strokes_that_still_look_alik
     )
     assert len(joined) < 0.95 * len(coffee_strokes)
     wells = {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
-    assert {s.color for s in joined} <= wells
+    assert {s.colour for s in joined} <= wells
     assert stroke_lengths_mm(joined, COFFEE_MM_PER_PX).max() <= 250.0 + 1e-6
     size = render(coffee_strokes, COFFEE_MM_PER_PX).shape[1::-1]
     photo = cv2.resize(COFFEE, size, interpolation=cv2.INTER_AREA).astype(np.float64)
@@ -152,9 +152,9 @@ def test_flat_patches_of_two_well_colours_are_painted_in_their_own_wells():
     for s in sl:
         x = s.points[:, 0]
         if x.max() < 55:
-            assert s.color == tuple(red)
+            assert s.colour == tuple(red)
         if x.min() > 65:
-            assert s.color == tuple(blue)
+            assert s.colour == tuple(blue)
 
 
 def test_mid_grey_with_only_black_and_white_is_a_density_of_black():
@@ -185,7 +185,7 @@ def test_invariants_on_any_image(img, mm, reload):
     sl = palette_strokes(img, mm, BRUSH_Z_WELLS, reload_length_mm=reload)
     wells = {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
     for s in sl:
-        assert s.color in wells
+        assert s.colour in wells
         assert np.all(s.widths * mm >= 0.5 - 1e-3 * mm)
         assert np.all(s.widths * mm <= 10.0 + 1e-3 * mm)
         assert np.all(s.points >= -1e-3) and np.all(s.points[:, 0] <= img.shape[1] + 1e-3)
@@ -224,7 +224,7 @@ def test_the_plan_dips_little_more_often_than_the_painted_length_needs(coffee_st
     prof = load_profile("brush-z")
     plan = build_plan(coffee_strokes, prof)
     needed = plan.stats["drawn_mm"] / prof.reload_length
-    groups = len({(s.layer, s.color) for s in coffee_strokes})
+    groups = len({(s.layer, s.colour) for s in coffee_strokes})
     assert plan.stats["reloads"] <= 1.12 * needed + groups
 
 

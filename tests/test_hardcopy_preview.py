@@ -78,28 +78,28 @@ def test_servo_pen_marks_only_between_its_down_and_up():
     plan = _plan(prof, [_pen_path([[50, 50], [100, 50]])])
     marks = program_marks(to_gcode(plan), prof)
     assert marks.length_mm() == pytest.approx(50.0)
-    assert (marks.width == 0.5).all() and (marks.color == 0).all()
+    assert (marks.width == 0.5).all() and (marks.colour == 0).all()
 
 
-def _brush_strokes(colors_widths, size=(100, 100)):
+def _brush_strokes(colours_widths, size=(100, 100)):
     strokes = [
         Stroke.make([[10, 20 + 30 * i], [90, 20 + 30 * i]], [w, w], c)
-        for i, (c, w) in enumerate(colors_widths)
+        for i, (c, w) in enumerate(colours_widths)
     ]
     return StrokeList(size[0], size[1], (255, 255, 255), tuple(strokes))
 
 
 def test_a_dip_then_a_stroke_paints_the_wells_colour_at_the_depths_width():
     prof = load_profile("brush-z")
-    red, blue = prof.wells[2].color, prof.wells[4].color
+    red, blue = prof.wells[2].colour, prof.wells[4].colour
     # 1 mm per px: widths in px are widths in mm
     sl = _brush_strokes([(red, 5.0), (blue, 2.0)])
     plan = build_plan(sl, prof, scale=1.0, offset=(150.0, 100.0))
     img = as_plotted(plan, to_gcode(plan), PPMM)
     assert img.shape == (400, 400, 3)
-    for (color, width), y in zip([(red, 5.0), (blue, 2.0)], (20, 50), strict=True):
+    for (colour, width), y in zip([(red, 5.0), (blue, 2.0)], (20, 50), strict=True):
         col = img[:, int(50 * PPMM)]
-        hit = (np.abs(col.astype(int) - color).sum(axis=1) <= 6).nonzero()[0]
+        hit = (np.abs(col.astype(int) - colour).sum(axis=1) <= 6).nonzero()[0]
         assert len(hit) == pytest.approx(width * PPMM, abs=2)
         assert hit.mean() == pytest.approx(y * PPMM, abs=2)
     painted = np.abs(img.astype(int) - 255).sum(axis=2) > 6
@@ -117,7 +117,7 @@ def test_a_rinsed_brush_leaves_nothing_and_a_new_dip_paints_again():
     redipped = _plan(prof, [path], [Step("reload", 0), Step("rinse", 0), Step("reload", 5)])
     redipped.steps.append(Step("draw", 0))
     marks = program_marks(to_gcode(redipped), prof)
-    assert len(marks) >= 1 and {tuple(c) for c in marks.color.tolist()} == {prof.wells[5].color}
+    assert len(marks) >= 1 and {tuple(c) for c in marks.colour.tolist()} == {prof.wells[5].colour}
     assert marks.length_mm() == pytest.approx(100.0)
     assert np.allclose(marks.width, 5.0)  # depth -2.5 is the 5 mm mark
 
@@ -139,7 +139,7 @@ def test_fading_paint_gets_lighter_along_the_painted_length():
     img = bed_preview(to_gcode(plan), prof, PPMM)
     r = _pixel(prof, 0, 150)[0]
     grey = [int(img[r, _pixel(prof, x, 150)[1]].mean()) for x in (110, 200, 330)]
-    well = prof.wells[0].color[0]  # a dark grey well
+    well = prof.wells[0].colour[0]  # a dark grey well
     assert well < grey[0] < grey[1] < grey[2] < 255  # partial opacity, fading with length
     assert grey[0] == pytest.approx(255 - 0.8 * (255 - well), abs=6)
 
@@ -177,8 +177,8 @@ def test_several_pens_plot_as_layers_with_a_pause_and_their_own_ink():
     prog = to_gcode(plan)
     assert prog.lines.count("M0") == 2
     marks = program_marks(prog, prof)
-    by_colour = {tuple(c): set() for c in marks.color.tolist()}
-    for c, w in zip(marks.color.tolist(), marks.width[:, 0].tolist(), strict=True):
+    by_colour = {tuple(c): set() for c in marks.colour.tolist()}
+    for c, w in zip(marks.colour.tolist(), marks.width[:, 0].tolist(), strict=True):
         by_colour[tuple(c)].add(w)
     assert by_colour == {(0, 0, 0): {0.3}, (220, 30, 30): {1.0}}
     sim = simulator_for(prof)

@@ -64,11 +64,11 @@ def test_strokes_follow_diagonal_stripes_and_stay_in_the_image(angle):
     flat = angle_gap(stroke_angles(palette_strokes(img, 1.0, BRUSH_Z_WELLS)), angle)
     assert np.median(flat) > abs(angle) - 5.0
     for s in sl:
-        assert s.color in {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
+        assert s.colour in {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
         assert (s.points >= 0).all() and (s.points[:, 0] <= 180).all()
         assert (s.points[:, 1] <= 120).all()
     # the dark stripes are painted black, the light ones left bare
-    black = [s for s in sl if s.color == tuple(BRUSH_Z_WELLS[0])]
+    black = [s for s in sl if s.colour == tuple(BRUSH_Z_WELLS[0])]
     assert sum(len(s.points) for s in black) > 0.8 * sum(len(s.points) for s in sl)
 
 
@@ -98,7 +98,7 @@ def test_turned_rows_keep_the_painting_invariants(img, angle, reload):
     h, w = img.shape[:2]
     wells = {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
     for s in sl:
-        assert s.color in wells
+        assert s.colour in wells
         assert np.all(s.widths * 2.0 >= 0.5 - 2e-3) and np.all(s.widths * 2.0 <= 10.0 + 2e-3)
         assert (s.points >= 0).all() and (s.points[:, 0] <= w).all()
         assert (s.points[:, 1] <= h).all()

@@ -11,13 +11,13 @@ from engine.painting.economy import layers, refine
 from engine.painting.gaps import coverage
 from engine.painting.segmentation import segment_luminance
 
-CLEAN = PaintConfig(alpha=1.0, color_jitter=0.0, ridge=0.0, dry_brush=0.0)
-THESIS = {"cover_residuals": False, "prune": False, "color_sampling": "boxes"}
+CLEAN = PaintConfig(alpha=1.0, colour_jitter=0.0, ridge=0.0, dry_brush=0.0)
+THESIS = {"cover_residuals": False, "prune": False, "colour_sampling": "boxes"}
 
 
-def line(x0, x1, y, width, color, segment=1):
+def line(x0, x1, y, width, colour, segment=1):
     pts = np.stack([np.linspace(x0, x1, 20), np.full(20, float(y))], 1)
-    return Stroke.make(pts, np.full(20, float(width)), color, 0, segment)
+    return Stroke.make(pts, np.full(20, float(width)), colour, 0, segment)
 
 
 def two_halves() -> np.ndarray:
@@ -48,15 +48,15 @@ def test_each_stroke_takes_the_mean_colour_of_the_pixels_it_shows_on():
     under = line(8, 92, 20, 30, (0, 0, 0))  # across both halves
     over = line(60, 85, 20, 10, (0, 0, 0))  # inside the blue half, painted later
     a, b = refine([under, over], img, 1.0)
-    assert b.color == (40, 40, 200)
+    assert b.colour == (40, 40, 200)
     top, _ = layers([under, over], img.shape[:2], 1.0)
     expected = img[top == 0].mean(0).round().astype(int)
-    assert a.color == tuple(expected.tolist())
+    assert a.colour == tuple(expected.tolist())
     assert np.array_equal(a.points, under.points) and np.array_equal(a.widths, under.widths)
     # Without pruning (no ground colour given) every stroke stays, even one showing nowhere.
     hidden = line(65, 80, 20, 4, (1, 2, 3))
     out = refine([under, hidden, over], img, 1.0)
-    assert len(out) == 3 and out[1].color == (1, 2, 3)
+    assert len(out) == 3 and out[1].colour == (1, 2, 3)
 
 
 def test_pruning_drops_strokes_that_change_nothing_and_keeps_the_rest():
@@ -69,8 +69,8 @@ def test_pruning_drops_strokes_that_change_nothing_and_keeps_the_rest():
     cover = line(15, 35, 20, 12, (0, 0, 0), 3)  # paints the green patch
     kept = refine([red, blue, hidden, cover], img, 1.0, ground, min_gain=0.5)
     assert [s.segment for s in kept] == [1, 3]
-    assert kept[1].color == (40, 200, 40)
-    assert kept[0].color[0] > 150 and kept[0].color[1] < 100  # the red it shows on, mostly
+    assert kept[1].colour == (40, 200, 40)
+    assert kept[0].colour[0] > 150 and kept[0].colour[1] < 100  # the red it shows on, mostly
     # min_gain 0 drops only what makes the painting worse (or shows nowhere).
     kept0 = refine([red, blue, hidden, cover], img, 1.0, ground, min_gain=0.0)
     assert len(kept0) == 3 and hidden not in kept0
@@ -101,7 +101,7 @@ def test_leftover_pieces_of_a_segment_get_strokes_of_their_own():
     img = np.full((120, 160, 3), 20, np.uint8)
     img[(r < 1) & (r > 1 - 8 / 30)] = (240, 230, 210)
     labels = segment_luminance(img, 12)
-    base = {"prune": False, "color_sampling": "boxes"}
+    base = {"prune": False, "colour_sampling": "boxes"}
     without = paint(img, PaintConfig(levels=12, cover_residuals=False, **base))
     with_ = paint(img, PaintConfig(levels=12, **base))
     bare_without = ((labels > 0) & ~coverage(list(without), labels.shape, 1.0)).sum()

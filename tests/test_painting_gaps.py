@@ -10,7 +10,7 @@ from engine.painting import PaintConfig, Stroke, StrokeList, paint, render
 from engine.painting.gaps import cover_gaps, coverage
 from engine.painting.segmentation import segment_luminance
 
-CLEAN = PaintConfig(alpha=1.0, color_jitter=0.0, ridge=0.0, dry_brush=0.0)
+CLEAN = PaintConfig(alpha=1.0, colour_jitter=0.0, ridge=0.0, dry_brush=0.0)
 
 
 def test_a_thin_stroke_in_a_wide_band_grows_to_cover_it_within_bounds():
@@ -28,7 +28,7 @@ def test_a_thin_stroke_in_a_wide_band_grows_to_cover_it_within_bounds():
     assert np.array_equal(np.sort(grown.points[:, 0]), np.sort(thin.points[:, 0]))
     assert (grown.widths >= thin.widths - 1e-9).all()
     assert (grown.widths <= thin.widths + 2 * 3.0 + 1e-9).all()
-    assert grown.color == thin.color and grown.segment == 7
+    assert grown.colour == thin.colour and grown.segment == 7
 
 
 def test_other_segments_bare_pixels_never_widen_a_stroke():

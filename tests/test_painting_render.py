@@ -13,12 +13,12 @@ from engine.painting import PaintConfig, Stroke, StrokeList, paint, render, stro
 from engine.painting.rendering import make_underpainting, outline
 from engine.painting.timelapse import encode_timelapse, timelapse_frames
 
-PLAIN = PaintConfig(color_jitter=0.0, ridge=0.0, dry_brush=0.0, alpha=1.0)
+PLAIN = PaintConfig(colour_jitter=0.0, ridge=0.0, dry_brush=0.0, alpha=1.0)
 
 
-def one_stroke(width: float = 10.0, color=(200, 40, 40)) -> StrokeList:
+def one_stroke(width: float = 10.0, colour=(200, 40, 40)) -> StrokeList:
     pts = np.stack([np.linspace(10, 70, 31), np.full(31, 20.0)], 1)
-    return StrokeList(80, 40, (255, 255, 255), (Stroke.make(pts, np.full(31, width), color),))
+    return StrokeList(80, 40, (255, 255, 255), (Stroke.make(pts, np.full(31, width), colour),))
 
 
 def test_filbert_stroke_is_round_at_the_start_and_tapers_off():
@@ -38,14 +38,14 @@ def test_filbert_stroke_is_round_at_the_start_and_tapers_off():
 
 def test_alpha_blends_over_the_underpainting():
     cfg = PLAIN.replace(alpha=0.5)
-    img = render(one_stroke(color=(0, 0, 0)), cfg, underpainting=(200, 200, 200))
+    img = render(one_stroke(colour=(0, 0, 0)), cfg, underpainting=(200, 200, 200))
     assert abs(int(img[20, 40, 0]) - 100) <= 2
     assert img[2, 2].tolist() == [200, 200, 200]
 
 
 def test_render_is_deterministic_and_effects_are_seeded():
     img = skimage.data.coffee()[::5, ::5]
-    cfg = PaintConfig(levels=16, dry_brush=0.5, ridge=0.2, color_jitter=0.05)
+    cfg = PaintConfig(levels=16, dry_brush=0.5, ridge=0.2, colour_jitter=0.05)
     sl = paint(img, cfg)
     up = make_underpainting(img, sl, cfg)
     a, b = render(sl, cfg, underpainting=up), render(sl, cfg, underpainting=up.copy())
@@ -75,7 +75,7 @@ def test_svg_has_one_path_per_stroke_with_its_colour():
     paths = [e for e in svg.elements() if isinstance(e, svgelements.Path)]
     assert len(paths) == len(sl)
     for p, s in zip(paths, sl, strict=True):
-        assert (p.fill.red, p.fill.green, p.fill.blue) == s.color
+        assert (p.fill.red, p.fill.green, p.fill.blue) == s.colour
         x0, y0, x1, y1 = p.bbox()
         assert x0 <= s.points[:, 0].min() + 1 and x1 >= s.points[:, 0].max() - 1
 

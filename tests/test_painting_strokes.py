@@ -16,7 +16,7 @@ from engine.painting.segmentation import segment_luminance, thresholds
 
 # The thesis's strokes alone: no strokes for leftovers, no pruning, box-sampled colours (the
 # economy steps on top of them are tested in test_painting_economy).
-THESIS = {"cover_residuals": False, "prune": False, "color_sampling": "boxes"}
+THESIS = {"cover_residuals": False, "prune": False, "colour_sampling": "boxes"}
 
 
 def bar_image(width: int, top: int = 18) -> np.ndarray:
@@ -43,7 +43,7 @@ def test_bar_becomes_one_stroke_along_its_axis_with_its_width(grouping, width):
     assert abs(float(np.median(s.widths)) - width) <= 1.0
     # Along the bar: from near one end to near the other (12..108).
     assert s.points[:, 0].min() <= 12 + width and s.points[:, 0].max() >= 108 - width
-    assert s.color == (220, 180, 120)
+    assert s.colour == (220, 180, 120)
     wide = paint(img, PaintConfig(levels=12, grouping=grouping, **THESIS))
     (w15,) = [s for s in wide if s.segment == bar_id]
     assert abs(float(np.median(w15.widths)) - 1.5 * float(np.median(s.widths))) <= 0.01
@@ -159,7 +159,7 @@ def test_regions_source_paints_the_given_labels_with_their_ids():
     assert {s.segment for s in sl} == {0, 7, 42}
     for s in sl:
         expected = img[labels == s.segment][0]
-        assert np.abs(np.array(s.color) - expected).max() <= 2
+        assert np.abs(np.array(s.colour) - expected).max() <= 2
     with pytest.raises(InputError, match="region labels"):
         paint(img, PaintConfig(source="regions"))
     with pytest.raises(InputError, match="shape"):
@@ -219,6 +219,19 @@ def test_config_payload_round_trip_and_errors():
             PaintConfig.from_payload(payload)
     with pytest.raises(InputError):
         PaintConfig.from_payload([1, 2])
+
+
+def test_config_payload_keeps_the_stored_color_keys():
+    # Stored paint.configured events and users' config files spell these keys "color".
+    payload = PaintConfig(colour_jitter=0.2, colour_sampling="boxes").to_payload()
+    assert payload["color_jitter"] == 0.2 and payload["color_sampling"] == "boxes"
+    assert "cross_region_color" in payload and not any("colour" in k for k in payload)
+    cfg = PaintConfig.from_payload({"cross_region_color": 9.0})
+    assert cfg.cross_region_colour == 9.0
+    with pytest.raises(InputError, match="color_jitter must be a number"):
+        PaintConfig.from_payload({"color_jitter": 2.0})
+    with pytest.raises(InputError, match="unknown field 'colour_jitter'"):
+        PaintConfig.from_payload({"colour_jitter": 0.1})
 
 
 def test_stroke_list_json_errors_name_the_field():

@@ -185,7 +185,7 @@ def _input_copy(args, profile: Profile, **plan_options):
         _check_fits_bed(w, h, profile, args)
         outline = _hardcopy_api("outline_strokes_from_svg")
         try:
-            strokes = outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.color)
+            strokes = outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.colour)
         except ImportError as exc:
             raise UserError(f"reading an SVG needs a package not installed: {exc}") from None
         return hard_copy(strokes, profile, **options)

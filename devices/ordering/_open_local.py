@@ -22,6 +22,19 @@ from devices.ordering._open_moves import (
 from devices.ordering._shared import EPS, _push, log_move
 
 
+def _near_end(nb, pos, P, own, nth, near, bound, evals):
+    """The ``nth`` near end point c of end point ``own`` (at ``near``), if nearer than ``bound``:
+    (c, its path's position, evals); c = -1 where the scan ends (the list ended, or c is no
+    nearer, nor is any after it: the list is nearest first). Every c tried counts as an
+    evaluation."""
+    c = nb[own, nth]
+    if c < 0:
+        return -1, -1, evals
+    if abs(P[c] - near) >= bound:
+        return -1, -1, evals + 1
+    return c, pos[c >> 1], evals + 1
+
+
 def _make_two_opt(ent, pos, lo, hi, qlen, ws):
     """Reverse positions lo + 1..hi, note it and queue the paths at its ends. Returns qlen."""
     queue, queued, journal, jlen = ws
@@ -43,13 +56,10 @@ def _two_opt_at(ent, pos, P, nb, q, qlen, evals, ws, max_span):
         for side in range(0 if i >= 1 else 1, 2):
             own = _exit_id(ent, i) if side == 0 else _entry_id(ent, i + 1)
             near = bi if side == 0 else ai1
-            for c in nb[own]:
+            for nth in range(nb.shape[1]):
+                c, r, evals = _near_end(nb, pos, P, own, nth, near, d_old, evals)
                 if c < 0:
                     break
-                evals += 1
-                if abs(P[c] - near) >= d_old:
-                    break
-                r = pos[c >> 1]
                 if side == 0:  # new hop from the exit of i to c, the exit of j = r
                     if r == i or _exit_id(ent, r) != c:
                         continue
@@ -112,13 +122,10 @@ def _or_opt_at(ent, pos, P, nb, reversible, q, qlen, evals, ws, max_span):
         for side in range(2):
             near = P[ent[s]] if side == 0 else P[ent[e] ^ 1]
             own = _entry_id(ent, s) if side == 0 else _exit_id(ent, e)
-            for c in nb[own]:
+            for nth in range(nb.shape[1]):
+                c, r, evals = _near_end(nb, pos, P, own, nth, near, remove, evals)
                 if c < 0:
                     break
-                evals += 1
-                if abs(P[c] - near) >= remove:
-                    break
-                r = pos[c >> 1]
                 if s <= r <= e:
                     continue
                 is_exit = _exit_id(ent, r) == c

@@ -132,7 +132,7 @@ def base_rows(
 def top_rows(
     target,
     under,
-    colors,
+    colours,
     a_min,
     stripe,
     switch_cost,
@@ -143,17 +143,17 @@ def top_rows(
 ):
     """Paint colour and coverage of each fine cell over ``under``, row by row.
 
-    target, under: (R, C, 3); colors: (K, 3); a_min, stripe: as for :func:`_mix`. Each row is
+    target, under: (R, C, 3); colours: (K, 3); a_min, stripe: as for :func:`_mix`. Each row is
     labelled by :func:`_viterbi` on its cells' best mixing costs, plus ``paint_cost`` for each
     painted cell and ``vertical_cost`` for a colour other than the cell's above (colours that
     agree from row to row read as one area and join into long strokes). Coverage is smoothed
     along each run (``smooth_passes`` of 1/4, 1/2, 1/4): the brush's width is its Z depth, and
     a Z that jitters cell to cell slows the machine down. The error a row leaves (wanted minus
     shown) is carried, times ``diffusion`` and spread 1/4, 1/2, 1/4, into the next row.
-    Returns label (R, C) int64 (-1 bare, else index into colors) and coverage (R, C) float64.
+    Returns label (R, C) int64 (-1 bare, else index into colours) and coverage (R, C) float64.
     """
     R, C, _ = target.shape
-    K = colors.shape[0]
+    K = colours.shape[0]
     label = np.full((R, C), -1, np.int64)
     cover = np.zeros((R, C))
     carry = np.zeros((C, 3))
@@ -168,7 +168,7 @@ def top_rows(
             cost[j, 0] = (u0 - t[j, 0]) ** 2 + (u1 - t[j, 1]) ** 2 + (u2 - t[j, 2]) ** 2
             amix[j, 0] = 0.0
             for k in range(K):
-                c0, c1, c2 = colors[k, 0], colors[k, 1], colors[k, 2]
+                c0, c1, c2 = colours[k, 0], colours[k, 1], colours[k, 2]
                 a, e = _mix(t[j, 0], t[j, 1], t[j, 2], u0, u1, u2, c0, c1, c2, a_min, stripe)
                 cost[j, k + 1] = e + paint_cost
                 amix[j, k + 1] = a
@@ -189,7 +189,9 @@ def top_rows(
             label[i, j] = s - 1
             cover[i, j] = a
             for c in range(3):
-                shown = under[i, j, c] + (a * (colors[s - 1, c] - under[i, j, c]) if s > 0 else 0.0)
+                shown = under[i, j, c] + (
+                    a * (colours[s - 1, c] - under[i, j, c]) if s > 0 else 0.0
+                )
                 err[j, c] = t[j, c] - shown
         for j in range(C):
             for c in range(3):

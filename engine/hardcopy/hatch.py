@@ -82,14 +82,14 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
     return np.asarray(rgb, np.float64) @ LUMA / 255.0
 
 
-def target_coverage(image: np.ndarray, pen_color=(0, 0, 0), paper=(255, 255, 255)) -> np.ndarray:
+def target_coverage(image: np.ndarray, pen_colour=(0, 0, 0), paper=(255, 255, 255)) -> np.ndarray:
     """(H, W) float64 in 0..1: the share of each pixel the pen must cover so that, seen
-    blurred, ink of ``pen_color`` on ``paper`` has the image's luminance there."""
+    blurred, ink of ``pen_colour`` on ``paper`` has the image's luminance there."""
     yp = float(luminance(paper))
-    yk = float(luminance(pen_color))
+    yk = float(luminance(pen_colour))
     if yp - yk < 0.02:
         raise InputError(
-            f"pen colour {tuple(pen_color)} is not darker than the paper {tuple(paper)}: "
+            f"pen colour {tuple(pen_colour)} is not darker than the paper {tuple(paper)}: "
             "hatching needs ink darker than its paper"
         )
     return np.clip((yp - luminance(image)) / (yp - yk), 0.0, 1.0)
@@ -313,7 +313,7 @@ def hatch_strokes(
     image: np.ndarray,
     mm_per_px: float,
     pen_width_mm: float,
-    pen_color=(0, 0, 0),
+    pen_colour=(0, 0, 0),
     paper=(255, 255, 255),
     *,
     angles: tuple[float, ...] = DEFAULT_ANGLES,
@@ -329,7 +329,7 @@ def hatch_strokes(
     image : (H, W, 3) uint8 RGB.
     mm_per_px : size of an image pixel on paper, mm.
     pen_width_mm : the width of the pen's line, mm.
-    pen_color, paper : RGB 0-255 of the ink and of the paper.
+    pen_colour, paper : RGB 0-255 of the ink and of the paper.
     angles : one line direction per level, degrees from image x towards image y (down); the
         first level draws the light tones, each further one darkens what is still too light.
     pitch_mm : distance between neighbouring lines of a level, mm (>= the pen width); default
@@ -347,7 +347,7 @@ def hatch_strokes(
     Returns
     -------
     StrokeList on the image's W x H px canvas, background ``paper``: each stroke a polyline
-    (x right, y down, px) of widths ``pen_width_mm / mm_per_px`` in ``pen_color``; its
+    (x right, y down, px) of widths ``pen_width_mm / mm_per_px`` in ``pen_colour``; its
     ``segment`` is the level's index. Level after level, paths in line order.
     """
     _check(image, mm_per_px, pen_width_mm)
@@ -364,7 +364,7 @@ def hatch_strokes(
     w = pen_width_mm / mm_per_px
     pitch = pitch_mm / mm_per_px
     cell = CELL_FACTOR * w
-    cover = target_coverage(image, pen_color, paper)
+    cover = target_coverage(image, pen_colour, paper)
     if under is not None:
         if (under.width, under.height) != (wd, h):
             raise InputError(
@@ -376,7 +376,7 @@ def hatch_strokes(
     if pitch > 1.5:
         cover = ndimage.gaussian_filter(cover, 0.35 * pitch, mode="nearest")
     level_cover = np.full(len(angles), pen_width_mm / pitch_mm)
-    canvas = (wd, h, tuple(int(c) for c in paper), tuple(int(c) for c in pen_color))
+    canvas = (wd, h, tuple(int(c) for c in paper), tuple(int(c) for c in pen_colour))
 
     sigma = VIEW_BLUR_MM / mm_per_px
 
@@ -432,13 +432,13 @@ def hatch_strokes(
 
 def _strokes(levels, grids, links, w: float, canvas) -> StrokeList:
     """The levels' chained runs as a stroke list; ``canvas`` (W, H, paper, pen colour)."""
-    wd, h, paper, color = canvas
+    wd, h, paper, colour = canvas
     strokes = []
     for k, ((row, a, b, _), grid, (prev, flip)) in enumerate(
         zip(levels, grids, links, strict=True)
     ):
         for xy in _paths(row, a, b, grid, prev, flip, (wd, h)):
-            strokes.append(Stroke.trusted(xy, np.full(len(xy), round(w, 3)), color, 0, k))
+            strokes.append(Stroke.trusted(xy, np.full(len(xy), round(w, 3)), colour, 0, k))
     return StrokeList(wd, h, paper, tuple(strokes))
 
 

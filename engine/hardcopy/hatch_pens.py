@@ -107,12 +107,12 @@ def _layers(image, mm_per_px, pens, order, paper, pace, budgets, cap) -> list[St
     seen = np.full(want.shape, yp)  # what the pens so far leave, blurred
     out = []
     for rank, i in enumerate(order):
-        color, width = pens[i]
-        yk = float(luminance(color))
+        colour, width = pens[i]
+        yk = float(luminance(colour))
         darkest = rank == len(order) - 1
         if yp - yk < 0.02:
             raise InputError(
-                f"pen {i + 1}'s ink {tuple(color)} is not darker than the paper {tuple(paper)}"
+                f"pen {i + 1}'s ink {tuple(colour)} is not darker than the paper {tuple(paper)}"
             )
         need = np.where(seen > yk, (seen - want) / np.maximum(seen - yk, 1e-6), 0.0).clip(0, 1)
         if not darkest:
@@ -125,7 +125,7 @@ def _layers(image, mm_per_px, pens, order, paper, pace, budgets, cap) -> list[St
             np.repeat(grey[..., None], 3, axis=2),
             mm_per_px,
             width,
-            color,
+            colour,
             paper,
             angles=ANGLES[(len(order) - 1 - rank) % len(ANGLES)],
             pace=share,

@@ -47,15 +47,15 @@ def flatten(ctrl: np.ndarray, step: float) -> np.ndarray:
     return np.concatenate(pts)
 
 
-def _stroke_list(chains: list[np.ndarray], size, mm_per_px, pen_width_mm, pen_color):
+def _stroke_list(chains: list[np.ndarray], size, mm_per_px, pen_width_mm, pen_colour):
     w, h = size
     width = round(pen_width_mm / mm_per_px, 3)
     step = FLATTEN_MM / mm_per_px
-    color = tuple(int(np.clip(round(float(c)), 0, 255)) for c in pen_color)
+    colour = tuple(int(np.clip(round(float(c)), 0, 255)) for c in pen_colour)
     strokes = []
     for k, ctrl in enumerate(chains):
         xy = np.clip(np.round(flatten(ctrl, step), 3), [0.0, 0.0], [float(w), float(h)]) + 0.0
-        strokes.append(Stroke.trusted(xy, np.full(len(xy), width), color, 0, k))
+        strokes.append(Stroke.trusted(xy, np.full(len(xy), width), colour, 0, k))
     return StrokeList(int(w), int(h), (255, 255, 255), tuple(strokes))
 
 
@@ -64,7 +64,7 @@ def outline_strokes(
     state: State,
     mm_per_px: float,
     pen_width_mm: float,
-    pen_color=(0, 0, 0),
+    pen_colour=(0, 0, 0),
     tolerance: float = DEFAULT_TOLERANCE,
 ) -> StrokeList:
     """The visible edges of a document's drawing as pen strokes.
@@ -83,7 +83,7 @@ def outline_strokes(
     so = fit.seg_offsets
     ctrl = [fit.ctrl[so[c] : so[c + 1]] for c in inner if so[c + 1] > so[c]]
     h, w = graph.shape
-    return _stroke_list(ctrl, (w, h), mm_per_px, pen_width_mm, pen_color)
+    return _stroke_list(ctrl, (w, h), mm_per_px, pen_width_mm, pen_colour)
 
 
 _ROOT = re.compile(r"<svg\b[^>]*>", re.S)
@@ -258,7 +258,7 @@ def _join(ctrl: np.ndarray) -> list[np.ndarray]:
 
 
 def outline_strokes_from_svg(
-    svg_text: str, mm_per_px: float, pen_width_mm: float, pen_color=(0, 0, 0)
+    svg_text: str, mm_per_px: float, pen_width_mm: float, pen_colour=(0, 0, 0)
 ) -> StrokeList:
     """The edges of an SVG drawing (``brushgraph vectorize``'s region paths) as pen strokes.
 
@@ -272,4 +272,4 @@ def outline_strokes_from_svg(
     ctrl = ctrl[~_on_frame(ctrl, size)] if len(ctrl) else ctrl
     chains = _join(_unique(ctrl))
     w, h = int(round(size[0])), int(round(size[1]))
-    return _stroke_list(chains, (w, h), mm_per_px, pen_width_mm, pen_color)
+    return _stroke_list(chains, (w, h), mm_per_px, pen_width_mm, pen_colour)

@@ -145,7 +145,7 @@ def palette_strokes(
         limit_px = reload_length_mm / mm_per_px
         strokes = [
             Stroke.make(
-                _within(frame.back(s.points), limit_px), s.widths, s.color, s.layer, s.segment
+                _within(frame.back(s.points), limit_px), s.widths, s.colour, s.layer, s.segment
             )
             for s in strokes
         ]
@@ -288,10 +288,10 @@ def _layer_strokes(
     runs = _row_runs(label, widths, row_px, col_px, limit_px, w, step_px)
     strokes = []
     for k in range(len(wells)):
-        color = tuple(int(v) for v in wells[k])
+        colour = tuple(int(v) for v in wells[k])
         for pts, wid in _chains(runs.get(k, {}), row_px * TURN_PITCHES, limit_px, turn):
             pts[:, 1] = np.minimum(pts[:, 1], h)
-            strokes.append(Stroke.make(pts, wid, color, layer=layer, segment=k))
+            strokes.append(Stroke.make(pts, wid, colour, layer=layer, segment=k))
     return strokes
 
 

@@ -81,12 +81,12 @@ def visible_sums(top, image, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def stroke_gains(top, below, image, color, ground, may_go):  # pragma: no cover - compiled
+def stroke_gains(top, below, image, colour, ground, may_go):  # pragma: no cover - compiled
     """Per stroke, the squared error it removes where it shows (what is beneath, or the
     ``ground``, against the image, minus its own), (n,) float64; and the keys t * n + b of the
     (top, beneath) pairs of strokes that may both go (``may_go`` (n,) bool), for the pruning's
     independence test (not unique)."""
-    n = color.shape[0]
+    n = colour.shape[0]
     gain = np.zeros(n)
     h, w = top.shape
     keys = np.empty(h * w, np.int64)
@@ -101,9 +101,9 @@ def stroke_gains(top, below, image, color, ground, may_go):  # pragma: no cover 
             under = 0.0
             for c in range(3):
                 v = float(image[i, j, c])
-                d = color[t, c] - v
+                d = colour[t, c] - v
                 own += d * d
-                u = (color[b, c] if b >= 0 else ground[c]) - v
+                u = (colour[b, c] if b >= 0 else ground[c]) - v
                 under += u * u
             gain[t] += under - own
             if b >= 0 and may_go[t] and may_go[b]:

@@ -100,16 +100,16 @@ def segment_axes(
         1,
     ).astype(np.float64)
     if rgb is not None:
-        colors = _segment_box_colors(canvas, rgb, rows, cols, width_px / 2)
-        bare = np.isnan(colors[:, 0])
+        colours = _segment_box_colours(canvas, rgb, rows, cols, width_px / 2)
+        bare = np.isnan(colours[:, 0])
         if bare.any():  # rare: the segment's mean colour instead
             flat = packed_labels.ravel()
             count = np.maximum(np.bincount(flat, minlength=len(ids) + 1), 1)
             for c in range(3):
                 mean = np.bincount(flat, image[..., c].ravel(), len(ids) + 1) / count
-                colors[bare, c] = mean[1:][k[bare]]
+                colours[bare, c] = mean[1:][k[bare]]
     else:
-        colors = np.zeros((len(rows), 3))
+        colours = np.zeros((len(rows), 3))
     # Smoothing may push an axis point just past the image edge: keep it on the canvas.
     xy[:, 0] = np.clip(xy[:, 0], 0.5, w - 0.5)
     xy[:, 1] = np.clip(xy[:, 1], 0.5, h - 0.5)
@@ -123,10 +123,10 @@ def segment_axes(
     order = np.lexsort((np.arange(len(chain)), chain))
     seg_of_chain = np.empty(n_chain, np.int64)
     seg_of_chain[new_id] = ids[chain_seg]
-    return Axes(xy[order], width_px[order], colors[order], chain[order], seg_of_chain)
+    return Axes(xy[order], width_px[order], colours[order], chain[order], seg_of_chain)
 
 
-def _segment_box_colors(
+def _segment_box_colours(
     inside: np.ndarray,
     rgb: np.ndarray,
     rows: np.ndarray,
@@ -194,11 +194,11 @@ def _cover_residuals(
 @dataclass
 class Axes:
     """Thinned ridge points of all segments: xy (N, 2) float pixel-centre (x, y), widths (N,)
-    full width px, colors (N, 3) float, chain (N,) ascending chain ids, chain_segment (C,)
+    full width px, colours (N, 3) float, chain (N,) ascending chain ids, chain_segment (C,)
     segment id per chain."""
 
     xy: np.ndarray
     widths: np.ndarray
-    colors: np.ndarray
+    colours: np.ndarray
     chain: np.ndarray
     chain_segment: np.ndarray

@@ -43,8 +43,8 @@ def build_flat(
     sizes, flat, rev = groups.sizes, groups.tokens, groups.reversed
     g_off, gid, _ = curves.ragged(sizes)
     wts = tok.weight[flat]
-    color = np.stack([np.bincount(gid, wts * tok.color[flat, c], n) for c in range(3)], 1)
-    color /= np.bincount(gid, wts, n)[:, None]
+    colour = np.stack([np.bincount(gid, wts * tok.colour[flat, c], n) for c in range(3)], 1)
+    colour /= np.bincount(gid, wts, n)[:, None]
     first_tok = flat[g_off[:-1]]
     segment = tok.segment[first_tok]
     dab = (sizes == 1) & tok.orphan[first_tok]
@@ -86,7 +86,7 @@ def build_flat(
         # Python's round of each stroke's widest width (to 0.1 px, as painters sort brushes).
         broad[which] = [round(v, 1) for v in np.maximum.reduceat(wid, off[:-1]).tolist()]
         head[which] = pts[off[:-1]]
-        rgb = np.clip(np.round(color[which]), 0, 255).astype(np.int64)
+        rgb = np.clip(np.round(colour[which]), 0, 255).astype(np.int64)
         k = len(which)
         made.append(
             (

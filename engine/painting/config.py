@@ -3,7 +3,9 @@
 The payload is what a ``paint.configured`` event stores, so ``from_payload`` rejects anything it
 does not understand (unknown key, wrong type, out-of-range value) with an
 :class:`~engine.errors.InputError` naming the field, and ``to_payload`` is canonical: the same
-settings always give the same dict (all fields, lists not tuples).
+settings always give the same dict (all fields, lists not tuples). The payload spells three keys
+"color" (``PAYLOAD_KEYS``): stored events and users' config files use them, so they stay, while
+the fields say "colour" like the rest of the code.
 """
 
 from __future__ import annotations
@@ -18,7 +20,14 @@ from engine.errors import InputError
 GROUPINGS = ("moments", "cones", "none")
 SOURCES = ("luminance", "regions")
 UNDERPAINTINGS = ("blur", "solid", "none")
-COLOR_SAMPLINGS = ("visible", "boxes")
+COLOUR_SAMPLINGS = ("visible", "boxes")
+
+#: The payload key of each field whose name differs from it (the stored events' spelling).
+PAYLOAD_KEYS = {
+    "colour_jitter": "color_jitter",
+    "colour_sampling": "color_sampling",
+    "cross_region_colour": "cross_region_color",
+}
 
 
 @dataclass(frozen=True)
@@ -42,7 +51,7 @@ class PaintConfig:
     cone_length: float = 7.0
     cone_angle: float = 30.0
     cross_region: bool = False
-    cross_region_color: float = 24.0
+    cross_region_colour: float = 24.0
     sample_step: float = 2.0
     # Widen strokes (by at most max(3 px, half their radius)) where they leave pixels of their
     # own segment bare, so plain paper does not show between them (``gaps``).
@@ -52,7 +61,7 @@ class PaintConfig:
     cover_residuals: bool = True
     # Stroke colour: "boxes", the thesis's box samples along the ridge (6.2), or "visible", the
     # mean source colour where the stroke shows in the finished painting (``economy``).
-    color_sampling: str = "visible"
+    colour_sampling: str = "visible"
     # Drop strokes whose removal would raise the painting's mean squared error (per channel,
     # 0-255) by less than ``min_gain`` (``economy``; painting from scratch only).
     prune: bool = True
@@ -68,7 +77,7 @@ class PaintConfig:
     taper_off: float = 1.0
     # Each stroke's paint a little lighter or darker, by up to this fraction of full scale
     # (the same on every channel: the hue is the region's).
-    color_jitter: float = 0.03
+    colour_jitter: float = 0.03
     ridge: float = 0.12
     dry_brush: float = 0.0
     underpainting: str = "blur"
@@ -87,20 +96,20 @@ class PaintConfig:
         """
         if not isinstance(d, dict):
             raise InputError(f"paint config must be a JSON object, got {type(d).__name__}")
-        known = {f.name: f for f in _setting_fields()}
+        known = {payload_key(f.name): f for f in _setting_fields()}
         kwargs: dict[str, Any] = {}
         for key in sorted(d):
             if key not in known:
                 raise InputError(f"paint config: unknown field {key!r}")
-            kwargs[key] = _coerce(key, known[key].type, d[key])
+            kwargs[known[key].name] = _coerce(key, known[key].type, d[key])
         return cls(**kwargs)
 
     def to_payload(self) -> dict[str, Any]:
         """All settings as a canonical JSON-able dict (sorted keys, lists for tuples)."""
         out: dict[str, Any] = {}
-        for f in sorted(_setting_fields(), key=lambda f: f.name):
+        for f in sorted(_setting_fields(), key=lambda f: payload_key(f.name)):
             v = getattr(self, f.name)
-            out[f.name] = list(v) if isinstance(v, tuple) else v
+            out[payload_key(f.name)] = list(v) if isinstance(v, tuple) else v
         return out
 
     def replace(self, **changes: Any) -> PaintConfig:
@@ -110,6 +119,11 @@ class PaintConfig:
 
 def _setting_fields() -> list[dataclasses.Field]:
     return list(dataclasses.fields(PaintConfig))
+
+
+def payload_key(name: str) -> str:
+    """The payload key of the field ``name`` (the field name itself but for ``PAYLOAD_KEYS``)."""
+    return PAYLOAD_KEYS.get(name, name)
 
 
 def _coerce(name: str, type_name: str, value: Any) -> Any:
@@ -142,8 +156,9 @@ def _coerce(name: str, type_name: str, value: Any) -> Any:
 
 
 def _check(ok: bool, name: str, message: str, value: Any) -> None:
+    """Raise naming the payload key (what the event or the user's config file says)."""
     if not ok:
-        raise InputError(f"paint config: {name} {message}, got {value!r}")
+        raise InputError(f"paint config: {payload_key(name)} {message}, got {value!r}")
 
 
 def _validate(c: PaintConfig) -> None:
@@ -176,18 +191,18 @@ def _validate(c: PaintConfig) -> None:
     _check(
         isinstance(c.cross_region, bool), "cross_region", "must be true or false", c.cross_region
     )
-    num("cross_region_color", 0.0, 255.0)
+    num("cross_region_colour", 0.0, 255.0)
     _check(isinstance(c.cover_gaps, bool), "cover_gaps", "must be true or false", c.cover_gaps)
     for flag in ("cover_residuals", "prune"):
         _check(isinstance(getattr(c, flag), bool), flag, "must be true or false", getattr(c, flag))
-    choice("color_sampling", COLOR_SAMPLINGS)
+    choice("colour_sampling", COLOUR_SAMPLINGS)
     num("min_gain", 0.0, 1e6)
     num("sample_step", 0.25, 50.0)
     num("alpha", 0.0, 1.0, lo_open=True)
     num("width_scale", 0.1, 10.0)
     num("max_overlap", 0.0, 1000.0)
     num("taper_off", 0.0, 10.0)
-    num("color_jitter", 0.0, 1.0)
+    num("colour_jitter", 0.0, 1.0)
     num("ridge", 0.0, 1.0)
     num("dry_brush", 0.0, 1.0)
     choice("underpainting", UNDERPAINTINGS)

@@ -77,7 +77,7 @@ def refine(
     taper_off: float,
     background: tuple[int, int, int] | None = None,
     min_gain: float = 0.0,
-    recolor: bool = True,
+    recolour: bool = True,
     rounds: int = 2,
     stamped: tuple[np.ndarray, np.ndarray] | None = None,
     outl: Outlines | None = None,
@@ -88,7 +88,7 @@ def refine(
     ``background`` (the ground colour) strokes whose removal would raise the painting's mean
     squared error (per channel, 0-255 scale) by less than ``min_gain`` are dropped (with
     ``min_gain`` 0, those that make it worse); without, none is. A stroke showing nowhere keeps
-    its colour (or, pruning, goes); with ``recolor`` False every stroke keeps its colour (and
+    its colour (or, pruning, goes); with ``recolour`` False every stroke keeps its colour (and
     is only pruned). Pruning runs ``rounds`` times, the strokes stamped again in between.
     ``stamped``, ``outl``: the strokes' :func:`layers` and outlines when already known.
     Returns the kept strokes in the same order (a list of Stroke for a list, a Flat for a
@@ -97,7 +97,7 @@ def refine(
     if not isinstance(strokes, Flat):
         flat = Flat.from_strokes(strokes)
         return refine(
-            flat, image, taper_off, background, min_gain, recolor, rounds, stamped, outl
+            flat, image, taper_off, background, min_gain, recolour, rounds, stamped, outl
         ).to_strokes()
     n = len(strokes)
     if n == 0:
@@ -106,14 +106,14 @@ def refine(
     if outl is None:
         outl = outlines(strokes, 1.0, taper_off)
     top, below = stamped if stamped is not None else stamp(outl, (h, w))
-    old = strokes.color.astype(np.float64)
+    old = strokes.colour.astype(np.float64)
     mean, count = _visible_means(top, image, n)
-    color = np.where((count[:, None] > 0) & recolor, np.clip(np.round(mean), 0, 255), old)
+    colour = np.where((count[:, None] > 0) & recolour, np.clip(np.round(mean), 0, 255), old)
     keep = np.ones(n, bool)
     if background is not None:
         limit = min_gain * 3.0 * h * w
         for round_ in range(rounds):
-            removed = _prune(top, below, image, color, background, limit, keep)
+            removed = _prune(top, below, image, colour, background, limit, keep)
             if not removed.any():
                 break
             keep &= ~removed
@@ -122,23 +122,25 @@ def refine(
             else:  # where a dropped stroke was on top, the one beneath it (kept) now shows
                 top = np.where(top >= 0, np.where(removed[np.maximum(top, 0)], below, top), -1)
             mean, count = _visible_means(top, image, n)
-            color = np.where((count[:, None] > 0) & recolor, np.clip(np.round(mean), 0, 255), color)
+            colour = np.where(
+                (count[:, None] > 0) & recolour, np.clip(np.round(mean), 0, 255), colour
+            )
         keep &= count > 0
     out = strokes.take(np.flatnonzero(keep))
-    out.color = color[keep].astype(np.int64)
+    out.colour = colour[keep].astype(np.int64)
     return out
 
 
-def _prune(top, below, image, color, background, limit: float, keep) -> np.ndarray:
+def _prune(top, below, image, colour, background, limit: float, keep) -> np.ndarray:
     """(S,) bool: the strokes to drop (see the module docstring); only kept ones can go."""
-    n = len(color)
+    n = len(colour)
     ground = np.asarray(background, np.float64)
     # Gains first with every stroke a candidate, then the touching pairs among real candidates.
-    gain, _ = _economy_kernels.stroke_gains(top, below, image, color, ground, np.zeros(n, bool))
+    gain, _ = _economy_kernels.stroke_gains(top, below, image, colour, ground, np.zeros(n, bool))
     may_go = (gain < limit) & keep
     if not may_go.any():
         return np.zeros(n, bool)
-    _, keys = _economy_kernels.stroke_gains(top, below, image, color, ground, may_go)
+    _, keys = _economy_kernels.stroke_gains(top, below, image, colour, ground, may_go)
     # Strokes that touch (one lies on the other somewhere): an undirected graph in CSR form.
     pairs = np.unique(keys)
     i, j = pairs // n, pairs % n

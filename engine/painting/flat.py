@@ -17,13 +17,13 @@ from engine.painting.strokes import Stroke
 @dataclass
 class Flat:
     """points (N, 2) and widths (N,) float64 of every stroke, stroke i at
-    ``offsets[i]:offsets[i + 1]`` (offsets (S + 1,) int64); color (S, 3), layer (S,) and
+    ``offsets[i]:offsets[i + 1]`` (offsets (S + 1,) int64); colour (S, 3), layer (S,) and
     segment (S,) int64. Geometry is rounded to the stored precision, as in a Stroke."""
 
     points: np.ndarray
     widths: np.ndarray
     offsets: np.ndarray
-    color: np.ndarray
+    colour: np.ndarray
     layer: np.ndarray
     segment: np.ndarray
 
@@ -46,7 +46,7 @@ class Flat:
             np.concatenate([s.points for s in strokes]),
             np.concatenate([s.widths for s in strokes]),
             np.concatenate([[0], np.cumsum(n_pts)]).astype(np.int64),
-            np.array([s.color for s in strokes], np.int64).reshape(-1, 3),
+            np.array([s.colour for s in strokes], np.int64).reshape(-1, 3),
             np.array([s.layer for s in strokes], np.int64),
             np.array([s.segment for s in strokes], np.int64),
         )
@@ -57,7 +57,7 @@ class Flat:
         pts.flags.writeable = False
         wid.flags.writeable = False
         off = self.offsets.tolist()
-        rgb = [tuple(c) for c in self.color.tolist()]
+        rgb = [tuple(c) for c in self.colour.tolist()]
         layer, seg = self.layer.tolist(), self.segment.tolist()
         return [
             Stroke.trusted(
@@ -74,7 +74,7 @@ class Flat:
         sid = np.repeat(np.arange(len(idx)), counts)
         src = self.offsets[idx][sid] + np.arange(int(off[-1])) - off[:-1][sid]
         return Flat(
-            self.points[src], self.widths[src], off, self.color[idx], self.layer[idx],
+            self.points[src], self.widths[src], off, self.colour[idx], self.layer[idx],
             self.segment[idx],
         )  # fmt: skip
 
@@ -84,7 +84,7 @@ class Flat:
             np.concatenate([self.points, other.points]),
             np.concatenate([self.widths, other.widths]),
             np.concatenate([self.offsets[:-1], other.offsets + self.offsets[-1]]),
-            np.concatenate([self.color, other.color]),
+            np.concatenate([self.colour, other.colour]),
             np.concatenate([self.layer, other.layer]),
             np.concatenate([self.segment, other.segment]),
         )

@@ -66,7 +66,7 @@ def cover_gaps(strokes: list[Stroke] | Flat, labels: np.ndarray, taper_off: floa
     offs = strokes.offsets
     # Keep the widest end first (a stroke that did not widen already starts there).
     pts, new_w = curves.widest_first_all(pts, new_w, offs)
-    out = Flat(pts, new_w, offs, strokes.color, strokes.layer, strokes.segment)
+    out = Flat(pts, new_w, offs, strokes.colour, strokes.layer, strokes.segment)
     # Back in painting order (a widened stroke may now sort as a broader one).
     broad = np.array([round(v, 1) for v in np.maximum.reduceat(new_w, offs[:-1]).tolist()])
     return out.take(build.stroke_order(broad, strokes.segment, pts[offs[:-1]]))

@@ -88,7 +88,7 @@ def _compatible(tok: Tokens, i: np.ndarray, j: np.ndarray, cfg: PaintConfig) -> 
     same = tok.segment[i] == tok.segment[j]
     if not cfg.cross_region:
         return same
-    close = np.abs(tok.color[i] - tok.color[j]).mean(1) <= cfg.cross_region_color
+    close = np.abs(tok.colour[i] - tok.colour[j]).mean(1) <= cfg.cross_region_colour
     return same | close
 
 
@@ -130,7 +130,7 @@ def group_moments(tok: Tokens, cfg: PaintConfig) -> Groups:
         ok = (d <= tol) & (d > 0.25) & _compatible(tok, i, j, cfg)
         i, j, d, tol = i[ok], j[ok], d[ok], tol[ok]
         dtheta = np.arccos(np.clip(np.abs(np.einsum("ij,ij->i", tok.axis[i], tok.axis[j])), 0, 1))
-        dcol = np.abs(tok.color[i] - tok.color[j]).mean(1) / 255.0
+        dcol = np.abs(tok.colour[i] - tok.colour[j]).mean(1) / 255.0
         cost = d / tol + dtheta / (np.pi / 2) + 4 * dcol
         # Pairs whose own axes already fail the 45 degree test are never tried (most pairs; the
         # test below uses the stroke's direction once a token is inside a stroke).
@@ -284,7 +284,7 @@ def _attach_orphans(tok: Tokens, st: _Linked, cfg: PaintConfig) -> None:
         if not ok.any():
             return
         k_end, o, e, dist = k_end[ok], o[ok], e[ok], dist[ok]
-        dcol = np.abs(tok.color[o] - tok.color[e]).mean(1) / 255.0
+        dcol = np.abs(tok.colour[o] - tok.colour[e]).mean(1) / 255.0
         cost = dist / reach[k_end] + 4 * dcol
         # Each end takes at most one orphan per pass: its three cheapest are enough to try.
         by_end = np.lexsort((o, cost, k_end))

@@ -84,13 +84,13 @@ def strokes_from_labels(
                     outl, labels.shape, np.arange(len(made), len(made) + len(extra)), stamped
                 )
                 made = made.then(extra)
-    if config.color_sampling == "visible" or (config.prune and background is not None):
+    if config.colour_sampling == "visible" or (config.prune and background is not None):
         if progress:
             progress(0.97, "colouring strokes")
         made = economy.refine(
             made, image, config.taper_off,
             background if config.prune else None, config.min_gain,
-            recolor=config.color_sampling == "visible", stamped=stamped, outl=outl,
+            recolour=config.colour_sampling == "visible", stamped=stamped, outl=outl,
         )  # fmt: skip
     return made.to_strokes()
 
@@ -117,7 +117,7 @@ def _strokes(
     seg[piece] = ax.chain_segment[ax.chain]
     if progress:
         progress(0.6, f"grouping {n_piece} tokens")
-    tok = tokens.make_tokens(ax.xy, ax.widths, piece, seg, ax.colors)
+    tok = tokens.make_tokens(ax.xy, ax.widths, piece, seg, ax.colours)
     if config.grouping == "moments":
         groups = grouping.group_moments(tok, config)
     elif config.grouping == "cones":
@@ -170,7 +170,7 @@ def paint(
     made = strokes_from_labels(image, labels, config, 0, progress, ground)
     if config.source == "regions":  # report the caller's own region ids
         made = [
-            Stroke.make(s.points, s.widths, s.color, s.layer, int(values[s.segment - 1]))
+            Stroke.make(s.points, s.widths, s.colour, s.layer, int(values[s.segment - 1]))
             for s in made
         ]
     if progress:

@@ -31,8 +31,8 @@ def make_underpainting(image: np.ndarray, strokes: StrokeList, config: PaintConf
         if config.underpainting_sigma <= 0:
             return image.copy()
         return cv2.GaussianBlur(image, (0, 0), config.underpainting_sigma)
-    color = strokes.background if config.underpainting == "solid" else (255, 255, 255)
-    return np.broadcast_to(np.array(color, np.uint8), (h, w, 3)).copy()
+    colour = strokes.background if config.underpainting == "solid" else (255, 255, 255)
+    return np.broadcast_to(np.array(colour, np.uint8), (h, w, 3)).copy()
 
 
 def outline(
@@ -198,9 +198,9 @@ def _paths(xy: np.ndarray, offsets: np.ndarray) -> list[skia.Path]:
     return out
 
 
-def _argb(colors: np.ndarray, alpha: float) -> list[int]:
+def _argb(colours: np.ndarray, alpha: float) -> list[int]:
     """(n, 3) float colours 0-255 and an opacity as skia's packed 0xAARRGGBB ints."""
-    c = np.clip(np.round(np.asarray(colors, np.float64)), 0, 255).astype(np.int64)
+    c = np.clip(np.round(np.asarray(colours, np.float64)), 0, 255).astype(np.int64)
     a = int(round(float(np.clip(alpha, 0, 1)) * 255))
     return ((a << 24) | (c[:, 0] << 16) | (c[:, 1] << 8) | c[:, 2]).tolist()
 
@@ -215,7 +215,7 @@ def _effects(n: int, config: PaintConfig) -> tuple[np.ndarray, np.ndarray, np.nd
     jitter = np.random.default_rng([config.seed, 0]).uniform(-1, 1, (n, 1))
     dry = np.random.default_rng([config.seed, 1]).random(n) < config.dry_brush
     stops = np.random.default_rng([config.seed, 2]).uniform(0.55, 1.0, (n, 3))
-    return jitter * config.color_jitter * 255, dry, stops
+    return jitter * config.colour_jitter * 255, dry, stops
 
 
 _BRISTLES = ((-1.0, -1 / 3), (-1 / 3, 1 / 3), (1 / 3, 1.0))
@@ -226,14 +226,14 @@ def _draw_all(canvas, strokes, config: PaintConfig, scale: float, on_stroke=None
     centre, normal, half, offsets = outlines(strokes, scale, config.taper_off)
     n = len(strokes)
     jitter, dry, stops = _effects(n, config)
-    colors = np.array([s.color for s in strokes], np.float64).reshape(-1, 3) + jitter
+    colours = np.array([s.colour for s in strokes], np.float64).reshape(-1, 3) + jitter
     # Every outline and ridge band is built at once on flat arrays (the per-point Python work
     # was most of the render time); dry-brush strokes, rare, build their bands one by one.
     idx, back, ring_off = _ring_index(offsets)
     sign = np.where(back, -1.0, 1.0)
     ring = centre[idx] + normal[idx] * (half[idx] * sign)[:, None]
     bodies = _paths(ring, ring_off)
-    body_argb = _argb(colors, config.alpha)
+    body_argb = _argb(colours, config.alpha)
     hmax = np.maximum.reduceat(half, offsets[:-1]) if n else np.zeros(0)
     ridged = (hmax >= 3) & (config.ridge > 0) if n else np.zeros(0, bool)
     bands: list[list[skia.Path]] = []
@@ -247,8 +247,8 @@ def _draw_all(canvas, strokes, config: PaintConfig, scale: float, on_stroke=None
         for lo, hi in _RIDGES:
             k = np.where(r_back, lo, hi)
             bands.append(_paths(c + nrm * (h * k)[:, None], r_off))
-        dark = colors[sel] * (1 - config.ridge)
-        light = colors[sel] + config.ridge * (255 - colors[sel])
+        dark = colours[sel] * (1 - config.ridge)
+        light = colours[sel] + config.ridge * (255 - colours[sel])
         band_argb = [_argb(dark, config.alpha * 0.6), _argb(light, config.alpha * 0.6)]
     band_of = np.full(n, -1, np.int64)
     band_of[np.flatnonzero(ridged)] = np.arange(int(ridged.sum()))
@@ -342,7 +342,7 @@ def strokes_svg(strokes: StrokeList, config: PaintConfig) -> str:
         lo, hi = offsets[i], offsets[i + 1]
         pts = np.vstack([left[lo:hi], right[lo:hi][::-1]])
         d = "M" + " L".join(f"{x:.2f} {y:.2f}" for x, y in pts) + " Z"
-        r, g, bl = s.color
+        r, g, bl = s.colour
         out.append(f'<path fill="rgb({r},{g},{bl})" d="{d}"/>')
     out.append("</g></svg>")
     return "\n".join(out) + "\n"

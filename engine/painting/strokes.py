@@ -34,19 +34,19 @@ class Stroke:
     """One brush stroke.
 
     points: (n, 2) float64 centre line (x, y) in px; widths: (n,) float64 full width in px;
-    color: (r, g, b) ints 0-255; layer: 0 for the first painting, +1 per enhancement;
+    colour: (r, g, b) ints 0-255; layer: 0 for the first painting, +1 per enhancement;
     segment: id of the segment the stroke paints.
     """
 
     points: np.ndarray
     widths: np.ndarray
-    color: tuple[int, int, int]
+    colour: tuple[int, int, int]
     layer: int = 0
     segment: int = 0
 
     @classmethod
     def make(
-        cls, points: np.ndarray, widths: np.ndarray, color, layer: int = 0, segment: int = 0
+        cls, points: np.ndarray, widths: np.ndarray, colour, layer: int = 0, segment: int = 0
     ) -> Stroke:
         """Build a stroke, rounding geometry to the stored precision (read-only arrays)."""
         p = np.round(np.asarray(points, dtype=np.float64).reshape(-1, 2), _DECIMALS) + 0.0
@@ -55,11 +55,11 @@ class Stroke:
             raise InputError(f"stroke needs as many widths as points, got {len(p)} and {len(w)}")
         p.flags.writeable = False
         w.flags.writeable = False
-        rgb = tuple(int(np.clip(round(float(c)), 0, 255)) for c in color)
+        rgb = tuple(int(np.clip(round(float(c)), 0, 255)) for c in colour)
         return cls(p, w, rgb, int(layer), int(segment))
 
     @classmethod
-    def trusted(cls, points: np.ndarray, widths: np.ndarray, color, layer: int, segment: int):
+    def trusted(cls, points: np.ndarray, widths: np.ndarray, colour, layer: int, segment: int):
         """Build from arrays already rounded to the stored precision (the pipeline's fast path:
         tens of thousands per painting, so the frozen dataclass's checked ``__init__`` is skipped
         and the fields are set directly; arrays made read-only unless they are already)."""
@@ -68,14 +68,16 @@ class Stroke:
         if widths.flags.writeable:
             widths.flags.writeable = False
         obj = object.__new__(cls)
-        obj.__dict__.update(points=points, widths=widths, color=color, layer=layer, segment=segment)
+        obj.__dict__.update(
+            points=points, widths=widths, colour=colour, layer=layer, segment=segment
+        )
         return obj
 
     def to_json(self) -> dict[str, Any]:
         return {
             "points": self.points.tolist(),
             "widths": self.widths.tolist(),
-            "color": list(self.color),
+            "color": list(self.colour),
             "layer": self.layer,
             "segment": self.segment,
         }
@@ -86,7 +88,7 @@ class Stroke:
         return (
             np.array_equal(self.points, other.points)
             and np.array_equal(self.widths, other.widths)
-            and self.color == other.color
+            and self.colour == other.colour
             and self.layer == other.layer
             and self.segment == other.segment
         )
@@ -174,9 +176,9 @@ def _stroke(s: Any, where: str) -> Stroke:
         )
     if not np.isfinite(wid).all() or (wid < 0).any():
         raise InputError(f"stroke list: {where}.widths must be finite and non-negative")
-    color = _rgb(s.get("color"), f"{where}.color")
+    colour = _rgb(s.get("color"), f"{where}.color")
     layer = _int(s, "layer", 0, where, default=0)
-    return Stroke.make(pts, wid, color, layer, _int(s, "segment", None, where, default=-1))
+    return Stroke.make(pts, wid, colour, layer, _int(s, "segment", None, where, default=-1))
 
 
 def _numbers(v: Any, name: str, what: str) -> np.ndarray:

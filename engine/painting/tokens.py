@@ -83,7 +83,7 @@ class Tokens:
     """Token properties as parallel arrays over T tokens (coordinates x right, y down, px).
 
     pos (T, 2) width-weighted centroid; axis (T, 2) unit major axis, oriented from the token's
-    first point to its last; length, width (T,) from the second moments; color (T, 3) float;
+    first point to its last; length, width (T,) from the second moments; colour (T, 3) float;
     weight (T,) sum of point widths; segment (T,) int; orphan (T,) bool (single-point token);
     start, end (T, 2) first and last points, start_dir, end_dir (T, 2) outward unit directions at
     them; xy (N, 2) and widths (N,) every token's points and full widths one token after
@@ -94,7 +94,7 @@ class Tokens:
     axis: np.ndarray
     length: np.ndarray
     width: np.ndarray
-    color: np.ndarray
+    colour: np.ndarray
     weight: np.ndarray
     segment: np.ndarray
     orphan: np.ndarray
@@ -125,12 +125,12 @@ def make_tokens(
     widths: np.ndarray,
     piece: np.ndarray,
     segments: np.ndarray,
-    colors: np.ndarray,
+    colours: np.ndarray,
 ) -> Tokens:
     """Summarise pieces of chains by width-weighted moments.
 
     xy: (N, 2) float (x, y) points, ordered along their pieces; widths: (N,) full widths;
-    piece: (N,) ascending token ids 0..T-1; segments: (T,) segment ids; colors: (N, 3) colour
+    piece: (N,) ascending token ids 0..T-1; segments: (T,) segment ids; colours: (N, 3) colour
     sampled at each point. Each point stands for a
     disc of its width, so the token's second moments include the disc's own spread (radius^2 / 4
     per axis): the minor axis of a straight token is then its width (thesis: "the minor axis ...
@@ -164,7 +164,7 @@ def make_tokens(
     axis[flip] *= -1
     length = np.sqrt(12 * lam_max)
     width = 4 * np.sqrt(lam_min + disc)
-    color = np.stack([np.bincount(ids, wt * colors[:, c], t) for c in range(3)], 1) / sw[:, None]
+    colour = np.stack([np.bincount(ids, wt * colours[:, c], t) for c in range(3)], 1) / sw[:, None]
     # Outward directions at both ends, looking up to 3 points in (a one-pixel step alone has only
     # 8 directions; the thesis uses the first two points).
     k = np.minimum(3, counts - 1)
@@ -175,7 +175,7 @@ def make_tokens(
         axis=axis,
         length=length,
         width=width,
-        color=color,
+        colour=colour,
         weight=sw,
         segment=np.asarray(segments, np.int64),
         orphan=counts == 1,
