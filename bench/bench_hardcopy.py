@@ -45,7 +45,7 @@ from devices.geometry import fit_placement
 from devices.hardcopy import hard_copy, tool_copy
 from devices.profiles import load_profile
 from devices.strokes import StrokeList
-from engine.hardcopy.hatch import drawn_length_mm
+from engine.hardcopy.tone import drawn_length_mm
 from engine.image import load_image, resize_to_max_side
 
 PX_PER_MM = 4.0
@@ -132,7 +132,7 @@ def dither(img: np.ndarray, palette: np.ndarray) -> np.ndarray:
 def accepted(copy) -> str:
     """ "ok" when the simulated GRBL board runs the whole program without an error, else why."""
     from bench.bench_devices import cosimulate
-    from brushgraph.commands.plot import simulator_for
+    from brushgraph.commands.plot_simulate import simulator_for
     from devices.run import PlotRun
 
     sim = simulator_for(copy.plan.profile)

@@ -40,7 +40,8 @@ from devices.geometry import fit_placement
 from devices.plan import build_plan
 from devices.preview import as_plotted
 from devices.profiles import load_profile
-from engine.hardcopy.hatch import PlotPace, drawn_length_mm, hatch_strokes, luminance
+from engine.hardcopy.hatch import PlotPace, hatch_strokes
+from engine.hardcopy.tone import drawn_length_mm, luminance
 from engine.painting.strokes import Stroke, StrokeList
 
 PX_PER_MM = 4

@@ -10,13 +10,8 @@ from hypothesis import strategies as st
 
 from engine.errors import InputError
 from engine.hardcopy import hatch_strokes
-from engine.hardcopy.hatch import (
-    PlotPace,
-    drawn_length_mm,
-    ink_coverage,
-    level_fractions,
-    target_coverage,
-)
+from engine.hardcopy.hatch import PlotPace, level_fractions
+from engine.hardcopy.tone import drawn_length_mm, ink_coverage, target_coverage
 from engine.painting.strokes import Stroke, StrokeList
 
 MM_PER_PX = 0.5

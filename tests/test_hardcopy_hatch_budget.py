@@ -16,8 +16,8 @@ from scipy.ndimage import gaussian_filter
 
 from engine.errors import InputError
 from engine.hardcopy import drawn_length_mm, hatch, hatch_strokes, ink_coverage
-from engine.hardcopy.hatch import target_coverage, tone_error
 from engine.hardcopy.hatch_budget import budget_tone, length_cost, solve_mu
+from engine.hardcopy.tone import target_coverage, tone_error
 from engine.painting.strokes import Stroke, StrokeList
 
 MM_PER_PX = 0.5

@@ -3,8 +3,10 @@
 Public API (the drawings are :class:`engine.painting.strokes.StrokeList`, points in image px):
 
 - :func:`hatch_strokes` (``hatch``): tone for a single pen by hatching, held to a plot time
-  by a :class:`PlotPace` and to a drawn length (``max_length_mm``); :func:`ink_coverage`, the
-  share of each pixel strokes ink; :func:`drawn_length_mm`, the pen-down length of strokes;
+  by a :class:`PlotPace` and to a drawn length (``max_length_mm``);
+- :func:`ink_coverage` (``tone``), the share of each pixel strokes ink, and
+  :func:`drawn_length_mm`, the pen-down length of strokes; ``tone`` also holds the coverage a
+  pixel needs and the error of a copy seen from a metre;
 - :func:`hatch_pens` (``hatch_pens``): the same for several pens plotted one over another;
   ``hatch_budget`` fits a hatching to a drawn-length budget;
 - :func:`outline_strokes`, :func:`outline_strokes_from_svg` (``outlines``): the vector
@@ -22,10 +24,10 @@ import importlib
 # public name -> the submodule that defines it
 _EXPORTS = {
     "PlotPace": "hatch",
-    "drawn_length_mm": "hatch",
+    "drawn_length_mm": "tone",
     "hatch_pens": "hatch_pens",
     "hatch_strokes": "hatch",
-    "ink_coverage": "hatch",
+    "ink_coverage": "tone",
     "outline_strokes": "outlines",
     "outline_strokes_from_svg": "outlines",
     "palette_strokes": "palette",

@@ -32,17 +32,20 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from PIL import Image, ImageDraw
 from scipy import ndimage
-from skimage.metrics import structural_similarity
 
 from engine.errors import InputError
 from engine.hardcopy._hatch_kernels import chain_order, diffuse_rows, link_runs
 from engine.hardcopy.hatch_budget import fit_length
+from engine.hardcopy.tone import (
+    VIEW_BLUR_MM,
+    drawn_length_mm,
+    ink_coverage,
+    target_coverage,
+    tone_error,
+)
 from engine.painting.strokes import Stroke, StrokeList
 
-# Rec. 709 luma weights, those of skimage.color.rgb2gray
-LUMA = np.array([0.2125, 0.7154, 0.0721])
 DEFAULT_ANGLES = (45.0, 135.0)  # degrees from image x towards image y, one per level
 DEFAULT_PITCH_FACTOR = 1.2  # line pitch over pen width: each level covers 1 / 1.2 = 83 %
 CELL_FACTOR = 0.5  # cell length along a line over pen width
@@ -67,85 +70,12 @@ LINK_LIGHT_FACTORS = (1.5, 2.5, 3.5, 5.0, 7.0)  # after the last of FORWARD_EDGE
 # Under a length budget the dark runs' longest link, in pen widths, of the drawing tried beside
 # the one with LINK_FACTOR.
 BUDGET_LINK_FACTOR = 2.5
-VIEW_BLUR_MM = 1.0  # Gaussian sigma, mm, of the blur the copy is seen through (about a metre)
-VIEW_PX_PER_MM = 4.0  # the samples per mm at which a copy seen so is compared with its photo
 LINK_DARK_FROM = 0.5  # a run's mean wanted cell fraction from which its links may be long
 MIN_RUN_FACTOR = 3.0  # shortest run of cells, in pen widths (a shorter dash is a lift for a dot)
 MIN_GAP_CELLS = 2
 # A round-capped run of centre length l covers w l + pi w^2 / 4; its cells cover w (l + w):
 # lengthening the centre line by (1 - pi / 4) w makes the two areas equal.
 CAP_LOSS = 1.0 - math.pi / 4.0
-
-
-def luminance(rgb: np.ndarray) -> np.ndarray:
-    """Luma of (..., 3) RGB in 0-255 as float64 in 0..1 (skimage's ``rgb2gray`` weights)."""
-    return np.asarray(rgb, np.float64) @ LUMA / 255.0
-
-
-def target_coverage(image: np.ndarray, pen_colour=(0, 0, 0), paper=(255, 255, 255)) -> np.ndarray:
-    """(H, W) float64 in 0..1: the share of each pixel the pen must cover so that, seen
-    blurred, ink of ``pen_colour`` on ``paper`` has the image's luminance there."""
-    yp = float(luminance(paper))
-    yk = float(luminance(pen_colour))
-    if yp - yk < 0.02:
-        raise InputError(
-            f"pen colour {tuple(pen_colour)} is not darker than the paper {tuple(paper)}: "
-            "hatching needs ink darker than its paper"
-        )
-    return np.clip((yp - luminance(image)) / (yp - yk), 0.0, 1.0)
-
-
-def ink_coverage(strokes: StrokeList, supersample: int | None = None) -> np.ndarray:
-    """(H, W) float64 in 0..1: the share of each pixel the strokes' ink covers (round-capped
-    lines of their widths, drawn ``supersample`` times finer and averaged; None: the
-    :func:`ink_supersample` of the widest stroke)."""
-    if supersample is None:
-        supersample = ink_supersample(max((float(s.widths.max()) for s in strokes), default=1.0))
-    k = supersample
-    canvas = Image.new("L", (strokes.width * k, strokes.height * k), 0)
-    draw = ImageDraw.Draw(canvas)
-    for s in strokes:
-        width = max(int(round(float(s.widths.max()) * k)), 1)
-        # PIL's pixel (i, j) is centred on (j, i): ours on (j + 0.5, i + 0.5)
-        pts = [tuple(p) for p in (s.points * k - 0.5).tolist()]
-        if len(pts) > 1:
-            draw.line(pts, fill=255, width=width, joint="curve")
-        # PIL fills the pixels of an ellipse's box edge to edge: a box half a pixel inside the
-        # disc on each side fills its area
-        r = width / 2 - 0.5
-        for x, y in (pts[0], pts[-1]):
-            draw.ellipse([x - r, y - r, x + r, y + r], fill=255)
-    small = canvas.resize((strokes.width, strokes.height), Image.Resampling.BOX)
-    return np.asarray(small, np.float64) / 255.0
-
-
-def ink_supersample(width_px: float) -> int:
-    """The supersampling, at most 16, at which PIL's whole-pixel line width comes closest (by
-    share) to ``width_px`` among those drawing it at least 8 px wide (its round caps need as
-    much): a 0.89 px pen drawn 4 times finer is 4 px, 12 % too wide; 9 times, 8 px, 0.2 %."""
-    lo = min(max(math.ceil(8.0 / width_px - 1e-9), 1), 16)
-    return min(
-        range(lo, min(lo + 8, 16) + 1),
-        key=lambda k: abs(round(width_px * k) - width_px * k) / width_px / k,
-    )
-
-
-def tone_error(strokes: StrokeList, coverage: np.ndarray, mm_per_px: float) -> tuple[float, float]:
-    """How far the strokes' ink is from ``coverage`` (H, W) in 0..1 as the copy is seen from
-    about a metre: both blurred by a Gaussian of ``VIEW_BLUR_MM``, sampled at ``VIEW_PX_PER_MM``
-    (so that SSIM's 7-sample window spans the same paper at any image scale) and compared as
-    the light they leave (1 - coverage): the root mean square difference and one minus their
-    structural similarity (SSIM, data range 1), each 0 for a perfect copy."""
-    sigma = VIEW_BLUR_MM / mm_per_px
-    h, w = coverage.shape
-    scale = VIEW_PX_PER_MM * mm_per_px
-    size = (max(int(round(w * scale)), 7), max(int(round(h * scale)), 7))
-    seen = []
-    for c in (ink_coverage(strokes), coverage):
-        blurred = ndimage.gaussian_filter(c, sigma, mode="nearest").astype(np.float32)
-        seen.append(1.0 - cv2.resize(blurred, size, interpolation=cv2.INTER_LINEAR).astype(float))
-    ssim = structural_similarity(seen[0], seen[1], data_range=1.0)
-    return float(np.sqrt(np.mean((seen[0] - seen[1]) ** 2))), 1.0 - float(ssim)
 
 
 def level_fractions(coverage: np.ndarray, level_cover: np.ndarray) -> list[np.ndarray]:
@@ -449,9 +379,3 @@ def link_ink(levels, links, grids, w: float, canvas) -> np.ndarray:
     bare = [(np.full(len(lv[0]), -1, np.int64), np.zeros(len(lv[0]), np.bool_)) for lv in levels]
     linked = ink_coverage(_strokes(levels, grids, links, w, canvas))
     return np.clip(linked - ink_coverage(_strokes(levels, grids, bare, w, canvas)), 0.0, 1.0)
-
-
-def drawn_length_mm(strokes: StrokeList, mm_per_px: float) -> float:
-    """The pen-down length of ``strokes``' centre lines, mm, at ``mm_per_px``."""
-    px = sum(float(np.hypot(*np.diff(s.points, axis=0).T).sum()) for s in strokes)
-    return px * mm_per_px

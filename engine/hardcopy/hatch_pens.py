@@ -22,14 +22,8 @@ import numpy as np
 from scipy import ndimage
 
 from engine.errors import InputError
-from engine.hardcopy.hatch import (
-    DEFAULT_PITCH_FACTOR,
-    PlotPace,
-    drawn_length_mm,
-    hatch_strokes,
-    ink_coverage,
-    luminance,
-)
+from engine.hardcopy.hatch import DEFAULT_PITCH_FACTOR, PlotPace, hatch_strokes
+from engine.hardcopy.tone import drawn_length_mm, ink_coverage, luminance
 from engine.painting.strokes import StrokeList
 
 TIME_MARGIN = 0.97  # a length cut to fit the time aims this much under it
