@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from brushgraph.commands.plot import simulator_for
+from brushgraph.commands.plot_simulate import simulator_for
 from devices.estimate import estimate_seconds
 from devices.gcode import to_gcode
 from devices.ordering import order_paths

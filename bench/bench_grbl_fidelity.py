@@ -7,7 +7,7 @@ estimate of a homing machine (its $H cycle included) against the board's clock.
 from __future__ import annotations
 
 from bench.bench_devices import cosimulate
-from brushgraph.commands.plot import simulator_for
+from brushgraph.commands.plot_simulate import simulator_for
 from devices.estimate import estimate_seconds, homing_seconds
 from devices.gcode import to_gcode
 from devices.plan import build_plan

@@ -17,7 +17,7 @@ import pytest
 import skimage.data
 from PIL import Image
 
-from brushgraph.commands.plot import _simulated_times
+from brushgraph.commands.plot_simulate import _simulated_times
 from engine.errors import InputError
 from engine.image import DEFAULT_MAX_PIXELS, declared_size, load_image_bytes
 from simulators.toolpath import Segment

@@ -24,7 +24,7 @@ def test_painted_strokes_parse():
 
 def test_compare_drawing_sees_strays_gaps_and_repeats():
     from bench.bench_devices import cosimulate
-    from brushgraph.commands.plot import simulator_for
+    from brushgraph.commands.plot_simulate import simulator_for
     from devices.gcode import to_gcode
     from devices.plan import build_plan
     from devices.profiles import load_profile

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bench.bench_devices import cosimulate
-from brushgraph.commands.plot import simulator_for
+from brushgraph.commands.plot_simulate import simulator_for
 from devices.estimate import estimate_seconds
 from devices.gcode import fmt, to_gcode
 from devices.plan import build_plan

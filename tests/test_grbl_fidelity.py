@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from bench.bench_devices import cosimulate
-from brushgraph.commands.plot import simulator_for
+from brushgraph.commands.plot_simulate import simulator_for
 from devices.gcode import to_gcode
 from devices.jobs import FileJobLog
 from devices.plan import build_plan

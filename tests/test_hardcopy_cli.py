@@ -12,7 +12,7 @@ from PIL import Image
 from scipy import ndimage
 
 from bench.bench_devices import cosimulate
-from brushgraph.commands.plot import simulator_for
+from brushgraph.commands.plot_simulate import simulator_for
 from devices.hardcopy import hard_copy, tool_drawing
 from devices.profiles import load_profile
 from devices.run import PlotRun

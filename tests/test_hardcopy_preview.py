@@ -161,7 +161,7 @@ def test_as_plotted_keeps_the_images_orientation_when_the_plan_turns_it():
 
 def test_several_pens_plot_as_layers_with_a_pause_and_their_own_ink():
     from bench.bench_devices import cosimulate
-    from brushgraph.commands.plot import simulator_for
+    from brushgraph.commands.plot_simulate import simulator_for
     from devices.run import Paused, PlotRun
 
     pens = [{"color": [0, 0, 0], "width": 0.3}, {"color": [220, 30, 30], "width": 1.0}]

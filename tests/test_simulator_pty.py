@@ -12,7 +12,7 @@ import threading
 import numpy as np
 import pytest
 
-from brushgraph.commands.plot import simulator_for
+from brushgraph.commands.plot_simulate import simulator_for
 from devices.gcode import to_gcode
 from devices.jobs import FileJobLog, StoreJobLog
 from devices.plan import build_plan

@@ -11,7 +11,8 @@ builds every parser:
   replay, verify, export), what they share in ``store_common``;
 - :mod:`brushgraph.commands.serve`: ``serve`` and ``run-default`` (the live hub);
 - :mod:`brushgraph.commands.plot`: ``plot``, ``profiles`` and ``simulate`` (devices and
-  simulators).
+  simulators), the hard copy of each kind of input in ``plot_input``, ``simulate`` itself in
+  ``plot_simulate``.
 
 Public API: each module's ``register(subparsers)``; the rest is the commands' own.
 """

@@ -1,13 +1,15 @@
-"""``brushgraph plot``, ``brushgraph profiles`` and ``brushgraph simulate``.
+"""``brushgraph plot`` and ``brushgraph profiles``; ``simulate`` is registered here too.
 
-This module composes ``devices`` (plan, G-code, streaming, jobs) and ``simulators`` (the GRBL
-plotter on a pty); the two packages never import each other, only this CLI layer knows both.
+This CLI layer composes ``devices`` (plan, G-code, streaming, jobs) and ``simulators`` (the GRBL
+plotter on a pty); the two packages never import each other, only these modules know both:
+:mod:`brushgraph.commands.plot_input` makes the hard copy of each kind of input,
+:mod:`brushgraph.commands.plot_simulate` is ``simulate``, and this module checks the options,
+writes the G-code and preview and streams the job.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import signal
 import sys
@@ -23,57 +25,15 @@ from brushgraph.cli import (
     positive,
     resolve_db,
 )
+from brushgraph.commands.plot_input import input_copy, parse_offset, profile_named, say
+from brushgraph.commands.plot_simulate import register_simulate
 from devices.jobs import FileJobLog, JobLog, StoreJobLog
-from devices.profiles import Profile, all_profiles, load_profile
+from devices.profiles import all_profiles
 from engine.errors import BrushgraphError
-from simulators.grbl import Faults, GrblSim
-from simulators.toolpath import Contact
 
 if TYPE_CHECKING:
     from devices.run import Finished
     from devices.streamer import Controls
-
-
-def simulator_for(
-    profile: Profile, faults: Faults | None = None, line_time: float = 0.0025
-) -> GrblSim:
-    """A simulated GRBL board set up like the machine of ``profile`` ($ settings, paper, homing)."""
-    settings = {
-        11: profile.junction_deviation,
-        110: profile.feed_travel,
-        111: profile.feed_travel,
-        112: profile.feed_z,
-        120: profile.acceleration,
-        121: profile.acceleration,
-        122: profile.z_acceleration,
-        130: profile.bed_width,
-        131: profile.bed_height,
-        24: profile.homing_feed,
-        25: profile.homing_seek,
-        27: profile.homing_pulloff,
-    }
-    if profile.lift == "servo":
-        contact = Contact(servo_down=profile.servo_down)
-    elif profile.kind == "brush":
-        contact = Contact(paper_z=0.0)
-    else:
-        contact = Contact(paper_z=profile.z_down)
-    sim = GrblSim(
-        settings=settings, faults=faults, contact=contact, line_time=line_time,
-        homing=profile.homing,
-    )  # fmt: skip
-    # the operator set the profile's work offset once (GRBL keeps it); the job starts with the
-    # tool at the work origin, where the last one ended
-    sim.wcs[0] = list(profile.work_offset)
-    sim.pos = list(profile.work_offset)
-    return sim
-
-
-def _profile(name: str) -> Profile:
-    try:
-        return load_profile(name)
-    except BrushgraphError as exc:
-        raise UserError(str(exc)) from None
 
 
 def _job_log(args, output_hint: Path) -> JobLog:
@@ -85,188 +45,6 @@ def _job_log(args, output_hint: Path) -> JobLog:
     return FileJobLog(path)
 
 
-def _offset(text: str | None):
-    if text is None:
-        return None
-    try:
-        x, y = (float(v) for v in text.split(","))
-    except ValueError:
-        x = y = float("nan")
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise UserError(f"--offset must be X,Y in mm, got {text!r}")
-    return (x, y)
-
-
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp", ".gif")
-
-
-def _say(line: str) -> None:
-    print(f"  {line}", file=sys.stderr, flush=True)
-
-
-def _replay(args):
-    """The replayed document ``args.input`` (its Base and State)."""
-    from events.replay import replay
-    from events.store import DocumentNotFound, Store
-
-    # the database `brushgraph new` put it in when none is named, as every event-log command
-    args.db = resolve_db(args.db)
-    try:
-        store = Store(args.db)
-        try:
-            store.get_document(args.input)
-        except DocumentNotFound:
-            raise UserError(
-                f"{args.input}: no such file, and no document of that id in {args.db} "
-                "(give --db URL for another database)"
-            ) from None
-        rep = replay(store, args.input)
-    except UserError:
-        raise
-    except (KeyError, BrushgraphError) as exc:
-        raise UserError(f"document {args.input}: {exc}") from None
-    args.doc = args.input
-    return rep
-
-
-def _svg_size(text: str, name: str) -> tuple[float, float]:
-    """The width and height (px) of an SVG's root element."""
-    import re
-
-    root = re.search(r"<svg\b[^>]*>", text)
-    sizes = [
-        re.search(rf'\b{key}="([0-9.]+)(?:px)?"', root.group(0)) if root else None
-        for key in ("width", "height")
-    ]
-    try:
-        w, h = (float(size.group(1)) for size in sizes)  # type: ignore[union-attr]
-    except (AttributeError, ValueError):
-        w = h = 0.0
-    if not (0 < w < math.inf and 0 < h < math.inf):
-        raise UserError(f"{name}: not an SVG with a width and height in px (from vectorize)")
-    return w, h
-
-
-def _hardcopy_api(name: str):
-    try:
-        from engine import hardcopy
-
-        return getattr(hardcopy, name)
-    except ImportError as exc:
-        raise UserError(f"{name} is not available in this installation: {exc}") from None
-
-
-def _input_copy(args, profile: Profile, **plan_options):
-    """The hard copy to plot: a stroke list file as it is; an SVG from ``vectorize`` as pen
-    outlines; an image or a document drawn for the tool (``--drawing tool``) or as its
-    on-screen painting (``--drawing painting``)."""
-    from devices.hardcopy import document_copy, hard_copy, mm_per_px, tool_copy
-    from devices.strokes import load_strokes, parse_strokes
-
-    src = Path(args.input)
-    suffix = src.suffix.lower()
-    options = dict(notice=_say, scale=args.scale, **plan_options)
-    max_length = _max_length_mm(args, profile)
-    if max_length is not None and suffix in (".json", ".svg"):
-        raise UserError(f"--max-length bounds the hatching of an image or document, not {src.name}")
-    if suffix == ".json":
-        strokes = load_strokes(src)
-        _say(f"planning {len(strokes.strokes)} strokes for {profile.name}")
-        return hard_copy(strokes, profile, **options)
-    pen = profile.pens[0] if profile.kind == "pen" else None
-    if suffix == ".svg":
-        if pen is None:
-            raise UserError(f"{src.name}: an SVG drawing is plotted with a pen, not a brush")
-        try:
-            text = src.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise UserError(f"{src}: cannot read the SVG ({exc})") from None
-        w, h = _svg_size(text, src.name)
-        _check_fits_bed(w, h, profile, args)
-        outline = _hardcopy_api("outline_strokes_from_svg")
-        try:
-            strokes = outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.colour)
-        except ImportError as exc:
-            raise UserError(f"reading an SVG needs a package not installed: {exc}") from None
-        return hard_copy(strokes, profile, **options)
-    if suffix in IMAGE_SUFFIXES or src.is_file():
-        from engine.image import load_image
-
-        image = load_image(src, max_side=args.max_side)
-        _check_fits_bed(image.shape[1], image.shape[0], profile, args)
-        if args.drawing == "painting":
-            from engine.painting import PaintConfig, paint
-
-            _say(f"painting {src.name} for the screen")
-            _say_if_compiling("painting", "PAINT_MODULES")
-            strokes = parse_strokes(paint(image, PaintConfig()).to_json())
-            return hard_copy(strokes, profile, **options)
-        _say(f"drawing {src.name} for the {profile.kind} of {profile.name}")
-        _say_if_compiling("hard-copy", "HARD_COPY_MODULES")
-        return tool_copy(
-            image, profile, None, args.plot_minutes, max_length_mm=max_length, **options
-        )
-    _say_if_compiling("contour-graph", "PREPARE_MODULES")
-    rep = _replay(args)
-    _check_fits_bed(rep.base.shape[1], rep.base.shape[0], profile, args)
-    _say(f"drawing document {args.input} for the {profile.kind} of {profile.name}")
-    _say_if_compiling("hard-copy", "HARD_COPY_MODULES")
-    try:
-        return document_copy(
-            rep.base,
-            rep.state,
-            profile,
-            args.drawing,
-            args.plot_minutes,
-            max_length_mm=max_length,
-            **options,
-        )
-    except ImportError as exc:
-        raise UserError(f"drawing a document for a pen needs the outlines: {exc}") from None
-
-
-def _check_fits_bed(width: float, height: float, profile: Profile, args) -> None:
-    """Refuse, before drawing for minutes, a ``--scale`` (and ``--offset``) that puts a
-    ``width`` x ``height`` px drawing off the profile's bed (a stroke list is checked by the
-    plan, at once)."""
-    from devices.geometry import fit_placement
-
-    if args.scale is None:
-        return
-    p = fit_placement(width, height, profile, args.scale, _offset(args.offset))
-    dw, dh = (height, width) if p.rotate else (width, height)
-    (x0, y0), x1, y1 = p.offset, p.offset[0] + p.scale * dw, p.offset[1] + p.scale * dh
-    if x0 < 0 or y0 < 0 or x1 > profile.bed_width or y1 > profile.bed_height:
-        raise UserError(
-            f"--scale {args.scale:g} makes the drawing {x1 - x0:.6g} x {y1 - y0:.6g} mm at "
-            f"({x0:.6g}, {y0:.6g}) mm, off the {profile.bed_width:g} x {profile.bed_height:g} mm "
-            f"bed of {profile.name}"
-        )
-
-
-def _max_length_mm(args, profile: Profile) -> float | None:
-    """``--max-length`` (metres) in mm, None when not given."""
-    if args.max_length is None:
-        return None
-    if not 0 < args.max_length < float("inf"):
-        raise UserError(f"--max-length must be a positive number of metres, got {args.max_length}")
-    if profile.kind != "pen":
-        raise UserError(f"--max-length is for a pen; {profile.name} paints with a brush")
-    if args.drawing != "tool":
-        raise UserError("--max-length bounds the hatching drawn for a pen (--drawing tool)")
-    return args.max_length * 1000.0
-
-
-def _say_if_compiling(what: str, group: str) -> None:
-    """The first-run line when ``what``'s kernels (``engine.jit_cache``'s ``group``) are not
-    compiled on this machine yet."""
-    from engine import jit_cache
-
-    notice = jit_cache.first_run_notice(what, getattr(jit_cache, group))
-    if notice:
-        _say(notice)
-
-
 def _write_preview(copy, path: str) -> None:
     from PIL import Image
 
@@ -274,7 +52,7 @@ def _write_preview(copy, path: str) -> None:
         Image.fromarray(copy.preview()).save(path)
     except (OSError, ValueError) as exc:
         raise UserError(f"cannot write the preview {path}: {exc}") from None
-    _say(f"wrote the as-plotted preview {path}")
+    say(f"wrote the as-plotted preview {path}")
 
 
 def _check_port(port: str | None) -> None:
@@ -297,7 +75,7 @@ def _check_plot_args(args) -> None:
     ):
         positive(flag, value)
     check_max_side(args.max_side)
-    _offset(args.offset)
+    parse_offset(args.offset)
     check_output_path(args.output, "G-code")
     check_output_path(args.preview, "preview", (".png",))
     check_output_path(args.job_log, "job log")
@@ -320,10 +98,12 @@ def cmd_plot(args) -> int:
     from devices.streamer import gcode_sha256
 
     _check_plot_args(args)
-    profile = _profile(args.profile)
+    profile = profile_named(args.profile)
     src = Path(args.input)
     try:
-        copy = _input_copy(args, profile, offset=_offset(args.offset), time_budget=args.time_budget)
+        copy = input_copy(
+            args, profile, offset=parse_offset(args.offset), time_budget=args.time_budget
+        )
     except BrushgraphError as exc:
         raise UserError(str(exc)) from None
     plan, program, est = copy.plan, copy.program, copy.seconds
@@ -427,110 +207,6 @@ def cmd_profiles(args) -> int:
     return 0
 
 
-#: The fastest simulated clock ``simulate`` runs (simulated seconds per wall second): an hour's
-#: plot in 0.36 s; beyond it the link's millisecond timings vanish in the clock's rounding.
-MAX_SPEED = 10_000.0
-#: The longest board-to-host latency ``simulate`` models, s (real adapters: 1 to 16 ms).
-MAX_LATENCY = 10.0
-
-
-def _check_simulate_args(args) -> None:
-    positive("--speed", args.speed)
-    if args.speed > MAX_SPEED:
-        raise UserError(f"--speed must be at most {MAX_SPEED:g}, got {args.speed:g}")
-    positive("--baud", args.baud)
-    if args.latency is not None and not 0 <= args.latency <= MAX_LATENCY:
-        raise UserError(f"--latency must be 0 to {MAX_LATENCY:g} seconds, got {args.latency}")
-    for flag in ("drop_after", "error_on", "alarm_on"):
-        line = getattr(args, flag)
-        if line is not None and line < 1:
-            raise UserError(f"--{flag.replace('_', '-')} counts from 1, got {line}")
-    check_output_path(args.png, "tool-path PNG", (".png",))
-    if args.link:
-        _check_link(Path(args.link))
-
-
-def _check_link(link: Path) -> None:
-    """Refuse a ``--link`` path the simulator cannot own: it replaces the path with its symlink
-    and removes it on exit, so anything but a symlink there would be lost."""
-    if not link.parent.is_dir():
-        raise UserError(f"--link {link}: directory {link.parent} does not exist")
-    if link.exists() and not link.is_symlink():
-        raise UserError(f"--link {link}: a file is there; give a new path for the symlink")
-
-
-def _simulated_times(segments, now: float) -> str:
-    """What the simulated clock was spent on: the span from the first move to the last, how
-    much of it the tool moved, and the idle rest (waiting for a host at ``--speed`` times the
-    wall clock is simulated time too, but no part of a plot)."""
-    if not segments:
-        return f"idle all {now:.1f} s simulated"
-    span = segments[-1].t1 - segments[0].t0
-    moving = sum(s.t1 - s.t0 for s in segments)
-    return (
-        f"{span:.1f} s from the first move to the last ({moving:.1f} s moving), "
-        f"idle the other {max(now - span, 0.0):.1f} s of {now:.1f} s simulated"
-    )
-
-
-def cmd_simulate(args) -> int:
-    from simulators.pty import PtyPlotter
-    from simulators.render import render_path
-
-    _check_simulate_args(args)
-    profile = _profile(args.profile)
-    if profile.dialect == "ebb":
-        from simulators.ebb_sim import EbbFaults, EbbSim
-
-        # an EBB counts commands; a refusal comes from a command garbled on the wire
-        faults = EbbFaults(drop_at_command=args.drop_after, garble_command=args.error_on)
-        sim = EbbSim(profile.steps_per_mm, faults)
-    elif profile.dialect == "dobot":
-        from simulators.dobot_sim import DobotFaults, DobotSim
-
-        # a Dobot counts frames; it answers a frame it cannot take with silence
-        faults = DobotFaults(drop_at_frame=args.drop_after, garble_frame=args.error_on)
-        arm = profile.arm
-        sim = DobotSim(arm.origin, arm.rotation, arm.plane, faults)
-    else:
-        faults = Faults(
-            drop_after_line=args.drop_after,
-            error_on_line=args.error_on,
-            alarm_on_line=args.alarm_on,
-        )
-        sim = simulator_for(profile, faults)
-    plotter = PtyPlotter(
-        sim,
-        baud=args.baud,
-        latency=profile.latency if args.latency is None else args.latency,
-        speed=args.speed,
-        link_path=args.link,
-    )
-    path = plotter.start()
-    print(path, flush=True)
-    print(f"simulating {profile.name} ({args.speed:g}x time); Ctrl-C to stop", file=sys.stderr)
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    try:
-        while not stop.wait(0.2):
-            pass
-    finally:
-        plotter.stop()
-    with plotter.lock:
-        segs = list(sim.segments)
-    drawn = sum(1 for s in segs if s.touch)
-    print(
-        f"recorded {len(segs)} segments ({drawn} on the paper): "
-        f"{_simulated_times(segs, sim.now)}; {sim.dropped_bytes} bytes dropped",
-        file=sys.stderr,
-    )
-    if args.png:
-        render_path(segs, (profile.bed_width, profile.bed_height), args.png, contact=sim.contact)
-        print(f"wrote {args.png}", file=sys.stderr)
-    return 0
-
-
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "plot",
@@ -599,26 +275,4 @@ def register(subparsers) -> None:
     q = subparsers.add_parser("profiles", help="list the machine profiles")
     q.set_defaults(func=cmd_profiles)
 
-    s = subparsers.add_parser(
-        "simulate",
-        help="a simulated machine (GRBL, EBB or Dobot arm, from the profile) on a pseudo-terminal",
-    )
-    s.add_argument("--profile", required=True, help="machine profile to simulate")
-    s.add_argument(
-        "--speed",
-        type=float,
-        default=1.0,
-        help=f"simulated seconds per wall second, above 0 and at most {MAX_SPEED:g} (default 1)",
-    )
-    s.add_argument(
-        "--latency",
-        type=float,
-        help=f"board-to-host link latency, 0 to {MAX_LATENCY:g} s (default: the profile's)",
-    )
-    s.add_argument("--baud", type=int, default=115200, help="serial speed (default 115200)")
-    s.add_argument("--link", help="keep a symlink to the pty here (survives link drops)")
-    s.add_argument("--png", help="render the recorded tool path to this PNG on exit")
-    s.add_argument("--drop-after", type=int, help="fault: drop the link after line N")
-    s.add_argument("--error-on", type=int, help="fault: answer error:20 to line N")
-    s.add_argument("--alarm-on", type=int, help="fault: hard-limit alarm on line N")
-    s.set_defaults(func=cmd_simulate)
+    register_simulate(subparsers)
