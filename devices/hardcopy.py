@@ -11,6 +11,7 @@ list for a profile and renders what the machine would put on paper.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -40,6 +41,14 @@ STEP_OVERSHOOT = 0.02
 #: How many times a copy still over its plot time is drawn again on a budget cut by the overshoot
 #: (the estimate is not linear in the budget, so one cut can land just over).
 BUDGET_TRIES = 3
+#: A brush copy within its plot time is painted again with finer top rows, down a ladder of
+#: pitches this far apart, mm, from the painter's own pitch to FINEST_PITCH_SHARE of it (and no
+#: finer than twice the narrowest mark, so a light tone's thinnest mark still leaves most of its
+#: band showing): finer rows show more detail and a finer row pattern, at more painted length.
+PITCH_STEP_MM = 0.1
+FINEST_PITCH_SHARE = 0.7
+#: How many finer paintings a brush copy with time to spare may try (each one a plan).
+FINER_TRIES = 2
 #: Share of the plot time the hatching aims at (its pace is rougher than the estimate).
 PACE_SHARE = 0.93
 
@@ -69,6 +78,7 @@ def tool_drawing(
     budget: float = 1.0,
     max_length_mm: float | None = None,
     vertical_cost: float | None = None,
+    pitch_mm: float | None = None,
 ) -> StrokeList:
     """The strokes that draw ``image`` ((H, W, 3) uint8) with the tool of ``profile``.
 
@@ -79,8 +89,9 @@ def tool_drawing(
     ``scale``: mm per px when the drawing is not fitted to the canvas. ``budget`` scales the
     painted length (brush) or the time the hatching aims at (pen), for :func:`tool_copy`.
     ``max_length_mm``: the most a pen may draw, mm, outlines included (None: as the time
-    allows); the hatching takes what the outlines leave. ``vertical_cost``: the brush painter's
-    (``engine.hardcopy.palette_strokes``; None: its default).
+    allows); the hatching takes what the outlines leave. ``vertical_cost``, ``pitch_mm`` (its
+    top rows' pitch): the brush painter's (``engine.hardcopy.palette_strokes``; None: its
+    defaults).
     """
     from engine import hardcopy  # loads the kernels only when drawing
 
@@ -96,6 +107,7 @@ def tool_drawing(
             reload_length_mm=profile.reload_length or float("inf"),
             max_drawn_mm=budget * PAINTING_SHARE * plot_minutes * profile.feed_draw,
             vertical_cost=vertical_cost,
+            pitch_mm=pitch_mm,
         )
     pen = profile.pens[0]
     seconds = budget * PACE_SHARE * plot_minutes * 60.0
@@ -141,12 +153,13 @@ def tool_copy(
     max_length_mm: float | None = None,
     **plan_options,
 ) -> HardCopy:
-    """:func:`tool_drawing` planned as :func:`hard_copy`; when the estimate is over
-    ``plot_minutes``, drawn again. A brush paints again with the painter's vertical cost raised
-    by each factor of ``REDRAW_VERTICAL`` in turn, each painting just over its time (by at most
-    ``STEP_OVERSHOOT``) tried one pitch step wider first, and the first copy within the time
-    wins; then (and for a pen) the budget is cut by the overshoot. ``max_length_mm`` bounds a
-    pen hatching's drawn length (:func:`tool_drawing`)."""
+    """:func:`tool_drawing` planned as :func:`hard_copy`; a brush copy within ``plot_minutes``
+    is painted again with finer top rows where the time allows (:func:`_finer_rows`). When the
+    estimate is over ``plot_minutes``, drawn again: a brush paints again with the painter's
+    vertical cost raised by each factor of ``REDRAW_VERTICAL`` in turn, each painting just over
+    its time (by at most ``STEP_OVERSHOOT``) tried one pitch step wider first, and the first
+    copy within the time wins; then (and for a pen) the budget is cut by the overshoot.
+    ``max_length_mm`` bounds a pen hatching's drawn length (:func:`tool_drawing`)."""
     if max_length_mm is not None and profile.kind != "pen":
         raise InputError(
             f"a drawn-length budget is for a pen; {profile.name} paints with a brush "
@@ -154,13 +167,25 @@ def tool_copy(
         )
     limit = plot_minutes * 60.0
 
-    def draw(budget: float = 1.0, vertical_cost: float | None = None) -> HardCopy:
+    def draw(
+        budget: float = 1.0, vertical_cost: float | None = None, pitch_mm: float | None = None
+    ) -> HardCopy:
         sl = tool_drawing(
-            image, profile, outlines, plot_minutes, scale, budget, max_length_mm, vertical_cost
+            image,
+            profile,
+            outlines,
+            plot_minutes,
+            scale,
+            budget,
+            max_length_mm,
+            vertical_cost,
+            pitch_mm,
         )
         return hard_copy(sl, profile, notice=notice, scale=scale, **plan_options)
 
     copy = draw()
+    if profile.kind == "brush" and copy.seconds <= limit:
+        return _finer_rows(copy, profile, limit, lambda pitch: draw(pitch_mm=pitch))
     if copy.seconds > limit and notice is not None:
         notice(f"estimated {copy.seconds / 60:.0f} min: drawing again for {plot_minutes:g}")
     vertical_cost = None
@@ -190,6 +215,45 @@ def tool_copy(
         copy = draw(budget, vertical_cost)
     if copy.seconds > limit and notice is not None:
         notice(f"still estimated {copy.seconds / 60:.1f} min, over {plot_minutes:g}")
+    return copy
+
+
+def finer_pitches(profile: Profile) -> list[float]:
+    """The top-row pitches, mm, finer than the palette painter's own for ``profile``'s brush,
+    coarsest first: ``PITCH_STEP_MM`` apart, down to ``FINEST_PITCH_SHARE`` of its own pitch and
+    no finer than twice its narrowest mark."""
+    from engine.hardcopy.palette import top_pitch_mm
+
+    own = top_pitch_mm(profile.brush_range)
+    finest = max(FINEST_PITCH_SHARE * own, 2.0 * profile.brush_range[0])
+    steps = int(math.floor((own - finest) / PITCH_STEP_MM + 1e-9))
+    return [round(own - k * PITCH_STEP_MM, 6) for k in range(1, steps + 1)]
+
+
+def _finer_rows(
+    copy: HardCopy, profile: Profile, limit: float, draw: Callable[[float], HardCopy]
+) -> HardCopy:
+    """``copy`` (a brush painting at the painter's own pitch, estimated within ``limit`` s), or
+    the one ``draw`` (a pitch, mm -> a copy) paints at the finest of :func:`finer_pitches`
+    that stays within ``limit``.
+
+    A plot's time goes as its number of rows (each a run of marks with its lifts and dips; the
+    under-layer is a few wide rows), so a pitch is tried when the last painting's time per row
+    says it fits: at most ``FINER_TRIES`` paintings, each over-time one teaching the next.
+    """
+    from engine.hardcopy.palette import top_pitch_mm
+
+    ladder = finer_pitches(profile)
+    seconds, pitch = copy.seconds, top_pitch_mm(profile.brush_range)  # of the last painting
+    for _ in range(FINER_TRIES):
+        fitting = [p for p in ladder if seconds * pitch / p <= limit]
+        if not fitting:
+            break
+        finer = draw(fitting[-1])
+        if finer.seconds <= limit:
+            return finer
+        seconds, pitch = finer.seconds, fitting[-1]
+        ladder = [p for p in ladder if p > pitch]  # coarser than any tried over time
     return copy
 
 

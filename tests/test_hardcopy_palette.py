@@ -110,6 +110,25 @@ def test_a_smaller_budget_paints_less(coffee_strokes):
     assert stroke_lengths_mm(less, COFFEE_MM_PER_PX).sum() <= budget
 
 
+def test_a_finer_pitch_paints_its_rows_that_far_apart_and_more_of_them(coffee_strokes):
+    def row_pitch_mm(strokes) -> float:  # each top-layer stroke starts at a row's centre
+        starts = sorted({round(float(s.points[0, 1]), 3) for s in strokes if s.layer})
+        return float(np.diff(starts).min()) * COFFEE_MM_PER_PX
+
+    finer = palette_strokes(
+        COFFEE, COFFEE_MM_PER_PX, BRUSH_Z_WELLS, reload_length_mm=250.0, pitch_mm=1.5
+    )
+    height_mm = COFFEE.shape[0] * COFFEE_MM_PER_PX
+    assert row_pitch_mm(finer) == pytest.approx(height_mm / round(height_mm / 1.5), abs=1e-3)
+    assert row_pitch_mm(coffee_strokes) == pytest.approx(height_mm / round(height_mm / 2.0), 1e-3)
+    top = [
+        stroke_lengths_mm([s for s in sl if s.layer], COFFEE_MM_PER_PX).sum()
+        for sl in (coffee_strokes, finer)
+    ]
+    assert top[1] > 1.15 * top[0]  # a third more rows, mostly painted
+    assert {s.colour for s in finer} <= {tuple(int(v) for v in c) for c in BRUSH_Z_WELLS}
+
+
 def test_a_higher_vertical_cost_paints_fewer_longer_strokes_that_still_look_alike(coffee_strokes):
     """Colours that must agree from row to row run on: fewer strokes for the same rows, still
     in well colours, within the reload length, and seen from a metre still closer to the photo
@@ -205,6 +224,8 @@ def test_invariants_on_any_image(img, mm, reload):
         ({"reload_length_mm": 0.0}, "reload_length_mm"),
         ({"vertical_cost": -1.0}, "vertical_cost"),
         ({"vertical_cost": float("nan")}, "vertical_cost"),
+        ({"pitch_mm": 0.0}, "pitch_mm"),
+        ({"pitch_mm": float("inf")}, "pitch_mm"),
     ],
 )
 def test_bad_input_is_refused_with_the_field_named(kwargs, word):

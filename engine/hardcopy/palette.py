@@ -96,6 +96,7 @@ def palette_strokes(
     max_drawn_mm: float | None = None,
     direction: float | None = 0.0,
     vertical_cost: float | None = None,
+    pitch_mm: float | None = None,
 ) -> StrokeList:
     """Strokes that paint ``image`` with the colours of ``wells`` only, for a brush plotter.
 
@@ -110,7 +111,9 @@ def palette_strokes(
     plotted and seen from a metre, turned rows score lower (BENCHMARKS.md, Hard copy, Brush).
     vertical_cost: what a top-layer cell pays for a colour other than the cell's above, squared
     sRGB error (None: ``VERTICAL_COST``); a higher one makes fewer, longer strokes, so fewer
-    lifts and dips for the same rows.
+    lifts and dips for the same rows. pitch_mm: the top layer's row pitch before any budget
+    widens it, mm, held within ``width_range_mm`` (None: ``PITCH_MM``); finer rows take more
+    painted length and plot time and leave a finer row pattern.
 
     Returns a StrokeList of the image's size in px, background ``paper``: strokes in painting
     order (under-layer as layer 0, top layer as layer 1, each well by well), colours exactly
@@ -121,8 +124,10 @@ def palette_strokes(
     if direction is not None and not np.isfinite(direction):
         raise InputError(f"direction must be a finite angle in degrees, got {direction!r}")
     h, w = image.shape[:2]
+    if pitch_mm is not None and not (np.isfinite(pitch_mm) and pitch_mm > 0):
+        raise InputError(f"pitch_mm must be a positive number of mm, got {pitch_mm!r}")
     w_min, w_max = float(width_range_mm[0]), float(width_range_mm[1])
-    pitch = min(max(PITCH_MM, w_min), w_max)
+    pitch = top_pitch_mm(width_range_mm, pitch_mm)
     angle = dominant_direction(image) if direction is None else float(direction) % 180.0
     frame = RowsFrame.turn(image, angle) if angle % 180.0 != 0.0 else None
     source = image if frame is None else frame.image
@@ -150,6 +155,13 @@ def palette_strokes(
             for s in strokes
         ]
     return StrokeList(w, h, tuple(int(round(c)) for c in paper), tuple(strokes))
+
+
+def top_pitch_mm(width_range_mm: tuple[float, float], pitch_mm: float | None = None) -> float:
+    """The top layer's row pitch, mm, that :func:`palette_strokes` starts from: ``pitch_mm``
+    (None: ``PITCH_MM``) held within the brush's ``width_range_mm`` (narrowest, widest mark)."""
+    w_min, w_max = float(width_range_mm[0]), float(width_range_mm[1])
+    return min(max(PITCH_MM if pitch_mm is None else float(pitch_mm), w_min), w_max)
 
 
 def _check(image, mm_per_px, wells, paper, width_range_mm, reload_length_mm):
