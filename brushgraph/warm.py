@@ -41,6 +41,7 @@ def _prepare_and_brushes() -> None:
         prepare,
         render_svg,
     )
+    from engine.presets import preset, svg_options
 
     base = prepare(_picture(), PrepareParams(max_side=128))
     state = initial_state(base)
@@ -53,6 +54,8 @@ def _prepare_and_brushes() -> None:
     ):
         state, _, _ = apply_event(base, state, event_type, payload, f"warm-{event_type}")
     render_svg(base, state)
+    # the photo preset (vectorize's default) also compiles the gradient and texture kernels
+    render_svg(base, state, **svg_options(preset("photo")))
 
 
 def _painting() -> None:

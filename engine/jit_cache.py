@@ -149,6 +149,7 @@ PREPARE_MODULES = (
     "engine.bezier",
     "engine.svg_text",
     "engine.gradients",
+    "engine.gradient_curves",
     "engine.texture",
     "engine.centre_lines",
 )
