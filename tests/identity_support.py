@@ -79,7 +79,11 @@ def events_for(shape: tuple[int, int], lam0: float) -> list[tuple[str, dict]]:
 
 def fingerprint(name: str, max_side: int, lam0: float) -> dict[str, str]:
     """Digests of everything the engine computes for one document and its session."""
-    base = prepare(small(name, max_side))
+    return session_fingerprint(prepare(small(name, max_side)), lam0)
+
+
+def session_fingerprint(base, lam0: float) -> dict[str, str]:
+    """:func:`fingerprint` of the session of :func:`events_for` on a given Base."""
     state = initial_state(base)
     hashes, diffs, reports, middle = [], [], [], None
     for i, (kind, payload) in enumerate(events_for(base.shape, lam0)):
