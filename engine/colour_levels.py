@@ -3,8 +3,8 @@
 The boundary hierarchy (:func:`engine.hierarchy.build_hierarchy`) merges by boundary strength,
 which is what boundary quality (BSDS500) rewards at the λ a user cuts a photo at, but its finest
 cut is its leaf regions — the basins of a smooth edge map, about a thousand at 1024 px — and a
-boundary-ordered merge says nothing about colour: on skimage's astronaut the 1,063 leaves give
-22.8 dB of mean-colour PSNR. For a drawing with many regions, colour fidelity is what counts.
+boundary-ordered merge says nothing about colour, so a drawing of its leaves in their mean
+colours is far from the photo. For a drawing with many regions, colour fidelity is what counts.
 
 So the hierarchy's low levels are rebuilt from finer leaves by colour:
 
@@ -44,7 +44,7 @@ from engine.watershed import watershed_labels
 COLOUR_BELOW = 0.5  # λ below which regions split by colour; under the BSDS500 best λ (≈ 0.63)
 FINE_SIDE = 512  # px, longest side at which the fine gradient is taken
 # px at the working size: smoothing of the fine gradient whose basins are the fine regions
-# (2 gave 0.3 dB more on astronaut at 1,266 regions for 0.2 s more CPU at 1024²)
+# (a smaller σ gives finer regions and a closer drawing for more CPU: BENCHMARKS.md, Vector)
 FINE_SIGMA = 3.0
 WARD_SCALE = 2e-5  # Ward height per pixel (RGB in [0, 1]) that maps to COLOUR_BELOW / 2
 LEAF_FLOOR = 0.02  # λ of the finest colour cut; below it, the fine end (fine_end)
@@ -136,7 +136,6 @@ def colour_levels(
     pairs: tuple[np.ndarray, np.ndarray, np.ndarray],
     parents: np.ndarray,
     altitudes: np.ndarray,
-    graph,
     min_area: int = 0,
     thin: bool = True,
 ):
@@ -144,8 +143,7 @@ def colour_levels(
 
     ``image`` (H, W, 3) uint8 RGB; ``labels`` (H, W) the boundary hierarchy's leaves,
     ``pairs`` its adjacent leaf pairs (a, b, λ strength), ``parents`` and ``altitudes`` its
-    tree (altitudes in λ units); ``graph`` the (H, W) 4-adjacency graph (no longer used: the
-    fine watershed runs on :mod:`engine.watershed`'s grid); ``min_area``: no
+    tree (altitudes in λ units); ``min_area``: no
     leaf smaller than this many pixels (as the boundary hierarchy's). Returns (labels
     (H, W) int32, n_leaves, pair_a int32, pair_b int32, pair_strength float64), the pairs
     sorted, as :class:`engine.hierarchy.Hierarchy` has them. ``thin``: the leaves are split

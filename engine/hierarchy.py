@@ -228,7 +228,7 @@ def build_hierarchy(
     strength_pairs = calibrate(np.asarray(sal, dtype=np.float64)).astype(np.float32)[order]
     if image is not None and n_leaves > 1:
         labels, n_leaves, a, b, sal = colour_levels(
-            image, labels, (a, b, strength_pairs), parents, altitudes, graph, colour_min_area
+            image, labels, (a, b, strength_pairs), parents, altitudes, colour_min_area
         )
         strength_pairs = sal.astype(np.float32)
         parents, altitudes = _canonical_tree(n_leaves, a, b, sal)

@@ -66,8 +66,8 @@ def _add_input_args(p) -> None:
         choices=("fast", "best"),
         default="fast",
         help="best: a 0.7x-scale hierarchy averaged in; at one λ it gives as many regions"
-        " as fast or more (twice as many at λ 0.5 on skimage's coffee), scores below fast on"
-        " BSDS500 (ODS 0.672 against 0.683) and takes 1-2x its CPU; fast is better",
+        " as fast or more, scores below fast on BSDS500 and takes 1-2x its CPU; fast is"
+        " better (figures: BENCHMARKS.md, Boundary quality)",
     )
     p.add_argument(
         "--min-region",
