@@ -74,17 +74,18 @@ def cmd_new(args) -> int:
         except InputError as err:
             # the decoder names the bytes it was given "image"; the user knows them by the path
             raise UserError(f"{args.image}: {str(err).removeprefix('image: ')}") from err
-    print_json(
-        {
-            "doc_id": created.document.doc_id,
-            "title": created.document.title,
-            "edit_token": created.edit_token,
-            "view_token": created.view_token,
-            "seq": 1,
-            "state_hash": created.event.state_hash,
-        }
-    )
+    print_json({**_created(created), "seq": 1, "state_hash": created.event.state_hash})
     return 0
+
+
+def _created(created) -> dict:
+    """What ``new`` and ``import`` print of the document they made: its id, title and tokens."""
+    return {
+        "doc_id": created.document.doc_id,
+        "title": created.document.title,
+        "edit_token": created.edit_token,
+        "view_token": created.view_token,
+    }
 
 
 def _read_image_file(path: Path) -> bytes:
@@ -228,13 +229,5 @@ def cmd_import(args) -> int:
             created = import_bundle(store, data, cache_dir=args.cache_dir)
         except BrushgraphError as err:
             raise UserError(f"{args.file}: {err}") from err
-    print_json(
-        {
-            "doc_id": created.document.doc_id,
-            "title": created.document.title,
-            "edit_token": created.edit_token,
-            "view_token": created.view_token,
-            "head_seq": created.document.head_seq,
-        }
-    )
+    print_json({**_created(created), "head_seq": created.document.head_seq})
     return 0
