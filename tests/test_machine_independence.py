@@ -6,12 +6,14 @@ edge map, leaves and boundary strengths), so what must agree across machines is 
 computed from a Base: every kind of edit, the diffs and reports, every SVG, the stroke list and
 a snapshot (:func:`tests.identity_support.session_fingerprint`). This computes them in a child
 process that sees an AVX2 machine without AVX-512 (numpy's dispatch limited by
-``NPY_DISABLE_CPU_FEATURES``, OpenCV's by ``OPENCV_CPU_DISABLE``, numba compiling for Haswell)
-and compares them with this process's.
+``NPY_DISABLE_CPU_FEATURES``, OpenCV's by ``OPENCV_CPU_DISABLE``, numba compiling and OpenBLAS
+running for Haswell) and compares them with this process's.
 
-What it does not claim: that a fresh prepare gives the same Base there. It does not: the
-boundary strengths of the fine colour levels can differ in their last bits (astronaut at
-256 px), and without AVX2 OpenCV's float filters change the edge map too.
+What it does not claim: that a fresh prepare gives the same Base there. It does not, and that
+is why a document keeps its Base: the spectral step's eigenvectors (ARPACK over the CPU's
+BLAS kernels, from a start vector and affinities that numpy's SIMD ``cos`` and ``exp`` compute)
+differ in their last bits, and so do the merge altitudes after them (by about 1e-8 on
+astronaut at 256 px); without AVX2, OpenCV's float filters change the edge map too.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ AVX2_MACHINE = {
     "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL",
     "OPENCV_CPU_DISABLE": "AVX512_SKX,AVX512_ICL,AVX512_CLX",
     "NUMBA_CPU_NAME": "haswell",
+    "OPENBLAS_CORETYPE": "Haswell",
 }
 CHILD = """
 import json, sys
