@@ -6,7 +6,9 @@ real scale (``fit_placement``'s mm per px): a brush paints in its wells' colours
 ``reload_length``, a painted-length budget from the plot time asked for); a pen hatches the
 tone (``engine.hardcopy.hatch_strokes``; with several pens ``hatch_pens``) and draws the vector
 drawing's edges over it when given them. :func:`hard_copy` plans, emits and estimates any stroke
-list for a profile and renders what the machine would put on paper.
+list for a profile and renders what the machine would put on paper. :func:`tool_copy` fits the
+copy to its plot time: a brush copy with time to spare gets finer rows, one over it fewer,
+longer strokes or wider rows.
 """
 
 from __future__ import annotations
