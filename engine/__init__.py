@@ -13,9 +13,8 @@ snapshot and Base codecs; :mod:`engine.painting` and :mod:`engine.hardcopy` make
   (with ``mean_pb`` and ``region_tree``), ``colour_levels`` (with ``pieces``, ``ward``),
   ``ucm``;
 - hierarchy → contour graph and regions: ``contour_graph``, ``chains``, ``regions``;
-- events → State: ``core`` and the brushes (``brushes``); ``document`` keeps the names
-  the document core had before it became a package; ``versions`` says which brush rules a
-  Base's version selects;
+- events → State: ``core`` and the brushes (``brushes``); ``versions`` says which brush
+  rules a Base's version selects;
 - State → drawing: ``svg``, ``svg_text``, ``bezier``, ``gradients`` (with
   ``gradient_curves``), ``texture``, ``centre_lines``, ``fit_merge``, ``presets``.
 

@@ -14,8 +14,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from engine.core import STATE_EVENT_TYPES, Base, State, apply_event, state_hash
 from engine.deadline import DeadlineExceeded, deadline
-from engine.document import STATE_EVENT_TYPES, Base, State, apply_event, state_hash
 from engine.errors import InputError
 from events.schema import ValidEvent
 from events.store import StoredEvent

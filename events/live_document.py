@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from engine.cache import EngineCache
-from engine.document import (
+from engine.core import (
     Base,
     PrepareParams,
     State,

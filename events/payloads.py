@@ -49,7 +49,7 @@ class DocumentCreated(_Payload):
     """The first event of every document (seq 1); written by ``Store.create_document`` only."""
 
     image_sha256: Sha256
-    params: dict[str, Any] = Field(description="engine.document.PrepareParams as a dict.")
+    params: dict[str, Any] = Field(description="engine.core.PrepareParams as a dict.")
     title: Annotated[str, Field(max_length=500)] = ""
     # a view choice, not an edit: the State and its hash are the same with or without it, and
     # a payload without one is stored (and hashed) exactly as before presets existed

@@ -20,8 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from engine.cache import DEFAULT_CACHE, EngineCache
-from engine.document import (
-    ENGINE_VERSION,
+from engine.core import (
     Base,
     PrepareParams,
     State,
@@ -34,6 +33,7 @@ from engine.document import (
     state_to_bytes,
 )
 from engine.errors import BrushgraphError, InputError
+from engine.versions import ENGINE_VERSION
 from events.batch import EventRejected, step
 from events.schema import canonical_json, upcast
 from events.store import (

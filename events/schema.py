@@ -144,7 +144,7 @@ def _check_with_engine(event_type: str, payload: dict) -> None:
             check, field = PaintConfig.from_payload, "payload.config"
             arg = payload["config"]
         elif event_type == "document.created":
-            from engine.document import PrepareParams
+            from engine.core import PrepareParams
 
             check, field = PrepareParams.from_dict, "payload.params"
             arg = payload["params"]

@@ -12,7 +12,7 @@ from collections import deque
 from websockets.asyncio.server import ServerConnection, broadcast
 from websockets.exceptions import ConnectionClosed
 
-from engine.document import State
+from engine.core import State
 from events.live import encoding, messages
 from events.live.commit import Committer
 from events.live.session import Limits, Session

@@ -16,7 +16,7 @@ import time
 from collections import deque
 from typing import Any, Protocol
 
-from engine.document import Base, State, state_to_bytes
+from engine.core import Base, State, state_to_bytes
 from events.batch import Prepared
 from events.live import core, encoding, messages
 from events.live_document import Followed, LiveDocument

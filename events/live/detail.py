@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.cache import cache_of
-from engine.document import Base
+from engine.core import Base
 from engine.presets import PRESETS, detail_lambdas
 
 #: Slider steps between detail 0 (one region) and 1 (every leaf region): the client's

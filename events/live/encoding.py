@@ -14,7 +14,7 @@ import numpy as np
 from scipy import ndimage
 
 from engine.contour_graph import OUTSIDE
-from engine.document import (
+from engine.core import (
     Base,
     Content,
     State,

@@ -8,7 +8,7 @@ leaf regions, merged by fit from the leaves with texture blobs, the drawing the 
 ``vectorize --detail`` makes at that level (the same ``render_svg`` call with the same keep),
 with the document's edits kept (:func:`detail_state`). Other presets draw the State's own cut.
 
-The hub composes the engine's painting view (``engine.document.stroke_list``: the State's
+The hub composes the engine's painting view (``engine.core.stroke_list``: the State's
 ``paint.configured`` settings, defaults before one, then its enhancements) with the devices'
 planner only here, and imports both lazily, so the hub starts without them.
 """
@@ -21,8 +21,7 @@ from dataclasses import replace
 import numpy as np
 
 from engine.contour_graph import OUTSIDE
-from engine.core import content_graph, render_svg, state_faces
-from engine.document import Base, State
+from engine.core import Base, State, content_graph, render_svg, state_faces
 from engine.errors import BrushgraphError, InputError
 from engine.presets import PRESETS, detail_keep, svg_options
 from engine.regions import FOLLOW, FORCED_HIDDEN, FORCED_VISIBLE
@@ -88,7 +87,7 @@ def stroke_list(base: Base, state: State):
     """The State's painting: the engine's StrokeList view (paint settings, then enhancements;
     computed once per Content)."""
     try:
-        from engine.document import stroke_list as engine_stroke_list
+        from engine.core import stroke_list as engine_stroke_list
     except ImportError as exc:
         raise Unavailable(f"the painting engine is not installed: {exc}") from None
     return engine_stroke_list(base, state)

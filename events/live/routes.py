@@ -23,7 +23,7 @@ from PIL import Image, UnidentifiedImageError
 from websockets.asyncio.server import ServerConnection
 from websockets.http11 import Request, Response
 
-from engine.document import State
+from engine.core import State
 from engine.errors import BrushgraphError
 from engine.image import declared_size, upright_image_bytes
 from engine.presets import PRESETS

@@ -150,7 +150,7 @@ def _check_chain(evs: list[dict[str, Any]]) -> None:
 
 # --- the Base --------------------------------------------------------------------------------
 
-#: Array name -> (dtype, number of dimensions) as engine.document.base_to_bytes writes them.
+#: Array name -> (dtype, number of dimensions) as engine.core.base_to_bytes writes them.
 BASE_ARRAYS = {
     "meta": (np.uint8, 1),
     "image": (np.uint8, 3),

@@ -70,7 +70,7 @@ class Snapshot:
 
 @dataclass(frozen=True, slots=True)
 class StoredBase:
-    """The Base a document was made on, as ``engine.document.base_to_bytes`` wrote it."""
+    """The Base a document was made on, as ``engine.core.base_to_bytes`` wrote it."""
 
     base_id: str
     engine_version: str

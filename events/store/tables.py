@@ -80,7 +80,7 @@ class EventRow(Model):
 
 
 class DocumentBaseRow(Model):
-    """The Base a document was made on (``engine.document.base_to_bytes``), kept with it so its
+    """The Base a document was made on (``engine.core.base_to_bytes``), kept with it so its
     log replays to the same hashes after the edge detector or the image libraries change."""
 
     __tablename__ = "document_bases"
