@@ -12,7 +12,8 @@ Public API (the drawings are :class:`engine.painting.strokes.StrokeList`, points
 - :func:`outline_strokes`, :func:`outline_strokes_from_svg` (``outlines``): the vector
   drawing's visible edges as pen paths;
 - :func:`palette_strokes` (``palette``): painting in a brush plotter's paint colours, its
-  rows turned along the image's dominant structure by ``rows_frame``.
+  rows turned along the image's dominant structure by ``rows_frame`` and its painted cells
+  made into brush marks by ``palette_marks``.
 
 Names are loaded on first use (PEP 562), so importing one does not load the others' kernels.
 """
