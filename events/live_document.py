@@ -166,7 +166,7 @@ class LiveDocument:
             out.append(Followed(ev, before, self.state, diff, report))
         return out
 
-    def prepare(
+    def apply_batch(
         self,
         events: Sequence[ValidEvent],
         *,
@@ -174,8 +174,9 @@ class LiveDocument:
         time_limit: float | None = None,
         strict: bool = False,
     ) -> Prepared:
-        """Apply ``events`` in order, storing nothing (:func:`events.batch.apply_batch`), from
-        ``start`` = (State, its seq), default this document's head: a hub prepares the next
+        """Apply ``events`` in order on this document's Base, storing nothing and leaving the
+        document as it is (:func:`events.batch.apply_batch`); :meth:`settle` appends the result.
+        ``start`` = (State, its seq), default this document's head: a hub applies the next
         batch on the State the previous one leads to while that one is being appended."""
         state, head = (self.state, self.head) if start is None else start
         return apply_batch(self.base, state, head, events, time_limit=time_limit, strict=strict)
@@ -294,7 +295,7 @@ class LiveDocument:
             followed.extend(self.follow())
             if expected_seq is not None and expected_seq != self.head:
                 raise SeqConflict(self.doc_id, expected_seq, self.head)
-        return self.settle(self.prepare(events, **opts), followed, append)
+        return self.settle(self.apply_batch(events, **opts), followed, append)
 
     def submit(
         self, events: Sequence[ValidEvent | Mapping[str, Any]], expected_seq: int | None = None

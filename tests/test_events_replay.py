@@ -328,7 +328,7 @@ def test_a_prepared_batch_settles_once_and_its_snapshots_are_due(store):
 
     live, _ = LiveDocument.create(store, IMAGE, snapshot_every=2, memory_every=2)
     evs = [validate_event(lam_event(i, 0.2 + 0.1 * i)) for i in range(3)]
-    prepared = live.prepare(evs)
+    prepared = live.apply_batch(evs)
     assert live.head == 1 and store.event_count(live.doc_id) == 1  # nothing stored yet
     outcomes = live.settle(prepared)
     assert [o.stored.seq for o in outcomes] == [2, 3, 4]

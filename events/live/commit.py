@@ -312,7 +312,7 @@ class Committer:
 def _compute(live: LiveDocument, start: State, head: int, event) -> Prepared:
     """The compute stage for one intent: apply it (with its state hash) and build its
     broadcast diff, all while the previous batch is being appended."""
-    p = live.prepare([event], start=(start, head), time_limit=ENGINE_DEADLINE)
+    p = live.apply_batch([event], start=(start, head), time_limit=ENGINE_DEADLINE)
     for o in p.outcomes:
         if o.error is None and o.diff is not None:
             o.encoded = encoding.encode_diff(live.base, o.before, o.after, o.diff, o.state_hash)

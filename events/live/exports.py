@@ -10,7 +10,8 @@ with the document's edits kept (:func:`detail_state`). Other presets draw the St
 
 The hub composes the engine's painting view (``engine.core.stroke_list``: the State's
 ``paint.configured`` settings, defaults before one, then its enhancements) with the devices'
-planner only here, and imports both lazily, so the hub starts without them.
+planner only here. Both load on first use (``engine.core.stroke_list`` imports the painting
+engine when called, :func:`gcode` the devices), so the hub starts without them.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from dataclasses import replace
 import numpy as np
 
 from engine.contour_graph import OUTSIDE
-from engine.core import Base, State, content_graph, render_svg, state_faces
+from engine.core import Base, State, content_graph, render_svg, state_faces, stroke_list
 from engine.errors import BrushgraphError, InputError
 from engine.presets import PRESETS, detail_keep, svg_options
 from engine.regions import FOLLOW, FORCED_HIDDEN, FORCED_VISIBLE
@@ -31,7 +32,7 @@ DEFAULT_PROFILE = "pen-servo"
 
 
 class Unavailable(BrushgraphError):
-    """A download the installed engine or devices cannot produce (answered as HTTP 501)."""
+    """A download the installed devices cannot produce (answered as HTTP 501)."""
 
 
 def svg(base: Base, state: State, preset: str | None = None) -> str:
@@ -83,18 +84,9 @@ def detail_state(base: Base, state: State) -> State:
     return replace(state, content=replace(c, lam=0.0, forced=forced))
 
 
-def stroke_list(base: Base, state: State):
-    """The State's painting: the engine's StrokeList view (paint settings, then enhancements;
-    computed once per Content)."""
-    try:
-        from engine.core import stroke_list as engine_stroke_list
-    except ImportError as exc:
-        raise Unavailable(f"the painting engine is not installed: {exc}") from None
-    return engine_stroke_list(base, state)
-
-
 def strokes_json(base: Base, state: State) -> bytes:
-    """The stroke list in the ``brushgraph-strokes`` JSON format."""
+    """The State's painting (:func:`engine.core.stroke_list`) in the ``brushgraph-strokes``
+    JSON format, compact."""
     return json.dumps(stroke_list(base, state).to_json(), separators=(",", ":")).encode()
 
 
