@@ -22,7 +22,9 @@ note when absent), for pens also ``hatch at hatched's m`` (our hatching held to 
 length, ``tool_copy(max_length_mm=)``) and ``hatched P mm`` (hatched at the coarsest finer
 pitch that draws at least as much as our hatching), ``paper`` (blank paper). Columns: drawn length
 and pen-up travel (m), estimated plot time (min), planning time (s: drawing + plan + G-code,
-wall clock and CPU of this process; on a loaded machine the CPU time is the fairer one).
+wall clock and CPU of this process; on a loaded machine the CPU time is the fairer one),
+``rows`` / ``photo_rows``: the tool drawing's row contrast and the photo's own
+(``bench.row_contrast``: fine vertical detail seen from about half a metre, grey levels).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
 from bench.hardcopy_plain import render_gcode
 from bench.hatch_eval import HATCHED_PYTHON, finer_hatched, hatched_strokes
+from bench.row_contrast import row_contrast
 from devices.geometry import fit_placement
 from devices.hardcopy import hard_copy, tool_copy
 from devices.profiles import load_profile
@@ -179,6 +182,9 @@ def run_image(
     fig = figures(copy, time.perf_counter() - t)
     fig["plan_cpu_s"] = time.process_time() - cpu
     row = add("palette" if brush else "hatch", fig)
+    # how strongly the rows show from half a metre, and the photo's own fine vertical detail
+    row["rows"] = row_contrast(fig["preview"], PX_PER_MM)
+    row["photo_rows"] = row_contrast(photo, PX_PER_MM)
     if previews is not None:  # the tool drawing as plotted, and the photo at the same size
         previews.mkdir(parents=True, exist_ok=True)
         cv2.imwrite(str(previews / f"{name}_{profile.name}.png"), fig["preview"][:, :, ::-1])
@@ -231,6 +237,8 @@ COLUMNS = [
     ("minutes", "{:.1f}"),
     ("plan_s", "{:.1f}"),
     ("plan_cpu_s", "{:.1f}"),
+    ("rows", "{:.1f}"),
+    ("photo_rows", "{:.1f}"),
     ("grbl", "{}"),
     ("note", "{}"),
 ]
