@@ -17,7 +17,7 @@ import pytest
 import skimage.data
 from PIL import Image
 
-from brushgraph.commands.plot_simulate import _simulated_times
+from brushgraph.commands.plot_simulate import simulated_time_spent
 from engine.errors import InputError
 from engine.image import DEFAULT_MAX_PIXELS, declared_size, load_image_bytes
 from simulators.toolpath import Segment
@@ -216,11 +216,11 @@ def _segment(t0: float, t1: float, touch: bool = True) -> Segment:
 def test_simulated_time_waiting_for_a_host_is_reported_as_idle_not_as_the_plot():
     # at --speed 200 a minute of waiting is 12,000 simulated seconds; the plot took 11
     segments = [_segment(10.0, 12.0), _segment(12.0, 15.0, False), _segment(20.0, 21.0)]
-    assert _simulated_times(segments, 12_000.0) == (
+    assert simulated_time_spent(segments, 12_000.0) == (
         "11.0 s from the first move to the last (6.0 s moving), "
         "idle the other 11989.0 s of 12000.0 s simulated"
     )
-    assert _simulated_times([], 300.0) == "idle all 300.0 s simulated"
+    assert simulated_time_spent([], 300.0) == "idle all 300.0 s simulated"
 
 
 # ---- make run takes a port -----------------------------------------------------------------

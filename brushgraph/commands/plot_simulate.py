@@ -1,6 +1,7 @@
 """``brushgraph simulate``: a simulated machine (GRBL, EBB or Dobot arm, as the profile says) on
 a pseudo-terminal, to plot to without hardware; :func:`simulator_for` is the GRBL board set up
-like a profile's machine, which tests and benchmarks stream to directly.
+like a profile's machine, which tests and benchmarks stream to directly;
+:func:`simulated_time_spent` is the line ``simulate`` ends with, how its clock was spent.
 """
 
 from __future__ import annotations
@@ -8,13 +9,14 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 
 from brushgraph.cli import UserError, check_output_path, positive
 from brushgraph.commands.plot_input import profile_named
 from devices.profiles import Profile
 from simulators.grbl import Faults, GrblSim
-from simulators.toolpath import Contact
+from simulators.toolpath import Contact, Segment
 
 
 def simulator_for(
@@ -86,10 +88,11 @@ def _check_link(link: Path) -> None:
         raise UserError(f"--link {link}: a file is there; give a new path for the symlink")
 
 
-def _simulated_times(segments, now: float) -> str:
-    """What the simulated clock was spent on: the span from the first move to the last, how
-    much of it the tool moved, and the idle rest (waiting for a host at ``--speed`` times the
-    wall clock is simulated time too, but no part of a plot)."""
+def simulated_time_spent(segments: Sequence[Segment], now: float) -> str:
+    """One line saying what ``now`` seconds of simulated clock were spent on: the span from the
+    first move to the last, how much of it the tool moved (the ``segments``' durations, in s),
+    and the idle rest. Waiting for a host at ``--speed`` times the wall clock is simulated time
+    too, but no part of a plot, so ``simulate`` reports it apart."""
     if not segments:
         return f"idle all {now:.1f} s simulated"
     span = segments[-1].t1 - segments[0].t0
@@ -149,7 +152,7 @@ def cmd_simulate(args) -> int:
     drawn = sum(1 for s in segs if s.touch)
     print(
         f"recorded {len(segs)} segments ({drawn} on the paper): "
-        f"{_simulated_times(segs, sim.now)}; {sim.dropped_bytes} bytes dropped",
+        f"{simulated_time_spent(segs, sim.now)}; {sim.dropped_bytes} bytes dropped",
         file=sys.stderr,
     )
     if args.png:
