@@ -1,5 +1,6 @@
-"""The painting's compiled loops against plain references built from scipy / numpy: the
-nearest-region fill of the segmentation, hole filling inside boxes, and chain tracing."""
+"""The painting's compiled loops, through the functions that call them, against plain
+references built from scipy / numpy: the nearest-region fill of the segmentation, hole filling
+inside boxes, and chain tracing."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from scipy import ndimage as ndi
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from engine.painting import _segmentation_kernels, segmentation, thinning, tokens
+from engine.painting import segmentation, thinning, tokens
 
 
 def _masks(draw, lo=1, hi=28) -> np.ndarray:
@@ -22,7 +23,7 @@ def _masks(draw, lo=1, hi=28) -> np.ndarray:
 
 @settings(max_examples=150, deadline=None)
 @given(st.data())
-def test_nearest_labels_match_the_euclidean_feature_transform(data):
+def test_filling_from_the_nearest_label_matches_the_euclidean_feature_transform(data):
     rng = np.random.default_rng(data.draw(st.integers(0, 2**31 - 1)))
     h, w = data.draw(st.integers(2, 40)), data.draw(st.integers(2, 40))
     labels = rng.integers(1, 6, (h, w)).astype(np.int32)
@@ -30,10 +31,10 @@ def test_nearest_labels_match_the_euclidean_feature_transform(data):
     if not (labels > 0).any():
         labels[0, 0] = 3
     _, (ii, jj) = ndi.distance_transform_edt(labels == 0, return_indices=True)
-    yy, xx = np.nonzero(labels == 0)
-    got = _segmentation_kernels.nearest_labels(labels, yy, xx)
-    # Same labels, ties included (the feature transform's choice among equally near pixels).
-    assert np.array_equal(got, labels[ii[yy, xx], jj[yy, xx]])
+    got = segmentation.fill_from_nearest(labels, labels == 0)
+    # Same labels, ties included (the feature transform's choice among equally near pixels);
+    # the labelled pixels keep theirs.
+    assert np.array_equal(got, labels[ii, jj])
 
 
 def _enclosed_reference(m: np.ndarray) -> np.ndarray:
@@ -69,16 +70,25 @@ def _enclosed_reference(m: np.ndarray) -> np.ndarray:
     return out
 
 
+def _crowded_reference(m: np.ndarray) -> np.ndarray:
+    """Step 1 of the thesis's hole filling: a false pixel with more than five true 8-neighbours
+    (outside the array: false) becomes true."""
+    ring = np.ones((3, 3), int)
+    ring[1, 1] = 0
+    return m | (ndi.convolve(m.astype(int), ring, mode="constant") > 5)
+
+
 @settings(max_examples=120, deadline=None)
 @given(st.data())
-def test_fill_enclosed_follows_the_rule_inside_each_box(data):
+def test_fill_holes_follows_the_rule_inside_each_box(data):
     m = _masks(data.draw, 1, 22)
     h, w = m.shape
     cuts = sorted(data.draw(st.sets(st.integers(1, max(w - 1, 1)), max_size=3))) if w > 1 else []
     xs = [0, *[c for c in cuts if 0 < c < w], w]
     boxes = np.array([[0, h, xs[k], xs[k + 1]] for k in range(len(xs) - 1)], np.int64)
-    got = _segmentation_kernels.fill_enclosed(m, boxes)
-    want = np.concatenate([_enclosed_reference(m[:, a:b]) for _, _, a, b in boxes], 1)
+    got = segmentation.fill_holes(m, boxes)
+    crowded = _crowded_reference(m)  # over the whole array, as the boxes' neighbours count
+    want = np.concatenate([_enclosed_reference(crowded[:, a:b]) for _, _, a, b in boxes], 1)
     assert np.array_equal(got, want)
 
 

@@ -73,10 +73,24 @@ def segment_luminance(
     if unassigned.any():
         if next_id == 1:  # nothing reached min_region: the whole area is one segment
             labels[unassigned] = 1
-        else:  # the nearest region's label (small pockets: a search around each pixel)
-            yy, xx = np.nonzero(unassigned)
-            labels[yy, xx] = _segmentation_kernels.nearest_labels(labels, yy, xx)
+        else:  # small pockets join the nearest region
+            labels = fill_from_nearest(labels, unassigned)
     return labels
+
+
+def fill_from_nearest(labels: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """``labels`` (H, W) int with each pixel of ``where`` (H, W) bool, pixels labelled 0, given
+    the label of the nearest pixel labelled > 0 (Euclidean, between pixel centres; among
+    equally near ones the lowest column, then row, as scipy's Euclidean feature transform
+    picks). Returns a new array; those pixels get 0 when no pixel has a label.
+
+    Each pixel searches square rings around itself, so this suits small pockets (the pixels
+    :func:`segment_luminance` leaves unsegmented), not large areas.
+    """
+    out = labels.copy()
+    yy, xx = np.nonzero(where)
+    out[yy, xx] = _segmentation_kernels.nearest_labels(labels, yy, xx)
+    return out
 
 
 def fill_holes(mask: np.ndarray, boxes: np.ndarray | None = None) -> np.ndarray:
