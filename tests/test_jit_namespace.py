@@ -1,4 +1,4 @@
-"""devices.ordering._jit.njit_namespace: a compiled caller never runs a callee's old code from the
+"""devices.ordering.jit.njit_namespace: a compiled caller never runs a callee's old code from the
 disk cache after the callee's file (not the caller's) was edited."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ def load(path, name):
 
 
 def compiled_caller(tmp_path, tag):
-    from devices.ordering._jit import njit_namespace
+    from devices.ordering.jit import njit_namespace
 
     callee = load(tmp_path / "callee_mod.py", f"callee_mod_{tag}")
     sys.modules["callee_mod"] = callee

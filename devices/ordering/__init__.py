@@ -15,15 +15,18 @@
   and run moves (``_cycle_moves``), local moves at one item (``_cycle_local``), sequential
   k-opt (``_kopt``, with ``_kopt_cycle``: which cycle a move leaves, and ``_kopt_virtual``:
   the chain's virtual cycle), non-sequential moves (``_bridge``) and kicks (``_kicks``);
-- ``_shared``: what both searches share; ``_jit``: how the kernels are compiled (numba, one
-  convention: plain functions compiled as a namespace, cached on disk).
+- ``_shared``: what both searches share;
+- :mod:`.jit`: how the kernels are compiled (numba, one convention: plain functions compiled
+  on demand as a namespace, cached on disk, with a marker telling they are),
+  :func:`~devices.ordering.jit.njit_namespace` and :func:`~devices.ordering.jit.njit_modules`.
 
 The two searches do not share move kernels: the open order has a fixed start, a free last hop
 and complex end points, the cycle wraps around and keeps every hop's length; their moves have
 the same names but not the same arithmetic.
 
-Public API: the names below. The underscore modules are the package's own; the property tests
-drive their kernels directly.
+Public API: the names below, and :mod:`.jit` for code that compiles plain functions the same
+way. The underscore modules are the package's own; the property tests drive their kernels
+directly.
 """
 
 from devices.ordering._cycle_moves import hop_arrays

@@ -310,7 +310,7 @@ def compiled_namespace() -> dict:
             _kopt_virtual,
             _shared,
         )
-        from devices.ordering._jit import njit_modules
+        from devices.ordering.jit import njit_modules
 
         modules = (_shared, _cycle_moves, _cycle_local, _kopt_cycle, _kopt_virtual, _kopt)
         _namespace = njit_modules((*modules, _bridge, _kicks, sys.modules[__name__]))

@@ -156,7 +156,7 @@ def compiled_improve():
         import sys
 
         from devices.ordering import _open_local, _open_moves, _shared
-        from devices.ordering._jit import njit_modules
+        from devices.ordering.jit import njit_modules
 
         modules = (_shared, _open_moves, _open_local, sys.modules[__name__])
         _compiled = njit_modules(modules)["improve"]

@@ -85,7 +85,7 @@ def compiled() -> dict:
     """The functions above compiled by numba (cached on disk), by name."""
     global _compiled
     if _compiled is None:
-        from devices.ordering._jit import njit_namespace
+        from devices.ordering.jit import njit_namespace
 
         ns = njit_namespace(globals(), _FUNCS)
         _compiled = {name: ns[name] for name in _FUNCS}

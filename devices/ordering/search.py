@@ -28,9 +28,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from devices.ordering import _cycle_search, _open_search, construct
-from devices.ordering._jit import is_compiled, note_compiled
 from devices.ordering._shared import KICK_TOURNEY
 from devices.ordering.construct import best_directions, greedy_matching
+from devices.ordering.jit import is_compiled, note_compiled
 
 DEFAULT_EVALUATIONS = None  # budget_for(n), or cycle_budget_for(n) for the cyclic search
 COMPILE_FROM = 300  # paths: from here on the local search runs compiled (numba)
