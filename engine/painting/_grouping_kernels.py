@@ -171,7 +171,9 @@ def merge_moments(ii, jj, pos, axis, cos_merge, n):  # pragma: no cover - compil
 
 
 @njit(cache=True)
-def attach_pass(order, o, e, k_end, free, n_ends, of, head, tail, size, nxt, prv, v, axis):
+def attach_pass(
+    order, o, e, k_end, free, n_ends, of, head, tail, size, nxt, prv, v, axis
+):  # pragma: no cover - compiled
     """One pass of ``grouping._attach_orphans``' attachments: candidates c in ``order`` (orphan
     o[c] at end k_end[c] of end token e[c]) are taken unless the orphan is taken, the end has
     had one this pass or e[c] no longer ends its stroke; the orphan joins the linked token
