@@ -1,4 +1,4 @@
-"""Replay: the document's State as a fold of its log, snapshots, the audit check, live documents.
+"""Replay: a document's State as a fold of its log, snapshots, the audit check, bundle import.
 
 ``fold`` applies stored events to a State through the engine and, by default, checks after every
 event that the State hashes to the ``state_hash`` stored with it: a mismatch raises

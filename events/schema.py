@@ -1,9 +1,10 @@
 """The event schema: one payload definition per event type, validation, and the JSON Schema export.
 
 Every event a client can send is an envelope ``{"type", "payload", "event_id", "schema_version",
-"author"}``. Each event type has numbered payload versions; the newest is what clients send and what
-``apply`` reads. A payload is validated (strictly: no string-to-number coercion, no NaN, no unknown
-fields) before anything is stored, and the error names the field, e.g.
+"author"}``. Each event type has numbered payload versions; the newest is what clients send and
+what the engine's fold (``engine.core.apply_event``) reads. A payload is validated (strictly: no
+string-to-number coercion, no NaN, no unknown fields) before anything is stored, and the error
+names the field, e.g.
 ``split.stroke v1: payload.points[3][0]: Input should be a valid number``.
 
 The payload definitions (:mod:`events.payloads`) are the single source: ``events/schema.json``

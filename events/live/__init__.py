@@ -17,7 +17,7 @@ The parts, from the protocol outward to the sockets (each knows only those above
   other processes' appends, :mod:`events.live.fanout`).
 - :mod:`events.live.detail`: the Detail slider's scale (the λ and the paths at each position);
 - :mod:`events.live.routes` and :mod:`events.live.intake`: the HTTP side (h11 intake, routes),
-  with :mod:`events.live.exports` (the painting downloads).
+  with :mod:`events.live.exports` (the SVG, stroke-list and G-code downloads).
 - :mod:`events.live.settings`: :class:`~events.live.settings.HubSettings`, what a hub may be
   set to; the server hands it to the parts above.
 - :mod:`events.live.memory`: how the process gives memory back (glibc).
