@@ -23,16 +23,12 @@ import numpy as np
 
 from engine.contour_graph import OUTSIDE
 from engine.core import Base, State, content_graph, render_svg, state_faces, stroke_list
-from engine.errors import BrushgraphError, InputError
+from engine.errors import InputError
 from engine.presets import PRESETS, detail_keep, svg_options
 from engine.regions import FOLLOW, FORCED_HIDDEN, FORCED_VISIBLE
 from events.live.detail import slider_position
 
 DEFAULT_PROFILE = "pen-servo"
-
-
-class Unavailable(BrushgraphError):
-    """A download the installed devices cannot produce (answered as HTTP 501)."""
 
 
 def svg(base: Base, state: State, preset: str | None = None) -> str:
@@ -94,11 +90,9 @@ def gcode(base: Base, state: State, profile: str | None = None, drawing: str = "
     """G-code for plotting the document on ``profile`` (a shipped profile's name): the same
     plan the as-plotted preview shows (``devices.hardcopy.document_hard_copy``), drawn for the
     tool (``drawing="tool"``) or from the State's on-screen painting (``"painting"``)."""
-    try:
-        from devices.hardcopy import document_hard_copy
-        from devices.profiles import load_profile, profile_names
-    except ImportError as exc:
-        raise Unavailable(f"the devices package is not installed: {exc}") from None
+    from devices.hardcopy import document_hard_copy  # loads the planner: not at hub start
+    from devices.profiles import load_profile, profile_names
+
     name = profile or DEFAULT_PROFILE
     if name not in profile_names():  # names only: a path would read the server's files
         raise InputError(f"unknown profile {name!r} (known: {', '.join(profile_names())})")

@@ -299,13 +299,9 @@ class HttpRoutes:
     async def _as_plotted(self, ch: Channel, state: State, what: str, query: dict):
         """What a profile's machine would put on paper (devices.hardcopy, one plan cached for
         both): the PNG with the plan's figures in X-Plot-* headers, or the figures as JSON."""
-        try:
-            from devices.hardcopy import document_hard_copy
-            from devices.profiles import load_profile, profile_names
-        except ImportError as exc:
-            return error_response(
-                501, "unavailable", f"the devices package is not installed: {exc}"
-            )
+        from devices.hardcopy import document_hard_copy  # loads the planner: not at hub start
+        from devices.profiles import load_profile, profile_names
+
         name = query.get("profile", [exports.DEFAULT_PROFILE])[0]
         drawing = query.get("drawing", ["tool"])[0]
         if name not in profile_names():  # names only: a path would read the server's files
@@ -319,8 +315,6 @@ class HttpRoutes:
 
         try:
             figures, png = await asyncio.to_thread(work)
-        except ImportError as exc:
-            return error_response(501, "unavailable", str(exc))
         except BrushgraphError as exc:
             return error_response(400, "bad_request", str(exc))
         if png is None:
@@ -330,22 +324,19 @@ class HttpRoutes:
 
     async def _painting(self, ch: Channel, state: State, what: str, stem: str, query: dict):
         profile = query.get("profile", [None])[0]
-        try:
-            if what == "/strokes.json":
-                data = await asyncio.to_thread(exports.strokes_json, ch.base, state)
-                return response(
-                    200,
-                    data,
-                    "application/json",
-                    Content_Disposition=f'attachment; filename="{stem}-strokes.json"',
-                )
-            drawing = query.get("drawing", ["tool"])[0]
-            data = await asyncio.to_thread(exports.gcode, ch.base, state, profile, drawing)
+        if what == "/strokes.json":
+            data = await asyncio.to_thread(exports.strokes_json, ch.base, state)
             return response(
                 200,
                 data,
-                "text/plain; charset=utf-8",
-                Content_Disposition=f'attachment; filename="{stem}.gcode"',
+                "application/json",
+                Content_Disposition=f'attachment; filename="{stem}-strokes.json"',
             )
-        except exports.Unavailable as exc:
-            return error_response(501, "unavailable", str(exc))
+        drawing = query.get("drawing", ["tool"])[0]
+        data = await asyncio.to_thread(exports.gcode, ch.base, state, profile, drawing)
+        return response(
+            200,
+            data,
+            "text/plain; charset=utf-8",
+            Content_Disposition=f'attachment; filename="{stem}.gcode"',
+        )
