@@ -13,7 +13,7 @@ from events.store.tables import Model
 
 
 def test_head_constant_is_the_newest_revision():
-    script = ScriptDirectory.from_config(migrations._config())
+    script = ScriptDirectory(str(migrations.SCRIPT_LOCATION))
     assert script.get_heads() == [migrations.HEAD]
     revs = [r.revision for r in script.walk_revisions()]
     assert revs[-1] == "0001" and len(revs) == len(set(revs))
