@@ -89,6 +89,24 @@ def _svg_size(text: str, name: str) -> tuple[float, float]:
     return w, h
 
 
+def _svg_outlines(text: str, name: str, mm_per_px: float, pen):
+    """The pen strokes along an SVG's paths; a UserError naming the file ``name`` when its
+    text is not a readable SVG or its path data cannot be drawn (e.g. a coordinate so large
+    that the curve's length overflows)."""
+    import numpy as np
+
+    outline = _hardcopy_api("outline_strokes_from_svg")
+    try:
+        with np.errstate(all="ignore"):  # an overflow is refused below, not warned about
+            return outline(text, mm_per_px, pen.width, pen.colour)
+    except ImportError as exc:
+        raise UserError(f"reading an SVG needs a package not installed: {exc}") from None
+    except BrushgraphError as exc:
+        raise UserError(f"{name}: {exc}") from None
+    except (OverflowError, ValueError) as exc:
+        raise UserError(f"{name}: a path's coordinates are out of range ({exc})") from None
+
+
 def _hardcopy_api(name: str):
     try:
         from engine import hardcopy
@@ -125,11 +143,7 @@ def input_copy(args, profile: Profile, **plan_options):
             raise UserError(f"{src}: cannot read the SVG ({exc})") from None
         w, h = _svg_size(text, src.name)
         _check_fits_bed(w, h, profile, args)
-        outline = _hardcopy_api("outline_strokes_from_svg")
-        try:
-            strokes = outline(text, mm_per_px(w, h, profile, args.scale), pen.width, pen.colour)
-        except ImportError as exc:
-            raise UserError(f"reading an SVG needs a package not installed: {exc}") from None
+        strokes = _svg_outlines(text, src.name, mm_per_px(w, h, profile, args.scale), pen)
         return hard_copy(strokes, profile, **options)
     if suffix in IMAGE_SUFFIXES or src.is_file():
         from engine.image import load_image

@@ -35,7 +35,7 @@ def _common(p) -> None:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("new", help="create a document from an image; prints id and tokens")
-    p.add_argument("image", type=Path, help="the photograph (PNG, JPEG, TIFF, WebP, BMP, GIF)")
+    p.add_argument("image", type=Path, help="the photograph (PNG, JPEG, TIFF, WebP)")
     p.add_argument("--title", default="", help="the document's title (≤ 500 characters)")
     p.add_argument("--author", default="", help="who made it (stored with its first event)")
     p.add_argument(
@@ -108,7 +108,12 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("export", help="image + log as one portable file")
     p.add_argument("doc", help="document id")
     p.add_argument(
-        "-o", "--output", type=Path, required=True, metavar="FILE", help="the file to write (zip)"
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        metavar="FILE.zip",
+        help="the file to write (a .zip)",
     )
     _common(p)
     p.set_defaults(func=cmd_export)

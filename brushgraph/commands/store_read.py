@@ -131,7 +131,7 @@ def cmd_replay(args) -> int:
     from engine.core import render_svg
     from events.replay import replay
 
-    check_output_path(args.output, "SVG")
+    check_output_path(args.output, "SVG", (".svg",))
     check_count("--to", args.to, 1)
     say_if_compiling()
     with open_store(args) as store:
@@ -177,7 +177,7 @@ def cmd_verify(args) -> int:
 def cmd_export(args) -> int:
     from events.store.bundle import bundle_to_bytes
 
-    check_output_path(args.output, "export")
+    check_output_path(args.output, "export", (".zip",))
     with open_store(args) as store:
         data = bundle_to_bytes(store.export_document(args.doc))
     args.output.write_bytes(data)

@@ -58,6 +58,7 @@ def cmd_new(args) -> int:
     except InputError as exc:
         raise as_option_error(exc, PREPARE_OPTIONS) from None
     data = _read_image_file(args.image)
+    _check_decodes(data, args.image)
     with open_store(args) as store:
         print(f"preparing {args.image} …", file=sys.stderr, flush=True)
         say_if_compiling()
@@ -86,6 +87,18 @@ def _created(created) -> dict:
         "edit_token": created.edit_token,
         "view_token": created.view_token,
     }
+
+
+def _check_decodes(data: bytes, path: Path) -> None:
+    """Refuse, before saying "preparing", bytes that are not an image this engine reads (not
+    one, truncated, too small, too many pixels): one line naming ``path``."""
+    from engine.errors import InputError
+    from engine.image import load_image_bytes
+
+    try:
+        load_image_bytes(data, max_side=None, name=str(path))
+    except InputError as err:
+        raise UserError(str(err)) from None
 
 
 def _read_image_file(path: Path) -> bytes:
