@@ -101,3 +101,28 @@ def test_new_offers_only_the_formats_it_reads(capsys, tmp_path):
     line = one_line_error(capsys, ["new", str(bmp)])
     assert line == f"brushgraph: error: {bmp}: format BMP is not supported (PNG, JPEG, TIFF, WebP)"
     assert "BMP" not in offered and "(PNG, JPEG, TIFF, WebP)" in offered
+
+
+def test_history_says_which_edit_each_undo_and_redo_took_back(capsys, tmp_path, document):
+    events = tmp_path / "events.jsonl"
+    lines = [
+        '{"type": "threshold.set", "payload": {"lambda": 0.4}}',  # seq 2
+        '{"type": "threshold.set", "payload": {"lambda": 0.6}}',  # seq 3
+        '{"type": "undo", "payload": {}}',  # seq 4: takes back seq 3
+        '{"type": "undo", "payload": {}}',  # seq 5: takes back seq 2
+        '{"type": "redo", "payload": {}}',  # seq 6: brings back seq 2
+        '{"type": "undo", "payload": {}}',  # seq 7: takes it back again
+        '{"type": "undo", "payload": {}}',  # seq 8: nothing left to undo
+    ]
+    events.write_text("\n".join(lines) + "\n")
+    assert main(["apply", document, str(events)]) == 0
+    capsys.readouterr()
+    assert main(["history", document]) == 0
+    did = [ln.split("→ ", 1)[1] for ln in capsys.readouterr().out.splitlines()[3:]]
+    assert did == [
+        "undo of seq 3 (threshold.set)",
+        "undo of seq 2 (threshold.set)",
+        "redo of seq 2 (threshold.set)",
+        "undo of seq 2 (threshold.set)",
+        "changed nothing (nothing to undo)",
+    ]

@@ -71,6 +71,9 @@ def describe(report: dict | None) -> str:
         reason = report.get("reason")
         return "changed nothing" + (f" ({reason})" if reason else "")
     what = str(report.get("behaviour") or report.get("action") or report.get("type", ""))
+    if report.get("undid"):
+        seq, event_type = report["undid"]
+        what += f" of seq {seq} ({event_type})"
     if report.get("mode"):
         what += f" {report['mode']}"
     counts = []
@@ -94,10 +97,27 @@ def _reports(store, doc_id: str, evs, cache_dir) -> list[dict | None]:
     else:
         base, state = load_base(store, store.get_document(doc_id), cache_dir), None
     reports = []
+    made_by: dict[int, tuple] = {}  # id(Content) -> (Content, seq, type) of the edit that made it
     for e in evs:
+        before = state
         state, _, report = fold_one(base, e, state, check=False, with_diff=False)
+        if report and report.get("applied") and e.type in ("undo", "redo"):
+            # an undo takes back the Content shown before it; a redo brings one back
+            moved = before.content if e.type == "undo" else state.content
+            if id(moved) in made_by:
+                report = {**report, "undid": made_by[id(moved)][1:]}
+        elif before is not None and state.content is not before.content:
+            made_by[id(state.content)] = (state.content, e.seq, e.type)
+        made_by = _still_reachable(made_by, state)
         reports.append(report)
     return reports
+
+
+def _still_reachable(made_by: dict[int, tuple], state) -> dict[int, tuple]:
+    """``made_by`` kept to the Contents ``state`` can still show (its own and its undo and redo
+    stacks'): bounded by the undo depth, however long the log."""
+    keep = {id(c) for c in (state.content, *state.undo_stack, *state.redo_stack)}
+    return {k: v for k, v in made_by.items() if k in keep}
 
 
 @user_errors
