@@ -54,7 +54,7 @@ from engine.ucm import ucm_image
 
 
 class ucm_of:  # used like a function
-    """A variant: strength map → hierarchy → UCM; :meth:`prepare` is the timed part."""
+    """A variant: strength map → hierarchy → UCM; :meth:`hierarchy` is the timed part."""
 
     def __init__(
         self,
@@ -68,7 +68,7 @@ class ucm_of:  # used like a function
         self.colour = colour  # build the colour levels too, as prepare does
         self.hier_kw = hier_kw
 
-    def prepare(self, image: np.ndarray):
+    def hierarchy(self, image: np.ndarray):
         colour = {"image": image} if self.colour else {}
         strength = self.strength_fn(image)
         if isinstance(strength, tuple):  # (strength, the detector's boundary normal)
@@ -80,7 +80,7 @@ class ucm_of:  # used like a function
         return build_hierarchy(strength, **colour, **self.hier_kw)
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
-        ucm = ucm_image(self.prepare(image))
+        ucm = ucm_image(self.hierarchy(image))
         if self.per_image_max:  # the UCM stretched to reach 1 on every image
             ucm = ucm / max(float(ucm.max()), 1e-12)
         return ucm
@@ -116,7 +116,7 @@ class Multiscale(ucm_of):
     def __init__(self, colour=False, **hier_kw):
         super().__init__(lambda im: edges.edge_strength(im), colour=colour, **hier_kw)
 
-    def prepare(self, image: np.ndarray):
+    def hierarchy(self, image: np.ndarray):
         coarser = edges.coarser_strengths(image, (0.7,))
         colour = {"image": image} if self.colour else {}
         oriented = edges.oriented_edges(image)  # what prepare passes
@@ -303,11 +303,11 @@ def time_prepare_edges(variant: Callable, images: dict[str, np.ndarray], repeats
     """
     result = {}
     for name, img in images.items():
-        variant.prepare(img)  # warm caches (grid graph, imports)
+        variant.hierarchy(img)  # warm caches (grid graph, imports)
         wall, cpu = [], []
         for _ in range(repeats):
             t0, c0 = time.perf_counter(), time.process_time()
-            hier = variant.prepare(img)
+            hier = variant.hierarchy(img)
             wall.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
         result[name] = (statistics.median(wall), statistics.median(cpu), hier.n_leaves)
@@ -347,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
                     f"  folds {r['ods_folds'][0]:.3f}/{r['ods_folds'][1]:.3f}"
                     f"  {r['seconds'] * 1000:.0f} ms/img at BSDS size"
                 )
-            if timing is not None and hasattr(variant, "prepare"):
+            if timing is not None and hasattr(variant, "hierarchy"):
                 t = time_prepare_edges(variant, timing)
                 line += "  at 1024 (wall/cpu s, leaves): " + ", ".join(
                     f"{k} {w:.2f}/{c:.2f} {n}" for k, (w, c, n) in t.items()
