@@ -242,7 +242,8 @@ async function createDocument(e) {
       headers: { "Content-Type": file.type || "application/octet-stream" },
     });
     const d = await r.json();
-    if (!r.ok) throw new Error(d.message || d.error);
+    // the hub calls the bytes it was sent "image"; the user knows them by the file's name
+    if (!r.ok) throw new Error((d.message || d.error).replace(/^image: /, `${file.name}: `));
     const tokens = { token: d.edit_token, edit: d.edit_token, view: d.view_token };
     saveDocument(d.doc_id, { ...tokens, title: d.title, opened: Date.now() });
     history.replaceState(null, "", `#doc=${d.doc_id}`);
