@@ -126,3 +126,19 @@ def test_history_says_which_edit_each_undo_and_redo_took_back(capsys, tmp_path, 
         "undo of seq 2 (threshold.set)",
         "changed nothing (nothing to undo)",
     ]
+
+
+@pytest.mark.parametrize("kind", ["file", "directory"])
+def test_plot_refuses_a_port_that_is_a_file_or_directory_before_planning(capsys, tmp_path, kind):
+    strokes = tmp_path / "strokes.json"
+    strokes.write_text(
+        '{"format": "brushgraph-strokes", "version": 1, "width": 100, "height": 100, '
+        '"background": [255, 255, 255], "strokes": [{"points": [[10, 10], [90, 90]], '
+        '"widths": [2, 2], "color": [0, 0, 0], "layer": 0, "segment": 0}]}'
+    )
+    port = tmp_path / "ttyUSB0"
+    port.write_bytes(b"") if kind == "file" else port.mkdir()
+    argv = ["plot", str(strokes), "--profile", "pen-z", "--port", str(port)]
+    line = one_line_error(capsys, argv)  # one line: no plan summary before it
+    assert line.startswith(f"brushgraph: error: --port {port}: a {kind}, not a serial device")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["strokes.json", "ttyUSB0"]  # no job log

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import os
 import signal
+import stat
 import sys
 import threading
 from pathlib import Path
@@ -55,13 +56,23 @@ def _write_preview(copy, path: str) -> None:
     say(f"wrote the as-plotted preview {path}")
 
 
+PORT_HINT = (
+    "give a serial port such as /dev/ttyUSB0, socket://host:port, "
+    "or the path brushgraph simulate prints"
+)
+
+
 def _check_port(port: str | None) -> None:
-    """Refuse a ``--port`` device path that does not exist (a URL is pyserial's to open)."""
-    if port and "://" not in port and os.sep in port and not os.path.exists(port):
-        raise UserError(
-            f"--port {port}: no such device (give a serial port such as /dev/ttyUSB0, "
-            "socket://host:port, or the path brushgraph simulate prints)"
-        )
+    """Refuse a ``--port`` device path that does not exist, or that is a file or directory
+    rather than a device (a URL is pyserial's to open). The device itself is not opened: that
+    resets many GRBL boards."""
+    if not port or "://" in port or os.sep not in port:
+        return
+    if not os.path.exists(port):
+        raise UserError(f"--port {port}: no such device ({PORT_HINT})")
+    if not stat.S_ISCHR(os.stat(port).st_mode):
+        kind = "a directory" if os.path.isdir(port) else "a file"
+        raise UserError(f"--port {port}: {kind}, not a serial device ({PORT_HINT})")
 
 
 def _check_plot_args(args) -> None:
