@@ -142,3 +142,31 @@ def test_plot_refuses_a_port_that_is_a_file_or_directory_before_planning(capsys,
     line = one_line_error(capsys, argv)  # one line: no plan summary before it
     assert line.startswith(f"brushgraph: error: --port {port}: a {kind}, not a serial device")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["strokes.json", "ttyUSB0"]  # no job log
+
+
+EMPTY_STROKES = (
+    '{"format": "brushgraph-strokes", "version": 1, "width": 10, "height": 10, '
+    '"background": [255, 255, 255], "strokes": []}'
+)
+
+
+@pytest.mark.parametrize(
+    "name, text",
+    [
+        ("empty.svg", '<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100"></svg>'),
+        (  # its one path's data unreadable (NaN): nothing left to draw
+            "nan.svg",
+            '<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100">'
+            '<path d="M 10 10 L NaN 90"/></svg>',
+        ),
+        ("empty.json", EMPTY_STROKES),
+    ],
+)
+def test_plot_refuses_an_input_with_nothing_to_draw(capsys, tmp_path, name, text):
+    src = tmp_path / name
+    src.write_text(text)
+    gcode = tmp_path / "out.gcode"
+    argv = ["plot", str(src), "--profile", "pen-z", "--dry-run", "-o", str(gcode)]
+    line = one_line_error(capsys, argv, progress=True)
+    assert line.startswith(f"brushgraph: error: {name}: nothing to draw on pen-z"), line
+    assert not gcode.exists()

@@ -119,6 +119,11 @@ def cmd_plot(args) -> int:
         raise UserError(str(exc)) from None
     plan, program, est = copy.plan, copy.program, copy.seconds
     st = plan.stats
+    if not st["strokes"]:
+        raise UserError(
+            f"{src.name}: nothing to draw on {profile.name}: no strokes come out of it (blank, "
+            "or no path that can be drawn); nothing was written or sent"
+        )
     changes = f", {st['pen_changes']} pen changes" if st.get("pen_changes") else ""
     summary = (
         f"{st['strokes']} strokes -> {st['paths']} paths, {st['segments']} segments, "
