@@ -1,6 +1,6 @@
 """Compiled kernels of palette painting: colour choice along brush rows by dynamic programming.
 
-Cached with ``numba.njit(cache=True)`` like the engine's other kernels (see
+Cached with ``njit(cache=True)`` like the engine's other kernels (see
 ``engine.jit_cache``): compiled on a machine's first run, loaded from the cache after.
 
 Colours are sRGB 0-255 as float64. A cell of a row shows ``under + a * (paint - under)``: a
@@ -10,12 +10,12 @@ a viewer at a metre sees mixed (the row pitch is below the eye's blur).
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+from numba import njit
 
 
-@numba.njit(cache=True, inline="always")
-def _mix(t0, t1, t2, u0, u1, u2, c0, c1, c2, a_min, stripe):
+@njit(cache=True, inline="always")
+def _mix(t0, t1, t2, u0, u1, u2, c0, c1, c2, a_min, stripe):  # pragma: no cover - compiled
     """Best coverage in [a_min, 1] of paint c over u for wanted t, and its cost: the squared
     error of the mixed colour plus ``stripe`` * sin(pi a)^2 * |c - u|^2, the part of the
     row pattern that survives the viewer's blur (its fundamental's power). The least-squares
@@ -37,8 +37,8 @@ def _mix(t0, t1, t2, u0, u1, u2, c0, c1, c2, a_min, stripe):
     return best_a, best
 
 
-@numba.njit(cache=True)
-def _viterbi(cost, switch_cost):
+@njit(cache=True)
+def _viterbi(cost, switch_cost):  # pragma: no cover - compiled
     """Labels (n,) minimising sum cost[j, label_j] + switch_cost per start of a paint run.
 
     cost: (n, S) float64; state 0 is bare (starting it is free), states 1.. are paints.
@@ -73,7 +73,7 @@ def _viterbi(cost, switch_cost):
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def base_rows(
     target,
     rows_per_cell,
@@ -87,7 +87,7 @@ def base_rows(
     top_paint_cost,
     stripe,
     vertical_cost,
-):
+):  # pragma: no cover - compiled
     """Under-colours for a coarse layer of wide marks, one per block of the fine grid.
 
     target: (R, C, 3) wanted colour of the fine cells; a coarse cell covers rows_per_cell x
@@ -128,7 +128,7 @@ def base_rows(
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def top_rows(
     target,
     under,
@@ -140,7 +140,7 @@ def top_rows(
     vertical_cost,
     diffusion,
     smooth_passes,
-):
+):  # pragma: no cover - compiled
     """Paint colour and coverage of each fine cell over ``under``, row by row.
 
     target, under: (R, C, 3); colours: (K, 3); a_min, stripe: as for :func:`_mix`. Each row is
@@ -201,8 +201,8 @@ def top_rows(
     return label, cover
 
 
-@numba.njit(cache=True)
-def _smooth_runs(lab, a, a_min, passes):
+@njit(cache=True)
+def _smooth_runs(lab, a, a_min, passes):  # pragma: no cover - compiled
     """Smooth ``a`` (C,) in place within each run of equal ``lab``, 1/4-1/2-1/4 per pass."""
     C = len(a)
     tmp = np.empty(C)
