@@ -9,6 +9,7 @@ from scipy.spatial import cKDTree
 from engine.core import initial_state, prepare, render_svg
 from engine.errors import InputError
 from engine.hardcopy import outline_strokes, outline_strokes_from_svg
+from engine.hardcopy.outlines import FLATTEN_MM
 
 H, W = 80, 120
 MM_PER_PX = 0.5
@@ -139,3 +140,21 @@ def test_any_svg_with_transforms_is_read():
     p = points(strokes)
     assert len(strokes) == 1 and abs(length(strokes) - 40) < 1e-6
     assert np.allclose(p.min(axis=0), [15, 5]) and np.allclose(p.max(axis=0), [25, 15])
+
+
+def test_a_control_point_far_off_the_canvas_asks_for_bounded_points():
+    # one cubic whose control point lies 1e8 px away: its length asks for ~1e9 points at the
+    # flattening step; the drawing is clipped to the 100 x 100 canvas, so it gets at most a
+    # few times the canvas's perimeter in points, and its ends stay where the path puts them
+    svg = (
+        '<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100" '
+        'viewBox="0 0 100 100"><path d="M 10 10 C 1e8 1e8 5 5 90 90"/></svg>'
+    )
+    strokes = outline_strokes_from_svg(svg, 0.5, 0.5)
+    points = sum(len(s.points) for s in strokes)
+    assert 0 < points <= 4 * (100 + 100) / (FLATTEN_MM / 0.5) + 2
+    for s in strokes:
+        assert np.isfinite(s.points).all()
+        assert s.points.min() >= 0.0 and s.points.max() <= 100.0
+    ends = {tuple(np.round(p, 3)) for s in strokes for p in (s.points[0], s.points[-1])}
+    assert (10.0, 10.0) in ends and (90.0, 90.0) in ends

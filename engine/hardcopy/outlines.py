@@ -33,14 +33,18 @@ def _check(mm_per_px: float, pen_width_mm: float) -> None:
             raise InputError(f"{name} must be a positive number, got {v!r}")
 
 
-def flatten(ctrl: np.ndarray, step: float) -> np.ndarray:
+def flatten(ctrl: np.ndarray, step: float, most: int | None = None) -> np.ndarray:
     """Points (M, 2) along consecutive cubic segments ``ctrl`` (S, 4, 2) (a line has P1 = P0
-    and P2 = P3), at most about ``step`` apart, first and last control points included."""
+    and P2 = P3), at most about ``step`` apart, first and last control points included; at
+    most ``most`` points per segment (None: no limit), so that a control point far off the
+    canvas cannot ask for more points than memory holds."""
     pts = [ctrl[:1, 0]]
     for p0, p1, p2, p3 in ctrl:
         reach = np.hypot(*(p1 - p0)) + np.hypot(*(p2 - p1)) + np.hypot(*(p3 - p2))
         straight = np.allclose(p1, p0) and np.allclose(p2, p3)
-        n = 1 if straight else max(int(math.ceil(reach / step)), 1)
+        n = 1 if straight else max(int(math.ceil(min(reach / step, 1e12))), 1)
+        if most is not None:
+            n = min(n, most)
         t = (np.arange(1, n + 1) / n)[:, None]
         s = 1 - t
         pts.append(s**3 * p0 + 3 * s * s * t * p1 + 3 * s * t * t * p2 + t**3 * p3)
@@ -51,10 +55,14 @@ def _stroke_list(chains: list[np.ndarray], size, mm_per_px, pen_width_mm, pen_co
     w, h = size
     width = round(pen_width_mm / mm_per_px, 3)
     step = FLATTEN_MM / mm_per_px
+    # a curve drawn on the canvas is shorter than four times its perimeter; the points of
+    # one that leaves it are clipped to it anyway
+    most = int(math.ceil(4.0 * (w + h) / step)) + 1
     colour = tuple(int(np.clip(round(float(c)), 0, 255)) for c in pen_colour)
     strokes = []
     for k, ctrl in enumerate(chains):
-        xy = np.clip(np.round(flatten(ctrl, step), 3), [0.0, 0.0], [float(w), float(h)]) + 0.0
+        flat = flatten(ctrl, step, most)
+        xy = np.clip(np.round(flat, 3), [0.0, 0.0], [float(w), float(h)]) + 0.0
         strokes.append(Stroke.trusted(xy, np.full(len(xy), width), colour, 0, k))
     return StrokeList(int(w), int(h), (255, 255, 255), tuple(strokes))
 
