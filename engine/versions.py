@@ -30,12 +30,19 @@ CHANGELOG: dict[str, str] = {
     "for the compact drawing to merge by fit; every cut at λ ≥ 0.002 is unchanged); Split "
     "paints only edges lying along the stroke and, when neither Paint nor Cut closes a region, "
     "draws a Freehand edge along it (engine.brushes.split.ALONG_STROKE)",
+    "12": "an edit that changes nothing (threshold.set to the λ already set, paint.configured "
+    "with the settings already in force) leaves the undo and redo stacks as they were, as a "
+    "brush that changes nothing does",
 }
 
-ENGINE_VERSION = "11"
+ENGINE_VERSION = "12"
 
 #: The first version whose brushes bound their work (engine.brushes.bounds).
 BOUNDED_BRUSHES = 9
+
+
+#: The first version whose settings edits that change nothing keep the undo history.
+QUIET_NO_OPS = 12
 
 
 def version_number(version: str) -> int:
@@ -49,3 +56,8 @@ def version_number(version: str) -> int:
 def bounded_brushes(base) -> bool:
     """Whether ``base`` (anything with ``engine_version``) takes the bounded brush rules."""
     return version_number(getattr(base, "engine_version", ENGINE_VERSION)) >= BOUNDED_BRUSHES
+
+
+def quiet_no_ops(base) -> bool:
+    """Whether, on ``base``, a settings edit that changes nothing leaves the history alone."""
+    return version_number(getattr(base, "engine_version", ENGINE_VERSION)) >= QUIET_NO_OPS

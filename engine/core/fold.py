@@ -20,6 +20,7 @@ from engine.core.state import Content, State, edited, history_step
 from engine.core.views import diff_contents
 from engine.errors import InputError
 from engine.limits import MAX_ENHANCE_LEVELS, MIN_ENHANCE_LEVELS
+from engine.versions import quiet_no_ops
 
 ContentHandler = Callable[[Base, Content, dict, str], tuple[Content, dict]]
 Step = Callable[[Base, State, dict, str], tuple[State, dict]]
@@ -30,7 +31,8 @@ def _threshold_set(base: Base, content: Content, payload: dict, event_id: str):
     if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not 0.0 <= lam <= 1.0:
         raise InputError(f"threshold.set: 'lambda' must be a number in [0, 1], got {lam!r}")
     new = replace(content, lam=float(lam))
-    return new, {"action": "threshold", "applied": new.lam != content.lam}
+    report = {"action": "threshold", "applied": new.lam != content.lam}
+    return (content if _unchanged(base, report) else new), report
 
 
 def _paint_configured(base: Base, content: Content, payload: dict, event_id: str):
@@ -40,7 +42,15 @@ def _paint_configured(base: Base, content: Content, payload: dict, event_id: str
     if not isinstance(config, dict):
         raise InputError("paint.configured: 'config' must be an object of paint settings")
     new = replace(content, paint=PaintConfig.from_payload(config).to_payload())
-    return new, {"action": "paint", "applied": new.paint != content.paint}
+    report = {"action": "paint", "applied": new.paint != content.paint}
+    return (content if _unchanged(base, report) else new), report
+
+
+def _unchanged(base: Base, report: dict) -> bool:
+    """Whether a settings edit's own Content is to be kept: it changed nothing, and ``base``'s
+    version keeps the history then (:func:`engine.versions.quiet_no_ops`; before it, such an
+    edit was pushed on the undo stack and cleared redo, and stored logs replay so)."""
+    return not report["applied"] and quiet_no_ops(base)
 
 
 def _paint_enhanced(base: Base, content: Content, payload: dict, event_id: str):
