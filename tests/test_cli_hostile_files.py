@@ -88,8 +88,7 @@ def test_new_refuses_a_truncated_image_in_one_line_before_preparing(capsys, tmp_
     photo.write_bytes(photo.read_bytes()[:20000])
     line = one_line_error(capsys, ["new", str(photo)])  # one line: no "preparing …" before it
     assert line == f"brushgraph: error: {photo}: not a readable image (image file is truncated)"
-    assert main(["docs"]) == 0
-    assert len(capsys.readouterr().out.splitlines()) == 1  # the header: nothing was stored
+    assert not (tmp_path / "events.db").exists()  # nothing was stored
 
 
 def test_new_offers_only_the_formats_it_reads(capsys, tmp_path):

@@ -177,13 +177,33 @@ def test_import_refuses_a_doctored_file(capsys, env, monkeypatch):
 
 
 def test_user_errors_are_one_line(capsys, env):
-    code, _, err = run(capsys, "history", "no-such-doc")
-    assert code == 2 and "no document" in err and len(err.strip().splitlines()) == 1
     (env / "bad.png").write_bytes(b"not an image")
     code, _, err = run(capsys, "new", env / "bad.png")
     assert code == 2 and err.strip().splitlines()[-1].startswith("brushgraph: error:")
-    code, out, _ = run(capsys, "docs", "--json")
-    assert out == ""
+    assert not (env / "cli.db").exists()  # a refused image stores nothing
+    new_doc(capsys, env)
+    code, _, err = run(capsys, "history", "no-such-doc")
+    assert code == 2 and "no document" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["docs"],
+        ["history", "DOC"],
+        ["replay", "DOC", "-o", "{tmp}/r.svg"],
+        ["verify", "DOC"],
+        ["export", "DOC", "-o", "{tmp}/d.zip"],
+    ],
+)
+def test_commands_that_only_read_do_not_create_a_database(capsys, tmp_path, argv):
+    db = tmp_path / "missing" / "x.db"
+    argv = [a.format(tmp=tmp_path) for a in argv] + ["--db", f"sqlite:///{db}"]
+    code, _, err = run(capsys, *argv)
+    line = _one_line_error(code, err, f"no database at {db}", "brushgraph new")
+    assert len(err.strip().splitlines()) == 1, err
+    assert "created" not in line
+    assert list(tmp_path.iterdir()) == []  # no directory, no database, no output
 
 
 def _one_line_error(code, err, *needles):

@@ -6,8 +6,9 @@ from __future__ import annotations
 import functools
 import json
 import sys
+from pathlib import Path
 
-from brushgraph.cli import UserError, default_cache_dir, resolve_db
+from brushgraph.cli import UserError, default_cache_dir, default_db_url, resolve_db
 from engine.errors import BrushgraphError
 
 
@@ -35,11 +36,32 @@ def user_errors(func):
     return wrapper
 
 
-def open_store(args):
-    """The store ``args.db`` names (``args.cache_dir`` set to its default when not given)."""
+def sqlite_file(url: str) -> Path | None:
+    """The file a ``sqlite:///FILE`` URL names; None for an in-memory or non-SQLite URL."""
+    if not url.startswith("sqlite:///") or url in ("sqlite:///", "sqlite:///:memory:"):
+        return None
+    return Path(url.removeprefix("sqlite:///").split("?", 1)[0])
+
+
+def refuse_missing_database(url: str) -> None:
+    """A command that only reads must not make the SQLite file (or its directory) it was
+    pointed at: a mistyped path would otherwise look like an empty store."""
+    path = sqlite_file(url)
+    if path is not None and not path.exists():
+        raise UserError(
+            f"no database at {path}: create one with `brushgraph new IMAGE --db {url}`"
+            " or give --db the URL of an existing one"
+        )
+
+
+def open_store(args, *, create: bool = False):
+    """The store ``args.db`` names (``args.cache_dir`` set to its default when not given).
+    Only when ``create`` is a missing SQLite database (and its directory) made."""
     from events.store import Store  # keep `brushgraph --help` fast
 
     args.cache_dir = args.cache_dir or default_cache_dir()
+    if not create:
+        refuse_missing_database(args.db or default_db_url())
     return Store(resolve_db(args.db))
 
 

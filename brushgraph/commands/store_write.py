@@ -59,7 +59,7 @@ def cmd_new(args) -> int:
         raise as_option_error(exc, PREPARE_OPTIONS) from None
     data = _read_image_file(args.image)
     _check_decodes(data, args.image)
-    with open_store(args) as store:
+    with open_store(args, create=True) as store:
         print(f"preparing {args.image} …", file=sys.stderr, flush=True)
         say_if_compiling()
         try:
@@ -173,7 +173,7 @@ def cmd_apply(args) -> int:
 
     check_count("--snapshot-every", args.snapshot_every, 1)
     say_if_compiling()
-    with open_store(args) as store:
+    with open_store(args, create=True) as store:
         live = LiveDocument(
             store,
             args.doc,
@@ -237,7 +237,7 @@ def cmd_import(args) -> int:
     except FileNotFoundError:
         raise UserError(f"{args.file}: no such file") from None
     say_if_compiling()
-    with open_store(args) as store:
+    with open_store(args, create=True) as store:
         try:
             created = import_bundle(store, data, cache_dir=args.cache_dir)
         except BrushgraphError as err:
