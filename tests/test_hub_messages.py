@@ -11,7 +11,8 @@ were reorganised (its code at commit 8fe49f6), run on the engine of :data:`GOLDE
 messages carry the engine's results (base ids, state hashes, diffs), so a change of the
 engine's results changes them too: such a change (a new ``ENGINE_VERSION``) prints the new
 values with ``PYTHONPATH=tests .venv/bin/python -m tests.test_hub_messages`` and says so in
-its commit, as for ``tests/test_engine_identity.py``.
+its commit, as for ``tests/test_engine_identity.py``. A change of the protocol itself (the
+refusal of an editor's ``plot.*`` intent) re-made them the same way.
 """
 
 from __future__ import annotations
@@ -126,9 +127,10 @@ async def scripted_session(server: ServerThread, db) -> tuple[str, dict[str, lis
     await eve.expect(is_event, 4)
     await ann.send(_intent("undo", {}, 5))
     await eve.expect(is_event, 5)
+    # plot job records are the plotter's: an editor's is refused, nothing stored
     plot = {"job_id": "job-1", "profile": "pen-z", "total_lines": 10}
-    await bob.send(_intent("plot.started", plot, 10))
-    await eve.expect(is_event, 6)
+    await bob.send(_intent("plot.started", plot, 10, ref="plot"))
+    await bob.expect(lambda m: m.get("ref") == "plot")
 
     # a retry, a stale pin, a view-only edit, a bad event, an engine refusal
     await ann.send(_intent("threshold.set", {"lambda": 0.45}, 1, ref="again"))
@@ -157,10 +159,17 @@ async def scripted_session(server: ServerThread, db) -> tuple[str, dict[str, lis
     await ann.send({"type": "nonsense"})
     await ann.expect(lambda m: m.get("code") == "bad_message")
 
-    # another writer (this test, through its own Store) appends; the hub follows and broadcasts
+    # other writers (the plotter, then a CLI, through their own Store) append; the hub follows
+    # and broadcasts
     other = Store(db)
     try:
         live = await asyncio.to_thread(LiveDocument, other, doc_id)
+        # a plot.started as devices.jobs.StoreJobLog writes it, with an id that does not
+        # depend on the (random) document id
+        started = {"type": "plot.started", "payload": plot, "author": "plotter"}
+        started["event_id"] = derived_event_id("golden", "plot")
+        await asyncio.to_thread(live.submit, [started])
+        await eve.expect(is_event, 6)
         ev = {"type": "threshold.set", "payload": {"lambda": 0.6}, "author": "cli"}
         ev["event_id"] = derived_event_id("golden", "other")
         await asyncio.to_thread(live.submit, [ev])
@@ -192,65 +201,66 @@ async def scripted_session(server: ServerThread, db) -> tuple[str, dict[str, lis
 
 
 #: The engine version the golden values were made with.
-GOLDEN_ENGINE = "11"
+GOLDEN_ENGINE = "12"
 #: The fingerprints of the session's messages, per client (see the module's docstring).
 GOLDEN: dict[str, list[str]] = {
     "ann": [
-        "welcome:10438:3af264df2c4dd8f8",
+        "welcome:10438:11259e7c1112d594",
         "presence:110:d6e242eca55586c8",
         "presence:110:dce4ac8fa1f4ddff",
-        "event:711:db72afa931064e6c",
-        "event:1039:3ae71cdd4b60d2f1",
-        "event:14408:f17f822d546060df",
-        "event:972:ed67c075a656d09e",
-        "event:744:1a9bd0f091f77423",
-        "event:549:e29a1d1ce05ca6a1",
-        "event:336:c011d9cc74bdf2f0",
+        "event:711:5c6439c8c13ac432",
+        "event:1039:572ec50beb2bf1b1",
+        "event:14408:3d2ac92058daa257",
+        "event:972:fcb57581f2fe79d1",
+        "event:744:23d1beebcbe68706",
+        "event:336:e7b9838d56a76534",
         "error:212:d32aba04f5076d03",
         "error:170:88823d8967d96aac",
-        "history_state:702:0a6099eb574d7f22",
-        "error:74:abf604541dc5eaa5",
-        "regions:351:d6f6c6bb0015f629",
+        "history_state:702:62892b05c573182f",
+        "error:74:a09993bff2d155f0",
+        "regions:351:fbc334c8c7fc812e",
         "pong:25:d595354f32dc852a",
         "error:151:7e6fdea0d2c22845",
-        "event:633:cfe84086ae6b3bd7",
+        "event:476:f35975fb6f96955f",
+        "event:633:2793a490d2c458a6",
         "presence:46:ef819662c5eaa22c",
         "presence:110:a9eae2ebc99ed41a",
     ],
     "bob": [
-        "welcome:10513:dcbeac0e03ce6611",
+        "welcome:10513:6fc7c02785374acf",
         "presence:110:dce4ac8fa1f4ddff",
-        "event:711:db72afa931064e6c",
-        "event:1039:3ae71cdd4b60d2f1",
-        "event:14408:f17f822d546060df",
-        "event:972:ed67c075a656d09e",
-        "event:744:1a9bd0f091f77423",
-        "event:549:e29a1d1ce05ca6a1",
-        "error:157:ed465b4665f866dd",
+        "event:711:5c6439c8c13ac432",
+        "event:1039:572ec50beb2bf1b1",
+        "event:14408:3d2ac92058daa257",
+        "event:972:fcb57581f2fe79d1",
+        "event:744:23d1beebcbe68706",
+        "error:184:4b95bd222baa2828",
+        "error:157:724286032c009802",
         "presence:117:debeea173115498a",
-        "event:633:cfe84086ae6b3bd7",
+        "event:476:f35975fb6f96955f",
+        "event:633:2793a490d2c458a6",
     ],
     "eve": [
-        "welcome:698:adee8b18b11f77c1",
-        "event:711:db72afa931064e6c",
-        "event:1039:3ae71cdd4b60d2f1",
-        "event:14408:f17f822d546060df",
-        "event:972:ed67c075a656d09e",
-        "event:744:1a9bd0f091f77423",
-        "event:549:e29a1d1ce05ca6a1",
+        "welcome:698:b6ce0a828cf0d423",
+        "event:711:5c6439c8c13ac432",
+        "event:1039:572ec50beb2bf1b1",
+        "event:14408:3d2ac92058daa257",
+        "event:972:fcb57581f2fe79d1",
+        "event:744:23d1beebcbe68706",
         "error:133:af7f1debcac6773c",
         "presence:117:debeea173115498a",
-        "event:633:cfe84086ae6b3bd7",
+        "event:476:f35975fb6f96955f",
+        "event:633:2793a490d2c458a6",
         "presence:46:ef819662c5eaa22c",
         "presence:110:a9eae2ebc99ed41a",
     ],
     "back": [
-        "welcome:463:896052d67feacb0d",
-        "event:14408:f17f822d546060df",
-        "event:972:ed67c075a656d09e",
-        "event:744:1a9bd0f091f77423",
-        "event:549:e29a1d1ce05ca6a1",
-        "event:633:cfe84086ae6b3bd7",
+        "welcome:463:e8e60a9af9df2c34",
+        "event:14408:3d2ac92058daa257",
+        "event:972:fcb57581f2fe79d1",
+        "event:744:23d1beebcbe68706",
+        "event:476:f35975fb6f96955f",
+        "event:633:2793a490d2c458a6",
         "pong:15:a04b57b8716a8892",
     ],
 }

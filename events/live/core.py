@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from engine.core import STATE_EVENT_TYPES
 from events.live.messages import error
 from events.live.session import Session
 from events.schema import MAX_AUTHOR, EventValidationError, ValidEvent, validate_event
@@ -328,17 +329,26 @@ def _intent(msg: dict, session: Session, ref: Any) -> tuple[list[Effect], list[d
                 event_id=eid,
             )
         ]
-    if valid.type == "document.created":
-        return [], [
-            error(
-                "invalid_event",
-                "document.created is made by the server",
-                field="type",
-                ref=ref,
-                event_id=eid,
-            )
-        ]
+    refused = not_an_edit(valid.type)
+    if refused is not None:
+        return [], [error("invalid_event", refused, field="type", ref=ref, event_id=eid)]
     return [Submit(valid, expected, ref)], []
+
+
+def not_an_edit(event_type: str) -> str | None:
+    """Why an editor may not send ``event_type``, or None for an edit (a State event type).
+
+    The log also holds records no editor makes: ``document.created`` (the server's, at seq 1)
+    and the ``plot.*`` job records, which only the plotting path (``brushgraph plot``, the
+    device runner) appends through the store. Accepting them from a client would let any
+    editor forge a plot history."""
+    if event_type in STATE_EVENT_TYPES:
+        return None
+    if event_type == "document.created":
+        return "document.created is made by the server, not by editors"
+    if event_type.startswith("plot."):
+        return f"{event_type} is written by the plotter, not by editors"
+    return f"{event_type} is not an edit (editors send: {', '.join(sorted(STATE_EVENT_TYPES))})"
 
 
 def _cursor(msg: dict, ref: Any) -> tuple[list[Effect], list[dict]]:
