@@ -6,6 +6,7 @@ the limit), with exit code 2, no blank line before it, and nothing of the user's
 from __future__ import annotations
 
 import io
+import json
 import os
 import struct
 import subprocess
@@ -162,6 +163,24 @@ def test_a_bad_paint_config_file_is_named_with_the_setting(capsys, photo, tmp_pa
         capsys, ["paint", str(photo), "-o", str(tmp_path / "o.png"), "--config", str(config)]
     )
     assert line == f"brushgraph: error: {config}: {said}"
+
+
+def test_plot_refuses_a_stroke_list_with_absurd_coordinates_in_one_line(capsys, tmp_path):
+    strokes = {
+        "format": "brushgraph-strokes",
+        "version": 1,
+        "width": 64,
+        "height": 48,
+        "strokes": [
+            {"points": [[10, 10], [20, 20]], "widths": [2, 2], "color": [0, 0, 0]},
+            {"points": [[10, 10], [1e308, -1e308]], "widths": [2, 2], "color": [0, 0, 0]},
+        ],
+    }
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps(strokes))
+    # the only line: refused on reading, before "planning …" and numpy's overflow warning
+    line = one_line_error(capsys, ["plot", str(path), "--profile", "pen-z", "--dry-run"])
+    assert "strokes[1].points" in line and "big.json" in line, line
 
 
 # ---- outputs the system will not write are refused before any work, losing nothing --------

@@ -251,6 +251,44 @@ def test_stroke_list_json_errors_name_the_field():
             StrokeList.from_json(d)
 
 
+def _one_stroke_list(points, widths) -> dict:
+    """A 64 x 48 px stroke list: a good first stroke, then ``points`` / ``widths``."""
+    return {
+        "format": "brushgraph-strokes",
+        "version": 1,
+        "width": 64,
+        "height": 48,
+        "strokes": [
+            {"points": [[10, 10], [20, 20]], "widths": [2, 2], "color": [0, 0, 0]},
+            {"points": points, "widths": widths, "color": [0, 0, 0]},
+        ],
+    }
+
+
+@pytest.mark.parametrize(
+    ("points", "widths", "field"),
+    [
+        ([[10, 10], [1e308, 20]], [2, 2], "strokes[1].points"),
+        ([[10, -1e308], [20, 20]], [2, 2], "strokes[1].points"),
+        ([[10, 10], [100_001, 20]], [2, 2], "strokes[1].points"),  # past 100 x 1000 px
+        ([[10, 10], [20, 20]], [2, float("nan")], "strokes[1].widths"),
+        ([[10, 10], [20, 20]], [2, 1e308], "strokes[1].widths"),
+    ],
+)
+def test_stroke_list_refuses_absurd_coordinates_and_widths(points, widths, field):
+    d = json.loads(json.dumps(_one_stroke_list(points, widths)))  # NaN survives as JSON NaN
+    with pytest.raises(InputError) as err:
+        StrokeList.from_json(d)
+    assert field in str(err.value) and "\n" not in str(err.value)
+
+
+def test_stroke_list_keeps_points_off_the_canvas_within_the_limit():
+    d = _one_stroke_list([[-100_000, 10], [6400, 100_000]], [0, 100_000])
+    sl = StrokeList.from_json(d)
+    assert sl.strokes[1].points.tolist() == [[-100_000.0, 10.0], [6400.0, 100_000.0]]
+    assert sl.strokes[1].widths.tolist() == [0.0, 100_000.0]
+
+
 @settings(max_examples=15, deadline=None)
 @given(st.integers(0, 2**31), st.sampled_from(["moments", "cones"]), st.integers(2, 30))
 def test_paint_random_images_gives_valid_strokes(seed, grouping, levels):

@@ -27,6 +27,11 @@ from engine.errors import InputError
 FORMAT = "brushgraph-strokes"
 VERSION = 1
 _DECIMALS = 3
+# Points and widths beyond this many canvas sides (a small canvas counted as _MIN_SIDE px) are a
+# damaged or hostile file, not a drawing: far past it a device's mm arithmetic overflows
+# (1e308 px becomes inf mm). The floor keeps strokes a little off a tiny canvas readable.
+_REACH = 100
+_MIN_SIDE = 1000
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,7 +148,8 @@ class StrokeList:
         raw = d.get("strokes")
         if not isinstance(raw, list):
             raise InputError("stroke list: strokes must be a list")
-        return cls(w, h, bg, tuple(_stroke(s, f"strokes[{i}]") for i, s in enumerate(raw)))
+        reach = _REACH * max(w, h, _MIN_SIDE)
+        return cls(w, h, bg, tuple(_stroke(s, f"strokes[{i}]", reach) for i, s in enumerate(raw)))
 
     def canonical_bytes(self) -> bytes:
         """Compact sorted-key JSON: equal lists give equal bytes."""
@@ -155,7 +161,8 @@ def stroke_list_hash(strokes: StrokeList) -> str:
     return hashlib.sha256(strokes.canonical_bytes()).hexdigest()
 
 
-def _stroke(s: Any, where: str) -> Stroke:
+def _stroke(s: Any, where: str, reach: float) -> Stroke:
+    """One stroke of a list; ``reach`` (px) bounds |x|, |y| and the widths."""
     if not isinstance(s, dict):
         raise InputError(f"stroke list: {where} must be an object")
     unknown = set(s) - {"points", "widths", "color", "layer", "segment"}
@@ -168,6 +175,12 @@ def _stroke(s: Any, where: str) -> Stroke:
         raise InputError(
             f"stroke list: {where}.points must hold finite numbers (found a non-finite one or null)"
         )
+    if (np.abs(pts) > reach).any():
+        raise InputError(
+            f"stroke list: {where}.points must have coordinates within ±{reach:g} px"
+            f" ({_REACH} x the canvas's larger side or {_MIN_SIDE} px), found"
+            f" {_short(float(np.abs(pts).max()))}"
+        )
     wid = _numbers(s.get("widths", [1.0] * len(pts)), f"{where}.widths", "a list of numbers")
     if wid.shape != (len(pts),):
         raise InputError(
@@ -176,6 +189,11 @@ def _stroke(s: Any, where: str) -> Stroke:
         )
     if not np.isfinite(wid).all() or (wid < 0).any():
         raise InputError(f"stroke list: {where}.widths must be finite and non-negative")
+    if (wid > reach).any():
+        raise InputError(
+            f"stroke list: {where}.widths must be at most {reach:g} px ({_REACH} x the canvas's"
+            f" larger side or {_MIN_SIDE} px), found {_short(float(wid.max()))}"
+        )
     colour = _rgb(s.get("color"), f"{where}.color")
     layer = _int(s, "layer", 0, where, default=0)
     return Stroke.make(pts, wid, colour, layer, _int(s, "segment", None, where, default=-1))
