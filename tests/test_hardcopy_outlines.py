@@ -142,15 +142,19 @@ def test_any_svg_with_transforms_is_read():
     assert np.allclose(p.min(axis=0), [15, 5]) and np.allclose(p.max(axis=0), [25, 15])
 
 
-def test_a_control_point_far_off_the_canvas_asks_for_bounded_points():
-    # one cubic whose control point lies 1e8 px away: its length asks for ~1e9 points at the
-    # flattening step; the drawing is clipped to the 100 x 100 canvas, so it gets at most a
-    # few times the canvas's perimeter in points, and its ends stay where the path puts them
-    svg = (
-        '<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100" '
-        'viewBox="0 0 100 100"><path d="M 10 10 C 1e8 1e8 5 5 90 90"/></svg>'
-    )
-    strokes = outline_strokes_from_svg(svg, 0.5, 0.5)
+def test_control_points_far_off_the_canvas_are_refused_and_near_ones_bounded():
+    def svg(d):
+        return (
+            '<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100" '
+            f'viewBox="0 0 100 100"><path d="{d}"/></svg>'
+        )
+
+    # 1e8 px out would ask the flattener for ~1e9 points; 1e308 overflows its arithmetic
+    for far in ("M 10 10 C 1e8 1e8 5 5 90 90", "M 10 10 C 1e308 1e308 5 5 90 90"):
+        with pytest.raises(InputError, match="coordinates are out of range"):
+            outline_strokes_from_svg(svg(far), 0.5, 0.5)
+    # 5e4 px out (within reach) is drawn, clipped to the canvas, in boundedly many points
+    strokes = outline_strokes_from_svg(svg("M 10 10 C 5e4 5e4 5 5 90 90"), 0.5, 0.5)
     points = sum(len(s.points) for s in strokes)
     assert 0 < points <= 4 * (100 + 100) / (FLATTEN_MM / 0.5) + 2
     for s in strokes:

@@ -14,9 +14,11 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
 from clients.python.client import HubClient, create_document
+from devices.jobs import StoreJobLog
 from events.live import core, messages
 from events.live.session import Limits, Session
 from events.replay import verify
+from events.store import Store
 from tests.hub_support import ServerThread, shapes_png
 
 
@@ -229,18 +231,25 @@ def test_a_malformed_token_is_answered_and_closed_and_unknown_document_is_4404(s
     run(go())
 
 
-def test_plot_intents_are_broadcast_as_events_without_a_resync(server):
+def test_plot_records_are_broadcast_as_events_without_a_resync(server):
     async def go():
         doc = await create_document(server.url, shapes_png(), title="t", max_side=200)
         a = await HubClient.connect(server.url, doc["doc_id"], doc["edit_token"], name="a")
         b = await HubClient.connect(server.url, doc["doc_id"], doc["view_token"], name="b")
         await a.submit("threshold.set", {"lambda": 0.3})
-        job = {"job_id": "job-1", "profile": "pen-servo", "total_lines": 3}
-        started = await a.submit("plot.started", job)
-        assert started["event"]["type"] == "plot.started" and started["diff"] is None
-        for line in range(3):
-            await a.submit("plot.progress", {"job_id": "job-1", "line": line, "stroke": 0})
-        await a.submit("plot.finished", {"job_id": "job-1", "status": "finished"})
+        # plot records come from the plotter, through its own Store (editors may not send them)
+        plotter = Store(server.store.url)
+        try:
+            log = StoreJobLog(plotter, doc["doc_id"])
+            await asyncio.to_thread(log.started, "job-1", "pen-servo", 3, "0" * 64)
+            for line in range(3):
+                await asyncio.to_thread(log.progress, "job-1", line, 0)
+            await asyncio.to_thread(log.finished, "job-1", "finished")
+        finally:
+            plotter.close()
+        await a.until(lambda: a.seq >= 7)
+        started = next(m for m in a.events if m["event"]["type"] == "plot.started")
+        assert started["event"]["seq"] == 3 and started["diff"] is None
         await a.submit("threshold.set", {"lambda": 0.5})
         await b.until(lambda: b.seq >= 8)
         for c in (a, b):

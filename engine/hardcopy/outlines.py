@@ -265,6 +265,26 @@ def _join(ctrl: np.ndarray) -> list[np.ndarray]:
     return chains
 
 
+#: How far outside its drawing an SVG's control points may lie, in its larger side (at least
+#: 1000 px): a curve that far out draws nothing a plotter could show, and one far beyond asks
+#: for more points than memory holds.
+SVG_REACH = 100.0
+
+
+def _check_reach(ctrl: np.ndarray, size: tuple[float, float]) -> None:
+    """Refuse control points (S, 4, 2) that are not finite or lie beyond :data:`SVG_REACH`."""
+    if not len(ctrl):
+        return
+    limit = SVG_REACH * max(size[0], size[1], 1000.0)
+    bad = ~np.isfinite(ctrl).all(axis=(1, 2)) | (np.abs(ctrl) > limit).any(axis=(1, 2))
+    if bad.any():
+        x, y = ctrl[np.flatnonzero(bad)[0]].reshape(-1, 2)[np.abs(ctrl[bad][0]).max(1).argmax()]
+        raise InputError(
+            f"a path's coordinates are out of range: ({x:.3g}, {y:.3g}) lies beyond "
+            f"{SVG_REACH:g} times the drawing's size"
+        )
+
+
 def outline_strokes_from_svg(
     svg_text: str, mm_per_px: float, pen_width_mm: float, pen_colour=(0, 0, 0)
 ) -> StrokeList:
@@ -277,6 +297,7 @@ def outline_strokes_from_svg(
     """
     _check(mm_per_px, pen_width_mm)
     ctrl, size = _svg_segments(svg_text)
+    _check_reach(ctrl, size)
     ctrl = ctrl[~_on_frame(ctrl, size)] if len(ctrl) else ctrl
     chains = _join(_unique(ctrl))
     w, h = int(round(size[0])), int(round(size[1]))
