@@ -20,7 +20,7 @@ import numpy as np
 from engine.bezier import fit_polylines
 from engine.core import Base, State, content_graph, state_faces
 from engine.errors import InputError
-from engine.painting.strokes import Stroke, StrokeList
+from engine.painting.strokes import Stroke, StrokeList, reach_px
 from engine.svg import DEFAULT_TOLERANCE, visible_chains
 
 FLATTEN_MM = 0.5  # longest step of a flattened curve on paper (chord error <= 0.03 mm at r 1 mm)
@@ -265,23 +265,19 @@ def _join(ctrl: np.ndarray) -> list[np.ndarray]:
     return chains
 
 
-#: How far outside its drawing an SVG's control points may lie, in its larger side (at least
-#: 1000 px): a curve that far out draws nothing a plotter could show, and one far beyond asks
-#: for more points than memory holds.
-SVG_REACH = 100.0
-
-
 def _check_reach(ctrl: np.ndarray, size: tuple[float, float]) -> None:
-    """Refuse control points (S, 4, 2) that are not finite or lie beyond :data:`SVG_REACH`."""
+    """Refuse control points (S, 4, 2) that are not finite or lie beyond the reach a stroke
+    list's points have (:func:`engine.painting.strokes.reach_px`): a curve that far out draws
+    nothing a plotter could show, and one far beyond asks for more points than memory holds."""
     if not len(ctrl):
         return
-    limit = SVG_REACH * max(size[0], size[1], 1000.0)
+    limit = reach_px(size[0], size[1])
     bad = ~np.isfinite(ctrl).all(axis=(1, 2)) | (np.abs(ctrl) > limit).any(axis=(1, 2))
     if bad.any():
         x, y = ctrl[np.flatnonzero(bad)[0]].reshape(-1, 2)[np.abs(ctrl[bad][0]).max(1).argmax()]
         raise InputError(
-            f"a path's coordinates are out of range: ({x:.3g}, {y:.3g}) lies beyond "
-            f"{SVG_REACH:g} times the drawing's size"
+            f"a path's coordinates are out of range: ({x:.3g}, {y:.3g}) lies beyond {limit:g} px "
+            "(100 times the drawing's larger side)"
         )
 
 

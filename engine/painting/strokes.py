@@ -34,6 +34,12 @@ _REACH = 100
 _MIN_SIDE = 1000
 
 
+def reach_px(width: float, height: float) -> float:
+    """How far from the origin (px) a drawing of ``width`` x ``height`` px may place a point or
+    make a width: 100 times its larger side, a side under 1000 px counted as 1000."""
+    return float(_REACH * max(width, height, _MIN_SIDE))
+
+
 @dataclass(frozen=True, eq=False)
 class Stroke:
     """One brush stroke.
@@ -148,7 +154,7 @@ class StrokeList:
         raw = d.get("strokes")
         if not isinstance(raw, list):
             raise InputError("stroke list: strokes must be a list")
-        reach = _REACH * max(w, h, _MIN_SIDE)
+        reach = reach_px(w, h)
         return cls(w, h, bg, tuple(_stroke(s, f"strokes[{i}]", reach) for i, s in enumerate(raw)))
 
     def canonical_bytes(self) -> bytes:
