@@ -8,6 +8,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+from events.store import Store
+
 KERNEL = textwrap.dedent(
     """
     from numba import njit
@@ -166,6 +168,7 @@ def test_the_store_commands_say_when_the_engine_compiles(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "empty"))
     env["PYTHONPATH"] = str(Path(__file__).parents[1])
     db = f"sqlite:///{tmp_path / 'x.db'}"
+    Store(db).close()  # read-only commands need the database to exist
     out = subprocess.run(
         [sys.executable, "-m", "brushgraph", "verify", "--db", db],
         env=env,

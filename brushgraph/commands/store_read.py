@@ -153,8 +153,8 @@ def cmd_replay(args) -> int:
 
     check_output_path(args.output, "SVG", (".svg",))
     check_count("--to", args.to, 1)
-    say_if_compiling()
-    with open_store(args) as store:
+    with open_store(args) as store:  # a missing database is named before the compile notice
+        say_if_compiling()
         r = replay(store, args.doc, args.to, cache_dir=args.cache_dir)
     args.output.write_text(render_svg(r.base, r.state, outline=args.outline), encoding="utf-8")
     print_json(
@@ -174,8 +174,8 @@ def cmd_replay(args) -> int:
 def cmd_verify(args) -> int:
     from events.replay import HashMismatch, verify
 
-    say_if_compiling()
-    with open_store(args) as store:
+    with open_store(args) as store:  # a missing database is named before the compile notice
+        say_if_compiling()
         ids = [args.doc] if args.doc else [d.doc_id for d in store.list_documents()]
         failed = 0
         for doc_id in ids:
