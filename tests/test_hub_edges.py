@@ -17,6 +17,7 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
 from clients.python.client import HubClient, HubError, create_document
+from events.live.core import NAME_CHARS
 from events.replay import verify
 from tests.conftest import png_header
 from tests.hub_support import ServerThread
@@ -157,6 +158,21 @@ def test_an_image_over_the_pixel_cap_is_refused_from_its_header(server):
         server, post("/api/documents?max_side=99999", image, f"Content-Length: {len(image)}")
     )
     assert status_of(reply) == 400 and "max_side" in body_of(reply)["message"]
+
+
+def test_an_upload_author_longer_than_a_name_is_refused_not_cut(server):
+    image = png(100, 80)
+    long_name = "a" * (NAME_CHARS + 1)
+    reply = exchange(
+        server, post(f"/api/documents?author={long_name}", image, f"Content-Length: {len(image)}")
+    )
+    assert status_of(reply) == 400
+    assert f"at most {NAME_CHARS} characters" in body_of(reply)["message"]
+    fits = "a" * NAME_CHARS
+    reply = exchange(
+        server, post(f"/api/documents?author={fits}", image, f"Content-Length: {len(image)}")
+    )
+    assert status_of(reply) == 201, reply[:200]
 
 
 def test_a_decompression_bomb_is_refused_naming_its_declared_size(server):

@@ -47,6 +47,9 @@ CLOSE_UNREPLAYABLE = 4409
 
 CLIENT_MESSAGE_TYPES = ("hello", "intent", "cursor", "history", "regions", "ping")
 
+#: The longest name a person may go by: hello's ``name`` and an upload's ``author``.
+NAME_CHARS = min(40, MAX_AUTHOR)
+
 _COLOUR = re.compile(r"^#[0-9a-fA-F]{6}$")
 _PALETTE = ("#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6", "#9a6324")
 
@@ -284,8 +287,9 @@ def _hello(msg: dict, session: Session, ref: Any) -> tuple[list[Effect], list[di
         why = "hello needs a token (a string of ≤ 200 chars)"
         return [Refuse("unauthorized", why, CLOSE_UNAUTHORIZED)], []
     name = msg.get("name", "")
-    if not isinstance(name, str) or len(name) > min(40, MAX_AUTHOR):
-        return [], [error("bad_message", "name must be a string of ≤ 40 chars", field="name")]
+    if not isinstance(name, str) or len(name) > NAME_CHARS:
+        why = f"name must be a string of ≤ {NAME_CHARS} chars"
+        return [], [error("bad_message", why, field="name")]
     colour = msg.get("colour")
     if colour is None:
         colour = _PALETTE[sum(session.peer.encode()) % len(_PALETTE)]

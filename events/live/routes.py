@@ -29,6 +29,7 @@ from engine.image import declared_size, upright_image_bytes
 from engine.presets import PRESETS
 from events.live import exports, memory
 from events.live.channel import Channel
+from events.live.core import NAME_CHARS
 from events.live.detail import detail_scale
 from events.live.documents import Documents
 from events.live.intake import CREATE_CONCURRENCY, error_response, json_response, response
@@ -144,7 +145,11 @@ class HttpRoutes:
         if spool is None:
             return error_response(400, "bad_request", "POST the image bytes as the request body")
         title = query.get("title", [""])[0][:500]
-        author = query.get("author", [""])[0][:40]  # the creator's name, as hello's
+        author = query.get("author", [""])[0]  # the creator's name, held to hello's limit
+        if len(author) > NAME_CHARS:
+            return error_response(
+                400, "bad_request", f"author must be at most {NAME_CHARS} characters"
+            )
         raw_side = query.get("max_side", [str(self.default_max_side)])[0]
         if not raw_side.isascii() or not raw_side.isdigit() or len(raw_side) > 6:
             return error_response(400, "bad_request", "max_side must be an integer")
