@@ -42,7 +42,7 @@ def flatten(ctrl: np.ndarray, step: float, most: int | None = None) -> np.ndarra
     for p0, p1, p2, p3 in ctrl:
         reach = np.hypot(*(p1 - p0)) + np.hypot(*(p2 - p1)) + np.hypot(*(p3 - p2))
         straight = np.allclose(p1, p0) and np.allclose(p2, p3)
-        n = 1 if straight else max(int(math.ceil(min(reach / step, 1e12))), 1)
+        n = 1 if straight else max(int(math.ceil(reach / step)), 1)
         if most is not None:
             n = min(n, most)
         t = (np.arange(1, n + 1) / n)[:, None]
@@ -272,12 +272,13 @@ def _check_reach(ctrl: np.ndarray, size: tuple[float, float]) -> None:
     if not len(ctrl):
         return
     limit = reach_px(size[0], size[1])
-    bad = ~np.isfinite(ctrl).all(axis=(1, 2)) | (np.abs(ctrl) > limit).any(axis=(1, 2))
+    points = ctrl.reshape(-1, 2)
+    bad = ~np.isfinite(points).all(axis=1) | (np.abs(points) > limit).any(axis=1)
     if bad.any():
-        x, y = ctrl[np.flatnonzero(bad)[0]].reshape(-1, 2)[np.abs(ctrl[bad][0]).max(1).argmax()]
+        x, y = points[bad][0]
         raise InputError(
-            f"a path's coordinates are out of range: ({x:.3g}, {y:.3g}) lies beyond {limit:g} px "
-            "(100 times the drawing's larger side)"
+            f"a path's coordinates are out of range: ({x:.3g}, {y:.3g}) lies beyond {limit:g} px"
+            " of the drawing"
         )
 
 
